@@ -1,0 +1,66 @@
+//! Typed errors of the physics core.
+//!
+//! Every variant carries the physical context a user needs: the parameter name, the offending
+//! value and the accepted range, or the simulated time and depth at which the solver failed.
+
+use thiserror::Error;
+
+/// A parameter outside its physical range, found while validating core inputs.
+///
+/// `name` is the parameter's path as it appears in a scenario file (e.g. `bit.mass_kg`), so that
+/// the I/O layer can report it verbatim.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("{name} = {value} is not allowed: expected {expected}")]
+pub struct ParamError {
+    /// Dotted parameter path, in scenario-key spelling.
+    pub name: String,
+    /// The rejected value, as given (SI or degrees, matching the key).
+    pub value: f64,
+    /// The accepted range, in words.
+    pub expected: &'static str,
+}
+
+impl ParamError {
+    /// Builds a parameter error.
+    pub fn new(name: impl Into<String>, value: f64, expected: &'static str) -> Self {
+        Self {
+            name: name.into(),
+            value,
+            expected,
+        }
+    }
+}
+
+/// Errors raised while simulating a stage.
+#[derive(Debug, Error)]
+pub enum StageError {
+    /// An input parameter was rejected before simulating.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The ODE solver failed; the time and depth say where.
+    #[error("ODE solver failed at t = {time_s:.6} s, depth {depth_m:.4} m: {message}")]
+    Solver {
+        /// Simulated time of the failure, s.
+        time_s: f64,
+        /// Depth below the seabed at the failure, m.
+        depth_m: f64,
+        /// The solver's own message.
+        message: String,
+    },
+    /// The state stopped being finite (an overflow in the soil laws or an unstable closure).
+    #[error("state became non-finite at t = {time_s:.6} s (depth {depth_m:.4} m)")]
+    NonFinite {
+        /// Simulated time, s.
+        time_s: f64,
+        /// Depth below the seabed, m.
+        depth_m: f64,
+    },
+    /// Too many hybrid events: the stick/slip logic is chattering.
+    #[error("more than {limit} stick/slip events by t = {time_s:.6} s: the mode logic is chattering")]
+    Chattering {
+        /// Simulated time, s.
+        time_s: f64,
+        /// The event budget that was exceeded.
+        limit: usize,
+    },
+}

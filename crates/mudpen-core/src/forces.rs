@@ -1,0 +1,261 @@
+//! Soil forces P1..P5 (paper Eqs. 11-15), the drill-pipe torque M (§II, MODEL.md §4) and the
+//! soil capacities of the moment balance (Eq. 18, MODEL.md §5).
+//!
+//! Hand-written: these are the paper's own laws. All functions are pure and allocation-free;
+//! they run inside the integrator's right-hand side.
+
+use crate::params::{BitConstants, GuidingPlate, PipeLaw, TorqueMode};
+use crate::soil::{Soil, SIGMA_REF_PA};
+
+/// The five soil resistances at one state, N, plus the depth scaling they used.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SoilForces {
+    /// P1: passive pressure on the plate face, σ(H)·A (Eq. 11 corrected), N.
+    pub p1_n: f64,
+    /// P2: blade friction, μ A / cos²α · [γH(K_p + 3 tan φ) + 2C√K_p] (Eq. 12 corrected), N.
+    pub p2_n: f64,
+    /// P3: passive pressure on the blade edge, σ(H)·B h (Eq. 13 corrected), N.
+    pub p3_n: f64,
+    /// P4: translational compaction, r^n4 (k1 S³ + k2 S² + k3 S) (Eq. 14), N.
+    pub p4_n: f64,
+    /// P5: rotational compaction, r^n5 (c2 θ² + c1 |θ|) (Eq. 15), N.
+    pub p5_n: f64,
+    /// Passive stress σ(H), Pa.
+    pub sigma_pa: f64,
+    /// Soil scaling r = σ(H)/σ_ref.
+    pub r: f64,
+}
+
+impl SoilForces {
+    /// Evaluates P1..P5 at depth `depth_m` (already clamped ≥ 0), translation `s_m` and
+    /// deflection `theta_rad`.
+    ///
+    /// ```
+    /// use mudpen_core::{forces::SoilForces, params::{BitConstants, GuidingPlate}, soil::Soil};
+    /// let soil = Soil::preset("paper-a").unwrap();
+    /// let plate = GuidingPlate { guiding_angle_rad: 30f64.to_radians(), area_m2: 0.025 };
+    /// let f = SoilForces::at(&soil, &BitConstants::V1, &plate, 1.0, 0.0, 0.0);
+    /// assert!((f.p1_n - 1225.0).abs() < 1e-9);
+    /// ```
+    #[inline]
+    pub fn at(
+        soil: &Soil,
+        c: &BitConstants,
+        plate: &GuidingPlate,
+        depth_m: f64,
+        s_m: f64,
+        theta_rad: f64,
+    ) -> Self {
+        let sigma = soil.passive_stress_pa(depth_m);
+        let r = sigma / SIGMA_REF_PA;
+        let area = plate.area_m2;
+        let width = area / c.plate_length_m;
+        let ca = plate.guiding_angle_rad.cos();
+        let p1 = sigma * area;
+        let p2 = c.friction_coefficient * area / (ca * ca) * soil.friction_stress_pa(depth_m);
+        let p3 = sigma * width * c.blade_thickness_m;
+        let s = s_m.max(0.0);
+        let p4 = pow_scale(r, c.n4) * (s * (c.k3_n_m + s * (c.k2_n_m2 + s * c.k1_n_m3)));
+        let th = theta_rad.abs();
+        let p5 = pow_scale(r, c.n5) * (th * (c.c1_n_rad + th * c.c2_n_rad2));
+        Self {
+            p1_n: p1,
+            p2_n: p2,
+            p3_n: p3,
+            p4_n: p4,
+            p5_n: p5,
+            sigma_pa: sigma,
+            r,
+        }
+    }
+
+    /// Translational capacity R_cap = P2 + P3 + P4, N: the largest along-plate resistance.
+    #[inline]
+    pub fn translation_capacity_n(&self) -> f64 {
+        self.p2_n + self.p3_n + self.p4_n
+    }
+
+    /// Rotational capacity T_cap = P1 L/2 + w (P2 h + P3 h/2 + P4 h/2) + P5 L/2, N·m (Eq. 18).
+    ///
+    /// `blade_weight` is 1 in [`TorqueMode::Capacity`]; [`rotation_capacity_n_m`] computes it for
+    /// [`TorqueMode::Reaction`].
+    #[inline]
+    pub fn rotation_capacity_weighted(&self, c: &BitConstants, blade_weight: f64) -> f64 {
+        let l2 = 0.5 * c.plate_length_m;
+        let h = c.blade_thickness_m;
+        self.p1_n * l2
+            + blade_weight * (self.p2_n * h + 0.5 * h * (self.p3_n + self.p4_n))
+            + self.p5_n * l2
+    }
+}
+
+/// r^n with r ≥ 0; r^0 = 1 even at r = 0.
+#[inline]
+fn pow_scale(r: f64, n: f64) -> f64 {
+    if n == 0.0 {
+        1.0
+    } else if n == 0.5 {
+        r.max(0.0).sqrt()
+    } else {
+        r.max(0.0).powf(n)
+    }
+}
+
+/// Rotational capacity T_cap, N·m, in the bit's torque mode.
+///
+/// In [`TorqueMode::Reaction`], while the translation is stuck the P2-P4 terms are scaled by
+/// clamp(F cos α, 0, R_cap)/R_cap (MODEL.md §5).
+#[inline]
+pub fn rotation_capacity_n_m(
+    f: &SoilForces,
+    c: &BitConstants,
+    plate: &GuidingPlate,
+    propulsion_n: f64,
+    translation_stuck: bool,
+) -> f64 {
+    let w = match (c.torque_mode, translation_stuck) {
+        (TorqueMode::Reaction, true) => {
+            let cap = f.translation_capacity_n();
+            if cap > 0.0 {
+                (propulsion_n * plate.guiding_angle_rad.cos()).clamp(0.0, cap) / cap
+            } else {
+                0.0
+            }
+        }
+        _ => 1.0,
+    };
+    f.rotation_capacity_weighted(c, w)
+}
+
+/// Drill-pipe torque M = k_MS g(α) r^nM S − k_Mθ θ, N·m (MODEL.md §4).
+///
+/// The translation bends the pipe; the bit's rotation relieves it.
+#[inline]
+pub fn pipe_torque_n_m(
+    c: &BitConstants,
+    plate: &GuidingPlate,
+    r: f64,
+    s_m: f64,
+    theta_rad: f64,
+) -> f64 {
+    let g = match c.pipe_law {
+        PipeLaw::Path => 1.0,
+        PipeLaw::Lateral => plate.guiding_angle_rad.sin() / 0.5,
+    };
+    c.k_ms_n * g * pow_scale(r, c.n_m) * s_m - c.k_mtheta_n_m_rad * theta_rad
+}
+
+/// Drive torque T_d = F L/2 + M, N·m (Eq. 18, deflection sense positive).
+#[inline]
+pub fn drive_torque_n_m(c: &BitConstants, propulsion_n: f64, pipe_torque_n_m: f64) -> f64 {
+    propulsion_n * 0.5 * c.plate_length_m + pipe_torque_n_m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::soil::PassiveCoefficient;
+    use approx::assert_relative_eq;
+
+    fn plate() -> GuidingPlate {
+        GuidingPlate {
+            guiding_angle_rad: 30f64.to_radians(),
+            area_m2: 0.025,
+        }
+    }
+
+    /// Hand calculation for the paper-a soil at H = 1.2 m, S = 0.1 m, θ = 0.1 rad with the
+    /// V1 constants:
+    ///   σ = 19000·1.2 + 30000 = 52800 Pa, r = 52800/49000 = 1.077551
+    ///   P1 = 52800·0.025 = 1320 N
+    ///   P2 = 0.1387·0.025/0.75 · [19000·1.2·(1 + 3 tan19°) + 30000]
+    ///      = 0.00462333 · [22800·2.032986 + 30000] = 0.00462333 · 76352.09 = 353.0013 N
+    ///   P3 = 52800 · 0.0625 · 0.01 = 33 N
+    ///   P4 = 27700 · 0.1 = 2770 N (n4 = 0)
+    ///   P5 = √1.077551 · 50000 · 0.01 = 1.038052 · 500 = 519.026 N
+    #[test]
+    fn p1_to_p5_hand_calculation() {
+        let soil = Soil::preset("paper-a").unwrap();
+        let c = BitConstants::V1;
+        let f = SoilForces::at(&soil, &c, &plate(), 1.2, 0.1, -0.1);
+        assert_relative_eq!(f.sigma_pa, 52_800.0, max_relative = 1e-14);
+        assert_relative_eq!(f.p1_n, 1320.0, max_relative = 1e-14);
+        let tan19 = 19f64.to_radians().tan();
+        let p2 = 0.1387 * 0.025 / 0.75 * (22_800.0 * (1.0 + 3.0 * tan19) + 30_000.0);
+        assert_relative_eq!(f.p2_n, p2, max_relative = 1e-13);
+        assert_relative_eq!(f.p2_n, 353.0013, max_relative = 1e-6);
+        assert_relative_eq!(f.p3_n, 33.0, max_relative = 1e-13);
+        assert_relative_eq!(f.p4_n, 2770.0, max_relative = 1e-13);
+        assert_relative_eq!(f.p5_n, 519.026, max_relative = 1e-5);
+    }
+
+    /// IV.A's published starting P1 of 1225 N is σ(H0 = 1 m)·A with K_p = 1 (MODEL.md §8), and
+    /// P2 at the start is 317.3 N.
+    #[test]
+    fn paper_initial_forces() {
+        let soil = Soil::preset("paper-a").unwrap();
+        let f = SoilForces::at(&soil, &BitConstants::V1, &plate(), 1.0, 0.0, 0.0);
+        assert_relative_eq!(f.p1_n, 1225.0, max_relative = 1e-14);
+        assert_relative_eq!(f.p2_n, 317.2767, max_relative = 1e-5);
+        assert_eq!(f.p4_n, 0.0);
+        assert_eq!(f.p5_n, 0.0);
+    }
+
+    #[test]
+    fn rankine_soil_uses_eq10() {
+        let soil = Soil {
+            kp: PassiveCoefficient::Rankine,
+            ..Soil::preset("paper-a").unwrap()
+        };
+        let kp = soil.kp();
+        let f = SoilForces::at(&soil, &BitConstants::V1, &plate(), 1.0, 0.0, 0.0);
+        assert_relative_eq!(
+            f.p1_n,
+            (19_000.0 * kp + 30_000.0 * kp.sqrt()) * 0.025,
+            max_relative = 1e-14
+        );
+    }
+
+    #[test]
+    fn compaction_clamps_negative_translation() {
+        let soil = Soil::preset("paper-a").unwrap();
+        let f = SoilForces::at(&soil, &BitConstants::V1, &plate(), 1.0, -0.2, 0.0);
+        assert_eq!(f.p4_n, 0.0);
+    }
+
+    #[test]
+    fn pipe_torque_and_capacity() {
+        let c = BitConstants::V1;
+        let p = plate();
+        // r = 1: M = 600·0.1 − 3000·0.02 = 0
+        assert_relative_eq!(pipe_torque_n_m(&c, &p, 1.0, 0.1, 0.02), 0.0, epsilon = 1e-12);
+        let lateral = BitConstants {
+            pipe_law: PipeLaw::Lateral,
+            ..c
+        };
+        // g(30°) = 1
+        assert_relative_eq!(pipe_torque_n_m(&lateral, &p, 1.0, 0.1, 0.0), 60.0, max_relative = 1e-12);
+        assert_relative_eq!(drive_torque_n_m(&c, 3000.0, 10.0), 610.0, max_relative = 1e-14);
+
+        let soil = Soil::preset("paper-a").unwrap();
+        let f = SoilForces::at(&soil, &c, &p, 1.0, 0.05, 0.1);
+        let full = f.p1_n * 0.2 + f.p2_n * 0.01 + (f.p3_n + f.p4_n) * 0.005 + f.p5_n * 0.2;
+        assert_relative_eq!(rotation_capacity_n_m(&f, &c, &p, 3000.0, true), full, max_relative = 1e-14);
+        let reaction = BitConstants {
+            torque_mode: TorqueMode::Reaction,
+            ..c
+        };
+        // F cos α = 2598 N exceeds R_cap, so the weight clamps to 1.
+        assert_relative_eq!(
+            rotation_capacity_n_m(&f, &reaction, &p, 3000.0, true),
+            full,
+            max_relative = 1e-14
+        );
+        // F = 0: the blade terms vanish while stuck.
+        assert_relative_eq!(
+            rotation_capacity_n_m(&f, &reaction, &p, 0.0, true),
+            f.p1_n * 0.2 + f.p5_n * 0.2,
+            max_relative = 1e-14
+        );
+    }
+}

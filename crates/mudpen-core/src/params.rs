@@ -1,0 +1,184 @@
+//! Model constants, the guiding plate, and closure options (MODEL.md §3-§5, §8).
+//!
+//! The paper gives none of these constants; the defaults are the reference set V1 of MODEL.md
+//! §8, which the verification cases of §11 use. Every field carries its unit in its name.
+
+use crate::error::ParamError;
+
+/// The drill-pipe bending law g(α) of the pipe torque M (MODEL.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PipeLaw {
+    /// g = 1: the bending follows the translation along the path.
+    Path,
+    /// g = sin α / sin 30°: the bending is set by the lateral offset S sin α.
+    Lateral,
+}
+
+/// How the P2-P4 terms enter the soil's resisting-torque capacity (MODEL.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TorqueMode {
+    /// The P2-P4 terms always use the formula values.
+    Capacity,
+    /// While the translation is stuck the P2-P4 terms are scaled by
+    /// clamp(F cos α, 0, R_cap) / R_cap: the soil only carries the reaction it is asked for.
+    Reaction,
+}
+
+/// Constants of the bit, the drill pipe and the compaction laws.
+///
+/// Defaults are MODEL.md §8's reference set V1, chosen to reproduce the verification cases.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BitConstants {
+    /// Bit mass m, kg (> 0). Default 36 kg: IV.D's peak speed over travel (13.9 s⁻¹) with the
+    /// 2.8·10⁴ N/m P4 spring.
+    pub mass_kg: f64,
+    /// Pitch moment of inertia I_y about G, kg·m² (> 0). Default 900 kg·m²: not physical, it
+    /// only reproduces the paper's slow rotation under the reference closure (MODEL.md §8).
+    pub pitch_inertia_kg_m2: f64,
+    /// Centre-of-gravity offset x_G along the bit axis, m. Default 0.
+    pub cg_x_m: f64,
+    /// Centre-of-gravity offset z_G across the bit axis, m. Default 0.
+    pub cg_z_m: f64,
+    /// Guiding-plate length L, m (> 0). Default 0.4 m.
+    pub plate_length_m: f64,
+    /// Blade thickness h, m (> 0). Default 0.01 m.
+    pub blade_thickness_m: f64,
+    /// Steel-soil friction coefficient μ (≥ 0). Default 0.1387, pinned by IV.A's 1412 N / 387 N.
+    pub friction_coefficient: f64,
+    /// k1 of P4 = r^n4 (k1 S³ + k2 S² + k3 S), N/m³. Default 0.
+    pub k1_n_m3: f64,
+    /// k2 of P4, N/m². Default 0.
+    pub k2_n_m2: f64,
+    /// k3 of P4, N/m. Default 27 700 N/m (IV.D's linear spring).
+    pub k3_n_m: f64,
+    /// Soil-scaling exponent n4 of P4. Default 0.
+    pub n4: f64,
+    /// c1 of P5 = r^n5 (c2 θ² + c1 |θ|), N/rad. Default 0.
+    pub c1_n_rad: f64,
+    /// c2 of P5, N/rad². Default 50 000.
+    pub c2_n_rad2: f64,
+    /// Soil-scaling exponent n5 of P5. Default 0.5.
+    pub n5: f64,
+    /// Pipe bending stiffness k_MS of M = k_MS g(α) r^nM S − k_Mθ θ, N·m/m. Default 600.
+    pub k_ms_n: f64,
+    /// Pipe relief stiffness k_Mθ, N·m/rad. Default 3000.
+    pub k_mtheta_n_m_rad: f64,
+    /// Soil-scaling exponent nM of the pipe torque. Default 0.5.
+    pub n_m: f64,
+    /// Pipe bending law. Default [`PipeLaw::Path`].
+    pub pipe_law: PipeLaw,
+    /// Torque mode. Default [`TorqueMode::Capacity`].
+    pub torque_mode: TorqueMode,
+}
+
+impl Default for BitConstants {
+    fn default() -> Self {
+        Self::V1
+    }
+}
+
+impl BitConstants {
+    /// MODEL.md §8's reference constants V1.
+    pub const V1: Self = Self {
+        mass_kg: 36.0,
+        pitch_inertia_kg_m2: 900.0,
+        cg_x_m: 0.0,
+        cg_z_m: 0.0,
+        plate_length_m: 0.4,
+        blade_thickness_m: 0.01,
+        friction_coefficient: 0.1387,
+        k1_n_m3: 0.0,
+        k2_n_m2: 0.0,
+        k3_n_m: 27_700.0,
+        n4: 0.0,
+        c1_n_rad: 0.0,
+        c2_n_rad2: 50_000.0,
+        n5: 0.5,
+        k_ms_n: 600.0,
+        k_mtheta_n_m_rad: 3000.0,
+        n_m: 0.5,
+        pipe_law: PipeLaw::Path,
+        torque_mode: TorqueMode::Capacity,
+    };
+
+    /// Checks every constant's range; names use scenario spelling under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        let pos: [(&str, f64); 4] = [
+            ("mass_kg", self.mass_kg),
+            ("pitch_inertia_kg_m2", self.pitch_inertia_kg_m2),
+            ("plate_length_m", self.plate_length_m),
+            ("blade_thickness_m", self.blade_thickness_m),
+        ];
+        for (k, v) in pos {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ParamError::new(format!("{prefix}.{k}"), v, "a finite value > 0"));
+            }
+        }
+        let nonneg: [(&str, f64); 8] = [
+            ("friction_coefficient", self.friction_coefficient),
+            ("k1_n_m3", self.k1_n_m3),
+            ("k2_n_m2", self.k2_n_m2),
+            ("k3_n_m", self.k3_n_m),
+            ("c1_n_rad", self.c1_n_rad),
+            ("c2_n_rad2", self.c2_n_rad2),
+            ("k_ms_n", self.k_ms_n),
+            ("k_mtheta_n_m_rad", self.k_mtheta_n_m_rad),
+        ];
+        for (k, v) in nonneg {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ParamError::new(format!("{prefix}.{k}"), v, "a finite value >= 0"));
+            }
+        }
+        let exps: [(&str, f64); 3] = [("n4", self.n4), ("n5", self.n5), ("n_m", self.n_m)];
+        for (k, v) in exps {
+            if !(v.is_finite() && (0.0..=4.0).contains(&v)) {
+                return Err(ParamError::new(
+                    format!("{prefix}.{k}"),
+                    v,
+                    "a soil-scaling exponent in [0, 4]",
+                ));
+            }
+        }
+        for (k, v) in [("cg_x_m", self.cg_x_m), ("cg_z_m", self.cg_z_m)] {
+            if !(v.is_finite() && v.abs() <= self.plate_length_m * 10.0) {
+                return Err(ParamError::new(
+                    format!("{prefix}.{k}"),
+                    v,
+                    "a finite offset within 10 plate lengths of G",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The guiding plate: its angle α and area A = L·B (MODEL.md §2, §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuidingPlate {
+    /// Guiding angle α, rad, in (0, π/2).
+    pub guiding_angle_rad: f64,
+    /// Plate area A, m² (> 0). A change of area keeps L and changes the width B.
+    pub area_m2: f64,
+}
+
+impl GuidingPlate {
+    /// Checks the ranges.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        let a = self.guiding_angle_rad;
+        if !(a.is_finite() && a > 0.0 && a < std::f64::consts::FRAC_PI_2) {
+            return Err(ParamError::new(
+                format!("{prefix}.guiding_angle_deg"),
+                a.to_degrees(),
+                "a guiding angle in (0, 90) degrees",
+            ));
+        }
+        if !(self.area_m2.is_finite() && self.area_m2 > 0.0) {
+            return Err(ParamError::new(
+                format!("{prefix}.area_m2"),
+                self.area_m2,
+                "a finite plate area > 0 m^2",
+            ));
+        }
+        Ok(())
+    }
+}
