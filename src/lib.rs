@@ -1,1 +1,16 @@
+//! # mudpen: simulator and planner for the steering of underwater mud-penetrators
+//!
+//! This crate is the I/O layer over the pure physics core [`mudpen_core`]: TOML scenarios,
+//! CSV/JSON outputs and SVG plots. The `mudpen` binary is a thin shell over it.
+//!
+//! - [`scenario`]: TOML scenario files → validated [`mudpen_core::stage::StageSpec`], with
+//!   errors that name the key path and the value;
+//! - [`output`]: `trajectory.csv`, `summary.json`, atomic file writes;
+//! - [`plots`]: SVG figures like the paper's.
+#![warn(missing_docs)]
 
+pub use mudpen_core as core;
+
+pub mod output;
+pub mod plots;
+pub mod scenario;

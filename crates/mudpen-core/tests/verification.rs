@@ -206,3 +206,12 @@ fn v5_nonlinear_lateral_reaction_rankine() {
         SIG4,
     );
 }
+
+#[test]
+#[ignore]
+fn print_v1() {
+    let run = run_stage(&tight(StageSpec::paper_baseline())).unwrap();
+    println!("{:#?}", run.summary);
+    let run = run_stage(&StageSpec::paper_baseline()).unwrap();
+    println!("{:#?}", run.summary);
+}
