@@ -11,6 +11,7 @@
 
 pub use mudpen_core as core;
 
+// pub mod app; (enabled once scenario and plots land)
 pub mod output;
 pub mod plots;
 pub mod scenario;

@@ -1,1 +1,297 @@
-//! Output files (being written).
+//! Output files: `trajectory.csv`, `summary.json`, `events.csv` (MODEL.md §9), and atomic writes.
+//!
+//! Every file is written through a temporary file in the same directory and renamed into
+//! place, so a reader never sees a half-written output, and a failed run leaves none.
+
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use mudpen_core::stage::{EventKind, Sample, SampleKind, StageEvent, StageRun};
+
+/// The `trajectory.csv` columns of MODEL.md §9, then the mode columns.
+pub const TRAJECTORY_COLUMNS: [&str; 19] = [
+    "t_s",
+    "xi_m",
+    "zeta_m",
+    "s_m",
+    "theta_deg",
+    "v_xi_m_s",
+    "v_zeta_m_s",
+    "q_deg_s",
+    "depth_m",
+    "p1_n",
+    "p2_n",
+    "p3_n",
+    "p4_n",
+    "p5_n",
+    "pipe_torque_n_m",
+    "translation_mode",
+    "rotation_mode",
+    "layer",
+    "row",
+];
+
+fn row_kind(kind: SampleKind) -> &'static str {
+    match kind {
+        SampleKind::Initial => "initial",
+        SampleKind::Output => "output",
+        SampleKind::Step => "step",
+        SampleKind::Event => "event",
+        SampleKind::Final => "final",
+    }
+}
+
+/// Renders a trajectory as CSV text (header plus one row per sample).
+pub fn trajectory_csv(samples: &[Sample]) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(TRAJECTORY_COLUMNS)?;
+    for s in samples {
+        let st = &s.state;
+        let f = &s.forces;
+        let nums = [
+            s.t_s,
+            st.xi_m,
+            st.zeta_m,
+            st.s_m,
+            st.theta_rad.to_degrees(),
+            s.v_xi_m_s,
+            s.v_zeta_m_s,
+            st.q_rad_s.to_degrees(),
+            s.depth_m,
+            f.p1_n,
+            f.p2_n,
+            f.p3_n,
+            f.p4_n,
+            f.p5_n,
+            s.pipe_torque_n_m,
+        ];
+        if let Some(bad) = nums.iter().position(|v| !v.is_finite()) {
+            anyhow::bail!(
+                "non-finite {} = {} at t = {} s: refusing to write it",
+                TRAJECTORY_COLUMNS[bad],
+                nums[bad],
+                s.t_s
+            );
+        }
+        let mut rec: Vec<String> = nums.iter().map(|v| v.to_string()).collect();
+        rec.push(s.modes.translation.code().to_string());
+        rec.push(s.modes.rotation.code().to_string());
+        rec.push(s.layer.to_string());
+        rec.push(row_kind(s.kind).to_string());
+        w.write_record(&rec)?;
+    }
+    Ok(w.into_inner().context("flushing CSV")?)
+}
+
+fn event_detail(kind: &EventKind) -> String {
+    match kind {
+        EventKind::TranslationStart(m) | EventKind::RotationStart(m) => m.label().to_string(),
+        EventKind::LayerCrossed { from, to } => format!("layer {from} -> {to}"),
+        EventKind::GeologyChange(k) => format!("change {k}"),
+        EventKind::TranslationStop | EventKind::RotationStop => String::new(),
+    }
+}
+
+/// Renders the event list as CSV text: `t_s, event, detail, xi_m, zeta_m, s_m, theta_deg`.
+pub fn events_csv(events: &[StageEvent]) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["t_s", "event", "detail", "xi_m", "zeta_m", "s_m", "theta_deg"])?;
+    for e in events {
+        w.write_record([
+            e.t_s.to_string(),
+            e.kind.label().to_string(),
+            event_detail(&e.kind),
+            e.state.xi_m.to_string(),
+            e.state.zeta_m.to_string(),
+            e.state.s_m.to_string(),
+            e.state.theta_rad.to_degrees().to_string(),
+        ])?;
+    }
+    Ok(w.into_inner().context("flushing CSV")?)
+}
+
+/// Renders any serialisable value as pretty JSON, refusing non-finite numbers.
+pub fn json_bytes<T: serde::Serialize>(value: &T) -> Result<Vec<u8>> {
+    let v = serde_json::to_value(value)?;
+    if let Some(path) = first_null_number(&v, &mut String::new()) {
+        // serde_json turns NaN and inf into null; for required numbers that is a bug.
+        anyhow::bail!("non-finite number at {path}: refusing to write it");
+    }
+    let mut out = serde_json::to_vec_pretty(&v)?;
+    out.push(b'\n');
+    Ok(out)
+}
+
+/// Optional keys may be null; everything else must be a number. Returns the first null leaf
+/// whose key is not one of the optional keys.
+fn first_null_number(v: &serde_json::Value, path: &mut String) -> Option<String> {
+    const NULLABLE: [&str; 4] = [
+        "t_translation_stop_s",
+        "t_rotation_start_s",
+        "t_rotation_stop_s",
+        "paper",
+    ];
+    match v {
+        serde_json::Value::Object(map) => {
+            for (k, child) in map {
+                let len = path.len();
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                path.push_str(k);
+                if child.is_null() && !NULLABLE.contains(&k.as_str()) {
+                    return Some(path.clone());
+                }
+                if let Some(p) = first_null_number(child, path) {
+                    return Some(p);
+                }
+                path.truncate(len);
+            }
+            None
+        }
+        serde_json::Value::Array(items) => {
+            for (i, child) in items.iter().enumerate() {
+                let len = path.len();
+                path.push_str(&format!("[{i}]"));
+                if let Some(p) = first_null_number(child, path) {
+                    return Some(p);
+                }
+                path.truncate(len);
+            }
+            None
+        }
+        _ => None,
+    }
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory, then a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or_else(|| Path::new("."));
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".mudpen-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
+    tmp.write_all(bytes)
+        .and_then(|_| tmp.as_file().sync_all())
+        .with_context(|| format!("writing {}", path.display()))?;
+    tmp.persist(path)
+        .map_err(|e| e.error)
+        .with_context(|| format!("renaming into {}", path.display()))?;
+    Ok(())
+}
+
+/// Creates `dir` (and parents) with a readable error.
+pub fn ensure_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating output directory {}", dir.display()))
+}
+
+/// All the bytes of one stage's outputs, rendered before anything is written.
+pub struct StageFiles {
+    /// (relative path, contents), in write order.
+    pub files: Vec<(String, Vec<u8>)>,
+}
+
+impl StageFiles {
+    /// Renders `trajectory.csv`, `events.csv` and `summary.json` for a run.
+    pub fn render(run: &StageRun) -> Result<Self> {
+        Ok(Self {
+            files: vec![
+                ("trajectory.csv".into(), trajectory_csv(&run.trajectory)?),
+                ("events.csv".into(), events_csv(&run.events)?),
+                ("summary.json".into(), json_bytes(&run.summary)?),
+            ],
+        })
+    }
+
+    /// Adds files (e.g. plots) under a relative path.
+    pub fn push(&mut self, rel: impl Into<String>, bytes: Vec<u8>) {
+        self.files.push((rel.into(), bytes));
+    }
+
+    /// Writes every file under `dir`, each atomically.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        for (rel, bytes) in &self.files {
+            let path = dir.join(rel);
+            if let Some(parent) = path.parent() {
+                ensure_dir(parent)?;
+            }
+            write_atomic(&path, bytes)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mudpen_core::stage::{run_stage, StageSpec};
+
+    #[test]
+    fn trajectory_has_the_model_columns_and_finite_rows() {
+        let run = run_stage(&StageSpec::paper_baseline()).unwrap();
+        let csv = String::from_utf8(trajectory_csv(&run.trajectory).unwrap()).unwrap();
+        let header = csv.lines().next().unwrap();
+        assert!(header.starts_with(
+            "t_s,xi_m,zeta_m,s_m,theta_deg,v_xi_m_s,v_zeta_m_s,q_deg_s,depth_m,p1_n,p2_n,p3_n,p4_n,p5_n,pipe_torque_n_m"
+        ));
+        assert!(csv.lines().count() > 1000);
+        assert!(!csv.contains("NaN") && !csv.contains("inf"));
+    }
+
+    #[test]
+    fn summary_json_has_every_key() {
+        let run = run_stage(&StageSpec::paper_baseline()).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&json_bytes(&run.summary).unwrap()).unwrap();
+        for k in [
+            "x_final_m",
+            "z_final_m",
+            "s_final_m",
+            "theta_final_deg",
+            "v_xi_max_m_s",
+            "v_zeta_max_m_s",
+            "q_max_deg_s",
+            "p1_initial_n",
+            "p1_max_n",
+            "p2_max_n",
+            "p3_max_n",
+            "p4_max_n",
+            "p5_max_n",
+            "pipe_torque_max_n_m",
+            "t_translation_stop_s",
+            "t_rotation_start_s",
+            "t_rotation_stop_s",
+            "t_end_s",
+            "end_reason",
+        ] {
+            assert!(v.get(k).is_some(), "missing {k}");
+        }
+        for k in ["steps", "rhs_evals", "events"] {
+            assert!(v["solver"][k].as_u64().unwrap() > 0, "solver.{k}");
+        }
+    }
+
+    #[test]
+    fn json_refuses_non_finite() {
+        #[derive(serde::Serialize)]
+        struct X {
+            a: f64,
+        }
+        assert!(json_bytes(&X { a: f64::NAN }).is_err());
+    }
+
+    #[test]
+    fn atomic_write_replaces_and_leaves_no_temp() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.txt");
+        write_atomic(&p, b"one").unwrap();
+        write_atomic(&p, b"two").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"two");
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+    }
+}
