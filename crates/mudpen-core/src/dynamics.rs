@@ -143,7 +143,13 @@ pub struct Loads {
 /// mode; a sliding DOF gets −sign·capacity. The returned reaction of a stuck DOF is what
 /// [`crate::stage`] compares with the capacity to decide a start.
 #[inline]
-pub fn balance(inertia: &ReducedInertia, modes: Modes, loads: &Loads, s_dot: f64, q: f64) -> Balance {
+pub fn balance(
+    inertia: &ReducedInertia,
+    modes: Modes,
+    loads: &Loads,
+    s_dot: f64,
+    q: f64,
+) -> Balance {
     let ReducedInertia { m, iy, c1, c2 } = *inertia;
     let a = loads.drive_force_n + m * c2 * q * q;
     let b = loads.drive_torque_n_m - m * c2 * q * s_dot;
@@ -314,7 +320,13 @@ mod tests {
             translation: DofMode::Forward,
             rotation: DofMode::Forward,
         };
-        let b = balance(&inertia, modes, &loads(2000.0, 600.0, 500.0, 250.0), 1.0, 0.3);
+        let b = balance(
+            &inertia,
+            modes,
+            &loads(2000.0, 600.0, 500.0, 250.0),
+            1.0,
+            0.3,
+        );
         assert!((b.s_ddot - 1500.0 / 36.0).abs() < 1e-12);
         assert!((b.q_dot - 350.0 / 900.0).abs() < 1e-14);
     }

@@ -56,7 +56,9 @@ pub enum StageError {
         depth_m: f64,
     },
     /// Too many hybrid events: the stick/slip logic is chattering.
-    #[error("more than {limit} stick/slip events by t = {time_s:.6} s: the mode logic is chattering")]
+    #[error(
+        "more than {limit} stick/slip events by t = {time_s:.6} s: the mode logic is chattering"
+    )]
     Chattering {
         /// Simulated time, s.
         time_s: f64,

@@ -228,19 +228,35 @@ mod tests {
         let c = BitConstants::V1;
         let p = plate();
         // r = 1: M = 600·0.1 − 3000·0.02 = 0
-        assert_relative_eq!(pipe_torque_n_m(&c, &p, 1.0, 0.1, 0.02), 0.0, epsilon = 1e-12);
+        assert_relative_eq!(
+            pipe_torque_n_m(&c, &p, 1.0, 0.1, 0.02),
+            0.0,
+            epsilon = 1e-12
+        );
         let lateral = BitConstants {
             pipe_law: PipeLaw::Lateral,
             ..c
         };
         // g(30°) = 1
-        assert_relative_eq!(pipe_torque_n_m(&lateral, &p, 1.0, 0.1, 0.0), 60.0, max_relative = 1e-12);
-        assert_relative_eq!(drive_torque_n_m(&c, 3000.0, 10.0), 610.0, max_relative = 1e-14);
+        assert_relative_eq!(
+            pipe_torque_n_m(&lateral, &p, 1.0, 0.1, 0.0),
+            60.0,
+            max_relative = 1e-12
+        );
+        assert_relative_eq!(
+            drive_torque_n_m(&c, 3000.0, 10.0),
+            610.0,
+            max_relative = 1e-14
+        );
 
         let soil = Soil::preset("paper-a").unwrap();
         let f = SoilForces::at(&soil, &c, &p, 1.0, 0.05, 0.1);
         let full = f.p1_n * 0.2 + f.p2_n * 0.01 + (f.p3_n + f.p4_n) * 0.005 + f.p5_n * 0.2;
-        assert_relative_eq!(rotation_capacity_n_m(&f, &c, &p, 3000.0, true), full, max_relative = 1e-14);
+        assert_relative_eq!(
+            rotation_capacity_n_m(&f, &c, &p, 3000.0, true),
+            full,
+            max_relative = 1e-14
+        );
         let reaction = BitConstants {
             torque_mode: TorqueMode::Reaction,
             ..c

@@ -111,7 +111,11 @@ impl BitConstants {
         ];
         for (k, v) in pos {
             if !(v.is_finite() && v > 0.0) {
-                return Err(ParamError::new(format!("{prefix}.{k}"), v, "a finite value > 0"));
+                return Err(ParamError::new(
+                    format!("{prefix}.{k}"),
+                    v,
+                    "a finite value > 0",
+                ));
             }
         }
         let nonneg: [(&str, f64); 8] = [
@@ -126,7 +130,11 @@ impl BitConstants {
         ];
         for (k, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(ParamError::new(format!("{prefix}.{k}"), v, "a finite value >= 0"));
+                return Err(ParamError::new(
+                    format!("{prefix}.{k}"),
+                    v,
+                    "a finite value >= 0",
+                ));
             }
         }
         let exps: [(&str, f64); 3] = [("n4", self.n4), ("n5", self.n5), ("n_m", self.n_m)];

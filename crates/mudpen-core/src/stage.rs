@@ -69,13 +69,25 @@ impl SolverOptions {
     /// Checks the ranges.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
-            return Err(ParamError::new(format!("{prefix}.rtol"), self.rtol, "a relative tolerance in (0, 1)"));
+            return Err(ParamError::new(
+                format!("{prefix}.rtol"),
+                self.rtol,
+                "a relative tolerance in (0, 1)",
+            ));
         }
         if !(self.atol.is_finite() && self.atol > 0.0) {
-            return Err(ParamError::new(format!("{prefix}.atol"), self.atol, "an absolute tolerance > 0"));
+            return Err(ParamError::new(
+                format!("{prefix}.atol"),
+                self.atol,
+                "an absolute tolerance > 0",
+            ));
         }
         if !(self.t_max_s.is_finite() && self.t_max_s > 0.0) {
-            return Err(ParamError::new(format!("{prefix}.t_max_s"), self.t_max_s, "a finite time limit > 0 s"));
+            return Err(ParamError::new(
+                format!("{prefix}.t_max_s"),
+                self.t_max_s,
+                "a finite time limit > 0 s",
+            ));
         }
         if let Some(dt) = self.output_interval_s {
             if !(dt.is_finite() && dt > 0.0 && dt <= self.t_max_s) {
@@ -143,10 +155,18 @@ impl StageSpec {
         self.constants.validate("bit")?;
         self.plate.validate("plate")?;
         if !(self.constants.plate_length_m * self.constants.plate_length_m > 0.0) {
-            return Err(ParamError::new("bit.plate_length_m", self.constants.plate_length_m, "> 0"));
+            return Err(ParamError::new(
+                "bit.plate_length_m",
+                self.constants.plate_length_m,
+                "> 0",
+            ));
         }
         if !(self.propulsion_n.is_finite() && self.propulsion_n >= 0.0) {
-            return Err(ParamError::new("stage.propulsion_n", self.propulsion_n, "a finite propulsion >= 0 N"));
+            return Err(ParamError::new(
+                "stage.propulsion_n",
+                self.propulsion_n,
+                "a finite propulsion >= 0 N",
+            ));
         }
         if !(self.initial_depth_m.is_finite() && self.initial_depth_m >= 0.0) {
             return Err(ParamError::new(
@@ -200,9 +220,16 @@ impl State {
         }
     }
     fn is_finite(&self) -> bool {
-        [self.xi_m, self.zeta_m, self.s_m, self.s_dot_m_s, self.theta_rad, self.q_rad_s]
-            .iter()
-            .all(|v| v.is_finite())
+        [
+            self.xi_m,
+            self.zeta_m,
+            self.s_m,
+            self.s_dot_m_s,
+            self.theta_rad,
+            self.q_rad_s,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
     }
 }
 
@@ -234,6 +261,17 @@ pub struct Sample {
     pub forces: SoilForces,
     /// Drill-pipe torque M, N·m.
     pub pipe_torque_n_m: f64,
+    /// Drive torque T_d = F L/2 + M, N·m.
+    pub drive_torque_n_m: f64,
+    /// Along-plate soil resistance R acting on the translation, N (sliding: ±R_cap; stuck:
+    /// the reaction).
+    pub resistance_n: f64,
+    /// Resisting torque T_r acting on the rotation, N·m (sliding: ±T_cap; stuck: the reaction).
+    pub resisting_torque_n_m: f64,
+    /// Translational capacity R_cap = P2 + P3 + P4, N.
+    pub translation_capacity_n: f64,
+    /// Rotational capacity T_cap, N·m.
+    pub rotation_capacity_n_m: f64,
     /// Horizontal speed ξ̇, m/s.
     pub v_xi_m_s: f64,
     /// Vertical speed ζ̇, m/s.
@@ -419,7 +457,13 @@ impl<'a> Model<'a> {
             drive_force_n: self.drive_force,
             drive_torque_n_m: drive_torque_n_m(c, self.spec.propulsion_n, pipe),
             translation_capacity_n: forces.translation_capacity_n(),
-            rotation_capacity_n_m: rotation_capacity_n_m(&forces, c, &self.spec.plate, self.spec.propulsion_n, stuck),
+            rotation_capacity_n_m: rotation_capacity_n_m(
+                &forces,
+                c,
+                &self.spec.plate,
+                self.spec.propulsion_n,
+                stuck,
+            ),
         };
         let bal = balance(&self.inertia, hy.modes, &loads, y[3], y[5]);
         Eval {
@@ -476,6 +520,11 @@ impl<'a> Model<'a> {
             depth_m: e.depth_m,
             forces: e.forces,
             pipe_torque_n_m: e.pipe_torque,
+            drive_torque_n_m: e.loads.drive_torque_n_m,
+            resistance_n: e.bal.translation_resistance_n,
+            resisting_torque_n_m: e.bal.rotation_resistance_n_m,
+            translation_capacity_n: e.loads.translation_capacity_n,
+            rotation_capacity_n_m: e.loads.rotation_capacity_n_m,
             v_xi_m_s: y[3] * beta.cos(),
             v_zeta_m_s: y[3] * beta.sin(),
             modes: hy.modes,
@@ -520,7 +569,10 @@ impl<'a> Model<'a> {
 /// Simulates one steering stage, reporting samples and events to `observer`.
 ///
 /// Validates `spec` first; nothing is integrated if it is rejected.
-pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> Result<StageOutcome, StageError> {
+pub fn simulate_stage<O: StageObserver>(
+    spec: &StageSpec,
+    observer: &mut O,
+) -> Result<StageOutcome, StageError> {
     spec.validate()?;
     let model = Model::new(spec);
     let opts = spec.solver;
@@ -575,7 +627,9 @@ pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> R
         )
         .build()
         .map_err(|e| solver_error(0.0, spec.initial_depth_m, e))?;
-    let mut solver = problem.tsit45().map_err(|e| solver_error(0.0, spec.initial_depth_m, e))?;
+    let mut solver = problem
+        .tsit45()
+        .map_err(|e| solver_error(0.0, spec.initial_depth_m, e))?;
 
     let mut buf = solver.state().y.clone();
     let mut slice = [0.0; NSTATES];
@@ -593,12 +647,12 @@ pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> R
 
     // Emits output-grid samples in (t_from, t_to].
     let emit_outputs = |solver: &diffsol::ExplicitRk<'_, _, _>,
-                            hy: &Hybrid,
-                            k: &mut u64,
-                            t_to: f64,
-                            buf: &mut V,
-                            slice: &mut [f64; NSTATES],
-                            observer: &mut O|
+                        hy: &Hybrid,
+                        k: &mut u64,
+                        t_to: f64,
+                        buf: &mut V,
+                        slice: &mut [f64; NSTATES],
+                        observer: &mut O|
      -> Result<(), StageError> {
         let Some(dt) = opts.output_interval_s else {
             return Ok(());
@@ -629,7 +683,15 @@ pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> R
         match reason {
             OdeSolverStopReason::InternalTimestep => {
                 let t = solver.state().t;
-                emit_outputs(&solver, &hy_now, &mut next_output_k, t, &mut buf, &mut slice, observer)?;
+                emit_outputs(
+                    &solver,
+                    &hy_now,
+                    &mut next_output_k,
+                    t,
+                    &mut buf,
+                    &mut slice,
+                    observer,
+                )?;
                 let st = State::from_vec(solver.state().y);
                 if !st.is_finite() {
                     return Err(StageError::NonFinite {
@@ -642,7 +704,15 @@ pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> R
             }
             OdeSolverStopReason::TstopReached => {
                 let t = solver.state().t;
-                emit_outputs(&solver, &hy_now, &mut next_output_k, t, &mut buf, &mut slice, observer)?;
+                emit_outputs(
+                    &solver,
+                    &hy_now,
+                    &mut next_output_k,
+                    t,
+                    &mut buf,
+                    &mut slice,
+                    observer,
+                )?;
                 copy_state(solver.state().y, &mut slice);
                 if t >= opts.t_max_s {
                     break EndReason::TimeLimit;
@@ -657,7 +727,15 @@ pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> R
                     kind: EventKind::GeologyChange(hy.epoch),
                     state: State::from_slice(&slice),
                 });
-                let done = handle_modes(&model, &mut hy, &slice, t, changes.len(), &mut stats, observer);
+                let done = handle_modes(
+                    &model,
+                    &mut hy,
+                    &slice,
+                    t,
+                    changes.len(),
+                    &mut stats,
+                    observer,
+                );
                 cell.set(hy);
                 refresh_derivative(&mut solver, &model, &hy, &slice);
                 observer.on_sample(&model.sample(&hy, t, &slice, SampleKind::Event));
@@ -665,10 +743,20 @@ pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> R
                     break EndReason::Equilibrium;
                 }
                 stop_t = next_stop(hy.epoch);
-                solver.set_stop_time(stop_t).map_err(|e| solver_error(t, model.depth(slice[1]), e))?;
+                solver
+                    .set_stop_time(stop_t)
+                    .map_err(|e| solver_error(t, model.depth(slice[1]), e))?;
             }
             OdeSolverStopReason::RootFound(t_root, idx) => {
-                emit_outputs(&solver, &hy_now, &mut next_output_k, t_root, &mut buf, &mut slice, observer)?;
+                emit_outputs(
+                    &solver,
+                    &hy_now,
+                    &mut next_output_k,
+                    t_root,
+                    &mut buf,
+                    &mut slice,
+                    observer,
+                )?;
                 solver
                     .state_mut_back(t_root)
                     .map_err(|e| solver_error(t_root, f64::NAN, e))?;
@@ -698,7 +786,11 @@ pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> R
                     }
                     2 | 3 => {
                         let from = hy.layer;
-                        let to = if idx == 2 { from.saturating_sub(1) } else { from + 1 };
+                        let to = if idx == 2 {
+                            from.saturating_sub(1)
+                        } else {
+                            from + 1
+                        };
                         hy.layer = to;
                         stats.events += 1;
                         observer.on_event(&StageEvent {
@@ -710,7 +802,15 @@ pub fn simulate_stage<O: StageObserver>(spec: &StageSpec, observer: &mut O) -> R
                     _ => {}
                 }
                 let pending = changes.len() > hy.epoch;
-                let done = handle_modes(&model, &mut hy, &slice, t_root, usize::from(pending), &mut stats, observer);
+                let done = handle_modes(
+                    &model,
+                    &mut hy,
+                    &slice,
+                    t_root,
+                    usize::from(pending),
+                    &mut stats,
+                    observer,
+                );
                 cell.set(hy);
                 set_state(&mut solver, &slice);
                 refresh_derivative(&mut solver, &model, &hy, &slice);
@@ -781,8 +881,12 @@ where
     }
 }
 
-fn refresh_derivative<'a, Eqn, S: OdeSolverMethod<'a, Eqn>>(solver: &mut S, model: &Model<'_>, hy: &Hybrid, y: &[f64; NSTATES])
-where
+fn refresh_derivative<'a, Eqn, S: OdeSolverMethod<'a, Eqn>>(
+    solver: &mut S,
+    model: &Model<'_>,
+    hy: &Hybrid,
+    y: &[f64; NSTATES],
+) where
     Eqn: diffsol::OdeEquations<V = V, T = f64> + 'a,
 {
     let mut dy = [0.0; NSTATES];

@@ -172,16 +172,25 @@ impl StageObserver for SummaryBuilder {
         self.v_zeta.push(t, s.v_zeta_m_s);
         self.q.push(t, s.state.q_rad_s);
         let f = &s.forces;
-        for (tr, v) in self.p.iter_mut().zip([f.p1_n, f.p2_n, f.p3_n, f.p4_n, f.p5_n]) {
+        for (tr, v) in self
+            .p
+            .iter_mut()
+            .zip([f.p1_n, f.p2_n, f.p3_n, f.p4_n, f.p5_n])
+        {
             tr.push(t, v);
         }
         self.pipe.push(t, s.pipe_torque_n_m);
     }
 
     fn on_event(&mut self, e: &StageEvent) {
-        for tr in [&mut self.v_xi, &mut self.v_zeta, &mut self.q, &mut self.pipe]
-            .into_iter()
-            .chain(self.p.iter_mut())
+        for tr in [
+            &mut self.v_xi,
+            &mut self.v_zeta,
+            &mut self.q,
+            &mut self.pipe,
+        ]
+        .into_iter()
+        .chain(self.p.iter_mut())
         {
             tr.cut();
         }

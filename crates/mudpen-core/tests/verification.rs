@@ -44,7 +44,11 @@ fn check(name: &str, got: &Summary, e: &Expected, rel: f64) {
         ("p1_initial_n", got.p1_initial_n, e.p1i),
         ("p1_max_n", got.p1_max_n, e.p1m),
         ("p2_max_n", got.p2_max_n, e.p2m),
-        ("t_translation_stop_s", got.t_translation_stop_s.unwrap(), e.t_tr),
+        (
+            "t_translation_stop_s",
+            got.t_translation_stop_s.unwrap(),
+            e.t_tr,
+        ),
         ("t_rotation_stop_s", got.t_rotation_stop_s.unwrap(), e.t_rot),
     ];
     let mut bad = Vec::new();
@@ -55,14 +59,19 @@ fn check(name: &str, got: &Summary, e: &Expected, rel: f64) {
         }
     }
     assert!(bad.is_empty(), "{name}:\n{}", bad.join("\n"));
-    assert_eq!(got.t_rotation_start_s, Some(0.0), "{name}: rotation starts at t = 0");
+    assert_eq!(
+        got.t_rotation_start_s,
+        Some(0.0),
+        "{name}: rotation starts at t = 0"
+    );
     assert_eq!(got.end_reason, "equilibrium", "{name}: both DOFs end stuck");
 }
 
-/// Half a unit in the 4th significant digit, relative to the leading digit: 5e-4 covers every
-/// value printed with 4+ significant digits.
-const SIG4: f64 = 5e-4;
-const SIG3: f64 = 5e-3;
+/// MODEL.md asks for 4 significant digits (V2: 3). The reference values are printed to 6 (V2:
+/// 5) digits, and this implementation matches them to their printed rounding, so the test
+/// holds it to 2e-5 relative (V2: 2e-4), tighter than required.
+const SIG4: f64 = 2e-5;
+const SIG3: f64 = 2e-4;
 
 #[test]
 fn v1_as_is() {
@@ -119,7 +128,8 @@ fn v2_cg_offset() {
 #[test]
 fn v3_geology_change() {
     let mut spec = StageSpec::paper_baseline();
-    spec.seabed = Seabed::uniform(Soil::preset("paper-a").unwrap()).with_change(0.05, Soil::preset("middle").unwrap());
+    spec.seabed = Seabed::uniform(Soil::preset("paper-a").unwrap())
+        .with_change(0.05, Soil::preset("middle").unwrap());
     let run = run_stage(&tight(spec)).unwrap();
     check(
         "V3",
@@ -183,7 +193,14 @@ fn v5_nonlinear_lateral_reaction_rankine() {
     };
     spec.propulsion_n = 3500.0;
     spec.seabed = Seabed::uniform(
-        Soil::new(15e3, 19e3, 19f64.to_radians(), PassiveCoefficient::Rankine, "soil").unwrap(),
+        Soil::new(
+            15e3,
+            19e3,
+            19f64.to_radians(),
+            PassiveCoefficient::Rankine,
+            "soil",
+        )
+        .unwrap(),
     );
     let run = run_stage(&tight(spec)).unwrap();
     check(
@@ -205,13 +222,4 @@ fn v5_nonlinear_lateral_reaction_rankine() {
         },
         SIG4,
     );
-}
-
-#[test]
-#[ignore]
-fn print_v1() {
-    let run = run_stage(&tight(StageSpec::paper_baseline())).unwrap();
-    println!("{:#?}", run.summary);
-    let run = run_stage(&StageSpec::paper_baseline()).unwrap();
-    println!("{:#?}", run.summary);
 }
