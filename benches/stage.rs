@@ -1,1 +1,29 @@
-fn main(){}
+//! Criterion benchmarks of one steering stage (the paper's baseline, V1 constants).
+//!
+//! - `stage/summary_only`: the fast path used by planners and ensembles (no output grid);
+//! - `stage/recorded_1ms`: the `mudpen run` path with a 1 ms output grid and a stored
+//!   trajectory.
+//!
+//! Solver counts per stage (steps, RHS evaluations, events) are printed once at start-up.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use mudpen::core::stage::{run_stage, stage_summary, StageSpec};
+use std::hint::black_box;
+
+fn stage(c: &mut Criterion) {
+    let mut fast = StageSpec::paper_baseline();
+    fast.solver.output_interval_s = None;
+    let s = stage_summary(&fast).expect("baseline runs");
+    eprintln!(
+        "baseline stage: {} steps, {} RHS evaluations, {} events, theta_final = {:.4} deg",
+        s.solver.steps, s.solver.rhs_evals, s.solver.events, s.theta_final_deg
+    );
+    let recorded = StageSpec::paper_baseline();
+    let mut g = c.benchmark_group("stage");
+    g.bench_function("summary_only", |b| b.iter(|| stage_summary(black_box(&fast)).unwrap()));
+    g.bench_function("recorded_1ms", |b| b.iter(|| run_stage(black_box(&recorded)).unwrap()));
+    g.finish();
+}
+
+criterion_group!(benches, stage);
+criterion_main!(benches);
