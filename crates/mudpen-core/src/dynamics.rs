@@ -135,6 +135,9 @@ pub struct Loads {
     pub translation_capacity_n: f64,
     /// Rotational capacity T_cap, N·m.
     pub rotation_capacity_n_m: f64,
+    /// Viscous rotational resistance coefficient c_q r^nq, N·m·s/rad (0 in the reference
+    /// closure): a sliding rotation feels sign(q)·T_cap + c_q r^nq q.
+    pub rotation_viscosity_n_m_s_rad: f64,
 }
 
 /// Solves the reduced system for the given modes (MODEL.md §6-§7).
@@ -161,7 +164,8 @@ pub fn balance(
             rotation_resistance_n_m: b,
         },
         (DofMode::Stuck, rot) => {
-            let tr = rot.sign() * loads.rotation_capacity_n_m;
+            let tr =
+                rot.sign() * loads.rotation_capacity_n_m + loads.rotation_viscosity_n_m_s_rad * q;
             let q_dot = (b - tr) / iy;
             Balance {
                 s_ddot: 0.0,
@@ -182,7 +186,8 @@ pub fn balance(
         }
         (tr_mode, rot) => {
             let r = tr_mode.sign() * loads.translation_capacity_n;
-            let tr = rot.sign() * loads.rotation_capacity_n_m;
+            let tr =
+                rot.sign() * loads.rotation_capacity_n_m + loads.rotation_viscosity_n_m_s_rad * q;
             // [m, −m c1; −m c1, I_y] x = [a − R; b − T_r], by Cramer's rule.
             let rhs1 = a - r;
             let rhs2 = b - tr;
@@ -266,6 +271,7 @@ mod tests {
             drive_torque_n_m: td,
             translation_capacity_n: rc,
             rotation_capacity_n_m: tc,
+            rotation_viscosity_n_m_s_rad: 0.0,
         }
     }
 

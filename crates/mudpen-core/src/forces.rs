@@ -75,15 +75,21 @@ impl SoilForces {
         self.p2_n + self.p3_n + self.p4_n
     }
 
-    /// Rotational capacity T_cap = P1 L/2 + w (P2 h + P3 h/2 + P4 h/2) + P5 L/2, N·m (Eq. 18).
+    /// Rotational capacity T_cap = N L/2 + w (P2 h + P3 h/2 + P4 h/2) + P5 L/2, N·m (Eq. 18).
     ///
+    /// `plate_normal_n` is N: P1 in the reference closure, or the mobilised reaction.
     /// `blade_weight` is 1 in [`TorqueMode::Capacity`]; [`rotation_capacity_n_m`] computes it for
     /// [`TorqueMode::Reaction`].
     #[inline]
-    pub fn rotation_capacity_weighted(&self, c: &BitConstants, blade_weight: f64) -> f64 {
+    pub fn rotation_capacity_weighted(
+        &self,
+        c: &BitConstants,
+        plate_normal_n: f64,
+        blade_weight: f64,
+    ) -> f64 {
         let l2 = 0.5 * c.plate_length_m;
         let h = c.blade_thickness_m;
-        self.p1_n * l2
+        plate_normal_n * l2
             + blade_weight * (self.p2_n * h + 0.5 * h * (self.p3_n + self.p4_n))
             + self.p5_n * l2
     }
@@ -91,7 +97,7 @@ impl SoilForces {
 
 /// r^n with r ≥ 0; r^0 = 1 even at r = 0.
 #[inline]
-fn pow_scale(r: f64, n: f64) -> f64 {
+pub fn pow_scale(r: f64, n: f64) -> f64 {
     if n == 0.0 {
         1.0
     } else if n == 0.5 {
@@ -101,7 +107,8 @@ fn pow_scale(r: f64, n: f64) -> f64 {
     }
 }
 
-/// Rotational capacity T_cap, N·m, in the bit's torque mode.
+/// Rotational capacity T_cap, N·m, in the bit's torque mode, with plate-normal load
+/// `plate_normal_n` (P1 in the reference closure).
 ///
 /// In [`TorqueMode::Reaction`], while the translation is stuck the P2-P4 terms are scaled by
 /// clamp(F cos α, 0, R_cap)/R_cap (MODEL.md §5).
@@ -111,6 +118,7 @@ pub fn rotation_capacity_n_m(
     c: &BitConstants,
     plate: &GuidingPlate,
     propulsion_n: f64,
+    plate_normal_n: f64,
     translation_stuck: bool,
 ) -> f64 {
     let w = match (c.torque_mode, translation_stuck) {
@@ -124,7 +132,25 @@ pub fn rotation_capacity_n_m(
         }
         _ => 1.0,
     };
-    f.rotation_capacity_weighted(c, w)
+    f.rotation_capacity_weighted(c, plate_normal_n, w)
+}
+
+/// The mobilised plate reaction N = clamp(λ + k_s r^nks A |θ| L/2, 0, P1), N (MODEL.md §13).
+#[inline]
+pub fn mobilised_plate_reaction_n(
+    f: &SoilForces,
+    c: &BitConstants,
+    plate: &GuidingPlate,
+    lambda_n: f64,
+    theta_rad: f64,
+) -> f64 {
+    let winkler = c.winkler_modulus_pa_m
+        * pow_scale(f.r, c.n_ks)
+        * plate.area_m2
+        * theta_rad.abs()
+        * 0.5
+        * c.plate_length_m;
+    (lambda_n + winkler).clamp(0.0, f.p1_n)
 }
 
 /// Drill-pipe torque M = k_MS g(α) r^nM S − k_Mθ θ, N·m (MODEL.md §4).
@@ -169,7 +195,7 @@ mod tests {
     ///   σ = 19000·1.2 + 30000 = 52800 Pa, r = 52800/49000 = 1.077551
     ///   P1 = 52800·0.025 = 1320 N
     ///   P2 = 0.1387·0.025/0.75 · [19000·1.2·(1 + 3 tan19°) + 30000]
-    ///      = 0.00462333 · [22800·2.032986 + 30000] = 0.00462333 · 76352.09 = 353.0013 N
+    ///      = 0.00462333 · [22800·2.0329828 + 30000] = 0.00462333 · 76352.009 = 353.0008 N
     ///   P3 = 52800 · 0.0625 · 0.01 = 33 N
     ///   P4 = 27700 · 0.1 = 2770 N (n4 = 0)
     ///   P5 = √1.077551 · 50000 · 0.01 = 1.038052 · 500 = 519.026 N
@@ -183,7 +209,7 @@ mod tests {
         let tan19 = 19f64.to_radians().tan();
         let p2 = 0.1387 * 0.025 / 0.75 * (22_800.0 * (1.0 + 3.0 * tan19) + 30_000.0);
         assert_relative_eq!(f.p2_n, p2, max_relative = 1e-13);
-        assert_relative_eq!(f.p2_n, 353.0013, max_relative = 1e-6);
+        assert_relative_eq!(f.p2_n, 353.0008, max_relative = 1e-6);
         assert_relative_eq!(f.p3_n, 33.0, max_relative = 1e-13);
         assert_relative_eq!(f.p4_n, 2770.0, max_relative = 1e-13);
         assert_relative_eq!(f.p5_n, 519.026, max_relative = 1e-5);
@@ -196,7 +222,7 @@ mod tests {
         let soil = Soil::preset("paper-a").unwrap();
         let f = SoilForces::at(&soil, &BitConstants::V1, &plate(), 1.0, 0.0, 0.0);
         assert_relative_eq!(f.p1_n, 1225.0, max_relative = 1e-14);
-        assert_relative_eq!(f.p2_n, 317.2767, max_relative = 1e-5);
+        assert_relative_eq!(f.p2_n, 317.2840, max_relative = 1e-6);
         assert_eq!(f.p4_n, 0.0);
         assert_eq!(f.p5_n, 0.0);
     }
@@ -253,7 +279,7 @@ mod tests {
         let f = SoilForces::at(&soil, &c, &p, 1.0, 0.05, 0.1);
         let full = f.p1_n * 0.2 + f.p2_n * 0.01 + (f.p3_n + f.p4_n) * 0.005 + f.p5_n * 0.2;
         assert_relative_eq!(
-            rotation_capacity_n_m(&f, &c, &p, 3000.0, true),
+            rotation_capacity_n_m(&f, &c, &p, 3000.0, f.p1_n, true),
             full,
             max_relative = 1e-14
         );
@@ -263,13 +289,13 @@ mod tests {
         };
         // F cos α = 2598 N exceeds R_cap, so the weight clamps to 1.
         assert_relative_eq!(
-            rotation_capacity_n_m(&f, &reaction, &p, 3000.0, true),
+            rotation_capacity_n_m(&f, &reaction, &p, 3000.0, f.p1_n, true),
             full,
             max_relative = 1e-14
         );
         // F = 0: the blade terms vanish while stuck.
         assert_relative_eq!(
-            rotation_capacity_n_m(&f, &reaction, &p, 0.0, true),
+            rotation_capacity_n_m(&f, &reaction, &p, 0.0, f.p1_n, true),
             f.p1_n * 0.2 + f.p5_n * 0.2,
             max_relative = 1e-14
         );

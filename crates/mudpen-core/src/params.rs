@@ -24,6 +24,18 @@ pub enum TorqueMode {
     Reaction,
 }
 
+/// How the plate-normal load enters the soil's resisting-torque capacity (MODEL.md §13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlateReaction {
+    /// The reference closure: the Rankine P1 always acts in full, P1·L/2.
+    Rankine,
+    /// The mobilised reaction N = min(λ + k_s r^nks A |θ| L/2, P1) replaces P1: the plate slides
+    /// along itself, so it carries only the normal load equilibrium needs (λ, the channel
+    /// constraint force), plus the Winkler reaction that a rotation θ about G mobilises by
+    /// pushing the plate centroid θ·L/2 into the soil. The Rankine P1 is its limit.
+    Mobilised,
+}
+
 /// Constants of the bit, the drill pipe and the compaction laws.
 ///
 /// Defaults are MODEL.md §8's reference set V1, chosen to reproduce the verification cases.
@@ -69,6 +81,23 @@ pub struct BitConstants {
     pub pipe_law: PipeLaw,
     /// Torque mode. Default [`TorqueMode::Capacity`].
     pub torque_mode: TorqueMode,
+    /// Viscous rotational soil resistance c_q of T_r = T_cap·sign(q) + c_q r^nq q while the
+    /// rotation slides, N·m·s/rad (≥ 0). Default 0: the reference (rate-independent) closure.
+    /// Underwater mud is rate-sensitive, close to a Bingham material (MODEL.md §13).
+    pub rotation_viscosity_n_m_s_rad: f64,
+    /// Soil-scaling exponent nq of the viscous term. Default 0.
+    pub n_q: f64,
+    /// Creep-stop rate q_ε, rad/s (> 0). With c_q > 0 a sliding rotation ends when |q| falls
+    /// below q_ε after having exceeded it, and a stuck one restarts only if its quasi-static
+    /// creep rate (|T_req| − T_cap)/c_q would exceed q_ε. Default 2·10⁻⁵ rad/s: dividing it by
+    /// 10 moves final angles by < 0.001° (MODEL.md §13). Unused when c_q = 0.
+    pub creep_rate_rad_s: f64,
+    /// Plate-normal load in the moment. Default [`PlateReaction::Rankine`].
+    pub plate_reaction: PlateReaction,
+    /// Winkler modulus k_s of the mobilised plate reaction, Pa/m (≥ 0). Default 0.
+    pub winkler_modulus_pa_m: f64,
+    /// Soil-scaling exponent nks of the Winkler modulus. Default 0.
+    pub n_ks: f64,
 }
 
 impl Default for BitConstants {
@@ -99,6 +128,12 @@ impl BitConstants {
         n_m: 0.5,
         pipe_law: PipeLaw::Path,
         torque_mode: TorqueMode::Capacity,
+        rotation_viscosity_n_m_s_rad: 0.0,
+        n_q: 0.0,
+        creep_rate_rad_s: 2e-5,
+        plate_reaction: PlateReaction::Rankine,
+        winkler_modulus_pa_m: 0.0,
+        n_ks: 0.0,
     };
 
     /// Checks every constant's range; names use scenario spelling under `prefix`.
@@ -118,7 +153,12 @@ impl BitConstants {
                 ));
             }
         }
-        let nonneg: [(&str, f64); 8] = [
+        let nonneg: [(&str, f64); 10] = [
+            (
+                "rotation_viscosity_n_m_s_rad",
+                self.rotation_viscosity_n_m_s_rad,
+            ),
+            ("winkler_modulus_pa_m", self.winkler_modulus_pa_m),
             ("friction_coefficient", self.friction_coefficient),
             ("k1_n_m3", self.k1_n_m3),
             ("k2_n_m2", self.k2_n_m2),
@@ -137,7 +177,13 @@ impl BitConstants {
                 ));
             }
         }
-        let exps: [(&str, f64); 3] = [("n4", self.n4), ("n5", self.n5), ("n_m", self.n_m)];
+        let exps: [(&str, f64); 5] = [
+            ("n4", self.n4),
+            ("n5", self.n5),
+            ("n_m", self.n_m),
+            ("n_q", self.n_q),
+            ("n_ks", self.n_ks),
+        ];
         for (k, v) in exps {
             if !(v.is_finite() && (0.0..=4.0).contains(&v)) {
                 return Err(ParamError::new(
@@ -146,6 +192,13 @@ impl BitConstants {
                     "a soil-scaling exponent in [0, 4]",
                 ));
             }
+        }
+        if !(self.creep_rate_rad_s.is_finite() && self.creep_rate_rad_s > 0.0) {
+            return Err(ParamError::new(
+                format!("{prefix}.creep_rate_rad_s"),
+                self.creep_rate_rad_s,
+                "a finite creep-stop rate > 0 rad/s",
+            ));
         }
         for (k, v) in [("cg_x_m", self.cg_x_m), ("cg_z_m", self.cg_z_m)] {
             if !(v.is_finite() && v.abs() <= self.plate_length_m * 10.0) {

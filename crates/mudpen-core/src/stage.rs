@@ -22,7 +22,11 @@ use diffsol::{NalgebraMat, NalgebraVec, OdeBuilder, OdeSolverMethod, OdeSolverSt
 
 use crate::dynamics::{balance, Balance, DofMode, Loads, Modes, ReducedInertia};
 use crate::error::{ParamError, StageError};
-use crate::forces::{drive_torque_n_m, pipe_torque_n_m, rotation_capacity_n_m, SoilForces};
+use crate::forces::{
+    drive_torque_n_m, mobilised_plate_reaction_n, pipe_torque_n_m, pow_scale,
+    rotation_capacity_n_m, SoilForces,
+};
+use crate::params::PlateReaction;
 use crate::params::{BitConstants, GuidingPlate};
 use crate::soil::{layer_index, Layer, Seabed};
 use crate::summary::{Summary, SummaryBuilder};
@@ -272,6 +276,9 @@ pub struct Sample {
     pub translation_capacity_n: f64,
     /// Rotational capacity T_cap, N·m.
     pub rotation_capacity_n_m: f64,
+    /// Plate-normal load N in the moment, N: P1 in the reference closure, the mobilised
+    /// reaction with [`crate::params::PlateReaction::Mobilised`].
+    pub plate_normal_n: f64,
     /// Horizontal speed ξ̇, m/s.
     pub v_xi_m_s: f64,
     /// Vertical speed ζ̇, m/s.
@@ -404,6 +411,9 @@ struct Hybrid {
     modes: Modes,
     epoch: usize,
     layer: usize,
+    /// With viscous rotation: |q| has exceeded the creep rate since the slide began, so the
+    /// next downward crossing of q_ε is a creep stop.
+    rotation_armed: bool,
 }
 
 /// Everything evaluated at one state.
@@ -412,6 +422,7 @@ struct Eval {
     depth_m: f64,
     forces: SoilForces,
     pipe_torque: f64,
+    plate_normal_n: f64,
     loads: Loads,
     bal: Balance,
 }
@@ -421,7 +432,10 @@ struct Model<'a> {
     spec: &'a StageSpec,
     inertia: ReducedInertia,
     alpha: f64,
+    /// F cos α, N.
     drive_force: f64,
+    /// F sin α, N: the zero-offset channel constraint force.
+    normal_force: f64,
 }
 
 impl<'a> Model<'a> {
@@ -432,6 +446,7 @@ impl<'a> Model<'a> {
             inertia: ReducedInertia::new(&spec.constants, alpha),
             alpha,
             drive_force: spec.propulsion_n * alpha.cos(),
+            normal_force: spec.propulsion_n * alpha.sin(),
         }
     }
 
@@ -453,26 +468,66 @@ impl<'a> Model<'a> {
         let forces = SoilForces::at(soil, c, &self.spec.plate, depth, y[2], y[4]);
         let pipe = pipe_torque_n_m(c, &self.spec.plate, forces.r, y[2], y[4]);
         let stuck = hy.modes.translation == DofMode::Stuck;
-        let loads = Loads {
+        let plate = &self.spec.plate;
+        let capacity = |normal: f64| {
+            rotation_capacity_n_m(&forces, c, plate, self.spec.propulsion_n, normal, stuck)
+        };
+        let mut loads = Loads {
             drive_force_n: self.drive_force,
             drive_torque_n_m: drive_torque_n_m(c, self.spec.propulsion_n, pipe),
             translation_capacity_n: forces.translation_capacity_n(),
-            rotation_capacity_n_m: rotation_capacity_n_m(
-                &forces,
-                c,
-                &self.spec.plate,
-                self.spec.propulsion_n,
-                stuck,
-            ),
+            rotation_capacity_n_m: capacity(forces.p1_n),
+            rotation_viscosity_n_m_s_rad: if c.rotation_viscosity_n_m_s_rad > 0.0 {
+                c.rotation_viscosity_n_m_s_rad * pow_scale(forces.r, c.n_q)
+            } else {
+                0.0
+            },
         };
-        let bal = balance(&self.inertia, hy.modes, &loads, y[3], y[5]);
+        let mut plate_normal = forces.p1_n;
+        let mut bal;
+        match c.plate_reaction {
+            PlateReaction::Rankine => {
+                bal = balance(&self.inertia, hy.modes, &loads, y[3], y[5]);
+            }
+            PlateReaction::Mobilised => {
+                // λ from the plate-normal projection of Eq. (21):
+                // λ = F sin α + m (q Ṡ − c1 q² + c2 q̇). The q̇ term needs the balance, so it
+                // is added in one correction pass (exact when c2 = 0).
+                let ReducedInertia { m, c1, c2, .. } = self.inertia;
+                let (q, sd) = (y[5], y[3]);
+                let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
+                plate_normal = mobilised_plate_reaction_n(&forces, c, plate, lambda0, y[4]);
+                loads.rotation_capacity_n_m = capacity(plate_normal);
+                bal = balance(&self.inertia, hy.modes, &loads, sd, q);
+                if c2 != 0.0 {
+                    let lambda1 = lambda0 + m * c2 * bal.q_dot;
+                    plate_normal = mobilised_plate_reaction_n(&forces, c, plate, lambda1, y[4]);
+                    loads.rotation_capacity_n_m = capacity(plate_normal);
+                    bal = balance(&self.inertia, hy.modes, &loads, sd, q);
+                }
+            }
+        }
         Eval {
             depth_m: depth,
             forces,
             pipe_torque: pipe,
+            plate_normal_n: plate_normal,
             loads,
             bal,
         }
+    }
+
+    /// The torque a stuck rotation must exceed to start: T_cap, plus c_q q_ε with viscous
+    /// rotation (its quasi-static creep rate must exceed q_ε).
+    #[inline]
+    fn rotation_start_threshold(&self, e: &Eval) -> f64 {
+        e.loads.rotation_capacity_n_m
+            + e.loads.rotation_viscosity_n_m_s_rad * self.spec.constants.creep_rate_rad_s
+    }
+
+    #[inline]
+    fn viscous_rotation(&self) -> bool {
+        self.spec.constants.rotation_viscosity_n_m_s_rad > 0.0
     }
 
     #[inline]
@@ -496,7 +551,12 @@ impl<'a> Model<'a> {
             _ => y[3],
         };
         g[1] = match hy.modes.rotation {
-            DofMode::Stuck => e.bal.rotation_resistance_n_m.abs() - e.loads.rotation_capacity_n_m,
+            DofMode::Stuck => {
+                e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(&e)
+            }
+            mode if self.viscous_rotation() => {
+                mode.sign() * y[5] - self.spec.constants.creep_rate_rad_s
+            }
             _ => y[5],
         };
         let layers = self.layers(hy);
@@ -525,6 +585,7 @@ impl<'a> Model<'a> {
             resisting_torque_n_m: e.bal.rotation_resistance_n_m,
             translation_capacity_n: e.loads.translation_capacity_n,
             rotation_capacity_n_m: e.loads.rotation_capacity_n_m,
+            plate_normal_n: e.plate_normal_n,
             v_xi_m_s: y[3] * beta.cos(),
             v_zeta_m_s: y[3] * beta.sin(),
             modes: hy.modes,
@@ -551,9 +612,10 @@ impl<'a> Model<'a> {
             if hy.modes.rotation == DofMode::Stuck {
                 let e = self.eval(hy, y);
                 let req = e.bal.rotation_resistance_n_m;
-                if req.abs() > e.loads.rotation_capacity_n_m {
+                if req.abs() > self.rotation_start_threshold(&e) {
                     let mode = DofMode::sliding_towards(req);
                     hy.modes.rotation = mode;
+                    hy.rotation_armed = false;
                     started[1] = Some(EventKind::RotationStart(mode));
                     changed = true;
                 }
@@ -583,6 +645,7 @@ pub fn simulate_stage<O: StageObserver>(
         modes: Modes::default(),
         epoch: 0,
         layer: layer_index(&spec.seabed.layers, model.depth(0.0)),
+        rotation_armed: false,
     };
     let mut stats = SolverStats::default();
     let starts = model.decide(&mut hy, &y0);
@@ -773,6 +836,13 @@ pub fn simulate_stage<O: StageObserver>(
                             kind: EventKind::TranslationStop,
                             state: st,
                         });
+                    }
+                    1 if hy.modes.rotation != DofMode::Stuck
+                        && model.viscous_rotation()
+                        && !hy.rotation_armed =>
+                    {
+                        // |q| rose through q_ε: arm the creep stop; no mode change.
+                        hy.rotation_armed = true;
                     }
                     1 if hy.modes.rotation != DofMode::Stuck => {
                         slice[5] = 0.0;
