@@ -243,3 +243,102 @@ impl GuidingPlate {
         Ok(())
     }
 }
+
+/// The numeric constants of [`BitConstants`] by scenario key (the `[bit]` table), for
+/// calibration, sensitivities and ensembles that address constants by name.
+pub const NUMERIC_KEYS: [&str; 22] = [
+    "mass_kg",
+    "pitch_inertia_kg_m2",
+    "cg_x_m",
+    "cg_z_m",
+    "plate_length_m",
+    "blade_thickness_m",
+    "friction_coefficient",
+    "k1_n_m3",
+    "k2_n_m2",
+    "k3_n_m",
+    "n4",
+    "c1_n_rad",
+    "c2_n_rad2",
+    "n5",
+    "k_ms_n",
+    "k_mtheta_n_m_rad",
+    "n_m",
+    "rotation_viscosity_n_m_s_rad",
+    "n_q",
+    "creep_rate_rad_s",
+    "winkler_modulus_pa_m",
+    "n_ks",
+];
+
+impl BitConstants {
+    fn field_mut(&mut self, key: &str) -> Option<&mut f64> {
+        Some(match key {
+            "mass_kg" => &mut self.mass_kg,
+            "pitch_inertia_kg_m2" => &mut self.pitch_inertia_kg_m2,
+            "cg_x_m" => &mut self.cg_x_m,
+            "cg_z_m" => &mut self.cg_z_m,
+            "plate_length_m" => &mut self.plate_length_m,
+            "blade_thickness_m" => &mut self.blade_thickness_m,
+            "friction_coefficient" => &mut self.friction_coefficient,
+            "k1_n_m3" => &mut self.k1_n_m3,
+            "k2_n_m2" => &mut self.k2_n_m2,
+            "k3_n_m" => &mut self.k3_n_m,
+            "n4" => &mut self.n4,
+            "c1_n_rad" => &mut self.c1_n_rad,
+            "c2_n_rad2" => &mut self.c2_n_rad2,
+            "n5" => &mut self.n5,
+            "k_ms_n" => &mut self.k_ms_n,
+            "k_mtheta_n_m_rad" => &mut self.k_mtheta_n_m_rad,
+            "n_m" => &mut self.n_m,
+            "rotation_viscosity_n_m_s_rad" => &mut self.rotation_viscosity_n_m_s_rad,
+            "n_q" => &mut self.n_q,
+            "creep_rate_rad_s" => &mut self.creep_rate_rad_s,
+            "winkler_modulus_pa_m" => &mut self.winkler_modulus_pa_m,
+            "n_ks" => &mut self.n_ks,
+            _ => return None,
+        })
+    }
+
+    /// The value of a numeric constant by its `[bit]` key, or `None` for an unknown key.
+    ///
+    /// ```
+    /// use mudpen_core::params::BitConstants;
+    /// assert_eq!(BitConstants::V1.get("k3_n_m"), Some(27_700.0));
+    /// ```
+    pub fn get(&self, key: &str) -> Option<f64> {
+        let mut copy = *self;
+        copy.field_mut(key).map(|v| *v)
+    }
+
+    /// Sets a numeric constant by its `[bit]` key and re-validates the set.
+    pub fn set(&mut self, key: &str, value: f64) -> Result<(), ParamError> {
+        let mut next = *self;
+        match next.field_mut(key) {
+            Some(v) => *v = value,
+            None => return Err(ParamError::new(format!("bit.{key}"), value, "a known constant key")),
+        }
+        next.validate("bit")?;
+        *self = next;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_numeric_key_round_trips() {
+        for key in NUMERIC_KEYS {
+            let mut c = BitConstants::V1;
+            let v = c.get(key).unwrap_or_else(|| panic!("{key}"));
+            c.set(key, v * 0.5 + 0.25).unwrap();
+            assert_eq!(c.get(key), Some(v * 0.5 + 0.25), "{key}");
+        }
+        let mut c = BitConstants::V1;
+        assert!(c.set("mass_kg", -1.0).is_err());
+        assert_eq!(c, BitConstants::V1, "a rejected set leaves the constants unchanged");
+        assert!(c.set("nope", 1.0).is_err());
+    }
+}
