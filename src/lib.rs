@@ -15,3 +15,4 @@ pub use mudpen_core as core;
 pub mod output;
 pub mod plots;
 pub mod scenario;
+pub mod studies;
