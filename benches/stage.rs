@@ -20,8 +20,12 @@ fn stage(c: &mut Criterion) {
     );
     let recorded = StageSpec::paper_baseline();
     let mut g = c.benchmark_group("stage");
-    g.bench_function("summary_only", |b| b.iter(|| stage_summary(black_box(&fast)).unwrap()));
-    g.bench_function("recorded_1ms", |b| b.iter(|| run_stage(black_box(&recorded)).unwrap()));
+    g.bench_function("summary_only", |b| {
+        b.iter(|| stage_summary(black_box(&fast)).unwrap())
+    });
+    g.bench_function("recorded_1ms", |b| {
+        b.iter(|| run_stage(black_box(&recorded)).unwrap())
+    });
     g.finish();
 }
 

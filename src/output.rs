@@ -96,7 +96,15 @@ fn event_detail(kind: &EventKind) -> String {
 /// Renders the event list as CSV text: `t_s, event, detail, xi_m, zeta_m, s_m, theta_deg`.
 pub fn events_csv(events: &[StageEvent]) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(["t_s", "event", "detail", "xi_m", "zeta_m", "s_m", "theta_deg"])?;
+    w.write_record([
+        "t_s",
+        "event",
+        "detail",
+        "xi_m",
+        "zeta_m",
+        "s_m",
+        "theta_deg",
+    ])?;
     for e in events {
         w.write_record([
             e.t_s.to_string(),
@@ -187,7 +195,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Creates `dir` (and parents) with a readable error.
 pub fn ensure_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating output directory {}", dir.display()))
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating output directory {}", dir.display()))
 }
 
 /// All the bytes of one stage's outputs, rendered before anything is written.
@@ -246,7 +255,8 @@ mod tests {
     #[test]
     fn summary_json_has_every_key() {
         let run = run_stage(&StageSpec::paper_baseline()).unwrap();
-        let v: serde_json::Value = serde_json::from_slice(&json_bytes(&run.summary).unwrap()).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_slice(&json_bytes(&run.summary).unwrap()).unwrap();
         for k in [
             "x_final_m",
             "z_final_m",
@@ -291,7 +301,10 @@ mod tests {
         write_atomic(&p, b"one").unwrap();
         write_atomic(&p, b"two").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 1, "{names:?}");
     }
 }

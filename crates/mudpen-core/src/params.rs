@@ -316,7 +316,13 @@ impl BitConstants {
         let mut next = *self;
         match next.field_mut(key) {
             Some(v) => *v = value,
-            None => return Err(ParamError::new(format!("bit.{key}"), value, "a known constant key")),
+            None => {
+                return Err(ParamError::new(
+                    format!("bit.{key}"),
+                    value,
+                    "a known constant key",
+                ))
+            }
         }
         next.validate("bit")?;
         *self = next;
@@ -338,7 +344,11 @@ mod tests {
         }
         let mut c = BitConstants::V1;
         assert!(c.set("mass_kg", -1.0).is_err());
-        assert_eq!(c, BitConstants::V1, "a rejected set leaves the constants unchanged");
+        assert_eq!(
+            c,
+            BitConstants::V1,
+            "a rejected set leaves the constants unchanged"
+        );
         assert!(c.set("nope", 1.0).is_err());
     }
 }

@@ -158,13 +158,6 @@ impl StageSpec {
     pub fn validate(&self) -> Result<(), ParamError> {
         self.constants.validate("bit")?;
         self.plate.validate("plate")?;
-        if !(self.constants.plate_length_m * self.constants.plate_length_m > 0.0) {
-            return Err(ParamError::new(
-                "bit.plate_length_m",
-                self.constants.plate_length_m,
-                "> 0",
-            ));
-        }
         if !(self.propulsion_n.is_finite() && self.propulsion_n >= 0.0) {
             return Err(ParamError::new(
                 "stage.propulsion_n",
@@ -790,15 +783,9 @@ pub fn simulate_stage<O: StageObserver>(
                     kind: EventKind::GeologyChange(hy.epoch),
                     state: State::from_slice(&slice),
                 });
-                let done = handle_modes(
-                    &model,
-                    &mut hy,
-                    &slice,
-                    t,
-                    changes.len(),
-                    &mut stats,
-                    observer,
-                );
+                let remaining = changes.len() - hy.epoch;
+                let done =
+                    handle_modes(&model, &mut hy, &slice, t, remaining, &mut stats, observer);
                 cell.set(hy);
                 refresh_derivative(&mut solver, &model, &hy, &slice);
                 observer.on_sample(&model.sample(&hy, t, &slice, SampleKind::Event));
