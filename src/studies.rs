@@ -55,6 +55,99 @@ impl PaperConstants {
     }
 }
 
+/// The on-disk form of a [`PaperConstants`] set (`data/calibrated.toml`).
+///
+/// ```toml
+/// initial_depth_m = 1.0          # H0, m
+/// [bit]                          # every [bit] key of a scenario; absent keys take V1
+/// k3_n_m = 27700.0
+/// [group_abc]                    # at most one key: the declared A/B/C group constant
+/// k3_n_m = 9000.0
+/// ```
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperConstantsToml {
+    /// Initial depth H0, m. Default 1.0.
+    pub initial_depth_m: Option<f64>,
+    /// The constant set (scenario `[bit]` keys).
+    #[serde(default)]
+    pub bit: crate::scenario::BitToml,
+    /// The one declared A/B/C group constant.
+    #[serde(default)]
+    pub group_abc: std::collections::BTreeMap<String, f64>,
+}
+
+impl PaperConstants {
+    /// Parses a constants file (see [`PaperConstantsToml`]); errors name the key path.
+    pub fn from_toml_str(text: &str) -> Result<Self, crate::scenario::ScenarioError> {
+        use crate::scenario::ScenarioError;
+        let t: PaperConstantsToml = crate::scenario::from_toml_str(text)?;
+        let bit = t.bit.to_core("bit")?;
+        let h0 = t.initial_depth_m.unwrap_or(1.0);
+        if !(h0.is_finite() && h0 >= 0.0) {
+            return Err(ScenarioError::out_of_range(
+                "initial_depth_m",
+                h0,
+                "a finite depth >= 0 m",
+            ));
+        }
+        if t.group_abc.len() > 1 {
+            return Err(ScenarioError::out_of_range(
+                "group_abc",
+                t.group_abc.len() as f64,
+                "at most one declared A/B/C group constant (MODEL.md §8)",
+            ));
+        }
+        let group_abc = t.group_abc.into_iter().next();
+        if let Some((key, value)) = &group_abc {
+            let mut c = bit;
+            c.set(key, *value).map_err(|e| {
+                ScenarioError::out_of_range(format!("group_abc.{key}"), e.value, e.expected)
+            })?;
+        }
+        Ok(Self {
+            bit,
+            group_abc,
+            initial_depth_m: h0,
+            solver: SolverOptions::default(),
+        })
+    }
+
+    /// Renders the set as a constants file that [`Self::from_toml_str`] reads back exactly.
+    pub fn to_toml(&self) -> String {
+        use mudpen_core::params::{PipeLaw, PlateReaction, TorqueMode, NUMERIC_KEYS};
+        let mut out = String::new();
+        out.push_str(&format!(
+            "initial_depth_m = {:?}\n\n[bit]\n",
+            self.initial_depth_m
+        ));
+        for key in NUMERIC_KEYS {
+            if let Some(v) = self.bit.get(key) {
+                out.push_str(&format!("{key} = {v:?}\n"));
+            }
+        }
+        let pipe = match self.bit.pipe_law {
+            PipeLaw::Path => "path",
+            PipeLaw::Lateral => "lateral",
+        };
+        let torque = match self.bit.torque_mode {
+            TorqueMode::Capacity => "capacity",
+            TorqueMode::Reaction => "reaction",
+        };
+        let plate = match self.bit.plate_reaction {
+            PlateReaction::Rankine => "rankine",
+            PlateReaction::Mobilised => "mobilised",
+        };
+        out.push_str(&format!(
+            "pipe_law = \"{pipe}\"\ntorque_mode = \"{torque}\"\nplate_reaction = \"{plate}\"\n"
+        ));
+        if let Some((key, value)) = &self.group_abc {
+            out.push_str(&format!("\n[group_abc]\n{key} = {value:?}\n"));
+        }
+        out
+    }
+}
+
 /// One case of one study.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Case {
@@ -72,7 +165,13 @@ pub struct Case {
 pub const STUDIES: [&str; 6] = ["A", "B", "C", "D", "E", "F"];
 
 const Q_A: &[&str] = &["p1_initial_n", "p1_max_n", "p2_max_n"];
-const Q_B: &[&str] = &["p1_max_n", "q_max_deg_s", "theta_final_deg", "x_final_m", "z_final_m"];
+const Q_B: &[&str] = &[
+    "p1_max_n",
+    "q_max_deg_s",
+    "theta_final_deg",
+    "x_final_m",
+    "z_final_m",
+];
 const Q_C: &[&str] = &["theta_final_deg"];
 const Q_D: &[&str] = &[
     "x_final_m",
@@ -83,7 +182,13 @@ const Q_D: &[&str] = &[
     "q_max_deg_s",
 ];
 const Q_E: &[&str] = &["x_final_m", "z_final_m", "theta_final_deg"];
-const Q_F: &[&str] = &["p1_max_n", "p2_max_n", "x_final_m", "z_final_m", "theta_final_deg"];
+const Q_F: &[&str] = &[
+    "p1_max_n",
+    "p2_max_n",
+    "x_final_m",
+    "z_final_m",
+    "theta_final_deg",
+];
 
 fn preset(name: &str) -> Soil {
     Soil::preset(name).expect("a shipped preset")
@@ -114,7 +219,11 @@ pub fn paper_cases(pc: &PaperConstants) -> Result<Vec<Case>, StageError> {
         s.seabed = Seabed::uniform(preset("paper-a")).with_change(t, preset("middle"));
         push("B", format!("change-{t}s"), s, Q_B);
     }
-    for (label, div) in [("alpha=pi/4", 4.0), ("alpha=pi/6", 6.0), ("alpha=pi/10", 10.0)] {
+    for (label, div) in [
+        ("alpha=pi/4", 4.0),
+        ("alpha=pi/6", 6.0),
+        ("alpha=pi/10", 10.0),
+    ] {
         let mut s = base("C")?;
         s.plate.guiding_angle_rad = std::f64::consts::PI / div;
         push("C", label.into(), s, Q_C);
@@ -247,7 +356,10 @@ pub struct CaseRun {
 }
 
 /// Runs cases in parallel (rayon), recording trajectories; `progress` is called after each.
-pub fn run_cases(cases: Vec<Case>, progress: &(dyn Fn() + Sync)) -> Result<Vec<CaseRun>, StageError> {
+pub fn run_cases(
+    cases: Vec<Case>,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<CaseRun>, StageError> {
     cases
         .into_par_iter()
         .map(|case| {
@@ -297,7 +409,10 @@ mod tests {
                 .unwrap_or_else(|| panic!("no case {} {}", r.study, r.case));
             assert!(case.quantities.contains(&r.quantity.as_str()), "{r:?}");
         }
-        let labels: Vec<_> = cases.iter().map(|c| format!("{}:{}", c.study, c.label)).collect();
+        let labels: Vec<_> = cases
+            .iter()
+            .map(|c| format!("{}:{}", c.study, c.label))
+            .collect();
         assert_eq!(
             labels,
             [
@@ -323,11 +438,32 @@ mod tests {
     }
 
     #[test]
+    fn constants_file_round_trips() {
+        let mut pc = PaperConstants::reference();
+        pc.bit.k3_n_m = 12_345.678;
+        pc.bit.plate_reaction = mudpen_core::params::PlateReaction::Mobilised;
+        pc.group_abc = Some(("k3_n_m".into(), 5000.5));
+        let back = PaperConstants::from_toml_str(&pc.to_toml()).unwrap();
+        assert_eq!(back, pc);
+        let err = PaperConstants::from_toml_str("[group_abc]\nk3_n_m = 1.0\nmass_kg = 2.0\n")
+            .unwrap_err();
+        assert_eq!(err.key_path(), "group_abc");
+        let err = PaperConstants::from_toml_str("[group_abc]\nmass_kg = -2.0\n").unwrap_err();
+        assert_eq!(err.key_path(), "group_abc.mass_kg");
+        let err = PaperConstants::from_toml_str("[bit]\nmas_kg = 2.0\n").unwrap_err();
+        assert_eq!(err.key_path(), "bit.mas_kg");
+    }
+
+    #[test]
     fn group_constant_applies_to_a_b_c_only() {
         let mut pc = PaperConstants::reference();
         pc.group_abc = Some(("k3_n_m".into(), 5000.0));
         for c in paper_cases(&pc).unwrap() {
-            let expect = if matches!(c.study, "A" | "B" | "C") { 5000.0 } else { 27_700.0 };
+            let expect = if matches!(c.study, "A" | "B" | "C") {
+                5000.0
+            } else {
+                27_700.0
+            };
             assert_eq!(c.spec.constants.k3_n_m, expect, "{} {}", c.study, c.label);
         }
     }
