@@ -11,7 +11,7 @@
 
 pub use mudpen_core as core;
 
-// pub mod app; (enabled once scenario and plots land)
+pub mod app;
 pub mod output;
 pub mod plots;
 pub mod scenario;
