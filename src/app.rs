@@ -29,7 +29,7 @@ pub struct RunReport {
 /// `mudpen run SCENARIO --out DIR`: simulates one steering stage and writes
 /// `trajectory.csv`, `events.csv`, `summary.json` and `plots/*.svg` under `out`.
 pub fn run_command(scenario_path: &Path, out: &Path, opts: RunOptions) -> Result<RunReport> {
-    let scenario = load_scenario(scenario_path)?;
+    let scenario = load_scenario(scenario_path).with_context(|| scenario_path.display().to_string())?;
     let spec = &scenario.spec;
     let run = run_stage(spec).with_context(|| format!("simulating {}", scenario_path.display()))?;
     let mut files = StageFiles::render(&run)?;

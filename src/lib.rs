@@ -6,13 +6,19 @@
 //! - [`scenario`]: TOML scenario files → validated [`mudpen_core::stage::StageSpec`], with
 //!   errors that name the key path and the value;
 //! - [`output`]: `trajectory.csv`, `summary.json`, atomic file writes;
-//! - [`plots`]: SVG figures like the paper's.
+//! - [`plots`]: SVG figures like the paper's;
+//! - [`studies`]: the paper's Section IV studies as cases and paper-vs-model records;
+//! - [`paper`]: `mudpen paper`, the reproduction of Section IV with its report;
+//! - [`calibrate`]: `mudpen calibrate`, seeded global fitting of constants to reference data;
+//! - [`app`]: what each CLI command does.
 #![warn(missing_docs)]
 
 pub use mudpen_core as core;
 
 pub mod app;
+pub mod calibrate;
 pub mod output;
+pub mod paper;
 pub mod plots;
 pub mod scenario;
 pub mod studies;

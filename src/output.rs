@@ -81,7 +81,7 @@ pub fn trajectory_csv(samples: &[Sample]) -> Result<Vec<u8>> {
         rec.push(row_kind(s.kind).to_string());
         w.write_record(&rec)?;
     }
-    Ok(w.into_inner().context("flushing CSV")?)
+    w.into_inner().context("flushing CSV")
 }
 
 fn event_detail(kind: &EventKind) -> String {
@@ -116,7 +116,7 @@ pub fn events_csv(events: &[StageEvent]) -> Result<Vec<u8>> {
             e.state.theta_rad.to_degrees().to_string(),
         ])?;
     }
-    Ok(w.into_inner().context("flushing CSV")?)
+    w.into_inner().context("flushing CSV")
 }
 
 /// Renders any serialisable value as pretty JSON, refusing non-finite numbers.
