@@ -52,6 +52,8 @@ use mudpen_core::error::ParamError;
 use mudpen_core::params::{BitConstants, GuidingPlate, PipeLaw, PlateReaction, TorqueMode};
 use mudpen_core::soil::{GeologyChange, Layer, PassiveCoefficient, Seabed, Soil, PRESET_NAMES};
 use mudpen_core::stage::{SolverOptions, StageSpec};
+
+use crate::studies::PaperConstants;
 use serde::de::{self, DeserializeOwned, Deserializer, MapAccess, Unexpected, Visitor};
 use serde::Deserialize;
 
@@ -82,22 +84,88 @@ pub struct Scenario {
 
 /// Parses and validates a scenario from TOML text. Pure: no I/O.
 ///
-/// Errors name the key path and the offending value; see [`ScenarioError`].
+/// Errors name the key path and the offending value; see [`ScenarioError`]. A scenario that
+/// includes a constants file (`[constants] file = ...`) needs a directory to resolve the file
+/// against, and is rejected here with an error at `constants.file`: use [`load_scenario`] or
+/// [`parse_scenario_in`].
 pub fn parse_scenario(text: &str) -> Result<Scenario, ScenarioError> {
-    from_toml_str::<ScenarioToml>(text)?.to_scenario()
+    parse_scenario_in(text, None)
 }
 
-/// Reads a scenario file and parses it with [`parse_scenario`].
+/// Parses and validates a scenario from TOML text, resolving a `[constants] file` against
+/// `base_dir` (the scenario file's directory).
+///
+/// With `base_dir = None` this is [`parse_scenario`], and does no I/O. With a directory, the
+/// only I/O is reading the included constants file; its errors are reported at
+/// `constants.file` with the nested error's own key path ([`ScenarioError::Included`]).
+///
+/// ```
+/// use mudpen::scenario::parse_scenario_in;
+///
+/// let dir = tempfile::tempdir().unwrap();
+/// std::fs::write(dir.path().join("fitted.toml"), "[bit]\nmass_kg = 20.0\nk3_n_m = 9000.0\n").unwrap();
+/// let text = "[constants]\nfile = \"fitted.toml\"\n\
+///             [stage]\npropulsion_n = 3000.0\n[plate]\nguiding_angle_deg = 30.0\n\
+///             [seabed]\nsoil = \"paper-a\"\n[bit]\nmass_kg = 25.0\n";
+/// let sc = parse_scenario_in(text, Some(dir.path())).unwrap();
+/// assert_eq!(sc.spec.constants.mass_kg, 25.0); // the scenario's own [bit] key wins
+/// assert_eq!(sc.spec.constants.k3_n_m, 9000.0); // the file's key is the default
+/// ```
+pub fn parse_scenario_in(text: &str, base_dir: Option<&Path>) -> Result<Scenario, ScenarioError> {
+    let t: ScenarioToml = from_toml_str(text)?;
+    let included = match (&t.constants, base_dir) {
+        (Some(c), Some(dir)) => Some(c.load(dir)?),
+        _ => None,
+    };
+    t.to_scenario_with(included.as_ref())
+}
+
+/// Reads a scenario file and parses it with [`parse_scenario_in`], resolving a
+/// `[constants] file` relative to the scenario file's directory.
 ///
 /// A file that cannot be read (or is not UTF-8) gives [`ScenarioError::Read`], carrying the
 /// path. Errors in the content are returned as [`parse_scenario`] gives them, without the file
 /// name: the caller adds it as context.
 pub fn load_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+    let text = read_text(path)?;
+    parse_scenario_in(&text, Some(base_dir_of(path)))
+}
+
+/// Reads a UTF-8 text file, or gives [`ScenarioError::Read`] with the path.
+pub fn read_text(path: &Path) -> Result<String, ScenarioError> {
+    std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
         path: path.to_path_buf(),
         source,
-    })?;
-    parse_scenario(&text)
+    })
+}
+
+/// The directory a file's relative references resolve against: its parent, or `.` for a bare
+/// file name.
+pub fn base_dir_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or_else(|| Path::new("."))
+}
+
+/// Reads and parses a constants file ([`PaperConstants`]) written at key `key_path` as `file`,
+/// relative to `base_dir`. Any failure is a [`ScenarioError::Included`] at `key_path`, nesting
+/// the read error or the file's own key-path error.
+///
+/// This is how a scenario's `constants.file` and a calibration's `start` are read.
+pub fn load_constants_file(
+    key_path: &str,
+    file: &str,
+    base_dir: &Path,
+) -> Result<PaperConstants, ScenarioError> {
+    let path = base_dir.join(file);
+    read_text(&path)
+        .and_then(|text| PaperConstants::from_toml_str(&text))
+        .map_err(|e| ScenarioError::Included {
+            key_path: key_path.to_owned(),
+            file: file.to_owned(),
+            path,
+            source: Box::new(e),
+        })
 }
 
 /// Deserializes TOML text into any serde type, mapping syntax errors, unknown keys, missing
@@ -127,8 +195,8 @@ pub fn from_toml_str<T: DeserializeOwned>(text: &str) -> Result<T, ScenarioError
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ScenarioError {
-    /// The scenario file could not be read.
-    #[error("cannot read scenario file {}: {source}", path.display())]
+    /// A file could not be read.
+    #[error("cannot read {}: {source}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
@@ -199,6 +267,20 @@ pub enum ScenarioError {
         /// What to do instead.
         message: String,
     },
+    /// A file named at `key_path` (a scenario's `constants.file`, a calibration's `start`) could
+    /// not be read or is invalid. The message nests the file's own error, with its key path:
+    /// `constants.file = "fit.toml": bit.mass_kg = -1: expected a finite value > 0`.
+    #[error("{key_path} = \"{file}\": {source}")]
+    Included {
+        /// Path of the key that names the file, e.g. `constants.file`.
+        key_path: String,
+        /// The file as written in the key.
+        file: String,
+        /// The file as resolved (relative to the including file's directory).
+        path: PathBuf,
+        /// The error in (or reading) the included file; its key path is the file's own.
+        source: Box<ScenarioError>,
+    },
 }
 
 impl ScenarioError {
@@ -212,7 +294,17 @@ impl ScenarioError {
             | Self::InvalidValue { key_path, .. }
             | Self::OutOfRange { key_path, .. }
             | Self::UnknownSoil { key_path, .. }
-            | Self::Conflict { key_path, .. } => key_path,
+            | Self::Conflict { key_path, .. }
+            | Self::Included { key_path, .. } => key_path,
+        }
+    }
+
+    /// The error inside an included file ([`ScenarioError::Included`]), whose key path is the
+    /// included file's own.
+    pub fn nested(&self) -> Option<&ScenarioError> {
+        match self {
+            Self::Included { source, .. } => Some(source),
+            _ => None,
         }
     }
 
@@ -222,6 +314,7 @@ impl ScenarioError {
         match self {
             Self::InvalidValue { value, .. } | Self::OutOfRange { value, .. } => Some(value),
             Self::UnknownSoil { name, .. } => Some(name),
+            Self::Included { file, .. } => Some(file),
             _ => None,
         }
     }
@@ -408,14 +501,54 @@ pub struct ScenarioToml {
     /// `[solver]`: integration settings; absent keys take [`SolverOptions::default`].
     #[serde(default)]
     pub solver: SolverToml,
+    /// `[constants]`: an included constants file whose `[bit]` and initial depth become the
+    /// defaults of this scenario.
+    pub constants: Option<ConstantsToml>,
 }
 
 impl ScenarioToml {
     /// Validates every table and builds the [`Scenario`]; ends with [`StageSpec::validate`].
+    ///
+    /// Pure: a scenario with a `[constants]` table is rejected at `constants.file`, because
+    /// the file must be read first; see [`Self::to_scenario_with`].
     pub fn to_scenario(&self) -> Result<Scenario, ScenarioError> {
-        let (propulsion_n, initial_depth_m) = self.stage.to_core("stage")?;
+        self.to_scenario_with(None)
+    }
+
+    /// As [`Self::to_scenario`], with `included` the already-read content of the
+    /// `constants.file`: its `[bit]` (with the `constants.group` constant applied) and its
+    /// initial depth become the defaults that this scenario's `[bit]` and `[stage]` override
+    /// key by key. `included` must be given exactly when the scenario has a `[constants]`
+    /// table.
+    pub fn to_scenario_with(
+        &self,
+        included: Option<&PaperConstants>,
+    ) -> Result<Scenario, ScenarioError> {
+        let (bit_defaults, depth_default) = match (&self.constants, included) {
+            (None, None) => (BitConstants::V1, DEFAULT_INITIAL_DEPTH_M),
+            (Some(c), Some(pc)) => c.defaults(pc, "constants")?,
+            (Some(_), None) => {
+                return Err(ScenarioError::Conflict {
+                    key_path: "constants.file".into(),
+                    message: "a constants file is included, which needs the scenario's file \
+                              path to resolve it: load the scenario from its file \
+                              (load_scenario or parse_scenario_in with a base directory)"
+                        .into(),
+                })
+            }
+            (None, Some(_)) => {
+                return Err(ScenarioError::Conflict {
+                    key_path: "constants".into(),
+                    message: "included constants were given for a scenario without a \
+                              [constants] table"
+                        .into(),
+                })
+            }
+        };
+        let (propulsion_n, initial_depth_m) =
+            self.stage.to_core_with_default("stage", depth_default)?;
         let plate = self.plate.to_core("plate")?;
-        let constants = self.bit.to_core("bit")?;
+        let constants = self.bit.to_core_over(&bit_defaults, "bit")?;
         let soils = Soils::from_toml(&self.soils, "soils")?;
         let seabed = self.seabed.to_core("seabed", &soils)?;
         let solver = self.solver.to_core("solver")?;
@@ -435,6 +568,66 @@ impl ScenarioToml {
     }
 }
 
+/// Which constant set of an included constants file a scenario takes (`constants.group`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ConstantsGroupToml {
+    /// `"main"`: the file's `[bit]` as it is (the constants of the paper's studies D, E, F).
+    #[default]
+    Main,
+    /// `"abc"`: the file's `[bit]` with its `[group_abc]` constant applied (the constants of
+    /// the paper's studies A, B, C; MODEL.md §8). A file without a group constant gives the
+    /// main set.
+    Abc,
+}
+
+/// `[constants]`: include a constants file (the format of `data/calibrated.toml`, see
+/// [`PaperConstants::from_toml_str`]) as the scenario's defaults.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConstantsToml {
+    /// The constants file, relative to the scenario file's directory. Required.
+    pub file: String,
+    /// Which set of the file: `"main"` (default) or `"abc"`.
+    #[serde(default)]
+    pub group: ConstantsGroupToml,
+}
+
+impl ConstantsToml {
+    /// Reads the file relative to `base_dir`; errors are at `constants.file`.
+    pub fn load(&self, base_dir: &Path) -> Result<PaperConstants, ScenarioError> {
+        load_constants_file("constants.file", &self.file, base_dir)
+    }
+
+    /// The defaults the included set `pc` gives a scenario: the `[bit]` constants of the
+    /// chosen group and the initial depth H0, m. `path` is this table's key path.
+    pub fn defaults(
+        &self,
+        pc: &PaperConstants,
+        path: &str,
+    ) -> Result<(BitConstants, f64), ScenarioError> {
+        let study = match self.group {
+            ConstantsGroupToml::Main => "D",
+            ConstantsGroupToml::Abc => "A",
+        };
+        let bit = pc.for_study(study).map_err(|e| match e {
+            mudpen_core::StageError::Param(p) => ScenarioError::out_of_range(
+                join_path(path, "group"),
+                p.value,
+                format!(
+                    "a group constant that is valid: {} must be {}",
+                    p.name, p.expected
+                ),
+            ),
+            other => ScenarioError::Conflict {
+                key_path: join_path(path, "group"),
+                message: other.to_string(),
+            },
+        })?;
+        Ok((bit, pc.initial_depth_m))
+    }
+}
+
 /// `[stage]`: what drives the stage and where it starts.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -449,6 +642,16 @@ pub struct StageToml {
 impl StageToml {
     /// Checks the ranges; returns (propulsion F in N, initial depth H0 in m).
     pub fn to_core(&self, path: &str) -> Result<(f64, f64), ScenarioError> {
+        self.to_core_with_default(path, DEFAULT_INITIAL_DEPTH_M)
+    }
+
+    /// As [`Self::to_core`], with `default_depth_m` for an absent `initial_depth_m` (an
+    /// included constants file's H0).
+    pub fn to_core_with_default(
+        &self,
+        path: &str,
+        default_depth_m: f64,
+    ) -> Result<(f64, f64), ScenarioError> {
         let f = self.propulsion_n;
         check(
             f.is_finite() && f >= 0.0,
@@ -457,7 +660,7 @@ impl StageToml {
             f,
             "a finite propulsion >= 0 N",
         )?;
-        let h0 = self.initial_depth_m.unwrap_or(DEFAULT_INITIAL_DEPTH_M);
+        let h0 = self.initial_depth_m.unwrap_or(default_depth_m);
         check(
             h0.is_finite() && h0 >= 0.0,
             path,
@@ -619,7 +822,17 @@ pub struct BitToml {
 impl BitToml {
     /// Fills absent keys from [`BitConstants::V1`] and checks the ranges.
     pub fn to_core(&self, path: &str) -> Result<BitConstants, ScenarioError> {
-        let d = BitConstants::V1;
+        self.to_core_over(&BitConstants::V1, path)
+    }
+
+    /// Fills absent keys from `defaults` (e.g. an included constants file) and checks the
+    /// ranges of the result.
+    pub fn to_core_over(
+        &self,
+        defaults: &BitConstants,
+        path: &str,
+    ) -> Result<BitConstants, ScenarioError> {
+        let d = *defaults;
         let c = BitConstants {
             mass_kg: self.mass_kg.unwrap_or(d.mass_kg),
             pitch_inertia_kg_m2: self.pitch_inertia_kg_m2.unwrap_or(d.pitch_inertia_kg_m2),
@@ -1643,6 +1856,183 @@ mod tests {
         assert_eq!(line_column("ab\ncdé\nx", 8), (3, 1));
         assert_eq!(line_column("ab\ncdé\nx", 6), (2, 4)); // inside 'é'
         assert_eq!(line_column("é", 1), (1, 2));
+    }
+
+    // --- [constants]: an included constants file ----------------------------------------------
+
+    /// A scenario that includes `file` (and `group`, if given) and writes `extra` after MINIMAL.
+    fn including(file: &str, group: Option<&str>, extra: &str) -> String {
+        let group = group.map_or(String::new(), |g| format!("group = \"{g}\"\n"));
+        format!("[constants]\nfile = \"{file}\"\n{group}{MINIMAL}{extra}")
+    }
+
+    const FITTED: &str = "initial_depth_m = 1.2\n[bit]\nmass_kg = 20.0\nk3_n_m = 30000.0\n\
+                          plate_reaction = \"mobilised\"\nwinkler_modulus_pa_m = 1e6\n\
+                          [group_abc]\nk3_n_m = 9000.0\n";
+
+    /// A temporary directory holding `data/fitted.toml` and an empty `scenarios/`.
+    fn constants_dir(content: &str) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("data")).unwrap();
+        std::fs::create_dir(dir.path().join("scenarios")).unwrap();
+        std::fs::write(dir.path().join("data/fitted.toml"), content).unwrap();
+        dir
+    }
+
+    #[test]
+    fn included_constants_are_defaults_and_the_scenario_overrides_them() {
+        let dir = constants_dir(FITTED);
+        let scenario = dir.path().join("scenarios/s.toml");
+        std::fs::write(
+            &scenario,
+            including("../data/fitted.toml", None, "[bit]\nmass_kg = 25.0\n"),
+        )
+        .unwrap();
+        let sc = load_scenario(&scenario).unwrap();
+        let c = sc.spec.constants;
+        assert_eq!(c.mass_kg, 25.0, "the scenario's own key wins");
+        assert_eq!(c.k3_n_m, 30_000.0, "group main ignores [group_abc]");
+        assert_eq!(c.plate_reaction, PlateReaction::Mobilised);
+        assert_eq!(c.winkler_modulus_pa_m, 1e6);
+        assert_eq!(
+            c.c2_n_rad2,
+            BitConstants::V1.c2_n_rad2,
+            "absent in both: V1"
+        );
+        assert_eq!(sc.spec.initial_depth_m, 1.2, "the file's H0");
+
+        // The same through parse_scenario_in, and [stage] overriding H0.
+        let text = including("data/fitted.toml", Some("main"), "")
+            .replace("[stage]\n", "[stage]\ninitial_depth_m = 0.8\n");
+        let sc = parse_scenario_in(&text, Some(dir.path())).unwrap();
+        assert_eq!(sc.spec.initial_depth_m, 0.8);
+        assert_eq!(sc.spec.constants.mass_kg, 20.0);
+    }
+
+    #[test]
+    fn group_abc_applies_the_declared_group_constant() {
+        let dir = constants_dir(FITTED);
+        let sc = parse_scenario_in(
+            &including("data/fitted.toml", Some("abc"), ""),
+            Some(dir.path()),
+        )
+        .unwrap();
+        assert_eq!(sc.spec.constants.k3_n_m, 9000.0);
+        assert_eq!(sc.spec.constants.mass_kg, 20.0);
+        // A scenario key still overrides the group constant.
+        let text = including("data/fitted.toml", Some("abc"), "[bit]\nk3_n_m = 1.0\n");
+        let sc = parse_scenario_in(&text, Some(dir.path())).unwrap();
+        assert_eq!(sc.spec.constants.k3_n_m, 1.0);
+        // A file without a group constant: "abc" is its main set.
+        let dir = constants_dir("[bit]\nk3_n_m = 5.0\n");
+        let sc = parse_scenario_in(
+            &including("data/fitted.toml", Some("abc"), ""),
+            Some(dir.path()),
+        )
+        .unwrap();
+        assert_eq!(sc.spec.constants.k3_n_m, 5.0);
+    }
+
+    #[test]
+    fn the_shipped_constants_file_can_be_included() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = including("data/calibrated.toml", None, "");
+        let sc = parse_scenario_in(&text, Some(root)).unwrap();
+        let pc = PaperConstants::from_toml_str(
+            &std::fs::read_to_string(root.join("data/calibrated.toml")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(sc.spec.constants, pc.bit);
+        assert_eq!(sc.spec.initial_depth_m, pc.initial_depth_m);
+    }
+
+    #[test]
+    fn a_pure_parse_cannot_include_a_file() {
+        let e = assert_path(&including("data/fitted.toml", None, ""), "constants.file");
+        assert!(matches!(e, ScenarioError::Conflict { .. }), "{e}");
+        assert!(e.to_string().contains("file path"), "{e}");
+        let t: ScenarioToml = from_toml_str(&including("x.toml", None, "")).unwrap();
+        assert_eq!(t.to_scenario().unwrap_err().key_path(), "constants.file");
+        // Given constants without a [constants] table is a caller's mistake, also reported.
+        let t: ScenarioToml = from_toml_str(MINIMAL).unwrap();
+        let pc = PaperConstants::reference();
+        assert_eq!(
+            t.to_scenario_with(Some(&pc)).unwrap_err().key_path(),
+            "constants"
+        );
+    }
+
+    #[test]
+    fn an_unreadable_constants_file_is_an_error_at_constants_file() {
+        let dir = constants_dir(FITTED);
+        let e = parse_scenario_in(&including("data/missing.toml", None, ""), Some(dir.path()))
+            .unwrap_err();
+        assert_eq!(e.key_path(), "constants.file");
+        assert_eq!(e.value(), Some("data/missing.toml"));
+        assert!(
+            matches!(e.nested(), Some(ScenarioError::Read { .. })),
+            "{e}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("constants.file = \"data/missing.toml\": cannot read "),
+            "{msg}"
+        );
+        let scenario = dir.path().join("scenarios/s.toml");
+        std::fs::write(&scenario, including("fitted.toml", None, "")).unwrap();
+        let e = load_scenario(&scenario).unwrap_err();
+        assert_eq!(
+            e.key_path(),
+            "constants.file",
+            "resolved beside the scenario: {e}"
+        );
+    }
+
+    #[test]
+    fn an_invalid_constants_file_nests_its_key_path() {
+        let dir = constants_dir("[bit]\nmass_kg = -1\n");
+        let e = parse_scenario_in(&including("data/fitted.toml", None, ""), Some(dir.path()))
+            .unwrap_err();
+        assert_eq!(e.key_path(), "constants.file");
+        assert_eq!(e.nested().map(ScenarioError::key_path), Some("bit.mass_kg"));
+        assert_eq!(
+            e.to_string(),
+            "constants.file = \"data/fitted.toml\": bit.mass_kg = -1: expected a finite value > 0"
+        );
+        for (content, nested) in [
+            ("[bit]\nmas_kg = 1\n", "bit.mas_kg"),
+            ("initial_depth_m = -2\n", "initial_depth_m"),
+            ("[group_abc]\nk3_n_m = -5\n", "group_abc.k3_n_m"),
+            ("[bit\n", ""),
+        ] {
+            let dir = constants_dir(content);
+            let e = parse_scenario_in(&including("data/fitted.toml", None, ""), Some(dir.path()))
+                .unwrap_err();
+            assert_eq!(e.key_path(), "constants.file", "{e}");
+            assert_eq!(e.nested().map(ScenarioError::key_path), Some(nested), "{e}");
+        }
+    }
+
+    #[test]
+    fn constants_table_errors() {
+        let dir = constants_dir(FITTED);
+        let parse = |text: &str| parse_scenario_in(text, Some(dir.path())).unwrap_err();
+        let e = parse(&including("data/fitted.toml", Some("ABC"), ""));
+        assert_eq!(e.key_path(), "constants.group");
+        assert_eq!(
+            e.to_string(),
+            "constants.group = \"ABC\": expected one of \"main\", \"abc\""
+        );
+        let e = parse(&format!("[constants]\n{MINIMAL}"));
+        assert_eq!(e.key_path(), "constants.file");
+        assert!(matches!(e, ScenarioError::MissingKey { .. }), "{e}");
+        let e = parse(&format!("[constants]\nfile = \"x\"\nfiles = 1\n{MINIMAL}"));
+        assert_eq!(e.key_path(), "constants.files");
+        let e = parse(&format!("[constants]\nfile = 3\n{MINIMAL}"));
+        assert_eq!(e.key_path(), "constants.file");
+        // The overriding [bit] is checked against the included defaults, at its own key.
+        let e = parse(&including("data/fitted.toml", None, "[bit]\nk3_n_m = -1\n"));
+        assert_eq!(e.key_path(), "bit.k3_n_m");
     }
 
     mod properties {
