@@ -29,5 +29,6 @@ pub mod params;
 pub mod soil;
 pub mod stage;
 pub mod summary;
+pub mod survey;
 
 pub use error::{ParamError, StageError};

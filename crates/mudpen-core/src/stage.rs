@@ -135,6 +135,10 @@ pub struct StageSpec {
     pub seabed: Seabed,
     /// Integration settings.
     pub solver: SolverOptions,
+    /// Depth gradient [∂H/∂ξ, ∂H/∂ζ] of the stage plane: H = H0 + g_ξ ξ + g_ζ ζ. Default
+    /// [0, 1], the paper's 2D case (ξ horizontal, ζ down). A 3D bore stage whose axis t and
+    /// steering direction d are inclined uses [t·down, d·down]; each component in [−1, 1].
+    pub depth_gradient: [f64; 2],
 }
 
 impl StageSpec {
@@ -151,6 +155,7 @@ impl StageSpec {
             initial_depth_m: 1.0,
             seabed: Seabed::uniform(crate::soil::Soil::preset("paper-a").expect("preset")),
             solver: SolverOptions::default(),
+            depth_gradient: [0.0, 1.0],
         }
     }
 
@@ -174,6 +179,15 @@ impl StageSpec {
         }
         self.seabed.validate("seabed")?;
         self.solver.validate("solver")?;
+        for (i, g) in self.depth_gradient.iter().enumerate() {
+            if !(g.is_finite() && g.abs() <= 1.0 + 1e-12) {
+                return Err(ParamError::new(
+                    format!("stage.depth_gradient[{i}]"),
+                    *g,
+                    "a direction cosine in [-1, 1]",
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -449,14 +463,15 @@ impl<'a> Model<'a> {
     }
 
     #[inline]
-    fn depth(&self, zeta: f64) -> f64 {
-        (self.spec.initial_depth_m + zeta).max(0.0)
+    fn depth(&self, xi: f64, zeta: f64) -> f64 {
+        let [gx, gz] = self.spec.depth_gradient;
+        (self.spec.initial_depth_m + gx * xi + gz * zeta).max(0.0)
     }
 
     #[inline]
     fn eval(&self, hy: &Hybrid, y: &[f64]) -> Eval {
         let c = &self.spec.constants;
-        let depth = self.depth(y[1]);
+        let depth = self.depth(y[0], y[1]);
         let soil = &self.layers(hy)[hy.layer].soil;
         let forces = SoilForces::at(soil, c, &self.spec.plate, depth, y[2], y[4]);
         let pipe = pipe_torque_n_m(c, &self.spec.plate, forces.r, y[2], y[4]);
@@ -637,7 +652,7 @@ pub fn simulate_stage<O: StageObserver>(
     let mut hy = Hybrid {
         modes: Modes::default(),
         epoch: 0,
-        layer: layer_index(&spec.seabed.layers, model.depth(0.0)),
+        layer: layer_index(&spec.seabed.layers, model.depth(0.0, 0.0)),
         rotation_armed: false,
     };
     let mut stats = SolverStats::default();
@@ -733,7 +748,7 @@ pub fn simulate_stage<O: StageObserver>(
     let end_reason = loop {
         let reason = solver.step().map_err(|e| {
             let st = State::from_vec(solver.state().y);
-            solver_error(solver.state().t, model.depth(st.zeta_m), e)
+            solver_error(solver.state().t, model.depth(st.xi_m, st.zeta_m), e)
         })?;
         let hy_now = cell.get();
         match reason {
@@ -752,7 +767,7 @@ pub fn simulate_stage<O: StageObserver>(
                 if !st.is_finite() {
                     return Err(StageError::NonFinite {
                         time_s: t,
-                        depth_m: model.depth(st.zeta_m),
+                        depth_m: model.depth(st.xi_m, st.zeta_m),
                     });
                 }
                 copy_state(solver.state().y, &mut slice);
@@ -776,7 +791,7 @@ pub fn simulate_stage<O: StageObserver>(
                 // A scheduled geology change.
                 let mut hy = hy_now;
                 hy.epoch += 1;
-                hy.layer = layer_index(model.layers(&hy), model.depth(slice[1]));
+                hy.layer = layer_index(model.layers(&hy), model.depth(slice[0], slice[1]));
                 stats.events += 1;
                 observer.on_event(&StageEvent {
                     t_s: t,
@@ -795,7 +810,7 @@ pub fn simulate_stage<O: StageObserver>(
                 stop_t = next_stop(hy.epoch);
                 solver
                     .set_stop_time(stop_t)
-                    .map_err(|e| solver_error(t, model.depth(slice[1]), e))?;
+                    .map_err(|e| solver_error(t, model.depth(slice[0], slice[1]), e))?;
             }
             OdeSolverStopReason::RootFound(t_root, idx) => {
                 emit_outputs(

@@ -1,0 +1,1 @@
+//! Survey maths (being written).
