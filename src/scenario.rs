@@ -559,6 +559,7 @@ impl ScenarioToml {
             initial_depth_m,
             seabed,
             solver,
+            depth_gradient: [0.0, 1.0],
         };
         spec.validate()?;
         Ok(Scenario {
