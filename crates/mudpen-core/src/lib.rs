@@ -21,6 +21,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod bore;
 pub mod dynamics;
 pub mod error;
 pub mod forces;

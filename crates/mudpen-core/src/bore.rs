@@ -1,0 +1,687 @@
+//! 3D bores: steering and drilling stages chained along the hole (the paper's IV.G).
+//!
+//! A bore is a sequence of [`BoreStage`]s:
+//! - **steer**: push without rotating, at a toolface ω and a propulsion. It is simulated by
+//!   the stage model ([`crate::stage`]) in the plane spanned by the bit axis t and the
+//!   toolface direction d. G moves by ξ t + ζ d, and the axis turns by the deflection θ
+//!   toward d.
+//! - **drill**: push while rotating, straight along the axis for a given length.
+//!
+//! Frames: positions are (north, east, TVD) with TVD below the seabed, down positive. The
+//! toolface ω is measured from the high side h, clockwise looking along the bore:
+//! d = cos ω h + sin ω (t × h). So ω = 180° steers down, the paper's 2D case, and ω = 90°
+//! steers right. For a vertical axis the high side is undefined, and north takes its place
+//! (the magnetic-toolface convention).
+//!
+//! The attitude is a rotation ([`nalgebra::Rotation3`]) from the bit frame (x = axis, z = the
+//! stage's steering direction) to (N, E, TVD). It equals J1(φ, θ_f, ψ) of Eq. (5), with roll
+//! φ = ω − π, pitch θ_f = I − 90° and yaw ψ = A ([`attitude_from_survey`]).
+//!
+//! Each steer stage starts from the soil at the bit's current depth, with the layered seabed
+//! and the stage-plane depth gradient [t·down, d·down]. At zero roll it reduces exactly to the
+//! paper's 2D stage.
+//!
+//! The bore centreline is the path of G. Inside a steer stage G moves along the plate, at
+//! β = α + θ to the initial axis. The path tangent therefore jumps by α when a steer stage
+//! starts, and jumps back when drilling resumes along the deflected axis. Stations record both
+//! sides of each jump at the same measured depth.
+//!
+//! Hand-written: no crate models this bit.
+
+use nalgebra::{Rotation3, Unit, Vector3};
+
+use crate::error::{ParamError, StageError};
+use crate::params::{BitConstants, GuidingPlate};
+use crate::soil::{Layer, Seabed};
+use crate::stage::{run_stage, stage_summary, SolverOptions, StageSpec};
+use crate::summary::Summary;
+
+/// Unit vector pointing down (TVD) in (N, E, TVD).
+pub const DOWN: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
+const NORTH: Vector3<f64> = Vector3::new(1.0, 0.0, 0.0);
+
+/// One stage of a bore.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BoreStage {
+    /// Push without rotating: a steering stage at toolface ω.
+    Steer {
+        /// Toolface ω, rad (0 high side, π/2 right, π low side).
+        toolface_rad: f64,
+        /// Propulsion, N.
+        propulsion_n: f64,
+    },
+    /// Push while rotating: straight along the axis.
+    Drill {
+        /// Length drilled, m.
+        length_m: f64,
+    },
+}
+
+/// Everything a bore needs besides its schedule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoreSpec {
+    /// Bit constants.
+    pub constants: BitConstants,
+    /// Guiding plate.
+    pub plate: GuidingPlate,
+    /// The layered seabed (no geology changes in time).
+    pub layers: Vec<Layer>,
+    /// Entry position of G, (north, east, TVD) m.
+    pub entry_m: Vector3<f64>,
+    /// Entry inclination, rad (0 = vertically down, π/2 = horizontal).
+    pub entry_inc_rad: f64,
+    /// Entry azimuth, rad from north, clockwise.
+    pub entry_azi_rad: f64,
+    /// Integration settings of the steer stages (the output grid sets the station density).
+    pub solver: SolverOptions,
+    /// Largest station spacing along drill stages, m. Default 0.5 m.
+    pub drill_station_spacing_m: f64,
+}
+
+impl BoreSpec {
+    /// Validates the entry, the seabed and the shared stage inputs.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.constants.validate("bit")?;
+        self.plate.validate("plate")?;
+        Seabed {
+            layers: self.layers.clone(),
+            changes: vec![],
+        }
+        .validate("seabed")?;
+        self.solver.validate("solver")?;
+        for (i, v) in self.entry_m.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(ParamError::new(
+                    format!("entry.position_m[{i}]"),
+                    *v,
+                    "a finite coordinate",
+                ));
+            }
+        }
+        if self.entry_m.z < 0.0 {
+            return Err(ParamError::new(
+                "entry.tvd_m",
+                self.entry_m.z,
+                "a depth >= 0 m below the seabed",
+            ));
+        }
+        if !(self.entry_inc_rad.is_finite()
+            && (0.0..=std::f64::consts::PI).contains(&self.entry_inc_rad))
+        {
+            return Err(ParamError::new(
+                "entry.inclination_deg",
+                self.entry_inc_rad.to_degrees(),
+                "an inclination in [0, 180] degrees",
+            ));
+        }
+        if !self.entry_azi_rad.is_finite() {
+            return Err(ParamError::new(
+                "entry.azimuth_deg",
+                self.entry_azi_rad.to_degrees(),
+                "a finite azimuth",
+            ));
+        }
+        if !(self.drill_station_spacing_m.is_finite() && self.drill_station_spacing_m > 0.0) {
+            return Err(ParamError::new(
+                "bore.drill_station_spacing_m",
+                self.drill_station_spacing_m,
+                "a spacing > 0 m",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Validates one stage of a schedule; `index` names it in errors.
+pub fn validate_stage(stage: &BoreStage, index: usize) -> Result<(), ParamError> {
+    match *stage {
+        BoreStage::Steer {
+            toolface_rad,
+            propulsion_n,
+        } => {
+            if !toolface_rad.is_finite() {
+                return Err(ParamError::new(
+                    format!("schedule[{index}].toolface_deg"),
+                    toolface_rad.to_degrees(),
+                    "a finite toolface",
+                ));
+            }
+            if !(propulsion_n.is_finite() && propulsion_n >= 0.0) {
+                return Err(ParamError::new(
+                    format!("schedule[{index}].propulsion_n"),
+                    propulsion_n,
+                    "a finite propulsion >= 0 N",
+                ));
+            }
+        }
+        BoreStage::Drill { length_m } => {
+            if !(length_m.is_finite() && length_m >= 0.0) {
+                return Err(ParamError::new(
+                    format!("schedule[{index}].drill_length_m"),
+                    length_m,
+                    "a finite length >= 0 m",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Unit tangent of inclination `inc` and azimuth `azi` in (N, E, TVD).
+pub fn tangent(inc: f64, azi: f64) -> Vector3<f64> {
+    Vector3::new(inc.sin() * azi.cos(), inc.sin() * azi.sin(), inc.cos())
+}
+
+/// Inclination and azimuth (in [0, 2π)) of a unit tangent; a vertical tangent has azimuth 0.
+pub fn inc_azi(t: &Vector3<f64>) -> (f64, f64) {
+    let horiz = t.x.hypot(t.y);
+    let inc = horiz.atan2(t.z);
+    let azi = if horiz < 1e-15 {
+        0.0
+    } else {
+        t.y.atan2(t.x).rem_euclid(std::f64::consts::TAU)
+    };
+    (inc, azi)
+}
+
+/// The high side of axis `t`: the unit vector ⊥ t pointing most upward; north-referenced for a
+/// vertical axis.
+pub fn high_side(t: &Vector3<f64>) -> Vector3<f64> {
+    let up = -DOWN;
+    let h = up - t * up.dot(t);
+    if h.norm() > 1e-9 {
+        h.normalize()
+    } else {
+        let h = NORTH - t * NORTH.dot(t);
+        h.normalize()
+    }
+}
+
+/// The toolface direction d(ω) = cos ω h + sin ω (t × h) for axis `t`.
+pub fn toolface_direction(t: &Vector3<f64>, toolface_rad: f64) -> Vector3<f64> {
+    let h = high_side(t);
+    let r = t.cross(&h);
+    (h * toolface_rad.cos() + r * toolface_rad.sin()).normalize()
+}
+
+/// The attitude whose x column is the axis `t` and whose z column is the steering direction `d`.
+pub fn attitude_from_axes(t: &Vector3<f64>, d: &Vector3<f64>) -> Rotation3<f64> {
+    let y = d.cross(t);
+    Rotation3::from_basis_unchecked(&[*t, y, *d])
+}
+
+/// J1(ω − π, I − π/2, A) of Eq. (5) as a rotation: the attitude of a bit at inclination I,
+/// azimuth A, rolled to toolface ω.
+pub fn attitude_from_survey(inc: f64, azi: f64, toolface_rad: f64) -> Rotation3<f64> {
+    let m = crate::kinematics::j1(
+        toolface_rad - std::f64::consts::PI,
+        inc - std::f64::consts::FRAC_PI_2,
+        azi,
+    );
+    Rotation3::from_matrix_unchecked(m)
+}
+
+/// What a station marks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StationKind {
+    /// The bore entry.
+    Entry,
+    /// Inside or at the end of a drill stage.
+    Drill,
+    /// Inside a steer stage (G moving along the plate).
+    Steer,
+    /// The tangent jump where a steer stage begins or ends (same MD as the previous station).
+    Kink,
+}
+
+/// A point of the bore centreline (the path of G).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoreStation {
+    /// Measured depth along the path of G, m.
+    pub md_m: f64,
+    /// Position (north, east, TVD), m.
+    pub position_m: Vector3<f64>,
+    /// Unit tangent of the path here (the direction of G's motion).
+    pub tangent: Vector3<f64>,
+    /// Unit bit axis here.
+    pub axis: Vector3<f64>,
+    /// Index of the stage this station belongs to.
+    pub stage: usize,
+    /// Toolface of that stage, rad (steer stages; `None` for drill stages and the entry).
+    pub toolface_rad: Option<f64>,
+    /// What it marks.
+    pub kind: StationKind,
+}
+
+/// The record of one stage of a bore run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageRecord {
+    /// Index in the schedule.
+    pub index: usize,
+    /// The stage.
+    pub stage: BoreStage,
+    /// MD at the stage start, m.
+    pub md_start_m: f64,
+    /// MD at the stage end, m.
+    pub md_end_m: f64,
+    /// Deflection of the axis over the stage, rad (0 for drill stages).
+    pub deflection_rad: f64,
+    /// Depth of G at the stage start, m.
+    pub depth_start_m: f64,
+    /// The stage summary (steer stages).
+    pub summary: Option<Summary>,
+}
+
+/// The state of the bit between stages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BitPose {
+    /// MD, m.
+    pub md_m: f64,
+    /// Position of G, (N, E, TVD) m.
+    pub position_m: Vector3<f64>,
+    /// Attitude (x column = axis).
+    pub attitude: Rotation3<f64>,
+}
+
+impl BitPose {
+    /// The bit axis.
+    pub fn axis(&self) -> Vector3<f64> {
+        self.attitude * Vector3::x()
+    }
+}
+
+/// A simulated bore.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoreRun {
+    /// Stations along the path of G, in MD order.
+    pub stations: Vec<BoreStation>,
+    /// One record per stage.
+    pub stages: Vec<StageRecord>,
+    /// The final pose.
+    pub end: BitPose,
+}
+
+/// How much of a bore to record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Detail {
+    /// Stations at every output-grid sample of steer stages and along drill stages.
+    Stations,
+    /// Stage ends only, with summaries from the fast path (for planning).
+    StageEnds,
+}
+
+/// The entry pose of a bore.
+pub fn entry_pose(spec: &BoreSpec) -> BitPose {
+    let t = tangent(spec.entry_inc_rad, spec.entry_azi_rad);
+    let d = toolface_direction(&t, std::f64::consts::PI);
+    BitPose {
+        md_m: 0.0,
+        position_m: spec.entry_m,
+        attitude: attitude_from_axes(&t, &d),
+    }
+}
+
+/// Simulates a bore schedule from the entry.
+pub fn run_bore(
+    spec: &BoreSpec,
+    schedule: &[BoreStage],
+    detail: Detail,
+) -> Result<BoreRun, StageError> {
+    spec.validate()?;
+    for (i, s) in schedule.iter().enumerate() {
+        validate_stage(s, i)?;
+    }
+    let mut pose = entry_pose(spec);
+    let mut stations = vec![BoreStation {
+        md_m: 0.0,
+        position_m: pose.position_m,
+        tangent: pose.axis(),
+        axis: pose.axis(),
+        stage: 0,
+        toolface_rad: None,
+        kind: StationKind::Entry,
+    }];
+    let mut stages = Vec::with_capacity(schedule.len());
+    for (index, stage) in schedule.iter().enumerate() {
+        let (next, record) = advance(spec, &pose, index, stage, detail, &mut stations)?;
+        stages.push(record);
+        pose = next;
+    }
+    Ok(BoreRun {
+        stations,
+        stages,
+        end: pose,
+    })
+}
+
+/// The stage spec of a steer stage from `pose` (exposed for tests and sensitivities).
+pub fn steer_stage_spec(
+    spec: &BoreSpec,
+    pose: &BitPose,
+    toolface_rad: f64,
+    propulsion_n: f64,
+) -> (StageSpec, Vector3<f64>, Vector3<f64>) {
+    let t = pose.axis();
+    let d = toolface_direction(&t, toolface_rad);
+    let stage = StageSpec {
+        constants: spec.constants,
+        plate: spec.plate,
+        propulsion_n,
+        initial_depth_m: pose.position_m.z.max(0.0),
+        seabed: Seabed {
+            layers: spec.layers.clone(),
+            changes: vec![],
+        },
+        solver: spec.solver,
+        depth_gradient: [t.dot(&DOWN).clamp(-1.0, 1.0), d.dot(&DOWN).clamp(-1.0, 1.0)],
+    };
+    (stage, t, d)
+}
+
+fn advance(
+    spec: &BoreSpec,
+    pose: &BitPose,
+    index: usize,
+    stage: &BoreStage,
+    detail: Detail,
+    stations: &mut Vec<BoreStation>,
+) -> Result<(BitPose, StageRecord), StageError> {
+    match *stage {
+        BoreStage::Drill { length_m } => {
+            let t = pose.axis();
+            if detail == Detail::Stations {
+                let n = (length_m / spec.drill_station_spacing_m).ceil().max(1.0) as usize;
+                for k in 1..=n {
+                    let s = length_m * k as f64 / n as f64;
+                    stations.push(BoreStation {
+                        md_m: pose.md_m + s,
+                        position_m: pose.position_m + t * s,
+                        tangent: t,
+                        axis: t,
+                        stage: index,
+                        toolface_rad: None,
+                        kind: StationKind::Drill,
+                    });
+                }
+            }
+            let next = BitPose {
+                md_m: pose.md_m + length_m,
+                position_m: pose.position_m + t * length_m,
+                attitude: pose.attitude,
+            };
+            Ok((
+                next,
+                StageRecord {
+                    index,
+                    stage: *stage,
+                    md_start_m: pose.md_m,
+                    md_end_m: next.md_m,
+                    deflection_rad: 0.0,
+                    depth_start_m: pose.position_m.z,
+                    summary: None,
+                },
+            ))
+        }
+        BoreStage::Steer {
+            toolface_rad,
+            propulsion_n,
+        } => {
+            let (stage_spec, t, d) = steer_stage_spec(spec, pose, toolface_rad, propulsion_n);
+            let alpha = spec.plate.guiding_angle_rad;
+            let place = |xi: f64, zeta: f64| pose.position_m + t * xi + d * zeta;
+            let dir = |beta: f64| t * beta.cos() + d * beta.sin();
+            let summary = match detail {
+                Detail::StageEnds => stage_summary(&stage_spec)?,
+                Detail::Stations => {
+                    let run = run_stage(&stage_spec)?;
+                    // the tangent jumps from the axis to the plate direction
+                    stations.push(BoreStation {
+                        md_m: pose.md_m,
+                        position_m: pose.position_m,
+                        tangent: dir(alpha),
+                        axis: t,
+                        stage: index,
+                        toolface_rad: Some(toolface_rad),
+                        kind: StationKind::Kink,
+                    });
+                    let mut last_s = 0.0;
+                    for s in &run.trajectory {
+                        let st = &s.state;
+                        if st.s_m <= last_s {
+                            continue; // G at rest: no new point of the centreline
+                        }
+                        last_s = st.s_m;
+                        stations.push(BoreStation {
+                            md_m: pose.md_m + st.s_m,
+                            position_m: place(st.xi_m, st.zeta_m),
+                            tangent: dir(alpha + st.theta_rad),
+                            axis: t * st.theta_rad.cos() + d * st.theta_rad.sin(),
+                            stage: index,
+                            toolface_rad: Some(toolface_rad),
+                            kind: StationKind::Steer,
+                        });
+                    }
+                    run.summary
+                }
+            };
+            let theta = summary.theta_final_deg.to_radians();
+            let axis = Unit::new_normalize(t.cross(&d));
+            let rot = Rotation3::from_axis_angle(&axis, theta);
+            let attitude = rot * attitude_from_axes(&t, &d);
+            let next = BitPose {
+                md_m: pose.md_m + summary.s_final_m,
+                position_m: place(summary.x_final_m, summary.z_final_m),
+                attitude,
+            };
+            if detail == Detail::Stations {
+                let new_axis = next.axis();
+                if let Some(last) = stations.last_mut() {
+                    // the last steer station is G's final position; make it exact
+                    if last.kind == StationKind::Steer {
+                        last.position_m = next.position_m;
+                        last.md_m = next.md_m;
+                    }
+                }
+                stations.push(BoreStation {
+                    md_m: next.md_m,
+                    position_m: next.position_m,
+                    tangent: new_axis,
+                    axis: new_axis,
+                    stage: index,
+                    toolface_rad: Some(toolface_rad),
+                    kind: StationKind::Kink,
+                });
+            }
+            Ok((
+                next,
+                StageRecord {
+                    index,
+                    stage: *stage,
+                    md_start_m: pose.md_m,
+                    md_end_m: next.md_m,
+                    deflection_rad: theta,
+                    depth_start_m: pose.position_m.z,
+                    summary: Some(summary),
+                },
+            ))
+        }
+    }
+}
+
+/// The tightest bend of the bit axis: the largest angle between the axes at two stations at
+/// most `window_m` apart in MD, divided by `window_m`, rad/m. The wire spans `window_m`, so
+/// kinks shorter than the window are averaged over it. The bend radius is its inverse.
+pub fn max_axis_curvature(stations: &[BoreStation], window_m: f64) -> f64 {
+    let mut worst: f64 = 0.0;
+    let mut j = 0;
+    for i in 0..stations.len() {
+        if j < i {
+            j = i;
+        }
+        while j + 1 < stations.len() && stations[j + 1].md_m - stations[i].md_m <= window_m {
+            j += 1;
+        }
+        for k in i + 1..=j {
+            let c = stations[i].axis.dot(&stations[k].axis).clamp(-1.0, 1.0);
+            let ang = stations[i].axis.cross(&stations[k].axis).norm().atan2(c);
+            worst = worst.max(ang / window_m);
+        }
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::soil::Soil;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    fn spec() -> BoreSpec {
+        let base = StageSpec::paper_baseline();
+        BoreSpec {
+            constants: base.constants,
+            plate: base.plate,
+            layers: base.seabed.layers.clone(),
+            entry_m: Vector3::new(0.0, 0.0, 1.0),
+            entry_inc_rad: FRAC_PI_2,
+            entry_azi_rad: 0.0,
+            solver: base.solver,
+            drill_station_spacing_m: 0.5,
+        }
+    }
+
+    /// At zero roll (toolface 180°, horizontal entry) one steer stage is the paper's 2D stage.
+    #[test]
+    fn zero_roll_reduces_to_the_2d_stage() {
+        let s = spec();
+        let sched = [BoreStage::Steer {
+            toolface_rad: PI,
+            propulsion_n: 3000.0,
+        }];
+        let bore = run_bore(&s, &sched, Detail::Stations).unwrap();
+        let two_d = run_stage(&StageSpec::paper_baseline()).unwrap().summary;
+        let end = bore.end;
+        assert!((end.position_m.x - two_d.x_final_m).abs() < 1e-12);
+        assert!(end.position_m.y.abs() < 1e-12);
+        assert!((end.position_m.z - (1.0 + two_d.z_final_m)).abs() < 1e-12);
+        let (inc, azi) = inc_azi(&end.axis());
+        assert!((inc - (FRAC_PI_2 - two_d.theta_final_deg.to_radians())).abs() < 1e-12);
+        assert!(azi.abs() < 1e-12);
+        assert!((end.md_m - two_d.s_final_m).abs() < 1e-12);
+        // the fast path agrees
+        let fast = run_bore(&s, &sched, Detail::StageEnds).unwrap();
+        assert!((fast.end.position_m - end.position_m).norm() < 1e-9);
+    }
+
+    #[test]
+    fn toolface_directions() {
+        let t = tangent(FRAC_PI_2, 0.0); // horizontal, north
+        let close = |a: Vector3<f64>, b: Vector3<f64>| (a - b).norm() < 1e-12;
+        assert!(close(toolface_direction(&t, 0.0), -DOWN), "high side is up");
+        assert!(close(toolface_direction(&t, PI), DOWN), "low side is down");
+        assert!(
+            close(
+                toolface_direction(&t, FRAC_PI_2),
+                Vector3::new(0.0, 1.0, 0.0)
+            ),
+            "right is east"
+        );
+        assert!(
+            close(
+                toolface_direction(&t, 1.5 * PI),
+                Vector3::new(0.0, -1.0, 0.0)
+            ),
+            "left is west"
+        );
+    }
+
+    /// The attitude carried by the bore equals J1(ω − π, I − π/2, A) of Eq. (5).
+    #[test]
+    fn attitude_is_j1() {
+        for (inc, azi, tf) in [
+            (1.2, 0.3, 0.0),
+            (0.4, 2.0, 1.0),
+            (2.0, 4.0, 3.5),
+            (FRAC_PI_2, 0.0, PI),
+        ] {
+            let t = tangent(inc, azi);
+            let d = toolface_direction(&t, tf);
+            let a = attitude_from_axes(&t, &d);
+            let b = attitude_from_survey(inc, azi, tf);
+            assert!((a.matrix() - b.matrix()).norm() < 1e-12, "{inc} {azi} {tf}");
+        }
+    }
+
+    #[test]
+    fn right_turn_goes_east_and_drill_is_straight() {
+        let s = spec();
+        let sched = [
+            BoreStage::Drill { length_m: 2.0 },
+            BoreStage::Steer {
+                toolface_rad: FRAC_PI_2,
+                propulsion_n: 3000.0,
+            },
+            BoreStage::Drill { length_m: 5.0 },
+        ];
+        let bore = run_bore(&s, &sched, Detail::Stations).unwrap();
+        let (inc, azi) = inc_azi(&bore.end.axis());
+        assert!(
+            (inc - FRAC_PI_2).abs() < 1e-9,
+            "a right turn keeps a horizontal bore horizontal"
+        );
+        assert!(azi > 0.1 && azi < 0.5, "azimuth turned right: {azi}");
+        assert!(bore.end.position_m.y > 0.5);
+        assert!((bore.end.position_m.z - 1.0).abs() < 1e-9);
+        // MD is non-decreasing and stations are finite
+        assert!(bore.stations.windows(2).all(|w| w[1].md_m >= w[0].md_m));
+        let layered = BoreSpec {
+            layers: vec![
+                Layer {
+                    top_depth_m: 0.0,
+                    soil: Soil::preset("soft").unwrap(),
+                },
+                Layer {
+                    top_depth_m: 3.0,
+                    soil: Soil::preset("hard").unwrap(),
+                },
+            ],
+            ..s
+        };
+        let down = [
+            BoreStage::Steer {
+                toolface_rad: PI,
+                propulsion_n: 3000.0,
+            },
+            BoreStage::Drill { length_m: 10.0 },
+            BoreStage::Steer {
+                toolface_rad: PI,
+                propulsion_n: 3000.0,
+            },
+        ];
+        let b = run_bore(&layered, &down, Detail::StageEnds).unwrap();
+        assert!(
+            b.stages[2].depth_start_m > 3.0,
+            "second steer starts in the hard layer"
+        );
+        assert!(
+            b.stages[2].deflection_rad < b.stages[0].deflection_rad,
+            "hard soil deflects less"
+        );
+    }
+
+    #[test]
+    fn bend_measure() {
+        let s = spec();
+        let sched = [
+            BoreStage::Steer {
+                toolface_rad: 0.0,
+                propulsion_n: 3000.0,
+            },
+            BoreStage::Drill { length_m: 3.0 },
+        ];
+        let bore = run_bore(&s, &sched, Detail::Stations).unwrap();
+        let theta = bore.stages[0].deflection_rad;
+        let k = max_axis_curvature(&bore.stations, 1.0);
+        assert!((k - theta / 1.0).abs() < 1e-9, "{k} vs {theta}");
+    }
+}
