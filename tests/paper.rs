@@ -1,0 +1,416 @@
+//! `mudpen paper` through the library API: the reproduction package of Section IV
+//! (MODEL.md §9 `reproduction.json`, §10 studies A-F), written to temporary directories.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use mudpen::core::params::NUMERIC_KEYS;
+use mudpen::paper::{case_dir_name, paper_command, PaperOptions, PaperReport, FIGURE_FILES};
+use serde_json::Value;
+
+/// The cases of MODEL.md §10 with their exact labels, and the number of quantities each
+/// reports (B: our choice, at least one).
+const CASES: [(&str, &str); 17] = [
+    ("A", "baseline"),
+    ("B", "change-0.2s"),
+    ("B", "change-0.5s"),
+    ("C", "alpha=pi/4"),
+    ("C", "alpha=pi/6"),
+    ("C", "alpha=pi/10"),
+    ("D", "F=2500N"),
+    ("D", "F=3000N"),
+    ("D", "F=3500N"),
+    ("E", "soft"),
+    ("E", "middle"),
+    ("E", "hard"),
+    ("F", "area=0.00625"),
+    ("F", "area=0.0125"),
+    ("F", "area=0.025"),
+    ("F", "area=0.0375"),
+    ("F", "area=0.05"),
+];
+
+fn default_options() -> PaperOptions {
+    PaperOptions {
+        constants: None,
+        progress: false,
+    }
+}
+
+/// Runs `mudpen paper` into a fresh temporary directory (kept alive by the returned guard).
+fn run() -> (tempfile::TempDir, PathBuf, PaperReport) {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("paper");
+    let report = paper_command(&out, &default_options()).unwrap();
+    (tmp, out, report)
+}
+
+fn read_json(path: &Path) -> Value {
+    let text =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("parsing {}: {e}", path.display()))
+}
+
+fn all_files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                let rel = path.strip_prefix(root).unwrap().to_path_buf();
+                out.insert(rel, std::fs::read(&path).unwrap());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
+    let (_tmp, out, report) = run();
+    let doc = read_json(&out.join("reproduction.json"));
+    let top: Vec<&str> = doc
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    assert_eq!(top, ["constants", "records"]);
+
+    // Constants: every [bit] key, the closure options as strings, H0, the group constant.
+    let constants = doc["constants"].as_object().unwrap();
+    for key in NUMERIC_KEYS {
+        assert!(
+            constants[key].is_f64(),
+            "constants.{key} = {}",
+            constants[key]
+        );
+    }
+    for key in ["pipe_law", "torque_mode", "plate_reaction"] {
+        assert!(constants[key].is_string(), "constants.{key}");
+    }
+    assert!(constants["initial_depth_m"].is_f64());
+    let group = &constants["group_abc"];
+    assert!(
+        group.is_null() || group.as_object().is_some_and(|g| g.len() == 1),
+        "group_abc = {group}"
+    );
+
+    // Records: exactly the six keys, one per case × quantity of MODEL.md §10.
+    let records = doc["records"].as_array().unwrap();
+    assert_eq!(records.len(), report.records.len());
+    let mut per_case: BTreeMap<(String, String), usize> = BTreeMap::new();
+    for r in records {
+        let keys: Vec<&str> = r.as_object().unwrap().keys().map(String::as_str).collect();
+        let mut expect = ["case", "model", "paper", "quantity", "study", "unit"];
+        expect.sort_unstable();
+        assert_eq!(keys, expect, "{r}");
+        assert!(r["model"].is_f64(), "{r}");
+        let (study, case) = (r["study"].as_str().unwrap(), r["case"].as_str().unwrap());
+        *per_case.entry((study.into(), case.into())).or_default() += 1;
+        if matches!(study, "B" | "F") {
+            assert!(r["paper"].is_null(), "{study} gives no paper number: {r}");
+        }
+    }
+    let labels: Vec<(String, String)> = CASES
+        .iter()
+        .map(|(s, c)| (s.to_string(), c.to_string()))
+        .collect();
+    let mut seen: Vec<(String, String)> = Vec::new();
+    for r in records {
+        let key = (
+            r["study"].as_str().unwrap().to_string(),
+            r["case"].as_str().unwrap().to_string(),
+        );
+        if seen.last() != Some(&key) {
+            seen.push(key);
+        }
+    }
+    assert_eq!(
+        seen, labels,
+        "cases in MODEL.md §10 order with their exact labels"
+    );
+    let per_study = |s: &str| -> usize {
+        per_case
+            .iter()
+            .filter(|((study, _), _)| study == s)
+            .map(|(_, n)| n)
+            .sum()
+    };
+    assert_eq!(per_study("A"), 3);
+    assert_eq!(per_study("C"), 3);
+    assert_eq!(per_study("D"), 18);
+    assert_eq!(per_study("E"), 9);
+    assert_eq!(per_study("F"), 25);
+    for case in ["change-0.2s", "change-0.5s"] {
+        assert!(per_case[&("B".to_string(), case.to_string())] >= 1);
+    }
+
+    // Every published number (data/paper-iv.json) appears with its paper value.
+    let published = read_json(&Path::new(env!("CARGO_MANIFEST_DIR")).join("data/paper-iv.json"));
+    let published = published["records"].as_array().unwrap();
+    assert_eq!(published.len(), 33);
+    for p in published {
+        let found = records
+            .iter()
+            .find(|r| {
+                r["study"] == p["study"] && r["case"] == p["case"] && r["quantity"] == p["quantity"]
+            })
+            .unwrap_or_else(|| panic!("no record for {p}"));
+        assert_eq!(
+            found["paper"].as_f64(),
+            p["paper"].as_f64(),
+            "paper value of {p}"
+        );
+        assert_eq!(found["unit"], p["unit"], "unit of {p}");
+    }
+    // And study F's numbers are never taken from anywhere.
+    assert!(published.iter().all(|p| p["study"] != "F"));
+}
+
+#[test]
+fn every_case_directory_has_its_three_files() {
+    let (_tmp, out, report) = run();
+    let expected_dirs = [
+        "A/baseline",
+        "B/change-0.2s",
+        "B/change-0.5s",
+        "C/alpha=pi_4",
+        "C/alpha=pi_6",
+        "C/alpha=pi_10",
+        "D/F=2500N",
+        "D/F=3000N",
+        "D/F=3500N",
+        "E/soft",
+        "E/middle",
+        "E/hard",
+        "F/area=0.00625",
+        "F/area=0.0125",
+        "F/area=0.025",
+        "F/area=0.0375",
+        "F/area=0.05",
+    ];
+    assert_eq!(report.case_dirs.len(), CASES.len());
+    for (((study, label), dir), mapped) in CASES.iter().zip(expected_dirs).zip(&report.case_dirs) {
+        assert_eq!(format!("{study}/{}", case_dir_name(label)), dir);
+        assert_eq!(mapped.case, *label);
+        assert_eq!(mapped.dir, PathBuf::from(dir));
+        for file in ["trajectory.csv", "summary.json", "events.csv"] {
+            let path = out.join(dir).join(file);
+            let len = std::fs::metadata(&path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+                .len();
+            assert!(len > 0, "{} is empty", path.display());
+        }
+        let summary = read_json(&out.join(dir).join("summary.json"));
+        assert!(summary["theta_final_deg"].is_f64(), "{dir}");
+        let csv = std::fs::read_to_string(out.join(dir).join("trajectory.csv")).unwrap();
+        assert!(csv.starts_with("t_s,xi_m,zeta_m,"), "{dir}");
+        assert!(csv.lines().count() > 10, "{dir}");
+    }
+}
+
+#[test]
+fn every_figure_is_valid_svg_with_the_case_labels() {
+    let (_tmp, out, _report) = run();
+    // Figure → paper figure number and the studies whose case labels its legend must show.
+    let legends: [(&str, &[&str]); 13] = [
+        ("Fig. 5", &["A"]),
+        ("Fig. 6", &["B"]),
+        ("Fig. 7", &["B"]),
+        ("Fig. 8", &["C"]),
+        ("Fig. 9", &["D"]),
+        ("Fig. 10", &["D"]),
+        ("Fig. 11", &["D"]),
+        ("Fig. 12", &["D"]),
+        ("Fig. 13", &["E"]),
+        ("Fig. 14", &["E"]),
+        ("Fig. 15", &["F"]),
+        ("Fig. 16", &["F"]),
+        ("Fig. 17", &["F"]),
+    ];
+    for (file, (number, studies)) in FIGURE_FILES.iter().zip(legends) {
+        let path = out.join("figures").join(file);
+        let svg =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(svg.starts_with("<svg"), "{file}");
+        assert!(svg.trim_end().ends_with("</svg>"), "{file}");
+        assert_eq!(
+            svg.matches("<svg").count(),
+            svg.matches("</svg>").count(),
+            "{file}: unbalanced <svg>"
+        );
+        assert!(!svg.contains("NaN"), "{file} contains NaN");
+        assert!(!svg.to_lowercase().contains("inf"), "{file} contains inf");
+        assert!(
+            svg.contains(&format!("{number} ")),
+            "{file}: title lacks {number}"
+        );
+        assert!(
+            svg.contains("t (s)") || svg.contains("ξ (m)"),
+            "{file}: axis with units"
+        );
+        assert!(svg.contains("<polyline"), "{file}: no curve");
+        for (study, label) in CASES.iter().filter(|(s, _)| studies.contains(s)) {
+            assert!(
+                svg.contains(&format!("\n{label}\n")),
+                "{file}: legend lacks {study} case {label}"
+            );
+        }
+    }
+    for pose in ["A1", "A2", "A3", "A4"] {
+        let fig5 = std::fs::read_to_string(out.join("figures").join(FIGURE_FILES[0])).unwrap();
+        assert!(
+            fig5.contains(&format!("\n{pose}\n")),
+            "Fig. 5 lacks pose {pose}"
+        );
+    }
+}
+
+#[test]
+fn report_is_self_contained_and_names_every_case() {
+    let (_tmp, out, report) = run();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    assert!(html.trim_end().ends_with("</html>"));
+    assert!(html.matches("<svg").count() >= FIGURE_FILES.len());
+    let lower = html.to_lowercase();
+    for asset in [
+        "src=\"http",
+        "href=\"http",
+        "src='http",
+        "href='http",
+        "url(http",
+        "<link",
+        "<script",
+        "<img",
+        "@import",
+    ] {
+        assert!(
+            !lower.contains(asset),
+            "external asset {asset:?} in report.html"
+        );
+    }
+    for (_, label) in CASES {
+        assert!(html.contains(label), "report lacks case {label}");
+    }
+    for n in 5..=17 {
+        assert!(
+            html.contains(&format!("Fig. {n}.")),
+            "report lacks Fig. {n}"
+        );
+    }
+    assert!(html.contains(&format!("mudpen {}", env!("CARGO_PKG_VERSION"))));
+    for text in [
+        "fitting target",
+        "figures only",
+        "predicted (paper values withheld)",
+        "deflection grows with propulsion",
+        "deflection grows as the guiding angle falls",
+        "deflection falls as the soil hardens",
+        "deflection falls as the plate area grows",
+        "pipe_law",
+        "k3_n_m",
+        "alpha=pi_4/",
+    ] {
+        assert!(html.contains(text), "report lacks {text:?}");
+    }
+    // One table row per record, and the report's own summary agrees.
+    assert!(html.matches("<tr").count() > report.records.len());
+    assert_eq!(report.worst.len(), 6);
+    assert_eq!(report.trends.len(), 4);
+    for w in &report.worst {
+        assert_eq!(w.worst.is_none(), matches!(w.study, "B" | "F"), "{w:?}");
+    }
+}
+
+#[test]
+fn reruns_are_byte_identical() {
+    let (_a, out_a, _) = run();
+    let (_b, out_b, _) = run();
+    let (a, b) = (all_files(&out_a), all_files(&out_b));
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "same files"
+    );
+    assert_eq!(
+        a[Path::new("reproduction.json")],
+        b[Path::new("reproduction.json")]
+    );
+    for (rel, bytes) in &a {
+        // The report states the run time; everything else is a pure function of the inputs.
+        if rel != Path::new("report.html") {
+            assert!(bytes == &b[rel], "{} differs between runs", rel.display());
+        }
+    }
+}
+
+#[test]
+fn constants_file_errors_name_the_file_and_the_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (text, key) in [
+        ("[bit]\nmass_kg = -36.0\n", "bit.mass_kg"),
+        ("[bit]\nmas_kg = 36.0\n", "bit.mas_kg"),
+        ("[group_abc]\nk3_n_m = -1.0\n", "group_abc.k3_n_m"),
+        ("initial_depth_m = \"deep\"\n", "initial_depth_m"),
+    ] {
+        let file = tmp.path().join("bad.toml");
+        std::fs::write(&file, text).unwrap();
+        let out = tmp.path().join("out");
+        let err = paper_command(
+            &out,
+            &PaperOptions {
+                constants: Some(file.clone()),
+                progress: false,
+            },
+        )
+        .unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(msg.contains(key), "{text:?}: {msg}");
+        assert!(msg.contains(&file.display().to_string()), "{msg}");
+        assert!(!out.exists(), "a rejected run writes nothing");
+    }
+    let missing = tmp.path().join("missing.toml");
+    let err = paper_command(
+        &tmp.path().join("out"),
+        &PaperOptions {
+            constants: Some(missing.clone()),
+            progress: false,
+        },
+    )
+    .unwrap_err();
+    assert!(format!("{err:#}").contains(&missing.display().to_string()));
+}
+
+#[test]
+fn a_declared_group_constant_is_recorded_and_marked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("group.toml");
+    let shipped = mudpen::paper::CALIBRATED_TOML;
+    // The shipped set plus a group constant (replacing any it may already declare).
+    let base = shipped.split("[group_abc]").next().unwrap();
+    std::fs::write(&file, format!("{base}\n[group_abc]\nk3_n_m = 9000.0\n")).unwrap();
+    let out = tmp.path().join("out");
+    paper_command(
+        &out,
+        &PaperOptions {
+            constants: Some(file),
+            progress: false,
+        },
+    )
+    .unwrap();
+    let doc = read_json(&out.join("reproduction.json"));
+    assert_eq!(
+        doc["constants"]["group_abc"]["k3_n_m"].as_f64(),
+        Some(9000.0)
+    );
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("declared group constant"));
+    assert!(html.contains("Declared A/B/C group constant"));
+    let toml = std::fs::read_to_string(out.join("constants.toml")).unwrap();
+    assert!(toml.contains("[group_abc]\nk3_n_m = 9000.0"), "{toml}");
+}
