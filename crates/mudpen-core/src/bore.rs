@@ -306,7 +306,7 @@ pub struct BoreRun {
 pub enum Detail {
     /// Stations at every output-grid sample of steer stages and along drill stages.
     Stations,
-    /// Stage ends only, with summaries from the fast path (for planning).
+    /// One station per stage end, with summaries from the fast path (for planning).
     StageEnds,
 }
 
@@ -344,6 +344,23 @@ pub fn run_bore(
     let mut stages = Vec::with_capacity(schedule.len());
     for (index, stage) in schedule.iter().enumerate() {
         let (next, record) = advance(spec, &pose, index, stage, detail, &mut stations)?;
+        if detail == Detail::StageEnds {
+            stations.push(BoreStation {
+                md_m: next.md_m,
+                position_m: next.position_m,
+                tangent: next.axis(),
+                axis: next.axis(),
+                stage: index,
+                toolface_rad: match stage {
+                    BoreStage::Steer { toolface_rad, .. } => Some(*toolface_rad),
+                    BoreStage::Drill { .. } => None,
+                },
+                kind: match stage {
+                    BoreStage::Steer { .. } => StationKind::Steer,
+                    BoreStage::Drill { .. } => StationKind::Drill,
+                },
+            });
+        }
         stages.push(record);
         pose = next;
     }

@@ -27,6 +27,7 @@ pub mod error;
 pub mod forces;
 pub mod kinematics;
 pub mod params;
+pub mod planner;
 pub mod soil;
 pub mod stage;
 pub mod summary;
