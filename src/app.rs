@@ -29,13 +29,18 @@ pub struct RunReport {
 /// `mudpen run SCENARIO --out DIR`: simulates one steering stage and writes
 /// `trajectory.csv`, `events.csv`, `summary.json` and `plots/*.svg` under `out`.
 pub fn run_command(scenario_path: &Path, out: &Path, opts: RunOptions) -> Result<RunReport> {
-    let scenario = load_scenario(scenario_path).with_context(|| scenario_path.display().to_string())?;
+    let scenario =
+        load_scenario(scenario_path).with_context(|| scenario_path.display().to_string())?;
     let spec = &scenario.spec;
     let run = run_stage(spec).with_context(|| format!("simulating {}", scenario_path.display()))?;
     let mut files = StageFiles::render(&run)?;
     if opts.plots {
-        let figs = crate::plots::stage_figures(&run, spec.plate.guiding_angle_rad, spec.constants.plate_length_m)
-            .context("drawing the figures")?;
+        let figs = crate::plots::stage_figures(
+            &run,
+            spec.plate.guiding_angle_rad,
+            spec.constants.plate_length_m,
+        )
+        .context("drawing the figures")?;
         for (name, svg) in figs {
             files.push(format!("plots/{name}"), svg.into_bytes());
         }

@@ -41,22 +41,47 @@ fn examples_run_end_to_end() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("out");
         let scenario = repo(&format!("examples/{example}.toml"));
-        let o = run(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let o = run(&[
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{example}: {}", stderr(&o));
         let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
         let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
         for col in [
-            "t_s", "xi_m", "zeta_m", "s_m", "theta_deg", "v_xi_m_s", "v_zeta_m_s", "q_deg_s", "depth_m", "p1_n", "p2_n",
-            "p3_n", "p4_n", "p5_n", "pipe_torque_n_m",
+            "t_s",
+            "xi_m",
+            "zeta_m",
+            "s_m",
+            "theta_deg",
+            "v_xi_m_s",
+            "v_zeta_m_s",
+            "q_deg_s",
+            "depth_m",
+            "p1_n",
+            "p2_n",
+            "p3_n",
+            "p4_n",
+            "p5_n",
+            "pipe_torque_n_m",
         ] {
             assert!(header.contains(&col), "{example}: no column {col}");
         }
         assert!(!csv.contains("NaN") && !csv.contains("inf"));
         let summary: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
         assert_eq!(summary["end_reason"], "equilibrium", "{example}");
         assert!(summary["theta_final_deg"].as_f64().unwrap() > 0.0);
-        for fig in ["path", "deflection", "angular_velocity", "speeds", "resistances"] {
+        for fig in [
+            "path",
+            "deflection",
+            "angular_velocity",
+            "speeds",
+            "resistances",
+        ] {
             let svg = std::fs::read_to_string(out.join(format!("plots/{fig}.svg"))).unwrap();
             assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"), "{fig}");
         }
@@ -82,8 +107,11 @@ fn baseline_example_matches_the_library() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(o.stdout.is_empty());
     let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
-    let lib = mudpen::core::stage::run_stage(&mudpen::core::stage::StageSpec::paper_baseline()).unwrap().summary;
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    let lib = mudpen::core::stage::run_stage(&mudpen::core::stage::StageSpec::paper_baseline())
+        .unwrap()
+        .summary;
     assert_eq!(s["theta_final_deg"].as_f64().unwrap(), lib.theta_final_deg);
     assert!(!dir.path().join("plots").exists());
 }
@@ -108,12 +136,23 @@ fn bad_input_exits_2_names_the_key_and_leaves_nothing() {
         let scenario = dir.path().join("bad.toml");
         std::fs::write(&scenario, text).unwrap();
         let out = dir.path().join("out");
-        let o = run(&["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let o = run(&[
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{key}: {err}");
         assert!(err.contains(key), "message does not name {key}: {err}");
-        assert!(err.contains(value), "message does not name the value {value}: {err}");
-        assert!(err.contains("bad.toml"), "message does not name the file: {err}");
+        assert!(
+            err.contains(value),
+            "message does not name the value {value}: {err}"
+        );
+        assert!(
+            err.contains("bad.toml"),
+            "message does not name the file: {err}"
+        );
         assert!(!err.contains("panicked"), "{err}");
         assert!(!out.exists(), "{key}: a rejected run left {out:?}");
     }
@@ -122,12 +161,22 @@ fn bad_input_exits_2_names_the_key_and_leaves_nothing() {
 #[test]
 fn missing_file_and_syntax_error_exit_2() {
     let dir = tempfile::tempdir().unwrap();
-    let o = run(&["run", dir.path().join("nope.toml").to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    let o = run(&[
+        "run",
+        dir.path().join("nope.toml").to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("nope.toml"));
     let bad = dir.path().join("syntax.toml");
     std::fs::write(&bad, "[stage\npropulsion_n = 1").unwrap();
-    let o = run(&["run", bad.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    let o = run(&[
+        "run",
+        bad.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("line 1"), "{}", stderr(&o));
     assert!(!dir.path().join("o").exists());
