@@ -22,3 +22,4 @@ pub mod paper;
 pub mod plots;
 pub mod scenario;
 pub mod studies;
+pub mod wreck;

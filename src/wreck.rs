@@ -1,0 +1,1 @@
+//! Wreck scenarios (being written).
