@@ -134,11 +134,13 @@ pub fn json_bytes<T: serde::Serialize>(value: &T) -> Result<Vec<u8>> {
 /// Optional keys may be null; everything else must be a number. Returns the first null leaf
 /// whose key is not one of the optional keys.
 fn first_null_number(v: &serde_json::Value, path: &mut String) -> Option<String> {
-    const NULLABLE: [&str; 4] = [
+    const NULLABLE: [&str; 6] = [
         "t_translation_stop_s",
         "t_rotation_start_s",
         "t_rotation_stop_s",
         "paper",
+        "group_abc",
+        "clearance_min_m",
     ];
     match v {
         serde_json::Value::Object(map) => {
@@ -179,9 +181,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or_else(|| Path::new("."));
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".mudpen-")
-        .suffix(".tmp")
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".mudpen-").suffix(".tmp");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        // outputs are ordinary files (rw-r--r--), not private temporaries
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    let mut tmp = builder
         .tempfile_in(dir)
         .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
     tmp.write_all(bytes)
@@ -306,5 +314,11 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names.len(), 1, "{names:?}");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o644, "outputs are readable by others");
+        }
     }
 }

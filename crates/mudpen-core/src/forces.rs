@@ -26,7 +26,88 @@ pub struct SoilForces {
     pub r: f64,
 }
 
+/// The soil constants the force laws need, precomputed once per soil (no `tan` or `sqrt` in
+/// the integration loop).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoilCoefficients {
+    /// γ, N/m³.
+    pub unit_weight_n_m3: f64,
+    /// K_p.
+    pub kp: f64,
+    /// 2 C √K_p, Pa.
+    pub cohesion_term_pa: f64,
+    /// K_p + 3 tan φ.
+    pub friction_factor: f64,
+}
+
+impl SoilCoefficients {
+    /// Precomputes the coefficients of `soil`.
+    pub fn new(soil: &Soil) -> Self {
+        let kp = soil.kp();
+        Self {
+            unit_weight_n_m3: soil.unit_weight_n_m3,
+            kp,
+            cohesion_term_pa: 2.0 * soil.cohesion_pa * kp.sqrt(),
+            friction_factor: kp + 3.0 * soil.friction_angle_rad.tan(),
+        }
+    }
+}
+
+/// The plate constants the force laws need, precomputed once per stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlateCoefficients {
+    /// A, m².
+    pub area_m2: f64,
+    /// B h = (A / L) h, m².
+    pub edge_area_m2: f64,
+    /// μ A / cos²α, m².
+    pub friction_area_m2: f64,
+}
+
+impl PlateCoefficients {
+    /// Precomputes the coefficients of `plate` on a bit with constants `c`.
+    pub fn new(c: &BitConstants, plate: &GuidingPlate) -> Self {
+        let ca = plate.guiding_angle_rad.cos();
+        Self {
+            area_m2: plate.area_m2,
+            edge_area_m2: plate.area_m2 / c.plate_length_m * c.blade_thickness_m,
+            friction_area_m2: c.friction_coefficient * plate.area_m2 / (ca * ca),
+        }
+    }
+}
+
 impl SoilForces {
+    /// [`SoilForces::at`] with precomputed coefficients: the form used inside the integrator.
+    #[inline]
+    pub fn from_coefficients(
+        soil: &SoilCoefficients,
+        c: &BitConstants,
+        plate: &PlateCoefficients,
+        depth_m: f64,
+        s_m: f64,
+        theta_rad: f64,
+    ) -> Self {
+        let gh = soil.unit_weight_n_m3 * depth_m;
+        let sigma = gh * soil.kp + soil.cohesion_term_pa;
+        let r = sigma / SIGMA_REF_PA;
+        let p1 = sigma * plate.area_m2;
+        let p2 = plate.friction_area_m2 * (gh * soil.friction_factor + soil.cohesion_term_pa);
+        let p3 = sigma * plate.edge_area_m2;
+        let s = s_m.max(0.0);
+        let p4 = pow_scale(r, c.n4) * (s * (c.k3_n_m + s * (c.k2_n_m2 + s * c.k1_n_m3)));
+        let th = theta_rad.abs();
+        let p5 = pow_scale(r, c.n5) * (th * (c.c1_n_rad + th * c.c2_n_rad2));
+        Self {
+            p1_n: p1,
+            p2_n: p2,
+            p3_n: p3,
+            p4_n: p4,
+            p5_n: p5,
+            sigma_pa: sigma,
+            r,
+        }
+    }
+
     /// Evaluates P1..P5 at depth `depth_m` (already clamped ≥ 0), translation `s_m` and
     /// deflection `theta_rad`.
     ///
@@ -46,27 +127,14 @@ impl SoilForces {
         s_m: f64,
         theta_rad: f64,
     ) -> Self {
-        let sigma = soil.passive_stress_pa(depth_m);
-        let r = sigma / SIGMA_REF_PA;
-        let area = plate.area_m2;
-        let width = area / c.plate_length_m;
-        let ca = plate.guiding_angle_rad.cos();
-        let p1 = sigma * area;
-        let p2 = c.friction_coefficient * area / (ca * ca) * soil.friction_stress_pa(depth_m);
-        let p3 = sigma * width * c.blade_thickness_m;
-        let s = s_m.max(0.0);
-        let p4 = pow_scale(r, c.n4) * (s * (c.k3_n_m + s * (c.k2_n_m2 + s * c.k1_n_m3)));
-        let th = theta_rad.abs();
-        let p5 = pow_scale(r, c.n5) * (th * (c.c1_n_rad + th * c.c2_n_rad2));
-        Self {
-            p1_n: p1,
-            p2_n: p2,
-            p3_n: p3,
-            p4_n: p4,
-            p5_n: p5,
-            sigma_pa: sigma,
-            r,
-        }
+        Self::from_coefficients(
+            &SoilCoefficients::new(soil),
+            c,
+            &PlateCoefficients::new(c, plate),
+            depth_m,
+            s_m,
+            theta_rad,
+        )
     }
 
     /// Translational capacity R_cap = P2 + P3 + P4, N: the largest along-plate resistance.

@@ -24,7 +24,7 @@ use crate::dynamics::{balance, Balance, DofMode, Loads, Modes, ReducedInertia};
 use crate::error::{ParamError, StageError};
 use crate::forces::{
     drive_torque_n_m, mobilised_plate_reaction_n, pipe_torque_n_m, pow_scale,
-    rotation_capacity_n_m, SoilForces,
+    rotation_capacity_n_m, PlateCoefficients, SoilCoefficients, SoilForces,
 };
 use crate::params::PlateReaction;
 use crate::params::{BitConstants, GuidingPlate};
@@ -443,6 +443,10 @@ struct Model<'a> {
     drive_force: f64,
     /// F sin α, N: the zero-offset channel constraint force.
     normal_force: f64,
+    /// Plate coefficients of the force laws.
+    plate: PlateCoefficients,
+    /// Soil coefficients per epoch and layer (one allocation per stage, none per step).
+    soils: Vec<Vec<SoilCoefficients>>,
 }
 
 impl<'a> Model<'a> {
@@ -454,6 +458,16 @@ impl<'a> Model<'a> {
             alpha,
             drive_force: spec.propulsion_n * alpha.cos(),
             normal_force: spec.propulsion_n * alpha.sin(),
+            plate: PlateCoefficients::new(&spec.constants, &spec.plate),
+            soils: (0..=spec.seabed.changes.len())
+                .map(|epoch| {
+                    spec.seabed
+                        .layers_at(epoch)
+                        .iter()
+                        .map(|l| SoilCoefficients::new(&l.soil))
+                        .collect()
+                })
+                .collect(),
         }
     }
 
@@ -472,8 +486,8 @@ impl<'a> Model<'a> {
     fn eval(&self, hy: &Hybrid, y: &[f64]) -> Eval {
         let c = &self.spec.constants;
         let depth = self.depth(y[0], y[1]);
-        let soil = &self.layers(hy)[hy.layer].soil;
-        let forces = SoilForces::at(soil, c, &self.spec.plate, depth, y[2], y[4]);
+        let soil = &self.soils[hy.epoch][hy.layer];
+        let forces = SoilForces::from_coefficients(soil, c, &self.plate, depth, y[2], y[4]);
         let pipe = pipe_torque_n_m(c, &self.spec.plate, forces.r, y[2], y[4]);
         let stuck = hy.modes.translation == DofMode::Stuck;
         let plate = &self.spec.plate;
