@@ -44,6 +44,25 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Reproduce the paper's Section IV (studies A-F) with one constant set.
+    ///
+    /// Runs every case of MODEL.md §10 and writes DIR/reproduction.json (one record per case
+    /// and reported quantity, paper value or null), DIR/<study>/<case>/{trajectory.csv,
+    /// summary.json, events.csv}, DIR/figures/fig05..fig17 SVGs like the paper's, and
+    /// DIR/report.html: one self-contained page with the figures, the paper-vs-model table
+    /// with relative errors, the fitted/predicted marks and the constant set used. Study F's
+    /// published numbers are withheld: its records are predictions.
+    Paper {
+        /// Output directory.
+        #[arg(long, short, default_value = "out/paper")]
+        out: PathBuf,
+        /// Constants file (default: the shipped calibrated set, data/calibrated.toml).
+        #[arg(long)]
+        constants: Option<PathBuf>,
+        /// Do not draw a progress bar.
+        #[arg(long)]
+        no_progress: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -100,6 +119,20 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
                     out.display()
                 )?;
             }
+        }
+        Command::Paper {
+            out,
+            constants,
+            no_progress,
+        } => {
+            let report = mudpen::paper::paper_command(
+                &out,
+                &mudpen::paper::PaperOptions {
+                    constants,
+                    progress: !no_progress,
+                },
+            )?;
+            writeln!(stdout, "{report}")?;
         }
     }
     Ok(())
