@@ -167,22 +167,7 @@ pub fn validate_stage(stage: &BoreStage, index: usize) -> Result<(), ParamError>
     Ok(())
 }
 
-/// Unit tangent of inclination `inc` and azimuth `azi` in (N, E, TVD).
-pub fn tangent(inc: f64, azi: f64) -> Vector3<f64> {
-    Vector3::new(inc.sin() * azi.cos(), inc.sin() * azi.sin(), inc.cos())
-}
-
-/// Inclination and azimuth (in [0, 2π)) of a unit tangent; a vertical tangent has azimuth 0.
-pub fn inc_azi(t: &Vector3<f64>) -> (f64, f64) {
-    let horiz = t.x.hypot(t.y);
-    let inc = horiz.atan2(t.z);
-    let azi = if horiz < 1e-15 {
-        0.0
-    } else {
-        t.y.atan2(t.x).rem_euclid(std::f64::consts::TAU)
-    };
-    (inc, azi)
-}
+pub use crate::survey::{inc_azi, tangent};
 
 /// The high side of axis `t`: the unit vector ⊥ t pointing most upward; north-referenced for a
 /// vertical axis.
@@ -327,13 +312,24 @@ pub fn run_bore(
     schedule: &[BoreStage],
     detail: Detail,
 ) -> Result<BoreRun, StageError> {
+    run_bore_from(spec, &entry_pose(spec), schedule, detail)
+}
+
+/// Simulates a bore schedule from an arbitrary pose (e.g. a position fix during a job).
+/// Stage indices in the records count from 0 at `start`.
+pub fn run_bore_from(
+    spec: &BoreSpec,
+    start: &BitPose,
+    schedule: &[BoreStage],
+    detail: Detail,
+) -> Result<BoreRun, StageError> {
     spec.validate()?;
     for (i, s) in schedule.iter().enumerate() {
         validate_stage(s, i)?;
     }
-    let mut pose = entry_pose(spec);
+    let mut pose = *start;
     let mut stations = vec![BoreStation {
-        md_m: 0.0,
+        md_m: pose.md_m,
         position_m: pose.position_m,
         tangent: pose.axis(),
         axis: pose.axis(),

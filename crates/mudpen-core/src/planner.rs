@@ -27,9 +27,11 @@
 //! miss. Hand-written: the problem is specific to this bit.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use crate::bore::{
-    max_axis_curvature, run_bore, BoreRun, BoreSpec, BoreStage, BoreStation, Detail,
+    entry_pose, max_axis_curvature, run_bore_from, BitPose, BoreRun, BoreSpec, BoreStage,
+    BoreStation, Detail,
 };
 use crate::error::{ParamError, StageError};
 
@@ -151,8 +153,11 @@ pub struct WreckSpec {
 pub struct SearchOptions {
     /// Number of propulsion levels between the limits. Default 4.
     pub propulsion_levels: usize,
-    /// Spacing multipliers over the bend-limited minimum. Default 1, 1.5, 2.5.
-    pub spacing_factors: [f64; 3],
+    /// Number of spacings tried: the bend-limited minimum times `spacing_growth^k`,
+    /// k = 0..levels. Default 8.
+    pub spacing_levels: usize,
+    /// Ratio between successive spacings. Default 1.5 (the ladder spans ×17).
+    pub spacing_growth: f64,
     /// Largest number of drop stages. Default 2.
     pub max_drops: usize,
     /// Sampling step for the clearance check along drill segments, m. Default 0.1 m.
@@ -163,7 +168,8 @@ impl Default for SearchOptions {
     fn default() -> Self {
         Self {
             propulsion_levels: 4,
-            spacing_factors: [1.0, 1.5, 2.5],
+            spacing_levels: 8,
+            spacing_growth: 1.5,
             max_drops: 2,
             clearance_step_m: 0.1,
         }
@@ -343,9 +349,14 @@ struct Evaluated {
 
 /// Simulates `[template with L1, L2 = 0]` and returns the signed perpendicular miss of the
 /// final line through the exit, the along-line distance L2, and the run.
-fn shoot(w: &WreckSpec, t: &Template, l1: f64) -> Result<(f64, f64, BoreRun), StageError> {
+fn shoot(
+    w: &WreckSpec,
+    start: &BitPose,
+    t: &Template,
+    l1: f64,
+) -> Result<(f64, f64, BoreRun), StageError> {
     let sched = t.schedule(l1, 0.0);
-    let run = run_bore(&w.bore, &sched[..sched.len() - 1], Detail::StageEnds)?;
+    let run = run_bore_from(&w.bore, start, &sched[..sched.len() - 1], Detail::StageEnds)?;
     let axis = run.end.axis();
     let to_exit = w.exit_m - run.end.position_m;
     let l2 = to_exit.dot(&axis);
@@ -355,18 +366,18 @@ fn shoot(w: &WreckSpec, t: &Template, l1: f64) -> Result<(f64, f64, BoreRun), St
     Ok((miss, l2, run))
 }
 
-fn evaluate(w: &WreckSpec, t: &Template) -> Result<Option<Evaluated>, StageError> {
+fn evaluate(w: &WreckSpec, start: &BitPose, t: &Template) -> Result<Option<Evaluated>, StageError> {
     // secant iteration on L1 for a zero perpendicular miss
-    let (mut a, mut fa) = (0.0, shoot(w, t, 0.0)?.0);
-    let scale = (w.exit_m - w.bore.entry_m).norm().max(1.0);
-    let (mut b, mut fb) = (0.25 * scale, shoot(w, t, 0.25 * scale)?.0);
+    let (mut a, mut fa) = (0.0, shoot(w, start, t, 0.0)?.0);
+    let scale = (w.exit_m - start.position_m).norm().max(1.0);
+    let (mut b, mut fb) = (0.25 * scale, shoot(w, start, t, 0.25 * scale)?.0);
     let mut l1 = if fa.abs() < fb.abs() { a } else { b };
     for _ in 0..12 {
         if (fb - fa).abs() < 1e-14 {
             break;
         }
         let c = (b - fb * (b - a) / (fb - fa)).clamp(0.0, 4.0 * scale);
-        let fc = shoot(w, t, c)?.0;
+        let fc = shoot(w, start, t, c)?.0;
         a = b;
         fa = fb;
         b = c;
@@ -376,12 +387,12 @@ fn evaluate(w: &WreckSpec, t: &Template) -> Result<Option<Evaluated>, StageError
             break;
         }
     }
-    let (_, l2, _) = shoot(w, t, l1)?;
+    let (_, l2, _) = shoot(w, start, t, l1)?;
     if l2 < 0.0 {
         return Ok(None); // the exit lies behind the end of the build
     }
     let schedule = t.schedule(l1, l2);
-    let run = run_bore(&w.bore, &schedule, Detail::StageEnds)?;
+    let run = run_bore_from(&w.bore, start, &schedule, Detail::StageEnds)?;
     Ok(Some(Evaluated {
         length_m: run.end.md_m,
         exit_error_m: (run.end.position_m - w.exit_m).norm(),
@@ -392,21 +403,36 @@ fn evaluate(w: &WreckSpec, t: &Template) -> Result<Option<Evaluated>, StageError
 }
 
 /// Deflection of one steer stage at `propulsion_n` from the entry pose (the bend budget).
-fn single_deflection(w: &WreckSpec, propulsion_n: f64) -> Result<(f64, f64), StageError> {
-    let run = run_bore(
+fn single_deflection(
+    w: &WreckSpec,
+    start: &BitPose,
+    propulsion_n: f64,
+) -> Result<(f64, f64), StageError> {
+    let run = run_bore_from(
         &w.bore,
+        start,
         &[BoreStage::Steer {
             toolface_rad: 0.0,
             propulsion_n,
         }],
         Detail::StageEnds,
     )?;
-    Ok((run.stages[0].deflection_rad, run.end.md_m))
+    Ok((run.stages[0].deflection_rad, run.end.md_m - start.md_m))
 }
 
-/// Plans a schedule for `w` (see the module doc).
+/// Plans a schedule for `w` from its entry (see the module doc).
 pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
+    plan_from(w, &entry_pose(&w.bore), w.max_stages)
+}
+
+/// Plans the rest of a job from `start` (a position fix), with at most `max_stages` stages.
+/// The returned run starts at `start`; MD continues from `start.md_m`.
+pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Plan, StageError> {
     w.validate()?;
+    let w = &WreckSpec {
+        max_stages,
+        ..w.clone()
+    };
     let kmax = 1.0 / w.min_bend_radius_m;
     let levels = w.search.propulsion_levels;
     let mut templates = Vec::new();
@@ -418,7 +444,7 @@ pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
             w.propulsion_max_n
                 - (w.propulsion_max_n - w.propulsion_min_n) * i as f64 / (levels - 1) as f64
         };
-        let (theta, steer_len) = single_deflection(w, f)?;
+        let (theta, steer_len) = single_deflection(w, start, f)?;
         if theta <= 0.0 {
             continue;
         }
@@ -430,7 +456,8 @@ pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
             continue;
         }
         let min_spacing = (w.bend_window_m / per_window - steer_len).max(0.0) * (1.0 + 1e-6) + 1e-6;
-        for factor in w.search.spacing_factors {
+        for k in 0..w.search.spacing_levels {
+            let factor = w.search.spacing_growth.powi(k as i32);
             for drops in 0..=w.search.max_drops {
                 for builds in 1..=w.max_stages {
                     let t = Template {
@@ -463,9 +490,10 @@ pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
             .iter()
             .position(|t| t.stage_count() != count)
             .map_or(templates.len(), |k| i + k);
+        // in parallel, collected in order: the result does not depend on the thread count
         let results: Vec<Result<Option<Evaluated>, StageError>> = templates[i..group_end]
-            .iter()
-            .map(|t| evaluate(w, t))
+            .par_iter()
+            .map(|t| evaluate(w, start, t))
             .collect();
         for r in results {
             candidates += 1;
@@ -507,7 +535,7 @@ pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
         .as_ref()
         .map(|e| e.schedule.clone())
         .unwrap_or_default();
-    let run = run_bore(&w.bore, &schedule, Detail::Stations)?;
+    let run = run_bore_from(&w.bore, start, &schedule, Detail::Stations)?;
     let clearance = clearance_min(&run.stations, &w.hull, w.search.clearance_step_m);
     let curvature = max_axis_curvature(&run.stations, w.bend_window_m);
     let exit_error = (run.end.position_m - w.exit_m).norm();
@@ -632,6 +660,24 @@ mod tests {
         assert!(p.exit_error_m <= w.exit_tolerance_m);
         assert!(p.tightest_radius_m >= w.min_bend_radius_m);
         assert!(p.schedule.len() <= w.max_stages);
+    }
+
+    /// Re-planning from a pose on the planned path, with the stages already done, gives the
+    /// rest of the same kind of plan: still feasible. Regression: the steer length of the bend
+    /// budget was the absolute MD of the stage end, so every spacing collapsed to zero when
+    /// the start was not at MD 0.
+    #[test]
+    fn replans_from_a_position_fix() {
+        let w = wreck();
+        let p = plan(&w).unwrap();
+        let done = &p.schedule[..3];
+        let mid = crate::bore::run_bore(&w.bore, done, Detail::StageEnds)
+            .unwrap()
+            .end;
+        let rest = plan_from(&w, &mid, w.max_stages - done.len()).unwrap();
+        assert!(rest.feasible, "{}", rest.reason);
+        assert!(rest.exit_error_m <= w.exit_tolerance_m);
+        assert!((rest.run.stations[0].position_m - mid.position_m).norm() < 1e-12);
     }
 
     #[test]
