@@ -17,9 +17,11 @@ pub use mudpen_core as core;
 
 pub mod app;
 pub mod calibrate;
+pub mod ensemble;
 pub mod output;
 pub mod paper;
 pub mod plots;
 pub mod scenario;
+pub mod sensitivity;
 pub mod studies;
 pub mod wreck;

@@ -23,11 +23,13 @@
 
 pub mod bore;
 pub mod dynamics;
+pub mod ensemble;
 pub mod error;
 pub mod forces;
 pub mod kinematics;
 pub mod params;
 pub mod planner;
+pub mod sensitivity;
 pub mod soil;
 pub mod stage;
 pub mod summary;

@@ -1,0 +1,1 @@
+//! Ensemble command (being written).
