@@ -63,12 +63,73 @@ enum Command {
         #[arg(long)]
         no_progress: bool,
     },
+    /// Fit chosen constants to reference data with a seeded global optimiser.
+    ///
+    /// CONFIG names the start constants, the reference records (default: the paper's published
+    /// Section IV numbers), the studies to fit, the parameters with their bounds, and the
+    /// optimiser (seeded particle swarm, then a Nelder-Mead polish). Every evaluation runs the
+    /// same stage simulator as everything else. Writes DIR/calibrated.toml (a constants file
+    /// that `paper --constants` and scenarios' [constants] file = ... read), DIR/residuals.csv
+    /// and DIR/calibration.json. The same seed gives the same constants on any thread count.
+    Calibrate {
+        /// Calibration config (see docs/calibration.md), e.g. data/calibration.toml.
+        config: PathBuf,
+        /// Output directory.
+        #[arg(long, short, default_value = "out/calibration")]
+        out: PathBuf,
+        /// Seed (overrides the config's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (default: one per core; results do not depend on it).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Do not draw a progress bar.
+        #[arg(long)]
+        no_progress: bool,
+    },
+    /// Plan a stage-by-stage control programme that threads under a hull.
+    ///
+    /// Searches schedules of steer (toolface, propulsion) and drill (length) stages, simulated
+    /// with the stage dynamics, for one that keeps the required clearance under the hull,
+    /// stays within the bend radius and reaches the exit target; then the fewest stages and
+    /// the shortest bore. Writes DIR/plan.json (feasible, reason with margins, measures),
+    /// DIR/schedule.csv (the control programme), DIR/path.csv, DIR/survey.csv, DIR/hull.csv
+    /// and DIR/plots/{profile,plan_view}.svg. See docs/wreck.md. Exits 0 with a feasible
+    /// plan, 1 when none exists (the outputs then hold the best attempt and plan.json says
+    /// why, with margins), and 2 on an error.
+    Plan {
+        /// The wreck scenario (see docs/wreck.md).
+        wreck: PathBuf,
+        /// Output directory.
+        #[arg(long, short, default_value = "out/plan")]
+        out: PathBuf,
+        /// Do not draw the SVG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Replay a schedule through the simulator (no search).
+    ///
+    /// Same outputs as `plan`, with DIR/bore.json in place of plan.json. Replaying a plan's
+    /// schedule.csv reproduces its path.csv. Exits 1 if the bore misses a constraint.
+    Bore {
+        /// The wreck scenario.
+        wreck: PathBuf,
+        /// The schedule (a `plan` schedule.csv, or your own in the same columns).
+        #[arg(long)]
+        schedule: PathBuf,
+        /// Output directory.
+        #[arg(long, short, default_value = "out/bore")]
+        out: PathBuf,
+        /// Do not draw the SVG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(err) => {
             if is_broken_pipe(&err) {
                 return ExitCode::SUCCESS;
@@ -86,7 +147,8 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
     })
 }
 
-fn dispatch(cli: Cli) -> anyhow::Result<()> {
+/// Runs a command. `Ok(1)` is a valid answer that is not a success: no feasible schedule.
+fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     let mut stdout = std::io::stdout().lock();
     match cli.command {
         Command::Run {
@@ -134,6 +196,94 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
             )?;
             writeln!(stdout, "{report}")?;
         }
+        Command::Calibrate {
+            config,
+            out,
+            seed,
+            threads,
+            no_progress,
+        } => {
+            let r = mudpen::calibrate::calibrate_command(
+                &config,
+                &out,
+                &mudpen::calibrate::CalibrateOptions {
+                    seed,
+                    threads,
+                    progress: !no_progress,
+                },
+            )?;
+            writeln!(
+                stdout,
+                "calibrated (seed {}): cost {:.6}, rms relative error {:.2} %, {} evaluations\nwrote {}",
+                r.seed,
+                r.cost,
+                100.0 * r.rms_rel_error,
+                r.evaluations,
+                out.display()
+            )?;
+        }
+        Command::Plan {
+            wreck,
+            out,
+            no_plots,
+        } => {
+            let p = mudpen::wreck::plan_command(
+                &wreck,
+                &out,
+                &mudpen::wreck::PlanOptions { plots: !no_plots },
+            )?;
+            print_bore(
+                &mut stdout,
+                p.feasible,
+                &p.reason,
+                p.schedule.len(),
+                p.bore_length_m,
+                &out,
+            )?;
+            if !p.feasible {
+                return Ok(ExitCode::from(1));
+            }
+        }
+        Command::Bore {
+            wreck,
+            schedule,
+            out,
+            no_plots,
+        } => {
+            let b = mudpen::wreck::bore_command(
+                &wreck,
+                &schedule,
+                &out,
+                &mudpen::wreck::PlanOptions { plots: !no_plots },
+            )?;
+            print_bore(
+                &mut stdout,
+                b.feasible,
+                &b.reason,
+                b.schedule.len(),
+                b.bore_length_m,
+                &out,
+            )?;
+            if !b.feasible {
+                return Ok(ExitCode::from(1));
+            }
+        }
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_bore(
+    out: &mut impl Write,
+    feasible: bool,
+    reason: &str,
+    stages: usize,
+    length_m: f64,
+    dir: &std::path::Path,
+) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "{}: {stages} stages, bore length {length_m:.2} m\n{reason}\nwrote {}",
+        if feasible { "feasible" } else { "infeasible" },
+        dir.display()
+    )
 }
