@@ -187,3 +187,95 @@ fn unknown_flag_is_a_usage_error() {
     let o = run(&["run", "x.toml", "--bogus"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn paper_command_writes_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper");
+    let o = run(&["paper", "--out", out.to_str().unwrap(), "--no-progress"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("<svg"));
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("reproduction.json")).unwrap())
+            .unwrap();
+    assert!(rep["records"].as_array().unwrap().len() >= 58);
+}
+
+#[test]
+fn plan_exit_codes_and_replay() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan");
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let o = run(&[
+        "plan",
+        wreck.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for f in [
+        "plan.json",
+        "schedule.csv",
+        "path.csv",
+        "survey.csv",
+        "hull.csv",
+        "plots/profile.svg",
+        "plots/plan_view.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    // replay through the binary reproduces the path
+    let replay = dir.path().join("bore");
+    let o = run(&[
+        "bore",
+        wreck.to_str().unwrap(),
+        "--schedule",
+        out.join("schedule.csv").to_str().unwrap(),
+        "--out",
+        replay.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let a = std::fs::read_to_string(out.join("path.csv")).unwrap();
+    let b = std::fs::read_to_string(replay.join("path.csv")).unwrap();
+    assert_eq!(a, b, "a replayed plan reproduces its path");
+
+    let infeasible = repo("examples/wreck-infeasible.toml");
+    let o = run(&[
+        "plan",
+        infeasible.to_str().unwrap(),
+        "--out",
+        dir.path().join("inf").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "no feasible plan exits 1");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("infeasible"));
+}
+
+#[test]
+fn bad_wreck_exits_2_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo("examples/wreck-box-22m.toml")).unwrap();
+    let bad = text.replacen("[constraints]", "[constraints]\nclearence_m = 1.0", 1);
+    assert_ne!(bad, text);
+    let path = dir.path().join("bad-wreck.toml");
+    // the example includes ../data/calibrated.toml relative to itself
+    let text = bad.replace(
+        "../data/calibrated.toml",
+        repo("data/calibrated.toml").to_str().unwrap(),
+    );
+    std::fs::write(&path, text).unwrap();
+    let out = dir.path().join("o");
+    let o = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("constraints.clearence_m"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}
