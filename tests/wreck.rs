@@ -1,0 +1,559 @@
+//! `mudpen plan` and `mudpen bore` through the library commands: the three shipped wreck
+//! examples, the replay identity, independent checks of the clearance and of the survey, and
+//! rejected inputs (which must name the key or the row and leave no outputs).
+//!
+//! Each example is planned once per test binary ([`planned`]) and its output directory is
+//! shared by the tests that read it.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, OnceLock};
+
+use mudpen::core::survey::{minimum_curvature, Position, Station};
+use mudpen::scenario::ScenarioError;
+use mudpen::wreck::{bore_command, load_wreck, plan_command, PlanOptions, ScheduleError};
+
+const BOX: &str = "examples/wreck-box-22m.toml";
+const LAYERED: &str = "examples/wreck-layered.toml";
+const INFEASIBLE: &str = "examples/wreck-infeasible.toml";
+const EXAMPLES: [&str; 3] = [BOX, LAYERED, INFEASIBLE];
+
+/// A planned example: its output directory (kept for the whole test run) and plan.json.
+struct Planned {
+    _dir: tempfile::TempDir,
+    out: PathBuf,
+    json: serde_json::Value,
+}
+
+/// Plans `example` once (with plots) and returns its outputs.
+fn planned(example: &'static str) -> &'static Planned {
+    static CACHE: OnceLock<Mutex<HashMap<&'static str, &'static Planned>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
+    map.entry(example).or_insert_with(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("plan");
+        plan_command(Path::new(example), &out, &PlanOptions { plots: true })
+            .unwrap_or_else(|e| panic!("{example}: {e:#}"));
+        let json = read_json(&out.join("plan.json"));
+        Box::leak(Box::new(Planned {
+            _dir: dir,
+            out,
+            json,
+        }))
+    })
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+/// A CSV file as its header and rows of fields.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header = r.headers().unwrap().iter().map(str::to_owned).collect();
+    let rows = r
+        .records()
+        .map(|rec| rec.unwrap().iter().map(str::to_owned).collect())
+        .collect();
+    (header, rows)
+}
+
+/// The numeric columns `names` of a CSV file, one Vec per row.
+fn columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
+    let (header, rows) = read_csv(path);
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .unwrap_or_else(|| panic!("{}: no column {n}", path.display()))
+        })
+        .collect();
+    rows.iter()
+        .map(|r| idx.iter().map(|&i| r[i].parse::<f64>().unwrap()).collect())
+        .collect()
+}
+
+fn num(v: &serde_json::Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is not a number: {}", v[key]))
+}
+
+#[test]
+fn the_examples_plan_as_expected() {
+    for ex in [BOX, LAYERED] {
+        let p = planned(ex);
+        let j = &p.json;
+        assert_eq!(j["feasible"], true, "{ex}: {}", j["reason"]);
+        assert!(num(j, "clearance_min_m") >= num(j, "clearance_required_m"));
+        assert!(num(j, "exit_error_m") <= num(j, "exit_tolerance_m"));
+        assert!(num(j, "tightest_radius_m") >= num(j, "min_bend_radius_m"));
+        let stages = j["stages"].as_u64().unwrap();
+        assert!(stages >= 1 && stages <= j["max_stages"].as_u64().unwrap());
+        let length = num(j, "bore_length_m");
+        assert!(
+            (20.0..=100.0).contains(&length),
+            "{ex}: salvage scale, {length} m"
+        );
+        for f in [
+            "plan.json",
+            "schedule.csv",
+            "path.csv",
+            "survey.csv",
+            "hull.csv",
+            "plots/profile.svg",
+            "plots/plan_view.svg",
+        ] {
+            assert!(p.out.join(f).is_file(), "{ex}: missing {f}");
+        }
+        let (_, sched) = read_csv(&p.out.join("schedule.csv"));
+        assert_eq!(sched.len() as u64, stages);
+    }
+
+    // The layered example crosses at least two layer boundaries' worth of soil: the path's
+    // depths span at least two layers.
+    let w = load_wreck(Path::new(LAYERED)).unwrap();
+    let tvd: Vec<f64> = columns(&planned(LAYERED).out.join("path.csv"), &["tvd_m"])
+        .into_iter()
+        .map(|r| r[0])
+        .collect();
+    let layer_of = |z: f64| {
+        w.spec
+            .bore
+            .layers
+            .iter()
+            .rposition(|l| l.top_depth_m <= z)
+            .unwrap_or(0)
+    };
+    let mut visited: Vec<usize> = tvd.iter().map(|&z| layer_of(z)).collect();
+    visited.dedup();
+    visited.sort_unstable();
+    visited.dedup();
+    assert!(visited.len() >= 2, "layers visited: {visited:?}");
+
+    // The infeasible example says why, with numbers for the margins, and still writes its
+    // best schedule.
+    let p = planned(INFEASIBLE);
+    let j = &p.json;
+    assert_eq!(j["feasible"], false);
+    let reason = j["reason"].as_str().unwrap();
+    assert!(reason.starts_with("infeasible"), "{reason}");
+    assert!(
+        reason.contains("clearance") || reason.contains("exit miss") || reason.contains("radius"),
+        "{reason}"
+    );
+    assert!(
+        reason.contains(&format!("{:.3} m", num(j, "clearance_required_m")))
+            || reason.contains(&format!("{:.3} m", num(j, "exit_tolerance_m")))
+            || reason.contains(&format!("{:.1} m", num(j, "min_bend_radius_m"))),
+        "the reason gives the limit it misses: {reason}"
+    );
+    assert!(
+        reason.chars().filter(char::is_ascii_digit).count() >= 6,
+        "{reason}"
+    );
+    assert!(p.out.join("schedule.csv").is_file());
+}
+
+#[test]
+fn plan_json_has_the_documented_keys() {
+    let j = &planned(BOX).json;
+    for k in [
+        "feasible",
+        "reason",
+        "stages",
+        "bore_length_m",
+        "clearance_required_m",
+        "clearance_min_m",
+        "exit_error_m",
+        "exit_tolerance_m",
+        "max_dls_deg_30m",
+        "min_bend_radius_m",
+        "tightest_radius_m",
+        "candidates",
+        "planning_time_s",
+    ] {
+        assert!(j.get(k).is_some(), "plan.json lacks {k}");
+    }
+    let (header, _) = read_csv(&planned(BOX).out.join("schedule.csv"));
+    assert_eq!(
+        header,
+        [
+            "index",
+            "kind",
+            "toolface_deg",
+            "propulsion_n",
+            "drill_length_m",
+            "md_start_m",
+            "md_end_m",
+            "deflection_deg"
+        ]
+    );
+    let (header, _) = read_csv(&planned(BOX).out.join("path.csv"));
+    assert_eq!(
+        &header[..6],
+        ["md_m", "north_m", "east_m", "tvd_m", "inc_deg", "azi_deg"]
+    );
+    let (header, _) = read_csv(&planned(BOX).out.join("survey.csv"));
+    assert_eq!(
+        &header[..5],
+        ["md_m", "inc_deg", "azi_deg", "dls_deg_30m", "toolface_deg"]
+    );
+    let (header, _) = read_csv(&planned(BOX).out.join("hull.csv"));
+    assert_eq!(header, ["north_m", "bottom_tvd_m"]);
+}
+
+/// plan → schedule.csv → bore reproduces path.csv (to 1e-6 m; in fact exactly) and the
+/// measures of plan.json.
+#[test]
+fn replaying_a_plan_reproduces_its_path() {
+    for ex in EXAMPLES {
+        let p = planned(ex);
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("bore");
+        let report = bore_command(
+            Path::new(ex),
+            &p.out.join("schedule.csv"),
+            &out,
+            &PlanOptions { plots: false },
+        )
+        .unwrap();
+        let cols = ["md_m", "north_m", "east_m", "tvd_m"];
+        let planned_path = columns(&p.out.join("path.csv"), &cols);
+        let replayed = columns(&out.join("path.csv"), &cols);
+        assert_eq!(planned_path.len(), replayed.len(), "{ex}: station count");
+        for (i, (a, b)) in planned_path.iter().zip(&replayed).enumerate() {
+            let d = (a[1] - b[1]).hypot(a[2] - b[2]).hypot(a[3] - b[3]);
+            assert!(d <= 1e-6, "{ex}: station {i} moved by {d} m");
+            assert!((a[0] - b[0]).abs() <= 1e-6, "{ex}: station {i} MD");
+        }
+        let j = read_json(&out.join("bore.json"));
+        assert_eq!(j["command"], "bore");
+        assert_eq!(j["feasible"], p.json["feasible"], "{ex}: {}", j["reason"]);
+        assert_eq!(report.feasible, p.json["feasible"].as_bool().unwrap());
+        for k in [
+            "stages",
+            "bore_length_m",
+            "clearance_min_m",
+            "exit_error_m",
+            "max_dls_deg_30m",
+            "tightest_radius_m",
+        ] {
+            assert_eq!(j[k], p.json[k], "{ex}: {k}");
+        }
+        assert!(j.get("candidates").is_none() && j.get("planning_time_s").is_none());
+        assert_eq!(
+            std::fs::read(out.join("schedule.csv")).unwrap(),
+            std::fs::read(p.out.join("schedule.csv")).unwrap(),
+            "{ex}: the replay's schedule.csv is the plan's"
+        );
+    }
+}
+
+/// The bottom TVD of a polyline hull at `north` (linear between points), `None` outside it.
+fn bottom_at(hull: &[(f64, f64)], north: f64) -> Option<f64> {
+    let first = hull.first()?;
+    let last = hull.last()?;
+    if north < first.0 || north > last.0 {
+        return None;
+    }
+    hull.windows(2).find_map(|w| {
+        let (a, b) = (w[0], w[1]);
+        (a.0 <= north && north <= b.0).then(|| a.1 + (b.1 - a.1) * (north - a.0) / (b.0 - a.0))
+    })
+}
+
+/// The smallest (TVD − bottom) along the piecewise-linear path under the piecewise-linear
+/// hull. Between consecutive breakpoints (path stations and hull vertices) both are linear in
+/// north, so the minimum lies at a breakpoint.
+fn clearance(path: &[(f64, f64)], hull: &[(f64, f64)]) -> Option<f64> {
+    let mut best: Option<f64> = None;
+    let mut visit = |north: f64, tvd: f64| {
+        if let Some(b) = bottom_at(hull, north) {
+            best = Some(best.map_or(tvd - b, |c: f64| c.min(tvd - b)));
+        }
+    };
+    for &(n, z) in path {
+        visit(n, z);
+    }
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        for &(hn, _) in hull {
+            if a.0 < hn && hn < b.0 {
+                visit(hn, a.1 + (b.1 - a.1) * (hn - a.0) / (b.0 - a.0));
+            }
+        }
+    }
+    best
+}
+
+#[test]
+fn clearance_from_the_output_files_meets_the_requirement() {
+    for ex in EXAMPLES {
+        let p = planned(ex);
+        let path: Vec<(f64, f64)> = columns(&p.out.join("path.csv"), &["north_m", "tvd_m"])
+            .into_iter()
+            .map(|r| (r[0], r[1]))
+            .collect();
+        let hull: Vec<(f64, f64)> = columns(&p.out.join("hull.csv"), &["north_m", "bottom_tvd_m"])
+            .into_iter()
+            .map(|r| (r[0], r[1]))
+            .collect();
+        let c = clearance(&path, &hull).expect("the bore passes under the hull");
+        let reported = num(&p.json, "clearance_min_m");
+        assert!(
+            (c - reported).abs() < 1e-6,
+            "{ex}: independent clearance {c} m vs plan.json {reported} m"
+        );
+        if p.json["feasible"] == true {
+            assert!(c >= num(&p.json, "clearance_required_m"), "{ex}: {c} m");
+        }
+    }
+}
+
+/// Minimum curvature through survey.csv from the entry gives path.csv back to < 1 mm: the
+/// stations are dense enough to describe the bore.
+#[test]
+fn minimum_curvature_through_the_survey_gives_the_path() {
+    for ex in EXAMPLES {
+        let p = planned(ex);
+        let survey: Vec<Station> =
+            columns(&p.out.join("survey.csv"), &["md_m", "inc_deg", "azi_deg"])
+                .into_iter()
+                .map(|r| Station {
+                    md_m: r[0],
+                    inc_rad: r[1].to_radians(),
+                    azi_rad: r[2].to_radians(),
+                })
+                .collect();
+        let path = columns(
+            &p.out.join("path.csv"),
+            &["md_m", "north_m", "east_m", "tvd_m"],
+        );
+        assert_eq!(survey.len(), path.len());
+        let start = Position {
+            north_m: path[0][1],
+            east_m: path[0][2],
+            tvd_m: path[0][3],
+        };
+        let mc = minimum_curvature(start, &survey).unwrap();
+        let mut worst: f64 = 0.0;
+        for (q, r) in mc.iter().zip(&path) {
+            let d = (q.north_m - r[1])
+                .hypot(q.east_m - r[2])
+                .hypot(q.tvd_m - r[3]);
+            worst = worst.max(d);
+        }
+        assert!(worst < 1e-3, "{ex}: minimum curvature is off by {worst} m");
+    }
+}
+
+/// The survey's kink column holds the tangent jumps at steer-stage starts and ends: at a
+/// start the path turns by the guiding angle.
+#[test]
+fn survey_marks_the_tangent_jumps() {
+    let p = planned(BOX);
+    let rows = columns(
+        &p.out.join("survey.csv"),
+        &["md_m", "dls_deg_30m", "kink_deg"],
+    );
+    let (_, sched) = read_csv(&p.out.join("schedule.csv"));
+    let steers = sched.iter().filter(|r| r[1] == "steer").count();
+    let kinks: Vec<f64> = rows.iter().map(|r| r[2]).filter(|k| *k > 0.0).collect();
+    assert_eq!(
+        kinks.len(),
+        2 * steers,
+        "a jump at each steer start and end"
+    );
+    let w = load_wreck(Path::new(BOX)).unwrap();
+    let alpha = w.spec.bore.plate.guiding_angle_rad.to_degrees();
+    assert!(
+        (kinks[0] - alpha).abs() < 1e-9,
+        "{} vs α = {alpha}",
+        kinks[0]
+    );
+    for pair in rows.windows(2) {
+        if pair[1][0] == pair[0][0] {
+            assert_eq!(pair[1][1], 0.0, "no DLS over a zero course length");
+        }
+    }
+}
+
+// --- rejected inputs -------------------------------------------------------------------------
+
+/// A copy of the box example with `edit` applied, written next to a copy of the constants
+/// file so that its `[constants] file` include resolves.
+fn edited(edit: impl Fn(&str) -> String) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("data")).unwrap();
+    std::fs::create_dir(dir.path().join("examples")).unwrap();
+    std::fs::copy(
+        "data/calibrated.toml",
+        dir.path().join("data/calibrated.toml"),
+    )
+    .unwrap();
+    let text = edit(&std::fs::read_to_string(BOX).unwrap());
+    let path = dir.path().join("examples/wreck.toml");
+    std::fs::write(&path, text).unwrap();
+    (dir, path)
+}
+
+/// Runs `plan` on an edited example; it must fail at `key_path` with `value`, and leave no
+/// output directory.
+#[track_caller]
+fn rejected(edit: impl Fn(&str) -> String, key_path: &str, value: &str) -> String {
+    let (dir, path) = edited(edit);
+    let out = dir.path().join("out");
+    let err = plan_command(&path, &out, &PlanOptions { plots: true }).unwrap_err();
+    let msg = format!("{err:#}");
+    let scenario = err
+        .chain()
+        .find_map(|e| e.downcast_ref::<ScenarioError>())
+        .unwrap_or_else(|| panic!("not a scenario error: {msg}"));
+    assert_eq!(scenario.key_path(), key_path, "{msg}");
+    assert!(msg.contains(key_path) && msg.contains(value), "{msg}");
+    assert!(!out.exists(), "a rejected file wrote outputs");
+    msg
+}
+
+#[test]
+fn bad_wreck_files_name_the_key_and_write_nothing() {
+    rejected(
+        |t| t.replace("keel_tvd_m = 3.0", "keel_tvd_m = 3.0\nkeel_depth_m = 3.0"),
+        "hull.keel_depth_m",
+        "unknown key",
+    );
+    rejected(
+        |t| t.replace("clearance_m = 1.5", "clearance_m = -1.5"),
+        "constraints.clearance_m",
+        "-1.5",
+    );
+    let msg = rejected(
+        |t| {
+            t.replace(
+                "kind = \"box\"\ncentre_north_m = 30.0\nbeam_m = 22.0\nkeel_tvd_m = 3.0\nbilge_radius_m = 2.0",
+                "profile = [[19.0, 1.0], [25.0, 3.0], [25.0, 3.0], [41.0, 1.0]]",
+            )
+        },
+        "hull.profile[2].north_m",
+        "25",
+    );
+    assert!(msg.contains("strictly increasing"), "{msg}");
+    rejected(
+        |t| format!("{t}\n[[seabed.geology_change]]\ntime_s = 1.0\nsoil = \"soft\"\n"),
+        "seabed.geology_change",
+        "does not change in time",
+    );
+    rejected(
+        |t| t.replace("max_stages = 25", "max_stages = 0"),
+        "constraints.max_stages",
+        "0",
+    );
+    rejected(
+        |t| t.replace("inclination_deg = 70.0", "inclination_deg = 190.0"),
+        "entry.inclination_deg",
+        "190",
+    );
+    rejected(
+        |t| t.replace("north_m = 60.0", "north_m = 35.0"),
+        "exit.north_m",
+        "35",
+    );
+    // an error inside the included constants file nests its own key path
+    let (dir, path) = edited(|t| t.to_owned());
+    std::fs::write(
+        dir.path().join("data/calibrated.toml"),
+        "[bit]\nmass_kg = -1.0\n",
+    )
+    .unwrap();
+    let err = plan_command(
+        &path,
+        &dir.path().join("out"),
+        &PlanOptions { plots: false },
+    )
+    .unwrap_err();
+    let msg = format!("{err:#}");
+    assert!(
+        msg.contains("constants.file") && msg.contains("bit.mass_kg = -1"),
+        "{msg}"
+    );
+    assert!(!dir.path().join("out").exists());
+}
+
+#[test]
+fn bad_schedule_rows_name_the_row_and_column_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "index,kind,toolface_deg,propulsion_n,drill_length_m\n0,drill,,,5\n1,steer,0,-3000,\n",
+            Some(2),
+            "propulsion_n",
+        ),
+        (
+            "kind,toolface_deg,propulsion_n,drill_length_m\ndrill,,,five\n",
+            Some(1),
+            "drill_length_m",
+        ),
+        (
+            "kind,toolface_deg,propulsion_n,drill_length_m\nturn,0,3000,\n",
+            Some(1),
+            "kind",
+        ),
+        (
+            "kind,toolface_deg,propulsion_n,drill_length_m,speed\ndrill,,,5,1\n",
+            None,
+            "speed",
+        ),
+    ];
+    for (text, row, column) in cases {
+        let sched = dir.path().join("schedule.csv");
+        std::fs::write(&sched, text).unwrap();
+        let out = dir.path().join("out");
+        let err =
+            bore_command(Path::new(BOX), &sched, &out, &PlanOptions { plots: true }).unwrap_err();
+        let msg = format!("{err:#}");
+        let e = err
+            .chain()
+            .find_map(|e| e.downcast_ref::<ScheduleError>())
+            .unwrap_or_else(|| panic!("not a schedule error: {msg}"));
+        assert_eq!(e.row(), row, "{msg}");
+        assert_eq!(e.column(), Some(column), "{msg}");
+        assert!(
+            msg.contains("schedule.csv") && msg.contains(column),
+            "{msg}"
+        );
+        if let Some(r) = row {
+            assert!(msg.contains(&format!("row {r}")), "{msg}");
+        }
+        assert!(!out.exists(), "a rejected schedule wrote outputs");
+    }
+}
+
+/// A schedule that breaks the constraints replays fine and is reported infeasible, with the
+/// violated limits.
+#[test]
+fn replaying_an_infeasible_schedule_reports_the_violations() {
+    let dir = tempfile::tempdir().unwrap();
+    let sched = dir.path().join("schedule.csv");
+    std::fs::write(
+        &sched,
+        "kind,toolface_deg,propulsion_n,drill_length_m\ndrill,,,10\nsteer,0,5000,\ndrill,,,10\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let r = bore_command(Path::new(BOX), &sched, &out, &PlanOptions { plots: true }).unwrap();
+    assert!(!r.feasible);
+    assert!(
+        r.reason
+            .contains("propulsion 5000 N outside [1500, 3500] N"),
+        "{}",
+        r.reason
+    );
+    assert!(r.reason.contains("exit miss"), "{}", r.reason);
+    let j = read_json(&out.join("bore.json"));
+    assert_eq!(j["feasible"], false);
+    assert!(out.join("plots/profile.svg").is_file());
+}
