@@ -1,1 +1,1964 @@
-//! Ensemble command (being written).
+//! `mudpen ensemble` and `mudpen merge`: Monte Carlo runs of a stage or a bore over uncertain
+//! soils and constants, streamed to `samples.csv` and summarised in `summary.json`.
+//!
+//! This module owns the **ensemble file** (TOML, documented key by key in `docs/ensemble.md`),
+//! the random draws, and the output directory:
+//!
+//! - an ensemble file names a base scenario (`[ensemble] base`: a run scenario for
+//!   `kind = "stage"`, a wreck file for `kind = "bore"`) and the distributions of its uncertain
+//!   inputs (`[[ensemble.vary]]`), addressed by key path
+//!   ([`mudpen_core::ensemble::Target`]). [`load_ensemble`] validates it with errors that name
+//!   the key path ([`ScenarioError`]); errors inside the base file are nested at
+//!   `ensemble.base`;
+//! - **sample i** draws its inputs from a xoshiro256++ stream seeded by
+//!   [`mudpen_core::ensemble::sample_seed`]`(seed, i)` alone, in the declared order; the
+//!   closed loop's position-fix noise comes from the same stream after a `jump()` (2¹²⁸ draws
+//!   ahead), so adding a varied input does not change the noise. Normal deviates are
+//!   Box-Muller, one per two uniforms (rand_distr is not a dependency; this is the only
+//!   distribution code, a few lines);
+//! - **truncation**: a draw outside `[min, max]` or outside the target's physical range (a
+//!   negative cohesion, φ ≥ 90°) is drawn again, up to [`MAX_TRIES`] times, then clamped to
+//!   `[min, max]` (`truncate = "resample"`, the default); `truncate = "clamp"` clamps at once.
+//!   A sample whose inputs are still invalid (e.g. layers out of order) is kept as a row with
+//!   its `error` and counted as failed;
+//! - **streaming**: samples are computed in chunks of [`CHUNK_SAMPLES`] on a rayon pool of
+//!   `threads` threads, and each chunk's rows are appended in index order and `fsync`ed by a
+//!   writer thread while the next chunk is computed. Memory does not grow with N;
+//! - **resume**: a killed run continues (`resume`) after the last complete row: the header
+//!   and `ensemble.json` must match, a truncated final line is dropped;
+//! - **shards**: shard K of N (1-based) computes the contiguous index block
+//!   [`mudpen_core::ensemble::shard_range`]; [`merge_command`] concatenates complete shards;
+//! - **summary**: `summary.json` is computed from `samples.csv` alone, in three streaming
+//!   passes ([`mudpen_core::ensemble::ExactQuantiles`]), so a merged set of shards gives the
+//!   same bytes as a single run.
+//!
+//! Every file is byte-identical at any thread count, across a resume and across shards: a
+//! row depends only on (scenario, seed, index), floats use Rust's shortest round-trip
+//! `Display`, and statistics are accumulated in index order.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, IsTerminal, Seek, SeekFrom, Write};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use mudpen_core::bore::{validate_stage, BoreStage};
+use mudpen_core::ensemble::{
+    closed_loop, open_loop, sample_seed, shard_range, ClosedLoop, ExactQuantiles, FixNoise,
+    Moments, Replan, Target, Z95,
+};
+use mudpen_core::params::{BitConstants, NUMERIC_KEYS};
+use mudpen_core::planner::{plan, WreckSpec};
+use mudpen_core::soil::Layer;
+use mudpen_core::stage::{stage_summary, StageSpec};
+use rand::{RngCore, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use serde::ser::{SerializeMap, Serializer};
+use serde::{Deserialize, Serialize};
+
+use crate::output::{ensure_dir, write_atomic};
+use crate::scenario::{base_dir_of, from_toml_str, load_scenario, read_text, ScenarioError};
+use crate::wreck::{load_wreck, parse_schedule, SearchToml};
+
+/// Samples per chunk: computed in parallel, then appended and `fsync`ed together.
+///
+/// 1024 stage samples are about 20 ms of work on two threads, so the per-chunk `fsync` (which
+/// the writer thread overlaps with the next chunk) costs little, and a kill loses at most one
+/// chunk of work.
+pub const CHUNK_SAMPLES: u64 = 1024;
+/// Draws of one input before a truncated distribution falls back to clamping.
+///
+/// 64 misses in a row happen with probability < 10⁻³ unless `[min, max]` holds less than
+/// about 10 % of the distribution, where clamping is the honest answer anyway.
+pub const MAX_TRIES: u32 = 64;
+/// The format tag of `ensemble.json` and `summary.json`.
+pub const FORMAT: &str = "mudpen-ensemble/1";
+/// The rows, one per sample.
+pub const SAMPLES_CSV: &str = "samples.csv";
+/// The statistics.
+pub const SUMMARY_JSON: &str = "summary.json";
+/// What was run: kind, seed, sample range, columns and a fingerprint of the scenario.
+pub const MANIFEST_JSON: &str = "ensemble.json";
+
+/// The numeric outcome columns of a stage ensemble (`summary.json` keys of the stage).
+pub const STAGE_OUTCOMES: [&str; 12] = [
+    "theta_final_deg",
+    "s_final_m",
+    "x_final_m",
+    "z_final_m",
+    "depth_final_m",
+    "q_max_deg_s",
+    "p1_max_n",
+    "pipe_torque_max_n_m",
+    "t_translation_stop_s",
+    "t_rotation_start_s",
+    "t_rotation_stop_s",
+    "t_end_s",
+];
+/// The numeric outcome columns of one loop of a bore ensemble, after its `open_`/`closed_`
+/// prefix; `success` (0 or 1) precedes them.
+pub const BORE_OUTCOMES: [&str; 5] = [
+    "clearance_min_m",
+    "exit_error_m",
+    "bore_length_m",
+    "stages",
+    "replans",
+];
+
+// ---------------------------------------------------------------------------------------------
+// The ensemble file: serde types
+// ---------------------------------------------------------------------------------------------
+
+/// A whole ensemble file, as written.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnsembleFileToml {
+    /// Optional title (default: the base scenario's).
+    pub title: Option<String>,
+    /// `[ensemble]`.
+    pub ensemble: EnsembleToml,
+}
+
+/// `kind`: what one sample simulates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum KindToml {
+    /// One steering stage of a run scenario.
+    Stage,
+    /// A whole bore schedule of a wreck file.
+    Bore,
+}
+
+/// `[ensemble]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnsembleToml {
+    /// `"stage"` or `"bore"`. Required.
+    pub kind: KindToml,
+    /// The base scenario, relative to the ensemble file: a run scenario (stage) or a wreck
+    /// file (bore). Required.
+    pub base: String,
+    /// Bore only: the nominal schedule CSV (the format of `mudpen plan`'s `schedule.csv`),
+    /// relative to the ensemble file. Default: planned on the nominal soil.
+    pub schedule: Option<String>,
+    /// `[[ensemble.vary]]`: the uncertain inputs, drawn in this order.
+    #[serde(default)]
+    pub vary: Vec<VaryToml>,
+    /// Bore only: `[ensemble.closed_loop]`, the closed loop with noisy position fixes.
+    pub closed_loop: Option<ClosedLoopToml>,
+}
+
+/// `distribution`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DistributionToml {
+    /// `mean` (default: the base value), `sd`.
+    Normal,
+    /// `median` (default: the base value), `sigma` (of ln x).
+    Lognormal,
+    /// `min`, `max`.
+    Uniform,
+}
+
+/// `truncate`: what happens to a draw outside the bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TruncateToml {
+    /// Draw again (up to [`MAX_TRIES`] times), then clamp. The default.
+    #[default]
+    Resample,
+    /// Clamp to `[min, max]` at once.
+    Clamp,
+}
+
+/// `[[ensemble.vary]]`: one uncertain input.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VaryToml {
+    /// Key path of the input: `seabed.layers[i].cohesion_pa`, `.friction_angle_deg`,
+    /// `.unit_weight_n_m3`, `.top_depth_m` (i ≥ 1), or `bit.KEY`. Required.
+    pub target: String,
+    /// `"normal"`, `"lognormal"` or `"uniform"`. Required.
+    pub distribution: DistributionToml,
+    /// Normal: mean, in the target's unit; default the base value.
+    pub mean: Option<f64>,
+    /// Normal: standard deviation (≥ 0). Required for a normal.
+    pub sd: Option<f64>,
+    /// Lognormal: median (> 0); default the base value.
+    pub median: Option<f64>,
+    /// Lognormal: standard deviation of ln x (≥ 0). Required for a lognormal.
+    pub sigma: Option<f64>,
+    /// Lower bound (required for a uniform).
+    pub min: Option<f64>,
+    /// Upper bound (required for a uniform).
+    pub max: Option<f64>,
+    /// `"resample"` (default) or `"clamp"`; normal and lognormal only.
+    pub truncate: Option<TruncateToml>,
+}
+
+/// `[ensemble.closed_loop]`: position fixes and re-plans.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClosedLoopToml {
+    /// Standard deviation of each coordinate of a fix, m. Default 0.
+    pub position_sd_m: Option<f64>,
+    /// Standard deviation of the inclination of a fix, degrees. Default 0.
+    pub inclination_sd_deg: Option<f64>,
+    /// Standard deviation of the azimuth of a fix, degrees. Default 0.
+    pub azimuth_sd_deg: Option<f64>,
+    /// Re-plan after every k-th stage (steer or drill), k ≥ 1. Default: after every steer
+    /// stage.
+    pub replan_every_stages: Option<i64>,
+    /// `[ensemble.closed_loop.search]`: planner settings of the re-plans, overriding the
+    /// wreck file's `[search]` key by key.
+    pub search: Option<SearchToml>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// The validated ensemble
+// ---------------------------------------------------------------------------------------------
+
+/// A validated distribution, in the target's unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Distribution {
+    /// N(mean, sd²).
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation (≥ 0).
+        sd: f64,
+    },
+    /// exp(N(ln median, sigma²)).
+    LogNormal {
+        /// Median (> 0).
+        median: f64,
+        /// Standard deviation of ln x (≥ 0).
+        sigma: f64,
+    },
+    /// U(min, max).
+    Uniform {
+        /// Lower end.
+        min: f64,
+        /// Upper end (> min).
+        max: f64,
+    },
+}
+
+/// How draws outside the bounds are handled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Truncation {
+    /// Draw again up to [`MAX_TRIES`] times, then clamp.
+    Resample,
+    /// Clamp at once.
+    Clamp,
+}
+
+/// One validated uncertain input.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vary {
+    /// What it sets.
+    pub target: Target,
+    /// Its distribution.
+    pub distribution: Distribution,
+    /// Bounds, in the target's unit (±∞ when not given).
+    pub bounds: (f64, f64),
+    /// Out-of-bounds handling.
+    pub truncate: Truncation,
+}
+
+/// What one sample simulates.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Base {
+    /// One steering stage (the run scenario's stage, on the fast path).
+    Stage(Box<StageSpec>),
+    /// A bore schedule through a wreck.
+    Bore {
+        /// The nominal wreck.
+        wreck: Box<WreckSpec>,
+        /// The nominal schedule from `ensemble.schedule` (`None`: plan it).
+        schedule: Option<Vec<BoreStage>>,
+        /// The closed loop, if configured.
+        closed_loop: Option<ClosedLoop>,
+    },
+}
+
+/// A parsed and validated ensemble file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnsembleScenario {
+    /// Title (the ensemble file's, else the base's).
+    pub title: Option<String>,
+    /// The base.
+    pub base: Base,
+    /// The uncertain inputs, in draw order.
+    pub vary: Vec<Vary>,
+}
+
+/// Reads and validates an ensemble file; the base and schedule files resolve relative to it.
+pub fn load_ensemble(path: &Path) -> Result<EnsembleScenario, ScenarioError> {
+    let text = read_text(path)?;
+    parse_ensemble_in(&text, base_dir_of(path))
+}
+
+/// Parses and validates an ensemble file's text; `base_dir` resolves its file references.
+/// The only I/O is reading the base scenario and the schedule.
+pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario, ScenarioError> {
+    let t: EnsembleFileToml = from_toml_str(text)?;
+    let e = &t.ensemble;
+    let base_path = base_dir.join(&e.base);
+    let included = |source: ScenarioError| ScenarioError::Included {
+        key_path: "ensemble.base".into(),
+        file: e.base.clone(),
+        path: base_path.clone(),
+        source: Box::new(source),
+    };
+    let (base, base_title) = match e.kind {
+        KindToml::Stage => {
+            for (key, given) in [
+                ("schedule", e.schedule.is_some()),
+                ("closed_loop", e.closed_loop.is_some()),
+            ] {
+                if given {
+                    return Err(ScenarioError::Conflict {
+                        key_path: format!("ensemble.{key}"),
+                        message: "only a bore ensemble (kind = \"bore\") has a schedule and a \
+                                  closed loop"
+                            .into(),
+                    });
+                }
+            }
+            let sc = load_scenario(&base_path).map_err(included)?;
+            let mut spec = sc.spec;
+            spec.solver.output_interval_s = None; // the fast path: no trajectory
+            (Base::Stage(Box::new(spec)), sc.title)
+        }
+        KindToml::Bore => {
+            let w = load_wreck(&base_path).map_err(included)?;
+            let schedule = match &e.schedule {
+                None => None,
+                Some(file) => Some(load_schedule_at(base_dir, file)?),
+            };
+            let closed_loop = match &e.closed_loop {
+                None => None,
+                Some(c) => Some(closed_loop_of(c, &w.spec)?),
+            };
+            (
+                Base::Bore {
+                    wreck: Box::new(w.spec),
+                    schedule,
+                    closed_loop,
+                },
+                w.title,
+            )
+        }
+    };
+    let (constants, layers) = base.inputs();
+    let mut vary: Vec<Vary> = Vec::with_capacity(e.vary.len());
+    for (i, v) in e.vary.iter().enumerate() {
+        let p = format!("ensemble.vary[{i}]");
+        let item = vary_of(v, &p, &constants, &layers)?;
+        if let Some(j) = vary.iter().position(|o| o.target == item.target) {
+            return Err(ScenarioError::Conflict {
+                key_path: format!("{p}.target"),
+                message: format!(
+                    "{} is already varied by ensemble.vary[{j}]",
+                    item.target.key()
+                ),
+            });
+        }
+        vary.push(item);
+    }
+    Ok(EnsembleScenario {
+        title: t.title.or(base_title),
+        base,
+        vary,
+    })
+}
+
+fn load_schedule_at(base_dir: &Path, file: &str) -> Result<Vec<BoreStage>, ScenarioError> {
+    let path = base_dir.join(file);
+    let bad = |message: String| ScenarioError::InvalidValue {
+        key_path: "ensemble.schedule".into(),
+        value: format!("\"{file}\""),
+        message,
+    };
+    let text = read_text(&path).map_err(|e| bad(e.to_string()))?;
+    let schedule = parse_schedule(&text).map_err(|e| bad(e.to_string()))?;
+    for (i, s) in schedule.iter().enumerate() {
+        validate_stage(s, i).map_err(|e| bad(e.to_string()))?;
+    }
+    if schedule.is_empty() {
+        return Err(bad("a schedule with at least one stage".into()));
+    }
+    Ok(schedule)
+}
+
+fn closed_loop_of(c: &ClosedLoopToml, w: &WreckSpec) -> Result<ClosedLoop, ScenarioError> {
+    let p = "ensemble.closed_loop";
+    let sd = |key: &str, v: Option<f64>| -> Result<f64, ScenarioError> {
+        let v = v.unwrap_or(0.0);
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(ScenarioError::out_of_range(
+                format!("{p}.{key}"),
+                v,
+                "a finite standard deviation >= 0",
+            ))
+        }
+    };
+    let noise = FixNoise {
+        position_sd_m: sd("position_sd_m", c.position_sd_m)?,
+        inclination_sd_rad: sd("inclination_sd_deg", c.inclination_sd_deg)?.to_radians(),
+        azimuth_sd_rad: sd("azimuth_sd_deg", c.azimuth_sd_deg)?.to_radians(),
+    };
+    let replan = match c.replan_every_stages {
+        None => Replan::AfterSteer,
+        Some(k) if (1..=1000).contains(&k) => Replan::EveryStages(k as usize),
+        Some(k) => {
+            return Err(ScenarioError::OutOfRange {
+                key_path: format!("{p}.replan_every_stages"),
+                value: k.to_string(),
+                expected: "an integer in [1, 1000]".into(),
+            })
+        }
+    };
+    let mut search = w.search;
+    if let Some(s) = &c.search {
+        let given = s.to_core(&format!("{p}.search"))?;
+        if s.propulsion_levels.is_some() {
+            search.propulsion_levels = given.propulsion_levels;
+        }
+        if s.spacing_levels.is_some() {
+            search.spacing_levels = given.spacing_levels;
+        }
+        if s.spacing_growth.is_some() {
+            search.spacing_growth = given.spacing_growth;
+        }
+        if s.max_drops.is_some() {
+            search.max_drops = given.max_drops;
+        }
+        if s.clearance_step_m.is_some() {
+            search.clearance_step_m = given.clearance_step_m;
+        }
+    }
+    Ok(ClosedLoop {
+        noise,
+        replan,
+        search,
+    })
+}
+
+fn target_help() -> String {
+    format!(
+        "expected seabed.layers[i].cohesion_pa, seabed.layers[i].friction_angle_deg, \
+         seabed.layers[i].unit_weight_n_m3, seabed.layers[i].top_depth_m (i >= 1) or bit.KEY \
+         with KEY one of {}",
+        NUMERIC_KEYS.join(", ")
+    )
+}
+
+fn vary_of(
+    v: &VaryToml,
+    p: &str,
+    constants: &BitConstants,
+    layers: &[Layer],
+) -> Result<Vary, ScenarioError> {
+    let target = Target::parse(&v.target).ok_or_else(|| ScenarioError::InvalidValue {
+        key_path: format!("{p}.target"),
+        value: format!("\"{}\"", v.target),
+        message: format!("unknown target: {}", target_help()),
+    })?;
+    let Some(base_value) = target.value(constants, layers) else {
+        return Err(ScenarioError::InvalidValue {
+            key_path: format!("{p}.target"),
+            value: format!("\"{}\"", v.target),
+            message: format!(
+                "the base seabed has {} layer(s): indices 0 to {}",
+                layers.len(),
+                layers.len().saturating_sub(1)
+            ),
+        });
+    };
+    if let Target::Layer {
+        index: 0,
+        property: mudpen_core::ensemble::LayerProperty::TopDepth,
+    } = target
+    {
+        return Err(ScenarioError::InvalidValue {
+            key_path: format!("{p}.target"),
+            value: format!("\"{}\"", v.target),
+            message: "the first layer's top is the seabed (0 m) and cannot vary".into(),
+        });
+    }
+    let key = |k: &str| format!("{p}.{k}");
+    let not_for = |k: &str, given: bool, what: &str| -> Result<(), ScenarioError> {
+        if given {
+            Err(ScenarioError::Conflict {
+                key_path: key(k),
+                message: format!("{what}: remove `{k}`"),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    let finite = |k: &str, x: f64, expected: &str| -> Result<f64, ScenarioError> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(ScenarioError::out_of_range(key(k), x, expected))
+        }
+    };
+    // a value is admissible where the target accepts it in the base
+    let admissible = |k: &str, x: f64| -> Result<(), ScenarioError> {
+        let (mut c, mut l) = (*constants, layers.to_vec());
+        target.apply(&mut c, &mut l, x).map_err(|e| {
+            ScenarioError::out_of_range(
+                key(k),
+                x,
+                format!("a value {} accepts: {}", target.key(), e.expected),
+            )
+        })
+    };
+    let min = v
+        .min
+        .map(|x| finite("min", x, "a finite bound"))
+        .transpose()?;
+    let max = v
+        .max
+        .map(|x| finite("max", x, "a finite bound"))
+        .transpose()?;
+    if let (Some(lo), Some(hi)) = (min, max) {
+        if lo >= hi {
+            return Err(ScenarioError::out_of_range(
+                key("max"),
+                hi,
+                format!("a bound > min = {lo}"),
+            ));
+        }
+    }
+    for (k, b) in [("min", min), ("max", max)] {
+        if let Some(b) = b {
+            admissible(k, b)?;
+        }
+    }
+    let within = |k: &str, x: f64| -> Result<(), ScenarioError> {
+        if min.is_some_and(|lo| x < lo) || max.is_some_and(|hi| x > hi) {
+            Err(ScenarioError::out_of_range(
+                key(k),
+                x,
+                format!(
+                    "a value in [min, max] = [{}, {}]",
+                    min.unwrap_or(f64::NEG_INFINITY),
+                    max.unwrap_or(f64::INFINITY)
+                ),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    let truncate = match v.truncate.unwrap_or_default() {
+        TruncateToml::Resample => Truncation::Resample,
+        TruncateToml::Clamp => Truncation::Clamp,
+    };
+    let distribution =
+        match v.distribution {
+            DistributionToml::Normal => {
+                let what = "a normal distribution takes mean and sd";
+                not_for("median", v.median.is_some(), what)?;
+                not_for("sigma", v.sigma.is_some(), what)?;
+                let sd = v.sd.ok_or_else(|| ScenarioError::MissingKey {
+                    key_path: key("sd"),
+                })?;
+                if !(sd.is_finite() && sd >= 0.0) {
+                    return Err(ScenarioError::out_of_range(
+                        key("sd"),
+                        sd,
+                        "a finite standard deviation >= 0",
+                    ));
+                }
+                let mean = finite("mean", v.mean.unwrap_or(base_value), "a finite mean")?;
+                within(if v.mean.is_some() { "mean" } else { "target" }, mean)?;
+                admissible("mean", mean)?;
+                Distribution::Normal { mean, sd }
+            }
+            DistributionToml::Lognormal => {
+                let what = "a lognormal distribution takes median and sigma";
+                not_for("mean", v.mean.is_some(), what)?;
+                not_for("sd", v.sd.is_some(), what)?;
+                let sigma = v.sigma.ok_or_else(|| ScenarioError::MissingKey {
+                    key_path: key("sigma"),
+                })?;
+                if !(sigma.is_finite() && sigma >= 0.0) {
+                    return Err(ScenarioError::out_of_range(
+                        key("sigma"),
+                        sigma,
+                        "a finite standard deviation of ln x >= 0",
+                    ));
+                }
+                let median = v.median.unwrap_or(base_value);
+                if !(median.is_finite() && median > 0.0) {
+                    return Err(ScenarioError::out_of_range(
+                    key(if v.median.is_some() { "median" } else { "target" }),
+                    median,
+                    "a finite median > 0 (a lognormal is positive; give `median` when the base \
+                     value is 0)",
+                ));
+                }
+                within(
+                    if v.median.is_some() {
+                        "median"
+                    } else {
+                        "target"
+                    },
+                    median,
+                )?;
+                admissible("median", median)?;
+                Distribution::LogNormal { median, sigma }
+            }
+            DistributionToml::Uniform => {
+                let what = "a uniform distribution takes min and max only";
+                for (k, given) in [
+                    ("mean", v.mean.is_some()),
+                    ("sd", v.sd.is_some()),
+                    ("median", v.median.is_some()),
+                    ("sigma", v.sigma.is_some()),
+                    ("truncate", v.truncate.is_some()),
+                ] {
+                    not_for(k, given, what)?;
+                }
+                let lo = min.ok_or_else(|| ScenarioError::MissingKey {
+                    key_path: key("min"),
+                })?;
+                let hi = max.ok_or_else(|| ScenarioError::MissingKey {
+                    key_path: key("max"),
+                })?;
+                Distribution::Uniform { min: lo, max: hi }
+            }
+        };
+    Ok(Vary {
+        target,
+        distribution,
+        bounds: (
+            min.unwrap_or(f64::NEG_INFINITY),
+            max.unwrap_or(f64::INFINITY),
+        ),
+        truncate,
+    })
+}
+
+impl Base {
+    /// The base's bit constants and layers (what the targets address).
+    pub fn inputs(&self) -> (BitConstants, Vec<Layer>) {
+        match self {
+            Base::Stage(s) => (s.constants, s.seabed.layers.clone()),
+            Base::Bore { wreck, .. } => (wreck.bore.constants, wreck.bore.layers.clone()),
+        }
+    }
+
+    fn kind(&self) -> &'static str {
+        match self {
+            Base::Stage(_) => "stage",
+            Base::Bore { .. } => "bore",
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sampling
+// ---------------------------------------------------------------------------------------------
+
+/// A uniform draw in [0, 1) from the top 53 bits of one output.
+fn uniform(rng: &mut Xoshiro256PlusPlus) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// A standard normal draw (Box-Muller, the cosine branch; two uniforms per draw).
+fn standard_normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
+    let u1 = 1.0 - uniform(rng); // (0, 1]
+    let u2 = uniform(rng);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl Distribution {
+    /// One draw.
+    fn draw(&self, rng: &mut Xoshiro256PlusPlus) -> f64 {
+        match *self {
+            Distribution::Normal { mean, sd } => mean + sd * standard_normal(rng),
+            Distribution::LogNormal { median, sigma } => {
+                median * (sigma * standard_normal(rng)).exp()
+            }
+            Distribution::Uniform { min, max } => {
+                (min + (max - min) * uniform(rng)).clamp(min, max)
+            }
+        }
+    }
+}
+
+impl Vary {
+    /// Draws the input and applies it to `constants`/`layers`. Returns the value and, if the
+    /// target refused it, why.
+    fn sample(
+        &self,
+        rng: &mut Xoshiro256PlusPlus,
+        constants: &mut BitConstants,
+        layers: &mut [Layer],
+    ) -> (f64, Option<String>) {
+        let (lo, hi) = self.bounds;
+        let tries = match self.truncate {
+            Truncation::Resample => MAX_TRIES,
+            Truncation::Clamp => 0,
+        };
+        for _ in 0..tries {
+            let x = self.distribution.draw(rng);
+            if x >= lo && x <= hi && self.target.apply(constants, layers, x).is_ok() {
+                return (x, None);
+            }
+        }
+        let x = self.distribution.draw(rng).clamp(lo, hi);
+        match self.target.apply(constants, layers, x) {
+            Ok(()) => (x, None),
+            Err(e) => (x, Some(e.to_string())),
+        }
+    }
+}
+
+/// A prepared ensemble: the validated scenario with its nominal schedule planned, ready to
+/// compute rows.
+#[derive(Debug, Clone)]
+pub struct PreparedEnsemble {
+    /// The scenario.
+    pub scenario: EnsembleScenario,
+    /// Bore: the nominal schedule (from the file or planned); empty for a stage.
+    pub schedule: Vec<BoreStage>,
+    /// What `ensemble.json` records about the setup (copied into `summary.json`).
+    pub context: serde_json::Value,
+    layout: Layout,
+    fingerprint: String,
+}
+
+impl PreparedEnsemble {
+    /// Loads an ensemble file and plans the nominal schedule of a bore without one.
+    pub fn load(path: &Path) -> Result<Self> {
+        let sc = load_ensemble(path).with_context(|| path.display().to_string())?;
+        Self::prepare(sc).with_context(|| format!("preparing {}", path.display()))
+    }
+
+    /// Plans the nominal schedule of a bore without one (on the nominal soil, with
+    /// [`plan`]) and records the setup.
+    pub fn prepare(scenario: EnsembleScenario) -> Result<Self> {
+        let mut context = serde_json::Map::new();
+        let mut schedule = Vec::new();
+        if let Base::Bore {
+            wreck,
+            schedule: given,
+            closed_loop: cl,
+        } = &scenario.base
+        {
+            let (source, nominal) = match given {
+                Some(s) => {
+                    let o = open_loop(wreck, s).context("replaying the nominal schedule")?;
+                    ("schedule file", (s.clone(), o))
+                }
+                None => {
+                    let p = plan(wreck).context("planning on the nominal soil")?;
+                    let o = open_loop(wreck, &p.schedule).context("replaying the nominal plan")?;
+                    ("planned on the nominal soil", (p.schedule, o))
+                }
+            };
+            let (s, o) = nominal;
+            context.insert(
+                "nominal".into(),
+                serde_json::json!({
+                    "source": source,
+                    "stages": s.len(),
+                    "success": o.success,
+                    "clearance_min_m": o.clearance_min_m,
+                    "exit_error_m": o.exit_error_m,
+                    "bore_length_m": o.bore_length_m,
+                }),
+            );
+            context.insert(
+                "constraints".into(),
+                serde_json::json!({
+                    "clearance_m": wreck.clearance_m,
+                    "exit_tolerance_m": wreck.exit_tolerance_m,
+                    "max_stages": wreck.max_stages,
+                }),
+            );
+            if let Some(c) = cl {
+                context.insert(
+                    "closed_loop".into(),
+                    serde_json::json!({
+                        "position_sd_m": c.noise.position_sd_m,
+                        "inclination_sd_deg": c.noise.inclination_sd_rad.to_degrees(),
+                        "azimuth_sd_deg": c.noise.azimuth_sd_rad.to_degrees(),
+                        "replan": match c.replan {
+                            Replan::AfterSteer => "after every steer stage".to_owned(),
+                            Replan::EveryStages(k) => format!("after every {k} stage(s)"),
+                        },
+                        "search": {
+                            "propulsion_levels": c.search.propulsion_levels,
+                            "spacing_levels": c.search.spacing_levels,
+                            "spacing_growth": c.search.spacing_growth,
+                            "max_drops": c.search.max_drops,
+                            "clearance_step_m": c.search.clearance_step_m,
+                        },
+                    }),
+                );
+            }
+            schedule = s;
+        }
+        let vary: Vec<serde_json::Value> = scenario
+            .vary
+            .iter()
+            .map(|v| {
+                let mut m = serde_json::Map::new();
+                m.insert("target".into(), v.target.key().into());
+                match v.distribution {
+                    Distribution::Normal { mean, sd } => {
+                        m.insert("distribution".into(), "normal".into());
+                        m.insert("mean".into(), mean.into());
+                        m.insert("sd".into(), sd.into());
+                    }
+                    Distribution::LogNormal { median, sigma } => {
+                        m.insert("distribution".into(), "lognormal".into());
+                        m.insert("median".into(), median.into());
+                        m.insert("sigma".into(), sigma.into());
+                    }
+                    Distribution::Uniform { .. } => {
+                        m.insert("distribution".into(), "uniform".into());
+                    }
+                }
+                let (lo, hi) = v.bounds;
+                m.insert("min".into(), lo.is_finite().then_some(lo).into());
+                m.insert("max".into(), hi.is_finite().then_some(hi).into());
+                m.insert(
+                    "truncate".into(),
+                    match v.truncate {
+                        Truncation::Resample => "resample",
+                        Truncation::Clamp => "clamp",
+                    }
+                    .into(),
+                );
+                serde_json::Value::Object(m)
+            })
+            .collect();
+        context.insert("vary".into(), vary.into());
+        let layout = Layout {
+            kind: scenario.base.kind().to_owned(),
+            inputs: scenario.vary.iter().map(|v| v.target.key()).collect(),
+            closed_loop: matches!(
+                scenario.base,
+                Base::Bore {
+                    closed_loop: Some(_),
+                    ..
+                }
+            ),
+        };
+        // what a row depends on, besides (seed, index)
+        let fingerprint = fnv1a(
+            format!(
+                "{FORMAT}\n{:?}\n{:?}\n{:?}\n{:?}",
+                scenario.base,
+                scenario.vary,
+                schedule,
+                layout.columns()
+            )
+            .as_bytes(),
+        );
+        Ok(Self {
+            scenario,
+            schedule,
+            context: serde_json::Value::Object(context),
+            layout,
+            fingerprint: format!("{fingerprint:016x}"),
+        })
+    }
+
+    /// The columns of `samples.csv`.
+    pub fn columns(&self) -> Vec<String> {
+        self.layout.columns()
+    }
+
+    /// The row of sample `index` under `seed` (without the newline). It depends on
+    /// (scenario, seed, index) alone.
+    pub fn row(&self, seed: u64, index: u64) -> String {
+        let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(seed, index));
+        let mut noise = rng.clone();
+        noise.jump();
+        let (mut constants, mut layers) = self.scenario.base.inputs();
+        let mut row = index.to_string();
+        let mut error: Option<String> = None;
+        for v in &self.scenario.vary {
+            let (x, e) = v.sample(&mut rng, &mut constants, &mut layers);
+            push_num(&mut row, x);
+            if error.is_none() {
+                error = e;
+            }
+        }
+        match &self.scenario.base {
+            Base::Stage(base) => {
+                let summary = if error.is_none() {
+                    let spec = StageSpec {
+                        constants,
+                        seabed: mudpen_core::soil::Seabed {
+                            layers,
+                            changes: base.seabed.changes.clone(),
+                        },
+                        ..(**base).clone()
+                    };
+                    match stage_summary(&spec) {
+                        Ok(s) => Some(s),
+                        Err(e) => {
+                            error = Some(e.to_string());
+                            None
+                        }
+                    }
+                } else {
+                    None
+                };
+                for key in STAGE_OUTCOMES {
+                    row.push(',');
+                    if let Some(x) = summary
+                        .as_ref()
+                        .and_then(|s| crate::studies::quantity(s, key))
+                    {
+                        push_bare(&mut row, x);
+                    }
+                }
+                row.push(',');
+                if let Some(s) = &summary {
+                    row.push_str(&s.end_reason);
+                }
+            }
+            Base::Bore {
+                wreck,
+                closed_loop: cl,
+                ..
+            } => {
+                let mut truth = (**wreck).clone();
+                truth.bore.constants = constants;
+                truth.bore.layers = layers;
+                let mut outcomes = [None, None];
+                if error.is_none() {
+                    let r = open_loop(&truth, &self.schedule).and_then(|o| {
+                        let c = match cl {
+                            Some(cl) => {
+                                Some(closed_loop(&truth, wreck, &self.schedule, cl, &mut || {
+                                    standard_normal(&mut noise)
+                                })?)
+                            }
+                            None => None,
+                        };
+                        Ok((o, c))
+                    });
+                    match r {
+                        Ok((o, c)) => outcomes = [Some(o), c],
+                        Err(e) => error = Some(e.to_string()),
+                    }
+                }
+                let loops = if cl.is_some() { 2 } else { 1 };
+                for o in &outcomes[..loops] {
+                    match o {
+                        Some(o) => {
+                            row.push_str(if o.success { ",1" } else { ",0" });
+                            row.push(',');
+                            if let Some(c) = o.clearance_min_m {
+                                push_bare(&mut row, c);
+                            }
+                            push_num(&mut row, o.exit_error_m);
+                            push_num(&mut row, o.bore_length_m);
+                            row.push_str(&format!(",{},{}", o.stages, o.replans));
+                        }
+                        None => row.push_str(",,,,,,"),
+                    }
+                }
+            }
+        }
+        row.push(',');
+        if let Some(e) = error {
+            row.push_str(&sanitize(&e));
+        }
+        row
+    }
+}
+
+fn push_num(row: &mut String, x: f64) {
+    row.push(',');
+    push_bare(row, x);
+}
+
+fn push_bare(row: &mut String, x: f64) {
+    use std::fmt::Write as _;
+    let _ = write!(row, "{x}");
+}
+
+/// An error message as one CSV field: no separators, quotes or line breaks.
+fn sanitize(message: &str) -> String {
+    let s: String = message
+        .chars()
+        .map(|c| match c {
+            ',' => ';',
+            '"' => '\'',
+            '\n' | '\r' => ' ',
+            c => c,
+        })
+        .collect();
+    if s.is_empty() {
+        "error".into()
+    } else {
+        s
+    }
+}
+
+/// 64-bit FNV-1a.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+// ---------------------------------------------------------------------------------------------
+// Layout and manifest
+// ---------------------------------------------------------------------------------------------
+
+/// The columns of `samples.csv`, and what each means to the summary.
+#[derive(Debug, Clone, PartialEq)]
+struct Layout {
+    kind: String,
+    inputs: Vec<String>,
+    closed_loop: bool,
+}
+
+/// What a column contributes to the summary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Role {
+    Index,
+    Input,
+    /// A numeric outcome of group g (stage: 0; bore: 0 open, 1 closed).
+    Outcome(usize),
+    /// A 0/1 success flag of group g.
+    Flag(usize),
+    Label,
+    Error,
+}
+
+impl Layout {
+    fn loops(&self) -> Vec<&'static str> {
+        if self.kind == "stage" {
+            vec![]
+        } else if self.closed_loop {
+            vec!["open", "closed"]
+        } else {
+            vec!["open"]
+        }
+    }
+
+    fn columns_with_roles(&self) -> Vec<(String, Role)> {
+        let mut c = vec![("sample".to_owned(), Role::Index)];
+        c.extend(self.inputs.iter().map(|k| (k.clone(), Role::Input)));
+        if self.kind == "stage" {
+            c.extend(
+                STAGE_OUTCOMES
+                    .iter()
+                    .map(|k| (k.to_string(), Role::Outcome(0))),
+            );
+            c.push(("end_reason".into(), Role::Label));
+        } else {
+            for (g, prefix) in self.loops().into_iter().enumerate() {
+                c.push((format!("{prefix}_success"), Role::Flag(g)));
+                c.extend(
+                    BORE_OUTCOMES
+                        .iter()
+                        .map(|k| (format!("{prefix}_{k}"), Role::Outcome(g))),
+                );
+            }
+        }
+        c.push(("error".into(), Role::Error));
+        c
+    }
+
+    fn columns(&self) -> Vec<String> {
+        self.columns_with_roles()
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect()
+    }
+
+    fn header(&self) -> String {
+        self.columns().join(",")
+    }
+}
+
+/// `ensemble.json`: what a directory holds. Equal manifests mean interchangeable rows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    format: String,
+    kind: String,
+    title: Option<String>,
+    seed: u64,
+    samples: u64,
+    /// [K, N] (1-based K) of a shard; `None` for a whole run or a merge.
+    shard: Option<[u64; 2]>,
+    first_sample: u64,
+    end_sample: u64,
+    fingerprint: String,
+    inputs: Vec<String>,
+    closed_loop: bool,
+    columns: Vec<String>,
+    context: serde_json::Value,
+}
+
+impl Manifest {
+    fn layout(&self) -> Layout {
+        Layout {
+            kind: self.kind.clone(),
+            inputs: self.inputs.clone(),
+            closed_loop: self.closed_loop,
+        }
+    }
+
+    fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join(MANIFEST_JSON);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let m: Self = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not an ensemble manifest", path.display()))?;
+        if m.format != FORMAT {
+            bail!(
+                "{}: format {:?}, expected {FORMAT:?}",
+                path.display(),
+                m.format
+            );
+        }
+        if m.columns != m.layout().columns() {
+            bail!(
+                "{}: the columns do not match kind and inputs",
+                path.display()
+            );
+        }
+        Ok(m)
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>> {
+        let mut v = serde_json::to_vec_pretty(self)?;
+        v.push(b'\n');
+        Ok(v)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The command
+// ---------------------------------------------------------------------------------------------
+
+/// Options of `mudpen ensemble`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EnsembleOptions {
+    /// Size N of the whole ensemble (all shards), ≥ 1.
+    pub samples: u64,
+    /// The ensemble seed; sample i uses the stream of (seed, i).
+    pub seed: u64,
+    /// Worker threads (`None`: rayon's default, one per core). The rows do not depend on it.
+    pub threads: Option<usize>,
+    /// Continue a killed run in the output directory instead of starting afresh.
+    pub resume: bool,
+    /// `Some((K, N))`: compute only shard K of N, **1-based** (K in 1..=N): the contiguous
+    /// block of indices [`shard_range`]`(samples, K, N)`.
+    pub shard: Option<(u64, u64)>,
+    /// Draw a progress bar on stderr (only when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// Parses `K/N` (1-based) for `--shard`.
+///
+/// ```
+/// assert_eq!(mudpen::ensemble::parse_shard("2/4").unwrap(), (2, 4));
+/// assert!(mudpen::ensemble::parse_shard("0/4").is_err());
+/// ```
+pub fn parse_shard(text: &str) -> Result<(u64, u64)> {
+    let (k, n) = text
+        .split_once('/')
+        .with_context(|| format!("--shard {text:?}: expected K/N, e.g. 1/4"))?;
+    let k: u64 = k
+        .trim()
+        .parse()
+        .with_context(|| format!("--shard {text:?}: K is not an integer"))?;
+    let n: u64 = n
+        .trim()
+        .parse()
+        .with_context(|| format!("--shard {text:?}: N is not an integer"))?;
+    check_shard(k, n)?;
+    Ok((k, n))
+}
+
+fn check_shard(k: u64, n: u64) -> Result<()> {
+    if n == 0 || k == 0 || k > n {
+        bail!("--shard {k}/{n}: expected 1 <= K <= N (shards are numbered from 1)");
+    }
+    Ok(())
+}
+
+/// What `mudpen ensemble` or `mudpen merge` did.
+#[derive(Debug, Clone)]
+pub struct EnsembleReport {
+    /// The output directory.
+    pub out: PathBuf,
+    /// `stage` or `bore`.
+    pub kind: String,
+    /// Size of the whole ensemble.
+    pub samples: u64,
+    /// The index range this directory holds.
+    pub range: Range<u64>,
+    /// Rows found complete on resume (`None`: not resumed).
+    pub resumed_rows: Option<u64>,
+    /// Rows computed by this call.
+    pub computed: u64,
+    /// Rows with an error.
+    pub failed: u64,
+    /// Wall-clock time of the call, s.
+    pub elapsed_s: f64,
+    /// `summary.json`.
+    pub summary: serde_json::Value,
+}
+
+impl fmt::Display for EnsembleReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (a, b) = (self.range.start, self.range.end);
+        write!(
+            f,
+            "{} ensemble: samples {a}..{b} of {} ({} computed",
+            self.kind, self.samples, self.computed
+        )?;
+        if let Some(r) = self.resumed_rows {
+            write!(f, ", {r} kept from the interrupted run")?;
+        }
+        write!(f, ", {} failed) in {:.1} s", self.failed, self.elapsed_s)?;
+        let s = &self.summary;
+        if self.kind == "stage" {
+            if let Some(o) = s["outcomes"]["theta_final_deg"].as_object() {
+                write!(
+                    f,
+                    "\n  theta_final_deg: mean {:.4}, sd {:.4}, p05 {:.4}, p95 {:.4}",
+                    o["mean"].as_f64().unwrap_or(f64::NAN),
+                    o["sd"].as_f64().unwrap_or(f64::NAN),
+                    o["p05"].as_f64().unwrap_or(f64::NAN),
+                    o["p95"].as_f64().unwrap_or(f64::NAN)
+                )?;
+            }
+        } else {
+            for g in ["open_loop", "closed_loop"] {
+                if let Some(o) = s[g].as_object() {
+                    write!(
+                        f,
+                        "\n  {g}: success rate {:.3} (95 % CI {:.3}-{:.3}, {} of {})",
+                        o["success_rate"].as_f64().unwrap_or(f64::NAN),
+                        o["success_ci95"][0].as_f64().unwrap_or(f64::NAN),
+                        o["success_ci95"][1].as_f64().unwrap_or(f64::NAN),
+                        o["successes"],
+                        o["evaluated"]
+                    )?;
+                }
+            }
+        }
+        write!(f, "\nwrote {}", self.out.display())
+    }
+}
+
+/// `mudpen ensemble SCENARIO --samples N --seed S [--threads T] [--shard K/N] [--resume]
+/// --out DIR`: computes the samples of the (shard's) index range into `DIR/samples.csv`,
+/// records the run in `DIR/ensemble.json` and writes `DIR/summary.json`.
+///
+/// The scenario is validated and a bore's nominal schedule planned before anything is
+/// written. Without `resume` the directory's previous ensemble files are replaced.
+pub fn ensemble_command(
+    scenario: &Path,
+    out: &Path,
+    opts: &EnsembleOptions,
+) -> Result<EnsembleReport> {
+    let t0 = Instant::now();
+    if opts.samples == 0 {
+        bail!("--samples 0: expected at least one sample");
+    }
+    if opts.threads == Some(0) {
+        bail!("--threads 0: expected at least one thread");
+    }
+    if let Some((k, n)) = opts.shard {
+        check_shard(k, n)?;
+    }
+    let prepared = PreparedEnsemble::load(scenario)?;
+    let range = match opts.shard {
+        Some((k, n)) => shard_range(opts.samples, k, n),
+        None => 0..opts.samples,
+    };
+    let manifest = Manifest {
+        format: FORMAT.into(),
+        kind: prepared.layout.kind.clone(),
+        title: prepared.scenario.title.clone(),
+        seed: opts.seed,
+        samples: opts.samples,
+        shard: opts.shard.map(|(k, n)| [k, n]),
+        first_sample: range.start,
+        end_sample: range.end,
+        fingerprint: prepared.fingerprint.clone(),
+        inputs: prepared.layout.inputs.clone(),
+        closed_loop: prepared.layout.closed_loop,
+        columns: prepared.columns(),
+        context: prepared.context.clone(),
+    };
+    ensure_dir(out)?;
+    let csv_path = out.join(SAMPLES_CSV);
+    let header = prepared.layout.header();
+    let (file, next, resumed_rows) = if opts.resume && csv_path.exists() {
+        let old = Manifest::read(out).context("resuming")?;
+        if old != manifest {
+            bail!(
+                "resuming {}: it holds a different ensemble ({}): run without --resume to \
+                 start afresh, or choose another --out",
+                out.display(),
+                manifest_difference(&old, &manifest)
+            );
+        }
+        let (file, next) = open_for_resume(&csv_path, &header, &range)?;
+        (file, next, Some(next - range.start))
+    } else {
+        remove_if_exists(&out.join(SUMMARY_JSON))?;
+        write_atomic(&out.join(MANIFEST_JSON), &manifest.bytes()?)?;
+        let mut file =
+            File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?;
+        file.write_all(format!("{header}\n").as_bytes())
+            .and_then(|_| file.sync_all())
+            .with_context(|| format!("writing {}", csv_path.display()))?;
+        (file, range.start, None)
+    };
+    remove_if_exists(&out.join(SUMMARY_JSON))?;
+    let computed = range.end - next;
+    let bar = progress_bar(opts.progress, range.end - range.start, next - range.start);
+    compute_rows(
+        &prepared,
+        opts.seed,
+        next..range.end,
+        opts.threads,
+        file,
+        &bar,
+    )
+    .with_context(|| format!("writing {}", csv_path.display()))?;
+    bar.finish_and_clear();
+    let (summary, failed) = summarise(out)?;
+    Ok(EnsembleReport {
+        out: out.to_path_buf(),
+        kind: manifest.kind,
+        samples: opts.samples,
+        range,
+        resumed_rows,
+        computed,
+        failed,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+        summary,
+    })
+}
+
+fn manifest_difference(old: &Manifest, new: &Manifest) -> String {
+    let mut d = Vec::new();
+    if old.seed != new.seed {
+        d.push(format!("seed {} there, {} now", old.seed, new.seed));
+    }
+    if old.samples != new.samples {
+        d.push(format!(
+            "samples {} there, {} now",
+            old.samples, new.samples
+        ));
+    }
+    if old.shard != new.shard {
+        d.push(format!("shard {:?} there, {:?} now", old.shard, new.shard));
+    }
+    if old.fingerprint != new.fingerprint || old.columns != new.columns {
+        d.push("the scenario differs".into());
+    }
+    if d.is_empty() {
+        d.push("the recorded setup differs".into());
+    }
+    d.join("; ")
+}
+
+fn remove_if_exists(path: &Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e).with_context(|| format!("removing {}", path.display())),
+    }
+}
+
+fn progress_bar(enabled: bool, len: u64, pos: u64) -> indicatif::ProgressBar {
+    if !(enabled && std::io::stderr().is_terminal()) {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40}] {pos}/{len} samples ({per_sec}, eta {eta})",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_position(pos);
+    bar
+}
+
+/// Checks an interrupted `samples.csv` and opens it for appending after its last complete
+/// row, dropping a truncated final line. Returns the file and the next sample index.
+fn open_for_resume(path: &Path, header: &str, range: &Range<u64>) -> Result<(File, u64)> {
+    let mut file = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    let ncols = header.split(',').count();
+    let mut reader = BufReader::new(&mut file);
+    let mut line = Vec::new();
+    let mut kept: u64 = 0; // bytes of complete lines
+    let mut next = range.start;
+    let mut lineno = 0u64;
+    loop {
+        line.clear();
+        let n = reader
+            .read_until(b'\n', &mut line)
+            .with_context(|| format!("reading {}", path.display()))?;
+        if n == 0 || line.last() != Some(&b'\n') {
+            break; // end, or a truncated final line to drop
+        }
+        lineno += 1;
+        let text = std::str::from_utf8(&line[..n - 1])
+            .with_context(|| format!("{} line {lineno}: not UTF-8", path.display()))?;
+        if lineno == 1 {
+            if text != header {
+                bail!(
+                    "{} line 1: the header does not match this ensemble's columns: cannot \
+                     resume (expected {header:?})",
+                    path.display()
+                );
+            }
+        } else {
+            let fields = text.split(',').count();
+            let index = text.split(',').next().and_then(|s| s.parse::<u64>().ok());
+            if fields != ncols || index != Some(next) || next >= range.end {
+                bail!(
+                    "{} line {lineno}: expected the complete row of sample {next}: cannot resume",
+                    path.display()
+                );
+            }
+            next += 1;
+        }
+        kept += n as u64;
+    }
+    drop(reader);
+    if lineno == 0 {
+        // not even a complete header: start the file again
+        file.set_len(0)?;
+        file.seek(SeekFrom::Start(0))?;
+        file.write_all(format!("{header}\n").as_bytes())?;
+    } else {
+        file.set_len(kept)?;
+        file.seek(SeekFrom::Start(kept))?;
+    }
+    file.sync_all()?;
+    Ok((file, next))
+}
+
+/// Computes the rows of `range` in chunks on a pool of `threads` and appends them in order;
+/// a writer thread writes and `fsync`s each chunk while the next one is computed.
+fn compute_rows(
+    prepared: &PreparedEnsemble,
+    seed: u64,
+    range: Range<u64>,
+    threads: Option<usize>,
+    mut file: File,
+    bar: &indicatif::ProgressBar,
+) -> Result<()> {
+    if range.is_empty() {
+        return Ok(());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("starting the worker threads")?;
+    std::thread::scope(|s| -> Result<()> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(1);
+        let writer = s.spawn(move || -> Result<()> {
+            for buf in rx {
+                file.write_all(&buf)?;
+                file.sync_data()?;
+            }
+            Ok(())
+        });
+        let mut i = range.start;
+        while i < range.end {
+            let j = range.end.min(i + CHUNK_SAMPLES);
+            let rows: Vec<String> = pool.install(|| {
+                (i..j)
+                    .into_par_iter()
+                    .map(|k| prepared.row(seed, k))
+                    .collect()
+            });
+            let mut buf = Vec::with_capacity(rows.iter().map(|r| r.len() + 1).sum());
+            for r in rows {
+                buf.extend_from_slice(r.as_bytes());
+                buf.push(b'\n');
+            }
+            if tx.send(buf).is_err() {
+                break; // the writer failed: its error is reported below
+            }
+            bar.inc(j - i);
+            i = j;
+        }
+        drop(tx);
+        writer
+            .join()
+            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))?
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// The summary: three streaming passes over samples.csv
+// ---------------------------------------------------------------------------------------------
+
+/// Statistics of one column.
+#[derive(Debug, Clone, Serialize)]
+struct Stats {
+    count: u64,
+    mean: Option<f64>,
+    sd: Option<f64>,
+    min: Option<f64>,
+    max: Option<f64>,
+    p05: Option<f64>,
+    p25: Option<f64>,
+    p50: Option<f64>,
+    p75: Option<f64>,
+    p95: Option<f64>,
+}
+
+/// An ordered map for JSON (keys in column order).
+#[derive(Debug, Clone)]
+struct Ordered<V>(Vec<(String, V)>);
+
+impl<V: Serialize> Serialize for Ordered<V> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct LoopJson {
+    evaluated: u64,
+    successes: u64,
+    success_rate: Option<f64>,
+    success_ci95: [f64; 2],
+    outcomes: Ordered<Stats>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct Failure {
+    sample: u64,
+    error: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct SummaryJson {
+    format: &'static str,
+    kind: String,
+    title: Option<String>,
+    seed: u64,
+    samples: u64,
+    evaluated: u64,
+    failed: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    first_failure: Option<Failure>,
+    quantiles: &'static str,
+    inputs: Ordered<Stats>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    outcomes: Option<Ordered<Stats>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    end_reason: Option<BTreeMap<String, u64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    open_loop: Option<LoopJson>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    closed_loop: Option<LoopJson>,
+    context: serde_json::Value,
+}
+
+const QUANTILE_NOTE: &str = "exact type-7 order statistics (h = (n-1)p, linear between \
+    neighbours), found by a 4096-bin histogram over [min, max] and a pass that keeps only the \
+    bins holding the needed ranks; a bin with more than 2^20 values is interpolated, within \
+    (max-min)/4096";
+
+/// Reads `samples.csv` row by row (header checked, indices consecutive from
+/// `first_sample`), calling `f` with each row's fields.
+fn for_each_row(
+    path: &Path,
+    header: &str,
+    first_sample: u64,
+    mut f: impl FnMut(&[&str]),
+) -> Result<u64> {
+    let file = File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let mut reader = BufReader::with_capacity(1 << 20, file);
+    let mut line = String::new();
+    let ncols = header.split(',').count();
+    let n = reader.read_line(&mut line)?;
+    if n == 0 || line.trim_end_matches('\n') != header {
+        bail!(
+            "{} line 1: the header does not match the manifest",
+            path.display()
+        );
+    }
+    let mut next = first_sample;
+    loop {
+        line.clear();
+        let n = reader
+            .read_line(&mut line)
+            .with_context(|| format!("reading {}", path.display()))?;
+        if n == 0 {
+            break;
+        }
+        let lineno = next - first_sample + 2;
+        let Some(text) = line.strip_suffix('\n') else {
+            bail!(
+                "{} line {lineno}: truncated row (an interrupted run: use --resume)",
+                path.display()
+            );
+        };
+        let fields: Vec<&str> = text.split(',').collect();
+        if fields.len() != ncols || fields[0].parse::<u64>().ok() != Some(next) {
+            bail!(
+                "{} line {lineno}: expected the row of sample {next} with {ncols} fields",
+                path.display()
+            );
+        }
+        f(&fields);
+        next += 1;
+    }
+    Ok(next - first_sample)
+}
+
+fn parse_field(s: &str) -> Option<f64> {
+    if s.is_empty() {
+        None
+    } else {
+        s.parse().ok()
+    }
+}
+
+/// Writes `dir/summary.json` from `dir/ensemble.json` and `dir/samples.csv`; returns it and
+/// the number of failed rows. The directory must hold every row of its manifest's range.
+fn summarise(dir: &Path) -> Result<(serde_json::Value, u64)> {
+    let m = Manifest::read(dir)?;
+    let layout = m.layout();
+    let cols = layout.columns_with_roles();
+    let header = layout.header();
+    let path = dir.join(SAMPLES_CSV);
+    let numeric: Vec<usize> = cols
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, r))| matches!(r, Role::Input | Role::Outcome(_)))
+        .map(|(i, _)| i)
+        .collect();
+    let error_col = cols.len() - 1;
+
+    // pass 1: moments, flags, labels, failures
+    let mut moments = vec![Moments::default(); cols.len()];
+    let mut flags = [(0u64, 0u64); 2]; // (evaluated, successes) per loop
+    let mut labels: BTreeMap<String, u64> = BTreeMap::new();
+    let mut failed = 0u64;
+    let mut first_failure = None;
+    let rows = for_each_row(&path, &header, m.first_sample, |f| {
+        let ok = f[error_col].is_empty();
+        if !ok {
+            failed += 1;
+            if first_failure.is_none() {
+                first_failure = Some(Failure {
+                    sample: f[0].parse().unwrap_or(0),
+                    error: f[error_col].to_owned(),
+                });
+            }
+        }
+        for &i in &numeric {
+            if let Some(x) = parse_field(f[i]) {
+                moments[i].push(x);
+            }
+        }
+        for (i, (_, role)) in cols.iter().enumerate() {
+            match role {
+                Role::Flag(g) if ok => {
+                    flags[*g].0 += 1;
+                    flags[*g].1 += u64::from(f[i] == "1");
+                }
+                Role::Label if ok => *labels.entry(f[i].to_owned()).or_default() += 1,
+                _ => {}
+            }
+        }
+    })?;
+    let expected = m.end_sample - m.first_sample;
+    if rows != expected {
+        bail!(
+            "{}: {rows} of {expected} rows (samples {}..{}): the run is incomplete; finish it \
+             with --resume",
+            path.display(),
+            m.first_sample,
+            m.end_sample
+        );
+    }
+    // pass 2: histograms
+    let mut quant: Vec<Option<ExactQuantiles>> = (0..cols.len())
+        .map(|i| {
+            numeric
+                .contains(&i)
+                .then(|| ExactQuantiles::new(&moments[i]))
+        })
+        .collect();
+    for_each_row(&path, &header, m.first_sample, |f| {
+        for &i in &numeric {
+            if let (Some(x), Some(q)) = (parse_field(f[i]), quant[i].as_mut()) {
+                q.count(x);
+            }
+        }
+    })?;
+    // pass 3: the bins holding the needed order statistics
+    let refine: Vec<usize> = numeric
+        .iter()
+        .copied()
+        .filter(|&i| quant[i].as_mut().is_some_and(|q| q.plan_refinement()))
+        .collect();
+    if !refine.is_empty() {
+        for_each_row(&path, &header, m.first_sample, |f| {
+            for &i in &refine {
+                if let (Some(x), Some(q)) = (parse_field(f[i]), quant[i].as_mut()) {
+                    q.collect(x);
+                }
+            }
+        })?;
+    }
+    let mut stats: Vec<Option<Stats>> = vec![None; cols.len()];
+    for &i in &numeric {
+        let mm = &moments[i];
+        let q = quant[i].take().and_then(|q| q.finish());
+        stats[i] = Some(Stats {
+            count: mm.count(),
+            mean: mm.mean(),
+            sd: mm.sd(),
+            min: mm.min(),
+            max: mm.max(),
+            p05: q.map(|q| q[0]),
+            p25: q.map(|q| q[1]),
+            p50: q.map(|q| q[2]),
+            p75: q.map(|q| q[3]),
+            p95: q.map(|q| q[4]),
+        });
+    }
+    let group = |want: Role, strip: &str| -> Ordered<Stats> {
+        Ordered(
+            cols.iter()
+                .enumerate()
+                .filter(|(_, (_, r))| *r == want)
+                .filter_map(|(i, (name, _))| {
+                    let key = name.strip_prefix(strip).unwrap_or(name).to_owned();
+                    stats[i].clone().map(|s| (key, s))
+                })
+                .collect(),
+        )
+    };
+    let loop_json = |g: usize, prefix: &str| -> LoopJson {
+        let (n, k) = flags[g];
+        let (lo, hi) = mudpen_core::ensemble::wilson_interval(k, n, Z95);
+        LoopJson {
+            evaluated: n,
+            successes: k,
+            success_rate: (n > 0).then(|| k as f64 / n as f64),
+            success_ci95: [lo, hi],
+            outcomes: group(Role::Outcome(g), prefix),
+        }
+    };
+    let is_stage = layout.kind == "stage";
+    let loops = layout.loops();
+    let summary = SummaryJson {
+        format: FORMAT,
+        kind: m.kind.clone(),
+        title: m.title.clone(),
+        seed: m.seed,
+        samples: rows,
+        evaluated: rows - failed,
+        failed,
+        first_failure,
+        quantiles: QUANTILE_NOTE,
+        inputs: group(Role::Input, ""),
+        outcomes: is_stage.then(|| group(Role::Outcome(0), "")),
+        end_reason: is_stage.then_some(labels),
+        open_loop: (!is_stage).then(|| loop_json(0, "open_")),
+        closed_loop: (loops.len() > 1).then(|| loop_json(1, "closed_")),
+        context: m.context.clone(),
+    };
+    let mut bytes = serde_json::to_vec_pretty(&summary)?;
+    bytes.push(b'\n');
+    write_atomic(&dir.join(SUMMARY_JSON), &bytes)?;
+    Ok((serde_json::to_value(&summary)?, failed))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Merge
+// ---------------------------------------------------------------------------------------------
+
+/// `mudpen merge DIR... --out DIR`: combines the output directories of complete shards of one
+/// ensemble (same scenario, seed and size; index ranges that tile 0..N, in any order) into
+/// one directory whose `samples.csv`, `ensemble.json` and `summary.json` are byte-identical to
+/// those of a single unsharded run. Nothing is written unless every input checks out.
+pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
+    let t0 = Instant::now();
+    if inputs.is_empty() {
+        bail!("merge: no input directories");
+    }
+    let mut parts = Vec::new();
+    for dir in inputs {
+        let m = Manifest::read(dir).with_context(|| format!("merging {}", dir.display()))?;
+        parts.push((dir.clone(), m));
+    }
+    parts.sort_by_key(|(_, m)| m.first_sample);
+    let first = parts[0].1.clone();
+    let mut next = 0u64;
+    for (dir, m) in &parts {
+        let same = m.kind == first.kind
+            && m.seed == first.seed
+            && m.samples == first.samples
+            && m.fingerprint == first.fingerprint
+            && m.columns == first.columns
+            && m.title == first.title
+            && m.context == first.context;
+        if !same {
+            bail!(
+                "merging {}: not a shard of the same ensemble as {} ({})",
+                dir.display(),
+                parts[0].0.display(),
+                manifest_difference(&first, m)
+            );
+        }
+        if m.first_sample != next {
+            bail!(
+                "merging: the shards do not tile 0..{}: {} starts at sample {} but {} was \
+                 expected (a missing or overlapping shard)",
+                first.samples,
+                dir.display(),
+                m.first_sample,
+                next
+            );
+        }
+        next = m.end_sample;
+    }
+    if next != first.samples {
+        bail!(
+            "merging: the shards end at sample {next}, not at {}: a shard is missing",
+            first.samples
+        );
+    }
+    let out_abs = std::fs::canonicalize(out).ok();
+    for (dir, _) in &parts {
+        if out_abs.is_some() && std::fs::canonicalize(dir).ok() == out_abs {
+            bail!("merge: --out {} is one of the inputs", out.display());
+        }
+    }
+    let layout = first.layout();
+    let header = layout.header();
+    // check every shard completely before writing anything
+    for (dir, m) in &parts {
+        let rows = for_each_row(&dir.join(SAMPLES_CSV), &header, m.first_sample, |_| {})
+            .with_context(|| format!("merging {}", dir.display()))?;
+        if rows != m.end_sample - m.first_sample {
+            bail!(
+                "merging {}: {rows} of {} rows: the shard is incomplete; finish it with \
+                 --resume",
+                dir.display(),
+                m.end_sample - m.first_sample
+            );
+        }
+    }
+    ensure_dir(out)?;
+    remove_if_exists(&out.join(SUMMARY_JSON))?;
+    let merged = Manifest {
+        shard: None,
+        first_sample: 0,
+        end_sample: first.samples,
+        ..first.clone()
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".mudpen-")
+        .suffix(".tmp")
+        .tempfile_in(out)
+        .with_context(|| format!("creating a temporary file in {}", out.display()))?;
+    {
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, tmp.as_file_mut());
+        w.write_all(format!("{header}\n").as_bytes())?;
+        for (dir, _) in &parts {
+            let mut r = BufReader::new(File::open(dir.join(SAMPLES_CSV))?);
+            let mut first_line = String::new();
+            r.read_line(&mut first_line)?;
+            std::io::copy(&mut r, &mut w)?;
+        }
+        w.flush()?;
+    }
+    tmp.as_file().sync_all()?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644))?;
+    }
+    tmp.persist(out.join(SAMPLES_CSV))
+        .map_err(|e| e.error)
+        .with_context(|| format!("writing {}", out.join(SAMPLES_CSV).display()))?;
+    write_atomic(&out.join(MANIFEST_JSON), &merged.bytes()?)?;
+    let (summary, failed) = summarise(out)?;
+    Ok(EnsembleReport {
+        out: out.to_path_buf(),
+        kind: merged.kind,
+        samples: merged.samples,
+        range: 0..merged.samples,
+        resumed_rows: None,
+        computed: 0,
+        failed,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+        summary,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_draws_have_the_right_moments() {
+        let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(3, 0));
+        let mut m = Moments::default();
+        for _ in 0..200_000 {
+            m.push(standard_normal(&mut rng));
+        }
+        assert!(m.mean().unwrap().abs() < 0.01);
+        assert!((m.sd().unwrap() - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn sanitized_errors_are_one_field() {
+        assert_eq!(sanitize("a, \"b\"\nc"), "a; 'b' c");
+        assert_eq!(sanitize(""), "error");
+    }
+
+    #[test]
+    fn fnv_reference_values() {
+        assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c);
+    }
+}

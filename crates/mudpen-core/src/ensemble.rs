@@ -1,1 +1,834 @@
-//! Ensembles (being written).
+//! Ensembles: the pure half of Monte Carlo runs over uncertain soils and constants.
+//!
+//! This module owns what an ensemble sample *is* and what its outcome is, and the statistics
+//! that summarise many of them. Sampling (random streams, distributions) and files live in the
+//! I/O layer (`mudpen::ensemble`); everything here takes data and returns data, and uses no
+//! random numbers of its own:
+//!
+//! - [`Target`]: an uncertain input addressed by its scenario key path
+//!   (`seabed.layers[1].top_depth_m`, `bit.k3_n_m`), read from and applied to the bit
+//!   constants and the layers of a stage or a bore;
+//! - [`sample_seed`]: the seed of sample i's random stream, a SplitMix64 mix of (seed, i)
+//!   alone, so that a sample does not depend on the thread count, the shard or a resume;
+//! - [`shard_range`]: the contiguous block of sample indices of shard K of N;
+//! - [`open_loop`] and [`closed_loop`]: the outcome of a bore schedule replayed in a sampled
+//!   soil ([`BoreOutcome`]), without and with noisy position fixes that re-plan the rest of
+//!   the job with [`crate::planner::plan_from`];
+//! - [`Moments`], [`wilson_interval`] and [`ExactQuantiles`]: streaming statistics with
+//!   constant memory in the number of samples.
+//!
+//! It implements no equation of the paper: the physics is [`crate::stage`], [`crate::bore`]
+//! and [`crate::planner`]. The statistics are hand-written because they are short and their
+//! exact, order-fixed arithmetic is what makes a merged set of shards byte-identical to a
+//! single run; the standard normal deviates of the closed loop come from the caller.
+
+use std::ops::Range;
+
+use nalgebra::Vector3;
+
+use crate::bore::{
+    attitude_from_axes, inc_azi, run_bore_from, tangent, toolface_direction, BitPose, BoreStage,
+    BoreStation, Detail,
+};
+use crate::error::{ParamError, StageError};
+use crate::params::{BitConstants, NUMERIC_KEYS};
+use crate::planner::{clearance_min, plan_from, SearchOptions, WreckSpec};
+use crate::soil::Layer;
+
+// ---------------------------------------------------------------------------------------------
+// Targets
+// ---------------------------------------------------------------------------------------------
+
+/// A soil property of a layer that an ensemble can vary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum LayerProperty {
+    /// Cohesion C, Pa (`cohesion_pa`).
+    Cohesion,
+    /// Internal friction angle φ, degrees at the edge (`friction_angle_deg`).
+    FrictionAngle,
+    /// Unit weight γ, N/m³ (`unit_weight_n_m3`).
+    UnitWeight,
+    /// Depth of the layer's top below the seabed, m (`top_depth_m`).
+    TopDepth,
+}
+
+impl LayerProperty {
+    /// The scenario key of the property.
+    pub fn key(&self) -> &'static str {
+        match self {
+            Self::Cohesion => "cohesion_pa",
+            Self::FrictionAngle => "friction_angle_deg",
+            Self::UnitWeight => "unit_weight_n_m3",
+            Self::TopDepth => "top_depth_m",
+        }
+    }
+
+    /// Every property, in key order.
+    pub const ALL: [Self; 4] = [
+        Self::Cohesion,
+        Self::FrictionAngle,
+        Self::UnitWeight,
+        Self::TopDepth,
+    ];
+}
+
+/// An uncertain input of an ensemble, addressed by its scenario key path.
+///
+/// Values are in the key's unit: degrees for `friction_angle_deg`, SI otherwise.
+///
+/// ```
+/// use mudpen_core::ensemble::{LayerProperty, Target};
+/// let t = Target::parse("seabed.layers[1].top_depth_m").unwrap();
+/// assert_eq!(t, Target::Layer { index: 1, property: LayerProperty::TopDepth });
+/// assert_eq!(t.key(), "seabed.layers[1].top_depth_m");
+/// assert_eq!(Target::parse("bit.k3_n_m").unwrap().key(), "bit.k3_n_m");
+/// assert!(Target::parse("bit.nope").is_none());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Target {
+    /// A soil property of the initial seabed's layer `index` (0 = top).
+    Layer {
+        /// Layer index, top first.
+        index: usize,
+        /// The property.
+        property: LayerProperty,
+    },
+    /// A numeric bit constant by its `[bit]` key (one of [`NUMERIC_KEYS`]).
+    Bit(&'static str),
+}
+
+impl Target {
+    /// Parses a key path: `seabed.layers[i].{cohesion_pa, friction_angle_deg,
+    /// unit_weight_n_m3, top_depth_m}` or `bit.KEY` with KEY in [`NUMERIC_KEYS`].
+    pub fn parse(path: &str) -> Option<Self> {
+        if let Some(key) = path.strip_prefix("bit.") {
+            return NUMERIC_KEYS
+                .iter()
+                .find(|k| **k == key)
+                .map(|k| Self::Bit(k));
+        }
+        let rest = path.strip_prefix("seabed.layers[")?;
+        let (index, rest) = rest.split_once("].")?;
+        if index.is_empty() || !index.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        if index.len() > 1 && index.starts_with('0') {
+            return None;
+        }
+        let index: usize = index.parse().ok()?;
+        let property = LayerProperty::ALL.into_iter().find(|p| p.key() == rest)?;
+        Some(Self::Layer { index, property })
+    }
+
+    /// The canonical key path (the spelling [`Target::parse`] accepts).
+    pub fn key(&self) -> String {
+        match self {
+            Self::Layer { index, property } => format!("seabed.layers[{index}].{}", property.key()),
+            Self::Bit(k) => format!("bit.{k}"),
+        }
+    }
+
+    /// The target's value in `constants` and `layers`, in the key's unit; `None` for a layer
+    /// index beyond the seabed.
+    pub fn value(&self, constants: &BitConstants, layers: &[Layer]) -> Option<f64> {
+        match *self {
+            Self::Bit(k) => constants.get(k),
+            Self::Layer { index, property } => {
+                let l = layers.get(index)?;
+                Some(match property {
+                    LayerProperty::Cohesion => l.soil.cohesion_pa,
+                    LayerProperty::FrictionAngle => l.soil.friction_angle_rad.to_degrees(),
+                    LayerProperty::UnitWeight => l.soil.unit_weight_n_m3,
+                    LayerProperty::TopDepth => l.top_depth_m,
+                })
+            }
+        }
+    }
+
+    /// Sets the target to `value` (in the key's unit).
+    ///
+    /// A bit constant is re-validated with the whole set ([`BitConstants::set`]); a soil
+    /// property is checked with its soil; a layer depth only for being finite and > 0 here,
+    /// because the order of the layers is a property of the whole seabed, which the stage and
+    /// bore validation check before anything is simulated.
+    pub fn apply(
+        &self,
+        constants: &mut BitConstants,
+        layers: &mut [Layer],
+        value: f64,
+    ) -> Result<(), ParamError> {
+        match *self {
+            Self::Bit(k) => constants.set(k, value),
+            Self::Layer { index, property } => {
+                let key = self.key();
+                let Some(l) = layers.get_mut(index) else {
+                    return Err(ParamError::new(key, value, "a layer of the seabed"));
+                };
+                let mut next = *l;
+                match property {
+                    LayerProperty::Cohesion => next.soil.cohesion_pa = value,
+                    LayerProperty::FrictionAngle => {
+                        next.soil.friction_angle_rad = value.to_radians()
+                    }
+                    LayerProperty::UnitWeight => next.soil.unit_weight_n_m3 = value,
+                    LayerProperty::TopDepth => {
+                        if index == 0 {
+                            return Err(ParamError::new(
+                                key,
+                                value,
+                                "0 m for the first layer (the seabed): it cannot vary",
+                            ));
+                        }
+                        if !(value.is_finite() && value > 0.0) {
+                            return Err(ParamError::new(key, value, "a finite depth > 0 m"));
+                        }
+                        next.top_depth_m = value;
+                    }
+                }
+                next.soil.validate(&format!("seabed.layers[{index}]"))?;
+                *l = next;
+                Ok(())
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Random streams and shards
+// ---------------------------------------------------------------------------------------------
+
+/// One step of SplitMix64 (Steele, Lea & Flood 2014): advances `state` and returns the mixed
+/// output. It is the seeding generator recommended for the xoshiro family.
+#[inline]
+pub fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The 256-bit seed of sample `index`'s stream under the ensemble seed `seed`: four SplitMix64
+/// outputs from a state that mixes both, little-endian. It depends on (seed, index) alone.
+///
+/// ```
+/// use mudpen_core::ensemble::sample_seed;
+/// assert_eq!(sample_seed(1, 5), sample_seed(1, 5));
+/// assert_ne!(sample_seed(1, 5), sample_seed(1, 6));
+/// assert_ne!(sample_seed(1, 5), sample_seed(2, 5));
+/// ```
+pub fn sample_seed(seed: u64, index: u64) -> [u8; 32] {
+    // two rounds so that nearby (seed, index) pairs land far apart
+    let mut s = seed;
+    let a = splitmix64(&mut s);
+    let mut state = a ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    let _ = splitmix64(&mut state);
+    let mut out = [0u8; 32];
+    for chunk in out.chunks_exact_mut(8) {
+        chunk.copy_from_slice(&splitmix64(&mut state).to_le_bytes());
+    }
+    out
+}
+
+/// The contiguous block of sample indices of shard `k` of `n` (1-based: `k` in 1..=n) of an
+/// ensemble of `samples`: `[⌊(k−1)·S/n⌋, ⌊k·S/n⌋)`. The blocks of k = 1..=n partition
+/// `0..samples` in order, with sizes differing by at most one.
+///
+/// ```
+/// use mudpen_core::ensemble::shard_range;
+/// assert_eq!(shard_range(10, 1, 3), 0..3);
+/// assert_eq!(shard_range(10, 2, 3), 3..6);
+/// assert_eq!(shard_range(10, 3, 3), 6..10);
+/// ```
+pub fn shard_range(samples: u64, k: u64, n: u64) -> Range<u64> {
+    assert!(
+        n >= 1 && (1..=n).contains(&k),
+        "shard {k}/{n}: expected 1 <= K <= N"
+    );
+    let at = |j: u64| ((j as u128 * samples as u128) / n as u128) as u64;
+    at(k - 1)..at(k)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bore outcomes
+// ---------------------------------------------------------------------------------------------
+
+/// The outcome of one bore in one sampled soil.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoreOutcome {
+    /// Clearance under the hull ≥ required and the exit within its tolerance.
+    pub success: bool,
+    /// Smallest clearance under the hull, m (`None`: the bore never passed under it).
+    pub clearance_min_m: Option<f64>,
+    /// Distance from the bore's end to the exit target, m.
+    pub exit_error_m: f64,
+    /// Bore length (final MD), m.
+    pub bore_length_m: f64,
+    /// Stages drilled.
+    pub stages: usize,
+    /// Re-plans made (0 in the open loop).
+    pub replans: usize,
+}
+
+/// Measures a simulated bore (dense stations and its end) against the wreck's clearance and
+/// exit tolerance, exactly as the planner measures a plan ([`clearance_min`] with the search's
+/// clearance step).
+pub fn assess(
+    w: &WreckSpec,
+    stations: &[BoreStation],
+    end: &BitPose,
+    stages: usize,
+    replans: usize,
+) -> BoreOutcome {
+    let clearance = clearance_min(stations, &w.hull, w.search.clearance_step_m);
+    let exit_error_m = (end.position_m - w.exit_m).norm();
+    BoreOutcome {
+        success: clearance.is_some_and(|c| c >= w.clearance_m)
+            && exit_error_m <= w.exit_tolerance_m,
+        clearance_min_m: clearance,
+        exit_error_m,
+        bore_length_m: end.md_m,
+        stages,
+        replans,
+    }
+}
+
+/// Open loop: the schedule replayed as planned in the (sampled) wreck `truth`, from its entry.
+pub fn open_loop(truth: &WreckSpec, schedule: &[BoreStage]) -> Result<BoreOutcome, StageError> {
+    let run = crate::bore::run_bore(&truth.bore, schedule, Detail::Stations)?;
+    Ok(assess(truth, &run.stations, &run.end, schedule.len(), 0))
+}
+
+/// The noise of a position fix: independent normal errors with these standard deviations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixNoise {
+    /// Standard deviation of each position coordinate (north, east, TVD), m (≥ 0).
+    pub position_sd_m: f64,
+    /// Standard deviation of the inclination, rad (≥ 0).
+    pub inclination_sd_rad: f64,
+    /// Standard deviation of the azimuth, rad (≥ 0).
+    pub azimuth_sd_rad: f64,
+}
+
+/// When the closed loop takes a fix and re-plans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Replan {
+    /// After every steer stage (a drill stage is straight: a fix after it adds little).
+    AfterSteer,
+    /// After every k-th stage, steer or drill (k ≥ 1).
+    EveryStages(usize),
+}
+
+/// Closed-loop settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClosedLoop {
+    /// Noise of each position fix.
+    pub noise: FixNoise,
+    /// When to re-plan.
+    pub replan: Replan,
+    /// Planner settings of the re-plans (a coarser search than the nominal plan's keeps the
+    /// closed loop affordable).
+    pub search: SearchOptions,
+}
+
+impl ClosedLoop {
+    /// Checks the ranges; names use the `[ensemble.closed_loop]` keys under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        for (k, v) in [
+            ("position_sd_m", self.noise.position_sd_m),
+            (
+                "inclination_sd_deg",
+                self.noise.inclination_sd_rad.to_degrees(),
+            ),
+            ("azimuth_sd_deg", self.noise.azimuth_sd_rad.to_degrees()),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ParamError::new(
+                    format!("{prefix}.{k}"),
+                    v,
+                    "a finite standard deviation >= 0",
+                ));
+            }
+        }
+        if self.replan == Replan::EveryStages(0) {
+            return Err(ParamError::new(
+                format!("{prefix}.replan_every_stages"),
+                0.0,
+                "an integer >= 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A noisy fix of `pose`: each position coordinate plus an N(0, σ_p²) error, the inclination
+/// and the azimuth each plus an N(0, σ²) error, and the MD exact (the pipe length is known).
+///
+/// It draws five standard normal deviates from `standard_normal`, always in the order north,
+/// east, TVD, inclination, azimuth. The estimated attitude is rebuilt from the noisy
+/// inclination and azimuth at toolface 180°: the next stage's toolface is referenced to the
+/// high side, so the roll of a fix does not matter.
+pub fn noisy_fix<F: FnMut() -> f64>(
+    pose: &BitPose,
+    noise: &FixNoise,
+    standard_normal: &mut F,
+) -> BitPose {
+    let mut p = pose.position_m;
+    for i in 0..3 {
+        p[i] += noise.position_sd_m * standard_normal();
+    }
+    let (inc, azi) = inc_azi(&pose.axis());
+    let inc = (inc + noise.inclination_sd_rad * standard_normal()).clamp(0.0, std::f64::consts::PI);
+    let azi = azi + noise.azimuth_sd_rad * standard_normal();
+    let t = tangent(inc, azi);
+    let d = toolface_direction(&t, std::f64::consts::PI);
+    BitPose {
+        md_m: pose.md_m,
+        position_m: Vector3::new(p[0], p[1], p[2]),
+        attitude: attitude_from_axes(&t, &d),
+    }
+}
+
+/// Closed loop: the job drilled stage by stage in the (sampled) wreck `truth`, starting with
+/// `schedule` (the nominal plan). After each stage selected by `cl.replan`, a noisy fix of the
+/// true pose ([`noisy_fix`]) is handed to the planner, which sees the *nominal* wreck
+/// `nominal` (with `cl.search`) and the *estimated* pose and re-plans the rest of the job
+/// ([`plan_from`], with the stage budget left). The true bore continues from the true pose
+/// with the re-planned stages. A re-plan that returns an empty schedule keeps the remaining
+/// stages. The job ends when the schedule is exhausted or the stage budget
+/// (`nominal.max_stages`) is spent.
+///
+/// `standard_normal` supplies the N(0, 1) deviates of the fixes (five per fix); the caller
+/// derives it from the sample's own random stream.
+pub fn closed_loop<F: FnMut() -> f64>(
+    truth: &WreckSpec,
+    nominal: &WreckSpec,
+    schedule: &[BoreStage],
+    cl: &ClosedLoop,
+    standard_normal: &mut F,
+) -> Result<BoreOutcome, StageError> {
+    cl.validate("ensemble.closed_loop")?;
+    let planner_view = WreckSpec {
+        search: cl.search,
+        ..nominal.clone()
+    };
+    let budget = nominal.max_stages;
+    let mut pose = crate::bore::entry_pose(&truth.bore);
+    let mut remaining: Vec<BoreStage> = schedule.to_vec();
+    remaining.reverse(); // pop from the back
+    let mut stations: Vec<BoreStation> = Vec::new();
+    let (mut done, mut replans) = (0usize, 0usize);
+    while let Some(stage) = remaining.pop() {
+        if done >= budget {
+            break;
+        }
+        let run = run_bore_from(&truth.bore, &pose, &[stage], Detail::Stations)?;
+        let skip = usize::from(!stations.is_empty()); // the entry station repeats the last one
+        stations.extend_from_slice(&run.stations[skip..]);
+        pose = run.end;
+        done += 1;
+        let due = match cl.replan {
+            Replan::AfterSteer => matches!(stage, BoreStage::Steer { .. }),
+            Replan::EveryStages(k) => done % k == 0,
+        };
+        if due && !remaining.is_empty() && done < budget {
+            let fix = noisy_fix(&pose, &cl.noise, standard_normal);
+            let p = plan_from(&planner_view, &fix, budget - done)?;
+            replans += 1;
+            if !p.schedule.is_empty() {
+                remaining = p.schedule;
+                remaining.reverse();
+            }
+        }
+    }
+    if stations.is_empty() {
+        let run = run_bore_from(&truth.bore, &pose, &[], Detail::Stations)?;
+        stations = run.stations;
+    }
+    Ok(assess(truth, &stations, &pose, done, replans))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Statistics
+// ---------------------------------------------------------------------------------------------
+
+/// z of a two-sided 95 % normal interval, Φ⁻¹(0.975).
+pub const Z95: f64 = 1.959_963_984_540_054;
+
+/// Streaming count, mean, standard deviation, minimum and maximum (Welford's algorithm).
+///
+/// The result depends on the order of the values, so callers feed them in sample-index order:
+/// a merged set of shards then gives the same bits as a single run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Moments {
+    count: u64,
+    mean: f64,
+    m2: f64,
+    min: f64,
+    max: f64,
+}
+
+impl Moments {
+    /// Adds a finite value (non-finite values are ignored).
+    pub fn push(&mut self, x: f64) {
+        if !x.is_finite() {
+            return;
+        }
+        self.count += 1;
+        if self.count == 1 {
+            self.mean = x;
+            self.min = x;
+            self.max = x;
+            return;
+        }
+        let d = x - self.mean;
+        self.mean += d / self.count as f64;
+        self.m2 += d * (x - self.mean);
+        self.min = self.min.min(x);
+        self.max = self.max.max(x);
+    }
+
+    /// Number of values.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// Mean, or `None` without values.
+    pub fn mean(&self) -> Option<f64> {
+        (self.count > 0).then_some(self.mean)
+    }
+
+    /// Sample standard deviation (n − 1 in the denominator); 0 for one value, `None` for none.
+    pub fn sd(&self) -> Option<f64> {
+        match self.count {
+            0 => None,
+            1 => Some(0.0),
+            n => Some((self.m2.max(0.0) / (n - 1) as f64).sqrt()),
+        }
+    }
+
+    /// Smallest value.
+    pub fn min(&self) -> Option<f64> {
+        (self.count > 0).then_some(self.min)
+    }
+
+    /// Largest value.
+    pub fn max(&self) -> Option<f64> {
+        (self.count > 0).then_some(self.max)
+    }
+}
+
+/// The Wilson score interval of a binomial proportion: `successes` of `n`, at normal quantile
+/// `z` ([`Z95`] for 95 %). `(0, 1)` for n = 0.
+///
+/// ```
+/// use mudpen_core::ensemble::{wilson_interval, Z95};
+/// let (lo, hi) = wilson_interval(8, 10, Z95);
+/// assert!((lo - 0.4902).abs() < 1e-4 && (hi - 0.9433).abs() < 1e-4);
+/// ```
+pub fn wilson_interval(successes: u64, n: u64, z: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let nf = n as f64;
+    let p = successes as f64 / nf;
+    let z2 = z * z;
+    let denom = 1.0 + z2 / nf;
+    let centre = (p + z2 / (2.0 * nf)) / denom;
+    let half = z / denom * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
+    // the ends are exactly 0 and 1 at k = 0 and k = n (rounding would leave 1 − ε)
+    let lo = if successes == 0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let hi = if successes >= n {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
+    (lo, hi)
+}
+
+/// The probabilities of the reported quantiles p05, p25, p50, p75, p95.
+pub const QUANTILES: [f64; 5] = [0.05, 0.25, 0.5, 0.75, 0.95];
+
+/// Bins of the histogram pass of [`ExactQuantiles`].
+pub const QUANTILE_BINS: usize = 4096;
+
+/// Largest number of values kept for one bin in the refinement pass of [`ExactQuantiles`]:
+/// 2²⁰ values (8 MiB). A bin holding more answers by interpolation inside the bin.
+pub const QUANTILE_BIN_CAP: u64 = 1 << 20;
+
+/// Exact quantiles of a stream in three passes with memory bounded independently of the
+/// stream's length.
+///
+/// The quantile of probability p is the type-7 (linear) order-statistic estimate:
+/// h = (n − 1) p, q = x₍⌊h⌋₎ + (h − ⌊h⌋)(x₍⌊h⌋+1₎ − x₍⌊h⌋₎), with x₍ᵢ₎ the 0-based order
+/// statistics. The passes:
+/// 1. [`Moments`] over the stream: n, exact min and max;
+/// 2. [`ExactQuantiles::count`]: a histogram of [`QUANTILE_BINS`] equal bins over [min, max];
+/// 3. [`ExactQuantiles::collect`]: the values of the (at most 10) bins that hold a needed
+///    order statistic are kept, then sorted; each order statistic is read off exactly.
+///
+/// A bin holding more than [`QUANTILE_BIN_CAP`] values is not kept; its order statistics are
+/// interpolated uniformly inside the bin, within one bin width (max − min)/4096 of the exact
+/// value. The answer depends only on the multiset of values, not on their order.
+#[derive(Debug, Clone)]
+pub struct ExactQuantiles {
+    n: u64,
+    lo: f64,
+    hi: f64,
+    counts: Vec<u64>,
+    /// Per needed order statistic: (rank r, bin b, rank within the bin).
+    needed: Vec<(u64, usize, u64)>,
+    /// Kept values per needed bin (sorted after pass 3).
+    kept: Vec<(usize, Vec<f64>)>,
+}
+
+impl ExactQuantiles {
+    /// Starts pass 2 from the pass-1 moments.
+    pub fn new(m: &Moments) -> Self {
+        Self {
+            n: m.count(),
+            lo: m.min().unwrap_or(0.0),
+            hi: m.max().unwrap_or(0.0),
+            counts: vec![0; if m.count() > 0 { QUANTILE_BINS } else { 0 }],
+            needed: Vec::new(),
+            kept: Vec::new(),
+        }
+    }
+
+    fn bin(&self, x: f64) -> usize {
+        if self.hi <= self.lo {
+            return 0;
+        }
+        let f = (x - self.lo) / (self.hi - self.lo) * QUANTILE_BINS as f64;
+        (f.max(0.0) as usize).min(QUANTILE_BINS - 1)
+    }
+
+    /// Pass 2: counts a finite value (the same values as pass 1).
+    pub fn count(&mut self, x: f64) {
+        if x.is_finite() && !self.counts.is_empty() {
+            let b = self.bin(x);
+            self.counts[b] += 1;
+        }
+    }
+
+    /// Ends pass 2: finds the bins of the needed order statistics. Returns whether pass 3 is
+    /// needed (false for no values or a constant stream).
+    pub fn plan_refinement(&mut self) -> bool {
+        if self.n == 0 || self.hi <= self.lo {
+            return false;
+        }
+        let mut ranks = Vec::new();
+        for p in QUANTILES {
+            let h = (self.n - 1) as f64 * p;
+            let r = h.floor() as u64;
+            ranks.push(r);
+            ranks.push((r + 1).min(self.n - 1));
+        }
+        ranks.sort_unstable();
+        ranks.dedup();
+        let mut cum = 0u64;
+        let mut b = 0usize;
+        for r in ranks {
+            while b + 1 < self.counts.len() && cum + self.counts[b] <= r {
+                cum += self.counts[b];
+                b += 1;
+            }
+            self.needed.push((r, b, r - cum));
+            if self.counts[b] <= QUANTILE_BIN_CAP && !self.kept.iter().any(|(k, _)| *k == b) {
+                self.kept.push((b, Vec::new()));
+            }
+        }
+        !self.kept.is_empty()
+    }
+
+    /// Pass 3: keeps a finite value that falls in a needed bin.
+    pub fn collect(&mut self, x: f64) {
+        if !x.is_finite() || self.kept.is_empty() {
+            return;
+        }
+        let b = self.bin(x);
+        if let Some((_, v)) = self.kept.iter_mut().find(|(k, _)| *k == b) {
+            v.push(x);
+        }
+    }
+
+    /// The order statistic of rank `r` (0-based).
+    fn order_stat(&self, r: u64) -> f64 {
+        let &(_, b, within) = self
+            .needed
+            .iter()
+            .find(|(rr, _, _)| *rr == r)
+            .expect("a planned rank");
+        if let Some((_, v)) = self.kept.iter().find(|(k, _)| *k == b) {
+            if let Some(x) = v.get(within as usize) {
+                return *x;
+            }
+        }
+        // the bin was too full to keep: interpolate inside it
+        let w = (self.hi - self.lo) / QUANTILE_BINS as f64;
+        let c = self.counts[b].max(1) as f64;
+        self.lo + w * (b as f64 + (within as f64 + 0.5) / c)
+    }
+
+    /// The quantiles of [`QUANTILES`], after the passes; `None` without values.
+    pub fn finish(mut self) -> Option<[f64; 5]> {
+        if self.n == 0 {
+            return None;
+        }
+        if self.hi <= self.lo {
+            return Some([self.lo; 5]);
+        }
+        for (_, v) in &mut self.kept {
+            v.sort_unstable_by(f64::total_cmp);
+        }
+        let mut out = [0.0; 5];
+        for (q, p) in out.iter_mut().zip(QUANTILES) {
+            let h = (self.n - 1) as f64 * p;
+            let r = h.floor() as u64;
+            let a = self.order_stat(r);
+            let b = self.order_stat((r + 1).min(self.n - 1));
+            *q = a + (h - r as f64) * (b - a);
+        }
+        Some(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stage::StageSpec;
+
+    #[test]
+    fn targets_parse_and_round_trip() {
+        for p in [
+            "seabed.layers[0].cohesion_pa",
+            "seabed.layers[12].friction_angle_deg",
+            "seabed.layers[1].unit_weight_n_m3",
+            "seabed.layers[1].top_depth_m",
+            "bit.mass_kg",
+            "bit.n_ks",
+        ] {
+            assert_eq!(Target::parse(p).unwrap().key(), p);
+        }
+        for p in [
+            "seabed.layers[].cohesion_pa",
+            "seabed.layers[01].cohesion_pa",
+            "seabed.layers[-1].cohesion_pa",
+            "seabed.layers[0].kp",
+            "seabed.layer[0].cohesion_pa",
+            "bit.pipe_law",
+            "stage.propulsion_n",
+            "",
+        ] {
+            assert!(Target::parse(p).is_none(), "{p}");
+        }
+    }
+
+    #[test]
+    fn targets_apply_in_key_units() {
+        let base = StageSpec::paper_baseline();
+        let mut c = base.constants;
+        let mut layers = base.seabed.layers.clone();
+        let phi = Target::parse("seabed.layers[0].friction_angle_deg").unwrap();
+        assert!((phi.value(&c, &layers).unwrap() - 19.0).abs() < 1e-12);
+        phi.apply(&mut c, &mut layers, 25.0).unwrap();
+        assert!((layers[0].soil.friction_angle_rad - 25f64.to_radians()).abs() < 1e-15);
+        let e = phi.apply(&mut c, &mut layers, 95.0).unwrap_err();
+        assert_eq!(e.name, "seabed.layers[0].friction_angle_deg");
+        assert!((layers[0].soil.friction_angle_rad - 25f64.to_radians()).abs() < 1e-15);
+        let top = Target::parse("seabed.layers[0].top_depth_m").unwrap();
+        assert!(top.apply(&mut c, &mut layers, 1.0).is_err());
+        let k3 = Target::parse("bit.k3_n_m").unwrap();
+        k3.apply(&mut c, &mut layers, 1.0e4).unwrap();
+        assert_eq!(c.k3_n_m, 1.0e4);
+        assert!(k3.apply(&mut c, &mut layers, -1.0).is_err());
+        let far = Target::parse("seabed.layers[3].cohesion_pa").unwrap();
+        assert!(far.value(&c, &layers).is_none());
+        assert!(far.apply(&mut c, &mut layers, 1.0).is_err());
+    }
+
+    #[test]
+    fn shards_partition_the_samples() {
+        for total in [0u64, 1, 7, 1000, u64::MAX / 3] {
+            for n in 1..=9u64 {
+                let mut next = 0;
+                for k in 1..=n {
+                    let r = shard_range(total, k, n);
+                    assert_eq!(r.start, next);
+                    next = r.end;
+                }
+                assert_eq!(next, total);
+            }
+        }
+    }
+
+    #[test]
+    fn moments_hand_check() {
+        let mut m = Moments::default();
+        for x in [2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0, f64::NAN] {
+            m.push(x);
+        }
+        assert_eq!(m.count(), 8);
+        assert_eq!(m.mean(), Some(5.0));
+        // population sd 2, sample sd sqrt(32/7)
+        assert!((m.sd().unwrap() - (32.0f64 / 7.0).sqrt()).abs() < 1e-14);
+        assert_eq!((m.min(), m.max()), (Some(2.0), Some(9.0)));
+        assert_eq!(Moments::default().mean(), None);
+    }
+
+    #[test]
+    fn wilson_hand_check() {
+        // 8/10: p = 0.8, z² = 3.8415; centre = (0.8 + 0.19207)/1.38415 = 0.71678,
+        // half = 1.95996/1.38415·sqrt(0.016 + 0.0096037) = 0.22658
+        let (lo, hi) = wilson_interval(8, 10, Z95);
+        assert!((lo - 0.490_16).abs() < 1e-4, "{lo}");
+        assert!((hi - 0.943_32).abs() < 1e-4, "{hi}");
+        let (lo, hi) = wilson_interval(0, 20, Z95);
+        assert_eq!(lo, 0.0);
+        assert!(hi > 0.13 && hi < 0.17);
+        assert_eq!(wilson_interval(0, 0, Z95), (0.0, 1.0));
+    }
+
+    fn type7(sorted: &[f64], p: f64) -> f64 {
+        let h = (sorted.len() - 1) as f64 * p;
+        let r = h.floor() as usize;
+        let b = sorted[(r + 1).min(sorted.len() - 1)];
+        sorted[r] + (h - r as f64) * (b - sorted[r])
+    }
+
+    fn three_passes(xs: &[f64]) -> Option<[f64; 5]> {
+        let mut m = Moments::default();
+        xs.iter().for_each(|x| m.push(*x));
+        let mut q = ExactQuantiles::new(&m);
+        xs.iter().for_each(|x| q.count(*x));
+        if q.plan_refinement() {
+            xs.iter().for_each(|x| q.collect(*x));
+        }
+        q.finish()
+    }
+
+    #[test]
+    fn quantiles_are_exact_order_statistics() {
+        let mut s = 12345u64;
+        for n in [1usize, 2, 3, 10, 101, 5000] {
+            let xs: Vec<f64> = (0..n)
+                .map(|_| {
+                    let u = (splitmix64(&mut s) >> 11) as f64 / (1u64 << 53) as f64;
+                    (u * 7.0).exp() // skewed
+                })
+                .collect();
+            let got = three_passes(&xs).unwrap();
+            let mut sorted = xs.clone();
+            sorted.sort_by(f64::total_cmp);
+            for (g, p) in got.iter().zip(QUANTILES) {
+                assert_eq!(*g, type7(&sorted, p), "n = {n}, p = {p}");
+            }
+        }
+        assert_eq!(three_passes(&[3.0; 7]), Some([3.0; 5]));
+        assert_eq!(three_passes(&[]), None);
+    }
+}
