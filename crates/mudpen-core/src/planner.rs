@@ -402,6 +402,17 @@ fn evaluate(w: &WreckSpec, start: &BitPose, t: &Template) -> Result<Option<Evalu
     }))
 }
 
+/// Lexicographic rank of an infeasible candidate (lower is better): class, then measure.
+fn infeasible_score(w: &WreckSpec, e: &Evaluated, kmax: f64) -> (u8, f64) {
+    let bend_ok = e.curvature <= kmax * (1.0 + 1e-9);
+    let exit_ok = e.exit_error_m <= w.exit_tolerance_m;
+    match (exit_ok, bend_ok) {
+        (true, true) => (0, -e.clearance_m.unwrap_or(f64::NEG_INFINITY).max(-1e12)),
+        (false, true) => (1, e.exit_error_m),
+        (_, false) => (2, e.curvature),
+    }
+}
+
 /// Deflection of one steer stage at `propulsion_n` from the entry pose (the bend budget).
 fn single_deflection(
     w: &WreckSpec,
@@ -482,7 +493,7 @@ pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Pl
 
     let mut candidates = 0;
     let mut best_feasible: Option<Evaluated> = None;
-    let mut best_any: Option<(f64, Evaluated)> = None;
+    let mut best_any: Option<((u8, f64), Evaluated)> = None;
     let mut i = 0;
     while i < templates.len() {
         let count = templates[i].stage_count();
@@ -509,14 +520,12 @@ pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Pl
                     best_feasible = Some(e);
                 }
             } else {
-                // violation score: relative shortfalls, for the infeasible report
-                let v = (e.exit_error_m / w.exit_tolerance_m - 1.0).max(0.0)
-                    + e.clearance_m.map_or(1.0, |c| {
-                        ((w.clearance_m - c) / w.clearance_m.max(0.1)).max(0.0)
-                    })
-                    + ((e.curvature - kmax) / kmax).max(0.0);
-                if best_any.as_ref().is_none_or(|(bv, _)| v < *bv) {
-                    best_any = Some((v, e));
+                // The most informative infeasible attempt: one that reaches the exit and keeps
+                // the bend radius, with the most clearance; failing that, the one that gets
+                // nearest to the exit within the bend radius; failing that, the least bent.
+                let score = infeasible_score(w, &e, kmax);
+                if best_any.as_ref().is_none_or(|(bv, _)| score < *bv) {
+                    best_any = Some((score, e));
                 }
             }
         }
