@@ -49,7 +49,9 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use mudpen_core::error::ParamError;
-use mudpen_core::params::{BitConstants, GuidingPlate, PipeLaw, PlateReaction, TorqueMode};
+use mudpen_core::params::{
+    BitConstants, GuidingPlate, PipeLaw, PlateReaction, RotationModel, TorqueMode,
+};
 use mudpen_core::soil::{GeologyChange, Layer, PassiveCoefficient, Seabed, Soil, PRESET_NAMES};
 use mudpen_core::stage::{SolverOptions, StageSpec};
 
@@ -762,6 +764,25 @@ impl From<PlateReactionToml> for PlateReaction {
     }
 }
 
+/// The rotation model, as spelled in TOML (`"inertial"` or `"quasi-static"`; MODEL.md §13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RotationModelToml {
+    /// [`RotationModel::Inertial`].
+    Inertial,
+    /// [`RotationModel::QuasiStatic`].
+    QuasiStatic,
+}
+
+impl From<RotationModelToml> for RotationModel {
+    fn from(v: RotationModelToml) -> Self {
+        match v {
+            RotationModelToml::Inertial => RotationModel::Inertial,
+            RotationModelToml::QuasiStatic => RotationModel::QuasiStatic,
+        }
+    }
+}
+
 /// `[bit]`: every key optional, defaulting to the field of [`BitConstants::V1`] of the same
 /// name; units and ranges are those of [`BitConstants`]. The last six keys select and tune the
 /// closure options of MODEL.md §13; their defaults are the reference closure.
@@ -818,6 +839,8 @@ pub struct BitToml {
     pub winkler_modulus_pa_m: Option<f64>,
     /// Soil-scaling exponent nks of the Winkler modulus, in [0, 4].
     pub n_ks: Option<f64>,
+    /// Rotation model: `"inertial"` (default) or `"quasi-static"`.
+    pub rotation_model: Option<RotationModelToml>,
 }
 
 impl BitToml {
@@ -864,6 +887,9 @@ impl BitToml {
                 .map_or(d.plate_reaction, PlateReaction::from),
             winkler_modulus_pa_m: self.winkler_modulus_pa_m.unwrap_or(d.winkler_modulus_pa_m),
             n_ks: self.n_ks.unwrap_or(d.n_ks),
+            rotation_model: self
+                .rotation_model
+                .map_or(d.rotation_model, RotationModel::from),
         };
         c.validate(path)?;
         Ok(c)

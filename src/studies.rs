@@ -115,7 +115,7 @@ impl PaperConstants {
 
     /// Renders the set as a constants file that [`Self::from_toml_str`] reads back exactly.
     pub fn to_toml(&self) -> String {
-        use mudpen_core::params::{PipeLaw, PlateReaction, TorqueMode, NUMERIC_KEYS};
+        use mudpen_core::params::{PipeLaw, PlateReaction, RotationModel, TorqueMode, NUMERIC_KEYS};
         let mut out = String::new();
         out.push_str(&format!(
             "initial_depth_m = {:?}\n\n[bit]\n",
@@ -138,8 +138,12 @@ impl PaperConstants {
             PlateReaction::Rankine => "rankine",
             PlateReaction::Mobilised => "mobilised",
         };
+        let rotation = match self.bit.rotation_model {
+            RotationModel::Inertial => "inertial",
+            RotationModel::QuasiStatic => "quasi-static",
+        };
         out.push_str(&format!(
-            "pipe_law = \"{pipe}\"\ntorque_mode = \"{torque}\"\nplate_reaction = \"{plate}\"\n"
+            "pipe_law = \"{pipe}\"\ntorque_mode = \"{torque}\"\nplate_reaction = \"{plate}\"\nrotation_model = \"{rotation}\"\n"
         ));
         if let Some((key, value)) = &self.group_abc {
             out.push_str(&format!("\n[group_abc]\n{key} = {value:?}\n"));
@@ -442,6 +446,8 @@ mod tests {
         let mut pc = PaperConstants::reference();
         pc.bit.k3_n_m = 12_345.678;
         pc.bit.plate_reaction = mudpen_core::params::PlateReaction::Mobilised;
+        pc.bit.rotation_viscosity_n_m_s_rad = 900.0;
+        pc.bit.rotation_model = mudpen_core::params::RotationModel::QuasiStatic;
         pc.group_abc = Some(("k3_n_m".into(), 5000.5));
         let back = PaperConstants::from_toml_str(&pc.to_toml()).unwrap();
         assert_eq!(back, pc);

@@ -488,6 +488,27 @@ impl Moments {
         self.max = self.max.max(x);
     }
 
+    /// Combines the moments of a following stretch of the stream (Chan, Golub & LeVeque's
+    /// pairwise update). The result depends on how the stream was cut, so callers cut it at
+    /// fixed places (e.g. fixed byte blocks of a file) and merge in stream order.
+    pub fn merge(&mut self, o: &Moments) {
+        if o.count == 0 {
+            return;
+        }
+        if self.count == 0 {
+            *self = *o;
+            return;
+        }
+        let (na, nb) = (self.count as f64, o.count as f64);
+        let n = na + nb;
+        let d = o.mean - self.mean;
+        self.mean += d * (nb / n);
+        self.m2 += o.m2 + d * d * (na * nb / n);
+        self.count += o.count;
+        self.min = self.min.min(o.min);
+        self.max = self.max.max(o.max);
+    }
+
     /// Number of values.
     pub fn count(&self) -> u64 {
         self.count
@@ -612,6 +633,30 @@ impl ExactQuantiles {
         if x.is_finite() && !self.counts.is_empty() {
             let b = self.bin(x);
             self.counts[b] += 1;
+        }
+    }
+
+    /// Adds the pass-2 counts of another part of the stream (started from the same moments).
+    pub fn merge_counts(&mut self, o: &Self) {
+        for (a, b) in self.counts.iter_mut().zip(&o.counts) {
+            *a += b;
+        }
+    }
+
+    /// Adds the values that another part of the stream kept in pass 3 (a clone of this one,
+    /// taken after [`Self::plan_refinement`]). The order does not matter: kept values are
+    /// sorted at the end.
+    pub fn merge_kept(&mut self, o: Self) {
+        for ((_, a), (_, b)) in self.kept.iter_mut().zip(o.kept) {
+            a.extend(b);
+        }
+    }
+
+    /// An empty copy for a part of the stream in pass 3: the plan without kept values.
+    pub fn part(&self) -> Self {
+        Self {
+            kept: self.kept.iter().map(|(b, _)| (*b, Vec::new())).collect(),
+            ..self.clone()
         }
     }
 
@@ -778,6 +823,16 @@ mod tests {
         assert!((m.sd().unwrap() - (32.0f64 / 7.0).sqrt()).abs() < 1e-14);
         assert_eq!((m.min(), m.max()), (Some(2.0), Some(9.0)));
         assert_eq!(Moments::default().mean(), None);
+        // merging the two halves gives the same moments (to rounding)
+        let xs = [2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0];
+        let (mut a, mut b) = (Moments::default(), Moments::default());
+        xs[..3].iter().for_each(|x| a.push(*x));
+        xs[3..].iter().for_each(|x| b.push(*x));
+        a.merge(&b);
+        assert_eq!(a.count(), 8);
+        assert!((a.mean().unwrap() - 5.0).abs() < 1e-15);
+        assert!((a.sd().unwrap() - m.sd().unwrap()).abs() < 1e-14);
+        assert_eq!((a.min(), a.max()), (Some(2.0), Some(9.0)));
     }
 
     #[test]

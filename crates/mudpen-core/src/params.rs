@@ -36,6 +36,17 @@ pub enum PlateReaction {
     Mobilised,
 }
 
+/// How the deflection rate follows from the moment balance (MODEL.md §13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RotationModel {
+    /// The reference: I_y q̇ = T_d − T_r, q integrated.
+    Inertial,
+    /// The inertia-free limit of viscous rotation: while sliding, q is the rate at which
+    /// c_q r^nq q balances T_d − sign(q)·T_cap. Not stiff, so it is the fast path with viscous
+    /// rotation. Needs c_q > 0 and a CG at G (x_G = z_G = 0).
+    QuasiStatic,
+}
+
 /// Constants of the bit, the drill pipe and the compaction laws.
 ///
 /// Defaults are MODEL.md §8's reference set V1, chosen to reproduce the verification cases.
@@ -98,6 +109,8 @@ pub struct BitConstants {
     pub winkler_modulus_pa_m: f64,
     /// Soil-scaling exponent nks of the Winkler modulus. Default 0.
     pub n_ks: f64,
+    /// Rotation model. Default [`RotationModel::Inertial`].
+    pub rotation_model: RotationModel,
 }
 
 impl Default for BitConstants {
@@ -134,6 +147,7 @@ impl BitConstants {
         plate_reaction: PlateReaction::Rankine,
         winkler_modulus_pa_m: 0.0,
         n_ks: 0.0,
+        rotation_model: RotationModel::Inertial,
     };
 
     /// Checks every constant's range; names use scenario spelling under `prefix`.
@@ -199,6 +213,24 @@ impl BitConstants {
                 self.creep_rate_rad_s,
                 "a finite creep-stop rate > 0 rad/s",
             ));
+        }
+        if self.rotation_model == RotationModel::QuasiStatic {
+            if self.rotation_viscosity_n_m_s_rad <= 0.0 {
+                return Err(ParamError::new(
+                    format!("{prefix}.rotation_viscosity_n_m_s_rad"),
+                    self.rotation_viscosity_n_m_s_rad,
+                    "a viscosity > 0 with rotation_model = \"quasi-static\"",
+                ));
+            }
+            for (k, v) in [("cg_x_m", self.cg_x_m), ("cg_z_m", self.cg_z_m)] {
+                if v != 0.0 {
+                    return Err(ParamError::new(
+                        format!("{prefix}.{k}"),
+                        v,
+                        "0 with rotation_model = \"quasi-static\" (the inertia-free limit needs the CG at G)",
+                    ));
+                }
+            }
         }
         for (k, v) in [("cg_x_m", self.cg_x_m), ("cg_z_m", self.cg_z_m)] {
             if !(v.is_finite() && v.abs() <= self.plate_length_m * 10.0) {

@@ -26,8 +26,8 @@ use crate::forces::{
     drive_torque_n_m, mobilised_plate_reaction_n, pipe_torque_n_m, pow_scale,
     rotation_capacity_n_m, PlateCoefficients, SoilCoefficients, SoilForces,
 };
-use crate::params::PlateReaction;
 use crate::params::{BitConstants, GuidingPlate};
+use crate::params::{PlateReaction, RotationModel};
 use crate::soil::{layer_index, Layer, Seabed};
 use crate::summary::{Summary, SummaryBuilder};
 
@@ -432,6 +432,8 @@ struct Eval {
     plate_normal_n: f64,
     loads: Loads,
     bal: Balance,
+    /// Deflection rate q, rad/s (the state's, or the quasi-static rate).
+    q_rad_s: f64,
 }
 
 /// Precomputed, immutable model context shared by the RHS and root closures.
@@ -445,6 +447,8 @@ struct Model<'a> {
     normal_force: f64,
     /// Plate coefficients of the force laws.
     plate: PlateCoefficients,
+    /// The quasi-static (inertia-free) rotation model is in force.
+    quasi_static: bool,
     /// Soil coefficients per epoch and layer (one allocation per stage, none per step).
     soils: Vec<Vec<SoilCoefficients>>,
 }
@@ -459,6 +463,7 @@ impl<'a> Model<'a> {
             drive_force: spec.propulsion_n * alpha.cos(),
             normal_force: spec.propulsion_n * alpha.sin(),
             plate: PlateCoefficients::new(&spec.constants, &spec.plate),
+            quasi_static: spec.constants.rotation_model == RotationModel::QuasiStatic,
             soils: (0..=spec.seabed.changes.len())
                 .map(|epoch| {
                     spec.seabed
@@ -505,30 +510,21 @@ impl<'a> Model<'a> {
                 0.0
             },
         };
-        let mut plate_normal = forces.p1_n;
-        let mut bal;
-        match c.plate_reaction {
-            PlateReaction::Rankine => {
-                bal = balance(&self.inertia, hy.modes, &loads, y[3], y[5]);
-            }
-            PlateReaction::Mobilised => {
-                // λ from the plate-normal projection of Eq. (21):
-                // λ = F sin α + m (q Ṡ − c1 q² + c2 q̇). The q̇ term needs the balance, so it
-                // is added in one correction pass (exact when c2 = 0).
-                let ReducedInertia { m, c1, c2, .. } = self.inertia;
-                let (q, sd) = (y[5], y[3]);
-                let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
-                plate_normal = mobilised_plate_reaction_n(&forces, c, plate, lambda0, y[4]);
-                loads.rotation_capacity_n_m = capacity(plate_normal);
-                bal = balance(&self.inertia, hy.modes, &loads, sd, q);
-                if c2 != 0.0 {
-                    let lambda1 = lambda0 + m * c2 * bal.q_dot;
-                    plate_normal = mobilised_plate_reaction_n(&forces, c, plate, lambda1, y[4]);
-                    loads.rotation_capacity_n_m = capacity(plate_normal);
-                    bal = balance(&self.inertia, hy.modes, &loads, sd, q);
-                }
+        // The deflection rate: the state's q, or in the quasi-static rotation model the rate
+        // at which the viscous resistance balances the drive (two fixed-point passes, since
+        // the mobilised reaction depends on q through λ).
+        let sliding_qs = self.quasi_static && hy.modes.rotation != DofMode::Stuck;
+        let mut q = y[5];
+        let mut out = self.balance_at(hy, &forces, &mut loads, y, q, &capacity);
+        if sliding_qs {
+            let sigma = hy.modes.rotation.sign();
+            for _ in 0..2 {
+                q = (out.1.drive_torque_n_m - sigma * out.1.rotation_capacity_n_m)
+                    / loads.rotation_viscosity_n_m_s_rad;
+                out = self.balance_at(hy, &forces, &mut loads, y, q, &capacity);
             }
         }
+        let (plate_normal, loads, bal) = out;
         Eval {
             depth_m: depth,
             forces,
@@ -536,6 +532,50 @@ impl<'a> Model<'a> {
             plate_normal_n: plate_normal,
             loads,
             bal,
+            q_rad_s: q,
+        }
+    }
+
+    /// The plate-normal load, the loads and the balance at deflection rate `q`.
+    #[inline]
+    fn balance_at(
+        &self,
+        hy: &Hybrid,
+        forces: &SoilForces,
+        loads: &mut Loads,
+        y: &[f64],
+        q: f64,
+        capacity: &impl Fn(f64) -> f64,
+    ) -> (f64, Loads, Balance) {
+        let c = &self.spec.constants;
+        let sd = y[3];
+        match c.plate_reaction {
+            PlateReaction::Rankine => {
+                loads.rotation_capacity_n_m = capacity(forces.p1_n);
+                (
+                    forces.p1_n,
+                    *loads,
+                    balance(&self.inertia, hy.modes, loads, sd, q),
+                )
+            }
+            PlateReaction::Mobilised => {
+                // λ from the plate-normal projection of Eq. (21):
+                // λ = F sin α + m (q Ṡ − c1 q² + c2 q̇). The q̇ term needs the balance, so it
+                // is added in one correction pass (exact when c2 = 0).
+                let plate = &self.spec.plate;
+                let ReducedInertia { m, c1, c2, .. } = self.inertia;
+                let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
+                let mut normal = mobilised_plate_reaction_n(forces, c, plate, lambda0, y[4]);
+                loads.rotation_capacity_n_m = capacity(normal);
+                let mut bal = balance(&self.inertia, hy.modes, loads, sd, q);
+                if c2 != 0.0 {
+                    let lambda1 = lambda0 + m * c2 * bal.q_dot;
+                    normal = mobilised_plate_reaction_n(forces, c, plate, lambda1, y[4]);
+                    loads.rotation_capacity_n_m = capacity(normal);
+                    bal = balance(&self.inertia, hy.modes, loads, sd, q);
+                }
+                (normal, *loads, bal)
+            }
         }
     }
 
@@ -561,8 +601,8 @@ impl<'a> Model<'a> {
         dy[1] = y[3] * sb;
         dy[2] = y[3];
         dy[3] = e.bal.s_ddot;
-        dy[4] = y[5];
-        dy[5] = e.bal.q_dot;
+        dy[4] = e.q_rad_s;
+        dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
     }
 
     #[inline]
@@ -575,6 +615,9 @@ impl<'a> Model<'a> {
         g[1] = match hy.modes.rotation {
             DofMode::Stuck => {
                 e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(&e)
+            }
+            mode if self.quasi_static => {
+                mode.sign() * e.q_rad_s - self.spec.constants.creep_rate_rad_s
             }
             mode if self.viscous_rotation() => {
                 mode.sign() * y[5] - self.spec.constants.creep_rate_rad_s
@@ -598,7 +641,10 @@ impl<'a> Model<'a> {
         let beta = self.alpha + y[4];
         Sample {
             t_s: t,
-            state: State::from_slice(y),
+            state: State {
+                q_rad_s: e.q_rad_s,
+                ..State::from_slice(y)
+            },
             depth_m: e.depth_m,
             forces: e.forces,
             pipe_torque_n_m: e.pipe_torque,
@@ -637,7 +683,8 @@ impl<'a> Model<'a> {
                 if req.abs() > self.rotation_start_threshold(&e) {
                     let mode = DofMode::sliding_towards(req);
                     hy.modes.rotation = mode;
-                    hy.rotation_armed = false;
+                    // the quasi-static rate starts above q_ε: the creep stop is armed at once
+                    hy.rotation_armed = self.quasi_static;
                     started[1] = Some(EventKind::RotationStart(mode));
                     changed = true;
                 }
