@@ -39,7 +39,7 @@
 use std::collections::BTreeMap;
 use std::fmt;
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, IsTerminal, Seek, SeekFrom, Write};
+use std::io::{BufRead, BufReader, IsTerminal, Read, Seek, SeekFrom, Write};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -1341,17 +1341,14 @@ pub fn ensemble_command(
     remove_if_exists(&out.join(SUMMARY_JSON))?;
     let computed = range.end - next;
     let bar = progress_bar(opts.progress, range.end - range.start, next - range.start);
-    compute_rows(
-        &prepared,
-        opts.seed,
-        next..range.end,
-        opts.threads,
-        file,
-        &bar,
-    )
-    .with_context(|| format!("writing {}", csv_path.display()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.unwrap_or(0))
+        .build()
+        .context("starting the worker threads")?;
+    compute_rows(&prepared, opts.seed, next..range.end, &pool, file, &bar)
+        .with_context(|| format!("writing {}", csv_path.display()))?;
     bar.finish_and_clear();
-    let (summary, failed) = summarise(out)?;
+    let (summary, failed) = pool.install(|| summarise(out))?;
     Ok(EnsembleReport {
         out: out.to_path_buf(),
         kind: manifest.kind,
@@ -1470,23 +1467,19 @@ fn open_for_resume(path: &Path, header: &str, range: &Range<u64>) -> Result<(Fil
     Ok((file, next))
 }
 
-/// Computes the rows of `range` in chunks on a pool of `threads` and appends them in order;
+/// Computes the rows of `range` in chunks on `pool` and appends them in order;
 /// a writer thread writes and `fsync`s each chunk while the next one is computed.
 fn compute_rows(
     prepared: &PreparedEnsemble,
     seed: u64,
     range: Range<u64>,
-    threads: Option<usize>,
+    pool: &rayon::ThreadPool,
     mut file: File,
     bar: &indicatif::ProgressBar,
 ) -> Result<()> {
     if range.is_empty() {
         return Ok(());
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .context("starting the worker threads")?;
     std::thread::scope(|s| -> Result<()> {
         let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(1);
         let writer = s.spawn(move || -> Result<()> {
@@ -1600,52 +1593,131 @@ const QUANTILE_NOTE: &str = "exact type-7 order statistics (h = (n-1)p, linear b
     bins holding the needed ranks; a bin with more than 2^20 values is interpolated, within \
     (max-min)/4096";
 
-/// Reads `samples.csv` row by row (header checked, indices consecutive from
-/// `first_sample`), calling `f` with each row's fields.
-fn for_each_row(
-    path: &Path,
-    header: &str,
+/// Bytes per block of the summary passes (each block is read and parsed by one worker).
+const BLOCK_BYTES: u64 = 4 << 20;
+
+/// The data rows of a `samples.csv`, cut into line-aligned blocks of about [`BLOCK_BYTES`].
+///
+/// The cuts depend only on the file's bytes, and partial results are merged in block order,
+/// so a pass gives the same bits at any thread count, and the same for a merged directory as
+/// for a single run (their files are identical).
+struct RowBlocks {
+    path: PathBuf,
+    ranges: Vec<Range<u64>>,
+    ncols: usize,
     first_sample: u64,
-    mut f: impl FnMut(&[&str]),
-) -> Result<u64> {
-    let file = File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    let mut reader = BufReader::with_capacity(1 << 20, file);
-    let mut line = String::new();
-    let ncols = header.split(',').count();
-    let n = reader.read_line(&mut line)?;
-    if n == 0 || line.trim_end_matches('\n') != header {
-        bail!(
-            "{} line 1: the header does not match the manifest",
-            path.display()
-        );
-    }
-    let mut next = first_sample;
-    loop {
-        line.clear();
-        let n = reader
-            .read_line(&mut line)
-            .with_context(|| format!("reading {}", path.display()))?;
-        if n == 0 {
-            break;
-        }
-        let lineno = next - first_sample + 2;
-        let Some(text) = line.strip_suffix('\n') else {
+}
+
+impl RowBlocks {
+    /// Checks the header and that the file ends with a complete row, and cuts the blocks.
+    fn open(path: &Path, header: &str, first_sample: u64, block_bytes: u64) -> Result<Self> {
+        let mut file = File::open(path).with_context(|| format!("opening {}", path.display()))?;
+        let len = file.metadata()?.len();
+        let mut line = Vec::new();
+        BufReader::new(&mut file).read_until(b'\n', &mut line)?;
+        if line.last() != Some(&b'\n') || &line[..line.len() - 1] != header.as_bytes() {
             bail!(
-                "{} line {lineno}: truncated row (an interrupted run: use --resume)",
-                path.display()
-            );
-        };
-        let fields: Vec<&str> = text.split(',').collect();
-        if fields.len() != ncols || fields[0].parse::<u64>().ok() != Some(next) {
-            bail!(
-                "{} line {lineno}: expected the row of sample {next} with {ncols} fields",
+                "{} line 1: the header does not match the manifest",
                 path.display()
             );
         }
-        f(&fields);
-        next += 1;
+        let start = line.len() as u64;
+        if len > start {
+            let mut last = [0u8];
+            file.seek(SeekFrom::Start(len - 1))?;
+            file.read_exact(&mut last)?;
+            if last[0] != b'\n' {
+                bail!(
+                    "{}: the last row is truncated (an interrupted run: finish it with --resume)",
+                    path.display()
+                );
+            }
+        }
+        let mut ranges = Vec::new();
+        let mut a = start;
+        while a < len {
+            let target = a + block_bytes.max(1);
+            let b = if target >= len {
+                len
+            } else {
+                // the end of the line holding byte target - 1
+                file.seek(SeekFrom::Start(target - 1))?;
+                let mut rest = Vec::new();
+                BufReader::with_capacity(64 << 10, &mut file).read_until(b'\n', &mut rest)?;
+                target - 1 + rest.len() as u64
+            };
+            ranges.push(a..b);
+            a = b;
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            ranges,
+            ncols: header.split(',').count(),
+            first_sample,
+        })
     }
-    Ok(next - first_sample)
+
+    /// One pass: `row` sees the fields of every row of a block, with a fresh `init()` per
+    /// block; returns the blocks' results in order and the row count, after checking that the
+    /// rows are the consecutive samples from `first_sample`.
+    fn pass<P: Send>(
+        &self,
+        init: impl Fn() -> P + Sync,
+        row: impl Fn(&mut P, &[&str]) + Sync,
+    ) -> Result<(Vec<P>, u64)> {
+        let parts: Vec<Result<(P, Option<u64>, u64)>> = self
+            .ranges
+            .par_iter()
+            .map(|r| {
+                let mut buf = vec![0u8; (r.end - r.start) as usize];
+                let mut f = File::open(&self.path)?;
+                f.seek(SeekFrom::Start(r.start))?;
+                f.read_exact(&mut buf)?;
+                let text = std::str::from_utf8(&buf)
+                    .with_context(|| format!("{}: not UTF-8", self.path.display()))?;
+                let mut p = init();
+                let mut fields: Vec<&str> = Vec::with_capacity(self.ncols);
+                let (mut first, mut count) = (None, 0u64);
+                for line in text.split_terminator('\n') {
+                    fields.clear();
+                    fields.extend(line.split(','));
+                    let index = fields[0].parse::<u64>().ok();
+                    let expected = first.map(|f: u64| f + count);
+                    if fields.len() != self.ncols
+                        || index.is_none()
+                        || (expected.is_some() && index != expected)
+                    {
+                        bail!(
+                            "{}: a malformed row after sample {} (expected {} fields and \
+                             consecutive sample indices)",
+                            self.path.display(),
+                            expected.map_or("(block start)".to_owned(), |e| format!("{}", e - 1)),
+                            self.ncols
+                        );
+                    }
+                    first = first.or(index);
+                    row(&mut p, &fields);
+                    count += 1;
+                }
+                Ok((p, first, count))
+            })
+            .collect();
+        let mut next = self.first_sample;
+        let mut out = Vec::with_capacity(parts.len());
+        for part in parts {
+            let (p, first, count) = part?;
+            if count > 0 && first != Some(next) {
+                bail!(
+                    "{}: expected the row of sample {next}, found sample {}",
+                    self.path.display(),
+                    first.unwrap_or(0)
+                );
+            }
+            next += count;
+            out.push(p);
+        }
+        Ok((out, next - self.first_sample))
+    }
 }
 
 fn parse_field(s: &str) -> Option<f64> {
@@ -1656,9 +1728,24 @@ fn parse_field(s: &str) -> Option<f64> {
     }
 }
 
+/// Pass-1 results of a block.
+#[derive(Debug, Clone, Default)]
+struct Pass1 {
+    moments: Vec<Moments>,
+    /// (evaluated, successes) per loop.
+    flags: [(u64, u64); 2],
+    labels: BTreeMap<String, u64>,
+    failed: u64,
+    first_failure: Option<Failure>,
+}
+
 /// Writes `dir/summary.json` from `dir/ensemble.json` and `dir/samples.csv`; returns it and
 /// the number of failed rows. The directory must hold every row of its manifest's range.
 fn summarise(dir: &Path) -> Result<(serde_json::Value, u64)> {
+    summarise_with(dir, BLOCK_BYTES)
+}
+
+fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json::Value, u64)> {
     let m = Manifest::read(dir)?;
     let layout = m.layout();
     let cols = layout.columns_with_roles();
@@ -1671,40 +1758,63 @@ fn summarise(dir: &Path) -> Result<(serde_json::Value, u64)> {
         .map(|(i, _)| i)
         .collect();
     let error_col = cols.len() - 1;
+    let blocks = RowBlocks::open(&path, &header, m.first_sample, block_bytes)?;
 
     // pass 1: moments, flags, labels, failures
+    let (parts, rows) = blocks.pass(
+        || Pass1 {
+            moments: vec![Moments::default(); cols.len()],
+            ..Pass1::default()
+        },
+        |p, f| {
+            let ok = f[error_col].is_empty();
+            if !ok {
+                p.failed += 1;
+                if p.first_failure.is_none() {
+                    p.first_failure = Some(Failure {
+                        sample: f[0].parse().unwrap_or(0),
+                        error: f[error_col].to_owned(),
+                    });
+                }
+            }
+            for &i in &numeric {
+                if let Some(x) = parse_field(f[i]) {
+                    p.moments[i].push(x);
+                }
+            }
+            if ok {
+                for (i, (_, role)) in cols.iter().enumerate() {
+                    match role {
+                        Role::Flag(g) => {
+                            p.flags[*g].0 += 1;
+                            p.flags[*g].1 += u64::from(f[i] == "1");
+                        }
+                        Role::Label => *p.labels.entry(f[i].to_owned()).or_default() += 1,
+                        _ => {}
+                    }
+                }
+            }
+        },
+    )?;
     let mut moments = vec![Moments::default(); cols.len()];
-    let mut flags = [(0u64, 0u64); 2]; // (evaluated, successes) per loop
+    let mut flags = [(0u64, 0u64); 2];
     let mut labels: BTreeMap<String, u64> = BTreeMap::new();
     let mut failed = 0u64;
     let mut first_failure = None;
-    let rows = for_each_row(&path, &header, m.first_sample, |f| {
-        let ok = f[error_col].is_empty();
-        if !ok {
-            failed += 1;
-            if first_failure.is_none() {
-                first_failure = Some(Failure {
-                    sample: f[0].parse().unwrap_or(0),
-                    error: f[error_col].to_owned(),
-                });
-            }
+    for p in parts {
+        for (a, b) in moments.iter_mut().zip(&p.moments) {
+            a.merge(b);
         }
-        for &i in &numeric {
-            if let Some(x) = parse_field(f[i]) {
-                moments[i].push(x);
-            }
+        for (a, b) in flags.iter_mut().zip(p.flags) {
+            a.0 += b.0;
+            a.1 += b.1;
         }
-        for (i, (_, role)) in cols.iter().enumerate() {
-            match role {
-                Role::Flag(g) if ok => {
-                    flags[*g].0 += 1;
-                    flags[*g].1 += u64::from(f[i] == "1");
-                }
-                Role::Label if ok => *labels.entry(f[i].to_owned()).or_default() += 1,
-                _ => {}
-            }
+        for (k, v) in p.labels {
+            *labels.entry(k).or_default() += v;
         }
-    })?;
+        failed += p.failed;
+        first_failure = first_failure.or(p.first_failure);
+    }
     let expected = m.end_sample - m.first_sample;
     if rows != expected {
         bail!(
@@ -1715,35 +1825,62 @@ fn summarise(dir: &Path) -> Result<(serde_json::Value, u64)> {
             m.end_sample
         );
     }
-    // pass 2: histograms
-    let mut quant: Vec<Option<ExactQuantiles>> = (0..cols.len())
+    // pass 2: histograms over [min, max]
+    let template: Vec<Option<ExactQuantiles>> = (0..cols.len())
         .map(|i| {
             numeric
                 .contains(&i)
                 .then(|| ExactQuantiles::new(&moments[i]))
         })
         .collect();
-    for_each_row(&path, &header, m.first_sample, |f| {
-        for &i in &numeric {
-            if let (Some(x), Some(q)) = (parse_field(f[i]), quant[i].as_mut()) {
-                q.count(x);
+    let (parts, _) = blocks.pass(
+        || template.clone(),
+        |q, f| {
+            for &i in &numeric {
+                if let (Some(x), Some(q)) = (parse_field(f[i]), q[i].as_mut()) {
+                    q.count(x);
+                }
+            }
+        },
+    )?;
+    let mut quant = template;
+    for p in &parts {
+        for (a, b) in quant.iter_mut().zip(p) {
+            if let (Some(a), Some(b)) = (a.as_mut(), b.as_ref()) {
+                a.merge_counts(b);
             }
         }
-    })?;
-    // pass 3: the bins holding the needed order statistics
+    }
+    drop(parts);
+    // pass 3: the values of the bins that hold the needed order statistics
     let refine: Vec<usize> = numeric
         .iter()
         .copied()
         .filter(|&i| quant[i].as_mut().is_some_and(|q| q.plan_refinement()))
         .collect();
     if !refine.is_empty() {
-        for_each_row(&path, &header, m.first_sample, |f| {
-            for &i in &refine {
-                if let (Some(x), Some(q)) = (parse_field(f[i]), quant[i].as_mut()) {
-                    q.collect(x);
+        let empty: Vec<Option<ExactQuantiles>> = quant
+            .iter()
+            .enumerate()
+            .map(|(i, q)| q.as_ref().filter(|_| refine.contains(&i)).map(|q| q.part()))
+            .collect();
+        let (parts, _) = blocks.pass(
+            || empty.clone(),
+            |q, f| {
+                for &i in &refine {
+                    if let (Some(x), Some(q)) = (parse_field(f[i]), q[i].as_mut()) {
+                        q.collect(x);
+                    }
+                }
+            },
+        )?;
+        for p in parts {
+            for (a, b) in quant.iter_mut().zip(p) {
+                if let (Some(a), Some(b)) = (a.as_mut(), b) {
+                    a.merge_kept(b);
                 }
             }
-        })?;
+        }
     }
     let mut stats: Vec<Option<Stats>> = vec![None; cols.len()];
     for &i in &numeric {
@@ -1875,7 +2012,10 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
     let header = layout.header();
     // check every shard completely before writing anything
     for (dir, m) in &parts {
-        let rows = for_each_row(&dir.join(SAMPLES_CSV), &header, m.first_sample, |_| {})
+        let blocks = RowBlocks::open(&dir.join(SAMPLES_CSV), &header, m.first_sample, BLOCK_BYTES)
+            .with_context(|| format!("merging {}", dir.display()))?;
+        let (_, rows) = blocks
+            .pass(|| (), |_, _| {})
             .with_context(|| format!("merging {}", dir.display()))?;
         if rows != m.end_sample - m.first_sample {
             bail!(
@@ -1954,6 +2094,88 @@ mod tests {
     fn sanitized_errors_are_one_field() {
         assert_eq!(sanitize("a, \"b\"\nc"), "a; 'b' c");
         assert_eq!(sanitize(""), "error");
+    }
+
+    /// The summary passes cut the file into blocks: with blocks of a few rows, at 1 and 3
+    /// threads, the summary is the same bytes, and its counts, extremes and quantiles equal
+    /// those of one block (the mean and sd to rounding: the blocks are merged pairwise).
+    #[test]
+    fn summary_blocks_do_not_depend_on_threads() {
+        let dir = tempfile::tempdir().unwrap();
+        let layout = Layout {
+            kind: "stage".into(),
+            inputs: vec!["bit.k3_n_m".into()],
+            closed_loop: false,
+        };
+        let m = Manifest {
+            format: FORMAT.into(),
+            kind: "stage".into(),
+            title: None,
+            seed: 1,
+            samples: 3000,
+            shard: None,
+            first_sample: 0,
+            end_sample: 3000,
+            fingerprint: "0".into(),
+            inputs: layout.inputs.clone(),
+            closed_loop: false,
+            columns: layout.columns(),
+            context: serde_json::json!({}),
+        };
+        std::fs::write(dir.path().join(MANIFEST_JSON), m.bytes().unwrap()).unwrap();
+        let mut text = format!("{}\n", layout.header());
+        let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(9, 9));
+        for i in 0..3000u64 {
+            let mut row = i.to_string();
+            push_num(&mut row, 1e4 * (1.0 + uniform(&mut rng)));
+            for (k, _) in STAGE_OUTCOMES.iter().enumerate() {
+                row.push(',');
+                if k != 9 || i % 3 != 0 {
+                    push_bare(&mut row, standard_normal(&mut rng).exp());
+                }
+            }
+            row.push_str(if i % 7 == 0 {
+                ",time_limit,"
+            } else {
+                ",equilibrium,"
+            });
+            if i % 11 == 5 {
+                row.push_str("boom");
+            }
+            text.push_str(&row);
+            text.push('\n');
+        }
+        std::fs::write(dir.path().join(SAMPLES_CSV), &text).unwrap();
+        let run = |threads: usize, block: u64| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| summarise_with(dir.path(), block)).unwrap();
+            std::fs::read(dir.path().join(SUMMARY_JSON)).unwrap()
+        };
+        let small = run(1, 2000);
+        assert_eq!(small, run(3, 2000));
+        let one: serde_json::Value = serde_json::from_slice(&run(2, BLOCK_BYTES)).unwrap();
+        let small: serde_json::Value = serde_json::from_slice(&small).unwrap();
+        assert_eq!(small["failed"], 273);
+        assert_eq!(small["first_failure"]["sample"], 5);
+        assert_eq!(small["end_reason"], one["end_reason"]);
+        for (k, a) in small["outcomes"].as_object().unwrap() {
+            let b = &one["outcomes"][k];
+            for q in ["count", "min", "max", "p05", "p25", "p50", "p75", "p95"] {
+                assert_eq!(a[q], b[q], "{k} {q}");
+            }
+            for q in ["mean", "sd"] {
+                let (x, y) = (a[q].as_f64().unwrap(), b[q].as_f64().unwrap());
+                assert!((x - y).abs() <= 1e-12 * y.abs(), "{k} {q}: {x} vs {y}");
+            }
+        }
+        // a shuffled row is caught wherever the cut falls
+        let bad = text.replacen("\n1500,", "\n1499,", 1);
+        std::fs::write(dir.path().join(SAMPLES_CSV), bad).unwrap();
+        assert!(summarise_with(dir.path(), 2000).is_err());
+        assert!(summarise_with(dir.path(), BLOCK_BYTES).is_err());
     }
 
     #[test]

@@ -1,0 +1,46 @@
+//! Criterion benchmark of stage ensembles: 1000 samples of `examples/ensemble-stage.toml`
+//! (the paper's baseline stage with C, φ and γ uncertain), at 1 and 2 worker threads.
+//!
+//! - `ensemble/stage_1000_samples/T`: the rows of samples 0..1000 (draws, stage simulation on
+//!   the fast path, row text), computed on a rayon pool of T threads, as `mudpen ensemble`
+//!   computes one chunk; throughput is reported in samples per second.
+//!
+//! File output and the summary passes are not included; the end-to-end figure (10⁶ samples
+//! with `samples.csv` and `summary.json`) is the ignored test `measure_stage_throughput` in
+//! `tests/ensemble.rs`.
+
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use mudpen::ensemble::PreparedEnsemble;
+use rayon::prelude::*;
+
+const SAMPLES: u64 = 1000;
+
+fn ensemble(c: &mut Criterion) {
+    let prepared =
+        PreparedEnsemble::load(Path::new("examples/ensemble-stage.toml")).expect("example loads");
+    let mut g = c.benchmark_group("ensemble/stage_1000_samples");
+    g.throughput(Throughput::Elements(SAMPLES));
+    g.sample_size(10);
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        g.bench_with_input(BenchmarkId::from_parameter(threads), &threads, |b, _| {
+            b.iter(|| {
+                pool.install(|| {
+                    (0..SAMPLES)
+                        .into_par_iter()
+                        .map(|i| prepared.row(1, i))
+                        .collect::<Vec<String>>()
+                })
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, ensemble);
+criterion_main!(benches);
