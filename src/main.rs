@@ -107,6 +107,23 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Normalised local sensitivities ∂ln y/∂ln p of a stage's outcomes.
+    ///
+    /// For every soil parameter of every layer, every nonzero model constant and the stage
+    /// inputs: central finite differences in ln p (step 10⁻⁴, solver at rtol 10⁻¹⁰), with a
+    /// Richardson error estimate per entry, and flags where a perturbation changes the
+    /// stick/slip event sequence. Writes DIR/sensitivity.csv, DIR/sensitivity.json and
+    /// DIR/tornado.svg.
+    Sensitivity {
+        /// The stage scenario (as for `run`).
+        scenario: PathBuf,
+        /// Output directory.
+        #[arg(long, short, default_value = "out/sensitivity")]
+        out: PathBuf,
+        /// Do not draw the tornado chart.
+        #[arg(long)]
+        no_plots: bool,
+    },
     /// Replay a schedule through the simulator (no search).
     ///
     /// Same outputs as `plan`, with DIR/bore.json in place of plan.json. Replaying a plan's
@@ -221,6 +238,21 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
                 r.evaluations,
                 out.display()
             )?;
+        }
+        Command::Sensitivity {
+            scenario,
+            out,
+            no_plots,
+        } => {
+            let report = mudpen::sensitivity::sensitivity_command(
+                &scenario,
+                &out,
+                &mudpen::sensitivity::SensitivityOptions {
+                    plots: !no_plots,
+                    ..Default::default()
+                },
+            )?;
+            writeln!(stdout, "{report}")?;
         }
         Command::Plan {
             wreck,

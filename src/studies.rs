@@ -115,7 +115,9 @@ impl PaperConstants {
 
     /// Renders the set as a constants file that [`Self::from_toml_str`] reads back exactly.
     pub fn to_toml(&self) -> String {
-        use mudpen_core::params::{PipeLaw, PlateReaction, RotationModel, TorqueMode, NUMERIC_KEYS};
+        use mudpen_core::params::{
+            PipeLaw, PlateReaction, RotationModel, TorqueMode, NUMERIC_KEYS,
+        };
         let mut out = String::new();
         out.push_str(&format!(
             "initial_depth_m = {:?}\n\n[bit]\n",
