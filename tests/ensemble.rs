@@ -229,12 +229,17 @@ fn different_seeds_draw_different_samples() {
 #[test]
 fn rows_hold_the_simulated_draws() {
     let (h, rows) = csv_rows(reference());
-    let base = mudpen::scenario::load_scenario(Path::new("examples/paper-baseline.toml"))
-        .unwrap()
-        .spec;
+    let mudpen::ensemble::Base::Stage(base) = load_ensemble(Path::new(STAGE)).unwrap().base else {
+        panic!("a stage ensemble");
+    };
+    assert_eq!(base.solver.output_interval_s, None, "the fast path");
+    assert_eq!(
+        (base.solver.rtol, base.solver.atol),
+        (1e-6, 1e-8),
+        "[ensemble.solver]"
+    );
     for row in rows.iter().step_by(97) {
-        let mut spec = base.clone();
-        spec.solver.output_interval_s = None;
+        let mut spec = (*base).clone();
         let soil = &mut spec.seabed.layers[0].soil;
         soil.cohesion_pa = row[column(&h, "seabed.layers[0].cohesion_pa")]
             .parse()
@@ -437,6 +442,8 @@ fn rejected_files_name_the_key_path() {
         (format!("{}{}", vary(&format!("{normal}sd = 1.0")), vary(&format!("{normal}sd = 2.0"))), "ensemble.vary[1].target"),
         ("[ensemble.closed_loop]\nposition_sd_m = 0.1\n".into(), "ensemble.closed_loop"),
         ("schedule = \"s.csv\"\n".into(), "ensemble.schedule"),
+        ("[ensemble.solver]\nrtol = 2.0\n".into(), "ensemble.solver.rtol"),
+        ("[ensemble.solver]\nrtl = 1e-6\n".into(), "ensemble.solver.rtl"),
     ];
     for (body, want) in &cases {
         // `schedule` belongs inside [ensemble], which write_ensemble opens last
