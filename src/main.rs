@@ -124,6 +124,49 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Monte Carlo over uncertain soil: a stage's spread, or a bore's threading success rate.
+    ///
+    /// The ensemble file declares distributions (normal, lognormal, uniform, with bounds) per
+    /// soil layer and for model constants, over a base stage scenario or a wreck with a
+    /// schedule. Sample i draws from a stream derived from (seed, i) alone, so DIR/samples.csv
+    /// is byte-identical on any thread count, after --resume, and after merging --shard
+    /// slices. Writes DIR/samples.csv (streamed, constant memory), DIR/summary.json (mean, sd,
+    /// quantiles; for a bore the open- and closed-loop success rates with Wilson 95 %
+    /// intervals) and DIR/ensemble.json. See docs/ensemble.md.
+    Ensemble {
+        /// The ensemble scenario (see docs/ensemble.md).
+        scenario: PathBuf,
+        /// Number of samples.
+        #[arg(long)]
+        samples: u64,
+        /// Seed of every sample's stream.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Worker threads (default: one per core; results do not depend on it).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run only slice K of N (1-based, contiguous), for job arrays; combine with `merge`.
+        #[arg(long, value_parser = parse_shard_arg)]
+        shard: Option<(u64, u64)>,
+        /// Continue a killed run in DIR without losing or duplicating samples.
+        #[arg(long)]
+        resume: bool,
+        /// Do not draw a progress bar.
+        #[arg(long)]
+        no_progress: bool,
+        /// Output directory.
+        #[arg(long, short, default_value = "out/ensemble")]
+        out: PathBuf,
+    },
+    /// Merge the output directories of `ensemble --shard K/N` runs into the single run's
+    /// outputs, byte for byte.
+    Merge {
+        /// The shards' output directories, in any order.
+        inputs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long, short)]
+        out: PathBuf,
+    },
     /// Replay a schedule through the simulator (no search).
     ///
     /// Same outputs as `plan`, with DIR/bore.json in place of plan.json. Replaying a plan's
@@ -239,6 +282,34 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
                 out.display()
             )?;
         }
+        Command::Ensemble {
+            scenario,
+            samples,
+            seed,
+            threads,
+            shard,
+            resume,
+            no_progress,
+            out,
+        } => {
+            let report = mudpen::ensemble::ensemble_command(
+                &scenario,
+                &out,
+                &mudpen::ensemble::EnsembleOptions {
+                    samples,
+                    seed,
+                    threads,
+                    resume,
+                    shard,
+                    progress: !no_progress,
+                },
+            )?;
+            writeln!(stdout, "{report}")?;
+        }
+        Command::Merge { inputs, out } => {
+            let report = mudpen::ensemble::merge_command(&inputs, &out)?;
+            writeln!(stdout, "{report}")?;
+        }
         Command::Sensitivity {
             scenario,
             out,
@@ -302,6 +373,10 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn parse_shard_arg(s: &str) -> Result<(u64, u64), String> {
+    mudpen::ensemble::parse_shard(s).map_err(|e| e.to_string())
 }
 
 fn print_bore(
