@@ -184,8 +184,10 @@ pub struct OptimizerToml {
     pub iterations: Option<u64>,
     /// Nelder-Mead polish of the swarm's best (particle-swarm only); 0 = none. Default 0.
     pub polish_iterations: Option<u64>,
-    /// Nelder-Mead runs (nelder-mead only), ≥ 1: the first from the start constants, the rest
-    /// from seeded random points inside the bounds. Default 1.
+    /// Independent runs, ≥ 1. particle-swarm: swarms, each from its own random stream
+    /// (derived from the seed and the swarm's index); the best swarm is polished.
+    /// nelder-mead: runs, the first from the start constants, the rest from seeded random
+    /// points inside the bounds. Default 1.
     pub restarts: Option<usize>,
     /// Initial simplex edge in unit-cube coordinates, in (0, 1]. Default
     /// [`DEFAULT_SIMPLEX_SIZE`].
@@ -320,8 +322,10 @@ impl Parameter {
 /// The optimiser and its budget, validated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Optimizer {
-    /// Particle swarm, then an optional Nelder-Mead polish of its best.
+    /// Particle swarms, then an optional Nelder-Mead polish of the best swarm's best.
     ParticleSwarm {
+        /// Number of independent swarms (≥ 1).
+        swarms: usize,
         /// Swarm size.
         particles: usize,
         /// Swarm iterations.
@@ -359,10 +363,11 @@ impl Optimizer {
     pub fn total_iterations(&self) -> u64 {
         match *self {
             Self::ParticleSwarm {
+                swarms,
                 iterations,
                 polish_iterations,
                 ..
-            } => iterations + polish_iterations,
+            } => swarms as u64 * iterations + polish_iterations,
             Self::NelderMead {
                 restarts,
                 iterations,
@@ -675,8 +680,13 @@ impl OptimizerToml {
         };
         match self.method {
             Method::ParticleSwarm => {
-                if self.restarts.is_some() {
-                    return Err(only("restarts", Method::NelderMead));
+                let swarms = self.restarts.unwrap_or(1);
+                if swarms < 1 {
+                    return Err(ScenarioError::out_of_range(
+                        key("restarts"),
+                        0.0,
+                        "at least 1 swarm",
+                    ));
                 }
                 let particles = self.particles.unwrap_or(DEFAULT_PARTICLES);
                 if particles < 2 {
@@ -687,6 +697,7 @@ impl OptimizerToml {
                     ));
                 }
                 Ok(Optimizer::ParticleSwarm {
+                    swarms,
                     particles,
                     iterations,
                     polish_iterations: self.polish_iterations.unwrap_or(0),
@@ -1056,17 +1067,27 @@ impl Progress<'_> {
     }
 }
 
-/// The swarm: returns the best point in unit coordinates and its cost.
+/// The random stream of swarm `index`: `seed_from_u64(seed)` advanced by `index` jumps of
+/// 2^128 steps, so that swarms never share numbers and swarm 0 is the plain seed.
+fn swarm_rng(seed: u64, index: usize) -> Xoshiro256PlusPlus {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    for _ in 0..index {
+        rng.jump();
+    }
+    rng
+}
+
+/// One swarm: returns the best point in unit coordinates and its cost.
 fn particle_swarm(
     obj: &Objectives<'_>,
     particles: usize,
     iterations: u64,
-    seed: u64,
+    rng: Xoshiro256PlusPlus,
     progress: &mut Progress<'_>,
 ) -> Result<(Vec<f64>, f64), CalibrateError> {
     let d = obj.config.parameters.len();
-    let mut solver = ParticleSwarm::new((vec![0.0; d], vec![1.0; d]), particles)
-        .with_rng_generator(Xoshiro256PlusPlus::seed_from_u64(seed));
+    let mut solver =
+        ParticleSwarm::new((vec![0.0; d], vec![1.0; d]), particles).with_rng_generator(rng);
     let mut problem = Problem::new(UnitCost(obj));
     let state: PopulationState<Particle<Vec<f64>, f64>, f64> = PopulationState::new();
     let (mut state, _) = solver.init(&mut problem, state).map_err(optimizer_error)?;
@@ -1205,6 +1226,9 @@ pub struct CalibrationOutcome {
     pub evaluations: u64,
     /// Optimiser iterations counted against the budget.
     pub iterations: u64,
+    /// The best cost of each independent run (swarm or Nelder-Mead run), before any polish:
+    /// runs that end far apart found different basins.
+    pub run_costs: Vec<f64>,
     /// Every paper-vs-model record of every study A-F at the calibrated set (F is predicted;
     /// B and F have no paper values).
     pub residuals: Vec<Record>,
@@ -1275,15 +1299,26 @@ pub fn calibrate(
         .zip(config.start_values())
         .map(|(p, v)| p.unit_of(v))
         .collect();
+    let mut run_costs = Vec::new();
     let (best, _) = match config.optimizer {
         Optimizer::ParticleSwarm {
+            swarms,
             particles,
             iterations,
             polish_iterations,
             simplex_size,
             tolerance,
         } => {
-            let (x, c) = particle_swarm(&obj, particles, iterations, config.seed, &mut progress)?;
+            let mut best: Option<(Vec<f64>, f64)> = None;
+            for i in 0..swarms {
+                let rng = swarm_rng(config.seed, i);
+                let (x, c) = particle_swarm(&obj, particles, iterations, rng, &mut progress)?;
+                run_costs.push(c);
+                if best.as_ref().is_none_or(|(_, b)| c < *b) {
+                    best = Some((x, c));
+                }
+            }
+            let (x, c) = best.expect("at least one swarm");
             if polish_iterations > 0 {
                 let (y, d) = nelder_mead(
                     &obj,
@@ -1320,6 +1355,7 @@ pub fn calibrate(
             for x0 in starts {
                 let (x, c) =
                     nelder_mead(&obj, x0, iterations, simplex_size, tolerance, &mut progress)?;
+                run_costs.push(c);
                 if best.as_ref().is_none_or(|(_, b)| c < *b) {
                     best = Some((x, c));
                 }
@@ -1384,6 +1420,7 @@ pub fn calibrate(
         cost,
         evaluations: obj.evaluations.load(Ordering::Relaxed),
         iterations: progress.done,
+        run_costs,
         residuals,
         fitted,
         rms_rel_error,
@@ -1637,6 +1674,7 @@ pub fn calibration_json(
         "cost": finite(o.cost),
         "evaluations": o.evaluations,
         "iterations": o.iterations,
+        "run_costs": o.run_costs,
         "elapsed_s": elapsed_s,
         "threads": threads,
         "parameters": o.parameters,

@@ -54,6 +54,7 @@ exclude = ["E:hard:theta_final_deg"]
 seed = 7
 [optimizer]
 method = "particle-swarm"
+restarts = 2
 particles = 4
 iterations = 2
 polish_iterations = 3
@@ -166,10 +167,16 @@ fn same_seed_gives_identical_files_at_one_and_two_threads() {
         let y = std::fs::read_to_string(two.join(file)).unwrap();
         assert_eq!(x, y, "{file} differs between 1 and 2 threads");
     }
-    // The evaluation count is part of the determinism: 4 particles, 2 iterations of 4, and
-    // the polish's simplex (3 points) plus its iterations.
-    assert!(a.evaluations >= 4 + 8 + 3, "{}", a.evaluations);
-    assert_eq!(a.iterations, 2 + 3);
+    // The evaluation count is part of the determinism: two swarms of 4 particles, each with
+    // 2 iterations of 4, and the polish's simplex (3 points) plus its iterations.
+    assert!(a.evaluations >= 2 * (4 + 8) + 3, "{}", a.evaluations);
+    assert_eq!(a.iterations, 2 * 2 + 3);
+    assert_eq!(a.run_costs.len(), 2);
+    assert_ne!(
+        a.run_costs[0], a.run_costs[1],
+        "the swarms draw different numbers"
+    );
+    assert!(a.cost <= a.run_costs[0].min(a.run_costs[1]));
     // Another seed explores other points.
     let c = calibrate_command(
         &fx.config(),
@@ -321,6 +328,7 @@ scale = "log"
     })
     .unwrap();
     assert_eq!(calls.into_inner(), o.iterations);
+    assert_eq!(o.run_costs.len(), 1);
     let k3 = o.constants.bit.k3_n_m;
     let c2 = o.constants.bit.c2_n_rad2;
     assert!((k3 / 21_000.0 - 1.0).abs() < 0.01, "k3 = {k3}, {o:#?}");
