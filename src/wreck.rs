@@ -72,12 +72,11 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use mudpen_core::bore::{
-    max_axis_curvature, run_bore, BoreRun, BoreSpec, BoreStage, BoreStation, Detail, StageRecord,
-    StationKind,
+    run_bore, BoreRun, BoreSpec, BoreStage, BoreStation, Detail, StageRecord, StationKind,
 };
 use mudpen_core::error::StageError;
 use mudpen_core::params::BitConstants;
-use mudpen_core::planner::{clearance_min, plan, HullProfile, Plan, SearchOptions, WreckSpec};
+use mudpen_core::planner::{plan, HullProfile, Plan, SearchOptions, WreckSpec};
 use mudpen_core::survey::{self, Position, Station};
 use serde::{Deserialize, Serialize};
 
@@ -1068,100 +1067,26 @@ pub struct BoreReport {
 
 impl BoreReport {
     /// Measures `run` (the dense run of `schedule`) against `w`, exactly as the planner
-    /// measures its plan: [`clearance_min`] with the search's clearance step and
-    /// [`max_axis_curvature`] over the bend window.
+    /// measures its plan: [`mudpen_core::planner::assess`].
     pub fn assess(w: &WreckSpec, schedule: Vec<BoreStage>, run: BoreRun) -> Self {
-        let clearance = clearance_min(&run.stations, &w.hull, w.search.clearance_step_m);
-        let curvature = max_axis_curvature(&run.stations, w.bend_window_m);
-        let exit_error = (run.end.position_m - w.exit_m).norm();
-        let tightest = if curvature > 0.0 {
-            1.0 / curvature
-        } else {
-            f64::INFINITY
-        };
-        let kmax = 1.0 / w.min_bend_radius_m;
-        let mut why = Vec::new();
-        if schedule.len() > w.max_stages {
-            why.push(format!(
-                "{} stages > max_stages {} (by {})",
-                schedule.len(),
-                w.max_stages,
-                schedule.len() - w.max_stages
-            ));
-        }
-        for (i, s) in schedule.iter().enumerate() {
-            if let BoreStage::Steer { propulsion_n, .. } = *s {
-                if propulsion_n < w.propulsion_min_n || propulsion_n > w.propulsion_max_n {
-                    why.push(format!(
-                        "stage {i}: propulsion {propulsion_n} N outside [{}, {}] N",
-                        w.propulsion_min_n, w.propulsion_max_n
-                    ));
-                }
-            }
-        }
-        if exit_error > w.exit_tolerance_m {
-            why.push(format!(
-                "exit miss {:.3} m > tolerance {:.3} m (by {:.3} m)",
-                exit_error,
-                w.exit_tolerance_m,
-                exit_error - w.exit_tolerance_m
-            ));
-        }
-        match clearance {
-            Some(c) if c < w.clearance_m => why.push(format!(
-                "clearance {:.3} m < required {:.3} m (short by {:.3} m)",
-                c,
-                w.clearance_m,
-                w.clearance_m - c
-            )),
-            None => why.push("the bore never passes under the hull".to_owned()),
-            _ => {}
-        }
-        if curvature > kmax * (1.0 + 1e-9) {
-            why.push(format!(
-                "needs a bend radius of {:.2} m < minimum {:.1} m (short by {:.2} m)",
-                tightest,
-                w.min_bend_radius_m,
-                w.min_bend_radius_m - tightest
-            ));
-        }
-        let feasible = why.is_empty();
+        let a = mudpen_core::planner::assess(w, &schedule, &run);
+        let feasible = a.feasible();
         let reason = if feasible {
-            format!(
-                "feasible: {} stages, clearance {:.3} m >= {:.3} m (margin {:.3} m), bend radius \
-                 {} >= {:.1} m, exit miss {:.3} m <= {:.3} m (margin {:.3} m)",
-                schedule.len(),
-                clearance.unwrap_or(f64::NAN),
-                w.clearance_m,
-                clearance.unwrap_or(f64::NAN) - w.clearance_m,
-                radius_text(tightest),
-                w.min_bend_radius_m,
-                exit_error,
-                w.exit_tolerance_m,
-                w.exit_tolerance_m - exit_error
-            )
+            a.feasible_text(w, schedule.len())
         } else {
-            format!("infeasible: {}", why.join("; "))
+            format!("infeasible: {}", a.violations.join("; "))
         };
         Self {
             feasible,
             reason,
             bore_length_m: run.end.md_m,
-            clearance_min_m: clearance,
-            exit_error_m: exit_error,
-            max_dls_deg_30m: curvature.to_degrees() * 30.0,
-            tightest_radius_m: tightest,
+            clearance_min_m: a.clearance_min_m,
+            exit_error_m: a.exit_error_m,
+            max_dls_deg_30m: a.max_dls_deg_30m,
+            tightest_radius_m: a.tightest_radius_m,
             schedule,
             run,
         }
-    }
-}
-
-fn radius_text(r: f64) -> String {
-    if r.is_finite() {
-        format!("{r:.1} m")
-    } else {
-        "unbent".to_owned()
     }
 }
 

@@ -297,6 +297,117 @@ pub fn clearance_min(stations: &[BoreStation], hull: &HullProfile, step_m: f64) 
     best
 }
 
+/// A bore measured against a wreck's constraints: what `plan` reports for its choice and
+/// what a replayed schedule is judged by.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assessment {
+    /// Smallest clearance under the hull, m (`None` if the bore never passes under it).
+    pub clearance_min_m: Option<f64>,
+    /// Distance from the bore's end to the exit target, m.
+    pub exit_error_m: f64,
+    /// Tightest curvature of the bit axis over the bend window, rad/m.
+    pub curvature_rad_m: f64,
+    /// The same as a dogleg severity, °/30 m.
+    pub max_dls_deg_30m: f64,
+    /// The bend radius the bore needs (1 / curvature), m; infinite for a straight bore.
+    pub tightest_radius_m: f64,
+    /// Every violated constraint, in words with its margin; empty when feasible.
+    pub violations: Vec<String>,
+}
+
+impl Assessment {
+    /// Whether every constraint holds.
+    pub fn feasible(&self) -> bool {
+        self.violations.is_empty()
+    }
+
+    /// The feasible-case summary with margins.
+    pub fn feasible_text(&self, w: &WreckSpec, stages: usize) -> String {
+        let c = self.clearance_min_m.unwrap_or(f64::NAN);
+        format!(
+            "feasible: {stages} stages, clearance {c:.3} m >= {:.3} m (margin {:.3} m), bend radius {} >= {:.1} m, exit miss {:.3} m <= {:.3} m (margin {:.3} m)",
+            w.clearance_m,
+            c - w.clearance_m,
+            if self.tightest_radius_m.is_finite() {
+                format!("{:.1} m", self.tightest_radius_m)
+            } else {
+                "infinite (straight)".to_string()
+            },
+            w.min_bend_radius_m,
+            self.exit_error_m,
+            w.exit_tolerance_m,
+            w.exit_tolerance_m - self.exit_error_m
+        )
+    }
+}
+
+/// Measures a simulated bore (`run`, the dense run of `schedule`) against `w`: stage count,
+/// propulsion limits, clearance ([`clearance_min`] at the search's step), bend radius
+/// ([`max_axis_curvature`] over the bend window) and exit tolerance.
+pub fn assess(w: &WreckSpec, schedule: &[BoreStage], run: &BoreRun) -> Assessment {
+    let clearance = clearance_min(&run.stations, &w.hull, w.search.clearance_step_m);
+    let curvature = max_axis_curvature(&run.stations, w.bend_window_m);
+    let exit_error = (run.end.position_m - w.exit_m).norm();
+    let tightest = if curvature > 0.0 {
+        1.0 / curvature
+    } else {
+        f64::INFINITY
+    };
+    let mut why = Vec::new();
+    if schedule.len() > w.max_stages {
+        why.push(format!(
+            "{} stages > max_stages {} (by {})",
+            schedule.len(),
+            w.max_stages,
+            schedule.len() - w.max_stages
+        ));
+    }
+    for (i, s) in schedule.iter().enumerate() {
+        if let BoreStage::Steer { propulsion_n, .. } = *s {
+            if propulsion_n < w.propulsion_min_n || propulsion_n > w.propulsion_max_n {
+                why.push(format!(
+                    "stage {i}: propulsion {propulsion_n} N outside [{}, {}] N",
+                    w.propulsion_min_n, w.propulsion_max_n
+                ));
+            }
+        }
+    }
+    if exit_error > w.exit_tolerance_m {
+        why.push(format!(
+            "exit miss {:.3} m > tolerance {:.3} m (by {:.3} m)",
+            exit_error,
+            w.exit_tolerance_m,
+            exit_error - w.exit_tolerance_m
+        ));
+    }
+    match clearance {
+        Some(c) if c < w.clearance_m => why.push(format!(
+            "clearance {:.3} m < required {:.3} m (short by {:.3} m)",
+            c,
+            w.clearance_m,
+            w.clearance_m - c
+        )),
+        None => why.push("the bore never passes under the hull".to_owned()),
+        _ => {}
+    }
+    if curvature > (1.0 / w.min_bend_radius_m) * (1.0 + 1e-9) {
+        why.push(format!(
+            "needs a bend radius of {:.2} m < minimum {:.1} m (short by {:.2} m)",
+            tightest,
+            w.min_bend_radius_m,
+            w.min_bend_radius_m - tightest
+        ));
+    }
+    Assessment {
+        clearance_min_m: clearance,
+        exit_error_m: exit_error,
+        curvature_rad_m: curvature,
+        max_dls_deg_30m: curvature.to_degrees() * 30.0,
+        tightest_radius_m: tightest,
+        violations: why,
+    }
+}
+
 /// A candidate's template parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Template {
@@ -545,57 +656,21 @@ pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Pl
         .map(|e| e.schedule.clone())
         .unwrap_or_default();
     let run = run_bore_from(&w.bore, start, &schedule, Detail::Stations)?;
-    let clearance = clearance_min(&run.stations, &w.hull, w.search.clearance_step_m);
-    let curvature = max_axis_curvature(&run.stations, w.bend_window_m);
-    let exit_error = (run.end.position_m - w.exit_m).norm();
-    let dls = curvature.to_degrees() * 30.0;
-    let tightest = if curvature > 0.0 {
-        1.0 / curvature
-    } else {
-        f64::INFINITY
-    };
+    // the search decides on stage ends; the dense run is the judge
+    let a = assess(w, &schedule, &run);
+    let feasible = feasible && a.feasible();
     let reason = if feasible {
-        format!(
-            "feasible: {} stages, clearance {:.3} m >= {:.3} m, bend radius {:.1} m >= {:.1} m, exit miss {:.3} m <= {:.3} m",
-            schedule.len(),
-            clearance.unwrap_or(f64::NAN),
-            w.clearance_m,
-            tightest,
-            w.min_bend_radius_m,
-            exit_error,
-            w.exit_tolerance_m
-        )
+        a.feasible_text(w, schedule.len())
     } else if chosen.is_none() {
         format!(
             "infeasible: no propulsion in [{:.0}, {:.0}] N steers within the bend radius: one steer stage already needs a radius of {:.2} m over the {:.2} m bend window (minimum {:.1} m)",
             w.propulsion_min_n, w.propulsion_max_n, tightest_single, w.bend_window_m, w.min_bend_radius_m
         )
     } else {
-        let mut why = Vec::new();
-        if exit_error > w.exit_tolerance_m {
-            why.push(format!(
-                "exit miss {:.3} m > tolerance {:.3} m",
-                exit_error, w.exit_tolerance_m
-            ));
-        }
-        match clearance {
-            Some(c) if c < w.clearance_m => why.push(format!(
-                "best clearance reached {:.3} m < required {:.3} m",
-                c, w.clearance_m
-            )),
-            None => why.push("the bore never passes under the hull".to_string()),
-            _ => {}
-        }
-        if curvature > kmax * (1.0 + 1e-9) {
-            why.push(format!(
-                "needs a bend radius of {:.2} m < minimum {:.1} m",
-                tightest, w.min_bend_radius_m
-            ));
-        }
         format!(
             "infeasible within {} stages: {} (best of {} candidate schedules)",
             w.max_stages,
-            why.join("; "),
+            a.violations.join("; "),
             candidates
         )
     };
@@ -603,10 +678,10 @@ pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Pl
         feasible,
         reason,
         bore_length_m: run.end.md_m,
-        clearance_min_m: clearance,
-        exit_error_m: exit_error,
-        max_dls_deg_30m: dls,
-        tightest_radius_m: tightest,
+        clearance_min_m: a.clearance_min_m,
+        exit_error_m: a.exit_error_m,
+        max_dls_deg_30m: a.max_dls_deg_30m,
+        tightest_radius_m: a.tightest_radius_m,
         schedule,
         run,
         candidates,
