@@ -1236,6 +1236,8 @@ pub struct SolverToml {
     pub initial_step_s: Option<f64>,
     /// Event budget before the stage is declared chattering, an integer ≥ 1.
     pub max_events: Option<i64>,
+    /// Step budget of one stage, an integer ≥ 1.
+    pub max_steps: Option<i64>,
 }
 
 impl SolverToml {
@@ -1252,6 +1254,16 @@ impl SolverToml {
                 }
             })?,
         };
+        let max_steps = match self.max_steps {
+            None => d.max_steps,
+            Some(n) => usize::try_from(n).ok().filter(|&n| n >= 1).ok_or_else(|| {
+                ScenarioError::OutOfRange {
+                    key_path: join_path(path, "max_steps"),
+                    value: n.to_string(),
+                    expected: "a step budget >= 1".into(),
+                }
+            })?,
+        };
         let s = SolverOptions {
             rtol: self.rtol.unwrap_or(d.rtol),
             atol: self.atol.unwrap_or(d.atol),
@@ -1263,6 +1275,7 @@ impl SolverToml {
             },
             initial_step_s: self.initial_step_s.unwrap_or(d.initial_step_s),
             max_events,
+            max_steps,
         };
         s.validate(path)?;
         Ok(s)

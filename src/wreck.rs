@@ -444,6 +444,9 @@ pub struct SearchToml {
     /// Sampling step of the clearance check along straight segments, m. Finite, > 0;
     /// default 0.1 m.
     pub clearance_step_m: Option<f64>,
+    /// Deepest TVD the search explores, m (> 0). Default: 2 × (deepest hull bottom +
+    /// clearance) + 2 m.
+    pub max_depth_m: Option<f64>,
 }
 
 impl SearchToml {
@@ -489,6 +492,7 @@ impl SearchToml {
             spacing_growth,
             max_drops,
             clearance_step_m: step,
+            max_depth_m: self.max_depth_m,
         })
     }
 }

@@ -162,6 +162,10 @@ pub struct SearchOptions {
     pub max_drops: usize,
     /// Sampling step for the clearance check along drill segments, m. Default 0.1 m.
     pub clearance_step_m: f64,
+    /// Deepest TVD the search explores, m. Default `None`: 2 × (deepest hull bottom +
+    /// clearance) + 2 m, and at least 2 m below the entry and the exit. Deeper candidates are
+    /// pointless and, with depth-scaled soil laws, expensive to simulate.
+    pub max_depth_m: Option<f64>,
 }
 
 impl Default for SearchOptions {
@@ -172,11 +176,27 @@ impl Default for SearchOptions {
             spacing_growth: 1.5,
             max_drops: 2,
             clearance_step_m: 0.1,
+            max_depth_m: None,
         }
     }
 }
 
 impl WreckSpec {
+    /// The deepest TVD the search explores, m (see [`SearchOptions::max_depth_m`]).
+    pub fn search_max_depth_m(&self) -> f64 {
+        self.search.max_depth_m.unwrap_or_else(|| {
+            let keel = self
+                .hull
+                .points
+                .iter()
+                .map(|p| p.1)
+                .fold(f64::NEG_INFINITY, f64::max);
+            (2.0 * (keel + self.clearance_m) + 2.0)
+                .max(self.bore.entry_m.z + 2.0)
+                .max(self.exit_m.z + 2.0)
+        })
+    }
+
     /// Validates every input.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.bore.validate()?;
@@ -478,16 +498,30 @@ fn shoot(
 }
 
 fn evaluate(w: &WreckSpec, start: &BitPose, t: &Template) -> Result<Option<Evaluated>, StageError> {
+    let scale = (w.exit_m - start.position_m).norm().max(1.0);
+    // the tangent length may not take the bit below the search's depth limit
+    let drops = &t.schedule(0.0, 0.0)[..2 * t.drops];
+    let after_drops = run_bore_from(&w.bore, start, drops, Detail::StageEnds)?.end;
+    let tz = after_drops.axis().z;
+    let room = w.search_max_depth_m() - after_drops.position_m.z;
+    if room < 0.0 {
+        return Ok(None);
+    }
+    let l1_max = if tz > 1e-9 {
+        (room / tz).min(4.0 * scale)
+    } else {
+        4.0 * scale
+    };
     // secant iteration on L1 for a zero perpendicular miss
     let (mut a, mut fa) = (0.0, shoot(w, start, t, 0.0)?.0);
-    let scale = (w.exit_m - start.position_m).norm().max(1.0);
-    let (mut b, mut fb) = (0.25 * scale, shoot(w, start, t, 0.25 * scale)?.0);
+    let b0 = (0.25 * scale).min(l1_max);
+    let (mut b, mut fb) = (b0, shoot(w, start, t, b0)?.0);
     let mut l1 = if fa.abs() < fb.abs() { a } else { b };
     for _ in 0..12 {
         if (fb - fa).abs() < 1e-14 {
             break;
         }
-        let c = (b - fb * (b - a) / (fb - fa)).clamp(0.0, 4.0 * scale);
+        let c = (b - fb * (b - a) / (fb - fa)).clamp(0.0, l1_max);
         let fc = shoot(w, start, t, c)?.0;
         a = b;
         fa = fb;

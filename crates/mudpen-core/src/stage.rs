@@ -54,6 +54,9 @@ pub struct SolverOptions {
     pub initial_step_s: f64,
     /// Maximum number of hybrid events before the stage is declared chattering. Default 10 000.
     pub max_events: usize,
+    /// Maximum number of accepted steps of one stage. Default 100 000: a stiff constant set
+    /// (e.g. steep soil scaling at depth) then runs slowly rather than failing.
+    pub max_steps: usize,
 }
 
 impl Default for SolverOptions {
@@ -65,6 +68,7 @@ impl Default for SolverOptions {
             output_interval_s: Some(1e-3),
             initial_step_s: 1e-4,
             max_events: 10_000,
+            max_steps: 100_000,
         }
     }
 }
@@ -108,6 +112,13 @@ impl SolverOptions {
                     "at most 10^7 output rows (t_max_s / output_interval_s)",
                 ));
             }
+        }
+        if self.max_steps == 0 {
+            return Err(ParamError::new(
+                format!("{prefix}.max_steps"),
+                0.0,
+                "at least one step",
+            ));
         }
         if !(self.initial_step_s.is_finite() && self.initial_step_s > 0.0) {
             return Err(ParamError::new(
@@ -762,6 +773,7 @@ pub fn simulate_stage<O: StageObserver>(
     let mut solver = problem
         .tsit45()
         .map_err(|e| solver_error(0.0, spec.initial_depth_m, e))?;
+    solver.config_mut().maximum_number_timesteps = opts.max_steps;
 
     let mut buf = solver.state().y.clone();
     let mut slice = [0.0; NSTATES];
