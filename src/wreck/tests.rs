@@ -246,6 +246,7 @@ fn search_solver_and_bore_tables() {
             spacing_growth: 2.0,
             max_drops: 1,
             clearance_step_m: 0.05,
+            max_depth_m: None,
         }
     );
     assert_eq!(s.bore.solver.output_interval_s, Some(0.005));

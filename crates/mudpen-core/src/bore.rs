@@ -360,6 +360,13 @@ pub fn run_bore_from(
         stages.push(record);
         pose = next;
     }
+    // MD is non-decreasing by construction up to round-off (ξ/ζ samples and the summary's
+    // S_final are the same numbers reached by different sums); make it exact.
+    for i in 1..stations.len() {
+        if stations[i].md_m < stations[i - 1].md_m {
+            stations[i].md_m = stations[i - 1].md_m;
+        }
+    }
     Ok(BoreRun {
         stations,
         stages,

@@ -428,6 +428,9 @@ pub fn assess(w: &WreckSpec, schedule: &[BoreStage], run: &BoreRun) -> Assessmen
     }
 }
 
+/// Relative tolerance of the candidate search (looser than a scenario's default 1e-8).
+const SEARCH_RTOL: f64 = 1e-6;
+
 /// A candidate's template parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Template {
@@ -585,10 +588,16 @@ pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
 /// The returned run starts at `start`; MD continues from `start.md_m`.
 pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Plan, StageError> {
     w.validate()?;
-    let w = &WreckSpec {
+    let judge = &WreckSpec {
         max_stages,
         ..w.clone()
     };
+    // Candidates are searched at a tolerance of at most 1e-6 (stage ends move by < 1e-5 m);
+    // the chosen schedule is then re-simulated and judged at the scenario's own tolerance.
+    let mut fast = judge.clone();
+    fast.bore.solver.rtol = fast.bore.solver.rtol.max(SEARCH_RTOL);
+    fast.bore.solver.atol = fast.bore.solver.atol.max(SEARCH_RTOL * 1e-2);
+    let w = &fast;
     let kmax = 1.0 / w.min_bend_radius_m;
     let levels = w.search.propulsion_levels;
     let mut templates = Vec::new();
@@ -689,6 +698,7 @@ pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Pl
         .as_ref()
         .map(|e| e.schedule.clone())
         .unwrap_or_default();
+    let w = judge;
     let run = run_bore_from(&w.bore, start, &schedule, Detail::Stations)?;
     // the search decides on stage ends; the dense run is the judge
     let a = assess(w, &schedule, &run);
