@@ -972,11 +972,17 @@ impl<'a> Objectives<'a> {
 
     /// The objective at parameter values (in the parameters' units). Runs the needed cases in
     /// parallel; the sum is taken in record order.
+    ///
+    /// The stages run without the output grid (the summary fast path, about 30 % faster with
+    /// the stiff viscous rotation): the maxima then come from the accepted steps and events,
+    /// refined by a parabola, and differ from the 1 ms grid's by < 1e-5 relative on the paper's
+    /// cases. The reported residuals are recomputed with the start file's solver settings.
     fn cost(&self, values: &[f64]) -> f64 {
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        let Ok(pc) = self.config.constants_at(values) else {
+        let Ok(mut pc) = self.config.constants_at(values) else {
             return self.failed();
         };
+        pc.solver.output_interval_s = None;
         let Ok(cases) = paper_cases(&pc) else {
             return self.failed();
         };
@@ -1388,8 +1394,9 @@ pub fn calibrate(
         })
         .collect();
     let (residuals, fitted) = residuals_at(config, &constants, reference)?;
-    // The objective at the calibrated set, from the same records (the optimiser's own value
-    // may include the out-of-bounds penalty of a point it then projected).
+    // The objective at the calibrated set, from the reported records (the optimiser's own
+    // value comes from the fast path without output grid, and may include the out-of-bounds
+    // penalty of a point it then projected).
     let cost: f64 = residuals
         .iter()
         .zip(&fitted)
@@ -1431,8 +1438,8 @@ pub fn calibrate(
     })
 }
 
-/// Every record of every study at `constants` (a stage that fails leaves its model values
-/// empty), and whether each is fitted.
+/// Every record of every study at `constants`, with its own solver settings (a stage that
+/// fails leaves its model values empty), and whether each is fitted.
 fn residuals_at(
     config: &CalibrationConfig,
     constants: &PaperConstants,
