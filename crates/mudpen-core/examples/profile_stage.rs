@@ -32,7 +32,7 @@ fn main() {
     }
     let s = s.unwrap();
     println!(
-        "rtol {rtol}: {:.2} us/stage; steps {} rhs {} events {} theta {:.6} (acc {acc})",
+        "rtol {rtol}: {:.2} us/stage; steps {} rhs {} events {} theta {:.10} (acc {acc})",
         t0.elapsed().as_secs_f64() * 1e6 / n as f64,
         s.solver.steps,
         s.solver.rhs_evals,

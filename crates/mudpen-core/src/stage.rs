@@ -38,6 +38,13 @@ type V = NalgebraVec<f64>;
 pub const NSTATES: usize = 6;
 const NROOTS: usize = 4;
 
+/// Largest step-size growth per accepted step: 10, Hairer's DOPRI5 and scipy's RK45 bound.
+/// diffsol's default (2) spends steps re-growing h after the start and after every event: the
+/// baseline at rtol 1e-6 takes 31 steps with it, 26 with this.
+const MAX_STEP_GROWTH: f64 = 10.0;
+/// Smallest step-size factor after a rejection: 0.2, as in DOPRI5 and RK45 (diffsol: 0.5).
+const MIN_STEP_SHRINK: f64 = 0.2;
+
 /// Integration and output settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverOptions {
@@ -462,6 +469,49 @@ struct Model<'a> {
     quasi_static: bool,
     /// Soil coefficients per epoch and layer (one allocation per stage, none per step).
     soils: Vec<Vec<SoilCoefficients>>,
+    /// The last evaluation by the root function or a sample, keyed by the hybrid state and the
+    /// bits of the continuous state: after an accepted step the root function and the summary
+    /// sample evaluate the same end point. (The RHS does not fill it: copying an [`Eval`] out of
+    /// every RHS call costs more than the two evaluations per step it would save.)
+    cache: EvalCache,
+}
+
+/// A one-entry memo of [`Model::eval`].
+struct EvalCache {
+    hybrid: Cell<Option<Hybrid>>,
+    key: Cell<[u64; NSTATES]>,
+    eval: Cell<Option<Eval>>,
+}
+
+impl EvalCache {
+    fn new() -> Self {
+        Self {
+            hybrid: Cell::new(None),
+            key: Cell::new([0; NSTATES]),
+            eval: Cell::new(None),
+        }
+    }
+
+    #[inline]
+    fn bits(y: &[f64]) -> [u64; NSTATES] {
+        std::array::from_fn(|i| y[i].to_bits())
+    }
+
+    #[inline]
+    fn get(&self, hy: &Hybrid, y: &[f64]) -> Option<Eval> {
+        if self.hybrid.get() == Some(*hy) && self.key.get() == Self::bits(y) {
+            self.eval.get()
+        } else {
+            None
+        }
+    }
+
+    #[inline]
+    fn put(&self, hy: &Hybrid, y: &[f64], e: Eval) {
+        self.hybrid.set(Some(*hy));
+        self.key.set(Self::bits(y));
+        self.eval.set(Some(e));
+    }
 }
 
 impl<'a> Model<'a> {
@@ -484,7 +534,19 @@ impl<'a> Model<'a> {
                         .collect()
                 })
                 .collect(),
+            cache: EvalCache::new(),
         }
+    }
+
+    /// [`Self::eval`], memoised on the last state evaluated.
+    #[inline]
+    fn eval_cached(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+        if let Some(e) = self.cache.get(hy, y) {
+            return e;
+        }
+        let e = self.eval(hy, y);
+        self.cache.put(hy, y, e);
+        e
     }
 
     #[inline]
@@ -618,37 +680,46 @@ impl<'a> Model<'a> {
 
     #[inline]
     fn roots(&self, hy: &Hybrid, y: &[f64], g: &mut [f64]) {
-        let e = self.eval(hy, y);
-        g[0] = match hy.modes.translation {
-            DofMode::Stuck => e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n,
+        // Sliding DOFs cross zero on a state component: the force balance is needed only for
+        // a stuck DOF (break-out) or the quasi-static rate.
+        let stuck = hy.modes.translation == DofMode::Stuck || hy.modes.rotation == DofMode::Stuck;
+        let e = (stuck || self.quasi_static).then(|| self.eval_cached(hy, y));
+        g[0] = match (hy.modes.translation, &e) {
+            (DofMode::Stuck, Some(e)) => {
+                e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n
+            }
             _ => y[3],
         };
-        g[1] = match hy.modes.rotation {
-            DofMode::Stuck => {
-                e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(&e)
+        g[1] = match (hy.modes.rotation, &e) {
+            (DofMode::Stuck, Some(e)) => {
+                e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(e)
             }
-            mode if self.quasi_static => {
+            (mode, Some(e)) if self.quasi_static => {
                 mode.sign() * e.q_rad_s - self.spec.constants.creep_rate_rad_s
             }
-            mode if self.viscous_rotation() => {
+            (mode, _) if self.viscous_rotation() => {
                 mode.sign() * y[5] - self.spec.constants.creep_rate_rad_s
             }
             _ => y[5],
         };
+        let depth = match &e {
+            Some(e) => e.depth_m,
+            None => self.depth(y[0], y[1]),
+        };
         let layers = self.layers(hy);
         g[2] = if hy.layer > 0 {
-            e.depth_m - layers[hy.layer].top_depth_m
+            depth - layers[hy.layer].top_depth_m
         } else {
             1.0
         };
         g[3] = match layers.get(hy.layer + 1) {
-            Some(next) => next.top_depth_m - e.depth_m,
+            Some(next) => next.top_depth_m - depth,
             None => 1.0,
         };
     }
 
     fn sample(&self, hy: &Hybrid, t: f64, y: &[f64], kind: SampleKind) -> Sample {
-        let e = self.eval(hy, y);
+        let e = self.eval_cached(hy, y);
         let beta = self.alpha + y[4];
         Sample {
             t_s: t,
@@ -774,6 +845,8 @@ pub fn simulate_stage<O: StageObserver>(
         .tsit45()
         .map_err(|e| solver_error(0.0, spec.initial_depth_m, e))?;
     solver.config_mut().maximum_number_timesteps = opts.max_steps;
+    solver.config_mut().maximum_timestep_growth = MAX_STEP_GROWTH;
+    solver.config_mut().minimum_timestep_shrink = MIN_STEP_SHRINK;
 
     let mut buf = solver.state().y.clone();
     let mut slice = [0.0; NSTATES];
@@ -1116,4 +1189,123 @@ pub fn stage_summary(spec: &StageSpec) -> Result<Summary, StageError> {
     let mut sb = SummaryBuilder::default();
     let outcome = simulate_stage(spec, &mut sb)?;
     Ok(sb.finish(&outcome))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::soil::Soil;
+
+    /// The root functions as first written: every component from a fresh [`Model::eval`].
+    fn roots_reference(model: &Model<'_>, hy: &Hybrid, y: &[f64]) -> [f64; NROOTS] {
+        let e = model.eval(hy, y);
+        let g0 = match hy.modes.translation {
+            DofMode::Stuck => e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n,
+            _ => y[3],
+        };
+        let g1 = match hy.modes.rotation {
+            DofMode::Stuck => {
+                e.bal.rotation_resistance_n_m.abs() - model.rotation_start_threshold(&e)
+            }
+            mode if model.quasi_static => {
+                mode.sign() * e.q_rad_s - model.spec.constants.creep_rate_rad_s
+            }
+            mode if model.viscous_rotation() => {
+                mode.sign() * y[5] - model.spec.constants.creep_rate_rad_s
+            }
+            _ => y[5],
+        };
+        let layers = model.layers(hy);
+        let g2 = if hy.layer > 0 {
+            e.depth_m - layers[hy.layer].top_depth_m
+        } else {
+            1.0
+        };
+        let g3 = layers
+            .get(hy.layer + 1)
+            .map_or(1.0, |next| next.top_depth_m - e.depth_m);
+        [g0, g1, g2, g3]
+    }
+
+    fn specs() -> Vec<StageSpec> {
+        let base = StageSpec::paper_baseline();
+        let mut layered = base.clone();
+        layered.seabed = Seabed {
+            layers: vec![
+                Layer {
+                    top_depth_m: 0.0,
+                    soil: Soil::preset("soft").unwrap(),
+                },
+                Layer {
+                    top_depth_m: 1.04,
+                    soil: Soil::preset("paper-a").unwrap(),
+                },
+            ],
+            changes: Vec::new(),
+        };
+        let mut viscous = base.clone();
+        viscous.constants.rotation_viscosity_n_m_s_rad = 50.0;
+        viscous.constants.creep_rate_rad_s = 1e-3;
+        let mut quasi = viscous.clone();
+        quasi.constants.rotation_model = RotationModel::QuasiStatic;
+        quasi.constants.cg_x_m = 0.0;
+        quasi.constants.cg_z_m = 0.0;
+        vec![base, layered, viscous, quasi]
+    }
+
+    /// The memoised, lazily evaluated root functions agree bit for bit with fresh evaluations,
+    /// in every mode pair and layer, whatever was evaluated (and cached) before.
+    #[test]
+    fn memoised_roots_match_fresh_evaluations() {
+        let modes = [DofMode::Stuck, DofMode::Forward, DofMode::Backward];
+        let states = [
+            [0.0; NSTATES],
+            [0.05, 0.03, 0.06, 0.4, 0.05, 0.2],
+            [0.14, 0.08, 0.16, 0.0, 0.19, -0.1],
+        ];
+        for spec in specs() {
+            spec.validate().unwrap();
+            let model = Model::new(&spec);
+            for &translation in &modes {
+                for &rotation in &modes {
+                    for layer in 0..spec.seabed.layers.len() {
+                        let hy = Hybrid {
+                            modes: Modes {
+                                translation,
+                                rotation,
+                            },
+                            layer,
+                            ..Hybrid::default()
+                        };
+                        for y in &states {
+                            // poison the cache with another mode pair at the same state
+                            let other = Hybrid {
+                                modes: Modes {
+                                    translation: rotation,
+                                    rotation: translation,
+                                },
+                                ..hy
+                            };
+                            let _ = model.eval_cached(&other, y);
+                            let mut g = [0.0; NROOTS];
+                            model.roots(&hy, y, &mut g);
+                            let want = roots_reference(&model, &hy, y);
+                            assert_eq!(
+                                g.map(f64::to_bits),
+                                want.map(f64::to_bits),
+                                "{hy:?} at {y:?}: {g:?} vs {want:?}"
+                            );
+                            let s = model.sample(&hy, 0.0, y, SampleKind::Step);
+                            let e = model.eval(&hy, y);
+                            assert_eq!(s.forces, e.forces);
+                            assert_eq!(
+                                s.resistance_n.to_bits(),
+                                e.bal.translation_resistance_n.to_bits()
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

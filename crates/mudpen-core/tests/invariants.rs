@@ -283,6 +283,14 @@ fn baseline_solver_counts() {
         .summary;
     insta::assert_snapshot!(
         format!("steps={} rhs_evals={} events={}", s.solver.steps, s.solver.rhs_evals, s.solver.events),
-        @"steps=62 rhs_evals=392 events=4"
+        @"steps=58 rhs_evals=368 events=4"
+    );
+    // the benchmarks' and the scipy comparison's tolerance (rtol 1e-6, atol 1e-8)
+    let s = run_stage(&with_solver(baseline(), 1e-6, None))
+        .unwrap()
+        .summary;
+    insta::assert_snapshot!(
+        format!("steps={} rhs_evals={} events={}", s.solver.steps, s.solver.rhs_evals, s.solver.events),
+        @"steps=26 rhs_evals=182 events=4"
     );
 }
