@@ -76,6 +76,53 @@ impl PlateCoefficients {
     }
 }
 
+/// The soil-scaling factors r^n of one passive stress σ (r = σ/σ_ref), for every law that
+/// scales with the soil: P4, P5, the pipe torque, the rotational viscosity and the Winkler
+/// modulus. Each is a `powf` in general, and all depend on the depth alone, so the stage
+/// simulator computes them once per depth rather than once per use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthScales {
+    /// Passive stress σ(H), Pa.
+    pub sigma_pa: f64,
+    /// r = σ/σ_ref.
+    pub r: f64,
+    /// r^n4 (P4).
+    pub p4: f64,
+    /// r^n5 (P5).
+    pub p5: f64,
+    /// r^nM (pipe torque).
+    pub pipe: f64,
+    /// r^nq (rotational viscosity).
+    pub viscosity: f64,
+    /// r^nks (Winkler modulus).
+    pub winkler: f64,
+}
+
+impl DepthScales {
+    /// The factors at passive stress `sigma_pa` with the exponents of `c`.
+    #[inline]
+    pub fn new(c: &BitConstants, sigma_pa: f64) -> Self {
+        let r = sigma_pa / SIGMA_REF_PA;
+        Self {
+            sigma_pa,
+            r,
+            p4: pow_scale(r, c.n4),
+            p5: pow_scale(r, c.n5),
+            pipe: pow_scale(r, c.n_m),
+            viscosity: pow_scale(r, c.n_q),
+            winkler: pow_scale(r, c.n_ks),
+        }
+    }
+}
+
+impl SoilCoefficients {
+    /// Passive stress σ(H) = γ H K_p + 2 C √K_p at depth `depth_m`, Pa.
+    #[inline]
+    pub fn passive_stress_pa(&self, depth_m: f64) -> f64 {
+        self.unit_weight_n_m3 * depth_m * self.kp + self.cohesion_term_pa
+    }
+}
+
 impl SoilForces {
     /// [`SoilForces::at`] with precomputed coefficients: the form used inside the integrator.
     #[inline]
@@ -87,16 +134,31 @@ impl SoilForces {
         s_m: f64,
         theta_rad: f64,
     ) -> Self {
+        let scales = DepthScales::new(c, soil.passive_stress_pa(depth_m));
+        Self::from_scales(soil, c, plate, depth_m, &scales, s_m, theta_rad)
+    }
+
+    /// [`SoilForces::from_coefficients`] with the depth's scaling factors supplied; `scales`
+    /// must be those of `soil` at `depth_m`.
+    #[inline]
+    pub fn from_scales(
+        soil: &SoilCoefficients,
+        c: &BitConstants,
+        plate: &PlateCoefficients,
+        depth_m: f64,
+        scales: &DepthScales,
+        s_m: f64,
+        theta_rad: f64,
+    ) -> Self {
         let gh = soil.unit_weight_n_m3 * depth_m;
-        let sigma = gh * soil.kp + soil.cohesion_term_pa;
-        let r = sigma / SIGMA_REF_PA;
+        let sigma = scales.sigma_pa;
         let p1 = sigma * plate.area_m2;
         let p2 = plate.friction_area_m2 * (gh * soil.friction_factor + soil.cohesion_term_pa);
         let p3 = sigma * plate.edge_area_m2;
         let s = s_m.max(0.0);
-        let p4 = pow_scale(r, c.n4) * (s * (c.k3_n_m + s * (c.k2_n_m2 + s * c.k1_n_m3)));
+        let p4 = scales.p4 * (s * (c.k3_n_m + s * (c.k2_n_m2 + s * c.k1_n_m3)));
         let th = theta_rad.abs();
-        let p5 = pow_scale(r, c.n5) * (th * (c.c1_n_rad + th * c.c2_n_rad2));
+        let p5 = scales.p5 * (th * (c.c1_n_rad + th * c.c2_n_rad2));
         Self {
             p1_n: p1,
             p2_n: p2,
@@ -104,7 +166,7 @@ impl SoilForces {
             p4_n: p4,
             p5_n: p5,
             sigma_pa: sigma,
-            r,
+            r: scales.r,
         }
     }
 
@@ -212,13 +274,25 @@ pub fn mobilised_plate_reaction_n(
     lambda_n: f64,
     theta_rad: f64,
 ) -> f64 {
-    let winkler = c.winkler_modulus_pa_m
-        * pow_scale(f.r, c.n_ks)
-        * plate.area_m2
-        * theta_rad.abs()
-        * 0.5
-        * c.plate_length_m;
-    (lambda_n + winkler).clamp(0.0, f.p1_n)
+    let stiffness = winkler_stiffness_n_rad(c, plate, pow_scale(f.r, c.n_ks));
+    mobilised_reaction_from_stiffness(f, stiffness, lambda_n, theta_rad)
+}
+
+/// The Winkler term's rotational stiffness k_s r^nks A L/2, N/rad, from r^nks.
+#[inline]
+pub fn winkler_stiffness_n_rad(c: &BitConstants, plate: &GuidingPlate, r_pow_nks: f64) -> f64 {
+    c.winkler_modulus_pa_m * r_pow_nks * plate.area_m2 * 0.5 * c.plate_length_m
+}
+
+/// [`mobilised_plate_reaction_n`] from the Winkler stiffness ([`winkler_stiffness_n_rad`]).
+#[inline]
+pub fn mobilised_reaction_from_stiffness(
+    f: &SoilForces,
+    stiffness_n_rad: f64,
+    lambda_n: f64,
+    theta_rad: f64,
+) -> f64 {
+    (lambda_n + stiffness_n_rad * theta_rad.abs()).clamp(0.0, f.p1_n)
 }
 
 /// Drill-pipe torque M = k_MS g(α) r^nM S − k_Mθ θ, N·m (MODEL.md §4).
@@ -232,11 +306,23 @@ pub fn pipe_torque_n_m(
     s_m: f64,
     theta_rad: f64,
 ) -> f64 {
+    pipe_torque_scaled_n_m(c, plate, pow_scale(r, c.n_m), s_m, theta_rad)
+}
+
+/// [`pipe_torque_n_m`] from r^nM.
+#[inline]
+pub fn pipe_torque_scaled_n_m(
+    c: &BitConstants,
+    plate: &GuidingPlate,
+    r_pow_nm: f64,
+    s_m: f64,
+    theta_rad: f64,
+) -> f64 {
     let g = match c.pipe_law {
         PipeLaw::Path => 1.0,
         PipeLaw::Lateral => plate.guiding_angle_rad.sin() / 0.5,
     };
-    c.k_ms_n * g * pow_scale(r, c.n_m) * s_m - c.k_mtheta_n_m_rad * theta_rad
+    c.k_ms_n * g * r_pow_nm * s_m - c.k_mtheta_n_m_rad * theta_rad
 }
 
 /// Drive torque T_d = F L/2 + M, N·m (Eq. 18, deflection sense positive).
@@ -315,6 +401,75 @@ mod tests {
         let soil = Soil::preset("paper-a").unwrap();
         let f = SoilForces::at(&soil, &BitConstants::V1, &plate(), 1.0, -0.2, 0.0);
         assert_eq!(f.p4_n, 0.0);
+    }
+
+    /// General exponents through [`DepthScales`], by hand at σ = 98 000 Pa (r = 2):
+    ///   r^0.75 = 1.681793, r^1.5 = 2.828427, r^1.25 = 2.378414, r^2 = 4, r^0.5 = 1.414214;
+    ///   P4 = 1.681793 · 27700 · 0.1 = 4658.567 N; P5 = 2.828427 · 50000 · 0.01 = 1414.214 N;
+    ///   M = 600 · 2.378414 · 0.1 − 3000 · 0.1 = −157.295 N·m;
+    ///   Winkler stiffness = 1e6 · 1.414214 · 0.025 · 0.2 = 7071.068 N/rad, so with λ = 100 N
+    ///   and θ = 0.1: N = 100 + 707.1068 = 807.1068 N, and P1 = 98 000 · 0.025 = 2450 N caps it.
+    #[test]
+    fn depth_scales_and_mobilised_reaction_by_hand() {
+        let c = BitConstants {
+            n4: 0.75,
+            n5: 1.5,
+            n_m: 1.25,
+            n_q: 2.0,
+            n_ks: 0.5,
+            winkler_modulus_pa_m: 1e6,
+            ..BitConstants::V1
+        };
+        let sc = DepthScales::new(&c, 98_000.0);
+        assert_relative_eq!(sc.r, 2.0, max_relative = 1e-15);
+        assert_relative_eq!(sc.p4, 1.681_792_830_507_429, max_relative = 1e-14);
+        assert_relative_eq!(sc.p5, 2.828_427_124_746_19, max_relative = 1e-14);
+        assert_relative_eq!(sc.pipe, 2.378_414_230_005_442, max_relative = 1e-14);
+        assert_relative_eq!(sc.viscosity, 4.0, max_relative = 1e-15);
+        assert_relative_eq!(sc.winkler, std::f64::consts::SQRT_2, max_relative = 1e-15);
+
+        let soil = SoilCoefficients {
+            unit_weight_n_m3: 0.0,
+            kp: 1.0,
+            cohesion_term_pa: 98_000.0,
+            friction_factor: 1.0,
+        };
+        let pc = PlateCoefficients::new(&c, &plate());
+        let f = SoilForces::from_scales(&soil, &c, &pc, 1.0, &sc, 0.1, 0.1);
+        assert_eq!(
+            f,
+            SoilForces::from_coefficients(&soil, &c, &pc, 1.0, 0.1, 0.1)
+        );
+        assert_relative_eq!(f.p4_n, 4_658.566_140_505_578, max_relative = 1e-12);
+        assert_relative_eq!(f.p5_n, 1_414.213_562_373_095, max_relative = 1e-12);
+        assert_relative_eq!(
+            pipe_torque_scaled_n_m(&c, &plate(), sc.pipe, 0.1, 0.1),
+            pipe_torque_n_m(&c, &plate(), sc.r, 0.1, 0.1),
+            max_relative = 1e-15
+        );
+        assert_relative_eq!(
+            pipe_torque_n_m(&c, &plate(), sc.r, 0.1, 0.1),
+            -157.295_146_199_673_5,
+            max_relative = 1e-12
+        );
+        let k = winkler_stiffness_n_rad(&c, &plate(), sc.winkler);
+        assert_relative_eq!(k, 7_071.067_811_865_476, max_relative = 1e-12);
+        let n = mobilised_plate_reaction_n(&f, &c, &plate(), 100.0, -0.1);
+        assert_relative_eq!(n, 807.106_781_186_547_6, max_relative = 1e-12);
+        assert_relative_eq!(
+            mobilised_reaction_from_stiffness(&f, k, 100.0, -0.1),
+            n,
+            max_relative = 1e-15
+        );
+        // capped by P1 = 2450 N, floored at 0
+        assert_eq!(
+            mobilised_plate_reaction_n(&f, &c, &plate(), 5000.0, 0.1),
+            f.p1_n
+        );
+        assert_eq!(
+            mobilised_plate_reaction_n(&f, &c, &plate(), -5000.0, 0.1),
+            0.0
+        );
     }
 
     #[test]

@@ -23,8 +23,9 @@ use diffsol::{NalgebraMat, NalgebraVec, OdeBuilder, OdeSolverMethod, OdeSolverSt
 use crate::dynamics::{balance, Balance, DofMode, Loads, Modes, ReducedInertia};
 use crate::error::{ParamError, StageError};
 use crate::forces::{
-    drive_torque_n_m, mobilised_plate_reaction_n, pipe_torque_n_m, pow_scale,
-    rotation_capacity_n_m, PlateCoefficients, SoilCoefficients, SoilForces,
+    drive_torque_n_m, mobilised_reaction_from_stiffness, pipe_torque_scaled_n_m,
+    rotation_capacity_n_m, winkler_stiffness_n_rad, DepthScales, PlateCoefficients,
+    SoilCoefficients, SoilForces,
 };
 use crate::params::{BitConstants, GuidingPlate};
 use crate::params::{PlateReaction, RotationModel};
@@ -474,6 +475,9 @@ struct Model<'a> {
     /// sample evaluate the same end point. (The RHS does not fill it: copying an [`Eval`] out of
     /// every RHS call costs more than the two evaluations per step it would save.)
     cache: EvalCache,
+    /// The soil-scaling factors of the last passive stress seen: up to five `powf` per
+    /// evaluation otherwise, and the stress is constant while the translation is stuck.
+    scales: Cell<Option<DepthScales>>,
 }
 
 /// A one-entry memo of [`Model::eval`].
@@ -535,6 +539,20 @@ impl<'a> Model<'a> {
                 })
                 .collect(),
             cache: EvalCache::new(),
+            scales: Cell::new(None),
+        }
+    }
+
+    /// The soil-scaling factors at passive stress `sigma_pa`, memoised on its bits.
+    #[inline]
+    fn scales(&self, sigma_pa: f64) -> DepthScales {
+        match self.scales.get() {
+            Some(s) if s.sigma_pa.to_bits() == sigma_pa.to_bits() => s,
+            _ => {
+                let s = DepthScales::new(&self.spec.constants, sigma_pa);
+                self.scales.set(Some(s));
+                s
+            }
         }
     }
 
@@ -565,8 +583,9 @@ impl<'a> Model<'a> {
         let c = &self.spec.constants;
         let depth = self.depth(y[0], y[1]);
         let soil = &self.soils[hy.epoch][hy.layer];
-        let forces = SoilForces::from_coefficients(soil, c, &self.plate, depth, y[2], y[4]);
-        let pipe = pipe_torque_n_m(c, &self.spec.plate, forces.r, y[2], y[4]);
+        let scales = self.scales(soil.passive_stress_pa(depth));
+        let forces = SoilForces::from_scales(soil, c, &self.plate, depth, &scales, y[2], y[4]);
+        let pipe = pipe_torque_scaled_n_m(c, &self.spec.plate, scales.pipe, y[2], y[4]);
         let stuck = hy.modes.translation == DofMode::Stuck;
         let plate = &self.spec.plate;
         let capacity = |normal: f64| {
@@ -578,7 +597,7 @@ impl<'a> Model<'a> {
             translation_capacity_n: forces.translation_capacity_n(),
             rotation_capacity_n_m: capacity(forces.p1_n),
             rotation_viscosity_n_m_s_rad: if c.rotation_viscosity_n_m_s_rad > 0.0 {
-                c.rotation_viscosity_n_m_s_rad * pow_scale(forces.r, c.n_q)
+                c.rotation_viscosity_n_m_s_rad * scales.viscosity
             } else {
                 0.0
             },
@@ -588,13 +607,14 @@ impl<'a> Model<'a> {
         // the mobilised reaction depends on q through λ).
         let sliding_qs = self.quasi_static && hy.modes.rotation != DofMode::Stuck;
         let mut q = y[5];
-        let mut out = self.balance_at(hy, &forces, &mut loads, y, q, &capacity);
+        let winkler = winkler_stiffness_n_rad(c, plate, scales.winkler);
+        let mut out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
         if sliding_qs {
             let sigma = hy.modes.rotation.sign();
             for _ in 0..2 {
                 q = (out.1.drive_torque_n_m - sigma * out.1.rotation_capacity_n_m)
                     / loads.rotation_viscosity_n_m_s_rad;
-                out = self.balance_at(hy, &forces, &mut loads, y, q, &capacity);
+                out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
             }
         }
         let (plate_normal, loads, bal) = out;
@@ -609,12 +629,15 @@ impl<'a> Model<'a> {
         }
     }
 
-    /// The plate-normal load, the loads and the balance at deflection rate `q`.
+    /// The plate-normal load, the loads and the balance at deflection rate `q`; `winkler` is
+    /// the mobilised reaction's Winkler stiffness at this depth, N/rad.
+    #[allow(clippy::too_many_arguments)]
     #[inline]
     fn balance_at(
         &self,
         hy: &Hybrid,
         forces: &SoilForces,
+        winkler: f64,
         loads: &mut Loads,
         y: &[f64],
         q: f64,
@@ -635,15 +658,14 @@ impl<'a> Model<'a> {
                 // λ from the plate-normal projection of Eq. (21):
                 // λ = F sin α + m (q Ṡ − c1 q² + c2 q̇). The q̇ term needs the balance, so it
                 // is added in one correction pass (exact when c2 = 0).
-                let plate = &self.spec.plate;
                 let ReducedInertia { m, c1, c2, .. } = self.inertia;
                 let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
-                let mut normal = mobilised_plate_reaction_n(forces, c, plate, lambda0, y[4]);
+                let mut normal = mobilised_reaction_from_stiffness(forces, winkler, lambda0, y[4]);
                 loads.rotation_capacity_n_m = capacity(normal);
                 let mut bal = balance(&self.inertia, hy.modes, loads, sd, q);
                 if c2 != 0.0 {
                     let lambda1 = lambda0 + m * c2 * bal.q_dot;
-                    normal = mobilised_plate_reaction_n(forces, c, plate, lambda1, y[4]);
+                    normal = mobilised_reaction_from_stiffness(forces, winkler, lambda1, y[4]);
                     loads.rotation_capacity_n_m = capacity(normal);
                     bal = balance(&self.inertia, hy.modes, loads, sd, q);
                 }
