@@ -9,10 +9,12 @@
 //! accumulation, error norm, step control, dense-output bookkeeping and root checks.
 //!
 //! - `diffsol_null/tsit45_roots`: with the 4 root functions, as the stage simulator runs;
-//! - `diffsol_null/tsit45_no_roots`: without them.
+//! - `diffsol_null/tsit45_no_roots`: without them;
+//! - `diffsol_null/tsit45_roots_one_step`: the same set-up stopped after its first step (to
+//!   10 µs of simulated time): problem and solver construction plus one step.
 //!
-//! Steps and RHS evaluations per run are printed once at start-up; divide the median by the
-//! step count for the cost per step.
+//! Steps and RHS evaluations per run are printed once at start-up. The cost per step is
+//! (median of `tsit45_roots` − median of `tsit45_roots_one_step`) / (steps − 1).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use diffsol::{NalgebraMat, OdeBuilder, OdeSolverConfig, OdeSolverMethod, OdeSolverStopReason};
@@ -23,6 +25,8 @@ type M = NalgebraMat<f64>;
 
 const OMEGA: f64 = 2.0 * std::f64::consts::PI;
 const T_END: f64 = 0.75;
+/// A stop time inside the first step (h0 = 1e-4 s).
+const T_ONE_STEP: f64 = 1e-5;
 
 fn rhs(y: &[f64], dy: &mut [f64]) {
     for k in 0..3 {
@@ -31,8 +35,8 @@ fn rhs(y: &[f64], dy: &mut [f64]) {
     }
 }
 
-/// Steps `solver` to `T_END`; returns (steps, y0 at the end).
-fn drive<'a, Eqn, S>(mut solver: S) -> (usize, f64)
+/// Steps `solver` to `t_end`; returns (steps, y0 at the end).
+fn drive<'a, Eqn, S>(mut solver: S, t_end: f64) -> (usize, f64)
 where
     Eqn: diffsol::OdeEquations<V = diffsol::NalgebraVec<f64>, T = f64> + 'a,
     S: OdeSolverMethod<'a, Eqn>,
@@ -40,7 +44,7 @@ where
     let config = solver.config_mut().as_base_mut();
     *config.maximum_timestep_growth = 10.0;
     *config.minimum_timestep_shrink = 0.2;
-    solver.set_stop_time(T_END).expect("stop time");
+    solver.set_stop_time(t_end).expect("stop time");
     loop {
         match solver.step().expect("step") {
             OdeSolverStopReason::TstopReached => break,
@@ -53,8 +57,8 @@ where
     (st.number_of_steps, y0)
 }
 
-/// Integrates the null problem to `T_END`, with or without the 4 constant root functions.
-fn run(with_roots: bool) -> (usize, usize, f64) {
+/// Integrates the null problem to `t_end`, with or without the 4 constant root functions.
+fn run(with_roots: bool, t_end: f64) -> (usize, usize, f64) {
     let count = Cell::new(0usize);
     let builder = OdeBuilder::<M>::new()
         .t0(0.0)
@@ -79,26 +83,31 @@ fn run(with_roots: bool) -> (usize, usize, f64) {
             )
             .build()
             .expect("problem builds");
-        drive(problem.tsit45().expect("solver builds"))
+        drive(problem.tsit45().expect("solver builds"), t_end)
     } else {
         let problem = builder.build().expect("problem builds");
-        drive(problem.tsit45().expect("solver builds"))
+        drive(problem.tsit45().expect("solver builds"), t_end)
     };
     (steps, count.get(), y0)
 }
 
 fn null(c: &mut Criterion) {
-    for with_roots in [true, false] {
-        let (steps, rhs, y0) = run(with_roots);
+    for (with_roots, t_end) in [(true, T_END), (false, T_END), (true, T_ONE_STEP)] {
+        let (steps, rhs, y0) = run(with_roots, t_end);
         eprintln!(
-            "diffsol null problem (roots: {with_roots}): {steps} steps, {rhs} RHS evaluations, \
-             y0(T) = {y0:.6} (exact {:.6})",
-            (OMEGA * T_END).cos()
+            "diffsol null problem to t = {t_end} s (roots: {with_roots}): {steps} steps, \
+             {rhs} RHS evaluations, y0(T) = {y0:.6} (exact {:.6})",
+            (OMEGA * t_end).cos()
         );
     }
     let mut g = c.benchmark_group("diffsol_null");
-    g.bench_function("tsit45_roots", |b| b.iter(|| run(black_box(true))));
-    g.bench_function("tsit45_no_roots", |b| b.iter(|| run(black_box(false))));
+    g.bench_function("tsit45_roots", |b| b.iter(|| run(black_box(true), T_END)));
+    g.bench_function("tsit45_no_roots", |b| {
+        b.iter(|| run(black_box(false), T_END))
+    });
+    g.bench_function("tsit45_roots_one_step", |b| {
+        b.iter(|| run(black_box(true), T_ONE_STEP))
+    });
     g.finish();
 }
 

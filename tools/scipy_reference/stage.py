@@ -685,7 +685,7 @@ def verify(integ: Integrator) -> bool:
 # Timing and RHS counts (README.md)
 # ---------------------------------------------------------------------------------------------
 
-MUDPEN_RTOL_1E6 = {"steps": 31, "rhs_evals": 206, "events": 4, "theta_final_deg": 11.143450}
+MUDPEN_RTOL_1E6 = {"steps": 26, "rhs_evals": 182, "events": 4, "theta_final_deg": 11.1434499581}
 
 
 def bench(runs: int) -> None:
