@@ -4,31 +4,17 @@
 //! - `stage/summary_only_rtol_1e-6`: the same at rtol 1e-6 (scipy RK45's comparison point);
 //! - `stage/recorded_1ms`: the `mudpen run` path with a 1 ms output grid and a stored
 //!   trajectory;
-//! - `stage/calibrated_rtol_1e-6`: the baseline stage with the shipped calibrated constants
-//!   (`data/calibrated.toml`: mobilised plate reaction, quasi-static viscous rotation, general
-//!   soil-scaling exponents), on the fast path at rtol 1e-6.
+//! - `stage/calibrated_rtol_1e-6`: `examples/paper-baseline-calibrated.toml`, the baseline
+//!   stage with the shipped calibrated constants (mobilised plate reaction, quasi-static
+//!   viscous rotation, general soil-scaling exponents), on the fast path at rtol 1e-6.
 //!
 //! Solver counts per stage (steps, RHS evaluations, events) are printed once at start-up.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use mudpen::core::stage::{run_stage, stage_summary, StageSpec};
-use mudpen::scenario::parse_scenario_in;
+use mudpen::scenario::load_scenario;
 use std::hint::black_box;
 use std::path::Path;
-
-/// The paper's baseline stage with the shipped calibrated constants.
-const CALIBRATED: &str = r#"
-[stage]
-propulsion_n = 3000.0
-initial_depth_m = 1.0
-[plate]
-guiding_angle_deg = 30.0
-area_m2 = 0.025
-[seabed]
-soil = "paper-a"
-[constants]
-file = "data/calibrated.toml"
-"#;
 
 fn stage(c: &mut Criterion) {
     let mut fast = StageSpec::paper_baseline();
@@ -46,8 +32,8 @@ fn stage(c: &mut Criterion) {
         "baseline stage at rtol 1e-6: {} steps, {} RHS evaluations, {} events, theta_final = {:.6} deg",
         s6.solver.steps, s6.solver.rhs_evals, s6.solver.events, s6.theta_final_deg
     );
-    let mut calibrated = parse_scenario_in(CALIBRATED, Some(Path::new(".")))
-        .expect("calibrated baseline parses")
+    let mut calibrated = load_scenario(Path::new("examples/paper-baseline-calibrated.toml"))
+        .expect("calibrated baseline loads")
         .spec;
     calibrated.solver = loose.solver;
     let sc = stage_summary(&calibrated).expect("calibrated baseline runs");

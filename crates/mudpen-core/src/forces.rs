@@ -274,25 +274,28 @@ pub fn mobilised_plate_reaction_n(
     lambda_n: f64,
     theta_rad: f64,
 ) -> f64 {
-    let stiffness = winkler_stiffness_n_rad(c, plate, pow_scale(f.r, c.n_ks));
-    mobilised_reaction_from_stiffness(f, stiffness, lambda_n, theta_rad)
+    let modulus = winkler_area_modulus_n_m(c, plate, pow_scale(f.r, c.n_ks));
+    mobilised_reaction_from_modulus(f, c, modulus, lambda_n, theta_rad)
 }
 
-/// The Winkler term's rotational stiffness k_s r^nks A L/2, N/rad, from r^nks.
+/// The Winkler term's depth-dependent factor k_s r^nks A, N/m, from r^nks.
 #[inline]
-pub fn winkler_stiffness_n_rad(c: &BitConstants, plate: &GuidingPlate, r_pow_nks: f64) -> f64 {
-    c.winkler_modulus_pa_m * r_pow_nks * plate.area_m2 * 0.5 * c.plate_length_m
+pub fn winkler_area_modulus_n_m(c: &BitConstants, plate: &GuidingPlate, r_pow_nks: f64) -> f64 {
+    c.winkler_modulus_pa_m * r_pow_nks * plate.area_m2
 }
 
-/// [`mobilised_plate_reaction_n`] from the Winkler stiffness ([`winkler_stiffness_n_rad`]).
+/// [`mobilised_plate_reaction_n`] from k_s r^nks A ([`winkler_area_modulus_n_m`]), evaluated in
+/// the same order, so bit for bit the same.
 #[inline]
-pub fn mobilised_reaction_from_stiffness(
+pub fn mobilised_reaction_from_modulus(
     f: &SoilForces,
-    stiffness_n_rad: f64,
+    c: &BitConstants,
+    modulus_n_m: f64,
     lambda_n: f64,
     theta_rad: f64,
 ) -> f64 {
-    (lambda_n + stiffness_n_rad * theta_rad.abs()).clamp(0.0, f.p1_n)
+    let winkler = modulus_n_m * theta_rad.abs() * 0.5 * c.plate_length_m;
+    (lambda_n + winkler).clamp(0.0, f.p1_n)
 }
 
 /// Drill-pipe torque M = k_MS g(α) r^nM S − k_Mθ θ, N·m (MODEL.md §4).
@@ -405,10 +408,10 @@ mod tests {
 
     /// General exponents through [`DepthScales`], by hand at σ = 98 000 Pa (r = 2):
     ///   r^0.75 = 1.681793, r^1.5 = 2.828427, r^1.25 = 2.378414, r^2 = 4, r^0.5 = 1.414214;
-    ///   P4 = 1.681793 · 27700 · 0.1 = 4658.567 N; P5 = 2.828427 · 50000 · 0.01 = 1414.214 N;
+    ///   P4 = 1.681793 · 27700 · 0.1 = 4658.566 N; P5 = 2.828427 · 50000 · 0.01 = 1414.214 N;
     ///   M = 600 · 2.378414 · 0.1 − 3000 · 0.1 = −157.295 N·m;
-    ///   Winkler stiffness = 1e6 · 1.414214 · 0.025 · 0.2 = 7071.068 N/rad, so with λ = 100 N
-    ///   and θ = 0.1: N = 100 + 707.1068 = 807.1068 N, and P1 = 98 000 · 0.025 = 2450 N caps it.
+    ///   k_s r^nks A = 1e6 · 1.414214 · 0.025 = 35355.34 N/m, so with λ = 100 N and θ = 0.1:
+    ///   N = 100 + 35355.34 · 0.1 · 0.2 = 807.1068 N, and P1 = 98 000 · 0.025 = 2450 N caps it.
     #[test]
     fn depth_scales_and_mobilised_reaction_by_hand() {
         let c = BitConstants {
@@ -452,14 +455,13 @@ mod tests {
             -157.295_146_199_673_5,
             max_relative = 1e-12
         );
-        let k = winkler_stiffness_n_rad(&c, &plate(), sc.winkler);
-        assert_relative_eq!(k, 7_071.067_811_865_476, max_relative = 1e-12);
+        let k = winkler_area_modulus_n_m(&c, &plate(), sc.winkler);
+        assert_relative_eq!(k, 35_355.339_059_327_38, max_relative = 1e-12);
         let n = mobilised_plate_reaction_n(&f, &c, &plate(), 100.0, -0.1);
         assert_relative_eq!(n, 807.106_781_186_547_6, max_relative = 1e-12);
-        assert_relative_eq!(
-            mobilised_reaction_from_stiffness(&f, k, 100.0, -0.1),
-            n,
-            max_relative = 1e-15
+        assert_eq!(
+            mobilised_reaction_from_modulus(&f, &c, k, 100.0, -0.1).to_bits(),
+            n.to_bits()
         );
         // capped by P1 = 2450 N, floored at 0
         assert_eq!(

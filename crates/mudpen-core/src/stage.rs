@@ -23,8 +23,8 @@ use diffsol::{NalgebraMat, NalgebraVec, OdeBuilder, OdeSolverMethod, OdeSolverSt
 use crate::dynamics::{balance, Balance, DofMode, Loads, Modes, ReducedInertia};
 use crate::error::{ParamError, StageError};
 use crate::forces::{
-    drive_torque_n_m, mobilised_reaction_from_stiffness, pipe_torque_scaled_n_m,
-    rotation_capacity_n_m, winkler_stiffness_n_rad, DepthScales, PlateCoefficients,
+    drive_torque_n_m, mobilised_reaction_from_modulus, pipe_torque_scaled_n_m,
+    rotation_capacity_n_m, winkler_area_modulus_n_m, DepthScales, PlateCoefficients,
     SoilCoefficients, SoilForces,
 };
 use crate::params::{BitConstants, GuidingPlate};
@@ -44,6 +44,7 @@ const NROOTS: usize = 4;
 /// baseline at rtol 1e-6 takes 31 steps with it, 26 with this.
 const MAX_STEP_GROWTH: f64 = 10.0;
 /// Smallest step-size factor after a rejection: 0.2, as in DOPRI5 and RK45 (diffsol: 0.5).
+/// (Unlike those two, diffsol lets the step after a rejection grow again at once.)
 const MIN_STEP_SHRINK: f64 = 0.2;
 
 /// Integration and output settings.
@@ -607,7 +608,7 @@ impl<'a> Model<'a> {
         // the mobilised reaction depends on q through λ).
         let sliding_qs = self.quasi_static && hy.modes.rotation != DofMode::Stuck;
         let mut q = y[5];
-        let winkler = winkler_stiffness_n_rad(c, plate, scales.winkler);
+        let winkler = winkler_area_modulus_n_m(c, plate, scales.winkler);
         let mut out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
         if sliding_qs {
             let sigma = hy.modes.rotation.sign();
@@ -630,7 +631,7 @@ impl<'a> Model<'a> {
     }
 
     /// The plate-normal load, the loads and the balance at deflection rate `q`; `winkler` is
-    /// the mobilised reaction's Winkler stiffness at this depth, N/rad.
+    /// the mobilised reaction's k_s r^nks A at this depth, N/m.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn balance_at(
@@ -660,12 +661,12 @@ impl<'a> Model<'a> {
                 // is added in one correction pass (exact when c2 = 0).
                 let ReducedInertia { m, c1, c2, .. } = self.inertia;
                 let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
-                let mut normal = mobilised_reaction_from_stiffness(forces, winkler, lambda0, y[4]);
+                let mut normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda0, y[4]);
                 loads.rotation_capacity_n_m = capacity(normal);
                 let mut bal = balance(&self.inertia, hy.modes, loads, sd, q);
                 if c2 != 0.0 {
                     let lambda1 = lambda0 + m * c2 * bal.q_dot;
-                    normal = mobilised_reaction_from_stiffness(forces, winkler, lambda1, y[4]);
+                    normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda1, y[4]);
                     loads.rotation_capacity_n_m = capacity(normal);
                     bal = balance(&self.inertia, hy.modes, loads, sd, q);
                 }
@@ -1218,8 +1219,10 @@ mod tests {
     use super::*;
     use crate::soil::Soil;
 
-    /// The root functions as first written: every component from a fresh [`Model::eval`].
+    /// The root functions as first written: every component from [`Model::eval`] on a fresh
+    /// model (empty memos).
     fn roots_reference(model: &Model<'_>, hy: &Hybrid, y: &[f64]) -> [f64; NROOTS] {
+        let model = &Model::new(model.spec);
         let e = model.eval(hy, y);
         let g0 = match hy.modes.translation {
             DofMode::Stuck => e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n,
@@ -1272,7 +1275,18 @@ mod tests {
         quasi.constants.rotation_model = RotationModel::QuasiStatic;
         quasi.constants.cg_x_m = 0.0;
         quasi.constants.cg_z_m = 0.0;
-        vec![base, layered, viscous, quasi]
+        // the shipped calibration's closure: mobilised reaction, general exponents, and a
+        // geology change (a second epoch)
+        let mut mobilised = quasi.clone();
+        let c = &mut mobilised.constants;
+        c.plate_reaction = PlateReaction::Mobilised;
+        c.winkler_modulus_pa_m = 1.3e6;
+        (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (0.67, 0.68, 1.01, 0.3, 0.98);
+        mobilised.seabed = layered
+            .seabed
+            .clone()
+            .with_change(0.2, Soil::preset("soft").unwrap());
+        vec![base, layered, viscous, quasi, mobilised]
     }
 
     /// The memoised, lazily evaluated root functions agree bit for bit with fresh evaluations,
@@ -1280,54 +1294,68 @@ mod tests {
     #[test]
     fn memoised_roots_match_fresh_evaluations() {
         let modes = [DofMode::Stuck, DofMode::Forward, DofMode::Backward];
+        let next = |m: DofMode| match m {
+            DofMode::Stuck => DofMode::Forward,
+            DofMode::Forward => DofMode::Backward,
+            DofMode::Backward => DofMode::Stuck,
+        };
         let states = [
             [0.0; NSTATES],
             [0.05, 0.03, 0.06, 0.4, 0.05, 0.2],
             [0.14, 0.08, 0.16, 0.0, 0.19, -0.1],
         ];
+        let mut checked = 0;
         for spec in specs() {
             spec.validate().unwrap();
             let model = Model::new(&spec);
-            for &translation in &modes {
-                for &rotation in &modes {
-                    for layer in 0..spec.seabed.layers.len() {
-                        let hy = Hybrid {
-                            modes: Modes {
-                                translation,
-                                rotation,
-                            },
-                            layer,
-                            ..Hybrid::default()
-                        };
-                        for y in &states {
-                            // poison the cache with another mode pair at the same state
-                            let other = Hybrid {
+            for epoch in 0..=spec.seabed.changes.len() {
+                for layer in 0..spec.seabed.layers_at(epoch).len() {
+                    for &translation in &modes {
+                        for &rotation in &modes {
+                            let hy = Hybrid {
                                 modes: Modes {
-                                    translation: rotation,
-                                    rotation: translation,
+                                    translation,
+                                    rotation,
                                 },
-                                ..hy
+                                epoch,
+                                layer,
+                                rotation_armed: false,
                             };
-                            let _ = model.eval_cached(&other, y);
-                            let mut g = [0.0; NROOTS];
-                            model.roots(&hy, y, &mut g);
-                            let want = roots_reference(&model, &hy, y);
-                            assert_eq!(
-                                g.map(f64::to_bits),
-                                want.map(f64::to_bits),
-                                "{hy:?} at {y:?}: {g:?} vs {want:?}"
-                            );
-                            let s = model.sample(&hy, 0.0, y, SampleKind::Step);
-                            let e = model.eval(&hy, y);
-                            assert_eq!(s.forces, e.forces);
-                            assert_eq!(
-                                s.resistance_n.to_bits(),
-                                e.bal.translation_resistance_n.to_bits()
-                            );
+                            for y in &states {
+                                // poison the cache at the same state with another mode pair,
+                                // and the depth-scale memo with another depth
+                                let other = Hybrid {
+                                    modes: Modes {
+                                        translation: next(translation),
+                                        rotation,
+                                    },
+                                    ..hy
+                                };
+                                let _ = model.eval_cached(&other, y);
+                                let _ = model.eval(&hy, &[1.0, 2.0, 0.1, 0.0, 0.0, 0.0]);
+                                let mut g = [0.0; NROOTS];
+                                model.roots(&hy, y, &mut g);
+                                let want = roots_reference(&model, &hy, y);
+                                assert_eq!(
+                                    g.map(f64::to_bits),
+                                    want.map(f64::to_bits),
+                                    "{hy:?} at {y:?}: {g:?} vs {want:?}"
+                                );
+                                let s = model.sample(&hy, 0.0, y, SampleKind::Step);
+                                let e = Model::new(&spec).eval(&hy, y);
+                                assert_eq!(s.forces, e.forces);
+                                assert_eq!(
+                                    s.resistance_n.to_bits(),
+                                    e.bal.translation_resistance_n.to_bits()
+                                );
+                                assert_eq!(s.plate_normal_n.to_bits(), e.plate_normal_n.to_bits());
+                                checked += 1;
+                            }
                         }
                     }
                 }
             }
         }
+        assert_eq!(checked, 3 * 9 * (1 + 2 + 1 + 1 + (2 + 1)));
     }
 }
