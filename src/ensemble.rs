@@ -1154,6 +1154,20 @@ struct Manifest {
 }
 
 impl Manifest {
+    /// `new` is this unsharded run grown to more samples, and otherwise the same. Sample i
+    /// depends on (seed, i) alone, so the rows already written stay valid.
+    fn grows_into(&self, new: &Manifest) -> bool {
+        self.shard.is_none()
+            && new.shard.is_none()
+            && new.samples > self.samples
+            && *new
+                == Manifest {
+                    samples: new.samples,
+                    end_sample: new.end_sample,
+                    ..self.clone()
+                }
+    }
+
     fn layout(&self) -> Layout {
         Layout {
             kind: self.kind.clone(),
@@ -1274,7 +1288,7 @@ impl fmt::Display for EnsembleReport {
             self.kind, self.samples, self.computed
         )?;
         if let Some(r) = self.resumed_rows {
-            write!(f, ", {r} kept from the interrupted run")?;
+            write!(f, ", {r} kept from the earlier run")?;
         }
         write!(f, ", {} failed) in {:.1} s", self.failed, self.elapsed_s)?;
         let s = &self.summary;
@@ -1354,7 +1368,8 @@ pub fn ensemble_command(
     let header = prepared.layout.header();
     let (file, next, resumed_rows) = if opts.resume && csv_path.exists() {
         let old = Manifest::read(out).context("resuming")?;
-        if old != manifest {
+        let grows = old.grows_into(&manifest);
+        if old != manifest && !grows {
             bail!(
                 "resuming {}: it holds a different ensemble ({}): run without --resume to \
                  start afresh, or choose another --out",
@@ -1363,6 +1378,10 @@ pub fn ensemble_command(
             );
         }
         let (file, next) = open_for_resume(&csv_path, &header, &range)?;
+        if grows {
+            // the rows check out: record the larger run before computing its new rows
+            write_atomic(&out.join(MANIFEST_JSON), &manifest.bytes()?)?;
+        }
         (file, next, Some(next - range.start))
     } else {
         remove_if_exists(&out.join(SUMMARY_JSON))?;
@@ -1404,8 +1423,15 @@ fn manifest_difference(old: &Manifest, new: &Manifest) -> String {
         d.push(format!("seed {} there, {} now", old.seed, new.seed));
     }
     if old.samples != new.samples {
+        let why = if new.samples < old.samples {
+            " (a run can grow on resume, not shrink)"
+        } else if old.shard.is_some() || new.shard.is_some() {
+            " (a shard cannot grow: its block depends on --samples)"
+        } else {
+            ""
+        };
         d.push(format!(
-            "samples {} there, {} now",
+            "samples {} there, {} now{why}",
             old.samples, new.samples
         ));
     }

@@ -148,7 +148,8 @@ enum Command {
         /// Run only slice K of N (1-based, contiguous), for job arrays; combine with `merge`.
         #[arg(long, value_parser = parse_shard_arg)]
         shard: Option<(u64, u64)>,
-        /// Continue a killed run in DIR without losing or duplicating samples.
+        /// Continue a killed run in DIR without losing or duplicating samples; an unsharded run
+        /// also grows to a larger --samples, keeping its rows.
         #[arg(long)]
         resume: bool,
         /// Do not draw a progress bar.

@@ -145,6 +145,70 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
     assert!(format!("{e:#}").contains("cannot resume"), "{e:#}");
 }
 
+/// An unsharded run grown on resume (300 → N samples, from a finished run and from a killed
+/// one) equals a fresh run of N byte for byte; shrinking, or growing a shard, is refused.
+#[test]
+fn a_run_grown_on_resume_equals_a_fresh_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("grown");
+    let small = ensemble_command(Path::new(STAGE), &out, &opts(300, 7)).unwrap();
+    assert_eq!(small.computed, 300);
+    let grow = EnsembleOptions {
+        resume: true,
+        threads: Some(2),
+        ..opts(N, 7)
+    };
+    let r = ensemble_command(Path::new(STAGE), &out, &grow).unwrap();
+    assert_eq!((r.resumed_rows, r.computed), (Some(300), N - 300));
+    assert_same_files(reference(), &out);
+
+    // growing a killed small run: its complete rows are kept, the cut one recomputed
+    let killed = dir.path().join("killed-small");
+    ensemble_command(Path::new(STAGE), &killed, &opts(300, 7)).unwrap();
+    let text = String::from_utf8(read(&killed, "samples.csv")).unwrap();
+    let cut = text.match_indices('\n').nth(200).unwrap().0 + 5;
+    std::fs::write(killed.join("samples.csv"), &text.as_bytes()[..cut]).unwrap();
+    std::fs::remove_file(killed.join("summary.json")).unwrap();
+    let r = ensemble_command(Path::new(STAGE), &killed, &grow).unwrap();
+    assert_eq!(r.resumed_rows, Some(200));
+    assert_same_files(reference(), &killed);
+
+    // a run does not shrink on resume, and the files are left alone
+    let e = ensemble_command(
+        Path::new(STAGE),
+        &out,
+        &EnsembleOptions {
+            samples: 300,
+            ..grow
+        },
+    )
+    .unwrap_err();
+    assert!(
+        format!("{e:#}").contains("can grow on resume, not shrink"),
+        "{e:#}"
+    );
+    assert_same_files(reference(), &out);
+
+    // a shard does not grow: its block depends on --samples
+    let shard = dir.path().join("shard");
+    let s1 = EnsembleOptions {
+        shard: Some((1, 2)),
+        ..opts(300, 7)
+    };
+    ensemble_command(Path::new(STAGE), &shard, &s1).unwrap();
+    let e = ensemble_command(
+        Path::new(STAGE),
+        &shard,
+        &EnsembleOptions {
+            samples: 600,
+            resume: true,
+            ..s1
+        },
+    )
+    .unwrap_err();
+    assert!(format!("{e:#}").contains("a shard cannot grow"), "{e:#}");
+}
+
 #[test]
 fn merged_shards_equal_the_single_run() {
     let dir = tempfile::tempdir().unwrap();
