@@ -291,7 +291,9 @@ pub struct BoreRun {
 pub enum Detail {
     /// Stations at every output-grid sample of steer stages and along drill stages.
     Stations,
-    /// One station per stage end, with summaries from the fast path (for planning).
+    /// One station per stage end, with summaries from the fast path (for planning): no output
+    /// grid, so a summary's maxima come from the accepted steps and events only. The stage
+    /// ends are bit for bit those of [`Detail::Stations`].
     StageEnds,
 }
 
@@ -446,7 +448,12 @@ fn advance(
             toolface_rad,
             propulsion_n,
         } => {
-            let (stage_spec, t, d) = steer_stage_spec(spec, pose, toolface_rad, propulsion_n);
+            let (mut stage_spec, t, d) = steer_stage_spec(spec, pose, toolface_rad, propulsion_n);
+            if detail == Detail::StageEnds {
+                // no output grid: the stage end is the same to the bit, and interpolating a
+                // grid the caller never sees cost about two thirds of a planner's time
+                stage_spec.solver.output_interval_s = None;
+            }
             let alpha = spec.plate.guiding_angle_rad;
             let place = |xi: f64, zeta: f64| pose.position_m + t * xi + d * zeta;
             let dir = |beta: f64| t * beta.cos() + d * beta.sin();
@@ -588,9 +595,9 @@ mod tests {
         assert!((inc - (FRAC_PI_2 - two_d.theta_final_deg.to_radians())).abs() < 1e-12);
         assert!(azi.abs() < 1e-12);
         assert!((end.md_m - two_d.s_final_m).abs() < 1e-12);
-        // the fast path agrees
+        // the fast path (no output grid) ends at the same pose, to the bit
         let fast = run_bore(&s, &sched, Detail::StageEnds).unwrap();
-        assert!((fast.end.position_m - end.position_m).norm() < 1e-9);
+        assert_eq!(fast.end, end);
     }
 
     #[test]
