@@ -450,8 +450,8 @@ fn advance(
         } => {
             let (mut stage_spec, t, d) = steer_stage_spec(spec, pose, toolface_rad, propulsion_n);
             if detail == Detail::StageEnds {
-                // no output grid: the stage end is the same to the bit, and interpolating a
-                // grid the caller never sees cost about two thirds of a planner's time
+                // no output grid: the stage end is the same to the bit, and a grid the caller
+                // never sees cost 59 % of a closed-loop sample's instructions
                 stage_spec.solver.output_interval_s = None;
             }
             let alpha = spec.plate.guiding_angle_rad;
