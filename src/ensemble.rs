@@ -801,8 +801,9 @@ impl PreparedEnsemble {
                 }
                 None => {
                     let p = plan(wreck).context("planning on the nominal soil")?;
-                    let o = open_loop(wreck, &p.schedule).context("replaying the nominal plan")?;
-                    ("planned on the nominal soil", (p.schedule, o))
+                    let o = open_loop(wreck, &p.report.schedule)
+                        .context("replaying the nominal plan")?;
+                    ("planned on the nominal soil", (p.report.schedule, o))
                 }
             };
             let (s, o) = nominal;

@@ -338,13 +338,13 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             )?;
             print_bore(
                 &mut stdout,
-                p.feasible,
-                &p.reason,
-                p.schedule.len(),
-                p.bore_length_m,
+                p.report.feasible,
+                &p.report.reason,
+                p.report.schedule.len(),
+                p.report.bore_length_m,
                 &out,
             )?;
-            if !p.feasible {
+            if !p.report.feasible {
                 return Ok(ExitCode::from(1));
             }
         }

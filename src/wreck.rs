@@ -76,6 +76,7 @@ use mudpen_core::bore::{
 };
 use mudpen_core::error::StageError;
 use mudpen_core::params::BitConstants;
+pub use mudpen_core::planner::BoreReport;
 use mudpen_core::planner::{plan, HullProfile, Plan, SearchOptions, WreckSpec};
 use mudpen_core::survey::{self, Position, Station};
 use serde::{Deserialize, Serialize};
@@ -1043,57 +1044,6 @@ pub fn load_schedule(path: &Path) -> Result<Vec<BoreStage>> {
 // Assessing a bore against the constraints
 // ---------------------------------------------------------------------------------------------
 
-/// A simulated bore measured against a wreck's constraints: the measures of the planner's
-/// [`Plan`], for any schedule.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BoreReport {
-    /// Whether every constraint holds: stage count, propulsion limits, clearance, bend radius
-    /// and exit tolerance.
-    pub feasible: bool,
-    /// Why, in words, with margins.
-    pub reason: String,
-    /// The schedule.
-    pub schedule: Vec<BoreStage>,
-    /// The simulated bore with dense stations.
-    pub run: BoreRun,
-    /// Bore length (final MD), m.
-    pub bore_length_m: f64,
-    /// Smallest clearance under the hull, m (`None` if the bore never passes under it).
-    pub clearance_min_m: Option<f64>,
-    /// Distance from the bore's end to the exit target, m.
-    pub exit_error_m: f64,
-    /// Largest dogleg severity of the bit axis over the bend window, °/30 m.
-    pub max_dls_deg_30m: f64,
-    /// The bend radius the bore needs (the inverse of its tightest axis curvature over the
-    /// bend window), m; infinite for a straight bore.
-    pub tightest_radius_m: f64,
-}
-
-impl BoreReport {
-    /// Measures `run` (the dense run of `schedule`) against `w`, exactly as the planner
-    /// measures its plan: [`mudpen_core::planner::assess`].
-    pub fn assess(w: &WreckSpec, schedule: Vec<BoreStage>, run: BoreRun) -> Self {
-        let a = mudpen_core::planner::assess(w, &schedule, &run);
-        let feasible = a.feasible();
-        let reason = if feasible {
-            a.feasible_text(w, schedule.len())
-        } else {
-            format!("infeasible: {}", a.violations.join("; "))
-        };
-        Self {
-            feasible,
-            reason,
-            bore_length_m: run.end.md_m,
-            clearance_min_m: a.clearance_min_m,
-            exit_error_m: a.exit_error_m,
-            max_dls_deg_30m: a.max_dls_deg_30m,
-            tightest_radius_m: a.tightest_radius_m,
-            schedule,
-            run,
-        }
-    }
-}
-
 /// Simulates `schedule` for `w` with dense stations and assesses it. Pure: no I/O.
 pub fn replay(w: &WreckSpec, schedule: &[BoreStage]) -> Result<BoreReport, StageError> {
     let run = run_bore(&w.bore, schedule, Detail::Stations)?;
@@ -1381,31 +1331,17 @@ pub struct PlanOptions {
 /// `schedule.csv`, `path.csv`, `survey.csv`, `hull.csv` and the plots under `out`.
 ///
 /// An infeasible plan is not an error: its files are written (the best schedule found) and
-/// `plan.json` says why, with margins. The planner decides feasibility on stage-end
-/// positions; the plan is re-assessed on its dense stations ([`BoreReport::assess`]), and if
-/// that finds a violation the returned plan is marked infeasible with the reason.
+/// `plan.json` says why, with margins. The planner searches on stage-end positions and judges
+/// its choice on the dense run's stations ([`BoreReport::assess`]).
 pub fn plan_command(wreck_toml: &Path, out: &Path, opts: &PlanOptions) -> Result<Plan> {
     let w = load_wreck(wreck_toml).with_context(|| wreck_toml.display().to_string())?;
     let t0 = Instant::now();
-    let mut p = plan(&w.spec).with_context(|| format!("planning {}", wreck_toml.display()))?;
+    let p = plan(&w.spec).with_context(|| format!("planning {}", wreck_toml.display()))?;
     let elapsed = t0.elapsed().as_secs_f64();
-    let check = BoreReport::assess(&w.spec, p.schedule.clone(), p.run.clone());
-    if p.feasible && !check.feasible {
-        p.feasible = false;
-        p.reason = format!(
-            "{} (the planner's stage-end check passed, but the dense path does not)",
-            check.reason
-        );
-    }
-    let report = BoreReport {
-        feasible: p.feasible,
-        reason: p.reason.clone(),
-        ..check
-    };
-    let mut json = ResultJson::from_report("plan", w.title.clone(), &w.spec, &report);
+    let mut json = ResultJson::from_report("plan", w.title.clone(), &w.spec, &p.report);
     json.candidates = Some(p.candidates);
     json.planning_time_s = Some(elapsed);
-    let files = WreckFiles::render("plan.json", &json, &w, &p.run, opts.plots)?;
+    let files = WreckFiles::render("plan.json", &json, &w, &p.report.run, opts.plots)?;
     files.write(out)?;
     Ok(p)
 }

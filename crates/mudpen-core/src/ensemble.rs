@@ -435,8 +435,8 @@ pub fn closed_loop<F: FnMut() -> f64>(
             let fix = noisy_fix(&pose, &cl.noise, standard_normal);
             let p = plan_from(&planner_view, &fix, budget - done)?;
             replans += 1;
-            if !p.schedule.is_empty() {
-                remaining = p.schedule;
+            if !p.report.schedule.is_empty() {
+                remaining = p.report.schedule;
                 remaining.reverse();
             }
         }

@@ -256,14 +256,16 @@ impl WreckSpec {
     }
 }
 
-/// The planner's answer.
+/// A simulated bore measured against a wreck's constraints ([`BoreReport::assess`]): the
+/// measures of a [`Plan`], and of any replayed schedule.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Plan {
-    /// Whether the schedule meets every constraint.
+pub struct BoreReport {
+    /// Whether every constraint holds: stage count, propulsion limits, clearance, bend radius
+    /// and exit tolerance.
     pub feasible: bool,
-    /// Why it is (in)feasible, in words, with margins.
+    /// Why, in words, with margins.
     pub reason: String,
-    /// The schedule (the best found, feasible or not).
+    /// The schedule.
     pub schedule: Vec<BoreStage>,
     /// The simulated bore with dense stations (empty schedule: entry only).
     pub run: BoreRun,
@@ -275,8 +277,51 @@ pub struct Plan {
     pub exit_error_m: f64,
     /// Largest dogleg severity of the bit axis over the bend window, °/30 m.
     pub max_dls_deg_30m: f64,
-    /// The bend radius the schedule needs (the inverse of the tightest axis curvature), m.
+    /// The bend radius the bore needs (the inverse of its tightest axis curvature over the
+    /// bend window), m; infinite for a straight bore.
     pub tightest_radius_m: f64,
+}
+
+impl BoreReport {
+    /// Measures `run` (the dense run of `schedule`) against `w` with [`assess`].
+    pub fn assess(w: &WreckSpec, schedule: Vec<BoreStage>, run: BoreRun) -> Self {
+        let a = assess(w, &schedule, &run);
+        Self::from_assessment(w, &a, schedule, run)
+    }
+
+    /// The report of an [`Assessment`] `a` of `run` (the dense run of `schedule`).
+    pub fn from_assessment(
+        w: &WreckSpec,
+        a: &Assessment,
+        schedule: Vec<BoreStage>,
+        run: BoreRun,
+    ) -> Self {
+        let feasible = a.feasible();
+        let reason = if feasible {
+            a.feasible_text(w, schedule.len())
+        } else {
+            format!("infeasible: {}", a.violations.join("; "))
+        };
+        Self {
+            feasible,
+            reason,
+            bore_length_m: run.end.md_m,
+            clearance_min_m: a.clearance_min_m,
+            exit_error_m: a.exit_error_m,
+            max_dls_deg_30m: a.max_dls_deg_30m,
+            tightest_radius_m: a.tightest_radius_m,
+            schedule,
+            run,
+        }
+    }
+}
+
+/// The planner's answer: the chosen schedule's dense run, measured, and the search's size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The best schedule found, feasible or not, measured on its dense run. When it is
+    /// infeasible the reason says what the search could not meet.
+    pub report: BoreReport,
     /// Candidate schedules simulated.
     pub candidates: usize,
 }
@@ -702,34 +747,24 @@ pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Pl
     let run = run_bore_from(&w.bore, start, &schedule, Detail::Stations)?;
     // the search decides on stage ends; the dense run is the judge
     let a = assess(w, &schedule, &run);
-    let feasible = feasible && a.feasible();
-    let reason = if feasible {
-        a.feasible_text(w, schedule.len())
-    } else if chosen.is_none() {
-        format!(
-            "infeasible: no propulsion in [{:.0}, {:.0}] N steers within the bend radius: one steer stage already needs a radius of {:.2} m over the {:.2} m bend window (minimum {:.1} m)",
-            w.propulsion_min_n, w.propulsion_max_n, tightest_single, w.bend_window_m, w.min_bend_radius_m
-        )
-    } else {
-        format!(
-            "infeasible within {} stages: {} (best of {} candidate schedules)",
-            w.max_stages,
-            a.violations.join("; "),
-            candidates
-        )
-    };
-    Ok(Plan {
-        feasible,
-        reason,
-        bore_length_m: run.end.md_m,
-        clearance_min_m: a.clearance_min_m,
-        exit_error_m: a.exit_error_m,
-        max_dls_deg_30m: a.max_dls_deg_30m,
-        tightest_radius_m: a.tightest_radius_m,
-        schedule,
-        run,
-        candidates,
-    })
+    let mut report = BoreReport::from_assessment(w, &a, schedule, run);
+    if !(feasible && report.feasible) {
+        report.feasible = false;
+        report.reason = if chosen.is_none() {
+            format!(
+                "infeasible: no propulsion in [{:.0}, {:.0}] N steers within the bend radius: one steer stage already needs a radius of {:.2} m over the {:.2} m bend window (minimum {:.1} m)",
+                w.propulsion_min_n, w.propulsion_max_n, tightest_single, w.bend_window_m, w.min_bend_radius_m
+            )
+        } else {
+            format!(
+                "infeasible within {} stages: {} (best of {} candidate schedules)",
+                w.max_stages,
+                a.violations.join("; "),
+                candidates
+            )
+        };
+    }
+    Ok(Plan { report, candidates })
 }
 
 #[cfg(test)]
@@ -783,11 +818,11 @@ mod tests {
     fn plans_under_a_22m_hull() {
         let w = wreck();
         let p = plan(&w).unwrap();
-        assert!(p.feasible, "{}", p.reason);
-        assert!(p.clearance_min_m.unwrap() >= w.clearance_m);
-        assert!(p.exit_error_m <= w.exit_tolerance_m);
-        assert!(p.tightest_radius_m >= w.min_bend_radius_m);
-        assert!(p.schedule.len() <= w.max_stages);
+        assert!(p.report.feasible, "{}", p.report.reason);
+        assert!(p.report.clearance_min_m.unwrap() >= w.clearance_m);
+        assert!(p.report.exit_error_m <= w.exit_tolerance_m);
+        assert!(p.report.tightest_radius_m >= w.min_bend_radius_m);
+        assert!(p.report.schedule.len() <= w.max_stages);
     }
 
     /// Re-planning from a pose on the planned path, with the stages already done, gives the
@@ -798,14 +833,14 @@ mod tests {
     fn replans_from_a_position_fix() {
         let w = wreck();
         let p = plan(&w).unwrap();
-        let done = &p.schedule[..3];
+        let done = &p.report.schedule[..3];
         let mid = crate::bore::run_bore(&w.bore, done, Detail::StageEnds)
             .unwrap()
             .end;
         let rest = plan_from(&w, &mid, w.max_stages - done.len()).unwrap();
-        assert!(rest.feasible, "{}", rest.reason);
-        assert!(rest.exit_error_m <= w.exit_tolerance_m);
-        assert!((rest.run.stations[0].position_m - mid.position_m).norm() < 1e-12);
+        assert!(rest.report.feasible, "{}", rest.report.reason);
+        assert!(rest.report.exit_error_m <= w.exit_tolerance_m);
+        assert!((rest.report.run.stations[0].position_m - mid.position_m).norm() < 1e-12);
     }
 
     #[test]
@@ -814,11 +849,11 @@ mod tests {
         w.hull = HullProfile::boxed(30.0, 22.0, 40.0, 2.0); // keel 40 m down
         w.max_stages = 9;
         let p = plan(&w).unwrap();
-        assert!(!p.feasible);
+        assert!(!p.report.feasible);
         assert!(
-            p.reason.contains("clearance") || p.reason.contains("exit"),
+            p.report.reason.contains("clearance") || p.report.reason.contains("exit"),
             "{}",
-            p.reason
+            p.report.reason
         );
     }
 }
