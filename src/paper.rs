@@ -39,7 +39,9 @@ use mudpen_core::stage::{Sample, SampleKind};
 use serde::Serialize;
 
 use crate::output::{ensure_dir, write_atomic, StageFiles};
-use crate::plots::{line_chart, path_with_poses, LineChart, PathCase, Pose, Series};
+use crate::plots::{
+    line_chart, path_with_poses, poses_at_times, LineChart, PathCase, Pose, Series,
+};
 use crate::studies::{
     paper_cases, records, run_cases, CaseRun, PaperConstants, Record, ReferenceData, STUDIES,
 };
@@ -716,28 +718,7 @@ fn fig5_poses(run: &CaseRun) -> Vec<Pose> {
         Some(ts) if ts > t0 && ts < t1 => [t0, 0.5 * (t0 + ts), ts, t1],
         _ => [t0, t0 + (t1 - t0) / 3.0, t0 + 2.0 * (t1 - t0) / 3.0, t1],
     };
-    let mut picked: Vec<usize> = Vec::new();
-    for t in times {
-        let i = traj
-            .iter()
-            .enumerate()
-            .min_by(|a, b| (a.1.t_s - t).abs().total_cmp(&(b.1.t_s - t).abs()))
-            .map(|(i, _)| i)
-            .unwrap_or(0);
-        if !picked.contains(&i) {
-            picked.push(i);
-        }
-    }
-    picked
-        .into_iter()
-        .enumerate()
-        .map(|(k, i)| Pose {
-            xi_m: traj[i].state.xi_m,
-            zeta_m: traj[i].state.zeta_m,
-            theta_rad: traj[i].state.theta_rad,
-            label: format!("A{}", k + 1),
-        })
-        .collect()
+    poses_at_times(traj, &times)
 }
 
 fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {

@@ -331,16 +331,7 @@ pub fn stage_figures(
             .iter()
             .map(|s| (s.state.xi_m, s.state.zeta_m))
             .collect(),
-        poses: pose_indices(traj, 4)
-            .into_iter()
-            .enumerate()
-            .map(|(k, i)| Pose {
-                xi_m: traj[i].state.xi_m,
-                zeta_m: traj[i].state.zeta_m,
-                theta_rad: traj[i].state.theta_rad,
-                label: format!("A{}", k + 1),
-            })
-            .collect(),
+        poses: poses_at_times(traj, &even_times(traj, 4)),
     };
     let path_title = if guiding_angle_rad.is_finite() {
         format!(
@@ -429,33 +420,48 @@ fn legend_labels<'a>(
         .collect()
 }
 
-/// Indices of up to `n` samples nearest to `n` times evenly spread over the trajectory's span,
-/// first and last included; duplicates (short trajectories) are removed.
-fn pose_indices(traj: &[Sample], n: usize) -> Vec<usize> {
-    let finite: Vec<usize> = (0..traj.len())
-        .filter(|&i| traj[i].t_s.is_finite())
-        .collect();
-    let (Some(&first), Some(&last)) = (finite.first(), finite.last()) else {
+/// `n` times evenly spaced from the first to the last finite sample time.
+fn even_times(traj: &[Sample], n: usize) -> Vec<f64> {
+    let mut finite = traj.iter().map(|s| s.t_s).filter(|t| t.is_finite());
+    let Some(t0) = finite.next() else {
         return Vec::new();
     };
-    let (t0, t1) = (traj[first].t_s, traj[last].t_s);
-    let mut out: Vec<usize> = Vec::with_capacity(n);
-    for k in 0..n {
-        let t = if n > 1 {
-            t0 + (t1 - t0) * k as f64 / (n - 1) as f64
-        } else {
-            t0
-        };
-        let nearest = finite
-            .iter()
-            .copied()
-            .min_by(|&a, &b| (traj[a].t_s - t).abs().total_cmp(&(traj[b].t_s - t).abs()))
-            .unwrap_or(first);
-        if !out.contains(&nearest) {
-            out.push(nearest);
+    let t1 = finite.next_back().unwrap_or(t0);
+    (0..n)
+        .map(|k| {
+            if n > 1 {
+                t0 + (t1 - t0) * k as f64 / (n - 1) as f64
+            } else {
+                t0
+            }
+        })
+        .collect()
+}
+
+/// The bit drawn at the sample nearest to each of `times` (finite sample times only, each
+/// sample once), labelled A1, A2, ... in order.
+pub(crate) fn poses_at_times(traj: &[Sample], times: &[f64]) -> Vec<Pose> {
+    let mut picked: Vec<usize> = Vec::with_capacity(times.len());
+    for &t in times {
+        let nearest = (0..traj.len())
+            .filter(|&i| traj[i].t_s.is_finite())
+            .min_by(|&a, &b| (traj[a].t_s - t).abs().total_cmp(&(traj[b].t_s - t).abs()));
+        if let Some(i) = nearest {
+            if !picked.contains(&i) {
+                picked.push(i);
+            }
         }
     }
-    out
+    picked
+        .into_iter()
+        .enumerate()
+        .map(|(k, i)| Pose {
+            xi_m: traj[i].state.xi_m,
+            zeta_m: traj[i].state.zeta_m,
+            theta_rad: traj[i].state.theta_rad,
+            label: format!("A{}", k + 1),
+        })
+        .collect()
 }
 
 /// The drawn geometry of one pose, in (ξ, ζ) data coordinates.

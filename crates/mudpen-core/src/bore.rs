@@ -408,7 +408,7 @@ fn advance(
     detail: Detail,
     stations: &mut Vec<BoreStation>,
 ) -> Result<(BitPose, StageRecord), StageError> {
-    match *stage {
+    let (next, deflection_rad, summary) = match *stage {
         BoreStage::Drill { length_m } => {
             let t = pose.axis();
             if detail == Detail::Stations {
@@ -431,18 +431,7 @@ fn advance(
                 position_m: pose.position_m + t * length_m,
                 attitude: pose.attitude,
             };
-            Ok((
-                next,
-                StageRecord {
-                    index,
-                    stage: *stage,
-                    md_start_m: pose.md_m,
-                    md_end_m: next.md_m,
-                    deflection_rad: 0.0,
-                    depth_start_m: pose.position_m.z,
-                    summary: None,
-                },
-            ))
+            (next, 0.0, None)
         }
         BoreStage::Steer {
             toolface_rad,
@@ -519,20 +508,21 @@ fn advance(
                     kind: StationKind::Kink,
                 });
             }
-            Ok((
-                next,
-                StageRecord {
-                    index,
-                    stage: *stage,
-                    md_start_m: pose.md_m,
-                    md_end_m: next.md_m,
-                    deflection_rad: theta,
-                    depth_start_m: pose.position_m.z,
-                    summary: Some(summary),
-                },
-            ))
+            (next, theta, Some(summary))
         }
-    }
+    };
+    Ok((
+        next,
+        StageRecord {
+            index,
+            stage: *stage,
+            md_start_m: pose.md_m,
+            md_end_m: next.md_m,
+            deflection_rad,
+            depth_start_m: pose.position_m.z,
+            summary,
+        },
+    ))
 }
 
 /// The tightest bend of the bit axis: the largest angle between the axes at two stations at

@@ -920,18 +920,23 @@ pub fn simulate_stage<O: StageObserver>(
             solver_error(solver.state().t, model.depth(st.xi_m, st.zeta_m), e)
         })?;
         let hy_now = cell.get();
+        // output-grid samples up to the step's end, or up to the event (before stepping back)
+        let t_to = match reason {
+            OdeSolverStopReason::RootFound(t_root, _) => t_root,
+            _ => solver.state().t,
+        };
+        emit_outputs(
+            &solver,
+            &hy_now,
+            &mut next_output_k,
+            t_to,
+            &mut buf,
+            &mut slice,
+            observer,
+        )?;
         match reason {
             OdeSolverStopReason::InternalTimestep => {
                 let t = solver.state().t;
-                emit_outputs(
-                    &solver,
-                    &hy_now,
-                    &mut next_output_k,
-                    t,
-                    &mut buf,
-                    &mut slice,
-                    observer,
-                )?;
                 let st = State::from_vec(solver.state().y);
                 if !st.is_finite() {
                     return Err(StageError::NonFinite {
@@ -944,15 +949,6 @@ pub fn simulate_stage<O: StageObserver>(
             }
             OdeSolverStopReason::TstopReached => {
                 let t = solver.state().t;
-                emit_outputs(
-                    &solver,
-                    &hy_now,
-                    &mut next_output_k,
-                    t,
-                    &mut buf,
-                    &mut slice,
-                    observer,
-                )?;
                 copy_state(solver.state().y, &mut slice);
                 if t >= opts.t_max_s {
                     break EndReason::TimeLimit;
@@ -982,15 +978,6 @@ pub fn simulate_stage<O: StageObserver>(
                     .map_err(|e| solver_error(t, model.depth(slice[0], slice[1]), e))?;
             }
             OdeSolverStopReason::RootFound(t_root, idx) => {
-                emit_outputs(
-                    &solver,
-                    &hy_now,
-                    &mut next_output_k,
-                    t_root,
-                    &mut buf,
-                    &mut slice,
-                    observer,
-                )?;
                 solver
                     .state_mut_back(t_root)
                     .map_err(|e| solver_error(t_root, f64::NAN, e))?;
