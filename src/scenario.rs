@@ -115,10 +115,7 @@ pub fn parse_scenario(text: &str) -> Result<Scenario, ScenarioError> {
 /// ```
 pub fn parse_scenario_in(text: &str, base_dir: Option<&Path>) -> Result<Scenario, ScenarioError> {
     let t: ScenarioToml = from_toml_str(text)?;
-    let included = match (&t.constants, base_dir) {
-        (Some(c), Some(dir)) => Some(c.load(dir)?),
-        _ => None,
-    };
+    let included = ConstantsToml::load_optional(t.constants.as_ref(), base_dir)?;
     t.to_scenario_with(included.as_ref())
 }
 
@@ -597,6 +594,18 @@ pub struct ConstantsToml {
 }
 
 impl ConstantsToml {
+    /// The include of a file in `base_dir`, read: `None` without an include or a directory
+    /// (the pure parse, which rejects an include later, at `constants.file`).
+    pub fn load_optional(
+        include: Option<&Self>,
+        base_dir: Option<&Path>,
+    ) -> Result<Option<PaperConstants>, ScenarioError> {
+        match (include, base_dir) {
+            (Some(c), Some(dir)) => c.load(dir).map(Some),
+            _ => Ok(None),
+        }
+    }
+
     /// Reads the file relative to `base_dir`; errors are at `constants.file`.
     pub fn load(&self, base_dir: &Path) -> Result<PaperConstants, ScenarioError> {
         load_constants_file("constants.file", &self.file, base_dir)

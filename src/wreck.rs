@@ -157,10 +157,7 @@ pub fn parse_wreck(text: &str) -> Result<WreckScenario, ScenarioError> {
 /// `constants.file` with the file's own key path nested.
 pub fn parse_wreck_in(text: &str, base_dir: Option<&Path>) -> Result<WreckScenario, ScenarioError> {
     let t: WreckToml = from_toml_str(text)?;
-    let included = match (&t.constants, base_dir) {
-        (Some(c), Some(dir)) => Some(c.load(dir)?),
-        _ => None,
-    };
+    let included = ConstantsToml::load_optional(t.constants.as_ref(), base_dir)?;
     t.to_wreck_with(included.as_ref())
 }
 

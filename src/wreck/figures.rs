@@ -243,19 +243,31 @@ pub fn profile_svg(title: &str, w: &WreckScenario, run: &BoreRun) -> Result<Stri
                     label_style.clone(),
                 )))?;
             }
-            ctx.draw_series(LineSeries::new(path.iter().copied(), BORE.stroke_width(2)))?
-                .label("bore (path of G)")
-                .legend(swatch(BORE, 2));
-            ctx.draw_series(std::iter::once(Circle::new(entry, 5, ENTRY.filled())))?
-                .label("entry")
-                .legend(|(x, y)| Circle::new((x + 11, y), 5, ENTRY.filled()));
-            ctx.draw_series(LineSeries::new(circle(exit, tol), EXIT.stroke_width(2)))?
-                .label(format!("exit target ± {tol} m"))
-                .legend(swatch(EXIT, 2));
-            ctx.draw_series(std::iter::once(Cross::new(exit, 5, EXIT.stroke_width(2))))?;
-            Ok(())
+            draw_bore_entry_exit(ctx, &path, entry, exit, tol)
         },
     )
+}
+
+/// The bore's path, the entry point and the exit target with its tolerance circle, as both
+/// views draw them.
+fn draw_bore_entry_exit(
+    ctx: &mut Ctx<'_, '_>,
+    path: &[(f64, f64)],
+    entry: (f64, f64),
+    exit: (f64, f64),
+    tol: f64,
+) -> DrawResult {
+    ctx.draw_series(LineSeries::new(path.iter().copied(), BORE.stroke_width(2)))?
+        .label("bore (path of G)")
+        .legend(swatch(BORE, 2));
+    ctx.draw_series(std::iter::once(Circle::new(entry, 5, ENTRY.filled())))?
+        .label("entry")
+        .legend(|(x, y)| Circle::new((x + 11, y), 5, ENTRY.filled()));
+    ctx.draw_series(LineSeries::new(circle(exit, tol), EXIT.stroke_width(2)))?
+        .label(format!("exit target ± {tol} m"))
+        .legend(swatch(EXIT, 2));
+    ctx.draw_series(std::iter::once(Cross::new(exit, 5, EXIT.stroke_width(2))))?;
+    Ok(())
 }
 
 /// The plan view: north against east at equal scales (see the module doc).
@@ -303,17 +315,7 @@ pub fn plan_view_svg(title: &str, s: &WreckSpec, run: &BoreRun) -> Result<String
             )))?
             .label("hull (north extent)")
             .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 22, y + 5)], HULL.mix(0.2).filled()));
-            ctx.draw_series(LineSeries::new(path.iter().copied(), BORE.stroke_width(2)))?
-                .label("bore (path of G)")
-                .legend(swatch(BORE, 2));
-            ctx.draw_series(std::iter::once(Circle::new(entry, 5, ENTRY.filled())))?
-                .label("entry")
-                .legend(|(x, y)| Circle::new((x + 11, y), 5, ENTRY.filled()));
-            ctx.draw_series(LineSeries::new(circle(exit, tol), EXIT.stroke_width(2)))?
-                .label(format!("exit target ± {tol} m"))
-                .legend(swatch(EXIT, 2));
-            ctx.draw_series(std::iter::once(Cross::new(exit, 5, EXIT.stroke_width(2))))?;
-            Ok(())
+            draw_bore_entry_exit(ctx, &path, entry, exit, tol)
         },
     )
 }
