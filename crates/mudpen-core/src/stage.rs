@@ -1194,7 +1194,12 @@ pub fn run_stage(spec: &StageSpec) -> Result<StageRun, StageError> {
     })
 }
 
-/// Runs a stage without recording a trajectory: only the summary (the fast path).
+/// Runs a stage without recording a trajectory: only the summary.
+///
+/// An output grid in `spec.solver` is still interpolated, because its samples feed the
+/// summary's maxima (so that they equal [`run_stage`]'s). The fast path that ensembles, the
+/// planner and the calibration's optimiser use sets `solver.output_interval_s = None`. The
+/// stage's end does not depend on the grid.
 pub fn stage_summary(spec: &StageSpec) -> Result<Summary, StageError> {
     let mut sb = SummaryBuilder::default();
     let outcome = simulate_stage(spec, &mut sb)?;
