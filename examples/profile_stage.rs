@@ -7,9 +7,10 @@
 //! valgrind --tool=callgrind target/release/examples/profile_stage 1e-6 200 examples/paper-baseline-calibrated.toml
 //! ```
 //!
-//! Arguments: `rtol` (default 1e-8; atol = rtol/100), the repeat count (default 2000), and a
-//! scenario file (default: the V1 baseline of MODEL.md §11). Wall-clock figures belong to the
-//! criterion benchmarks in `benches/`.
+//! Arguments: `rtol` (default 1e-8; atol = rtol/100), the repeat count (default 2000), a
+//! scenario file (default, or `-`: the V1 baseline of docs/model.md §11), and the engine
+//! (`native`, the default, or `diffsol`). Wall-clock figures belong to the criterion
+//! benchmarks in `benches/`; the one printed here is for `tools/scipy_reference/back_to_back.py`.
 use mudpen::core::stage::{stage_summary, StageSpec};
 use mudpen::scenario::load_scenario;
 use std::path::Path;
@@ -18,7 +19,7 @@ fn main() {
     let arg = |i: usize| std::env::args().nth(i);
     let rtol: f64 = arg(1).map(|s| s.parse().expect("rtol")).unwrap_or(1e-8);
     let n: usize = arg(2).map(|s| s.parse().expect("count")).unwrap_or(2000);
-    let mut spec = match arg(3) {
+    let mut spec = match arg(3).filter(|p| p != "-") {
         Some(path) => match load_scenario(Path::new(&path)) {
             Ok(sc) => sc.spec,
             Err(e) => {
@@ -28,6 +29,12 @@ fn main() {
         },
         None => StageSpec::paper_baseline(),
     };
+    if let Some(e) = arg(4) {
+        spec.solver.engine = e.parse().unwrap_or_else(|e| {
+            eprintln!("{e}");
+            std::process::exit(2);
+        });
+    }
     spec.solver.output_interval_s = None;
     spec.solver.rtol = rtol;
     spec.solver.atol = rtol * 1e-2;

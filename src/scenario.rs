@@ -1247,6 +1247,8 @@ pub struct SolverToml {
     pub max_events: Option<i64>,
     /// Step budget of one stage, an integer ≥ 1.
     pub max_steps: Option<i64>,
+    /// The integrator, `"native"` or `"diffsol"` (see [`mudpen_core::stage::Engine`]).
+    pub engine: Option<mudpen_core::stage::Engine>,
 }
 
 impl SolverToml {
@@ -1285,6 +1287,7 @@ impl SolverToml {
             initial_step_s: self.initial_step_s.unwrap_or(d.initial_step_s),
             max_events,
             max_steps,
+            engine: self.engine.unwrap_or(d.engine),
         };
         s.validate(path)?;
         Ok(s)

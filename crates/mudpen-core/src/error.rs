@@ -65,4 +65,49 @@ pub enum StageError {
         /// The event budget that was exceeded.
         limit: usize,
     },
+    /// The integrator could not keep its error in bounds with a step above machine precision,
+    /// or ran out of steps: the stage is stiff at these constants. `scales` names the
+    /// parameters behind the stage's shortest time scales, shortest first.
+    #[error(
+        "the stage is too stiff to integrate at t = {time_s:.6} s (depth {depth_m:.4} m): {cause}. Its shortest time scales: {}",
+        TimeScale::list(scales)
+    )]
+    Stiff {
+        /// Simulated time of the failure, s.
+        time_s: f64,
+        /// Depth below the seabed at the failure, m.
+        depth_m: f64,
+        /// What the integrator ran into, in words.
+        cause: String,
+        /// The stage's time scales and the parameters that set them, shortest first.
+        scales: Vec<TimeScale>,
+    },
+}
+
+/// One time scale of a stage, and the parameters (scenario keys and values) that set it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeScale {
+    /// What it is, e.g. `translation spring period 2π√(m/k3)`.
+    pub what: &'static str,
+    /// Its length, s.
+    pub seconds: f64,
+    /// The parameters, in scenario-key spelling, with their values.
+    pub parameters: Vec<(&'static str, f64)>,
+}
+
+impl TimeScale {
+    fn list(scales: &[TimeScale]) -> String {
+        scales
+            .iter()
+            .map(|s| {
+                let p: Vec<String> = s
+                    .parameters
+                    .iter()
+                    .map(|(k, v)| format!("{k} = {v}"))
+                    .collect();
+                format!("{} = {:.3e} s ({})", s.what, s.seconds, p.join(", "))
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
 }

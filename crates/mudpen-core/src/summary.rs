@@ -5,7 +5,7 @@
 //! between samples is not under-reported. A refinement never straddles an event.
 
 use crate::dynamics::DofMode;
-use crate::stage::{EventKind, Sample, StageEvent, StageObserver, StageOutcome};
+use crate::stage::spec::{EventKind, Sample, StageEvent, StageObserver, StageOutcome};
 
 /// Solver statistics as reported in `summary.json`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -1,0 +1,47 @@
+//! The steering-stage simulator: the hybrid stick/slip machine of docs/model.md §7, driven
+//! event by event on an adaptive Tsitouras 5(4) integrator.
+//!
+//! State y = (ξ, ζ, S, Ṡ, θ, q). Each degree of freedom is [`DofMode::Stuck`] or sliding; the
+//! mode pair, the soil epoch (geology changes) and the current layer live in a small `Copy`
+//! record that the right-hand side and the root functions read through a `Cell`, so the
+//! integration loop allocates nothing.
+//!
+//! Events are root functions, located to the solver's tolerance, and the state *at the
+//! event* is used:
+//! - g0, g1: a sliding DOF's velocity; a stuck DOF's |reaction| − capacity;
+//! - g2, g3: the depth against the current layer's top and the next layer's top;
+//! - scheduled geology changes and the time limit are stop times.
+//!
+//! The module tree:
+//! - [`spec`]: inputs and outputs as values ([`StageSpec`], [`SolverOptions`], [`Sample`],
+//!   [`StageEvent`], [`StageObserver`], …);
+//! - `model`: the right-hand side, roots, samples and mode decisions;
+//! - `stepper`: the seam between the machine and an integrator;
+//! - `tsit5`: the native fixed-size Tsitouras 5(4) stepper (the default engine);
+//! - `diffsol_engine`: diffsol's `tsit45` behind the same seam (the reference engine);
+//! - [`simulator`]: the mode machine, [`StageSimulator`] and [`simulate_stage`];
+//! - [`run`]: [`run_stage`] (trajectory and summary) and the fast path [`stage_summary`].
+//!
+//! The stick/slip machine itself is hand-written: no ODE crate models Coulomb-type passive
+//! soil. So is the native stepper: diffsol's generic stepper costs about 0.3 µs per step
+//! before the model runs, which is as much as the model itself on this 6-state problem
+//! (docs/performance.md); the native one reproduces it step for step on `[f64; 6]`.
+//!
+//! [`DofMode::Stuck`]: crate::dynamics::DofMode::Stuck
+
+mod diffsol_engine;
+mod model;
+mod peaks;
+pub mod run;
+pub mod simulator;
+pub mod spec;
+mod stepper;
+mod tsit5;
+
+pub use peaks::Peaks;
+pub use run::{run_stage, stage_summary, Recorder, StageRun};
+pub use simulator::{simulate_stage, RhsProbe, StageSimulator, StageStep};
+pub use spec::{
+    EndReason, Engine, EventKind, Sample, SampleKind, SolverOptions, SolverStats, StageEvent,
+    StageObserver, StageOutcome, StageSpec, State, MAX_DEFLECTION_RAD, NSTATES,
+};

@@ -1,0 +1,550 @@
+//! The model: the right-hand side, the root functions, the samples and the mode decisions of
+//! MODEL.md §7, evaluated on a fixed-size state. No integrator lives here.
+
+use std::cell::Cell;
+
+use crate::dynamics::{balance, Balance, DofMode, Loads, Modes, ReducedInertia};
+use crate::forces::{
+    drive_torque_n_m, mobilised_reaction_from_modulus, pipe_torque_scaled_n_m,
+    rotation_capacity_n_m, winkler_area_modulus_n_m, DepthScales, PlateCoefficients,
+    SoilCoefficients, SoilForces,
+};
+use crate::params::{PlateReaction, RotationModel};
+use crate::soil::Layer;
+
+use super::spec::{EventKind, Sample, SampleKind, StageSpec, State, NSTATES};
+
+/// Number of root functions.
+pub(crate) const NROOTS: usize = 6;
+
+/// The largest deflection |θ| the model describes, rad: a right angle. Beyond it the bit
+/// points along the seabed or back up, and neither the channel constraint nor the passive
+/// stress at the bit's depth describes its motion (see [`super::EndReason::DeflectionLimit`]).
+pub const MAX_DEFLECTION_RAD: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The hybrid part of the state: modes, soil epoch and current layer.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Hybrid {
+    pub(crate) modes: Modes,
+    pub(crate) epoch: usize,
+    pub(crate) layer: usize,
+    /// With viscous rotation: |q| has exceeded the creep rate since the slide began, so the
+    /// next downward crossing of q_ε is a creep stop.
+    pub(crate) rotation_armed: bool,
+}
+
+/// Everything evaluated at one state.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Eval {
+    depth_m: f64,
+    forces: SoilForces,
+    pipe_torque: f64,
+    plate_normal_n: f64,
+    loads: Loads,
+    bal: Balance,
+    /// Deflection rate q, rad/s (the state's, or the quasi-static rate).
+    q_rad_s: f64,
+}
+
+/// Precomputed, immutable model context shared by the RHS and root closures.
+pub(crate) struct Model<'a> {
+    pub(crate) spec: &'a StageSpec,
+    inertia: ReducedInertia,
+    alpha: f64,
+    /// F cos α, N.
+    drive_force: f64,
+    /// F sin α, N: the zero-offset channel constraint force.
+    normal_force: f64,
+    /// Plate coefficients of the force laws.
+    plate: PlateCoefficients,
+    /// The quasi-static (inertia-free) rotation model is in force.
+    pub(crate) quasi_static: bool,
+    /// Soil coefficients per epoch and layer (one allocation per stage, none per step).
+    soils: Vec<Vec<SoilCoefficients>>,
+    /// The last evaluation by the root function or a sample, keyed by the hybrid state and the
+    /// bits of the continuous state: after an accepted step the root function and the summary
+    /// sample evaluate the same end point. (The RHS does not fill it: copying an [`Eval`] out of
+    /// every RHS call costs more than the two evaluations per step it would save.)
+    cache: EvalCache,
+    /// The soil-scaling factors of the last passive stress seen: up to five `powf` per
+    /// evaluation otherwise, and the stress is constant while the translation is stuck.
+    scales: Cell<Option<DepthScales>>,
+}
+
+/// A one-entry memo of [`Model::eval`].
+pub(crate) struct EvalCache {
+    hybrid: Cell<Option<Hybrid>>,
+    key: Cell<[u64; NSTATES]>,
+    eval: Cell<Option<Eval>>,
+}
+
+impl EvalCache {
+    fn new() -> Self {
+        Self {
+            hybrid: Cell::new(None),
+            key: Cell::new([0; NSTATES]),
+            eval: Cell::new(None),
+        }
+    }
+
+    #[inline]
+    fn bits(y: &[f64]) -> [u64; NSTATES] {
+        std::array::from_fn(|i| y[i].to_bits())
+    }
+
+    #[inline]
+    fn get(&self, hy: &Hybrid, y: &[f64]) -> Option<Eval> {
+        if self.hybrid.get() == Some(*hy) && self.key.get() == Self::bits(y) {
+            self.eval.get()
+        } else {
+            None
+        }
+    }
+
+    #[inline]
+    fn put(&self, hy: &Hybrid, y: &[f64], e: Eval) {
+        self.hybrid.set(Some(*hy));
+        self.key.set(Self::bits(y));
+        self.eval.set(Some(e));
+    }
+}
+
+impl<'a> Model<'a> {
+    pub(crate) fn new(spec: &'a StageSpec) -> Self {
+        let alpha = spec.plate.guiding_angle_rad;
+        Self {
+            spec,
+            inertia: ReducedInertia::new(&spec.constants, alpha),
+            alpha,
+            drive_force: spec.propulsion_n * alpha.cos(),
+            normal_force: spec.propulsion_n * alpha.sin(),
+            plate: PlateCoefficients::new(&spec.constants, &spec.plate),
+            quasi_static: spec.constants.rotation_model == RotationModel::QuasiStatic,
+            soils: (0..=spec.seabed.changes.len())
+                .map(|epoch| {
+                    spec.seabed
+                        .layers_at(epoch)
+                        .iter()
+                        .map(|l| SoilCoefficients::new(&l.soil))
+                        .collect()
+                })
+                .collect(),
+            cache: EvalCache::new(),
+            scales: Cell::new(None),
+        }
+    }
+
+    /// The soil-scaling factors at passive stress `sigma_pa`, memoised on its bits.
+    #[inline]
+    fn scales(&self, sigma_pa: f64) -> DepthScales {
+        match self.scales.get() {
+            Some(s) if s.sigma_pa.to_bits() == sigma_pa.to_bits() => s,
+            _ => {
+                let s = DepthScales::new(&self.spec.constants, sigma_pa);
+                self.scales.set(Some(s));
+                s
+            }
+        }
+    }
+
+    /// [`Self::eval`], memoised on the last state evaluated.
+    #[inline]
+    pub(crate) fn eval_cached(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+        if let Some(e) = self.cache.get(hy, y) {
+            return e;
+        }
+        let e = self.eval(hy, y);
+        self.cache.put(hy, y, e);
+        e
+    }
+
+    #[inline]
+    pub(crate) fn layers(&self, hy: &Hybrid) -> &'a [Layer] {
+        self.spec.seabed.layers_at(hy.epoch)
+    }
+
+    #[inline]
+    pub(crate) fn depth(&self, xi: f64, zeta: f64) -> f64 {
+        self.raw_depth(xi, zeta).max(0.0)
+    }
+
+    /// H0 + g_ξ ξ + g_ζ ζ, negative once G is above the seabed.
+    #[inline]
+    pub(crate) fn raw_depth(&self, xi: f64, zeta: f64) -> f64 {
+        let [gx, gz] = self.spec.depth_gradient;
+        self.spec.initial_depth_m + gx * xi + gz * zeta
+    }
+
+    #[inline]
+    pub(crate) fn eval(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+        let c = &self.spec.constants;
+        let depth = self.depth(y[0], y[1]);
+        let soil = &self.soils[hy.epoch][hy.layer];
+        let scales = self.scales(soil.passive_stress_pa(depth));
+        let forces = SoilForces::from_scales(soil, c, &self.plate, depth, &scales, y[2], y[4]);
+        let pipe = pipe_torque_scaled_n_m(c, &self.spec.plate, scales.pipe, y[2], y[4]);
+        let stuck = hy.modes.translation == DofMode::Stuck;
+        let plate = &self.spec.plate;
+        let capacity = |normal: f64| {
+            rotation_capacity_n_m(&forces, c, plate, self.spec.propulsion_n, normal, stuck)
+        };
+        let mut loads = Loads {
+            drive_force_n: self.drive_force,
+            drive_torque_n_m: drive_torque_n_m(c, self.spec.propulsion_n, pipe),
+            translation_capacity_n: forces.translation_capacity_n(),
+            rotation_capacity_n_m: capacity(forces.p1_n),
+            rotation_viscosity_n_m_s_rad: if c.rotation_viscosity_n_m_s_rad > 0.0 {
+                c.rotation_viscosity_n_m_s_rad * scales.viscosity
+            } else {
+                0.0
+            },
+        };
+        // The deflection rate: the state's q, or in the quasi-static rotation model the rate
+        // at which the viscous resistance balances the drive (two fixed-point passes, since
+        // the mobilised reaction depends on q through λ).
+        let sliding_qs = self.quasi_static && hy.modes.rotation != DofMode::Stuck;
+        let mut q = y[5];
+        let winkler = winkler_area_modulus_n_m(c, plate, scales.winkler);
+        let mut out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
+        if sliding_qs {
+            let sigma = hy.modes.rotation.sign();
+            for _ in 0..2 {
+                q = (out.1.drive_torque_n_m - sigma * out.1.rotation_capacity_n_m)
+                    / loads.rotation_viscosity_n_m_s_rad;
+                out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
+            }
+        }
+        let (plate_normal, loads, bal) = out;
+        Eval {
+            depth_m: depth,
+            forces,
+            pipe_torque: pipe,
+            plate_normal_n: plate_normal,
+            loads,
+            bal,
+            q_rad_s: q,
+        }
+    }
+
+    /// The plate-normal load, the loads and the balance at deflection rate `q`; `winkler` is
+    /// the mobilised reaction's k_s r^nks A at this depth, N/m.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn balance_at(
+        &self,
+        hy: &Hybrid,
+        forces: &SoilForces,
+        winkler: f64,
+        loads: &mut Loads,
+        y: &[f64],
+        q: f64,
+        capacity: &impl Fn(f64) -> f64,
+    ) -> (f64, Loads, Balance) {
+        let c = &self.spec.constants;
+        let sd = y[3];
+        match c.plate_reaction {
+            PlateReaction::Rankine => {
+                loads.rotation_capacity_n_m = capacity(forces.p1_n);
+                (
+                    forces.p1_n,
+                    *loads,
+                    balance(&self.inertia, hy.modes, loads, sd, q),
+                )
+            }
+            PlateReaction::Mobilised => {
+                // λ from the plate-normal projection of Eq. (21):
+                // λ = F sin α + m (q Ṡ − c1 q² + c2 q̇). The q̇ term needs the balance, so it
+                // is added in one correction pass (exact when c2 = 0).
+                let ReducedInertia { m, c1, c2, .. } = self.inertia;
+                let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
+                let mut normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda0, y[4]);
+                loads.rotation_capacity_n_m = capacity(normal);
+                let mut bal = balance(&self.inertia, hy.modes, loads, sd, q);
+                if c2 != 0.0 {
+                    let lambda1 = lambda0 + m * c2 * bal.q_dot;
+                    normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda1, y[4]);
+                    loads.rotation_capacity_n_m = capacity(normal);
+                    bal = balance(&self.inertia, hy.modes, loads, sd, q);
+                }
+                (normal, *loads, bal)
+            }
+        }
+    }
+
+    /// The torque a stuck rotation must exceed to start: T_cap, plus c_q q_ε with viscous
+    /// rotation (its quasi-static creep rate must exceed q_ε).
+    #[inline]
+    pub(crate) fn rotation_start_threshold(&self, e: &Eval) -> f64 {
+        e.loads.rotation_capacity_n_m
+            + e.loads.rotation_viscosity_n_m_s_rad * self.spec.constants.creep_rate_rad_s
+    }
+
+    #[inline]
+    pub(crate) fn viscous_rotation(&self) -> bool {
+        self.spec.constants.rotation_viscosity_n_m_s_rad > 0.0
+    }
+
+    #[inline]
+    pub(crate) fn rhs(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+        let e = self.eval(hy, y);
+        let beta = self.alpha + y[4];
+        let (sb, cb) = beta.sin_cos();
+        dy[0] = y[3] * cb;
+        dy[1] = y[3] * sb;
+        dy[2] = y[3];
+        dy[3] = e.bal.s_ddot;
+        dy[4] = e.q_rad_s;
+        dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
+    }
+
+    #[inline]
+    pub(crate) fn roots(&self, hy: &Hybrid, y: &[f64], g: &mut [f64]) {
+        // Sliding DOFs cross zero on a state component: the force balance is needed only for
+        // a stuck DOF (break-out) or the quasi-static rate.
+        let stuck = hy.modes.translation == DofMode::Stuck || hy.modes.rotation == DofMode::Stuck;
+        let e = (stuck || self.quasi_static).then(|| self.eval_cached(hy, y));
+        g[0] = match (hy.modes.translation, &e) {
+            (DofMode::Stuck, Some(e)) => {
+                e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n
+            }
+            _ => y[3],
+        };
+        g[1] = match (hy.modes.rotation, &e) {
+            (DofMode::Stuck, Some(e)) => {
+                e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(e)
+            }
+            (mode, Some(e)) if self.quasi_static => {
+                mode.sign() * e.q_rad_s - self.spec.constants.creep_rate_rad_s
+            }
+            (mode, _) if self.viscous_rotation() => {
+                mode.sign() * y[5] - self.spec.constants.creep_rate_rad_s
+            }
+            _ => y[5],
+        };
+        let depth = match &e {
+            Some(e) => e.depth_m,
+            None => self.depth(y[0], y[1]),
+        };
+        let layers = self.layers(hy);
+        g[2] = if hy.layer > 0 {
+            depth - layers[hy.layer].top_depth_m
+        } else {
+            1.0
+        };
+        g[3] = match layers.get(hy.layer + 1) {
+            Some(next) => next.top_depth_m - depth,
+            None => 1.0,
+        };
+        // leaving the model's validity: G reaches the seabed from below, or |θ| a right angle
+        g[4] = self.raw_depth(y[0], y[1]);
+        g[5] = MAX_DEFLECTION_RAD - y[4].abs();
+    }
+
+    pub(crate) fn sample(&self, hy: &Hybrid, t: f64, y: &[f64], kind: SampleKind) -> Sample {
+        let e = self.eval_cached(hy, y);
+        let beta = self.alpha + y[4];
+        Sample {
+            t_s: t,
+            state: State {
+                q_rad_s: e.q_rad_s,
+                ..State::from_slice(y)
+            },
+            depth_m: e.depth_m,
+            forces: e.forces,
+            pipe_torque_n_m: e.pipe_torque,
+            drive_torque_n_m: e.loads.drive_torque_n_m,
+            resistance_n: e.bal.translation_resistance_n,
+            resisting_torque_n_m: e.bal.rotation_resistance_n_m,
+            translation_capacity_n: e.loads.translation_capacity_n,
+            rotation_capacity_n_m: e.loads.rotation_capacity_n_m,
+            plate_normal_n: e.plate_normal_n,
+            v_xi_m_s: y[3] * beta.cos(),
+            v_zeta_m_s: y[3] * beta.sin(),
+            modes: hy.modes,
+            layer: hy.layer,
+            kind,
+        }
+    }
+
+    /// Decides the stuck DOFs in turn until neither changes (MODEL.md §7). Returns the starts.
+    pub(crate) fn decide(&self, hy: &mut Hybrid, y: &[f64]) -> [Option<EventKind>; 2] {
+        let mut started = [None, None];
+        for _pass in 0..3 {
+            let mut changed = false;
+            if hy.modes.translation == DofMode::Stuck {
+                let e = self.eval(hy, y);
+                let req = e.bal.translation_resistance_n;
+                if req.abs() > e.loads.translation_capacity_n {
+                    let mode = DofMode::sliding_towards(req);
+                    hy.modes.translation = mode;
+                    started[0] = Some(EventKind::TranslationStart(mode));
+                    changed = true;
+                }
+            }
+            if hy.modes.rotation == DofMode::Stuck {
+                let e = self.eval(hy, y);
+                let req = e.bal.rotation_resistance_n_m;
+                if req.abs() > self.rotation_start_threshold(&e) {
+                    let mode = DofMode::sliding_towards(req);
+                    hy.modes.rotation = mode;
+                    // the quasi-static rate starts above q_ε: the creep stop is armed at once
+                    hy.rotation_armed = self.quasi_static;
+                    started[1] = Some(EventKind::RotationStart(mode));
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        started
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::soil::{Seabed, Soil};
+
+    /// The root functions as first written: every component from [`Model::eval`] on a fresh
+    /// model (empty memos).
+    fn roots_reference(model: &Model<'_>, hy: &Hybrid, y: &[f64]) -> [f64; NROOTS] {
+        let model = &Model::new(model.spec);
+        let e = model.eval(hy, y);
+        let g0 = match hy.modes.translation {
+            DofMode::Stuck => e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n,
+            _ => y[3],
+        };
+        let g1 = match hy.modes.rotation {
+            DofMode::Stuck => {
+                e.bal.rotation_resistance_n_m.abs() - model.rotation_start_threshold(&e)
+            }
+            mode if model.quasi_static => {
+                mode.sign() * e.q_rad_s - model.spec.constants.creep_rate_rad_s
+            }
+            mode if model.viscous_rotation() => {
+                mode.sign() * y[5] - model.spec.constants.creep_rate_rad_s
+            }
+            _ => y[5],
+        };
+        let layers = model.layers(hy);
+        let g2 = if hy.layer > 0 {
+            e.depth_m - layers[hy.layer].top_depth_m
+        } else {
+            1.0
+        };
+        let g3 = layers
+            .get(hy.layer + 1)
+            .map_or(1.0, |next| next.top_depth_m - e.depth_m);
+        let [gx, gz] = model.spec.depth_gradient;
+        let g4 = model.spec.initial_depth_m + gx * y[0] + gz * y[1];
+        [g0, g1, g2, g3, g4, MAX_DEFLECTION_RAD - y[4].abs()]
+    }
+
+    fn specs() -> Vec<StageSpec> {
+        let base = StageSpec::paper_baseline();
+        let mut layered = base.clone();
+        layered.seabed = Seabed {
+            layers: vec![
+                Layer {
+                    top_depth_m: 0.0,
+                    soil: Soil::preset("soft").unwrap(),
+                },
+                Layer {
+                    top_depth_m: 1.04,
+                    soil: Soil::preset("paper-a").unwrap(),
+                },
+            ],
+            changes: Vec::new(),
+        };
+        let mut viscous = base.clone();
+        viscous.constants.rotation_viscosity_n_m_s_rad = 50.0;
+        viscous.constants.creep_rate_rad_s = 1e-3;
+        let mut quasi = viscous.clone();
+        quasi.constants.rotation_model = RotationModel::QuasiStatic;
+        quasi.constants.cg_x_m = 0.0;
+        quasi.constants.cg_z_m = 0.0;
+        // the shipped calibration's closure: mobilised reaction, general exponents, and a
+        // geology change (a second epoch)
+        let mut mobilised = quasi.clone();
+        let c = &mut mobilised.constants;
+        c.plate_reaction = PlateReaction::Mobilised;
+        c.winkler_modulus_pa_m = 1.3e6;
+        (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (0.67, 0.68, 1.01, 0.3, 0.98);
+        mobilised.seabed = layered
+            .seabed
+            .clone()
+            .with_change(0.2, Soil::preset("soft").unwrap());
+        vec![base, layered, viscous, quasi, mobilised]
+    }
+
+    /// The memoised, lazily evaluated root functions agree bit for bit with fresh evaluations,
+    /// in every mode pair and layer, whatever was evaluated (and cached) before.
+    #[test]
+    fn memoised_roots_match_fresh_evaluations() {
+        let modes = [DofMode::Stuck, DofMode::Forward, DofMode::Backward];
+        let next = |m: DofMode| match m {
+            DofMode::Stuck => DofMode::Forward,
+            DofMode::Forward => DofMode::Backward,
+            DofMode::Backward => DofMode::Stuck,
+        };
+        let states = [
+            [0.0; NSTATES],
+            [0.05, 0.03, 0.06, 0.4, 0.05, 0.2],
+            [0.14, 0.08, 0.16, 0.0, 0.19, -0.1],
+        ];
+        let mut checked = 0;
+        for spec in specs() {
+            spec.validate().unwrap();
+            let model = Model::new(&spec);
+            for epoch in 0..=spec.seabed.changes.len() {
+                for layer in 0..spec.seabed.layers_at(epoch).len() {
+                    for &translation in &modes {
+                        for &rotation in &modes {
+                            let hy = Hybrid {
+                                modes: Modes {
+                                    translation,
+                                    rotation,
+                                },
+                                epoch,
+                                layer,
+                                rotation_armed: false,
+                            };
+                            for y in &states {
+                                // poison the cache at the same state with another mode pair,
+                                // and the depth-scale memo with another depth
+                                let other = Hybrid {
+                                    modes: Modes {
+                                        translation: next(translation),
+                                        rotation,
+                                    },
+                                    ..hy
+                                };
+                                let _ = model.eval_cached(&other, y);
+                                let _ = model.eval(&hy, &[1.0, 2.0, 0.1, 0.0, 0.0, 0.0]);
+                                let mut g = [0.0; NROOTS];
+                                model.roots(&hy, y, &mut g);
+                                let want = roots_reference(&model, &hy, y);
+                                assert_eq!(
+                                    g.map(f64::to_bits),
+                                    want.map(f64::to_bits),
+                                    "{hy:?} at {y:?}: {g:?} vs {want:?}"
+                                );
+                                let s = model.sample(&hy, 0.0, y, SampleKind::Step);
+                                let e = Model::new(&spec).eval(&hy, y);
+                                assert_eq!(s.forces, e.forces);
+                                assert_eq!(
+                                    s.resistance_n.to_bits(),
+                                    e.bal.translation_resistance_n.to_bits()
+                                );
+                                assert_eq!(s.plate_normal_n.to_bits(), e.plate_normal_n.to_bits());
+                                checked += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 3 * 9 * (1 + 2 + 1 + 1 + (2 + 1)));
+    }
+}

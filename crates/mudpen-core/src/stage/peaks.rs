@@ -1,0 +1,308 @@
+//! The summary's maxima (docs/model.md §9), found on the integrator's dense output.
+//!
+//! Every accepted step leaves a [`Segment`]: its dense output. The machine feeds the value of
+//! each tracked quantity at every step end, and at the end of the partial step that reaches an
+//! event (evaluated *before* the event changes the modes). Where a quantity rises into a step
+//! end and does not rise out of it, its maximum lies in the two steps around that end, and it
+//! is maximised there on the dense output by Brent's method (parabolic steps safeguarded by
+//! golden sections), to 1e-7 of the bracket in time, which is well below 1e-12 relative in the
+//! value at a smooth maximum. A peak in the step that ends at an event is found the same way.
+//! Values are never extrapolated: every candidate is a model evaluation on the interpolant.
+//!
+//! Brent's method is hand-written: it is twenty lines, and it runs on a function of one
+//! variable that borrows the model, which argmin's executor would need boxed per search.
+
+use super::model::{Hybrid, Model};
+use super::spec::{Sample, SampleKind, NSTATES};
+
+const N: usize = NSTATES;
+/// Tracked quantities: |ξ̇|, |ζ̇|, |q|, P1..P5, |M|.
+pub(crate) const NQ: usize = 9;
+
+/// The maxima of one stage, of absolute values, found on the dense output.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Peaks {
+    /// max |ξ̇|, m/s.
+    pub v_xi_m_s: f64,
+    /// max |ζ̇|, m/s.
+    pub v_zeta_m_s: f64,
+    /// max |q|, rad/s.
+    pub q_rad_s: f64,
+    /// max P1..P5, N.
+    pub p_n: [f64; 5],
+    /// max |M|, N·m.
+    pub pipe_torque_n_m: f64,
+}
+
+/// The tracked quantities of a sample.
+#[inline]
+pub(crate) fn quantities(s: &Sample) -> [f64; NQ] {
+    let f = &s.forces;
+    [
+        s.v_xi_m_s.abs(),
+        s.v_zeta_m_s.abs(),
+        s.state.q_rad_s.abs(),
+        f.p1_n.abs(),
+        f.p2_n.abs(),
+        f.p3_n.abs(),
+        f.p4_n.abs(),
+        f.p5_n.abs(),
+        s.pipe_torque_n_m.abs(),
+    ]
+}
+
+/// How a [`Segment`]'s data evaluate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Basis {
+    /// `data` are the step's h·k_i; the weights are the Tsitouras dense-output polynomials.
+    Tsit5,
+    /// `data[0..4]` are y(θ) − y0 at θ = 1/4, 1/2, 3/4, 1: the same quartic, by Lagrange.
+    Nodes,
+}
+
+/// The dense output of one accepted step, with the hybrid state it was integrated in.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Segment {
+    pub(crate) t0: f64,
+    pub(crate) t1: f64,
+    pub(crate) y0: [f64; N],
+    pub(crate) data: [[f64; N]; 7],
+    pub(crate) basis: Basis,
+    pub(crate) hybrid: Hybrid,
+}
+
+impl Segment {
+    /// The state at `t` in [t0, t1].
+    pub(crate) fn at(&self, t: f64) -> [f64; N] {
+        let dt = self.t1 - self.t0;
+        let theta = if dt == 0.0 { 1.0 } else { (t - self.t0) / dt };
+        match self.basis {
+            Basis::Tsit5 => super::tsit5::dense_at(&self.y0, &self.data, theta),
+            Basis::Nodes => {
+                let nodes = [0.0, 0.25, 0.5, 0.75, 1.0];
+                let mut out = self.y0;
+                for k in 1..5 {
+                    let mut l = 1.0;
+                    for (m, &tm) in nodes.iter().enumerate() {
+                        if m != k {
+                            l *= (theta - tm) / (nodes[k] - tm);
+                        }
+                    }
+                    for (o, d) in out.iter_mut().zip(&self.data[k - 1]) {
+                        *o += l * d;
+                    }
+                }
+                out
+            }
+        }
+    }
+}
+
+/// One point of the chain of step ends.
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    t: f64,
+    f: [f64; NQ],
+}
+
+/// Finds the maxima as the machine steps.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PeakFinder {
+    best: [f64; NQ],
+    /// The last two step ends and the segments between them: `pts[0]`–`segs[0]`–`pts[1]`.
+    pts: [Option<Point>; 2],
+    segs: [Option<Segment>; 2],
+}
+
+impl Default for PeakFinder {
+    fn default() -> Self {
+        Self {
+            best: [0.0; NQ],
+            pts: [None; 2],
+            segs: [None; 2],
+        }
+    }
+}
+
+impl PeakFinder {
+    /// A value that is a plain sample of the stage (initial, grid, event, final).
+    pub(crate) fn observe(&mut self, f: &[f64; NQ]) {
+        for (b, v) in self.best.iter_mut().zip(f) {
+            if *v > *b {
+                *b = *v;
+            }
+        }
+    }
+
+    /// Starts a new chain at an event's state (after its mode change).
+    pub(crate) fn restart(&mut self, t: f64, f: [f64; NQ]) {
+        self.observe(&f);
+        self.pts = [None, Some(Point { t, f })];
+        self.segs = [None, None];
+    }
+
+    /// A step `seg` has ended at `t_end` (its end, or a root inside it) with values `f`;
+    /// refines any maximum in the two steps around the previous step end.
+    pub(crate) fn step_end(&mut self, model: &Model<'_>, seg: Segment, t_end: f64, f: [f64; NQ]) {
+        self.observe(&f);
+        let p1 = Point { t: t_end, f };
+        if let (Some(pm), Some(p0), Some(s0)) = (self.pts[0], self.pts[1], self.segs[1]) {
+            for j in 0..NQ {
+                let (fa, fb, fc) = (pm.f[j], p0.f[j], p1.f[j]);
+                if fb > fa && fb >= fc && might_beat(pm.t, fa, p0.t, fb, p1.t, fc, self.best[j]) {
+                    let v = maximise(
+                        model,
+                        &s0,
+                        &seg,
+                        p0.t,
+                        j,
+                        (pm.t, fa),
+                        (p0.t, fb),
+                        (p1.t, fc),
+                    );
+                    if v > self.best[j] {
+                        self.best[j] = v;
+                    }
+                }
+            }
+        } else if let (Some(p0), None) = (self.pts[1], self.segs[1]) {
+            // the first step of a chain: a maximum inside it shows as a fall from a start at
+            // which the quantity was rising; the midpoint tells
+            let tm = 0.5 * (p0.t + p1.t);
+            let fm = quantities(&model.sample(&seg.hybrid, tm, &seg.at(tm), SampleKind::Step));
+            self.observe(&fm);
+            for j in 0..NQ {
+                let (fa, fb, fc) = (p0.f[j], fm[j], p1.f[j]);
+                if fb > fa && fb >= fc && might_beat(p0.t, fa, tm, fb, p1.t, fc, self.best[j]) {
+                    let v = maximise(model, &seg, &seg, tm, j, (p0.t, fa), (tm, fb), (p1.t, fc));
+                    if v > self.best[j] {
+                        self.best[j] = v;
+                    }
+                }
+            }
+        }
+        self.pts = [self.pts[1], Some(p1)];
+        self.segs = [self.segs[1], Some(seg)];
+    }
+
+    /// The maxima found.
+    pub(crate) fn peaks(&self) -> Peaks {
+        let b = &self.best;
+        Peaks {
+            v_xi_m_s: b[0],
+            v_zeta_m_s: b[1],
+            q_rad_s: b[2],
+            p_n: [b[3], b[4], b[5], b[6], b[7]],
+            pipe_torque_n_m: b[8],
+        }
+    }
+}
+
+/// Whether the maximum through three points can reach `best`: the parabola's vertex, with a
+/// wide margin for the curve not being a parabola.
+fn might_beat(ta: f64, fa: f64, tb: f64, fb: f64, tc: f64, fc: f64, best: f64) -> bool {
+    let (d0, d1) = (tb - ta, tc - tb);
+    if d0 <= 0.0 || d1 <= 0.0 {
+        return fb >= best;
+    }
+    let s0 = (fb - fa) / d0;
+    let s1 = (fc - fb) / d1;
+    let a = (s1 - s0) / (tc - ta);
+    let rise = if a < 0.0 {
+        let b = s0 + a * d0;
+        -b * b / (4.0 * a)
+    } else {
+        (fb - fa).max(fb - fc)
+    };
+    fb + 4.0 * rise.max(0.0) >= best
+}
+
+/// max over [a, c] of quantity `j` on the dense output (`s0` up to `split`, `s1` after),
+/// from a bracket a < b < c with f(b) ≥ f(a), f(c): Brent's method.
+#[allow(clippy::too_many_arguments)]
+fn maximise(
+    model: &Model<'_>,
+    s0: &Segment,
+    s1: &Segment,
+    split: f64,
+    j: usize,
+    a: (f64, f64),
+    b: (f64, f64),
+    c: (f64, f64),
+) -> f64 {
+    let f = |t: f64| -> f64 {
+        let seg = if t <= split { s0 } else { s1 };
+        let y = seg.at(t);
+        quantities(&model.sample(&seg.hybrid, t, &y, SampleKind::Step))[j]
+    };
+    // Brent's minimisation of −f (Numerical Recipes' `brent`, without derivatives)
+    const CGOLD: f64 = 0.381_966_011_250_105_1;
+    let (mut lo, mut hi) = (a.0, c.0);
+    let tol = 1e-7 * (hi - lo);
+    let (mut x, mut w, mut v) = (b.0, b.0, b.0);
+    let (mut fx, mut fw, mut fv) = (-b.1, -b.1, -b.1);
+    let mut d: f64 = 0.0;
+    let mut e: f64 = 0.0;
+    for _ in 0..60 {
+        let xm = 0.5 * (lo + hi);
+        let tol1 = tol + 1e-16 * x.abs();
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (hi - lo) {
+            break;
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let etemp = e;
+            e = d;
+            if !(p.abs() >= (0.5 * q * etemp).abs() || p <= q * (lo - x) || p >= q * (hi - x)) {
+                d = p / q;
+                let u = x + d;
+                if u - lo < tol2 || hi - u < tol2 {
+                    d = tol1.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { lo - x } else { hi - x };
+            d = CGOLD * e;
+        }
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else {
+            x + tol1.copysign(d)
+        };
+        let fu = -f(u);
+        if fu <= fx {
+            if u >= x {
+                lo = x;
+            } else {
+                hi = x;
+            }
+            (v, w, x) = (w, x, u);
+            (fv, fw, fx) = (fw, fx, fu);
+        } else {
+            if u < x {
+                lo = u;
+            } else {
+                hi = u;
+            }
+            if fu <= fw || w == x {
+                (v, w) = (w, u);
+                (fv, fw) = (fw, fu);
+            } else if fu <= fv || v == x || v == w {
+                v = u;
+                fv = fu;
+            }
+        }
+    }
+    (-fx).max(b.1)
+}

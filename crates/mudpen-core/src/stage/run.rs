@@ -1,0 +1,81 @@
+//! The recorded trajectory and the summary, built on the simulator: [`run_stage`] and the fast
+//! path [`stage_summary`].
+
+use crate::error::StageError;
+use crate::summary::{Summary, SummaryBuilder};
+
+use super::simulator::simulate_stage;
+use super::spec::{Sample, SampleKind, StageEvent, StageObserver, StageOutcome, StageSpec};
+
+/// A recorded stage: trajectory rows, events and the MODEL.md §9 summary.
+#[derive(Debug, Clone)]
+pub struct StageRun {
+    /// Initial, output-grid, event and final samples in time order.
+    pub trajectory: Vec<Sample>,
+    /// Every event, in order.
+    pub events: Vec<StageEvent>,
+    /// The summary.
+    pub summary: Summary,
+    /// The outcome.
+    pub outcome: StageOutcome,
+}
+
+/// Records trajectory rows and events.
+#[derive(Debug, Default, Clone)]
+pub struct Recorder {
+    /// Samples kept (all kinds except [`SampleKind::Step`]).
+    pub samples: Vec<Sample>,
+    /// Events.
+    pub events: Vec<StageEvent>,
+}
+
+impl StageObserver for Recorder {
+    fn on_sample(&mut self, s: &Sample) {
+        if s.kind == SampleKind::Step {
+            return;
+        }
+        if let Some(last) = self.samples.last_mut() {
+            if last.t_s == s.t_s && last.state == s.state {
+                *last = *s;
+                return;
+            }
+        }
+        self.samples.push(*s);
+    }
+    fn on_event(&mut self, e: &StageEvent) {
+        self.events.push(*e);
+    }
+}
+
+/// Runs a stage, recording its trajectory, events and summary.
+///
+/// ```
+/// use mudpen_core::stage::{run_stage, StageSpec};
+/// let run = run_stage(&StageSpec::paper_baseline()).unwrap();
+/// assert_eq!(run.summary.end_reason, "equilibrium");
+/// assert!(run.summary.theta_final_deg > 5.0);
+/// ```
+pub fn run_stage(spec: &StageSpec) -> Result<StageRun, StageError> {
+    let mut obs = (Recorder::default(), SummaryBuilder::default());
+    let outcome = simulate_stage(spec, &mut obs)?;
+    let (rec, sb) = obs;
+    let summary = sb.finish(&outcome);
+    Ok(StageRun {
+        trajectory: rec.samples,
+        events: rec.events,
+        summary,
+        outcome,
+    })
+}
+
+/// Runs a stage without recording a trajectory: only the summary.
+///
+/// An output grid in `spec.solver` is still interpolated, because its samples feed the
+/// summary's maxima (so that they equal [`run_stage`]'s). The fast path that ensembles, the
+/// planner and the calibration's optimiser use sets `solver.output_interval_s = None`. The
+/// stage's end does not depend on the grid.
+pub fn stage_summary(spec: &StageSpec) -> Result<Summary, StageError> {
+    let mut sb = SummaryBuilder::default();
+    let outcome = simulate_stage(spec, &mut sb)?;
+    Ok(sb.finish(&outcome))
+}

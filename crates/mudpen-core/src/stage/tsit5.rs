@@ -1,0 +1,638 @@
+//! The native engine: Tsitouras' 5(4) pair on `[f64; 6]`, written to take exactly the steps
+//! diffsol's `tsit45` takes (`solver.engine = "native"`).
+//!
+//! What it reproduces, each in diffsol 0.19's order of floating-point operations:
+//! - the tableau, the dense-output polynomials and the FSAL last stage (checked against
+//!   `diffsol::Tableau::tsit45` bit for bit in the tests);
+//! - the initial step of Hairer, Nørsett and Wanner (I, §II.4), with two right-hand-side
+//!   evaluations;
+//! - the error norm: the mean square of `err / (|y_n| rtol + atol)`, accepted below 1;
+//! - the controller: `h ← h · clamp(0.9 · norm^(−0.1), 0.2, 10)` (the exponent −1/(2·5) on a
+//!   squared norm), at most 40 rejections per step, a step no smaller than machine epsilon;
+//! - the stop-time handling (the last step shortened to land on it);
+//! - root finding: the SUNDIALS modified secant (Illinois) method on the dense output, with
+//!   diffsol's tolerances, returning the crossing root of largest relative jump.
+//!
+//! Hand-written because no ODE crate gives a 6-state fixed-size stepper with event location
+//! whose steps match diffsol's; diffsol's generic stepper spends about 0.3 µs per step on its
+//! dynamic vectors before the model runs (docs/performance.md).
+
+use super::model::{Hybrid, NROOTS};
+use super::peaks::{Basis, Segment};
+use super::spec::{SolverOptions, NSTATES};
+use super::stepper::{Stepper, StepperError, StopReason, System, MAX_STEP_GROWTH, MIN_STEP_SHRINK};
+
+const N: usize = NSTATES;
+/// Stages.
+const S: usize = 7;
+/// The order diffsol's tableau declares (the controller uses order + 1).
+const ORDER: usize = 4;
+/// diffsol's default limit of rejections of one step.
+const MAX_REJECTIONS: usize = 40;
+
+/// Nodes c.
+const C: [f64; S] = [0.0, 0.161, 0.327, 0.9, 0.9800255409045097, 1.0, 1.0];
+/// Weights b of the 5th-order solution (also the last row of a: first same as last).
+const B: [f64; S] = [
+    0.09646076681806523,
+    0.01,
+    0.4798896504144996,
+    1.379008574103742,
+    -3.290069515436081,
+    2.324710524099774,
+    0.0,
+];
+/// Error weights d = b − b̂.
+const D: [f64; S] = [
+    -0.001_780_011_052_225_777,
+    -0.0008164344596567469,
+    0.007880878010261995,
+    -0.1447110071732629,
+    0.5823571654525552,
+    -0.45808210592918697,
+    0.015151515151515152,
+];
+
+/// The coupling coefficients a[i][j], j < i, with a[i][0] = c[i] − Σ a[i][1..i] summed as
+/// diffsol sums it, and the last row equal to b.
+const A: [[f64; S]; S] = {
+    let mut a = [[0.0; S]; S];
+    a[2][1] = 0.335_480_655_492_357;
+    a[3][1] = -6.359448489975075;
+    a[4][1] = -11.74888356406283;
+    a[5][1] = -12.92096931784711;
+    a[3][2] = 4.362295432869581;
+    a[4][2] = 7.495539342889836;
+    a[5][2] = 8.159367898576159;
+    a[4][3] = -0.09249506636175525;
+    a[5][3] = -0.071_584_973_281_401;
+    a[5][4] = -0.02826905039406838;
+    let mut i = 1;
+    while i < S {
+        let mut sum = 0.0;
+        let mut j = 1;
+        while j < i {
+            sum += a[i][j];
+            j += 1;
+        }
+        a[i][0] = C[i] - sum;
+        i += 1;
+    }
+    let mut j = 0;
+    while j < S - 1 {
+        a[S - 1][j] = B[j];
+        j += 1;
+    }
+    a
+};
+
+/// Dense output: stage i's weight is Σ_k BETA[i][k] θ^(k+1).
+const BETA: [[f64; 4]; S] = [
+    [1.0, -2.76370619727483, 2.91325546182191, -1.05308849772902],
+    [0.0, 0.1317, -0.2234, 0.1017],
+    [0.0, 3.93029623689475, -5.9410338721315, 2.49062728565125],
+    [0.0, -12.4110771669337, 30.3381886302823, -16.5481028892449],
+    [0.0, 37.509313416511, -88.1789048947664, 47.3795219628193],
+    [0.0, -27.8965262891973, 65.0918946747937, -34.8706578614966],
+    [0.0, 1.5, -4.0, 2.5],
+];
+
+/// y + Σ_{j<m} w_j k_j in diffsol's order: (k_0 w_0 + y) + k_1 w_1 + …
+#[inline(always)]
+fn combine(y: &[f64; N], k: &[[f64; N]; S], w: &[f64], m: usize) -> [f64; N] {
+    let mut out = [0.0; N];
+    for i in 0..N {
+        let mut acc = k[0][i] * w[0] + y[i];
+        for j in 1..m {
+            acc = k[j][i] * w[j] + acc;
+        }
+        out[i] = acc;
+    }
+    out
+}
+
+/// Σ_j w_j k_j over all stages, in diffsol's order (no initial term).
+#[inline(always)]
+fn combine0(k: &[[f64; N]; S], w: &[f64; S]) -> [f64; N] {
+    let mut out = [0.0; N];
+    for i in 0..N {
+        let mut acc = k[0][i] * w[0];
+        for j in 1..S {
+            acc = k[j][i] * w[j] + acc;
+        }
+        out[i] = acc;
+    }
+    out
+}
+
+/// diffsol's squared norm: the mean of (x / (|y| rtol + atol))².
+#[inline(always)]
+fn squared_norm(x: &[f64; N], y: &[f64; N], rtol: f64, atol: f64) -> f64 {
+    let mut norm = 0.0;
+    for i in 0..N {
+        let term = x[i] / (y[i].abs() * rtol + atol);
+        norm += term * term;
+    }
+    norm / N as f64
+}
+
+/// diffsol's scan of two root vectors: (a zero at g1, the largest |g1 / (g1 − g0)| over
+/// sign changes, its index or −1).
+#[inline]
+fn root_finding(g0: &[f64; NROOTS], g1: &[f64; NROOTS]) -> (bool, f64, i32) {
+    let mut found = false;
+    let mut frac = 0.0;
+    let mut idx = -1;
+    for i in 0..NROOTS {
+        if g1[i] == 0.0 {
+            found = true;
+        }
+        if g0[i] * g1[i] < 0.0 {
+            let q = (g1[i] / (g1[i] - g0[i])).abs();
+            if q > frac {
+                frac = q;
+                idx = i as i32;
+            }
+        }
+    }
+    (found, frac, idx)
+}
+
+/// The dense output of a step from `y0` with increments `diff` (h·k_i), at θ in [0, 1].
+#[inline]
+pub(crate) fn dense_at(y0: &[f64; N], diff: &[[f64; N]; S], theta: f64) -> [f64; N] {
+    combine(y0, diff, &Tsit5::weights(theta), S)
+}
+
+/// The native Tsitouras 5(4) stepper.
+#[derive(Debug, Clone)]
+pub(crate) struct Tsit5 {
+    rtol: f64,
+    atol: f64,
+    max_steps: usize,
+    /// Current time and state, its derivative (the FSAL stage), and the next step size.
+    t: f64,
+    y: [f64; N],
+    dy: [f64; N],
+    h: f64,
+    /// The start and end of the last accepted step (for the dense output).
+    t_old: f64,
+    t_end: f64,
+    y_old: [f64; N],
+    /// h·k_i of the last accepted step.
+    diff: [[f64; N]; S],
+    /// The state was overwritten since the last step: the dense output is gone and the root
+    /// functions' lower bracket must be re-evaluated.
+    mutated: bool,
+    tstop: Option<f64>,
+    /// Root functions at the lower end of the search, and its time.
+    g0: [f64; NROOTS],
+    t_g0: f64,
+    steps: usize,
+    rejections: usize,
+}
+
+impl Tsit5 {
+    /// A stepper for these settings; [`Stepper::init`] sets it up at t = 0.
+    pub(crate) fn new(opts: &SolverOptions) -> Self {
+        Self {
+            rtol: opts.rtol,
+            atol: opts.atol,
+            max_steps: opts.max_steps,
+            t: 0.0,
+            y: [0.0; N],
+            dy: [0.0; N],
+            h: opts.initial_step_s,
+            t_old: 0.0,
+            t_end: 0.0,
+            y_old: [0.0; N],
+            diff: [[0.0; N]; S],
+            mutated: false,
+            tstop: None,
+            g0: [0.0; NROOTS],
+            t_g0: 0.0,
+            steps: 0,
+            rejections: 0,
+        }
+    }
+
+    /// diffsol's `handle_tstop`: lands on the stop time, or shortens the next step to it.
+    fn handle_tstop(&mut self, tstop: f64) -> Result<bool, StepperError> {
+        let troundoff = 100.0 * f64::EPSILON * (self.t.abs() + self.h.abs());
+        if (self.t - tstop).abs() <= troundoff {
+            self.t = tstop;
+            if !self.mutated {
+                self.t_end = tstop;
+            }
+            return Ok(true);
+        } else if (self.h > 0.0 && tstop < self.t - troundoff)
+            || (self.h < 0.0 && tstop > self.t + troundoff)
+        {
+            return Err(StepperError::Other(format!(
+                "ODE solver error: Stop time = {} is less than current state time = {}",
+                tstop, self.t
+            )));
+        }
+        if (self.h > 0.0 && self.t + self.h > tstop + troundoff)
+            || (self.h < 0.0 && self.t + self.h < tstop - troundoff)
+        {
+            let factor = (tstop - self.t) / self.h;
+            self.h *= factor;
+        }
+        Ok(false)
+    }
+
+    /// The dense-output weights at θ.
+    #[inline]
+    fn weights(theta: f64) -> [f64; S] {
+        let mut w = [0.0; S];
+        for (wi, row) in w.iter_mut().zip(&BETA) {
+            let mut theta_pow = theta;
+            let mut acc = 0.0;
+            for r in row {
+                acc += *r * theta_pow;
+                theta_pow *= theta;
+            }
+            *wi = acc;
+        }
+        w
+    }
+
+    /// The dense output on the last step, without the bounds check.
+    #[inline]
+    fn dense(&self, t: f64) -> [f64; N] {
+        let dt = self.t - self.t_old;
+        let theta = if dt == 0.0 {
+            1.0
+        } else {
+            (t - self.t_old) / dt
+        };
+        dense_at(&self.y_old, &self.diff, theta)
+    }
+
+    /// The derivative of the dense output at `t`.
+    fn dense_dy(&self, t: f64) -> [f64; N] {
+        let dt = self.t - self.t_old;
+        if dt == 0.0 {
+            return self.dy;
+        }
+        let theta = (t - self.t_old) / dt;
+        let scale = 1.0 / dt;
+        let mut w = [0.0; S];
+        for (wi, row) in w.iter_mut().zip(&BETA) {
+            let mut theta_pow = 1.0;
+            let mut acc = 0.0;
+            for (k, r) in row.iter().enumerate() {
+                let coeff = k as f64 + 1.0;
+                acc += *r * coeff * theta_pow;
+                theta_pow *= theta;
+            }
+            *wi = scale * acc;
+        }
+        combine0(&self.diff, &w)
+    }
+
+    fn check_bounds(&self, t: f64) -> Result<(), StepperError> {
+        if self.mutated {
+            if t == self.t {
+                return Ok(());
+            }
+            return Err(StepperError::Other(
+                "ODE solver error: Interpolation time is not within the current step. Step size is zero after calling state_mut()".into(),
+            ));
+        }
+        let forward = self.h > 0.0;
+        if (forward && t > self.t) || (!forward && t < self.t) {
+            return Err(StepperError::Other(
+                "ODE solver error: Interpolation time is not within the current step. Step size is zero after calling state_mut()".into(),
+            ));
+        }
+        if (forward && t < self.t_old) || (!forward && t > self.t_old) {
+            return Err(StepperError::Other(
+                "ODE solver error: Interpolation time is not within the current step. Step size is zero after calling state_mut()".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// diffsol's `check_root` over the step just accepted.
+    fn check_root(&mut self, sys: &System<'_>) -> Option<(f64, usize)> {
+        let t = self.t;
+        let mut g1 = [0.0; NROOTS];
+        sys.roots(&self.y, &mut g1);
+        let (rootfnd, _, imax) = root_finding(&self.g0, &g1);
+        if imax < 0 {
+            self.g0 = g1;
+            self.t_g0 = t;
+            if rootfnd {
+                let mut idx = 0;
+                let mut min = self.g0[0].abs();
+                for (i, g) in self.g0.iter().enumerate().skip(1) {
+                    if g.abs() < min {
+                        min = g.abs();
+                        idx = i;
+                    }
+                }
+                return Some((t, idx));
+            }
+            return None;
+        }
+        let mut imax = imax as usize;
+        let mut alpha = 1.0;
+        let mut sign_change = [false, true];
+        let mut i = 0usize;
+        let mut t1 = t;
+        let mut t0 = self.t_g0;
+        let mut g0 = self.g0;
+        let mut gmid = [0.0; NROOTS];
+        let tol = 100.0 * f64::EPSILON * (t1.abs() + (t1 - t0).abs());
+        while (t1 - t0).abs() > tol {
+            let g1_val = g1[imax];
+            let g0_val = g0[imax];
+            let mut t_mid = t1 - (t1 - t0) * g1_val / (g1_val - alpha * g0_val);
+            if (t_mid - t0).abs() < 0.5 * tol {
+                let fracint = (t1 - t0).abs() / tol;
+                let fracsub = if fracint > 5.0 { 0.1 } else { 0.5 / fracint };
+                t_mid = t0 + fracsub * (t1 - t0);
+            }
+            if (t1 - t_mid).abs() < 0.5 * tol {
+                let fracint = (t1 - t0).abs() / tol;
+                let fracsub = if fracint > 5.0 { 0.1 } else { 0.5 / fracint };
+                t_mid = t1 - fracsub * (t1 - t0);
+            }
+            let ymid = self.dense(t_mid);
+            sys.roots(&ymid, &mut gmid);
+            let (rootfnd, _, imax_i) = root_finding(&g0, &gmid);
+            let lower = imax_i >= 0;
+            if lower {
+                t1 = t_mid;
+                imax = imax_i as usize;
+                std::mem::swap(&mut g1, &mut gmid);
+            } else if rootfnd {
+                // the lower bracket for the next step is the step's end
+                sys.roots(&self.y, &mut self.g0);
+                self.t_g0 = t;
+                return Some((t_mid, imax));
+            } else {
+                t0 = t_mid;
+                std::mem::swap(&mut g0, &mut gmid);
+            }
+            sign_change[i % 2] = lower;
+            if i >= 2 {
+                alpha = if sign_change[0] != sign_change[1] {
+                    1.0
+                } else if sign_change[0] {
+                    0.5 * alpha
+                } else {
+                    2.0 * alpha
+                };
+            }
+            i += 1;
+        }
+        sys.roots(&self.y, &mut self.g0);
+        self.t_g0 = t;
+        Some((t1, imax))
+    }
+}
+
+impl Stepper for Tsit5 {
+    fn init(&mut self, sys: &System<'_>) -> Result<(), StepperError> {
+        let (rtol, atol) = (self.rtol, self.atol);
+        self.t = 0.0;
+        self.y = [0.0; N];
+        let y0 = self.y;
+        let mut f0 = [0.0; N];
+        sys.rhs(&y0, &mut f0);
+        self.dy = f0;
+        // the initial step (Hairer, Nørsett and Wanner I, §II.4), as diffsol computes it
+        let negative = self.h < 0.0;
+        let d0 = squared_norm(&y0, &y0, rtol, atol).sqrt();
+        let d1 = squared_norm(&f0, &y0, rtol, atol).sqrt();
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * (d0 / d1)
+        };
+        let hs = if negative { -h0 } else { h0 };
+        let y1: [f64; N] = std::array::from_fn(|i| f0[i] * hs + y0[i]);
+        let mut f1 = [0.0; N];
+        sys.rhs(&y1, &mut f1);
+        let df: [f64; N] = std::array::from_fn(|i| f1[i] - f0[i]);
+        let d2 = squared_norm(&df, &y0, rtol, atol).sqrt() / h0.abs();
+        let mut max_d = d2;
+        if max_d < d1 {
+            max_d = d1;
+        }
+        let h1 = if max_d < 1e-15 {
+            let h1 = h0 * 1e-3;
+            if h1 < 1e-6 {
+                1e-6
+            } else {
+                h1
+            }
+        } else {
+            (0.01 / max_d).powf(1.0 / (1.0 + ORDER as f64))
+        };
+        let mut h = 100.0 * h0;
+        if h > h1 {
+            h = h1;
+        }
+        self.h = if negative { -h } else { h };
+        self.t_old = 0.0;
+        self.t_end = 0.0;
+        self.y_old = y0;
+        self.diff = [[0.0; N]; S];
+        self.mutated = false;
+        self.tstop = None;
+        sys.roots(&y0, &mut self.g0);
+        self.t_g0 = 0.0;
+        self.steps = 0;
+        self.rejections = 0;
+        Ok(())
+    }
+
+    fn step(&mut self, sys: &System<'_>) -> Result<StopReason, StepperError> {
+        if self.steps >= self.max_steps {
+            return Err(StepperError::TooManySteps {
+                time_s: self.t,
+                steps: self.steps,
+            });
+        }
+        if self.mutated {
+            sys.roots(&self.y, &mut self.g0);
+            self.t_g0 = self.t;
+            if let Some(tstop) = self.tstop {
+                self.set_stop_time(tstop)?;
+            }
+            self.mutated = false;
+        }
+        let (rtol, atol) = (self.rtol, self.atol);
+        let y = self.y;
+        let mut h = self.h;
+        let mut k = [[0.0; N]; S];
+        let mut nattempts = 0;
+        let (factor, y_new, dy_new) = loop {
+            for i in 0..N {
+                k[0][i] = h * self.dy[i];
+            }
+            let mut y_stage = y;
+            let mut dy_stage = [0.0; N];
+            for s in 1..S {
+                y_stage = combine(&y, &k, &A[s], s);
+                sys.rhs(&y_stage, &mut dy_stage);
+                for i in 0..N {
+                    k[s][i] = h * dy_stage[i];
+                }
+            }
+            let err = combine0(&k, &D);
+            let error_norm = squared_norm(&err, &y, rtol, atol);
+            // diffsol's controller: integral gain 0.5 over order + 1 = 5, on the squared norm
+            let ki = 0.5 / (ORDER + 1) as f64;
+            let mut factor = 0.9 * error_norm.powf(-ki);
+            if factor.is_nan() {
+                factor = MIN_STEP_SHRINK;
+            } else {
+                if factor < MIN_STEP_SHRINK {
+                    factor = MIN_STEP_SHRINK;
+                }
+                if factor > MAX_STEP_GROWTH {
+                    factor = MAX_STEP_GROWTH;
+                }
+            }
+            if error_norm < 1.0 {
+                break (factor, y_stage, dy_stage);
+            }
+            h *= factor;
+            nattempts += 1;
+            self.rejections += 1;
+            if nattempts >= MAX_REJECTIONS {
+                return Err(StepperError::TooManyRejections {
+                    time_s: self.t,
+                    rejections: nattempts,
+                });
+            }
+            if h.abs() < f64::EPSILON {
+                return Err(StepperError::StepTooSmall { time_s: self.t });
+            }
+        };
+        // accept
+        self.t_old = self.t;
+        self.y_old = y;
+        self.t += h;
+        self.t_end = self.t;
+        self.h = h * factor;
+        self.y = y_new;
+        self.dy = dy_new;
+        self.diff = k;
+        self.steps += 1;
+        if let Some(root) = self.check_root(sys) {
+            return Ok(StopReason::Root(root.0, root.1));
+        }
+        if let Some(tstop) = self.tstop {
+            if self.handle_tstop(tstop)? {
+                self.tstop = None;
+                return Ok(StopReason::StopTime);
+            }
+        }
+        Ok(StopReason::Step)
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn y(&self) -> [f64; N] {
+        self.y
+    }
+
+    fn interpolate(&mut self, t: f64) -> Result<[f64; N], StepperError> {
+        self.check_bounds(t)?;
+        if self.mutated {
+            return Ok(self.y);
+        }
+        Ok(self.dense(t))
+    }
+
+    fn state_mut_back(&mut self, t: f64) -> Result<(), StepperError> {
+        self.check_bounds(t)?;
+        if !self.mutated {
+            let y = self.dense(t);
+            let dy = self.dense_dy(t);
+            self.y = y;
+            self.dy = dy;
+        }
+        self.t = t;
+        self.mutated = true;
+        Ok(())
+    }
+
+    fn set_state(&mut self, y: &[f64; N], dy: &[f64; N]) {
+        self.y = *y;
+        self.dy = *dy;
+        self.mutated = true;
+    }
+
+    fn set_stop_time(&mut self, t: f64) -> Result<(), StepperError> {
+        self.tstop = Some(t);
+        if self.handle_tstop(t)? {
+            self.tstop = None;
+            return Err(StepperError::Other(
+                "ODE solver error: Stop time is at the current state time".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn segment(
+        &mut self,
+        _t0: f64,
+        _y0: &[f64; N],
+        hybrid: Hybrid,
+    ) -> Result<Segment, StepperError> {
+        Ok(Segment {
+            t0: self.t_old,
+            t1: self.t_end,
+            y0: self.y_old,
+            data: self.diff,
+            basis: Basis::Tsit5,
+            hybrid,
+        })
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn rejections(&self) -> usize {
+        self.rejections
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tableau and the dense output are diffsol's, bit for bit.
+    #[test]
+    fn tableau_is_diffsols() {
+        let t = diffsol::Tableau::<f64>::tsit45();
+        assert_eq!(t.s(), S);
+        assert_eq!(t.order(), ORDER);
+        for i in 0..S {
+            assert_eq!(t.c()[i].to_bits(), C[i].to_bits(), "c[{i}]");
+            assert_eq!(t.b()[i].to_bits(), B[i].to_bits(), "b[{i}]");
+            assert_eq!(t.d()[i].to_bits(), D[i].to_bits(), "d[{i}]");
+            for j in 0..S {
+                assert_eq!(t.a(i, j).to_bits(), A[i][j].to_bits(), "a[{i}][{j}]");
+            }
+            let beta_t = t.beta_t().expect("tsit45 has dense output");
+            for k in 0..4 {
+                assert_eq!(
+                    beta_t.as_col_slice(i)[k].to_bits(),
+                    BETA[i][k].to_bits(),
+                    "beta[{i}][{k}]"
+                );
+            }
+        }
+    }
+}

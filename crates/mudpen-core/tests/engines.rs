@@ -1,0 +1,290 @@
+//! The native engine against diffsol's: every verification case of docs/model.md §11, the
+//! closure variants (layers, viscous and quasi-static rotation, mobilised reaction, geology
+//! changes) and a seeded family of random constant sets, at several tolerances, with and
+//! without an output grid. Both engines must take the same steps (accepted, rejected, RHS
+//! evaluations, events) and agree to 1e-12 relative in every sample and summary value.
+
+use mudpen_core::params::{BitConstants, PipeLaw, PlateReaction, RotationModel, TorqueMode};
+use mudpen_core::soil::{Layer, PassiveCoefficient, Seabed, Soil};
+use mudpen_core::stage::{
+    run_stage, Engine, Sample, SolverOptions, StageRun, StageSimulator, StageSpec, StageStep,
+};
+
+/// Agreement required between the engines, relative.
+const REL: f64 = 1e-12;
+
+fn close(a: f64, b: f64, scale: f64) -> bool {
+    a == b || (a - b).abs() <= REL * a.abs().max(b.abs()).max(scale)
+}
+
+fn with(mut spec: StageSpec, rtol: f64, dt: Option<f64>, engine: Engine) -> StageSpec {
+    spec.solver = SolverOptions {
+        rtol,
+        atol: rtol * 1e-2,
+        output_interval_s: dt,
+        engine,
+        ..SolverOptions::default()
+    };
+    spec
+}
+
+fn sample_values(s: &Sample) -> [(&'static str, f64); 12] {
+    [
+        ("t", s.t_s),
+        ("xi", s.state.xi_m),
+        ("zeta", s.state.zeta_m),
+        ("s", s.state.s_m),
+        ("s_dot", s.state.s_dot_m_s),
+        ("theta", s.state.theta_rad),
+        ("q", s.state.q_rad_s),
+        ("p1", s.forces.p1_n),
+        ("p2", s.forces.p2_n),
+        ("pipe", s.pipe_torque_n_m),
+        ("resistance", s.resistance_n),
+        ("torque", s.resisting_torque_n_m),
+    ]
+}
+
+/// Runs `spec` on both engines and checks that they agree; returns the native run.
+fn agree(name: &str, spec: &StageSpec) -> StageRun {
+    let mut d = spec.clone();
+    d.solver.engine = Engine::Diffsol;
+    let mut n = spec.clone();
+    n.solver.engine = Engine::Native;
+    let (rd, rn) = match (run_stage(&d), run_stage(&n)) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(a), Err(b)) => {
+            assert_eq!(a.to_string(), b.to_string(), "{name}: both fail alike");
+            return run_stage(&StageSpec::paper_baseline()).unwrap();
+        }
+        (a, b) => panic!("{name}: diffsol {:?} vs native {:?}", a.err(), b.err()),
+    };
+    assert_eq!(rd.outcome.stats, rn.outcome.stats, "{name}: solver counts");
+    assert_eq!(rd.outcome.end_reason, rn.outcome.end_reason, "{name}");
+    assert_eq!(rd.trajectory.len(), rn.trajectory.len(), "{name}: rows");
+    assert_eq!(rd.events.len(), rn.events.len(), "{name}: events");
+    for (a, b) in rd.events.iter().zip(&rn.events) {
+        assert_eq!(a.kind, b.kind, "{name}");
+        assert!(close(a.t_s, b.t_s, 1e-3), "{name}: event {a:?} vs {b:?}");
+    }
+    for (a, b) in rd.trajectory.iter().zip(&rn.trajectory) {
+        assert_eq!(
+            (a.kind, a.modes, a.layer),
+            (b.kind, b.modes, b.layer),
+            "{name}"
+        );
+        for ((k, x), (_, y)) in sample_values(a).iter().zip(sample_values(b).iter()) {
+            // lengths ~0.1 m, angles ~0.1 rad, forces ~1e3 N: a floor well under each
+            let scale = match *k {
+                "p1" | "p2" | "resistance" | "pipe" | "torque" => 1e-3,
+                _ => 1e-6,
+            };
+            assert!(
+                close(*x, *y, scale),
+                "{name}: {k} at t = {}: {x} vs {y}",
+                a.t_s
+            );
+        }
+    }
+    let (sd, sn) = (&rd.summary, &rn.summary);
+    let pairs = [
+        (sd.x_final_m, sn.x_final_m),
+        (sd.z_final_m, sn.z_final_m),
+        (sd.theta_final_deg, sn.theta_final_deg),
+        (sd.v_xi_max_m_s, sn.v_xi_max_m_s),
+        (sd.q_max_deg_s, sn.q_max_deg_s),
+        (sd.p1_max_n, sn.p1_max_n),
+        (sd.pipe_torque_max_n_m, sn.pipe_torque_max_n_m),
+        (sd.t_end_s, sn.t_end_s),
+    ];
+    for (i, (a, b)) in pairs.into_iter().enumerate() {
+        assert!(close(a, b, 1e-6), "{name}: summary value {i}: {a} vs {b}");
+    }
+    rn
+}
+
+fn verification_specs() -> Vec<(&'static str, StageSpec)> {
+    let base = StageSpec::paper_baseline();
+    let mut v2 = base.clone();
+    v2.constants.pitch_inertia_kg_m2 = 20.0;
+    v2.constants.cg_x_m = 0.05;
+    v2.constants.cg_z_m = -0.03;
+    let mut v3 = base.clone();
+    v3.seabed = Seabed::uniform(Soil::preset("paper-a").unwrap())
+        .with_change(0.05, Soil::preset("middle").unwrap());
+    let mut v4 = base.clone();
+    v4.seabed = Seabed::uniform(Soil::preset("soft").unwrap());
+    v4.propulsion_n = 3500.0;
+    v4.plate.guiding_angle_rad = std::f64::consts::PI / 10.0;
+    let mut v5 = base.clone();
+    v5.constants = BitConstants {
+        k1_n_m3: 2e5,
+        k2_n_m2: 1e4,
+        n4: 0.6,
+        pipe_law: PipeLaw::Lateral,
+        torque_mode: TorqueMode::Reaction,
+        ..BitConstants::V1
+    };
+    v5.propulsion_n = 3500.0;
+    v5.seabed = Seabed::uniform(
+        Soil::new(
+            15e3,
+            19e3,
+            19f64.to_radians(),
+            PassiveCoefficient::Rankine,
+            "soil",
+        )
+        .unwrap(),
+    );
+    vec![("V1", base), ("V2", v2), ("V3", v3), ("V4", v4), ("V5", v5)]
+}
+
+/// The closures beside the reference: layers, viscous and quasi-static rotation, and the
+/// shipped calibration's mobilised reaction with a geology change.
+fn closure_specs() -> Vec<(&'static str, StageSpec)> {
+    let base = StageSpec::paper_baseline();
+    let mut layered = base.clone();
+    layered.seabed = Seabed {
+        layers: vec![
+            Layer {
+                top_depth_m: 0.0,
+                soil: Soil::preset("soft").unwrap(),
+            },
+            Layer {
+                top_depth_m: 1.04,
+                soil: Soil::preset("paper-a").unwrap(),
+            },
+        ],
+        changes: Vec::new(),
+    };
+    let mut viscous = base.clone();
+    viscous.constants.rotation_viscosity_n_m_s_rad = 50.0;
+    viscous.constants.creep_rate_rad_s = 1e-3;
+    let mut quasi = viscous.clone();
+    quasi.constants.rotation_model = RotationModel::QuasiStatic;
+    quasi.constants.cg_x_m = 0.0;
+    quasi.constants.cg_z_m = 0.0;
+    let mut mobilised = quasi.clone();
+    let c = &mut mobilised.constants;
+    c.plate_reaction = PlateReaction::Mobilised;
+    c.winkler_modulus_pa_m = 1.3e6;
+    (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (0.67, 0.68, 1.01, 0.3, 0.98);
+    mobilised.seabed = layered
+        .seabed
+        .clone()
+        .with_change(0.2, Soil::preset("soft").unwrap());
+    vec![
+        ("layered", layered),
+        ("viscous", viscous),
+        ("quasi-static", quasi),
+        ("mobilised", mobilised),
+    ]
+}
+
+#[test]
+fn verification_cases_agree_on_both_engines() {
+    for (name, spec) in verification_specs().into_iter().chain(closure_specs()) {
+        for (rtol, dt) in [(1e-12, Some(1e-4)), (1e-8, Some(1e-3)), (1e-6, None)] {
+            agree(
+                &format!("{name} rtol {rtol:e}"),
+                &with(spec.clone(), rtol, dt, Engine::Native),
+            );
+        }
+    }
+}
+
+/// splitmix64: a seeded family without a dependency.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// A random but physical stage: constants, plate, soil, depth, closure and tolerance.
+fn random_spec(seed: u64) -> StageSpec {
+    let mut r = Rng(seed);
+    let presets = ["paper-a", "soft", "middle"];
+    let mut spec = StageSpec::paper_baseline();
+    spec.propulsion_n = r.range(1500.0, 5000.0);
+    spec.plate.guiding_angle_rad = r.range(10.0, 45.0).to_radians();
+    spec.plate.area_m2 = r.range(0.006, 0.05);
+    spec.initial_depth_m = r.range(0.5, 3.0);
+    let c = &mut spec.constants;
+    c.mass_kg *= r.range(0.7, 1.4);
+    c.pitch_inertia_kg_m2 *= r.range(0.7, 1.4);
+    c.cg_x_m = r.range(-0.05, 0.05);
+    c.cg_z_m = r.range(-0.03, 0.03);
+    let closure = (r.next() * 4.0) as usize;
+    if closure >= 1 {
+        c.rotation_viscosity_n_m_s_rad = r.range(10.0, 100.0);
+        c.creep_rate_rad_s = 1e-3;
+    }
+    if closure >= 2 {
+        c.rotation_model = RotationModel::QuasiStatic;
+        c.cg_x_m = 0.0;
+        c.cg_z_m = 0.0;
+    }
+    if closure == 3 {
+        c.plate_reaction = PlateReaction::Mobilised;
+        c.winkler_modulus_pa_m = r.range(0.5e6, 2e6);
+        (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (
+            r.range(0.5, 1.0),
+            r.range(0.5, 1.0),
+            r.range(0.9, 1.1),
+            r.range(0.1, 0.5),
+            r.range(0.8, 1.1),
+        );
+    }
+    let soil = |r: &mut Rng| Soil::preset(presets[(r.next() * 3.0) as usize]).unwrap();
+    spec.seabed = Seabed::uniform(soil(&mut r));
+    if r.next() < 0.3 {
+        let t = r.range(0.02, 0.5);
+        spec.seabed = spec.seabed.clone().with_change(t, soil(&mut r));
+    }
+    let rtol = [1e-6, 1e-8, 1e-10][(r.next() * 3.0) as usize];
+    let dt = if r.next() < 0.5 { None } else { Some(1e-3) };
+    with(spec, rtol, dt, Engine::Native)
+}
+
+#[test]
+fn a_seeded_family_of_random_stages_agrees_on_both_engines() {
+    for seed in 0..40 {
+        let spec = random_spec(seed);
+        spec.validate().unwrap();
+        agree(&format!("seed {seed}"), &spec);
+    }
+}
+
+/// Stepping the simulator by hand gives what the observer-driven run records.
+#[test]
+fn stepping_by_hand_matches_run_stage() {
+    for (name, spec) in verification_specs().into_iter().chain(closure_specs()) {
+        let spec = with(spec, 1e-8, Some(1e-3), Engine::Native);
+        let run = run_stage(&spec).unwrap();
+        let mut sim = StageSimulator::new(&spec).unwrap();
+        let (mut samples, mut events) = (0, 0);
+        let outcome = loop {
+            match sim.step().unwrap() {
+                StageStep::Sample(_) => samples += 1,
+                StageStep::Event(_) => events += 1,
+                StageStep::Done(o) => break o,
+            }
+        };
+        assert_eq!(outcome, run.outcome, "{name}");
+        assert_eq!(events, run.events.len(), "{name}");
+        assert!(samples >= run.trajectory.len(), "{name}");
+        assert_eq!(
+            sim.step().unwrap(),
+            StageStep::Done(outcome),
+            "{name}: Done repeats"
+        );
+    }
+}
