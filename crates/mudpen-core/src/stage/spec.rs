@@ -46,10 +46,10 @@ pub struct SolverOptions {
 pub enum Engine {
     /// The core's own fixed-size stepper on `[f64; 6]` (`solver.engine = "native"`). It
     /// reproduces diffsol's tsit45 step by step: the same initial step, error norm, controller,
-    /// step bounds, FSAL stage, dense output and root finding.
+    /// step bounds, FSAL stage, dense output and root finding. The default.
+    #[default]
     Native,
     /// diffsol's `tsit45` (`solver.engine = "diffsol"`), kept as the reference.
-    #[default]
     Diffsol,
 }
 
