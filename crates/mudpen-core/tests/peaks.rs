@@ -5,7 +5,10 @@
 //! before an event and did not converge with rtol.
 
 use mudpen_core::soil::{Seabed, Soil};
-use mudpen_core::stage::{run_stage, stage_summary, EventKind, Sample, SolverOptions, StageSpec};
+use mudpen_core::stage::{
+    run_stage, stage_summary, Sample, SampleKind, SolverOptions, StageSimulator, StageSpec,
+    StageStep,
+};
 use mudpen_core::summary::Summary;
 
 fn solver(rtol: f64, dt: Option<f64>) -> SolverOptions {
@@ -87,38 +90,64 @@ fn maxima_are_those_of_the_dense_output() {
     }
 }
 
-/// The V1 pipe torque peaks inside the partial step that ends at the translation stop: the
-/// fast path must find it there, above every sample at a step end or event.
+/// Peaks that fall inside the partial step ending at an event (after the last accepted step,
+/// before the event): the fast path must find them on that step's dense output. The family of
+/// cases and quantities must contain such peaks, or the test proves nothing.
 #[test]
 fn a_peak_just_before_an_event_is_found() {
-    let spec = StageSpec {
-        solver: solver(1e-8, None),
-        ..StageSpec::paper_baseline()
-    };
-    let fast = stage_summary(&spec).unwrap();
-    let fine = run_stage(&StageSpec {
-        solver: solver(1e-8, Some(1e-6)),
-        ..spec.clone()
-    })
-    .unwrap();
-    let stop = fine
-        .events
-        .iter()
-        .find(|e| e.kind == EventKind::TranslationStop)
-        .expect("the translation stops")
-        .t_s;
-    let (t_peak, grid) = fine
-        .trajectory
-        .iter()
-        .map(|s| (s.t_s, s.pipe_torque_n_m.abs()))
-        .fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-    assert!(t_peak <= stop, "peak at {t_peak} s, stop at {stop} s");
-    let rel = (fast.pipe_torque_max_n_m - grid) / grid;
-    assert!(
-        (-1e-12..=1e-9).contains(&rel),
-        "{} vs {grid} ({rel:.2e})",
-        fast.pipe_torque_max_n_m
-    );
+    let mut found = Vec::new();
+    for (name, spec) in cases() {
+        for rtol in [1e-6, 1e-8] {
+            let spec = StageSpec {
+                solver: solver(rtol, None),
+                ..spec.clone()
+            };
+            let fast = stage_summary(&spec).unwrap();
+            // the accepted steps' ends and the events, from the simulator itself
+            let mut sim = StageSimulator::new(&spec).unwrap();
+            let (mut step_ends, mut events) = (vec![0.0], Vec::new());
+            loop {
+                match sim.step().unwrap() {
+                    StageStep::Sample(s) if s.kind == SampleKind::Step => step_ends.push(s.t_s),
+                    StageStep::Event(e) => events.push(e.t_s),
+                    StageStep::Done(_) => break,
+                    _ => {}
+                }
+            }
+            let fine = run_stage(&StageSpec {
+                solver: solver(rtol, Some(1e-6)),
+                ..spec.clone()
+            })
+            .unwrap();
+            for (key, pick, pick_summary) in KEYS {
+                let (t_peak, grid) = fine
+                    .trajectory
+                    .iter()
+                    .map(|s| (s.t_s, pick(s)))
+                    .fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+                let Some(&t_event) = events.iter().find(|&&t| t >= t_peak) else {
+                    continue;
+                };
+                let last_step = step_ends.iter().rev().find(|&&t| t <= t_peak).copied();
+                let next_step = step_ends.iter().find(|&&t| t > t_peak).copied();
+                let inside = last_step.is_some_and(|t0| t0 < t_peak)
+                    && t_peak < t_event - 2e-6
+                    && next_step.is_none_or(|t1| t1 > t_event);
+                if !inside {
+                    continue;
+                }
+                let got = pick_summary(&fast);
+                let rel = (got - grid) / grid;
+                assert!(
+                    (-1e-12..=1e-9).contains(&rel),
+                    "{name} rtol {rtol:e}: {key} peak at {t_peak} s before the event at \
+                     {t_event} s: {got} vs {grid} ({rel:.2e})"
+                );
+                found.push(format!("{name} {rtol:e} {key}"));
+            }
+        }
+    }
+    assert!(!found.is_empty(), "no peak before an event in the family");
 }
 
 /// The maxima converge with the tolerance towards a tight reference.
