@@ -11,6 +11,7 @@
 //!
 //! Brent's method is hand-written: it is twenty lines, and it runs on a function of one
 //! variable that borrows the model, which argmin's executor would need boxed per search.
+#![allow(clippy::needless_range_loop)]
 
 use super::model::{Hybrid, Model};
 use super::spec::{Sample, SampleKind, NSTATES};

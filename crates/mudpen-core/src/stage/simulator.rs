@@ -65,8 +65,10 @@ impl Queue {
     }
 }
 
-/// Where the machine is.
+/// Where the machine is. (`Done` is the large variant; a machine has one phase, so boxing
+/// it would only add an allocation.)
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 enum Phase {
     /// Nothing decided yet.
     Start,

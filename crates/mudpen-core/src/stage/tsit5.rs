@@ -16,6 +16,10 @@
 //! Hand-written because no ODE crate gives a 6-state fixed-size stepper with event location
 //! whose steps match diffsol's; diffsol's generic stepper spends about 0.3 µs per step on its
 //! dynamic vectors before the model runs (docs/performance.md).
+//!
+//! Loops index several arrays in step, in diffsol's order of operations, so they are written
+//! with indices.
+#![allow(clippy::needless_range_loop)]
 
 use super::model::{Hybrid, NROOTS};
 use super::peaks::{Basis, Segment};
@@ -104,7 +108,7 @@ fn combine(y: &[f64; N], k: &[[f64; N]; S], w: &[f64], m: usize) -> [f64; N] {
     for i in 0..N {
         let mut acc = k[0][i] * w[0] + y[i];
         for j in 1..m {
-            acc = k[j][i] * w[j] + acc;
+            acc += k[j][i] * w[j];
         }
         out[i] = acc;
     }
@@ -118,7 +122,7 @@ fn combine0(k: &[[f64; N]; S], w: &[f64; S]) -> [f64; N] {
     for i in 0..N {
         let mut acc = k[0][i] * w[0];
         for j in 1..S {
-            acc = k[j][i] * w[j] + acc;
+            acc += k[j][i] * w[j];
         }
         out[i] = acc;
     }
@@ -492,12 +496,7 @@ impl Stepper for Tsit5 {
             if factor.is_nan() {
                 factor = MIN_STEP_SHRINK;
             } else {
-                if factor < MIN_STEP_SHRINK {
-                    factor = MIN_STEP_SHRINK;
-                }
-                if factor > MAX_STEP_GROWTH {
-                    factor = MAX_STEP_GROWTH;
-                }
+                factor = factor.clamp(MIN_STEP_SHRINK, MAX_STEP_GROWTH);
             }
             if error_norm < 1.0 {
                 break (factor, y_stage, dy_stage);
