@@ -1,6 +1,6 @@
 //! The mode machine and the steppable simulator.
 //!
-//! [`Machine`] is the hybrid stick/slip machine of docs/model.md §7 over any [`Stepper`]: it
+//! `Machine` is the hybrid stick/slip machine of docs/model.md §7 over any `Stepper`: it
 //! takes the first mode decision, steps the integrator, emits the output grid from the dense
 //! output, and handles each root (a stop, a creep arming, a layer crossing) and each scheduled
 //! geology change by re-deciding the stuck DOFs. It hands out one [`StageStep`] at a time, as
