@@ -61,7 +61,8 @@ pub struct Summary {
     pub t_rotation_stop_s: Option<f64>,
     /// End time, s.
     pub t_end_s: f64,
-    /// `equilibrium` or `time_limit`.
+    /// `equilibrium`, `time_limit`, `surfaced` or `deflection_limit`
+    /// (see [`crate::stage::EndReason`]).
     pub end_reason: String,
     /// Solver statistics.
     pub solver: SolverCounts,
