@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
 /// Simulator and planner for the steering of underwater mud-penetrators.
 ///
 /// mudpen simulates the steering stage of a mud-penetrator drill bit pushed through seabed
-/// soil with a slanted guiding plate (the model of MODEL.md: Rankine soil forces P1..P5, the
+/// soil with a slanted guiding plate (the model of docs/model.md: Rankine soil forces P1..P5, the
 /// drill-pipe torque, Newton-Euler dynamics and passive stick/slip soil). Scenarios are TOML
 /// files (see docs/scenario.md); outputs are CSV, JSON and SVG.
 #[derive(Debug, Parser)]
@@ -46,7 +46,7 @@ enum Command {
     },
     /// Reproduce the paper's Section IV (studies A-F) with one constant set.
     ///
-    /// Runs every case of MODEL.md §10 and writes DIR/reproduction.json (one record per case
+    /// Runs every case of docs/model.md §10 and writes DIR/reproduction.json (one record per case
     /// and reported quantity, paper value or null), DIR/<study>/<case>/{trajectory.csv,
     /// summary.json, events.csv}, DIR/figures/fig05..fig17 SVGs like the paper's, and
     /// DIR/report.html: one self-contained page with the figures, the paper-vs-model table

@@ -1,4 +1,4 @@
-//! Output files: `trajectory.csv`, `summary.json`, `events.csv` (MODEL.md §9), and atomic writes.
+//! Output files: `trajectory.csv`, `summary.json`, `events.csv` (docs/model.md §9), and atomic writes.
 //!
 //! Every file is written through a temporary file in the same directory and renamed into
 //! place, so a reader never sees a half-written output, and a failed run leaves none.
@@ -9,7 +9,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use mudpen_core::stage::{EventKind, Sample, SampleKind, StageEvent, StageRun};
 
-/// The `trajectory.csv` columns of MODEL.md §9, then the mode columns.
+/// The `trajectory.csv` columns of docs/model.md §9, then the mode columns.
 pub const TRAJECTORY_COLUMNS: [&str; 19] = [
     "t_s",
     "xi_m",

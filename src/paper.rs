@@ -1,10 +1,10 @@
-//! `mudpen paper`: the reproduction of the paper's Section IV, studies A-F (MODEL.md §10).
+//! `mudpen paper`: the reproduction of the paper's Section IV, studies A-F (docs/model.md §10).
 //!
 //! This module owns the *reproduction package*: it runs every case of
 //! [`studies::paper_cases`](crate::studies::paper_cases) on one constant set, and writes, under
 //! the output directory,
 //! - `reproduction.json`: the constant set and one paper-vs-model record per case × reported
-//!   quantity (MODEL.md §9);
+//!   quantity (docs/model.md §9);
 //! - `<study>/<case dir>/{trajectory.csv, events.csv, summary.json}` for every case, with the
 //!   case label mapped to a directory name by [`case_dir_name`];
 //! - `figures/fig05_*.svg` .. `figures/fig17_*.svg`: the paper's Figs. 5-17, each overlaying the
@@ -176,7 +176,7 @@ pub struct Trend {
 pub struct CaseDir {
     /// Study letter.
     pub study: String,
-    /// The exact case label of MODEL.md §10.
+    /// The exact case label of docs/model.md §10.
     pub case: String,
     /// The directory relative to the output directory, e.g. `C/alpha=pi_4`.
     pub dir: PathBuf,
@@ -264,7 +264,7 @@ pub fn case_dir_name(label: &str) -> String {
     }
 }
 
-/// `mudpen paper --out DIR [--constants FILE]`: runs every study of Section IV (MODEL.md §10,
+/// `mudpen paper --out DIR [--constants FILE]`: runs every study of Section IV (docs/model.md §10,
 /// A-F) and writes the reproduction package described in the [module doc](self) under `out`.
 ///
 /// Errors: an unreadable or invalid constants file (naming the file and the key path), a
@@ -427,7 +427,7 @@ fn run_all(
         .collect()
 }
 
-/// Every record must carry a finite model value (the six keys of MODEL.md §9).
+/// Every record must carry a finite model value (the six keys of docs/model.md §9).
 fn check_records(recs: &[Record]) -> Result<()> {
     for r in recs {
         let what = || format!("{}/{} {}", r.study, r.case, r.quantity);
@@ -1030,9 +1030,9 @@ impl ReportPage<'_> {
             esc(self.source)
         ));
         h.push_str(
-            "<p>Every study of the paper's Section IV (MODEL.md §10, A-F) is run on one \
+            "<p>Every study of the paper's Section IV (docs/model.md §10, A-F) is run on one \
              constant set; studies A, B and C may differ from it in one declared group \
-             constant (MODEL.md §8). The published numbers of A, C, D and E are the fitting \
+             constant (docs/model.md §8). The published numbers of A, C, D and E are the fitting \
              targets; B reports figures only; F's numbers are withheld by the paper, so the \
              model's F values are predictions.</p>\n",
         );

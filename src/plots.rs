@@ -218,7 +218,7 @@ pub struct PathCase {
 ///
 /// At each pose the bit body is drawn as a slender rectangle, 2.5 L long and 0.25 L wide, along
 /// the bit axis (cos θ, sin θ) behind G, and the guiding plate as a segment of length L from G
-/// along its trace (cos(α + θ), sin(α + θ)), α being the guiding angle (MODEL.md §1; the plate
+/// along its trace (cos(α + θ), sin(α + θ)), α being the guiding angle (docs/model.md §1; the plate
 /// starts at G with its centroid L/2 ahead, as the P1·L/2 lever of the moment balance implies).
 /// The pose label is written beyond the plate tip, pushed further out along the plate when it
 /// would overlap another label, and kept inside the plot. Cases are overlaid in palette

@@ -1,5 +1,5 @@
 //! `mudpen paper` through the library API: the reproduction package of Section IV
-//! (MODEL.md §9 `reproduction.json`, §10 studies A-F), written to temporary directories.
+//! (docs/model.md §9 `reproduction.json`, §10 studies A-F), written to temporary directories.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -8,7 +8,7 @@ use mudpen::core::params::NUMERIC_KEYS;
 use mudpen::paper::{case_dir_name, paper_command, PaperOptions, PaperReport, FIGURE_FILES};
 use serde_json::Value;
 
-/// The cases of MODEL.md §10 with their exact labels, and the number of quantities each
+/// The cases of docs/model.md §10 with their exact labels, and the number of quantities each
 /// reports (B: our choice, at least one).
 const CASES: [(&str, &str); 17] = [
     ("A", "baseline"),
@@ -99,7 +99,7 @@ fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
         "group_abc = {group}"
     );
 
-    // Records: exactly the six keys, one per case × quantity of MODEL.md §10.
+    // Records: exactly the six keys, one per case × quantity of docs/model.md §10.
     let records = doc["records"].as_array().unwrap();
     assert_eq!(records.len(), report.records.len());
     let mut per_case: BTreeMap<(String, String), usize> = BTreeMap::new();
@@ -131,7 +131,7 @@ fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
     }
     assert_eq!(
         seen, labels,
-        "cases in MODEL.md §10 order with their exact labels"
+        "cases in docs/model.md §10 order with their exact labels"
     );
     let per_study = |s: &str| -> usize {
         per_case
