@@ -1,7 +1,9 @@
-//! Command orchestration: what each CLI command does, as library functions.
+//! Command orchestration: what each CLI command does, as library functions, and how an error
+//! is told to the user.
 //!
 //! The binary only parses flags and calls these. Every input is validated before any output
-//! file is created, so a rejected run leaves nothing behind.
+//! file is created, so a rejected run leaves nothing behind. [`error_report`] turns an error
+//! chain into the one line the binary prints, each piece of text once.
 
 use std::path::Path;
 
@@ -29,8 +31,17 @@ pub struct RunReport {
 /// `mudpen run SCENARIO --out DIR`: simulates one steering stage and writes
 /// `trajectory.csv`, `events.csv`, `summary.json` and `plots/*.svg` under `out`.
 pub fn run_command(scenario_path: &Path, out: &Path, opts: RunOptions) -> Result<RunReport> {
-    let scenario =
-        load_scenario(scenario_path).with_context(|| scenario_path.display().to_string())?;
+    let scenario = match load_scenario(scenario_path) {
+        Ok(s) => s,
+        Err(err) => {
+            let err = anyhow::Error::new(err);
+            let err = match other_command_for(scenario_path, InputKind::Stage) {
+                Some(hint) => err.context(format!("{}: {hint}", scenario_path.display())),
+                None => err.context(scenario_path.display().to_string()),
+            };
+            return Err(err);
+        }
+    };
     let spec = &scenario.spec;
     let run = run_stage(spec).with_context(|| format!("simulating {}", scenario_path.display()))?;
     let mut files = StageFiles::render(&run)?;
@@ -46,6 +57,121 @@ pub fn run_command(scenario_path: &Path, out: &Path, opts: RunOptions) -> Result
         }
     }
     ensure_dir(out)?;
+    if !opts.plots {
+        remove_stale_plots(out)?;
+    }
     files.write(out)?;
     Ok(RunReport { scenario, run })
+}
+
+/// Removes the `plots/*.svg` an earlier `run` left in `out`, and the `plots` folder if that
+/// leaves it empty, so that a `--no-plots` run does not leave figures of another run beside
+/// its own CSV and JSON. Other files in `plots/` are kept.
+fn remove_stale_plots(out: &Path) -> Result<()> {
+    let dir = out.join("plots");
+    let entries = match std::fs::read_dir(&dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", dir.display())),
+    };
+    for entry in entries {
+        let path = entry
+            .with_context(|| format!("reading {}", dir.display()))?
+            .path();
+        if path.extension().is_some_and(|x| x == "svg") && path.is_file() {
+            std::fs::remove_file(&path)
+                .with_context(|| format!("removing the stale plot {}", path.display()))?;
+        }
+    }
+    // only succeeds when nothing else is left in it
+    let _ = std::fs::remove_dir(&dir);
+    Ok(())
+}
+
+/// The kinds of input file mudpen reads, each with the command that reads it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputKind {
+    /// One steering stage (`mudpen run`, `mudpen sensitivity`; docs/scenario.md).
+    Stage,
+    /// A threading job under a hull (`mudpen plan`, `mudpen bore`; docs/wreck.md).
+    Wreck,
+    /// An ensemble over uncertain soil (`mudpen ensemble`; docs/ensemble.md).
+    Ensemble,
+}
+
+impl InputKind {
+    /// Guesses what a TOML text is from its top-level tables: `[ensemble]` makes an ensemble
+    /// file, any of `[hull]`, `[entry]`, `[exit]`, `[constraints]` a wreck scenario, `[stage]`
+    /// a stage scenario. `None` when the text is not TOML or has none of these.
+    pub fn of_toml(text: &str) -> Option<Self> {
+        let table: toml::Table = text.parse().ok()?;
+        if table.contains_key("ensemble") {
+            Some(Self::Ensemble)
+        } else if ["hull", "entry", "exit", "constraints"]
+            .iter()
+            .any(|k| table.contains_key(*k))
+        {
+            Some(Self::Wreck)
+        } else if table.contains_key("stage") {
+            Some(Self::Stage)
+        } else {
+            None
+        }
+    }
+
+    fn describe(self, path: &Path) -> String {
+        let p = path.display();
+        match self {
+            Self::Stage => format!("a stage scenario: simulate it with `mudpen run {p}`"),
+            Self::Wreck => format!("a wreck scenario: plan it with `mudpen plan {p}`"),
+            Self::Ensemble => {
+                format!("an ensemble file: run it with `mudpen ensemble {p} --samples N`")
+            }
+        }
+    }
+}
+
+/// When the file at `path` failed to load as `expected` and looks like another kind of input,
+/// the sentence that names that kind and the command to use; otherwise `None`.
+pub fn other_command_for(path: &Path, expected: InputKind) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let kind = InputKind::of_toml(&text)?;
+    (kind != expected).then(|| format!("this is {}", kind.describe(path)))
+}
+
+/// The error chain as one line, `outer: inner: …`, with every piece of text said once.
+///
+/// A context that the next error repeats in full (a file name that the I/O error names
+/// again) is dropped, and so is a cause whose text an outer error already printed (an
+/// error that embeds its source in its own message).
+///
+/// ```
+/// use anyhow::Context;
+/// let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file (os error 2)");
+/// let err = Err::<(), _>(io)
+///     .context("cannot read nope.toml: No such file (os error 2)")
+///     .context("nope.toml")
+///     .unwrap_err();
+/// assert_eq!(
+///     mudpen::app::error_report(&err),
+///     "cannot read nope.toml: No such file (os error 2)"
+/// );
+/// ```
+pub fn error_report(err: &anyhow::Error) -> String {
+    let parts: Vec<String> = err.chain().map(|e| e.to_string()).collect();
+    let mut out = String::new();
+    for (i, part) in parts.iter().enumerate() {
+        let part = part.trim();
+        if part.is_empty() || out.contains(part) {
+            continue;
+        }
+        if parts[i + 1..].iter().any(|later| later.contains(part)) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(part);
+    }
+    out
 }

@@ -33,7 +33,6 @@
 //! [`RECORD_PENALTY`] per fitted record: large and finite, never a panic or a NaN.
 
 use std::collections::BTreeSet;
-use std::io::IsTerminal;
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -1531,17 +1530,7 @@ pub fn calibrate_command(
         .build()
         .context("building the thread pool")?;
     let total = loaded.config.optimizer.total_iterations();
-    let bar = if opts.progress && std::io::stderr().is_terminal() {
-        let bar = indicatif::ProgressBar::new(total);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} iterations  {msg}",
-        ) {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = crate::progress::Progress::new(opts.progress, "mudpen calibrate", "iterations", total);
     let on_iter = |i: u64, cost: f64| {
         bar.set_position(i);
         bar.set_message(format!("best cost {cost:.6e}"));
@@ -1551,7 +1540,7 @@ pub fn calibrate_command(
         .install(|| calibrate(&loaded.config, &loaded.reference, &on_iter))
         .with_context(|| format!("calibrating with {}", config.display()))?;
     let elapsed_s = started.elapsed().as_secs_f64();
-    bar.finish_and_clear();
+    bar.finish();
 
     crate::output::ensure_dir(out)?;
     let toml = calibrated_toml(&outcome, config);

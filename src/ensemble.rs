@@ -39,7 +39,7 @@
 use std::collections::BTreeMap;
 use std::fmt;
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, IsTerminal, Read, Seek, SeekFrom, Write};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom, Write};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -1272,6 +1272,8 @@ pub struct EnsembleReport {
     pub resumed_rows: Option<u64>,
     /// Rows computed by this call.
     pub computed: u64,
+    /// Shards combined by `mudpen merge` (`None`: not a merge).
+    pub merged_shards: Option<usize>,
     /// Rows with an error.
     pub failed: u64,
     /// Wall-clock time of the call, s.
@@ -1283,15 +1285,24 @@ pub struct EnsembleReport {
 impl fmt::Display for EnsembleReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (a, b) = (self.range.start, self.range.end);
-        write!(
-            f,
-            "{} ensemble: samples {a}..{b} of {} ({} computed",
-            self.kind, self.samples, self.computed
-        )?;
-        if let Some(r) = self.resumed_rows {
-            write!(f, ", {r} kept from the earlier run")?;
+        if let Some(n) = self.merged_shards {
+            write!(
+                f,
+                "{} ensemble: samples {a}..{b} of {}, merged from {n} shards ({} failed) in \
+                 {:.1} s",
+                self.kind, self.samples, self.failed, self.elapsed_s
+            )?;
+        } else {
+            write!(
+                f,
+                "{} ensemble: samples {a}..{b} of {} ({} computed",
+                self.kind, self.samples, self.computed
+            )?;
+            if let Some(r) = self.resumed_rows {
+                write!(f, ", {r} kept from the earlier run")?;
+            }
+            write!(f, ", {} failed) in {:.1} s", self.failed, self.elapsed_s)?;
         }
-        write!(f, ", {} failed) in {:.1} s", self.failed, self.elapsed_s)?;
         let s = &self.summary;
         if self.kind == "stage" {
             if let Some(o) = s["outcomes"]["theta_final_deg"].as_object() {
@@ -1403,7 +1414,7 @@ pub fn ensemble_command(
         .context("starting the worker threads")?;
     compute_rows(&prepared, opts.seed, next..range.end, &pool, file, &bar)
         .with_context(|| format!("writing {}", csv_path.display()))?;
-    bar.finish_and_clear();
+    bar.finish();
     let (summary, failed) = pool.install(|| summarise(out))?;
     Ok(EnsembleReport {
         out: out.to_path_buf(),
@@ -1412,6 +1423,7 @@ pub fn ensemble_command(
         range,
         resumed_rows,
         computed,
+        merged_shards: None,
         failed,
         elapsed_s: t0.elapsed().as_secs_f64(),
         summary,
@@ -1437,7 +1449,12 @@ fn manifest_difference(old: &Manifest, new: &Manifest) -> String {
         ));
     }
     if old.shard != new.shard {
-        d.push(format!("shard {:?} there, {:?} now", old.shard, new.shard));
+        let shard = |s: Option<[u64; 2]>| s.map_or("none".to_string(), |[k, n]| format!("{k}/{n}"));
+        d.push(format!(
+            "shard {} there, {} now",
+            shard(old.shard),
+            shard(new.shard)
+        ));
     }
     if old.fingerprint != new.fingerprint || old.columns != new.columns {
         d.push("the scenario differs".into());
@@ -1456,16 +1473,8 @@ fn remove_if_exists(path: &Path) -> Result<()> {
     }
 }
 
-fn progress_bar(enabled: bool, len: u64, pos: u64) -> indicatif::ProgressBar {
-    if !(enabled && std::io::stderr().is_terminal()) {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{elapsed_precise} [{bar:40}] {pos}/{len} samples ({per_sec}, eta {eta})",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
+fn progress_bar(enabled: bool, len: u64, pos: u64) -> crate::progress::Progress {
+    let bar = crate::progress::Progress::new(enabled, "mudpen ensemble", "samples", len);
     bar.set_position(pos);
     bar
 }
@@ -1538,7 +1547,7 @@ fn compute_rows(
     range: Range<u64>,
     pool: &rayon::ThreadPool,
     mut file: File,
-    bar: &indicatif::ProgressBar,
+    bar: &crate::progress::Progress,
 ) -> Result<()> {
     if range.is_empty() {
         return Ok(());
@@ -2044,7 +2053,14 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
                 "merging {}: not a shard of the same ensemble as {} ({})",
                 dir.display(),
                 parts[0].0.display(),
-                manifest_difference(&first, m)
+                // shards differ in their shard by design: compare the rest
+                manifest_difference(
+                    &first,
+                    &Manifest {
+                        shard: first.shard,
+                        ..m.clone()
+                    }
+                )
             );
         }
         if m.first_sample != next {
@@ -2132,6 +2148,7 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
         range: 0..merged.samples,
         resumed_rows: None,
         computed: 0,
+        merged_shards: Some(parts.len()),
         failed,
         elapsed_s: t0.elapsed().as_secs_f64(),
         summary,

@@ -10,6 +10,7 @@
 //! - [`studies`]: the paper's Section IV studies as cases and paper-vs-model records;
 //! - [`paper`]: `mudpen paper`, the reproduction of Section IV with its report;
 //! - [`calibrate`]: `mudpen calibrate`, seeded global fitting of constants to reference data;
+//! - [`progress`]: progress of the long commands, on a terminal or as log lines;
 //! - [`app`]: what each CLI command does.
 #![warn(missing_docs)]
 
@@ -21,6 +22,7 @@ pub mod ensemble;
 pub mod output;
 pub mod paper;
 pub mod plots;
+pub mod progress;
 pub mod scenario;
 pub mod sensitivity;
 pub mod studies;

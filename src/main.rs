@@ -1,7 +1,8 @@
 //! The `mudpen` command-line tool: a thin shell over the `mudpen` library.
 //!
-//! It parses flags, calls [`mudpen::app`], prints the error chain and exits with code 2 on
-//! any error. A closed stdout (broken pipe) is not an error.
+//! It parses flags, calls [`mudpen::app`], prints the error chain (each piece of text once,
+//! [`mudpen::app::error_report`]) and exits with code 2 on any error. A closed stdout (broken
+//! pipe) is not an error.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -35,7 +36,7 @@ enum Command {
         /// The scenario TOML file (see docs/scenario.md).
         scenario: PathBuf,
         /// Output directory (created if missing; files in it are replaced atomically).
-        #[arg(long, short, default_value = "out")]
+        #[arg(long, short, value_name = "DIR", default_value = "out")]
         out: PathBuf,
         /// Do not draw the SVG figures.
         #[arg(long)]
@@ -54,7 +55,7 @@ enum Command {
     /// published numbers are withheld: its records are predictions.
     Paper {
         /// Output directory.
-        #[arg(long, short, default_value = "out/paper")]
+        #[arg(long, short, value_name = "DIR", default_value = "out/paper")]
         out: PathBuf,
         /// Constants file (default: the shipped calibrated set, data/calibrated.toml).
         #[arg(long)]
@@ -75,13 +76,13 @@ enum Command {
         /// Calibration config (see docs/calibration.md), e.g. data/calibration.toml.
         config: PathBuf,
         /// Output directory.
-        #[arg(long, short, default_value = "out/calibration")]
+        #[arg(long, short, value_name = "DIR", default_value = "out/calibration")]
         out: PathBuf,
         /// Seed (overrides the config's).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true, value_parser = parse_count::<u64>)]
         seed: Option<u64>,
         /// Worker threads (default: one per core; results do not depend on it).
-        #[arg(long)]
+        #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
         threads: Option<usize>,
         /// Do not draw a progress bar.
         #[arg(long)]
@@ -101,7 +102,7 @@ enum Command {
         /// The wreck scenario (see docs/wreck.md).
         wreck: PathBuf,
         /// Output directory.
-        #[arg(long, short, default_value = "out/plan")]
+        #[arg(long, short, value_name = "DIR", default_value = "out/plan")]
         out: PathBuf,
         /// Do not draw the SVG figures.
         #[arg(long)]
@@ -118,7 +119,7 @@ enum Command {
         /// The stage scenario (as for `run`).
         scenario: PathBuf,
         /// Output directory.
-        #[arg(long, short, default_value = "out/sensitivity")]
+        #[arg(long, short, value_name = "DIR", default_value = "out/sensitivity")]
         out: PathBuf,
         /// Do not draw the tornado chart.
         #[arg(long)]
@@ -136,14 +137,14 @@ enum Command {
     Ensemble {
         /// The ensemble scenario (see docs/ensemble.md).
         scenario: PathBuf,
-        /// Number of samples.
-        #[arg(long)]
+        /// Number of samples (at least 1).
+        #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<u64>)]
         samples: u64,
         /// Seed of every sample's stream.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value = "1", value_parser = parse_count::<u64>)]
         seed: u64,
         /// Worker threads (default: one per core; results do not depend on it).
-        #[arg(long)]
+        #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
         threads: Option<usize>,
         /// Run only slice K of N (1-based, contiguous), for job arrays; combine with `merge`.
         #[arg(long, value_parser = parse_shard_arg)]
@@ -156,7 +157,7 @@ enum Command {
         #[arg(long)]
         no_progress: bool,
         /// Output directory.
-        #[arg(long, short, default_value = "out/ensemble")]
+        #[arg(long, short, value_name = "DIR", default_value = "out/ensemble")]
         out: PathBuf,
     },
     /// Merge the output directories of `ensemble --shard K/N` runs into the single run's
@@ -165,7 +166,7 @@ enum Command {
         /// The shards' output directories, in any order.
         inputs: Vec<PathBuf>,
         /// Output directory.
-        #[arg(long, short)]
+        #[arg(long, short, value_name = "DIR")]
         out: PathBuf,
     },
     /// Replay a schedule through the simulator (no search).
@@ -179,7 +180,7 @@ enum Command {
         #[arg(long)]
         schedule: PathBuf,
         /// Output directory.
-        #[arg(long, short, default_value = "out/bore")]
+        #[arg(long, short, value_name = "DIR", default_value = "out/bore")]
         out: PathBuf,
         /// Do not draw the SVG figures.
         #[arg(long)]
@@ -195,7 +196,7 @@ fn main() -> ExitCode {
             if is_broken_pipe(&err) {
                 return ExitCode::SUCCESS;
             }
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", mudpen::app::error_report(&err));
             ExitCode::from(2)
         }
     }
@@ -376,10 +377,24 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// A whole number ≥ 0 for a count flag. A negative value reaches here (the flags allow
+/// negative numbers) so that the message says what is wrong with it, instead of clap's tip to
+/// pass it after `--`.
+fn parse_count<T: std::str::FromStr>(s: &str) -> Result<T, String> {
+    let t = s.trim();
+    if t.starts_with('-') {
+        return Err(format!("{s}: expected a whole number >= 0, not a negative one"));
+    }
+    t.parse()
+        .map_err(|_| format!("{s}: expected a whole number >= 0"))
+}
+
 fn parse_shard_arg(s: &str) -> Result<(u64, u64), String> {
     mudpen::ensemble::parse_shard(s).map_err(|e| e.to_string())
 }
 
+/// Prints a plan's or a replay's verdict once: `feasible: N stages, bore length L m`, then the
+/// reason's margins without repeating the verdict and the stage count it starts with.
 fn print_bore(
     out: &mut impl Write,
     feasible: bool,
@@ -388,10 +403,19 @@ fn print_bore(
     length_m: f64,
     dir: &std::path::Path,
 ) -> std::io::Result<()> {
+    let verdict = if feasible { "feasible" } else { "infeasible" };
+    let detail = reason
+        .strip_prefix(verdict)
+        .and_then(|r| r.strip_prefix(':'))
+        .map(str::trim_start)
+        .unwrap_or(reason);
+    let detail = detail
+        .strip_prefix(&format!("{stages} stages"))
+        .map(|r| r.trim_start_matches([',', ';', ' ']))
+        .unwrap_or(detail);
     writeln!(
         out,
-        "{}: {stages} stages, bore length {length_m:.2} m\n{reason}\nwrote {}",
-        if feasible { "feasible" } else { "infeasible" },
+        "{verdict}: {stages} stages, bore length {length_m:.2} m\n{detail}\nwrote {}",
         dir.display()
     )
 }

@@ -201,8 +201,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// Creates `dir` (and parents) with a readable error.
+/// Creates `dir` (and parents) with a readable error. A path in the way that is not a
+/// directory (`dir` itself or one of its parents) is reported as "output path P exists and
+/// is not a directory", the one message every command gives for it.
 pub fn ensure_dir(dir: &Path) -> Result<()> {
+    if let Some(blocker) = dir
+        .ancestors()
+        .filter(|p| !p.as_os_str().is_empty())
+        .find(|p| p.exists() && !p.is_dir())
+    {
+        anyhow::bail!(
+            "output path {} exists and is not a directory",
+            blocker.display()
+        );
+    }
     std::fs::create_dir_all(dir)
         .with_context(|| format!("creating output directory {}", dir.display()))
 }
@@ -300,6 +312,22 @@ mod tests {
             a: f64,
         }
         assert!(json_bytes(&X { a: f64::NAN }).is_err());
+    }
+
+    #[test]
+    fn a_file_in_the_way_of_an_output_directory_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("taken");
+        std::fs::write(&file, b"x").unwrap();
+        for target in [file.clone(), file.join("sub"), file.join("sub/deeper")] {
+            let err = ensure_dir(&target).unwrap_err().to_string();
+            assert_eq!(
+                err,
+                format!("output path {} exists and is not a directory", file.display())
+            );
+        }
+        ensure_dir(&dir.path().join("new/nested")).unwrap();
+        assert!(dir.path().join("new/nested").is_dir());
     }
 
     #[test]

@@ -28,17 +28,16 @@
 //! last and every event sample, so that the inlined report stays small.
 
 use std::fmt;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use mudpen_core::params::NUMERIC_KEYS;
 use mudpen_core::stage::{Sample, SampleKind};
 use serde::Serialize;
 
 use crate::output::{ensure_dir, write_atomic, StageFiles};
+use crate::progress::Progress;
 use crate::plots::{
     line_chart, path_with_poses, poses_at_times, LineChart, PathCase, Pose, Series,
 };
@@ -279,9 +278,9 @@ pub fn paper_command(out: &Path, opts: &PaperOptions) -> Result<PaperReport> {
         .map(|c| format!("{}/{}", c.study, c.label))
         .collect();
 
-    let bar = progress_bar(opts.progress, cases.len());
+    let bar = Progress::new(opts.progress, "mudpen paper", "cases", cases.len() as u64);
     let runs = run_all(cases, &labels, &bar)?;
-    bar.finish_and_clear();
+    bar.finish();
 
     let reference = ReferenceData::published();
     let pairs: Vec<_> = runs.iter().map(|r| (&r.case, &r.run.summary)).collect();
@@ -390,25 +389,12 @@ fn load_constants(opts: &PaperOptions) -> Result<(PaperConstants, String)> {
     }
 }
 
-fn progress_bar(enabled: bool, len: usize) -> ProgressBar {
-    if !(enabled && std::io::stderr().is_terminal()) {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::stderr());
-    if let Ok(style) = ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} cases  {msg}")
-    {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_prefix("mudpen paper");
-    bar
-}
-
 /// Runs the cases in parallel, one [`run_cases`] call per case so that the progress message
 /// can name the case that finished; results keep the case order.
 fn run_all(
     cases: Vec<crate::studies::Case>,
     labels: &[String],
-    bar: &ProgressBar,
+    bar: &Progress,
 ) -> Result<Vec<CaseRun>> {
     use rayon::prelude::*;
     cases

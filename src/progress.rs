@@ -1,0 +1,336 @@
+//! Progress of the long commands (`paper`, `calibrate`, `ensemble`), on a terminal or in a log.
+//!
+//! On a terminal, [`Progress`] draws an indicatif bar. When stderr is not a terminal (a batch
+//! job, a pipe, CI), a bar would draw nothing until the end, so it prints a plain log line
+//! instead, at most every [`Progress::DEFAULT_INTERVAL`] (the `MUDPEN_PROGRESS_INTERVAL_S`
+//! environment variable overrides it):
+//!
+//! ```text
+//! mudpen ensemble: 41000/100000 samples (41.0 %), 2480 samples/s, elapsed 16.5 s, eta 24 s
+//! ```
+//!
+//! A run shorter than one interval prints nothing. Rates are given to three significant
+//! digits, on the bar too (indicatif's own `{per_sec}` prints "1.2549/s"). indicatif's hidden
+//! draw target has no periodic fallback, so the log mode is written here; it is a few lines.
+
+use std::io::{IsTerminal, Write};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
+
+/// A progress reporter: a bar on a terminal, log lines elsewhere, or nothing. Shared by
+/// reference between threads (`&Progress` is `Send`).
+pub struct Progress {
+    inner: Inner,
+}
+
+enum Inner {
+    Off,
+    Bar(ProgressBar),
+    Log(Mutex<LogState>),
+}
+
+struct LogState {
+    label: String,
+    unit: String,
+    len: u64,
+    pos: u64,
+    message: String,
+    started: Instant,
+    last: Instant,
+    interval: Duration,
+    printed: bool,
+    sink: Box<dyn Write + Send>,
+}
+
+impl Progress {
+    /// The least time between two log lines when stderr is not a terminal.
+    pub const DEFAULT_INTERVAL: Duration = Duration::from_secs(5);
+
+    /// A reporter for `len` items of `unit` (e.g. "samples") under `label` (e.g. "mudpen
+    /// ensemble"). With `enabled` false it reports nothing; otherwise a bar when stderr is a
+    /// terminal, log lines to stderr when it is not.
+    pub fn new(enabled: bool, label: &str, unit: &str, len: u64) -> Self {
+        if !enabled {
+            return Self { inner: Inner::Off };
+        }
+        if std::io::stderr().is_terminal() {
+            return Self::bar(label, unit, len);
+        }
+        let interval = std::env::var("MUDPEN_PROGRESS_INTERVAL_S")
+            .ok()
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .filter(|s| s.is_finite() && *s >= 0.0)
+            .map_or(Self::DEFAULT_INTERVAL, Duration::from_secs_f64);
+        Self::log(label, unit, len, interval, Box::new(std::io::stderr()))
+    }
+
+    /// A reporter that writes log lines to `sink`, at most one per `interval` (and a last one
+    /// from [`finish`](Self::finish) if any was written).
+    pub fn log(
+        label: &str,
+        unit: &str,
+        len: u64,
+        interval: Duration,
+        sink: Box<dyn Write + Send>,
+    ) -> Self {
+        let now = Instant::now();
+        Self {
+            inner: Inner::Log(Mutex::new(LogState {
+                label: label.into(),
+                unit: unit.into(),
+                len,
+                pos: 0,
+                message: String::new(),
+                started: now,
+                last: now,
+                interval,
+                printed: false,
+                sink,
+            })),
+        }
+    }
+
+    fn bar(label: &str, unit: &str, len: u64) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+        let template =
+            format!("{{prefix}} {{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {unit} ({{rate}}, eta {{eta}})  {{msg}}");
+        if let Ok(style) = ProgressStyle::with_template(&template) {
+            let unit = unit.to_string();
+            bar.set_style(
+                style
+                    .with_key("rate", move |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{}", rate(s.per_sec(), &unit));
+                    })
+                    .progress_chars("=> "),
+            );
+        }
+        bar.set_prefix(label.to_string());
+        Self {
+            inner: Inner::Bar(bar),
+        }
+    }
+
+    /// Sets the number of items done.
+    pub fn set_position(&self, pos: u64) {
+        match &self.inner {
+            Inner::Off => {}
+            Inner::Bar(b) => b.set_position(pos),
+            Inner::Log(m) => {
+                if let Ok(mut s) = m.lock() {
+                    s.pos = pos;
+                    s.maybe_print();
+                }
+            }
+        }
+    }
+
+    /// Adds `n` items done.
+    pub fn inc(&self, n: u64) {
+        match &self.inner {
+            Inner::Off => {}
+            Inner::Bar(b) => b.inc(n),
+            Inner::Log(m) => {
+                if let Ok(mut s) = m.lock() {
+                    s.pos = s.pos.saturating_add(n);
+                    s.maybe_print();
+                }
+            }
+        }
+    }
+
+    /// Sets the text shown after the counts (e.g. the case that finished, the best cost).
+    pub fn set_message(&self, msg: impl Into<String>) {
+        let msg = msg.into();
+        match &self.inner {
+            Inner::Off => {}
+            Inner::Bar(b) => b.set_message(msg),
+            Inner::Log(m) => {
+                if let Ok(mut s) = m.lock() {
+                    s.message = msg;
+                }
+            }
+        }
+    }
+
+    /// Ends the report: clears the bar, or writes a last log line if any was written.
+    pub fn finish(&self) {
+        match &self.inner {
+            Inner::Off => {}
+            Inner::Bar(b) => b.finish_and_clear(),
+            Inner::Log(m) => {
+                if let Ok(mut s) = m.lock() {
+                    if s.printed {
+                        s.print();
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl LogState {
+    fn maybe_print(&mut self) {
+        if self.last.elapsed() >= self.interval {
+            self.print();
+        }
+    }
+
+    fn print(&mut self) {
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let per_s = if elapsed > 0.0 {
+            self.pos as f64 / elapsed
+        } else {
+            0.0
+        };
+        let line = log_line(
+            &self.label,
+            &self.unit,
+            self.pos,
+            self.len,
+            elapsed,
+            per_s,
+            &self.message,
+        );
+        // progress is best effort: a closed stderr must not fail the run
+        let _ = writeln!(self.sink, "{line}");
+        let _ = self.sink.flush();
+        self.last = Instant::now();
+        self.printed = true;
+    }
+}
+
+/// One log line: `LABEL: POS/LEN UNIT (PCT %), RATE, elapsed E s, eta T s[, MSG]`.
+fn log_line(
+    label: &str,
+    unit: &str,
+    pos: u64,
+    len: u64,
+    elapsed_s: f64,
+    per_s: f64,
+    message: &str,
+) -> String {
+    let mut line = format!("{label}: {pos}/{len} {unit}");
+    if len > 0 {
+        line.push_str(&format!(
+            " ({:.1} %)",
+            100.0 * pos.min(len) as f64 / len as f64
+        ));
+    }
+    line.push_str(&format!(", {}, elapsed {elapsed_s:.1} s", rate(per_s, unit)));
+    if per_s > 0.0 && pos < len {
+        line.push_str(&format!(", eta {}", duration((len - pos) as f64 / per_s)));
+    }
+    if !message.is_empty() {
+        line.push_str(", ");
+        line.push_str(message);
+    }
+    line
+}
+
+/// A rate to three significant digits: `2480 samples/s`, `1.25 cases/s`, `0.0412 samples/s`.
+pub fn rate(per_s: f64, unit: &str) -> String {
+    if !(per_s.is_finite() && per_s > 0.0) {
+        return format!("0 {unit}/s");
+    }
+    let mag = per_s.log10().floor() as i32;
+    let decimals = (2 - mag).max(0) as usize;
+    format!("{per_s:.decimals$} {unit}/s")
+}
+
+/// A duration in seconds as `42 s`, `3 min 20 s` or `2 h 05 min`.
+fn duration(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    match s {
+        0..=99 => format!("{s} s"),
+        100..=5999 => format!("{} min {:02} s", s / 60, s % 60),
+        _ => format!("{} h {:02} min", s / 3600, (s % 3600) / 60),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    /// A sink the test can read back.
+    #[derive(Clone, Default)]
+    struct Shared(Arc<Mutex<Vec<u8>>>);
+
+    impl Write for Shared {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn rates_have_three_significant_digits() {
+        assert_eq!(rate(1.254_9, "cases"), "1.25 cases/s");
+        assert_eq!(rate(2480.4, "samples"), "2480 samples/s");
+        assert_eq!(rate(12.345, "samples"), "12.3 samples/s");
+        assert_eq!(rate(0.041_23, "samples"), "0.0412 samples/s");
+        assert_eq!(rate(0.0, "samples"), "0 samples/s");
+        assert_eq!(rate(f64::NAN, "samples"), "0 samples/s");
+    }
+
+    #[test]
+    fn durations_read_naturally() {
+        assert_eq!(duration(41.6), "42 s");
+        assert_eq!(duration(200.0), "3 min 20 s");
+        assert_eq!(duration(7500.0), "2 h 05 min");
+    }
+
+    #[test]
+    fn a_log_line_has_the_count_the_rate_and_the_eta() {
+        let l = log_line("mudpen ensemble", "samples", 41_000, 100_000, 16.5, 2480.0, "");
+        assert_eq!(
+            l,
+            "mudpen ensemble: 41000/100000 samples (41.0 %), 2480 samples/s, elapsed 16.5 s, \
+             eta 24 s"
+        );
+        let done = log_line("mudpen paper", "cases", 19, 19, 2.0, 9.5, "F/area=0.05");
+        assert_eq!(
+            done,
+            "mudpen paper: 19/19 cases (100.0 %), 9.50 cases/s, elapsed 2.0 s, F/area=0.05"
+        );
+    }
+
+    #[test]
+    fn log_mode_prints_every_interval_and_a_last_line() {
+        let sink = Shared::default();
+        let p = Progress::log("t", "items", 10, Duration::ZERO, Box::new(sink.clone()));
+        for _ in 0..10 {
+            p.inc(1);
+        }
+        p.finish();
+        let text = String::from_utf8(sink.0.lock().unwrap().clone()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 11, "{text}");
+        assert!(lines[0].starts_with("t: 1/10 items (10.0 %)"), "{text}");
+        assert!(lines[10].starts_with("t: 10/10 items (100.0 %)"), "{text}");
+    }
+
+    #[test]
+    fn a_run_shorter_than_the_interval_prints_nothing() {
+        let sink = Shared::default();
+        let p = Progress::log("t", "items", 3, Duration::from_secs(3600), Box::new(sink.clone()));
+        p.inc(3);
+        p.finish();
+        assert!(sink.0.lock().unwrap().is_empty());
+    }
+
+    #[test]
+    fn off_reports_nothing_and_is_shareable() {
+        fn is_sync<T: Sync>(_: &T) {}
+        let p = Progress::new(false, "t", "items", 3);
+        is_sync(&p);
+        p.inc(1);
+        p.set_message("x");
+        p.finish();
+    }
+}
