@@ -533,11 +533,13 @@ fn worst_errors(recs: &[Record]) -> Vec<StudyWorst> {
         .collect()
 }
 
-/// The paper's deflection trends (C, D, E, F), in the case order of each study.
+/// The paper's deflection trends, in study order (C, D, E, F) and in the case order of each
+/// study.
 fn trends(recs: &[Record]) -> Vec<Trend> {
+    // in study order, A-F
     const SPECS: [(&str, &str, bool); 4] = [
-        ("D", "deflection grows with propulsion", true),
         ("C", "deflection grows as the guiding angle falls", true),
+        ("D", "deflection grows with propulsion", true),
         ("E", "deflection falls as the soil hardens", false),
         ("F", "deflection falls as the plate area grows", false),
     ];
@@ -613,13 +615,92 @@ fn thinned(traj: &[Sample]) -> Vec<&Sample> {
 }
 
 fn time_series(label: impl Into<String>, run: &CaseRun, f: impl Fn(&Sample) -> f64) -> Series {
+    time_series_until(label, run, f, f64::INFINITY)
+}
+
+/// The series of the samples with t ≤ `t_max_s`, thinned over that span (so a short window
+/// keeps its full resolution).
+fn time_series_until(
+    label: impl Into<String>,
+    run: &CaseRun,
+    f: impl Fn(&Sample) -> f64,
+    t_max_s: f64,
+) -> Series {
+    let traj = &run.run.trajectory;
+    let end = traj.partition_point(|s| s.t_s <= t_max_s);
     Series::new(
         label,
-        thinned(&run.run.trajectory)
+        thinned(&traj[..end])
             .into_iter()
             .map(|s| (s.t_s, f(s)))
             .collect(),
     )
+}
+
+/// The legend text of a case: the paper's symbol with its unit (`α = π/4`, `F = 2500 N`,
+/// `A = 0.00625 m²`), or the soil and the time of a geology change. Unknown labels are kept.
+fn legend_label(label: &str) -> String {
+    let soil = |name: &str| -> Option<&'static str> {
+        // the presets of docs/model.md §2
+        match name {
+            "soft" => Some("soft soil (C = 2 kPa, φ = 36°)"),
+            "middle" => Some("middle soil (C = 50 kPa, φ = 25°)"),
+            "hard" => Some("hard soil (C = 100 kPa, φ = 16°)"),
+            _ => None,
+        }
+    };
+    if let Some(s) = soil(label) {
+        return s.to_string();
+    }
+    if let Some(t) = label
+        .strip_prefix("change-")
+        .and_then(|r| r.strip_suffix('s'))
+    {
+        return format!("paper-a → middle at t = {t} s");
+    }
+    match label.split_once('=') {
+        Some(("alpha", v)) => format!("α = {}", v.replace("pi", "π")),
+        Some(("F", v)) => format!("F = {} N", v.trim_end_matches('N')),
+        Some(("area", v)) => format!("A = {v} m²"),
+        _ => label.to_string(),
+    }
+}
+
+/// The end of the translation phase in a set of runs, for a figure's first panel: 1.25 × the
+/// latest translation stop (or a tenth of the longest stage if none stops), so that the
+/// translation has its own time scale beside the whole stage's.
+fn translation_window_s(runs: &[&CaseRun]) -> f64 {
+    let stop = runs
+        .iter()
+        .filter_map(|r| r.run.summary.t_translation_stop_s)
+        .filter(|t| t.is_finite() && *t > 0.0)
+        .fold(f64::NAN, f64::max);
+    if stop.is_finite() {
+        return 1.25 * stop;
+    }
+    0.1 * runs
+        .iter()
+        .map(|r| r.run.summary.t_end_s)
+        .filter(|t| t.is_finite())
+        .fold(0.0, f64::max)
+}
+
+/// One row of a figure: the translation phase (t ≤ `window_s`) on the left, the whole stage
+/// on the right, same series and y quantity.
+fn phase_row(
+    title: &str,
+    y_label: &str,
+    window_s: f64,
+    series: impl Fn(f64) -> Vec<Series>,
+) -> Result<String> {
+    beside(&[
+        time_chart(
+            &format!("{title}: translation, t ≤ {} s", sig(window_s, 2)),
+            y_label,
+            &series(window_s),
+        )?,
+        time_chart(&format!("{title}: whole stage"), y_label, &series(f64::INFINITY))?,
+    ])
 }
 
 fn path_series(label: impl Into<String>, run: &CaseRun) -> Series {
@@ -654,11 +735,56 @@ fn path_chart(title: &str, series: &[Series]) -> Result<String> {
     })?)
 }
 
-/// One series per case of a study, labelled with the case label.
+/// One series per case of a study, labelled with the paper's symbol and unit.
 fn per_case(runs: &[&CaseRun], f: impl Fn(&Sample) -> f64 + Copy) -> Vec<Series> {
+    per_case_until(runs, f, f64::INFINITY)
+}
+
+/// [`per_case`] over t ≤ `t_max_s`.
+fn per_case_until(
+    runs: &[&CaseRun],
+    f: impl Fn(&Sample) -> f64 + Copy,
+    t_max_s: f64,
+) -> Vec<Series> {
     runs.iter()
-        .map(|r| time_series(r.case.label.clone(), r, f))
+        .map(|r| time_series_until(legend_label(&r.case.label), r, f, t_max_s))
         .collect()
+}
+
+/// Places SVG documents side by side, left to right, in one SVG document.
+fn beside(panels: &[String]) -> Result<String> {
+    let mut body = String::new();
+    let (mut width, mut height) = (0.0_f64, 0.0_f64);
+    for p in panels {
+        let (_, w, h) = svg_size(p)?;
+        body.push_str(&format!("<svg x=\"{width}\" y=\"0\"{}", &p[4..]));
+        body.push('\n');
+        width += w;
+        height = height.max(h);
+    }
+    Ok(format!(
+        "<svg width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" \
+         xmlns=\"http://www.w3.org/2000/svg\">\n{body}</svg>\n"
+    ))
+}
+
+/// The opening tag of an SVG document and its width and height attributes.
+fn svg_size(p: &str) -> Result<(&str, f64, f64)> {
+    let open_end = p.find('>').context("panel without an <svg> tag")?;
+    let open = &p[..open_end];
+    if !open.starts_with("<svg") {
+        bail!("panel is not an SVG document");
+    }
+    let attr = |name: &str| -> Result<f64> {
+        let key = format!(" {name}=\"");
+        let at = open
+            .find(&key)
+            .with_context(|| format!("panel <svg> without {name}"))?
+            + key.len();
+        let len = open[at..].find('"').context("unterminated attribute")?;
+        Ok(open[at..at + len].parse()?)
+    };
+    Ok((open, attr("width")?, attr("height")?))
 }
 
 /// Stacks SVG documents vertically into one SVG document (nested `<svg>` panels).
@@ -666,21 +792,7 @@ fn stack(panels: &[String]) -> Result<String> {
     let mut body = String::new();
     let (mut width, mut height) = (0.0_f64, 0.0_f64);
     for p in panels {
-        let open_end = p.find('>').context("panel without an <svg> tag")?;
-        let open = &p[..open_end];
-        if !open.starts_with("<svg") {
-            bail!("panel is not an SVG document");
-        }
-        let attr = |name: &str| -> Result<f64> {
-            let key = format!(" {name}=\"");
-            let at = open
-                .find(&key)
-                .with_context(|| format!("panel <svg> without {name}"))?
-                + key.len();
-            let len = open[at..].find('"').context("unterminated attribute")?;
-            Ok(open[at..at + len].parse()?)
-        };
-        let (w, h) = (attr("width")?, attr("height")?);
+        let (_, w, h) = svg_size(p)?;
         body.push_str(&format!("<svg x=\"0\" y=\"{height}\"{}", &p[4..]));
         body.push('\n');
         width = width.max(w);
@@ -748,15 +860,26 @@ fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
 
     // Figs. 6, 7: geology change (B), with the unchanged baseline (A) as reference.
     let reference_label = "baseline (A, no change)";
-    let mut p1 = vec![time_series(reference_label, base, |s| s.forces.p1_n)];
-    p1.extend(per_case(&b, |s| s.forces.p1_n));
+    let mut ab = vec![base];
+    ab.extend(b.iter().copied());
+    let p1 = |t_max: f64| {
+        let mut p1 = vec![time_series_until(reference_label, base, |s| s.forces.p1_n, t_max)];
+        p1.extend(per_case_until(&b, |s| s.forces.p1_n, t_max));
+        p1
+    };
     push(
         FIGURE_FILES[1],
         "Fig. 6. Influence of a geological change (paper-a → middle soil at 0.2 s or 0.5 s, \
          study B) on the soil resistance P1, with the unchanged baseline of study A \
-         (same constants) as reference."
+         (same constants) as reference. Left: the translation phase on its own time scale; \
+         right: the whole stage."
             .into(),
-        time_chart("Fig. 6  Geology change: soil resistance (B)", "P1 (N)", &p1)?,
+        phase_row(
+            "Fig. 6  Geology change: soil resistance (B)",
+            "P1 (N)",
+            translation_window_s(&ab),
+            p1,
+        )?,
     );
     let mut qs = vec![time_series(reference_label, base, q)];
     qs.extend(per_case(&b, q));
@@ -787,31 +910,37 @@ fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
     // Figs. 9-12: propulsion (D).
     let paths: Vec<Series> = d
         .iter()
-        .map(|r| path_series(r.case.label.clone(), r))
+        .map(|r| path_series(legend_label(&r.case.label), r))
         .collect();
     push(
         FIGURE_FILES[4],
         "Fig. 9. Path of G in the ξ-ζ plane (ζ down, equal scales) under the propulsive \
-         forces 2500 N, 3000 N and 3500 N (study D)."
+         forces 2500 N, 3000 N and 3500 N (study D). The paths lie on one line (ζ/ξ = \
+         tan α while the bit translates) and differ in length: dashes and markers keep each \
+         visible, and the legend says which path lies on another."
             .into(),
         path_chart("Fig. 9  Path under different propulsive forces (D)", &paths)?,
     );
+    let wd = translation_window_s(&d);
     let speeds = stack(&[
-        time_chart(
-            "Fig. 10  Horizontal speed, different propulsive forces (D)",
+        phase_row(
+            "Fig. 10  Horizontal speed (D)",
             "v_ξ (m/s)",
-            &per_case(&d, |s| s.v_xi_m_s),
+            wd,
+            |t| per_case_until(&d, |s| s.v_xi_m_s, t),
         )?,
-        time_chart(
-            "Fig. 10  Vertical speed, different propulsive forces (D)",
+        phase_row(
+            "Fig. 10  Vertical speed (D)",
             "v_ζ (m/s, down)",
-            &per_case(&d, |s| s.v_zeta_m_s),
+            wd,
+            |t| per_case_until(&d, |s| s.v_zeta_m_s, t),
         )?,
     ])?;
     push(
         FIGURE_FILES[5],
         "Fig. 10. Speed of the bit under different propulsive forces (study D): horizontal \
-         v_ξ (top) and vertical v_ζ, down positive (bottom)."
+         v_ξ (top) and vertical v_ζ, down positive (bottom); the translation phase on its own \
+         time scale (left) and the whole stage (right)."
             .into(),
         speeds,
     );
@@ -837,12 +966,13 @@ fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
     // Figs. 13, 14: geology (E).
     let paths: Vec<Series> = e
         .iter()
-        .map(|r| path_series(r.case.label.clone(), r))
+        .map(|r| path_series(legend_label(&r.case.label), r))
         .collect();
     push(
         FIGURE_FILES[8],
         "Fig. 13. Path of G (ζ down, equal scales) in soft, middle and hard soil at \
-         F = 3500 N (study E)."
+         F = 3500 N (study E). Dashes and markers keep coinciding paths visible, and the \
+         legend says which path lies on another."
             .into(),
         path_chart("Fig. 13  Path under different geology (E)", &paths)?,
     );
@@ -857,39 +987,46 @@ fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
     );
 
     // Figs. 15-17: plate area (F).
+    let wf = translation_window_s(&f);
     push(
         FIGURE_FILES[10],
         "Fig. 15. Soil resistance P1 (top) and blade friction P2 (bottom) for the plate \
-         areas 0.00625-0.05 m² (study F; predicted, the paper's numbers are withheld)."
+         areas 0.00625-0.05 m² (study F; predicted, the paper's numbers are withheld); the \
+         translation phase on its own time scale (left) and the whole stage (right)."
             .into(),
         stack(&[
-            time_chart(
-                "Fig. 15  Soil resistance, different plate areas (F)",
+            phase_row(
+                "Fig. 15  Soil resistance (F)",
                 "P1 (N)",
-                &per_case(&f, |s| s.forces.p1_n),
+                wf,
+                |t| per_case_until(&f, |s| s.forces.p1_n, t),
             )?,
-            time_chart(
-                "Fig. 15  Friction, different plate areas (F)",
+            phase_row(
+                "Fig. 15  Friction (F)",
                 "P2 (N)",
-                &per_case(&f, |s| s.forces.p2_n),
+                wf,
+                |t| per_case_until(&f, |s| s.forces.p2_n, t),
             )?,
         ])?,
     );
     push(
         FIGURE_FILES[11],
         "Fig. 16. Position of G for the plate areas of study F: ξ (top) and ζ, down \
-         positive (bottom), against time."
+         positive (bottom), against time; the translation phase on its own time scale (left) \
+         and the whole stage (right)."
             .into(),
         stack(&[
-            time_chart(
-                "Fig. 16  Horizontal position, different plate areas (F)",
+            phase_row(
+                "Fig. 16  Horizontal position (F)",
                 "ξ (m)",
-                &per_case(&f, |s| s.state.xi_m),
+                wf,
+                |t| per_case_until(&f, |s| s.state.xi_m, t),
             )?,
-            time_chart(
-                "Fig. 16  Vertical position, different plate areas (F)",
+            phase_row(
+                "Fig. 16  Vertical position (F)",
                 "ζ (m, down)",
-                &per_case(&f, |s| s.state.zeta_m),
+                wf,
+                |t| per_case_until(&f, |s| s.state.zeta_m, t),
             )?,
         ])?,
     );
@@ -954,6 +1091,17 @@ fn sig(v: f64, sig: usize) -> String {
     }
     let decimals = (sig as i32 - 1 - mag).max(0) as usize;
     format!("{v:.decimals$}")
+}
+
+/// A constant for the report's table: 5 significant digits, trailing zeros dropped (the exact
+/// values are in `reproduction.json` and `constants.toml`).
+fn constant(v: f64) -> String {
+    let s = sig(v, 5);
+    if s.contains('.') && !s.contains('e') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 fn pct(e: f64) -> String {
@@ -1052,8 +1200,8 @@ impl ReportPage<'_> {
                 "<p>Declared A/B/C group constant: <code>{}</code> = {} in studies A, B and \
                  C; D, E and F use {} (highlighted row).</p>\n",
                 esc(k),
-                esc(&v.to_string()),
-                esc(&self.pc.bit.get(k).map_or("?".into(), |x| x.to_string())),
+                esc(&constant(*v)),
+                esc(&self.pc.bit.get(k).map_or("?".into(), |x| constant(*x))),
             )),
             None => h.push_str(
                 "<p>No group constant is declared: all six studies use the same set.</p>\n",
@@ -1077,13 +1225,14 @@ impl ReportPage<'_> {
             let v = &self.constants[k];
             let shown = match v {
                 serde_json::Value::String(s) => format!("<code>{}</code>", esc(s)),
+                serde_json::Value::Number(n) => esc(&n.as_f64().map_or(n.to_string(), constant)),
                 other => esc(&other.to_string()),
             };
             let group = self.pc.group_abc.as_ref().filter(|(g, _)| g == k);
             let (class, abc) = match group {
                 Some((_, gv)) => (
                     " class=\"group\"",
-                    format!("{} (declared group constant)", esc(&gv.to_string())),
+                    format!("{} (declared group constant)", esc(&constant(*gv))),
                 ),
                 None => ("", "same".to_string()),
             };

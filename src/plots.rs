@@ -168,6 +168,9 @@ pub fn line_chart(chart: &LineChart) -> Result<String, PlotError> {
     for s in chart.series {
         bounds.extend(s.points.iter().copied());
     }
+    let paths: Vec<&[(f64, f64)]> = chart.series.iter().map(|s| s.points.as_slice()).collect();
+    let labels = with_overlap_notes(labels, &paths, &bounds);
+    let n = chart.series.len();
     let frame = Frame {
         title: chart.title,
         x_label: chart.x_label,
@@ -181,7 +184,7 @@ pub fn line_chart(chart: &LineChart) -> Result<String, PlotError> {
     };
     render(&frame, bounds, |ctx| {
         for (i, (s, label)) in chart.series.iter().zip(&labels).enumerate() {
-            draw_polyline(ctx, &s.points, label, PALETTE[i % PALETTE.len()])?;
+            draw_polyline(ctx, &s.points, label, PALETTE[i % PALETTE.len()], SeriesStyle::of(i, n))?;
         }
         Ok(())
     })
@@ -248,6 +251,7 @@ pub fn path_with_poses(
         });
     }
     let labels = legend_labels(cases.iter().map(|c| c.label.as_str()), "case");
+    let n = cases.len();
     let outlines: Vec<Vec<Outline>> = cases
         .iter()
         .map(|c| {
@@ -269,6 +273,8 @@ pub fn path_with_poses(
             obstacles.push(vec![o.plate[0], o.plate[1], o.label_at]);
         }
     }
+    let paths: Vec<&[(f64, f64)]> = cases.iter().map(|c| c.path.as_slice()).collect();
+    let labels = with_overlap_notes(labels, &paths, &bounds);
     let frame = Frame {
         title,
         x_label: "ξ (m)",
@@ -299,7 +305,7 @@ pub fn path_with_poses(
             }
         }
         for (i, (case, label)) in cases.iter().zip(&labels).enumerate() {
-            draw_polyline(ctx, &case.path, label, PALETTE[i % PALETTE.len()])?;
+            draw_polyline(ctx, &case.path, label, PALETTE[i % PALETTE.len()], SeriesStyle::of(i, n))?;
         }
         for (i, outs) in outlines.iter().enumerate() {
             let colour = PALETTE[i % PALETTE.len()];
@@ -627,6 +633,16 @@ impl Bounds {
             }
         }
     }
+
+    /// The data spans (x, y), 1 where a span is empty or zero.
+    fn spans(&self) -> (f64, f64) {
+        let span = |r: Option<(f64, f64)>| {
+            r.map(|(a, b)| b - a)
+                .filter(|w| w.is_finite() && *w > 0.0)
+                .unwrap_or(1.0)
+        };
+        (span(self.x), span(self.y))
+    }
 }
 
 /// Axis ranges (min < max, both finite) ready for plotters.
@@ -794,26 +810,298 @@ fn legend_size_px(labels: &[String]) -> (f64, f64) {
 type Ctx<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
 
-/// Draws one series as lines broken at non-finite points; isolated points become dots. The
-/// first drawn piece carries the legend entry (also when the series has no finite point).
+/// How a series is told apart from the others of its figure besides its colour: a dash
+/// pattern and a marker shape, so that curves drawn on top of each other stay visible (and
+/// readable in grey). The first series of a figure is solid; a figure with one series has no
+/// markers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SeriesStyle {
+    /// (dash, gap) lengths in px; `None` is a solid line.
+    dash: Option<(u32, u32)>,
+    /// Marker shape, `None` for no markers.
+    marker: Option<MarkerShape>,
+    /// Where along the curve the first marker sits, as a fraction of the marker spacing, so
+    /// that the markers of coinciding curves do not cover each other.
+    phase: f64,
+}
+
+/// Marker shapes, in the order the series of a figure take them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum MarkerShape {
+    Circle,
+    Triangle,
+    Square,
+    Cross,
+    Diamond,
+}
+
+/// Dash patterns, in the order the series of a figure take them.
+const DASHES: [Option<(u32, u32)>; 5] = [None, Some((10, 5)), Some((3, 4)), Some((16, 5)), Some((7, 3))];
+const MARKERS: [MarkerShape; 5] = [
+    MarkerShape::Circle,
+    MarkerShape::Triangle,
+    MarkerShape::Square,
+    MarkerShape::Cross,
+    MarkerShape::Diamond,
+];
+/// Markers per curve, spread evenly along its length on screen.
+const MARKERS_PER_SERIES: usize = 8;
+/// Marker half-size, px.
+const MARKER_PX: i32 = 4;
+
+impl SeriesStyle {
+    /// The style of series `i` of `n`.
+    fn of(i: usize, n: usize) -> Self {
+        if n <= 1 {
+            return Self {
+                dash: None,
+                marker: None,
+                phase: 0.0,
+            };
+        }
+        Self {
+            dash: DASHES[i % DASHES.len()],
+            marker: Some(MARKERS[i % MARKERS.len()]),
+            phase: (i as f64 + 0.5) / n as f64,
+        }
+    }
+}
+
+/// Draws a marker centred on `(x, y)` (backend pixels).
+fn draw_marker<DB: DrawingBackend>(
+    backend: &mut DB,
+    (x, y): BackendCoord,
+    shape: MarkerShape,
+    colour: RGBColor,
+) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+    let r = MARKER_PX;
+    let line = colour.stroke_width(2);
+    let fill = colour.filled();
+    match shape {
+        MarkerShape::Circle => backend.draw_circle((x, y), r as u32, &line, false),
+        MarkerShape::Square => backend.draw_rect((x - r, y - r), (x + r, y + r), &fill, true),
+        MarkerShape::Triangle => backend.fill_polygon(
+            vec![(x, y - r - 1), (x + r + 1, y + r), (x - r - 1, y + r)],
+            &fill,
+        ),
+        MarkerShape::Diamond => backend.fill_polygon(
+            vec![(x, y - r - 1), (x + r + 1, y), (x, y + r + 1), (x - r - 1, y)],
+            &fill,
+        ),
+        MarkerShape::Cross => {
+            backend.draw_line((x - r, y - r), (x + r, y + r), &line)?;
+            backend.draw_line((x - r, y + r), (x + r, y - r), &line)
+        }
+    }
+}
+
+/// A marker at a data point.
+struct Marker {
+    at: (f64, f64),
+    shape: MarkerShape,
+    colour: RGBColor,
+}
+
+impl<'a> PointCollection<'a, (f64, f64)> for &'a Marker {
+    type Point = &'a (f64, f64);
+    type IntoIter = std::iter::Once<&'a (f64, f64)>;
+    fn point_iter(self) -> Self::IntoIter {
+        std::iter::once(&self.at)
+    }
+}
+
+impl<DB: DrawingBackend> Drawable<DB> for Marker {
+    fn draw<I: Iterator<Item = BackendCoord>>(
+        &self,
+        mut pos: I,
+        backend: &mut DB,
+        _: (u32, u32),
+    ) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+        match pos.next() {
+            Some(c) => draw_marker(backend, c, self.shape, self.colour),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The legend swatch of a series: its line, with its dash pattern, and its marker.
+struct Swatch {
+    at: BackendCoord,
+    style: SeriesStyle,
+    colour: RGBColor,
+}
+
+impl<'a> PointCollection<'a, BackendCoord> for &'a Swatch {
+    type Point = &'a BackendCoord;
+    type IntoIter = std::iter::Once<&'a BackendCoord>;
+    fn point_iter(self) -> Self::IntoIter {
+        std::iter::once(&self.at)
+    }
+}
+
+impl<DB: DrawingBackend> Drawable<DB> for Swatch {
+    fn draw<I: Iterator<Item = BackendCoord>>(
+        &self,
+        mut pos: I,
+        backend: &mut DB,
+        _: (u32, u32),
+    ) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+        let Some((x, y)) = pos.next() else {
+            return Ok(());
+        };
+        let len = LEGEND_SWATCH_PX as i32 - 8;
+        let line = self.colour.stroke_width(2);
+        match self.style.dash {
+            None => backend.draw_line((x, y), (x + len, y), &line)?,
+            Some((dash, gap)) => {
+                let (dash, gap) = (dash.max(1) as i32, gap as i32);
+                let mut a = 0;
+                while a < len {
+                    backend.draw_line((x + a, y), (x + (a + dash).min(len), y), &line)?;
+                    a += dash + gap;
+                }
+            }
+        }
+        if let Some(shape) = self.style.marker {
+            draw_marker(backend, (x + len / 2, y), shape, self.colour)?;
+        }
+        Ok(())
+    }
+}
+
+/// Indices of `MARKERS_PER_SERIES` points spread evenly along the polyline's length, measured
+/// in units of the axis spans (so, on screen, up to the aspect ratio), shifted by `phase`.
+fn marker_points(points: &[(f64, f64)], spans: (f64, f64), phase: f64) -> Vec<(f64, f64)> {
+    let finite: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    let (sx, sy) = (spans.0.max(f64::MIN_POSITIVE), spans.1.max(f64::MIN_POSITIVE));
+    let mut cum = Vec::with_capacity(finite.len());
+    let mut total = 0.0;
+    for (k, p) in finite.iter().enumerate() {
+        if k > 0 {
+            let q = finite[k - 1];
+            total += ((p.0 - q.0) / sx).hypot((p.1 - q.1) / sy);
+        }
+        cum.push(total);
+    }
+    if finite.is_empty() || !(total.is_finite() && total > 0.0) {
+        return finite.first().copied().into_iter().collect();
+    }
+    let step = total / MARKERS_PER_SERIES as f64;
+    let mut out = Vec::with_capacity(MARKERS_PER_SERIES);
+    let mut k = 0;
+    for m in 0..MARKERS_PER_SERIES {
+        let target = (m as f64 + phase) * step;
+        while k + 1 < cum.len() && cum[k] < target {
+            k += 1;
+        }
+        out.push(finite[k]);
+    }
+    out
+}
+
+/// Distance from `p` to the polyline `line`, in units of the axis spans.
+fn distance_to_polyline(p: (f64, f64), line: &[(f64, f64)], spans: (f64, f64)) -> f64 {
+    let (sx, sy) = (spans.0.max(f64::MIN_POSITIVE), spans.1.max(f64::MIN_POSITIVE));
+    let n = |(x, y): (f64, f64)| (x / sx, y / sy);
+    let p = n(p);
+    let mut best = f64::INFINITY;
+    let mut prev: Option<(f64, f64)> = None;
+    for &q in line {
+        if !(q.0.is_finite() && q.1.is_finite()) {
+            prev = None;
+            continue;
+        }
+        let b = n(q);
+        let d = match prev {
+            None => (p.0 - b.0).hypot(p.1 - b.1),
+            Some(a) => {
+                let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+                let len2 = dx * dx + dy * dy;
+                let t = if len2 > 0.0 {
+                    (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
+            }
+        };
+        best = best.min(d);
+        prev = Some(b);
+    }
+    best
+}
+
+/// A curve counts as lying on another when this fraction of its points is within
+/// [`OVERLAP_TOLERANCE`] of it.
+const OVERLAP_FRACTION: f64 = 0.95;
+/// Distance, in units of the axis spans, under which a point lies on a curve (about 2 px).
+const OVERLAP_TOLERANCE: f64 = 0.004;
+
+/// Appends "(lies on X)" to the label of every curve that is drawn on top of an earlier one
+/// over its whole length, so that the legend says why a case seems to be missing.
+fn with_overlap_notes(labels: Vec<String>, paths: &[&[(f64, f64)]], bounds: &Bounds) -> Vec<String> {
+    let spans = bounds.spans();
+    let mut out = labels.clone();
+    if paths.len() < 2 || labels.iter().any(String::is_empty) {
+        return out;
+    }
+    for j in 0..paths.len() {
+        let pts: Vec<(f64, f64)> = paths[j]
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect();
+        if pts.len() < 2 {
+            continue;
+        }
+        // sample at most 200 points of the curve: enough to tell, and cheap
+        let stride = pts.len().div_ceil(200);
+        let sample: Vec<(f64, f64)> = pts.iter().copied().step_by(stride).collect();
+        let on: Vec<&str> = (0..paths.len())
+            .filter(|&i| i != j)
+            .filter(|&i| {
+                let near = sample
+                    .iter()
+                    .filter(|&&p| distance_to_polyline(p, paths[i], spans) <= OVERLAP_TOLERANCE)
+                    .count();
+                near as f64 >= OVERLAP_FRACTION * sample.len() as f64
+            })
+            .map(|i| labels[i].as_str())
+            .collect();
+        if !on.is_empty() {
+            out[j] = format!("{} (lies on {})", labels[j], on.join(", "));
+        }
+    }
+    out
+}
+
+/// Draws one series as lines broken at non-finite points, in its dash pattern, with its
+/// markers; isolated points become dots. The first drawn piece carries the legend entry (also
+/// when the series has no finite point).
 fn draw_polyline(
     ctx: &mut Ctx<'_, '_>,
     points: &[(f64, f64)],
     label: &str,
     colour: RGBColor,
+    style: SeriesStyle,
 ) -> DrawResult {
-    let swatch = move |(x, y): (i32, i32)| {
-        PathElement::new(
-            vec![(x, y), (x + LEGEND_SWATCH_PX as i32 - 8, y)],
-            colour.stroke_width(2),
-        )
-    };
+    let swatch = move |at: BackendCoord| Swatch { at, style, colour };
     let mut labelled = label.is_empty();
     for run in points.split(|(x, y)| !(x.is_finite() && y.is_finite())) {
-        let anno = match run {
-            [] => continue,
-            [only] => ctx.draw_series(std::iter::once(Circle::new(*only, 2, colour.filled())))?,
-            _ => ctx.draw_series(LineSeries::new(run.iter().copied(), colour.stroke_width(2)))?,
+        let anno = match (run, style.dash) {
+            ([], _) => continue,
+            ([only], _) => ctx.draw_series(std::iter::once(Circle::new(*only, 2, colour.filled())))?,
+            (_, None) => ctx.draw_series(LineSeries::new(run.iter().copied(), colour.stroke_width(2)))?,
+            (_, Some((dash, gap))) => ctx.draw_series(DashedLineSeries::new(
+                run.iter().copied(),
+                dash,
+                gap,
+                colour.stroke_width(2),
+            ))?,
         };
         if !labelled {
             anno.label(label).legend(swatch);
@@ -824,6 +1112,12 @@ fn draw_polyline(
         ctx.draw_series(LineSeries::new(std::iter::empty(), colour.stroke_width(2)))?
             .label(label)
             .legend(swatch);
+    }
+    if let Some(shape) = style.marker {
+        let (xr, yr) = (ctx.x_range(), ctx.y_range());
+        let spans = ((xr.end - xr.start).abs(), (yr.end - yr.start).abs());
+        let at = marker_points(points, spans, style.phase);
+        ctx.draw_series(at.into_iter().map(|at| Marker { at, shape, colour }))?;
     }
     Ok(())
 }
