@@ -279,3 +279,285 @@ fn bad_wreck_exits_2_and_leaves_nothing() {
     );
     assert!(!out.exists());
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 13: what a new user saw
+// ---------------------------------------------------------------------------------------------
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Regression (issue 13): `mudpen run nope.toml` printed the OS error twice.
+#[test]
+fn a_missing_file_is_reported_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nope.toml");
+    let o = run(&["run", missing.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
+    assert_eq!(err.matches("nope.toml").count(), 1, "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+/// Regression (issue 13): an ensemble file without `base =` printed the error three times.
+#[test]
+fn an_ensemble_without_base_is_reported_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo("examples/ensemble-stage.toml")).unwrap();
+    let no_base: String = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("base"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(no_base, text);
+    let path = dir.path().join("no-base.toml");
+    std::fs::write(&path, no_base).unwrap();
+    let o = run(&[
+        "ensemble",
+        path.to_str().unwrap(),
+        "--samples",
+        "2",
+        "--no-progress",
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("base"), "{err}");
+    assert_eq!(err.matches("missing").count(), 1, "{err}");
+}
+
+/// Regression (issue 13): `run`, `plan` and `ensemble --out FILE` said "creating output
+/// directory …: File exists", while `paper` said "exists and is not a directory".
+#[test]
+fn an_output_path_that_is_a_file_gets_one_message_from_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("taken");
+    std::fs::write(&file, "x").unwrap();
+    let f = file.to_str().unwrap();
+    let baseline = repo("examples/paper-baseline.toml");
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let ens = repo("examples/ensemble-stage.toml");
+    let commands: [Vec<&str>; 4] = [
+        vec!["run", baseline.to_str().unwrap(), "--out", f],
+        vec!["plan", wreck.to_str().unwrap(), "--out", f],
+        vec![
+            "ensemble",
+            ens.to_str().unwrap(),
+            "--samples",
+            "2",
+            "--no-progress",
+            "--out",
+            f,
+        ],
+        vec!["paper", "--no-progress", "--out", f],
+    ];
+    for args in commands {
+        let o = run(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(&format!("output path {f} exists and is not a directory")),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("File exists"), "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+}
+
+/// Regression (issue 13): a wreck file given to `run` said only "constraints: unknown key".
+#[test]
+fn a_wreck_file_given_to_run_suggests_plan() {
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&[
+        "run",
+        wreck.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("mudpen plan"), "{err}");
+    assert!(err.contains("wreck scenario"), "{err}");
+    let ens = repo("examples/ensemble-stage.toml");
+    let o = run(&["run", ens.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    assert!(stderr(&o).contains("mudpen ensemble"), "{}", stderr(&o));
+    assert!(!dir.path().join("o").exists());
+}
+
+/// Regression (issue 13): `run --no-plots` into an earlier run's folder left the old plots.
+#[test]
+fn run_without_plots_removes_stale_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let o_str = out.to_str().unwrap();
+    let baseline = repo("examples/paper-baseline.toml");
+    let o = run(&["run", baseline.to_str().unwrap(), "--out", o_str, "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("plots/path.svg").exists());
+    // a file of the user's own in plots/ is kept
+    std::fs::write(out.join("plots/notes.txt"), "mine").unwrap();
+    let o = run(&[
+        "run",
+        baseline.to_str().unwrap(),
+        "--out",
+        o_str,
+        "--quiet",
+        "--no-plots",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let left: Vec<_> = std::fs::read_dir(out.join("plots"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["notes.txt"]);
+    std::fs::remove_file(out.join("plots/notes.txt")).unwrap();
+    let o = run(&[
+        "run",
+        baseline.to_str().unwrap(),
+        "--out",
+        o_str,
+        "--quiet",
+        "--no-plots",
+    ]);
+    assert!(o.status.success());
+    assert!(out.join("trajectory.csv").exists());
+}
+
+/// Regression (issue 13): `--samples -5` got clap's tip to write `-- -5`.
+#[test]
+fn a_negative_count_is_explained() {
+    let ens = repo("examples/ensemble-stage.toml");
+    for flag in ["--samples", "--threads", "--seed"] {
+        let mut args = vec!["ensemble", ens.to_str().unwrap(), flag, "-5"];
+        if flag != "--samples" {
+            args.extend(["--samples", "2"]);
+        }
+        let o = run(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{flag}: {err}");
+        assert!(!err.contains("-- -5"), "{flag}: {err}");
+        assert!(err.contains("-5: expected a whole number >= 0"), "{flag}: {err}");
+    }
+}
+
+/// Regression (issue 13): the help said `DIR/…` while the placeholder read `<OUT>`.
+#[test]
+fn help_placeholders_match_the_text() {
+    for cmd in ["run", "paper", "calibrate", "plan", "sensitivity", "ensemble", "merge", "bore"] {
+        let o = run(&[cmd, "--help"]);
+        let text = stdout(&o);
+        assert!(!text.contains("<OUT>"), "{cmd}: {text}");
+        assert!(text.contains("--out <DIR>"), "{cmd}: {text}");
+        assert!(!text.contains("MODEL.md"), "{cmd} --help cites a file users do not have");
+    }
+    assert!(!stdout(&run(&["--help"])).contains("MODEL.md"));
+}
+
+/// Regression (issue 13): `plan` printed "feasible: 11 stages" twice.
+#[test]
+fn plan_says_its_verdict_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let o = run(&["plan", wreck.to_str().unwrap(), "--out", dir.path().join("p").to_str().unwrap()]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(out.matches("feasible").count(), 1, "{out}");
+    assert_eq!(out.matches("stages").count(), 1, "{out}");
+    assert!(out.contains("clearance"), "{out}");
+}
+
+/// Regression (issue 13): `merge` reported "(0 computed, 0 failed)", and shards of different
+/// seeds printed `shard Some([1, 4]) there, Some([2, 4]) now`.
+#[test]
+fn merge_reports_what_it_merged_and_a_mismatch_without_debug_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let ens = repo("examples/ensemble-stage.toml");
+    let shard = |k: &str, seed: &str| {
+        let out = dir.path().join(format!("s{k}-{seed}"));
+        let o = run(&[
+            "ensemble",
+            ens.to_str().unwrap(),
+            "--samples",
+            "40",
+            "--seed",
+            seed,
+            "--shard",
+            &format!("{k}/2"),
+            "--no-progress",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        out
+    };
+    let (a, b, c) = (shard("1", "7"), shard("2", "7"), shard("2", "8"));
+    let merged = dir.path().join("m");
+    let o = run(&[
+        "merge",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    let out = stdout(&o);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.contains("merged from 2 shards"), "{out}");
+    assert!(!out.contains("computed"), "{out}");
+    let o = run(&[
+        "merge",
+        a.to_str().unwrap(),
+        c.to_str().unwrap(),
+        "--out",
+        dir.path().join("m2").to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("seed 7 there, 8 now"), "{err}");
+    assert!(!err.contains("Some("), "{err}");
+    assert!(!err.contains("there, 2/2 now"), "shards differ by design: {err}");
+}
+
+/// Off a terminal, a long command prints a log line with the count every interval.
+#[test]
+fn progress_off_a_terminal_is_logged() {
+    let dir = tempfile::tempdir().unwrap();
+    let ens = repo("examples/ensemble-stage.toml");
+    let o = mudpen()
+        .args([
+            "ensemble",
+            ens.to_str().unwrap(),
+            "--samples",
+            "3000",
+            "--out",
+            dir.path().join("e").to_str().unwrap(),
+        ])
+        .env("MUDPEN_PROGRESS_INTERVAL_S", "0")
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    let last = err.lines().last().unwrap_or("");
+    assert!(
+        last.starts_with("mudpen ensemble: 3000/3000 samples (100.0 %)"),
+        "{err}"
+    );
+    assert!(last.contains("samples/s"), "{err}");
+    let o = mudpen()
+        .args([
+            "ensemble",
+            ens.to_str().unwrap(),
+            "--samples",
+            "50",
+            "--no-progress",
+            "--out",
+            dir.path().join("f").to_str().unwrap(),
+        ])
+        .env("MUDPEN_PROGRESS_INTERVAL_S", "0")
+        .output()
+        .unwrap();
+    assert!(stderr(&o).is_empty(), "--no-progress is silent: {}", stderr(&o));
+}
