@@ -23,7 +23,9 @@
 
 use mudpen_core::stage::{Sample, StageRun};
 use plotters::coord::types::RangedCoordf64;
+use plotters::element::{Drawable, PointCollection};
 use plotters::prelude::*;
+use plotters_backend::{BackendCoord, DrawingErrorKind};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use thiserror::Error;
 

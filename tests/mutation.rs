@@ -171,7 +171,7 @@ fn stage_verdict(spec: &StageSpec) -> Result<(), String> {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Kind {
     Stage,
     Wreck,
