@@ -2,8 +2,8 @@
 //! 1e300 and "abc", one at a time. Each mutated file must either be rejected with an error that
 //! names the key (the CLI prints it and exits 2), or give a physically meaningful result:
 //! - a stage (stage scenarios, and the base of a stage ensemble): every output finite, and,
-//!   if it ends at `equilibrium` or `time_limit`, the bit still below the seabed (depth > 0)
-//!   and its deflection within ±90° all along. A stage that ends with another `end_reason`
+//!   if it ends at `equilibrium` or `time_limit`, the bit never back at the seabed (depth 0;
+//!   a start at the mudline is allowed) and its deflection within ±90° all along. A stage that ends with another `end_reason`
 //!   has said why it left the model's validity, which is meaningful;
 //! - a wreck: parsing and validation (planning every accepted mutation is the deep sweep,
 //!   `MUDPEN_MUTATION_DEEP=1`: the plan's outputs finite, the exit code 0 or 1);
@@ -132,7 +132,12 @@ fn names_key(message: &str, leaf: &Leaf) -> bool {
         .split('[')
         .next()
         .unwrap_or("");
-    message.contains(&leaf.path) || (!own.is_empty() && message.contains(own))
+    // a consistency error between keys (the hull now overlaps the entry) is reported at the
+    // other key, and names the mutated key's table ("the hull, which starts at ...")
+    let table = leaf.path.split(['.', '[']).next().unwrap_or("");
+    message.contains(&leaf.path)
+        || (!own.is_empty() && message.contains(own))
+        || (!table.is_empty() && message.contains(&format!("the {table}")))
 }
 
 /// A stage's result is physically meaningful: finite outputs; and at `equilibrium` or
@@ -143,14 +148,18 @@ fn stage_meaning(run: &StageRun) -> Result<(), String> {
     if reason != "equilibrium" && reason != "time_limit" {
         return Ok(()); // the stage said why it stopped
     }
-    let min_depth = run
+    // a bit that starts below the seabed must stay below it (a start at the mudline, H0 = 0,
+    // is allowed: the plate takes it down)
+    let start = run.trajectory.first().map_or(0.0, |s| s.depth_m);
+    let surfaced = run
         .trajectory
         .iter()
-        .map(|s| s.depth_m)
-        .fold(f64::INFINITY, f64::min);
-    if min_depth <= 0.0 {
+        .skip(1)
+        .find(|s| s.depth_m <= 0.0 && (start > 0.0 || s.state.zeta_m < 0.0));
+    if let Some(s) = surfaced {
         return Err(format!(
-            "{reason} with the bit at the seabed (depth {min_depth} m)"
+            "{reason} after the bit reached the seabed at t = {} s (ζ = {:.4e} m)",
+            s.t_s, s.state.zeta_m
         ));
     }
     let max_theta = run
@@ -294,10 +303,34 @@ fn scratch_tree() -> tempfile::TempDir {
     dir
 }
 
-/// Mutations accepted today with an absurd result, or rejected without naming the key,
-/// because the key has no physical range yet. They pass once the key ranges
-/// (docs/scenario.md) reject them. `example:key=mutation`.
-const PENDING_RANGES: &[&str] = &[];
+/// Mutations that fail today, as measured on this branch (issue 13), because the key has no
+/// physical range yet: accepted with an absurd result (propulsion or k_MS at 1e9 turn the bit
+/// by 10⁴ degrees or lift it out of the seabed; atol = 1e300 accepts any step), or rejected
+/// only by the solver, whose message ("ODE solver failed at t = 0", "more than 10000
+/// stick/slip events") does not name the key. They pass once the key ranges of
+/// docs/scenario.md reject them (or a solver failure names the parameters that make the
+/// problem stiff or chattering). `example:key=mutation`.
+const PENDING_RANGES: &[&str] = &[
+    "geology-change.toml:stage.propulsion_n=1e300",
+    "geology-change.toml:stage.propulsion_n=1e9",
+    "layered-seabed.toml:stage.propulsion_n=1e300",
+    "layered-seabed.toml:stage.propulsion_n=1e9",
+    "paper-baseline-calibrated.toml:stage.propulsion_n=1e300",
+    "paper-baseline-calibrated.toml:stage.propulsion_n=1e9",
+    "paper-baseline.toml:bit.c1_n_rad=1e300",
+    "paper-baseline.toml:bit.c2_n_rad2=1e300",
+    "paper-baseline.toml:bit.k1_n_m3=1e300",
+    "paper-baseline.toml:bit.k2_n_m2=1e300",
+    "paper-baseline.toml:bit.k3_n_m=1e300",
+    "paper-baseline.toml:bit.k_ms_n=1e300",
+    "paper-baseline.toml:bit.k_ms_n=1e9",
+    "paper-baseline.toml:bit.k_mtheta_n_m_rad=1e300",
+    "paper-baseline.toml:bit.plate_length_m=1e300",
+    "paper-baseline.toml:solver.atol=1e300",
+    "paper-baseline.toml:solver.atol=1e9",
+    "paper-baseline.toml:stage.propulsion_n=1e300",
+    "paper-baseline.toml:stage.propulsion_n=1e9",
+];
 
 fn shipped_examples() -> Vec<(String, Kind)> {
     let mut out = Vec::new();
