@@ -1530,7 +1530,8 @@ pub fn calibrate_command(
         .build()
         .context("building the thread pool")?;
     let total = loaded.config.optimizer.total_iterations();
-    let bar = crate::progress::Progress::new(opts.progress, "mudpen calibrate", "iterations", total);
+    let bar =
+        crate::progress::Progress::new(opts.progress, "mudpen calibrate", "iterations", total);
     let on_iter = |i: u64, cost: f64| {
         bar.set_position(i);
         bar.set_message(format!("best cost {cost:.6e}"));

@@ -383,7 +383,9 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
 fn parse_count<T: std::str::FromStr>(s: &str) -> Result<T, String> {
     let t = s.trim();
     if t.starts_with('-') {
-        return Err(format!("{s}: expected a whole number >= 0, not a negative one"));
+        return Err(format!(
+            "{s}: expected a whole number >= 0, not a negative one"
+        ));
     }
     t.parse()
         .map_err(|_| format!("{s}: expected a whole number >= 0"))

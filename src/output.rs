@@ -323,7 +323,10 @@ mod tests {
             let err = ensure_dir(&target).unwrap_err().to_string();
             assert_eq!(
                 err,
-                format!("output path {} exists and is not a directory", file.display())
+                format!(
+                    "output path {} exists and is not a directory",
+                    file.display()
+                )
             );
         }
         ensure_dir(&dir.path().join("new/nested")).unwrap();

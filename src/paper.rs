@@ -37,10 +37,10 @@ use mudpen_core::stage::{Sample, SampleKind};
 use serde::Serialize;
 
 use crate::output::{ensure_dir, write_atomic, StageFiles};
-use crate::progress::Progress;
 use crate::plots::{
     line_chart, path_with_poses, poses_at_times, LineChart, PathCase, Pose, Series,
 };
+use crate::progress::Progress;
 use crate::studies::{
     paper_cases, records, run_cases, CaseRun, PaperConstants, Record, ReferenceData, STUDIES,
 };
@@ -699,7 +699,11 @@ fn phase_row(
             y_label,
             &series(window_s),
         )?,
-        time_chart(&format!("{title}: whole stage"), y_label, &series(f64::INFINITY))?,
+        time_chart(
+            &format!("{title}: whole stage"),
+            y_label,
+            &series(f64::INFINITY),
+        )?,
     ])
 }
 
@@ -863,7 +867,12 @@ fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
     let mut ab = vec![base];
     ab.extend(b.iter().copied());
     let p1 = |t_max: f64| {
-        let mut p1 = vec![time_series_until(reference_label, base, |s| s.forces.p1_n, t_max)];
+        let mut p1 = vec![time_series_until(
+            reference_label,
+            base,
+            |s| s.forces.p1_n,
+            t_max,
+        )];
         p1.extend(per_case_until(&b, |s| s.forces.p1_n, t_max));
         p1
     };
@@ -923,18 +932,12 @@ fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
     );
     let wd = translation_window_s(&d);
     let speeds = stack(&[
-        phase_row(
-            "Fig. 10  Horizontal speed (D)",
-            "v_ξ (m/s)",
-            wd,
-            |t| per_case_until(&d, |s| s.v_xi_m_s, t),
-        )?,
-        phase_row(
-            "Fig. 10  Vertical speed (D)",
-            "v_ζ (m/s, down)",
-            wd,
-            |t| per_case_until(&d, |s| s.v_zeta_m_s, t),
-        )?,
+        phase_row("Fig. 10  Horizontal speed (D)", "v_ξ (m/s)", wd, |t| {
+            per_case_until(&d, |s| s.v_xi_m_s, t)
+        })?,
+        phase_row("Fig. 10  Vertical speed (D)", "v_ζ (m/s, down)", wd, |t| {
+            per_case_until(&d, |s| s.v_zeta_m_s, t)
+        })?,
     ])?;
     push(
         FIGURE_FILES[5],
@@ -995,18 +998,12 @@ fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
          translation phase on its own time scale (left) and the whole stage (right)."
             .into(),
         stack(&[
-            phase_row(
-                "Fig. 15  Soil resistance (F)",
-                "P1 (N)",
-                wf,
-                |t| per_case_until(&f, |s| s.forces.p1_n, t),
-            )?,
-            phase_row(
-                "Fig. 15  Friction (F)",
-                "P2 (N)",
-                wf,
-                |t| per_case_until(&f, |s| s.forces.p2_n, t),
-            )?,
+            phase_row("Fig. 15  Soil resistance (F)", "P1 (N)", wf, |t| {
+                per_case_until(&f, |s| s.forces.p1_n, t)
+            })?,
+            phase_row("Fig. 15  Friction (F)", "P2 (N)", wf, |t| {
+                per_case_until(&f, |s| s.forces.p2_n, t)
+            })?,
         ])?,
     );
     push(
@@ -1016,18 +1013,12 @@ fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
          and the whole stage (right)."
             .into(),
         stack(&[
-            phase_row(
-                "Fig. 16  Horizontal position (F)",
-                "ξ (m)",
-                wf,
-                |t| per_case_until(&f, |s| s.state.xi_m, t),
-            )?,
-            phase_row(
-                "Fig. 16  Vertical position (F)",
-                "ζ (m, down)",
-                wf,
-                |t| per_case_until(&f, |s| s.state.zeta_m, t),
-            )?,
+            phase_row("Fig. 16  Horizontal position (F)", "ξ (m)", wf, |t| {
+                per_case_until(&f, |s| s.state.xi_m, t)
+            })?,
+            phase_row("Fig. 16  Vertical position (F)", "ζ (m, down)", wf, |t| {
+                per_case_until(&f, |s| s.state.zeta_m, t)
+            })?,
         ])?,
     );
     push(

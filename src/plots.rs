@@ -25,8 +25,8 @@ use mudpen_core::stage::{Sample, StageRun};
 use plotters::coord::types::RangedCoordf64;
 use plotters::element::{Drawable, PointCollection};
 use plotters::prelude::*;
-use plotters_backend::{BackendCoord, DrawingErrorKind};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters_backend::{BackendCoord, DrawingErrorKind};
 use thiserror::Error;
 
 /// Figure size, px.
@@ -186,7 +186,13 @@ pub fn line_chart(chart: &LineChart) -> Result<String, PlotError> {
     };
     render(&frame, bounds, |ctx| {
         for (i, (s, label)) in chart.series.iter().zip(&labels).enumerate() {
-            draw_polyline(ctx, &s.points, label, PALETTE[i % PALETTE.len()], SeriesStyle::of(i, n))?;
+            draw_polyline(
+                ctx,
+                &s.points,
+                label,
+                PALETTE[i % PALETTE.len()],
+                SeriesStyle::of(i, n),
+            )?;
         }
         Ok(())
     })
@@ -307,7 +313,13 @@ pub fn path_with_poses(
             }
         }
         for (i, (case, label)) in cases.iter().zip(&labels).enumerate() {
-            draw_polyline(ctx, &case.path, label, PALETTE[i % PALETTE.len()], SeriesStyle::of(i, n))?;
+            draw_polyline(
+                ctx,
+                &case.path,
+                label,
+                PALETTE[i % PALETTE.len()],
+                SeriesStyle::of(i, n),
+            )?;
         }
         for (i, outs) in outlines.iter().enumerate() {
             let colour = PALETTE[i % PALETTE.len()];
@@ -838,7 +850,13 @@ enum MarkerShape {
 }
 
 /// Dash patterns, in the order the series of a figure take them.
-const DASHES: [Option<(u32, u32)>; 5] = [None, Some((10, 5)), Some((3, 4)), Some((16, 5)), Some((7, 3))];
+const DASHES: [Option<(u32, u32)>; 5] = [
+    None,
+    Some((10, 5)),
+    Some((3, 4)),
+    Some((16, 5)),
+    Some((7, 3)),
+];
 const MARKERS: [MarkerShape; 5] = [
     MarkerShape::Circle,
     MarkerShape::Triangle,
@@ -887,7 +905,12 @@ fn draw_marker<DB: DrawingBackend>(
             &fill,
         ),
         MarkerShape::Diamond => backend.fill_polygon(
-            vec![(x, y - r - 1), (x + r + 1, y), (x, y + r + 1), (x - r - 1, y)],
+            vec![
+                (x, y - r - 1),
+                (x + r + 1, y),
+                (x, y + r + 1),
+                (x - r - 1, y),
+            ],
             &fill,
         ),
         MarkerShape::Cross => {
@@ -974,12 +997,26 @@ impl<DB: DrawingBackend> Drawable<DB> for Swatch {
 /// Indices of `MARKERS_PER_SERIES` points spread evenly along the polyline's length, measured
 /// in units of the axis spans (so, on screen, up to the aspect ratio), shifted by `phase`.
 fn marker_points(points: &[(f64, f64)], spans: (f64, f64), phase: f64) -> Vec<(f64, f64)> {
+    along_length(points, spans, phase, MARKERS_PER_SERIES)
+}
+
+/// `count` points spread evenly along the polyline's length (in units of the axis spans),
+/// shifted by `phase` of the spacing; each is the first vertex at or past its arc length.
+fn along_length(
+    points: &[(f64, f64)],
+    spans: (f64, f64),
+    phase: f64,
+    count: usize,
+) -> Vec<(f64, f64)> {
     let finite: Vec<(f64, f64)> = points
         .iter()
         .copied()
         .filter(|(x, y)| x.is_finite() && y.is_finite())
         .collect();
-    let (sx, sy) = (spans.0.max(f64::MIN_POSITIVE), spans.1.max(f64::MIN_POSITIVE));
+    let (sx, sy) = (
+        spans.0.max(f64::MIN_POSITIVE),
+        spans.1.max(f64::MIN_POSITIVE),
+    );
     let mut cum = Vec::with_capacity(finite.len());
     let mut total = 0.0;
     for (k, p) in finite.iter().enumerate() {
@@ -992,10 +1029,10 @@ fn marker_points(points: &[(f64, f64)], spans: (f64, f64), phase: f64) -> Vec<(f
     if finite.is_empty() || !(total.is_finite() && total > 0.0) {
         return finite.first().copied().into_iter().collect();
     }
-    let step = total / MARKERS_PER_SERIES as f64;
-    let mut out = Vec::with_capacity(MARKERS_PER_SERIES);
+    let step = total / count as f64;
+    let mut out = Vec::with_capacity(count);
     let mut k = 0;
-    for m in 0..MARKERS_PER_SERIES {
+    for m in 0..count {
         let target = (m as f64 + phase) * step;
         while k + 1 < cum.len() && cum[k] < target {
             k += 1;
@@ -1007,7 +1044,10 @@ fn marker_points(points: &[(f64, f64)], spans: (f64, f64), phase: f64) -> Vec<(f
 
 /// Distance from `p` to the polyline `line`, in units of the axis spans.
 fn distance_to_polyline(p: (f64, f64), line: &[(f64, f64)], spans: (f64, f64)) -> f64 {
-    let (sx, sy) = (spans.0.max(f64::MIN_POSITIVE), spans.1.max(f64::MIN_POSITIVE));
+    let (sx, sy) = (
+        spans.0.max(f64::MIN_POSITIVE),
+        spans.1.max(f64::MIN_POSITIVE),
+    );
     let n = |(x, y): (f64, f64)| (x / sx, y / sy);
     let p = n(p);
     let mut best = f64::INFINITY;
@@ -1043,42 +1083,59 @@ const OVERLAP_FRACTION: f64 = 0.95;
 /// Distance, in units of the axis spans, under which a point lies on a curve (about 2 px).
 const OVERLAP_TOLERANCE: f64 = 0.004;
 
-/// Appends "(lies on X)" to the label of every curve that is drawn on top of an earlier one
-/// over its whole length, so that the legend says why a case seems to be missing.
-fn with_overlap_notes(labels: Vec<String>, paths: &[&[(f64, f64)]], bounds: &Bounds) -> Vec<String> {
+/// Appends a note to the label of every curve drawn on top of another over its whole length,
+/// so that the legend says why a case seems to be missing: "(coincides with X)" when the two
+/// lie on each other (on the later of the two), "(lies on X)" when this one is a part of X.
+fn with_overlap_notes(
+    labels: Vec<String>,
+    paths: &[&[(f64, f64)]],
+    bounds: &Bounds,
+) -> Vec<String> {
     let spans = bounds.spans();
-    let mut out = labels.clone();
-    if paths.len() < 2 || labels.iter().any(String::is_empty) {
-        return out;
+    let n = paths.len();
+    if n < 2 || labels.iter().any(String::is_empty) {
+        return labels;
     }
-    for j in 0..paths.len() {
-        let pts: Vec<(f64, f64)> = paths[j]
+    // 200 points of each curve, evenly along its length on screen (so that a long flat tail
+    // that every case shares does not make them "coincide")
+    let samples: Vec<Vec<(f64, f64)>> = paths
+        .iter()
+        .map(|p| along_length(p, spans, 0.5, 200))
+        .collect();
+    let lies_on = |j: usize, i: usize| -> bool {
+        let sample = &samples[j];
+        if i == j || sample.len() < 2 {
+            return false;
+        }
+        let near = sample
             .iter()
-            .copied()
-            .filter(|(x, y)| x.is_finite() && y.is_finite())
-            .collect();
-        if pts.len() < 2 {
-            continue;
-        }
-        // sample at most 200 points of the curve: enough to tell, and cheap
-        let stride = pts.len().div_ceil(200);
-        let sample: Vec<(f64, f64)> = pts.iter().copied().step_by(stride).collect();
-        let on: Vec<&str> = (0..paths.len())
-            .filter(|&i| i != j)
-            .filter(|&i| {
-                let near = sample
-                    .iter()
-                    .filter(|&&p| distance_to_polyline(p, paths[i], spans) <= OVERLAP_TOLERANCE)
-                    .count();
-                near as f64 >= OVERLAP_FRACTION * sample.len() as f64
-            })
-            .map(|i| labels[i].as_str())
-            .collect();
-        if !on.is_empty() {
-            out[j] = format!("{} (lies on {})", labels[j], on.join(", "));
-        }
-    }
-    out
+            .filter(|&&p| distance_to_polyline(p, paths[i], spans) <= OVERLAP_TOLERANCE)
+            .count();
+        near as f64 >= OVERLAP_FRACTION * sample.len() as f64
+    };
+    let on: Vec<Vec<bool>> = (0..n)
+        .map(|j| (0..n).map(|i| lies_on(j, i)).collect())
+        .collect();
+    (0..n)
+        .map(|j| {
+            let coincides: Vec<&str> = (0..j)
+                .filter(|&i| on[j][i] && on[i][j])
+                .map(|i| labels[i].as_str())
+                .collect();
+            let part_of: Vec<&str> = (0..n)
+                .filter(|&i| on[j][i] && !on[i][j])
+                .map(|i| labels[i].as_str())
+                .collect();
+            let mut label = labels[j].clone();
+            if !coincides.is_empty() {
+                label.push_str(&format!(" (coincides with {})", coincides.join(", ")));
+            }
+            if !part_of.is_empty() {
+                label.push_str(&format!(" (lies on {})", part_of.join(", ")));
+            }
+            label
+        })
+        .collect()
 }
 
 /// Draws one series as lines broken at non-finite points, in its dash pattern, with its
@@ -1096,8 +1153,12 @@ fn draw_polyline(
     for run in points.split(|(x, y)| !(x.is_finite() && y.is_finite())) {
         let anno = match (run, style.dash) {
             ([], _) => continue,
-            ([only], _) => ctx.draw_series(std::iter::once(Circle::new(*only, 2, colour.filled())))?,
-            (_, None) => ctx.draw_series(LineSeries::new(run.iter().copied(), colour.stroke_width(2)))?,
+            ([only], _) => {
+                ctx.draw_series(std::iter::once(Circle::new(*only, 2, colour.filled())))?
+            }
+            (_, None) => {
+                ctx.draw_series(LineSeries::new(run.iter().copied(), colour.stroke_width(2)))?
+            }
             (_, Some((dash, gap))) => ctx.draw_series(DashedLineSeries::new(
                 run.iter().copied(),
                 dash,

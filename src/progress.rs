@@ -100,9 +100,12 @@ impl Progress {
             let unit = unit.to_string();
             bar.set_style(
                 style
-                    .with_key("rate", move |s: &ProgressState, w: &mut dyn std::fmt::Write| {
-                        let _ = write!(w, "{}", rate(s.per_sec(), &unit));
-                    })
+                    .with_key(
+                        "rate",
+                        move |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                            let _ = write!(w, "{}", rate(s.per_sec(), &unit));
+                        },
+                    )
                     .progress_chars("=> "),
             );
         }
@@ -218,7 +221,10 @@ fn log_line(
             100.0 * pos.min(len) as f64 / len as f64
         ));
     }
-    line.push_str(&format!(", {}, elapsed {elapsed_s:.1} s", rate(per_s, unit)));
+    line.push_str(&format!(
+        ", {}, elapsed {elapsed_s:.1} s",
+        rate(per_s, unit)
+    ));
     if per_s > 0.0 && pos < len {
         line.push_str(&format!(", eta {}", duration((len - pos) as f64 / per_s)));
     }
@@ -287,7 +293,15 @@ mod tests {
 
     #[test]
     fn a_log_line_has_the_count_the_rate_and_the_eta() {
-        let l = log_line("mudpen ensemble", "samples", 41_000, 100_000, 16.5, 2480.0, "");
+        let l = log_line(
+            "mudpen ensemble",
+            "samples",
+            41_000,
+            100_000,
+            16.5,
+            2480.0,
+            "",
+        );
         assert_eq!(
             l,
             "mudpen ensemble: 41000/100000 samples (41.0 %), 2480 samples/s, elapsed 16.5 s, \
@@ -318,7 +332,13 @@ mod tests {
     #[test]
     fn a_run_shorter_than_the_interval_prints_nothing() {
         let sink = Shared::default();
-        let p = Progress::log("t", "items", 3, Duration::from_secs(3600), Box::new(sink.clone()));
+        let p = Progress::log(
+            "t",
+            "items",
+            3,
+            Duration::from_secs(3600),
+            Box::new(sink.clone()),
+        );
         p.inc(3);
         p.finish();
         assert!(sink.0.lock().unwrap().is_empty());

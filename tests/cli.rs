@@ -383,7 +383,12 @@ fn a_wreck_file_given_to_run_suggests_plan() {
     assert!(err.contains("mudpen plan"), "{err}");
     assert!(err.contains("wreck scenario"), "{err}");
     let ens = repo("examples/ensemble-stage.toml");
-    let o = run(&["run", ens.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    let o = run(&[
+        "run",
+        ens.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
     assert!(stderr(&o).contains("mudpen ensemble"), "{}", stderr(&o));
     assert!(!dir.path().join("o").exists());
 }
@@ -440,19 +445,34 @@ fn a_negative_count_is_explained() {
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{flag}: {err}");
         assert!(!err.contains("-- -5"), "{flag}: {err}");
-        assert!(err.contains("-5: expected a whole number >= 0"), "{flag}: {err}");
+        assert!(
+            err.contains("-5: expected a whole number >= 0"),
+            "{flag}: {err}"
+        );
     }
 }
 
 /// Regression (issue 13): the help said `DIR/…` while the placeholder read `<OUT>`.
 #[test]
 fn help_placeholders_match_the_text() {
-    for cmd in ["run", "paper", "calibrate", "plan", "sensitivity", "ensemble", "merge", "bore"] {
+    for cmd in [
+        "run",
+        "paper",
+        "calibrate",
+        "plan",
+        "sensitivity",
+        "ensemble",
+        "merge",
+        "bore",
+    ] {
         let o = run(&[cmd, "--help"]);
         let text = stdout(&o);
         assert!(!text.contains("<OUT>"), "{cmd}: {text}");
         assert!(text.contains("--out <DIR>"), "{cmd}: {text}");
-        assert!(!text.contains("MODEL.md"), "{cmd} --help cites a file users do not have");
+        assert!(
+            !text.contains("MODEL.md"),
+            "{cmd} --help cites a file users do not have"
+        );
     }
     assert!(!stdout(&run(&["--help"])).contains("MODEL.md"));
 }
@@ -462,7 +482,12 @@ fn help_placeholders_match_the_text() {
 fn plan_says_its_verdict_once() {
     let dir = tempfile::tempdir().unwrap();
     let wreck = repo("examples/wreck-box-22m.toml");
-    let o = run(&["plan", wreck.to_str().unwrap(), "--out", dir.path().join("p").to_str().unwrap()]);
+    let o = run(&[
+        "plan",
+        wreck.to_str().unwrap(),
+        "--out",
+        dir.path().join("p").to_str().unwrap(),
+    ]);
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(out.matches("feasible").count(), 1, "{out}");
@@ -518,7 +543,10 @@ fn merge_reports_what_it_merged_and_a_mismatch_without_debug_output() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("seed 7 there, 8 now"), "{err}");
     assert!(!err.contains("Some("), "{err}");
-    assert!(!err.contains("there, 2/2 now"), "shards differ by design: {err}");
+    assert!(
+        !err.contains("there, 2/2 now"),
+        "shards differ by design: {err}"
+    );
 }
 
 /// Off a terminal, a long command prints a log line with the count every interval.
@@ -559,5 +587,9 @@ fn progress_off_a_terminal_is_logged() {
         .env("MUDPEN_PROGRESS_INTERVAL_S", "0")
         .output()
         .unwrap();
-    assert!(stderr(&o).is_empty(), "--no-progress is silent: {}", stderr(&o));
+    assert!(
+        stderr(&o).is_empty(),
+        "--no-progress is silent: {}",
+        stderr(&o)
+    );
 }

@@ -82,8 +82,16 @@ fn every_code_fence_closes() {
 fn readme_and_model_doc_cite_only_shipped_files() {
     for doc in [repo("README.md"), repo("docs/model.md")] {
         let text = std::fs::read_to_string(&doc).unwrap();
-        assert!(!text.contains("MODEL.md"), "{} cites MODEL.md", doc.display());
-        assert!(!text.contains("ens.toml"), "{} names ens.toml", doc.display());
+        assert!(
+            !text.contains("MODEL.md"),
+            "{} cites MODEL.md",
+            doc.display()
+        );
+        assert!(
+            !text.contains("ens.toml"),
+            "{} names ens.toml",
+            doc.display()
+        );
         assert!(
             !text.contains("the issue"),
             "{} speaks of an issue, not of the product",
@@ -95,12 +103,24 @@ fn readme_and_model_doc_cite_only_shipped_files() {
                 continue;
             }
             let p = piece.trim();
-            let rooted = ["examples/", "data/", "docs/", "src/", "crates/", "tools/", "benches/"]
-                .iter()
-                .any(|r| p.starts_with(r));
+            let rooted = [
+                "examples/",
+                "data/",
+                "docs/",
+                "src/",
+                "crates/",
+                "tools/",
+                "benches/",
+            ]
+            .iter()
+            .any(|r| p.starts_with(r));
             if rooted && !p.contains(' ') && !p.contains('*') && !p.contains('<') {
                 let p = p.split(['#', ':']).next().unwrap();
-                assert!(repo(p).exists(), "{} names {p}, which is not in the repository", doc.display());
+                assert!(
+                    repo(p).exists(),
+                    "{} names {p}, which is not in the repository",
+                    doc.display()
+                );
             }
         }
     }
@@ -126,12 +146,17 @@ fn the_model_doc_keeps_the_specification_section_numbers() {
     ];
     let mut at = 0;
     for t in titles {
-        let found = text[at..].find(t).unwrap_or_else(|| panic!("docs/model.md lacks {t:?} after §{at}"));
+        let found = text[at..]
+            .find(t)
+            .unwrap_or_else(|| panic!("docs/model.md lacks {t:?} after §{at}"));
         at += found + t.len();
     }
     // the README's anchors into it
     let readme = std::fs::read_to_string(repo("README.md")).unwrap();
-    for anchor in ["docs/model.md#8-constants", "docs/model.md#11-verification-cases"] {
+    for anchor in [
+        "docs/model.md#8-constants",
+        "docs/model.md#11-verification-cases",
+    ] {
         if readme.contains(anchor) {
             let slug = anchor.split('#').nth(1).unwrap();
             let heading = text

@@ -462,9 +462,9 @@ where
     let mut cases = 0u64;
     let mut round = 0u64;
     // FNV-1a of the target name, so the targets draw different streams
-    let salt = target
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    let salt = target.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+    });
     loop {
         let seed = base_seed()
             .wrapping_mul(0x9e37_79b9_7f4a_7c15)
@@ -483,7 +483,10 @@ where
         let mut runner =
             TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &bytes));
         if let Err(e) = runner.run(&strategy, &property) {
-            panic!("fuzz target {target} (seed {}, round {round}): {e}", base_seed());
+            panic!(
+                "fuzz target {target} (seed {}, round {round}): {e}",
+                base_seed()
+            );
         }
         cases += 32;
         round += 1;
@@ -491,7 +494,10 @@ where
             break;
         }
     }
-    eprintln!("fuzz target {target}: {cases} cases in {:.1} s", time.as_secs_f64());
+    eprintln!(
+        "fuzz target {target}: {cases} cases in {:.1} s",
+        time.as_secs_f64()
+    );
     cases
 }
 
@@ -532,7 +538,9 @@ fn fuzz_parsers_and_stage_within_the_time_budget() {
         (prop::sample::select(ensemble_texts), mutation()),
         |((name, text), m)| ensemble_holds(&name, &mutate(&text, &m)),
     );
-    n += fuzz("schedule", share(1), schedule_text(), |t| schedule_holds(&t));
+    n += fuzz("schedule", share(1), schedule_text(), |t| {
+        schedule_holds(&t)
+    });
     n += fuzz("simulate_stage", share(4), stage_spec(), |spec| {
         stage_holds(spec, "simulate_stage")
     });

@@ -168,7 +168,9 @@ fn stage_meaning(run: &StageRun) -> Result<(), String> {
         .map(|s| s.state.theta_rad.to_degrees().abs())
         .fold(0.0, f64::max);
     if max_theta > 90.0 {
-        return Err(format!("{reason} after a deflection of {max_theta:.4e} deg"));
+        return Err(format!(
+            "{reason} after a deflection of {max_theta:.4e} deg"
+        ));
     }
     Ok(())
 }
@@ -402,7 +404,10 @@ fn every_numeric_leaf_of_every_example_is_rejected_by_key_or_meaningful() {
         }
     }
     let total: usize = counts.values().sum();
-    eprintln!("mutation sweep: {total} mutations of {} examples", examples.len());
+    eprintln!(
+        "mutation sweep: {total} mutations of {} examples",
+        examples.len()
+    );
     for (k, v) in &counts {
         eprintln!("  {k}: {v}");
     }
