@@ -1192,7 +1192,7 @@ impl ReportPage<'_> {
                  C; D, E and F use {} (highlighted row).</p>\n",
                 esc(k),
                 esc(&constant(*v)),
-                esc(&self.pc.bit.get(k).map_or("?".into(), |x| constant(x))),
+                esc(&self.pc.bit.get(k).map_or("?".into(), constant)),
             )),
             None => h.push_str(
                 "<p>No group constant is declared: all six studies use the same set.</p>\n",

@@ -258,8 +258,19 @@ fn within_limit<T: Send + 'static>(
     }
 }
 
+/// Most output-grid rows a fuzzed stage records. A finer grid only makes the output larger and
+/// the run proportionally slower, which is not a hang (see the regression test
+/// `a_fine_output_grid_is_slow_not_a_hang`), so it is coarsened to this many rows.
+const MAX_GRID_ROWS: f64 = 2e5;
+
 /// Simulates a validated stage and renders its outputs: no hang, no panic, no NaN.
-fn stage_holds(spec: StageSpec, what: &str) -> Result<(), TestCaseError> {
+fn stage_holds(mut spec: StageSpec, what: &str) -> Result<(), TestCaseError> {
+    if let Some(dt) = spec.solver.output_interval_s {
+        let span = spec.solver.t_max_s.min(1e3);
+        if dt > 0.0 && span / dt > MAX_GRID_ROWS {
+            spec.solver.output_interval_s = Some(span / MAX_GRID_ROWS);
+        }
+    }
     let what = what.to_string();
     let w = what.clone();
     within_limit(what, move || -> Result<(), String> {
@@ -550,3 +561,26 @@ fn fuzz_parsers_and_stage_within_the_time_budget() {
 // ---------------------------------------------------------------------------------------------
 // Regressions: inputs the harness once failed on
 // ---------------------------------------------------------------------------------------------
+
+/// Found by the 10-minute run (seed 13): the baseline with an output interval of 3.3 µs took
+/// more than 10 s in a debug build on a loaded machine. It is not a hang: the stage records
+/// one row per 3.3 µs of a 1.35 s stage (about 4·10⁵ rows), and finishes. This checks that it
+/// finishes and that the grid has the rows asked for.
+#[test]
+fn a_fine_output_grid_is_slow_not_a_hang() {
+    let mut spec = StageSpec::paper_baseline();
+    let dt = 3.269507687404839e-6;
+    spec.solver.output_interval_s = Some(dt);
+    let run = run_stage(&spec).expect("the baseline runs");
+    let grid = run
+        .trajectory
+        .iter()
+        .filter(|s| s.kind == mudpen::core::stage::SampleKind::Output)
+        .count() as f64;
+    let expected = run.summary.t_end_s / dt;
+    assert!(
+        (grid - expected).abs() <= 2.0,
+        "{grid} grid rows, expected {expected:.0}"
+    );
+    assert_eq!(run.summary.end_reason, "equilibrium");
+}
