@@ -643,9 +643,9 @@ fn legend_label(label: &str) -> String {
     let soil = |name: &str| -> Option<&'static str> {
         // the presets of docs/model.md §2
         match name {
-            "soft" => Some("soft soil (C = 2 kPa, φ = 36°)"),
-            "middle" => Some("middle soil (C = 50 kPa, φ = 25°)"),
-            "hard" => Some("hard soil (C = 100 kPa, φ = 16°)"),
+            "soft" => Some("soft (C = 2 kPa, φ = 36°)"),
+            "middle" => Some("middle (C = 50 kPa, φ = 25°)"),
+            "hard" => Some("hard (C = 100 kPa, φ = 16°)"),
             _ => None,
         }
     };
@@ -1459,6 +1459,43 @@ mod tests {
     }
 
     #[test]
+    fn legends_use_the_paper_symbols_and_units() {
+        assert_eq!(legend_label("alpha=pi/4"), "α = π/4");
+        assert_eq!(legend_label("F=2500N"), "F = 2500 N");
+        assert_eq!(legend_label("area=0.00625"), "A = 0.00625 m²");
+        assert_eq!(legend_label("change-0.2s"), "paper-a → middle at t = 0.2 s");
+        assert_eq!(legend_label("soft"), "soft (C = 2 kPa, φ = 36°)");
+        assert_eq!(legend_label("baseline"), "baseline");
+    }
+
+    #[test]
+    fn constants_show_five_significant_digits() {
+        assert_eq!(constant(0.138_700_000_000_000_01), "0.1387");
+        assert_eq!(constant(6_689.123_456_789), "6689.1");
+        assert_eq!(constant(28_469.0), "28469");
+        assert_eq!(constant(3.0), "3");
+        assert_eq!(constant(2e-5), "2.0000e-5");
+    }
+
+    #[test]
+    fn panels_side_by_side_add_their_widths() {
+        let panel = "<svg width=\"800\" height=\"500\" viewBox=\"0 0 800 500\"></svg>".to_string();
+        let two = beside(&[panel.clone(), panel]).unwrap();
+        assert!(
+            two.starts_with("<svg width=\"1600\" height=\"500\""),
+            "{two}"
+        );
+        assert!(two.contains("<svg x=\"800\" y=\"0\""), "{two}");
+    }
+
+    #[test]
+    fn trends_are_in_study_order() {
+        let t = trends(&[]);
+        let order: Vec<&str> = t.iter().map(|t| t.study).collect();
+        assert_eq!(order, ["C", "D", "E", "F"]);
+    }
+
+    #[test]
     fn trends_check_the_direction() {
         let rec = |study: &str, case: &str, model: f64| Record {
             study: study.into(),
@@ -1474,7 +1511,8 @@ mod tests {
             rec("E", "a", 3.0),
             rec("E", "b", 3.0),
         ]);
-        assert!(t[0].holds && t[0].rising);
+        let d = t.iter().find(|t| t.study == "D").unwrap();
+        assert!(d.holds && d.rising);
         let e = t.iter().find(|t| t.study == "E").unwrap();
         assert!(!e.holds, "a flat trend does not fall");
         assert!(

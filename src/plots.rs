@@ -1116,15 +1116,20 @@ fn with_overlap_notes(
     let on: Vec<Vec<bool>> = (0..n)
         .map(|j| (0..n).map(|i| lies_on(j, i)).collect())
         .collect();
+    // a note names the other curve by its label's head, before any parenthesis
+    let short: Vec<&str> = labels
+        .iter()
+        .map(|l| l.split(" (").next().unwrap_or(l).trim())
+        .collect();
     (0..n)
         .map(|j| {
             let coincides: Vec<&str> = (0..j)
                 .filter(|&i| on[j][i] && on[i][j])
-                .map(|i| labels[i].as_str())
+                .map(|i| short[i])
                 .collect();
             let part_of: Vec<&str> = (0..n)
                 .filter(|&i| on[j][i] && !on[i][j])
-                .map(|i| labels[i].as_str())
+                .map(|i| short[i])
                 .collect();
             let mut label = labels[j].clone();
             if !coincides.is_empty() {
@@ -1328,6 +1333,52 @@ mod tests {
         for s in must_contain {
             assert!(svg.contains(s), "missing text {s:?}");
         }
+    }
+
+    #[test]
+    fn coinciding_and_contained_curves_are_named_in_the_legend() {
+        let line = |n: usize, end: f64| -> Vec<(f64, f64)> {
+            (0..=n)
+                .map(|i| (end * i as f64 / n as f64, 0.5 * end * i as f64 / n as f64))
+                .collect()
+        };
+        let (long, same, short) = (line(100, 1.0), line(37, 1.0), line(50, 0.4));
+        let off: Vec<(f64, f64)> = long.iter().map(|&(x, y)| (x, y + 0.2)).collect();
+        let paths: Vec<&[(f64, f64)]> = vec![&long, &same, &short, &off];
+        let mut b = Bounds::default();
+        for p in &paths {
+            b.extend(p.iter().copied());
+        }
+        let labels = ["A (long)", "B", "C", "D"].map(String::from).to_vec();
+        let out = with_overlap_notes(labels, &paths, &b);
+        assert_eq!(
+            out[0], "A (long)",
+            "the first of two coinciding curves has no note"
+        );
+        assert_eq!(out[1], "B (coincides with A)");
+        assert_eq!(out[2], "C (lies on A, B)");
+        assert_eq!(out[3], "D");
+    }
+
+    #[test]
+    fn every_series_of_a_multi_series_chart_has_its_own_dash_and_marker() {
+        let styles: Vec<SeriesStyle> = (0..5).map(|i| SeriesStyle::of(i, 5)).collect();
+        for (i, a) in styles.iter().enumerate() {
+            for b in &styles[i + 1..] {
+                assert!(a.dash != b.dash && a.marker != b.marker, "{a:?} {b:?}");
+            }
+        }
+        assert_eq!(
+            SeriesStyle::of(0, 1).marker,
+            None,
+            "a lone curve has no markers"
+        );
+        let s = [
+            Series::new("a", vec![(0.0, 0.0), (1.0, 1.0)]),
+            Series::new("b", vec![(0.0, 0.0), (1.0, 1.0)]),
+        ];
+        let svg = line_chart(&chart("two", &s)).unwrap();
+        assert!(svg.contains("b (coincides with a)"), "{svg}");
     }
 
     fn chart<'a>(title: &'a str, series: &'a [Series]) -> LineChart<'a> {
