@@ -1088,10 +1088,16 @@ fn sig(v: f64, sig: usize) -> String {
 /// values are in `reproduction.json` and `constants.toml`).
 fn constant(v: f64) -> String {
     let s = sig(v, 5);
-    if s.contains('.') && !s.contains('e') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
+    let trim = |m: &str| -> String {
+        if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            m.to_string()
+        }
+    };
+    match s.split_once('e') {
+        Some((mantissa, exp)) => format!("{}e{exp}", trim(mantissa)),
+        None => trim(&s),
     }
 }
 
@@ -1474,7 +1480,8 @@ mod tests {
         assert_eq!(constant(6_689.123_456_789), "6689.1");
         assert_eq!(constant(28_469.0), "28469");
         assert_eq!(constant(3.0), "3");
-        assert_eq!(constant(2e-5), "2.0000e-5");
+        assert_eq!(constant(2e-5), "2e-5");
+        assert_eq!(constant(1_307_812.5), "1.3078e6");
     }
 
     #[test]

@@ -261,7 +261,7 @@ fn within_limit<T: Send + 'static>(
 /// Most output-grid rows a fuzzed stage records. A finer grid only makes the output larger and
 /// the run proportionally slower, which is not a hang (see the regression test
 /// `a_fine_output_grid_is_slow_not_a_hang`), so it is coarsened to this many rows.
-const MAX_GRID_ROWS: f64 = 2e5;
+const MAX_GRID_ROWS: f64 = 5e4;
 
 /// Simulates a validated stage and renders its outputs: no hang, no panic, no NaN.
 fn stage_holds(mut spec: StageSpec, what: &str) -> Result<(), TestCaseError> {
@@ -583,4 +583,29 @@ fn a_fine_output_grid_is_slow_not_a_hang() {
         "{grid} grid rows, expected {expected:.0}"
     );
     assert_eq!(run.summary.end_reason, "equilibrium");
+}
+
+/// Found by the second 10-minute run (seed 13, round 73, on a machine with a load of about 8
+/// on 2 cores): the baseline with a viscous rotation c_q = 17 848 N·m·s/rad (inertial) and a
+/// 1.5 µs output grid (coarsened by the harness; here 5·10⁴ rows over the 10 s limit) gave no
+/// answer within 10 s. Run alone it finishes (3.6 s in a debug build with 2·10⁵ rows, most of it
+/// rendering), at `time_limit`: the creep stop is never reached. This checks that it finishes
+/// with finite outputs; the harness now keeps grids at 5·10⁴ rows so a loaded machine does not
+/// pass for a hang.
+#[test]
+fn viscous_rotation_on_a_fine_grid_finishes() {
+    let mut spec = StageSpec::paper_baseline();
+    spec.constants.rotation_viscosity_n_m_s_rad = 17_847.787_141_118_224;
+    spec.solver.output_interval_s = Some(10.0 / MAX_GRID_ROWS);
+    let t0 = Instant::now();
+    let run = run_stage(&spec).expect("the stage runs");
+    StageFiles::render(&run).expect("finite outputs");
+    eprintln!(
+        "viscous rotation: {} samples, {} steps, end {} at {} s, {:.2} s wall",
+        run.trajectory.len(),
+        run.summary.solver.steps,
+        run.summary.end_reason,
+        run.summary.t_end_s,
+        t0.elapsed().as_secs_f64()
+    );
 }
