@@ -255,9 +255,10 @@ fn every_figure_is_valid_svg_with_the_case_labels() {
         );
         assert!(svg.contains("<polyline"), "{file}: no curve");
         for (study, label) in CASES.iter().filter(|(s, _)| studies.contains(s)) {
+            let legend = legend_text(label);
             assert!(
-                svg.contains(&format!("\n{label}\n")),
-                "{file}: legend lacks {study} case {label}"
+                svg.contains(&format!("\n{legend}")),
+                "{file}: legend lacks {study} case {label} as {legend:?}"
             );
         }
     }
@@ -413,4 +414,18 @@ fn a_declared_group_constant_is_recorded_and_marked() {
     assert!(html.contains("Declared A/B/C group constant"));
     let toml = std::fs::read_to_string(out.join("constants.toml")).unwrap();
     assert!(toml.contains("[group_abc]\nk3_n_m = 9000.0"), "{toml}");
+}
+
+/// The legend text of a case label: the paper's symbol with its unit (issue 13).
+fn legend_text(label: &str) -> String {
+    match label.split_once('=') {
+        Some(("alpha", v)) => format!("α = {}", v.replace("pi", "π")),
+        Some(("F", v)) => format!("F = {} N", v.trim_end_matches('N')),
+        Some(("area", v)) => format!("A = {v} m²"),
+        _ => match label.strip_prefix("change-") {
+            Some(t) => format!("paper-a → middle at t = {} s", t.trim_end_matches('s')),
+            None if ["soft", "middle", "hard"].contains(&label) => format!("{label} (C = "),
+            None => label.to_string(),
+        },
+    }
 }
