@@ -1,5 +1,5 @@
 //! `mudpen paper` through the library API: the reproduction package of Section IV
-//! (MODEL.md §9 `reproduction.json`, §10 studies A-F), written to temporary directories.
+//! (docs/model.md §9 `reproduction.json`, §10 studies A-F), written to temporary directories.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -8,7 +8,7 @@ use mudpen::core::params::NUMERIC_KEYS;
 use mudpen::paper::{case_dir_name, paper_command, PaperOptions, PaperReport, FIGURE_FILES};
 use serde_json::Value;
 
-/// The cases of MODEL.md §10 with their exact labels, and the number of quantities each
+/// The cases of docs/model.md §10 with their exact labels, and the number of quantities each
 /// reports (B: our choice, at least one).
 const CASES: [(&str, &str); 17] = [
     ("A", "baseline"),
@@ -99,7 +99,7 @@ fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
         "group_abc = {group}"
     );
 
-    // Records: exactly the six keys, one per case × quantity of MODEL.md §10.
+    // Records: exactly the six keys, one per case × quantity of docs/model.md §10.
     let records = doc["records"].as_array().unwrap();
     assert_eq!(records.len(), report.records.len());
     let mut per_case: BTreeMap<(String, String), usize> = BTreeMap::new();
@@ -131,7 +131,7 @@ fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
     }
     assert_eq!(
         seen, labels,
-        "cases in MODEL.md §10 order with their exact labels"
+        "cases in docs/model.md §10 order with their exact labels"
     );
     let per_study = |s: &str| -> usize {
         per_case
@@ -255,9 +255,10 @@ fn every_figure_is_valid_svg_with_the_case_labels() {
         );
         assert!(svg.contains("<polyline"), "{file}: no curve");
         for (study, label) in CASES.iter().filter(|(s, _)| studies.contains(s)) {
+            let legend = legend_text(label);
             assert!(
-                svg.contains(&format!("\n{label}\n")),
-                "{file}: legend lacks {study} case {label}"
+                svg.contains(&format!("\n{legend}")),
+                "{file}: legend lacks {study} case {label} as {legend:?}"
             );
         }
     }
@@ -413,4 +414,18 @@ fn a_declared_group_constant_is_recorded_and_marked() {
     assert!(html.contains("Declared A/B/C group constant"));
     let toml = std::fs::read_to_string(out.join("constants.toml")).unwrap();
     assert!(toml.contains("[group_abc]\nk3_n_m = 9000.0"), "{toml}");
+}
+
+/// The legend text of a case label: the paper's symbol with its unit (issue 13).
+fn legend_text(label: &str) -> String {
+    match label.split_once('=') {
+        Some(("alpha", v)) => format!("α = {}", v.replace("pi", "π")),
+        Some(("F", v)) => format!("F = {} N", v.trim_end_matches('N')),
+        Some(("area", v)) => format!("A = {v} m²"),
+        _ => match label.strip_prefix("change-") {
+            Some(t) => format!("paper-a → middle at t = {} s", t.trim_end_matches('s')),
+            None if ["soft", "middle", "hard"].contains(&label) => format!("{label} (C = "),
+            None => label.to_string(),
+        },
+    }
 }
