@@ -10,6 +10,8 @@
 //! - [`studies`]: the paper's Section IV studies as cases and paper-vs-model records;
 //! - [`paper`]: `mudpen paper`, the reproduction of Section IV with its report;
 //! - [`calibrate`]: `mudpen calibrate`, seeded global fitting of constants to reference data;
+//! - [`posterior`]: `mudpen posterior`, the posterior of the calibrated constants (MCMC), its
+//!   identifiability table and prediction bands;
 //! - [`app`]: what each CLI command does.
 #![warn(missing_docs)]
 
@@ -21,6 +23,7 @@ pub mod ensemble;
 pub mod output;
 pub mod paper;
 pub mod plots;
+pub mod posterior;
 pub mod scenario;
 pub mod sensitivity;
 pub mod studies;

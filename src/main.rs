@@ -87,6 +87,31 @@ enum Command {
         #[arg(long)]
         no_progress: bool,
     },
+    /// Sample the constants consistent with the paper's numbers (Bayesian posterior, MCMC).
+    ///
+    /// CONFIG names a calibration config (its bounds are the priors, its studies the data;
+    /// IV.B and IV.F are never fitted) and the constants the walkers start around, plus the
+    /// sampler and the error model of the published numbers (see docs/calibration.md). Writes
+    /// DIR/chain.csv and DIR/posterior.csv (the draws, and the kept sets that `paper
+    /// --posterior` reads), DIR/identifiability.csv, DIR/correlations.csv, DIR/bands.csv
+    /// (p05/p50/p95 of every quantity of every study A-F) and DIR/posterior.json (R-hat, ESS).
+    /// The same seed gives the same sample on any thread count.
+    Posterior {
+        /// Posterior config, e.g. data/posterior.toml.
+        config: PathBuf,
+        /// Output directory.
+        #[arg(long, short, default_value = "out/posterior")]
+        out: PathBuf,
+        /// Seed (overrides the config's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (default: one per core; results do not depend on it).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Do not draw a progress bar.
+        #[arg(long)]
+        no_progress: bool,
+    },
     /// Plan a stage-by-stage control programme that threads under a hull.
     ///
     /// Searches schedules of steer (toolface, propulsion) and drill (length) stages, simulated
@@ -282,6 +307,24 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
                 r.evaluations,
                 out.display()
             )?;
+        }
+        Command::Posterior {
+            config,
+            out,
+            seed,
+            threads,
+            no_progress,
+        } => {
+            let report = mudpen::posterior::posterior_command(
+                &config,
+                &out,
+                &mudpen::posterior::PosteriorOptions {
+                    seed,
+                    threads,
+                    progress: !no_progress,
+                },
+            )?;
+            writeln!(stdout, "{report}\nwrote {}", out.display())?;
         }
         Command::Ensemble {
             scenario,
