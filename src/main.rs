@@ -59,6 +59,13 @@ enum Command {
         /// Constants file (default: the shipped calibrated set, data/calibrated.toml).
         #[arg(long)]
         constants: Option<PathBuf>,
+        /// Posterior sample (a `posterior` posterior.csv) for the 90 % prediction bands of every
+        /// record (default: the shipped data/posterior.csv, used with the shipped constants).
+        #[arg(long, conflicts_with = "no_bands")]
+        posterior: Option<PathBuf>,
+        /// Leave out the prediction bands.
+        #[arg(long)]
+        no_bands: bool,
         /// Do not draw a progress bar.
         #[arg(long)]
         no_progress: bool,
@@ -271,14 +278,22 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Paper {
             out,
             constants,
+            posterior,
+            no_bands,
             no_progress,
         } => {
-            let report = mudpen::paper::paper_command(
+            let bands = match (posterior, no_bands) {
+                (_, true) => mudpen::posterior::BandSource::Off,
+                (Some(file), false) => mudpen::posterior::BandSource::File(file),
+                (None, false) => mudpen::posterior::BandSource::Auto,
+            };
+            let report = mudpen::paper::paper_command_with_bands(
                 &out,
                 &mudpen::paper::PaperOptions {
                     constants,
                     progress: !no_progress,
                 },
+                &bands,
             )?;
             writeln!(stdout, "{report}")?;
         }

@@ -42,6 +42,7 @@ use crate::output::{ensure_dir, write_atomic, StageFiles};
 use crate::plots::{
     line_chart, path_with_poses, poses_at_times, LineChart, PathCase, Pose, Series,
 };
+use crate::posterior::{Band, BandSource};
 use crate::studies::{
     paper_cases, records, run_cases, CaseRun, PaperConstants, Record, ReferenceData, STUDIES,
 };
@@ -187,6 +188,8 @@ pub struct CaseDir {
 pub struct PaperReport {
     /// Every case × reported quantity, as written to `reproduction.json`.
     pub records: Vec<Record>,
+    /// The 90 % prediction band of each record (same order), when a posterior sample was used.
+    pub bands: Option<Vec<Band>>,
     /// Wall time of the whole command, s.
     pub elapsed_s: f64,
     /// The output directory.
@@ -271,6 +274,17 @@ pub fn case_dir_name(label: &str) -> String {
 /// failed stage (naming the study and case), a non-finite result, or an I/O failure. Nothing is
 /// written unless every case ran and every file rendered.
 pub fn paper_command(out: &Path, opts: &PaperOptions) -> Result<PaperReport> {
+    paper_command_with_bands(out, opts, &BandSource::Auto)
+}
+
+/// [`paper_command`] with the prediction bands of `bands` (see
+/// [`posterior::paper_bands`](crate::posterior::paper_bands)): every record of
+/// `reproduction.json` then carries `band: {p05, p50, p95}`, and the report shows them.
+pub fn paper_command_with_bands(
+    out: &Path,
+    opts: &PaperOptions,
+    bands: &BandSource,
+) -> Result<PaperReport> {
     let start = Instant::now();
     let (pc, source) = load_constants(opts)?;
     let cases = paper_cases(&pc).context("building the Section IV cases")?;
@@ -287,9 +301,11 @@ pub fn paper_command(out: &Path, opts: &PaperOptions) -> Result<PaperReport> {
     let pairs: Vec<_> = runs.iter().map(|r| (&r.case, &r.run.summary)).collect();
     let recs = records(&pairs, &reference);
     check_records(&recs)?;
+    let bands = crate::posterior::paper_bands(&pc, bands, opts.constants.is_none(), &recs)
+        .context("computing the prediction bands")?;
 
     let constants = constants_json(&pc)?;
-    let reproduction = reproduction_bytes(&constants, &recs)?;
+    let reproduction = reproduction_bytes(&constants, &recs, bands.as_deref())?;
 
     // Per-case files.
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
@@ -335,6 +351,7 @@ pub fn paper_command(out: &Path, opts: &PaperOptions) -> Result<PaperReport> {
         pc: &pc,
         source: &source,
         records: &recs,
+        bands: bands.as_deref(),
         worst: &worst,
         trends: &trends,
         case_dirs: &case_dirs,
@@ -360,6 +377,7 @@ pub fn paper_command(out: &Path, opts: &PaperOptions) -> Result<PaperReport> {
 
     Ok(PaperReport {
         records: recs,
+        bands,
         elapsed_s: start.elapsed().as_secs_f64(),
         out: out.to_path_buf(),
         worst,
@@ -507,16 +525,29 @@ fn constants_json(pc: &PaperConstants) -> Result<serde_json::Map<String, serde_j
 fn reproduction_bytes(
     constants: &serde_json::Map<String, serde_json::Value>,
     recs: &[Record],
+    bands: Option<&[Band]>,
 ) -> Result<Vec<u8>> {
+    #[derive(Serialize)]
+    struct Banded<'a> {
+        #[serde(flatten)]
+        record: &'a Record,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        band: Option<&'a Band>,
+    }
     #[derive(Serialize)]
     struct Reproduction<'a> {
         constants: &'a serde_json::Map<String, serde_json::Value>,
-        records: &'a [Record],
+        records: Vec<Banded<'a>>,
     }
-    let mut bytes = serde_json::to_vec_pretty(&Reproduction {
-        constants,
-        records: recs,
-    })?;
+    let records = recs
+        .iter()
+        .enumerate()
+        .map(|(i, record)| Banded {
+            record,
+            band: bands.and_then(|b| b.get(i)),
+        })
+        .collect();
+    let mut bytes = serde_json::to_vec_pretty(&Reproduction { constants, records })?;
     bytes.push(b'\n');
     Ok(bytes)
 }
@@ -1000,6 +1031,7 @@ struct ReportPage<'a> {
     pc: &'a PaperConstants,
     source: &'a str,
     records: &'a [Record],
+    bands: Option<&'a [Band]>,
     worst: &'a [StudyWorst],
     trends: &'a [Trend],
     case_dirs: &'a [CaseDir],
@@ -1218,15 +1250,16 @@ impl ReportPage<'_> {
              reported quantity, as in <code>reproduction.json</code>. Rows missing the paper by \
              more than {:.0} % are highlighted.</p>\n<table>\n<tr><th>study</th><th>case</th>\
              <th>quantity</th><th>unit</th><th>paper</th><th>model</th><th>error</th>\
-             <th>use</th></tr>\n",
-            MISS_THRESHOLD * 100.0
+             <th>use</th>{}</tr>\n",
+            MISS_THRESHOLD * 100.0,
+            crate::posterior::band_header(self.bands.is_some()),
         ));
-        for r in self.records {
+        for (i, r) in self.records.iter().enumerate() {
             let class = if is_miss(r) { " class=\"miss\"" } else { "" };
             h.push_str(&format!(
                 "<tr{class}><td>{}</td><td>{}</td><td><code>{}</code></td><td>{}</td>\
                  <td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td>\
-                 <td>{}</td></tr>\n",
+                 <td>{}</td>{}</tr>\n",
                 esc(&r.study),
                 esc(&r.case),
                 esc(&r.quantity),
@@ -1235,6 +1268,7 @@ impl ReportPage<'_> {
                 esc(&r.model.map_or("–".into(), |m| sig(m, 4))),
                 esc(&r.rel_error().map_or("–".into(), pct)),
                 esc(record_use(r)),
+                crate::posterior::band_cell(self.bands.and_then(|b| b.get(i)), r.paper),
             ));
         }
         h.push_str("</table>\n");

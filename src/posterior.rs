@@ -1639,3 +1639,29 @@ pub fn paper_bands(
         .collect::<anyhow::Result<Vec<_>>>()
         .map(Some)
 }
+
+/// The band column header of the report's records table (empty without bands).
+pub fn band_header(with_bands: bool) -> &'static str {
+    if with_bands {
+        "<th>90 % band (p05 – p95, median)</th>"
+    } else {
+        ""
+    }
+}
+
+/// The band cell of one record in the report's table: `p05 – p95 (p50)`, marked when the
+/// paper's value lies outside (empty without bands).
+pub fn band_cell(band: Option<&Band>, paper: Option<f64>) -> String {
+    let Some(b) = band else {
+        return String::new();
+    };
+    let outside = paper.is_some_and(|p| !b.contains(p));
+    format!(
+        "<td class=\"n{}\">{} – {} ({}){}</td>",
+        if outside { " fail" } else { "" },
+        sig4(b.p05),
+        sig4(b.p95),
+        sig4(b.p50),
+        if outside { " paper outside" } else { "" }
+    )
+}
