@@ -475,7 +475,10 @@ pub enum PosteriorError {
 
 impl<'a> Posterior<'a> {
     /// The fitted records of `reference` (as a calibration selects them) and their error terms.
-    pub fn new(config: &'a PosteriorConfig, reference: &ReferenceData) -> Result<Self, PosteriorError> {
+    pub fn new(
+        config: &'a PosteriorConfig,
+        reference: &ReferenceData,
+    ) -> Result<Self, PosteriorError> {
         let cal = &config.calibration;
         let cases = paper_cases(&cal.start).map_err(CalibrateError::Start)?;
         for (index, r) in reference.records.iter().enumerate() {
@@ -887,7 +890,11 @@ impl PosteriorSets {
                 }
                 Ok(v)
             };
-            values.push(cols.iter().map(|&i| num(i)).collect::<anyhow::Result<_>>()?);
+            values.push(
+                cols.iter()
+                    .map(|&i| num(i))
+                    .collect::<anyhow::Result<_>>()?,
+            );
             model_error.push(num(sigma_col)?);
         }
         if values.is_empty() {
@@ -1136,7 +1143,10 @@ pub fn identifiability(
     let chain = &outcome.chain;
     let burn = outcome.burn_in;
     let n = ((chain.iterations - burn) * chain.walkers) as f64;
-    let draws = || (burn..chain.iterations).flat_map(move |t| (0..chain.walkers).map(move |w| chain.position(t, w)));
+    let draws = || {
+        (burn..chain.iterations)
+            .flat_map(move |t| (0..chain.walkers).map(move |w| chain.position(t, w)))
+    };
     let mut mean = vec![0.0; d];
     for p in draws() {
         for i in 0..d {
@@ -1385,13 +1395,21 @@ pub fn posterior_command(
             }
         })
         .collect();
-    let param_names: Vec<String> = cfg.calibration.parameters.iter().map(Parameter::name).collect();
+    let param_names: Vec<String> = cfg
+        .calibration
+        .parameters
+        .iter()
+        .map(Parameter::name)
+        .collect();
     crate::output::write_atomic(&out.join("chain.csv"), &sets_csv(&param_names, &all)?)?;
     crate::output::write_atomic(
         &out.join("posterior.csv"),
         &sets_csv(&param_names, &outcome.sets)?,
     )?;
-    crate::output::write_atomic(&out.join("identifiability.csv"), &identifiability_csv(&table)?)?;
+    crate::output::write_atomic(
+        &out.join("identifiability.csv"),
+        &identifiability_csv(&table)?,
+    )?;
     crate::output::write_atomic(
         &out.join("correlations.csv"),
         &correlations_csv(&outcome.names, &corr)?,
@@ -1470,7 +1488,12 @@ fn identifiability_csv(table: &[Identifiability]) -> anyhow::Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let studies: Vec<String> = table
         .first()
-        .map(|t| t.study_share.iter().map(|(s, _)| format!("share_{s}")).collect())
+        .map(|t| {
+            t.study_share
+                .iter()
+                .map(|(s, _)| format!("share_{s}"))
+                .collect()
+        })
         .unwrap_or_default();
     let mut header: Vec<String> = [
         "parameter",
@@ -1534,7 +1557,10 @@ fn correlations_csv(names: &[String], corr: &[Vec<f64>]) -> anyhow::Result<Vec<u
     Ok(w.into_inner()?)
 }
 
-fn bands_csv(bands: &[RecordBand], fitted: &dyn Fn(&RecordBand) -> bool) -> anyhow::Result<Vec<u8>> {
+fn bands_csv(
+    bands: &[RecordBand],
+    fitted: &dyn Fn(&RecordBand) -> bool,
+) -> anyhow::Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
         "study",
@@ -1554,7 +1580,10 @@ fn bands_csv(bands: &[RecordBand], fitted: &dyn Fn(&RecordBand) -> bool) -> anyh
     ])?;
     let opt = |v: Option<f64>| v.map_or(String::new(), num);
     for b in bands {
-        let inside = |band: &Band| b.paper.map_or(String::new(), |p| band.contains(p).to_string());
+        let inside = |band: &Band| {
+            b.paper
+                .map_or(String::new(), |p| band.contains(p).to_string())
+        };
         w.write_record([
             b.study.clone(),
             b.case.clone(),
@@ -1664,4 +1693,129 @@ pub fn band_cell(band: Option<&Band>, paper: Option<f64>) -> String {
         sig4(b.p50),
         if outside { " paper outside" } else { "" }
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(error: &str) -> PosteriorConfig {
+        let cal = CalibrationConfig::from_toml_str(
+            "start = \"s.toml\"\nstudies = [\"D\"]\n[optimizer]\nmethod = \"nelder-mead\"\n\
+             [[parameter]]\nkey = \"k3_n_m\"\nmin = 1000.0\nmax = 100000.0\nscale = \"log\"\n",
+            PaperConstants::reference(),
+        )
+        .unwrap();
+        let t: PosteriorToml = from_toml_str(&format!(
+            "calibration = \"c.toml\"\ninit = \"i.toml\"\n[sampler]\nwalkers = 4\n\
+             iterations = 20\nsets = 5\n{error}"
+        ))
+        .unwrap();
+        t.to_config(cal, PaperConstants::reference()).unwrap()
+    }
+
+    #[test]
+    fn the_likelihood_is_the_stated_error_model() {
+        let cfg = config("");
+        assert_eq!(cfg.dim(), 2);
+        assert_eq!(cfg.coordinate_names(), ["k3_n_m", MODEL_ERROR_COLUMN]);
+        // σ's unit coordinate is log-uniform over [0.005, 0.5]: its middle is 0.05.
+        let (v, s) = cfg.values_at(&[0.5, 0.5]);
+        assert!(
+            (v[0] - 1e4).abs() < 1e-6 && (s - 0.05).abs() < 1e-12,
+            "{v:?} {s}"
+        );
+        assert!((cfg.sigma_unit(0.05).unwrap() - 0.5).abs() < 1e-12);
+        let post = Posterior::new(&cfg, &ReferenceData::published()).unwrap();
+        assert_eq!(post.records(), 18);
+        // Hand calculation on the first two records of D (x = 0.112 m, z = 0.065 m): model
+        // values 10 % high, σ = 0.05.
+        let t = &post.targets;
+        assert_eq!((t[0].paper, t[1].paper), (0.112, 0.065));
+        assert!((t[0].round_var - 1e-6 / 12.0).abs() < 1e-20);
+        let mut model: Vec<f64> = t.iter().map(|t| t.paper).collect();
+        model[0] *= 1.1;
+        model[1] *= 1.1;
+        let expect: f64 = t
+            .iter()
+            .zip(&model)
+            .map(|(t, m)| {
+                let v = (0.05 * t.paper).powi(2) + t.round_var;
+                -0.5 * ((m - t.paper).powi(2) / v + v.ln())
+            })
+            .sum();
+        let l = post.log_likelihood(&model, 0.05);
+        assert!((l - expect).abs() < 1e-9 * expect.abs());
+        // Both 10 % misses: r²/v ≈ (0.1/0.05)² = 4 each, less the rounding's share.
+        let exact: Vec<f64> = t.iter().map(|t| t.paper).collect();
+        let d = post.log_likelihood(&exact, 0.05) - l;
+        assert!(d > 3.8 && d < 4.0, "{d}");
+        // Outside the prior: −∞.
+        assert_eq!(post.log_posterior(&[1.2, 0.5]), f64::NEG_INFINITY);
+        assert_eq!(post.log_posterior(&[0.5, -0.1]), f64::NEG_INFINITY);
+        assert!(post.log_posterior(&[0.5, 0.5]).is_finite());
+    }
+
+    #[test]
+    fn a_fixed_model_error_is_not_sampled() {
+        let cfg = config("[error]\nmodel_error = 0.1\nrounding = false\n");
+        assert_eq!(cfg.dim(), 1);
+        assert_eq!(cfg.values_at(&[0.0]).1, 0.1);
+        let post = Posterior::new(&cfg, &ReferenceData::published()).unwrap();
+        assert!(post.targets.iter().all(|t| t.round_var == 0.0));
+    }
+
+    #[test]
+    fn bands_and_cells() {
+        let b = Band::of(&(0..=100).map(f64::from).collect::<Vec<_>>());
+        assert_eq!((b.p05, b.p50, b.p95), (5.0, 50.0, 95.0));
+        assert!(b.contains(5.0) && !b.contains(95.5));
+        assert!(band_cell(Some(&b), Some(96.0)).contains("fail"));
+        assert!(!band_cell(Some(&b), Some(50.0)).contains("fail"));
+        assert!(band_cell(None, Some(1.0)).is_empty());
+        assert_eq!(band_header(false), "");
+        assert_eq!(printed_unit(1225.0), 1.0);
+        assert!((printed_unit(0.13) - 0.01).abs() < 1e-15);
+        assert!((printed_unit(3.3) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sets_csv_round_trips() {
+        let names = vec!["k3_n_m".to_string(), "group_abc.k3_n_m".to_string()];
+        let rows = vec![
+            KeptSet {
+                iteration: 3,
+                walker: 1,
+                log_posterior: -1.5,
+                values: vec![20_000.0, 7000.0],
+                model_error: 0.04,
+            },
+            KeptSet {
+                iteration: 4,
+                walker: 0,
+                log_posterior: -1.25,
+                values: vec![30_000.0, 6000.0],
+                model_error: 0.06,
+            },
+        ];
+        let text = String::from_utf8(sets_csv(&names, &rows).unwrap()).unwrap();
+        let sets = PosteriorSets::from_csv(&text).unwrap();
+        assert_eq!(
+            sets.parameters,
+            [
+                ("k3_n_m".to_string(), Group::Main),
+                ("k3_n_m".to_string(), Group::Abc)
+            ]
+        );
+        assert_eq!(sets.model_error, [0.04, 0.06]);
+        let pc = sets.constants(&PaperConstants::reference(), 1).unwrap();
+        assert_eq!(pc.bit.k3_n_m, 30_000.0);
+        assert_eq!(pc.group_abc, Some(("k3_n_m".into(), 6000.0)));
+        let mut other = PaperConstants::reference();
+        other.group_abc = Some(("c2_n_rad2".into(), 1.0));
+        assert!(sets.constants(&other, 0).is_err());
+        assert!(PosteriorSets::from_csv("iteration,walker,k4\n").is_err());
+        assert!(PosteriorSets::from_csv("k3_n_m,model_error_rel\n").is_err());
+        assert!(PosteriorSets::from_csv("k3_n_m,model_error_rel\nnan,0.1\n").is_err());
+    }
 }

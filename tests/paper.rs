@@ -105,9 +105,17 @@ fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
     let mut per_case: BTreeMap<(String, String), usize> = BTreeMap::new();
     for r in records {
         let keys: Vec<&str> = r.as_object().unwrap().keys().map(String::as_str).collect();
-        let mut expect = ["case", "model", "paper", "quantity", "study", "unit"];
+        // `band`: the 90 % prediction band of the shipped posterior sample (src/posterior.rs).
+        let mut expect = [
+            "band", "case", "model", "paper", "quantity", "study", "unit",
+        ];
         expect.sort_unstable();
         assert_eq!(keys, expect, "{r}");
+        let b = &r["band"];
+        assert!(
+            b["p05"].as_f64() <= b["p50"].as_f64() && b["p50"].as_f64() <= b["p95"].as_f64(),
+            "{r}"
+        );
         assert!(r["model"].is_f64(), "{r}");
         let (study, case) = (r["study"].as_str().unwrap(), r["case"].as_str().unwrap());
         *per_case.entry((study.into(), case.into())).or_default() += 1;

@@ -8,6 +8,7 @@
 use std::path::PathBuf;
 
 use mudpen::calibrate::CalibrationConfig;
+use mudpen::core::stage::stage_summary;
 use mudpen::posterior::sampler::walker_rng;
 use mudpen::posterior::{
     bands, load_posterior, posterior_command, sample_posterior, PosteriorOptions, PosteriorSets,
@@ -15,7 +16,6 @@ use mudpen::posterior::{
 };
 use mudpen::scenario::from_toml_str;
 use mudpen::studies::{paper_cases, quantity, PaperConstants, Record, ReferenceData};
-use mudpen::core::stage::stage_summary;
 use rand::Rng;
 
 const CALIBRATION: &str = r#"
@@ -141,7 +141,14 @@ fn bands_from_synthetic_records_cover_the_truth_at_about_ninety_percent() {
         let loaded = load_posterior(&fx.path("posterior.toml"), None).unwrap();
         let out = sample_posterior(&loaded.config, &reference, &|_, _| {}).unwrap();
         let sets = PosteriorSets::of(&loaded.config, &out);
-        let b = bands(&loaded.config.calibration.start, &sets, &reference, false, 1).unwrap();
+        let b = bands(
+            &loaded.config.calibration.start,
+            &sets,
+            &reference,
+            false,
+            1,
+        )
+        .unwrap();
         assert_eq!(b.len(), truth.len());
         for (band, (r, m)) in b.iter().zip(&truth) {
             assert_eq!((&band.study, &band.case), (&r.study, &r.case));
@@ -163,6 +170,7 @@ fn bands_from_synthetic_records_cover_the_truth_at_about_ninety_percent() {
         .enumerate()
     {
         let rate = covered[k] as f64 / total[k] as f64;
+        eprintln!("{what}: {}/{} = {rate:.3}", covered[k], total[k]);
         // Nominal 0.9. The records of one data set share its posterior, so the spread over
         // six data sets is wide: accept 0.7-1.0 (a band without the parameter uncertainty,
         // or a predictive band without σ, falls far below).
@@ -189,8 +197,13 @@ fn the_sample_does_not_depend_on_the_thread_count() {
             },
         )
         .unwrap();
-        ["chain.csv", "posterior.csv", "bands.csv", "identifiability.csv"]
-            .map(|f| std::fs::read(fx.path(dir).join(f)).unwrap())
+        [
+            "chain.csv",
+            "posterior.csv",
+            "bands.csv",
+            "identifiability.csv",
+        ]
+        .map(|f| std::fs::read(fx.path(dir).join(f)).unwrap())
     };
     let one = run(1, "one");
     assert_eq!(one, run(3, "three"));
@@ -231,11 +244,23 @@ fn config_errors_name_the_key() {
             .key_path()
             .to_string()
     };
-    assert_eq!(err(&base.replace("walkers = 8", "walkers = 7")), "sampler.walkers");
-    assert_eq!(err(&base.replace("walkers = 8", "walkers = 2")), "sampler.walkers");
-    assert_eq!(err(&base.replace("burn_in = 10", "burn_in = 29")), "sampler.burn_in");
+    assert_eq!(
+        err(&base.replace("walkers = 8", "walkers = 7")),
+        "sampler.walkers"
+    );
+    assert_eq!(
+        err(&base.replace("walkers = 8", "walkers = 2")),
+        "sampler.walkers"
+    );
+    assert_eq!(
+        err(&base.replace("burn_in = 10", "burn_in = 29")),
+        "sampler.burn_in"
+    );
     assert_eq!(err(&base.replace("sets = 10", "sets = 0")), "sampler.sets");
-    assert_eq!(err(&base.replace("sets = 10", "sets = 1000")), "sampler.sets");
+    assert_eq!(
+        err(&base.replace("sets = 10", "sets = 1000")),
+        "sampler.sets"
+    );
     assert_eq!(
         err(&base.replace("init_spread = 0.5", "init_spread = 0.0")),
         "sampler.init_spread"
@@ -257,10 +282,16 @@ fn config_errors_name_the_key() {
         "error.model_error_max"
     );
     assert_eq!(err(&base.replace("seed", "sed")), "sed");
-    assert_eq!(err(&base.replace("[sampler]", "[sampler]\nthin = 3")), "sampler.thin");
+    assert_eq!(
+        err(&base.replace("[sampler]", "[sampler]\nthin = 3")),
+        "sampler.thin"
+    );
     // Errors inside the named files are nested at the key that names them.
     let fx = Fixture::new(&base);
-    fx.write("calibration.toml", &CALIBRATION.replace("[\"D\"]", "[\"F\"]"));
+    fx.write(
+        "calibration.toml",
+        &CALIBRATION.replace("[\"D\"]", "[\"F\"]"),
+    );
     let e = load_posterior(&fx.path("posterior.toml"), None).unwrap_err();
     assert_eq!(e.key_path(), "calibration");
     assert_eq!(e.nested().unwrap().key_path(), "studies[0]");

@@ -582,10 +582,7 @@ mod tests {
                 positions[t * walkers + w] = v;
             }
         }
-        let ar = Chain {
-            positions,
-            ..chain
-        };
+        let ar = Chain { positions, ..chain };
         let (tau, _) = integrated_time(&ar, 0, 0);
         assert!((tau - 19.0).abs() < 4.0, "tau {tau}");
     }
