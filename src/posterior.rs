@@ -1236,7 +1236,7 @@ pub fn identifiability(
             max: p.max,
             interval,
             factor,
-            wide: !(factor <= WIDE_FACTOR),
+            wide: factor.is_nan() || factor > WIDE_FACTOR,
             contraction: 1.0 - 12.0 * cov[k][k],
             sd_marginal,
             sd_conditional,

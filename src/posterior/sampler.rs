@@ -421,6 +421,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::needless_range_loop)] // i, j index a covariance matrix
     fn recovers_a_correlated_gaussian_within_its_monte_carlo_error() {
         let g = gaussian();
         let lp = |x: &[f64]| g.log_prob(x);
