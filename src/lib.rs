@@ -11,6 +11,8 @@
 //! - [`paper`]: `mudpen paper`, the reproduction of Section IV with its report;
 //! - [`calibrate`]: `mudpen calibrate`, seeded global fitting of constants to reference data;
 //! - [`progress`]: progress of the long commands, on a terminal or as log lines;
+//! - [`posterior`]: `mudpen posterior`, the posterior of the calibrated constants (MCMC), its
+//!   identifiability table and prediction bands;
 //! - [`app`]: what each CLI command does.
 #![warn(missing_docs)]
 
@@ -23,6 +25,7 @@ pub mod output;
 pub mod paper;
 pub mod plots;
 pub mod progress;
+pub mod posterior;
 pub mod scenario;
 pub mod sensitivity;
 pub mod studies;

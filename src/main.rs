@@ -60,6 +60,13 @@ enum Command {
         /// Constants file (default: the shipped calibrated set, data/calibrated.toml).
         #[arg(long)]
         constants: Option<PathBuf>,
+        /// Posterior sample (a `posterior` posterior.csv) for the 90 % prediction bands of every
+        /// record (default: the shipped data/posterior.csv, used with the shipped constants).
+        #[arg(long, conflicts_with = "no_bands")]
+        posterior: Option<PathBuf>,
+        /// Leave out the prediction bands.
+        #[arg(long)]
+        no_bands: bool,
         /// Do not draw a progress bar.
         #[arg(long)]
         no_progress: bool,
@@ -83,6 +90,31 @@ enum Command {
         seed: Option<u64>,
         /// Worker threads (default: one per core; results do not depend on it).
         #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
+        threads: Option<usize>,
+        /// Do not draw a progress bar.
+        #[arg(long)]
+        no_progress: bool,
+    },
+    /// Sample the constants consistent with the paper's numbers (Bayesian posterior, MCMC).
+    ///
+    /// CONFIG names a calibration config (its bounds are the priors, its studies the data;
+    /// IV.B and IV.F are never fitted) and the constants the walkers start around, plus the
+    /// sampler and the error model of the published numbers (see docs/calibration.md). Writes
+    /// DIR/chain.csv and DIR/posterior.csv (the draws, and the kept sets that `paper
+    /// --posterior` reads), DIR/identifiability.csv, DIR/correlations.csv, DIR/bands.csv
+    /// (p05/p50/p95 of every quantity of every study A-F) and DIR/posterior.json (R-hat, ESS).
+    /// The same seed gives the same sample on any thread count.
+    Posterior {
+        /// Posterior config, e.g. data/posterior.toml.
+        config: PathBuf,
+        /// Output directory.
+        #[arg(long, short, default_value = "out/posterior")]
+        out: PathBuf,
+        /// Seed (overrides the config's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (default: one per core; results do not depend on it).
+        #[arg(long)]
         threads: Option<usize>,
         /// Do not draw a progress bar.
         #[arg(long)]
@@ -247,14 +279,22 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Paper {
             out,
             constants,
+            posterior,
+            no_bands,
             no_progress,
         } => {
-            let report = mudpen::paper::paper_command(
+            let bands = match (posterior, no_bands) {
+                (_, true) => mudpen::posterior::BandSource::Off,
+                (Some(file), false) => mudpen::posterior::BandSource::File(file),
+                (None, false) => mudpen::posterior::BandSource::Auto,
+            };
+            let report = mudpen::paper::paper_command_with_bands(
                 &out,
                 &mudpen::paper::PaperOptions {
                     constants,
                     progress: !no_progress,
                 },
+                &bands,
             )?;
             writeln!(stdout, "{report}")?;
         }
@@ -283,6 +323,24 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
                 r.evaluations,
                 out.display()
             )?;
+        }
+        Command::Posterior {
+            config,
+            out,
+            seed,
+            threads,
+            no_progress,
+        } => {
+            let report = mudpen::posterior::posterior_command(
+                &config,
+                &out,
+                &mudpen::posterior::PosteriorOptions {
+                    seed,
+                    threads,
+                    progress: !no_progress,
+                },
+            )?;
+            writeln!(stdout, "{report}\nwrote {}", out.display())?;
         }
         Command::Ensemble {
             scenario,
