@@ -77,7 +77,7 @@ use mudpen_core::bore::{
 use mudpen_core::error::StageError;
 use mudpen_core::params::BitConstants;
 pub use mudpen_core::planner::BoreReport;
-use mudpen_core::planner::{plan, HullProfile, Plan, SearchOptions, WreckSpec};
+use mudpen_core::planner::{plan, ExitKind, HullProfile, Plan, SearchOptions, WreckSpec};
 use mudpen_core::survey::{self, Position, Station};
 use serde::{Deserialize, Serialize};
 
@@ -393,17 +393,30 @@ pub struct EntryToml {
     pub azimuth_deg: Option<f64>,
 }
 
-/// `[exit]`: the exit target and how close the bore's end must come to it.
+/// How the exit is judged (`exit.kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ExitKindToml {
+    /// `"seabed"` (the default): the bore ends where it returns to the seabed after the hull.
+    Seabed,
+    /// `"pit"`: an exit pit below the seabed, reached within the tolerance in 3D.
+    Pit,
+}
+
+/// `[exit]`: the exit target and how close the bore must come out to it.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExitToml {
+    /// `"seabed"` (default) or `"pit"`.
+    pub kind: Option<ExitKindToml>,
     /// North, m. Required, finite, beyond the hull.
     pub north_m: f64,
     /// East, m. Finite; default 0.
     pub east_m: Option<f64>,
-    /// TVD below the seabed, m. Required, finite, ≥ 0.
-    pub tvd_m: f64,
-    /// Largest distance from the bore's end to the target, m. Required, finite, > 0.
+    /// TVD below the seabed, m: a seabed exit is at 0 (the default); a pit needs it, > 0.
+    pub tvd_m: Option<f64>,
+    /// The largest exit miss, m: horizontal from the exit point (seabed), or 3D from the
+    /// bore's end (pit). Required, finite, > 0.
     pub tolerance_m: f64,
 }
 
@@ -430,14 +443,14 @@ pub struct ConstraintsToml {
 #[derive(Debug, Clone, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SearchToml {
-    /// Propulsion levels between the limits, an integer in [1, 64]. Default 4.
+    /// Propulsion levels of the planner's response table, an integer in [1, 64]. Default 6.
     pub propulsion_levels: Option<i64>,
     /// Number of drill spacings tried between steer stages, an integer in [1, 32]: the
-    /// bend-limited minimum times `spacing_growth^k`, k = 0..levels. Default 8.
+    /// bend-limited minimum times `spacing_growth^k`, k = 0..levels. Default 3.
     pub spacing_levels: Option<i64>,
     /// Ratio between successive spacings, finite, > 1. Default 1.5.
     pub spacing_growth: Option<f64>,
-    /// Largest number of drop stages, an integer in [0, 10]. Default 2.
+    /// Largest number of drop stages, an integer in [0, 10]. Default 3.
     pub max_drops: Option<i64>,
     /// Sampling step of the clearance check along straight segments, m. Finite, > 0;
     /// default 0.1 m.
@@ -592,6 +605,41 @@ impl WreckToml {
 
         let x = &self.exit;
         let exit_east = x.east_m.unwrap_or(0.0);
+        let exit_kind = match x.kind.unwrap_or(ExitKindToml::Seabed) {
+            ExitKindToml::Seabed => ExitKind::Seabed,
+            ExitKindToml::Pit => ExitKind::Pit,
+        };
+        let exit_tvd = match (exit_kind, x.tvd_m) {
+            (ExitKind::Seabed, None) => 0.0,
+            (ExitKind::Seabed, Some(z)) => {
+                if z != 0.0 {
+                    return Err(ScenarioError::OutOfRange {
+                        key_path: "exit.tvd_m".into(),
+                        value: z.to_string(),
+                        expected: "0 for a seabed exit (the wire comes out where the bore \
+                                   returns to the seabed): remove the key, or declare an exit \
+                                   pit with kind = \"pit\""
+                            .into(),
+                    });
+                }
+                0.0
+            }
+            (ExitKind::Pit, None) => {
+                return Err(ScenarioError::MissingKey {
+                    key_path: "exit.tvd_m".into(),
+                })
+            }
+            (ExitKind::Pit, Some(z)) => {
+                check(
+                    z.is_finite() && z > 0.0,
+                    "exit",
+                    "tvd_m",
+                    z,
+                    "a finite depth > 0 m below the seabed (an exit pit)",
+                )?;
+                z
+            }
+        };
         check(
             x.north_m.is_finite(),
             "exit",
@@ -605,13 +653,6 @@ impl WreckToml {
             "east_m",
             exit_east,
             "a finite east",
-        )?;
-        check(
-            x.tvd_m.is_finite() && x.tvd_m >= 0.0,
-            "exit",
-            "tvd_m",
-            x.tvd_m,
-            "a finite depth >= 0 m below the seabed",
         )?;
         check(
             x.tolerance_m.is_finite() && x.tolerance_m > 0.0,
@@ -718,10 +759,11 @@ impl WreckToml {
             exit_m: Position {
                 north_m: x.north_m,
                 east_m: exit_east,
-                tvd_m: x.tvd_m,
+                tvd_m: exit_tvd,
             }
             .into(),
             exit_tolerance_m: x.tolerance_m,
+            exit_kind,
             clearance_m: c.clearance_m,
             min_bend_radius_m: c.min_bend_radius_m,
             bend_window_m: window,
@@ -1196,12 +1238,84 @@ pub struct ResultJson {
     pub end_position_m: [f64; 3],
     /// The exit target, (north, east, TVD) m.
     pub exit_target_m: [f64; 3],
+    /// `"seabed"` or `"pit"`.
+    pub exit_kind: &'static str,
+    /// The exit point: where the bore returned to the seabed after the hull (seabed exit), or
+    /// the bore's end (pit); `null` when a seabed exit was not reached.
+    pub exit_point_m: Option<[f64; 3]>,
+    /// Whether the bore reached the seabed (end reason `surfaced` of its last stage).
+    pub surfaced: bool,
+    /// Where it reached the seabed; `null` if it did not.
+    pub surfacing_point_m: Option<[f64; 3]>,
+    /// Where the smallest clearance is; `null` if the bore never passes under the hull.
+    pub clearance_min_at_m: Option<[f64; 3]>,
+    /// The constraint with the smallest relative margin: `clearance`, `bend radius` or `exit`.
+    pub binding_constraint: String,
+    /// Its relative margin (negative: violated).
+    pub binding_margin: f64,
+    /// Steer stages of the schedule.
+    pub steer_stages: usize,
+    /// `plan.json` only: the certificate (bounds that hold for every schedule).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<BoundsJson>,
     /// Candidate schedules the planner simulated (`plan.json` only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub candidates: Option<usize>,
     /// Wall-clock planning time, s (`plan.json` only; not reproducible).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub planning_time_s: Option<f64>,
+}
+
+/// The certificate in `plan.json` (`mudpen_core::planner::Bounds`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundsJson {
+    /// Which bound rules the wreck out: `geometry`, `dynamics`, `stage_count` or `none`.
+    pub binding: &'static str,
+    /// Bound: every bore in a vertical plane needs a bend radius of at most this, m; `null`
+    /// when no bend is needed.
+    pub geometric_radius_m: Option<f64>,
+    /// Bound: the change of dip any bore needs, °.
+    pub turn_needed_deg: f64,
+    /// The largest deflection of one steer within the bend and propulsion limits, °.
+    pub steer_max_deg: f64,
+    /// Bound: the fewest steer stages of any feasible schedule.
+    pub steers_lower_bound: usize,
+    /// The plan's steer stages minus that bound.
+    pub steers_above_bound: i64,
+    /// The capacity of the dynamics: `[depth_m, max_deflection_down_deg,
+    /// max_deflection_up_deg, max_deflection_per_m_deg]` rows.
+    pub capacity: Vec<[f64; 4]>,
+    /// The certificate in words.
+    pub text: String,
+}
+
+impl BoundsJson {
+    /// The certificate of a plan.
+    pub fn from_plan(w: &WreckSpec, p: &Plan) -> Self {
+        let b = &p.bounds;
+        let steers = mudpen_core::planner::search::steers(&p.report.schedule);
+        Self {
+            binding: b.binding.name(),
+            geometric_radius_m: Some(b.geometric_radius_m).filter(|v| v.is_finite()),
+            turn_needed_deg: b.turn_needed_rad.to_degrees(),
+            steer_max_deg: b.steer_max_rad.to_degrees(),
+            steers_lower_bound: b.steers_lower_bound,
+            steers_above_bound: steers as i64 - b.steers_lower_bound.min(i64::MAX as usize) as i64,
+            capacity: b
+                .capacity
+                .iter()
+                .map(|r| {
+                    [
+                        r.depth_m,
+                        r.max_deflection_down_rad.to_degrees(),
+                        r.max_deflection_up_rad.to_degrees(),
+                        r.max_deflection_per_m.to_degrees(),
+                    ]
+                })
+                .collect(),
+            text: b.text(w),
+        }
+    }
 }
 
 impl ResultJson {
@@ -1231,6 +1345,18 @@ impl ResultJson {
             max_stages: w.max_stages,
             end_position_m: [e.x, e.y, e.z],
             exit_target_m: [w.exit_m.x, w.exit_m.y, w.exit_m.z],
+            exit_kind: match w.exit_kind {
+                ExitKind::Seabed => "seabed",
+                ExitKind::Pit => "pit",
+            },
+            exit_point_m: r.exit_point_m.map(|p| [p.x, p.y, p.z]),
+            surfaced: r.surfaced.is_some(),
+            surfacing_point_m: r.surfaced.map(|s| [s.position_m.x, s.position_m.y, s.position_m.z]),
+            clearance_min_at_m: r.clearance_min_at_m.map(|p| [p.x, p.y, p.z]),
+            binding_constraint: r.binding.0.clone(),
+            binding_margin: r.binding.1,
+            steer_stages: mudpen_core::planner::search::steers(&r.schedule),
+            bounds: None,
             candidates: None,
             planning_time_s: None,
         }
@@ -1239,7 +1365,14 @@ impl ResultJson {
     /// Pretty JSON; refuses non-finite numbers (which serde_json would write as `null`) in
     /// every key but the optional ones.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        const NULLABLE: [&str; 3] = ["title", "clearance_min_m", "tightest_radius_m"];
+        const NULLABLE: [&str; 6] = [
+            "title",
+            "clearance_min_m",
+            "tightest_radius_m",
+            "exit_point_m",
+            "surfacing_point_m",
+            "clearance_min_at_m",
+        ];
         let v = serde_json::to_value(self)?;
         if let serde_json::Value::Object(map) = &v {
             for (k, child) in map {
@@ -1285,7 +1418,7 @@ impl WreckFiles {
             let caption = w.title.as_deref().unwrap_or("wreck crossing");
             files.push((
                 "plots/profile.svg".to_owned(),
-                figures::profile_svg(&format!("{caption}: side profile"), w, run)
+                figures::profile_svg(&format!("{caption}: side profile"), w, run, Some(json))
                     .context("drawing the side profile")?
                     .into_bytes(),
             ));
@@ -1337,6 +1470,7 @@ pub fn plan_command(wreck_toml: &Path, out: &Path, opts: &PlanOptions) -> Result
     let elapsed = t0.elapsed().as_secs_f64();
     let mut json = ResultJson::from_report("plan", w.title.clone(), &w.spec, &p.report);
     json.candidates = Some(p.candidates);
+    json.bounds = Some(BoundsJson::from_plan(&w.spec, &p));
     json.planning_time_s = Some(elapsed);
     let files = WreckFiles::render("plan.json", &json, &w, &p.report.run, opts.plots)?;
     files.write(out)?;

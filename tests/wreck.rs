@@ -175,6 +175,15 @@ fn plan_json_has_the_documented_keys() {
         "tightest_radius_m",
         "candidates",
         "planning_time_s",
+        "exit_kind",
+        "exit_point_m",
+        "surfaced",
+        "surfacing_point_m",
+        "clearance_min_at_m",
+        "binding_constraint",
+        "binding_margin",
+        "steer_stages",
+        "bounds",
     ] {
         assert!(j.get(k).is_some(), "plan.json lacks {k}");
     }
@@ -556,4 +565,126 @@ fn replaying_an_infeasible_schedule_reports_the_violations() {
     let j = read_json(&out.join("bore.json"));
     assert_eq!(j["feasible"], false);
     assert!(out.join("plots/profile.svg").is_file());
+}
+
+// --- the generated family (issue 9) ----------------------------------------------------------
+
+use mudpen::core::bore::{run_bore, Detail};
+use mudpen::core::crossing::{generate, Crossing, GeneratorOptions, SeabedKind};
+use mudpen::core::planner::plan;
+
+/// The generator options of the family: the shipped calibrated constants (from the box
+/// example's include) and the V1 constants, each on uniform and layered seabeds.
+fn family_options(feasible: bool) -> Vec<(&'static str, GeneratorOptions)> {
+    let shipped = load_wreck(Path::new(BOX)).unwrap().spec.bore;
+    let mut out = Vec::new();
+    for (name, seabed) in [("uniform", SeabedKind::Uniform), ("layered", SeabedKind::Layered)] {
+        out.push((name, GeneratorOptions::v1(seabed, feasible)));
+        out.push((
+            name,
+            GeneratorOptions {
+                constants: shipped.constants,
+                plate: shipped.plate,
+                ..GeneratorOptions::v1(seabed, feasible)
+            },
+        ));
+    }
+    out
+}
+
+/// Tallies of a family run.
+#[derive(Debug, Default)]
+struct Tally {
+    feasible_total: usize,
+    feasible_solved: usize,
+    within_witness_stages: usize,
+    stage_gap: Vec<i64>,
+    infeasible_total: usize,
+    infeasible_claimed: usize,
+    failures: Vec<String>,
+}
+
+/// Plans each crossing, checks the replay identity of every plan, and tallies.
+fn run_family(crossings: &[Crossing], t: &mut Tally) {
+    for c in crossings {
+        let p = plan(&c.wreck).unwrap();
+        let run = run_bore(&c.wreck.bore, &p.report.schedule, Detail::Stations).unwrap();
+        assert_eq!(run, p.report.run, "seed {}: replay identity", c.seed);
+        match &c.witness {
+            Some(w) => {
+                t.feasible_total += 1;
+                if p.report.feasible {
+                    t.feasible_solved += 1;
+                    let gap = p.report.schedule.len() as i64 - w.len() as i64;
+                    t.stage_gap.push(gap);
+                    if gap <= 0 {
+                        t.within_witness_stages += 1;
+                    }
+                } else {
+                    t.failures.push(format!("seed {}: {}", c.seed, p.report.reason));
+                }
+            }
+            None => {
+                t.infeasible_total += 1;
+                if p.report.feasible {
+                    t.infeasible_claimed += 1;
+                }
+            }
+        }
+    }
+}
+
+fn family(seeds: std::ops::Range<u64>, feasible: bool) -> Vec<Crossing> {
+    let opts = family_options(feasible);
+    seeds
+        .map(|s| {
+            let (_, o) = &opts[(s % opts.len() as u64) as usize];
+            generate(s, o).unwrap()
+        })
+        .collect()
+}
+
+/// The `cargo test` subset of the family: 8 feasible crossings (two of each constants ×
+/// seabed) and 4 infeasible ones.
+#[test]
+fn generated_family_subset() {
+    let mut t = Tally::default();
+    run_family(&family(0..8, true), &mut t);
+    run_family(&family(1000..1004, false), &mut t);
+    assert_eq!(t.infeasible_claimed, 0, "{t:?}");
+    assert!(t.feasible_solved + 1 >= t.feasible_total, "{t:?}");
+}
+
+/// The full family: 200 feasible and 50 infeasible crossings. Run with
+/// `cargo test --release --test wreck generated_family_full -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn generated_family_full() {
+    let mut t = Tally::default();
+    run_family(&family(0..200, true), &mut t);
+    run_family(&family(1000..1050, false), &mut t);
+    let solved = t.feasible_solved as f64 / t.feasible_total as f64;
+    let within = t.within_witness_stages as f64 / t.feasible_solved.max(1) as f64;
+    let mut gaps = t.stage_gap.clone();
+    gaps.sort_unstable();
+    println!(
+        "feasible solved {}/{} ({:.1} %), no more stages than the witness {}/{} ({:.1} %), stage gap median {} min {} max {}; infeasible claimed feasible {}/{}",
+        t.feasible_solved,
+        t.feasible_total,
+        100.0 * solved,
+        t.within_witness_stages,
+        t.feasible_solved,
+        100.0 * within,
+        gaps.get(gaps.len() / 2).copied().unwrap_or(0),
+        gaps.first().copied().unwrap_or(0),
+        gaps.last().copied().unwrap_or(0),
+        t.infeasible_claimed,
+        t.infeasible_total
+    );
+    for f in &t.failures {
+        println!("unsolved: {f}");
+    }
+    assert_eq!(t.infeasible_claimed, 0);
+    assert!(solved >= 0.98, "{solved}");
+    assert!(within >= 0.90, "{within}");
 }

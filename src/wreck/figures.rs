@@ -13,13 +13,13 @@
 //! are rendered here with `plotters` directly. Nothing here touches the file system, and
 //! non-finite points are dropped. Failures come back as [`PlotError::Drawing`].
 
-use mudpen_core::bore::BoreRun;
+use mudpen_core::bore::{BoreRun, BoreStage, StationKind};
 use mudpen_core::planner::WreckSpec;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::WreckScenario;
+use super::{ResultJson, WreckScenario};
 use crate::plots::PlotError;
 
 const SIZE_PX: (u32, u32) = (900, 520);
@@ -32,6 +32,9 @@ const ENTRY: RGBColor = RGBColor(44, 160, 44);
 const EXIT: RGBColor = RGBColor(255, 127, 14);
 const TEXT: RGBColor = RGBColor(20, 20, 20);
 const AXIS: RGBColor = RGBColor(85, 85, 85);
+const STEER: RGBColor = RGBColor(148, 103, 189);
+const VIOLATION: RGBColor = RGBColor(200, 0, 0);
+const MARK: RGBColor = RGBColor(23, 190, 207);
 
 type Ctx<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
@@ -136,8 +139,22 @@ fn swatch(colour: RGBColor, width: u32) -> impl Fn((i32, i32)) -> PathElement<(i
 }
 
 /// The side profile: north against TVD, TVD down (see the module doc). Vertical scales are
-/// exaggerated to fit the crossing's length.
-pub fn profile_svg(title: &str, w: &WreckScenario, run: &BoreRun) -> Result<String, PlotError> {
+/// exaggerated to fit the crossing's length. With the measures `json`, it also marks the
+/// stage boundaries (steer stages drawn over the bore and their starts as triangles, drill
+/// ends as dots), the point of minimum clearance, the surfacing point, the verdict in the
+/// title and, for an infeasible bore, the stretch that violates the clearance.
+pub fn profile_svg(
+    title: &str,
+    w: &WreckScenario,
+    run: &BoreRun,
+    json: Option<&ResultJson>,
+) -> Result<String, PlotError> {
+    let title = match json {
+        Some(j) if j.feasible => format!("{title}: feasible"),
+        Some(_) => format!("{title}: INFEASIBLE"),
+        None => title.to_owned(),
+    };
+    let title = title.as_str();
     let s = &w.spec;
     let hull = &s.hull.points;
     let path = finite(
@@ -243,9 +260,97 @@ pub fn profile_svg(title: &str, w: &WreckScenario, run: &BoreRun) -> Result<Stri
                     label_style.clone(),
                 )))?;
             }
-            draw_bore_entry_exit(ctx, &path, entry, exit, tol)
+            draw_bore_entry_exit(ctx, &path, entry, exit, tol)?;
+            draw_marks(ctx, s, run, json)
         },
     )
+}
+
+/// The profile's marks (see [`profile_svg`]).
+fn draw_marks(
+    ctx: &mut Ctx<'_, '_>,
+    s: &WreckSpec,
+    run: &BoreRun,
+    json: Option<&ResultJson>,
+) -> DrawResult {
+    // steer stages over the bore, and the stage boundaries
+    let mut first_steer = true;
+    for rec in &run.stages {
+        let pts = finite(
+            run.stations
+                .iter()
+                .filter(|st| st.stage == rec.index && st.kind != StationKind::Entry)
+                .map(|st| (st.position_m.x, st.position_m.z)),
+        );
+        match rec.stage {
+            BoreStage::Steer { .. } => {
+                if let Some(p) = pts.first() {
+                    ctx.draw_series(std::iter::once(TriangleMarker::new(
+                        *p,
+                        6,
+                        STEER.filled(),
+                    )))?;
+                }
+                let l = ctx.draw_series(LineSeries::new(pts, STEER.stroke_width(4)))?;
+                if first_steer {
+                    l.label("steer stage (start: triangle)")
+                        .legend(swatch(STEER, 4));
+                    first_steer = false;
+                }
+            }
+            BoreStage::Drill { .. } => {
+                if let Some(p) = pts.last() {
+                    ctx.draw_series(std::iter::once(Circle::new(*p, 3, BORE.filled())))?;
+                }
+            }
+        }
+    }
+    let Some(j) = json else { return Ok(()) };
+    // the stretch under the hull that violates the clearance
+    if !j.feasible {
+        let mut seg: Vec<(f64, f64)> = Vec::new();
+        let mut labelled = false;
+        for st in &run.stations {
+            let p = st.position_m;
+            match s.hull.bottom_at(p.x) {
+                Some(b) if p.z - b < s.clearance_m => seg.push((p.x, p.z)),
+                _ => flush_violation(ctx, &mut seg, &mut labelled)?,
+            }
+        }
+        flush_violation(ctx, &mut seg, &mut labelled)?;
+    }
+    if let Some(p) = j.clearance_min_at_m {
+        ctx.draw_series(std::iter::once(Cross::new((p[0], p[2]), 7, MARK.stroke_width(3))))?
+            .label(format!(
+                "minimum clearance {:.2} m",
+                j.clearance_min_m.unwrap_or(f64::NAN)
+            ))
+            .legend(|(x, y)| Cross::new((x + 11, y), 6, MARK.stroke_width(3)));
+    }
+    if let Some(p) = j.surfacing_point_m {
+        ctx.draw_series(std::iter::once(TriangleMarker::new((p[0], p[2]), 8, EXIT.filled())))?
+            .label("surfacing point")
+            .legend(|(x, y)| TriangleMarker::new((x + 11, y), 6, EXIT.filled()));
+    }
+    Ok(())
+}
+
+/// Draws a violating stretch `seg` (if it has two points or more) and empties it.
+fn flush_violation(
+    ctx: &mut Ctx<'_, '_>,
+    seg: &mut Vec<(f64, f64)>,
+    labelled: &mut bool,
+) -> DrawResult {
+    if seg.len() >= 2 {
+        let l = ctx.draw_series(LineSeries::new(seg.clone(), VIOLATION.stroke_width(5)))?;
+        if !*labelled {
+            l.label("violates the clearance")
+                .legend(swatch(VIOLATION, 5));
+            *labelled = true;
+        }
+    }
+    seg.clear();
+    Ok(())
 }
 
 /// The bore's path, the entry point and the exit target with its tolerance circle, as both

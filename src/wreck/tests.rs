@@ -19,6 +19,7 @@ bilge_radius_m = 2.0
 [entry]
 inclination_deg = 70.0
 [exit]
+kind = "pit"
 north_m = 60.0
 tvd_m = 1.0
 tolerance_m = 0.5
@@ -518,7 +519,7 @@ fn figures_render_without_non_finite_numbers() {
         Detail::Stations,
     )
     .unwrap();
-    let profile = figures::profile_svg("profile", &w, &run).unwrap();
+    let profile = figures::profile_svg("profile", &w, &run, None).unwrap();
     let plan_view = figures::plan_view_svg("plan view", &w.spec, &run).unwrap();
     for svg in [&profile, &plan_view] {
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
@@ -558,4 +559,24 @@ fn figures_render_without_non_finite_numbers() {
             "hull.csv"
         ]
     );
+}
+
+/// Issue 9: the exit is where the wire comes out. Without `kind` the exit is on the seabed,
+/// where `tvd_m` may only be 0; a pit needs its depth. Errors name the key and the value.
+#[test]
+fn exit_kinds() {
+    let seabed = replace("kind = \"pit\"\nnorth_m = 60.0\ntvd_m = 1.0\n", "north_m = 60.0\n");
+    let w = parse_wreck(&seabed).unwrap();
+    assert_eq!(w.spec.exit_kind, ExitKind::Seabed);
+    assert_eq!(w.spec.exit_m.z, 0.0);
+    let e = err(&replace("kind = \"pit\"\n", ""));
+    assert_eq!(e.key_path(), "exit.tvd_m");
+    assert!(e.to_string().contains("kind = \"pit\""), "{e}");
+    let e = err(&replace("tvd_m = 1.0\n", ""));
+    assert_eq!(e.key_path(), "exit.tvd_m");
+    let e = err(&replace("tvd_m = 1.0", "tvd_m = 0.0"));
+    assert_eq!(e.key_path(), "exit.tvd_m");
+    let e = err(&replace("kind = \"pit\"", "kind = \"hole\""));
+    assert!(e.to_string().contains("exit.kind"), "{e}");
+    assert_eq!(parse_wreck(MINIMAL).unwrap().spec.exit_kind, ExitKind::Pit);
 }

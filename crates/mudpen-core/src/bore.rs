@@ -243,7 +243,8 @@ pub struct BoreStation {
 pub struct StageRecord {
     /// Index in the schedule.
     pub index: usize,
-    /// The stage.
+    /// The stage as drilled: the scheduled one, except that a drill cut at the seabed has its
+    /// cut length (replaying it gives the same stage end, to the bit).
     pub stage: BoreStage,
     /// MD at the stage start, m.
     pub md_start_m: f64,
@@ -255,6 +256,21 @@ pub struct StageRecord {
     pub depth_start_m: f64,
     /// The stage summary (steer stages).
     pub summary: Option<Summary>,
+    /// End reason `surfaced`: the path of G reached the seabed (TVD 0) moving up during this
+    /// stage, and the stage was cut there ([`Surfacing`]). The bore ends with this stage.
+    pub surfaced: bool,
+}
+
+/// Where a bore came out of the seabed: the first point after the start where the path of G
+/// reaches TVD 0 moving up. The stage that reaches it is cut there and the bore ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Surfacing {
+    /// Index of the stage that surfaced (counted from the run's start).
+    pub stage: usize,
+    /// MD of the surfacing point, m.
+    pub md_m: f64,
+    /// The surfacing point (north, east, TVD ≈ 0), m.
+    pub position_m: Vector3<f64>,
 }
 
 /// The state of the bit between stages.
@@ -284,7 +300,16 @@ pub struct BoreRun {
     pub stages: Vec<StageRecord>,
     /// The final pose.
     pub end: BitPose,
+    /// Where the bore reached the seabed and ended, if it did ([`SURFACE_TOL_M`]); the stages
+    /// after the surfacing one were not drilled and have no record.
+    pub surfaced: Option<Surfacing>,
 }
+
+/// Depth tolerance of the seabed, m: G is out of the soil when its TVD is below
+/// −`SURFACE_TOL_M`, and a stage that ends moving up within `SURFACE_TOL_M` of TVD 0 has reached
+/// the seabed. A drill cut at the seabed and written with the shortest round-trip decimal lands
+/// within 1e-15 m of TVD 0 on replay, far inside it.
+pub const SURFACE_TOL_M: f64 = 1e-9;
 
 /// How much of a bore to record.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -340,8 +365,13 @@ pub fn run_bore_from(
         kind: StationKind::Entry,
     }];
     let mut stages = Vec::with_capacity(schedule.len());
+    let mut surfaced = None;
     for (index, stage) in schedule.iter().enumerate() {
         let (next, record) = advance(spec, &pose, index, stage, detail, &mut stations)?;
+        let reached_seabed = record.surfaced
+            || (next.position_m.z <= SURFACE_TOL_M
+                && next.position_m.z < pose.position_m.z
+                && record.md_end_m > record.md_start_m);
         if detail == Detail::StageEnds {
             stations.push(BoreStation {
                 md_m: next.md_m,
@@ -361,6 +391,17 @@ pub fn run_bore_from(
         }
         stages.push(record);
         pose = next;
+        if reached_seabed {
+            surfaced = Some(Surfacing {
+                stage: index,
+                md_m: next.md_m,
+                position_m: next.position_m,
+            });
+            if let Some(r) = stages.last_mut() {
+                r.surfaced = true;
+            }
+            break;
+        }
     }
     // MD is non-decreasing by construction up to round-off (ξ/ζ samples and the summary's
     // S_final are the same numbers reached by different sums); make it exact.
@@ -373,6 +414,7 @@ pub fn run_bore_from(
         stations,
         stages,
         end: pose,
+        surfaced,
     })
 }
 
@@ -408,9 +450,14 @@ fn advance(
     detail: Detail,
     stations: &mut Vec<BoreStation>,
 ) -> Result<(BitPose, StageRecord), StageError> {
-    let (next, deflection_rad, summary) = match *stage {
+    let (next, deflection_rad, summary, surfaced, drilled) = match *stage {
         BoreStage::Drill { length_m } => {
             let t = pose.axis();
+            // a drill that would lift G out of the soil is cut where it reaches the seabed
+            let z0 = pose.position_m.z;
+            let cut = (t.z < 0.0 && z0 + t.z * length_m < -SURFACE_TOL_M)
+                .then(|| (z0.max(0.0) / -t.z).clamp(0.0, length_m));
+            let length_m = cut.unwrap_or(length_m);
             if detail == Detail::Stations {
                 let n = (length_m / spec.drill_station_spacing_m).ceil().max(1.0) as usize;
                 for k in 1..=n {
@@ -431,62 +478,122 @@ fn advance(
                 position_m: pose.position_m + t * length_m,
                 attitude: pose.attitude,
             };
-            (next, 0.0, None)
+            (next, 0.0, None, cut.is_some(), BoreStage::Drill { length_m })
         }
         BoreStage::Steer {
             toolface_rad,
             propulsion_n,
         } => {
-            let (mut stage_spec, t, d) = steer_stage_spec(spec, pose, toolface_rad, propulsion_n);
-            if detail == Detail::StageEnds {
-                // no output grid: the stage end is the same to the bit, and a grid the caller
-                // never sees cost 59 % of a closed-loop sample's instructions
-                stage_spec.solver.output_interval_s = None;
-            }
+            let (stage_spec, t, d) = steer_stage_spec(spec, pose, toolface_rad, propulsion_n);
             let alpha = spec.plate.guiding_angle_rad;
             let place = |xi: f64, zeta: f64| pose.position_m + t * xi + d * zeta;
             let dir = |beta: f64| t * beta.cos() + d * beta.sin();
-            let summary = match detail {
-                Detail::StageEnds => stage_summary(&stage_spec)?,
+            // The dense run is needed for the stations, and to locate a surfacing point; both
+            // detail levels locate it on the same dense run, so their stage ends agree.
+            let (summary, dense) = match detail {
+                Detail::StageEnds => {
+                    // no output grid: the stage end is the same to the bit, and a grid the
+                    // caller never sees cost 59 % of a closed-loop sample's instructions
+                    let mut fast = stage_spec.clone();
+                    fast.solver.output_interval_s = None;
+                    let summary = stage_summary(&fast)?;
+                    let theta = summary.theta_final_deg.to_radians();
+                    let end_z = place(summary.x_final_m, summary.z_final_m).z;
+                    // G's height along the plate is monotone unless its direction turns from
+                    // up to down inside the stage (then it can poke out and back)
+                    let hump = dir(alpha).z < 0.0 && dir(alpha + theta).z > 0.0;
+                    if end_z < -SURFACE_TOL_M || hump {
+                        let run = run_stage(&stage_spec)?;
+                        (run.summary.clone(), Some(run))
+                    } else {
+                        (summary, None)
+                    }
+                }
                 Detail::Stations => {
                     let run = run_stage(&stage_spec)?;
-                    // the tangent jumps from the axis to the plate direction
-                    stations.push(BoreStation {
-                        md_m: pose.md_m,
-                        position_m: pose.position_m,
-                        tangent: dir(alpha),
-                        axis: t,
-                        stage: index,
-                        toolface_rad: Some(toolface_rad),
-                        kind: StationKind::Kink,
-                    });
-                    let mut last_s = 0.0;
-                    for s in &run.trajectory {
-                        let st = &s.state;
-                        if st.s_m <= last_s {
-                            continue; // G at rest: no new point of the centreline
-                        }
-                        last_s = st.s_m;
-                        stations.push(BoreStation {
-                            md_m: pose.md_m + st.s_m,
-                            position_m: place(st.xi_m, st.zeta_m),
-                            tangent: dir(alpha + st.theta_rad),
-                            axis: t * st.theta_rad.cos() + d * st.theta_rad.sin(),
-                            stage: index,
-                            toolface_rad: Some(toolface_rad),
-                            kind: StationKind::Steer,
-                        });
-                    }
-                    run.summary
+                    (run.summary.clone(), Some(run))
                 }
             };
-            let theta = summary.theta_final_deg.to_radians();
+            // (S, ξ, ζ, θ) at the stage end, or at the surfacing point
+            let mut end = (
+                summary.s_final_m,
+                summary.x_final_m,
+                summary.z_final_m,
+                summary.theta_final_deg.to_radians(),
+            );
+            let mut cut_at = None;
+            if let Some(run) = &dense {
+                let z_of = |st: &crate::stage::State| place(st.xi_m, st.zeta_m).z;
+                for k in 1..run.trajectory.len() {
+                    let (a, b) = (&run.trajectory[k - 1].state, &run.trajectory[k].state);
+                    let (za, zb) = (z_of(a), z_of(b));
+                    if zb < -SURFACE_TOL_M {
+                        let w = if za > zb {
+                            (za.max(0.0) / (za - zb)).clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        let lerp = |x: f64, y: f64| x + w * (y - x);
+                        end = (
+                            lerp(a.s_m, b.s_m),
+                            lerp(a.xi_m, b.xi_m),
+                            lerp(a.zeta_m, b.zeta_m),
+                            lerp(a.theta_rad, b.theta_rad),
+                        );
+                        cut_at = Some(k);
+                        break;
+                    }
+                }
+            }
+            if detail == Detail::Stations {
+                let run = dense.as_ref().expect("the dense run of a recorded stage");
+                // the tangent jumps from the axis to the plate direction
+                stations.push(BoreStation {
+                    md_m: pose.md_m,
+                    position_m: pose.position_m,
+                    tangent: dir(alpha),
+                    axis: t,
+                    stage: index,
+                    toolface_rad: Some(toolface_rad),
+                    kind: StationKind::Kink,
+                });
+                let mut last_s = 0.0;
+                let samples = &run.trajectory[..cut_at.unwrap_or(run.trajectory.len())];
+                for s in samples {
+                    let st = &s.state;
+                    if st.s_m <= last_s {
+                        continue; // G at rest: no new point of the centreline
+                    }
+                    last_s = st.s_m;
+                    stations.push(BoreStation {
+                        md_m: pose.md_m + st.s_m,
+                        position_m: place(st.xi_m, st.zeta_m),
+                        tangent: dir(alpha + st.theta_rad),
+                        axis: t * st.theta_rad.cos() + d * st.theta_rad.sin(),
+                        stage: index,
+                        toolface_rad: Some(toolface_rad),
+                        kind: StationKind::Steer,
+                    });
+                }
+                if cut_at.is_some() {
+                    stations.push(BoreStation {
+                        md_m: pose.md_m + end.0,
+                        position_m: place(end.1, end.2),
+                        tangent: dir(alpha + end.3),
+                        axis: t * end.3.cos() + d * end.3.sin(),
+                        stage: index,
+                        toolface_rad: Some(toolface_rad),
+                        kind: StationKind::Steer,
+                    });
+                }
+            }
+            let theta = end.3;
             let axis = Unit::new_normalize(t.cross(&d));
             let rot = Rotation3::from_axis_angle(&axis, theta);
             let attitude = rot * attitude_from_axes(&t, &d);
             let next = BitPose {
-                md_m: pose.md_m + summary.s_final_m,
-                position_m: place(summary.x_final_m, summary.z_final_m),
+                md_m: pose.md_m + end.0,
+                position_m: place(end.1, end.2),
                 attitude,
             };
             if detail == Detail::Stations {
@@ -508,21 +615,51 @@ fn advance(
                     kind: StationKind::Kink,
                 });
             }
-            (next, theta, Some(summary))
+            (next, theta, Some(summary), cut_at.is_some(), *stage)
         }
     };
     Ok((
         next,
         StageRecord {
             index,
-            stage: *stage,
+            stage: drilled,
             md_start_m: pose.md_m,
             md_end_m: next.md_m,
             deflection_rad,
             depth_start_m: pose.position_m.z,
             summary,
+            surfaced,
         },
     ))
+}
+
+/// The bend measure of a bore, shared by the planner's search and its judge: the largest sum
+/// of the deflections of the steer stages i..=j, over every run of consecutive steers whose
+/// gap (MD from the end of stage i to the start of stage j) is at most `window_m`, divided by
+/// `window_m`, rad/m. The bend radius is its inverse.
+///
+/// It depends only on the stage records, so a stage-end run ([`Detail::StageEnds`]) and the
+/// dense run of the same schedule give the same value to the bit. It bounds the axis measure
+/// [`max_axis_curvature`] from above: two stations at most a window apart lie in or between
+/// steers i..=j whose gap is at most the window, and the axis turns monotonically inside a
+/// steer, so the angle between their axes is at most the sum of those deflections.
+pub fn stage_bend_curvature(stages: &[StageRecord], window_m: f64) -> f64 {
+    let steers: Vec<&StageRecord> = stages
+        .iter()
+        .filter(|r| matches!(r.stage, BoreStage::Steer { .. }))
+        .collect();
+    let mut worst: f64 = 0.0;
+    for i in 0..steers.len() {
+        let mut sum = 0.0;
+        for j in i..steers.len() {
+            if j > i && steers[j].md_start_m - steers[i].md_end_m > window_m {
+                break;
+            }
+            sum += steers[j].deflection_rad.abs();
+            worst = worst.max(sum / window_m);
+        }
+    }
+    worst
 }
 
 /// The tightest bend of the bit axis: the largest angle between the axes at two stations at

@@ -22,6 +22,7 @@
 #![warn(missing_docs)]
 
 pub mod bore;
+pub mod crossing;
 pub mod dynamics;
 pub mod ensemble;
 pub mod error;

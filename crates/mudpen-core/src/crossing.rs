@@ -1,0 +1,340 @@
+//! A seeded generator of threading crossings: feasible by construction, or infeasible by the
+//! planner's geometric bound.
+//!
+//! A **feasible** crossing is built around a *witness*: a random schedule within the limits
+//! (drops, a tangent, builds, each steer at a random propulsion in the limits, each drill
+//! between steers longer than the bend window so that no two steers share one, every steer's
+//! deflection within the bend budget), simulated with the stage dynamics and run to the seabed.
+//! A box hull with bilge radius (beam 8-25 m, random bilge, list and north offset) is put above
+//! the witness's path with at least the required clearance (its keel is the deepest that keeps
+//! the clearance, minus a random slack), and the exit target is the witness's surfacing point.
+//! The witness therefore threads it: the generator checks that with the planner's own judge.
+//!
+//! An **infeasible** crossing starts from a feasible one and deepens the hull until the
+//! geometric bound ([`crate::planner::bound::geometric_radius_bound`]) is tighter than the
+//! minimum bend radius by a random factor: no bore in a vertical plane can thread it.
+//!
+//! The same seed and options give the same crossing. Used by the planner's tests and by
+//! `benches/planner.rs`. Hand-written: the crossings are specific to this bit.
+
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::bore::{run_bore, BoreSpec, BoreStage, Detail};
+use crate::error::StageError;
+use crate::params::{BitConstants, GuidingPlate};
+use crate::planner::bound::geometric_radius_bound;
+use crate::planner::{
+    clearance_min, BoreReport, ExitKind, HullProfile, SearchOptions, WreckSpec,
+};
+use crate::soil::{Layer, Soil};
+use crate::stage::SolverOptions;
+
+/// The seabed of a generated crossing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeabedKind {
+    /// One soil, drawn from the presets `paper-a` and `middle`.
+    Uniform,
+    /// A soft top layer (`soft` or `paper-a`) over a stiffer one (`paper-a`, `middle` or
+    /// `hard`), the boundary 1.2-3.5 m down.
+    Layered,
+}
+
+/// What to generate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeneratorOptions {
+    /// The bit's constants (the shipped calibrated set, or [`BitConstants::V1`]).
+    pub constants: BitConstants,
+    /// The guiding plate.
+    pub plate: GuidingPlate,
+    /// The seabed.
+    pub seabed: SeabedKind,
+    /// Feasible (with a witness) or infeasible (by the geometric bound).
+    pub feasible: bool,
+}
+
+impl GeneratorOptions {
+    /// The V1 reference constants, α = 30°, plate area 0.025 m².
+    pub fn v1(seabed: SeabedKind, feasible: bool) -> Self {
+        Self {
+            constants: BitConstants::V1,
+            plate: GuidingPlate {
+                guiding_angle_rad: 30f64.to_radians(),
+                area_m2: 0.025,
+            },
+            seabed,
+            feasible,
+        }
+    }
+}
+
+/// A generated crossing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Crossing {
+    /// The seed it was generated from.
+    pub seed: u64,
+    /// The job.
+    pub wreck: WreckSpec,
+    /// The witness schedule that threads it (feasible crossings), as drilled.
+    pub witness: Option<Vec<BoreStage>>,
+    /// For an infeasible crossing, its geometric bound, m (< the minimum bend radius).
+    pub geometric_radius_m: Option<f64>,
+}
+
+/// Limits shared by every generated crossing: the V1-scale job of the shipped examples.
+const MIN_BEND_RADIUS_M: f64 = 10.0;
+const BEND_WINDOW_M: f64 = 3.0;
+const PROPULSION_MIN_N: f64 = 1500.0;
+const PROPULSION_MAX_N: f64 = 3500.0;
+const EXIT_TOLERANCE_M: f64 = 0.5;
+
+fn soil(name: &str) -> Soil {
+    Soil::preset(name).expect("a preset soil")
+}
+
+/// A random steer within the limits whose deflection fits the bend budget (at most 8 tries at
+/// lower propulsions), appended to `sched`.
+fn witness_steer(
+    bore: &BoreSpec,
+    sched: &mut Vec<BoreStage>,
+    toolface_rad: f64,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<(), StageError> {
+    let cap = BEND_WINDOW_M / MIN_BEND_RADIUS_M * 0.98;
+    let mut f = rng.random_range(PROPULSION_MIN_N..=PROPULSION_MAX_N).round();
+    for _ in 0..8 {
+        sched.push(BoreStage::Steer {
+            toolface_rad,
+            propulsion_n: f,
+        });
+        let run = run_bore(bore, sched, Detail::StageEnds)?;
+        let theta = run.stages.last().map_or(0.0, |r| r.deflection_rad);
+        if theta <= cap || f <= PROPULSION_MIN_N {
+            return Ok(());
+        }
+        sched.pop();
+        f = (f * 0.8 * cap / theta).max(PROPULSION_MIN_N).round();
+    }
+    sched.push(BoreStage::Steer {
+        toolface_rad,
+        propulsion_n: PROPULSION_MIN_N,
+    });
+    Ok(())
+}
+
+/// Generates the crossing of `seed` (see the module doc). It retries internally until the
+/// draw makes a crossing, so every seed gives one.
+pub fn generate(seed: u64, opts: &GeneratorOptions) -> Result<Crossing, StageError> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    for _attempt in 0..200 {
+        if let Some(c) = attempt(seed, opts, &mut rng)? {
+            return Ok(c);
+        }
+    }
+    // unreachable in practice: 200 draws without a crossing means the options cannot make one
+    Err(StageError::Param(crate::error::ParamError::new(
+        "crossing.seed",
+        seed as f64,
+        "a seed whose draws make a crossing (200 tries failed)",
+    )))
+}
+
+fn attempt(
+    seed: u64,
+    opts: &GeneratorOptions,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<Option<Crossing>, StageError> {
+    let layers = match opts.seabed {
+        SeabedKind::Uniform => vec![Layer {
+            top_depth_m: 0.0,
+            soil: soil(["paper-a", "middle"][rng.random_range(0..2)]),
+        }],
+        SeabedKind::Layered => vec![
+            Layer {
+                top_depth_m: 0.0,
+                soil: soil(["soft", "paper-a"][rng.random_range(0..2)]),
+            },
+            Layer {
+                top_depth_m: rng.random_range(1.2..3.5),
+                soil: soil(["paper-a", "middle", "hard"][rng.random_range(0..3)]),
+            },
+        ],
+    };
+    let entry_tvd = if rng.random_bool(0.3) {
+        0.0
+    } else {
+        rng.random_range(0.5..1.5)
+    };
+    let dip0: f64 = rng.random_range(8.0f64..25.0).to_radians();
+    let bore = BoreSpec {
+        constants: opts.constants,
+        plate: opts.plate,
+        layers,
+        entry_m: Vector3::new(0.0, 0.0, entry_tvd),
+        entry_inc_rad: std::f64::consts::FRAC_PI_2 - dip0,
+        entry_azi_rad: 0.0,
+        solver: SolverOptions {
+            output_interval_s: Some(0.01),
+            ..SolverOptions::default()
+        },
+        drill_station_spacing_m: 0.5,
+    };
+    // the witness: drops, a tangent, builds until it rises, a drill to the seabed
+    let mut sched = Vec::new();
+    let lateral = if rng.random_bool(0.5) {
+        0.0
+    } else {
+        rng.random_range(-0.25..0.25)
+    };
+    let spacing = |rng: &mut Xoshiro256PlusPlus| rng.random_range(BEND_WINDOW_M + 0.2..BEND_WINDOW_M + 3.0);
+    let drops = rng.random_range(0..=2);
+    for k in 0..drops {
+        witness_steer(&bore, &mut sched, std::f64::consts::PI - lateral, rng)?;
+        let len = if k + 1 < drops {
+            spacing(rng)
+        } else {
+            rng.random_range(BEND_WINDOW_M + 0.2..14.0)
+        };
+        sched.push(BoreStage::Drill { length_m: len });
+    }
+    if drops == 0 {
+        sched.push(BoreStage::Drill {
+            length_m: rng.random_range(3.0..14.0),
+        });
+    }
+    let rise: f64 = rng.random_range(6.0f64..20.0).to_radians();
+    let mut builds = 0;
+    loop {
+        witness_steer(&bore, &mut sched, lateral, rng)?;
+        builds += 1;
+        let run = run_bore(&bore, &sched, Detail::StageEnds)?;
+        if run.surfaced.is_some() {
+            return Ok(None); // came out during the build: draw again
+        }
+        if -run.end.axis().z >= rise.sin() || builds >= 8 {
+            break;
+        }
+        sched.push(BoreStage::Drill {
+            length_m: spacing(rng),
+        });
+    }
+    let run = run_bore(&bore, &sched, Detail::StageEnds)?;
+    let t = run.end.axis();
+    if t.z >= -1e-3 {
+        return Ok(None);
+    }
+    sched.push(BoreStage::Drill {
+        length_m: run.end.position_m.z.max(0.0) / -t.z,
+    });
+    let dense = run_bore(&bore, &sched, Detail::Stations)?;
+    let Some(out) = dense.surfaced else {
+        return Ok(None);
+    };
+    let exit = out.position_m;
+    let length = exit.x - bore.entry_m.x;
+    if !(12.0..=80.0).contains(&length) {
+        return Ok(None);
+    }
+    // the hull above the witness
+    let beam = rng.random_range(8.0..25.0f64).min(length - 2.0);
+    if beam < 8.0 {
+        return Ok(None);
+    }
+    let centre = rng.random_range(bore.entry_m.x + 1.0 + 0.5 * beam..exit.x - 1.0 - 0.5 * beam + 1e-9);
+    let bilge = rng.random_range(0.3..2.0f64).min(0.5 * beam);
+    let list = rng.random_range(-5.0f64..5.0).to_radians();
+    let clearance = rng.random_range(0.5..1.5);
+    let shape = HullProfile::boxed_listed(centre, beam, 0.0, bilge, list);
+    let step = SearchOptions::default().clearance_step_m;
+    let Some(room) = clearance_min(&dense.stations, &shape, step) else {
+        return Ok(None);
+    };
+    let slack = rng.random_range(0.0..0.3);
+    let keel = room - clearance - slack;
+    if keel < 0.3 {
+        return Ok(None); // a hull that barely reaches the seabed: not a threading job
+    }
+    let hull = HullProfile::boxed_listed(centre, beam, keel, bilge, list);
+    let drilled: Vec<BoreStage> = dense.stages.iter().map(|r| r.stage).collect();
+    let mut wreck = WreckSpec {
+        bore,
+        hull,
+        exit_m: Vector3::new(exit.x, exit.y, 0.0),
+        exit_tolerance_m: EXIT_TOLERANCE_M,
+        exit_kind: ExitKind::Seabed,
+        clearance_m: clearance,
+        min_bend_radius_m: MIN_BEND_RADIUS_M,
+        bend_window_m: BEND_WINDOW_M,
+        max_stages: (drilled.len() + 6).max(25),
+        propulsion_min_n: PROPULSION_MIN_N,
+        propulsion_max_n: PROPULSION_MAX_N,
+        search: SearchOptions::default(),
+    };
+    if opts.feasible {
+        let report = BoreReport::assess(&wreck, drilled.clone(), dense);
+        if !report.feasible {
+            return Ok(None); // e.g. the witness surfaced under the hull: draw again
+        }
+        return Ok(Some(Crossing {
+            seed,
+            wreck,
+            witness: Some(drilled),
+            geometric_radius_m: None,
+        }));
+    }
+    // infeasible: deepen the hull until the geometric bound is tighter than the limit
+    let factor = rng.random_range(0.5..0.9);
+    let start = wreck.bore.entry_m;
+    let axis = crate::bore::entry_pose(&wreck.bore).axis();
+    let radius_at = |w: &WreckSpec, extra: f64| {
+        let mut v = w.clone();
+        v.hull = HullProfile::boxed_listed(centre, beam, keel + extra, bilge, list);
+        geometric_radius_bound(&v, &start, &axis)
+    };
+    let goal = factor * MIN_BEND_RADIUS_M;
+    let (mut lo, mut hi) = (0.0, 60.0);
+    if radius_at(&wreck, hi) > goal {
+        return Ok(None);
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if radius_at(&wreck, mid) > goal {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    wreck.hull = HullProfile::boxed_listed(centre, beam, keel + hi, bilge, list);
+    let r = geometric_radius_bound(&wreck, &start, &axis);
+    Ok(Some(Crossing {
+        seed,
+        wreck,
+        witness: None,
+        geometric_radius_m: Some(r),
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Same seed, same crossing; feasible ones are threaded by their witness, infeasible ones
+    /// are ruled out by the bound.
+    #[test]
+    fn seeded_and_sound() {
+        for seed in 0..4 {
+            for seabed in [SeabedKind::Uniform, SeabedKind::Layered] {
+                let o = GeneratorOptions::v1(seabed, true);
+                let a = generate(seed, &o).unwrap();
+                assert_eq!(a, generate(seed, &o).unwrap());
+                let w = a.witness.as_ref().unwrap();
+                let run = run_bore(&a.wreck.bore, w, Detail::Stations).unwrap();
+                let r = BoreReport::assess(&a.wreck, w.clone(), run);
+                assert!(r.feasible, "seed {seed}: {}", r.reason);
+                let bad = generate(seed, &GeneratorOptions::v1(seabed, false)).unwrap();
+                assert!(bad.geometric_radius_m.unwrap() < MIN_BEND_RADIUS_M);
+            }
+        }
+    }
+}

@@ -1,0 +1,605 @@
+//! The schedule search of the planner (see the module doc of [`super`]).
+
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::sync::Mutex;
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use super::bound::{bounds, Binding, CapacityRow};
+use super::{as_drilled, assess, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
+use crate::bore::{
+    attitude_from_axes, high_side, run_bore_from, steer_stage_spec, toolface_direction, BitPose,
+    BoreRun, BoreStage, BoreStation, Detail, StageRecord, StationKind,
+};
+use crate::error::StageError;
+use crate::stage::stage_summary;
+
+/// Relative tolerance of the search's shots (looser than a scenario's default 1e-8: stage ends
+/// move by < 1e-5 m). Every kept schedule is judged again at the scenario's own tolerance.
+const SEARCH_RTOL: f64 = 1e-6;
+/// The propulsion grid of the chosen steers, N (the issue allows a grid of at most 50 N).
+pub const PROPULSION_GRID_N: f64 = 10.0;
+/// Depth step of the response table, m.
+const DEPTH_CELL_M: f64 = 0.25;
+/// Share of the bend budget a steer aims at: the deflection of a chosen propulsion is
+/// interpolated, so it aims a little below its share and is corrected if it still overshoots.
+const AIM: f64 = 0.97;
+
+/// Deflections of one steer stage against propulsion and depth, per toolface (up or down),
+/// simulated from a horizontal bit at the cell's depth and filled lazily.
+pub struct ResponseTable {
+    spec: WreckSpec,
+    levels: Vec<f64>,
+    cells: Mutex<HashMap<(bool, i64), Vec<(f64, f64)>>>,
+}
+
+impl ResponseTable {
+    /// An empty table for `w` (its propulsion limits and `search.propulsion_levels`).
+    pub fn new(w: &WreckSpec) -> Self {
+        let n = w.search.propulsion_levels.max(2);
+        let levels = (0..n)
+            .map(|i| {
+                w.propulsion_min_n
+                    + (w.propulsion_max_n - w.propulsion_min_n) * i as f64 / (n - 1) as f64
+            })
+            .collect();
+        Self {
+            spec: w.clone(),
+            levels,
+            cells: Mutex::new(HashMap::new()),
+        }
+    }
+
+    /// (deflection rad, translation m) at each propulsion level, at depth cell `iz`.
+    fn cell(&self, up: bool, iz: i64) -> Result<Vec<(f64, f64)>, StageError> {
+        if let Some(c) = self.cells.lock().expect("table lock").get(&(up, iz)) {
+            return Ok(c.clone());
+        }
+        let depth = iz as f64 * DEPTH_CELL_M;
+        let t = Vector3::new(1.0, 0.0, 0.0);
+        let pose = BitPose {
+            md_m: 0.0,
+            position_m: Vector3::new(0.0, 0.0, depth),
+            attitude: attitude_from_axes(&t, &toolface_direction(&t, PI)),
+        };
+        let tf = if up { 0.0 } else { PI };
+        let mut row = Vec::with_capacity(self.levels.len());
+        for &f in &self.levels {
+            let (mut st, _, _) = steer_stage_spec(&self.spec.bore, &pose, tf, f);
+            st.solver.output_interval_s = None;
+            let s = stage_summary(&st)?;
+            row.push((s.theta_final_deg.to_radians(), s.s_final_m));
+        }
+        self.cells
+            .lock()
+            .expect("table lock")
+            .insert((up, iz), row.clone());
+        Ok(row)
+    }
+
+    /// The deflections at each level at `depth`, interpolated between cells.
+    fn at(&self, up: bool, depth: f64) -> Result<Vec<(f64, f64)>, StageError> {
+        let x = depth.max(0.0) / DEPTH_CELL_M;
+        let iz = x.floor() as i64;
+        let w = x - iz as f64;
+        let (a, b) = (self.cell(up, iz)?, self.cell(up, iz + 1)?);
+        Ok(a.iter()
+            .zip(&b)
+            .map(|(p, q)| (p.0 + w * (q.0 - p.0), p.1 + w * (q.1 - p.1)))
+            .collect())
+    }
+
+    /// The largest propulsion (on the grid, within the limits) whose interpolated deflection
+    /// at `depth` is at most `target` rad.
+    fn propulsion_for(&self, up: bool, depth: f64, target: f64) -> Result<f64, StageError> {
+        let row = self.at(up, depth)?;
+        let (lo, hi) = (self.spec.propulsion_min_n, self.spec.propulsion_max_n);
+        let mut f = lo;
+        for i in 0..row.len() {
+            if row[i].0 <= target {
+                f = self.levels[i];
+                continue;
+            }
+            if i > 0 {
+                let (a, b) = (row[i - 1].0, row[i].0);
+                let w = if b > a { (target - a) / (b - a) } else { 0.0 };
+                f = self.levels[i - 1] + w.clamp(0.0, 1.0) * (self.levels[i] - self.levels[i - 1]);
+            }
+            break;
+        }
+        Ok(grid(f, lo, hi))
+    }
+
+    /// The capacity of the dynamics at depths 0, 0.5 m, ... `max_depth_m`.
+    pub fn capacity(&self, max_depth_m: f64) -> Result<Vec<CapacityRow>, StageError> {
+        let mut rows = Vec::new();
+        let n = (max_depth_m / (2.0 * DEPTH_CELL_M)).ceil().max(1.0) as i64;
+        for k in 0..=n {
+            let iz = 2 * k;
+            let (d, u) = (self.cell(false, iz)?, self.cell(true, iz)?);
+            let best = |r: &[(f64, f64)]| r.iter().map(|x| x.0).fold(0.0, f64::max);
+            let per_m = d
+                .iter()
+                .chain(&u)
+                .map(|x| if x.1 > 0.0 { x.0 / x.1 } else { 0.0 })
+                .fold(0.0, f64::max);
+            rows.push(CapacityRow {
+                depth_m: iz as f64 * DEPTH_CELL_M,
+                max_deflection_down_rad: best(&d),
+                max_deflection_up_rad: best(&u),
+                max_deflection_per_m: per_m,
+            });
+        }
+        Ok(rows)
+    }
+}
+
+/// `f` rounded down to the propulsion grid and clamped to the limits.
+fn grid(f: f64, lo: f64, hi: f64) -> f64 {
+    ((f / PROPULSION_GRID_N).floor() * PROPULSION_GRID_N).clamp(lo, hi)
+}
+
+/// A schedule shape (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Shape {
+    drops: usize,
+    builds: usize,
+    /// At most this many steers in a bend window.
+    per_window: usize,
+    /// The drops aim at this share of their bend budget.
+    drop_share: f64,
+    /// Drill between steers, m.
+    spacing_m: f64,
+}
+
+impl Shape {
+    fn stage_count(&self) -> usize {
+        if self.drops == 0 {
+            1 + 2 * self.builds
+        } else {
+            2 * self.drops + 2 * self.builds
+        }
+    }
+}
+
+/// The search's context.
+struct Ctx {
+    /// The judge's wreck at the search's tolerance.
+    fast: WreckSpec,
+    table: ResponseTable,
+    start: BitPose,
+    kmax: f64,
+}
+
+/// A simulated shot.
+#[derive(Debug, Clone)]
+struct Shot {
+    schedule: Vec<BoreStage>,
+    run: BoreRun,
+    residual: [f64; 2],
+}
+
+impl Ctx {
+    /// Appends `stage` to the shot being built; returns false once the bore has surfaced.
+    fn push(
+        &self,
+        pose: &mut BitPose,
+        stage: BoreStage,
+        schedule: &mut Vec<BoreStage>,
+        run: &mut BoreRun,
+    ) -> Result<bool, StageError> {
+        let one = run_bore_from(&self.fast.bore, pose, &[stage], Detail::StageEnds)?;
+        self.append(pose, stage, one, schedule, run);
+        Ok(run.surfaced.is_none())
+    }
+
+    fn append(
+        &self,
+        pose: &mut BitPose,
+        stage: BoreStage,
+        one: BoreRun,
+        schedule: &mut Vec<BoreStage>,
+        run: &mut BoreRun,
+    ) {
+        let index = run.stages.len();
+        for mut rec in one.stages {
+            rec.index = index;
+            run.stages.push(rec);
+        }
+        for mut st in one.stations.into_iter().skip(1) {
+            st.stage = index;
+            run.stations.push(st);
+        }
+        if let Some(mut s) = one.surfaced {
+            s.stage = index;
+            run.surfaced = Some(s);
+        }
+        run.end = one.end;
+        *pose = one.end;
+        schedule.push(stage);
+    }
+
+    /// A steer at toolface `tf` whose propulsion gives the largest deflection up to `target`,
+    /// corrected on the simulated deflection if it exceeds `cap`.
+    fn steer(
+        &self,
+        pose: &mut BitPose,
+        tf: f64,
+        up: bool,
+        target: f64,
+        cap: f64,
+        schedule: &mut Vec<BoreStage>,
+        run: &mut BoreRun,
+    ) -> Result<bool, StageError> {
+        let (lo, hi) = (self.fast.propulsion_min_n, self.fast.propulsion_max_n);
+        let mut f = self.table.propulsion_for(up, pose.position_m.z, target)?;
+        let mut one = None;
+        for _ in 0..5 {
+            let stage = BoreStage::Steer {
+                toolface_rad: tf,
+                propulsion_n: f,
+            };
+            let r = run_bore_from(&self.fast.bore, pose, &[stage], Detail::StageEnds)?;
+            let theta = r.stages[0].deflection_rad;
+            let over = theta > cap && f > lo;
+            one = Some((stage, r));
+            if !over {
+                break;
+            }
+            let next = grid(f * (target / theta).min(0.99), lo, hi);
+            f = if next < f { next } else { (f - PROPULSION_GRID_N).max(lo) };
+        }
+        let (stage, r) = one.expect("at least one attempt");
+        self.append(pose, stage, r, schedule, run);
+        Ok(run.surfaced.is_none())
+    }
+
+    /// Simulates `shape` with tangent `l1` and toolface offset `delta`.
+    fn shoot(&self, shape: &Shape, l1: f64, delta: f64) -> Result<Option<Shot>, StageError> {
+        let w = &self.fast;
+        let mut pose = self.start;
+        let mut schedule = Vec::new();
+        let mut run = BoreRun {
+            stations: vec![BoreStation {
+                md_m: pose.md_m,
+                position_m: pose.position_m,
+                tangent: pose.axis(),
+                axis: pose.axis(),
+                stage: 0,
+                toolface_rad: None,
+                kind: StationKind::Entry,
+            }],
+            stages: Vec::<StageRecord>::new(),
+            end: pose,
+            surfaced: None,
+        };
+        let budget = self.kmax * w.bend_window_m / shape.per_window as f64;
+        let cap = budget * (1.0 - 1e-6);
+        let d = shape.spacing_m;
+        let mut alive = true;
+        'build: {
+            for k in 0..shape.drops {
+                let target = AIM * budget * shape.drop_share;
+                alive = self.steer(&mut pose, PI - delta, false, target, cap, &mut schedule, &mut run)?;
+                if !alive {
+                    break 'build;
+                }
+                let len = if k + 1 < shape.drops { d } else { l1 };
+                alive = self.push(&mut pose, BoreStage::Drill { length_m: len }, &mut schedule, &mut run)?;
+                if !alive {
+                    break 'build;
+                }
+            }
+            if shape.drops == 0 {
+                alive = self.push(&mut pose, BoreStage::Drill { length_m: l1 }, &mut schedule, &mut run)?;
+                if !alive {
+                    break 'build;
+                }
+            }
+            for k in 0..shape.builds {
+                alive = self.steer(&mut pose, delta, true, AIM * budget, cap, &mut schedule, &mut run)?;
+                if !alive {
+                    break 'build;
+                }
+                if k + 1 < shape.builds {
+                    alive = self.push(&mut pose, BoreStage::Drill { length_m: d }, &mut schedule, &mut run)?;
+                    if !alive {
+                        break 'build;
+                    }
+                }
+            }
+        }
+        let target = w.exit_m;
+        if alive {
+            let t = pose.axis();
+            let l2 = match w.exit_kind {
+                ExitKind::Seabed => {
+                    if t.z >= -1e-9 {
+                        return Ok(None); // not rising: it never comes out
+                    }
+                    pose.position_m.z.max(0.0) / -t.z
+                }
+                ExitKind::Pit => (target - pose.position_m).dot(&t).max(0.0),
+            };
+            self.push(&mut pose, BoreStage::Drill { length_m: l2 }, &mut schedule, &mut run)?;
+        }
+        let end = run.surfaced.map_or(run.end.position_m, |s| s.position_m);
+        let residual = match w.exit_kind {
+            ExitKind::Seabed => [end.x - target.x, end.y - target.y],
+            ExitKind::Pit => {
+                let t = run.end.axis();
+                let h = high_side(&t);
+                let r = t.cross(&h);
+                let e = end - target;
+                [e.dot(&h), e.dot(&r)]
+            }
+        };
+        Ok(Some(Shot {
+            schedule: as_drilled(&run),
+            run,
+            residual,
+        }))
+    }
+
+    /// Solves the tangent and the toolface offset of `shape` for the exit (a Broyden
+    /// iteration); returns every shot it simulated, the last being the best.
+    fn solve(&self, shape: &Shape) -> Result<Vec<Shot>, StageError> {
+        let w = &self.fast;
+        let scale = (w.exit_m - self.start.position_m).norm().max(1.0);
+        let lo = if shape.drops == 0 { 0.0 } else { shape.spacing_m };
+        let hi = 2.0 * scale;
+        // lateral: does the target lie off the start's vertical plane?
+        let axis = self.start.axis();
+        let side = axis.cross(&Vector3::new(0.0, 0.0, 1.0));
+        let lateral = side.norm() > 1e-9
+            && ((w.exit_m - self.start.position_m).dot(&side.normalize())).abs() > 1e-6;
+        let mut shots = Vec::new();
+        let norm = |r: &[f64; 2]| r[0].hypot(r[1]);
+        // a coarse scan of the tangent for a start
+        let mut best: Option<(f64, [f64; 2])> = None;
+        for frac in [0.1, 0.35, 0.7] {
+            let l1 = (lo + frac * scale).min(hi);
+            if let Some(s) = self.shoot(shape, l1, 0.0)? {
+                if best.is_none_or(|(_, r)| norm(&s.residual) < norm(&r)) {
+                    best = Some((l1, s.residual));
+                }
+                shots.push(s);
+            }
+        }
+        let Some((mut l1, mut r)) = best else {
+            return Ok(shots);
+        };
+        let mut delta = 0.0;
+        // Jacobian by differences, then Broyden updates
+        let mut j = [[1.0, 0.0], [0.0, 1.0]];
+        let h1 = 0.05 * scale;
+        let l1b = if l1 + h1 <= hi { l1 + h1 } else { l1 - h1 };
+        match self.shoot(shape, l1b, 0.0)? {
+            Some(s) => {
+                j[0][0] = (s.residual[0] - r[0]) / (l1b - l1);
+                j[1][0] = (s.residual[1] - r[1]) / (l1b - l1);
+                shots.push(s);
+            }
+            None => return Ok(shots),
+        }
+        if lateral {
+            let h2 = 0.05;
+            match self.shoot(shape, l1, h2)? {
+                Some(s) => {
+                    j[0][1] = (s.residual[0] - r[0]) / h2;
+                    j[1][1] = (s.residual[1] - r[1]) / h2;
+                    shots.push(s);
+                }
+                None => return Ok(shots),
+            }
+        }
+        let goal = 0.2 * w.exit_tolerance_m;
+        for _ in 0..10 {
+            if norm(&r) < goal {
+                break;
+            }
+            let (dl, dd) = if lateral {
+                let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+                if det.abs() < 1e-12 {
+                    break;
+                }
+                (
+                    -(j[1][1] * r[0] - j[0][1] * r[1]) / det,
+                    -(-j[1][0] * r[0] + j[0][0] * r[1]) / det,
+                )
+            } else {
+                if j[0][0].abs() < 1e-12 {
+                    break;
+                }
+                (-r[0] / j[0][0], 0.0)
+            };
+            let dl = dl.clamp(-0.5 * scale, 0.5 * scale);
+            let dd = dd.clamp(-0.5, 0.5);
+            let (nl, nd) = ((l1 + dl).clamp(lo, hi), (delta + dd).clamp(-1.2, 1.2));
+            let (sl, sd) = (nl - l1, nd - delta);
+            if sl.abs() < 1e-9 && sd.abs() < 1e-9 {
+                break;
+            }
+            let Some(s) = self.shoot(shape, nl, nd)? else {
+                break;
+            };
+            let dr = [s.residual[0] - r[0], s.residual[1] - r[1]];
+            let nn = sl * sl + sd * sd;
+            for (i, row) in j.iter_mut().enumerate() {
+                let jd = row[0] * sl + row[1] * sd;
+                row[0] += (dr[i] - jd) * sl / nn;
+                row[1] += (dr[i] - jd) * sd / nn;
+            }
+            l1 = nl;
+            delta = nd;
+            r = s.residual;
+            shots.push(s);
+        }
+        Ok(shots)
+    }
+}
+
+/// Lexicographic rank of an infeasible attempt (lower is better): class, then measure.
+fn infeasible_score(w: &WreckSpec, a: &Assessment, kmax: f64) -> (u8, f64) {
+    let bend_ok = a.curvature_rad_m <= kmax * (1.0 + 1e-9);
+    let exit_ok = a.exit_error_m <= w.exit_tolerance_m && a.exit_point_m.is_some();
+    match (exit_ok, bend_ok) {
+        (true, true) => (0, -a.clearance_min_m.unwrap_or(-1e12).max(-1e12)),
+        (false, true) => (1, a.exit_error_m),
+        (_, false) => (2, a.curvature_rad_m),
+    }
+}
+
+/// The search (see the module doc of [`super`]): `judge` is the wreck with the stage budget
+/// of this plan.
+pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError> {
+    let mut fast = judge.clone();
+    fast.bore.solver.rtol = fast.bore.solver.rtol.max(SEARCH_RTOL);
+    fast.bore.solver.atol = fast.bore.solver.atol.max(SEARCH_RTOL * 1e-2);
+    let ctx = Ctx {
+        table: ResponseTable::new(&fast),
+        fast,
+        start: *start,
+        kmax: 1.0 / judge.min_bend_radius_m,
+    };
+    let w = &ctx.fast;
+    let max_depth = w.search_max_depth_m();
+    let capacity = ctx.table.capacity(max_depth)?;
+    let bounds = bounds(judge, &start.position_m, &start.axis(), capacity)?;
+
+    // the shapes, by stage count
+    let mut shapes = Vec::new();
+    for per_window in 1..=2usize {
+        let d0 = w.bend_window_m / per_window as f64 * (1.0 + 1e-6) + 1e-6;
+        for k in 0..w.search.spacing_levels.max(1) {
+            let spacing_m = d0 * w.search.spacing_growth.powi(k as i32);
+            for drops in 0..=w.search.max_drops {
+                let shares: &[f64] = if drops == 0 { &[1.0] } else { &[1.0, 0.6, 0.3] };
+                for &drop_share in shares {
+                    for builds in 1..=judge.max_stages {
+                        let s = Shape {
+                            drops,
+                            builds,
+                            per_window,
+                            drop_share,
+                            spacing_m,
+                        };
+                        if s.stage_count() <= judge.max_stages
+                            && drops + builds >= bounds.steers_lower_bound
+                        {
+                            shapes.push(s);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    shapes.sort_by_key(|s| s.stage_count());
+    // a wreck the certificate rules out gets one count of attempts, for the figures
+    let proven = bounds.binding != Binding::None;
+
+    let mut candidates = 0;
+    let mut best_any: Option<((u8, f64), Vec<BoreStage>)> = None;
+    let mut chosen: Option<BoreReport> = None;
+    let mut i = 0;
+    let mut groups = 0;
+    while i < shapes.len() {
+        let count = shapes[i].stage_count();
+        let end = shapes[i..]
+            .iter()
+            .position(|t| t.stage_count() != count)
+            .map_or(shapes.len(), |k| i + k);
+        // in parallel, collected in order: the result does not depend on the thread count
+        let results: Vec<Result<Vec<Shot>, StageError>> =
+            shapes[i..end].par_iter().map(|s| ctx.solve(s)).collect();
+        let mut feasible: Vec<Shot> = Vec::new();
+        for r in results {
+            for shot in r? {
+                candidates += 1;
+                let a = assess(w, &shot.schedule, &shot.run);
+                if a.feasible() {
+                    feasible.push(shot);
+                } else {
+                    let score = infeasible_score(w, &a, ctx.kmax);
+                    if best_any.as_ref().is_none_or(|(b, _)| score < *b) {
+                        best_any = Some((score, shot.schedule.clone()));
+                    }
+                }
+            }
+        }
+        // fewest stages, then the shortest bore; each kept schedule is judged on its dense run
+        feasible.sort_by(|a, b| {
+            a.schedule
+                .len()
+                .cmp(&b.schedule.len())
+                .then(a.run.end.md_m.total_cmp(&b.run.end.md_m))
+        });
+        for shot in feasible {
+            let dense = run_bore_from(&judge.bore, start, &shot.schedule, Detail::Stations)?;
+            let report = BoreReport::assess(judge, as_drilled(&dense), dense);
+            if report.feasible {
+                chosen = Some(report);
+                break;
+            }
+            let a = assess(judge, &report.schedule, &report.run);
+            let score = infeasible_score(judge, &a, ctx.kmax);
+            if best_any.as_ref().is_none_or(|(b, _)| score < *b) {
+                best_any = Some((score, shot.schedule.clone()));
+            }
+        }
+        groups += 1;
+        if chosen.is_some() || (proven && groups >= 1) {
+            break;
+        }
+        i = end;
+    }
+
+    let report = match chosen {
+        Some(mut r) => {
+            r.reason = format!(
+                "{}; {} steer stages against a lower bound of {} (bound)",
+                r.reason,
+                steers(&r.schedule),
+                bounds.steers_lower_bound
+            );
+            r
+        }
+        None => {
+            let schedule = best_any.map(|(_, s)| s).unwrap_or_default();
+            let dense = run_bore_from(&judge.bore, start, &schedule, Detail::Stations)?;
+            let mut r = BoreReport::assess(judge, as_drilled(&dense), dense);
+            r.feasible = false;
+            let attempt = assess(judge, &r.schedule, &r.run);
+            let best = if schedule.is_empty() {
+                "no attempt was simulated".to_owned()
+            } else if attempt.violations.is_empty() {
+                "the best attempt meets every constraint but the search's".to_owned()
+            } else {
+                format!("best attempt: {}", attempt.violations.join("; "))
+            };
+            r.reason = format!(
+                "infeasible within {} stages: {}; {} (best of {} candidate schedules)",
+                judge.max_stages,
+                bounds.text(judge),
+                best,
+                candidates
+            );
+            r
+        }
+    };
+    Ok(Plan {
+        report,
+        candidates,
+        bounds,
+    })
+}
+
+/// Number of steer stages of a schedule.
+pub fn steers(schedule: &[BoreStage]) -> usize {
+    schedule
+        .iter()
+        .filter(|s| matches!(s, BoreStage::Steer { .. }))
+        .count()
+}
