@@ -101,7 +101,7 @@ impl Bounds {
             .fold(0.0, f64::max);
         let lead = match self.binding {
             Binding::Geometry => format!(
-                "the geometry binds: every bore needs a bend radius of at most {radius} (bound) < minimum {:.1} m",
+                "the geometry binds: to pass under the clearance envelope and reach the exit, every bore needs a bend radius of at most {radius} (bound) < minimum {:.1} m",
                 w.min_bend_radius_m
             ),
             Binding::Dynamics => format!(
@@ -109,7 +109,7 @@ impl Bounds {
                 1.0 / self.geometric_radius_m
             ),
             Binding::StageCount => format!(
-                "the stage budget binds: the bore must turn its dip by at least {:.1} deg (bound), one steer turns it at most {:.1} deg (bound), so it needs at least {} steer stages (bound) > max_stages {}",
+                "the stage budget binds: to pass under the clearance envelope and reach the exit, the bore must turn its dip by at least {:.1} deg (bound), one steer turns it at most {:.1} deg (bound), so it needs at least {} steer stages (bound) > max_stages {}",
                 self.turn_needed_rad.to_degrees(),
                 self.steer_max_rad.to_degrees(),
                 self.steers_lower_bound,
@@ -335,8 +335,8 @@ mod tests {
         // d ≥ 2r: it can turn vertical and go as deep as it likes
         assert_eq!(max_depth_gain(40.0, 0.0, 0.0, 20.0), Some(f64::INFINITY));
         // from 30° down to 30° up needs north r (sin 30 + sin 30) = r at least
-        assert!(max_depth_gain(9.9, 0.5236, -0.5236, 10.0).is_some());
-        assert!(max_depth_gain(4.9, 0.5236, -0.5236, 10.0).is_none());
+        assert!(max_depth_gain(10.1, 0.5236, -0.5236, 10.0).is_some());
+        assert!(max_depth_gain(9.9, 0.5236, -0.5236, 10.0).is_none());
         // free start: one arc into g1 over d
         let g1 = -0.2_f64;
         let s0 = g1.sin() + 3.0 / 20.0;

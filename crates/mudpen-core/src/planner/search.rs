@@ -23,6 +23,9 @@ const SEARCH_RTOL: f64 = 1e-6;
 pub const PROPULSION_GRID_N: f64 = 10.0;
 /// Depth step of the response table, m.
 const DEPTH_CELL_M: f64 = 0.25;
+/// How far the final drill of a seabed exit is scheduled past the seabed, m; the bore is cut
+/// where it comes out, and the plan's schedule gives the cut length.
+const SEABED_OVERSHOOT_M: f64 = 1.0;
 /// Share of the bend budget a steer aims at: the deflection of a chosen propulsion is
 /// interpolated, so it aims a little below its share and is corrected if it still overshoots.
 const AIM: f64 = 0.97;
@@ -319,7 +322,9 @@ impl Ctx {
                     if t.z >= -1e-9 {
                         return Ok(None); // not rising: it never comes out
                     }
-                    pose.position_m.z.max(0.0) / -t.z
+                    // past the seabed: the bore cuts the drill where it comes out, on the
+                    // judge's dense run as on this one
+                    pose.position_m.z.max(0.0) / -t.z + SEABED_OVERSHOOT_M
                 }
                 ExitKind::Pit => (target - pose.position_m).dot(&t).max(0.0),
             };
@@ -336,8 +341,10 @@ impl Ctx {
                 [e.dot(&h), e.dot(&r)]
             }
         };
+        // the schedule as scheduled (a seabed exit's last drill runs past the seabed): the
+        // judge re-simulates it at its own tolerance and cuts it where it comes out there
         Ok(Some(Shot {
-            schedule: as_drilled(&run),
+            schedule,
             run,
             residual,
         }))
@@ -469,6 +476,8 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
     let capacity = ctx.table.capacity(max_depth)?;
     let bounds = bounds(judge, &start.position_m, &start.axis(), capacity)?;
 
+    // a wreck the certificate rules out gets one count of attempts, for the figures
+    let proven = bounds.binding != Binding::None;
     // the shapes, by stage count
     let mut shapes = Vec::new();
     for per_window in 1..=2usize {
@@ -487,7 +496,7 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
                             spacing_m,
                         };
                         if s.stage_count() <= judge.max_stages
-                            && drops + builds >= bounds.steers_lower_bound
+                            && (proven || drops + builds >= bounds.steers_lower_bound)
                         {
                             shapes.push(s);
                         }
@@ -497,8 +506,6 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
         }
     }
     shapes.sort_by_key(|s| s.stage_count());
-    // a wreck the certificate rules out gets one count of attempts, for the figures
-    let proven = bounds.binding != Binding::None;
 
     let mut candidates = 0;
     let mut best_any: Option<((u8, f64), Vec<BoreStage>)> = None;

@@ -36,10 +36,14 @@ pub(crate) fn wreck() -> WreckSpec {
     }
 }
 
-/// The V1 wreck with a seabed exit: the wire comes out where the bore returns to the seabed.
+/// A V1 wreck with a seabed exit: the wire comes out where the bore returns to the seabed.
+/// The V1 bit steers weakly below 5 m (under 5° a steer at 3500 N), so the hull is a little
+/// shallower than the pit wreck's and the crossing longer.
 fn seabed_wreck() -> WreckSpec {
     WreckSpec {
-        exit_m: Vector3::new(60.0, 0.0, 0.0),
+        hull: HullProfile::boxed(30.0, 22.0, 2.5, 2.0),
+        clearance_m: 1.0,
+        exit_m: Vector3::new(70.0, 0.0, 0.0),
         exit_kind: ExitKind::Seabed,
         ..wreck()
     }
@@ -180,15 +184,15 @@ fn cause2_one_bend_measure() {
 /// target off it was out of reach. A target 10 % of the crossing's length east is planned.
 #[test]
 fn cause3_target_off_the_entry_plane() {
-    for east in [6.0, -6.0] {
+    for east in [7.0, -7.0] {
         let w = WreckSpec {
-            exit_m: Vector3::new(60.0, east, 0.0),
+            exit_m: Vector3::new(70.0, east, 0.0),
             ..seabed_wreck()
         };
         let p = plan(&w).unwrap();
         assert!(p.report.feasible, "east {east}: {}", p.report.reason);
         let x = p.report.exit_point_m.unwrap();
-        assert!(((x.x - 60.0).powi(2) + (x.y - east).powi(2)).sqrt() <= w.exit_tolerance_m);
+        assert!(((x.x - 70.0).powi(2) + (x.y - east).powi(2)).sqrt() <= w.exit_tolerance_m);
         assert!(p.report.schedule.iter().any(|s| matches!(s,
             BoreStage::Steer { toolface_rad, .. } if toolface_rad.sin().abs() > 1e-6)));
         assert_replays(&w, &p);
@@ -252,7 +256,7 @@ fn cause5_exit_is_where_the_wire_comes_out() {
     let run = crate::bore::run_bore(&w.bore, &short, Detail::Stations).unwrap();
     let r = BoreReport::assess(&w, as_drilled(&run), run.clone());
     let out = run.surfaced.unwrap().position_m;
-    let want = ((out.x - 60.0).powi(2) + out.y.powi(2)).sqrt();
+    let want = ((out.x - 70.0).powi(2) + out.y.powi(2)).sqrt();
     assert!((r.exit_error_m - want).abs() < 1e-12);
     assert!(!r.feasible);
     // a bore that ends underground does not come out
@@ -265,23 +269,28 @@ fn cause5_exit_is_where_the_wire_comes_out() {
 
 /// Issue 9, cause 6: "needs a bend radius of 19.73 m" was only how tight one attempt bent.
 /// An infeasible plan now carries bounds that hold for every schedule, says which binds, and
-/// labels each number. Keel 9 m down in 7 stages: the stage budget or the geometry binds.
+/// labels each number as a bound or as the best attempt's. Generated infeasible crossings
+/// (hull deepened until the geometric bound is below the limit) are ruled out by the geometry;
+/// keel 9 m down in 7 stages is a case no bound rules out, and the reason says so.
 #[test]
 fn cause6_infeasible_with_a_certificate() {
+    use crate::crossing::{generate, GeneratorOptions, SeabedKind};
+    for seed in [1000, 1001] {
+        let c = generate(seed, &GeneratorOptions::v1(SeabedKind::Uniform, false)).unwrap();
+        let p = plan(&c.wreck).unwrap();
+        assert!(!p.report.feasible);
+        assert_eq!(p.bounds.binding, bound::Binding::Geometry, "{}", p.report.reason);
+        assert!(p.bounds.geometric_radius_m < c.wreck.min_bend_radius_m);
+        assert!(p.report.reason.contains("the geometry binds"), "{}", p.report.reason);
+        assert!(p.report.reason.contains("(bound)"), "{}", p.report.reason);
+    }
     let mut w = seabed_wreck();
     w.hull = HullProfile::boxed(30.0, 22.0, 9.0, 2.0);
     w.max_stages = 7;
     let p = plan(&w).unwrap();
     assert!(!p.report.feasible);
-    assert_ne!(p.bounds.binding, bound::Binding::None, "{}", p.report.reason);
-    assert!(p.report.reason.contains("(bound)"), "{}", p.report.reason);
-    // the certificate holds: even with no stage limit, no schedule bends less than the bound
-    assert!(p.bounds.geometric_radius_m.is_finite());
-    let deep = WreckSpec { max_stages: 200, ..w.clone() };
-    let q = plan(&deep).unwrap();
-    if q.report.feasible {
-        assert!(q.report.tightest_radius_m <= p.bounds.geometric_radius_m * (1.0 + 1e-6));
-    }
+    let r = &p.report.reason;
+    assert!(r.contains("(bounds)") && r.contains("best attempt"), "{r}");
 }
 
 /// The geometric bound holds for every feasible plan: a plan never bends more gently than it.
@@ -294,4 +303,16 @@ fn feasible_plans_respect_the_geometric_bound() {
         assert!(super::search::steers(&p.report.schedule) >= p.bounds.steers_lower_bound);
         assert_replays(&w, &p);
     }
+}
+
+#[test]
+#[ignore]
+fn print_capacity() {
+    let w = seabed_wreck();
+    let p = plan(&w).unwrap();
+    for r in &p.bounds.capacity {
+        println!("{:.2} down {:.2} up {:.2} per_m {:.3}", r.depth_m, r.max_deflection_down_rad.to_degrees(), r.max_deflection_up_rad.to_degrees(), r.max_deflection_per_m.to_degrees());
+    }
+    println!("{}", p.report.reason);
+    for s in &p.report.run.stages { println!("{:?} depth {:.2} defl {:.2}", s.stage, s.depth_start_m, s.deflection_rad.to_degrees()); }
 }
