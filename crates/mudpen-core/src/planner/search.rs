@@ -422,16 +422,26 @@ impl Ctx {
                 }
                 (-r[0] / j[0][0], 0.0)
             };
-            let dl = dl.clamp(-0.5 * scale, 0.5 * scale);
-            let dd = dd.clamp(-0.5, 0.5);
-            let (nl, nd) = ((l1 + dl).clamp(lo, hi), (delta + dd).clamp(-1.2, 1.2));
-            let (sl, sd) = (nl - l1, nd - delta);
-            if sl.abs() < 1e-9 && sd.abs() < 1e-9 {
-                break;
+            let mut dl = dl.clamp(-0.5 * scale, 0.5 * scale);
+            let mut dd = dd.clamp(-0.3, 0.3);
+            // a step whose bore never comes out is halved (at most three times)
+            let mut next = None;
+            for _ in 0..4 {
+                let (nl, nd) = ((l1 + dl).clamp(lo, hi), (delta + dd).clamp(-1.2, 1.2));
+                if (nl - l1).abs() < 1e-9 && (nd - delta).abs() < 1e-9 {
+                    break;
+                }
+                if let Some(s) = self.shoot(shape, nl, nd)? {
+                    next = Some((nl, nd, s));
+                    break;
+                }
+                dl *= 0.5;
+                dd *= 0.5;
             }
-            let Some(s) = self.shoot(shape, nl, nd)? else {
+            let Some((nl, nd, s)) = next else {
                 break;
             };
+            let (sl, sd) = (nl - l1, nd - delta);
             let dr = [s.residual[0] - r[0], s.residual[1] - r[1]];
             let nn = sl * sl + sd * sd;
             for (i, row) in j.iter_mut().enumerate() {

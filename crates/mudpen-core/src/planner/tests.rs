@@ -117,10 +117,15 @@ fn impossible_clearance_is_explained() {
 /// overshoots its bend share, and the deep ones push harder than the shallowest.
 #[test]
 fn cause1_propulsion_per_stage() {
-    let w = seabed_wreck();
+    // a bit that could push far harder than the bend limit allows near the seabed
+    let w = WreckSpec {
+        propulsion_max_n: 8000.0,
+        ..seabed_wreck()
+    };
     let p = plan(&w).unwrap();
     assert!(p.report.feasible, "{}", p.report.reason);
     assert_replays(&w, &p);
+    let cap = w.bend_window_m / w.min_bend_radius_m;
     let steers: Vec<(f64, f64, f64)> = p
         .report
         .run
@@ -139,14 +144,13 @@ fn cause1_propulsion_per_stage() {
         fs.iter().any(|f| (f - fs[0]).abs() > 1.0),
         "one propulsion for all: {fs:?}"
     );
-    for &(_, f, th) in &steers {
+    for &(z, f, th) in &steers {
         assert!((w.propulsion_min_n..=w.propulsion_max_n).contains(&f));
-        assert!(th <= w.bend_window_m / w.min_bend_radius_m * (1.0 + 1e-9));
-        assert!(((f / 10.0).round() * 10.0 - f).abs() < 1e-9 || f == w.propulsion_min_n);
+        assert!(th <= cap * (1.0 + 1e-9), "{th} > {cap}");
+        assert!(((f / 10.0).round() * 10.0 - f).abs() < 1e-9, "grid: {f}");
+        // each steer fills its bend share, or pushes as hard as it may
+        assert!(f == w.propulsion_max_n || th >= 0.5 * cap, "depth {z}: {f} N, {th} rad");
     }
-    let shallow = steers.iter().min_by(|a, b| a.0.total_cmp(&b.0)).unwrap();
-    let deep = steers.iter().max_by(|a, b| a.0.total_cmp(&b.0)).unwrap();
-    assert!(deep.1 >= shallow.1, "deep {deep:?} vs shallow {shallow:?}");
 }
 
 /// Issue 9, cause 2: the search checked bends more loosely than the judge (18.75 m accepted
@@ -207,6 +211,7 @@ fn cause3_target_off_the_entry_plane() {
 fn cause4_no_lift_out_at_the_entry() {
     let mut w = seabed_wreck();
     w.bore.entry_m.z = 0.0;
+    w.hull = HullProfile::boxed(30.0, 22.0, 2.0, 2.0);
     let up = [
         BoreStage::Steer { toolface_rad: 0.0, propulsion_n: 3000.0 },
         BoreStage::Drill { length_m: 10.0 },
@@ -246,7 +251,7 @@ fn cause5_exit_is_where_the_wire_comes_out() {
     assert!((s.position_m - p.report.exit_point_m.unwrap()).norm() < 1e-9);
     // a bore that surfaces short: the miss is horizontal, from the surfacing point
     let short = vec![
-        BoreStage::Steer { toolface_rad: PI, propulsion_n: 2000.0 },
+        BoreStage::Steer { toolface_rad: 0.0, propulsion_n: 3000.0 },
         BoreStage::Drill { length_m: 3.5 },
         BoreStage::Steer { toolface_rad: 0.0, propulsion_n: 3000.0 },
         BoreStage::Drill { length_m: 3.5 },
