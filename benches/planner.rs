@@ -47,11 +47,9 @@ fn planner(c: &mut Criterion) {
         for seed in seeds {
             let o = &opts[(seed % opts.len() as u64) as usize];
             let crossing = generate(seed, o).expect("a crossing");
-            g.bench_with_input(
-                BenchmarkId::new(kind, seed),
-                &crossing.wreck,
-                |b, w| b.iter(|| plan(w).expect("plans")),
-            );
+            g.bench_with_input(BenchmarkId::new(kind, seed), &crossing.wreck, |b, w| {
+                b.iter(|| plan(w).expect("plans"))
+            });
         }
     }
     g.finish();

@@ -1351,7 +1351,9 @@ impl ResultJson {
             },
             exit_point_m: r.exit_point_m.map(|p| [p.x, p.y, p.z]),
             surfaced: r.surfaced.is_some(),
-            surfacing_point_m: r.surfaced.map(|s| [s.position_m.x, s.position_m.y, s.position_m.z]),
+            surfacing_point_m: r
+                .surfaced
+                .map(|s| [s.position_m.x, s.position_m.y, s.position_m.z]),
             clearance_min_at_m: r.clearance_min_at_m.map(|p| [p.x, p.y, p.z]),
             binding_constraint: r.binding.0.clone(),
             binding_margin: r.binding.1,

@@ -578,7 +578,10 @@ use mudpen::core::planner::plan;
 fn family_options(feasible: bool) -> Vec<(&'static str, GeneratorOptions)> {
     let shipped = load_wreck(Path::new(BOX)).unwrap().spec.bore;
     let mut out = Vec::new();
-    for (name, seabed) in [("uniform", SeabedKind::Uniform), ("layered", SeabedKind::Layered)] {
+    for (name, seabed) in [
+        ("uniform", SeabedKind::Uniform),
+        ("layered", SeabedKind::Layered),
+    ] {
         out.push((name, GeneratorOptions::v1(seabed, feasible)));
         out.push((
             name,
@@ -621,7 +624,8 @@ fn run_family(crossings: &[Crossing], t: &mut Tally) {
                         t.within_witness_stages += 1;
                     }
                 } else {
-                    t.failures.push(format!("seed {}: {}", c.seed, p.report.reason));
+                    t.failures
+                        .push(format!("seed {}: {}", c.seed, p.report.reason));
                 }
             }
             None => {

@@ -285,11 +285,7 @@ fn draw_marks(
         match rec.stage {
             BoreStage::Steer { .. } => {
                 if let Some(p) = pts.first() {
-                    ctx.draw_series(std::iter::once(TriangleMarker::new(
-                        *p,
-                        6,
-                        STEER.filled(),
-                    )))?;
+                    ctx.draw_series(std::iter::once(TriangleMarker::new(*p, 6, STEER.filled())))?;
                 }
                 let l = ctx.draw_series(LineSeries::new(pts, STEER.stroke_width(4)))?;
                 if first_steer {
@@ -320,17 +316,25 @@ fn draw_marks(
         flush_violation(ctx, &mut seg, &mut labelled)?;
     }
     if let Some(p) = j.clearance_min_at_m {
-        ctx.draw_series(std::iter::once(Cross::new((p[0], p[2]), 7, MARK.stroke_width(3))))?
-            .label(format!(
-                "minimum clearance {:.2} m",
-                j.clearance_min_m.unwrap_or(f64::NAN)
-            ))
-            .legend(|(x, y)| Cross::new((x + 11, y), 6, MARK.stroke_width(3)));
+        ctx.draw_series(std::iter::once(Cross::new(
+            (p[0], p[2]),
+            7,
+            MARK.stroke_width(3),
+        )))?
+        .label(format!(
+            "minimum clearance {:.2} m",
+            j.clearance_min_m.unwrap_or(f64::NAN)
+        ))
+        .legend(|(x, y)| Cross::new((x + 11, y), 6, MARK.stroke_width(3)));
     }
     if let Some(p) = j.surfacing_point_m {
-        ctx.draw_series(std::iter::once(TriangleMarker::new((p[0], p[2]), 8, EXIT.filled())))?
-            .label("surfacing point")
-            .legend(|(x, y)| TriangleMarker::new((x + 11, y), 6, EXIT.filled()));
+        ctx.draw_series(std::iter::once(TriangleMarker::new(
+            (p[0], p[2]),
+            8,
+            EXIT.filled(),
+        )))?
+        .label("surfacing point")
+        .legend(|(x, y)| TriangleMarker::new((x + 11, y), 6, EXIT.filled()));
     }
     Ok(())
 }

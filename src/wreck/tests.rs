@@ -565,7 +565,10 @@ fn figures_render_without_non_finite_numbers() {
 /// where `tvd_m` may only be 0; a pit needs its depth. Errors name the key and the value.
 #[test]
 fn exit_kinds() {
-    let seabed = replace("kind = \"pit\"\nnorth_m = 60.0\ntvd_m = 1.0\n", "north_m = 60.0\n");
+    let seabed = replace(
+        "kind = \"pit\"\nnorth_m = 60.0\ntvd_m = 1.0\n",
+        "north_m = 60.0\n",
+    );
     let w = parse_wreck(&seabed).unwrap();
     assert_eq!(w.spec.exit_kind, ExitKind::Seabed);
     assert_eq!(w.spec.exit_m.z, 0.0);

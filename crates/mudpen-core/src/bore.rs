@@ -478,7 +478,13 @@ fn advance(
                 position_m: pose.position_m + t * length_m,
                 attitude: pose.attitude,
             };
-            (next, 0.0, None, cut.is_some(), BoreStage::Drill { length_m })
+            (
+                next,
+                0.0,
+                None,
+                cut.is_some(),
+                BoreStage::Drill { length_m },
+            )
         }
         BoreStage::Steer {
             toolface_rad,

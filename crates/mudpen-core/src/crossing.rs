@@ -25,9 +25,7 @@ use crate::bore::{run_bore, BoreSpec, BoreStage, Detail};
 use crate::error::StageError;
 use crate::params::{BitConstants, GuidingPlate};
 use crate::planner::bound::geometric_radius_bound;
-use crate::planner::{
-    clearance_min, BoreReport, ExitKind, HullProfile, SearchOptions, WreckSpec,
-};
+use crate::planner::{clearance_min, BoreReport, ExitKind, HullProfile, SearchOptions, WreckSpec};
 use crate::soil::{Layer, Soil};
 use crate::stage::SolverOptions;
 
@@ -102,7 +100,9 @@ fn witness_steer(
     rng: &mut Xoshiro256PlusPlus,
 ) -> Result<(), StageError> {
     let cap = BEND_WINDOW_M / MIN_BEND_RADIUS_M * 0.98;
-    let mut f = rng.random_range(PROPULSION_MIN_N..=PROPULSION_MAX_N).round();
+    let mut f = rng
+        .random_range(PROPULSION_MIN_N..=PROPULSION_MAX_N)
+        .round();
     for _ in 0..8 {
         sched.push(BoreStage::Steer {
             toolface_rad,
@@ -187,7 +187,8 @@ fn attempt(
     } else {
         rng.random_range(-0.25..0.25)
     };
-    let spacing = |rng: &mut Xoshiro256PlusPlus| rng.random_range(BEND_WINDOW_M + 0.2..BEND_WINDOW_M + 3.0);
+    let spacing =
+        |rng: &mut Xoshiro256PlusPlus| rng.random_range(BEND_WINDOW_M + 0.2..BEND_WINDOW_M + 3.0);
     let drops = rng.random_range(0..=2);
     for k in 0..drops {
         witness_steer(&bore, &mut sched, std::f64::consts::PI - lateral, rng)?;
@@ -241,7 +242,8 @@ fn attempt(
     if beam < 8.0 {
         return Ok(None);
     }
-    let centre = rng.random_range(bore.entry_m.x + 1.0 + 0.5 * beam..exit.x - 1.0 - 0.5 * beam + 1e-9);
+    let centre =
+        rng.random_range(bore.entry_m.x + 1.0 + 0.5 * beam..exit.x - 1.0 - 0.5 * beam + 1e-9);
     let bilge = rng.random_range(0.3..2.0f64).min(0.5 * beam);
     let list = rng.random_range(-5.0f64..5.0).to_radians();
     let clearance = rng.random_range(0.5..1.5);

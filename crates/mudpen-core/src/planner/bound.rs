@@ -156,7 +156,17 @@ use std::f64::consts::FRAC_PI_2;
 /// Whether a vertical-plane path with bend measure ≤ `kappa` over window `window` can start at
 /// (`n0`, `z0`) with dip `g0`, be at or below `zk` at north `nk`, and end at depth `ze` at
 /// north `ne` with any dip.
-fn passes(kappa: f64, window: f64, n0: f64, z0: f64, g0: f64, nk: f64, zk: f64, ne: f64, ze: f64) -> bool {
+fn passes(
+    kappa: f64,
+    window: f64,
+    n0: f64,
+    z0: f64,
+    g0: f64,
+    nk: f64,
+    zk: f64,
+    ne: f64,
+    ze: f64,
+) -> bool {
     let (d1, d2) = (nk - n0, ne - nk);
     if d1 <= 0.0 || d2 <= 0.0 {
         return true; // the point is not between entry and exit: it constrains nothing here
@@ -205,7 +215,11 @@ fn passes(kappa: f64, window: f64, n0: f64, z0: f64, g0: f64, nk: f64, zk: f64, 
 /// The envelope points and the end conditions of the geometric bound, in the vertical plane
 /// of the start: (n0, z0, dip0, points (north, depth), exit north, exit depth).
 #[allow(clippy::type_complexity)]
-fn geometry(w: &WreckSpec, start_m: &Vector3<f64>, axis: &Vector3<f64>) -> (f64, f64, f64, Vec<(f64, f64)>, f64, f64) {
+fn geometry(
+    w: &WreckSpec,
+    start_m: &Vector3<f64>,
+    axis: &Vector3<f64>,
+) -> (f64, f64, f64, Vec<(f64, f64)>, f64, f64) {
     let dip0 = axis.z.clamp(-1.0, 1.0).asin();
     let pts: Vec<(f64, f64)> = w
         .hull

@@ -65,8 +65,7 @@ pub use bound::Bounds;
 use nalgebra::Vector3;
 
 use crate::bore::{
-    entry_pose, stage_bend_curvature, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation,
-    Surfacing,
+    entry_pose, stage_bend_curvature, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, Surfacing,
 };
 use crate::error::{ParamError, StageError};
 
@@ -120,7 +119,10 @@ impl HullProfile {
         let mut points: Vec<(f64, f64)> = Vec::with_capacity(b.points.len());
         for (n, z) in b.points {
             let (dn, dz) = (n - north_centre_m, z - keel_tvd_m);
-            let p = (north_centre_m + dn * c - dz * s, keel_tvd_m + dn * s + dz * c);
+            let p = (
+                north_centre_m + dn * c - dz * s,
+                keel_tvd_m + dn * s + dz * c,
+            );
             if points.last().is_none_or(|q| p.0 > q.0 + 1e-9) {
                 points.push(p);
             }
@@ -575,7 +577,8 @@ pub fn assess(w: &WreckSpec, schedule: &[BoreStage], run: &BoreRun) -> Assessmen
     let at = clearance_min_at(&run.stations, &w.hull, w.search.clearance_step_m);
     let clearance = at.map(|(c, _)| c);
     let curvature = stage_bend_curvature(&run.stages, w.bend_window_m);
-    let horizontal = |p: &Vector3<f64>| ((p.x - w.exit_m.x).powi(2) + (p.y - w.exit_m.y).powi(2)).sqrt();
+    let horizontal =
+        |p: &Vector3<f64>| ((p.x - w.exit_m.x).powi(2) + (p.y - w.exit_m.y).powi(2)).sqrt();
     let end = run.end.position_m;
     let hull_end = w.hull.extent().1;
     let mut why = Vec::new();

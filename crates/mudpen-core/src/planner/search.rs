@@ -252,7 +252,11 @@ impl Ctx {
                 break;
             }
             let next = grid(f * (target / theta).min(0.99), lo, hi);
-            f = if next < f { next } else { (f - PROPULSION_GRID_N).max(lo) };
+            f = if next < f {
+                next
+            } else {
+                (f - PROPULSION_GRID_N).max(lo)
+            };
         }
         let (stage, r) = one.expect("at least one attempt");
         self.append(pose, stage, r, schedule, run);
@@ -285,29 +289,60 @@ impl Ctx {
         'build: {
             for k in 0..shape.drops {
                 let target = AIM * budget * shape.drop_share;
-                alive = self.steer(&mut pose, PI - delta, false, target, cap, &mut schedule, &mut run)?;
+                alive = self.steer(
+                    &mut pose,
+                    PI - delta,
+                    false,
+                    target,
+                    cap,
+                    &mut schedule,
+                    &mut run,
+                )?;
                 if !alive {
                     break 'build;
                 }
                 let len = if k + 1 < shape.drops { d } else { l1 };
-                alive = self.push(&mut pose, BoreStage::Drill { length_m: len }, &mut schedule, &mut run)?;
+                alive = self.push(
+                    &mut pose,
+                    BoreStage::Drill { length_m: len },
+                    &mut schedule,
+                    &mut run,
+                )?;
                 if !alive {
                     break 'build;
                 }
             }
             if shape.drops == 0 {
-                alive = self.push(&mut pose, BoreStage::Drill { length_m: l1 }, &mut schedule, &mut run)?;
+                alive = self.push(
+                    &mut pose,
+                    BoreStage::Drill { length_m: l1 },
+                    &mut schedule,
+                    &mut run,
+                )?;
                 if !alive {
                     break 'build;
                 }
             }
             for k in 0..shape.builds {
-                alive = self.steer(&mut pose, delta, true, AIM * budget, cap, &mut schedule, &mut run)?;
+                alive = self.steer(
+                    &mut pose,
+                    delta,
+                    true,
+                    AIM * budget,
+                    cap,
+                    &mut schedule,
+                    &mut run,
+                )?;
                 if !alive {
                     break 'build;
                 }
                 if k + 1 < shape.builds {
-                    alive = self.push(&mut pose, BoreStage::Drill { length_m: d }, &mut schedule, &mut run)?;
+                    alive = self.push(
+                        &mut pose,
+                        BoreStage::Drill { length_m: d },
+                        &mut schedule,
+                        &mut run,
+                    )?;
                     if !alive {
                         break 'build;
                     }
@@ -328,7 +363,12 @@ impl Ctx {
                 }
                 ExitKind::Pit => (target - pose.position_m).dot(&t).max(0.0),
             };
-            self.push(&mut pose, BoreStage::Drill { length_m: l2 }, &mut schedule, &mut run)?;
+            self.push(
+                &mut pose,
+                BoreStage::Drill { length_m: l2 },
+                &mut schedule,
+                &mut run,
+            )?;
         }
         let end = run.surfaced.map_or(run.end.position_m, |s| s.position_m);
         let residual = match w.exit_kind {
@@ -355,7 +395,11 @@ impl Ctx {
     fn solve(&self, shape: &Shape) -> Result<Vec<Shot>, StageError> {
         let w = &self.fast;
         let scale = (w.exit_m - self.start.position_m).norm().max(1.0);
-        let lo = if shape.drops == 0 { 0.0 } else { shape.spacing_m };
+        let lo = if shape.drops == 0 {
+            0.0
+        } else {
+            shape.spacing_m
+        };
         let hi = 2.0 * scale;
         // lateral: does the target lie off the start's vertical plane?
         let axis = self.start.axis();

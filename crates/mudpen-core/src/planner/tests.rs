@@ -117,9 +117,10 @@ fn impossible_clearance_is_explained() {
 /// overshoots its bend share, and the deep ones push harder than the shallowest.
 #[test]
 fn cause1_propulsion_per_stage() {
-    // a bit that could push far harder than the bend limit allows near the seabed
+    // a bit that could push far harder than a 20 m bend radius allows near the seabed
     let w = WreckSpec {
         propulsion_max_n: 8000.0,
+        min_bend_radius_m: 20.0,
         ..seabed_wreck()
     };
     let p = plan(&w).unwrap();
@@ -149,7 +150,10 @@ fn cause1_propulsion_per_stage() {
         assert!(th <= cap * (1.0 + 1e-9), "{th} > {cap}");
         assert!(((f / 10.0).round() * 10.0 - f).abs() < 1e-9, "grid: {f}");
         // each steer fills its bend share, or pushes as hard as it may
-        assert!(f == w.propulsion_max_n || th >= 0.5 * cap, "depth {z}: {f} N, {th} rad");
+        assert!(
+            f == w.propulsion_max_n || th >= 0.5 * cap,
+            "depth {z}: {f} N, {th} rad"
+        );
     }
 }
 
@@ -165,11 +169,20 @@ fn cause2_one_bend_measure() {
     // and a family of hand schedules with close and far steers, mixed toolfaces
     for (gap, tf) in [(0.5, 0.0), (1.0, 1.0), (2.9, 3.0), (3.1, 0.3), (0.0, 2.0)] {
         schedules.push(vec![
-            BoreStage::Steer { toolface_rad: PI, propulsion_n: 2500.0 },
+            BoreStage::Steer {
+                toolface_rad: PI,
+                propulsion_n: 2500.0,
+            },
             BoreStage::Drill { length_m: gap },
-            BoreStage::Steer { toolface_rad: tf, propulsion_n: 3000.0 },
+            BoreStage::Steer {
+                toolface_rad: tf,
+                propulsion_n: 3000.0,
+            },
             BoreStage::Drill { length_m: gap },
-            BoreStage::Steer { toolface_rad: tf, propulsion_n: 2000.0 },
+            BoreStage::Steer {
+                toolface_rad: tf,
+                propulsion_n: 2000.0,
+            },
             BoreStage::Drill { length_m: 4.0 },
         ]);
     }
@@ -213,7 +226,10 @@ fn cause4_no_lift_out_at_the_entry() {
     w.bore.entry_m.z = 0.0;
     w.hull = HullProfile::boxed(30.0, 22.0, 2.0, 2.0);
     let up = [
-        BoreStage::Steer { toolface_rad: 0.0, propulsion_n: 3000.0 },
+        BoreStage::Steer {
+            toolface_rad: 0.0,
+            propulsion_n: 3000.0,
+        },
         BoreStage::Drill { length_m: 10.0 },
     ];
     for detail in [Detail::Stations, Detail::StageEnds] {
@@ -221,13 +237,21 @@ fn cause4_no_lift_out_at_the_entry() {
         let s = run.surfaced.expect("an up-steer at the seabed surfaces");
         assert_eq!(s.stage, 0);
         assert!(run.stages[0].surfaced && run.stages.len() == 1);
-        assert!(run.stations.iter().all(|st| st.position_m.z >= -crate::bore::SURFACE_TOL_M));
+        assert!(run
+            .stations
+            .iter()
+            .all(|st| st.position_m.z >= -crate::bore::SURFACE_TOL_M));
     }
     let p = plan(&w).unwrap();
     assert!(p.report.feasible, "{}", p.report.reason);
     let s = p.report.surfaced.unwrap();
     assert!(s.position_m.x > w.hull.extent().1);
-    assert!(p.report.run.stations.iter().all(|st| st.position_m.z >= -crate::bore::SURFACE_TOL_M));
+    assert!(p
+        .report
+        .run
+        .stations
+        .iter()
+        .all(|st| st.position_m.z >= -crate::bore::SURFACE_TOL_M));
     assert_replays(&w, &p);
 }
 
@@ -251,11 +275,20 @@ fn cause5_exit_is_where_the_wire_comes_out() {
     assert!((s.position_m - p.report.exit_point_m.unwrap()).norm() < 1e-9);
     // a bore that surfaces short: the miss is horizontal, from the surfacing point
     let short = vec![
-        BoreStage::Steer { toolface_rad: 0.0, propulsion_n: 3000.0 },
+        BoreStage::Steer {
+            toolface_rad: 0.0,
+            propulsion_n: 3000.0,
+        },
         BoreStage::Drill { length_m: 3.5 },
-        BoreStage::Steer { toolface_rad: 0.0, propulsion_n: 3000.0 },
+        BoreStage::Steer {
+            toolface_rad: 0.0,
+            propulsion_n: 3000.0,
+        },
         BoreStage::Drill { length_m: 3.5 },
-        BoreStage::Steer { toolface_rad: 0.0, propulsion_n: 3000.0 },
+        BoreStage::Steer {
+            toolface_rad: 0.0,
+            propulsion_n: 3000.0,
+        },
         BoreStage::Drill { length_m: 100.0 },
     ];
     let run = crate::bore::run_bore(&w.bore, &short, Detail::Stations).unwrap();
@@ -284,9 +317,18 @@ fn cause6_infeasible_with_a_certificate() {
         let c = generate(seed, &GeneratorOptions::v1(SeabedKind::Uniform, false)).unwrap();
         let p = plan(&c.wreck).unwrap();
         assert!(!p.report.feasible);
-        assert_eq!(p.bounds.binding, bound::Binding::Geometry, "{}", p.report.reason);
+        assert_eq!(
+            p.bounds.binding,
+            bound::Binding::Geometry,
+            "{}",
+            p.report.reason
+        );
         assert!(p.bounds.geometric_radius_m < c.wreck.min_bend_radius_m);
-        assert!(p.report.reason.contains("the geometry binds"), "{}", p.report.reason);
+        assert!(
+            p.report.reason.contains("the geometry binds"),
+            "{}",
+            p.report.reason
+        );
         assert!(p.report.reason.contains("(bound)"), "{}", p.report.reason);
     }
     let mut w = seabed_wreck();
@@ -316,8 +358,21 @@ fn print_capacity() {
     let w = seabed_wreck();
     let p = plan(&w).unwrap();
     for r in &p.bounds.capacity {
-        println!("{:.2} down {:.2} up {:.2} per_m {:.3}", r.depth_m, r.max_deflection_down_rad.to_degrees(), r.max_deflection_up_rad.to_degrees(), r.max_deflection_per_m.to_degrees());
+        println!(
+            "{:.2} down {:.2} up {:.2} per_m {:.3}",
+            r.depth_m,
+            r.max_deflection_down_rad.to_degrees(),
+            r.max_deflection_up_rad.to_degrees(),
+            r.max_deflection_per_m.to_degrees()
+        );
     }
     println!("{}", p.report.reason);
-    for s in &p.report.run.stages { println!("{:?} depth {:.2} defl {:.2}", s.stage, s.depth_start_m, s.deflection_rad.to_degrees()); }
+    for s in &p.report.run.stages {
+        println!(
+            "{:?} depth {:.2} defl {:.2}",
+            s.stage,
+            s.depth_start_m,
+            s.deflection_rad.to_degrees()
+        );
+    }
 }
