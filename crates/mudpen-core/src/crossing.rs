@@ -10,8 +10,8 @@
 //! the clearance, minus a random slack), and the exit target is the witness's surfacing point.
 //! The witness therefore threads it: the generator checks that with the planner's own judge.
 //!
-//! An **infeasible** crossing starts from a feasible one and deepens the hull until the
-//! geometric bound ([`crate::planner::bound::geometric_radius_bound`]) is tighter than the
+//! An **infeasible** crossing starts from a feasible one, moves the hull to start 0.5 m after
+//! the entry and deepens it until the geometric bound ([`crate::planner::bound::geometric_radius_bound`]) is tighter than the
 //! minimum bend radius by a random factor: no bore in a vertical plane can thread it.
 //!
 //! The same seed and options give the same crossing. Used by the planner's tests and by
@@ -289,6 +289,9 @@ fn attempt(
     let factor = rng.random_range(0.5..0.9);
     let start = wreck.bore.entry_m;
     let axis = crate::bore::entry_pose(&wreck.bore).axis();
+    // A bound below the limit needs the hull close to the entry: further away, a bore could
+    // turn vertical before it and dive as deep as it likes. Move it to start 0.5 m after it.
+    let centre = start.x + 0.5 + 0.5 * beam;
     let radius_at = |w: &WreckSpec, extra: f64| {
         let mut v = w.clone();
         v.hull = HullProfile::boxed_listed(centre, beam, keel + extra, bilge, list);
