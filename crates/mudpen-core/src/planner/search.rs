@@ -530,8 +530,10 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
     let capacity = ctx.table.capacity(max_depth)?;
     let bounds = bounds(judge, &start.position_m, &start.axis(), capacity)?;
 
-    // a wreck the certificate rules out gets one count of attempts, for the figures
-    let proven = bounds.binding != Binding::None;
+    // A wreck the stage budget rules out gets one count of attempts, for the figures. The
+    // geometric bound neglects the steers' translation along the plate, and generated
+    // witnesses have beaten it next to the entry: it does not cut the search short.
+    let proven = bounds.binding == Binding::StageCount;
     // the shapes, by stage count
     let mut shapes = Vec::new();
     for per_window in 1..=2usize {
