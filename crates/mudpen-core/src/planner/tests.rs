@@ -351,28 +351,3 @@ fn feasible_plans_respect_the_geometric_bound() {
         assert_replays(&w, &p);
     }
 }
-
-#[test]
-#[ignore]
-fn print_capacity() {
-    let w = seabed_wreck();
-    let p = plan(&w).unwrap();
-    for r in &p.bounds.capacity {
-        println!(
-            "{:.2} down {:.2} up {:.2} per_m {:.3}",
-            r.depth_m,
-            r.max_deflection_down_rad.to_degrees(),
-            r.max_deflection_up_rad.to_degrees(),
-            r.max_deflection_per_m.to_degrees()
-        );
-    }
-    println!("{}", p.report.reason);
-    for s in &p.report.run.stages {
-        println!(
-            "{:?} depth {:.2} defl {:.2}",
-            s.stage,
-            s.depth_start_m,
-            s.deflection_rad.to_degrees()
-        );
-    }
-}
