@@ -156,6 +156,7 @@ use std::f64::consts::FRAC_PI_2;
 /// Whether a vertical-plane path with bend measure ≤ `kappa` over window `window` can start at
 /// (`n0`, `z0`) with dip `g0`, be at or below `zk` at north `nk`, and end at depth `ze` at
 /// north `ne` with any dip.
+#[allow(clippy::too_many_arguments)] // the nine numbers of one necessary condition
 fn passes(
     kappa: f64,
     window: f64,
@@ -349,8 +350,20 @@ mod tests {
         // d ≥ 2r: it can turn vertical and go as deep as it likes
         assert_eq!(max_depth_gain(40.0, 0.0, 0.0, 20.0), Some(f64::INFINITY));
         // from 30° down to 30° up needs north r (sin 30 + sin 30) = r at least
-        assert!(max_depth_gain(10.1, 0.5236, -0.5236, 10.0).is_some());
-        assert!(max_depth_gain(9.9, 0.5236, -0.5236, 10.0).is_none());
+        assert!(max_depth_gain(
+            10.1,
+            std::f64::consts::FRAC_PI_6,
+            -std::f64::consts::FRAC_PI_6,
+            10.0
+        )
+        .is_some());
+        assert!(max_depth_gain(
+            9.9,
+            std::f64::consts::FRAC_PI_6,
+            -std::f64::consts::FRAC_PI_6,
+            10.0
+        )
+        .is_none());
         // free start: one arc into g1 over d
         let g1 = -0.2_f64;
         let s0 = g1.sin() + 3.0 / 20.0;

@@ -30,12 +30,15 @@ const SEABED_OVERSHOOT_M: f64 = 1.0;
 /// interpolated, so it aims a little below its share and is corrected if it still overshoots.
 const AIM: f64 = 0.97;
 
+/// (deflection rad, translation m) at each propulsion level of a response-table cell.
+type Row = Vec<(f64, f64)>;
+
 /// Deflections of one steer stage against propulsion and depth, per toolface (up or down),
 /// simulated from a horizontal bit at the cell's depth and filled lazily.
 pub struct ResponseTable {
     spec: WreckSpec,
     levels: Vec<f64>,
-    cells: Mutex<HashMap<(bool, i64), Vec<(f64, f64)>>>,
+    cells: Mutex<HashMap<(bool, i64), Row>>,
 }
 
 impl ResponseTable {
@@ -226,6 +229,7 @@ impl Ctx {
 
     /// A steer at toolface `tf` whose propulsion gives the largest deflection up to `target`,
     /// corrected on the simulated deflection if it exceeds `cap`.
+    #[allow(clippy::too_many_arguments)] // the pose, the shot being built and the steer's aim
     fn steer(
         &self,
         pose: &mut BitPose,
