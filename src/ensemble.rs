@@ -47,9 +47,11 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{validate_stage, BoreStage};
 use mudpen_core::ensemble::{
-    closed_loop, open_loop, sample_seed, shard_range, ClosedLoop, ExactQuantiles, FixNoise,
-    Moments, Replan, Target, Z95,
+    closed_loop, job_loop, open_loop, oracle, sample_seed, shard_range, ClosedLoop,
+    ExactQuantiles, FixNoise, Moments, Replan, SurveyedLoop, Target, Z95,
 };
+use mudpen_core::learning::LearningOptions;
+use mudpen_core::mwd::SurveyTool;
 use mudpen_core::params::{BitConstants, NUMERIC_KEYS};
 use mudpen_core::planner::{plan, WreckSpec};
 use mudpen_core::soil::Layer;
@@ -152,6 +154,22 @@ pub struct EnsembleToml {
     pub closed_loop: Option<ClosedLoopToml>,
     /// `[ensemble.solver]`: integration tolerances for the ensemble, overriding the base's.
     pub solver: Option<EnsembleSolverToml>,
+    /// Bore only: `[ensemble.robust]`, plan the nominal schedule robustly over this
+    /// ensemble's own distributions (`mudpen plan --robust`), so that the open loop
+    /// measures the robust plan.
+    pub robust: Option<RobustToml>,
+}
+
+/// `[ensemble.robust]`: the robust nominal plan (see `crate::robust`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobustToml {
+    /// Scoring seabeds N, in [1, 100000]. Required.
+    pub samples: i64,
+    /// Seed of the scoring seabeds (salted apart from the ensemble's samples). Default 1.
+    pub seed: Option<u64>,
+    /// Seabeds that generate scenario candidates, in [0, 1000]. Default 6.
+    pub generators: Option<i64>,
 }
 
 /// `[ensemble.solver]`: the tolerances of every simulated stage of the ensemble, key by key
@@ -246,6 +264,44 @@ pub struct ClosedLoopToml {
     /// `[ensemble.closed_loop.search]`: planner settings of the re-plans, overriding the
     /// wreck file's `[search]` key by key.
     pub search: Option<SearchToml>,
+    /// `[ensemble.closed_loop.survey_tool]`: fixes measured by a survey tool (inclination
+    /// and azimuth with noise, MD from the pipe tally, positions by minimum curvature), and
+    /// a re-plan after every stage. Replaces the noisy position fixes.
+    pub survey_tool: Option<SurveyToolToml>,
+    /// `[ensemble.closed_loop.learning]`: also run the surveyed closed loop with the
+    /// seabed learnt from the stages drilled (needs `survey_tool`).
+    pub learning: Option<LearningToml>,
+    /// Also plan each sample knowing its true seabed: the oracle bound. Default false.
+    pub oracle: Option<bool>,
+    /// Surveyed loop: `"every_stage"` (default) calls the planner after every stage;
+    /// `"when_infeasible"` only when the remainder in hand fails from the new estimate.
+    pub replan: Option<String>,
+}
+
+/// `[ensemble.closed_loop.survey_tool]` (`mudpen_core::mwd::SurveyTool`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurveyToolToml {
+    /// Standard deviation of a station's inclination, degrees. Default 0.1.
+    pub inclination_sd_deg: Option<f64>,
+    /// Standard deviation of a station's azimuth, degrees. Default 0.5.
+    pub azimuth_sd_deg: Option<f64>,
+    /// Standard deviation of a station's MD from the tally, m. Default 0.
+    pub md_sd_m: Option<f64>,
+    /// Largest station spacing along a drill stage, m. Default 1.
+    pub station_interval_m: Option<f64>,
+}
+
+/// `[ensemble.closed_loop.learning]` (`mudpen_core::learning::LearningOptions`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearningToml {
+    /// Standard deviation of ln k in the prior. Default 0.3.
+    pub prior_ln_sd: Option<f64>,
+    /// Standard deviation of an observed deflection, degrees. Default 0.15.
+    pub deflection_sd_deg: Option<f64>,
+    /// Standard deviation of an observed advance, m. Default 0.01.
+    pub advance_sd_m: Option<f64>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -313,7 +369,23 @@ pub enum Base {
         schedule: Option<Vec<BoreStage>>,
         /// The closed loop, if configured.
         closed_loop: Option<ClosedLoop>,
+        /// The surveyed closed loop (`[ensemble.closed_loop.survey_tool]`), which replaces
+        /// `closed_loop`'s noisy fixes, with learning and the oracle bound as configured.
+        job: Option<JobLoop>,
+        /// `[ensemble.robust]`: (scoring seabeds, seed, generators) of a robust nominal plan.
+        robust: Option<(u64, u64, u64)>,
     },
+}
+
+/// The surveyed closed loop of a bore ensemble.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JobLoop {
+    /// Survey tool, learning settings and the re-plans' search.
+    pub surveyed: SurveyedLoop,
+    /// Also run the loop with learning.
+    pub learning: bool,
+    /// Also plan each sample on its true seabed.
+    pub oracle: bool,
 }
 
 /// A parsed and validated ensemble file.
@@ -325,6 +397,42 @@ pub struct EnsembleScenario {
     pub base: Base,
     /// The uncertain inputs, in draw order.
     pub vary: Vec<Vary>,
+}
+
+impl EnsembleScenario {
+    /// The inputs of sample `index` under `seed`: the base's bit constants and layers with
+    /// every `vary` input drawn, exactly as the sample's row draws them (the same stream and
+    /// order), and the first input a target refused, if any.
+    pub fn draw_inputs(&self, seed: u64, index: u64) -> (BitConstants, Vec<Layer>, Option<String>) {
+        let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(seed, index));
+        let (mut constants, mut layers) = self.base.inputs();
+        let mut error = None;
+        for v in &self.vary {
+            let (_, e) = v.sample(&mut rng, &mut constants, &mut layers);
+            if error.is_none() {
+                error = e;
+            }
+        }
+        (constants, layers, error)
+    }
+
+    /// The sampled wreck of sample `index` under `seed` (a bore ensemble): the nominal wreck
+    /// with the drawn constants and seabed; `Err` with the reason for a sample whose inputs
+    /// are invalid (as a row would record it).
+    pub fn draw_wreck(&self, seed: u64, index: u64) -> Result<WreckSpec, String> {
+        let Base::Bore { wreck, .. } = &self.base else {
+            return Err("a stage ensemble has no wreck".into());
+        };
+        let (constants, layers, error) = self.draw_inputs(seed, index);
+        if let Some(e) = error {
+            return Err(e);
+        }
+        let mut w = (**wreck).clone();
+        w.bore.constants = constants;
+        w.bore.layers = layers;
+        w.validate().map_err(|e| e.to_string())?;
+        Ok(w)
+    }
 }
 
 /// Reads and validates an ensemble file; the base and schedule files resolve relative to it.
@@ -350,6 +458,7 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
             for (key, given) in [
                 ("schedule", e.schedule.is_some()),
                 ("closed_loop", e.closed_loop.is_some()),
+                ("robust", e.robust.is_some()),
             ] {
                 if given {
                     return Err(ScenarioError::Conflict {
@@ -381,11 +490,46 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
                 None => None,
                 Some(c) => Some(closed_loop_of(c, &w.spec)?),
             };
+            let job = match (&e.closed_loop, &closed_loop) {
+                (Some(c), Some(cl)) => job_loop_of(c, cl)?,
+                _ => None,
+            };
+            let robust = match &e.robust {
+                None => None,
+                Some(r) => {
+                    if e.schedule.is_some() {
+                        return Err(ScenarioError::Conflict {
+                            key_path: "ensemble.robust".into(),
+                            message: "a robust plan replaces the planned nominal schedule: \
+                                      remove ensemble.schedule or [ensemble.robust]"
+                                .into(),
+                        });
+                    }
+                    if !(1..=100_000).contains(&r.samples) {
+                        return Err(ScenarioError::OutOfRange {
+                            key_path: "ensemble.robust.samples".into(),
+                            value: r.samples.to_string(),
+                            expected: "an integer in [1, 100000]".into(),
+                        });
+                    }
+                    let g = r.generators.unwrap_or(6);
+                    if !(0..=1000).contains(&g) {
+                        return Err(ScenarioError::OutOfRange {
+                            key_path: "ensemble.robust.generators".into(),
+                            value: g.to_string(),
+                            expected: "an integer in [0, 1000]".into(),
+                        });
+                    }
+                    Some((r.samples as u64, r.seed.unwrap_or(1), g as u64))
+                }
+            };
             (
                 Base::Bore {
                     wreck: Box::new(w.spec),
                     schedule,
                     closed_loop,
+                    job,
+                    robust,
                 },
                 w.title,
             )
@@ -486,6 +630,83 @@ fn closed_loop_of(c: &ClosedLoopToml, w: &WreckSpec) -> Result<ClosedLoop, Scena
         replan,
         search,
     })
+}
+
+/// The surveyed loop of `[ensemble.closed_loop]`, if it has a `survey_tool` table.
+fn job_loop_of(c: &ClosedLoopToml, cl: &ClosedLoop) -> Result<Option<JobLoop>, ScenarioError> {
+    let p = "ensemble.closed_loop";
+    let Some(t) = &c.survey_tool else {
+        for (key, given) in [
+            ("learning", c.learning.is_some()),
+            ("oracle", c.oracle == Some(true)),
+            ("replan", c.replan.is_some()),
+        ] {
+            if given {
+                return Err(ScenarioError::Conflict {
+                    key_path: format!("{p}.{key}"),
+                    message: "needs the surveyed closed loop: add [ensemble.closed_loop.survey_tool]"
+                        .into(),
+                });
+            }
+        }
+        return Ok(None);
+    };
+    for (key, given) in [
+        ("position_sd_m", c.position_sd_m.is_some()),
+        ("inclination_sd_deg", c.inclination_sd_deg.is_some()),
+        ("azimuth_sd_deg", c.azimuth_sd_deg.is_some()),
+        ("replan_every_stages", c.replan_every_stages.is_some()),
+    ] {
+        if given {
+            return Err(ScenarioError::Conflict {
+                key_path: format!("{p}.{key}"),
+                message: "the surveyed closed loop ([ensemble.closed_loop.survey_tool]) \
+                          measures its own fixes and re-plans after every stage"
+                    .into(),
+            });
+        }
+    }
+    let d = SurveyTool::default();
+    let deg = |v: Option<f64>, default_rad: f64| v.map_or(default_rad, f64::to_radians);
+    let tool = SurveyTool {
+        inclination_sd_rad: deg(t.inclination_sd_deg, d.inclination_sd_rad),
+        azimuth_sd_rad: deg(t.azimuth_sd_deg, d.azimuth_sd_rad),
+        md_sd_m: t.md_sd_m.unwrap_or(d.md_sd_m),
+        station_interval_m: t.station_interval_m.unwrap_or(d.station_interval_m),
+    };
+    let dl = LearningOptions::default();
+    let learning = match &c.learning {
+        None => dl,
+        Some(l) => LearningOptions {
+            prior_ln_sd: l.prior_ln_sd.unwrap_or(dl.prior_ln_sd),
+            deflection_sd_rad: deg(l.deflection_sd_deg, dl.deflection_sd_rad),
+            advance_sd_m: l.advance_sd_m.unwrap_or(dl.advance_sd_m),
+            ..dl
+        },
+    };
+    let replan_only_when_infeasible = match c.replan.as_deref() {
+        None | Some("every_stage") => false,
+        Some("when_infeasible") => true,
+        Some(other) => {
+            return Err(ScenarioError::InvalidValue {
+                key_path: format!("{p}.replan"),
+                value: format!("\"{other}\""),
+                message: "expected \"every_stage\" or \"when_infeasible\"".into(),
+            })
+        }
+    };
+    let surveyed = SurveyedLoop {
+        tool,
+        learning,
+        search: cl.search,
+        replan_only_when_infeasible,
+    };
+    surveyed.validate(p)?;
+    Ok(Some(JobLoop {
+        surveyed,
+        learning: c.learning.is_some(),
+        oracle: c.oracle == Some(true),
+    }))
 }
 
 fn target_help() -> String {
@@ -792,6 +1013,8 @@ impl PreparedEnsemble {
             wreck,
             schedule: given,
             closed_loop: cl,
+            job,
+            robust,
         } = &scenario.base
         {
             let (source, nominal) = match given {
@@ -799,12 +1022,29 @@ impl PreparedEnsemble {
                     let o = open_loop(wreck, s).context("replaying the nominal schedule")?;
                     ("schedule file", (s.clone(), o))
                 }
-                None => {
-                    let p = plan(wreck).context("planning on the nominal soil")?;
-                    let o = open_loop(wreck, &p.report.schedule)
-                        .context("replaying the nominal plan")?;
-                    ("planned on the nominal soil", (p.report.schedule, o))
-                }
+                None => match robust {
+                    None => {
+                        let p = plan(wreck).context("planning on the nominal soil")?;
+                        let o = open_loop(wreck, &p.report.schedule)
+                            .context("replaying the nominal plan")?;
+                        ("planned on the nominal soil", (p.report.schedule, o))
+                    }
+                    Some((n, seed, g)) => {
+                        let settings = crate::robust::RobustSettings {
+                            generators: *g,
+                            ..crate::robust::RobustSettings::new(*n, *seed)
+                        };
+                        let (r, skipped) =
+                            crate::robust::plan_robust(wreck, &scenario, &settings)?;
+                        context.insert(
+                            "robust".into(),
+                            crate::robust::robust_json(&r, &settings, skipped),
+                        );
+                        let s = r.chosen().0.schedule.clone();
+                        let o = open_loop(wreck, &s).context("replaying the robust plan")?;
+                        ("robust plan over the ensemble's distributions", (s, o))
+                    }
+                },
             };
             let (s, o) = nominal;
             context.insert(
@@ -847,6 +1087,30 @@ impl PreparedEnsemble {
                     }),
                 );
             }
+            if let Some(j) = job {
+                let t = &j.surveyed.tool;
+                let l = &j.surveyed.learning;
+                context.insert(
+                    "survey_tool".into(),
+                    serde_json::json!({
+                        "inclination_sd_deg": t.inclination_sd_rad.to_degrees(),
+                        "azimuth_sd_deg": t.azimuth_sd_rad.to_degrees(),
+                        "md_sd_m": t.md_sd_m,
+                        "station_interval_m": t.station_interval_m,
+                        "replan": if j.surveyed.replan_only_when_infeasible {
+                            "after every stage, when the remainder fails from the estimate"
+                        } else {
+                            "after every stage"
+                        },
+                        "learning": j.learning.then(|| serde_json::json!({
+                            "prior_ln_sd": l.prior_ln_sd,
+                            "deflection_sd_deg": l.deflection_sd_rad.to_degrees(),
+                            "advance_sd_m": l.advance_sd_m,
+                        })),
+                        "oracle": j.oracle,
+                    }),
+                );
+            }
             schedule = s;
         }
         let vary: Vec<serde_json::Value> = scenario
@@ -885,6 +1149,10 @@ impl PreparedEnsemble {
             })
             .collect();
         context.insert("vary".into(), vary.into());
+        let job = match &scenario.base {
+            Base::Bore { job, .. } => *job,
+            Base::Stage(_) => None,
+        };
         let layout = Layout {
             kind: scenario.base.kind().to_owned(),
             inputs: scenario.vary.iter().map(|v| v.target.key()).collect(),
@@ -895,6 +1163,8 @@ impl PreparedEnsemble {
                     ..
                 }
             ),
+            learning: job.is_some_and(|j| j.learning),
+            oracle: job.is_some_and(|j| j.oracle),
         };
         // what a row depends on, besides (seed, index)
         let fingerprint = fnv1a(
@@ -975,31 +1245,65 @@ impl PreparedEnsemble {
             Base::Bore {
                 wreck,
                 closed_loop: cl,
+                job,
                 ..
             } => {
                 let mut truth = (**wreck).clone();
                 truth.bore.constants = constants;
                 truth.bore.layers = layers;
-                let mut outcomes = [None, None];
+                let mut outcomes = [None, None, None, None];
                 if error.is_none() {
                     let r = open_loop(&truth, &self.schedule).and_then(|o| {
-                        let c = match cl {
-                            Some(cl) => {
-                                Some(closed_loop(&truth, wreck, &self.schedule, cl, &mut || {
-                                    standard_normal(&mut noise)
-                                })?)
+                        let mut out = [Some(o), None, None, None];
+                        match (cl, job) {
+                            (_, Some(j)) => {
+                                // the loops with and without learning see the same noise
+                                let fresh = noise.clone();
+                                let mut n = fresh.clone();
+                                out[1] = Some(
+                                    job_loop(&truth, wreck, &self.schedule, &j.surveyed, false, &mut || {
+                                        standard_normal(&mut n)
+                                    })?
+                                    .outcome,
+                                );
+                                if j.learning {
+                                    let mut n = fresh.clone();
+                                    out[2] = Some(
+                                        job_loop(&truth, wreck, &self.schedule, &j.surveyed, true, &mut || {
+                                            standard_normal(&mut n)
+                                        })?
+                                        .outcome,
+                                    );
+                                }
+                                if j.oracle {
+                                    out[3] = Some(oracle(&truth, &wreck.search)?);
+                                }
                             }
-                            None => None,
-                        };
-                        Ok((o, c))
+                            (Some(cl), None) => {
+                                out[1] = Some(closed_loop(&truth, wreck, &self.schedule, cl, &mut || {
+                                    standard_normal(&mut noise)
+                                })?);
+                            }
+                            (None, None) => {}
+                        }
+                        Ok(out)
                     });
                     match r {
-                        Ok((o, c)) => outcomes = [Some(o), c],
+                        Ok(o) => outcomes = o,
                         Err(e) => error = Some(e.to_string()),
                     }
                 }
-                let loops = if cl.is_some() { 2 } else { 1 };
-                for o in &outcomes[..loops] {
+                let mut groups = vec![&outcomes[0]];
+                if cl.is_some() {
+                    groups.push(&outcomes[1]);
+                }
+                if self.layout.learning {
+                    groups.push(&outcomes[2]);
+                }
+                if self.layout.oracle {
+                    groups.push(&outcomes[3]);
+                }
+                for o in groups {
                     match o {
                         Some(o) => {
                             row.push_str(if o.success { ",1" } else { ",0" });
@@ -1072,6 +1376,10 @@ struct Layout {
     kind: String,
     inputs: Vec<String>,
     closed_loop: bool,
+    /// The surveyed closed loop with learning (`learn_` columns).
+    learning: bool,
+    /// The oracle bound (`oracle_` columns).
+    oracle: bool,
 }
 
 /// What a column contributes to the summary.
@@ -1092,7 +1400,14 @@ impl Layout {
         if self.kind == "stage" {
             vec![]
         } else if self.closed_loop {
-            vec!["open", "closed"]
+            let mut v = vec!["open", "closed"];
+            if self.learning {
+                v.push("learn");
+            }
+            if self.oracle {
+                v.push("oracle");
+            }
+            v
         } else {
             vec!["open"]
         }
@@ -1150,6 +1465,10 @@ struct Manifest {
     fingerprint: String,
     inputs: Vec<String>,
     closed_loop: bool,
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    learning: bool,
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    oracle: bool,
     columns: Vec<String>,
     context: serde_json::Value,
 }
@@ -1174,6 +1493,8 @@ impl Manifest {
             kind: self.kind.clone(),
             inputs: self.inputs.clone(),
             closed_loop: self.closed_loop,
+            learning: self.learning,
+            oracle: self.oracle,
         }
     }
 
@@ -1305,7 +1626,7 @@ impl fmt::Display for EnsembleReport {
                 )?;
             }
         } else {
-            for g in ["open_loop", "closed_loop"] {
+            for g in ["oracle", "open_loop", "closed_loop", "closed_loop_learning"] {
                 if let Some(o) = s[g].as_object() {
                     write!(
                         f,
@@ -1361,6 +1682,8 @@ pub fn ensemble_command(
         fingerprint: prepared.fingerprint.clone(),
         inputs: prepared.layout.inputs.clone(),
         closed_loop: prepared.layout.closed_loop,
+        learning: prepared.layout.learning,
+        oracle: prepared.layout.oracle,
         columns: prepared.columns(),
         context: prepared.context.clone(),
     };
@@ -1648,6 +1971,12 @@ struct SummaryJson {
     open_loop: Option<LoopJson>,
     #[serde(skip_serializing_if = "Option::is_none")]
     closed_loop: Option<LoopJson>,
+    /// The surveyed closed loop with learning.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    closed_loop_learning: Option<LoopJson>,
+    /// The oracle bound: plans on the true seabed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    oracle: Option<LoopJson>,
     context: serde_json::Value,
 }
 
@@ -1796,7 +2125,7 @@ fn parse_field(s: &str) -> Option<f64> {
 struct Pass1 {
     moments: Vec<Moments>,
     /// (evaluated, successes) per loop.
-    flags: [(u64, u64); 2],
+    flags: [(u64, u64); 4],
     labels: BTreeMap<String, u64>,
     failed: u64,
     first_failure: Option<Failure>,
@@ -1860,7 +2189,7 @@ fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json::Value, u6
         },
     )?;
     let mut moments = vec![Moments::default(); cols.len()];
-    let mut flags = [(0u64, 0u64); 2];
+    let mut flags = [(0u64, 0u64); 4];
     let mut labels: BTreeMap<String, u64> = BTreeMap::new();
     let mut failed = 0u64;
     let mut first_failure = None;
@@ -2002,6 +2331,14 @@ fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json::Value, u6
         end_reason: is_stage.then_some(labels),
         open_loop: (!is_stage).then(|| loop_json(0, "open_")),
         closed_loop: (loops.len() > 1).then(|| loop_json(1, "closed_")),
+        closed_loop_learning: loops
+            .iter()
+            .position(|l| *l == "learn")
+            .map(|g| loop_json(g, "learn_")),
+        oracle: loops
+            .iter()
+            .position(|l| *l == "oracle")
+            .map(|g| loop_json(g, "oracle_")),
         context: m.context.clone(),
     };
     let mut bytes = serde_json::to_vec_pretty(&summary)?;
@@ -2169,6 +2506,8 @@ mod tests {
             kind: "stage".into(),
             inputs: vec!["bit.k3_n_m".into()],
             closed_loop: false,
+            learning: false,
+            oracle: false,
         };
         let m = Manifest {
             format: FORMAT.into(),
@@ -2182,6 +2521,8 @@ mod tests {
             fingerprint: "0".into(),
             inputs: layout.inputs.clone(),
             closed_loop: false,
+            learning: false,
+            oracle: false,
             columns: layout.columns(),
             context: serde_json::json!({}),
         };

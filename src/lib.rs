@@ -21,6 +21,8 @@ pub mod ensemble;
 pub mod output;
 pub mod paper;
 pub mod plots;
+pub mod replan;
+pub mod robust;
 pub mod scenario;
 pub mod sensitivity;
 pub mod studies;

@@ -106,6 +106,18 @@ enum Command {
         /// Do not draw the SVG figures.
         #[arg(long)]
         no_plots: bool,
+        /// Plan robustly: score candidate schedules by their open-loop success over N
+        /// seabeds drawn from --ensemble's soil distributions (same seabeds for every
+        /// candidate) and keep the most robust; plan.json gets its rate and the nominal
+        /// optimum's, with Wilson 95 % intervals (docs/ensemble.md).
+        #[arg(long, value_name = "N", requires = "ensemble")]
+        robust: Option<u64>,
+        /// A bore ensemble file whose [[ensemble.vary]] give the soil distributions of --robust.
+        #[arg(long, value_name = "ENSEMBLE.toml")]
+        ensemble: Option<PathBuf>,
+        /// Seed of --robust's seabeds.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
     /// Normalised local sensitivities ∂ln y/∂ln p of a stage's outcomes.
     ///
@@ -167,6 +179,36 @@ enum Command {
         /// Output directory.
         #[arg(long, short)]
         out: PathBuf,
+    },
+    /// What to do next on a job in progress: estimate the bit from the surveys, update the
+    /// seabed, re-plan the rest.
+    ///
+    /// Reads the stages executed so far (done.csv, in schedule.csv's columns) and the survey
+    /// stations measured so far (survey.csv: md_m, inc_deg, azi_deg). Refuses, with exit code
+    /// 2, surveys that contradict the executed stages (MD going backwards, a turn beyond the
+    /// survey tool's noise). Writes DIR/pose.json (the estimated pose with its standard
+    /// deviations, the updated seabed with intervals), DIR/schedule.csv and DIR/plan.json (the
+    /// re-planned remainder), DIR/path.csv and DIR/plots (the bore so far and the rest), and
+    /// prints the next stage's command on one line. Exits 1 if no feasible remainder exists.
+    Replan {
+        /// The wreck scenario.
+        wreck: PathBuf,
+        /// The stages executed so far.
+        #[arg(long)]
+        done: PathBuf,
+        /// The survey stations measured so far.
+        #[arg(long)]
+        survey: PathBuf,
+        /// Output directory.
+        #[arg(long, short, default_value = "out/replan")]
+        out: PathBuf,
+        /// Do not draw the SVG figures.
+        #[arg(long)]
+        no_plots: bool,
+        /// Plan the rest on the nominal seabed instead of the one learnt from the executed
+        /// stages.
+        #[arg(long)]
+        no_learning: bool,
     },
     /// Replay a schedule through the simulator (no search).
     ///
@@ -330,6 +372,86 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             wreck,
             out,
             no_plots,
+            robust: Some(n),
+            ensemble: Some(ens),
+            seed,
+        } => {
+            let r = mudpen::robust::robust_plan_command(
+                &wreck,
+                &ens,
+                &mudpen::robust::RobustSettings::new(n, seed),
+                &out,
+                !no_plots,
+            )?;
+            let (c, s) = r.robust.chosen();
+            let (lo, hi) = s.ci95();
+            let (lo0, hi0) = r.robust.scored[0].1.ci95();
+            writeln!(
+                stdout,
+                "robust plan ({}): open-loop success {} of {} ({:.3}, 95 % CI {lo:.3}-{hi:.3}); nominal optimum {} of {} (95 % CI {lo0:.3}-{hi0:.3})",
+                c.label,
+                s.successes,
+                s.evaluated,
+                s.rate().unwrap_or(f64::NAN),
+                r.robust.scored[0].1.successes,
+                r.robust.scored[0].1.evaluated,
+            )?;
+            print_bore(
+                &mut stdout,
+                r.report.feasible,
+                &r.report.reason,
+                r.report.schedule.len(),
+                r.report.bore_length_m,
+                &out,
+            )?;
+            if !r.report.feasible {
+                return Ok(ExitCode::from(1));
+            }
+        }
+        Command::Replan {
+            wreck,
+            done,
+            survey,
+            out,
+            no_plots,
+            no_learning,
+        } => {
+            let r = mudpen::replan::replan_command(
+                &wreck,
+                &done,
+                &survey,
+                &out,
+                &mudpen::replan::ReplanOptions {
+                    plots: !no_plots,
+                    learning: (!no_learning).then(Default::default),
+                    ..Default::default()
+                },
+            )?;
+            let sd = r.estimate.position_sd_m();
+            writeln!(
+                stdout,
+                "{}\nestimated bit at MD {:.2} m: north {:.3} ± {:.3} m, east {:.3} ± {:.3} m, TVD {:.3} ± {:.3} m (1 sd)\n{}: {} stages left planned\nwrote {}",
+                r.next_command,
+                r.estimate.md_m,
+                r.estimate.position_m.x,
+                sd[0],
+                r.estimate.position_m.y,
+                sd[1],
+                r.estimate.position_m.z,
+                sd[2],
+                if r.plan.report.feasible { "feasible" } else { "infeasible" },
+                r.plan.report.schedule.len(),
+                out.display()
+            )?;
+            if !r.plan.report.feasible {
+                return Ok(ExitCode::from(1));
+            }
+        }
+        Command::Plan {
+            wreck,
+            out,
+            no_plots,
+            ..
         } => {
             let p = mudpen::wreck::plan_command(
                 &wreck,

@@ -32,8 +32,11 @@ use crate::bore::{
 };
 use crate::error::{ParamError, StageError};
 use crate::params::{BitConstants, NUMERIC_KEYS};
+use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
+use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
 use crate::planner::{clearance_min, plan_from, SearchOptions, WreckSpec};
 use crate::soil::Layer;
+use crate::survey::{dogleg_rad, Station};
 
 // ---------------------------------------------------------------------------------------------
 // Targets
@@ -446,6 +449,242 @@ pub fn closed_loop<F: FnMut() -> f64>(
         stations = run.stations;
     }
     Ok(assess(truth, &stations, &pose, done, replans))
+}
+
+// ---------------------------------------------------------------------------------------------
+// The job loop: surveyed fixes, re-plans after every stage, learning the seabed
+// ---------------------------------------------------------------------------------------------
+
+/// Settings of the surveyed closed loop ([`job_loop`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurveyedLoop {
+    /// The survey tool whose measurements give the estimated pose.
+    pub tool: SurveyTool,
+    /// The fit of the seabed, for the loop *with* learning.
+    pub learning: LearningOptions,
+    /// Planner settings of the re-plans.
+    pub search: SearchOptions,
+    /// After a stage, first check the remainder in hand from the new estimate (one dense
+    /// run) and call the planner only when it no longer meets every constraint. `false`
+    /// calls the planner after every stage. The check is what a re-plan's answer is judged
+    /// by anyway ([`choose_remainder`]), and it costs one simulation instead of a search.
+    pub replan_only_when_infeasible: bool,
+}
+
+impl SurveyedLoop {
+    /// Checks the ranges; names use the `[ensemble.closed_loop]` keys under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        self.tool.validate(&format!("{prefix}.survey_tool"))?;
+        self.learning.validate(&format!("{prefix}.learning"))
+    }
+}
+
+/// What a job loop did besides its outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobTrace {
+    /// The outcome in the true seabed.
+    pub outcome: BoreOutcome,
+    /// Re-plans whose (infeasible) answer was refused because the remainder in hand was
+    /// still feasible from the estimated pose.
+    pub kept_remainders: usize,
+    /// The last fitted strength factors (learning only).
+    pub factors: Option<SoilFactors>,
+    /// The estimated end pose (the crew's view).
+    pub estimated_end: PoseEstimate,
+}
+
+/// The pose a planner can start from: the estimate's position, the MD of the tally, and the
+/// attitude rebuilt from the estimated tangent at toolface 180° (the next stage's toolface
+/// is referenced to the high side, so the roll does not matter).
+pub fn estimated_pose(e: &PoseEstimate) -> BitPose {
+    let t = e.tangent();
+    let d = toolface_direction(&t, std::f64::consts::PI);
+    BitPose {
+        md_m: e.md_m,
+        position_m: e.position_m,
+        attitude: attitude_from_axes(&t, &d),
+    }
+}
+
+/// Whether `remainder`, drilled from `start` in the planner's view `view` with a budget of
+/// `stages_left`, meets every constraint (one dense run, [`crate::planner::assess`]).
+pub fn remainder_feasible(
+    view: &WreckSpec,
+    start: &BitPose,
+    remainder: &[BoreStage],
+    stages_left: usize,
+) -> Result<bool, StageError> {
+    if remainder.is_empty() {
+        return Ok(false);
+    }
+    let judge = WreckSpec {
+        max_stages: stages_left,
+        ..view.clone()
+    };
+    let run = run_bore_from(&judge.bore, start, remainder, Detail::Stations)?;
+    Ok(crate::planner::assess(&judge, remainder, &run).feasible())
+}
+
+/// The rule for a re-plan's answer: a feasible plan replaces the remainder; an infeasible
+/// one never replaces a remainder that is still feasible from the estimated pose, and
+/// otherwise replaces it (it is the planner's best attempt) unless it is empty. Returns the
+/// new remainder and whether the answer was refused.
+pub fn choose_remainder(
+    view: &WreckSpec,
+    start: &BitPose,
+    remainder: Vec<BoreStage>,
+    replanned: &crate::planner::Plan,
+    stages_left: usize,
+) -> Result<(Vec<BoreStage>, bool), StageError> {
+    if replanned.report.feasible {
+        return Ok((replanned.report.schedule.clone(), false));
+    }
+    if replanned.report.schedule.is_empty()
+        || remainder_feasible(view, start, &remainder, stages_left)?
+    {
+        return Ok((remainder, true));
+    }
+    Ok((replanned.report.schedule.clone(), false))
+}
+
+/// The oracle bound of a sampled seabed: the job planned knowing `truth` ([`plan`] with the
+/// search `search`), drilled open loop in `truth`. Its success is whether a feasible plan
+/// exists there at all (as far as the planner finds): no policy that learns the seabed can
+/// beat that fraction of samples.
+pub fn oracle(truth: &WreckSpec, search: &SearchOptions) -> Result<BoreOutcome, StageError> {
+    let w = WreckSpec {
+        search: *search,
+        ..truth.clone()
+    };
+    let p = crate::planner::plan(&w)?;
+    let mut o = assess(
+        truth,
+        &p.report.run.stations,
+        &p.report.run.end,
+        p.report.schedule.len(),
+        0,
+    );
+    o.success = p.report.feasible;
+    Ok(o)
+}
+
+/// The surveyed closed loop: the job drilled stage by stage in the (sampled) wreck `truth`,
+/// starting with `schedule`. After **every** stage, steer or drill:
+/// 1. the survey tool reads the stage's stations ([`crate::mwd::survey_points`]) with its
+///    noise ([`crate::mwd::measure`]); the pose is estimated from the whole survey by minimum
+///    curvature from the entry ([`crate::mwd::estimate`]), so its error accumulates;
+/// 2. with `learn`, a steer stage's observed deflection (the dogleg between the measured
+///    axes before and after it) and advance (the tally) join the observations, and the
+///    planner's seabed is refitted ([`crate::learning::fit`]);
+/// 3. the rest of the job is re-planned from the estimated pose on the planner's seabed
+///    ([`plan_from`], with the stage budget left); the answer is taken by
+///    [`choose_remainder`]: an infeasible re-plan never replaces a feasible remainder. With
+///    [`SurveyedLoop::replan_only_when_infeasible`], the planner is called only when the
+///    remainder in hand fails the check from the new estimate.
+///
+/// The true bore goes on from the true pose. The job ends when the schedule is exhausted or
+/// the stage budget (`nominal.max_stages`) is spent. `standard_normal` supplies the survey
+/// noise (three deviates per station, [`crate::mwd::measure`]).
+pub fn job_loop<F: FnMut() -> f64>(
+    truth: &WreckSpec,
+    nominal: &WreckSpec,
+    schedule: &[BoreStage],
+    cfg: &SurveyedLoop,
+    learn: bool,
+    standard_normal: &mut F,
+) -> Result<JobTrace, StageError> {
+    cfg.validate("ensemble.closed_loop")?;
+    let mut view = WreckSpec {
+        search: cfg.search,
+        ..nominal.clone()
+    };
+    let budget = nominal.max_stages;
+    let mut pose = crate::bore::entry_pose(&truth.bore);
+    let entry = crate::bore::entry_pose(&nominal.bore);
+    let mut est = PoseEstimate {
+        md_m: 0.0,
+        position_m: nominal.bore.entry_m,
+        inc_rad: nominal.bore.entry_inc_rad,
+        azi_rad: nominal.bore.entry_azi_rad,
+        position_cov_m2: nalgebra::Matrix3::zeros(),
+    };
+    let mut est_pose = entry;
+    let mut measured: Vec<Station> = vec![Station {
+        md_m: 0.0,
+        inc_rad: nominal.bore.entry_inc_rad,
+        azi_rad: nominal.bore.entry_azi_rad,
+    }];
+    let mut observations: Vec<Observation> = Vec::new();
+    let quiet = SurveyTool {
+        inclination_sd_rad: 0.0,
+        azimuth_sd_rad: 0.0,
+        md_sd_m: 0.0,
+        ..cfg.tool
+    };
+    let mut factors: Option<SoilFactors> = None;
+    let mut remaining: Vec<BoreStage> = schedule.to_vec();
+    let mut stations: Vec<BoreStation> = Vec::new();
+    let (mut done, mut replans, mut kept) = (0usize, 0usize, 0usize);
+    while !remaining.is_empty() && done < budget {
+        let stage = remaining.remove(0);
+        let run = run_bore_from(&truth.bore, &pose, &[stage], Detail::Stations)?;
+        let skip = usize::from(!stations.is_empty());
+        stations.extend_from_slice(&run.stations[skip..]);
+        pose = run.end;
+        done += 1;
+        // survey the stage: its stations after the start (already surveyed)
+        let points = survey_points(&run.stations, &cfg.tool);
+        let new = measure(
+            &[&[measured[measured.len() - 1]], &points[1..]].concat(),
+            &cfg.tool,
+            standard_normal,
+        );
+        let before = *measured.last().expect("the entry station");
+        measured.extend_from_slice(&new[1..]);
+        let start_est = est_pose;
+        // the loop needs the estimate, not its covariance: a noiseless tool skips it
+        est = estimate(nominal.bore.entry_m, &measured, &quiet)
+            .map_err(|_| ParamError::new("survey", pose.md_m, "a finite survey station"))?;
+        est.md_m = pose.md_m; // the tally
+        est_pose = estimated_pose(&est);
+        if learn && matches!(stage, BoreStage::Steer { .. }) {
+            let after = *measured.last().expect("a station");
+            observations.push(Observation {
+                start: start_est,
+                stage,
+                deflection_rad: dogleg_rad(&before, &after),
+                advance_m: pose.md_m - start_est.md_m,
+            });
+            let f = match &factors {
+                Some(prev) => fit_from(&nominal.bore, &observations, &cfg.learning, prev)?,
+                None => fit(&nominal.bore, &observations, &cfg.learning)?,
+            };
+            view.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
+            factors = Some(f);
+        }
+        if !remaining.is_empty() && done < budget {
+            let left = budget - done;
+            if cfg.replan_only_when_infeasible
+                && remainder_feasible(&view, &est_pose, &remaining, left)?
+            {
+                continue;
+            }
+            let p = plan_from(&view, &est_pose, left)?;
+            replans += 1;
+            let (next, refused) = choose_remainder(&view, &est_pose, remaining, &p, left)?;
+            remaining = next;
+            kept += usize::from(refused);
+        }
+    }
+    if stations.is_empty() {
+        stations = run_bore_from(&truth.bore, &pose, &[], Detail::Stations)?.stations;
+    }
+    Ok(JobTrace {
+        outcome: assess(truth, &stations, &pose, done, replans),
+        kept_remainders: kept,
+        factors,
+        estimated_end: est,
+    })
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,0 +1,220 @@
+//! `mudpen replan` end to end: the job in progress, against `mudpen plan` and `mudpen bore`.
+//!
+//! - replaying `done.csv` and then the printed remainder (`schedule.csv` of the replan)
+//!   with `mudpen bore` gives the bore the replan planned: the same end, feasible;
+//! - surveys that contradict the executed stages exit 2 with the row named, and write
+//!   nothing;
+//! - the shipped `examples/job-in-progress/` gives its next stage.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn mudpen() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mudpen"))
+}
+
+fn repo(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+fn run(args: &[&str]) -> Output {
+    mudpen().args(args).output().expect("mudpen runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The first `k` data rows of a CSV (with its header).
+fn head(path: &Path, k: usize) -> String {
+    let t = std::fs::read_to_string(path).unwrap();
+    let mut lines = t.lines();
+    let mut out = format!("{}\n", lines.next().unwrap());
+    for l in lines.take(k) {
+        out.push_str(l);
+        out.push('\n');
+    }
+    out
+}
+
+/// A planned job, drilled for `k` stages: (tempdir, plan dir, done.csv, survey.csv).
+fn job(wreck: &Path, k: usize) -> (tempfile::TempDir, PathBuf, PathBuf, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |s: &str| dir.path().join(s);
+    let o = run(&["plan", wreck.to_str().unwrap(), "--no-plots", "--out", p("plan").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::write(p("done.csv"), head(&p("plan").join("schedule.csv"), k)).unwrap();
+    // the survey of the stages done: `mudpen bore` on done.csv
+    let o = run(&[
+        "bore",
+        wreck.to_str().unwrap(),
+        "--schedule",
+        p("done.csv").to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        p("done").to_str().unwrap(),
+    ]);
+    // the partial bore is not a crossing yet: exit 1 is expected
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let survey = p("done").join("survey.csv");
+    (dir, p("plan"), p("done.csv"), survey)
+}
+
+#[test]
+fn replaying_done_then_the_remainder_reproduces_the_planned_bore() {
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let (dir, _plan, done, survey) = job(&wreck, 4);
+    let out = dir.path().join("replan");
+    let o = run(&[
+        "replan",
+        wreck.to_str().unwrap(),
+        "--done",
+        done.to_str().unwrap(),
+        "--survey",
+        survey.to_str().unwrap(),
+        "--no-plots",
+        "--no-learning",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let first = String::from_utf8_lossy(&o.stdout).lines().next().unwrap().to_owned();
+    assert!(first.starts_with("next: stage 5 of "), "{first}");
+    let pose = json(&out.join("pose.json"));
+    assert_eq!(pose["done_stages"], 4);
+    assert_eq!(pose["next_command"].as_str().unwrap(), first);
+    // done + remainder, replayed from the entry
+    let rest = std::fs::read_to_string(out.join("schedule.csv")).unwrap();
+    let mut all = std::fs::read_to_string(&done).unwrap();
+    let mut n = 4;
+    for l in rest.lines().skip(1) {
+        // re-index the remainder after the done stages
+        let (_, tail) = l.split_once(',').unwrap();
+        all.push_str(&format!("{n},{tail}\n"));
+        n += 1;
+    }
+    let full = dir.path().join("full.csv");
+    std::fs::write(&full, all).unwrap();
+    let o = run(&[
+        "bore",
+        wreck.to_str().unwrap(),
+        "--schedule",
+        full.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        dir.path().join("full").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "the replayed job is feasible: {}", text(&o));
+    let bore = json(&dir.path().join("full").join("bore.json"));
+    let planned = json(&out.join("plan.json"));
+    for i in 0..3 {
+        let a = bore["end_position_m"][i].as_f64().unwrap();
+        let b = planned["end_position_m"][i].as_f64().unwrap();
+        // the estimate from a dense exact survey is the true pose to minimum curvature's
+        // error (well under a centimetre)
+        assert!((a - b).abs() < 0.01, "end coordinate {i}: replayed {a}, replanned {b}");
+    }
+}
+
+#[test]
+fn contradicting_surveys_exit_2_and_write_nothing() {
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let (dir, _plan, done, survey) = job(&wreck, 4);
+    let rows: Vec<String> = std::fs::read_to_string(&survey)
+        .unwrap()
+        .lines()
+        .map(str::to_owned)
+        .collect();
+    let cases: Vec<(&str, Box<dyn Fn(&mut Vec<Vec<String>>)>, &str)> = vec![
+        (
+            "backwards",
+            Box::new(|r: &mut Vec<Vec<String>>| {
+                let n = r.len();
+                r[n - 2][0] = "0.5".into();
+            }),
+            "goes backwards",
+        ),
+        (
+            "jump",
+            Box::new(|r: &mut Vec<Vec<String>>| {
+                let n = r.len();
+                let inc: f64 = r[n - 1][1].parse().unwrap();
+                r[n - 1][1] = format!("{}", inc - 25.0);
+            }),
+            "turns",
+        ),
+        (
+            "too far",
+            Box::new(|r: &mut Vec<Vec<String>>| {
+                let n = r.len();
+                let md: f64 = r[n - 1][0].parse().unwrap();
+                r[n - 1][0] = format!("{}", md + 30.0);
+            }),
+            "contradicts done.csv",
+        ),
+    ];
+    for (name, edit, expect) in cases {
+        let mut table: Vec<Vec<String>> = rows[1..]
+            .iter()
+            .map(|l| l.split(',').map(str::to_owned).collect())
+            .collect();
+        edit(&mut table);
+        let mut t = format!("{}\n", rows[0]);
+        for r in &table {
+            t.push_str(&r.join(","));
+            t.push('\n');
+        }
+        let bad = dir.path().join(format!("{name}.csv"));
+        std::fs::write(&bad, t).unwrap();
+        let out = dir.path().join(format!("out-{name}"));
+        let o = run(&[
+            "replan",
+            wreck.to_str().unwrap(),
+            "--done",
+            done.to_str().unwrap(),
+            "--survey",
+            bad.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", text(&o));
+        let msg = text(&o);
+        assert!(msg.contains(expect) && msg.contains("row"), "{name}: {msg}");
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+}
+
+#[test]
+fn the_shipped_job_in_progress_gives_its_next_stage() {
+    let d = repo("examples/job-in-progress");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = run(&[
+        "replan",
+        d.join("wreck.toml").to_str().unwrap(),
+        "--done",
+        d.join("done.csv").to_str().unwrap(),
+        "--survey",
+        d.join("survey.csv").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.code() == Some(0) || o.status.code() == Some(1), "{}", text(&o));
+    let first = String::from_utf8_lossy(&o.stdout).lines().next().unwrap().to_owned();
+    assert!(first.starts_with("next: stage "), "{first}");
+    let pose = json(&out.join("pose.json"));
+    for s in pose["position_sd_m"].as_array().unwrap() {
+        assert!(s.as_f64().unwrap() > 0.0, "a noisy survey has an uncertainty");
+    }
+    for f in ["schedule.csv", "plan.json", "path.csv", "plots/profile.svg", "plots/plan_view.svg"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
