@@ -1465,12 +1465,16 @@ struct Manifest {
     fingerprint: String,
     inputs: Vec<String>,
     closed_loop: bool,
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default, skip_serializing_if = "is_false")]
     learning: bool,
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default, skip_serializing_if = "is_false")]
     oracle: bool,
     columns: Vec<String>,
     context: serde_json::Value,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Manifest {

@@ -218,3 +218,78 @@ fn the_shipped_job_in_progress_gives_its_next_stage() {
         assert!(out.join(f).exists(), "{f}");
     }
 }
+
+/// The surveyed closed loop, with learning and the oracle, gives the same `samples.csv` and
+/// `summary.json` at 1 and 2 threads: every sample's survey noise comes from its own stream,
+/// and the planner collects its parallel candidates in order.
+#[test]
+fn surveyed_bore_ensemble_is_identical_at_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let ens = dir.path().join("ens.toml");
+    std::fs::write(
+        &ens,
+        format!(
+            r#"
+[ensemble]
+kind = "bore"
+base = "{}"
+
+[[ensemble.vary]]
+target = "seabed.layers[0].cohesion_pa"
+distribution = "lognormal"
+sigma = 0.2
+
+[ensemble.closed_loop]
+oracle = true
+replan = "when_infeasible"
+
+[ensemble.closed_loop.survey_tool]
+inclination_sd_deg = 0.1
+azimuth_sd_deg = 0.5
+
+[ensemble.closed_loop.learning]
+
+[ensemble.closed_loop.search]
+propulsion_levels = 1
+spacing_levels = 2
+"#,
+            wreck.display()
+        ),
+    )
+    .unwrap();
+    let mut outs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("t{threads}"));
+        let o = run(&[
+            "ensemble",
+            ens.to_str().unwrap(),
+            "--samples",
+            "3",
+            "--seed",
+            "5",
+            "--threads",
+            threads,
+            "--no-progress",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        outs.push(out);
+    }
+    for f in ["samples.csv", "summary.json"] {
+        let a = std::fs::read(outs[0].join(f)).unwrap();
+        let b = std::fs::read(outs[1].join(f)).unwrap();
+        assert_eq!(a, b, "{f} differs between 1 and 2 threads");
+    }
+    let s = json(&outs[0].join("summary.json"));
+    for g in ["oracle", "open_loop", "closed_loop", "closed_loop_learning"] {
+        assert_eq!(s[g]["evaluated"], 3, "{g}: {}", s[g]);
+        assert!(s[g]["success_ci95"][1].as_f64().unwrap() > 0.0);
+    }
+    let header = std::fs::read_to_string(outs[0].join("samples.csv")).unwrap();
+    let header = header.lines().next().unwrap();
+    for c in ["closed_success", "learn_success", "oracle_success"] {
+        assert!(header.contains(c), "{header}");
+    }
+}

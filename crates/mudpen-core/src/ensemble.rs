@@ -634,12 +634,10 @@ pub fn job_loop<F: FnMut() -> f64>(
         done += 1;
         // survey the stage: its stations after the start (already surveyed)
         let points = survey_points(&run.stations, &cfg.tool);
-        let new = measure(
-            &[&[measured[measured.len() - 1]], &points[1..]].concat(),
-            &cfg.tool,
-            standard_normal,
-        );
         let before = *measured.last().expect("the entry station");
+        let mut read = vec![before];
+        read.extend_from_slice(&points[1..]);
+        let new = measure(&read, &cfg.tool, standard_normal);
         measured.extend_from_slice(&new[1..]);
         let start_est = est_pose;
         // the loop needs the estimate, not its covariance: a noiseless tool skips it

@@ -192,18 +192,18 @@ pub fn fit_from(
     let inv_prior = 1.0 / (opts.prior_ln_sd * opts.prior_ln_sd);
     let h = 1e-3;
     for _ in 0..opts.sweeps.max(1) {
-        for l in 0..n {
-            if by_layer[l].is_empty() {
+        for (l, layer_obs) in by_layer.iter().enumerate() {
+            if layer_obs.is_empty() {
                 continue;
             }
-            out.observations[l] = by_layer[l].len();
+            out.observations[l] = layer_obs.len();
             let mut u = out.factors[l].ln();
             let mut info = inv_prior;
             for _ in 0..6 {
                 // normal equations of the residuals and the prior in u
                 let (mut jtj, mut jtr) = (inv_prior, -u * inv_prior);
                 let mut f = out.factors.clone();
-                for o in &by_layer[l] {
+                for o in layer_obs {
                     f[l] = u.exp();
                     let (th0, s0) = predict(spec, o, &f)?;
                     f[l] = (u + h).exp();

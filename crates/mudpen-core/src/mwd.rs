@@ -236,7 +236,7 @@ pub fn estimate(
                 0 | 1 => 1e-6,
                 _ => 1e-5,
             };
-            let mut shifted = |sign: f64, w: &mut Vec<Station>| -> Result<Vector3<f64>, SurveyError> {
+            let shifted = |sign: f64, w: &mut Vec<Station>| -> Result<Vector3<f64>, SurveyError> {
                 w.copy_from_slice(measured);
                 match field {
                     0 => w[i].inc_rad = (w[i].inc_rad + sign * h).clamp(0.0, std::f64::consts::PI),
@@ -412,7 +412,13 @@ mod tests {
             let mut m2 = 0.0;
             for _ in 0..trials {
                 let m = measure(&truth, &tool, &mut rng);
-                let e = estimate(Vector3::zeros(), &m, &SurveyTool { ..tool }).unwrap();
+                // the estimate alone (a noiseless tool skips the covariance)
+                let quiet = SurveyTool {
+                    inclination_sd_rad: 0.0,
+                    azimuth_sd_rad: 0.0,
+                    ..tool
+                };
+                let e = estimate(Vector3::zeros(), &m, &quiet).unwrap();
                 m2 += (e.position_m.z - exact.position_m.z).powi(2);
             }
             let sampled = m2 / trials as f64;
