@@ -64,8 +64,8 @@ fn job(wreck: &Path, k: usize) -> (tempfile::TempDir, PathBuf, PathBuf, PathBuf)
     ]);
     // the partial bore is not a crossing yet: exit 1 is expected
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    let survey = p("done").join("survey.csv");
-    (dir, p("plan"), p("done.csv"), survey)
+    let (plan, done, survey) = (p("plan"), p("done.csv"), p("done").join("survey.csv"));
+    (dir, plan, done, survey)
 }
 
 #[test]
