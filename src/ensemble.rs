@@ -273,8 +273,9 @@ pub struct ClosedLoopToml {
     pub learning: Option<LearningToml>,
     /// Also plan each sample knowing its true seabed: the oracle bound. Default false.
     pub oracle: Option<bool>,
-    /// Surveyed loop: `"every_stage"` (default) calls the planner after every stage;
-    /// `"when_infeasible"` only when the remainder in hand fails from the new estimate.
+    /// Surveyed loop: `"when_infeasible"` (default) checks the remainder in hand from the
+    /// new estimate after every stage and calls the planner when it fails; `"every_stage"`
+    /// calls the planner after every stage.
     pub replan: Option<String>,
 }
 
@@ -685,8 +686,8 @@ fn job_loop_of(c: &ClosedLoopToml, cl: &ClosedLoop) -> Result<Option<JobLoop>, S
         },
     };
     let replan_only_when_infeasible = match c.replan.as_deref() {
-        None | Some("every_stage") => false,
-        Some("when_infeasible") => true,
+        Some("every_stage") => false,
+        None | Some("when_infeasible") => true,
         Some(other) => {
             return Err(ScenarioError::InvalidValue {
                 key_path: format!("{p}.replan"),

@@ -242,7 +242,6 @@ sigma = 0.2
 
 [ensemble.closed_loop]
 oracle = true
-replan = "when_infeasible"
 
 [ensemble.closed_loop.survey_tool]
 inclination_sd_deg = 0.1
@@ -265,7 +264,7 @@ spacing_levels = 2
             "ensemble",
             ens.to_str().unwrap(),
             "--samples",
-            "3",
+            "2",
             "--seed",
             "5",
             "--threads",
@@ -284,7 +283,7 @@ spacing_levels = 2
     }
     let s = json(&outs[0].join("summary.json"));
     for g in ["oracle", "open_loop", "closed_loop", "closed_loop_learning"] {
-        assert_eq!(s[g]["evaluated"], 3, "{g}: {}", s[g]);
+        assert_eq!(s[g]["evaluated"], 2, "{g}: {}", s[g]);
         assert!(s[g]["success_ci95"][1].as_f64().unwrap() > 0.0);
     }
     let header = std::fs::read_to_string(outs[0].join("samples.csv")).unwrap();

@@ -669,7 +669,10 @@ pub fn job_loop<F: FnMut() -> f64>(
             }
             let p = plan_from(&view, &est_pose, left)?;
             replans += 1;
-            let (next, refused) = choose_remainder(&view, &est_pose, remaining, &p, left)?;
+            let (mut next, refused) = choose_remainder(&view, &est_pose, remaining, &p, left)?;
+            // a planned tangent of zero length is no stage on the job; drilling it would
+            // spend the budget on nothing (and, re-planned after every stage, forever)
+            next.retain(|s| !matches!(s, BoreStage::Drill { length_m } if *length_m < 1e-3));
             remaining = next;
             kept += usize::from(refused);
         }
