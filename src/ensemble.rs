@@ -47,8 +47,8 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{validate_stage, BoreStage};
 use mudpen_core::ensemble::{
-    closed_loop, job_loop, open_loop, oracle, sample_seed, shard_range, ClosedLoop,
-    ExactQuantiles, FixNoise, Moments, Replan, SurveyedLoop, Target, Z95,
+    closed_loop, job_loop, open_loop, oracle, sample_seed, shard_range, ClosedLoop, ExactQuantiles,
+    FixNoise, Moments, Replan, SurveyedLoop, Target, Z95,
 };
 use mudpen_core::learning::LearningOptions;
 use mudpen_core::mwd::SurveyTool;
@@ -645,8 +645,9 @@ fn job_loop_of(c: &ClosedLoopToml, cl: &ClosedLoop) -> Result<Option<JobLoop>, S
             if given {
                 return Err(ScenarioError::Conflict {
                     key_path: format!("{p}.{key}"),
-                    message: "needs the surveyed closed loop: add [ensemble.closed_loop.survey_tool]"
-                        .into(),
+                    message:
+                        "needs the surveyed closed loop: add [ensemble.closed_loop.survey_tool]"
+                            .into(),
                 });
             }
         }
@@ -1035,8 +1036,7 @@ impl PreparedEnsemble {
                             generators: *g,
                             ..crate::robust::RobustSettings::new(*n, *seed)
                         };
-                        let (r, skipped) =
-                            crate::robust::plan_robust(wreck, &scenario, &settings)?;
+                        let (r, skipped) = crate::robust::plan_robust(wreck, &scenario, &settings)?;
                         context.insert(
                             "robust".into(),
                             crate::robust::robust_json(&r, &settings, skipped),
@@ -1262,17 +1262,27 @@ impl PreparedEnsemble {
                                 let fresh = noise.clone();
                                 let mut n = fresh.clone();
                                 out[1] = Some(
-                                    job_loop(&truth, wreck, &self.schedule, &j.surveyed, false, &mut || {
-                                        standard_normal(&mut n)
-                                    })?
+                                    job_loop(
+                                        &truth,
+                                        wreck,
+                                        &self.schedule,
+                                        &j.surveyed,
+                                        false,
+                                        &mut || standard_normal(&mut n),
+                                    )?
                                     .outcome,
                                 );
                                 if j.learning {
                                     let mut n = fresh.clone();
                                     out[2] = Some(
-                                        job_loop(&truth, wreck, &self.schedule, &j.surveyed, true, &mut || {
-                                            standard_normal(&mut n)
-                                        })?
+                                        job_loop(
+                                            &truth,
+                                            wreck,
+                                            &self.schedule,
+                                            &j.surveyed,
+                                            true,
+                                            &mut || standard_normal(&mut n),
+                                        )?
                                         .outcome,
                                     );
                                 }
@@ -1281,9 +1291,13 @@ impl PreparedEnsemble {
                                 }
                             }
                             (Some(cl), None) => {
-                                out[1] = Some(closed_loop(&truth, wreck, &self.schedule, cl, &mut || {
-                                    standard_normal(&mut noise)
-                                })?);
+                                out[1] = Some(closed_loop(
+                                    &truth,
+                                    wreck,
+                                    &self.schedule,
+                                    cl,
+                                    &mut || standard_normal(&mut noise),
+                                )?);
                             }
                             (None, None) => {}
                         }

@@ -78,7 +78,10 @@ pub fn parse_survey(text: &str) -> Result<Vec<Station>> {
     let header = rdr.headers().context("survey header")?.clone();
     let mut col = [None; 3];
     for (i, name) in header.iter().enumerate() {
-        match ["md_m", "inc_deg", "azi_deg"].iter().position(|c| *c == name) {
+        match ["md_m", "inc_deg", "azi_deg"]
+            .iter()
+            .position(|c| *c == name)
+        {
             Some(k) => {
                 if col[k].is_some() {
                     bail!("header: column `{name}` appears twice");
@@ -107,7 +110,10 @@ pub fn parse_survey(text: &str) -> Result<Vec<Station>> {
             let s = rec.get(*c).unwrap_or("");
             v[k] = match s.parse::<f64>() {
                 Ok(x) if x.is_finite() => x,
-                _ => bail!("row {row}, column {} = \"{s}\": expected a finite number", names[k]),
+                _ => bail!(
+                    "row {row}, column {} = \"{s}\": expected a finite number",
+                    names[k]
+                ),
             };
         }
         if !(0.0..=180.0).contains(&v[1]) {
@@ -269,15 +275,12 @@ pub fn observations(
                     break;
                 };
                 let upto: Vec<Station> = stations[..=i0].to_vec();
-                let e = estimate(w.bore.entry_m, &upto, tool).context("estimating a stage start")?;
+                let e =
+                    estimate(w.bore.entry_m, &upto, tool).context("estimating a stage start")?;
                 let start = estimated_pose(&PoseEstimate { md_m: md, ..e });
-                let run = mudpen_core::bore::run_bore_from(
-                    &w.bore,
-                    &start,
-                    &[*stage],
-                    Detail::StageEnds,
-                )
-                .context("predicting an executed steer stage")?;
+                let run =
+                    mudpen_core::bore::run_bore_from(&w.bore, &start, &[*stage], Detail::StageEnds)
+                        .context("predicting an executed steer stage")?;
                 let adv = run.end.md_m - md;
                 let target = md + adv;
                 let end = stations
@@ -421,8 +424,8 @@ pub fn replan_command(
             spec.max_stages
         );
     }
-    let stations = with_entry(spec, &survey, &opts.tool)
-        .with_context(|| survey_csv.display().to_string())?;
+    let stations =
+        with_entry(spec, &survey, &opts.tool).with_context(|| survey_csv.display().to_string())?;
     let offset = usize::from(survey[0].md_m != 0.0);
     let nominal = run_bore(&spec.bore, &done, Detail::Stations)
         .with_context(|| format!("replaying {}", done_csv.display()))?;
@@ -443,7 +446,11 @@ pub fn replan_command(
     let left = spec.max_stages - done.len();
     let plan = plan_from(&view, &start, left).context("re-planning the rest of the job")?;
     let rest = &plan.report;
-    let next_command = command_line(rest.schedule.first(), done.len(), done.len() + rest.schedule.len());
+    let next_command = command_line(
+        rest.schedule.first(),
+        done.len(),
+        done.len() + rest.schedule.len(),
+    );
 
     // the bore so far as the survey puts it, then the planned rest
     let positions = minimum_curvature(Position::from(spec.bore.entry_m), &stations)

@@ -58,7 +58,10 @@ pub fn uncertainty_for(mut ens: EnsembleScenario, wreck: &WreckSpec) -> Result<E
     };
     **w = wreck.clone();
     for (i, v) in ens.vary.iter().enumerate() {
-        if v.target.value(&wreck.bore.constants, &wreck.bore.layers).is_none() {
+        if v.target
+            .value(&wreck.bore.constants, &wreck.bore.layers)
+            .is_none()
+        {
             bail!(
                 "ensemble.vary[{i}].target = \"{}\": the wreck's seabed has no such layer",
                 v.target.key()
@@ -93,8 +96,7 @@ pub fn plan_robust(
     };
     let seabeds = draw(0..s.samples);
     let generators = draw(s.samples..s.samples + s.generators);
-    let r = robust_plan(nominal, &generators, &seabeds, &s.options)
-        .context("planning robustly")?;
+    let r = robust_plan(nominal, &generators, &seabeds, &s.options).context("planning robustly")?;
     Ok((r, skipped))
 }
 

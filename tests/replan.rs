@@ -49,7 +49,13 @@ fn head(path: &Path, k: usize) -> String {
 fn job(wreck: &Path, k: usize) -> (tempfile::TempDir, PathBuf, PathBuf, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let p = |s: &str| dir.path().join(s);
-    let o = run(&["plan", wreck.to_str().unwrap(), "--no-plots", "--out", p("plan").to_str().unwrap()]);
+    let o = run(&[
+        "plan",
+        wreck.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        p("plan").to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     std::fs::write(p("done.csv"), head(&p("plan").join("schedule.csv"), k)).unwrap();
     // the survey of the stages done: `mudpen bore` on done.csv
@@ -86,7 +92,11 @@ fn replaying_done_then_the_remainder_reproduces_the_planned_bore() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let first = String::from_utf8_lossy(&o.stdout).lines().next().unwrap().to_owned();
+    let first = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .next()
+        .unwrap()
+        .to_owned();
     assert!(first.starts_with("next: stage 5 of "), "{first}");
     let pose = json(&out.join("pose.json"));
     assert_eq!(pose["done_stages"], 4);
@@ -112,7 +122,11 @@ fn replaying_done_then_the_remainder_reproduces_the_planned_bore() {
         "--out",
         dir.path().join("full").to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "the replayed job is feasible: {}", text(&o));
+    assert!(
+        o.status.success(),
+        "the replayed job is feasible: {}",
+        text(&o)
+    );
     let bore = json(&dir.path().join("full").join("bore.json"));
     let planned = json(&out.join("plan.json"));
     for i in 0..3 {
@@ -120,7 +134,10 @@ fn replaying_done_then_the_remainder_reproduces_the_planned_bore() {
         let b = planned["end_position_m"][i].as_f64().unwrap();
         // the estimate from a dense exact survey is the true pose to minimum curvature's
         // error (well under a centimetre)
-        assert!((a - b).abs() < 0.01, "end coordinate {i}: replayed {a}, replanned {b}");
+        assert!(
+            (a - b).abs() < 0.01,
+            "end coordinate {i}: replayed {a}, replanned {b}"
+        );
     }
 }
 
@@ -207,14 +224,31 @@ fn the_shipped_job_in_progress_gives_its_next_stage() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.code() == Some(0) || o.status.code() == Some(1), "{}", text(&o));
-    let first = String::from_utf8_lossy(&o.stdout).lines().next().unwrap().to_owned();
+    assert!(
+        o.status.code() == Some(0) || o.status.code() == Some(1),
+        "{}",
+        text(&o)
+    );
+    let first = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .next()
+        .unwrap()
+        .to_owned();
     assert!(first.starts_with("next: stage "), "{first}");
     let pose = json(&out.join("pose.json"));
     for s in pose["position_sd_m"].as_array().unwrap() {
-        assert!(s.as_f64().unwrap() > 0.0, "a noisy survey has an uncertainty");
+        assert!(
+            s.as_f64().unwrap() > 0.0,
+            "a noisy survey has an uncertainty"
+        );
     }
-    for f in ["schedule.csv", "plan.json", "path.csv", "plots/profile.svg", "plots/plan_view.svg"] {
+    for f in [
+        "schedule.csv",
+        "plan.json",
+        "path.csv",
+        "plots/profile.svg",
+        "plots/plan_view.svg",
+    ] {
         assert!(out.join(f).exists(), "{f}");
     }
 }

@@ -31,9 +31,9 @@ use crate::bore::{
     BoreStation, Detail,
 };
 use crate::error::{ParamError, StageError};
-use crate::params::{BitConstants, NUMERIC_KEYS};
 use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
 use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
+use crate::params::{BitConstants, NUMERIC_KEYS};
 use crate::planner::{clearance_min, plan_from, SearchOptions, WreckSpec};
 use crate::soil::Layer;
 use crate::survey::{dogleg_rad, Station};

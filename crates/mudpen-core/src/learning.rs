@@ -272,7 +272,11 @@ mod tests {
         let mut out = Vec::new();
         for (i, f) in [2000.0, 3000.0, 2500.0, 3500.0].iter().enumerate() {
             let stage = BoreStage::Steer {
-                toolface_rad: if i % 2 == 0 { std::f64::consts::PI } else { 0.0 },
+                toolface_rad: if i % 2 == 0 {
+                    std::f64::consts::PI
+                } else {
+                    0.0
+                },
                 propulsion_n: *f,
             };
             let run = run_bore_from(truth, &pose, &[stage], Detail::StageEnds).unwrap();
@@ -318,7 +322,10 @@ mod tests {
                 "k = {k} (sd of ln k {}), true {k_true}",
                 exact.ln_sd[0]
             );
-            assert!(exact.ln_sd[0] < 0.5 * opts.prior_ln_sd, "the stages inform the layer");
+            assert!(
+                exact.ln_sd[0] < 0.5 * opts.prior_ln_sd,
+                "the stages inform the layer"
+            );
             assert_eq!(exact.observations[0], 4);
             for seed in 1..=8u64 {
                 let obs = observe(&truth, Some((&opts, seed)));
@@ -333,7 +340,10 @@ mod tests {
     fn scaling_multiplies_the_passive_stress() {
         let l = spec().layers;
         let s = scaled_layers(&l, &[1.7]);
-        let (a, b) = (l[0].soil.passive_stress_pa(2.0), s[0].soil.passive_stress_pa(2.0));
+        let (a, b) = (
+            l[0].soil.passive_stress_pa(2.0),
+            s[0].soil.passive_stress_pa(2.0),
+        );
         assert!((b / a - 1.7).abs() < 1e-12);
         assert_eq!(s[0].soil.friction_angle_rad, l[0].soil.friction_angle_rad);
     }

@@ -377,7 +377,10 @@ mod tests {
         let sd_i = (si2 / n - (si / n).powi(2)).sqrt();
         let sd_a = (sa2 / n - (sa / n).powi(2)).sqrt();
         // sd of a sample sd is σ/√(2n) ≈ 0.5 %: allow 3 %
-        assert!((sd_i / tool.inclination_sd_rad - 1.0).abs() < 0.03, "{sd_i}");
+        assert!(
+            (sd_i / tool.inclination_sd_rad - 1.0).abs() < 0.03,
+            "{sd_i}"
+        );
         assert!((sd_a / tool.azimuth_sd_rad - 1.0).abs() < 0.03, "{sd_a}");
         // the mean is within 4 standard errors of 0
         assert!((si / n).abs() < 4.0 * tool.inclination_sd_rad / n.sqrt());
@@ -423,7 +426,10 @@ mod tests {
             }
             let sampled = m2 / trials as f64;
             // the sd of a variance estimate from 4000 draws is √(2/4000) ≈ 2.2 %: allow 10 %
-            assert!((sampled / var - 1.0).abs() < 0.1, "n = {n}: {sampled} vs {var}");
+            assert!(
+                (sampled / var - 1.0).abs() < 0.1,
+                "n = {n}: {sampled} vs {var}"
+            );
         }
         // and the error grows with the length surveyed
         let sd = |n| {
