@@ -358,6 +358,9 @@ pub struct Vary {
 }
 
 /// What one sample simulates.
+// the bore variant carries the surveyed loop's settings inline (a few hundred bytes, one
+// value per ensemble): boxing them would buy nothing
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Base {
     /// One steering stage (the run scenario's stage, on the fast path).

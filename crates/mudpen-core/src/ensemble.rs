@@ -507,12 +507,16 @@ pub fn estimated_pose(e: &PoseEstimate) -> BitPose {
 }
 
 /// Whether `remainder`, drilled from `start` in the planner's view `view` with a budget of
-/// `stages_left`, meets every constraint (one dense run, [`crate::planner::assess`]).
+/// `stages_left`, meets every constraint (one dense run, [`crate::planner::assess`]), judged
+/// on the whole bore: `so_far` (the estimated stations drilled, entry first; may be empty)
+/// followed by the remainder's. A remainder that starts past the hull thus keeps the
+/// clearance the bore already had under it.
 pub fn remainder_feasible(
     view: &WreckSpec,
     start: &BitPose,
     remainder: &[BoreStage],
     stages_left: usize,
+    so_far: &[BoreStation],
 ) -> Result<bool, StageError> {
     if remainder.is_empty() {
         return Ok(false);
@@ -521,7 +525,12 @@ pub fn remainder_feasible(
         max_stages: stages_left,
         ..view.clone()
     };
-    let run = run_bore_from(&judge.bore, start, remainder, Detail::Stations)?;
+    let mut run = run_bore_from(&judge.bore, start, remainder, Detail::Stations)?;
+    if !so_far.is_empty() {
+        let mut all = so_far.to_vec();
+        all.extend_from_slice(&run.stations[1..]);
+        run.stations = all;
+    }
     Ok(crate::planner::assess(&judge, remainder, &run).feasible())
 }
 
@@ -535,12 +544,17 @@ pub fn choose_remainder(
     remainder: Vec<BoreStage>,
     replanned: &crate::planner::Plan,
     stages_left: usize,
+    so_far: &[BoreStation],
 ) -> Result<(Vec<BoreStage>, bool), StageError> {
-    if replanned.report.feasible {
+    // judged on the whole bore (see remainder_feasible): past the hull, the planner's own
+    // judge sees a remainder that "never passes under the hull"
+    if replanned.report.feasible
+        || remainder_feasible(view, start, &replanned.report.schedule, stages_left, so_far)?
+    {
         return Ok((replanned.report.schedule.clone(), false));
     }
     if replanned.report.schedule.is_empty()
-        || remainder_feasible(view, start, &remainder, stages_left)?
+        || remainder_feasible(view, start, &remainder, stages_left, so_far)?
     {
         return Ok((remainder, true));
     }
@@ -662,14 +676,35 @@ pub fn job_loop<F: FnMut() -> f64>(
         }
         if !remaining.is_empty() && done < budget {
             let left = budget - done;
+            // the bore so far as the survey puts it
+            let positions =
+                crate::survey::minimum_curvature(nominal.bore.entry_m.into(), &measured)
+                    .map_err(|_| ParamError::new("survey", pose.md_m, "a finite survey station"))?;
+            let so_far: Vec<BoreStation> = measured
+                .iter()
+                .zip(&positions)
+                .map(|(s, p)| {
+                    let t = crate::survey::tangent(s.inc_rad, s.azi_rad);
+                    BoreStation {
+                        md_m: s.md_m,
+                        position_m: (*p).into(),
+                        tangent: t,
+                        axis: t,
+                        stage: 0,
+                        toolface_rad: None,
+                        kind: crate::bore::StationKind::Drill,
+                    }
+                })
+                .collect();
             if cfg.replan_only_when_infeasible
-                && remainder_feasible(&view, &est_pose, &remaining, left)?
+                && remainder_feasible(&view, &est_pose, &remaining, left, &so_far)?
             {
                 continue;
             }
             let p = plan_from(&view, &est_pose, left)?;
             replans += 1;
-            let (mut next, refused) = choose_remainder(&view, &est_pose, remaining, &p, left)?;
+            let (mut next, refused) =
+                choose_remainder(&view, &est_pose, remaining, &p, left, &so_far)?;
             // a planned tangent of zero length is no stage on the job; drilling it would
             // spend the budget on nothing (and, re-planned after every stage, forever)
             next.retain(|s| !matches!(s, BoreStage::Drill { length_m } if *length_m < 1e-3));
