@@ -104,12 +104,10 @@ fn replaying_done_then_the_remainder_reproduces_the_planned_bore() {
     // done + remainder, replayed from the entry
     let rest = std::fs::read_to_string(out.join("schedule.csv")).unwrap();
     let mut all = std::fs::read_to_string(&done).unwrap();
-    let mut n = 4;
-    for l in rest.lines().skip(1) {
+    for (n, l) in (4..).zip(rest.lines().skip(1)) {
         // re-index the remainder after the done stages
         let (_, tail) = l.split_once(',').unwrap();
         all.push_str(&format!("{n},{tail}\n"));
-        n += 1;
     }
     let full = dir.path().join("full.csv");
     std::fs::write(&full, all).unwrap();
@@ -150,7 +148,8 @@ fn contradicting_surveys_exit_2_and_write_nothing() {
         .lines()
         .map(str::to_owned)
         .collect();
-    let cases: Vec<(&str, Box<dyn Fn(&mut Vec<Vec<String>>)>, &str)> = vec![
+    type Edit = Box<dyn Fn(&mut Vec<Vec<String>>)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "backwards",
             Box::new(|r: &mut Vec<Vec<String>>| {
