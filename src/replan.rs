@@ -171,7 +171,7 @@ fn with_entry(w: &WreckSpec, survey: &[Station], tool: &SurveyTool) -> Result<Ve
     Ok(out)
 }
 
-/// Checks a survey (entry first, as [`with_entry`] gives it; row r of the file is index
+/// Checks a survey (entry first, as the entry-first survey gives it; row r of the file is index
 /// r − 1 + `offset`) against the executed stages replayed on the nominal seabed (`nominal`,
 /// dense). Refuses:
 /// - an MD below the previous station's;

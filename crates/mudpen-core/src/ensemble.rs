@@ -561,7 +561,7 @@ pub fn choose_remainder(
     Ok((replanned.report.schedule.clone(), false))
 }
 
-/// The oracle bound of a sampled seabed: the job planned knowing `truth` ([`plan`] with the
+/// The oracle bound of a sampled seabed: the job planned knowing `truth` ([`crate::planner::plan`] with the
 /// search `search`), drilled open loop in `truth`. Its success is whether a feasible plan
 /// exists there at all (as far as the planner finds): no policy that learns the seabed can
 /// beat that fraction of samples.
