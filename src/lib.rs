@@ -26,6 +26,8 @@ pub mod paper;
 pub mod plots;
 pub mod progress;
 pub mod posterior;
+pub mod replan;
+pub mod robust;
 pub mod scenario;
 pub mod sensitivity;
 pub mod studies;
