@@ -246,6 +246,8 @@ mod tests {
             },
             hull: HullProfile::boxed(30.0, 22.0, 3.0, 2.0),
             exit_m: nalgebra::Vector3::new(60.0, 0.0, 1.0),
+            // the exit 1 m down: a pit, as every wreck's exit was before seabed exits
+            exit_kind: crate::planner::ExitKind::Pit,
             exit_tolerance_m: 0.5,
             clearance_m: 1.5,
             min_bend_radius_m: 10.0,
