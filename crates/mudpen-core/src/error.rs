@@ -3,30 +3,38 @@
 //! Every variant carries the physical context a user needs: the parameter name, the offending
 //! value and the accepted range, or the simulated time and depth at which the solver failed.
 
+use std::borrow::Cow;
+
 use thiserror::Error;
+
+use crate::key::ParamKey;
 
 /// A parameter outside its physical range, found while validating core inputs.
 ///
-/// `name` is the parameter's path as it appears in a scenario file (e.g. `bit.mass_kg`), so that
-/// the I/O layer can report it verbatim.
+/// `name` is the parameter's key path in scenario spelling (e.g. `bit.mass_kg`), so that the
+/// I/O layer can report it verbatim; see [`ParamKey`].
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("{name} = {value} is not allowed: expected {expected}")]
 pub struct ParamError {
-    /// Dotted parameter path, in scenario-key spelling.
-    pub name: String,
+    /// The parameter's key path.
+    pub name: ParamKey,
     /// The rejected value, as given (SI or degrees, matching the key).
     pub value: f64,
     /// The accepted range, in words.
-    pub expected: &'static str,
+    pub expected: Cow<'static, str>,
 }
 
 impl ParamError {
-    /// Builds a parameter error.
-    pub fn new(name: impl Into<String>, value: f64, expected: &'static str) -> Self {
+    /// Builds a parameter error; a text key is parsed with [`ParamKey::from_path`].
+    pub fn new(
+        name: impl Into<ParamKey>,
+        value: f64,
+        expected: impl Into<Cow<'static, str>>,
+    ) -> Self {
         Self {
             name: name.into(),
             value,
-            expected,
+            expected: expected.into(),
         }
     }
 }

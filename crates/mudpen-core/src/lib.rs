@@ -8,6 +8,7 @@
 //! Module map:
 //! - [`soil`]: soils, presets, layered seabed, geology changes (Eqs. 10-13);
 //! - [`params`]: bit constants, guiding plate, closure options (MODEL.md §8);
+//! - [`key`]: [`key::ParamKey`], the one key space of ensembles, sensitivities and errors;
 //! - [`forces`]: P1..P5, pipe torque, capacities (Eqs. 11-18);
 //! - [`kinematics`]: J1 and J2 frame transforms (Eqs. 5-9);
 //! - [`dynamics`]: reduced Newton-Euler system and the 4×4 check (Eq. 21);
@@ -26,6 +27,7 @@ pub mod dynamics;
 pub mod ensemble;
 pub mod error;
 pub mod forces;
+pub mod key;
 pub mod kinematics;
 pub mod params;
 pub mod planner;
