@@ -45,7 +45,7 @@ use argmin::core::{
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::{Particle, ParticleSwarm};
 use mudpen_core::error::ParamError;
-use mudpen_core::params::NUMERIC_KEYS;
+use mudpen_core::params::{BitKey, NUMERIC_KEYS};
 use mudpen_core::stage::stage_summary;
 use mudpen_core::summary::Summary;
 use mudpen_core::StageError;
@@ -528,7 +528,7 @@ impl CalibrationToml {
         let mut out = Vec::new();
         for (i, p) in self.parameters.iter().enumerate() {
             let path = format!("parameter[{i}]");
-            if !NUMERIC_KEYS.contains(&p.key.as_str()) {
+            if p.key.parse::<BitKey>().is_err() {
                 return Err(invalid(
                     format!("{path}.key"),
                     format!("\"{}\"", p.key),

@@ -49,9 +49,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use mudpen_core::error::ParamError;
-use mudpen_core::params::{
-    BitConstants, GuidingPlate, PipeLaw, PlateReaction, RotationModel, TorqueMode,
-};
+use mudpen_core::params::{BitConstants, GuidingPlate};
 use mudpen_core::soil::{GeologyChange, Layer, PassiveCoefficient, Seabed, Soil, PRESET_NAMES};
 use mudpen_core::stage::{SolverOptions, StageSpec};
 
@@ -343,7 +341,7 @@ impl ScenarioError {
 impl From<ParamError> for ScenarioError {
     /// The core's parameter names are already in scenario spelling.
     fn from(e: ParamError) -> Self {
-        Self::out_of_range(e.name, e.value, e.expected)
+        Self::out_of_range(e.name.to_string(), e.value, e.expected)
     }
 }
 
@@ -424,6 +422,12 @@ fn join_path(path: &str, key: &str) -> String {
 /// Turns a `toml` deserialization error at `path` into a [`ScenarioError`], recognising
 /// serde's standard messages for unknown fields, missing fields and unknown variants.
 fn data_error(text: &str, path: String, e: toml::de::Error) -> ScenarioError {
+    let value = value_text(text, e.span());
+    value_error(path, value, e)
+}
+
+/// As [`data_error`], with the value's text already known.
+fn value_error(path: String, value: String, e: toml::de::Error) -> ScenarioError {
     let message = e.message().trim();
     if message.starts_with("unknown field `") {
         return ScenarioError::UnknownKey {
@@ -437,7 +441,6 @@ fn data_error(text: &str, path: String, e: toml::de::Error) -> ScenarioError {
             key_path: join_path(&path, key),
         };
     }
-    let value = value_text(text, e.span());
     if message.starts_with("unknown variant `") {
         let words: Vec<String> = quoted_words(message, "expected")
             .into_iter()
@@ -491,7 +494,7 @@ pub struct ScenarioToml {
     pub plate: PlateToml,
     /// `[bit]`: bit, pipe and compaction constants; absent keys take MODEL.md §8's V1 values.
     #[serde(default)]
-    pub bit: BitToml,
+    pub bit: BitTable,
     /// `[soils.NAME]`: named user soils, referable by name wherever a soil is expected.
     #[serde(default)]
     pub soils: BTreeMap<String, SoilToml>,
@@ -715,191 +718,50 @@ impl PlateToml {
     }
 }
 
-/// The drill-pipe bending law, as spelled in TOML (`"path"` or `"lateral"`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PipeLawToml {
-    /// [`PipeLaw::Path`].
-    Path,
-    /// [`PipeLaw::Lateral`].
-    Lateral,
-}
-
-impl From<PipeLawToml> for PipeLaw {
-    fn from(v: PipeLawToml) -> Self {
-        match v {
-            PipeLawToml::Path => PipeLaw::Path,
-            PipeLawToml::Lateral => PipeLaw::Lateral,
-        }
-    }
-}
-
-/// The torque mode, as spelled in TOML (`"capacity"` or `"reaction"`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TorqueModeToml {
-    /// [`TorqueMode::Capacity`].
-    Capacity,
-    /// [`TorqueMode::Reaction`].
-    Reaction,
-}
-
-impl From<TorqueModeToml> for TorqueMode {
-    fn from(v: TorqueModeToml) -> Self {
-        match v {
-            TorqueModeToml::Capacity => TorqueMode::Capacity,
-            TorqueModeToml::Reaction => TorqueMode::Reaction,
-        }
-    }
-}
-
-/// How the plate-normal load enters the rotation capacity, as spelled in TOML (`"rankine"` or
-/// `"mobilised"`; MODEL.md §13).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PlateReactionToml {
-    /// [`PlateReaction::Rankine`].
-    Rankine,
-    /// [`PlateReaction::Mobilised`].
-    Mobilised,
-}
-
-impl From<PlateReactionToml> for PlateReaction {
-    fn from(v: PlateReactionToml) -> Self {
-        match v {
-            PlateReactionToml::Rankine => PlateReaction::Rankine,
-            PlateReactionToml::Mobilised => PlateReaction::Mobilised,
-        }
-    }
-}
-
-/// The rotation model, as spelled in TOML (`"inertial"` or `"quasi-static"`; MODEL.md §13).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum RotationModelToml {
-    /// [`RotationModel::Inertial`].
-    Inertial,
-    /// [`RotationModel::QuasiStatic`].
-    QuasiStatic,
-}
-
-impl From<RotationModelToml> for RotationModel {
-    fn from(v: RotationModelToml) -> Self {
-        match v {
-            RotationModelToml::Inertial => RotationModel::Inertial,
-            RotationModelToml::QuasiStatic => RotationModel::QuasiStatic,
-        }
-    }
-}
-
-/// `[bit]`: every key optional, defaulting to the field of [`BitConstants::V1`] of the same
-/// name; units and ranges are those of [`BitConstants`]. The last six keys select and tune the
-/// closure options of MODEL.md §13; their defaults are the reference closure.
+/// `[bit]` as written: a TOML table of bit constants, every key optional.
+///
+/// It is kept as a table so that layered defaults merge key by key *before* the one
+/// deserialize into [`BitConstants`] (whose serde form, with the TOML spellings, units and
+/// ranges, is declared once in [`mudpen_core::params`]): [`Self::to_core_over`] writes the
+/// defaults (V1, or an included constants file's set) as a table, lays this table over it,
+/// deserializes once and validates the ranges.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BitToml {
-    /// Bit mass m, kg (> 0).
-    pub mass_kg: Option<f64>,
-    /// Pitch moment of inertia I_y about G, kg·m² (> 0).
-    pub pitch_inertia_kg_m2: Option<f64>,
-    /// Centre-of-gravity offset x_G along the axis, m (within 10 plate lengths).
-    pub cg_x_m: Option<f64>,
-    /// Centre-of-gravity offset z_G across the axis, m (within 10 plate lengths).
-    pub cg_z_m: Option<f64>,
-    /// Guiding-plate length L, m (> 0).
-    pub plate_length_m: Option<f64>,
-    /// Blade thickness h, m (> 0).
-    pub blade_thickness_m: Option<f64>,
-    /// Steel-soil friction coefficient μ (≥ 0).
-    pub friction_coefficient: Option<f64>,
-    /// k1 of P4, N/m³ (≥ 0).
-    pub k1_n_m3: Option<f64>,
-    /// k2 of P4, N/m² (≥ 0).
-    pub k2_n_m2: Option<f64>,
-    /// k3 of P4, N/m (≥ 0).
-    pub k3_n_m: Option<f64>,
-    /// Soil-scaling exponent n4 of P4, in [0, 4].
-    pub n4: Option<f64>,
-    /// c1 of P5, N/rad (≥ 0).
-    pub c1_n_rad: Option<f64>,
-    /// c2 of P5, N/rad² (≥ 0).
-    pub c2_n_rad2: Option<f64>,
-    /// Soil-scaling exponent n5 of P5, in [0, 4].
-    pub n5: Option<f64>,
-    /// Pipe bending stiffness k_MS, N·m/m (≥ 0).
-    pub k_ms_n: Option<f64>,
-    /// Pipe relief stiffness k_Mθ, N·m/rad (≥ 0).
-    pub k_mtheta_n_m_rad: Option<f64>,
-    /// Soil-scaling exponent nM of the pipe torque, in [0, 4].
-    pub n_m: Option<f64>,
-    /// Pipe bending law.
-    pub pipe_law: Option<PipeLawToml>,
-    /// Torque mode.
-    pub torque_mode: Option<TorqueModeToml>,
-    /// Viscous rotational soil resistance c_q, N·m·s/rad (≥ 0; 0 is the reference closure).
-    pub rotation_viscosity_n_m_s_rad: Option<f64>,
-    /// Soil-scaling exponent nq of the viscous term, in [0, 4].
-    pub n_q: Option<f64>,
-    /// Creep-stop rate q_ε, rad/s (> 0; unused when c_q = 0).
-    pub creep_rate_rad_s: Option<f64>,
-    /// Plate-normal load in the moment.
-    pub plate_reaction: Option<PlateReactionToml>,
-    /// Winkler modulus k_s of the mobilised plate reaction, Pa/m (≥ 0).
-    pub winkler_modulus_pa_m: Option<f64>,
-    /// Soil-scaling exponent nks of the Winkler modulus, in [0, 4].
-    pub n_ks: Option<f64>,
-    /// Rotation model: `"inertial"` (default) or `"quasi-static"`.
-    pub rotation_model: Option<RotationModelToml>,
-}
+#[serde(transparent)]
+pub struct BitTable(pub toml::Table);
 
-impl BitToml {
+/// The former name of [`BitTable`], kept so that code written against it still compiles.
+pub type BitToml = BitTable;
+
+impl BitTable {
     /// Fills absent keys from [`BitConstants::V1`] and checks the ranges.
     pub fn to_core(&self, path: &str) -> Result<BitConstants, ScenarioError> {
         self.to_core_over(&BitConstants::V1, path)
     }
 
     /// Fills absent keys from `defaults` (e.g. an included constants file) and checks the
-    /// ranges of the result.
+    /// ranges of the result. `path` is this table's key path (`bit`).
     pub fn to_core_over(
         &self,
         defaults: &BitConstants,
         path: &str,
     ) -> Result<BitConstants, ScenarioError> {
-        let d = *defaults;
-        let c = BitConstants {
-            mass_kg: self.mass_kg.unwrap_or(d.mass_kg),
-            pitch_inertia_kg_m2: self.pitch_inertia_kg_m2.unwrap_or(d.pitch_inertia_kg_m2),
-            cg_x_m: self.cg_x_m.unwrap_or(d.cg_x_m),
-            cg_z_m: self.cg_z_m.unwrap_or(d.cg_z_m),
-            plate_length_m: self.plate_length_m.unwrap_or(d.plate_length_m),
-            blade_thickness_m: self.blade_thickness_m.unwrap_or(d.blade_thickness_m),
-            friction_coefficient: self.friction_coefficient.unwrap_or(d.friction_coefficient),
-            k1_n_m3: self.k1_n_m3.unwrap_or(d.k1_n_m3),
-            k2_n_m2: self.k2_n_m2.unwrap_or(d.k2_n_m2),
-            k3_n_m: self.k3_n_m.unwrap_or(d.k3_n_m),
-            n4: self.n4.unwrap_or(d.n4),
-            c1_n_rad: self.c1_n_rad.unwrap_or(d.c1_n_rad),
-            c2_n_rad2: self.c2_n_rad2.unwrap_or(d.c2_n_rad2),
-            n5: self.n5.unwrap_or(d.n5),
-            k_ms_n: self.k_ms_n.unwrap_or(d.k_ms_n),
-            k_mtheta_n_m_rad: self.k_mtheta_n_m_rad.unwrap_or(d.k_mtheta_n_m_rad),
-            n_m: self.n_m.unwrap_or(d.n_m),
-            pipe_law: self.pipe_law.map_or(d.pipe_law, PipeLaw::from),
-            torque_mode: self.torque_mode.map_or(d.torque_mode, TorqueMode::from),
-            rotation_viscosity_n_m_s_rad: self
-                .rotation_viscosity_n_m_s_rad
-                .unwrap_or(d.rotation_viscosity_n_m_s_rad),
-            n_q: self.n_q.unwrap_or(d.n_q),
-            creep_rate_rad_s: self.creep_rate_rad_s.unwrap_or(d.creep_rate_rad_s),
-            plate_reaction: self
-                .plate_reaction
-                .map_or(d.plate_reaction, PlateReaction::from),
-            winkler_modulus_pa_m: self.winkler_modulus_pa_m.unwrap_or(d.winkler_modulus_pa_m),
-            n_ks: self.n_ks.unwrap_or(d.n_ks),
-            rotation_model: self
-                .rotation_model
-                .map_or(d.rotation_model, RotationModel::from),
-        };
+        let mut merged = toml::Table::try_from(defaults).map_err(|e| ScenarioError::Conflict {
+            key_path: path.to_owned(),
+            message: format!("the default constants cannot be written as TOML: {e}"),
+        })?;
+        for (k, v) in &self.0 {
+            merged.insert(k.clone(), v.clone());
+        }
+        let c: BitConstants = serde_path_to_error::deserialize(toml::Value::Table(merged))
+            .map_err(|e| {
+                let key = e.path().to_string();
+                let value = self
+                    .0
+                    .get(&key)
+                    .map(ToString::to_string)
+                    .unwrap_or_default();
+                value_error(join_path(path, &key), value, e.into_inner())
+            })?;
         c.validate(path)?;
         Ok(c)
     }
@@ -1294,6 +1156,7 @@ impl SolverToml {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mudpen_core::params::{PipeLaw, PlateReaction, TorqueMode};
     use mudpen_core::stage::{run_stage, EventKind};
 
     const BASELINE: &str = include_str!("../examples/paper-baseline.toml");
@@ -2180,6 +2043,29 @@ mod tests {
                     let _ = e.to_string();
                 }
             }
+        }
+    }
+
+    /// `docs/scenario.md`'s `[bit]` table is the one generated from the constants' single
+    /// declaration. `MUDPEN_BLESS_DOCS=1 cargo test --lib bit_docs_table` rewrites it.
+    #[test]
+    fn bit_docs_table_is_generated_from_the_table() {
+        const BEGIN: &str =
+            "<!-- bit-constants:begin (generated by mudpen_core::params::bit_constants_markdown) -->\n";
+        const END: &str = "<!-- bit-constants:end -->";
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/scenario.md");
+        let doc = std::fs::read_to_string(&path).unwrap();
+        let a = doc.find(BEGIN).expect("begin marker") + BEGIN.len();
+        let b = doc.find(END).expect("end marker");
+        let table = mudpen_core::params::bit_constants_markdown();
+        if std::env::var_os("MUDPEN_BLESS_DOCS").is_some() {
+            let blessed = format!("{}{table}{}", &doc[..a], &doc[b..]);
+            std::fs::write(&path, blessed).unwrap();
+            return;
+        }
+        assert_eq!(&doc[a..b], table, "regenerate with MUDPEN_BLESS_DOCS=1");
+        for key in mudpen_core::params::NUMERIC_KEYS {
+            assert!(table.contains(&format!("| `{key}` |")), "{key}");
         }
     }
 }

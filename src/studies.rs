@@ -71,7 +71,7 @@ pub struct PaperConstantsToml {
     pub initial_depth_m: Option<f64>,
     /// The constant set (scenario `[bit]` keys).
     #[serde(default)]
-    pub bit: crate::scenario::BitToml,
+    pub bit: crate::scenario::BitTable,
     /// The one declared A/B/C group constant.
     #[serde(default)]
     pub group_abc: std::collections::BTreeMap<String, f64>,
@@ -113,40 +113,17 @@ impl PaperConstants {
         })
     }
 
-    /// Renders the set as a constants file that [`Self::from_toml_str`] reads back exactly.
+    /// Renders the set as a constants file that [`Self::from_toml_str`] reads back exactly:
+    /// every `[bit]` key of [`BitConstants::entries`], numbers in Rust's round-trip spelling.
     pub fn to_toml(&self) -> String {
-        use mudpen_core::params::{
-            PipeLaw, PlateReaction, RotationModel, TorqueMode, NUMERIC_KEYS,
-        };
-        let mut out = String::new();
-        out.push_str(&format!(
-            "initial_depth_m = {:?}\n\n[bit]\n",
-            self.initial_depth_m
-        ));
-        for key in NUMERIC_KEYS {
-            if let Some(v) = self.bit.get(key) {
-                out.push_str(&format!("{key} = {v:?}\n"));
+        use mudpen_core::params::BitValue;
+        let mut out = format!("initial_depth_m = {:?}\n\n[bit]\n", self.initial_depth_m);
+        for (key, value) in self.bit.entries() {
+            match value {
+                BitValue::Number(v) => out.push_str(&format!("{key} = {v:?}\n")),
+                BitValue::Option(s) => out.push_str(&format!("{key} = \"{s}\"\n")),
             }
         }
-        let pipe = match self.bit.pipe_law {
-            PipeLaw::Path => "path",
-            PipeLaw::Lateral => "lateral",
-        };
-        let torque = match self.bit.torque_mode {
-            TorqueMode::Capacity => "capacity",
-            TorqueMode::Reaction => "reaction",
-        };
-        let plate = match self.bit.plate_reaction {
-            PlateReaction::Rankine => "rankine",
-            PlateReaction::Mobilised => "mobilised",
-        };
-        let rotation = match self.bit.rotation_model {
-            RotationModel::Inertial => "inertial",
-            RotationModel::QuasiStatic => "quasi-static",
-        };
-        out.push_str(&format!(
-            "pipe_law = \"{pipe}\"\ntorque_mode = \"{torque}\"\nplate_reaction = \"{plate}\"\nrotation_model = \"{rotation}\"\n"
-        ));
         if let Some((key, value)) = &self.group_abc {
             out.push_str(&format!("\n[group_abc]\n{key} = {value:?}\n"));
         }

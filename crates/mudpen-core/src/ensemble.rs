@@ -31,7 +31,8 @@ use crate::bore::{
     BoreStation, Detail,
 };
 use crate::error::{ParamError, StageError};
-use crate::params::{BitConstants, NUMERIC_KEYS};
+use crate::key::{ParamKey, SoilProperty};
+use crate::params::BitConstants;
 use crate::planner::{clearance_min, plan_from, SearchOptions, WreckSpec};
 use crate::soil::Layer;
 
@@ -93,34 +94,53 @@ pub enum Target {
         /// The property.
         property: LayerProperty,
     },
-    /// A numeric bit constant by its `[bit]` key (one of [`NUMERIC_KEYS`]).
+    /// A numeric bit constant by its `[bit]` key (one of [`crate::params::NUMERIC_KEYS`]).
     Bit(&'static str),
 }
 
 impl Target {
-    /// Parses a key path: `seabed.layers[i].{cohesion_pa, friction_angle_deg,
-    /// unit_weight_n_m3, top_depth_m}` or `bit.KEY` with KEY in [`NUMERIC_KEYS`].
+    /// Parses a key path of the one key space ([`ParamKey`]) that an ensemble can vary:
+    /// `seabed.layers[i].{cohesion_pa, friction_angle_deg, unit_weight_n_m3, top_depth_m}`
+    /// (the soil properties also as `seabed.layers[i].soil.KEY`) or `bit.KEY` with KEY in
+    /// [`crate::params::NUMERIC_KEYS`].
     pub fn parse(path: &str) -> Option<Self> {
-        if let Some(key) = path.strip_prefix("bit.") {
-            return NUMERIC_KEYS
-                .iter()
-                .find(|k| **k == key)
-                .map(|k| Self::Bit(k));
-        }
-        let rest = path.strip_prefix("seabed.layers[")?;
-        let (index, rest) = rest.split_once("].")?;
-        if index.is_empty() || !index.bytes().all(|b| b.is_ascii_digit()) {
-            return None;
-        }
-        if index.len() > 1 && index.starts_with('0') {
-            return None;
-        }
-        let index: usize = index.parse().ok()?;
-        let property = LayerProperty::ALL.into_iter().find(|p| p.key() == rest)?;
-        Some(Self::Layer { index, property })
+        Self::from_param_key(&path.parse().ok()?)
     }
 
-    /// The canonical key path (the spelling [`Target::parse`] accepts).
+    /// The ensemble target of a [`ParamKey`], if an ensemble can vary it (bit constants and
+    /// the initial seabed's layers, but not K_p).
+    pub fn from_param_key(key: &ParamKey) -> Option<Self> {
+        Some(match *key {
+            ParamKey::Bit(k) => Self::Bit(k.name()),
+            ParamKey::LayerTop { epoch: 0, layer } => Self::Layer {
+                index: layer,
+                property: LayerProperty::TopDepth,
+            },
+            ParamKey::Soil {
+                epoch: 0,
+                layer,
+                property,
+            } => Self::Layer {
+                index: layer,
+                property: match property {
+                    SoilProperty::Cohesion => LayerProperty::Cohesion,
+                    SoilProperty::FrictionAngle => LayerProperty::FrictionAngle,
+                    SoilProperty::UnitWeight => LayerProperty::UnitWeight,
+                    SoilProperty::PassiveCoefficient => return None,
+                },
+            },
+            _ => return None,
+        })
+    }
+
+    /// The target in the one key space.
+    pub fn param_key(&self) -> ParamKey {
+        ParamKey::from_path(self.key())
+    }
+
+    /// The key path as ensemble outputs name the input (`seabed.layers[0].cohesion_pa`,
+    /// `bit.k3_n_m`): the short spelling, without `.soil`, which the shipped ensemble files
+    /// use and [`Target::parse`] accepts. [`Target::param_key`] gives the canonical key.
     pub fn key(&self) -> String {
         match self {
             Self::Layer { index, property } => format!("seabed.layers[{index}].{}", property.key()),
@@ -783,7 +803,8 @@ mod tests {
         phi.apply(&mut c, &mut layers, 25.0).unwrap();
         assert!((layers[0].soil.friction_angle_rad - 25f64.to_radians()).abs() < 1e-15);
         let e = phi.apply(&mut c, &mut layers, 95.0).unwrap_err();
-        assert_eq!(e.name, "seabed.layers[0].friction_angle_deg");
+        // the error names the canonical key (with `.soil`), as a scenario's errors do
+        assert_eq!(e.name, "seabed.layers[0].soil.friction_angle_deg");
         assert!((layers[0].soil.friction_angle_rad - 25f64.to_radians()).abs() < 1e-15);
         let top = Target::parse("seabed.layers[0].top_depth_m").unwrap();
         assert!(top.apply(&mut c, &mut layers, 1.0).is_err());

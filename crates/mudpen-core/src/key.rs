@@ -279,10 +279,7 @@ mod tests {
     #[test]
     fn legacy_spellings_and_rejections() {
         let k: ParamKey = "seabed.geology_change[0].layers[2].kp".parse().unwrap();
-        assert_eq!(
-            k.to_string(),
-            "seabed.geology_change[0].layers[2].soil.kp"
-        );
+        assert_eq!(k.to_string(), "seabed.geology_change[0].layers[2].soil.kp");
         for bad in [
             "seabed.layers[].cohesion_pa",
             "seabed.layers[01].cohesion_pa",

@@ -649,7 +649,9 @@ impl BitConstants {
     /// Sets a numeric constant by its `[bit]` key and re-validates the set
     /// ([`Self::set_value`]).
     pub fn set(&mut self, key: &str, value: f64) -> Result<(), ParamError> {
-        let key: BitKey = key.parse().map_err(|e: ParamError| ParamError { value, ..e })?;
+        let key: BitKey = key
+            .parse()
+            .map_err(|e: ParamError| ParamError { value, ..e })?;
         self.set_value(key, value)
     }
 }
@@ -691,11 +693,14 @@ mod tests {
 
     #[test]
     fn every_numeric_key_round_trips() {
-        for key in NUMERIC_KEYS {
+        for &key in BitKey::ALL {
             let mut c = BitConstants::V1;
-            let v = c.get(key).unwrap_or_else(|| panic!("{key}"));
-            c.set(key, v * 0.5 + 0.25).unwrap();
-            assert_eq!(c.get(key), Some(v * 0.5 + 0.25), "{key}");
+            let v = c.get(key.name()).unwrap_or_else(|| panic!("{key}"));
+            assert_eq!(v, key.info().default, "{key}: V1 is the table's default");
+            let next = v + (key.range().max - v) * 0.25;
+            c.set(key.name(), next).unwrap();
+            assert_eq!(c.get(key.name()), Some(next), "{key}");
+            assert_eq!(key.name().parse::<BitKey>().unwrap(), key);
         }
         let mut c = BitConstants::V1;
         assert!(c.set("mass_kg", -1.0).is_err());
@@ -705,5 +710,99 @@ mod tests {
             "a rejected set leaves the constants unchanged"
         );
         assert!(c.set("nope", 1.0).is_err());
+    }
+
+    /// Every range is checked at both ends, NaN and the infinities are rejected, and the error
+    /// names the key and the range.
+    #[test]
+    fn every_range_is_enforced_at_both_ends() {
+        for &key in BitKey::ALL {
+            let r = key.range();
+            for ok in [r.min, r.max, 0.5 * (r.min + r.max)] {
+                let mut c = BitConstants::V1;
+                // the CG rule ties cg_* to 10 plate lengths: give the plate room
+                c.plate_length_m = 10.0;
+                assert!(c.set_value(key, ok).is_ok(), "{key} = {ok}");
+            }
+            let span = (r.max - r.min).max(1.0);
+            for bad in [
+                r.min - 1e-3 * span,
+                r.max * (1.0 + 1e-9) + 1e-9,
+                f64::NAN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ] {
+                let mut c = BitConstants::V1;
+                c.plate_length_m = 10.0;
+                let e = c.set_value(key, bad).unwrap_err();
+                assert_eq!(e.name, ParamKey::Bit(key));
+                assert!(e.expected.contains(&r.to_string()), "{key}: {}", e.expected);
+            }
+        }
+    }
+
+    #[test]
+    fn cross_key_rules() {
+        let mut c = BitConstants::V1;
+        c.cg_x_m = 4.5; // > 10 L = 4 m
+        assert_eq!(c.validate("bit").unwrap_err().name, "bit.cg_x_m");
+        let mut q = BitConstants {
+            rotation_model: RotationModel::QuasiStatic,
+            ..BitConstants::V1
+        };
+        assert_eq!(
+            q.validate("bit").unwrap_err().name,
+            "bit.rotation_viscosity_n_m_s_rad"
+        );
+        q.rotation_viscosity_n_m_s_rad = 100.0;
+        assert!(q.validate("bit").is_ok());
+        assert_eq!(
+            q.validate("constants.group")
+                .map_err(|e| e.name.to_string()),
+            Ok(())
+        );
+        q.cg_z_m = 0.1;
+        assert_eq!(
+            q.validate("start").unwrap_err().name.to_string(),
+            "start.cg_z_m"
+        );
+    }
+
+    #[test]
+    fn table_lists_every_key_once() {
+        let md = bit_constants_markdown();
+        let rows: Vec<&str> = md.lines().skip(2).collect();
+        assert_eq!(rows.len(), NUMERIC_KEYS.len() + 4);
+        for key in NUMERIC_KEYS.iter().chain(&[
+            "pipe_law",
+            "torque_mode",
+            "plate_reaction",
+            "rotation_model",
+        ]) {
+            assert_eq!(
+                rows.iter()
+                    .filter(|r| r.starts_with(&format!("| `{key}` |")))
+                    .count(),
+                1,
+                "{key}"
+            );
+        }
+        let e = BitConstants::V1.entries();
+        assert_eq!(e.len(), NUMERIC_KEYS.len() + 4);
+        assert_eq!(e[9], ("k3_n_m", BitValue::Number(27_700.0)));
+        assert_eq!(
+            e[NUMERIC_KEYS.len() + 3],
+            ("rotation_model", BitValue::Option("inertial"))
+        );
+    }
+
+    #[test]
+    fn option_enums_parse_their_spelling() {
+        for &v in RotationModel::ALL {
+            assert_eq!(v.as_str().parse::<RotationModel>(), Ok(v));
+        }
+        assert_eq!("quasi-static".parse(), Ok(RotationModel::QuasiStatic));
+        assert!("quasi_static".parse::<RotationModel>().is_err());
+        assert_eq!(PipeLaw::Lateral.to_string(), "lateral");
     }
 }

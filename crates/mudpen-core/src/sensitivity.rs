@@ -77,6 +77,9 @@
 use rayon::prelude::*;
 
 use crate::error::{ParamError, StageError};
+use crate::key::ParamKey;
+use crate::params::BitKey;
+#[cfg(test)]
 use crate::params::NUMERIC_KEYS;
 use crate::soil::PassiveCoefficient;
 use crate::stage::{simulate_stage, EndReason, EventKind, StageEvent, StageObserver, StageSpec};
@@ -184,35 +187,15 @@ impl Outcome {
     }
 }
 
-/// A soil property that can be perturbed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum SoilProperty {
-    /// Cohesion C, Pa.
-    Cohesion,
-    /// Internal friction angle φ (perturbed in rad; an elasticity is the same in degrees).
-    FrictionAngle,
-    /// Unit weight γ, N/m³.
-    UnitWeight,
-    /// A stated passive pressure coefficient K_p (a Rankine K_p follows φ and is skipped).
-    PassiveCoefficient,
-}
-
-impl SoilProperty {
-    /// The soil key, in scenario spelling.
-    pub fn key(self) -> &'static str {
-        match self {
-            SoilProperty::Cohesion => "cohesion_pa",
-            SoilProperty::FrictionAngle => "friction_angle_deg",
-            SoilProperty::UnitWeight => "unit_weight_n_m3",
-            SoilProperty::PassiveCoefficient => "kp",
-        }
-    }
-}
+/// A soil property that can be perturbed: the one of [`crate::key`]. The friction angle is
+/// perturbed in rad (an elasticity is the same in degrees); a Rankine K_p follows φ and is
+/// skipped.
+pub use crate::key::SoilProperty;
 
 /// What a [`Parameter`] changes in a [`StageSpec`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Target {
-    /// A numeric bit constant by its `[bit]` key ([`NUMERIC_KEYS`]).
+    /// A numeric bit constant by its `[bit]` key ([`crate::params::NUMERIC_KEYS`]).
     Constant(&'static str),
     /// Propulsion F, N.
     Propulsion,
@@ -232,6 +215,32 @@ pub enum Target {
         /// The property.
         property: SoilProperty,
     },
+}
+
+impl Target {
+    /// The target's key in the one key space ([`ParamKey`]); its [`std::fmt::Display`] is the
+    /// [`Parameter::key`].
+    pub fn param_key(&self) -> ParamKey {
+        match *self {
+            Target::Constant(key) => match key.parse::<BitKey>() {
+                Ok(k) => ParamKey::Bit(k),
+                Err(_) => ParamKey::Other(format!("bit.{key}")),
+            },
+            Target::Propulsion => ParamKey::Propulsion,
+            Target::GuidingAngle => ParamKey::GuidingAngle,
+            Target::PlateArea => ParamKey::PlateArea,
+            Target::InitialDepth => ParamKey::InitialDepth,
+            Target::Soil {
+                epoch,
+                layer,
+                property,
+            } => ParamKey::Soil {
+                epoch,
+                layer,
+                property,
+            },
+        }
+    }
 }
 
 /// One parameter of a stage: its key path, what it changes, and its base value.
@@ -339,11 +348,12 @@ pub struct Skipped {
 }
 
 /// Every parameter of `spec` in a fixed order (stage inputs, soils epoch by epoch and layer by
-/// layer, bit constants in [`NUMERIC_KEYS`] order), and the ones skipped.
+/// layer, bit constants in [`crate::params::NUMERIC_KEYS`] order), and the ones skipped.
 pub fn parameters(spec: &StageSpec) -> (Vec<Parameter>, Vec<Skipped>) {
     let mut params = Vec::new();
     let mut skipped = Vec::new();
-    let mut push = |key: String, target: Target, value: f64| {
+    let mut push = |target: Target, value: f64| {
+        let key = target.param_key().to_string();
         if value == 0.0 {
             skipped.push(Skipped {
                 key,
@@ -358,33 +368,12 @@ pub fn parameters(spec: &StageSpec) -> (Vec<Parameter>, Vec<Skipped>) {
             });
         }
     };
-    push(
-        "stage.propulsion_n".into(),
-        Target::Propulsion,
-        spec.propulsion_n,
-    );
-    push(
-        "plate.guiding_angle_deg".into(),
-        Target::GuidingAngle,
-        spec.plate.guiding_angle_rad,
-    );
-    push(
-        "plate.area_m2".into(),
-        Target::PlateArea,
-        spec.plate.area_m2,
-    );
-    push(
-        "stage.initial_depth_m".into(),
-        Target::InitialDepth,
-        spec.initial_depth_m,
-    );
+    push(Target::Propulsion, spec.propulsion_n);
+    push(Target::GuidingAngle, spec.plate.guiding_angle_rad);
+    push(Target::PlateArea, spec.plate.area_m2);
+    push(Target::InitialDepth, spec.initial_depth_m);
     let mut rankine = Vec::new();
     for epoch in 0..=spec.seabed.changes.len() {
-        let prefix = if epoch == 0 {
-            "seabed.layers".to_owned()
-        } else {
-            format!("seabed.geology_change[{}].layers", epoch - 1)
-        };
         for (layer, l) in spec.seabed.layers_at(epoch).iter().enumerate() {
             let soil = &l.soil;
             let mut props = vec![
@@ -392,14 +381,19 @@ pub fn parameters(spec: &StageSpec) -> (Vec<Parameter>, Vec<Skipped>) {
                 (SoilProperty::FrictionAngle, soil.friction_angle_rad),
                 (SoilProperty::UnitWeight, soil.unit_weight_n_m3),
             ];
-            let kp_key = format!("{prefix}[{layer}].soil.kp");
             match soil.kp {
                 PassiveCoefficient::Value(v) => props.push((SoilProperty::PassiveCoefficient, v)),
-                PassiveCoefficient::Rankine => rankine.push(kp_key),
+                PassiveCoefficient::Rankine => rankine.push(
+                    ParamKey::Soil {
+                        epoch,
+                        layer,
+                        property: SoilProperty::PassiveCoefficient,
+                    }
+                    .to_string(),
+                ),
             }
             for (property, v) in props {
                 push(
-                    format!("{prefix}[{layer}].soil.{}", property.key()),
                     Target::Soil {
                         epoch,
                         layer,
@@ -410,9 +404,8 @@ pub fn parameters(spec: &StageSpec) -> (Vec<Parameter>, Vec<Skipped>) {
             }
         }
     }
-    for key in NUMERIC_KEYS {
-        let v = spec.constants.get(key).unwrap_or(0.0);
-        push(format!("bit.{key}"), Target::Constant(key), v);
+    for &key in BitKey::ALL {
+        push(Target::Constant(key.name()), spec.constants.value(key));
     }
     skipped.extend(rankine.into_iter().map(|key| Skipped {
         key,
