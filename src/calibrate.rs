@@ -1868,7 +1868,7 @@ scale = "log"
                 .replace("scale = \"log\"", ""),
             "parameter[0].min",
         );
-        assert!(e.to_string().contains("exponent"), "{e}");
+        assert!(e.to_string().contains("a value in [0, 4]"), "{e}");
         let twice = format!("{CONFIG}[[parameter]]\nkey = \"k3_n_m\"\nmin = 1.0\nmax = 2.0\n");
         err_at(&twice, "parameter[1].key");
         let two_abc = format!(

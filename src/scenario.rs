@@ -266,7 +266,7 @@ pub enum ScenarioError {
     },
     /// A file named at `key_path` (a scenario's `constants.file`, a calibration's `start`) could
     /// not be read or is invalid. The message nests the file's own error, with its key path:
-    /// `constants.file = "fit.toml": bit.mass_kg = -1: expected a finite value > 0`.
+    /// `constants.file = "fit.toml": bit.mass_kg = -1: expected a value in [0.1, 10000] kg`.
     #[error("{key_path} = \"{file}\": {source}")]
     Included {
         /// Path of the key that names the file, e.g. `constants.file`.
@@ -667,22 +667,11 @@ impl StageToml {
         path: &str,
         default_depth_m: f64,
     ) -> Result<(f64, f64), ScenarioError> {
+        use mudpen_core::params::{INITIAL_DEPTH_M, PROPULSION_N};
         let f = self.propulsion_n;
-        check(
-            f.is_finite() && f >= 0.0,
-            path,
-            "propulsion_n",
-            f,
-            "a finite propulsion >= 0 N",
-        )?;
+        PROPULSION_N.check(join_path(path, "propulsion_n"), f, "N")?;
         let h0 = self.initial_depth_m.unwrap_or(default_depth_m);
-        check(
-            h0.is_finite() && h0 >= 0.0,
-            path,
-            "initial_depth_m",
-            h0,
-            "a finite depth >= 0 m below the seabed",
-        )?;
+        INITIAL_DEPTH_M.check(join_path(path, "initial_depth_m"), h0, "m below the seabed")?;
         Ok((f, h0))
     }
 }
@@ -1148,6 +1137,8 @@ impl SolverToml {
             max_events,
             max_steps,
         };
+        mudpen_core::params::RTOL.check(join_path(path, "rtol"), s.rtol, "")?;
+        mudpen_core::params::ATOL.check(join_path(path, "atol"), s.atol, "")?;
         s.validate(path)?;
         Ok(s)
     }
@@ -1474,7 +1465,7 @@ mod tests {
         assert_eq!(e.value(), Some("nan"));
         assert_eq!(
             e.to_string(),
-            "stage.propulsion_n = nan: expected a finite propulsion >= 0 N"
+            "stage.propulsion_n = nan: expected a value in [0, 1e6] N"
         );
         let e = assert_path(&MINIMAL.replace("3000.0", "inf"), "stage.propulsion_n");
         assert_eq!(e.value(), Some("inf"));
@@ -1489,7 +1480,7 @@ mod tests {
         let e = assert_path(&with("", "[bit]\nmass_kg = -36.0\n"), "bit.mass_kg");
         assert_eq!(
             e.to_string(),
-            "bit.mass_kg = -36: expected a finite value > 0"
+            "bit.mass_kg = -36: expected a value in [0.1, 10000] kg"
         );
     }
 
@@ -1670,11 +1661,10 @@ mod tests {
 
     #[test]
     fn rtol_of_one_or_more() {
-        for v in ["1.0", "1", "2.5", "0", "-1e-3"] {
+        for v in ["1.0", "1", "2.5", "0", "-1e-3", "0.2", "1e-15"] {
             let e = assert_path(&with("", &format!("[solver]\nrtol = {v}\n")), "solver.rtol");
             assert!(
-                e.to_string()
-                    .contains("expected a relative tolerance in (0, 1)"),
+                e.to_string().contains("expected a value in [1e-14, 0.1]"),
                 "{e}"
             );
         }
@@ -1909,7 +1899,7 @@ mod tests {
         assert_eq!(e.nested().map(ScenarioError::key_path), Some("bit.mass_kg"));
         assert_eq!(
             e.to_string(),
-            "constants.file = \"data/fitted.toml\": bit.mass_kg = -1: expected a finite value > 0"
+            "constants.file = \"data/fitted.toml\": bit.mass_kg = -1: expected a value in [0.1, 10000] kg"
         );
         for (content, nested) in [
             ("[bit]\nmas_kg = 1\n", "bit.mas_kg"),

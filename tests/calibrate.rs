@@ -96,7 +96,7 @@ mod config_errors {
         assert_eq!(e.nested().map(ScenarioError::key_path), Some("bit.mass_kg"));
         assert_eq!(
             e.to_string(),
-            "start = \"start.toml\": bit.mass_kg = -1: expected a finite value > 0"
+            "start = \"start.toml\": bit.mass_kg = -1: expected a value in [0.1, 10000] kg"
         );
     }
 

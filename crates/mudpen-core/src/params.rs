@@ -282,6 +282,23 @@ impl GuidingPlate {
     }
 }
 
+/// Valid propulsion F, N (`stage.propulsion_n`): 0 (the bit at rest) up to 1 MN, a hundred
+/// times the paper's 2.5-3.5 kN and beyond any jacking rig.
+pub const PROPULSION_N: Interval = Interval::closed(0.0, 1e6);
+
+/// Valid initial depth H0 of G below the seabed, m (`stage.initial_depth_m`): at the seabed to
+/// 1 km down, far below any threading job.
+pub const INITIAL_DEPTH_M: Interval = Interval::closed(0.0, 1000.0);
+
+/// Valid relative tolerance of the ODE solver (`solver.rtol`): below 1e-14 it is under f64
+/// round-off, above 0.1 the solution has no significant digit.
+pub const RTOL: Interval = Interval::closed(1e-14, 0.1);
+
+/// Valid absolute tolerance of the ODE solver (`solver.atol`, in the state's m, rad, m/s and
+/// rad/s): from 1e-16 to 1e-3 (a millimetre or a milliradian; coarser makes the deflection
+/// meaningless).
+pub const ATOL: Interval = Interval::closed(1e-16, 1e-3);
+
 /// The value of one `[bit]` key: a number or a closure option.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BitValue {
@@ -348,6 +365,12 @@ macro_rules! bit_constants {
                 #[doc = concat!("\n\nV1 default [`", stringify!($oty), "::", stringify!($odefault), "`].")]
                 pub $ofield: $oty,
             )+
+        }
+
+        impl Default for BitConstants {
+            fn default() -> Self {
+                Self::V1
+            }
         }
 
         impl BitConstants {
@@ -519,12 +542,6 @@ bit_constants! {
         /// Rotation model: `inertial` integrates I_y q̇ = T_d − T_r; `quasi-static` is its
         /// inertia-free limit with viscous rotation (needs c_q > 0 and the CG at G).
         rotation_model: RotationModel = Inertial;
-    }
-}
-
-impl Default for BitConstants {
-    fn default() -> Self {
-        Self::V1
     }
 }
 
@@ -804,5 +821,48 @@ mod tests {
         assert_eq!("quasi-static".parse(), Ok(RotationModel::QuasiStatic));
         assert!("quasi_static".parse::<RotationModel>().is_err());
         assert_eq!(PipeLaw::Lateral.to_string(), "lateral");
+    }
+}
+
+/// Adding a bit constant means adding one row to the table: this test-only copy of the table
+/// has one row more than mass, and the struct field, V1 default, key, range, key list, entries
+/// and docs row all follow from that row alone.
+#[cfg(test)]
+#[allow(dead_code)]
+mod one_row_more {
+    use super::{BitKeyInfo, BitValue, Interval, PipeLaw};
+    use std::fmt;
+
+    bit_constants! {
+        numeric {
+            /// Bit mass m.
+            Mass mass_kg: "kg" in [0.1, 1e4]
+                because "from a hand-held probe to a 10 t penetrator", default 36.0;
+            /// A new constant: viscous drag on the pipe.
+            PipeDrag pipe_drag_n_s_m: "N·s/m" in [0.0, 1e5]
+                because "a test range", default 12.5;
+        }
+        options {
+            /// Pipe bending law.
+            pipe_law: PipeLaw = Path;
+        }
+    }
+
+    #[test]
+    fn one_row_declares_everything() {
+        let _ = fmt::Error;
+        let v1 = BitConstants::V1;
+        assert_eq!(v1.pipe_drag_n_s_m, 12.5);
+        assert_eq!(NUMERIC_KEYS, ["mass_kg", "pipe_drag_n_s_m"]);
+        assert_eq!(v1.value(BitKey::PipeDrag), 12.5);
+        assert_eq!(BitKey::PipeDrag.info().range, Interval::closed(0.0, 1e5));
+        assert_eq!(BitKey::PipeDrag.info().unit, "N·s/m");
+        assert_eq!(v1.entries()[1], ("pipe_drag_n_s_m", BitValue::Number(12.5)));
+        let mut c = v1;
+        *c.slot(BitKey::PipeDrag) = 3.0;
+        assert_eq!(c.pipe_drag_n_s_m, 3.0);
+        assert_eq!(option_rows()[0].0, "pipe_law");
+        let info: BitKeyInfo = BitKey::PipeDrag.info();
+        assert!(info.doc.contains("viscous drag"));
     }
 }

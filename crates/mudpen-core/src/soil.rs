@@ -7,6 +7,7 @@
 //! models it.
 
 use crate::error::ParamError;
+use crate::params::Interval;
 
 /// Reference passive stress σ_ref = 49 kPa: the paper-a soil at H = 1 m (MODEL.md §3).
 ///
@@ -63,22 +64,24 @@ impl Soil {
         Ok(soil)
     }
 
+    /// Valid cohesion C, Pa: 0 (a cohesionless sand) to 10 MPa, beyond the stiffest clays
+    /// (about 1 MPa) and into soft rock.
+    pub const COHESION_PA: Interval = Interval::closed(0.0, 1e7);
+    /// Valid unit weight γ, N/m³: 1 kN/m³ (an extremely loose, buoyant mud) to 30 kN/m³
+    /// (denser than any soil mineral mix).
+    pub const UNIT_WEIGHT_N_M3: Interval = Interval::closed(1e3, 3e4);
+    /// Valid stated passive pressure coefficient K_p: > 0 up to 100, beyond Rankine's
+    /// tan²(45° + φ/2) for any φ < 80°.
+    pub const KP: Interval = Interval::open_closed(0.0, 100.0);
+
     /// Checks the physical ranges; `prefix` names the soil in the error.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        if !(self.cohesion_pa.is_finite() && self.cohesion_pa >= 0.0) {
-            return Err(ParamError::new(
-                format!("{prefix}.cohesion_pa"),
-                self.cohesion_pa,
-                "a finite cohesion >= 0 Pa",
-            ));
-        }
-        if !(self.unit_weight_n_m3.is_finite() && self.unit_weight_n_m3 > 0.0) {
-            return Err(ParamError::new(
-                format!("{prefix}.unit_weight_n_m3"),
-                self.unit_weight_n_m3,
-                "a finite unit weight > 0 N/m^3",
-            ));
-        }
+        Self::COHESION_PA.check(format!("{prefix}.cohesion_pa"), self.cohesion_pa, "Pa")?;
+        Self::UNIT_WEIGHT_N_M3.check(
+            format!("{prefix}.unit_weight_n_m3"),
+            self.unit_weight_n_m3,
+            "N/m³",
+        )?;
         let phi = self.friction_angle_rad;
         if !(phi.is_finite() && (0.0..std::f64::consts::FRAC_PI_2).contains(&phi)) {
             return Err(ParamError::new(
@@ -88,11 +91,11 @@ impl Soil {
             ));
         }
         if let PassiveCoefficient::Value(kp) = self.kp {
-            if !(kp.is_finite() && kp > 0.0) {
+            if !Self::KP.contains(kp) {
                 return Err(ParamError::new(
                     format!("{prefix}.kp"),
                     kp,
-                    "a finite passive pressure coefficient > 0, or \"rankine\"",
+                    "a passive pressure coefficient in (0, 100], or \"rankine\"",
                 ));
             }
         }
