@@ -228,19 +228,20 @@ impl From<&String> for ParamKey {
 
 impl PartialEq<str> for ParamKey {
     fn eq(&self, other: &str) -> bool {
-        self.to_string() == other
+        let text = self.to_string();
+        text == other
     }
 }
 
 impl PartialEq<&str> for ParamKey {
     fn eq(&self, other: &&str) -> bool {
-        self.to_string() == *other
+        <Self as PartialEq<str>>::eq(self, other)
     }
 }
 
 impl PartialEq<String> for ParamKey {
     fn eq(&self, other: &String) -> bool {
-        self.to_string() == *other
+        <Self as PartialEq<str>>::eq(self, other.as_str())
     }
 }
 
