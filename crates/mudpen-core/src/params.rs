@@ -24,9 +24,9 @@
 //! assert_eq!(key.name(), "k3_n_m");
 //! assert_eq!(BitConstants::V1.value(key), 27_700.0);
 //! let mut c = BitConstants::V1;
-//! let err = c.set_value(key, 1e300).unwrap_err();
+//! let err = c.set_value(key, 2e8).unwrap_err();
 //! assert_eq!(err.name, "bit.k3_n_m");
-//! assert_eq!(err.to_string(), "bit.k3_n_m = 1e300 is not allowed: expected a value in [0, 1e8] N/m");
+//! assert_eq!(err.to_string(), "bit.k3_n_m = 200000000 is not allowed: expected a value in [0, 1e8] N/m");
 //! ```
 
 use std::fmt;
