@@ -338,7 +338,7 @@ macro_rules! bit_constants {
         options {
             $(
                 $(#[doc = $odoc:literal])+
-                $ofield:ident : $oty:ident = $odefault:ident;
+                $ofield:ident : $oty:ident = $odefault:ident, after $oafter:ident;
             )+
         }
     ) => {
@@ -350,7 +350,7 @@ macro_rules! bit_constants {
         /// `serde` feature the struct (de)serializes as the `[bit]` table: absent keys take V1,
         /// unknown keys are rejected. Deserializing does not check ranges: call
         /// [`BitConstants::validate`].
-        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[derive(Clone, Copy, PartialEq)]
         #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
         #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
         pub struct BitConstants {
@@ -370,6 +370,25 @@ macro_rules! bit_constants {
         impl Default for BitConstants {
             fn default() -> Self {
                 Self::V1
+            }
+        }
+
+        /// Each option prints after the numeric key of its row's `after`: the field order of
+        /// the first release, which ensemble fingerprints hash.
+        impl fmt::Debug for BitConstants {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                let options: &[(&str, &str, &dyn fmt::Debug)] =
+                    &[$((stringify!($ofield), stringify!($oafter), &self.$ofield)),+];
+                let mut d = f.debug_struct("BitConstants");
+                $(
+                    d.field(stringify!($field), &self.$field);
+                    for (name, after, v) in options {
+                        if *after == stringify!($field) {
+                            d.field(name, v);
+                        }
+                    }
+                )+
+                d.finish()
             }
         }
 
@@ -531,17 +550,17 @@ bit_constants! {
     options {
         /// Pipe bending law g(α): `path` is g = 1 (bending follows the translation), `lateral`
         /// is g = sin α / sin 30° (bending set by the lateral offset S sin α).
-        pipe_law: PipeLaw = Path;
+        pipe_law: PipeLaw = Path, after n_m;
         /// How P2-P4 enter the soil's resisting-torque capacity: `capacity` always uses the
         /// formula values; `reaction` scales them by clamp(F cos α, 0, R_cap)/R_cap while the
         /// translation is stuck.
-        torque_mode: TorqueMode = Capacity;
+        torque_mode: TorqueMode = Capacity, after n_m;
         /// Plate-normal load in the moment: `rankine` is the full P1·L/2; `mobilised` is N·L/2
         /// with N = min(λ + k_s r^nks A |θ| L/2, P1).
-        plate_reaction: PlateReaction = Rankine;
+        plate_reaction: PlateReaction = Rankine, after creep_rate_rad_s;
         /// Rotation model: `inertial` integrates I_y q̇ = T_d − T_r; `quasi-static` is its
         /// inertia-free limit with viscous rotation (needs c_q > 0 and the CG at G).
-        rotation_model: RotationModel = Inertial;
+        rotation_model: RotationModel = Inertial, after n_ks;
     }
 }
 
@@ -844,7 +863,7 @@ mod one_row_more {
         }
         options {
             /// Pipe bending law.
-            pipe_law: PipeLaw = Path;
+            pipe_law: PipeLaw = Path, after n_m;
         }
     }
 
