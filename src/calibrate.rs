@@ -44,7 +44,7 @@ use argmin::core::{
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::{Particle, ParticleSwarm};
 use mudpen_core::error::ParamError;
-use mudpen_core::params::NUMERIC_KEYS;
+use mudpen_core::params::{BitKey, NUMERIC_KEYS};
 use mudpen_core::stage::stage_summary;
 use mudpen_core::summary::Summary;
 use mudpen_core::StageError;
@@ -527,7 +527,7 @@ impl CalibrationToml {
         let mut out = Vec::new();
         for (i, p) in self.parameters.iter().enumerate() {
             let path = format!("parameter[{i}]");
-            if !NUMERIC_KEYS.contains(&p.key.as_str()) {
+            if p.key.parse::<BitKey>().is_err() {
                 return Err(invalid(
                     format!("{path}.key"),
                     format!("\"{}\"", p.key),
@@ -1858,7 +1858,7 @@ scale = "log"
                 .replace("scale = \"log\"", ""),
             "parameter[0].min",
         );
-        assert!(e.to_string().contains("exponent"), "{e}");
+        assert!(e.to_string().contains("a value in [0, 4]"), "{e}");
         let twice = format!("{CONFIG}[[parameter]]\nkey = \"k3_n_m\"\nmin = 1.0\nmax = 2.0\n");
         err_at(&twice, "parameter[1].key");
         let two_abc = format!(
