@@ -481,6 +481,7 @@ pub fn replan_command(
         stations: combined,
         stages: rest.run.stages.clone(),
         end: rest.run.end,
+        surfaced: rest.run.surfaced,
     };
     let mut json = ResultJson::from_report("replan", w.title.clone(), &view, rest);
     json.candidates = Some(plan.candidates);
