@@ -1,0 +1,813 @@
+//! # mudpen-py: the Python bindings of mudpen (the private extension `mudpen._mudpen`)
+//!
+//! A thin PyO3 layer over the root `mudpen` crate, so that Python gives the same numbers as the
+//! CLI: scenarios and wreck files are parsed by [`mudpen::scenario`] and [`mudpen::wreck`]
+//! (with the CLI's key-path errors), a stage runs through [`mudpen_core::stage::run_stage`] and
+//! is rendered by [`mudpen::output::StageFiles`] (the bytes of `mudpen run`), and `plan`,
+//! `bore`, `ensemble`, `merge`, `sensitivity` and `paper` call the CLI commands' own library
+//! functions, writing into an output directory that the Python side reads back. The Pythonic
+//! API (results with numpy arrays, pandas, Dask helpers) lives in `python/mudpen/__init__.py`;
+//! this module only moves bytes, text and errors across.
+//!
+//! Long calls run on a worker thread with the GIL released; the calling thread wakes every
+//! 50 ms to let Python handle signals, so `Ctrl-C` raises `KeyboardInterrupt` at once. The core
+//! has no cancellation hook, so the abandoned worker finishes (or fails) on its own in the
+//! background; an interrupted ensemble leaves a directory that `resume=True` completes.
+//!
+//! Hand-written parts, and why: the conversion between Python dicts and TOML tables (no crate
+//! converts PyO3 objects to `toml::Value`; `pythonize` targets serde data models and would add a
+//! second conversion layer), and a CSV-to-columns reader that hands numeric columns to numpy as
+//! raw little-endian buffers (the `numpy` crate would pin the build to a numpy C API version).
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
+
+use mudpen::scenario::{base_dir_of, parse_scenario_in, read_text, ScenarioError};
+use mudpen::wreck::{parse_wreck_in, ScheduleError};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyOSError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+create_exception!(
+    _mudpen,
+    MudpenError,
+    PyException,
+    "A mudpen command failed for a reason other than its input (e.g. a solver failure)."
+);
+create_exception!(
+    _mudpen,
+    ScenarioInputError,
+    PyValueError,
+    "A scenario, wreck, ensemble or constants file was rejected.\n\n\
+     ``str(err)`` is the CLI's message; ``err.key_path`` the dotted key path (``''`` for TOML \
+     syntax errors), ``err.value`` the offending value as written (or None)."
+);
+create_exception!(_mudpen, TomlSyntaxError, ScenarioInputError, "The text is not valid TOML.");
+create_exception!(_mudpen, UnknownKeyError, ScenarioInputError, "A key the schema does not know.");
+create_exception!(_mudpen, MissingKeyError, ScenarioInputError, "A required key is absent.");
+create_exception!(
+    _mudpen,
+    InvalidValueError,
+    ScenarioInputError,
+    "A value of the wrong type, or a word that is not accepted."
+);
+create_exception!(
+    _mudpen,
+    OutOfRangeError,
+    ScenarioInputError,
+    "A number outside its physical or numerical range."
+);
+create_exception!(
+    _mudpen,
+    UnknownSoilError,
+    ScenarioInputError,
+    "A soil name that is neither a preset nor a [soils] entry."
+);
+create_exception!(
+    _mudpen,
+    ConflictError,
+    ScenarioInputError,
+    "Keys that contradict each other, or a required choice left open."
+);
+create_exception!(
+    _mudpen,
+    IncludedFileError,
+    ScenarioInputError,
+    "An included file (constants.file) is unreadable or invalid; see err.nested_key_path."
+);
+create_exception!(
+    _mudpen,
+    ScheduleInputError,
+    PyValueError,
+    "A schedule CSV was rejected; ``err.row`` (1-based data row) and ``err.column`` name the \
+     field where there is one."
+);
+
+// ---------------------------------------------------------------------------------------------
+// Errors
+// ---------------------------------------------------------------------------------------------
+
+/// The Python exception for a scenario error, with `message` as its text (the CLI's message,
+/// which may carry a file name in front of the error's own text).
+fn scenario_err(py: Python<'_>, e: &ScenarioError, message: String) -> PyErr {
+    if let ScenarioError::Read { source, .. } = e {
+        return PyOSError::new_err((source.raw_os_error().unwrap_or(0), message));
+    }
+    let err = match e {
+        ScenarioError::Syntax { .. } => TomlSyntaxError::new_err(message),
+        ScenarioError::UnknownKey { .. } => UnknownKeyError::new_err(message),
+        ScenarioError::MissingKey { .. } => MissingKeyError::new_err(message),
+        ScenarioError::InvalidValue { .. } => InvalidValueError::new_err(message),
+        ScenarioError::OutOfRange { .. } => OutOfRangeError::new_err(message),
+        ScenarioError::UnknownSoil { .. } => UnknownSoilError::new_err(message),
+        ScenarioError::Conflict { .. } => ConflictError::new_err(message),
+        ScenarioError::Included { .. } => IncludedFileError::new_err(message),
+        _ => ScenarioInputError::new_err(message),
+    };
+    let v = err.value(py);
+    let nested = e.nested().map(|n| n.key_path().to_owned());
+    let set = || -> PyResult<()> {
+        v.setattr("key_path", e.key_path())?;
+        v.setattr("value", e.value())?;
+        v.setattr("nested_key_path", nested)?;
+        v.setattr("line_column", e.line_column())?;
+        Ok(())
+    };
+    match set() {
+        Ok(()) => err,
+        Err(setattr_failed) => setattr_failed,
+    }
+}
+
+fn schedule_err(py: Python<'_>, e: &ScheduleError, message: String) -> PyErr {
+    let err = ScheduleInputError::new_err(message);
+    let v = err.value(py);
+    let set = || -> PyResult<()> {
+        v.setattr("row", e.row())?;
+        v.setattr("column", e.column())?;
+        Ok(())
+    };
+    match set() {
+        Ok(()) => err,
+        Err(setattr_failed) => setattr_failed,
+    }
+}
+
+/// Maps a command's error to Python: the first scenario or schedule error in the chain picks
+/// the exception class; the text is always the CLI's (`{err:#}`, what `mudpen` prints after
+/// `error: `).
+fn command_err(py: Python<'_>, err: &anyhow::Error) -> PyErr {
+    let message = format!("{err:#}");
+    for cause in err.chain() {
+        if let Some(e) = cause.downcast_ref::<ScenarioError>() {
+            return scenario_err(py, e, message);
+        }
+        if let Some(e) = cause.downcast_ref::<ScheduleError>() {
+            return schedule_err(py, e, message);
+        }
+        if let Some(e) = cause.downcast_ref::<std::io::Error>() {
+            return PyOSError::new_err((e.raw_os_error().unwrap_or(0), message));
+        }
+    }
+    MudpenError::new_err(message)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Long calls: GIL released, Ctrl-C honoured
+// ---------------------------------------------------------------------------------------------
+
+/// Runs `f` on a worker thread with the GIL released, waking every 50 ms to run Python's
+/// signal handlers: a `KeyboardInterrupt` (or any handler's exception) is raised at once and the
+/// worker is abandoned (its result is dropped when it finishes). A panic in the worker becomes
+/// a [`MudpenError`], never a crash.
+fn interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    T: Send + 'static,
+    F: FnOnce() -> T + Send + 'static,
+{
+    let (tx, rx) = mpsc::channel();
+    std::thread::Builder::new()
+        .name("mudpen-call".into())
+        .spawn(move || {
+            // The receiver may be gone (interrupted): nothing to do then.
+            let _ = tx.send(f());
+        })
+        .map_err(|e| MudpenError::new_err(format!("cannot start a worker thread: {e}")))?;
+    loop {
+        match py.allow_threads(|| rx.recv_timeout(Duration::from_millis(50))) {
+            Ok(v) => return Ok(v),
+            Err(RecvTimeoutError::Timeout) => py.check_signals()?,
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(MudpenError::new_err(
+                    "internal error: the mudpen worker thread panicked (please report it)",
+                ))
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Python objects <-> TOML
+// ---------------------------------------------------------------------------------------------
+
+fn type_err_at(path: &str, what: &str) -> PyErr {
+    let at = if path.is_empty() { "<top>" } else { path };
+    PyTypeError::new_err(format!("{at}: {what}"))
+}
+
+fn join_key(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_owned()
+    } else {
+        format!("{path}.{key}")
+    }
+}
+
+/// Converts a Python value (dict, list/tuple, str, bool, int, float, and anything with
+/// `__index__` or `__float__` such as numpy scalars) to TOML. `path` names the key for errors.
+fn py_to_toml(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
+    if let Ok(d) = obj.downcast::<PyDict>() {
+        return Ok(toml::Value::Table(dict_to_table(d, path)?));
+    }
+    if obj.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(obj.extract()?));
+    }
+    if obj.is_instance_of::<PyInt>() || obj.hasattr("__index__")? {
+        let v: i64 = obj
+            .call_method0("__index__")?
+            .extract()
+            .map_err(|_| type_err_at(path, "integer out of the 64-bit range"))?;
+        return Ok(toml::Value::Integer(v));
+    }
+    if obj.is_instance_of::<PyFloat>() || obj.hasattr("__float__")? {
+        let v: f64 = obj.call_method0("__float__")?.extract()?;
+        return Ok(toml::Value::Float(v));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let mut items = Vec::new();
+        for (i, item) in obj.try_iter()?.enumerate() {
+            items.push(py_to_toml(&item?, &format!("{path}[{i}]"))?);
+        }
+        return Ok(toml::Value::Array(items));
+    }
+    if obj.is_none() {
+        return Err(type_err_at(
+            path,
+            "None has no TOML spelling: leave the key out to take its default",
+        ));
+    }
+    if obj.hasattr("tolist")? {
+        // numpy arrays
+        return py_to_toml(&obj.call_method0("tolist")?, path);
+    }
+    let ty = obj.get_type().name()?.to_string();
+    Err(type_err_at(
+        path,
+        &format!("a {ty} has no TOML spelling (expected dict, list, str, bool, int or float)"),
+    ))
+}
+
+fn dict_to_table(d: &Bound<'_, PyDict>, path: &str) -> PyResult<toml::Table> {
+    let mut t = toml::Table::new();
+    for (k, v) in d.iter() {
+        let key: String = k
+            .extract()
+            .map_err(|_| type_err_at(path, "table keys must be strings"))?;
+        let value = py_to_toml(&v, &join_key(path, &key))?;
+        t.insert(key, value);
+    }
+    Ok(t)
+}
+
+fn toml_to_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        toml::Value::String(s) => s.into_pyobject(py)?.into_any(),
+        toml::Value::Integer(i) => i.into_pyobject(py)?.into_any(),
+        toml::Value::Float(f) => f.into_pyobject(py)?.into_any(),
+        toml::Value::Boolean(b) => PyBool::new(py, *b).to_owned().into_any(),
+        toml::Value::Datetime(d) => d.to_string().into_pyobject(py)?.into_any(),
+        toml::Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(toml_to_py(py, item)?)?;
+            }
+            list.into_any()
+        }
+        toml::Value::Table(t) => table_to_py(py, t)?.into_any(),
+    })
+}
+
+fn table_to_py<'py>(py: Python<'py>, t: &toml::Table) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in t {
+        d.set_item(k, toml_to_py(py, v)?)?;
+    }
+    Ok(d)
+}
+
+/// TOML text of a dict, or a [`TomlSyntaxError`]-free error naming the key.
+fn dict_to_toml_text(d: &Bound<'_, PyDict>) -> PyResult<String> {
+    let t = dict_to_table(d, "")?;
+    toml::to_string(&t).map_err(|e| PyValueError::new_err(format!("cannot write as TOML: {e}")))
+}
+
+/// The file's text with a relative `constants.file` made absolute against `base_dir`, so the
+/// text can be written anywhere (a temporary directory) and still find its include.
+fn relocatable_text(text: &str, base_dir: Option<&Path>) -> PyResult<String> {
+    let Some(base) = base_dir else {
+        return Ok(text.to_owned());
+    };
+    let mut t: toml::Table = toml::from_str(text)
+        .map_err(|e| MudpenError::new_err(format!("internal error: re-reading TOML: {e}")))?;
+    let file = t
+        .get_mut("constants")
+        .and_then(toml::Value::as_table_mut)
+        .and_then(|c| c.get_mut("file"));
+    match file {
+        Some(toml::Value::String(f)) if Path::new(f.as_str()).is_relative() => {
+            let abs = std::path::absolute(base.join(f.as_str()))?;
+            *f = abs.to_string_lossy().into_owned();
+            toml::to_string(&t)
+                .map_err(|e| MudpenError::new_err(format!("internal error: writing TOML: {e}")))
+        }
+        _ => Ok(text.to_owned()),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scenario and Wreck
+// ---------------------------------------------------------------------------------------------
+
+/// Where a document came from: its text, the directory that relative includes resolve against,
+/// and its file (when read from one and not changed since).
+#[derive(Clone)]
+struct Source {
+    text: String,
+    base_dir: Option<PathBuf>,
+    path: Option<PathBuf>,
+}
+
+impl Source {
+    fn from_file(path: PathBuf) -> Result<Self, ScenarioError> {
+        let text = read_text(&path)?;
+        Ok(Self {
+            base_dir: Some(base_dir_of(&path).to_path_buf()),
+            text,
+            path: Some(path),
+        })
+    }
+}
+
+fn with_file_context<T>(
+    py: Python<'_>,
+    path: Option<&Path>,
+    r: Result<T, ScenarioError>,
+) -> PyResult<T> {
+    r.map_err(|e| {
+        let message = match path {
+            Some(p) if !matches!(e, ScenarioError::Read { .. }) => format!("{}: {e}", p.display()),
+            _ => e.to_string(),
+        };
+        scenario_err(py, &e, message)
+    })
+}
+
+/// One steering stage, parsed and validated exactly as ``mudpen run`` does (see docs/scenario.md
+/// for every key and its unit: newtons, metres, degrees, seconds).
+///
+/// Build one with :meth:`from_toml`, :meth:`from_toml_str` or :meth:`from_dict`; a rejected
+/// scenario raises a :class:`ScenarioInputError` subclass (a ``ValueError``) whose text and
+/// ``key_path`` are the CLI's.
+#[pyclass(module = "mudpen", frozen)]
+struct Scenario {
+    source: Source,
+    inner: mudpen::scenario::Scenario,
+}
+
+impl Scenario {
+    fn build(py: Python<'_>, source: Source) -> PyResult<Self> {
+        let r = parse_scenario_in(&source.text, source.base_dir.as_deref());
+        let inner = with_file_context(py, source.path.as_deref(), r)?;
+        Ok(Self { source, inner })
+    }
+}
+
+#[pymethods]
+impl Scenario {
+    /// Reads a scenario TOML file (``[constants] file`` resolves relative to it).
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let source = with_file_context(py, Some(&path), Source::from_file(path.clone()))?;
+        Self::build(py, source)
+    }
+
+    /// Parses scenario TOML text; ``base_dir`` resolves a ``[constants] file``.
+    #[staticmethod]
+    #[pyo3(signature = (text, base_dir=None))]
+    fn from_toml_str(py: Python<'_>, text: String, base_dir: Option<PathBuf>) -> PyResult<Self> {
+        Self::build(
+            py,
+            Source {
+                text,
+                base_dir,
+                path: None,
+            },
+        )
+    }
+
+    /// Builds a scenario from a dict shaped like the TOML file (tables are dicts, arrays of
+    /// tables are lists of dicts); ``base_dir`` resolves a ``[constants] file``.
+    #[staticmethod]
+    #[pyo3(signature = (d, base_dir=None))]
+    fn from_dict(
+        py: Python<'_>,
+        d: &Bound<'_, PyDict>,
+        base_dir: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let text = dict_to_toml_text(d)?;
+        Self::build(
+            py,
+            Source {
+                text,
+                base_dir,
+                path: None,
+            },
+        )
+    }
+
+    /// The scenario as written, as a (new) dict: ``Scenario.from_dict(s.to_dict(),
+    /// s.base_dir)`` is the same scenario. Absent keys stay absent (they take their defaults).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let t: toml::Table = toml::from_str(&self.source.text)
+            .map_err(|e| MudpenError::new_err(format!("internal error: re-reading TOML: {e}")))?;
+        table_to_py(py, &t)
+    }
+
+    /// The scenario's TOML text.
+    fn to_toml(&self) -> String {
+        self.source.text.clone()
+    }
+
+    /// The ``title`` key, or None.
+    #[getter]
+    fn title(&self) -> Option<String> {
+        self.inner.title.clone()
+    }
+
+    /// The file it was read from (None when built from text or a dict).
+    #[getter]
+    fn path(&self) -> Option<PathBuf> {
+        self.source.path.clone()
+    }
+
+    /// The directory a ``[constants] file`` resolves against, or None.
+    #[getter]
+    fn base_dir(&self) -> Option<PathBuf> {
+        self.source.base_dir.clone()
+    }
+
+    /// The TOML text with a relative ``constants.file`` made absolute (private: lets the
+    /// Python side write the scenario into a temporary directory for a file-based command).
+    fn _relocatable_toml(&self) -> PyResult<String> {
+        relocatable_text(&self.source.text, self.source.base_dir.as_deref())
+    }
+
+    fn __repr__(&self) -> String {
+        repr("Scenario", self.inner.title.as_deref(), self.source.path.as_deref())
+    }
+}
+
+fn repr(kind: &str, title: Option<&str>, path: Option<&Path>) -> String {
+    match (title, path) {
+        (_, Some(p)) => format!("<mudpen.{kind} from {}>", p.display()),
+        (Some(t), None) => format!("<mudpen.{kind} {t:?}>"),
+        (None, None) => format!("<mudpen.{kind}>"),
+    }
+}
+
+/// A wreck crossing (hull, seabed, entry, exit target, constraints), parsed and validated
+/// exactly as ``mudpen plan`` does (see docs/wreck.md; metres, degrees, newtons).
+#[pyclass(module = "mudpen", frozen)]
+struct Wreck {
+    source: Source,
+    title: Option<String>,
+}
+
+impl Wreck {
+    fn build(py: Python<'_>, source: Source) -> PyResult<Self> {
+        let r = parse_wreck_in(&source.text, source.base_dir.as_deref());
+        let w = with_file_context(py, source.path.as_deref(), r)?;
+        Ok(Self {
+            source,
+            title: w.title,
+        })
+    }
+}
+
+#[pymethods]
+impl Wreck {
+    /// Reads a wreck TOML file (``[constants] file`` resolves relative to it).
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let source = with_file_context(py, Some(&path), Source::from_file(path.clone()))?;
+        Self::build(py, source)
+    }
+
+    /// Parses wreck TOML text; ``base_dir`` resolves a ``[constants] file``.
+    #[staticmethod]
+    #[pyo3(signature = (text, base_dir=None))]
+    fn from_toml_str(py: Python<'_>, text: String, base_dir: Option<PathBuf>) -> PyResult<Self> {
+        Self::build(
+            py,
+            Source {
+                text,
+                base_dir,
+                path: None,
+            },
+        )
+    }
+
+    /// Builds a wreck from a dict shaped like the TOML file.
+    #[staticmethod]
+    #[pyo3(signature = (d, base_dir=None))]
+    fn from_dict(
+        py: Python<'_>,
+        d: &Bound<'_, PyDict>,
+        base_dir: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let text = dict_to_toml_text(d)?;
+        Self::build(
+            py,
+            Source {
+                text,
+                base_dir,
+                path: None,
+            },
+        )
+    }
+
+    /// The wreck file as written, as a (new) dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let t: toml::Table = toml::from_str(&self.source.text)
+            .map_err(|e| MudpenError::new_err(format!("internal error: re-reading TOML: {e}")))?;
+        table_to_py(py, &t)
+    }
+
+    /// The wreck's TOML text.
+    fn to_toml(&self) -> String {
+        self.source.text.clone()
+    }
+
+    /// The ``title`` key, or None.
+    #[getter]
+    fn title(&self) -> Option<String> {
+        self.title.clone()
+    }
+
+    /// The file it was read from (None when built from text or a dict).
+    #[getter]
+    fn path(&self) -> Option<PathBuf> {
+        self.source.path.clone()
+    }
+
+    /// The directory a ``[constants] file`` resolves against, or None.
+    #[getter]
+    fn base_dir(&self) -> Option<PathBuf> {
+        self.source.base_dir.clone()
+    }
+
+    /// As :meth:`Scenario._relocatable_toml`.
+    fn _relocatable_toml(&self) -> PyResult<String> {
+        relocatable_text(&self.source.text, self.source.base_dir.as_deref())
+    }
+
+    fn __repr__(&self) -> String {
+        repr("Wreck", self.title.as_deref(), self.source.path.as_deref())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Commands
+// ---------------------------------------------------------------------------------------------
+
+type Files = Vec<(String, Vec<u8>)>;
+
+fn files_to_py<'py>(py: Python<'py>, files: Files) -> PyResult<Bound<'py, PyList>> {
+    let list = PyList::empty(py);
+    for (name, bytes) in files {
+        list.append((name, PyBytes::new(py, &bytes)))?;
+    }
+    Ok(list)
+}
+
+/// Simulates one stage like ``mudpen run``: returns ``[(relative path, bytes)]`` of
+/// trajectory.csv, events.csv, summary.json (and plots/*.svg with ``plots``), byte for byte
+/// the CLI's files.
+#[pyfunction]
+#[pyo3(signature = (scenario, plots=false))]
+fn _run_stage<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, Scenario>,
+    plots: bool,
+) -> PyResult<Bound<'py, PyList>> {
+    let spec = scenario.get().inner.spec.clone();
+    let rendered = interruptible(py, move || -> anyhow::Result<Files> {
+        use anyhow::Context;
+        let run = mudpen_core::stage::run_stage(&spec).context("simulating the scenario")?;
+        let mut files = mudpen::output::StageFiles::render(&run)?;
+        if plots {
+            let figs = mudpen::plots::stage_figures(
+                &run,
+                spec.plate.guiding_angle_rad,
+                spec.constants.plate_length_m,
+            )
+            .context("drawing the figures")?;
+            for (name, svg) in figs {
+                files.push(format!("plots/{name}"), svg.into_bytes());
+            }
+        }
+        Ok(files.files)
+    })?;
+    let files = rendered.map_err(|e| command_err(py, &e))?;
+    files_to_py(py, files)
+}
+
+/// ``mudpen plan WRECK --out OUT``; returns (feasible, the CLI's printed report).
+#[pyfunction]
+fn _plan(py: Python<'_>, wreck: PathBuf, out: PathBuf, plots: bool) -> PyResult<bool> {
+    let r = interruptible(py, move || {
+        mudpen::wreck::plan_command(&wreck, &out, &mudpen::wreck::PlanOptions { plots })
+            .map(|p| p.report.feasible)
+    })?;
+    r.map_err(|e| command_err(py, &e))
+}
+
+/// ``mudpen bore WRECK --schedule SCHEDULE --out OUT``; returns feasible.
+#[pyfunction]
+fn _bore(
+    py: Python<'_>,
+    wreck: PathBuf,
+    schedule: PathBuf,
+    out: PathBuf,
+    plots: bool,
+) -> PyResult<bool> {
+    let r = interruptible(py, move || {
+        mudpen::wreck::bore_command(
+            &wreck,
+            &schedule,
+            &out,
+            &mudpen::wreck::PlanOptions { plots },
+        )
+        .map(|b| b.feasible)
+    })?;
+    r.map_err(|e| command_err(py, &e))
+}
+
+/// ``mudpen ensemble SCENARIO --samples N --seed S [--threads T] [--shard K/N] [--resume]
+/// --out OUT``; returns the CLI's printed report.
+#[pyfunction]
+#[pyo3(signature = (scenario, out, samples, seed, threads=None, shard=None, resume=false))]
+#[allow(clippy::too_many_arguments)]
+fn _ensemble(
+    py: Python<'_>,
+    scenario: PathBuf,
+    out: PathBuf,
+    samples: u64,
+    seed: u64,
+    threads: Option<usize>,
+    shard: Option<(u64, u64)>,
+    resume: bool,
+) -> PyResult<String> {
+    let r = interruptible(py, move || -> anyhow::Result<String> {
+        if let Some((k, n)) = shard {
+            // the CLI's own check and message for --shard K/N
+            mudpen::ensemble::parse_shard(&format!("{k}/{n}"))?;
+        }
+        let report = mudpen::ensemble::ensemble_command(
+            &scenario,
+            &out,
+            &mudpen::ensemble::EnsembleOptions {
+                samples,
+                seed,
+                threads,
+                resume,
+                shard,
+                progress: false,
+            },
+        )?;
+        Ok(report.to_string())
+    })?;
+    r.map_err(|e| command_err(py, &e))
+}
+
+/// ``mudpen merge INPUTS... --out OUT``; returns the CLI's printed report.
+#[pyfunction]
+fn _merge(py: Python<'_>, inputs: Vec<PathBuf>, out: PathBuf) -> PyResult<String> {
+    let r = interruptible(py, move || {
+        mudpen::ensemble::merge_command(&inputs, &out).map(|r| r.to_string())
+    })?;
+    r.map_err(|e| command_err(py, &e))
+}
+
+/// ``mudpen sensitivity SCENARIO --out OUT``; returns the CLI's printed report.
+#[pyfunction]
+fn _sensitivity(py: Python<'_>, scenario: PathBuf, out: PathBuf, plots: bool) -> PyResult<String> {
+    let r = interruptible(py, move || {
+        mudpen::sensitivity::sensitivity_command(
+            &scenario,
+            &out,
+            &mudpen::sensitivity::SensitivityOptions {
+                plots,
+                ..Default::default()
+            },
+        )
+        .map(|r| r.to_string())
+    })?;
+    r.map_err(|e| command_err(py, &e))
+}
+
+/// ``mudpen paper --out OUT [--constants FILE]``; returns the CLI's printed report.
+#[pyfunction]
+#[pyo3(signature = (out, constants=None))]
+fn _paper(py: Python<'_>, out: PathBuf, constants: Option<PathBuf>) -> PyResult<String> {
+    let r = interruptible(py, move || {
+        mudpen::paper::paper_command(
+            &out,
+            &mudpen::paper::PaperOptions {
+                constants,
+                progress: false,
+            },
+        )
+        .map(|r| r.to_string())
+    })?;
+    r.map_err(|e| command_err(py, &e))
+}
+
+// ---------------------------------------------------------------------------------------------
+// CSV -> columns
+// ---------------------------------------------------------------------------------------------
+
+/// The columns of a CSV file written by mudpen: ``[(name, kind, payload)]`` where kind is
+/// ``"f8"`` or ``"i8"`` (payload: the column as little-endian float64 / int64 bytes, for
+/// ``numpy.frombuffer``) or ``"str"`` (payload: a list of str). A column is ``i8`` when every
+/// cell is an integer, ``f8`` when every cell is a number or empty (empty is NaN), else
+/// ``str``. Numbers are parsed from the file's text with Rust's correctly rounded parser, so
+/// they are the bits the writer formatted.
+#[pyfunction]
+fn _csv_columns<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyList>> {
+    let mut rdr = csv::ReaderBuilder::new().from_reader(data);
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| PyValueError::new_err(format!("CSV header: {e}")))?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let mut cols: Vec<Vec<String>> = vec![Vec::new(); header.len()];
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| PyValueError::new_err(format!("CSV: {e}")))?;
+        for (c, field) in cols.iter_mut().zip(rec.iter()) {
+            c.push(field.to_owned());
+        }
+    }
+    let out = PyList::empty(py);
+    for (name, cells) in header.into_iter().zip(cols) {
+        let ints: Option<Vec<i64>> = cells.iter().map(|s| s.parse::<i64>().ok()).collect();
+        if let (Some(ints), false) = (ints, cells.is_empty()) {
+            let bytes: Vec<u8> = ints.iter().flat_map(|v| v.to_le_bytes()).collect();
+            out.append((name, "i8", PyBytes::new(py, &bytes)))?;
+            continue;
+        }
+        let floats: Option<Vec<f64>> = cells
+            .iter()
+            .map(|s| {
+                if s.is_empty() {
+                    Some(f64::NAN)
+                } else {
+                    s.parse::<f64>().ok()
+                }
+            })
+            .collect();
+        match floats {
+            Some(f) if !cells.iter().all(String::is_empty) => {
+                let bytes: Vec<u8> = f.iter().flat_map(|v| v.to_le_bytes()).collect();
+                out.append((name, "f8", PyBytes::new(py, &bytes)))?;
+            }
+            _ => out.append((name, "str", cells))?,
+        }
+    }
+    Ok(out)
+}
+
+/// The extension module ``mudpen._mudpen`` (use the ``mudpen`` package instead).
+#[pymodule]
+fn _mudpen(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<Scenario>()?;
+    m.add_class::<Wreck>()?;
+    m.add_function(wrap_pyfunction!(_run_stage, m)?)?;
+    m.add_function(wrap_pyfunction!(_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(_bore, m)?)?;
+    m.add_function(wrap_pyfunction!(_ensemble, m)?)?;
+    m.add_function(wrap_pyfunction!(_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(_sensitivity, m)?)?;
+    m.add_function(wrap_pyfunction!(_paper, m)?)?;
+    m.add_function(wrap_pyfunction!(_csv_columns, m)?)?;
+    m.add("MudpenError", py.get_type::<MudpenError>())?;
+    m.add("ScenarioInputError", py.get_type::<ScenarioInputError>())?;
+    m.add("TomlSyntaxError", py.get_type::<TomlSyntaxError>())?;
+    m.add("UnknownKeyError", py.get_type::<UnknownKeyError>())?;
+    m.add("MissingKeyError", py.get_type::<MissingKeyError>())?;
+    m.add("InvalidValueError", py.get_type::<InvalidValueError>())?;
+    m.add("OutOfRangeError", py.get_type::<OutOfRangeError>())?;
+    m.add("UnknownSoilError", py.get_type::<UnknownSoilError>())?;
+    m.add("ConflictError", py.get_type::<ConflictError>())?;
+    m.add("IncludedFileError", py.get_type::<IncludedFileError>())?;
+    m.add("ScheduleInputError", py.get_type::<ScheduleInputError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
