@@ -2,7 +2,7 @@
 //!
 //! A thin PyO3 layer over the root `mudpen` crate, so that Python gives the same numbers as the
 //! CLI: scenarios and wreck files are parsed by [`mudpen::scenario`] and [`mudpen::wreck`]
-//! (with the CLI's key-path errors), a stage runs through [`mudpen_core::stage::run_stage`] and
+//! (with the CLI's key-path errors), a stage runs through [`mudpen::core::stage::run_stage`] and
 //! is rendered by [`mudpen::output::StageFiles`] (the bytes of `mudpen run`), and `plan`,
 //! `bore`, `ensemble`, `merge`, `sensitivity` and `paper` call the CLI commands' own library
 //! functions, writing into an output directory that the Python side reads back. The Pythonic
@@ -598,7 +598,7 @@ fn _run_stage<'py>(
     let spec = scenario.get().inner.spec.clone();
     let rendered = interruptible(py, move || -> anyhow::Result<Files> {
         use anyhow::Context;
-        let run = mudpen_core::stage::run_stage(&spec).context("simulating the scenario")?;
+        let run = mudpen::core::stage::run_stage(&spec).context("simulating the scenario")?;
         let mut files = mudpen::output::StageFiles::render(&run)?;
         if plots {
             let figs = mudpen::plots::stage_figures(
@@ -783,6 +783,33 @@ fn _csv_columns<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyList
     Ok(out)
 }
 
+/// For the overhead benchmark (bench/run_stage_overhead.py): wall-clock seconds of each of
+/// `repeats` in-process Rust calls of `run_stage` on the scenario (with `render`, also
+/// `StageFiles::render`, the bytes `mudpen run` writes), with the GIL released.
+#[pyfunction]
+fn _time_rust_run_stage(
+    py: Python<'_>,
+    scenario: &Bound<'_, Scenario>,
+    repeats: usize,
+    render: bool,
+) -> PyResult<Vec<f64>> {
+    let spec = scenario.get().inner.spec.clone();
+    let r = py.allow_threads(move || -> anyhow::Result<Vec<f64>> {
+        let mut times = Vec::with_capacity(repeats);
+        for _ in 0..repeats {
+            let t0 = std::time::Instant::now();
+            let run = mudpen::core::stage::run_stage(&spec)?;
+            if render {
+                std::hint::black_box(mudpen::output::StageFiles::render(&run)?);
+            }
+            std::hint::black_box(&run);
+            times.push(t0.elapsed().as_secs_f64());
+        }
+        Ok(times)
+    });
+    r.map_err(|e| command_err(py, &e))
+}
+
 /// The extension module ``mudpen._mudpen`` (use the ``mudpen`` package instead).
 #[pymodule]
 fn _mudpen(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -797,6 +824,7 @@ fn _mudpen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_sensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(_paper, m)?)?;
     m.add_function(wrap_pyfunction!(_csv_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(_time_rust_run_stage, m)?)?;
     m.add("MudpenError", py.get_type::<MudpenError>())?;
     m.add("ScenarioInputError", py.get_type::<ScenarioInputError>())?;
     m.add("TomlSyntaxError", py.get_type::<TomlSyntaxError>())?;

@@ -1,0 +1,94 @@
+"""Ensembles: the CLI's files, thread-count independence, shards merged byte for byte (also on a
+Dask LocalCluster), and Ctrl-C."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+import mudpen
+from conftest import ROOT, assert_same_files, read_dir
+
+STAGE = "examples/ensemble-stage.toml"
+FILES = ["samples.csv", "summary.json"]
+
+
+def test_ensemble_equals_the_cli(cli, tmp_path: Path) -> None:
+    cli("ensemble", STAGE, "--samples", "300", "--seed", "7", "--no-progress", "--out", tmp_path / "cli")
+    e = mudpen.ensemble(STAGE, 300, seed=7)
+    assert_same_files(e.files, read_dir(tmp_path / "cli"))
+    s = e.samples
+    assert len(next(iter(s.values()))) == 300
+    assert e.summary["outcomes"]["theta_final_deg"]["mean"] == pytest.approx(
+        float(s["theta_final_deg"].mean()), rel=1e-12
+    )
+
+
+def test_bore_ensemble_equals_the_cli(cli, tmp_path: Path) -> None:
+    cli("ensemble", "examples/ensemble-bore.toml", "--samples", "2", "--seed", "1", "--no-progress",
+        "--out", tmp_path / "cli")
+    e = mudpen.ensemble("examples/ensemble-bore.toml", 2, seed=1)
+    assert_same_files(e.files, read_dir(tmp_path / "cli"))
+
+
+def test_thread_count_does_not_change_the_rows() -> None:
+    a = mudpen.ensemble(STAGE, 200, seed=3, threads=1)
+    b = mudpen.ensemble(STAGE, 200, seed=3, threads=2)
+    for f in FILES:
+        assert a.files[f] == b.files[f]
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_shards_merge_to_the_single_run(n: int, tmp_path: Path) -> None:
+    single = mudpen.ensemble(STAGE, 250, seed=11)
+    shards = [mudpen.ensemble(STAGE, 250, seed=11, shard=(k, n)) for k in range(n, 0, -1)]
+    merged = mudpen.merge(shards, out=tmp_path / "merged")
+    for f in FILES:
+        assert merged.files[f] == single.files[f]
+    assert read_dir(tmp_path / "merged")["samples.csv"] == single.files["samples.csv"]
+
+
+def test_bad_shard_is_the_cli_error(cli, tmp_path: Path) -> None:
+    message = cli.error("ensemble", STAGE, "--samples", "10", "--shard", "3/2", "--out", tmp_path)
+    with pytest.raises(mudpen.MudpenError) as info:
+        mudpen.ensemble(STAGE, 10, shard=(3, 2))
+    assert message.endswith(str(info.value))
+
+
+def test_dask_local_cluster_merge_is_the_single_run(cli, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    cli("ensemble", STAGE, "--samples", "400", "--seed", "5", "--no-progress", "--out", tmp_path / "cli")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            merged = mudpen.ensemble_dask(client, ROOT / STAGE, 400, shards=4, seed=5, out=tmp_path / "dask")
+    ref = read_dir(tmp_path / "cli")
+    for f in FILES:
+        assert merged.files[f] == ref[f], f
+        assert (tmp_path / "dask" / f).read_bytes() == ref[f], f
+
+
+def test_ctrl_c_interrupts_a_long_call(tmp_path: Path, cli) -> None:
+    """SIGINT during an ensemble raises KeyboardInterrupt before the run has finished (its
+    summary.json is not there yet); the abandoned worker then completes the CLI's files."""
+    out = tmp_path / "interrupted"
+    timer = threading.Timer(0.3, os.kill, args=(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            mudpen.ensemble(STAGE, 3000, seed=2, threads=1, out=out)
+        assert not (out / "summary.json").exists()
+    finally:
+        timer.cancel()
+    cli("ensemble", STAGE, "--samples", "3000", "--seed", "2", "--no-progress", "--out", tmp_path / "cli")
+    deadline = time.monotonic() + 300
+    while not (out / "summary.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(0.5)  # ensemble.json is written after summary.json
+    ref = read_dir(tmp_path / "cli")
+    for f in FILES:
+        assert (out / f).read_bytes() == ref[f], f
