@@ -6,8 +6,9 @@
 #   tools/golden/golden.sh run DIR  # only run, keeping the outputs in DIR (to diff two trees)
 #
 # A behaviour-preserving change must leave the manifest unchanged. The outputs are normalised
-# before hashing: the wall-clock fields (`planning_time_s`, `elapsed_s`) are removed from JSON
-# and the "in 1.23 s" timing text of report.html and the terminal is blanked. Everything else,
+# before hashing: the wall-clock fields (`planning_time_s`, `elapsed_s`) are removed from JSON,
+# and in report.html and the terminal output the "1.23 s" timings are blanked and the output
+# folder's path is replaced by OUT. Everything else,
 # every CSV, SVG and JSON byte, must match.
 #
 # MUDPEN_BIN selects the binary (default: a release build of this tree); GOLDEN_MANIFEST the
@@ -78,7 +79,7 @@ except ValueError:
 PY
         ;;
       *.html|*.stdout)
-        sed -E 's/[0-9]+\.[0-9]+ s\b/T s/g; s/in [0-9]+\.[0-9]+ s/in T s/g' "$f" | sha256sum | sed "s|-|$f|" ;;
+        sed -E "s|$o|OUT|g; s/[0-9]+\.[0-9]+ s\b/T s/g" "$f" | sha256sum | sed "s|-|$f|" ;;
       *) sha256sum "$f" ;;
     esac
   done)

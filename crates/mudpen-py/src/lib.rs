@@ -31,54 +31,54 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 create_exception!(
-    _mudpen,
+    mudpen,
     MudpenError,
     PyException,
     "A mudpen command failed for a reason other than its input (e.g. a solver failure)."
 );
 create_exception!(
-    _mudpen,
+    mudpen,
     ScenarioInputError,
     PyValueError,
     "A scenario, wreck, ensemble or constants file was rejected.\n\n\
      ``str(err)`` is the CLI's message; ``err.key_path`` the dotted key path (``''`` for TOML \
      syntax errors), ``err.value`` the offending value as written (or None)."
 );
-create_exception!(_mudpen, TomlSyntaxError, ScenarioInputError, "The text is not valid TOML.");
-create_exception!(_mudpen, UnknownKeyError, ScenarioInputError, "A key the schema does not know.");
-create_exception!(_mudpen, MissingKeyError, ScenarioInputError, "A required key is absent.");
+create_exception!(mudpen, TomlSyntaxError, ScenarioInputError, "The text is not valid TOML.");
+create_exception!(mudpen, UnknownKeyError, ScenarioInputError, "A key the schema does not know.");
+create_exception!(mudpen, MissingKeyError, ScenarioInputError, "A required key is absent.");
 create_exception!(
-    _mudpen,
+    mudpen,
     InvalidValueError,
     ScenarioInputError,
     "A value of the wrong type, or a word that is not accepted."
 );
 create_exception!(
-    _mudpen,
+    mudpen,
     OutOfRangeError,
     ScenarioInputError,
     "A number outside its physical or numerical range."
 );
 create_exception!(
-    _mudpen,
+    mudpen,
     UnknownSoilError,
     ScenarioInputError,
     "A soil name that is neither a preset nor a [soils] entry."
 );
 create_exception!(
-    _mudpen,
+    mudpen,
     ConflictError,
     ScenarioInputError,
     "Keys that contradict each other, or a required choice left open."
 );
 create_exception!(
-    _mudpen,
+    mudpen,
     IncludedFileError,
     ScenarioInputError,
     "An included file (constants.file) is unreadable or invalid; see err.nested_key_path."
 );
 create_exception!(
-    _mudpen,
+    mudpen,
     ScheduleInputError,
     PyValueError,
     "A schedule CSV was rejected; ``err.row`` (1-based data row) and ``err.column`` name the \
@@ -175,8 +175,15 @@ where
             let _ = tx.send(f());
         })
         .map_err(|e| MudpenError::new_err(format!("cannot start a worker thread: {e}")))?;
+    let mut rx = rx;
     loop {
-        match py.allow_threads(|| rx.recv_timeout(Duration::from_millis(50))) {
+        // The receiver is moved in and out: a shared reference to it is not `Send`.
+        let (got, back) = py.allow_threads(move || {
+            let got = rx.recv_timeout(Duration::from_millis(50));
+            (got, rx)
+        });
+        rx = back;
+        match got {
             Ok(v) => return Ok(v),
             Err(RecvTimeoutError::Timeout) => py.check_signals()?,
             Err(RecvTimeoutError::Disconnected) => {
@@ -343,15 +350,29 @@ impl Source {
     }
 }
 
+/// An error and its sources joined by `: `, as anyhow's `{:#}` prints them.
+fn chain_text(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
+}
+
 fn with_file_context<T>(
     py: Python<'_>,
     path: Option<&Path>,
     r: Result<T, ScenarioError>,
 ) -> PyResult<T> {
     r.map_err(|e| {
+        // as `mudpen run` words it (`{:#}` of the error with the file as context): the file,
+        // then the error and each of its sources
         let message = match path {
-            Some(p) if !matches!(e, ScenarioError::Read { .. }) => format!("{}: {e}", p.display()),
-            _ => e.to_string(),
+            Some(p) => format!("{}: {}", p.display(), chain_text(&e)),
+            None => chain_text(&e),
         };
         scenario_err(py, &e, message)
     })
@@ -734,9 +755,9 @@ fn _paper(py: Python<'_>, out: PathBuf, constants: Option<PathBuf>) -> PyResult<
 
 /// The columns of a CSV file written by mudpen: ``[(name, kind, payload)]`` where kind is
 /// ``"f8"`` or ``"i8"`` (payload: the column as little-endian float64 / int64 bytes, for
-/// ``numpy.frombuffer``) or ``"str"`` (payload: a list of str). A column is ``i8`` when every
-/// cell is an integer, ``f8`` when every cell is a number or empty (empty is NaN), else
-/// ``str``. Numbers are parsed from the file's text with Rust's correctly rounded parser, so
+/// ``numpy.frombuffer``) or ``"str"`` (payload: a list of str). A column is ``i8`` when it has
+/// rows and every cell is an integer, ``f8`` when every cell is a number or empty (empty is
+/// NaN: a field that does not apply), else ``str``. Numbers are parsed from the file's text with Rust's correctly rounded parser, so
 /// they are the bits the writer formatted.
 #[pyfunction]
 fn _csv_columns<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyList>> {
@@ -773,7 +794,7 @@ fn _csv_columns<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyList
             })
             .collect();
         match floats {
-            Some(f) if !cells.iter().all(String::is_empty) => {
+            Some(f) => {
                 let bytes: Vec<u8> = f.iter().flat_map(|v| v.to_le_bytes()).collect();
                 out.append((name, "f8", PyBytes::new(py, &bytes)))?;
             }

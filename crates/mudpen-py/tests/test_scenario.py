@@ -85,6 +85,8 @@ def _family(seed: int, n: int):
 def test_stage_errors_carry_the_cli_key_path_and_message(case, cli, tmp_path: Path) -> None:
     ex, (key_path, value, exc) = case
     text = _set_key((ROOT / f"examples/{ex}.toml").read_text(), key_path, value)
+    # the copy lives elsewhere: point its constants include at the shipped file
+    text = text.replace('"../data/calibrated.toml"', f'"{ROOT / "data/calibrated.toml"}"')
     bad = tmp_path / "bad.toml"
     bad.write_text(text)
     message = cli.error("run", bad, "--out", tmp_path / "out")
@@ -189,6 +191,7 @@ def test_wreck_errors_carry_the_cli_key_path(seed: int, cli, tmp_path: Path) -> 
     ]
     key_path, value, exc = rng.choice(mutations)
     text = _set_key((ROOT / "examples/wreck-box-22m.toml").read_text(), key_path, value)
+    text = text.replace('"../data/calibrated.toml"', f'"{ROOT / "data/calibrated.toml"}"')
     bad = tmp_path / "bad-wreck.toml"
     bad.write_text(text)
     message = cli.error("plan", bad, "--out", tmp_path / "out")
