@@ -684,11 +684,12 @@ fn _ensemble(
     shard: Option<(u64, u64)>,
     resume: bool,
 ) -> PyResult<String> {
+    if let Some((k, n)) = shard {
+        // the CLI's own check and message for --shard K/N
+        mudpen::ensemble::parse_shard(&format!("{k}/{n}"))
+            .map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
+    }
     let r = interruptible(py, move || -> anyhow::Result<String> {
-        if let Some((k, n)) = shard {
-            // the CLI's own check and message for --shard K/N
-            mudpen::ensemble::parse_shard(&format!("{k}/{n}"))?;
-        }
         let report = mudpen::ensemble::ensemble_command(
             &scenario,
             &out,

@@ -55,9 +55,9 @@ def test_shards_merge_to_the_single_run(n: int, tmp_path: Path) -> None:
 
 def test_bad_shard_is_the_cli_error(cli, tmp_path: Path) -> None:
     message = cli.error("ensemble", STAGE, "--samples", "10", "--shard", "3/2", "--out", tmp_path)
-    with pytest.raises(mudpen.MudpenError) as info:
+    with pytest.raises(ValueError) as info:
         mudpen.ensemble(STAGE, 10, shard=(3, 2))
-    assert message.endswith(str(info.value))
+    assert str(info.value) in message  # clap words the CLI's around it
 
 
 def test_dask_local_cluster_merge_is_the_single_run(cli, tmp_path: Path) -> None:
@@ -76,15 +76,15 @@ def test_ctrl_c_interrupts_a_long_call(tmp_path: Path, cli) -> None:
     """SIGINT during an ensemble raises KeyboardInterrupt before the run has finished (its
     summary.json is not there yet); the abandoned worker then completes the CLI's files."""
     out = tmp_path / "interrupted"
-    timer = threading.Timer(0.3, os.kill, args=(os.getpid(), signal.SIGINT))
+    timer = threading.Timer(0.2, os.kill, args=(os.getpid(), signal.SIGINT))
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            mudpen.ensemble(STAGE, 3000, seed=2, threads=1, out=out)
+            mudpen.ensemble(STAGE, 6000, seed=2, threads=1, out=out)
         assert not (out / "summary.json").exists()
     finally:
         timer.cancel()
-    cli("ensemble", STAGE, "--samples", "3000", "--seed", "2", "--no-progress", "--out", tmp_path / "cli")
+    cli("ensemble", STAGE, "--samples", "6000", "--seed", "2", "--no-progress", "--out", tmp_path / "cli")
     deadline = time.monotonic() + 300
     while not (out / "summary.json").exists() and time.monotonic() < deadline:
         time.sleep(0.2)
