@@ -12,13 +12,14 @@ fig, (traj, speed, angle, profile) = plt.subplots(1, 4, figsize=(18, 4))
 for f in [2500.0, 3000.0, 3500.0]:  # IV.D: trajectory, speeds and rotation vs propulsion
     d = base.to_dict()
     d["stage"]["propulsion_n"] = f
-    t = mudpen.run_stage(mudpen.Scenario.from_dict(d, base_dir=base.base_dir)).trajectory
+    r = mudpen.run_stage(mudpen.Scenario.from_dict(d, base_dir=base.base_dir))
+    t, t_slide = r.trajectory, r.summary["t_translation_stop_s"] or r.summary["t_end_s"]
     traj.plot(100 * t["xi_m"], 100 * t["zeta_m"], label=f"{f:.0f} N")
     speed.plot(t["t_s"], t["v_xi_m_s"], label=f"{f:.0f} N, X")
     speed.plot(t["t_s"], t["v_zeta_m_s"], "--", label=f"{f:.0f} N, Z")
     angle.plot(t["t_s"], t["theta_deg"], label=f"{f:.0f} N")
 traj.set(xlabel="X (cm)", ylabel="Z (cm)", title="Trajectory (Fig. 9)")
-speed.set(xlabel="t (s)", ylabel="speed (m/s)", title="Speeds (Fig. 10)")
+speed.set(xlabel="t (s)", ylabel="speed (m/s)", title="Speeds (Fig. 10)", xlim=(0, 1.5 * t_slide))
 angle.set(xlabel="t (s)", ylabel="deflection (deg)", title="Rotation angle (Fig. 11)")
 plan = mudpen.plan(here / "wreck-box-22m.toml")  # a crossing under a 22 m hull
 s, hull = plan.survey, plan.hull
