@@ -44,9 +44,24 @@ create_exception!(
      ``str(err)`` is the CLI's message; ``err.key_path`` the dotted key path (``''`` for TOML \
      syntax errors), ``err.value`` the offending value as written (or None)."
 );
-create_exception!(mudpen, TomlSyntaxError, ScenarioInputError, "The text is not valid TOML.");
-create_exception!(mudpen, UnknownKeyError, ScenarioInputError, "A key the schema does not know.");
-create_exception!(mudpen, MissingKeyError, ScenarioInputError, "A required key is absent.");
+create_exception!(
+    mudpen,
+    TomlSyntaxError,
+    ScenarioInputError,
+    "The text is not valid TOML."
+);
+create_exception!(
+    mudpen,
+    UnknownKeyError,
+    ScenarioInputError,
+    "A key the schema does not know."
+);
+create_exception!(
+    mudpen,
+    MissingKeyError,
+    ScenarioInputError,
+    "A required key is absent."
+);
 create_exception!(
     mudpen,
     InvalidValueError,
@@ -479,7 +494,11 @@ impl Scenario {
     }
 
     fn __repr__(&self) -> String {
-        repr("Scenario", self.inner.title.as_deref(), self.source.path.as_deref())
+        repr(
+            "Scenario",
+            self.inner.title.as_deref(),
+            self.source.path.as_deref(),
+        )
     }
 }
 
