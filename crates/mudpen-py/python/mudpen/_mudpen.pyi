@@ -1,6 +1,7 @@
 """Type stubs of the extension module ``mudpen._mudpen`` (use the ``mudpen`` package)."""
 
 import os
+from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple, Union
 
 _Path = Union[str, "os.PathLike[str]"]
@@ -66,10 +67,10 @@ class Scenario:
     def title(self) -> Optional[str]:
         """The ``title`` key, or None."""
     @property
-    def path(self) -> Optional[str]:
+    def path(self) -> Optional[Path]:
         """The file it was read from, or None."""
     @property
-    def base_dir(self) -> Optional[str]:
+    def base_dir(self) -> Optional[Path]:
         """The directory a ``[constants] file`` resolves against, or None."""
     def _relocatable_toml(self) -> str: ...
 
@@ -95,9 +96,9 @@ class Wreck:
     @property
     def title(self) -> Optional[str]: ...
     @property
-    def path(self) -> Optional[str]: ...
+    def path(self) -> Optional[Path]: ...
     @property
-    def base_dir(self) -> Optional[str]: ...
+    def base_dir(self) -> Optional[Path]: ...
     def _relocatable_toml(self) -> str: ...
 
 def _run_stage(scenario: Scenario, plots: bool = False) -> List[Tuple[str, bytes]]: ...
