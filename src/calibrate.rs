@@ -214,7 +214,7 @@ pub enum Group {
     /// The main set, shared by every study.
     #[default]
     Main,
-    /// The one declared A/B/C group constant (MODEL.md §8).
+    /// The one declared A/B/C group constant (docs/model.md §8).
     Abc,
 }
 
@@ -580,7 +580,7 @@ impl CalibrationToml {
                         format!("{path}.group"),
                         format!(
                             "parameter[{j}] is already the A/B/C group constant: at most one \
-                             constant may differ between the groups (MODEL.md §8)"
+                             constant may differ between the groups (docs/model.md §8)"
                         ),
                     ));
                 }

@@ -3,9 +3,9 @@
 //! This module owns the scenario schema (documented key by key in `docs/scenario.md`) and the
 //! edge where user input becomes physics input: it deserializes the TOML into plain serde types
 //! ([`ScenarioToml`] and its parts), turns degrees into radians, resolves soil names against the
-//! presets of MODEL.md §2 and the user's `[soils]`, and validates every value once, reporting
+//! presets of docs/model.md §2 and the user's `[soils]`, and validates every value once, reporting
 //! the offending key path and value ([`ScenarioError`]). It implements no equation of the paper;
-//! it only feeds MODEL.md §2 (soils, layers, geology changes) and §8 (constants, H0, plate area)
+//! it only feeds docs/model.md §2 (soils, layers, geology changes) and §8 (constants, H0, plate area)
 //! to [`mudpen_core`].
 //!
 //! Unknown keys are rejected everywhere. Deserialization errors get their key path from
@@ -59,10 +59,10 @@ use serde::Deserialize;
 
 /// Unit weight of a user soil without `unit_weight_n_m3`, N/m³: the paper's 19 kN/m³.
 pub const DEFAULT_UNIT_WEIGHT_N_M3: f64 = 19_000.0;
-/// Initial depth H0 when `stage.initial_depth_m` is absent, m: MODEL.md §8 pins 1.0 m from
+/// Initial depth H0 when `stage.initial_depth_m` is absent, m: docs/model.md §8 pins 1.0 m from
 /// IV.A's starting P1 of 1225 N.
 pub const DEFAULT_INITIAL_DEPTH_M: f64 = 1.0;
-/// Plate area when `plate.area_m2` is absent, m²: MODEL.md §8's baseline, the middle of IV.F's
+/// Plate area when `plate.area_m2` is absent, m²: docs/model.md §8's baseline, the middle of IV.F's
 /// list, which makes IV.A's starting P1 exactly σ(H0)·A.
 pub const DEFAULT_PLATE_AREA_M2: f64 = 0.025;
 /// The spelling of `solver.output_interval_s` that records events only (no output grid).
@@ -492,7 +492,7 @@ pub struct ScenarioToml {
     pub stage: StageToml,
     /// `[plate]`: the guiding plate.
     pub plate: PlateToml,
-    /// `[bit]`: bit, pipe and compaction constants; absent keys take MODEL.md §8's V1 values.
+    /// `[bit]`: bit, pipe and compaction constants; absent keys take docs/model.md §8's V1 values.
     #[serde(default)]
     pub bit: BitTable,
     /// `[soils.NAME]`: named user soils, referable by name wherever a soil is expected.
@@ -579,7 +579,7 @@ pub enum ConstantsGroupToml {
     #[default]
     Main,
     /// `"abc"`: the file's `[bit]` with its `[group_abc]` constant applied (the constants of
-    /// the paper's studies A, B, C; MODEL.md §8). A file without a group constant gives the
+    /// the paper's studies A, B, C; docs/model.md §8). A file without a group constant gives the
     /// main set.
     Abc,
 }
@@ -805,7 +805,7 @@ pub struct SoilToml {
     /// Internal friction angle φ, degrees. Required, in [0, 90).
     pub friction_angle_deg: f64,
     /// Passive pressure coefficient; default `"rankine"` (Eq. 10). Note that the presets use
-    /// K_p = 1 (MODEL.md §2).
+    /// K_p = 1 (docs/model.md §2).
     pub kp: Option<KpToml>,
 }
 
@@ -834,7 +834,7 @@ impl SoilToml {
     }
 }
 
-/// The soils a scenario can name: the presets of MODEL.md §2 and the validated `[soils]`.
+/// The soils a scenario can name: the presets of docs/model.md §2 and the validated `[soils]`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Soils {
     user: BTreeMap<String, Soil>,

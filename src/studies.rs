@@ -1,11 +1,11 @@
-//! The paper's Section IV studies as cases (MODEL.md §10), and their paper-vs-model records.
+//! The paper's Section IV studies as cases (docs/model.md §10), and their paper-vs-model records.
 //!
 //! Pure: cases are built from a [`PaperConstants`] set, run on the one stage simulator, and
 //! turned into `reproduction.json` records. Files and figures are written by the callers.
 //!
 //! Between studies only the paper's stated inputs change (soil, guiding angle, propulsion,
 //! plate area, geology change). Studies A, B and C may use one declared extra constant
-//! ([`PaperConstants::group_abc`]); MODEL.md §8 shows that they do not share IV.D's
+//! ([`PaperConstants::group_abc`]); docs/model.md §8 shows that they do not share IV.D's
 //! baseline. Study F uses the main set: it is predicted, not fitted.
 
 use mudpen_core::params::BitConstants;
@@ -26,7 +26,7 @@ pub struct PaperConstants {
     pub bit: BitConstants,
     /// The one extra constant of the A/B/C group: a `[bit]` key and its value.
     pub group_abc: Option<(String, f64)>,
-    /// Initial depth H0, m (MODEL.md §8 pins 1.0 m from IV.A's 1225 N).
+    /// Initial depth H0, m (docs/model.md §8 pins 1.0 m from IV.A's 1225 N).
     pub initial_depth_m: f64,
     /// Integration settings of every case.
     pub solver: SolverOptions,
@@ -95,7 +95,7 @@ impl PaperConstants {
             return Err(ScenarioError::out_of_range(
                 "group_abc",
                 t.group_abc.len() as f64,
-                "at most one declared A/B/C group constant (MODEL.md §8)",
+                "at most one declared A/B/C group constant (docs/model.md §8)",
             ));
         }
         let group_abc = t.group_abc.into_iter().next();
@@ -136,7 +136,7 @@ impl PaperConstants {
 pub struct Case {
     /// Study letter, `A`..`F`.
     pub study: &'static str,
-    /// The exact case label of MODEL.md §10.
+    /// The exact case label of docs/model.md §10.
     pub label: String,
     /// The stage to simulate.
     pub spec: StageSpec,
@@ -277,7 +277,7 @@ pub fn unit_of(key: &str) -> &'static str {
     }
 }
 
-/// One paper-vs-model number (MODEL.md §9 `reproduction.json`).
+/// One paper-vs-model number (docs/model.md §9 `reproduction.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Record {
     /// Study letter.

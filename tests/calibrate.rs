@@ -355,7 +355,7 @@ fn the_shipped_calibration_config_is_valid() {
             .count()
             <= 1
     );
-    // Fixed by MODEL.md §13: I_y = 3 kg·m², L = 0.4 m, h = 0.01 m; the §13 closure options.
+    // Fixed by docs/model.md §13: I_y = 3 kg·m², L = 0.4 m, h = 0.01 m; the §13 closure options.
     assert_eq!(c.start.bit.pitch_inertia_kg_m2, 3.0);
     assert_eq!(c.start.bit.plate_length_m, 0.4);
     assert_eq!(c.start.bit.blade_thickness_m, 0.01);

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""An independent Python implementation of the mudpen steering stage (MODEL.md §1-§7).
+"""An independent Python implementation of the mudpen steering stage (docs/model.md §1-§7).
 
-Written from the specification in MODEL.md, not from the Rust code, to cross-check mudpen and to
+Written from the specification in docs/model.md, not from the Rust code, to cross-check mudpen and to
 time the same model in scipy's ``solve_ivp``. It implements the reference closure:
 
 - Rankine soil: σ(H) = γ H K_p + 2 C √K_p, K_p stated or tan²(45° + φ/2) (§2);
@@ -19,7 +19,7 @@ time the same model in scipy's ``solve_ivp``. It implements the reference closur
 
 Usage::
 
-    python tools/scipy_reference/stage.py            # the V1-V5 table of MODEL.md §11
+    python tools/scipy_reference/stage.py            # the V1-V5 table of docs/model.md §11
     python tools/scipy_reference/stage.py --bench    # timing and RHS counts (see README.md)
 
 Only numpy and scipy are needed (requirements.txt). Nothing here is part of mudpen's build or CI.
@@ -76,7 +76,7 @@ def preset(name: str) -> Soil:
 
 @dataclass(frozen=True)
 class Constants:
-    """MODEL.md §8's reference constants V1."""
+    """docs/model.md §8's reference constants V1."""
 
     mass_kg: float = 36.0
     pitch_inertia_kg_m2: float = 900.0
@@ -410,7 +410,7 @@ def _event(fun, direction):
 
 
 def simulate(stage: Stage, integ: Integrator = Integrator()) -> Result:
-    """Runs one stage; returns the MODEL.md §9 summary quantities, events and counts."""
+    """Runs one stage; returns the docs/model.md §9 summary quantities, events and counts."""
     model = Model(stage)
     t = 0.0
     y = np.zeros(6)
@@ -571,7 +571,7 @@ class Peaks:
 
 
 # ---------------------------------------------------------------------------------------------
-# MODEL.md §11
+# docs/model.md §11
 # ---------------------------------------------------------------------------------------------
 
 COLUMNS = [
@@ -589,7 +589,7 @@ COLUMNS = [
     "t_rotation_stop_s",
 ]
 
-# MODEL.md §11, as printed (V2 to 5 digits, the others to 6).
+# docs/model.md §11, as printed (V2 to 5 digits, the others to 6).
 EXPECTED = {
     "V1": [0.140156, 0.0810620, 0.161910, 11.1434, 1.94737, 1.12597, 13.1217, 1225.00, 1263.50,
            331.760, 0.113062, 1.34967],
@@ -604,7 +604,7 @@ EXPECTED = {
 }
 
 
-# Not a MODEL.md case: mudpen's own numbers for examples/layered-seabed.toml (soft over paper-a,
+# Not a docs/model.md case: mudpen's own numbers for examples/layered-seabed.toml (soft over paper-a,
 # boundary at 1.04 m, crossed at t = 0.0555 s), at rtol 1e-12, atol 1e-14, 0.1 ms output grid,
 # as a cross-check of the layer-boundary events, which V1-V5 do not exercise.
 MUDPEN_LAYERED = [0.141166295, 0.081690515, 0.163098981, 11.162390097, 1.975741961,
@@ -649,7 +649,7 @@ def verification_cases() -> dict:
 
 def sig_digits_agree(got: float, want: float, digits: int) -> bool:
     """Whether got agrees with want to `digits` significant digits: within half a unit of the
-    `digits`-th significant digit of want (MODEL.md's "match to 4 significant digits")."""
+    `digits`-th significant digit of want (docs/model.md's "match to 4 significant digits")."""
     if want == 0:
         return got == 0
     e = math.floor(math.log10(abs(want)))
@@ -657,9 +657,9 @@ def sig_digits_agree(got: float, want: float, digits: int) -> bool:
 
 
 def verify(integ: Integrator) -> bool:
-    print(f"MODEL.md §11 with {integ.method} at rtol {integ.rtol:g}, atol {integ.atol:g}")
+    print(f"docs/model.md §11 with {integ.method} at rtol {integ.rtol:g}, atol {integ.atol:g}")
     ok_all = True
-    cases = [(name, stage, EXPECTED[name], "MODEL.md") for name, stage in verification_cases().items()]
+    cases = [(name, stage, EXPECTED[name], "docs/model.md") for name, stage in verification_cases().items()]
     cases.append(("layered (cross-check)", layered_case(), MUDPEN_LAYERED, "mudpen"))
     for name, stage, expected, source in cases:
         res = simulate(stage, integ)

@@ -1,9 +1,9 @@
-//! Newton-Euler dynamics of the steering stage (paper Eq. 21, MODEL.md §5-§7).
+//! Newton-Euler dynamics of the steering stage (paper Eq. 21, docs/model.md §5-§7).
 //!
 //! The printed Eq. (22) is not used: substituting the kinematics (Eq. 6) into Eq. (21) cancels
 //! its −x4x6 and +x3x6 Coriolis terms exactly and flips the sign of its CG-offset terms. Instead,
 //! the channel constraint (the bit translates along its plate, body velocity Ṡ·e) is eliminated
-//! from Eq. (21) exactly, which leaves the 2×2 mass-matrix system of MODEL.md §6:
+//! from Eq. (21) exactly, which leaves the 2×2 mass-matrix system of docs/model.md §6:
 //!
 //! ```text
 //! [  m       −m c1 ] [ S̈ ]   [ F cos α − R + m c2 q² ]
@@ -13,7 +13,7 @@
 //! with c1 = z_G cos α − x_G sin α and c2 = x_G cos α + z_G sin α. [`full_newton_euler`] solves
 //! the un-reduced 4×4 body-frame system (u̇, ẇ, q̇, λ) as an independent check.
 //!
-//! The soil is passive (MODEL.md §7): each degree of freedom is either sliding, when it feels
+//! The soil is passive (docs/model.md §7): each degree of freedom is either sliding, when it feels
 //! −sign(velocity)·capacity, or stuck, when it feels the reaction that keeps it at rest.
 //! [`balance`] returns the accelerations and the reactions for a given pair of modes.
 
@@ -85,7 +85,7 @@ impl Modes {
     }
 }
 
-/// The reduced inertia of MODEL.md §6 for one bit and guiding angle.
+/// The reduced inertia of docs/model.md §6 for one bit and guiding angle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReducedInertia {
     /// Mass m, kg.
@@ -140,7 +140,7 @@ pub struct Loads {
     pub rotation_viscosity_n_m_s_rad: f64,
 }
 
-/// Solves the reduced system for the given modes (MODEL.md §6-§7).
+/// Solves the reduced system for the given modes (docs/model.md §6-§7).
 ///
 /// A stuck DOF gets zero acceleration and the reaction that achieves it, given the other DOF's
 /// mode; a sliding DOF gets −sign·capacity. The returned reaction of a stuck DOF is what

@@ -1,5 +1,5 @@
-//! Soil forces P1..P5 (paper Eqs. 11-15), the drill-pipe torque M (§II, MODEL.md §4) and the
-//! soil capacities of the moment balance (Eq. 18, MODEL.md §5).
+//! Soil forces P1..P5 (paper Eqs. 11-15), the drill-pipe torque M (§II, docs/model.md §4) and the
+//! soil capacities of the moment balance (Eq. 18, docs/model.md §5).
 //!
 //! Hand-written: these are the paper's own laws. All functions are pure and allocation-free;
 //! they run inside the integrator's right-hand side.
@@ -241,7 +241,7 @@ pub fn pow_scale(r: f64, n: f64) -> f64 {
 /// `plate_normal_n` (P1 in the reference closure).
 ///
 /// In [`TorqueMode::Reaction`], while the translation is stuck the P2-P4 terms are scaled by
-/// clamp(F cos α, 0, R_cap)/R_cap (MODEL.md §5).
+/// clamp(F cos α, 0, R_cap)/R_cap (docs/model.md §5).
 #[inline]
 pub fn rotation_capacity_n_m(
     f: &SoilForces,
@@ -265,7 +265,7 @@ pub fn rotation_capacity_n_m(
     f.rotation_capacity_weighted(c, plate_normal_n, w)
 }
 
-/// The mobilised plate reaction N = clamp(λ + k_s r^nks A |θ| L/2, 0, P1), N (MODEL.md §13).
+/// The mobilised plate reaction N = clamp(λ + k_s r^nks A |θ| L/2, 0, P1), N (docs/model.md §13).
 #[inline]
 pub fn mobilised_plate_reaction_n(
     f: &SoilForces,
@@ -298,7 +298,7 @@ pub fn mobilised_reaction_from_modulus(
     (lambda_n + winkler).clamp(0.0, f.p1_n)
 }
 
-/// Drill-pipe torque M = k_MS g(α) r^nM S − k_Mθ θ, N·m (MODEL.md §4).
+/// Drill-pipe torque M = k_MS g(α) r^nM S − k_Mθ θ, N·m (docs/model.md §4).
 ///
 /// The translation bends the pipe; the bit's rotation relieves it.
 #[inline]
@@ -372,7 +372,7 @@ mod tests {
         assert_relative_eq!(f.p5_n, 519.026, max_relative = 1e-5);
     }
 
-    /// IV.A's published starting P1 of 1225 N is σ(H0 = 1 m)·A with K_p = 1 (MODEL.md §8), and
+    /// IV.A's published starting P1 of 1225 N is σ(H0 = 1 m)·A with K_p = 1 (docs/model.md §8), and
     /// P2 at the start is 317.3 N.
     #[test]
     fn paper_initial_forces() {

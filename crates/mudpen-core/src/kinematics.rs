@@ -89,7 +89,7 @@ mod tests {
         }
 
         /// In the pitch plane the transforms reduce to Eqs. (6) and (9) and to ξ̇ = Ṡ cos β,
-        /// ζ̇ = Ṡ sin β with β = α + θ (MODEL.md §6).
+        /// ζ̇ = Ṡ sin β with β = α + θ (docs/model.md §6).
         #[test]
         fn pitch_plane_reduces(alpha in 0.05f64..1.5, theta in -0.8f64..0.8, sd in -3.0f64..3.0) {
             let v = plate_velocity_fixed(alpha, theta, sd);

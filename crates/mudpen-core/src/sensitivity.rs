@@ -5,7 +5,7 @@
 //! layer and geology epoch, every numeric bit constant, and the stage inputs, addressed by
 //! their scenario key paths), the perturbation runs, and the error and event-sequence checks.
 //! It implements no equation of the paper; it differentiates the whole stage model
-//! (MODEL.md §1-§7) as a black box. It does no I/O.
+//! (docs/model.md §1-§7) as a black box. It does no I/O.
 //!
 //! # The estimate
 //!
@@ -201,7 +201,7 @@ pub enum Target {
     Propulsion,
     /// Guiding angle α (perturbed in rad).
     GuidingAngle,
-    /// Plate area A, m² (L kept, B changed: MODEL.md §2).
+    /// Plate area A, m² (L kept, B changed: docs/model.md §2).
     PlateArea,
     /// Initial depth H0, m.
     InitialDepth,

@@ -9,7 +9,7 @@
 use crate::error::ParamError;
 use crate::params::Interval;
 
-/// Reference passive stress σ_ref = 49 kPa: the paper-a soil at H = 1 m (MODEL.md §3).
+/// Reference passive stress σ_ref = 49 kPa: the paper-a soil at H = 1 m (docs/model.md §3).
 ///
 /// The compaction resistances and the pipe torque scale with r = σ(H)/σ_ref.
 pub const SIGMA_REF_PA: f64 = 49_000.0;
@@ -36,7 +36,7 @@ pub struct Soil {
     pub kp: PassiveCoefficient,
 }
 
-/// The soil presets of the paper (MODEL.md §2), all with K_p = 1.
+/// The soil presets of the paper (docs/model.md §2), all with K_p = 1.
 pub const PRESET_NAMES: [&str; 4] = ["paper-a", "soft", "middle", "hard"];
 
 impl Soil {
@@ -105,7 +105,7 @@ impl Soil {
     /// A preset of the paper's Section IV by name (`paper-a`, `soft`, `middle`, `hard`).
     ///
     /// The paper gives no γ for the IV.E soils; 19 kN/m³ is assumed. K_p = 1 for all presets,
-    /// because Eq. (10) fitted the paper's forces much worse (MODEL.md §2).
+    /// because Eq. (10) fitted the paper's forces much worse (docs/model.md §2).
     pub fn preset(name: &str) -> Option<Self> {
         let (c, phi_deg) = match name {
             "paper-a" => (15_000.0, 19.0),

@@ -1,4 +1,4 @@
-//! The stage summary of MODEL.md §9, accumulated from samples and events without storing them.
+//! The stage summary of docs/model.md §9, accumulated from samples and events without storing them.
 //!
 //! Maxima are found by the simulator on the integrator's dense output, including the partial
 //! step that ends at an event (see [`crate::stage::Peaks`]), and are never extrapolated; the
@@ -19,7 +19,7 @@ pub struct SolverCounts {
     pub events: usize,
 }
 
-/// The summary of one stage (MODEL.md §9 `summary.json`).
+/// The summary of one stage (docs/model.md §9 `summary.json`).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Summary {

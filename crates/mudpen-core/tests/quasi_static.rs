@@ -1,4 +1,4 @@
-//! The quasi-static rotation model against the full inertial one (MODEL.md §13): with a
+//! The quasi-static rotation model against the full inertial one (docs/model.md §13): with a
 //! physical inertia (I_y = 3 kg·m²) and viscous rotation, I_y/c_q ≈ 1 ms against a stage of
 //! about 1 s, so the inertia-free limit must agree closely. The bound asserted here is the
 //! measured error, rounded up.

@@ -1,4 +1,4 @@
-//! MODEL.md §11: the verification cases of the independent implementation (reference closure,
+//! docs/model.md §11: the verification cases of the independent implementation (reference closure,
 //! tolerance ≤ 1e-12), matched to 4 significant digits (V2 to 3).
 
 use mudpen_core::params::{BitConstants, PipeLaw, TorqueMode};
@@ -67,7 +67,7 @@ fn check(name: &str, got: &Summary, e: &Expected, rel: f64) {
     assert_eq!(got.end_reason, "equilibrium", "{name}: both DOFs end stuck");
 }
 
-/// MODEL.md asks for 4 significant digits (V2: 3). The reference values are printed to 6 (V2:
+/// docs/model.md asks for 4 significant digits (V2: 3). The reference values are printed to 6 (V2:
 /// 5) digits, and this implementation matches them to their printed rounding, so the test
 /// holds it to 2e-5 relative (V2: 2e-4), tighter than required.
 const SIG4: f64 = 2e-5;

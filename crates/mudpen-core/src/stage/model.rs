@@ -1,5 +1,5 @@
 //! The model: the right-hand side, the root functions, the samples and the mode decisions of
-//! MODEL.md §7, evaluated on a fixed-size state. No integrator lives here.
+//! docs/model.md §7, evaluated on a fixed-size state. No integrator lives here.
 
 use std::cell::Cell;
 
@@ -366,7 +366,7 @@ impl<'a> Model<'a> {
         }
     }
 
-    /// Decides the stuck DOFs in turn until neither changes (MODEL.md §7). Returns the starts.
+    /// Decides the stuck DOFs in turn until neither changes (docs/model.md §7). Returns the starts.
     pub(crate) fn decide(&self, hy: &mut Hybrid, y: &[f64]) -> [Option<EventKind>; 2] {
         let mut started = [None, None];
         for _pass in 0..3 {

@@ -7,7 +7,7 @@ use crate::summary::{Summary, SummaryBuilder};
 use super::simulator::simulate_stage;
 use super::spec::{Sample, SampleKind, StageEvent, StageObserver, StageOutcome, StageSpec};
 
-/// A recorded stage: trajectory rows, events and the MODEL.md §9 summary.
+/// A recorded stage: trajectory rows, events and the docs/model.md §9 summary.
 #[derive(Debug, Clone)]
 pub struct StageRun {
     /// Initial, output-grid, event and final samples in time order.

@@ -160,7 +160,7 @@ pub struct StageSpec {
     pub plate: GuidingPlate,
     /// Propulsion F along the bit axis, N (≥ 0).
     pub propulsion_n: f64,
-    /// Initial depth of G below the seabed, H0, m (≥ 0). MODEL.md §8 pins 1.0 m for the paper.
+    /// Initial depth of G below the seabed, H0, m (≥ 0). docs/model.md §8 pins 1.0 m for the paper.
     pub initial_depth_m: f64,
     /// The seabed and its scheduled changes.
     pub seabed: Seabed,
@@ -289,7 +289,7 @@ pub struct Sample {
     pub state: State,
     /// Depth H of G below the seabed, m (clamped ≥ 0).
     pub depth_m: f64,
-    /// P1..P5 at this state (formula values, MODEL.md §7).
+    /// P1..P5 at this state (formula values, docs/model.md §7).
     pub forces: SoilForces,
     /// Drill-pipe torque M, N·m.
     pub pipe_torque_n_m: f64,
