@@ -40,8 +40,8 @@ use crate::output::{ensure_dir, write_atomic, StageFiles};
 use crate::plots::{
     line_chart, path_with_poses, poses_at_times, LineChart, PathCase, Pose, Series,
 };
-use crate::progress::Progress;
 use crate::posterior::{Band, BandSource};
+use crate::progress::Progress;
 use crate::studies::{
     paper_cases, records, run_cases, CaseRun, PaperConstants, Record, ReferenceData, STUDIES,
 };
