@@ -49,7 +49,6 @@
 //!     inclination_deg = 70.0
 //!     [exit]
 //!     north_m = 60.0
-//!     tvd_m = 1.0
 //!     tolerance_m = 0.5
 //!     [constraints]
 //!     clearance_m = 1.5

@@ -491,7 +491,9 @@ fn plan_says_its_verdict_once() {
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(out.matches("feasible").count(), 1, "{out}");
-    assert_eq!(out.matches("stages").count(), 1, "{out}");
+    // the verdict "feasible: N stages, bore length …" once (the margins line may count steer
+    // stages against their lower bound)
+    assert_eq!(out.matches(" stages, bore length").count(), 1, "{out}");
     assert!(out.contains("clearance"), "{out}");
 }
 

@@ -66,9 +66,25 @@ fn absurd_propulsion_never_ends_in_equilibrium() {
 #[test]
 fn a_stiff_constant_set_names_its_parameters() {
     for engine in [Engine::Native, Engine::Diffsol] {
+        // An absurd stiffness is refused before the solver starts, naming the key and range.
+        let mut absurd = fast(StageSpec::paper_baseline(), engine);
+        absurd.constants.k3_n_m = 1e300;
+        match stage_summary(&absurd) {
+            Err(e @ StageError::Param(_)) => {
+                let text = e.to_string();
+                assert!(
+                    text.contains("k3_n_m") && text.contains("[0, 1e8]"),
+                    "{text}"
+                );
+            }
+            other => panic!("{engine:?}: expected a range error, got {other:?}"),
+        }
+        // Within the ranges, the stiffest spring on the lightest bit (period ~0.2 ms) spends a
+        // small step budget, and the failure names the parameters behind the time scale.
         let mut spec = fast(StageSpec::paper_baseline(), engine);
-        spec.constants.k3_n_m = 1e300;
-        spec.solver.max_steps = 2000;
+        spec.constants.k3_n_m = 1e8;
+        spec.constants.mass_kg = 0.1;
+        spec.solver.max_steps = 5;
         match stage_summary(&spec) {
             Err(e @ StageError::Stiff { .. }) => {
                 let text = e.to_string();
