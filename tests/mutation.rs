@@ -305,34 +305,13 @@ fn scratch_tree() -> tempfile::TempDir {
     dir
 }
 
-/// Mutations that fail today, as measured on this branch (issue 13), because the key has no
-/// physical range yet: accepted with an absurd result (propulsion or k_MS at 1e9 turn the bit
-/// by 10⁴ degrees or lift it out of the seabed; atol = 1e300 accepts any step), or rejected
-/// only by the solver, whose message ("ODE solver failed at t = 0", "more than 10000
-/// stick/slip events") does not name the key. They pass once the key ranges of
-/// docs/scenario.md reject them (or a solver failure names the parameters that make the
-/// problem stiff or chattering). `example:key=mutation`.
-const PENDING_RANGES: &[&str] = &[
-    "geology-change.toml:stage.propulsion_n=1e300",
-    "geology-change.toml:stage.propulsion_n=1e9",
-    "layered-seabed.toml:stage.propulsion_n=1e300",
-    "layered-seabed.toml:stage.propulsion_n=1e9",
-    "paper-baseline-calibrated.toml:stage.propulsion_n=1e300",
-    "paper-baseline-calibrated.toml:stage.propulsion_n=1e9",
-    "paper-baseline.toml:bit.c1_n_rad=1e300",
-    "paper-baseline.toml:bit.c2_n_rad2=1e300",
-    "paper-baseline.toml:bit.k1_n_m3=1e300",
-    "paper-baseline.toml:bit.k2_n_m2=1e300",
-    "paper-baseline.toml:bit.k3_n_m=1e300",
-    "paper-baseline.toml:bit.k_ms_n=1e300",
-    "paper-baseline.toml:bit.k_ms_n=1e9",
-    "paper-baseline.toml:bit.k_mtheta_n_m_rad=1e300",
-    "paper-baseline.toml:bit.plate_length_m=1e300",
-    "paper-baseline.toml:solver.atol=1e300",
-    "paper-baseline.toml:solver.atol=1e9",
-    "paper-baseline.toml:stage.propulsion_n=1e300",
-    "paper-baseline.toml:stage.propulsion_n=1e9",
-];
+/// Mutations known to fail, `example:key=mutation`. Empty: with the key ranges of
+/// docs/scenario.md and the solver's named stiff failures, every mutation of every shipped
+/// example is rejected naming its key or gives a physically meaningful result. (Before the
+/// ranges, 19 did not: propulsion or k_MS at 1e9 turned the bit by 10⁴ degrees or lifted it out
+/// of the seabed, atol = 1e300 accepted any step, and the rest failed in the solver with a
+/// message that did not name the key.) A mutation added here must say why.
+const PENDING_RANGES: &[&str] = &[];
 
 fn shipped_examples() -> Vec<(String, Kind)> {
     let mut out = Vec::new();
