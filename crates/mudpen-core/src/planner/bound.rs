@@ -1,4 +1,13 @@
-//! The planner's certificate: bounds that hold for every schedule of a wreck.
+//! The planner's certificate: estimates of what every schedule of a wreck needs.
+//!
+//! **Not yet proven bounds.** Each number below is derived for the path of the bit's axis.
+//! A steer also translates G a few decimetres along the plate, at the guiding angle to the
+//! axis, which moves the path deeper (or higher) than its turning alone allows. That term is
+//! neglected, so the numbers can be optimistic: generated crossings that a simulated witness
+//! schedule threads were labelled `geometry` with radii of 6.5 m and 7.6 m against a 10 m
+//! limit. The text therefore calls every number an *estimate*. The search uses them only to
+//! order and prune candidates; every plan it returns is verified by the full simulation, so no
+//! false "feasible" can come from them, but a "binds" verdict is not a proof of infeasibility.
 //!
 //! - **The geometric bound** ([`geometric_radius_bound`]). Along any bore the dip γ (the angle
 //!   of the path below horizontal) changes no faster than the path turns. The bend measure
@@ -22,7 +31,7 @@
 //!   change by at least the sum, and each steer changes it by at most the largest deflection
 //!   that fits the bend limit and the propulsion limits.
 //!
-//! Every number is a bound unless it is named as the best attempt.
+//! Every number is such an estimate unless it is named as the best attempt.
 
 use nalgebra::Vector3;
 
@@ -101,24 +110,24 @@ impl Bounds {
             .fold(0.0, f64::max);
         let lead = match self.binding {
             Binding::Geometry => format!(
-                "the geometry binds: to pass under the clearance envelope and reach the exit, every bore needs a bend radius of at most {radius} (bound) < minimum {:.1} m",
+                "the geometry binds: to pass under the clearance envelope and reach the exit, a bore of the bit's axis needs a bend radius of at most {radius} (estimate) < minimum {:.1} m",
                 w.min_bend_radius_m
             ),
             Binding::Dynamics => format!(
-                "the dynamics bind: no steer deflects more than {per_m:.4} rad/m (bound, at the propulsion limits) < the {:.4} rad/m the geometry needs (bound)",
+                "the dynamics bind: no steer deflects more than {per_m:.4} rad/m (estimate, at the propulsion limits) < the {:.4} rad/m the geometry needs (estimate)",
                 1.0 / self.geometric_radius_m
             ),
             Binding::StageCount => format!(
-                "the stage budget binds: to pass under the clearance envelope and reach the exit, the bore must turn its dip by at least {:.1} deg (bound), one steer turns it at most {:.1} deg (bound), so it needs at least {} steer stages (bound) > max_stages {}",
+                "the stage budget binds: to pass under the clearance envelope and reach the exit, the bore must turn its dip by at least {:.1} deg (estimate), one steer turns it at most {:.1} deg (estimate), so it needs at least {} steer stages (estimate) > max_stages {}",
                 self.turn_needed_rad.to_degrees(),
                 self.steer_max_rad.to_degrees(),
                 self.steers_lower_bound,
                 w.max_stages
             ),
-            Binding::None => "no bound rules it out".to_owned(),
+            Binding::None => "no estimate rules it out".to_owned(),
         };
         format!(
-            "{lead}; geometric bound radius {radius}, turn needed {:.1} deg, at least {} steer stages (bounds)",
+            "{lead}; geometric bound radius {radius}, turn needed {:.1} deg, at least {} steer stages (estimates, neglecting the steers' translation)",
             self.turn_needed_rad.to_degrees(),
             self.steers_lower_bound
         )

@@ -626,7 +626,7 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
     let report = match chosen {
         Some(mut r) => {
             r.reason = format!(
-                "{}; {} steer stages against a lower bound of {} (bound)",
+                "{}; {} steer stages against an estimated lower bound of {} (estimate)",
                 r.reason,
                 steers(&r.schedule),
                 bounds.steers_lower_bound

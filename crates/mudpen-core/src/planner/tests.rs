@@ -329,7 +329,11 @@ fn cause6_infeasible_with_a_certificate() {
             "{}",
             p.report.reason
         );
-        assert!(p.report.reason.contains("(bound)"), "{}", p.report.reason);
+        assert!(
+            p.report.reason.contains("(estimate)"),
+            "{}",
+            p.report.reason
+        );
     }
     let mut w = seabed_wreck();
     w.hull = HullProfile::boxed(30.0, 22.0, 9.0, 2.0);
@@ -337,7 +341,10 @@ fn cause6_infeasible_with_a_certificate() {
     let p = plan(&w).unwrap();
     assert!(!p.report.feasible);
     let r = &p.report.reason;
-    assert!(r.contains("(bounds)") && r.contains("best attempt"), "{r}");
+    assert!(
+        r.contains("(estimates") && r.contains("best attempt"),
+        "{r}"
+    );
 }
 
 /// The geometric bound holds for every feasible plan: a plan never bends more gently than it.
