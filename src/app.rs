@@ -158,7 +158,14 @@ pub fn other_command_for(path: &Path, expected: InputKind) -> Option<String> {
 /// );
 /// ```
 pub fn error_report(err: &anyhow::Error) -> String {
-    let parts: Vec<String> = err.chain().map(|e| e.to_string()).collect();
+    join_error_parts(err.chain().map(|e| e.to_string()))
+}
+
+/// The pieces of an error chain (outermost first) joined as [`error_report`] joins them: each
+/// piece once, `: ` between them, a piece left out when a later one already contains it. The
+/// Python bindings use it so that their messages are the CLI's.
+pub fn join_error_parts<I: IntoIterator<Item = String>>(parts: I) -> String {
+    let parts: Vec<String> = parts.into_iter().collect();
     let mut out = String::new();
     for (i, part) in parts.iter().enumerate() {
         let part = part.trim();

@@ -151,10 +151,10 @@ fn schedule_err(py: Python<'_>, e: &ScheduleError, message: String) -> PyErr {
 }
 
 /// Maps a command's error to Python: the first scenario or schedule error in the chain picks
-/// the exception class; the text is always the CLI's (`{err:#}`, what `mudpen` prints after
-/// `error: `).
+/// the exception class; the text is always the CLI's ([`mudpen::app::error_report`], what
+/// `mudpen` prints after `error: `).
 fn command_err(py: Python<'_>, err: &anyhow::Error) -> PyErr {
-    let message = format!("{err:#}");
+    let message = mudpen::app::error_report(err);
     for cause in err.chain() {
         if let Some(e) = cause.downcast_ref::<ScenarioError>() {
             return scenario_err(py, e, message);
@@ -365,16 +365,17 @@ impl Source {
     }
 }
 
-/// An error and its sources joined by `: `, as anyhow's `{:#}` prints them.
-fn chain_text(e: &(dyn std::error::Error + 'static)) -> String {
-    let mut text = e.to_string();
+/// An error and its sources (after `lead`, the file, if any), joined as the CLI prints them
+/// ([`mudpen::app::join_error_parts`]).
+fn chain_text(lead: Option<String>, e: &(dyn std::error::Error + 'static)) -> String {
+    let mut parts: Vec<String> = lead.into_iter().collect();
+    parts.push(e.to_string());
     let mut cause = e.source();
     while let Some(c) = cause {
-        text.push_str(": ");
-        text.push_str(&c.to_string());
+        parts.push(c.to_string());
         cause = c.source();
     }
-    text
+    mudpen::app::join_error_parts(parts)
 }
 
 fn with_file_context<T>(
@@ -383,12 +384,9 @@ fn with_file_context<T>(
     r: Result<T, ScenarioError>,
 ) -> PyResult<T> {
     r.map_err(|e| {
-        // as `mudpen run` words it (`{:#}` of the error with the file as context): the file,
+        // as `mudpen run` words it (the file as context, each piece of the chain once): the file,
         // then the error and each of its sources
-        let message = match path {
-            Some(p) => format!("{}: {}", p.display(), chain_text(&e)),
-            None => chain_text(&e),
-        };
+        let message = chain_text(path.map(|p| p.display().to_string()), &e);
         scenario_err(py, &e, message)
     })
 }
