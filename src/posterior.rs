@@ -1256,16 +1256,9 @@ pub fn identifiability(
 // `mudpen posterior`: files, pool, progress
 // ---------------------------------------------------------------------------------------------
 
-/// Options of `mudpen posterior` that are not in the config file.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct PosteriorOptions {
-    /// Overrides the config's seed.
-    pub seed: Option<u64>,
-    /// Size of the rayon pool; `None`: one thread per core. Results do not depend on it.
-    pub threads: Option<usize>,
-    /// Draw a progress bar on stderr (only if stderr is a terminal).
-    pub progress: bool,
-}
+/// Options of `mudpen posterior` that are not in the config file: the same seed override,
+/// pool size and progress switch as `mudpen calibrate`'s, so one type serves both.
+pub type PosteriorOptions = crate::calibrate::CalibrateOptions;
 
 /// What `mudpen posterior` found, for the terminal line.
 #[derive(Debug, Clone)]
