@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mudpen_core::stage::{run_stage, StageRun};
+use mudpen_core::stage::StageRun;
 
 use crate::output::{ensure_dir, StageFiles};
 use crate::scenario::{load_scenario, Scenario};
@@ -43,7 +43,10 @@ pub fn run_command(scenario_path: &Path, out: &Path, opts: RunOptions) -> Result
         }
     };
     let spec = &scenario.spec;
-    let run = run_stage(spec).with_context(|| format!("simulating {}", scenario_path.display()))?;
+    // validated once, by the parse: it runs without being checked again
+    let run = spec
+        .run()
+        .with_context(|| format!("simulating {}", scenario_path.display()))?;
     let mut files = StageFiles::render(&run)?;
     if opts.plots {
         let figs = crate::plots::stage_figures(

@@ -474,7 +474,7 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
                 }
             }
             let sc = load_scenario(&base_path).map_err(included)?;
-            let mut spec = sc.spec;
+            let mut spec = sc.spec.into_inner();
             spec.solver.output_interval_s = None; // the fast path: no trajectory
             if let Some(o) = &e.solver {
                 o.apply(&mut spec.solver)?;

@@ -51,7 +51,7 @@ use std::path::{Path, PathBuf};
 use mudpen_core::error::ParamError;
 use mudpen_core::params::{BitConstants, GuidingPlate};
 use mudpen_core::soil::{GeologyChange, Layer, PassiveCoefficient, Seabed, Soil, PRESET_NAMES};
-use mudpen_core::stage::{SolverOptions, StageSpec};
+use mudpen_core::stage::{SolverOptions, StageSpec, ValidStageSpec};
 
 use crate::studies::PaperConstants;
 use serde::de::{self, DeserializeOwned, Deserializer, MapAccess, Unexpected, Visitor};
@@ -78,8 +78,9 @@ pub const NO_OUTPUT_GRID: &str = "none";
 pub struct Scenario {
     /// The optional `title` key, for reports and plot captions.
     pub title: Option<String>,
-    /// The validated stage (SI units, radians).
-    pub spec: StageSpec,
+    /// The validated stage (SI units, radians): it runs without being checked again
+    /// ([`ValidStageSpec::run`]).
+    pub spec: ValidStageSpec,
 }
 
 /// Parses and validates a scenario from TOML text. Pure: no I/O.
@@ -563,10 +564,9 @@ impl ScenarioToml {
             solver,
             depth_gradient: [0.0, 1.0],
         };
-        spec.validate()?;
         Ok(Scenario {
             title: self.title.clone(),
-            spec,
+            spec: ValidStageSpec::new(spec)?,
         })
     }
 }

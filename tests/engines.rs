@@ -23,7 +23,7 @@ fn stage_examples_agree_on_both_engines() {
         "examples/layered-seabed.toml",
         "examples/geology-change.toml",
     ] {
-        let mut spec = load_scenario(Path::new(ex)).unwrap().spec;
+        let mut spec = load_scenario(Path::new(ex)).unwrap().spec.into_inner();
         spec.solver.engine = Engine::Diffsol;
         let d = run_stage(&spec).unwrap();
         spec.solver.engine = Engine::Native;

@@ -290,7 +290,7 @@ fn scenario_holds(name: &str, text: &str) -> Result<(), TestCaseError> {
         mudpen::scenario::parse_scenario_in(&t, Some(&dir)).ok()
     })?;
     match parsed {
-        Some(sc) => stage_holds(sc.spec, &format!("stage of mutated {name}")),
+        Some(sc) => stage_holds(sc.spec.into_inner(), &format!("stage of mutated {name}")),
         None => Ok(()),
     }
 }

@@ -32,8 +32,8 @@ use nalgebra::{Rotation3, Unit, Vector3};
 
 use crate::error::{ParamError, StageError};
 use crate::params::{BitConstants, GuidingPlate};
-use crate::soil::{Layer, Seabed};
-use crate::stage::{run_stage, stage_summary, SolverOptions, StageSpec};
+use crate::soil::{validate_layers, Layer, Seabed};
+use crate::stage::{OutputGrid, SolverOptions, StageSpec, ValidStageSpec};
 use crate::summary::Summary;
 
 /// Unit vector pointing down (TVD) in (N, E, TVD).
@@ -83,11 +83,8 @@ impl BoreSpec {
     pub fn validate(&self) -> Result<(), ParamError> {
         self.constants.validate("bit")?;
         self.plate.validate("plate")?;
-        Seabed {
-            layers: self.layers.clone(),
-            changes: vec![],
-        }
-        .validate("seabed")?;
+        // the seabed of every steer stage: these layers, no changes in time
+        validate_layers(&self.layers, "seabed.layers")?;
         self.solver.validate("solver")?;
         for (i, v) in self.entry_m.iter().enumerate() {
             if !v.is_finite() {
@@ -130,6 +127,156 @@ impl BoreSpec {
         }
         Ok(())
     }
+}
+
+/// A [`BoreSpec`] whose inputs passed [`BoreSpec::validate`], with the stage spec its steer
+/// stages share built (and validated) once.
+///
+/// The only way to get one is [`ValidBoreSpec::new`] (or `TryFrom<BoreSpec>`). Its runs
+/// ([`ValidBoreSpec::run`], [`ValidBoreSpec::run_from`]) check only their schedule, and each
+/// steer stage changes the shared stage spec's propulsion, depth and depth gradient in place:
+/// no steer stage rebuilds, clones or re-validates the seabed. It reads as a [`BoreSpec`]
+/// (`Deref`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidBoreSpec {
+    spec: BoreSpec,
+    /// The steer stages' spec: the bore's constants, plate, layers and solver.
+    stage: ValidStageSpec,
+}
+
+impl ValidBoreSpec {
+    /// Validates `spec` ([`BoreSpec::validate`]).
+    pub fn new(spec: BoreSpec) -> Result<Self, ParamError> {
+        spec.validate()?;
+        let stage = ValidStageSpec::derived(StageSpec {
+            constants: spec.constants,
+            plate: spec.plate,
+            propulsion_n: 0.0,
+            initial_depth_m: spec.entry_m.z.max(0.0),
+            seabed: Seabed {
+                layers: spec.layers.clone(),
+                changes: vec![],
+            },
+            solver: spec.solver,
+            depth_gradient: [0.0, 1.0],
+        });
+        Ok(Self { spec, stage })
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &BoreSpec {
+        &self.spec
+    }
+
+    /// The spec, to change it (it must be validated again to run).
+    pub fn into_inner(self) -> BoreSpec {
+        self.spec
+    }
+
+    /// The entry pose.
+    pub fn entry_pose(&self) -> BitPose {
+        entry_pose(&self.spec)
+    }
+
+    /// Simulates a bore schedule from the entry; checks the schedule ([`validate_stage`]).
+    pub fn run(&self, schedule: &[BoreStage], detail: Detail) -> Result<BoreRun, StageError> {
+        self.run_from(&self.entry_pose(), schedule, detail)
+    }
+
+    /// Simulates a bore schedule from an arbitrary pose (e.g. a position fix during a job);
+    /// checks the schedule ([`validate_stage`]). Stage indices in the records count from 0 at
+    /// `start`.
+    pub fn run_from(
+        &self,
+        start: &BitPose,
+        schedule: &[BoreStage],
+        detail: Detail,
+    ) -> Result<BoreRun, StageError> {
+        for (i, s) in schedule.iter().enumerate() {
+            validate_stage(s, i)?;
+        }
+        self.run_checked(start, schedule, detail)
+    }
+
+    /// [`Self::run_from`] of a schedule the crate built from validated inputs (the planner's
+    /// shots: toolfaces it chose, propulsions between validated limits, finite lengths ≥ 0);
+    /// debug builds check the claim.
+    pub(crate) fn run_derived(
+        &self,
+        start: &BitPose,
+        schedule: &[BoreStage],
+        detail: Detail,
+    ) -> Result<BoreRun, StageError> {
+        debug_assert!(schedule
+            .iter()
+            .enumerate()
+            .all(|(i, s)| validate_stage(s, i).is_ok()));
+        self.run_checked(start, schedule, detail)
+    }
+
+    /// The stage spec of a steer stage from `pose`, with the steer's axis t and toolface
+    /// direction d. `propulsion_n` must be valid (finite, ≥ 0); debug builds check it.
+    pub(crate) fn steer_stage(
+        &self,
+        pose: &BitPose,
+        toolface_rad: f64,
+        propulsion_n: f64,
+    ) -> (ValidStageSpec, Vector3<f64>, Vector3<f64>) {
+        let mut stage = self.stage.clone();
+        let (t, d) = set_steer(&mut stage, pose, toolface_rad, propulsion_n);
+        (stage, t, d)
+    }
+
+    /// The bore with its solver tolerances loosened to at least `rtol` and `atol` (valid
+    /// tolerances themselves): the planner's search copy.
+    pub(crate) fn loosened(&self, rtol: f64, atol: f64) -> Self {
+        let mut out = self.clone();
+        out.spec.solver.rtol = out.spec.solver.rtol.max(rtol);
+        out.spec.solver.atol = out.spec.solver.atol.max(atol);
+        out.stage.loosen_tolerances(rtol, atol);
+        out
+    }
+
+    fn run_checked(
+        &self,
+        start: &BitPose,
+        schedule: &[BoreStage],
+        detail: Detail,
+    ) -> Result<BoreRun, StageError> {
+        let mut stage_spec = self.stage.clone();
+        run_schedule(self, &mut stage_spec, start, schedule, detail)
+    }
+}
+
+impl std::ops::Deref for ValidBoreSpec {
+    type Target = BoreSpec;
+    fn deref(&self) -> &BoreSpec {
+        &self.spec
+    }
+}
+
+impl TryFrom<BoreSpec> for ValidBoreSpec {
+    type Error = ParamError;
+    fn try_from(spec: BoreSpec) -> Result<Self, ParamError> {
+        Self::new(spec)
+    }
+}
+
+/// Points the shared steer-stage spec at a steer from `pose`; returns (t, d).
+fn set_steer(
+    stage: &mut ValidStageSpec,
+    pose: &BitPose,
+    toolface_rad: f64,
+    propulsion_n: f64,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let t = pose.axis();
+    let d = toolface_direction(&t, toolface_rad);
+    stage.set_steer(
+        propulsion_n,
+        pose.position_m.z.max(0.0),
+        [t.dot(&DOWN).clamp(-1.0, 1.0), d.dot(&DOWN).clamp(-1.0, 1.0)],
+    );
+    (t, d)
 }
 
 /// Validates one stage of a schedule; `index` names it in errors.
@@ -334,6 +481,10 @@ pub fn entry_pose(spec: &BoreSpec) -> BitPose {
 }
 
 /// Simulates a bore schedule from the entry.
+///
+/// Validates `spec` and the schedule first. A bore run more than once (a planner, an ensemble)
+/// validates its spec once instead, as a [`ValidBoreSpec`], and runs through
+/// [`ValidBoreSpec::run`].
 pub fn run_bore(
     spec: &BoreSpec,
     schedule: &[BoreStage],
@@ -343,17 +494,24 @@ pub fn run_bore(
 }
 
 /// Simulates a bore schedule from an arbitrary pose (e.g. a position fix during a job).
-/// Stage indices in the records count from 0 at `start`.
+/// Stage indices in the records count from 0 at `start`. Validates `spec` and the schedule
+/// first (see [`run_bore`]).
 pub fn run_bore_from(
     spec: &BoreSpec,
     start: &BitPose,
     schedule: &[BoreStage],
     detail: Detail,
 ) -> Result<BoreRun, StageError> {
-    spec.validate()?;
-    for (i, s) in schedule.iter().enumerate() {
-        validate_stage(s, i)?;
-    }
+    ValidBoreSpec::new(spec.clone())?.run_from(start, schedule, detail)
+}
+
+fn run_schedule(
+    spec: &ValidBoreSpec,
+    stage_spec: &mut ValidStageSpec,
+    start: &BitPose,
+    schedule: &[BoreStage],
+    detail: Detail,
+) -> Result<BoreRun, StageError> {
     let mut pose = *start;
     let mut stations = vec![BoreStation {
         md_m: pose.md_m,
@@ -367,7 +525,7 @@ pub fn run_bore_from(
     let mut stages = Vec::with_capacity(schedule.len());
     let mut surfaced = None;
     for (index, stage) in schedule.iter().enumerate() {
-        let (next, record) = advance(spec, &pose, index, stage, detail, &mut stations)?;
+        let (next, record) = advance(spec, stage_spec, &pose, index, stage, detail, &mut stations)?;
         let reached_seabed = record.surfaced
             || (next.position_m.z <= SURFACE_TOL_M
                 && next.position_m.z < pose.position_m.z
@@ -418,7 +576,9 @@ pub fn run_bore_from(
     })
 }
 
-/// The stage spec of a steer stage from `pose` (exposed for tests and sensitivities).
+/// The stage spec of a steer stage from `pose` (exposed for tests and sensitivities). It is
+/// not validated: a run of it validates it ([`crate::stage::run_stage`]); inside the crate a
+/// bore's steer stages come from [`ValidBoreSpec`] and are not checked again.
 pub fn steer_stage_spec(
     spec: &BoreSpec,
     pose: &BitPose,
@@ -444,6 +604,7 @@ pub fn steer_stage_spec(
 
 fn advance(
     spec: &BoreSpec,
+    stage_spec: &mut ValidStageSpec,
     pose: &BitPose,
     index: usize,
     stage: &BoreStage,
@@ -490,7 +651,7 @@ fn advance(
             toolface_rad,
             propulsion_n,
         } => {
-            let (stage_spec, t, d) = steer_stage_spec(spec, pose, toolface_rad, propulsion_n);
+            let (t, d) = set_steer(stage_spec, pose, toolface_rad, propulsion_n);
             let alpha = spec.plate.guiding_angle_rad;
             let place = |xi: f64, zeta: f64| pose.position_m + t * xi + d * zeta;
             let dir = |beta: f64| t * beta.cos() + d * beta.sin();
@@ -500,23 +661,25 @@ fn advance(
                 Detail::StageEnds => {
                     // no output grid: the stage end is the same to the bit, and a grid the
                     // caller never sees cost 59 % of a closed-loop sample's instructions
-                    let mut fast = stage_spec.clone();
-                    fast.solver.output_interval_s = None;
-                    let summary = stage_summary(&fast)?;
+                    let grid = stage_spec.solver.output_interval_s;
+                    stage_spec.set_output_grid(OutputGrid::None);
+                    let summary = stage_spec.summary();
+                    stage_spec.set_output_grid(OutputGrid::Restore(grid));
+                    let summary = summary?;
                     let theta = summary.theta_final_deg.to_radians();
                     let end_z = place(summary.x_final_m, summary.z_final_m).z;
                     // G's height along the plate is monotone unless its direction turns from
                     // up to down inside the stage (then it can poke out and back)
                     let hump = dir(alpha).z < 0.0 && dir(alpha + theta).z > 0.0;
                     if end_z < -SURFACE_TOL_M || hump {
-                        let run = run_stage(&stage_spec)?;
+                        let run = stage_spec.run()?;
                         (run.summary.clone(), Some(run))
                     } else {
                         (summary, None)
                     }
                 }
                 Detail::Stations => {
-                    let run = run_stage(&stage_spec)?;
+                    let run = stage_spec.run()?;
                     (run.summary.clone(), Some(run))
                 }
             };
@@ -694,6 +857,7 @@ pub fn max_axis_curvature(stations: &[BoreStation], window_m: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::soil::Soil;
+    use crate::stage::run_stage;
     use std::f64::consts::{FRAC_PI_2, PI};
 
     fn spec() -> BoreSpec {

@@ -21,7 +21,7 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::bore::{run_bore, BoreSpec, BoreStage, Detail};
+use crate::bore::{BoreSpec, BoreStage, Detail, ValidBoreSpec};
 use crate::error::StageError;
 use crate::params::{BitConstants, GuidingPlate};
 use crate::planner::bound::geometric_radius_bound;
@@ -94,7 +94,7 @@ fn soil(name: &str) -> Soil {
 /// A random steer within the limits whose deflection fits the bend budget (at most 8 tries at
 /// lower propulsions), appended to `sched`.
 fn witness_steer(
-    bore: &BoreSpec,
+    bore: &ValidBoreSpec,
     sched: &mut Vec<BoreStage>,
     toolface_rad: f64,
     rng: &mut Xoshiro256PlusPlus,
@@ -108,7 +108,7 @@ fn witness_steer(
             toolface_rad,
             propulsion_n: f,
         });
-        let run = run_bore(bore, sched, Detail::StageEnds)?;
+        let run = bore.run(sched, Detail::StageEnds)?;
         let theta = run.stages.last().map_or(0.0, |r| r.deflection_rad);
         if theta <= cap || f <= PROPULSION_MIN_N {
             return Ok(());
@@ -180,6 +180,7 @@ fn attempt(
         },
         drill_station_spacing_m: 0.5,
     };
+    let bore = ValidBoreSpec::new(bore)?;
     // the witness: drops, a tangent, builds until it rises, a drill to the seabed
     let mut sched = Vec::new();
     let lateral = if rng.random_bool(0.5) {
@@ -209,7 +210,7 @@ fn attempt(
     loop {
         witness_steer(&bore, &mut sched, lateral, rng)?;
         builds += 1;
-        let run = run_bore(&bore, &sched, Detail::StageEnds)?;
+        let run = bore.run(&sched, Detail::StageEnds)?;
         if run.surfaced.is_some() {
             return Ok(None); // came out during the build: draw again
         }
@@ -220,7 +221,7 @@ fn attempt(
             length_m: spacing(rng),
         });
     }
-    let run = run_bore(&bore, &sched, Detail::StageEnds)?;
+    let run = bore.run(&sched, Detail::StageEnds)?;
     let t = run.end.axis();
     if t.z >= -1e-3 {
         return Ok(None);
@@ -228,7 +229,7 @@ fn attempt(
     sched.push(BoreStage::Drill {
         length_m: run.end.position_m.z.max(0.0) / -t.z,
     });
-    let dense = run_bore(&bore, &sched, Detail::Stations)?;
+    let dense = bore.run(&sched, Detail::Stations)?;
     let Some(out) = dense.surfaced else {
         return Ok(None);
     };
@@ -260,7 +261,7 @@ fn attempt(
     let hull = HullProfile::boxed_listed(centre, beam, keel, bilge, list);
     let drilled: Vec<BoreStage> = dense.stages.iter().map(|r| r.stage).collect();
     let mut wreck = WreckSpec {
-        bore,
+        bore: bore.into_inner(),
         hull,
         exit_m: Vector3::new(exit.x, exit.y, 0.0),
         exit_tolerance_m: EXIT_TOLERANCE_M,
@@ -334,7 +335,7 @@ mod tests {
                 let a = generate(seed, &o).unwrap();
                 assert_eq!(a, generate(seed, &o).unwrap());
                 let w = a.witness.as_ref().unwrap();
-                let run = run_bore(&a.wreck.bore, w, Detail::Stations).unwrap();
+                let run = crate::bore::run_bore(&a.wreck.bore, w, Detail::Stations).unwrap();
                 let r = BoreReport::assess(&a.wreck, w.clone(), run);
                 assert!(r.feasible, "seed {seed}: {}", r.reason);
                 let bad = generate(seed, &GeneratorOptions::v1(seabed, false)).unwrap();

@@ -28,7 +28,7 @@ use nalgebra::Vector3;
 
 use crate::bore::{
     attitude_from_axes, inc_azi, run_bore_from, tangent, toolface_direction, BitPose, BoreStage,
-    BoreStation, Detail,
+    BoreStation, Detail, ValidBoreSpec,
 };
 use crate::error::{ParamError, StageError};
 use crate::key::{ParamKey, SoilProperty};
@@ -436,7 +436,8 @@ pub fn closed_loop<F: FnMut() -> f64>(
         ..nominal.clone()
     };
     let budget = nominal.max_stages;
-    let mut pose = crate::bore::entry_pose(&truth.bore);
+    let truth_bore = ValidBoreSpec::new(truth.bore.clone())?;
+    let mut pose = truth_bore.entry_pose();
     let mut remaining: Vec<BoreStage> = schedule.to_vec();
     remaining.reverse(); // pop from the back
     let mut stations: Vec<BoreStation> = Vec::new();
@@ -445,7 +446,7 @@ pub fn closed_loop<F: FnMut() -> f64>(
         if done >= budget {
             break;
         }
-        let run = run_bore_from(&truth.bore, &pose, &[stage], Detail::Stations)?;
+        let run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
         let skip = usize::from(!stations.is_empty()); // the entry station repeats the last one
         stations.extend_from_slice(&run.stations[skip..]);
         pose = run.end;
@@ -465,7 +466,7 @@ pub fn closed_loop<F: FnMut() -> f64>(
         }
     }
     if stations.is_empty() {
-        let run = run_bore_from(&truth.bore, &pose, &[], Detail::Stations)?;
+        let run = truth_bore.run_from(&pose, &[], Detail::Stations)?;
         stations = run.stations;
     }
     Ok(assess(truth, &stations, &pose, done, replans))
@@ -633,7 +634,8 @@ pub fn job_loop<F: FnMut() -> f64>(
         ..nominal.clone()
     };
     let budget = nominal.max_stages;
-    let mut pose = crate::bore::entry_pose(&truth.bore);
+    let truth_bore = ValidBoreSpec::new(truth.bore.clone())?;
+    let mut pose = truth_bore.entry_pose();
     let entry = crate::bore::entry_pose(&nominal.bore);
     let mut est = PoseEstimate {
         md_m: 0.0,
@@ -661,7 +663,7 @@ pub fn job_loop<F: FnMut() -> f64>(
     let (mut done, mut replans, mut kept) = (0usize, 0usize, 0usize);
     while !remaining.is_empty() && done < budget {
         let stage = remaining.remove(0);
-        let run = run_bore_from(&truth.bore, &pose, &[stage], Detail::Stations)?;
+        let run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
         let skip = usize::from(!stations.is_empty());
         stations.extend_from_slice(&run.stations[skip..]);
         pose = run.end;
@@ -733,7 +735,7 @@ pub fn job_loop<F: FnMut() -> f64>(
         }
     }
     if stations.is_empty() {
-        stations = run_bore_from(&truth.bore, &pose, &[], Detail::Stations)?.stations;
+        stations = truth_bore.run_from(&pose, &[], Detail::Stations)?.stations;
     }
     Ok(JobTrace {
         outcome: assess(truth, &stations, &pose, done, replans),

@@ -232,7 +232,8 @@ impl Seabed {
     }
 }
 
-fn validate_layers(layers: &[Layer], prefix: &str) -> Result<(), ParamError> {
+/// Checks a layer list (ordering, tops, soils); `prefix` names the list (`seabed.layers`).
+pub(crate) fn validate_layers(layers: &[Layer], prefix: &str) -> Result<(), ParamError> {
     if layers.is_empty() {
         return Err(ParamError::new(prefix, 0.0, "at least one soil layer"));
     }

@@ -65,7 +65,8 @@ pub use bound::Bounds;
 use nalgebra::Vector3;
 
 use crate::bore::{
-    entry_pose, stage_bend_curvature, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, Surfacing,
+    entry_pose, stage_bend_curvature, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation,
+    Surfacing, ValidBoreSpec,
 };
 use crate::error::{ParamError, StageError};
 
@@ -282,9 +283,16 @@ impl WreckSpec {
         })
     }
 
-    /// Validates every input.
+    /// Validates every input: the bore ([`BoreSpec::validate`]), then the rest
+    /// ([`Self::validate_job`]).
     pub fn validate(&self) -> Result<(), ParamError> {
         self.bore.validate()?;
+        self.validate_job()
+    }
+
+    /// Validates everything but the bore: the hull, the exit, the constraints and the search
+    /// settings.
+    pub fn validate_job(&self) -> Result<(), ParamError> {
         self.hull.validate("hull.profile")?;
         for (i, v) in self.exit_m.iter().enumerate() {
             if !v.is_finite() {
@@ -679,12 +687,13 @@ pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
 /// Plans the rest of a job from `start` (a position fix), with at most `max_stages` stages.
 /// The returned run starts at `start`; MD continues from `start.md_m`.
 pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Plan, StageError> {
-    w.validate()?;
+    let bore = ValidBoreSpec::new(w.bore.clone())?;
+    w.validate_job()?;
     let judge = WreckSpec {
         max_stages,
         ..w.clone()
     };
-    search::run(&judge, start)
+    search::run(&judge, &bore, start)
 }
 
 /// The schedule as drilled by `run`: the stages after the surfacing one dropped, and a drill

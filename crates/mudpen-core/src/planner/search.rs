@@ -10,11 +10,11 @@ use rayon::prelude::*;
 use super::bound::{bounds, Binding, CapacityRow};
 use super::{as_drilled, assess, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
-    attitude_from_axes, high_side, run_bore_from, steer_stage_spec, toolface_direction, BitPose,
-    BoreRun, BoreStage, BoreStation, Detail, StageRecord, StationKind,
+    attitude_from_axes, high_side, toolface_direction, BitPose, BoreRun, BoreStage, BoreStation,
+    Detail, StageRecord, StationKind, ValidBoreSpec,
 };
 use crate::error::StageError;
-use crate::stage::stage_summary;
+use crate::stage::OutputGrid;
 
 /// Relative tolerance of the search's shots (looser than a scenario's default 1e-8: stage ends
 /// move by < 1e-5 m). Every kept schedule is judged again at the scenario's own tolerance.
@@ -37,13 +37,16 @@ type Row = Vec<(f64, f64)>;
 /// simulated from a horizontal bit at the cell's depth and filled lazily.
 pub struct ResponseTable {
     spec: WreckSpec,
+    /// `spec.bore`, validated.
+    bore: ValidBoreSpec,
     levels: Vec<f64>,
     cells: Mutex<HashMap<(bool, i64), Row>>,
 }
 
 impl ResponseTable {
-    /// An empty table for `w` (its propulsion limits and `search.propulsion_levels`).
-    pub fn new(w: &WreckSpec) -> Self {
+    /// An empty table for `w` (its propulsion limits and `search.propulsion_levels`), whose
+    /// bore `bore` is `w.bore` validated.
+    pub fn new(w: &WreckSpec, bore: &ValidBoreSpec) -> Self {
         let n = w.search.propulsion_levels.max(2);
         let levels = (0..n)
             .map(|i| {
@@ -53,6 +56,7 @@ impl ResponseTable {
             .collect();
         Self {
             spec: w.clone(),
+            bore: bore.clone(),
             levels,
             cells: Mutex::new(HashMap::new()),
         }
@@ -73,9 +77,9 @@ impl ResponseTable {
         let tf = if up { 0.0 } else { PI };
         let mut row = Vec::with_capacity(self.levels.len());
         for &f in &self.levels {
-            let (mut st, _, _) = steer_stage_spec(&self.spec.bore, &pose, tf, f);
-            st.solver.output_interval_s = None;
-            let s = stage_summary(&st)?;
+            let (mut st, _, _) = self.bore.steer_stage(&pose, tf, f);
+            st.set_output_grid(OutputGrid::None);
+            let s = st.summary()?;
             row.push((s.theta_final_deg.to_radians(), s.s_final_m));
         }
         self.cells
@@ -174,6 +178,8 @@ impl Shape {
 struct Ctx {
     /// The judge's wreck at the search's tolerance.
     fast: WreckSpec,
+    /// Its bore, validated.
+    fast_bore: ValidBoreSpec,
     table: ResponseTable,
     start: BitPose,
     kmax: f64,
@@ -196,7 +202,9 @@ impl Ctx {
         schedule: &mut Vec<BoreStage>,
         run: &mut BoreRun,
     ) -> Result<bool, StageError> {
-        let one = run_bore_from(&self.fast.bore, pose, &[stage], Detail::StageEnds)?;
+        let one = self
+            .fast_bore
+            .run_derived(pose, &[stage], Detail::StageEnds)?;
         self.append(pose, stage, one, schedule, run);
         Ok(run.surfaced.is_none())
     }
@@ -248,7 +256,9 @@ impl Ctx {
                 toolface_rad: tf,
                 propulsion_n: f,
             };
-            let r = run_bore_from(&self.fast.bore, pose, &[stage], Detail::StageEnds)?;
+            let r = self
+                .fast_bore
+                .run_derived(pose, &[stage], Detail::StageEnds)?;
             let theta = r.stages[0].deflection_rad;
             let over = theta > cap && f > lo;
             one = Some((stage, r));
@@ -518,14 +528,21 @@ fn infeasible_score(w: &WreckSpec, a: &Assessment, kmax: f64) -> (u8, f64) {
 }
 
 /// The search (see the module doc of [`super`]): `judge` is the wreck with the stage budget
-/// of this plan.
-pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError> {
-    let mut fast = judge.clone();
-    fast.bore.solver.rtol = fast.bore.solver.rtol.max(SEARCH_RTOL);
-    fast.bore.solver.atol = fast.bore.solver.atol.max(SEARCH_RTOL * 1e-2);
+/// of this plan, and `judge_bore` its bore, validated.
+pub(super) fn run(
+    judge: &WreckSpec,
+    judge_bore: &ValidBoreSpec,
+    start: &BitPose,
+) -> Result<Plan, StageError> {
+    let fast_bore = judge_bore.loosened(SEARCH_RTOL, SEARCH_RTOL * 1e-2);
+    let fast = WreckSpec {
+        bore: fast_bore.spec().clone(),
+        ..judge.clone()
+    };
     let ctx = Ctx {
-        table: ResponseTable::new(&fast),
+        table: ResponseTable::new(&fast, &fast_bore),
         fast,
+        fast_bore,
         start: *start,
         kmax: 1.0 / judge.min_bend_radius_m,
     };
@@ -604,7 +621,7 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
                 .then(a.run.end.md_m.total_cmp(&b.run.end.md_m))
         });
         for shot in feasible {
-            let dense = run_bore_from(&judge.bore, start, &shot.schedule, Detail::Stations)?;
+            let dense = judge_bore.run_derived(start, &shot.schedule, Detail::Stations)?;
             let report = BoreReport::assess(judge, as_drilled(&dense), dense);
             if report.feasible {
                 chosen = Some(report);
@@ -635,7 +652,7 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
         }
         None => {
             let schedule = best_any.map(|(_, s)| s).unwrap_or_default();
-            let dense = run_bore_from(&judge.bore, start, &schedule, Detail::Stations)?;
+            let dense = judge_bore.run_derived(start, &schedule, Detail::Stations)?;
             let mut r = BoreReport::assess(judge, as_drilled(&dense), dense);
             r.feasible = false;
             let attempt = assess(judge, &r.schedule, &r.run);

@@ -41,7 +41,8 @@ mod tsit5;
 pub use peaks::Peaks;
 pub use run::{run_stage, stage_summary, Recorder, StageRun};
 pub use simulator::{simulate_stage, RhsProbe, StageSimulator, StageStep};
+pub(crate) use spec::OutputGrid;
 pub use spec::{
     EndReason, Engine, EventKind, Sample, SampleKind, SolverOptions, SolverStats, StageEvent,
-    StageObserver, StageOutcome, StageSpec, State, MAX_DEFLECTION_RAD, NSTATES,
+    StageObserver, StageOutcome, StageSpec, State, ValidStageSpec, MAX_DEFLECTION_RAD, NSTATES,
 };

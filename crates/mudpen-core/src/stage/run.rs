@@ -4,8 +4,10 @@
 use crate::error::StageError;
 use crate::summary::{Summary, SummaryBuilder};
 
-use super::simulator::simulate_stage;
-use super::spec::{Sample, SampleKind, StageEvent, StageObserver, StageOutcome, StageSpec};
+use super::simulator::simulate_unchecked;
+use super::spec::{
+    Sample, SampleKind, StageEvent, StageObserver, StageOutcome, StageSpec, ValidStageSpec,
+};
 
 /// A recorded stage: trajectory rows, events and the docs/model.md §9 summary.
 #[derive(Debug, Clone)]
@@ -56,8 +58,13 @@ impl StageObserver for Recorder {
 /// assert!(run.summary.theta_final_deg > 5.0);
 /// ```
 pub fn run_stage(spec: &StageSpec) -> Result<StageRun, StageError> {
+    spec.validate()?;
+    run_unchecked(spec)
+}
+
+fn run_unchecked(spec: &StageSpec) -> Result<StageRun, StageError> {
     let mut obs = (Recorder::default(), SummaryBuilder::default());
-    let outcome = simulate_stage(spec, &mut obs)?;
+    let outcome = simulate_unchecked(spec, &mut obs)?;
     let (rec, sb) = obs;
     let summary = sb.finish(&outcome);
     Ok(StageRun {
@@ -75,7 +82,30 @@ pub fn run_stage(spec: &StageSpec) -> Result<StageRun, StageError> {
 /// planner and the calibration's optimiser use sets `solver.output_interval_s = None`. The
 /// stage's end does not depend on the grid.
 pub fn stage_summary(spec: &StageSpec) -> Result<Summary, StageError> {
+    spec.validate()?;
+    summary_unchecked(spec)
+}
+
+fn summary_unchecked(spec: &StageSpec) -> Result<Summary, StageError> {
     let mut sb = SummaryBuilder::default();
-    let outcome = simulate_stage(spec, &mut sb)?;
+    let outcome = simulate_unchecked(spec, &mut sb)?;
     Ok(sb.finish(&outcome))
+}
+
+/// The simulator's entry points for a spec validated once: none of them checks it again.
+impl ValidStageSpec {
+    /// [`run_stage`] without the check.
+    pub fn run(&self) -> Result<StageRun, StageError> {
+        run_unchecked(self.spec())
+    }
+
+    /// [`stage_summary`] without the check.
+    pub fn summary(&self) -> Result<Summary, StageError> {
+        summary_unchecked(self.spec())
+    }
+
+    /// [`super::simulate_stage`] without the check.
+    pub fn simulate<O: StageObserver>(&self, observer: &mut O) -> Result<StageOutcome, StageError> {
+        simulate_unchecked(self.spec(), observer)
+    }
 }

@@ -15,7 +15,7 @@ use super::model::{Hybrid, Model};
 use super::peaks::{quantities, PeakFinder};
 use super::spec::{
     EndReason, Engine, EventKind, Sample, SampleKind, SolverStats, StageEvent, StageObserver,
-    StageOutcome, StageSpec, State, NSTATES,
+    StageOutcome, StageSpec, State, ValidStageSpec, NSTATES,
 };
 use super::stepper::{Stepper, StepperError, StopReason, System};
 use super::tsit5::Tsit5;
@@ -605,12 +605,21 @@ impl<'a> StageSimulator<'a> {
     /// Validates `spec` and sets the stage up; nothing is integrated yet.
     pub fn new(spec: &'a StageSpec) -> Result<Self, StageError> {
         spec.validate()?;
+        Ok(Self::set_up(spec))
+    }
+
+    /// Sets an already validated stage up, without checking it again.
+    pub fn from_valid(spec: &'a ValidStageSpec) -> Self {
+        Self::set_up(spec.spec())
+    }
+
+    fn set_up(spec: &'a StageSpec) -> Self {
         let (machine, sys) = Machine::new(spec);
-        Ok(Self {
+        Self {
             machine,
             sys,
             stepper: Tsit5::new(&spec.solver),
-        })
+        }
     }
 
     /// The next sample, event or the outcome.
@@ -622,12 +631,21 @@ impl<'a> StageSimulator<'a> {
 /// Simulates one steering stage, reporting samples and events to `observer`, on the engine
 /// `spec.solver.engine` names.
 ///
-/// Validates `spec` first; nothing is integrated if it is rejected.
+/// Validates `spec` first; nothing is integrated if it is rejected. A spec validated once
+/// ([`ValidStageSpec`]) runs through [`ValidStageSpec::simulate`] without the check.
 pub fn simulate_stage<O: StageObserver>(
     spec: &StageSpec,
     observer: &mut O,
 ) -> Result<StageOutcome, StageError> {
     spec.validate()?;
+    simulate_unchecked(spec, observer)
+}
+
+/// [`simulate_stage`] of a spec the caller has validated.
+pub(crate) fn simulate_unchecked<O: StageObserver>(
+    spec: &StageSpec,
+    observer: &mut O,
+) -> Result<StageOutcome, StageError> {
     match spec.solver.engine {
         Engine::Native => {
             let (mut machine, sys) = Machine::new(spec);

@@ -223,6 +223,124 @@ impl StageSpec {
     }
 }
 
+/// A [`StageSpec`] whose every input has passed [`StageSpec::validate`].
+///
+/// The only ways to get one are [`ValidStageSpec::new`] (or `TryFrom<StageSpec>`), which
+/// validate, and the crate's own derivations from an already valid spec (a bore's steer stage,
+/// whose new inputs come from a validated bore and schedule). The simulator, [`run`] and the
+/// bore, planner and ensemble fast paths take it and never check again: a stage is validated
+/// once where its inputs are parsed, not at every run.
+///
+/// It reads as a [`StageSpec`] (`Deref`); to change a field, take the spec out with
+/// [`ValidStageSpec::into_inner`] and validate the result again.
+///
+/// ```
+/// use mudpen_core::stage::{StageSpec, ValidStageSpec};
+/// let valid = ValidStageSpec::new(StageSpec::paper_baseline()).unwrap();
+/// assert_eq!(valid.run().unwrap().summary.end_reason, "equilibrium");
+/// let mut bad = StageSpec::paper_baseline();
+/// bad.propulsion_n = -1.0;
+/// assert_eq!(ValidStageSpec::new(bad).unwrap_err().name, "stage.propulsion_n");
+/// ```
+///
+/// [`run`]: ValidStageSpec::run
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidStageSpec(StageSpec);
+
+impl ValidStageSpec {
+    /// Validates `spec` ([`StageSpec::validate`]; errors use scenario-key spelling).
+    pub fn new(spec: StageSpec) -> Result<Self, ParamError> {
+        spec.validate()?;
+        Ok(Self(spec))
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &StageSpec {
+        &self.0
+    }
+
+    /// The spec, to change it (it must be validated again to run).
+    pub fn into_inner(self) -> StageSpec {
+        self.0
+    }
+
+    /// A spec the crate derived from validated inputs only (see the type's doc); debug builds
+    /// check the claim.
+    pub(crate) fn derived(spec: StageSpec) -> Self {
+        debug_assert_eq!(spec.validate(), Ok(()));
+        Self(spec)
+    }
+
+    /// Sets the inputs that a bore's steer stage changes from one stage to the next; the
+    /// rest of the spec stays as validated. `propulsion_n` comes from a validated schedule or
+    /// from between validated propulsion limits, `initial_depth_m` is a finite depth ≥ 0 and
+    /// `depth_gradient` holds direction cosines (debug builds check all three).
+    pub(crate) fn set_steer(
+        &mut self,
+        propulsion_n: f64,
+        initial_depth_m: f64,
+        depth_gradient: [f64; 2],
+    ) {
+        self.0.propulsion_n = propulsion_n;
+        self.0.initial_depth_m = initial_depth_m;
+        self.0.depth_gradient = depth_gradient;
+        debug_assert_eq!(self.0.validate(), Ok(()));
+    }
+
+    /// Sets the output grid to `None` (events only), which is always valid, or back to the
+    /// validated spec's own grid.
+    pub(crate) fn set_output_grid(&mut self, grid: OutputGrid) {
+        self.0.solver.output_interval_s = match grid {
+            OutputGrid::None => None,
+            OutputGrid::Restore(dt) => dt,
+        };
+        debug_assert_eq!(self.0.solver.validate("solver"), Ok(()));
+    }
+
+    /// The solver tolerances loosened to at least `rtol` and `atol`, which stay valid when
+    /// these are valid tolerances themselves (the planner's search tolerance).
+    pub(crate) fn loosen_tolerances(&mut self, rtol: f64, atol: f64) {
+        self.0.solver.rtol = self.0.solver.rtol.max(rtol);
+        self.0.solver.atol = self.0.solver.atol.max(atol);
+        debug_assert_eq!(self.0.solver.validate("solver"), Ok(()));
+    }
+}
+
+/// What [`ValidStageSpec::set_output_grid`] sets.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum OutputGrid {
+    /// No output grid.
+    None,
+    /// A grid the spec was validated with.
+    Restore(Option<f64>),
+}
+
+impl std::ops::Deref for ValidStageSpec {
+    type Target = StageSpec;
+    fn deref(&self) -> &StageSpec {
+        &self.0
+    }
+}
+
+impl TryFrom<StageSpec> for ValidStageSpec {
+    type Error = ParamError;
+    fn try_from(spec: StageSpec) -> Result<Self, ParamError> {
+        Self::new(spec)
+    }
+}
+
+impl From<ValidStageSpec> for StageSpec {
+    fn from(v: ValidStageSpec) -> StageSpec {
+        v.0
+    }
+}
+
+impl PartialEq<StageSpec> for ValidStageSpec {
+    fn eq(&self, other: &StageSpec) -> bool {
+        self.0 == *other
+    }
+}
+
 /// The mechanical state of the bit.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct State {
