@@ -20,6 +20,7 @@ pub use mudpen_core as core;
 
 pub mod app;
 pub mod calibrate;
+pub mod config;
 pub mod ensemble;
 pub mod output;
 pub mod paper;

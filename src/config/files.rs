@@ -1,0 +1,60 @@
+//! Reading input files: text, the directory relative references resolve against, the one
+//! TOML deserialize with key-path errors, and included constants files.
+
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+
+use super::constants::PaperConstants;
+use super::error::{data_error, syntax_error, ScenarioError};
+
+/// Reads a UTF-8 text file, or gives [`ScenarioError::Read`] with the path.
+pub fn read_text(path: &Path) -> Result<String, ScenarioError> {
+    std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The directory a file's relative references resolve against: its parent, or `.` for a bare
+/// file name.
+pub fn base_dir_of(path: &Path) -> &Path {
+    path.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or_else(|| Path::new("."))
+}
+
+/// Reads and parses a constants file ([`PaperConstants`]) written at key `key_path` as `file`,
+/// relative to `base_dir`. Any failure is a [`ScenarioError::Included`] at `key_path`, nesting
+/// the read error or the file's own key-path error.
+///
+/// This is how a scenario's `constants.file` and a calibration's `start` are read.
+pub fn load_constants_file(
+    key_path: &str,
+    file: &str,
+    base_dir: &Path,
+) -> Result<PaperConstants, ScenarioError> {
+    let path = base_dir.join(file);
+    read_text(&path)
+        .and_then(|text| PaperConstants::from_toml_str(&text))
+        .map_err(|e| ScenarioError::Included {
+            key_path: key_path.to_owned(),
+            file: file.to_owned(),
+            path,
+            source: Box::new(e),
+        })
+}
+
+/// Deserializes TOML text into any serde type, mapping syntax errors, unknown keys, missing
+/// keys and wrong types into [`ScenarioError`] with the key path and value text.
+///
+/// This is the first half of [`parse_scenario`], public for other file formats that embed the
+/// scenario types. Types should use `#[serde(deny_unknown_fields)]`.
+pub fn from_toml_str<T: DeserializeOwned>(text: &str) -> Result<T, ScenarioError> {
+    let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(text, &e))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
+        data_error(text, path, e.into_inner())
+    })
+}
