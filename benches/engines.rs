@@ -24,7 +24,8 @@ fn specs() -> Vec<(&'static str, StageSpec)> {
     v1.solver.atol = 1e-8;
     let mut calibrated = load_scenario(Path::new("examples/paper-baseline-calibrated.toml"))
         .expect("calibrated baseline loads")
-        .spec;
+        .spec
+        .into_inner();
     calibrated.solver = v1.solver;
     let mut v1_8 = StageSpec::paper_baseline();
     v1_8.solver.output_interval_s = None;

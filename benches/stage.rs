@@ -34,7 +34,8 @@ fn stage(c: &mut Criterion) {
     );
     let mut calibrated = load_scenario(Path::new("examples/paper-baseline-calibrated.toml"))
         .expect("calibrated baseline loads")
-        .spec;
+        .spec
+        .into_inner();
     calibrated.solver = loose.solver;
     let sc = stage_summary(&calibrated).expect("calibrated baseline runs");
     eprintln!(

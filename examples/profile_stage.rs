@@ -21,7 +21,7 @@ fn main() {
     let n: usize = arg(2).map(|s| s.parse().expect("count")).unwrap_or(2000);
     let mut spec = match arg(3).filter(|p| p != "-") {
         Some(path) => match load_scenario(Path::new(&path)) {
-            Ok(sc) => sc.spec,
+            Ok(sc) => sc.spec.into_inner(),
             Err(e) => {
                 eprintln!("{path}: {e}");
                 std::process::exit(2);

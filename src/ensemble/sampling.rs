@@ -1,0 +1,456 @@
+//! Sampling: the random draws of one sample and its row of `samples.csv` ([`PreparedEnsemble`]).
+
+use super::*;
+
+/// A uniform draw in [0, 1) from the top 53 bits of one output.
+pub(crate) fn uniform(rng: &mut Xoshiro256PlusPlus) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// A standard normal draw (Box-Muller, the cosine branch; two uniforms per draw).
+pub(crate) fn standard_normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
+    let u1 = 1.0 - uniform(rng); // (0, 1]
+    let u2 = uniform(rng);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl Distribution {
+    /// One draw.
+    pub(crate) fn draw(&self, rng: &mut Xoshiro256PlusPlus) -> f64 {
+        match *self {
+            Distribution::Normal { mean, sd } => mean + sd * standard_normal(rng),
+            Distribution::LogNormal { median, sigma } => {
+                median * (sigma * standard_normal(rng)).exp()
+            }
+            Distribution::Uniform { min, max } => {
+                (min + (max - min) * uniform(rng)).clamp(min, max)
+            }
+        }
+    }
+}
+
+impl Vary {
+    /// Draws the input and applies it to `constants`/`layers`. Returns the value and, if the
+    /// target refused it, why.
+    pub(crate) fn sample(
+        &self,
+        rng: &mut Xoshiro256PlusPlus,
+        constants: &mut BitConstants,
+        layers: &mut [Layer],
+    ) -> (f64, Option<String>) {
+        let (lo, hi) = self.bounds;
+        let tries = match self.truncate {
+            Truncation::Resample => MAX_TRIES,
+            Truncation::Clamp => 0,
+        };
+        for _ in 0..tries {
+            let x = self.distribution.draw(rng);
+            if x >= lo && x <= hi && self.target.apply(constants, layers, x).is_ok() {
+                return (x, None);
+            }
+        }
+        let x = self.distribution.draw(rng).clamp(lo, hi);
+        match self.target.apply(constants, layers, x) {
+            Ok(()) => (x, None),
+            Err(e) => (x, Some(e.to_string())),
+        }
+    }
+}
+
+/// A prepared ensemble: the validated scenario with its nominal schedule planned, ready to
+/// compute rows.
+#[derive(Debug, Clone)]
+pub struct PreparedEnsemble {
+    /// The scenario.
+    pub scenario: EnsembleScenario,
+    /// Bore: the nominal schedule (from the file or planned); empty for a stage.
+    pub schedule: Vec<BoreStage>,
+    /// What `ensemble.json` records about the setup (copied into `summary.json`).
+    pub context: serde_json::Value,
+    pub(crate) layout: Layout,
+    pub(crate) fingerprint: String,
+}
+
+impl PreparedEnsemble {
+    /// Loads an ensemble file and plans the nominal schedule of a bore without one.
+    pub fn load(path: &Path) -> Result<Self> {
+        let sc = load_ensemble(path).with_context(|| path.display().to_string())?;
+        Self::prepare(sc).with_context(|| format!("preparing {}", path.display()))
+    }
+
+    /// Plans the nominal schedule of a bore without one (on the nominal soil, with
+    /// [`plan`]) and records the setup.
+    pub fn prepare(scenario: EnsembleScenario) -> Result<Self> {
+        let mut context = serde_json::Map::new();
+        let mut schedule = Vec::new();
+        if let Base::Bore {
+            wreck,
+            schedule: given,
+            closed_loop: cl,
+            job,
+            robust,
+        } = &scenario.base
+        {
+            let (source, nominal) = match given {
+                Some(s) => {
+                    let o = open_loop(wreck, s).context("replaying the nominal schedule")?;
+                    ("schedule file", (s.clone(), o))
+                }
+                None => match robust {
+                    None => {
+                        let p = plan(wreck).context("planning on the nominal soil")?;
+                        let o = open_loop(wreck, &p.report.schedule)
+                            .context("replaying the nominal plan")?;
+                        ("planned on the nominal soil", (p.report.schedule, o))
+                    }
+                    Some((n, seed, g)) => {
+                        let settings = crate::robust::RobustSettings {
+                            generators: *g,
+                            ..crate::robust::RobustSettings::new(*n, *seed)
+                        };
+                        let (r, skipped) = crate::robust::plan_robust(wreck, &scenario, &settings)?;
+                        context.insert(
+                            "robust".into(),
+                            crate::robust::robust_json(&r, &settings, skipped),
+                        );
+                        let s = r.chosen().0.schedule.clone();
+                        let o = open_loop(wreck, &s).context("replaying the robust plan")?;
+                        ("robust plan over the ensemble's distributions", (s, o))
+                    }
+                },
+            };
+            let (s, o) = nominal;
+            context.insert(
+                "nominal".into(),
+                serde_json::json!({
+                    "source": source,
+                    "stages": s.len(),
+                    "success": o.success,
+                    "clearance_min_m": o.clearance_min_m,
+                    "exit_error_m": o.exit_error_m,
+                    "bore_length_m": o.bore_length_m,
+                }),
+            );
+            context.insert(
+                "constraints".into(),
+                serde_json::json!({
+                    "clearance_m": wreck.clearance_m,
+                    "exit_tolerance_m": wreck.exit_tolerance_m,
+                    "max_stages": wreck.max_stages,
+                }),
+            );
+            if let Some(c) = cl {
+                context.insert(
+                    "closed_loop".into(),
+                    serde_json::json!({
+                        "position_sd_m": c.noise.position_sd_m,
+                        "inclination_sd_deg": c.noise.inclination_sd_rad.to_degrees(),
+                        "azimuth_sd_deg": c.noise.azimuth_sd_rad.to_degrees(),
+                        "replan": match c.replan {
+                            Replan::AfterSteer => "after every steer stage".to_owned(),
+                            Replan::EveryStages(k) => format!("after every {k} stage(s)"),
+                        },
+                        "search": {
+                            "propulsion_levels": c.search.propulsion_levels,
+                            "spacing_levels": c.search.spacing_levels,
+                            "spacing_growth": c.search.spacing_growth,
+                            "max_drops": c.search.max_drops,
+                            "clearance_step_m": c.search.clearance_step_m,
+                        },
+                    }),
+                );
+            }
+            if let Some(j) = job {
+                let t = &j.surveyed.tool;
+                let l = &j.surveyed.learning;
+                context.insert(
+                    "survey_tool".into(),
+                    serde_json::json!({
+                        "inclination_sd_deg": t.inclination_sd_rad.to_degrees(),
+                        "azimuth_sd_deg": t.azimuth_sd_rad.to_degrees(),
+                        "md_sd_m": t.md_sd_m,
+                        "station_interval_m": t.station_interval_m,
+                        "replan": if j.surveyed.replan_only_when_infeasible {
+                            "after every stage, when the remainder fails from the estimate"
+                        } else {
+                            "after every stage"
+                        },
+                        "learning": j.learning.then(|| serde_json::json!({
+                            "prior_ln_sd": l.prior_ln_sd,
+                            "deflection_sd_deg": l.deflection_sd_rad.to_degrees(),
+                            "advance_sd_m": l.advance_sd_m,
+                        })),
+                        "oracle": j.oracle,
+                    }),
+                );
+            }
+            schedule = s;
+        }
+        let vary: Vec<serde_json::Value> = scenario
+            .vary
+            .iter()
+            .map(|v| {
+                let mut m = serde_json::Map::new();
+                m.insert("target".into(), v.target.key().into());
+                match v.distribution {
+                    Distribution::Normal { mean, sd } => {
+                        m.insert("distribution".into(), "normal".into());
+                        m.insert("mean".into(), mean.into());
+                        m.insert("sd".into(), sd.into());
+                    }
+                    Distribution::LogNormal { median, sigma } => {
+                        m.insert("distribution".into(), "lognormal".into());
+                        m.insert("median".into(), median.into());
+                        m.insert("sigma".into(), sigma.into());
+                    }
+                    Distribution::Uniform { .. } => {
+                        m.insert("distribution".into(), "uniform".into());
+                    }
+                }
+                let (lo, hi) = v.bounds;
+                m.insert("min".into(), lo.is_finite().then_some(lo).into());
+                m.insert("max".into(), hi.is_finite().then_some(hi).into());
+                m.insert(
+                    "truncate".into(),
+                    match v.truncate {
+                        Truncation::Resample => "resample",
+                        Truncation::Clamp => "clamp",
+                    }
+                    .into(),
+                );
+                serde_json::Value::Object(m)
+            })
+            .collect();
+        context.insert("vary".into(), vary.into());
+        let job = match &scenario.base {
+            Base::Bore { job, .. } => *job,
+            Base::Stage(_) => None,
+        };
+        let layout = Layout {
+            kind: scenario.base.kind().to_owned(),
+            inputs: scenario.vary.iter().map(|v| v.target.key()).collect(),
+            closed_loop: matches!(
+                scenario.base,
+                Base::Bore {
+                    closed_loop: Some(_),
+                    ..
+                }
+            ),
+            learning: job.is_some_and(|j| j.learning),
+            oracle: job.is_some_and(|j| j.oracle),
+        };
+        // what a row depends on, besides (seed, index)
+        let fingerprint = fnv1a(
+            format!(
+                "{FORMAT}\n{:?}\n{:?}\n{:?}\n{:?}",
+                scenario.base,
+                scenario.vary,
+                schedule,
+                layout.columns()
+            )
+            .as_bytes(),
+        );
+        Ok(Self {
+            scenario,
+            schedule,
+            context: serde_json::Value::Object(context),
+            layout,
+            fingerprint: format!("{fingerprint:016x}"),
+        })
+    }
+
+    /// The columns of `samples.csv`.
+    pub fn columns(&self) -> Vec<String> {
+        self.layout.columns()
+    }
+
+    /// The row of sample `index` under `seed` (without the newline). It depends on
+    /// (scenario, seed, index) alone.
+    pub fn row(&self, seed: u64, index: u64) -> String {
+        let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(seed, index));
+        let mut noise = rng.clone();
+        noise.jump();
+        let (mut constants, mut layers) = self.scenario.base.inputs();
+        let mut row = index.to_string();
+        let mut error: Option<String> = None;
+        for v in &self.scenario.vary {
+            let (x, e) = v.sample(&mut rng, &mut constants, &mut layers);
+            push_num(&mut row, x);
+            if error.is_none() {
+                error = e;
+            }
+        }
+        match &self.scenario.base {
+            Base::Stage(base) => {
+                let summary = if error.is_none() {
+                    let spec = StageSpec {
+                        constants,
+                        seabed: mudpen_core::soil::Seabed {
+                            layers,
+                            changes: base.seabed.changes.clone(),
+                        },
+                        ..(**base).clone()
+                    };
+                    match stage_summary(&spec) {
+                        Ok(s) => Some(s),
+                        Err(e) => {
+                            error = Some(e.to_string());
+                            None
+                        }
+                    }
+                } else {
+                    None
+                };
+                for key in STAGE_OUTCOMES {
+                    row.push(',');
+                    if let Some(x) = summary
+                        .as_ref()
+                        .and_then(|s| crate::studies::quantity(s, key))
+                    {
+                        push_bare(&mut row, x);
+                    }
+                }
+                row.push(',');
+                if let Some(s) = &summary {
+                    row.push_str(&s.end_reason);
+                }
+            }
+            Base::Bore {
+                wreck,
+                closed_loop: cl,
+                job,
+                ..
+            } => {
+                let mut truth = (**wreck).clone();
+                truth.bore.constants = constants;
+                truth.bore.layers = layers;
+                let mut outcomes = [None, None, None, None];
+                if error.is_none() {
+                    let r = open_loop(&truth, &self.schedule).and_then(|o| {
+                        let mut out = [Some(o), None, None, None];
+                        match (cl, job) {
+                            (_, Some(j)) => {
+                                // the loops with and without learning see the same noise
+                                let fresh = noise.clone();
+                                let mut n = fresh.clone();
+                                out[1] = Some(
+                                    job_loop(
+                                        &truth,
+                                        wreck,
+                                        &self.schedule,
+                                        &j.surveyed,
+                                        false,
+                                        &mut || standard_normal(&mut n),
+                                    )?
+                                    .outcome,
+                                );
+                                if j.learning {
+                                    let mut n = fresh.clone();
+                                    out[2] = Some(
+                                        job_loop(
+                                            &truth,
+                                            wreck,
+                                            &self.schedule,
+                                            &j.surveyed,
+                                            true,
+                                            &mut || standard_normal(&mut n),
+                                        )?
+                                        .outcome,
+                                    );
+                                }
+                                if j.oracle {
+                                    out[3] = Some(oracle(&truth, &wreck.search)?);
+                                }
+                            }
+                            (Some(cl), None) => {
+                                out[1] = Some(closed_loop(
+                                    &truth,
+                                    wreck,
+                                    &self.schedule,
+                                    cl,
+                                    &mut || standard_normal(&mut noise),
+                                )?);
+                            }
+                            (None, None) => {}
+                        }
+                        Ok(out)
+                    });
+                    match r {
+                        Ok(o) => outcomes = o,
+                        Err(e) => error = Some(e.to_string()),
+                    }
+                }
+                let mut groups = vec![&outcomes[0]];
+                if cl.is_some() {
+                    groups.push(&outcomes[1]);
+                }
+                if self.layout.learning {
+                    groups.push(&outcomes[2]);
+                }
+                if self.layout.oracle {
+                    groups.push(&outcomes[3]);
+                }
+                for o in groups {
+                    match o {
+                        Some(o) => {
+                            row.push_str(if o.success { ",1" } else { ",0" });
+                            row.push(',');
+                            if let Some(c) = o.clearance_min_m {
+                                push_bare(&mut row, c);
+                            }
+                            push_num(&mut row, o.exit_error_m);
+                            push_num(&mut row, o.bore_length_m);
+                            row.push_str(&format!(",{},{}", o.stages, o.replans));
+                        }
+                        None => row.push_str(",,,,,,"),
+                    }
+                }
+            }
+        }
+        row.push(',');
+        if let Some(e) = error {
+            row.push_str(&sanitize(&e));
+        }
+        row
+    }
+}
+
+pub(crate) fn push_num(row: &mut String, x: f64) {
+    row.push(',');
+    push_bare(row, x);
+}
+
+pub(crate) fn push_bare(row: &mut String, x: f64) {
+    use std::fmt::Write as _;
+    let _ = write!(row, "{x}");
+}
+
+/// An error message as one CSV field: no separators, quotes or line breaks.
+pub(crate) fn sanitize(message: &str) -> String {
+    let s: String = message
+        .chars()
+        .map(|c| match c {
+            ',' => ';',
+            '"' => '\'',
+            '\n' | '\r' => ' ',
+            c => c,
+        })
+        .collect();
+    if s.is_empty() {
+        "error".into()
+    } else {
+        s
+    }
+}
+
+/// 64-bit FNV-1a.
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+// ---------------------------------------------------------------------------------------------

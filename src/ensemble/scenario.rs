@@ -1,0 +1,634 @@
+//! The validated ensemble: [`EnsembleScenario`] from the ensemble file, with the base scenario or wreck, the varied inputs and the loop settings.
+
+use super::*;
+
+/// A validated distribution, in the target's unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Distribution {
+    /// N(mean, sd²).
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation (≥ 0).
+        sd: f64,
+    },
+    /// exp(N(ln median, sigma²)).
+    LogNormal {
+        /// Median (> 0).
+        median: f64,
+        /// Standard deviation of ln x (≥ 0).
+        sigma: f64,
+    },
+    /// U(min, max).
+    Uniform {
+        /// Lower end.
+        min: f64,
+        /// Upper end (> min).
+        max: f64,
+    },
+}
+
+/// How draws outside the bounds are handled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Truncation {
+    /// Draw again up to [`MAX_TRIES`] times, then clamp.
+    Resample,
+    /// Clamp at once.
+    Clamp,
+}
+
+/// One validated uncertain input.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vary {
+    /// What it sets.
+    pub target: Target,
+    /// Its distribution.
+    pub distribution: Distribution,
+    /// Bounds, in the target's unit (±∞ when not given).
+    pub bounds: (f64, f64),
+    /// Out-of-bounds handling.
+    pub truncate: Truncation,
+}
+
+/// What one sample simulates.
+// the bore variant carries the surveyed loop's settings inline (a few hundred bytes, one
+// value per ensemble): boxing them would buy nothing
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub enum Base {
+    /// One steering stage (the run scenario's stage, on the fast path).
+    Stage(Box<StageSpec>),
+    /// A bore schedule through a wreck.
+    Bore {
+        /// The nominal wreck.
+        wreck: Box<WreckSpec>,
+        /// The nominal schedule from `ensemble.schedule` (`None`: plan it).
+        schedule: Option<Vec<BoreStage>>,
+        /// The closed loop, if configured.
+        closed_loop: Option<ClosedLoop>,
+        /// The surveyed closed loop (`[ensemble.closed_loop.survey_tool]`), which replaces
+        /// `closed_loop`'s noisy fixes, with learning and the oracle bound as configured.
+        job: Option<JobLoop>,
+        /// `[ensemble.robust]`: (scoring seabeds, seed, generators) of a robust nominal plan.
+        robust: Option<(u64, u64, u64)>,
+    },
+}
+
+/// The surveyed closed loop of a bore ensemble.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JobLoop {
+    /// Survey tool, learning settings and the re-plans' search.
+    pub surveyed: SurveyedLoop,
+    /// Also run the loop with learning.
+    pub learning: bool,
+    /// Also plan each sample on its true seabed.
+    pub oracle: bool,
+}
+
+/// A parsed and validated ensemble file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnsembleScenario {
+    /// Title (the ensemble file's, else the base's).
+    pub title: Option<String>,
+    /// The base.
+    pub base: Base,
+    /// The uncertain inputs, in draw order.
+    pub vary: Vec<Vary>,
+}
+
+impl EnsembleScenario {
+    /// The inputs of sample `index` under `seed`: the base's bit constants and layers with
+    /// every `vary` input drawn, exactly as the sample's row draws them (the same stream and
+    /// order), and the first input a target refused, if any.
+    pub fn draw_inputs(&self, seed: u64, index: u64) -> (BitConstants, Vec<Layer>, Option<String>) {
+        let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(seed, index));
+        let (mut constants, mut layers) = self.base.inputs();
+        let mut error = None;
+        for v in &self.vary {
+            let (_, e) = v.sample(&mut rng, &mut constants, &mut layers);
+            if error.is_none() {
+                error = e;
+            }
+        }
+        (constants, layers, error)
+    }
+
+    /// The sampled wreck of sample `index` under `seed` (a bore ensemble): the nominal wreck
+    /// with the drawn constants and seabed; `Err` with the reason for a sample whose inputs
+    /// are invalid (as a row would record it).
+    pub fn draw_wreck(&self, seed: u64, index: u64) -> Result<WreckSpec, String> {
+        let Base::Bore { wreck, .. } = &self.base else {
+            return Err("a stage ensemble has no wreck".into());
+        };
+        let (constants, layers, error) = self.draw_inputs(seed, index);
+        if let Some(e) = error {
+            return Err(e);
+        }
+        let mut w = (**wreck).clone();
+        w.bore.constants = constants;
+        w.bore.layers = layers;
+        w.validate().map_err(|e| e.to_string())?;
+        Ok(w)
+    }
+}
+
+/// Reads and validates an ensemble file; the base and schedule files resolve relative to it.
+pub fn load_ensemble(path: &Path) -> Result<EnsembleScenario, ScenarioError> {
+    let text = read_text(path)?;
+    parse_ensemble_in(&text, base_dir_of(path))
+}
+
+/// Parses and validates an ensemble file's text; `base_dir` resolves its file references.
+/// The only I/O is reading the base scenario and the schedule.
+pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario, ScenarioError> {
+    let t: EnsembleFileToml = from_toml_str(text)?;
+    let e = &t.ensemble;
+    let base_path = base_dir.join(&e.base);
+    let included = |source: ScenarioError| ScenarioError::Included {
+        key_path: "ensemble.base".into(),
+        file: e.base.clone(),
+        path: base_path.clone(),
+        source: Box::new(source),
+    };
+    let (base, base_title) = match e.kind {
+        KindToml::Stage => {
+            for (key, given) in [
+                ("schedule", e.schedule.is_some()),
+                ("closed_loop", e.closed_loop.is_some()),
+                ("robust", e.robust.is_some()),
+            ] {
+                if given {
+                    return Err(ScenarioError::Conflict {
+                        key_path: format!("ensemble.{key}"),
+                        message: "only a bore ensemble (kind = \"bore\") has a schedule and a \
+                                  closed loop"
+                            .into(),
+                    });
+                }
+            }
+            let sc = load_scenario(&base_path).map_err(included)?;
+            let mut spec = sc.spec.into_inner();
+            spec.solver.output_interval_s = None; // the fast path: no trajectory
+            if let Some(o) = &e.solver {
+                o.apply(&mut spec.solver)?;
+            }
+            (Base::Stage(Box::new(spec)), sc.title)
+        }
+        KindToml::Bore => {
+            let mut w = load_wreck(&base_path).map_err(included)?;
+            if let Some(o) = &e.solver {
+                o.apply(&mut w.spec.bore.solver)?;
+            }
+            let schedule = match &e.schedule {
+                None => None,
+                Some(file) => Some(load_schedule_at(base_dir, file)?),
+            };
+            let closed_loop = match &e.closed_loop {
+                None => None,
+                Some(c) => Some(closed_loop_of(c, &w.spec)?),
+            };
+            let job = match (&e.closed_loop, &closed_loop) {
+                (Some(c), Some(cl)) => job_loop_of(c, cl)?,
+                _ => None,
+            };
+            let robust = match &e.robust {
+                None => None,
+                Some(r) => {
+                    if e.schedule.is_some() {
+                        return Err(ScenarioError::Conflict {
+                            key_path: "ensemble.robust".into(),
+                            message: "a robust plan replaces the planned nominal schedule: \
+                                      remove ensemble.schedule or [ensemble.robust]"
+                                .into(),
+                        });
+                    }
+                    if !(1..=100_000).contains(&r.samples) {
+                        return Err(ScenarioError::OutOfRange {
+                            key_path: "ensemble.robust.samples".into(),
+                            value: r.samples.to_string(),
+                            expected: "an integer in [1, 100000]".into(),
+                        });
+                    }
+                    let g = r.generators.unwrap_or(6);
+                    if !(0..=1000).contains(&g) {
+                        return Err(ScenarioError::OutOfRange {
+                            key_path: "ensemble.robust.generators".into(),
+                            value: g.to_string(),
+                            expected: "an integer in [0, 1000]".into(),
+                        });
+                    }
+                    Some((r.samples as u64, r.seed.unwrap_or(1), g as u64))
+                }
+            };
+            (
+                Base::Bore {
+                    wreck: Box::new(w.spec),
+                    schedule,
+                    closed_loop,
+                    job,
+                    robust,
+                },
+                w.title,
+            )
+        }
+    };
+    let (constants, layers) = base.inputs();
+    let mut vary: Vec<Vary> = Vec::with_capacity(e.vary.len());
+    for (i, v) in e.vary.iter().enumerate() {
+        let p = format!("ensemble.vary[{i}]");
+        let item = vary_of(v, &p, &constants, &layers)?;
+        if let Some(j) = vary.iter().position(|o| o.target == item.target) {
+            return Err(ScenarioError::Conflict {
+                key_path: format!("{p}.target"),
+                message: format!(
+                    "{} is already varied by ensemble.vary[{j}]",
+                    item.target.key()
+                ),
+            });
+        }
+        vary.push(item);
+    }
+    Ok(EnsembleScenario {
+        title: t.title.or(base_title),
+        base,
+        vary,
+    })
+}
+
+pub(crate) fn load_schedule_at(
+    base_dir: &Path,
+    file: &str,
+) -> Result<Vec<BoreStage>, ScenarioError> {
+    let path = base_dir.join(file);
+    let bad = |message: String| ScenarioError::InvalidValue {
+        key_path: "ensemble.schedule".into(),
+        value: format!("\"{file}\""),
+        message,
+    };
+    let text = read_text(&path).map_err(|e| bad(e.to_string()))?;
+    let schedule = parse_schedule(&text).map_err(|e| bad(e.to_string()))?;
+    for (i, s) in schedule.iter().enumerate() {
+        validate_stage(s, i).map_err(|e| bad(e.to_string()))?;
+    }
+    if schedule.is_empty() {
+        return Err(bad("a schedule with at least one stage".into()));
+    }
+    Ok(schedule)
+}
+
+pub(crate) fn closed_loop_of(
+    c: &ClosedLoopToml,
+    w: &WreckSpec,
+) -> Result<ClosedLoop, ScenarioError> {
+    let p = "ensemble.closed_loop";
+    let sd = |key: &str, v: Option<f64>| -> Result<f64, ScenarioError> {
+        let v = v.unwrap_or(0.0);
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(ScenarioError::out_of_range(
+                format!("{p}.{key}"),
+                v,
+                "a finite standard deviation >= 0",
+            ))
+        }
+    };
+    let noise = FixNoise {
+        position_sd_m: sd("position_sd_m", c.position_sd_m)?,
+        inclination_sd_rad: sd("inclination_sd_deg", c.inclination_sd_deg)?.to_radians(),
+        azimuth_sd_rad: sd("azimuth_sd_deg", c.azimuth_sd_deg)?.to_radians(),
+    };
+    let replan = match c.replan_every_stages {
+        None => Replan::AfterSteer,
+        Some(k) if (1..=1000).contains(&k) => Replan::EveryStages(k as usize),
+        Some(k) => {
+            return Err(ScenarioError::OutOfRange {
+                key_path: format!("{p}.replan_every_stages"),
+                value: k.to_string(),
+                expected: "an integer in [1, 1000]".into(),
+            })
+        }
+    };
+    let mut search = w.search;
+    if let Some(s) = &c.search {
+        let given = s.to_core(&format!("{p}.search"))?;
+        if s.propulsion_levels.is_some() {
+            search.propulsion_levels = given.propulsion_levels;
+        }
+        if s.spacing_levels.is_some() {
+            search.spacing_levels = given.spacing_levels;
+        }
+        if s.spacing_growth.is_some() {
+            search.spacing_growth = given.spacing_growth;
+        }
+        if s.max_drops.is_some() {
+            search.max_drops = given.max_drops;
+        }
+        if s.clearance_step_m.is_some() {
+            search.clearance_step_m = given.clearance_step_m;
+        }
+    }
+    Ok(ClosedLoop {
+        noise,
+        replan,
+        search,
+    })
+}
+
+/// The surveyed loop of `[ensemble.closed_loop]`, if it has a `survey_tool` table.
+pub(crate) fn job_loop_of(
+    c: &ClosedLoopToml,
+    cl: &ClosedLoop,
+) -> Result<Option<JobLoop>, ScenarioError> {
+    let p = "ensemble.closed_loop";
+    let Some(t) = &c.survey_tool else {
+        for (key, given) in [
+            ("learning", c.learning.is_some()),
+            ("oracle", c.oracle == Some(true)),
+            ("replan", c.replan.is_some()),
+        ] {
+            if given {
+                return Err(ScenarioError::Conflict {
+                    key_path: format!("{p}.{key}"),
+                    message:
+                        "needs the surveyed closed loop: add [ensemble.closed_loop.survey_tool]"
+                            .into(),
+                });
+            }
+        }
+        return Ok(None);
+    };
+    for (key, given) in [
+        ("position_sd_m", c.position_sd_m.is_some()),
+        ("inclination_sd_deg", c.inclination_sd_deg.is_some()),
+        ("azimuth_sd_deg", c.azimuth_sd_deg.is_some()),
+        ("replan_every_stages", c.replan_every_stages.is_some()),
+    ] {
+        if given {
+            return Err(ScenarioError::Conflict {
+                key_path: format!("{p}.{key}"),
+                message: "the surveyed closed loop ([ensemble.closed_loop.survey_tool]) \
+                          measures its own fixes and re-plans after every stage"
+                    .into(),
+            });
+        }
+    }
+    let d = SurveyTool::default();
+    let deg = |v: Option<f64>, default_rad: f64| v.map_or(default_rad, f64::to_radians);
+    let tool = SurveyTool {
+        inclination_sd_rad: deg(t.inclination_sd_deg, d.inclination_sd_rad),
+        azimuth_sd_rad: deg(t.azimuth_sd_deg, d.azimuth_sd_rad),
+        md_sd_m: t.md_sd_m.unwrap_or(d.md_sd_m),
+        station_interval_m: t.station_interval_m.unwrap_or(d.station_interval_m),
+    };
+    let dl = LearningOptions::default();
+    let learning = match &c.learning {
+        None => dl,
+        Some(l) => LearningOptions {
+            prior_ln_sd: l.prior_ln_sd.unwrap_or(dl.prior_ln_sd),
+            deflection_sd_rad: deg(l.deflection_sd_deg, dl.deflection_sd_rad),
+            advance_sd_m: l.advance_sd_m.unwrap_or(dl.advance_sd_m),
+            ..dl
+        },
+    };
+    let replan_only_when_infeasible = match c.replan.as_deref() {
+        Some("every_stage") => false,
+        None | Some("when_infeasible") => true,
+        Some(other) => {
+            return Err(ScenarioError::InvalidValue {
+                key_path: format!("{p}.replan"),
+                value: format!("\"{other}\""),
+                message: "expected \"every_stage\" or \"when_infeasible\"".into(),
+            })
+        }
+    };
+    let surveyed = SurveyedLoop {
+        tool,
+        learning,
+        search: cl.search,
+        replan_only_when_infeasible,
+    };
+    surveyed.validate(p)?;
+    Ok(Some(JobLoop {
+        surveyed,
+        learning: c.learning.is_some(),
+        oracle: c.oracle == Some(true),
+    }))
+}
+
+pub(crate) fn target_help() -> String {
+    format!(
+        "expected seabed.layers[i].cohesion_pa, seabed.layers[i].friction_angle_deg, \
+         seabed.layers[i].unit_weight_n_m3, seabed.layers[i].top_depth_m (i >= 1) or bit.KEY \
+         with KEY one of {}",
+        NUMERIC_KEYS.join(", ")
+    )
+}
+
+pub(crate) fn vary_of(
+    v: &VaryToml,
+    p: &str,
+    constants: &BitConstants,
+    layers: &[Layer],
+) -> Result<Vary, ScenarioError> {
+    let target = Target::parse(&v.target).ok_or_else(|| ScenarioError::InvalidValue {
+        key_path: format!("{p}.target"),
+        value: format!("\"{}\"", v.target),
+        message: format!("unknown target: {}", target_help()),
+    })?;
+    let Some(base_value) = target.value(constants, layers) else {
+        return Err(ScenarioError::InvalidValue {
+            key_path: format!("{p}.target"),
+            value: format!("\"{}\"", v.target),
+            message: format!(
+                "the base seabed has {} layer(s): indices 0 to {}",
+                layers.len(),
+                layers.len().saturating_sub(1)
+            ),
+        });
+    };
+    if let Target::Layer {
+        index: 0,
+        property: mudpen_core::ensemble::LayerProperty::TopDepth,
+    } = target
+    {
+        return Err(ScenarioError::InvalidValue {
+            key_path: format!("{p}.target"),
+            value: format!("\"{}\"", v.target),
+            message: "the first layer's top is the seabed (0 m) and cannot vary".into(),
+        });
+    }
+    let key = |k: &str| format!("{p}.{k}");
+    let not_for = |k: &str, given: bool, what: &str| -> Result<(), ScenarioError> {
+        if given {
+            Err(ScenarioError::Conflict {
+                key_path: key(k),
+                message: format!("{what}: remove `{k}`"),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    let finite = |k: &str, x: f64, expected: &str| -> Result<f64, ScenarioError> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(ScenarioError::out_of_range(key(k), x, expected))
+        }
+    };
+    // a value is admissible where the target accepts it in the base
+    let admissible = |k: &str, x: f64| -> Result<(), ScenarioError> {
+        let (mut c, mut l) = (*constants, layers.to_vec());
+        target.apply(&mut c, &mut l, x).map_err(|e| {
+            ScenarioError::out_of_range(
+                key(k),
+                x,
+                format!("a value {} accepts: {}", target.key(), e.expected),
+            )
+        })
+    };
+    let min = v
+        .min
+        .map(|x| finite("min", x, "a finite bound"))
+        .transpose()?;
+    let max = v
+        .max
+        .map(|x| finite("max", x, "a finite bound"))
+        .transpose()?;
+    if let (Some(lo), Some(hi)) = (min, max) {
+        if lo >= hi {
+            return Err(ScenarioError::out_of_range(
+                key("max"),
+                hi,
+                format!("a bound > min = {lo}"),
+            ));
+        }
+    }
+    for (k, b) in [("min", min), ("max", max)] {
+        if let Some(b) = b {
+            admissible(k, b)?;
+        }
+    }
+    let within = |k: &str, x: f64| -> Result<(), ScenarioError> {
+        if min.is_some_and(|lo| x < lo) || max.is_some_and(|hi| x > hi) {
+            Err(ScenarioError::out_of_range(
+                key(k),
+                x,
+                format!(
+                    "a value in [min, max] = [{}, {}]",
+                    min.unwrap_or(f64::NEG_INFINITY),
+                    max.unwrap_or(f64::INFINITY)
+                ),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    let truncate = match v.truncate.unwrap_or_default() {
+        TruncateToml::Resample => Truncation::Resample,
+        TruncateToml::Clamp => Truncation::Clamp,
+    };
+    let distribution =
+        match v.distribution {
+            DistributionToml::Normal => {
+                let what = "a normal distribution takes mean and sd";
+                not_for("median", v.median.is_some(), what)?;
+                not_for("sigma", v.sigma.is_some(), what)?;
+                let sd = v.sd.ok_or_else(|| ScenarioError::MissingKey {
+                    key_path: key("sd"),
+                })?;
+                if !(sd.is_finite() && sd >= 0.0) {
+                    return Err(ScenarioError::out_of_range(
+                        key("sd"),
+                        sd,
+                        "a finite standard deviation >= 0",
+                    ));
+                }
+                let mean = finite("mean", v.mean.unwrap_or(base_value), "a finite mean")?;
+                within(if v.mean.is_some() { "mean" } else { "target" }, mean)?;
+                admissible("mean", mean)?;
+                Distribution::Normal { mean, sd }
+            }
+            DistributionToml::Lognormal => {
+                let what = "a lognormal distribution takes median and sigma";
+                not_for("mean", v.mean.is_some(), what)?;
+                not_for("sd", v.sd.is_some(), what)?;
+                let sigma = v.sigma.ok_or_else(|| ScenarioError::MissingKey {
+                    key_path: key("sigma"),
+                })?;
+                if !(sigma.is_finite() && sigma >= 0.0) {
+                    return Err(ScenarioError::out_of_range(
+                        key("sigma"),
+                        sigma,
+                        "a finite standard deviation of ln x >= 0",
+                    ));
+                }
+                let median = v.median.unwrap_or(base_value);
+                if !(median.is_finite() && median > 0.0) {
+                    return Err(ScenarioError::out_of_range(
+                    key(if v.median.is_some() { "median" } else { "target" }),
+                    median,
+                    "a finite median > 0 (a lognormal is positive; give `median` when the base \
+                     value is 0)",
+                ));
+                }
+                within(
+                    if v.median.is_some() {
+                        "median"
+                    } else {
+                        "target"
+                    },
+                    median,
+                )?;
+                admissible("median", median)?;
+                Distribution::LogNormal { median, sigma }
+            }
+            DistributionToml::Uniform => {
+                let what = "a uniform distribution takes min and max only";
+                for (k, given) in [
+                    ("mean", v.mean.is_some()),
+                    ("sd", v.sd.is_some()),
+                    ("median", v.median.is_some()),
+                    ("sigma", v.sigma.is_some()),
+                    ("truncate", v.truncate.is_some()),
+                ] {
+                    not_for(k, given, what)?;
+                }
+                let lo = min.ok_or_else(|| ScenarioError::MissingKey {
+                    key_path: key("min"),
+                })?;
+                let hi = max.ok_or_else(|| ScenarioError::MissingKey {
+                    key_path: key("max"),
+                })?;
+                Distribution::Uniform { min: lo, max: hi }
+            }
+        };
+    Ok(Vary {
+        target,
+        distribution,
+        bounds: (
+            min.unwrap_or(f64::NEG_INFINITY),
+            max.unwrap_or(f64::INFINITY),
+        ),
+        truncate,
+    })
+}
+
+impl Base {
+    /// The base's bit constants and layers (what the targets address).
+    pub fn inputs(&self) -> (BitConstants, Vec<Layer>) {
+        match self {
+            Base::Stage(s) => (s.constants, s.seabed.layers.clone()),
+            Base::Bore { wreck, .. } => (wreck.bore.constants, wreck.bore.layers.clone()),
+        }
+    }
+
+    pub(crate) fn kind(&self) -> &'static str {
+        match self {
+            Base::Stage(_) => "stage",
+            Base::Bore { .. } => "bore",
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
