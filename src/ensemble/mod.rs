@@ -72,6 +72,7 @@ use crate::scenario::{base_dir_of, from_toml_str, load_scenario, read_text, Scen
 use crate::wreck::{load_wreck, parse_schedule, SearchToml};
 
 mod merge;
+pub mod robust;
 mod run;
 mod sampling;
 mod scenario;

@@ -104,15 +104,13 @@ impl PreparedEnsemble {
                         ("planned on the nominal soil", (p.report.schedule, o))
                     }
                     Some((n, seed, g)) => {
-                        let settings = crate::robust::RobustSettings {
+                        let settings = robust::RobustSettings {
                             generators: *g,
-                            ..crate::robust::RobustSettings::new(*n, *seed)
+                            ..robust::RobustSettings::new(*n, *seed)
                         };
-                        let (r, skipped) = crate::robust::plan_robust(wreck, &scenario, &settings)?;
-                        context.insert(
-                            "robust".into(),
-                            crate::robust::robust_json(&r, &settings, skipped),
-                        );
+                        let (r, skipped) = robust::plan_robust(wreck, &scenario, &settings)?;
+                        context
+                            .insert("robust".into(), robust::robust_json(&r, &settings, skipped));
                         let s = r.chosen().0.schedule.clone();
                         let o = open_loop(wreck, &s).context("replaying the robust plan")?;
                         ("robust plan over the ensemble's distributions", (s, o))

@@ -325,6 +325,35 @@ fn attempt(
 mod tests {
     use super::*;
 
+    /// Issue 9, cause 6 (moved here from the planner's tests, which no longer import the
+    /// generator): generated infeasible crossings (hull deepened until the geometric bound is
+    /// below the limit) are ruled out by the geometry, and the reason says so.
+    #[test]
+    fn generated_infeasible_crossings_are_ruled_out_by_the_geometry() {
+        for seed in [1000, 1001] {
+            let c = generate(seed, &GeneratorOptions::v1(SeabedKind::Uniform, false)).unwrap();
+            let p = crate::planner::plan(&c.wreck).unwrap();
+            assert!(!p.report.feasible);
+            assert_eq!(
+                p.bounds.binding,
+                crate::planner::bound::Binding::Geometry,
+                "{}",
+                p.report.reason
+            );
+            assert!(p.bounds.geometric_radius_m < c.wreck.min_bend_radius_m);
+            assert!(
+                p.report.reason.contains("the geometry binds"),
+                "{}",
+                p.report.reason
+            );
+            assert!(
+                p.report.reason.contains("(estimate)"),
+                "{}",
+                p.report.reason
+            );
+        }
+    }
+
     /// Same seed, same crossing; feasible ones are threaded by their witness, infeasible ones
     /// are ruled out by the bound.
     #[test]

@@ -220,16 +220,7 @@ impl Target {
 // Random streams and shards
 // ---------------------------------------------------------------------------------------------
 
-/// One step of SplitMix64 (Steele, Lea & Flood 2014): advances `state` and returns the mixed
-/// output. It is the seeding generator recommended for the xoshiro family.
-#[inline]
-pub fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use crate::seed::splitmix64;
 
 /// The 256-bit seed of sample `index`'s stream under the ensemble seed `seed`: four SplitMix64
 /// outputs from a state that mixes both, little-endian. It depends on (seed, index) alone.

@@ -2,42 +2,14 @@
 //!
 //! Every variant carries the physical context a user needs: the parameter name, the offending
 //! value and the accepted range, or the simulated time and depth at which the solver failed.
-
-use std::borrow::Cow;
+//!
+//! [`ParamError`] is defined beside the key space it names ([`crate::key`], in
+//! `params/key.rs`), so that the constants table, the keys and the error do not import each
+//! other in a cycle; this is its public path.
 
 use thiserror::Error;
 
-use crate::key::ParamKey;
-
-/// A parameter outside its physical range, found while validating core inputs.
-///
-/// `name` is the parameter's key path in scenario spelling (e.g. `bit.mass_kg`), so that the
-/// I/O layer can report it verbatim; see [`ParamKey`].
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("{name} = {value} is not allowed: expected {expected}")]
-pub struct ParamError {
-    /// The parameter's key path.
-    pub name: ParamKey,
-    /// The rejected value, as given (SI or degrees, matching the key).
-    pub value: f64,
-    /// The accepted range, in words.
-    pub expected: Cow<'static, str>,
-}
-
-impl ParamError {
-    /// Builds a parameter error; a text key is parsed with [`ParamKey::from_path`].
-    pub fn new(
-        name: impl Into<ParamKey>,
-        value: f64,
-        expected: impl Into<Cow<'static, str>>,
-    ) -> Self {
-        Self {
-            name: name.into(),
-            value,
-            expected: expected.into(),
-        }
-    }
-}
+pub use crate::params::key::ParamError;
 
 /// Errors raised while simulating a stage.
 #[derive(Debug, Error)]

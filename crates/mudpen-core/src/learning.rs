@@ -237,7 +237,7 @@ pub fn fit_from(
 mod tests {
     use super::*;
     use crate::bore::entry_pose;
-    use crate::ensemble::splitmix64;
+    use crate::seed::splitmix64;
     use crate::stage::StageSpec;
     use nalgebra::Vector3;
 

@@ -35,6 +35,7 @@ pub mod mwd;
 pub mod params;
 pub mod planner;
 pub mod robust;
+pub mod seed;
 pub mod sensitivity;
 pub mod soil;
 pub mod stage;

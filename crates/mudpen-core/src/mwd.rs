@@ -332,7 +332,7 @@ pub fn contradiction(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ensemble::splitmix64;
+    use crate::seed::splitmix64;
     use std::f64::consts::FRAC_PI_2;
 
     /// Box-Muller from a SplitMix64 stream (the tests' own deviates).

@@ -312,29 +312,9 @@ fn cause5_exit_is_where_the_wire_comes_out() {
 /// keel 9 m down in 7 stages is a case no bound rules out, and the reason says so.
 #[test]
 fn cause6_infeasible_with_a_certificate() {
-    use crate::crossing::{generate, GeneratorOptions, SeabedKind};
-    for seed in [1000, 1001] {
-        let c = generate(seed, &GeneratorOptions::v1(SeabedKind::Uniform, false)).unwrap();
-        let p = plan(&c.wreck).unwrap();
-        assert!(!p.report.feasible);
-        assert_eq!(
-            p.bounds.binding,
-            bound::Binding::Geometry,
-            "{}",
-            p.report.reason
-        );
-        assert!(p.bounds.geometric_radius_m < c.wreck.min_bend_radius_m);
-        assert!(
-            p.report.reason.contains("the geometry binds"),
-            "{}",
-            p.report.reason
-        );
-        assert!(
-            p.report.reason.contains("(estimate)"),
-            "{}",
-            p.report.reason
-        );
-    }
+    // the generated infeasible crossings of this test are in `crate::crossing`'s tests
+    // (`generated_infeasible_crossings_are_ruled_out_by_the_geometry`): the generator is built
+    // on the planner, so the planner's tests do not import it
     let mut w = seabed_wreck();
     w.hull = HullProfile::boxed(30.0, 22.0, 9.0, 2.0);
     w.max_stages = 7;

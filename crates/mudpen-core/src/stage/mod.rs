@@ -20,7 +20,9 @@
 //! - `tsit5`: the native fixed-size Tsitouras 5(4) stepper (the default engine);
 //! - `diffsol_engine`: diffsol's `tsit45` behind the same seam (the reference engine);
 //! - [`simulator`]: the mode machine, [`StageSimulator`] and [`simulate_stage`];
-//! - [`run`]: [`run_stage`] (trajectory and summary) and the fast path [`stage_summary`].
+//! - [`run`]: [`run_stage`] (trajectory and summary) and the fast path [`stage_summary`];
+//! - [`summary`]: the docs/model.md §9 summary, built from the samples and events (its public
+//!   path is also `crate::summary`).
 //!
 //! The stick/slip machine itself is hand-written: no ODE crate models Coulomb-type passive
 //! soil. So is the native stepper: diffsol's generic stepper costs about 0.3 µs per step
@@ -36,6 +38,7 @@ pub mod run;
 pub mod simulator;
 pub mod spec;
 mod stepper;
+pub mod summary;
 mod tsit5;
 
 pub use peaks::Peaks;

@@ -1,8 +1,8 @@
 //! The recorded trajectory and the summary, built on the simulator: [`run_stage`] and the fast
 //! path [`stage_summary`].
 
+use super::summary::{Summary, SummaryBuilder};
 use crate::error::StageError;
-use crate::summary::{Summary, SummaryBuilder};
 
 use super::simulator::simulate_unchecked;
 use super::spec::{

@@ -32,8 +32,9 @@
 use std::fmt;
 use std::str::FromStr;
 
-use crate::error::ParamError;
-use crate::key::ParamKey;
+pub mod key;
+
+use key::{ParamError, ParamKey};
 
 /// A closed or open interval of valid values, in the key's unit.
 #[derive(Debug, Clone, Copy, PartialEq)]
