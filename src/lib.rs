@@ -20,6 +20,7 @@ pub use mudpen_core as core;
 
 pub mod app;
 pub mod calibrate;
+pub mod commands;
 pub mod config;
 pub mod ensemble;
 pub mod output;

@@ -1,10 +1,9 @@
 //! The `mudpen` command-line tool: a thin shell over the `mudpen` library.
 //!
-//! It parses flags, calls [`mudpen::app`], prints the error chain (each piece of text once,
+//! It parses flags, calls [`mudpen::commands`] (one file per subcommand), prints the error chain (each piece of text once,
 //! [`mudpen::app::error_report`]) and exits with code 2 on any error. A closed stdout (broken
 //! pipe) is not an error.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -283,107 +282,40 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
     })
 }
 
-/// Runs a command. `Ok(1)` is a valid answer that is not a success: no feasible schedule.
+/// Runs a command (`mudpen::commands`). `Ok(1)` is a valid answer that is not a success: no
+/// feasible schedule.
 fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+    use mudpen::commands as c;
     let mut stdout = std::io::stdout().lock();
+    let o = &mut stdout;
     match cli.command {
         Command::Run {
             scenario,
             out,
             no_plots,
             quiet,
-        } => {
-            let report = mudpen::app::run_command(
-                &scenario,
-                &out,
-                mudpen::app::RunOptions { plots: !no_plots },
-            )?;
-            if !quiet {
-                let s = &report.run.summary;
-                writeln!(
-                    stdout,
-                    "{}: deflection {:.3} deg, translation {:.4} m, x {:.4} m, z {:.4} m; {} at t = {:.4} s \
-                     ({} steps, {} RHS evaluations, {} events)\nwrote {}",
-                    report.scenario.title.as_deref().unwrap_or_else(|| scenario.to_str().unwrap_or("scenario")),
-                    s.theta_final_deg,
-                    s.s_final_m,
-                    s.x_final_m,
-                    s.z_final_m,
-                    s.end_reason,
-                    s.t_end_s,
-                    s.solver.steps,
-                    s.solver.rhs_evals,
-                    s.solver.events,
-                    out.display()
-                )?;
-            }
-        }
+        } => c::run::run(scenario, out, no_plots, quiet, o),
         Command::Paper {
             out,
             constants,
             posterior,
             no_bands,
             no_progress,
-        } => {
-            let bands = match (posterior, no_bands) {
-                (_, true) => mudpen::posterior::BandSource::Off,
-                (Some(file), false) => mudpen::posterior::BandSource::File(file),
-                (None, false) => mudpen::posterior::BandSource::Auto,
-            };
-            let report = mudpen::paper::paper_command_with_bands(
-                &out,
-                &mudpen::paper::PaperOptions {
-                    constants,
-                    progress: !no_progress,
-                },
-                &bands,
-            )?;
-            writeln!(stdout, "{report}")?;
-        }
+        } => c::paper::paper(out, constants, posterior, no_bands, no_progress, o),
         Command::Calibrate {
             config,
             out,
             seed,
             threads,
             no_progress,
-        } => {
-            let r = mudpen::calibrate::calibrate_command(
-                &config,
-                &out,
-                &mudpen::calibrate::CalibrateOptions {
-                    seed,
-                    threads,
-                    progress: !no_progress,
-                },
-            )?;
-            writeln!(
-                stdout,
-                "calibrated (seed {}): cost {:.6}, rms relative error {:.2} %, {} evaluations\nwrote {}",
-                r.seed,
-                r.cost,
-                100.0 * r.rms_rel_error,
-                r.evaluations,
-                out.display()
-            )?;
-        }
+        } => c::calibrate::calibrate(config, out, seed, threads, no_progress, o),
         Command::Posterior {
             config,
             out,
             seed,
             threads,
             no_progress,
-        } => {
-            let report = mudpen::posterior::posterior_command(
-                &config,
-                &out,
-                &mudpen::posterior::PosteriorOptions {
-                    seed,
-                    threads,
-                    progress: !no_progress,
-                },
-            )?;
-            writeln!(stdout, "{report}\nwrote {}", out.display())?;
-        }
+        } => c::posterior::posterior(config, out, seed, threads, no_progress, o),
         Command::Ensemble {
             scenario,
             samples,
@@ -393,40 +325,23 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             resume,
             no_progress,
             out,
-        } => {
-            let report = mudpen::ensemble::ensemble_command(
-                &scenario,
-                &out,
-                &mudpen::ensemble::EnsembleOptions {
-                    samples,
-                    seed,
-                    threads,
-                    resume,
-                    shard,
-                    progress: !no_progress,
-                },
-            )?;
-            writeln!(stdout, "{report}")?;
-        }
-        Command::Merge { inputs, out } => {
-            let report = mudpen::ensemble::merge_command(&inputs, &out)?;
-            writeln!(stdout, "{report}")?;
-        }
+        } => c::ensemble::ensemble(
+            scenario,
+            samples,
+            seed,
+            threads,
+            shard,
+            resume,
+            no_progress,
+            out,
+            o,
+        ),
+        Command::Merge { inputs, out } => c::merge::merge(inputs, out, o),
         Command::Sensitivity {
             scenario,
             out,
             no_plots,
-        } => {
-            let report = mudpen::sensitivity::sensitivity_command(
-                &scenario,
-                &out,
-                &mudpen::sensitivity::SensitivityOptions {
-                    plots: !no_plots,
-                    ..Default::default()
-                },
-            )?;
-            writeln!(stdout, "{report}")?;
-        }
+        } => c::sensitivity::sensitivity(scenario, out, no_plots, o),
         Command::Plan {
             wreck,
             out,
@@ -434,39 +349,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             robust: Some(n),
             ensemble: Some(ens),
             seed,
-        } => {
-            let r = mudpen::robust::robust_plan_command(
-                &wreck,
-                &ens,
-                &mudpen::robust::RobustSettings::new(n, seed),
-                &out,
-                !no_plots,
-            )?;
-            let (c, s) = r.robust.chosen();
-            let (lo, hi) = s.ci95();
-            let (lo0, hi0) = r.robust.scored[0].1.ci95();
-            writeln!(
-                stdout,
-                "robust plan ({}): open-loop success {} of {} ({:.3}, 95 % CI {lo:.3}-{hi:.3}); nominal optimum {} of {} (95 % CI {lo0:.3}-{hi0:.3})",
-                c.label,
-                s.successes,
-                s.evaluated,
-                s.rate().unwrap_or(f64::NAN),
-                r.robust.scored[0].1.successes,
-                r.robust.scored[0].1.evaluated,
-            )?;
-            print_bore(
-                &mut stdout,
-                r.report.feasible,
-                &r.report.reason,
-                r.report.schedule.len(),
-                r.report.bore_length_m,
-                &out,
-            )?;
-            if !r.report.feasible {
-                return Ok(ExitCode::from(1));
-            }
-        }
+        } => c::plan::robust_plan(wreck, out, no_plots, n, ens, seed, o),
         Command::Replan {
             wreck,
             done,
@@ -474,87 +357,20 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             out,
             no_plots,
             no_learning,
-        } => {
-            let r = mudpen::replan::replan_command(
-                &wreck,
-                &done,
-                &survey,
-                &out,
-                &mudpen::replan::ReplanOptions {
-                    plots: !no_plots,
-                    learning: (!no_learning).then(Default::default),
-                    ..Default::default()
-                },
-            )?;
-            let sd = r.estimate.position_sd_m();
-            writeln!(
-                stdout,
-                "{}\nestimated bit at MD {:.2} m: north {:.3} ± {:.3} m, east {:.3} ± {:.3} m, TVD {:.3} ± {:.3} m (1 sd)\n{}: {} stages left planned\nwrote {}",
-                r.next_command,
-                r.estimate.md_m,
-                r.estimate.position_m.x,
-                sd[0],
-                r.estimate.position_m.y,
-                sd[1],
-                r.estimate.position_m.z,
-                sd[2],
-                if r.plan.report.feasible { "feasible" } else { "infeasible" },
-                r.plan.report.schedule.len(),
-                out.display()
-            )?;
-            if !r.plan.report.feasible {
-                return Ok(ExitCode::from(1));
-            }
-        }
+        } => c::replan::replan(wreck, done, survey, out, no_plots, no_learning, o),
         Command::Plan {
             wreck,
             out,
             no_plots,
             ..
-        } => {
-            let p = mudpen::wreck::plan_command(
-                &wreck,
-                &out,
-                &mudpen::wreck::PlanOptions { plots: !no_plots },
-            )?;
-            print_bore(
-                &mut stdout,
-                p.report.feasible,
-                &p.report.reason,
-                p.report.schedule.len(),
-                p.report.bore_length_m,
-                &out,
-            )?;
-            if !p.report.feasible {
-                return Ok(ExitCode::from(1));
-            }
-        }
+        } => c::plan::plan(wreck, out, no_plots, o),
         Command::Bore {
             wreck,
             schedule,
             out,
             no_plots,
-        } => {
-            let b = mudpen::wreck::bore_command(
-                &wreck,
-                &schedule,
-                &out,
-                &mudpen::wreck::PlanOptions { plots: !no_plots },
-            )?;
-            print_bore(
-                &mut stdout,
-                b.feasible,
-                &b.reason,
-                b.schedule.len(),
-                b.bore_length_m,
-                &out,
-            )?;
-            if !b.feasible {
-                return Ok(ExitCode::from(1));
-            }
-        }
+        } => c::bore::bore(wreck, schedule, out, no_plots, o),
     }
-    Ok(ExitCode::SUCCESS)
 }
 
 /// A whole number ≥ 0 for a count flag. A negative value reaches here (the flags allow
@@ -573,31 +389,4 @@ fn parse_count<T: std::str::FromStr>(s: &str) -> Result<T, String> {
 
 fn parse_shard_arg(s: &str) -> Result<(u64, u64), String> {
     mudpen::ensemble::parse_shard(s).map_err(|e| e.to_string())
-}
-
-/// Prints a plan's or a replay's verdict once: `feasible: N stages, bore length L m`, then the
-/// reason's margins without repeating the verdict and the stage count it starts with.
-fn print_bore(
-    out: &mut impl Write,
-    feasible: bool,
-    reason: &str,
-    stages: usize,
-    length_m: f64,
-    dir: &std::path::Path,
-) -> std::io::Result<()> {
-    let verdict = if feasible { "feasible" } else { "infeasible" };
-    let detail = reason
-        .strip_prefix(verdict)
-        .and_then(|r| r.strip_prefix(':'))
-        .map(str::trim_start)
-        .unwrap_or(reason);
-    let detail = detail
-        .strip_prefix(&format!("{stages} stages"))
-        .map(|r| r.trim_start_matches([',', ';', ' ']))
-        .unwrap_or(detail);
-    writeln!(
-        out,
-        "{verdict}: {stages} stages, bore length {length_m:.2} m\n{detail}\nwrote {}",
-        dir.display()
-    )
 }

@@ -1,0 +1,50 @@
+//! `mudpen replan`: the rest of a job re-planned from its survey.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+
+/// Runs `mudpen replan` and prints its report on `stdout`.
+pub fn replan(
+    wreck: PathBuf,
+    done: PathBuf,
+    survey: PathBuf,
+    out: PathBuf,
+    no_plots: bool,
+    no_learning: bool,
+    stdout: &mut impl Write,
+) -> Result<ExitCode> {
+    let r = crate::replan::replan_command(
+        &wreck,
+        &done,
+        &survey,
+        &out,
+        &crate::replan::ReplanOptions {
+            plots: !no_plots,
+            learning: (!no_learning).then(Default::default),
+            ..Default::default()
+        },
+    )?;
+    let sd = r.estimate.position_sd_m();
+    writeln!(
+        stdout,
+        "{}\nestimated bit at MD {:.2} m: north {:.3} ± {:.3} m, east {:.3} ± {:.3} m, TVD {:.3} ± {:.3} m (1 sd)\n{}: {} stages left planned\nwrote {}",
+        r.next_command,
+        r.estimate.md_m,
+        r.estimate.position_m.x,
+        sd[0],
+        r.estimate.position_m.y,
+        sd[1],
+        r.estimate.position_m.z,
+        sd[2],
+        if r.plan.report.feasible { "feasible" } else { "infeasible" },
+        r.plan.report.schedule.len(),
+        out.display()
+    )?;
+    if !r.plan.report.feasible {
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
