@@ -1,0 +1,360 @@
+//! The output files of `mudpen plan` and `mudpen bore`: path, survey and hull CSVs and `plan.json`.
+
+use super::*;
+
+pub(crate) fn num(v: f64) -> String {
+    format!("{v}")
+}
+
+pub(crate) fn finite_or_bail(nums: &[f64], what: &str, index: usize) -> Result<()> {
+    if let Some(v) = nums.iter().find(|v| !v.is_finite()) {
+        anyhow::bail!("non-finite value {v} in {what} {index}: refusing to write it");
+    }
+    Ok(())
+}
+
+/// Renders `path.csv`: one row per station with [`PATH_COLUMNS`]; inc/azi are those of the
+/// station's path tangent, `kind` is `entry`, `drill`, `steer` or `kink` (the tangent jump at
+/// a steer stage's start or end, at the MD of the row before).
+pub fn path_csv(stations: &[BoreStation]) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(PATH_COLUMNS)?;
+    for (i, s) in stations.iter().enumerate() {
+        let (inc, azi) = survey::inc_azi(&s.tangent);
+        let p = s.position_m;
+        let nums = [s.md_m, p.x, p.y, p.z, inc.to_degrees(), azi.to_degrees()];
+        finite_or_bail(&nums, "station", i)?;
+        let mut rec: Vec<String> = nums.iter().map(|v| num(*v)).collect();
+        rec.push(s.stage.to_string());
+        rec.push(station_kind(s.kind).to_owned());
+        w.write_record(&rec)?;
+    }
+    w.into_inner().context("flushing path CSV")
+}
+
+pub(crate) fn station_kind(k: StationKind) -> &'static str {
+    match k {
+        StationKind::Entry => "entry",
+        StationKind::Drill => "drill",
+        StationKind::Steer => "steer",
+        StationKind::Kink => "kink",
+    }
+}
+
+/// The survey of a bore: one [`Station`] per bore station (MD and the path tangent's
+/// inclination and azimuth).
+pub fn survey_stations(stations: &[BoreStation]) -> Vec<Station> {
+    stations
+        .iter()
+        .map(|s| {
+            let (inc_rad, azi_rad) = survey::inc_azi(&s.tangent);
+            Station {
+                md_m: s.md_m,
+                inc_rad,
+                azi_rad,
+            }
+        })
+        .collect()
+}
+
+/// Renders `survey.csv`: one row per station with [`SURVEY_COLUMNS`]. `dls_deg_30m` and
+/// `toolface_deg` are those of the course ending at the station ([`survey::dls_deg_per_30m`],
+/// [`survey::toolface_rad`]); a zero course length (the first station, and the tangent jumps
+/// at steer-stage starts and ends) has DLS 0, an empty toolface and its tangent jump in
+/// `kink_deg` (0 elsewhere). A straight course has an empty toolface.
+pub fn survey_csv(stations: &[BoreStation]) -> Result<Vec<u8>> {
+    let survey = survey_stations(stations);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(SURVEY_COLUMNS)?;
+    for (i, s) in survey.iter().enumerate() {
+        let (dls, tf, kink) = match i.checked_sub(1).map(|j| &survey[j]) {
+            None => (0.0, None, 0.0),
+            Some(prev) if s.md_m == prev.md_m => {
+                (0.0, None, survey::dogleg_rad(prev, s).to_degrees())
+            }
+            Some(prev) => (
+                survey::dls_deg_per_30m(prev, s),
+                survey::toolface_rad(prev, s).map(f64::to_degrees),
+                0.0,
+            ),
+        };
+        let nums = [
+            s.md_m,
+            s.inc_rad.to_degrees(),
+            s.azi_rad.to_degrees(),
+            dls,
+            tf.unwrap_or(0.0),
+            kink,
+        ];
+        finite_or_bail(&nums, "station", i)?;
+        w.write_record([
+            num(nums[0]),
+            num(nums[1]),
+            num(nums[2]),
+            num(dls),
+            tf.map(num).unwrap_or_default(),
+            num(kink),
+        ])?;
+    }
+    w.into_inner().context("flushing survey CSV")
+}
+
+/// Renders `hull.csv`: the hull profile's points with [`HULL_COLUMNS`].
+pub fn hull_csv(hull: &HullProfile) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(HULL_COLUMNS)?;
+    for (i, (n, z)) in hull.points.iter().enumerate() {
+        finite_or_bail(&[*n, *z], "hull point", i)?;
+        w.write_record([num(*n), num(*z)])?;
+    }
+    w.into_inner().context("flushing hull CSV")
+}
+
+/// The content of `plan.json` and `bore.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResultJson {
+    /// `"plan"` or `"bore"`.
+    pub command: &'static str,
+    /// The wreck file's title.
+    pub title: Option<String>,
+    /// Whether every constraint holds.
+    pub feasible: bool,
+    /// Why, with margins.
+    pub reason: String,
+    /// Number of stages of the schedule.
+    pub stages: usize,
+    /// Bore length (final MD), m.
+    pub bore_length_m: f64,
+    /// Required clearance, m.
+    pub clearance_required_m: f64,
+    /// Smallest clearance under the hull, m; `null` if the bore never passes under it.
+    pub clearance_min_m: Option<f64>,
+    /// Distance from the bore's end to the exit target, m.
+    pub exit_error_m: f64,
+    /// Exit tolerance, m.
+    pub exit_tolerance_m: f64,
+    /// Largest dogleg severity of the bit axis over the bend window, °/30 m.
+    pub max_dls_deg_30m: f64,
+    /// Minimum bend radius allowed, m.
+    pub min_bend_radius_m: f64,
+    /// The bend radius the bore needs, m; `null` for a straight bore.
+    pub tightest_radius_m: Option<f64>,
+    /// Bend window, m.
+    pub bend_window_m: f64,
+    /// Largest number of stages allowed.
+    pub max_stages: usize,
+    /// The bore's end, (north, east, TVD) m.
+    pub end_position_m: [f64; 3],
+    /// The exit target, (north, east, TVD) m.
+    pub exit_target_m: [f64; 3],
+    /// `"seabed"` or `"pit"`.
+    pub exit_kind: &'static str,
+    /// The exit point: where the bore returned to the seabed after the hull (seabed exit), or
+    /// the bore's end (pit); `null` when a seabed exit was not reached.
+    pub exit_point_m: Option<[f64; 3]>,
+    /// Whether the bore reached the seabed (end reason `surfaced` of its last stage).
+    pub surfaced: bool,
+    /// Where it reached the seabed; `null` if it did not.
+    pub surfacing_point_m: Option<[f64; 3]>,
+    /// Where the smallest clearance is; `null` if the bore never passes under the hull.
+    pub clearance_min_at_m: Option<[f64; 3]>,
+    /// The constraint with the smallest relative margin: `clearance`, `bend radius` or `exit`.
+    pub binding_constraint: String,
+    /// Its relative margin (negative: violated).
+    pub binding_margin: f64,
+    /// Steer stages of the schedule.
+    pub steer_stages: usize,
+    /// `plan.json` only: the certificate (bounds that hold for every schedule).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<BoundsJson>,
+    /// Candidate schedules the planner simulated (`plan.json` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub candidates: Option<usize>,
+    /// Wall-clock planning time, s (`plan.json` only; not reproducible).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub planning_time_s: Option<f64>,
+}
+
+/// The certificate in `plan.json` (`mudpen_core::planner::Bounds`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundsJson {
+    /// Which bound rules the wreck out: `geometry`, `dynamics`, `stage_count` or `none`.
+    pub binding: &'static str,
+    /// Bound: every bore in a vertical plane needs a bend radius of at most this, m; `null`
+    /// when no bend is needed.
+    pub geometric_radius_m: Option<f64>,
+    /// Bound: the change of dip any bore needs, °.
+    pub turn_needed_deg: f64,
+    /// The largest deflection of one steer within the bend and propulsion limits, °.
+    pub steer_max_deg: f64,
+    /// Bound: the fewest steer stages of any feasible schedule.
+    pub steers_lower_bound: usize,
+    /// The plan's steer stages minus that bound.
+    pub steers_above_bound: i64,
+    /// The capacity of the dynamics: `[depth_m, max_deflection_down_deg,
+    /// max_deflection_up_deg, max_deflection_per_m_deg]` rows.
+    pub capacity: Vec<[f64; 4]>,
+    /// The certificate in words.
+    pub text: String,
+}
+
+impl BoundsJson {
+    /// The certificate of a plan.
+    pub fn from_plan(w: &WreckSpec, p: &Plan) -> Self {
+        let b = &p.bounds;
+        let steers = mudpen_core::planner::search::steers(&p.report.schedule);
+        Self {
+            binding: b.binding.name(),
+            geometric_radius_m: Some(b.geometric_radius_m).filter(|v| v.is_finite()),
+            turn_needed_deg: b.turn_needed_rad.to_degrees(),
+            steer_max_deg: b.steer_max_rad.to_degrees(),
+            steers_lower_bound: b.steers_lower_bound,
+            steers_above_bound: steers as i64 - b.steers_lower_bound.min(i64::MAX as usize) as i64,
+            capacity: b
+                .capacity
+                .iter()
+                .map(|r| {
+                    [
+                        r.depth_m,
+                        r.max_deflection_down_rad.to_degrees(),
+                        r.max_deflection_up_rad.to_degrees(),
+                        r.max_deflection_per_m.to_degrees(),
+                    ]
+                })
+                .collect(),
+            text: b.text(w),
+        }
+    }
+}
+
+impl ResultJson {
+    /// The measures of a report.
+    pub fn from_report(
+        command: &'static str,
+        title: Option<String>,
+        w: &WreckSpec,
+        r: &BoreReport,
+    ) -> Self {
+        let e = r.run.end.position_m;
+        Self {
+            command,
+            title,
+            feasible: r.feasible,
+            reason: r.reason.clone(),
+            stages: r.schedule.len(),
+            bore_length_m: r.bore_length_m,
+            clearance_required_m: w.clearance_m,
+            clearance_min_m: r.clearance_min_m,
+            exit_error_m: r.exit_error_m,
+            exit_tolerance_m: w.exit_tolerance_m,
+            max_dls_deg_30m: r.max_dls_deg_30m,
+            min_bend_radius_m: w.min_bend_radius_m,
+            tightest_radius_m: Some(r.tightest_radius_m).filter(|v| v.is_finite()),
+            bend_window_m: w.bend_window_m,
+            max_stages: w.max_stages,
+            end_position_m: [e.x, e.y, e.z],
+            exit_target_m: [w.exit_m.x, w.exit_m.y, w.exit_m.z],
+            exit_kind: match w.exit_kind {
+                ExitKind::Seabed => "seabed",
+                ExitKind::Pit => "pit",
+            },
+            exit_point_m: r.exit_point_m.map(|p| [p.x, p.y, p.z]),
+            surfaced: r.surfaced.is_some(),
+            surfacing_point_m: r
+                .surfaced
+                .map(|s| [s.position_m.x, s.position_m.y, s.position_m.z]),
+            clearance_min_at_m: r.clearance_min_at_m.map(|p| [p.x, p.y, p.z]),
+            binding_constraint: r.binding.0.clone(),
+            binding_margin: r.binding.1,
+            steer_stages: mudpen_core::planner::search::steers(&r.schedule),
+            bounds: None,
+            candidates: None,
+            planning_time_s: None,
+        }
+    }
+
+    /// Pretty JSON; refuses non-finite numbers (which serde_json would write as `null`) in
+    /// every key but the optional ones.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        const NULLABLE: [&str; 6] = [
+            "title",
+            "clearance_min_m",
+            "tightest_radius_m",
+            "exit_point_m",
+            "surfacing_point_m",
+            "clearance_min_at_m",
+        ];
+        let v = serde_json::to_value(self)?;
+        if let serde_json::Value::Object(map) = &v {
+            for (k, child) in map {
+                let bad_number = child.is_null() && !NULLABLE.contains(&k.as_str());
+                let bad_item = child
+                    .as_array()
+                    .is_some_and(|a| a.iter().any(serde_json::Value::is_null));
+                if bad_number || bad_item {
+                    anyhow::bail!("non-finite number at {k}: refusing to write it");
+                }
+            }
+        }
+        let mut out = serde_json::to_vec_pretty(&v)?;
+        out.push(b'\n');
+        Ok(out)
+    }
+}
+
+/// Every output file of a plan or a bore, rendered in memory before anything is written.
+pub struct WreckFiles {
+    /// (relative path, contents), in write order.
+    pub files: Vec<(String, Vec<u8>)>,
+}
+
+impl WreckFiles {
+    /// Renders `<json_name>`, `schedule.csv`, `path.csv`, `survey.csv`, `hull.csv` and, with
+    /// `plots`, `plots/profile.svg` and `plots/plan_view.svg`.
+    pub fn render(
+        json_name: &str,
+        json: &ResultJson,
+        w: &WreckScenario,
+        run: &BoreRun,
+        plots: bool,
+    ) -> Result<Self> {
+        let mut files = vec![
+            (json_name.to_owned(), json.to_bytes()?),
+            ("schedule.csv".to_owned(), schedule_csv(&run.stages)?),
+            ("path.csv".to_owned(), path_csv(&run.stations)?),
+            ("survey.csv".to_owned(), survey_csv(&run.stations)?),
+            ("hull.csv".to_owned(), hull_csv(&w.spec.hull)?),
+        ];
+        if plots {
+            let caption = w.title.as_deref().unwrap_or("wreck crossing");
+            files.push((
+                "plots/profile.svg".to_owned(),
+                figures::profile_svg(&format!("{caption}: side profile"), w, run, Some(json))
+                    .context("drawing the side profile")?
+                    .into_bytes(),
+            ));
+            files.push((
+                "plots/plan_view.svg".to_owned(),
+                figures::plan_view_svg(&format!("{caption}: plan view"), &w.spec, run)
+                    .context("drawing the plan view")?
+                    .into_bytes(),
+            ));
+        }
+        Ok(Self { files })
+    }
+
+    /// Creates `dir` and writes every file under it, each atomically.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        ensure_dir(dir)?;
+        for (rel, bytes) in &self.files {
+            let path: PathBuf = dir.join(rel);
+            if let Some(parent) = path.parent() {
+                ensure_dir(parent)?;
+            }
+            write_atomic(&path, bytes)?;
+        }
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
