@@ -48,7 +48,7 @@ pub fn load_constants_file(
 /// Deserializes TOML text into any serde type, mapping syntax errors, unknown keys, missing
 /// keys and wrong types into [`ScenarioError`] with the key path and value text.
 ///
-/// This is the first half of [`parse_scenario`], public for other file formats that embed the
+/// This is the first half of [`parse_scenario`](super::stage::parse_scenario), public for other file formats that embed the
 /// scenario types. Types should use `#[serde(deny_unknown_fields)]`.
 pub fn from_toml_str<T: DeserializeOwned>(text: &str) -> Result<T, ScenarioError> {
     let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(text, &e))?;

@@ -14,8 +14,12 @@
 //!   [`mudpen_core::ensemble::sample_seed`]`(seed, i)` alone, in the declared order; the
 //!   closed loop's position-fix noise comes from the same stream after a `jump()` (2¹²⁸ draws
 //!   ahead), so adding a varied input does not change the noise. Normal deviates are
-//!   Box-Muller, one per two uniforms (rand_distr is not a dependency; this is the only
-//!   distribution code, a few lines);
+//!   Box-Muller, two uniforms per draw (`standard_normal` in `sampling.rs`). This is kept
+//!   by choice, not for want of `rand_distr`: the sampled inputs are part of the reproducible
+//!   output format (`samples.csv`, resumes and shards of a run must give the bytes an earlier
+//!   run gave, and the golden outputs pin them), and `rand_distr::Normal`'s ziggurat would
+//!   change every sampled number, and could change them again in a value-breaking release of
+//!   that crate. Box-Muller is four lines whose output depends only on the xoshiro stream;
 //! - **truncation**: a draw outside `[min, max]` or outside the target's physical range (a
 //!   negative cohesion, φ ≥ 90°) is drawn again, up to [`MAX_TRIES`] times, then clamped to
 //!   `[min, max]` (`truncate = "resample"`, the default); `truncate = "clamp"` clamps at once.

@@ -7,7 +7,9 @@ pub(crate) fn uniform(rng: &mut Xoshiro256PlusPlus) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
-/// A standard normal draw (Box-Muller, the cosine branch; two uniforms per draw).
+/// A standard normal draw (Box-Muller, the cosine branch; two uniforms per draw). Kept instead
+/// of `rand_distr::Normal` so that the sampled inputs stay the reproducible format they are
+/// (see the module doc of [`super`]).
 pub(crate) fn standard_normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
     let u1 = 1.0 - uniform(rng); // (0, 1]
     let u2 = uniform(rng);

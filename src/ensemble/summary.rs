@@ -84,7 +84,8 @@ pub(crate) const QUANTILE_NOTE: &str = "exact type-7 order statistics (h = (n-1)
 /// Bytes per block of the summary passes (each block is read and parsed by one worker).
 pub(crate) const BLOCK_BYTES: u64 = 4 << 20;
 
-/// The data rows of a `samples.csv`, cut into line-aligned blocks of about [`BLOCK_BYTES`].
+/// The data rows of a `samples.csv`, cut into line-aligned blocks of about [`BLOCK_BYTES`]
+/// and read block by block with the `csv` crate.
 ///
 /// The cuts depend only on the file's bytes, and partial results are merged in block order,
 /// so a pass gives the same bits at any thread count, and the same for a merged directory as
@@ -166,14 +167,25 @@ impl RowBlocks {
                 let mut f = File::open(&self.path)?;
                 f.seek(SeekFrom::Start(r.start))?;
                 f.read_exact(&mut buf)?;
-                let text = std::str::from_utf8(&buf)
+                std::str::from_utf8(&buf)
                     .with_context(|| format!("{}: not UTF-8", self.path.display()))?;
                 let mut p = init();
-                let mut fields: Vec<&str> = Vec::with_capacity(self.ncols);
+                // the csv crate reads the rows (field counts are checked here, with the row's
+                // sample index in the message, so the reader is flexible)
+                let mut reader = csv::ReaderBuilder::new()
+                    .has_headers(false)
+                    .flexible(true)
+                    .from_reader(&buf[..]);
+                let mut record = csv::StringRecord::new();
                 let (mut first, mut count) = (None, 0u64);
-                for line in text.split_terminator('\n') {
-                    fields.clear();
-                    fields.extend(line.split(','));
+                loop {
+                    let more = reader
+                        .read_record(&mut record)
+                        .with_context(|| format!("reading {}", self.path.display()))?;
+                    if !more {
+                        break;
+                    }
+                    let fields: Vec<&str> = record.iter().collect();
                     let index = fields[0].parse::<u64>().ok();
                     let expected = first.map(|f: u64| f + count);
                     if fields.len() != self.ncols

@@ -583,3 +583,25 @@ fn exit_kinds() {
     assert!(e.to_string().contains("exit.kind"), "{e}");
     assert_eq!(parse_wreck(MINIMAL).unwrap().spec.exit_kind, ExitKind::Pit);
 }
+
+/// The schedule and the survey are read by header name: a missing required column is named.
+#[test]
+fn a_missing_column_is_named() {
+    for (missing, header) in [
+        ("kind", "toolface_deg,propulsion_n,drill_length_m\n"),
+        ("toolface_deg", "kind,propulsion_n,drill_length_m\n"),
+        ("propulsion_n", "kind,toolface_deg,drill_length_m\n"),
+        ("drill_length_m", "kind,toolface_deg,propulsion_n\n"),
+    ] {
+        let e = sched_err(header).to_string();
+        assert!(e.contains(&format!("missing column `{missing}`")), "{e}");
+    }
+    for (missing, header) in [
+        ("md_m", "inc_deg,azi_deg\n"),
+        ("inc_deg", "md_m,azi_deg\n"),
+        ("azi_deg", "inc_deg,md_m\n"),
+    ] {
+        let e = crate::replan::parse_survey(header).unwrap_err().to_string();
+        assert!(e.contains(&format!("missing column `{missing}`")), "{e}");
+    }
+}

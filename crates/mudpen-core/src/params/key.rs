@@ -1,7 +1,7 @@
 //! [`ParamKey`]: one key space for every parameter a study can address.
 //!
 //! Ensembles (`[[ensemble.vary]] target`), sensitivities, calibration and every
-//! [`ParamError`](crate::error::ParamError) name a parameter by its key path in scenario
+//! [`ParamError`] name a parameter by its key path in scenario
 //! spelling, parsed and printed by this one type:
 //!
 //! | key | parameter |
