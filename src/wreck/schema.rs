@@ -1,6 +1,7 @@
 //! The wreck file's schema: its serde types and their validation into a [`WreckSpec`](mudpen_core::planner::WreckSpec).
 
 use super::*;
+use crate::config::error::{check, join_path as join};
 
 /// A whole wreck file, as written (before validation).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -629,32 +630,6 @@ pub(crate) fn layer_labels(seabed: &SeabedToml) -> Vec<String> {
         (Some(s), _) => vec![name(s)],
         (None, Some(layers)) => layers.iter().map(|l| name(&l.soil)).collect(),
         (None, None) => vec![],
-    }
-}
-
-pub(crate) fn join(path: &str, key: &str) -> String {
-    if path.is_empty() {
-        key.to_owned()
-    } else {
-        format!("{path}.{key}")
-    }
-}
-
-pub(crate) fn check(
-    ok: bool,
-    path: &str,
-    key: &str,
-    value: f64,
-    expected: &str,
-) -> Result<(), ScenarioError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(ScenarioError::out_of_range(
-            join(path, key),
-            value,
-            expected,
-        ))
     }
 }
 
