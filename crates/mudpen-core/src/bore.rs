@@ -874,6 +874,71 @@ mod tests {
         }
     }
 
+    /// A bore validated once runs its steer stages on one shared stage spec, set in place per
+    /// stage: on a seeded family of schedules it gives, to the bit, the runs of stage specs
+    /// built and validated afresh for every steer stage (`steer_stage_spec` + `run_stage`).
+    #[test]
+    fn shared_steer_stage_spec_equals_fresh_specs() {
+        use crate::seed::splitmix64;
+        let valid = ValidBoreSpec::new(spec()).unwrap();
+        for seed in 0..6u64 {
+            let mut s = seed;
+            let mut u = || (splitmix64(&mut s) >> 11) as f64 / (1u64 << 53) as f64;
+            let mut pose = valid.entry_pose();
+            for _ in 0..3 {
+                let stage = BoreStage::Steer {
+                    toolface_rad: 2.0 * PI * u(),
+                    propulsion_n: 1500.0 + 2000.0 * u(),
+                };
+                let BoreStage::Steer {
+                    toolface_rad,
+                    propulsion_n,
+                } = stage
+                else {
+                    unreachable!()
+                };
+                let (fresh, _, _) = steer_stage_spec(&spec(), &pose, toolface_rad, propulsion_n);
+                let (shared, _, _) = valid.steer_stage(&pose, toolface_rad, propulsion_n);
+                assert_eq!(shared, fresh, "seed {seed}");
+                let run = valid.run_from(&pose, &[stage], Detail::Stations).unwrap();
+                let summary = run_stage(&fresh).unwrap().summary;
+                assert_eq!(
+                    run.stages[0].summary.as_ref(),
+                    Some(&summary),
+                    "seed {seed}"
+                );
+                for detail in [Detail::Stations, Detail::StageEnds] {
+                    let again = run_bore_from(&spec(), &pose, &[stage], detail).unwrap();
+                    let once = valid.run_from(&pose, &[stage], detail).unwrap();
+                    assert_eq!(again, once, "seed {seed}");
+                }
+                pose = run.end;
+            }
+        }
+    }
+
+    /// A bore validated once still checks every schedule it is given, with the key paths of
+    /// `run_bore`; and its spec is rejected with `BoreSpec::validate`'s error.
+    #[test]
+    fn a_valid_bore_checks_its_schedules() {
+        let valid = ValidBoreSpec::new(spec()).unwrap();
+        let bad = [
+            BoreStage::Drill { length_m: 1.0 },
+            BoreStage::Steer {
+                toolface_rad: PI,
+                propulsion_n: -1.0,
+            },
+        ];
+        let e = valid.run(&bad, Detail::StageEnds).unwrap_err().to_string();
+        assert!(e.contains("schedule[1].propulsion_n"), "{e}");
+        let mut s = spec();
+        s.layers.clear();
+        assert_eq!(
+            ValidBoreSpec::new(s.clone()).unwrap_err(),
+            s.validate().unwrap_err()
+        );
+    }
+
     /// At zero roll (toolface 180°, horizontal entry) one steer stage is the paper's 2D stage.
     #[test]
     fn zero_roll_reduces_to_the_2d_stage() {
