@@ -21,6 +21,8 @@ pub use mudpen_core as core;
 pub mod app;
 pub mod calibrate;
 pub mod cancel;
+pub mod commands;
+pub mod config;
 pub mod ensemble;
 pub mod output;
 pub mod paper;
