@@ -299,17 +299,74 @@ impl<'a> Model<'a> {
 
     #[inline]
     pub(crate) fn roots(&self, hy: &Hybrid, y: &[f64], g: &mut [f64]) {
+        self.roots_some(hy, y, g, &[true; NROOTS]);
+    }
+
+    /// The root functions `need` names, at `y`; the others in `g` are left as they were.
+    ///
+    /// While a crossing is located, only the roots that changed sign over the step (or reached
+    /// zero) are needed: a root that kept a strict sign is not evaluated, so a stuck DOF's force
+    /// balance is skipped while the other DOF's stop is located.
+    #[inline]
+    pub(crate) fn roots_some(&self, hy: &Hybrid, y: &[f64], g: &mut [f64], need: &[bool; NROOTS]) {
         // Sliding DOFs cross zero on a state component: the force balance is needed only for
         // a stuck DOF (break-out) or the quasi-static rate.
-        let stuck = hy.modes.translation == DofMode::Stuck || hy.modes.rotation == DofMode::Stuck;
-        let e = (stuck || self.quasi_static).then(|| self.eval_cached(hy, y));
-        g[0] = match (hy.modes.translation, &e) {
+        let t_stuck = hy.modes.translation == DofMode::Stuck;
+        let r_stuck = hy.modes.rotation == DofMode::Stuck;
+        let balance_needed = (need[0] && t_stuck) || (need[1] && (r_stuck || self.quasi_static));
+        let e = balance_needed.then(|| self.eval_cached(hy, y));
+        if need[0] {
+            g[0] = self.root_translation(hy, y, &e);
+        }
+        if need[1] {
+            g[1] = self.root_rotation(hy, y, &e);
+        }
+        if need[2] || need[3] {
+            let depth = match &e {
+                Some(e) => e.depth_m,
+                None => self.depth(y[0], y[1]),
+            };
+            let layers = self.layers(hy);
+            if need[2] {
+                g[2] = if hy.layer > 0 {
+                    depth - layers[hy.layer].top_depth_m
+                } else {
+                    1.0
+                };
+            }
+            if need[3] {
+                g[3] = match layers.get(hy.layer + 1) {
+                    Some(next) => next.top_depth_m - depth,
+                    None => 1.0,
+                };
+            }
+        }
+        // leaving the model's validity: G reaches the seabed from below, or |θ| a right angle
+        if need[4] {
+            g[4] = self.raw_depth(y[0], y[1]);
+        }
+        if need[5] {
+            g[5] = MAX_DEFLECTION_RAD - y[4].abs();
+        }
+    }
+
+    /// Root g0: a sliding translation's rate, or a stuck one's |reaction| − capacity (`e` is
+    /// the evaluation at `y` when the translation is stuck).
+    #[inline]
+    fn root_translation(&self, hy: &Hybrid, y: &[f64], e: &Option<Eval>) -> f64 {
+        match (hy.modes.translation, e) {
             (DofMode::Stuck, Some(e)) => {
                 e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n
             }
             _ => y[3],
-        };
-        g[1] = match (hy.modes.rotation, &e) {
+        }
+    }
+
+    /// Root g1: a sliding rotation's rate (less q_ε with viscous or quasi-static rotation),
+    /// or a stuck one's |reaction| − start threshold.
+    #[inline]
+    fn root_rotation(&self, hy: &Hybrid, y: &[f64], e: &Option<Eval>) -> f64 {
+        match (hy.modes.rotation, e) {
             (DofMode::Stuck, Some(e)) => {
                 e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(e)
             }
@@ -320,24 +377,7 @@ impl<'a> Model<'a> {
                 mode.sign() * y[5] - self.spec.constants.creep_rate_rad_s
             }
             _ => y[5],
-        };
-        let depth = match &e {
-            Some(e) => e.depth_m,
-            None => self.depth(y[0], y[1]),
-        };
-        let layers = self.layers(hy);
-        g[2] = if hy.layer > 0 {
-            depth - layers[hy.layer].top_depth_m
-        } else {
-            1.0
-        };
-        g[3] = match layers.get(hy.layer + 1) {
-            Some(next) => next.top_depth_m - depth,
-            None => 1.0,
-        };
-        // leaving the model's validity: G reaches the seabed from below, or |θ| a right angle
-        g[4] = self.raw_depth(y[0], y[1]);
-        g[5] = MAX_DEFLECTION_RAD - y[4].abs();
+        }
     }
 
     pub(crate) fn sample(&self, hy: &Hybrid, t: f64, y: &[f64], kind: SampleKind) -> Sample {
@@ -530,6 +570,24 @@ mod tests {
                                     want.map(f64::to_bits),
                                     "{hy:?} at {y:?}: {g:?} vs {want:?}"
                                 );
+                                // any subset: the named roots as fresh, the others untouched
+                                for m in 0u32..(1 << NROOTS) {
+                                    let need = std::array::from_fn(|k| m & (1 << k) != 0);
+                                    let _ = model.eval_cached(&other, y);
+                                    let mut g = [f64::NAN; NROOTS];
+                                    model.roots_some(&hy, y, &mut g, &need);
+                                    for k in 0..NROOTS {
+                                        if need[k] {
+                                            assert_eq!(
+                                                g[k].to_bits(),
+                                                want[k].to_bits(),
+                                                "{hy:?} {m:b}"
+                                            );
+                                        } else {
+                                            assert!(g[k].is_nan());
+                                        }
+                                    }
+                                }
                                 let s = model.sample(&hy, 0.0, y, SampleKind::Step);
                                 let e = Model::new(&spec).eval(&hy, y);
                                 assert_eq!(s.forces, e.forces);

@@ -11,7 +11,7 @@
 
 use std::cell::Cell;
 
-use super::model::{Hybrid, Model};
+use super::model::{Hybrid, Model, NROOTS};
 use super::peaks::Segment;
 use super::spec::NSTATES;
 
@@ -53,6 +53,12 @@ impl<'a> System<'a> {
     #[inline]
     pub(crate) fn roots(&self, y: &[f64], g: &mut [f64]) {
         self.model.roots(&self.hybrid.get(), y, g);
+    }
+
+    /// The root functions `need` names at `y` (the others in `g` are left as they were).
+    #[inline]
+    pub(crate) fn roots_some(&self, y: &[f64], g: &mut [f64], need: &[bool; NROOTS]) {
+        self.model.roots_some(&self.hybrid.get(), y, g, need);
     }
 
     /// The right-hand side at `y` for a state overwritten by the machine (not counted, as

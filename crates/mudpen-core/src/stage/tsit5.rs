@@ -342,13 +342,19 @@ impl Tsit5 {
             return None;
         }
         let mut imax = imax as usize;
+        // Only the roots that changed sign over the step, or reached zero at its end, are
+        // evaluated while the crossing is located; the others keep their end values, which
+        // have the strict sign of their start values. (diffsol evaluates them too, and would
+        // see one that crossed twice inside the step; its end values cannot show that.)
+        let g_end = g1;
+        let need: [bool; NROOTS] = std::array::from_fn(|k| !(self.g0[k] * g1[k] > 0.0));
         let mut alpha = 1.0;
         let mut sign_change = [false, true];
         let mut i = 0usize;
         let mut t1 = t;
         let mut t0 = self.t_g0;
         let mut g0 = self.g0;
-        let mut gmid = [0.0; NROOTS];
+        let mut gmid: [f64; NROOTS];
         let tol = 100.0 * f64::EPSILON * (t1.abs() + (t1 - t0).abs());
         while (t1 - t0).abs() > tol {
             let g1_val = g1[imax];
@@ -365,7 +371,8 @@ impl Tsit5 {
                 t_mid = t1 - fracsub * (t1 - t0);
             }
             let ymid = self.dense(t_mid);
-            sys.roots(&ymid, &mut gmid);
+            gmid = g_end;
+            sys.roots_some(&ymid, &mut gmid, &need);
             let (rootfnd, _, imax_i) = root_finding(&g0, &gmid);
             let lower = imax_i >= 0;
             if lower {
@@ -374,7 +381,7 @@ impl Tsit5 {
                 std::mem::swap(&mut g1, &mut gmid);
             } else if rootfnd {
                 // the lower bracket for the next step is the step's end
-                sys.roots(&self.y, &mut self.g0);
+                self.g0 = g_end;
                 self.t_g0 = t;
                 return Some((t_mid, imax));
             } else {
@@ -393,7 +400,7 @@ impl Tsit5 {
             }
             i += 1;
         }
-        sys.roots(&self.y, &mut self.g0);
+        self.g0 = g_end;
         self.t_g0 = t;
         Some((t1, imax))
     }
