@@ -17,7 +17,8 @@
 //!   [`StageEvent`], [`StageObserver`], …);
 //! - `model`: the right-hand side, roots, samples and mode decisions;
 //! - `stepper`: the seam between the machine and an integrator;
-//! - `tsit5`: the native fixed-size Tsitouras 5(4) stepper (the default engine);
+//! - `tsit5`: the native fixed-size Tsitouras 5(4) stepper (the default engine), with the
+//!   reduced phase: while the translation is at rest, only θ and q are stepped;
 //! - `diffsol_engine`: diffsol's `tsit45` behind the same seam (the reference engine);
 //! - [`simulator`]: the mode machine, [`StageSimulator`] and [`simulate_stage`];
 //! - [`run`]: [`run_stage`] (trajectory and summary) and the fast path [`stage_summary`].
@@ -32,6 +33,8 @@
 mod diffsol_engine;
 mod model;
 mod peaks;
+#[cfg(test)]
+mod reduced_tests;
 pub mod run;
 pub mod simulator;
 pub mod spec;

@@ -205,13 +205,17 @@ impl<'a> Model<'a> {
         let sliding_qs = self.quasi_static && hy.modes.rotation != DofMode::Stuck;
         let mut q = y[5];
         let winkler = winkler_area_modulus_n_m(c, plate, scales.winkler);
-        let mut out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
+        // (A pass that only feeds the next one needs the capacity, not the balance.)
+        let bal_at = |loads: &mut Loads, q: f64, with_balance: bool| {
+            self.balance_at(hy, &forces, winkler, loads, y, q, &capacity, with_balance)
+        };
+        let mut out = bal_at(&mut loads, q, !sliding_qs);
         if sliding_qs {
             let sigma = hy.modes.rotation.sign();
-            for _ in 0..2 {
+            for pass in 0..2 {
                 q = (out.1.drive_torque_n_m - sigma * out.1.rotation_capacity_n_m)
                     / loads.rotation_viscosity_n_m_s_rad;
-                out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
+                out = bal_at(&mut loads, q, pass == 1);
             }
         }
         let (plate_normal, loads, bal) = out;
@@ -227,7 +231,8 @@ impl<'a> Model<'a> {
     }
 
     /// The plate-normal load, the loads and the balance at deflection rate `q`; `winkler` is
-    /// the mobilised reaction's k_s r^nks A at this depth, N/m.
+    /// the mobilised reaction's k_s r^nks A at this depth, N/m. Without `with_balance` the
+    /// balance returned is zero (the plate-normal load and the loads are computed all the same).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn balance_at(
@@ -239,17 +244,21 @@ impl<'a> Model<'a> {
         y: &[f64],
         q: f64,
         capacity: &impl Fn(f64) -> f64,
+        with_balance: bool,
     ) -> (f64, Loads, Balance) {
+        let bal_if = |loads: &Loads, with: bool| {
+            if with {
+                balance(&self.inertia, hy.modes, loads, y[3], q)
+            } else {
+                Balance::default()
+            }
+        };
         let c = &self.spec.constants;
         let sd = y[3];
         match c.plate_reaction {
             PlateReaction::Rankine => {
                 loads.rotation_capacity_n_m = capacity(forces.p1_n);
-                (
-                    forces.p1_n,
-                    *loads,
-                    balance(&self.inertia, hy.modes, loads, sd, q),
-                )
+                (forces.p1_n, *loads, bal_if(loads, with_balance))
             }
             PlateReaction::Mobilised => {
                 // λ from the plate-normal projection of Eq. (21):
@@ -259,12 +268,12 @@ impl<'a> Model<'a> {
                 let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
                 let mut normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda0, y[4]);
                 loads.rotation_capacity_n_m = capacity(normal);
-                let mut bal = balance(&self.inertia, hy.modes, loads, sd, q);
+                let mut bal = bal_if(loads, with_balance || c2 != 0.0);
                 if c2 != 0.0 {
                     let lambda1 = lambda0 + m * c2 * bal.q_dot;
                     normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda1, y[4]);
                     loads.rotation_capacity_n_m = capacity(normal);
-                    bal = balance(&self.inertia, hy.modes, loads, sd, q);
+                    bal = bal_if(loads, with_balance);
                 }
                 (normal, *loads, bal)
             }
@@ -293,6 +302,15 @@ impl<'a> Model<'a> {
         dy[1] = y[3] * sb;
         dy[2] = y[3];
         dy[3] = e.bal.s_ddot;
+        dy[4] = e.q_rad_s;
+        dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
+    }
+
+    /// θ̇ and q̇ of [`Self::rhs`], for the reduced phase (the translation at rest); the other
+    /// components of `dy` are left as they were.
+    #[inline]
+    pub(crate) fn rhs_rotation(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+        let e = self.eval(hy, y);
         dy[4] = e.q_rad_s;
         dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
     }

@@ -49,6 +49,14 @@ impl<'a> System<'a> {
         self.model.rhs(&self.hybrid.get(), y, dy);
     }
 
+    /// θ̇ and q̇ at `y` in the reduced phase (counted); `dy`'s other components are left as
+    /// they were.
+    #[inline]
+    pub(crate) fn rhs_rotation(&self, y: &[f64], dy: &mut [f64]) {
+        self.rhs_evals.set(self.rhs_evals.get() + 1);
+        self.model.rhs_rotation(&self.hybrid.get(), y, dy);
+    }
+
     /// The root functions at `y`.
     #[inline]
     pub(crate) fn roots(&self, y: &[f64], g: &mut [f64]) {

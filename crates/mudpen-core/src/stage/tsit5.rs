@@ -25,6 +25,7 @@ use super::model::{Hybrid, NROOTS};
 use super::peaks::{Basis, Segment};
 use super::spec::{SolverOptions, NSTATES};
 use super::stepper::{Stepper, StepperError, StopReason, System, MAX_STEP_GROWTH, MIN_STEP_SHRINK};
+use crate::dynamics::DofMode;
 
 const N: usize = NSTATES;
 /// Stages.
@@ -101,11 +102,22 @@ const BETA: [[f64; 4]; S] = [
     [0.0, 1.5, -4.0, 2.5],
 ];
 
+/// The first state component that evolves in the reduced phase: θ (the translation's ξ, ζ, S
+/// and Ṡ are at rest).
+pub(crate) const ROTATION: usize = 4;
+
 /// y + Σ_{j<m} w_j k_j in diffsol's order: (k_0 w_0 + y) + k_1 w_1 + …
 #[inline(always)]
 fn combine(y: &[f64; N], k: &[[f64; N]; S], w: &[f64], m: usize) -> [f64; N] {
-    let mut out = [0.0; N];
-    for i in 0..N {
+    combine_from::<0>(y, k, w, m)
+}
+
+/// [`combine`] on components `LO..`; the others are y's (their k are zero in the reduced
+/// phase, so this is what the full sum gives, up to the sign of a zero).
+#[inline(always)]
+fn combine_from<const LO: usize>(y: &[f64; N], k: &[[f64; N]; S], w: &[f64], m: usize) -> [f64; N] {
+    let mut out = *y;
+    for i in LO..N {
         let mut acc = k[0][i] * w[0] + y[i];
         for j in 1..m {
             acc += k[j][i] * w[j];
@@ -118,8 +130,14 @@ fn combine(y: &[f64; N], k: &[[f64; N]; S], w: &[f64], m: usize) -> [f64; N] {
 /// Σ_j w_j k_j over all stages, in diffsol's order (no initial term).
 #[inline(always)]
 fn combine0(k: &[[f64; N]; S], w: &[f64; S]) -> [f64; N] {
+    combine0_from::<0>(k, w)
+}
+
+/// [`combine0`] on components `LO..`, zero below.
+#[inline(always)]
+fn combine0_from<const LO: usize>(k: &[[f64; N]; S], w: &[f64; S]) -> [f64; N] {
     let mut out = [0.0; N];
-    for i in 0..N {
+    for i in LO..N {
         let mut acc = k[0][i] * w[0];
         for j in 1..S {
             acc += k[j][i] * w[j];
@@ -132,8 +150,15 @@ fn combine0(k: &[[f64; N]; S], w: &[f64; S]) -> [f64; N] {
 /// diffsol's squared norm: the mean of (x / (|y| rtol + atol))².
 #[inline(always)]
 fn squared_norm(x: &[f64; N], y: &[f64; N], rtol: f64, atol: f64) -> f64 {
+    squared_norm_from::<0>(x, y, rtol, atol)
+}
+
+/// [`squared_norm`] of an `x` that is zero below `LO`: the zero terms are skipped, which
+/// leaves the sum bit for bit the same (adding +0 to a sum that starts at +0 changes nothing).
+#[inline(always)]
+fn squared_norm_from<const LO: usize>(x: &[f64; N], y: &[f64; N], rtol: f64, atol: f64) -> f64 {
     let mut norm = 0.0;
-    for i in 0..N {
+    for i in LO..N {
         let term = x[i] / (y[i].abs() * rtol + atol);
         norm += term * term;
     }
@@ -194,7 +219,15 @@ pub(crate) struct Tsit5 {
     t_g0: f64,
     steps: usize,
     rejections: usize,
+    /// Take the reduced phase: while the translation is at rest only θ and q are stepped.
+    pub(crate) reduce: bool,
+    /// Accepted steps taken in the reduced phase.
+    pub(crate) reduced_steps: usize,
 }
+
+/// One accepted step attempt: the step size, the next step's factor, the new state, its
+/// derivative and the stage increments.
+type Accepted = (f64, f64, [f64; N], [f64; N], [[f64; N]; S]);
 
 impl Tsit5 {
     /// A stepper for these settings; [`Stepper::init`] sets it up at t = 0.
@@ -217,6 +250,74 @@ impl Tsit5 {
             t_g0: 0.0,
             steps: 0,
             rejections: 0,
+            reduce: true,
+            reduced_steps: 0,
+        }
+    }
+
+    /// The translation is at rest for the whole of the next step: it is stuck (a mode changes
+    /// only at an event, between steps), Ṡ = 0, and ξ, ζ, S and Ṡ have zero derivative. Then
+    /// every stage of the step has ξ̇ = ζ̇ = Ṡ = S̈ = 0 exactly (Ṡ stays 0, and a stuck
+    /// translation has S̈ = 0), so their increments are zero and only θ and q change.
+    #[inline]
+    fn translation_at_rest(&self, sys: &System<'_>) -> bool {
+        sys.hybrid.get().modes.translation == DofMode::Stuck
+            && self.y[3] == 0.0
+            && self.dy[..ROTATION].iter().all(|d| *d == 0.0)
+    }
+
+    /// Attempts the step from the current state until one is accepted, on components `LO..`
+    /// (0: the full state; [`ROTATION`]: the reduced phase, whose right-hand side fills θ̇ and
+    /// q̇ only).
+    #[inline(always)]
+    fn attempt<const LO: usize>(&mut self, sys: &System<'_>) -> Result<Accepted, StepperError> {
+        let (rtol, atol) = (self.rtol, self.atol);
+        let y = self.y;
+        let mut h = self.h;
+        let mut k = [[0.0; N]; S];
+        let mut nattempts = 0;
+        loop {
+            for i in LO..N {
+                k[0][i] = h * self.dy[i];
+            }
+            let mut y_stage = y;
+            let mut dy_stage = [0.0; N];
+            for s in 1..S {
+                y_stage = combine_from::<LO>(&y, &k, &A[s], s);
+                if LO == 0 {
+                    sys.rhs(&y_stage, &mut dy_stage);
+                } else {
+                    sys.rhs_rotation(&y_stage, &mut dy_stage);
+                }
+                for i in LO..N {
+                    k[s][i] = h * dy_stage[i];
+                }
+            }
+            let err = combine0_from::<LO>(&k, &D);
+            let error_norm = squared_norm_from::<LO>(&err, &y, rtol, atol);
+            // diffsol's controller: integral gain 0.5 over order + 1 = 5, on the squared norm
+            let ki = 0.5 / (ORDER + 1) as f64;
+            let mut factor = 0.9 * error_norm.powf(-ki);
+            if factor.is_nan() {
+                factor = MIN_STEP_SHRINK;
+            } else {
+                factor = factor.clamp(MIN_STEP_SHRINK, MAX_STEP_GROWTH);
+            }
+            if error_norm < 1.0 {
+                return Ok((h, factor, y_stage, dy_stage, k));
+            }
+            h *= factor;
+            nattempts += 1;
+            self.rejections += 1;
+            if nattempts >= MAX_REJECTIONS {
+                return Err(StepperError::TooManyRejections {
+                    time_s: self.t,
+                    rejections: nattempts,
+                });
+            }
+            if h.abs() < f64::EPSILON {
+                return Err(StepperError::StepTooSmall { time_s: self.t });
+            }
         }
     }
 
@@ -477,49 +578,12 @@ impl Stepper for Tsit5 {
             }
             self.mutated = false;
         }
-        let (rtol, atol) = (self.rtol, self.atol);
         let y = self.y;
-        let mut h = self.h;
-        let mut k = [[0.0; N]; S];
-        let mut nattempts = 0;
-        let (factor, y_new, dy_new) = loop {
-            for i in 0..N {
-                k[0][i] = h * self.dy[i];
-            }
-            let mut y_stage = y;
-            let mut dy_stage = [0.0; N];
-            for s in 1..S {
-                y_stage = combine(&y, &k, &A[s], s);
-                sys.rhs(&y_stage, &mut dy_stage);
-                for i in 0..N {
-                    k[s][i] = h * dy_stage[i];
-                }
-            }
-            let err = combine0(&k, &D);
-            let error_norm = squared_norm(&err, &y, rtol, atol);
-            // diffsol's controller: integral gain 0.5 over order + 1 = 5, on the squared norm
-            let ki = 0.5 / (ORDER + 1) as f64;
-            let mut factor = 0.9 * error_norm.powf(-ki);
-            if factor.is_nan() {
-                factor = MIN_STEP_SHRINK;
-            } else {
-                factor = factor.clamp(MIN_STEP_SHRINK, MAX_STEP_GROWTH);
-            }
-            if error_norm < 1.0 {
-                break (factor, y_stage, dy_stage);
-            }
-            h *= factor;
-            nattempts += 1;
-            self.rejections += 1;
-            if nattempts >= MAX_REJECTIONS {
-                return Err(StepperError::TooManyRejections {
-                    time_s: self.t,
-                    rejections: nattempts,
-                });
-            }
-            if h.abs() < f64::EPSILON {
-                return Err(StepperError::StepTooSmall { time_s: self.t });
-            }
+        let (h, factor, y_new, dy_new, k) = if self.reduce && self.translation_at_rest(sys) {
+            self.reduced_steps += 1;
+            self.attempt::<ROTATION>(sys)?
+        } else {
+            self.attempt::<0>(sys)?
         };
         // accept
         self.t_old = self.t;

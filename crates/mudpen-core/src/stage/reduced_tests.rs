@@ -1,0 +1,211 @@
+//! The reduced phase against the full state: with the translation at rest the native stepper
+//! steps only θ and q (`Tsit5::reduce`). Over the verification cases, the closures and a seeded
+//! family of random stages, at three tolerances, with and without an output grid, both take the
+//! same steps and RHS evaluations, and every sample (step ends included), event and summary
+//! value agrees exactly (a reduced component differs from the full one at most in the sign of
+//! a zero, which `==` does not see; the issue asks for 1e-12 relative).
+
+use super::simulator::{drive, Machine};
+use super::spec::{Sample, StageEvent, StageObserver, StageOutcome, StageSpec};
+use super::tsit5::Tsit5;
+use crate::error::StageError;
+use crate::params::{PlateReaction, RotationModel};
+use crate::soil::{Layer, Seabed, Soil};
+
+#[derive(Default)]
+struct All {
+    samples: Vec<Sample>,
+    events: Vec<StageEvent>,
+}
+
+impl StageObserver for All {
+    fn on_sample(&mut self, s: &Sample) {
+        self.samples.push(*s);
+    }
+    fn on_event(&mut self, e: &StageEvent) {
+        self.events.push(*e);
+    }
+}
+
+/// Runs `spec` on the native engine, reduced or not: the outcome, everything observed, and
+/// the steps taken in the reduced phase.
+fn run(spec: &StageSpec, reduce: bool) -> Result<(StageOutcome, All, usize), StageError> {
+    spec.validate().unwrap();
+    let (mut machine, sys) = Machine::new(spec);
+    let mut stepper = Tsit5::new(&spec.solver);
+    stepper.reduce = reduce;
+    let mut all = All::default();
+    let outcome = drive(&mut machine, &sys, &mut stepper, &mut all)?;
+    Ok((outcome, all, stepper.reduced_steps))
+}
+
+fn values(s: &Sample) -> [f64; 17] {
+    let st = &s.state;
+    [
+        s.t_s,
+        st.xi_m,
+        st.zeta_m,
+        st.s_m,
+        st.s_dot_m_s,
+        st.theta_rad,
+        st.q_rad_s,
+        s.depth_m,
+        s.forces.p1_n,
+        s.forces.p4_n,
+        s.forces.p5_n,
+        s.pipe_torque_n_m,
+        s.resistance_n,
+        s.resisting_torque_n_m,
+        s.plate_normal_n,
+        s.v_xi_m_s,
+        s.v_zeta_m_s,
+    ]
+}
+
+/// Asserts that the reduced run equals the full one; returns its reduced steps, or `None` when
+/// both fail alike (an event located within round-off of a scheduled geology change fails
+/// with "Stop time is at the current state time" on both engines, reduced or not).
+fn same(name: &str, spec: &StageSpec) -> Option<usize> {
+    let ((of, af, zero), (or, ar, reduced)) = match (run(spec, false), run(spec, true)) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(a), Err(b)) => {
+            assert_eq!(a.to_string(), b.to_string(), "{name}: both fail alike");
+            eprintln!("{name}: {a}");
+            return None;
+        }
+        (a, b) => panic!("{name}: full {:?} vs reduced {:?}", a.err(), b.err()),
+    };
+    assert_eq!(zero, 0, "{name}");
+    assert_eq!(of, or, "{name}: outcome (final sample, stats, maxima)");
+    assert_eq!(af.events, ar.events, "{name}: events");
+    assert_eq!(af.samples.len(), ar.samples.len(), "{name}: samples");
+    for (a, b) in af.samples.iter().zip(&ar.samples) {
+        assert_eq!(
+            (a.kind, a.modes, a.layer),
+            (b.kind, b.modes, b.layer),
+            "{name}"
+        );
+        for (x, y) in values(a).iter().zip(values(b).iter()) {
+            assert!(x == y, "{name} at t = {}: {x} vs {y}", a.t_s);
+        }
+    }
+    Some(reduced)
+}
+
+fn closures() -> Vec<(&'static str, StageSpec)> {
+    let base = StageSpec::paper_baseline();
+    let mut layered = base.clone();
+    layered.seabed = Seabed {
+        layers: vec![
+            Layer {
+                top_depth_m: 0.0,
+                soil: Soil::preset("soft").unwrap(),
+            },
+            Layer {
+                top_depth_m: 1.04,
+                soil: Soil::preset("paper-a").unwrap(),
+            },
+        ],
+        changes: Vec::new(),
+    };
+    let mut change = base.clone();
+    change.seabed = Seabed::uniform(Soil::preset("paper-a").unwrap())
+        .with_change(0.5, Soil::preset("soft").unwrap());
+    let mut viscous = base.clone();
+    viscous.constants.rotation_viscosity_n_m_s_rad = 50.0;
+    viscous.constants.creep_rate_rad_s = 1e-3;
+    let mut quasi = viscous.clone();
+    quasi.constants.rotation_model = RotationModel::QuasiStatic;
+    quasi.constants.cg_x_m = 0.0;
+    quasi.constants.cg_z_m = 0.0;
+    let mut mobilised = quasi.clone();
+    let c = &mut mobilised.constants;
+    c.plate_reaction = PlateReaction::Mobilised;
+    c.winkler_modulus_pa_m = 1.3e6;
+    (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (0.67, 0.68, 1.01, 0.3, 0.98);
+    mobilised.seabed = layered
+        .seabed
+        .clone()
+        .with_change(0.2, Soil::preset("soft").unwrap());
+    vec![
+        ("V1", base),
+        ("layered", layered),
+        ("geology change", change),
+        ("viscous", viscous),
+        ("quasi-static", quasi),
+        ("mobilised", mobilised),
+    ]
+}
+
+fn with(mut spec: StageSpec, rtol: f64, dt: Option<f64>) -> StageSpec {
+    spec.solver.rtol = rtol;
+    spec.solver.atol = rtol * 1e-2;
+    spec.solver.output_interval_s = dt;
+    spec
+}
+
+#[test]
+fn reduced_phase_equals_the_full_state_on_the_closures() {
+    for (name, spec) in closures() {
+        for (rtol, dt) in [(1e-10, Some(1e-3)), (1e-8, None), (1e-6, None)] {
+            let name = format!("{name} rtol {rtol:e}");
+            // in each of these the translation stops before the rotation does
+            if let Some(reduced) = same(&name, &with(spec.clone(), rtol, dt)) {
+                assert!(reduced > 0, "{name}: no reduced step");
+            }
+        }
+    }
+}
+
+/// splitmix64.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+#[test]
+fn reduced_phase_equals_the_full_state_on_a_seeded_family() {
+    let closures = closures();
+    let presets = ["paper-a", "soft", "middle"];
+    let mut reduced_total = 0;
+    for seed in 0..48u64 {
+        let mut r = Rng(seed);
+        let mut spec = closures[(r.next() * closures.len() as f64) as usize]
+            .1
+            .clone();
+        spec.propulsion_n = r.range(1500.0, 5000.0);
+        spec.plate.guiding_angle_rad = r.range(10.0, 45.0).to_radians();
+        spec.plate.area_m2 = r.range(0.006, 0.05);
+        spec.initial_depth_m = r.range(0.5, 3.0);
+        spec.constants.mass_kg *= r.range(0.7, 1.4);
+        if spec.constants.rotation_model != RotationModel::QuasiStatic {
+            spec.constants.pitch_inertia_kg_m2 *= r.range(0.7, 1.4);
+            spec.constants.cg_x_m = r.range(-0.05, 0.05);
+            spec.constants.cg_z_m = r.range(-0.03, 0.03);
+        }
+        if r.next() < 0.5 {
+            spec.seabed =
+                Seabed::uniform(Soil::preset(presets[(r.next() * 3.0) as usize]).unwrap());
+        }
+        let rtol = [1e-6, 1e-8, 1e-10][(r.next() * 3.0) as usize];
+        let dt = if r.next() < 0.5 { None } else { Some(1e-3) };
+        let spec = with(spec, rtol, dt);
+        if spec.validate().is_err() {
+            continue;
+        }
+        reduced_total += same(&format!("seed {seed}"), &spec).unwrap_or(0);
+    }
+    assert!(
+        reduced_total > 100,
+        "{reduced_total} reduced steps in the family"
+    );
+}
