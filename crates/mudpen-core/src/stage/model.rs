@@ -206,16 +206,22 @@ impl<'a> Model<'a> {
         let mut q = y[5];
         let winkler = winkler_area_modulus_n_m(c, plate, scales.winkler);
         // (A pass that only feeds the next one needs the capacity, not the balance.)
-        let bal_at = |loads: &mut Loads, q: f64, with_balance: bool| {
-            self.balance_at(hy, &forces, winkler, loads, y, q, &capacity, with_balance)
-        };
-        let mut out = bal_at(&mut loads, q, !sliding_qs);
+        let mut out = self.balance_at(
+            hy,
+            &forces,
+            winkler,
+            &mut loads,
+            y,
+            q,
+            &capacity,
+            !sliding_qs,
+        );
         if sliding_qs {
             let sigma = hy.modes.rotation.sign();
             for pass in 0..2 {
                 q = (out.1.drive_torque_n_m - sigma * out.1.rotation_capacity_n_m)
                     / loads.rotation_viscosity_n_m_s_rad;
-                out = bal_at(&mut loads, q, pass == 1);
+                out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity, pass == 1);
             }
         }
         let (plate_normal, loads, bal) = out;
@@ -234,7 +240,7 @@ impl<'a> Model<'a> {
     /// the mobilised reaction's k_s r^nks A at this depth, N/m. Without `with_balance` the
     /// balance returned is zero (the plate-normal load and the loads are computed all the same).
     #[allow(clippy::too_many_arguments)]
-    #[inline]
+    #[inline(always)]
     fn balance_at(
         &self,
         hy: &Hybrid,
@@ -246,19 +252,16 @@ impl<'a> Model<'a> {
         capacity: &impl Fn(f64) -> f64,
         with_balance: bool,
     ) -> (f64, Loads, Balance) {
-        let bal_if = |loads: &Loads, with: bool| {
-            if with {
-                balance(&self.inertia, hy.modes, loads, y[3], q)
-            } else {
-                Balance::default()
-            }
-        };
         let c = &self.spec.constants;
         let sd = y[3];
         match c.plate_reaction {
             PlateReaction::Rankine => {
                 loads.rotation_capacity_n_m = capacity(forces.p1_n);
-                (forces.p1_n, *loads, bal_if(loads, with_balance))
+                (
+                    forces.p1_n,
+                    *loads,
+                    self.balance_if(hy, loads, sd, q, with_balance),
+                )
             }
             PlateReaction::Mobilised => {
                 // λ from the plate-normal projection of Eq. (21):
@@ -268,15 +271,25 @@ impl<'a> Model<'a> {
                 let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
                 let mut normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda0, y[4]);
                 loads.rotation_capacity_n_m = capacity(normal);
-                let mut bal = bal_if(loads, with_balance || c2 != 0.0);
+                let mut bal = self.balance_if(hy, loads, sd, q, with_balance || c2 != 0.0);
                 if c2 != 0.0 {
                     let lambda1 = lambda0 + m * c2 * bal.q_dot;
                     normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda1, y[4]);
                     loads.rotation_capacity_n_m = capacity(normal);
-                    bal = bal_if(loads, with_balance);
+                    bal = self.balance_if(hy, loads, sd, q, with_balance);
                 }
                 (normal, *loads, bal)
             }
+        }
+    }
+
+    /// The balance at `s_dot`, `q`, or zero without `with`.
+    #[inline(always)]
+    fn balance_if(&self, hy: &Hybrid, loads: &Loads, s_dot: f64, q: f64, with: bool) -> Balance {
+        if with {
+            balance(&self.inertia, hy.modes, loads, s_dot, q)
+        } else {
+            Balance::default()
         }
     }
 
