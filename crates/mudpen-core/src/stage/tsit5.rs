@@ -448,7 +448,10 @@ impl Tsit5 {
         // have the strict sign of their start values. (diffsol evaluates them too, and would
         // see one that crossed twice inside the step; its end values cannot show that.)
         let g_end = g1;
-        let need: [bool; NROOTS] = std::array::from_fn(|k| !(self.g0[k] * g1[k] > 0.0));
+        let need: [bool; NROOTS] = std::array::from_fn(|k| {
+            let keeps_sign = self.g0[k] * g1[k] > 0.0;
+            !keeps_sign
+        });
         let mut alpha = 1.0;
         let mut sign_change = [false, true];
         let mut i = 0usize;
