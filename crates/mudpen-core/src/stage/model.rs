@@ -205,13 +205,23 @@ impl<'a> Model<'a> {
         let sliding_qs = self.quasi_static && hy.modes.rotation != DofMode::Stuck;
         let mut q = y[5];
         let winkler = winkler_area_modulus_n_m(c, plate, scales.winkler);
-        let mut out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
+        // (A pass that only feeds the next one needs the capacity, not the balance.)
+        let mut out = self.balance_at(
+            hy,
+            &forces,
+            winkler,
+            &mut loads,
+            y,
+            q,
+            &capacity,
+            !sliding_qs,
+        );
         if sliding_qs {
             let sigma = hy.modes.rotation.sign();
-            for _ in 0..2 {
+            for pass in 0..2 {
                 q = (out.1.drive_torque_n_m - sigma * out.1.rotation_capacity_n_m)
                     / loads.rotation_viscosity_n_m_s_rad;
-                out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity);
+                out = self.balance_at(hy, &forces, winkler, &mut loads, y, q, &capacity, pass == 1);
             }
         }
         let (plate_normal, loads, bal) = out;
@@ -227,9 +237,10 @@ impl<'a> Model<'a> {
     }
 
     /// The plate-normal load, the loads and the balance at deflection rate `q`; `winkler` is
-    /// the mobilised reaction's k_s r^nks A at this depth, N/m.
+    /// the mobilised reaction's k_s r^nks A at this depth, N/m. Without `with_balance` the
+    /// balance returned is zero (the plate-normal load and the loads are computed all the same).
     #[allow(clippy::too_many_arguments)]
-    #[inline]
+    #[inline(always)]
     fn balance_at(
         &self,
         hy: &Hybrid,
@@ -239,6 +250,7 @@ impl<'a> Model<'a> {
         y: &[f64],
         q: f64,
         capacity: &impl Fn(f64) -> f64,
+        with_balance: bool,
     ) -> (f64, Loads, Balance) {
         let c = &self.spec.constants;
         let sd = y[3];
@@ -248,7 +260,7 @@ impl<'a> Model<'a> {
                 (
                     forces.p1_n,
                     *loads,
-                    balance(&self.inertia, hy.modes, loads, sd, q),
+                    self.balance_if(hy, loads, sd, q, with_balance),
                 )
             }
             PlateReaction::Mobilised => {
@@ -259,15 +271,25 @@ impl<'a> Model<'a> {
                 let lambda0 = self.normal_force + m * (q * sd - c1 * q * q);
                 let mut normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda0, y[4]);
                 loads.rotation_capacity_n_m = capacity(normal);
-                let mut bal = balance(&self.inertia, hy.modes, loads, sd, q);
+                let mut bal = self.balance_if(hy, loads, sd, q, with_balance || c2 != 0.0);
                 if c2 != 0.0 {
                     let lambda1 = lambda0 + m * c2 * bal.q_dot;
                     normal = mobilised_reaction_from_modulus(forces, c, winkler, lambda1, y[4]);
                     loads.rotation_capacity_n_m = capacity(normal);
-                    bal = balance(&self.inertia, hy.modes, loads, sd, q);
+                    bal = self.balance_if(hy, loads, sd, q, with_balance);
                 }
                 (normal, *loads, bal)
             }
+        }
+    }
+
+    /// The balance at `s_dot`, `q`, or zero without `with`.
+    #[inline(always)]
+    fn balance_if(&self, hy: &Hybrid, loads: &Loads, s_dot: f64, q: f64, with: bool) -> Balance {
+        if with {
+            balance(&self.inertia, hy.modes, loads, s_dot, q)
+        } else {
+            Balance::default()
         }
     }
 
@@ -297,19 +319,85 @@ impl<'a> Model<'a> {
         dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
     }
 
+    /// θ̇ and q̇ of [`Self::rhs`], for the reduced phase (the translation at rest); the other
+    /// components of `dy` are left as they were.
+    #[inline]
+    pub(crate) fn rhs_rotation(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+        let e = self.eval(hy, y);
+        dy[4] = e.q_rad_s;
+        dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
+    }
+
     #[inline]
     pub(crate) fn roots(&self, hy: &Hybrid, y: &[f64], g: &mut [f64]) {
+        self.roots_some(hy, y, g, &[true; NROOTS]);
+    }
+
+    /// The root functions `need` names, at `y`; the others in `g` are left as they were.
+    ///
+    /// While a crossing is located, only the roots that changed sign over the step (or reached
+    /// zero) are needed: a root that kept a strict sign is not evaluated, so a stuck DOF's force
+    /// balance is skipped while the other DOF's stop is located.
+    #[inline]
+    pub(crate) fn roots_some(&self, hy: &Hybrid, y: &[f64], g: &mut [f64], need: &[bool; NROOTS]) {
         // Sliding DOFs cross zero on a state component: the force balance is needed only for
         // a stuck DOF (break-out) or the quasi-static rate.
-        let stuck = hy.modes.translation == DofMode::Stuck || hy.modes.rotation == DofMode::Stuck;
-        let e = (stuck || self.quasi_static).then(|| self.eval_cached(hy, y));
-        g[0] = match (hy.modes.translation, &e) {
+        let t_stuck = hy.modes.translation == DofMode::Stuck;
+        let r_stuck = hy.modes.rotation == DofMode::Stuck;
+        let balance_needed = (need[0] && t_stuck) || (need[1] && (r_stuck || self.quasi_static));
+        let e = balance_needed.then(|| self.eval_cached(hy, y));
+        if need[0] {
+            g[0] = self.root_translation(hy, y, &e);
+        }
+        if need[1] {
+            g[1] = self.root_rotation(hy, y, &e);
+        }
+        if need[2] || need[3] {
+            let depth = match &e {
+                Some(e) => e.depth_m,
+                None => self.depth(y[0], y[1]),
+            };
+            let layers = self.layers(hy);
+            if need[2] {
+                g[2] = if hy.layer > 0 {
+                    depth - layers[hy.layer].top_depth_m
+                } else {
+                    1.0
+                };
+            }
+            if need[3] {
+                g[3] = match layers.get(hy.layer + 1) {
+                    Some(next) => next.top_depth_m - depth,
+                    None => 1.0,
+                };
+            }
+        }
+        // leaving the model's validity: G reaches the seabed from below, or |θ| a right angle
+        if need[4] {
+            g[4] = self.raw_depth(y[0], y[1]);
+        }
+        if need[5] {
+            g[5] = MAX_DEFLECTION_RAD - y[4].abs();
+        }
+    }
+
+    /// Root g0: a sliding translation's rate, or a stuck one's |reaction| − capacity (`e` is
+    /// the evaluation at `y` when the translation is stuck).
+    #[inline]
+    fn root_translation(&self, hy: &Hybrid, y: &[f64], e: &Option<Eval>) -> f64 {
+        match (hy.modes.translation, e) {
             (DofMode::Stuck, Some(e)) => {
                 e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n
             }
             _ => y[3],
-        };
-        g[1] = match (hy.modes.rotation, &e) {
+        }
+    }
+
+    /// Root g1: a sliding rotation's rate (less q_ε with viscous or quasi-static rotation),
+    /// or a stuck one's |reaction| − start threshold.
+    #[inline]
+    fn root_rotation(&self, hy: &Hybrid, y: &[f64], e: &Option<Eval>) -> f64 {
+        match (hy.modes.rotation, e) {
             (DofMode::Stuck, Some(e)) => {
                 e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(e)
             }
@@ -320,24 +408,7 @@ impl<'a> Model<'a> {
                 mode.sign() * y[5] - self.spec.constants.creep_rate_rad_s
             }
             _ => y[5],
-        };
-        let depth = match &e {
-            Some(e) => e.depth_m,
-            None => self.depth(y[0], y[1]),
-        };
-        let layers = self.layers(hy);
-        g[2] = if hy.layer > 0 {
-            depth - layers[hy.layer].top_depth_m
-        } else {
-            1.0
-        };
-        g[3] = match layers.get(hy.layer + 1) {
-            Some(next) => next.top_depth_m - depth,
-            None => 1.0,
-        };
-        // leaving the model's validity: G reaches the seabed from below, or |θ| a right angle
-        g[4] = self.raw_depth(y[0], y[1]);
-        g[5] = MAX_DEFLECTION_RAD - y[4].abs();
+        }
     }
 
     pub(crate) fn sample(&self, hy: &Hybrid, t: f64, y: &[f64], kind: SampleKind) -> Sample {
@@ -530,6 +601,24 @@ mod tests {
                                     want.map(f64::to_bits),
                                     "{hy:?} at {y:?}: {g:?} vs {want:?}"
                                 );
+                                // any subset: the named roots as fresh, the others untouched
+                                for m in 0u32..(1 << NROOTS) {
+                                    let need = std::array::from_fn(|k| m & (1 << k) != 0);
+                                    let _ = model.eval_cached(&other, y);
+                                    let mut g = [f64::NAN; NROOTS];
+                                    model.roots_some(&hy, y, &mut g, &need);
+                                    for k in 0..NROOTS {
+                                        if need[k] {
+                                            assert_eq!(
+                                                g[k].to_bits(),
+                                                want[k].to_bits(),
+                                                "{hy:?} {m:b}"
+                                            );
+                                        } else {
+                                            assert!(g[k].is_nan());
+                                        }
+                                    }
+                                }
                                 let s = model.sample(&hy, 0.0, y, SampleKind::Step);
                                 let e = Model::new(&spec).eval(&hy, y);
                                 assert_eq!(s.forces, e.forces);

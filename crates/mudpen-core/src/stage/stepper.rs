@@ -11,7 +11,7 @@
 
 use std::cell::Cell;
 
-use super::model::{Hybrid, Model};
+use super::model::{Hybrid, Model, NROOTS};
 use super::peaks::Segment;
 use super::spec::NSTATES;
 
@@ -49,10 +49,24 @@ impl<'a> System<'a> {
         self.model.rhs(&self.hybrid.get(), y, dy);
     }
 
+    /// θ̇ and q̇ at `y` in the reduced phase (counted); `dy`'s other components are left as
+    /// they were.
+    #[inline]
+    pub(crate) fn rhs_rotation(&self, y: &[f64], dy: &mut [f64]) {
+        self.rhs_evals.set(self.rhs_evals.get() + 1);
+        self.model.rhs_rotation(&self.hybrid.get(), y, dy);
+    }
+
     /// The root functions at `y`.
     #[inline]
     pub(crate) fn roots(&self, y: &[f64], g: &mut [f64]) {
         self.model.roots(&self.hybrid.get(), y, g);
+    }
+
+    /// The root functions `need` names at `y` (the others in `g` are left as they were).
+    #[inline]
+    pub(crate) fn roots_some(&self, y: &[f64], g: &mut [f64], need: &[bool; NROOTS]) {
+        self.model.roots_some(&self.hybrid.get(), y, g, need);
     }
 
     /// The right-hand side at `y` for a state overwritten by the machine (not counted, as
