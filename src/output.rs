@@ -42,44 +42,83 @@ fn row_kind(kind: SampleKind) -> &'static str {
     }
 }
 
-/// Renders a trajectory as CSV text (header plus one row per sample).
+/// One row of `trajectory.csv` as values: the file's 15 numeric columns (in its units:
+/// degrees for θ and q), the two mode codes and the layer, and the row kind. The CSV and the
+/// Python package's columns are both made from it, so they hold the same numbers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrajectoryRow {
+    /// `t_s` … `pipe_torque_n_m`, in [`TRAJECTORY_COLUMNS`] order.
+    pub numbers: [f64; 15],
+    /// `translation_mode`, `rotation_mode` (0 stuck, 1 forward, −1 backward) and `layer`.
+    pub integers: [i64; 3],
+    /// `row`: `initial`, `output`, `step`, `event` or `final`.
+    pub kind: &'static str,
+}
+
+/// The row of one sample. Refuses a non-finite number, naming its column and time: an output
+/// never holds a NaN.
+pub fn trajectory_row(s: &Sample) -> Result<TrajectoryRow> {
+    let st = &s.state;
+    let f = &s.forces;
+    let numbers = [
+        s.t_s,
+        st.xi_m,
+        st.zeta_m,
+        st.s_m,
+        st.theta_rad.to_degrees(),
+        s.v_xi_m_s,
+        s.v_zeta_m_s,
+        st.q_rad_s.to_degrees(),
+        s.depth_m,
+        f.p1_n,
+        f.p2_n,
+        f.p3_n,
+        f.p4_n,
+        f.p5_n,
+        s.pipe_torque_n_m,
+    ];
+    if let Some(bad) = numbers.iter().position(|v| !v.is_finite()) {
+        anyhow::bail!(
+            "non-finite {} = {} at t = {} s: refusing to write it",
+            TRAJECTORY_COLUMNS[bad],
+            numbers[bad],
+            s.t_s
+        );
+    }
+    Ok(TrajectoryRow {
+        numbers,
+        integers: [
+            i64::from(s.modes.translation.code()),
+            i64::from(s.modes.rotation.code()),
+            s.layer as i64,
+        ],
+        kind: row_kind(s.kind),
+    })
+}
+
+/// Renders a trajectory as CSV text (header plus one row per sample). Numbers are Rust's
+/// shortest round-trip text, so a correctly rounded parser reads back the exact bits.
 pub fn trajectory_csv(samples: &[Sample]) -> Result<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
+    use std::fmt::Write as _;
+    let mut w = csv::Writer::from_writer(Vec::with_capacity(samples.len() * 256));
     w.write_record(TRAJECTORY_COLUMNS)?;
+    // One reused buffer per field instead of a String per cell: the same text, formatted
+    // without allocating.
+    let mut cell = String::with_capacity(32);
     for s in samples {
-        let st = &s.state;
-        let f = &s.forces;
-        let nums = [
-            s.t_s,
-            st.xi_m,
-            st.zeta_m,
-            st.s_m,
-            st.theta_rad.to_degrees(),
-            s.v_xi_m_s,
-            s.v_zeta_m_s,
-            st.q_rad_s.to_degrees(),
-            s.depth_m,
-            f.p1_n,
-            f.p2_n,
-            f.p3_n,
-            f.p4_n,
-            f.p5_n,
-            s.pipe_torque_n_m,
-        ];
-        if let Some(bad) = nums.iter().position(|v| !v.is_finite()) {
-            anyhow::bail!(
-                "non-finite {} = {} at t = {} s: refusing to write it",
-                TRAJECTORY_COLUMNS[bad],
-                nums[bad],
-                s.t_s
-            );
+        let row = trajectory_row(s)?;
+        for v in row.numbers {
+            cell.clear();
+            write!(cell, "{v}").expect("formatting into a String cannot fail");
+            w.write_field(&cell)?;
         }
-        let mut rec: Vec<String> = nums.iter().map(|v| v.to_string()).collect();
-        rec.push(s.modes.translation.code().to_string());
-        rec.push(s.modes.rotation.code().to_string());
-        rec.push(s.layer.to_string());
-        rec.push(row_kind(s.kind).to_string());
-        w.write_record(&rec)?;
+        for v in row.integers {
+            cell.clear();
+            write!(cell, "{v}").expect("formatting into a String cannot fail");
+            w.write_field(&cell)?;
+        }
+        w.write_field(row.kind)?;
+        w.write_record(None::<&[u8]>)?;
     }
     w.into_inner().context("flushing CSV")
 }

@@ -145,6 +145,40 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
     assert!(format!("{e:#}").contains("cannot resume"), "{e:#}");
 }
 
+/// A cancelled run stops with `Cancelled`, writes no summary, and keeps only whole rows; a
+/// resume then completes it, byte for byte the uninterrupted run.
+#[test]
+fn a_cancelled_run_stops_and_resumes_to_the_same_files() {
+    use mudpen::cancel::{Cancel, Cancelled};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cancelled");
+    let cancel = Cancel::new();
+    cancel.cancel();
+    let e = mudpen::ensemble::ensemble_command_cancellable(
+        Path::new(STAGE),
+        &out,
+        &opts(N, 7),
+        &cancel,
+    )
+    .unwrap_err();
+    assert!(
+        e.chain().any(|c| c.downcast_ref::<Cancelled>().is_some()),
+        "{e:#}"
+    );
+    assert!(!out.join("summary.json").exists());
+    let text = String::from_utf8(read(&out, "samples.csv")).unwrap();
+    assert!(
+        text.ends_with('\n') && text.lines().count() == 1,
+        "only the header: {text:?}"
+    );
+    let o = EnsembleOptions {
+        resume: true,
+        ..opts(N, 7)
+    };
+    ensemble_command(Path::new(STAGE), &out, &o).unwrap();
+    assert_same_files(reference(), &out);
+}
+
 /// An unsharded run grown on resume (300 → N samples, from a finished run and from a killed
 /// one) equals a fresh run of N byte for byte; shrinking, or growing a shard, is refused.
 #[test]

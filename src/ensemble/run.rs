@@ -1,6 +1,7 @@
 //! The command: `mudpen ensemble` (chunks, shards, resume) and its report.
 
 use super::*;
+use crate::cancel::Cancel;
 
 /// Options of `mudpen ensemble`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,6 +138,18 @@ pub fn ensemble_command(
     out: &Path,
     opts: &EnsembleOptions,
 ) -> Result<EnsembleReport> {
+    ensemble_command_cancellable(scenario, out, opts, &Cancel::new())
+}
+
+/// [`ensemble_command`], stopping with [`Cancelled`](crate::cancel::Cancelled) soon after
+/// `cancel` is set: no new sample starts, the samples in flight finish, and every finished
+/// chunk stays in `samples.csv`, so `resume` continues from it. The summary is not written.
+pub fn ensemble_command_cancellable(
+    scenario: &Path,
+    out: &Path,
+    opts: &EnsembleOptions,
+    cancel: &Cancel,
+) -> Result<EnsembleReport> {
     let t0 = Instant::now();
     if opts.samples == 0 {
         bail!("--samples 0: expected at least one sample");
@@ -206,8 +219,16 @@ pub fn ensemble_command(
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .context("starting the worker threads")?;
-    compute_rows(&prepared, opts.seed, next..range.end, &pool, file, &bar)
-        .with_context(|| format!("writing {}", csv_path.display()))?;
+    compute_rows(
+        &prepared,
+        opts.seed,
+        next..range.end,
+        &pool,
+        file,
+        &bar,
+        cancel,
+    )
+    .with_context(|| format!("writing {}", csv_path.display()))?;
     bar.finish();
     let (summary, failed) = pool.install(|| summarise(out))?;
     Ok(EnsembleReport {
@@ -338,7 +359,9 @@ pub(crate) fn open_for_resume(
 }
 
 /// Computes the rows of `range` in chunks on `pool` and appends them in order;
-/// a writer thread writes and `fsync`s each chunk while the next one is computed.
+/// a writer thread writes and `fsync`s each chunk while the next one is computed. Once
+/// `cancel` is set no new sample starts; the chunk in progress is dropped, the finished ones
+/// are written, and the result is [`Cancelled`](crate::cancel::Cancelled).
 pub(crate) fn compute_rows(
     prepared: &PreparedEnsemble,
     seed: u64,
@@ -346,6 +369,7 @@ pub(crate) fn compute_rows(
     pool: &rayon::ThreadPool,
     mut file: File,
     bar: &crate::progress::Progress,
+    cancel: &Cancel,
 ) -> Result<()> {
     if range.is_empty() {
         return Ok(());
@@ -360,14 +384,19 @@ pub(crate) fn compute_rows(
             Ok(())
         });
         let mut i = range.start;
+        let mut cancelled = false;
         while i < range.end {
             let j = range.end.min(i + CHUNK_SAMPLES);
-            let rows: Vec<String> = pool.install(|| {
+            let rows: Option<Vec<String>> = pool.install(|| {
                 (i..j)
                     .into_par_iter()
-                    .map(|k| prepared.row(seed, k))
+                    .map(|k| (!cancel.is_cancelled()).then(|| prepared.row(seed, k)))
                     .collect()
             });
+            let Some(rows) = rows else {
+                cancelled = true;
+                break;
+            };
             let mut buf = Vec::with_capacity(rows.iter().map(|r| r.len() + 1).sum());
             for r in rows {
                 buf.extend_from_slice(r.as_bytes());
@@ -382,7 +411,11 @@ pub(crate) fn compute_rows(
         drop(tx);
         writer
             .join()
-            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))?
+            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+        if cancelled {
+            return Err(crate::cancel::Cancelled.into());
+        }
+        Ok(())
     })
 }
 

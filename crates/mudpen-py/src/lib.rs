@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
 
+use mudpen::cancel::Cancel;
 use mudpen::scenario::{base_dir_of, parse_scenario_in, read_text, ScenarioError};
 use mudpen::wreck::{parse_wreck_in, ScheduleError};
 use pyo3::create_exception;
@@ -174,10 +175,12 @@ fn command_err(py: Python<'_>, err: &anyhow::Error) -> PyErr {
 // ---------------------------------------------------------------------------------------------
 
 /// Runs `f` on a worker thread with the GIL released, waking every 50 ms to run Python's
-/// signal handlers: a `KeyboardInterrupt` (or any handler's exception) is raised at once and the
-/// worker is abandoned (its result is dropped when it finishes). A panic in the worker becomes
-/// a [`MudpenError`], never a crash.
-fn interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+/// signal handlers. A `KeyboardInterrupt` (or any handler's exception) is raised at once and
+/// the worker is told to stop through `cancel`: an ensemble starts no new sample and returns
+/// (its finished chunks stay on disk for `resume`); the short commands, which do not look at
+/// the flag, finish in the background and their result is dropped. A panic in the worker
+/// becomes a [`MudpenError`], never a crash.
+fn interruptible_with<T, F>(py: Python<'_>, cancel: &Cancel, f: F) -> PyResult<T>
 where
     T: Send + 'static,
     F: FnOnce() -> T + Send + 'static,
@@ -200,7 +203,12 @@ where
         rx = back;
         match got {
             Ok(v) => return Ok(v),
-            Err(RecvTimeoutError::Timeout) => py.check_signals()?,
+            Err(RecvTimeoutError::Timeout) => {
+                if let Err(e) = py.check_signals() {
+                    cancel.cancel();
+                    return Err(e);
+                }
+            }
             Err(RecvTimeoutError::Disconnected) => {
                 return Err(MudpenError::new_err(
                     "internal error: the mudpen worker thread panicked (please report it)",
@@ -208,6 +216,15 @@ where
             }
         }
     }
+}
+
+/// [`interruptible_with`] for a call that does not look at a cancellation flag.
+fn interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    T: Send + 'static,
+    F: FnOnce() -> T + Send + 'static,
+{
+    interruptible_with(py, &Cancel::new(), f)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -623,36 +640,103 @@ fn files_to_py<'py>(py: Python<'py>, files: Files) -> PyResult<Bound<'py, PyList
     Ok(list)
 }
 
-/// Simulates one stage like ``mudpen run``: returns ``[(relative path, bytes)]`` of
-/// trajectory.csv, events.csv, summary.json (and plots/*.svg with ``plots``), byte for byte
-/// the CLI's files.
-#[pyfunction]
-#[pyo3(signature = (scenario, plots=false))]
-fn _run_stage<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, Scenario>,
-    plots: bool,
-) -> PyResult<Bound<'py, PyList>> {
-    let spec = scenario.get().inner.spec.clone();
-    let rendered = interruptible(py, move || -> anyhow::Result<Files> {
-        use anyhow::Context;
-        let run = mudpen::core::stage::run_stage(&spec).context("simulating the scenario")?;
-        let mut files = mudpen::output::StageFiles::render(&run)?;
-        if plots {
-            let figs = mudpen::plots::stage_figures(
-                &run,
-                spec.plate.guiding_angle_rad,
-                spec.constants.plate_length_m,
-            )
-            .context("drawing the figures")?;
-            for (name, svg) in figs {
-                files.push(format!("plots/{name}"), svg.into_bytes());
-            }
+/// One simulated stage, kept in Rust: the trajectory's columns go to numpy without passing
+/// through text, and the CLI's files are rendered only when asked for.
+#[pyclass(module = "mudpen", frozen)]
+struct StageRun {
+    run: mudpen::core::stage::StageRun,
+    guiding_angle_rad: f64,
+    plate_length_m: f64,
+}
+
+#[pymethods]
+impl StageRun {
+    /// ``trajectory.csv``'s columns as ``[(name, kind, payload)]``, like ``_csv_columns``: the
+    /// same numbers, since the file holds their shortest round-trip text.
+    fn trajectory_columns<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let samples = &self.run.trajectory;
+        let rows = samples
+            .iter()
+            .map(mudpen::output::trajectory_row)
+            .collect::<anyhow::Result<Vec<_>>>()
+            .map_err(|e| command_err(py, &e))?;
+        let names = mudpen::output::TRAJECTORY_COLUMNS;
+        let out = PyList::empty(py);
+        for (c, name) in names.iter().take(15).enumerate() {
+            let bytes: Vec<u8> = rows
+                .iter()
+                .flat_map(|r| r.numbers[c].to_le_bytes())
+                .collect();
+            out.append((*name, "f8", PyBytes::new(py, &bytes)))?;
         }
-        Ok(files.files)
+        for (c, name) in names.iter().skip(15).take(3).enumerate() {
+            let bytes: Vec<u8> = rows
+                .iter()
+                .flat_map(|r| r.integers[c].to_le_bytes())
+                .collect();
+            out.append((*name, "i8", PyBytes::new(py, &bytes)))?;
+        }
+        let kinds: Vec<&str> = rows.iter().map(|r| r.kind).collect();
+        out.append((names[18], "str", kinds))?;
+        Ok(out)
+    }
+
+    /// ``summary.json``'s bytes, the CLI's.
+    fn summary_json<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let bytes =
+            mudpen::output::json_bytes(&self.run.summary).map_err(|e| command_err(py, &e))?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// ``events.csv``'s bytes, the CLI's.
+    fn events_csv<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let bytes =
+            mudpen::output::events_csv(&self.run.events).map_err(|e| command_err(py, &e))?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// Every file ``mudpen run`` writes, ``[(relative path, bytes)]``, byte for byte the CLI's
+    /// (and ``plots/*.svg`` with ``plots``).
+    #[pyo3(signature = (plots=false))]
+    fn files<'py>(&self, py: Python<'py>, plots: bool) -> PyResult<Bound<'py, PyList>> {
+        let render = || -> anyhow::Result<Files> {
+            use anyhow::Context;
+            let mut files = mudpen::output::StageFiles::render(&self.run)?;
+            if plots {
+                let figs = mudpen::plots::stage_figures(
+                    &self.run,
+                    self.guiding_angle_rad,
+                    self.plate_length_m,
+                )
+                .context("drawing the figures")?;
+                for (name, svg) in figs {
+                    files.push(format!("plots/{name}"), svg.into_bytes());
+                }
+            }
+            Ok(files.files)
+        };
+        let files = render().map_err(|e| command_err(py, &e))?;
+        files_to_py(py, files)
+    }
+}
+
+/// Simulates one stage like ``mudpen run`` (the GIL released, ``Ctrl-C`` honoured).
+#[pyfunction]
+fn _run_stage(py: Python<'_>, scenario: &Bound<'_, Scenario>) -> PyResult<StageRun> {
+    let spec = scenario.get().inner.spec.clone();
+    let run = interruptible(py, move || spec.run())?;
+    let run = run.map_err(|e| {
+        command_err(
+            py,
+            &anyhow::Error::new(e).context("simulating the scenario"),
+        )
     })?;
-    let files = rendered.map_err(|e| command_err(py, &e))?;
-    files_to_py(py, files)
+    let spec = &scenario.get().inner.spec;
+    Ok(StageRun {
+        run,
+        guiding_angle_rad: spec.plate.guiding_angle_rad,
+        plate_length_m: spec.constants.plate_length_m,
+    })
 }
 
 /// ``mudpen plan WRECK --out OUT``; returns (feasible, the CLI's printed report).
@@ -706,8 +790,10 @@ fn _ensemble(
         mudpen::ensemble::parse_shard(&format!("{k}/{n}"))
             .map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
     }
-    let r = interruptible(py, move || -> anyhow::Result<String> {
-        let report = mudpen::ensemble::ensemble_command(
+    let cancel = Cancel::new();
+    let worker = cancel.clone();
+    let r = interruptible_with(py, &cancel, move || -> anyhow::Result<String> {
+        let report = mudpen::ensemble::ensemble_command_cancellable(
             &scenario,
             &out,
             &mudpen::ensemble::EnsembleOptions {
@@ -718,6 +804,7 @@ fn _ensemble(
                 shard,
                 progress: false,
             },
+            &worker,
         )?;
         Ok(report.to_string())
     })?;
@@ -837,7 +924,7 @@ fn _time_rust_run_stage(
         let mut times = Vec::with_capacity(repeats);
         for _ in 0..repeats {
             let t0 = std::time::Instant::now();
-            let run = mudpen::core::stage::run_stage(&spec)?;
+            let run = spec.run()?;
             if render {
                 std::hint::black_box(mudpen::output::StageFiles::render(&run)?);
             }
@@ -855,6 +942,7 @@ fn _mudpen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<Scenario>()?;
     m.add_class::<Wreck>()?;
+    m.add_class::<StageRun>()?;
     m.add_function(wrap_pyfunction!(_run_stage, m)?)?;
     m.add_function(wrap_pyfunction!(_plan, m)?)?;
     m.add_function(wrap_pyfunction!(_bore, m)?)?;

@@ -72,23 +72,30 @@ def test_dask_local_cluster_merge_is_the_single_run(cli, tmp_path: Path) -> None
         assert (tmp_path / "dask" / f).read_bytes() == ref[f], f
 
 
-def test_ctrl_c_interrupts_a_long_call(tmp_path: Path, cli) -> None:
-    """SIGINT during an ensemble raises KeyboardInterrupt before the run has finished (its
-    summary.json is not there yet); the abandoned worker then completes the CLI's files."""
+def test_ctrl_c_stops_an_ensemble_and_resume_finishes_it(tmp_path: Path, cli) -> None:
+    """SIGINT during an ensemble raises KeyboardInterrupt at once and stops the worker: no
+    summary.json appears and samples.csv stops growing. resume=True then completes the run,
+    byte for byte the CLI's uninterrupted one."""
+    n = "20000"
     out = tmp_path / "interrupted"
-    timer = threading.Timer(0.2, os.kill, args=(os.getpid(), signal.SIGINT))
+    timer = threading.Timer(0.3, os.kill, args=(os.getpid(), signal.SIGINT))
     timer.start()
     try:
+        t0 = time.monotonic()
         with pytest.raises(KeyboardInterrupt):
-            mudpen.ensemble(STAGE, 6000, seed=2, threads=1, out=out)
-        assert not (out / "summary.json").exists()
+            mudpen.ensemble(STAGE, int(n), seed=2, threads=1, out=out)
+        assert time.monotonic() - t0 < 5.0, "the interrupt is raised within a poll, not at the end"
     finally:
         timer.cancel()
-    cli("ensemble", STAGE, "--samples", "6000", "--seed", "2", "--no-progress", "--out", tmp_path / "cli")
-    deadline = time.monotonic() + 300
-    while not (out / "summary.json").exists() and time.monotonic() < deadline:
-        time.sleep(0.2)
-    time.sleep(0.5)  # ensemble.json is written after summary.json
+    time.sleep(1.0)  # the samples in flight finish; no new one starts
+    size = (out / "samples.csv").stat().st_size
+    time.sleep(1.5)
+    assert (out / "samples.csv").stat().st_size == size, "the worker kept computing"
+    assert not (out / "summary.json").exists()
+    rows = (out / "samples.csv").read_bytes().count(b"\n") - 1
+    assert 0 <= rows < int(n)
+    mudpen.ensemble(STAGE, int(n), seed=2, threads=1, out=out, resume=True)
+    cli("ensemble", STAGE, "--samples", n, "--seed", "2", "--no-progress", "--out", tmp_path / "cli")
     ref = read_dir(tmp_path / "cli")
     for f in FILES:
         assert (out / f).read_bytes() == ref[f], f

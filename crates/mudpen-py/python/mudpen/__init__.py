@@ -95,8 +95,12 @@ def read_columns(data: bytes) -> Dict[str, np.ndarray]:
     arrays of ``str`` (dtype object). Numbers are the exact bits the CLI wrote (the file holds
     Rust's shortest round-trip text and is parsed with a correctly rounded parser).
     """
+    return _columns(_mudpen._csv_columns(data))
+
+
+def _columns(parts: Any) -> Dict[str, np.ndarray]:
     cols: Dict[str, np.ndarray] = {}
-    for name, kind, payload in _mudpen._csv_columns(data):
+    for name, kind, payload in parts:
         if kind == "f8":
             cols[name] = np.frombuffer(payload, dtype="<f8").astype(np.float64, copy=True)
         elif kind == "i8":
@@ -204,11 +208,20 @@ class StageResult(_Files):
         files: every output file, byte for byte the CLI's (``plots/*.svg`` with ``plots=True``).
     """
 
-    def __init__(self, files: Files):
-        self.files = files
-        self.summary: Dict[str, Any] = json.loads(files["summary.json"])
-        self.trajectory: Dict[str, np.ndarray] = read_columns(files["trajectory.csv"])
-        self.events: List[Dict[str, Any]] = _rows(files["events.csv"])
+    def __init__(self, run: Any, plots: bool = False):
+        self._run = run
+        self._plots = plots
+        self._files: Optional[Files] = None
+        self.summary: Dict[str, Any] = json.loads(run.summary_json())
+        self.trajectory: Dict[str, np.ndarray] = _columns(run.trajectory_columns())
+        self.events: List[Dict[str, Any]] = _rows(run.events_csv())
+
+    @property
+    def files(self) -> Files:  # type: ignore[override]
+        """Every output file, byte for byte the CLI's; rendered on first use."""
+        if self._files is None:
+            self._files = dict(self._run.files(self._plots))
+        return self._files
 
     def to_pandas(self, table: str = "trajectory") -> Any:
         """``trajectory`` (default) or ``events`` as a pandas DataFrame (needs pandas)."""
@@ -238,7 +251,7 @@ def run_stage(scenario: Union[Scenario, PathLike], *, plots: bool = False) -> St
     """
     if not isinstance(scenario, Scenario):
         scenario = Scenario.from_toml(scenario)
-    return StageResult(dict(_mudpen._run_stage(scenario, plots)))
+    return StageResult(_mudpen._run_stage(scenario), plots)
 
 
 # ------------------------------------------------------------------------------------------
