@@ -56,6 +56,10 @@ pub const DEFAULT_ITERATIONS: usize = 2000;
 /// hundredth of each prior range, small enough to start inside the best basin, large enough
 /// for the stretch move to expand from.
 pub const DEFAULT_INIT_SPREAD: f64 = 0.01;
+/// Default over-dispersion of the main run's start after a pilot: 1.5 × the pilot's sd in every
+/// direction (the pilot has not spread fully along the weakly identified directions, and split
+/// R-hat is only a test of convergence from an over-dispersed start).
+pub const DEFAULT_PILOT_DISPERSION: f64 = 1.5;
 /// Default number of constant sets kept for the bands (`posterior.csv`).
 pub const DEFAULT_SETS: usize = 400;
 /// Default log-uniform prior range of the relative model error σ: from 0.5 % (below the
@@ -111,6 +115,13 @@ pub struct SamplerToml {
     /// Constant sets kept, evenly spaced over the post-burn-in draws, for `posterior.csv` and
     /// the bands; ≥ 1. Default [`DEFAULT_SETS`].
     pub sets: Option<usize>,
+    /// Iterations of a pilot run from the start ball; 0 (the default) for none. With a pilot,
+    /// the main run starts over-dispersed around the pilot's second half (see
+    /// [`PosteriorConfig::pilot`]).
+    pub pilot: Option<usize>,
+    /// Over-dispersion of the main run's start: the pilot's covariance is scaled by its square.
+    /// ≥ 1. Default [`DEFAULT_PILOT_DISPERSION`].
+    pub pilot_dispersion: Option<f64>,
 }
 
 /// `[error]`, as written.
@@ -171,6 +182,13 @@ pub struct PosteriorConfig {
     pub init_spread: f64,
     /// Constant sets kept.
     pub sets: usize,
+    /// Pilot iterations (0: none). The pilot runs from the start ball; the main run's walkers
+    /// then start at independent draws from a normal with the mean and `pilot_dispersion`² ×
+    /// the covariance of the pilot's second half (unit-cube coordinates), truncated to the
+    /// prior box: an over-dispersed start, as split R-hat wants (BDA3 §11.4).
+    pub pilot: usize,
+    /// Over-dispersion factor of the main run's start, ≥ 1 (a factor on the pilot's sd).
+    pub pilot_dispersion: f64,
     /// The error model.
     pub error: ErrorModel,
 }
@@ -328,6 +346,22 @@ impl PosteriorToml {
                 "a ball edge in (0, 0.5] (unit-cube coordinates)",
             ));
         }
+        let pilot = s.pilot.unwrap_or(0);
+        if pilot != 0 && pilot < 4 {
+            return Err(ScenarioError::out_of_range(
+                "sampler.pilot",
+                pilot as f64,
+                "0 (no pilot) or at least 4 iterations",
+            ));
+        }
+        let pilot_dispersion = s.pilot_dispersion.unwrap_or(DEFAULT_PILOT_DISPERSION);
+        if !(pilot_dispersion.is_finite() && (1.0..=10.0).contains(&pilot_dispersion)) {
+            return Err(ScenarioError::out_of_range(
+                "sampler.pilot_dispersion",
+                pilot_dispersion,
+                "a factor on the pilot's sd in [1, 10]",
+            ));
+        }
         let sets = s.sets.unwrap_or(DEFAULT_SETS);
         let draws = (iterations - burn_in) * walkers;
         if sets < 1 || sets > draws {
@@ -362,6 +396,8 @@ impl PosteriorToml {
             stretch,
             init_spread,
             sets,
+            pilot,
+            pilot_dispersion,
             error: ErrorModel {
                 model_error,
                 rounding: e.rounding.unwrap_or(true),
@@ -468,6 +504,9 @@ pub enum PosteriorError {
         /// Points tried.
         tries: usize,
     },
+    /// The pilot's covariance is not positive definite (not a finite sample).
+    #[error("the pilot run's covariance is not positive definite")]
+    PilotCovariance,
     /// The sampler refused the ensemble.
     #[error(transparent)]
     Sampler(#[from] SamplerError),
@@ -687,6 +726,94 @@ impl<'a> Posterior<'a> {
     }
 }
 
+impl Posterior<'_> {
+    /// The main run's start after a pilot: walker w draws from N(m, k² Σ) truncated to the
+    /// open prior box, with m and Σ the mean and covariance of the pilot's second half (all
+    /// walkers) and k the config's `pilot_dispersion`, from the walker's own stream (so the
+    /// start is thread-independent). A draw outside the box or that does not simulate is
+    /// redrawn, at most 1000 times.
+    fn dispersed_start(&self, pilot: &Chain) -> Result<Vec<Vec<f64>>, PosteriorError> {
+        let cfg = self.config;
+        let d = pilot.dim;
+        let from = pilot.iterations / 2;
+        let n = ((pilot.iterations - from) * pilot.walkers) as f64;
+        let points = || {
+            (from..pilot.iterations)
+                .flat_map(move |t| (0..pilot.walkers).map(move |w| pilot.position(t, w)))
+        };
+        let mut mean = vec![0.0; d];
+        for p in points() {
+            for (m, x) in mean.iter_mut().zip(p) {
+                *m += x / n;
+            }
+        }
+        let mut cov = vec![vec![0.0; d]; d];
+        for p in points() {
+            for i in 0..d {
+                for j in 0..=i {
+                    cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / (n - 1.0);
+                }
+            }
+        }
+        for (i, row) in cov.iter_mut().enumerate() {
+            // A floor keeps the factorisation defined if a coordinate has not moved at all.
+            row[i] += 1e-12;
+        }
+        let l = cholesky_lower(&cov).ok_or(PosteriorError::PilotCovariance)?;
+        let k = cfg.pilot_dispersion;
+        const TRIES: usize = 1000;
+        (0..cfg.walkers)
+            .into_par_iter()
+            .map(|w| {
+                let mut rng = walker_rng(pilot_seed(cfg.seed), w as u64, u64::MAX);
+                for _ in 0..TRIES {
+                    let z: Vec<f64> = (0..d).map(|_| standard_normal(&mut rng)).collect();
+                    let p: Vec<f64> = (0..d)
+                        .map(|i| mean[i] + k * (0..=i).map(|j| l[i][j] * z[j]).sum::<f64>())
+                        .collect();
+                    if p.iter().all(|x| *x > 0.0 && *x < 1.0) && self.log_posterior(&p).is_finite()
+                    {
+                        return Ok(p);
+                    }
+                }
+                Err(PosteriorError::Start {
+                    walker: w,
+                    tries: TRIES,
+                })
+            })
+            .collect()
+    }
+}
+
+/// The lower Cholesky factor L (L Lᵀ = A) of a symmetric positive definite matrix, of which
+/// only the lower triangle is read; `None` if it is not positive definite. Hand-written: the
+/// root crate does not depend on a linear-algebra crate, and d is about 13.
+fn cholesky_lower(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
+    let d = a.len();
+    let mut l = vec![vec![0.0; d]; d];
+    for i in 0..d {
+        for j in 0..=i {
+            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+            if i == j {
+                let v = a[i][i] - s;
+                if !(v.is_finite() && v > 0.0) {
+                    return None;
+                }
+                l[i][i] = v.sqrt();
+            } else {
+                l[i][j] = (a[i][j] - s) / l[j][j];
+            }
+        }
+    }
+    Some(l)
+}
+
+/// The seed of the pilot run's streams: another seed than the main run's, so the two runs
+/// draw independent numbers.
+fn pilot_seed(seed: u64) -> u64 {
+    seed ^ 0x5049_4C4F_5452_554E // "PILOTRUN"
+}
+
 // ---------------------------------------------------------------------------------------------
 // The result
 // ---------------------------------------------------------------------------------------------
@@ -728,6 +855,8 @@ pub struct PosteriorOutcome {
     pub records: usize,
     /// The best draw (highest log-posterior), unit coordinates.
     pub best_unit: Vec<f64>,
+    /// The pilot run's acceptance, when there was a pilot.
+    pub pilot_acceptance: Option<f64>,
 }
 
 /// One kept posterior draw.
@@ -754,14 +883,27 @@ pub fn sample_posterior(
     on_iter: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<PosteriorOutcome, PosteriorError> {
     let post = Posterior::new(config, reference)?;
-    let start = post.start_points()?;
+    let ball = post.start_points()?;
+    let lp = |u: &[f64]| post.log_posterior(u);
+    let (start, pilot_acceptance) = if config.pilot > 0 {
+        let settings = StretchSettings {
+            iterations: config.pilot,
+            stretch: config.stretch,
+            seed: pilot_seed(config.seed),
+        };
+        let pilot = run_stretch(&lp, &ball, &settings, on_iter)?;
+        (post.dispersed_start(&pilot)?, Some(pilot.acceptance()))
+    } else {
+        (ball, None)
+    };
     let settings = StretchSettings {
         iterations: config.iterations,
         stretch: config.stretch,
         seed: config.seed,
     };
-    let lp = |u: &[f64]| post.log_posterior(u);
-    let chain = run_stretch(&lp, &start, &settings, on_iter)?;
+    let offset = config.pilot;
+    let main_iter = |i: usize, acc: f64| on_iter(offset + i, acc);
+    let chain = run_stretch(&lp, &start, &settings, &main_iter)?;
     let names = config.coordinate_names();
     let burn = config.burn_in;
     let diagnostics = names
@@ -812,6 +954,7 @@ pub fn sample_posterior(
         failures: post.failures.load(Ordering::Relaxed),
         records: post.records(),
         best_unit,
+        pilot_acceptance,
         chain,
     })
 }
@@ -1315,7 +1458,7 @@ pub fn posterior_command(
         .build()
         .context("building the thread pool")?;
     let bar = if opts.progress && std::io::stderr().is_terminal() {
-        let bar = indicatif::ProgressBar::new(cfg.iterations as u64);
+        let bar = indicatif::ProgressBar::new((cfg.pilot + cfg.iterations) as u64);
         if let Ok(style) = indicatif::ProgressStyle::with_template(
             "{elapsed_precise} [{bar:40}] {pos}/{len} iterations (eta {eta})  {msg}",
         ) {
@@ -1433,6 +1576,9 @@ pub fn posterior_command(
         "walkers": cfg.walkers,
         "iterations": cfg.iterations,
         "burn_in": cfg.burn_in,
+        "pilot": cfg.pilot,
+        "pilot_dispersion": cfg.pilot_dispersion,
+        "pilot_acceptance": outcome.pilot_acceptance,
         "sets": cfg.sets,
         "fitted_records": outcome.records,
         "error_model": {
