@@ -1854,6 +1854,28 @@ mod tests {
     }
 
     #[test]
+    fn the_cholesky_factor_rebuilds_its_matrix() {
+        let a = vec![
+            vec![4.0, 1.2, -0.8],
+            vec![1.2, 2.0, 0.3],
+            vec![-0.8, 0.3, 1.5],
+        ];
+        let l = cholesky_lower(&a).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let llt: f64 = (0..3).map(|k| l[i][k] * l[j][k]).sum();
+                assert!((llt - a[i][j]).abs() < 1e-12, "{i} {j}: {llt}");
+                if j > i {
+                    assert_eq!(l[i][j], 0.0);
+                }
+            }
+        }
+        // Not positive definite: None.
+        assert!(cholesky_lower(&[vec![1.0, 2.0], vec![2.0, 1.0]]).is_none());
+        assert!(cholesky_lower(&[vec![f64::NAN]]).is_none());
+    }
+
+    #[test]
     fn the_likelihood_is_the_stated_error_model() {
         let cfg = config("");
         assert_eq!(cfg.dim(), 2);

@@ -185,7 +185,8 @@ fn bands_from_synthetic_records_cover_the_truth_at_about_ninety_percent() {
 
 #[test]
 fn the_sample_does_not_depend_on_the_thread_count() {
-    let fx = Fixture::new(&posterior_toml(5, 12, 8));
+    // With a pilot, so that the over-dispersed start is checked too.
+    let fx = Fixture::new(&posterior_toml(5, 12, 8).replace("[sampler]", "[sampler]\npilot = 8"));
     let run = |threads: usize, dir: &str| {
         posterior_command(
             &fx.path("posterior.toml"),
@@ -280,6 +281,14 @@ fn config_errors_name_the_key() {
     assert_eq!(
         err(&base.replace("model_error = 0.05", "model_error_max = 2.0")),
         "error.model_error_max"
+    );
+    assert_eq!(
+        err(&base.replace("[sampler]", "[sampler]\npilot = 2")),
+        "sampler.pilot"
+    );
+    assert_eq!(
+        err(&base.replace("[sampler]", "[sampler]\npilot = 10\npilot_dispersion = 0.5")),
+        "sampler.pilot_dispersion"
     );
     assert_eq!(err(&base.replace("seed", "sed")), "sed");
     assert_eq!(
