@@ -38,7 +38,8 @@ use serde::Serialize;
 
 use crate::output::{ensure_dir, write_atomic, StageFiles};
 use crate::plots::{
-    line_chart, path_with_poses, poses_at_times, LineChart, PathCase, Pose, Series,
+    band_chart, line_chart, path_with_poses, poses_at_times, BandPanel, BandPoint, LineChart,
+    PathCase, Pose, Series,
 };
 use crate::posterior::{Band, BandSource};
 use crate::progress::Progress;
@@ -333,7 +334,10 @@ pub fn paper_command_with_bands(
         });
     }
 
-    let figures = figures(&runs).context("drawing the figures")?;
+    let mut figures = figures(&runs).context("drawing the figures")?;
+    if let Some(b) = bands.as_deref() {
+        figures.extend(band_figures(&recs, b).context("drawing the band figures")?);
+    }
     for fig in &figures {
         files.push((
             PathBuf::from("figures").join(fig.file),
@@ -610,6 +614,74 @@ fn trends(recs: &[Record]) -> Vec<Trend> {
 // ---------------------------------------------------------------------------------------------
 // Figures
 // ---------------------------------------------------------------------------------------------
+
+/// The band figure of each study, `figures/bands_<study>.svg`.
+pub const BAND_FIGURE_FILES: [(&str, &str); 6] = [
+    ("A", "bands_a.svg"),
+    ("B", "bands_b.svg"),
+    ("C", "bands_c.svg"),
+    ("D", "bands_d.svg"),
+    ("E", "bands_e.svg"),
+    ("F", "bands_f.svg"),
+];
+
+/// The records of every study drawn with their prediction bands ([`band_chart`]), one figure a
+/// study (in [`BAND_FIGURE_FILES`] order), one panel a quantity, one category a case, in the
+/// records' order. `bands` is aligned with `recs`.
+fn band_figures(recs: &[Record], bands: &[Band]) -> Result<Vec<Figure>> {
+    let mut out = Vec::new();
+    for (study, file) in BAND_FIGURE_FILES {
+        let rows: Vec<(&Record, &Band)> = recs
+            .iter()
+            .zip(bands)
+            .filter(|(r, _)| r.study == study)
+            .collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let mut quantities: Vec<(&str, &str)> = Vec::new();
+        for (r, _) in &rows {
+            if !quantities.iter().any(|(q, _)| *q == r.quantity) {
+                quantities.push((&r.quantity, &r.unit));
+            }
+        }
+        let panels: Vec<BandPanel> = quantities
+            .iter()
+            .map(|&(q, unit)| BandPanel {
+                y_label: format!("{q} ({unit})"),
+                points: rows
+                    .iter()
+                    .filter(|(r, _)| r.quantity == q)
+                    .map(|(r, b)| BandPoint {
+                        label: legend_label(&r.case),
+                        band: (b.p05, b.p50, b.p95),
+                        paper: r.paper,
+                    })
+                    .collect(),
+            })
+            .collect();
+        let role = StudyRole::of(study);
+        let what = match role {
+            StudyRole::Fitted => "fitted: the bands check the fit",
+            _ => "never fitted: the bands are predictions",
+        };
+        let title = format!("Study IV.{study}: the model's 90 % bands ({what})");
+        let svg = band_chart(&title, &panels)?;
+        if svg.contains("NaN") {
+            bail!("figure {file} contains NaN");
+        }
+        out.push(Figure {
+            file,
+            caption: format!(
+                "Study IV.{study}, {what}. Every record: the model value's p05-p95 band over \
+                 the posterior sample (bar; median, dot) and the published number (cross), \
+                 where the paper gives one (docs/calibration.md, \"Bands in mudpen paper\")."
+            ),
+            svg,
+        });
+    }
+    Ok(out)
+}
 
 /// One rendered figure.
 struct Figure {
@@ -1412,6 +1484,13 @@ impl ReportPage<'_> {
              cases of its study (legend: the case labels). Also written to \
              <code>figures/</code>.</p>\n",
         );
+        if self.bands.is_some() {
+            h.push_str(
+                "<p>After them, the records of every study with the model value's 90 % band \
+                 over the posterior sample (<code>figures/bands_&lt;study&gt;.svg</code>): \
+                 for A, C, D and E a check of the fit, for B and F predictions.</p>\n",
+            );
+        }
         for f in self.figures {
             h.push_str("<figure>\n");
             h.push_str(&f.svg);
