@@ -63,7 +63,7 @@
 //! assert_eq!(w.spec.bend_window_m, 3.0); // the default
 //! ```
 
-pub mod figures;
+pub use crate::figures::wreck as figures;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -19,8 +19,8 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{ResultJson, WreckScenario};
-use crate::plots::PlotError;
+use super::PlotError;
+use crate::wreck::{ResultJson, WreckScenario};
 
 const SIZE_PX: (u32, u32) = (900, 520);
 const FONT: &str = "sans-serif";

@@ -1,0 +1,46 @@
+//! SVG figures like the paper's, rendered with `plotters` into in-memory strings.
+//!
+//! One theme ([`theme`]: size, fonts, palette), one chart helper ([`chart`]: the frame of every
+//! x-y figure, and [`line_chart`]), and one file a domain: [`stage`], [`paper`] (the paper's
+//! Figs. 5-17), [`bands`] (prediction bands of study records), [`sensitivity`] (tornado
+//! charts) and [`wreck`] (a crossing's profile and plan view). The old paths
+//! `mudpen::plots` and `mudpen::wreck::figures` re-export these.
+//!
+//! This module owns the *look* of every mudpen figure and nothing else: it turns data into SVG
+//! text and never touches the file system (callers write the strings). It provides
+//! - [`line_chart`]: overlaid x-y series with a legend, optionally depth-down (`invert_y`) and
+//!   with equal axis scales (`equal_aspect`): the building block for the paper's time-history
+//!   figures (Figs. 6-8, 10-12, 14-17) and their multi-case overlays;
+//! - [`path_with_poses`]: the path of G in the ξ-ζ plane with the bit's outline drawn at chosen
+//!   poses, like the paper's Fig. 5 ("drill guiding motion diagram", poses A1..A4), for one or
+//!   several cases (Figs. 9 and 13);
+//! - [`stage_figures`]: the standard set of figures of one recorded stage.
+//!
+//! **Text.** plotters' SVG backend writes every text (title, axis descriptions, tick labels,
+//! legend, pose labels) as an SVG `<text>` element in the generic `sans-serif` family, which the
+//! viewer resolves. No font file, plotters font feature (`ttf`, `ab_glyph`) or system font is
+//! needed to *produce* a figure; without those features plotters lays text out with its
+//! built-in size estimate, which is all the legend box and label areas need.
+//!
+//! **Robustness.** Non-finite points are dropped (a line is broken where they were), empty and
+//! constant series get a padded axis range, and no NaN or infinite coordinate reaches the SVG.
+//! The legend goes into a corner that no curve crosses; when there is none, headroom is added
+//! above the data. Failures come back as [`PlotError`]; nothing here panics on bad data.
+
+pub mod bands;
+pub mod chart;
+pub mod paper;
+pub mod sensitivity;
+pub mod stage;
+pub(crate) mod style;
+pub mod theme;
+pub mod wreck;
+
+pub use bands::{band_chart, BandPanel, BandPoint};
+pub use chart::{line_chart, LineChart, PlotError, Series};
+pub use sensitivity::{tornado_chart, TornadoBar, TornadoPanel};
+pub(crate) use stage::poses_at_times;
+pub use stage::{path_with_poses, stage_figures, PathCase, Pose};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,48 @@
+//! The one look of every mudpen figure: sizes, fonts and colours.
+//!
+//! Every figure module draws with these constants, so that all figures share the size, the
+//! font family and the palette.
+
+use plotters::prelude::*;
+
+/// Figure size, px.
+pub(super) const SIZE_PX: (u32, u32) = (800, 500);
+/// Font family of all text; resolved by the SVG viewer.
+pub(super) const FONT: &str = "sans-serif";
+/// Font sizes in plotters units (plotters' SVG backend writes `font-size` = size / 1.24).
+pub(super) const TITLE_SIZE: f64 = 27.0;
+pub(super) const AXIS_DESC_SIZE: f64 = 20.0;
+pub(super) const TICK_SIZE: f64 = 17.0;
+pub(super) const LEGEND_SIZE: f64 = 17.0;
+pub(super) const POSE_LABEL_SIZE: f64 = 18.0;
+/// Legend box: inner margin and the width reserved for the line swatch, px.
+pub(super) const LEGEND_MARGIN_PX: u32 = 10;
+pub(super) const LEGEND_SWATCH_PX: u32 = 34;
+/// Distance of the legend box from the plot frame, px (fixed by plotters).
+pub(super) const LEGEND_OFFSET_PX: f64 = 5.0;
+/// Fraction of the data span added on each side of the value axes.
+pub(super) const PAD_FRACTION: f64 = 0.05;
+/// Body length of the drawn bit as a multiple of the plate length L (schematic).
+pub(super) const BODY_LENGTH_PER_PLATE: f64 = 2.5;
+/// Body width of the drawn bit as a multiple of the plate length L (schematic).
+pub(super) const BODY_WIDTH_PER_PLATE: f64 = 0.25;
+
+/// A colour-blind-tolerant categorical palette (the "category10" set); series cycle through it.
+pub(super) const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+pub(super) const TEXT_COLOUR: RGBColor = RGBColor(20, 20, 20);
+pub(super) const AXIS_COLOUR: RGBColor = RGBColor(85, 85, 85);
+pub(super) const MESH_BOLD: RGBColor = RGBColor(220, 220, 220);
+pub(super) const MESH_LIGHT: RGBColor = RGBColor(242, 242, 242);
+pub(super) const LEGEND_BORDER: RGBColor = RGBColor(190, 190, 190);
+pub(super) const PLATE_COLOUR: RGBColor = RGBColor(40, 40, 40);

@@ -1,0 +1,384 @@
+//! `report.html` of `mudpen paper`: one self-contained page, the skeleton in the template
+//! `report.html` (named slots `{{name}}`), the sections rendered here.
+
+use mudpen_core::params::NUMERIC_KEYS;
+
+use super::{CaseDir, PaperConstants, Record, StudyRole, StudyWorst, Trend, MISS_THRESHOLD};
+use crate::figures::paper::Figure;
+use crate::posterior::Band;
+
+// ---------------------------------------------------------------------------------------------
+// report.html
+// ---------------------------------------------------------------------------------------------
+
+/// Escapes text for HTML element content and attribute values.
+pub(crate) fn esc(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// A number to `sig` significant digits, in plain notation in the usual range.
+pub(crate) fn sig(v: f64, sig: usize) -> String {
+    if !v.is_finite() {
+        return v.to_string();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-4..6).contains(&mag) {
+        return format!("{:.*e}", sig.saturating_sub(1), v);
+    }
+    let decimals = (sig as i32 - 1 - mag).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// A constant for the report's table: 5 significant digits, trailing zeros dropped (the exact
+/// values are in `reproduction.json` and `constants.toml`).
+pub(crate) fn constant(v: f64) -> String {
+    let s = sig(v, 5);
+    let trim = |m: &str| -> String {
+        if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            m.to_string()
+        }
+    };
+    match s.split_once('e') {
+        Some((mantissa, exp)) => format!("{}e{exp}", trim(mantissa)),
+        None => trim(&s),
+    }
+}
+
+pub(crate) fn pct(e: f64) -> String {
+    format!("{:+.1} %", e * 100.0)
+}
+
+pub(crate) fn record_use(r: &Record) -> &'static str {
+    match StudyRole::of(&r.study) {
+        StudyRole::Fitted if r.paper.is_none() => "not reported by the paper",
+        role => role.label(),
+    }
+}
+
+pub(crate) fn is_miss(r: &Record) -> bool {
+    r.rel_error().is_some_and(|e| e.abs() > MISS_THRESHOLD)
+}
+
+pub(crate) const CSS: &str =
+    "body{font-family:system-ui,sans-serif;max-width:62rem;margin:2rem auto;\
+padding:0 1rem;color:#222;line-height:1.45}h1{font-size:1.6rem}h2{margin-top:2.2rem;\
+border-bottom:1px solid #ddd}table{border-collapse:collapse;margin:.8rem 0;font-size:.92rem}\
+th,td{border:1px solid #ccc;padding:.2rem .5rem;text-align:left;vertical-align:top}\
+th{background:#f4f4f4}td.n{text-align:right;font-variant-numeric:tabular-nums}\
+tr.miss td{background:#fdecea}tr.group td{background:#eef4fb}.pass{color:#1a7f37;\
+font-weight:bold}.fail{color:#c62828;font-weight:bold}figure{margin:1.6rem 0}\
+figure svg{max-width:100%;height:auto;display:block}figcaption{font-size:.9rem;color:#444}\
+code{background:#f3f3f3;padding:0 .2rem}.meta{color:#555}";
+
+pub(crate) struct ReportPage<'a> {
+    pub(crate) constants: &'a serde_json::Map<String, serde_json::Value>,
+    pub(crate) pc: &'a PaperConstants,
+    pub(crate) source: &'a str,
+    pub(crate) records: &'a [Record],
+    pub(crate) bands: Option<&'a [Band]>,
+    pub(crate) worst: &'a [StudyWorst],
+    pub(crate) trends: &'a [Trend],
+    pub(crate) case_dirs: &'a [CaseDir],
+    pub(crate) figures: &'a [Figure],
+    pub(crate) elapsed_s: f64,
+}
+
+impl ReportPage<'_> {
+    pub(crate) fn render(&self) -> String {
+        let mut h = String::new();
+        h.push_str(
+            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+             <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+             <title>mudpen: reproduction of Section IV</title>\n",
+        );
+        h.push_str(&format!("<style>{CSS}</style>\n</head>\n<body>\n"));
+        h.push_str(
+            "<h1>Reproduction of Section IV: <i>Nonlinear Dynamics Modeling and Analysis of \
+             Underwater Mud-Penetrator Steering System</i></h1>\n",
+        );
+        h.push_str(&format!(
+            "<p class=\"meta\">mudpen {} · {} cases, {} records · simulated and rendered in \
+             {:.2} s · constants: <code>{}</code></p>\n",
+            esc(env!("CARGO_PKG_VERSION")),
+            self.case_dirs.len(),
+            self.records.len(),
+            self.elapsed_s,
+            esc(self.source)
+        ));
+        h.push_str(
+            "<p>Every study of the paper's Section IV (docs/model.md §10, A-F) is run on one \
+             constant set; studies A, B and C may differ from it in one declared group \
+             constant (docs/model.md §8). The published numbers of A, C, D and E are the fitting \
+             targets; B reports figures only; F's numbers are withheld by the paper, so the \
+             model's F values are predictions.</p>\n",
+        );
+        self.contents(&mut h);
+        self.constants_section(&mut h);
+        self.worst_section(&mut h);
+        self.trends_section(&mut h);
+        self.records_section(&mut h);
+        self.figures_section(&mut h);
+        self.files_section(&mut h);
+        h.push_str(&format!(
+            "<hr>\n<p class=\"meta\">Generated by mudpen {} in {:.2} s.</p>\n</body>\n</html>\n",
+            esc(env!("CARGO_PKG_VERSION")),
+            self.elapsed_s
+        ));
+        h
+    }
+
+    pub(crate) fn contents(&self, h: &mut String) {
+        h.push_str(
+            "<nav><a href=\"#constants\">Constants</a> · <a href=\"#worst\">Worst error per \
+             study</a> · <a href=\"#trends\">Trends</a> · <a href=\"#records\">Paper vs \
+             model</a> · <a href=\"#figures\">Figures</a> · <a href=\"#files\">Files</a></nav>\n",
+        );
+    }
+
+    pub(crate) fn constants_section(&self, h: &mut String) {
+        h.push_str("<h2 id=\"constants\">Constant set and closure options</h2>\n");
+        match &self.pc.group_abc {
+            Some((k, v)) => h.push_str(&format!(
+                "<p>Declared A/B/C group constant: <code>{}</code> = {} in studies A, B and \
+                 C; D, E and F use {} (highlighted row).</p>\n",
+                esc(k),
+                esc(&constant(*v)),
+                esc(&self.pc.bit.get(k).map_or("?".into(), constant)),
+            )),
+            None => h.push_str(
+                "<p>No group constant is declared: all six studies use the same set.</p>\n",
+            ),
+        }
+        h.push_str(
+            "<table>\n<tr><th>key (unit in the name)</th><th>value (D, E, F)</th>\
+             <th>value in A, B, C</th></tr>\n",
+        );
+        let mut keys: Vec<&str> = NUMERIC_KEYS
+            .iter()
+            .copied()
+            .filter(|k| self.constants.contains_key(*k))
+            .collect();
+        for k in self.constants.keys() {
+            if !keys.contains(&k.as_str()) && k != "group_abc" {
+                keys.push(k);
+            }
+        }
+        for k in keys {
+            let v = &self.constants[k];
+            let shown = match v {
+                serde_json::Value::String(s) => format!("<code>{}</code>", esc(s)),
+                serde_json::Value::Number(n) => esc(&n.as_f64().map_or(n.to_string(), constant)),
+                other => esc(&other.to_string()),
+            };
+            let group = self.pc.group_abc.as_ref().filter(|(g, _)| g == k);
+            let (class, abc) = match group {
+                Some((_, gv)) => (
+                    " class=\"group\"",
+                    format!("{} (declared group constant)", esc(&constant(*gv))),
+                ),
+                None => ("", "same".to_string()),
+            };
+            h.push_str(&format!(
+                "<tr{class}><td><code>{}</code></td><td class=\"n\">{shown}</td><td>{abc}</td></tr>\n",
+                esc(k)
+            ));
+        }
+        h.push_str("</table>\n");
+    }
+
+    pub(crate) fn worst_section(&self, h: &mut String) {
+        h.push_str("<h2 id=\"worst\">Worst relative error per study</h2>\n<table>\n");
+        h.push_str(
+            "<tr><th>study</th><th>use of the paper's numbers</th><th>worst error</th>\
+             <th>where</th><th>model vs paper</th></tr>\n",
+        );
+        for w in self.worst {
+            match &w.worst {
+                Some(e) => h.push_str(&format!(
+                    "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td>{} · <code>{}</code></td>\
+                     <td class=\"n\">{} vs {}</td></tr>\n",
+                    esc(w.study),
+                    esc(w.role.label()),
+                    esc(&pct(e.rel_error)),
+                    esc(&e.case),
+                    esc(&e.quantity),
+                    esc(&sig(e.model, 4)),
+                    esc(&e.paper.to_string()),
+                )),
+                None => h.push_str(&format!(
+                    "<tr><td>{}</td><td>{}</td><td>no paper value to compare</td><td></td>\
+                     <td></td></tr>\n",
+                    esc(w.study),
+                    esc(w.role.label())
+                )),
+            }
+        }
+        h.push_str("</table>\n");
+        let compared: Vec<&Record> = self
+            .records
+            .iter()
+            .filter(|r| r.rel_error().is_some())
+            .collect();
+        let misses: Vec<&&Record> = compared.iter().filter(|r| is_miss(r)).collect();
+        if misses.is_empty() {
+            h.push_str(&format!(
+                "<p>All {} numbers with a paper value are within {:.0} % of the paper.</p>\n",
+                compared.len(),
+                MISS_THRESHOLD * 100.0
+            ));
+        } else {
+            h.push_str(&format!(
+                "<p><b>{} of the {} numbers with a paper value miss it by more than {:.0} %.</b> \
+                 They are stated here and highlighted in the table below, not hidden:</p>\n<ul>\n",
+                misses.len(),
+                compared.len(),
+                MISS_THRESHOLD * 100.0
+            ));
+            for r in misses {
+                h.push_str(&format!(
+                    "<li>{} · {} · <code>{}</code>: model {} against paper {} {} ({})</li>\n",
+                    esc(&r.study),
+                    esc(&r.case),
+                    esc(&r.quantity),
+                    esc(&sig(r.model.unwrap_or(f64::NAN), 4)),
+                    esc(&r.paper.map_or(String::new(), |p| p.to_string())),
+                    esc(&r.unit),
+                    esc(&r.rel_error().map_or(String::new(), pct)),
+                ));
+            }
+            h.push_str("</ul>\n");
+        }
+    }
+
+    pub(crate) fn trends_section(&self, h: &mut String) {
+        h.push_str(
+            "<h2 id=\"trends\">Trends</h2>\n<p>The paper's stated trends of the final \
+             deflection θ, checked on the model's records (strictly monotone along the \
+             cases, in the order listed).</p>\n<table>\n<tr><th>study</th><th>the paper \
+             states</th><th>model θ (deg)</th><th>paper θ (deg)</th><th>result</th></tr>\n",
+        );
+        for t in self.trends {
+            let arrow = |vals: Vec<String>| vals.join(" → ");
+            let model = arrow(
+                t.points
+                    .iter()
+                    .map(|p| format!("{}: {}", esc(&p.case), esc(&sig(p.model_deg, 3))))
+                    .collect(),
+            );
+            let paper = if t.points.iter().any(|p| p.paper_deg.is_some()) {
+                arrow(
+                    t.points
+                        .iter()
+                        .map(|p| p.paper_deg.map_or("–".into(), |v| esc(&v.to_string())))
+                        .collect(),
+                )
+            } else {
+                "withheld".to_string()
+            };
+            let result = if t.holds {
+                "<span class=\"pass\">pass</span>"
+            } else {
+                "<span class=\"fail\">FAIL</span>"
+            };
+            h.push_str(&format!(
+                "<tr><td>{}</td><td>{}</td><td>{model}</td><td>{paper}</td><td>{result}</td></tr>\n",
+                esc(t.study),
+                esc(t.statement)
+            ));
+        }
+        h.push_str("</table>\n");
+    }
+
+    pub(crate) fn records_section(&self, h: &mut String) {
+        h.push_str(&format!(
+            "<h2 id=\"records\">Paper vs model: every record</h2>\n<p>One row per case × \
+             reported quantity, as in <code>reproduction.json</code>. Rows missing the paper by \
+             more than {:.0} % are highlighted.</p>\n<table>\n<tr><th>study</th><th>case</th>\
+             <th>quantity</th><th>unit</th><th>paper</th><th>model</th><th>error</th>\
+             <th>use</th>{}</tr>\n",
+            MISS_THRESHOLD * 100.0,
+            crate::posterior::band_header(self.bands.is_some()),
+        ));
+        for (i, r) in self.records.iter().enumerate() {
+            let class = if is_miss(r) { " class=\"miss\"" } else { "" };
+            h.push_str(&format!(
+                "<tr{class}><td>{}</td><td>{}</td><td><code>{}</code></td><td>{}</td>\
+                 <td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td>\
+                 <td>{}</td>{}</tr>\n",
+                esc(&r.study),
+                esc(&r.case),
+                esc(&r.quantity),
+                esc(&r.unit),
+                esc(&r.paper.map_or("–".into(), |p| p.to_string())),
+                esc(&r.model.map_or("–".into(), |m| sig(m, 4))),
+                esc(&r.rel_error().map_or("–".into(), pct)),
+                esc(record_use(r)),
+                crate::posterior::band_cell(self.bands.and_then(|b| b.get(i)), r.paper),
+            ));
+        }
+        h.push_str("</table>\n");
+    }
+
+    pub(crate) fn figures_section(&self, h: &mut String) {
+        h.push_str(
+            "<h2 id=\"figures\">Figures</h2>\n<p>The paper's Figs. 5-17, each overlaying the \
+             cases of its study (legend: the case labels). Also written to \
+             <code>figures/</code>.</p>\n",
+        );
+        if self.bands.is_some() {
+            h.push_str(
+                "<p>After them, the records of every study with the model value's 90 % band \
+                 over the posterior sample (<code>figures/bands_&lt;study&gt;.svg</code>): \
+                 for A, C, D and E a check of the fit, for B and F predictions.</p>\n",
+            );
+        }
+        for f in self.figures {
+            h.push_str("<figure>\n");
+            h.push_str(&f.svg);
+            h.push_str(&format!(
+                "<figcaption>{} <code>figures/{}</code></figcaption>\n</figure>\n",
+                esc(&f.caption),
+                esc(f.file)
+            ));
+        }
+    }
+
+    pub(crate) fn files_section(&self, h: &mut String) {
+        h.push_str(
+            "<h2 id=\"files\">Files</h2>\n<p>Each case's <code>trajectory.csv</code>, \
+             <code>events.csv</code> and <code>summary.json</code> are in \
+             <code>&lt;study&gt;/&lt;case directory&gt;/</code>. Case labels are mapped to \
+             directory names by keeping ASCII letters, digits and <code>= - . _ +</code> and \
+             replacing every other character (such as <code>/</code>) by <code>_</code>. \
+             <code>reproduction.json</code> holds the constants and every record; \
+             <code>constants.toml</code> is the constant set in the format \
+             <code>--constants</code> reads.</p>\n<table>\n<tr><th>study</th><th>case label</th>\
+             <th>directory</th></tr>\n",
+        );
+        for d in self.case_dirs {
+            h.push_str(&format!(
+                "<tr><td>{}</td><td>{}</td><td><code>{}/</code></td></tr>\n",
+                esc(&d.study),
+                esc(&d.case),
+                esc(&d.dir.to_string_lossy().replace('\\', "/"))
+            ));
+        }
+        h.push_str("</table>\n");
+    }
+}
