@@ -46,3 +46,17 @@ pub(super) const MESH_BOLD: RGBColor = RGBColor(220, 220, 220);
 pub(super) const MESH_LIGHT: RGBColor = RGBColor(242, 242, 242);
 pub(super) const LEGEND_BORDER: RGBColor = RGBColor(190, 190, 190);
 pub(super) const PLATE_COLOUR: RGBColor = RGBColor(40, 40, 40);
+
+/// Size of the crossing figures (profile and plan view), px: wider than the others, for a
+/// crossing's length.
+pub(super) const WRECK_SIZE_PX: (u32, u32) = (900, 520);
+/// Colours of the crossing figures' elements, from the palette where one fits.
+pub(super) const BORE: RGBColor = PALETTE[0];
+pub(super) const HULL: RGBColor = RGBColor(90, 90, 90);
+pub(super) const ENVELOPE: RGBColor = PALETTE[3];
+pub(super) const LAYER: RGBColor = PALETTE[5];
+pub(super) const ENTRY: RGBColor = PALETTE[2];
+pub(super) const EXIT: RGBColor = PALETTE[1];
+pub(super) const STEER: RGBColor = PALETTE[4];
+pub(super) const VIOLATION: RGBColor = RGBColor(200, 0, 0);
+pub(super) const MARK: RGBColor = PALETTE[9];

@@ -8,7 +8,7 @@
 //!   equal scales: the bore path, the hull's north
 //!   extent (shaded band), the entry, and the exit target with its tolerance circle.
 //!
-//! The look follows [`crate::plots`] (same size, font family and palette); these figures draw
+//! The look is the one theme of [`super::theme`] (font family, palette, text colours); these figures draw
 //! filled polygons, dashed lines and text, which [`crate::plots::line_chart`] does not, so they
 //! are rendered here with `plotters` directly. Nothing here touches the file system, and
 //! non-finite points are dropped. Failures come back as [`PlotError::Drawing`].
@@ -19,22 +19,9 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use super::theme::*;
 use super::PlotError;
 use crate::wreck::{ResultJson, WreckScenario};
-
-const SIZE_PX: (u32, u32) = (900, 520);
-const FONT: &str = "sans-serif";
-const BORE: RGBColor = RGBColor(31, 119, 180);
-const HULL: RGBColor = RGBColor(90, 90, 90);
-const ENVELOPE: RGBColor = RGBColor(214, 39, 40);
-const LAYER: RGBColor = RGBColor(140, 86, 75);
-const ENTRY: RGBColor = RGBColor(44, 160, 44);
-const EXIT: RGBColor = RGBColor(255, 127, 14);
-const TEXT: RGBColor = RGBColor(20, 20, 20);
-const AXIS: RGBColor = RGBColor(85, 85, 85);
-const STEER: RGBColor = RGBColor(148, 103, 189);
-const VIOLATION: RGBColor = RGBColor(200, 0, 0);
-const MARK: RGBColor = RGBColor(23, 190, 207);
 
 type Ctx<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
@@ -89,11 +76,11 @@ where
     };
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, SIZE_PX).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, WRECK_SIZE_PX).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let area = root
             .margin(8, 0, 0, 0)
-            .titled(title, (FONT, 24.0).into_font().color(&TEXT))
+            .titled(title, (FONT, 24.0).into_font().color(&TEXT_COLOUR))
             .map_err(err)?;
         let mut ctx = ChartBuilder::on(&area)
             .margin(10)
@@ -106,9 +93,9 @@ where
             .bold_line_style(RGBColor(225, 225, 225).stroke_width(1))
             .light_line_style(RGBColor(245, 245, 245).stroke_width(1))
             .max_light_lines(2)
-            .axis_style(AXIS.stroke_width(1))
-            .label_style((FONT, 15.0).into_font().color(&AXIS))
-            .axis_desc_style((FONT, 18.0).into_font().color(&TEXT))
+            .axis_style(AXIS_COLOUR.stroke_width(1))
+            .label_style((FONT, 15.0).into_font().color(&AXIS_COLOUR))
+            .axis_desc_style((FONT, 18.0).into_font().color(&TEXT_COLOUR))
             .x_desc(labels.0)
             .y_desc(labels.1)
             .draw()
@@ -118,7 +105,7 @@ where
             .position(legend)
             .margin(8)
             .legend_area_size(30)
-            .label_font((FONT, 15.0).into_font().color(&TEXT))
+            .label_font((FONT, 15.0).into_font().color(&TEXT_COLOUR))
             .background_style(WHITE.mix(0.9))
             .border_style(RGBColor(190, 190, 190).stroke_width(1))
             .draw()
@@ -126,7 +113,7 @@ where
         ctx.plotting_area()
             .draw(&Rectangle::new(
                 [(x.0, y.0), (x.1, y.1)],
-                AXIS.stroke_width(1),
+                AXIS_COLOUR.stroke_width(1),
             ))
             .map_err(err)?;
         root.present().map_err(err)?;
@@ -405,7 +392,10 @@ pub fn plan_view_svg(title: &str, s: &WreckSpec, run: &BoreRun) -> Result<String
         0.5,
     );
     // equal scales: the east range gets the plot's aspect of the north range
-    let plot = (f64::from(SIZE_PX.0 - 110), f64::from(SIZE_PX.1 - 110));
+    let plot = (
+        f64::from(WRECK_SIZE_PX.0 - 110),
+        f64::from(WRECK_SIZE_PX.1 - 110),
+    );
     let per_px = ((x.1 - x.0) / plot.0).max((ey1 - ey0) / plot.1);
     let c = 0.5 * (ey0 + ey1);
     let half = 0.5 * per_px * plot.1;

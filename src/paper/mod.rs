@@ -619,6 +619,21 @@ mod tests {
     use crate::figures::Series;
 
     #[test]
+    fn the_report_template_fills_its_slots_once() {
+        let slots = [("a", "1".to_string()), ("b", "{{a}}".to_string())];
+        assert_eq!(fill("x{{a}}y{{b}}z{{c}}{{", &slots), "x1y{{a}}z{{c}}{{");
+        // Every slot of the shipped template is filled.
+        let page = fill(
+            include_str!("report.html"),
+            &[
+                "version", "cases", "records", "elapsed", "source", "sections",
+            ]
+            .map(|n| (n, String::new())),
+        );
+        assert!(!page.contains("{{"), "{page}");
+    }
+
+    #[test]
     fn case_labels_map_to_safe_unique_names() {
         let cases = paper_cases(&PaperConstants::reference()).unwrap();
         let mut seen = std::collections::BTreeSet::new();
