@@ -9,9 +9,12 @@
 //!   case label mapped to a directory name by [`case_dir_name`];
 //! - `figures/fig05_*.svg` .. `figures/fig17_*.svg`: the paper's Figs. 5-17, each overlaying the
 //!   cases of its study ([`FIGURE_FILES`]);
+//! - with a posterior sample, `figures/bands_<study>.svg`: every record of the study with the
+//!   model value's 90 % band and the published number ([`BAND_FIGURE_FILES`]);
 //! - `constants.toml`: the constant set, in the format `--constants` reads back;
 //! - `report.html`: one self-contained page with the constants, every record, the worst error
-//!   per study, the paper's trends checked against the model, and the figures inline.
+//!   per study, the paper's trends checked against the model, and the figures inline; its
+//!   skeleton is the template `src/paper/report.html`, its sections are rendered in `report`.
 //!
 //! Everything is rendered in memory and checked (finite numbers, unique directory names) before
 //! the first file is written; each file is then written atomically
@@ -21,8 +24,10 @@
 //! ([`StudyRole`]): A, C, D and E carry the published numbers that calibration fits; B reports
 //! figures only; F's numbers are withheld by the paper, so the model's F values are predictions.
 //!
-//! The figures are built from [`plots::line_chart`](crate::plots::line_chart) and
-//! [`plots::path_with_poses`](crate::plots::path_with_poses). Figures with two quantities
+//! The figures are drawn in [`figures::paper`](crate::figures::paper), from
+//! [`figures::line_chart`](crate::figures::line_chart),
+//! [`figures::path_with_poses`](crate::figures::path_with_poses) and
+//! [`figures::band_chart`](crate::figures::band_chart). Figures with two quantities
 //! (Figs. 10, 15, 16, 17) stack two charts as panels of one SVG document. Time histories are
 //! thinned to at most [`MAX_FIGURE_POINTS`] points per curve, always keeping the first, the
 //! last and every event sample, so that the inlined report stays small.
