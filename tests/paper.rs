@@ -5,7 +5,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use mudpen::core::params::NUMERIC_KEYS;
-use mudpen::paper::{case_dir_name, paper_command, PaperOptions, PaperReport, FIGURE_FILES};
+use mudpen::paper::{
+    case_dir_name, paper_command, PaperOptions, PaperReport, BAND_FIGURE_FILES, FIGURE_FILES,
+};
 use serde_json::Value;
 
 /// The cases of docs/model.md §10 with their exact labels, and the number of quantities each
@@ -223,7 +225,7 @@ fn every_case_directory_has_its_three_files() {
 
 #[test]
 fn every_figure_is_valid_svg_with_the_case_labels() {
-    let (_tmp, out, _report) = run();
+    let (_tmp, out, report) = run();
     // Figure → paper figure number and the studies whose case labels its legend must show.
     let legends: [(&str, &[&str]); 13] = [
         ("Fig. 5", &["A"]),
@@ -269,6 +271,33 @@ fn every_figure_is_valid_svg_with_the_case_labels() {
                 "{file}: legend lacks {study} case {label} as {legend:?}"
             );
         }
+    }
+    // The shipped constants come with the shipped posterior sample: every study's records are
+    // drawn with their bands, one category a case (its legend label) and one bar a record.
+    for (study, file) in BAND_FIGURE_FILES {
+        let path = out.join("figures").join(file);
+        let svg =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{file}"
+        );
+        assert!(!svg.contains("NaN"), "{file} contains NaN");
+        assert!(svg.contains(&format!("Study IV.{study}")), "{file}: title");
+        for (s, label) in CASES.iter().filter(|(s, _)| *s == study) {
+            let legend = legend_text(label);
+            assert!(
+                svg.contains(&legend),
+                "{file}: lacks {s} case {label} as {legend:?}"
+            );
+        }
+        let records = report.records.iter().filter(|r| r.study == study).count();
+        // Three polylines (bar and two caps) in the band colour per record.
+        let bars = svg
+            .split('<')
+            .filter(|e| e.starts_with("polyline") && e.contains("#1F77B4"))
+            .count();
+        assert_eq!(bars, 3 * records, "{file}: one bar a record");
     }
     for pose in ["A1", "A2", "A3", "A4"] {
         let fig5 = std::fs::read_to_string(out.join("figures").join(FIGURE_FILES[0])).unwrap();

@@ -49,6 +49,7 @@ use crate::studies::{
 
 pub(crate) mod report;
 
+pub use crate::figures::paper::BAND_FIGURE_FILES;
 use crate::figures::paper::{band_figures, figures};
 use report::ReportPage;
 
