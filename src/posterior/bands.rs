@@ -1,0 +1,370 @@
+//! Posterior sets on disk (`posterior.csv`), the prediction bands of every record, and the
+//! bands of `mudpen paper`.
+
+use super::*;
+
+// ---------------------------------------------------------------------------------------------
+// Posterior sets on disk (`posterior.csv`)
+// ---------------------------------------------------------------------------------------------
+
+/// Posterior constant sets as read back from a `posterior.csv`: one column per fitted
+/// parameter (`mass_kg`, `group_abc.k3_n_m`), the model error σ, and bookkeeping columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PosteriorSets {
+    /// The parameter columns: (key, group).
+    pub parameters: Vec<(String, Group)>,
+    /// One row per set: the parameters' values.
+    pub values: Vec<Vec<f64>>,
+    /// σ per set.
+    pub model_error: Vec<f64>,
+}
+
+/// Bookkeeping columns of `posterior.csv` that are not constants.
+pub(super) const BOOK_COLUMNS: [&str; 3] = ["iteration", "walker", "log_posterior"];
+
+impl PosteriorSets {
+    /// The sets of an outcome.
+    pub fn of(config: &PosteriorConfig, outcome: &PosteriorOutcome) -> Self {
+        Self {
+            parameters: config
+                .calibration
+                .parameters
+                .iter()
+                .map(|p| (p.key.clone(), p.group))
+                .collect(),
+            values: outcome.sets.iter().map(|s| s.values.clone()).collect(),
+            model_error: outcome.sets.iter().map(|s| s.model_error).collect(),
+        }
+    }
+
+    /// Parses `posterior.csv` text. Errors name the line and column.
+    pub fn from_csv(text: &str) -> anyhow::Result<Self> {
+        let mut r = csv::ReaderBuilder::new()
+            .comment(Some(b'#'))
+            .from_reader(text.as_bytes());
+        let header = r.headers()?.clone();
+        let mut parameters = Vec::new();
+        let mut cols = Vec::new();
+        let mut sigma_col = None;
+        for (i, h) in header.iter().enumerate() {
+            if h == MODEL_ERROR_COLUMN {
+                sigma_col = Some(i);
+            } else if !BOOK_COLUMNS.contains(&h) {
+                let (key, group) = match h.strip_prefix("group_abc.") {
+                    Some(k) => (k, Group::Abc),
+                    None => (h, Group::Main),
+                };
+                if !mudpen_core::params::NUMERIC_KEYS.contains(&key) {
+                    anyhow::bail!("column {} = \"{h}\": not a numeric [bit] key", i + 1);
+                }
+                parameters.push((key.to_string(), group));
+                cols.push(i);
+            }
+        }
+        let sigma_col = sigma_col
+            .with_context(|| format!("no \"{MODEL_ERROR_COLUMN}\" column in the header"))?;
+        let mut values = Vec::new();
+        let mut model_error = Vec::new();
+        for (n, row) in r.records().enumerate() {
+            let row = row?;
+            let num = |i: usize| -> anyhow::Result<f64> {
+                let cell = row.get(i).unwrap_or("");
+                let v: f64 = cell.trim().parse().with_context(|| {
+                    format!("row {} column {} = \"{cell}\": not a number", n + 1, i + 1)
+                })?;
+                if !v.is_finite() {
+                    anyhow::bail!("row {} column {} = {v}: not finite", n + 1, i + 1);
+                }
+                Ok(v)
+            };
+            values.push(
+                cols.iter()
+                    .map(|&i| num(i))
+                    .collect::<anyhow::Result<_>>()?,
+            );
+            model_error.push(num(sigma_col)?);
+        }
+        if values.is_empty() {
+            anyhow::bail!("no posterior sets");
+        }
+        Ok(Self {
+            parameters,
+            values,
+            model_error,
+        })
+    }
+
+    /// Constant set `k` over `base`: the columns' values set on the main set or as the A/B/C
+    /// group constant.
+    pub fn constants(&self, base: &PaperConstants, k: usize) -> Result<PaperConstants, String> {
+        let mut pc = base.clone();
+        for ((key, group), &v) in self.parameters.iter().zip(&self.values[k]) {
+            match group {
+                Group::Main => pc.bit.set(key, v).map_err(|e| e.to_string())?,
+                Group::Abc => {
+                    if let Some((k0, _)) = &base.group_abc {
+                        if k0 != key {
+                            return Err(format!(
+                                "the sets vary group_abc.{key}, the constants declare \
+                                 group_abc.{k0}"
+                            ));
+                        }
+                    }
+                    pc.group_abc = Some((key.clone(), v));
+                }
+            }
+        }
+        if let Some((key, v)) = &pc.group_abc {
+            let mut c = pc.bit;
+            c.set(key, *v).map_err(|e| e.to_string())?;
+        }
+        Ok(pc)
+    }
+}
+
+/// `posterior.csv` (and `chain.csv`): iteration, walker, log_posterior, the parameters, σ.
+pub(super) fn sets_csv(names: &[String], rows: &[KeptSet]) -> anyhow::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<&str> = BOOK_COLUMNS.to_vec();
+    header.extend(names.iter().map(String::as_str));
+    if !names.iter().any(|n| n == MODEL_ERROR_COLUMN) {
+        header.push(MODEL_ERROR_COLUMN);
+    }
+    w.write_record(&header)?;
+    for s in rows {
+        let mut row = vec![
+            s.iteration.to_string(),
+            s.walker.to_string(),
+            format!("{:?}", s.log_posterior),
+        ];
+        row.extend(s.values.iter().map(|v| format!("{v:?}")));
+        row.push(format!("{:?}", s.model_error));
+        w.write_record(&row)?;
+    }
+    Ok(w.into_inner()?)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Prediction bands
+// ---------------------------------------------------------------------------------------------
+
+/// A 90 % band: the 5th, 50th and 95th percentiles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Band {
+    /// 5th percentile.
+    pub p05: f64,
+    /// Median.
+    pub p50: f64,
+    /// 95th percentile.
+    pub p95: f64,
+}
+
+impl Band {
+    /// The band of `values` (NaN if empty).
+    pub fn of(values: &[f64]) -> Self {
+        Self {
+            p05: quantile(values, 0.05),
+            p50: quantile(values, 0.5),
+            p95: quantile(values, 0.95),
+        }
+    }
+
+    /// Whether `v` lies in [p05, p95].
+    pub fn contains(&self, v: f64) -> bool {
+        (self.p05..=self.p95).contains(&v)
+    }
+}
+
+/// The bands of one record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecordBand {
+    /// Study.
+    pub study: String,
+    /// Case label.
+    pub case: String,
+    /// Quantity.
+    pub quantity: String,
+    /// Unit.
+    pub unit: String,
+    /// Paper value, if any.
+    pub paper: Option<f64>,
+    /// The model value's band over the posterior sets (parameter uncertainty).
+    pub band: Band,
+    /// The predictive band of a published number: the model value plus the error model's
+    /// noise (σ and the rounding).
+    pub predictive: Band,
+    /// Sets whose stage failed for this case (left out of the band).
+    pub failed_sets: usize,
+}
+
+/// Number of noise draws per set and record in the predictive band.
+pub(super) const NOISE_DRAWS: usize = 16;
+
+/// The bands of every record of every study A-F (in [`paper_cases`] order) over the sets, each
+/// over `base`. Every set runs every case on the fast path; sets run in parallel. The
+/// predictive noise is drawn from streams of (seed, set, record), so the result does not
+/// depend on the thread count.
+pub fn bands(
+    base: &PaperConstants,
+    sets: &PosteriorSets,
+    reference: &ReferenceData,
+    rounding: bool,
+    seed: u64,
+) -> anyhow::Result<Vec<RecordBand>> {
+    let template = paper_cases(base).context("building the cases")?;
+    let per_set: Vec<Vec<Option<f64>>> = (0..sets.values.len())
+        .into_par_iter()
+        .map(|k| -> anyhow::Result<Vec<Option<f64>>> {
+            let mut pc = sets
+                .constants(base, k)
+                .map_err(|e| anyhow::anyhow!("posterior set {}: {e}", k + 1))?;
+            pc.solver.output_interval_s = None;
+            let cases = paper_cases(&pc).context("building the cases")?;
+            let mut out = Vec::new();
+            for c in &cases {
+                let s = stage_summary(&c.spec).ok();
+                for q in c.quantities {
+                    out.push(
+                        s.as_ref()
+                            .and_then(|s| quantity(s, q))
+                            .filter(|v| v.is_finite()),
+                    );
+                }
+            }
+            Ok(out)
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let mut out = Vec::new();
+    let mut i = 0;
+    for c in &template {
+        for q in c.quantities {
+            let paper = reference.lookup(c.study, &c.label, q);
+            let vals: Vec<f64> = per_set.iter().filter_map(|v| v[i]).collect();
+            let mut noisy = Vec::with_capacity(vals.len() * NOISE_DRAWS);
+            for (k, v) in per_set.iter().enumerate() {
+                let Some(m) = v[i] else { continue };
+                let sigma = sets.model_error[k];
+                let scale = paper.unwrap_or(m).abs();
+                let d = match paper {
+                    Some(p) if rounding => printed_unit(p),
+                    _ => 0.0,
+                };
+                let sd = ((sigma * scale).powi(2) + d * d / 12.0).sqrt();
+                let mut rng = walker_rng(seed, k as u64, i as u64);
+                for _ in 0..NOISE_DRAWS {
+                    noisy.push(m + sd * standard_normal(&mut rng));
+                }
+            }
+            out.push(RecordBand {
+                study: c.study.into(),
+                case: c.label.clone(),
+                quantity: (*q).into(),
+                unit: unit_of(q).into(),
+                paper,
+                band: Band::of(&vals),
+                predictive: Band::of(&noisy),
+                failed_sets: per_set.len() - vals.len(),
+            });
+            i += 1;
+        }
+    }
+    Ok(out)
+}
+
+/// A standard normal draw (Box-Muller).
+pub(super) fn standard_normal(rng: &mut impl Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bands for `mudpen paper`
+// ---------------------------------------------------------------------------------------------
+
+/// The shipped posterior sample (`data/posterior.csv`, written by `mudpen posterior
+/// data/posterior.toml`), built in so that `mudpen paper` works from any directory. It is a
+/// sample over the shipped constant set's closure and fixed constants (`data/calibrated.toml`).
+pub const POSTERIOR_CSV: &str = include_str!("../../data/posterior.csv");
+
+/// Where the prediction bands of `mudpen paper` come from.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum BandSource {
+    /// The shipped sample ([`POSTERIOR_CSV`]) when the shipped constants are used; no bands
+    /// with another constants file (the sample's fixed constants would not be its own).
+    #[default]
+    Auto,
+    /// A `posterior.csv` file, its sets applied over the constants in use.
+    File(std::path::PathBuf),
+    /// No bands.
+    Off,
+}
+
+/// The 90 % band of every record (same order), over the sets of `source` applied to `pc`, or
+/// `None` when there is no sample to use. `shipped_constants` says whether `pc` is the shipped
+/// set (for [`BandSource::Auto`]).
+pub fn paper_bands(
+    pc: &PaperConstants,
+    source: &BandSource,
+    shipped_constants: bool,
+    records: &[Record],
+) -> anyhow::Result<Option<Vec<Band>>> {
+    let sets = match source {
+        BandSource::Off => return Ok(None),
+        BandSource::Auto if !shipped_constants => return Ok(None),
+        BandSource::Auto => PosteriorSets::from_csv(POSTERIOR_CSV)
+            .context("the built-in posterior sample data/posterior.csv")?,
+        BandSource::File(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading posterior sample {}", path.display()))?;
+            PosteriorSets::from_csv(&text)
+                .with_context(|| format!("posterior sample {}", path.display()))?
+        }
+    };
+    let all = bands(pc, &sets, &ReferenceData::published(), true, 0)?;
+    records
+        .iter()
+        .map(|r| {
+            let b = all
+                .iter()
+                .find(|b| b.study == r.study && b.case == r.case && b.quantity == r.quantity)
+                .with_context(|| format!("no band for {}:{}:{}", r.study, r.case, r.quantity))?;
+            if !(b.band.p05.is_finite() && b.band.p95.is_finite()) {
+                anyhow::bail!(
+                    "{}:{}:{}: no posterior set simulates this case",
+                    r.study,
+                    r.case,
+                    r.quantity
+                );
+            }
+            Ok(b.band)
+        })
+        .collect::<anyhow::Result<Vec<_>>>()
+        .map(Some)
+}
+
+/// The band column header of the report's records table (empty without bands).
+pub fn band_header(with_bands: bool) -> &'static str {
+    if with_bands {
+        "<th>90 % band (p05 – p95, median)</th>"
+    } else {
+        ""
+    }
+}
+
+/// The band cell of one record in the report's table: `p05 – p95 (p50)`, marked when the
+/// paper's value lies outside (empty without bands).
+pub fn band_cell(band: Option<&Band>, paper: Option<f64>) -> String {
+    let Some(b) = band else {
+        return String::new();
+    };
+    let outside = paper.is_some_and(|p| !b.contains(p));
+    format!(
+        "<td class=\"n{}\">{} – {} ({}){}</td>",
+        if outside { " fail" } else { "" },
+        sig4(b.p05),
+        sig4(b.p95),
+        sig4(b.p50),
+        if outside { " paper outside" } else { "" }
+    )
+}

@@ -1,0 +1,723 @@
+//! `mudpen posterior`: the set of constants consistent with the paper's Section IV numbers, as
+//! a Bayesian posterior sampled by MCMC, with its identifiability table and the prediction
+//! bands of every study (documented in `docs/calibration.md`).
+//!
+//! The posterior is over the constants that a calibration config (`data/calibration.toml`)
+//! fits, with that config's studies and exclusions; nothing else is fitted, and in particular
+//! nothing of IV.B or IV.F (the calibration config rejects F, and B has no published numbers).
+//!
+//! - **Priors** are the config's bounds: uniform in the parameter's search scale (log-uniform
+//!   for `scale = "log"`). The sampler works in the same unit-cube coordinates as the
+//!   optimiser, where the prior is flat on [0, 1]^d.
+//! - **Error model** of a published number p_i against the model value m_i(θ):
+//!   p_i = m_i(θ) + e_i, e_i ~ N(0, (σ p_i)² + δ_i²/12). σ is a relative model-error term, the
+//!   same for every record, sampled with a log-uniform prior (or fixed in the config); δ_i is
+//!   the unit of the last printed digit of p_i (see [`printed_unit`]), so δ_i²/12 is the
+//!   variance of the rounding to the printed digits.
+//! - **Likelihood evaluations** run the fitted cases on the one stage simulator with the
+//!   summary fast path (no output grid), exactly as the calibration optimiser's do. A constant
+//!   set the core rejects or whose stage fails has zero likelihood: the move is rejected.
+//! - **Sampler**: the affine-invariant ensemble sampler of [`sampler`], parallel over the
+//!   walkers of each half-ensemble; the chain is bit-identical on any thread count.
+//!
+//! Layers: [`PosteriorConfig`] is parsed and validated purely ([`PosteriorToml::to_config`]);
+//! [`sample_posterior`] is the pure core (no I/O, the current rayon pool); [`bands`] and
+//! [`identifiability`] are pure post-processing; [`posterior_command`] reads the files, draws
+//! the progress bar and writes the outputs. [`PosteriorSets`] reads a shipped sample
+//! (`data/posterior.csv`) back for `mudpen paper`.
+//!
+//! Files: this module (the log-posterior and [`sample_posterior`]), `config` (the config
+//! file), `bands` (sets on disk and the bands), `identifiability`, `command` (the CLI's
+//! outputs) and [`sampler`].
+
+mod bands;
+mod command;
+mod config;
+mod identifiability;
+pub mod sampler;
+
+pub use bands::*;
+pub use command::*;
+pub use config::*;
+pub use identifiability::*;
+
+use std::io::IsTerminal;
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use anyhow::Context;
+use mudpen_core::stage::stage_summary;
+use mudpen_core::summary::Summary;
+use rand::Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::calibrate::{
+    load_config, CalibrateError, CalibrationConfig, Group, Parameter, RecordId, Scale,
+};
+use crate::scenario::{base_dir_of, from_toml_str, load_constants_file, read_text, ScenarioError};
+use crate::studies::{paper_cases, quantity, unit_of, PaperConstants, Record, ReferenceData};
+use sampler::{
+    effective_sample_size, integrated_time, quantile, run_stretch, split_rhat, walker_rng, Chain,
+    SamplerError, StretchSettings, DEFAULT_STRETCH,
+};
+
+/// Default iterations of the ensemble.
+pub const DEFAULT_ITERATIONS: usize = 2000;
+/// Default edge of the start ball around the `init` constants, in unit-cube coordinates: one
+/// hundredth of each prior range, small enough to start inside the best basin, large enough
+/// for the stretch move to expand from.
+pub const DEFAULT_INIT_SPREAD: f64 = 0.01;
+/// Default over-dispersion of the main run's start after a pilot: 1.5 × the pilot's sd in every
+/// direction (the pilot has not spread fully along the weakly identified directions, and split
+/// R-hat is only a test of convergence from an over-dispersed start).
+pub const DEFAULT_PILOT_DISPERSION: f64 = 1.5;
+/// Default number of constant sets kept for the bands (`posterior.csv`).
+pub const DEFAULT_SETS: usize = 400;
+/// Default log-uniform prior range of the relative model error σ: from 0.5 % (below the
+/// rounding of most printed numbers) to 50 % (a model that explains nothing).
+pub const DEFAULT_MODEL_ERROR_RANGE: (f64, f64) = (0.005, 0.5);
+/// The name of the model-error column in the sample files.
+pub const MODEL_ERROR_COLUMN: &str = "model_error_rel";
+/// A constant is flagged when its 90 % interval spans more than this factor.
+pub const WIDE_FACTOR: f64 = 2.0;
+/// Step of the finite differences of [`identifiability`], unit-cube coordinates.
+const FD_STEP: f64 = 1e-3;
+
+/// One fitted record with its error-model terms.
+#[derive(Debug, Clone)]
+struct Target {
+    case: usize,
+    study: &'static str,
+    quantity: &'static str,
+    paper: f64,
+    /// Rounding variance δ²/12 (0 without rounding).
+    round_var: f64,
+}
+
+/// The log-posterior of a config on its data, in unit-cube coordinates.
+pub struct Posterior<'a> {
+    config: &'a PosteriorConfig,
+    targets: Vec<Target>,
+    needed: Vec<usize>,
+    evaluations: AtomicU64,
+    failures: AtomicU64,
+}
+
+/// Why a posterior could not be sampled.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PosteriorError {
+    /// The data or the start constants (as for a calibration).
+    #[error(transparent)]
+    Data(#[from] CalibrateError),
+    /// No start point with a finite posterior near the init constants.
+    #[error("walker {walker}: no start point near the init constants simulates ({tries} tries)")]
+    Start {
+        /// The walker.
+        walker: usize,
+        /// Points tried.
+        tries: usize,
+    },
+    /// The pilot's covariance is not positive definite (not a finite sample).
+    #[error("the pilot run's covariance is not positive definite")]
+    PilotCovariance,
+    /// The sampler refused the ensemble.
+    #[error(transparent)]
+    Sampler(#[from] SamplerError),
+}
+
+impl<'a> Posterior<'a> {
+    /// The fitted records of `reference` (as a calibration selects them) and their error terms.
+    pub fn new(
+        config: &'a PosteriorConfig,
+        reference: &ReferenceData,
+    ) -> Result<Self, PosteriorError> {
+        let cal = &config.calibration;
+        let cases = paper_cases(&cal.start).map_err(CalibrateError::Start)?;
+        for (index, r) in reference.records.iter().enumerate() {
+            let known = cases.iter().any(|c| {
+                c.study == r.study
+                    && c.label == r.case
+                    && c.quantities.contains(&r.quantity.as_str())
+            });
+            if !known {
+                return Err(CalibrateError::UnknownRecord {
+                    index,
+                    id: RecordId {
+                        study: r.study.clone(),
+                        case: r.case.clone(),
+                        quantity: r.quantity.clone(),
+                    },
+                }
+                .into());
+            }
+        }
+        let mut targets = Vec::new();
+        for (i, c) in cases.iter().enumerate() {
+            for &q in c.quantities {
+                let rec = Record {
+                    study: c.study.into(),
+                    case: c.label.clone(),
+                    quantity: q.into(),
+                    unit: String::new(),
+                    model: None,
+                    paper: reference.lookup(c.study, &c.label, q),
+                };
+                if !cal.is_fitted(&rec) {
+                    continue;
+                }
+                let paper = rec.paper.unwrap_or(f64::NAN);
+                if !(paper.is_finite() && paper != 0.0) {
+                    return Err(CalibrateError::UnusableRecord {
+                        id: RecordId {
+                            study: rec.study,
+                            case: rec.case,
+                            quantity: rec.quantity,
+                        },
+                        paper,
+                        objective: "posterior",
+                        need: "finite non-zero",
+                    }
+                    .into());
+                }
+                let d = if config.error.rounding {
+                    printed_unit(paper)
+                } else {
+                    0.0
+                };
+                targets.push(Target {
+                    case: i,
+                    study: c.study,
+                    quantity: q,
+                    paper,
+                    round_var: d * d / 12.0,
+                });
+            }
+        }
+        if targets.is_empty() {
+            return Err(CalibrateError::NoRecords {
+                studies: cal.studies.clone(),
+            }
+            .into());
+        }
+        let mut needed: Vec<usize> = targets.iter().map(|t| t.case).collect();
+        needed.dedup();
+        Ok(Self {
+            config,
+            targets,
+            needed,
+            evaluations: AtomicU64::new(0),
+            failures: AtomicU64::new(0),
+        })
+    }
+
+    /// Number of fitted records.
+    pub fn records(&self) -> usize {
+        self.targets.len()
+    }
+
+    /// The model values of the fitted records at parameter values (fast path, sequential), or
+    /// `None` if the set is rejected or a stage fails or gives a non-finite value.
+    pub fn model_values(&self, values: &[f64]) -> Option<Vec<f64>> {
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        let out = (|| {
+            let mut pc = self.config.calibration.constants_at(values).ok()?;
+            pc.solver.output_interval_s = None;
+            let cases = paper_cases(&pc).ok()?;
+            let mut summaries: Vec<(usize, Summary)> = Vec::with_capacity(self.needed.len());
+            for &i in &self.needed {
+                summaries.push((i, stage_summary(&cases[i].spec).ok()?));
+            }
+            self.targets
+                .iter()
+                .map(|t| {
+                    let s = &summaries.iter().find(|(i, _)| *i == t.case)?.1;
+                    quantity(s, t.quantity).filter(|v| v.is_finite())
+                })
+                .collect::<Option<Vec<f64>>>()
+        })();
+        if out.is_none() {
+            self.failures.fetch_add(1, Ordering::Relaxed);
+        }
+        out
+    }
+
+    /// ln L: Σ −½ [r²/v + ln v], r = m − p, v = (σ p)² + δ²/12 (constant terms dropped).
+    fn log_likelihood(&self, model: &[f64], sigma: f64) -> f64 {
+        self.targets
+            .iter()
+            .zip(model)
+            .map(|(t, &m)| {
+                let v = (sigma * t.paper).powi(2) + t.round_var;
+                let r = m - t.paper;
+                -0.5 * (r * r / v + v.ln())
+            })
+            .sum()
+    }
+
+    /// The log-posterior (up to a constant) at unit-cube coordinates: −∞ outside the prior's
+    /// support [0, 1]^d or where the model cannot be simulated.
+    pub fn log_posterior(&self, u: &[f64]) -> f64 {
+        if u.iter().any(|x| !(0.0..=1.0).contains(x)) {
+            return f64::NEG_INFINITY;
+        }
+        let (values, sigma) = self.config.values_at(u);
+        match self.model_values(&values) {
+            Some(m) => {
+                let l = self.log_likelihood(&m, sigma);
+                if l.is_finite() {
+                    l
+                } else {
+                    f64::NEG_INFINITY
+                }
+            }
+            None => f64::NEG_INFINITY,
+        }
+    }
+
+    /// The start points: a ball of edge `init_spread` around the init constants (σ at the rms
+    /// relative error there), each from its walker's start stream; a point that does not
+    /// simulate is redrawn (at most 100 times).
+    fn start_points(&self) -> Result<Vec<Vec<f64>>, PosteriorError> {
+        let cfg = self.config;
+        let cal = &cfg.calibration;
+        let init: Vec<f64> = cal
+            .parameters
+            .iter()
+            .map(|p| {
+                let v = match (p.group, &cfg.init.group_abc) {
+                    (Group::Abc, Some((k, v))) if k == &p.key => *v,
+                    _ => cfg.init.bit.get(&p.key).unwrap_or(p.min),
+                };
+                p.unit_of(v)
+            })
+            .collect();
+        let sigma_u = {
+            let values: Vec<f64> = cal
+                .parameters
+                .iter()
+                .zip(&init)
+                .map(|(p, &u)| p.value_at(u))
+                .collect();
+            let rms = self.model_values(&values).map_or(0.05, |m| {
+                let s: f64 = self
+                    .targets
+                    .iter()
+                    .zip(&m)
+                    .map(|(t, v)| ((v - t.paper) / t.paper).powi(2))
+                    .sum();
+                (s / m.len() as f64).sqrt()
+            });
+            cfg.sigma_unit(rms)
+        };
+        let centre: Vec<f64> = init.into_iter().chain(sigma_u).collect();
+        const TRIES: usize = 100;
+        (0..cfg.walkers)
+            .into_par_iter()
+            .map(|w| {
+                for attempt in 0..TRIES {
+                    let mut rng = walker_rng(cfg.seed, w as u64, u64::MAX - attempt as u64);
+                    let p: Vec<f64> = centre
+                        .iter()
+                        .map(|&c| {
+                            let x = c + cfg.init_spread * (rng.random::<f64>() - 0.5);
+                            // Reflect into the open cube.
+                            let x = if x < 0.0 { -x } else { x };
+                            let x = if x > 1.0 { 2.0 - x } else { x };
+                            x.clamp(1e-9, 1.0 - 1e-9)
+                        })
+                        .collect();
+                    if self.log_posterior(&p).is_finite() {
+                        return Ok(p);
+                    }
+                }
+                Err(PosteriorError::Start {
+                    walker: w,
+                    tries: TRIES,
+                })
+            })
+            .collect()
+    }
+}
+
+impl Posterior<'_> {
+    /// The main run's start after a pilot: walker w draws from N(m, k² Σ) truncated to the
+    /// open prior box, with m and Σ the mean and covariance of the pilot's second half (all
+    /// walkers) and k the config's `pilot_dispersion`, from the walker's own stream (so the
+    /// start is thread-independent). A draw outside the box or that does not simulate is
+    /// redrawn, at most 1000 times.
+    fn dispersed_start(&self, pilot: &Chain) -> Result<Vec<Vec<f64>>, PosteriorError> {
+        let cfg = self.config;
+        let d = pilot.dim;
+        let from = pilot.iterations / 2;
+        let n = ((pilot.iterations - from) * pilot.walkers) as f64;
+        let points = || {
+            (from..pilot.iterations)
+                .flat_map(move |t| (0..pilot.walkers).map(move |w| pilot.position(t, w)))
+        };
+        let mut mean = vec![0.0; d];
+        for p in points() {
+            for (m, x) in mean.iter_mut().zip(p) {
+                *m += x / n;
+            }
+        }
+        let mut cov = vec![vec![0.0; d]; d];
+        for p in points() {
+            for i in 0..d {
+                for j in 0..=i {
+                    cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / (n - 1.0);
+                }
+            }
+        }
+        for (i, row) in cov.iter_mut().enumerate() {
+            // A floor keeps the factorisation defined if a coordinate has not moved at all.
+            row[i] += 1e-12;
+        }
+        let l = cholesky_lower(&cov).ok_or(PosteriorError::PilotCovariance)?;
+        let k = cfg.pilot_dispersion;
+        const TRIES: usize = 1000;
+        (0..cfg.walkers)
+            .into_par_iter()
+            .map(|w| {
+                let mut rng = walker_rng(pilot_seed(cfg.seed), w as u64, u64::MAX);
+                for _ in 0..TRIES {
+                    let z: Vec<f64> = (0..d).map(|_| standard_normal(&mut rng)).collect();
+                    let p: Vec<f64> = (0..d)
+                        .map(|i| mean[i] + k * (0..=i).map(|j| l[i][j] * z[j]).sum::<f64>())
+                        .collect();
+                    if p.iter().all(|x| *x > 0.0 && *x < 1.0) && self.log_posterior(&p).is_finite()
+                    {
+                        return Ok(p);
+                    }
+                }
+                Err(PosteriorError::Start {
+                    walker: w,
+                    tries: TRIES,
+                })
+            })
+            .collect()
+    }
+}
+
+/// The lower Cholesky factor L (L Lᵀ = A) of a symmetric positive definite matrix, of which
+/// only the lower triangle is read; `None` if it is not positive definite. Hand-written: the
+/// root crate does not depend on a linear-algebra crate, and d is about 13.
+fn cholesky_lower(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
+    let d = a.len();
+    let mut l = vec![vec![0.0; d]; d];
+    for i in 0..d {
+        for j in 0..=i {
+            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+            if i == j {
+                let v = a[i][i] - s;
+                if !(v.is_finite() && v > 0.0) {
+                    return None;
+                }
+                l[i][i] = v.sqrt();
+            } else {
+                l[i][j] = (a[i][j] - s) / l[j][j];
+            }
+        }
+    }
+    Some(l)
+}
+
+/// The seed of the pilot run's streams: another seed than the main run's, so the two runs
+/// draw independent numbers.
+fn pilot_seed(seed: u64) -> u64 {
+    seed ^ 0x5049_4C4F_5452_554E // "PILOTRUN"
+}
+
+// ---------------------------------------------------------------------------------------------
+// The result
+// ---------------------------------------------------------------------------------------------
+
+/// Convergence diagnostics of one sampled coordinate (post burn-in).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Diagnostic {
+    /// Coordinate name.
+    pub name: String,
+    /// Integrated autocorrelation time, iterations.
+    pub tau: f64,
+    /// Whether the post-burn-in chain is longer than 50 τ.
+    pub tau_reliable: bool,
+    /// Effective sample size W n / τ.
+    pub ess: f64,
+    /// Split R-hat across the walkers' half-chains.
+    pub split_rhat: f64,
+}
+
+/// A posterior sample and how it was drawn.
+#[derive(Debug, Clone)]
+pub struct PosteriorOutcome {
+    /// The sampled coordinates' names.
+    pub names: Vec<String>,
+    /// The full chain, unit-cube coordinates.
+    pub chain: Chain,
+    /// Burn-in iterations.
+    pub burn_in: usize,
+    /// The kept constant sets: parameter values then σ, with their log-posterior, walker and
+    /// iteration.
+    pub sets: Vec<KeptSet>,
+    /// Diagnostics per coordinate.
+    pub diagnostics: Vec<Diagnostic>,
+    /// Likelihood evaluations, including the start points.
+    pub evaluations: u64,
+    /// Evaluations whose constants could not be simulated.
+    pub failures: u64,
+    /// Fitted records.
+    pub records: usize,
+    /// The best draw (highest log-posterior), unit coordinates.
+    pub best_unit: Vec<f64>,
+    /// The pilot run's acceptance, when there was a pilot.
+    pub pilot_acceptance: Option<f64>,
+}
+
+/// One kept posterior draw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeptSet {
+    /// Iteration (0-based, of the stored chain).
+    pub iteration: usize,
+    /// Walker.
+    pub walker: usize,
+    /// Log-posterior (up to a constant).
+    pub log_posterior: f64,
+    /// The fitted parameters' values, config order.
+    pub values: Vec<f64>,
+    /// The relative model error σ.
+    pub model_error: f64,
+}
+
+/// Samples the posterior. Pure: no I/O; runs on the current rayon pool. `on_iter(iteration,
+/// acceptance)` is called after every iteration from the calling thread. The same config gives
+/// a bit-identical outcome at any thread count.
+pub fn sample_posterior(
+    config: &PosteriorConfig,
+    reference: &ReferenceData,
+    on_iter: &(dyn Fn(usize, f64) + Sync),
+) -> Result<PosteriorOutcome, PosteriorError> {
+    let post = Posterior::new(config, reference)?;
+    let ball = post.start_points()?;
+    let lp = |u: &[f64]| post.log_posterior(u);
+    let (start, pilot_acceptance) = if config.pilot > 0 {
+        let settings = StretchSettings {
+            iterations: config.pilot,
+            stretch: config.stretch,
+            seed: pilot_seed(config.seed),
+        };
+        let pilot = run_stretch(&lp, &ball, &settings, on_iter)?;
+        (post.dispersed_start(&pilot)?, Some(pilot.acceptance()))
+    } else {
+        (ball, None)
+    };
+    let settings = StretchSettings {
+        iterations: config.iterations,
+        stretch: config.stretch,
+        seed: config.seed,
+    };
+    let offset = config.pilot;
+    let main_iter = |i: usize, acc: f64| on_iter(offset + i, acc);
+    let chain = run_stretch(&lp, &start, &settings, &main_iter)?;
+    let names = config.coordinate_names();
+    let burn = config.burn_in;
+    let diagnostics = names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let (tau, tau_reliable) = integrated_time(&chain, i, burn);
+            Diagnostic {
+                name: name.clone(),
+                tau,
+                tau_reliable,
+                ess: effective_sample_size(&chain, i, burn),
+                split_rhat: split_rhat(&chain, i, burn),
+            }
+        })
+        .collect();
+    let draws = (config.iterations - burn) * config.walkers;
+    let sets = (0..config.sets)
+        .map(|k| {
+            let idx = k * draws / config.sets;
+            let (t, w) = (burn + idx / config.walkers, idx % config.walkers);
+            let (values, model_error) = config.values_at(chain.position(t, w));
+            KeptSet {
+                iteration: t,
+                walker: w,
+                log_posterior: chain.log_prob_at(t, w),
+                values,
+                model_error,
+            }
+        })
+        .collect();
+    let mut best = (f64::NEG_INFINITY, 0, 0);
+    for t in burn..chain.iterations {
+        for w in 0..chain.walkers {
+            let l = chain.log_prob_at(t, w);
+            if l > best.0 {
+                best = (l, t, w);
+            }
+        }
+    }
+    let best_unit = chain.position(best.1, best.2).to_vec();
+    Ok(PosteriorOutcome {
+        names,
+        burn_in: burn,
+        sets,
+        diagnostics,
+        evaluations: post.evaluations.load(Ordering::Relaxed),
+        failures: post.failures.load(Ordering::Relaxed),
+        records: post.records(),
+        best_unit,
+        pilot_acceptance,
+        chain,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(error: &str) -> PosteriorConfig {
+        let cal = CalibrationConfig::from_toml_str(
+            "start = \"s.toml\"\nstudies = [\"D\"]\n[optimizer]\nmethod = \"nelder-mead\"\n\
+             [[parameter]]\nkey = \"k3_n_m\"\nmin = 1000.0\nmax = 100000.0\nscale = \"log\"\n",
+            PaperConstants::reference(),
+        )
+        .unwrap();
+        let t: PosteriorToml = from_toml_str(&format!(
+            "calibration = \"c.toml\"\ninit = \"i.toml\"\n[sampler]\nwalkers = 4\n\
+             iterations = 20\nsets = 5\n{error}"
+        ))
+        .unwrap();
+        t.to_config(cal, PaperConstants::reference()).unwrap()
+    }
+
+    #[test]
+    fn the_cholesky_factor_rebuilds_its_matrix() {
+        let a = vec![
+            vec![4.0, 1.2, -0.8],
+            vec![1.2, 2.0, 0.3],
+            vec![-0.8, 0.3, 1.5],
+        ];
+        let l = cholesky_lower(&a).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let llt: f64 = (0..3).map(|k| l[i][k] * l[j][k]).sum();
+                assert!((llt - a[i][j]).abs() < 1e-12, "{i} {j}: {llt}");
+                if j > i {
+                    assert_eq!(l[i][j], 0.0);
+                }
+            }
+        }
+        // Not positive definite: None.
+        assert!(cholesky_lower(&[vec![1.0, 2.0], vec![2.0, 1.0]]).is_none());
+        assert!(cholesky_lower(&[vec![f64::NAN]]).is_none());
+    }
+
+    #[test]
+    fn the_likelihood_is_the_stated_error_model() {
+        let cfg = config("");
+        assert_eq!(cfg.dim(), 2);
+        assert_eq!(cfg.coordinate_names(), ["k3_n_m", MODEL_ERROR_COLUMN]);
+        // σ's unit coordinate is log-uniform over [0.005, 0.5]: its middle is 0.05.
+        let (v, s) = cfg.values_at(&[0.5, 0.5]);
+        assert!(
+            (v[0] - 1e4).abs() < 1e-6 && (s - 0.05).abs() < 1e-12,
+            "{v:?} {s}"
+        );
+        assert!((cfg.sigma_unit(0.05).unwrap() - 0.5).abs() < 1e-12);
+        let post = Posterior::new(&cfg, &ReferenceData::published()).unwrap();
+        assert_eq!(post.records(), 18);
+        // Hand calculation on the first two records of D (x = 0.112 m, z = 0.065 m): model
+        // values 10 % high, σ = 0.05.
+        let t = &post.targets;
+        assert_eq!((t[0].paper, t[1].paper), (0.112, 0.065));
+        assert!((t[0].round_var - 1e-6 / 12.0).abs() < 1e-20);
+        let mut model: Vec<f64> = t.iter().map(|t| t.paper).collect();
+        model[0] *= 1.1;
+        model[1] *= 1.1;
+        let expect: f64 = t
+            .iter()
+            .zip(&model)
+            .map(|(t, m)| {
+                let v = (0.05 * t.paper).powi(2) + t.round_var;
+                -0.5 * ((m - t.paper).powi(2) / v + v.ln())
+            })
+            .sum();
+        let l = post.log_likelihood(&model, 0.05);
+        assert!((l - expect).abs() < 1e-9 * expect.abs());
+        // Both 10 % misses: r²/v ≈ (0.1/0.05)² = 4 each, less the rounding's share.
+        let exact: Vec<f64> = t.iter().map(|t| t.paper).collect();
+        let d = post.log_likelihood(&exact, 0.05) - l;
+        assert!(d > 3.8 && d < 4.0, "{d}");
+        // Outside the prior: −∞.
+        assert_eq!(post.log_posterior(&[1.2, 0.5]), f64::NEG_INFINITY);
+        assert_eq!(post.log_posterior(&[0.5, -0.1]), f64::NEG_INFINITY);
+        assert!(post.log_posterior(&[0.5, 0.5]).is_finite());
+    }
+
+    #[test]
+    fn a_fixed_model_error_is_not_sampled() {
+        let cfg = config("[error]\nmodel_error = 0.1\nrounding = false\n");
+        assert_eq!(cfg.dim(), 1);
+        assert_eq!(cfg.values_at(&[0.0]).1, 0.1);
+        let post = Posterior::new(&cfg, &ReferenceData::published()).unwrap();
+        assert!(post.targets.iter().all(|t| t.round_var == 0.0));
+    }
+
+    #[test]
+    fn bands_and_cells() {
+        let b = Band::of(&(0..=100).map(f64::from).collect::<Vec<_>>());
+        assert_eq!((b.p05, b.p50, b.p95), (5.0, 50.0, 95.0));
+        assert!(b.contains(5.0) && !b.contains(95.5));
+        assert!(band_cell(Some(&b), Some(96.0)).contains("fail"));
+        assert!(!band_cell(Some(&b), Some(50.0)).contains("fail"));
+        assert!(band_cell(None, Some(1.0)).is_empty());
+        assert_eq!(band_header(false), "");
+        assert_eq!(printed_unit(1225.0), 1.0);
+        assert!((printed_unit(0.13) - 0.01).abs() < 1e-15);
+        assert!((printed_unit(3.3) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sets_csv_round_trips() {
+        let names = vec!["k3_n_m".to_string(), "group_abc.k3_n_m".to_string()];
+        let rows = vec![
+            KeptSet {
+                iteration: 3,
+                walker: 1,
+                log_posterior: -1.5,
+                values: vec![20_000.0, 7000.0],
+                model_error: 0.04,
+            },
+            KeptSet {
+                iteration: 4,
+                walker: 0,
+                log_posterior: -1.25,
+                values: vec![30_000.0, 6000.0],
+                model_error: 0.06,
+            },
+        ];
+        let text = String::from_utf8(sets_csv(&names, &rows).unwrap()).unwrap();
+        let sets = PosteriorSets::from_csv(&text).unwrap();
+        assert_eq!(
+            sets.parameters,
+            [
+                ("k3_n_m".to_string(), Group::Main),
+                ("k3_n_m".to_string(), Group::Abc)
+            ]
+        );
+        assert_eq!(sets.model_error, [0.04, 0.06]);
+        let pc = sets.constants(&PaperConstants::reference(), 1).unwrap();
+        assert_eq!(pc.bit.k3_n_m, 30_000.0);
+        assert_eq!(pc.group_abc, Some(("k3_n_m".into(), 6000.0)));
+        let mut other = PaperConstants::reference();
+        other.group_abc = Some(("c2_n_rad2".into(), 1.0));
+        assert!(sets.constants(&other, 0).is_err());
+        assert!(PosteriorSets::from_csv("iteration,walker,k4\n").is_err());
+        assert!(PosteriorSets::from_csv("k3_n_m,model_error_rel\n").is_err());
+        assert!(PosteriorSets::from_csv("k3_n_m,model_error_rel\nnan,0.1\n").is_err());
+    }
+}
