@@ -11,8 +11,11 @@
 //! The witness therefore threads it: the generator checks that with the planner's own judge.
 //!
 //! An **infeasible** crossing starts from a feasible one, moves the hull to start 0.5 m after
-//! the entry and deepens it until the geometric bound ([`crate::planner::bound::geometric_radius_bound`]) is tighter than the
-//! minimum bend radius by a random factor: no bore in a vertical plane can thread it.
+//! the entry and deepens it until the geometric bound
+//! ([`crate::planner::bound::geometric_radius_bound`], with the steers' translation and the
+//! stage budget, from the planner's own capacity table [`capacity_of`]) is tighter than the
+//! minimum bend radius by a random factor. That bound is proven for every schedule the judge
+//! accepts, so no schedule threads it.
 //!
 //! The same seed and options give the same crossing. Used by the planner's tests and by
 //! `benches/planner.rs`. Hand-written: the crossings are specific to this bit.
@@ -25,6 +28,7 @@ use crate::bore::{run_bore, BoreSpec, BoreStage, Detail};
 use crate::error::StageError;
 use crate::params::{BitConstants, GuidingPlate};
 use crate::planner::bound::geometric_radius_bound;
+use crate::planner::search::capacity_of;
 use crate::planner::{clearance_min, BoreReport, ExitKind, HullProfile, SearchOptions, WreckSpec};
 use crate::soil::{Layer, Soil};
 use crate::stage::SolverOptions;
@@ -285,17 +289,23 @@ fn attempt(
             geometric_radius_m: None,
         }));
     }
-    // infeasible: deepen the hull until the geometric bound is tighter than the limit
-    let factor = rng.random_range(0.5..0.9);
+    // infeasible: a stage budget of 8-14 (the bound allows each steer its translation, so a
+    // smaller budget leaves it less room), and the hull deepened until the geometric bound
+    // is tighter than the limit
+    wreck.max_stages = rng.random_range(8..=14);
+    let factor = rng.random_range(0.8..0.97);
     let start = wreck.bore.entry_m;
     let axis = crate::bore::entry_pose(&wreck.bore).axis();
     // A bound below the limit needs the hull close to the entry: further away, a bore could
     // turn vertical before it and dive as deep as it likes. Move it to start 0.5 m after it.
     let centre = start.x + 0.5 + 0.5 * beam;
+    // the steers' translation comes from the capacity table; the bisection uses the table at
+    // the feasible hull's depth, and the final crossing is checked with its own table
+    let capacity = capacity_of(&wreck)?;
     let radius_at = |w: &WreckSpec, extra: f64| {
         let mut v = w.clone();
         v.hull = HullProfile::boxed_listed(centre, beam, keel + extra, bilge, list);
-        geometric_radius_bound(&v, &start, &axis)
+        geometric_radius_bound(&v, &start, &axis, &capacity)
     };
     let goal = factor * MIN_BEND_RADIUS_M;
     let (mut lo, mut hi) = (0.0, 60.0);
@@ -311,7 +321,10 @@ fn attempt(
         }
     }
     wreck.hull = HullProfile::boxed_listed(centre, beam, keel + hi, bilge, list);
-    let r = geometric_radius_bound(&wreck, &start, &axis);
+    let r = geometric_radius_bound(&wreck, &start, &axis, &capacity_of(&wreck)?);
+    if r >= MIN_BEND_RADIUS_M {
+        return Ok(None); // the deeper table moved the bound: draw again
+    }
     Ok(Some(Crossing {
         seed,
         wreck,

@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::bound::{bounds, Binding, CapacityRow};
+use super::bound::{bounds, CapacityRow};
 use super::{as_drilled, assess, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
     attitude_from_axes, high_side, run_bore_from, steer_stage_spec, toolface_direction, BitPose,
@@ -136,6 +136,7 @@ impl ResponseTable {
                 max_deflection_down_rad: best(&d),
                 max_deflection_up_rad: best(&u),
                 max_deflection_per_m: per_m,
+                max_translation_m: d.iter().chain(&u).map(|x| x.1).fold(0.0, f64::max),
             });
         }
         Ok(rows)
@@ -520,9 +521,7 @@ fn infeasible_score(w: &WreckSpec, a: &Assessment, kmax: f64) -> (u8, f64) {
 /// The search (see the module doc of [`super`]): `judge` is the wreck with the stage budget
 /// of this plan.
 pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError> {
-    let mut fast = judge.clone();
-    fast.bore.solver.rtol = fast.bore.solver.rtol.max(SEARCH_RTOL);
-    fast.bore.solver.atol = fast.bore.solver.atol.max(SEARCH_RTOL * 1e-2);
+    let fast = search_spec(judge);
     let ctx = Ctx {
         table: ResponseTable::new(&fast),
         fast,
@@ -534,10 +533,9 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
     let capacity = ctx.table.capacity(max_depth)?;
     let bounds = bounds(judge, &start.position_m, &start.axis(), capacity)?;
 
-    // A wreck the stage budget rules out gets one count of attempts, for the figures. The
-    // geometric bound neglects the steers' translation along the plate, and generated
-    // witnesses have beaten it next to the entry: it does not cut the search short.
-    let proven = bounds.binding == Binding::StageCount;
+    // A wreck the geometric bound rules out (a proof, see [`super::bound`]) gets one count of
+    // attempts, for the best attempt's figures.
+    let proven = bounds.binding.is_proof();
     // the shapes, by stage count
     let mut shapes = Vec::new();
     for per_window in 1..=2usize {
@@ -626,7 +624,7 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
     let report = match chosen {
         Some(mut r) => {
             r.reason = format!(
-                "{}; {} steer stages against an estimated lower bound of {} (estimate)",
+                "{}; {} steer stages against a lower bound of {} (estimate, a bore in a vertical plane)",
                 r.reason,
                 steers(&r.schedule),
                 bounds.steers_lower_bound
@@ -661,6 +659,21 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
         candidates,
         bounds,
     })
+}
+
+/// The wreck as the search simulates it: the solver's tolerances loosened to [`SEARCH_RTOL`].
+fn search_spec(w: &WreckSpec) -> WreckSpec {
+    let mut fast = w.clone();
+    fast.bore.solver.rtol = fast.bore.solver.rtol.max(SEARCH_RTOL);
+    fast.bore.solver.atol = fast.bore.solver.atol.max(SEARCH_RTOL * 1e-2);
+    fast
+}
+
+/// The capacity table of the dynamics exactly as [`super::plan`] builds it for `w` (its
+/// search tolerances and depth), so that a caller computes the same certificate.
+pub fn capacity_of(w: &WreckSpec) -> Result<Vec<CapacityRow>, StageError> {
+    let fast = search_spec(w);
+    ResponseTable::new(&fast).capacity(fast.search_max_depth_m())
 }
 
 /// Number of steer stages of a schedule.

@@ -329,8 +329,9 @@ fn cause6_infeasible_with_a_certificate() {
             "{}",
             p.report.reason
         );
+        assert!(p.report.reason.contains("(bound)"), "{}", p.report.reason);
         assert!(
-            p.report.reason.contains("(estimate)"),
+            !p.report.reason.contains(" m (estimate)"),
             "{}",
             p.report.reason
         );
@@ -356,5 +357,39 @@ fn feasible_plans_respect_the_geometric_bound() {
         assert!(p.report.tightest_radius_m <= p.bounds.geometric_radius_m * (1.0 + 1e-6));
         assert!(super::search::steers(&p.report.schedule) >= p.bounds.steers_lower_bound);
         assert_replays(&w, &p);
+    }
+}
+
+/// The geometric bound is a bound: on generated feasible crossings (V1 constants, uniform and
+/// layered seabeds), the witness schedule that threads each one bends at least as tightly as
+/// the bound says every schedule must, so no feasible crossing is certified infeasible. The
+/// full family runs in `tests/wreck.rs` (`generated_family_full`).
+#[test]
+fn the_geometric_bound_holds_for_witnesses() {
+    use crate::crossing::{generate, GeneratorOptions, SeabedKind};
+    for seed in 0..6 {
+        for seabed in [SeabedKind::Uniform, SeabedKind::Layered] {
+            let c = generate(seed, &GeneratorOptions::v1(seabed, true)).unwrap();
+            let w = &c.wreck;
+            let witness = c.witness.as_ref().unwrap();
+            let run = crate::bore::run_bore(&w.bore, witness, Detail::StageEnds).unwrap();
+            let kappa = crate::bore::stage_bend_curvature(&run.stages, w.bend_window_m);
+            let cap = search::capacity_of(w).unwrap();
+            let pose = crate::bore::entry_pose(&w.bore);
+            let r = bound::geometric_radius_bound(w, &pose.position_m, &pose.axis(), &cap);
+            let o = bound::SteerOffset::of(w, &cap);
+            eprintln!(
+                "seed {seed} {seabed:?}: witness radius {:.3} m, bound {r:.3} m, T {:.3} m, e {:.3} m",
+                1.0 / kappa,
+                o.translation_m,
+                o.offset_m
+            );
+            assert!(o.translation_m > 0.0 && o.offset_m > 0.0);
+            assert!(
+                1.0 / kappa <= r * (1.0 + 1e-9),
+                "seed {seed}: {} > {r}",
+                1.0 / kappa
+            );
+        }
     }
 }
