@@ -569,7 +569,9 @@ fn replaying_an_infeasible_schedule_reports_the_violations() {
 
 // --- the generated family (issue 9) ----------------------------------------------------------
 
-use mudpen::core::bore::{run_bore, Detail};
+use std::collections::BTreeMap;
+
+use mudpen::core::bore::{run_bore, stage_bend_curvature, Detail};
 use mudpen::core::crossing::{generate, Crossing, GeneratorOptions, SeabedKind};
 use mudpen::core::planner::plan;
 
@@ -578,13 +580,13 @@ use mudpen::core::planner::plan;
 fn family_options(feasible: bool) -> Vec<(&'static str, GeneratorOptions)> {
     let shipped = load_wreck(Path::new(BOX)).unwrap().spec.bore;
     let mut out = Vec::new();
-    for (name, seabed) in [
-        ("uniform", SeabedKind::Uniform),
-        ("layered", SeabedKind::Layered),
+    for (names, seabed) in [
+        (["V1 uniform", "shipped uniform"], SeabedKind::Uniform),
+        (["V1 layered", "shipped layered"], SeabedKind::Layered),
     ] {
-        out.push((name, GeneratorOptions::v1(seabed, feasible)));
+        out.push((names[0], GeneratorOptions::v1(seabed, feasible)));
         out.push((
-            name,
+            names[1],
             GeneratorOptions {
                 constants: shipped.constants,
                 plate: shipped.plate,
@@ -602,48 +604,88 @@ struct Tally {
     feasible_solved: usize,
     within_witness_stages: usize,
     stage_gap: Vec<i64>,
+    /// Feasible crossings whose witness bends more gently than the geometric bound allows
+    /// (the bound would be false): must stay 0.
+    bound_violated: usize,
+    /// Feasible crossings the certificate calls infeasible: must stay 0.
+    certified_infeasible: usize,
     infeasible_total: usize,
     infeasible_claimed: usize,
     failures: Vec<String>,
 }
 
-/// Plans each crossing, checks the replay identity of every plan, and tallies.
-fn run_family(crossings: &[Crossing], t: &mut Tally) {
-    for c in crossings {
+impl Tally {
+    fn line(&self) -> String {
+        let mut gaps = self.stage_gap.clone();
+        gaps.sort_unstable();
+        format!(
+            "feasible solved {}/{} ({:.1} %), no more stages than the witness {}/{} ({:.1} %), stage gap median {} min {} max {}, bound above a witness {}, feasible certified infeasible {}; infeasible claimed feasible {}/{}",
+            self.feasible_solved,
+            self.feasible_total,
+            100.0 * self.feasible_solved as f64 / self.feasible_total.max(1) as f64,
+            self.within_witness_stages,
+            self.feasible_solved,
+            100.0 * self.within_witness_stages as f64 / self.feasible_solved.max(1) as f64,
+            gaps.get(gaps.len() / 2).copied().unwrap_or(0),
+            gaps.first().copied().unwrap_or(0),
+            gaps.last().copied().unwrap_or(0),
+            self.bound_violated,
+            self.certified_infeasible,
+            self.infeasible_claimed,
+            self.infeasible_total
+        )
+    }
+}
+
+/// Plans each crossing, checks the replay identity of every plan and the geometric bound
+/// against every witness, and tallies by variant and in all (key `all`).
+fn run_family(crossings: &[(&'static str, Crossing)], t: &mut BTreeMap<&'static str, Tally>) {
+    for (name, c) in crossings {
         let p = plan(&c.wreck).unwrap();
         let run = run_bore(&c.wreck.bore, &p.report.schedule, Detail::Stations).unwrap();
         assert_eq!(run, p.report.run, "seed {}: replay identity", c.seed);
-        match &c.witness {
-            Some(w) => {
-                t.feasible_total += 1;
-                if p.report.feasible {
-                    t.feasible_solved += 1;
-                    let gap = p.report.schedule.len() as i64 - w.len() as i64;
-                    t.stage_gap.push(gap);
-                    if gap <= 0 {
-                        t.within_witness_stages += 1;
+        for key in [*name, "all"] {
+            let t = t.entry(key).or_default();
+            match &c.witness {
+                Some(w) => {
+                    t.feasible_total += 1;
+                    let wr = run_bore(&c.wreck.bore, w, Detail::StageEnds).unwrap();
+                    let kappa = stage_bend_curvature(&wr.stages, c.wreck.bend_window_m);
+                    if kappa * p.bounds.geometric_radius_m < 1.0 - 1e-9 {
+                        t.bound_violated += 1;
                     }
-                } else {
-                    t.failures
-                        .push(format!("seed {}: {}", c.seed, p.report.reason));
+                    if p.bounds.binding.is_proof() {
+                        t.certified_infeasible += 1;
+                    }
+                    if p.report.feasible {
+                        t.feasible_solved += 1;
+                        let gap = p.report.schedule.len() as i64 - w.len() as i64;
+                        t.stage_gap.push(gap);
+                        if gap <= 0 {
+                            t.within_witness_stages += 1;
+                        }
+                    } else {
+                        t.failures
+                            .push(format!("seed {}: {}", c.seed, p.report.reason));
+                    }
                 }
-            }
-            None => {
-                t.infeasible_total += 1;
-                if p.report.feasible {
-                    t.infeasible_claimed += 1;
+                None => {
+                    t.infeasible_total += 1;
+                    if p.report.feasible {
+                        t.infeasible_claimed += 1;
+                    }
                 }
             }
         }
     }
 }
 
-fn family(seeds: std::ops::Range<u64>, feasible: bool) -> Vec<Crossing> {
+fn family(seeds: std::ops::Range<u64>, feasible: bool) -> Vec<(&'static str, Crossing)> {
     let opts = family_options(feasible);
     seeds
         .map(|s| {
-            let (_, o) = &opts[(s % opts.len() as u64) as usize];
-            generate(s, o).unwrap()
+            let (name, o) = &opts[(s % opts.len() as u64) as usize];
+            (*name, generate(s, o).unwrap())
         })
         .collect()
 }
@@ -652,43 +694,36 @@ fn family(seeds: std::ops::Range<u64>, feasible: bool) -> Vec<Crossing> {
 /// seabed) and 4 infeasible ones.
 #[test]
 fn generated_family_subset() {
-    let mut t = Tally::default();
+    let mut t = BTreeMap::new();
     run_family(&family(0..8, true), &mut t);
     run_family(&family(1000..1004, false), &mut t);
-    assert_eq!(t.infeasible_claimed, 0, "{t:?}");
-    assert!(t.feasible_solved + 1 >= t.feasible_total, "{t:?}");
+    let all = &t["all"];
+    assert_eq!(all.infeasible_claimed, 0, "{all:?}");
+    assert_eq!(all.bound_violated, 0, "{all:?}");
+    assert_eq!(all.certified_infeasible, 0, "{all:?}");
+    assert!(all.feasible_solved + 1 >= all.feasible_total, "{all:?}");
 }
 
-/// The full family: 200 feasible and 50 infeasible crossings. Run with
-/// `cargo test --release --test wreck generated_family_full -- --ignored --nocapture`.
+/// The full family: 200 feasible and 50 infeasible crossings, 50 + 12 or 13 of each variant.
+/// Run with `cargo test --test wreck generated_family_full -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn generated_family_full() {
-    let mut t = Tally::default();
+    let mut t = BTreeMap::new();
     run_family(&family(0..200, true), &mut t);
     run_family(&family(1000..1050, false), &mut t);
-    let solved = t.feasible_solved as f64 / t.feasible_total as f64;
-    let within = t.within_witness_stages as f64 / t.feasible_solved.max(1) as f64;
-    let mut gaps = t.stage_gap.clone();
-    gaps.sort_unstable();
-    println!(
-        "feasible solved {}/{} ({:.1} %), no more stages than the witness {}/{} ({:.1} %), stage gap median {} min {} max {}; infeasible claimed feasible {}/{}",
-        t.feasible_solved,
-        t.feasible_total,
-        100.0 * solved,
-        t.within_witness_stages,
-        t.feasible_solved,
-        100.0 * within,
-        gaps.get(gaps.len() / 2).copied().unwrap_or(0),
-        gaps.first().copied().unwrap_or(0),
-        gaps.last().copied().unwrap_or(0),
-        t.infeasible_claimed,
-        t.infeasible_total
-    );
-    for f in &t.failures {
+    for (name, v) in &t {
+        println!("{name}: {}", v.line());
+    }
+    let all = &t["all"];
+    for f in &all.failures {
         println!("unsolved: {f}");
     }
-    assert_eq!(t.infeasible_claimed, 0);
+    let solved = all.feasible_solved as f64 / all.feasible_total as f64;
+    let within = all.within_witness_stages as f64 / all.feasible_solved.max(1) as f64;
+    assert_eq!(all.infeasible_claimed, 0);
+    assert_eq!(all.bound_violated, 0);
+    assert_eq!(all.certified_infeasible, 0);
     assert!(solved >= 0.98, "{solved}");
     assert!(within >= 0.90, "{within}");
 }
