@@ -45,12 +45,13 @@
 //!
 //! # The certificate ([`bound`])
 //!
-//! Every plan carries [`Bounds`]: the geometric bound (the tightest bend radius any bore in a
-//! vertical plane needs to go from the entry under the clearance envelope to the exit), the
-//! capacity of the dynamics (the largest deflection one steer can give at each depth, at the
-//! propulsion limits), and the lower bound on the steer stages that follows from both. An
-//! infeasible plan says which of them binds; when none does, its numbers are only the best
-//! attempt's.
+//! Every plan carries [`Bounds`]: the geometric bound (proven for every schedule the judge
+//! accepts: the tightest bend radius any bore needs to go from the entry under the clearance
+//! envelope to the exit, allowing for the steers' translation along the plate and the stage
+//! budget), the capacity of the dynamics (the largest deflection one steer can give at each
+//! depth, at the propulsion limits), and an estimate of the fewest steer stages. An infeasible
+//! plan says which of them binds (only the geometry's is a proof); when none does, its
+//! numbers are only the best attempt's.
 //!
 //! Hand-written: the problem is specific to this bit (no crate plans steering stages of a
 //! mud-penetrator); the 2×2 Broyden iteration is a few lines, smaller than an argmin set-up.
