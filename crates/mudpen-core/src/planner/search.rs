@@ -157,6 +157,9 @@ struct Shape {
     per_window: usize,
     /// The drops aim at this share of their bend budget.
     drop_share: f64,
+    /// The builds aim at this share of their bend budget: gentle builds keep a bore that
+    /// must stay in a thin band (under the hull, above a stiff layer) from diving through it.
+    build_share: f64,
     /// Drill between steers, m.
     spacing_m: f64,
 }
@@ -333,7 +336,7 @@ impl Ctx {
                     &mut pose,
                     delta,
                     true,
-                    AIM * budget,
+                    AIM * budget * shape.build_share,
                     cap,
                     &mut schedule,
                     &mut run,
@@ -544,13 +547,23 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
             let spacing_m = d0 * w.search.spacing_growth.powi(k as i32);
             for drops in 0..=w.search.max_drops {
                 let shares: &[f64] = if drops == 0 { &[1.0] } else { &[1.0, 0.6, 0.3] };
-                for &drop_share in shares {
+                // gentle builds only one to a window (two to a window are gentle already)
+                let build_shares: &[f64] = if per_window == 1 {
+                    &[1.0, 0.6, 0.35]
+                } else {
+                    &[1.0]
+                };
+                for (&drop_share, &build_share) in shares
+                    .iter()
+                    .flat_map(|d| build_shares.iter().map(move |b| (d, b)))
+                {
                     for builds in 1..=judge.max_stages {
                         let s = Shape {
                             drops,
                             builds,
                             per_window,
                             drop_share,
+                            build_share,
                             spacing_m,
                         };
                         if s.stage_count() <= judge.max_stages
