@@ -32,11 +32,12 @@
 //!    (the crossing's direction). Then A moves north by cos φ and down by at most sin φ per
 //!    metre, and φ changes no faster than the axis turns. So before a hull point, A is no
 //!    deeper at each north than a path in a vertical plane with dip φ; after it, A rises no
-//!    more than one with dip −φ. For such a path the deepest point at north distance d, from
-//!    dip φ₀ (with a free turn of κW) arriving with dip φ, is a closed form (turn down as hard
-//!    as allowed, then up), non-decreasing in φ; from the exit side, run backwards with a free
-//!    exit dip, the same. Both halves therefore take the steepest φ the forward half can
-//!    reach, and a hull point (n_k, z_k) is passable only if, for some split n₁ + n₂ ≤
+//!    more than one with dip −φ. Up to the point, φ is at most the envelope φ₀ + κ(s + W):
+//!    the deepest such a path can be at north distance d is one arc down as hard as allowed
+//!    (a path that dives and turns back is never deeper), and it arrives with φ at most the
+//!    arc's end dip g₁. After the point, run backwards from a free exit dip, φ is at most
+//!    g₁ + κ(s + W) again (its own free turn at the point), and it rises most along one arc.
+//!    A hull point (n_k, z_k) is passable only if, for some split n₁ + n₂ ≤
 //!    `max_stages` of the steers before and after it, A can gain z_k − z₀ − n₁e in depth over
 //!    a north of n_k − n₀ + n₁e, and rise z_k − z_e − n₂e over n_e − n_k + n₂e, where n_e is
 //!    the exit target's north plus the tolerance and z_e the exit's depth (0 on the seabed,
@@ -280,7 +281,7 @@ fn passes(kappa: f64, window: f64, e: &Ends, nk: f64, zk: f64) -> bool {
             return (FRAC_PI_2, true); // it can turn vertical and dive as deep as it likes
         }
         let g1 = hi_s.asin();
-        // the arrival dip φ = g1 − k, with its free end turn back to g1
+        // the arrival dip φ is at most g1: the envelope's dip where it reaches the point
         (g1, r * (g0k.cos() - g1.cos()) >= need)
     };
     for n1 in 0..=e.steers {
@@ -291,8 +292,9 @@ fn passes(kappa: f64, window: f64, e: &Ends, nk: f64, zk: f64) -> bool {
         if !ok1 {
             continue;
         }
-        // the half after: leave with dip −φ (φ + k once the free turn is counted), rise
-        let rise = max_depth_gain_free(e.ne - nk + slack2, g1.min(FRAC_PI_2), r);
+        // the half after, run backwards: it arrives at the point with dip φ ≤ g1 (the
+        // forward envelope there), plus its own free turn k
+        let rise = max_depth_gain_free(e.ne - nk + slack2, (g1 + k).min(FRAC_PI_2), r);
         if rise >= zk - e.ze - slack2 {
             return true;
         }
