@@ -29,14 +29,17 @@
 //! - **3D.** Every steer is rolled by the same toolface offset δ from the vertical plane (drops
 //!   at 180° − δ, builds at δ; δ > 0 turns right), so the bore reaches a target off the entry's
 //!   vertical plane.
-//! - **Shooting.** For each shape (n_drop, n_build, m, the drops' share, the spacing d) the
+//! - **Gentle steers.** Drops aim at a share (1, 0.6 or 0.3) of their budget, and, one to a
+//!   window, builds too (1, 0.6 or 0.35): a bore that must stay in a thin band, under the hull
+//!   and above a stiff layer where the bit hardly steers, levels off with gentle builds.
+//! - **Shooting.** For each shape (n_drop, n_build, m, the shares, the spacing d) the
 //!   tangent L1 and the offset δ are solved together (a Broyden iteration on the simulated
 //!   bore) so that the bore comes out at the target: for a seabed exit, L2 runs to the seabed
 //!   and the residual is the surfacing point's horizontal miss; for a pit, the final line passes
 //!   through the pit and L2 runs to the point nearest it.
 //! - Shapes are tried in order of stage count, each count's shapes in parallel (collected in
 //!   order, so the result does not depend on the thread count). Counts below the certificate's
-//!   lower bound on the steer stages are skipped.
+//!   estimate of the fewest steer stages are skipped.
 //! - **One judge.** Every shot is a full simulation (stage ends, [`crate::bore::Detail::StageEnds`]). It is
 //!   measured by [`assess`], the function that also judges a replay. The bend measure and the
 //!   exit depend only on stage ends, which are bit for bit those of the dense run; the
