@@ -536,8 +536,8 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
     let capacity = ctx.table.capacity(max_depth)?;
     let bounds = bounds(judge, &start.position_m, &start.axis(), capacity)?;
 
-    // A wreck the geometric bound rules out (a proof, see [`super::bound`]) gets one count of
-    // attempts, for the best attempt's figures.
+    // A wreck the geometric bound rules out (a proof, see [`super::bound`]) gets attempts
+    // only until one is simulated, for the best attempt's figures.
     let proven = bounds.binding.is_proof();
     // the shapes, by stage count
     let mut shapes = Vec::new();
@@ -582,7 +582,6 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
     let mut best_any: Option<((u8, f64), Vec<BoreStage>)> = None;
     let mut chosen: Option<BoreReport> = None;
     let mut i = 0;
-    let mut groups = 0;
     while i < shapes.len() {
         let count = shapes[i].stage_count();
         let end = shapes[i..]
@@ -627,8 +626,7 @@ pub(super) fn run(judge: &WreckSpec, start: &BitPose) -> Result<Plan, StageError
                 best_any = Some((score, shot.schedule.clone()));
             }
         }
-        groups += 1;
-        if chosen.is_some() || (proven && groups >= 1) {
+        if chosen.is_some() || (proven && candidates > 0) {
             break;
         }
         i = end;
