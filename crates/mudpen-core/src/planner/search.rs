@@ -408,7 +408,8 @@ impl Ctx {
         } else {
             shape.spacing_m
         };
-        let hi = 2.0 * scale;
+        // (at least `lo`: near the exit, when re-planning, the scale can be below the spacing)
+        let hi = (2.0 * scale).max(lo);
         // lateral: does the target lie off the start's vertical plane?
         let axis = self.start.axis();
         let side = axis.cross(&Vector3::new(0.0, 0.0, 1.0));

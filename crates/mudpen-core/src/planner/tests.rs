@@ -98,6 +98,33 @@ fn replans_from_a_position_fix() {
     assert!((rest.report.run.stations[0].position_m - mid.position_m).norm() < 1e-12);
 }
 
+/// Regression: re-planning from a fix about 2 m from the exit (closer than the shortest
+/// tangent of a shape with drops, one bend window) panicked in the shooting's clamp of the
+/// tangent (its upper end, twice the distance, was below its lower end). It now plans: an
+/// answer, feasible or not, with a finite miss.
+#[test]
+fn replans_close_to_the_exit() {
+    let w = wreck();
+    let p = plan(&w).unwrap();
+    let run = &p.report.run;
+    let near = run
+        .stations
+        .iter()
+        .rev()
+        .find(|s| (s.position_m - w.exit_m).norm() > 2.0)
+        .unwrap();
+    let pose = crate::bore::BitPose {
+        md_m: near.md_m,
+        position_m: near.position_m,
+        attitude: crate::bore::attitude_from_axes(
+            &near.axis,
+            &crate::bore::toolface_direction(&near.axis, PI),
+        ),
+    };
+    let rest = plan_from(&w, &pose, 6).unwrap();
+    assert!(rest.report.exit_error_m.is_finite());
+}
+
 #[test]
 fn impossible_clearance_is_explained() {
     let mut w = wreck();
