@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::bound::{bounds, Binding, CapacityRow};
+use super::bound::{bounds, CapacityRow};
 use super::{as_drilled, assess, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
     attitude_from_axes, high_side, toolface_direction, BitPose, BoreRun, BoreStage, BoreStation,
@@ -140,6 +140,7 @@ impl ResponseTable {
                 max_deflection_down_rad: best(&d),
                 max_deflection_up_rad: best(&u),
                 max_deflection_per_m: per_m,
+                max_translation_m: d.iter().chain(&u).map(|x| x.1).fold(0.0, f64::max),
             });
         }
         Ok(rows)
@@ -160,6 +161,9 @@ struct Shape {
     per_window: usize,
     /// The drops aim at this share of their bend budget.
     drop_share: f64,
+    /// The builds aim at this share of their bend budget: gentle builds keep a bore that
+    /// must stay in a thin band (under the hull, above a stiff layer) from diving through it.
+    build_share: f64,
     /// Drill between steers, m.
     spacing_m: f64,
 }
@@ -342,7 +346,7 @@ impl Ctx {
                     &mut pose,
                     delta,
                     true,
-                    AIM * budget,
+                    AIM * budget * shape.build_share,
                     cap,
                     &mut schedule,
                     &mut run,
@@ -414,7 +418,8 @@ impl Ctx {
         } else {
             shape.spacing_m
         };
-        let hi = 2.0 * scale;
+        // (at least `lo`: near the exit, when re-planning, the scale can be below the spacing)
+        let hi = (2.0 * scale).max(lo);
         // lateral: does the target lie off the start's vertical plane?
         let axis = self.start.axis();
         let side = axis.cross(&Vector3::new(0.0, 0.0, 1.0));
@@ -534,11 +539,7 @@ pub(super) fn run(
     judge_bore: &ValidBoreSpec,
     start: &BitPose,
 ) -> Result<Plan, StageError> {
-    let fast_bore = judge_bore.loosened(SEARCH_RTOL, SEARCH_RTOL * 1e-2);
-    let fast = WreckSpec {
-        bore: fast_bore.spec().clone(),
-        ..judge.clone()
-    };
+    let (fast, fast_bore) = search_spec(judge, judge_bore);
     let ctx = Ctx {
         table: ResponseTable::new(&fast, &fast_bore),
         fast,
@@ -551,10 +552,9 @@ pub(super) fn run(
     let capacity = ctx.table.capacity(max_depth)?;
     let bounds = bounds(judge, &start.position_m, &start.axis(), capacity)?;
 
-    // A wreck the stage budget rules out gets one count of attempts, for the figures. The
-    // geometric bound neglects the steers' translation along the plate, and generated
-    // witnesses have beaten it next to the entry: it does not cut the search short.
-    let proven = bounds.binding == Binding::StageCount;
+    // A wreck the geometric bound rules out (a proof, see [`super::bound`]) gets attempts
+    // only until one is simulated, for the best attempt's figures.
+    let proven = bounds.binding.is_proof();
     // the shapes, by stage count
     let mut shapes = Vec::new();
     for per_window in 1..=2usize {
@@ -563,13 +563,23 @@ pub(super) fn run(
             let spacing_m = d0 * w.search.spacing_growth.powi(k as i32);
             for drops in 0..=w.search.max_drops {
                 let shares: &[f64] = if drops == 0 { &[1.0] } else { &[1.0, 0.6, 0.3] };
-                for &drop_share in shares {
+                // gentle builds only one to a window (two to a window are gentle already)
+                let build_shares: &[f64] = if per_window == 1 {
+                    &[1.0, 0.6, 0.35]
+                } else {
+                    &[1.0]
+                };
+                for (&drop_share, &build_share) in shares
+                    .iter()
+                    .flat_map(|d| build_shares.iter().map(move |b| (d, b)))
+                {
                     for builds in 1..=judge.max_stages {
                         let s = Shape {
                             drops,
                             builds,
                             per_window,
                             drop_share,
+                            build_share,
                             spacing_m,
                         };
                         if s.stage_count() <= judge.max_stages
@@ -588,7 +598,6 @@ pub(super) fn run(
     let mut best_any: Option<((u8, f64), Vec<BoreStage>)> = None;
     let mut chosen: Option<BoreReport> = None;
     let mut i = 0;
-    let mut groups = 0;
     while i < shapes.len() {
         let count = shapes[i].stage_count();
         let end = shapes[i..]
@@ -633,8 +642,7 @@ pub(super) fn run(
                 best_any = Some((score, shot.schedule.clone()));
             }
         }
-        groups += 1;
-        if chosen.is_some() || (proven && groups >= 1) {
+        if chosen.is_some() || (proven && candidates > 0) {
             break;
         }
         i = end;
@@ -643,7 +651,7 @@ pub(super) fn run(
     let report = match chosen {
         Some(mut r) => {
             r.reason = format!(
-                "{}; {} steer stages against an estimated lower bound of {} (estimate)",
+                "{}; {} steer stages against a lower bound of {} (estimate, a bore in a vertical plane)",
                 r.reason,
                 steers(&r.schedule),
                 bounds.steers_lower_bound
@@ -678,6 +686,24 @@ pub(super) fn run(
         candidates,
         bounds,
     })
+}
+
+/// The wreck as the search simulates it: the solver's tolerances loosened to [`SEARCH_RTOL`].
+fn search_spec(judge: &WreckSpec, judge_bore: &ValidBoreSpec) -> (WreckSpec, ValidBoreSpec) {
+    let fast_bore = judge_bore.loosened(SEARCH_RTOL, SEARCH_RTOL * 1e-2);
+    let fast = WreckSpec {
+        bore: fast_bore.spec().clone(),
+        ..judge.clone()
+    };
+    (fast, fast_bore)
+}
+
+/// The capacity table of the dynamics exactly as [`super::plan`] builds it for `w` (its
+/// search tolerances and depth), so that a caller computes the same certificate.
+pub fn capacity_of(w: &WreckSpec) -> Result<Vec<CapacityRow>, StageError> {
+    let bore = ValidBoreSpec::new(w.bore.clone())?;
+    let (fast, fast_bore) = search_spec(w, &bore);
+    ResponseTable::new(&fast, &fast_bore).capacity(fast.search_max_depth_m())
 }
 
 /// Number of steer stages of a schedule.

@@ -98,6 +98,33 @@ fn replans_from_a_position_fix() {
     assert!((rest.report.run.stations[0].position_m - mid.position_m).norm() < 1e-12);
 }
 
+/// Regression: re-planning from a fix about 2 m from the exit (closer than the shortest
+/// tangent of a shape with drops, one bend window) panicked in the shooting's clamp of the
+/// tangent (its upper end, twice the distance, was below its lower end). It now plans: an
+/// answer, feasible or not, with a finite miss.
+#[test]
+fn replans_close_to_the_exit() {
+    let w = wreck();
+    let p = plan(&w).unwrap();
+    let run = &p.report.run;
+    let near = run
+        .stations
+        .iter()
+        .rev()
+        .find(|s| (s.position_m - w.exit_m).norm() > 2.0)
+        .unwrap();
+    let pose = crate::bore::BitPose {
+        md_m: near.md_m,
+        position_m: near.position_m,
+        attitude: crate::bore::attitude_from_axes(
+            &near.axis,
+            &crate::bore::toolface_direction(&near.axis, PI),
+        ),
+    };
+    let rest = plan_from(&w, &pose, 6).unwrap();
+    assert!(rest.report.exit_error_m.is_finite());
+}
+
 #[test]
 fn impossible_clearance_is_explained() {
     let mut w = wreck();
@@ -337,4 +364,54 @@ fn feasible_plans_respect_the_geometric_bound() {
         assert!(super::search::steers(&p.report.schedule) >= p.bounds.steers_lower_bound);
         assert_replays(&w, &p);
     }
+}
+
+/// The geometric bound is a bound, also close to the entry: each generated feasible
+/// crossing's hull is replaced by a short one just after the entry, its bottom put right above
+/// the witness's path with the required clearance, and the stage budget cut to the witness's
+/// own stages. The witness still threads it, so it bends at least as tightly as the bound says
+/// every schedule must. Regression (issue 9): the same bound without the steers' translation
+/// (an empty capacity table: T = 0) is beaten by some witnesses, as the old estimate was.
+#[test]
+fn the_geometric_bound_holds_for_witnesses() {
+    use crate::crossing::{generate, GeneratorOptions, SeabedKind};
+    let (mut bare_beaten, mut total) = (0, 0);
+    for seed in 0..12 {
+        for seabed in [SeabedKind::Uniform, SeabedKind::Layered] {
+            let c = generate(seed, &GeneratorOptions::v1(seabed, true)).unwrap();
+            let witness = c.witness.as_ref().unwrap();
+            let mut w = c.wreck.clone();
+            let dense = crate::bore::run_bore(&w.bore, witness, Detail::Stations).unwrap();
+            let kappa = crate::bore::stage_bend_curvature(&dense.stages, w.bend_window_m);
+            for (offset, beam) in [(0.3, 2.0), (1.0, 4.0), (3.0, 6.0)] {
+                let centre = w.bore.entry_m.x + offset + 0.5 * beam;
+                let shape = HullProfile::boxed(centre, beam, 0.0, 0.2);
+                let room = clearance_min(&dense.stations, &shape, 0.01).unwrap();
+                w.hull = HullProfile::boxed(centre, beam, room - w.clearance_m, 0.2);
+                w.max_stages = witness.len();
+                let judged = BoreReport::assess(&w, witness.clone(), dense.clone());
+                if !judged.feasible {
+                    continue; // e.g. the hull pokes above the seabed
+                }
+                let cap = search::capacity_of(&w).unwrap();
+                let pose = crate::bore::entry_pose(&w.bore);
+                let r = bound::geometric_radius_bound(&w, &pose.position_m, &pose.axis(), &cap);
+                let bare = bound::geometric_radius_bound(&w, &pose.position_m, &pose.axis(), &[]);
+                total += 1;
+                if 1.0 / kappa > bare * (1.0 + 1e-9) {
+                    bare_beaten += 1;
+                }
+                assert!(
+                    1.0 / kappa <= r * (1.0 + 1e-9),
+                    "seed {seed} {seabed:?} {offset}: witness {} m > bound {r} m",
+                    1.0 / kappa
+                );
+            }
+        }
+    }
+    assert!(total >= 30, "{total}");
+    assert!(
+        bare_beaten >= 1,
+        "no witness beats the bound without translation"
+    );
 }
