@@ -53,10 +53,6 @@ fn agree(name: &str, spec: &StageSpec) -> StageRun {
     n.solver.engine = Engine::Native;
     let (rd, rn) = match (run_stage(&d), run_stage(&n)) {
         (Ok(a), Ok(b)) => (a, b),
-        (Err(a), Err(b)) => {
-            assert_eq!(a.to_string(), b.to_string(), "{name}: both fail alike");
-            return run_stage(&StageSpec::paper_baseline()).unwrap();
-        }
         (a, b) => panic!("{name}: diffsol {:?} vs native {:?}", a.err(), b.err()),
     };
     assert_eq!(rd.outcome.stats, rn.outcome.stats, "{name}: solver counts");

@@ -171,6 +171,10 @@ where
         self.solver_mut().set_stop_time(t).map_err(other)
     }
 
+    fn h(&self) -> f64 {
+        self.solver.as_ref().map_or(0.0, |s| s.state().h)
+    }
+
     fn segment(
         &mut self,
         t0: f64,

@@ -5,8 +5,9 @@
 //! value agrees exactly (a reduced component differs from the full one at most in the sign of
 //! a zero, which `==` does not see; the issue asks for 1e-12 relative).
 
+use super::run::{run_stage, StageRun};
 use super::simulator::{drive, Machine};
-use super::spec::{Sample, StageEvent, StageObserver, StageOutcome, StageSpec};
+use super::spec::{Engine, EventKind, Sample, StageEvent, StageObserver, StageOutcome, StageSpec};
 use super::tsit5::Tsit5;
 use crate::error::StageError;
 use crate::params::{PlateReaction, RotationModel};
@@ -62,17 +63,10 @@ fn values(s: &Sample) -> [f64; 17] {
     ]
 }
 
-/// Asserts that the reduced run equals the full one; returns its reduced steps, or `None` when
-/// both fail alike (an event located within round-off of a scheduled geology change fails
-/// with "Stop time is at the current state time" on both engines, reduced or not).
-fn same(name: &str, spec: &StageSpec) -> Option<usize> {
+/// Asserts that the reduced run equals the full one; returns its reduced steps.
+fn same(name: &str, spec: &StageSpec) -> usize {
     let ((of, af, zero), (or, ar, reduced)) = match (run(spec, false), run(spec, true)) {
         (Ok(a), Ok(b)) => (a, b),
-        (Err(a), Err(b)) => {
-            assert_eq!(a.to_string(), b.to_string(), "{name}: both fail alike");
-            eprintln!("{name}: {a}");
-            return None;
-        }
         (a, b) => panic!("{name}: full {:?} vs reduced {:?}", a.err(), b.err()),
     };
     assert_eq!(zero, 0, "{name}");
@@ -89,7 +83,7 @@ fn same(name: &str, spec: &StageSpec) -> Option<usize> {
             assert!(x == y, "{name} at t = {}: {x} vs {y}", a.t_s);
         }
     }
-    Some(reduced)
+    reduced
 }
 
 fn closures() -> Vec<(&'static str, StageSpec)> {
@@ -150,9 +144,8 @@ fn reduced_phase_equals_the_full_state_on_the_closures() {
         for (rtol, dt) in [(1e-10, Some(1e-3)), (1e-8, None), (1e-6, None)] {
             let name = format!("{name} rtol {rtol:e}");
             // in each of these the translation stops before the rotation does
-            if let Some(reduced) = same(&name, &with(spec.clone(), rtol, dt)) {
-                assert!(reduced > 0, "{name}: no reduced step");
-            }
+            let reduced = same(&name, &with(spec.clone(), rtol, dt));
+            assert!(reduced > 0, "{name}: no reduced step");
         }
     }
 }
@@ -172,12 +165,11 @@ impl Rng {
     }
 }
 
-#[test]
-fn reduced_phase_equals_the_full_state_on_a_seeded_family() {
+/// Member `seed` of the seeded family, if it is a valid stage.
+fn family_spec(seed: u64) -> Option<StageSpec> {
     let closures = closures();
     let presets = ["paper-a", "soft", "middle"];
-    let mut reduced_total = 0;
-    for seed in 0..48u64 {
+    {
         let mut r = Rng(seed);
         let mut spec = closures[(r.next() * closures.len() as f64) as usize]
             .1
@@ -199,13 +191,79 @@ fn reduced_phase_equals_the_full_state_on_a_seeded_family() {
         let rtol = [1e-6, 1e-8, 1e-10][(r.next() * 3.0) as usize];
         let dt = if r.next() < 0.5 { None } else { Some(1e-3) };
         let spec = with(spec, rtol, dt);
-        if spec.validate().is_err() {
-            continue;
+        spec.validate().is_ok().then_some(spec)
+    }
+}
+
+#[test]
+fn reduced_phase_equals_the_full_state_on_a_seeded_family() {
+    let mut reduced_total = 0;
+    for seed in 0..48u64 {
+        if let Some(spec) = family_spec(seed) {
+            reduced_total += same(&format!("seed {seed}"), &spec);
         }
-        reduced_total += same(&format!("seed {seed}"), &spec).unwrap_or(0);
     }
     assert!(
         reduced_total > 100,
         "{reduced_total} reduced steps in the family"
     );
+}
+
+/// Runs `spec` on both engines (the native one reduced, as it runs in production): the stage
+/// must not fail, the engines must take the same steps and see the same events, and the
+/// geology change at `t_change` must take effect once, within round-off of its time (the
+/// root located there, at rtol 1e-10, is one that changes no mode: it records no event).
+fn event_at_the_change(name: &str, spec: &StageSpec, t_change: f64) {
+    let mut runs = Vec::new();
+    for engine in [Engine::Native, Engine::Diffsol] {
+        let mut spec = spec.clone();
+        spec.solver.engine = engine;
+        let run = run_stage(&spec).unwrap_or_else(|e| panic!("{name}, {engine:?}: {e}"));
+        runs.push(run);
+    }
+    let (n, d) = (&runs[0], &runs[1]);
+    assert_eq!(n.outcome.stats, d.outcome.stats, "{name}: solver counts");
+    assert_eq!(n.outcome.end_reason, d.outcome.end_reason, "{name}");
+    let kinds = |r: &StageRun| r.events.iter().map(|e| e.kind).collect::<Vec<_>>();
+    assert_eq!(kinds(n), kinds(d), "{name}: events");
+    for run in &runs {
+        let change = run
+            .events
+            .iter()
+            .position(|e| matches!(e.kind, EventKind::GeologyChange(1)))
+            .unwrap_or_else(|| panic!("{name}: no geology change"));
+        let at = run.events[change].t_s;
+        assert!((at - t_change).abs() < 1e-12, "{name}: change at {at}");
+        // the change is applied once, and the stage goes on past it
+        assert_eq!(
+            run.events
+                .iter()
+                .filter(|e| matches!(e.kind, EventKind::GeologyChange(_)))
+                .count(),
+            spec.seabed.changes.len(),
+            "{name}"
+        );
+        assert!(run.outcome.final_sample.t_s > at, "{name}");
+    }
+}
+
+/// Regression: the mobilised closure with a change at 0.2 s, at rtol 1e-10 on a 1 ms grid,
+/// locates an event within round-off of the change, and failed on both engines with "Stop
+/// time is at the current state time".
+#[test]
+fn an_event_at_a_geology_change_mobilised_closure() {
+    let (name, spec) = closures().into_iter().nth(5).unwrap();
+    assert_eq!(name, "mobilised");
+    let spec = with(spec, 1e-10, Some(1e-3));
+    event_at_the_change(name, &spec, 0.2);
+    same(name, &spec);
+}
+
+/// Regression: member 44 of the seeded family failed the same way.
+#[test]
+fn an_event_at_a_geology_change_seed_44() {
+    let spec = family_spec(44).unwrap();
+    let t_change = spec.seabed.changes[0].time_s;
+    event_at_the_change("seed 44", &spec, t_change);
+    same("seed 44", &spec);
 }

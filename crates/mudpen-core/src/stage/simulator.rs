@@ -89,6 +89,11 @@ pub(crate) struct Machine {
     queue: Queue,
     /// The solver step just taken, not yet handled (its grid samples come first).
     pending: Option<StopReason>,
+    /// The stop armed in the integrator is reached at the current state without a step
+    /// having stopped there (an event located within round-off of it, or a previous stop
+    /// within round-off of it): it is handled next, and the integrator is never asked to stop
+    /// where it already is.
+    stop_due: bool,
     /// Output-grid samples are due up to this time.
     grid_to: Option<f64>,
     next_output_k: u64,
@@ -146,6 +151,7 @@ impl Machine {
                 phase: Phase::Start,
                 queue: Queue::new(),
                 pending: None,
+                stop_due: false,
                 grid_to: None,
                 next_output_k: 1,
                 stats: SolverStats::default(),
@@ -237,7 +243,10 @@ impl Machine {
                     let depth0 = model.spec.initial_depth_m;
                     let at_start = |e: StepperError| solver_error(0.0, depth0, e);
                     stepper.init(sys).map_err(at_start)?;
-                    stepper.set_stop_time(self.next_stop(0)).map_err(at_start)?;
+                    self.stop_due = stepper.at_stop_time(self.next_stop(0));
+                    if !self.stop_due {
+                        stepper.set_stop_time(self.next_stop(0)).map_err(at_start)?;
+                    }
                     self.phase = Phase::Running;
                 }
                 Phase::Ending(end_reason) => {
@@ -265,6 +274,11 @@ impl Machine {
                     }
                     if let Some(reason) = self.pending.take() {
                         self.handle(sys, stepper, reason)?;
+                        continue;
+                    }
+                    if self.stop_due {
+                        self.stop_due = false;
+                        self.stop_reached(sys, stepper)?;
                         continue;
                     }
                     self.seg_t0 = stepper.t();
@@ -352,29 +366,7 @@ impl Machine {
                     .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))?;
                 let pre = model.sample(&hy_now, t, &y, SampleKind::Step);
                 self.peaks.step_end(model, seg, t, quantities(&pre));
-                if t >= self.opts.t_max_s {
-                    self.phase = Phase::Ending(EndReason::TimeLimit);
-                    return Ok(());
-                }
-                // A scheduled geology change.
-                let mut hy = hy_now;
-                hy.epoch += 1;
-                hy.layer = layer_index(model.layers(&hy), model.depth(y[0], y[1]));
-                self.event(t, EventKind::GeologyChange(hy.epoch), &y);
-                let remaining = self.n_changes - hy.epoch;
-                let done = self.handle_modes(model, &mut hy, &y, t, remaining);
-                sys.hybrid.set(hy);
-                stepper.set_state(&y, &sys.derivative(&y));
-                let ev = model.sample(&hy, t, &y, SampleKind::Event);
-                self.peaks.restart(t, quantities(&ev));
-                self.queue.push(StageStep::Sample(ev));
-                if done {
-                    self.phase = Phase::Ending(EndReason::Equilibrium);
-                    return Ok(());
-                }
-                stepper
-                    .set_stop_time(self.next_stop(hy.epoch))
-                    .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))?;
+                self.stop_reached(sys, stepper)?;
             }
             StopReason::Root(t_root, idx) => {
                 let seg = stepper
@@ -446,9 +438,55 @@ impl Machine {
                         limit: self.opts.max_events,
                     });
                 }
+                // An event located within round-off of the stop time is at it: the stop
+                // (a geology change, or the time limit) takes effect next, at the event's
+                // time, after the event.
+                self.stop_due = stepper.at_stop_time(self.next_stop(hy.epoch));
             }
         }
         Ok(())
+    }
+
+    /// The stop time armed in the integrator is reached, at the current state: ends the stage
+    /// at the time limit, or applies the scheduled geology change and arms the next stop. A
+    /// next stop within the integrator's round-off of this one is reached too, as the next
+    /// item ([`Machine::stop_due`]).
+    fn stop_reached<S: Stepper>(
+        &mut self,
+        sys: &System<'_>,
+        stepper: &mut S,
+    ) -> Result<(), StageError> {
+        let model = &sys.model;
+        let t = stepper.t();
+        let y = stepper.y();
+        let mut hy = sys.hybrid.get();
+        if self.next_stop(hy.epoch) >= self.opts.t_max_s {
+            self.phase = Phase::Ending(EndReason::TimeLimit);
+            return Ok(());
+        }
+        // A scheduled geology change.
+        hy.epoch += 1;
+        hy.layer = layer_index(model.layers(&hy), model.depth(y[0], y[1]));
+        self.event(t, EventKind::GeologyChange(hy.epoch), &y);
+        let remaining = self.n_changes - hy.epoch;
+        let done = self.handle_modes(model, &mut hy, &y, t, remaining);
+        sys.hybrid.set(hy);
+        stepper.set_state(&y, &sys.derivative(&y));
+        let ev = model.sample(&hy, t, &y, SampleKind::Event);
+        self.peaks.restart(t, quantities(&ev));
+        self.queue.push(StageStep::Sample(ev));
+        if done {
+            self.phase = Phase::Ending(EndReason::Equilibrium);
+            return Ok(());
+        }
+        let next = self.next_stop(hy.epoch);
+        self.stop_due = stepper.at_stop_time(next);
+        if self.stop_due {
+            return Ok(());
+        }
+        stepper
+            .set_stop_time(next)
+            .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))
     }
 }
 

@@ -154,6 +154,15 @@ pub(crate) trait Stepper {
     fn set_state(&mut self, y: &[f64; NSTATES], dy: &[f64; NSTATES]);
     /// Sets the time the integrator must stop at.
     fn set_stop_time(&mut self, t: f64) -> Result<(), StepperError>;
+    /// The size of the next step, s.
+    fn h(&self) -> f64;
+    /// Whether the current time is within the integrator's round-off of `tstop`: the test
+    /// (diffsol's) by which it reports a stop time as reached, and by which
+    /// [`Stepper::set_stop_time`] refuses a stop time already reached.
+    fn at_stop_time(&self, tstop: f64) -> bool {
+        let t = self.t();
+        (t - tstop).abs() <= 100.0 * f64::EPSILON * (t.abs() + self.h().abs())
+    }
     /// The dense output of the last accepted step, which began at `t0` in state `y0`, with
     /// the hybrid state `hybrid` it was integrated in.
     fn segment(

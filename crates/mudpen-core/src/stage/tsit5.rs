@@ -656,6 +656,10 @@ impl Stepper for Tsit5 {
         Ok(())
     }
 
+    fn h(&self) -> f64 {
+        self.h
+    }
+
     fn segment(
         &mut self,
         _t0: f64,
