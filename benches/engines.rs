@@ -62,7 +62,7 @@ fn engines(c: &mut Criterion) {
                 sum.solver.steps,
                 sum.solver.rhs_evals,
                 sum.solver.events,
-                sum.theta_final_deg
+                sum.theta_final_deg()
             );
             g.bench_with_input(BenchmarkId::new(name, engine.label()), &s, |b, s| {
                 b.iter(|| stage_summary(black_box(s)).unwrap())

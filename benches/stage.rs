@@ -22,7 +22,10 @@ fn stage(c: &mut Criterion) {
     let s = stage_summary(&fast).expect("baseline runs");
     eprintln!(
         "baseline stage: {} steps, {} RHS evaluations, {} events, theta_final = {:.4} deg",
-        s.solver.steps, s.solver.rhs_evals, s.solver.events, s.theta_final_deg
+        s.solver.steps,
+        s.solver.rhs_evals,
+        s.solver.events,
+        s.theta_final_deg()
     );
     let mut loose = fast.clone();
     loose.solver.rtol = 1e-6;
@@ -30,7 +33,7 @@ fn stage(c: &mut Criterion) {
     let s6 = stage_summary(&loose).expect("baseline runs");
     eprintln!(
         "baseline stage at rtol 1e-6: {} steps, {} RHS evaluations, {} events, theta_final = {:.6} deg",
-        s6.solver.steps, s6.solver.rhs_evals, s6.solver.events, s6.theta_final_deg
+        s6.solver.steps, s6.solver.rhs_evals, s6.solver.events, s6.theta_final_deg()
     );
     let mut calibrated = load_scenario(Path::new("examples/paper-baseline-calibrated.toml"))
         .expect("calibrated baseline loads")
@@ -40,7 +43,7 @@ fn stage(c: &mut Criterion) {
     let sc = stage_summary(&calibrated).expect("calibrated baseline runs");
     eprintln!(
         "calibrated baseline at rtol 1e-6: {} steps, {} RHS evaluations, {} events, theta_final = {:.6} deg",
-        sc.solver.steps, sc.solver.rhs_evals, sc.solver.events, sc.theta_final_deg
+        sc.solver.steps, sc.solver.rhs_evals, sc.solver.events, sc.theta_final_deg()
     );
     let recorded = StageSpec::paper_baseline();
     let mut g = c.benchmark_group("stage");

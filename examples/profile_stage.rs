@@ -43,7 +43,7 @@ fn main() {
     let mut s = None;
     for _ in 0..n.max(1) {
         let r = stage_summary(&spec).expect("the stage runs");
-        acc += r.theta_final_deg;
+        acc += r.theta_final_deg();
         s = Some(r);
     }
     let s = s.expect("at least one run");
@@ -53,6 +53,6 @@ fn main() {
         s.solver.steps,
         s.solver.rhs_evals,
         s.solver.events,
-        s.theta_final_deg
+        s.theta_final_deg()
     );
 }

@@ -60,6 +60,9 @@ mod tests {
         host.cancel();
         assert!(run.is_cancelled());
         assert_eq!(run.check(), Err(Cancelled));
-        assert!(Cancel::default().check().is_ok(), "a fresh flag is independent");
+        assert!(
+            Cancel::default().check().is_ok(),
+            "a fresh flag is independent"
+        );
     }
 }

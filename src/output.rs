@@ -8,6 +8,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use mudpen_core::stage::{EventKind, Sample, SampleKind, StageEvent, StageRun};
+use mudpen_core::summary::{SolverCounts, Summary};
+use serde::Serialize;
 
 /// The `trajectory.csv` columns of docs/model.md §9, then the mode columns.
 pub const TRAJECTORY_COLUMNS: [&str; 19] = [
@@ -219,6 +221,83 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
         .with_context(|| format!("creating output directory {}", dir.display()))
 }
 
+/// The shape of `summary.json` (docs/model.md §9): a [`Summary`] with its angles in degrees and
+/// its end reason as a string (`equilibrium`, `time_limit`, `surfaced` or `deflection_limit`).
+/// Times that never happened are `null`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SummaryJson {
+    /// Final ξ, m.
+    pub x_final_m: f64,
+    /// Final ζ, m (down positive).
+    pub z_final_m: f64,
+    /// Final translation S, m.
+    pub s_final_m: f64,
+    /// Final deflection θ, degrees.
+    pub theta_final_deg: f64,
+    /// Final depth below the seabed, m.
+    pub depth_final_m: f64,
+    /// max |ξ̇|, m/s.
+    pub v_xi_max_m_s: f64,
+    /// max |ζ̇|, m/s.
+    pub v_zeta_max_m_s: f64,
+    /// max |q|, deg/s.
+    pub q_max_deg_s: f64,
+    /// P1 at t = 0, N.
+    pub p1_initial_n: f64,
+    /// max P1, N.
+    pub p1_max_n: f64,
+    /// max P2, N.
+    pub p2_max_n: f64,
+    /// max P3, N.
+    pub p3_max_n: f64,
+    /// max P4, N.
+    pub p4_max_n: f64,
+    /// max P5, N.
+    pub p5_max_n: f64,
+    /// max |M|, N·m.
+    pub pipe_torque_max_n_m: f64,
+    /// Last time the translation stuck, s.
+    pub t_translation_stop_s: Option<f64>,
+    /// First time the rotation started, s.
+    pub t_rotation_start_s: Option<f64>,
+    /// Last time the rotation stuck, s.
+    pub t_rotation_stop_s: Option<f64>,
+    /// End time, s.
+    pub t_end_s: f64,
+    /// `equilibrium`, `time_limit`, `surfaced` or `deflection_limit`.
+    pub end_reason: &'static str,
+    /// Solver statistics.
+    pub solver: SolverCounts,
+}
+
+impl From<&Summary> for SummaryJson {
+    fn from(s: &Summary) -> Self {
+        Self {
+            x_final_m: s.x_final_m,
+            z_final_m: s.z_final_m,
+            s_final_m: s.s_final_m,
+            theta_final_deg: s.theta_final_deg(),
+            depth_final_m: s.depth_final_m,
+            v_xi_max_m_s: s.v_xi_max_m_s,
+            v_zeta_max_m_s: s.v_zeta_max_m_s,
+            q_max_deg_s: s.q_max_deg_s(),
+            p1_initial_n: s.p1_initial_n,
+            p1_max_n: s.p1_max_n,
+            p2_max_n: s.p2_max_n,
+            p3_max_n: s.p3_max_n,
+            p4_max_n: s.p4_max_n,
+            p5_max_n: s.p5_max_n,
+            pipe_torque_max_n_m: s.pipe_torque_max_n_m,
+            t_translation_stop_s: s.t_translation_stop_s,
+            t_rotation_start_s: s.t_rotation_start_s,
+            t_rotation_stop_s: s.t_rotation_stop_s,
+            t_end_s: s.t_end_s,
+            end_reason: s.end_reason.label(),
+            solver: s.solver,
+        }
+    }
+}
+
 /// All the bytes of one stage's outputs, rendered before anything is written.
 pub struct StageFiles {
     /// (relative path, contents), in write order.
@@ -232,7 +311,10 @@ impl StageFiles {
             files: vec![
                 ("trajectory.csv".into(), trajectory_csv(&run.trajectory)?),
                 ("events.csv".into(), events_csv(&run.events)?),
-                ("summary.json".into(), json_bytes(&run.summary)?),
+                (
+                    "summary.json".into(),
+                    json_bytes(&SummaryJson::from(&run.summary))?,
+                ),
             ],
         })
     }
@@ -276,7 +358,7 @@ mod tests {
     fn summary_json_has_every_key() {
         let run = run_stage(&StageSpec::paper_baseline()).unwrap();
         let v: serde_json::Value =
-            serde_json::from_slice(&json_bytes(&run.summary).unwrap()).unwrap();
+            serde_json::from_slice(&json_bytes(&SummaryJson::from(&run.summary)).unwrap()).unwrap();
         for k in [
             "x_final_m",
             "z_final_m",

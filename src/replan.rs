@@ -440,7 +440,7 @@ pub fn replan_command(
         }
         None => SoilFactors::nominal(spec.bore.layers.len(), &LearningOptions::default()),
     };
-    let mut view = spec.clone();
+    let mut view = spec.spec().clone();
     view.bore.layers = scaled_layers(&spec.bore.layers, &factors.factors);
     let start = estimated_pose(&est);
     let left = spec.max_stages - done.len();

@@ -185,7 +185,7 @@ struct SensitivityJson<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     title: Option<&'a str>,
     method: MethodJson,
-    base: &'a mudpen_core::summary::Summary,
+    base: crate::output::SummaryJson,
     base_events: String,
     parameters: Vec<ParameterJson<'a>>,
     skipped: Vec<SkippedJson<'a>>,
@@ -210,7 +210,7 @@ pub fn sensitivity_json(table: &SensitivityTable, title: Option<&str>) -> Result
             outcomes: o.outcomes.iter().map(|o| o.key()).collect(),
             stages_run: table.stages_run,
         },
-        base: &table.base,
+        base: (&table.base).into(),
         base_events: table.base_events.describe(),
         parameters: table
             .parameters

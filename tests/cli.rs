@@ -112,7 +112,10 @@ fn baseline_example_matches_the_library() {
     let lib = mudpen::core::stage::run_stage(&mudpen::core::stage::StageSpec::paper_baseline())
         .unwrap()
         .summary;
-    assert_eq!(s["theta_final_deg"].as_f64().unwrap(), lib.theta_final_deg);
+    assert_eq!(
+        s["theta_final_deg"].as_f64().unwrap(),
+        lib.theta_final_deg()
+    );
     assert!(!dir.path().join("plots").exists());
 }
 

@@ -48,10 +48,10 @@ fn stage_examples_agree_on_both_engines() {
         let (sd, sn) = (&d.summary, &n.summary);
         assert_eq!(sd.end_reason, sn.end_reason, "{ex}");
         for (x, y) in [
-            (sd.theta_final_deg, sn.theta_final_deg),
+            (sd.theta_final_deg(), sn.theta_final_deg()),
             (sd.x_final_m, sn.x_final_m),
             (sd.v_xi_max_m_s, sn.v_xi_max_m_s),
-            (sd.q_max_deg_s, sn.q_max_deg_s),
+            (sd.q_max_deg_s(), sn.q_max_deg_s()),
             (sd.p1_max_n, sn.p1_max_n),
             (sd.pipe_torque_max_n_m, sn.pipe_torque_max_n_m),
         ] {

@@ -318,9 +318,9 @@ fn rows_hold_the_simulated_draws() {
         let s = mudpen::core::stage::stage_summary(&spec).unwrap();
         assert_eq!(
             row[column(&h, "theta_final_deg")],
-            s.theta_final_deg.to_string()
+            s.theta_final_deg().to_string()
         );
-        assert_eq!(row[column(&h, "end_reason")], s.end_reason);
+        assert_eq!(row[column(&h, "end_reason")], s.end_reason.label());
         assert_eq!(row[column(&h, "error")], "");
     }
 }

@@ -582,7 +582,7 @@ fn a_fine_output_grid_is_slow_not_a_hang() {
         (grid - expected).abs() <= 2.0,
         "{grid} grid rows, expected {expected:.0}"
     );
-    assert_eq!(run.summary.end_reason, "equilibrium");
+    assert_eq!(run.summary.end_reason.label(), "equilibrium");
 }
 
 /// Found by the second 10-minute run (seed 13, round 73, on a machine with a load of about 8
@@ -604,7 +604,7 @@ fn viscous_rotation_on_a_fine_grid_finishes() {
         "viscous rotation: {} samples, {} steps, end {} at {} s, {:.2} s wall",
         run.trajectory.len(),
         run.summary.solver.steps,
-        run.summary.end_reason,
+        run.summary.end_reason.label(),
         run.summary.t_end_s,
         t0.elapsed().as_secs_f64()
     );

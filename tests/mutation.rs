@@ -144,7 +144,7 @@ fn names_key(message: &str, leaf: &Leaf) -> bool {
 /// `time_limit`, the bit below the seabed with |θ| ≤ 90° all along.
 fn stage_meaning(run: &StageRun) -> Result<(), String> {
     StageFiles::render(run).map_err(|e| format!("outputs: {e:#}"))?;
-    let reason = run.summary.end_reason.clone();
+    let reason = run.summary.end_reason.label();
     if reason != "equilibrium" && reason != "time_limit" {
         return Ok(()); // the stage said why it stopped
     }

@@ -23,11 +23,11 @@ pub fn run(
             "{}: deflection {:.3} deg, translation {:.4} m, x {:.4} m, z {:.4} m; {} at t = {:.4} s \
              ({} steps, {} RHS evaluations, {} events)\nwrote {}",
             report.scenario.title.as_deref().unwrap_or_else(|| scenario.to_str().unwrap_or("scenario")),
-            s.theta_final_deg,
+            s.theta_final_deg(),
             s.s_final_m,
             s.x_final_m,
             s.z_final_m,
-            s.end_reason,
+            s.end_reason.label(),
             s.t_end_s,
             s.solver.steps,
             s.solver.rhs_evals,

@@ -16,7 +16,7 @@
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use mudpen_core::planner::WreckSpec;
+use mudpen_core::planner::{ValidWreckSpec, WreckSpec};
 use mudpen_core::robust::{robust_plan, RobustOptions, RobustPlan};
 
 use super::{load_ensemble, Base, EnsembleScenario};
@@ -52,7 +52,10 @@ impl RobustSettings {
 
 /// The ensemble's distributions applied to `wreck` (in place of the ensemble's own base):
 /// every varied layer index must exist in the wreck's seabed.
-pub fn uncertainty_for(mut ens: EnsembleScenario, wreck: &WreckSpec) -> Result<EnsembleScenario> {
+pub fn uncertainty_for(
+    mut ens: EnsembleScenario,
+    wreck: &ValidWreckSpec,
+) -> Result<EnsembleScenario> {
     let Base::Bore { wreck: w, .. } = &mut ens.base else {
         bail!("ensemble: a bore ensemble (kind = \"bore\") is needed for its soil distributions");
     };

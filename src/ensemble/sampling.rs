@@ -100,7 +100,7 @@ impl PreparedEnsemble {
                 }
                 None => match robust {
                     None => {
-                        let p = plan(wreck).context("planning on the nominal soil")?;
+                        let p = wreck.plan().context("planning on the nominal soil")?;
                         let o = open_loop(wreck, &p.report.schedule)
                             .context("replaying the nominal plan")?;
                         ("planned on the nominal soil", (p.report.schedule, o))
@@ -312,7 +312,7 @@ impl PreparedEnsemble {
                 }
                 row.push(',');
                 if let Some(s) = &summary {
-                    row.push_str(&s.end_reason);
+                    row.push_str(s.end_reason.label());
                 }
             }
             Base::Bore {
@@ -321,7 +321,7 @@ impl PreparedEnsemble {
                 job,
                 ..
             } => {
-                let mut truth = (**wreck).clone();
+                let mut truth = wreck.spec().clone();
                 truth.bore.constants = constants;
                 truth.bore.layers = layers;
                 let mut outcomes = [None, None, None, None];

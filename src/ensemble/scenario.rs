@@ -61,7 +61,7 @@ pub enum Base {
     /// A bore schedule through a wreck.
     Bore {
         /// The nominal wreck.
-        wreck: Box<WreckSpec>,
+        wreck: Box<ValidWreckSpec>,
         /// The nominal schedule from `ensemble.schedule` (`None`: plan it).
         schedule: Option<Vec<BoreStage>>,
         /// The closed loop, if configured.
@@ -124,7 +124,7 @@ impl EnsembleScenario {
         if let Some(e) = error {
             return Err(e);
         }
-        let mut w = (**wreck).clone();
+        let mut w = wreck.spec().clone();
         w.bore.constants = constants;
         w.bore.layers = layers;
         w.validate().map_err(|e| e.to_string())?;
@@ -177,7 +177,10 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
         KindToml::Bore => {
             let mut w = load_wreck(&base_path).map_err(included)?;
             if let Some(o) = &e.solver {
-                o.apply(&mut w.spec.bore.solver)?;
+                // an override changes the validated job: validate the changed one
+                let mut spec = w.spec.into_inner();
+                o.apply(&mut spec.bore.solver)?;
+                w.spec = ValidWreckSpec::new(spec)?;
             }
             let schedule = match &e.schedule {
                 None => None,

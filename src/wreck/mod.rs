@@ -77,13 +77,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use mudpen_core::bore::{
-    run_bore, BoreRun, BoreSpec, BoreStage, BoreStation, Detail, StageRecord, StationKind,
-};
+use mudpen_core::bore::{BoreRun, BoreSpec, BoreStage, BoreStation, StageRecord, StationKind};
 use mudpen_core::error::StageError;
 use mudpen_core::params::BitConstants;
 pub use mudpen_core::planner::BoreReport;
-use mudpen_core::planner::{plan, ExitKind, HullProfile, Plan, SearchOptions, WreckSpec};
+use mudpen_core::planner::{ExitKind, HullProfile, Plan, SearchOptions, ValidWreckSpec, WreckSpec};
 use mudpen_core::survey::{self, Position, Station};
 use serde::{Deserialize, Serialize};
 
@@ -144,8 +142,9 @@ pub const HULL_COLUMNS: [&str; 2] = ["north_m", "bottom_tvd_m"];
 pub struct WreckScenario {
     /// The optional `title` key.
     pub title: Option<String>,
-    /// The validated job, ready for [`plan`].
-    pub spec: WreckSpec,
+    /// The validated job, ready for [`ValidWreckSpec::plan`] and [`replay`]: nothing checks it
+    /// again.
+    pub spec: ValidWreckSpec,
     /// One label per seabed layer, top first: the soil's name (`"inline soil"` for an inline
     /// table). For the figures.
     pub layer_labels: Vec<String>,
@@ -178,10 +177,10 @@ pub fn load_wreck(path: &Path) -> Result<WreckScenario, ScenarioError> {
 // Assessing a bore against the constraints
 // ---------------------------------------------------------------------------------------------
 
-/// Simulates `schedule` for `w` with dense stations and assesses it. Pure: no I/O.
-pub fn replay(w: &WreckSpec, schedule: &[BoreStage]) -> Result<BoreReport, StageError> {
-    let run = run_bore(&w.bore, schedule, Detail::Stations)?;
-    Ok(BoreReport::assess(w, schedule.to_vec(), run))
+/// Simulates `schedule` for `w` with dense stations and assesses it
+/// ([`ValidWreckSpec::replay`]: only the schedule is checked). Pure: no I/O.
+pub fn replay(w: &ValidWreckSpec, schedule: &[BoreStage]) -> Result<BoreReport, StageError> {
+    w.replay(schedule)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -205,7 +204,10 @@ pub struct PlanOptions {
 pub fn plan_command(wreck_toml: &Path, out: &Path, opts: &PlanOptions) -> Result<Plan> {
     let w = load_wreck(wreck_toml).with_context(|| wreck_toml.display().to_string())?;
     let t0 = Instant::now();
-    let p = plan(&w.spec).with_context(|| format!("planning {}", wreck_toml.display()))?;
+    let p = w
+        .spec
+        .plan()
+        .with_context(|| format!("planning {}", wreck_toml.display()))?;
     let elapsed = t0.elapsed().as_secs_f64();
     let mut json = ResultJson::from_report("plan", w.title.clone(), &w.spec, &p.report);
     json.candidates = Some(p.candidates);

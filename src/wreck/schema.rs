@@ -350,7 +350,7 @@ pub struct BoreToml {
 
 impl WreckToml {
     /// Validates every table and builds the [`WreckScenario`]; ends with
-    /// [`WreckSpec::validate`]. Pure; `included` is the already-read `constants.file`, and
+    /// [`ValidWreckSpec::new`] (the core's [`WreckSpec::validate`]). Pure; `included` is the already-read `constants.file`, and
     /// must be given exactly when the file has a `[constants]` table.
     pub fn to_wreck_with(
         &self,
@@ -603,7 +603,7 @@ impl WreckToml {
             propulsion_max_n: c.propulsion_max_n,
             search,
         };
-        spec.validate()?;
+        let spec = ValidWreckSpec::new(spec)?;
         Ok(WreckScenario {
             title: self.title.clone(),
             spec,

@@ -666,7 +666,7 @@ fn advance(
                     let summary = stage_spec.summary();
                     stage_spec.set_output_grid(OutputGrid::Restore(grid));
                     let summary = summary?;
-                    let theta = summary.theta_final_deg.to_radians();
+                    let theta = summary.theta_final_deg().to_radians();
                     let end_z = place(summary.x_final_m, summary.z_final_m).z;
                     // G's height along the plate is monotone unless its direction turns from
                     // up to down inside the stage (then it can poke out and back)
@@ -688,7 +688,7 @@ fn advance(
                 summary.s_final_m,
                 summary.x_final_m,
                 summary.z_final_m,
-                summary.theta_final_deg.to_radians(),
+                summary.theta_final_deg().to_radians(),
             );
             let mut cut_at = None;
             if let Some(run) = &dense {
@@ -954,7 +954,7 @@ mod tests {
         assert!(end.position_m.y.abs() < 1e-12);
         assert!((end.position_m.z - (1.0 + two_d.z_final_m)).abs() < 1e-12);
         let (inc, azi) = inc_azi(&end.axis());
-        assert!((inc - (FRAC_PI_2 - two_d.theta_final_deg.to_radians())).abs() < 1e-12);
+        assert!((inc - (FRAC_PI_2 - two_d.theta_final_deg().to_radians())).abs() < 1e-12);
         assert!(azi.abs() < 1e-12);
         assert!((end.md_m - two_d.s_final_m).abs() < 1e-12);
         // the fast path (no output grid) ends at the same pose, to the bit

@@ -35,7 +35,7 @@ use crate::key::{ParamKey, SoilProperty};
 use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
 use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
 use crate::params::BitConstants;
-use crate::planner::{clearance_min, plan_from, SearchOptions, WreckSpec};
+use crate::planner::{clearance_min, SearchOptions, ValidWreckSpec, WreckSpec};
 use crate::soil::Layer;
 use crate::survey::{dogleg_rad, Station};
 
@@ -407,7 +407,7 @@ pub fn noisy_fix<F: FnMut() -> f64>(
 /// `schedule` (the nominal plan). After each stage selected by `cl.replan`, a noisy fix of the
 /// true pose ([`noisy_fix`]) is handed to the planner, which sees the *nominal* wreck
 /// `nominal` (with `cl.search`) and the *estimated* pose and re-plans the rest of the job
-/// ([`plan_from`], with the stage budget left). The true bore continues from the true pose
+/// ([`ValidWreckSpec::plan_from`], with the stage budget left). The true bore continues from the true pose
 /// with the re-planned stages. A re-plan that returns an empty schedule keeps the remaining
 /// stages. The job ends when the schedule is exhausted or the stage budget
 /// (`nominal.max_stages`) is spent.
@@ -422,10 +422,11 @@ pub fn closed_loop<F: FnMut() -> f64>(
     standard_normal: &mut F,
 ) -> Result<BoreOutcome, StageError> {
     cl.validate("ensemble.closed_loop")?;
-    let planner_view = WreckSpec {
+    // validated once: every re-plan below plans on it without checking again
+    let planner_view = ValidWreckSpec::new(WreckSpec {
         search: cl.search,
         ..nominal.clone()
-    };
+    })?;
     let budget = nominal.max_stages;
     let truth_bore = ValidBoreSpec::new(truth.bore.clone())?;
     let mut pose = truth_bore.entry_pose();
@@ -448,7 +449,7 @@ pub fn closed_loop<F: FnMut() -> f64>(
         };
         if due && !remaining.is_empty() && done < budget {
             let fix = noisy_fix(&pose, &cl.noise, standard_normal);
-            let p = plan_from(&planner_view, &fix, budget - done)?;
+            let p = planner_view.plan_from(&fix, budget - done)?;
             replans += 1;
             if !p.report.schedule.is_empty() {
                 remaining = p.report.schedule;
@@ -603,7 +604,7 @@ pub fn oracle(truth: &WreckSpec, search: &SearchOptions) -> Result<BoreOutcome, 
 ///    axes before and after it) and advance (the tally) join the observations, and the
 ///    planner's seabed is refitted ([`crate::learning::fit`]);
 /// 3. the rest of the job is re-planned from the estimated pose on the planner's seabed
-///    ([`plan_from`], with the stage budget left); the answer is taken by
+///    ([`ValidWreckSpec::plan_from`], with the stage budget left); the answer is taken by
 ///    [`choose_remainder`]: an infeasible re-plan never replaces a feasible remainder. With
 ///    [`SurveyedLoop::replan_only_when_infeasible`], the planner is called only when the
 ///    remainder in hand fails the check from the new estimate.
@@ -620,10 +621,12 @@ pub fn job_loop<F: FnMut() -> f64>(
     standard_normal: &mut F,
 ) -> Result<JobTrace, StageError> {
     cfg.validate("ensemble.closed_loop")?;
-    let mut view = WreckSpec {
+    // validated once, and again only when learning changes its seabed: the re-plans below
+    // plan on it without checking again
+    let mut view = ValidWreckSpec::new(WreckSpec {
         search: cfg.search,
         ..nominal.clone()
-    };
+    })?;
     let budget = nominal.max_stages;
     let truth_bore = ValidBoreSpec::new(truth.bore.clone())?;
     let mut pose = truth_bore.entry_pose();
@@ -684,7 +687,9 @@ pub fn job_loop<F: FnMut() -> f64>(
                 Some(prev) => fit_from(&nominal.bore, &observations, &cfg.learning, prev)?,
                 None => fit(&nominal.bore, &observations, &cfg.learning)?,
             };
-            view.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
+            let mut learned = view.into_inner();
+            learned.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
+            view = ValidWreckSpec::new(learned)?;
             factors = Some(f);
         }
         if !remaining.is_empty() && done < budget {
@@ -714,7 +719,7 @@ pub fn job_loop<F: FnMut() -> f64>(
             {
                 continue;
             }
-            let p = plan_from(&view, &est_pose, left)?;
+            let p = view.plan_from(&est_pose, left)?;
             replans += 1;
             let (mut next, refused) =
                 choose_remainder(&view, &est_pose, remaining, &p, left, &so_far)?;

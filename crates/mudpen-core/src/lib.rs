@@ -52,8 +52,8 @@
 //! })
 //! .unwrap();
 //! let run = stage.run().unwrap();
-//! assert_eq!(run.summary.end_reason, "equilibrium");
-//! assert!(run.summary.theta_final_deg > 5.0);
+//! assert_eq!(run.summary.end_reason.label(), "equilibrium");
+//! assert!(run.summary.theta_final_deg() > 5.0);
 //!
 //! // a bore: a steer down, then 3 m of drilling
 //! let bore = BoreSpec {

@@ -173,7 +173,7 @@ impl Outcome {
     /// Its value in a summary; `None` for a stop that never happened.
     pub fn of(self, s: &Summary) -> Option<f64> {
         match self {
-            Outcome::ThetaFinalDeg => Some(s.theta_final_deg),
+            Outcome::ThetaFinalDeg => Some(s.theta_final_deg()),
             Outcome::SFinalM => Some(s.s_final_m),
             Outcome::XFinalM => Some(s.x_final_m),
             Outcome::ZFinalM => Some(s.z_final_m),
@@ -182,7 +182,7 @@ impl Outcome {
             Outcome::P1InitialN => Some(s.p1_initial_n),
             Outcome::P1MaxN => Some(s.p1_max_n),
             Outcome::P2MaxN => Some(s.p2_max_n),
-            Outcome::QMaxDegS => Some(s.q_max_deg_s),
+            Outcome::QMaxDegS => Some(s.q_max_deg_s()),
         }
     }
 }

@@ -90,9 +90,9 @@ fn agree(name: &str, spec: &StageSpec) -> StageRun {
     let pairs = [
         (sd.x_final_m, sn.x_final_m),
         (sd.z_final_m, sn.z_final_m),
-        (sd.theta_final_deg, sn.theta_final_deg),
+        (sd.theta_final_deg(), sn.theta_final_deg()),
         (sd.v_xi_max_m_s, sn.v_xi_max_m_s),
-        (sd.q_max_deg_s, sn.q_max_deg_s),
+        (sd.q_max_deg_s(), sn.q_max_deg_s()),
         (sd.p1_max_n, sn.p1_max_n),
         (sd.pipe_torque_max_n_m, sn.pipe_torque_max_n_m),
         (sd.t_end_s, sn.t_end_s),

@@ -77,7 +77,7 @@ proptest! {
         spec.constants.pitch_inertia_kg_m2 = iy;
         let run = run_stage(&spec).unwrap();
         assert_passive(&run);
-        prop_assert_eq!(run.summary.end_reason.as_str(), "equilibrium");
+        prop_assert_eq!(run.summary.end_reason.label(), "equilibrium");
         for s in &run.trajectory {
             prop_assert!(s.depth_m.is_finite() && s.forces.p1_n.is_finite());
         }
@@ -90,10 +90,10 @@ fn zero_propulsion_means_no_motion() {
     spec.propulsion_n = 0.0;
     let run = run_stage(&spec).unwrap();
     let s = &run.summary;
-    assert_eq!(s.end_reason, "equilibrium");
+    assert_eq!(s.end_reason.label(), "equilibrium");
     assert_eq!(s.t_end_s, 0.0);
     assert_eq!(
-        (s.x_final_m, s.z_final_m, s.s_final_m, s.theta_final_deg),
+        (s.x_final_m, s.z_final_m, s.s_final_m, s.theta_final_deg()),
         (0.0, 0.0, 0.0, 0.0)
     );
     assert!(run.events.is_empty());
@@ -155,12 +155,12 @@ fn convergence_under_tolerance_halving() {
             let b = run_stage(&with_solver(spec, rtol / 2.0, None))
                 .unwrap()
                 .summary;
-            let rel = (a.theta_final_deg - b.theta_final_deg).abs() / b.theta_final_deg.abs();
+            let rel = (a.theta_final_deg() - b.theta_final_deg()).abs() / b.theta_final_deg().abs();
             assert!(
                 rel < 1e-4,
                 "rtol {rtol}: θ {} vs {} (rel {rel:e})",
-                a.theta_final_deg,
-                b.theta_final_deg
+                a.theta_final_deg(),
+                b.theta_final_deg()
             );
             let rel_x = (a.x_final_m - b.x_final_m).abs() / b.x_final_m;
             assert!(rel_x < 1e-4, "rtol {rtol}: x rel {rel_x:e}");
@@ -235,7 +235,7 @@ fn time_limit_is_reported() {
     let mut spec = baseline();
     spec.solver.t_max_s = 0.3;
     let run = run_stage(&spec).unwrap();
-    assert_eq!(run.summary.end_reason, "time_limit");
+    assert_eq!(run.summary.end_reason.label(), "time_limit");
     assert!((run.summary.t_end_s - 0.3).abs() < 1e-12);
     assert!(run.summary.t_rotation_stop_s.is_none());
 }
@@ -247,7 +247,7 @@ fn reference_closure_trends() {
     let theta = |f: &dyn Fn(&mut StageSpec)| {
         let mut s = baseline();
         f(&mut s);
-        run_stage(&s).unwrap().summary.theta_final_deg
+        run_stage(&s).unwrap().summary.theta_final_deg()
     };
     let by_f: Vec<f64> = [2500.0, 3000.0, 3500.0]
         .iter()

@@ -29,7 +29,7 @@ const KEYS: [(&str, Pick, PickSummary); 5] = [
     (
         "q",
         |s| s.state.q_rad_s.abs().to_degrees(),
-        |s| s.q_max_deg_s,
+        |s| s.q_max_deg_s(),
     ),
     ("p1", |s| s.forces.p1_n, |s| s.p1_max_n),
     (

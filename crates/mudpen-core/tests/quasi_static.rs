@@ -42,11 +42,11 @@ fn quasi_static_rotation_matches_the_inertial_model() {
         let mut qs = spec(f, soil, a);
         qs.constants.rotation_model = RotationModel::QuasiStatic;
         let quick = stage_summary(&qs).unwrap();
-        let d_theta = (quick.theta_final_deg - full.theta_final_deg).abs();
+        let d_theta = (quick.theta_final_deg() - full.theta_final_deg()).abs();
         let d_x = (quick.x_final_m - full.x_final_m).abs() / full.x_final_m;
         eprintln!(
             "F {f} {soil} pi/{a}: theta {:.5} vs {:.5} deg (diff {d_theta:.2e}), x rel diff {d_x:.2e}; steps {} vs {}",
-            quick.theta_final_deg, full.theta_final_deg, quick.solver.steps, full.solver.steps
+            quick.theta_final_deg(), full.theta_final_deg(), quick.solver.steps, full.solver.steps
         );
         worst = worst.max(d_theta);
         assert!(d_x < 5e-4, "x differs by {d_x:e}");

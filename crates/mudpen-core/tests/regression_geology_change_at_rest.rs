@@ -14,9 +14,9 @@ fn rest_after_the_last_change_is_equilibrium() {
     spec.seabed = Seabed::uniform(Soil::preset("paper-a").unwrap())
         .with_change(3.0, Soil::preset("hard").unwrap());
     let run = run_stage(&spec).unwrap();
-    assert_eq!(run.summary.end_reason, "equilibrium");
+    assert_eq!(run.summary.end_reason.label(), "equilibrium");
     assert_eq!(run.summary.t_end_s, 3.0);
     // and the stage state did not move while at rest
     let base = run_stage(&StageSpec::paper_baseline()).unwrap().summary;
-    assert_eq!(run.summary.theta_final_deg, base.theta_final_deg);
+    assert_eq!(run.summary.theta_final_deg(), base.theta_final_deg());
 }

@@ -20,7 +20,7 @@ fn a_bit_rising_through_the_seabed_ends_surfaced() {
         spec.initial_depth_m = 0.05;
         spec.depth_gradient = [0.0, -1.0];
         let s = stage_summary(&spec).unwrap();
-        assert_eq!(s.end_reason, "surfaced", "{engine:?}: {s:?}");
+        assert_eq!(s.end_reason.label(), "surfaced", "{engine:?}: {s:?}");
         assert!(
             s.depth_final_m.abs() < 1e-9,
             "{engine:?}: {}",
@@ -34,7 +34,7 @@ fn a_bit_rising_through_the_seabed_ends_surfaced() {
         // and starting on the seabed, it surfaces at the first step
         spec.initial_depth_m = 0.0;
         let s = stage_summary(&spec).unwrap();
-        assert_eq!(s.end_reason, "surfaced", "{engine:?} from H0 = 0");
+        assert_eq!(s.end_reason.label(), "surfaced", "{engine:?} from H0 = 0");
     }
 }
 
@@ -47,14 +47,15 @@ fn absurd_propulsion_never_ends_in_equilibrium() {
             match stage_summary(&spec) {
                 Ok(s) => {
                     assert!(
-                        s.end_reason == "surfaced" || s.end_reason == "deflection_limit",
+                        s.end_reason.label() == "surfaced"
+                            || s.end_reason.label() == "deflection_limit",
                         "{engine:?} F = {f}: {}",
-                        s.end_reason
+                        s.end_reason.label()
                     );
                     assert!(
-                        s.theta_final_deg.abs() <= MAX_DEFLECTION_RAD.to_degrees() + 1e-6,
+                        s.theta_final_deg().abs() <= MAX_DEFLECTION_RAD.to_degrees() + 1e-6,
                         "{engine:?} F = {f}: θ = {}",
-                        s.theta_final_deg
+                        s.theta_final_deg()
                     );
                 }
                 Err(e) => panic!("{engine:?} F = {f}: {e}"),

@@ -37,10 +37,10 @@ fn check(name: &str, got: &Summary, e: &Expected, rel: f64) {
         ("x_final_m", got.x_final_m, e.x),
         ("z_final_m", got.z_final_m, e.z),
         ("s_final_m", got.s_final_m, e.s),
-        ("theta_final_deg", got.theta_final_deg, e.theta),
+        ("theta_final_deg", got.theta_final_deg(), e.theta),
         ("v_xi_max_m_s", got.v_xi_max_m_s, e.vxi),
         ("v_zeta_max_m_s", got.v_zeta_max_m_s, e.vzeta),
-        ("q_max_deg_s", got.q_max_deg_s, e.q),
+        ("q_max_deg_s", got.q_max_deg_s(), e.q),
         ("p1_initial_n", got.p1_initial_n, e.p1i),
         ("p1_max_n", got.p1_max_n, e.p1m),
         ("p2_max_n", got.p2_max_n, e.p2m),
@@ -64,7 +64,11 @@ fn check(name: &str, got: &Summary, e: &Expected, rel: f64) {
         Some(0.0),
         "{name}: rotation starts at t = 0"
     );
-    assert_eq!(got.end_reason, "equilibrium", "{name}: both DOFs end stuck");
+    assert_eq!(
+        got.end_reason.label(),
+        "equilibrium",
+        "{name}: both DOFs end stuck"
+    );
 }
 
 /// docs/model.md asks for 4 significant digits (V2: 3). The reference values are printed to 6 (V2:

@@ -65,8 +65,8 @@ pub use bound::Bounds;
 use nalgebra::Vector3;
 
 use crate::bore::{
-    entry_pose, stage_bend_curvature, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation,
-    Surfacing, ValidBoreSpec,
+    stage_bend_curvature, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, Surfacing,
+    ValidBoreSpec,
 };
 use crate::error::{ParamError, StageError};
 
@@ -679,21 +679,88 @@ pub fn assess(w: &WreckSpec, schedule: &[BoreStage], run: &BoreRun) -> Assessmen
     }
 }
 
-/// Plans a schedule for `w` from its entry (see the module doc).
+/// A [`WreckSpec`] whose every input passed [`WreckSpec::validate`], with its bore validated
+/// once as a [`ValidBoreSpec`].
+///
+/// The only way to get one is [`ValidWreckSpec::new`] (or `TryFrom<WreckSpec>`). Its plans
+/// ([`ValidWreckSpec::plan`], [`ValidWreckSpec::plan_from`]) and replays
+/// ([`ValidWreckSpec::replay`]) check nothing again. It reads as a [`WreckSpec`] (`Deref`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidWreckSpec {
+    spec: WreckSpec,
+    bore: ValidBoreSpec,
+}
+
+impl ValidWreckSpec {
+    /// Validates `spec` ([`WreckSpec::validate`]: the bore, then the rest).
+    pub fn new(spec: WreckSpec) -> Result<Self, ParamError> {
+        let bore = ValidBoreSpec::new(spec.bore.clone())?;
+        spec.validate_job()?;
+        Ok(Self { spec, bore })
+    }
+
+    /// The validated job.
+    pub fn spec(&self) -> &WreckSpec {
+        &self.spec
+    }
+
+    /// The validated bore.
+    pub fn bore(&self) -> &ValidBoreSpec {
+        &self.bore
+    }
+
+    /// The job, for changing and validating again.
+    pub fn into_inner(self) -> WreckSpec {
+        self.spec
+    }
+
+    /// Plans a schedule from the entry (see the module doc).
+    pub fn plan(&self) -> Result<Plan, StageError> {
+        self.plan_from(&self.bore.entry_pose(), self.spec.max_stages)
+    }
+
+    /// Plans the rest of the job from `start` (a position fix), with at most `max_stages`
+    /// stages. The returned run starts at `start`; MD continues from `start.md_m`.
+    pub fn plan_from(&self, start: &BitPose, max_stages: usize) -> Result<Plan, StageError> {
+        let judge = WreckSpec {
+            max_stages,
+            ..self.spec.clone()
+        };
+        search::run(&judge, &self.bore, start)
+    }
+
+    /// Simulates `schedule` with dense stations and assesses it ([`BoreReport::assess`]).
+    pub fn replay(&self, schedule: &[BoreStage]) -> Result<BoreReport, StageError> {
+        let run = self.bore.run(schedule, crate::bore::Detail::Stations)?;
+        Ok(BoreReport::assess(&self.spec, schedule.to_vec(), run))
+    }
+}
+
+impl std::ops::Deref for ValidWreckSpec {
+    type Target = WreckSpec;
+    fn deref(&self) -> &WreckSpec {
+        &self.spec
+    }
+}
+
+impl TryFrom<WreckSpec> for ValidWreckSpec {
+    type Error = ParamError;
+    fn try_from(spec: WreckSpec) -> Result<Self, ParamError> {
+        Self::new(spec)
+    }
+}
+
+/// Plans a schedule for `w` from its entry (see the module doc). Validates `w` first: a
+/// caller that plans more than once validates it once instead, as a [`ValidWreckSpec`].
 pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
-    plan_from(w, &entry_pose(&w.bore), w.max_stages)
+    ValidWreckSpec::new(w.clone())?.plan()
 }
 
 /// Plans the rest of a job from `start` (a position fix), with at most `max_stages` stages.
-/// The returned run starts at `start`; MD continues from `start.md_m`.
+/// The returned run starts at `start`; MD continues from `start.md_m`. Validates `w` first
+/// (see [`plan`]).
 pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Plan, StageError> {
-    let bore = ValidBoreSpec::new(w.bore.clone())?;
-    w.validate_job()?;
-    let judge = WreckSpec {
-        max_stages,
-        ..w.clone()
-    };
-    search::run(&judge, &bore, start)
+    ValidWreckSpec::new(w.clone())?.plan_from(start, max_stages)
 }
 
 /// The schedule as drilled by `run`: the stages after the surfacing one dropped, and a drill

@@ -80,7 +80,7 @@ impl ResponseTable {
             let (mut st, _, _) = self.bore.steer_stage(&pose, tf, f);
             st.set_output_grid(OutputGrid::None);
             let s = st.summary()?;
-            row.push((s.theta_final_deg.to_radians(), s.s_final_m));
+            row.push((s.theta_final_deg().to_radians(), s.s_final_m));
         }
         self.cells
             .lock()

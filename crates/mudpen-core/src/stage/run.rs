@@ -54,8 +54,8 @@ impl StageObserver for Recorder {
 /// ```
 /// use mudpen_core::stage::{run_stage, StageSpec};
 /// let run = run_stage(&StageSpec::paper_baseline()).unwrap();
-/// assert_eq!(run.summary.end_reason, "equilibrium");
-/// assert!(run.summary.theta_final_deg > 5.0);
+/// assert_eq!(run.summary.end_reason.label(), "equilibrium");
+/// assert!(run.summary.theta_final_deg() > 5.0);
 /// ```
 pub fn run_stage(spec: &StageSpec) -> Result<StageRun, StageError> {
     spec.validate()?;

@@ -237,7 +237,7 @@ impl StageSpec {
 /// ```
 /// use mudpen_core::stage::{StageSpec, ValidStageSpec};
 /// let valid = ValidStageSpec::new(StageSpec::paper_baseline()).unwrap();
-/// assert_eq!(valid.run().unwrap().summary.end_reason, "equilibrium");
+/// assert_eq!(valid.run().unwrap().summary.end_reason.label(), "equilibrium");
 /// let mut bad = StageSpec::paper_baseline();
 /// bad.propulsion_n = -1.0;
 /// assert_eq!(ValidStageSpec::new(bad).unwrap_err().name, "stage.propulsion_n");

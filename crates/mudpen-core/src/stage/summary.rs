@@ -1,13 +1,17 @@
 //! The stage summary of docs/model.md §9, accumulated from samples and events without storing them.
 //!
+//! The summary holds typed values: angles in radians, the end reason as an [`EndReason`], and
+//! `Option`s for times that may never happen. The JSON shape of `summary.json` (degrees, the
+//! `end_reason` strings) is the I/O layer's job.
+//!
 //! Maxima are found by the simulator on the integrator's dense output, including the partial
 //! step that ends at an event (see [`crate::stage::Peaks`]), and are never extrapolated; the
 //! builder takes the larger of those and of the samples it sees.
 
-use super::spec::{EventKind, Sample, StageEvent, StageObserver, StageOutcome};
+use super::spec::{EndReason, EventKind, Sample, StageEvent, StageObserver, StageOutcome};
 use crate::dynamics::DofMode;
 
-/// Solver statistics as reported in `summary.json`.
+/// Solver statistics of a stage summary (reported in `summary.json`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SolverCounts {
@@ -19,9 +23,10 @@ pub struct SolverCounts {
     pub events: usize,
 }
 
-/// The summary of one stage (docs/model.md §9 `summary.json`).
+/// The summary of one stage (docs/model.md §9), in typed values: SI units with angles in
+/// radians, and an [`EndReason`]. [`Summary::theta_final_deg`] and [`Summary::q_max_deg_s`]
+/// give the two angles in the degrees that `summary.json` reports.
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Summary {
     /// Final ξ, m.
     pub x_final_m: f64,
@@ -29,16 +34,16 @@ pub struct Summary {
     pub z_final_m: f64,
     /// Final translation S, m.
     pub s_final_m: f64,
-    /// Final deflection θ, degrees.
-    pub theta_final_deg: f64,
+    /// Final deflection θ, rad.
+    pub theta_final_rad: f64,
     /// Final depth below the seabed, m.
     pub depth_final_m: f64,
     /// max |ξ̇|, m/s.
     pub v_xi_max_m_s: f64,
     /// max |ζ̇|, m/s.
     pub v_zeta_max_m_s: f64,
-    /// max |q|, deg/s.
-    pub q_max_deg_s: f64,
+    /// max |q|, rad/s.
+    pub q_max_rad_s: f64,
     /// P1 at t = 0, N.
     pub p1_initial_n: f64,
     /// max P1, N.
@@ -61,11 +66,22 @@ pub struct Summary {
     pub t_rotation_stop_s: Option<f64>,
     /// End time, s.
     pub t_end_s: f64,
-    /// `equilibrium`, `time_limit`, `surfaced` or `deflection_limit`
-    /// (see [`crate::stage::EndReason`]).
-    pub end_reason: String,
+    /// Why the stage ended.
+    pub end_reason: EndReason,
     /// Solver statistics.
     pub solver: SolverCounts,
+}
+
+impl Summary {
+    /// Final deflection θ, degrees.
+    pub fn theta_final_deg(&self) -> f64 {
+        self.theta_final_rad.to_degrees()
+    }
+
+    /// max |q|, deg/s.
+    pub fn q_max_deg_s(&self) -> f64 {
+        self.q_max_rad_s.to_degrees()
+    }
 }
 
 /// Running maximum of |f| over the samples.
@@ -143,11 +159,11 @@ impl SummaryBuilder {
             x_final_m: f.state.xi_m,
             z_final_m: f.state.zeta_m,
             s_final_m: f.state.s_m,
-            theta_final_deg: f.state.theta_rad.to_degrees(),
+            theta_final_rad: f.state.theta_rad,
             depth_final_m: f.depth_m,
             v_xi_max_m_s: self.v_xi.value(pk.v_xi_m_s),
             v_zeta_max_m_s: self.v_zeta.value(pk.v_zeta_m_s),
-            q_max_deg_s: self.q.value(pk.q_rad_s).to_degrees(),
+            q_max_rad_s: self.q.value(pk.q_rad_s),
             p1_initial_n: self.p1_initial.unwrap_or(f.forces.p1_n),
             p1_max_n: self.p[0].value(pk.p_n[0]),
             p2_max_n: self.p[1].value(pk.p_n[1]),
@@ -159,7 +175,7 @@ impl SummaryBuilder {
             t_rotation_start_s: self.t_rotation_start,
             t_rotation_stop_s: self.t_rotation_stop,
             t_end_s: f.t_s,
-            end_reason: outcome.end_reason.label().to_string(),
+            end_reason: outcome.end_reason,
             solver: SolverCounts {
                 steps: outcome.stats.steps,
                 rhs_evals: outcome.stats.rhs_evals,
