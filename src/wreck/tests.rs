@@ -605,3 +605,40 @@ fn a_missing_column_is_named() {
         assert!(e.contains(&format!("missing column `{missing}`")), "{e}");
     }
 }
+
+/// The parse carries a `ValidWreckSpec`: it holds the parsed job unchanged, and building one
+/// from a broken job fails with exactly the error of `WreckSpec::validate`, on a seeded family
+/// of single-field breakages.
+#[test]
+fn parse_returns_a_valid_wreck_spec_with_validates_errors() {
+    let w = parse_wreck(MINIMAL).unwrap();
+    let spec = w.spec.spec().clone();
+    assert_eq!(spec.validate(), Ok(()));
+    assert_eq!(&ValidWreckSpec::new(spec.clone()).unwrap(), &w.spec);
+    assert_eq!(w.spec.bore().spec(), &spec.bore);
+    let mut seed = 11u64;
+    for i in 0..40 {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let bad = [f64::NAN, -1.0, 0.0, f64::INFINITY][(seed >> 60) as usize % 4];
+        let mut s = spec.clone();
+        match i % 8 {
+            0 => s.exit_tolerance_m = bad,
+            1 => s.min_bend_radius_m = bad,
+            2 => s.bend_window_m = bad,
+            3 => s.propulsion_max_n = bad,
+            4 => s.clearance_m = if bad == 0.0 { -0.5 } else { bad },
+            5 => s.exit_m.x = f64::NAN,
+            6 => s.max_stages = 0,
+            _ => s.bore.entry_inc_rad = f64::NAN,
+        }
+        // compared as text: a NaN value never equals itself
+        let want = s.validate().unwrap_err().to_string();
+        assert_eq!(
+            ValidWreckSpec::new(s).unwrap_err().to_string(),
+            want,
+            "case {i}"
+        );
+    }
+}
