@@ -685,7 +685,7 @@ pub fn assess(w: &WreckSpec, schedule: &[BoreStage], run: &BoreRun) -> Assessmen
 /// The only way to get one is [`ValidWreckSpec::new`] (or `TryFrom<WreckSpec>`). Its plans
 /// ([`ValidWreckSpec::plan`], [`ValidWreckSpec::plan_from`]) and replays
 /// ([`ValidWreckSpec::replay`]) check nothing again. It reads as a [`WreckSpec`] (`Deref`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct ValidWreckSpec {
     spec: WreckSpec,
     bore: ValidBoreSpec,
@@ -733,6 +733,14 @@ impl ValidWreckSpec {
     pub fn replay(&self, schedule: &[BoreStage]) -> Result<BoreReport, StageError> {
         let run = self.bore.run(schedule, crate::bore::Detail::Stations)?;
         Ok(BoreReport::assess(&self.spec, schedule.to_vec(), run))
+    }
+}
+
+/// Prints as the [`WreckSpec`] it holds: the validated bore is derived from it, and a
+/// fingerprint taken of the inputs' `Debug` text stays that of the inputs.
+impl std::fmt::Debug for ValidWreckSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.spec.fmt(f)
     }
 }
 
