@@ -642,3 +642,11 @@ fn parse_returns_a_valid_wreck_spec_with_validates_errors() {
         );
     }
 }
+
+/// A `ValidWreckSpec` prints as its `WreckSpec`: the ensemble fingerprint (the `Debug` text of
+/// the inputs) of a bore ensemble does not change with the validated wrapper.
+#[test]
+fn a_valid_wreck_spec_prints_as_its_spec() {
+    let w = parse_wreck(MINIMAL).unwrap();
+    assert_eq!(format!("{:?}", w.spec), format!("{:?}", w.spec.spec()));
+}
