@@ -23,6 +23,7 @@ fn options(feasible: bool) -> Vec<GeneratorOptions> {
     let shipped = load_wreck(Path::new("examples/wreck-box-22m.toml"))
         .expect("the box example loads")
         .spec
+        .into_inner()
         .bore;
     let mut out = Vec::new();
     for seabed in [SeabedKind::Uniform, SeabedKind::Layered] {

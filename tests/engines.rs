@@ -67,7 +67,7 @@ fn wreck_plans_agree_on_both_engines() {
         "examples/wreck-layered.toml",
         "examples/wreck-infeasible.toml",
     ] {
-        let mut w = load_wreck(Path::new(ex)).unwrap().spec;
+        let mut w = load_wreck(Path::new(ex)).unwrap().spec.into_inner();
         w.bore.solver.engine = Engine::Diffsol;
         let d = plan(&w).unwrap();
         w.bore.solver.engine = Engine::Native;

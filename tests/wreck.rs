@@ -578,7 +578,7 @@ use mudpen::core::planner::plan;
 /// The generator options of the family: the shipped calibrated constants (from the box
 /// example's include) and the V1 constants, each on uniform and layered seabeds.
 fn family_options(feasible: bool) -> Vec<(&'static str, GeneratorOptions)> {
-    let shipped = load_wreck(Path::new(BOX)).unwrap().spec.bore;
+    let shipped = load_wreck(Path::new(BOX)).unwrap().spec.into_inner().bore;
     let mut out = Vec::new();
     for (names, seabed) in [
         (["V1 uniform", "shipped uniform"], SeabedKind::Uniform),

@@ -1,7 +1,7 @@
 //! Unit tests of the wreck file, the schedule CSV and the output renderers.
 
 use super::*;
-use mudpen_core::bore::{entry_pose, DOWN};
+use mudpen_core::bore::{entry_pose, run_bore, Detail, DOWN};
 use std::f64::consts::PI;
 
 /// A minimal valid wreck file (no include); tests replace lines.

@@ -684,7 +684,8 @@ impl StageRun {
     /// ``summary.json``'s bytes, the CLI's.
     fn summary_json<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let bytes =
-            mudpen::output::json_bytes(&self.run.summary).map_err(|e| command_err(py, &e))?;
+            mudpen::output::json_bytes(&mudpen::output::SummaryJson::from(&self.run.summary))
+                .map_err(|e| command_err(py, &e))?;
         Ok(PyBytes::new(py, &bytes))
     }
 
