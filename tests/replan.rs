@@ -325,3 +325,18 @@ spacing_levels = 2
         assert!(header.contains(c), "{header}");
     }
 }
+
+/// The survey is read by header name: a missing required column is named.
+#[test]
+fn a_missing_survey_column_is_named() {
+    for (missing, header) in [
+        ("md_m", "inc_deg,azi_deg\n"),
+        ("inc_deg", "md_m,azi_deg\n"),
+        ("azi_deg", "inc_deg,md_m\n"),
+    ] {
+        let e = mudpen::replan::parse_survey(header)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&format!("missing column `{missing}`")), "{e}");
+    }
+}

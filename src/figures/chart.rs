@@ -138,7 +138,7 @@ pub fn line_chart(chart: &LineChart) -> Result<String, PlotError> {
 
 /// Legend texts: labels as given on a one-item figure, `"{fallback} N"` for empty labels when
 /// there are several items.
-pub(super) fn legend_labels<'a>(
+pub(crate) fn legend_labels<'a>(
     labels: impl ExactSizeIterator<Item = &'a str>,
     fallback: &str,
 ) -> Vec<String> {
@@ -156,7 +156,7 @@ pub(super) fn legend_labels<'a>(
 }
 
 /// Titles, axis options and legend of a figure.
-pub(super) struct Frame<'a> {
+pub(crate) struct Frame<'a> {
     pub(super) title: &'a str,
     pub(super) x_label: &'a str,
     pub(super) y_label: &'a str,
@@ -171,7 +171,7 @@ pub(super) struct Frame<'a> {
 
 /// The finite data extent seen so far.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub(super) struct Bounds {
+pub(crate) struct Bounds {
     pub(super) x: Option<(f64, f64)>,
     pub(super) y: Option<(f64, f64)>,
 }
@@ -200,13 +200,13 @@ impl Bounds {
 
 /// Axis ranges (min < max, both finite) ready for plotters.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Ranges {
+pub(crate) struct Ranges {
     pub(super) x: (f64, f64),
     pub(super) y: (f64, f64),
 }
 
 /// Widens a degenerate (empty or zero-width) range and adds `pad` of the span on each side.
-pub(super) fn axis_range(
+pub(crate) fn axis_range(
     figure: &str,
     axis: &'static str,
     data: Option<(f64, f64)>,
@@ -237,7 +237,7 @@ pub(super) fn axis_range(
 
 /// Grows one of the ranges about its centre so that a data unit has the same pixel length on
 /// both axes of a `plot_px` plotting area.
-pub(super) fn equalize(r: Ranges, plot_px: (u32, u32)) -> Ranges {
+pub(crate) fn equalize(r: Ranges, plot_px: (u32, u32)) -> Ranges {
     let (w, h) = (f64::from(plot_px.0.max(1)), f64::from(plot_px.1.max(1)));
     let per_px = ((r.x.1 - r.x.0) / w).max((r.y.1 - r.y.0) / h);
     let grow = |(lo, hi): (f64, f64), span: f64| {
@@ -256,7 +256,7 @@ pub(super) fn equalize(r: Ranges, plot_px: (u32, u32)) -> Ranges {
 }
 
 /// Formats a tick value with a precision suited to the axis span.
-pub(super) fn tick_label(v: f64, span: f64) -> String {
+pub(crate) fn tick_label(v: f64, span: f64) -> String {
     let step = span / 10.0;
     if !(v.is_finite() && step.is_finite() && step > 0.0) {
         return String::new();
@@ -285,7 +285,7 @@ pub(super) fn tick_label(v: f64, span: f64) -> String {
 }
 
 /// The plotting-area pixel box of a legend of `size_px` in `corner` (0 UR, 1 UL, 2 LR, 3 LL).
-pub(super) fn legend_box(corner: usize, size_px: (f64, f64), plot_px: (f64, f64)) -> [f64; 4] {
+pub(crate) fn legend_box(corner: usize, size_px: (f64, f64), plot_px: (f64, f64)) -> [f64; 4] {
     let x0 = if corner % 2 == 0 {
         plot_px.0 - size_px.0 - LEGEND_OFFSET_PX
     } else {
@@ -301,7 +301,7 @@ pub(super) fn legend_box(corner: usize, size_px: (f64, f64), plot_px: (f64, f64)
 
 /// Samples of the obstacle polylines, in plotting-area pixels, that fall in each legend corner
 /// box (0 UR, 1 UL, 2 LR, 3 LL), with a few pixels of clearance.
-pub(super) fn corner_hits(
+pub(crate) fn corner_hits(
     frame: &Frame,
     r: &Ranges,
     plot_px: (f64, f64),
@@ -348,12 +348,12 @@ pub(super) fn corner_hits(
 }
 
 /// The legend text style.
-pub(super) fn legend_style() -> TextStyle<'static> {
+pub(crate) fn legend_style() -> TextStyle<'static> {
     (FONT, LEGEND_SIZE).into_font().color(&TEXT_COLOUR)
 }
 
 /// The legend box size, px, as plotters will lay it out.
-pub(super) fn legend_size_px(labels: &[String]) -> (f64, f64) {
+pub(crate) fn legend_size_px(labels: &[String]) -> (f64, f64) {
     let style = legend_style();
     let mut text = MultiLineText::<(i32, i32), &str>::new((0, 0), &style);
     for l in labels {
@@ -365,20 +365,20 @@ pub(super) fn legend_size_px(labels: &[String]) -> (f64, f64) {
     (f64::from(w + LEGEND_SWATCH_PX as i32 + m), f64::from(h + m))
 }
 
-pub(super) type Ctx<'a, 'b> =
+pub(crate) type Ctx<'a, 'b> =
     ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
-pub(super) type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
+pub(crate) type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
 
 /// A curve counts as lying on another when this fraction of its points is within
 /// [`OVERLAP_TOLERANCE`] of it.
-pub(super) const OVERLAP_FRACTION: f64 = 0.95;
+pub(crate) const OVERLAP_FRACTION: f64 = 0.95;
 /// Distance, in units of the axis spans, under which a point lies on a curve (about 2 px).
-pub(super) const OVERLAP_TOLERANCE: f64 = 0.004;
+pub(crate) const OVERLAP_TOLERANCE: f64 = 0.004;
 
 /// Appends a note to the label of every curve drawn on top of another over its whole length,
 /// so that the legend says why a case seems to be missing: "(coincides with X)" when the two
 /// lie on each other (on the later of the two), "(lies on X)" when this one is a part of X.
-pub(super) fn with_overlap_notes(
+pub(crate) fn with_overlap_notes(
     labels: Vec<String>,
     paths: &[&[(f64, f64)]],
     bounds: &Bounds,
@@ -438,7 +438,7 @@ pub(super) fn with_overlap_notes(
 /// Draws one series as lines broken at non-finite points, in its dash pattern, with its
 /// markers; isolated points become dots. The first drawn piece carries the legend entry (also
 /// when the series has no finite point).
-pub(super) fn draw_polyline(
+pub(crate) fn draw_polyline(
     ctx: &mut Ctx<'_, '_>,
     points: &[(f64, f64)],
     label: &str,
@@ -484,7 +484,7 @@ pub(super) fn draw_polyline(
 
 /// Lays out the figure (title, mesh, axes), lets `draw` add the content, adds the legend and a
 /// frame, and returns the SVG text.
-pub(super) fn render<F>(frame: &Frame, bounds: Bounds, draw: F) -> Result<String, PlotError>
+pub(crate) fn render<F>(frame: &Frame, bounds: Bounds, draw: F) -> Result<String, PlotError>
 where
     F: FnOnce(&mut Ctx<'_, '_>) -> DrawResult,
 {

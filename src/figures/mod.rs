@@ -29,12 +29,10 @@
 
 pub mod bands;
 pub mod chart;
-pub mod paper;
 pub mod sensitivity;
 pub mod stage;
 pub(crate) mod style;
 pub mod theme;
-pub mod wreck;
 
 pub use bands::{band_chart, BandPanel, BandPoint};
 pub use chart::{line_chart, LineChart, PlotError, Series};

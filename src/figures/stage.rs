@@ -234,7 +234,7 @@ pub fn stage_figures(
 }
 
 /// `n` times evenly spaced from the first to the last finite sample time.
-pub(super) fn even_times(traj: &[Sample], n: usize) -> Vec<f64> {
+pub(crate) fn even_times(traj: &[Sample], n: usize) -> Vec<f64> {
     let mut finite = traj.iter().map(|s| s.t_s).filter(|t| t.is_finite());
     let Some(t0) = finite.next() else {
         return Vec::new();
@@ -278,7 +278,7 @@ pub(crate) fn poses_at_times(traj: &[Sample], times: &[f64]) -> Vec<Pose> {
 }
 
 /// The drawn geometry of one pose, in (ξ, ζ) data coordinates.
-pub(super) struct Outline {
+pub(crate) struct Outline {
     /// G.
     pub(super) g: (f64, f64),
     /// Body corners: rear-upper, front-upper, front-lower, rear-lower ("upper" for θ = 0).
@@ -330,7 +330,7 @@ impl Outline {
 /// Draws the pose labels just beyond the plate tips, along the plate trace. A label that would
 /// overlap one already placed is pushed further out (with a thin leader line to its tip), and
 /// every label is kept inside the plotting area.
-pub(super) fn draw_pose_labels(ctx: &mut Ctx<'_, '_>, outlines: &[Vec<Outline>]) -> DrawResult {
+pub(crate) fn draw_pose_labels(ctx: &mut Ctx<'_, '_>, outlines: &[Vec<Outline>]) -> DrawResult {
     const GAP_PX: f64 = 4.0;
     let area = ctx.plotting_area().strip_coord_spec();
     let base = area.get_base_pixel();

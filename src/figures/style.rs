@@ -12,7 +12,7 @@ use super::theme::*;
 /// readable in grey). The first series of a figure is solid; a figure with one series has no
 /// markers.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct SeriesStyle {
+pub(crate) struct SeriesStyle {
     /// (dash, gap) lengths in px; `None` is a solid line.
     pub(super) dash: Option<(u32, u32)>,
     /// Marker shape, `None` for no markers.
@@ -24,7 +24,7 @@ pub(super) struct SeriesStyle {
 
 /// Marker shapes, in the order the series of a figure take them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum MarkerShape {
+pub(crate) enum MarkerShape {
     Circle,
     Triangle,
     Square,
@@ -33,14 +33,14 @@ pub(super) enum MarkerShape {
 }
 
 /// Dash patterns, in the order the series of a figure take them.
-pub(super) const DASHES: [Option<(u32, u32)>; 5] = [
+pub(crate) const DASHES: [Option<(u32, u32)>; 5] = [
     None,
     Some((10, 5)),
     Some((3, 4)),
     Some((16, 5)),
     Some((7, 3)),
 ];
-pub(super) const MARKERS: [MarkerShape; 5] = [
+pub(crate) const MARKERS: [MarkerShape; 5] = [
     MarkerShape::Circle,
     MarkerShape::Triangle,
     MarkerShape::Square,
@@ -48,9 +48,9 @@ pub(super) const MARKERS: [MarkerShape; 5] = [
     MarkerShape::Diamond,
 ];
 /// Markers per curve, spread evenly along its length on screen.
-pub(super) const MARKERS_PER_SERIES: usize = 8;
+pub(crate) const MARKERS_PER_SERIES: usize = 8;
 /// Marker half-size, px.
-pub(super) const MARKER_PX: i32 = 4;
+pub(crate) const MARKER_PX: i32 = 4;
 
 impl SeriesStyle {
     /// The style of series `i` of `n`.
@@ -71,7 +71,7 @@ impl SeriesStyle {
 }
 
 /// Draws a marker centred on `(x, y)` (backend pixels).
-pub(super) fn draw_marker<DB: DrawingBackend>(
+pub(crate) fn draw_marker<DB: DrawingBackend>(
     backend: &mut DB,
     (x, y): BackendCoord,
     shape: MarkerShape,
@@ -104,7 +104,7 @@ pub(super) fn draw_marker<DB: DrawingBackend>(
 }
 
 /// A marker at a data point.
-pub(super) struct Marker {
+pub(crate) struct Marker {
     pub(super) at: (f64, f64),
     pub(super) shape: MarkerShape,
     pub(super) colour: RGBColor,
@@ -133,7 +133,7 @@ impl<DB: DrawingBackend> Drawable<DB> for Marker {
 }
 
 /// The legend swatch of a series: its line, with its dash pattern, and its marker.
-pub(super) struct Swatch {
+pub(crate) struct Swatch {
     pub(super) at: BackendCoord,
     pub(super) style: SeriesStyle,
     pub(super) colour: RGBColor,
@@ -179,7 +179,7 @@ impl<DB: DrawingBackend> Drawable<DB> for Swatch {
 
 /// Indices of `MARKERS_PER_SERIES` points spread evenly along the polyline's length, measured
 /// in units of the axis spans (so, on screen, up to the aspect ratio), shifted by `phase`.
-pub(super) fn marker_points(
+pub(crate) fn marker_points(
     points: &[(f64, f64)],
     spans: (f64, f64),
     phase: f64,
@@ -189,7 +189,7 @@ pub(super) fn marker_points(
 
 /// `count` points spread evenly along the polyline's length (in units of the axis spans),
 /// shifted by `phase` of the spacing; each is the first vertex at or past its arc length.
-pub(super) fn along_length(
+pub(crate) fn along_length(
     points: &[(f64, f64)],
     spans: (f64, f64),
     phase: f64,
@@ -230,7 +230,7 @@ pub(super) fn along_length(
 }
 
 /// Distance from `p` to the polyline `line`, in units of the axis spans.
-pub(super) fn distance_to_polyline(p: (f64, f64), line: &[(f64, f64)], spans: (f64, f64)) -> f64 {
+pub(crate) fn distance_to_polyline(p: (f64, f64), line: &[(f64, f64)], spans: (f64, f64)) -> f64 {
     let (sx, sy) = (
         spans.0.max(f64::MIN_POSITIVE),
         spans.1.max(f64::MIN_POSITIVE),

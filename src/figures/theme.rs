@@ -6,29 +6,29 @@
 use plotters::prelude::*;
 
 /// Figure size, px.
-pub(super) const SIZE_PX: (u32, u32) = (800, 500);
+pub(crate) const SIZE_PX: (u32, u32) = (800, 500);
 /// Font family of all text; resolved by the SVG viewer.
-pub(super) const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 /// Font sizes in plotters units (plotters' SVG backend writes `font-size` = size / 1.24).
-pub(super) const TITLE_SIZE: f64 = 27.0;
-pub(super) const AXIS_DESC_SIZE: f64 = 20.0;
-pub(super) const TICK_SIZE: f64 = 17.0;
-pub(super) const LEGEND_SIZE: f64 = 17.0;
-pub(super) const POSE_LABEL_SIZE: f64 = 18.0;
+pub(crate) const TITLE_SIZE: f64 = 27.0;
+pub(crate) const AXIS_DESC_SIZE: f64 = 20.0;
+pub(crate) const TICK_SIZE: f64 = 17.0;
+pub(crate) const LEGEND_SIZE: f64 = 17.0;
+pub(crate) const POSE_LABEL_SIZE: f64 = 18.0;
 /// Legend box: inner margin and the width reserved for the line swatch, px.
-pub(super) const LEGEND_MARGIN_PX: u32 = 10;
-pub(super) const LEGEND_SWATCH_PX: u32 = 34;
+pub(crate) const LEGEND_MARGIN_PX: u32 = 10;
+pub(crate) const LEGEND_SWATCH_PX: u32 = 34;
 /// Distance of the legend box from the plot frame, px (fixed by plotters).
-pub(super) const LEGEND_OFFSET_PX: f64 = 5.0;
+pub(crate) const LEGEND_OFFSET_PX: f64 = 5.0;
 /// Fraction of the data span added on each side of the value axes.
-pub(super) const PAD_FRACTION: f64 = 0.05;
+pub(crate) const PAD_FRACTION: f64 = 0.05;
 /// Body length of the drawn bit as a multiple of the plate length L (schematic).
-pub(super) const BODY_LENGTH_PER_PLATE: f64 = 2.5;
+pub(crate) const BODY_LENGTH_PER_PLATE: f64 = 2.5;
 /// Body width of the drawn bit as a multiple of the plate length L (schematic).
-pub(super) const BODY_WIDTH_PER_PLATE: f64 = 0.25;
+pub(crate) const BODY_WIDTH_PER_PLATE: f64 = 0.25;
 
 /// A colour-blind-tolerant categorical palette (the "category10" set); series cycle through it.
-pub(super) const PALETTE: [RGBColor; 10] = [
+pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -40,23 +40,23 @@ pub(super) const PALETTE: [RGBColor; 10] = [
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
 ];
-pub(super) const TEXT_COLOUR: RGBColor = RGBColor(20, 20, 20);
-pub(super) const AXIS_COLOUR: RGBColor = RGBColor(85, 85, 85);
-pub(super) const MESH_BOLD: RGBColor = RGBColor(220, 220, 220);
-pub(super) const MESH_LIGHT: RGBColor = RGBColor(242, 242, 242);
-pub(super) const LEGEND_BORDER: RGBColor = RGBColor(190, 190, 190);
-pub(super) const PLATE_COLOUR: RGBColor = RGBColor(40, 40, 40);
+pub(crate) const TEXT_COLOUR: RGBColor = RGBColor(20, 20, 20);
+pub(crate) const AXIS_COLOUR: RGBColor = RGBColor(85, 85, 85);
+pub(crate) const MESH_BOLD: RGBColor = RGBColor(220, 220, 220);
+pub(crate) const MESH_LIGHT: RGBColor = RGBColor(242, 242, 242);
+pub(crate) const LEGEND_BORDER: RGBColor = RGBColor(190, 190, 190);
+pub(crate) const PLATE_COLOUR: RGBColor = RGBColor(40, 40, 40);
 
 /// Size of the crossing figures (profile and plan view), px: wider than the others, for a
 /// crossing's length.
-pub(super) const WRECK_SIZE_PX: (u32, u32) = (900, 520);
+pub(crate) const WRECK_SIZE_PX: (u32, u32) = (900, 520);
 /// Colours of the crossing figures' elements, from the palette where one fits.
-pub(super) const BORE: RGBColor = PALETTE[0];
-pub(super) const HULL: RGBColor = RGBColor(90, 90, 90);
-pub(super) const ENVELOPE: RGBColor = PALETTE[3];
-pub(super) const LAYER: RGBColor = PALETTE[5];
-pub(super) const ENTRY: RGBColor = PALETTE[2];
-pub(super) const EXIT: RGBColor = PALETTE[1];
-pub(super) const STEER: RGBColor = PALETTE[4];
-pub(super) const VIOLATION: RGBColor = RGBColor(200, 0, 0);
-pub(super) const MARK: RGBColor = PALETTE[9];
+pub(crate) const BORE: RGBColor = PALETTE[0];
+pub(crate) const HULL: RGBColor = RGBColor(90, 90, 90);
+pub(crate) const ENVELOPE: RGBColor = PALETTE[3];
+pub(crate) const LAYER: RGBColor = PALETTE[5];
+pub(crate) const ENTRY: RGBColor = PALETTE[2];
+pub(crate) const EXIT: RGBColor = PALETTE[1];
+pub(crate) const STEER: RGBColor = PALETTE[4];
+pub(crate) const VIOLATION: RGBColor = RGBColor(200, 0, 0);
+pub(crate) const MARK: RGBColor = PALETTE[9];

@@ -24,7 +24,7 @@
 //! ([`StudyRole`]): A, C, D and E carry the published numbers that calibration fits; B reports
 //! figures only; F's numbers are withheld by the paper, so the model's F values are predictions.
 //!
-//! The figures are drawn in [`figures::paper`](crate::figures::paper), from
+//! The figures are drawn in [`paper::figures`](crate::paper::figures), from
 //! [`figures::line_chart`](crate::figures::line_chart),
 //! [`figures::path_with_poses`](crate::figures::path_with_poses) and
 //! [`figures::band_chart`](crate::figures::band_chart). Figures with two quantities
@@ -49,8 +49,10 @@ use crate::studies::{
 
 pub(crate) mod report;
 
-pub use crate::figures::paper::BAND_FIGURE_FILES;
-use crate::figures::paper::{band_figures, figures};
+pub mod figures;
+
+pub use figures::BAND_FIGURE_FILES;
+use figures::{band_figures, figures};
 use report::ReportPage;
 
 /// The shipped constant set (`data/calibrated.toml`), built in so that `mudpen paper` works
@@ -619,9 +621,9 @@ fn trends(recs: &[Record]) -> Vec<Trend> {
 
 #[cfg(test)]
 mod tests {
+    use super::figures::*;
     use super::report::*;
     use super::*;
-    use crate::figures::paper::*;
     use crate::figures::Series;
 
     #[test]

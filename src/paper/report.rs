@@ -3,8 +3,8 @@
 
 use mudpen_core::params::NUMERIC_KEYS;
 
+use super::figures::Figure;
 use super::{CaseDir, PaperConstants, Record, StudyRole, StudyWorst, Trend, MISS_THRESHOLD};
-use crate::figures::paper::Figure;
 use crate::posterior::Band;
 
 /// The page skeleton: head, style sheet, title, introduction and footer, with the named slots

@@ -63,7 +63,7 @@
 //! assert_eq!(w.spec.bend_window_m, 3.0); // the default
 //! ```
 
-pub use crate::figures::wreck as figures;
+pub mod figures;
 mod files;
 mod schedule;
 mod schema;

@@ -584,7 +584,7 @@ fn exit_kinds() {
     assert_eq!(parse_wreck(MINIMAL).unwrap().spec.exit_kind, ExitKind::Pit);
 }
 
-/// The schedule and the survey are read by header name: a missing required column is named.
+/// The schedule is read by header name: a missing required column is named.
 #[test]
 fn a_missing_column_is_named() {
     for (missing, header) in [
@@ -596,14 +596,7 @@ fn a_missing_column_is_named() {
         let e = sched_err(header).to_string();
         assert!(e.contains(&format!("missing column `{missing}`")), "{e}");
     }
-    for (missing, header) in [
-        ("md_m", "inc_deg,azi_deg\n"),
-        ("inc_deg", "md_m,azi_deg\n"),
-        ("azi_deg", "inc_deg,md_m\n"),
-    ] {
-        let e = crate::replan::parse_survey(header).unwrap_err().to_string();
-        assert!(e.contains(&format!("missing column `{missing}`")), "{e}");
-    }
+    // the survey's columns: tests/replan.rs (the wreck module does not import replan)
 }
 
 /// The parse carries a `ValidWreckSpec`: it holds the parsed job unchanged, and building one

@@ -386,4 +386,57 @@ mod tests {
             }
         }
     }
+
+    /// (Moved here from the planner's tests, which do not import the generator.) The geometric
+    /// bound is a bound, also close to the entry: each generated feasible
+    /// crossing's hull is replaced by a short one just after the entry, its bottom put right above
+    /// the witness's path with the required clearance, and the stage budget cut to the witness's
+    /// own stages. The witness still threads it, so it bends at least as tightly as the bound says
+    /// every schedule must. Regression (issue 9): the same bound without the steers' translation
+    /// (an empty capacity table: T = 0) is beaten by some witnesses, as the old estimate was.
+    #[test]
+    fn the_geometric_bound_holds_for_witnesses() {
+        use crate::bore::Detail;
+        use crate::planner::{bound, clearance_min, search, BoreReport, HullProfile};
+        let (mut bare_beaten, mut total) = (0, 0);
+        for seed in 0..12 {
+            for seabed in [SeabedKind::Uniform, SeabedKind::Layered] {
+                let c = generate(seed, &GeneratorOptions::v1(seabed, true)).unwrap();
+                let witness = c.witness.as_ref().unwrap();
+                let mut w = c.wreck.clone();
+                let dense = crate::bore::run_bore(&w.bore, witness, Detail::Stations).unwrap();
+                let kappa = crate::bore::stage_bend_curvature(&dense.stages, w.bend_window_m);
+                for (offset, beam) in [(0.3, 2.0), (1.0, 4.0), (3.0, 6.0)] {
+                    let centre = w.bore.entry_m.x + offset + 0.5 * beam;
+                    let shape = HullProfile::boxed(centre, beam, 0.0, 0.2);
+                    let room = clearance_min(&dense.stations, &shape, 0.01).unwrap();
+                    w.hull = HullProfile::boxed(centre, beam, room - w.clearance_m, 0.2);
+                    w.max_stages = witness.len();
+                    let judged = BoreReport::assess(&w, witness.clone(), dense.clone());
+                    if !judged.feasible {
+                        continue; // e.g. the hull pokes above the seabed
+                    }
+                    let cap = search::capacity_of(&w).unwrap();
+                    let pose = crate::bore::entry_pose(&w.bore);
+                    let r = bound::geometric_radius_bound(&w, &pose.position_m, &pose.axis(), &cap);
+                    let bare =
+                        bound::geometric_radius_bound(&w, &pose.position_m, &pose.axis(), &[]);
+                    total += 1;
+                    if 1.0 / kappa > bare * (1.0 + 1e-9) {
+                        bare_beaten += 1;
+                    }
+                    assert!(
+                        1.0 / kappa <= r * (1.0 + 1e-9),
+                        "seed {seed} {seabed:?} {offset}: witness {} m > bound {r} m",
+                        1.0 / kappa
+                    );
+                }
+            }
+        }
+        assert!(total >= 30, "{total}");
+        assert!(
+            bare_beaten >= 1,
+            "no witness beats the bound without translation"
+        );
+    }
 }

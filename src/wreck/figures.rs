@@ -8,7 +8,7 @@
 //!   equal scales: the bore path, the hull's north
 //!   extent (shaded band), the entry, and the exit target with its tolerance circle.
 //!
-//! The look is the one theme of [`super::theme`] (font family, palette, text colours); these figures draw
+//! The look is the one theme of [`crate::figures::theme`] (font family, palette, text colours); these figures draw
 //! filled polygons, dashed lines and text, which [`crate::plots::line_chart`] does not, so they
 //! are rendered here with `plotters` directly. Nothing here touches the file system, and
 //! non-finite points are dropped. Failures come back as [`PlotError::Drawing`].
@@ -19,9 +19,9 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::theme::*;
-use super::PlotError;
-use crate::wreck::{ResultJson, WreckScenario};
+use super::{ResultJson, WreckScenario};
+use crate::figures::theme::*;
+use crate::figures::PlotError;
 
 type Ctx<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;

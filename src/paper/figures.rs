@@ -4,12 +4,12 @@
 use anyhow::{bail, Context, Result};
 use mudpen_core::stage::{Sample, SampleKind};
 
-use super::{
+use super::report::sig;
+use super::{StudyRole, FIGURE_FILES, MAX_FIGURE_POINTS};
+use crate::figures::{
     band_chart, line_chart, path_with_poses, poses_at_times, BandPanel, BandPoint, LineChart,
     PathCase, Pose, Series,
 };
-use crate::paper::report::sig;
-use crate::paper::{StudyRole, FIGURE_FILES, MAX_FIGURE_POINTS};
 use crate::posterior::Band;
 use crate::studies::{CaseRun, Record};
 
