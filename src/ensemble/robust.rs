@@ -86,7 +86,7 @@ pub fn plan_robust(
     }
     let seed = s.seed ^ ROBUST_SALT;
     let mut skipped = 0;
-    let mut draw = |range: std::ops::Range<u64>| -> Vec<WreckSpec> {
+    let mut draw = |range: std::ops::Range<u64>| -> Vec<ValidWreckSpec> {
         range
             .filter_map(|i| match uncertainty.draw_wreck(seed, i) {
                 Ok(w) => Some(w),

@@ -326,55 +326,59 @@ impl PreparedEnsemble {
                 truth.bore.layers = layers;
                 let mut outcomes = [None, None, None, None];
                 if error.is_none() {
-                    let r = open_loop(&truth, &self.schedule).and_then(|o| {
-                        let mut out = [Some(o), None, None, None];
-                        match (cl, job) {
-                            (_, Some(j)) => {
-                                // the loops with and without learning see the same noise
-                                let fresh = noise.clone();
-                                let mut n = fresh.clone();
-                                out[1] = Some(
-                                    job_loop(
-                                        &truth,
-                                        wreck,
-                                        &self.schedule,
-                                        &j.surveyed,
-                                        false,
-                                        &mut || standard_normal(&mut n),
-                                    )?
-                                    .outcome,
-                                );
-                                if j.learning {
+                    // the drawn seabed is validated once; every loop below runs on it
+                    let r = ValidWreckSpec::new(truth)
+                        .map_err(mudpen_core::error::StageError::from)
+                        .and_then(|truth| {
+                            let o = open_loop(&truth, &self.schedule)?;
+                            let mut out = [Some(o), None, None, None];
+                            match (cl, job) {
+                                (_, Some(j)) => {
+                                    // the loops with and without learning see the same noise
+                                    let fresh = noise.clone();
                                     let mut n = fresh.clone();
-                                    out[2] = Some(
+                                    out[1] = Some(
                                         job_loop(
                                             &truth,
                                             wreck,
                                             &self.schedule,
                                             &j.surveyed,
-                                            true,
+                                            false,
                                             &mut || standard_normal(&mut n),
                                         )?
                                         .outcome,
                                     );
+                                    if j.learning {
+                                        let mut n = fresh.clone();
+                                        out[2] = Some(
+                                            job_loop(
+                                                &truth,
+                                                wreck,
+                                                &self.schedule,
+                                                &j.surveyed,
+                                                true,
+                                                &mut || standard_normal(&mut n),
+                                            )?
+                                            .outcome,
+                                        );
+                                    }
+                                    if j.oracle {
+                                        out[3] = Some(oracle(&truth, &wreck.search)?);
+                                    }
                                 }
-                                if j.oracle {
-                                    out[3] = Some(oracle(&truth, &wreck.search)?);
+                                (Some(cl), None) => {
+                                    out[1] = Some(closed_loop(
+                                        &truth,
+                                        wreck,
+                                        &self.schedule,
+                                        cl,
+                                        &mut || standard_normal(&mut noise),
+                                    )?);
                                 }
+                                (None, None) => {}
                             }
-                            (Some(cl), None) => {
-                                out[1] = Some(closed_loop(
-                                    &truth,
-                                    wreck,
-                                    &self.schedule,
-                                    cl,
-                                    &mut || standard_normal(&mut noise),
-                                )?);
-                            }
-                            (None, None) => {}
-                        }
-                        Ok(out)
-                    });
+                            Ok(out)
+                        });
                     match r {
                         Ok(o) => outcomes = o,
                         Err(e) => error = Some(e.to_string()),

@@ -116,7 +116,7 @@ impl EnsembleScenario {
     /// The sampled wreck of sample `index` under `seed` (a bore ensemble): the nominal wreck
     /// with the drawn constants and seabed; `Err` with the reason for a sample whose inputs
     /// are invalid (as a row would record it).
-    pub fn draw_wreck(&self, seed: u64, index: u64) -> Result<WreckSpec, String> {
+    pub fn draw_wreck(&self, seed: u64, index: u64) -> Result<ValidWreckSpec, String> {
         let Base::Bore { wreck, .. } = &self.base else {
             return Err("a stage ensemble has no wreck".into());
         };
@@ -127,8 +127,7 @@ impl EnsembleScenario {
         let mut w = wreck.spec().clone();
         w.bore.constants = constants;
         w.bore.layers = layers;
-        w.validate().map_err(|e| e.to_string())?;
-        Ok(w)
+        ValidWreckSpec::new(w).map_err(|e| e.to_string())
     }
 }
 

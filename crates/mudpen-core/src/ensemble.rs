@@ -27,8 +27,8 @@ use std::ops::Range;
 use nalgebra::Vector3;
 
 use crate::bore::{
-    attitude_from_axes, inc_azi, run_bore_from, tangent, toolface_direction, BitPose, BoreStage,
-    BoreStation, Detail, ValidBoreSpec,
+    attitude_from_axes, inc_azi, tangent, toolface_direction, BitPose, BoreStage, BoreStation,
+    Detail,
 };
 use crate::error::{ParamError, StageError};
 use crate::key::{ParamKey, SoilProperty};
@@ -308,8 +308,11 @@ pub fn assess(
 }
 
 /// Open loop: the schedule replayed as planned in the (sampled) wreck `truth`, from its entry.
-pub fn open_loop(truth: &WreckSpec, schedule: &[BoreStage]) -> Result<BoreOutcome, StageError> {
-    let run = crate::bore::run_bore(&truth.bore, schedule, Detail::Stations)?;
+pub fn open_loop(
+    truth: &ValidWreckSpec,
+    schedule: &[BoreStage],
+) -> Result<BoreOutcome, StageError> {
+    let run = truth.bore().run(schedule, Detail::Stations)?;
     Ok(assess(truth, &run.stations, &run.end, schedule.len(), 0))
 }
 
@@ -415,7 +418,7 @@ pub fn noisy_fix<F: FnMut() -> f64>(
 /// `standard_normal` supplies the N(0, 1) deviates of the fixes (five per fix); the caller
 /// derives it from the sample's own random stream.
 pub fn closed_loop<F: FnMut() -> f64>(
-    truth: &WreckSpec,
+    truth: &ValidWreckSpec,
     nominal: &WreckSpec,
     schedule: &[BoreStage],
     cl: &ClosedLoop,
@@ -428,7 +431,7 @@ pub fn closed_loop<F: FnMut() -> f64>(
         ..nominal.clone()
     })?;
     let budget = nominal.max_stages;
-    let truth_bore = ValidBoreSpec::new(truth.bore.clone())?;
+    let truth_bore = truth.bore();
     let mut pose = truth_bore.entry_pose();
     let mut remaining: Vec<BoreStage> = schedule.to_vec();
     remaining.reverse(); // pop from the back
@@ -525,7 +528,7 @@ pub fn estimated_pose(e: &PoseEstimate) -> BitPose {
 /// followed by the remainder's. A remainder that starts past the hull thus keeps the
 /// clearance the bore already had under it.
 pub fn remainder_feasible(
-    view: &WreckSpec,
+    view: &ValidWreckSpec,
     start: &BitPose,
     remainder: &[BoreStage],
     stages_left: usize,
@@ -536,9 +539,10 @@ pub fn remainder_feasible(
     }
     let judge = WreckSpec {
         max_stages: stages_left,
-        ..view.clone()
+        ..view.spec().clone()
     };
-    let mut run = run_bore_from(&judge.bore, start, remainder, Detail::Stations)?;
+    // the view's bore is validated already: only the remainder's stages are checked
+    let mut run = view.bore().run_from(start, remainder, Detail::Stations)?;
     if !so_far.is_empty() {
         let mut all = so_far.to_vec();
         all.extend_from_slice(&run.stations[1..]);
@@ -552,7 +556,7 @@ pub fn remainder_feasible(
 /// otherwise replaces it (it is the planner's best attempt) unless it is empty. Returns the
 /// new remainder and whether the answer was refused.
 pub fn choose_remainder(
-    view: &WreckSpec,
+    view: &ValidWreckSpec,
     start: &BitPose,
     remainder: Vec<BoreStage>,
     replanned: &crate::planner::Plan,
@@ -578,10 +582,10 @@ pub fn choose_remainder(
 /// search `search`), drilled open loop in `truth`. Its success is whether a feasible plan
 /// exists there at all (as far as the planner finds): no policy that learns the seabed can
 /// beat that fraction of samples.
-pub fn oracle(truth: &WreckSpec, search: &SearchOptions) -> Result<BoreOutcome, StageError> {
+pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutcome, StageError> {
     let w = WreckSpec {
         search: *search,
-        ..truth.clone()
+        ..truth.spec().clone()
     };
     let p = crate::planner::plan(&w)?;
     let mut o = assess(
@@ -613,7 +617,7 @@ pub fn oracle(truth: &WreckSpec, search: &SearchOptions) -> Result<BoreOutcome, 
 /// the stage budget (`nominal.max_stages`) is spent. `standard_normal` supplies the survey
 /// noise (three deviates per station, [`crate::mwd::measure`]).
 pub fn job_loop<F: FnMut() -> f64>(
-    truth: &WreckSpec,
+    truth: &ValidWreckSpec,
     nominal: &WreckSpec,
     schedule: &[BoreStage],
     cfg: &SurveyedLoop,
@@ -628,7 +632,7 @@ pub fn job_loop<F: FnMut() -> f64>(
         ..nominal.clone()
     })?;
     let budget = nominal.max_stages;
-    let truth_bore = ValidBoreSpec::new(truth.bore.clone())?;
+    let truth_bore = truth.bore();
     let mut pose = truth_bore.entry_pose();
     let entry = crate::bore::entry_pose(&nominal.bore);
     let mut est = PoseEstimate {

@@ -32,7 +32,7 @@ use rayon::prelude::*;
 use crate::bore::BoreStage;
 use crate::ensemble::{open_loop, wilson_interval, Z95};
 use crate::error::StageError;
-use crate::planner::{plan, Plan, WreckSpec};
+use crate::planner::{plan, Plan, ValidWreckSpec, WreckSpec};
 
 /// Settings of the candidate generation.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,8 +87,9 @@ impl Score {
     }
 }
 
-/// The open-loop score of `schedule` over `seabeds` (each a sampled wreck).
-pub fn score(schedule: &[BoreStage], seabeds: &[WreckSpec]) -> Score {
+/// The open-loop score of `schedule` over `seabeds` (each a sampled wreck, validated once
+/// when it was drawn, never again per candidate).
+pub fn score(schedule: &[BoreStage], seabeds: &[ValidWreckSpec]) -> Score {
     let outcomes: Vec<Option<bool>> = seabeds
         .par_iter()
         .map(|t| open_loop(t, schedule).ok().map(|o| o.success))
@@ -115,7 +116,7 @@ pub fn score(schedule: &[BoreStage], seabeds: &[WreckSpec]) -> Score {
 /// A candidate equal to an earlier one is dropped; so is a plan with an empty schedule.
 pub fn candidates(
     nominal: &WreckSpec,
-    generators: &[WreckSpec],
+    generators: &[ValidWreckSpec],
     opts: &RobustOptions,
 ) -> Result<(Plan, Vec<Candidate>), StageError> {
     let p0 = plan(nominal)?;
@@ -131,7 +132,7 @@ pub fn candidates(
         ));
     }
     for (i, g) in generators.iter().enumerate() {
-        specs.push((format!("seabed {i}"), g.clone()));
+        specs.push((format!("seabed {i}"), g.spec().clone()));
     }
     let plans: Vec<Result<Plan, StageError>> = specs.par_iter().map(|(_, w)| plan(w)).collect();
     let mut out = vec![Candidate {
@@ -178,8 +179,8 @@ impl RobustPlan {
 /// drill lengths).
 pub fn robust_plan(
     nominal: &WreckSpec,
-    generators: &[WreckSpec],
-    seabeds: &[WreckSpec],
+    generators: &[ValidWreckSpec],
+    seabeds: &[ValidWreckSpec],
     opts: &RobustOptions,
 ) -> Result<RobustPlan, StageError> {
     let (p0, cands) = candidates(nominal, generators, opts)?;
@@ -269,21 +270,24 @@ mod tests {
     #[test]
     fn robust_choice_never_scores_below_the_nominal_optimum() {
         let w = wreck();
-        let same = vec![w.clone(); 3];
+        let same = vec![ValidWreckSpec::new(w.clone()).unwrap(); 3];
         let r = robust_plan(&w, &[], &same, &RobustOptions::default()).unwrap();
         let (c0, s0) = &r.scored[0];
         assert_eq!(c0.label, "nominal");
         if c0.feasible_as_planned {
             assert_eq!(s0.successes, 3);
         }
-        let stronger: Vec<WreckSpec> = [0.8, 1.0, 1.25]
+        let stronger: Vec<ValidWreckSpec> = [0.8, 1.0, 1.25]
             .iter()
-            .map(|k| WreckSpec {
-                bore: crate::bore::BoreSpec {
-                    layers: scaled_layers(&w.bore.layers, &[*k]),
-                    ..w.bore.clone()
-                },
-                ..w.clone()
+            .map(|k| {
+                ValidWreckSpec::new(WreckSpec {
+                    bore: crate::bore::BoreSpec {
+                        layers: scaled_layers(&w.bore.layers, &[*k]),
+                        ..w.bore.clone()
+                    },
+                    ..w.clone()
+                })
+                .unwrap()
             })
             .collect();
         let r = robust_plan(&w, &stronger[..1], &stronger, &RobustOptions::default()).unwrap();
