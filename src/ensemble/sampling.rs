@@ -81,7 +81,8 @@ impl PreparedEnsemble {
     }
 
     /// Plans the nominal schedule of a bore without one (on the nominal soil, with
-    /// [`plan`]) and records the setup.
+    /// [`ValidWreckSpec::plan`](mudpen_core::planner::ValidWreckSpec::plan)) and records the
+    /// setup.
     pub fn prepare(scenario: EnsembleScenario) -> Result<Self> {
         let mut context = serde_json::Map::new();
         let mut schedule = Vec::new();

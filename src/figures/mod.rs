@@ -1,10 +1,12 @@
 //! SVG figures like the paper's, rendered with `plotters` into in-memory strings.
 //!
 //! One theme ([`theme`]: size, fonts, palette), one chart helper ([`chart`]: the frame of every
-//! x-y figure, and [`line_chart`]), and one file a domain: [`stage`], [`paper`] (the paper's
-//! Figs. 5-17), [`bands`] (prediction bands of study records), [`sensitivity`] (tornado
-//! charts) and [`wreck`] (a crossing's profile and plan view). The old paths
-//! `mudpen::plots` and `mudpen::wreck::figures` re-export these.
+//! x-y figure, and [`line_chart`]), and the figures that need no domain types: [`stage`],
+//! [`bands`] (prediction bands of study records) and [`sensitivity`] (tornado charts). The
+//! paper's Figs. 5-17 ([`crate::paper::figures`]) and a crossing's profile and plan view
+//! ([`crate::wreck::figures`]) sit in their domains' folders, on this theme and these helpers,
+//! so that no module imports one that imports it. The old path `mudpen::plots` re-exports this
+//! module.
 //!
 //! This module owns the *look* of every mudpen figure and nothing else: it turns data into SVG
 //! text and never touches the file system (callers write the strings). It provides
