@@ -12,7 +12,7 @@
 //! numeric constant, the plate, the propulsion, the depth and the solver settings as arbitrary
 //! finite numbers, mostly near the baseline and sometimes anywhere in ±1e300.
 //!
-//! Duration: `MUDPEN_FUZZ_SECONDS` (default 4 s, split over the targets; CI runs 60 s). Seed:
+//! Duration: `MUDPEN_FUZZ_SECONDS` (default 4 s, split over the targets; CI runs 40 s). Seed:
 //! `MUDPEN_FUZZ_SEED` (default 1); each round of 32 cases derives its own seed from it, so a run
 //! is reproducible for a given duration and machine speed. A failure prints the shrunk input:
 //! add it to the regression tests at the end of this file.
