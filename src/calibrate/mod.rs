@@ -35,6 +35,7 @@
 mod config;
 mod fit;
 mod objective;
+pub(crate) use objective::fitted_records;
 mod schema;
 #[cfg(test)]
 mod tests;

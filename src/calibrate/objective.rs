@@ -69,65 +69,23 @@ impl<'a> Objectives<'a> {
         config: &'a CalibrationConfig,
         reference: &ReferenceData,
     ) -> Result<Self, CalibrateError> {
-        let cases = paper_cases(&config.start).map_err(CalibrateError::Start)?;
-        for (index, r) in reference.records.iter().enumerate() {
-            let known = cases.iter().any(|c| {
-                c.study == r.study
-                    && c.label == r.case
-                    && c.quantities.contains(&r.quantity.as_str())
-            });
-            if !known {
-                return Err(CalibrateError::UnknownRecord {
-                    index,
-                    id: RecordId {
-                        study: r.study.clone(),
-                        case: r.case.clone(),
-                        quantity: r.quantity.clone(),
-                    },
-                });
-            }
-        }
-        let mut targets = Vec::new();
-        for (i, c) in cases.iter().enumerate() {
-            for &q in c.quantities {
-                let rec = Record {
-                    study: c.study.into(),
-                    case: c.label.clone(),
-                    quantity: q.into(),
-                    unit: String::new(),
-                    model: None,
-                    paper: reference.lookup(c.study, &c.label, q),
-                };
-                if !config.is_fitted(&rec) {
-                    continue;
-                }
-                let paper = rec.paper.unwrap_or(f64::NAN);
-                let usable = match config.objective {
-                    Objective::Relative => paper.is_finite() && paper != 0.0,
-                    Objective::Log => paper.is_finite() && paper > 0.0,
-                };
-                if !usable {
-                    return Err(CalibrateError::UnusableRecord {
-                        id: RecordId {
-                            study: rec.study,
-                            case: rec.case,
-                            quantity: rec.quantity,
-                        },
-                        paper,
-                        objective: config.objective.label(),
-                        need: match config.objective {
-                            Objective::Relative => "finite non-zero",
-                            Objective::Log => "finite positive",
-                        },
-                    });
-                }
-                targets.push(Target {
-                    case: i,
-                    quantity: q,
-                    paper,
-                });
-            }
-        }
+        let need = match config.objective {
+            Objective::Relative => "finite non-zero",
+            Objective::Log => "finite positive",
+        };
+        let usable = |paper: f64| match config.objective {
+            Objective::Relative => paper.is_finite() && paper != 0.0,
+            Objective::Log => paper.is_finite() && paper > 0.0,
+        };
+        let fitted = fitted_records(config, reference, config.objective.label(), need, usable)?;
+        let targets: Vec<Target> = fitted
+            .into_iter()
+            .map(|f| Target {
+                case: f.case,
+                quantity: f.quantity,
+                paper: f.paper,
+            })
+            .collect();
         if targets.is_empty() {
             return Err(CalibrateError::NoRecords {
                 studies: config.studies.clone(),
@@ -224,3 +182,77 @@ pub(crate) fn optimizer_error(e: argmin::core::Error) -> CalibrateError {
 }
 
 // ---------------------------------------------------------------------------------------------
+
+/// One fitted published number: the index of its case in [`paper_cases`], its study and
+/// quantity, and the paper's value.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FittedRecord {
+    pub(crate) case: usize,
+    pub(crate) study: &'static str,
+    pub(crate) quantity: &'static str,
+    pub(crate) paper: f64,
+}
+
+/// The records the config fits, in the order of the paper's cases at its start constants. Every reference record must name a known case and quantity, and every fitted
+/// number must pass `usable` (else `UnusableRecord`, naming `objective` and `need`). Shared by
+/// the calibration's objective and the posterior's likelihood.
+pub(crate) fn fitted_records(
+    config: &CalibrationConfig,
+    reference: &ReferenceData,
+    objective: &'static str,
+    need: &'static str,
+    usable: impl Fn(f64) -> bool,
+) -> Result<Vec<FittedRecord>, CalibrateError> {
+    let cases = paper_cases(&config.start).map_err(CalibrateError::Start)?;
+    for (index, r) in reference.records.iter().enumerate() {
+        let known = cases.iter().any(|c| {
+            c.study == r.study && c.label == r.case && c.quantities.contains(&r.quantity.as_str())
+        });
+        if !known {
+            return Err(CalibrateError::UnknownRecord {
+                index,
+                id: RecordId {
+                    study: r.study.clone(),
+                    case: r.case.clone(),
+                    quantity: r.quantity.clone(),
+                },
+            });
+        }
+    }
+    let mut fitted = Vec::new();
+    for (i, c) in cases.iter().enumerate() {
+        for &q in c.quantities {
+            let rec = Record {
+                study: c.study.into(),
+                case: c.label.clone(),
+                quantity: q.into(),
+                unit: String::new(),
+                model: None,
+                paper: reference.lookup(c.study, &c.label, q),
+            };
+            if !config.is_fitted(&rec) {
+                continue;
+            }
+            let paper = rec.paper.unwrap_or(f64::NAN);
+            if !usable(paper) {
+                return Err(CalibrateError::UnusableRecord {
+                    id: RecordId {
+                        study: rec.study,
+                        case: rec.case,
+                        quantity: rec.quantity,
+                    },
+                    paper,
+                    objective,
+                    need,
+                });
+            }
+            fitted.push(FittedRecord {
+                case: i,
+                study: c.study,
+                quantity: q,
+                paper,
+            });
+        }
+    }
+    Ok(fitted)
+}

@@ -53,9 +53,7 @@ use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::calibrate::{
-    load_config, CalibrateError, CalibrationConfig, Group, Parameter, RecordId, Scale,
-};
+use crate::calibrate::{load_config, CalibrateError, CalibrationConfig, Group, Parameter, Scale};
 use crate::scenario::{base_dir_of, from_toml_str, load_constants_file, read_text, ScenarioError};
 use crate::studies::{paper_cases, quantity, unit_of, PaperConstants, Record, ReferenceData};
 use sampler::{
@@ -135,67 +133,30 @@ impl<'a> Posterior<'a> {
         reference: &ReferenceData,
     ) -> Result<Self, PosteriorError> {
         let cal = &config.calibration;
-        let cases = paper_cases(&cal.start).map_err(CalibrateError::Start)?;
-        for (index, r) in reference.records.iter().enumerate() {
-            let known = cases.iter().any(|c| {
-                c.study == r.study
-                    && c.label == r.case
-                    && c.quantities.contains(&r.quantity.as_str())
-            });
-            if !known {
-                return Err(CalibrateError::UnknownRecord {
-                    index,
-                    id: RecordId {
-                        study: r.study.clone(),
-                        case: r.case.clone(),
-                        quantity: r.quantity.clone(),
-                    },
-                }
-                .into());
-            }
-        }
-        let mut targets = Vec::new();
-        for (i, c) in cases.iter().enumerate() {
-            for &q in c.quantities {
-                let rec = Record {
-                    study: c.study.into(),
-                    case: c.label.clone(),
-                    quantity: q.into(),
-                    unit: String::new(),
-                    model: None,
-                    paper: reference.lookup(c.study, &c.label, q),
-                };
-                if !cal.is_fitted(&rec) {
-                    continue;
-                }
-                let paper = rec.paper.unwrap_or(f64::NAN);
-                if !(paper.is_finite() && paper != 0.0) {
-                    return Err(CalibrateError::UnusableRecord {
-                        id: RecordId {
-                            study: rec.study,
-                            case: rec.case,
-                            quantity: rec.quantity,
-                        },
-                        paper,
-                        objective: "posterior",
-                        need: "finite non-zero",
-                    }
-                    .into());
-                }
+        let fitted = crate::calibrate::fitted_records(
+            cal,
+            reference,
+            "posterior",
+            "finite non-zero",
+            |paper| paper.is_finite() && paper != 0.0,
+        )?;
+        let targets: Vec<Target> = fitted
+            .into_iter()
+            .map(|f| {
                 let d = if config.error.rounding {
-                    printed_unit(paper)
+                    printed_unit(f.paper)
                 } else {
                     0.0
                 };
-                targets.push(Target {
-                    case: i,
-                    study: c.study,
-                    quantity: q,
-                    paper,
+                Target {
+                    case: f.case,
+                    study: f.study,
+                    quantity: f.quantity,
+                    paper: f.paper,
                     round_var: d * d / 12.0,
-                });
-            }
-        }
+                }
+            })
+            .collect();
         if targets.is_empty() {
             return Err(CalibrateError::NoRecords {
                 studies: cal.studies.clone(),
