@@ -428,94 +428,109 @@ impl Scenario {
     }
 }
 
-#[pymethods]
 impl Scenario {
-    /// Reads a scenario TOML file (``[constants] file`` resolves relative to it).
-    #[staticmethod]
-    fn from_toml(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        let source = with_file_context(py, Some(&path), Source::from_file(path.clone()))?;
-        Self::build(py, source)
-    }
-
-    /// Parses scenario TOML text; ``base_dir`` resolves a ``[constants] file``.
-    #[staticmethod]
-    #[pyo3(signature = (text, base_dir=None))]
-    fn from_toml_str(py: Python<'_>, text: String, base_dir: Option<PathBuf>) -> PyResult<Self> {
-        Self::build(
-            py,
-            Source {
-                text,
-                base_dir,
-                path: None,
-            },
-        )
-    }
-
-    /// Builds a scenario from a dict shaped like the TOML file (tables are dicts, arrays of
-    /// tables are lists of dicts); ``base_dir`` resolves a ``[constants] file``.
-    #[staticmethod]
-    #[pyo3(signature = (d, base_dir=None))]
-    fn from_dict(
-        py: Python<'_>,
-        d: &Bound<'_, PyDict>,
-        base_dir: Option<PathBuf>,
-    ) -> PyResult<Self> {
-        let text = dict_to_toml_text(d)?;
-        Self::build(
-            py,
-            Source {
-                text,
-                base_dir,
-                path: None,
-            },
-        )
-    }
-
-    /// The scenario as written, as a (new) dict: ``Scenario.from_dict(s.to_dict(),
-    /// s.base_dir)`` is the same scenario. Absent keys stay absent (they take their defaults).
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let t: toml::Table = toml::from_str(&self.source.text)
-            .map_err(|e| MudpenError::new_err(format!("internal error: re-reading TOML: {e}")))?;
-        table_to_py(py, &t)
-    }
-
-    /// The scenario's TOML text.
-    fn to_toml(&self) -> String {
-        self.source.text.clone()
-    }
-
-    /// The ``title`` key, or None.
-    #[getter]
-    fn title(&self) -> Option<String> {
-        self.inner.title.clone()
-    }
-
-    /// The file it was read from (None when built from text or a dict).
-    #[getter]
-    fn path(&self) -> Option<PathBuf> {
-        self.source.path.clone()
-    }
-
-    /// The directory a ``[constants] file`` resolves against, or None.
-    #[getter]
-    fn base_dir(&self) -> Option<PathBuf> {
-        self.source.base_dir.clone()
-    }
-
-    /// The TOML text with a relative ``constants.file`` made absolute (private: lets the
-    /// Python side write the scenario into a temporary directory for a file-based command).
-    fn _relocatable_toml(&self) -> PyResult<String> {
-        relocatable_text(&self.source.text, self.source.base_dir.as_deref())
-    }
-
-    fn __repr__(&self) -> String {
-        repr(
-            "Scenario",
-            self.inner.title.as_deref(),
-            self.source.path.as_deref(),
-        )
+    fn title_ref(&self) -> Option<&str> {
+        self.inner.title.as_deref()
     }
 }
+
+/// The methods a file-backed input class (`Scenario`, `Wreck`) shares: the constructors from a
+/// file, text or a dict, the round trip to a dict and to TOML, and the getters. Written once
+/// here; each class gives its Python name and a noun for the docstrings. The class provides
+/// `fn build(py, Source) -> PyResult<Self>` (its parse) and `fn title_ref(&self) -> Option<&str>`.
+macro_rules! source_backed_methods {
+    ($class:ident, $name:literal, $noun:literal) => {
+        #[pymethods]
+        impl $class {
+            #[doc = concat!(
+                "Reads a ", $noun, " TOML file (``[constants] file`` resolves relative to it)."
+            )]
+            #[staticmethod]
+            fn from_toml(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+                let source = with_file_context(py, Some(&path), Source::from_file(path.clone()))?;
+                Self::build(py, source)
+            }
+
+            #[doc = concat!(
+                "Parses ", $noun, " TOML text; ``base_dir`` resolves a ``[constants] file``."
+            )]
+            #[staticmethod]
+            #[pyo3(signature = (text, base_dir=None))]
+            fn from_toml_str(
+                py: Python<'_>,
+                text: String,
+                base_dir: Option<PathBuf>,
+            ) -> PyResult<Self> {
+                let path = None;
+                Self::build(py, Source { text, base_dir, path })
+            }
+
+            #[doc = concat!(
+                "Builds a ", $noun, " from a dict shaped like the TOML file (tables are dicts, ",
+                "arrays of tables are lists of dicts); ``base_dir`` resolves a ``[constants] file``."
+            )]
+            #[staticmethod]
+            #[pyo3(signature = (d, base_dir=None))]
+            fn from_dict(
+                py: Python<'_>,
+                d: &Bound<'_, PyDict>,
+                base_dir: Option<PathBuf>,
+            ) -> PyResult<Self> {
+                let text = dict_to_toml_text(d)?;
+                let path = None;
+                Self::build(py, Source { text, base_dir, path })
+            }
+
+            #[doc = concat!(
+                "The ", $noun, " as written, as a (new) dict: ``", $name,
+                ".from_dict(x.to_dict(), x.base_dir)`` is the same ", $noun,
+                ". Absent keys stay absent (they take their defaults)."
+            )]
+            fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                let t: toml::Table = toml::from_str(&self.source.text).map_err(|e| {
+                    MudpenError::new_err(format!("internal error: re-reading TOML: {e}"))
+                })?;
+                table_to_py(py, &t)
+            }
+
+            #[doc = concat!("The ", $noun, "'s TOML text.")]
+            fn to_toml(&self) -> String {
+                self.source.text.clone()
+            }
+
+            /// The ``title`` key, or None.
+            #[getter]
+            fn title(&self) -> Option<String> {
+                self.title_ref().map(str::to_owned)
+            }
+
+            /// The file it was read from (None when built from text or a dict).
+            #[getter]
+            fn path(&self) -> Option<PathBuf> {
+                self.source.path.clone()
+            }
+
+            /// The directory a ``[constants] file`` resolves against, or None.
+            #[getter]
+            fn base_dir(&self) -> Option<PathBuf> {
+                self.source.base_dir.clone()
+            }
+
+            /// The TOML text with a relative ``constants.file`` made absolute (private: lets
+            /// the Python side write the input into a temporary directory for a file-based
+            /// command).
+            fn _relocatable_toml(&self) -> PyResult<String> {
+                relocatable_text(&self.source.text, self.source.base_dir.as_deref())
+            }
+
+            fn __repr__(&self) -> String {
+                repr($name, self.title_ref(), self.source.path.as_deref())
+            }
+        }
+    };
+}
+
+source_backed_methods!(Scenario, "Scenario", "scenario");
 
 fn repr(kind: &str, title: Option<&str>, path: Option<&Path>) -> String {
     match (title, path) {
@@ -542,89 +557,13 @@ impl Wreck {
             title: w.title,
         })
     }
-}
 
-#[pymethods]
-impl Wreck {
-    /// Reads a wreck TOML file (``[constants] file`` resolves relative to it).
-    #[staticmethod]
-    fn from_toml(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        let source = with_file_context(py, Some(&path), Source::from_file(path.clone()))?;
-        Self::build(py, source)
-    }
-
-    /// Parses wreck TOML text; ``base_dir`` resolves a ``[constants] file``.
-    #[staticmethod]
-    #[pyo3(signature = (text, base_dir=None))]
-    fn from_toml_str(py: Python<'_>, text: String, base_dir: Option<PathBuf>) -> PyResult<Self> {
-        Self::build(
-            py,
-            Source {
-                text,
-                base_dir,
-                path: None,
-            },
-        )
-    }
-
-    /// Builds a wreck from a dict shaped like the TOML file.
-    #[staticmethod]
-    #[pyo3(signature = (d, base_dir=None))]
-    fn from_dict(
-        py: Python<'_>,
-        d: &Bound<'_, PyDict>,
-        base_dir: Option<PathBuf>,
-    ) -> PyResult<Self> {
-        let text = dict_to_toml_text(d)?;
-        Self::build(
-            py,
-            Source {
-                text,
-                base_dir,
-                path: None,
-            },
-        )
-    }
-
-    /// The wreck file as written, as a (new) dict.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let t: toml::Table = toml::from_str(&self.source.text)
-            .map_err(|e| MudpenError::new_err(format!("internal error: re-reading TOML: {e}")))?;
-        table_to_py(py, &t)
-    }
-
-    /// The wreck's TOML text.
-    fn to_toml(&self) -> String {
-        self.source.text.clone()
-    }
-
-    /// The ``title`` key, or None.
-    #[getter]
-    fn title(&self) -> Option<String> {
-        self.title.clone()
-    }
-
-    /// The file it was read from (None when built from text or a dict).
-    #[getter]
-    fn path(&self) -> Option<PathBuf> {
-        self.source.path.clone()
-    }
-
-    /// The directory a ``[constants] file`` resolves against, or None.
-    #[getter]
-    fn base_dir(&self) -> Option<PathBuf> {
-        self.source.base_dir.clone()
-    }
-
-    /// As :meth:`Scenario._relocatable_toml`.
-    fn _relocatable_toml(&self) -> PyResult<String> {
-        relocatable_text(&self.source.text, self.source.base_dir.as_deref())
-    }
-
-    fn __repr__(&self) -> String {
-        repr("Wreck", self.title.as_deref(), self.source.path.as_deref())
+    fn title_ref(&self) -> Option<&str> {
+        self.title.as_deref()
     }
 }
+
+source_backed_methods!(Wreck, "Wreck", "wreck");
 
 // ---------------------------------------------------------------------------------------------
 // Commands
