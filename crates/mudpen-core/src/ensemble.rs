@@ -183,9 +183,8 @@ impl Target {
         match *self {
             Self::Bit(k) => constants.set(k, value),
             Self::Layer { index, property } => {
-                let key = self.key();
                 let Some(l) = layers.get_mut(index) else {
-                    return Err(ParamError::new(key, value, "a layer of the seabed"));
+                    return Err(ParamError::new(self.key(), value, "a layer of the seabed"));
                 };
                 let mut next = *l;
                 match property {
@@ -197,18 +196,19 @@ impl Target {
                     LayerProperty::TopDepth => {
                         if index == 0 {
                             return Err(ParamError::new(
-                                key,
+                                self.key(),
                                 value,
                                 "0 m for the first layer (the seabed): it cannot vary",
                             ));
                         }
                         if !(value.is_finite() && value > 0.0) {
-                            return Err(ParamError::new(key, value, "a finite depth > 0 m"));
+                            return Err(ParamError::new(self.key(), value, "a finite depth > 0 m"));
                         }
                         next.top_depth_m = value;
                     }
                 }
-                next.soil.validate(&format!("seabed.layers[{index}]"))?;
+                next.soil
+                    .validate_with(&|| format!("seabed.layers[{index}]"))?;
                 *l = next;
                 Ok(())
             }

@@ -76,16 +76,26 @@ impl Soil {
 
     /// Checks the physical ranges; `prefix` names the soil in the error.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        Self::COHESION_PA.check(format!("{prefix}.cohesion_pa"), self.cohesion_pa, "Pa")?;
-        Self::UNIT_WEIGHT_N_M3.check(
-            format!("{prefix}.unit_weight_n_m3"),
+        self.validate_with(&|| prefix.to_owned())
+    }
+
+    /// [`Self::validate`] with the prefix built only for an error (a valid soil, the usual
+    /// case, formats nothing).
+    pub(crate) fn validate_with(&self, prefix: &dyn Fn() -> String) -> Result<(), ParamError> {
+        Self::COHESION_PA.check_with(
+            || format!("{}.cohesion_pa", prefix()),
+            self.cohesion_pa,
+            "Pa",
+        )?;
+        Self::UNIT_WEIGHT_N_M3.check_with(
+            || format!("{}.unit_weight_n_m3", prefix()),
             self.unit_weight_n_m3,
             "N/m³",
         )?;
         let phi = self.friction_angle_rad;
         if !(phi.is_finite() && (0.0..std::f64::consts::FRAC_PI_2).contains(&phi)) {
             return Err(ParamError::new(
-                format!("{prefix}.friction_angle_deg"),
+                format!("{}.friction_angle_deg", prefix()),
                 phi.to_degrees(),
                 "an internal friction angle in [0, 90) degrees",
             ));
@@ -93,7 +103,7 @@ impl Soil {
         if let PassiveCoefficient::Value(kp) = self.kp {
             if !Self::KP.contains(kp) {
                 return Err(ParamError::new(
-                    format!("{prefix}.kp"),
+                    format!("{}.kp", prefix()),
                     kp,
                     "a passive pressure coefficient in (0, 100], or \"rankine\"",
                 ));
@@ -204,19 +214,19 @@ impl Seabed {
 
     /// Checks layer ordering, soils and change times.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        validate_layers(&self.layers, &format!("{prefix}.layers"))?;
+        validate_layers_with(&self.layers, &|| format!("{prefix}.layers"))?;
         let mut last_t = 0.0;
         for (i, ch) in self.changes.iter().enumerate() {
-            let p = format!("{prefix}.geology_change[{i}]");
+            let p = || format!("{prefix}.geology_change[{i}]");
             if !(ch.time_s.is_finite() && ch.time_s > last_t) {
                 return Err(ParamError::new(
-                    format!("{p}.time_s"),
+                    format!("{}.time_s", p()),
                     ch.time_s,
                     "a finite time > 0 s, later than the previous change",
                 ));
             }
             last_t = ch.time_s;
-            validate_layers(&ch.layers, &format!("{p}.layers"))?;
+            validate_layers_with(&ch.layers, &|| format!("{}.layers", p()))?;
         }
         Ok(())
     }
@@ -234,29 +244,35 @@ impl Seabed {
 
 /// Checks a layer list (ordering, tops, soils); `prefix` names the list (`seabed.layers`).
 pub(crate) fn validate_layers(layers: &[Layer], prefix: &str) -> Result<(), ParamError> {
+    validate_layers_with(layers, &|| prefix.to_owned())
+}
+
+/// [`validate_layers`] with the prefix built only for an error: a stage is validated before
+/// every run, and a valid seabed (the usual case) then formats no key path.
+fn validate_layers_with(layers: &[Layer], prefix: &dyn Fn() -> String) -> Result<(), ParamError> {
     if layers.is_empty() {
-        return Err(ParamError::new(prefix, 0.0, "at least one soil layer"));
+        return Err(ParamError::new(prefix(), 0.0, "at least one soil layer"));
     }
     let mut last = f64::NEG_INFINITY;
     for (i, layer) in layers.iter().enumerate() {
-        let p = format!("{prefix}[{i}]");
+        let p = || format!("{}[{i}]", prefix());
         let top = layer.top_depth_m;
         if i == 0 && top != 0.0 {
             return Err(ParamError::new(
-                format!("{p}.top_depth_m"),
+                format!("{}.top_depth_m", p()),
                 top,
                 "0 m for the first layer (the seabed)",
             ));
         }
         if !(top.is_finite() && top > last) {
             return Err(ParamError::new(
-                format!("{p}.top_depth_m"),
+                format!("{}.top_depth_m", p()),
                 top,
                 "a finite depth, deeper than the layer above",
             ));
         }
         last = top;
-        layer.soil.validate(&p)?;
+        layer.soil.validate_with(&p)?;
     }
     Ok(())
 }

@@ -114,6 +114,21 @@ impl Interval {
         }
     }
 
+    /// [`Self::check`] with the key built only for the error: a key path formatted from a
+    /// prefix costs an allocation, which a valid value (the usual case, once per stage) spares.
+    pub fn check_with<K: Into<ParamKey>>(
+        &self,
+        key: impl FnOnce() -> K,
+        v: f64,
+        unit: &str,
+    ) -> Result<(), ParamError> {
+        if self.contains(v) {
+            Ok(())
+        } else {
+            Err(ParamError::new(key(), v, self.describe(unit)))
+        }
+    }
+
     /// "a value in [0, 1e8] N/m": the interval in words, for errors.
     pub fn describe(&self, unit: &str) -> String {
         if unit.is_empty() || unit == "–" {
@@ -279,7 +294,7 @@ impl GuidingPlate {
                 "a guiding angle in (0, 90) degrees",
             ));
         }
-        Self::AREA_M2.check(format!("{prefix}.area_m2"), self.area_m2, "m²")
+        Self::AREA_M2.check_with(|| format!("{prefix}.area_m2"), self.area_m2, "m²")
     }
 }
 

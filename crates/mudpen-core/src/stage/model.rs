@@ -12,6 +12,7 @@ use crate::forces::{
 use crate::params::{PlateReaction, RotationModel};
 use crate::soil::Layer;
 
+use super::peaks::NQ;
 use super::spec::{EventKind, Sample, SampleKind, StageSpec, State, NSTATES};
 
 /// Number of root functions.
@@ -309,6 +310,32 @@ impl<'a> Model<'a> {
     #[inline]
     pub(crate) fn rhs(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
         let e = self.eval(hy, y);
+        self.rhs_from(&e, y, dy);
+    }
+
+    /// [`Self::rhs`], leaving its evaluation in the memo of [`Self::eval_cached`]: for the
+    /// stepper's last stage, which is the step's end, where the root functions and the summary
+    /// sample evaluate next, and for the state after an event, where the sample does. (Every
+    /// other stage's evaluation is not kept: the copy would cost more than it saves.)
+    #[inline]
+    pub(crate) fn rhs_memo(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+        let e = self.eval(hy, y);
+        self.cache.put(hy, y, e);
+        self.rhs_from(&e, y, dy);
+    }
+
+    /// [`Self::rhs_rotation`], memoised as [`Self::rhs_memo`] is.
+    #[inline]
+    pub(crate) fn rhs_rotation_memo(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+        let e = self.eval(hy, y);
+        self.cache.put(hy, y, e);
+        dy[4] = e.q_rad_s;
+        dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
+    }
+
+    /// The right-hand side from the evaluation `e` at `y`.
+    #[inline(always)]
+    fn rhs_from(&self, e: &Eval, y: &[f64], dy: &mut [f64]) {
         let beta = self.alpha + y[4];
         let (sb, cb) = beta.sin_cos();
         dy[0] = y[3] * cb;
@@ -411,6 +438,78 @@ impl<'a> Model<'a> {
         }
     }
 
+    /// The tracked quantities of the summary's maxima ([`super::peaks::quantities`] of
+    /// [`Self::sample`]) at `y`, bit for bit, without the loads and the balance that a sample
+    /// carries (they are needed only for the quasi-static rate).
+    #[inline]
+    pub(crate) fn quantities(&self, hy: &Hybrid, y: &[f64]) -> [f64; NQ] {
+        let (forces, pipe, q) = if self.quasi_static_rate(hy) {
+            let e = self.eval_cached(hy, y);
+            (e.forces, e.pipe_torque, e.q_rad_s)
+        } else {
+            let (forces, scales) = self.forces(hy, y);
+            let pipe = pipe_torque_scaled_n_m(
+                &self.spec.constants,
+                &self.spec.plate,
+                scales.pipe,
+                y[2],
+                y[4],
+            );
+            (forces, pipe, y[5])
+        };
+        let beta = self.alpha + y[4];
+        [
+            (y[3] * beta.cos()).abs(),
+            (y[3] * beta.sin()).abs(),
+            q.abs(),
+            forces.p1_n.abs(),
+            forces.p2_n.abs(),
+            forces.p3_n.abs(),
+            forces.p4_n.abs(),
+            forces.p5_n.abs(),
+            pipe.abs(),
+        ]
+    }
+
+    /// Tracked quantity `j` of [`Self::quantities`] alone, bit for bit: what a search for its
+    /// maximum evaluates (the velocities need no soil force, the forces no balance).
+    #[inline]
+    pub(crate) fn quantity(&self, hy: &Hybrid, y: &[f64], j: usize) -> f64 {
+        match j {
+            0 => (y[3] * (self.alpha + y[4]).cos()).abs(),
+            1 => (y[3] * (self.alpha + y[4]).sin()).abs(),
+            2 if self.quasi_static_rate(hy) => self.eval_cached(hy, y).q_rad_s.abs(),
+            2 => y[5].abs(),
+            3..=7 => {
+                let f = self.forces(hy, y).0;
+                [f.p1_n, f.p2_n, f.p3_n, f.p4_n, f.p5_n][j - 3].abs()
+            }
+            _ => {
+                let scales = self.forces(hy, y).1;
+                let c = &self.spec.constants;
+                pipe_torque_scaled_n_m(c, &self.spec.plate, scales.pipe, y[2], y[4]).abs()
+            }
+        }
+    }
+
+    /// The deflection rate is the quasi-static one (not the state's q): a sliding rotation in
+    /// the quasi-static model.
+    #[inline]
+    fn quasi_static_rate(&self, hy: &Hybrid) -> bool {
+        self.quasi_static && hy.modes.rotation != DofMode::Stuck
+    }
+
+    /// The soil forces at `y` and the depth's scaling factors, as [`Self::eval`] computes them.
+    #[inline(always)]
+    fn forces(&self, hy: &Hybrid, y: &[f64]) -> (SoilForces, DepthScales) {
+        let c = &self.spec.constants;
+        let depth = self.depth(y[0], y[1]);
+        let soil = &self.soils[hy.epoch][hy.layer];
+        let scales = self.scales(soil.passive_stress_pa(depth));
+        let forces = SoilForces::from_scales(soil, c, &self.plate, depth, &scales, y[2], y[4]);
+        (forces, scales)
+    }
+
     pub(crate) fn sample(&self, hy: &Hybrid, t: f64, y: &[f64], kind: SampleKind) -> Sample {
         let e = self.eval_cached(hy, y);
         let beta = self.alpha + y[4];
@@ -443,7 +542,7 @@ impl<'a> Model<'a> {
         for _pass in 0..3 {
             let mut changed = false;
             if hy.modes.translation == DofMode::Stuck {
-                let e = self.eval(hy, y);
+                let e = self.eval_cached(hy, y);
                 let req = e.bal.translation_resistance_n;
                 if req.abs() > e.loads.translation_capacity_n {
                     let mode = DofMode::sliding_towards(req);
@@ -453,7 +552,7 @@ impl<'a> Model<'a> {
                 }
             }
             if hy.modes.rotation == DofMode::Stuck {
-                let e = self.eval(hy, y);
+                let e = self.eval_cached(hy, y);
                 let req = e.bal.rotation_resistance_n_m;
                 if req.abs() > self.rotation_start_threshold(&e) {
                     let mode = DofMode::sliding_towards(req);

@@ -14,7 +14,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::model::{Hybrid, Model};
-use super::spec::{Sample, SampleKind, NSTATES};
+use super::spec::{Sample, NSTATES};
 
 const N: usize = NSTATES;
 /// Tracked quantities: |ξ̇|, |ζ̇|, |q|, P1..P5, |M|.
@@ -110,9 +110,9 @@ struct Point {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct PeakFinder {
     best: [f64; NQ],
-    /// The last two step ends and the segments between them: `pts[0]`–`segs[0]`–`pts[1]`.
+    /// The last two step ends and the segment that ends at the second: `pts[0]`–`prev`–`pts[1]`.
     pts: [Option<Point>; 2],
-    segs: [Option<Segment>; 2],
+    prev: Option<Segment>,
 }
 
 impl Default for PeakFinder {
@@ -120,7 +120,7 @@ impl Default for PeakFinder {
         Self {
             best: [0.0; NQ],
             pts: [None; 2],
-            segs: [None; 2],
+            prev: None,
         }
     }
 }
@@ -139,51 +139,52 @@ impl PeakFinder {
     pub(crate) fn restart(&mut self, t: f64, f: [f64; NQ]) {
         self.observe(&f);
         self.pts = [None, Some(Point { t, f })];
-        self.segs = [None, None];
+        self.prev = None;
     }
 
     /// A step `seg` has ended at `t_end` (its end, or a root inside it) with values `f`;
     /// refines any maximum in the two steps around the previous step end.
-    pub(crate) fn step_end(&mut self, model: &Model<'_>, seg: Segment, t_end: f64, f: [f64; NQ]) {
+    pub(crate) fn step_end(&mut self, model: &Model<'_>, seg: &Segment, t_end: f64, f: [f64; NQ]) {
         self.observe(&f);
         let p1 = Point { t: t_end, f };
-        if let (Some(pm), Some(p0), Some(s0)) = (self.pts[0], self.pts[1], self.segs[1]) {
-            for j in 0..NQ {
-                let (fa, fb, fc) = (pm.f[j], p0.f[j], p1.f[j]);
-                if fb > fa && fb >= fc && might_beat(pm.t, fa, p0.t, fb, p1.t, fc, self.best[j]) {
-                    let v = maximise(
-                        model,
-                        &s0,
-                        &seg,
-                        p0.t,
-                        j,
-                        (pm.t, fa),
-                        (p0.t, fb),
-                        (p1.t, fc),
-                    );
-                    if v > self.best[j] {
-                        self.best[j] = v;
+        let best = &mut self.best;
+        match (&self.pts, &self.prev) {
+            ([Some(pm), Some(p0)], Some(s0)) => {
+                for j in 0..NQ {
+                    let (fa, fb, fc) = (pm.f[j], p0.f[j], p1.f[j]);
+                    if fb > fa && fb >= fc && might_beat(pm.t, fa, p0.t, fb, p1.t, fc, best[j]) {
+                        let v =
+                            maximise(model, s0, seg, p0.t, j, (pm.t, fa), (p0.t, fb), (p1.t, fc));
+                        if v > best[j] {
+                            best[j] = v;
+                        }
                     }
                 }
             }
-        } else if let (Some(p0), None) = (self.pts[1], self.segs[1]) {
-            // the first step of a chain: a maximum inside it shows as a fall from a start at
-            // which the quantity was rising; the midpoint tells
-            let tm = 0.5 * (p0.t + p1.t);
-            let fm = quantities(&model.sample(&seg.hybrid, tm, &seg.at(tm), SampleKind::Step));
-            self.observe(&fm);
-            for j in 0..NQ {
-                let (fa, fb, fc) = (p0.f[j], fm[j], p1.f[j]);
-                if fb > fa && fb >= fc && might_beat(p0.t, fa, tm, fb, p1.t, fc, self.best[j]) {
-                    let v = maximise(model, &seg, &seg, tm, j, (p0.t, fa), (tm, fb), (p1.t, fc));
-                    if v > self.best[j] {
-                        self.best[j] = v;
+            ([_, Some(p0)], None) => {
+                // the first step of a chain: a maximum inside it shows as a fall from a start
+                // at which the quantity was rising; the midpoint tells
+                let tm = 0.5 * (p0.t + p1.t);
+                let fm = model.quantities(&seg.hybrid, &seg.at(tm));
+                for (b, v) in best.iter_mut().zip(&fm) {
+                    if *v > *b {
+                        *b = *v;
+                    }
+                }
+                for j in 0..NQ {
+                    let (fa, fb, fc) = (p0.f[j], fm[j], p1.f[j]);
+                    if fb > fa && fb >= fc && might_beat(p0.t, fa, tm, fb, p1.t, fc, best[j]) {
+                        let v = maximise(model, seg, seg, tm, j, (p0.t, fa), (tm, fb), (p1.t, fc));
+                        if v > best[j] {
+                            best[j] = v;
+                        }
                     }
                 }
             }
+            _ => {}
         }
         self.pts = [self.pts[1], Some(p1)];
-        self.segs = [self.segs[1], Some(seg)];
+        self.prev = Some(*seg);
     }
 
     /// The maxima found.
@@ -233,8 +234,7 @@ fn maximise(
 ) -> f64 {
     let f = |t: f64| -> f64 {
         let seg = if t <= split { s0 } else { s1 };
-        let y = seg.at(t);
-        quantities(&model.sample(&seg.hybrid, t, &y, SampleKind::Step))[j]
+        model.quantity(&seg.hybrid, &seg.at(t), j)
     };
     // Brent's minimisation of −f (Numerical Recipes' `brent`, without derivatives)
     const CGOLD: f64 = 0.381_966_011_250_105_1;

@@ -293,6 +293,13 @@ impl Machine {
                             StopReason::Root(t_root, _) => t_root,
                             _ => stepper.t(),
                         });
+                    } else if reason == StopReason::Step {
+                        // the usual step, without a grid: its one sample is the next item
+                        // (the queue is empty), handed out without a round trip through it
+                        if let Some(s) = self.step_sample(sys, stepper)? {
+                            return Ok(StageStep::Sample(s));
+                        }
+                        continue;
                     }
                     self.pending = Some(reason);
                 }
@@ -325,6 +332,38 @@ impl Machine {
         Ok(Some(s))
     }
 
+    /// The sample at the end of an ordinary step, after the maxima have seen the step; `None`
+    /// if the stage ends there instead (above the seabed without a located crossing).
+    fn step_sample<S: Stepper>(
+        &mut self,
+        sys: &System<'_>,
+        stepper: &mut S,
+    ) -> Result<Option<Sample>, StageError> {
+        let model = &sys.model;
+        let hy_now = sys.hybrid.get();
+        let t = stepper.t();
+        let y = stepper.y();
+        let st = State::from_slice(&y);
+        if !st.is_finite() {
+            return Err(StageError::NonFinite {
+                time_s: t,
+                depth_m: model.depth(st.xi_m, st.zeta_m),
+            });
+        }
+        if model.raw_depth(y[0], y[1]) < 0.0 {
+            // above the seabed without a located crossing (a stage that starts on the
+            // seabed, H0 = 0, and moves up at once)
+            self.phase = Phase::Ending(EndReason::Surfaced);
+            return Ok(None);
+        }
+        let s = model.sample(&hy_now, t, &y, SampleKind::Step);
+        let seg = stepper
+            .segment(self.seg_t0, &self.seg_y0, hy_now)
+            .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))?;
+        self.peaks.step_end(model, &seg, t, quantities(&s));
+        Ok(Some(s))
+    }
+
     /// Handles the stop reason of the step just taken: queues its samples and events.
     fn handle<S: Stepper>(
         &mut self,
@@ -336,27 +375,9 @@ impl Machine {
         let hy_now = sys.hybrid.get();
         match reason {
             StopReason::Step => {
-                let t = stepper.t();
-                let y = stepper.y();
-                let st = State::from_slice(&y);
-                if !st.is_finite() {
-                    return Err(StageError::NonFinite {
-                        time_s: t,
-                        depth_m: model.depth(st.xi_m, st.zeta_m),
-                    });
+                if let Some(s) = self.step_sample(sys, stepper)? {
+                    self.queue.push(StageStep::Sample(s));
                 }
-                if model.raw_depth(y[0], y[1]) < 0.0 {
-                    // above the seabed without a located crossing (a stage that starts on
-                    // the seabed, H0 = 0, and moves up at once)
-                    self.phase = Phase::Ending(EndReason::Surfaced);
-                    return Ok(());
-                }
-                let s = model.sample(&hy_now, t, &y, SampleKind::Step);
-                let seg = stepper
-                    .segment(self.seg_t0, &self.seg_y0, hy_now)
-                    .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))?;
-                self.peaks.step_end(model, seg, t, quantities(&s));
-                self.queue.push(StageStep::Sample(s));
             }
             StopReason::StopTime => {
                 let t = stepper.t();
@@ -364,8 +385,8 @@ impl Machine {
                 let seg = stepper
                     .segment(self.seg_t0, &self.seg_y0, hy_now)
                     .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))?;
-                let pre = model.sample(&hy_now, t, &y, SampleKind::Step);
-                self.peaks.step_end(model, seg, t, quantities(&pre));
+                let pre = model.quantities(&hy_now, &y);
+                self.peaks.step_end(model, &seg, t, pre);
                 self.stop_reached(sys, stepper)?;
             }
             StopReason::Root(t_root, idx) => {
@@ -377,8 +398,8 @@ impl Machine {
                     .map_err(|e| solver_error(t_root, f64::NAN, e))?;
                 let mut y = stepper.y();
                 // the partial step up to the event, valued before the event changes the modes
-                let pre = model.sample(&hy_now, t_root, &y, SampleKind::Step);
-                self.peaks.step_end(model, seg, t_root, quantities(&pre));
+                let pre = model.quantities(&hy_now, &y);
+                self.peaks.step_end(model, &seg, t_root, pre);
                 let mut hy = hy_now;
                 if idx == 4 || idx == 5 {
                     // the stage leaves the model's validity: it ends at the crossing

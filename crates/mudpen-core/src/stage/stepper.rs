@@ -57,6 +57,21 @@ impl<'a> System<'a> {
         self.model.rhs_rotation(&self.hybrid.get(), y, dy);
     }
 
+    /// [`Self::rhs`] at the step's last stage (its end): the evaluation is memoised for the
+    /// root functions and the sample there.
+    #[inline]
+    pub(crate) fn rhs_last(&self, y: &[f64], dy: &mut [f64]) {
+        self.rhs_evals.set(self.rhs_evals.get() + 1);
+        self.model.rhs_memo(&self.hybrid.get(), y, dy);
+    }
+
+    /// [`Self::rhs_rotation`] at the step's last stage, memoised as [`Self::rhs_last`] is.
+    #[inline]
+    pub(crate) fn rhs_rotation_last(&self, y: &[f64], dy: &mut [f64]) {
+        self.rhs_evals.set(self.rhs_evals.get() + 1);
+        self.model.rhs_rotation_memo(&self.hybrid.get(), y, dy);
+    }
+
     /// The root functions at `y`.
     #[inline]
     pub(crate) fn roots(&self, y: &[f64], g: &mut [f64]) {
@@ -74,7 +89,7 @@ impl<'a> System<'a> {
     #[inline]
     pub(crate) fn derivative(&self, y: &[f64; NSTATES]) -> [f64; NSTATES] {
         let mut dy = [0.0; NSTATES];
-        self.model.rhs(&self.hybrid.get(), y, &mut dy);
+        self.model.rhs_memo(&self.hybrid.get(), y, &mut dy);
         dy
     }
 }

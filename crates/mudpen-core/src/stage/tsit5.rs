@@ -284,10 +284,13 @@ impl Tsit5 {
             let mut dy_stage = [0.0; N];
             for s in 1..S {
                 y_stage = combine_from::<LO>(&y, &k, &A[s], s);
-                if LO == 0 {
-                    sys.rhs(&y_stage, &mut dy_stage);
-                } else {
-                    sys.rhs_rotation(&y_stage, &mut dy_stage);
+                // the last stage is the step's end (first same as last): its evaluation is
+                // memoised for the root functions and the summary sample there
+                match (LO == 0, s == S - 1) {
+                    (true, false) => sys.rhs(&y_stage, &mut dy_stage),
+                    (true, true) => sys.rhs_last(&y_stage, &mut dy_stage),
+                    (false, false) => sys.rhs_rotation(&y_stage, &mut dy_stage),
+                    (false, true) => sys.rhs_rotation_last(&y_stage, &mut dy_stage),
                 }
                 for i in LO..N {
                     k[s][i] = h * dy_stage[i];
