@@ -251,11 +251,29 @@ pub fn rotation_capacity_n_m(
     plate_normal_n: f64,
     translation_stuck: bool,
 ) -> f64 {
+    let drive = match (c.torque_mode, translation_stuck) {
+        (TorqueMode::Reaction, true) => propulsion_n * plate.guiding_angle_rad.cos(),
+        _ => 0.0,
+    };
+    rotation_capacity_from_drive_n_m(f, c, drive, plate_normal_n, translation_stuck)
+}
+
+/// [`rotation_capacity_n_m`] with the propulsion's along-plate part F cos α,
+/// `drive_force_n`, computed once per stage: the same value, bit for bit, without a `cos`
+/// per evaluation (the compiler hoists it out of the branch that needs it).
+#[inline]
+pub fn rotation_capacity_from_drive_n_m(
+    f: &SoilForces,
+    c: &BitConstants,
+    drive_force_n: f64,
+    plate_normal_n: f64,
+    translation_stuck: bool,
+) -> f64 {
     let w = match (c.torque_mode, translation_stuck) {
         (TorqueMode::Reaction, true) => {
             let cap = f.translation_capacity_n();
             if cap > 0.0 {
-                (propulsion_n * plate.guiding_angle_rad.cos()).clamp(0.0, cap) / cap
+                drive_force_n.clamp(0.0, cap) / cap
             } else {
                 0.0
             }

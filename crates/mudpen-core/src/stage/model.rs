@@ -4,13 +4,14 @@
 use std::cell::Cell;
 
 use crate::dynamics::{balance, Balance, DofMode, Loads, Modes, ReducedInertia};
+use crate::forces::pow_scale;
 use crate::forces::{
     drive_torque_n_m, mobilised_reaction_from_modulus, pipe_torque_scaled_n_m,
-    rotation_capacity_n_m, winkler_area_modulus_n_m, DepthScales, PlateCoefficients,
+    rotation_capacity_from_drive_n_m, winkler_area_modulus_n_m, DepthScales, PlateCoefficients,
     SoilCoefficients, SoilForces,
 };
 use crate::params::{PlateReaction, RotationModel};
-use crate::soil::Layer;
+use crate::soil::{Layer, SIGMA_REF_PA};
 
 use super::peaks::NQ;
 use super::spec::{EventKind, Sample, SampleKind, StageSpec, State, NSTATES};
@@ -185,9 +186,8 @@ impl<'a> Model<'a> {
         let forces = SoilForces::from_scales(soil, c, &self.plate, depth, &scales, y[2], y[4]);
         let pipe = pipe_torque_scaled_n_m(c, &self.spec.plate, scales.pipe, y[2], y[4]);
         let stuck = hy.modes.translation == DofMode::Stuck;
-        let plate = &self.spec.plate;
         let capacity = |normal: f64| {
-            rotation_capacity_n_m(&forces, c, plate, self.spec.propulsion_n, normal, stuck)
+            rotation_capacity_from_drive_n_m(&forces, c, self.drive_force, normal, stuck)
         };
         let mut loads = Loads {
             drive_force_n: self.drive_force,
@@ -205,7 +205,7 @@ impl<'a> Model<'a> {
         // the mobilised reaction depends on q through λ).
         let sliding_qs = self.quasi_static && hy.modes.rotation != DofMode::Stuck;
         let mut q = y[5];
-        let winkler = winkler_area_modulus_n_m(c, plate, scales.winkler);
+        let winkler = winkler_area_modulus_n_m(c, &self.spec.plate, scales.winkler);
         // (A pass that only feeds the next one needs the capacity, not the balance.)
         let mut out = self.balance_at(
             hy,
@@ -481,15 +481,47 @@ impl<'a> Model<'a> {
             2 if self.quasi_static_rate(hy) => self.eval_cached(hy, y).q_rad_s.abs(),
             2 => y[5].abs(),
             3..=7 => {
-                let f = self.forces(hy, y).0;
+                let f = self.forces_for(hy, y, j).0;
                 [f.p1_n, f.p2_n, f.p3_n, f.p4_n, f.p5_n][j - 3].abs()
             }
             _ => {
-                let scales = self.forces(hy, y).1;
+                let scales = self.forces_for(hy, y, j).1;
                 let c = &self.spec.constants;
                 pipe_torque_scaled_n_m(c, &self.spec.plate, scales.pipe, y[2], y[4]).abs()
             }
         }
+    }
+
+    /// [`Self::forces`] for quantity `j` alone: unless the depth's scaling factors are
+    /// memoised, only the one factor quantity `j` scales with is computed (P1-P3 need none,
+    /// P4 r^n4, P5 r^n5, the pipe torque r^nM: one `powf` instead of four in general), and the
+    /// other forces and factors are not valid.
+    #[inline(always)]
+    fn forces_for(&self, hy: &Hybrid, y: &[f64], j: usize) -> (SoilForces, DepthScales) {
+        let c = &self.spec.constants;
+        let depth = self.depth(y[0], y[1]);
+        let soil = &self.soils[hy.epoch][hy.layer];
+        let sigma_pa = soil.passive_stress_pa(depth);
+        let scales = match self.scales.get() {
+            Some(s) if s.sigma_pa.to_bits() == sigma_pa.to_bits() => s,
+            _ => {
+                // DepthScales::new's r and factors, the one needed only
+                let r = sigma_pa / SIGMA_REF_PA;
+                let one = |n: f64| pow_scale(r, n);
+                let nan = f64::NAN;
+                DepthScales {
+                    sigma_pa,
+                    r,
+                    p4: if j == 6 { one(c.n4) } else { nan },
+                    p5: if j == 7 { one(c.n5) } else { nan },
+                    pipe: if j == 8 { one(c.n_m) } else { nan },
+                    viscosity: nan,
+                    winkler: nan,
+                }
+            }
+        };
+        let forces = SoilForces::from_scales(soil, c, &self.plate, depth, &scales, y[2], y[4]);
+        (forces, scales)
     }
 
     /// The deflection rate is the quasi-static one (not the state's q): a sliding rotation in
@@ -648,8 +680,9 @@ mod tests {
         vec![base, layered, viscous, quasi, mobilised]
     }
 
-    /// The memoised, lazily evaluated root functions agree bit for bit with fresh evaluations,
-    /// in every mode pair and layer, whatever was evaluated (and cached) before.
+    /// The memoised, lazily evaluated root functions, and the maxima's quantities, agree bit
+    /// for bit with fresh evaluations, in every mode pair and layer, whatever was evaluated
+    /// (and cached) before.
     #[test]
     fn memoised_roots_match_fresh_evaluations() {
         let modes = [DofMode::Stuck, DofMode::Forward, DofMode::Backward];
@@ -719,6 +752,18 @@ mod tests {
                                     }
                                 }
                                 let s = model.sample(&hy, 0.0, y, SampleKind::Step);
+                                // the maxima's quantities, all at once and one at a time, on a
+                                // fresh model (empty memos) and on this one, as the sample's
+                                let want = crate::stage::peaks::quantities(&s).map(f64::to_bits);
+                                let fresh = Model::new(&spec);
+                                assert_eq!(fresh.quantities(&hy, y).map(f64::to_bits), want);
+                                assert_eq!(model.quantities(&hy, y).map(f64::to_bits), want);
+                                for (j, w) in want.iter().enumerate() {
+                                    let fresh = Model::new(&spec);
+                                    assert_eq!(fresh.quantity(&hy, y, j).to_bits(), *w, "{j}");
+                                    let _ = model.eval(&hy, &[1.0, 2.0, 0.1, 0.0, 0.0, 0.0]);
+                                    assert_eq!(model.quantity(&hy, y, j).to_bits(), *w, "{j}");
+                                }
                                 let e = Model::new(&spec).eval(&hy, y);
                                 assert_eq!(s.forces, e.forces);
                                 assert_eq!(

@@ -127,6 +127,24 @@ fn combine_from<const LO: usize>(y: &[f64; N], k: &[[f64; N]; S], w: &[f64], m: 
     out
 }
 
+/// [`combine_from`] with `M` terms known at compile time (a stage of the step).
+#[inline(always)]
+fn combine_m<const LO: usize, const M: usize>(
+    y: &[f64; N],
+    k: &[[f64; N]; S],
+    w: &[f64; S],
+) -> [f64; N] {
+    let mut out = *y;
+    for i in LO..N {
+        let mut acc = k[0][i] * w[0] + y[i];
+        for j in 1..M {
+            acc += k[j][i] * w[j];
+        }
+        out[i] = acc;
+    }
+    out
+}
+
 /// Σ_j w_j k_j over all stages, in diffsol's order (no initial term).
 #[inline(always)]
 fn combine0(k: &[[f64; N]; S], w: &[f64; S]) -> [f64; N] {
@@ -225,9 +243,9 @@ pub(crate) struct Tsit5 {
     pub(crate) reduced_steps: usize,
 }
 
-/// One accepted step attempt: the step size, the next step's factor, the new state, its
-/// derivative and the stage increments.
-type Accepted = (f64, f64, [f64; N], [f64; N], [[f64; N]; S]);
+/// One accepted step attempt: the step size and the next step's factor (the new state, its
+/// derivative and the stage increments are in the stepper already).
+type Accepted = (f64, f64);
 
 impl Tsit5 {
     /// A stepper for these settings; [`Stepper::init`] sets it up at t = 0.
@@ -268,7 +286,8 @@ impl Tsit5 {
 
     /// Attempts the step from the current state until one is accepted, on components `LO..`
     /// (0: the full state; [`ROTATION`]: the reduced phase, whose right-hand side fills θ̇ and
-    /// q̇ only).
+    /// q̇ only). The accepted step's state, derivative and increments are written in place,
+    /// with its start as the dense output's; the time is the caller's to advance.
     #[inline(always)]
     fn attempt<const LO: usize>(&mut self, sys: &System<'_>) -> Result<Accepted, StepperError> {
         let (rtol, atol) = (self.rtol, self.atol);
@@ -280,22 +299,33 @@ impl Tsit5 {
             for i in LO..N {
                 k[0][i] = h * self.dy[i];
             }
-            let mut y_stage = y;
+            let mut y_stage: [f64; N];
             let mut dy_stage = [0.0; N];
-            for s in 1..S {
-                y_stage = combine_from::<LO>(&y, &k, &A[s], s);
-                // the last stage is the step's end (first same as last): its evaluation is
-                // memoised for the root functions and the summary sample there
-                match (LO == 0, s == S - 1) {
-                    (true, false) => sys.rhs(&y_stage, &mut dy_stage),
-                    (true, true) => sys.rhs_last(&y_stage, &mut dy_stage),
-                    (false, false) => sys.rhs_rotation(&y_stage, &mut dy_stage),
-                    (false, true) => sys.rhs_rotation_last(&y_stage, &mut dy_stage),
-                }
-                for i in LO..N {
-                    k[s][i] = h * dy_stage[i];
-                }
+            // The stages one by one, each with its own number of terms as a constant (the same
+            // sums in the same order as a loop over s, without the loop's bookkeeping).
+            macro_rules! stage {
+                ($s:literal) => {
+                    y_stage = combine_m::<LO, $s>(&y, &k, &A[$s]);
+                    // the last stage is the step's end (first same as last): its evaluation
+                    // is memoised for the root functions and the summary sample there
+                    match (LO == 0, $s == S - 1) {
+                        (true, false) => sys.rhs(&y_stage, &mut dy_stage),
+                        (true, true) => sys.rhs_last(&y_stage, &mut dy_stage),
+                        (false, false) => sys.rhs_rotation(&y_stage, &mut dy_stage),
+                        (false, true) => sys.rhs_rotation_last(&y_stage, &mut dy_stage),
+                    }
+                    for i in LO..N {
+                        k[$s][i] = h * dy_stage[i];
+                    }
+                };
             }
+            stage!(1);
+            stage!(2);
+            stage!(3);
+            stage!(4);
+            stage!(5);
+            stage!(6);
+            const _: () = assert!(S == 7, "one stage! per stage after the first");
             let err = combine0_from::<LO>(&k, &D);
             let error_norm = squared_norm_from::<LO>(&err, &y, rtol, atol);
             // diffsol's controller: integral gain 0.5 over order + 1 = 5, on the squared norm
@@ -307,7 +337,12 @@ impl Tsit5 {
                 factor = factor.clamp(MIN_STEP_SHRINK, MAX_STEP_GROWTH);
             }
             if error_norm < 1.0 {
-                return Ok((h, factor, y_stage, dy_stage, k));
+                // accepted: the step's start becomes the dense output's, written in place
+                self.y_old = y;
+                self.y = y_stage;
+                self.dy = dy_stage;
+                self.diff = k;
+                return Ok((h, factor));
             }
             h *= factor;
             nattempts += 1;
@@ -584,8 +619,7 @@ impl Stepper for Tsit5 {
             }
             self.mutated = false;
         }
-        let y = self.y;
-        let (h, factor, y_new, dy_new, k) = if self.reduce && self.translation_at_rest(sys) {
+        let (h, factor) = if self.reduce && self.translation_at_rest(sys) {
             self.reduced_steps += 1;
             self.attempt::<ROTATION>(sys)?
         } else {
@@ -593,13 +627,9 @@ impl Stepper for Tsit5 {
         };
         // accept
         self.t_old = self.t;
-        self.y_old = y;
         self.t += h;
         self.t_end = self.t;
         self.h = h * factor;
-        self.y = y_new;
-        self.dy = dy_new;
-        self.diff = k;
         self.steps += 1;
         if let Some(root) = self.check_root(sys) {
             return Ok(StopReason::Root(root.0, root.1));
