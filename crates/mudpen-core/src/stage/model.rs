@@ -179,6 +179,13 @@ impl<'a> Model<'a> {
 
     #[inline]
     pub(crate) fn eval(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+        self.eval_inline(hy, y)
+    }
+
+    /// [`Self::eval`], forced inline: in the right-hand side, which reads three of its values,
+    /// the rest is not stored.
+    #[inline(always)]
+    fn eval_inline(&self, hy: &Hybrid, y: &[f64]) -> Eval {
         let c = &self.spec.constants;
         let depth = self.depth(y[0], y[1]);
         let soil = &self.soils[hy.epoch][hy.layer];
@@ -309,7 +316,7 @@ impl<'a> Model<'a> {
 
     #[inline]
     pub(crate) fn rhs(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
-        let e = self.eval(hy, y);
+        let e = self.eval_inline(hy, y);
         self.rhs_from(&e, y, dy);
     }
 
@@ -350,7 +357,7 @@ impl<'a> Model<'a> {
     /// components of `dy` are left as they were.
     #[inline]
     pub(crate) fn rhs_rotation(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
-        let e = self.eval(hy, y);
+        let e = self.eval_inline(hy, y);
         dy[4] = e.q_rad_s;
         dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
     }
