@@ -60,10 +60,10 @@ pub(crate) fn simulate<O: StageObserver>(
         .h0(opts.initial_step_s)
         .rtol(opts.rtol)
         .atol([opts.atol; NSTATES])
-        .rhs(|y: &[f64], _p: &[f64], _t: f64, dy: &mut [f64]| sys.rhs(y, dy))
+        .rhs(|y: &[f64], _p: &[f64], _t: f64, dy: &mut [f64]| sys.rhs_slice(y, dy))
         .init(|_p: &[f64], _t: f64, y: &mut [f64]| y.fill(0.0), NSTATES)
         .root(
-            |y: &[f64], _p: &[f64], _t: f64, g: &mut [f64]| sys.roots(y, g),
+            |y: &[f64], _p: &[f64], _t: f64, g: &mut [f64]| sys.roots_slice(y, g),
             NROOTS,
         )
         .build()

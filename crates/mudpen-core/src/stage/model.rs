@@ -90,12 +90,12 @@ impl EvalCache {
     }
 
     #[inline]
-    fn bits(y: &[f64]) -> [u64; NSTATES] {
+    fn bits(y: &[f64; NSTATES]) -> [u64; NSTATES] {
         std::array::from_fn(|i| y[i].to_bits())
     }
 
     #[inline]
-    fn get(&self, hy: &Hybrid, y: &[f64]) -> Option<Eval> {
+    fn get(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Option<Eval> {
         if self.hybrid.get() == Some(*hy) && self.key.get() == Self::bits(y) {
             self.eval.get()
         } else {
@@ -104,7 +104,7 @@ impl EvalCache {
     }
 
     #[inline]
-    fn put(&self, hy: &Hybrid, y: &[f64], e: Eval) {
+    fn put(&self, hy: &Hybrid, y: &[f64; NSTATES], e: Eval) {
         self.hybrid.set(Some(*hy));
         self.key.set(Self::bits(y));
         self.eval.set(Some(e));
@@ -151,7 +151,7 @@ impl<'a> Model<'a> {
 
     /// [`Self::eval`], memoised on the last state evaluated.
     #[inline]
-    pub(crate) fn eval_cached(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+    pub(crate) fn eval_cached(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Eval {
         if let Some(e) = self.cache.get(hy, y) {
             return e;
         }
@@ -178,14 +178,14 @@ impl<'a> Model<'a> {
     }
 
     #[inline]
-    pub(crate) fn eval(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+    pub(crate) fn eval(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Eval {
         self.eval_inline(hy, y)
     }
 
     /// [`Self::eval`], forced inline: in the right-hand side, which reads three of its values,
     /// the rest is not stored.
     #[inline(always)]
-    fn eval_inline(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+    fn eval_inline(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Eval {
         let c = &self.spec.constants;
         let depth = self.depth(y[0], y[1]);
         let soil = &self.soils[hy.epoch][hy.layer];
@@ -255,7 +255,7 @@ impl<'a> Model<'a> {
         forces: &SoilForces,
         winkler: f64,
         loads: &mut Loads,
-        y: &[f64],
+        y: &[f64; NSTATES],
         q: f64,
         capacity: &impl Fn(f64) -> f64,
         with_balance: bool,
@@ -315,7 +315,7 @@ impl<'a> Model<'a> {
     }
 
     #[inline]
-    pub(crate) fn rhs(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs(&self, hy: &Hybrid, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         let e = self.eval_inline(hy, y);
         self.rhs_from(&e, y, dy);
     }
@@ -325,7 +325,7 @@ impl<'a> Model<'a> {
     /// sample evaluate next, and for the state after an event, where the sample does. (Every
     /// other stage's evaluation is not kept: the copy would cost more than it saves.)
     #[inline]
-    pub(crate) fn rhs_memo(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs_memo(&self, hy: &Hybrid, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         let e = self.eval(hy, y);
         self.cache.put(hy, y, e);
         self.rhs_from(&e, y, dy);
@@ -333,7 +333,12 @@ impl<'a> Model<'a> {
 
     /// [`Self::rhs_rotation`], memoised as [`Self::rhs_memo`] is.
     #[inline]
-    pub(crate) fn rhs_rotation_memo(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs_rotation_memo(
+        &self,
+        hy: &Hybrid,
+        y: &[f64; NSTATES],
+        dy: &mut [f64; NSTATES],
+    ) {
         let e = self.eval(hy, y);
         self.cache.put(hy, y, e);
         dy[4] = e.q_rad_s;
@@ -342,7 +347,7 @@ impl<'a> Model<'a> {
 
     /// The right-hand side from the evaluation `e` at `y`.
     #[inline(always)]
-    fn rhs_from(&self, e: &Eval, y: &[f64], dy: &mut [f64]) {
+    fn rhs_from(&self, e: &Eval, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         let beta = self.alpha + y[4];
         let (sb, cb) = beta.sin_cos();
         dy[0] = y[3] * cb;
@@ -356,14 +361,14 @@ impl<'a> Model<'a> {
     /// θ̇ and q̇ of [`Self::rhs`], for the reduced phase (the translation at rest); the other
     /// components of `dy` are left as they were.
     #[inline]
-    pub(crate) fn rhs_rotation(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs_rotation(&self, hy: &Hybrid, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         let e = self.eval_inline(hy, y);
         dy[4] = e.q_rad_s;
         dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
     }
 
     #[inline]
-    pub(crate) fn roots(&self, hy: &Hybrid, y: &[f64], g: &mut [f64]) {
+    pub(crate) fn roots(&self, hy: &Hybrid, y: &[f64; NSTATES], g: &mut [f64; NROOTS]) {
         self.roots_some(hy, y, g, &[true; NROOTS]);
     }
 
@@ -373,7 +378,13 @@ impl<'a> Model<'a> {
     /// zero) are needed: a root that kept a strict sign is not evaluated, so a stuck DOF's force
     /// balance is skipped while the other DOF's stop is located.
     #[inline]
-    pub(crate) fn roots_some(&self, hy: &Hybrid, y: &[f64], g: &mut [f64], need: &[bool; NROOTS]) {
+    pub(crate) fn roots_some(
+        &self,
+        hy: &Hybrid,
+        y: &[f64; NSTATES],
+        g: &mut [f64; NROOTS],
+        need: &[bool; NROOTS],
+    ) {
         // Sliding DOFs cross zero on a state component: the force balance is needed only for
         // a stuck DOF (break-out) or the quasi-static rate.
         let t_stuck = hy.modes.translation == DofMode::Stuck;
@@ -418,7 +429,7 @@ impl<'a> Model<'a> {
     /// Root g0: a sliding translation's rate, or a stuck one's |reaction| − capacity (`e` is
     /// the evaluation at `y` when the translation is stuck).
     #[inline]
-    fn root_translation(&self, hy: &Hybrid, y: &[f64], e: &Option<Eval>) -> f64 {
+    fn root_translation(&self, hy: &Hybrid, y: &[f64; NSTATES], e: &Option<Eval>) -> f64 {
         match (hy.modes.translation, e) {
             (DofMode::Stuck, Some(e)) => {
                 e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n
@@ -430,7 +441,7 @@ impl<'a> Model<'a> {
     /// Root g1: a sliding rotation's rate (less q_ε with viscous or quasi-static rotation),
     /// or a stuck one's |reaction| − start threshold.
     #[inline]
-    fn root_rotation(&self, hy: &Hybrid, y: &[f64], e: &Option<Eval>) -> f64 {
+    fn root_rotation(&self, hy: &Hybrid, y: &[f64; NSTATES], e: &Option<Eval>) -> f64 {
         match (hy.modes.rotation, e) {
             (DofMode::Stuck, Some(e)) => {
                 e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(e)
@@ -449,7 +460,7 @@ impl<'a> Model<'a> {
     /// [`Self::sample`]) at `y`, bit for bit, without the loads and the balance that a sample
     /// carries (they are needed only for the quasi-static rate).
     #[inline]
-    pub(crate) fn quantities(&self, hy: &Hybrid, y: &[f64]) -> [f64; NQ] {
+    pub(crate) fn quantities(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> [f64; NQ] {
         let (forces, pipe, q) = if self.quasi_static_rate(hy) {
             let e = self.eval_cached(hy, y);
             (e.forces, e.pipe_torque, e.q_rad_s)
@@ -481,7 +492,7 @@ impl<'a> Model<'a> {
     /// Tracked quantity `j` of [`Self::quantities`] alone, bit for bit: what a search for its
     /// maximum evaluates (the velocities need no soil force, the forces no balance).
     #[inline]
-    pub(crate) fn quantity(&self, hy: &Hybrid, y: &[f64], j: usize) -> f64 {
+    pub(crate) fn quantity(&self, hy: &Hybrid, y: &[f64; NSTATES], j: usize) -> f64 {
         match j {
             0 => (y[3] * (self.alpha + y[4]).cos()).abs(),
             1 => (y[3] * (self.alpha + y[4]).sin()).abs(),
@@ -504,7 +515,7 @@ impl<'a> Model<'a> {
     /// P4 r^n4, P5 r^n5, the pipe torque r^nM: one `powf` instead of four in general), and the
     /// other forces and factors are not valid.
     #[inline(always)]
-    fn forces_for(&self, hy: &Hybrid, y: &[f64], j: usize) -> (SoilForces, DepthScales) {
+    fn forces_for(&self, hy: &Hybrid, y: &[f64; NSTATES], j: usize) -> (SoilForces, DepthScales) {
         let c = &self.spec.constants;
         let depth = self.depth(y[0], y[1]);
         let soil = &self.soils[hy.epoch][hy.layer];
@@ -540,7 +551,7 @@ impl<'a> Model<'a> {
 
     /// The soil forces at `y` and the depth's scaling factors, as [`Self::eval`] computes them.
     #[inline(always)]
-    fn forces(&self, hy: &Hybrid, y: &[f64]) -> (SoilForces, DepthScales) {
+    fn forces(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> (SoilForces, DepthScales) {
         let c = &self.spec.constants;
         let depth = self.depth(y[0], y[1]);
         let soil = &self.soils[hy.epoch][hy.layer];
@@ -549,7 +560,13 @@ impl<'a> Model<'a> {
         (forces, scales)
     }
 
-    pub(crate) fn sample(&self, hy: &Hybrid, t: f64, y: &[f64], kind: SampleKind) -> Sample {
+    pub(crate) fn sample(
+        &self,
+        hy: &Hybrid,
+        t: f64,
+        y: &[f64; NSTATES],
+        kind: SampleKind,
+    ) -> Sample {
         let e = self.eval_cached(hy, y);
         let beta = self.alpha + y[4];
         Sample {
@@ -576,7 +593,7 @@ impl<'a> Model<'a> {
     }
 
     /// Decides the stuck DOFs in turn until neither changes (docs/model.md §7). Returns the starts.
-    pub(crate) fn decide(&self, hy: &mut Hybrid, y: &[f64]) -> [Option<EventKind>; 2] {
+    pub(crate) fn decide(&self, hy: &mut Hybrid, y: &[f64; NSTATES]) -> [Option<EventKind>; 2] {
         let mut started = [None, None];
         for _pass in 0..3 {
             let mut changed = false;
@@ -617,7 +634,7 @@ mod tests {
 
     /// The root functions as first written: every component from [`Model::eval`] on a fresh
     /// model (empty memos).
-    fn roots_reference(model: &Model<'_>, hy: &Hybrid, y: &[f64]) -> [f64; NROOTS] {
+    fn roots_reference(model: &Model<'_>, hy: &Hybrid, y: &[f64; NSTATES]) -> [f64; NROOTS] {
         let model = &Model::new(model.spec);
         let e = model.eval(hy, y);
         let g0 = match hy.modes.translation {

@@ -106,13 +106,38 @@ struct Point {
     f: [f64; NQ],
 }
 
+impl Segment {
+    /// A segment to be filled in.
+    const EMPTY: Segment = Segment {
+        t0: 0.0,
+        t1: 0.0,
+        y0: [0.0; N],
+        data: [[0.0; N]; 7],
+        basis: Basis::Tsit5,
+        hybrid: Hybrid {
+            modes: crate::dynamics::Modes {
+                translation: crate::dynamics::DofMode::Stuck,
+                rotation: crate::dynamics::DofMode::Stuck,
+            },
+            epoch: 0,
+            layer: 0,
+            rotation_armed: false,
+        },
+    };
+}
+
 /// Finds the maxima as the machine steps.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct PeakFinder {
     best: [f64; NQ],
-    /// The last two step ends and the segment that ends at the second: `pts[0]`–`prev`–`pts[1]`.
+    /// The last two step ends and the segment that ends at the second:
+    /// `pts[0]`–`segs[1 − cur]`–`pts[1]` (that segment valid if `has_prev`).
     pts: [Option<Point>; 2],
-    prev: Option<Segment>,
+    /// The segments of the last two steps, filled in place ([`Self::slot`]): `segs[cur]` is
+    /// the step being ended, `segs[1 − cur]` the one before it. Nothing is copied between them.
+    segs: [Segment; 2],
+    cur: usize,
+    has_prev: bool,
 }
 
 impl Default for PeakFinder {
@@ -120,7 +145,9 @@ impl Default for PeakFinder {
         Self {
             best: [0.0; NQ],
             pts: [None; 2],
-            prev: None,
+            segs: [Segment::EMPTY; 2],
+            cur: 0,
+            has_prev: false,
         }
     }
 }
@@ -139,16 +166,24 @@ impl PeakFinder {
     pub(crate) fn restart(&mut self, t: f64, f: [f64; NQ]) {
         self.observe(&f);
         self.pts = [None, Some(Point { t, f })];
-        self.prev = None;
+        self.has_prev = false;
     }
 
-    /// A step `seg` has ended at `t_end` (its end, or a root inside it) with values `f`;
-    /// refines any maximum in the two steps around the previous step end.
-    pub(crate) fn step_end(&mut self, model: &Model<'_>, seg: &Segment, t_end: f64, f: [f64; NQ]) {
+    /// The segment of the step being ended, to fill in before [`Self::step_end`].
+    pub(crate) fn slot(&mut self) -> &mut Segment {
+        &mut self.segs[self.cur]
+    }
+
+    /// The step whose segment is in [`Self::slot`] has ended at `t_end` (its end, or a root
+    /// inside it) with values `f`; refines any maximum in the two steps around the previous
+    /// step end.
+    pub(crate) fn step_end(&mut self, model: &Model<'_>, t_end: f64, f: [f64; NQ]) {
         self.observe(&f);
         let p1 = Point { t: t_end, f };
         let best = &mut self.best;
-        match (&self.pts, &self.prev) {
+        let seg = &self.segs[self.cur];
+        let prev = self.has_prev.then(|| &self.segs[1 - self.cur]);
+        match (&self.pts, prev) {
             ([Some(pm), Some(p0)], Some(s0)) => {
                 for j in 0..NQ {
                     let (fa, fb, fc) = (pm.f[j], p0.f[j], p1.f[j]);
@@ -184,7 +219,8 @@ impl PeakFinder {
             _ => {}
         }
         self.pts = [self.pts[1], Some(p1)];
-        self.prev = Some(*seg);
+        self.has_prev = true;
+        self.cur = 1 - self.cur;
     }
 
     /// The maxima found.

@@ -357,10 +357,10 @@ impl Machine {
             return Ok(None);
         }
         let s = model.sample(&hy_now, t, &y, SampleKind::Step);
-        let seg = stepper
-            .segment(self.seg_t0, &self.seg_y0, hy_now)
+        stepper
+            .segment_into(self.seg_t0, &self.seg_y0, hy_now, self.peaks.slot())
             .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))?;
-        self.peaks.step_end(model, &seg, t, quantities(&s));
+        self.peaks.step_end(model, t, quantities(&s));
         Ok(Some(s))
     }
 
@@ -382,16 +382,16 @@ impl Machine {
             StopReason::StopTime => {
                 let t = stepper.t();
                 let y = stepper.y();
-                let seg = stepper
-                    .segment(self.seg_t0, &self.seg_y0, hy_now)
+                stepper
+                    .segment_into(self.seg_t0, &self.seg_y0, hy_now, self.peaks.slot())
                     .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))?;
                 let pre = model.quantities(&hy_now, &y);
-                self.peaks.step_end(model, &seg, t, pre);
+                self.peaks.step_end(model, t, pre);
                 self.stop_reached(sys, stepper)?;
             }
             StopReason::Root(t_root, idx) => {
-                let seg = stepper
-                    .segment(self.seg_t0, &self.seg_y0, hy_now)
+                stepper
+                    .segment_into(self.seg_t0, &self.seg_y0, hy_now, self.peaks.slot())
                     .map_err(|e| solver_error(t_root, f64::NAN, e))?;
                 stepper
                     .state_mut_back(t_root)
@@ -399,7 +399,7 @@ impl Machine {
                 let mut y = stepper.y();
                 // the partial step up to the event, valued before the event changes the modes
                 let pre = model.quantities(&hy_now, &y);
-                self.peaks.step_end(model, &seg, t_root, pre);
+                self.peaks.step_end(model, t_root, pre);
                 let mut hy = hy_now;
                 if idx == 4 || idx == 5 {
                     // the stage leaves the model's validity: it ends at the crossing

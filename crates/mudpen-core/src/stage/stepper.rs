@@ -44,7 +44,7 @@ impl<'a> System<'a> {
 
     /// The right-hand side at `y` (counted).
     #[inline]
-    pub(crate) fn rhs(&self, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs(&self, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         self.rhs_evals.set(self.rhs_evals.get() + 1);
         self.model.rhs(&self.hybrid.get(), y, dy);
     }
@@ -52,7 +52,7 @@ impl<'a> System<'a> {
     /// θ̇ and q̇ at `y` in the reduced phase (counted); `dy`'s other components are left as
     /// they were.
     #[inline]
-    pub(crate) fn rhs_rotation(&self, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs_rotation(&self, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         self.rhs_evals.set(self.rhs_evals.get() + 1);
         self.model.rhs_rotation(&self.hybrid.get(), y, dy);
     }
@@ -60,28 +60,50 @@ impl<'a> System<'a> {
     /// [`Self::rhs`] at the step's last stage (its end): the evaluation is memoised for the
     /// root functions and the sample there.
     #[inline]
-    pub(crate) fn rhs_last(&self, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs_last(&self, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         self.rhs_evals.set(self.rhs_evals.get() + 1);
         self.model.rhs_memo(&self.hybrid.get(), y, dy);
     }
 
     /// [`Self::rhs_rotation`] at the step's last stage, memoised as [`Self::rhs_last`] is.
     #[inline]
-    pub(crate) fn rhs_rotation_last(&self, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs_rotation_last(&self, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         self.rhs_evals.set(self.rhs_evals.get() + 1);
         self.model.rhs_rotation_memo(&self.hybrid.get(), y, dy);
     }
 
     /// The root functions at `y`.
     #[inline]
-    pub(crate) fn roots(&self, y: &[f64], g: &mut [f64]) {
+    pub(crate) fn roots(&self, y: &[f64; NSTATES], g: &mut [f64; NROOTS]) {
         self.model.roots(&self.hybrid.get(), y, g);
     }
 
     /// The root functions `need` names at `y` (the others in `g` are left as they were).
     #[inline]
-    pub(crate) fn roots_some(&self, y: &[f64], g: &mut [f64], need: &[bool; NROOTS]) {
+    pub(crate) fn roots_some(
+        &self,
+        y: &[f64; NSTATES],
+        g: &mut [f64; NROOTS],
+        need: &[bool; NROOTS],
+    ) {
         self.model.roots_some(&self.hybrid.get(), y, g, need);
+    }
+
+    /// [`Self::rhs`] on slices of length [`NSTATES`], as diffsol's closures pass them.
+    #[inline]
+    pub(crate) fn rhs_slice(&self, y: &[f64], dy: &mut [f64]) {
+        let mut out = [0.0; NSTATES];
+        self.rhs(&std::array::from_fn(|i| y[i]), &mut out);
+        dy.copy_from_slice(&out);
+    }
+
+    /// [`Self::roots`] on slices of lengths [`NSTATES`] and [`NROOTS`], as diffsol's closures
+    /// pass them.
+    #[inline]
+    pub(crate) fn roots_slice(&self, y: &[f64], g: &mut [f64]) {
+        let mut out = [0.0; NROOTS];
+        self.roots(&std::array::from_fn(|i| y[i]), &mut out);
+        g.copy_from_slice(&out);
     }
 
     /// The right-hand side at `y` for a state overwritten by the machine (not counted, as
@@ -186,6 +208,17 @@ pub(crate) trait Stepper {
         y0: &[f64; NSTATES],
         hybrid: Hybrid,
     ) -> Result<Segment, StepperError>;
+    /// [`Stepper::segment`] written into `out`.
+    fn segment_into(
+        &mut self,
+        t0: f64,
+        y0: &[f64; NSTATES],
+        hybrid: Hybrid,
+        out: &mut Segment,
+    ) -> Result<(), StepperError> {
+        *out = self.segment(t0, y0, hybrid)?;
+        Ok(())
+    }
     /// Accepted steps so far.
     fn steps(&self) -> usize;
     /// Rejected step attempts so far.

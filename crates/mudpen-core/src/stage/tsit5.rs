@@ -709,6 +709,22 @@ impl Stepper for Tsit5 {
         })
     }
 
+    fn segment_into(
+        &mut self,
+        _t0: f64,
+        _y0: &[f64; N],
+        hybrid: Hybrid,
+        out: &mut Segment,
+    ) -> Result<(), StepperError> {
+        out.t0 = self.t_old;
+        out.t1 = self.t_end;
+        out.y0 = self.y_old;
+        out.data = self.diff;
+        out.basis = Basis::Tsit5;
+        out.hybrid = hybrid;
+        Ok(())
+    }
+
     fn steps(&self) -> usize {
         self.steps
     }
