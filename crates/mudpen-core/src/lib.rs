@@ -115,5 +115,7 @@ pub mod soil;
 pub mod stage;
 pub mod summary;
 pub mod survey;
+#[cfg(any(test, feature = "testing"))]
+pub mod testing;
 
 pub use error::{ParamError, StageError};

@@ -1,13 +1,13 @@
 //! No allocation happens inside a stage after set-up: a counting global allocator watches the
-//! native simulator step every closure variant to its end, with and without an output grid.
+//! native simulator step the V1 baseline and every closure variant
+//! (`mudpen_core::testing::closures`) to its end, with and without an output grid.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use mudpen_core::params::{PlateReaction, RotationModel};
-use mudpen_core::soil::{Layer, Seabed, Soil};
-use mudpen_core::stage::{Engine, StageSimulator, StageSpec, StageStep};
+use mudpen_core::stage::{Engine, StageSimulator, StageStep};
 use mudpen_core::summary::SummaryBuilder;
+use mudpen_core::testing;
 
 thread_local! {
     // per thread, so that the other tests of this binary do not count
@@ -37,40 +37,10 @@ fn allocations() -> usize {
     ALLOCATIONS.with(|c| c.get())
 }
 
-fn specs() -> Vec<StageSpec> {
-    let base = StageSpec::paper_baseline();
-    let mut layered = base.clone();
-    layered.seabed = Seabed {
-        layers: vec![
-            Layer {
-                top_depth_m: 0.0,
-                soil: Soil::preset("soft").unwrap(),
-            },
-            Layer {
-                top_depth_m: 1.04,
-                soil: Soil::preset("paper-a").unwrap(),
-            },
-        ],
-        changes: Vec::new(),
-    };
-    let mut quasi = base.clone();
-    quasi.constants.rotation_viscosity_n_m_s_rad = 50.0;
-    quasi.constants.creep_rate_rad_s = 1e-3;
-    quasi.constants.rotation_model = RotationModel::QuasiStatic;
-    let mut mobilised = quasi.clone();
-    mobilised.constants.plate_reaction = PlateReaction::Mobilised;
-    mobilised.constants.winkler_modulus_pa_m = 1.3e6;
-    mobilised.seabed = layered
-        .seabed
-        .clone()
-        .with_change(0.2, Soil::preset("soft").unwrap());
-    vec![base, layered, quasi, mobilised]
-}
-
 #[test]
 fn a_stage_allocates_nothing_after_set_up() {
     use mudpen_core::stage::StageObserver;
-    for (i, mut spec) in specs().into_iter().enumerate() {
+    for (i, (_, mut spec)) in testing::closures().into_iter().enumerate() {
         for dt in [None, Some(1e-3)] {
             spec.solver.engine = Engine::Native;
             spec.solver.rtol = 1e-8;

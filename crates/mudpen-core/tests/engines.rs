@@ -4,11 +4,12 @@
 //! without an output grid. Both engines must take the same steps (accepted, rejected, RHS
 //! evaluations, events) and agree to 1e-12 relative in every sample and summary value.
 
-use mudpen_core::params::{BitConstants, PipeLaw, PlateReaction, RotationModel, TorqueMode};
-use mudpen_core::soil::{Layer, PassiveCoefficient, Seabed, Soil};
+use mudpen_core::params::{PlateReaction, RotationModel};
+use mudpen_core::soil::{Seabed, Soil};
 use mudpen_core::stage::{
     run_stage, Engine, Sample, SolverOptions, StageRun, StageSimulator, StageSpec, StageStep,
 };
+use mudpen_core::testing::{self, Uniform};
 
 /// Agreement required between the engines, relative.
 const REL: f64 = 1e-12;
@@ -100,81 +101,13 @@ fn agree(name: &str, spec: &StageSpec) -> StageRun {
 }
 
 fn verification_specs() -> Vec<(&'static str, StageSpec)> {
-    let base = StageSpec::paper_baseline();
-    let mut v2 = base.clone();
-    v2.constants.pitch_inertia_kg_m2 = 20.0;
-    v2.constants.cg_x_m = 0.05;
-    v2.constants.cg_z_m = -0.03;
-    let mut v3 = base.clone();
-    v3.seabed = Seabed::uniform(Soil::preset("paper-a").unwrap())
-        .with_change(0.05, Soil::preset("middle").unwrap());
-    let mut v4 = base.clone();
-    v4.seabed = Seabed::uniform(Soil::preset("soft").unwrap());
-    v4.propulsion_n = 3500.0;
-    v4.plate.guiding_angle_rad = std::f64::consts::PI / 10.0;
-    let mut v5 = base.clone();
-    v5.constants = BitConstants {
-        k1_n_m3: 2e5,
-        k2_n_m2: 1e4,
-        n4: 0.6,
-        pipe_law: PipeLaw::Lateral,
-        torque_mode: TorqueMode::Reaction,
-        ..BitConstants::V1
-    };
-    v5.propulsion_n = 3500.0;
-    v5.seabed = Seabed::uniform(
-        Soil::new(
-            15e3,
-            19e3,
-            19f64.to_radians(),
-            PassiveCoefficient::Rankine,
-            "soil",
-        )
-        .unwrap(),
-    );
-    vec![("V1", base), ("V2", v2), ("V3", v3), ("V4", v4), ("V5", v5)]
+    testing::verification_cases()
 }
 
 /// The closures beside the reference: layers, viscous and quasi-static rotation, and the
 /// shipped calibration's mobilised reaction with a geology change.
 fn closure_specs() -> Vec<(&'static str, StageSpec)> {
-    let base = StageSpec::paper_baseline();
-    let mut layered = base.clone();
-    layered.seabed = Seabed {
-        layers: vec![
-            Layer {
-                top_depth_m: 0.0,
-                soil: Soil::preset("soft").unwrap(),
-            },
-            Layer {
-                top_depth_m: 1.04,
-                soil: Soil::preset("paper-a").unwrap(),
-            },
-        ],
-        changes: Vec::new(),
-    };
-    let mut viscous = base.clone();
-    viscous.constants.rotation_viscosity_n_m_s_rad = 50.0;
-    viscous.constants.creep_rate_rad_s = 1e-3;
-    let mut quasi = viscous.clone();
-    quasi.constants.rotation_model = RotationModel::QuasiStatic;
-    quasi.constants.cg_x_m = 0.0;
-    quasi.constants.cg_z_m = 0.0;
-    let mut mobilised = quasi.clone();
-    let c = &mut mobilised.constants;
-    c.plate_reaction = PlateReaction::Mobilised;
-    c.winkler_modulus_pa_m = 1.3e6;
-    (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (0.67, 0.68, 1.01, 0.3, 0.98);
-    mobilised.seabed = layered
-        .seabed
-        .clone()
-        .with_change(0.2, Soil::preset("soft").unwrap());
-    vec![
-        ("layered", layered),
-        ("viscous", viscous),
-        ("quasi-static", quasi),
-        ("mobilised", mobilised),
-    ]
+    testing::closures_except(&["V1", "geology change"])
 }
 
 #[test]
@@ -189,24 +122,9 @@ fn verification_cases_agree_on_both_engines() {
     }
 }
 
-/// splitmix64: a seeded family without a dependency.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
 /// A random but physical stage: constants, plate, soil, depth, closure and tolerance.
 fn random_spec(seed: u64) -> StageSpec {
-    let mut r = Rng(seed);
+    let mut r = Uniform(seed);
     let presets = ["paper-a", "soft", "middle"];
     let mut spec = StageSpec::paper_baseline();
     spec.propulsion_n = r.range(1500.0, 5000.0);
@@ -239,7 +157,7 @@ fn random_spec(seed: u64) -> StageSpec {
             r.range(0.8, 1.1),
         );
     }
-    let soil = |r: &mut Rng| Soil::preset(presets[(r.next() * 3.0) as usize]).unwrap();
+    let soil = |r: &mut Uniform| Soil::preset(presets[(r.next() * 3.0) as usize]).unwrap();
     spec.seabed = Seabed::uniform(soil(&mut r));
     if r.next() < 0.3 {
         let t = r.range(0.02, 0.5);

@@ -630,7 +630,6 @@ impl<'a> Model<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::soil::{Seabed, Soil};
 
     /// The root functions as first written: every component from [`Model::eval`] on a fresh
     /// model (empty memos).
@@ -667,41 +666,12 @@ mod tests {
         [g0, g1, g2, g3, g4, MAX_DEFLECTION_RAD - y[4].abs()]
     }
 
+    /// The closures of [`crate::testing::closures`] but the uniform geology change.
     fn specs() -> Vec<StageSpec> {
-        let base = StageSpec::paper_baseline();
-        let mut layered = base.clone();
-        layered.seabed = Seabed {
-            layers: vec![
-                Layer {
-                    top_depth_m: 0.0,
-                    soil: Soil::preset("soft").unwrap(),
-                },
-                Layer {
-                    top_depth_m: 1.04,
-                    soil: Soil::preset("paper-a").unwrap(),
-                },
-            ],
-            changes: Vec::new(),
-        };
-        let mut viscous = base.clone();
-        viscous.constants.rotation_viscosity_n_m_s_rad = 50.0;
-        viscous.constants.creep_rate_rad_s = 1e-3;
-        let mut quasi = viscous.clone();
-        quasi.constants.rotation_model = RotationModel::QuasiStatic;
-        quasi.constants.cg_x_m = 0.0;
-        quasi.constants.cg_z_m = 0.0;
-        // the shipped calibration's closure: mobilised reaction, general exponents, and a
-        // geology change (a second epoch)
-        let mut mobilised = quasi.clone();
-        let c = &mut mobilised.constants;
-        c.plate_reaction = PlateReaction::Mobilised;
-        c.winkler_modulus_pa_m = 1.3e6;
-        (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (0.67, 0.68, 1.01, 0.3, 0.98);
-        mobilised.seabed = layered
-            .seabed
-            .clone()
-            .with_change(0.2, Soil::preset("soft").unwrap());
-        vec![base, layered, viscous, quasi, mobilised]
+        crate::testing::closures_except(&["geology change"])
+            .into_iter()
+            .map(|(_, spec)| spec)
+            .collect()
     }
 
     /// The memoised, lazily evaluated root functions, and the maxima's quantities, agree bit

@@ -10,8 +10,9 @@ use super::simulator::{drive, Machine};
 use super::spec::{Engine, EventKind, Sample, StageEvent, StageObserver, StageOutcome, StageSpec};
 use super::tsit5::Tsit5;
 use crate::error::StageError;
-use crate::params::{PlateReaction, RotationModel};
-use crate::soil::{Layer, Seabed, Soil};
+use crate::params::RotationModel;
+use crate::soil::{Seabed, Soil};
+use crate::testing::{closures, Uniform};
 
 #[derive(Default)]
 struct All {
@@ -86,51 +87,6 @@ fn same(name: &str, spec: &StageSpec) -> usize {
     reduced
 }
 
-fn closures() -> Vec<(&'static str, StageSpec)> {
-    let base = StageSpec::paper_baseline();
-    let mut layered = base.clone();
-    layered.seabed = Seabed {
-        layers: vec![
-            Layer {
-                top_depth_m: 0.0,
-                soil: Soil::preset("soft").unwrap(),
-            },
-            Layer {
-                top_depth_m: 1.04,
-                soil: Soil::preset("paper-a").unwrap(),
-            },
-        ],
-        changes: Vec::new(),
-    };
-    let mut change = base.clone();
-    change.seabed = Seabed::uniform(Soil::preset("paper-a").unwrap())
-        .with_change(0.5, Soil::preset("soft").unwrap());
-    let mut viscous = base.clone();
-    viscous.constants.rotation_viscosity_n_m_s_rad = 50.0;
-    viscous.constants.creep_rate_rad_s = 1e-3;
-    let mut quasi = viscous.clone();
-    quasi.constants.rotation_model = RotationModel::QuasiStatic;
-    quasi.constants.cg_x_m = 0.0;
-    quasi.constants.cg_z_m = 0.0;
-    let mut mobilised = quasi.clone();
-    let c = &mut mobilised.constants;
-    c.plate_reaction = PlateReaction::Mobilised;
-    c.winkler_modulus_pa_m = 1.3e6;
-    (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (0.67, 0.68, 1.01, 0.3, 0.98);
-    mobilised.seabed = layered
-        .seabed
-        .clone()
-        .with_change(0.2, Soil::preset("soft").unwrap());
-    vec![
-        ("V1", base),
-        ("layered", layered),
-        ("geology change", change),
-        ("viscous", viscous),
-        ("quasi-static", quasi),
-        ("mobilised", mobilised),
-    ]
-}
-
 fn with(mut spec: StageSpec, rtol: f64, dt: Option<f64>) -> StageSpec {
     spec.solver.rtol = rtol;
     spec.solver.atol = rtol * 1e-2;
@@ -150,27 +106,12 @@ fn reduced_phase_equals_the_full_state_on_the_closures() {
     }
 }
 
-/// splitmix64.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
 /// Member `seed` of the seeded family, if it is a valid stage.
 fn family_spec(seed: u64) -> Option<StageSpec> {
     let closures = closures();
     let presets = ["paper-a", "soft", "middle"];
     {
-        let mut r = Rng(seed);
+        let mut r = Uniform(seed);
         let mut spec = closures[(r.next() * closures.len() as f64) as usize]
             .1
             .clone();
