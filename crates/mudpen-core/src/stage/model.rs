@@ -542,6 +542,19 @@ impl<'a> Model<'a> {
         (forces, scales)
     }
 
+    /// The state components [`Self::quantity`] reads for quantity `j`: ζ̇ and ξ̇ need Ṡ and
+    /// θ; q needs q, or everything for the quasi-static rate; the forces and the pipe torque
+    /// need the depth (ξ, ζ), S and θ.
+    #[inline]
+    pub(crate) fn quantity_reads(&self, hy: &Hybrid, j: usize) -> [bool; NSTATES] {
+        match j {
+            0 | 1 => [false, false, false, true, true, false],
+            2 if self.quasi_static_rate(hy) => [true; NSTATES],
+            2 => [false, false, false, false, false, true],
+            _ => [true, true, true, false, true, false],
+        }
+    }
+
     /// The deflection rate is the quasi-static one (not the state's q): a sliding rotation in
     /// the quasi-static model.
     #[inline]
@@ -757,6 +770,20 @@ mod tests {
                                     assert_eq!(fresh.quantity(&hy, y, j).to_bits(), *w, "{j}");
                                     let _ = model.eval(&hy, &[1.0, 2.0, 0.1, 0.0, 0.0, 0.0]);
                                     assert_eq!(model.quantity(&hy, y, j).to_bits(), *w, "{j}");
+                                    // only the components it says it reads
+                                    let need = model.quantity_reads(&hy, j);
+                                    let masked =
+                                        std::array::from_fn(
+                                            |i| {
+                                                if need[i] {
+                                                    y[i]
+                                                } else {
+                                                    f64::NAN
+                                                }
+                                            },
+                                        );
+                                    let fresh = Model::new(&spec);
+                                    assert_eq!(fresh.quantity(&hy, &masked, j).to_bits(), *w);
                                 }
                                 let e = Model::new(&spec).eval(&hy, y);
                                 assert_eq!(s.forces, e.forces);

@@ -73,6 +73,19 @@ pub(crate) struct Segment {
 }
 
 impl Segment {
+    /// [`Self::at`] on the components `need` names (the others are not valid): what a
+    /// search for one quantity's maximum reads.
+    pub(crate) fn at_some(&self, t: f64, need: &[bool; N]) -> [f64; N] {
+        match self.basis {
+            Basis::Tsit5 => {
+                let dt = self.t1 - self.t0;
+                let theta = if dt == 0.0 { 1.0 } else { (t - self.t0) / dt };
+                super::tsit5::dense_at_some(&self.y0, &self.data, theta, need)
+            }
+            Basis::Nodes => self.at(t),
+        }
+    }
+
     /// The state at `t` in [t0, t1].
     pub(crate) fn at(&self, t: f64) -> [f64; N] {
         let dt = self.t1 - self.t0;
@@ -270,7 +283,8 @@ fn maximise(
 ) -> f64 {
     let f = |t: f64| -> f64 {
         let seg = if t <= split { s0 } else { s1 };
-        model.quantity(&seg.hybrid, &seg.at(t), j)
+        let need = model.quantity_reads(&seg.hybrid, j);
+        model.quantity(&seg.hybrid, &seg.at_some(t, &need), j)
     };
     // Brent's minimisation of −f (Numerical Recipes' `brent`, without derivatives)
     const CGOLD: f64 = 0.381_966_011_250_105_1;

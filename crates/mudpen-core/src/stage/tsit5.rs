@@ -211,6 +211,29 @@ pub(crate) fn dense_at(y0: &[f64; N], diff: &[[f64; N]; S], theta: f64) -> [f64;
     combine(y0, diff, &Tsit5::weights(theta), S)
 }
 
+/// [`dense_at`] on the components `need` names; the others are y0's. (Each component is
+/// its own sum, so a computed one is bit for bit [`dense_at`]'s.)
+#[inline]
+pub(crate) fn dense_at_some(
+    y0: &[f64; N],
+    diff: &[[f64; N]; S],
+    theta: f64,
+    need: &[bool; N],
+) -> [f64; N] {
+    let w = Tsit5::weights(theta);
+    let mut out = *y0;
+    for i in 0..N {
+        if need[i] {
+            let mut acc = diff[0][i] * w[0] + y0[i];
+            for j in 1..S {
+                acc += diff[j][i] * w[j];
+            }
+            out[i] = acc;
+        }
+    }
+    out
+}
+
 /// The native Tsitouras 5(4) stepper.
 #[derive(Debug, Clone)]
 pub(crate) struct Tsit5 {
