@@ -125,13 +125,13 @@ pub struct Uniform(pub u64);
 
 impl Uniform {
     /// The next number in [0, 1).
-    pub fn next(&mut self) -> f64 {
+    pub fn unit(&mut self) -> f64 {
         (splitmix64(&mut self.0) >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// The next number in [lo, hi).
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
+        lo + (hi - lo) * self.unit()
     }
 }
 
@@ -150,7 +150,7 @@ mod tests {
             z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
             z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
             let want = ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
-            assert_eq!(u.next().to_bits(), want.to_bits());
+            assert_eq!(u.unit().to_bits(), want.to_bits());
         }
     }
 

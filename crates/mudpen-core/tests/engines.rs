@@ -136,7 +136,7 @@ fn random_spec(seed: u64) -> StageSpec {
     c.pitch_inertia_kg_m2 *= r.range(0.7, 1.4);
     c.cg_x_m = r.range(-0.05, 0.05);
     c.cg_z_m = r.range(-0.03, 0.03);
-    let closure = (r.next() * 4.0) as usize;
+    let closure = (r.unit() * 4.0) as usize;
     if closure >= 1 {
         c.rotation_viscosity_n_m_s_rad = r.range(10.0, 100.0);
         c.creep_rate_rad_s = 1e-3;
@@ -157,14 +157,14 @@ fn random_spec(seed: u64) -> StageSpec {
             r.range(0.8, 1.1),
         );
     }
-    let soil = |r: &mut Uniform| Soil::preset(presets[(r.next() * 3.0) as usize]).unwrap();
+    let soil = |r: &mut Uniform| Soil::preset(presets[(r.unit() * 3.0) as usize]).unwrap();
     spec.seabed = Seabed::uniform(soil(&mut r));
-    if r.next() < 0.3 {
+    if r.unit() < 0.3 {
         let t = r.range(0.02, 0.5);
         spec.seabed = spec.seabed.clone().with_change(t, soil(&mut r));
     }
-    let rtol = [1e-6, 1e-8, 1e-10][(r.next() * 3.0) as usize];
-    let dt = if r.next() < 0.5 { None } else { Some(1e-3) };
+    let rtol = [1e-6, 1e-8, 1e-10][(r.unit() * 3.0) as usize];
+    let dt = if r.unit() < 0.5 { None } else { Some(1e-3) };
     with(spec, rtol, dt, Engine::Native)
 }
 

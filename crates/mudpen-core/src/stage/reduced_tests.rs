@@ -112,7 +112,7 @@ fn family_spec(seed: u64) -> Option<StageSpec> {
     let presets = ["paper-a", "soft", "middle"];
     {
         let mut r = Uniform(seed);
-        let mut spec = closures[(r.next() * closures.len() as f64) as usize]
+        let mut spec = closures[(r.unit() * closures.len() as f64) as usize]
             .1
             .clone();
         spec.propulsion_n = r.range(1500.0, 5000.0);
@@ -125,12 +125,12 @@ fn family_spec(seed: u64) -> Option<StageSpec> {
             spec.constants.cg_x_m = r.range(-0.05, 0.05);
             spec.constants.cg_z_m = r.range(-0.03, 0.03);
         }
-        if r.next() < 0.5 {
+        if r.unit() < 0.5 {
             spec.seabed =
-                Seabed::uniform(Soil::preset(presets[(r.next() * 3.0) as usize]).unwrap());
+                Seabed::uniform(Soil::preset(presets[(r.unit() * 3.0) as usize]).unwrap());
         }
-        let rtol = [1e-6, 1e-8, 1e-10][(r.next() * 3.0) as usize];
-        let dt = if r.next() < 0.5 { None } else { Some(1e-3) };
+        let rtol = [1e-6, 1e-8, 1e-10][(r.unit() * 3.0) as usize];
+        let dt = if r.unit() < 0.5 { None } else { Some(1e-3) };
         let spec = with(spec, rtol, dt);
         spec.validate().is_ok().then_some(spec)
     }
