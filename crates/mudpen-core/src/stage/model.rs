@@ -4,14 +4,16 @@
 use std::cell::Cell;
 
 use crate::dynamics::{balance, Balance, DofMode, Loads, Modes, ReducedInertia};
+use crate::forces::pow_scale;
 use crate::forces::{
     drive_torque_n_m, mobilised_reaction_from_modulus, pipe_torque_scaled_n_m,
-    rotation_capacity_n_m, winkler_area_modulus_n_m, DepthScales, PlateCoefficients,
+    rotation_capacity_from_drive_n_m, winkler_area_modulus_n_m, DepthScales, PlateCoefficients,
     SoilCoefficients, SoilForces,
 };
 use crate::params::{PlateReaction, RotationModel};
-use crate::soil::Layer;
+use crate::soil::{Layer, SIGMA_REF_PA};
 
+use super::peaks::NQ;
 use super::spec::{EventKind, Sample, SampleKind, StageSpec, State, NSTATES};
 
 /// Number of root functions.
@@ -88,12 +90,12 @@ impl EvalCache {
     }
 
     #[inline]
-    fn bits(y: &[f64]) -> [u64; NSTATES] {
+    fn bits(y: &[f64; NSTATES]) -> [u64; NSTATES] {
         std::array::from_fn(|i| y[i].to_bits())
     }
 
     #[inline]
-    fn get(&self, hy: &Hybrid, y: &[f64]) -> Option<Eval> {
+    fn get(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Option<Eval> {
         if self.hybrid.get() == Some(*hy) && self.key.get() == Self::bits(y) {
             self.eval.get()
         } else {
@@ -102,7 +104,7 @@ impl EvalCache {
     }
 
     #[inline]
-    fn put(&self, hy: &Hybrid, y: &[f64], e: Eval) {
+    fn put(&self, hy: &Hybrid, y: &[f64; NSTATES], e: Eval) {
         self.hybrid.set(Some(*hy));
         self.key.set(Self::bits(y));
         self.eval.set(Some(e));
@@ -149,7 +151,7 @@ impl<'a> Model<'a> {
 
     /// [`Self::eval`], memoised on the last state evaluated.
     #[inline]
-    pub(crate) fn eval_cached(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+    pub(crate) fn eval_cached(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Eval {
         if let Some(e) = self.cache.get(hy, y) {
             return e;
         }
@@ -176,7 +178,14 @@ impl<'a> Model<'a> {
     }
 
     #[inline]
-    pub(crate) fn eval(&self, hy: &Hybrid, y: &[f64]) -> Eval {
+    pub(crate) fn eval(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Eval {
+        self.eval_inline(hy, y)
+    }
+
+    /// [`Self::eval`], forced inline: in the right-hand side, which reads three of its values,
+    /// the rest is not stored.
+    #[inline(always)]
+    fn eval_inline(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Eval {
         let c = &self.spec.constants;
         let depth = self.depth(y[0], y[1]);
         let soil = &self.soils[hy.epoch][hy.layer];
@@ -184,9 +193,8 @@ impl<'a> Model<'a> {
         let forces = SoilForces::from_scales(soil, c, &self.plate, depth, &scales, y[2], y[4]);
         let pipe = pipe_torque_scaled_n_m(c, &self.spec.plate, scales.pipe, y[2], y[4]);
         let stuck = hy.modes.translation == DofMode::Stuck;
-        let plate = &self.spec.plate;
         let capacity = |normal: f64| {
-            rotation_capacity_n_m(&forces, c, plate, self.spec.propulsion_n, normal, stuck)
+            rotation_capacity_from_drive_n_m(&forces, c, self.drive_force, normal, stuck)
         };
         let mut loads = Loads {
             drive_force_n: self.drive_force,
@@ -204,7 +212,7 @@ impl<'a> Model<'a> {
         // the mobilised reaction depends on q through λ).
         let sliding_qs = self.quasi_static && hy.modes.rotation != DofMode::Stuck;
         let mut q = y[5];
-        let winkler = winkler_area_modulus_n_m(c, plate, scales.winkler);
+        let winkler = winkler_area_modulus_n_m(c, &self.spec.plate, scales.winkler);
         // (A pass that only feeds the next one needs the capacity, not the balance.)
         let mut out = self.balance_at(
             hy,
@@ -247,7 +255,7 @@ impl<'a> Model<'a> {
         forces: &SoilForces,
         winkler: f64,
         loads: &mut Loads,
-        y: &[f64],
+        y: &[f64; NSTATES],
         q: f64,
         capacity: &impl Fn(f64) -> f64,
         with_balance: bool,
@@ -307,8 +315,39 @@ impl<'a> Model<'a> {
     }
 
     #[inline]
-    pub(crate) fn rhs(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
+    pub(crate) fn rhs(&self, hy: &Hybrid, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
+        let e = self.eval_inline(hy, y);
+        self.rhs_from(&e, y, dy);
+    }
+
+    /// [`Self::rhs`], leaving its evaluation in the memo of [`Self::eval_cached`]: for the
+    /// stepper's last stage, which is the step's end, where the root functions and the summary
+    /// sample evaluate next, and for the state after an event, where the sample does. (Every
+    /// other stage's evaluation is not kept: the copy would cost more than it saves.)
+    #[inline]
+    pub(crate) fn rhs_memo(&self, hy: &Hybrid, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         let e = self.eval(hy, y);
+        self.cache.put(hy, y, e);
+        self.rhs_from(&e, y, dy);
+    }
+
+    /// [`Self::rhs_rotation`], memoised as [`Self::rhs_memo`] is.
+    #[inline]
+    pub(crate) fn rhs_rotation_memo(
+        &self,
+        hy: &Hybrid,
+        y: &[f64; NSTATES],
+        dy: &mut [f64; NSTATES],
+    ) {
+        let e = self.eval(hy, y);
+        self.cache.put(hy, y, e);
+        dy[4] = e.q_rad_s;
+        dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
+    }
+
+    /// The right-hand side from the evaluation `e` at `y`.
+    #[inline(always)]
+    fn rhs_from(&self, e: &Eval, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
         let beta = self.alpha + y[4];
         let (sb, cb) = beta.sin_cos();
         dy[0] = y[3] * cb;
@@ -322,14 +361,14 @@ impl<'a> Model<'a> {
     /// θ̇ and q̇ of [`Self::rhs`], for the reduced phase (the translation at rest); the other
     /// components of `dy` are left as they were.
     #[inline]
-    pub(crate) fn rhs_rotation(&self, hy: &Hybrid, y: &[f64], dy: &mut [f64]) {
-        let e = self.eval(hy, y);
+    pub(crate) fn rhs_rotation(&self, hy: &Hybrid, y: &[f64; NSTATES], dy: &mut [f64; NSTATES]) {
+        let e = self.eval_inline(hy, y);
         dy[4] = e.q_rad_s;
         dy[5] = if self.quasi_static { 0.0 } else { e.bal.q_dot };
     }
 
     #[inline]
-    pub(crate) fn roots(&self, hy: &Hybrid, y: &[f64], g: &mut [f64]) {
+    pub(crate) fn roots(&self, hy: &Hybrid, y: &[f64; NSTATES], g: &mut [f64; NROOTS]) {
         self.roots_some(hy, y, g, &[true; NROOTS]);
     }
 
@@ -339,7 +378,13 @@ impl<'a> Model<'a> {
     /// zero) are needed: a root that kept a strict sign is not evaluated, so a stuck DOF's force
     /// balance is skipped while the other DOF's stop is located.
     #[inline]
-    pub(crate) fn roots_some(&self, hy: &Hybrid, y: &[f64], g: &mut [f64], need: &[bool; NROOTS]) {
+    pub(crate) fn roots_some(
+        &self,
+        hy: &Hybrid,
+        y: &[f64; NSTATES],
+        g: &mut [f64; NROOTS],
+        need: &[bool; NROOTS],
+    ) {
         // Sliding DOFs cross zero on a state component: the force balance is needed only for
         // a stuck DOF (break-out) or the quasi-static rate.
         let t_stuck = hy.modes.translation == DofMode::Stuck;
@@ -384,7 +429,7 @@ impl<'a> Model<'a> {
     /// Root g0: a sliding translation's rate, or a stuck one's |reaction| − capacity (`e` is
     /// the evaluation at `y` when the translation is stuck).
     #[inline]
-    fn root_translation(&self, hy: &Hybrid, y: &[f64], e: &Option<Eval>) -> f64 {
+    fn root_translation(&self, hy: &Hybrid, y: &[f64; NSTATES], e: &Option<Eval>) -> f64 {
         match (hy.modes.translation, e) {
             (DofMode::Stuck, Some(e)) => {
                 e.bal.translation_resistance_n.abs() - e.loads.translation_capacity_n
@@ -396,7 +441,7 @@ impl<'a> Model<'a> {
     /// Root g1: a sliding rotation's rate (less q_ε with viscous or quasi-static rotation),
     /// or a stuck one's |reaction| − start threshold.
     #[inline]
-    fn root_rotation(&self, hy: &Hybrid, y: &[f64], e: &Option<Eval>) -> f64 {
+    fn root_rotation(&self, hy: &Hybrid, y: &[f64; NSTATES], e: &Option<Eval>) -> f64 {
         match (hy.modes.rotation, e) {
             (DofMode::Stuck, Some(e)) => {
                 e.bal.rotation_resistance_n_m.abs() - self.rotation_start_threshold(e)
@@ -411,7 +456,130 @@ impl<'a> Model<'a> {
         }
     }
 
-    pub(crate) fn sample(&self, hy: &Hybrid, t: f64, y: &[f64], kind: SampleKind) -> Sample {
+    /// The tracked quantities of the summary's maxima ([`super::peaks::quantities`] of
+    /// [`Self::sample`]) at `y`, bit for bit, without the loads and the balance that a sample
+    /// carries (they are needed only for the quasi-static rate).
+    #[inline]
+    pub(crate) fn quantities(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> [f64; NQ] {
+        let (forces, pipe, q) = if self.quasi_static_rate(hy) {
+            let e = self.eval_cached(hy, y);
+            (e.forces, e.pipe_torque, e.q_rad_s)
+        } else {
+            let (forces, scales) = self.forces(hy, y);
+            let pipe = pipe_torque_scaled_n_m(
+                &self.spec.constants,
+                &self.spec.plate,
+                scales.pipe,
+                y[2],
+                y[4],
+            );
+            (forces, pipe, y[5])
+        };
+        let beta = self.alpha + y[4];
+        [
+            (y[3] * beta.cos()).abs(),
+            (y[3] * beta.sin()).abs(),
+            q.abs(),
+            forces.p1_n.abs(),
+            forces.p2_n.abs(),
+            forces.p3_n.abs(),
+            forces.p4_n.abs(),
+            forces.p5_n.abs(),
+            pipe.abs(),
+        ]
+    }
+
+    /// Tracked quantity `j` of [`Self::quantities`] alone, bit for bit: what a search for its
+    /// maximum evaluates (the velocities need no soil force, the forces no balance).
+    #[inline]
+    pub(crate) fn quantity(&self, hy: &Hybrid, y: &[f64; NSTATES], j: usize) -> f64 {
+        match j {
+            0 => (y[3] * (self.alpha + y[4]).cos()).abs(),
+            1 => (y[3] * (self.alpha + y[4]).sin()).abs(),
+            2 if self.quasi_static_rate(hy) => self.eval_cached(hy, y).q_rad_s.abs(),
+            2 => y[5].abs(),
+            3..=7 => {
+                let f = self.forces_for(hy, y, j).0;
+                [f.p1_n, f.p2_n, f.p3_n, f.p4_n, f.p5_n][j - 3].abs()
+            }
+            _ => {
+                let scales = self.forces_for(hy, y, j).1;
+                let c = &self.spec.constants;
+                pipe_torque_scaled_n_m(c, &self.spec.plate, scales.pipe, y[2], y[4]).abs()
+            }
+        }
+    }
+
+    /// [`Self::forces`] for quantity `j` alone: unless the depth's scaling factors are
+    /// memoised, only the one factor quantity `j` scales with is computed (P1-P3 need none,
+    /// P4 r^n4, P5 r^n5, the pipe torque r^nM: one `powf` instead of four in general), and the
+    /// other forces and factors are not valid.
+    #[inline(always)]
+    fn forces_for(&self, hy: &Hybrid, y: &[f64; NSTATES], j: usize) -> (SoilForces, DepthScales) {
+        let c = &self.spec.constants;
+        let depth = self.depth(y[0], y[1]);
+        let soil = &self.soils[hy.epoch][hy.layer];
+        let sigma_pa = soil.passive_stress_pa(depth);
+        let scales = match self.scales.get() {
+            Some(s) if s.sigma_pa.to_bits() == sigma_pa.to_bits() => s,
+            _ => {
+                // DepthScales::new's r and factors, the one needed only
+                let r = sigma_pa / SIGMA_REF_PA;
+                let one = |n: f64| pow_scale(r, n);
+                let nan = f64::NAN;
+                DepthScales {
+                    sigma_pa,
+                    r,
+                    p4: if j == 6 { one(c.n4) } else { nan },
+                    p5: if j == 7 { one(c.n5) } else { nan },
+                    pipe: if j == 8 { one(c.n_m) } else { nan },
+                    viscosity: nan,
+                    winkler: nan,
+                }
+            }
+        };
+        let forces = SoilForces::from_scales(soil, c, &self.plate, depth, &scales, y[2], y[4]);
+        (forces, scales)
+    }
+
+    /// The state components [`Self::quantity`] reads for quantity `j`: ζ̇ and ξ̇ need Ṡ and
+    /// θ; q needs q, or everything for the quasi-static rate; the forces and the pipe torque
+    /// need the depth (ξ, ζ), S and θ.
+    #[inline]
+    pub(crate) fn quantity_reads(&self, hy: &Hybrid, j: usize) -> [bool; NSTATES] {
+        match j {
+            0 | 1 => [false, false, false, true, true, false],
+            2 if self.quasi_static_rate(hy) => [true; NSTATES],
+            2 => [false, false, false, false, false, true],
+            _ => [true, true, true, false, true, false],
+        }
+    }
+
+    /// The deflection rate is the quasi-static one (not the state's q): a sliding rotation in
+    /// the quasi-static model.
+    #[inline]
+    fn quasi_static_rate(&self, hy: &Hybrid) -> bool {
+        self.quasi_static && hy.modes.rotation != DofMode::Stuck
+    }
+
+    /// The soil forces at `y` and the depth's scaling factors, as [`Self::eval`] computes them.
+    #[inline(always)]
+    fn forces(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> (SoilForces, DepthScales) {
+        let c = &self.spec.constants;
+        let depth = self.depth(y[0], y[1]);
+        let soil = &self.soils[hy.epoch][hy.layer];
+        let scales = self.scales(soil.passive_stress_pa(depth));
+        let forces = SoilForces::from_scales(soil, c, &self.plate, depth, &scales, y[2], y[4]);
+        (forces, scales)
+    }
+
+    pub(crate) fn sample(
+        &self,
+        hy: &Hybrid,
+        t: f64,
+        y: &[f64; NSTATES],
+        kind: SampleKind,
+    ) -> Sample {
         let e = self.eval_cached(hy, y);
         let beta = self.alpha + y[4];
         Sample {
@@ -438,12 +606,12 @@ impl<'a> Model<'a> {
     }
 
     /// Decides the stuck DOFs in turn until neither changes (docs/model.md §7). Returns the starts.
-    pub(crate) fn decide(&self, hy: &mut Hybrid, y: &[f64]) -> [Option<EventKind>; 2] {
+    pub(crate) fn decide(&self, hy: &mut Hybrid, y: &[f64; NSTATES]) -> [Option<EventKind>; 2] {
         let mut started = [None, None];
         for _pass in 0..3 {
             let mut changed = false;
             if hy.modes.translation == DofMode::Stuck {
-                let e = self.eval(hy, y);
+                let e = self.eval_cached(hy, y);
                 let req = e.bal.translation_resistance_n;
                 if req.abs() > e.loads.translation_capacity_n {
                     let mode = DofMode::sliding_towards(req);
@@ -453,7 +621,7 @@ impl<'a> Model<'a> {
                 }
             }
             if hy.modes.rotation == DofMode::Stuck {
-                let e = self.eval(hy, y);
+                let e = self.eval_cached(hy, y);
                 let req = e.bal.rotation_resistance_n_m;
                 if req.abs() > self.rotation_start_threshold(&e) {
                     let mode = DofMode::sliding_towards(req);
@@ -475,11 +643,10 @@ impl<'a> Model<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::soil::{Seabed, Soil};
 
     /// The root functions as first written: every component from [`Model::eval`] on a fresh
     /// model (empty memos).
-    fn roots_reference(model: &Model<'_>, hy: &Hybrid, y: &[f64]) -> [f64; NROOTS] {
+    fn roots_reference(model: &Model<'_>, hy: &Hybrid, y: &[f64; NSTATES]) -> [f64; NROOTS] {
         let model = &Model::new(model.spec);
         let e = model.eval(hy, y);
         let g0 = match hy.modes.translation {
@@ -512,45 +679,17 @@ mod tests {
         [g0, g1, g2, g3, g4, MAX_DEFLECTION_RAD - y[4].abs()]
     }
 
+    /// The closures of [`crate::testing::closures`] but the uniform geology change.
     fn specs() -> Vec<StageSpec> {
-        let base = StageSpec::paper_baseline();
-        let mut layered = base.clone();
-        layered.seabed = Seabed {
-            layers: vec![
-                Layer {
-                    top_depth_m: 0.0,
-                    soil: Soil::preset("soft").unwrap(),
-                },
-                Layer {
-                    top_depth_m: 1.04,
-                    soil: Soil::preset("paper-a").unwrap(),
-                },
-            ],
-            changes: Vec::new(),
-        };
-        let mut viscous = base.clone();
-        viscous.constants.rotation_viscosity_n_m_s_rad = 50.0;
-        viscous.constants.creep_rate_rad_s = 1e-3;
-        let mut quasi = viscous.clone();
-        quasi.constants.rotation_model = RotationModel::QuasiStatic;
-        quasi.constants.cg_x_m = 0.0;
-        quasi.constants.cg_z_m = 0.0;
-        // the shipped calibration's closure: mobilised reaction, general exponents, and a
-        // geology change (a second epoch)
-        let mut mobilised = quasi.clone();
-        let c = &mut mobilised.constants;
-        c.plate_reaction = PlateReaction::Mobilised;
-        c.winkler_modulus_pa_m = 1.3e6;
-        (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (0.67, 0.68, 1.01, 0.3, 0.98);
-        mobilised.seabed = layered
-            .seabed
-            .clone()
-            .with_change(0.2, Soil::preset("soft").unwrap());
-        vec![base, layered, viscous, quasi, mobilised]
+        crate::testing::closures_except(&["geology change"])
+            .into_iter()
+            .map(|(_, spec)| spec)
+            .collect()
     }
 
-    /// The memoised, lazily evaluated root functions agree bit for bit with fresh evaluations,
-    /// in every mode pair and layer, whatever was evaluated (and cached) before.
+    /// The memoised, lazily evaluated root functions, and the maxima's quantities, agree bit
+    /// for bit with fresh evaluations, in every mode pair and layer, whatever was evaluated
+    /// (and cached) before.
     #[test]
     fn memoised_roots_match_fresh_evaluations() {
         let modes = [DofMode::Stuck, DofMode::Forward, DofMode::Backward];
@@ -620,6 +759,32 @@ mod tests {
                                     }
                                 }
                                 let s = model.sample(&hy, 0.0, y, SampleKind::Step);
+                                // the maxima's quantities, all at once and one at a time, on a
+                                // fresh model (empty memos) and on this one, as the sample's
+                                let want = crate::stage::peaks::quantities(&s).map(f64::to_bits);
+                                let fresh = Model::new(&spec);
+                                assert_eq!(fresh.quantities(&hy, y).map(f64::to_bits), want);
+                                assert_eq!(model.quantities(&hy, y).map(f64::to_bits), want);
+                                for (j, w) in want.iter().enumerate() {
+                                    let fresh = Model::new(&spec);
+                                    assert_eq!(fresh.quantity(&hy, y, j).to_bits(), *w, "{j}");
+                                    let _ = model.eval(&hy, &[1.0, 2.0, 0.1, 0.0, 0.0, 0.0]);
+                                    assert_eq!(model.quantity(&hy, y, j).to_bits(), *w, "{j}");
+                                    // only the components it says it reads
+                                    let need = model.quantity_reads(&hy, j);
+                                    let masked =
+                                        std::array::from_fn(
+                                            |i| {
+                                                if need[i] {
+                                                    y[i]
+                                                } else {
+                                                    f64::NAN
+                                                }
+                                            },
+                                        );
+                                    let fresh = Model::new(&spec);
+                                    assert_eq!(fresh.quantity(&hy, &masked, j).to_bits(), *w);
+                                }
                                 let e = Model::new(&spec).eval(&hy, y);
                                 assert_eq!(s.forces, e.forces);
                                 assert_eq!(

@@ -14,7 +14,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::model::{Hybrid, Model};
-use super::spec::{Sample, SampleKind, NSTATES};
+use super::spec::{Sample, NSTATES};
 
 const N: usize = NSTATES;
 /// Tracked quantities: |ξ̇|, |ζ̇|, |q|, P1..P5, |M|.
@@ -73,6 +73,19 @@ pub(crate) struct Segment {
 }
 
 impl Segment {
+    /// [`Self::at`] on the components `need` names (the others are not valid): what a
+    /// search for one quantity's maximum reads.
+    pub(crate) fn at_some(&self, t: f64, need: &[bool; N]) -> [f64; N] {
+        match self.basis {
+            Basis::Tsit5 => {
+                let dt = self.t1 - self.t0;
+                let theta = if dt == 0.0 { 1.0 } else { (t - self.t0) / dt };
+                super::tsit5::dense_at_some(&self.y0, &self.data, theta, need)
+            }
+            Basis::Nodes => self.at(t),
+        }
+    }
+
     /// The state at `t` in [t0, t1].
     pub(crate) fn at(&self, t: f64) -> [f64; N] {
         let dt = self.t1 - self.t0;
@@ -106,13 +119,38 @@ struct Point {
     f: [f64; NQ],
 }
 
+impl Segment {
+    /// A segment to be filled in.
+    const EMPTY: Segment = Segment {
+        t0: 0.0,
+        t1: 0.0,
+        y0: [0.0; N],
+        data: [[0.0; N]; 7],
+        basis: Basis::Tsit5,
+        hybrid: Hybrid {
+            modes: crate::dynamics::Modes {
+                translation: crate::dynamics::DofMode::Stuck,
+                rotation: crate::dynamics::DofMode::Stuck,
+            },
+            epoch: 0,
+            layer: 0,
+            rotation_armed: false,
+        },
+    };
+}
+
 /// Finds the maxima as the machine steps.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct PeakFinder {
     best: [f64; NQ],
-    /// The last two step ends and the segments between them: `pts[0]`–`segs[0]`–`pts[1]`.
+    /// The last two step ends and the segment that ends at the second:
+    /// `pts[0]`–`segs[1 − cur]`–`pts[1]` (that segment valid if `has_prev`).
     pts: [Option<Point>; 2],
-    segs: [Option<Segment>; 2],
+    /// The segments of the last two steps, filled in place ([`Self::slot`]): `segs[cur]` is
+    /// the step being ended, `segs[1 − cur]` the one before it. Nothing is copied between them.
+    segs: [Segment; 2],
+    cur: usize,
+    has_prev: bool,
 }
 
 impl Default for PeakFinder {
@@ -120,7 +158,9 @@ impl Default for PeakFinder {
         Self {
             best: [0.0; NQ],
             pts: [None; 2],
-            segs: [None; 2],
+            segs: [Segment::EMPTY; 2],
+            cur: 0,
+            has_prev: false,
         }
     }
 }
@@ -139,51 +179,61 @@ impl PeakFinder {
     pub(crate) fn restart(&mut self, t: f64, f: [f64; NQ]) {
         self.observe(&f);
         self.pts = [None, Some(Point { t, f })];
-        self.segs = [None, None];
+        self.has_prev = false;
     }
 
-    /// A step `seg` has ended at `t_end` (its end, or a root inside it) with values `f`;
-    /// refines any maximum in the two steps around the previous step end.
-    pub(crate) fn step_end(&mut self, model: &Model<'_>, seg: Segment, t_end: f64, f: [f64; NQ]) {
+    /// The segment of the step being ended, to fill in before [`Self::step_end`].
+    pub(crate) fn slot(&mut self) -> &mut Segment {
+        &mut self.segs[self.cur]
+    }
+
+    /// The step whose segment is in [`Self::slot`] has ended at `t_end` (its end, or a root
+    /// inside it) with values `f`; refines any maximum in the two steps around the previous
+    /// step end.
+    pub(crate) fn step_end(&mut self, model: &Model<'_>, t_end: f64, f: [f64; NQ]) {
         self.observe(&f);
         let p1 = Point { t: t_end, f };
-        if let (Some(pm), Some(p0), Some(s0)) = (self.pts[0], self.pts[1], self.segs[1]) {
-            for j in 0..NQ {
-                let (fa, fb, fc) = (pm.f[j], p0.f[j], p1.f[j]);
-                if fb > fa && fb >= fc && might_beat(pm.t, fa, p0.t, fb, p1.t, fc, self.best[j]) {
-                    let v = maximise(
-                        model,
-                        &s0,
-                        &seg,
-                        p0.t,
-                        j,
-                        (pm.t, fa),
-                        (p0.t, fb),
-                        (p1.t, fc),
-                    );
-                    if v > self.best[j] {
-                        self.best[j] = v;
+        let best = &mut self.best;
+        let seg = &self.segs[self.cur];
+        let prev = self.has_prev.then(|| &self.segs[1 - self.cur]);
+        match (&self.pts, prev) {
+            ([Some(pm), Some(p0)], Some(s0)) => {
+                for j in 0..NQ {
+                    let (fa, fb, fc) = (pm.f[j], p0.f[j], p1.f[j]);
+                    if fb > fa && fb >= fc && might_beat(pm.t, fa, p0.t, fb, p1.t, fc, best[j]) {
+                        let v =
+                            maximise(model, s0, seg, p0.t, j, (pm.t, fa), (p0.t, fb), (p1.t, fc));
+                        if v > best[j] {
+                            best[j] = v;
+                        }
                     }
                 }
             }
-        } else if let (Some(p0), None) = (self.pts[1], self.segs[1]) {
-            // the first step of a chain: a maximum inside it shows as a fall from a start at
-            // which the quantity was rising; the midpoint tells
-            let tm = 0.5 * (p0.t + p1.t);
-            let fm = quantities(&model.sample(&seg.hybrid, tm, &seg.at(tm), SampleKind::Step));
-            self.observe(&fm);
-            for j in 0..NQ {
-                let (fa, fb, fc) = (p0.f[j], fm[j], p1.f[j]);
-                if fb > fa && fb >= fc && might_beat(p0.t, fa, tm, fb, p1.t, fc, self.best[j]) {
-                    let v = maximise(model, &seg, &seg, tm, j, (p0.t, fa), (tm, fb), (p1.t, fc));
-                    if v > self.best[j] {
-                        self.best[j] = v;
+            ([_, Some(p0)], None) => {
+                // the first step of a chain: a maximum inside it shows as a fall from a start
+                // at which the quantity was rising; the midpoint tells
+                let tm = 0.5 * (p0.t + p1.t);
+                let fm = model.quantities(&seg.hybrid, &seg.at(tm));
+                for (b, v) in best.iter_mut().zip(&fm) {
+                    if *v > *b {
+                        *b = *v;
+                    }
+                }
+                for j in 0..NQ {
+                    let (fa, fb, fc) = (p0.f[j], fm[j], p1.f[j]);
+                    if fb > fa && fb >= fc && might_beat(p0.t, fa, tm, fb, p1.t, fc, best[j]) {
+                        let v = maximise(model, seg, seg, tm, j, (p0.t, fa), (tm, fb), (p1.t, fc));
+                        if v > best[j] {
+                            best[j] = v;
+                        }
                     }
                 }
             }
+            _ => {}
         }
         self.pts = [self.pts[1], Some(p1)];
-        self.segs = [self.segs[1], Some(seg)];
+        self.has_prev = true;
+        self.cur = 1 - self.cur;
     }
 
     /// The maxima found.
@@ -233,8 +283,8 @@ fn maximise(
 ) -> f64 {
     let f = |t: f64| -> f64 {
         let seg = if t <= split { s0 } else { s1 };
-        let y = seg.at(t);
-        quantities(&model.sample(&seg.hybrid, t, &y, SampleKind::Step))[j]
+        let need = model.quantity_reads(&seg.hybrid, j);
+        model.quantity(&seg.hybrid, &seg.at_some(t, &need), j)
     };
     // Brent's minimisation of −f (Numerical Recipes' `brent`, without derivatives)
     const CGOLD: f64 = 0.381_966_011_250_105_1;
