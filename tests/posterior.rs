@@ -290,6 +290,14 @@ fn config_errors_name_the_key() {
         err(&base.replace("[sampler]", "[sampler]\npilot = 10\npilot_dispersion = 0.5")),
         "sampler.pilot_dispersion"
     );
+    assert_eq!(
+        err(&base.replace("[sampler]", "[sampler]\nde_fraction = 1.5")),
+        "sampler.de_fraction"
+    );
+    assert_eq!(
+        err(&base.replace("[sampler]", "[sampler]\ncoordinates = \"cube\"")),
+        "sampler.coordinates"
+    );
     assert_eq!(err(&base.replace("seed", "sed")), "sed");
     assert_eq!(
         err(&base.replace("[sampler]", "[sampler]\nthin = 3")),

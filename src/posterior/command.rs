@@ -187,6 +187,8 @@ pub fn posterior_command(
         "pilot": cfg.pilot,
         "pilot_dispersion": cfg.pilot_dispersion,
         "pilot_acceptance": outcome.pilot_acceptance,
+        "coordinates": cfg.coordinates,
+        "de_fraction": cfg.de_fraction,
         "sets": cfg.sets,
         "fitted_records": outcome.records,
         "error_model": {

@@ -53,6 +53,24 @@ pub struct SamplerToml {
     /// Over-dispersion of the main run's start: the pilot's covariance is scaled by its square.
     /// ≥ 1. Default [`DEFAULT_PILOT_DISPERSION`].
     pub pilot_dispersion: Option<f64>,
+    /// The coordinates the walkers move in: `"unit"` (the prior box) or `"logit"` (unbounded).
+    /// Default `"unit"`.
+    pub coordinates: Option<Coordinates>,
+    /// Fraction in [0, 1] of differential-evolution moves, the rest stretch moves. Default 0.
+    pub de_fraction: Option<f64>,
+}
+
+/// The coordinates the walkers move in.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Coordinates {
+    /// The unit cube of the prior box, u in [0, 1]^d, where the prior is flat: a proposal
+    /// outside the box is rejected.
+    #[default]
+    Unit,
+    /// z = logit(u) = ln(u / (1 − u)) in every coordinate, unbounded: no proposal leaves the
+    /// prior, and the log-density gains the log-Jacobian ln u + ln(1 − u) of u(z).
+    Logit,
 }
 
 /// `[error]`, as written.
@@ -120,6 +138,10 @@ pub struct PosteriorConfig {
     pub pilot: usize,
     /// Over-dispersion factor of the main run's start, ≥ 1 (a factor on the pilot's sd).
     pub pilot_dispersion: f64,
+    /// The coordinates the walkers move in.
+    pub coordinates: Coordinates,
+    /// Fraction of differential-evolution moves.
+    pub de_fraction: f64,
     /// The error model.
     pub error: ErrorModel,
 }
@@ -293,6 +315,23 @@ impl PosteriorToml {
                 "a factor on the pilot's sd in [1, 10]",
             ));
         }
+        let de_fraction = s.de_fraction.unwrap_or(0.0);
+        if !(0.0..=1.0).contains(&de_fraction) {
+            return Err(ScenarioError::out_of_range(
+                "sampler.de_fraction",
+                de_fraction,
+                "a fraction of differential-evolution moves in [0, 1]",
+            ));
+        }
+        if de_fraction > 0.0 && walkers < 4 {
+            return Err(ScenarioError::Conflict {
+                key_path: "sampler.de_fraction".into(),
+                message: format!(
+                    "differential-evolution moves need at least 4 walkers (sampler.walkers = \
+                     {walkers})"
+                ),
+            });
+        }
         let sets = s.sets.unwrap_or(DEFAULT_SETS);
         let draws = (iterations - burn_in) * walkers;
         if sets < 1 || sets > draws {
@@ -329,6 +368,8 @@ impl PosteriorToml {
             sets,
             pilot,
             pilot_dispersion,
+            coordinates: s.coordinates.unwrap_or_default(),
+            de_fraction,
             error: ErrorModel {
                 model_error,
                 rounding: e.rounding.unwrap_or(true),

@@ -17,8 +17,12 @@
 //! - **Likelihood evaluations** run the fitted cases on the one stage simulator with the
 //!   summary fast path (no output grid), exactly as the calibration optimiser's do. A constant
 //!   set the core rejects or whose stage fails has zero likelihood: the move is rejected.
-//! - **Sampler**: the affine-invariant ensemble sampler of [`sampler`], parallel over the
-//!   walkers of each half-ensemble; the chain is bit-identical on any thread count.
+//! - **Sampler**: the affine-invariant ensemble sampler of [`sampler`] (stretch moves, mixed
+//!   with a config's fraction of differential-evolution moves), parallel over the walkers of
+//!   each half-ensemble; the chain is bit-identical on any thread count. The walkers move in
+//!   the unit cube, or (`coordinates = "logit"`) in z = logit(u), unbounded, with the
+//!   log-Jacobian of u(z) added to the log-posterior ([`logistic`], [`logit`]); the outcome's
+//!   chain is always given in unit-cube coordinates.
 //!
 //! Layers: [`PosteriorConfig`] is parsed and validated purely ([`PosteriorToml::to_config`]);
 //! [`sample_posterior`] is the pure core (no I/O, the current rayon pool); [`bands`] and
@@ -60,6 +64,63 @@ use sampler::{
     effective_sample_size, integrated_time, quantile, run_stretch, split_rhat, walker_rng, Chain,
     SamplerError, StretchSettings, DEFAULT_STRETCH,
 };
+
+/// The logistic function u = 1/(1 + e^(−z)), the inverse of [`logit`], evaluated without
+/// overflow on either side.
+///
+/// ```
+/// use mudpen::posterior::{logistic, logit};
+/// assert_eq!(logistic(0.0), 0.5);
+/// assert!((logistic(logit(0.9)) - 0.9).abs() < 1e-15);
+/// assert!(logistic(-800.0) >= 0.0 && logistic(800.0) <= 1.0);
+/// ```
+pub fn logistic(z: f64) -> f64 {
+    if z >= 0.0 {
+        1.0 / (1.0 + (-z).exp())
+    } else {
+        let e = z.exp();
+        e / (1.0 + e)
+    }
+}
+
+/// The logit z = ln(u / (1 − u)) of u in (0, 1).
+pub fn logit(u: f64) -> f64 {
+    (u / (1.0 - u)).ln()
+}
+
+/// ln du/dz = ln u + ln(1 − u) at u = [`logistic`]`(z)`, evaluated as
+/// −(|z| + 2 ln(1 + e^(−|z|))), exact for any finite z.
+pub fn logit_log_jacobian(z: f64) -> f64 {
+    -(z.abs() + 2.0 * (-z.abs()).exp().ln_1p())
+}
+
+/// A log-density on the unit cube, `log_unit(u)`, as a log-density of z = logit(u):
+/// log_unit(logistic(z)) + Σ ln du_i/dz_i, −∞ where `log_unit` is not finite.
+pub fn in_logit_coordinates(log_unit: &dyn Fn(&[f64]) -> f64, z: &[f64]) -> f64 {
+    let u: Vec<f64> = z.iter().map(|&v| logistic(v)).collect();
+    let lp = log_unit(&u);
+    if lp.is_finite() {
+        lp + z.iter().map(|&v| logit_log_jacobian(v)).sum::<f64>()
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
+/// Maps a chain run in logit coordinates back to unit-cube coordinates, in place: every
+/// position to u = logistic(z), every log-density to the unit cube's (the log-Jacobian
+/// removed).
+pub fn logit_chain_to_unit(chain: &mut Chain) {
+    let d = chain.dim;
+    if d == 0 {
+        return;
+    }
+    for (p, l) in chain.positions.chunks_mut(d).zip(chain.log_prob.iter_mut()) {
+        *l -= p.iter().map(|&z| logit_log_jacobian(z)).sum::<f64>();
+        for z in p.iter_mut() {
+            *z = logistic(*z);
+        }
+    }
+}
 
 /// Default iterations of the ensemble.
 pub const DEFAULT_ITERATIONS: usize = 2000;
@@ -238,6 +299,24 @@ impl<'a> Posterior<'a> {
         }
     }
 
+    /// The log-density the walkers sample, at the config's sampler coordinates `x`: the
+    /// log-posterior at u = x (unit coordinates), or at u = logistic(x) plus the log-Jacobian
+    /// Σ ln(u (1 − u)) (logit coordinates), so that the density of x is the posterior's.
+    pub fn log_density(&self, x: &[f64]) -> f64 {
+        match self.config.coordinates {
+            Coordinates::Unit => self.log_posterior(x),
+            Coordinates::Logit => in_logit_coordinates(&|u| self.log_posterior(u), x),
+        }
+    }
+
+    /// Sampler coordinates of a unit-cube point (inside the open cube).
+    fn to_sampler(&self, u: Vec<f64>) -> Vec<f64> {
+        match self.config.coordinates {
+            Coordinates::Unit => u,
+            Coordinates::Logit => u.into_iter().map(logit).collect(),
+        }
+    }
+
     /// The start points: a ball of edge `init_spread` around the init constants (σ at the rms
     /// relative error there), each from its walker's start stream; a point that does not
     /// simulate is redrawn (at most 100 times).
@@ -290,7 +369,8 @@ impl<'a> Posterior<'a> {
                             x.clamp(1e-9, 1.0 - 1e-9)
                         })
                         .collect();
-                    if self.log_posterior(&p).is_finite() {
+                    let p = self.to_sampler(p);
+                    if self.log_density(&p).is_finite() {
                         return Ok(p);
                     }
                 }
@@ -306,9 +386,10 @@ impl<'a> Posterior<'a> {
 impl Posterior<'_> {
     /// The main run's start after a pilot: walker w draws from N(m, k² Σ) truncated to the
     /// open prior box, with m and Σ the mean and covariance of the pilot's second half (all
-    /// walkers) and k the config's `pilot_dispersion`, from the walker's own stream (so the
-    /// start is thread-independent). A draw outside the box or that does not simulate is
-    /// redrawn, at most 1000 times.
+    /// walkers, sampler coordinates) and k the config's `pilot_dispersion`, from the walker's
+    /// own stream (so the start is thread-independent). A draw outside the box (unit
+    /// coordinates; logit coordinates have none) or that does not simulate is redrawn, at most
+    /// 1000 times.
     fn dispersed_start(&self, pilot: &Chain) -> Result<Vec<Vec<f64>>, PosteriorError> {
         let cfg = self.config;
         let d = pilot.dim;
@@ -348,8 +429,11 @@ impl Posterior<'_> {
                     let p: Vec<f64> = (0..d)
                         .map(|i| mean[i] + k * (0..=i).map(|j| l[i][j] * z[j]).sum::<f64>())
                         .collect();
-                    if p.iter().all(|x| *x > 0.0 && *x < 1.0) && self.log_posterior(&p).is_finite()
-                    {
+                    let inside = match cfg.coordinates {
+                        Coordinates::Unit => p.iter().all(|x| *x > 0.0 && *x < 1.0),
+                        Coordinates::Logit => true,
+                    };
+                    if inside && self.log_density(&p).is_finite() {
                         return Ok(p);
                     }
                 }
@@ -461,11 +545,12 @@ pub fn sample_posterior(
 ) -> Result<PosteriorOutcome, PosteriorError> {
     let post = Posterior::new(config, reference)?;
     let ball = post.start_points()?;
-    let lp = |u: &[f64]| post.log_posterior(u);
+    let lp = |x: &[f64]| post.log_density(x);
     let (start, pilot_acceptance) = if config.pilot > 0 {
         let settings = StretchSettings {
             iterations: config.pilot,
             stretch: config.stretch,
+            de_fraction: config.de_fraction,
             seed: pilot_seed(config.seed),
         };
         let pilot = run_stretch(&lp, &ball, &settings, on_iter)?;
@@ -476,11 +561,15 @@ pub fn sample_posterior(
     let settings = StretchSettings {
         iterations: config.iterations,
         stretch: config.stretch,
+        de_fraction: config.de_fraction,
         seed: config.seed,
     };
     let offset = config.pilot;
     let main_iter = |i: usize, acc: f64| on_iter(offset + i, acc);
-    let chain = run_stretch(&lp, &start, &settings, &main_iter)?;
+    let mut chain = run_stretch(&lp, &start, &settings, &main_iter)?;
+    if config.coordinates == Coordinates::Logit {
+        logit_chain_to_unit(&mut chain);
+    }
     let names = config.coordinate_names();
     let burn = config.burn_in;
     let diagnostics = names
@@ -553,6 +642,106 @@ mod tests {
         ))
         .unwrap();
         t.to_config(cal, PaperConstants::reference()).unwrap()
+    }
+
+    #[test]
+    fn the_logit_jacobian_is_the_derivative_of_the_logistic() {
+        for z in [-30.0, -5.0, -0.7, 0.0, 0.3, 4.0, 25.0] {
+            let h = 1e-6 * (1.0 + f64::abs(z));
+            let fd = (logistic(z + h) - logistic(z - h)) / (2.0 * h);
+            let j = logit_log_jacobian(z).exp();
+            assert!((fd - j).abs() < 1e-6 * j, "z {z}: {fd} vs {j}");
+            if z.abs() < 20.0 {
+                assert!((logit(logistic(z)) - z).abs() < 1e-9, "z {z}");
+            }
+        }
+        // No overflow far out: a finite Jacobian, u on the closed cube.
+        assert!(logit_log_jacobian(1e4).is_finite() && logit_log_jacobian(-1e4).is_finite());
+        assert_eq!((logistic(-1e4), logistic(1e4)), (0.0, 1.0));
+    }
+
+    /// A posterior piled against a bound of its box, and a flat one (the prior alone, as n5 and
+    /// n_ks are in the shipped posterior), sampled in logit coordinates with stretch and DE
+    /// moves, then mapped back: u₀ is a truncated exponential of scale λ = 0.05 (mean ≈ λ, its
+    /// mode on the bound u₀ = 0), u₁ uniform on [0, 1].
+    #[test]
+    fn logit_coordinates_recover_a_posterior_piled_at_a_bound() {
+        let lambda = 0.05;
+        let log_unit = |u: &[f64]| {
+            if u.iter().all(|x| (0.0..=1.0).contains(x)) {
+                -u[0] / lambda
+            } else {
+                f64::NEG_INFINITY
+            }
+        };
+        let lp = |z: &[f64]| in_logit_coordinates(&log_unit, z);
+        let burn = 1000;
+        for (seed, de_fraction) in [(1, 0.0), (2, 0.5)] {
+            let start: Vec<Vec<f64>> = (0..16)
+                .map(|k| {
+                    let mut rng = walker_rng(seed, k, u64::MAX);
+                    vec![
+                        logit(0.4 + 0.02 * rng.random::<f64>()),
+                        logit(0.5 + 0.02 * rng.random::<f64>()),
+                    ]
+                })
+                .collect();
+            let s = StretchSettings {
+                iterations: 8000,
+                stretch: DEFAULT_STRETCH,
+                de_fraction,
+                seed,
+            };
+            let mut chain = run_stretch(&lp, &start, &s, &|_, _| {}).unwrap();
+            logit_chain_to_unit(&mut chain);
+            assert!(chain.positions.iter().all(|u| (0.0..=1.0).contains(u)));
+            // The stored density is the unit cube's again.
+            let p = chain.position(100, 3).to_vec();
+            assert!((chain.log_prob_at(100, 3) - log_unit(&p)).abs() < 1e-9);
+            let n = (chain.walkers * (chain.iterations - burn)) as f64;
+            // (mean, sd, p05, p95) of each marginal.
+            let exact = [
+                (
+                    lambda,
+                    lambda,
+                    -lambda * 0.95f64.ln(),
+                    -lambda * 0.05f64.ln(),
+                ),
+                (0.5, (1.0f64 / 12.0).sqrt(), 0.05, 0.95),
+            ];
+            for (i, (mean, sd, p05, p95)) in exact.into_iter().enumerate() {
+                let x: Vec<f64> = (0..chain.walkers)
+                    .flat_map(|w| chain.trace(w, i, burn))
+                    .collect();
+                let (tau, reliable) = integrated_time(&chain, i, burn);
+                assert!(reliable, "seed {seed} coordinate {i}: tau {tau}");
+                let rhat = split_rhat(&chain, i, burn);
+                assert!((rhat - 1.0).abs() < 0.02, "R-hat {rhat}");
+                let se = sd * (tau / n).sqrt();
+                let m = x.iter().sum::<f64>() / n;
+                assert!(
+                    (m - mean).abs() < 4.0 * se,
+                    "seed {seed} mean[{i}] {m} vs {mean} (se {se})"
+                );
+                // A quantile's MC error is about √(q (1 − q) τ / N) / density there; allow
+                // 5 of them in probability: F(p̂) within 5 √(q (1 − q) τ / N) of q.
+                for (q, exact_q) in [(0.05, p05), (0.95, p95)] {
+                    let got = quantile(&x, q);
+                    let cdf = |v: f64| {
+                        if i == 0 {
+                            1.0 - (-v / lambda).exp()
+                        } else {
+                            v
+                        }
+                    };
+                    let tol = 5.0 * (q * (1.0 - q) * tau / n).sqrt();
+                    assert!(
+                        (cdf(got) - q).abs() < tol,
+                        "seed {seed} q{q}[{i}] {got} vs {exact_q} (tol {tol} in probability)"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -1,11 +1,12 @@
-//! The affine-invariant ensemble sampler (Goodman & Weare 2010, the "stretch move" of emcee)
-//! and its convergence diagnostics: the integrated autocorrelation time, the effective sample
-//! size and the split R-hat across walkers.
+//! The affine-invariant ensemble sampler (Goodman & Weare 2010, the "stretch move" of emcee),
+//! optionally mixed with differential-evolution moves (ter Braak 2006; emcee's `DEMove`,
+//! Nelson et al. 2014), and its convergence diagnostics: the integrated autocorrelation time,
+//! the effective sample size and the split R-hat across walkers.
 //!
 //! Hand-written, because no maintained crate fits. The `emcee` crate (0.3, last released for
 //! rand 0.4-era APIs) runs its walkers sequentially from one shared generator, so its result
 //! depends on the order of the evaluations; `ganesh` brings a whole minimisation framework with
-//! its own parameter types. Here the whole algorithm is about forty lines, and the property the
+//! its own parameter types. Here the whole algorithm is about sixty lines, and the property the
 //! project needs is in its structure: every random number a walker uses at an iteration comes
 //! from its own stream, derived from `(seed, walker, iteration)` alone, and the walkers of one
 //! half-ensemble are updated in parallel against a frozen copy of the other half. The chain is
@@ -14,6 +15,24 @@
 //! The stretch move (Goodman & Weare 2010, Eq. 7): walker k of one half picks a walker j of the
 //! other half uniformly, draws z from g(z) ∝ 1/√z on [1/a, a], proposes
 //! y = x_j + z (x_k − x_j) and accepts with probability min(1, z^(d−1) p(y)/p(x_k)).
+//!
+//! The differential-evolution move (ter Braak 2006, the "DE-MC" of emcee's `DEMove`): walker k
+//! picks two distinct walkers j₁, j₂ of the other half, proposes
+//! y = x_k + γ (x_j₁ − x_j₂) and accepts with probability min(1, p(y)/p(x_k)). γ is
+//! γ₀ (1 + 10⁻⁵ ε), ε ~ N(0, 1), with γ₀ = 2.38/√(2d), the optimal scale for a Gaussian target
+//! (ter Braak's and emcee's default); with probability [`DE_MODE_HOP`] γ = 1 instead, which
+//! swaps the walker between the modes of a multi-modal target (ter Braak's "every 10th
+//! generation"). The proposal is symmetric given the frozen other half, as the stretch move's
+//! is, so each half-update keeps the target invariant. Unlike the stretch move, whose steps
+//! scale with the walker's distance to one partner, the DE move steps along the differences of
+//! the other half, at the posterior's own scale in every direction: it mixes better along
+//! narrow correlated directions in more than a few dimensions (ter Braak 2006, §4; emcee's
+//! documentation of its moves).
+//!
+//! With `de_fraction` f, every walker at every iteration makes a DE move with probability f
+//! and a stretch move otherwise, the choice drawn from its own stream. A mixture of two moves
+//! that each keep the target invariant keeps it invariant. With f = 0 no choice is drawn,
+//! and the chain is the plain stretch move's.
 //!
 //! Pure: no I/O. The log-density is any `Fn(&[f64]) -> f64 + Sync`; −∞ (or NaN) marks a point
 //! outside the support.
@@ -30,6 +49,12 @@ pub const DEFAULT_STRETCH: f64 = 2.0;
 /// autocorrelation function stops at the first lag M ≥ 5 τ(M), emcee's choice.
 pub const WINDOW_C: f64 = 5.0;
 
+/// Probability that a differential-evolution move uses γ = 1 (a mode hop) instead of γ₀.
+pub const DE_MODE_HOP: f64 = 0.1;
+
+/// Relative jitter of the differential-evolution scale γ (emcee's `sigma`).
+pub const DE_JITTER: f64 = 1e-5;
+
 /// Settings of one ensemble run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StretchSettings {
@@ -37,6 +62,9 @@ pub struct StretchSettings {
     pub iterations: usize,
     /// Stretch scale a > 1 (default [`DEFAULT_STRETCH`]).
     pub stretch: f64,
+    /// Probability in [0, 1] that a walker's move is a differential-evolution move rather than
+    /// a stretch move (0: the plain stretch move).
+    pub de_fraction: f64,
     /// Seed of every walker's streams.
     pub seed: u64,
 }
@@ -74,6 +102,15 @@ pub enum SamplerError {
     /// The stretch scale must be > 1.
     #[error("stretch scale a = {0}: must be finite and > 1")]
     Stretch(f64),
+    /// The fraction of differential-evolution moves must lie in [0, 1], and the DE move
+    /// needs at least two walkers in each half.
+    #[error("differential-evolution fraction {fraction} with {walkers} walkers: need a fraction in [0, 1], and >= 4 walkers when it is > 0")]
+    DeFraction {
+        /// The fraction given.
+        fraction: f64,
+        /// Number of walkers.
+        walkers: usize,
+    },
 }
 
 /// The stored chain: every walker's position and log-density at every iteration.
@@ -138,33 +175,61 @@ pub fn walker_rng(seed: u64, walker: u64, iteration: u64) -> Xoshiro256PlusPlus 
     Xoshiro256PlusPlus::seed_from_u64(mix(mix(mix(seed) ^ walker) ^ iteration))
 }
 
-/// One stretch move of walker `k` against the other half `other`: returns the new position and
-/// log-density and whether the move was accepted.
-fn stretch_move(
+/// A standard normal draw (Box-Muller, one of the pair).
+fn normal_draw(rng: &mut Xoshiro256PlusPlus) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// One move of walker `k` against the other half `other`: a differential-evolution move with
+/// probability `de_fraction`, else a stretch move. Returns the new position and log-density
+/// and whether the move was accepted.
+fn ensemble_move(
     x: &[f64],
     lp: f64,
     other: &[Vec<f64>],
-    a: f64,
+    settings: &StretchSettings,
     rng: &mut Xoshiro256PlusPlus,
     log_prob: &(dyn Fn(&[f64]) -> f64 + Sync),
 ) -> (Vec<f64>, f64, bool) {
     let d = x.len();
-    let j = rng.random_range(0..other.len());
-    let u: f64 = rng.random();
-    // Inverse CDF of g(z) ∝ 1/√z on [1/a, a].
-    let z = ((a - 1.0) * u + 1.0).powi(2) / a;
-    let y: Vec<f64> = other[j]
-        .iter()
-        .zip(x)
-        .map(|(xj, xk)| xj + z * (xk - xj))
-        .collect();
+    // With no DE moves, no choice is drawn: the stream is the plain stretch move's.
+    let de = settings.de_fraction > 0.0 && rng.random::<f64>() < settings.de_fraction;
+    let (y, ln_jacobian): (Vec<f64>, f64) = if de {
+        let j1 = rng.random_range(0..other.len());
+        let j2 = (j1 + rng.random_range(1..other.len())) % other.len();
+        let gamma = if rng.random::<f64>() < DE_MODE_HOP {
+            1.0
+        } else {
+            2.38 / (2.0 * d as f64).sqrt() * (1.0 + DE_JITTER * normal_draw(rng))
+        };
+        let y = x
+            .iter()
+            .zip(other[j1].iter().zip(&other[j2]))
+            .map(|(xk, (a, b))| xk + gamma * (a - b))
+            .collect();
+        (y, 0.0)
+    } else {
+        let a = settings.stretch;
+        let j = rng.random_range(0..other.len());
+        let u: f64 = rng.random();
+        // Inverse CDF of g(z) ∝ 1/√z on [1/a, a].
+        let z = ((a - 1.0) * u + 1.0).powi(2) / a;
+        let y = other[j]
+            .iter()
+            .zip(x)
+            .map(|(xj, xk)| xj + z * (xk - xj))
+            .collect();
+        (y, (d as f64 - 1.0) * z.ln())
+    };
     let lp_y = log_prob(&y);
     let lp_y = if lp_y.is_nan() {
         f64::NEG_INFINITY
     } else {
         lp_y
     };
-    let ln_ratio = (d as f64 - 1.0) * z.ln() + lp_y - lp;
+    let ln_ratio = ln_jacobian + lp_y - lp;
     let r: f64 = rng.random();
     if lp_y > f64::NEG_INFINITY && r.ln() < ln_ratio {
         (y, lp_y, true)
@@ -174,7 +239,8 @@ fn stretch_move(
 }
 
 /// Runs the ensemble from `start` (one point per walker) for `settings.iterations`
-/// iterations on the current rayon pool. `on_iter(iteration, acceptance_so_far)` is called
+/// iterations on the current rayon pool, with stretch moves mixed with a fraction
+/// `settings.de_fraction` of differential-evolution moves. `on_iter(iteration, acceptance_so_far)` is called
 /// after each iteration from the calling thread.
 ///
 /// Each iteration updates the first half of the walkers (in parallel) against the second, then
@@ -185,7 +251,7 @@ fn stretch_move(
 /// use mudpen::posterior::sampler::{run_stretch, StretchSettings};
 /// let log_prob = |x: &[f64]| -0.5 * x.iter().map(|v| v * v).sum::<f64>();
 /// let start: Vec<Vec<f64>> = (0..8).map(|k| vec![0.1 * k as f64, -0.05 * k as f64]).collect();
-/// let s = StretchSettings { iterations: 200, stretch: 2.0, seed: 1 };
+/// let s = StretchSettings { iterations: 200, stretch: 2.0, de_fraction: 0.0, seed: 1 };
 /// let chain = run_stretch(&log_prob, &start, &s, &|_, _| {}).unwrap();
 /// assert_eq!(chain.iterations, 200);
 /// assert!(chain.acceptance() > 0.2);
@@ -212,6 +278,13 @@ pub fn run_stretch(
     if !(a.is_finite() && a > 1.0) {
         return Err(SamplerError::Stretch(a));
     }
+    let f = settings.de_fraction;
+    if !((0.0..=1.0).contains(&f) && (f == 0.0 || walkers >= 4)) {
+        return Err(SamplerError::DeFraction {
+            fraction: f,
+            walkers,
+        });
+    }
     let mut x: Vec<Vec<f64>> = start.to_vec();
     let mut lp: Vec<f64> = x.par_iter().map(|p| log_prob(p)).collect();
     if let Some((walker, &value)) = lp.iter().enumerate().find(|(_, v)| !v.is_finite()) {
@@ -229,7 +302,7 @@ pub fn run_stretch(
                 .into_par_iter()
                 .map(|k| {
                     let mut rng = walker_rng(settings.seed, k as u64, t as u64);
-                    stretch_move(&x[k], lp[k], &other, a, &mut rng, log_prob)
+                    ensemble_move(&x[k], lp[k], &other, settings, &mut rng, log_prob)
                 })
                 .collect();
             for (k, (y, l, acc)) in (lo..hi).zip(moved) {
@@ -421,15 +494,27 @@ mod tests {
     }
 
     #[test]
-    #[allow(clippy::needless_range_loop)] // i, j index a covariance matrix
     fn recovers_a_correlated_gaussian_within_its_monte_carlo_error() {
+        recovers_the_gaussian(0.0, [1, 2, 3]);
+    }
+
+    #[test]
+    fn recovers_the_gaussian_with_differential_evolution_moves() {
+        // Mixed with stretch moves, and DE moves alone.
+        recovers_the_gaussian(0.5, [4, 5]);
+        recovers_the_gaussian(1.0, [6, 7]);
+    }
+
+    #[allow(clippy::needless_range_loop)] // i, j index a covariance matrix
+    fn recovers_the_gaussian<const N: usize>(de_fraction: f64, seeds: [u64; N]) {
         let g = gaussian();
         let lp = |x: &[f64]| g.log_prob(x);
         let burn = 1000;
-        for seed in [1, 2, 3] {
+        for seed in seeds {
             let s = StretchSettings {
                 iterations: 6000,
                 stretch: DEFAULT_STRETCH,
+                de_fraction,
                 seed,
             };
             let chain = run_stretch(&lp, &start(24, seed), &s, &|_, _| {}).unwrap();
@@ -494,6 +579,7 @@ mod tests {
         let s = StretchSettings {
             iterations: 300,
             stretch: DEFAULT_STRETCH,
+            de_fraction: 0.0,
             seed: 9,
         };
         let run = |threads: usize| {
@@ -506,6 +592,20 @@ mod tests {
         let one = run(1);
         assert_eq!(one, run(3));
         assert_eq!(one, run(8));
+        let de = StretchSettings {
+            de_fraction: 0.5,
+            ..s
+        };
+        let run_de = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| run_stretch(&lp, &start(16, 9), &de, &|_, _| {}).unwrap())
+        };
+        let mixed = run_de(1);
+        assert_eq!(mixed, run_de(3));
+        assert_ne!(mixed.positions, one.positions);
         let other = run_stretch(
             &lp,
             &start(16, 9),
@@ -522,6 +622,7 @@ mod tests {
         let s = StretchSettings {
             iterations: 10,
             stretch: 2.0,
+            de_fraction: 0.0,
             seed: 0,
         };
         let pts = |k: usize| (0..k).map(|i| vec![1.0 + i as f64]).collect::<Vec<_>>();
@@ -543,6 +644,26 @@ mod tests {
             run_stretch(&lp, &pts(4), &s1, &|_, _| {}),
             Err(SamplerError::Stretch(_))
         ));
+        for (f, k) in [(1.5, 4), (-0.1, 4), (f64::NAN, 4), (0.5, 2)] {
+            let sf = StretchSettings {
+                de_fraction: f,
+                ..s
+            };
+            assert!(
+                matches!(
+                    run_stretch(&lp, &pts(k), &sf, &|_, _| {}),
+                    Err(SamplerError::DeFraction { .. })
+                ),
+                "{f} {k}"
+            );
+        }
+        // DE moves never leave the support either.
+        let sd = StretchSettings {
+            de_fraction: 1.0,
+            ..s
+        };
+        let chain = run_stretch(&lp, &pts(4), &sd, &|_, _| {}).unwrap();
+        assert!(chain.positions.iter().all(|&v| v > 0.0));
         // Walkers never leave the support.
         let chain = run_stretch(&lp, &pts(4), &s, &|_, _| {}).unwrap();
         assert!(chain.positions.iter().all(|&v| v > 0.0));
