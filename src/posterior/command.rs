@@ -22,6 +22,8 @@ pub struct PosteriorReport {
     pub min_ess: f64,
     /// Largest split R-hat.
     pub max_rhat: f64,
+    /// Largest rank-normalised split R-hat.
+    pub max_rank_rhat: f64,
     /// Evaluations.
     pub evaluations: u64,
     /// Wall time, s.
@@ -34,12 +36,14 @@ impl std::fmt::Display for PosteriorReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "posterior (seed {}): acceptance {:.2}, min ESS {:.0}, max split R-hat {:.3}, {} \
-             evaluations in {:.0} s; {} fitted numbers outside their 90 % predictive band",
+            "posterior (seed {}): acceptance {:.2}, min ESS {:.0}, max split R-hat {:.3} \
+             (rank-normalised {:.3}), {} evaluations in {:.0} s; {} fitted numbers outside \
+             their 90 % predictive band",
             self.seed,
             self.acceptance,
             self.min_ess,
             self.max_rhat,
+            self.max_rank_rhat,
             self.evaluations,
             self.elapsed_s,
             self.outside.len()
@@ -172,6 +176,11 @@ pub fn posterior_command(
             .iter()
             .map(|d| d.split_rhat)
             .fold(f64::NEG_INFINITY, f64::max),
+        max_rank_rhat: outcome
+            .diagnostics
+            .iter()
+            .map(|d| d.rank_rhat)
+            .fold(f64::NEG_INFINITY, f64::max),
         evaluations: outcome.evaluations,
         elapsed_s,
         outside,
@@ -206,6 +215,7 @@ pub fn posterior_command(
         "diagnostics": outcome.diagnostics.iter().map(|d| serde_json::json!({
             "name": d.name, "tau": finite(d.tau), "tau_reliable": d.tau_reliable,
             "ess": finite(d.ess), "split_rhat": finite(d.split_rhat),
+            "rank_split_rhat": finite(d.rank_rhat),
         })).collect::<Vec<_>>(),
         "best": outcome.names.iter().zip(cfg.values_at(&outcome.best_unit).0.iter().chain([cfg.values_at(&outcome.best_unit).1].iter()))
             .map(|(n, v)| (n.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),

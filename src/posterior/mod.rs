@@ -61,8 +61,8 @@ use crate::calibrate::{load_config, CalibrateError, CalibrationConfig, Group, Pa
 use crate::scenario::{base_dir_of, from_toml_str, load_constants_file, read_text, ScenarioError};
 use crate::studies::{paper_cases, quantity, unit_of, PaperConstants, Record, ReferenceData};
 use sampler::{
-    effective_sample_size, integrated_time, quantile, run_stretch, split_rhat, walker_rng, Chain,
-    SamplerError, StretchSettings, DEFAULT_STRETCH,
+    effective_sample_size, integrated_time, quantile, rank_normalized_split_rhat, run_stretch,
+    split_rhat, walker_rng, Chain, SamplerError, StretchSettings, DEFAULT_STRETCH,
 };
 
 /// The logistic function u = 1/(1 + e^(−z)), the inverse of [`logit`], evaluated without
@@ -492,6 +492,9 @@ pub struct Diagnostic {
     pub ess: f64,
     /// Split R-hat across the walkers' half-chains.
     pub split_rhat: f64,
+    /// Rank-normalised split R-hat (bulk and folded tails, the larger;
+    /// [`sampler::rank_normalized_split_rhat`]).
+    pub rank_rhat: f64,
 }
 
 /// A posterior sample and how it was drawn.
@@ -583,6 +586,7 @@ pub fn sample_posterior(
                 tau_reliable,
                 ess: effective_sample_size(&chain, i, burn),
                 split_rhat: split_rhat(&chain, i, burn),
+                rank_rhat: rank_normalized_split_rhat(&chain, i, burn),
             }
         })
         .collect();

@@ -393,15 +393,22 @@ pub fn effective_sample_size(chain: &Chain, i: usize, from: usize) -> f64 {
 /// The walkers of an ensemble sampler are not independent chains, so this is a check that no
 /// walker or half of the run is stuck elsewhere, not an independence test.
 pub fn split_rhat(chain: &Chain, i: usize, from: usize) -> f64 {
-    let n = chain.iterations.saturating_sub(from);
+    let traces: Vec<Vec<f64>> = (0..chain.walkers)
+        .map(|w| chain.trace(w, i, from))
+        .collect();
+    split_rhat_of(&traces)
+}
+
+/// Split R-hat of equal-length traces (one per walker).
+fn split_rhat_of(traces: &[Vec<f64>]) -> f64 {
+    let n = traces.first().map_or(0, Vec::len);
     let m = n / 2;
     if m < 2 {
         return f64::NAN;
     }
     let mut means = Vec::new();
     let mut vars = Vec::new();
-    for w in 0..chain.walkers {
-        let x = chain.trace(w, i, from);
+    for x in traces {
         for part in [&x[..m], &x[n - m..]] {
             let mean = part.iter().sum::<f64>() / m as f64;
             let var = part.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (m - 1) as f64;
@@ -418,6 +425,127 @@ pub fn split_rhat(chain: &Chain, i: usize, from: usize) -> f64 {
     }
     let var_plus = (m as f64 - 1.0) / m as f64 * w + b / m as f64;
     (var_plus / w).sqrt()
+}
+
+/// The rank-normalised split R-hat of coordinate `i` over iterations `from..` (Vehtari,
+/// Gelman, Simpson, Carpenter & Bürkner 2021, "Rank-normalization, folding, and
+/// localization", Bayesian Analysis 16, §4.2): the larger of the split R-hat of the
+/// rank-normalised draws, z = Φ⁻¹((r − 3/8)/(S + 1/4)) with r the rank of a draw among all S
+/// draws of all walkers, and of the rank-normalised folded draws |x − median| (a check of the
+/// tails' scale). Unlike the classic [`split_rhat`], it is defined for any marginal and not
+/// inflated by heavy tails: a rare excursion into a long tail counts by its rank, not its
+/// distance. Ties share their mean rank.
+pub fn rank_normalized_split_rhat(chain: &Chain, i: usize, from: usize) -> f64 {
+    let traces: Vec<Vec<f64>> = (0..chain.walkers)
+        .map(|w| chain.trace(w, i, from))
+        .collect();
+    let all: Vec<f64> = traces.iter().flatten().copied().collect();
+    if all.len() < 4 {
+        return f64::NAN;
+    }
+    let median = quantile(&all, 0.5);
+    let folded: Vec<Vec<f64>> = traces
+        .iter()
+        .map(|x| x.iter().map(|v| (v - median).abs()).collect())
+        .collect();
+    let bulk = split_rhat_of(&rank_normalize(&traces));
+    let tail = split_rhat_of(&rank_normalize(&folded));
+    bulk.max(tail)
+}
+
+/// Rank-normalises traces jointly: every value replaced by Φ⁻¹((r − 3/8)/(S + 1/4)), r its
+/// (mean, for ties) rank among all S values, 1-based.
+fn rank_normalize(traces: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let n = traces.first().map_or(0, Vec::len);
+    let mut order: Vec<(f64, usize)> = traces
+        .iter()
+        .flatten()
+        .copied()
+        .enumerate()
+        .map(|(k, v)| (v, k))
+        .collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let s = order.len();
+    let mut rank = vec![0.0; s];
+    let mut lo = 0;
+    while lo < s {
+        let mut hi = lo;
+        while hi + 1 < s && order[hi + 1].0 == order[lo].0 {
+            hi += 1;
+        }
+        // 1-based ranks lo+1..=hi+1 share their mean.
+        let r = (lo + hi) as f64 / 2.0 + 1.0;
+        for item in &order[lo..=hi] {
+            rank[item.1] = r;
+        }
+        lo = hi + 1;
+    }
+    rank.chunks(n.max(1))
+        .map(|c| {
+            c.iter()
+                .map(|&r| normal_quantile((r - 0.375) / (s as f64 + 0.25)))
+                .collect()
+        })
+        .collect()
+}
+
+/// The standard normal quantile Φ⁻¹(p), p in (0, 1), by Acklam's rational approximation
+/// (relative error < 1.2 × 10⁻⁹, ample for ranks).
+pub fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969_683_028_665_376e1,
+        2.209_460_984_245_205e2,
+        -2.759_285_104_469_687e2,
+        1.383_577_518_672_69e2,
+        -3.066_479_806_614_716e1,
+        2.506_628_277_459_239,
+    ];
+    const B: [f64; 5] = [
+        -5.447_609_879_822_406e1,
+        1.615_858_368_580_409e2,
+        -1.556_989_798_598_866e2,
+        6.680_131_188_771_972e1,
+        -1.328_068_155_288_572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784_894_002_430_293e-3,
+        -3.223_964_580_411_365e-1,
+        -2.400_758_277_161_838,
+        -2.549_732_539_343_734,
+        4.374_664_141_464_968,
+        2.938_163_982_698_783,
+    ];
+    const D: [f64; 4] = [
+        7.784_695_709_041_462e-3,
+        3.224_671_290_700_398e-1,
+        2.445_134_137_142_996,
+        3.754_408_661_907_416,
+    ];
+    const LOW: f64 = 0.024_25;
+    if !(p > 0.0 && p < 1.0) {
+        return if p == 0.0 {
+            f64::NEG_INFINITY
+        } else if p == 1.0 {
+            f64::INFINITY
+        } else {
+            f64::NAN
+        };
+    }
+    let tail = |q: f64| {
+        let q = (-2.0 * q.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p < LOW {
+        tail(p)
+    } else if p > 1.0 - LOW {
+        -tail(1.0 - p)
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
 }
 
 /// The `q`-quantile (0 ≤ q ≤ 1) of `values` by linear interpolation between order statistics
@@ -670,6 +798,20 @@ mod tests {
     }
 
     #[test]
+    fn the_normal_quantile_inverts_the_normal_cdf() {
+        // Φ at a few points (tables): Φ(0) = 0.5, Φ(1) = 0.841_344_746, Φ(−2.5) = 0.006_209_665.
+        assert_eq!(normal_quantile(0.5), 0.0);
+        assert!((normal_quantile(0.841_344_746_068_543) - 1.0).abs() < 1e-8);
+        assert!((normal_quantile(0.006_209_665_325_776) + 2.5).abs() < 1e-8);
+        assert!((normal_quantile(0.975) - 1.959_963_984_540_054).abs() < 1e-8);
+        assert!((normal_quantile(1e-10) + 6.361_340_902_404_056).abs() < 1e-6);
+        for p in [0.01, 0.1, 0.3, 0.7, 0.9, 0.99] {
+            assert!((normal_quantile(p) + normal_quantile(1.0 - p)).abs() < 1e-9);
+        }
+        assert!(normal_quantile(f64::NAN).is_nan() && normal_quantile(0.0) == f64::NEG_INFINITY);
+    }
+
+    #[test]
     fn diagnostics_of_independent_draws() {
         // White noise: τ ≈ 1, R-hat ≈ 1.
         let walkers = 10;
@@ -693,6 +835,25 @@ mod tests {
         let (tau, reliable) = integrated_time(&chain, 0, 0);
         assert!((tau - 1.0).abs() < 0.15 && reliable, "tau {tau}");
         assert!((split_rhat(&chain, 0, 0) - 1.0).abs() < 0.01);
+        assert!((rank_normalized_split_rhat(&chain, 0, 0) - 1.0).abs() < 0.01);
+        // One walker's second half shifted: both R-hats see it.
+        let mut shifted = chain.clone();
+        for t in n / 2..n {
+            shifted.positions[t * walkers + 3] += 1.0;
+        }
+        assert!(split_rhat(&shifted, 0, 0) > 1.05);
+        assert!(rank_normalized_split_rhat(&shifted, 0, 0) > 1.05);
+        // A heavy tail (Cauchy draws, independent): the rank-normalised R-hat stays near 1.
+        let cauchy = Chain {
+            positions: chain
+                .positions
+                .iter()
+                .map(|u| (std::f64::consts::PI * (u - 0.5)).tan())
+                .collect(),
+            ..chain.clone()
+        };
+        let r = rank_normalized_split_rhat(&cauchy, 0, 0);
+        assert!((r - 1.0).abs() < 0.01, "{r}");
         // An AR(1) chain with ρ = 0.9 has τ = (1 + ρ)/(1 − ρ) = 19.
         let mut positions = vec![0.0; n * walkers];
         for w in 0..walkers {
