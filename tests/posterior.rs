@@ -1,6 +1,7 @@
 //! `mudpen posterior` end to end: the bands of a posterior drawn from synthetic records cover
 //! the true values at about their nominal rate, the sample does not depend on the thread
-//! count, config errors name their key, and the shipped sample reads back.
+//! count, config errors name their key, and the shipped sample reads back. The sampler is the
+//! shipped config's: differential-evolution moves only.
 //!
 //! The problems are tiny (two constants, study D's 18 numbers, the reference closure of about
 //! 60 steps a stage) so that these tests stay fast in debug builds.
@@ -47,6 +48,7 @@ iterations = {iterations}
 burn_in = {burn}
 init_spread = 0.5
 sets = {sets}
+de_fraction = 1.0
 [error]
 model_error = 0.05
 rounding = false
@@ -291,7 +293,7 @@ fn config_errors_name_the_key() {
         "sampler.pilot_dispersion"
     );
     assert_eq!(
-        err(&base.replace("[sampler]", "[sampler]\nde_fraction = 1.5")),
+        err(&base.replace("de_fraction = 1.0", "de_fraction = 1.5")),
         "sampler.de_fraction"
     );
     assert_eq!(

@@ -54,9 +54,13 @@ pub struct SamplerToml {
     /// ≥ 1. Default [`DEFAULT_PILOT_DISPERSION`].
     pub pilot_dispersion: Option<f64>,
     /// The coordinates the walkers move in: `"unit"` (the prior box) or `"logit"` (unbounded).
-    /// Default `"unit"`.
+    /// Default `"unit"`: on the shipped posterior the logit coordinates mixed no faster and
+    /// cost more simulations (every proposal is inside the prior; docs/calibration.md).
     pub coordinates: Option<Coordinates>,
-    /// Fraction in [0, 1] of differential-evolution moves, the rest stretch moves. Default 0.
+    /// Fraction in [0, 1] of differential-evolution moves, the rest stretch moves; > 0 needs at
+    /// least 4 walkers. Default 0, the stretch move alone (emcee's default, good in a few
+    /// dimensions); the shipped config sets 1, which mixed fastest on its 13-dimensional
+    /// posterior (docs/calibration.md, "Choosing the moves").
     pub de_fraction: Option<f64>,
 }
 

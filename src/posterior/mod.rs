@@ -650,14 +650,18 @@ mod tests {
 
     #[test]
     fn the_logit_jacobian_is_the_derivative_of_the_logistic() {
-        for z in [-30.0, -5.0, -0.7, 0.0, 0.3, 4.0, 25.0] {
-            let h = 1e-6 * (1.0 + f64::abs(z));
+        for z in [-5.0, -0.7, 0.0, 0.3, 4.0] {
+            let h = 1e-6;
             let fd = (logistic(z + h) - logistic(z - h)) / (2.0 * h);
             let j = logit_log_jacobian(z).exp();
             assert!((fd - j).abs() < 1e-6 * j, "z {z}: {fd} vs {j}");
-            if z.abs() < 20.0 {
-                assert!((logit(logistic(z)) - z).abs() < 1e-9, "z {z}");
-            }
+            assert!((logit(logistic(z)) - z).abs() < 1e-9, "z {z}");
+        }
+        // Far out, where a difference of u near 1 cancels: u(1 − u) = e^(−|z|)/(1 + e^(−|z|))².
+        for z in [-30.0, 25.0, 300.0] {
+            let e = f64::exp(-f64::abs(z));
+            let exact = e.ln() - 2.0 * e.ln_1p();
+            assert!((logit_log_jacobian(z) - exact).abs() < 1e-12, "z {z}");
         }
         // No overflow far out: a finite Jacobian, u on the closed cube.
         assert!(logit_log_jacobian(1e4).is_finite() && logit_log_jacobian(-1e4).is_finite());
