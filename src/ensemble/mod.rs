@@ -131,10 +131,12 @@ pub const STAGE_OUTCOMES: [&str; 12] = [
 ];
 /// The numeric outcome columns of one loop of a bore ensemble, after its `open_`/`closed_`
 /// prefix; `success` (0 or 1) precedes them.
-pub const BORE_OUTCOMES: [&str; 5] = [
+pub const BORE_OUTCOMES: [&str; 7] = [
     "clearance_min_m",
     "exit_error_m",
     "bore_length_m",
     "stages",
     "replans",
+    "repairs",
+    "searches",
 ];

@@ -182,6 +182,7 @@ impl PreparedEnsemble {
                             "advance_sd_m": l.advance_sd_m,
                         })),
                         "oracle": j.oracle,
+                        "repair": j.surveyed.repair,
                     }),
                 );
             }
@@ -405,9 +406,15 @@ impl PreparedEnsemble {
                             }
                             push_num(&mut row, o.exit_error_m);
                             push_num(&mut row, o.bore_length_m);
-                            row.push_str(&format!(",{},{}", o.stages, o.replans));
+                            row.push_str(&format!(
+                                ",{},{},{},{}",
+                                o.stages,
+                                o.replans,
+                                o.repairs,
+                                o.searches()
+                            ));
                         }
-                        None => row.push_str(",,,,,,"),
+                        None => row.push_str(",,,,,,,,"),
                     }
                 }
             }

@@ -348,6 +348,7 @@ pub(crate) fn job_loop_of(
             ("learning", c.learning.is_some()),
             ("oracle", c.oracle == Some(true)),
             ("replan", c.replan.is_some()),
+            ("repair", c.repair.is_some()),
         ] {
             if given {
                 return Err(ScenarioError::Conflict {
@@ -404,11 +405,20 @@ pub(crate) fn job_loop_of(
             })
         }
     };
+    if !replan_only_when_infeasible && c.repair == Some(true) {
+        return Err(ScenarioError::Conflict {
+            key_path: format!("{p}.repair"),
+            message:
+                "repairs a remainder that fails the check: it needs replan = \"when_infeasible\""
+                    .into(),
+        });
+    }
     let surveyed = SurveyedLoop {
         tool,
         learning,
         search: cl.search,
         replan_only_when_infeasible,
+        repair: replan_only_when_infeasible && c.repair != Some(false),
     };
     surveyed.validate(p)?;
     Ok(Some(JobLoop {

@@ -167,6 +167,10 @@ pub struct ClosedLoopToml {
     /// new estimate after every stage and calls the planner when it fails; `"every_stage"`
     /// calls the planner after every stage.
     pub replan: Option<String>,
+    /// Surveyed loop with `replan = "when_infeasible"`: repair a remainder that fails the
+    /// check (its stages kept, the tangent, a toolface offset and the final drill re-solved)
+    /// before calling the full search. Default true; false calls the search at once.
+    pub repair: Option<bool>,
 }
 
 /// `[ensemble.closed_loop.survey_tool]` (`mudpen_core::mwd::SurveyTool`).

@@ -280,8 +280,18 @@ pub struct BoreOutcome {
     pub bore_length_m: f64,
     /// Stages drilled.
     pub stages: usize,
-    /// Re-plans made (0 in the open loop).
+    /// Re-plans made (0 in the open loop): repairs plus full searches.
     pub replans: usize,
+    /// Re-plans answered by a repair of the remainder in hand
+    /// ([`ValidWreckSpec::repair_from`]), without a search.
+    pub repairs: usize,
+}
+
+impl BoreOutcome {
+    /// Re-plans that ran the full search ([`ValidWreckSpec::plan_from`]).
+    pub fn searches(&self) -> usize {
+        self.replans - self.repairs
+    }
 }
 
 /// Measures a simulated bore (dense stations and its end) against the wreck's clearance and
@@ -304,6 +314,7 @@ pub fn assess(
         bore_length_m: end.md_m,
         stages,
         replans,
+        repairs: 0,
     }
 }
 
@@ -485,6 +496,11 @@ pub struct SurveyedLoop {
     /// calls the planner after every stage. The check is what a re-plan's answer is judged
     /// by anyway ([`choose_remainder`]), and it costs one simulation instead of a search.
     pub replan_only_when_infeasible: bool,
+    /// With [`Self::replan_only_when_infeasible`]: a remainder that fails the check is first
+    /// repaired ([`ValidWreckSpec::repair_from`]: its stages kept, the tangent, a toolface
+    /// offset and the final drill re-solved), and the full search runs only when the judge
+    /// refuses the repair. `false`: the full search at once.
+    pub repair: bool,
 }
 
 impl SurveyedLoop {
@@ -526,7 +542,8 @@ pub fn estimated_pose(e: &PoseEstimate) -> BitPose {
 /// `stages_left`, meets every constraint (one dense run, [`crate::planner::assess`]), judged
 /// on the whole bore: `so_far` (the estimated stations drilled, entry first; may be empty)
 /// followed by the remainder's. A remainder that starts past the hull thus keeps the
-/// clearance the bore already had under it.
+/// clearance the bore already had under it. The planner's judge of a remainder
+/// ([`crate::planner::judge_remainder`]), which also judges a repair.
 pub fn remainder_feasible(
     view: &ValidWreckSpec,
     start: &BitPose,
@@ -534,21 +551,7 @@ pub fn remainder_feasible(
     stages_left: usize,
     so_far: &[BoreStation],
 ) -> Result<bool, StageError> {
-    if remainder.is_empty() {
-        return Ok(false);
-    }
-    let judge = WreckSpec {
-        max_stages: stages_left,
-        ..view.spec().clone()
-    };
-    // the view's bore is validated already: only the remainder's stages are checked
-    let mut run = view.bore().run_from(start, remainder, Detail::Stations)?;
-    if !so_far.is_empty() {
-        let mut all = so_far.to_vec();
-        all.extend_from_slice(&run.stations[1..]);
-        run.stations = all;
-    }
-    Ok(crate::planner::assess(&judge, remainder, &run).feasible())
+    crate::planner::remainder_feasible(view, start, remainder, stages_left, so_far)
 }
 
 /// The rule for a re-plan's answer: a feasible plan replaces the remainder; an infeasible
@@ -658,7 +661,7 @@ pub fn job_loop<F: FnMut() -> f64>(
     let mut factors: Option<SoilFactors> = None;
     let mut remaining: Vec<BoreStage> = schedule.to_vec();
     let mut stations: Vec<BoreStation> = Vec::new();
-    let (mut done, mut replans, mut kept) = (0usize, 0usize, 0usize);
+    let (mut done, mut replans, mut kept, mut repairs) = (0usize, 0usize, 0usize, 0usize);
     while !remaining.is_empty() && done < budget {
         let stage = remaining.remove(0);
         let run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
@@ -718,10 +721,25 @@ pub fn job_loop<F: FnMut() -> f64>(
                     }
                 })
                 .collect();
-            if cfg.replan_only_when_infeasible
-                && remainder_feasible(&view, &est_pose, &remaining, left, &so_far)?
-            {
-                continue;
+            if cfg.replan_only_when_infeasible {
+                if remainder_feasible(&view, &est_pose, &remaining, left, &so_far)? {
+                    continue;
+                }
+                if cfg.repair {
+                    // repair before search: only a repair the judge accepts replaces the
+                    // remainder (an infeasible one is no answer)
+                    if let Some(r) = view.repair_from(&est_pose, &remaining, left, &so_far)? {
+                        if r.feasible {
+                            replans += 1;
+                            repairs += 1;
+                            remaining = r.schedule;
+                            remaining.retain(
+                                |s| !matches!(s, BoreStage::Drill { length_m } if *length_m < 1e-3),
+                            );
+                            continue;
+                        }
+                    }
+                }
             }
             let p = view.plan_from(&est_pose, left)?;
             replans += 1;
@@ -738,7 +756,10 @@ pub fn job_loop<F: FnMut() -> f64>(
         stations = truth_bore.run_from(&pose, &[], Detail::Stations)?.stations;
     }
     Ok(JobTrace {
-        outcome: assess(truth, &stations, &pose, done, replans),
+        outcome: BoreOutcome {
+            repairs,
+            ..assess(truth, &stations, &pose, done, replans)
+        },
         kept_remainders: kept,
         factors,
         estimated_end: est,

@@ -60,11 +60,13 @@
 //! mud-penetrator); the 2×2 Broyden iteration is a few lines, smaller than an argmin set-up.
 
 pub mod bound;
+pub mod repair;
 pub mod search;
 #[cfg(test)]
 mod tests;
 
 pub use bound::Bounds;
+pub use repair::{judge_remainder, remainder_feasible, Repair};
 
 use nalgebra::Vector3;
 

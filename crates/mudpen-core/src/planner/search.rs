@@ -367,19 +367,9 @@ impl Ctx {
                 }
             }
         }
-        let target = w.exit_m;
         if alive {
-            let t = pose.axis();
-            let l2 = match w.exit_kind {
-                ExitKind::Seabed => {
-                    if t.z >= -1e-9 {
-                        return Ok(None); // not rising: it never comes out
-                    }
-                    // past the seabed: the bore cuts the drill where it comes out, on the
-                    // judge's dense run as on this one
-                    pose.position_m.z.max(0.0) / -t.z + SEABED_OVERSHOOT_M
-                }
-                ExitKind::Pit => (target - pose.position_m).dot(&t).max(0.0),
+            let Some(l2) = final_drill_m(w, &pose) else {
+                return Ok(None); // not rising: it never comes out
             };
             self.push(
                 &mut pose,
@@ -388,17 +378,7 @@ impl Ctx {
                 &mut run,
             )?;
         }
-        let end = run.surfaced.map_or(run.end.position_m, |s| s.position_m);
-        let residual = match w.exit_kind {
-            ExitKind::Seabed => [end.x - target.x, end.y - target.y],
-            ExitKind::Pit => {
-                let t = run.end.axis();
-                let h = high_side(&t);
-                let r = t.cross(&h);
-                let e = end - target;
-                [e.dot(&h), e.dot(&r)]
-            }
-        };
+        let residual = exit_residual(w, &run);
         // the schedule as scheduled (a seabed exit's last drill runs past the seabed): the
         // judge re-simulates it at its own tolerance and cuts it where it comes out there
         Ok(Some(Shot {
@@ -518,6 +498,41 @@ impl Ctx {
             shots.push(s);
         }
         Ok(shots)
+    }
+}
+
+/// The length of the final drill from `pose` (after the last steer), or `None` when a
+/// seabed exit's bore is not rising there (it would never come out). A seabed exit's drill
+/// runs [`SEABED_OVERSHOOT_M`] past the seabed: the bore cuts it where it comes out, on the
+/// judge's dense run as on a shot. A pit's runs to the point of the line nearest the pit.
+pub(super) fn final_drill_m(w: &WreckSpec, pose: &BitPose) -> Option<f64> {
+    let t = pose.axis();
+    match w.exit_kind {
+        ExitKind::Seabed => {
+            if t.z >= -1e-9 {
+                return None;
+            }
+            Some(pose.position_m.z.max(0.0) / -t.z + SEABED_OVERSHOOT_M)
+        }
+        ExitKind::Pit => Some((w.exit_m - pose.position_m).dot(&t).max(0.0)),
+    }
+}
+
+/// The shooting's residual of a simulated bore: for a seabed exit the surfacing point's (or,
+/// if it never surfaced, the end's) north and east miss; for a pit the end's miss along the
+/// high side and to the right of the final axis.
+pub(super) fn exit_residual(w: &WreckSpec, run: &BoreRun) -> [f64; 2] {
+    let target = w.exit_m;
+    let end = run.surfaced.map_or(run.end.position_m, |s| s.position_m);
+    match w.exit_kind {
+        ExitKind::Seabed => [end.x - target.x, end.y - target.y],
+        ExitKind::Pit => {
+            let t = run.end.axis();
+            let h = high_side(&t);
+            let r = t.cross(&h);
+            let e = end - target;
+            [e.dot(&h), e.dot(&r)]
+        }
     }
 }
 
@@ -689,7 +704,10 @@ pub(super) fn run(
 }
 
 /// The wreck as the search simulates it: the solver's tolerances loosened to [`SEARCH_RTOL`].
-fn search_spec(judge: &WreckSpec, judge_bore: &ValidBoreSpec) -> (WreckSpec, ValidBoreSpec) {
+pub(super) fn search_spec(
+    judge: &WreckSpec,
+    judge_bore: &ValidBoreSpec,
+) -> (WreckSpec, ValidBoreSpec) {
     let fast_bore = judge_bore.loosened(SEARCH_RTOL, SEARCH_RTOL * 1e-2);
     let fast = WreckSpec {
         bore: fast_bore.spec().clone(),
