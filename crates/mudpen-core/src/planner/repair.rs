@@ -224,18 +224,59 @@ impl ValidWreckSpec {
         let last_steer = head
             .iter()
             .rposition(|s| matches!(s, BoreStage::Steer { .. }));
-        // the longest drill before the last steer, the first of equal ones
-        let tangent = last_steer.and_then(|ls| {
-            let mut best: Option<(usize, f64)> = None;
-            for (i, s) in head[..ls].iter().enumerate() {
-                if let BoreStage::Drill { length_m } = *s {
-                    if best.is_none_or(|(_, b)| length_m > b) {
-                        best = Some((i, length_m));
-                    }
-                }
-            }
-            best.map(|(i, _)| i)
+        // the tangent: the longest drill before the last steer (the first of equal ones),
+        // and if the judge refuses that repair, the last drill before the last steer
+        let drills: Vec<(usize, f64)> = last_steer.map_or(Vec::new(), |ls| {
+            head[..ls]
+                .iter()
+                .enumerate()
+                .filter_map(|(i, s)| match *s {
+                    BoreStage::Drill { length_m } => Some((i, length_m)),
+                    BoreStage::Steer { .. } => None,
+                })
+                .collect()
         });
+        let mut tangents: Vec<Option<usize>> = Vec::new();
+        let mut longest: Option<(usize, f64)> = None;
+        for &(i, len) in &drills {
+            if longest.is_none_or(|(_, b)| len > b) {
+                longest = Some((i, len));
+            }
+        }
+        tangents.push(longest.map(|(i, _)| i));
+        if let Some(&(i, _)) = drills.last() {
+            if Some(i) != tangents[0] {
+                tangents.push(Some(i));
+            }
+        }
+        let mut first: Option<Repair> = None;
+        let mut shots = 0;
+        for tangent in tangents {
+            let r = self.repair_with(
+                start, remainder, head, last_steer, tangent, max_stages, so_far,
+            )?;
+            shots += r.shots;
+            if r.feasible {
+                return Ok(Some(Repair { shots, ..r }));
+            }
+            first.get_or_insert(r);
+        }
+        Ok(first.map(|r| Repair { shots, ..r }))
+    }
+
+    /// [`Self::repair_from`] with the tangent `tangent` (an index in `head`, the remainder
+    /// but its final drill; `None`: no tangent).
+    #[allow(clippy::too_many_arguments)] // the remainder, its parts and the judge's inputs
+    fn repair_with(
+        &self,
+        start: &BitPose,
+        remainder: &[BoreStage],
+        head: &[BoreStage],
+        last_steer: Option<usize>,
+        tangent: Option<usize>,
+        max_stages: usize,
+        so_far: &[BoreStation],
+    ) -> Result<Repair, StageError> {
         let knobs = Knobs {
             view: self,
             fast: search_spec(self.spec(), self.bore()),
@@ -274,19 +315,25 @@ impl ValidWreckSpec {
             // the Jacobian by differences (the columns of the unknowns in play)
             let mut j = [[1.0, 0.0], [0.0, 1.0]];
             if use_l {
+                // a difference step whose bore never comes out is taken the other way
                 let h = 0.05 * scale;
-                let lb = if l0 + h <= hi { l0 + h } else { l0 - h };
-                match shoot(lb, 0.0)? {
-                    Some(s) => {
-                        j[0][0] = (s.residual[0] - r[0]) / (lb - l0);
-                        j[1][0] = (s.residual[1] - r[1]) / (lb - l0);
-                        if norm(&s.residual) < norm(&best.2.residual) {
-                            best = (lb, 0.0, s);
-                        }
+                let mut column = None;
+                for lb in [l0 + h, l0 - h] {
+                    if !(0.0..=hi).contains(&lb) {
+                        continue;
                     }
-                    None => {
-                        return self.judged(&knobs, Some(best), count.get(), so_far, max_stages)
+                    if let Some(s) = shoot(lb, 0.0)? {
+                        column = Some((lb, s));
+                        break;
                     }
+                }
+                let Some((lb, s)) = column else {
+                    return self.judged(&knobs, Some(best), count.get(), so_far, max_stages);
+                };
+                j[0][0] = (s.residual[0] - r[0]) / (lb - l0);
+                j[1][0] = (s.residual[1] - r[1]) / (lb - l0);
+                if norm(&s.residual) < norm(&best.2.residual) {
+                    best = (lb, 0.0, s);
                 }
             }
             if use_d {
@@ -381,20 +428,20 @@ impl ValidWreckSpec {
         shots: usize,
         so_far: &[BoreStation],
         max_stages: usize,
-    ) -> Result<Option<Repair>, StageError> {
+    ) -> Result<Repair, StageError> {
         let view = knobs.view;
         let Some((l, d, shot)) = best else {
             let schedule = knobs.remainder.to_vec();
             let (feasible, run) =
                 judge_remainder(view, &knobs.start, &schedule, max_stages, so_far)?;
-            return Ok(Some(Repair {
+            return Ok(Repair {
                 schedule,
                 run,
                 feasible,
                 shots,
                 tangent_m: None,
                 toolface_offset_rad: 0.0,
-            }));
+            });
         };
         let dense = view
             .bore()
@@ -402,13 +449,265 @@ impl ValidWreckSpec {
         // the schedule as drilled replays to this run, to the bit
         let schedule = as_drilled(&dense);
         let feasible = verdict(view, &schedule, &dense, max_stages, so_far);
-        Ok(Some(Repair {
+        Ok(Repair {
             schedule,
             run: dense,
             feasible,
             shots,
             tangent_m: knobs.tangent.map(|_| l),
             toolface_offset_rad: d,
-        }))
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bore::{attitude_from_axes, inc_azi, tangent, toolface_direction};
+    use crate::planner::tests::{seabed_wreck, wreck};
+    use crate::planner::Plan;
+    use crate::seed::splitmix64;
+    use std::f64::consts::PI;
+
+    /// A standard normal deviate from a SplitMix64 stream (Box–Muller, cosine branch).
+    fn normal(s: &mut u64) -> f64 {
+        let u = |s: &mut u64| (splitmix64(s) >> 11) as f64 / (1u64 << 53) as f64;
+        let (u1, u2) = (1.0 - u(s), u(s));
+        (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+    }
+
+    /// The pose after the first `k` stages of the plan, with its axis turned by `d_inc` and
+    /// `d_azi` and its position moved by `dp`: a fix that is off by that much.
+    fn perturbed(
+        w: &ValidWreckSpec,
+        p: &Plan,
+        k: usize,
+        d_inc: f64,
+        d_azi: f64,
+        dp: [f64; 3],
+    ) -> BitPose {
+        let end = w
+            .bore()
+            .run(&p.report.schedule[..k], Detail::StageEnds)
+            .unwrap()
+            .end;
+        let (inc, azi) = inc_azi(&end.axis());
+        let t = tangent(inc + d_inc, azi + d_azi);
+        BitPose {
+            md_m: end.md_m,
+            position_m: end.position_m + Vector3::from(dp),
+            attitude: attitude_from_axes(&t, &toolface_direction(&t, PI)),
+        }
+    }
+
+    /// Members of a family: (stages done, pose), at the ends of the plan's steer stages
+    /// after `min_k` stages with at least `steers_left` steers still to come, cycled. `seed`
+    /// fixes the draws: inclination, azimuth and position errors of the given sds.
+    #[allow(clippy::too_many_arguments)]
+    fn family(
+        w: &ValidWreckSpec,
+        p: &Plan,
+        seed: u64,
+        n: usize,
+        (sd_inc_deg, sd_azi_deg, sd_pos_m): (f64, f64, f64),
+        min_k: usize,
+        steers_left: usize,
+    ) -> Vec<(usize, BitPose)> {
+        let mut s = seed;
+        let sched = &p.report.schedule;
+        let steers: Vec<usize> = sched
+            .iter()
+            .enumerate()
+            .filter(|(_, st)| matches!(st, BoreStage::Steer { .. }))
+            .map(|(i, _)| i + 1)
+            .filter(|&k| k >= min_k && crate::planner::search::steers(&sched[k..]) >= steers_left)
+            .collect();
+        assert!(!steers.is_empty());
+        (0..n)
+            .map(|m| {
+                let k = steers[m % steers.len()];
+                let di = sd_inc_deg.to_radians() * normal(&mut s);
+                let da = sd_azi_deg.to_radians() * normal(&mut s);
+                let dp = [0, 1, 2].map(|_| sd_pos_m * normal(&mut s));
+                (k, perturbed(w, p, k, di, da, dp))
+            })
+            .collect()
+    }
+
+    /// Seeded families of fixes off the planned path at the plan's steer stage ends: the
+    /// remainder in hand misses the exit from most of them, and the repair must bring every
+    /// one back to a remainder that the judge accepts, stage for stage the same kind, with
+    /// the same propulsions.
+    /// - the pit wreck: a survey tool's error per station (inclination 0.1°, azimuth 0.5°,
+    ///   position 2 cm, 1 sd), at every steer end;
+    /// - the seabed-exit wreck, whose V1 bit builds at its largest propulsion (a bore rising
+    ///   to the seabed at a shallow angle moves its exit by metres per tenth of a degree):
+    ///   half those errors, after the first drop and with two builds or more to come.
+    #[test]
+    fn repairs_a_seeded_family_of_perturbed_fixes() {
+        for (name, spec, seed, sds, min_k, left) in [
+            ("pit", wreck(), 11u64, (0.1, 0.5, 0.02), 1, 1),
+            ("seabed", seabed_wreck(), 12, (0.05, 0.25, 0.01), 4, 2),
+        ] {
+            let w = ValidWreckSpec::new(spec).unwrap();
+            let p = w.plan().unwrap();
+            assert!(p.report.feasible, "{name}: {}", p.report.reason);
+            let (mut failed_in_hand, mut n) = (0, 0);
+            for (k, pose) in family(&w, &p, seed, 12, sds, min_k, left) {
+                let rest = &p.report.schedule[k..];
+                let left = w.max_stages - k;
+                if !remainder_feasible(&w, &pose, rest, left, &[]).unwrap() {
+                    failed_in_hand += 1;
+                }
+                let r = w
+                    .repair_from(&pose, rest, left, &[])
+                    .unwrap()
+                    .expect("a remainder ending in a drill is repairable");
+                assert!(
+                    r.feasible,
+                    "{name}, member {n} (after {k} stages): repair refused"
+                );
+                // the judge, independently: the repaired remainder replayed from the fix
+                assert!(remainder_feasible(&w, &pose, &r.schedule, left, &[]).unwrap());
+                assert_eq!(r.schedule.len(), rest.len(), "{name}: the same stages");
+                for (a, b) in r.schedule.iter().zip(rest) {
+                    match (a, b) {
+                        (
+                            BoreStage::Steer {
+                                propulsion_n: fa, ..
+                            },
+                            BoreStage::Steer {
+                                propulsion_n: fb, ..
+                            },
+                        ) => assert_eq!(fa, fb),
+                        (BoreStage::Drill { .. }, BoreStage::Drill { .. }) => {}
+                        _ => panic!("{name}: a stage changed kind"),
+                    }
+                }
+                // the dense run is the replay of the schedule, to the bit
+                let replay = w
+                    .bore()
+                    .run_from(&pose, &r.schedule, Detail::Stations)
+                    .unwrap();
+                assert_eq!(replay, r.run);
+                assert!(r.shots >= 1 && r.shots <= 3 + REPAIR_ITERATIONS * 4);
+                n += 1;
+            }
+            assert!(
+                failed_in_hand >= 6,
+                "{name}: only {failed_in_hand} of 12 remainders in hand failed: the family tests little"
+            );
+        }
+    }
+
+    /// Where a repair cannot help it must say so, and the caller searches:
+    /// - a bit that dives 0.5–1° steeper than planned after the first drop (the V1 bit of the
+    ///   seabed-exit wreck builds at its largest propulsion already, so the same builds
+    ///   cannot bring it back up to the exit: the bore comes out metres late);
+    /// - fixes under the hull raised 0.5–1 m past the clearance margin there (the clearance
+    ///   is lost whatever follows);
+    /// - fixes 1–3 m to the side with only the final drill left (nothing to steer with).
+    ///
+    /// The judge refuses every answer, and the refusal is the judge's verdict, not the
+    /// repair's claim.
+    #[test]
+    fn defers_to_the_search_when_the_stages_cannot_absorb_the_error() {
+        let mut members = 0;
+        let mut s = 21u64;
+        let mut u = || (splitmix64(&mut s) >> 11) as f64 / (1u64 << 53) as f64;
+        let ws = ValidWreckSpec::new(seabed_wreck()).unwrap();
+        let ps = ws.plan().unwrap();
+        for _ in 0..4 {
+            let k = 2;
+            let d_inc = -(0.5 + 0.5 * u()).to_radians();
+            let pose = perturbed(&ws, &ps, k, d_inc, 0.0, [0.0; 3]);
+            let left = ws.max_stages - k;
+            let r = ws.repair_from(&pose, &ps.report.schedule[k..], left, &[]);
+            let r = r.unwrap().unwrap();
+            assert!(!r.feasible, "{:.2}° steeper: repaired?", d_inc.to_degrees());
+            assert!(!remainder_feasible(&ws, &pose, &r.schedule, left, &[]).unwrap());
+            members += 1;
+        }
+        let w = ValidWreckSpec::new(wreck()).unwrap();
+        let p = w.plan().unwrap();
+        let sched = &p.report.schedule;
+        let (north_from, north_to) = w.hull.extent();
+        let under: Vec<usize> = (1..sched.len() - 1)
+            .filter(|&k| {
+                let x = w
+                    .bore()
+                    .run(&sched[..k], Detail::StageEnds)
+                    .unwrap()
+                    .end
+                    .position_m
+                    .x;
+                x > north_from + 1.0 && x < north_to - 1.0
+            })
+            .collect();
+        assert!(!under.is_empty());
+        for m in 0..4 {
+            let k = under[m % under.len()];
+            // the local margin there, plus 0.5-1 m
+            let at = w
+                .bore()
+                .run(&sched[..k], Detail::StageEnds)
+                .unwrap()
+                .end
+                .position_m;
+            let margin = at.z - w.hull.bottom_at(at.x).unwrap() - w.clearance_m;
+            let up = margin + 0.5 + 0.5 * u();
+            let pose = perturbed(&w, &p, k, 0.0, 0.0, [0.0, 0.0, -up]);
+            let left = w.max_stages - k;
+            let r = w
+                .repair_from(&pose, &sched[k..], left, &[])
+                .unwrap()
+                .unwrap();
+            assert!(
+                !r.feasible,
+                "raised by {up:.2} m after {k} stages: repaired?"
+            );
+            assert!(!remainder_feasible(&w, &pose, &r.schedule, left, &[]).unwrap());
+            members += 1;
+        }
+        // only the final drill left, off to the side
+        let k = sched.len() - 1;
+        for m in 0..4 {
+            let side = (1.0 + 0.5 * m as f64) * if m % 2 == 0 { 1.0 } else { -1.0 };
+            let pose = perturbed(&w, &p, k, 0.0, 0.0, [0.0, side, 0.0]);
+            let r = w.repair_from(&pose, &sched[k..], 1, &[]).unwrap().unwrap();
+            assert!(
+                !r.feasible,
+                "{side} m to the side with one drill left: repaired?"
+            );
+            assert!(r.tangent_m.is_none() && r.toolface_offset_rad == 0.0);
+            members += 1;
+        }
+        assert_eq!(members, 12);
+        // not repairable at all: empty, too long for the budget, or not ending in a drill
+        let start = w.bore().entry_pose();
+        assert!(w.repair_from(&start, &[], 5, &[]).unwrap().is_none());
+        assert!(w.repair_from(&start, sched, 1, &[]).unwrap().is_none());
+        let steer = [BoreStage::Steer {
+            toolface_rad: 0.0,
+            propulsion_n: 2000.0,
+        }];
+        assert!(w.repair_from(&start, &steer, 5, &[]).unwrap().is_none());
+    }
+
+    /// The remainder as planned, from the planned pose: the judge accepts it as it is, and
+    /// a repair of it keeps its stages with a toolface offset of at most a degree.
+    #[test]
+    fn an_exact_fix_repairs_to_about_the_plan() {
+        let w = ValidWreckSpec::new(seabed_wreck()).unwrap();
+        let p = w.plan().unwrap();
+        let k = 3;
+        let pose = perturbed(&w, &p, k, 0.0, 0.0, [0.0; 3]);
+        let left = w.max_stages - k;
+        let rest = &p.report.schedule[k..];
+        assert!(remainder_feasible(&w, &pose, rest, left, &[]).unwrap());
+        let r = w.repair_from(&pose, rest, left, &[]).unwrap().unwrap();
+        assert!(r.feasible);
+        assert!(r.toolface_offset_rad.abs() <= 1f64.to_radians());
+        assert_eq!(r.schedule.len(), rest.len());
     }
 }

@@ -39,7 +39,7 @@ pub(crate) fn wreck() -> WreckSpec {
 /// A V1 wreck with a seabed exit: the wire comes out where the bore returns to the seabed.
 /// The V1 bit steers weakly below 5 m (under 5° a steer at 3500 N), so the hull is a little
 /// shallower than the pit wreck's and the crossing longer.
-fn seabed_wreck() -> WreckSpec {
+pub(crate) fn seabed_wreck() -> WreckSpec {
     WreckSpec {
         hull: HullProfile::boxed(30.0, 22.0, 2.5, 2.0),
         clearance_m: 1.0,
