@@ -231,6 +231,11 @@ enum Command {
         /// The survey stations measured so far.
         #[arg(long)]
         survey: PathBuf,
+        /// The rest of the schedule in hand (schedule.csv's columns): kept if it still meets
+        /// every constraint from the estimate, else repaired (same stages, re-solved
+        /// lengths and toolface), and searched anew only if the repair fails.
+        #[arg(long)]
+        remainder: Option<PathBuf>,
         /// Output directory.
         #[arg(long, short, default_value = "out/replan")]
         out: PathBuf,
@@ -354,10 +359,20 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             wreck,
             done,
             survey,
+            remainder,
             out,
             no_plots,
             no_learning,
-        } => c::replan::replan(wreck, done, survey, out, no_plots, no_learning, o),
+        } => c::replan::replan(
+            wreck,
+            done,
+            survey,
+            remainder,
+            out,
+            no_plots,
+            no_learning,
+            o,
+        ),
         Command::Plan {
             wreck,
             out,

@@ -23,7 +23,16 @@
 //!    deflection (the survey before and after it) refit per-layer strength factors
 //!    ([`mudpen_core::learning::fit`]);
 //! 4. **re-plans the rest** from the estimated pose on the updated seabed, within the stages
-//!    left ([`mudpen_core::planner::plan_from`]).
+//!    left ([`mudpen_core::planner::plan_from`]). With `--remainder` (the rest of the schedule
+//!    in hand, e.g. the previous plan's `schedule.csv` without the stages done) it first
+//!    judges that remainder from the estimate on the whole bore
+//!    ([`mudpen_core::planner::remainder_feasible`]) and keeps it if it still meets every
+//!    constraint (for a seabed exit, give the final drill past the seabed, as the planner
+//!    schedules it: a final drill cut at the seabed on the old prediction usually stops
+//!    short of it from the new estimate); otherwise it **repairs** it ([`ValidWreckSpec::repair_from`]: the same
+//!    stages with the tangent, a toolface offset and the final drill re-solved) and runs the
+//!    full search only when the judge refuses the repair. An infeasible search answer never
+//!    replaces a feasible remainder ([`mudpen_core::ensemble::choose_remainder`]).
 //!
 //! Outputs, each written atomically: `pose.json` (the estimate with its standard deviations,
 //! the updated seabed with each factor's interval, the next stage), and the files of
@@ -37,10 +46,10 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind};
-use mudpen_core::ensemble::{estimated_pose, Z95};
+use mudpen_core::ensemble::{choose_remainder, estimated_pose, Z95};
 use mudpen_core::learning::{fit, scaled_layers, LearningOptions, Observation, SoilFactors};
 use mudpen_core::mwd::{estimate, PoseEstimate, SurveyTool};
-use mudpen_core::planner::{plan_from, Plan, WreckSpec};
+use mudpen_core::planner::{as_drilled, remainder_feasible, BoreReport, ValidWreckSpec, WreckSpec};
 use mudpen_core::survey::{self, dogleg_rad, minimum_curvature, Position, Station};
 use serde::Serialize;
 
@@ -361,6 +370,10 @@ pub struct PoseJson {
     pub seabed: Vec<LayerJson>,
     /// Whether the re-planned remainder meets every constraint.
     pub feasible: bool,
+    /// With `--remainder`: what became of the remainder in hand ("kept": it still meets
+    /// every constraint; "repaired"; "searched": the full search re-planned it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remainder_in_hand: Option<&'static str>,
     /// The next stage's command, as printed.
     pub next_command: String,
 }
@@ -372,8 +385,13 @@ pub struct ReplanReport {
     pub estimate: PoseEstimate,
     /// The fitted seabed factors.
     pub factors: SoilFactors,
-    /// The re-planned remainder.
-    pub plan: Plan,
+    /// The re-planned remainder, measured from the estimated pose.
+    pub remainder: BoreReport,
+    /// Candidate schedules simulated: the full search's, or the repair's shots (0 for a
+    /// remainder kept as it was).
+    pub candidates: usize,
+    /// With a remainder in hand: whether it was "kept", "repaired" or "searched".
+    pub remainder_in_hand: Option<&'static str>,
     /// Stages executed.
     pub done: usize,
     /// The next stage's command on one line.
@@ -402,16 +420,20 @@ pub fn command_line(next: Option<&BoreStage>, stage: usize, total: usize) -> Str
 }
 
 /// `mudpen replan` (see the module doc). Every input is checked before anything is written.
+/// `remainder_csv`: the rest of the schedule in hand (`schedule.csv`'s columns), to keep or
+/// repair before searching.
 pub fn replan_command(
     wreck_toml: &Path,
     done_csv: &Path,
     survey_csv: &Path,
+    remainder_csv: Option<&Path>,
     out: &Path,
     opts: &ReplanOptions,
 ) -> Result<ReplanReport> {
     opts.tool.validate("survey_tool")?;
     let w = load_wreck(wreck_toml).with_context(|| wreck_toml.display().to_string())?;
     let done = load_schedule(done_csv)?;
+    let in_hand = remainder_csv.map(load_schedule).transpose()?;
     let text = std::fs::read_to_string(survey_csv)
         .with_context(|| format!("cannot read {}", survey_csv.display()))?;
     let survey = parse_survey(&text).with_context(|| survey_csv.display().to_string())?;
@@ -442,20 +464,14 @@ pub fn replan_command(
     };
     let mut view = spec.spec().clone();
     view.bore.layers = scaled_layers(&spec.bore.layers, &factors.factors);
+    let view = ValidWreckSpec::new(view).context("the updated seabed")?;
     let start = estimated_pose(&est);
     let left = spec.max_stages - done.len();
-    let plan = plan_from(&view, &start, left).context("re-planning the rest of the job")?;
-    let rest = &plan.report;
-    let next_command = command_line(
-        rest.schedule.first(),
-        done.len(),
-        done.len() + rest.schedule.len(),
-    );
 
-    // the bore so far as the survey puts it, then the planned rest
+    // the bore so far as the survey puts it
     let positions = minimum_curvature(Position::from(spec.bore.entry_m), &stations)
         .context("positions of the survey")?;
-    let mut combined: Vec<BoreStation> = stations
+    let so_far: Vec<BoreStation> = stations
         .iter()
         .zip(&positions)
         .enumerate()
@@ -476,6 +492,23 @@ pub fn replan_command(
             }
         })
         .collect();
+    let (rest, candidates, remainder_in_hand) = match in_hand {
+        None => {
+            let p = view
+                .plan_from(&start, left)
+                .context("re-planning the rest of the job")?;
+            (p.report, p.candidates, None)
+        }
+        Some(hand) => keep_repair_or_search(&view, &start, hand, left, &so_far)
+            .context("re-planning the rest of the job")?,
+    };
+    let next_command = command_line(
+        rest.schedule.first(),
+        done.len(),
+        done.len() + rest.schedule.len(),
+    );
+    // the bore so far, then the planned rest
+    let mut combined = so_far;
     combined.extend_from_slice(&rest.run.stations[1..]);
     let run = BoreRun {
         stations: combined,
@@ -483,8 +516,8 @@ pub fn replan_command(
         end: rest.run.end,
         surfaced: rest.run.surfaced,
     };
-    let mut json = ResultJson::from_report("replan", w.title.clone(), &view, rest);
-    json.candidates = Some(plan.candidates);
+    let mut json = ResultJson::from_report("replan", w.title.clone(), &view, &rest);
+    json.candidates = Some(candidates);
     let files = WreckFiles::render("plan.json", &json, &w, &run, opts.plots)?;
     let sd = est.position_sd_m();
     let c = est.position_cov_m2;
@@ -527,6 +560,7 @@ pub fn replan_command(
         learning: opts.learning.is_some(),
         seabed,
         feasible: rest.feasible,
+        remainder_in_hand,
         next_command: next_command.clone(),
     };
     let pose_bytes = crate::output::json_bytes(&pose)?;
@@ -535,8 +569,50 @@ pub fn replan_command(
     Ok(ReplanReport {
         estimate: est,
         factors,
-        plan,
+        remainder: rest,
+        candidates,
+        remainder_in_hand,
         done: done.len(),
         next_command,
     })
+}
+
+/// The remainder in hand `hand` kept if the judge still accepts it from `start` (on the
+/// whole bore, `so_far` first), else repaired, else re-planned by the full search, whose
+/// answer replaces it by [`choose_remainder`]'s rule. Returns the remainder measured from
+/// `start` (its `feasible` is the judge's verdict on the whole bore), the candidates
+/// simulated, and which of "kept", "repaired" and "searched" it was.
+pub fn keep_repair_or_search(
+    view: &ValidWreckSpec,
+    start: &mudpen_core::bore::BitPose,
+    hand: Vec<BoreStage>,
+    left: usize,
+    so_far: &[BoreStation],
+) -> Result<(BoreReport, usize, Option<&'static str>)> {
+    let judge = WreckSpec {
+        max_stages: left,
+        ..view.spec().clone()
+    };
+    // as drilled, as a plan's schedule: a seabed exit's final drill cut where it comes out
+    let measured = |schedule: Vec<BoreStage>, feasible: bool| -> Result<BoreReport> {
+        let run = view.bore().run_from(start, &schedule, Detail::Stations)?;
+        let mut r = BoreReport::assess(&judge, as_drilled(&run), run);
+        r.feasible = feasible;
+        Ok(r)
+    };
+    if remainder_feasible(view, start, &hand, left, so_far)? {
+        return Ok((measured(hand, true)?, 0, Some("kept")));
+    }
+    if let Some(r) = view.repair_from(start, &hand, left, so_far)? {
+        if r.feasible {
+            let shots = r.shots;
+            let mut report = BoreReport::assess(&judge, r.schedule, r.run);
+            report.feasible = true;
+            return Ok((report, shots, Some("repaired")));
+        }
+    }
+    let p = view.plan_from(start, left)?;
+    let (next, _) = choose_remainder(view, start, hand, &p, left, so_far)?;
+    let feasible = remainder_feasible(view, start, &next, left, so_far)?;
+    Ok((measured(next, feasible)?, p.candidates, Some("searched")))
 }

@@ -4,7 +4,10 @@
 //!   with `mudpen bore` gives the bore the replan planned: the same end, feasible;
 //! - surveys that contradict the executed stages exit 2 with the row named, and write
 //!   nothing;
-//! - the shipped `examples/job-in-progress/` gives its next stage.
+//! - the shipped `examples/job-in-progress/` gives its next stage;
+//! - a remainder in hand (`--remainder`) is kept when it still fits and repaired when it
+//!   does not, and the repaired job replays;
+//! - the surveyed bore ensemble (with its repairs) is identical at 1 and 2 threads.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -323,6 +326,156 @@ spacing_levels = 2
     let header = header.lines().next().unwrap();
     for c in ["closed_success", "learn_success", "oracle_success"] {
         assert!(header.contains(c), "{header}");
+    }
+    // the repair path ran (at both thread counts: the files are identical), and every
+    // re-plan is a repair or a search
+    let t = std::fs::read_to_string(outs[0].join("samples.csv")).unwrap();
+    let cols: Vec<&str> = header.split(',').collect();
+    let at = |name: &str| cols.iter().position(|c| *c == name).unwrap();
+    let mut repairs = 0;
+    for row in t.lines().skip(1) {
+        let v: Vec<&str> = row.split(',').collect();
+        for g in ["closed", "learn"] {
+            let n = |c: &str| v[at(&format!("{g}_{c}"))].parse::<usize>().unwrap();
+            assert_eq!(n("replans"), n("repairs") + n("searches"), "{row}");
+            repairs += n("repairs");
+        }
+    }
+    assert!(repairs > 0, "no re-plan was a repair:\n{t}");
+}
+
+/// `--remainder`: the rest of the schedule in hand is kept when it still meets every
+/// constraint from the estimate, and repaired when it does not. Here the remainder is the
+/// plan's own after 4 stages, drilled exactly (kept as it is), and the same with its next
+/// drill 0.6 m longer and its final drill 1 m short (the exit is missed): the repair keeps
+/// its stages, re-solves the lengths and the toolface, and replaying done.csv and then the
+/// repaired remainder with `mudpen bore` reproduces the bore the replan planned.
+#[test]
+fn a_remainder_in_hand_is_kept_or_repaired_and_replays() {
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let k = 4;
+    let (dir, plan, done, survey) = job(&wreck, k);
+    let planned = std::fs::read_to_string(plan.join("schedule.csv")).unwrap();
+    let mut lines = planned.lines();
+    let header = lines.next().unwrap().to_owned();
+    let rest: Vec<Vec<String>> = lines
+        .skip(k)
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    let drill = |r: &[String]| -> f64 { r[4].parse().unwrap() };
+    let write = |name: &str, rows: &[Vec<String>]| {
+        let mut t = format!("{header}\n");
+        for (i, r) in rows.iter().enumerate() {
+            t.push_str(&format!("{i},{}\n", r[1..].join(",")));
+        }
+        let p = dir.path().join(name);
+        std::fs::write(&p, t).unwrap();
+        p
+    };
+    let replan = |remainder: &Path, out: &Path| {
+        let o = run(&[
+            "replan",
+            wreck.to_str().unwrap(),
+            "--done",
+            done.to_str().unwrap(),
+            "--survey",
+            survey.to_str().unwrap(),
+            "--remainder",
+            remainder.to_str().unwrap(),
+            "--no-plots",
+            "--no-learning",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        o
+    };
+    // the plan's own remainder, from an exact survey, its final drill scheduled 1 m past
+    // the seabed (the planner's cut length stops a hair short of the seabed from any other
+    // estimate): kept as it is, the final drill cut where it comes out
+    let mut long = rest.clone();
+    let n = long.len();
+    long[n - 1][4] = format!("{}", drill(&long[n - 1]) + 1.0);
+    let exact = write("exact.csv", &long);
+    let out = dir.path().join("kept");
+    let o = replan(&exact, &out);
+    assert!(
+        text(&o).contains("(the remainder in hand, kept)"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(json(&out.join("pose.json"))["remainder_in_hand"], "kept");
+    let kept = std::fs::read_to_string(out.join("schedule.csv")).unwrap();
+    let kept: Vec<&str> = kept.lines().skip(1).collect();
+    assert_eq!(kept.len(), rest.len());
+    for (a, b) in kept.iter().zip(&rest) {
+        let a: Vec<&str> = a.split(',').collect();
+        assert_eq!(a[1..4], b[1..4], "kept stage for stage");
+        let (x, y): (f64, f64) = (a[4].parse().unwrap_or(0.0), b[4].parse().unwrap_or(0.0));
+        assert!(
+            (x - y).abs() < 0.05,
+            "the drill lengths as planned: {x} against {y}"
+        );
+    }
+
+    // the next drill 0.6 m longer, the final drill 1 m short: repaired
+    let mut off = rest.clone();
+    assert_eq!(off[0][1], "drill");
+    off[0][4] = format!("{}", drill(&off[0]) + 0.6);
+    let n = off.len();
+    off[n - 1][4] = format!("{}", drill(&off[n - 1]) - 1.0);
+    let off = write("off.csv", &off);
+    let out = dir.path().join("repaired");
+    let o = replan(&off, &out);
+    assert!(
+        text(&o).contains("(the remainder in hand, repaired)"),
+        "{}",
+        text(&o)
+    );
+    let pose = json(&out.join("pose.json"));
+    assert_eq!(pose["remainder_in_hand"], "repaired");
+    assert_eq!(pose["feasible"], true);
+    let fixed: Vec<Vec<String>> = std::fs::read_to_string(out.join("schedule.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    assert_eq!(fixed.len(), rest.len(), "the same stages");
+    for (a, b) in fixed.iter().zip(&rest) {
+        assert_eq!(a[1], b[1], "the same kind");
+        assert_eq!(a[3], b[3], "the same propulsion");
+    }
+    // done + the repaired remainder, replayed from the entry
+    let mut all = std::fs::read_to_string(&done).unwrap();
+    for (i, r) in (k..).zip(&fixed) {
+        all.push_str(&format!("{i},{}\n", r[1..].join(",")));
+    }
+    let full = dir.path().join("full.csv");
+    std::fs::write(&full, all).unwrap();
+    let o = run(&[
+        "bore",
+        wreck.to_str().unwrap(),
+        "--schedule",
+        full.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        dir.path().join("full").to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "the replayed job is feasible: {}",
+        text(&o)
+    );
+    let bore = json(&dir.path().join("full").join("bore.json"));
+    let planned = json(&out.join("plan.json"));
+    for i in 0..3 {
+        let a = bore["end_position_m"][i].as_f64().unwrap();
+        let b = planned["end_position_m"][i].as_f64().unwrap();
+        assert!(
+            (a - b).abs() < 0.01,
+            "end coordinate {i}: replayed {a}, repaired {b}"
+        );
     }
 }
 
