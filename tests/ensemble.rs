@@ -583,6 +583,24 @@ fn rejected_files_name_the_key_path() {
     )
     .unwrap_err();
     assert_eq!(e.key_path(), "ensemble.closed_loop.replan_every_stages");
+    // the repair is the surveyed loop's, and only when it re-plans on a failed check
+    for (closed_loop, key) in [
+        ("repair = false\n", "ensemble.closed_loop.repair"),
+        (
+            "replan = \"every_stage\"\nrepair = true\n[ensemble.closed_loop.survey_tool]\n",
+            "ensemble.closed_loop.repair",
+        ),
+    ] {
+        let e = parse_ensemble_in(
+            &format!(
+                "[ensemble]\nkind = \"bore\"\nbase = \"../examples/wreck-box-22m.toml\"\n\
+                 [ensemble.closed_loop]\n{closed_loop}"
+            ),
+            Path::new("tests"),
+        )
+        .unwrap_err();
+        assert_eq!(e.key_path(), key, "{closed_loop}");
+    }
     let e = parse_ensemble_in(
         "[ensemble]\nkind = \"bore\"\nbase = \"../examples/wreck-box-22m.toml\"\n\
          [ensemble.closed_loop.search]\npropulsion_levels = 0\n",

@@ -46,6 +46,16 @@
 //!   clearance is re-measured on the dense run of every feasible candidate before it is kept.
 //!   A schedule the planner returns as feasible is therefore feasible when replayed.
 //!
+//! # Repair before search ([`repair`])
+//!
+//! On the job the rest of a schedule is re-checked from every new estimate of the bit's pose
+//! ([`judge_remainder`], the judge above on the whole bore). A remainder that fails is first
+//! **repaired** ([`ValidWreckSpec::repair_from`]): its stages are kept and the tangent, a
+//! toolface offset of the remaining steers and the final drill are re-solved for the exit by
+//! the same shooting, warm-started at the remainder's own values. A repair costs a handful of
+//! shots instead of the search's hundreds; the full search runs only when the judge refuses
+//! the repair.
+//!
 //! # The certificate ([`bound`])
 //!
 //! Every plan carries [`Bounds`]: the geometric bound (proven for every schedule the judge
