@@ -28,7 +28,7 @@
 
 use crate::bore::{run_bore_from, BitPose, BoreSpec, BoreStage, Detail};
 use crate::error::{ParamError, StageError};
-use crate::soil::{layer_index, Layer};
+use crate::soil::{layer_index, Layer, Soil};
 
 /// One observed steer stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,7 +58,7 @@ pub struct LearningOptions {
     /// Gauss–Newton sweeps over the layers. Default 2: layers couple only through stages
     /// that cross a boundary.
     pub sweeps: usize,
-    /// Bounds of k. Default [0.25, 4].
+    /// Bounds of k. Default [0.25, 4], narrowed per layer by [`factor_range`].
     pub factor_bounds: (f64, f64),
 }
 
@@ -115,6 +115,26 @@ impl SoilFactors {
             observations: vec![0; layers],
         }
     }
+}
+
+/// The range of layer `layer`'s factor: [`LearningOptions::factor_bounds`], narrowed so that
+/// the scaled soil is still a valid soil (its unit weight within
+/// [`crate::soil::Soil::UNIT_WEIGHT_N_M3`], its cohesion within
+/// [`crate::soil::Soil::COHESION_PA`]). A clay of 19 kN/m³ can therefore be learnt at most
+/// 30/19 ≈ 1.58 times as strong: beyond that its stress would need a unit weight no soil has,
+/// and the planner would refuse the learnt seabed.
+pub fn factor_range(layer: &Layer, opts: &LearningOptions) -> (f64, f64) {
+    let (mut lo, mut hi) = opts.factor_bounds;
+    let g = layer.soil.unit_weight_n_m3;
+    let c = layer.soil.cohesion_pa;
+    if g > 0.0 {
+        lo = lo.max(Soil::UNIT_WEIGHT_N_M3.min / g);
+        hi = hi.min(Soil::UNIT_WEIGHT_N_M3.max / g);
+    }
+    if c > 0.0 {
+        hi = hi.min(Soil::COHESION_PA.max / c);
+    }
+    (lo, hi.max(lo))
 }
 
 /// `layers` with layer l's cohesion and unit weight multiplied by `factors[l]` (layers
@@ -178,8 +198,9 @@ pub fn fit_from(
     opts.validate("learning")?;
     let n = spec.layers.len();
     let mut out = SoilFactors::nominal(n, opts);
+    let ranges: Vec<(f64, f64)> = spec.layers.iter().map(|l| factor_range(l, opts)).collect();
     for (i, k) in start.factors.iter().enumerate().take(n) {
-        out.factors[i] = k.clamp(opts.factor_bounds.0, opts.factor_bounds.1);
+        out.factors[i] = k.clamp(ranges[i].0, ranges[i].1);
     }
     let mut by_layer: Vec<Vec<&Observation>> = vec![Vec::new(); n];
     for o in observations {
@@ -188,7 +209,6 @@ pub fn fit_from(
             by_layer[l].push(o);
         }
     }
-    let (lo, hi) = (opts.factor_bounds.0.ln(), opts.factor_bounds.1.ln());
     let inv_prior = 1.0 / (opts.prior_ln_sd * opts.prior_ln_sd);
     let h = 1e-3;
     for _ in 0..opts.sweeps.max(1) {
@@ -197,6 +217,7 @@ pub fn fit_from(
                 continue;
             }
             out.observations[l] = layer_obs.len();
+            let (lo, hi) = (ranges[l].0.ln(), ranges[l].1.ln());
             let mut u = out.factors[l].ln();
             let mut info = inv_prior;
             for _ in 0..6 {
@@ -206,12 +227,15 @@ pub fn fit_from(
                 for o in layer_obs {
                     f[l] = u.exp();
                     let (th0, s0) = predict(spec, o, &f)?;
-                    f[l] = (u + h).exp();
+                    // a forward difference (a backward one at the upper end of the range,
+                    // where the scaled soil would not be a valid soil): the Gauss-Newton
+                    // step needs the slope to a few per cent, and it saves a third of the
+                    // simulations
+                    let d = if u + h > hi { -h } else { h };
+                    f[l] = (u + d).exp();
                     let (thp, sp) = predict(spec, o, &f)?;
-                    // a forward difference: the Gauss-Newton step needs the slope to a few
-                    // per cent, and it saves a third of the simulations
-                    let jt = (thp - th0) / h / opts.deflection_sd_rad;
-                    let js = (sp - s0) / h / opts.advance_sd_m;
+                    let jt = (thp - th0) / d / opts.deflection_sd_rad;
+                    let js = (sp - s0) / d / opts.advance_sd_m;
                     let rt = (o.deflection_rad - th0) / opts.deflection_sd_rad;
                     let rs = (o.advance_m - s0) / opts.advance_sd_m;
                     jtj += jt * jt + js * js;
@@ -334,6 +358,41 @@ mod tests {
                 assert!(z.abs() < 3.0, "seed {seed}: k = {}, z = {z}", f.factors[0]);
             }
         }
+    }
+
+    /// Regression: a seabed stronger than any valid scaling of the nominal one (here its
+    /// cohesion tripled, about k = 2.2 in stress) once drove the fit to a factor whose
+    /// scaled unit weight exceeded 30 kN/m³, and the learnt seabed was refused
+    /// (`seabed.layers[0].soil.unit_weight_n_m3 = 30878.8 is not allowed`), failing the
+    /// whole ensemble sample. The fit now stays within the layer's [`factor_range`], and
+    /// the learnt layers validate.
+    #[test]
+    fn the_learnt_seabed_stays_a_valid_seabed() {
+        let nominal = spec();
+        let opts = LearningOptions::default();
+        let mut layers = nominal.layers.clone();
+        layers[0].soil.cohesion_pa *= 3.0;
+        let truth = BoreSpec {
+            layers,
+            ..nominal.clone()
+        };
+        let (lo, hi) = factor_range(&nominal.layers[0], &opts);
+        assert!(lo >= opts.factor_bounds.0 && hi < opts.factor_bounds.1);
+        let g = nominal.layers[0].soil.unit_weight_n_m3;
+        assert!((hi - Soil::UNIT_WEIGHT_N_M3.max / g).abs() < 1e-12);
+        let f = fit(&nominal, &observe(&truth, None), &opts).unwrap();
+        assert!(
+            f.factors[0] <= hi && f.factors[0] > 1.0,
+            "k = {}",
+            f.factors[0]
+        );
+        let learnt = scaled_layers(&nominal.layers, &f.factors);
+        crate::soil::validate_layers(&learnt, "seabed").unwrap();
+        // a soil already at the edge cannot be learnt stronger, and the fit still runs
+        let mut edge = nominal.clone();
+        edge.layers[0].soil.unit_weight_n_m3 = Soil::UNIT_WEIGHT_N_M3.max;
+        let f = fit(&edge, &observe(&truth, None), &opts).unwrap();
+        assert!(f.factors[0] <= 1.0, "k = {}", f.factors[0]);
     }
 
     #[test]
