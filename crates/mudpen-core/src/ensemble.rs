@@ -27,15 +27,15 @@ use std::ops::Range;
 use nalgebra::Vector3;
 
 use crate::bore::{
-    attitude_from_axes, inc_azi, tangent, toolface_direction, BitPose, BoreStage, BoreStation,
-    Detail,
+    attitude_from_axes, inc_azi, tangent, toolface_direction, BitPose, BoreRun, BoreStage,
+    BoreStation, Detail, StageRecord, Surfacing,
 };
 use crate::error::{ParamError, StageError};
 use crate::key::{ParamKey, SoilProperty};
 use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
 use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
 use crate::params::BitConstants;
-use crate::planner::{clearance_min, SearchOptions, ValidWreckSpec, WreckSpec};
+use crate::planner::{SearchOptions, ValidWreckSpec, WreckSpec};
 use crate::soil::Layer;
 use crate::survey::{dogleg_rad, Station};
 
@@ -270,11 +270,16 @@ pub fn shard_range(samples: u64, k: u64, n: u64) -> Range<u64> {
 /// The outcome of one bore in one sampled soil.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoreOutcome {
-    /// Clearance under the hull ≥ required and the exit within its tolerance.
+    /// The bore as drilled meets every constraint of the wreck, exactly as the planner judges
+    /// a plan ([`crate::planner::assess`]): the stage count and propulsion limits, the
+    /// clearance under the hull, the bend limit, staying in the soil, and the exit (a seabed
+    /// exit must come back out of the seabed beyond the hull, within the exit tolerance).
     pub success: bool,
     /// Smallest clearance under the hull, m (`None`: the bore never passed under it).
     pub clearance_min_m: Option<f64>,
-    /// Distance from the bore's end to the exit target, m.
+    /// The exit miss, m, as the planner measures it
+    /// ([`crate::planner::BoreReport::exit_error_m`]): for a seabed exit, the horizontal
+    /// distance from where the bore came out (or ended, if it did not) to the exit target.
     pub exit_error_m: f64,
     /// Bore length (final MD), m.
     pub bore_length_m: f64,
@@ -294,37 +299,128 @@ impl BoreOutcome {
     }
 }
 
-/// Measures a simulated bore (dense stations and its end) against the wreck's clearance and
-/// exit tolerance, exactly as the planner measures a plan ([`clearance_min`] with the search's
-/// clearance step).
-pub fn assess(
-    w: &WreckSpec,
-    stations: &[BoreStation],
-    end: &BitPose,
-    stages: usize,
-    replans: usize,
-) -> BoreOutcome {
-    let clearance = clearance_min(stations, &w.hull, w.search.clearance_step_m);
-    let exit_error_m = (end.position_m - w.exit_m).norm();
+/// Measures a bore as drilled, `drilled` (its stages as drilled) and `run` (its dense run),
+/// against the wreck `w` exactly as the planner measures a plan ([`crate::planner::assess`]).
+pub fn assess(w: &WreckSpec, drilled: &[BoreStage], run: &BoreRun, replans: usize) -> BoreOutcome {
+    let a = crate::planner::assess(w, drilled, run);
     BoreOutcome {
-        success: clearance.is_some_and(|c| c >= w.clearance_m)
-            && exit_error_m <= w.exit_tolerance_m,
-        clearance_min_m: clearance,
-        exit_error_m,
-        bore_length_m: end.md_m,
-        stages,
+        success: a.feasible(),
+        clearance_min_m: a.clearance_min_m,
+        exit_error_m: a.exit_error_m,
+        bore_length_m: run.end.md_m,
+        stages: drilled.len(),
         replans,
         repairs: 0,
     }
 }
 
-/// Open loop: the schedule replayed as planned in the (sampled) wreck `truth`, from its entry.
+/// A job drilled stage by stage, put together as one dense run: the stations in MD order
+/// (each stage's start station once), the stage records re-indexed in drilling order, and the
+/// surfacing, if a stage came out of the seabed (the job ends there: the bit is out).
+#[derive(Debug, Default)]
+struct Drilled {
+    stages: Vec<BoreStage>,
+    records: Vec<StageRecord>,
+    stations: Vec<BoreStation>,
+    surfaced: Option<Surfacing>,
+}
+
+impl Drilled {
+    /// Appends one stage's run (from the pose the job had reached); true when it surfaced.
+    fn push(&mut self, run: BoreRun) -> bool {
+        let skip = usize::from(!self.stations.is_empty()); // the entry station repeats the last one
+        self.stations.extend_from_slice(&run.stations[skip.min(run.stations.len())..]);
+        for mut r in run.stages {
+            r.index = self.records.len();
+            self.stages.push(r.stage);
+            self.records.push(r);
+        }
+        if let Some(mut at) = run.surfaced {
+            at.stage = self.records.len().saturating_sub(1);
+            self.surfaced = Some(at);
+        }
+        self.surfaced.is_some()
+    }
+
+    /// The whole job's run, ending at `end`.
+    fn run(self, end: BitPose) -> (Vec<BoreStage>, BoreRun) {
+        let run = BoreRun {
+            stations: self.stations,
+            stages: self.records,
+            end,
+            surfaced: self.surfaced,
+        };
+        (self.stages, run)
+    }
+}
+
+/// How much further than planned a crew pushes the job's last drill to break out of the
+/// seabed, at most, m: about three pipe lengths.
+///
+/// On a seabed exit the last drill is planned to the seabed from the pose the planner
+/// believed; in the true seabed it may stop a few centimetres short. Nobody on a job stops
+/// there: the crew keeps pushing the drill until the bit comes out. [`open_loop`] and the
+/// closed loops therefore lengthen a last drill that ends underground while rising, by the
+/// straight-line distance to the seabed, if that is at most this much; the bore is then cut
+/// where it surfaces and judged there (the exit miss is measured at that point).
+pub const BREAKOUT_MAX_M: f64 = 10.0;
+
+/// The last drill of a job lengthened to break out of the seabed ([`BREAKOUT_MAX_M`]): `run`
+/// is the drill `stage`'s run from `start`. Returns the run to keep: `run` itself unless `w`
+/// exits at the seabed, `stage` is a drill, `run` ended underground rising, and the seabed is
+/// at most [`BREAKOUT_MAX_M`] further along the axis.
+fn break_out(
+    w: &ValidWreckSpec,
+    start: &BitPose,
+    stage: BoreStage,
+    run: BoreRun,
+) -> Result<BoreRun, StageError> {
+    let BoreStage::Drill { length_m } = stage else {
+        return Ok(run);
+    };
+    if w.spec().exit_kind != crate::planner::ExitKind::Seabed || run.surfaced.is_some() {
+        return Ok(run);
+    }
+    let (depth, rise) = (run.end.position_m.z, -run.end.axis().z);
+    if !(depth > 0.0 && rise > 1e-6) {
+        return Ok(run);
+    }
+    // a centimetre past the seabed's plane, so that the run crosses it and is cut there
+    let extra = depth / rise + 0.01;
+    if extra > BREAKOUT_MAX_M {
+        return Ok(run);
+    }
+    let longer = BoreStage::Drill {
+        length_m: length_m + extra,
+    };
+    w.bore().run_from(start, &[longer], Detail::Stations)
+}
+
+/// Open loop: the schedule replayed as planned in the (sampled) wreck `truth`, from its entry,
+/// its last drill pushed on to break out of the seabed ([`BREAKOUT_MAX_M`]), and judged as the
+/// planner judges a plan ([`assess`]).
 pub fn open_loop(
     truth: &ValidWreckSpec,
     schedule: &[BoreStage],
 ) -> Result<BoreOutcome, StageError> {
-    let run = truth.bore().run(schedule, Detail::Stations)?;
-    Ok(assess(truth, &run.stations, &run.end, schedule.len(), 0))
+    let bore = truth.bore();
+    let Some((&last, head)) = schedule.split_last() else {
+        let run = bore.run(&[], Detail::Stations)?;
+        return Ok(assess(truth, &[], &run, 0));
+    };
+    // the schedule up to its last stage, then the last stage (a last drill pushed on to
+    // break out of the seabed, [`break_out`]): the same stage ends as one run of it all
+    let mut drilled = Drilled::default();
+    let before = bore.run(head, Detail::Stations)?;
+    let mut end = before.end;
+    if !drilled.push(before) {
+        let run = bore.run_from(&end, &[last], Detail::Stations)?;
+        let run = break_out(truth, &end, last, run)?;
+        end = run.end;
+        drilled.push(run);
+    }
+    let (stages, run) = drilled.run(end);
+    Ok(assess(truth, &stages, &run, 0))
 }
 
 /// The noise of a position fix: independent normal errors with these standard deviations.
@@ -446,17 +542,21 @@ pub fn closed_loop<F: FnMut() -> f64>(
     let mut pose = truth_bore.entry_pose();
     let mut remaining: Vec<BoreStage> = schedule.to_vec();
     remaining.reverse(); // pop from the back
-    let mut stations: Vec<BoreStation> = Vec::new();
+    let mut drilled = Drilled::default();
     let (mut done, mut replans) = (0usize, 0usize);
     while let Some(stage) = remaining.pop() {
         if done >= budget {
             break;
         }
-        let run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
-        let skip = usize::from(!stations.is_empty()); // the entry station repeats the last one
-        stations.extend_from_slice(&run.stations[skip..]);
+        let mut run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
+        if remaining.is_empty() {
+            run = break_out(truth, &pose, stage, run)?;
+        }
         pose = run.end;
         done += 1;
+        if drilled.push(run) {
+            break; // out of the seabed: the job is over
+        }
         let due = match cl.replan {
             Replan::AfterSteer => matches!(stage, BoreStage::Steer { .. }),
             Replan::EveryStages(k) => done % k == 0,
@@ -471,11 +571,11 @@ pub fn closed_loop<F: FnMut() -> f64>(
             }
         }
     }
-    if stations.is_empty() {
-        let run = truth_bore.run_from(&pose, &[], Detail::Stations)?;
-        stations = run.stations;
+    if drilled.stations.is_empty() {
+        drilled.push(truth_bore.run_from(&pose, &[], Detail::Stations)?);
     }
-    Ok(assess(truth, &stations, &pose, done, replans))
+    let (stages, run) = drilled.run(pose);
+    Ok(assess(truth, &stages, &run, replans))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -591,13 +691,8 @@ pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutc
         ..truth.spec().clone()
     };
     let p = crate::planner::plan(&w)?;
-    let mut o = assess(
-        truth,
-        &p.report.run.stations,
-        &p.report.run.end,
-        p.report.schedule.len(),
-        0,
-    );
+    // the planner's verdict on its own (dense) run of the plan in `truth`
+    let mut o = assess(truth, &p.report.schedule, &p.report.run, 0);
     o.success = p.report.feasible;
     Ok(o)
 }
@@ -660,17 +755,19 @@ pub fn job_loop<F: FnMut() -> f64>(
     };
     let mut factors: Option<SoilFactors> = None;
     let mut remaining: Vec<BoreStage> = schedule.to_vec();
-    let mut stations: Vec<BoreStation> = Vec::new();
+    let mut drilled = Drilled::default();
     let (mut done, mut replans, mut kept, mut repairs) = (0usize, 0usize, 0usize, 0usize);
     while !remaining.is_empty() && done < budget {
         let stage = remaining.remove(0);
-        let run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
-        let skip = usize::from(!stations.is_empty());
-        stations.extend_from_slice(&run.stations[skip..]);
+        let mut run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
+        if remaining.is_empty() {
+            run = break_out(truth, &pose, stage, run)?;
+        }
         pose = run.end;
         done += 1;
         // survey the stage: its stations after the start (already surveyed)
         let points = survey_points(&run.stations, &cfg.tool);
+        let surfaced = drilled.push(run);
         let before = *measured.last().expect("the entry station");
         let mut read = vec![before];
         read.extend_from_slice(&points[1..]);
@@ -682,6 +779,9 @@ pub fn job_loop<F: FnMut() -> f64>(
             .map_err(|_| ParamError::new("survey", pose.md_m, "a finite survey station"))?;
         est.md_m = pose.md_m; // the tally
         est_pose = estimated_pose(&est);
+        if surfaced {
+            break; // out of the seabed: the job is over
+        }
         if learn && matches!(stage, BoreStage::Steer { .. }) {
             let after = *measured.last().expect("a station");
             observations.push(Observation {
@@ -752,13 +852,14 @@ pub fn job_loop<F: FnMut() -> f64>(
             kept += usize::from(refused);
         }
     }
-    if stations.is_empty() {
-        stations = truth_bore.run_from(&pose, &[], Detail::Stations)?.stations;
+    if drilled.stations.is_empty() {
+        drilled.push(truth_bore.run_from(&pose, &[], Detail::Stations)?);
     }
+    let (stages, run) = drilled.run(pose);
     Ok(JobTrace {
         outcome: BoreOutcome {
             repairs,
-            ..assess(truth, &stations, &pose, done, replans)
+            ..assess(truth, &stages, &run, replans)
         },
         kept_remainders: kept,
         factors,
@@ -1064,6 +1165,38 @@ impl ExactQuantiles {
 mod tests {
     use super::*;
     use crate::stage::StageSpec;
+
+    /// Regression: the ensembles once counted as a success a seabed-exit bore that ended
+    /// underground near the target (the 3D distance of its end within the exit tolerance),
+    /// and drilled on after a bore had surfaced. A bore is now judged as the planner judges
+    /// a plan, and a last drill that stops short of the seabed is pushed on to break out.
+    #[test]
+    fn bores_are_judged_as_the_planner_judges_them() {
+        let w = crate::planner::tests::seabed_wreck();
+        let p = crate::planner::plan(&w).unwrap();
+        assert!(p.report.feasible, "{}", p.report.reason);
+        let truth = ValidWreckSpec::new(w.clone()).unwrap();
+        let planned = &p.report.schedule;
+        let o = open_loop(&truth, planned).unwrap();
+        assert!(o.success);
+        assert!((o.exit_error_m - p.report.exit_error_m).abs() < 1e-9);
+        assert_eq!(o.stages, planned.len());
+
+        // the last drill 0.3 m short: underground, so not a success, however near
+        let mut short = planned.clone();
+        let Some(BoreStage::Drill { length_m }) = short.last_mut() else {
+            panic!("a seabed exit's plan ends with a drill: {planned:?}");
+        };
+        *length_m -= 0.3;
+        let run = truth.bore().run(&short, Detail::Stations).unwrap();
+        assert!(run.surfaced.is_none() && run.end.position_m.z > 0.0);
+        assert!(!assess(&w, &short, &run, 0).success);
+
+        // pushed on to break out, it comes out where the plan did
+        let o = open_loop(&truth, &short).unwrap();
+        assert!(o.success);
+        assert!((o.exit_error_m - p.report.exit_error_m).abs() < 1e-6);
+    }
 
     #[test]
     fn targets_parse_and_round_trip() {

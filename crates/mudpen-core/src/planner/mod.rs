@@ -73,7 +73,7 @@ pub mod bound;
 pub mod repair;
 pub mod search;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use bound::Bounds;
 pub use repair::{judge_remainder, remainder_feasible, Repair};
