@@ -112,34 +112,9 @@ fn replaying_done_then_the_remainder_reproduces_the_planned_bore() {
         let (_, tail) = l.split_once(',').unwrap();
         all.push_str(&format!("{n},{tail}\n"));
     }
-    let full = dir.path().join("full.csv");
-    std::fs::write(&full, all).unwrap();
-    let o = run(&[
-        "bore",
-        wreck.to_str().unwrap(),
-        "--schedule",
-        full.to_str().unwrap(),
-        "--no-plots",
-        "--out",
-        dir.path().join("full").to_str().unwrap(),
-    ]);
-    assert!(
-        o.status.success(),
-        "the replayed job is feasible: {}",
-        text(&o)
-    );
-    let bore = json(&dir.path().join("full").join("bore.json"));
-    let planned = json(&out.join("plan.json"));
-    for i in 0..3 {
-        let a = bore["end_position_m"][i].as_f64().unwrap();
-        let b = planned["end_position_m"][i].as_f64().unwrap();
-        // the estimate from a dense exact survey is the true pose to minimum curvature's
-        // error (well under a centimetre)
-        assert!(
-            (a - b).abs() < 0.01,
-            "end coordinate {i}: replayed {a}, replanned {b}"
-        );
-    }
+    // the estimate from a dense exact survey is the true pose to minimum curvature's error
+    // (well under a centimetre)
+    assert_replays(&wreck, dir.path(), &all, &out, "replanned");
 }
 
 #[test]
@@ -451,32 +426,7 @@ fn a_remainder_in_hand_is_kept_or_repaired_and_replays() {
     for (i, r) in (k..).zip(&fixed) {
         all.push_str(&format!("{i},{}\n", r[1..].join(",")));
     }
-    let full = dir.path().join("full.csv");
-    std::fs::write(&full, all).unwrap();
-    let o = run(&[
-        "bore",
-        wreck.to_str().unwrap(),
-        "--schedule",
-        full.to_str().unwrap(),
-        "--no-plots",
-        "--out",
-        dir.path().join("full").to_str().unwrap(),
-    ]);
-    assert!(
-        o.status.success(),
-        "the replayed job is feasible: {}",
-        text(&o)
-    );
-    let bore = json(&dir.path().join("full").join("bore.json"));
-    let planned = json(&out.join("plan.json"));
-    for i in 0..3 {
-        let a = bore["end_position_m"][i].as_f64().unwrap();
-        let b = planned["end_position_m"][i].as_f64().unwrap();
-        assert!(
-            (a - b).abs() < 0.01,
-            "end coordinate {i}: replayed {a}, repaired {b}"
-        );
-    }
+    assert_replays(&wreck, dir.path(), &all, &out, "repaired");
 }
 
 /// The survey is read by header name: a missing required column is named.
@@ -491,5 +441,37 @@ fn a_missing_survey_column_is_named() {
             .unwrap_err()
             .to_string();
         assert!(e.contains(&format!("missing column `{missing}`")), "{e}");
+    }
+}
+
+/// Replays `schedule` (the done stages and the remainder, in schedule.csv's columns) with
+/// `mudpen bore` in `dir` and checks that it is feasible and ends within 1 cm of the end
+/// that `replan` wrote to `out/plan.json` (`what`: how the remainder came about).
+fn assert_replays(wreck: &Path, dir: &Path, schedule: &str, out: &Path, what: &str) {
+    let full = dir.join("full.csv");
+    std::fs::write(&full, schedule).unwrap();
+    let o = run(&[
+        "bore",
+        wreck.to_str().unwrap(),
+        "--schedule",
+        full.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        dir.join("full").to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "the replayed job is feasible: {}",
+        text(&o)
+    );
+    let bore = json(&dir.join("full").join("bore.json"));
+    let planned = json(&out.join("plan.json"));
+    for i in 0..3 {
+        let a = bore["end_position_m"][i].as_f64().unwrap();
+        let b = planned["end_position_m"][i].as_f64().unwrap();
+        assert!(
+            (a - b).abs() < 0.01,
+            "end coordinate {i}: replayed {a}, {what} {b}"
+        );
     }
 }

@@ -329,7 +329,8 @@ impl Drilled {
     /// Appends one stage's run (from the pose the job had reached); true when it surfaced.
     fn push(&mut self, run: BoreRun) -> bool {
         let skip = usize::from(!self.stations.is_empty()); // the entry station repeats the last one
-        self.stations.extend_from_slice(&run.stations[skip.min(run.stations.len())..]);
+        self.stations
+            .extend_from_slice(&run.stations[skip.min(run.stations.len())..]);
         for mut r in run.stages {
             r.index = self.records.len();
             self.stages.push(r.stage);
@@ -638,21 +639,10 @@ pub fn estimated_pose(e: &PoseEstimate) -> BitPose {
     }
 }
 
-/// Whether `remainder`, drilled from `start` in the planner's view `view` with a budget of
-/// `stages_left`, meets every constraint (one dense run, [`crate::planner::assess`]), judged
-/// on the whole bore: `so_far` (the estimated stations drilled, entry first; may be empty)
-/// followed by the remainder's. A remainder that starts past the hull thus keeps the
-/// clearance the bore already had under it. The planner's judge of a remainder
-/// ([`crate::planner::judge_remainder`]), which also judges a repair.
-pub fn remainder_feasible(
-    view: &ValidWreckSpec,
-    start: &BitPose,
-    remainder: &[BoreStage],
-    stages_left: usize,
-    so_far: &[BoreStation],
-) -> Result<bool, StageError> {
-    crate::planner::remainder_feasible(view, start, remainder, stages_left, so_far)
-}
+/// The planner's judge of a remainder, which also judges a repair: whether `remainder`, drilled
+/// from `start` with a budget of `stages_left`, meets every constraint on the whole bore
+/// (`so_far`, the estimated stations drilled, followed by the remainder's).
+pub use crate::planner::remainder_feasible;
 
 /// The rule for a re-plan's answer: a feasible plan replaces the remainder; an infeasible
 /// one never replaces a remainder that is still feasible from the estimated pose, and

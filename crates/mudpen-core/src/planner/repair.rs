@@ -400,14 +400,7 @@ impl ValidWreckSpec {
                 let Some((nl, nd, s)) = next else {
                     break;
                 };
-                let (sl, sd) = (nl - l, nd - d);
-                let dr = [s.residual[0] - r[0], s.residual[1] - r[1]];
-                let nn = sl * sl + sd * sd;
-                for (i, row) in j.iter_mut().enumerate() {
-                    let jd = row[0] * sl + row[1] * sd;
-                    row[0] += (dr[i] - jd) * sl / nn;
-                    row[1] += (dr[i] - jd) * sd / nn;
-                }
+                super::search::broyden_update(&mut j, (nl - l, nd - d), &r, &s.residual);
                 l = nl;
                 d = nd;
                 r = s.residual;

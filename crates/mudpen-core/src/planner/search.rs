@@ -484,14 +484,7 @@ impl Ctx {
             let Some((nl, nd, s)) = next else {
                 break;
             };
-            let (sl, sd) = (nl - l1, nd - delta);
-            let dr = [s.residual[0] - r[0], s.residual[1] - r[1]];
-            let nn = sl * sl + sd * sd;
-            for (i, row) in j.iter_mut().enumerate() {
-                let jd = row[0] * sl + row[1] * sd;
-                row[0] += (dr[i] - jd) * sl / nn;
-                row[1] += (dr[i] - jd) * sd / nn;
-            }
+            broyden_update(&mut j, (nl - l1, nd - delta), &r, &s.residual);
             l1 = nl;
             delta = nd;
             r = s.residual;
@@ -730,4 +723,22 @@ pub fn steers(schedule: &[BoreStage]) -> usize {
         .iter()
         .filter(|s| matches!(s, BoreStage::Steer { .. }))
         .count()
+}
+
+/// Broyden's rank-one update of the 2×2 Jacobian estimate `j` after a step `(sl, sd)` that
+/// moved the residual from `r` to `next`: the secant condition J·step = Δr with the least
+/// change to J. The tangent shooting of the search and of the repair share it.
+pub(crate) fn broyden_update(
+    j: &mut [[f64; 2]; 2],
+    (sl, sd): (f64, f64),
+    r: &[f64; 2],
+    next: &[f64; 2],
+) {
+    let dr = [next[0] - r[0], next[1] - r[1]];
+    let nn = sl * sl + sd * sd;
+    for (i, row) in j.iter_mut().enumerate() {
+        let jd = row[0] * sl + row[1] * sd;
+        row[0] += (dr[i] - jd) * sl / nn;
+        row[1] += (dr[i] - jd) * sd / nn;
+    }
 }
