@@ -116,6 +116,6 @@ pub mod stage;
 pub mod summary;
 pub mod survey;
 #[cfg(any(test, feature = "testing"))]
-pub mod testing;
+pub use stage::testing;
 
 pub use error::{ParamError, StageError};

@@ -42,6 +42,8 @@ pub mod simulator;
 pub mod spec;
 mod stepper;
 pub mod summary;
+#[cfg(any(test, feature = "testing"))]
+pub mod testing;
 mod tsit5;
 
 pub use peaks::Peaks;

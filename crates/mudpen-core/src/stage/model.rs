@@ -679,9 +679,9 @@ mod tests {
         [g0, g1, g2, g3, g4, MAX_DEFLECTION_RAD - y[4].abs()]
     }
 
-    /// The closures of [`crate::testing::closures`] but the uniform geology change.
+    /// The closures of [`crate::stage::testing::closures`] but the uniform geology change.
     fn specs() -> Vec<StageSpec> {
-        crate::testing::closures_except(&["geology change"])
+        crate::stage::testing::closures_except(&["geology change"])
             .into_iter()
             .map(|(_, spec)| spec)
             .collect()

@@ -12,7 +12,7 @@ use super::tsit5::Tsit5;
 use crate::error::StageError;
 use crate::params::RotationModel;
 use crate::soil::{Seabed, Soil};
-use crate::testing::{closures, Uniform};
+use crate::stage::testing::{closures, Uniform};
 
 #[derive(Default)]
 struct All {
