@@ -381,22 +381,9 @@ impl ValidWreckSpec {
                         (0.0, -r[1] / j[1][1])
                     }
                 };
-                let mut dl = dl.clamp(-0.5 * scale, 0.5 * scale);
-                let mut dd = dd.clamp(-0.3, 0.3);
                 // a step whose bore never comes out is halved (at most three times)
-                let mut next = None;
-                for _ in 0..4 {
-                    let (nl, nd) = ((l + dl).clamp(0.0, hi), (d + dd).clamp(-1.2, 1.2));
-                    if (nl - l).abs() < 1e-9 && (nd - d).abs() < 1e-9 {
-                        break;
-                    }
-                    if let Some(s) = shoot(nl, nd)? {
-                        next = Some((nl, nd, s));
-                        break;
-                    }
-                    dl *= 0.5;
-                    dd *= 0.5;
-                }
+                let step = (dl.clamp(-0.5 * scale, 0.5 * scale), dd.clamp(-0.3, 0.3));
+                let next = super::search::halved_step((l, d), step, (0.0, hi), &shoot)?;
                 let Some((nl, nd, s)) = next else {
                     break;
                 };

@@ -465,22 +465,11 @@ impl Ctx {
                 }
                 (-r[0] / j[0][0], 0.0)
             };
-            let mut dl = dl.clamp(-0.5 * scale, 0.5 * scale);
-            let mut dd = dd.clamp(-0.3, 0.3);
             // a step whose bore never comes out is halved (at most three times)
-            let mut next = None;
-            for _ in 0..4 {
-                let (nl, nd) = ((l1 + dl).clamp(lo, hi), (delta + dd).clamp(-1.2, 1.2));
-                if (nl - l1).abs() < 1e-9 && (nd - delta).abs() < 1e-9 {
-                    break;
-                }
-                if let Some(s) = self.shoot(shape, nl, nd)? {
-                    next = Some((nl, nd, s));
-                    break;
-                }
-                dl *= 0.5;
-                dd *= 0.5;
-            }
+            let step = (dl.clamp(-0.5 * scale, 0.5 * scale), dd.clamp(-0.3, 0.3));
+            let next = halved_step((l1, delta), step, (lo, hi), |nl, nd| {
+                self.shoot(shape, nl, nd)
+            })?;
             let Some((nl, nd, s)) = next else {
                 break;
             };
@@ -741,4 +730,29 @@ pub(crate) fn broyden_update(
         row[0] += (dr[i] - jd) * sl / nn;
         row[1] += (dr[i] - jd) * sd / nn;
     }
+}
+
+/// The shooting's damped step from `(l, d)` (tangent length, toolface offset): tries
+/// `(l, d) + step`, clamped to `l` in `l_range` and `d` in [−1.2, 1.2], and halves the step
+/// (at most three times) while `shoot` finds that the bore never comes out (`None`). Returns
+/// the point reached with its shot, or `None` when the clamped step no longer moves or every
+/// try failed. The tangent shooting of the search and of the repair share it.
+pub(crate) fn halved_step<S, E>(
+    (l, d): (f64, f64),
+    (mut dl, mut dd): (f64, f64),
+    (lo, hi): (f64, f64),
+    mut shoot: impl FnMut(f64, f64) -> Result<Option<S>, E>,
+) -> Result<Option<(f64, f64, S)>, E> {
+    for _ in 0..4 {
+        let (nl, nd) = ((l + dl).clamp(lo, hi), (d + dd).clamp(-1.2, 1.2));
+        if (nl - l).abs() < 1e-9 && (nd - d).abs() < 1e-9 {
+            return Ok(None);
+        }
+        if let Some(s) = shoot(nl, nd)? {
+            return Ok(Some((nl, nd, s)));
+        }
+        dl *= 0.5;
+        dd *= 0.5;
+    }
+    Ok(None)
 }
