@@ -210,6 +210,8 @@ pub fn posterior_command(
         "acceptance": report.acceptance,
         "evaluations": outcome.evaluations,
         "failed_evaluations": outcome.failures,
+        "stopped_early": outcome.stopped_early,
+        "stage_simulations": outcome.stage_runs,
         "elapsed_s": elapsed_s,
         "threads": pool.current_num_threads(),
         "diagnostics": outcome.diagnostics.iter().map(|d| serde_json::json!({

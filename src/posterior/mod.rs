@@ -52,7 +52,6 @@ use std::time::Instant;
 
 use anyhow::Context;
 use mudpen_core::stage::stage_summary;
-use mudpen_core::summary::Summary;
 use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -61,7 +60,7 @@ use crate::calibrate::{load_config, CalibrateError, CalibrationConfig, Group, Pa
 use crate::scenario::{base_dir_of, from_toml_str, load_constants_file, read_text, ScenarioError};
 use crate::studies::{paper_cases, quantity, unit_of, PaperConstants, Record, ReferenceData};
 use sampler::{
-    effective_sample_size, integrated_time, quantile, rank_normalized_split_rhat, run_stretch,
+    effective_sample_size, integrated_time, quantile, rank_normalized_split_rhat, run_ensemble,
     split_rhat, walker_rng, Chain, SamplerError, StretchSettings, DEFAULT_STRETCH,
 };
 
@@ -155,13 +154,37 @@ struct Target {
     round_var: f64,
 }
 
+/// What [`Posterior::evaluate`] found.
+enum Evaluated {
+    /// Every record's model value.
+    Values(Vec<f64>),
+    /// The constants are rejected, or a stage failed or gave a non-finite value.
+    Failed,
+    /// The log-likelihood is proven below the floor: the evaluation stopped early.
+    Below,
+}
+
 /// The log-posterior of a config on its data, in unit-cube coordinates.
 pub struct Posterior<'a> {
     config: &'a PosteriorConfig,
     targets: Vec<Target>,
     needed: Vec<usize>,
+    /// For each entry of `needed`, the range of its records in `targets` (contiguous: the
+    /// records are in case order).
+    spans: Vec<std::ops::Range<usize>>,
+    /// The order in which an evaluation simulates the cases (indices into `needed`): worst
+    /// fitted at the init constants first, so that a proposal that loses likelihood is found
+    /// out after as few stages as possible. Any order gives the same values and the same chain.
+    order: Vec<usize>,
+    /// The init constants, unit coordinates, and the model values there (`None` if they do
+    /// not simulate).
+    init: (Vec<f64>, Option<Vec<f64>>),
     evaluations: AtomicU64,
     failures: AtomicU64,
+    /// Evaluations stopped early: rejected before every case was simulated.
+    stopped: AtomicU64,
+    /// Stage simulations run.
+    stages: AtomicU64,
 }
 
 /// Why a posterior could not be sampled.
@@ -226,13 +249,48 @@ impl<'a> Posterior<'a> {
         }
         let mut needed: Vec<usize> = targets.iter().map(|t| t.case).collect();
         needed.dedup();
-        Ok(Self {
+        let spans = needed
+            .iter()
+            .map(|&c| {
+                let first = targets.iter().position(|t| t.case == c).unwrap_or(0);
+                let n = targets.iter().filter(|t| t.case == c).count();
+                first..first + n
+            })
+            .collect();
+        let mut post = Self {
             config,
             targets,
+            order: (0..needed.len()).collect(),
             needed,
+            spans,
+            init: (init_unit(config), None),
             evaluations: AtomicU64::new(0),
             failures: AtomicU64::new(0),
-        })
+            stopped: AtomicU64::new(0),
+            stages: AtomicU64::new(0),
+        };
+        let values: Vec<f64> = cal
+            .parameters
+            .iter()
+            .zip(&post.init.0)
+            .map(|(p, &u)| p.value_at(u))
+            .collect();
+        post.init.1 = post.model_values(&values);
+        if let Some(m) = &post.init.1 {
+            // Σ ((m − p)/p)² of each case at the init constants; the stable sort keeps the
+            // paper's order between equals.
+            let misfit: Vec<f64> = post
+                .spans
+                .iter()
+                .map(|span| {
+                    span.clone()
+                        .map(|k| ((m[k] - post.targets[k].paper) / post.targets[k].paper).powi(2))
+                        .sum()
+                })
+                .collect();
+            post.order.sort_by(|&a, &b| misfit[b].total_cmp(&misfit[a]));
+        }
+        Ok(post)
     }
 
     /// Number of fitted records.
@@ -243,25 +301,75 @@ impl<'a> Posterior<'a> {
     /// The model values of the fitted records at parameter values (fast path, sequential), or
     /// `None` if the set is rejected or a stage fails or gives a non-finite value.
     pub fn model_values(&self, values: &[f64]) -> Option<Vec<f64>> {
+        match self.evaluate(values, None) {
+            Evaluated::Values(m) => Some(m),
+            Evaluated::Failed | Evaluated::Below => None,
+        }
+    }
+
+    /// The model values at parameter values, case by case in `needed` order. With
+    /// `bound = Some((sigma, floor))` the evaluation stops, as [`Evaluated::Below`], after the
+    /// first case at which the log-likelihood at model error `sigma` is proven below `floor`:
+    /// the terms of the records simulated so far plus the largest value each remaining term
+    /// can take, −½ ln v (a record matched exactly), are below it. The bound is exact, so no
+    /// stop is ever wrong; the margin of the sampler's floor covers the rounding of this sum.
+    fn evaluate(&self, values: &[f64], bound: Option<(f64, f64)>) -> Evaluated {
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         let out = (|| {
-            let mut pc = self.config.calibration.constants_at(values).ok()?;
+            let Ok(mut pc) = self.config.calibration.constants_at(values) else {
+                return Evaluated::Failed;
+            };
             pc.solver.output_interval_s = None;
-            let cases = paper_cases(&pc).ok()?;
-            let mut summaries: Vec<(usize, Summary)> = Vec::with_capacity(self.needed.len());
-            for &i in &self.needed {
-                summaries.push((i, stage_summary(&cases[i].spec).ok()?));
+            let Ok(cases) = paper_cases(&pc) else {
+                return Evaluated::Failed;
+            };
+            let var = |t: &Target, sigma: f64| (sigma * t.paper).powi(2) + t.round_var;
+            // The largest value the terms of the cases not yet simulated can reach.
+            let (mut rest, scale): (f64, f64) = match bound {
+                Some((sigma, _)) => self.targets.iter().fold((0.0, 0.0), |(r, a), t| {
+                    let cap = -0.5 * var(t, sigma).ln();
+                    (r + cap, a + cap.abs())
+                }),
+                None => (0.0, 0.0),
+            };
+            let mut partial = 0.0;
+            let mut model = vec![f64::NAN; self.targets.len()];
+            for &o in &self.order {
+                let (i, span) = (self.needed[o], &self.spans[o]);
+                self.stages.fetch_add(1, Ordering::Relaxed);
+                let Ok(summary) = stage_summary(&cases[i].spec) else {
+                    return Evaluated::Failed;
+                };
+                for k in span.clone() {
+                    let t = &self.targets[k];
+                    match quantity(&summary, t.quantity).filter(|v| v.is_finite()) {
+                        Some(v) => model[k] = v,
+                        None => return Evaluated::Failed,
+                    }
+                    if let Some((sigma, _)) = bound {
+                        let v = var(t, sigma);
+                        let r = model[k] - t.paper;
+                        partial += -0.5 * (r * r / v + v.ln());
+                        rest -= -0.5 * v.ln();
+                    }
+                }
+                if let Some((_, floor)) = bound {
+                    // Stop only clear of the rounding of the running sums.
+                    if partial + rest < floor - 1e-12 * (scale + partial.abs()) {
+                        return Evaluated::Below;
+                    }
+                }
             }
-            self.targets
-                .iter()
-                .map(|t| {
-                    let s = &summaries.iter().find(|(i, _)| *i == t.case)?.1;
-                    quantity(s, t.quantity).filter(|v| v.is_finite())
-                })
-                .collect::<Option<Vec<f64>>>()
+            Evaluated::Values(model)
         })();
-        if out.is_none() {
-            self.failures.fetch_add(1, Ordering::Relaxed);
+        match out {
+            Evaluated::Failed => {
+                self.failures.fetch_add(1, Ordering::Relaxed);
+            }
+            Evaluated::Below => {
+                self.stopped.fetch_add(1, Ordering::Relaxed);
+            }
+            Evaluated::Values(_) => {}
         }
         out
     }
@@ -282,12 +390,19 @@ impl<'a> Posterior<'a> {
     /// The log-posterior (up to a constant) at unit-cube coordinates: −∞ outside the prior's
     /// support [0, 1]^d or where the model cannot be simulated.
     pub fn log_posterior(&self, u: &[f64]) -> f64 {
+        self.log_posterior_above(u, f64::NEG_INFINITY)
+    }
+
+    /// [`Self::log_posterior`], or −∞ as soon as it is proven below `floor` (the simulation
+    /// of the remaining cases is then skipped; see [`sampler::run_ensemble`]).
+    pub fn log_posterior_above(&self, u: &[f64], floor: f64) -> f64 {
         if u.iter().any(|x| !(0.0..=1.0).contains(x)) {
             return f64::NEG_INFINITY;
         }
         let (values, sigma) = self.config.values_at(u);
-        match self.model_values(&values) {
-            Some(m) => {
+        let bound = (floor > f64::NEG_INFINITY).then_some((sigma, floor));
+        match self.evaluate(&values, bound) {
+            Evaluated::Values(m) => {
                 let l = self.log_likelihood(&m, sigma);
                 if l.is_finite() {
                     l
@@ -295,7 +410,7 @@ impl<'a> Posterior<'a> {
                     f64::NEG_INFINITY
                 }
             }
-            None => f64::NEG_INFINITY,
+            Evaluated::Failed | Evaluated::Below => f64::NEG_INFINITY,
         }
     }
 
@@ -303,9 +418,17 @@ impl<'a> Posterior<'a> {
     /// log-posterior at u = x (unit coordinates), or at u = logistic(x) plus the log-Jacobian
     /// Σ ln(u (1 − u)) (logit coordinates), so that the density of x is the posterior's.
     pub fn log_density(&self, x: &[f64]) -> f64 {
+        self.log_density_above(x, f64::NEG_INFINITY)
+    }
+
+    /// [`Self::log_density`], or −∞ as soon as it is proven below `floor`.
+    pub fn log_density_above(&self, x: &[f64], floor: f64) -> f64 {
         match self.config.coordinates {
-            Coordinates::Unit => self.log_posterior(x),
-            Coordinates::Logit => in_logit_coordinates(&|u| self.log_posterior(u), x),
+            Coordinates::Unit => self.log_posterior_above(x, floor),
+            Coordinates::Logit => {
+                let jacobian: f64 = x.iter().map(|&v| logit_log_jacobian(v)).sum();
+                in_logit_coordinates(&|u| self.log_posterior_above(u, floor - jacobian), x)
+            }
         }
     }
 
@@ -322,30 +445,13 @@ impl<'a> Posterior<'a> {
     /// simulate is redrawn (at most 100 times).
     fn start_points(&self) -> Result<Vec<Vec<f64>>, PosteriorError> {
         let cfg = self.config;
-        let cal = &cfg.calibration;
-        let init: Vec<f64> = cal
-            .parameters
-            .iter()
-            .map(|p| {
-                let v = match (p.group, &cfg.init.group_abc) {
-                    (Group::Abc, Some((k, v))) if k == &p.key => *v,
-                    _ => cfg.init.bit.get(&p.key).unwrap_or(p.min),
-                };
-                p.unit_of(v)
-            })
-            .collect();
+        let init = self.init.0.clone();
         let sigma_u = {
-            let values: Vec<f64> = cal
-                .parameters
-                .iter()
-                .zip(&init)
-                .map(|(p, &u)| p.value_at(u))
-                .collect();
-            let rms = self.model_values(&values).map_or(0.05, |m| {
+            let rms = self.init.1.as_ref().map_or(0.05, |m| {
                 let s: f64 = self
                     .targets
                     .iter()
-                    .zip(&m)
+                    .zip(m)
                     .map(|(t, v)| ((v - t.paper) / t.paper).powi(2))
                     .sum();
                 (s / m.len() as f64).sqrt()
@@ -446,6 +552,22 @@ impl Posterior<'_> {
     }
 }
 
+/// The init constants of `config` in the unit coordinates of its calibration's parameters.
+fn init_unit(config: &PosteriorConfig) -> Vec<f64> {
+    config
+        .calibration
+        .parameters
+        .iter()
+        .map(|p| {
+            let v = match (p.group, &config.init.group_abc) {
+                (Group::Abc, Some((k, v))) if k == &p.key => *v,
+                _ => config.init.bit.get(&p.key).unwrap_or(p.min),
+            };
+            p.unit_of(v)
+        })
+        .collect()
+}
+
 /// The lower Cholesky factor L (L Lᵀ = A) of a symmetric positive definite matrix, of which
 /// only the lower triangle is read; `None` if it is not positive definite. Hand-written: the
 /// root crate does not depend on a linear-algebra crate, and d is about 13.
@@ -513,8 +635,14 @@ pub struct PosteriorOutcome {
     pub diagnostics: Vec<Diagnostic>,
     /// Likelihood evaluations, including the start points.
     pub evaluations: u64,
-    /// Evaluations whose constants could not be simulated.
+    /// Evaluations whose constants could not be simulated (among the cases an evaluation
+    /// reached: one stopped early does not simulate the rest).
     pub failures: u64,
+    /// Evaluations stopped early, their proposal proven rejected before every case was
+    /// simulated ([`sampler::run_ensemble`]).
+    pub stopped_early: u64,
+    /// Stage simulations run, over all evaluations (at most the cases times the evaluations).
+    pub stage_runs: u64,
     /// Fitted records.
     pub records: usize,
     /// The best draw (highest log-posterior), unit coordinates.
@@ -548,7 +676,7 @@ pub fn sample_posterior(
 ) -> Result<PosteriorOutcome, PosteriorError> {
     let post = Posterior::new(config, reference)?;
     let ball = post.start_points()?;
-    let lp = |x: &[f64]| post.log_density(x);
+    let lp = |x: &[f64], floor: f64| post.log_density_above(x, floor);
     let (start, pilot_acceptance) = if config.pilot > 0 {
         let settings = StretchSettings {
             iterations: config.pilot,
@@ -556,7 +684,7 @@ pub fn sample_posterior(
             de_fraction: config.de_fraction,
             seed: pilot_seed(config.seed),
         };
-        let pilot = run_stretch(&lp, &ball, &settings, on_iter)?;
+        let pilot = run_ensemble(&lp, &ball, &settings, on_iter)?;
         (post.dispersed_start(&pilot)?, Some(pilot.acceptance()))
     } else {
         (ball, None)
@@ -569,7 +697,7 @@ pub fn sample_posterior(
     };
     let offset = config.pilot;
     let main_iter = |i: usize, acc: f64| on_iter(offset + i, acc);
-    let mut chain = run_stretch(&lp, &start, &settings, &main_iter)?;
+    let mut chain = run_ensemble(&lp, &start, &settings, &main_iter)?;
     if config.coordinates == Coordinates::Logit {
         logit_chain_to_unit(&mut chain);
     }
@@ -622,6 +750,8 @@ pub fn sample_posterior(
         diagnostics,
         evaluations: post.evaluations.load(Ordering::Relaxed),
         failures: post.failures.load(Ordering::Relaxed),
+        stopped_early: post.stopped.load(Ordering::Relaxed),
+        stage_runs: post.stages.load(Ordering::Relaxed),
         records: post.records(),
         best_unit,
         pilot_acceptance,
@@ -632,6 +762,7 @@ pub fn sample_posterior(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sampler::run_stretch;
 
     fn config(error: &str) -> PosteriorConfig {
         let cal = CalibrationConfig::from_toml_str(
@@ -814,6 +945,56 @@ mod tests {
         assert_eq!(post.log_posterior(&[1.2, 0.5]), f64::NEG_INFINITY);
         assert_eq!(post.log_posterior(&[0.5, -0.1]), f64::NEG_INFINITY);
         assert!(post.log_posterior(&[0.5, 0.5]).is_finite());
+    }
+
+    /// Early rejection: the log-density that stops once it is proven below the floor gives the
+    /// exact value above the floor, −∞ only below it, and the same chain as the exact one,
+    /// while simulating fewer stages. Study D's three cases, k3 and σ sampled.
+    #[test]
+    fn early_rejection_changes_nothing_but_the_work() {
+        let cfg = config("[error]\nmodel_error_min = 0.02\nmodel_error_max = 0.3\n");
+        let post = Posterior::new(&cfg, &ReferenceData::published()).unwrap();
+        assert_eq!(post.order.len(), 3);
+        for u in [[0.3, 0.4], [0.55, 0.2], [0.8, 0.7], [0.05, 0.9]] {
+            let exact = post.log_posterior(&u);
+            assert!(exact.is_finite(), "{u:?}");
+            for floor in [exact - 50.0, exact - 1.0, exact - 1e-6] {
+                assert_eq!(post.log_posterior_above(&u, floor), exact, "{u:?} {floor}");
+            }
+            // Far above the value: stopped (after fewer than the three cases, or after the
+            // last one, which the bound then equals).
+            let above = post.log_posterior_above(&u, exact + 1e3);
+            assert_eq!(above, f64::NEG_INFINITY, "{u:?}");
+        }
+        let start: Vec<Vec<f64>> = (0..6)
+            .map(|k| vec![0.5 + 0.02 * k as f64, 0.45 - 0.015 * k as f64])
+            .collect();
+        let s = StretchSettings {
+            iterations: 60,
+            stretch: 2.0,
+            de_fraction: 0.5,
+            seed: 7,
+        };
+        let before = post.stages.load(Ordering::Relaxed);
+        let a = run_stretch(&|x| post.log_density(x), &start, &s, &|_, _| {}).unwrap();
+        let mid = post.stages.load(Ordering::Relaxed);
+        let stopped = post.stopped.load(Ordering::Relaxed);
+        let b = run_ensemble(
+            &|x, floor| post.log_density_above(x, floor),
+            &start,
+            &s,
+            &|_, _| {},
+        )
+        .unwrap();
+        let after = post.stages.load(Ordering::Relaxed);
+        assert_eq!(a, b);
+        assert!(post.stopped.load(Ordering::Relaxed) > stopped);
+        assert!(
+            after - mid < mid - before,
+            "{} stages with early rejection, {} without",
+            after - mid,
+            mid - before
+        );
     }
 
     #[test]

@@ -36,6 +36,15 @@
 //!
 //! Pure: no I/O. The log-density is any `Fn(&[f64]) -> f64 + Sync`; −∞ (or NaN) marks a point
 //! outside the support.
+//!
+//! Early rejection ([`run_ensemble`]): a move's acceptance draw r is taken before its
+//! proposal y is evaluated, so the threshold ln p(y) must beat, ln p(x) + ln r − ln J, is
+//! known in advance. A log-density that is a sum of bounded terms (the posterior's, one term
+//! per published number) can stop once its partial sum plus the largest values the remaining
+//! terms can take falls below the threshold. This is exact, not an approximation (unlike
+//! "delayed acceptance" with a surrogate): the rejected proposal's value is never stored, and
+//! the decision is the one the full evaluation would have made, so the chain is unchanged bit
+//! for bit. The random streams are unchanged too: r was already the move's last draw.
 
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -54,6 +63,10 @@ pub const DE_MODE_HOP: f64 = 0.1;
 
 /// Relative jitter of the differential-evolution scale γ (emcee's `sigma`).
 pub const DE_JITTER: f64 = 1e-5;
+/// Relative margin by which the floor handed to an early-stopping log-density
+/// ([`run_ensemble`]) lies below the acceptance threshold: far above the rounding error of the
+/// acceptance test, so that a proposal stopped below the floor is one the exact test rejects.
+pub const EARLY_REJECT_MARGIN: f64 = 1e-9;
 
 /// Settings of one ensemble run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -191,7 +204,7 @@ fn ensemble_move(
     other: &[Vec<f64>],
     settings: &StretchSettings,
     rng: &mut Xoshiro256PlusPlus,
-    log_prob: &(dyn Fn(&[f64]) -> f64 + Sync),
+    log_prob: &(dyn Fn(&[f64], f64) -> f64 + Sync),
 ) -> (Vec<f64>, f64, bool) {
     let d = x.len();
     // With no DE moves, no choice is drawn: the stream is the plain stretch move's.
@@ -223,14 +236,17 @@ fn ensemble_move(
             .collect();
         (y, (d as f64 - 1.0) * z.ln())
     };
-    let lp_y = log_prob(&y);
+    // The acceptance draw is the move's last draw; it is taken before the evaluation so that
+    // the log-density can stop as soon as it knows the proposal is rejected.
+    let r: f64 = rng.random();
+    let floor = lp + r.ln() - ln_jacobian - EARLY_REJECT_MARGIN * (1.0 + lp.abs());
+    let lp_y = log_prob(&y, floor);
     let lp_y = if lp_y.is_nan() {
         f64::NEG_INFINITY
     } else {
         lp_y
     };
     let ln_ratio = ln_jacobian + lp_y - lp;
-    let r: f64 = rng.random();
     if lp_y > f64::NEG_INFINITY && r.ln() < ln_ratio {
         (y, lp_y, true)
     } else {
@@ -262,6 +278,43 @@ pub fn run_stretch(
     settings: &StretchSettings,
     on_iter: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<Chain, SamplerError> {
+    run_ensemble(&|x, _| log_prob(x), start, settings, on_iter)
+}
+
+/// [`run_stretch`] with a log-density that may stop early: `log_prob(y, floor)` returns the
+/// log-density at y, or any value ≤ `floor` (−∞, say) once it knows that the log-density is
+/// below `floor`. The move rejects every proposal whose log-density is below `floor`
+/// (`floor` is the acceptance threshold, lowered by [`EARLY_REJECT_MARGIN`] relative), so the
+/// chain is bit-identical to [`run_stretch`]'s with the exact log-density: only the work spent
+/// on proposals that are rejected anyway is saved. The start points are evaluated with
+/// `floor` = −∞.
+///
+/// ```
+/// use mudpen::posterior::sampler::{run_ensemble, run_stretch, StretchSettings};
+/// // A sum of non-positive terms: a partial sum bounds the whole from above.
+/// let exact = |x: &[f64]| -0.5 * x.iter().map(|v| v * v).sum::<f64>();
+/// let early = |x: &[f64], floor: f64| {
+///     let mut partial = 0.0;
+///     for v in x {
+///         partial -= 0.5 * v * v;
+///         if partial < floor {
+///             return f64::NEG_INFINITY;
+///         }
+///     }
+///     exact(x)
+/// };
+/// let start: Vec<Vec<f64>> = (0..8).map(|k| vec![0.1 * k as f64, -0.05 * k as f64]).collect();
+/// let s = StretchSettings { iterations: 200, stretch: 2.0, de_fraction: 0.5, seed: 1 };
+/// let a = run_stretch(&exact, &start, &s, &|_, _| {}).unwrap();
+/// let b = run_ensemble(&early, &start, &s, &|_, _| {}).unwrap();
+/// assert_eq!(a, b);
+/// ```
+pub fn run_ensemble(
+    log_prob: &(dyn Fn(&[f64], f64) -> f64 + Sync),
+    start: &[Vec<f64>],
+    settings: &StretchSettings,
+    on_iter: &(dyn Fn(usize, f64) + Sync),
+) -> Result<Chain, SamplerError> {
     let walkers = start.len();
     let dim = start.first().map_or(0, Vec::len);
     if walkers % 2 != 0 || walkers < 2 * dim.max(1) {
@@ -286,7 +339,10 @@ pub fn run_stretch(
         });
     }
     let mut x: Vec<Vec<f64>> = start.to_vec();
-    let mut lp: Vec<f64> = x.par_iter().map(|p| log_prob(p)).collect();
+    let mut lp: Vec<f64> = x
+        .par_iter()
+        .map(|p| log_prob(p, f64::NEG_INFINITY))
+        .collect();
     if let Some((walker, &value)) = lp.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(SamplerError::Start { walker, value });
     }
@@ -697,6 +753,55 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// An early-stopping log-density (a sum of non-positive terms, stopped once the partial
+    /// sum is below the floor) leaves the chain bit-identical, for both moves and any thread
+    /// count, and is stopped on most rejected proposals.
+    #[test]
+    fn early_rejection_leaves_the_chain_unchanged() {
+        let scales = [1.0, 0.5, 2.0];
+        let exact = |x: &[f64]| {
+            x.iter()
+                .zip(scales)
+                .map(|(v, s)| -0.5 * (v / s).powi(2))
+                .sum::<f64>()
+        };
+        let stopped = std::sync::atomic::AtomicU64::new(0);
+        let early = |x: &[f64], floor: f64| {
+            let mut partial = 0.0;
+            for (v, s) in x.iter().zip(scales) {
+                partial += -0.5 * (v / s).powi(2);
+                if partial < floor {
+                    stopped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    return f64::NEG_INFINITY;
+                }
+            }
+            exact(x)
+        };
+        for de_fraction in [0.0, 0.5, 1.0] {
+            let s = StretchSettings {
+                iterations: 400,
+                stretch: DEFAULT_STRETCH,
+                de_fraction,
+                seed: 3,
+            };
+            let on = |threads: usize, f: &(dyn Fn(&[f64], f64) -> f64 + Sync)| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| run_ensemble(f, &start(12, 3), &s, &|_, _| {}).unwrap())
+            };
+            let reference = run_stretch(&exact, &start(12, 3), &s, &|_, _| {}).unwrap();
+            let before = stopped.load(std::sync::atomic::Ordering::Relaxed);
+            assert_eq!(on(1, &early), reference, "DE fraction {de_fraction}");
+            assert_eq!(on(3, &early), reference, "DE fraction {de_fraction}");
+            let n = stopped.load(std::sync::atomic::Ordering::Relaxed) - before;
+            let rejected =
+                2 * (s.iterations * 12) as u64 - 2 * reference.accepted.iter().sum::<u64>();
+            assert!(n > rejected / 4, "{n} stopped of {rejected} rejected");
         }
     }
 
