@@ -94,9 +94,19 @@ impl EvalCache {
         std::array::from_fn(|i| y[i].to_bits())
     }
 
+    /// Whether `key` holds the bits of `y`: an OR of XORs, branch-free and inlined (an array
+    /// `==` compiles to a call of the C library's `bcmp`, 2-3 % of a planner's run).
+    #[inline]
+    fn same_bits(key: &[u64; NSTATES], y: &[f64; NSTATES]) -> bool {
+        key.iter()
+            .zip(y)
+            .fold(0u64, |acc, (k, v)| acc | (k ^ v.to_bits()))
+            == 0
+    }
+
     #[inline]
     fn get(&self, hy: &Hybrid, y: &[f64; NSTATES]) -> Option<Eval> {
-        if self.hybrid.get() == Some(*hy) && self.key.get() == Self::bits(y) {
+        if self.hybrid.get() == Some(*hy) && Self::same_bits(&self.key.get(), y) {
             self.eval.get()
         } else {
             None
@@ -642,6 +652,28 @@ impl<'a> Model<'a> {
 
 #[cfg(test)]
 mod tests {
+    /// The memo's key test is the bitwise equality of the states: ±0 and NaN payloads differ.
+    #[test]
+    fn the_memo_key_is_the_states_bits() {
+        let y = [0.1, -2.5, 0.0, 1e-300, f64::NAN, 7.0];
+        let key = super::EvalCache::bits(&y);
+        assert!(super::EvalCache::same_bits(&key, &y));
+        for i in 0..y.len() {
+            for other in [
+                -0.0,
+                0.0,
+                f64::NAN,
+                -f64::NAN,
+                f64::from_bits(y[i].to_bits() ^ 1),
+            ] {
+                let mut z = y;
+                z[i] = other;
+                let equal = z[i].to_bits() == y[i].to_bits();
+                assert_eq!(super::EvalCache::same_bits(&key, &z), equal, "{i} {other}");
+            }
+        }
+    }
+
     use super::*;
 
     /// The root functions as first written: every component from [`Model::eval`] on a fresh

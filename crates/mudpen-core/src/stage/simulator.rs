@@ -129,6 +129,11 @@ impl ChangeTimes {
 impl Machine {
     /// A machine and its system for a validated spec.
     pub(crate) fn new(spec: &StageSpec) -> (Self, System<'_>) {
+        (Self::blank(spec), Self::system(spec))
+    }
+
+    /// The system of a validated spec: its model, in the hybrid state at the start.
+    pub(crate) fn system(spec: &StageSpec) -> System<'_> {
         let model = Model::new(spec);
         let hy = Hybrid {
             modes: Modes::default(),
@@ -136,6 +141,13 @@ impl Machine {
             layer: layer_index(&spec.seabed.layers, model.depth(0.0, 0.0)),
             rotation_armed: false,
         };
+        System::new(model, hy)
+    }
+
+    /// The machine of a validated spec before its first step. (Built apart from the system:
+    /// the machine is 3.6 kB, and the pair `(Self, System)` was copied out of its tuple once
+    /// per stage.)
+    pub(crate) fn blank(spec: &StageSpec) -> Self {
         let changes = &spec.seabed.changes;
         let change_times = if changes.len() <= 4 {
             let mut a = [0.0; 4];
@@ -146,24 +158,21 @@ impl Machine {
         } else {
             ChangeTimes::Boxed(changes.iter().map(|c| c.time_s).collect())
         };
-        (
-            Self {
-                phase: Phase::Start,
-                queue: Queue::new(),
-                pending: None,
-                stop_due: false,
-                grid_to: None,
-                next_output_k: 1,
-                stats: SolverStats::default(),
-                opts: spec.solver,
-                n_changes: changes.len(),
-                change_times,
-                peaks: PeakFinder::default(),
-                seg_t0: 0.0,
-                seg_y0: [0.0; NSTATES],
-            },
-            System::new(model, hy),
-        )
+        Self {
+            phase: Phase::Start,
+            queue: Queue::new(),
+            pending: None,
+            stop_due: false,
+            grid_to: None,
+            next_output_k: 1,
+            stats: SolverStats::default(),
+            opts: spec.solver,
+            n_changes: changes.len(),
+            change_times,
+            peaks: PeakFinder::default(),
+            seg_t0: 0.0,
+            seg_y0: [0.0; NSTATES],
+        }
     }
 
     /// The next stop time after epoch `epoch` began: the next geology change or the limit.
@@ -707,7 +716,8 @@ pub(crate) fn simulate_unchecked<O: StageObserver>(
 ) -> Result<StageOutcome, StageError> {
     match spec.solver.engine {
         Engine::Native => {
-            let (mut machine, sys) = Machine::new(spec);
+            let sys = Machine::system(spec);
+            let mut machine = Machine::blank(spec);
             let mut stepper = Tsit5::new(&spec.solver);
             drive(&mut machine, &sys, &mut stepper, observer)
         }
