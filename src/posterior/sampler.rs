@@ -354,8 +354,12 @@ pub fn run_ensemble(
     for t in 0..n {
         for (lo, hi, olo, ohi) in [(0, half, half, walkers), (half, walkers, 0, half)] {
             let other: Vec<Vec<f64>> = x[olo..ohi].to_vec();
+            // One walker per task: with early rejection a move costs from one case to all of
+            // them, and rayon's default leaves of several walkers would leave a thread idle
+            // while the other finishes a leaf.
             let moved: Vec<(Vec<f64>, f64, bool)> = (lo..hi)
                 .into_par_iter()
+                .with_max_len(1)
                 .map(|k| {
                     let mut rng = walker_rng(settings.seed, k as u64, t as u64);
                     ensemble_move(&x[k], lp[k], &other, settings, &mut rng, log_prob)
