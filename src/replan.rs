@@ -23,7 +23,10 @@
 //!    deflection (the survey before and after it) refit per-layer strength factors
 //!    ([`mudpen_core::learning::fit`]);
 //! 4. **re-plans the rest** from the estimated pose on the updated seabed, within the stages
-//!    left ([`mudpen_core::planner::plan_from`]). With `--remainder` (the rest of the schedule
+//!    left ([`mudpen_core::planner::plan_from`]), after the executed steer stages as observed
+//!    in step 3 (MD span and deflection, [`SteerSpan`]): the bend limit holds across the
+//!    junction, the first steers of the rest sharing their bend window with the steers just
+//!    executed. With `--remainder` (the rest of the schedule
 //!    in hand, e.g. the previous plan's `schedule.csv` without the stages done) it first
 //!    judges that remainder from the estimate on the whole bore
 //!    ([`mudpen_core::planner::remainder_feasible`]) and keeps it if it still meets every
@@ -45,11 +48,15 @@
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use mudpen_core::bore::{run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind};
+use mudpen_core::bore::{
+    run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan,
+};
 use mudpen_core::ensemble::{choose_remainder, estimated_pose, Z95};
 use mudpen_core::learning::{fit, scaled_layers, LearningOptions, Observation, SoilFactors};
 use mudpen_core::mwd::{estimate, PoseEstimate, SurveyTool};
-use mudpen_core::planner::{as_drilled, remainder_feasible, BoreReport, ValidWreckSpec, WreckSpec};
+use mudpen_core::planner::{
+    as_drilled, remainder_feasible, BoreReport, SoFar, ValidWreckSpec, WreckSpec,
+};
 use mudpen_core::survey::{self, dogleg_rad, minimum_curvature, Position, Station};
 use serde::Serialize;
 
@@ -455,11 +462,12 @@ pub fn replan_command(
         .with_context(|| survey_csv.display().to_string())?;
     let est = estimate(spec.bore.entry_m, &stations, &opts.tool)
         .with_context(|| survey_csv.display().to_string())?;
+    // the executed steer stages as the survey observes them: what the seabed is fitted to,
+    // and the steers whose bend window the rest's first steers share
+    let obs = observations(spec, &done, &stations, &opts.tool)?;
+    let steers: Vec<SteerSpan> = obs.iter().map(drilled_steer).collect();
     let factors = match &opts.learning {
-        Some(l) => {
-            let obs = observations(spec, &done, &stations, &opts.tool)?;
-            fit(&spec.bore, &obs, l).context("fitting the seabed to the executed stages")?
-        }
+        Some(l) => fit(&spec.bore, &obs, l).context("fitting the seabed to the executed stages")?,
         None => SoilFactors::nominal(spec.bore.layers.len(), &LearningOptions::default()),
     };
     let mut view = spec.spec().clone();
@@ -492,14 +500,18 @@ pub fn replan_command(
             }
         })
         .collect();
+    let whole = SoFar {
+        stations: &so_far,
+        steers: &steers,
+    };
     let (rest, candidates, remainder_in_hand) = match in_hand {
         None => {
             let p = view
-                .plan_from(&start, left)
+                .plan_from(&start, left, &steers)
                 .context("re-planning the rest of the job")?;
             (p.report, p.candidates, None)
         }
-        Some(hand) => keep_repair_or_search(&view, &start, hand, left, &so_far)
+        Some(hand) => keep_repair_or_search(&view, &start, hand, left, whole)
             .context("re-planning the rest of the job")?,
     };
     let next_command = command_line(
@@ -577,8 +589,18 @@ pub fn replan_command(
     })
 }
 
+/// An observed steer stage as the bend measure sees it: from its start's MD over its observed
+/// advance, with its observed deflection.
+pub fn drilled_steer(o: &Observation) -> SteerSpan {
+    SteerSpan {
+        md_start_m: o.start.md_m,
+        md_end_m: o.start.md_m + o.advance_m,
+        deflection_rad: o.deflection_rad,
+    }
+}
+
 /// The remainder in hand `hand` kept if the judge still accepts it from `start` (on the
-/// whole bore, `so_far` first), else repaired, else re-planned by the full search, whose
+/// whole bore drilled so far, `so_far`), else repaired, else re-planned by the full search, whose
 /// answer replaces it by [`choose_remainder`]'s rule. Returns the remainder measured from
 /// `start` (its `feasible` is the judge's verdict on the whole bore), the candidates
 /// simulated, and which of "kept", "repaired" and "searched" it was.
@@ -587,7 +609,7 @@ pub fn keep_repair_or_search(
     start: &mudpen_core::bore::BitPose,
     hand: Vec<BoreStage>,
     left: usize,
-    so_far: &[BoreStation],
+    so_far: SoFar<'_>,
 ) -> Result<(BoreReport, usize, Option<&'static str>)> {
     let judge = WreckSpec {
         max_stages: left,
@@ -596,7 +618,7 @@ pub fn keep_repair_or_search(
     // as drilled, as a plan's schedule: a seabed exit's final drill cut where it comes out
     let measured = |schedule: Vec<BoreStage>, feasible: bool| -> Result<BoreReport> {
         let run = view.bore().run_from(start, &schedule, Detail::Stations)?;
-        let mut r = BoreReport::assess(&judge, as_drilled(&run), run);
+        let mut r = BoreReport::assess_after(&judge, as_drilled(&run), run, so_far.steers);
         r.feasible = feasible;
         Ok(r)
     };
@@ -606,12 +628,12 @@ pub fn keep_repair_or_search(
     if let Some(r) = view.repair_from(start, &hand, left, so_far)? {
         if r.feasible {
             let shots = r.shots;
-            let mut report = BoreReport::assess(&judge, r.schedule, r.run);
+            let mut report = BoreReport::assess_after(&judge, r.schedule, r.run, so_far.steers);
             report.feasible = true;
             return Ok((report, shots, Some("repaired")));
         }
     }
-    let p = view.plan_from(start, left)?;
+    let p = view.plan_from(start, left, so_far.steers)?;
     let (next, _) = choose_remainder(view, start, hand, &p, left, so_far)?;
     let feasible = remainder_feasible(view, start, &next, left, so_far)?;
     Ok((measured(next, feasible)?, p.candidates, Some("searched")))

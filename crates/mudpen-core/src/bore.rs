@@ -813,10 +813,48 @@ fn advance(
 /// steers i..=j whose gap is at most the window, and the axis turns monotonically inside a
 /// steer, so the angle between their axes is at most the sum of those deflections.
 pub fn stage_bend_curvature(stages: &[StageRecord], window_m: f64) -> f64 {
-    let steers: Vec<&StageRecord> = stages
-        .iter()
-        .filter(|r| matches!(r.stage, BoreStage::Steer { .. }))
-        .collect();
+    bend_curvature_after(&[], stages, window_m)
+}
+
+/// A steer stage as the bend measure ([`stage_bend_curvature`]) sees it: its MD span and its
+/// deflection. A bore re-planned on the job carries the steers already drilled this way
+/// (from the tally and the survey), so that the remainder's bend is measured across the
+/// junction ([`bend_curvature_after`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteerSpan {
+    /// MD at the steer's start, m.
+    pub md_start_m: f64,
+    /// MD at the steer's end, m.
+    pub md_end_m: f64,
+    /// Deflection of the axis over the steer, rad (its magnitude counts).
+    pub deflection_rad: f64,
+}
+
+impl SteerSpan {
+    /// The span of a steer stage's record; `None` for a drill stage.
+    pub fn of(record: &StageRecord) -> Option<Self> {
+        matches!(record.stage, BoreStage::Steer { .. }).then_some(Self {
+            md_start_m: record.md_start_m,
+            md_end_m: record.md_end_m,
+            deflection_rad: record.deflection_rad,
+        })
+    }
+}
+
+/// The bend measure of a bore that continues past the steers `drilled` (MD order, each
+/// ending at or before the first of `stages` starts) with the stage records `stages`:
+/// [`stage_bend_curvature`] of the steers of both, drilled first, over only the runs of
+/// steers i..=j that end at a steer of `stages` (i may be a drilled one), rad/m.
+///
+/// It is the share of the whole bore's bend measure that the continuation can change: a run
+/// of drilled steers alone is the drilled bore's, which nothing after it can mend, and a
+/// judge that counted it would refuse every continuation alike. Only drilled steers whose
+/// end lies within `window_m` of the continuation's first steer can join one of its runs.
+/// With `drilled` empty it is [`stage_bend_curvature`] of `stages`, to the bit.
+pub fn bend_curvature_after(drilled: &[SteerSpan], stages: &[StageRecord], window_m: f64) -> f64 {
+    let mut steers: Vec<SteerSpan> = drilled.to_vec();
+    let first = steers.len();
+    steers.extend(stages.iter().filter_map(SteerSpan::of));
     let mut worst: f64 = 0.0;
     for i in 0..steers.len() {
         let mut sum = 0.0;
@@ -825,7 +863,9 @@ pub fn stage_bend_curvature(stages: &[StageRecord], window_m: f64) -> f64 {
                 break;
             }
             sum += steers[j].deflection_rad.abs();
-            worst = worst.max(sum / window_m);
+            if j >= first {
+                worst = worst.max(sum / window_m);
+            }
         }
     }
     worst

@@ -28,14 +28,14 @@ use nalgebra::Vector3;
 
 use crate::bore::{
     attitude_from_axes, inc_azi, tangent, toolface_direction, BitPose, BoreRun, BoreStage,
-    BoreStation, Detail, StageRecord, Surfacing,
+    BoreStation, Detail, StageRecord, SteerSpan, Surfacing,
 };
 use crate::error::{ParamError, StageError};
 use crate::key::{ParamKey, SoilProperty};
 use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
 use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
 use crate::params::BitConstants;
-use crate::planner::{SearchOptions, ValidWreckSpec, WreckSpec};
+use crate::planner::{SearchOptions, SoFar, ValidWreckSpec, WreckSpec};
 use crate::soil::Layer;
 use crate::survey::{dogleg_rad, Station};
 
@@ -518,8 +518,9 @@ pub fn noisy_fix<F: FnMut() -> f64>(
 /// `schedule` (the nominal plan). After each stage selected by `cl.replan`, a noisy fix of the
 /// true pose ([`noisy_fix`]) is handed to the planner, which sees the *nominal* wreck
 /// `nominal` (with `cl.search`) and the *estimated* pose and re-plans the rest of the job
-/// ([`ValidWreckSpec::plan_from`], with the stage budget left). The true bore continues from the true pose
-/// with the re-planned stages. A re-plan that returns an empty schedule keeps the remaining
+/// ([`ValidWreckSpec::plan_from`], with the stage budget left, after the steers drilled: this
+/// loop has no survey, so they are given as drilled, a fix's noise being on the pose). The
+/// true bore continues from the true pose with the re-planned stages. A re-plan that returns an empty schedule keeps the remaining
 /// stages. The job ends when the schedule is exhausted or the stage budget
 /// (`nominal.max_stages`) is spent.
 ///
@@ -564,7 +565,8 @@ pub fn closed_loop<F: FnMut() -> f64>(
         };
         if due && !remaining.is_empty() && done < budget {
             let fix = noisy_fix(&pose, &cl.noise, standard_normal);
-            let p = planner_view.plan_from(&fix, budget - done)?;
+            let steers: Vec<SteerSpan> = drilled.records.iter().filter_map(SteerSpan::of).collect();
+            let p = planner_view.plan_from(&fix, budget - done, &steers)?;
             replans += 1;
             if !p.report.schedule.is_empty() {
                 remaining = p.report.schedule;
@@ -641,7 +643,8 @@ pub fn estimated_pose(e: &PoseEstimate) -> BitPose {
 
 /// The planner's judge of a remainder, which also judges a repair: whether `remainder`, drilled
 /// from `start` with a budget of `stages_left`, meets every constraint on the whole bore
-/// (`so_far`, the estimated stations drilled, followed by the remainder's).
+/// (`so_far`: the estimated stations drilled, followed by the remainder's, for the clearance;
+/// the steers drilled, followed by the remainder's, for the bend limit).
 pub use crate::planner::remainder_feasible;
 
 /// The rule for a re-plan's answer: a feasible plan replaces the remainder; an infeasible
@@ -654,7 +657,7 @@ pub fn choose_remainder(
     remainder: Vec<BoreStage>,
     replanned: &crate::planner::Plan,
     stages_left: usize,
-    so_far: &[BoreStation],
+    so_far: SoFar<'_>,
 ) -> Result<(Vec<BoreStage>, bool), StageError> {
     // judged on the whole bore (see remainder_feasible): past the hull, the planner's own
     // judge sees a remainder that "never passes under the hull"
@@ -691,12 +694,17 @@ pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutc
 /// starting with `schedule`. After **every** stage, steer or drill:
 /// 1. the survey tool reads the stage's stations ([`crate::mwd::survey_points`]) with its
 ///    noise ([`crate::mwd::measure`]); the pose is estimated from the whole survey by minimum
-///    curvature from the entry ([`crate::mwd::estimate`]), so its error accumulates;
+///    curvature from the entry ([`crate::mwd::estimate`]), so its error accumulates; a steer
+///    stage's MD span (the tally) and observed deflection (the dogleg between the measured
+///    axes before and after it) join the drilled steers ([`SteerSpan`]);
 /// 2. with `learn`, a steer stage's observed deflection (the dogleg between the measured
 ///    axes before and after it) and advance (the tally) join the observations, and the
 ///    planner's seabed is refitted ([`crate::learning::fit`]);
 /// 3. the rest of the job is re-planned from the estimated pose on the planner's seabed
-///    ([`ValidWreckSpec::plan_from`], with the stage budget left); the answer is taken by
+///    ([`ValidWreckSpec::plan_from`], with the stage budget left, after the drilled steers,
+///    so that the bend limit holds across the junction); every remainder, in hand, repaired
+///    or re-planned, is judged on the whole bore so far ([`SoFar`]: the surveyed stations
+///    and the drilled steers); the answer is taken by
 ///    [`choose_remainder`]: an infeasible re-plan never replaces a feasible remainder. With
 ///    [`SurveyedLoop::replan_only_when_infeasible`], the planner is called only when the
 ///    remainder in hand fails the check from the new estimate.
@@ -746,6 +754,8 @@ pub fn job_loop<F: FnMut() -> f64>(
     let mut factors: Option<SoilFactors> = None;
     let mut remaining: Vec<BoreStage> = schedule.to_vec();
     let mut drilled = Drilled::default();
+    // the steers drilled as the crew knows them: the tally's MD span, the survey's deflection
+    let mut steers: Vec<SteerSpan> = Vec::new();
     let (mut done, mut replans, mut kept, mut repairs) = (0usize, 0usize, 0usize, 0usize);
     while !remaining.is_empty() && done < budget {
         let stage = remaining.remove(0);
@@ -757,6 +767,7 @@ pub fn job_loop<F: FnMut() -> f64>(
         done += 1;
         // survey the stage: its stations after the start (already surveyed)
         let points = survey_points(&run.stations, &cfg.tool);
+        let span = run.stages.first().and_then(SteerSpan::of);
         let surfaced = drilled.push(run);
         let before = *measured.last().expect("the entry station");
         let mut read = vec![before];
@@ -772,12 +783,18 @@ pub fn job_loop<F: FnMut() -> f64>(
         if surfaced {
             break; // out of the seabed: the job is over
         }
+        let observed = dogleg_rad(&before, measured.last().expect("a station"));
+        if let Some(s) = span {
+            steers.push(SteerSpan {
+                deflection_rad: observed,
+                ..s
+            });
+        }
         if learn && matches!(stage, BoreStage::Steer { .. }) {
-            let after = *measured.last().expect("a station");
             observations.push(Observation {
                 start: start_est,
                 stage,
-                deflection_rad: dogleg_rad(&before, &after),
+                deflection_rad: observed,
                 advance_m: pose.md_m - start_est.md_m,
             });
             let f = match &factors {
@@ -811,14 +828,18 @@ pub fn job_loop<F: FnMut() -> f64>(
                     }
                 })
                 .collect();
+            let so_far = SoFar {
+                stations: &so_far,
+                steers: &steers,
+            };
             if cfg.replan_only_when_infeasible {
-                if remainder_feasible(&view, &est_pose, &remaining, left, &so_far)? {
+                if remainder_feasible(&view, &est_pose, &remaining, left, so_far)? {
                     continue;
                 }
                 if cfg.repair {
                     // repair before search: only a repair the judge accepts replaces the
                     // remainder (an infeasible one is no answer)
-                    if let Some(r) = view.repair_from(&est_pose, &remaining, left, &so_far)? {
+                    if let Some(r) = view.repair_from(&est_pose, &remaining, left, so_far)? {
                         if r.feasible {
                             replans += 1;
                             repairs += 1;
@@ -831,10 +852,10 @@ pub fn job_loop<F: FnMut() -> f64>(
                     }
                 }
             }
-            let p = view.plan_from(&est_pose, left)?;
+            let p = view.plan_from(&est_pose, left, &steers)?;
             replans += 1;
             let (mut next, refused) =
-                choose_remainder(&view, &est_pose, remaining, &p, left, &so_far)?;
+                choose_remainder(&view, &est_pose, remaining, &p, left, so_far)?;
             // a planned tangent of zero length is no stage on the job; drilling it would
             // spend the budget on nothing (and, re-planned after every stage, forever)
             next.retain(|s| !matches!(s, BoreStage::Drill { length_m } if *length_m < 1e-3));

@@ -46,6 +46,26 @@
 //!   clearance is re-measured on the dense run of every feasible candidate before it is kept.
 //!   A schedule the planner returns as feasible is therefore feasible when replayed.
 //!
+//! # Re-plans after drilled steers ([`ValidWreckSpec::plan_from`])
+//!
+//! On the job the rest is re-planned from the bit's pose, often right after a steer. The
+//! bend limit is a property of the whole bore: a steer scheduled at the start shares its bend
+//! window with the steers drilled just before it, and their deflections add up. The re-plan
+//! is therefore given the drilled steers ([`crate::bore::SteerSpan`]: MD span and
+//! deflection) and judged by [`assess_after`], whose bend measure
+//! ([`crate::bore::bend_curvature_after`]) counts every window that ends at one of its steers.
+//! When a drilled steer ends within a bend window of the start, the search
+//! - caps each steer's deflection at what its window has left, the kmax × window less the
+//!   steers before it (drilled or planned) whose end lies within a window of its start (the
+//!   shapes keep their own spacing rule; only the cap is added);
+//! - also tries every shape with drops behind a **lead drill** that clears the window (the
+//!   first steer starts more than a window after the last drilled steer's end: a stage more,
+//!   a full budget), and lets a shape without drops start its builds only past the window
+//!   (its tangent is at least that long).
+//!
+//! From the entry, or with the drilled steers out of reach, none of this applies and the
+//! search is the one above, to the bit.
+//!
 //! # Repair before search ([`repair`])
 //!
 //! On the job the rest of a schedule is re-checked from every new estimate of the bit's pose
@@ -76,13 +96,13 @@ pub mod search;
 pub(crate) mod tests;
 
 pub use bound::Bounds;
-pub use repair::{judge_remainder, remainder_feasible, Repair};
+pub use repair::{judge_remainder, remainder_feasible, Repair, SoFar};
 
 use nalgebra::Vector3;
 
 use crate::bore::{
-    stage_bend_curvature, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, Surfacing,
-    ValidBoreSpec,
+    bend_curvature_after, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, SteerSpan,
+    Surfacing, ValidBoreSpec,
 };
 use crate::error::{ParamError, StageError};
 
@@ -397,7 +417,7 @@ pub struct BoreReport {
     /// The bend measure as a dogleg severity, °/30 m.
     pub max_dls_deg_30m: f64,
     /// The bend radius the bore needs (the inverse of the bend measure
-    /// [`stage_bend_curvature`]), m; infinite for a straight bore.
+    /// [`crate::bore::stage_bend_curvature`]), m; infinite for a straight bore.
     pub tightest_radius_m: f64,
     /// The constraint with the smallest relative margin, and that margin (see
     /// [`Assessment::binding`]).
@@ -407,7 +427,18 @@ pub struct BoreReport {
 impl BoreReport {
     /// Measures `run` (the dense run of `schedule`) against `w` with [`assess`].
     pub fn assess(w: &WreckSpec, schedule: Vec<BoreStage>, run: BoreRun) -> Self {
-        let a = assess(w, &schedule, &run);
+        Self::assess_after(w, schedule, run, &[])
+    }
+
+    /// Measures `run` (the dense run of `schedule`, a remainder drilled after the steers
+    /// `drilled`) against `w` with [`assess_after`]: its bend measured across the junction.
+    pub fn assess_after(
+        w: &WreckSpec,
+        schedule: Vec<BoreStage>,
+        run: BoreRun,
+        drilled: &[SteerSpan],
+    ) -> Self {
+        let a = assess_after(w, &schedule, &run, drilled);
         Self::from_assessment(w, &a, schedule, run)
     }
 
@@ -543,7 +574,7 @@ pub struct Assessment {
     pub exit_error_m: f64,
     /// The exit point (see [`BoreReport::exit_point_m`]).
     pub exit_point_m: Option<Vector3<f64>>,
-    /// The bend measure ([`stage_bend_curvature`] over the bend window), rad/m.
+    /// The bend measure ([`crate::bore::stage_bend_curvature`] over the bend window), rad/m.
     pub curvature_rad_m: f64,
     /// The same as a dogleg severity, °/30 m.
     pub max_dls_deg_30m: f64,
@@ -595,12 +626,27 @@ impl Assessment {
 
 /// Measures a simulated bore against `w`: stage count, propulsion limits, clearance
 /// ([`clearance_min`] at the search's step), staying in the soil, the bend measure
-/// ([`stage_bend_curvature`] over the bend window) and the exit ([`ExitKind`]). `run` may be a
+/// ([`crate::bore::stage_bend_curvature`] over the bend window) and the exit ([`ExitKind`]). `run` may be a
 /// dense run or a stage-end run: only the clearance differs between them.
 pub fn assess(w: &WreckSpec, schedule: &[BoreStage], run: &BoreRun) -> Assessment {
+    assess_after(w, schedule, run, &[])
+}
+
+/// [`assess`] of a bore that continues past the steers `drilled` (the steers already drilled
+/// when the job was re-planned, MD order; `run` starts where they left off): the bend measure
+/// is [`bend_curvature_after`], every run of steers within a bend window that ends at a steer
+/// of `run`, so a remainder's first steers share their window with the drilled steers just
+/// before them. Everything else is measured on `run` alone. With `drilled` empty it is
+/// [`assess`].
+pub fn assess_after(
+    w: &WreckSpec,
+    schedule: &[BoreStage],
+    run: &BoreRun,
+    drilled: &[SteerSpan],
+) -> Assessment {
     let at = clearance_min_at(&run.stations, &w.hull, w.search.clearance_step_m);
     let clearance = at.map(|(c, _)| c);
-    let curvature = stage_bend_curvature(&run.stages, w.bend_window_m);
+    let curvature = bend_curvature_after(drilled, &run.stages, w.bend_window_m);
     let horizontal =
         |p: &Vector3<f64>| ((p.x - w.exit_m.x).powi(2) + (p.y - w.exit_m.y).powi(2)).sqrt();
     let end = run.end.position_m;
@@ -732,17 +778,26 @@ impl ValidWreckSpec {
 
     /// Plans a schedule from the entry (see the module doc).
     pub fn plan(&self) -> Result<Plan, StageError> {
-        self.plan_from(&self.bore.entry_pose(), self.spec.max_stages)
+        self.plan_from(&self.bore.entry_pose(), self.spec.max_stages, &[])
     }
 
     /// Plans the rest of the job from `start` (a position fix), with at most `max_stages`
-    /// stages. The returned run starts at `start`; MD continues from `start.md_m`.
-    pub fn plan_from(&self, start: &BitPose, max_stages: usize) -> Result<Plan, StageError> {
+    /// stages, after the steers `drilled` (the steers already drilled, MD order, on the MD of
+    /// `start`; empty from the entry). The returned run starts at `start`; MD continues from
+    /// `start.md_m`. The plan is judged by [`assess_after`]: its first steers leave the bend
+    /// budget to the drilled steers within a bend window before `start` (see the module doc
+    /// of [`search`]).
+    pub fn plan_from(
+        &self,
+        start: &BitPose,
+        max_stages: usize,
+        drilled: &[SteerSpan],
+    ) -> Result<Plan, StageError> {
         let judge = WreckSpec {
             max_stages,
             ..self.spec.clone()
         };
-        search::run(&judge, &self.bore, start)
+        search::run(&judge, &self.bore, start, drilled)
     }
 
     /// Simulates `schedule` with dense stations and assesses it ([`BoreReport::assess`]).
@@ -780,11 +835,16 @@ pub fn plan(w: &WreckSpec) -> Result<Plan, StageError> {
     ValidWreckSpec::new(w.clone())?.plan()
 }
 
-/// Plans the rest of a job from `start` (a position fix), with at most `max_stages` stages.
-/// The returned run starts at `start`; MD continues from `start.md_m`. Validates `w` first
-/// (see [`plan`]).
-pub fn plan_from(w: &WreckSpec, start: &BitPose, max_stages: usize) -> Result<Plan, StageError> {
-    ValidWreckSpec::new(w.clone())?.plan_from(start, max_stages)
+/// Plans the rest of a job from `start` (a position fix), with at most `max_stages` stages,
+/// after the steers `drilled` ([`ValidWreckSpec::plan_from`]). The returned run starts at
+/// `start`; MD continues from `start.md_m`. Validates `w` first (see [`plan`]).
+pub fn plan_from(
+    w: &WreckSpec,
+    start: &BitPose,
+    max_stages: usize,
+    drilled: &[SteerSpan],
+) -> Result<Plan, StageError> {
+    ValidWreckSpec::new(w.clone())?.plan_from(start, max_stages, drilled)
 }
 
 /// The schedule as drilled by `run`: the stages after the surfacing one dropped, and a drill

@@ -23,9 +23,11 @@
 //! Without a drill before the last steer only Δ is solved (for the lateral miss), and
 //! without a lateral miss only the tangent (for the in-plane one). The best shot is then
 //! simulated densely at the job's own tolerance and judged by [`remainder_feasible`]'s judge
-//! ([`super::assess`] on the whole bore), the judge a full re-plan's answer gets. A repair
-//! that the judge refuses is no answer: the caller runs the full search
-//! ([`ValidWreckSpec::plan_from`]).
+//! ([`super::assess_after`] on the whole bore: the clearance with the stations drilled, the
+//! bend with the steers drilled, [`SoFar`]), the judge a full re-plan's answer gets. A repair
+//! keeps the remainder's propulsions, so it cannot soften a first steer that breaks the bend
+//! limit together with the steers just drilled: the judge refuses it, and the caller runs
+//! the full search ([`ValidWreckSpec::plan_from`]), which can.
 //!
 //! Hand-written: it is the planner's own 2×2 shooting (see the planner's module doc) applied
 //! to a given schedule instead of a shape.
@@ -34,7 +36,7 @@ use nalgebra::Vector3;
 
 use super::search::{exit_residual, final_drill_m, search_spec};
 use super::{as_drilled, ValidWreckSpec, WreckSpec};
-use crate::bore::{BitPose, BoreRun, BoreStage, BoreStation, Detail};
+use crate::bore::{BitPose, BoreRun, BoreStage, BoreStation, Detail, SteerSpan};
 use crate::error::StageError;
 
 /// Broyden iterations of a repair after its difference Jacobian. Default of the search's
@@ -61,18 +63,35 @@ pub struct Repair {
     pub toolface_offset_rad: f64,
 }
 
+/// The bore drilled before a remainder's start, as the crew knows it: what the judge of a
+/// remainder ([`judge_remainder`]) measures the remainder together with.
+///
+/// Both constraints that span the whole bore need it: the clearance (a remainder that starts
+/// past the hull keeps the clearance the bore already had under it) and the bend limit (a
+/// remainder's first steer shares its bend window with the steers drilled just before the
+/// start). `SoFar::default()` is a start at the entry: nothing drilled.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SoFar<'a> {
+    /// The estimated stations drilled, entry first (may be empty), on the MD of the start.
+    pub stations: &'a [BoreStation],
+    /// The steers drilled, MD order (may be empty): their MD spans (the tally) and
+    /// deflections (the survey), on the MD of the start.
+    pub steers: &'a [SteerSpan],
+}
+
 /// The judge of a remainder: `remainder`, drilled from `start` in the planner's view `view`
 /// with a budget of `stages_left`, simulated densely and measured with
-/// [`super::assess`] on the whole bore: `so_far` (the estimated stations drilled, entry
-/// first; may be empty) followed by the remainder's. A remainder that starts past the hull
-/// thus keeps the clearance the bore already had under it. Returns the verdict and the
-/// remainder's own dense run (from `start`). An empty remainder is not feasible.
+/// [`super::assess_after`] on the whole bore drilled so far (`so_far`): the clearance over
+/// its stations followed by the remainder's, the bend over every window that ends at a steer
+/// of the remainder, drilled steers included. Returns the verdict and the remainder's own
+/// dense run (from `start`; MD continues from `start.md_m`, the MD of `so_far`). An empty
+/// remainder is not feasible.
 pub fn judge_remainder(
     view: &ValidWreckSpec,
     start: &BitPose,
     remainder: &[BoreStage],
     stages_left: usize,
-    so_far: &[BoreStation],
+    so_far: SoFar<'_>,
 ) -> Result<(bool, BoreRun), StageError> {
     // the view's bore is validated already: only the remainder's stages are checked
     let run = view.bore().run_from(start, remainder, Detail::Stations)?;
@@ -85,7 +104,7 @@ fn verdict(
     remainder: &[BoreStage],
     run: &BoreRun,
     stages_left: usize,
-    so_far: &[BoreStation],
+    so_far: SoFar<'_>,
 ) -> bool {
     if remainder.is_empty() {
         return false;
@@ -94,14 +113,14 @@ fn verdict(
         max_stages: stages_left,
         ..view.spec().clone()
     };
-    if so_far.is_empty() {
-        return super::assess(&judge, remainder, run).feasible();
+    if so_far.stations.is_empty() {
+        return super::assess_after(&judge, remainder, run, so_far.steers).feasible();
     }
     let mut whole = run.clone();
-    let mut all = so_far.to_vec();
+    let mut all = so_far.stations.to_vec();
     all.extend_from_slice(&run.stations[1..]);
     whole.stations = all;
-    super::assess(&judge, remainder, &whole).feasible()
+    super::assess_after(&judge, remainder, &whole, so_far.steers).feasible()
 }
 
 /// Whether `remainder` meets every constraint from `start` ([`judge_remainder`]).
@@ -110,7 +129,7 @@ pub fn remainder_feasible(
     start: &BitPose,
     remainder: &[BoreStage],
     stages_left: usize,
-    so_far: &[BoreStation],
+    so_far: SoFar<'_>,
 ) -> Result<bool, StageError> {
     if remainder.is_empty() {
         return Ok(false);
@@ -198,8 +217,7 @@ impl ValidWreckSpec {
     /// Repairs `remainder`, the rest of a job in hand, from `start` (an estimated pose) with
     /// at most `max_stages` stages: its stages kept, the tangent, a toolface offset and the
     /// final drill re-solved for the exit (see the module doc of [`self::repair`](super::repair)),
-    /// then judged on the whole bore (`so_far`, the estimated stations drilled, entry first;
-    /// may be empty).
+    /// then judged on the whole bore drilled so far (`so_far`: [`judge_remainder`]).
     ///
     /// `None` when the remainder cannot be repaired this way: it is empty, longer than
     /// `max_stages`, or does not end in a drill. A returned repair with
@@ -210,7 +228,7 @@ impl ValidWreckSpec {
         start: &BitPose,
         remainder: &[BoreStage],
         max_stages: usize,
-        so_far: &[BoreStation],
+        so_far: SoFar<'_>,
     ) -> Result<Option<Repair>, StageError> {
         let Some((BoreStage::Drill { .. }, head)) = remainder.split_last() else {
             return Ok(None);
@@ -275,7 +293,7 @@ impl ValidWreckSpec {
         last_steer: Option<usize>,
         tangent: Option<usize>,
         max_stages: usize,
-        so_far: &[BoreStation],
+        so_far: SoFar<'_>,
     ) -> Result<Repair, StageError> {
         let knobs = Knobs {
             view: self,
@@ -406,7 +424,7 @@ impl ValidWreckSpec {
         knobs: &Knobs<'_>,
         best: Option<(f64, f64, Shot)>,
         shots: usize,
-        so_far: &[BoreStation],
+        so_far: SoFar<'_>,
         max_stages: usize,
     ) -> Result<Repair, StageError> {
         let view = knobs.view;
@@ -536,11 +554,11 @@ mod tests {
             for (k, pose) in family(&w, &p, seed, 12, sds, min_k, left) {
                 let rest = &p.report.schedule[k..];
                 let left = w.max_stages - k;
-                if !remainder_feasible(&w, &pose, rest, left, &[]).unwrap() {
+                if !remainder_feasible(&w, &pose, rest, left, SoFar::default()).unwrap() {
                     failed_in_hand += 1;
                 }
                 let r = w
-                    .repair_from(&pose, rest, left, &[])
+                    .repair_from(&pose, rest, left, SoFar::default())
                     .unwrap()
                     .expect("a remainder ending in a drill is repairable");
                 assert!(
@@ -548,7 +566,7 @@ mod tests {
                     "{name}, member {n} (after {k} stages): repair refused"
                 );
                 // the judge, independently: the repaired remainder replayed from the fix
-                assert!(remainder_feasible(&w, &pose, &r.schedule, left, &[]).unwrap());
+                assert!(remainder_feasible(&w, &pose, &r.schedule, left, SoFar::default()).unwrap());
                 assert_eq!(r.schedule.len(), rest.len(), "{name}: the same stages");
                 for (a, b) in r.schedule.iter().zip(rest) {
                     match (a, b) {
@@ -602,10 +620,10 @@ mod tests {
             let d_inc = -(0.5 + 0.5 * u()).to_radians();
             let pose = perturbed(&ws, &ps, k, d_inc, 0.0, [0.0; 3]);
             let left = ws.max_stages - k;
-            let r = ws.repair_from(&pose, &ps.report.schedule[k..], left, &[]);
+            let r = ws.repair_from(&pose, &ps.report.schedule[k..], left, SoFar::default());
             let r = r.unwrap().unwrap();
             assert!(!r.feasible, "{:.2}° steeper: repaired?", d_inc.to_degrees());
-            assert!(!remainder_feasible(&ws, &pose, &r.schedule, left, &[]).unwrap());
+            assert!(!remainder_feasible(&ws, &pose, &r.schedule, left, SoFar::default()).unwrap());
             members += 1;
         }
         let w = ValidWreckSpec::new(wreck()).unwrap();
@@ -639,14 +657,14 @@ mod tests {
             let pose = perturbed(&w, &p, k, 0.0, 0.0, [0.0, 0.0, -up]);
             let left = w.max_stages - k;
             let r = w
-                .repair_from(&pose, &sched[k..], left, &[])
+                .repair_from(&pose, &sched[k..], left, SoFar::default())
                 .unwrap()
                 .unwrap();
             assert!(
                 !r.feasible,
                 "raised by {up:.2} m after {k} stages: repaired?"
             );
-            assert!(!remainder_feasible(&w, &pose, &r.schedule, left, &[]).unwrap());
+            assert!(!remainder_feasible(&w, &pose, &r.schedule, left, SoFar::default()).unwrap());
             members += 1;
         }
         // only the final drill left, off to the side
@@ -654,7 +672,7 @@ mod tests {
         for m in 0..4 {
             let side = (1.0 + 0.5 * m as f64) * if m % 2 == 0 { 1.0 } else { -1.0 };
             let pose = perturbed(&w, &p, k, 0.0, 0.0, [0.0, side, 0.0]);
-            let r = w.repair_from(&pose, &sched[k..], 1, &[]).unwrap().unwrap();
+            let r = w.repair_from(&pose, &sched[k..], 1, SoFar::default()).unwrap().unwrap();
             assert!(
                 !r.feasible,
                 "{side} m to the side with one drill left: repaired?"
@@ -665,13 +683,13 @@ mod tests {
         assert_eq!(members, 12);
         // not repairable at all: empty, too long for the budget, or not ending in a drill
         let start = w.bore().entry_pose();
-        assert!(w.repair_from(&start, &[], 5, &[]).unwrap().is_none());
-        assert!(w.repair_from(&start, sched, 1, &[]).unwrap().is_none());
+        assert!(w.repair_from(&start, &[], 5, SoFar::default()).unwrap().is_none());
+        assert!(w.repair_from(&start, sched, 1, SoFar::default()).unwrap().is_none());
         let steer = [BoreStage::Steer {
             toolface_rad: 0.0,
             propulsion_n: 2000.0,
         }];
-        assert!(w.repair_from(&start, &steer, 5, &[]).unwrap().is_none());
+        assert!(w.repair_from(&start, &steer, 5, SoFar::default()).unwrap().is_none());
     }
 
     /// The remainder as planned, from the planned pose: the judge accepts it as it is, and
@@ -684,8 +702,8 @@ mod tests {
         let pose = perturbed(&w, &p, k, 0.0, 0.0, [0.0; 3]);
         let left = w.max_stages - k;
         let rest = &p.report.schedule[k..];
-        assert!(remainder_feasible(&w, &pose, rest, left, &[]).unwrap());
-        let r = w.repair_from(&pose, rest, left, &[]).unwrap().unwrap();
+        assert!(remainder_feasible(&w, &pose, rest, left, SoFar::default()).unwrap());
+        let r = w.repair_from(&pose, rest, left, SoFar::default()).unwrap().unwrap();
         assert!(r.feasible);
         assert!(r.toolface_offset_rad.abs() <= 1f64.to_radians());
         assert_eq!(r.schedule.len(), rest.len());

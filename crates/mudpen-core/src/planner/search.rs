@@ -8,10 +8,10 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::bound::{bounds, CapacityRow};
-use super::{as_drilled, assess, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
+use super::{as_drilled, assess_after, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
     attitude_from_axes, high_side, toolface_direction, BitPose, BoreRun, BoreStage, BoreStation,
-    Detail, StageRecord, StationKind, ValidBoreSpec,
+    Detail, StageRecord, StationKind, SteerSpan, ValidBoreSpec,
 };
 use crate::error::StageError;
 use crate::stage::OutputGrid;
@@ -29,6 +29,10 @@ const SEABED_OVERSHOOT_M: f64 = 1.0;
 /// Share of the bend budget a steer aims at: the deflection of a chosen propulsion is
 /// interpolated, so it aims a little below its share and is corrected if it still overshoots.
 const AIM: f64 = 0.97;
+/// How much further than the bend window past the last drilled steer's end a lead drill
+/// takes the first steer, m: a window's gap must be exceeded, not met, and a centimetre
+/// keeps the drill a stage of the job (the job loops drop drills shorter than a millimetre).
+const LEAD_MARGIN_M: f64 = 0.01;
 
 /// (deflection rad, translation m) at each propulsion level of a response-table cell.
 type Row = Vec<(f64, f64)>;
@@ -166,14 +170,18 @@ struct Shape {
     build_share: f64,
     /// Drill between steers, m.
     spacing_m: f64,
+    /// A drill before the first drop, m (0: none): it takes the shape's steers out of the
+    /// bend window of the steers drilled before the start.
+    lead_m: f64,
 }
 
 impl Shape {
     fn stage_count(&self) -> usize {
+        let lead = usize::from(self.lead_m > 0.0);
         if self.drops == 0 {
             1 + 2 * self.builds
         } else {
-            2 * self.drops + 2 * self.builds
+            lead + 2 * self.drops + 2 * self.builds
         }
     }
 }
@@ -187,6 +195,13 @@ struct Ctx {
     table: ResponseTable,
     start: BitPose,
     kmax: f64,
+    /// The steers drilled before the start whose end lies within a bend window of it (MD
+    /// order; empty from the entry): the only ones a steer of the remainder can share a
+    /// window with.
+    drilled: Vec<SteerSpan>,
+    /// The MD after the start that clears their window, m (0 when `drilled` is empty): a
+    /// steer starting further on shares no window with them.
+    clear_m: f64,
 }
 
 /// A simulated shot.
@@ -239,8 +254,32 @@ impl Ctx {
         schedule.push(stage);
     }
 
+    /// The aim and the cap of a steer starting at MD `md_m` after the stages of `run` (the
+    /// shot so far), from the shape's `target` and `cap`: both at most what the steer's bend
+    /// window has left when steers drilled before the start are within reach (kmax × window
+    /// less every steer, drilled or in `run`, whose end lies within a window of `md_m`:
+    /// [`crate::bore::bend_curvature_after`]'s runs that end at this steer). Unchanged
+    /// otherwise: the shape's spacing keeps its own steers within their shares.
+    fn limited(&self, md_m: f64, run: &BoreRun, target: f64, cap: f64) -> (f64, f64) {
+        if self.drilled.is_empty() {
+            return (target, cap);
+        }
+        let window = self.fast.bend_window_m;
+        let used: f64 = self
+            .drilled
+            .iter()
+            .copied()
+            .chain(run.stages.iter().filter_map(SteerSpan::of))
+            .filter(|s| md_m - s.md_end_m <= window)
+            .map(|s| s.deflection_rad.abs())
+            .sum();
+        let left = self.kmax * window - used;
+        (target.min(AIM * left), cap.min(left * (1.0 - 1e-6)))
+    }
+
     /// A steer at toolface `tf` whose propulsion gives the largest deflection up to `target`,
-    /// corrected on the simulated deflection if it exceeds `cap`.
+    /// corrected on the simulated deflection if it exceeds `cap` (both first [`Self::limited`]
+    /// by the steers before it).
     #[allow(clippy::too_many_arguments)] // the pose, the shot being built and the steer's aim
     fn steer(
         &self,
@@ -253,6 +292,7 @@ impl Ctx {
         run: &mut BoreRun,
     ) -> Result<bool, StageError> {
         let (lo, hi) = (self.fast.propulsion_min_n, self.fast.propulsion_max_n);
+        let (target, cap) = self.limited(pose.md_m, run, target, cap);
         let mut f = self.table.propulsion_for(up, pose.position_m.z, target)?;
         let mut one = None;
         for _ in 0..5 {
@@ -305,6 +345,19 @@ impl Ctx {
         let d = shape.spacing_m;
         let mut alive = true;
         'build: {
+            if shape.lead_m > 0.0 {
+                alive = self.push(
+                    &mut pose,
+                    BoreStage::Drill {
+                        length_m: shape.lead_m,
+                    },
+                    &mut schedule,
+                    &mut run,
+                )?;
+                if !alive {
+                    break 'build;
+                }
+            }
             for k in 0..shape.drops {
                 let target = AIM * budget * shape.drop_share;
                 alive = self.steer(
@@ -393,8 +446,9 @@ impl Ctx {
     fn solve(&self, shape: &Shape) -> Result<Vec<Shot>, StageError> {
         let w = &self.fast;
         let scale = (w.exit_m - self.start.position_m).norm().max(1.0);
+        // (a shape without drops starts its builds past the drilled steers' window)
         let lo = if shape.drops == 0 {
-            0.0
+            self.clear_m
         } else {
             shape.spacing_m
         };
@@ -530,19 +584,32 @@ fn infeasible_score(w: &WreckSpec, a: &Assessment, kmax: f64) -> (u8, f64) {
 }
 
 /// The search (see the module doc of [`super`]): `judge` is the wreck with the stage budget
-/// of this plan, and `judge_bore` its bore, validated.
+/// of this plan, `judge_bore` its bore, validated, and `drilled` the steers drilled before
+/// `start` (MD order; empty from the entry).
 pub(super) fn run(
     judge: &WreckSpec,
     judge_bore: &ValidBoreSpec,
     start: &BitPose,
+    drilled: &[SteerSpan],
 ) -> Result<Plan, StageError> {
     let (fast, fast_bore) = search_spec(judge, judge_bore);
+    // only the drilled steers that a steer from the start on can share a window with
+    let drilled: Vec<SteerSpan> = drilled
+        .iter()
+        .copied()
+        .filter(|s| start.md_m - s.md_end_m <= judge.bend_window_m)
+        .collect();
+    let clear_m = drilled.last().map_or(0.0, |s| {
+        (s.md_end_m + judge.bend_window_m - start.md_m).max(0.0) + LEAD_MARGIN_M
+    });
     let ctx = Ctx {
         table: ResponseTable::new(&fast, &fast_bore),
         fast,
         fast_bore,
         start: *start,
         kmax: 1.0 / judge.min_bend_radius_m,
+        drilled,
+        clear_m,
     };
     let w = &ctx.fast;
     let max_depth = w.search_max_depth_m();
@@ -566,23 +633,32 @@ pub(super) fn run(
                 } else {
                     &[1.0]
                 };
+                // behind a lead drill too, when drilled steers are within reach of the start
+                let leads: &[f64] = if drops > 0 && ctx.clear_m > 0.0 {
+                    &[0.0, ctx.clear_m]
+                } else {
+                    &[0.0]
+                };
                 for (&drop_share, &build_share) in shares
                     .iter()
                     .flat_map(|d| build_shares.iter().map(move |b| (d, b)))
                 {
-                    for builds in 1..=judge.max_stages {
-                        let s = Shape {
-                            drops,
-                            builds,
-                            per_window,
-                            drop_share,
-                            build_share,
-                            spacing_m,
-                        };
-                        if s.stage_count() <= judge.max_stages
-                            && (proven || drops + builds >= bounds.steers_lower_bound)
-                        {
-                            shapes.push(s);
+                    for &lead_m in leads {
+                        for builds in 1..=judge.max_stages {
+                            let s = Shape {
+                                drops,
+                                builds,
+                                per_window,
+                                drop_share,
+                                build_share,
+                                spacing_m,
+                                lead_m,
+                            };
+                            if s.stage_count() <= judge.max_stages
+                                && (proven || drops + builds >= bounds.steers_lower_bound)
+                            {
+                                shapes.push(s);
+                            }
                         }
                     }
                 }
@@ -608,7 +684,7 @@ pub(super) fn run(
         for r in results {
             for shot in r? {
                 candidates += 1;
-                let a = assess(w, &shot.schedule, &shot.run);
+                let a = assess_after(w, &shot.schedule, &shot.run, &ctx.drilled);
                 if a.feasible() {
                     feasible.push(shot);
                 } else {
@@ -628,12 +704,12 @@ pub(super) fn run(
         });
         for shot in feasible {
             let dense = judge_bore.run_derived(start, &shot.schedule, Detail::Stations)?;
-            let report = BoreReport::assess(judge, as_drilled(&dense), dense);
+            let report = BoreReport::assess_after(judge, as_drilled(&dense), dense, &ctx.drilled);
             if report.feasible {
                 chosen = Some(report);
                 break;
             }
-            let a = assess(judge, &report.schedule, &report.run);
+            let a = assess_after(judge, &report.schedule, &report.run, &ctx.drilled);
             let score = infeasible_score(judge, &a, ctx.kmax);
             if best_any.as_ref().is_none_or(|(b, _)| score < *b) {
                 best_any = Some((score, shot.schedule.clone()));
@@ -658,9 +734,9 @@ pub(super) fn run(
         None => {
             let schedule = best_any.map(|(_, s)| s).unwrap_or_default();
             let dense = judge_bore.run_derived(start, &schedule, Detail::Stations)?;
-            let mut r = BoreReport::assess(judge, as_drilled(&dense), dense);
+            let mut r = BoreReport::assess_after(judge, as_drilled(&dense), dense, &ctx.drilled);
             r.feasible = false;
-            let attempt = assess(judge, &r.schedule, &r.run);
+            let attempt = assess_after(judge, &r.schedule, &r.run, &ctx.drilled);
             let best = if schedule.is_empty() {
                 "no attempt was simulated".to_owned()
             } else if attempt.violations.is_empty() {

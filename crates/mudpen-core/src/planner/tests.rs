@@ -1,7 +1,9 @@
 //! Planner tests: the shipped-like crossings, and one regression test per cause of issue 9.
 
 use super::*;
-use crate::bore::Detail;
+use crate::bore::{stage_bend_curvature, Detail};
+
+mod bend_across_replan;
 use crate::stage::StageSpec;
 use std::f64::consts::PI;
 
@@ -92,7 +94,7 @@ fn replans_from_a_position_fix() {
     let mid = crate::bore::run_bore(&w.bore, done, Detail::StageEnds)
         .unwrap()
         .end;
-    let rest = plan_from(&w, &mid, w.max_stages - done.len()).unwrap();
+    let rest = plan_from(&w, &mid, w.max_stages - done.len(), &[]).unwrap();
     assert!(rest.report.feasible, "{}", rest.report.reason);
     assert!(rest.report.exit_error_m <= w.exit_tolerance_m);
     assert!((rest.report.run.stations[0].position_m - mid.position_m).norm() < 1e-12);
@@ -121,7 +123,7 @@ fn replans_close_to_the_exit() {
             &crate::bore::toolface_direction(&near.axis, PI),
         ),
     };
-    let rest = plan_from(&w, &pose, 6).unwrap();
+    let rest = plan_from(&w, &pose, 6, &[]).unwrap();
     assert!(rest.report.exit_error_m.is_finite());
 }
 
