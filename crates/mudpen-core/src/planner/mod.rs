@@ -58,10 +58,9 @@
 //! - caps each steer's deflection at what its window has left, the kmax × window less the
 //!   steers before it (drilled or planned) whose end lies within a window of its start (the
 //!   shapes keep their own spacing rule; only the cap is added);
-//! - also tries every shape with drops behind a **lead drill** that clears the window (the
-//!   first steer starts more than a window after the last drilled steer's end: a stage more,
-//!   a full budget), and lets a shape without drops start its builds only past the window
-//!   (its tangent is at least that long).
+//! - also tries every shape behind a **lead drill** that clears the window (the first steer
+//!   starts more than a window after the last drilled steer's end: a stage more, a full
+//!   budget); a shape without drops gets no extra stage but a tangent at least that long.
 //!
 //! From the entry, or with the drilled steers out of reach, none of this applies and the
 //! search is the one above, to the bit.
@@ -101,8 +100,8 @@ pub use repair::{judge_remainder, remainder_feasible, Repair, SoFar};
 use nalgebra::Vector3;
 
 use crate::bore::{
-    bend_curvature_after, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, SteerSpan,
-    Surfacing, ValidBoreSpec,
+    bend_curvature_after, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, SteerSpan, Surfacing,
+    ValidBoreSpec,
 };
 use crate::error::{ParamError, StageError};
 

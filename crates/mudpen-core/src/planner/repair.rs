@@ -566,7 +566,9 @@ mod tests {
                     "{name}, member {n} (after {k} stages): repair refused"
                 );
                 // the judge, independently: the repaired remainder replayed from the fix
-                assert!(remainder_feasible(&w, &pose, &r.schedule, left, SoFar::default()).unwrap());
+                assert!(
+                    remainder_feasible(&w, &pose, &r.schedule, left, SoFar::default()).unwrap()
+                );
                 assert_eq!(r.schedule.len(), rest.len(), "{name}: the same stages");
                 for (a, b) in r.schedule.iter().zip(rest) {
                     match (a, b) {
@@ -672,7 +674,10 @@ mod tests {
         for m in 0..4 {
             let side = (1.0 + 0.5 * m as f64) * if m % 2 == 0 { 1.0 } else { -1.0 };
             let pose = perturbed(&w, &p, k, 0.0, 0.0, [0.0, side, 0.0]);
-            let r = w.repair_from(&pose, &sched[k..], 1, SoFar::default()).unwrap().unwrap();
+            let r = w
+                .repair_from(&pose, &sched[k..], 1, SoFar::default())
+                .unwrap()
+                .unwrap();
             assert!(
                 !r.feasible,
                 "{side} m to the side with one drill left: repaired?"
@@ -683,13 +688,22 @@ mod tests {
         assert_eq!(members, 12);
         // not repairable at all: empty, too long for the budget, or not ending in a drill
         let start = w.bore().entry_pose();
-        assert!(w.repair_from(&start, &[], 5, SoFar::default()).unwrap().is_none());
-        assert!(w.repair_from(&start, sched, 1, SoFar::default()).unwrap().is_none());
+        assert!(w
+            .repair_from(&start, &[], 5, SoFar::default())
+            .unwrap()
+            .is_none());
+        assert!(w
+            .repair_from(&start, sched, 1, SoFar::default())
+            .unwrap()
+            .is_none());
         let steer = [BoreStage::Steer {
             toolface_rad: 0.0,
             propulsion_n: 2000.0,
         }];
-        assert!(w.repair_from(&start, &steer, 5, SoFar::default()).unwrap().is_none());
+        assert!(w
+            .repair_from(&start, &steer, 5, SoFar::default())
+            .unwrap()
+            .is_none());
     }
 
     /// The remainder as planned, from the planned pose: the judge accepts it as it is, and
@@ -703,7 +717,10 @@ mod tests {
         let left = w.max_stages - k;
         let rest = &p.report.schedule[k..];
         assert!(remainder_feasible(&w, &pose, rest, left, SoFar::default()).unwrap());
-        let r = w.repair_from(&pose, rest, left, SoFar::default()).unwrap().unwrap();
+        let r = w
+            .repair_from(&pose, rest, left, SoFar::default())
+            .unwrap()
+            .unwrap();
         assert!(r.feasible);
         assert!(r.toolface_offset_rad.abs() <= 1f64.to_radians());
         assert_eq!(r.schedule.len(), rest.len());

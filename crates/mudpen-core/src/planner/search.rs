@@ -170,8 +170,9 @@ struct Shape {
     build_share: f64,
     /// Drill between steers, m.
     spacing_m: f64,
-    /// A drill before the first drop, m (0: none): it takes the shape's steers out of the
-    /// bend window of the steers drilled before the start.
+    /// A drill before the first drop, m (0: none), or with no drops the tangent's shortest
+    /// length: it takes the shape's steers out of the bend window of the steers drilled
+    /// before the start.
     lead_m: f64,
 }
 
@@ -179,6 +180,7 @@ impl Shape {
     fn stage_count(&self) -> usize {
         let lead = usize::from(self.lead_m > 0.0);
         if self.drops == 0 {
+            // the lead is the tangent's own length
             1 + 2 * self.builds
         } else {
             lead + 2 * self.drops + 2 * self.builds
@@ -345,7 +347,7 @@ impl Ctx {
         let d = shape.spacing_m;
         let mut alive = true;
         'build: {
-            if shape.lead_m > 0.0 {
+            if shape.lead_m > 0.0 && shape.drops > 0 {
                 alive = self.push(
                     &mut pose,
                     BoreStage::Drill {
@@ -446,9 +448,8 @@ impl Ctx {
     fn solve(&self, shape: &Shape) -> Result<Vec<Shot>, StageError> {
         let w = &self.fast;
         let scale = (w.exit_m - self.start.position_m).norm().max(1.0);
-        // (a shape without drops starts its builds past the drilled steers' window)
         let lo = if shape.drops == 0 {
-            self.clear_m
+            shape.lead_m
         } else {
             shape.spacing_m
         };
@@ -633,8 +634,9 @@ pub(super) fn run(
                 } else {
                     &[1.0]
                 };
-                // behind a lead drill too, when drilled steers are within reach of the start
-                let leads: &[f64] = if drops > 0 && ctx.clear_m > 0.0 {
+                // behind a lead drill too (without drops: a tangent at least as long), when
+                // drilled steers are within reach of the start
+                let leads: &[f64] = if ctx.clear_m > 0.0 {
                     &[0.0, ctx.clear_m]
                 } else {
                     &[0.0]

@@ -13,6 +13,7 @@
 
 use super::super::*;
 use crate::bore::{BoreRun, Detail, SteerSpan};
+use std::f64::consts::PI;
 
 /// The whole bore: the drilled run followed by the remainder's run from its end, its stage
 /// records re-indexed and its stations after the junction appended.
@@ -34,36 +35,44 @@ fn bend_broken(w: &WreckSpec, schedule: &[BoreStage], run: &BoreRun) -> bool {
     assess(w, schedule, run).curvature_rad_m > (1.0 / w.min_bend_radius_m) * (1.0 + 1e-9)
 }
 
-/// The plan's steer ends with a drill next: the drilled history ends with a steer, and the
-/// remainder in hand starts with the drill that kept the next steer out of its window.
-fn junctions(w: &ValidWreckSpec, p: &Plan) -> Vec<(usize, BoreRun)> {
-    let sched = &p.report.schedule;
-    (1..sched.len() - 1)
-        .filter(|&k| {
-            matches!(sched[k - 1], BoreStage::Steer { .. })
-                && matches!(sched[k], BoreStage::Drill { .. })
-        })
-        .map(|k| (k, w.bore().run(&sched[..k], Detail::Stations).unwrap()))
-        .collect()
+/// Drilled histories that end with a steer: from the entry, a drill of `a` m then one steer at
+/// toolface `tf` (0: a build, π: a drop) with propulsion `f`.
+fn histories() -> Vec<Vec<BoreStage>> {
+    let mut out = Vec::new();
+    for a in [1.0, 4.0] {
+        for tf in [0.0, PI] {
+            for f in [2500.0, 3500.0] {
+                out.push(vec![
+                    BoreStage::Drill { length_m: a },
+                    BoreStage::Steer {
+                        toolface_rad: tf,
+                        propulsion_n: f,
+                    },
+                ]);
+            }
+        }
+    }
+    out
 }
 
-/// From an exact pose right after each drilled steer of the planned crossing (the pit wreck
-/// and the seabed-exit wreck), the search without the drilled history proposes remainders
-/// that the old judge (no drilled steers) accepts but that break the bend limit across the
-/// junction: the new judge refuses every one of them, and the remainder in hand (the plan's
-/// own rest) is still accepted by it. `plan_from` with the drilled steers then returns a
-/// feasible remainder whose whole bore, drilled history first, meets every constraint of
-/// [`assess`], the bend limit included.
+/// A seeded family of drilled histories ending with a steer (a drill, then a build or a
+/// drop, gentle or hard; the pit wreck and the seabed-exit wreck), re-planned from the exact
+/// pose at the steer's end:
+/// - (a) the search without the history proposes remainders that the old judge (no drilled
+///   steers) accepts and whose first steer breaks the bend limit across the junction (the
+///   whole bore fails [`assess`]); the new judge refuses every one of them;
+/// - (b) `plan_from` with the drilled steers returns, from each of those poses, a feasible
+///   remainder whose whole bore, drilled history first, meets every constraint of
+///   [`assess`], the bend limit included, and which the new judge accepts.
 #[test]
 fn a_replan_after_a_steer_keeps_the_bend_limit_across_the_junction() {
     let mut broken_before = 0;
     for spec in [tests::wreck(), tests::seabed_wreck()] {
         let w = ValidWreckSpec::new(spec).unwrap();
-        let p = w.plan().unwrap();
-        assert!(p.report.feasible, "{}", p.report.reason);
-        for (k, drilled) in junctions(&w, &p) {
+        for done in histories() {
+            let drilled = w.bore().run(&done, Detail::Stations).unwrap();
             let start = drilled.end;
-            let left = w.max_stages - k;
+            let left = w.max_stages - done.len();
             let steers: Vec<SteerSpan> = drilled.stages.iter().filter_map(SteerSpan::of).collect();
             let with = SoFar {
                 stations: &drilled.stations,
@@ -73,33 +82,29 @@ fn a_replan_after_a_steer_keeps_the_bend_limit_across_the_junction() {
                 stations: &drilled.stations,
                 steers: &[],
             };
-            // the remainder in hand is the plan's own rest: both judges accept it
-            let hand = &p.report.schedule[k..];
-            assert!(remainder_feasible(&w, &start, hand, left, with).unwrap());
-            assert!(remainder_feasible(&w, &start, hand, left, without).unwrap());
-
             let old = w.plan_from(&start, left, &[]).unwrap();
             let (whole_s, whole) = joined(&drilled, &old.report.run);
-            if old.report.feasible && bend_broken(&w, &whole_s, &whole) {
-                broken_before += 1;
-                let rest = &old.report.schedule;
-                assert!(
-                    remainder_feasible(&w, &start, rest, left, without).unwrap(),
-                    "after {k} stages: the old judge accepted it"
-                );
-                assert!(
-                    !remainder_feasible(&w, &start, rest, left, with).unwrap(),
-                    "after {k} stages: the new judge refuses it"
-                );
+            if !(old.report.feasible && bend_broken(&w, &whole_s, &whole)) {
+                continue;
             }
+            broken_before += 1;
+            let rest = &old.report.schedule;
+            assert!(
+                remainder_feasible(&w, &start, rest, left, without).unwrap(),
+                "after {done:?}: the old judge accepted it"
+            );
+            assert!(
+                !remainder_feasible(&w, &start, rest, left, with).unwrap(),
+                "after {done:?}: the new judge refuses it"
+            );
 
             let new = w.plan_from(&start, left, &steers).unwrap();
-            assert!(new.report.feasible, "after {k} stages: {}", new.report.reason);
+            assert!(new.report.feasible, "after {done:?}: {}", new.report.reason);
             let (whole_s, whole) = joined(&drilled, &new.report.run);
             let a = assess(&w, &whole_s, &whole);
             assert!(
                 a.feasible(),
-                "after {k} stages, the whole bore: {:?}",
+                "after {done:?}, the whole bore: {:?}",
                 a.violations
             );
             assert!(remainder_feasible(&w, &start, &new.report.schedule, left, with).unwrap());
@@ -123,7 +128,10 @@ fn the_junction_bend_measure_by_hand() {
         toolface_rad: 0.0,
         propulsion_n: 2500.0,
     };
-    let run = w.bore().run_from(&start, &[steer], Detail::StageEnds).unwrap();
+    let run = w
+        .bore()
+        .run_from(&start, &[steer], Detail::StageEnds)
+        .unwrap();
     let mut rec = run.stages[0].clone();
     rec.deflection_rad = 0.15;
     let md0 = rec.md_start_m;
@@ -139,10 +147,7 @@ fn the_junction_bend_measure_by_hand() {
     assert_eq!(k(&[span(md0 - 1.0, -0.2)]), (0.2 + 0.15) / 3.0);
     assert_eq!(k(&[span(md0 - 3.5, 0.2)]), 0.15 / 3.0);
     // two drilled steers of 0.4 rad between them: their own window is not counted
-    assert_eq!(
-        k(&[span(md0 - 4.0, 0.2), span(md0 - 3.6, 0.2)]),
-        0.15 / 3.0
-    );
+    assert_eq!(k(&[span(md0 - 4.0, 0.2), span(md0 - 3.6, 0.2)]), 0.15 / 3.0);
     assert_eq!(
         crate::bore::stage_bend_curvature(std::slice::from_ref(&rec), 3.0),
         k(&[])
