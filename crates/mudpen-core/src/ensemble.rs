@@ -619,6 +619,9 @@ impl SurveyedLoop {
 pub struct JobTrace {
     /// The outcome in the true seabed.
     pub outcome: BoreOutcome,
+    /// The constraints the bore as drilled violates, in words with their margins
+    /// ([`crate::planner::Assessment::violations`]); empty on success.
+    pub violations: Vec<String>,
     /// Re-plans whose (infeasible) answer was refused because the remainder in hand was
     /// still feasible from the estimated pose.
     pub kept_remainders: usize,
@@ -872,6 +875,7 @@ pub fn job_loop<F: FnMut() -> f64>(
             repairs,
             ..assess(truth, &stages, &run, replans)
         },
+        violations: crate::planner::assess(truth, &stages, &run).violations,
         kept_remainders: kept,
         factors,
         estimated_end: est,
