@@ -154,6 +154,24 @@ struct Target {
     round_var: f64,
 }
 
+impl Target {
+    /// The variance of the published number at relative model error `sigma`:
+    /// v = (σ p)² + δ²/12.
+    #[inline]
+    fn variance(&self, sigma: f64) -> f64 {
+        (sigma * self.paper).powi(2) + self.round_var
+    }
+
+    /// The record's term of ln L at model value `model`: −½ [r²/v + ln v], r = m − p. At most
+    /// −½ ln v, its value for an exact match.
+    #[inline]
+    fn term(&self, model: f64, sigma: f64) -> f64 {
+        let v = self.variance(sigma);
+        let r = model - self.paper;
+        -0.5 * (r * r / v + v.ln())
+    }
+}
+
 /// What [`Posterior::evaluate`] found.
 enum Evaluated {
     /// Every record's model value.
@@ -176,9 +194,10 @@ pub struct Posterior<'a> {
     /// fitted at the init constants first, so that a proposal that loses likelihood is found
     /// out after as few stages as possible. Any order gives the same values and the same chain.
     order: Vec<usize>,
-    /// The init constants, unit coordinates, and the model values there (`None` if they do
-    /// not simulate).
-    init: (Vec<f64>, Option<Vec<f64>>),
+    /// The init constants, unit coordinates.
+    init_unit: Vec<f64>,
+    /// The model values at the init constants (`None` if they do not simulate).
+    init_model: Option<Vec<f64>>,
     evaluations: AtomicU64,
     failures: AtomicU64,
     /// Evaluations stopped early: rejected before every case was simulated.
@@ -263,7 +282,8 @@ impl<'a> Posterior<'a> {
             order: (0..needed.len()).collect(),
             needed,
             spans,
-            init: (init_unit(config), None),
+            init_unit: init_unit(config),
+            init_model: None,
             evaluations: AtomicU64::new(0),
             failures: AtomicU64::new(0),
             stopped: AtomicU64::new(0),
@@ -272,11 +292,11 @@ impl<'a> Posterior<'a> {
         let values: Vec<f64> = cal
             .parameters
             .iter()
-            .zip(&post.init.0)
+            .zip(&post.init_unit)
             .map(|(p, &u)| p.value_at(u))
             .collect();
-        post.init.1 = post.model_values(&values);
-        if let Some(m) = &post.init.1 {
+        post.init_model = post.model_values(&values);
+        if let Some(m) = &post.init_model {
             // Σ ((m − p)/p)² of each case at the init constants; the stable sort keeps the
             // paper's order between equals.
             let misfit: Vec<f64> = post
@@ -323,11 +343,10 @@ impl<'a> Posterior<'a> {
             let Ok(cases) = paper_cases(&pc) else {
                 return Evaluated::Failed;
             };
-            let var = |t: &Target, sigma: f64| (sigma * t.paper).powi(2) + t.round_var;
             // The largest value the terms of the cases not yet simulated can reach.
             let (mut rest, scale): (f64, f64) = match bound {
                 Some((sigma, _)) => self.targets.iter().fold((0.0, 0.0), |(r, a), t| {
-                    let cap = -0.5 * var(t, sigma).ln();
+                    let cap = -0.5 * t.variance(sigma).ln();
                     (r + cap, a + cap.abs())
                 }),
                 None => (0.0, 0.0),
@@ -347,10 +366,8 @@ impl<'a> Posterior<'a> {
                         None => return Evaluated::Failed,
                     }
                     if let Some((sigma, _)) = bound {
-                        let v = var(t, sigma);
-                        let r = model[k] - t.paper;
-                        partial += -0.5 * (r * r / v + v.ln());
-                        rest -= -0.5 * v.ln();
+                        partial += t.term(model[k], sigma);
+                        rest -= -0.5 * t.variance(sigma).ln();
                     }
                 }
                 if let Some((_, floor)) = bound {
@@ -379,11 +396,7 @@ impl<'a> Posterior<'a> {
         self.targets
             .iter()
             .zip(model)
-            .map(|(t, &m)| {
-                let v = (sigma * t.paper).powi(2) + t.round_var;
-                let r = m - t.paper;
-                -0.5 * (r * r / v + v.ln())
-            })
+            .map(|(t, &m)| t.term(m, sigma))
             .sum()
     }
 
@@ -445,9 +458,9 @@ impl<'a> Posterior<'a> {
     /// simulate is redrawn (at most 100 times).
     fn start_points(&self) -> Result<Vec<Vec<f64>>, PosteriorError> {
         let cfg = self.config;
-        let init = self.init.0.clone();
+        let init = self.init_unit.clone();
         let sigma_u = {
-            let rms = self.init.1.as_ref().map_or(0.05, |m| {
+            let rms = self.init_model.as_ref().map_or(0.05, |m| {
                 let s: f64 = self
                     .targets
                     .iter()
