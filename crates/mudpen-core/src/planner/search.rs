@@ -204,6 +204,27 @@ struct Ctx {
     /// The MD after the start that clears their window, m (0 when `drilled` is empty): a
     /// steer starting further on shares no window with them.
     clear_m: f64,
+    /// The steers simulated so far, by the bits of their start pose, toolface and propulsion:
+    /// the shots of one shape, and shapes alike, share their first steers.
+    steers: Mutex<HashMap<SteerKey, BoreRun>>,
+}
+
+/// The bits of a steer's start pose (MD, position, attitude), toolface and propulsion.
+type SteerKey = [u64; 15];
+
+/// The memo key of a steer at toolface `tf` and propulsion `f` from `pose`.
+fn steer_key(pose: &BitPose, tf: f64, f: f64) -> SteerKey {
+    let mut k = [0u64; 15];
+    k[0] = pose.md_m.to_bits();
+    for i in 0..3 {
+        k[1 + i] = pose.position_m[i].to_bits();
+    }
+    for (i, x) in pose.attitude.matrix().iter().enumerate() {
+        k[4 + i] = x.to_bits();
+    }
+    k[13] = tf.to_bits();
+    k[14] = f.to_bits();
+    k
 }
 
 /// A simulated shot.
@@ -215,6 +236,36 @@ struct Shot {
 }
 
 impl Ctx {
+    /// The search's context for `judge` (its bore `judge_bore`, validated) from `start`, after
+    /// the steers `drilled` (MD order).
+    fn new(
+        judge: &WreckSpec,
+        judge_bore: &ValidBoreSpec,
+        start: &BitPose,
+        drilled: &[SteerSpan],
+    ) -> Self {
+        let (fast, fast_bore) = search_spec(judge, judge_bore);
+        // only the drilled steers that a steer from the start on can share a window with
+        let drilled: Vec<SteerSpan> = drilled
+            .iter()
+            .copied()
+            .filter(|s| start.md_m - s.md_end_m <= judge.bend_window_m)
+            .collect();
+        let clear_m = drilled.last().map_or(0.0, |s| {
+            (s.md_end_m + judge.bend_window_m - start.md_m).max(0.0) + LEAD_MARGIN_M
+        });
+        Ctx {
+            table: ResponseTable::new(&fast, &fast_bore),
+            fast,
+            fast_bore,
+            start: *start,
+            kmax: 1.0 / judge.min_bend_radius_m,
+            drilled,
+            clear_m,
+            steers: Mutex::new(HashMap::new()),
+        }
+    }
+
     /// Appends `stage` to the shot being built; returns false once the bore has surfaced.
     fn push(
         &self,
@@ -302,9 +353,7 @@ impl Ctx {
                 toolface_rad: tf,
                 propulsion_n: f,
             };
-            let r = self
-                .fast_bore
-                .run_derived(pose, &[stage], Detail::StageEnds)?;
+            let r = self.steer_run(pose, stage, tf, f)?;
             let theta = r.stages[0].deflection_rad;
             let over = theta > cap && f > lo;
             one = Some((stage, r));
@@ -321,6 +370,29 @@ impl Ctx {
         let (stage, r) = one.expect("at least one attempt");
         self.append(pose, stage, r, schedule, run);
         Ok(run.surfaced.is_none())
+    }
+
+    /// The steer `stage` (toolface `tf`, propulsion `f`) simulated from `pose`, or its run
+    /// from [`Self::steers`] when simulated before: the same bits either way.
+    fn steer_run(
+        &self,
+        pose: &BitPose,
+        stage: BoreStage,
+        tf: f64,
+        f: f64,
+    ) -> Result<BoreRun, StageError> {
+        let key = steer_key(pose, tf, f);
+        if let Some(r) = self.steers.lock().expect("steer memo lock").get(&key) {
+            return Ok(r.clone());
+        }
+        let r = self
+            .fast_bore
+            .run_derived(pose, &[stage], Detail::StageEnds)?;
+        self.steers
+            .lock()
+            .expect("steer memo lock")
+            .insert(key, r.clone());
+        Ok(r)
     }
 
     /// Simulates `shape` with tangent `l1` and toolface offset `delta`.
@@ -593,25 +665,7 @@ pub(super) fn run(
     start: &BitPose,
     drilled: &[SteerSpan],
 ) -> Result<Plan, StageError> {
-    let (fast, fast_bore) = search_spec(judge, judge_bore);
-    // only the drilled steers that a steer from the start on can share a window with
-    let drilled: Vec<SteerSpan> = drilled
-        .iter()
-        .copied()
-        .filter(|s| start.md_m - s.md_end_m <= judge.bend_window_m)
-        .collect();
-    let clear_m = drilled.last().map_or(0.0, |s| {
-        (s.md_end_m + judge.bend_window_m - start.md_m).max(0.0) + LEAD_MARGIN_M
-    });
-    let ctx = Ctx {
-        table: ResponseTable::new(&fast, &fast_bore),
-        fast,
-        fast_bore,
-        start: *start,
-        kmax: 1.0 / judge.min_bend_radius_m,
-        drilled,
-        clear_m,
-    };
+    let ctx = Ctx::new(judge, judge_bore, start, drilled);
     let w = &ctx.fast;
     let max_depth = w.search_max_depth_m();
     let capacity = ctx.table.capacity(max_depth)?;
@@ -833,4 +887,64 @@ pub(crate) fn halved_step<S, E>(
         dd *= 0.5;
     }
     Ok(None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Rotation3;
+
+    /// The steer memo answers only a steer simulated from the same pose, toolface and
+    /// propulsion: a pose, toolface or propulsion changed in any one component (by a bit, or
+    /// by a sign) is simulated afresh, and every answer is the fresh simulation's, to the bit.
+    #[test]
+    fn the_steer_memo_answers_only_the_same_steer() {
+        let w = super::super::tests::wreck();
+        let bore = ValidBoreSpec::new(w.bore.clone()).unwrap();
+        let start = bore.entry_pose();
+        let ctx = Ctx::new(&w, &bore, &start, &[]);
+        let bump = |x: f64| f64::from_bits(x.to_bits() + 1);
+        let mut poses = vec![start];
+        let mut p = start;
+        p.md_m = bump(p.md_m);
+        poses.push(p);
+        for i in 0..3 {
+            let mut p = start;
+            p.position_m[i] += 0.1;
+            poses.push(p);
+        }
+        let tilt = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.05);
+        poses.push(BitPose {
+            attitude: tilt * start.attitude,
+            ..start
+        });
+        let roll = Rotation3::from_axis_angle(&Vector3::x_axis(), 0.3);
+        poses.push(BitPose {
+            attitude: start.attitude * roll,
+            ..start
+        });
+        let mut seen = 0;
+        for _pass in 0..2 {
+            for pose in &poses {
+                for tf in [PI, PI - 0.2, 0.0] {
+                    for f in [1500.0, 2500.0] {
+                        let stage = BoreStage::Steer {
+                            toolface_rad: tf,
+                            propulsion_n: f,
+                        };
+                        let memo = ctx.steer_run(pose, stage, tf, f).unwrap();
+                        let fresh = ctx
+                            .fast_bore
+                            .run_derived(pose, &[stage], Detail::StageEnds)
+                            .unwrap();
+                        assert_eq!(memo, fresh, "pose {pose:?}, toolface {tf}, {f} N");
+                        seen += 1;
+                    }
+                }
+            }
+        }
+        let held = ctx.steers.lock().unwrap().len();
+        assert_eq!(held, poses.len() * 6, "one entry per distinct steer");
+        assert_eq!(seen, 2 * held);
+    }
 }
