@@ -246,6 +246,14 @@ enum Command {
         /// stages.
         #[arg(long)]
         no_learning: bool,
+        /// Aim the rest's exit within this share of the exit tolerance, in (0, 1]; when
+        /// nothing meets it, the tolerance itself decides.
+        #[arg(long, default_value_t = 0.6)]
+        exit_tolerance_share: f64,
+        /// Keep the rest's bend windows within this share of the bend limit's curvature, in
+        /// (0, 1]; when nothing meets it, the limit itself decides.
+        #[arg(long, default_value_t = 0.9)]
+        bend_curvature_share: f64,
     },
     /// Replay a schedule through the simulator (no search).
     ///
@@ -363,6 +371,8 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             out,
             no_plots,
             no_learning,
+            exit_tolerance_share,
+            bend_curvature_share,
         } => c::replan::replan(
             wreck,
             done,
@@ -371,6 +381,10 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             out,
             no_plots,
             no_learning,
+            mudpen_core::planner::PlanMargins {
+                exit_tolerance_share,
+                bend_curvature_share,
+            },
             o,
         ),
         Command::Plan {

@@ -51,11 +51,13 @@ use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{
     run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan,
 };
-use mudpen_core::ensemble::{choose_remainder, estimated_pose, Z95};
+use mudpen_core::ensemble::{
+    choose_remainder, estimated_pose, within_constraints, MARGIN_SEARCH_BUDGET, Z95,
+};
 use mudpen_core::learning::{fit, scaled_layers, LearningOptions, Observation, SoilFactors};
 use mudpen_core::mwd::{estimate, PoseEstimate, SurveyTool};
 use mudpen_core::planner::{
-    as_drilled, remainder_feasible, BoreReport, SoFar, ValidWreckSpec, WreckSpec,
+    as_drilled, remainder_feasible, BoreReport, PlanMargins, SoFar, ValidWreckSpec, WreckSpec,
 };
 use mudpen_core::survey::{self, dogleg_rad, minimum_curvature, Position, Station};
 use serde::Serialize;
@@ -72,6 +74,9 @@ pub struct ReplanOptions {
     pub tool: SurveyTool,
     /// Update the seabed from the executed steer stages (`None`: plan on the nominal one).
     pub learning: Option<LearningOptions>,
+    /// How far inside the true constraints the re-plan aims (those of the ensemble's
+    /// closed loop by default).
+    pub margins: PlanMargins,
 }
 
 impl Default for ReplanOptions {
@@ -80,6 +85,7 @@ impl Default for ReplanOptions {
             plots: true,
             tool: SurveyTool::default(),
             learning: Some(LearningOptions::default()),
+            margins: PlanMargins::default(),
         }
     }
 }
@@ -373,6 +379,9 @@ pub struct PoseJson {
     pub survey_tool: serde_json::Value,
     /// Whether the seabed was updated from the executed stages.
     pub learning: bool,
+    /// The margins the rest was planned within (the shares of the exit tolerance and of the
+    /// bend limit's curvature).
+    pub margins: serde_json::Value,
     /// The seabed the rest was planned on.
     pub seabed: Vec<LayerJson>,
     /// Whether the re-planned remainder meets every constraint.
@@ -438,6 +447,7 @@ pub fn replan_command(
     opts: &ReplanOptions,
 ) -> Result<ReplanReport> {
     opts.tool.validate("survey_tool")?;
+    opts.margins.validate("margins")?;
     let w = load_wreck(wreck_toml).with_context(|| wreck_toml.display().to_string())?;
     let done = load_schedule(done_csv)?;
     let in_hand = remainder_csv.map(load_schedule).transpose()?;
@@ -504,14 +514,25 @@ pub fn replan_command(
         stations: &so_far,
         steers: &steers,
     };
+    let tight = view.tightened(&opts.margins);
     let (rest, candidates, remainder_in_hand) = match in_hand {
         None => {
-            let p = view
-                .plan_from(&start, left, &steers)
+            let budget = (!opts.margins.is_none()).then_some(MARGIN_SEARCH_BUDGET);
+            let p = tight
+                .plan_from_within(&start, left, &steers, budget)
                 .context("re-planning the rest of the job")?;
-            (p.report, p.candidates, None)
+            if p.report.feasible || opts.margins.is_none() {
+                (p.report, p.candidates, None)
+            } else {
+                // nothing meets the margins: the true constraints decide
+                let q = view
+                    .plan_from(&start, left, &steers)
+                    .context("re-planning the rest of the job")?;
+                let n = p.candidates + q.candidates;
+                (if q.report.feasible { q } else { p }.report, n, None)
+            }
         }
-        Some(hand) => keep_repair_or_search(&view, &start, hand, left, whole)
+        Some(hand) => keep_repair_or_search(&view, &tight, &start, hand, left, whole)
             .context("re-planning the rest of the job")?,
     };
     let next_command = command_line(
@@ -570,6 +591,10 @@ pub fn replan_command(
             "md_sd_m": opts.tool.md_sd_m,
         }),
         learning: opts.learning.is_some(),
+        margins: serde_json::json!({
+            "exit_tolerance_share": opts.margins.exit_tolerance_share,
+            "bend_curvature_share": opts.margins.bend_curvature_share,
+        }),
         seabed,
         feasible: rest.feasible,
         remainder_in_hand,
@@ -600,12 +625,16 @@ pub fn drilled_steer(o: &Observation) -> SteerSpan {
 }
 
 /// The remainder in hand `hand` kept if the judge still accepts it from `start` (on the
-/// whole bore drilled so far, `so_far`), else repaired, else re-planned by the full search, whose
-/// answer replaces it by [`choose_remainder`]'s rule. Returns the remainder measured from
-/// `start` (its `feasible` is the judge's verdict on the whole bore), the candidates
-/// simulated, and which of "kept", "repaired" and "searched" it was.
+/// whole bore drilled so far, `so_far`) within the margins (`tight`, the view `view`
+/// tightened), else repaired within them, else re-planned by the full search within them,
+/// whose answer replaces it by [`choose_remainder`]'s rule; when nothing meets the margins,
+/// the true constraints decide ([`within_constraints`]), as in the ensemble's closed loop.
+/// Returns the remainder measured from `start` (its `feasible` is the judge's verdict on
+/// the whole bore, on the true constraints), the candidates simulated, and which of "kept",
+/// "repaired" and "searched" it was.
 pub fn keep_repair_or_search(
     view: &ValidWreckSpec,
+    tight: &ValidWreckSpec,
     start: &mudpen_core::bore::BitPose,
     hand: Vec<BoreStage>,
     left: usize,
@@ -622,19 +651,31 @@ pub fn keep_repair_or_search(
         r.feasible = feasible;
         Ok(r)
     };
-    if remainder_feasible(view, start, &hand, left, so_far)? {
+    if remainder_feasible(tight, start, &hand, left, so_far)? {
         return Ok((measured(hand, true)?, 0, Some("kept")));
     }
-    if let Some(r) = view.repair_from(start, &hand, left, so_far)? {
+    let mut repaired = None;
+    if let Some(r) = tight.repair_from(start, &hand, left, so_far)? {
         if r.feasible {
             let shots = r.shots;
             let mut report = BoreReport::assess_after(&judge, r.schedule, r.run, so_far.steers);
             report.feasible = true;
             return Ok((report, shots, Some("repaired")));
         }
+        repaired = Some(r.schedule);
     }
-    let p = view.plan_from(start, left, so_far.steers)?;
-    let (next, _) = choose_remainder(view, start, hand, &p, left, so_far)?;
+    let within = view.spec() != tight.spec();
+    let p = tight.plan_from_within(
+        start,
+        left,
+        so_far.steers,
+        within.then_some(MARGIN_SEARCH_BUDGET),
+    )?;
+    let (next, _) = if p.report.feasible || !within {
+        choose_remainder(tight, start, hand, &p, left, so_far)?
+    } else {
+        within_constraints(view, start, hand, repaired, &p, left, so_far)?
+    };
     let feasible = remainder_feasible(view, start, &next, left, so_far)?;
     Ok((measured(next, feasible)?, p.candidates, Some("searched")))
 }

@@ -590,6 +590,23 @@ fn rejected_files_name_the_key_path() {
             "replan = \"every_stage\"\nrepair = true\n[ensemble.closed_loop.survey_tool]\n",
             "ensemble.closed_loop.repair",
         ),
+        // the margins are the surveyed loop's re-plans', each a share in (0, 1]
+        (
+            "[ensemble.closed_loop.margins]\nexit_tolerance_share = 0.5\n",
+            "ensemble.closed_loop.margins",
+        ),
+        (
+            "[ensemble.closed_loop.survey_tool]\n[ensemble.closed_loop.margins]\nexit_tolerance_share = 1.5\n",
+            "ensemble.closed_loop.margins.exit_tolerance_share",
+        ),
+        (
+            "[ensemble.closed_loop.survey_tool]\n[ensemble.closed_loop.margins]\nbend_curvature_share = 0.0\n",
+            "ensemble.closed_loop.margins.bend_curvature_share",
+        ),
+        (
+            "[ensemble.closed_loop.survey_tool]\n[ensemble.closed_loop.margins]\nbend_share = 0.9\n",
+            "ensemble.closed_loop.margins.bend_share",
+        ),
     ] {
         let e = parse_ensemble_in(
             &format!(

@@ -228,6 +228,43 @@ fn the_shipped_job_in_progress_gives_its_next_stage() {
     ] {
         assert!(out.join(f).exists(), "{f}");
     }
+    // planned within the closed loop's default margins, and says so
+    assert_eq!(pose["margins"]["exit_tolerance_share"], 0.6);
+    assert_eq!(pose["margins"]["bend_curvature_share"], 0.9);
+}
+
+/// A margin outside (0, 1] is refused with exit code 2, naming the share and its value, and
+/// nothing is written.
+#[test]
+fn a_margin_outside_zero_to_one_exits_2() {
+    let d = repo("examples/job-in-progress");
+    let dir = tempfile::tempdir().unwrap();
+    for (flag, value) in [
+        ("--exit-tolerance-share", "1.5"),
+        ("--exit-tolerance-share", "0"),
+        ("--bend-curvature-share", "-0.2"),
+        ("--bend-curvature-share", "NaN"),
+    ] {
+        let out = dir.path().join("out");
+        let given = format!("{flag}={value}");
+        let o = run(&[
+            "replan",
+            d.join("wreck.toml").to_str().unwrap(),
+            "--done",
+            d.join("done.csv").to_str().unwrap(),
+            "--survey",
+            d.join("survey.csv").to_str().unwrap(),
+            &given,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        let key = flag.trim_start_matches("--").replace('-', "_");
+        assert!(err.contains(&key), "{flag} {value}: {err}");
+        assert!(err.contains("(0, 1]"), "{flag} {value}: {err}");
+        assert!(!out.exists(), "{flag} {value}: nothing written");
+    }
 }
 
 /// The surveyed closed loop, with learning and the oracle, gives the same `samples.csv` and
@@ -359,6 +396,12 @@ fn a_remainder_in_hand_is_kept_or_repaired_and_replays() {
             remainder.to_str().unwrap(),
             "--no-plots",
             "--no-learning",
+            // the keep and the repair at the constraints themselves: the plan's remainder
+            // aims its steers at 97 % of the bend budget, outside the default margins
+            "--exit-tolerance-share",
+            "1",
+            "--bend-curvature-share",
+            "1",
             "--out",
             out.to_str().unwrap(),
         ]);

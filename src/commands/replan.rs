@@ -16,6 +16,7 @@ pub fn replan(
     out: PathBuf,
     no_plots: bool,
     no_learning: bool,
+    margins: mudpen_core::planner::PlanMargins,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
     let r = crate::replan::replan_command(
@@ -27,6 +28,7 @@ pub fn replan(
         &crate::replan::ReplanOptions {
             plots: !no_plots,
             learning: (!no_learning).then(Default::default),
+            margins,
             ..Default::default()
         },
     )?;

@@ -62,7 +62,7 @@ use mudpen_core::ensemble::{
 use mudpen_core::learning::LearningOptions;
 use mudpen_core::mwd::SurveyTool;
 use mudpen_core::params::{BitConstants, NUMERIC_KEYS};
-use mudpen_core::planner::{ValidWreckSpec, WreckSpec};
+use mudpen_core::planner::{PlanMargins, ValidWreckSpec, WreckSpec};
 use mudpen_core::soil::Layer;
 use mudpen_core::stage::{stage_summary, StageSpec};
 use rand::{RngCore, SeedableRng};

@@ -183,6 +183,12 @@ impl PreparedEnsemble {
                         })),
                         "oracle": j.oracle,
                         "repair": j.surveyed.repair,
+                        "margins": {
+                            "exit_tolerance_share": j.surveyed.margins.exit_tolerance_share,
+                            "bend_curvature_share": j.surveyed.margins.bend_curvature_share,
+                            "search_budget_candidates": (!j.surveyed.margins.is_none())
+                                .then_some(mudpen_core::ensemble::MARGIN_SEARCH_BUDGET),
+                        },
                     }),
                 );
             }

@@ -349,6 +349,7 @@ pub(crate) fn job_loop_of(
             ("oracle", c.oracle == Some(true)),
             ("replan", c.replan.is_some()),
             ("repair", c.repair.is_some()),
+            ("margins", c.margins.is_some()),
         ] {
             if given {
                 return Err(ScenarioError::Conflict {
@@ -413,12 +414,18 @@ pub(crate) fn job_loop_of(
                     .into(),
         });
     }
+    let dm = PlanMargins::default();
+    let margins = c.margins.as_ref().map_or(dm, |m| PlanMargins {
+        exit_tolerance_share: m.exit_tolerance_share.unwrap_or(dm.exit_tolerance_share),
+        bend_curvature_share: m.bend_curvature_share.unwrap_or(dm.bend_curvature_share),
+    });
     let surveyed = SurveyedLoop {
         tool,
         learning,
         search: cl.search,
         replan_only_when_infeasible,
         repair: replan_only_when_infeasible && c.repair != Some(false),
+        margins,
     };
     surveyed.validate(p)?;
     Ok(Some(JobLoop {

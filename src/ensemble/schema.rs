@@ -171,6 +171,20 @@ pub struct ClosedLoopToml {
     /// check (its stages kept, the tangent, a toolface offset and the final drill re-solved)
     /// before calling the full search. Default true; false calls the search at once.
     pub repair: Option<bool>,
+    /// `[ensemble.closed_loop.margins]`: how far inside the true constraints the surveyed
+    /// loop's re-plans aim.
+    pub margins: Option<MarginsToml>,
+}
+
+/// `[ensemble.closed_loop.margins]` (`mudpen_core::planner::PlanMargins`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarginsToml {
+    /// Share of the exit tolerance a re-plan aims within, in (0, 1]. Default 0.6.
+    pub exit_tolerance_share: Option<f64>,
+    /// Share of the bend limit's curvature a re-plan's bend windows stay within, in (0, 1].
+    /// Default 0.9.
+    pub bend_curvature_share: Option<f64>,
 }
 
 /// `[ensemble.closed_loop.survey_tool]` (`mudpen_core::mwd::SurveyTool`).

@@ -35,7 +35,7 @@ use crate::key::{ParamKey, SoilProperty};
 use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
 use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
 use crate::params::BitConstants;
-use crate::planner::{SearchOptions, SoFar, ValidWreckSpec, WreckSpec};
+use crate::planner::{PlanMargins, SearchOptions, SoFar, ValidWreckSpec, WreckSpec};
 use crate::soil::Layer;
 use crate::survey::{dogleg_rad, Station};
 
@@ -604,13 +604,18 @@ pub struct SurveyedLoop {
     /// offset and the final drill re-solved), and the full search runs only when the judge
     /// refuses the repair. `false`: the full search at once.
     pub repair: bool,
+    /// The margins the re-plans keep inside the true constraints (the keep check, the
+    /// repair and the search all judge with them); [`PlanMargins::NONE`] plans to the
+    /// constraints themselves.
+    pub margins: PlanMargins,
 }
 
 impl SurveyedLoop {
     /// Checks the ranges; names use the `[ensemble.closed_loop]` keys under `prefix`.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         self.tool.validate(&format!("{prefix}.survey_tool"))?;
-        self.learning.validate(&format!("{prefix}.learning"))
+        self.learning.validate(&format!("{prefix}.learning"))?;
+        self.margins.validate(&format!("{prefix}.margins"))
     }
 }
 
@@ -677,6 +682,48 @@ pub fn choose_remainder(
     Ok((replanned.report.schedule.clone(), false))
 }
 
+/// How many candidate schedules a re-plan's search within the margins simulates before it
+/// gives up ([`ValidWreckSpec::plan_from_within`]). On `examples/ensemble-bore.toml` 99 % of
+/// the searches that found a remainder within the margins found it in fewer than 2 500,
+/// while those that found none spent 2 000 - 13 000 (median 4 500) before saying so.
+pub const MARGIN_SEARCH_BUDGET: usize = 3000;
+
+/// `schedule` without its drills shorter than a millimetre: a planned tangent of zero length
+/// is no stage on the job, and drilling it would spend the budget on nothing.
+fn without_empty_drills(mut schedule: Vec<BoreStage>) -> Vec<BoreStage> {
+    schedule.retain(|s| !matches!(s, BoreStage::Drill { length_m } if *length_m < 1e-3));
+    schedule
+}
+
+/// The rule for a re-plan's answer when nothing met the margins ([`SurveyedLoop::margins`]):
+/// judged on the true constraints (`view`), the re-plan if it meets them, else the repair
+/// (`repaired`, if one was tried), else the remainder in hand; when none does, the re-plan's
+/// best attempt, unless it is empty. Returns the new remainder and whether the re-plan's
+/// answer was refused.
+pub fn within_constraints(
+    view: &ValidWreckSpec,
+    start: &BitPose,
+    remainder: Vec<BoreStage>,
+    repaired: Option<Vec<BoreStage>>,
+    replanned: &crate::planner::Plan,
+    stages_left: usize,
+    so_far: SoFar<'_>,
+) -> Result<(Vec<BoreStage>, bool), StageError> {
+    let planned = &replanned.report.schedule;
+    if remainder_feasible(view, start, planned, stages_left, so_far)? {
+        return Ok((planned.clone(), false));
+    }
+    for other in repaired.into_iter().chain([remainder.clone()]) {
+        if remainder_feasible(view, start, &other, stages_left, so_far)? {
+            return Ok((other, true));
+        }
+    }
+    if planned.is_empty() {
+        return Ok((remainder, true));
+    }
+    Ok((planned.clone(), false))
+}
+
 /// The oracle bound of a sampled seabed: the job planned knowing `truth` ([`crate::planner::plan`] with the
 /// search `search`), drilled open loop in `truth`. Its success is whether a feasible plan
 /// exists there at all (as far as the planner finds): no policy that learns the seabed can
@@ -712,6 +759,11 @@ pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutc
 ///    [`SurveyedLoop::replan_only_when_infeasible`], the planner is called only when the
 ///    remainder in hand fails the check from the new estimate.
 ///
+/// The check, the repair and the search judge within the margins
+/// ([`SurveyedLoop::margins`], [`ValidWreckSpec::tightened`]); the search within them gives
+/// up after [`MARGIN_SEARCH_BUDGET`] candidates. When nothing meets the margins, the true
+/// constraints decide ([`within_constraints`]). The sample is judged on the true ones.
+///
 /// The true bore goes on from the true pose. The job ends when the schedule is exhausted or
 /// the stage budget (`nominal.max_stages`) is spent. `standard_normal` supplies the survey
 /// noise (three deviates per station, [`crate::mwd::measure`]).
@@ -730,6 +782,8 @@ pub fn job_loop<F: FnMut() -> f64>(
         search: cfg.search,
         ..nominal.clone()
     })?;
+    // the re-plans' own view: the same seabed within the margins
+    let mut tight = view.tightened(&cfg.margins);
     let budget = nominal.max_stages;
     let truth_bore = truth.bore();
     let mut pose = truth_bore.entry_pose();
@@ -807,6 +861,7 @@ pub fn job_loop<F: FnMut() -> f64>(
             let mut learned = view.into_inner();
             learned.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
             view = ValidWreckSpec::new(learned)?;
+            tight = view.tightened(&cfg.margins);
             factors = Some(f);
         }
         if !remaining.is_empty() && done < budget {
@@ -835,34 +890,40 @@ pub fn job_loop<F: FnMut() -> f64>(
                 stations: &so_far,
                 steers: &steers,
             };
+            let mut repaired = None;
             if cfg.replan_only_when_infeasible {
-                if remainder_feasible(&view, &est_pose, &remaining, left, so_far)? {
+                if remainder_feasible(&tight, &est_pose, &remaining, left, so_far)? {
                     continue;
                 }
                 if cfg.repair {
                     // repair before search: only a repair the judge accepts replaces the
                     // remainder (an infeasible one is no answer)
-                    if let Some(r) = view.repair_from(&est_pose, &remaining, left, so_far)? {
+                    if let Some(r) = tight.repair_from(&est_pose, &remaining, left, so_far)? {
                         if r.feasible {
                             replans += 1;
                             repairs += 1;
-                            remaining = r.schedule;
-                            remaining.retain(
-                                |s| !matches!(s, BoreStage::Drill { length_m } if *length_m < 1e-3),
-                            );
+                            remaining = without_empty_drills(r.schedule);
                             continue;
                         }
+                        repaired = Some(r.schedule);
                     }
                 }
             }
-            let p = view.plan_from(&est_pose, left, &steers)?;
+            // within the margins, on a budget: a search that finds them out of reach gives
+            // up, and the true constraints decide
+            let budget = (!cfg.margins.is_none()).then_some(MARGIN_SEARCH_BUDGET);
+            let p = tight.plan_from_within(&est_pose, left, &steers, budget)?;
             replans += 1;
-            let (mut next, refused) =
-                choose_remainder(&view, &est_pose, remaining, &p, left, so_far)?;
+            let (next, refused) = if p.report.feasible || cfg.margins.is_none() {
+                choose_remainder(&tight, &est_pose, remaining, &p, left, so_far)?
+            } else {
+                // nothing meets the margins: the true constraints decide, among the re-plan,
+                // the repair and the remainder in hand
+                within_constraints(&view, &est_pose, remaining, repaired, &p, left, so_far)?
+            };
             // a planned tangent of zero length is no stage on the job; drilling it would
             // spend the budget on nothing (and, re-planned after every stage, forever)
-            next.retain(|s| !matches!(s, BoreStage::Drill { length_m } if *length_m < 1e-3));
-            remaining = next;
+            remaining = without_empty_drills(next);
             kept += usize::from(refused);
         }
     }

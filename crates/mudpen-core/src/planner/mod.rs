@@ -302,6 +302,72 @@ impl Default for SearchOptions {
     }
 }
 
+/// Margins a re-plan on the job keeps inside the true constraints: the seabed the planner
+/// sees is uncertain and the drilled steers are known only through the survey, so a
+/// remainder planned to the very edge of a constraint breaks it about half the time.
+///
+/// A re-plan is planned and judged on the wreck [`Self::apply`] tightens: the exit within
+/// `exit_tolerance_share` of the exit tolerance, and every bend window within
+/// `bend_curvature_share` of the limit's curvature (1 / minimum bend radius). When nothing
+/// meets the tightened wreck, the true constraints decide (see
+/// [`crate::ensemble::job_loop`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanMargins {
+    /// Share of the exit tolerance a re-plan aims within, in (0, 1].
+    pub exit_tolerance_share: f64,
+    /// Share of the bend limit's curvature a re-plan's bend windows stay within, in (0, 1].
+    pub bend_curvature_share: f64,
+}
+
+impl PlanMargins {
+    /// No margins: the re-plans meet the true constraints only.
+    pub const NONE: Self = Self {
+        exit_tolerance_share: 1.0,
+        bend_curvature_share: 1.0,
+    };
+
+    /// Checks that both shares lie in (0, 1]; names use `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        for (key, v) in [
+            ("exit_tolerance_share", self.exit_tolerance_share),
+            ("bend_curvature_share", self.bend_curvature_share),
+        ] {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(ParamError::new(
+                    format!("{prefix}.{key}"),
+                    v,
+                    "a share in (0, 1]",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether these are [`Self::NONE`].
+    pub fn is_none(&self) -> bool {
+        *self == Self::NONE
+    }
+
+    /// `w` with its exit tolerance and bend limit tightened by the margins.
+    pub fn apply(&self, w: &WreckSpec) -> WreckSpec {
+        WreckSpec {
+            exit_tolerance_m: w.exit_tolerance_m * self.exit_tolerance_share,
+            min_bend_radius_m: w.min_bend_radius_m / self.bend_curvature_share,
+            ..w.clone()
+        }
+    }
+}
+
+impl Default for PlanMargins {
+    /// The exit within 60 % of its tolerance, the bend windows within 90 % of the limit.
+    fn default() -> Self {
+        Self {
+            exit_tolerance_share: 0.6,
+            bend_curvature_share: 0.9,
+        }
+    }
+}
+
 impl WreckSpec {
     /// The deepest TVD the search explores, m (see [`SearchOptions::max_depth_m`]).
     pub fn search_max_depth_m(&self) -> f64 {
@@ -770,6 +836,15 @@ impl ValidWreckSpec {
         &self.bore
     }
 
+    /// The job with its constraints tightened by `margins` ([`PlanMargins::apply`]; valid
+    /// margins, [`PlanMargins::validate`], keep it valid).
+    pub fn tightened(&self, margins: &PlanMargins) -> Self {
+        Self {
+            spec: margins.apply(&self.spec),
+            bore: self.bore.clone(),
+        }
+    }
+
     /// The job, for changing and validating again.
     pub fn into_inner(self) -> WreckSpec {
         self.spec
@@ -792,11 +867,25 @@ impl ValidWreckSpec {
         max_stages: usize,
         drilled: &[SteerSpan],
     ) -> Result<Plan, StageError> {
+        self.plan_from_within(start, max_stages, drilled, None)
+    }
+
+    /// [`Self::plan_from`], giving up once `budget` candidate schedules have been simulated
+    /// without a feasible one (`None`: no limit). The search still finishes the stage count
+    /// it is at, so the answer does not depend on the thread count; a plan given up on is
+    /// infeasible, with the best attempt so far.
+    pub fn plan_from_within(
+        &self,
+        start: &BitPose,
+        max_stages: usize,
+        drilled: &[SteerSpan],
+        budget: Option<usize>,
+    ) -> Result<Plan, StageError> {
         let judge = WreckSpec {
             max_stages,
             ..self.spec.clone()
         };
-        search::run(&judge, &self.bore, start, drilled)
+        search::run(&judge, &self.bore, start, drilled, budget)
     }
 
     /// Simulates `schedule` with dense stations and assesses it ([`BoreReport::assess`]).

@@ -658,12 +658,14 @@ fn infeasible_score(w: &WreckSpec, a: &Assessment, kmax: f64) -> (u8, f64) {
 
 /// The search (see the module doc of [`super`]): `judge` is the wreck with the stage budget
 /// of this plan, `judge_bore` its bore, validated, and `drilled` the steers drilled before
-/// `start` (MD order; empty from the entry).
+/// `start` (MD order; empty from the entry); with a `budget`, it gives up after the stage
+/// count at which that many candidates have been simulated without a feasible one.
 pub(super) fn run(
     judge: &WreckSpec,
     judge_bore: &ValidBoreSpec,
     start: &BitPose,
     drilled: &[SteerSpan],
+    budget: Option<usize>,
 ) -> Result<Plan, StageError> {
     let ctx = Ctx::new(judge, judge_bore, start, drilled);
     let w = &ctx.fast;
@@ -726,6 +728,7 @@ pub(super) fn run(
     let mut candidates = 0;
     let mut best_any: Option<((u8, f64), Vec<BoreStage>)> = None;
     let mut chosen: Option<BoreReport> = None;
+    let mut gave_up_at = None;
     let mut i = 0;
     while i < shapes.len() {
         let count = shapes[i].stage_count();
@@ -774,6 +777,10 @@ pub(super) fn run(
         if chosen.is_some() || (proven && candidates > 0) {
             break;
         }
+        if budget.is_some_and(|b| candidates >= b) && end < shapes.len() {
+            gave_up_at = Some(count);
+            break;
+        }
         i = end;
     }
 
@@ -800,12 +807,17 @@ pub(super) fn run(
             } else {
                 format!("best attempt: {}", attempt.violations.join("; "))
             };
+            let given_up = match (budget, gave_up_at) {
+                (Some(b), Some(n)) => format!("; given up: the budget of {b} spent at {n} stages"),
+                _ => String::new(),
+            };
             r.reason = format!(
-                "infeasible within {} stages: {}; {} (best of {} candidate schedules)",
+                "infeasible within {} stages: {}; {} (best of {} candidate schedules{})",
                 judge.max_stages,
                 bounds.text(judge),
                 best,
-                candidates
+                candidates,
+                given_up
             );
             r
         }

@@ -367,3 +367,100 @@ fn feasible_plans_respect_the_geometric_bound() {
         assert_replays(&w, &p);
     }
 }
+
+/// The re-plans' margins: shares outside (0, 1] are refused by name; no margins leave the
+/// wreck as it is, to the bit; a plan within the default margins meets the tightened exit
+/// and bend limits, and so the true ones.
+#[test]
+fn margins_tighten_the_judge_and_none_changes_nothing() {
+    let w = wreck();
+    assert_eq!(PlanMargins::NONE.apply(&w), w);
+    assert!(PlanMargins::NONE.is_none() && !PlanMargins::default().is_none());
+    PlanMargins::default().validate("m").unwrap();
+    for (bad, key) in [
+        (
+            PlanMargins {
+                exit_tolerance_share: 0.0,
+                ..PlanMargins::default()
+            },
+            "m.exit_tolerance_share",
+        ),
+        (
+            PlanMargins {
+                bend_curvature_share: 1.2,
+                ..PlanMargins::default()
+            },
+            "m.bend_curvature_share",
+        ),
+        (
+            PlanMargins {
+                bend_curvature_share: f64::NAN,
+                ..PlanMargins::default()
+            },
+            "m.bend_curvature_share",
+        ),
+    ] {
+        let e = bad.validate("m").unwrap_err();
+        assert_eq!(e.name.to_string(), key, "{e}");
+    }
+    let m = PlanMargins::default();
+    let t = m.apply(&w);
+    assert_eq!(
+        t.exit_tolerance_m,
+        w.exit_tolerance_m * m.exit_tolerance_share
+    );
+    assert_eq!(
+        t.min_bend_radius_m,
+        w.min_bend_radius_m / m.bend_curvature_share
+    );
+    let valid = ValidWreckSpec::new(w.clone()).unwrap();
+    let p = valid.tightened(&m).plan().unwrap();
+    assert!(p.report.feasible, "{}", p.report.reason);
+    assert!(p.report.exit_error_m <= t.exit_tolerance_m);
+    assert!(p.report.tightest_radius_m >= t.min_bend_radius_m);
+    let on_the_constraints = BoreReport::assess(&w, p.report.schedule.clone(), p.report.run);
+    assert!(on_the_constraints.feasible, "{}", on_the_constraints.reason);
+}
+
+/// A search on a candidate budget: on a wreck the search finds no schedule for (the pit
+/// wreck within 8 stages, which the geometric bound does not rule out), it gives up after
+/// the stage count at which the budget is spent (fewer candidates than the full search), and
+/// says so; on a feasible wreck a budget it never reaches changes nothing.
+#[test]
+fn a_search_on_a_budget_gives_up_and_says_so() {
+    let mut w = wreck();
+    w.max_stages = 8;
+    let valid = ValidWreckSpec::new(w.clone()).unwrap();
+    let start = valid.bore().entry_pose();
+    let full = valid.plan_from(&start, w.max_stages, &[]).unwrap();
+    let within = valid
+        .plan_from_within(&start, w.max_stages, &[], Some(1))
+        .unwrap();
+    assert!(!full.report.feasible && !within.report.feasible);
+    if full.report.reason.contains("given up") {
+        panic!("no budget, no giving up: {}", full.report.reason);
+    }
+    assert!(
+        within.candidates < full.candidates,
+        "{} against {}: the budget must stop the search early",
+        within.candidates,
+        full.candidates
+    );
+    assert!(
+        within
+            .report
+            .reason
+            .contains("given up: the budget of 1 spent at"),
+        "{}",
+        within.report.reason
+    );
+    let w = wreck();
+    let valid = ValidWreckSpec::new(w.clone()).unwrap();
+    let start = valid.bore().entry_pose();
+    let free = valid.plan_from(&start, w.max_stages, &[]).unwrap();
+    let ample = valid
+        .plan_from_within(&start, w.max_stages, &[], Some(free.candidates))
+        .unwrap();
+    assert_eq!(free.report.schedule, ample.report.schedule);
+    assert_eq!(free.candidates, ample.candidates);
+}
