@@ -246,13 +246,15 @@ enum Command {
         /// stages.
         #[arg(long)]
         no_learning: bool,
-        /// Aim the rest's exit within this share of the exit tolerance, in (0, 1]; when
-        /// nothing meets it, the tolerance itself decides.
-        #[arg(long, default_value_t = 0.6)]
+        /// Aim the rest's exit within this share of the exit tolerance, in [0.05, 1]; when
+        /// nothing meets it, the tolerance itself decides. A remainder in hand is kept only
+        /// if it meets the margins: a plan's own schedule, whose steers use 97 % of the bend
+        /// budget, is then repaired or re-planned (give 1 and 1 to keep it).
+        #[arg(long, default_value_t = 0.6, value_parser = share)]
         exit_tolerance_share: f64,
         /// Keep the rest's bend windows within this share of the bend limit's curvature, in
-        /// (0, 1]; when nothing meets it, the limit itself decides.
-        #[arg(long, default_value_t = 0.9)]
+        /// [0.05, 1]; when nothing meets it, the limit itself decides.
+        #[arg(long, default_value_t = 0.9, value_parser = share)]
         bend_curvature_share: f64,
     },
     /// Replay a schedule through the simulator (no search).
@@ -286,6 +288,17 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// A margin's share on the command line: a number in [0.05, 1].
+fn share(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number, got \"{text}\""))?;
+    mudpen_core::planner::PlanMargins::check_share(v)
+        .map(|()| v)
+        .map_err(|expected| format!("{v} is not allowed: expected {expected}"))
 }
 
 fn is_broken_pipe(err: &anyhow::Error) -> bool {

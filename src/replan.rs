@@ -52,7 +52,7 @@ use mudpen_core::bore::{
     run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan,
 };
 use mudpen_core::ensemble::{
-    choose_remainder, estimated_pose, within_constraints, MARGIN_SEARCH_BUDGET, Z95,
+    choose_remainder, estimated_pose, within_constraints, Taken, MARGIN_SEARCH_BUDGET, Z95,
 };
 use mudpen_core::learning::{fit, scaled_layers, LearningOptions, Observation, SoilFactors};
 use mudpen_core::mwd::{estimate, PoseEstimate, SurveyTool};
@@ -514,27 +514,9 @@ pub fn replan_command(
         stations: &so_far,
         steers: &steers,
     };
-    let tight = view.tightened(&opts.margins);
-    let (rest, candidates, remainder_in_hand) = match in_hand {
-        None => {
-            let budget = (!opts.margins.is_none()).then_some(MARGIN_SEARCH_BUDGET);
-            let p = tight
-                .plan_from_within(&start, left, &steers, budget)
-                .context("re-planning the rest of the job")?;
-            if p.report.feasible || opts.margins.is_none() {
-                (p.report, p.candidates, None)
-            } else {
-                // nothing meets the margins: the true constraints decide
-                let q = view
-                    .plan_from(&start, left, &steers)
-                    .context("re-planning the rest of the job")?;
-                let n = p.candidates + q.candidates;
-                (if q.report.feasible { q } else { p }.report, n, None)
-            }
-        }
-        Some(hand) => keep_repair_or_search(&view, &tight, &start, hand, left, whole)
-            .context("re-planning the rest of the job")?,
-    };
+    let (rest, candidates, remainder_in_hand) =
+        keep_repair_or_search(&view, &opts.margins, &start, in_hand, left, whole)
+            .context("re-planning the rest of the job")?;
     let next_command = command_line(
         rest.schedule.first(),
         done.len(),
@@ -624,58 +606,72 @@ pub fn drilled_steer(o: &Observation) -> SteerSpan {
     }
 }
 
-/// The remainder in hand `hand` kept if the judge still accepts it from `start` (on the
-/// whole bore drilled so far, `so_far`) within the margins (`tight`, the view `view`
-/// tightened), else repaired within them, else re-planned by the full search within them,
-/// whose answer replaces it by [`choose_remainder`]'s rule; when nothing meets the margins,
-/// the true constraints decide ([`within_constraints`]), as in the ensemble's closed loop.
-/// Returns the remainder measured from `start` (its `feasible` is the judge's verdict on
-/// the whole bore, on the true constraints), the candidates simulated, and which of "kept",
-/// "repaired" and "searched" it was.
+/// The rest of the job from `start`, the way the ensemble's closed loop re-plans it. Within
+/// the margins (`view` tightened by `margins`): the remainder in hand `hand`, if any, is kept
+/// if the judge still accepts it (on the whole bore drilled so far, `so_far`), else repaired,
+/// else the full search runs (on [`MARGIN_SEARCH_BUDGET`] candidates), whose answer replaces
+/// it by [`choose_remainder`]'s rule. When the search finds nothing within the margins, the
+/// true constraints decide ([`within_constraints`]). Returns the remainder measured from
+/// `start` on the true constraints (its `feasible` is the judge's verdict on the whole bore),
+/// the candidates simulated, and, with a remainder in hand, which of "kept", "repaired" and
+/// "searched" it was.
 pub fn keep_repair_or_search(
     view: &ValidWreckSpec,
-    tight: &ValidWreckSpec,
+    margins: &PlanMargins,
     start: &mudpen_core::bore::BitPose,
-    hand: Vec<BoreStage>,
+    hand: Option<Vec<BoreStage>>,
     left: usize,
     so_far: SoFar<'_>,
 ) -> Result<(BoreReport, usize, Option<&'static str>)> {
+    let tight = view.tightened(margins);
     let judge = WreckSpec {
         max_stages: left,
         ..view.spec().clone()
     };
-    // as drilled, as a plan's schedule: a seabed exit's final drill cut where it comes out
+    // as drilled, as a plan's schedule (a seabed exit's final drill cut where it comes out),
+    // measured on the true constraints
     let measured = |schedule: Vec<BoreStage>, feasible: bool| -> Result<BoreReport> {
         let run = view.bore().run_from(start, &schedule, Detail::Stations)?;
         let mut r = BoreReport::assess_after(&judge, as_drilled(&run), run, so_far.steers);
         r.feasible = feasible;
         Ok(r)
     };
-    if remainder_feasible(tight, start, &hand, left, so_far)? {
-        return Ok((measured(hand, true)?, 0, Some("kept")));
-    }
     let mut repaired = None;
-    if let Some(r) = tight.repair_from(start, &hand, left, so_far)? {
-        if r.feasible {
-            let shots = r.shots;
-            let mut report = BoreReport::assess_after(&judge, r.schedule, r.run, so_far.steers);
-            report.feasible = true;
-            return Ok((report, shots, Some("repaired")));
+    if let Some(hand) = &hand {
+        // within the margins is within the constraints
+        if remainder_feasible(&tight, start, hand, left, so_far)? {
+            return Ok((measured(hand.clone(), true)?, 0, Some("kept")));
         }
-        repaired = Some(r.schedule);
+        if let Some(r) = tight.repair_from(start, hand, left, so_far)? {
+            if r.feasible {
+                let shots = r.shots;
+                return Ok((measured(r.schedule, true)?, shots, Some("repaired")));
+            }
+            repaired = Some(r.schedule);
+        }
     }
-    let within = view.spec() != tight.spec();
-    let p = tight.plan_from_within(
-        start,
-        left,
-        so_far.steers,
-        within.then_some(MARGIN_SEARCH_BUDGET),
-    )?;
-    let (next, _) = if p.report.feasible || !within {
-        choose_remainder(tight, start, hand, &p, left, so_far)?
+    let budget = (!margins.is_none()).then_some(MARGIN_SEARCH_BUDGET);
+    let p = tight.plan_from_within(start, left, so_far.steers, budget)?;
+    let given = hand.is_some();
+    let hand = hand.unwrap_or_default();
+    let (next, how) = if p.report.feasible || margins.is_none() {
+        (
+            choose_remainder(&tight, start, hand, &p, left, so_far)?.0,
+            "searched",
+        )
     } else {
-        within_constraints(view, start, hand, repaired, &p, left, so_far)?
+        let (next, taken) = within_constraints(view, start, hand, repaired, &p, left, so_far)?;
+        let how = match taken {
+            Taken::Repair => "repaired",
+            Taken::InHand => "kept",
+            Taken::Replan | Taken::BestAttempt => "searched",
+        };
+        (next, how)
     };
     let feasible = remainder_feasible(view, start, &next, left, so_far)?;
-    Ok((measured(next, feasible)?, p.candidates, Some("searched")))
+    Ok((
+        measured(next, feasible)?,
+        p.candidates,
+        given.then_some(how),
+    ))
 }

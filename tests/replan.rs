@@ -233,8 +233,8 @@ fn the_shipped_job_in_progress_gives_its_next_stage() {
     assert_eq!(pose["margins"]["bend_curvature_share"], 0.9);
 }
 
-/// A margin outside (0, 1] is refused with exit code 2, naming the share and its value, and
-/// nothing is written.
+/// A margin outside [0.05, 1] is refused with exit code 2, naming the flag and its value,
+/// and nothing is written.
 #[test]
 fn a_margin_outside_zero_to_one_exits_2() {
     let d = repo("examples/job-in-progress");
@@ -242,6 +242,7 @@ fn a_margin_outside_zero_to_one_exits_2() {
     for (flag, value) in [
         ("--exit-tolerance-share", "1.5"),
         ("--exit-tolerance-share", "0"),
+        ("--exit-tolerance-share", "1e-310"),
         ("--bend-curvature-share", "-0.2"),
         ("--bend-curvature-share", "NaN"),
     ] {
@@ -260,9 +261,9 @@ fn a_margin_outside_zero_to_one_exits_2() {
         ]);
         assert_eq!(o.status.code(), Some(2), "{flag} {value}: {}", text(&o));
         let err = String::from_utf8_lossy(&o.stderr);
-        let key = flag.trim_start_matches("--").replace('-', "_");
-        assert!(err.contains(&key), "{flag} {value}: {err}");
-        assert!(err.contains("(0, 1]"), "{flag} {value}: {err}");
+        assert!(err.contains(flag), "{flag} {value}: {err}");
+        assert!(err.contains(value), "{flag} {value}: {err}");
+        assert!(err.contains("[0.05, 1]"), "{flag} {value}: {err}");
         assert!(!out.exists(), "{flag} {value}: nothing written");
     }
 }

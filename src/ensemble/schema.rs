@@ -180,9 +180,9 @@ pub struct ClosedLoopToml {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MarginsToml {
-    /// Share of the exit tolerance a re-plan aims within, in (0, 1]. Default 0.6.
+    /// Share of the exit tolerance a re-plan aims within, in [0.05, 1]. Default 0.6.
     pub exit_tolerance_share: Option<f64>,
-    /// Share of the bend limit's curvature a re-plan's bend windows stay within, in (0, 1].
+    /// Share of the bend limit's curvature a re-plan's bend windows stay within, in [0.05, 1].
     /// Default 0.9.
     pub bend_curvature_share: Option<f64>,
 }

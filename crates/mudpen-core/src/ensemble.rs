@@ -695,11 +695,24 @@ fn without_empty_drills(mut schedule: Vec<BoreStage>) -> Vec<BoreStage> {
     schedule
 }
 
+/// Which remainder [`within_constraints`] took.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Taken {
+    /// The re-plan, which meets the true constraints.
+    Replan,
+    /// The repair of the remainder in hand, which meets them.
+    Repair,
+    /// The remainder in hand: it meets them, or the re-plan is empty.
+    InHand,
+    /// The re-plan's best attempt: nothing meets them.
+    BestAttempt,
+}
+
 /// The rule for a re-plan's answer when nothing met the margins ([`SurveyedLoop::margins`]):
 /// judged on the true constraints (`view`), the re-plan if it meets them, else the repair
-/// (`repaired`, if one was tried), else the remainder in hand; when none does, the re-plan's
-/// best attempt, unless it is empty. Returns the new remainder and whether the re-plan's
-/// answer was refused.
+/// (`repaired`, if one was tried), else the remainder in hand (`remainder`, empty for none);
+/// when none does, the re-plan's best attempt, unless it is empty. An infeasible re-plan
+/// thus never replaces a remainder that meets the true constraints.
 pub fn within_constraints(
     view: &ValidWreckSpec,
     start: &BitPose,
@@ -708,20 +721,20 @@ pub fn within_constraints(
     replanned: &crate::planner::Plan,
     stages_left: usize,
     so_far: SoFar<'_>,
-) -> Result<(Vec<BoreStage>, bool), StageError> {
+) -> Result<(Vec<BoreStage>, Taken), StageError> {
     let planned = &replanned.report.schedule;
     if remainder_feasible(view, start, planned, stages_left, so_far)? {
-        return Ok((planned.clone(), false));
+        return Ok((planned.clone(), Taken::Replan));
     }
-    for other in repaired.into_iter().chain([remainder.clone()]) {
-        if remainder_feasible(view, start, &other, stages_left, so_far)? {
-            return Ok((other, true));
+    if let Some(r) = repaired {
+        if remainder_feasible(view, start, &r, stages_left, so_far)? {
+            return Ok((r, Taken::Repair));
         }
     }
-    if planned.is_empty() {
-        return Ok((remainder, true));
+    if remainder_feasible(view, start, &remainder, stages_left, so_far)? || planned.is_empty() {
+        return Ok((remainder, Taken::InHand));
     }
-    Ok((planned.clone(), false))
+    Ok((planned.clone(), Taken::BestAttempt))
 }
 
 /// The oracle bound of a sampled seabed: the job planned knowing `truth` ([`crate::planner::plan`] with the
@@ -919,7 +932,10 @@ pub fn job_loop<F: FnMut() -> f64>(
             } else {
                 // nothing meets the margins: the true constraints decide, among the re-plan,
                 // the repair and the remainder in hand
-                within_constraints(&view, &est_pose, remaining, repaired, &p, left, so_far)?
+                let (next, taken) =
+                    within_constraints(&view, &est_pose, remaining, repaired, &p, left, so_far)?;
+                repairs += usize::from(taken == Taken::Repair);
+                (next, taken == Taken::InHand)
             };
             // a planned tangent of zero length is no stage on the job; drilling it would
             // spend the budget on nothing (and, re-planned after every stage, forever)

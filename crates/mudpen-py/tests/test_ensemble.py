@@ -75,18 +75,36 @@ def test_dask_local_cluster_merge_is_the_single_run(cli, tmp_path: Path) -> None
 def test_ctrl_c_stops_an_ensemble_and_resume_finishes_it(tmp_path: Path, cli) -> None:
     """SIGINT during an ensemble raises KeyboardInterrupt at once and stops the worker: no
     summary.json appears and samples.csv stops growing. resume=True then completes the run,
-    byte for byte the CLI's uninterrupted one."""
-    n = "20000"
+    byte for byte the CLI's uninterrupted one.
+
+    The interrupt is sent once samples.csv holds rows, not after a fixed time: on a loaded
+    machine a timer could fire only after a short run had finished (regression: the test then
+    saw no KeyboardInterrupt)."""
+    n = "200000"
     out = tmp_path / "interrupted"
-    timer = threading.Timer(0.3, os.kill, args=(os.getpid(), signal.SIGINT))
-    timer.start()
+    returned = threading.Event()
+    sent: list[float] = []
+
+    def interrupt() -> None:
+        csv = out / "samples.csv"
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and not returned.is_set():
+            if csv.exists() and csv.stat().st_size > 4096:
+                sent.append(time.monotonic())
+                os.kill(os.getpid(), signal.SIGINT)
+                return
+            time.sleep(0.01)
+
+    killer = threading.Thread(target=interrupt, daemon=True)
+    killer.start()
     try:
-        t0 = time.monotonic()
         with pytest.raises(KeyboardInterrupt):
             mudpen.ensemble(STAGE, int(n), seed=2, threads=1, out=out)
-        assert time.monotonic() - t0 < 5.0, "the interrupt is raised within a poll, not at the end"
     finally:
-        timer.cancel()
+        returned.set()
+        killer.join()
+    assert sent, "the interrupt was sent while the run was going"
+    assert time.monotonic() - sent[0] < 5.0, "the interrupt is raised within a poll, not at the end"
     time.sleep(1.0)  # the samples in flight finish; no new one starts
     size = (out / "samples.csv").stat().st_size
     time.sleep(1.5)

@@ -313,9 +313,10 @@ impl Default for SearchOptions {
 /// [`crate::ensemble::job_loop`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanMargins {
-    /// Share of the exit tolerance a re-plan aims within, in (0, 1].
+    /// Share of the exit tolerance a re-plan aims within, in [[`Self::MIN_SHARE`], 1].
     pub exit_tolerance_share: f64,
-    /// Share of the bend limit's curvature a re-plan's bend windows stay within, in (0, 1].
+    /// Share of the bend limit's curvature a re-plan's bend windows stay within, in
+    /// [[`Self::MIN_SHARE`], 1].
     pub bend_curvature_share: f64,
 }
 
@@ -326,21 +327,31 @@ impl PlanMargins {
         bend_curvature_share: 1.0,
     };
 
-    /// Checks that both shares lie in (0, 1]; names use `prefix`.
+    /// The smallest share allowed: a twentieth of the tolerance or of the curvature already
+    /// asks a re-plan for far more than the survey can tell, and the tightened wreck stays
+    /// valid (a finite bend radius, a positive tolerance) for every valid wreck.
+    pub const MIN_SHARE: f64 = 0.05;
+
+    /// Checks that both shares lie in [[`Self::MIN_SHARE`], 1]; names use `prefix`.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         for (key, v) in [
             ("exit_tolerance_share", self.exit_tolerance_share),
             ("bend_curvature_share", self.bend_curvature_share),
         ] {
-            if !(v > 0.0 && v <= 1.0) {
-                return Err(ParamError::new(
-                    format!("{prefix}.{key}"),
-                    v,
-                    "a share in (0, 1]",
-                ));
+            if let Err(expected) = Self::check_share(v) {
+                return Err(ParamError::new(format!("{prefix}.{key}"), v, expected));
             }
         }
         Ok(())
+    }
+
+    /// `Ok` for a share in [[`Self::MIN_SHARE`], 1], else the accepted range in words.
+    pub fn check_share(v: f64) -> Result<(), &'static str> {
+        if (Self::MIN_SHARE..=1.0).contains(&v) {
+            Ok(())
+        } else {
+            Err("a share in [0.05, 1]")
+        }
     }
 
     /// Whether these are [`Self::NONE`].

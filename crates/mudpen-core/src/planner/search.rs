@@ -353,7 +353,7 @@ impl Ctx {
                 toolface_rad: tf,
                 propulsion_n: f,
             };
-            let r = self.steer_run(pose, stage, tf, f)?;
+            let r = self.steer_run(pose, tf, f)?;
             let theta = r.stages[0].deflection_rad;
             let over = theta > cap && f > lo;
             one = Some((stage, r));
@@ -372,15 +372,13 @@ impl Ctx {
         Ok(run.surfaced.is_none())
     }
 
-    /// The steer `stage` (toolface `tf`, propulsion `f`) simulated from `pose`, or its run
-    /// from [`Self::steers`] when simulated before: the same bits either way.
-    fn steer_run(
-        &self,
-        pose: &BitPose,
-        stage: BoreStage,
-        tf: f64,
-        f: f64,
-    ) -> Result<BoreRun, StageError> {
+    /// The steer at toolface `tf` and propulsion `f` simulated from `pose`, or its run from
+    /// [`Self::steers`] when simulated before: the same bits either way.
+    fn steer_run(&self, pose: &BitPose, tf: f64, f: f64) -> Result<BoreRun, StageError> {
+        let stage = BoreStage::Steer {
+            toolface_rad: tf,
+            propulsion_n: f,
+        };
         let key = steer_key(pose, tf, f);
         if let Some(r) = self.steers.lock().expect("steer memo lock").get(&key) {
             return Ok(r.clone());
@@ -944,7 +942,7 @@ mod tests {
                             toolface_rad: tf,
                             propulsion_n: f,
                         };
-                        let memo = ctx.steer_run(pose, stage, tf, f).unwrap();
+                        let memo = ctx.steer_run(pose, tf, f).unwrap();
                         let fresh = ctx
                             .fast_bore
                             .run_derived(pose, &[stage], Detail::StageEnds)

@@ -368,7 +368,7 @@ fn feasible_plans_respect_the_geometric_bound() {
     }
 }
 
-/// The re-plans' margins: shares outside (0, 1] are refused by name; no margins leave the
+/// The re-plans' margins: shares outside [0.05, 1] are refused by name; no margins leave the
 /// wreck as it is, to the bit; a plan within the default margins meets the tightened exit
 /// and bend limits, and so the true ones.
 #[test]
@@ -395,6 +395,13 @@ fn margins_tighten_the_judge_and_none_changes_nothing() {
         (
             PlanMargins {
                 bend_curvature_share: f64::NAN,
+                ..PlanMargins::default()
+            },
+            "m.bend_curvature_share",
+        ),
+        (
+            PlanMargins {
+                bend_curvature_share: 1e-310,
                 ..PlanMargins::default()
             },
             "m.bend_curvature_share",
