@@ -77,9 +77,18 @@ def test_ctrl_c_stops_an_ensemble_and_resume_finishes_it(tmp_path: Path, cli) ->
     summary.json appears and samples.csv stops growing. resume=True then completes the run,
     byte for byte the CLI's uninterrupted one.
 
-    The interrupt is sent once samples.csv holds rows, not after a fixed time: on a loaded
-    machine a timer could fire only after a short run had finished (regression: the test then
-    saw no KeyboardInterrupt)."""
+    Python's own SIGINT handler is installed for the test. Regression: a test run started in
+    the background by a shell without job control inherits SIGINT ignored, Python then
+    leaves it ignored, and the test saw no KeyboardInterrupt. The interrupt is sent once
+    samples.csv holds rows rather than after a fixed time, so it always lands mid-run."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _interrupt_and_resume(tmp_path, cli)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _interrupt_and_resume(tmp_path: Path, cli) -> None:
     n = "200000"
     out = tmp_path / "interrupted"
     returned = threading.Event()
