@@ -51,9 +51,7 @@ use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{
     run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan,
 };
-use mudpen_core::ensemble::{
-    choose_remainder, estimated_pose, within_constraints, Taken, MARGIN_SEARCH_BUDGET, Z95,
-};
+use mudpen_core::ensemble::{estimated_pose, next_remainder, Next, Taken, Z95};
 use mudpen_core::learning::{fit, scaled_layers, LearningOptions, Observation, SoilFactors};
 use mudpen_core::mwd::{estimate, PoseEstimate, SurveyTool};
 use mudpen_core::planner::{
@@ -606,12 +604,10 @@ pub fn drilled_steer(o: &Observation) -> SteerSpan {
     }
 }
 
-/// The rest of the job from `start`, the way the ensemble's closed loop re-plans it. Within
-/// the margins (`view` tightened by `margins`): the remainder in hand `hand`, if any, is kept
-/// if the judge still accepts it (on the whole bore drilled so far, `so_far`), else repaired,
-/// else the full search runs (on [`MARGIN_SEARCH_BUDGET`] candidates), whose answer replaces
-/// it by [`choose_remainder`]'s rule. When the search finds nothing within the margins, the
-/// true constraints decide ([`within_constraints`]). Returns the remainder measured from
+/// The rest of the job from `start`, re-planned exactly as the ensemble's closed loop does
+/// ([`next_remainder`]: within the margins, the remainder in hand `hand`, if any, kept, else
+/// repaired, else searched; the true constraints deciding when nothing meets the margins),
+/// on the whole bore drilled so far (`so_far`). Returns the remainder measured from
 /// `start` on the true constraints (its `feasible` is the judge's verdict on the whole bore),
 /// the candidates simulated, and, with a remainder in hand, which of "kept", "repaired" and
 /// "searched" it was.
@@ -623,7 +619,6 @@ pub fn keep_repair_or_search(
     left: usize,
     so_far: SoFar<'_>,
 ) -> Result<(BoreReport, usize, Option<&'static str>)> {
-    let tight = view.tightened(margins);
     let judge = WreckSpec {
         max_stages: left,
         ..view.spec().clone()
@@ -636,42 +631,33 @@ pub fn keep_repair_or_search(
         r.feasible = feasible;
         Ok(r)
     };
-    let mut repaired = None;
-    if let Some(hand) = &hand {
-        // within the margins is within the constraints
-        if remainder_feasible(&tight, start, hand, left, so_far)? {
-            return Ok((measured(hand.clone(), true)?, 0, Some("kept")));
-        }
-        if let Some(r) = tight.repair_from(start, hand, left, so_far)? {
-            if r.feasible {
-                let shots = r.shots;
-                return Ok((measured(r.schedule, true)?, shots, Some("repaired")));
-            }
-            repaired = Some(r.schedule);
-        }
-    }
-    let budget = (!margins.is_none()).then_some(MARGIN_SEARCH_BUDGET);
-    let p = tight.plan_from_within(start, left, so_far.steers, budget)?;
     let given = hand.is_some();
     let hand = hand.unwrap_or_default();
-    let (next, how) = if p.report.feasible || margins.is_none() {
-        (
-            choose_remainder(&tight, start, hand, &p, left, so_far)?.0,
-            "searched",
-        )
-    } else {
-        let (next, taken) = within_constraints(view, start, hand, repaired, &p, left, so_far)?;
-        let how = match taken {
-            Taken::Repair => "repaired",
-            Taken::InHand => "kept",
-            Taken::Replan | Taken::BestAttempt => "searched",
-        };
-        (next, how)
+    let next = next_remainder(view, margins, start, &hand, given, true, left, so_far)?;
+    let (next, candidates, how) = match next {
+        // within the margins is within the constraints
+        Next::Kept => return Ok((measured(hand, true)?, 0, Some("kept"))),
+        Next::Repaired { schedule, shots } => {
+            return Ok((measured(schedule, true)?, shots, Some("repaired")))
+        }
+        Next::Searched {
+            schedule,
+            candidates,
+            ..
+        } => (schedule, candidates, "searched"),
+        Next::Decided {
+            schedule,
+            candidates,
+            taken,
+        } => {
+            let how = match taken {
+                Taken::Repair => "repaired",
+                Taken::InHand => "kept",
+                Taken::Replan | Taken::BestAttempt => "searched",
+            };
+            (schedule, candidates, how)
+        }
     };
     let feasible = remainder_feasible(view, start, &next, left, so_far)?;
-    Ok((
-        measured(next, feasible)?,
-        p.candidates,
-        given.then_some(how),
-    ))
+    Ok((measured(next, feasible)?, candidates, given.then_some(how)))
 }

@@ -186,21 +186,27 @@ fn contradicting_surveys_exit_2_and_write_nothing() {
     }
 }
 
+/// `mudpen replan` on the shipped `examples/job-in-progress/`, with the flags `extra`,
+/// writing to `out`.
+fn replan_shipped_job(out: &Path, extra: &[&str]) -> Output {
+    let d = repo("examples/job-in-progress");
+    let files = [
+        d.join("wreck.toml"),
+        d.join("done.csv"),
+        d.join("survey.csv"),
+    ];
+    let [wreck, done, survey] = files.each_ref().map(|p| p.to_str().unwrap());
+    let mut args = vec!["replan", wreck, "--done", done, "--survey", survey];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    run(&args)
+}
+
 #[test]
 fn the_shipped_job_in_progress_gives_its_next_stage() {
-    let d = repo("examples/job-in-progress");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o = run(&[
-        "replan",
-        d.join("wreck.toml").to_str().unwrap(),
-        "--done",
-        d.join("done.csv").to_str().unwrap(),
-        "--survey",
-        d.join("survey.csv").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = replan_shipped_job(&out, &[]);
     assert!(
         o.status.code() == Some(0) || o.status.code() == Some(1),
         "{}",
@@ -237,7 +243,6 @@ fn the_shipped_job_in_progress_gives_its_next_stage() {
 /// and nothing is written.
 #[test]
 fn a_margin_outside_zero_to_one_exits_2() {
-    let d = repo("examples/job-in-progress");
     let dir = tempfile::tempdir().unwrap();
     for (flag, value) in [
         ("--exit-tolerance-share", "1.5"),
@@ -248,17 +253,7 @@ fn a_margin_outside_zero_to_one_exits_2() {
     ] {
         let out = dir.path().join("out");
         let given = format!("{flag}={value}");
-        let o = run(&[
-            "replan",
-            d.join("wreck.toml").to_str().unwrap(),
-            "--done",
-            d.join("done.csv").to_str().unwrap(),
-            "--survey",
-            d.join("survey.csv").to_str().unwrap(),
-            &given,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = replan_shipped_job(&out, &[&given]);
         assert_eq!(o.status.code(), Some(2), "{flag} {value}: {}", text(&o));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(flag), "{flag} {value}: {err}");

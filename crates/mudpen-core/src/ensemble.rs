@@ -737,6 +737,109 @@ pub fn within_constraints(
     Ok((planned.clone(), Taken::BestAttempt))
 }
 
+/// How [`next_remainder`] answered.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Next {
+    /// The remainder in hand meets the margins: it stays.
+    Kept,
+    /// Its repair meets them.
+    Repaired {
+        /// The repaired remainder, as drilled.
+        schedule: Vec<BoreStage>,
+        /// The repair's shots.
+        shots: usize,
+    },
+    /// The search within the margins answered, taken by [`choose_remainder`]'s rule.
+    Searched {
+        /// The new remainder.
+        schedule: Vec<BoreStage>,
+        /// Candidates the search simulated.
+        candidates: usize,
+        /// The search's (infeasible) answer was refused: the remainder in hand stays.
+        refused: bool,
+    },
+    /// The search found nothing within the margins: the true constraints chose
+    /// ([`within_constraints`]).
+    Decided {
+        /// The new remainder.
+        schedule: Vec<BoreStage>,
+        /// Candidates the search simulated.
+        candidates: usize,
+        /// Which one was taken.
+        taken: Taken,
+    },
+}
+
+/// The re-plan of the rest of a job from `start`, as both the closed loop ([`job_loop`]) and
+/// the job site's `mudpen replan` make it. Within the margins (`view` tightened by
+/// `margins`, [`ValidWreckSpec::tightened`]), judged on the whole bore so far (`so_far`)
+/// with `stages_left` stages:
+/// 1. with `keep`, the remainder in hand `hand` (empty for none) stays if it meets them;
+/// 2. with `repair`, its repair replaces it if that meets them;
+/// 3. the search runs ([`ValidWreckSpec::plan_from_within`], on [`MARGIN_SEARCH_BUDGET`]
+///    candidates unless there are no margins), and its answer replaces the remainder by
+///    [`choose_remainder`]'s rule; when it found nothing within the margins, the true
+///    constraints (`view`) choose among the re-plan, the repair and the remainder in hand
+///    ([`within_constraints`]).
+#[allow(clippy::too_many_arguments)] // the start, the rest in hand, the two rules and the bore so far
+pub fn next_remainder(
+    view: &ValidWreckSpec,
+    margins: &PlanMargins,
+    start: &BitPose,
+    hand: &[BoreStage],
+    keep: bool,
+    repair: bool,
+    stages_left: usize,
+    so_far: SoFar<'_>,
+) -> Result<Next, StageError> {
+    let tight = view.tightened(margins);
+    let mut repaired = None;
+    if keep && remainder_feasible(&tight, start, hand, stages_left, so_far)? {
+        return Ok(Next::Kept);
+    }
+    if keep && repair {
+        // only a repair the judge accepts replaces the remainder (an infeasible one is no
+        // answer, but the true constraints may still take it below)
+        if let Some(r) = tight.repair_from(start, hand, stages_left, so_far)? {
+            if r.feasible {
+                return Ok(Next::Repaired {
+                    schedule: r.schedule,
+                    shots: r.shots,
+                });
+            }
+            repaired = Some(r.schedule);
+        }
+    }
+    // within the margins, on a budget: a search that finds them out of reach gives up, and
+    // the true constraints decide
+    let budget = (!margins.is_none()).then_some(MARGIN_SEARCH_BUDGET);
+    let p = tight.plan_from_within(start, stages_left, so_far.steers, budget)?;
+    let candidates = p.candidates;
+    if p.report.feasible || margins.is_none() {
+        let (schedule, refused) =
+            choose_remainder(&tight, start, hand.to_vec(), &p, stages_left, so_far)?;
+        return Ok(Next::Searched {
+            schedule,
+            candidates,
+            refused,
+        });
+    }
+    let (schedule, taken) = within_constraints(
+        view,
+        start,
+        hand.to_vec(),
+        repaired,
+        &p,
+        stages_left,
+        so_far,
+    )?;
+    Ok(Next::Decided {
+        schedule,
+        candidates,
+        taken,
+    })
+}
+
 /// The oracle bound of a sampled seabed: the job planned knowing `truth` ([`crate::planner::plan`] with the
 /// search `search`), drilled open loop in `truth`. Its success is whether a feasible plan
 /// exists there at all (as far as the planner finds): no policy that learns the seabed can
@@ -773,9 +876,9 @@ pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutc
 ///    remainder in hand fails the check from the new estimate.
 ///
 /// The check, the repair and the search judge within the margins
-/// ([`SurveyedLoop::margins`], [`ValidWreckSpec::tightened`]); the search within them gives
-/// up after [`MARGIN_SEARCH_BUDGET`] candidates. When nothing meets the margins, the true
-/// constraints decide ([`within_constraints`]). The sample is judged on the true ones.
+/// ([`SurveyedLoop::margins`], [`next_remainder`]); the search within them gives up after
+/// [`MARGIN_SEARCH_BUDGET`] candidates. When nothing meets the margins, the true constraints
+/// decide ([`within_constraints`]). The sample is judged on the true ones.
 ///
 /// The true bore goes on from the true pose. The job ends when the schedule is exhausted or
 /// the stage budget (`nominal.max_stages`) is spent. `standard_normal` supplies the survey
@@ -795,8 +898,6 @@ pub fn job_loop<F: FnMut() -> f64>(
         search: cfg.search,
         ..nominal.clone()
     })?;
-    // the re-plans' own view: the same seabed within the margins
-    let mut tight = view.tightened(&cfg.margins);
     let budget = nominal.max_stages;
     let truth_bore = truth.bore();
     let mut pose = truth_bore.entry_pose();
@@ -874,7 +975,6 @@ pub fn job_loop<F: FnMut() -> f64>(
             let mut learned = view.into_inner();
             learned.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
             view = ValidWreckSpec::new(learned)?;
-            tight = view.tightened(&cfg.margins);
             factors = Some(f);
         }
         if !remaining.is_empty() && done < budget {
@@ -903,44 +1003,40 @@ pub fn job_loop<F: FnMut() -> f64>(
                 stations: &so_far,
                 steers: &steers,
             };
-            let mut repaired = None;
-            if cfg.replan_only_when_infeasible {
-                if remainder_feasible(&tight, &est_pose, &remaining, left, so_far)? {
-                    continue;
+            let next = next_remainder(
+                &view,
+                &cfg.margins,
+                &est_pose,
+                &remaining,
+                cfg.replan_only_when_infeasible,
+                cfg.repair,
+                left,
+                so_far,
+            )?;
+            let next = match next {
+                Next::Kept => continue,
+                Next::Repaired { schedule, .. } => {
+                    repairs += 1;
+                    schedule
                 }
-                if cfg.repair {
-                    // repair before search: only a repair the judge accepts replaces the
-                    // remainder (an infeasible one is no answer)
-                    if let Some(r) = tight.repair_from(&est_pose, &remaining, left, so_far)? {
-                        if r.feasible {
-                            replans += 1;
-                            repairs += 1;
-                            remaining = without_empty_drills(r.schedule);
-                            continue;
-                        }
-                        repaired = Some(r.schedule);
-                    }
+                Next::Searched {
+                    schedule, refused, ..
+                } => {
+                    kept += usize::from(refused);
+                    schedule
                 }
-            }
-            // within the margins, on a budget: a search that finds them out of reach gives
-            // up, and the true constraints decide
-            let budget = (!cfg.margins.is_none()).then_some(MARGIN_SEARCH_BUDGET);
-            let p = tight.plan_from_within(&est_pose, left, &steers, budget)?;
-            replans += 1;
-            let (next, refused) = if p.report.feasible || cfg.margins.is_none() {
-                choose_remainder(&tight, &est_pose, remaining, &p, left, so_far)?
-            } else {
-                // nothing meets the margins: the true constraints decide, among the re-plan,
-                // the repair and the remainder in hand
-                let (next, taken) =
-                    within_constraints(&view, &est_pose, remaining, repaired, &p, left, so_far)?;
-                repairs += usize::from(taken == Taken::Repair);
-                (next, taken == Taken::InHand)
+                Next::Decided {
+                    schedule, taken, ..
+                } => {
+                    repairs += usize::from(taken == Taken::Repair);
+                    kept += usize::from(taken == Taken::InHand);
+                    schedule
+                }
             };
+            replans += 1;
             // a planned tangent of zero length is no stage on the job; drilling it would
             // spend the budget on nothing (and, re-planned after every stage, forever)
             remaining = without_empty_drills(next);
-            kept += usize::from(refused);
         }
     }
     if drilled.stations.is_empty() {
