@@ -31,17 +31,7 @@ pub struct RunReport {
 /// `mudpen run SCENARIO --out DIR`: simulates one steering stage and writes
 /// `trajectory.csv`, `events.csv`, `summary.json` and `plots/*.svg` under `out`.
 pub fn run_command(scenario_path: &Path, out: &Path, opts: RunOptions) -> Result<RunReport> {
-    let scenario = match load_scenario(scenario_path) {
-        Ok(s) => s,
-        Err(err) => {
-            let err = anyhow::Error::new(err);
-            let err = match other_command_for(scenario_path, InputKind::Stage) {
-                Some(hint) => err.context(format!("{}: {hint}", scenario_path.display())),
-                None => err.context(scenario_path.display().to_string()),
-            };
-            return Err(err);
-        }
-    };
+    let scenario = load_as(scenario_path, InputKind::Stage, load_scenario)?;
     let spec = &scenario.spec;
     // validated once, by the parse: it runs without being checked again
     let run = spec
@@ -132,6 +122,26 @@ impl InputKind {
             }
         }
     }
+}
+
+/// Loads the input file at `path` with `load`. An error names the file and, when the file
+/// looks like another kind of input (a stage file given to `plan`, a wreck file given to
+/// `run`), the command that reads it.
+pub fn load_as<T, E>(
+    path: &Path,
+    expected: InputKind,
+    load: impl FnOnce(&Path) -> std::result::Result<T, E>,
+) -> Result<T>
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
+    load(path).map_err(|err| {
+        let err = anyhow::Error::new(err);
+        match other_command_for(path, expected) {
+            Some(hint) => err.context(format!("{}: {hint}", path.display())),
+            None => err.context(path.display().to_string()),
+        }
+    })
 }
 
 /// When the file at `path` failed to load as `expected` and looks like another kind of input,

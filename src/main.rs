@@ -194,8 +194,12 @@ enum Command {
         shard: Option<(u64, u64)>,
         /// Continue a killed run in DIR without losing or duplicating samples; an unsharded run
         /// also grows to a larger --samples, keeping its rows.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "force")]
         resume: bool,
+        /// Start afresh in a DIR that holds samples of an earlier run, discarding them
+        /// (without --resume or --force, such a DIR is refused).
+        #[arg(long)]
+        force: bool,
         /// Do not draw a progress bar.
         #[arg(long)]
         no_progress: bool,
@@ -349,17 +353,21 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             threads,
             shard,
             resume,
+            force,
             no_progress,
             out,
         } => c::ensemble::ensemble(
-            scenario,
-            samples,
-            seed,
-            threads,
-            shard,
-            resume,
-            no_progress,
-            out,
+            &scenario,
+            &out,
+            &mudpen::ensemble::EnsembleOptions {
+                samples,
+                seed,
+                threads,
+                resume,
+                force,
+                shard,
+                progress: !no_progress,
+            },
             o,
         ),
         Command::Merge { inputs, out } => c::merge::merge(inputs, out, o),

@@ -36,6 +36,8 @@ struct LogState {
     unit: String,
     len: u64,
     pos: u64,
+    /// Items done before this run (a resume's kept rows): not counted in the rate.
+    base: u64,
     message: String,
     started: Instant,
     last: Instant,
@@ -82,6 +84,7 @@ impl Progress {
                 unit: unit.into(),
                 len,
                 pos: 0,
+                base: 0,
                 message: String::new(),
                 started: now,
                 last: now,
@@ -110,6 +113,8 @@ impl Progress {
             );
         }
         bar.set_prefix(label.to_string());
+        // the clock and the rate move while an item takes long (a bore sample, a study)
+        bar.enable_steady_tick(Duration::from_millis(500));
         Self {
             inner: Inner::Bar(bar),
         }
@@ -124,6 +129,24 @@ impl Progress {
                 if let Ok(mut s) = m.lock() {
                     s.pos = pos;
                     s.maybe_print();
+                }
+            }
+        }
+    }
+
+    /// Sets the number of items done before this run started (e.g. the rows a resume keeps):
+    /// the position starts there, and the rate and the eta count only the items after it.
+    pub fn resume_at(&self, pos: u64) {
+        match &self.inner {
+            Inner::Off => {}
+            Inner::Bar(b) => {
+                b.set_position(pos);
+                b.reset_eta();
+            }
+            Inner::Log(m) => {
+                if let Ok(mut s) = m.lock() {
+                    s.pos = pos;
+                    s.base = pos;
                 }
             }
         }
@@ -183,7 +206,7 @@ impl LogState {
     fn print(&mut self) {
         let elapsed = self.started.elapsed().as_secs_f64();
         let per_s = if elapsed > 0.0 {
-            self.pos as f64 / elapsed
+            self.pos.saturating_sub(self.base) as f64 / elapsed
         } else {
             0.0
         };
@@ -345,12 +368,36 @@ mod tests {
     }
 
     #[test]
-    fn off_reports_nothing_and_is_shareable() {
+    fn disabled_progress_is_off_and_is_shareable() {
         fn is_sync<T: Sync>(_: &T) {}
         let p = Progress::new(false, "t", "items", 3);
         is_sync(&p);
+        assert!(
+            matches!(p.inner, Inner::Off),
+            "disabled progress must draw nothing"
+        );
         p.inc(1);
         p.set_message("x");
         p.finish();
+    }
+
+    /// After a resume the rate counts only this run's items, not the rows kept.
+    #[test]
+    fn the_rate_after_a_resume_counts_only_this_runs_items() {
+        let sink = Shared::default();
+        let p = Progress::log("t", "items", 100, Duration::ZERO, Box::new(sink.clone()));
+        p.resume_at(90);
+        std::thread::sleep(Duration::from_millis(200));
+        p.inc(1);
+        let text = String::from_utf8(sink.0.lock().unwrap().clone()).unwrap();
+        assert!(text.starts_with("t: 91/100 items (91.0 %), "), "{text}");
+        let rate: f64 = text
+            .split(", ")
+            .nth(1)
+            .and_then(|r| r.strip_suffix(" items/s"))
+            .and_then(|r| r.parse().ok())
+            .unwrap_or_else(|| panic!("no rate in {text}"));
+        // one item in at least 0.2 s: at most 5 items/s (91 items would give 455)
+        assert!(rate <= 5.0, "the rate counts the kept items: {text}");
     }
 }

@@ -433,6 +433,51 @@ pub fn command_line(next: Option<&BoreStage>, stage: usize, total: usize) -> Str
     }
 }
 
+/// The two CSV inputs of `mudpen replan`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum CsvKind {
+    /// Stages (`--done`, `--remainder`): `schedule.csv`'s columns.
+    Schedule,
+    /// Survey stations (`--survey`): `md_m`, `inc_deg`, `azi_deg`.
+    Survey,
+}
+
+impl CsvKind {
+    /// What the header of `text` (after its `#` comments) looks like, if either.
+    fn of(text: &str) -> Option<Self> {
+        let header = text.lines().map(str::trim).find(|l| !l.starts_with('#'))?;
+        let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+        if cols.contains(&"md_m") && cols.contains(&"inc_deg") {
+            Some(Self::Survey)
+        } else if cols.contains(&"kind") && cols.contains(&"drill_length_m") {
+            Some(Self::Schedule)
+        } else {
+            None
+        }
+    }
+}
+
+/// `err` loading `path` as `expected`; when the file is the other kind of input (`--done` and
+/// `--survey` swapped), the error says so first.
+fn swapped(err: anyhow::Error, path: &Path, expected: CsvKind) -> anyhow::Error {
+    let found = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| CsvKind::of(&t));
+    match found {
+        Some(CsvKind::Survey) if expected == CsvKind::Schedule => err.context(format!(
+            "{}: this is a survey (md_m, inc_deg, azi_deg): pass it as --survey, and the \
+             stages drilled as --done",
+            path.display()
+        )),
+        Some(CsvKind::Schedule) if expected == CsvKind::Survey => err.context(format!(
+            "{}: this is a schedule of stages: pass it as --done, and the survey stations as \
+             --survey",
+            path.display()
+        )),
+        _ => err,
+    }
+}
+
 /// `mudpen replan` (see the module doc). Every input is checked before anything is written.
 /// `remainder_csv`: the rest of the schedule in hand (`schedule.csv`'s columns), to keep or
 /// repair before searching.
@@ -446,12 +491,14 @@ pub fn replan_command(
 ) -> Result<ReplanReport> {
     opts.tool.validate("survey_tool")?;
     opts.margins.validate("margins")?;
-    let w = load_wreck(wreck_toml).with_context(|| wreck_toml.display().to_string())?;
-    let done = load_schedule(done_csv)?;
+    let w = crate::app::load_as(wreck_toml, crate::app::InputKind::Wreck, load_wreck)?;
+    let done = load_schedule(done_csv).map_err(|e| swapped(e, done_csv, CsvKind::Schedule))?;
     let in_hand = remainder_csv.map(load_schedule).transpose()?;
-    let text = std::fs::read_to_string(survey_csv)
+    let text = crate::config::files::read_utf8(survey_csv)
         .with_context(|| format!("cannot read {}", survey_csv.display()))?;
-    let survey = parse_survey(&text).with_context(|| survey_csv.display().to_string())?;
+    let survey = parse_survey(&text)
+        .with_context(|| survey_csv.display().to_string())
+        .map_err(|e| swapped(e, survey_csv, CsvKind::Survey))?;
     let spec = &w.spec;
     if done.len() > spec.max_stages {
         bail!(

@@ -396,6 +396,112 @@ fn a_wreck_file_given_to_run_suggests_plan() {
     assert!(!dir.path().join("o").exists());
 }
 
+/// Regression (issue 28): `plan` (and `bore`, `ensemble`) on a file of another kind said only
+/// `stage: unknown key`; they now name the kind and the command, as `run` does.
+#[test]
+fn a_stage_file_given_to_plan_suggests_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let stage = repo("examples/paper-baseline.toml");
+    let wreck = repo("examples/wreck-box-22m.toml");
+    for args in [
+        vec!["plan", stage.to_str().unwrap()],
+        vec!["bore", stage.to_str().unwrap(), "--schedule", "x.csv"],
+    ] {
+        let o = run(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("this is a stage scenario: simulate it with `mudpen run"),
+            "{args:?}: {err}"
+        );
+    }
+    let o = run(&[
+        "ensemble",
+        wreck.to_str().unwrap(),
+        "--samples",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("this is a wreck scenario: plan it with `mudpen plan"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}
+
+/// Regression (issue 28): `--done` and `--survey` swapped said only `unknown column md_m`.
+#[test]
+fn swapped_done_and_survey_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let job = |f: &str| repo(&format!("examples/job-in-progress/{f}"));
+    let o = run(&[
+        "replan",
+        job("wreck.toml").to_str().unwrap(),
+        "--done",
+        job("survey.csv").to_str().unwrap(),
+        "--survey",
+        job("done.csv").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("survey.csv: this is a survey (md_m, inc_deg, azi_deg): pass it as --survey"),
+        "{err}"
+    );
+    let o = run(&[
+        "replan",
+        job("wreck.toml").to_str().unwrap(),
+        "--done",
+        job("done.csv").to_str().unwrap(),
+        "--survey",
+        job("done.csv").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("done.csv: this is a schedule of stages: pass it as --done"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
+/// Regression (issue 28): a file that is not UTF-8 said only "stream did not contain valid
+/// UTF-8"; the error now gives the byte, line and column, for every kind of input.
+#[test]
+fn a_file_that_is_not_utf8_says_where() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("latin1.toml");
+    std::fs::write(&bad, b"title = \"x\"\nname = \"caf\xe9\"\n").unwrap();
+    let out = dir.path().join("o");
+    let want = "not UTF-8 at byte 23 (line 2, column 12)";
+    for cmd in ["run", "plan"] {
+        let o = run(&[cmd, bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains(want), "{cmd}: {}", stderr(&o));
+    }
+    let wreck = repo("examples/wreck-box-22m.toml");
+    let o = run(&[
+        "bore",
+        wreck.to_str().unwrap(),
+        "--schedule",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains(want), "{}", stderr(&o));
+    assert!(!out.exists());
+}
+
 /// Regression (issue 13): `run --no-plots` into an earlier run's folder left the old plots.
 #[test]
 fn run_without_plots_removes_stale_plots() {

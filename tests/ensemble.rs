@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 
 use mudpen::core::ensemble::{wilson_interval, Z95};
 use mudpen::ensemble::{
-    ensemble_command, load_ensemble, merge_command, parse_ensemble_in, parse_shard,
-    EnsembleOptions, CHUNK_SAMPLES,
+    ensemble_command, load_ensemble, merge_command, parse_ensemble_in, parse_shard, EnsembleOptions,
 };
 use mudpen::scenario::ScenarioError;
 
 const STAGE: &str = "examples/ensemble-stage.toml";
-const N: u64 = CHUNK_SAMPLES + 76;
+/// Enough samples that both threads take many blocks.
+const N: u64 = 1100;
 
 fn opts(samples: u64, seed: u64) -> EnsembleOptions {
     EnsembleOptions {
@@ -23,6 +23,7 @@ fn opts(samples: u64, seed: u64) -> EnsembleOptions {
         seed,
         threads: Some(1),
         resume: false,
+        force: false,
         shard: None,
         progress: false,
     }
@@ -143,6 +144,89 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
     .unwrap();
     let e = ensemble_command(Path::new(STAGE), &out, &o).unwrap_err();
     assert!(format!("{e:#}").contains("cannot resume"), "{e:#}");
+}
+
+/// A folder holding samples is never overwritten silently: without `resume` or `force` the
+/// run is refused, naming both, and the files are left alone; `force` starts afresh.
+#[test]
+fn a_folder_with_samples_is_refused_without_resume_or_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    ensemble_command(Path::new(STAGE), &out, &opts(300, 7)).unwrap();
+    let before = read(&out, "samples.csv");
+    let e = ensemble_command(Path::new(STAGE), &out, &opts(300, 8)).unwrap_err();
+    let msg = format!("{e:#}");
+    assert!(
+        msg.contains("a finished ensemble run (300 samples)"),
+        "{msg}"
+    );
+    assert!(msg.contains("--resume") && msg.contains("--force"), "{msg}");
+    assert_eq!(read(&out, "samples.csv"), before);
+
+    // an unfinished run: cut after 120 rows, no summary
+    let text = String::from_utf8(before.clone()).unwrap();
+    let cut = text.match_indices('\n').nth(120).unwrap().0 + 1;
+    std::fs::write(out.join("samples.csv"), &before[..cut]).unwrap();
+    std::fs::remove_file(out.join("summary.json")).unwrap();
+    let e = ensemble_command(Path::new(STAGE), &out, &opts(300, 8)).unwrap_err();
+    assert!(
+        format!("{e:#}").contains("an unfinished ensemble run (120 samples on disk)"),
+        "{e:#}"
+    );
+    assert_eq!(read(&out, "samples.csv"), &before[..cut]);
+
+    // --force discards it
+    let forced = EnsembleOptions {
+        force: true,
+        ..opts(300, 8)
+    };
+    let r = ensemble_command(Path::new(STAGE), &out, &forced).unwrap();
+    assert_eq!((r.resumed_rows, r.computed), (None, 300));
+    // an empty folder, or one with only a header, is not refused
+    std::fs::write(
+        out.join("samples.csv"),
+        text.lines().next().unwrap().to_owned() + "\n",
+    )
+    .unwrap();
+    ensemble_command(Path::new(STAGE), &out, &opts(300, 7)).unwrap();
+}
+
+/// Rows that finished out of order wait in `samples.pending.csv`; a resume keeps them (and
+/// ignores those `samples.csv` already holds), computes only the rest, and removes the file.
+#[test]
+fn a_resume_keeps_the_pending_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("killed");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::copy(reference().join("ensemble.json"), out.join("ensemble.json")).unwrap();
+    let full = String::from_utf8(read(reference(), "samples.csv")).unwrap();
+    let lines: Vec<&str> = full.lines().collect(); // lines[k + 1] is sample k
+    let prefix: String = lines[..=600].iter().map(|l| format!("{l}\n")).collect();
+    std::fs::write(out.join("samples.csv"), prefix).unwrap();
+    // pending: 590 (already in samples.csv), 650..700 and 800, then a cut row of 801
+    let mut pending = format!("{}\n", lines[591]);
+    for k in (650..700).chain([800]) {
+        pending.push_str(lines[k + 1]);
+        pending.push('\n');
+    }
+    pending.push_str(&lines[802][..7]);
+    std::fs::write(out.join("samples.pending.csv"), pending).unwrap();
+    let o = EnsembleOptions {
+        resume: true,
+        threads: Some(2),
+        ..opts(N, 7)
+    };
+    let r = ensemble_command(Path::new(STAGE), &out, &o).unwrap();
+    assert_eq!(r.resumed_rows, Some(600 + 51));
+    assert_eq!(r.computed, N - 651);
+    assert_same_files(reference(), &out);
+    assert!(!out.join("samples.pending.csv").exists());
+
+    // a pending row of another ensemble is not silently kept
+    std::fs::write(out.join("samples.csv"), &full.as_bytes()[..20]).unwrap();
+    std::fs::write(out.join("samples.pending.csv"), "5,1,2\n").unwrap();
+    let e = ensemble_command(Path::new(STAGE), &out, &o).unwrap_err();
+    assert!(format!("{e:#}").contains("not a complete row"), "{e:#}");
 }
 
 /// A cancelled run stops with `Cancelled`, writes no summary, and keeps only whole rows; a

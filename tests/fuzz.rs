@@ -22,7 +22,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use mudpen::core::params::NUMERIC_KEYS;
-use mudpen::core::stage::{run_stage, StageSpec};
+use mudpen::core::stage::{run_stage, EndReason, StageSpec};
 use mudpen::output::StageFiles;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
@@ -582,7 +582,7 @@ fn a_fine_output_grid_is_slow_not_a_hang() {
         (grid - expected).abs() <= 2.0,
         "{grid} grid rows, expected {expected:.0}"
     );
-    assert_eq!(run.summary.end_reason.label(), "equilibrium");
+    assert_eq!(run.summary.end_reason, EndReason::Equilibrium);
 }
 
 /// Found by the second 10-minute run (seed 13, round 73, on a machine with a load of about 8
@@ -600,6 +600,14 @@ fn viscous_rotation_on_a_fine_grid_finishes() {
     let t0 = Instant::now();
     let run = run_stage(&spec).expect("the stage runs");
     StageFiles::render(&run).expect("finite outputs");
+    // the creep stop is never reached: the stage runs to its time limit, on the fine grid
+    assert_eq!(run.summary.end_reason, EndReason::TimeLimit);
+    assert_eq!(run.summary.t_end_s, spec.solver.t_max_s);
+    assert!(
+        run.trajectory.len() as f64 >= MAX_GRID_ROWS,
+        "{} rows on a grid of {MAX_GRID_ROWS}",
+        run.trajectory.len()
+    );
     eprintln!(
         "viscous rotation: {} samples, {} steps, end {} at {} s, {:.2} s wall",
         run.trajectory.len(),

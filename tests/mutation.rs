@@ -269,6 +269,7 @@ fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
                     seed: 1,
                     threads: Some(1),
                     resume: false,
+                    force: false,
                     shard: None,
                     progress: false,
                 };

@@ -10,9 +10,45 @@ use super::error::{data_error, syntax_error, ScenarioError};
 
 /// Reads a UTF-8 text file, or gives [`ScenarioError::Read`] with the path.
 pub fn read_text(path: &Path) -> Result<String, ScenarioError> {
-    std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+    read_utf8(path).map_err(|source| ScenarioError::Read {
         path: path.to_path_buf(),
         source,
+    })
+}
+
+/// Reads a text file. A file that is not UTF-8 is an [`InvalidData`](std::io::ErrorKind)
+/// error that says where: the byte offset, and the line and column (1-based) of the first
+/// byte that is not UTF-8.
+///
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("latin1.toml");
+/// std::fs::write(&path, b"title = \"ok\"\nname = \"caf\xe9\"\n").unwrap();
+/// let e = mudpen::config::files::read_utf8(&path).unwrap_err();
+/// assert_eq!(
+///     e.to_string(),
+///     "not UTF-8 at byte 24 (line 2, column 12): the file must be UTF-8 text"
+/// );
+/// ```
+pub fn read_utf8(path: &Path) -> std::io::Result<String> {
+    let bytes = std::fs::read(path)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let before = &e.as_bytes()[..at];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let start = before
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1);
+        // the column counts characters: the bytes before `at` are valid UTF-8
+        let column = std::str::from_utf8(&before[start..]).map_or(0, |t| t.chars().count()) + 1;
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "not UTF-8 at byte {at} (line {line}, column {column}): the file must be UTF-8 \
+                 text"
+            ),
+        )
     })
 }
 

@@ -25,11 +25,14 @@
 //!   `[min, max]` (`truncate = "resample"`, the default); `truncate = "clamp"` clamps at once.
 //!   A sample whose inputs are still invalid (e.g. layers out of order) is kept as a row with
 //!   its `error` and counted as failed;
-//! - **streaming**: samples are computed in chunks of [`CHUNK_SAMPLES`] on a rayon pool of
-//!   `threads` threads, and each chunk's rows are appended in index order and `fsync`ed by a
-//!   writer thread while the next chunk is computed. Memory does not grow with N;
-//! - **resume**: a killed run continues (`resume`) after the last complete row: the header
-//!   and `ensemble.json` must match, a truncated final line is dropped;
+//! - **streaming** (`rows.rs`): workers on a rayon pool of `threads` threads take sample
+//!   indices in order, in blocks of about [`BLOCK_SECONDS`] of work, and a writer thread
+//!   appends every finished row to `samples.csv` as its turn comes (rows that finish early wait
+//!   in [`PENDING_CSV`]), so every finished sample is on disk at once and `fsync`ed within
+//!   [`SYNC_INTERVAL`]. Memory does not grow with N;
+//! - **resume**: a killed run continues (`resume`) after the last complete row, keeping the
+//!   pending rows: the header and `ensemble.json` must match, a truncated final line is
+//!   dropped. Without `resume` or `force`, a folder that holds samples is refused;
 //! - **shards**: shard K of N (1-based) computes the contiguous index block
 //!   [`mudpen_core::ensemble::shard_range`]; [`merge_command`] concatenates complete shards;
 //! - **summary**: `summary.json` is computed from `samples.csv` alone, in three streaming
@@ -47,7 +50,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom, Write};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -77,6 +80,7 @@ use crate::wreck::{load_wreck, parse_schedule, SearchToml};
 
 mod merge;
 pub mod robust;
+mod rows;
 mod run;
 mod sampling;
 mod scenario;
@@ -87,6 +91,7 @@ mod summary;
 mod tests;
 
 pub use merge::*;
+pub use rows::{BLOCK_SECONDS, MAX_BLOCK, PENDING_CSV, SYNC_INTERVAL};
 pub use run::*;
 pub use sampling::*;
 pub use scenario::*;
@@ -94,12 +99,6 @@ pub use schema::*;
 use store::*;
 use summary::*;
 
-/// Samples per chunk: computed in parallel, then appended and `fsync`ed together.
-///
-/// 1024 stage samples are about 20 ms of work on two threads, so the per-chunk `fsync` (which
-/// the writer thread overlaps with the next chunk) costs little, and a kill loses at most one
-/// chunk of work.
-pub const CHUNK_SAMPLES: u64 = 1024;
 /// Draws of one input before a truncated distribution falls back to clamping.
 ///
 /// 64 misses in a row happen with probability < 10⁻³ unless `[min, max]` holds less than

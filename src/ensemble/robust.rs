@@ -154,8 +154,12 @@ pub fn robust_plan_command(
     plots: bool,
 ) -> Result<RobustPlanReport> {
     let w: WreckScenario =
-        load_wreck(wreck_toml).with_context(|| wreck_toml.display().to_string())?;
-    let ens = load_ensemble(ensemble_toml).with_context(|| ensemble_toml.display().to_string())?;
+        crate::app::load_as(wreck_toml, crate::app::InputKind::Wreck, load_wreck)?;
+    let ens = crate::app::load_as(
+        ensemble_toml,
+        crate::app::InputKind::Ensemble,
+        load_ensemble,
+    )?;
     let ens = uncertainty_for(ens, &w.spec).with_context(|| ensemble_toml.display().to_string())?;
     let t0 = std::time::Instant::now();
     let (r, skipped) = plan_robust(&w.spec, &ens, settings)?;

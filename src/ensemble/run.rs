@@ -1,5 +1,6 @@
 //! The command: `mudpen ensemble` (chunks, shards, resume) and its report.
 
+use super::rows::{compute_rows, open_for_resume, read_pending};
 use super::*;
 use crate::cancel::Cancel;
 
@@ -14,6 +15,9 @@ pub struct EnsembleOptions {
     pub threads: Option<usize>,
     /// Continue a killed run in the output directory instead of starting afresh.
     pub resume: bool,
+    /// Start afresh even when the output directory holds samples of an earlier run (without
+    /// it, and without `resume`, such a directory is refused).
+    pub force: bool,
     /// `Some((K, N))`: compute only shard K of N, **1-based** (K in 1..=N): the contiguous
     /// block of indices [`shard_range`]`(samples, K, N)`.
     pub shard: Option<(u64, u64)>,
@@ -184,37 +188,45 @@ pub fn ensemble_command_cancellable(
     };
     ensure_dir(out)?;
     let csv_path = out.join(SAMPLES_CSV);
+    let pending_path = out.join(PENDING_CSV);
     let header = prepared.layout.header();
-    let (file, next, resumed_rows) = if opts.resume && csv_path.exists() {
+    let (file, next, held, resumed_rows) = if opts.resume && csv_path.exists() {
         let old = Manifest::read(out).context("resuming")?;
         let grows = old.grows_into(&manifest);
         if old != manifest && !grows {
             bail!(
-                "resuming {}: it holds a different ensemble ({}): run without --resume to \
-                 start afresh, or choose another --out",
+                "resuming {}: it holds a different ensemble ({}): pass --force without \
+                 --resume to discard it and start afresh, or choose another --out",
                 out.display(),
                 manifest_difference(&old, &manifest)
             );
         }
         let (file, next) = open_for_resume(&csv_path, &header, &range)?;
+        let held = read_pending(&pending_path, &header, next, &range)?;
         if grows {
             // the rows check out: record the larger run before computing its new rows
             write_atomic(&out.join(MANIFEST_JSON), &manifest.bytes()?)?;
         }
-        (file, next, Some(next - range.start))
+        let kept = next - range.start + held.len() as u64;
+        (file, next, held, Some(kept))
     } else {
+        if !opts.force {
+            refuse_to_overwrite(out, &csv_path, &pending_path)?;
+        }
         remove_if_exists(&out.join(SUMMARY_JSON))?;
+        remove_if_exists(&pending_path)?;
         write_atomic(&out.join(MANIFEST_JSON), &manifest.bytes()?)?;
         let mut file =
             File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?;
         file.write_all(format!("{header}\n").as_bytes())
             .and_then(|_| file.sync_all())
             .with_context(|| format!("writing {}", csv_path.display()))?;
-        (file, range.start, None)
+        (file, range.start, BTreeMap::new(), None)
     };
     remove_if_exists(&out.join(SUMMARY_JSON))?;
-    let computed = range.end - next;
-    let bar = progress_bar(opts.progress, range.end - range.start, next - range.start);
+    let kept = next - range.start + held.len() as u64;
+    let computed = range.end - range.start - kept;
+    let bar = progress_bar(opts.progress, range.end - range.start, kept);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
@@ -223,8 +235,10 @@ pub fn ensemble_command_cancellable(
         &prepared,
         opts.seed,
         next..range.end,
+        held,
         &pool,
         file,
+        &pending_path,
         &bar,
         cancel,
     )
@@ -288,135 +302,55 @@ pub(crate) fn remove_if_exists(path: &Path) -> Result<()> {
     }
 }
 
-pub(crate) fn progress_bar(enabled: bool, len: u64, pos: u64) -> crate::progress::Progress {
+/// The progress of a run of `len` samples of which `kept` are on disk from an earlier run:
+/// its rate counts only this run's samples.
+pub(crate) fn progress_bar(enabled: bool, len: u64, kept: u64) -> crate::progress::Progress {
     let bar = crate::progress::Progress::new(enabled, "mudpen ensemble", "samples", len);
-    bar.set_position(pos);
+    bar.resume_at(kept);
     bar
 }
 
-/// Checks an interrupted `samples.csv` and opens it for appending after its last complete
-/// row, dropping a truncated final line. Returns the file and the next sample index.
-pub(crate) fn open_for_resume(
-    path: &Path,
-    header: &str,
-    range: &Range<u64>,
-) -> Result<(File, u64)> {
-    let mut file = OpenOptions::new()
-        .read(true)
-        .write(true)
-        .open(path)
-        .with_context(|| format!("opening {}", path.display()))?;
-    let ncols = header.split(',').count();
-    let mut reader = BufReader::new(&mut file);
-    let mut line = Vec::new();
-    let mut kept: u64 = 0; // bytes of complete lines
-    let mut next = range.start;
-    let mut lineno = 0u64;
-    loop {
-        line.clear();
-        let n = reader
-            .read_until(b'\n', &mut line)
-            .with_context(|| format!("reading {}", path.display()))?;
-        if n == 0 || line.last() != Some(&b'\n') {
-            break; // end, or a truncated final line to drop
-        }
-        lineno += 1;
-        let text = std::str::from_utf8(&line[..n - 1])
-            .with_context(|| format!("{} line {lineno}: not UTF-8", path.display()))?;
-        if lineno == 1 {
-            if text != header {
-                bail!(
-                    "{} line 1: the header does not match this ensemble's columns: cannot \
-                     resume (expected {header:?})",
-                    path.display()
-                );
-            }
-        } else {
-            let fields = text.split(',').count();
-            let index = text.split(',').next().and_then(|s| s.parse::<u64>().ok());
-            if fields != ncols || index != Some(next) || next >= range.end {
-                bail!(
-                    "{} line {lineno}: expected the complete row of sample {next}: cannot resume",
-                    path.display()
-                );
-            }
-            next += 1;
-        }
-        kept += n as u64;
-    }
-    drop(reader);
-    if lineno == 0 {
-        // not even a complete header: start the file again
-        file.set_len(0)?;
-        file.seek(SeekFrom::Start(0))?;
-        file.write_all(format!("{header}\n").as_bytes())?;
-    } else {
-        file.set_len(kept)?;
-        file.seek(SeekFrom::Start(kept))?;
-    }
-    file.sync_all()?;
-    Ok((file, next))
-}
-
-/// Computes the rows of `range` in chunks on `pool` and appends them in order;
-/// a writer thread writes and `fsync`s each chunk while the next one is computed. Once
-/// `cancel` is set no new sample starts; the chunk in progress is dropped, the finished ones
-/// are written, and the result is [`Cancelled`](crate::cancel::Cancelled).
-pub(crate) fn compute_rows(
-    prepared: &PreparedEnsemble,
-    seed: u64,
-    range: Range<u64>,
-    pool: &rayon::ThreadPool,
-    mut file: File,
-    bar: &crate::progress::Progress,
-    cancel: &Cancel,
-) -> Result<()> {
-    if range.is_empty() {
+/// Refuses to start afresh in a folder that holds samples of an earlier run: they are work
+/// that a resume keeps, and a rerun would lose them silently.
+fn refuse_to_overwrite(out: &Path, csv_path: &Path, pending_path: &Path) -> Result<()> {
+    let rows = line_count(csv_path)?.saturating_sub(1); // after the header
+    let pending = line_count(pending_path)?;
+    if rows == 0 && pending == 0 {
         return Ok(());
     }
-    std::thread::scope(|s| -> Result<()> {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(1);
-        let writer = s.spawn(move || -> Result<()> {
-            for buf in rx {
-                file.write_all(&buf)?;
-                file.sync_data()?;
-            }
-            Ok(())
-        });
-        let mut i = range.start;
-        let mut cancelled = false;
-        while i < range.end {
-            let j = range.end.min(i + CHUNK_SAMPLES);
-            let rows: Option<Vec<String>> = pool.install(|| {
-                (i..j)
-                    .into_par_iter()
-                    .map(|k| (!cancel.is_cancelled()).then(|| prepared.row(seed, k)))
-                    .collect()
-            });
-            let Some(rows) = rows else {
-                cancelled = true;
-                break;
-            };
-            let mut buf = Vec::with_capacity(rows.iter().map(|r| r.len() + 1).sum());
-            for r in rows {
-                buf.extend_from_slice(r.as_bytes());
-                buf.push(b'\n');
-            }
-            if tx.send(buf).is_err() {
-                break; // the writer failed: its error is reported below
-            }
-            bar.inc(j - i);
-            i = j;
-        }
-        drop(tx);
-        writer
-            .join()
-            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
-        if cancelled {
-            return Err(crate::cancel::Cancelled.into());
-        }
-        Ok(())
-    })
+    let what = if out.join(SUMMARY_JSON).exists() && pending == 0 {
+        format!("a finished ensemble run ({rows} samples)")
+    } else {
+        format!(
+            "an unfinished ensemble run ({} samples on disk)",
+            rows + pending
+        )
+    };
+    bail!(
+        "{} holds {what}: pass --resume to continue it (or to grow it to a larger \
+         --samples), or --force to discard it and start afresh",
+        out.display()
+    )
+}
+
+/// The lines in `path`, a cut final line included (a missing file has none).
+fn line_count(path: &Path) -> Result<u64> {
+    let file = match File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(e).with_context(|| format!("opening {}", path.display())),
+    };
+    let mut reader = BufReader::new(file);
+    let (mut n, mut line) = (0u64, Vec::new());
+    while reader
+        .read_until(b'\n', &mut line)
+        .with_context(|| format!("reading {}", path.display()))?
+        > 0
+    {
+        n += 1;
+        line.clear();
+    }
+    Ok(n)
 }
 
 // ---------------------------------------------------------------------------------------------

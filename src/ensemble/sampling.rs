@@ -76,7 +76,7 @@ pub struct PreparedEnsemble {
 impl PreparedEnsemble {
     /// Loads an ensemble file and plans the nominal schedule of a bore without one.
     pub fn load(path: &Path) -> Result<Self> {
-        let sc = load_ensemble(path).with_context(|| path.display().to_string())?;
+        let sc = crate::app::load_as(path, crate::app::InputKind::Ensemble, load_ensemble)?;
         Self::prepare(sc).with_context(|| format!("preparing {}", path.display()))
     }
 

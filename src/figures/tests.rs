@@ -400,15 +400,21 @@ fn legend_avoids_the_curves() {
     );
 }
 
-/// Writes the baseline figures to `$TMPDIR/mudpen-plots/` for eyeballing:
-/// `cargo test -p mudpen --lib plots::tests::write_baseline_figures -- --ignored`.
+/// The baseline's figures and the multi-case overlays (as the paper's Figs. 9 and 11) render as
+/// valid SVG naming every case in the legend. With `MUDPEN_FIGURES_DIR` set they are also
+/// written there for eyeballing:
+/// `MUDPEN_FIGURES_DIR=/tmp/f cargo test -p mudpen --lib overlay_figures_name_every_case`.
 #[test]
-#[ignore = "writes files for manual inspection"]
-fn write_baseline_figures() {
+fn overlay_figures_name_every_case() {
+    let dir = std::env::var_os("MUDPEN_FIGURES_DIR").map(std::path::PathBuf::from);
+    let keep = |name: &str, svg: &str| {
+        if let Some(dir) = &dir {
+            std::fs::create_dir_all(dir).unwrap();
+            std::fs::write(dir.join(name), svg).unwrap();
+        }
+    };
     let spec = mudpen_core::stage::StageSpec::paper_baseline();
     let run = mudpen_core::stage::run_stage(&spec).unwrap();
-    let dir = std::env::temp_dir().join("mudpen-plots");
-    std::fs::create_dir_all(&dir).unwrap();
     for (name, svg) in stage_figures(
         &run,
         spec.plate.guiding_angle_rad,
@@ -416,7 +422,8 @@ fn write_baseline_figures() {
     )
     .unwrap()
     {
-        std::fs::write(dir.join(name), svg).unwrap();
+        assert_valid_svg(&svg, &[]);
+        keep(&name, &svg);
     }
     // Multi-case overlays, as for the paper's Figs. 9 (paths) and 11 (deflection).
     let mut series = Vec::new();
@@ -459,7 +466,9 @@ fn write_baseline_figures() {
         equal_aspect: false,
     })
     .unwrap();
-    std::fs::write(dir.join("overlay_deflection.svg"), svg).unwrap();
+    let cases_named = ["F = 2500 N", "F = 3000 N", "F = 3500 N"];
+    assert_valid_svg(&svg, &cases_named);
+    keep("overlay_deflection.svg", &svg);
     let alpha = spec.plate.guiding_angle_rad;
     let svg = path_with_poses(
         "Paths under different propulsive forces",
@@ -467,7 +476,9 @@ fn write_baseline_figures() {
         alpha,
         0.4,
     );
-    std::fs::write(dir.join("overlay_path.svg"), svg.unwrap()).unwrap();
+    let svg = svg.unwrap();
+    assert_valid_svg(&svg, &cases_named);
+    keep("overlay_path.svg", &svg);
     let paths: Vec<Series> = cases
         .iter()
         .map(|c| Series::new(c.label.clone(), c.path.clone()))
@@ -481,5 +492,6 @@ fn write_baseline_figures() {
         equal_aspect: true,
     })
     .unwrap();
-    std::fs::write(dir.join("overlay_path_lines.svg"), svg).unwrap();
+    assert_valid_svg(&svg, &cases_named);
+    keep("overlay_path_lines.svg", &svg);
 }

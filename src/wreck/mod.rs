@@ -202,7 +202,7 @@ pub struct PlanOptions {
 /// `plan.json` says why, with margins. The planner searches on stage-end positions and judges
 /// its choice on the dense run's stations ([`BoreReport::assess`]).
 pub fn plan_command(wreck_toml: &Path, out: &Path, opts: &PlanOptions) -> Result<Plan> {
-    let w = load_wreck(wreck_toml).with_context(|| wreck_toml.display().to_string())?;
+    let w = crate::app::load_as(wreck_toml, crate::app::InputKind::Wreck, load_wreck)?;
     let t0 = Instant::now();
     let p = w
         .spec
@@ -229,7 +229,7 @@ pub fn bore_command(
     out: &Path,
     opts: &PlanOptions,
 ) -> Result<BoreReport> {
-    let w = load_wreck(wreck_toml).with_context(|| wreck_toml.display().to_string())?;
+    let w = crate::app::load_as(wreck_toml, crate::app::InputKind::Wreck, load_wreck)?;
     let schedule = load_schedule(schedule_csv)?;
     let report = replay(&w.spec, &schedule)
         .with_context(|| format!("simulating {}", schedule_csv.display()))?;

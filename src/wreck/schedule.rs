@@ -230,8 +230,8 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
 
 /// Reads and parses a schedule file; errors name the file, the row and the column.
 pub fn load_schedule(path: &Path) -> Result<Vec<BoreStage>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = crate::config::files::read_utf8(path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     parse_schedule(&text).with_context(|| path.display().to_string())
 }
 

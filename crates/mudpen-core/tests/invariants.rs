@@ -4,7 +4,9 @@
 
 use mudpen_core::dynamics::DofMode;
 use mudpen_core::soil::{Layer, Seabed, Soil};
-use mudpen_core::stage::{run_stage, EventKind, SampleKind, SolverOptions, StageRun, StageSpec};
+use mudpen_core::stage::{
+    run_stage, EndReason, EventKind, SampleKind, SolverOptions, StageRun, StageSpec,
+};
 use proptest::prelude::*;
 
 fn baseline() -> StageSpec {
@@ -77,7 +79,7 @@ proptest! {
         spec.constants.pitch_inertia_kg_m2 = iy;
         let run = run_stage(&spec).unwrap();
         assert_passive(&run);
-        prop_assert_eq!(run.summary.end_reason.label(), "equilibrium");
+        prop_assert_eq!(run.summary.end_reason, EndReason::Equilibrium);
         for s in &run.trajectory {
             prop_assert!(s.depth_m.is_finite() && s.forces.p1_n.is_finite());
         }
@@ -90,7 +92,7 @@ fn zero_propulsion_means_no_motion() {
     spec.propulsion_n = 0.0;
     let run = run_stage(&spec).unwrap();
     let s = &run.summary;
-    assert_eq!(s.end_reason.label(), "equilibrium");
+    assert_eq!(s.end_reason, EndReason::Equilibrium);
     assert_eq!(s.t_end_s, 0.0);
     assert_eq!(
         (s.x_final_m, s.z_final_m, s.s_final_m, s.theta_final_deg()),
@@ -235,7 +237,7 @@ fn time_limit_is_reported() {
     let mut spec = baseline();
     spec.solver.t_max_s = 0.3;
     let run = run_stage(&spec).unwrap();
-    assert_eq!(run.summary.end_reason.label(), "time_limit");
+    assert_eq!(run.summary.end_reason, EndReason::TimeLimit);
     assert!((run.summary.t_end_s - 0.3).abs() < 1e-12);
     assert!(run.summary.t_rotation_stop_s.is_none());
 }

@@ -5,7 +5,7 @@
 //! never declared in equilibrium and ran on to the time limit (`end_reason = "time_limit"`).
 
 use mudpen_core::soil::{Seabed, Soil};
-use mudpen_core::stage::{run_stage, StageSpec};
+use mudpen_core::stage::{run_stage, EndReason, StageSpec};
 
 #[test]
 fn rest_after_the_last_change_is_equilibrium() {
@@ -14,7 +14,7 @@ fn rest_after_the_last_change_is_equilibrium() {
     spec.seabed = Seabed::uniform(Soil::preset("paper-a").unwrap())
         .with_change(3.0, Soil::preset("hard").unwrap());
     let run = run_stage(&spec).unwrap();
-    assert_eq!(run.summary.end_reason.label(), "equilibrium");
+    assert_eq!(run.summary.end_reason, EndReason::Equilibrium);
     assert_eq!(run.summary.t_end_s, 3.0);
     // and the stage state did not move while at rest
     let base = run_stage(&StageSpec::paper_baseline()).unwrap().summary;

@@ -3,7 +3,7 @@
 //! angle (docs/model.md §7), never `equilibrium` with an absurd state. And a stiff constant
 //! set fails naming the parameters behind its shortest time scale.
 
-use mudpen_core::stage::{stage_summary, Engine, StageSpec, MAX_DEFLECTION_RAD};
+use mudpen_core::stage::{stage_summary, EndReason, Engine, StageSpec, MAX_DEFLECTION_RAD};
 use mudpen_core::StageError;
 
 fn fast(mut spec: StageSpec, engine: Engine) -> StageSpec {
@@ -20,7 +20,7 @@ fn a_bit_rising_through_the_seabed_ends_surfaced() {
         spec.initial_depth_m = 0.05;
         spec.depth_gradient = [0.0, -1.0];
         let s = stage_summary(&spec).unwrap();
-        assert_eq!(s.end_reason.label(), "surfaced", "{engine:?}: {s:?}");
+        assert_eq!(s.end_reason, EndReason::Surfaced, "{engine:?}: {s:?}");
         assert!(
             s.depth_final_m.abs() < 1e-9,
             "{engine:?}: {}",
@@ -34,7 +34,7 @@ fn a_bit_rising_through_the_seabed_ends_surfaced() {
         // and starting on the seabed, it surfaces at the first step
         spec.initial_depth_m = 0.0;
         let s = stage_summary(&spec).unwrap();
-        assert_eq!(s.end_reason.label(), "surfaced", "{engine:?} from H0 = 0");
+        assert_eq!(s.end_reason, EndReason::Surfaced, "{engine:?} from H0 = 0");
     }
 }
 
@@ -47,8 +47,10 @@ fn absurd_propulsion_never_ends_in_equilibrium() {
             match stage_summary(&spec) {
                 Ok(s) => {
                     assert!(
-                        s.end_reason.label() == "surfaced"
-                            || s.end_reason.label() == "deflection_limit",
+                        matches!(
+                            s.end_reason,
+                            EndReason::Surfaced | EndReason::DeflectionLimit
+                        ),
                         "{engine:?} F = {f}: {}",
                         s.end_reason.label()
                     );

@@ -177,7 +177,7 @@ fn command_err(py: Python<'_>, err: &anyhow::Error) -> PyErr {
 /// Runs `f` on a worker thread with the GIL released, waking every 50 ms to run Python's
 /// signal handlers. A `KeyboardInterrupt` (or any handler's exception) is raised at once and
 /// the worker is told to stop through `cancel`: an ensemble starts no new sample and returns
-/// (its finished chunks stay on disk for `resume`); the short commands, which do not look at
+/// (every finished sample stays on disk for `resume`); the short commands, which do not look at
 /// the flag, finish in the background and their result is dropped. A panic in the worker
 /// becomes a [`MudpenError`], never a crash.
 fn interruptible_with<T, F>(py: Python<'_>, cancel: &Cancel, f: F) -> PyResult<T>
@@ -711,9 +711,9 @@ fn _bore(
 }
 
 /// ``mudpen ensemble SCENARIO --samples N --seed S [--threads T] [--shard K/N] [--resume]
-/// --out OUT``; returns the CLI's printed report.
+/// [--force] --out OUT``; returns the CLI's printed report.
 #[pyfunction]
-#[pyo3(signature = (scenario, out, samples, seed, threads=None, shard=None, resume=false))]
+#[pyo3(signature = (scenario, out, samples, seed, threads=None, shard=None, resume=false, force=false))]
 #[allow(clippy::too_many_arguments)]
 fn _ensemble(
     py: Python<'_>,
@@ -724,6 +724,7 @@ fn _ensemble(
     threads: Option<usize>,
     shard: Option<(u64, u64)>,
     resume: bool,
+    force: bool,
 ) -> PyResult<String> {
     if let Some((k, n)) = shard {
         // the CLI's own check and message for --shard K/N
@@ -741,6 +742,7 @@ fn _ensemble(
                 seed,
                 threads,
                 resume,
+                force,
                 shard,
                 progress: false,
             },

@@ -126,3 +126,70 @@ def _interrupt_and_resume(tmp_path: Path, cli) -> None:
     ref = read_dir(tmp_path / "cli")
     for f in FILES:
         assert (out / f).read_bytes() == ref[f], f
+
+
+_KILL_CHILD = """
+import sys
+import mudpen
+mudpen.ensemble(sys.argv[1], int(sys.argv[2]), seed=3, threads=2, out=sys.argv[3])
+"""
+
+
+def _complete_lines(path: Path) -> list[bytes]:
+    if not path.exists():
+        return []
+    data = path.read_bytes()
+    return data[: data.rfind(b"\n") + 1].splitlines()
+
+
+def test_a_killed_ensemble_loses_no_finished_sample(tmp_path: Path, cli) -> None:
+    """SIGKILL at random moments (seeded) of a Python process running an ensemble: the files
+    left hold only whole rows of the uninterrupted run (samples.csv its prefix, the pending
+    rows its rows), ensemble.json is whole, and ``resume=True`` keeps every row on disk and
+    completes the run byte for byte the CLI's."""
+    import json
+    import random
+    import subprocess
+    import sys
+
+    n = 20000
+    cli("ensemble", STAGE, "--samples", str(n), "--seed", "3", "--no-progress", "--out", tmp_path / "cli")
+    ref = read_dir(tmp_path / "cli")
+    want = ref["samples.csv"].splitlines()
+    start = time.monotonic()
+    mudpen.ensemble(STAGE, n, seed=3, threads=2, out=tmp_path / "timed")
+    t_run = time.monotonic() - start
+    rng = random.Random(int(os.environ.get("MUDPEN_KILL_SEED", "7")))
+    for trial in range(3):
+        out = tmp_path / f"killed-{trial}"
+        child = subprocess.Popen([sys.executable, "-c", _KILL_CHILD, STAGE, str(n), str(out)], cwd=ROOT)
+        # the child imports the package first: kill within its run, not before it starts
+        time.sleep(rng.uniform(0.2, 0.9) * t_run + 0.3)
+        child.kill()
+        child.wait()
+        if not (out / "ensemble.json").exists():
+            assert not (out / "samples.csv").exists()
+            continue
+        json.loads((out / "ensemble.json").read_text())
+        assert not (out / "summary.json").exists() or child.returncode == 0
+        rows = _complete_lines(out / "samples.csv")
+        assert rows == want[: len(rows)], "samples.csv is the run's prefix"
+        on_disk = set(range(len(rows) - 1)) if rows else set()
+        for line in _complete_lines(out / "samples.pending.csv"):
+            k = int(line.split(b",")[0])
+            assert line == want[k + 1], f"pending row {k}"
+            on_disk.add(k)
+        r = mudpen.ensemble(STAGE, n, seed=3, threads=2, out=out, resume=True)
+        if rows and child.returncode != 0:
+            assert f"({n - len(on_disk)} computed, {len(on_disk)} kept" in r.report, r.report
+        for f in FILES:
+            assert (out / f).read_bytes() == ref[f], f
+        assert not (out / "samples.pending.csv").exists()
+
+
+def test_a_folder_with_samples_is_refused_without_resume_or_force(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    mudpen.ensemble(STAGE, 200, seed=3, out=out)
+    with pytest.raises(mudpen.MudpenError, match="--force"):
+        mudpen.ensemble(STAGE, 200, seed=4, out=out)
+    mudpen.ensemble(STAGE, 200, seed=4, out=out, force=True)

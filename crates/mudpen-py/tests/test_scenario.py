@@ -199,3 +199,13 @@ def test_wreck_errors_carry_the_cli_key_path(seed: int, cli, tmp_path: Path) -> 
         mudpen.Wreck.from_toml(bad)
     assert str(info.value) == message
     assert info.value.key_path == key_path
+
+
+def test_dir_lists_the_api_only() -> None:
+    """Regression (issue 28): ``dir(mudpen)`` listed ``Any``, ``Dict``, ``np``, ``os`` and
+    ``tempfile``."""
+    names = set(dir(mudpen))
+    assert not names & {"Any", "Dict", "np", "os", "tempfile", "json", "Path"}, names
+    assert set(mudpen.__all__) <= names
+    for name in mudpen.__all__:
+        assert hasattr(mudpen, name), name

@@ -79,6 +79,12 @@ __all__ = [
     "sensitivity",
 ]
 
+
+def __dir__() -> List[str]:
+    """The public names only: ``dir(mudpen)`` lists the API, not the helpers it imports
+    (``np``, ``os``, ``tempfile``, the typing names)."""
+    return sorted(__all__ + ["__version__"])
+
 PathLike = Union[str, "os.PathLike[str]"]
 Files = Dict[str, bytes]
 
@@ -417,6 +423,7 @@ def ensemble(
     threads: Optional[int] = None,
     shard: Optional[Tuple[int, int]] = None,
     resume: bool = False,
+    force: bool = False,
     out: Optional[PathLike] = None,
 ) -> EnsembleResult:
     """Monte Carlo over uncertain soil, exactly as ``mudpen ensemble``.
@@ -428,11 +435,15 @@ def ensemble(
             ``threads``, ``resume`` or sharding.
         threads: worker threads (default: one per core).
         shard: ``(K, N)``, 1-based: only the K-th contiguous slice of N (``--shard K/N``).
-        resume: continue an interrupted run in ``out``.
+        resume: continue an interrupted run in ``out``: every sample that finished before the
+            interruption (a ``KeyboardInterrupt``, or the process killed) is kept.
+        force: start afresh in an ``out`` that holds samples of an earlier run, discarding
+            them. Without ``resume`` or ``force`` such a folder is refused with a
+            ``MudpenError`` carrying the CLI's message.
         out: output directory (default: a temporary one; the files stay in ``result.files``).
     """
     with _OutDir(out) as od:
-        report = _mudpen._ensemble(Path(scenario), od, samples, seed, threads, shard, resume)
+        report = _mudpen._ensemble(Path(scenario), od, samples, seed, threads, shard, resume, force)
         return EnsembleResult(_read_dir(od), report)
 
 
