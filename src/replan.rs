@@ -40,16 +40,18 @@
 //! Outputs, each written atomically: `pose.json` (the estimate with its standard deviations,
 //! the updated seabed with each factor's interval, the next stage), and the files of
 //! `mudpen plan` for the remainder: `plan.json` (measures of the remainder), `schedule.csv`
-//! (the remainder, indices from 0 at the next stage, MDs continuing the job's),
-//! `path.csv`/`survey.csv` (the bore so far as estimated from the survey, then the planned
-//! rest), `hull.csv` and `plots/{profile,plan_view}.svg` (both drawn with the bore so far and
-//! the rest as one path).
+//! (the remainder, its stages numbered on from the executed ones, so the next stage's row
+//! is the "stage k of n" printed, MDs continuing the job's), `path.csv`/`survey.csv` (the bore
+//! so far as estimated from the survey, its stations numbered with the executed stage their
+//! MD falls in, then the planned rest), `hull.csv` and `plots/{profile,plan_view}.svg` (the
+//! bore drilled so far, the estimated bit with its 2σ uncertainty, and the planned rest, each
+//! drawn in its own style).
 
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{
-    run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan,
+    run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan, Surfacing,
 };
 use mudpen_core::ensemble::{estimated_pose, next_remainder, Next, Taken, Z95};
 use mudpen_core::learning::{fit, scaled_layers, LearningOptions, Observation, SoilFactors};
@@ -60,6 +62,7 @@ use mudpen_core::planner::{
 use mudpen_core::survey::{self, dogleg_rad, minimum_curvature, Position, Station};
 use serde::Serialize;
 
+use crate::wreck::figures::JobSoFar;
 use crate::wreck::{load_schedule, load_wreck, ResultJson, WreckFiles, SURVEY_COLUMNS};
 
 /// Options of `mudpen replan`.
@@ -493,12 +496,18 @@ pub fn replan_command(
         .enumerate()
         .map(|(i, (s, p))| {
             let t = survey::tangent(s.inc_rad, s.azi_rad);
+            // the executed stage the station's MD falls in, on the nominal replay
+            let stage = nominal
+                .stages
+                .iter()
+                .position(|r| s.md_m <= r.md_end_m + 1e-6)
+                .unwrap_or(done.len().saturating_sub(1));
             BoreStation {
                 md_m: s.md_m,
                 position_m: (*p).into(),
                 tangent: t,
                 axis: t,
-                stage: 0,
+                stage,
                 toolface_rad: None,
                 kind: if i == 0 {
                     StationKind::Entry
@@ -520,18 +529,40 @@ pub fn replan_command(
         done.len(),
         done.len() + rest.schedule.len(),
     );
-    // the bore so far, then the planned rest
+    // the bore so far, then the planned rest, its stages numbered on from the executed ones
+    let drilled_stations = so_far.len();
+    let shift = done.len();
     let mut combined = so_far;
-    combined.extend_from_slice(&rest.run.stations[1..]);
+    combined.extend(rest.run.stations[1..].iter().map(|s| BoreStation {
+        stage: s.stage + shift,
+        ..*s
+    }));
     let run = BoreRun {
         stations: combined,
-        stages: rest.run.stages.clone(),
+        stages: rest
+            .run
+            .stages
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                r.index += shift;
+                r
+            })
+            .collect(),
         end: rest.run.end,
-        surfaced: rest.run.surfaced,
+        surfaced: rest.run.surfaced.map(|s| Surfacing {
+            stage: s.stage + shift,
+            ..s
+        }),
     };
     let mut json = ResultJson::from_report("replan", w.title.clone(), &view, &rest);
     json.candidates = Some(candidates);
-    let files = WreckFiles::render("plan.json", &json, &w, &run, opts.plots)?;
+    let job = JobSoFar {
+        stations: drilled_stations,
+        bit_m: [est.position_m.x, est.position_m.y, est.position_m.z],
+        bit_sd_m: est.position_sd_m(),
+    };
+    let files = WreckFiles::render("plan.json", &json, &w, &run, Some(&job), opts.plots)?;
     let sd = est.position_sd_m();
     let c = est.position_cov_m2;
     let seabed = view

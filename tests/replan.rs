@@ -107,10 +107,10 @@ fn replaying_done_then_the_remainder_reproduces_the_planned_bore() {
     // done + remainder, replayed from the entry
     let rest = std::fs::read_to_string(out.join("schedule.csv")).unwrap();
     let mut all = std::fs::read_to_string(&done).unwrap();
-    for (n, l) in (4..).zip(rest.lines().skip(1)) {
-        // re-index the remainder after the done stages
-        let (_, tail) = l.split_once(',').unwrap();
-        all.push_str(&format!("{n},{tail}\n"));
+    for l in rest.lines().skip(1) {
+        // the remainder's stages are numbered on from the done stages': 5, 6, ...
+        all.push_str(l);
+        all.push('\n');
     }
     // the estimate from a dense exact survey is the true pose to minimum curvature's error
     // (well under a centimetre)

@@ -181,7 +181,10 @@ fn plan_json_has_the_documented_keys() {
         "surfacing_point_m",
         "clearance_min_at_m",
         "binding_constraint",
-        "binding_margin",
+        "binding_margin_rel",
+        "clearance_margin_m",
+        "bend_radius_margin_m",
+        "exit_margin_m",
         "steer_stages",
         "bounds",
     ] {
@@ -191,7 +194,7 @@ fn plan_json_has_the_documented_keys() {
     assert_eq!(
         header,
         [
-            "index",
+            "stage",
             "kind",
             "toolface_deg",
             "propulsion_n",
@@ -260,6 +263,69 @@ fn replaying_a_plan_reproduces_its_path() {
             "{ex}: the replay's schedule.csv is the plan's"
         );
     }
+}
+
+/// Issue 28: the control programme was printed with floating-point noise
+/// (`drill_length_m = 6.7500089999999995`, propulsion `2833.3333333333335` N) and numbered
+/// its stages from 0. The plan must print lengths to the millimetre, forces to the newton and
+/// angles to 0.1°, simulate exactly those values (so `bore` on the printed file gives the plan's
+/// files byte for byte), number the stages from 1, and give each stage's start MD.
+#[test]
+fn issue_28_the_printed_programme_is_the_plan() {
+    let p = planned(BOX);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bore");
+    bore_command(
+        Path::new(BOX),
+        &p.out.join("schedule.csv"),
+        &out,
+        &PlanOptions { plots: false },
+    )
+    .unwrap();
+    for f in ["schedule.csv", "path.csv", "survey.csv", "hull.csv"] {
+        assert!(
+            std::fs::read(out.join(f)).unwrap() == std::fs::read(p.out.join(f)).unwrap(),
+            "the replay's {f} is not the plan's, byte for byte"
+        );
+    }
+    let (header, rows) = read_csv(&p.out.join("schedule.csv"));
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let decimals = |v: &str| v.split_once('.').map_or(0, |(_, d)| d.len());
+    let max_decimals = [
+        ("toolface_deg", 1),
+        ("propulsion_n", 0),
+        ("drill_length_m", 3),
+        ("md_start_m", 3),
+        ("md_end_m", 3),
+        ("deflection_deg", 1),
+    ];
+    let mut md_end_before = 0.0;
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[col("stage")], (i + 1).to_string(), "stages count from 1");
+        for (c, d) in max_decimals {
+            let v = &r[col(c)];
+            assert!(decimals(v) <= d, "row {}: {c} = {v} has more than {d} decimals", i + 1);
+            assert!(v.is_empty() || v.parse::<f64>().is_ok(), "{c} = {v}");
+        }
+        let md0: f64 = r[col("md_start_m")].parse().unwrap();
+        let md1: f64 = r[col("md_end_m")].parse().unwrap();
+        assert!((md0 - md_end_before).abs() < 1e-9, "row {}: starts where the last ended", i + 1);
+        if r[col("kind")] == "drill" {
+            let len: f64 = r[col("drill_length_m")].parse().unwrap();
+            let last = i + 1 == rows.len();
+            // each MD is rounded to the millimetre; the last drill is cut at the seabed
+            assert!(
+                (md1 - md0 - len).abs() <= 0.0015 || (last && md1 - md0 <= len + 0.0015),
+                "row {}: a drill of {len} m from MD {md0} to {md1}",
+                i + 1
+            );
+        }
+        md_end_before = md1;
+    }
+    assert!(rows.iter().all(|r| !r[col("propulsion_n")].contains('.')));
+    let path = read_csv(&p.out.join("path.csv")).1;
+    assert_eq!(path[0][6], "0", "the entry belongs to no stage");
+    assert_eq!(path[1][6], "1", "the first station after the entry is stage 1's");
 }
 
 /// The bottom TVD of a polyline hull at `north` (linear between points), `None` outside it.
@@ -497,7 +563,7 @@ fn bad_schedule_rows_name_the_row_and_column_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let cases = [
         (
-            "index,kind,toolface_deg,propulsion_n,drill_length_m\n0,drill,,,5\n1,steer,0,-3000,\n",
+            "stage,kind,toolface_deg,propulsion_n,drill_length_m\n1,drill,,,5\n2,steer,0,-3000,\n",
             Some(2),
             "propulsion_n",
         ),

@@ -165,7 +165,7 @@ pub fn robust_plan_command(
     let mut json = ResultJson::from_report("plan", w.title.clone(), &w.spec, &report);
     json.candidates = Some(r.nominal.candidates);
     json.planning_time_s = Some(elapsed);
-    let mut files = WreckFiles::render("plan.json", &json, &w, &report.run, plots)?;
+    let mut files = WreckFiles::render("plan.json", &json, &w, &report.run, None, plots)?;
     let robust = robust_json(&r, settings, skipped);
     let mut v = serde_json::to_value(&json)?;
     if let serde_json::Value::Object(m) = &mut v {

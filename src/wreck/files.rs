@@ -6,6 +6,29 @@ pub(crate) fn num(v: f64) -> String {
     format!("{v}")
 }
 
+/// `text`, a fixed-point number, without the sign of a value that rounds to zero.
+fn unsigned_zero(text: String) -> String {
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_owned(),
+        _ => text,
+    }
+}
+
+/// A length to the millimetre, as written in `schedule.csv`.
+pub(crate) fn mm(v: f64) -> String {
+    unsigned_zero(format!("{v:.3}"))
+}
+
+/// A force to the newton, as written in `schedule.csv`.
+pub(crate) fn newton(v: f64) -> String {
+    unsigned_zero(format!("{v:.0}"))
+}
+
+/// An angle to 0.1°, as written in `schedule.csv`.
+pub(crate) fn deg1(v: f64) -> String {
+    unsigned_zero(format!("{v:.1}"))
+}
+
 pub(crate) fn finite_or_bail(nums: &[f64], what: &str, index: usize) -> Result<()> {
     if let Some(v) = nums.iter().find(|v| !v.is_finite()) {
         anyhow::bail!("non-finite value {v} in {what} {index}: refusing to write it");
@@ -14,7 +37,7 @@ pub(crate) fn finite_or_bail(nums: &[f64], what: &str, index: usize) -> Result<(
 }
 
 /// Renders `path.csv`: one row per station with [`PATH_COLUMNS`]; inc/azi are those of the
-/// station's path tangent, `kind` is `entry`, `drill`, `steer` or `kink` (the tangent jump at
+/// station's path tangent, `stage` the stage's number from 1 (0 for the entry), `kind` is `entry`, `drill`, `steer` or `kink` (the tangent jump at
 /// a steer stage's start or end, at the MD of the row before).
 pub fn path_csv(stations: &[BoreStation]) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -25,7 +48,9 @@ pub fn path_csv(stations: &[BoreStation]) -> Result<Vec<u8>> {
         let nums = [s.md_m, p.x, p.y, p.z, inc.to_degrees(), azi.to_degrees()];
         finite_or_bail(&nums, "station", i)?;
         let mut rec: Vec<String> = nums.iter().map(|v| num(*v)).collect();
-        rec.push(s.stage.to_string());
+        // stages from 1; the entry belongs to none (0)
+        let stage = if s.kind == StationKind::Entry { 0 } else { s.stage + 1 };
+        rec.push(stage.to_string());
         rec.push(station_kind(s.kind).to_owned());
         w.write_record(&rec)?;
     }
@@ -160,8 +185,17 @@ pub struct ResultJson {
     pub clearance_min_at_m: Option<[f64; 3]>,
     /// The constraint with the smallest relative margin: `clearance`, `bend radius` or `exit`.
     pub binding_constraint: String,
-    /// Its relative margin (negative: violated).
-    pub binding_margin: f64,
+    /// Its relative margin, dimensionless (negative: violated): clearance
+    /// (c − required) / max(required, 0.1 m), bend 1 − R_min / R, exit 1 − miss / tolerance.
+    pub binding_margin_rel: f64,
+    /// Clearance margin, m: smallest clearance − required (negative: violated); `null` if the
+    /// bore never passes under the hull.
+    pub clearance_margin_m: Option<f64>,
+    /// Bend radius margin, m: the bend radius the bore needs − the minimum (negative:
+    /// violated); `null` for a straight bore.
+    pub bend_radius_margin_m: Option<f64>,
+    /// Exit margin, m: tolerance − exit miss (negative: violated).
+    pub exit_margin_m: f64,
     /// Steer stages of the schedule.
     pub steer_stages: usize,
     /// `plan.json` only: the certificate (bounds that hold for every schedule).
@@ -264,8 +298,12 @@ impl ResultJson {
                 .surfaced
                 .map(|s| [s.position_m.x, s.position_m.y, s.position_m.z]),
             clearance_min_at_m: r.clearance_min_at_m.map(|p| [p.x, p.y, p.z]),
-            binding_constraint: r.binding.0.clone(),
-            binding_margin: r.binding.1,
+            binding_constraint: r.binding_margin_rel.0.clone(),
+            binding_margin_rel: r.binding_margin_rel.1,
+            clearance_margin_m: r.clearance_min_m.map(|c| c - w.clearance_m),
+            bend_radius_margin_m: Some(r.tightest_radius_m - w.min_bend_radius_m)
+                .filter(|v| v.is_finite()),
+            exit_margin_m: w.exit_tolerance_m - r.exit_error_m,
             steer_stages: mudpen_core::planner::search::steers(&r.schedule),
             bounds: None,
             candidates: None,
@@ -276,9 +314,11 @@ impl ResultJson {
     /// Pretty JSON; refuses non-finite numbers (which serde_json would write as `null`) in
     /// every key but the optional ones.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        const NULLABLE: [&str; 6] = [
+        const NULLABLE: [&str; 8] = [
             "title",
             "clearance_min_m",
+            "clearance_margin_m",
+            "bend_radius_margin_m",
             "tightest_radius_m",
             "exit_point_m",
             "surfacing_point_m",
@@ -316,6 +356,7 @@ impl WreckFiles {
         json: &ResultJson,
         w: &WreckScenario,
         run: &BoreRun,
+        job: Option<&figures::JobSoFar>,
         plots: bool,
     ) -> Result<Self> {
         let mut files = vec![
@@ -329,13 +370,13 @@ impl WreckFiles {
             let caption = w.title.as_deref().unwrap_or("wreck crossing");
             files.push((
                 "plots/profile.svg".to_owned(),
-                figures::profile_svg(&format!("{caption}: side profile"), w, run, Some(json))
+                figures::profile_svg(&format!("{caption}: side profile"), w, run, Some(json), job)
                     .context("drawing the side profile")?
                     .into_bytes(),
             ));
             files.push((
                 "plots/plan_view.svg".to_owned(),
-                figures::plan_view_svg(&format!("{caption}: plan view"), &w.spec, run)
+                figures::plan_view_svg(&format!("{caption}: plan view"), &w.spec, run, job)
                     .context("drawing the plan view")?
                     .into_bytes(),
             ));

@@ -108,7 +108,7 @@ pub const DEFAULT_BEND_WINDOW_M: f64 = 3.0;
 pub const DEFAULT_DRILL_STATION_SPACING_M: f64 = 0.5;
 /// The columns of `schedule.csv`, in order.
 pub const SCHEDULE_COLUMNS: [&str; 8] = [
-    "index",
+    "stage",
     "kind",
     "toolface_deg",
     "propulsion_n",
@@ -213,7 +213,7 @@ pub fn plan_command(wreck_toml: &Path, out: &Path, opts: &PlanOptions) -> Result
     json.candidates = Some(p.candidates);
     json.bounds = Some(BoundsJson::from_plan(&w.spec, &p));
     json.planning_time_s = Some(elapsed);
-    let files = WreckFiles::render("plan.json", &json, &w, &p.report.run, opts.plots)?;
+    let files = WreckFiles::render("plan.json", &json, &w, &p.report.run, None, opts.plots)?;
     files.write(out)?;
     Ok(p)
 }
@@ -234,7 +234,7 @@ pub fn bore_command(
     let report = replay(&w.spec, &schedule)
         .with_context(|| format!("simulating {}", schedule_csv.display()))?;
     let json = ResultJson::from_report("bore", w.title.clone(), &w.spec, &report);
-    let files = WreckFiles::render("bore.json", &json, &w, &report.run, opts.plots)?;
+    let files = WreckFiles::render("bore.json", &json, &w, &report.run, None, opts.plots)?;
     files.write(out)?;
     Ok(report)
 }

@@ -63,35 +63,52 @@ impl ScheduleError {
 }
 
 /// Renders `schedule.csv`: one row per stage with [`SCHEDULE_COLUMNS`], from the stage records
-/// of a run. Floats use Rust's shortest round-trip formatting, so [`parse_schedule`] gives the
-/// schedule back bit for bit; fields that do not apply to a stage's kind are empty.
+/// of a run, stages numbered from 1 by their record's index (`index + 1`: a re-plan's run
+/// carries the job's indices).
+///
+/// The commands are written at the programme's precision, exactly: lengths with 3 decimals
+/// (mm), propulsion with none (N), toolface with 1 (0.1°); a stage off that precision is
+/// refused (every schedule mudpen simulates is quantised, [`BoreStage::quantised`]), so
+/// [`parse_schedule`] gives the schedule back bit for bit. A drill cut at the seabed is written
+/// as commanded ([`mudpen_core::planner::commanded`]: the next millimetre past the cut, which
+/// is cut at the same point). The results, `md_start_m` and `md_end_m` (3 decimals) and
+/// `deflection_deg` (1 decimal), are rounded for reading. Fields that do not apply to a
+/// stage's kind are empty.
 pub fn schedule_csv(records: &[StageRecord]) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(SCHEDULE_COLUMNS)?;
     for r in records {
-        let (kind, tf, f, len) = match r.stage {
+        let stage = mudpen_core::planner::commanded(r);
+        let number = r.index + 1;
+        if stage.quantised() != stage {
+            anyhow::bail!(
+                "stage {number}: {stage:?} is finer than the programme's precision (1 mm, 1 N, \
+                 0.1°): refusing to write a rounded command that would simulate differently"
+            );
+        }
+        let (kind, tf, f, len) = match stage {
             BoreStage::Steer {
                 toolface_rad,
                 propulsion_n,
             } => (
                 "steer",
-                num(toolface_rad.to_degrees()),
-                num(propulsion_n),
+                deg1(toolface_rad.to_degrees()),
+                newton(propulsion_n),
                 String::new(),
             ),
-            BoreStage::Drill { length_m } => ("drill", String::new(), String::new(), num(length_m)),
+            BoreStage::Drill { length_m } => ("drill", String::new(), String::new(), mm(length_m)),
         };
         let nums = [r.md_start_m, r.md_end_m, r.deflection_rad.to_degrees()];
-        finite_or_bail(&nums, "schedule row", r.index)?;
+        finite_or_bail(&nums, "schedule row", number)?;
         w.write_record([
-            r.index.to_string(),
+            number.to_string(),
             kind.to_owned(),
             tf,
             f,
             len,
-            num(r.md_start_m),
-            num(r.md_end_m),
-            num(r.deflection_rad.to_degrees()),
+            mm(r.md_start_m),
+            mm(r.md_end_m),
+            deg1(r.deflection_rad.to_degrees()),
         ])?;
     }
     w.into_inner().context("flushing schedule CSV")
@@ -100,9 +117,13 @@ pub fn schedule_csv(records: &[StageRecord]) -> Result<Vec<u8>> {
 /// Parses a schedule CSV (the format of [`schedule_csv`]).
 ///
 /// The columns `kind` (`steer` or `drill`), `toolface_deg`, `propulsion_n` and
-/// `drill_length_m` are required; `index`, `md_start_m`, `md_end_m` and `deflection_deg` may be
+/// `drill_length_m` are required; `stage`, `md_start_m`, `md_end_m` and `deflection_deg` may be
 /// left out. A steer row needs `toolface_deg` and `propulsion_n` and an empty
-/// `drill_length_m`; a drill row the reverse. `index`, where given, must count the rows from 0.
+/// `drill_length_m`; a drill row the reverse. `stage`, where given, numbers the stages from 1
+/// (or, for the rest of a job, from the next stage's number) and counts the rows one by one.
+/// Every stage is read at the programme's precision ([`BoreStage::quantised`]: lengths to
+/// the millimetre, propulsion to the newton, toolface to 0.1°): a finer value is rounded, so
+/// what is simulated is what `schedule.csv` writes back.
 /// The MD and deflection columns are results of a simulation, not inputs: where given they
 /// must be numbers, and are otherwise ignored. Fields are trimmed; lines starting with `#` are
 /// comments. Column order is free.
@@ -154,6 +175,8 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
         }
     }
     let mut out = Vec::new();
+    // the first row's stage number, less its row index
+    let mut first: Option<usize> = None;
     for (i, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(malformed)?;
         let row = i + 1;
@@ -176,11 +199,20 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
                 _ => Err(bad(k, "a finite number".into())),
             }
         };
-        if col[0].is_some() && !field(0).is_empty() && field(0) != i.to_string() {
-            return Err(bad(
-                0,
-                format!("{i}: rows count the stages from 0, in order"),
-            ));
+        if col[0].is_some() && !field(0).is_empty() {
+            let n = field(0).parse::<usize>().ok().filter(|n| *n >= 1);
+            let expected = match (n, first) {
+                (Some(n), None) => {
+                    first = Some(n - i);
+                    None
+                }
+                (Some(n), Some(f)) if n == f + i => None,
+                (_, Some(f)) => Some(format!("{}: rows count the stages one by one", f + i)),
+                (None, None) => Some("a stage number >= 1".to_owned()),
+            };
+            if let Some(e) = expected {
+                return Err(bad(0, e));
+            }
         }
         for k in 5..=7 {
             number(k)?;
@@ -204,6 +236,7 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
                     toolface_rad: tf.to_radians(),
                     propulsion_n: f,
                 }
+                .quantised()
             }
             "drill" => {
                 let len =
@@ -219,7 +252,7 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
                         ));
                     }
                 }
-                BoreStage::Drill { length_m: len }
+                BoreStage::Drill { length_m: len }.quantised()
             }
             _ => return Err(bad(1, "\"steer\" or \"drill\"".into())),
         };

@@ -2,6 +2,9 @@
 
 use super::*;
 use mudpen_core::bore::{entry_pose, run_bore, Detail, DOWN};
+use crate::figures::theme::{BORE, LEGEND_BORDER, PALETTE, STEER};
+use plotters::style::RGBColor;
+use std::collections::HashMap;
 use std::f64::consts::PI;
 
 /// A minimal valid wreck file (no include); tests replace lines.
@@ -324,10 +327,12 @@ fn sched_err(text: &str) -> ScheduleError {
     parse_schedule(text).expect_err("expected a schedule error")
 }
 
+/// A schedule at the programme's precision is written exactly (3, 0 and 1 decimals) and read
+/// back to the same bits; one finer than it is quantised when read, and refused when written.
 #[test]
 fn schedule_round_trips_bit_for_bit() {
     let w = parse_wreck(MINIMAL).unwrap();
-    let schedule = [
+    let fine = [
         BoreStage::Drill {
             length_m: 4.938983372574031,
         },
@@ -341,15 +346,24 @@ fn schedule_round_trips_bit_for_bit() {
         },
         BoreStage::Drill { length_m: 0.0 },
     ];
+    let fine_run = run_bore(&w.spec.bore, &fine, Detail::StageEnds).unwrap();
+    let e = schedule_csv(&fine_run.stages).unwrap_err();
+    assert!(format!("{e}").contains("stage 1"), "{e}");
+    let schedule: Vec<BoreStage> = fine.iter().map(|s| s.quantised()).collect();
     let run = run_bore(&w.spec.bore, &schedule, Detail::StageEnds).unwrap();
     let text = String::from_utf8(schedule_csv(&run.stages).unwrap()).unwrap();
     assert!(text.starts_with(&SCHEDULE_COLUMNS.join(",")));
-    assert!(
-        text.contains("\n1,steer,180,2833.3333333333335,,"),
-        "{text}"
-    );
+    assert!(text.contains("\n1,drill,,,4.939,0.000,4.939,0.0\n"), "{text}");
+    assert!(text.contains("\n2,steer,180.0,2833,,4.939,"), "{text}");
+    assert!(text.contains("\n3,steer,17.2,3500,,"), "{text}");
     let back = parse_schedule(&text).unwrap();
     assert_eq!(back, schedule);
+    // read, a finer programme is the quantised one
+    assert_eq!(
+        parse_schedule(&format!("{HEADER}drill,,,4.938983372574031\nsteer,180,2833.3333333333335,\n"))
+            .unwrap(),
+        schedule[..2]
+    );
 }
 
 #[test]
@@ -391,11 +405,16 @@ fn schedule_errors_name_the_row_and_column() {
             "{m}"
         );
     }
-    // index must count from 0; the result columns must be numbers where given
+    // stage numbers count from 1 (or on from a job's done stages), row by row; the result
+    // columns must be numbers where given
     let e = sched_err(
-        "index,kind,toolface_deg,propulsion_n,drill_length_m\n0,drill,,,1\n2,drill,,,1\n",
+        "stage,kind,toolface_deg,propulsion_n,drill_length_m\n1,drill,,,1\n3,drill,,,1\n",
     );
-    assert_eq!((e.row(), e.column()), (Some(2), Some("index")), "{e}");
+    assert_eq!((e.row(), e.column()), (Some(2), Some("stage")), "{e}");
+    let e = sched_err("stage,kind,toolface_deg,propulsion_n,drill_length_m\n0,drill,,,1\n");
+    assert_eq!((e.row(), e.column()), (Some(1), Some("stage")), "{e}");
+    let rest = "stage,kind,toolface_deg,propulsion_n,drill_length_m\n9,drill,,,1\n10,drill,,,1\n";
+    assert_eq!(parse_schedule(rest).unwrap().len(), 2);
     let e = sched_err("kind,toolface_deg,propulsion_n,drill_length_m,md_end_m\ndrill,,,1,x\n");
     assert_eq!((e.row(), e.column()), (Some(1), Some("md_end_m")), "{e}");
 }
@@ -519,8 +538,8 @@ fn figures_render_without_non_finite_numbers() {
         Detail::Stations,
     )
     .unwrap();
-    let profile = figures::profile_svg("profile", &w, &run, None).unwrap();
-    let plan_view = figures::plan_view_svg("plan view", &w.spec, &run).unwrap();
+    let profile = figures::profile_svg("profile", &w, &run, None, None).unwrap();
+    let plan_view = figures::plan_view_svg("plan view", &w.spec, &run, None).unwrap();
     for svg in [&profile, &plan_view] {
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         assert!(!svg.contains("NaN") && !svg.to_lowercase().contains("inf"));
@@ -528,7 +547,7 @@ fn figures_render_without_non_finite_numbers() {
     for text in [
         "hull bottom",
         "clearance envelope",
-        "bore (path of G)",
+        "drill stage (end: dot)",
         "exit target",
         "seabed",
     ] {
@@ -545,6 +564,7 @@ fn figures_render_without_non_finite_numbers() {
         ),
         &w,
         &run,
+        None,
         false,
     )
     .unwrap();
@@ -642,4 +662,185 @@ fn parse_returns_a_valid_wreck_spec_with_validates_errors() {
 fn a_valid_wreck_spec_prints_as_its_spec() {
     let w = parse_wreck(MINIMAL).unwrap();
     assert_eq!(format!("{:?}", w.spec), format!("{:?}", w.spec.spec()));
+}
+
+/// One element of an SVG as plotters writes it: its tag and attributes.
+struct SvgElement {
+    tag: String,
+    attrs: HashMap<String, String>,
+}
+
+impl SvgElement {
+    fn get(&self, k: &str) -> &str {
+        self.attrs.get(k).map_or("", String::as_str)
+    }
+
+    fn num(&self, k: &str) -> f64 {
+        self.get(k).parse().unwrap_or(f64::NAN)
+    }
+
+    /// Its points, px (polylines and polygons: every vertex; circles: the centre; rects: the
+    /// four corners).
+    fn points(&self) -> Vec<(f64, f64)> {
+        match self.tag.as_str() {
+            "polyline" | "polygon" => self
+                .get("points")
+                .split_whitespace()
+                .filter_map(|p| p.split_once(','))
+                .map(|(x, y)| (x.parse().unwrap(), y.parse().unwrap()))
+                .collect(),
+            "circle" => vec![(self.num("cx"), self.num("cy"))],
+            "rect" => {
+                let (x, y) = (self.num("x"), self.num("y"));
+                let (w, h) = (self.num("width"), self.num("height"));
+                vec![(x, y), (x + w, y), (x, y + h), (x + w, y + h)]
+            }
+            "line" => vec![
+                (self.num("x1"), self.num("y1")),
+                (self.num("x2"), self.num("y2")),
+            ],
+            _ => vec![],
+        }
+    }
+}
+
+fn svg_elements(svg: &str) -> Vec<SvgElement> {
+    svg.split('<')
+        .skip(1)
+        .filter(|c| !c.starts_with('/') && !c.starts_with('?'))
+        .map(|chunk| {
+            let head = chunk.split('>').next().unwrap_or("");
+            let tag: String = head
+                .chars()
+                .take_while(|c| !c.is_whitespace() && *c != '/')
+                .collect();
+            let mut attrs = HashMap::new();
+            let mut rest = &head[tag.len()..];
+            while let Some(eq) = rest.find("=\"") {
+                let key = rest[..eq].trim().to_owned();
+                let after = &rest[eq + 2..];
+                let end = after.find('"').unwrap_or(after.len());
+                attrs.insert(key, after[..end].to_owned());
+                rest = &after[(end + 1).min(after.len())..];
+            }
+            SvgElement { tag, attrs }
+        })
+        .collect()
+}
+
+/// The legend's box in `svg` (the rect with the legend's border colour), px.
+fn legend_box(els: &[SvgElement]) -> (f64, f64, f64, f64) {
+    let border = format!(
+        "#{:02X}{:02X}{:02X}",
+        LEGEND_BORDER.0, LEGEND_BORDER.1, LEGEND_BORDER.2
+    );
+    let r = els
+        .iter()
+        .find(|e| e.tag == "rect" && e.get("stroke").eq_ignore_ascii_case(&border))
+        .expect("a legend box");
+    let (x, y) = (r.num("x"), r.num("y"));
+    (x, y, x + r.num("width"), y + r.num("height"))
+}
+
+fn inside(b: (f64, f64, f64, f64), p: (f64, f64)) -> bool {
+    p.0 >= b.0 && p.0 <= b.2 && p.1 >= b.1 && p.1 <= b.3
+}
+
+/// Every legend swatch (an element inside the legend box) is drawn outside it too, with the
+/// same element, stroke and fill; and no polyline of the bore (its colours) passes through
+/// the box.
+fn assert_legend_is_honest_and_clear(svg: &str, bore_colours: &[RGBColor]) {
+    let els = svg_elements(svg);
+    let b = legend_box(&els);
+    let key = |e: &SvgElement| {
+        (
+            e.tag.clone(),
+            e.get("stroke").to_ascii_uppercase(),
+            e.get("fill").to_ascii_uppercase(),
+        )
+    };
+    let swatches: Vec<&SvgElement> = els
+        .iter()
+        .filter(|e| e.tag != "text")
+        // the box itself: its white background and its border
+        .filter(|e| {
+            let fill = e.get("fill");
+            !(e.tag == "rect" && (fill.eq_ignore_ascii_case("#FFFFFF") || fill == "none"))
+        })
+        .filter(|e| {
+            let p = e.points();
+            !p.is_empty() && p.iter().all(|q| inside(b, *q))
+        })
+        .collect();
+    assert!(swatches.len() >= 5, "legend swatches found: {}", swatches.len());
+    for s in &swatches {
+        let drawn = els.iter().any(|e| {
+            key(e) == key(s) && e.points().iter().any(|q| !inside(b, *q))
+        });
+        assert!(drawn, "legend swatch {:?} is drawn nowhere in the figure", key(s));
+    }
+    let hex = |c: &RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+    let colours: Vec<String> = bore_colours.iter().map(hex).collect();
+    for e in els.iter().filter(|e| e.tag == "polyline") {
+        if !colours.contains(&e.get("stroke").to_ascii_uppercase()) {
+            continue;
+        }
+        let pts = e.points();
+        if pts.iter().all(|q| inside(b, *q)) {
+            continue; // a swatch
+        }
+        let px: Vec<(i32, i32)> = pts.iter().map(|p| (p.0 as i32, p.1 as i32)).collect();
+        let hits = figures::polyline_hits(&px, (b.0 as i32, b.1 as i32, b.2 as i32, b.3 as i32));
+        assert_eq!(hits, 0, "the legend box {b:?} covers the bore ({})", e.get("stroke"));
+    }
+}
+
+/// Issue 28: the re-plan profile's legend named a triangle that was never drawn, and its box
+/// covered the bore; drilled, estimated bit and remainder were one style. Every legend entry
+/// must be drawn, and the box must keep clear of the bore, in the plan's and the re-plan's
+/// figures alike.
+#[test]
+fn issue_28_legends_name_what_is_drawn_and_cover_no_bore() {
+    let w = parse_wreck(MINIMAL).unwrap();
+    let schedule = [
+        BoreStage::Drill { length_m: 3.0 },
+        BoreStage::Steer {
+            toolface_rad: PI,
+            propulsion_n: 3000.0,
+        },
+        BoreStage::Drill { length_m: 6.0 },
+        BoreStage::Steer {
+            toolface_rad: 0.0,
+            propulsion_n: 3000.0,
+        },
+        BoreStage::Drill { length_m: 20.0 },
+    ];
+    let run = run_bore(&w.spec.bore, &schedule, Detail::Stations).unwrap();
+    let report = BoreReport::assess(&w.spec, schedule.to_vec(), run.clone());
+    let json = ResultJson::from_report("plan", None, &w.spec, &report);
+    let k = run.stations.iter().position(|s| s.stage == 2).unwrap();
+    let bit = run.stations[k].position_m;
+    let job = figures::JobSoFar {
+        stations: k + 1,
+        bit_m: [bit.x, bit.y, bit.z],
+        bit_sd_m: [0.3, 0.2, 0.15],
+    };
+    let bore = [BORE, STEER, PALETTE[7]];
+    for job in [None, Some(&job)] {
+        let profile = figures::profile_svg("profile", &w, &run, Some(&json), job).unwrap();
+        assert_legend_is_honest_and_clear(&profile, &bore);
+        assert!(profile.contains("steer stage (start: triangle)"));
+        let plan_view = figures::plan_view_svg("plan view", &w.spec, &run, job).unwrap();
+        assert_legend_is_honest_and_clear(&plan_view, &bore);
+        assert!(plan_view.contains("scale: "), "a scale bar");
+        if job.is_some() {
+            for text in ["drilled so far", "estimated bit", "bit uncertainty", "planned drill stage"] {
+                assert!(profile.contains(text), "{text}");
+            }
+        }
+        // stage numbers at every boundary
+        for n in 1..=schedule.len() {
+            assert!(profile.contains(&format!(">{n}</text>")), "stage number {n}");
+        }
+    }
 }

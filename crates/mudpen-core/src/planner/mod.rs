@@ -100,8 +100,8 @@ pub use repair::{judge_remainder, remainder_feasible, Repair, SoFar};
 use nalgebra::Vector3;
 
 use crate::bore::{
-    bend_curvature_after, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, SteerSpan, Surfacing,
-    ValidBoreSpec,
+    bend_curvature_after, BitPose, BoreRun, BoreSpec, BoreStage, BoreStation, StageRecord,
+    SteerSpan, Surfacing, ValidBoreSpec,
 };
 use crate::error::{ParamError, StageError};
 
@@ -482,7 +482,8 @@ pub struct BoreReport {
     /// Where the smallest clearance is, (north, east, TVD) m.
     pub clearance_min_at_m: Option<Vector3<f64>>,
     /// The exit miss, m: the exit point's horizontal distance from the target (seabed exit),
-    /// or the bore end's 3D distance from the pit.
+    /// the bore end's 3D distance from the target when a seabed exit is never reached, or the
+    /// bore end's 3D distance from the pit.
     pub exit_error_m: f64,
     /// The exit point: where the bore returned to the seabed after the hull (seabed exit), or
     /// the bore's end (pit); `None` for a seabed exit the bore never reached.
@@ -495,9 +496,9 @@ pub struct BoreReport {
     /// The bend radius the bore needs (the inverse of the bend measure
     /// [`crate::bore::stage_bend_curvature`]), m; infinite for a straight bore.
     pub tightest_radius_m: f64,
-    /// The constraint with the smallest relative margin, and that margin (see
-    /// [`Assessment::binding`]).
-    pub binding: (String, f64),
+    /// The constraint with the smallest relative margin, and that margin, dimensionless (see
+    /// [`Assessment::binding_margin_rel`]).
+    pub binding_margin_rel: (String, f64),
 }
 
 impl BoreReport {
@@ -542,7 +543,7 @@ impl BoreReport {
             surfaced: run.surfaced,
             max_dls_deg_30m: a.max_dls_deg_30m,
             tightest_radius_m: a.tightest_radius_m,
-            binding: a.binding(w),
+            binding_margin_rel: a.binding_margin_rel(w),
             schedule,
             run,
         }
@@ -668,8 +669,9 @@ impl Assessment {
 
     /// The margins of the three measured constraints, each relative to its limit
     /// (clearance: (c − required) / max(required, 0.1 m); bend: 1 − κ R_min; exit:
-    /// 1 − miss / tolerance), and the smallest of them: the constraint that binds.
-    pub fn binding(&self, w: &WreckSpec) -> (String, f64) {
+    /// 1 − miss / tolerance), and the smallest of them: the constraint that binds, with its
+    /// relative margin (dimensionless; negative: violated).
+    pub fn binding_margin_rel(&self, w: &WreckSpec) -> (String, f64) {
         let c = self
             .clearance_min_m
             .map_or(-1.0, |c| (c - w.clearance_m) / w.clearance_m.max(0.1));
@@ -743,7 +745,8 @@ pub fn assess_after(
                     "the bore ends underground at TVD {:.3} m: a seabed exit needs it to return to the seabed",
                     end.z
                 ));
-                (None, horizontal(&end))
+                // it never came out: the miss is the whole distance left to the target
+                (None, (end - w.exit_m).norm())
             }
         },
         ExitKind::Pit => {
@@ -773,7 +776,8 @@ pub fn assess_after(
         if let BoreStage::Steer { propulsion_n, .. } = *s {
             if propulsion_n < w.propulsion_min_n || propulsion_n > w.propulsion_max_n {
                 why.push(format!(
-                    "stage {i}: propulsion {propulsion_n} N outside [{}, {}] N",
+                    "stage {}: propulsion {propulsion_n} N outside [{}, {}] N",
+                    i + 1,
                     w.propulsion_min_n, w.propulsion_max_n
                 ));
             }
@@ -946,8 +950,34 @@ pub fn plan_from(
     ValidWreckSpec::new(w.clone())?.plan_from(start, max_stages, drilled)
 }
 
-/// The schedule as drilled by `run`: the stages after the surfacing one dropped, and a drill
-/// cut at the seabed given its cut length. Replaying it gives `run` again, to the bit.
+/// The schedule as drilled by `run`, as a programme to command: the stages after the
+/// surfacing one dropped, and a drill cut at the seabed commanded to the next millimetre past
+/// its cut ([`seabed_drill_command_m`]). Replaying it gives `run` again, to the bit: a drill
+/// that would lift G out is cut where it reaches the seabed, whatever its length beyond.
 pub fn as_drilled(run: &BoreRun) -> Vec<BoreStage> {
-    run.stages.iter().map(|r| r.stage).collect()
+    run.stages.iter().map(commanded).collect()
+}
+
+/// The stage to command for the record `r`: its stage, except that a drill cut at the seabed
+/// (its length off the millimetre grid) is commanded to [`seabed_drill_command_m`], which is
+/// cut at the same point.
+pub fn commanded(r: &StageRecord) -> BoreStage {
+    match r.stage {
+        BoreStage::Drill { length_m }
+            if r.surfaced && crate::bore::quantise_length_m(length_m) != length_m =>
+        {
+            BoreStage::Drill {
+                length_m: seabed_drill_command_m(length_m),
+            }
+        }
+        s => s,
+    }
+}
+
+/// The commanded length of a drill that was cut at the seabed after `cut_m`: the next
+/// millimetre at least a micrometre (and a millionth) past the cut, so that the command still
+/// lifts G out by more than [`crate::bore::SURFACE_TOL_M`] for any bore that climbs faster
+/// than a thousandth, and is therefore cut at the same point.
+pub fn seabed_drill_command_m(cut_m: f64) -> f64 {
+    crate::bore::quantise_length_up_m(cut_m * (1.0 + 1e-6) + 1e-6)
 }

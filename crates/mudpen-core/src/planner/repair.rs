@@ -190,6 +190,7 @@ impl Knobs<'_> {
                     propulsion_n,
                 },
             })
+            .map(BoreStage::quantised)
             .collect();
         let head = bore.run_derived(&self.start, &schedule, Detail::StageEnds)?;
         if head.surfaced.is_some() {
@@ -200,12 +201,9 @@ impl Knobs<'_> {
         let Some(l2) = final_drill_m(w, &head.end) else {
             return Ok(None);
         };
-        let last = bore.run_derived(
-            &head.end,
-            &[BoreStage::Drill { length_m: l2 }],
-            Detail::StageEnds,
-        )?;
-        schedule.push(BoreStage::Drill { length_m: l2 });
+        let last_drill = BoreStage::Drill { length_m: l2 }.quantised();
+        let last = bore.run_derived(&head.end, &[last_drill], Detail::StageEnds)?;
+        schedule.push(last_drill);
         Ok(Some(Shot {
             schedule,
             residual: exit_residual(w, &last),

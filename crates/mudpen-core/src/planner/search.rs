@@ -10,8 +10,9 @@ use rayon::prelude::*;
 use super::bound::{bounds, CapacityRow};
 use super::{as_drilled, assess_after, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
-    attitude_from_axes, high_side, toolface_direction, BitPose, BoreRun, BoreStage, BoreStation,
-    Detail, StageRecord, StationKind, SteerSpan, ValidBoreSpec,
+    attitude_from_axes, high_side, quantise_length_up_m, quantise_propulsion_n,
+    quantise_toolface_rad, toolface_direction, BitPose, BoreRun, BoreStage, BoreStation, Detail,
+    StageRecord, StationKind, SteerSpan, ValidBoreSpec,
 };
 use crate::error::StageError;
 use crate::stage::OutputGrid;
@@ -151,9 +152,13 @@ impl ResponseTable {
     }
 }
 
-/// `f` rounded down to the propulsion grid and clamped to the limits.
+/// `f` rounded down to the propulsion grid and clamped to the limits, the limits taken to
+/// the whole newtons inside them (a commanded propulsion is a whole number of newtons,
+/// [`crate::bore::PROPULSION_QUANTUM_N`]).
 fn grid(f: f64, lo: f64, hi: f64) -> f64 {
-    ((f / PROPULSION_GRID_N).floor() * PROPULSION_GRID_N).clamp(lo, hi)
+    let (lo_q, hi_q) = (lo.ceil(), hi.floor());
+    let (lo, hi) = if lo_q <= hi_q { (lo_q, hi_q) } else { (lo, hi) };
+    quantise_propulsion_n(((f / PROPULSION_GRID_N).floor() * PROPULSION_GRID_N).clamp(lo, hi))
 }
 
 /// A schedule shape (see the module doc).
@@ -251,8 +256,11 @@ impl Ctx {
             .copied()
             .filter(|s| start.md_m - s.md_end_m <= judge.bend_window_m)
             .collect();
+        // up to the millimetre: the lead must clear the window, rounding included
         let clear_m = drilled.last().map_or(0.0, |s| {
-            (s.md_end_m + judge.bend_window_m - start.md_m).max(0.0) + LEAD_MARGIN_M
+            quantise_length_up_m(
+                (s.md_end_m + judge.bend_window_m - start.md_m).max(0.0) + LEAD_MARGIN_M,
+            )
         });
         Ctx {
             table: ResponseTable::new(&fast, &fast_bore),
@@ -274,6 +282,7 @@ impl Ctx {
         schedule: &mut Vec<BoreStage>,
         run: &mut BoreRun,
     ) -> Result<bool, StageError> {
+        let stage = stage.quantised();
         let one = self
             .fast_bore
             .run_derived(pose, &[stage], Detail::StageEnds)?;
@@ -345,6 +354,7 @@ impl Ctx {
         run: &mut BoreRun,
     ) -> Result<bool, StageError> {
         let (lo, hi) = (self.fast.propulsion_min_n, self.fast.propulsion_max_n);
+        let tf = quantise_toolface_rad(tf);
         let (target, cap) = self.limited(pose.md_m, run, target, cap);
         let mut f = self.table.propulsion_for(up, pose.position_m.z, target)?;
         let mut one = None;
@@ -679,7 +689,9 @@ pub(super) fn run(
     for per_window in 1..=2usize {
         let d0 = w.bend_window_m / per_window as f64 * (1.0 + 1e-6) + 1e-6;
         for k in 0..w.search.spacing_levels.max(1) {
-            let spacing_m = d0 * w.search.spacing_growth.powi(k as i32);
+            // up to the millimetre: a spacing shortened by rounding would put one steer
+            // more in a window than the shape allows
+            let spacing_m = quantise_length_up_m(d0 * w.search.spacing_growth.powi(k as i32));
             for drops in 0..=w.search.max_drops {
                 let shares: &[f64] = if drops == 0 { &[1.0] } else { &[1.0, 0.6, 0.3] };
                 // gentle builds only one to a window (two to a window are gentle already)
