@@ -455,7 +455,7 @@ fn assessment_lists_every_violation_with_margins() {
     assert!(!r.feasible);
     for part in [
         "3 stages > max_stages 2 (by 1)",
-        "stage 1: propulsion 4000 N outside [1500, 3500] N",
+        "stage 2: propulsion 4000 N outside [1500, 3500] N",
         "exit miss",
         "the bore never passes under the hull",
     ] {
@@ -828,6 +828,10 @@ fn issue_28_legends_name_what_is_drawn_and_cover_no_bore() {
     let bore = [BORE, STEER, PALETTE[7]];
     for job in [None, Some(&job)] {
         let profile = figures::profile_svg("profile", &w, &run, Some(&json), job).unwrap();
+        if let Ok(d) = std::env::var("MUDPEN_FIGURE_DUMP") {
+            let n = if job.is_some() { "replan" } else { "plan" };
+            std::fs::write(format!("{d}/{n}-profile.svg"), &profile).unwrap();
+        }
         assert_legend_is_honest_and_clear(&profile, &bore);
         assert!(profile.contains("steer stage (start: triangle)"));
         let plan_view = figures::plan_view_svg("plan view", &w.spec, &run, job).unwrap();
@@ -838,9 +842,11 @@ fn issue_28_legends_name_what_is_drawn_and_cover_no_bore() {
                 assert!(profile.contains(text), "{text}");
             }
         }
-        // stage numbers at every boundary
-        for n in 1..=schedule.len() {
-            assert!(profile.contains(&format!(">{n}</text>")), "stage number {n}");
+        // stage numbers at every boundary (of the planned stages: a re-plan's run holds only
+        // the rest's records)
+        let from = if job.is_some() { 3 } else { 1 };
+        for n in from..=schedule.len() {
+            assert!(profile.contains(&format!(">\n{n}\n</text>")), "stage number {n}");
         }
     }
 }
