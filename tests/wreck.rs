@@ -304,12 +304,20 @@ fn issue_28_the_printed_programme_is_the_plan() {
         assert_eq!(r[col("stage")], (i + 1).to_string(), "stages count from 1");
         for (c, d) in max_decimals {
             let v = &r[col(c)];
-            assert!(decimals(v) <= d, "row {}: {c} = {v} has more than {d} decimals", i + 1);
+            assert!(
+                decimals(v) <= d,
+                "row {}: {c} = {v} has more than {d} decimals",
+                i + 1
+            );
             assert!(v.is_empty() || v.parse::<f64>().is_ok(), "{c} = {v}");
         }
         let md0: f64 = r[col("md_start_m")].parse().unwrap();
         let md1: f64 = r[col("md_end_m")].parse().unwrap();
-        assert!((md0 - md_end_before).abs() < 1e-9, "row {}: starts where the last ended", i + 1);
+        assert!(
+            (md0 - md_end_before).abs() < 1e-9,
+            "row {}: starts where the last ended",
+            i + 1
+        );
         if r[col("kind")] == "drill" {
             let len: f64 = r[col("drill_length_m")].parse().unwrap();
             let last = i + 1 == rows.len();
@@ -325,7 +333,10 @@ fn issue_28_the_printed_programme_is_the_plan() {
     assert!(rows.iter().all(|r| !r[col("propulsion_n")].contains('.')));
     let path = read_csv(&p.out.join("path.csv")).1;
     assert_eq!(path[0][6], "0", "the entry belongs to no stage");
-    assert_eq!(path[1][6], "1", "the first station after the entry is stage 1's");
+    assert_eq!(
+        path[1][6], "1",
+        "the first station after the entry is stage 1's"
+    );
 }
 
 /// The bottom TVD of a polyline hull at `north` (linear between points), `None` outside it.

@@ -397,7 +397,12 @@ pub fn profile_svg(
     let hull_min = hull.iter().map(|p| p.1).fold(0.0_f64, f64::min);
     let hull_top = hull_min - 0.6;
     let envelope: Vec<(f64, f64)> = hull.iter().map(|&(n, z)| (n, z + s.clearance_m)).collect();
-    let bit = job.map(|j| ((j.bit_m[0], j.bit_m[2]), (2.0 * j.bit_sd_m[0], 2.0 * j.bit_sd_m[2])));
+    let bit = job.map(|j| {
+        (
+            (j.bit_m[0], j.bit_m[2]),
+            (2.0 * j.bit_sd_m[0], 2.0 * j.bit_sd_m[2]),
+        )
+    });
 
     let x = extent(
         path.iter()
@@ -613,7 +618,10 @@ fn draw_bore(
     if steered {
         legend.add("steer stage (start: triangle)", Swatch::Triangle(STEER, 6));
     }
-    legend.add("stage number: steer below, drill above", Swatch::Line(STEER, 4));
+    legend.add(
+        "stage number: steer below, drill above",
+        Swatch::Line(STEER, 4),
+    );
     // MD ticks
     let (md0, md1) = (
         planned.first().map_or(0.0, |s| s.md_m),
@@ -641,7 +649,10 @@ fn draw_bore(
         md += step;
     }
     if ticked {
-        legend.add(format!("MD tick every {step} m"), Swatch::Line(AXIS_COLOUR, 2));
+        legend.add(
+            format!("MD tick every {step} m"),
+            Swatch::Line(AXIS_COLOUR, 2),
+        );
     }
     Ok(())
 }
@@ -740,7 +751,12 @@ pub fn plan_view_svg(
     let entry = (s.bore.entry_m.x, s.bore.entry_m.y);
     let exit = (s.exit_m.x, s.exit_m.y);
     let tol = s.exit_tolerance_m;
-    let bit = job.map(|j| ((j.bit_m[0], j.bit_m[1]), (2.0 * j.bit_sd_m[0], 2.0 * j.bit_sd_m[1])));
+    let bit = job.map(|j| {
+        (
+            (j.bit_m[0], j.bit_m[1]),
+            (2.0 * j.bit_sd_m[0], 2.0 * j.bit_sd_m[1]),
+        )
+    });
     let (h0, h1) = s.hull.extent();
     let x = extent(
         path.iter()

@@ -49,7 +49,11 @@ pub fn path_csv(stations: &[BoreStation]) -> Result<Vec<u8>> {
         finite_or_bail(&nums, "station", i)?;
         let mut rec: Vec<String> = nums.iter().map(|v| num(*v)).collect();
         // stages from 1; the entry belongs to none (0)
-        let stage = if s.kind == StationKind::Entry { 0 } else { s.stage + 1 };
+        let stage = if s.kind == StationKind::Entry {
+            0
+        } else {
+            s.stage + 1
+        };
         rec.push(stage.to_string());
         rec.push(station_kind(s.kind).to_owned());
         w.write_record(&rec)?;

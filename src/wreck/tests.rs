@@ -1,8 +1,8 @@
 //! Unit tests of the wreck file, the schedule CSV and the output renderers.
 
 use super::*;
-use mudpen_core::bore::{entry_pose, run_bore, Detail, DOWN};
 use crate::figures::theme::{BORE, LEGEND_BORDER, PALETTE, STEER};
+use mudpen_core::bore::{entry_pose, run_bore, Detail, DOWN};
 use plotters::style::RGBColor;
 use std::collections::HashMap;
 use std::f64::consts::PI;
@@ -353,15 +353,20 @@ fn schedule_round_trips_bit_for_bit() {
     let run = run_bore(&w.spec.bore, &schedule, Detail::StageEnds).unwrap();
     let text = String::from_utf8(schedule_csv(&run.stages).unwrap()).unwrap();
     assert!(text.starts_with(&SCHEDULE_COLUMNS.join(",")));
-    assert!(text.contains("\n1,drill,,,4.939,0.000,4.939,0.0\n"), "{text}");
+    assert!(
+        text.contains("\n1,drill,,,4.939,0.000,4.939,0.0\n"),
+        "{text}"
+    );
     assert!(text.contains("\n2,steer,180.0,2833,,4.939,"), "{text}");
     assert!(text.contains("\n3,steer,17.2,3500,,"), "{text}");
     let back = parse_schedule(&text).unwrap();
     assert_eq!(back, schedule);
     // read, a finer programme is the quantised one
     assert_eq!(
-        parse_schedule(&format!("{HEADER}drill,,,4.938983372574031\nsteer,180,2833.3333333333335,\n"))
-            .unwrap(),
+        parse_schedule(&format!(
+            "{HEADER}drill,,,4.938983372574031\nsteer,180,2833.3333333333335,\n"
+        ))
+        .unwrap(),
         schedule[..2]
     );
 }
@@ -772,12 +777,20 @@ fn assert_legend_is_honest_and_clear(svg: &str, bore_colours: &[RGBColor]) {
             !p.is_empty() && p.iter().all(|q| inside(b, *q))
         })
         .collect();
-    assert!(swatches.len() >= 5, "legend swatches found: {}", swatches.len());
+    assert!(
+        swatches.len() >= 5,
+        "legend swatches found: {}",
+        swatches.len()
+    );
     for s in &swatches {
-        let drawn = els.iter().any(|e| {
-            key(e) == key(s) && e.points().iter().any(|q| !inside(b, *q))
-        });
-        assert!(drawn, "legend swatch {:?} is drawn nowhere in the figure", key(s));
+        let drawn = els
+            .iter()
+            .any(|e| key(e) == key(s) && e.points().iter().any(|q| !inside(b, *q)));
+        assert!(
+            drawn,
+            "legend swatch {:?} is drawn nowhere in the figure",
+            key(s)
+        );
     }
     let hex = |c: &RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
     let colours: Vec<String> = bore_colours.iter().map(hex).collect();
@@ -791,7 +804,12 @@ fn assert_legend_is_honest_and_clear(svg: &str, bore_colours: &[RGBColor]) {
         }
         let px: Vec<(i32, i32)> = pts.iter().map(|p| (p.0 as i32, p.1 as i32)).collect();
         let hits = figures::polyline_hits(&px, (b.0 as i32, b.1 as i32, b.2 as i32, b.3 as i32));
-        assert_eq!(hits, 0, "the legend box {b:?} covers the bore ({})", e.get("stroke"));
+        assert_eq!(
+            hits,
+            0,
+            "the legend box {b:?} covers the bore ({})",
+            e.get("stroke")
+        );
     }
 }
 
@@ -838,7 +856,12 @@ fn issue_28_legends_name_what_is_drawn_and_cover_no_bore() {
         assert_legend_is_honest_and_clear(&plan_view, &bore);
         assert!(plan_view.contains("scale: "), "a scale bar");
         if job.is_some() {
-            for text in ["drilled so far", "estimated bit", "bit uncertainty", "planned drill stage"] {
+            for text in [
+                "drilled so far",
+                "estimated bit",
+                "bit uncertainty",
+                "planned drill stage",
+            ] {
                 assert!(profile.contains(text), "{text}");
             }
         }
@@ -846,7 +869,10 @@ fn issue_28_legends_name_what_is_drawn_and_cover_no_bore() {
         // the rest's records)
         let from = if job.is_some() { 3 } else { 1 };
         for n in from..=schedule.len() {
-            assert!(profile.contains(&format!(">\n{n}\n</text>")), "stage number {n}");
+            assert!(
+                profile.contains(&format!(">\n{n}\n</text>")),
+                "stage number {n}"
+            );
         }
     }
 }

@@ -778,7 +778,8 @@ pub fn assess_after(
                 why.push(format!(
                     "stage {}: propulsion {propulsion_n} N outside [{}, {}] N",
                     i + 1,
-                    w.propulsion_min_n, w.propulsion_max_n
+                    w.propulsion_min_n,
+                    w.propulsion_max_n
                 ));
             }
         }

@@ -17,6 +17,9 @@ use crate::bore::{
 use crate::error::StageError;
 use crate::stage::OutputGrid;
 
+/// How many shapes are simulated as they are when no shot of any shape came out, for the
+/// best attempt an infeasible verdict reports.
+const OPEN_ATTEMPTS: usize = 8;
 /// Relative tolerance of the search's shots (looser than a scenario's default 1e-8: stage ends
 /// move by < 1e-5 m). Every kept schedule is judged again at the scenario's own tolerance.
 const SEARCH_RTOL: f64 = 1e-6;
@@ -403,8 +406,21 @@ impl Ctx {
         Ok(r)
     }
 
-    /// Simulates `shape` with tangent `l1` and toolface offset `delta`.
+    /// Simulates `shape` with tangent `l1` and toolface offset `delta`; `None` when the bore
+    /// is not rising after its last steer (it would never come out).
     fn shoot(&self, shape: &Shape, l1: f64, delta: f64) -> Result<Option<Shot>, StageError> {
+        self.shoot_open(shape, l1, delta, false)
+    }
+
+    /// [`Self::shoot`]; with `open`, a bore that is not rising after its last steer is
+    /// returned as it is, without a final drill (an attempt to report, not to solve on).
+    fn shoot_open(
+        &self,
+        shape: &Shape,
+        l1: f64,
+        delta: f64,
+        open: bool,
+    ) -> Result<Option<Shot>, StageError> {
         let w = &self.fast;
         let mut pose = self.start;
         let mut schedule = Vec::new();
@@ -504,7 +520,16 @@ impl Ctx {
         }
         if alive {
             let Some(l2) = final_drill_m(w, &pose) else {
-                return Ok(None); // not rising: it never comes out
+                // not rising: it never comes out
+                if open {
+                    let residual = [f64::INFINITY; 2];
+                    return Ok(Some(Shot {
+                        schedule,
+                        run,
+                        residual,
+                    }));
+                }
+                return Ok(None);
             };
             self.push(
                 &mut pose,
@@ -794,6 +819,29 @@ pub(super) fn run(
         i = end;
     }
 
+    // Nothing simulated came out: every shot of every shape ended underground, not rising
+    // (or no shape fits the budget). Simulate the first shapes as they are, for a best attempt
+    // to report.
+    let mut open_attempts = 0;
+    if best_any.is_none() && chosen.is_none() {
+        for shape in shapes.iter().take(OPEN_ATTEMPTS) {
+            let lo = if shape.drops == 0 {
+                shape.lead_m
+            } else {
+                shape.spacing_m
+            };
+            if let Some(shot) = ctx.shoot_open(shape, lo, 0.0, true)? {
+                open_attempts += 1;
+                let a = assess_after(w, &shot.schedule, &shot.run, &ctx.drilled);
+                let score = infeasible_score(w, &a, ctx.kmax);
+                if best_any.as_ref().is_none_or(|(b, _)| score < *b) {
+                    best_any = Some((score, shot.schedule.clone()));
+                }
+            }
+        }
+        candidates += open_attempts;
+    }
+
     let report = match chosen {
         Some(mut r) => {
             r.reason = format!(
@@ -810,8 +858,26 @@ pub(super) fn run(
             let mut r = BoreReport::assess_after(judge, as_drilled(&dense), dense, &ctx.drilled);
             r.feasible = false;
             let attempt = assess_after(judge, &r.schedule, &r.run, &ctx.drilled);
+            let fewest = shapes.iter().map(Shape::stage_count).min();
             let best = if schedule.is_empty() {
-                "no attempt was simulated".to_owned()
+                // no shape fits the stage budget
+                format!(
+                    "the stage budget rules it out: a schedule needs at least {} steer stage(s) \
+                     (estimate) between drills, at least {} stages, more than max_stages {}",
+                    bounds.steers_lower_bound.max(1),
+                    2 * bounds.steers_lower_bound.max(1) + 1,
+                    judge.max_stages
+                )
+            } else if open_attempts > 0 {
+                format!(
+                    "no shot of any shape came back up to the exit (every one ended underground, \
+                     not rising, within {} stages); best attempt of the first {} shapes, drilled \
+                     as they are ({} stages and up): {}",
+                    judge.max_stages,
+                    open_attempts,
+                    fewest.unwrap_or(0),
+                    attempt.violations.join("; ")
+                )
             } else if attempt.violations.is_empty() {
                 "the best attempt meets every constraint but the search's".to_owned()
             } else {

@@ -471,3 +471,37 @@ fn a_search_on_a_budget_gives_up_and_says_so() {
     assert_eq!(free.report.schedule, ample.report.schedule);
     assert_eq!(free.candidates, ample.candidates);
 }
+
+/// Issue 28: a bore that ends 18 m underground reported "exit miss 2.412 m", the horizontal
+/// part only. The exit miss of a seabed exit that is never reached is the 3D distance from the
+/// bore's end to the target.
+#[test]
+fn issue_28_the_miss_of_a_bore_that_never_surfaces_is_3d() {
+    let w = seabed_wreck();
+    let bore = ValidBoreSpec::new(w.bore.clone()).unwrap();
+    // straight down the entry's line, far past the exit's north: it never comes out
+    let schedule = [BoreStage::Drill { length_m: 70.0 }];
+    let run = bore.run(&schedule, Detail::Stations).unwrap();
+    assert!(run.surfaced.is_none());
+    let a = assess(&w, &schedule, &run);
+    let end = run.end.position_m;
+    assert!(end.z > 10.0, "ends {} m underground", end.z);
+    assert_eq!(a.exit_error_m, (end - w.exit_m).norm());
+    assert!(a.exit_error_m > end.z, "{} m", a.exit_error_m);
+}
+
+/// Issue 28: the programme is judged at the precision it is printed at: every stage of a
+/// plan is quantised (1 mm, 1 N, 0.1°; a seabed exit's last drill the next millimetre past its
+/// cut), and replaying it gives the plan's run, to the bit.
+#[test]
+fn issue_28_plans_are_quantised() {
+    let w = seabed_wreck();
+    let p = plan(&w).unwrap();
+    assert!(p.report.feasible, "{}", p.report.reason);
+    for s in &p.report.schedule {
+        assert_eq!(s.quantised(), *s, "{s:?}");
+    }
+    let bore = ValidBoreSpec::new(w.bore.clone()).unwrap();
+    let replay = bore.run(&p.report.schedule, Detail::Stations).unwrap();
+    assert_eq!(replay, p.report.run);
+}
