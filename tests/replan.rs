@@ -373,7 +373,8 @@ fn a_remainder_in_hand_is_kept_or_repaired_and_replays() {
     let drill = |r: &[String]| -> f64 { r[4].parse().unwrap() };
     let write = |name: &str, rows: &[Vec<String>]| {
         let mut t = format!("{header}\n");
-        for (i, r) in rows.iter().enumerate() {
+        // the rest in hand, numbered on from the k stages done
+        for (i, r) in (k + 1..).zip(rows) {
             t.push_str(&format!("{i},{}\n", r[1..].join(",")));
         }
         let p = dir.path().join(name);
@@ -462,7 +463,7 @@ fn a_remainder_in_hand_is_kept_or_repaired_and_replays() {
     }
     // done + the repaired remainder, replayed from the entry
     let mut all = std::fs::read_to_string(&done).unwrap();
-    for (i, r) in (k..).zip(&fixed) {
+    for (i, r) in (k + 1..).zip(&fixed) {
         all.push_str(&format!("{i},{}\n", r[1..].join(",")));
     }
     assert_replays(&wreck, dir.path(), &all, &out, "repaired");
