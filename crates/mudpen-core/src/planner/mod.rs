@@ -46,6 +46,19 @@
 //!   clearance is re-measured on the dense run of every feasible candidate before it is kept.
 //!   A schedule the planner returns as feasible is therefore feasible when replayed.
 //!
+//! # The programme's precision
+//!
+//! Every candidate is built from quantised stages ([`BoreStage::quantised`]: lengths to 1 mm,
+//! propulsion to 1 N, toolface to 0.1°), in the search and in the repair alike: drill
+//! spacings and lead drills are rounded *up* (a shortened spacing would put one steer more in
+//! a bend window), the shooting's tangent and final drill to the nearest millimetre, the
+//! toolface offset to the nearest 0.1°. So the judge measures exactly what is printed, and no
+//! rounding after the judgement can turn a feasible plan infeasible (quantising only the final
+//! choice could; quantising every shot costs nothing, the residual's resolution of a
+//! millimetre being far below the exit tolerance). A seabed exit's last drill is commanded to
+//! the next millimetre past its cut ([`seabed_drill_command_m`]), which is cut at the same
+//! point, so a replay of the printed programme is the plan, to the bit.
+//!
 //! # Re-plans after drilled steers ([`ValidWreckSpec::plan_from`])
 //!
 //! On the job the rest is re-planned from the bit's pose, often right after a steer. The
