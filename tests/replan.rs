@@ -107,10 +107,10 @@ fn replaying_done_then_the_remainder_reproduces_the_planned_bore() {
     // done + remainder, replayed from the entry
     let rest = std::fs::read_to_string(out.join("schedule.csv")).unwrap();
     let mut all = std::fs::read_to_string(&done).unwrap();
-    for (n, l) in (4..).zip(rest.lines().skip(1)) {
-        // re-index the remainder after the done stages
-        let (_, tail) = l.split_once(',').unwrap();
-        all.push_str(&format!("{n},{tail}\n"));
+    for l in rest.lines().skip(1) {
+        // the remainder's stages are numbered on from the done stages': 5, 6, ...
+        all.push_str(l);
+        all.push('\n');
     }
     // the estimate from a dense exact survey is the true pose to minimum curvature's error
     // (well under a centimetre)
@@ -373,7 +373,8 @@ fn a_remainder_in_hand_is_kept_or_repaired_and_replays() {
     let drill = |r: &[String]| -> f64 { r[4].parse().unwrap() };
     let write = |name: &str, rows: &[Vec<String>]| {
         let mut t = format!("{header}\n");
-        for (i, r) in rows.iter().enumerate() {
+        // the rest in hand, numbered on from the k stages done
+        for (i, r) in (k + 1..).zip(rows) {
             t.push_str(&format!("{i},{}\n", r[1..].join(",")));
         }
         let p = dir.path().join(name);
@@ -462,7 +463,7 @@ fn a_remainder_in_hand_is_kept_or_repaired_and_replays() {
     }
     // done + the repaired remainder, replayed from the entry
     let mut all = std::fs::read_to_string(&done).unwrap();
-    for (i, r) in (k..).zip(&fixed) {
+    for (i, r) in (k + 1..).zip(&fixed) {
         all.push_str(&format!("{i},{}\n", r[1..].join(",")));
     }
     assert_replays(&wreck, dir.path(), &all, &out, "repaired");
