@@ -804,3 +804,29 @@ fn generated_family_full() {
     assert!(solved >= 0.98, "{solved}");
     assert!(within >= 0.90, "{within}");
 }
+
+/// Regression (issue 28): an exit 600 m away, beyond any shape the search tries, said
+/// "no attempt was simulated (best of 0 candidate schedules)". An infeasible verdict now
+/// always says what was tried and reports a simulated best attempt.
+#[test]
+fn issue_28_an_unreachable_exit_says_what_was_tried() {
+    let (dir, path) = edited(|t| t.replace("north_m = 60.0", "north_m = 600.0"));
+    let out = dir.path().join("plan");
+    let p = plan_command(&path, &out, &PlanOptions { plots: false }).unwrap();
+    let reason = &p.report.reason;
+    assert!(!p.report.feasible, "{reason}");
+    assert!(!reason.contains("no attempt was simulated"), "{reason}");
+    assert!(!reason.contains("best of 0 candidate"), "{reason}");
+    assert!(reason.contains("best attempt"), "{reason}");
+    assert!(
+        !p.report.schedule.is_empty(),
+        "the best attempt is simulated"
+    );
+    let json = read_json(&out.join("plan.json"));
+    assert_eq!(json["feasible"], false);
+    assert!(
+        num(&json, "exit_error_m") > 500.0,
+        "the miss is the 3D distance to a target 600 m away: {}",
+        json["exit_error_m"]
+    );
+}
