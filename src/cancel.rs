@@ -2,9 +2,9 @@
 //!
 //! A [`Cancel`] is a shared flag. The host keeps one clone and hands the other to a long run
 //! (an ensemble, a sensitivity study, the paper's studies); the run looks at the flag between
-//! units of work (a chunk of samples, a study) and stops with [`Cancelled`] once it is set.
-//! Work already written stays valid: an interrupted ensemble keeps the samples of its finished
-//! chunks, and `--resume` continues from them.
+//! units of work (a sample, a study) and stops with [`Cancelled`] once it is set.
+//! Work already written stays valid: an interrupted ensemble keeps every finished sample, and
+//! `--resume` continues from them.
 //!
 //! The CLI never sets the flag (a `Ctrl-C` ends the process, and the atomic writes leave no
 //! half-written file). The Python package sets it when `Ctrl-C` raises `KeyboardInterrupt`, so
