@@ -12,7 +12,7 @@
 //! - [`calibrate`]: `mudpen calibrate`, seeded global fitting of constants to reference data;
 //! - [`progress`]: progress of the long commands, on a terminal or as log lines;
 //! - [`posterior`]: `mudpen posterior`, the posterior of the calibrated constants (MCMC), its
-//!   identifiability table and prediction bands;
+//!   identifiability table and the model and predictive bands;
 //! - [`app`]: what each CLI command does.
 #![warn(missing_docs)]
 

@@ -59,11 +59,13 @@ enum Command {
         /// Constants file (default: the shipped calibrated set, data/calibrated.toml).
         #[arg(long)]
         constants: Option<PathBuf>,
-        /// Posterior sample (a `posterior` posterior.csv) for the 90 % prediction bands of every
-        /// record (default: the shipped data/posterior.csv, used with the shipped constants).
+        /// Posterior sample (a `posterior` posterior.csv) for the 90 % bands of every record: the
+        /// model band (the model value over the sample) and the predictive band (where a
+        /// published number should fall: the model value plus the error model's σ and rounding)
+        /// (default: the shipped data/posterior.csv, used with the shipped constants).
         #[arg(long, conflicts_with = "no_bands")]
         posterior: Option<PathBuf>,
-        /// Leave out the prediction bands.
+        /// Leave out the model and predictive bands.
         #[arg(long)]
         no_bands: bool,
         /// Do not draw a progress bar.

@@ -148,7 +148,6 @@ fn bands_from_synthetic_records_cover_the_truth_at_about_ninety_percent() {
             &sets,
             &reference,
             false,
-            1,
         )
         .unwrap();
         assert_eq!(b.len(), truth.len());

@@ -1,5 +1,5 @@
-//! The prediction bands of study records, like the paper's figures (docs/calibration.md,
-//! "Bands in mudpen paper").
+//! The model and predictive bands of study records, like the paper's figures
+//! (docs/calibration.md, "Bands in mudpen paper").
 
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -8,14 +8,18 @@ use super::chart::*;
 use super::style::*;
 use super::theme::*;
 
-/// One category of a [`BandPanel`]: the model value's band (p05, p50, p95) and, where there is
-/// one, the published number.
+/// One category of a [`BandPanel`]: the model band (p05, p50, p95), the predictive band
+/// (p05, p95) and, where there is one, the published number.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BandPoint {
     /// The category's tick label (a case).
     pub label: String,
-    /// 5th percentile, median and 95th percentile of the model value.
+    /// The model band: 5th percentile, median and 95th percentile of the model value over the
+    /// posterior.
     pub band: (f64, f64, f64),
+    /// The predictive band, 5th and 95th percentiles: where a published number should fall
+    /// (the model value plus the error model's noise). `None`: not drawn.
+    pub predictive: Option<(f64, f64)>,
     /// The published number, if any.
     pub paper: Option<f64>,
 }
@@ -29,27 +33,37 @@ pub struct BandPanel {
     pub points: Vec<BandPoint>,
 }
 
-/// The prediction bands of study records, like the paper's figures: one panel per quantity,
-/// the cases along the x axis, the model value's p05-p95 band as an error bar with its median
-/// as a dot, and the published number as a black cross (a cross outside its bar is a number
-/// the model's band misses). Two panels a row; 800 px wide per panel. Non-finite values are
-/// not drawn.
+/// The model and predictive bands of study records, like the paper's figures: one panel per
+/// quantity, the cases along the x axis, the predictive p05-p95 band as a shaded box behind the
+/// model band's p05-p95 error bar with its median as a dot, and the published number as a
+/// black cross (a cross outside the shaded box is a number the error model does not explain;
+/// outside only the bar, one that differs from the model value by about the model error). A
+/// key above the panels names the three marks. Two panels a row; 800 px wide per panel.
+/// Non-finite values are not drawn.
 ///
 /// ```
 /// use mudpen::plots::{band_chart, BandPanel, BandPoint};
 /// let p = BandPanel {
 ///     y_label: "θ (deg)".into(),
-///     points: vec![BandPoint { label: "F = 2500 N".into(), band: (9.0, 10.0, 12.0), paper: Some(11.0) }],
+///     points: vec![BandPoint {
+///         label: "F = 2500 N".into(),
+///         band: (9.0, 10.0, 12.0),
+///         predictive: Some((8.0, 13.5)),
+///         paper: Some(11.0),
+///     }],
 /// };
 /// let svg = band_chart("Study D", &[p])?;
 /// assert!(svg.starts_with("<svg") && svg.contains("F = 2500 N"));
+/// assert!(svg.contains("model band") && svg.contains("predictive band"));
 /// # Ok::<(), mudpen::plots::PlotError>(())
 /// ```
 pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError> {
     use plotters::coord::combinators::BindKeyPoints;
     const PANEL_PX: (u32, u32) = (SIZE_PX.0, 380);
-    const TITLE_PX: u32 = 80;
+    const TITLE_PX: u32 = 130;
     const CAP_HALF: i32 = 12;
+    // Half-width of the predictive box, in the x axis' units (a category spans 100).
+    const BOX_HALF: i32 = 24;
     let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
         figure: title.to_owned(),
         message: e.to_string(),
@@ -68,17 +82,8 @@ pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError
             .margin(8, 0, 0, 0)
             .titled(title, (FONT, TITLE_SIZE).into_font().color(&TEXT_COLOUR))
             .map_err(err)?;
-        // The key, once for the figure (a legend in a panel would cover a case).
-        let key = TextStyle::from((FONT, LEGEND_SIZE).into_font())
-            .color(&TEXT_COLOUR)
-            .pos(Pos::new(HPos::Center, VPos::Center));
-        root.draw(&Text::new(
-            "bar: the model value's 90 % band (p05-p95)   ·   dot: its median   ·   \u{d7}: the published number",
-            (size.0 as i32 / 2, 52),
-            key,
-        ))
-        .map_err(err)?;
-        let area = area.margin(30, 0, 0, 0);
+        draw_key(&root, size.0).map_err(err)?;
+        let area = area.margin(80, 0, 0, 0);
         let cells = area.split_evenly((rows, cols));
         for (panel, cell) in panels.iter().zip(&cells) {
             // Category k spans [100 k, 100 k + 100] of an integer axis (exact ticks).
@@ -90,6 +95,9 @@ pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError
             for p in &panel.points {
                 let (lo, mid, hi) = p.band;
                 bounds.extend([(0.0, lo), (0.0, mid), (0.0, hi)]);
+                if let Some((plo, phi)) = p.predictive {
+                    bounds.extend([(0.0, plo), (0.0, phi)]);
+                }
                 if let Some(v) = p.paper {
                     bounds.extend([(0.0, v)]);
                 }
@@ -131,6 +139,17 @@ pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError
                 let (lo, mid, hi) = p.band;
                 lo.is_finite() && mid.is_finite() && hi.is_finite()
             };
+            let boxes = panel.points.iter().zip(&centres).filter_map(|(p, &c)| {
+                p.predictive
+                    .filter(|(lo, hi)| lo.is_finite() && hi.is_finite())
+                    .map(|(lo, hi)| {
+                        Rectangle::new(
+                            [(c - BOX_HALF, lo), (c + BOX_HALF, hi)],
+                            PREDICTIVE_FILL.filled(),
+                        )
+                    })
+            });
+            ctx.draw_series(boxes).map_err(err)?;
             let line = PALETTE[0].stroke_width(2);
             let bars = panel.points.iter().zip(&centres).filter(|(p, _)| finite(p));
             ctx.draw_series(bars.clone().flat_map(|(p, &c)| {
@@ -164,4 +183,49 @@ pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError
         root.present().map_err(err)?;
     }
     Ok(svg)
+}
+
+/// The predictive box's fill: the palette's orange, light enough for the bar to show through.
+const PREDICTIVE_FILL: RGBAColor = RGBAColor(255, 127, 14, 0.3);
+
+/// The key of [`band_chart`], three lines under the title, each a swatch and its meaning.
+fn draw_key<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    width_px: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let text = TextStyle::from((FONT, LEGEND_SIZE).into_font())
+        .color(&TEXT_COLOUR)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    // Centred on a line of about 62 characters of 8 px.
+    let x0 = (width_px as i32 / 2 - 270).max(10);
+    let (sx, tx) = (x0 + 14, x0 + 40);
+    let rows = [52, 78, 104];
+    root.draw(&Rectangle::new(
+        [(sx - 10, rows[0] - 8), (sx + 10, rows[0] + 8)],
+        PREDICTIVE_FILL.filled(),
+    ))?;
+    root.draw(&Text::new(
+        "predictive band (90 %): where a published number should fall",
+        (tx, rows[0]),
+        text.clone(),
+    ))?;
+    root.draw(&Rectangle::new(
+        [(sx - 1, rows[1] - 9), (sx + 1, rows[1] + 9)],
+        PALETTE[0].filled(),
+    ))?;
+    root.draw(&Text::new(
+        "model band (90 %): the model value over the posterior; dot: median",
+        (tx, rows[1]),
+        text.clone(),
+    ))?;
+    root.draw(&Cross::new(
+        (sx, rows[2]),
+        MARKER_PX + 1,
+        TEXT_COLOUR.stroke_width(2),
+    ))?;
+    root.draw(&Text::new(
+        "\u{d7}: the published number, where the paper gives one",
+        (tx, rows[2]),
+        text,
+    ))
 }

@@ -86,7 +86,8 @@ pub struct LineChart<'a> {
     pub equal_aspect: bool,
 }
 
-/// Renders a [`LineChart`] as an 800 × 500 px SVG document.
+/// Renders a [`LineChart`] as an 800 × 500 px SVG document ([`line_chart_sized`] at the
+/// figures' common size).
 ///
 /// ```
 /// use mudpen::plots::{line_chart, LineChart, Series};
@@ -103,6 +104,29 @@ pub struct LineChart<'a> {
 /// # Ok::<(), mudpen::plots::PlotError>(())
 /// ```
 pub fn line_chart(chart: &LineChart) -> Result<String, PlotError> {
+    line_chart_sized(chart, SIZE_PX)
+}
+
+/// Renders a [`LineChart`] as an SVG document of `size_px` (width, height) with the common
+/// font sizes: a smaller chart has relatively larger text, for panels that are shown side by
+/// side at the width of one figure.
+///
+/// ```
+/// use mudpen::plots::{line_chart_sized, LineChart, Series};
+/// let s = [Series::new("", vec![(0.0, 0.0), (1.0, 2.0)])];
+/// let chart = LineChart {
+///     title: "Deflection",
+///     x_label: "t (s)",
+///     y_label: "θ (deg)",
+///     series: &s,
+///     invert_y: false,
+///     equal_aspect: false,
+/// };
+/// let svg = line_chart_sized(&chart, (600, 450))?;
+/// assert!(svg.starts_with("<svg width=\"600\" height=\"450\""));
+/// # Ok::<(), mudpen::plots::PlotError>(())
+/// ```
+pub fn line_chart_sized(chart: &LineChart, size_px: (u32, u32)) -> Result<String, PlotError> {
     let labels = legend_labels(chart.series.iter().map(|s| s.label.as_str()), "series");
     let mut bounds = Bounds::default();
     for s in chart.series {
@@ -121,6 +145,7 @@ pub fn line_chart(chart: &LineChart) -> Result<String, PlotError> {
         pad_x: chart.equal_aspect,
         legend: labels.iter().filter(|l| !l.is_empty()).cloned().collect(),
         obstacles: chart.series.iter().map(|s| s.points.clone()).collect(),
+        size_px,
     };
     render(&frame, bounds, |ctx| {
         for (i, (s, label)) in chart.series.iter().zip(&labels).enumerate() {
@@ -167,6 +192,8 @@ pub(crate) struct Frame<'a> {
     pub(super) legend: Vec<String>,
     /// Polylines (data coordinates) the legend box must not cover.
     pub(super) obstacles: Vec<Vec<(f64, f64)>>,
+    /// The figure's size, px (width, height).
+    pub(super) size_px: (u32, u32),
 }
 
 /// The finite data extent seen so far.
@@ -504,7 +531,7 @@ where
     };
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, SIZE_PX).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, frame.size_px).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let area = root
             .margin(8, 0, 0, 0)

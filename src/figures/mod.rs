@@ -37,7 +37,7 @@ pub(crate) mod style;
 pub mod theme;
 
 pub use bands::{band_chart, BandPanel, BandPoint};
-pub use chart::{line_chart, LineChart, PlotError, Series};
+pub use chart::{line_chart, line_chart_sized, LineChart, PlotError, Series};
 pub use sensitivity::{tornado_chart, TornadoBar, TornadoPanel};
 pub(crate) use stage::poses_at_times;
 pub use stage::{path_with_poses, stage_figures, PathCase, Pose};

@@ -104,6 +104,7 @@ pub fn path_with_poses(
         pad_x: true,
         legend: labels.iter().filter(|l| !l.is_empty()).cloned().collect(),
         obstacles,
+        size_px: SIZE_PX,
     };
     render(&frame, bounds, |ctx| {
         for (i, outs) in outlines.iter().enumerate() {

@@ -5,6 +5,7 @@ use mudpen_core::stage::StageRun;
 use super::chart::*;
 use super::stage::*;
 use super::style::*;
+use super::theme::SIZE_PX;
 use super::*;
 
 #[test]
@@ -12,6 +13,7 @@ fn band_chart_draws_bars_and_paper_crosses_and_drops_non_finite_values() {
     let point = |label: &str, band: (f64, f64, f64), paper: Option<f64>| BandPoint {
         label: label.into(),
         band,
+        predictive: Some((band.0 - 0.01, band.2 + 0.01)),
         paper,
     };
     let panels = [
@@ -42,7 +44,12 @@ fn band_chart_draws_bars_and_paper_crosses_and_drops_non_finite_values() {
     };
     assert_eq!(count("polyline", "#1F77B4"), 6);
     assert_eq!(count("circle", "#1F77B4"), 2);
-    assert_eq!(count("line ", "#141414"), 2);
+    // The crosses: one paper value and the key's.
+    assert_eq!(count("line ", "#141414"), 4);
+    // The predictive boxes of the two finite bands, and the key's swatch.
+    assert_eq!(count("rect", "#FF7F0E"), 3);
+    // The key names both bands.
+    assert!(svg.contains("model band (90 %)") && svg.contains("predictive band (90 %)"));
     // An empty figure still renders.
     assert!(band_chart("empty", &[]).unwrap().starts_with("<svg"));
 }
@@ -378,6 +385,7 @@ fn legend_avoids_the_curves() {
         pad_x: false,
         legend: vec![label.to_owned()],
         obstacles: vec![vec![(0.0, 0.0), (1.0, 1.0)]],
+        size_px: SIZE_PX,
     };
     let r = Ranges {
         x: (0.0, 1.0),

@@ -1,5 +1,5 @@
 //! The figures of `mudpen paper`: the paper's Figs. 5-17, each overlaying the cases of its
-//! study, and the records of every study with their prediction bands.
+//! study, and the records of every study with their model and predictive bands.
 
 use anyhow::{bail, Context, Result};
 use mudpen_core::stage::{Sample, SampleKind};
@@ -7,10 +7,10 @@ use mudpen_core::stage::{Sample, SampleKind};
 use super::report::sig;
 use super::{StudyRole, FIGURE_FILES, MAX_FIGURE_POINTS};
 use crate::figures::{
-    band_chart, line_chart, path_with_poses, poses_at_times, BandPanel, BandPoint, LineChart,
+    band_chart, line_chart, line_chart_sized, path_with_poses, poses_at_times, BandPanel, BandPoint, LineChart,
     PathCase, Pose, Series,
 };
-use crate::posterior::Band;
+use crate::posterior::RecordBand;
 use crate::studies::{CaseRun, Record};
 
 // ---------------------------------------------------------------------------------------------
@@ -27,13 +27,13 @@ pub const BAND_FIGURE_FILES: [(&str, &str); 6] = [
     ("F", "bands_f.svg"),
 ];
 
-/// The records of every study drawn with their prediction bands ([`band_chart`]), one figure a
-/// study (in [`BAND_FIGURE_FILES`] order), one panel a quantity, one category a case, in the
-/// records' order. `bands` is aligned with `recs`.
-pub(crate) fn band_figures(recs: &[Record], bands: &[Band]) -> Result<Vec<Figure>> {
+/// The records of every study drawn with their model and predictive bands ([`band_chart`]),
+/// one figure a study (in [`BAND_FIGURE_FILES`] order), one panel a quantity, one category a
+/// case, in the records' order. `bands` is aligned with `recs`.
+pub(crate) fn band_figures(recs: &[Record], bands: &[RecordBand]) -> Result<Vec<Figure>> {
     let mut out = Vec::new();
     for (study, file) in BAND_FIGURE_FILES {
-        let rows: Vec<(&Record, &Band)> = recs
+        let rows: Vec<(&Record, &RecordBand)> = recs
             .iter()
             .zip(bands)
             .filter(|(r, _)| r.study == study)
@@ -56,7 +56,8 @@ pub(crate) fn band_figures(recs: &[Record], bands: &[Band]) -> Result<Vec<Figure
                     .filter(|(r, _)| r.quantity == q)
                     .map(|(r, b)| BandPoint {
                         label: legend_label(&r.case),
-                        band: (b.p05, b.p50, b.p95),
+                        band: (b.band.p05, b.band.p50, b.band.p95),
+                        predictive: Some((b.predictive.p05, b.predictive.p95)),
                         paper: r.paper,
                     })
                     .collect(),
@@ -67,7 +68,7 @@ pub(crate) fn band_figures(recs: &[Record], bands: &[Band]) -> Result<Vec<Figure
             StudyRole::Fitted => "fitted: the bands check the fit",
             _ => "never fitted: the bands are predictions",
         };
-        let title = format!("Study IV.{study}: the model's 90 % bands ({what})");
+        let title = format!("Study IV.{study}: model and predictive bands ({what})");
         let svg = band_chart(&title, &panels)?;
         if svg.contains("NaN") {
             bail!("figure {file} contains NaN");
@@ -75,9 +76,12 @@ pub(crate) fn band_figures(recs: &[Record], bands: &[Band]) -> Result<Vec<Figure
         out.push(Figure {
             file,
             caption: format!(
-                "Study IV.{study}, {what}. Every record: the model value's p05-p95 band over \
-                 the posterior sample (bar; median, dot) and the published number (cross), \
-                 where the paper gives one (docs/calibration.md, \"Bands in mudpen paper\")."
+                "Study IV.{study}, {what}. Every record: the model band, the model value's \
+                 p05-p95 over the posterior sample (bar; median, dot); the predictive band, \
+                 p05-p95 of a published number under the error model (shaded box: the model \
+                 value plus its σ and the rounding of the printed number); and the published \
+                 number (cross), where the paper gives one (docs/calibration.md, \"Bands in \
+                 mudpen paper\")."
             ),
             svg,
         });
@@ -194,25 +198,39 @@ pub(crate) fn translation_window_s(runs: &[&CaseRun]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The size of each panel of a [`phase_row`], px: smaller than a single figure's 800 × 500 at
+/// the same font sizes, so that the two panels side by side (1280 px) show their text at the
+/// single figures' size in a report column of 1280 px, and no smaller than 0.75 of it down
+/// to 960 px.
+pub(crate) const PHASE_PANEL_PX: (u32, u32) = (640, 460);
+
 /// One row of a figure: the translation phase (t ≤ `window_s`) on the left, the whole stage
-/// on the right, same series and y quantity.
+/// on the right, same series and y quantity, each panel [`PHASE_PANEL_PX`].
 pub(crate) fn phase_row(
     title: &str,
     y_label: &str,
     window_s: f64,
     series: impl Fn(f64) -> Vec<Series>,
 ) -> Result<String> {
+    let panel = |title: &str, series: &[Series]| -> Result<String> {
+        Ok(line_chart_sized(
+            &LineChart {
+                title,
+                x_label: "t (s)",
+                y_label,
+                series,
+                invert_y: false,
+                equal_aspect: false,
+            },
+            PHASE_PANEL_PX,
+        )?)
+    };
     beside(&[
-        time_chart(
+        panel(
             &format!("{title}: translation, t ≤ {} s", sig(window_s, 2)),
-            y_label,
             &series(window_s),
         )?,
-        time_chart(
-            &format!("{title}: whole stage"),
-            y_label,
-            &series(f64::INFINITY),
-        )?,
+        panel(&format!("{title}: whole stage"), &series(f64::INFINITY))?,
     ])
 }
 

@@ -9,11 +9,14 @@
 //!   case label mapped to a directory name by [`case_dir_name`];
 //! - `figures/fig05_*.svg` .. `figures/fig17_*.svg`: the paper's Figs. 5-17, each overlaying the
 //!   cases of its study ([`FIGURE_FILES`]);
-//! - with a posterior sample, `figures/bands_<study>.svg`: every record of the study with the
-//!   model value's 90 % band and the published number ([`BAND_FIGURE_FILES`]);
+//! - with a posterior sample, `figures/bands_<study>.svg`: every record of the study with its
+//!   two 90 % bands, the *model band* (the model value's spread over the posterior sample) and
+//!   the *predictive band* (where a published number should fall: the model value plus the
+//!   error model's σ and rounding), and the published number ([`BAND_FIGURE_FILES`]);
 //! - `constants.toml`: the constant set, in the format `--constants` reads back;
-//! - `report.html`: one self-contained page with the constants, every record, the worst error
-//!   per study, the paper's trends checked against the model, and the figures inline; its
+//! - `report.html`: one self-contained page that opens with its verdict (the worst error per
+//!   study, the published numbers inside each band, the paper's trends checked against the
+//!   model), then every record, the figures inline, the files and, last, the constants; its
 //!   skeleton is the template `src/paper/report.html`, its sections are rendered in `report`.
 //!
 //! Everything is rendered in memory and checked (finite numbers, unique directory names) before
@@ -41,7 +44,7 @@ use mudpen_core::params::NUMERIC_KEYS;
 use serde::Serialize;
 
 use crate::output::{ensure_dir, write_atomic, StageFiles};
-use crate::posterior::{Band, BandSource};
+use crate::posterior::{BandSource, RecordBand};
 use crate::progress::Progress;
 use crate::studies::{
     paper_cases, records, run_cases, CaseRun, PaperConstants, Record, ReferenceData, STUDIES,
@@ -196,8 +199,11 @@ pub struct CaseDir {
 pub struct PaperReport {
     /// Every case × reported quantity, as written to `reproduction.json`.
     pub records: Vec<Record>,
-    /// The 90 % prediction band of each record (same order), when a posterior sample was used.
-    pub bands: Option<Vec<Band>>,
+    /// The model and predictive bands of each record (same order), when a posterior sample
+    /// was used.
+    pub bands: Option<Vec<RecordBand>>,
+    /// Per study A-F, the published numbers inside each band (empty without bands).
+    pub band_counts: Vec<BandCount>,
     /// Wall time of the whole command, s.
     pub elapsed_s: f64,
     /// The output directory.
@@ -236,6 +242,13 @@ impl fmt::Display for PaperReport {
                 )?,
                 None => writeln!(f, "  {}: {}", w.study, w.role.label())?,
             }
+        }
+        for c in self.band_counts.iter().filter(|c| c.published > 0) {
+            writeln!(
+                f,
+                "  {}: published numbers inside the model band {}/{}, inside the predictive band {}/{}",
+                c.study, c.inside_model, c.published, c.inside_predictive, c.published
+            )?;
         }
         for t in &self.trends {
             writeln!(
@@ -285,9 +298,11 @@ pub fn paper_command(out: &Path, opts: &PaperOptions) -> Result<PaperReport> {
     paper_command_with_bands(out, opts, &BandSource::Auto)
 }
 
-/// [`paper_command`] with the prediction bands of `bands` (see
+/// [`paper_command`] with the bands of `bands` (see
 /// [`posterior::paper_bands`](crate::posterior::paper_bands)): every record of
-/// `reproduction.json` then carries `band: {p05, p50, p95}`, and the report shows them.
+/// `reproduction.json` then carries the model band `band: {p05, p50, p95}` and the predictive
+/// band `predictive: {p05, p50, p95}`, and, where the paper gives a number, `inside_model` and
+/// `inside_predictive`; the report and the band figures show both bands.
 pub fn paper_command_with_bands(
     out: &Path,
     opts: &PaperOptions,
@@ -310,7 +325,7 @@ pub fn paper_command_with_bands(
     let recs = records(&pairs, &reference);
     check_records(&recs)?;
     let bands = crate::posterior::paper_bands(&pc, bands, opts.constants.is_none(), &recs)
-        .context("computing the prediction bands")?;
+        .context("computing the model and predictive bands")?;
 
     let constants = constants_json(&pc)?;
     let reproduction = reproduction_bytes(&constants, &recs, bands.as_deref())?;
@@ -357,6 +372,7 @@ pub fn paper_command_with_bands(
 
     let worst = worst_errors(&recs);
     let trends = trends(&recs);
+    let band_counts = bands.as_deref().map_or_else(Vec::new, band_counts);
     let page = ReportPage {
         constants: &constants,
         pc: &pc,
@@ -364,6 +380,7 @@ pub fn paper_command_with_bands(
         records: &recs,
         bands: bands.as_deref(),
         worst: &worst,
+        band_counts: &band_counts,
         trends: &trends,
         case_dirs: &case_dirs,
         figures: &figures,
@@ -389,6 +406,7 @@ pub fn paper_command_with_bands(
     Ok(PaperReport {
         records: recs,
         bands,
+        band_counts,
         elapsed_s: start.elapsed().as_secs_f64(),
         out: out.to_path_buf(),
         worst,
@@ -523,14 +541,27 @@ fn constants_json(pc: &PaperConstants) -> Result<serde_json::Map<String, serde_j
 fn reproduction_bytes(
     constants: &serde_json::Map<String, serde_json::Value>,
     recs: &[Record],
-    bands: Option<&[Band]>,
+    bands: Option<&[RecordBand]>,
 ) -> Result<Vec<u8>> {
+    /// One record of `reproduction.json` with its bands.
     #[derive(Serialize)]
     struct Banded<'a> {
         #[serde(flatten)]
         record: &'a Record,
+        /// The model band: the model value's 90 % band over the posterior sample.
         #[serde(skip_serializing_if = "Option::is_none")]
-        band: Option<&'a Band>,
+        band: Option<&'a crate::posterior::Band>,
+        /// The predictive band: the 90 % band of a published number (the model value plus
+        /// the error model's σ and, for a published number, its rounding).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        predictive: Option<&'a crate::posterior::Band>,
+        /// Whether the paper's number lies in the model band (only where the paper gives one).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        inside_model: Option<bool>,
+        /// Whether the paper's number lies in the predictive band (only where the paper gives
+        /// one).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        inside_predictive: Option<bool>,
     }
     #[derive(Serialize)]
     struct Reproduction<'a> {
@@ -540,14 +571,57 @@ fn reproduction_bytes(
     let records = recs
         .iter()
         .enumerate()
-        .map(|(i, record)| Banded {
-            record,
-            band: bands.and_then(|b| b.get(i)),
+        .map(|(i, record)| {
+            let b = bands.and_then(|b| b.get(i));
+            let inside = |band: &crate::posterior::Band| record.paper.map(|p| band.contains(p));
+            Banded {
+                record,
+                band: b.map(|b| &b.band),
+                predictive: b.map(|b| &b.predictive),
+                inside_model: b.and_then(|b| inside(&b.band)),
+                inside_predictive: b.and_then(|b| inside(&b.predictive)),
+            }
         })
         .collect();
     let mut bytes = serde_json::to_vec_pretty(&Reproduction { constants, records })?;
     bytes.push(b'\n');
     Ok(bytes)
+}
+
+/// The published numbers of one study inside each of its records' bands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BandCount {
+    /// Study letter.
+    pub study: &'static str,
+    /// Records of the study with a published number.
+    pub published: usize,
+    /// Published numbers inside their model band.
+    pub inside_model: usize,
+    /// Published numbers inside their predictive band.
+    pub inside_predictive: usize,
+}
+
+/// [`BandCount`] per study A-F; `bands` is aligned with the records it was computed for.
+fn band_counts(bands: &[RecordBand]) -> Vec<BandCount> {
+    STUDIES
+        .iter()
+        .map(|&study| {
+            let published: Vec<(&RecordBand, f64)> = bands
+                .iter()
+                .filter(|b| b.study == study)
+                .filter_map(|b| b.paper.map(|p| (b, p)))
+                .collect();
+            BandCount {
+                study,
+                published: published.len(),
+                inside_model: published.iter().filter(|(b, p)| b.band.contains(*p)).count(),
+                inside_predictive: published
+                    .iter()
+                    .filter(|(b, p)| b.predictive.contains(*p))
+                    .count(),
+            }
+        })
+        .collect()
 }
 
 fn worst_errors(recs: &[Record]) -> Vec<StudyWorst> {
@@ -674,7 +748,7 @@ mod tests {
         assert_eq!(sig(12.4999, 3), "12.5");
         assert_eq!(sig(0.0, 4), "0");
         assert_eq!(sig(2.5e-6, 2), "2.5e-6");
-        assert_eq!(pct(-0.1234), "-12.3 %");
+        assert_eq!(pct(-0.1234), "-12.3\u{a0}%");
     }
 
     #[test]

@@ -4,8 +4,10 @@
 use mudpen_core::params::NUMERIC_KEYS;
 
 use super::figures::Figure;
-use super::{CaseDir, PaperConstants, Record, StudyRole, StudyWorst, Trend, MISS_THRESHOLD};
-use crate::posterior::Band;
+use super::{
+    BandCount, CaseDir, PaperConstants, Record, StudyRole, StudyWorst, Trend, MISS_THRESHOLD,
+};
+use crate::posterior::{Band, RecordBand};
 
 /// The page skeleton: head, style sheet, title, introduction and footer, with the named slots
 /// `{{version}}`, `{{cases}}`, `{{records}}`, `{{elapsed}}`, `{{source}}` and `{{sections}}`.
@@ -94,8 +96,32 @@ pub(crate) fn constant(v: f64) -> String {
     }
 }
 
+/// A relative error in percent, `+4.3 %`, with a no-break space so that a table cell never
+/// breaks it.
 pub(crate) fn pct(e: f64) -> String {
-    format!("{:+.1} %", e * 100.0)
+    format!("{:+.1}\u{a0}%", e * 100.0)
+}
+
+/// One band cell of the records table: `p05 – p95 (p50)`, and, when `paper` lies outside,
+/// the word "outside" in `class` (`out`: the model band's neutral mark; `fail`: the predictive
+/// band's red one). `median`: show p50.
+pub(crate) fn band_cell(b: &Band, paper: Option<f64>, class: &str, median: bool) -> String {
+    let outside = paper.is_some_and(|p| !b.contains(p));
+    format!(
+        "<td class=\"n\">{} – {}{}{}</td>",
+        esc(&sig(b.p05, 4)),
+        esc(&sig(b.p95, 4)),
+        if median {
+            format!(" ({})", esc(&sig(b.p50, 4)))
+        } else {
+            String::new()
+        },
+        if outside {
+            format!(" <span class=\"{class}\">outside</span>")
+        } else {
+            String::new()
+        }
+    )
 }
 
 pub(crate) fn record_use(r: &Record) -> &'static str {
@@ -114,8 +140,9 @@ pub(crate) struct ReportPage<'a> {
     pub(crate) pc: &'a PaperConstants,
     pub(crate) source: &'a str,
     pub(crate) records: &'a [Record],
-    pub(crate) bands: Option<&'a [Band]>,
+    pub(crate) bands: Option<&'a [RecordBand]>,
     pub(crate) worst: &'a [StudyWorst],
+    pub(crate) band_counts: &'a [BandCount],
     pub(crate) trends: &'a [Trend],
     pub(crate) case_dirs: &'a [CaseDir],
     pub(crate) figures: &'a [Figure],
@@ -126,13 +153,14 @@ impl ReportPage<'_> {
     pub(crate) fn render(&self) -> String {
         let mut sections = String::new();
         let h = &mut sections;
+        // The verdict first (worst errors, the bands' counts, the trends), the constants last.
         self.contents(h);
-        self.constants_section(h);
         self.worst_section(h);
         self.trends_section(h);
         self.records_section(h);
         self.figures_section(h);
         self.files_section(h);
+        self.constants_section(h);
         fill(
             TEMPLATE,
             &[
@@ -148,9 +176,9 @@ impl ReportPage<'_> {
 
     pub(crate) fn contents(&self, h: &mut String) {
         h.push_str(
-            "<nav><a href=\"#constants\">Constants</a> · <a href=\"#worst\">Worst error per \
-             study</a> · <a href=\"#trends\">Trends</a> · <a href=\"#records\">Paper vs \
-             model</a> · <a href=\"#figures\">Figures</a> · <a href=\"#files\">Files</a></nav>\n",
+            "<nav><a href=\"#worst\">Worst error per study</a> · <a href=\"#trends\">Trends</a> \
+             · <a href=\"#records\">Paper vs model</a> · <a href=\"#figures\">Figures</a> · \
+             <a href=\"#files\">Files</a> · <a href=\"#constants\">Constants</a></nav>\n",
         );
     }
 
@@ -206,16 +234,41 @@ impl ReportPage<'_> {
     }
 
     pub(crate) fn worst_section(&self, h: &mut String) {
-        h.push_str("<h2 id=\"worst\">Worst relative error per study</h2>\n<table>\n");
-        h.push_str(
-            "<tr><th>study</th><th>use of the paper's numbers</th><th>worst error</th>\
-             <th>where</th><th>model vs paper</th></tr>\n",
-        );
+        h.push_str("<h2 id=\"worst\">Worst relative error per study</h2>\n");
+        let with_bands = !self.band_counts.is_empty();
+        if with_bands {
+            h.push_str(
+                "<p>The last two columns count the study's published numbers inside their two \
+                 90 % bands over the posterior sample: the <b>model band</b> is the spread of \
+                 the model value itself; the <b>predictive band</b> is where a published number \
+                 should fall, the model value plus the error model's relative model error σ \
+                 and the rounding of the printed number. The predictive band is the one to \
+                 judge a published number by: the model band of a force is a few tenths of a \
+                 percent wide, narrower than the rounding of a four-digit number.</p>\n",
+            );
+        }
+        h.push_str(&format!(
+            "<table>\n<tr><th>study</th><th>use of the paper's numbers</th><th>worst error</th>\
+             <th>where</th><th>model vs paper</th>{}</tr>\n",
+            if with_bands {
+                "<th>inside the model band</th><th>inside the predictive band</th>"
+            } else {
+                ""
+            }
+        ));
         for w in self.worst {
+            let counts = match self.band_counts.iter().find(|c| c.study == w.study) {
+                Some(c) if c.published > 0 => format!(
+                    "<td class=\"n\">{} of {}</td><td class=\"n\">{} of {}</td>",
+                    c.inside_model, c.published, c.inside_predictive, c.published
+                ),
+                Some(_) => "<td>–</td><td>–</td>".to_string(),
+                None => String::new(),
+            };
             match &w.worst {
                 Some(e) => h.push_str(&format!(
                     "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td>{} · <code>{}</code></td>\
-                     <td class=\"n\">{} vs {}</td></tr>\n",
+                     <td class=\"n\">{} vs {}</td>{counts}</tr>\n",
                     esc(w.study),
                     esc(w.role.label()),
                     esc(&pct(e.rel_error)),
@@ -226,7 +279,7 @@ impl ReportPage<'_> {
                 )),
                 None => h.push_str(&format!(
                     "<tr><td>{}</td><td>{}</td><td>no paper value to compare</td><td></td>\
-                     <td></td></tr>\n",
+                     <td></td>{counts}</tr>\n",
                     esc(w.study),
                     esc(w.role.label())
                 )),
@@ -248,7 +301,7 @@ impl ReportPage<'_> {
         } else {
             h.push_str(&format!(
                 "<p><b>{} of the {} numbers with a paper value miss it by more than {:.0} %.</b> \
-                 They are stated here and highlighted in the table below, not hidden:</p>\n<ul>\n",
+                 They are stated here and shaded red in the table of every record, not hidden:</p>\n<ul>\n",
                 misses.len(),
                 compared.len(),
                 MISS_THRESHOLD * 100.0
@@ -311,19 +364,46 @@ impl ReportPage<'_> {
     pub(crate) fn records_section(&self, h: &mut String) {
         h.push_str(&format!(
             "<h2 id=\"records\">Paper vs model: every record</h2>\n<p>One row per case × \
-             reported quantity, as in <code>reproduction.json</code>. Rows missing the paper by \
-             more than {:.0} % are highlighted.</p>\n<table>\n<tr><th>study</th><th>case</th>\
-             <th>quantity</th><th>unit</th><th>paper</th><th>model</th><th>error</th>\
-             <th>use</th>{}</tr>\n",
+             reported quantity, as in <code>reproduction.json</code>. A row is shaded red \
+             where the model misses the paper by more than {:.0} %.</p>\n",
             MISS_THRESHOLD * 100.0,
-            crate::posterior::band_header(self.bands.is_some()),
+        ));
+        if self.bands.is_some() {
+            h.push_str(
+                "<p>Both bands are 90 % bands over the posterior sample: p05 – p95, the median \
+                 in brackets. <b>Model band</b>: the model value's spread. <b>Predictive \
+                 band</b>: where a published number should fall (the model value plus the \
+                 error model's σ and, for a published number, the rounding of its printed \
+                 digits; a withheld number has no printed form, so its band has σ only). A \
+                 published number outside a band is marked after it: <span \
+                 class=\"out\">outside</span> beside the model band is expected of numbers \
+                 rounded to fewer digits than the band is wide, and is no failure by itself; \
+                 <span class=\"fail\">outside</span> beside the predictive band is a number \
+                 the error model does not explain.</p>\n",
+            );
+        }
+        h.push_str(&format!(
+            "<table class=\"records\">\n<tr><th>study</th><th>case</th><th>quantity</th>\
+             <th>unit</th><th>paper</th><th>model</th><th>error</th><th>use</th>{}</tr>\n",
+            if self.bands.is_some() {
+                "<th>model band</th><th>predictive band</th>"
+            } else {
+                ""
+            },
         ));
         for (i, r) in self.records.iter().enumerate() {
             let class = if is_miss(r) { " class=\"miss\"" } else { "" };
+            let bands = self.bands.and_then(|b| b.get(i)).map_or(String::new(), |b| {
+                format!(
+                    "{}{}",
+                    band_cell(&b.band, r.paper, "out", true),
+                    band_cell(&b.predictive, r.paper, "fail", false)
+                )
+            });
             h.push_str(&format!(
                 "<tr{class}><td>{}</td><td>{}</td><td><code>{}</code></td><td>{}</td>\
                  <td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td>\
-                 <td>{}</td>{}</tr>\n",
+                 <td>{}</td>{bands}</tr>\n",
                 esc(&r.study),
                 esc(&r.case),
                 esc(&r.quantity),
@@ -332,7 +412,6 @@ impl ReportPage<'_> {
                 esc(&r.model.map_or("–".into(), |m| sig(m, 4))),
                 esc(&r.rel_error().map_or("–".into(), pct)),
                 esc(record_use(r)),
-                crate::posterior::band_cell(self.bands.and_then(|b| b.get(i)), r.paper),
             ));
         }
         h.push_str("</table>\n");
@@ -346,9 +425,10 @@ impl ReportPage<'_> {
         );
         if self.bands.is_some() {
             h.push_str(
-                "<p>After them, the records of every study with the model value's 90 % band \
-                 over the posterior sample (<code>figures/bands_&lt;study&gt;.svg</code>): \
-                 for A, C, D and E a check of the fit, for B and F predictions.</p>\n",
+                "<p>After them, the records of every study with their two 90 % bands over the \
+                 posterior sample (<code>figures/bands_&lt;study&gt;.svg</code>): the model \
+                 band (bar) and the predictive band (shaded box), with the published number \
+                 (cross); for A, C, D and E a check of the fit, for B and F predictions.</p>\n",
             );
         }
         for f in self.figures {

@@ -1,5 +1,5 @@
-//! Posterior sets on disk (`posterior.csv`), the prediction bands of every record, and the
-//! bands of `mudpen paper`.
+//! Posterior sets on disk (`posterior.csv`), the model and predictive bands of every record,
+//! and the bands of `mudpen paper`.
 
 use super::*;
 
@@ -145,7 +145,7 @@ pub(super) fn sets_csv(names: &[String], rows: &[KeptSet]) -> anyhow::Result<Vec
 }
 
 // ---------------------------------------------------------------------------------------------
-// Prediction bands
+// Model and predictive bands
 // ---------------------------------------------------------------------------------------------
 
 /// A 90 % band: the 5th, 50th and 95th percentiles.
@@ -191,25 +191,21 @@ pub struct RecordBand {
     /// The model value's band over the posterior sets (parameter uncertainty).
     pub band: Band,
     /// The predictive band of a published number: the model value plus the error model's
-    /// noise (σ and the rounding).
+    /// noise (σ and, for a published number, its rounding; [`predictive_band`]).
     pub predictive: Band,
     /// Sets whose stage failed for this case (left out of the band).
     pub failed_sets: usize,
 }
 
-/// Number of noise draws per set and record in the predictive band.
-pub(super) const NOISE_DRAWS: usize = 16;
-
 /// The bands of every record of every study A-F (in [`paper_cases`] order) over the sets, each
-/// over `base`. Every set runs every case on the fast path; sets run in parallel. The
-/// predictive noise is drawn from streams of (seed, set, record), so the result does not
-/// depend on the thread count.
+/// over `base`: the model value's band and the predictive band of [`predictive_band`]. Every
+/// set runs every case on the fast path; sets run in parallel, and the result does not depend
+/// on the thread count (nothing is drawn at random).
 pub fn bands(
     base: &PaperConstants,
     sets: &PosteriorSets,
     reference: &ReferenceData,
     rounding: bool,
-    seed: u64,
 ) -> anyhow::Result<Vec<RecordBand>> {
     let template = paper_cases(base).context("building the cases")?;
     let per_set: Vec<Vec<Option<f64>>> = (0..sets.values.len())
@@ -239,22 +235,12 @@ pub fn bands(
     for c in &template {
         for q in c.quantities {
             let paper = reference.lookup(c.study, &c.label, q);
-            let vals: Vec<f64> = per_set.iter().filter_map(|v| v[i]).collect();
-            let mut noisy = Vec::with_capacity(vals.len() * NOISE_DRAWS);
-            for (k, v) in per_set.iter().enumerate() {
-                let Some(m) = v[i] else { continue };
-                let sigma = sets.model_error[k];
-                let scale = paper.unwrap_or(m).abs();
-                let d = match paper {
-                    Some(p) if rounding => printed_unit(p),
-                    _ => 0.0,
-                };
-                let sd = ((sigma * scale).powi(2) + d * d / 12.0).sqrt();
-                let mut rng = walker_rng(seed, k as u64, i as u64);
-                for _ in 0..NOISE_DRAWS {
-                    noisy.push(m + sd * standard_normal(&mut rng));
-                }
-            }
+            let draws: Vec<(f64, f64)> = per_set
+                .iter()
+                .zip(&sets.model_error)
+                .filter_map(|(v, &sigma)| v[i].map(|m| (m, sigma)))
+                .collect();
+            let vals: Vec<f64> = draws.iter().map(|&(m, _)| m).collect();
             out.push(RecordBand {
                 study: c.study.into(),
                 case: c.label.clone(),
@@ -262,13 +248,106 @@ pub fn bands(
                 unit: unit_of(q).into(),
                 paper,
                 band: Band::of(&vals),
-                predictive: Band::of(&noisy),
+                predictive: predictive_band(&draws, paper, rounding),
                 failed_sets: per_set.len() - vals.len(),
             });
             i += 1;
         }
     }
     Ok(out)
+}
+
+/// The standard deviation of a published number about the model value `model` under the error
+/// model of the [module doc](super): sd = √((σ p)² + δ²/12), with σ the set's relative model
+/// error, p the published number (the model value where the paper gives none) and δ the unit
+/// of p's last printed digit ([`printed_unit`]) when `rounding` is on and p is published, else
+/// 0 (a withheld number has no printed form, so no rounding term).
+///
+/// ```
+/// use mudpen::posterior::predictive_sd;
+/// // 5 % of 1412 N, and the rounding to 1 N: √(70.6² + 1/12).
+/// let sd = predictive_sd(1400.0, Some(1412.0), 0.05, true);
+/// assert!((sd - (70.6f64.powi(2) + 1.0 / 12.0).sqrt()).abs() < 1e-9);
+/// // A withheld number: σ of the model value only.
+/// assert_eq!(predictive_sd(20.0, None, 0.05, true), 1.0);
+/// ```
+pub fn predictive_sd(model: f64, paper: Option<f64>, sigma: f64, rounding: bool) -> f64 {
+    let scale = paper.unwrap_or(model).abs();
+    let d = match paper {
+        Some(p) if rounding => printed_unit(p),
+        _ => 0.0,
+    };
+    ((sigma * scale).powi(2) + d * d / 12.0).sqrt()
+}
+
+/// The 90 % predictive band of a published number over posterior draws `(model value, σ)`:
+/// the 5th, 50th and 95th percentiles of the mixture, one component a draw, of
+/// N(model, [`predictive_sd`]²). The percentiles are exact (bisection of the mixture's
+/// distribution function to 1e-12 of the band's scale), so the band is a pure function of the
+/// draws. NaN without draws.
+///
+/// ```
+/// use mudpen::posterior::predictive_band;
+/// // One draw, 10 % of 20: the band is 20 ± 1.645 × 2.
+/// let b = predictive_band(&[(20.0, 0.1)], None, false);
+/// assert!((b.p05 - (20.0 - 1.644854 * 2.0)).abs() < 1e-5);
+/// assert!((b.p50 - 20.0).abs() < 1e-9);
+/// ```
+pub fn predictive_band(draws: &[(f64, f64)], paper: Option<f64>, rounding: bool) -> Band {
+    let comps: Vec<(f64, f64)> = draws
+        .iter()
+        .map(|&(m, sigma)| (m, predictive_sd(m, paper, sigma, rounding)))
+        .collect();
+    Band {
+        p05: mixture_quantile(&comps, 0.05),
+        p50: mixture_quantile(&comps, 0.5),
+        p95: mixture_quantile(&comps, 0.95),
+    }
+}
+
+/// The `q`-quantile of an equal-weight mixture of normals `(mean, sd)` (sd 0: a point mass),
+/// by bisection of its distribution function. NaN for no components.
+fn mixture_quantile(comps: &[(f64, f64)], q: f64) -> f64 {
+    if comps.is_empty() {
+        return f64::NAN;
+    }
+    let cdf = |x: f64| -> f64 {
+        let sum: f64 = comps
+            .iter()
+            .map(|&(m, sd)| {
+                if sd > 0.0 {
+                    0.5 * libm::erfc((m - x) / (sd * std::f64::consts::SQRT_2))
+                } else if x >= m {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .sum();
+        sum / comps.len() as f64
+    };
+    // Every quantile in (0, 1) lies within 10 sd of some mean.
+    let mut lo = comps
+        .iter()
+        .map(|&(m, sd)| m - 10.0 * sd)
+        .fold(f64::INFINITY, f64::min);
+    let mut hi = comps
+        .iter()
+        .map(|&(m, sd)| m + 10.0 * sd)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let tol = 1e-12 * lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE);
+    while hi - lo > tol {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if cdf(mid) < q {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// A standard normal draw (Box-Muller).
@@ -287,7 +366,7 @@ pub(super) fn standard_normal(rng: &mut impl Rng) -> f64 {
 /// sample over the shipped constant set's closure and fixed constants (`data/calibrated.toml`).
 pub const POSTERIOR_CSV: &str = include_str!("../../data/posterior.csv");
 
-/// Where the prediction bands of `mudpen paper` come from.
+/// Where the bands of `mudpen paper` come from.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub enum BandSource {
     /// The shipped sample ([`POSTERIOR_CSV`]) when the shipped constants are used; no bands
@@ -300,15 +379,16 @@ pub enum BandSource {
     Off,
 }
 
-/// The 90 % band of every record (same order), over the sets of `source` applied to `pc`, or
-/// `None` when there is no sample to use. `shipped_constants` says whether `pc` is the shipped
-/// set (for [`BandSource::Auto`]).
+/// The bands of every record (same order: the model value's 90 % band and the 90 % predictive
+/// band of a published number, [`bands`] with the rounding on), over the sets of `source`
+/// applied to `pc`, or `None` when there is no sample to use. `shipped_constants` says whether
+/// `pc` is the shipped set (for [`BandSource::Auto`]).
 pub fn paper_bands(
     pc: &PaperConstants,
     source: &BandSource,
     shipped_constants: bool,
     records: &[Record],
-) -> anyhow::Result<Option<Vec<Band>>> {
+) -> anyhow::Result<Option<Vec<RecordBand>>> {
     let sets = match source {
         BandSource::Off => return Ok(None),
         BandSource::Auto if !shipped_constants => return Ok(None),
@@ -321,7 +401,7 @@ pub fn paper_bands(
                 .with_context(|| format!("posterior sample {}", path.display()))?
         }
     };
-    let all = bands(pc, &sets, &ReferenceData::published(), true, 0)?;
+    let all = bands(pc, &sets, &ReferenceData::published(), true)?;
     records
         .iter()
         .map(|r| {
@@ -337,34 +417,8 @@ pub fn paper_bands(
                     r.quantity
                 );
             }
-            Ok(b.band)
+            Ok(b.clone())
         })
         .collect::<anyhow::Result<Vec<_>>>()
         .map(Some)
-}
-
-/// The band column header of the report's records table (empty without bands).
-pub fn band_header(with_bands: bool) -> &'static str {
-    if with_bands {
-        "<th>90 % band (p05 – p95, median)</th>"
-    } else {
-        ""
-    }
-}
-
-/// The band cell of one record in the report's table: `p05 – p95 (p50)`, marked when the
-/// paper's value lies outside (empty without bands).
-pub fn band_cell(band: Option<&Band>, paper: Option<f64>) -> String {
-    let Some(b) = band else {
-        return String::new();
-    };
-    let outside = paper.is_some_and(|p| !b.contains(p));
-    format!(
-        "<td class=\"n{}\">{} – {} ({}){}</td>",
-        if outside { " fail" } else { "" },
-        sig4(b.p05),
-        sig4(b.p95),
-        sig4(b.p50),
-        if outside { " paper outside" } else { "" }
-    )
 }

@@ -96,7 +96,6 @@ pub fn posterior_command(
             &sets,
             &loaded.reference,
             cfg.error.rounding,
-            cfg.seed,
         )
     })?;
     let (table, corr) = pool.install(|| identifiability(cfg, &loaded.reference, &outcome))?;

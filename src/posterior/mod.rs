@@ -1,6 +1,6 @@
 //! `mudpen posterior`: the set of constants consistent with the paper's Section IV numbers, as
-//! a Bayesian posterior sampled by MCMC, with its identifiability table and the prediction
-//! bands of every study (documented in `docs/calibration.md`).
+//! a Bayesian posterior sampled by MCMC, with its identifiability table and the model and
+//! predictive bands of every study (documented in `docs/calibration.md`).
 //!
 //! The posterior is over the constants that a calibration config (`data/calibration.toml`)
 //! fits, with that config's studies and exclusions; nothing else is fitted, and in particular
@@ -1020,14 +1020,10 @@ mod tests {
     }
 
     #[test]
-    fn bands_and_cells() {
+    fn bands_and_printed_units() {
         let b = Band::of(&(0..=100).map(f64::from).collect::<Vec<_>>());
         assert_eq!((b.p05, b.p50, b.p95), (5.0, 50.0, 95.0));
         assert!(b.contains(5.0) && !b.contains(95.5));
-        assert!(band_cell(Some(&b), Some(96.0)).contains("fail"));
-        assert!(!band_cell(Some(&b), Some(50.0)).contains("fail"));
-        assert!(band_cell(None, Some(1.0)).is_empty());
-        assert_eq!(band_header(false), "");
         assert_eq!(printed_unit(1225.0), 1.0);
         assert!((printed_unit(0.13) - 0.01).abs() < 1e-15);
         assert!((printed_unit(3.3) - 0.1).abs() < 1e-12);
