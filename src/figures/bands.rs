@@ -38,7 +38,7 @@ pub struct BandPanel {
 /// model band's p05-p95 error bar with its median as a dot, and the published number as a
 /// black cross (a cross outside the shaded box is a number the error model does not explain;
 /// outside only the bar, one that differs from the model value by about the model error). A
-/// key above the panels names the three marks. Two panels a row; 800 px wide per panel.
+/// key above the panels names the three marks. Two panels a row; 760 px wide per panel.
 /// Non-finite values are not drawn.
 ///
 /// ```
@@ -59,7 +59,9 @@ pub struct BandPanel {
 /// ```
 pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError> {
     use plotters::coord::combinators::BindKeyPoints;
-    const PANEL_PX: (u32, u32) = (SIZE_PX.0, 380);
+    // 760 px a panel, as the report's two-panel figures (`paper::figures::PHASE_PANEL_PX`):
+    // two side by side show their text at 0.9 of a single figure's in a 1400 px window.
+    const PANEL_PX: (u32, u32) = (760, 380);
     const TITLE_PX: u32 = 130;
     const CAP_HALF: i32 = 12;
     // Half-width of the predictive box, in the x axis' units (a category spans 100).

@@ -199,10 +199,11 @@ pub(crate) fn translation_window_s(runs: &[&CaseRun]) -> f64 {
 }
 
 /// The size of each panel of a [`phase_row`], px: smaller than a single figure's 800 × 500 at
-/// the same font sizes, so that the two panels side by side (1280 px) show their text at the
-/// single figures' size in a report column of 1280 px, and no smaller than 0.75 of it down
-/// to 960 px.
-pub(crate) const PHASE_PANEL_PX: (u32, u32) = (640, 460);
+/// the same font sizes, so that the two panels side by side (1520 px) show their text at 0.9
+/// of the single figures' size in a 1400 px window (the report's column is at most 90rem).
+/// 760 px is about the narrowest panel whose plot (640 px) holds the widest legend, Fig. 6's
+/// with its overlap note, as a browser draws it.
+pub(crate) const PHASE_PANEL_PX: (u32, u32) = (760, 460);
 
 /// One row of a figure: the translation phase (t ≤ `window_s`) on the left, the whole stage
 /// on the right, same series and y quantity, each panel [`PHASE_PANEL_PX`].
