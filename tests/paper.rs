@@ -106,18 +106,32 @@ fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
     assert_eq!(records.len(), report.records.len());
     let mut per_case: BTreeMap<(String, String), usize> = BTreeMap::new();
     for r in records {
-        let keys: Vec<&str> = r.as_object().unwrap().keys().map(String::as_str).collect();
-        // `band`: the 90 % prediction band of the shipped posterior sample (src/posterior.rs).
-        let mut expect = [
-            "band", "case", "model", "paper", "quantity", "study", "unit",
+        let mut keys: Vec<&str> = r.as_object().unwrap().keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        // `band`: the model band and `predictive`: the predictive band of the shipped
+        // posterior sample (src/posterior/bands.rs); `inside_*` only with a paper value.
+        let mut expect = vec![
+            "band",
+            "case",
+            "model",
+            "paper",
+            "predictive",
+            "quantity",
+            "study",
+            "unit",
         ];
+        if !r["paper"].is_null() {
+            expect.extend(["inside_model", "inside_predictive"]);
+        }
         expect.sort_unstable();
         assert_eq!(keys, expect, "{r}");
-        let b = &r["band"];
-        assert!(
-            b["p05"].as_f64() <= b["p50"].as_f64() && b["p50"].as_f64() <= b["p95"].as_f64(),
-            "{r}"
-        );
+        for band in ["band", "predictive"] {
+            let b = &r[band];
+            assert!(
+                b["p05"].as_f64() <= b["p50"].as_f64() && b["p50"].as_f64() <= b["p95"].as_f64(),
+                "{band}: {r}"
+            );
+        }
         assert!(r["model"].is_f64(), "{r}");
         let (study, case) = (r["study"].as_str().unwrap(), r["case"].as_str().unwrap());
         *per_case.entry((study.into(), case.into())).or_default() += 1;
@@ -291,7 +305,20 @@ fn every_figure_is_valid_svg_with_the_case_labels() {
                 "{file}: lacks {s} case {label} as {legend:?}"
             );
         }
+        // The key names both bands (issue 26 item 1).
+        for key in [
+            "predictive band (90 %): where a published number should fall",
+            "model band (90 %): the model value over the posterior",
+        ] {
+            assert!(svg.contains(key), "{file}: key lacks {key:?}");
+        }
         let records = report.records.iter().filter(|r| r.study == study).count();
+        // One predictive box per record, and the key's swatch.
+        let boxes = svg
+            .split('<')
+            .filter(|e| e.starts_with("rect") && e.contains("#FF7F0E"))
+            .count();
+        assert_eq!(boxes, records + 1, "{file}: one predictive box a record");
         // Three polylines (bar and two caps) in the band colour per record.
         let bars = svg
             .split('<')
@@ -451,6 +478,89 @@ fn a_declared_group_constant_is_recorded_and_marked() {
     assert!(html.contains("Declared A/B/C group constant"));
     let toml = std::fs::read_to_string(out.join("constants.toml")).unwrap();
     assert!(toml.contains("[group_abc]\nk3_n_m = 9000.0"), "{toml}");
+}
+
+/// Issue 26 item 1: a published number is the model value plus an error, so it is judged by the
+/// predictive band, not by the model value's band. Every record with a paper value says
+/// whether it lies in each band, consistently with the bands written beside it; the predictive
+/// band holds the model band; and the report counts, per study, the numbers inside each.
+#[test]
+fn records_say_whether_the_paper_lies_in_each_band() {
+    let (_tmp, out, report) = run();
+    let doc = read_json(&out.join("reproduction.json"));
+    let records = doc["records"].as_array().unwrap();
+    let (mut published, mut in_model, mut in_predictive) = (0, 0, 0);
+    for r in records {
+        let band = |k: &str| -> (f64, f64) {
+            (
+                r[k]["p05"].as_f64().unwrap(),
+                r[k]["p95"].as_f64().unwrap(),
+            )
+        };
+        let (m, p) = (band("band"), band("predictive"));
+        assert!(p.0 <= m.0 && m.1 <= p.1, "predictive holds model band: {r}");
+        let Some(paper) = r["paper"].as_f64() else {
+            assert!(r.get("inside_model").is_none() && r.get("inside_predictive").is_none());
+            continue;
+        };
+        let inside_model = r["inside_model"].as_bool().expect("inside_model is a bool");
+        let inside_predictive = r["inside_predictive"].as_bool().expect("a bool");
+        assert_eq!(inside_model, (m.0..=m.1).contains(&paper), "{r}");
+        assert_eq!(inside_predictive, (p.0..=p.1).contains(&paper), "{r}");
+        published += 1;
+        in_model += usize::from(inside_model);
+        in_predictive += usize::from(inside_predictive);
+    }
+    assert_eq!(published, 33);
+    // The model band is the narrower: it must miss some rounded published numbers that the
+    // predictive band holds.
+    assert!(in_model < in_predictive, "{in_model} vs {in_predictive}");
+    let counts = &report.band_counts;
+    assert_eq!(counts.iter().map(|c| c.published).sum::<usize>(), published);
+    assert_eq!(counts.iter().map(|c| c.inside_model).sum::<usize>(), in_model);
+    assert_eq!(
+        counts.iter().map(|c| c.inside_predictive).sum::<usize>(),
+        in_predictive
+    );
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let worst = &html[html.find("id=\"worst\"").unwrap()..html.find("id=\"trends\"").unwrap()];
+    for c in counts.iter().filter(|c| c.published > 0) {
+        let row = worst
+            .split("<tr>")
+            .find(|row| row.starts_with(&format!("<td>{}</td>", c.study)))
+            .unwrap_or_else(|| panic!("no row of study {}", c.study));
+        assert!(
+            row.contains(&format!(
+                "<td class=\"n\">{} of {}</td><td class=\"n\">{} of {}</td>",
+                c.inside_model, c.published, c.inside_predictive, c.published
+            )),
+            "{row}"
+        );
+    }
+}
+
+/// Issue 28 item 6: the report opens with its verdict (the worst error per study, then the
+/// trends); the constants come last.
+#[test]
+fn report_opens_with_the_worst_error_per_study() {
+    let (_tmp, out, _) = run();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let at = |needle: &str| {
+        html.find(needle)
+            .unwrap_or_else(|| panic!("report lacks {needle:?}"))
+    };
+    let first_table = at("<table");
+    assert!(at("<h2 id=\"worst\">") < first_table, "the first table is the worst errors");
+    assert!(html[first_table..].starts_with("<table>\n<tr><th>study</th><th>use of the paper"));
+    assert!(at("<h2 id=\"worst\">") < at("<h2 id=\"trends\">"));
+    for later in ["records", "figures", "files"] {
+        assert!(at(&format!("<h2 id=\"{later}\">")) < at("<h2 id=\"constants\">"), "{later}");
+    }
+    assert!(at("<h2 id=\"constants\">") > at("<h2 id=\"files\">"));
+    // The table's marks are explained, and its numbers do not wrap.
+    assert!(html.contains("is no failure by itself"));
+    assert!(html.contains("td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}"));
+    assert!(!html.contains("paper outside"));
 }
 
 /// The legend text of a case label: the paper's symbol with its unit (issue 13).

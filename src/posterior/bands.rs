@@ -422,3 +422,42 @@ pub fn paper_bands(
         .collect::<anyhow::Result<Vec<_>>>()
         .map(Some)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// z of the 95th percentile of the standard normal.
+    const Z95: f64 = 1.644_853_626_951_472_2;
+
+    #[test]
+    fn the_predictive_band_holds_the_model_band_and_is_wider_by_the_model_error() {
+        // 101 draws of a force spread over 995..1005 N, σ = 5 %, published as 1000 (to 1 N).
+        let draws: Vec<(f64, f64)> = (0..=100).map(|k| (995.0 + 0.1 * k as f64, 0.05)).collect();
+        let model = Band::of(&draws.iter().map(|d| d.0).collect::<Vec<_>>());
+        let pred = predictive_band(&draws, Some(1000.0), true);
+        assert!(
+            pred.p05 < model.p05 && model.p95 < pred.p95,
+            "{pred:?} vs {model:?}"
+        );
+        // Half-width ≈ 1.645 √((σ p)² + δ²/12 + the draws' variance), σ p = 50 N.
+        let sd = (50.0f64.powi(2) + 1.0 / 12.0 + 100.0 / 12.0).sqrt();
+        let half = 0.5 * (pred.p95 - pred.p05);
+        assert!((half / (Z95 * sd) - 1.0).abs() < 0.005, "{half} vs {}", Z95 * sd);
+        assert!((pred.p50 - 1000.0).abs() < 1e-6, "{pred:?}");
+
+        // A withheld number: σ of the model value, no rounding.
+        let pred = predictive_band(&[(20.0, 0.1)], None, true);
+        assert!((pred.p95 - (20.0 + Z95 * 2.0)).abs() < 1e-9, "{pred:?}");
+        // The rounding alone (σ = 0): δ = 0.1 for 15.6, sd = 0.1/√12.
+        let pred = predictive_band(&[(15.0, 0.0)], Some(15.6), true);
+        assert!((pred.p95 - (15.0 + Z95 * 0.1 / 12f64.sqrt())).abs() < 1e-9);
+        // No noise at all: the band of the draws (point masses).
+        let pred = predictive_band(&draws, Some(1000.0), false);
+        let no_noise: Vec<(f64, f64)> = draws.iter().map(|&(m, _)| (m, 0.0)).collect();
+        let pred0 = predictive_band(&no_noise, Some(1000.0), false);
+        assert!(pred0.p05 >= 995.0 && pred0.p95 <= 1005.0, "{pred0:?}");
+        assert!(pred.p95 - pred.p05 > 10.0 * (pred0.p95 - pred0.p05));
+        assert!(predictive_band(&[], None, true).p50.is_nan());
+    }
+}
