@@ -2,8 +2,8 @@
 //!
 //! One theme ([`theme`]: size, fonts, palette), one chart helper ([`chart`]: the frame of every
 //! x-y figure, and [`line_chart`]), and the figures that need no domain types: [`stage`],
-//! [`bands`] (prediction bands of study records) and [`sensitivity`] (tornado charts). The
-//! paper's Figs. 5-17 ([`crate::paper::figures`]) and a crossing's profile and plan view
+//! [`bands`] (the model and predictive bands of study records) and [`sensitivity`] (tornado
+//! charts). The paper's Figs. 5-17 ([`crate::paper::figures`]) and a crossing's profile and plan view
 //! ([`crate::wreck::figures`]) sit in their domains' folders, on this theme and these helpers,
 //! so that no module imports one that imports it. The old path `mudpen::plots` re-exports this
 //! module.

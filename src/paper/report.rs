@@ -376,8 +376,9 @@ impl ReportPage<'_> {
                  error model's σ and, for a published number, the rounding of its printed \
                  digits; a withheld number has no printed form, so its band has σ only). A \
                  published number outside a band is marked after it: <span \
-                 class=\"out\">outside</span> beside the model band is expected of numbers \
-                 rounded to fewer digits than the band is wide, and is no failure by itself; \
+                 class=\"out\">outside</span> beside the model band is expected where that band is \
+                 narrower than the rounding of the printed number or than the model error σ, \
+                 and is no failure by itself; \
                  <span class=\"fail\">outside</span> beside the predictive band is a number \
                  the error model does not explain.</p>\n",
             );

@@ -188,7 +188,8 @@ pub struct RecordBand {
     pub unit: String,
     /// Paper value, if any.
     pub paper: Option<f64>,
-    /// The model value's band over the posterior sets (parameter uncertainty).
+    /// The model band: the model value's band over the posterior sets (parameter
+    /// uncertainty).
     pub band: Band,
     /// The predictive band of a published number: the model value plus the error model's
     /// noise (σ and, for a published number, its rounding; [`predictive_band`]).
