@@ -576,3 +576,84 @@ fn legend_text(label: &str) -> String {
         },
     }
 }
+
+/// Issue 28 item 6, checked in a browser: headless Chromium lays out `report.html` at 1400 px
+/// and a script (in a copy of the page; the report itself has none) measures it. The verdict
+/// is on the first screen, no number cell of a table wraps, and the two-panel figures are
+/// shown at 0.85 of their size or more (their tick labels then at least 12 px). Skipped, with
+/// the reason printed, when `chromium` is not installed (Debian: `apt-get install -y
+/// chromium`).
+#[test]
+fn report_reads_at_1400_px_in_chromium() {
+    let found = std::process::Command::new("chromium")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        eprintln!("skipped: no chromium on PATH (apt-get install -y chromium)");
+        return;
+    }
+    let (tmp, out, _) = run();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let probe = r#"<script>
+var r = [];
+var worst = document.getElementById("worst").getBoundingClientRect().top;
+r.push("worst_top=" + Math.round(worst));
+var wrapped = 0;
+document.querySelectorAll("td.n").forEach(function (td) {
+  // A cell is as tall as its row: count the lines of its own text instead.
+  var range = document.createRange();
+  range.selectNodeContents(td);
+  var tops = {};
+  Array.prototype.forEach.call(range.getClientRects(), function (b) {
+    if (b.width > 0) tops[Math.round(b.bottom)] = true;
+  });
+  if (Object.keys(tops).length > 1) wrapped++;
+});
+r.push("wrapped=" + wrapped);
+var scale = 1e9;
+document.querySelectorAll("figure > svg").forEach(function (svg) {
+  var w = parseFloat(svg.getAttribute("width"));
+  if (w > 1000) scale = Math.min(scale, svg.getBoundingClientRect().width / w);
+});
+r.push("min_wide_scale=" + scale.toFixed(3));
+document.body.setAttribute("data-probe", r.join(" "));
+</script></body>"#;
+    let page = tmp.path().join("probe.html");
+    std::fs::write(&page, html.replace("</body>", probe)).unwrap();
+    let profile = tempfile::tempdir().unwrap();
+    let dom = std::process::Command::new("chromium")
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--window-size=1400,2000",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("running chromium");
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let probe = dom
+        .split("data-probe=\"")
+        .nth(1)
+        .and_then(|p| p.split('"').next())
+        .unwrap_or_else(|| panic!("chromium ran no probe: {}", &dom[..dom.len().min(400)]));
+    let value = |key: &str| -> f64 {
+        probe
+            .split(' ')
+            .find_map(|kv| kv.strip_prefix(&format!("{key}=")))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{key} missing from {probe}"))
+    };
+    assert!(value("worst_top") < 1000.0, "verdict below the first screen: {probe}");
+    assert_eq!(value("wrapped"), 0.0, "number cells wrap: {probe}");
+    let scale = value("min_wide_scale");
+    assert!((0.85..1e9).contains(&scale), "two-panel figures shrunk: {probe}");
+}
