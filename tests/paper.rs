@@ -492,10 +492,7 @@ fn records_say_whether_the_paper_lies_in_each_band() {
     let (mut published, mut in_model, mut in_predictive) = (0, 0, 0);
     for r in records {
         let band = |k: &str| -> (f64, f64) {
-            (
-                r[k]["p05"].as_f64().unwrap(),
-                r[k]["p95"].as_f64().unwrap(),
-            )
+            (r[k]["p05"].as_f64().unwrap(), r[k]["p95"].as_f64().unwrap())
         };
         let (m, p) = (band("band"), band("predictive"));
         assert!(p.0 <= m.0 && m.1 <= p.1, "predictive holds model band: {r}");
@@ -517,7 +514,10 @@ fn records_say_whether_the_paper_lies_in_each_band() {
     assert!(in_model < in_predictive, "{in_model} vs {in_predictive}");
     let counts = &report.band_counts;
     assert_eq!(counts.iter().map(|c| c.published).sum::<usize>(), published);
-    assert_eq!(counts.iter().map(|c| c.inside_model).sum::<usize>(), in_model);
+    assert_eq!(
+        counts.iter().map(|c| c.inside_model).sum::<usize>(),
+        in_model
+    );
     assert_eq!(
         counts.iter().map(|c| c.inside_predictive).sum::<usize>(),
         in_predictive
@@ -550,16 +550,23 @@ fn report_opens_with_the_worst_error_per_study() {
             .unwrap_or_else(|| panic!("report lacks {needle:?}"))
     };
     let first_table = at("<table");
-    assert!(at("<h2 id=\"worst\">") < first_table, "the first table is the worst errors");
+    assert!(
+        at("<h2 id=\"worst\">") < first_table,
+        "the first table is the worst errors"
+    );
     assert!(html[first_table..].starts_with("<table>\n<tr><th>study</th><th>use of the paper"));
     assert!(at("<h2 id=\"worst\">") < at("<h2 id=\"trends\">"));
     for later in ["records", "figures", "files"] {
-        assert!(at(&format!("<h2 id=\"{later}\">")) < at("<h2 id=\"constants\">"), "{later}");
+        assert!(
+            at(&format!("<h2 id=\"{later}\">")) < at("<h2 id=\"constants\">"),
+            "{later}"
+        );
     }
     assert!(at("<h2 id=\"constants\">") > at("<h2 id=\"files\">"));
     // The table's marks are explained, and its numbers do not wrap.
     assert!(html.contains("is no failure by itself"));
-    assert!(html.contains("td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}"));
+    assert!(html
+        .contains("td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}"));
     assert!(!html.contains("paper outside"));
 }
 
@@ -652,8 +659,14 @@ document.body.setAttribute("data-probe", r.join(" "));
             .and_then(|v| v.parse().ok())
             .unwrap_or_else(|| panic!("{key} missing from {probe}"))
     };
-    assert!(value("worst_top") < 1000.0, "verdict below the first screen: {probe}");
+    assert!(
+        value("worst_top") < 1000.0,
+        "verdict below the first screen: {probe}"
+    );
     assert_eq!(value("wrapped"), 0.0, "number cells wrap: {probe}");
     let scale = value("min_wide_scale");
-    assert!((0.85..1e9).contains(&scale), "two-panel figures shrunk: {probe}");
+    assert!(
+        (0.85..1e9).contains(&scale),
+        "two-panel figures shrunk: {probe}"
+    );
 }

@@ -143,13 +143,7 @@ fn bands_from_synthetic_records_cover_the_truth_at_about_ninety_percent() {
         let loaded = load_posterior(&fx.path("posterior.toml"), None).unwrap();
         let out = sample_posterior(&loaded.config, &reference, &|_, _| {}).unwrap();
         let sets = PosteriorSets::of(&loaded.config, &out);
-        let b = bands(
-            &loaded.config.calibration.start,
-            &sets,
-            &reference,
-            false,
-        )
-        .unwrap();
+        let b = bands(&loaded.config.calibration.start, &sets, &reference, false).unwrap();
         assert_eq!(b.len(), truth.len());
         for (band, (r, m)) in b.iter().zip(&truth) {
             assert_eq!((&band.study, &band.case), (&r.study, &r.case));

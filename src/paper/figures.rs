@@ -7,8 +7,8 @@ use mudpen_core::stage::{Sample, SampleKind};
 use super::report::sig;
 use super::{StudyRole, FIGURE_FILES, MAX_FIGURE_POINTS};
 use crate::figures::{
-    band_chart, line_chart, line_chart_sized, path_with_poses, poses_at_times, BandPanel, BandPoint, LineChart,
-    PathCase, Pose, Series,
+    band_chart, line_chart, line_chart_sized, path_with_poses, poses_at_times, BandPanel,
+    BandPoint, LineChart, PathCase, Pose, Series,
 };
 use crate::posterior::RecordBand;
 use crate::studies::{CaseRun, Record};

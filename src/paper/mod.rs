@@ -614,7 +614,10 @@ fn band_counts(bands: &[RecordBand]) -> Vec<BandCount> {
             BandCount {
                 study,
                 published: published.len(),
-                inside_model: published.iter().filter(|(b, p)| b.band.contains(*p)).count(),
+                inside_model: published
+                    .iter()
+                    .filter(|(b, p)| b.band.contains(*p))
+                    .count(),
                 inside_predictive: published
                     .iter()
                     .filter(|(b, p)| b.predictive.contains(*p))

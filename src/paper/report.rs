@@ -394,13 +394,16 @@ impl ReportPage<'_> {
         ));
         for (i, r) in self.records.iter().enumerate() {
             let class = if is_miss(r) { " class=\"miss\"" } else { "" };
-            let bands = self.bands.and_then(|b| b.get(i)).map_or(String::new(), |b| {
-                format!(
-                    "{}{}",
-                    band_cell(&b.band, r.paper, "out", true),
-                    band_cell(&b.predictive, r.paper, "fail", false)
-                )
-            });
+            let bands = self
+                .bands
+                .and_then(|b| b.get(i))
+                .map_or(String::new(), |b| {
+                    format!(
+                        "{}{}",
+                        band_cell(&b.band, r.paper, "out", true),
+                        band_cell(&b.predictive, r.paper, "fail", false)
+                    )
+                });
             h.push_str(&format!(
                 "<tr{class}><td>{}</td><td>{}</td><td><code>{}</code></td><td>{}</td>\
                  <td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td>\

@@ -444,7 +444,11 @@ mod tests {
         // Half-width ≈ 1.645 √((σ p)² + δ²/12 + the draws' variance), σ p = 50 N.
         let sd = (50.0f64.powi(2) + 1.0 / 12.0 + 100.0 / 12.0).sqrt();
         let half = 0.5 * (pred.p95 - pred.p05);
-        assert!((half / (Z95 * sd) - 1.0).abs() < 0.005, "{half} vs {}", Z95 * sd);
+        assert!(
+            (half / (Z95 * sd) - 1.0).abs() < 0.005,
+            "{half} vs {}",
+            Z95 * sd
+        );
         assert!((pred.p50 - 1000.0).abs() < 1e-6, "{pred:?}");
 
         // A withheld number: σ of the model value, no rounding.
