@@ -15,7 +15,7 @@
 //! A re-plan ([`JobSoFar`]) draws the bore drilled so far (as surveyed), the estimated bit with
 //! its 2σ uncertainty ellipse, and the planned rest (dashed) each in its own style.
 //!
-//! **The legend never covers the data**: it is drawn by [`render`] itself, in the first corner
+//! **The legend never covers the data**: it is drawn by `render` itself, in the first corner
 //! of the plot where its box is clear of every data point (the bore, the hull, the marks), and
 //! where no corner is clear the value range is widened on the side the figure leaves free
 //! (below the bore in the profile, down the page in the plan view) until one is.
