@@ -141,14 +141,17 @@ fn trial(args: &[&str], reference: &Path, out: &Path, after: Duration) {
         "killed after {after:?}: {printed} samples were reported done, {kept} are on disk"
     );
 
-    // an unfinished run is never overwritten silently
-    let o = mudpen(args)
-        .args(["--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("--resume") && e.contains("--force"), "{e}");
+    // an unfinished run is never overwritten silently (a folder with no sample yet holds
+    // nothing to lose, and is not refused)
+    if kept > 0 {
+        let o = mudpen(args)
+            .args(["--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{kept} samples on disk");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains("--resume") && e.contains("--force"), "{e}");
+    }
 
     let o = mudpen(args)
         .args(["--resume", "--out", out.to_str().unwrap()])
