@@ -63,6 +63,25 @@ pub fn posterior_command(
     out: &Path,
     opts: &PosteriorOptions,
 ) -> anyhow::Result<PosteriorReport> {
+    posterior_command_cancellable(config, out, opts, &crate::cancel::Cancel::new())
+}
+
+/// [`posterior_command`], stopping with [`Cancelled`](crate::cancel::Cancelled) soon after
+/// `cancel` is set (in the sampler, or between the sampler, the bands and the
+/// identifiability table); nothing is written then. A flag never set changes nothing.
+pub fn posterior_command_cancellable(
+    config: &Path,
+    out: &Path,
+    opts: &PosteriorOptions,
+    cancel: &crate::cancel::Cancel,
+) -> anyhow::Result<PosteriorReport> {
+    let stopped = || -> anyhow::Result<()> {
+        if cancel.is_cancelled() {
+            Err(crate::cancel::Cancelled.into())
+        } else {
+            Ok(())
+        }
+    };
     let loaded = load_posterior(config, opts.seed).with_context(|| config.display().to_string())?;
     let cfg = &loaded.config;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -85,10 +104,13 @@ pub fn posterior_command(
         bar.set_message(format!("acceptance {acc:.2}"));
     };
     let started = Instant::now();
-    let outcome = pool
-        .install(|| sample_posterior(cfg, &loaded.reference, &on_iter))
-        .with_context(|| format!("sampling the posterior of {}", config.display()))?;
+    let outcome = pool.install(|| sample_posterior_cancellable(cfg, &loaded.reference, &on_iter, cancel));
     bar.finish_and_clear();
+    if let Err(PosteriorError::Cancelled(c)) = outcome {
+        return Err(c.into());
+    }
+    let outcome =
+        outcome.with_context(|| format!("sampling the posterior of {}", config.display()))?;
     let sets = PosteriorSets::of(cfg, &outcome);
     let bands = pool.install(|| {
         bands(
@@ -99,7 +121,9 @@ pub fn posterior_command(
             cfg.seed,
         )
     })?;
+    stopped()?;
     let (table, corr) = pool.install(|| identifiability(cfg, &loaded.reference, &outcome))?;
+    stopped()?;
     let elapsed_s = started.elapsed().as_secs_f64();
 
     let fitted = |b: &RecordBand| {

@@ -32,18 +32,21 @@
 //!
 //! Files: this module (the log-posterior and [`sample_posterior`]), `config` (the config
 //! file), `bands` (sets on disk and the bands), `identifiability`, `command` (the CLI's
-//! outputs) and [`sampler`].
+//! outputs), `pointwise` (each published number's log-likelihood at given draws) and
+//! [`sampler`].
 
 mod bands;
 mod command;
 mod config;
 mod identifiability;
+mod pointwise;
 pub mod sampler;
 
 pub use bands::*;
 pub use command::*;
 pub use config::*;
 pub use identifiability::*;
+pub use pointwise::*;
 
 use std::io::IsTerminal;
 use std::path::Path;
@@ -227,6 +230,9 @@ pub enum PosteriorError {
     /// The sampler refused the ensemble.
     #[error(transparent)]
     Sampler(#[from] SamplerError),
+    /// The host cancelled the run ([`sample_posterior_cancellable`]).
+    #[error(transparent)]
+    Cancelled(#[from] crate::cancel::Cancelled),
 }
 
 impl<'a> Posterior<'a> {
@@ -687,9 +693,37 @@ pub fn sample_posterior(
     reference: &ReferenceData,
     on_iter: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<PosteriorOutcome, PosteriorError> {
+    sample_posterior_cancellable(config, reference, on_iter, &crate::cancel::Cancel::new())
+}
+
+/// [`sample_posterior`], stopping with [`PosteriorError::Cancelled`] soon after `cancel` is
+/// set: from then on every log-density is −∞ without a simulation, so the remaining
+/// iterations reject every proposal at the cost of the random draws alone, and the outcome is
+/// dropped. A flag that is never set changes nothing, the chain included.
+pub fn sample_posterior_cancellable(
+    config: &PosteriorConfig,
+    reference: &ReferenceData,
+    on_iter: &(dyn Fn(usize, f64) + Sync),
+    cancel: &crate::cancel::Cancel,
+) -> Result<PosteriorOutcome, PosteriorError> {
+    let stopped = || -> Result<(), PosteriorError> {
+        if cancel.is_cancelled() {
+            Err(crate::cancel::Cancelled.into())
+        } else {
+            Ok(())
+        }
+    };
     let post = Posterior::new(config, reference)?;
-    let ball = post.start_points()?;
-    let lp = |x: &[f64], floor: f64| post.log_density_above(x, floor);
+    let ball = post.start_points();
+    stopped()?;
+    let ball = ball?;
+    let lp = |x: &[f64], floor: f64| {
+        if cancel.is_cancelled() {
+            f64::NEG_INFINITY
+        } else {
+            post.log_density_above(x, floor)
+        }
+    };
     let (start, pilot_acceptance) = if config.pilot > 0 {
         let settings = StretchSettings {
             iterations: config.pilot,
@@ -697,8 +731,12 @@ pub fn sample_posterior(
             de_fraction: config.de_fraction,
             seed: pilot_seed(config.seed),
         };
-        let pilot = run_ensemble(&lp, &ball, &settings, on_iter)?;
-        (post.dispersed_start(&pilot)?, Some(pilot.acceptance()))
+        let pilot = run_ensemble(&lp, &ball, &settings, on_iter);
+        stopped()?;
+        let pilot = pilot?;
+        let start = post.dispersed_start(&pilot);
+        stopped()?;
+        (start?, Some(pilot.acceptance()))
     } else {
         (ball, None)
     };
@@ -710,7 +748,9 @@ pub fn sample_posterior(
     };
     let offset = config.pilot;
     let main_iter = |i: usize, acc: f64| on_iter(offset + i, acc);
-    let mut chain = run_ensemble(&lp, &start, &settings, &main_iter)?;
+    let chain = run_ensemble(&lp, &start, &settings, &main_iter);
+    stopped()?;
+    let mut chain = chain?;
     if config.coordinates == Coordinates::Logit {
         logit_chain_to_unit(&mut chain);
     }

@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
 
+use anyhow::Context;
 use mudpen::cancel::Cancel;
 use mudpen::scenario::{base_dir_of, parse_scenario_in, read_text, ScenarioError};
 use mudpen::wreck::{parse_wreck_in, ScheduleError};
@@ -753,6 +754,96 @@ fn _ensemble(
     r.map_err(|e| command_err(py, &e))
 }
 
+/// ``mudpen posterior CONFIG --out OUT [--seed S] [--threads T]``; returns the CLI's printed
+/// report. Ctrl-C stops the sampler (nothing is written).
+#[pyfunction]
+#[pyo3(signature = (config, out, seed=None, threads=None))]
+fn _posterior(
+    py: Python<'_>,
+    config: PathBuf,
+    out: PathBuf,
+    seed: Option<u64>,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    let cancel = Cancel::new();
+    let worker = cancel.clone();
+    let r = interruptible_with(py, &cancel, move || -> anyhow::Result<String> {
+        let report = mudpen::posterior::posterior_command_cancellable(
+            &config,
+            &out,
+            &mudpen::posterior::PosteriorOptions {
+                seed,
+                threads,
+                progress: false,
+            },
+            &worker,
+        )?;
+        Ok(report.to_string())
+    })?;
+    r.map_err(|e| command_err(py, &e))
+}
+
+/// The fitted published numbers of a posterior config and the log-density of each at every
+/// draw ([`mudpen::posterior::pointwise_log_likelihood`]). `draws` is the row-major
+/// little-endian float64 matrix of `n_draws` rows, one column per sampled coordinate (the
+/// config's [`coordinate_names`](mudpen::posterior::PosteriorConfig::coordinate_names)).
+/// Returns `(coordinate_names, [(study, case, quantity, unit, paper)], matrix bytes)`, the
+/// matrix row-major draws × numbers.
+#[pyfunction]
+#[pyo3(signature = (config, draws, n_draws, threads=None))]
+#[allow(clippy::type_complexity)]
+fn _posterior_log_likelihood<'py>(
+    py: Python<'py>,
+    config: PathBuf,
+    draws: &[u8],
+    n_draws: usize,
+    threads: Option<usize>,
+) -> PyResult<(
+    Vec<String>,
+    Vec<(String, String, String, String, f64)>,
+    Bound<'py, PyBytes>,
+)> {
+    let values: Vec<f64> = draws
+        .chunks_exact(8)
+        .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+        .collect();
+    let cancel = Cancel::new();
+    let worker = cancel.clone();
+    let r = interruptible_with(py, &cancel, move || -> anyhow::Result<_> {
+        let loaded = mudpen::posterior::load_posterior(&config, None)
+            .map_err(anyhow::Error::from)
+            .with_context(|| config.display().to_string())?;
+        let dim = loaded.config.dim();
+        if values.len() != n_draws * dim {
+            anyhow::bail!(
+                "{} values for {n_draws} draws of {dim} coordinates ({})",
+                values.len(),
+                loaded.config.coordinate_names().join(", ")
+            );
+        }
+        let rows: Vec<Vec<f64>> = values.chunks(dim.max(1)).map(<[f64]>::to_vec).collect();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.unwrap_or(0))
+            .build()?;
+        let (numbers, ll) = pool.install(|| {
+            mudpen::posterior::pointwise_log_likelihood(
+                &loaded.config,
+                &loaded.reference,
+                &rows,
+                &worker,
+            )
+        })?;
+        Ok((loaded.config.coordinate_names(), numbers, ll))
+    })?;
+    let (names, numbers, ll) = r.map_err(|e| command_err(py, &e))?;
+    let bytes: Vec<u8> = ll.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+    let numbers = numbers
+        .into_iter()
+        .map(|n| (n.id.study, n.id.case, n.id.quantity, n.unit.to_string(), n.paper))
+        .collect();
+    Ok((names, numbers, PyBytes::new(py, &bytes)))
+}
+
 /// ``mudpen merge INPUTS... --out OUT``; returns the CLI's printed report.
 #[pyfunction]
 fn _merge(py: Python<'_>, inputs: Vec<PathBuf>, out: PathBuf) -> PyResult<String> {
@@ -890,6 +981,8 @@ fn _mudpen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_bore, m)?)?;
     m.add_function(wrap_pyfunction!(_ensemble, m)?)?;
     m.add_function(wrap_pyfunction!(_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(_posterior, m)?)?;
+    m.add_function(wrap_pyfunction!(_posterior_log_likelihood, m)?)?;
     m.add_function(wrap_pyfunction!(_sensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(_paper, m)?)?;
     m.add_function(wrap_pyfunction!(_csv_columns, m)?)?;
