@@ -14,6 +14,8 @@ carries its unit (``t_s``, ``theta_deg``, ``p1_n``, ``md_m``...).
 - :func:`ensemble` / :func:`merge` -> :class:`EnsembleResult`; :func:`ensemble_dask` runs the
   shards of ``--shard K/N`` as tasks on a Dask cluster.
 - :func:`sensitivity` -> :class:`SensitivityResult`; :func:`paper` -> :class:`PaperResult`.
+- :func:`posterior` / :func:`load_posterior` -> :class:`PosteriorResult` (walkers as chains);
+  ``.to_inference_data()`` gives ArviZ data (the ``arviz`` extra), ``.to_netcdf()`` a file.
 
 Long calls release the GIL, use the core's threads, and ``Ctrl-C`` raises
 ``KeyboardInterrupt`` at once.
@@ -58,6 +60,7 @@ __all__ = [
     "MudpenError",
     "OutOfRangeError",
     "PaperResult",
+    "PosteriorResult",
     "Scenario",
     "ScenarioInputError",
     "ScheduleInputError",
@@ -72,8 +75,10 @@ __all__ = [
     "ensemble_dask",
     "ensemble_shard",
     "merge",
+    "load_posterior",
     "paper",
     "plan",
+    "posterior",
     "read_columns",
     "run_stage",
     "sensitivity",
@@ -560,3 +565,10 @@ def paper(*, constants: Optional[PathLike] = None, out: Optional[PathLike] = Non
     with _OutDir(out) as od:
         text = _mudpen._paper(od, None if constants is None else Path(constants))
         return PaperResult(_read_dir(od), text)
+
+
+# ------------------------------------------------------------------------------------------
+# The posterior of the constants (in _posterior: no xarray or arviz at import)
+# ------------------------------------------------------------------------------------------
+
+from ._posterior import PosteriorResult, load_posterior, posterior  # noqa: E402
