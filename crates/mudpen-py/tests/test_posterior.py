@@ -282,7 +282,8 @@ def test_ctrl_c_stops_the_sampler(tmp_path: Path) -> None:
         with pytest.raises(KeyboardInterrupt):
             mudpen.posterior(config, out=out, threads=1)
         assert time.monotonic() - t0 < 30
-        assert running == [1], "the worker thread was seen while the sampler ran"
+        # The worker and its pool threads (which inherit its name) were seen while it ran.
+        assert running and running[0] >= 1, running
         deadline = time.monotonic() + 30
         while _mudpen_call_threads() and time.monotonic() < deadline:
             time.sleep(0.05)
