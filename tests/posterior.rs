@@ -11,9 +11,11 @@ use std::path::PathBuf;
 use mudpen::calibrate::CalibrationConfig;
 use mudpen::core::stage::stage_summary;
 use mudpen::posterior::sampler::walker_rng;
+use mudpen::cancel::Cancel;
 use mudpen::posterior::{
-    bands, load_posterior, posterior_command, sample_posterior, PosteriorOptions, PosteriorSets,
-    PosteriorToml,
+    bands, load_posterior, pointwise_log_likelihood, posterior_command, sample_posterior,
+    sample_posterior_cancellable, PointwiseError, PosteriorError, PosteriorOptions,
+    PosteriorSets, PosteriorToml,
 };
 use mudpen::scenario::from_toml_str;
 use mudpen::studies::{paper_cases, quantity, PaperConstants, Record, ReferenceData};
@@ -231,6 +233,54 @@ fn the_sample_does_not_depend_on_the_thread_count() {
     .unwrap();
     assert_eq!(other.seed, 6);
     assert_ne!(std::fs::read(fx.path("other/chain.csv")).unwrap(), one[0]);
+}
+
+/// The log-density of each published number at the draws of a chain, simulated again, sums
+/// (with the normalising n ln(2π)/2) to the log-posterior the sampler accepted them with: the
+/// prior is flat in the unit cube, and the stage simulations are deterministic.
+#[test]
+fn the_pointwise_log_likelihood_sums_to_the_chain_log_posterior() {
+    let fx = Fixture::new(&posterior_toml(2, 12, 4));
+    let loaded = load_posterior(&fx.path("posterior.toml"), None).unwrap();
+    let cfg = &loaded.config;
+    let out = sample_posterior(cfg, &loaded.reference, &|_, _| {}).unwrap();
+    let draws: Vec<Vec<f64>> = (out.burn_in..out.chain.iterations)
+        .map(|t| {
+            let (mut v, sigma) = cfg.values_at(out.chain.position(t, t % cfg.walkers));
+            if cfg.dim() > v.len() {
+                v.push(sigma);
+            }
+            v
+        })
+        .collect();
+    let (numbers, ll) =
+        pointwise_log_likelihood(cfg, &loaded.reference, &draws, &Cancel::new()).unwrap();
+    assert_eq!(numbers.len(), 18);
+    assert_eq!(numbers[0].id.study, "D");
+    assert_eq!(ll.len(), draws.len());
+    let half_ln_tau = 0.5 * std::f64::consts::TAU.ln();
+    for (k, row) in ll.iter().enumerate() {
+        let t = out.burn_in + k;
+        let total: f64 = row.iter().sum::<f64>() + numbers.len() as f64 * half_ln_tau;
+        let lp = out.chain.log_prob_at(t, t % cfg.walkers);
+        assert!((total - lp).abs() < 1e-9 * lp.abs().max(1.0), "{total} vs {lp}");
+    }
+    let short = vec![vec![30_000.0]];
+    assert!(matches!(
+        pointwise_log_likelihood(cfg, &loaded.reference, &short, &Cancel::new()),
+        Err(PointwiseError::DrawLength { draw: 0, got: 1, expected: 2 })
+    ));
+    // A cancelled flag stops both.
+    let cancel = Cancel::new();
+    cancel.cancel();
+    assert!(matches!(
+        pointwise_log_likelihood(cfg, &loaded.reference, &draws, &cancel),
+        Err(PointwiseError::Cancelled(_))
+    ));
+    assert!(matches!(
+        sample_posterior_cancellable(cfg, &loaded.reference, &|_, _| {}, &cancel),
+        Err(PosteriorError::Cancelled(_))
+    ));
 }
 
 #[test]
