@@ -28,7 +28,7 @@ out.mkdir(parents=True, exist_ok=True)
 
 az.plot_trace(idata, figsize=(12, 2 * len(run.names)))
 plt.gcf().suptitle(f"data/posterior.csv: walker 0, every {run.thin}th iteration")
-plt.gcf().tight_layout()
+plt.gcf().tight_layout(rect=(0, 0, 1, 0.985))
 plt.gcf().savefig(out / "posterior_trace.png", dpi=90)
 plt.close("all")
 
