@@ -9,13 +9,13 @@
 use std::path::PathBuf;
 
 use mudpen::calibrate::CalibrationConfig;
+use mudpen::cancel::Cancel;
 use mudpen::core::stage::stage_summary;
 use mudpen::posterior::sampler::walker_rng;
-use mudpen::cancel::Cancel;
 use mudpen::posterior::{
     bands, load_posterior, pointwise_log_likelihood, posterior_command, sample_posterior,
-    sample_posterior_cancellable, PointwiseError, PosteriorError, PosteriorOptions,
-    PosteriorSets, PosteriorToml,
+    sample_posterior_cancellable, PointwiseError, PosteriorError, PosteriorOptions, PosteriorSets,
+    PosteriorToml,
 };
 use mudpen::scenario::from_toml_str;
 use mudpen::studies::{paper_cases, quantity, PaperConstants, Record, ReferenceData};
@@ -263,12 +263,19 @@ fn the_pointwise_log_likelihood_sums_to_the_chain_log_posterior() {
         let t = out.burn_in + k;
         let total: f64 = row.iter().sum::<f64>() + numbers.len() as f64 * half_ln_tau;
         let lp = out.chain.log_prob_at(t, t % cfg.walkers);
-        assert!((total - lp).abs() < 1e-9 * lp.abs().max(1.0), "{total} vs {lp}");
+        assert!(
+            (total - lp).abs() < 1e-9 * lp.abs().max(1.0),
+            "{total} vs {lp}"
+        );
     }
     let short = vec![vec![30_000.0]];
     assert!(matches!(
         pointwise_log_likelihood(cfg, &loaded.reference, &short, &Cancel::new()),
-        Err(PointwiseError::DrawLength { draw: 0, got: 1, expected: 2 })
+        Err(PointwiseError::DrawLength {
+            draw: 0,
+            got: 1,
+            expected: 2
+        })
     ));
     // A cancelled flag stops both.
     let cancel = Cancel::new();

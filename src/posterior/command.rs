@@ -104,7 +104,8 @@ pub fn posterior_command_cancellable(
         bar.set_message(format!("acceptance {acc:.2}"));
     };
     let started = Instant::now();
-    let outcome = pool.install(|| sample_posterior_cancellable(cfg, &loaded.reference, &on_iter, cancel));
+    let outcome =
+        pool.install(|| sample_posterior_cancellable(cfg, &loaded.reference, &on_iter, cancel));
     bar.finish_and_clear();
     if let Err(PosteriorError::Cancelled(c)) = outcome {
         return Err(c.into());

@@ -839,7 +839,15 @@ fn _posterior_log_likelihood<'py>(
     let bytes: Vec<u8> = ll.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
     let numbers = numbers
         .into_iter()
-        .map(|n| (n.id.study, n.id.case, n.id.quantity, n.unit.to_string(), n.paper))
+        .map(|n| {
+            (
+                n.id.study,
+                n.id.case,
+                n.id.quantity,
+                n.unit.to_string(),
+                n.paper,
+            )
+        })
         .collect();
     Ok((names, numbers, PyBytes::new(py, &bytes)))
 }
