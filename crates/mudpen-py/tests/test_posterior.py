@@ -265,8 +265,13 @@ def _mudpen_call_threads() -> int:
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc to see the worker thread")
 def test_ctrl_c_stops_the_sampler(tmp_path: Path) -> None:
     """SIGINT during a long run raises KeyboardInterrupt at once, the worker thread ends soon
-    after (every log-density is -inf once cancelled), and nothing is written."""
+    after (every log-density is -inf once cancelled), and nothing is written.
+
+    Threads are counted by name: the worker is "mudpen-call", and threads it starts inherit
+    the name, so rayon's global pool, if an earlier test started it from a worker, counts in
+    the baseline."""
     config = _config(tmp_path / "cfg", 200000, 100)
+    baseline = _mudpen_call_threads()
     out = tmp_path / "run"
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     running: list[int] = []
@@ -282,12 +287,12 @@ def test_ctrl_c_stops_the_sampler(tmp_path: Path) -> None:
         with pytest.raises(KeyboardInterrupt):
             mudpen.posterior(config, out=out, threads=1)
         assert time.monotonic() - t0 < 30
-        # The worker and its pool threads (which inherit its name) were seen while it ran.
-        assert running and running[0] >= 1, running
+        # The worker and its pool's thread were seen while it ran.
+        assert running and running[0] > baseline, (running, baseline)
         deadline = time.monotonic() + 30
-        while _mudpen_call_threads() and time.monotonic() < deadline:
+        while _mudpen_call_threads() > baseline and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert _mudpen_call_threads() == 0, "the sampler went on in the background"
+        assert _mudpen_call_threads() == baseline, "the sampler went on in the background"
     finally:
         timer.cancel()
         signal.signal(signal.SIGINT, previous)
