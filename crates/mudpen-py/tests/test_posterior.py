@@ -176,6 +176,8 @@ def test_inference_data_groups_and_dims() -> None:
     assert {k: paper[k] for k in observed["record"].values} == dict(zip(observed["record"].values, observed.values))
     assert post.attrs["inference_library_version"] == mudpen.__version__
     assert "walkers = 32" in post.attrs["config_toml"]
+    if sys.version_info >= (3, 11):  # read from the config's TOML (no posterior.json)
+        assert (post.attrs["seed"], post.attrs["walkers"], post.attrs["burn_in"]) == (1, 32, 10000)
 
 
 def _unit(name: str, v: np.ndarray) -> np.ndarray:

@@ -178,6 +178,8 @@ class PosteriorResult:
                 pass
         if "config" in m:
             a["config"] = json.dumps(m["config"], sort_keys=True)
+        elif "config_toml" in a:
+            m = {**_settings_of(a["config_toml"]), **m}
         keys = ["seed", "walkers", "iterations", "burn_in", "pilot", "pilot_dispersion", "coordinates",
                 "de_fraction", "sets", "acceptance", "pilot_acceptance", "evaluations", "fitted_records"]
         for k in keys:
@@ -280,6 +282,23 @@ class PosteriorResult:
             f"<PosteriorResult: {c} walkers x {n} draws (thin {self.thin}) of "
             f"{', '.join(self.names)} from {self.path}>"
         )
+
+
+def _settings_of(text: str) -> Dict[str, Any]:
+    """The seed and the ``[sampler]`` keys written in a config (Python >= 3.11, which reads
+    TOML; else none): the attributes of a sample that has no ``posterior.json``."""
+    try:
+        import tomllib
+    except ImportError:  # pragma: no cover - Python < 3.11
+        return {}
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return {}
+    out = {k: v for k, v in doc.get("sampler", {}).items()}
+    if "seed" in doc:
+        out["seed"] = doc["seed"]
+    return out
 
 
 def _config_of(manifest: Dict[str, Any], folder: Path) -> Optional[Path]:
