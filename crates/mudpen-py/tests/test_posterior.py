@@ -144,6 +144,21 @@ def test_the_log_likelihood_sums_to_the_log_posterior() -> None:
     np.testing.assert_allclose(total, r.log_posterior, rtol=0, atol=1e-9)
 
 
+def test_a_fixed_model_error_is_a_column_but_not_a_coordinate(tmp_path: Path) -> None:
+    """With σ fixed the files still hold model_error_rel (constant); the likelihood is
+    evaluated over the two sampled constants alone."""
+    config = _config(tmp_path, 30, 10)
+    text = config.read_text().split("[error]")[0] + "[error]\nmodel_error = 0.05\n"
+    config.write_text(text)
+    run = mudpen.posterior(config, out=tmp_path / "run", threads=1)
+    assert run.names == ["k3_n_m", "mass_kg", "model_error_rel"]
+    assert (run.draws["model_error_rel"] == 0.05).all()
+    ll = run.log_likelihood()
+    assert ll.shape == (8, 20, 18)
+    total = ll.sum(axis=-1) + 18 * 0.5 * math.log(2 * math.pi)
+    np.testing.assert_allclose(total, run.log_posterior, rtol=0, atol=1e-9)
+
+
 def test_import_mudpen_imports_neither_arviz_nor_xarray() -> None:
     code = "import sys, mudpen; assert not {'arviz', 'xarray'} & set(sys.modules), sorted(sys.modules)"
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

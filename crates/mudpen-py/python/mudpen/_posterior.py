@@ -109,17 +109,20 @@ class PosteriorResult:
         """``(chains, draws)``."""
         return self.log_posterior.shape  # type: ignore[return-value]
 
-    def _evaluate(self, draws: np.ndarray, threads: Optional[int]) -> Tuple[List[str], List[Dict[str, Any]], np.ndarray]:
+    def _evaluate(self, draws: Optional[np.ndarray], threads: Optional[int]) -> Tuple[List[str], List[Dict[str, Any]], np.ndarray]:
+        """The config's sampled coordinates, its fitted numbers and their log-densities at the
+        draws (a matrix with one column per sampled coordinate; None: no draws)."""
         if self.config is None:
             raise ValueError(
                 f"{self.path}: no posterior config to evaluate the likelihood with; pass "
                 "load_posterior(..., config='posterior.toml')"
             )
-        flat = np.ascontiguousarray(draws, dtype="<f8")
+        flat = np.ascontiguousarray(np.empty((0, 0)) if draws is None else draws, dtype="<f8")
         names, numbers, payload = _mudpen._posterior_log_likelihood(
             Path(self.config), flat.tobytes(), flat.shape[0], threads
         )
-        if list(names) != self.names:
+        # The files always hold model_error_rel; a config with a fixed σ does not sample it.
+        if list(names) != [n for n in self.names if n in names or n != "model_error_rel"]:
             raise ValueError(
                 f"{self.config} samples {', '.join(names)}, but {self.path} holds "
                 f"{', '.join(self.names)}: not this run's config"
@@ -129,6 +132,7 @@ class PosteriorResult:
             for s, c, q, u, p in numbers
         ]
         ll = np.frombuffer(payload, dtype="<f8").reshape(flat.shape[0], len(records))
+        self._observed = records
         return list(names), records, ll
 
     @property
@@ -137,8 +141,7 @@ class PosteriorResult:
         in the likelihood's order: ``record`` (``"D:F=3000N:x_final_m"``), ``study``,
         ``case``, ``quantity``, ``unit``, ``paper``."""
         if self._observed is None:
-            d = len(self.names)
-            self._observed = self._evaluate(np.empty((0, d)), None)[1]
+            self._observed = self._evaluate(None, None)[1]
         return self._observed
 
     def log_likelihood(self, threads: Optional[int] = None) -> np.ndarray:
@@ -153,9 +156,9 @@ class PosteriorResult:
         """
         if self._pointwise is None:
             c, n = self.shape
-            flat = np.stack([self.draws[k] for k in self.names], axis=-1).reshape(c * n, len(self.names))
+            names = self._evaluate(None, None)[0]
+            flat = np.stack([self.draws[k] for k in names], axis=-1).reshape(c * n, len(names))
             _, records, ll = self._evaluate(flat, threads)
-            self._observed = records
             self._pointwise = (records, ll.reshape(c, n, len(records)))
         return self._pointwise[1]
 
