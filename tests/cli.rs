@@ -439,34 +439,26 @@ fn swapped_done_and_survey_are_named() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("o");
     let job = |f: &str| repo(&format!("examples/job-in-progress/{f}"));
-    let o = run(&[
-        "replan",
-        job("wreck.toml").to_str().unwrap(),
-        "--done",
-        job("survey.csv").to_str().unwrap(),
-        "--survey",
-        job("done.csv").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let replan = |done: &str, survey: &str| {
+        let o = run(&[
+            "replan",
+            job("wreck.toml").to_str().unwrap(),
+            "--done",
+            job(done).to_str().unwrap(),
+            "--survey",
+            job(survey).to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let err = replan("survey.csv", "done.csv");
     assert!(
         err.contains("survey.csv: this is a survey (md_m, inc_deg, azi_deg): pass it as --survey"),
         "{err}"
     );
-    let o = run(&[
-        "replan",
-        job("wreck.toml").to_str().unwrap(),
-        "--done",
-        job("done.csv").to_str().unwrap(),
-        "--survey",
-        job("done.csv").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = replan("done.csv", "done.csv");
     assert!(
         err.contains("done.csv: this is a schedule of stages: pass it as --done"),
         "{err}"

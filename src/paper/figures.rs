@@ -5,6 +5,7 @@ use anyhow::{bail, Context, Result};
 use mudpen_core::stage::{Sample, SampleKind};
 
 use super::report::sig;
+use crate::figures::theme::SIZE_PX;
 use super::{StudyRole, FIGURE_FILES, MAX_FIGURE_POINTS};
 use crate::figures::{
     band_chart, line_chart, line_chart_sized, path_with_poses, poses_at_times, BandPanel,
@@ -213,19 +214,8 @@ pub(crate) fn phase_row(
     window_s: f64,
     series: impl Fn(f64) -> Vec<Series>,
 ) -> Result<String> {
-    let panel = |title: &str, series: &[Series]| -> Result<String> {
-        Ok(line_chart_sized(
-            &LineChart {
-                title,
-                x_label: "t (s)",
-                y_label,
-                series,
-                invert_y: false,
-                equal_aspect: false,
-            },
-            PHASE_PANEL_PX,
-        )?)
-    };
+    let panel =
+        |title: &str, series: &[Series]| time_chart_sized(title, y_label, series, PHASE_PANEL_PX);
     beside(&[
         panel(
             &format!("{title}: translation, t ≤ {} s", sig(window_s, 2)),
@@ -246,14 +236,25 @@ pub(crate) fn path_series(label: impl Into<String>, run: &CaseRun) -> Series {
 }
 
 pub(crate) fn time_chart(title: &str, y_label: &str, series: &[Series]) -> Result<String> {
-    Ok(line_chart(&LineChart {
+    time_chart_sized(title, y_label, series, SIZE_PX)
+}
+
+/// A chart of `series` against time, `size_px` (width, height).
+fn time_chart_sized(
+    title: &str,
+    y_label: &str,
+    series: &[Series],
+    size_px: (u32, u32),
+) -> Result<String> {
+    let chart = LineChart {
         title,
         x_label: "t (s)",
         y_label,
         series,
         invert_y: false,
         equal_aspect: false,
-    })?)
+    };
+    Ok(line_chart_sized(&chart, size_px)?)
 }
 
 pub(crate) fn path_chart(title: &str, series: &[Series]) -> Result<String> {

@@ -219,6 +219,19 @@ where
     }
 }
 
+/// Runs a cancellable command `f` with [`interruptible_with`]: `f` gets the flag that a
+/// `Ctrl-C` sets, and its report is returned as the CLI prints it.
+fn cancellable_report<R, F>(py: Python<'_>, f: F) -> PyResult<String>
+where
+    R: std::fmt::Display,
+    F: FnOnce(&Cancel) -> anyhow::Result<R> + Send + 'static,
+{
+    let cancel = Cancel::new();
+    let worker = cancel.clone();
+    let r = interruptible_with(py, &cancel, move || f(&worker).map(|r| r.to_string()))?;
+    r.map_err(|e| command_err(py, &e))
+}
+
 /// [`interruptible_with`] for a call that does not look at a cancellation flag.
 fn interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
 where
@@ -732,10 +745,8 @@ fn _ensemble(
         mudpen::ensemble::parse_shard(&format!("{k}/{n}"))
             .map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
     }
-    let cancel = Cancel::new();
-    let worker = cancel.clone();
-    let r = interruptible_with(py, &cancel, move || -> anyhow::Result<String> {
-        let report = mudpen::ensemble::ensemble_command_cancellable(
+    cancellable_report(py, move |cancel| {
+        mudpen::ensemble::ensemble_command_cancellable(
             &scenario,
             &out,
             &mudpen::ensemble::EnsembleOptions {
@@ -747,11 +758,9 @@ fn _ensemble(
                 shard,
                 progress: false,
             },
-            &worker,
-        )?;
-        Ok(report.to_string())
-    })?;
-    r.map_err(|e| command_err(py, &e))
+            cancel,
+        )
+    })
 }
 
 /// ``mudpen posterior CONFIG --out OUT [--seed S] [--threads T]``; returns the CLI's printed
@@ -765,10 +774,8 @@ fn _posterior(
     seed: Option<u64>,
     threads: Option<usize>,
 ) -> PyResult<String> {
-    let cancel = Cancel::new();
-    let worker = cancel.clone();
-    let r = interruptible_with(py, &cancel, move || -> anyhow::Result<String> {
-        let report = mudpen::posterior::posterior_command_cancellable(
+    cancellable_report(py, move |cancel| {
+        mudpen::posterior::posterior_command_cancellable(
             &config,
             &out,
             &mudpen::posterior::PosteriorOptions {
@@ -776,11 +783,9 @@ fn _posterior(
                 threads,
                 progress: false,
             },
-            &worker,
-        )?;
-        Ok(report.to_string())
-    })?;
-    r.map_err(|e| command_err(py, &e))
+            cancel,
+        )
+    })
 }
 
 /// The fitted published numbers of a posterior config and the log-density of each at every
