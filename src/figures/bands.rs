@@ -187,9 +187,6 @@ pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError
     Ok(svg)
 }
 
-/// The predictive box's fill: the palette's orange, light enough for the bar to show through.
-const PREDICTIVE_FILL: RGBAColor = RGBAColor(255, 127, 14, 0.3);
-
 /// The key of [`band_chart`], three lines under the title, each a swatch and its meaning.
 fn draw_key<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,

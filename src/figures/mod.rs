@@ -2,7 +2,8 @@
 //!
 //! One theme ([`theme`]: size, fonts, palette), one chart helper ([`chart`]: the frame of every
 //! x-y figure, and [`line_chart`]), and the figures that need no domain types: [`stage`],
-//! [`bands`] (the model and predictive bands of study records) and [`sensitivity`] (tornado
+//! [`bands`] (the model and predictive bands of study records), [`residuals`] (their
+//! standardised residuals, the posterior predictive check) and [`sensitivity`] (tornado
 //! charts). The paper's Figs. 5-17 ([`crate::paper::figures`]) and a crossing's profile and plan view
 //! ([`crate::wreck::figures`]) sit in their domains' folders, on this theme and these helpers,
 //! so that no module imports one that imports it. The old path `mudpen::plots` re-exports this
@@ -31,12 +32,14 @@
 
 pub mod bands;
 pub mod chart;
+pub mod residuals;
 pub mod sensitivity;
 pub mod stage;
 pub(crate) mod style;
 pub mod theme;
 
 pub use bands::{band_chart, BandPanel, BandPoint};
+pub use residuals::{residual_chart, ResidualPoint, Z90};
 pub use chart::{line_chart, line_chart_sized, LineChart, PlotError, Series};
 pub use sensitivity::{tornado_chart, TornadoBar, TornadoPanel};
 pub(crate) use stage::poses_at_times;

@@ -60,3 +60,6 @@ pub(crate) const EXIT: RGBColor = PALETTE[1];
 pub(crate) const STEER: RGBColor = PALETTE[4];
 pub(crate) const VIOLATION: RGBColor = RGBColor(200, 0, 0);
 pub(crate) const MARK: RGBColor = PALETTE[9];
+/// The fill of a predictive band (the band figures' boxes, the residual figures' ±1.645
+/// strip): the palette's orange, light enough for the marks drawn over it to show through.
+pub(crate) const PREDICTIVE_FILL: RGBAColor = RGBAColor(255, 127, 14, 0.3);

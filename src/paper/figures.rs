@@ -8,8 +8,8 @@ use super::report::sig;
 use crate::figures::theme::SIZE_PX;
 use super::{StudyRole, FIGURE_FILES, MAX_FIGURE_POINTS};
 use crate::figures::{
-    band_chart, line_chart, line_chart_sized, path_with_poses, poses_at_times, BandPanel,
-    BandPoint, LineChart, PathCase, Pose, Series,
+    band_chart, line_chart, line_chart_sized, path_with_poses, poses_at_times, residual_chart,
+    BandPanel, BandPoint, LineChart, PathCase, Pose, ResidualPoint, Series, Z90,
 };
 use crate::posterior::RecordBand;
 use crate::studies::{CaseRun, Record};
@@ -83,6 +83,67 @@ pub(crate) fn band_figures(recs: &[Record], bands: &[RecordBand]) -> Result<Vec<
                  value plus its σ and the rounding of the printed number); and the published \
                  number (cross), where the paper gives one (docs/calibration.md, \"Bands in \
                  mudpen paper\")."
+            ),
+            svg,
+        });
+    }
+    Ok(out)
+}
+
+/// The posterior predictive check of each study with published numbers,
+/// `figures/ppc_<study>.svg`. B (figures only) and F (numbers withheld) print no number, so they
+/// have no residual and no figure.
+pub const PPC_FIGURE_FILES: [(&str, &str); 4] = [
+    ("A", "ppc_a.svg"),
+    ("C", "ppc_c.svg"),
+    ("D", "ppc_d.svg"),
+    ("E", "ppc_e.svg"),
+];
+
+/// The label of a published number in its study's residual figure: the case (its legend
+/// label) · the quantity.
+pub(crate) fn residual_label(r: &Record) -> String {
+    format!("{} · {}", legend_label(&r.case), r.quantity)
+}
+
+/// The standardised residual of every published number of a study
+/// ([`RecordBand::standardised_residual`]) against the ±1.645 band ([`residual_chart`]), one
+/// figure a study of [`PPC_FIGURE_FILES`], one row a published number in the records' order.
+/// `bands` is aligned with `recs`.
+pub(crate) fn ppc_figures(recs: &[Record], bands: &[RecordBand]) -> Result<Vec<Figure>> {
+    let mut out = Vec::new();
+    for (study, file) in PPC_FIGURE_FILES {
+        let points: Vec<ResidualPoint> = recs
+            .iter()
+            .zip(bands)
+            .filter(|(r, _)| r.study == study)
+            .filter_map(|(r, b)| {
+                b.standardised_residual().map(|residual| ResidualPoint {
+                    label: residual_label(r),
+                    residual,
+                })
+            })
+            .collect();
+        if points.is_empty() {
+            continue;
+        }
+        let outside = points.iter().filter(|p| p.residual.abs() > Z90).count();
+        let title = format!("Study IV.{study}: posterior predictive check");
+        let svg = residual_chart(&title, &points)?;
+        if svg.contains("NaN") {
+            bail!("figure {file} contains NaN");
+        }
+        out.push(Figure {
+            file,
+            caption: format!(
+                "Study IV.{study}: each published number's standardised residual r = \
+                 (published − predictive median) / predictive sd. Under the error model r is \
+                 about standard normal: 90 % of the numbers should fall in the shaded \
+                 ±1.645 strip, scattered about the zero line; {outside} of {} fall outside \
+                 (red triangles, value beside them). A residual far outside that no constant \
+                 set of the posterior moves is structural, not noise (docs/calibration.md, \
+                 \"Posterior predictive check\").",
+                points.len()
             ),
             svg,
         });

@@ -13,6 +13,9 @@
 //!   two 90 % bands, the *model band* (the model value's spread over the posterior sample) and
 //!   the *predictive band* (where a published number should fall: the model value plus the
 //!   error model's σ and rounding), and the published number ([`BAND_FIGURE_FILES`]);
+//! - with a posterior sample, `figures/ppc_<study>.svg` for A, C, D and E (B and F print no
+//!   number): the posterior predictive check, every published number's standardised residual
+//!   against the ±1.645 band ([`PPC_FIGURE_FILES`]);
 //! - `constants.toml`: the constant set, in the format `--constants` reads back;
 //! - `report.html`: one self-contained page that opens with its verdict (the worst error per
 //!   study, the published numbers inside each band, the paper's trends checked against the
@@ -54,8 +57,8 @@ pub(crate) mod report;
 
 pub mod figures;
 
-pub use figures::BAND_FIGURE_FILES;
-use figures::{band_figures, figures};
+pub use figures::{BAND_FIGURE_FILES, PPC_FIGURE_FILES};
+use figures::{band_figures, figures, ppc_figures};
 use report::ReportPage;
 
 /// The shipped constant set (`data/calibrated.toml`), built in so that `mudpen paper` works
@@ -301,8 +304,10 @@ pub fn paper_command(out: &Path, opts: &PaperOptions) -> Result<PaperReport> {
 /// [`paper_command`] with the bands of `bands` (see
 /// [`posterior::paper_bands`](crate::posterior::paper_bands)): every record of
 /// `reproduction.json` then carries the model band `band: {p05, p50, p95}` and the predictive
-/// band `predictive: {p05, p50, p95}`, and, where the paper gives a number, `inside_model` and
-/// `inside_predictive`; the report and the band figures show both bands.
+/// band `predictive: {p05, p50, p95}` with its sd `predictive_sd`, `standardised_residual`
+/// (null where the paper gives no number), and, where the paper gives a number,
+/// `inside_model` and `inside_predictive`; the report and the band figures show both bands,
+/// the residual figures the residuals.
 pub fn paper_command_with_bands(
     out: &Path,
     opts: &PaperOptions,
@@ -360,6 +365,7 @@ pub fn paper_command_with_bands(
     let mut figures = figures(&runs).context("drawing the figures")?;
     if let Some(b) = bands.as_deref() {
         figures.extend(band_figures(&recs, b).context("drawing the band figures")?);
+        figures.extend(ppc_figures(&recs, b).context("drawing the residual figures")?);
     }
     for fig in &figures {
         files.push((
@@ -555,6 +561,12 @@ fn reproduction_bytes(
         /// the error model's σ and, for a published number, its rounding).
         #[serde(skip_serializing_if = "Option::is_none")]
         predictive: Option<&'a crate::posterior::Band>,
+        /// The sd of the predictive distribution.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        predictive_sd: Option<f64>,
+        /// (paper − predictive.p50) / predictive_sd; null where the paper gives no number.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        standardised_residual: Option<Option<f64>>,
         /// Whether the paper's number lies in the model band (only where the paper gives one).
         #[serde(skip_serializing_if = "Option::is_none")]
         inside_model: Option<bool>,
@@ -578,6 +590,8 @@ fn reproduction_bytes(
                 record,
                 band: b.map(|b| &b.band),
                 predictive: b.map(|b| &b.predictive),
+                predictive_sd: b.map(|b| b.predictive_sd),
+                standardised_residual: b.map(RecordBand::standardised_residual),
                 inside_model: b.and_then(|b| inside(&b.band)),
                 inside_predictive: b.and_then(|b| inside(&b.predictive)),
             }

@@ -380,14 +380,15 @@ impl ReportPage<'_> {
                  narrower than the rounding of the printed number or than the model error σ, \
                  and is no failure by itself; \
                  <span class=\"fail\">outside</span> beside the predictive band is a number \
-                 the error model does not explain.</p>\n",
+                 the error model does not explain. <b>r</b>: the standardised residual \
+                 (published − predictive median) / predictive sd.</p>\n",
             );
         }
         h.push_str(&format!(
             "<table class=\"records\">\n<tr><th>study</th><th>case</th><th>quantity</th>\
              <th>unit</th><th>paper</th><th>model</th><th>error</th><th>use</th>{}</tr>\n",
             if self.bands.is_some() {
-                "<th>model band</th><th>predictive band</th>"
+                "<th>model band</th><th>predictive band</th><th>r</th>"
             } else {
                 ""
             },
@@ -399,9 +400,11 @@ impl ReportPage<'_> {
                 .and_then(|b| b.get(i))
                 .map_or(String::new(), |b| {
                     format!(
-                        "{}{}",
+                        "{}{}<td class=\"n\">{}</td>",
                         band_cell(&b.band, r.paper, "out", true),
-                        band_cell(&b.predictive, r.paper, "fail", false)
+                        band_cell(&b.predictive, r.paper, "fail", false),
+                        b.standardised_residual()
+                            .map_or("–".into(), |v| format!("{v:+.2}"))
                     )
                 });
             h.push_str(&format!(
@@ -432,7 +435,15 @@ impl ReportPage<'_> {
                 "<p>After them, the records of every study with their two 90 % bands over the \
                  posterior sample (<code>figures/bands_&lt;study&gt;.svg</code>): the model \
                  band (bar) and the predictive band (shaded box), with the published number \
-                 (cross); for A, C, D and E a check of the fit, for B and F predictions.</p>\n",
+                 (cross); for A, C, D and E a check of the fit, for B and F predictions.</p>\n\
+                 <p>Then the posterior predictive check of A, C, D and E \
+                 (<code>figures/ppc_&lt;study&gt;.svg</code>; B and F print no number, so they \
+                 have none): one row per published number, its standardised residual r = \
+                 (published − predictive median) / predictive sd. Read it as a standard \
+                 normal: if the error model is right, about 9 in 10 points lie in the shaded \
+                 ±1.645 strip, scattered on both sides of the zero line; a red triangle is a \
+                 number outside the 90 % predictive interval, and one far outside (|r| &gt; 3) \
+                 is a number the model does not reach.</p>\n",
             );
         }
         for f in self.figures {

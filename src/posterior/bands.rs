@@ -194,6 +194,9 @@ pub struct RecordBand {
     /// The predictive band of a published number: the model value plus the error model's
     /// noise (σ and, for a published number, its rounding; [`predictive_band`]).
     pub predictive: Band,
+    /// The standard deviation of the same predictive distribution ([`predictive_mixture_sd`]),
+    /// the scale of [`RecordBand::standardised_residual`].
+    pub predictive_sd: f64,
     /// Sets whose stage failed for this case (left out of the band).
     pub failed_sets: usize,
 }
@@ -250,6 +253,7 @@ pub fn bands(
                 paper,
                 band: Band::of(&vals),
                 predictive: predictive_band(&draws, paper, rounding),
+                predictive_sd: predictive_mixture_sd(&draws, paper, rounding),
                 failed_sets: per_set.len() - vals.len(),
             });
             i += 1;
@@ -303,6 +307,60 @@ pub fn predictive_band(draws: &[(f64, f64)], paper: Option<f64>, rounding: bool)
         p05: mixture_quantile(&comps, 0.05),
         p50: mixture_quantile(&comps, 0.5),
         p95: mixture_quantile(&comps, 0.95),
+    }
+}
+
+/// The standard deviation of the predictive distribution of [`predictive_band`] over the
+/// draws `(model value, σ)`: by the law of total variance, the root of the draws' mean
+/// [`predictive_sd`]² (the error model) plus the variance of their model values (the
+/// parameter uncertainty). NaN without draws.
+///
+/// ```
+/// use mudpen::posterior::{predictive_mixture_sd, predictive_sd};
+/// // One draw: the error model's sd.
+/// let one = predictive_mixture_sd(&[(20.0, 0.1)], None, false);
+/// assert_eq!(one, predictive_sd(20.0, None, 0.1, false));
+/// // Two draws 19 and 21 with no noise: the sd of ±1.
+/// assert!((predictive_mixture_sd(&[(19.0, 0.0), (21.0, 0.0)], None, false) - 1.0).abs() < 1e-12);
+/// ```
+pub fn predictive_mixture_sd(draws: &[(f64, f64)], paper: Option<f64>, rounding: bool) -> f64 {
+    if draws.is_empty() {
+        return f64::NAN;
+    }
+    let n = draws.len() as f64;
+    let mean = draws.iter().map(|&(m, _)| m).sum::<f64>() / n;
+    let var = draws
+        .iter()
+        .map(|&(m, sigma)| predictive_sd(m, paper, sigma, rounding).powi(2) + (m - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    var.sqrt()
+}
+
+impl RecordBand {
+    /// The standardised residual of the published number, r = (p − m) / s: p the paper's
+    /// number, m the predictive median (`predictive.p50`) and s the predictive sd
+    /// (`predictive_sd`). Positive: the paper printed more than the model predicts. `None`
+    /// where the paper gives no number.
+    ///
+    /// ```
+    /// use mudpen::posterior::{Band, RecordBand};
+    /// let b = RecordBand {
+    ///     study: "D".into(),
+    ///     case: "F=2500N".into(),
+    ///     quantity: "theta_final_deg".into(),
+    ///     unit: "deg".into(),
+    ///     paper: Some(11.0),
+    ///     band: Band { p05: 9.5, p50: 10.0, p95: 10.5 },
+    ///     predictive: Band { p05: 9.0, p50: 10.0, p95: 11.0 },
+    ///     predictive_sd: 0.5,
+    ///     failed_sets: 0,
+    /// };
+    /// assert_eq!(b.standardised_residual(), Some(2.0));
+    /// ```
+    pub fn standardised_residual(&self) -> Option<f64> {
+        self.paper
+            .map(|p| (p - self.predictive.p50) / self.predictive_sd)
     }
 }
 
@@ -410,6 +468,15 @@ pub fn paper_bands(
                 .iter()
                 .find(|b| b.study == r.study && b.case == r.case && b.quantity == r.quantity)
                 .with_context(|| format!("no band for {}:{}:{}", r.study, r.case, r.quantity))?;
+            if b.paper.is_some() && !(b.predictive_sd.is_finite() && b.predictive_sd > 0.0) {
+                anyhow::bail!(
+                    "{}:{}:{}: predictive sd {}: no standardised residual",
+                    r.study,
+                    r.case,
+                    r.quantity,
+                    b.predictive_sd
+                );
+            }
             if !(b.band.p05.is_finite() && b.band.p95.is_finite()) {
                 anyhow::bail!(
                     "{}:{}:{}: no posterior set simulates this case",
