@@ -42,7 +42,7 @@ pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, P
     const WIDTH_PX: u32 = 900;
     const ROW_PX: u32 = 34;
     const TITLE_PX: u32 = 110;
-    const X_AXIS_PX: u32 = 75;
+    const X_AXIS_PX: u32 = 62;
     let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
         figure: title.to_owned(),
         message: e.to_string(),
@@ -106,7 +106,7 @@ pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, P
             .y_label_formatter(&fy)
             .label_style((FONT, TICK_SIZE).into_font().color(&AXIS_COLOUR))
             .axis_desc_style((FONT, AXIS_DESC_SIZE).into_font().color(&TEXT_COLOUR))
-            .x_desc("standardised residual r = (published − predictive median) / predictive sd")
+            .x_desc("r = (published − predictive median) / predictive sd")
             .draw()
             .map_err(err)?;
         ctx.draw_series([Rectangle::new(
