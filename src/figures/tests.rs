@@ -54,6 +54,41 @@ fn band_chart_draws_bars_and_paper_crosses_and_drops_non_finite_values() {
     assert!(band_chart("empty", &[]).unwrap().starts_with("<svg"));
 }
 
+#[test]
+fn residual_chart_marks_the_points_outside_the_90_percent_interval() {
+    let point = |label: &str, residual: f64| ResidualPoint {
+        label: label.into(),
+        residual,
+    };
+    let pts = [
+        point("soft · z_final_m", -2.59),
+        point("soft · x_final_m", 0.98),
+        point("hard · x_final_m", 1.70),
+        point("hard · z_final_m", 1.60),
+        point("middle · z_final_m", f64::NAN),
+    ];
+    let svg = residual_chart("ppc", &pts).unwrap();
+    for p in &pts {
+        assert!(svg.contains(&p.label), "{}", p.label);
+    }
+    assert!(!svg.contains("NaN") && !svg.contains("inf"));
+    let count = |tag: &str, colour: &str| {
+        svg.split('<')
+            .filter(|e| e.starts_with(tag) && e.contains(colour))
+            .count()
+    };
+    // Two inside (dots, and the key's), two outside (red triangles with their values, and
+    // the key's); the non-finite one is not drawn.
+    assert_eq!(count("circle", "#1F77B4"), 3);
+    assert_eq!(count("polygon", "#C80000"), 3);
+    assert!(svg.contains("r = -2.6") && svg.contains("r = +1.7"));
+    assert!(!svg.contains("r = +1.6") && !svg.contains("r = +1.0"));
+    // The ±1.645 strip (and the key's swatch) and the zero line.
+    assert_eq!(count("rect", "#FF7F0E"), 2);
+    assert_eq!(count("polyline", "#141414"), 1);
+    assert!(residual_chart("empty", &[]).unwrap().starts_with("<svg"));
+}
+
 fn assert_valid_svg(svg: &str, must_contain: &[&str]) {
     assert!(
         svg.starts_with("<svg"),

@@ -498,6 +498,48 @@ mod tests {
     /// z of the 95th percentile of the standard normal.
     const Z95: f64 = 1.644_853_626_951_472_2;
 
+    /// A record of `draws` whose paper printed `paper`, its bands computed as [`bands`] does.
+    fn record(draws: &[(f64, f64)], paper: f64) -> RecordBand {
+        RecordBand {
+            study: "D".into(),
+            case: "F=3000N".into(),
+            quantity: "p1_max_n".into(),
+            unit: "N".into(),
+            paper: Some(paper),
+            band: Band::of(&draws.iter().map(|d| d.0).collect::<Vec<_>>()),
+            predictive: predictive_band(draws, Some(paper), true),
+            predictive_sd: predictive_mixture_sd(draws, Some(paper), true),
+            failed_sets: 0,
+        }
+    }
+
+    #[test]
+    fn the_standardised_residual_is_positive_where_the_paper_printed_more() {
+        // 101 draws over 995..1005 N, σ = 5 %: sd² = (σ p)² + 1/12 (rounding to 1 N) + the
+        // draws' variance (1.01 × 100/12 for 101 equally spaced values).
+        let draws: Vec<(f64, f64)> = (0..=100).map(|k| (995.0 + 0.1 * k as f64, 0.05)).collect();
+        let var_draws = draws.iter().map(|d| (d.0 - 1000.0).powi(2)).sum::<f64>() / 101.0;
+        for paper in [1100.0, 900.0] {
+            let b = record(&draws, paper);
+            let sd = ((0.05 * paper).powi(2) + 1.0 / 12.0 + var_draws).sqrt();
+            assert!((b.predictive_sd - sd).abs() < 1e-9, "{} vs {sd}", b.predictive_sd);
+            let r = b.standardised_residual().unwrap();
+            // The sign: published above the predictive median is positive, below negative.
+            assert_eq!(r.signum(), (paper - 1000.0f64).signum(), "{r}");
+            assert!(((r - (paper - b.predictive.p50) / sd) / r).abs() < 1e-9, "{r}");
+            // A near-normal mixture: the predictive band is the median ± 1.645 sd, so
+            // |r| > 1.645 is the same verdict as "outside the predictive band".
+            let half = 0.5 * (b.predictive.p95 - b.predictive.p05);
+            assert!((half / b.predictive_sd - Z95).abs() < 0.01, "{half}");
+            assert_eq!(r.abs() > Z95, !b.predictive.contains(paper));
+        }
+        // No paper value, no residual.
+        let mut b = record(&draws, 1000.0);
+        b.paper = None;
+        assert_eq!(b.standardised_residual(), None);
+        assert!(predictive_mixture_sd(&[], None, true).is_nan());
+    }
+
     #[test]
     fn the_predictive_band_holds_the_model_band_and_is_wider_by_the_model_error() {
         // 101 draws of a force spread over 995..1005 N, σ = 5 %, published as 1000 (to 1 N).
