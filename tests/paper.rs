@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use mudpen::core::params::NUMERIC_KEYS;
 use mudpen::paper::{
     case_dir_name, paper_command, PaperOptions, PaperReport, BAND_FIGURE_FILES, FIGURE_FILES,
+    PPC_FIGURE_FILES,
 };
 use serde_json::Value;
 
@@ -109,14 +110,17 @@ fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
         let mut keys: Vec<&str> = r.as_object().unwrap().keys().map(String::as_str).collect();
         keys.sort_unstable();
         // `band`: the model band and `predictive`: the predictive band of the shipped
-        // posterior sample (src/posterior/bands.rs); `inside_*` only with a paper value.
+        // posterior sample (src/posterior/bands.rs) with its sd and the standardised residual
+        // (null without a paper value); `inside_*` only with a paper value.
         let mut expect = vec![
             "band",
             "case",
             "model",
             "paper",
             "predictive",
+            "predictive_sd",
             "quantity",
+            "standardised_residual",
             "study",
             "unit",
         ];
@@ -537,6 +541,116 @@ fn records_say_whether_the_paper_lies_in_each_band() {
             "{row}"
         );
     }
+}
+
+/// Issue 26 item 4: every record of `reproduction.json` carries its standardised residual
+/// r = (paper − predictive.p50) / predictive_sd, null where the paper gives no number, with the
+/// sign of "the paper printed more than the model predicts".
+#[test]
+fn standardised_residuals_are_recomputed_from_reproduction_json() {
+    let (_tmp, out, _report) = run();
+    let doc = read_json(&out.join("reproduction.json"));
+    let (mut published, mut positive) = (0, 0);
+    for r in doc["records"].as_array().unwrap() {
+        let residual = &r["standardised_residual"];
+        let sd = r["predictive_sd"].as_f64().expect("predictive_sd");
+        assert!(sd > 0.0, "{r}");
+        let Some(paper) = r["paper"].as_f64() else {
+            assert!(residual.is_null(), "no paper value, no residual: {r}");
+            continue;
+        };
+        let median = r["predictive"]["p50"].as_f64().unwrap();
+        let got = residual.as_f64().expect("a number where the paper gives one");
+        let want = (paper - median) / sd;
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+            "{got} vs {want}: {r}"
+        );
+        // The sign convention on its own: above the predictive median is positive.
+        if paper != median {
+            assert_eq!(got > 0.0, paper > median, "{r}");
+        }
+        // The ±1.645 band is the predictive band (the mixture is near-normal).
+        assert_eq!(
+            got.abs() > 1.645,
+            !r["inside_predictive"].as_bool().unwrap(),
+            "{r}"
+        );
+        published += 1;
+        positive += usize::from(got > 0.0);
+    }
+    assert_eq!(published, 33);
+    // Both signs occur: a flipped convention cannot pass as a one-signed set.
+    assert!(positive > 0 && positive < published, "{positive} of {published}");
+    // E soft's Z: the paper's 0.130 m is below the model (0.155 m), so its residual is
+    // negative.
+    let soft_z = doc["records"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["case"] == "soft" && r["quantity"] == "z_final_m")
+        .unwrap();
+    assert!(
+        soft_z["standardised_residual"].as_f64().unwrap() < -1.645,
+        "{soft_z}"
+    );
+}
+
+/// Issue 26 item 4: one residual figure per study with published numbers (A, C, D, E), naming
+/// each published number by case · quantity and marking those outside ±1.645; none for B and
+/// F; the report shows each.
+#[test]
+fn every_study_with_paper_values_has_a_residual_figure() {
+    let (_tmp, out, report) = run();
+    let bands = report.bands.as_ref().expect("the shipped sample gives bands");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let studies: Vec<&str> = PPC_FIGURE_FILES.iter().map(|(s, _)| *s).collect();
+    assert_eq!(studies, ["A", "C", "D", "E"]);
+    for study in ["B", "F"] {
+        let file = format!("ppc_{}.svg", study.to_lowercase());
+        assert!(!out.join("figures").join(&file).exists(), "{file}");
+        assert!(
+            bands.iter().all(|b| b.study != study || b.paper.is_none()),
+            "{study} has paper values but no residual figure"
+        );
+    }
+    for (study, file) in PPC_FIGURE_FILES {
+        let path = out.join("figures").join(file);
+        let svg =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        assert!(!svg.contains("NaN"), "{file}");
+        assert!(svg.contains(&format!("Study IV.{study}")), "{file}: title");
+        let texts: Vec<&str> = svg.split("<text").collect();
+        let mut outside = 0;
+        for b in bands.iter().filter(|b| b.study == study && b.paper.is_some()) {
+            let (legend, tail) = (legend_text(&b.case), format!("· {}\n", b.quantity));
+            assert!(
+                texts.iter().any(|t| t.contains(&legend) && t.contains(&tail)),
+                "{file}: no point {} · {}",
+                b.case,
+                b.quantity
+            );
+            let r = b.standardised_residual().unwrap();
+            if r.abs() > 1.645 {
+                outside += 1;
+                assert!(
+                    svg.contains(&format!("r = {r:+.1}")),
+                    "{file}: {} {} r = {r} not marked",
+                    b.case,
+                    b.quantity
+                );
+            }
+        }
+        // One red triangle an outside point, and the key's.
+        let marks = svg
+            .split('<')
+            .filter(|e| e.starts_with("polygon") && e.contains("#C80000"))
+            .count();
+        assert_eq!(marks, outside + 1, "{file}");
+        assert!(html.contains(&format!("figures/{file}")), "report lacks {file}");
+    }
+    assert!(html.contains("posterior predictive check"));
 }
 
 /// Issue 28 item 6: the report opens with its verdict (the worst error per study, then the
