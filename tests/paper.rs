@@ -560,7 +560,9 @@ fn standardised_residuals_are_recomputed_from_reproduction_json() {
             continue;
         };
         let median = r["predictive"]["p50"].as_f64().unwrap();
-        let got = residual.as_f64().expect("a number where the paper gives one");
+        let got = residual
+            .as_f64()
+            .expect("a number where the paper gives one");
         let want = (paper - median) / sd;
         assert!(
             (got - want).abs() <= 1e-12 * want.abs().max(1.0),
@@ -581,7 +583,10 @@ fn standardised_residuals_are_recomputed_from_reproduction_json() {
     }
     assert_eq!(published, 33);
     // Both signs occur: a flipped convention cannot pass as a one-signed set.
-    assert!(positive > 0 && positive < published, "{positive} of {published}");
+    assert!(
+        positive > 0 && positive < published,
+        "{positive} of {published}"
+    );
     // E soft's Z: the paper's 0.130 m is below the model (0.155 m), so its residual is
     // negative.
     let soft_z = doc["records"]
@@ -602,7 +607,10 @@ fn standardised_residuals_are_recomputed_from_reproduction_json() {
 #[test]
 fn every_study_with_paper_values_has_a_residual_figure() {
     let (_tmp, out, report) = run();
-    let bands = report.bands.as_ref().expect("the shipped sample gives bands");
+    let bands = report
+        .bands
+        .as_ref()
+        .expect("the shipped sample gives bands");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let studies: Vec<&str> = PPC_FIGURE_FILES.iter().map(|(s, _)| *s).collect();
     assert_eq!(studies, ["A", "C", "D", "E"]);
@@ -623,10 +631,15 @@ fn every_study_with_paper_values_has_a_residual_figure() {
         assert!(svg.contains(&format!("Study IV.{study}")), "{file}: title");
         let texts: Vec<&str> = svg.split("<text").collect();
         let mut outside = 0;
-        for b in bands.iter().filter(|b| b.study == study && b.paper.is_some()) {
+        for b in bands
+            .iter()
+            .filter(|b| b.study == study && b.paper.is_some())
+        {
             let (legend, tail) = (legend_text(&b.case), format!("· {}\n", b.quantity));
             assert!(
-                texts.iter().any(|t| t.contains(&legend) && t.contains(&tail)),
+                texts
+                    .iter()
+                    .any(|t| t.contains(&legend) && t.contains(&tail)),
                 "{file}: no point {} · {}",
                 b.case,
                 b.quantity
@@ -648,7 +661,10 @@ fn every_study_with_paper_values_has_a_residual_figure() {
             .filter(|e| e.starts_with("polygon") && e.contains("#C80000"))
             .count();
         assert_eq!(marks, outside + 1, "{file}");
-        assert!(html.contains(&format!("figures/{file}")), "report lacks {file}");
+        assert!(
+            html.contains(&format!("figures/{file}")),
+            "report lacks {file}"
+        );
     }
     assert!(html.contains("posterior predictive check"));
 }

@@ -39,8 +39,8 @@ pub(crate) mod style;
 pub mod theme;
 
 pub use bands::{band_chart, BandPanel, BandPoint};
-pub use residuals::{residual_chart, ResidualPoint, Z90};
 pub use chart::{line_chart, line_chart_sized, LineChart, PlotError, Series};
+pub use residuals::{residual_chart, ResidualPoint, Z90};
 pub use sensitivity::{tornado_chart, TornadoBar, TornadoPanel};
 pub(crate) use stage::poses_at_times;
 pub use stage::{path_with_poses, stage_figures, PathCase, Pose};

@@ -48,10 +48,7 @@ pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, P
         message: e.to_string(),
     };
     let n = points.len().max(1) as i32;
-    let size = (
-        WIDTH_PX,
-        TITLE_PX + X_AXIS_PX + 20 + n as u32 * ROW_PX,
-    );
+    let size = (WIDTH_PX, TITLE_PX + X_AXIS_PX + 20 + n as u32 * ROW_PX);
     // Row k (from the top) spans [100 (n − 1 − k), 100 (n − k)] of an integer axis.
     let centre = |k: usize| 100 * (n - 1 - k as i32) + 50;
     let centres: Vec<i32> = (0..points.len()).map(centre).collect();
@@ -127,9 +124,11 @@ pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, P
                 .map(|&(k, r)| Circle::new((r, centre(k)), MARKER_PX + 1, PALETTE[0].filled())),
         )
         .map_err(err)?;
-        ctx.draw_series(outside.iter().map(|&(k, r)| {
-            TriangleMarker::new((r, centre(k)), MARKER_PX + 3, VIOLATION.filled())
-        }))
+        ctx.draw_series(
+            outside.iter().map(|&(k, r)| {
+                TriangleMarker::new((r, centre(k)), MARKER_PX + 3, VIOLATION.filled())
+            }),
+        )
         .map_err(err)?;
         let label = TextStyle::from((FONT, LEGEND_SIZE).into_font()).color(&VIOLATION);
         ctx.draw_series(outside.iter().map(|&(k, r)| {
@@ -180,9 +179,5 @@ fn draw_key<DB: DrawingBackend>(
         MARKER_PX + 3,
         VIOLATION.filled(),
     ))?;
-    root.draw(&Text::new(
-        "outside (value beside it)",
-        (x2 + 14, y),
-        text,
-    ))
+    root.draw(&Text::new("outside (value beside it)", (x2 + 14, y), text))
 }

@@ -5,8 +5,8 @@ use anyhow::{bail, Context, Result};
 use mudpen_core::stage::{Sample, SampleKind};
 
 use super::report::sig;
-use crate::figures::theme::SIZE_PX;
 use super::{StudyRole, FIGURE_FILES, MAX_FIGURE_POINTS};
+use crate::figures::theme::SIZE_PX;
 use crate::figures::{
     band_chart, line_chart, line_chart_sized, path_with_poses, poses_at_times, residual_chart,
     BandPanel, BandPoint, LineChart, PathCase, Pose, ResidualPoint, Series, Z90,

@@ -57,8 +57,8 @@ pub(crate) mod report;
 
 pub mod figures;
 
-pub use figures::{BAND_FIGURE_FILES, PPC_FIGURE_FILES};
 use figures::{band_figures, figures, ppc_figures};
+pub use figures::{BAND_FIGURE_FILES, PPC_FIGURE_FILES};
 use report::ReportPage;
 
 /// The shipped constant set (`data/calibrated.toml`), built in so that `mudpen paper` works

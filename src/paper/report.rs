@@ -442,8 +442,9 @@ impl ReportPage<'_> {
                  (published − predictive median) / predictive sd. Read it as a standard \
                  normal: if the error model is right, about 9 in 10 points lie in the shaded \
                  ±1.645 strip, scattered on both sides of the zero line; a red triangle is a \
-                 number outside the 90 % predictive interval, and one far outside (|r| &gt; 3) \
-                 is a number the model does not reach.</p>\n",
+                 number outside the 90 % predictive interval: noise about one time in ten, \
+                 structural where no constant set of the posterior moves it (E soft's Z; \
+                 docs/calibration.md, \"Posterior predictive check\").</p>\n",
             );
         }
         for f in self.figures {

@@ -522,11 +522,18 @@ mod tests {
         for paper in [1100.0, 900.0] {
             let b = record(&draws, paper);
             let sd = ((0.05 * paper).powi(2) + 1.0 / 12.0 + var_draws).sqrt();
-            assert!((b.predictive_sd - sd).abs() < 1e-9, "{} vs {sd}", b.predictive_sd);
+            assert!(
+                (b.predictive_sd - sd).abs() < 1e-9,
+                "{} vs {sd}",
+                b.predictive_sd
+            );
             let r = b.standardised_residual().unwrap();
             // The sign: published above the predictive median is positive, below negative.
             assert_eq!(r.signum(), (paper - 1000.0f64).signum(), "{r}");
-            assert!(((r - (paper - b.predictive.p50) / sd) / r).abs() < 1e-9, "{r}");
+            assert!(
+                ((r - (paper - b.predictive.p50) / sd) / r).abs() < 1e-9,
+                "{r}"
+            );
             // A near-normal mixture: the predictive band is the median ± 1.645 sd, so
             // |r| > 1.645 is the same verdict as "outside the predictive band".
             let half = 0.5 * (b.predictive.p95 - b.predictive.p05);
