@@ -107,7 +107,15 @@ fn trial(args: &[&str], reference: &Path, out: &Path, after: Duration) {
         return; // the run beat the kill: nothing to check here
     }
 
-    assert!(!out.join("summary.json").exists());
+    if out.join("summary.json").exists() {
+        // the run finished before the kill, which then hit its shutdown: it is complete
+        for f in ["samples.csv", "summary.json"] {
+            assert!(
+                std::fs::read(out.join(f)).unwrap() == std::fs::read(reference.join(f)).unwrap()
+            );
+        }
+        return;
+    }
     let Ok(manifest) = std::fs::read_to_string(out.join("ensemble.json")) else {
         // killed while preparing (a bore's nominal plan): nothing was written
         assert!(!out.join("samples.csv").exists());

@@ -142,36 +142,44 @@ def _complete_lines(path: Path) -> list[bytes]:
     return data[: data.rfind(b"\n") + 1].splitlines()
 
 
-def test_a_killed_ensemble_loses_no_finished_sample(tmp_path: Path, cli) -> None:
-    """SIGKILL at random moments (seeded) of a Python process running an ensemble: the files
-    left hold only whole rows of the uninterrupted run (samples.csv its prefix, the pending
-    rows its rows), ensemble.json is whole, and ``resume=True`` keeps every row on disk and
-    completes the run byte for byte the CLI's."""
+@pytest.mark.parametrize(
+    "scenario, n, trials",
+    [(STAGE, 20000, 3), ("examples/ensemble-bore.toml", 4, 1)],
+    ids=["stage", "bore"],
+)
+def test_a_killed_ensemble_loses_no_finished_sample(tmp_path: Path, cli, scenario: str, n: int, trials: int) -> None:
+    """SIGKILL at random moments (seeded) of a Python process running an ensemble, of stages
+    and of bores: the files left hold only whole rows of the uninterrupted run (samples.csv its
+    prefix, the pending rows its rows), ensemble.json is whole, and ``resume=True`` keeps every
+    row on disk and completes the run byte for byte the CLI's."""
     import json
     import random
     import subprocess
     import sys
 
-    n = 20000
-    cli("ensemble", STAGE, "--samples", str(n), "--seed", "3", "--no-progress", "--out", tmp_path / "cli")
+    cli("ensemble", scenario, "--samples", str(n), "--seed", "3", "--no-progress", "--out", tmp_path / "cli")
     ref = read_dir(tmp_path / "cli")
     want = ref["samples.csv"].splitlines()
     start = time.monotonic()
-    mudpen.ensemble(STAGE, n, seed=3, threads=2, out=tmp_path / "timed")
+    mudpen.ensemble(scenario, n, seed=3, threads=2, out=tmp_path / "timed")
     t_run = time.monotonic() - start
     rng = random.Random(int(os.environ.get("MUDPEN_KILL_SEED", "7")))
-    for trial in range(3):
+    for trial in range(trials):
         out = tmp_path / f"killed-{trial}"
-        child = subprocess.Popen([sys.executable, "-c", _KILL_CHILD, STAGE, str(n), str(out)], cwd=ROOT)
+        child = subprocess.Popen([sys.executable, "-c", _KILL_CHILD, scenario, str(n), str(out)], cwd=ROOT)
         # the child imports the package first: kill within its run, not before it starts
-        time.sleep(rng.uniform(0.2, 0.9) * t_run + 0.3)
+        time.sleep(rng.uniform(0.3, 0.8) * t_run + 0.3)
         child.kill()
         child.wait()
         if not (out / "ensemble.json").exists():
             assert not (out / "samples.csv").exists()
             continue
         json.loads((out / "ensemble.json").read_text())
-        assert not (out / "summary.json").exists() or child.returncode == 0
+        if (out / "summary.json").exists():
+            # the run finished before the kill (which then hit its shutdown): it is complete
+            for f in FILES:
+                assert (out / f).read_bytes() == ref[f], f
+            continue
         rows = _complete_lines(out / "samples.csv")
         assert rows == want[: len(rows)], "samples.csv is the run's prefix"
         on_disk = set(range(len(rows) - 1)) if rows else set()
@@ -179,7 +187,7 @@ def test_a_killed_ensemble_loses_no_finished_sample(tmp_path: Path, cli) -> None
             k = int(line.split(b",")[0])
             assert line == want[k + 1], f"pending row {k}"
             on_disk.add(k)
-        r = mudpen.ensemble(STAGE, n, seed=3, threads=2, out=out, resume=True)
+        r = mudpen.ensemble(scenario, n, seed=3, threads=2, out=out, resume=True)
         if rows and child.returncode != 0:
             assert f"({n - len(on_disk)} computed, {len(on_disk)} kept" in r.report, r.report
         for f in FILES:
