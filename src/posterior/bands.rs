@@ -124,7 +124,19 @@ impl PosteriorSets {
 
 /// `posterior.csv` (and `chain.csv`): iteration, walker, log_posterior, the parameters, σ.
 pub(super) fn sets_csv(names: &[String], rows: &[KeptSet]) -> anyhow::Result<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut out = Vec::new();
+    write_sets_csv(&mut out, names, rows.iter().cloned())?;
+    Ok(out)
+}
+
+/// Writes the rows of [`sets_csv`] to `out` as they come, so that a chain of any length is
+/// written without holding its text (or its rows) in memory.
+pub(super) fn write_sets_csv(
+    out: &mut dyn std::io::Write,
+    names: &[String],
+    rows: impl IntoIterator<Item = KeptSet>,
+) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
     let mut header: Vec<&str> = BOOK_COLUMNS.to_vec();
     header.extend(names.iter().map(String::as_str));
     if !names.iter().any(|n| n == MODEL_ERROR_COLUMN) {
@@ -141,7 +153,8 @@ pub(super) fn sets_csv(names: &[String], rows: &[KeptSet]) -> anyhow::Result<Vec
         row.push(format!("{:?}", s.model_error));
         w.write_record(&row)?;
     }
-    Ok(w.into_inner()?)
+    w.flush()?;
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------------

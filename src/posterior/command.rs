@@ -154,7 +154,14 @@ pub fn posterior_command_cancellable(
         .collect();
 
     crate::output::ensure_dir(out)?;
-    let all: Vec<KeptSet> = (outcome.burn_in..outcome.chain.iterations)
+    let param_names: Vec<String> = cfg
+        .calibration
+        .parameters
+        .iter()
+        .map(Parameter::name)
+        .collect();
+    // streamed: the chain's text (about 300 bytes a set, a million sets) is never held whole
+    let kept = (outcome.burn_in..outcome.chain.iterations)
         .flat_map(|t| (0..outcome.chain.walkers).map(move |w| (t, w)))
         .map(|(t, w)| {
             let (values, model_error) = cfg.values_at(outcome.chain.position(t, w));
@@ -165,15 +172,10 @@ pub fn posterior_command_cancellable(
                 values,
                 model_error,
             }
-        })
-        .collect();
-    let param_names: Vec<String> = cfg
-        .calibration
-        .parameters
-        .iter()
-        .map(Parameter::name)
-        .collect();
-    crate::output::write_atomic(&out.join("chain.csv"), &sets_csv(&param_names, &all)?)?;
+        });
+    crate::output::write_atomic_with(&out.join("chain.csv"), |w| {
+        write_sets_csv(w, &param_names, kept)
+    })?;
     crate::output::write_atomic(
         &out.join("posterior.csv"),
         &sets_csv(&param_names, &outcome.sets)?,
