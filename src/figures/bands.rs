@@ -123,17 +123,11 @@ pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError
                     .map(|k| panel.points[k].label.clone())
                     .unwrap_or_default()
             };
-            ctx.configure_mesh()
+            themed_mesh(&mut ctx.configure_mesh())
                 .disable_x_mesh()
-                .bold_line_style(MESH_BOLD.stroke_width(1))
-                .light_line_style(MESH_LIGHT.stroke_width(1))
-                .max_light_lines(1)
-                .axis_style(AXIS_COLOUR.stroke_width(1))
                 .y_labels(6)
                 .x_label_formatter(&fx)
                 .y_label_formatter(&fy)
-                .label_style((FONT, TICK_SIZE).into_font().color(&AXIS_COLOUR))
-                .axis_desc_style((FONT, AXIS_DESC_SIZE).into_font().color(&TEXT_COLOUR))
                 .y_desc(panel.y_label.as_str())
                 .draw()
                 .map_err(err)?;

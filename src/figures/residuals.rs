@@ -92,17 +92,11 @@ pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, P
                 .map(|k| points[k].label.clone())
                 .unwrap_or_default()
         };
-        ctx.configure_mesh()
+        themed_mesh(&mut ctx.configure_mesh())
             .disable_y_mesh()
-            .bold_line_style(MESH_BOLD.stroke_width(1))
-            .light_line_style(MESH_LIGHT.stroke_width(1))
-            .max_light_lines(1)
-            .axis_style(AXIS_COLOUR.stroke_width(1))
             .x_labels(9)
             .x_label_formatter(&fx)
             .y_label_formatter(&fy)
-            .label_style((FONT, TICK_SIZE).into_font().color(&AXIS_COLOUR))
-            .axis_desc_style((FONT, AXIS_DESC_SIZE).into_font().color(&TEXT_COLOUR))
             .x_desc("r = (published − predictive median) / predictive sd")
             .draw()
             .map_err(err)?;

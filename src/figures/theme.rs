@@ -63,3 +63,21 @@ pub(crate) const MARK: RGBColor = PALETTE[9];
 /// The fill of a predictive band (the band figures' boxes, the residual figures' ±1.645
 /// strip): the palette's orange, light enough for the marks drawn over it to show through.
 pub(crate) const PREDICTIVE_FILL: RGBAColor = RGBAColor(255, 127, 14, 0.3);
+
+/// The theme's mesh: grid lines, axis, tick and axis-description styles, one light line
+/// between bold ones. The caller adds its own labels, formatters and descriptions.
+pub(crate) fn themed_mesh<'m, 'a, 'b, X, Y, DB>(
+    mesh: &'m mut plotters::chart::MeshStyle<'a, 'b, X, Y, DB>,
+) -> &'m mut plotters::chart::MeshStyle<'a, 'b, X, Y, DB>
+where
+    X: plotters::coord::ranged1d::Ranged,
+    Y: plotters::coord::ranged1d::Ranged,
+    DB: DrawingBackend,
+{
+    mesh.bold_line_style(MESH_BOLD.stroke_width(1))
+        .light_line_style(MESH_LIGHT.stroke_width(1))
+        .max_light_lines(1)
+        .axis_style(AXIS_COLOUR.stroke_width(1))
+        .label_style((FONT, TICK_SIZE).into_font().color(&AXIS_COLOUR))
+        .axis_desc_style((FONT, AXIS_DESC_SIZE).into_font().color(&TEXT_COLOUR))
+}
