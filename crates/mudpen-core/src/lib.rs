@@ -19,6 +19,7 @@
 //! - [`bore`]: 3D bores of steer and drill stages (the paper's IV.G), [`bore::ValidBoreSpec`];
 //! - [`survey`]: minimum-curvature surveys of a bore;
 //! - [`planner`]: the schedule search under a hull, with its bounds;
+//! - [`programme`]: the printed control programme's precision, at which every plan is built;
 //! - [`crossing`]: a seeded family of generated crossings (the planner's test family);
 //! - [`mwd`]: the survey tool's noise model and position fixes;
 //! - [`learning`]: the seabed factors learned from a job's surveyed stages;
@@ -108,6 +109,7 @@ pub mod learning;
 pub mod mwd;
 pub mod params;
 pub mod planner;
+pub mod programme;
 pub mod robust;
 pub mod seed;
 pub mod sensitivity;

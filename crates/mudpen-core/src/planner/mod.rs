@@ -978,7 +978,7 @@ pub fn as_drilled(run: &BoreRun) -> Vec<BoreStage> {
 pub fn commanded(r: &StageRecord) -> BoreStage {
     match r.stage {
         BoreStage::Drill { length_m }
-            if r.surfaced && crate::bore::quantise_length_m(length_m) != length_m =>
+            if r.surfaced && crate::programme::quantise_length_m(length_m) != length_m =>
         {
             BoreStage::Drill {
                 length_m: seabed_drill_command_m(length_m),
@@ -993,5 +993,5 @@ pub fn commanded(r: &StageRecord) -> BoreStage {
 /// lifts G out by more than [`crate::bore::SURFACE_TOL_M`] for any bore that climbs faster
 /// than a thousandth, and is therefore cut at the same point.
 pub fn seabed_drill_command_m(cut_m: f64) -> f64 {
-    crate::bore::quantise_length_up_m(cut_m * (1.0 + 1e-6) + 1e-6)
+    crate::programme::quantise_length_up_m(cut_m * (1.0 + 1e-6) + 1e-6)
 }

@@ -10,11 +10,11 @@ use rayon::prelude::*;
 use super::bound::{bounds, CapacityRow};
 use super::{as_drilled, assess_after, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
-    attitude_from_axes, high_side, quantise_length_up_m, quantise_propulsion_n,
-    quantise_toolface_rad, toolface_direction, BitPose, BoreRun, BoreStage, BoreStation, Detail,
-    StageRecord, StationKind, SteerSpan, ValidBoreSpec,
+    attitude_from_axes, high_side, toolface_direction, BitPose, BoreRun, BoreStage, BoreStation,
+    Detail, StageRecord, StationKind, SteerSpan, ValidBoreSpec,
 };
 use crate::error::StageError;
+use crate::programme::{quantise_length_up_m, quantise_propulsion_n, quantise_toolface_rad};
 use crate::stage::OutputGrid;
 
 /// How many shapes are simulated as they are when no shot of any shape came out, for the
@@ -157,7 +157,7 @@ impl ResponseTable {
 
 /// `f` rounded down to the propulsion grid and clamped to the limits, the limits taken to
 /// the whole newtons inside them (a commanded propulsion is a whole number of newtons,
-/// [`crate::bore::PROPULSION_QUANTUM_N`]).
+/// [`crate::programme::PROPULSION_QUANTUM_N`]).
 fn grid(f: f64, lo: f64, hi: f64) -> f64 {
     let (lo_q, hi_q) = (lo.ceil(), hi.floor());
     let (lo, hi) = if lo_q <= hi_q { (lo_q, hi_q) } else { (lo, hi) };
