@@ -10,10 +10,10 @@
 //! Solver counts are printed at start-up; they are the same on both engines.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use mudpen::core::stage::{
+use mudpen_core::stage::{
     stage_summary, Engine, RhsProbe, Sample, SampleKind, StageSimulator, StageSpec, StageStep,
 };
-use mudpen::scenario::load_scenario;
+use mudpen_io::config::load_scenario;
 use std::hint::black_box;
 use std::path::Path;
 

@@ -12,7 +12,7 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use mudpen::ensemble::PreparedEnsemble;
+use mudpen_io::ensemble::PreparedEnsemble;
 use rayon::prelude::*;
 
 const SAMPLES: u64 = 1000;

@@ -11,9 +11,9 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use mudpen::core::crossing::{generate, GeneratorOptions, SeabedKind};
-use mudpen::core::planner::plan;
-use mudpen::wreck::load_wreck;
+use mudpen_core::crossing::{generate, GeneratorOptions, SeabedKind};
+use mudpen_core::planner::plan;
+use mudpen_io::wreck::load_wreck;
 
 /// Crossings per kind in the benchmark (the family's first seeds of each kind).
 const FEASIBLE: u64 = 24;

@@ -11,8 +11,8 @@
 //! Solver counts per stage (steps, RHS evaluations, events) are printed once at start-up.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use mudpen::core::stage::{run_stage, stage_summary, StageSpec};
-use mudpen::scenario::load_scenario;
+use mudpen_core::stage::{run_stage, stage_summary, StageSpec};
+use mudpen_io::config::load_scenario;
 use std::hint::black_box;
 use std::path::Path;
 

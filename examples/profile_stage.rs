@@ -11,8 +11,8 @@
 //! scenario file (default, or `-`: the V1 baseline of docs/model.md §11), and the engine
 //! (`native`, the default, or `diffsol`). Wall-clock figures belong to the criterion
 //! benchmarks in `benches/`; the one printed here is for `tools/scipy_reference/back_to_back.py`.
-use mudpen::core::stage::{stage_summary, StageSpec};
-use mudpen::scenario::load_scenario;
+use mudpen_core::stage::{stage_summary, StageSpec};
+use mudpen_io::config::load_scenario;
 use std::path::Path;
 
 fn main() {

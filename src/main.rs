@@ -1,13 +1,16 @@
-//! The `mudpen` command-line tool: a thin shell over the `mudpen` library.
+//! The `mudpen` command-line tool: a thin shell over the `mudpen_io` library.
 //!
-//! It parses flags, calls [`mudpen::commands`] (one file per subcommand), prints the error chain (each piece of text once,
-//! [`mudpen::app::error_report`]) and exits with code 2 on any error. A closed stdout (broken
+//! It parses flags, calls `commands` (one file per subcommand), prints the error chain (each piece of text once,
+//! [`mudpen_io::app::error_report`]) and exits with code 2 on any error. A closed stdout (broken
 //! pipe) is not an error.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+
+mod bar;
+mod commands;
 
 /// Simulator and planner for the steering of underwater mud-penetrators.
 ///
@@ -284,13 +287,14 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    bar::install();
     match dispatch(cli) {
         Ok(code) => code,
         Err(err) => {
             if is_broken_pipe(&err) {
                 return ExitCode::SUCCESS;
             }
-            eprintln!("error: {}", mudpen::app::error_report(&err));
+            eprintln!("error: {}", mudpen_io::app::error_report(&err));
             ExitCode::from(2)
         }
     }
@@ -314,10 +318,10 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
     })
 }
 
-/// Runs a command (`mudpen::commands`). `Ok(1)` is a valid answer that is not a success: no
+/// Runs a command (`commands`). `Ok(1)` is a valid answer that is not a success: no
 /// feasible schedule.
 fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
-    use mudpen::commands as c;
+    use commands as c;
     let mut stdout = std::io::stdout().lock();
     let o = &mut stdout;
     match cli.command {
@@ -361,7 +365,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         } => c::ensemble::ensemble(
             &scenario,
             &out,
-            &mudpen::ensemble::EnsembleOptions {
+            &mudpen_io::ensemble::EnsembleOptions {
                 samples,
                 seed,
                 threads,
@@ -440,5 +444,5 @@ fn parse_count<T: std::str::FromStr>(s: &str) -> Result<T, String> {
 }
 
 fn parse_shard_arg(s: &str) -> Result<(u64, u64), String> {
-    mudpen::ensemble::parse_shard(s).map_err(|e| e.to_string())
+    mudpen_io::ensemble::parse_shard(s).map_err(|e| e.to_string())
 }

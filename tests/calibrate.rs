@@ -6,11 +6,11 @@
 
 use std::path::{Path, PathBuf};
 
-use mudpen::calibrate::{
+use mudpen_io::calibrate::{
     calibrate, calibrate_command, load_config, CalibrateOptions, CalibrationConfig,
 };
-use mudpen::scenario::{load_scenario, ScenarioError};
-use mudpen::studies::{paper_cases, records, summarise_cases, PaperConstants, ReferenceData};
+use mudpen_io::config::{load_scenario, ScenarioError};
+use mudpen_io::studies::{paper_cases, records, summarise_cases, PaperConstants, ReferenceData};
 
 /// A temporary directory with `start.toml` (the reference constants) and `calibration.toml`.
 struct Fixture {
@@ -351,7 +351,7 @@ fn the_shipped_calibration_config_is_valid() {
     assert!(
         c.parameters
             .iter()
-            .filter(|p| p.group == mudpen::calibrate::Group::Abc)
+            .filter(|p| p.group == mudpen_io::calibrate::Group::Abc)
             .count()
             <= 1
     );
@@ -361,9 +361,9 @@ fn the_shipped_calibration_config_is_valid() {
     assert_eq!(c.start.bit.blade_thickness_m, 0.01);
     assert_eq!(
         c.start.bit.plate_reaction,
-        mudpen::core::params::PlateReaction::Mobilised
+        mudpen_core::params::PlateReaction::Mobilised
     );
-    assert_eq!(c.start.bit.pipe_law, mudpen::core::params::PipeLaw::Path);
+    assert_eq!(c.start.bit.pipe_law, mudpen_core::params::PipeLaw::Path);
     for fixed in ["pitch_inertia_kg_m2", "plate_length_m", "blade_thickness_m"] {
         assert!(
             !c.parameters.iter().any(|p| p.key == fixed),

@@ -109,7 +109,7 @@ fn baseline_example_matches_the_library() {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
             .unwrap();
-    let lib = mudpen::core::stage::run_stage(&mudpen::core::stage::StageSpec::paper_baseline())
+    let lib = mudpen_core::stage::run_stage(&mudpen_core::stage::StageSpec::paper_baseline())
         .unwrap()
         .summary;
     assert_eq!(

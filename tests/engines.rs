@@ -4,10 +4,10 @@
 
 use std::path::Path;
 
-use mudpen::core::planner::plan;
-use mudpen::core::stage::{run_stage, Engine};
-use mudpen::scenario::load_scenario;
-use mudpen::wreck::load_wreck;
+use mudpen_core::planner::plan;
+use mudpen_core::stage::{run_stage, Engine};
+use mudpen_io::config::load_scenario;
+use mudpen_io::wreck::load_wreck;
 
 const REL: f64 = 1e-12;
 

@@ -7,11 +7,11 @@
 
 use std::path::{Path, PathBuf};
 
-use mudpen::core::ensemble::{wilson_interval, Z95};
-use mudpen::ensemble::{
+use mudpen_core::ensemble::{wilson_interval, Z95};
+use mudpen_io::config::ScenarioError;
+use mudpen_io::ensemble::{
     ensemble_command, load_ensemble, merge_command, parse_ensemble_in, parse_shard, EnsembleOptions,
 };
-use mudpen::scenario::ScenarioError;
 
 const STAGE: &str = "examples/ensemble-stage.toml";
 /// Enough samples that both threads take many blocks.
@@ -233,12 +233,12 @@ fn a_resume_keeps_the_pending_rows() {
 /// resume then completes it, byte for byte the uninterrupted run.
 #[test]
 fn a_cancelled_run_stops_and_resumes_to_the_same_files() {
-    use mudpen::cancel::{Cancel, Cancelled};
+    use mudpen_io::cancel::{Cancel, Cancelled};
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cancelled");
     let cancel = Cancel::new();
     cancel.cancel();
-    let e = mudpen::ensemble::ensemble_command_cancellable(
+    let e = mudpen_io::ensemble::ensemble_command_cancellable(
         Path::new(STAGE),
         &out,
         &opts(N, 7),
@@ -339,7 +339,7 @@ fn merged_shards_equal_the_single_run() {
             ..opts(N, 7)
         };
         let r = ensemble_command(Path::new(STAGE), &out, &o).unwrap();
-        assert_eq!(r.range, mudpen::core::ensemble::shard_range(N, k, 3));
+        assert_eq!(r.range, mudpen_core::ensemble::shard_range(N, k, 3));
         shards.push(out);
     }
     // any order of the inputs
@@ -411,7 +411,8 @@ fn different_seeds_draw_different_samples() {
 #[test]
 fn rows_hold_the_simulated_draws() {
     let (h, rows) = csv_rows(reference());
-    let mudpen::ensemble::Base::Stage(base) = load_ensemble(Path::new(STAGE)).unwrap().base else {
+    let mudpen_io::ensemble::Base::Stage(base) = load_ensemble(Path::new(STAGE)).unwrap().base
+    else {
         panic!("a stage ensemble");
     };
     assert_eq!(base.solver.output_interval_s, None, "the fast path");
@@ -433,7 +434,7 @@ fn rows_hold_the_simulated_draws() {
         soil.unit_weight_n_m3 = row[column(&h, "seabed.layers[0].unit_weight_n_m3")]
             .parse()
             .unwrap();
-        let s = mudpen::core::stage::stage_summary(&spec).unwrap();
+        let s = mudpen_core::stage::stage_summary(&spec).unwrap();
         assert_eq!(
             row[column(&h, "theta_final_deg")],
             s.theta_final_deg().to_string()

@@ -21,9 +21,9 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use mudpen::core::params::NUMERIC_KEYS;
-use mudpen::core::stage::{run_stage, EndReason, StageSpec};
-use mudpen::output::StageFiles;
+use mudpen_core::params::NUMERIC_KEYS;
+use mudpen_core::stage::{run_stage, EndReason, StageSpec};
+use mudpen_io::output::StageFiles;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
@@ -287,7 +287,7 @@ fn scenario_holds(name: &str, text: &str) -> Result<(), TestCaseError> {
     let dir = examples_dir();
     let t = text.to_string();
     let parsed = within_limit(format!("parse_scenario {name}"), move || {
-        mudpen::scenario::parse_scenario_in(&t, Some(&dir)).ok()
+        mudpen_io::config::parse_scenario_in(&t, Some(&dir)).ok()
     })?;
     match parsed {
         Some(sc) => stage_holds(sc.spec.into_inner(), &format!("stage of mutated {name}")),
@@ -299,7 +299,7 @@ fn wreck_holds(name: &str, text: &str) -> Result<(), TestCaseError> {
     let dir = examples_dir();
     let t = text.to_string();
     within_limit(format!("parse_wreck {name}"), move || {
-        let _ = mudpen::wreck::parse_wreck_in(&t, Some(&dir));
+        let _ = mudpen_io::wreck::parse_wreck_in(&t, Some(&dir));
     })
 }
 
@@ -307,14 +307,14 @@ fn ensemble_holds(name: &str, text: &str) -> Result<(), TestCaseError> {
     let dir = examples_dir();
     let t = text.to_string();
     within_limit(format!("parse_ensemble {name}"), move || {
-        let _ = mudpen::ensemble::parse_ensemble_in(&t, &dir);
+        let _ = mudpen_io::ensemble::parse_ensemble_in(&t, &dir);
     })
 }
 
 fn schedule_holds(text: &str) -> Result<(), TestCaseError> {
     let t = text.to_string();
     within_limit("parse_schedule".into(), move || {
-        let _ = mudpen::wreck::parse_schedule(&t);
+        let _ = mudpen_io::wreck::parse_schedule(&t);
     })
 }
 
@@ -575,7 +575,7 @@ fn a_fine_output_grid_is_slow_not_a_hang() {
     let grid = run
         .trajectory
         .iter()
-        .filter(|s| s.kind == mudpen::core::stage::SampleKind::Output)
+        .filter(|s| s.kind == mudpen_core::stage::SampleKind::Output)
         .count() as f64;
     let expected = run.summary.t_end_s / dt;
     assert!(

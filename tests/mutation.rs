@@ -18,8 +18,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use mudpen::core::stage::{run_stage, StageRun, StageSpec};
-use mudpen::output::StageFiles;
+use mudpen_core::stage::{run_stage, StageRun, StageSpec};
+use mudpen_io::output::StageFiles;
 
 fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
@@ -196,9 +196,9 @@ fn deep() -> bool {
 /// Parses (and for a stage, simulates) one mutated file written in `dir` beside copies of
 /// the files it refers to.
 fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
-    let report = |e: anyhow::Error| mudpen::app::error_report(&e);
+    let report = |e: anyhow::Error| mudpen_io::app::error_report(&e);
     match kind {
-        Kind::Stage => match mudpen::scenario::load_scenario(file) {
+        Kind::Stage => match mudpen_io::config::load_scenario(file) {
             Err(e) => {
                 let msg = report(e.into());
                 if names_key(&msg, leaf) {
@@ -220,7 +220,7 @@ fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
                 Err(msg) => Verdict::Absurd(msg),
             },
         },
-        Kind::Wreck => match mudpen::wreck::load_wreck(file) {
+        Kind::Wreck => match mudpen_io::wreck::load_wreck(file) {
             Err(e) => {
                 let msg = report(e.into());
                 if names_key(&msg, leaf) {
@@ -232,10 +232,10 @@ fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
             Ok(_) if !deep() => Verdict::Meaningful,
             Ok(_) => {
                 let out = tempfile::tempdir().expect("tempdir");
-                match mudpen::wreck::plan_command(
+                match mudpen_io::wreck::plan_command(
                     file,
                     out.path(),
-                    &mudpen::wreck::PlanOptions { plots: false },
+                    &mudpen_io::wreck::PlanOptions { plots: false },
                 ) {
                     Ok(_) => Verdict::Meaningful,
                     Err(e) => {
@@ -249,7 +249,7 @@ fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
                 }
             }
         },
-        Kind::Ensemble => match mudpen::ensemble::load_ensemble(file) {
+        Kind::Ensemble => match mudpen_io::ensemble::load_ensemble(file) {
             Err(e) => {
                 let msg = report(e.into());
                 if names_key(&msg, leaf) {
@@ -259,12 +259,12 @@ fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
                 }
             }
             // a bore ensemble plans and re-plans: only in the deep sweep
-            Ok(e) if !deep() && !matches!(e.base, mudpen::ensemble::Base::Stage(_)) => {
+            Ok(e) if !deep() && !matches!(e.base, mudpen_io::ensemble::Base::Stage(_)) => {
                 Verdict::Meaningful
             }
             Ok(_) => {
                 let out = tempfile::tempdir().expect("tempdir");
-                let opts = mudpen::ensemble::EnsembleOptions {
+                let opts = mudpen_io::ensemble::EnsembleOptions {
                     samples: 2,
                     seed: 1,
                     threads: Some(1),
@@ -273,7 +273,7 @@ fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
                     shard: None,
                     progress: false,
                 };
-                match mudpen::ensemble::ensemble_command(file, out.path(), &opts) {
+                match mudpen_io::ensemble::ensemble_command(file, out.path(), &opts) {
                     Ok(_) => Verdict::Meaningful,
                     Err(e) => {
                         let msg = report(e);
@@ -321,9 +321,9 @@ fn shipped_examples() -> Vec<(String, Kind)> {
         if p.extension().is_some_and(|x| x == "toml") {
             let name = p.file_name().unwrap().to_string_lossy().into_owned();
             let text = std::fs::read_to_string(&p).unwrap();
-            let kind = match mudpen::app::InputKind::of_toml(&text) {
-                Some(mudpen::app::InputKind::Wreck) => Kind::Wreck,
-                Some(mudpen::app::InputKind::Ensemble) => Kind::Ensemble,
+            let kind = match mudpen_io::app::InputKind::of_toml(&text) {
+                Some(mudpen_io::app::InputKind::Wreck) => Kind::Wreck,
+                Some(mudpen_io::app::InputKind::Ensemble) => Kind::Ensemble,
                 _ => Kind::Stage,
             };
             out.push((name, kind));

@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use mudpen::core::params::NUMERIC_KEYS;
-use mudpen::paper::{
+use mudpen_core::params::NUMERIC_KEYS;
+use mudpen_io::paper::{
     case_dir_name, paper_command, PaperOptions, PaperReport, BAND_FIGURE_FILES, FIGURE_FILES,
     PPC_FIGURE_FILES,
 };
@@ -110,7 +110,7 @@ fn reproduction_json_has_the_constants_and_one_record_per_case_and_quantity() {
         let mut keys: Vec<&str> = r.as_object().unwrap().keys().map(String::as_str).collect();
         keys.sort_unstable();
         // `band`: the model band and `predictive`: the predictive band of the shipped
-        // posterior sample (src/posterior/bands.rs) with its sd and the standardised residual
+        // posterior sample (crates/mudpen-io/src/posterior/bands.rs) with its sd and the standardised residual
         // (null without a paper value); `inside_*` only with a paper value.
         let mut expect = vec![
             "band",
@@ -459,7 +459,7 @@ fn constants_file_errors_name_the_file_and_the_key() {
 fn a_declared_group_constant_is_recorded_and_marked() {
     let tmp = tempfile::tempdir().unwrap();
     let file = tmp.path().join("group.toml");
-    let shipped = mudpen::paper::CALIBRATED_TOML;
+    let shipped = mudpen_io::paper::CALIBRATED_TOML;
     // The shipped set plus a group constant (replacing any it may already declare).
     let base = shipped.split("[group_abc]").next().unwrap();
     std::fs::write(&file, format!("{base}\n[group_abc]\nk3_n_m = 9000.0\n")).unwrap();

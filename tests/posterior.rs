@@ -8,17 +8,17 @@
 
 use std::path::PathBuf;
 
-use mudpen::calibrate::CalibrationConfig;
-use mudpen::cancel::Cancel;
-use mudpen::core::stage::stage_summary;
-use mudpen::posterior::sampler::walker_rng;
-use mudpen::posterior::{
+use mudpen_core::stage::stage_summary;
+use mudpen_io::calibrate::CalibrationConfig;
+use mudpen_io::cancel::Cancel;
+use mudpen_io::config::from_toml_str;
+use mudpen_io::posterior::sampler::walker_rng;
+use mudpen_io::posterior::{
     bands, load_posterior, pointwise_log_likelihood, posterior_command, sample_posterior,
     sample_posterior_cancellable, PointwiseError, PosteriorError, PosteriorOptions, PosteriorSets,
     PosteriorToml,
 };
-use mudpen::scenario::from_toml_str;
-use mudpen::studies::{paper_cases, quantity, PaperConstants, Record, ReferenceData};
+use mudpen_io::studies::{paper_cases, quantity, PaperConstants, Record, ReferenceData};
 use rand::Rng;
 
 const CALIBRATION: &str = r#"
@@ -388,7 +388,7 @@ fn the_shipped_sample_reads_back_over_the_shipped_constants() {
         .unwrap();
     let sets = PosteriorSets::from_csv(&text).unwrap();
     assert!(sets.values.len() >= 100);
-    let base = PaperConstants::from_toml_str(mudpen::paper::CALIBRATED_TOML).unwrap();
+    let base = PaperConstants::from_toml_str(mudpen_io::paper::CALIBRATED_TOML).unwrap();
     for k in 0..sets.values.len() {
         sets.constants(&base, k).unwrap();
     }

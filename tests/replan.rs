@@ -477,7 +477,7 @@ fn a_missing_survey_column_is_named() {
         ("inc_deg", "md_m,azi_deg\n"),
         ("azi_deg", "inc_deg,md_m\n"),
     ] {
-        let e = mudpen::replan::parse_survey(header)
+        let e = mudpen_io::replan::parse_survey(header)
             .unwrap_err()
             .to_string();
         assert!(e.contains(&format!("missing column `{missing}`")), "{e}");

@@ -3,18 +3,18 @@
 
 use std::path::{Path, PathBuf};
 
-use mudpen::core::forces::SoilForces;
-use mudpen::core::sensitivity::{sensitivities, Flag, Outcome, SensitivityTable};
-use mudpen::core::stage::StageSpec;
-use mudpen::scenario::parse_scenario;
-use mudpen::sensitivity::{sensitivity_command, SensitivityOptions};
+use mudpen_core::forces::SoilForces;
+use mudpen_core::sensitivity::{sensitivities, Flag, Outcome, SensitivityTable};
+use mudpen_core::stage::StageSpec;
+use mudpen_io::config::parse_scenario;
+use mudpen_io::sensitivity::{sensitivity_command, SensitivityOptions};
 
 fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
 }
 
-fn analysis(outcomes: &[Outcome]) -> mudpen::core::sensitivity::SensitivityOptions {
-    mudpen::core::sensitivity::SensitivityOptions {
+fn analysis(outcomes: &[Outcome]) -> mudpen_core::sensitivity::SensitivityOptions {
+    mudpen_core::sensitivity::SensitivityOptions {
         outcomes: outcomes.to_vec(),
         ..Default::default()
     }
@@ -200,7 +200,7 @@ fn a_translation_that_starts_or_not_is_flagged() {
     let spec = StageSpec::paper_baseline();
     let soil = spec.seabed.layers[0].soil;
     let f0 = SoilForces::at(&soil, &spec.constants, &spec.plate, 1.0, 0.0, 0.0);
-    let h = mudpen::core::sensitivity::DEFAULT_LOG_STEP;
+    let h = mudpen_core::sensitivity::DEFAULT_LOG_STEP;
     let threshold = (f0.p2_n + f0.p3_n) / spec.plate.guiding_angle_rad.cos();
     let sc = parse_scenario(&scenario_with_propulsion(threshold * (0.75 * h).exp())).unwrap();
     let t = sensitivities(&sc.spec, &analysis(&Outcome::DEFAULT)).unwrap();
@@ -234,7 +234,7 @@ fn a_rotation_onset_that_leaves_t0_is_flagged() {
     let half_l = 0.5 * c.plate_length_m;
     let t_cap =
         f0.p1_n * half_l + f0.p2_n * c.blade_thickness_m + f0.p3_n * c.blade_thickness_m / 2.0;
-    let h = mudpen::core::sensitivity::DEFAULT_LOG_STEP;
+    let h = mudpen_core::sensitivity::DEFAULT_LOG_STEP;
     let sc = parse_scenario(&scenario_with_propulsion(t_cap / half_l * (0.75 * h).exp())).unwrap();
     let t = sensitivities(&sc.spec, &analysis(&Outcome::DEFAULT)).unwrap();
     assert_eq!(t.base.t_rotation_start_s, Some(0.0));
@@ -293,7 +293,7 @@ fn a_rejected_option_names_its_key_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let opts = SensitivityOptions {
-        analysis: mudpen::core::sensitivity::SensitivityOptions {
+        analysis: mudpen_core::sensitivity::SensitivityOptions {
             log_step: 0.5,
             ..Default::default()
         },

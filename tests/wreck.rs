@@ -9,9 +9,9 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
-use mudpen::core::survey::{minimum_curvature, Position, Station};
-use mudpen::scenario::ScenarioError;
-use mudpen::wreck::{bore_command, load_wreck, plan_command, PlanOptions, ScheduleError};
+use mudpen_core::survey::{minimum_curvature, Position, Station};
+use mudpen_io::config::ScenarioError;
+use mudpen_io::wreck::{bore_command, load_wreck, plan_command, PlanOptions, ScheduleError};
 
 const BOX: &str = "examples/wreck-box-22m.toml";
 const LAYERED: &str = "examples/wreck-layered.toml";
@@ -648,9 +648,9 @@ fn replaying_an_infeasible_schedule_reports_the_violations() {
 
 use std::collections::BTreeMap;
 
-use mudpen::core::bore::{run_bore, stage_bend_curvature, Detail};
-use mudpen::core::crossing::{generate, Crossing, GeneratorOptions, SeabedKind};
-use mudpen::core::planner::plan;
+use mudpen_core::bore::{run_bore, stage_bend_curvature, Detail};
+use mudpen_core::crossing::{generate, Crossing, GeneratorOptions, SeabedKind};
+use mudpen_core::planner::plan;
 
 /// The generator options of the family: the shipped calibrated constants (from the box
 /// example's include) and the V1 constants, each on uniform and layered seabeds.

@@ -16,11 +16,11 @@ pub fn bore(
     no_plots: bool,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let b = crate::wreck::bore_command(
+    let b = mudpen_io::wreck::bore_command(
         &wreck,
         &schedule,
         &out,
-        &crate::wreck::PlanOptions { plots: !no_plots },
+        &mudpen_io::wreck::PlanOptions { plots: !no_plots },
     )?;
     print_bore(
         stdout,

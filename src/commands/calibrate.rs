@@ -15,10 +15,10 @@ pub fn calibrate(
     no_progress: bool,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let r = crate::calibrate::calibrate_command(
+    let r = mudpen_io::calibrate::calibrate_command(
         &config,
         &out,
-        &crate::calibrate::CalibrateOptions {
+        &mudpen_io::calibrate::CalibrateOptions {
             seed,
             threads,
             progress: !no_progress,

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-use crate::ensemble::EnsembleOptions;
+use mudpen_io::ensemble::EnsembleOptions;
 
 /// Runs `mudpen ensemble` and prints its report on `stdout`.
 pub fn ensemble(
@@ -15,7 +15,7 @@ pub fn ensemble(
     opts: &EnsembleOptions,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let report = crate::ensemble::ensemble_command(scenario, out, opts)?;
+    let report = mudpen_io::ensemble::ensemble_command(scenario, out, opts)?;
     writeln!(stdout, "{report}")?;
     Ok(ExitCode::SUCCESS)
 }

@@ -8,7 +8,7 @@ use anyhow::Result;
 
 /// Runs `mudpen merge` and prints its report on `stdout`.
 pub fn merge(inputs: Vec<PathBuf>, out: PathBuf, stdout: &mut impl Write) -> Result<ExitCode> {
-    let report = crate::ensemble::merge_command(&inputs, &out)?;
+    let report = mudpen_io::ensemble::merge_command(&inputs, &out)?;
     writeln!(stdout, "{report}")?;
     Ok(ExitCode::SUCCESS)
 }

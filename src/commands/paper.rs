@@ -16,13 +16,13 @@ pub fn paper(
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
     let bands = match (posterior, no_bands) {
-        (_, true) => crate::posterior::BandSource::Off,
-        (Some(file), false) => crate::posterior::BandSource::File(file),
-        (None, false) => crate::posterior::BandSource::Auto,
+        (_, true) => mudpen_io::posterior::BandSource::Off,
+        (Some(file), false) => mudpen_io::posterior::BandSource::File(file),
+        (None, false) => mudpen_io::posterior::BandSource::Auto,
     };
-    let report = crate::paper::paper_command_with_bands(
+    let report = mudpen_io::paper::paper_command_with_bands(
         &out,
-        &crate::paper::PaperOptions {
+        &mudpen_io::paper::PaperOptions {
             constants,
             progress: !no_progress,
         },

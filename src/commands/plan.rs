@@ -16,10 +16,10 @@ pub fn plan(
     no_plots: bool,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let p = crate::wreck::plan_command(
+    let p = mudpen_io::wreck::plan_command(
         &wreck,
         &out,
-        &crate::wreck::PlanOptions { plots: !no_plots },
+        &mudpen_io::wreck::PlanOptions { plots: !no_plots },
     )?;
     print_bore(
         stdout,
@@ -46,10 +46,10 @@ pub fn robust_plan(
     seed: u64,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let r = crate::robust::robust_plan_command(
+    let r = mudpen_io::ensemble::robust::robust_plan_command(
         &wreck,
         &ens,
-        &crate::robust::RobustSettings::new(n, seed),
+        &mudpen_io::ensemble::robust::RobustSettings::new(n, seed),
         &out,
         !no_plots,
     )?;

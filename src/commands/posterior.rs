@@ -15,10 +15,10 @@ pub fn posterior(
     no_progress: bool,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let report = crate::posterior::posterior_command(
+    let report = mudpen_io::posterior::posterior_command(
         &config,
         &out,
-        &crate::posterior::PosteriorOptions {
+        &mudpen_io::posterior::PosteriorOptions {
             seed,
             threads,
             progress: !no_progress,

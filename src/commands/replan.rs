@@ -19,13 +19,13 @@ pub fn replan(
     margins: mudpen_core::planner::PlanMargins,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let r = crate::replan::replan_command(
+    let r = mudpen_io::replan::replan_command(
         &wreck,
         &done,
         &survey,
         remainder.as_deref(),
         &out,
-        &crate::replan::ReplanOptions {
+        &mudpen_io::replan::ReplanOptions {
             plots: !no_plots,
             learning: (!no_learning).then(Default::default),
             margins,

@@ -14,8 +14,11 @@ pub fn run(
     quiet: bool,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let report =
-        crate::app::run_command(&scenario, &out, crate::app::RunOptions { plots: !no_plots })?;
+    let report = mudpen_io::app::run_command(
+        &scenario,
+        &out,
+        mudpen_io::app::RunOptions { plots: !no_plots },
+    )?;
     if !quiet {
         let s = &report.run.summary;
         writeln!(

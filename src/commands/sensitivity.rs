@@ -13,10 +13,10 @@ pub fn sensitivity(
     no_plots: bool,
     stdout: &mut impl Write,
 ) -> Result<ExitCode> {
-    let report = crate::sensitivity::sensitivity_command(
+    let report = mudpen_io::sensitivity::sensitivity_command(
         &scenario,
         &out,
-        &crate::sensitivity::SensitivityOptions {
+        &mudpen_io::sensitivity::SensitivityOptions {
             plots: !no_plots,
             ..Default::default()
         },

@@ -33,8 +33,8 @@ use nalgebra::{Rotation3, Unit, Vector3};
 use crate::error::{ParamError, StageError};
 use crate::params::{BitConstants, GuidingPlate};
 use crate::soil::{validate_layers, Layer, Seabed};
+use crate::stage::summary::Summary;
 use crate::stage::{OutputGrid, SolverOptions, StageSpec, ValidStageSpec};
-use crate::summary::Summary;
 
 /// Unit vector pointing down (TVD) in (N, E, TVD).
 pub const DOWN: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);

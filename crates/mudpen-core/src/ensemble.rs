@@ -2,7 +2,7 @@
 //!
 //! This module owns what an ensemble sample *is* and what its outcome is, and the statistics
 //! that summarise many of them. Sampling (random streams, distributions) and files live in the
-//! I/O layer (`mudpen::ensemble`); everything here takes data and returns data, and uses no
+//! I/O layer (`mudpen_io::ensemble`); everything here takes data and returns data, and uses no
 //! random numbers of its own:
 //!
 //! - [`Target`]: an uncertain input addressed by its scenario key path
@@ -31,9 +31,9 @@ use crate::bore::{
     BoreStation, Detail, StageRecord, SteerSpan, Surfacing,
 };
 use crate::error::{ParamError, StageError};
-use crate::key::{ParamKey, SoilProperty};
 use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
 use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
+use crate::params::key::{ParamKey, SoilProperty};
 use crate::params::BitConstants;
 use crate::planner::{PlanMargins, SearchOptions, SoFar, ValidWreckSpec, WreckSpec};
 use crate::soil::Layer;

@@ -103,7 +103,6 @@ pub mod dynamics;
 pub mod ensemble;
 pub mod error;
 pub mod forces;
-pub mod key;
 pub mod kinematics;
 pub mod learning;
 pub mod mwd;
@@ -115,7 +114,6 @@ pub mod seed;
 pub mod sensitivity;
 pub mod soil;
 pub mod stage;
-pub mod summary;
 pub mod survey;
 #[cfg(any(test, feature = "testing"))]
 pub use stage::testing;

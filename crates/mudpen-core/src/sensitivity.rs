@@ -77,13 +77,13 @@
 use rayon::prelude::*;
 
 use crate::error::{ParamError, StageError};
-use crate::key::ParamKey;
+use crate::params::key::ParamKey;
 use crate::params::BitKey;
 #[cfg(test)]
 use crate::params::NUMERIC_KEYS;
 use crate::soil::PassiveCoefficient;
+use crate::stage::summary::{Summary, SummaryBuilder};
 use crate::stage::{simulate_stage, EndReason, EventKind, StageEvent, StageObserver, StageSpec};
-use crate::summary::{Summary, SummaryBuilder};
 
 /// Default step h in ln p: 10⁻⁴, from the truncation/noise balance in the module doc.
 pub const DEFAULT_LOG_STEP: f64 = 1e-4;
@@ -190,7 +190,7 @@ impl Outcome {
 /// A soil property that can be perturbed: the one of [`crate::key`]. The friction angle is
 /// perturbed in rad (an elasticity is the same in degrees); a Rankine K_p follows φ and is
 /// skipped.
-pub use crate::key::SoilProperty;
+pub use crate::params::key::SoilProperty;
 
 /// What a [`Parameter`] changes in a [`StageSpec`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -5,8 +5,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use mudpen_core::stage::summary::SummaryBuilder;
 use mudpen_core::stage::{Engine, StageSimulator, StageStep};
-use mudpen_core::summary::SummaryBuilder;
 use mudpen_core::testing;
 
 thread_local! {

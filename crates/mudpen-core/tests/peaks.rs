@@ -5,11 +5,11 @@
 //! before an event and did not converge with rtol.
 
 use mudpen_core::soil::{Seabed, Soil};
+use mudpen_core::stage::summary::Summary;
 use mudpen_core::stage::{
     run_stage, stage_summary, Sample, SampleKind, SolverOptions, StageSimulator, StageSpec,
     StageStep,
 };
-use mudpen_core::summary::Summary;
 
 fn solver(rtol: f64, dt: Option<f64>) -> SolverOptions {
     SolverOptions {

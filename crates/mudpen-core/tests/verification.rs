@@ -3,8 +3,8 @@
 
 use mudpen_core::params::{BitConstants, PipeLaw, TorqueMode};
 use mudpen_core::soil::{PassiveCoefficient, Seabed, Soil};
+use mudpen_core::stage::summary::Summary;
 use mudpen_core::stage::{run_stage, SolverOptions, StageSpec};
-use mudpen_core::summary::Summary;
 
 fn tight(mut spec: StageSpec) -> StageSpec {
     spec.solver = SolverOptions {

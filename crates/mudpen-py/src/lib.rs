@@ -1,9 +1,9 @@
 //! # mudpen-py: the Python bindings of mudpen (the private extension `mudpen._mudpen`)
 //!
 //! A thin PyO3 layer over the root `mudpen` crate, so that Python gives the same numbers as the
-//! CLI: scenarios and wreck files are parsed by [`mudpen::scenario`] and [`mudpen::wreck`]
-//! (with the CLI's key-path errors), a stage runs through [`mudpen::core::stage::run_stage`] and
-//! is rendered by [`mudpen::output::StageFiles`] (the bytes of `mudpen run`), and `plan`,
+//! CLI: scenarios and wreck files are parsed by [`mudpen_io::config`] and [`mudpen_io::wreck`]
+//! (with the CLI's key-path errors), a stage runs through [`mudpen_core::stage::run_stage`] and
+//! is rendered by [`mudpen_io::output::StageFiles`] (the bytes of `mudpen run`), and `plan`,
 //! `bore`, `ensemble`, `merge`, `sensitivity` and `paper` call the CLI commands' own library
 //! functions, writing into an output directory that the Python side reads back. The Pythonic
 //! API (results with numpy arrays, pandas, Dask helpers) lives in `python/mudpen/__init__.py`;
@@ -24,9 +24,9 @@ use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
 
 use anyhow::Context;
-use mudpen::cancel::Cancel;
-use mudpen::scenario::{base_dir_of, parse_scenario_in, read_text, ScenarioError};
-use mudpen::wreck::{parse_wreck_in, ScheduleError};
+use mudpen_io::cancel::Cancel;
+use mudpen_io::config::{base_dir_of, parse_scenario_in, read_text, ScenarioError};
+use mudpen_io::wreck::{parse_wreck_in, ScheduleError};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -156,10 +156,10 @@ fn schedule_err(py: Python<'_>, e: &ScheduleError, message: String) -> PyErr {
 }
 
 /// Maps a command's error to Python: the first scenario or schedule error in the chain picks
-/// the exception class; the text is always the CLI's ([`mudpen::app::error_report`], what
+/// the exception class; the text is always the CLI's ([`mudpen_io::app::error_report`], what
 /// `mudpen` prints after `error: `).
 fn command_err(py: Python<'_>, err: &anyhow::Error) -> PyErr {
-    let message = mudpen::app::error_report(err);
+    let message = mudpen_io::app::error_report(err);
     for cause in err.chain() {
         if let Some(e) = cause.downcast_ref::<ScenarioError>() {
             return scenario_err(py, e, message);
@@ -269,7 +269,7 @@ impl Source {
 }
 
 /// An error and its sources (after `lead`, the file, if any), joined as the CLI prints them
-/// ([`mudpen::app::join_error_parts`]).
+/// ([`mudpen_io::app::join_error_parts`]).
 fn chain_text(lead: Option<String>, e: &(dyn std::error::Error + 'static)) -> String {
     let mut parts: Vec<String> = lead.into_iter().collect();
     parts.push(e.to_string());
@@ -278,7 +278,7 @@ fn chain_text(lead: Option<String>, e: &(dyn std::error::Error + 'static)) -> St
         parts.push(c.to_string());
         cause = c.source();
     }
-    mudpen::app::join_error_parts(parts)
+    mudpen_io::app::join_error_parts(parts)
 }
 
 fn with_file_context<T>(
@@ -303,7 +303,7 @@ fn with_file_context<T>(
 #[pyclass(module = "mudpen", frozen)]
 struct Scenario {
     source: Source,
-    inner: mudpen::scenario::Scenario,
+    inner: mudpen_io::config::Scenario,
 }
 
 impl Scenario {
@@ -469,7 +469,7 @@ fn files_to_py<'py>(py: Python<'py>, files: Files) -> PyResult<Bound<'py, PyList
 /// through text, and the CLI's files are rendered only when asked for.
 #[pyclass(module = "mudpen", frozen)]
 struct StageRun {
-    run: mudpen::core::stage::StageRun,
+    run: mudpen_core::stage::StageRun,
     guiding_angle_rad: f64,
     plate_length_m: f64,
 }
@@ -482,10 +482,10 @@ impl StageRun {
         let samples = &self.run.trajectory;
         let rows = samples
             .iter()
-            .map(mudpen::output::trajectory_row)
+            .map(mudpen_io::output::trajectory_row)
             .collect::<anyhow::Result<Vec<_>>>()
             .map_err(|e| command_err(py, &e))?;
-        let names = mudpen::output::TRAJECTORY_COLUMNS;
+        let names = mudpen_io::output::TRAJECTORY_COLUMNS;
         let out = PyList::empty(py);
         for (c, name) in names.iter().take(15).enumerate() {
             let bytes: Vec<u8> = rows
@@ -509,7 +509,7 @@ impl StageRun {
     /// ``summary.json``'s bytes, the CLI's.
     fn summary_json<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let bytes =
-            mudpen::output::json_bytes(&mudpen::output::SummaryJson::from(&self.run.summary))
+            mudpen_io::output::json_bytes(&mudpen_io::output::SummaryJson::from(&self.run.summary))
                 .map_err(|e| command_err(py, &e))?;
         Ok(PyBytes::new(py, &bytes))
     }
@@ -517,7 +517,7 @@ impl StageRun {
     /// ``events.csv``'s bytes, the CLI's.
     fn events_csv<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let bytes =
-            mudpen::output::events_csv(&self.run.events).map_err(|e| command_err(py, &e))?;
+            mudpen_io::output::events_csv(&self.run.events).map_err(|e| command_err(py, &e))?;
         Ok(PyBytes::new(py, &bytes))
     }
 
@@ -527,9 +527,9 @@ impl StageRun {
     fn files<'py>(&self, py: Python<'py>, plots: bool) -> PyResult<Bound<'py, PyList>> {
         let render = || -> anyhow::Result<Files> {
             use anyhow::Context;
-            let mut files = mudpen::output::StageFiles::render(&self.run)?;
+            let mut files = mudpen_io::output::StageFiles::render(&self.run)?;
             if plots {
-                let figs = mudpen::plots::stage_figures(
+                let figs = mudpen_io::figures::stage_figures(
                     &self.run,
                     self.guiding_angle_rad,
                     self.plate_length_m,
@@ -569,7 +569,7 @@ fn _run_stage(py: Python<'_>, scenario: &Bound<'_, Scenario>) -> PyResult<StageR
 #[pyfunction]
 fn _plan(py: Python<'_>, wreck: PathBuf, out: PathBuf, plots: bool) -> PyResult<bool> {
     let r = interruptible(py, move || {
-        mudpen::wreck::plan_command(&wreck, &out, &mudpen::wreck::PlanOptions { plots })
+        mudpen_io::wreck::plan_command(&wreck, &out, &mudpen_io::wreck::PlanOptions { plots })
             .map(|p| p.report.feasible)
     })?;
     r.map_err(|e| command_err(py, &e))
@@ -585,11 +585,11 @@ fn _bore(
     plots: bool,
 ) -> PyResult<bool> {
     let r = interruptible(py, move || {
-        mudpen::wreck::bore_command(
+        mudpen_io::wreck::bore_command(
             &wreck,
             &schedule,
             &out,
-            &mudpen::wreck::PlanOptions { plots },
+            &mudpen_io::wreck::PlanOptions { plots },
         )
         .map(|b| b.feasible)
     })?;
@@ -614,14 +614,14 @@ fn _ensemble(
 ) -> PyResult<String> {
     if let Some((k, n)) = shard {
         // the CLI's own check and message for --shard K/N
-        mudpen::ensemble::parse_shard(&format!("{k}/{n}"))
+        mudpen_io::ensemble::parse_shard(&format!("{k}/{n}"))
             .map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
     }
     cancellable_report(py, move |cancel| {
-        mudpen::ensemble::ensemble_command_cancellable(
+        mudpen_io::ensemble::ensemble_command_cancellable(
             &scenario,
             &out,
-            &mudpen::ensemble::EnsembleOptions {
+            &mudpen_io::ensemble::EnsembleOptions {
                 samples,
                 seed,
                 threads,
@@ -647,10 +647,10 @@ fn _posterior(
     threads: Option<usize>,
 ) -> PyResult<String> {
     cancellable_report(py, move |cancel| {
-        mudpen::posterior::posterior_command_cancellable(
+        mudpen_io::posterior::posterior_command_cancellable(
             &config,
             &out,
-            &mudpen::posterior::PosteriorOptions {
+            &mudpen_io::posterior::PosteriorOptions {
                 seed,
                 threads,
                 progress: false,
@@ -661,9 +661,9 @@ fn _posterior(
 }
 
 /// The fitted published numbers of a posterior config and the log-density of each at every
-/// draw ([`mudpen::posterior::pointwise_log_likelihood`]). `draws` is the row-major
+/// draw ([`mudpen_io::posterior::pointwise_log_likelihood`]). `draws` is the row-major
 /// little-endian float64 matrix of `n_draws` rows, one column per sampled coordinate (the
-/// config's [`coordinate_names`](mudpen::posterior::PosteriorConfig::coordinate_names)).
+/// config's [`coordinate_names`](mudpen_io::posterior::PosteriorConfig::coordinate_names)).
 /// Returns `(coordinate_names, [(study, case, quantity, unit, paper)], matrix bytes)`, the
 /// matrix row-major draws × numbers.
 #[pyfunction]
@@ -687,7 +687,7 @@ fn _posterior_log_likelihood<'py>(
     let cancel = Cancel::new();
     let worker = cancel.clone();
     let r = interruptible_with(py, &cancel, move || -> anyhow::Result<_> {
-        let loaded = mudpen::posterior::load_posterior(&config, None)
+        let loaded = mudpen_io::posterior::load_posterior(&config, None)
             .map_err(anyhow::Error::from)
             .with_context(|| config.display().to_string())?;
         let dim = loaded.config.dim();
@@ -703,7 +703,7 @@ fn _posterior_log_likelihood<'py>(
             .num_threads(threads.unwrap_or(0))
             .build()?;
         let (numbers, ll) = pool.install(|| {
-            mudpen::posterior::pointwise_log_likelihood(
+            mudpen_io::posterior::pointwise_log_likelihood(
                 &loaded.config,
                 &loaded.reference,
                 &rows,
@@ -733,7 +733,7 @@ fn _posterior_log_likelihood<'py>(
 #[pyfunction]
 fn _merge(py: Python<'_>, inputs: Vec<PathBuf>, out: PathBuf) -> PyResult<String> {
     let r = interruptible(py, move || {
-        mudpen::ensemble::merge_command(&inputs, &out).map(|r| r.to_string())
+        mudpen_io::ensemble::merge_command(&inputs, &out).map(|r| r.to_string())
     })?;
     r.map_err(|e| command_err(py, &e))
 }
@@ -742,10 +742,10 @@ fn _merge(py: Python<'_>, inputs: Vec<PathBuf>, out: PathBuf) -> PyResult<String
 #[pyfunction]
 fn _sensitivity(py: Python<'_>, scenario: PathBuf, out: PathBuf, plots: bool) -> PyResult<String> {
     let r = interruptible(py, move || {
-        mudpen::sensitivity::sensitivity_command(
+        mudpen_io::sensitivity::sensitivity_command(
             &scenario,
             &out,
-            &mudpen::sensitivity::SensitivityOptions {
+            &mudpen_io::sensitivity::SensitivityOptions {
                 plots,
                 ..Default::default()
             },
@@ -760,9 +760,9 @@ fn _sensitivity(py: Python<'_>, scenario: PathBuf, out: PathBuf, plots: bool) ->
 #[pyo3(signature = (out, constants=None))]
 fn _paper(py: Python<'_>, out: PathBuf, constants: Option<PathBuf>) -> PyResult<String> {
     let r = interruptible(py, move || {
-        mudpen::paper::paper_command(
+        mudpen_io::paper::paper_command(
             &out,
-            &mudpen::paper::PaperOptions {
+            &mudpen_io::paper::PaperOptions {
                 constants,
                 progress: false,
             },
@@ -844,7 +844,7 @@ fn _time_rust_run_stage(
             let t0 = std::time::Instant::now();
             let run = spec.run()?;
             if render {
-                std::hint::black_box(mudpen::output::StageFiles::render(&run)?);
+                std::hint::black_box(mudpen_io::output::StageFiles::render(&run)?);
             }
             std::hint::black_box(&run);
             times.push(t0.elapsed().as_secs_f64());

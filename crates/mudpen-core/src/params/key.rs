@@ -19,7 +19,7 @@
 //! a named soil, the wreck's geometry) is [`ParamKey::Other`], kept verbatim.
 //!
 //! ```
-//! use mudpen_core::key::{ParamKey, SoilProperty};
+//! use mudpen_core::params::key::{ParamKey, SoilProperty};
 //! let k: ParamKey = "seabed.layers[1].cohesion_pa".parse().unwrap();
 //! assert_eq!(k, ParamKey::Soil { epoch: 0, layer: 1, property: SoilProperty::Cohesion });
 //! assert_eq!(k.to_string(), "seabed.layers[1].soil.cohesion_pa");

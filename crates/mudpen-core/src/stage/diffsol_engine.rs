@@ -10,8 +10,8 @@ use diffsol::{
     Vector,
 };
 
+use super::dense::{Basis, Segment};
 use super::model::{Hybrid, NROOTS};
-use super::peaks::{Basis, Segment};
 use super::simulator::{drive, Machine};
 use super::spec::{StageObserver, StageOutcome, StageSpec, NSTATES};
 use super::stepper::{Stepper, StepperError, StopReason, System, MAX_STEP_GROWTH, MIN_STEP_SHRINK};

@@ -20,8 +20,9 @@
 //! - `tsit5`: the native fixed-size Tsitouras 5(4) stepper (the default engine), with the
 //!   reduced phase: while the translation is at rest, only θ and q are stepped;
 //! - `diffsol_engine`: diffsol's `tsit45` behind the same seam (the reference engine);
-//! - [`simulator`]: the mode machine, [`StageSimulator`] and [`simulate_stage`];
-//! - [`run`]: [`run_stage`] (trajectory and summary) and the fast path [`stage_summary`];
+//! - [`simulator`]: the mode machine and [`StageSimulator`];
+//! - [`run`]: [`simulate_stage`] (either engine), [`run_stage`] (trajectory and summary) and the
+//!   fast path [`stage_summary`];
 //! - [`summary`]: the docs/model.md §9 summary, built from the samples and events (its public
 //!   path is also `crate::summary`).
 //!
@@ -32,6 +33,7 @@
 //!
 //! [`DofMode::Stuck`]: crate::dynamics::DofMode::Stuck
 
+mod dense;
 mod diffsol_engine;
 mod model;
 mod peaks;
@@ -46,11 +48,11 @@ pub mod summary;
 pub mod testing;
 mod tsit5;
 
-pub use peaks::Peaks;
-pub use run::{run_stage, stage_summary, Recorder, StageRun};
-pub use simulator::{simulate_stage, RhsProbe, StageSimulator, StageStep};
+pub use run::{run_stage, simulate_stage, stage_summary, Recorder, StageRun};
+pub use simulator::{RhsProbe, StageSimulator, StageStep};
 pub(crate) use spec::OutputGrid;
 pub use spec::{
-    EndReason, Engine, EventKind, Sample, SampleKind, SolverOptions, SolverStats, StageEvent,
-    StageObserver, StageOutcome, StageSpec, State, ValidStageSpec, MAX_DEFLECTION_RAD, NSTATES,
+    EndReason, Engine, EventKind, Peaks, Sample, SampleKind, SolverOptions, SolverStats,
+    StageEvent, StageObserver, StageOutcome, StageSpec, State, ValidStageSpec, MAX_DEFLECTION_RAD,
+    NSTATES,
 };

@@ -13,16 +13,12 @@ use crate::forces::{
 use crate::params::{PlateReaction, RotationModel};
 use crate::soil::{Layer, SIGMA_REF_PA};
 
-use super::peaks::NQ;
-use super::spec::{EventKind, Sample, SampleKind, StageSpec, State, NSTATES};
+use super::spec::{
+    EventKind, Sample, SampleKind, StageSpec, State, MAX_DEFLECTION_RAD, NQ, NSTATES,
+};
 
 /// Number of root functions.
 pub(crate) const NROOTS: usize = 6;
-
-/// The largest deflection |θ| the model describes, rad: a right angle. Beyond it the bit
-/// points along the seabed or back up, and neither the channel constraint nor the passive
-/// stress at the bit's depth describes its motion (see [`super::EndReason::DeflectionLimit`]).
-pub const MAX_DEFLECTION_RAD: f64 = std::f64::consts::FRAC_PI_2;
 
 /// The hybrid part of the state: modes, soil epoch and current layer.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

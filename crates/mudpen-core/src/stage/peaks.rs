@@ -13,28 +13,11 @@
 //! variable that borrows the model, which argmin's executor would need boxed per search.
 #![allow(clippy::needless_range_loop)]
 
+use super::dense::{Basis, Segment};
 use super::model::{Hybrid, Model};
-use super::spec::{Sample, NSTATES};
+use super::spec::{Peaks, Sample, NQ, NSTATES};
 
 const N: usize = NSTATES;
-/// Tracked quantities: |ξ̇|, |ζ̇|, |q|, P1..P5, |M|.
-pub(crate) const NQ: usize = 9;
-
-/// The maxima of one stage, of absolute values, found on the dense output.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Peaks {
-    /// max |ξ̇|, m/s.
-    pub v_xi_m_s: f64,
-    /// max |ζ̇|, m/s.
-    pub v_zeta_m_s: f64,
-    /// max |q|, rad/s.
-    pub q_rad_s: f64,
-    /// max P1..P5, N.
-    pub p_n: [f64; 5],
-    /// max |M|, N·m.
-    pub pipe_torque_n_m: f64,
-}
-
 /// The tracked quantities of a sample.
 #[inline]
 pub(crate) fn quantities(s: &Sample) -> [f64; NQ] {
@@ -50,66 +33,6 @@ pub(crate) fn quantities(s: &Sample) -> [f64; NQ] {
         f.p5_n.abs(),
         s.pipe_torque_n_m.abs(),
     ]
-}
-
-/// How a [`Segment`]'s data evaluate.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum Basis {
-    /// `data` are the step's h·k_i; the weights are the Tsitouras dense-output polynomials.
-    Tsit5,
-    /// `data[0..4]` are y(θ) − y0 at θ = 1/4, 1/2, 3/4, 1: the same quartic, by Lagrange.
-    Nodes,
-}
-
-/// The dense output of one accepted step, with the hybrid state it was integrated in.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Segment {
-    pub(crate) t0: f64,
-    pub(crate) t1: f64,
-    pub(crate) y0: [f64; N],
-    pub(crate) data: [[f64; N]; 7],
-    pub(crate) basis: Basis,
-    pub(crate) hybrid: Hybrid,
-}
-
-impl Segment {
-    /// [`Self::at`] on the components `need` names (the others are not valid): what a
-    /// search for one quantity's maximum reads.
-    pub(crate) fn at_some(&self, t: f64, need: &[bool; N]) -> [f64; N] {
-        match self.basis {
-            Basis::Tsit5 => {
-                let dt = self.t1 - self.t0;
-                let theta = if dt == 0.0 { 1.0 } else { (t - self.t0) / dt };
-                super::tsit5::dense_at_some(&self.y0, &self.data, theta, need)
-            }
-            Basis::Nodes => self.at(t),
-        }
-    }
-
-    /// The state at `t` in [t0, t1].
-    pub(crate) fn at(&self, t: f64) -> [f64; N] {
-        let dt = self.t1 - self.t0;
-        let theta = if dt == 0.0 { 1.0 } else { (t - self.t0) / dt };
-        match self.basis {
-            Basis::Tsit5 => super::tsit5::dense_at(&self.y0, &self.data, theta),
-            Basis::Nodes => {
-                let nodes = [0.0, 0.25, 0.5, 0.75, 1.0];
-                let mut out = self.y0;
-                for k in 1..5 {
-                    let mut l = 1.0;
-                    for (m, &tm) in nodes.iter().enumerate() {
-                        if m != k {
-                            l *= (theta - tm) / (nodes[k] - tm);
-                        }
-                    }
-                    for (o, d) in out.iter_mut().zip(&self.data[k - 1]) {
-                        *o += l * d;
-                    }
-                }
-                out
-            }
-        }
-    }
 }
 
 /// One point of the chain of step ends.

@@ -4,10 +4,11 @@
 use super::summary::{Summary, SummaryBuilder};
 use crate::error::StageError;
 
-use super::simulator::simulate_unchecked;
+use super::simulator::{drive, Machine};
 use super::spec::{
-    Sample, SampleKind, StageEvent, StageObserver, StageOutcome, StageSpec, ValidStageSpec,
+    Engine, Sample, SampleKind, StageEvent, StageObserver, StageOutcome, StageSpec, ValidStageSpec,
 };
+use super::tsit5::Tsit5;
 
 /// A recorded stage: trajectory rows, events and the docs/model.md §9 summary.
 #[derive(Debug, Clone)]
@@ -107,5 +108,34 @@ impl ValidStageSpec {
     /// [`super::simulate_stage`] without the check.
     pub fn simulate<O: StageObserver>(&self, observer: &mut O) -> Result<StageOutcome, StageError> {
         simulate_unchecked(self.spec(), observer)
+    }
+}
+
+/// Simulates one steering stage, reporting samples and events to `observer`, on the engine
+/// `spec.solver.engine` names.
+///
+/// Validates `spec` first; nothing is integrated if it is rejected. A spec validated once
+/// ([`ValidStageSpec`]) runs through [`ValidStageSpec::simulate`] without the check.
+pub fn simulate_stage<O: StageObserver>(
+    spec: &StageSpec,
+    observer: &mut O,
+) -> Result<StageOutcome, StageError> {
+    spec.validate()?;
+    simulate_unchecked(spec, observer)
+}
+
+/// [`simulate_stage`] of a spec the caller has validated.
+pub(crate) fn simulate_unchecked<O: StageObserver>(
+    spec: &StageSpec,
+    observer: &mut O,
+) -> Result<StageOutcome, StageError> {
+    match spec.solver.engine {
+        Engine::Native => {
+            let sys = Machine::system(spec);
+            let mut machine = Machine::blank(spec);
+            let mut stepper = Tsit5::new(&spec.solver);
+            drive(&mut machine, &sys, &mut stepper, observer)
+        }
+        Engine::Diffsol => super::diffsol_engine::simulate(spec, observer),
     }
 }

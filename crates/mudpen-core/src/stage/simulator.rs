@@ -14,8 +14,8 @@ use crate::soil::layer_index;
 use super::model::{Hybrid, Model};
 use super::peaks::{quantities, PeakFinder};
 use super::spec::{
-    EndReason, Engine, EventKind, Sample, SampleKind, SolverStats, StageEvent, StageObserver,
-    StageOutcome, StageSpec, State, ValidStageSpec, NSTATES,
+    EndReason, EventKind, Sample, SampleKind, SolverStats, StageEvent, StageObserver, StageOutcome,
+    StageSpec, State, ValidStageSpec, NSTATES,
 };
 use super::stepper::{Stepper, StepperError, StopReason, System};
 use super::tsit5::Tsit5;
@@ -693,35 +693,6 @@ impl<'a> StageSimulator<'a> {
     /// The next sample, event or the outcome.
     pub fn step(&mut self) -> Result<StageStep, StageError> {
         self.machine.step(&self.sys, &mut self.stepper)
-    }
-}
-
-/// Simulates one steering stage, reporting samples and events to `observer`, on the engine
-/// `spec.solver.engine` names.
-///
-/// Validates `spec` first; nothing is integrated if it is rejected. A spec validated once
-/// ([`ValidStageSpec`]) runs through [`ValidStageSpec::simulate`] without the check.
-pub fn simulate_stage<O: StageObserver>(
-    spec: &StageSpec,
-    observer: &mut O,
-) -> Result<StageOutcome, StageError> {
-    spec.validate()?;
-    simulate_unchecked(spec, observer)
-}
-
-/// [`simulate_stage`] of a spec the caller has validated.
-pub(crate) fn simulate_unchecked<O: StageObserver>(
-    spec: &StageSpec,
-    observer: &mut O,
-) -> Result<StageOutcome, StageError> {
-    match spec.solver.engine {
-        Engine::Native => {
-            let sys = Machine::system(spec);
-            let mut machine = Machine::blank(spec);
-            let mut stepper = Tsit5::new(&spec.solver);
-            drive(&mut machine, &sys, &mut stepper, observer)
-        }
-        Engine::Diffsol => super::diffsol_engine::simulate(spec, observer),
     }
 }
 

@@ -7,7 +7,10 @@ use crate::forces::SoilForces;
 use crate::params::{BitConstants, GuidingPlate};
 use crate::soil::Seabed;
 
-pub use super::model::MAX_DEFLECTION_RAD;
+/// The largest deflection |θ| the model describes, rad: a right angle. Beyond it the bit
+/// points along the seabed or back up, and neither the channel constraint nor the passive
+/// stress at the bit's depth describes its motion (see [`super::EndReason::DeflectionLimit`]).
+pub const MAX_DEFLECTION_RAD: f64 = std::f64::consts::FRAC_PI_2;
 
 /// Number of state variables.
 pub const NSTATES: usize = 6;
@@ -559,5 +562,23 @@ pub struct StageOutcome {
     /// Solver statistics.
     pub stats: SolverStats,
     /// The maxima of docs/model.md §9, found on the dense output.
-    pub peaks: super::peaks::Peaks,
+    pub peaks: Peaks,
+}
+
+/// Tracked quantities: |ξ̇|, |ζ̇|, |q|, P1..P5, |M|.
+pub(crate) const NQ: usize = 9;
+
+/// The maxima of one stage, of absolute values, found on the dense output.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Peaks {
+    /// max |ξ̇|, m/s.
+    pub v_xi_m_s: f64,
+    /// max |ζ̇|, m/s.
+    pub v_zeta_m_s: f64,
+    /// max |q|, rad/s.
+    pub q_rad_s: f64,
+    /// max P1..P5, N.
+    pub p_n: [f64; 5],
+    /// max |M|, N·m.
+    pub pipe_torque_n_m: f64,
 }

@@ -11,8 +11,8 @@
 
 use std::cell::Cell;
 
+use super::dense::Segment;
 use super::model::{Hybrid, Model, NROOTS};
-use super::peaks::Segment;
 use super::spec::NSTATES;
 
 /// Largest step-size growth per accepted step: 10, Hairer's DOPRI5 and scipy's RK45 bound.

@@ -21,15 +21,13 @@
 //! with indices.
 #![allow(clippy::needless_range_loop)]
 
+use super::dense::{dense_at, Basis, Segment, BETA, S};
 use super::model::{Hybrid, NROOTS};
-use super::peaks::{Basis, Segment};
 use super::spec::{SolverOptions, NSTATES};
 use super::stepper::{Stepper, StepperError, StopReason, System, MAX_STEP_GROWTH, MIN_STEP_SHRINK};
 use crate::dynamics::DofMode;
 
 const N: usize = NSTATES;
-/// Stages.
-const S: usize = 7;
 /// The order diffsol's tableau declares (the controller uses order + 1).
 const ORDER: usize = 4;
 /// diffsol's default limit of rejections of one step.
@@ -91,41 +89,9 @@ const A: [[f64; S]; S] = {
     a
 };
 
-/// Dense output: stage i's weight is Σ_k BETA[i][k] θ^(k+1).
-const BETA: [[f64; 4]; S] = [
-    [1.0, -2.76370619727483, 2.91325546182191, -1.05308849772902],
-    [0.0, 0.1317, -0.2234, 0.1017],
-    [0.0, 3.93029623689475, -5.9410338721315, 2.49062728565125],
-    [0.0, -12.4110771669337, 30.3381886302823, -16.5481028892449],
-    [0.0, 37.509313416511, -88.1789048947664, 47.3795219628193],
-    [0.0, -27.8965262891973, 65.0918946747937, -34.8706578614966],
-    [0.0, 1.5, -4.0, 2.5],
-];
-
 /// The first state component that evolves in the reduced phase: θ (the translation's ξ, ζ, S
 /// and Ṡ are at rest).
 pub(crate) const ROTATION: usize = 4;
-
-/// y + Σ_{j<m} w_j k_j in diffsol's order: (k_0 w_0 + y) + k_1 w_1 + …
-#[inline(always)]
-fn combine(y: &[f64; N], k: &[[f64; N]; S], w: &[f64], m: usize) -> [f64; N] {
-    combine_from::<0>(y, k, w, m)
-}
-
-/// [`combine`] on components `LO..`; the others are y's (their k are zero in the reduced
-/// phase, so this is what the full sum gives, up to the sign of a zero).
-#[inline(always)]
-fn combine_from<const LO: usize>(y: &[f64; N], k: &[[f64; N]; S], w: &[f64], m: usize) -> [f64; N] {
-    let mut out = *y;
-    for i in LO..N {
-        let mut acc = k[0][i] * w[0] + y[i];
-        for j in 1..m {
-            acc += k[j][i] * w[j];
-        }
-        out[i] = acc;
-    }
-    out
-}
 
 /// [`combine_from`] with `M` terms known at compile time (a stage of the step).
 #[inline(always)]
@@ -203,35 +169,6 @@ fn root_finding(g0: &[f64; NROOTS], g1: &[f64; NROOTS]) -> (bool, f64, i32) {
         }
     }
     (found, frac, idx)
-}
-
-/// The dense output of a step from `y0` with increments `diff` (h·k_i), at θ in [0, 1].
-#[inline]
-pub(crate) fn dense_at(y0: &[f64; N], diff: &[[f64; N]; S], theta: f64) -> [f64; N] {
-    combine(y0, diff, &Tsit5::weights(theta), S)
-}
-
-/// [`dense_at`] on the components `need` names; the others are y0's. (Each component is
-/// its own sum, so a computed one is bit for bit [`dense_at`]'s.)
-#[inline]
-pub(crate) fn dense_at_some(
-    y0: &[f64; N],
-    diff: &[[f64; N]; S],
-    theta: f64,
-    need: &[bool; N],
-) -> [f64; N] {
-    let w = Tsit5::weights(theta);
-    let mut out = *y0;
-    for i in 0..N {
-        if need[i] {
-            let mut acc = diff[0][i] * w[0] + y0[i];
-            for j in 1..S {
-                acc += diff[j][i] * w[j];
-            }
-            out[i] = acc;
-        }
-    }
-    out
 }
 
 /// The native Tsitouras 5(4) stepper.
@@ -406,22 +343,6 @@ impl Tsit5 {
             self.h *= factor;
         }
         Ok(false)
-    }
-
-    /// The dense-output weights at θ.
-    #[inline]
-    fn weights(theta: f64) -> [f64; S] {
-        let mut w = [0.0; S];
-        for (wi, row) in w.iter_mut().zip(&BETA) {
-            let mut theta_pow = theta;
-            let mut acc = 0.0;
-            for r in row {
-                acc += *r * theta_pow;
-                theta_pow *= theta;
-            }
-            *wi = acc;
-        }
-        w
     }
 
     /// The dense output on the last step, without the bounds check.

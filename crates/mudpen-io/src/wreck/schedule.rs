@@ -1,0 +1,271 @@
+//! Schedule CSV files (`schedule.csv`): writing a bore's stages and parsing them back by column name.
+
+use super::*;
+
+/// Why a schedule CSV was rejected. Errors in a row name the row (1-based, header excluded),
+/// its line in the file and the column.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScheduleError {
+    /// The text is not well-formed CSV (e.g. a row with a different number of fields).
+    #[error("line {line}: {message}")]
+    Malformed {
+        /// 1-based line of the fault.
+        line: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// The header names a column the schedule does not have.
+    #[error("header: unknown column `{column}` (expected columns: {})", SCHEDULE_COLUMNS.join(", "))]
+    UnknownColumn {
+        /// The unknown column.
+        column: String,
+    },
+    /// The header lacks a required column, or names one twice.
+    #[error("header: {message}")]
+    Header {
+        /// What is wrong.
+        message: String,
+    },
+    /// A field with a bad value.
+    #[error("row {row} (line {line}), column {column} = \"{value}\": expected {expected}")]
+    Field {
+        /// 1-based data row (stage `row - 1`).
+        row: usize,
+        /// 1-based line in the file.
+        line: u64,
+        /// The column.
+        column: &'static str,
+        /// The field as written.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+}
+
+impl ScheduleError {
+    /// The 1-based data row of a field error.
+    pub fn row(&self) -> Option<usize> {
+        match self {
+            Self::Field { row, .. } => Some(*row),
+            _ => None,
+        }
+    }
+
+    /// The column of a field error (or the unknown column).
+    pub fn column(&self) -> Option<&str> {
+        match self {
+            Self::Field { column, .. } => Some(column),
+            Self::UnknownColumn { column } => Some(column),
+            _ => None,
+        }
+    }
+}
+
+/// Renders `schedule.csv`: one row per stage with [`SCHEDULE_COLUMNS`], from the stage records
+/// of a run, stages numbered from 1 by their record's index (`index + 1`: a re-plan's run
+/// carries the job's indices).
+///
+/// The commands are written at the programme's precision, exactly: lengths with 3 decimals
+/// (mm), propulsion with none (N), toolface with 1 (0.1°); a stage off that precision is
+/// refused (every schedule mudpen simulates is quantised, [`BoreStage::quantised`]), so
+/// [`parse_schedule`] gives the schedule back bit for bit. A drill cut at the seabed is written
+/// as commanded ([`mudpen_core::planner::commanded`]: the next millimetre past the cut, which
+/// is cut at the same point). The results, `md_start_m` and `md_end_m` (3 decimals) and
+/// `deflection_deg` (1 decimal), are rounded for reading. Fields that do not apply to a
+/// stage's kind are empty.
+pub fn schedule_csv(records: &[StageRecord]) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(SCHEDULE_COLUMNS)?;
+    for r in records {
+        let stage = mudpen_core::planner::commanded(r);
+        let number = r.index + 1;
+        if stage.quantised() != stage {
+            anyhow::bail!(
+                "stage {number}: {stage:?} is finer than the programme's precision (1 mm, 1 N, \
+                 0.1°): refusing to write a rounded command that would simulate differently"
+            );
+        }
+        let (kind, tf, f, len) = match stage {
+            BoreStage::Steer {
+                toolface_rad,
+                propulsion_n,
+            } => (
+                "steer",
+                deg1(toolface_rad.to_degrees()),
+                newton(propulsion_n),
+                String::new(),
+            ),
+            BoreStage::Drill { length_m } => ("drill", String::new(), String::new(), mm(length_m)),
+        };
+        let nums = [r.md_start_m, r.md_end_m, r.deflection_rad.to_degrees()];
+        finite_or_bail(&nums, "schedule row", number)?;
+        w.write_record([
+            number.to_string(),
+            kind.to_owned(),
+            tf,
+            f,
+            len,
+            mm(r.md_start_m),
+            mm(r.md_end_m),
+            deg1(r.deflection_rad.to_degrees()),
+        ])?;
+    }
+    w.into_inner().context("flushing schedule CSV")
+}
+
+/// Parses a schedule CSV (the format of [`schedule_csv`]).
+///
+/// The columns `kind` (`steer` or `drill`), `toolface_deg`, `propulsion_n` and
+/// `drill_length_m` are required; `stage`, `md_start_m`, `md_end_m` and `deflection_deg` may be
+/// left out. A steer row needs `toolface_deg` and `propulsion_n` and an empty
+/// `drill_length_m`; a drill row the reverse. `stage`, where given, numbers the stages from 1
+/// (or, for the rest of a job, from the next stage's number) and counts the rows one by one.
+/// Every stage is read at the programme's precision ([`BoreStage::quantised`]: lengths to
+/// the millimetre, propulsion to the newton, toolface to 0.1°): a finer value is rounded, so
+/// what is simulated is what `schedule.csv` writes back.
+/// The MD and deflection columns are results of a simulation, not inputs: where given they
+/// must be numbers, and are otherwise ignored. Fields are trimmed; lines starting with `#` are
+/// comments. Column order is free.
+///
+/// ```
+/// use mudpen_io::wreck::{parse_schedule, ScheduleError};
+/// let s = parse_schedule("kind,toolface_deg,propulsion_n,drill_length_m\nsteer,180,3000,\ndrill,,,4.5\n").unwrap();
+/// assert_eq!(s.len(), 2);
+/// let e = parse_schedule("kind,toolface_deg,propulsion_n,drill_length_m\ndrill,,,-1\n").unwrap_err();
+/// assert_eq!((e.row(), e.column()), (Some(1), Some("drill_length_m")));
+/// ```
+pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let malformed = |e: csv::Error| ScheduleError::Malformed {
+        line: e.position().map_or(1, |p| p.line()),
+        message: match e.kind() {
+            csv::ErrorKind::UnequalLengths {
+                expected_len, len, ..
+            } => format!("{len} field(s), but the header has {expected_len}"),
+            _ => e.to_string(),
+        },
+    };
+    let header = rdr.headers().map_err(malformed)?.clone();
+    let mut col: [Option<usize>; 8] = [None; 8];
+    for (i, name) in header.iter().enumerate() {
+        let Some(k) = SCHEDULE_COLUMNS.iter().position(|c| *c == name) else {
+            return Err(ScheduleError::UnknownColumn {
+                column: name.to_owned(),
+            });
+        };
+        if col[k].is_some() {
+            return Err(ScheduleError::Header {
+                message: format!("column `{name}` appears twice"),
+            });
+        }
+        col[k] = Some(i);
+    }
+    for k in 1..=4 {
+        if col[k].is_none() {
+            return Err(ScheduleError::Header {
+                message: format!(
+                    "missing column `{}` (required: kind, toolface_deg, propulsion_n, drill_length_m)",
+                    SCHEDULE_COLUMNS[k]
+                ),
+            });
+        }
+    }
+    let mut out = Vec::new();
+    // the first row's stage number, less its row index
+    let mut first: Option<usize> = None;
+    for (i, rec) in rdr.records().enumerate() {
+        let rec = rec.map_err(malformed)?;
+        let row = i + 1;
+        let line = rec.position().map_or(row as u64 + 1, |p| p.line());
+        let field = |k: usize| col[k].and_then(|c| rec.get(c)).unwrap_or("");
+        let bad = |k: usize, expected: String| ScheduleError::Field {
+            row,
+            line,
+            column: SCHEDULE_COLUMNS[k],
+            value: field(k).to_owned(),
+            expected,
+        };
+        let number = |k: usize| -> Result<Option<f64>, ScheduleError> {
+            let s = field(k);
+            if s.is_empty() {
+                return Ok(None);
+            }
+            match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(Some(v)),
+                _ => Err(bad(k, "a finite number".into())),
+            }
+        };
+        if col[0].is_some() && !field(0).is_empty() {
+            let n = field(0).parse::<usize>().ok().filter(|n| *n >= 1);
+            let expected = match (n, first) {
+                (Some(n), None) => {
+                    first = Some(n - i);
+                    None
+                }
+                (Some(n), Some(f)) if n == f + i => None,
+                (_, Some(f)) => Some(format!("{}: rows count the stages one by one", f + i)),
+                (None, None) => Some("a stage number >= 1".to_owned()),
+            };
+            if let Some(e) = expected {
+                return Err(bad(0, e));
+            }
+        }
+        for k in 5..=7 {
+            number(k)?;
+        }
+        let stage = match field(1) {
+            "steer" => {
+                let tf = number(2)?
+                    .ok_or_else(|| bad(2, "a toolface in degrees for a steer stage".into()))?;
+                let f = number(3)?
+                    .ok_or_else(|| bad(3, "a propulsion in N for a steer stage".into()))?;
+                if f < 0.0 {
+                    return Err(bad(3, "a propulsion >= 0 N".into()));
+                }
+                if !field(4).is_empty() {
+                    return Err(bad(
+                        4,
+                        "an empty field: a steer stage has no drill length".into(),
+                    ));
+                }
+                BoreStage::Steer {
+                    toolface_rad: tf.to_radians(),
+                    propulsion_n: f,
+                }
+                .quantised()
+            }
+            "drill" => {
+                let len =
+                    number(4)?.ok_or_else(|| bad(4, "a length in m for a drill stage".into()))?;
+                if len < 0.0 {
+                    return Err(bad(4, "a length >= 0 m".into()));
+                }
+                for k in [2, 3] {
+                    if !field(k).is_empty() {
+                        return Err(bad(
+                            k,
+                            "an empty field: a drill stage has no toolface or propulsion".into(),
+                        ));
+                    }
+                }
+                BoreStage::Drill { length_m: len }.quantised()
+            }
+            _ => return Err(bad(1, "\"steer\" or \"drill\"".into())),
+        };
+        out.push(stage);
+    }
+    Ok(out)
+}
+
+/// Reads and parses a schedule file; errors name the file, the row and the column.
+pub fn load_schedule(path: &Path) -> Result<Vec<BoreStage>> {
+    let text = crate::config::read_utf8(path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    parse_schedule(&text).with_context(|| path.display().to_string())
+}
+
+// ---------------------------------------------------------------------------------------------
