@@ -245,7 +245,10 @@ fn replaying_a_plan_reproduces_its_path() {
         let j = read_json(&out.join("bore.json"));
         assert_eq!(j["command"], "bore");
         assert_eq!(j["feasible"], p.json["feasible"], "{ex}: {}", j["reason"]);
-        assert_eq!(report.feasible, p.json["feasible"].as_bool().unwrap());
+        assert_eq!(
+            report.report.feasible,
+            p.json["feasible"].as_bool().unwrap()
+        );
         for k in [
             "stages",
             "bore_length_m",
@@ -631,14 +634,15 @@ fn replaying_an_infeasible_schedule_reports_the_violations() {
     .unwrap();
     let out = dir.path().join("out");
     let r = bore_command(Path::new(BOX), &sched, &out, &PlanOptions { plots: true }).unwrap();
-    assert!(!r.feasible);
+    assert!(!r.report.feasible);
     assert!(
-        r.reason
+        r.report
+            .reason
             .contains("propulsion 5000 N outside [1500, 3500] N"),
         "{}",
-        r.reason
+        r.report.reason
     );
-    assert!(r.reason.contains("exit miss"), "{}", r.reason);
+    assert!(r.report.reason.contains("exit miss"), "{}", r.report.reason);
     let j = read_json(&out.join("bore.json"));
     assert_eq!(j["feasible"], false);
     assert!(out.join("plots/profile.svg").is_file());
@@ -812,7 +816,9 @@ fn generated_family_full() {
 fn issue_28_an_unreachable_exit_says_what_was_tried() {
     let (dir, path) = edited(|t| t.replace("north_m = 60.0", "north_m = 600.0"));
     let out = dir.path().join("plan");
-    let p = plan_command(&path, &out, &PlanOptions { plots: false }).unwrap();
+    let p = plan_command(&path, &out, &PlanOptions { plots: false })
+        .unwrap()
+        .plan;
     let reason = &p.report.reason;
     assert!(!p.report.feasible, "{reason}");
     assert!(!reason.contains("no attempt was simulated"), "{reason}");

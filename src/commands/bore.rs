@@ -21,7 +21,8 @@ pub fn bore(
         &schedule,
         &out,
         &mudpen_io::wreck::PlanOptions { plots: !no_plots },
-    )?;
+    )?
+    .report;
     print_bore(
         stdout,
         b.feasible,

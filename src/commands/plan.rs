@@ -20,7 +20,8 @@ pub fn plan(
         &wreck,
         &out,
         &mudpen_io::wreck::PlanOptions { plots: !no_plots },
-    )?;
+    )?
+    .plan;
     print_bore(
         stdout,
         p.report.feasible,

@@ -1,11 +1,13 @@
 //! # mudpen-py: the Python bindings of mudpen (the private extension `mudpen._mudpen`)
 //!
-//! A thin PyO3 layer over the root `mudpen` crate, so that Python gives the same numbers as the
+//! A thin PyO3 layer over the library crates `mudpen-io` and `mudpen-core`, so that Python gives the same numbers as the
 //! CLI: scenarios and wreck files are parsed by [`mudpen_io::config`] and [`mudpen_io::wreck`]
 //! (with the CLI's key-path errors), a stage runs through [`mudpen_core::stage::run_stage`] and
-//! is rendered by [`mudpen_io::output::StageFiles`] (the bytes of `mudpen run`), and `plan`,
-//! `bore`, `ensemble`, `merge`, `sensitivity` and `paper` call the CLI commands' own library
-//! functions, writing into an output directory that the Python side reads back. The Pythonic
+//! is rendered by [`mudpen_io::output::StageFiles`] (the bytes of `mudpen run`), `plan` and
+//! `bore` return the library's values (`bore.rs`: the record, the tables as numpy buffers, the
+//! CLI's files only on demand), and `ensemble`, `merge`, `sensitivity` and `paper` call the
+//! CLI commands' own library functions, writing into an output directory that the Python side
+//! reads back. The Pythonic
 //! API (results with numpy arrays, pandas, Dask helpers) lives in `python/mudpen/__init__.py`;
 //! this module only moves bytes, text and errors across.
 //!
@@ -32,6 +34,7 @@ use pyo3::exceptions::{PyException, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 
+mod bore;
 mod toml_py;
 use toml_py::{dict_to_toml_text, relocatable_text, table_to_py};
 
@@ -565,37 +568,6 @@ fn _run_stage(py: Python<'_>, scenario: &Bound<'_, Scenario>) -> PyResult<StageR
     })
 }
 
-/// ``mudpen plan WRECK --out OUT``; returns (feasible, the CLI's printed report).
-#[pyfunction]
-fn _plan(py: Python<'_>, wreck: PathBuf, out: PathBuf, plots: bool) -> PyResult<bool> {
-    let r = interruptible(py, move || {
-        mudpen_io::wreck::plan_command(&wreck, &out, &mudpen_io::wreck::PlanOptions { plots })
-            .map(|p| p.report.feasible)
-    })?;
-    r.map_err(|e| command_err(py, &e))
-}
-
-/// ``mudpen bore WRECK --schedule SCHEDULE --out OUT``; returns feasible.
-#[pyfunction]
-fn _bore(
-    py: Python<'_>,
-    wreck: PathBuf,
-    schedule: PathBuf,
-    out: PathBuf,
-    plots: bool,
-) -> PyResult<bool> {
-    let r = interruptible(py, move || {
-        mudpen_io::wreck::bore_command(
-            &wreck,
-            &schedule,
-            &out,
-            &mudpen_io::wreck::PlanOptions { plots },
-        )
-        .map(|b| b.feasible)
-    })?;
-    r.map_err(|e| command_err(py, &e))
-}
-
 /// ``mudpen ensemble SCENARIO --samples N --seed S [--threads T] [--shard K/N] [--resume]
 /// [--force] --out OUT``; returns the CLI's printed report.
 #[pyfunction]
@@ -861,9 +833,10 @@ fn _mudpen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<Wreck>()?;
     m.add_class::<StageRun>()?;
+    m.add_class::<bore::Bore>()?;
+    m.add_function(wrap_pyfunction!(bore::_plan_wreck, m)?)?;
+    m.add_function(wrap_pyfunction!(bore::_bore_wreck, m)?)?;
     m.add_function(wrap_pyfunction!(_run_stage, m)?)?;
-    m.add_function(wrap_pyfunction!(_plan, m)?)?;
-    m.add_function(wrap_pyfunction!(_bore, m)?)?;
     m.add_function(wrap_pyfunction!(_ensemble, m)?)?;
     m.add_function(wrap_pyfunction!(_merge, m)?)?;
     m.add_function(wrap_pyfunction!(_posterior, m)?)?;

@@ -82,3 +82,32 @@ def test_schedule_errors_name_row_and_column(cli, tmp_path: Path) -> None:
     assert isinstance(info.value, ValueError)
     assert str(info.value) == message
     assert info.value.row == row and info.value.column == "propulsion_n"
+
+
+@pytest.mark.parametrize("name", WRECK_EXAMPLES)
+def test_plan_values_are_the_files_columns(name: str, tmp_path: Path, monkeypatch) -> None:
+    """The arrays come from the library's values, not from parsing files: they equal the CLI's
+    CSV columns (exactly, but for the schedule's results, which the file rounds), and a plan
+    without ``out`` writes nothing."""
+    monkeypatch.chdir(tmp_path)
+    p = mudpen.plan(mudpen.Wreck.from_toml(Path(__file__).parents[3] / f"examples/{name}.toml"))
+    assert list(tmp_path.iterdir()) == []
+    files = p.files
+    for table, csv in [("path", "path.csv"), ("hull", "hull.csv")]:
+        want = mudpen.read_columns(files[csv])
+        got = getattr(p, table)
+        assert list(got) == list(want)
+        for k in want:
+            assert np.array_equal(got[k], want[k], equal_nan=got[k].dtype.kind == "f"), (table, k)
+    sv = mudpen.read_columns(files["survey.csv"])
+    for k, s in [("dls_deg_30m", "dls"), ("toolface_deg", "toolface"), ("kink_deg", "kink")]:
+        assert np.array_equal(p.survey[s], sv[k], equal_nan=True), k
+    sc = mudpen.read_columns(files["schedule.csv"])
+    assert list(p.schedule) == list(sc)
+    for k in ["stage", "kind", "toolface_deg", "propulsion_n", "drill_length_m"]:
+        assert np.array_equal(p.schedule[k], sc[k], equal_nan=sc[k].dtype.kind == "f"), k
+    for k, tol in [("md_start_m", 5e-4), ("md_end_m", 5e-4), ("deflection_deg", 0.05)]:
+        assert np.all(np.abs(p.schedule[k] - sc[k]) <= tol + 1e-12), k
+    import json
+
+    assert p.report == json.loads(files["plan.json"])

@@ -36,32 +36,71 @@ pub(crate) fn finite_or_bail(nums: &[f64], what: &str, index: usize) -> Result<(
     Ok(())
 }
 
-/// Renders `path.csv`: one row per station with [`PATH_COLUMNS`]; inc/azi are those of the
-/// station's path tangent, `stage` the stage's number from 1 (0 for the entry), `kind` is `entry`, `drill`, `steer` or `kink` (the tangent jump at
-/// a steer stage's start or end, at the MD of the row before).
+/// One row of `path.csv`: a station of the bore.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathRow {
+    /// Measured depth, m.
+    pub md_m: f64,
+    /// North, m.
+    pub north_m: f64,
+    /// East, m.
+    pub east_m: f64,
+    /// TVD, m.
+    pub tvd_m: f64,
+    /// Inclination of the path tangent, °.
+    pub inc_deg: f64,
+    /// Azimuth of the path tangent, °.
+    pub azi_deg: f64,
+    /// The stage's number from 1 (0 for the entry).
+    pub stage: usize,
+    /// `entry`, `drill`, `steer` or `kink` (the tangent jump at a steer stage's start or end,
+    /// at the MD of the row before).
+    pub kind: &'static str,
+}
+
+/// The rows of `path.csv`, one per station; inc/azi are those of the station's path tangent.
+pub fn path_rows(stations: &[BoreStation]) -> Vec<PathRow> {
+    stations
+        .iter()
+        .map(|s| {
+            let (inc, azi) = survey::inc_azi(&s.tangent);
+            let p = s.position_m;
+            PathRow {
+                md_m: s.md_m,
+                north_m: p.x,
+                east_m: p.y,
+                tvd_m: p.z,
+                inc_deg: inc.to_degrees(),
+                azi_deg: azi.to_degrees(),
+                // stages from 1; the entry belongs to none (0)
+                stage: if s.kind == StationKind::Entry {
+                    0
+                } else {
+                    s.stage + 1
+                },
+                kind: station_kind(s.kind),
+            }
+        })
+        .collect()
+}
+
+/// Renders `path.csv`: the [`path_rows`] with [`PATH_COLUMNS`].
 pub fn path_csv(stations: &[BoreStation]) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(PATH_COLUMNS)?;
-    for (i, s) in stations.iter().enumerate() {
-        let (inc, azi) = survey::inc_azi(&s.tangent);
-        let p = s.position_m;
-        let nums = [s.md_m, p.x, p.y, p.z, inc.to_degrees(), azi.to_degrees()];
+    for (i, r) in path_rows(stations).iter().enumerate() {
+        let nums = [r.md_m, r.north_m, r.east_m, r.tvd_m, r.inc_deg, r.azi_deg];
         finite_or_bail(&nums, "station", i)?;
         let mut rec: Vec<String> = nums.iter().map(|v| num(*v)).collect();
-        // stages from 1; the entry belongs to none (0)
-        let stage = if s.kind == StationKind::Entry {
-            0
-        } else {
-            s.stage + 1
-        };
-        rec.push(stage.to_string());
-        rec.push(station_kind(s.kind).to_owned());
+        rec.push(r.stage.to_string());
+        rec.push(r.kind.to_owned());
         w.write_record(&rec)?;
     }
     w.into_inner().context("flushing path CSV")
 }
 
-pub(crate) fn station_kind(k: StationKind) -> &'static str {
+/// The name of a station's kind in `path.csv`.
+pub fn station_kind(k: StationKind) -> &'static str {
     match k {
         StationKind::Entry => "entry",
         StationKind::Drill => "drill",
@@ -86,43 +125,79 @@ pub fn survey_stations(stations: &[BoreStation]) -> Vec<Station> {
         .collect()
 }
 
-/// Renders `survey.csv`: one row per station with [`SURVEY_COLUMNS`]. `dls_deg_30m` and
-/// `toolface_deg` are those of the course ending at the station ([`survey::dls_deg_per_30m`],
-/// [`survey::toolface_rad`]); a zero course length (the first station, and the tangent jumps
-/// at steer-stage starts and ends) has DLS 0, an empty toolface and its tangent jump in
-/// `kink_deg` (0 elsewhere). A straight course has an empty toolface.
-pub fn survey_csv(stations: &[BoreStation]) -> Result<Vec<u8>> {
+/// One row of `survey.csv`: a station in survey terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurveyRow {
+    /// Measured depth, m.
+    pub md_m: f64,
+    /// Inclination, °.
+    pub inc_deg: f64,
+    /// Azimuth, °.
+    pub azi_deg: f64,
+    /// Dogleg severity of the course ending here, °/30 m.
+    pub dls_deg_30m: f64,
+    /// Toolface of that course, °; `None` for a straight or zero-length course.
+    pub toolface_deg: Option<f64>,
+    /// The tangent jump at a zero-length course, ° (0 elsewhere).
+    pub kink_deg: f64,
+}
+
+/// The rows of `survey.csv`, one per station. `dls_deg_30m` and `toolface_deg` are those of the
+/// course ending at the station ([`survey::dls_deg_per_30m`], [`survey::toolface_rad`]); a
+/// zero course length (the first station, and the tangent jumps at steer-stage starts and
+/// ends) has DLS 0, no toolface and its tangent jump in `kink_deg` (0 elsewhere). A straight
+/// course has no toolface.
+pub fn survey_rows(stations: &[BoreStation]) -> Vec<SurveyRow> {
     let survey = survey_stations(stations);
+    survey
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let (dls, tf, kink) = match i.checked_sub(1).map(|j| &survey[j]) {
+                None => (0.0, None, 0.0),
+                Some(prev) if s.md_m == prev.md_m => {
+                    (0.0, None, survey::dogleg_rad(prev, s).to_degrees())
+                }
+                Some(prev) => (
+                    survey::dls_deg_per_30m(prev, s),
+                    survey::toolface_rad(prev, s).map(f64::to_degrees),
+                    0.0,
+                ),
+            };
+            SurveyRow {
+                md_m: s.md_m,
+                inc_deg: s.inc_rad.to_degrees(),
+                azi_deg: s.azi_rad.to_degrees(),
+                dls_deg_30m: dls,
+                toolface_deg: tf,
+                kink_deg: kink,
+            }
+        })
+        .collect()
+}
+
+/// Renders `survey.csv`: the [`survey_rows`] with [`SURVEY_COLUMNS`]; no toolface is an empty
+/// field.
+pub fn survey_csv(stations: &[BoreStation]) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(SURVEY_COLUMNS)?;
-    for (i, s) in survey.iter().enumerate() {
-        let (dls, tf, kink) = match i.checked_sub(1).map(|j| &survey[j]) {
-            None => (0.0, None, 0.0),
-            Some(prev) if s.md_m == prev.md_m => {
-                (0.0, None, survey::dogleg_rad(prev, s).to_degrees())
-            }
-            Some(prev) => (
-                survey::dls_deg_per_30m(prev, s),
-                survey::toolface_rad(prev, s).map(f64::to_degrees),
-                0.0,
-            ),
-        };
+    for (i, r) in survey_rows(stations).iter().enumerate() {
         let nums = [
-            s.md_m,
-            s.inc_rad.to_degrees(),
-            s.azi_rad.to_degrees(),
-            dls,
-            tf.unwrap_or(0.0),
-            kink,
+            r.md_m,
+            r.inc_deg,
+            r.azi_deg,
+            r.dls_deg_30m,
+            r.toolface_deg.unwrap_or(0.0),
+            r.kink_deg,
         ];
         finite_or_bail(&nums, "station", i)?;
         w.write_record([
-            num(nums[0]),
-            num(nums[1]),
-            num(nums[2]),
-            num(dls),
-            tf.map(num).unwrap_or_default(),
-            num(kink),
+            num(r.md_m),
+            num(r.inc_deg),
+            num(r.azi_deg),
+            num(r.dls_deg_30m),
+            r.toolface_deg.map(num).unwrap_or_default(),
+            num(r.kink_deg),
         ])?;
     }
     w.into_inner().context("flushing survey CSV")

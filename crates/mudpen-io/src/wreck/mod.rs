@@ -195,48 +195,138 @@ pub struct PlanOptions {
     pub plots: bool,
 }
 
-/// `mudpen plan WRECK.toml --out DIR`: plans a schedule and writes `plan.json`,
-/// `schedule.csv`, `path.csv`, `survey.csv`, `hull.csv` and the plots under `out`.
+/// A planned wreck: everything `mudpen plan` computes, before anything is written.
+///
+/// ```
+/// use mudpen_io::wreck::{parse_wreck, plan_wreck};
+///
+/// let wreck = parse_wreck(
+///     r#"
+///     [plate]
+///     guiding_angle_deg = 30.0
+///     [seabed]
+///     soil = "paper-a"
+///     [hull]
+///     kind = "box"
+///     centre_north_m = 12.0
+///     beam_m = 6.0
+///     keel_tvd_m = 1.5
+///     bilge_radius_m = 1.0
+///     [entry]
+///     inclination_deg = 70.0
+///     [exit]
+///     kind = "pit"
+///     north_m = 24.0
+///     tvd_m = 1.0
+///     tolerance_m = 1.0
+///     [constraints]
+///     clearance_m = 0.5
+///     min_bend_radius_m = 10.0
+///     max_stages = 12
+///     propulsion_min_n = 1500.0
+///     propulsion_max_n = 3500.0
+///     "#,
+/// )
+/// .unwrap();
+/// let planned = plan_wreck(&wreck).unwrap();
+/// // the verdict and the margins are values: nothing is written
+/// let r = &planned.result;
+/// assert_eq!(r.feasible, planned.plan.report.feasible);
+/// if r.feasible {
+///     assert!(r.clearance_margin_m.unwrap() >= 0.0);
+///     assert!(r.exit_margin_m >= 0.0);
+/// }
+/// assert_eq!(r.stages, planned.plan.report.schedule.len());
+/// ```
+#[derive(Debug, Clone)]
+pub struct WreckPlan {
+    /// The planner's answer: the best schedule found, its dense run and assessment, the bounds.
+    pub plan: Plan,
+    /// What `plan.json` holds: the verdict, the margins and the certificate.
+    pub result: ResultJson,
+}
+
+/// Plans `w` ([`ValidWreckSpec::plan`]) and measures the answer. Pure: no I/O. An infeasible
+/// plan is a value, not an error: its result says why, with margins.
+pub fn plan_wreck(w: &WreckScenario) -> Result<WreckPlan, StageError> {
+    let t0 = Instant::now();
+    let plan = w.spec.plan()?;
+    let elapsed = t0.elapsed().as_secs_f64();
+    let mut result = ResultJson::from_report("plan", w.title.clone(), &w.spec, &plan.report);
+    result.candidates = Some(plan.candidates);
+    result.bounds = Some(BoundsJson::from_plan(&w.spec, &plan));
+    result.planning_time_s = Some(elapsed);
+    Ok(WreckPlan { plan, result })
+}
+
+impl WreckPlan {
+    /// The files of `mudpen plan`: `plan.json`, `schedule.csv`, `path.csv`, `survey.csv`,
+    /// `hull.csv` and, with `plots`, the side profile and the plan view.
+    pub fn files(&self, w: &WreckScenario, plots: bool) -> Result<WreckFiles> {
+        WreckFiles::render(
+            "plan.json",
+            &self.result,
+            w,
+            &self.plan.report.run,
+            None,
+            plots,
+        )
+    }
+}
+
+/// A replayed schedule: everything `mudpen bore` computes, before anything is written.
+#[derive(Debug, Clone)]
+pub struct WreckBore {
+    /// The schedule's dense run and its assessment.
+    pub report: BoreReport,
+    /// What `bore.json` holds: the verdict and the margins.
+    pub result: ResultJson,
+}
+
+/// Replays `schedule` for `w` ([`replay`]) and measures it. Pure: no I/O.
+pub fn bore_wreck(w: &WreckScenario, schedule: &[BoreStage]) -> Result<WreckBore, StageError> {
+    let report = replay(&w.spec, schedule)?;
+    let result = ResultJson::from_report("bore", w.title.clone(), &w.spec, &report);
+    Ok(WreckBore { report, result })
+}
+
+impl WreckBore {
+    /// The files of `mudpen bore`: `bore.json` and the rest as [`WreckPlan::files`].
+    pub fn files(&self, w: &WreckScenario, plots: bool) -> Result<WreckFiles> {
+        WreckFiles::render("bore.json", &self.result, w, &self.report.run, None, plots)
+    }
+}
+
+/// `mudpen plan WRECK.toml --out DIR`: plans a schedule ([`plan_wreck`]) and writes its files
+/// ([`WreckPlan::files`]) under `out`.
 ///
 /// An infeasible plan is not an error: its files are written (the best schedule found) and
 /// `plan.json` says why, with margins. The planner searches on stage-end positions and judges
 /// its choice on the dense run's stations ([`BoreReport::assess`]).
-pub fn plan_command(wreck_toml: &Path, out: &Path, opts: &PlanOptions) -> Result<Plan> {
+pub fn plan_command(wreck_toml: &Path, out: &Path, opts: &PlanOptions) -> Result<WreckPlan> {
     let w = crate::app::load_as(wreck_toml, crate::app::InputKind::Wreck, load_wreck)?;
-    let t0 = Instant::now();
-    let p = w
-        .spec
-        .plan()
-        .with_context(|| format!("planning {}", wreck_toml.display()))?;
-    let elapsed = t0.elapsed().as_secs_f64();
-    let mut json = ResultJson::from_report("plan", w.title.clone(), &w.spec, &p.report);
-    json.candidates = Some(p.candidates);
-    json.bounds = Some(BoundsJson::from_plan(&w.spec, &p));
-    json.planning_time_s = Some(elapsed);
-    let files = WreckFiles::render("plan.json", &json, &w, &p.report.run, None, opts.plots)?;
-    files.write(out)?;
+    let p = plan_wreck(&w).with_context(|| format!("planning {}", wreck_toml.display()))?;
+    p.files(&w, opts.plots)?.write(out)?;
     Ok(p)
 }
 
 /// `mudpen bore WRECK.toml --schedule schedule.csv --out DIR`: replays a schedule through the
-/// simulator and writes `bore.json` (the measures of `plan.json`, with `feasible` evaluated
-/// against the constraints), `schedule.csv` (with the replay's MDs and deflections),
-/// `path.csv`, `survey.csv`, `hull.csv` and the plots under `out`. Both inputs are validated
-/// before anything is simulated or written.
+/// simulator ([`bore_wreck`]) and writes `bore.json` (the measures of `plan.json`, with
+/// `feasible` evaluated against the constraints), `schedule.csv` (with the replay's MDs and
+/// deflections), `path.csv`, `survey.csv`, `hull.csv` and the plots under `out`. Both inputs
+/// are validated before anything is simulated or written.
 pub fn bore_command(
     wreck_toml: &Path,
     schedule_csv: &Path,
     out: &Path,
     opts: &PlanOptions,
-) -> Result<BoreReport> {
+) -> Result<WreckBore> {
     let w = crate::app::load_as(wreck_toml, crate::app::InputKind::Wreck, load_wreck)?;
     let schedule = load_schedule(schedule_csv)?;
-    let report = replay(&w.spec, &schedule)
+    let b = bore_wreck(&w, &schedule)
         .with_context(|| format!("simulating {}", schedule_csv.display()))?;
-    let json = ResultJson::from_report("bore", w.title.clone(), &w.spec, &report);
-    let files = WreckFiles::render("bore.json", &json, &w, &report.run, None, opts.plots)?;
-    files.write(out)?;
-    Ok(report)
+    b.files(&w, opts.plots)?.write(out)?;
+    Ok(b)
 }
 
 #[cfg(test)]

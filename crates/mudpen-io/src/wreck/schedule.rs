@@ -114,6 +114,62 @@ pub fn schedule_csv(records: &[StageRecord]) -> Result<Vec<u8>> {
     w.into_inner().context("flushing schedule CSV")
 }
 
+/// One row of `schedule.csv`: a stage's command and what it drilled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduleRow {
+    /// The stage's number from 1 (its record's index + 1).
+    pub stage: usize,
+    /// `steer` or `drill`.
+    pub kind: &'static str,
+    /// A steer's toolface, ° (at the programme's 0.1°).
+    pub toolface_deg: Option<f64>,
+    /// A steer's propulsion, N (at the programme's 1 N).
+    pub propulsion_n: Option<f64>,
+    /// A drill's commanded length, m (at the programme's 1 mm; a drill cut at the seabed as
+    /// commanded, [`mudpen_core::planner::commanded`]).
+    pub drill_length_m: Option<f64>,
+    /// MD at the stage's start, m (as simulated, not rounded).
+    pub md_start_m: f64,
+    /// MD at its end, m.
+    pub md_end_m: f64,
+    /// Its deflection, °.
+    pub deflection_deg: f64,
+}
+
+/// The rows of `schedule.csv`, one per stage record: the commands at the programme's
+/// precision (what [`parse_schedule`] reads back from the file), the results as simulated.
+pub fn schedule_rows(records: &[StageRecord]) -> Vec<ScheduleRow> {
+    let at = |v: f64, per_unit: f64| (v * per_unit).round() / per_unit;
+    records
+        .iter()
+        .map(|r| {
+            let (kind, toolface_deg, propulsion_n, drill_length_m) =
+                match mudpen_core::planner::commanded(r) {
+                    BoreStage::Steer {
+                        toolface_rad,
+                        propulsion_n,
+                    } => (
+                        "steer",
+                        Some(at(toolface_rad.to_degrees(), 10.0)),
+                        Some(propulsion_n.round()),
+                        None,
+                    ),
+                    BoreStage::Drill { length_m } => ("drill", None, None, Some(at(length_m, 1e3))),
+                };
+            ScheduleRow {
+                stage: r.index + 1,
+                kind,
+                toolface_deg,
+                propulsion_n,
+                drill_length_m,
+                md_start_m: r.md_start_m,
+                md_end_m: r.md_end_m,
+                deflection_deg: r.deflection_rad.to_degrees(),
+            }
+        })
+        .collect()
+}
+
 /// Parses a schedule CSV (the format of [`schedule_csv`]).
 ///
 /// The columns `kind` (`steer` or `drill`), `toolface_deg`, `propulsion_n` and

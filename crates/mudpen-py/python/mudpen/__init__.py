@@ -271,34 +271,39 @@ def run_stage(scenario: Union[Scenario, PathLike], *, plots: bool = False) -> St
 
 
 class BoreResult(_Files):
-    """A planned (:func:`plan`) or replayed (:func:`bore`) crossing under a hull.
+    """A planned (:func:`plan`) or replayed (:func:`bore`) crossing under a hull, built from the
+    library's values (no file is written or read).
 
     Attributes:
         feasible: whether every constraint holds (the CLI exits 1 otherwise).
-        report: ``plan.json`` / ``bore.json`` as a dict (``reason`` with margins,
-            ``bore_length_m``, ``clearance_min_m``, ``exit_error_m``, ``max_dls_deg_30m``...).
-        schedule: ``schedule.csv`` as arrays: ``index``, ``kind`` (``steer``/``drill``),
-            ``toolface_deg``, ``propulsion_n``, ``drill_length_m``, ``md_start_m``,
-            ``md_end_m``, ``deflection_deg`` (NaN where a field does not apply to the kind).
-        path: ``path.csv`` as arrays (``md_m``, ``north_m``, ``east_m``, ``tvd_m``,
+        report: the record ``plan.json`` / ``bore.json`` holds, as a dict (``reason`` with
+            margins, ``bore_length_m``, ``clearance_min_m``, ``clearance_margin_m``,
+            ``exit_margin_m``, ``binding_constraint``, ``max_dls_deg_30m``...).
+        schedule: the stages as arrays: ``stage``, ``kind`` (``steer``/``drill``),
+            ``toolface_deg``, ``propulsion_n``, ``drill_length_m`` (at the programme's
+            precision, NaN where a field does not apply to the kind), ``md_start_m``,
+            ``md_end_m``, ``deflection_deg`` (as simulated).
+        path: the stations as arrays (``md_m``, ``north_m``, ``east_m``, ``tvd_m``,
             ``inc_deg``, ``azi_deg``, ``stage``, ``kind``).
         survey: the stations in welleng's survey conventions: ``md``, ``inc``, ``azi``
             (degrees), ``north``, ``east``, ``tvd`` (metres, TVD positive down), plus ``dls``
-            (deg/30 m), ``toolface`` (deg, NaN where undefined) and ``kink`` (deg) from
-            ``survey.csv``. ``welleng.survey.Survey(md=r.survey["md"], inc=r.survey["inc"],
+            (deg/30 m), ``toolface`` (deg, NaN where undefined) and ``kink`` (deg).
+            ``welleng.survey.Survey(md=r.survey["md"], inc=r.survey["inc"],
             azi=r.survey["azi"])`` takes them as they are.
-        hull: ``hull.csv`` as arrays (``north_m``, ``bottom_tvd_m``).
-        files: every output file, byte for byte the CLI's.
+        hull: the hull profile as arrays (``north_m``, ``bottom_tvd_m``).
+        files: every output file of the CLI, byte for byte; rendered on first use.
     """
 
-    def __init__(self, files: Files, json_name: str):
-        self.files = files
-        self.report: Dict[str, Any] = json.loads(files[json_name])
+    def __init__(self, value: Any, plots: bool = False):
+        self._value = value
+        self._plots = plots
+        self._files: Optional[Files] = None
+        self.report: Dict[str, Any] = value.report()
         self.feasible: bool = bool(self.report["feasible"])
-        self.schedule: Dict[str, np.ndarray] = read_columns(files["schedule.csv"])
-        self.path: Dict[str, np.ndarray] = read_columns(files["path.csv"])
-        self.hull: Dict[str, np.ndarray] = read_columns(files["hull.csv"])
-        sv = read_columns(files["survey.csv"])
+        self.schedule: Dict[str, np.ndarray] = _columns(value.columns("schedule"))
+        self.path: Dict[str, np.ndarray] = _columns(value.columns("path"))
+        self.hull: Dict[str, np.ndarray] = _columns(value.columns("hull"))
+        sv = _columns(value.columns("survey"))
         p = self.path
         self.survey: Dict[str, np.ndarray] = {
             "md": p["md_m"],
@@ -308,9 +313,16 @@ class BoreResult(_Files):
             "east": p["east_m"],
             "tvd": p["tvd_m"],
             "dls": sv["dls_deg_30m"],
-            "toolface": np.asarray(sv["toolface_deg"], dtype=np.float64),
+            "toolface": sv["toolface_deg"],
             "kink": sv["kink_deg"],
         }
+
+    @property
+    def files(self) -> Files:  # type: ignore[override]
+        """Every output file, byte for byte the CLI's; rendered on first use."""
+        if self._files is None:
+            self._files = dict(self._value.files(self._plots))
+        return self._files
 
     def to_pandas(self, table: str = "survey") -> Any:
         """``survey`` (default), ``path``, ``schedule`` or ``hull`` as a DataFrame."""
@@ -326,16 +338,21 @@ class BoreResult(_Files):
         return f"<BoreResult {r['command']}: {word}, {r['stages']} stages, bore length {r['bore_length_m']:.2f} m>"
 
 
+def _as_wreck(wreck: Union[Wreck, PathLike]) -> Wreck:
+    return wreck if isinstance(wreck, Wreck) else Wreck.from_toml(wreck)
+
+
 def plan(wreck: Union[Wreck, PathLike], *, out: Optional[PathLike] = None, plots: bool = False) -> BoreResult:
-    """Plans a stage-by-stage schedule under a hull, exactly as ``mudpen plan``.
+    """Plans a stage-by-stage schedule under a hull, as ``mudpen plan`` does, and returns the
+    plan as values: no file is written unless ``out`` is given.
 
     An infeasible plan is a result (``result.feasible`` is False and ``report["reason"]`` says
-    why, with margins), not an exception. With ``out`` the CLI's files are also left there.
+    why, with margins), not an exception. With ``out`` the CLI's files are also written there.
     """
-    with tempfile.TemporaryDirectory(prefix="mudpen-") as tmp, _OutDir(out) as od:
-        path = _materialize(wreck, Path(tmp), "wreck.toml")
-        _mudpen._plan(path, od, plots)
-        return BoreResult(_read_dir(od), "plan.json")
+    value = _mudpen._plan_wreck(_as_wreck(wreck))
+    if out is not None:
+        value.write(os.fspath(out), plots)
+    return BoreResult(value, plots)
 
 
 def _schedule_csv(schedule: Any) -> bytes:
@@ -367,22 +384,21 @@ def bore(
     out: Optional[PathLike] = None,
     plots: bool = False,
 ) -> BoreResult:
-    """Replays a schedule through the simulator, exactly as ``mudpen bore``.
+    """Replays a schedule through the simulator, as ``mudpen bore`` does, and returns the bore
+    as values: no file is written unless ``out`` is given.
 
-    ``schedule`` is a :class:`BoreResult` (its ``schedule.csv``), a dict of columns like
+    ``schedule`` is a :class:`BoreResult` (its schedule), a dict of columns like
     ``BoreResult.schedule`` (NaN for a field that does not apply), CSV bytes, or the path of a
     schedule CSV. Replaying a plan's schedule reproduces its path. A rejected schedule raises
     :class:`ScheduleInputError` with ``row`` and ``column``.
     """
-    with tempfile.TemporaryDirectory(prefix="mudpen-") as tmp, _OutDir(out) as od:
-        w = _materialize(wreck, Path(tmp), "wreck.toml")
-        if isinstance(schedule, (str, os.PathLike)):
-            sched = Path(schedule)
-        else:
-            sched = Path(tmp) / "schedule.csv"
-            sched.write_bytes(_schedule_csv(schedule))
-        _mudpen._bore(w, sched, od, plots)
-        return BoreResult(_read_dir(od), "bore.json")
+    w = _as_wreck(wreck)
+    name = os.fspath(schedule) if isinstance(schedule, (str, os.PathLike)) else "schedule"
+    text = _schedule_csv(schedule).decode("utf-8")
+    value = _mudpen._bore_wreck(w, text, name)
+    if out is not None:
+        value.write(os.fspath(out), plots)
+    return BoreResult(value, plots)
 
 
 # ------------------------------------------------------------------------------------------
