@@ -34,5 +34,6 @@ pub mod replan;
 pub mod robust;
 pub mod scenario;
 pub mod sensitivity;
+pub mod site_view;
 pub mod studies;
 pub mod wreck;

@@ -1,0 +1,91 @@
+//! The self-contained viewer page: the template `viewer.html` with the style sheet, the
+//! scene and the view constants as JSON blocks, and the script `viewer.js`, all inline.
+
+use serde_json::json;
+
+use super::geometry::VIEW;
+use super::scene::Scene;
+
+/// The page skeleton, with the slots `{{title}}`, `{{scene_json}}`, `{{view_json}}` and
+/// `{{viewer_js}}`.
+const TEMPLATE: &str = include_str!("viewer.html");
+
+/// The viewer (WebGL 1, no library).
+pub(crate) const VIEWER_JS: &str = include_str!("viewer.js");
+
+/// `text` safe as HTML text or an attribute value.
+pub(crate) fn escape_html(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// JSON text safe inside a `<script>` element: `<`, `>` and `&` (which JSON allows only in
+/// strings) as `\u` escapes, so no `</script>` or `<!--` can end or bend the element.
+pub(crate) fn escape_script_json(json: &str) -> String {
+    json.replace('<', "\\u003c")
+        .replace('>', "\\u003e")
+        .replace('&', "\\u0026")
+}
+
+/// `template` with every `{{name}}` of `slots` replaced, in one pass: the values are not
+/// scanned for slots. An unknown slot is left as written.
+fn fill(template: &str, slots: &[(&str, &str)]) -> String {
+    let mut out =
+        String::with_capacity(template.len() + slots.iter().map(|s| s.1.len()).sum::<usize>());
+    let mut rest = template;
+    while let Some(at) = rest.find("{{") {
+        out.push_str(&rest[..at]);
+        let after = &rest[at + 2..];
+        let slot = after.find("}}").and_then(|end| {
+            let value = slots.iter().find(|(n, _)| *n == &after[..end])?.1;
+            Some((value, end))
+        });
+        match slot {
+            Some((value, end)) => {
+                out.push_str(value);
+                rest = &after[end + 2..];
+            }
+            None => {
+                out.push_str("{{");
+                rest = after;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The page of `scene`.
+pub(crate) fn page(scene: &Scene) -> String {
+    let (origin, size) = scene.centre_and_size();
+    let view = json!({
+        "origin": origin,
+        "size": size,
+        "tube_radius_fraction": VIEW.tube_radius_fraction,
+        "tube_sides": VIEW.tube_sides,
+        "sphere_radius_fraction": VIEW.sphere_radius_fraction,
+        "sphere_rings": VIEW.sphere_rings,
+        "sphere_segments": VIEW.sphere_segments,
+        "crease_angle_deg": VIEW.crease_angle_deg,
+    });
+    let scene_json = serde_json::to_string(scene).expect("a scene always serialises");
+    fill(
+        TEMPLATE,
+        &[
+            ("title", &escape_html(&scene.title)),
+            ("scene_json", &escape_script_json(&scene_json)),
+            ("view_json", &escape_script_json(&view.to_string())),
+            ("viewer_js", VIEWER_JS),
+        ],
+    )
+}
