@@ -11,7 +11,7 @@ use super::scene::SitePoint;
 /// and written into the page.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ViewConstants {
-    /// The tube's radius as a fraction of the scene's diagonal: 1/250 reads as a thick line at
+    /// The tube's radius as a fraction of the scene's diagonal: 1/200 reads as a thick line at
     /// any zoom without hiding the clearance to the hull.
     pub tube_radius_fraction: f64,
     /// The tube's sides: 8 looks round under Lambert shading.
@@ -30,7 +30,7 @@ pub(crate) struct ViewConstants {
 
 /// The constants in force.
 pub(crate) const VIEW: ViewConstants = ViewConstants {
-    tube_radius_fraction: 1.0 / 250.0,
+    tube_radius_fraction: 1.0 / 200.0,
     tube_sides: 8,
     sphere_radius_fraction: 1.0 / 100.0,
     sphere_rings: 8,

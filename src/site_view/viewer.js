@@ -205,7 +205,7 @@ var FRAGMENT_SHADER = [
   "void main() {",
   "  float d = abs(dot(normalize(vNor), uLight));",
   "  vec4 c = vCol * uCol;",
-  "  float shade = mix(0.3 + 0.7 * d, 1.0, uFlat);",
+  "  float shade = mix(0.45 + 0.55 * d, 1.0, uFlat);",
   "  gl_FragColor = vec4(c.rgb * shade, c.a);",
   "}"].join("\n");
 
@@ -298,7 +298,7 @@ function buildItems(gl, scene, view, box) {
 // ---- the camera ----
 
 function homeCamera(box) {
-  return { yaw: -0.6, pitch: 0.45, dist: 1.3 * box.size, target: [0, 0, 0], size: box.size };
+  return { yaw: -0.5, pitch: -0.2, dist: 1.0 * box.size, target: [0, 0, 0], size: box.size };
 }
 
 function eyeOf(cam) {
@@ -497,7 +497,7 @@ function start() {
   var scene = JSON.parse(document.getElementById("scene-data").textContent);
   var view = JSON.parse(document.getElementById("view-data").textContent);
   var canvas = document.getElementById("view");
-  var gl = canvas.getContext("webgl", { antialias: true, preserveDrawingBuffer: true });
+  var gl = canvas.getContext("webgl", { alpha: false, antialias: true, preserveDrawingBuffer: true });
   if (!gl) throw new Error("this browser has no WebGL");
   gl.enable(gl.DEPTH_TEST);
   var box = { origin: view.origin, size: view.size }, prog = program(gl);
