@@ -3,6 +3,7 @@
 // blocks, draws meshes with Lambert shading, the bore as a coloured tube, markers as spheres
 // with labels, a legend and an N/E/Down triad. When the first frame is drawn, body's
 // data-status is "ok:<triangles drawn>"; on any error it is "error:<message>", shown too.
+// body's data-frames counts the frames drawn.
 "use strict";
 
 var FOV = 45 * Math.PI / 180;
@@ -378,6 +379,8 @@ function draw(app) {
   var tris = drawScene(app, m);
   placeMarkerLabels(app, m);
   placeTriadLabels(app, drawTriad(app, m, Math.round(110 * dpr)), 110);
+  app.frames += 1;
+  document.body.setAttribute("data-frames", app.frames);
   return tris;
 }
 
@@ -503,7 +506,7 @@ function start() {
   var box = { origin: view.origin, size: view.size }, prog = program(gl);
   gl.useProgram(prog.p);
   gl.uniform3fv(prog.loc.uLight, LIGHT);
-  var app = { gl: gl, prog: prog, cam: homeCamera(box), pending: false, axes: axisGeometry(gl) };
+  var app = { gl: gl, prog: prog, cam: homeCamera(box), pending: false, frames: 0, axes: axisGeometry(gl) };
   app.items = buildItems(gl, scene, view, box);
   buildOverlay(app, scene, box);
   var tris = draw(app);

@@ -156,6 +156,42 @@ fn picture_stats(px: &[[u8; 3]], width: usize) -> (f64, Vec<usize>) {
     (drawn as f64 / total as f64, groups)
 }
 
+/// The value of attribute `name` of the first element that has one, in a dumped DOM.
+fn attribute<'a>(dom: &'a str, name: &str) -> &'a str {
+    dom.split(&format!("{name}=\""))
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .unwrap_or_else(|| panic!("no {name} in the DOM: {}", &dom[..dom.len().min(600)]))
+}
+
+/// Chromium's DOM of the page at `url` after it ran (`--virtual-time-budget` lets frames
+/// and timers run first), and its log, with every console line in it.
+fn dump_dom(url: &str) -> (String, String) {
+    let profile = tempfile::tempdir().unwrap();
+    let out = chromium(profile.path())
+        .args([
+            "--dump-dom",
+            "--virtual-time-budget=5000",
+            "--enable-logging=stderr",
+            "--v=0",
+            url,
+        ])
+        .output()
+        .expect("running chromium");
+    let dom = String::from_utf8_lossy(&out.stdout).into_owned();
+    (dom, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// Asserts that no page script threw or logged to the console.
+fn assert_quiet_console(log: &str) {
+    for line in log.lines() {
+        assert!(
+            !line.contains("Uncaught") && !line.contains("CONSOLE"),
+            "console: {line}"
+        );
+    }
+}
+
 /// The demo page in headless Chromium: the viewer reports every triangle drawn and no
 /// error, and the screenshot shows a picture of several hues in the middle of the window.
 /// With `MUDPEN_SITE_VIEW_SHOT=path`, the screenshot is also copied there.
@@ -170,29 +206,14 @@ fn the_demo_page_draws_in_headless_chromium() {
     let page = dir.path().join("site.html");
     std::fs::write(&page, scene_html(&scene)).unwrap();
     let url = format!("file://{}", page.display());
-    let profile = tempfile::tempdir().unwrap();
-    let out = chromium(profile.path())
-        .args(["--dump-dom", "--enable-logging=stderr", "--v=0", &url])
-        .output()
-        .expect("running chromium");
-    let dom = String::from_utf8_lossy(&out.stdout);
-    let log = String::from_utf8_lossy(&out.stderr);
-    let status = dom
-        .split("data-status=\"")
-        .nth(1)
-        .and_then(|s| s.split('"').next())
-        .unwrap_or_else(|| panic!("no status in the DOM: {}", &dom[..dom.len().min(600)]));
+    let (dom, log) = dump_dom(&url);
+    let status = attribute(&dom, "data-status");
     assert_eq!(
         status,
         format!("ok:{}", expected_triangles(&scene)),
         "{log}"
     );
-    for line in log.lines() {
-        assert!(
-            !line.contains("Uncaught") && !line.contains("CONSOLE"),
-            "console: {line}"
-        );
-    }
+    assert_quiet_console(&log);
     let shot = dir.path().join("shot.png");
     let profile = tempfile::tempdir().unwrap();
     let run = chromium(profile.path())
@@ -218,4 +239,54 @@ fn the_demo_page_draws_in_headless_chromium() {
         100.0 * drawn
     );
     assert!(groups.len() >= 2, "hue sectors {groups:?}");
+}
+
+/// A script, added to a copy of the page, that turns, zooms, pans and resets the view as a
+/// person would (mouse events on the canvas and the window, a click on the reset button)
+/// and records whether each changed the picture: `data-probe` on the body. Headless
+/// Chromium under `--virtual-time-budget` runs animation frames only now and then, so the
+/// probe hands the viewer's `requestAnimationFrame` to a timer, which virtual time runs.
+const INTERACTION_PROBE: &str = r#"<script>
+window.requestAnimationFrame = function (f) { return setTimeout(f, 0); };
+(async function () {
+  var c = document.getElementById("view"), seen = [];
+  function frame() { return new Promise(function (r) { setTimeout(r, 50); }); }
+  function drag(dx, dy, shift) {
+    c.dispatchEvent(new MouseEvent("mousedown", { clientX: 500, clientY: 350, buttons: 1, bubbles: true }));
+    window.dispatchEvent(new MouseEvent("mousemove", { clientX: 500 + dx, clientY: 350 + dy, buttons: 1, shiftKey: shift }));
+    window.dispatchEvent(new MouseEvent("mouseup", {}));
+  }
+  var start = c.toDataURL();
+  drag(60, -20, false); await frame(); seen.push(c.toDataURL());
+  c.dispatchEvent(new WheelEvent("wheel", { deltaY: -300, cancelable: true })); await frame(); seen.push(c.toDataURL());
+  drag(40, 30, true); await frame(); seen.push(c.toDataURL());
+  document.getElementById("reset").click(); await frame();
+  var changed = seen.map(function (s, i) { return s !== (i ? seen[i - 1] : start); });
+  document.body.setAttribute("data-probe", "changed=" + changed.join(",") + " reset=" + (c.toDataURL() === start) + " frames=" + document.body.getAttribute("data-frames"));
+})();
+</script></body>"#;
+
+/// Turning, zooming and panning each redraw a different picture, and the reset button
+/// brings back the first one, in headless Chromium.
+#[test]
+fn the_view_turns_zooms_pans_and_resets_in_headless_chromium() {
+    if !has_chromium() {
+        eprintln!("skipped: no chromium on PATH (apt-get install -y chromium)");
+        return;
+    }
+    let page = scene_html(&demo_scene(FAR)).replace("</body>", INTERACTION_PROBE);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("probe.html");
+    std::fs::write(&path, &page).unwrap();
+    let (dom, log) = dump_dom(&format!("file://{}", path.display()));
+    assert_eq!(
+        attribute(&dom, "data-status").split(':').next(),
+        Some("ok"),
+        "{log}"
+    );
+    assert_quiet_console(&log);
+    assert_eq!(
+        attribute(&dom, "data-probe"),
+        "changed=true,true,true reset=true frames=5"
+    );
 }
