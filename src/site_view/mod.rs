@@ -11,7 +11,7 @@
 //! (north, east, down) to the Y-up right-handed frame of glTF and WebGL: x = east,
 //! y = up = −down, z = south = −north. Depth positive down is down on the screen.
 //!
-//! **Why written by hand.** The viewer is ~450 lines of plain WebGL 1 JavaScript
+//! **Why written by hand.** The viewer is ~530 lines of plain WebGL 1 JavaScript
 //! (`viewer.js`): a vendored three.js would be ~600 kB in every page and a dependency to
 //! keep. The glb container is 30 lines and its JSON is built with `serde_json::json!`; the
 //! `gltf-json` crate would type that JSON, but it would bring a proc-macro crate and its

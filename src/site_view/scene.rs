@@ -100,6 +100,11 @@ pub enum SceneError {
         /// Its number of points.
         points: usize,
     },
+    /// A required clearance that is not a positive finite length.
+    RequiredClearance {
+        /// The value given (m).
+        required_m: f64,
+    },
     /// A colour map has no stop, or its stop values decrease.
     ColourStops {
         /// The colour map's label.
@@ -130,6 +135,10 @@ impl fmt::Display for SceneError {
             Self::TooFewPoints { part, points } => {
                 write!(f, "{part}: {points} point(s), a line needs at least 2")
             }
+            Self::RequiredClearance { required_m } => write!(
+                f,
+                "required clearance {required_m} m: it must be a positive finite length"
+            ),
             Self::ColourStops { part } => write!(
                 f,
                 "{part}: a colour map needs at least one stop, in increasing order of value"
@@ -259,15 +268,14 @@ impl ColourMap {
 
     /// The clearance map of a bore that must pass `required_m` (m) from the hull: red below
     /// it (a step at the requirement), yellow at it, green at twice and blue from three
-    /// times on. A `required_m` that is not positive and finite is taken as 1 m.
-    pub fn clearance(required_m: f64) -> Self {
-        let r = if required_m.is_finite() && required_m > 0.0 {
-            required_m
-        } else {
-            1.0
-        };
+    /// times on. Refuses a `required_m` that is not positive and finite.
+    pub fn clearance(required_m: f64) -> Result<Self, SceneError> {
+        if !(required_m.is_finite() && required_m > 0.0) {
+            return Err(SceneError::RequiredClearance { required_m });
+        }
+        let r = required_m;
         let stop = |value, colour| ColourStop { value, colour };
-        Self {
+        Ok(Self {
             label: "clearance (m)".into(),
             stops: vec![
                 stop(0.0, CLEARANCE_RED),
@@ -276,7 +284,7 @@ impl ColourMap {
                 stop(2.0 * r, CLEARANCE_GREEN),
                 stop(3.0 * r, CLEARANCE_BLUE),
             ],
-        }
+        })
     }
 
     /// The legend's label.

@@ -106,7 +106,13 @@ fn demo_scene(at: [f64; 3]) -> Scene {
         )
         .unwrap(),
     ];
-    let line = SceneLine::new("bore", points, clearance, ColourMap::clearance(2.0)).unwrap();
+    let line = SceneLine::new(
+        "bore",
+        points,
+        clearance,
+        ColourMap::clearance(2.0).unwrap(),
+    )
+    .unwrap();
     scene.lines = vec![line];
     scene
 }
@@ -147,7 +153,7 @@ fn parts_refuse_what_cannot_be_drawn_naming_the_part() {
         }
     );
     assert!(err.to_string().contains("names vertex 3"), "{err}");
-    let map = ColourMap::clearance(1.0);
+    let map = ColourMap::clearance(1.0).unwrap();
     let line =
         |p: usize, v: usize| SceneLine::new("b", vec![[0.0; 3]; p], vec![0.0; v], map.clone());
     assert!(matches!(
@@ -191,7 +197,7 @@ fn parts_refuse_what_cannot_be_drawn_naming_the_part() {
 
 #[test]
 fn the_clearance_map_is_red_below_the_requirement_then_yellow_green_blue() {
-    let map = ColourMap::clearance(2.0);
+    let map = ColourMap::clearance(2.0).unwrap();
     assert_eq!(map.colour(-1.0), CLEARANCE_RED);
     assert_eq!(map.colour(1.99), CLEARANCE_RED);
     assert_eq!(map.colour(2.0), CLEARANCE_YELLOW);
@@ -202,8 +208,12 @@ fn the_clearance_map_is_red_below_the_requirement_then_yellow_green_blue() {
     let mid = map.colour(3.0);
     assert_eq!(mid.r, 145);
     assert_eq!(mid.g, 190);
-    // A requirement that is not a length falls back to 1 m.
-    assert_eq!(ColourMap::clearance(f64::NAN).colour(1.0), CLEARANCE_YELLOW);
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(matches!(
+            ColourMap::clearance(bad),
+            Err(SceneError::RequiredClearance { .. })
+        ));
+    }
     assert_eq!(Rgba::rgb(255, 0, 0).linear(), [1.0, 0.0, 0.0, 1.0]);
     assert!((Rgba::rgb(128, 0, 0).linear()[0] - 0.2158).abs() < 1e-3);
 }

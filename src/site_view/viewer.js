@@ -27,8 +27,8 @@ function dot(a, b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 function cross(a, b) {
   return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
 }
-function length(a) { return Math.sqrt(dot(a, a)); }
-function normalize(a) { var l = length(a); return l > 0 ? scale(a, 1 / l) : a; }
+function norm(a) { return Math.sqrt(dot(a, a)); }
+function normalize(a) { var l = norm(a); return l > 0 ? scale(a, 1 / l) : a; }
 
 // The site frame (north, east, down) to the Y-up GL frame, relative to origin o:
 // x = east, y = up = -down, z = south = -north (geometry.rs: site_to_gl).
@@ -118,7 +118,7 @@ function shaded(v, tris, creaseDeg) {
       around[i].forEach(function (g) {
         if (dot(units[g], units[f]) >= cosCrease) n = add(n, faces[g]);
       });
-      n = length(n) > 0 ? normalize(n) : units[f];
+      n = norm(n) > 0 ? normalize(n) : units[f];
       pos.push(v[i][0], v[i][1], v[i][2]);
       nor.push(n[0], n[1], n[2]);
     });
@@ -130,7 +130,7 @@ function tangents(p) {
   var last = [1, 0, 0];
   return p.map(function (_, i) {
     var d = sub(p[Math.min(i + 1, p.length - 1)], p[Math.max(i - 1, 0)]);
-    if (length(d) > 1e-12) last = normalize(d);
+    if (norm(d) > 1e-12) last = normalize(d);
     return last;
   });
 }
@@ -139,12 +139,12 @@ function tangents(p) {
 // transport; open ends, (n - 1) * sides * 2 triangles.
 function tube(points, colours, r, sides) {
   var ts = tangents(points), normal = cross(ts[0], [0, 1, 0]);
-  if (length(normal) < 1e-6) normal = cross(ts[0], [1, 0, 0]);
+  if (norm(normal) < 1e-6) normal = cross(ts[0], [1, 0, 0]);
   var ring = [], out = { pos: [], nor: [], col: [] };
   points.forEach(function (p, i) {
     var t = ts[i];
     normal = sub(normal, scale(t, dot(normal, t)));
-    normal = length(normal) > 1e-12 ? normalize(normal) : normalize(cross(t, [0, 0, 1]));
+    normal = norm(normal) > 1e-12 ? normalize(normal) : normalize(cross(t, [0, 0, 1]));
     var bi = cross(t, normal);
     for (var j = 0; j < sides; j++) {
       var a = 2 * Math.PI * j / sides;
@@ -370,8 +370,8 @@ function placeMarkerLabels(app, m) {
 
 function draw(app) {
   var gl = app.gl, canvas = gl.canvas, dpr = window.devicePixelRatio || 1;
-  canvas.width = Math.round(window.innerWidth * dpr);
-  canvas.height = Math.round(window.innerHeight * dpr);
+  var w = Math.round(window.innerWidth * dpr), h = Math.round(window.innerHeight * dpr);
+  if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
   gl.viewport(0, 0, canvas.width, canvas.height);
   gl.clearColor(0.933, 0.945, 0.957, 1);
   gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
@@ -404,12 +404,19 @@ function orbitOrPan(app, e, dx, dy) {
   }
 }
 
+// Pointer events: mouse, pen and one finger alike (touch-action: none on the canvas).
 function bindControls(app, box) {
   var canvas = app.gl.canvas, last = null;
   canvas.addEventListener("contextmenu", function (e) { e.preventDefault(); });
-  canvas.addEventListener("mousedown", function (e) { last = [e.clientX, e.clientY]; });
-  window.addEventListener("mouseup", function () { last = null; });
-  window.addEventListener("mousemove", function (e) {
+  canvas.addEventListener("pointerdown", function (e) {
+    last = [e.clientX, e.clientY];
+    if (canvas.setPointerCapture && e.pointerId !== undefined) {
+      try { canvas.setPointerCapture(e.pointerId); } catch (err) { /* a synthetic pointer */ }
+    }
+  });
+  window.addEventListener("pointerup", function () { last = null; });
+  window.addEventListener("pointercancel", function () { last = null; });
+  window.addEventListener("pointermove", function (e) {
     if (!last) return;
     orbitOrPan(app, e, e.clientX - last[0], e.clientY - last[1]);
     last = [e.clientX, e.clientY];

@@ -113,6 +113,10 @@ fn the_glb_container_and_every_accessor_are_well_formed() {
     assert_eq!(json["asset"]["version"], "2.0");
     let declared = json["buffers"][0]["byteLength"].as_u64().unwrap() as usize;
     assert!(declared <= bin.len() && bin.len() < declared + 4);
+    // Every accessor within its view, every view within the buffer.
+    for i in 0..json["accessors"].as_array().unwrap().len() {
+        read(&json, &bin, i);
+    }
     let meshes = json["meshes"].as_array().unwrap();
     // Hull, mudline, bore and three markers.
     assert_eq!(meshes.len(), 6);

@@ -6,6 +6,7 @@ use std::process::Command;
 
 use serde_json::Value;
 
+use super::super::geometry;
 use super::super::html::VIEWER_JS;
 use super::{demo_scene, expected_triangles, FAR};
 use crate::site_view::{scene_html, Rgba, Scene, SceneMesh};
@@ -242,7 +243,8 @@ fn the_demo_page_draws_in_headless_chromium() {
 }
 
 /// A script, added to a copy of the page, that turns, zooms, pans and resets the view as a
-/// person would (mouse events on the canvas and the window, a click on the reset button)
+/// person would (pointer events on the canvas and the window, a wheel, a click on the reset
+/// button)
 /// and records whether each changed the picture: `data-probe` on the body. Headless
 /// Chromium under `--virtual-time-budget` runs animation frames only now and then, so the
 /// probe hands the viewer's `requestAnimationFrame` to a timer, which virtual time runs.
@@ -252,9 +254,9 @@ window.requestAnimationFrame = function (f) { return setTimeout(f, 0); };
   var c = document.getElementById("view"), seen = [];
   function frame() { return new Promise(function (r) { setTimeout(r, 50); }); }
   function drag(dx, dy, shift) {
-    c.dispatchEvent(new MouseEvent("mousedown", { clientX: 500, clientY: 350, buttons: 1, bubbles: true }));
-    window.dispatchEvent(new MouseEvent("mousemove", { clientX: 500 + dx, clientY: 350 + dy, buttons: 1, shiftKey: shift }));
-    window.dispatchEvent(new MouseEvent("mouseup", {}));
+    c.dispatchEvent(new PointerEvent("pointerdown", { clientX: 500, clientY: 350, buttons: 1, bubbles: true }));
+    window.dispatchEvent(new PointerEvent("pointermove", { clientX: 500 + dx, clientY: 350 + dy, buttons: 1, shiftKey: shift }));
+    window.dispatchEvent(new PointerEvent("pointerup", {}));
   }
   var start = c.toDataURL();
   drag(60, -20, false); await frame(); seen.push(c.toDataURL());
@@ -289,4 +291,42 @@ fn the_view_turns_zooms_pans_and_resets_in_headless_chromium() {
         attribute(&dom, "data-probe"),
         "changed=true,true,true reset=true frames=5"
     );
+}
+
+/// The viewer's `mapColour` and `siteToGl` (JavaScript) give what `ColourMap::colour` and
+/// `geometry::site_to_gl` (Rust) give, run in headless Chromium on the demo page.
+#[test]
+fn the_viewer_colours_and_frames_as_the_rust_side_does() {
+    if !has_chromium() {
+        eprintln!("skipped: no chromium on PATH (apt-get install -y chromium)");
+        return;
+    }
+    let scene = demo_scene(FAR);
+    let values = [-1.0, 0.0, 1.0, 1.999, 2.0, 2.5, 3.0, 4.0, 5.5, 6.0, 9.0];
+    let (p, o) = ([1.0, 2.0, 3.0], [0.5, 0.25, 0.125]);
+    let probe = format!(
+        r#"<script>
+var s = JSON.parse(document.getElementById("scene-data").textContent);
+var out = {values:?}.map(function (v) {{ return mapColour(s.lines[0].colour_map, v).join(","); }});
+out.push(siteToGl({p:?}, {o:?}).join(","));
+document.body.setAttribute("data-agree", out.join(" "));
+</script></body>"#
+    );
+    let page = scene_html(&scene).replace("</body>", &probe);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("agree.html");
+    std::fs::write(&path, page).unwrap();
+    let (dom, log) = dump_dom(&format!("file://{}", path.display()));
+    assert_quiet_console(&log);
+    let map = scene.lines[0].colour_map();
+    let mut expected: Vec<String> = values
+        .iter()
+        .map(|&v| {
+            let c = map.colour(v);
+            format!("{},{},{},{}", c.r, c.g, c.b, c.a)
+        })
+        .collect();
+    let g = geometry::site_to_gl(p, o);
+    expected.push(format!("{},{},{}", g.x, g.y, g.z));
+    assert_eq!(attribute(&dom, "data-agree"), expected.join(" "));
 }
