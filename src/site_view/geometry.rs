@@ -78,6 +78,7 @@ pub(crate) fn shaded(vertices: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Buffe
             (b - a).cross(&(c - a))
         })
         .collect();
+    let units: Vec<Option<Vector3<f64>>> = faces.iter().map(|f| f.try_normalize(0.0)).collect();
     let mut at_vertex = vec![Vec::new(); vertices.len()];
     for (f, t) in triangles.iter().enumerate() {
         for &v in t {
@@ -87,15 +88,11 @@ pub(crate) fn shaded(vertices: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Buffe
     let cos_crease = VIEW.crease_angle_deg.to_radians().cos();
     let mut out = Buffers::default();
     for (f, t) in triangles.iter().enumerate() {
-        let own = faces[f].try_normalize(0.0).unwrap_or_else(Vector3::y);
+        let own = units[f].unwrap_or_else(Vector3::y);
         for &v in t {
             let sum: Vector3<f64> = at_vertex[v as usize]
                 .iter()
-                .filter(|&&g| {
-                    faces[g]
-                        .try_normalize(0.0)
-                        .is_some_and(|n| n.dot(&own) >= cos_crease)
-                })
+                .filter(|&&g| units[g].is_some_and(|n| n.dot(&own) >= cos_crease))
                 .map(|&g| faces[g])
                 .sum();
             out.push(vertices[v as usize], sum.try_normalize(0.0).unwrap_or(own));

@@ -106,10 +106,16 @@ fn check_primitive(json: &Value, bin: &[u8], p: &Value) {
     }
 }
 
+/// With `MUDPEN_SITE_VIEW_GLB=path`, the demo's glb is also written there (to check it with
+/// another reader, e.g. the Khronos glTF validator).
 #[test]
 fn the_glb_container_and_every_accessor_are_well_formed() {
     let scene = demo_scene(FAR);
-    let (json, bin) = split(&scene_glb(&scene));
+    let glb = scene_glb(&scene);
+    if let Some(to) = std::env::var_os("MUDPEN_SITE_VIEW_GLB") {
+        std::fs::write(to, &glb).unwrap();
+    }
+    let (json, bin) = split(&glb);
     assert_eq!(json["asset"]["version"], "2.0");
     let declared = json["buffers"][0]["byteLength"].as_u64().unwrap() as usize;
     assert!(declared <= bin.len() && bin.len() < declared + 4);
