@@ -32,7 +32,9 @@ pub use scene::{
 /// One self-contained HTML page showing `scene` in WebGL: drag to turn, wheel to zoom,
 /// right- or shift-drag to pan, a reset button, a legend per line and an N/E/Down triad.
 /// Everything is inline (no network at view time); the scene is embedded as JSON in a
-/// `<script type="application/json" id="scene-data">` block.
+/// `<script type="application/json" id="scene-data">` block. Once the first frame is drawn,
+/// the body's `data-status` is `ok:<triangles drawn>`; on any error it is `error:<message>`,
+/// and the message is shown on the page.
 ///
 /// ```
 /// use mudpen::site_view::{scene_html, Marker, Rgba, Scene};
