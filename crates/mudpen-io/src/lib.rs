@@ -18,6 +18,7 @@
 //! - [`ensemble`]: `mudpen ensemble` and `mudpen merge`, threading success under uncertainty;
 //! - [`replan`]: `mudpen replan`, re-planning on the job from surveys;
 //! - [`sensitivity`]: `mudpen sensitivity`;
+//! - [`site_view`]: a site's 3D scene as one self-contained HTML page and as binary glTF;
 //! - [`app`]: what each command does, and how an error is told to the user.
 #![warn(missing_docs)]
 
@@ -33,5 +34,6 @@ pub mod posterior;
 pub mod progress;
 pub mod replan;
 pub mod sensitivity;
+pub mod site_view;
 pub mod studies;
 pub mod wreck;
