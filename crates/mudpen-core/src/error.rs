@@ -3,8 +3,7 @@
 //! Every variant carries the physical context a user needs: the parameter name, the offending
 //! value and the accepted range, or the simulated time and depth at which the solver failed.
 //!
-//! [`ParamError`] is defined beside the key space it names ([`crate::key`], in
-//! `params/key.rs`), so that the constants table, the keys and the error do not import each
+//! [`ParamError`] is defined beside the key space it names ([`crate::params::key`]), so that the constants table, the keys and the error do not import each
 //! other in a cycle; this is its public path.
 
 use thiserror::Error;

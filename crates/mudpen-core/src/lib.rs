@@ -3,19 +3,19 @@
 //! The pure physics core of mudpen. It implements the model of `docs/model.md` (the restated and
 //! well-posed Eqs. 5-22 of the source paper): Rankine soil forces P1..P5, the drill-pipe torque
 //! M, the Newton-Euler dynamics with the channel constraint, and the passive stick/slip soil,
-//! integrated with diffsol. It does no I/O: it takes data and returns data.
+//! integrated by the native Tsitouras 5(4) stepper (diffsol selectable as the reference). It does no I/O: it takes data and returns data.
 //!
 //! Module map:
 //! - [`soil`]: soils, presets, layered seabed, geology changes (Eqs. 10-13);
 //! - [`params`]: bit constants, guiding plate, closure options (docs/model.md §8), and in
-//!   [`params::key`] the one key space ([`key::ParamKey`]) with its error;
-//! - [`key`], [`error`]: the public paths of the key space and the typed errors;
+//!   [`params::key`] the one key space ([`params::key::ParamKey`]) with its error;
+//! - [`error`]: the typed errors;
 //! - [`forces`]: P1..P5, pipe torque, capacities (Eqs. 11-18);
 //! - [`kinematics`]: J1 and J2 frame transforms (Eqs. 5-9);
 //! - [`dynamics`]: reduced Newton-Euler system and the 4×4 check (Eq. 21);
 //! - [`stage`]: the event-driven stage simulator (docs/model.md §7), [`stage::ValidStageSpec`]
 //!   and the steppable [`stage::StageSimulator`];
-//! - [`summary`]: the `summary.json` quantities (docs/model.md §9);
+//! - [`stage::summary`]: the `summary.json` quantities (docs/model.md §9);
 //! - [`bore`]: 3D bores of steer and drill stages (the paper's IV.G), [`bore::ValidBoreSpec`];
 //! - [`survey`]: minimum-curvature surveys of a bore;
 //! - [`planner`]: the schedule search under a hull, with its bounds;

@@ -187,7 +187,7 @@ impl Outcome {
     }
 }
 
-/// A soil property that can be perturbed: the one of [`crate::key`]. The friction angle is
+/// A soil property that can be perturbed: the one of [`crate::params::key`]. The friction angle is
 /// perturbed in rad (an elasticity is the same in degrees); a Rankine K_p follows φ and is
 /// skipped.
 pub use crate::params::key::SoilProperty;

@@ -4,7 +4,7 @@
 //! takes the first mode decision, steps the integrator, emits the output grid from the dense
 //! output, and handles each root (a stop, a creep arming, a layer crossing) and each scheduled
 //! geology change by re-deciding the stuck DOFs. It hands out one [`StageStep`] at a time, as
-//! diffsol's own stepping API hands out its stop reasons; [`simulate_stage`] and
+//! diffsol's own stepping API hands out its stop reasons; [`simulate_stage`](super::simulate_stage) and
 //! [`StageSimulator`] are thin loops over it.
 
 use crate::dynamics::{DofMode, Modes};
@@ -646,7 +646,7 @@ pub(crate) fn drive<S: Stepper, O: StageObserver>(
 ///
 /// It integrates on the native engine whatever `spec.solver.engine` says (diffsol's solver
 /// borrows its problem, so it cannot live inside a value that is handed around);
-/// [`simulate_stage`] honours the option.
+/// [`simulate_stage`](super::simulate_stage) honours the option.
 ///
 /// ```
 /// use mudpen_core::stage::{StageSimulator, StageSpec, StageStep};

@@ -1,6 +1,29 @@
 //! The validated calibration config ([`CalibrationConfig`]) and the reference data files.
 
-use super::*;
+use super::schema::CalibrationToml;
+use super::schema::Group;
+use super::schema::Method;
+use super::schema::Objective;
+use super::schema::OptimizerToml;
+use super::schema::Scale;
+use super::DEFAULT_ITERATIONS;
+use super::DEFAULT_PARTICLES;
+use super::DEFAULT_SIMPLEX_SIZE;
+use super::DEFAULT_TOLERANCE;
+use super::FITTABLE_STUDIES;
+use crate::config::from_toml_str;
+use crate::config::read_text;
+use crate::config::ScenarioError;
+use crate::studies::paper_cases;
+use crate::studies::Case;
+use crate::studies::PaperConstants;
+use crate::studies::Record;
+use crate::studies::ReferenceData;
+use mudpen_core::error::ParamError;
+use mudpen_core::params::BitKey;
+use mudpen_core::params::NUMERIC_KEYS;
+use std::collections::BTreeSet;
+use std::path::Path;
 
 /// A fitted constant: its key, bounds, scale and group.
 #[derive(Debug, Clone, PartialEq)]
@@ -152,7 +175,7 @@ impl std::fmt::Display for RecordId {
     }
 }
 
-/// A validated calibration config; [`calibrate`] runs it.
+/// A validated calibration config; [`calibrate`](super::calibrate) runs it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrationConfig {
     /// The start constants: the fixed constants and closure options. The fitted keys'

@@ -1,6 +1,38 @@
 //! The drivers (particle swarm, Nelder-Mead), the result and [`calibrate`].
 
-use super::*;
+use super::config::CalibrationConfig;
+use super::config::Optimizer;
+use super::objective::optimizer_error;
+use super::objective::CalibrateError;
+use super::objective::Objectives;
+use super::objective::UnitCost;
+use super::percent;
+use super::schema::Group;
+use super::schema::Method;
+use super::schema::Objective;
+use super::schema::Scale;
+use crate::studies::paper_cases;
+use crate::studies::records;
+use crate::studies::PaperConstants;
+use crate::studies::Record;
+use crate::studies::ReferenceData;
+use argmin::core::PopulationState;
+use argmin::core::Problem;
+use argmin::core::Solver;
+use argmin::core::TerminationStatus;
+use argmin::core::{CostFunction, IterState, State};
+use argmin::solver::neldermead::NelderMead;
+use argmin::solver::particleswarm::Particle;
+use argmin::solver::particleswarm::ParticleSwarm;
+use mudpen_core::stage::stage_summary;
+use mudpen_core::stage::summary::Summary;
+use mudpen_core::StageError;
+use rand::Rng;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::atomic::Ordering;
 
 /// Reports iterations with a running count across the optimiser's phases.
 pub(crate) struct Progress<'a> {

@@ -4,7 +4,7 @@
 //! objective, the optimiser drivers and the three output files. It implements no equation of
 //! the paper: every cost evaluation builds the Section IV cases with
 //! [`studies::paper_cases`](crate::studies::paper_cases) and runs them with
-//! [`stage_summary`], the same simulator as `mudpen run` and `mudpen paper`, so the residuals
+//! [`stage_summary`](mudpen_core::stage::stage_summary), the same simulator as `mudpen run` and `mudpen paper`, so the residuals
 //! it reports are exactly what `mudpen paper` reproduces with the calibrated constants.
 //!
 //! Layers, as in the rest of the crate:
@@ -17,8 +17,8 @@
 //!   requested size, draws the progress bar and writes `calibrated.toml`, `residuals.csv` and
 //!   `calibration.json`.
 //!
-//! The optimisers are argmin's [`ParticleSwarm`] and [`NelderMead`], driven here step by step
-//! through argmin's [`Solver`] trait (so that progress is reported per iteration without an
+//! The optimisers are argmin's [`ParticleSwarm`](argmin::solver::particleswarm::ParticleSwarm) and [`NelderMead`](argmin::solver::neldermead::NelderMead), driven here step by step
+//! through argmin's [`Solver`](argmin::core::Solver) trait (so that progress is reported per iteration without an
 //! observer that would have to be `'static`). They search the unit cube: each fitted constant
 //! is mapped from [0, 1] onto its bounds linearly or logarithmically ([`Scale`]).
 //!
@@ -45,29 +45,13 @@ pub use fit::*;
 pub use objective::*;
 pub use schema::*;
 
-use std::collections::BTreeSet;
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
-use argmin::core::{
-    CostFunction, IterState, PopulationState, Problem, Solver, State, TerminationStatus,
-};
-use argmin::solver::neldermead::NelderMead;
-use argmin::solver::particleswarm::{Particle, ParticleSwarm};
-use mudpen_core::error::ParamError;
-use mudpen_core::params::{BitKey, NUMERIC_KEYS};
-use mudpen_core::stage::stage_summary;
-use mudpen_core::stage::summary::Summary;
-use mudpen_core::StageError;
-use rand::{Rng, SeedableRng};
-use rand_xoshiro::Xoshiro256PlusPlus;
-use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
-use crate::config::{base_dir_of, from_toml_str, load_constants_file, read_text, ScenarioError};
-use crate::studies::{paper_cases, quantity, records, Case, PaperConstants, Record, ReferenceData};
+use crate::config::{base_dir_of, load_constants_file, read_text, ScenarioError};
+use crate::studies::{Record, ReferenceData};
 
 /// The cost of one fitted record whose model value is missing or unusable (a rejected
 /// constant set, a failed stage, a non-finite value, or a non-positive ratio under the `log`

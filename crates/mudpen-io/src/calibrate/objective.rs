@@ -1,6 +1,21 @@
 //! The objective: the weighted residuals of the fitted records, and the errors of the pure core.
 
-use super::*;
+use super::config::CalibrationConfig;
+use super::config::RecordId;
+use super::schema::Objective;
+use super::OUT_OF_BOUNDS_WEIGHT;
+use super::RECORD_PENALTY;
+use crate::studies::paper_cases;
+use crate::studies::quantity;
+use crate::studies::Record;
+use crate::studies::ReferenceData;
+use argmin::core::CostFunction;
+use mudpen_core::stage::stage_summary;
+use mudpen_core::stage::summary::Summary;
+use mudpen_core::StageError;
+use rayon::prelude::*;
+use std::sync::atomic::AtomicU64;
+use std::sync::atomic::Ordering;
 
 /// Why a calibration could not run.
 #[derive(Debug, thiserror::Error)]

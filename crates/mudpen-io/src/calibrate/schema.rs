@@ -1,12 +1,14 @@
 //! The calibration config as written: its serde types.
 
-use super::*;
+use super::RECORD_PENALTY;
+use serde::Deserialize;
+use serde::Serialize;
 
 /// A calibration config file, as written (see `docs/calibration.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationToml {
-    /// The start constants file (a [`PaperConstants`] file), relative to the config: the fixed
+    /// The start constants file (a [`PaperConstants`](crate::config::PaperConstants) file), relative to the config: the fixed
     /// constants and closure options; the fitted keys are overwritten.
     pub start: String,
     /// Reference records (the JSON shape of `data/paper-iv.json`), relative to the config;
@@ -95,9 +97,9 @@ impl Method {
 pub struct OptimizerToml {
     /// `"particle-swarm"` or `"nelder-mead"`. Required.
     pub method: Method,
-    /// Swarm size (particle-swarm only), ≥ 2. Default [`DEFAULT_PARTICLES`].
+    /// Swarm size (particle-swarm only), ≥ 2. Default [`DEFAULT_PARTICLES`](super::DEFAULT_PARTICLES).
     pub particles: Option<usize>,
-    /// Iterations of the swarm, or of each Nelder-Mead run. Default [`DEFAULT_ITERATIONS`].
+    /// Iterations of the swarm, or of each Nelder-Mead run. Default [`DEFAULT_ITERATIONS`](super::DEFAULT_ITERATIONS).
     pub iterations: Option<u64>,
     /// Nelder-Mead polish of the swarm's best (particle-swarm only); 0 = none. Default 0.
     pub polish_iterations: Option<u64>,
@@ -107,10 +109,10 @@ pub struct OptimizerToml {
     /// points inside the bounds. Default 1.
     pub restarts: Option<usize>,
     /// Initial simplex edge in unit-cube coordinates, in (0, 1]. Default
-    /// [`DEFAULT_SIMPLEX_SIZE`].
+    /// [`DEFAULT_SIMPLEX_SIZE`](super::DEFAULT_SIMPLEX_SIZE).
     pub simplex_size: Option<f64>,
     /// Nelder-Mead stop: standard deviation of the simplex's costs, > 0. Default
-    /// [`DEFAULT_TOLERANCE`].
+    /// [`DEFAULT_TOLERANCE`](super::DEFAULT_TOLERANCE).
     pub tolerance: Option<f64>,
 }
 
@@ -150,7 +152,7 @@ impl Group {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParameterToml {
-    /// A numeric `[bit]` key ([`NUMERIC_KEYS`]).
+    /// A numeric `[bit]` key ([`NUMERIC_KEYS`](mudpen_core::params::NUMERIC_KEYS)).
     pub key: String,
     /// Lower bound, in the key's unit.
     pub min: f64,

@@ -1,6 +1,7 @@
 //! Tests of the calibration.
 
 use super::*;
+use crate::config::PaperConstants;
 
 const CONFIG: &str = r#"
 start = "start.toml"

@@ -1,7 +1,27 @@
 //! `mudpen merge`: complete shards concatenated, and their summary.
 
-use super::*;
+use super::run::manifest_difference;
+use super::run::EnsembleReport;
+use super::store::Manifest;
+use super::summary::summarise;
+use super::summary::RowBlocks;
+use super::summary::BLOCK_BYTES;
+use super::MANIFEST_JSON;
+use super::SAMPLES_CSV;
+use super::SUMMARY_JSON;
+use crate::output::ensure_dir;
 use crate::output::remove_if_exists;
+use crate::output::write_atomic;
+use anyhow::bail;
+use anyhow::Context;
+use anyhow::Result;
+use std::fs::File;
+use std::io::BufRead;
+use std::io::BufReader;
+use std::io::Write;
+use std::path::Path;
+use std::path::PathBuf;
+use std::time::Instant;
 
 /// `mudpen merge DIR... --out DIR`: combines the output directories of complete shards of one
 /// ensemble (same scenario, seed and size; index ranges that tile 0..N, in any order) into

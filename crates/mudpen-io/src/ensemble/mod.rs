@@ -8,7 +8,7 @@
 //!   `kind = "stage"`, a wreck file for `kind = "bore"`) and the distributions of its uncertain
 //!   inputs (`[[ensemble.vary]]`), addressed by key path
 //!   ([`mudpen_core::ensemble::Target`]). [`load_ensemble`] validates it with errors that name
-//!   the key path ([`ScenarioError`]); errors inside the base file are nested at
+//!   the key path ([`ScenarioError`](crate::config::ScenarioError)); errors inside the base file are nested at
 //!   `ensemble.base`;
 //! - **sample i** draws its inputs from a xoshiro256++ stream seeded by
 //!   [`mudpen_core::ensemble::sample_seed`]`(seed, i)` alone, in the declared order; the
@@ -48,35 +48,17 @@
 //! (`store.rs`), the command (`run.rs`), the summary passes (`summary.rs`) and the merge
 //! (`merge.rs`).
 
-use std::collections::BTreeMap;
-use std::fmt;
-use std::fs::File;
-use std::io::{BufRead, BufReader, Read, Seek, SeekFrom, Write};
-use std::ops::Range;
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::Path;
 
-use anyhow::{bail, Context, Result};
-use mudpen_core::bore::{validate_stage, BoreStage};
-use mudpen_core::ensemble::{
-    closed_loop, job_loop, open_loop, oracle, sample_seed, shard_range, ClosedLoop, ExactQuantiles,
-    FixNoise, Moments, Replan, SurveyedLoop, Target, Z95,
-};
-use mudpen_core::learning::LearningOptions;
-use mudpen_core::mwd::SurveyTool;
-use mudpen_core::params::{BitConstants, NUMERIC_KEYS};
-use mudpen_core::planner::{PlanMargins, ValidWreckSpec, WreckSpec};
+use anyhow::{Context, Result};
+use mudpen_core::bore::BoreStage;
+use mudpen_core::ensemble::{closed_loop, job_loop, open_loop, oracle, sample_seed, Replan};
+use mudpen_core::params::BitConstants;
+use mudpen_core::planner::ValidWreckSpec;
 use mudpen_core::soil::Layer;
 use mudpen_core::stage::{stage_summary, StageSpec};
 use rand::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rayon::prelude::*;
-use serde::ser::{SerializeMap, Serializer};
-use serde::{Deserialize, Serialize};
-
-use crate::config::{base_dir_of, from_toml_str, load_scenario, read_text, ScenarioError};
-use crate::output::{ensure_dir, write_atomic};
-use crate::wreck::{load_wreck, parse_schedule, SearchToml};
 
 mod merge;
 pub mod robust;
@@ -97,7 +79,6 @@ pub use sampling::*;
 pub use scenario::*;
 pub use schema::*;
 use store::*;
-use summary::*;
 
 /// Draws of one input before a truncated distribution falls back to clamping.
 ///

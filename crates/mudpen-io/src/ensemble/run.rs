@@ -1,9 +1,32 @@
 //! The command: `mudpen ensemble` (chunks, shards, resume) and its report.
 
+use super::rows::PENDING_CSV;
 use super::rows::{compute_rows, open_for_resume, read_pending};
-use super::*;
+use super::sampling::PreparedEnsemble;
+use super::store::Manifest;
+use super::summary::summarise;
+use super::FORMAT;
+use super::MANIFEST_JSON;
+use super::SAMPLES_CSV;
+use super::SUMMARY_JSON;
 use crate::cancel::Cancel;
+use crate::output::ensure_dir;
 use crate::output::remove_if_exists;
+use crate::output::write_atomic;
+use anyhow::bail;
+use anyhow::Context;
+use anyhow::Result;
+use mudpen_core::ensemble::shard_range;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::fs::File;
+use std::io::BufRead;
+use std::io::BufReader;
+use std::io::Write;
+use std::ops::Range;
+use std::path::Path;
+use std::path::PathBuf;
+use std::time::Instant;
 
 /// Options of `mudpen ensemble`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

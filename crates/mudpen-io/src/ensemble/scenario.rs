@@ -1,6 +1,39 @@
 //! The validated ensemble: [`EnsembleScenario`] from the ensemble file, with the base scenario or wreck, the varied inputs and the loop settings.
 
-use super::*;
+use super::schema::ClosedLoopToml;
+use super::schema::DistributionToml;
+use super::schema::EnsembleFileToml;
+use super::schema::KindToml;
+use super::schema::TruncateToml;
+use super::schema::VaryToml;
+use crate::config::base_dir_of;
+use crate::config::from_toml_str;
+use crate::config::load_scenario;
+use crate::config::read_text;
+use crate::config::ScenarioError;
+use crate::wreck::load_wreck;
+use crate::wreck::parse_schedule;
+use anyhow::Result;
+use mudpen_core::bore::validate_stage;
+use mudpen_core::bore::BoreStage;
+use mudpen_core::ensemble::sample_seed;
+use mudpen_core::ensemble::ClosedLoop;
+use mudpen_core::ensemble::FixNoise;
+use mudpen_core::ensemble::Replan;
+use mudpen_core::ensemble::SurveyedLoop;
+use mudpen_core::ensemble::Target;
+use mudpen_core::learning::LearningOptions;
+use mudpen_core::mwd::SurveyTool;
+use mudpen_core::params::BitConstants;
+use mudpen_core::params::NUMERIC_KEYS;
+use mudpen_core::planner::PlanMargins;
+use mudpen_core::planner::ValidWreckSpec;
+use mudpen_core::planner::WreckSpec;
+use mudpen_core::soil::Layer;
+use mudpen_core::stage::StageSpec;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::path::Path;
 
 /// A validated distribution, in the target's unit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,7 +64,7 @@ pub enum Distribution {
 /// How draws outside the bounds are handled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Truncation {
-    /// Draw again up to [`MAX_TRIES`] times, then clamp.
+    /// Draw again up to [`MAX_TRIES`](super::MAX_TRIES) times, then clamp.
     Resample,
     /// Clamp at once.
     Clamp,

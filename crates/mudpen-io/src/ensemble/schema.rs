@@ -1,6 +1,9 @@
 //! The ensemble file as written: its serde types.
 
-use super::*;
+use crate::config::ScenarioError;
+use crate::wreck::SearchToml;
+use anyhow::Result;
+use serde::Deserialize;
 
 /// A whole ensemble file, as written.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -106,7 +109,7 @@ pub enum DistributionToml {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum TruncateToml {
-    /// Draw again (up to [`MAX_TRIES`] times), then clamp. The default.
+    /// Draw again (up to [`MAX_TRIES`](super::MAX_TRIES) times), then clamp. The default.
     #[default]
     Resample,
     /// Clamp to `[min, max]` at once.

@@ -1,6 +1,15 @@
 //! The output directory: its layout and the manifest `ensemble.json` that a resume or a merge checks.
 
-use super::*;
+use super::BORE_OUTCOMES;
+use super::FORMAT;
+use super::MANIFEST_JSON;
+use super::STAGE_OUTCOMES;
+use anyhow::bail;
+use anyhow::Context;
+use anyhow::Result;
+use serde::Deserialize;
+use serde::Serialize;
+use std::path::Path;
 
 /// The columns of `samples.csv`, and what each means to the summary.
 #[derive(Debug, Clone, PartialEq)]

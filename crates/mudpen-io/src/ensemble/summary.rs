@@ -1,6 +1,30 @@
 //! The summary: three streaming passes over `samples.csv` to `summary.json`.
 
-use super::*;
+use super::store::Manifest;
+use super::store::Role;
+use super::FORMAT;
+use super::SAMPLES_CSV;
+use super::SUMMARY_JSON;
+use crate::output::write_atomic;
+use anyhow::bail;
+use anyhow::Context;
+use anyhow::Result;
+use mudpen_core::ensemble::ExactQuantiles;
+use mudpen_core::ensemble::Moments;
+use mudpen_core::ensemble::Z95;
+use rayon::prelude::*;
+use serde::ser::{SerializeMap, Serializer};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufRead;
+use std::io::BufReader;
+use std::io::Read;
+use std::io::Seek;
+use std::io::SeekFrom;
+use std::ops::Range;
+use std::path::Path;
+use std::path::PathBuf;
 
 /// Statistics of one column.
 #[derive(Debug, Clone, Serialize)]

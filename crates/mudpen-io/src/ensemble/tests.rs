@@ -1,6 +1,8 @@
 //! Tests of the ensemble and merge commands.
 
+use super::summary::{summarise_with, BLOCK_BYTES};
 use super::*;
+use mudpen_core::ensemble::Moments;
 
 #[test]
 fn normal_draws_have_the_right_moments() {

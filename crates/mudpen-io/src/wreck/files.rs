@@ -1,6 +1,28 @@
 //! The output files of `mudpen plan` and `mudpen bore`: path, survey and hull CSVs and `plan.json`.
 
-use super::*;
+use super::figures;
+use super::schedule::schedule_csv;
+use super::WreckScenario;
+use super::HULL_COLUMNS;
+use super::PATH_COLUMNS;
+use super::SURVEY_COLUMNS;
+use crate::output::ensure_dir;
+use crate::output::write_atomic;
+use anyhow::Context;
+use anyhow::Result;
+use mudpen_core::bore::BoreRun;
+use mudpen_core::bore::BoreStation;
+use mudpen_core::bore::StationKind;
+use mudpen_core::planner::BoreReport;
+use mudpen_core::planner::ExitKind;
+use mudpen_core::planner::HullProfile;
+use mudpen_core::planner::Plan;
+use mudpen_core::planner::WreckSpec;
+use mudpen_core::survey;
+use mudpen_core::survey::Station;
+use serde::Serialize;
+use std::path::Path;
+use std::path::PathBuf;
 
 pub(crate) fn num(v: f64) -> String {
     format!("{v}")

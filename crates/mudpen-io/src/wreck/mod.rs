@@ -4,7 +4,7 @@
 //! - the **wreck file** (TOML, documented key by key in `docs/wreck.md`): the hull's bottom
 //!   across the crossing, the layered seabed, the bit and plate, the entry, the exit target and
 //!   the job's constraints. [`parse_wreck_in`] and [`load_wreck`] turn it into a validated
-//!   [`WreckSpec`] for the planner, with errors that name the key path and the value
+//!   [`WreckSpec`](mudpen_core::planner::WreckSpec) for the planner, with errors that name the key path and the value
 //!   ([`ScenarioError`]);
 //! - the **schedule CSV** (`schedule.csv`): the stage-by-stage control programme an operator
 //!   follows, written by `plan` and replayed by `bore` ([`schedule_csv`], [`parse_schedule`]),
@@ -72,25 +72,16 @@ pub use files::*;
 pub use schedule::*;
 pub use schema::*;
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use mudpen_core::bore::{BoreRun, BoreSpec, BoreStage, BoreStation, StageRecord, StationKind};
+use mudpen_core::bore::BoreStage;
 use mudpen_core::error::StageError;
-use mudpen_core::params::BitConstants;
 pub use mudpen_core::planner::BoreReport;
-use mudpen_core::planner::{ExitKind, HullProfile, Plan, SearchOptions, ValidWreckSpec, WreckSpec};
-use mudpen_core::survey::{self, Position, Station};
-use serde::{Deserialize, Serialize};
+use mudpen_core::planner::{Plan, ValidWreckSpec};
 
-use crate::config::{
-    base_dir_of, from_toml_str, read_text, BitTable, ConstantsToml, OutputIntervalToml, PlateToml,
-    ScenarioError, SeabedToml, SoilRef, SoilToml, Soils, SolverToml, DEFAULT_INITIAL_DEPTH_M,
-};
-use crate::output::{ensure_dir, write_atomic};
-use crate::studies::PaperConstants;
+use crate::config::{base_dir_of, from_toml_str, read_text, ConstantsToml, ScenarioError};
 
 /// Output interval of steer stages when `solver.output_interval_s` is absent, s.
 ///

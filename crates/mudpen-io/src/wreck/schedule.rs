@@ -1,6 +1,15 @@
 //! Schedule CSV files (`schedule.csv`): writing a bore's stages and parsing them back by column name.
 
-use super::*;
+use super::files::deg1;
+use super::files::finite_or_bail;
+use super::files::mm;
+use super::files::newton;
+use super::SCHEDULE_COLUMNS;
+use anyhow::Context;
+use anyhow::Result;
+use mudpen_core::bore::BoreStage;
+use mudpen_core::bore::StageRecord;
+use std::path::Path;
 
 /// Why a schedule CSV was rejected. Errors in a row name the row (1-based, header excluded),
 /// its line in the file and the column.

@@ -1,7 +1,33 @@
 //! The wreck file's schema: its serde types and their validation into a [`WreckSpec`](mudpen_core::planner::WreckSpec).
 
-use super::*;
+use super::WreckScenario;
+use super::DEFAULT_BEND_WINDOW_M;
+use super::DEFAULT_DRILL_STATION_SPACING_M;
+use super::DEFAULT_OUTPUT_INTERVAL_S;
+use crate::config::BitTable;
+use crate::config::ConstantsToml;
+use crate::config::OutputIntervalToml;
+use crate::config::PlateToml;
+use crate::config::ScenarioError;
+use crate::config::SeabedToml;
+use crate::config::SoilRef;
+use crate::config::SoilToml;
+use crate::config::Soils;
+use crate::config::SolverToml;
+use crate::config::DEFAULT_INITIAL_DEPTH_M;
 use crate::config::{check, join_path as join};
+use crate::studies::PaperConstants;
+use anyhow::Result;
+use mudpen_core::bore::BoreSpec;
+use mudpen_core::params::BitConstants;
+use mudpen_core::planner::ExitKind;
+use mudpen_core::planner::HullProfile;
+use mudpen_core::planner::SearchOptions;
+use mudpen_core::planner::ValidWreckSpec;
+use mudpen_core::planner::WreckSpec;
+use mudpen_core::survey::Position;
+use serde::Deserialize;
+use std::collections::BTreeMap;
 
 /// A whole wreck file, as written (before validation).
 #[derive(Debug, Clone, PartialEq, Deserialize)]

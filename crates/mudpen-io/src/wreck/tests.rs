@@ -1,8 +1,12 @@
 //! Unit tests of the wreck file, the schedule CSV and the output renderers.
 
 use super::*;
+use crate::config::DEFAULT_INITIAL_DEPTH_M;
 use crate::figures::theme::{BORE, LEGEND_BORDER, PALETTE, STEER};
+use mudpen_core::bore::StationKind;
 use mudpen_core::bore::{entry_pose, run_bore, Detail, DOWN};
+use mudpen_core::params::BitConstants;
+use mudpen_core::planner::{ExitKind, HullProfile, SearchOptions};
 use plotters::style::RGBColor;
 use std::collections::HashMap;
 use std::f64::consts::PI;
