@@ -4,13 +4,14 @@
 //! [`mudpen_io::app::error_report`]) and exits with code 2 on any error. A closed stdout (broken
 //! pipe) is not an error.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 mod bar;
 mod commands;
+
+use commands as c;
 
 /// Simulator and planner for the steering of underwater mud-penetrators.
 ///
@@ -34,19 +35,7 @@ enum Command {
     /// DIR/plots/*.svg (path with bit poses, deflection, angular velocity, speeds, resistances,
     /// pipe torque). The scenario is validated before anything is written: a rejected scenario
     /// exits with code 2 and leaves no files.
-    Run {
-        /// The scenario TOML file (see docs/scenario.md).
-        scenario: PathBuf,
-        /// Output directory (created if missing; files in it are replaced atomically).
-        #[arg(long, short, value_name = "DIR", default_value = "out")]
-        out: PathBuf,
-        /// Do not draw the SVG figures.
-        #[arg(long)]
-        no_plots: bool,
-        /// Print nothing on success.
-        #[arg(long, short)]
-        quiet: bool,
-    },
+    Run(c::run::RunArgs),
     /// Reproduce the paper's Section IV (studies A-F) with one constant set.
     ///
     /// Runs every case of docs/model.md §10 and writes DIR/reproduction.json (one record per case
@@ -55,26 +44,7 @@ enum Command {
     /// DIR/report.html: one self-contained page with the figures, the paper-vs-model table
     /// with relative errors, the fitted/predicted marks and the constant set used. Study F's
     /// published numbers are withheld: its records are predictions.
-    Paper {
-        /// Output directory.
-        #[arg(long, short, value_name = "DIR", default_value = "out/paper")]
-        out: PathBuf,
-        /// Constants file (default: the shipped calibrated set, data/calibrated.toml).
-        #[arg(long)]
-        constants: Option<PathBuf>,
-        /// Posterior sample (a `posterior` posterior.csv) for the 90 % bands of every record: the
-        /// model band (the model value over the sample) and the predictive band (where a
-        /// published number should fall: the model value plus the error model's σ and rounding)
-        /// (default: the shipped data/posterior.csv, used with the shipped constants).
-        #[arg(long, conflicts_with = "no_bands")]
-        posterior: Option<PathBuf>,
-        /// Leave out the model and predictive bands.
-        #[arg(long)]
-        no_bands: bool,
-        /// Do not draw a progress bar.
-        #[arg(long)]
-        no_progress: bool,
-    },
+    Paper(c::paper::PaperArgs),
     /// Fit chosen constants to reference data with a seeded global optimiser.
     ///
     /// CONFIG names the start constants, the reference records (default: the paper's published
@@ -83,22 +53,7 @@ enum Command {
     /// same stage simulator as everything else. Writes DIR/calibrated.toml (a constants file
     /// that `paper --constants` and scenarios' [constants] file = ... read), DIR/residuals.csv
     /// and DIR/calibration.json. The same seed gives the same constants on any thread count.
-    Calibrate {
-        /// Calibration config (see docs/calibration.md), e.g. data/calibration.toml.
-        config: PathBuf,
-        /// Output directory.
-        #[arg(long, short, value_name = "DIR", default_value = "out/calibration")]
-        out: PathBuf,
-        /// Seed (overrides the config's).
-        #[arg(long, allow_negative_numbers = true, value_parser = parse_count::<u64>)]
-        seed: Option<u64>,
-        /// Worker threads (default: one per core; results do not depend on it).
-        #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
-        threads: Option<usize>,
-        /// Do not draw a progress bar.
-        #[arg(long)]
-        no_progress: bool,
-    },
+    Calibrate(c::calibrate::CalibrateArgs),
     /// Sample the constants consistent with the paper's numbers (Bayesian posterior, MCMC).
     ///
     /// CONFIG names a calibration config (its bounds are the priors, its studies the data;
@@ -108,22 +63,7 @@ enum Command {
     /// --posterior` reads), DIR/identifiability.csv, DIR/correlations.csv, DIR/bands.csv
     /// (p05/p50/p95 of every quantity of every study A-F) and DIR/posterior.json (R-hat, ESS).
     /// The same seed gives the same sample on any thread count.
-    Posterior {
-        /// Posterior config, e.g. data/posterior.toml.
-        config: PathBuf,
-        /// Output directory.
-        #[arg(long, short, default_value = "out/posterior")]
-        out: PathBuf,
-        /// Seed (overrides the config's).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Worker threads (default: one per core; results do not depend on it).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Do not draw a progress bar.
-        #[arg(long)]
-        no_progress: bool,
-    },
+    Posterior(c::posterior::PosteriorArgs),
     /// Plan a stage-by-stage control programme that threads under a hull.
     ///
     /// Searches schedules of steer (toolface, propulsion) and drill (length) stages, simulated
@@ -134,28 +74,7 @@ enum Command {
     /// and DIR/plots/{profile,plan_view}.svg. See docs/wreck.md. Exits 0 with a feasible
     /// plan, 1 when none exists (the outputs then hold the best attempt and plan.json says
     /// why, with margins), and 2 on an error.
-    Plan {
-        /// The wreck scenario (see docs/wreck.md).
-        wreck: PathBuf,
-        /// Output directory.
-        #[arg(long, short, value_name = "DIR", default_value = "out/plan")]
-        out: PathBuf,
-        /// Do not draw the SVG figures.
-        #[arg(long)]
-        no_plots: bool,
-        /// Plan robustly: score candidate schedules by their open-loop success over N
-        /// seabeds drawn from --ensemble's soil distributions (same seabeds for every
-        /// candidate) and keep the most robust; plan.json gets its rate and the nominal
-        /// optimum's, with Wilson 95 % intervals (docs/ensemble.md).
-        #[arg(long, value_name = "N", requires = "ensemble")]
-        robust: Option<u64>,
-        /// A bore ensemble file whose [[ensemble.vary]] give the soil distributions of --robust.
-        #[arg(long, value_name = "ENSEMBLE.toml")]
-        ensemble: Option<PathBuf>,
-        /// Seed of --robust's seabeds.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-    },
+    Plan(c::plan::PlanArgs),
     /// Normalised local sensitivities ∂ln y/∂ln p of a stage's outcomes.
     ///
     /// For every soil parameter of every layer, every nonzero model constant and the stage
@@ -163,16 +82,7 @@ enum Command {
     /// Richardson error estimate per entry, and flags where a perturbation changes the
     /// stick/slip event sequence. Writes DIR/sensitivity.csv, DIR/sensitivity.json and
     /// DIR/tornado.svg.
-    Sensitivity {
-        /// The stage scenario (as for `run`).
-        scenario: PathBuf,
-        /// Output directory.
-        #[arg(long, short, value_name = "DIR", default_value = "out/sensitivity")]
-        out: PathBuf,
-        /// Do not draw the tornado chart.
-        #[arg(long)]
-        no_plots: bool,
-    },
+    Sensitivity(c::sensitivity::SensitivityArgs),
     /// Monte Carlo over uncertain soil: a stage's spread, or a bore's threading success rate.
     ///
     /// The ensemble file declares distributions (normal, lognormal, uniform, with bounds) per
@@ -182,45 +92,16 @@ enum Command {
     /// slices. Writes DIR/samples.csv (streamed, constant memory), DIR/summary.json (mean, sd,
     /// quantiles; for a bore the open- and closed-loop success rates with Wilson 95 %
     /// intervals) and DIR/ensemble.json. See docs/ensemble.md.
-    Ensemble {
-        /// The ensemble scenario (see docs/ensemble.md).
-        scenario: PathBuf,
-        /// Number of samples (at least 1).
-        #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<u64>)]
-        samples: u64,
-        /// Seed of every sample's stream.
-        #[arg(long, allow_negative_numbers = true, default_value = "1", value_parser = parse_count::<u64>)]
-        seed: u64,
-        /// Worker threads (default: one per core; results do not depend on it).
-        #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
-        threads: Option<usize>,
-        /// Run only slice K of N (1-based, contiguous), for job arrays; combine with `merge`.
-        #[arg(long, value_parser = parse_shard_arg)]
-        shard: Option<(u64, u64)>,
-        /// Continue a killed run in DIR without losing or duplicating samples; an unsharded run
-        /// also grows to a larger --samples, keeping its rows.
-        #[arg(long, conflicts_with = "force")]
-        resume: bool,
-        /// Start afresh in a DIR that holds samples of an earlier run, discarding them
-        /// (without --resume or --force, such a DIR is refused).
-        #[arg(long)]
-        force: bool,
-        /// Do not draw a progress bar.
-        #[arg(long)]
-        no_progress: bool,
-        /// Output directory.
-        #[arg(long, short, value_name = "DIR", default_value = "out/ensemble")]
-        out: PathBuf,
-    },
+    Ensemble(c::ensemble::EnsembleArgs),
     /// Merge the output directories of `ensemble --shard K/N` runs into the single run's
     /// outputs, byte for byte.
-    Merge {
-        /// The shards' output directories, in any order.
-        inputs: Vec<PathBuf>,
-        /// Output directory.
-        #[arg(long, short, value_name = "DIR")]
-        out: PathBuf,
-    },
+    ///
+    /// Give every shard's DIR, in any order: together they must cover 1..N exactly once, with
+    /// the same ensemble file, seed and sample count (ensemble.json says so; a gap, an overlap
+    /// or a mismatch is refused with exit code 2 and nothing written). Writes DIR/samples.csv
+    /// (the shards' rows in sample order), DIR/summary.json and DIR/ensemble.json, identical to
+    /// one unsharded run's. See docs/ensemble.md.
+    Merge(c::merge::MergeArgs),
     /// What to do next on a job in progress: estimate the bit from the surveys, update the
     /// seabed, re-plan the rest.
     ///
@@ -231,58 +112,30 @@ enum Command {
     /// deviations, the updated seabed with intervals), DIR/schedule.csv and DIR/plan.json (the
     /// re-planned remainder), DIR/path.csv and DIR/plots (the bore so far and the rest), and
     /// prints the next stage's command on one line. Exits 1 if no feasible remainder exists.
-    Replan {
-        /// The wreck scenario.
-        wreck: PathBuf,
-        /// The stages executed so far.
-        #[arg(long)]
-        done: PathBuf,
-        /// The survey stations measured so far.
-        #[arg(long)]
-        survey: PathBuf,
-        /// The rest of the schedule in hand (schedule.csv's columns): kept if it still meets
-        /// every constraint from the estimate, else repaired (same stages, re-solved
-        /// lengths and toolface), and searched anew only if the repair fails.
-        #[arg(long)]
-        remainder: Option<PathBuf>,
-        /// Output directory.
-        #[arg(long, short, default_value = "out/replan")]
-        out: PathBuf,
-        /// Do not draw the SVG figures.
-        #[arg(long)]
-        no_plots: bool,
-        /// Plan the rest on the nominal seabed instead of the one learnt from the executed
-        /// stages.
-        #[arg(long)]
-        no_learning: bool,
-        /// Aim the rest's exit within this share of the exit tolerance, in [0.05, 1]; when
-        /// nothing meets it, the tolerance itself decides. A remainder in hand is kept only
-        /// if it meets the margins: a plan's own schedule, whose steers use 97 % of the bend
-        /// budget, is then repaired or re-planned (give 1 and 1 to keep it).
-        #[arg(long, default_value_t = 0.6, value_parser = share)]
-        exit_tolerance_share: f64,
-        /// Keep the rest's bend windows within this share of the bend limit's curvature, in
-        /// [0.05, 1]; when nothing meets it, the limit itself decides.
-        #[arg(long, default_value_t = 0.9, value_parser = share)]
-        bend_curvature_share: f64,
-    },
+    Replan(c::replan::ReplanArgs),
     /// Replay a schedule through the simulator (no search).
     ///
     /// Same outputs as `plan`, with DIR/bore.json in place of plan.json. Replaying a plan's
     /// schedule.csv reproduces its path.csv. Exits 1 if the bore misses a constraint.
-    Bore {
-        /// The wreck scenario.
-        wreck: PathBuf,
-        /// The schedule (a `plan` schedule.csv, or your own in the same columns).
-        #[arg(long)]
-        schedule: PathBuf,
-        /// Output directory.
-        #[arg(long, short, value_name = "DIR", default_value = "out/bore")]
-        out: PathBuf,
-        /// Do not draw the SVG figures.
-        #[arg(long)]
-        no_plots: bool,
-    },
+    Bore(c::bore::BoreArgs),
+}
+
+impl Command {
+    /// The command's `-q/--quiet`.
+    fn quiet(&self) -> bool {
+        match self {
+            Command::Run(a) => a.report.quiet,
+            Command::Paper(a) => a.report.quiet,
+            Command::Calibrate(a) => a.report.quiet,
+            Command::Posterior(a) => a.report.quiet,
+            Command::Plan(a) => a.report.quiet,
+            Command::Sensitivity(a) => a.report.quiet,
+            Command::Ensemble(a) => a.report.quiet,
+            Command::Merge(a) => a.report.quiet,
+            Command::Replan(a) => a.report.quiet,
+            Command::Bore(a) => a.report.quiet,
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -300,17 +153,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// A margin's share on the command line: a number in [0.05, 1].
-fn share(text: &str) -> Result<f64, String> {
-    let v: f64 = text
-        .trim()
-        .parse()
-        .map_err(|_| format!("expected a number, got \"{text}\""))?;
-    mudpen_core::planner::PlanMargins::check_share(v)
-        .map(|()| v)
-        .map_err(|expected| format!("{v} is not allowed: expected {expected}"))
-}
-
 fn is_broken_pipe(err: &anyhow::Error) -> bool {
     err.chain().any(|e| {
         e.downcast_ref::<std::io::Error>()
@@ -318,131 +160,26 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
     })
 }
 
-/// Runs a command (`commands`). `Ok(1)` is a valid answer that is not a success: no
-/// feasible schedule.
+/// Runs a command (`commands`), its report on stdout unless `--quiet`. `Ok(1)` is a valid
+/// answer that is not a success: no feasible schedule.
 fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
-    use commands as c;
     let mut stdout = std::io::stdout().lock();
-    let o = &mut stdout;
+    let mut sink = std::io::sink();
+    let o: &mut dyn std::io::Write = if cli.command.quiet() {
+        &mut sink
+    } else {
+        &mut stdout
+    };
     match cli.command {
-        Command::Run {
-            scenario,
-            out,
-            no_plots,
-            quiet,
-        } => c::run::run(scenario, out, no_plots, quiet, o),
-        Command::Paper {
-            out,
-            constants,
-            posterior,
-            no_bands,
-            no_progress,
-        } => c::paper::paper(out, constants, posterior, no_bands, no_progress, o),
-        Command::Calibrate {
-            config,
-            out,
-            seed,
-            threads,
-            no_progress,
-        } => c::calibrate::calibrate(config, out, seed, threads, no_progress, o),
-        Command::Posterior {
-            config,
-            out,
-            seed,
-            threads,
-            no_progress,
-        } => c::posterior::posterior(config, out, seed, threads, no_progress, o),
-        Command::Ensemble {
-            scenario,
-            samples,
-            seed,
-            threads,
-            shard,
-            resume,
-            force,
-            no_progress,
-            out,
-        } => c::ensemble::ensemble(
-            &scenario,
-            &out,
-            &mudpen_io::ensemble::EnsembleOptions {
-                samples,
-                seed,
-                threads,
-                resume,
-                force,
-                shard,
-                progress: !no_progress,
-            },
-            o,
-        ),
-        Command::Merge { inputs, out } => c::merge::merge(inputs, out, o),
-        Command::Sensitivity {
-            scenario,
-            out,
-            no_plots,
-        } => c::sensitivity::sensitivity(scenario, out, no_plots, o),
-        Command::Plan {
-            wreck,
-            out,
-            no_plots,
-            robust: Some(n),
-            ensemble: Some(ens),
-            seed,
-        } => c::plan::robust_plan(wreck, out, no_plots, n, ens, seed, o),
-        Command::Replan {
-            wreck,
-            done,
-            survey,
-            remainder,
-            out,
-            no_plots,
-            no_learning,
-            exit_tolerance_share,
-            bend_curvature_share,
-        } => c::replan::replan(
-            wreck,
-            done,
-            survey,
-            remainder,
-            out,
-            no_plots,
-            no_learning,
-            mudpen_core::planner::PlanMargins {
-                exit_tolerance_share,
-                bend_curvature_share,
-            },
-            o,
-        ),
-        Command::Plan {
-            wreck,
-            out,
-            no_plots,
-            ..
-        } => c::plan::plan(wreck, out, no_plots, o),
-        Command::Bore {
-            wreck,
-            schedule,
-            out,
-            no_plots,
-        } => c::bore::bore(wreck, schedule, out, no_plots, o),
+        Command::Run(a) => a.run(o),
+        Command::Paper(a) => a.run(o),
+        Command::Calibrate(a) => a.run(o),
+        Command::Posterior(a) => a.run(o),
+        Command::Plan(a) => a.run(o),
+        Command::Sensitivity(a) => a.run(o),
+        Command::Ensemble(a) => a.run(o),
+        Command::Merge(a) => a.run(o),
+        Command::Replan(a) => a.run(o),
+        Command::Bore(a) => a.run(o),
     }
-}
-
-/// A whole number ≥ 0 for a count flag. A negative value reaches here (the flags allow
-/// negative numbers) so that the message says what is wrong with it, instead of clap's tip to
-/// pass it after `--`.
-fn parse_count<T: std::str::FromStr>(s: &str) -> Result<T, String> {
-    let t = s.trim();
-    if t.starts_with('-') {
-        return Err(format!(
-            "{s}: expected a whole number >= 0, not a negative one"
-        ));
-    }
-    t.parse()
-        .map_err(|_| format!("{s}: expected a whole number >= 0"))
-}
-
-fn parse_shard_arg(s: &str) -> Result<(u64, u64), String> {
-    mudpen_io::ensemble::parse_shard(s).map_err(|e| e.to_string())
 }

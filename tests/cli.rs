@@ -560,10 +560,12 @@ fn help_placeholders_match_the_text() {
         "run",
         "paper",
         "calibrate",
+        "posterior",
         "plan",
         "sensitivity",
         "ensemble",
         "merge",
+        "replan",
         "bore",
     ] {
         let o = run(&[cmd, "--help"]);
@@ -695,4 +697,80 @@ fn progress_off_a_terminal_is_logged() {
         "--no-progress is silent: {}",
         stderr(&o)
     );
+}
+
+/// One convention for every command (issue 22): `--out <DIR>` with a default, `-q/--quiet`,
+/// `--threads <N>` where the work is parallel, `--no-progress` where progress is drawn, and a
+/// long help that says what the command writes.
+#[test]
+fn every_command_follows_one_flag_convention() {
+    let parallel = [
+        "paper",
+        "calibrate",
+        "posterior",
+        "plan",
+        "sensitivity",
+        "ensemble",
+        "replan",
+    ];
+    let progress = ["paper", "calibrate", "posterior", "ensemble"];
+    for cmd in [
+        "run",
+        "paper",
+        "calibrate",
+        "posterior",
+        "plan",
+        "sensitivity",
+        "ensemble",
+        "merge",
+        "replan",
+        "bore",
+    ] {
+        let text = stdout(&run(&[cmd, "--help"]));
+        assert!(text.contains("-o, --out <DIR>"), "{cmd}: {text}");
+        assert!(
+            text.contains("[default: out"),
+            "{cmd}: --out has no default: {text}"
+        );
+        assert!(text.contains("-q, --quiet"), "{cmd}: {text}");
+        assert_eq!(
+            text.contains("--threads <N>"),
+            parallel.contains(&cmd),
+            "{cmd}: {text}"
+        );
+        assert_eq!(
+            text.contains("--no-progress"),
+            progress.contains(&cmd),
+            "{cmd}: {text}"
+        );
+        assert!(
+            text.contains("DIR/"),
+            "{cmd}: the long help names no output file: {text}"
+        );
+        assert!(
+            !text.contains("<OUT>") && !text.contains("<THREADS>"),
+            "{cmd}: {text}"
+        );
+    }
+}
+
+/// `-q` prints nothing on success, and the files are the same as without it.
+#[test]
+fn quiet_prints_nothing_and_writes_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let ex = repo("examples/wreck-box-22m.toml");
+    let ex = ex.to_str().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let loud = run(&["plan", ex, "--no-plots", "--out", a.to_str().unwrap()]);
+    let quiet = run(&["plan", ex, "--no-plots", "-q", "--out", b.to_str().unwrap()]);
+    assert!(loud.status.success() && quiet.status.success());
+    assert!(!stdout(&loud).is_empty());
+    assert_eq!(stdout(&quiet), "");
+    for f in ["schedule.csv", "path.csv", "survey.csv"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
 }

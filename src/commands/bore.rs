@@ -1,4 +1,4 @@
-//! `mudpen bore`: a schedule replayed under a wreck, and its verdict.
+//! `mudpen bore`: a schedule replayed through the simulator.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -6,33 +6,47 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-use super::print_bore;
+use super::{print_bore, Report};
 
-/// Runs `mudpen bore` and prints its report on `stdout`.
-pub fn bore(
-    wreck: PathBuf,
-    schedule: PathBuf,
-    out: PathBuf,
-    no_plots: bool,
-    stdout: &mut impl Write,
-) -> Result<ExitCode> {
-    let b = mudpen_io::wreck::bore_command(
-        &wreck,
-        &schedule,
-        &out,
-        &mudpen_io::wreck::PlanOptions { plots: !no_plots },
-    )?
-    .report;
-    print_bore(
-        stdout,
-        b.feasible,
-        &b.reason,
-        b.schedule.len(),
-        b.bore_length_m,
-        &out,
-    )?;
-    if !b.feasible {
-        return Ok(ExitCode::from(1));
+/// The flags of `mudpen bore`.
+#[derive(Debug, clap::Args)]
+pub struct BoreArgs {
+    /// The wreck scenario.
+    pub wreck: PathBuf,
+    /// The schedule (a `plan` schedule.csv, or your own in the same columns).
+    #[arg(long)]
+    pub schedule: PathBuf,
+    /// Output directory.
+    #[arg(long, short, value_name = "DIR", default_value = "out/bore")]
+    pub out: PathBuf,
+    /// Do not draw the SVG figures.
+    #[arg(long)]
+    pub no_plots: bool,
+    #[command(flatten)]
+    pub report: Report,
+}
+
+impl BoreArgs {
+    /// Replays the schedule, writes the files and prints the verdict; exit code 1 when the
+    /// bore misses a constraint.
+    pub fn run(self, stdout: &mut dyn Write) -> Result<ExitCode> {
+        let b = mudpen_io::wreck::bore_command(
+            &self.wreck,
+            &self.schedule,
+            &self.out,
+            &mudpen_io::wreck::PlanOptions {
+                plots: !self.no_plots,
+            },
+        )?
+        .report;
+        print_bore(
+            stdout,
+            b.feasible,
+            &b.reason,
+            b.schedule.len(),
+            b.bore_length_m,
+            &self.out,
+        )?;
+        Ok(super::verdict(b.feasible))
     }
-    Ok(ExitCode::SUCCESS)
 }

@@ -1,4 +1,4 @@
-//! `mudpen calibrate`: fits the constants to the paper's numbers.
+//! `mudpen calibrate`: seeded fitting of constants.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -6,32 +6,50 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-/// Runs `mudpen calibrate` and prints its report on `stdout`.
-pub fn calibrate(
-    config: PathBuf,
-    out: PathBuf,
-    seed: Option<u64>,
-    threads: Option<usize>,
-    no_progress: bool,
-    stdout: &mut impl Write,
-) -> Result<ExitCode> {
-    let r = mudpen_io::calibrate::calibrate_command(
-        &config,
-        &out,
-        &mudpen_io::calibrate::CalibrateOptions {
-            seed,
-            threads,
-            progress: !no_progress,
-        },
-    )?;
-    writeln!(
-        stdout,
-        "calibrated (seed {}): cost {:.6}, rms relative error {:.2} %, {} evaluations\nwrote {}",
-        r.seed,
-        r.cost,
-        100.0 * r.rms_rel_error,
-        r.evaluations,
-        out.display()
-    )?;
-    Ok(ExitCode::SUCCESS)
+use super::{parse_count, Report};
+
+/// The flags of `mudpen calibrate`.
+#[derive(Debug, clap::Args)]
+pub struct CalibrateArgs {
+    /// Calibration config (see docs/calibration.md), e.g. data/calibration.toml.
+    pub config: PathBuf,
+    /// Output directory.
+    #[arg(long, short, value_name = "DIR", default_value = "out/calibration")]
+    pub out: PathBuf,
+    /// Seed (overrides the config's).
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<u64>)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: one per core; results do not depend on it).
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
+    pub threads: Option<usize>,
+    /// Do not draw a progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+    #[command(flatten)]
+    pub report: Report,
+}
+
+impl CalibrateArgs {
+    /// Fits the constants, writes the files and prints the fit's cost.
+    pub fn run(self, stdout: &mut dyn Write) -> Result<ExitCode> {
+        let r = mudpen_io::calibrate::calibrate_command(
+            &self.config,
+            &self.out,
+            &mudpen_io::calibrate::CalibrateOptions {
+                seed: self.seed,
+                threads: self.threads,
+                progress: !self.no_progress,
+            },
+        )?;
+        writeln!(
+            stdout,
+            "calibrated (seed {}): cost {:.6}, rms relative error {:.2} %, {} evaluations\nwrote {}",
+            r.seed,
+            r.cost,
+            100.0 * r.rms_rel_error,
+            r.evaluations,
+            self.out.display()
+        )?;
+        Ok(ExitCode::SUCCESS)
+    }
 }

@@ -1,4 +1,4 @@
-//! `mudpen paper`: the paper's Section IV studies and the report.
+//! `mudpen paper`: the reproduction of the paper's Section IV.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -6,28 +6,52 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-/// Runs `mudpen paper` and prints its report on `stdout`.
-pub fn paper(
-    out: PathBuf,
-    constants: Option<PathBuf>,
-    posterior: Option<PathBuf>,
-    no_bands: bool,
-    no_progress: bool,
-    stdout: &mut impl Write,
-) -> Result<ExitCode> {
-    let bands = match (posterior, no_bands) {
-        (_, true) => mudpen_io::posterior::BandSource::Off,
-        (Some(file), false) => mudpen_io::posterior::BandSource::File(file),
-        (None, false) => mudpen_io::posterior::BandSource::Auto,
-    };
-    let report = mudpen_io::paper::paper_command_with_bands(
-        &out,
-        &mudpen_io::paper::PaperOptions {
-            constants,
-            progress: !no_progress,
-        },
-        &bands,
-    )?;
-    writeln!(stdout, "{report}")?;
-    Ok(ExitCode::SUCCESS)
+use super::{Report, Threads};
+
+/// The flags of `mudpen paper`.
+#[derive(Debug, clap::Args)]
+pub struct PaperArgs {
+    /// Output directory.
+    #[arg(long, short, value_name = "DIR", default_value = "out/paper")]
+    pub out: PathBuf,
+    /// Constants file (default: the shipped calibrated set, data/calibrated.toml).
+    #[arg(long)]
+    pub constants: Option<PathBuf>,
+    /// Posterior sample (a `posterior` posterior.csv) for the 90 % bands of every record: the
+    /// model band (the model value over the sample) and the predictive band (where a
+    /// published number should fall: the model value plus the error model's σ and rounding)
+    /// (default: the shipped data/posterior.csv, used with the shipped constants).
+    #[arg(long, conflicts_with = "no_bands")]
+    pub posterior: Option<PathBuf>,
+    /// Leave out the model and predictive bands.
+    #[arg(long)]
+    pub no_bands: bool,
+    /// Do not draw a progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+    #[command(flatten)]
+    pub pool: Threads,
+    #[command(flatten)]
+    pub report: Report,
+}
+
+impl PaperArgs {
+    /// Runs every study, writes the files and the report, and prints the summary.
+    pub fn run(self, stdout: &mut dyn Write) -> Result<ExitCode> {
+        let bands = match (self.posterior, self.no_bands) {
+            (_, true) => mudpen_io::posterior::BandSource::Off,
+            (Some(file), false) => mudpen_io::posterior::BandSource::File(file),
+            (None, false) => mudpen_io::posterior::BandSource::Auto,
+        };
+        let opts = mudpen_io::paper::PaperOptions {
+            constants: self.constants,
+            progress: !self.no_progress,
+        };
+        let out = self.out;
+        let report = self
+            .pool
+            .install(|| mudpen_io::paper::paper_command_with_bands(&out, &opts, &bands))?;
+        writeln!(stdout, "{report}")?;
+        Ok(ExitCode::SUCCESS)
+    }
 }

@@ -6,77 +6,83 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-use super::print_bore;
+use super::{print_bore, Report, Threads};
 
-/// Runs `mudpen plan` (the nominal plan) and prints its verdict on `stdout`; exit code 1 when
-/// no feasible schedule was found.
-pub fn plan(
-    wreck: PathBuf,
-    out: PathBuf,
-    no_plots: bool,
-    stdout: &mut impl Write,
-) -> Result<ExitCode> {
-    let p = mudpen_io::wreck::plan_command(
-        &wreck,
-        &out,
-        &mudpen_io::wreck::PlanOptions { plots: !no_plots },
-    )?
-    .plan;
-    print_bore(
-        stdout,
-        p.report.feasible,
-        &p.report.reason,
-        p.report.schedule.len(),
-        p.report.bore_length_m,
-        &out,
-    )?;
-    if !p.report.feasible {
-        return Ok(ExitCode::from(1));
-    }
-    Ok(ExitCode::SUCCESS)
+/// The flags of `mudpen plan`.
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    /// The wreck scenario (see docs/wreck.md).
+    pub wreck: PathBuf,
+    /// Output directory.
+    #[arg(long, short, value_name = "DIR", default_value = "out/plan")]
+    pub out: PathBuf,
+    /// Do not draw the SVG figures.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Plan robustly: score candidate schedules by their open-loop success over N
+    /// seabeds drawn from --ensemble's soil distributions (same seabeds for every
+    /// candidate) and keep the most robust; plan.json gets its rate and the nominal
+    /// optimum's, with Wilson 95 % intervals (docs/ensemble.md).
+    #[arg(long, value_name = "N", requires = "ensemble")]
+    pub robust: Option<u64>,
+    /// A bore ensemble file whose [[ensemble.vary]] give the soil distributions of --robust.
+    #[arg(long, value_name = "ENSEMBLE.toml")]
+    pub ensemble: Option<PathBuf>,
+    /// Seed of --robust's seabeds.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub pool: Threads,
+    #[command(flatten)]
+    pub report: Report,
 }
 
-/// Runs `mudpen plan --robust N --ensemble FILE` and prints its verdict on `stdout`; exit code
-/// 1 when no feasible schedule was found.
-pub fn robust_plan(
-    wreck: PathBuf,
-    out: PathBuf,
-    no_plots: bool,
-    n: u64,
-    ens: PathBuf,
-    seed: u64,
-    stdout: &mut impl Write,
-) -> Result<ExitCode> {
-    let r = mudpen_io::ensemble::robust::robust_plan_command(
-        &wreck,
-        &ens,
-        &mudpen_io::ensemble::robust::RobustSettings::new(n, seed),
-        &out,
-        !no_plots,
-    )?;
-    let (c, s) = r.robust.chosen();
-    let (lo, hi) = s.ci95();
-    let (lo0, hi0) = r.robust.scored[0].1.ci95();
-    writeln!(
-        stdout,
-        "robust plan ({}): open-loop success {} of {} ({:.3}, 95 % CI {lo:.3}-{hi:.3}); nominal optimum {} of {} (95 % CI {lo0:.3}-{hi0:.3})",
-        c.label,
-        s.successes,
-        s.evaluated,
-        s.rate().unwrap_or(f64::NAN),
-        r.robust.scored[0].1.successes,
-        r.robust.scored[0].1.evaluated,
-    )?;
-    print_bore(
-        stdout,
-        r.report.feasible,
-        &r.report.reason,
-        r.report.schedule.len(),
-        r.report.bore_length_m,
-        &out,
-    )?;
-    if !r.report.feasible {
-        return Ok(ExitCode::from(1));
+impl PlanArgs {
+    /// Plans (nominally, or robustly with `--robust`), writes the files and prints the
+    /// verdict; exit code 1 when no feasible schedule was found.
+    pub fn run(self, stdout: &mut dyn Write) -> Result<ExitCode> {
+        let plots = !self.no_plots;
+        let (wreck, out) = (&self.wreck, &self.out);
+        let report = match (self.robust, &self.ensemble) {
+            (Some(n), Some(ens)) => {
+                let settings = mudpen_io::ensemble::robust::RobustSettings::new(n, self.seed);
+                let r = self.pool.install(|| {
+                    mudpen_io::ensemble::robust::robust_plan_command(
+                        wreck, ens, &settings, out, plots,
+                    )
+                })?;
+                let (c, s) = r.robust.chosen();
+                let (lo, hi) = s.ci95();
+                let nominal = &r.robust.scored[0].1;
+                let (lo0, hi0) = nominal.ci95();
+                writeln!(
+                    stdout,
+                    "robust plan ({}): open-loop success {} of {} ({:.3}, 95 % CI {lo:.3}-{hi:.3}); nominal optimum {} of {} (95 % CI {lo0:.3}-{hi0:.3})",
+                    c.label,
+                    s.successes,
+                    s.evaluated,
+                    s.rate().unwrap_or(f64::NAN),
+                    nominal.successes,
+                    nominal.evaluated,
+                )?;
+                r.report
+            }
+            _ => {
+                let opts = mudpen_io::wreck::PlanOptions { plots };
+                self.pool
+                    .install(|| mudpen_io::wreck::plan_command(wreck, out, &opts))?
+                    .plan
+                    .report
+            }
+        };
+        print_bore(
+            stdout,
+            report.feasible,
+            &report.reason,
+            report.schedule.len(),
+            report.bore_length_m,
+            out,
+        )?;
+        Ok(super::verdict(report.feasible))
     }
-    Ok(ExitCode::SUCCESS)
 }

@@ -1,4 +1,4 @@
-//! `mudpen posterior`: the Bayesian posterior of the constants.
+//! `mudpen posterior`: the posterior of the calibrated constants.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -6,24 +6,42 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-/// Runs `mudpen posterior` and prints its report on `stdout`.
-pub fn posterior(
-    config: PathBuf,
-    out: PathBuf,
-    seed: Option<u64>,
-    threads: Option<usize>,
-    no_progress: bool,
-    stdout: &mut impl Write,
-) -> Result<ExitCode> {
-    let report = mudpen_io::posterior::posterior_command(
-        &config,
-        &out,
-        &mudpen_io::posterior::PosteriorOptions {
-            seed,
-            threads,
-            progress: !no_progress,
-        },
-    )?;
-    writeln!(stdout, "{report}\nwrote {}", out.display())?;
-    Ok(ExitCode::SUCCESS)
+use super::{parse_count, Report};
+
+/// The flags of `mudpen posterior`.
+#[derive(Debug, clap::Args)]
+pub struct PosteriorArgs {
+    /// Posterior config, e.g. data/posterior.toml.
+    pub config: PathBuf,
+    /// Output directory.
+    #[arg(long, short, value_name = "DIR", default_value = "out/posterior")]
+    pub out: PathBuf,
+    /// Seed (overrides the config's).
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<u64>)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: one per core; results do not depend on it).
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
+    pub threads: Option<usize>,
+    /// Do not draw a progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+    #[command(flatten)]
+    pub report: Report,
+}
+
+impl PosteriorArgs {
+    /// Samples the posterior, writes the files and prints the diagnostics.
+    pub fn run(self, stdout: &mut dyn Write) -> Result<ExitCode> {
+        let report = mudpen_io::posterior::posterior_command(
+            &self.config,
+            &self.out,
+            &mudpen_io::posterior::PosteriorOptions {
+                seed: self.seed,
+                threads: self.threads,
+                progress: !self.no_progress,
+            },
+        )?;
+        writeln!(stdout, "{report}\nwrote {}", self.out.display())?;
+        Ok(ExitCode::SUCCESS)
+    }
 }
