@@ -26,6 +26,8 @@
 //! - [`ensemble`]: open and closed loops of a job, sample seeds and streaming statistics;
 //! - [`robust`]: the plan that succeeds on the most sampled seabeds;
 //! - [`sensitivity`]: local sensitivities of a stage's summary;
+//! - [`site`]: the surveyed site: the hull mesh and its pose, the mudline grid, and the 3D
+//!   clearance, soil and exit measures of a bore against them;
 //! - [`seed`]: SplitMix64, the seeding generator.
 //!
 //! A stage, a bore and a plan from plain Rust values, each validated once:
@@ -113,6 +115,7 @@ pub mod programme;
 pub mod robust;
 pub mod seed;
 pub mod sensitivity;
+pub mod site;
 pub mod soil;
 pub mod stage;
 pub mod summary;

@@ -1,0 +1,287 @@
+//! The judge's 3D measures of a bore against a surveyed site, on the bore's stations
+//! ([`BoreStation`], positions in the site frame: north, east, depth below the datum).
+//!
+//! - **Clearance** ([`clearance`]): the smallest distance from the centreline to the hull
+//!   mesh, minus the hole radius ([`crate::site::clearance`]).
+//! - **In the soil** ([`first_above_mudline`]): every point of the centreline between the entry
+//!   and a given MD (the exit) lies below the mudline; otherwise the first stretch above it,
+//!   with its highest point and that point's height above the mudline.
+//! - **The exit** ([`exit`]): where the path first comes up through the mudline beyond the
+//!   hull's footprint, after passing under it, or why it does not.
+//!
+//! **Exactness.** Along a straight segment the mudline of a grid is bilinear in each cell, so
+//! the depth below the mudline is a quadratic of the segment parameter between the points
+//! where the segment crosses the grid's lines. The measures split each segment there
+//! ([`pieces`]) and are exact to round-off in each piece: the highest point of a quadratic is
+//! at its ends or its vertex, and a crossing is bracketed and bisected to 1e-12 of the piece.
+//! On a flat mudline a segment is one piece.
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::bore::{BoreStation, SURFACE_TOL_M};
+use crate::site::clearance::{Clearance, IndexedMesh};
+use crate::site::error::SiteError;
+use crate::site::grid::Mudline;
+use crate::site::mesh::Footprint;
+
+/// The centreline of `stations`: their positions, in order.
+pub fn centreline(stations: &[BoreStation]) -> Vec<Vector3<f64>> {
+    stations.iter().map(|s| s.position_m).collect()
+}
+
+/// The clearance of the bore's centreline from the hull (see [`IndexedMesh::clearance`]);
+/// `None` for no stations.
+pub fn clearance(
+    stations: &[BoreStation],
+    hull: &IndexedMesh,
+    hole_radius_m: f64,
+) -> Option<Clearance> {
+    hull.clearance(&centreline(stations), hole_radius_m)
+}
+
+/// The depth of `p` below the mudline, m (negative above it).
+pub fn depth_below_mudline(p: &Vector3<f64>, mudline: &Mudline) -> Result<f64, SiteError> {
+    Ok(p.z - mudline.depth_at(p.x, p.y)?)
+}
+
+/// The segment parameters in [0, 1] at which the segment `a`-`b` crosses the mudline's grid
+/// lines, with 0 and 1, sorted: between two of them the mudline is one bilinear patch.
+pub fn pieces(a: &Vector3<f64>, b: &Vector3<f64>, mudline: &Mudline) -> Vec<f64> {
+    let mut s = vec![0.0, 1.0];
+    if let Mudline::Grid(g) = mudline {
+        let spec = g.spec();
+        let lines = [
+            (a.y, b.y, spec.origin_east_m, spec.cell_east_m, spec.cols),
+            (a.x, b.x, spec.origin_north_m, spec.cell_north_m, spec.rows),
+        ];
+        for (from, to, origin, cell, n) in lines {
+            if from == to {
+                continue;
+            }
+            let (lo, hi) = (from.min(to), from.max(to));
+            let k0 = ((lo - origin) / cell).ceil().max(0.0) as usize;
+            let k1 = ((hi - origin) / cell).floor().min((n - 1) as f64);
+            let mut k = k0;
+            while (k as f64) <= k1 {
+                let x = origin + k as f64 * cell;
+                let t = (x - from) / (to - from);
+                if t > 0.0 && t < 1.0 {
+                    s.push(t);
+                }
+                k += 1;
+            }
+        }
+        s.sort_by(f64::total_cmp);
+        s.dedup();
+    }
+    s
+}
+
+/// A stretch of the centreline above the mudline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AboveMudline {
+    /// The segment it lies on (stations `segment` to `segment + 1`).
+    pub segment: usize,
+    /// MD of its highest point, m.
+    pub md_m: f64,
+    /// Its highest point above the mudline (north, east, depth), m.
+    pub position_m: Vector3<f64>,
+    /// How far that point is above the mudline, m (> 0).
+    pub height_m: f64,
+}
+
+/// The point at parameter `s` of the segment from station `a` to `b`: (MD, position).
+fn at(a: &BoreStation, b: &BoreStation, s: f64) -> (f64, Vector3<f64>) {
+    (
+        a.md_m + s * (b.md_m - a.md_m),
+        a.position_m + (b.position_m - a.position_m) * s,
+    )
+}
+
+/// The highest point above the mudline of the piece [s0, s1] of a segment, where the depth
+/// below the mudline `f` is a quadratic: (s, height above the mudline).
+fn piece_peak(
+    f: impl Fn(f64) -> Result<f64, SiteError>,
+    s0: f64,
+    s1: f64,
+) -> Result<(f64, f64), SiteError> {
+    let (f0, fm, f1) = (f(s0)?, f(0.5 * (s0 + s1))?, f(s1)?);
+    let mut best = if f0 <= f1 { (s0, -f0) } else { (s1, -f1) };
+    // f(s0 + h u) = f0 + (4 fm − 3 f0 − f1) u + 2 (f0 + f1 − 2 fm) u², u in [0, 1]
+    let (b, c) = (4.0 * fm - 3.0 * f0 - f1, 2.0 * (f0 + f1 - 2.0 * fm));
+    if c > 0.0 {
+        let u = -b / (2.0 * c);
+        if u > 0.0 && u < 1.0 {
+            let s = s0 + u * (s1 - s0);
+            let h = -f(s)?;
+            if h > best.1 {
+                best = (s, h);
+            }
+        }
+    }
+    Ok(best)
+}
+
+/// The first stretch of the centreline above the mudline (more than [`SURFACE_TOL_M`] above
+/// it) up to MD `until_md_m` (the exit; `f64::INFINITY` for the whole bore), or `None` if it
+/// stays in the soil. Errors where the mudline is not known along the path.
+pub fn first_above_mudline(
+    stations: &[BoreStation],
+    mudline: &Mudline,
+    until_md_m: f64,
+) -> Result<Option<AboveMudline>, SiteError> {
+    for (segment, w) in stations.windows(2).enumerate() {
+        let (a, b) = (&w[0], &w[1]);
+        if a.md_m >= until_md_m {
+            break;
+        }
+        // stop at the exit: the last piece ends at `until_md_m`
+        let s_end = if b.md_m > until_md_m && b.md_m > a.md_m {
+            (until_md_m - a.md_m) / (b.md_m - a.md_m)
+        } else {
+            1.0
+        };
+        let f = |s: f64| depth_below_mudline(&at(a, b, s).1, mudline);
+        let cuts = pieces(&a.position_m, &b.position_m, mudline);
+        for k in 1..cuts.len() {
+            let (s0, s1) = (cuts[k - 1], cuts[k].min(s_end));
+            if s0 > s1 {
+                break;
+            }
+            let (s, height_m) = piece_peak(f, s0, s1)?;
+            if height_m > SURFACE_TOL_M {
+                let (md_m, position_m) = at(a, b, s);
+                return Ok(Some(AboveMudline {
+                    segment,
+                    md_m,
+                    position_m,
+                    height_m,
+                }));
+            }
+        }
+    }
+    if let Some(s) = stations.first().filter(|_| stations.len() == 1) {
+        let h = -depth_below_mudline(&s.position_m, mudline)?;
+        if h > SURFACE_TOL_M {
+            return Ok(Some(AboveMudline {
+                segment: 0,
+                md_m: s.md_m,
+                position_m: s.position_m,
+                height_m: h,
+            }));
+        }
+    }
+    Ok(None)
+}
+
+/// Where the bore comes out through the mudline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Exit {
+    /// The segment it lies on (stations `segment` to `segment + 1`).
+    pub segment: usize,
+    /// MD of the crossing, m.
+    pub md_m: f64,
+    /// The crossing point (north, east, depth ≈ the mudline's), m.
+    pub position_m: Vector3<f64>,
+}
+
+/// Why a bore has no exit beyond the hull.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NoExit {
+    /// The centreline never passes under the hull's footprint.
+    #[error("the bore never passes under the hull's footprint")]
+    NeverUnderHull,
+    /// After passing under the hull it never comes up through the mudline outside the
+    /// footprint.
+    #[error("the bore does not come up through the mudline beyond the hull: it ends {end_depth_below_mudline_m:.3} m below it")]
+    StaysInSoil {
+        /// The last station's depth below the mudline, m.
+        end_depth_below_mudline_m: f64,
+    },
+    /// The mudline is not known along the path.
+    #[error(transparent)]
+    Mudline(#[from] SiteError),
+}
+
+/// Whether the horizontal projection of the segment `a`-`b` meets the footprint.
+fn passes_under(a: &Vector3<f64>, b: &Vector3<f64>, footprint: &Footprint) -> bool {
+    let (p, q) = (Vector2::new(a.x, a.y), Vector2::new(b.x, b.y));
+    if p == q {
+        return footprint.contains(p.x, p.y);
+    }
+    let len = (q - p).norm();
+    footprint
+        .extent_along(p, q - p)
+        .is_some_and(|(s0, s1)| s1 >= 0.0 && s0 <= len)
+}
+
+/// The first parameter in [s0, s1] where `f` (positive at s0, ≤ 0 at s1) reaches 0, bisected
+/// to 1e-12 of the interval.
+fn bisect(
+    f: &impl Fn(f64) -> Result<f64, SiteError>,
+    mut s0: f64,
+    mut s1: f64,
+) -> Result<f64, SiteError> {
+    let tol = 1e-12 * (s1 - s0);
+    while s1 - s0 > tol {
+        let m = 0.5 * (s0 + s1);
+        if f(m)? > 0.0 {
+            s0 = m;
+        } else {
+            s1 = m;
+        }
+    }
+    Ok(s1)
+}
+
+/// Where the path first comes up through the mudline (from below it to at or above it)
+/// outside the hull's `footprint`, after the centreline has passed under the footprint; the
+/// crossing is interpolated on the segment (exactly, see the module doc).
+pub fn exit(
+    stations: &[BoreStation],
+    mudline: &Mudline,
+    footprint: &Footprint,
+) -> Result<Exit, NoExit> {
+    let mut under = false;
+    for (segment, w) in stations.windows(2).enumerate() {
+        let (a, b) = (&w[0], &w[1]);
+        under = under || passes_under(&a.position_m, &b.position_m, footprint);
+        if !under {
+            continue;
+        }
+        let f = |s: f64| depth_below_mudline(&at(a, b, s).1, mudline);
+        let cuts = pieces(&a.position_m, &b.position_m, mudline);
+        for k in 1..cuts.len() {
+            let (s0, s1) = (cuts[k - 1], cuts[k]);
+            let (f0, f1) = (f(s0)?, f(s1)?);
+            if f0 <= 0.0 {
+                continue;
+            }
+            // the first point at or above the mudline in the piece: its end, or the vertex of
+            // the quadratic if it dips there
+            let (sp, hp) = piece_peak(f, s0, s1)?;
+            let s_up = if f1 <= 0.0 {
+                s1
+            } else if hp >= 0.0 {
+                sp
+            } else {
+                continue;
+            };
+            let s = bisect(&f, s0, s_up)?;
+            let (md_m, position_m) = at(a, b, s);
+            if !footprint.contains(position_m.x, position_m.y) {
+                return Ok(Exit {
+                    segment,
+                    md_m,
+                    position_m,
+                });
+            }
+        }
+    }
+    match (under, stations.last()) {
+        (true, Some(last)) => Err(NoExit::StaysInSoil {
+            end_depth_below_mudline_m: depth_below_mudline(&last.position_m, mudline)?,
+        }),
+        _ => Err(NoExit::NeverUnderHull),
+    }
+}
