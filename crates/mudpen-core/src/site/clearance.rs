@@ -428,7 +428,16 @@ mod tests {
         assert_eq!(c.contact, Contact::Inside);
         assert!((c.distance_m - 0.3).abs() < 1e-15, "{}", c.distance_m);
         assert!((c.clearance_m + 0.4).abs() < 1e-15);
-        assert_eq!(c, clearance_brute(m.mesh(), &inside, 0.1).unwrap());
+        // on the edge shared by the face x = 0's two triangles: either is the closest
+        assert!((8..10).contains(&c.triangle), "{}", c.triangle);
+        let b = clearance_brute(m.mesh(), &inside, 0.1).unwrap();
+        assert_eq!(
+            Clearance {
+                triangle: c.triangle,
+                ..b
+            },
+            c
+        );
         assert!(m.clearance(&[], 0.1).is_none());
     }
 

@@ -442,7 +442,8 @@ mod tests {
         let (stern, _) = ship_scale(-0.9);
         assert!(bow < stern, "{bow} vs {stern}");
         assert_eq!(ship_scale(0.0), (1.0, 1.0));
-        assert_eq!(ship_scale(1.0), (0.06, 0.5));
+        let (w, d) = ship_scale(1.0);
+        assert!(w == 0.06 && (d - 0.5).abs() < 1e-15, "{w} {d}");
     }
 
     #[test]

@@ -234,8 +234,8 @@ fn bisect(
     Ok(s1)
 }
 
-/// Where the path first comes up through the mudline (from below it to at or above it)
-/// outside the hull's `footprint`, after the centreline has passed under the footprint; the
+/// Where the path first comes up through the mudline (from below it to within
+/// [`SURFACE_TOL_M`] of it or above it) outside the hull's `footprint`, after the centreline has passed under the footprint; the
 /// crossing is interpolated on the segment (exactly, see the module doc).
 pub fn exit(
     stations: &[BoreStation],
@@ -249,7 +249,8 @@ pub fn exit(
         if !under {
             continue;
         }
-        let f = |s: f64| depth_below_mudline(&at(a, b, s).1, mudline);
+        // reaching the mudline to within the bore's tolerance is coming up through it
+        let f = |s: f64| Ok(depth_below_mudline(&at(a, b, s).1, mudline)? - SURFACE_TOL_M);
         let cuts = pieces(&a.position_m, &b.position_m, mudline);
         for k in 1..cuts.len() {
             let (s0, s1) = (cuts[k - 1], cuts[k]);
@@ -283,5 +284,236 @@ pub fn exit(
             end_depth_below_mudline_m: depth_below_mudline(&last.position_m, mudline)?,
         }),
         _ => Err(NoExit::NeverUnderHull),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bore::StationKind;
+    use crate::site::clearance::{clearance_brute, HOLE_RADIUS_M};
+    use crate::site::generate::{generate_site, SiteOptions};
+    use crate::site::grid::{Grid, GridSpec};
+    use std::sync::Arc;
+
+    /// Stations through `points`, MD the length along them.
+    fn stations(points: &[[f64; 3]]) -> Vec<BoreStation> {
+        let mut md = 0.0;
+        let mut out: Vec<BoreStation> = Vec::new();
+        for p in points {
+            let p = Vector3::from(*p);
+            if let Some(last) = out.last() {
+                md += (p - last.position_m).norm();
+            }
+            out.push(BoreStation {
+                md_m: md,
+                position_m: p,
+                tangent: Vector3::x(),
+                axis: Vector3::x(),
+                stage: 0,
+                toolface_rad: None,
+                kind: StationKind::Drill,
+            });
+        }
+        out
+    }
+
+    fn square(n0: f64, n1: f64, e0: f64, e1: f64) -> Footprint {
+        Footprint::of_points(
+            [(n0, e0), (n0, e1), (n1, e0), (n1, e1)].map(|(n, e)| Vector2::new(n, e)),
+        )
+    }
+
+    fn grid(values: Vec<f64>, rows: usize, cols: usize, cell: f64) -> Mudline {
+        Mudline::Grid(Arc::new(
+            Grid::new(GridSpec {
+                origin_east_m: 0.0,
+                origin_north_m: 0.0,
+                cell_east_m: cell,
+                cell_north_m: cell,
+                rows,
+                cols,
+                values,
+            })
+            .unwrap(),
+        ))
+    }
+
+    #[test]
+    fn the_exit_on_a_flat_and_on_a_tilted_mudline() {
+        let hull = square(20.0, 40.0, -5.0, 5.0);
+        let flat = Mudline::Flat { depth_m: 10.0 };
+        let path = stations(&[
+            [0.0, 0.0, 10.0],
+            [10.0, 0.0, 15.0],
+            [50.0, 0.0, 15.0],
+            [60.0, 0.0, 10.0],
+            [62.0, 0.0, 9.0],
+        ]);
+        let e = exit(&path, &flat, &hull).unwrap();
+        assert_eq!(e.segment, 2);
+        // within the surfacing tolerance (1e-9 m of depth) of the station on the mudline
+        assert!(
+            (e.position_m - Vector3::new(60.0, 0.0, 10.0)).norm() < 1e-8,
+            "{e:?}"
+        );
+        assert!((e.md_m - path[3].md_m).abs() < 1e-8);
+        assert_eq!(first_above_mudline(&path, &flat, e.md_m).unwrap(), None);
+        assert!(
+            first_above_mudline(&path, &flat, f64::INFINITY)
+                .unwrap()
+                .is_some(),
+            "past the exit it is out"
+        );
+        // the mudline z = 10 + north / 20, on a 5 m grid: the up-leg (50, 0, 15) → (70, 0, 5)
+        // crosses it at s = 2.5 / 11
+        let values = (0..21)
+            .flat_map(|r| (0..3).map(move |_| 10.0 + 5.0 * r as f64 / 20.0))
+            .collect();
+        let tilted = grid(values, 21, 3, 5.0);
+        let path = stations(&[
+            [0.0, 2.0, 10.0],
+            [10.0, 2.0, 15.0],
+            [50.0, 2.0, 15.0],
+            [70.0, 2.0, 5.0],
+        ]);
+        let e = exit(&path, &tilted, &hull).unwrap();
+        let s = 2.5 / 11.0;
+        let want = Vector3::new(50.0 + 20.0 * s, 2.0, 15.0 - 10.0 * s);
+        assert!(
+            (e.position_m - want).norm() < 1e-8,
+            "{:?} vs {want:?}",
+            e.position_m
+        );
+        assert_eq!(first_above_mudline(&path, &tilted, e.md_m).unwrap(), None);
+    }
+
+    #[test]
+    fn why_there_is_no_exit() {
+        let hull = square(20.0, 40.0, -5.0, 5.0);
+        let flat = Mudline::Flat { depth_m: 10.0 };
+        let beside = stations(&[[0.0, 20.0, 10.0], [30.0, 20.0, 15.0], [60.0, 20.0, 9.0]]);
+        assert_eq!(exit(&beside, &flat, &hull), Err(NoExit::NeverUnderHull));
+        let deep = stations(&[[0.0, 0.0, 10.0], [30.0, 0.0, 15.0], [60.0, 0.0, 13.0]]);
+        let e = exit(&deep, &flat, &hull).unwrap_err();
+        assert_eq!(
+            e,
+            NoExit::StaysInSoil {
+                end_depth_below_mudline_m: 3.0
+            }
+        );
+        assert!(e.to_string().contains("ends 3.000 m below it"), "{e}");
+        // up inside the footprint only: no exit beyond the hull
+        let inside = stations(&[[0.0, 0.0, 10.0], [25.0, 0.0, 15.0], [30.0, 0.0, 9.0]]);
+        assert!(matches!(
+            exit(&inside, &flat, &hull),
+            Err(NoExit::StaysInSoil { .. })
+        ));
+        let off = stations(&[[0.0, 0.0, 10.0], [30.0, 0.0, 15.0], [90.0, 0.0, 9.0]]);
+        let e = exit(&off, &grid(vec![10.0; 4], 2, 2, 50.0), &hull).unwrap_err();
+        assert!(
+            matches!(e, NoExit::Mudline(SiteError::NotCovered { .. })),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_first_stretch_above_the_mudline_is_found_between_stations() {
+        let flat = Mudline::Flat { depth_m: 10.0 };
+        let path = stations(&[
+            [0.0, 0.0, 10.0],
+            [10.0, 0.0, 12.0],
+            [20.0, 0.0, 9.0],
+            [30.0, 0.0, 12.0],
+        ]);
+        let a = first_above_mudline(&path, &flat, f64::INFINITY)
+            .unwrap()
+            .unwrap();
+        assert_eq!(a.segment, 1);
+        assert!((a.height_m - 1.0).abs() < 1e-12 && a.position_m == path[2].position_m);
+        // a pit node (north 10, east 10) 2 m deeper: a path 1 m below the rim, passing over it
+        // along the grid line east = 10, is 1 m above the pit's bottom
+        let mut v = vec![10.0; 9];
+        v[4] = 12.0;
+        let pit = grid(v, 3, 3, 10.0);
+        let path = stations(&[[0.0, 10.0, 11.0], [20.0, 10.0, 11.0]]);
+        let a = first_above_mudline(&path, &pit, f64::INFINITY)
+            .unwrap()
+            .unwrap();
+        assert!((a.height_m - 1.0).abs() < 1e-12, "{a:?}");
+        assert!((a.position_m - Vector3::new(10.0, 10.0, 11.0)).norm() < 1e-12);
+        // across a cell's anti-diagonal the mudline 10 + 2 s (1 − s) peaks mid-cell: a path at
+        // 10.3 is 0.2 m above it there, and 0.3 m below it at both stations
+        let bump = grid(vec![10.0, 10.0, 10.0, 12.0], 2, 2, 10.0);
+        let path = stations(&[[10.0, 0.0, 10.3], [0.0, 10.0, 10.3]]);
+        let a = first_above_mudline(&path, &bump, f64::INFINITY)
+            .unwrap()
+            .unwrap();
+        assert!((a.height_m - 0.2).abs() < 1e-12, "{a:?}");
+        assert!((a.position_m - Vector3::new(5.0, 5.0, 10.3)).norm() < 1e-12);
+        let deeper = stations(&[[10.0, 0.0, 10.6], [0.0, 10.0, 10.6]]);
+        assert_eq!(
+            first_above_mudline(&deeper, &bump, f64::INFINITY).unwrap(),
+            None
+        );
+    }
+
+    /// Across generated sites: a bore under the hull, 2 m below its lowest point, has the
+    /// brute force's clearance, at least 2 m minus the hole; it stays in the soil up to its
+    /// exit, which lies beyond the footprint on the mudline.
+    #[test]
+    fn a_bore_under_generated_sites() {
+        for seed in 0..6 {
+            let site = generate_site(seed, &SiteOptions::default()).unwrap();
+            let hull = IndexedMesh::new(site.mesh.clone());
+            let (lo, hi) = site.mesh.bounding_box();
+            let p = site.pose.position_m;
+            let (s, c) = site.pose.heading_rad.sin_cos();
+            let across = Vector2::new(-s, c); // to starboard
+            let half = 0.5 * (hi - lo).xy().norm() + 8.0;
+            let at = |k: f64| Vector2::new(p.x, p.y) + across * k;
+            let mud = |q: Vector2<f64>| site.grid.depth_at(q.x, q.y).unwrap();
+            let keel = hi.z + 2.0;
+            let (a, b) = (at(-half), at(half));
+            let pts: Vec<[f64; 3]> = (0..=80)
+                .map(|i| {
+                    let k = -half + 2.0 * half * i as f64 / 80.0;
+                    let q = at(k);
+                    // down from the mudline at the ends, flat at `keel` under the hull
+                    let w = ((half - k.abs()) / 6.0).min(1.0);
+                    [q.x, q.y, mud(q) + w * (keel - mud(q)).max(0.0)]
+                })
+                .collect();
+            let path = stations(&pts);
+            assert!(
+                (path[0].position_m.z - mud(a)).abs() < 1e-12
+                    && (path[80].position_m.z - mud(b)).abs() < 1e-12
+            );
+            let c = clearance(&path, &hull, HOLE_RADIUS_M).unwrap();
+            let brute = clearance_brute(&site.mesh, &centreline(&path), HOLE_RADIUS_M).unwrap();
+            assert!(
+                (c.distance_m - brute.distance_m).abs() < 1e-9,
+                "seed {seed}"
+            );
+            assert!(
+                c.clearance_m >= 2.0 - HOLE_RADIUS_M - 1e-9,
+                "seed {seed}: {c:?}"
+            );
+            let e = exit(&path, &site.mudline(), &site.mesh.footprint()).unwrap();
+            assert!(!site
+                .mesh
+                .footprint()
+                .contains(e.position_m.x, e.position_m.y));
+            assert!(
+                e.md_m > path[40].md_m,
+                "seed {seed}: the exit is past the hull"
+            );
+            assert!((depth_below_mudline(&e.position_m, &site.mudline()).unwrap()).abs() < 1e-9);
+            assert_eq!(
+                first_above_mudline(&path, &site.mudline(), e.md_m).unwrap(),
+                None,
+                "seed {seed}"
+            );
+        }
     }
 }
