@@ -26,12 +26,24 @@
 //! starts, and jumps back when drilling resumes along the deflected axis. Stations record both
 //! sides of each jump at the same measured depth.
 //!
+//! **The mudline.** A bore validated with [`ValidBoreSpec::new`] lies under the flat seabed at
+//! TVD 0: its soil depth is its TVD. One given a surveyed mudline
+//! ([`ValidBoreSpec::with_mudline`], a [`ValidMudline`]) lies under that instead, its z the
+//! depth below the mudline's datum: a steer stage starts at the soil depth below the mudline
+//! at G, with the stage-plane depth gradient [t·down − ∇m·t_h, d·down − ∇m·d_h] (m the
+//! mudline's depth, ∇m its horizontal gradient at G, t_h and d_h the horizontal parts of t and
+//! d; the stage model takes the mudline as that plane over the stage), and the bore surfaces
+//! where its path comes up to the mudline. On the flat seabed at depth 0 every one of these is
+//! computed by the flat formulas, so a bore without a mudline is bit for bit what it was.
+//!
 //! Hand-written: no crate models this bit.
 
 use nalgebra::{Rotation3, Unit, Vector3};
 
 use crate::error::{ParamError, StageError};
 use crate::params::{BitConstants, GuidingPlate};
+use crate::site::grid::{Mudline, ValidMudline, MUDLINE_TOL_M};
+use crate::site::measure::PathPoint;
 use crate::soil::{validate_layers, Layer, Seabed};
 use crate::stage::{OutputGrid, SolverOptions, StageSpec, ValidStageSpec};
 use crate::summary::Summary;
@@ -142,6 +154,8 @@ pub struct ValidBoreSpec {
     spec: BoreSpec,
     /// The steer stages' spec: the bore's constants, plate, layers and solver.
     stage: ValidStageSpec,
+    /// The mudline the bore lies under: the flat seabed at depth 0 unless given one.
+    mudline: ValidMudline,
 }
 
 impl ValidBoreSpec {
@@ -160,7 +174,32 @@ impl ValidBoreSpec {
             solver: spec.solver,
             depth_gradient: [0.0, 1.0],
         });
-        Ok(Self { spec, stage })
+        Ok(Self {
+            spec,
+            stage,
+            mudline: ValidMudline::default(),
+        })
+    }
+
+    /// The bore under `mudline` instead of the flat seabed at TVD 0 (see the module doc): its
+    /// positions' z are then depths below the mudline's datum. The entry must lie in the soil,
+    /// at or below the mudline (`entry.depth_below_mudline_m`).
+    pub fn with_mudline(mut self, mudline: ValidMudline) -> Result<Self, ParamError> {
+        let below = mudline.depth_below(&self.spec.entry_m);
+        if !(below >= -SURFACE_TOL_M) {
+            return Err(ParamError::new(
+                "entry.depth_below_mudline_m",
+                below,
+                "an entry at or below the mudline",
+            ));
+        }
+        self.mudline = mudline;
+        Ok(self)
+    }
+
+    /// The mudline the bore lies under.
+    pub fn mudline(&self) -> &ValidMudline {
+        &self.mudline
     }
 
     /// The spec.
@@ -168,7 +207,8 @@ impl ValidBoreSpec {
         &self.spec
     }
 
-    /// The spec, to change it (it must be validated again to run).
+    /// The spec, to change it (it must be validated again to run, and given its mudline
+    /// again: the spec does not hold it).
     pub fn into_inner(self) -> BoreSpec {
         self.spec
     }
@@ -223,7 +263,7 @@ impl ValidBoreSpec {
         propulsion_n: f64,
     ) -> (ValidStageSpec, Vector3<f64>, Vector3<f64>) {
         let mut stage = self.stage.clone();
-        let (t, d) = set_steer(&mut stage, pose, toolface_rad, propulsion_n);
+        let (t, d) = set_steer(&mut stage, &self.mudline, pose, toolface_rad, propulsion_n);
         (stage, t, d)
     }
 
@@ -262,21 +302,66 @@ impl TryFrom<BoreSpec> for ValidBoreSpec {
     }
 }
 
-/// Points the shared steer-stage spec at a steer from `pose`; returns (t, d).
+/// Points the shared steer-stage spec at a steer from `pose` under `mudline`; returns (t, d).
 fn set_steer(
     stage: &mut ValidStageSpec,
+    mudline: &ValidMudline,
     pose: &BitPose,
     toolface_rad: f64,
     propulsion_n: f64,
 ) -> (Vector3<f64>, Vector3<f64>) {
     let t = pose.axis();
     let d = toolface_direction(&t, toolface_rad);
+    let p = pose.position_m;
     stage.set_steer(
         propulsion_n,
-        pose.position_m.z.max(0.0),
-        [t.dot(&DOWN).clamp(-1.0, 1.0), d.dot(&DOWN).clamp(-1.0, 1.0)],
+        soil_depth(mudline, &p).max(0.0),
+        [
+            depth_rate(mudline, &p, &t).clamp(-1.0, 1.0),
+            depth_rate(mudline, &p, &d).clamp(-1.0, 1.0),
+        ],
     );
     (t, d)
+}
+
+/// The soil depth of `p`: its depth below the mudline (its TVD on the flat seabed at 0).
+fn soil_depth(mudline: &ValidMudline, p: &Vector3<f64>) -> f64 {
+    match mudline.mudline() {
+        Mudline::Flat { depth_m } => p.z - depth_m,
+        Mudline::Grid(_) => mudline.depth_below(p),
+    }
+}
+
+/// How fast the soil depth grows along the unit direction `v` at `p`: v·down on a flat
+/// mudline, v·down − ∇m·v_h under a sloping one.
+fn depth_rate(mudline: &ValidMudline, p: &Vector3<f64>, v: &Vector3<f64>) -> f64 {
+    match mudline.mudline() {
+        Mudline::Flat { .. } => v.dot(&DOWN),
+        Mudline::Grid(_) => {
+            let [gn, ge] = mudline.gradient_at(p.x, p.y);
+            v.dot(&DOWN) - (gn * v.x + ge * v.y)
+        }
+    }
+}
+
+/// The length after which a drill of `length_m` along `t` from `p0` reaches the mudline, if it
+/// comes out of the soil (more than [`SURFACE_TOL_M`] above it) within that length.
+fn drill_cut(
+    mudline: &ValidMudline,
+    p0: &Vector3<f64>,
+    t: &Vector3<f64>,
+    length_m: f64,
+) -> Option<f64> {
+    match mudline.mudline() {
+        Mudline::Flat { .. } => {
+            let z0 = soil_depth(mudline, p0);
+            (t.z < 0.0 && z0 + t.z * length_m < -SURFACE_TOL_M)
+                .then(|| (z0.max(0.0) / -t.z).clamp(0.0, length_m))
+        }
+        Mudline::Grid(_) => mudline
+            .first_exit(p0, &(p0 + t * length_m))
+            .map(|s| (s * length_m).clamp(0.0, length_m)),
+    }
 }
 
 /// Validates one stage of a schedule; `index` names it in errors.
@@ -399,7 +484,8 @@ pub struct StageRecord {
     pub md_end_m: f64,
     /// Deflection of the axis over the stage, rad (0 for drill stages).
     pub deflection_rad: f64,
-    /// Depth of G at the stage start, m.
+    /// Depth of G at the stage start, m: its TVD, or its depth below the mudline for a bore
+    /// given one.
     pub depth_start_m: f64,
     /// The stage summary (steer stages).
     pub summary: Option<Summary>,
@@ -409,15 +495,24 @@ pub struct StageRecord {
 }
 
 /// Where a bore came out of the seabed: the first point after the start where the path of G
-/// reaches TVD 0 moving up. The stage that reaches it is cut there and the bore ends.
+/// reaches TVD 0 (the mudline, for a bore given one) moving up. The stage that reaches it is cut there and the bore ends.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Surfacing {
     /// Index of the stage that surfaced (counted from the run's start).
     pub stage: usize,
     /// MD of the surfacing point, m.
     pub md_m: f64,
-    /// The surfacing point (north, east, TVD ≈ 0), m.
+    /// The surfacing point (north, east, TVD ≈ 0, or ≈ the mudline's depth), m.
     pub position_m: Vector3<f64>,
+}
+
+impl PathPoint for BoreStation {
+    fn md_m(&self) -> f64 {
+        self.md_m
+    }
+    fn position_m(&self) -> Vector3<f64> {
+        self.position_m
+    }
 }
 
 /// The state of the bit between stages.
@@ -452,11 +547,12 @@ pub struct BoreRun {
     pub surfaced: Option<Surfacing>,
 }
 
-/// Depth tolerance of the seabed, m: G is out of the soil when its TVD is below
-/// −`SURFACE_TOL_M`, and a stage that ends moving up within `SURFACE_TOL_M` of TVD 0 has reached
-/// the seabed. A drill cut at the seabed and written with the shortest round-trip decimal lands
-/// within 1e-15 m of TVD 0 on replay, far inside it.
-pub const SURFACE_TOL_M: f64 = 1e-9;
+/// Depth tolerance of the seabed, m: G is out of the soil when its TVD (its depth below the
+/// mudline) is below −`SURFACE_TOL_M`, and a stage that ends moving up within `SURFACE_TOL_M`
+/// of TVD 0 has reached the seabed. A drill cut at the seabed and written with the shortest
+/// round-trip decimal lands within 1e-15 m of TVD 0 on replay, far inside it. It is the
+/// mudline's tolerance, [`MUDLINE_TOL_M`] (1e-9 m).
+pub const SURFACE_TOL_M: f64 = MUDLINE_TOL_M;
 
 /// How much of a bore to record.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -526,9 +622,13 @@ fn run_schedule(
     let mut surfaced = None;
     for (index, stage) in schedule.iter().enumerate() {
         let (next, record) = advance(spec, stage_spec, &pose, index, stage, detail, &mut stations)?;
+        let (depth_next, depth_pose) = (
+            soil_depth(&spec.mudline, &next.position_m),
+            soil_depth(&spec.mudline, &pose.position_m),
+        );
         let reached_seabed = record.surfaced
-            || (next.position_m.z <= SURFACE_TOL_M
-                && next.position_m.z < pose.position_m.z
+            || (depth_next <= SURFACE_TOL_M
+                && depth_next < depth_pose
                 && record.md_end_m > record.md_start_m);
         if detail == Detail::StageEnds {
             stations.push(BoreStation {
@@ -576,7 +676,8 @@ fn run_schedule(
     })
 }
 
-/// The stage spec of a steer stage from `pose` (exposed for tests and sensitivities). It is
+/// The stage spec of a steer stage from `pose` under the flat seabed at TVD 0 (exposed for
+/// tests and sensitivities; a bore given a mudline builds its own, [`ValidBoreSpec`]). It is
 /// not validated: a run of it validates it ([`crate::stage::run_stage`]); inside the crate a
 /// bore's steer stages come from [`ValidBoreSpec`] and are not checked again.
 pub fn steer_stage_spec(
@@ -603,7 +704,7 @@ pub fn steer_stage_spec(
 }
 
 fn advance(
-    spec: &BoreSpec,
+    spec: &ValidBoreSpec,
     stage_spec: &mut ValidStageSpec,
     pose: &BitPose,
     index: usize,
@@ -615,9 +716,7 @@ fn advance(
         BoreStage::Drill { length_m } => {
             let t = pose.axis();
             // a drill that would lift G out of the soil is cut where it reaches the seabed
-            let z0 = pose.position_m.z;
-            let cut = (t.z < 0.0 && z0 + t.z * length_m < -SURFACE_TOL_M)
-                .then(|| (z0.max(0.0) / -t.z).clamp(0.0, length_m));
+            let cut = drill_cut(&spec.mudline, &pose.position_m, &t, length_m);
             let length_m = cut.unwrap_or(length_m);
             if detail == Detail::Stations {
                 let n = (length_m / spec.drill_station_spacing_m).ceil().max(1.0) as usize;
@@ -651,7 +750,10 @@ fn advance(
             toolface_rad,
             propulsion_n,
         } => {
-            let (t, d) = set_steer(stage_spec, pose, toolface_rad, propulsion_n);
+            let (t, d) = set_steer(stage_spec, &spec.mudline, pose, toolface_rad, propulsion_n);
+            let soil = |p: Vector3<f64>| soil_depth(&spec.mudline, &p);
+            // under a gridded mudline the soil depth along the plate need not be monotone
+            let flat = matches!(spec.mudline.mudline(), Mudline::Flat { .. });
             let alpha = spec.plate.guiding_angle_rad;
             let place = |xi: f64, zeta: f64| pose.position_m + t * xi + d * zeta;
             let dir = |beta: f64| t * beta.cos() + d * beta.sin();
@@ -667,10 +769,10 @@ fn advance(
                     stage_spec.set_output_grid(OutputGrid::Restore(grid));
                     let summary = summary?;
                     let theta = summary.theta_final_deg().to_radians();
-                    let end_z = place(summary.x_final_m, summary.z_final_m).z;
+                    let end_z = soil(place(summary.x_final_m, summary.z_final_m));
                     // G's height along the plate is monotone unless its direction turns from
                     // up to down inside the stage (then it can poke out and back)
-                    let hump = dir(alpha).z < 0.0 && dir(alpha + theta).z > 0.0;
+                    let hump = !flat || (dir(alpha).z < 0.0 && dir(alpha + theta).z > 0.0);
                     if end_z < -SURFACE_TOL_M || hump {
                         let run = stage_spec.run()?;
                         (run.summary.clone(), Some(run))
@@ -692,7 +794,7 @@ fn advance(
             );
             let mut cut_at = None;
             if let Some(run) = &dense {
-                let z_of = |st: &crate::stage::State| place(st.xi_m, st.zeta_m).z;
+                let z_of = |st: &crate::stage::State| soil(place(st.xi_m, st.zeta_m));
                 for k in 1..run.trajectory.len() {
                     let (a, b) = (&run.trajectory[k - 1].state, &run.trajectory[k].state);
                     let (za, zb) = (z_of(a), z_of(b));
@@ -795,7 +897,7 @@ fn advance(
             md_start_m: pose.md_m,
             md_end_m: next.md_m,
             deflection_rad,
-            depth_start_m: pose.position_m.z,
+            depth_start_m: soil_depth(&spec.mudline, &pose.position_m),
             summary,
             surfaced,
         },
@@ -1112,5 +1214,153 @@ mod tests {
         let theta = bore.stages[0].deflection_rad;
         let k = max_axis_curvature(&bore.stations, 1.0);
         assert!((k - theta / 1.0).abs() < 1e-9, "{k} vs {theta}");
+    }
+
+    /// A plane mudline m = `depth` + `gn` · north on a grid over the bores of these tests.
+    fn plane_mudline(depth: f64, gn: f64) -> ValidMudline {
+        use crate::site::grid::{Grid, GridSpec};
+        let (rows, cols, cell) = (61, 11, 2.0);
+        let values = (0..rows)
+            .flat_map(|r| (0..cols).map(move |_| depth + gn * (-20.0 + cell * r as f64)))
+            .collect();
+        let grid = Grid::new(GridSpec {
+            origin_east_m: -10.0,
+            origin_north_m: -20.0,
+            cell_east_m: cell,
+            cell_north_m: cell,
+            rows,
+            cols,
+            values,
+        })
+        .unwrap();
+        ValidMudline::new(Mudline::Grid(std::sync::Arc::new(grid))).unwrap()
+    }
+
+    fn schedules() -> Vec<Vec<BoreStage>> {
+        let steer = |tf: f64| BoreStage::Steer {
+            toolface_rad: tf,
+            propulsion_n: 3000.0,
+        };
+        vec![
+            vec![
+                steer(PI),
+                BoreStage::Drill { length_m: 4.0 },
+                steer(FRAC_PI_2),
+            ],
+            vec![steer(0.0), steer(0.0), BoreStage::Drill { length_m: 30.0 }],
+            vec![BoreStage::Drill { length_m: 2.0 }, steer(1.0), steer(5.5)],
+        ]
+    }
+
+    /// Under a gridded mudline that is the flat seabed at depth 0, and under a flat one
+    /// 7 m below the datum with the entry 7 m deeper, a bore runs as on the flat seabed (to
+    /// round-off: these go through the mudline's own formulas), surfacings included.
+    #[test]
+    fn a_level_mudline_gives_the_flat_seabed_bore() {
+        let flat = ValidBoreSpec::new(spec()).unwrap();
+        let gridded = flat.clone().with_mudline(plane_mudline(0.0, 0.0)).unwrap();
+        let mut deeper_spec = spec();
+        deeper_spec.entry_m.z += 7.0;
+        let deeper = ValidBoreSpec::new(deeper_spec)
+            .unwrap()
+            .with_mudline(ValidMudline::new(Mudline::Flat { depth_m: 7.0 }).unwrap())
+            .unwrap();
+        let same = flat.clone().with_mudline(ValidMudline::default()).unwrap();
+        for sched in schedules() {
+            for detail in [Detail::Stations, Detail::StageEnds] {
+                let a = flat.run(&sched, detail).unwrap();
+                assert_eq!(
+                    same.run(&sched, detail).unwrap(),
+                    a,
+                    "the default is the flat seabed"
+                );
+                let shift = Vector3::new(0.0, 0.0, 7.0);
+                for (b, dz) in [
+                    (gridded.run(&sched, detail).unwrap(), Vector3::zeros()),
+                    (deeper.run(&sched, detail).unwrap(), shift),
+                ] {
+                    assert_eq!(a.surfaced.is_some(), b.surfaced.is_some(), "{sched:?}");
+                    assert!(
+                        (a.end.position_m + dz - b.end.position_m).norm() < 1e-9,
+                        "{sched:?}"
+                    );
+                    assert_eq!(a.stages.len(), b.stages.len());
+                    for (x, y) in a.stages.iter().zip(&b.stages) {
+                        assert!((x.depth_start_m - y.depth_start_m).abs() < 1e-9);
+                    }
+                }
+            }
+        }
+        assert!(schedules().iter().any(|s| flat
+            .run(s, Detail::StageEnds)
+            .unwrap()
+            .surfaced
+            .is_some()));
+    }
+
+    /// A steer stage under a sloping mudline starts at the depth below it, and its soil
+    /// depth changes along t and d by t·down − ∇m·t_h and d·down − ∇m·d_h.
+    #[test]
+    fn a_sloping_mudline_sets_the_steer_stage_depth_and_gradient() {
+        let valid = ValidBoreSpec::new(spec())
+            .unwrap()
+            .with_mudline(plane_mudline(0.0, 0.05))
+            .unwrap();
+        let mut pose = valid.entry_pose();
+        pose.position_m = Vector3::new(5.0, 0.0, 1.0); // the mudline is 0.25 m deep here
+        let (stage, t, d) = valid.steer_stage(&pose, PI, 3000.0);
+        assert!((stage.initial_depth_m - 0.75).abs() < 1e-12);
+        assert!((t - Vector3::x()).norm() < 1e-12 && (d - DOWN).norm() < 1e-12);
+        let [gt, gd] = stage.depth_gradient;
+        assert!(
+            (gt + 0.05).abs() < 1e-12 && (gd - 1.0).abs() < 1e-12,
+            "{gt} {gd}"
+        );
+        let e = ValidBoreSpec::new(spec())
+            .unwrap()
+            .with_mudline(plane_mudline(3.0, 0.0))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("entry.depth_below_mudline_m = -2"), "{e}");
+    }
+
+    /// A drill rising 5° toward a seabed that rises 1:20 northward comes out where the line
+    /// meets the plane, 1 / (sin 5° − 0.05 cos 5°) m on (11.5 m on the flat seabed); a steer
+    /// up ends the bore on the mudline.
+    #[test]
+    fn a_bore_surfaces_on_a_sloping_mudline() {
+        let mut s = spec();
+        s.entry_inc_rad = FRAC_PI_2 + 5f64.to_radians();
+        let valid = ValidBoreSpec::new(s)
+            .unwrap()
+            .with_mudline(plane_mudline(0.0, -0.05))
+            .unwrap();
+        let run = valid
+            .run(&[BoreStage::Drill { length_m: 40.0 }], Detail::Stations)
+            .unwrap();
+        let (si, co) = 5f64.to_radians().sin_cos();
+        let want = 1.0 / (si - 0.05 * co);
+        let out = run.surfaced.expect("surfaced");
+        assert!((out.md_m - want).abs() < 1e-9, "{} vs {want}", out.md_m);
+        assert!(valid.mudline().depth_below(&out.position_m).abs() < 1e-9);
+        let up = [
+            BoreStage::Steer {
+                toolface_rad: 0.0,
+                propulsion_n: 3000.0,
+            },
+            BoreStage::Drill { length_m: 60.0 },
+        ];
+        for detail in [Detail::Stations, Detail::StageEnds] {
+            let run = valid.run(&up, detail).unwrap();
+            let out = run.surfaced.expect("surfaced");
+            assert!(
+                valid.mudline().depth_below(&out.position_m).abs() < 1e-9,
+                "{detail:?}"
+            );
+            assert!(
+                out.position_m.z < 0.0,
+                "out where the seabed has risen above the datum"
+            );
+        }
     }
 }

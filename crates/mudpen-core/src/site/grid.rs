@@ -18,7 +18,15 @@
 
 use std::sync::Arc;
 
+use nalgebra::Vector3;
+
 use crate::site::error::SiteError;
+
+/// The depth tolerance of the mudline, m: a point less than this above the mudline is still
+/// at it (in the soil), and a path coming up to within this of it has reached it. 1e-9 m: far
+/// below any survey's resolution, far above the round-off of depths of tens of metres. The
+/// bore's [`crate::bore::SURFACE_TOL_M`] is this tolerance.
+pub const MUDLINE_TOL_M: f64 = 1e-9;
 
 /// The inputs of a [`Grid`] (see the module doc for the layout).
 #[derive(Debug, Clone, PartialEq)]
@@ -294,6 +302,163 @@ impl Mudline {
             Mudline::Grid(g) => g.gradient_at(north_m, east_m),
         }
     }
+
+    /// The segment parameters in [0, 1] at which the segment `a`-`b` crosses the mudline's grid
+    /// lines, with 0 and 1, sorted: between two of them the mudline is one bilinear patch.
+    pub fn pieces(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Vec<f64> {
+        let mut s = vec![0.0, 1.0];
+        if let Mudline::Grid(g) = self {
+            let spec = g.spec();
+            let lines = [
+                (a.y, b.y, spec.origin_east_m, spec.cell_east_m, spec.cols),
+                (a.x, b.x, spec.origin_north_m, spec.cell_north_m, spec.rows),
+            ];
+            for (from, to, origin, cell, n) in lines {
+                if from == to {
+                    continue;
+                }
+                let (lo, hi) = (from.min(to), from.max(to));
+                let k0 = ((lo - origin) / cell).ceil().max(0.0) as usize;
+                let k1 = ((hi - origin) / cell).floor().min((n - 1) as f64);
+                let mut k = k0;
+                while (k as f64) <= k1 {
+                    let x = origin + k as f64 * cell;
+                    let t = (x - from) / (to - from);
+                    if t > 0.0 && t < 1.0 {
+                        s.push(t);
+                    }
+                    k += 1;
+                }
+            }
+            s.sort_by(f64::total_cmp);
+            s.dedup();
+        }
+        s
+    }
+}
+
+/// A mudline a bore can follow everywhere: a flat one at a finite depth, or a grid with data
+/// at every node, extended beyond its edges.
+///
+/// Beyond the grid the depth is that of the nearest point of its edge (the survey continued
+/// level outward), and the gradient has no component across the edge there. So its depth and
+/// gradient are defined at every (north, east), and a bore that wanders off the survey keeps
+/// a mudline, which its judge ([`crate::site::measure`], on the grid itself) will refuse.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ValidMudline(Mudline);
+
+impl ValidMudline {
+    /// Validates `mudline`: a flat depth must be finite ([`SiteError::Param`]), a grid must
+    /// have no nodata node ([`SiteError::Nodata`], naming the first).
+    pub fn new(mudline: Mudline) -> Result<Self, SiteError> {
+        match &mudline {
+            Mudline::Flat { depth_m } if !depth_m.is_finite() => {
+                return Err(SiteError::Param {
+                    name: "mudline.depth_m",
+                    value: *depth_m,
+                    expected: "a finite depth",
+                })
+            }
+            Mudline::Flat { .. } => {}
+            Mudline::Grid(g) => {
+                if let Some(i) = g.spec.values.iter().position(|v| v.is_nan()) {
+                    return Err(g.nodata(i / g.spec.cols, i % g.spec.cols));
+                }
+            }
+        }
+        Ok(Self(mudline))
+    }
+
+    /// The mudline.
+    pub fn mudline(&self) -> &Mudline {
+        &self.0
+    }
+
+    /// The depth of the mudline below the datum at (north, east), m, extended beyond a grid.
+    pub fn depth_at(&self, north_m: f64, east_m: f64) -> f64 {
+        match &self.0 {
+            Mudline::Flat { depth_m } => *depth_m,
+            Mudline::Grid(g) => {
+                let (n, e, _, _) = g.clamp(north_m, east_m);
+                // inside the grid with data at every node: cannot fail
+                g.depth_at(n, e).unwrap_or(f64::NAN)
+            }
+        }
+    }
+
+    /// The depth of `p` (north, east, depth) below the mudline, m (negative above it).
+    pub fn depth_below(&self, p: &Vector3<f64>) -> f64 {
+        p.z - self.depth_at(p.x, p.y)
+    }
+
+    /// Where the straight path from `a` to `b` (starting in the soil) comes up to the
+    /// mudline: the first parameter s in [0, 1] at which its depth below the mudline is ≤ 0,
+    /// in the first stretch ([`Mudline::pieces`]) that rises more than [`MUDLINE_TOL_M`]
+    /// above it; `None` if it never does. In a stretch the depth below the mudline is a
+    /// quadratic of s, so its lowest point is found exactly and the crossing is bisected to
+    /// 1e-12 of the stretch.
+    pub fn first_exit(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
+        let f = |s: f64| self.depth_below(&(a + (b - a) * s));
+        let cuts = self.0.pieces(a, b);
+        for k in 1..cuts.len() {
+            let (s0, s1) = (cuts[k - 1], cuts[k]);
+            let (f0, fm, f1) = (f(s0), f(0.5 * (s0 + s1)), f(s1));
+            let (mut s_lo, mut f_lo) = if f1 < f0 { (s1, f1) } else { (s0, f0) };
+            if let Some(u) = quadratic_vertex(f0, fm, f1) {
+                let s = s0 + u * (s1 - s0);
+                if f(s) < f_lo {
+                    (s_lo, f_lo) = (s, f(s));
+                }
+            }
+            if f_lo < -MUDLINE_TOL_M {
+                if f0 <= 0.0 {
+                    return Some(s0);
+                }
+                let (mut lo, mut hi) = (s0, s_lo);
+                let tol = 1e-12 * (s1 - s0);
+                while hi - lo > tol {
+                    let m = 0.5 * (lo + hi);
+                    if f(m) > 0.0 {
+                        lo = m;
+                    } else {
+                        hi = m;
+                    }
+                }
+                return Some(hi);
+            }
+        }
+        None
+    }
+
+    /// The gradient [∂z/∂north, ∂z/∂east] (m/m) of [`Self::depth_at`].
+    pub fn gradient_at(&self, north_m: f64, east_m: f64) -> [f64; 2] {
+        match &self.0 {
+            Mudline::Flat { .. } => [0.0, 0.0],
+            Mudline::Grid(g) => {
+                let (n, e, off_n, off_e) = g.clamp(north_m, east_m);
+                let [gn, ge] = g.gradient_at(n, e).unwrap_or([f64::NAN; 2]);
+                [if off_n { 0.0 } else { gn }, if off_e { 0.0 } else { ge }]
+            }
+        }
+    }
+}
+
+/// The vertex u in (0, 1) of the quadratic through (0, `f0`), (½, `fm`), (1, `f1`), if it
+/// is a minimum inside the interval: f(u) = f0 + b u + c u², b = 4 fm − 3 f0 − f1,
+/// c = 2 (f0 + f1 − 2 fm).
+pub(crate) fn quadratic_vertex(f0: f64, fm: f64, f1: f64) -> Option<f64> {
+    let (b, c) = (4.0 * fm - 3.0 * f0 - f1, 2.0 * (f0 + f1 - 2.0 * fm));
+    let u = -b / (2.0 * c);
+    (c > 0.0 && u > 0.0 && u < 1.0).then_some(u)
+}
+
+impl Grid {
+    /// (north, east) moved onto the covered rectangle, and whether each was moved.
+    fn clamp(&self, north_m: f64, east_m: f64) -> (f64, f64, bool, bool) {
+        let (n0, n1, e0, e1) = self.extent();
+        let (n, e) = (north_m.clamp(n0, n1), east_m.clamp(e0, e1));
+        (n, e, n != north_m, e != east_m)
+    }
 }
 
 #[cfg(test)]
@@ -431,5 +596,25 @@ mod tests {
             let (nn, ne) = g.node_position(r, k);
             prop_assert!((g.depth_at(nn, ne).unwrap() - vals[r * 4 + k]).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn a_valid_mudline_extends_the_grid_level_beyond_its_edges() {
+        let g = Arc::new(plane(10.0, 0.05, -0.02, 4, 5));
+        let m = ValidMudline::new(Mudline::Grid(g.clone())).unwrap();
+        let (n0, n1, e0, e1) = g.extent();
+        assert_eq!(m.depth_at(35.0, -6.0), g.depth_at(35.0, -6.0).unwrap());
+        assert_eq!(m.depth_at(n1 + 50.0, -6.0), g.depth_at(n1, -6.0).unwrap());
+        assert_eq!(m.depth_at(n0 - 1.0, e1 + 3.0), g.depth_at(n0, e1).unwrap());
+        let [gn, ge] = m.gradient_at(35.0, e0 - 2.0);
+        assert_eq!(gn, g.gradient_at(35.0, e0).unwrap()[0]);
+        assert_eq!(ge, 0.0, "level across the edge");
+        let mut spec = g.spec().clone();
+        spec.values[7] = f64::NAN;
+        let holed = Mudline::Grid(Arc::new(Grid::new(spec).unwrap()));
+        let e = ValidMudline::new(holed).unwrap_err();
+        assert!(matches!(e, SiteError::Nodata { row: 1, col: 2, .. }), "{e}");
+        assert!(ValidMudline::new(Mudline::Flat { depth_m: f64::NAN }).is_err());
+        assert_eq!(ValidMudline::default().depth_at(1.0, 2.0), 0.0);
     }
 }

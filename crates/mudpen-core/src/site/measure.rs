@@ -1,5 +1,7 @@
-//! The judge's 3D measures of a bore against a surveyed site, on the bore's stations
-//! ([`BoreStation`], positions in the site frame: north, east, depth below the datum).
+//! The judge's 3D measures of a bore against a surveyed site, on the points of its path: the
+//! bore's stations ([`crate::bore::BoreStation`]) or plain [`Station`]s, through
+//! [`PathPoint`] (positions in the site frame: north, east, depth below the datum). The trait
+//! keeps this module from importing the bore, which imports the mudline.
 //!
 //! - **Clearance** ([`clearance`]): the smallest distance from the centreline to the hull
 //!   mesh, minus the hole radius ([`crate::site::clearance`]).
@@ -12,27 +14,52 @@
 //! **Exactness.** Along a straight segment the mudline of a grid is bilinear in each cell, so
 //! the depth below the mudline is a quadratic of the segment parameter between the points
 //! where the segment crosses the grid's lines. The measures split each segment there
-//! ([`pieces`]) and are exact to round-off in each piece: the highest point of a quadratic is
+//! ([`Mudline::pieces`]) and are exact to round-off in each piece: the highest point of a quadratic is
 //! at its ends or its vertex, and a crossing is bracketed and bisected to 1e-12 of the piece.
 //! On a flat mudline a segment is one piece.
 
 use nalgebra::{Vector2, Vector3};
 
-use crate::bore::{BoreStation, SURFACE_TOL_M};
 use crate::site::clearance::{Clearance, IndexedMesh};
 use crate::site::error::SiteError;
-use crate::site::grid::Mudline;
+use crate::site::grid::{quadratic_vertex, Mudline, MUDLINE_TOL_M};
 use crate::site::mesh::Footprint;
 
+/// A point of a bore's path: its measured depth and its position.
+pub trait PathPoint {
+    /// Measured depth along the path, m.
+    fn md_m(&self) -> f64;
+    /// Position (north, east, depth below the datum), m.
+    fn position_m(&self) -> Vector3<f64>;
+}
+
+/// A plain point of a path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Station {
+    /// Measured depth, m.
+    pub md_m: f64,
+    /// Position (north, east, depth below the datum), m.
+    pub position_m: Vector3<f64>,
+}
+
+impl PathPoint for Station {
+    fn md_m(&self) -> f64 {
+        self.md_m
+    }
+    fn position_m(&self) -> Vector3<f64> {
+        self.position_m
+    }
+}
+
 /// The centreline of `stations`: their positions, in order.
-pub fn centreline(stations: &[BoreStation]) -> Vec<Vector3<f64>> {
-    stations.iter().map(|s| s.position_m).collect()
+pub fn centreline<S: PathPoint>(stations: &[S]) -> Vec<Vector3<f64>> {
+    stations.iter().map(|s| s.position_m()).collect()
 }
 
 /// The clearance of the bore's centreline from the hull (see [`IndexedMesh::clearance`]);
 /// `None` for no stations.
-pub fn clearance(
-    stations: &[BoreStation],
+pub fn clearance<S: PathPoint>(
+    stations: &[S],
     hull: &IndexedMesh,
     hole_radius_m: f64,
 ) -> Option<Clearance> {
@@ -42,39 +69,6 @@ pub fn clearance(
 /// The depth of `p` below the mudline, m (negative above it).
 pub fn depth_below_mudline(p: &Vector3<f64>, mudline: &Mudline) -> Result<f64, SiteError> {
     Ok(p.z - mudline.depth_at(p.x, p.y)?)
-}
-
-/// The segment parameters in [0, 1] at which the segment `a`-`b` crosses the mudline's grid
-/// lines, with 0 and 1, sorted: between two of them the mudline is one bilinear patch.
-pub fn pieces(a: &Vector3<f64>, b: &Vector3<f64>, mudline: &Mudline) -> Vec<f64> {
-    let mut s = vec![0.0, 1.0];
-    if let Mudline::Grid(g) = mudline {
-        let spec = g.spec();
-        let lines = [
-            (a.y, b.y, spec.origin_east_m, spec.cell_east_m, spec.cols),
-            (a.x, b.x, spec.origin_north_m, spec.cell_north_m, spec.rows),
-        ];
-        for (from, to, origin, cell, n) in lines {
-            if from == to {
-                continue;
-            }
-            let (lo, hi) = (from.min(to), from.max(to));
-            let k0 = ((lo - origin) / cell).ceil().max(0.0) as usize;
-            let k1 = ((hi - origin) / cell).floor().min((n - 1) as f64);
-            let mut k = k0;
-            while (k as f64) <= k1 {
-                let x = origin + k as f64 * cell;
-                let t = (x - from) / (to - from);
-                if t > 0.0 && t < 1.0 {
-                    s.push(t);
-                }
-                k += 1;
-            }
-        }
-        s.sort_by(f64::total_cmp);
-        s.dedup();
-    }
-    s
 }
 
 /// A stretch of the centreline above the mudline.
@@ -91,11 +85,9 @@ pub struct AboveMudline {
 }
 
 /// The point at parameter `s` of the segment from station `a` to `b`: (MD, position).
-fn at(a: &BoreStation, b: &BoreStation, s: f64) -> (f64, Vector3<f64>) {
-    (
-        a.md_m + s * (b.md_m - a.md_m),
-        a.position_m + (b.position_m - a.position_m) * s,
-    )
+fn at<S: PathPoint>(a: &S, b: &S, s: f64) -> (f64, Vector3<f64>) {
+    let (pa, pb) = (a.position_m(), b.position_m());
+    (a.md_m() + s * (b.md_m() - a.md_m()), pa + (pb - pa) * s)
 }
 
 /// The highest point above the mudline of the piece [s0, s1] of a segment, where the depth
@@ -107,49 +99,44 @@ fn piece_peak(
 ) -> Result<(f64, f64), SiteError> {
     let (f0, fm, f1) = (f(s0)?, f(0.5 * (s0 + s1))?, f(s1)?);
     let mut best = if f0 <= f1 { (s0, -f0) } else { (s1, -f1) };
-    // f(s0 + h u) = f0 + (4 fm − 3 f0 − f1) u + 2 (f0 + f1 − 2 fm) u², u in [0, 1]
-    let (b, c) = (4.0 * fm - 3.0 * f0 - f1, 2.0 * (f0 + f1 - 2.0 * fm));
-    if c > 0.0 {
-        let u = -b / (2.0 * c);
-        if u > 0.0 && u < 1.0 {
-            let s = s0 + u * (s1 - s0);
-            let h = -f(s)?;
-            if h > best.1 {
-                best = (s, h);
-            }
+    if let Some(u) = quadratic_vertex(f0, fm, f1) {
+        let s = s0 + u * (s1 - s0);
+        let h = -f(s)?;
+        if h > best.1 {
+            best = (s, h);
         }
     }
     Ok(best)
 }
 
-/// The first stretch of the centreline above the mudline (more than [`SURFACE_TOL_M`] above
+/// The first stretch of the centreline above the mudline (more than [`MUDLINE_TOL_M`] above
 /// it) up to MD `until_md_m` (the exit; `f64::INFINITY` for the whole bore), or `None` if it
 /// stays in the soil. Errors where the mudline is not known along the path.
-pub fn first_above_mudline(
-    stations: &[BoreStation],
+pub fn first_above_mudline<S: PathPoint>(
+    stations: &[S],
     mudline: &Mudline,
     until_md_m: f64,
 ) -> Result<Option<AboveMudline>, SiteError> {
     for (segment, w) in stations.windows(2).enumerate() {
         let (a, b) = (&w[0], &w[1]);
-        if a.md_m >= until_md_m {
+        if a.md_m() >= until_md_m {
             break;
         }
         // stop at the exit: the last piece ends at `until_md_m`
-        let s_end = if b.md_m > until_md_m && b.md_m > a.md_m {
-            (until_md_m - a.md_m) / (b.md_m - a.md_m)
+        let s_end = if b.md_m() > until_md_m && b.md_m() > a.md_m() {
+            (until_md_m - a.md_m()) / (b.md_m() - a.md_m())
         } else {
             1.0
         };
         let f = |s: f64| depth_below_mudline(&at(a, b, s).1, mudline);
-        let cuts = pieces(&a.position_m, &b.position_m, mudline);
+        let cuts = mudline.pieces(&a.position_m(), &b.position_m());
         for k in 1..cuts.len() {
             let (s0, s1) = (cuts[k - 1], cuts[k].min(s_end));
             if s0 > s1 {
                 break;
             }
             let (s, height_m) = piece_peak(f, s0, s1)?;
-            if height_m > SURFACE_TOL_M {
+            if height_m > MUDLINE_TOL_M {
                 let (md_m, position_m) = at(a, b, s);
                 return Ok(Some(AboveMudline {
                     segment,
@@ -161,12 +148,12 @@ pub fn first_above_mudline(
         }
     }
     if let Some(s) = stations.first().filter(|_| stations.len() == 1) {
-        let h = -depth_below_mudline(&s.position_m, mudline)?;
-        if h > SURFACE_TOL_M {
+        let h = -depth_below_mudline(&s.position_m(), mudline)?;
+        if h > MUDLINE_TOL_M {
             return Ok(Some(AboveMudline {
                 segment: 0,
-                md_m: s.md_m,
-                position_m: s.position_m,
+                md_m: s.md_m(),
+                position_m: s.position_m(),
                 height_m: h,
             }));
         }
@@ -235,23 +222,23 @@ fn bisect(
 }
 
 /// Where the path first comes up through the mudline (from below it to within
-/// [`SURFACE_TOL_M`] of it or above it) outside the hull's `footprint`, after the centreline has passed under the footprint; the
+/// [`MUDLINE_TOL_M`] of it or above it) outside the hull's `footprint`, after the centreline has passed under the footprint; the
 /// crossing is interpolated on the segment (exactly, see the module doc).
-pub fn exit(
-    stations: &[BoreStation],
+pub fn exit<S: PathPoint>(
+    stations: &[S],
     mudline: &Mudline,
     footprint: &Footprint,
 ) -> Result<Exit, NoExit> {
     let mut under = false;
     for (segment, w) in stations.windows(2).enumerate() {
         let (a, b) = (&w[0], &w[1]);
-        under = under || passes_under(&a.position_m, &b.position_m, footprint);
+        under = under || passes_under(&a.position_m(), &b.position_m(), footprint);
         if !under {
             continue;
         }
         // reaching the mudline to within the bore's tolerance is coming up through it
-        let f = |s: f64| Ok(depth_below_mudline(&at(a, b, s).1, mudline)? - SURFACE_TOL_M);
-        let cuts = pieces(&a.position_m, &b.position_m, mudline);
+        let f = |s: f64| Ok(depth_below_mudline(&at(a, b, s).1, mudline)? - MUDLINE_TOL_M);
+        let cuts = mudline.pieces(&a.position_m(), &b.position_m());
         for k in 1..cuts.len() {
             let (s0, s1) = (cuts[k - 1], cuts[k]);
             let (f0, f1) = (f(s0)?, f(s1)?);
@@ -281,7 +268,7 @@ pub fn exit(
     }
     match (under, stations.last()) {
         (true, Some(last)) => Err(NoExit::StaysInSoil {
-            end_depth_below_mudline_m: depth_below_mudline(&last.position_m, mudline)?,
+            end_depth_below_mudline_m: depth_below_mudline(&last.position_m(), mudline)?,
         }),
         _ => Err(NoExit::NeverUnderHull),
     }
@@ -290,29 +277,23 @@ pub fn exit(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bore::StationKind;
     use crate::site::clearance::{clearance_brute, HOLE_RADIUS_M};
     use crate::site::generate::{generate_site, SiteOptions};
     use crate::site::grid::{Grid, GridSpec};
     use std::sync::Arc;
 
     /// Stations through `points`, MD the length along them.
-    fn stations(points: &[[f64; 3]]) -> Vec<BoreStation> {
+    fn stations(points: &[[f64; 3]]) -> Vec<Station> {
         let mut md = 0.0;
-        let mut out: Vec<BoreStation> = Vec::new();
+        let mut out: Vec<Station> = Vec::new();
         for p in points {
             let p = Vector3::from(*p);
             if let Some(last) = out.last() {
                 md += (p - last.position_m).norm();
             }
-            out.push(BoreStation {
+            out.push(Station {
                 md_m: md,
                 position_m: p,
-                tangent: Vector3::x(),
-                axis: Vector3::x(),
-                stage: 0,
-                toolface_rad: None,
-                kind: StationKind::Drill,
             });
         }
         out
