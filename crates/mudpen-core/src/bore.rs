@@ -186,7 +186,7 @@ impl ValidBoreSpec {
     /// at or below the mudline (`entry.depth_below_mudline_m`).
     pub fn with_mudline(mut self, mudline: ValidMudline) -> Result<Self, ParamError> {
         let below = mudline.depth_below(&self.spec.entry_m);
-        if !(below >= -SURFACE_TOL_M) {
+        if below < -SURFACE_TOL_M {
             return Err(ParamError::new(
                 "entry.depth_below_mudline_m",
                 below,

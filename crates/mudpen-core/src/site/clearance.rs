@@ -280,7 +280,8 @@ impl IndexedMesh {
     }
 
     /// Whether `p` is inside the mesh, by the parity of the crossings of an upward ray
-    /// ([`ray_direction`]); meaningful for a closed mesh only.
+    /// (tilted off the vertical by about 0.16°, so that it does not run along the edges of a
+    /// mesh built on axis-aligned sections); meaningful for a closed mesh only.
     pub fn contains(&self, p: &Vector3<f64>) -> bool {
         let (lo, _) = self.mesh.bounding_box();
         let dir = ray_direction();

@@ -14,7 +14,7 @@
 //! - [`grid`]: a regular grid of mudline depths with bilinear interpolation, coverage, nodata
 //!   and gradient ([`grid::Grid`]), and the mudline ([`grid::Mudline`]: flat or gridded);
 //! - [`clearance`]: the exact smallest distance from a bore centreline to a mesh, through an
-//!   R*-tree of its triangles ([`clearance::MeshIndex`]), with a brute-force reference;
+//!   R*-tree of its triangles ([`clearance::IndexedMesh`]), with a brute-force reference;
 //! - [`distance`]: the exact closest points of a segment and a triangle;
 //! - [`measure`]: the judge's measures on a bore's stations: clearance, the bit in the soil,
 //!   the exit through the mudline beyond the hull's footprint;
