@@ -1363,4 +1363,63 @@ mod tests {
             );
         }
     }
+
+    /// On seeded sloping mudlines (up to 1:20, any direction) and seeded schedules, a bore
+    /// stays in the soil up to its end (the site's judge, between stations too), ends on the
+    /// mudline when it surfaces, and its stage-end run ends where its dense run does, to the
+    /// bit.
+    #[test]
+    fn bores_under_seeded_sloping_mudlines_stay_in_the_soil() {
+        use crate::seed::splitmix64;
+        use crate::site::grid::{Grid, GridSpec};
+        use crate::site::measure::first_above_mudline;
+        let mut surfaced = 0;
+        for seed in 0..8u64 {
+            let mut st = seed;
+            let mut u = || (splitmix64(&mut st) >> 11) as f64 / (1u64 << 53) as f64;
+            let (slope, dir) = (0.05 * u(), 2.0 * PI * u());
+            let (gn, ge) = (slope * dir.cos(), slope * dir.sin());
+            let values = (0..41)
+                .flat_map(|r| (0..41).map(move |c| (r, c)))
+                .map(|(r, c)| 20.0 + gn * (-40.0 + 2.0 * r as f64) + ge * (-40.0 + 2.0 * c as f64))
+                .collect();
+            let grid = Grid::new(GridSpec {
+                origin_east_m: -40.0,
+                origin_north_m: -40.0,
+                cell_east_m: 2.0,
+                cell_north_m: 2.0,
+                rows: 41,
+                cols: 41,
+                values,
+            })
+            .unwrap();
+            let mudline = Mudline::Grid(std::sync::Arc::new(grid));
+            let mut s = spec();
+            s.entry_m.z = 21.0;
+            let valid = ValidBoreSpec::new(s)
+                .unwrap()
+                .with_mudline(ValidMudline::new(mudline.clone()).unwrap())
+                .unwrap();
+            let mut sched: Vec<BoreStage> = (0..3)
+                .map(|_| BoreStage::Steer {
+                    toolface_rad: 2.0 * PI * u(),
+                    propulsion_n: 1500.0 + 2000.0 * u(),
+                })
+                .collect();
+            sched.push(BoreStage::Drill { length_m: 25.0 });
+            let dense = valid.run(&sched, Detail::Stations).unwrap();
+            let ends = valid.run(&sched, Detail::StageEnds).unwrap();
+            assert_eq!(dense.end, ends.end, "seed {seed}");
+            let above = first_above_mudline(&dense.stations, &mudline, f64::INFINITY).unwrap();
+            assert_eq!(above, None, "seed {seed}");
+            if let Some(out) = dense.surfaced {
+                assert!(
+                    valid.mudline().depth_below(&out.position_m).abs() < 1e-9,
+                    "seed {seed}"
+                );
+                surfaced += 1;
+            }
+        }
+        assert!(surfaced >= 2, "the family surfaces: {surfaced} of 8");
+    }
 }
