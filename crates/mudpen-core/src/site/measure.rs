@@ -14,8 +14,9 @@
 //! **Exactness.** Along a straight segment the mudline of a grid is bilinear in each cell, so
 //! the depth below the mudline is a quadratic of the segment parameter between the points
 //! where the segment crosses the grid's lines. The measures split each segment there
-//! ([`Mudline::pieces`]) and are exact to round-off in each piece: the highest point of a quadratic is
-//! at its ends or its vertex, and a crossing is bracketed and bisected to 1e-12 of the piece.
+//! ([`Mudline::pieces`]) and are exact to round-off in each piece: the highest point of a
+//! quadratic is at its ends or its vertex, and a crossing is bracketed and bisected to 1e-12
+//! of the piece.
 //! On a flat mudline a segment is one piece.
 
 use nalgebra::{Vector2, Vector3};
@@ -222,8 +223,10 @@ fn bisect(
 }
 
 /// Where the path first comes up through the mudline (from below it to within
-/// [`MUDLINE_TOL_M`] of it or above it) outside the hull's `footprint`, after the centreline has passed under the footprint; the
-/// crossing is interpolated on the segment (exactly, see the module doc).
+/// [`MUDLINE_TOL_M`] of it or above it) outside the hull's `footprint`, after the centreline
+/// has passed under the footprint; the crossing is interpolated on the segment (exactly, see
+/// the module doc). Up-crossings inside the footprint are passed over (the bit would be in
+/// the hull: [`first_above_mudline`] reports them).
 pub fn exit<S: PathPoint>(
     stations: &[S],
     mudline: &Mudline,
