@@ -278,12 +278,24 @@ impl GeneratedSite {
     /// The generating mudline at (north, east): the plane plus the pit, m (the grid samples it
     /// at its nodes).
     pub fn true_depth_m(&self, north_m: f64, east_m: f64) -> f64 {
-        let c = self.pit.centre_m;
-        self.base_depth_m
-            + self.slope[0] * (north_m - c.x)
-            + self.slope[1] * (east_m - c.y)
-            + self.pit.depression_m(north_m, east_m)
+        mudline_depth(self.base_depth_m, self.slope, &self.pit, north_m, east_m)
     }
+}
+
+/// The generating mudline: the plane through `base_depth_m` at the pit's centre with
+/// gradient `slope`, plus the pit's depression, m.
+fn mudline_depth(
+    base_depth_m: f64,
+    slope: [f64; 2],
+    pit: &ScourPit,
+    north_m: f64,
+    east_m: f64,
+) -> f64 {
+    let c = pit.centre_m;
+    base_depth_m
+        + slope[0] * (north_m - c.x)
+        + slope[1] * (east_m - c.y)
+        + pit.depression_m(north_m, east_m)
 }
 
 /// A hull drawn from the module doc's ranges.
@@ -369,29 +381,31 @@ pub fn generate_site(seed: u64, options: &SiteOptions) -> Result<GeneratedSite, 
         ),
         depth_m: rng.random_range(0.5..=3.0),
     };
-    let mut site = GeneratedSite {
+    let half_m = 0.75 * hull.length_m + 30.0;
+    let grid = sample_grid(centre, half_m, options.cell_m, |n, e| {
+        mudline_depth(base_depth_m, slope, &pit, n, e)
+    })?;
+    let pose = WreckPose {
+        position_m: Vector3::new(
+            centre.x,
+            centre.y,
+            grid.depth_at(centre.x, centre.y)? + burial_m,
+        ),
+        heading_rad,
+        heel_rad,
+        trim_rad,
+    };
+    let site = GeneratedSite {
         hull,
-        mesh: hull_mesh.clone(),
+        mesh: pose.place(&hull_mesh),
         hull_mesh,
-        pose: WreckPose {
-            position_m: Vector3::zeros(),
-            heading_rad,
-            heel_rad,
-            trim_rad,
-        },
-        grid: Arc::new(sample_grid(centre, 1.0, 1.0, |_, _| 0.0)?),
+        pose,
+        grid: Arc::new(grid),
         base_depth_m,
         slope,
         pit,
         burial_m,
     };
-    let half_m = 0.75 * hull.length_m + 30.0;
-    site.grid = Arc::new(sample_grid(centre, half_m, options.cell_m, |n, e| {
-        site.true_depth_m(n, e)
-    })?);
-    let keel_depth = site.grid.depth_at(centre.x, centre.y)? + burial_m;
-    site.pose.position_m = Vector3::new(centre.x, centre.y, keel_depth);
-    site.mesh = site.pose.place(&site.hull_mesh);
     Ok(site)
 }
 
