@@ -1,6 +1,7 @@
 //! The output files of `mudpen plan` and `mudpen bore`: path, survey and hull CSVs and `plan.json`.
 
 use super::figures;
+use super::format::{finite_or_bail, num};
 use super::schedule::schedule_csv;
 use super::WreckScenario;
 use super::HULL_COLUMNS;
@@ -23,40 +24,6 @@ use mudpen_core::survey::Station;
 use serde::Serialize;
 use std::path::Path;
 use std::path::PathBuf;
-
-pub(crate) fn num(v: f64) -> String {
-    format!("{v}")
-}
-
-/// `text`, a fixed-point number, without the sign of a value that rounds to zero.
-fn unsigned_zero(text: String) -> String {
-    match text.strip_prefix('-') {
-        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_owned(),
-        _ => text,
-    }
-}
-
-/// A length to the millimetre, as written in `schedule.csv`.
-pub(crate) fn mm(v: f64) -> String {
-    unsigned_zero(format!("{v:.3}"))
-}
-
-/// A force to the newton, as written in `schedule.csv`.
-pub(crate) fn newton(v: f64) -> String {
-    unsigned_zero(format!("{v:.0}"))
-}
-
-/// An angle to 0.1°, as written in `schedule.csv`.
-pub(crate) fn deg1(v: f64) -> String {
-    unsigned_zero(format!("{v:.1}"))
-}
-
-pub(crate) fn finite_or_bail(nums: &[f64], what: &str, index: usize) -> Result<()> {
-    if let Some(v) = nums.iter().find(|v| !v.is_finite()) {
-        anyhow::bail!("non-finite value {v} in {what} {index}: refusing to write it");
-    }
-    Ok(())
-}
 
 /// One row of `path.csv`: a station of the bore.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -65,6 +65,7 @@
 
 pub mod figures;
 mod files;
+mod format;
 mod schedule;
 mod schema;
 

@@ -1,9 +1,6 @@
 //! Schedule CSV files (`schedule.csv`): writing a bore's stages and parsing them back by column name.
 
-use super::files::deg1;
-use super::files::finite_or_bail;
-use super::files::mm;
-use super::files::newton;
+use super::format::{deg1, finite_or_bail, mm, newton};
 use super::SCHEDULE_COLUMNS;
 use anyhow::Context;
 use anyhow::Result;
