@@ -537,33 +537,7 @@ pub fn replan_command(
     // the bore so far as the survey puts it
     let positions = minimum_curvature(Position::from(spec.bore.entry_m), &stations)
         .context("positions of the survey")?;
-    let so_far: Vec<BoreStation> = stations
-        .iter()
-        .zip(&positions)
-        .enumerate()
-        .map(|(i, (s, p))| {
-            let t = survey::tangent(s.inc_rad, s.azi_rad);
-            // the executed stage the station's MD falls in, on the nominal replay
-            let stage = nominal
-                .stages
-                .iter()
-                .position(|r| s.md_m <= r.md_end_m + 1e-6)
-                .unwrap_or(done.len().saturating_sub(1));
-            BoreStation {
-                md_m: s.md_m,
-                position_m: (*p).into(),
-                tangent: t,
-                axis: t,
-                stage,
-                toolface_rad: None,
-                kind: if i == 0 {
-                    StationKind::Entry
-                } else {
-                    StationKind::Drill
-                },
-            }
-        })
-        .collect();
+    let so_far = surveyed_stations(&stations, &positions, &nominal, done.len());
     let whole = SoFar {
         stations: &so_far,
         steers: &steers,
@@ -579,29 +553,7 @@ pub fn replan_command(
     // the bore so far, then the planned rest, its stages numbered on from the executed ones
     let drilled_stations = so_far.len();
     let shift = done.len();
-    let mut combined = so_far;
-    combined.extend(rest.run.stations[1..].iter().map(|s| BoreStation {
-        stage: s.stage + shift,
-        ..*s
-    }));
-    let run = BoreRun {
-        stations: combined,
-        stages: rest
-            .run
-            .stages
-            .iter()
-            .cloned()
-            .map(|mut r| {
-                r.index += shift;
-                r
-            })
-            .collect(),
-        end: rest.run.end,
-        surfaced: rest.run.surfaced.map(|s| Surfacing {
-            stage: s.stage + shift,
-            ..s
-        }),
-    };
+    let run = job_run(so_far, &rest.run, shift);
     let mut json = ResultJson::from_report("replan", w.title.clone(), &view, &rest);
     json.candidates = Some(candidates);
     let job = JobSoFar {
@@ -612,26 +564,7 @@ pub fn replan_command(
     let files = WreckFiles::render("plan.json", &json, &w, &run, Some(&job), opts.plots)?;
     let sd = est.position_sd_m();
     let c = est.position_cov_m2;
-    let seabed = view
-        .bore
-        .layers
-        .iter()
-        .enumerate()
-        .map(|(i, l)| {
-            let k = factors.factors[i];
-            let s = factors.ln_sd[i];
-            LayerJson {
-                layer: i,
-                top_depth_m: l.top_depth_m,
-                factor: k,
-                ln_sd: s,
-                factor_ci95: [k * (-Z95 * s).exp(), k * (Z95 * s).exp()],
-                observations: factors.observations[i],
-                cohesion_pa: l.soil.cohesion_pa,
-                unit_weight_n_m3: l.soil.unit_weight_n_m3,
-            }
-        })
-        .collect();
+    let seabed = seabed_json(&view, &factors);
     let pose = PoseJson {
         command: "replan",
         done_stages: done.len(),
@@ -670,6 +603,93 @@ pub fn replan_command(
         done: done.len(),
         next_command,
     })
+}
+
+/// The survey's stations as bore stations, each in the executed stage its MD falls in on the
+/// nominal replay `nominal` of the `done` stages.
+fn surveyed_stations(
+    stations: &[Station],
+    positions: &[Position],
+    nominal: &BoreRun,
+    done: usize,
+) -> Vec<BoreStation> {
+    stations
+        .iter()
+        .zip(positions)
+        .enumerate()
+        .map(|(i, (s, p))| {
+            let t = survey::tangent(s.inc_rad, s.azi_rad);
+            // the executed stage the station's MD falls in, on the nominal replay
+            let stage = nominal
+                .stages
+                .iter()
+                .position(|r| s.md_m <= r.md_end_m + 1e-6)
+                .unwrap_or(done.saturating_sub(1));
+            BoreStation {
+                md_m: s.md_m,
+                position_m: (*p).into(),
+                tangent: t,
+                axis: t,
+                stage,
+                toolface_rad: None,
+                kind: if i == 0 {
+                    StationKind::Entry
+                } else {
+                    StationKind::Drill
+                },
+            }
+        })
+        .collect()
+}
+
+/// The bore so far (`so_far`), then the planned rest `rest`, its stages numbered on by
+/// `shift` (the executed stages).
+fn job_run(so_far: Vec<BoreStation>, rest: &BoreRun, shift: usize) -> BoreRun {
+    let mut combined = so_far;
+    combined.extend(rest.stations[1..].iter().map(|s| BoreStation {
+        stage: s.stage + shift,
+        ..*s
+    }));
+    BoreRun {
+        stations: combined,
+        stages: rest
+            .stages
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                r.index += shift;
+                r
+            })
+            .collect(),
+        end: rest.end,
+        surfaced: rest.surfaced.map(|s| Surfacing {
+            stage: s.stage + shift,
+            ..s
+        }),
+    }
+}
+
+/// The updated seabed of `pose.json`: each layer's factor with its interval.
+fn seabed_json(view: &ValidWreckSpec, factors: &SoilFactors) -> Vec<LayerJson> {
+    view.bore
+        .layers
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let k = factors.factors[i];
+            let s = factors.ln_sd[i];
+            LayerJson {
+                layer: i,
+                top_depth_m: l.top_depth_m,
+                factor: k,
+                ln_sd: s,
+                factor_ci95: [k * (-Z95 * s).exp(), k * (Z95 * s).exp()],
+                observations: factors.observations[i],
+                cohesion_pa: l.soil.cohesion_pa,
+                unit_weight_n_m3: l.soil.unit_weight_n_m3,
+            }
+        })
+        .collect()
 }
 
 /// An observed steer stage as the bend measure sees it: from its start's MD over its observed

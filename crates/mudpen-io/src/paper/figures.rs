@@ -413,23 +413,20 @@ pub(crate) fn fig5_poses(run: &CaseRun) -> Vec<Pose> {
     poses_at_times(traj, &times)
 }
 
-pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
-    let study = |s: &str| -> Vec<&CaseRun> { runs.iter().filter(|r| r.case.study == s).collect() };
-    let (a, b, c, d, e, f) = (
-        study("A"),
-        study("B"),
-        study("C"),
-        study("D"),
-        study("E"),
-        study("F"),
-    );
-    let base = *a.first().context("study A has no case")?;
-    let theta = |s: &Sample| s.state.theta_rad.to_degrees();
-    let q = |s: &Sample| s.state.q_rad_s.to_degrees();
-    let mut figs = Vec::new();
+/// θ of a sample, °.
+fn theta(s: &Sample) -> f64 {
+    s.state.theta_rad.to_degrees()
+}
+
+/// q of a sample, °/s.
+fn q(s: &Sample) -> f64 {
+    s.state.q_rad_s.to_degrees()
+}
+
+/// Fig. 5: the baseline's guiding motion with bit poses A1..A4.
+fn fig5(base: &CaseRun, figs: &mut Vec<Figure>) -> Result<()> {
     let mut push =
         |file: &'static str, caption: String, svg: String| figs.push(Figure { file, caption, svg });
-
     // Fig. 5: the baseline's guiding motion with bit poses A1..A4.
     let poses = fig5_poses(base);
     let fig5 = path_with_poses(
@@ -451,7 +448,13 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
             .into(),
         fig5,
     );
+    Ok(())
+}
 
+/// Figs. 6, 7: geology change (B), with the unchanged baseline (A) as reference.
+fn figs_b(base: &CaseRun, b: &[&CaseRun], figs: &mut Vec<Figure>) -> Result<()> {
+    let mut push =
+        |file: &'static str, caption: String, svg: String| figs.push(Figure { file, caption, svg });
     // Figs. 6, 7: geology change (B), with the unchanged baseline (A) as reference.
     let reference_label = "baseline (A, no change)";
     let mut ab = vec![base];
@@ -463,7 +466,7 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
             |s| s.forces.p1_n,
             t_max,
         )];
-        p1.extend(per_case_until(&b, |s| s.forces.p1_n, t_max));
+        p1.extend(per_case_until(b, |s| s.forces.p1_n, t_max));
         p1
     };
     push(
@@ -481,7 +484,7 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
         )?,
     );
     let mut qs = vec![time_series(reference_label, base, q)];
-    qs.extend(per_case(&b, q));
+    qs.extend(per_case(b, q));
     push(
         FIGURE_FILES[2],
         "Fig. 7. Influence of a geological change (study B) on the angular velocity q of the \
@@ -493,7 +496,13 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
             &qs,
         )?,
     );
+    Ok(())
+}
 
+/// Fig. 8: guiding angles (C).
+fn fig_c(c: &[&CaseRun], figs: &mut Vec<Figure>) -> Result<()> {
+    let mut push =
+        |file: &'static str, caption: String, svg: String| figs.push(Figure { file, caption, svg });
     // Fig. 8: guiding angles (C).
     push(
         FIGURE_FILES[3],
@@ -502,10 +511,16 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
         time_chart(
             "Fig. 8  Deflection for different guiding angles (C)",
             "θ (deg)",
-            &per_case(&c, theta),
+            &per_case(c, theta),
         )?,
     );
+    Ok(())
+}
 
+/// Figs. 9-12: propulsion (D).
+fn figs_d(d: &[&CaseRun], figs: &mut Vec<Figure>) -> Result<()> {
+    let mut push =
+        |file: &'static str, caption: String, svg: String| figs.push(Figure { file, caption, svg });
     // Figs. 9-12: propulsion (D).
     let paths: Vec<Series> = d
         .iter()
@@ -520,13 +535,13 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
             .into(),
         path_chart("Fig. 9  Path under different propulsive forces (D)", &paths)?,
     );
-    let wd = translation_window_s(&d);
+    let wd = translation_window_s(d);
     let speeds = stack(&[
         phase_row("Fig. 10  Horizontal speed (D)", "v_ξ (m/s)", wd, |t| {
-            per_case_until(&d, |s| s.v_xi_m_s, t)
+            per_case_until(d, |s| s.v_xi_m_s, t)
         })?,
         phase_row("Fig. 10  Vertical speed (D)", "v_ζ (m/s, down)", wd, |t| {
-            per_case_until(&d, |s| s.v_zeta_m_s, t)
+            per_case_until(d, |s| s.v_zeta_m_s, t)
         })?,
     ])?;
     push(
@@ -543,7 +558,7 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
         time_chart(
             "Fig. 11  Deflection, different propulsive forces (D)",
             "θ (deg)",
-            &per_case(&d, theta),
+            &per_case(d, theta),
         )?,
     );
     push(
@@ -552,10 +567,16 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
         time_chart(
             "Fig. 12  Angular velocity, different propulsive forces (D)",
             "q (deg/s)",
-            &per_case(&d, q),
+            &per_case(d, q),
         )?,
     );
+    Ok(())
+}
 
+/// Figs. 13, 14: geology (E).
+fn figs_e(e: &[&CaseRun], figs: &mut Vec<Figure>) -> Result<()> {
+    let mut push =
+        |file: &'static str, caption: String, svg: String| figs.push(Figure { file, caption, svg });
     // Figs. 13, 14: geology (E).
     let paths: Vec<Series> = e
         .iter()
@@ -575,12 +596,18 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
         time_chart(
             "Fig. 14  Deflection under different geology (E)",
             "θ (deg)",
-            &per_case(&e, theta),
+            &per_case(e, theta),
         )?,
     );
+    Ok(())
+}
 
+/// Figs. 15-17: plate area (F).
+fn figs_f(f: &[&CaseRun], figs: &mut Vec<Figure>) -> Result<()> {
+    let mut push =
+        |file: &'static str, caption: String, svg: String| figs.push(Figure { file, caption, svg });
     // Figs. 15-17: plate area (F).
-    let wf = translation_window_s(&f);
+    let wf = translation_window_s(f);
     push(
         FIGURE_FILES[10],
         "Fig. 15. Soil resistance P1 (top) and blade friction P2 (bottom) for the plate \
@@ -589,10 +616,10 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
             .into(),
         stack(&[
             phase_row("Fig. 15  Soil resistance (F)", "P1 (N)", wf, |t| {
-                per_case_until(&f, |s| s.forces.p1_n, t)
+                per_case_until(f, |s| s.forces.p1_n, t)
             })?,
             phase_row("Fig. 15  Friction (F)", "P2 (N)", wf, |t| {
-                per_case_until(&f, |s| s.forces.p2_n, t)
+                per_case_until(f, |s| s.forces.p2_n, t)
             })?,
         ])?,
     );
@@ -604,10 +631,10 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
             .into(),
         stack(&[
             phase_row("Fig. 16  Horizontal position (F)", "ξ (m)", wf, |t| {
-                per_case_until(&f, |s| s.state.xi_m, t)
+                per_case_until(f, |s| s.state.xi_m, t)
             })?,
             phase_row("Fig. 16  Vertical position (F)", "ζ (m, down)", wf, |t| {
-                per_case_until(&f, |s| s.state.zeta_m, t)
+                per_case_until(f, |s| s.state.zeta_m, t)
             })?,
         ])?,
     );
@@ -620,16 +647,28 @@ pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
             time_chart(
                 "Fig. 17  Deflection, different plate areas (F)",
                 "θ (deg)",
-                &per_case(&f, theta),
+                &per_case(f, theta),
             )?,
             time_chart(
                 "Fig. 17  Angular velocity, different plate areas (F)",
                 "q (deg/s)",
-                &per_case(&f, q),
+                &per_case(f, q),
             )?,
         ])?,
     );
+    Ok(())
+}
 
+pub(crate) fn figures(runs: &[CaseRun]) -> Result<Vec<Figure>> {
+    let study = |s: &str| -> Vec<&CaseRun> { runs.iter().filter(|r| r.case.study == s).collect() };
+    let base = *study("A").first().context("study A has no case")?;
+    let mut figs = Vec::new();
+    fig5(base, &mut figs)?;
+    figs_b(base, &study("B"), &mut figs)?;
+    fig_c(&study("C"), &mut figs)?;
+    figs_d(&study("D"), &mut figs)?;
+    figs_e(&study("E"), &mut figs)?;
+    figs_f(&study("F"), &mut figs)?;
     for fig in &figs {
         if fig.svg.contains("NaN") {
             bail!("figure {} contains NaN", fig.file);
