@@ -374,27 +374,7 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// The cube [0, 1]³ scaled by `k`.
-    fn cube(k: f64) -> Mesh {
-        let v: Vec<Vector3<f64>> = (0..8)
-            .map(|i| Vector3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64) * k)
-            .collect();
-        let t = vec![
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-            [1, 3, 5],
-            [3, 7, 5],
-        ];
-        Mesh::new(v, t).unwrap()
-    }
+    use crate::site::mesh::tests::cube;
 
     #[test]
     fn under_the_unit_cube() {

@@ -415,13 +415,18 @@ impl Footprint {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// The unit cube [0, 1]³, 12 triangles, outward-facing.
     pub(crate) fn unit_cube() -> Mesh {
+        cube(1.0)
+    }
+
+    /// The cube [0, k]³, 12 triangles, outward-facing.
+    pub(crate) fn cube(k: f64) -> Mesh {
         let v: Vec<Vector3<f64>> = (0..8)
-            .map(|i| Vector3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
+            .map(|i| Vector3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64) * k)
             .collect();
         let t = vec![
             [0, 2, 1],

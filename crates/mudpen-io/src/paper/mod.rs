@@ -769,7 +769,7 @@ mod tests {
     #[test]
     fn html_is_escaped() {
         assert_eq!(
-            esc("<a href=\"x\">&'"),
+            crate::output::escape_html("<a href=\"x\">&'"),
             "&lt;a href=&quot;x&quot;&gt;&amp;&#39;"
         );
     }

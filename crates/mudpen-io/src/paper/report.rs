@@ -7,6 +7,7 @@ use super::figures::Figure;
 use super::{
     sig, BandCount, CaseDir, PaperConstants, Record, StudyRole, StudyWorst, Trend, MISS_THRESHOLD,
 };
+use crate::output::escape_html;
 use crate::posterior::{Band, RecordBand};
 
 /// The page skeleton: head, style sheet, title, introduction and footer, with the named slots
@@ -47,22 +48,6 @@ pub(crate) fn fill(template: &str, slots: &[(&str, String)]) -> String {
 // report.html
 // ---------------------------------------------------------------------------------------------
 
-/// Escapes text for HTML element content and attribute values.
-pub(crate) fn esc(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            _ => out.push(c),
-        }
-    }
-    out
-}
-
 /// A constant for the report's table: 5 significant digits, trailing zeros dropped (the exact
 /// values are in `reproduction.json` and `constants.toml`).
 pub(crate) fn constant(v: f64) -> String {
@@ -93,10 +78,10 @@ pub(crate) fn band_cell(b: &Band, paper: Option<f64>, class: &str, median: bool)
     let outside = paper.is_some_and(|p| !b.contains(p));
     format!(
         "<td class=\"n\">{} – {}{}{}</td>",
-        esc(&sig(b.p05, 4)),
-        esc(&sig(b.p95, 4)),
+        escape_html(&sig(b.p05, 4)),
+        escape_html(&sig(b.p95, 4)),
         if median {
-            format!(" ({})", esc(&sig(b.p50, 4)))
+            format!(" ({})", escape_html(&sig(b.p50, 4)))
         } else {
             String::new()
         },
@@ -148,11 +133,11 @@ impl ReportPage<'_> {
         fill(
             TEMPLATE,
             &[
-                ("version", esc(env!("CARGO_PKG_VERSION"))),
+                ("version", escape_html(env!("CARGO_PKG_VERSION"))),
                 ("cases", self.case_dirs.len().to_string()),
                 ("records", self.records.len().to_string()),
                 ("elapsed", format!("{:.2}", self.elapsed_s)),
-                ("source", esc(self.source)),
+                ("source", escape_html(self.source)),
                 ("sections", sections),
             ],
         )
@@ -172,9 +157,9 @@ impl ReportPage<'_> {
             Some((k, v)) => h.push_str(&format!(
                 "<p>Declared A/B/C group constant: <code>{}</code> = {} in studies A, B and \
                  C; D, E and F use {} (highlighted row).</p>\n",
-                esc(k),
-                esc(&constant(*v)),
-                esc(&self.pc.bit.get(k).map_or("?".into(), constant)),
+                escape_html(k),
+                escape_html(&constant(*v)),
+                escape_html(&self.pc.bit.get(k).map_or("?".into(), constant)),
             )),
             None => h.push_str(
                 "<p>No group constant is declared: all six studies use the same set.</p>\n",
@@ -197,21 +182,23 @@ impl ReportPage<'_> {
         for k in keys {
             let v = &self.constants[k];
             let shown = match v {
-                serde_json::Value::String(s) => format!("<code>{}</code>", esc(s)),
-                serde_json::Value::Number(n) => esc(&n.as_f64().map_or(n.to_string(), constant)),
-                other => esc(&other.to_string()),
+                serde_json::Value::String(s) => format!("<code>{}</code>", escape_html(s)),
+                serde_json::Value::Number(n) => {
+                    escape_html(&n.as_f64().map_or(n.to_string(), constant))
+                }
+                other => escape_html(&other.to_string()),
             };
             let group = self.pc.group_abc.as_ref().filter(|(g, _)| g == k);
             let (class, abc) = match group {
                 Some((_, gv)) => (
                     " class=\"group\"",
-                    format!("{} (declared group constant)", esc(&constant(*gv))),
+                    format!("{} (declared group constant)", escape_html(&constant(*gv))),
                 ),
                 None => ("", "same".to_string()),
             };
             h.push_str(&format!(
                 "<tr{class}><td><code>{}</code></td><td class=\"n\">{shown}</td><td>{abc}</td></tr>\n",
-                esc(k)
+                escape_html(k)
             ));
         }
         h.push_str("</table>\n");
@@ -253,19 +240,19 @@ impl ReportPage<'_> {
                 Some(e) => h.push_str(&format!(
                     "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td>{} · <code>{}</code></td>\
                      <td class=\"n\">{} vs {}</td>{counts}</tr>\n",
-                    esc(w.study),
-                    esc(w.role.label()),
-                    esc(&pct(e.rel_error)),
-                    esc(&e.case),
-                    esc(&e.quantity),
-                    esc(&sig(e.model, 4)),
-                    esc(&e.paper.to_string()),
+                    escape_html(w.study),
+                    escape_html(w.role.label()),
+                    escape_html(&pct(e.rel_error)),
+                    escape_html(&e.case),
+                    escape_html(&e.quantity),
+                    escape_html(&sig(e.model, 4)),
+                    escape_html(&e.paper.to_string()),
                 )),
                 None => h.push_str(&format!(
                     "<tr><td>{}</td><td>{}</td><td>no paper value to compare</td><td></td>\
                      <td></td>{counts}</tr>\n",
-                    esc(w.study),
-                    esc(w.role.label())
+                    escape_html(w.study),
+                    escape_html(w.role.label())
                 )),
             }
         }
@@ -293,13 +280,13 @@ impl ReportPage<'_> {
             for r in misses {
                 h.push_str(&format!(
                     "<li>{} · {} · <code>{}</code>: model {} against paper {} {} ({})</li>\n",
-                    esc(&r.study),
-                    esc(&r.case),
-                    esc(&r.quantity),
-                    esc(&sig(r.model.unwrap_or(f64::NAN), 4)),
-                    esc(&r.paper.map_or(String::new(), |p| p.to_string())),
-                    esc(&r.unit),
-                    esc(&r.rel_error().map_or(String::new(), pct)),
+                    escape_html(&r.study),
+                    escape_html(&r.case),
+                    escape_html(&r.quantity),
+                    escape_html(&sig(r.model.unwrap_or(f64::NAN), 4)),
+                    escape_html(&r.paper.map_or(String::new(), |p| p.to_string())),
+                    escape_html(&r.unit),
+                    escape_html(&r.rel_error().map_or(String::new(), pct)),
                 ));
             }
             h.push_str("</ul>\n");
@@ -318,14 +305,23 @@ impl ReportPage<'_> {
             let model = arrow(
                 t.points
                     .iter()
-                    .map(|p| format!("{}: {}", esc(&p.case), esc(&sig(p.model_deg, 3))))
+                    .map(|p| {
+                        format!(
+                            "{}: {}",
+                            escape_html(&p.case),
+                            escape_html(&sig(p.model_deg, 3))
+                        )
+                    })
                     .collect(),
             );
             let paper = if t.points.iter().any(|p| p.paper_deg.is_some()) {
                 arrow(
                     t.points
                         .iter()
-                        .map(|p| p.paper_deg.map_or("–".into(), |v| esc(&v.to_string())))
+                        .map(|p| {
+                            p.paper_deg
+                                .map_or("–".into(), |v| escape_html(&v.to_string()))
+                        })
                         .collect(),
                 )
             } else {
@@ -338,8 +334,8 @@ impl ReportPage<'_> {
             };
             h.push_str(&format!(
                 "<tr><td>{}</td><td>{}</td><td>{model}</td><td>{paper}</td><td>{result}</td></tr>\n",
-                esc(t.study),
-                esc(t.statement)
+                escape_html(t.study),
+                escape_html(t.statement)
             ));
         }
         h.push_str("</table>\n");
@@ -395,14 +391,14 @@ impl ReportPage<'_> {
                 "<tr{class}><td>{}</td><td>{}</td><td><code>{}</code></td><td>{}</td>\
                  <td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td>\
                  <td>{}</td>{bands}</tr>\n",
-                esc(&r.study),
-                esc(&r.case),
-                esc(&r.quantity),
-                esc(&r.unit),
-                esc(&r.paper.map_or("–".into(), |p| p.to_string())),
-                esc(&r.model.map_or("–".into(), |m| sig(m, 4))),
-                esc(&r.rel_error().map_or("–".into(), pct)),
-                esc(record_use(r)),
+                escape_html(&r.study),
+                escape_html(&r.case),
+                escape_html(&r.quantity),
+                escape_html(&r.unit),
+                escape_html(&r.paper.map_or("–".into(), |p| p.to_string())),
+                escape_html(&r.model.map_or("–".into(), |m| sig(m, 4))),
+                escape_html(&r.rel_error().map_or("–".into(), pct)),
+                escape_html(record_use(r)),
             ));
         }
         h.push_str("</table>\n");
@@ -436,8 +432,8 @@ impl ReportPage<'_> {
             h.push_str(&f.svg);
             h.push_str(&format!(
                 "<figcaption>{} <code>figures/{}</code></figcaption>\n</figure>\n",
-                esc(&f.caption),
-                esc(f.file)
+                escape_html(&f.caption),
+                escape_html(f.file)
             ));
         }
     }
@@ -457,9 +453,9 @@ impl ReportPage<'_> {
         for d in self.case_dirs {
             h.push_str(&format!(
                 "<tr><td>{}</td><td>{}</td><td><code>{}/</code></td></tr>\n",
-                esc(&d.study),
-                esc(&d.case),
-                esc(&d.dir.to_string_lossy().replace('\\', "/"))
+                escape_html(&d.study),
+                escape_html(&d.case),
+                escape_html(&d.dir.to_string_lossy().replace('\\', "/"))
             ));
         }
         h.push_str("</table>\n");

@@ -5,6 +5,7 @@ use serde_json::json;
 
 use super::geometry::VIEW;
 use super::scene::Scene;
+use crate::output::escape_html;
 
 /// The page skeleton, with the slots `{{title}}`, `{{scene_json}}`, `{{view_json}}` and
 /// `{{viewer_js}}`.
@@ -12,22 +13,6 @@ const TEMPLATE: &str = include_str!("viewer.html");
 
 /// The viewer (WebGL 1, no library).
 pub(crate) const VIEWER_JS: &str = include_str!("viewer.js");
-
-/// `text` safe as HTML text or an attribute value.
-pub(crate) fn escape_html(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            _ => out.push(c),
-        }
-    }
-    out
-}
 
 /// JSON text safe inside a `<script>` element: `<`, `>` and `&` (which JSON allows only in
 /// strings) as `\u` escapes, so no `</script>` or `<!--` can end or bend the element.
