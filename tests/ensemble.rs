@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use mudpen_core::ensemble::{wilson_interval, Z95};
+use mudpen_core::stats::{wilson_interval, Z95};
 use mudpen_io::config::ScenarioError;
 use mudpen_io::ensemble::{
     ensemble_command, load_ensemble, merge_command, parse_ensemble_in, parse_shard, EnsembleOptions,

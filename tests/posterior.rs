@@ -8,11 +8,11 @@
 
 use std::path::PathBuf;
 
+use mudpen_core::mcmc::walker_rng;
 use mudpen_core::stage::stage_summary;
 use mudpen_io::calibrate::CalibrationConfig;
 use mudpen_io::cancel::Cancel;
 use mudpen_io::config::from_toml_str;
-use mudpen_io::posterior::sampler::walker_rng;
 use mudpen_io::posterior::{
     bands, load_posterior, pointwise_log_likelihood, posterior_command, sample_posterior,
     sample_posterior_cancellable, PointwiseError, PosteriorError, PosteriorOptions, PosteriorSets,

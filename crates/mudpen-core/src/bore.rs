@@ -920,10 +920,11 @@ mod tests {
     #[test]
     fn shared_steer_stage_spec_equals_fresh_specs() {
         use crate::seed::splitmix64;
+        use crate::stats::unit_f64;
         let valid = ValidBoreSpec::new(spec()).unwrap();
         for seed in 0..6u64 {
             let mut s = seed;
-            let mut u = || (splitmix64(&mut s) >> 11) as f64 / (1u64 << 53) as f64;
+            let mut u = || unit_f64(splitmix64(&mut s));
             let mut pose = valid.entry_pose();
             for _ in 0..3 {
                 let stage = BoreStage::Steer {

@@ -1,7 +1,6 @@
 //! Ensembles: the pure half of Monte Carlo runs over uncertain soils and constants.
 //!
-//! This module owns what an ensemble sample *is* and what its outcome is, and the statistics
-//! that summarise many of them. Sampling (random streams, distributions) and files live in the
+//! This module owns what an ensemble sample *is* and what its outcome is. Sampling (random streams, distributions) and files live in the
 //! I/O layer (`mudpen_io::ensemble`); everything here takes data and returns data, and uses no
 //! random numbers of its own:
 //!
@@ -13,14 +12,14 @@
 //! - [`shard_range`]: the contiguous block of sample indices of shard K of N;
 //! - [`open_loop`] and [`closed_loop`]: the outcome of a bore schedule replayed in a sampled
 //!   soil ([`BoreOutcome`]), without and with noisy position fixes that re-plan the rest of
-//!   the job with [`crate::planner::plan_from`];
-//! - [`Moments`], [`wilson_interval`] and [`ExactQuantiles`]: streaming statistics with
-//!   constant memory in the number of samples.
+//!   the job with [`crate::planner::plan_from`].
+//!
+//! The streaming statistics that summarise many samples (moments, the Wilson interval, exact
+//! quantiles) are [`crate::stats`].
 //!
 //! It implements no equation of the paper: the physics is [`crate::stage`], [`crate::bore`]
-//! and [`crate::planner`]. The statistics are hand-written because they are short and their
-//! exact, order-fixed arithmetic is what makes a merged set of shards byte-identical to a
-//! single run; the standard normal deviates of the closed loop come from the caller.
+//! and [`crate::planner`]. The standard normal deviates of the closed loop come from the
+//! caller.
 
 use std::ops::Range;
 
@@ -36,6 +35,7 @@ use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
 use crate::params::key::{ParamKey, SoilProperty};
 use crate::params::BitConstants;
 use crate::planner::{PlanMargins, SearchOptions, SoFar, ValidWreckSpec, WreckSpec};
+use crate::seed::splitmix64;
 use crate::soil::Layer;
 use crate::survey::{dogleg_rad, Station};
 
@@ -219,8 +219,6 @@ impl Target {
 // ---------------------------------------------------------------------------------------------
 // Random streams and shards
 // ---------------------------------------------------------------------------------------------
-
-pub use crate::seed::splitmix64;
 
 /// The 256-bit seed of sample `index`'s stream under the ensemble seed `seed`: four SplitMix64
 /// outputs from a state that mixes both, little-endian. It depends on (seed, index) alone.
@@ -1055,300 +1053,6 @@ pub fn job_loop<F: FnMut() -> f64>(
     })
 }
 
-// ---------------------------------------------------------------------------------------------
-// Statistics
-// ---------------------------------------------------------------------------------------------
-
-/// z of a two-sided 95 % normal interval, Φ⁻¹(0.975).
-pub const Z95: f64 = 1.959_963_984_540_054;
-
-/// Streaming count, mean, standard deviation, minimum and maximum (Welford's algorithm).
-///
-/// The result depends on the order of the values, so callers feed them in sample-index order:
-/// a merged set of shards then gives the same bits as a single run.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Moments {
-    count: u64,
-    mean: f64,
-    m2: f64,
-    min: f64,
-    max: f64,
-}
-
-impl Moments {
-    /// Adds a finite value (non-finite values are ignored).
-    pub fn push(&mut self, x: f64) {
-        if !x.is_finite() {
-            return;
-        }
-        self.count += 1;
-        if self.count == 1 {
-            self.mean = x;
-            self.min = x;
-            self.max = x;
-            return;
-        }
-        let d = x - self.mean;
-        self.mean += d / self.count as f64;
-        self.m2 += d * (x - self.mean);
-        self.min = self.min.min(x);
-        self.max = self.max.max(x);
-    }
-
-    /// Combines the moments of a following stretch of the stream (Chan, Golub & LeVeque's
-    /// pairwise update). The result depends on how the stream was cut, so callers cut it at
-    /// fixed places (e.g. fixed byte blocks of a file) and merge in stream order.
-    pub fn merge(&mut self, o: &Moments) {
-        if o.count == 0 {
-            return;
-        }
-        if self.count == 0 {
-            *self = *o;
-            return;
-        }
-        let (na, nb) = (self.count as f64, o.count as f64);
-        let n = na + nb;
-        let d = o.mean - self.mean;
-        self.mean += d * (nb / n);
-        self.m2 += o.m2 + d * d * (na * nb / n);
-        self.count += o.count;
-        self.min = self.min.min(o.min);
-        self.max = self.max.max(o.max);
-    }
-
-    /// Number of values.
-    pub fn count(&self) -> u64 {
-        self.count
-    }
-
-    /// Mean, or `None` without values.
-    pub fn mean(&self) -> Option<f64> {
-        (self.count > 0).then_some(self.mean)
-    }
-
-    /// Sample standard deviation (n − 1 in the denominator); 0 for one value, `None` for none.
-    pub fn sd(&self) -> Option<f64> {
-        match self.count {
-            0 => None,
-            1 => Some(0.0),
-            n => Some((self.m2.max(0.0) / (n - 1) as f64).sqrt()),
-        }
-    }
-
-    /// Smallest value.
-    pub fn min(&self) -> Option<f64> {
-        (self.count > 0).then_some(self.min)
-    }
-
-    /// Largest value.
-    pub fn max(&self) -> Option<f64> {
-        (self.count > 0).then_some(self.max)
-    }
-}
-
-/// The Wilson score interval of a binomial proportion: `successes` of `n`, at normal quantile
-/// `z` ([`Z95`] for 95 %). `(0, 1)` for n = 0.
-///
-/// ```
-/// use mudpen_core::ensemble::{wilson_interval, Z95};
-/// let (lo, hi) = wilson_interval(8, 10, Z95);
-/// assert!((lo - 0.4902).abs() < 1e-4 && (hi - 0.9433).abs() < 1e-4);
-/// ```
-pub fn wilson_interval(successes: u64, n: u64, z: f64) -> (f64, f64) {
-    if n == 0 {
-        return (0.0, 1.0);
-    }
-    let nf = n as f64;
-    let p = successes as f64 / nf;
-    let z2 = z * z;
-    let denom = 1.0 + z2 / nf;
-    let centre = (p + z2 / (2.0 * nf)) / denom;
-    let half = z / denom * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
-    // the ends are exactly 0 and 1 at k = 0 and k = n (rounding would leave 1 − ε)
-    let lo = if successes == 0 {
-        0.0
-    } else {
-        (centre - half).max(0.0)
-    };
-    let hi = if successes >= n {
-        1.0
-    } else {
-        (centre + half).min(1.0)
-    };
-    (lo, hi)
-}
-
-/// The probabilities of the reported quantiles p05, p25, p50, p75, p95.
-pub const QUANTILES: [f64; 5] = [0.05, 0.25, 0.5, 0.75, 0.95];
-
-/// Bins of the histogram pass of [`ExactQuantiles`].
-pub const QUANTILE_BINS: usize = 4096;
-
-/// Largest number of values kept for one bin in the refinement pass of [`ExactQuantiles`]:
-/// 2²⁰ values (8 MiB). A bin holding more answers by interpolation inside the bin.
-pub const QUANTILE_BIN_CAP: u64 = 1 << 20;
-
-/// Exact quantiles of a stream in three passes with memory bounded independently of the
-/// stream's length.
-///
-/// The quantile of probability p is the type-7 (linear) order-statistic estimate:
-/// h = (n − 1) p, q = x₍⌊h⌋₎ + (h − ⌊h⌋)(x₍⌊h⌋+1₎ − x₍⌊h⌋₎), with x₍ᵢ₎ the 0-based order
-/// statistics. The passes:
-/// 1. [`Moments`] over the stream: n, exact min and max;
-/// 2. [`ExactQuantiles::count`]: a histogram of [`QUANTILE_BINS`] equal bins over [min, max];
-/// 3. [`ExactQuantiles::collect`]: the values of the (at most 10) bins that hold a needed
-///    order statistic are kept, then sorted; each order statistic is read off exactly.
-///
-/// A bin holding more than [`QUANTILE_BIN_CAP`] values is not kept; its order statistics are
-/// interpolated uniformly inside the bin, within one bin width (max − min)/4096 of the exact
-/// value. The answer depends only on the multiset of values, not on their order.
-#[derive(Debug, Clone)]
-pub struct ExactQuantiles {
-    n: u64,
-    lo: f64,
-    hi: f64,
-    counts: Vec<u64>,
-    /// Per needed order statistic: (rank r, bin b, rank within the bin).
-    needed: Vec<(u64, usize, u64)>,
-    /// Kept values per needed bin (sorted after pass 3).
-    kept: Vec<(usize, Vec<f64>)>,
-}
-
-impl ExactQuantiles {
-    /// Starts pass 2 from the pass-1 moments.
-    pub fn new(m: &Moments) -> Self {
-        Self {
-            n: m.count(),
-            lo: m.min().unwrap_or(0.0),
-            hi: m.max().unwrap_or(0.0),
-            counts: vec![0; if m.count() > 0 { QUANTILE_BINS } else { 0 }],
-            needed: Vec::new(),
-            kept: Vec::new(),
-        }
-    }
-
-    fn bin(&self, x: f64) -> usize {
-        if self.hi <= self.lo {
-            return 0;
-        }
-        let f = (x - self.lo) / (self.hi - self.lo) * QUANTILE_BINS as f64;
-        (f.max(0.0) as usize).min(QUANTILE_BINS - 1)
-    }
-
-    /// Pass 2: counts a finite value (the same values as pass 1).
-    pub fn count(&mut self, x: f64) {
-        if x.is_finite() && !self.counts.is_empty() {
-            let b = self.bin(x);
-            self.counts[b] += 1;
-        }
-    }
-
-    /// Adds the pass-2 counts of another part of the stream (started from the same moments).
-    pub fn merge_counts(&mut self, o: &Self) {
-        for (a, b) in self.counts.iter_mut().zip(&o.counts) {
-            *a += b;
-        }
-    }
-
-    /// Adds the values that another part of the stream kept in pass 3 (a clone of this one,
-    /// taken after [`Self::plan_refinement`]). The order does not matter: kept values are
-    /// sorted at the end.
-    pub fn merge_kept(&mut self, o: Self) {
-        for ((_, a), (_, b)) in self.kept.iter_mut().zip(o.kept) {
-            a.extend(b);
-        }
-    }
-
-    /// An empty copy for a part of the stream in pass 3: the plan without kept values.
-    pub fn part(&self) -> Self {
-        Self {
-            kept: self.kept.iter().map(|(b, _)| (*b, Vec::new())).collect(),
-            ..self.clone()
-        }
-    }
-
-    /// Ends pass 2: finds the bins of the needed order statistics. Returns whether pass 3 is
-    /// needed (false for no values or a constant stream).
-    pub fn plan_refinement(&mut self) -> bool {
-        if self.n == 0 || self.hi <= self.lo {
-            return false;
-        }
-        let mut ranks = Vec::new();
-        for p in QUANTILES {
-            let h = (self.n - 1) as f64 * p;
-            let r = h.floor() as u64;
-            ranks.push(r);
-            ranks.push((r + 1).min(self.n - 1));
-        }
-        ranks.sort_unstable();
-        ranks.dedup();
-        let mut cum = 0u64;
-        let mut b = 0usize;
-        for r in ranks {
-            while b + 1 < self.counts.len() && cum + self.counts[b] <= r {
-                cum += self.counts[b];
-                b += 1;
-            }
-            self.needed.push((r, b, r - cum));
-            if self.counts[b] <= QUANTILE_BIN_CAP && !self.kept.iter().any(|(k, _)| *k == b) {
-                self.kept.push((b, Vec::new()));
-            }
-        }
-        !self.kept.is_empty()
-    }
-
-    /// Pass 3: keeps a finite value that falls in a needed bin.
-    pub fn collect(&mut self, x: f64) {
-        if !x.is_finite() || self.kept.is_empty() {
-            return;
-        }
-        let b = self.bin(x);
-        if let Some((_, v)) = self.kept.iter_mut().find(|(k, _)| *k == b) {
-            v.push(x);
-        }
-    }
-
-    /// The order statistic of rank `r` (0-based).
-    fn order_stat(&self, r: u64) -> f64 {
-        let &(_, b, within) = self
-            .needed
-            .iter()
-            .find(|(rr, _, _)| *rr == r)
-            .expect("a planned rank");
-        if let Some((_, v)) = self.kept.iter().find(|(k, _)| *k == b) {
-            if let Some(x) = v.get(within as usize) {
-                return *x;
-            }
-        }
-        // the bin was too full to keep: interpolate inside it
-        let w = (self.hi - self.lo) / QUANTILE_BINS as f64;
-        let c = self.counts[b].max(1) as f64;
-        self.lo + w * (b as f64 + (within as f64 + 0.5) / c)
-    }
-
-    /// The quantiles of [`QUANTILES`], after the passes; `None` without values.
-    pub fn finish(mut self) -> Option<[f64; 5]> {
-        if self.n == 0 {
-            return None;
-        }
-        if self.hi <= self.lo {
-            return Some([self.lo; 5]);
-        }
-        for (_, v) in &mut self.kept {
-            v.sort_unstable_by(f64::total_cmp);
-        }
-        let mut out = [0.0; 5];
-        for (q, p) in out.iter_mut().zip(QUANTILES) {
-            let h = (self.n - 1) as f64 * p;
-            let r = h.floor() as u64;
-            let a = self.order_stat(r);
-            let b = self.order_stat((r + 1).min(self.n - 1));
-            *q = a + (h - r as f64) * (b - a);
-        }
-        Some(out)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1449,81 +1153,5 @@ mod tests {
                 assert_eq!(next, total);
             }
         }
-    }
-
-    #[test]
-    fn moments_hand_check() {
-        let mut m = Moments::default();
-        for x in [2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0, f64::NAN] {
-            m.push(x);
-        }
-        assert_eq!(m.count(), 8);
-        assert_eq!(m.mean(), Some(5.0));
-        // population sd 2, sample sd sqrt(32/7)
-        assert!((m.sd().unwrap() - (32.0f64 / 7.0).sqrt()).abs() < 1e-14);
-        assert_eq!((m.min(), m.max()), (Some(2.0), Some(9.0)));
-        assert_eq!(Moments::default().mean(), None);
-        // merging the two halves gives the same moments (to rounding)
-        let xs = [2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0];
-        let (mut a, mut b) = (Moments::default(), Moments::default());
-        xs[..3].iter().for_each(|x| a.push(*x));
-        xs[3..].iter().for_each(|x| b.push(*x));
-        a.merge(&b);
-        assert_eq!(a.count(), 8);
-        assert!((a.mean().unwrap() - 5.0).abs() < 1e-15);
-        assert!((a.sd().unwrap() - m.sd().unwrap()).abs() < 1e-14);
-        assert_eq!((a.min(), a.max()), (Some(2.0), Some(9.0)));
-    }
-
-    #[test]
-    fn wilson_hand_check() {
-        // 8/10: p = 0.8, z² = 3.8415; centre = (0.8 + 0.19207)/1.38415 = 0.71678,
-        // half = 1.95996/1.38415·sqrt(0.016 + 0.0096037) = 0.22658
-        let (lo, hi) = wilson_interval(8, 10, Z95);
-        assert!((lo - 0.490_16).abs() < 1e-4, "{lo}");
-        assert!((hi - 0.943_32).abs() < 1e-4, "{hi}");
-        let (lo, hi) = wilson_interval(0, 20, Z95);
-        assert_eq!(lo, 0.0);
-        assert!(hi > 0.13 && hi < 0.17);
-        assert_eq!(wilson_interval(0, 0, Z95), (0.0, 1.0));
-    }
-
-    fn type7(sorted: &[f64], p: f64) -> f64 {
-        let h = (sorted.len() - 1) as f64 * p;
-        let r = h.floor() as usize;
-        let b = sorted[(r + 1).min(sorted.len() - 1)];
-        sorted[r] + (h - r as f64) * (b - sorted[r])
-    }
-
-    fn three_passes(xs: &[f64]) -> Option<[f64; 5]> {
-        let mut m = Moments::default();
-        xs.iter().for_each(|x| m.push(*x));
-        let mut q = ExactQuantiles::new(&m);
-        xs.iter().for_each(|x| q.count(*x));
-        if q.plan_refinement() {
-            xs.iter().for_each(|x| q.collect(*x));
-        }
-        q.finish()
-    }
-
-    #[test]
-    fn quantiles_are_exact_order_statistics() {
-        let mut s = 12345u64;
-        for n in [1usize, 2, 3, 10, 101, 5000] {
-            let xs: Vec<f64> = (0..n)
-                .map(|_| {
-                    let u = (splitmix64(&mut s) >> 11) as f64 / (1u64 << 53) as f64;
-                    (u * 7.0).exp() // skewed
-                })
-                .collect();
-            let got = three_passes(&xs).unwrap();
-            let mut sorted = xs.clone();
-            sorted.sort_by(f64::total_cmp);
-            for (g, p) in got.iter().zip(QUANTILES) {
-                assert_eq!(*g, type7(&sorted, p), "n = {n}, p = {p}");
-            }
-        }
-        assert_eq!(three_passes(&[3.0; 7]), Some([3.0; 5]));
-        assert_eq!(three_passes(&[]), None);
     }
 }

@@ -261,8 +261,9 @@ pub fn fit_from(
 mod tests {
     use super::*;
     use crate::bore::entry_pose;
-    use crate::seed::splitmix64;
+    use crate::seed::SplitMix64;
     use crate::stage::StageSpec;
+    use crate::stats::standard_normal;
     use nalgebra::Vector3;
 
     fn spec() -> BoreSpec {
@@ -286,12 +287,8 @@ mod tests {
     /// Synthetic stages in a seabed `k` times as strong as the nominal one: steer down and
     /// up at several propulsions, with drills between, observed exactly or with noise.
     fn observe(truth: &BoreSpec, noise: Option<(&LearningOptions, u64)>) -> Vec<Observation> {
-        let mut s = noise.map_or(0, |n| n.1);
-        let mut normal = move || {
-            let u = |s: &mut u64| (splitmix64(s) >> 11) as f64 / (1u64 << 53) as f64;
-            let u1 = 1.0 - u(&mut s);
-            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u(&mut s)).cos()
-        };
+        let mut s = SplitMix64(noise.map_or(0, |n| n.1));
+        let mut normal = move || standard_normal(&mut s);
         let mut pose = entry_pose(truth);
         let mut out = Vec::new();
         for (i, f) in [2000.0, 3000.0, 2500.0, 3500.0].iter().enumerate() {

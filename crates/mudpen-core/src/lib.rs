@@ -23,10 +23,14 @@
 //! - [`crossing`]: a seeded family of generated crossings (the planner's test family);
 //! - [`mwd`]: the survey tool's noise model and position fixes;
 //! - [`learning`]: the seabed factors learned from a job's surveyed stages;
-//! - [`ensemble`]: open and closed loops of a job, sample seeds and streaming statistics;
+//! - [`ensemble`]: open and closed loops of a job and sample seeds;
 //! - [`robust`]: the plan that succeeds on the most sampled seabeds;
 //! - [`sensitivity`]: local sensitivities of a stage's summary;
-//! - [`seed`]: SplitMix64, the seeding generator.
+//! - [`seed`]: SplitMix64, the seeding generator;
+//! - [`stats`]: the one declaration of each statistic and random draw (normal deviates,
+//!   moments, the Wilson interval, quantiles, the chains' diagnostics, a covariance's factor);
+//! - [`mcmc`]: the affine-invariant ensemble sampler (stretch and differential-evolution
+//!   moves), bit-identical on any thread count.
 //!
 //! A stage, a bore and a plan from plain Rust values, each validated once:
 //!
@@ -105,6 +109,7 @@ pub mod error;
 pub mod forces;
 pub mod kinematics;
 pub mod learning;
+pub mod mcmc;
 pub mod mwd;
 pub mod params;
 pub mod planner;
@@ -114,6 +119,7 @@ pub mod seed;
 pub mod sensitivity;
 pub mod soil;
 pub mod stage;
+pub mod stats;
 pub mod survey;
 #[cfg(any(test, feature = "testing"))]
 pub use stage::testing;

@@ -332,18 +332,14 @@ pub fn contradiction(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::seed::splitmix64;
+    use crate::seed::SplitMix64;
+    use crate::stats::standard_normal;
     use std::f64::consts::FRAC_PI_2;
 
-    /// Box-Muller from a SplitMix64 stream (the tests' own deviates).
+    /// Standard normal deviates from a SplitMix64 stream (the tests' own deviates).
     fn normals(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            let u = |s: &mut u64| (splitmix64(s) >> 11) as f64 / (1u64 << 53) as f64;
-            let u1 = 1.0 - u(&mut s);
-            let u2 = u(&mut s);
-            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-        }
+        let mut rng = SplitMix64(seed);
+        move || standard_normal(&mut rng)
     }
 
     fn straight(n: usize, ds: f64, inc: f64) -> Vec<Station> {

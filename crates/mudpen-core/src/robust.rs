@@ -30,9 +30,10 @@
 use rayon::prelude::*;
 
 use crate::bore::BoreStage;
-use crate::ensemble::{open_loop, wilson_interval, Z95};
+use crate::ensemble::open_loop;
 use crate::error::StageError;
 use crate::planner::{plan, Plan, ValidWreckSpec, WreckSpec};
+use crate::stats::{wilson_interval, Z95};
 
 /// Settings of the candidate generation.
 #[derive(Debug, Clone, PartialEq)]

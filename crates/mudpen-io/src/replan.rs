@@ -53,12 +53,13 @@ use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{
     run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan, Surfacing,
 };
-use mudpen_core::ensemble::{estimated_pose, next_remainder, Next, Taken, Z95};
+use mudpen_core::ensemble::{estimated_pose, next_remainder, Next, Taken};
 use mudpen_core::learning::{fit, scaled_layers, LearningOptions, Observation, SoilFactors};
 use mudpen_core::mwd::{estimate, PoseEstimate, SurveyTool};
 use mudpen_core::planner::{
     as_drilled, remainder_feasible, BoreReport, PlanMargins, SoFar, ValidWreckSpec, WreckSpec,
 };
+use mudpen_core::stats::Z95;
 use mudpen_core::survey::{self, dogleg_rad, minimum_curvature, Position, Station};
 use serde::Serialize;
 

@@ -462,15 +462,10 @@ mod tests {
     use crate::bore::{attitude_from_axes, inc_azi, tangent, toolface_direction};
     use crate::planner::tests::{seabed_wreck, wreck};
     use crate::planner::Plan;
-    use crate::seed::splitmix64;
+    use crate::seed::SplitMix64;
+    use crate::stats::standard_normal;
+    use rand::Rng;
     use std::f64::consts::PI;
-
-    /// A standard normal deviate from a SplitMix64 stream (Box–Muller, cosine branch).
-    fn normal(s: &mut u64) -> f64 {
-        let u = |s: &mut u64| (splitmix64(s) >> 11) as f64 / (1u64 << 53) as f64;
-        let (u1, u2) = (1.0 - u(s), u(s));
-        (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
-    }
 
     /// The pose after the first `k` stages of the plan, with its axis turned by `d_inc` and
     /// `d_azi` and its position moved by `dp`: a fix that is off by that much.
@@ -509,7 +504,7 @@ mod tests {
         min_k: usize,
         steers_left: usize,
     ) -> Vec<(usize, BitPose)> {
-        let mut s = seed;
+        let mut s = SplitMix64(seed);
         let sched = &p.report.schedule;
         let steers: Vec<usize> = sched
             .iter()
@@ -522,9 +517,9 @@ mod tests {
         (0..n)
             .map(|m| {
                 let k = steers[m % steers.len()];
-                let di = sd_inc_deg.to_radians() * normal(&mut s);
-                let da = sd_azi_deg.to_radians() * normal(&mut s);
-                let dp = [0, 1, 2].map(|_| sd_pos_m * normal(&mut s));
+                let di = sd_inc_deg.to_radians() * standard_normal(&mut s);
+                let da = sd_azi_deg.to_radians() * standard_normal(&mut s);
+                let dp = [0, 1, 2].map(|_| sd_pos_m * standard_normal(&mut s));
                 (k, perturbed(w, p, k, di, da, dp))
             })
             .collect()
@@ -611,8 +606,8 @@ mod tests {
     #[test]
     fn defers_to_the_search_when_the_stages_cannot_absorb_the_error() {
         let mut members = 0;
-        let mut s = 21u64;
-        let mut u = || (splitmix64(&mut s) >> 11) as f64 / (1u64 << 53) as f64;
+        let mut s = SplitMix64(21);
+        let mut u = || s.random::<f64>();
         let ws = ValidWreckSpec::new(seabed_wreck()).unwrap();
         let ps = ws.plan().unwrap();
         for _ in 0..4 {

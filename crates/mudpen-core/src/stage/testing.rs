@@ -10,6 +10,7 @@ use crate::params::{BitConstants, PipeLaw, PlateReaction, RotationModel, TorqueM
 use crate::seed::splitmix64;
 use crate::soil::{Layer, PassiveCoefficient, Seabed, Soil};
 use crate::stage::StageSpec;
+use crate::stats::unit_f64;
 
 /// A preset soil by name.
 fn preset(name: &str) -> Soil {
@@ -126,7 +127,7 @@ pub struct Uniform(pub u64);
 impl Uniform {
     /// The next number in [0, 1).
     pub fn unit(&mut self) -> f64 {
-        (splitmix64(&mut self.0) >> 11) as f64 / (1u64 << 53) as f64
+        unit_f64(splitmix64(&mut self.0))
     }
 
     /// The next number in [lo, hi).

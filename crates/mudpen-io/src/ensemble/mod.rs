@@ -14,7 +14,7 @@
 //!   [`mudpen_core::ensemble::sample_seed`]`(seed, i)` alone, in the declared order; the
 //!   closed loop's position-fix noise comes from the same stream after a `jump()` (2¹²⁸ draws
 //!   ahead), so adding a varied input does not change the noise. Normal deviates are
-//!   Box-Muller, two uniforms per draw (`standard_normal` in `sampling.rs`). This is kept
+//!   Box-Muller, two uniforms per draw ([`mudpen_core::stats::standard_normal`]). This is kept
 //!   by choice, not for want of `rand_distr`: the sampled inputs are part of the reproducible
 //!   output format (`samples.csv`, resumes and shards of a run must give the bytes an earlier
 //!   run gave, and the golden outputs pin them), and `rand_distr::Normal`'s ziggurat would
@@ -36,7 +36,7 @@
 //! - **shards**: shard K of N (1-based) computes the contiguous index block
 //!   [`mudpen_core::ensemble::shard_range`]; [`merge_command`] concatenates complete shards;
 //! - **summary**: `summary.json` is computed from `samples.csv` alone, in three streaming
-//!   passes ([`mudpen_core::ensemble::ExactQuantiles`]), so a merged set of shards gives the
+//!   passes ([`mudpen_core::stats::ExactQuantiles`]), so a merged set of shards gives the
 //!   same bytes as a single run.
 //!
 //! Every file is byte-identical at any thread count, across a resume and across shards: a
@@ -59,8 +59,8 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{validate_stage, BoreStage};
 use mudpen_core::ensemble::{
-    closed_loop, job_loop, open_loop, oracle, sample_seed, shard_range, ClosedLoop, ExactQuantiles,
-    FixNoise, Moments, Replan, SurveyedLoop, Target, Z95,
+    closed_loop, job_loop, open_loop, oracle, sample_seed, shard_range, ClosedLoop, FixNoise,
+    Replan, SurveyedLoop, Target,
 };
 use mudpen_core::learning::LearningOptions;
 use mudpen_core::mwd::SurveyTool;
@@ -68,6 +68,7 @@ use mudpen_core::params::{BitConstants, NUMERIC_KEYS};
 use mudpen_core::planner::{PlanMargins, ValidWreckSpec, WreckSpec};
 use mudpen_core::soil::Layer;
 use mudpen_core::stage::{stage_summary, StageSpec};
+use mudpen_core::stats::{standard_normal, unit_f64, ExactQuantiles, Moments, Z95};
 use rand::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;

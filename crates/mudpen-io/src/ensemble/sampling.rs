@@ -2,20 +2,6 @@
 
 use super::*;
 
-/// A uniform draw in [0, 1) from the top 53 bits of one output.
-pub(crate) fn uniform(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
-
-/// A standard normal draw (Box-Muller, the cosine branch; two uniforms per draw). Kept instead
-/// of `rand_distr::Normal` so that the sampled inputs stay the reproducible format they are
-/// (see the module doc of [`super`]).
-pub(crate) fn standard_normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1 = 1.0 - uniform(rng); // (0, 1]
-    let u2 = uniform(rng);
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 impl Distribution {
     /// One draw.
     pub(crate) fn draw(&self, rng: &mut Xoshiro256PlusPlus) -> f64 {
@@ -25,7 +11,7 @@ impl Distribution {
                 median * (sigma * standard_normal(rng)).exp()
             }
             Distribution::Uniform { min, max } => {
-                (min + (max - min) * uniform(rng)).clamp(min, max)
+                (min + (max - min) * unit_f64(rng.next_u64())).clamp(min, max)
             }
         }
     }

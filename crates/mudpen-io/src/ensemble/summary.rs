@@ -418,7 +418,7 @@ pub(crate) fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json
     };
     let loop_json = |g: usize, prefix: &str| -> LoopJson {
         let (n, k) = flags[g];
-        let (lo, hi) = mudpen_core::ensemble::wilson_interval(k, n, Z95);
+        let (lo, hi) = mudpen_core::stats::wilson_interval(k, n, Z95);
         LoopJson {
             evaluated: n,
             successes: k,

@@ -54,7 +54,7 @@ fn summary_blocks_do_not_depend_on_threads() {
     let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(9, 9));
     for i in 0..3000u64 {
         let mut row = i.to_string();
-        push_num(&mut row, 1e4 * (1.0 + uniform(&mut rng)));
+        push_num(&mut row, 1e4 * (1.0 + unit_f64(rng.next_u64())));
         for (k, _) in STAGE_OUTCOMES.iter().enumerate() {
             row.push(',');
             if k != 9 || i % 3 != 0 {

@@ -422,13 +422,6 @@ fn mixture_quantile(comps: &[(f64, f64)], q: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// A standard normal draw (Box-Muller).
-pub(super) fn standard_normal(rng: &mut impl Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 // ---------------------------------------------------------------------------------------------
 // Bands for `mudpen paper`
 // ---------------------------------------------------------------------------------------------

@@ -17,7 +17,7 @@
 //! - **Likelihood evaluations** run the fitted cases on the one stage simulator with the
 //!   summary fast path (no output grid), exactly as the calibration optimiser's do. A constant
 //!   set the core rejects or whose stage fails has zero likelihood: the move is rejected.
-//! - **Sampler**: the affine-invariant ensemble sampler of [`sampler`] (stretch moves, mixed
+//! - **Sampler**: the affine-invariant ensemble sampler of [`mudpen_core::mcmc`] (stretch moves, mixed
 //!   with a config's fraction of differential-evolution moves), parallel over the walkers of
 //!   each half-ensemble; the chain is bit-identical on any thread count. The walkers move in
 //!   the unit cube, or (`coordinates = "logit"`) in z = logit(u), unbounded, with the
@@ -32,15 +32,15 @@
 //!
 //! Files: this module (the log-posterior and [`sample_posterior`]), `config` (the config
 //! file), `bands` (sets on disk and the bands), `identifiability`, `command` (the CLI's
-//! outputs), `pointwise` (each published number's log-likelihood at given draws) and
-//! [`sampler`].
+//! outputs) and `pointwise` (each published number's log-likelihood at given draws). The
+//! sampler is the core's [`mudpen_core::mcmc`]; its diagnostics, the normal draws and the
+//! pilot covariance's Cholesky factor are [`mudpen_core::stats`].
 
 mod bands;
 mod command;
 mod config;
 mod identifiability;
 mod pointwise;
-pub mod sampler;
 
 pub use bands::*;
 pub use command::*;
@@ -61,9 +61,12 @@ use serde::{Deserialize, Serialize};
 use crate::calibrate::{load_config, CalibrateError, CalibrationConfig, Group, Parameter, Scale};
 use crate::config::{base_dir_of, from_toml_str, load_constants_file, read_text, ScenarioError};
 use crate::studies::{paper_cases, quantity, unit_of, PaperConstants, Record, ReferenceData};
-use sampler::{
-    effective_sample_size, integrated_time, quantile, rank_normalized_split_rhat, run_ensemble,
-    split_rhat, walker_rng, Chain, SamplerError, StretchSettings, DEFAULT_STRETCH,
+use mudpen_core::mcmc::{
+    run_ensemble, walker_rng, Chain, SamplerError, StretchSettings, DEFAULT_STRETCH,
+};
+use mudpen_core::stats::{
+    cholesky_lower, effective_sample_size, integrated_time, quantile, rank_normalized_split_rhat,
+    split_rhat, standard_normal,
 };
 
 /// The logistic function u = 1/(1 + e^(−z)), the inverse of [`logit`], evaluated without
@@ -412,7 +415,7 @@ impl<'a> Posterior<'a> {
     }
 
     /// [`Self::log_posterior`], or −∞ as soon as it is proven below `floor` (the simulation
-    /// of the remaining cases is then skipped; see [`sampler::run_ensemble`]).
+    /// of the remaining cases is then skipped; see [`mudpen_core::mcmc::run_ensemble`]).
     pub fn log_posterior_above(&self, u: &[f64], floor: f64) -> f64 {
         if u.iter().any(|x| !(0.0..=1.0).contains(x)) {
             return f64::NEG_INFINITY;
@@ -586,29 +589,6 @@ fn init_unit(config: &PosteriorConfig) -> Vec<f64> {
         .collect()
 }
 
-/// The lower Cholesky factor L (L Lᵀ = A) of a symmetric positive definite matrix, of which
-/// only the lower triangle is read; `None` if it is not positive definite. Hand-written: the
-/// root crate does not depend on a linear-algebra crate, and d is about 13.
-fn cholesky_lower(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
-    let d = a.len();
-    let mut l = vec![vec![0.0; d]; d];
-    for i in 0..d {
-        for j in 0..=i {
-            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
-            if i == j {
-                let v = a[i][i] - s;
-                if !(v.is_finite() && v > 0.0) {
-                    return None;
-                }
-                l[i][i] = v.sqrt();
-            } else {
-                l[i][j] = (a[i][j] - s) / l[j][j];
-            }
-        }
-    }
-    Some(l)
-}
-
 /// The seed of the pilot run's streams: another seed than the main run's, so the two runs
 /// draw independent numbers.
 fn pilot_seed(seed: u64) -> u64 {
@@ -633,7 +613,7 @@ pub struct Diagnostic {
     /// Split R-hat across the walkers' half-chains.
     pub split_rhat: f64,
     /// Rank-normalised split R-hat (bulk and folded tails, the larger;
-    /// [`sampler::rank_normalized_split_rhat`]).
+    /// [`mudpen_core::stats::rank_normalized_split_rhat`]).
     pub rank_rhat: f64,
 }
 
@@ -657,7 +637,7 @@ pub struct PosteriorOutcome {
     /// reached: one stopped early does not simulate the rest).
     pub failures: u64,
     /// Evaluations stopped early, their proposal proven rejected before every case was
-    /// simulated ([`sampler::run_ensemble`]).
+    /// simulated ([`mudpen_core::mcmc::run_ensemble`]).
     pub stopped_early: u64,
     /// Stage simulations run, over all evaluations (at most the cases times the evaluations).
     pub stage_runs: u64,
@@ -759,14 +739,15 @@ pub fn sample_posterior_cancellable(
         .iter()
         .enumerate()
         .map(|(i, name)| {
-            let (tau, tau_reliable) = integrated_time(&chain, i, burn);
+            let traces = chain.traces(i, burn);
+            let (tau, tau_reliable) = integrated_time(&traces);
             Diagnostic {
                 name: name.clone(),
                 tau,
                 tau_reliable,
-                ess: effective_sample_size(&chain, i, burn),
-                split_rhat: split_rhat(&chain, i, burn),
-                rank_rhat: rank_normalized_split_rhat(&chain, i, burn),
+                ess: effective_sample_size(&traces),
+                split_rhat: split_rhat(&traces),
+                rank_rhat: rank_normalized_split_rhat(&traces),
             }
         })
         .collect();
@@ -814,7 +795,7 @@ pub fn sample_posterior_cancellable(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sampler::run_stretch;
+    use mudpen_core::mcmc::run_stretch;
 
     fn config(error: &str) -> PosteriorConfig {
         let cal = CalibrationConfig::from_toml_str(
@@ -904,9 +885,9 @@ mod tests {
                 let x: Vec<f64> = (0..chain.walkers)
                     .flat_map(|w| chain.trace(w, i, burn))
                     .collect();
-                let (tau, reliable) = integrated_time(&chain, i, burn);
+                let (tau, reliable) = integrated_time(&chain.traces(i, burn));
                 assert!(reliable, "seed {seed} coordinate {i}: tau {tau}");
-                let rhat = split_rhat(&chain, i, burn);
+                let rhat = split_rhat(&chain.traces(i, burn));
                 assert!((rhat - 1.0).abs() < 0.02, "R-hat {rhat}");
                 let se = sd * (tau / n).sqrt();
                 let m = x.iter().sum::<f64>() / n;

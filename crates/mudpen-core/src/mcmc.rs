@@ -1,7 +1,7 @@
 //! The affine-invariant ensemble sampler (Goodman & Weare 2010, the "stretch move" of emcee),
 //! optionally mixed with differential-evolution moves (ter Braak 2006; emcee's `DEMove`,
-//! Nelson et al. 2014), and its convergence diagnostics: the integrated autocorrelation time,
-//! the effective sample size and the split R-hat across walkers.
+//! Nelson et al. 2014). Its convergence diagnostics (the integrated autocorrelation time, the
+//! effective sample size and the R-hats) are in [`crate::stats`], over [`Chain::traces`].
 //!
 //! Hand-written, because no maintained crate fits. The `emcee` crate (0.3, last released for
 //! rand 0.4-era APIs) runs its walkers sequentially from one shared generator, so its result
@@ -50,13 +50,12 @@ use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
+use crate::seed::splitmix64;
+use crate::stats::standard_normal;
+
 /// Default stretch scale a of the proposal g(z) ∝ 1/√z on [1/a, a]: Goodman & Weare's value,
 /// also emcee's default.
 pub const DEFAULT_STRETCH: f64 = 2.0;
-
-/// Window constant of the automatic windowing of [`integrated_time`] (Sokal): the sum of the
-/// autocorrelation function stops at the first lag M ≥ 5 τ(M), emcee's choice.
-pub const WINDOW_C: f64 = 5.0;
 
 /// Probability that a differential-evolution move uses γ = 1 (a mode hop) instead of γ₀.
 pub const DE_MODE_HOP: f64 = 0.1;
@@ -164,6 +163,12 @@ impl Chain {
             .collect()
     }
 
+    /// Coordinate `i` of every walker at iterations `from..`: one trace per walker, the input
+    /// of the convergence diagnostics ([`crate::stats::integrated_time`] and the R-hats).
+    pub fn traces(&self, i: usize, from: usize) -> Vec<Vec<f64>> {
+        (0..self.walkers).map(|w| self.trace(w, i, from)).collect()
+    }
+
     /// Fraction of accepted moves over all walkers.
     pub fn acceptance(&self) -> f64 {
         let total = (self.walkers * self.iterations) as f64;
@@ -174,25 +179,16 @@ impl Chain {
     }
 }
 
-/// SplitMix64's finaliser: a bijective mix of 64 bits.
+/// SplitMix64's output function of `z` ([`splitmix64`] from the state `z`): a bijective mix of
+/// 64 bits.
 fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    splitmix64(&mut z)
 }
 
 /// The random stream of `walker` at `iteration`, from `(seed, walker, iteration)` alone.
 /// `iteration = u64::MAX` is reserved for the start points.
 pub fn walker_rng(seed: u64, walker: u64, iteration: u64) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(mix(mix(mix(seed) ^ walker) ^ iteration))
-}
-
-/// A standard normal draw (Box-Muller, one of the pair).
-fn normal_draw(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 /// One move of walker `k` against the other half `other`: a differential-evolution move with
@@ -215,7 +211,7 @@ fn ensemble_move(
         let gamma = if rng.random::<f64>() < DE_MODE_HOP {
             1.0
         } else {
-            2.38 / (2.0 * d as f64).sqrt() * (1.0 + DE_JITTER * normal_draw(rng))
+            2.38 / (2.0 * d as f64).sqrt() * (1.0 + DE_JITTER * standard_normal(rng))
         };
         let y = x
             .iter()
@@ -264,7 +260,7 @@ fn ensemble_move(
 /// from [`walker_rng`]`(seed, k, t)`, so the chain does not depend on the thread count.
 ///
 /// ```
-/// use mudpen_io::posterior::sampler::{run_stretch, StretchSettings};
+/// use mudpen_core::mcmc::{run_stretch, StretchSettings};
 /// let log_prob = |x: &[f64]| -0.5 * x.iter().map(|v| v * v).sum::<f64>();
 /// let start: Vec<Vec<f64>> = (0..8).map(|k| vec![0.1 * k as f64, -0.05 * k as f64]).collect();
 /// let s = StretchSettings { iterations: 200, stretch: 2.0, de_fraction: 0.0, seed: 1 };
@@ -290,7 +286,7 @@ pub fn run_stretch(
 /// `floor` = −∞.
 ///
 /// ```
-/// use mudpen_io::posterior::sampler::{run_ensemble, run_stretch, StretchSettings};
+/// use mudpen_core::mcmc::{run_ensemble, run_stretch, StretchSettings};
 /// // A sum of non-positive terms: a partial sum bounds the whole from above.
 /// let exact = |x: &[f64]| -0.5 * x.iter().map(|v| v * v).sum::<f64>();
 /// let early = |x: &[f64], floor: f64| {
@@ -389,248 +385,10 @@ pub fn run_ensemble(
     })
 }
 
-/// The integrated autocorrelation time of coordinate `i` over iterations `from..`: the
-/// autocorrelation function is computed per walker (about its own mean), averaged over the
-/// walkers, and summed, τ(M) = 1 + 2 Σ_{t=1..M} ρ(t), up to the first window M ≥
-/// [`WINDOW_C`] τ(M) (Sokal's automatic windowing, as in emcee).
-///
-/// Returns `(tau, reliable)`; `reliable` is false when the chain is shorter than 50 τ, the
-/// length below which the estimate itself is unreliable (emcee's criterion).
-pub fn integrated_time(chain: &Chain, i: usize, from: usize) -> (f64, bool) {
-    let n = chain.iterations.saturating_sub(from);
-    if n < 2 {
-        return (f64::NAN, false);
-    }
-    let traces: Vec<Vec<f64>> = (0..chain.walkers)
-        .map(|w| {
-            let x = chain.trace(w, i, from);
-            let m = x.iter().sum::<f64>() / n as f64;
-            x.into_iter().map(|v| v - m).collect()
-        })
-        .collect();
-    let acov = |lag: usize| -> f64 {
-        traces
-            .iter()
-            .map(|x| {
-                x[..n - lag]
-                    .iter()
-                    .zip(&x[lag..])
-                    .map(|(a, b)| a * b)
-                    .sum::<f64>()
-                    / n as f64
-            })
-            .sum::<f64>()
-            / traces.len() as f64
-    };
-    let c0 = acov(0);
-    if c0 <= 0.0 || !c0.is_finite() {
-        // A coordinate that never moved: no information on its mixing.
-        return (f64::INFINITY, false);
-    }
-    let mut tau = 1.0;
-    for lag in 1..n {
-        tau += 2.0 * acov(lag) / c0;
-        if lag as f64 >= WINDOW_C * tau {
-            break;
-        }
-    }
-    let tau = tau.max(1.0);
-    (tau, n as f64 >= 50.0 * tau)
-}
-
-/// Effective sample size of coordinate `i` over iterations `from..`: W n / τ.
-pub fn effective_sample_size(chain: &Chain, i: usize, from: usize) -> f64 {
-    let n = chain.iterations.saturating_sub(from);
-    let (tau, _) = integrated_time(chain, i, from);
-    (chain.walkers * n) as f64 / tau
-}
-
-/// Split R-hat of coordinate `i` over iterations `from..` (Gelman et al., BDA3 §11.4): every
-/// walker's chain is split in two halves, and the 2W half-chains are compared by the potential
-/// scale reduction √(var⁺/W) with var⁺ = (m−1)/m W + B/m (m the half length). Near 1 when the
-/// walkers sample one distribution; values above about 1.01-1.1 mean not converged.
-///
-/// The walkers of an ensemble sampler are not independent chains, so this is a check that no
-/// walker or half of the run is stuck elsewhere, not an independence test.
-pub fn split_rhat(chain: &Chain, i: usize, from: usize) -> f64 {
-    let traces: Vec<Vec<f64>> = (0..chain.walkers)
-        .map(|w| chain.trace(w, i, from))
-        .collect();
-    split_rhat_of(&traces)
-}
-
-/// Split R-hat of equal-length traces (one per walker).
-fn split_rhat_of(traces: &[Vec<f64>]) -> f64 {
-    let n = traces.first().map_or(0, Vec::len);
-    let m = n / 2;
-    if m < 2 {
-        return f64::NAN;
-    }
-    let mut means = Vec::new();
-    let mut vars = Vec::new();
-    for x in traces {
-        for part in [&x[..m], &x[n - m..]] {
-            let mean = part.iter().sum::<f64>() / m as f64;
-            let var = part.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (m - 1) as f64;
-            means.push(mean);
-            vars.push(var);
-        }
-    }
-    let k = means.len() as f64;
-    let grand = means.iter().sum::<f64>() / k;
-    let b = m as f64 * means.iter().map(|v| (v - grand).powi(2)).sum::<f64>() / (k - 1.0);
-    let w = vars.iter().sum::<f64>() / k;
-    if w <= 0.0 {
-        return f64::NAN;
-    }
-    let var_plus = (m as f64 - 1.0) / m as f64 * w + b / m as f64;
-    (var_plus / w).sqrt()
-}
-
-/// The rank-normalised split R-hat of coordinate `i` over iterations `from..` (Vehtari,
-/// Gelman, Simpson, Carpenter & Bürkner 2021, "Rank-normalization, folding, and
-/// localization", Bayesian Analysis 16, §4.2): the larger of the split R-hat of the
-/// rank-normalised draws, z = Φ⁻¹((r − 3/8)/(S + 1/4)) with r the rank of a draw among all S
-/// draws of all walkers, and of the rank-normalised folded draws |x − median| (a check of the
-/// tails' scale). Unlike the classic [`split_rhat`], it is defined for any marginal and not
-/// inflated by heavy tails: a rare excursion into a long tail counts by its rank, not its
-/// distance. Ties share their mean rank.
-pub fn rank_normalized_split_rhat(chain: &Chain, i: usize, from: usize) -> f64 {
-    let traces: Vec<Vec<f64>> = (0..chain.walkers)
-        .map(|w| chain.trace(w, i, from))
-        .collect();
-    let all: Vec<f64> = traces.iter().flatten().copied().collect();
-    if all.len() < 4 {
-        return f64::NAN;
-    }
-    let median = quantile(&all, 0.5);
-    let folded: Vec<Vec<f64>> = traces
-        .iter()
-        .map(|x| x.iter().map(|v| (v - median).abs()).collect())
-        .collect();
-    let bulk = split_rhat_of(&rank_normalize(&traces));
-    let tail = split_rhat_of(&rank_normalize(&folded));
-    bulk.max(tail)
-}
-
-/// Rank-normalises traces jointly: every value replaced by Φ⁻¹((r − 3/8)/(S + 1/4)), r its
-/// (mean, for ties) rank among all S values, 1-based.
-fn rank_normalize(traces: &[Vec<f64>]) -> Vec<Vec<f64>> {
-    let n = traces.first().map_or(0, Vec::len);
-    let mut order: Vec<(f64, usize)> = traces
-        .iter()
-        .flatten()
-        .copied()
-        .enumerate()
-        .map(|(k, v)| (v, k))
-        .collect();
-    order.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let s = order.len();
-    let mut rank = vec![0.0; s];
-    let mut lo = 0;
-    while lo < s {
-        let mut hi = lo;
-        while hi + 1 < s && order[hi + 1].0 == order[lo].0 {
-            hi += 1;
-        }
-        // 1-based ranks lo+1..=hi+1 share their mean.
-        let r = (lo + hi) as f64 / 2.0 + 1.0;
-        for item in &order[lo..=hi] {
-            rank[item.1] = r;
-        }
-        lo = hi + 1;
-    }
-    rank.chunks(n.max(1))
-        .map(|c| {
-            c.iter()
-                .map(|&r| normal_quantile((r - 0.375) / (s as f64 + 0.25)))
-                .collect()
-        })
-        .collect()
-}
-
-/// The standard normal quantile Φ⁻¹(p), p in (0, 1), by Acklam's rational approximation
-/// (relative error < 1.2 × 10⁻⁹, ample for ranks).
-pub fn normal_quantile(p: f64) -> f64 {
-    const A: [f64; 6] = [
-        -3.969_683_028_665_376e1,
-        2.209_460_984_245_205e2,
-        -2.759_285_104_469_687e2,
-        1.383_577_518_672_69e2,
-        -3.066_479_806_614_716e1,
-        2.506_628_277_459_239,
-    ];
-    const B: [f64; 5] = [
-        -5.447_609_879_822_406e1,
-        1.615_858_368_580_409e2,
-        -1.556_989_798_598_866e2,
-        6.680_131_188_771_972e1,
-        -1.328_068_155_288_572e1,
-    ];
-    const C: [f64; 6] = [
-        -7.784_894_002_430_293e-3,
-        -3.223_964_580_411_365e-1,
-        -2.400_758_277_161_838,
-        -2.549_732_539_343_734,
-        4.374_664_141_464_968,
-        2.938_163_982_698_783,
-    ];
-    const D: [f64; 4] = [
-        7.784_695_709_041_462e-3,
-        3.224_671_290_700_398e-1,
-        2.445_134_137_142_996,
-        3.754_408_661_907_416,
-    ];
-    const LOW: f64 = 0.024_25;
-    if !(p > 0.0 && p < 1.0) {
-        return if p == 0.0 {
-            f64::NEG_INFINITY
-        } else if p == 1.0 {
-            f64::INFINITY
-        } else {
-            f64::NAN
-        };
-    }
-    let tail = |q: f64| {
-        let q = (-2.0 * q.ln()).sqrt();
-        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
-            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
-    };
-    if p < LOW {
-        tail(p)
-    } else if p > 1.0 - LOW {
-        -tail(1.0 - p)
-    } else {
-        let q = p - 0.5;
-        let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
-            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
-    }
-}
-
-/// The `q`-quantile (0 ≤ q ≤ 1) of `values` by linear interpolation between order statistics
-/// (type 7, numpy's default). NaN for an empty slice.
-///
-/// ```
-/// use mudpen_io::posterior::sampler::quantile;
-/// assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.5), 2.0);
-/// assert_eq!(quantile(&[1.0, 2.0], 0.25), 1.25);
-/// ```
-pub fn quantile(values: &[f64], q: f64) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let h = (v.len() - 1) as f64 * q.clamp(0.0, 1.0);
-    let lo = h.floor() as usize;
-    let hi = h.ceil() as usize;
-    v[lo] + (h - lo as f64) * (v[hi] - v[lo])
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stats::{integrated_time, split_rhat};
 
     /// A correlated 3-D Gaussian: mean μ, covariance Σ = L Lᵀ with L lower triangular.
     struct Gaussian {
@@ -718,10 +476,10 @@ mod tests {
             };
             let m: Vec<f64> = (0..3).map(mean).collect();
             for i in 0..3 {
-                let (tau, reliable) = integrated_time(&chain, i, burn);
+                let (tau, reliable) = integrated_time(&chain.traces(i, burn));
                 assert!(reliable, "seed {seed}: tau {tau} for {n} iterations");
                 assert!(tau > 1.0 && tau < 200.0, "tau {tau}");
-                let rhat = split_rhat(&chain, i, burn);
+                let rhat = split_rhat(&chain.traces(i, burn));
                 assert!((rhat - 1.0).abs() < 0.02, "R-hat {rhat}");
                 // Monte Carlo standard error of the mean: sd √(τ / (W n)).
                 let se = (g.cov[i][i] * tau / samples).sqrt();
@@ -747,7 +505,7 @@ mod tests {
                         })
                         .sum::<f64>()
                         / samples;
-                    let (tau, _) = integrated_time(&chain, i, burn);
+                    let (tau, _) = integrated_time(&chain.traces(i, burn));
                     let scale = (g.cov[i][i] * g.cov[j][j]).sqrt();
                     let tol = 5.0 * (2.0 * tau / samples).sqrt() * scale;
                     assert!(
@@ -904,78 +662,5 @@ mod tests {
         // Walkers never leave the support.
         let chain = run_stretch(&lp, &pts(4), &s, &|_, _| {}).unwrap();
         assert!(chain.positions.iter().all(|&v| v > 0.0));
-    }
-
-    #[test]
-    fn the_normal_quantile_inverts_the_normal_cdf() {
-        // Φ at a few points (tables): Φ(0) = 0.5, Φ(1) = 0.841_344_746, Φ(−2.5) = 0.006_209_665.
-        assert_eq!(normal_quantile(0.5), 0.0);
-        assert!((normal_quantile(0.841_344_746_068_543) - 1.0).abs() < 1e-8);
-        assert!((normal_quantile(0.006_209_665_325_776) + 2.5).abs() < 1e-8);
-        assert!((normal_quantile(0.975) - 1.959_963_984_540_054).abs() < 1e-8);
-        assert!((normal_quantile(1e-10) + 6.361_340_902_404_056).abs() < 1e-6);
-        for p in [0.01, 0.1, 0.3, 0.7, 0.9, 0.99] {
-            assert!((normal_quantile(p) + normal_quantile(1.0 - p)).abs() < 1e-9);
-        }
-        assert!(normal_quantile(f64::NAN).is_nan() && normal_quantile(0.0) == f64::NEG_INFINITY);
-    }
-
-    #[test]
-    fn diagnostics_of_independent_draws() {
-        // White noise: τ ≈ 1, R-hat ≈ 1.
-        let walkers = 10;
-        let n = 2000;
-        let mut positions = Vec::new();
-        for t in 0..n {
-            for w in 0..walkers {
-                let mut rng = walker_rng(5, w as u64, t as u64);
-                positions.push(rng.random::<f64>());
-            }
-        }
-        let chain = Chain {
-            dim: 1,
-            walkers,
-            iterations: n,
-            positions,
-            log_prob: vec![0.0; n * walkers],
-            accepted: vec![0; walkers],
-            evaluations: 0,
-        };
-        let (tau, reliable) = integrated_time(&chain, 0, 0);
-        assert!((tau - 1.0).abs() < 0.15 && reliable, "tau {tau}");
-        assert!((split_rhat(&chain, 0, 0) - 1.0).abs() < 0.01);
-        assert!((rank_normalized_split_rhat(&chain, 0, 0) - 1.0).abs() < 0.01);
-        // One walker's second half shifted: both R-hats see it.
-        let mut shifted = chain.clone();
-        for t in n / 2..n {
-            shifted.positions[t * walkers + 3] += 1.0;
-        }
-        assert!(split_rhat(&shifted, 0, 0) > 1.05);
-        assert!(rank_normalized_split_rhat(&shifted, 0, 0) > 1.05);
-        // A heavy tail (Cauchy draws, independent): the rank-normalised R-hat stays near 1.
-        let cauchy = Chain {
-            positions: chain
-                .positions
-                .iter()
-                .map(|u| (std::f64::consts::PI * (u - 0.5)).tan())
-                .collect(),
-            ..chain.clone()
-        };
-        let r = rank_normalized_split_rhat(&cauchy, 0, 0);
-        assert!((r - 1.0).abs() < 0.01, "{r}");
-        // An AR(1) chain with ρ = 0.9 has τ = (1 + ρ)/(1 − ρ) = 19.
-        let mut positions = vec![0.0; n * walkers];
-        for w in 0..walkers {
-            let mut v = 0.0;
-            for t in 0..n {
-                let mut rng = walker_rng(6, w as u64, t as u64);
-                let e: f64 = rng.random::<f64>() - 0.5;
-                v = 0.9 * v + e;
-                positions[t * walkers + w] = v;
-            }
-        }
-        let ar = Chain { positions, ..chain };
-        let (tau, _) = integrated_time(&ar, 0, 0);
-        assert!((tau - 19.0).abs() < 4.0, "tau {tau}");
     }
 }
