@@ -279,7 +279,8 @@ fn set_steer(
     (t, d)
 }
 
-/// Validates one stage of a schedule; `index` names it in errors.
+/// Validates one stage of a schedule: a finite toolface, a propulsion in
+/// [`crate::params::PROPULSION_N`], a finite drill length ≥ 0; `index` names it in errors.
 pub fn validate_stage(stage: &BoreStage, index: usize) -> Result<(), ParamError> {
     match *stage {
         BoreStage::Steer {
@@ -293,13 +294,11 @@ pub fn validate_stage(stage: &BoreStage, index: usize) -> Result<(), ParamError>
                     "a finite toolface",
                 ));
             }
-            if !(propulsion_n.is_finite() && propulsion_n >= 0.0) {
-                return Err(ParamError::new(
-                    format!("schedule[{index}].propulsion_n"),
-                    propulsion_n,
-                    "a finite propulsion >= 0 N",
-                ));
-            }
+            crate::params::PROPULSION_N.check_with(
+                || format!("schedule[{index}].propulsion_n"),
+                propulsion_n,
+                "N",
+            )?;
         }
         BoreStage::Drill { length_m } => {
             if !(length_m.is_finite() && length_m >= 0.0) {

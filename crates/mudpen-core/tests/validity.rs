@@ -38,10 +38,21 @@ fn a_bit_rising_through_the_seabed_ends_surfaced() {
     }
 }
 
+/// The largest propulsion the core allows (1 MN, [`mudpen_core::params::PROPULSION_N`]) ends
+/// surfaced or at the deflection limit; beyond it the spec is refused before the solver starts
+/// (it once ran 1e9 N to the same end).
 #[test]
 fn absurd_propulsion_never_ends_in_equilibrium() {
     for engine in [Engine::Native, Engine::Diffsol] {
-        for f in [1e6, 1e7, 1e9] {
+        for f in [1e7, 1e9] {
+            let mut spec = fast(StageSpec::paper_baseline(), engine);
+            spec.propulsion_n = f;
+            match stage_summary(&spec) {
+                Err(StageError::Param(e)) => assert_eq!(e.name, "stage.propulsion_n"),
+                other => panic!("{engine:?} F = {f}: expected a range error, got {other:?}"),
+            }
+        }
+        for f in [1e6] {
             let mut spec = fast(StageSpec::paper_baseline(), engine);
             spec.propulsion_n = f;
             match stage_summary(&spec) {

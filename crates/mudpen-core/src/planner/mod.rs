@@ -274,7 +274,7 @@ pub struct WreckSpec {
     pub max_stages: usize,
     /// Smallest propulsion, N.
     pub propulsion_min_n: f64,
-    /// Largest propulsion, N.
+    /// Largest propulsion, N: > 0 and in [`crate::params::PROPULSION_N`] (at most 1 MN).
     pub propulsion_max_n: f64,
     /// Search settings.
     pub search: SearchOptions,
@@ -439,6 +439,11 @@ impl WreckSpec {
                 return Err(ParamError::new(k, v, "a finite value > 0"));
             }
         }
+        crate::params::PROPULSION_N.check(
+            "constraints.propulsion_max_n",
+            self.propulsion_max_n,
+            "N",
+        )?;
         if !(self.clearance_m.is_finite() && self.clearance_m >= 0.0) {
             return Err(ParamError::new(
                 "constraints.clearance_m",

@@ -4,7 +4,9 @@
 use crate::dynamics::{DofMode, Modes};
 use crate::error::ParamError;
 use crate::forces::SoilForces;
-use crate::params::{BitConstants, GuidingPlate};
+use crate::params::{
+    BitConstants, GuidingPlate, Interval, ATOL, INITIAL_DEPTH_M, PROPULSION_N, RTOL,
+};
 use crate::soil::Seabed;
 
 /// The largest deflection |θ| the model describes, rad: a right angle. Beyond it the bit
@@ -18,10 +20,10 @@ pub const NSTATES: usize = 6;
 /// Integration and output settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverOptions {
-    /// Relative tolerance. Default 1e-8: halving it moves the final deflection by < 1e-6
-    /// relative on the baseline.
+    /// Relative tolerance, in [`RTOL`]. Default 1e-8: halving it moves the final deflection
+    /// by < 1e-6 relative on the baseline.
     pub rtol: f64,
-    /// Absolute tolerance (m, m/s, rad, rad/s alike). Default 1e-10.
+    /// Absolute tolerance (m, m/s, rad, rad/s alike), in [`ATOL`]. Default 1e-10.
     pub atol: f64,
     /// Time limit of the stage, s. Default 10 s, several times the paper's stages (≈ 1.4 s).
     pub t_max_s: f64,
@@ -97,22 +99,12 @@ impl Default for SolverOptions {
 }
 
 impl SolverOptions {
-    /// Checks the ranges.
+    /// Checks the ranges: `rtol` in [`RTOL`], `atol` in [`ATOL`], a finite time limit > 0,
+    /// an output interval in (0, t_max_s] giving at most 10⁷ rows, a step budget ≥ 1 and an
+    /// initial step > 0. Errors name `PREFIX.rtol`, `PREFIX.atol`, ….
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
-            return Err(ParamError::new(
-                format!("{prefix}.rtol"),
-                self.rtol,
-                "a relative tolerance in (0, 1)",
-            ));
-        }
-        if !(self.atol.is_finite() && self.atol > 0.0) {
-            return Err(ParamError::new(
-                format!("{prefix}.atol"),
-                self.atol,
-                "an absolute tolerance > 0",
-            ));
-        }
+        RTOL.check_with(|| format!("{prefix}.rtol"), self.rtol, "")?;
+        ATOL.check_with(|| format!("{prefix}.atol"), self.atol, "")?;
         if !(self.t_max_s.is_finite() && self.t_max_s > 0.0) {
             return Err(ParamError::new(
                 format!("{prefix}.t_max_s"),
@@ -161,9 +153,10 @@ pub struct StageSpec {
     pub constants: BitConstants,
     /// Guiding plate.
     pub plate: GuidingPlate,
-    /// Propulsion F along the bit axis, N (≥ 0).
+    /// Propulsion F along the bit axis, N, in [`PROPULSION_N`] (0 to 1 MN).
     pub propulsion_n: f64,
-    /// Initial depth of G below the seabed, H0, m (≥ 0). docs/model.md §8 pins 1.0 m for the paper.
+    /// Initial depth of G below the seabed, H0, m, in [`INITIAL_DEPTH_M`]. docs/model.md §8 pins
+    /// 1.0 m for the paper.
     pub initial_depth_m: f64,
     /// The seabed and its scheduled changes.
     pub seabed: Seabed,
@@ -193,24 +186,53 @@ impl StageSpec {
         }
     }
 
-    /// Validates every input; error names use scenario-key spelling.
+    /// Checks what drives a stage and where it starts: the propulsion in [`PROPULSION_N`] and
+    /// the initial depth in [`INITIAL_DEPTH_M`]. Errors name `PREFIX.propulsion_n` and
+    /// `PREFIX.initial_depth_m`. Part of [`Self::validate`] (with `stage`); a scenario file's
+    /// `[stage]` table calls it as it is read.
+    ///
+    /// ```
+    /// use mudpen_core::stage::StageSpec;
+    /// assert!(StageSpec::validate_drive("stage", 3000.0, 1.0).is_ok());
+    /// let e = StageSpec::validate_drive("stage", 1e9, 1.0).unwrap_err();
+    /// assert_eq!(e.to_string(), "stage.propulsion_n = 1000000000 is not allowed: expected a value in [0, 1e6] N");
+    /// ```
+    pub fn validate_drive(
+        prefix: &str,
+        propulsion_n: f64,
+        initial_depth_m: f64,
+    ) -> Result<(), ParamError> {
+        Self::check_drive(prefix, propulsion_n, initial_depth_m, INITIAL_DEPTH_M)
+    }
+
+    /// [`Self::validate_drive`] with the initial depth in `depths`.
+    fn check_drive(
+        prefix: &str,
+        propulsion_n: f64,
+        initial_depth_m: f64,
+        depths: Interval,
+    ) -> Result<(), ParamError> {
+        PROPULSION_N.check_with(|| format!("{prefix}.propulsion_n"), propulsion_n, "N")?;
+        depths.check_with(
+            || format!("{prefix}.initial_depth_m"),
+            initial_depth_m,
+            "m below the seabed",
+        )
+    }
+
+    /// Validates every input against the core's declared ranges ([`BitConstants::validate`],
+    /// [`GuidingPlate::validate`], [`Self::validate_drive`], the seabed,
+    /// [`SolverOptions::validate`], the depth gradient); error names use scenario-key
+    /// spelling (`stage.propulsion_n`, `solver.rtol`).
     pub fn validate(&self) -> Result<(), ParamError> {
+        self.validate_within(INITIAL_DEPTH_M)
+    }
+
+    /// [`Self::validate`] with the initial depth in `depths` rather than [`INITIAL_DEPTH_M`].
+    fn validate_within(&self, depths: Interval) -> Result<(), ParamError> {
         self.constants.validate("bit")?;
         self.plate.validate("plate")?;
-        if !(self.propulsion_n.is_finite() && self.propulsion_n >= 0.0) {
-            return Err(ParamError::new(
-                "stage.propulsion_n",
-                self.propulsion_n,
-                "a finite propulsion >= 0 N",
-            ));
-        }
-        if !(self.initial_depth_m.is_finite() && self.initial_depth_m >= 0.0) {
-            return Err(ParamError::new(
-                "stage.initial_depth_m",
-                self.initial_depth_m,
-                "a finite depth >= 0 m below the seabed",
-            ));
-        }
+        Self::check_drive("stage", self.propulsion_n, self.initial_depth_m, depths)?;
         self.seabed.validate("seabed")?;
         self.solver.validate("solver")?;
         for (i, g) in self.depth_gradient.iter().enumerate() {
@@ -225,6 +247,12 @@ impl StageSpec {
         Ok(())
     }
 }
+
+/// The initial depths, m, of the stage specs the crate derives (a bore's steer stages): any
+/// finite depth ≥ 0. A steer stage starts wherever the bore has reached, which the bore's own
+/// validation bounds ([`crate::bore::BoreSpec::validate`]: an entry at or below the seabed),
+/// not the [`INITIAL_DEPTH_M`] a stage of one's own may start at.
+const DERIVED_DEPTH_M: Interval = Interval::closed_open(0.0, f64::INFINITY);
 
 /// A [`StageSpec`] whose every input has passed [`StageSpec::validate`].
 ///
@@ -268,9 +296,9 @@ impl ValidStageSpec {
     }
 
     /// A spec the crate derived from validated inputs only (see the type's doc); debug builds
-    /// check the claim.
+    /// check the claim, with the initial depth in [`DERIVED_DEPTH_M`].
     pub(crate) fn derived(spec: StageSpec) -> Self {
-        debug_assert_eq!(spec.validate(), Ok(()));
+        debug_assert_eq!(spec.validate_within(DERIVED_DEPTH_M), Ok(()));
         Self(spec)
     }
 
@@ -287,7 +315,7 @@ impl ValidStageSpec {
         self.0.propulsion_n = propulsion_n;
         self.0.initial_depth_m = initial_depth_m;
         self.0.depth_gradient = depth_gradient;
-        debug_assert_eq!(self.0.validate(), Ok(()));
+        debug_assert_eq!(self.0.validate_within(DERIVED_DEPTH_M), Ok(()));
     }
 
     /// Sets the output grid to `None` (events only), which is always valid, or back to the
@@ -581,4 +609,43 @@ pub struct Peaks {
     pub p_n: [f64; 5],
     /// max |M|, N·m.
     pub pipe_torque_n_m: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Rust caller's spec is held to the ranges the core declares, not only a TOML file's:
+    /// 1e9 N, or a tolerance outside [`RTOL`] / [`ATOL`], is refused with the key path and
+    /// the value.
+    #[test]
+    fn a_rust_callers_spec_is_held_to_the_declared_ranges() {
+        let refused = |edit: &dyn Fn(&mut StageSpec)| {
+            let mut spec = StageSpec::paper_baseline();
+            edit(&mut spec);
+            spec.validate().unwrap_err()
+        };
+        let e = refused(&|s| s.propulsion_n = 1e9);
+        assert_eq!(
+            (e.name.to_string(), e.value),
+            ("stage.propulsion_n".into(), 1e9)
+        );
+        assert_eq!(e.expected, "a value in [0, 1e6] N");
+        let e = refused(&|s| s.initial_depth_m = 2000.0);
+        assert_eq!(e.name, "stage.initial_depth_m");
+        for rtol in [0.5, 1e-15, 0.0, f64::NAN] {
+            let e = refused(&|s| s.solver.rtol = rtol);
+            assert_eq!(e.name, "solver.rtol");
+            assert_eq!(e.value.to_bits(), rtol.to_bits());
+            assert_eq!(e.expected, "a value in [1e-14, 0.1]");
+        }
+        for atol in [1e-2, 1e-17, -1.0] {
+            let e = refused(&|s| s.solver.atol = atol);
+            assert_eq!((e.name.to_string(), e.value), ("solver.atol".into(), atol));
+        }
+        // The ends of the ranges are allowed.
+        let mut spec = StageSpec::paper_baseline();
+        (spec.propulsion_n, spec.solver.rtol, spec.solver.atol) = (1e6, 0.1, 1e-3);
+        assert!(spec.validate().is_ok());
+    }
 }

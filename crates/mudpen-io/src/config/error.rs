@@ -171,6 +171,14 @@ impl From<ParamError> for ScenarioError {
     }
 }
 
+/// A core range error as a file's error: when it names `key_path`, the key whose value the core
+/// checked after a unit conversion (degrees to radians and back), the value is `written`, the
+/// number as the file gives it; any other key keeps the core's value.
+pub(crate) fn as_written(e: ParamError, key_path: &str, written: f64) -> ScenarioError {
+    let value = if e.name == key_path { written } else { e.value };
+    ScenarioError::out_of_range(e.name.to_string(), value, e.expected)
+}
+
 /// Formats a number the way a user would write it in TOML: `nan`, `inf`, `-inf`, plain
 /// decimals in the usual range, exponent notation for very small or large magnitudes.
 pub(crate) fn format_number(v: f64) -> String {

@@ -56,7 +56,7 @@ use serde::Deserialize;
 
 use super::bit::BitTable;
 use super::constants::{load_constants_file, PaperConstants};
-use super::error::{check, join_path, ScenarioError};
+use super::error::{as_written, check, join_path, ScenarioError};
 use super::files::{base_dir_of, from_toml_str, read_text};
 
 /// Unit weight of a user soil without `unit_weight_n_m3`, N/m³: the paper's 19 kN/m³.
@@ -307,7 +307,8 @@ pub struct StageToml {
 }
 
 impl StageToml {
-    /// Checks the ranges; returns (propulsion F in N, initial depth H0 in m).
+    /// Checks the ranges ([`StageSpec::validate_drive`]); returns (propulsion F in N, initial
+    /// depth H0 in m).
     pub fn to_core(&self, path: &str) -> Result<(f64, f64), ScenarioError> {
         self.to_core_with_default(path, DEFAULT_INITIAL_DEPTH_M)
     }
@@ -319,11 +320,11 @@ impl StageToml {
         path: &str,
         default_depth_m: f64,
     ) -> Result<(f64, f64), ScenarioError> {
-        use mudpen_core::params::{INITIAL_DEPTH_M, PROPULSION_N};
         let f = self.propulsion_n;
-        PROPULSION_N.check(join_path(path, "propulsion_n"), f, "N")?;
         let h0 = self.initial_depth_m.unwrap_or(default_depth_m);
-        INITIAL_DEPTH_M.check(join_path(path, "initial_depth_m"), h0, "m below the seabed")?;
+        // The core's ranges, checked here so that a file's errors come in the order of its
+        // tables.
+        StageSpec::validate_drive(path, f, h0)?;
         Ok((f, h0))
     }
 }
@@ -340,21 +341,16 @@ pub struct PlateToml {
 }
 
 impl PlateToml {
-    /// Checks the ranges and converts the angle to radians.
+    /// Converts the angle to radians and checks the ranges ([`GuidingPlate::validate`]); an
+    /// error at the angle shows it in degrees as written.
     pub fn to_core(&self, path: &str) -> Result<GuidingPlate, ScenarioError> {
         let a = self.guiding_angle_deg;
-        check(
-            a.is_finite() && a > 0.0 && a < 90.0,
-            path,
-            "guiding_angle_deg",
-            a,
-            "a guiding angle in (0, 90) degrees",
-        )?;
         let plate = GuidingPlate {
             guiding_angle_rad: a.to_radians(),
             area_m2: self.area_m2.unwrap_or(DEFAULT_PLATE_AREA_M2),
         };
-        plate.validate(path)?;
+        let angle = join_path(path, "guiding_angle_deg");
+        plate.validate(path).map_err(|e| as_written(e, &angle, a))?;
         Ok(plate)
     }
 }
@@ -743,8 +739,6 @@ impl SolverToml {
             max_steps,
             engine: self.engine.unwrap_or(d.engine),
         };
-        mudpen_core::params::RTOL.check(join_path(path, "rtol"), s.rtol, "")?;
-        mudpen_core::params::ATOL.check(join_path(path, "atol"), s.atol, "")?;
         s.validate(path)?;
         Ok(s)
     }
