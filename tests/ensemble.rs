@@ -572,18 +572,6 @@ sd = 0.2
     assert!((mean(&c) - 15000.0).abs() < 100.0);
 }
 
-#[test]
-fn wilson_interval_hand_check() {
-    // 8 of 10: p = 0.8, z = 1.95996, z²/n = 0.38415;
-    // centre = (0.8 + 0.19207) / 1.38415 = 0.71678;
-    // half = 1.95996 / 1.38415 · sqrt(0.8·0.2/10 + 3.84146/400) = 0.22658
-    let (lo, hi) = wilson_interval(8, 10, Z95);
-    assert!((lo - 0.490_16).abs() < 5e-5, "{lo}");
-    assert!((hi - 0.943_32).abs() < 5e-5, "{hi}");
-    let (lo, hi) = wilson_interval(10, 10, Z95);
-    assert!((lo - 0.722_46).abs() < 5e-5 && hi == 1.0, "{lo} {hi}");
-}
-
 fn key_path_of(body: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let path = write_ensemble(dir.path(), body);

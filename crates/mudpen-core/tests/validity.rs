@@ -52,27 +52,26 @@ fn absurd_propulsion_never_ends_in_equilibrium() {
                 other => panic!("{engine:?} F = {f}: expected a range error, got {other:?}"),
             }
         }
-        for f in [1e6] {
-            let mut spec = fast(StageSpec::paper_baseline(), engine);
-            spec.propulsion_n = f;
-            match stage_summary(&spec) {
-                Ok(s) => {
-                    assert!(
-                        matches!(
-                            s.end_reason,
-                            EndReason::Surfaced | EndReason::DeflectionLimit
-                        ),
-                        "{engine:?} F = {f}: {}",
-                        s.end_reason.label()
-                    );
-                    assert!(
-                        s.theta_final_deg().abs() <= MAX_DEFLECTION_RAD.to_degrees() + 1e-6,
-                        "{engine:?} F = {f}: θ = {}",
-                        s.theta_final_deg()
-                    );
-                }
-                Err(e) => panic!("{engine:?} F = {f}: {e}"),
+        let f = 1e6;
+        let mut spec = fast(StageSpec::paper_baseline(), engine);
+        spec.propulsion_n = f;
+        match stage_summary(&spec) {
+            Ok(s) => {
+                assert!(
+                    matches!(
+                        s.end_reason,
+                        EndReason::Surfaced | EndReason::DeflectionLimit
+                    ),
+                    "{engine:?} F = {f}: {}",
+                    s.end_reason.label()
+                );
+                assert!(
+                    s.theta_final_deg().abs() <= MAX_DEFLECTION_RAD.to_degrees() + 1e-6,
+                    "{engine:?} F = {f}: θ = {}",
+                    s.theta_final_deg()
+                );
             }
+            Err(e) => panic!("{engine:?} F = {f}: {e}"),
         }
     }
 }

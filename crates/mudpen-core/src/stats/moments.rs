@@ -151,8 +151,10 @@ mod tests {
         // 8/10: p = 0.8, z² = 3.8415; centre = (0.8 + 0.19207)/1.38415 = 0.71678,
         // half = 1.95996/1.38415·sqrt(0.016 + 0.0096037) = 0.22658
         let (lo, hi) = wilson_interval(8, 10, Z95);
-        assert!((lo - 0.490_16).abs() < 1e-4, "{lo}");
-        assert!((hi - 0.943_32).abs() < 1e-4, "{hi}");
+        assert!((lo - 0.490_16).abs() < 5e-5, "{lo}");
+        assert!((hi - 0.943_32).abs() < 5e-5, "{hi}");
+        let (lo, hi) = wilson_interval(10, 10, Z95);
+        assert!((lo - 0.722_46).abs() < 5e-5 && hi == 1.0, "{lo} {hi}");
         let (lo, hi) = wilson_interval(0, 20, Z95);
         assert_eq!(lo, 0.0);
         assert!(hi > 0.13 && hi < 0.17);

@@ -520,30 +520,7 @@ impl Posterior<'_> {
     fn dispersed_start(&self, pilot: &Chain) -> Result<Vec<Vec<f64>>, PosteriorError> {
         let cfg = self.config;
         let d = pilot.dim;
-        let from = pilot.iterations / 2;
-        let n = ((pilot.iterations - from) * pilot.walkers) as f64;
-        let points = || {
-            (from..pilot.iterations)
-                .flat_map(move |t| (0..pilot.walkers).map(move |w| pilot.position(t, w)))
-        };
-        let mut mean = vec![0.0; d];
-        for p in points() {
-            for (m, x) in mean.iter_mut().zip(p) {
-                *m += x / n;
-            }
-        }
-        let mut cov = vec![vec![0.0; d]; d];
-        for p in points() {
-            for i in 0..d {
-                for j in 0..=i {
-                    cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / (n - 1.0);
-                }
-            }
-        }
-        for (i, row) in cov.iter_mut().enumerate() {
-            // A floor keeps the factorisation defined if a coordinate has not moved at all.
-            row[i] += 1e-12;
-        }
+        let (mean, cov) = pilot_moments(pilot);
         let l = cholesky_lower(&cov).ok_or(PosteriorError::PilotCovariance)?;
         let k = cfg.pilot_dispersion;
         const TRIES: usize = 1000;
@@ -587,6 +564,37 @@ fn init_unit(config: &PosteriorConfig) -> Vec<f64> {
             p.unit_of(v)
         })
         .collect()
+}
+
+/// The mean and covariance (lower triangle, with a 1e-12 floor on the diagonal) of the pilot's
+/// second half: all walkers, sampler coordinates.
+fn pilot_moments(pilot: &Chain) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let d = pilot.dim;
+    let from = pilot.iterations / 2;
+    let n = ((pilot.iterations - from) * pilot.walkers) as f64;
+    let points = || {
+        (from..pilot.iterations)
+            .flat_map(move |t| (0..pilot.walkers).map(move |w| pilot.position(t, w)))
+    };
+    let mut mean = vec![0.0; d];
+    for p in points() {
+        for (m, x) in mean.iter_mut().zip(p) {
+            *m += x / n;
+        }
+    }
+    let mut cov = vec![vec![0.0; d]; d];
+    for p in points() {
+        for i in 0..d {
+            for j in 0..=i {
+                cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / (n - 1.0);
+            }
+        }
+    }
+    for (i, row) in cov.iter_mut().enumerate() {
+        // A floor keeps the factorisation defined if a coordinate has not moved at all.
+        row[i] += 1e-12;
+    }
+    (mean, cov)
 }
 
 /// The seed of the pilot run's streams: another seed than the main run's, so the two runs
@@ -1087,5 +1095,47 @@ mod tests {
         assert!(PosteriorSets::from_csv("iteration,walker,k4\n").is_err());
         assert!(PosteriorSets::from_csv("k3_n_m,model_error_rel\n").is_err());
         assert!(PosteriorSets::from_csv("k3_n_m,model_error_rel\nnan,0.1\n").is_err());
+    }
+
+    /// Measures what `nalgebra::Cholesky` would do to the shipped posterior: the shipped
+    /// pilot's covariance (`data/posterior.toml`: 32 walkers, 2000 iterations) factored by
+    /// [`cholesky_lower`] and by nalgebra. The factors agree to rounding; the count of entries
+    /// that differ in some bit is printed. Any difference moves every walker's dispersed
+    /// start, hence the whole chain and `data/posterior.csv`, which is why the hand factor
+    /// stays. Ignored: the pilot takes minutes in the dev profile.
+    /// `cargo test -p mudpen-io --lib shipped_pilot -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn the_shipped_pilots_factor_against_nalgebras() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/posterior.toml");
+        let loaded = load_posterior(&root, None).unwrap();
+        let cfg = &loaded.config;
+        let post = Posterior::new(cfg, &loaded.reference).unwrap();
+        let settings = StretchSettings {
+            iterations: cfg.pilot,
+            stretch: cfg.stretch,
+            de_fraction: cfg.de_fraction,
+            seed: pilot_seed(cfg.seed),
+        };
+        let lp = |x: &[f64], floor: f64| post.log_density_above(x, floor);
+        let start = post.start_points().unwrap();
+        let pilot = run_ensemble(&lp, &start, &settings, &|_, _| {}).unwrap();
+        let (_, cov) = pilot_moments(&pilot);
+        let d = cov.len();
+        let ours = cholesky_lower(&cov).unwrap();
+        let m = nalgebra::DMatrix::from_fn(d, d, |i, j| cov[i.max(j)][i.min(j)]);
+        let theirs = nalgebra::Cholesky::new(m).unwrap().l();
+        let mut differ = 0;
+        for i in 0..d {
+            for j in 0..=i {
+                let e = (ours[i][j] - theirs[(i, j)]).abs();
+                assert!(e <= 1e-10 * cov[i][i].sqrt(), "L[{i}][{j}]: {e}");
+                differ += usize::from(ours[i][j].to_bits() != theirs[(i, j)].to_bits());
+            }
+        }
+        println!(
+            "shipped pilot ({d} x {d}): {differ} of {} entries of L differ from nalgebra's",
+            d * (d + 1) / 2
+        );
     }
 }
