@@ -4,7 +4,10 @@
 //! two sum the products of a row in different orders (here the sum of products is subtracted
 //! once; nalgebra subtracts them one by one), so their factors differ in the last bits, and the
 //! posterior's dispersed start (`mudpen posterior`, `data/posterior.csv`) was recorded with
-//! this one. The test below measures the difference.
+//! this one. Measured: 87 of 140 random covariances of 1-14 dimensions (the test below) and 44
+//! of the 91 entries of the shipped pilot's 13 × 13 factor (an ignored test in
+//! `mudpen_io::posterior`) differ in some bit, so nalgebra's factor would move every walker's
+//! start and change the shipped chain.
 
 /// The lower Cholesky factor L (L Lᵀ = A) of a symmetric positive definite matrix, of which
 /// only the lower triangle is read; `None` if it is not positive definite (a pivot not

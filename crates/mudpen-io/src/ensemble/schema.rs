@@ -68,9 +68,9 @@ pub struct RobustToml {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnsembleSolverToml {
-    /// Relative tolerance, in (0, 1).
+    /// Relative tolerance, in [`mudpen_core::params::RTOL`] (the base's range).
     pub rtol: Option<f64>,
-    /// Absolute tolerance, > 0.
+    /// Absolute tolerance, in [`mudpen_core::params::ATOL`] (the base's range).
     pub atol: Option<f64>,
 }
 

@@ -1100,9 +1100,10 @@ mod tests {
     /// Measures what `nalgebra::Cholesky` would do to the shipped posterior: the shipped
     /// pilot's covariance (`data/posterior.toml`: 32 walkers, 2000 iterations) factored by
     /// [`cholesky_lower`] and by nalgebra. The factors agree to rounding; the count of entries
-    /// that differ in some bit is printed. Any difference moves every walker's dispersed
-    /// start, hence the whole chain and `data/posterior.csv`, which is why the hand factor
-    /// stays. Ignored: the pilot takes minutes in the dev profile.
+    /// that differ in some bit is printed (measured: 44 of the 91 entries of the 13 × 13
+    /// factor). Any difference moves every walker's dispersed start, hence the whole chain and
+    /// `data/posterior.csv`, which is why the hand factor stays. Ignored: the pilot takes
+    /// about 10 s in the dev profile.
     /// `cargo test -p mudpen-io --lib shipped_pilot -- --ignored --nocapture`.
     #[test]
     #[ignore]
