@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 use mudpen_core::mcmc::walker_rng;
 use mudpen_core::stage::stage_summary;
+use mudpen_core::stats::standard_normal;
 use mudpen_io::calibrate::CalibrationConfig;
 use mudpen_io::cancel::Cancel;
 use mudpen_io::config::from_toml_str;
@@ -129,9 +130,7 @@ fn bands_from_synthetic_records_cover_the_truth_at_about_ninety_percent() {
             .iter()
             .filter(|(r, _)| r.study == "D")
             .map(|(r, m)| {
-                let u1: f64 = 1.0 - rng.random::<f64>();
-                let u2: f64 = rng.random();
-                let e = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+                let e = standard_normal(&mut rng);
                 Record {
                     paper: Some(m / (1.0 - sigma * e)),
                     ..r.clone()
