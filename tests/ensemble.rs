@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use mudpen_core::ensemble::{wilson_interval, Z95};
+use mudpen_core::stats::{wilson_interval, Z95};
 use mudpen_io::config::ScenarioError;
 use mudpen_io::ensemble::{
     ensemble_command, load_ensemble, merge_command, parse_ensemble_in, parse_shard, EnsembleOptions,
@@ -570,18 +570,6 @@ sd = 0.2
     let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
     assert!((mean(&col("seabed.layers[0].unit_weight_n_m3")) - 18250.0).abs() < 30.0);
     assert!((mean(&c) - 15000.0).abs() < 100.0);
-}
-
-#[test]
-fn wilson_interval_hand_check() {
-    // 8 of 10: p = 0.8, z = 1.95996, z²/n = 0.38415;
-    // centre = (0.8 + 0.19207) / 1.38415 = 0.71678;
-    // half = 1.95996 / 1.38415 · sqrt(0.8·0.2/10 + 3.84146/400) = 0.22658
-    let (lo, hi) = wilson_interval(8, 10, Z95);
-    assert!((lo - 0.490_16).abs() < 5e-5, "{lo}");
-    assert!((hi - 0.943_32).abs() < 5e-5, "{hi}");
-    let (lo, hi) = wilson_interval(10, 10, Z95);
-    assert!((lo - 0.722_46).abs() < 5e-5 && hi == 1.0, "{lo} {hi}");
 }
 
 fn key_path_of(body: &str) -> String {

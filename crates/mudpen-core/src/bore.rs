@@ -364,7 +364,8 @@ fn drill_cut(
     }
 }
 
-/// Validates one stage of a schedule; `index` names it in errors.
+/// Validates one stage of a schedule: a finite toolface, a propulsion in
+/// [`crate::params::PROPULSION_N`], a finite drill length ≥ 0; `index` names it in errors.
 pub fn validate_stage(stage: &BoreStage, index: usize) -> Result<(), ParamError> {
     match *stage {
         BoreStage::Steer {
@@ -378,13 +379,11 @@ pub fn validate_stage(stage: &BoreStage, index: usize) -> Result<(), ParamError>
                     "a finite toolface",
                 ));
             }
-            if !(propulsion_n.is_finite() && propulsion_n >= 0.0) {
-                return Err(ParamError::new(
-                    format!("schedule[{index}].propulsion_n"),
-                    propulsion_n,
-                    "a finite propulsion >= 0 N",
-                ));
-            }
+            crate::params::PROPULSION_N.check_with(
+                || format!("schedule[{index}].propulsion_n"),
+                propulsion_n,
+                "N",
+            )?;
         }
         BoreStage::Drill { length_m } => {
             if !(length_m.is_finite() && length_m >= 0.0) {
@@ -1022,10 +1021,11 @@ mod tests {
     #[test]
     fn shared_steer_stage_spec_equals_fresh_specs() {
         use crate::seed::splitmix64;
+        use crate::stats::unit_f64;
         let valid = ValidBoreSpec::new(spec()).unwrap();
         for seed in 0..6u64 {
             let mut s = seed;
-            let mut u = || (splitmix64(&mut s) >> 11) as f64 / (1u64 << 53) as f64;
+            let mut u = || unit_f64(splitmix64(&mut s));
             let mut pose = valid.entry_pose();
             for _ in 0..3 {
                 let stage = BoreStage::Steer {

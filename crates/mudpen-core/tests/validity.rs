@@ -38,30 +38,40 @@ fn a_bit_rising_through_the_seabed_ends_surfaced() {
     }
 }
 
+/// The largest propulsion the core allows (1 MN, [`mudpen_core::params::PROPULSION_N`]) ends
+/// surfaced or at the deflection limit; beyond it the spec is refused before the solver starts
+/// (it once ran 1e9 N to the same end).
 #[test]
 fn absurd_propulsion_never_ends_in_equilibrium() {
     for engine in [Engine::Native, Engine::Diffsol] {
-        for f in [1e6, 1e7, 1e9] {
+        for f in [1e7, 1e9] {
             let mut spec = fast(StageSpec::paper_baseline(), engine);
             spec.propulsion_n = f;
             match stage_summary(&spec) {
-                Ok(s) => {
-                    assert!(
-                        matches!(
-                            s.end_reason,
-                            EndReason::Surfaced | EndReason::DeflectionLimit
-                        ),
-                        "{engine:?} F = {f}: {}",
-                        s.end_reason.label()
-                    );
-                    assert!(
-                        s.theta_final_deg().abs() <= MAX_DEFLECTION_RAD.to_degrees() + 1e-6,
-                        "{engine:?} F = {f}: θ = {}",
-                        s.theta_final_deg()
-                    );
-                }
-                Err(e) => panic!("{engine:?} F = {f}: {e}"),
+                Err(StageError::Param(e)) => assert_eq!(e.name, "stage.propulsion_n"),
+                other => panic!("{engine:?} F = {f}: expected a range error, got {other:?}"),
             }
+        }
+        let f = 1e6;
+        let mut spec = fast(StageSpec::paper_baseline(), engine);
+        spec.propulsion_n = f;
+        match stage_summary(&spec) {
+            Ok(s) => {
+                assert!(
+                    matches!(
+                        s.end_reason,
+                        EndReason::Surfaced | EndReason::DeflectionLimit
+                    ),
+                    "{engine:?} F = {f}: {}",
+                    s.end_reason.label()
+                );
+                assert!(
+                    s.theta_final_deg().abs() <= MAX_DEFLECTION_RAD.to_degrees() + 1e-6,
+                    "{engine:?} F = {f}: θ = {}",
+                    s.theta_final_deg()
+                );
+            }
+            Err(e) => panic!("{engine:?} F = {f}: {e}"),
         }
     }
 }

@@ -9,9 +9,9 @@ use crate::output::write_atomic;
 use anyhow::bail;
 use anyhow::Context;
 use anyhow::Result;
-use mudpen_core::ensemble::ExactQuantiles;
-use mudpen_core::ensemble::Moments;
-use mudpen_core::ensemble::Z95;
+use mudpen_core::stats::ExactQuantiles;
+use mudpen_core::stats::Moments;
+use mudpen_core::stats::Z95;
 use rayon::prelude::*;
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
@@ -442,7 +442,7 @@ pub(crate) fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json
     };
     let loop_json = |g: usize, prefix: &str| -> LoopJson {
         let (n, k) = flags[g];
-        let (lo, hi) = mudpen_core::ensemble::wilson_interval(k, n, Z95);
+        let (lo, hi) = mudpen_core::stats::wilson_interval(k, n, Z95);
         LoopJson {
             evaluated: n,
             successes: k,

@@ -17,7 +17,7 @@
 //! - **Likelihood evaluations** run the fitted cases on the one stage simulator with the
 //!   summary fast path (no output grid), exactly as the calibration optimiser's do. A constant
 //!   set the core rejects or whose stage fails has zero likelihood: the move is rejected.
-//! - **Sampler**: the affine-invariant ensemble sampler of [`sampler`] (stretch moves, mixed
+//! - **Sampler**: the affine-invariant ensemble sampler of [`mudpen_core::mcmc`] (stretch moves, mixed
 //!   with a config's fraction of differential-evolution moves), parallel over the walkers of
 //!   each half-ensemble; the chain is bit-identical on any thread count. The walkers move in
 //!   the unit cube, or (`coordinates = "logit"`) in z = logit(u), unbounded, with the
@@ -32,15 +32,15 @@
 //!
 //! Files: this module (the log-posterior and [`sample_posterior`]), `config` (the config
 //! file), `bands` (sets on disk and the bands), `identifiability`, `command` (the CLI's
-//! outputs), `pointwise` (each published number's log-likelihood at given draws) and
-//! [`sampler`].
+//! outputs) and `pointwise` (each published number's log-likelihood at given draws). The
+//! sampler is the core's [`mudpen_core::mcmc`]; its diagnostics, the normal draws and the
+//! pilot covariance's Cholesky factor are [`mudpen_core::stats`].
 
 mod bands;
 mod command;
 mod config;
 mod identifiability;
 mod pointwise;
-pub mod sampler;
 
 pub use bands::*;
 pub use command::*;
@@ -61,9 +61,12 @@ use serde::{Deserialize, Serialize};
 use crate::calibrate::{load_config, CalibrateError, CalibrationConfig, Group, Parameter, Scale};
 use crate::config::{base_dir_of, from_toml_str, load_constants_file, read_text, ScenarioError};
 use crate::studies::{paper_cases, quantity, unit_of, PaperConstants, Record, ReferenceData};
-use sampler::{
-    effective_sample_size, integrated_time, quantile, rank_normalized_split_rhat, run_ensemble,
-    split_rhat, walker_rng, Chain, SamplerError, StretchSettings, DEFAULT_STRETCH,
+use mudpen_core::mcmc::{
+    run_ensemble, walker_rng, Chain, SamplerError, StretchSettings, DEFAULT_STRETCH,
+};
+use mudpen_core::stats::{
+    cholesky_lower, effective_sample_size, integrated_time, quantile, rank_normalized_split_rhat,
+    split_rhat, standard_normal,
 };
 
 /// The logistic function u = 1/(1 + e^(−z)), the inverse of [`logit`], evaluated without
@@ -412,7 +415,7 @@ impl<'a> Posterior<'a> {
     }
 
     /// [`Self::log_posterior`], or −∞ as soon as it is proven below `floor` (the simulation
-    /// of the remaining cases is then skipped; see [`sampler::run_ensemble`]).
+    /// of the remaining cases is then skipped; see [`mudpen_core::mcmc::run_ensemble`]).
     pub fn log_posterior_above(&self, u: &[f64], floor: f64) -> f64 {
         if u.iter().any(|x| !(0.0..=1.0).contains(x)) {
             return f64::NEG_INFINITY;
@@ -517,30 +520,7 @@ impl Posterior<'_> {
     fn dispersed_start(&self, pilot: &Chain) -> Result<Vec<Vec<f64>>, PosteriorError> {
         let cfg = self.config;
         let d = pilot.dim;
-        let from = pilot.iterations / 2;
-        let n = ((pilot.iterations - from) * pilot.walkers) as f64;
-        let points = || {
-            (from..pilot.iterations)
-                .flat_map(move |t| (0..pilot.walkers).map(move |w| pilot.position(t, w)))
-        };
-        let mut mean = vec![0.0; d];
-        for p in points() {
-            for (m, x) in mean.iter_mut().zip(p) {
-                *m += x / n;
-            }
-        }
-        let mut cov = vec![vec![0.0; d]; d];
-        for p in points() {
-            for i in 0..d {
-                for j in 0..=i {
-                    cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / (n - 1.0);
-                }
-            }
-        }
-        for (i, row) in cov.iter_mut().enumerate() {
-            // A floor keeps the factorisation defined if a coordinate has not moved at all.
-            row[i] += 1e-12;
-        }
+        let (mean, cov) = pilot_moments(pilot);
         let l = cholesky_lower(&cov).ok_or(PosteriorError::PilotCovariance)?;
         let k = cfg.pilot_dispersion;
         const TRIES: usize = 1000;
@@ -586,27 +566,35 @@ fn init_unit(config: &PosteriorConfig) -> Vec<f64> {
         .collect()
 }
 
-/// The lower Cholesky factor L (L Lᵀ = A) of a symmetric positive definite matrix, of which
-/// only the lower triangle is read; `None` if it is not positive definite. Hand-written: the
-/// root crate does not depend on a linear-algebra crate, and d is about 13.
-fn cholesky_lower(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
-    let d = a.len();
-    let mut l = vec![vec![0.0; d]; d];
-    for i in 0..d {
-        for j in 0..=i {
-            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
-            if i == j {
-                let v = a[i][i] - s;
-                if !(v.is_finite() && v > 0.0) {
-                    return None;
-                }
-                l[i][i] = v.sqrt();
-            } else {
-                l[i][j] = (a[i][j] - s) / l[j][j];
+/// The mean and covariance (lower triangle, with a 1e-12 floor on the diagonal) of the pilot's
+/// second half: all walkers, sampler coordinates.
+fn pilot_moments(pilot: &Chain) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let d = pilot.dim;
+    let from = pilot.iterations / 2;
+    let n = ((pilot.iterations - from) * pilot.walkers) as f64;
+    let points = || {
+        (from..pilot.iterations)
+            .flat_map(move |t| (0..pilot.walkers).map(move |w| pilot.position(t, w)))
+    };
+    let mut mean = vec![0.0; d];
+    for p in points() {
+        for (m, x) in mean.iter_mut().zip(p) {
+            *m += x / n;
+        }
+    }
+    let mut cov = vec![vec![0.0; d]; d];
+    for p in points() {
+        for i in 0..d {
+            for j in 0..=i {
+                cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / (n - 1.0);
             }
         }
     }
-    Some(l)
+    for (i, row) in cov.iter_mut().enumerate() {
+        // A floor keeps the factorisation defined if a coordinate has not moved at all.
+        row[i] += 1e-12;
+    }
+    (mean, cov)
 }
 
 /// The seed of the pilot run's streams: another seed than the main run's, so the two runs
@@ -633,7 +621,7 @@ pub struct Diagnostic {
     /// Split R-hat across the walkers' half-chains.
     pub split_rhat: f64,
     /// Rank-normalised split R-hat (bulk and folded tails, the larger;
-    /// [`sampler::rank_normalized_split_rhat`]).
+    /// [`mudpen_core::stats::rank_normalized_split_rhat`]).
     pub rank_rhat: f64,
 }
 
@@ -657,7 +645,7 @@ pub struct PosteriorOutcome {
     /// reached: one stopped early does not simulate the rest).
     pub failures: u64,
     /// Evaluations stopped early, their proposal proven rejected before every case was
-    /// simulated ([`sampler::run_ensemble`]).
+    /// simulated ([`mudpen_core::mcmc::run_ensemble`]).
     pub stopped_early: u64,
     /// Stage simulations run, over all evaluations (at most the cases times the evaluations).
     pub stage_runs: u64,
@@ -759,14 +747,15 @@ pub fn sample_posterior_cancellable(
         .iter()
         .enumerate()
         .map(|(i, name)| {
-            let (tau, tau_reliable) = integrated_time(&chain, i, burn);
+            let traces = chain.traces(i, burn);
+            let (tau, tau_reliable) = integrated_time(&traces);
             Diagnostic {
                 name: name.clone(),
                 tau,
                 tau_reliable,
-                ess: effective_sample_size(&chain, i, burn),
-                split_rhat: split_rhat(&chain, i, burn),
-                rank_rhat: rank_normalized_split_rhat(&chain, i, burn),
+                ess: effective_sample_size(&traces),
+                split_rhat: split_rhat(&traces),
+                rank_rhat: rank_normalized_split_rhat(&traces),
             }
         })
         .collect();
@@ -814,7 +803,7 @@ pub fn sample_posterior_cancellable(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sampler::run_stretch;
+    use mudpen_core::mcmc::run_stretch;
 
     fn config(error: &str) -> PosteriorConfig {
         let cal = CalibrationConfig::from_toml_str(
@@ -904,9 +893,9 @@ mod tests {
                 let x: Vec<f64> = (0..chain.walkers)
                     .flat_map(|w| chain.trace(w, i, burn))
                     .collect();
-                let (tau, reliable) = integrated_time(&chain, i, burn);
+                let (tau, reliable) = integrated_time(&chain.traces(i, burn));
                 assert!(reliable, "seed {seed} coordinate {i}: tau {tau}");
-                let rhat = split_rhat(&chain, i, burn);
+                let rhat = split_rhat(&chain.traces(i, burn));
                 assert!((rhat - 1.0).abs() < 0.02, "R-hat {rhat}");
                 let se = sd * (tau / n).sqrt();
                 let m = x.iter().sum::<f64>() / n;
@@ -1106,5 +1095,48 @@ mod tests {
         assert!(PosteriorSets::from_csv("iteration,walker,k4\n").is_err());
         assert!(PosteriorSets::from_csv("k3_n_m,model_error_rel\n").is_err());
         assert!(PosteriorSets::from_csv("k3_n_m,model_error_rel\nnan,0.1\n").is_err());
+    }
+
+    /// Measures what `nalgebra::Cholesky` would do to the shipped posterior: the shipped
+    /// pilot's covariance (`data/posterior.toml`: 32 walkers, 2000 iterations) factored by
+    /// [`cholesky_lower`] and by nalgebra. The factors agree to rounding; the count of entries
+    /// that differ in some bit is printed (measured: 44 of the 91 entries of the 13 × 13
+    /// factor). Any difference moves every walker's dispersed start, hence the whole chain and
+    /// `data/posterior.csv`, which is why the hand factor stays. Ignored: the pilot takes
+    /// about 10 s in the dev profile.
+    /// `cargo test -p mudpen-io --lib shipped_pilot -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn the_shipped_pilots_factor_against_nalgebras() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/posterior.toml");
+        let loaded = load_posterior(&root, None).unwrap();
+        let cfg = &loaded.config;
+        let post = Posterior::new(cfg, &loaded.reference).unwrap();
+        let settings = StretchSettings {
+            iterations: cfg.pilot,
+            stretch: cfg.stretch,
+            de_fraction: cfg.de_fraction,
+            seed: pilot_seed(cfg.seed),
+        };
+        let lp = |x: &[f64], floor: f64| post.log_density_above(x, floor);
+        let start = post.start_points().unwrap();
+        let pilot = run_ensemble(&lp, &start, &settings, &|_, _| {}).unwrap();
+        let (_, cov) = pilot_moments(&pilot);
+        let d = cov.len();
+        let ours = cholesky_lower(&cov).unwrap();
+        let m = nalgebra::DMatrix::from_fn(d, d, |i, j| cov[i.max(j)][i.min(j)]);
+        let theirs = nalgebra::Cholesky::new(m).unwrap().l();
+        let mut differ = 0;
+        for i in 0..d {
+            for j in 0..=i {
+                let e = (ours[i][j] - theirs[(i, j)]).abs();
+                assert!(e <= 1e-10 * cov[i][i].sqrt(), "L[{i}][{j}]: {e}");
+                differ += usize::from(ours[i][j].to_bits() != theirs[(i, j)].to_bits());
+            }
+        }
+        println!(
+            "shipped pilot ({d} x {d}): {differ} of {} entries of L differ from nalgebra's",
+            d * (d + 1) / 2
+        );
     }
 }
