@@ -48,19 +48,6 @@
 //! (`store.rs`), the command (`run.rs`), the summary passes (`summary.rs`) and the merge
 //! (`merge.rs`).
 
-use std::path::Path;
-
-use anyhow::{Context, Result};
-use mudpen_core::bore::BoreStage;
-use mudpen_core::ensemble::{closed_loop, job_loop, open_loop, oracle, sample_seed, Replan};
-use mudpen_core::params::BitConstants;
-use mudpen_core::planner::ValidWreckSpec;
-use mudpen_core::soil::Layer;
-use mudpen_core::stage::{stage_summary, StageSpec};
-use mudpen_core::stats::{standard_normal, unit_f64};
-use rand::{RngCore, SeedableRng};
-use rand_xoshiro::Xoshiro256PlusPlus;
-
 mod merge;
 pub mod robust;
 mod rows;
@@ -79,7 +66,6 @@ pub use run::*;
 pub use sampling::*;
 pub use scenario::*;
 pub use schema::*;
-use store::*;
 
 /// Draws of one input before a truncated distribution falls back to clamping.
 ///

@@ -1,6 +1,35 @@
 //! Sampling: the random draws of one sample and its row of `samples.csv` ([`PreparedEnsemble`]).
 
-use super::*;
+use super::robust;
+use super::scenario::load_ensemble;
+use super::scenario::Base;
+use super::scenario::Distribution;
+use super::scenario::EnsembleScenario;
+use super::scenario::Truncation;
+use super::scenario::Vary;
+use super::store::Layout;
+use super::FORMAT;
+use super::MAX_TRIES;
+use super::STAGE_OUTCOMES;
+use anyhow::Context;
+use anyhow::Result;
+use mudpen_core::bore::BoreStage;
+use mudpen_core::ensemble::closed_loop;
+use mudpen_core::ensemble::job_loop;
+use mudpen_core::ensemble::open_loop;
+use mudpen_core::ensemble::oracle;
+use mudpen_core::ensemble::sample_seed;
+use mudpen_core::ensemble::Replan;
+use mudpen_core::params::BitConstants;
+use mudpen_core::planner::ValidWreckSpec;
+use mudpen_core::soil::Layer;
+use mudpen_core::stage::stage_summary;
+use mudpen_core::stage::StageSpec;
+use mudpen_core::stats::standard_normal;
+use mudpen_core::stats::unit_f64;
+use rand::{RngCore, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::path::Path;
 
 impl Distribution {
     /// One draw.

@@ -1,8 +1,12 @@
 //! Tests of the ensemble and merge commands.
 
+use super::store::{Layout, Manifest};
 use super::summary::{summarise_with, BLOCK_BYTES};
 use super::*;
-use mudpen_core::stats::Moments;
+use mudpen_core::ensemble::sample_seed;
+use mudpen_core::stats::{standard_normal, unit_f64, Moments};
+use rand::{RngCore, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
 #[test]
 fn normal_draws_have_the_right_moments() {

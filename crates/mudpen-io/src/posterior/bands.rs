@@ -1,7 +1,24 @@
 //! Posterior sets on disk (`posterior.csv`), the model and predictive bands of every record,
 //! and the bands of `mudpen paper`.
 
-use super::*;
+use super::config::printed_unit;
+use super::config::PosteriorConfig;
+use super::KeptSet;
+use super::PosteriorOutcome;
+use super::MODEL_ERROR_COLUMN;
+use crate::calibrate::Group;
+use crate::studies::paper_cases;
+use crate::studies::quantity;
+use crate::studies::unit_of;
+use crate::studies::PaperConstants;
+use crate::studies::Record;
+use crate::studies::ReferenceData;
+use anyhow::Context;
+use mudpen_core::stage::stage_summary;
+use mudpen_core::stats::quantile;
+use rayon::prelude::*;
+use serde::Deserialize;
+use serde::Serialize;
 
 // ---------------------------------------------------------------------------------------------
 // Posterior sets on disk (`posterior.csv`)

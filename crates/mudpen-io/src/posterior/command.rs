@@ -1,7 +1,25 @@
 //! `mudpen posterior`: reads the config, draws the progress bar, samples, and writes the
 //! outputs atomically.
 
-use super::*;
+use super::bands;
+use super::bands::sets_csv;
+use super::bands::write_sets_csv;
+use super::bands::Band;
+use super::bands::PosteriorSets;
+use super::bands::RecordBand;
+use super::config::load_posterior;
+use super::config::ModelError;
+use super::identifiability;
+use super::identifiability::Identifiability;
+use super::sample_posterior_cancellable;
+use super::KeptSet;
+use super::PosteriorError;
+use crate::calibrate::Parameter;
+use crate::calibrate::Scale;
+use crate::studies::Record;
+use anyhow::Context;
+use std::path::Path;
+use std::time::Instant;
 
 // ---------------------------------------------------------------------------------------------
 // `mudpen posterior`: files, pool, progress

@@ -1,7 +1,27 @@
 //! The posterior config file: as written ([`PosteriorToml`]), validated
 //! ([`PosteriorConfig`]), loaded with its calibration and reference data.
 
-use super::*;
+use super::DEFAULT_INIT_SPREAD;
+use super::DEFAULT_ITERATIONS;
+use super::DEFAULT_MODEL_ERROR_RANGE;
+use super::DEFAULT_PILOT_DISPERSION;
+use super::DEFAULT_SETS;
+use super::MODEL_ERROR_COLUMN;
+use crate::calibrate::load_config;
+use crate::calibrate::CalibrationConfig;
+use crate::calibrate::Group;
+use crate::calibrate::Parameter;
+use crate::config::base_dir_of;
+use crate::config::from_toml_str;
+use crate::config::load_constants_file;
+use crate::config::read_text;
+use crate::config::ScenarioError;
+use crate::studies::PaperConstants;
+use crate::studies::ReferenceData;
+use mudpen_core::mcmc::DEFAULT_STRETCH;
+use serde::Deserialize;
+use serde::Serialize;
+use std::path::Path;
 
 // ---------------------------------------------------------------------------------------------
 // The config file

@@ -1,7 +1,17 @@
 //! What the data say about each fitted constant: marginal intervals, contraction, the
 //! conditional and marginal sds, which study pins it, and its most correlated partner.
 
-use super::*;
+use super::bands::Band;
+use super::config::PosteriorConfig;
+use super::Posterior;
+use super::PosteriorError;
+use super::PosteriorOutcome;
+use super::FD_STEP;
+use super::WIDE_FACTOR;
+use crate::calibrate::Scale;
+use crate::studies::ReferenceData;
+use rayon::prelude::*;
+use serde::Serialize;
 
 // ---------------------------------------------------------------------------------------------
 // Identifiability

@@ -48,25 +48,19 @@ pub use config::*;
 pub use identifiability::*;
 pub use pointwise::*;
 
-use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Instant;
 
-use anyhow::Context;
 use mudpen_core::stage::stage_summary;
 use rand::Rng;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use crate::calibrate::{load_config, CalibrateError, CalibrationConfig, Group, Parameter, Scale};
-use crate::config::{base_dir_of, from_toml_str, load_constants_file, read_text, ScenarioError};
-use crate::studies::{paper_cases, quantity, unit_of, PaperConstants, Record, ReferenceData};
-use mudpen_core::mcmc::{
-    run_ensemble, walker_rng, Chain, SamplerError, StretchSettings, DEFAULT_STRETCH,
-};
+use crate::calibrate::{CalibrateError, Group};
+use crate::studies::{paper_cases, quantity, ReferenceData};
+use mudpen_core::mcmc::{run_ensemble, walker_rng, Chain, SamplerError, StretchSettings};
 use mudpen_core::stats::{
-    cholesky_lower, effective_sample_size, integrated_time, quantile, rank_normalized_split_rhat,
-    split_rhat, standard_normal,
+    cholesky_lower, effective_sample_size, integrated_time, rank_normalized_split_rhat, split_rhat,
+    standard_normal,
 };
 
 /// The logistic function u = 1/(1 + e^(−z)), the inverse of [`logit`], evaluated without
@@ -803,7 +797,11 @@ pub fn sample_posterior_cancellable(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mudpen_core::mcmc::run_stretch;
+    use crate::calibrate::CalibrationConfig;
+    use crate::config::{from_toml_str, PaperConstants};
+    use mudpen_core::mcmc::{run_stretch, DEFAULT_STRETCH};
+    use mudpen_core::stats::quantile;
+    use std::path::Path;
 
     fn config(error: &str) -> PosteriorConfig {
         let cal = CalibrationConfig::from_toml_str(

@@ -7,9 +7,17 @@
 //! of a chain gets the terms it was accepted with: their sum plus n ln(2π)/2 is the chain's
 //! `log_posterior` (the prior is flat in unit-cube coordinates).
 
-use super::*;
+use super::config::ModelError;
+use super::config::PosteriorConfig;
+use super::Posterior;
+use super::PosteriorError;
+use crate::calibrate::CalibrateError;
 use crate::calibrate::RecordId;
 use crate::cancel::{Cancel, Cancelled};
+use crate::studies::paper_cases;
+use crate::studies::unit_of;
+use crate::studies::ReferenceData;
+use rayon::prelude::*;
 
 /// One published number a posterior fits, in the likelihood's order.
 #[derive(Debug, Clone, PartialEq)]
