@@ -11,7 +11,8 @@ use super::{print_bore, Report, Threads};
 /// The flags of `mudpen plan`.
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
-    /// The wreck scenario (see docs/wreck.md).
+    /// The wreck scenario (see docs/wreck.md), or a wire file under a surveyed site (a
+    /// top-level `site = "site.toml"`; see docs/site.md).
     pub wreck: PathBuf,
     /// Output directory.
     #[arg(long, short, value_name = "DIR", default_value = "out/plan")]
@@ -43,6 +44,22 @@ impl PlanArgs {
     pub fn run(self, stdout: &mut dyn Write) -> Result<ExitCode> {
         let plots = !self.no_plots;
         let (wreck, out) = (&self.wreck, &self.out);
+        let is_wire =
+            std::fs::read_to_string(wreck).is_ok_and(|t| mudpen_io::site::is_wire_toml(&t));
+        if is_wire && self.robust.is_none() {
+            let (_, json) = self
+                .pool
+                .install(|| mudpen_io::site::files::plan_wire_command(wreck, out))?;
+            print_bore(
+                stdout,
+                json.feasible,
+                &json.reason,
+                json.stages,
+                json.bore_length_m,
+                out,
+            )?;
+            return Ok(super::verdict(json.feasible));
+        }
         let report = match (self.robust, &self.ensemble) {
             (Some(n), Some(ens)) => {
                 let settings = mudpen_io::ensemble::robust::RobustSettings::new(n, self.seed);

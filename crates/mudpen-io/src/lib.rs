@@ -34,6 +34,7 @@ pub mod posterior;
 pub mod progress;
 pub mod replan;
 pub mod sensitivity;
+pub mod site;
 pub mod site_view;
 pub mod studies;
 pub mod wreck;

@@ -855,6 +855,19 @@ impl ValidWreckSpec {
         Ok(Self { spec, bore })
     }
 
+    /// The job under a surveyed `mudline` instead of the flat seabed at TVD 0
+    /// ([`ValidBoreSpec::with_mudline`]): its bore's steers take their soil depth below the
+    /// mudline and the bore surfaces through it, so a seabed exit is where the path comes up
+    /// through it. The hull profile and the exit target are in the mudline's frame (z the depth
+    /// below its datum). Errors when the entry lies above the mudline.
+    pub fn with_mudline(
+        mut self,
+        mudline: crate::site::grid::ValidMudline,
+    ) -> Result<Self, ParamError> {
+        self.bore = self.bore.with_mudline(mudline)?;
+        Ok(self)
+    }
+
     /// The validated job.
     pub fn spec(&self) -> &WreckSpec {
         &self.spec

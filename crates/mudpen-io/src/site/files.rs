@@ -1,0 +1,276 @@
+//! The files of `mudpen plan WIRE.toml`, rendered in memory and then written atomically:
+//! `plan.json` (the verdict with the 3D measures), `schedule.csv`, `path.csv` in the site
+//! frame, `hull.stl` (the placed mesh), `mudline.asc`, `view.html` and `scene.glb`.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use mudpen_core::site::grid::{GridSpec, Mudline};
+use serde::Serialize;
+
+use super::plan::SitePlan;
+use super::readers::{asc_text, stl_bytes};
+use super::schema::Wire;
+use crate::output::json_bytes;
+use crate::site_view::{
+    scene_glb, scene_html, ColourMap, Marker, Rgba, Scene, SceneLine, SceneMesh,
+};
+use crate::wreck::{path_csv, schedule_csv, WreckFiles};
+
+/// `plan.json` of a wire.
+#[derive(Debug, Clone, Serialize)]
+pub struct SitePlanJson {
+    /// Always `"plan"`.
+    pub command: &'static str,
+    /// The wire file's title.
+    pub title: Option<String>,
+    /// Feasible: the 2D plan's constraints and the 3D judge both hold.
+    pub feasible: bool,
+    /// Why, in words.
+    pub reason: String,
+    /// The 2D planner's verdict on its profile (wire frame).
+    pub feasible_2d: bool,
+    /// The 2D planner's reason.
+    pub reason_2d: String,
+    /// Number of stages.
+    pub stages: usize,
+    /// Bore length, m.
+    pub bore_length_m: f64,
+    /// Required 3D clearance (from the hole's wall), m.
+    pub clearance_required_m: f64,
+    /// The hole radius, m.
+    pub hole_radius_m: f64,
+    /// The smallest 3D clearance: distance from the centreline to the mesh less the hole
+    /// radius, m.
+    pub clearance_min_m: f64,
+    /// The centreline's point of smallest clearance (north, east, depth below datum), m.
+    pub clearance_min_at_m: [f64; 3],
+    /// The closest point on the hull, m.
+    pub hull_point_m: [f64; 3],
+    /// The index (0-based, in `hull.stl` order) of the hull triangle it lies on.
+    pub hull_triangle: usize,
+    /// The exit through the mudline beyond the hull's footprint, m; `null` if none.
+    pub exit_point_m: Option<[f64; 3]>,
+    /// MD of the exit, m.
+    pub exit_md_m: Option<f64>,
+    /// The exit target (north, east, mudline depth), m.
+    pub exit_target_m: [f64; 3],
+    /// Horizontal miss of the target, m.
+    pub exit_error_m: Option<f64>,
+    /// Exit tolerance, m.
+    pub exit_tolerance_m: f64,
+    /// Whether the bit stays in the soil from the entry to the exit.
+    pub in_soil: bool,
+    /// The bend radius the bore needs, m (`null`: straight).
+    pub tightest_radius_m: Option<f64>,
+    /// Minimum bend radius allowed, m.
+    pub min_bend_radius_m: f64,
+    /// The datum depths are below.
+    pub datum: String,
+    /// The margin of each attempt, m (the last one made this plan).
+    pub band_margins_m: Vec<f64>,
+    /// Candidate schedules simulated by the last attempt.
+    pub candidates: usize,
+    /// Wall time, s (not part of any comparison).
+    pub planning_time_s: f64,
+}
+
+impl SitePlanJson {
+    /// The JSON of a planned wire.
+    pub fn new(w: &Wire, p: &SitePlan) -> Self {
+        let r = &p.plan.report;
+        let j = &p.judge;
+        let reason = if p.feasible {
+            format!(
+                "feasible: {} stages; 3D clearance {:.3} m (required {:.3} m), exit miss {:.3} m",
+                r.schedule.len(),
+                j.clearance_m,
+                w.toml.constraints.clearance_m,
+                j.exit_error_m.unwrap_or(f64::NAN)
+            )
+        } else {
+            let mut why = j.violations.clone();
+            if !r.feasible {
+                why.insert(0, format!("2D plan: {}", r.reason));
+            }
+            format!("infeasible: {}", why.join("; "))
+        };
+        Self {
+            command: "plan",
+            title: w.toml.title.clone(),
+            feasible: p.feasible,
+            reason,
+            feasible_2d: r.feasible,
+            reason_2d: r.reason.clone(),
+            stages: r.schedule.len(),
+            bore_length_m: r.bore_length_m,
+            clearance_required_m: w.toml.constraints.clearance_m,
+            hole_radius_m: w.hole_radius_m,
+            clearance_min_m: j.clearance_m,
+            clearance_min_at_m: j.clearance_at_m,
+            hull_point_m: j.hull_point_m,
+            hull_triangle: j.hull_triangle,
+            exit_point_m: j.exit_point_m,
+            exit_md_m: j.exit_md_m,
+            exit_target_m: w.exit_m.into(),
+            exit_error_m: j.exit_error_m,
+            exit_tolerance_m: w.toml.exit.tolerance_m,
+            in_soil: j.in_soil,
+            tightest_radius_m: r
+                .tightest_radius_m
+                .is_finite()
+                .then_some(r.tightest_radius_m),
+            min_bend_radius_m: w.toml.constraints.min_bend_radius_m,
+            datum: w.site.datum.clone(),
+            band_margins_m: p.margins_m.clone(),
+            candidates: p.plan.candidates,
+            planning_time_s: p.planning_time_s,
+        }
+    }
+}
+
+/// The mudline as a grid for `mudline.asc`: the site's grid, or for a flat mudline a 2 × 2
+/// grid over the hull's footprint and the bore, 10 m wider each side.
+fn mudline_grid(w: &Wire, p: &SitePlan) -> GridSpec {
+    match &w.site.mudline {
+        Mudline::Grid(g) => g.spec().clone(),
+        Mudline::Flat { depth_m } => {
+            let pts = w
+                .site
+                .hull
+                .mesh()
+                .vertices()
+                .iter()
+                .chain(p.stations.iter().map(|s| &s.position_m));
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for v in pts {
+                lo = [lo[0].min(v.x), lo[1].min(v.y)];
+                hi = [hi[0].max(v.x), hi[1].max(v.y)];
+            }
+            let cell = (hi[0] - lo[0]).max(hi[1] - lo[1]) + 20.0;
+            GridSpec {
+                origin_east_m: lo[1] - 10.0,
+                origin_north_m: lo[0] - 10.0,
+                cell_east_m: cell,
+                cell_north_m: cell,
+                rows: 2,
+                cols: 2,
+                values: vec![*depth_m; 4],
+            }
+        }
+    }
+}
+
+/// The 3D scene: hull, mudline surface, the bore coloured by its clearance, and markers.
+fn scene(w: &Wire, p: &SitePlan, grid: &GridSpec) -> Result<Scene> {
+    let mut s = Scene::new(w.toml.title.clone().unwrap_or_else(|| "wire".into()));
+    let mesh = w.site.hull.mesh();
+    let verts = mesh.vertices().iter().map(|v| [v.x, v.y, v.z]).collect();
+    s.meshes.push(SceneMesh::new(
+        "hull",
+        verts,
+        mesh.triangles().to_vec(),
+        Rgba::rgb(150, 110, 80),
+    )?);
+    let node = |r: usize, c: usize| {
+        [
+            grid.origin_north_m + r as f64 * grid.cell_north_m,
+            grid.origin_east_m + c as f64 * grid.cell_east_m,
+            grid.values[r * grid.cols + c],
+        ]
+    };
+    let mut mv = Vec::new();
+    let mut mt = Vec::new();
+    for r in 0..grid.rows {
+        for c in 0..grid.cols {
+            let v = node(r, c);
+            mv.push(if v[2].is_nan() { [v[0], v[1], 0.0] } else { v });
+        }
+    }
+    for r in 0..grid.rows - 1 {
+        for c in 0..grid.cols - 1 {
+            let id = |r: usize, c: usize| (r * grid.cols + c) as u32;
+            if [
+                node(r, c),
+                node(r + 1, c),
+                node(r, c + 1),
+                node(r + 1, c + 1),
+            ]
+            .iter()
+            .any(|v| v[2].is_nan())
+            {
+                continue;
+            }
+            mt.push([id(r, c), id(r + 1, c), id(r + 1, c + 1)]);
+            mt.push([id(r, c), id(r + 1, c + 1), id(r, c + 1)]);
+        }
+    }
+    s.meshes.push(SceneMesh::new(
+        "mudline",
+        mv,
+        mt,
+        Rgba::rgb(120, 140, 90).with_opacity(0.6),
+    )?);
+    let pts: Vec<[f64; 3]> = p.stations.iter().map(|s| s.position_m.into()).collect();
+    let values: Vec<f64> = p
+        .stations
+        .iter()
+        .map(|st| {
+            w.site
+                .hull
+                .clearance(&[st.position_m], w.hole_radius_m)
+                .map_or(0.0, |c| c.clearance_m)
+        })
+        .collect();
+    let map = ColourMap::clearance(w.toml.constraints.clearance_m)?;
+    s.lines.push(SceneLine::new("bore", pts, values, map)?);
+    s.markers.push(Marker::new(
+        "entry",
+        "entry",
+        w.entry_m.into(),
+        Rgba::rgb(30, 100, 200),
+    )?);
+    if let Some(x) = p.judge.exit_point_m {
+        s.markers
+            .push(Marker::new("exit", "exit", x, Rgba::rgb(40, 170, 80))?);
+    }
+    let label = format!("min clearance {:.2} m", p.judge.clearance_m);
+    s.markers.push(Marker::new(
+        "min-clearance",
+        label,
+        p.judge.clearance_at_m,
+        Rgba::rgb(215, 25, 28),
+    )?);
+    Ok(s)
+}
+
+/// Renders every file of a planned wire.
+pub fn site_files(w: &Wire, p: &SitePlan) -> Result<WreckFiles> {
+    let json = SitePlanJson::new(w, p);
+    let grid = mudline_grid(w, p);
+    let scene = scene(w, p, &grid).context("building the 3D view")?;
+    let files = vec![
+        ("plan.json".to_owned(), json_bytes(&json)?),
+        (
+            "schedule.csv".to_owned(),
+            schedule_csv(&p.plan.report.run.stages)?,
+        ),
+        ("path.csv".to_owned(), path_csv(&p.stations)?),
+        ("hull.stl".to_owned(), stl_bytes(w.site.hull.mesh())),
+        ("mudline.asc".to_owned(), asc_text(&grid).into_bytes()),
+        ("view.html".to_owned(), scene_html(&scene).into_bytes()),
+        ("scene.glb".to_owned(), scene_glb(&scene)),
+    ];
+    Ok(WreckFiles { files })
+}
+
+/// `mudpen plan WIRE.toml --out DIR`: loads the wire and its site, plans under the mesh
+/// ([`super::plan_wire`]) and writes the files under `out`. Nothing is written when an input
+/// is rejected.
+pub fn plan_wire_command(wire_toml: &Path, out: &Path) -> Result<(SitePlan, SitePlanJson)> {
+    let w = super::load_wire(wire_toml)?;
+    let p = super::plan_wire(&w)?;
+    site_files(&w, &p)?.write(out)?;
+    let json = SitePlanJson::new(&w, &p);
+    Ok((p, json))
+}

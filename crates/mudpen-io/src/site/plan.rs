@@ -1,0 +1,414 @@
+//! Planning a wire under a hull mesh (`mudpen plan WIRE.toml`).
+//!
+//! **Method.** The existing 2D planner ([`mudpen_core::planner`]) is given a conservative
+//! view of the site, and its choice is judged in 3D:
+//! 1. the site is moved into the **wire frame**: the entry at the origin (north, east), +north
+//!    along the wire's azimuth, depths shifted so that the mudline at the entry is at 0;
+//! 2. the hull's **profile** along the wire: for each 0.25 m of the wire's length, the deepest
+//!    point of the mesh within a band of ±(clearance + hole radius + margin) of the wire's
+//!    vertical plane (each triangle clipped to the band and the bin, so a facet wider than the
+//!    band counts too), joined so that the polyline is never above any bin's deepest point;
+//! 3. the planner's clearance is the required clearance plus the hole radius plus the margin,
+//!    and the bore lies under the **mudline** resampled into the wire frame on a 0.5 m grid
+//!    ([`ValidWreckSpec::with_mudline`]);
+//! 4. the chosen schedule's dense run is moved back into the site frame and **judged in 3D**
+//!    with [`mudpen_core::site::measure`]: the exact clearance to the mesh minus the hole
+//!    radius, the bit in the soil up to the exit, the exit through the mudline beyond the
+//!    hull's footprint within the tolerance, with the 2D run's bend, stage and propulsion
+//!    checks (a rigid motion keeps them). The plan is feasible only if the 3D judge says so;
+//!    otherwise it is planned again with the margin doubled, up to [`ATTEMPTS`] times.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use mudpen_core::bore::{BoreRun, BoreStation};
+use mudpen_core::planner::{HullProfile, Plan, ValidWreckSpec};
+use mudpen_core::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
+use mudpen_core::site::measure;
+use nalgebra::{Rotation3, Vector3};
+
+use super::schema::Wire;
+use crate::config::{ConstantsToml, ScenarioError};
+use crate::wreck::{EntryToml, ExitToml, HullToml, WreckToml};
+
+/// How many times a plan that fails the 3D judge is planned again with a doubled margin.
+pub const ATTEMPTS: usize = 4;
+/// Bin length of the hull profile along the wire, m.
+pub const PROFILE_BIN_M: f64 = 0.25;
+/// Cell of the mudline resampled into the wire frame, m.
+pub const WIRE_GRID_CELL_M: f64 = 0.5;
+
+/// The rigid map between the site frame and the wire frame.
+#[derive(Debug, Clone, Copy)]
+pub struct WireFrame {
+    /// The entry's (north, east) and the mudline's depth there, m.
+    pub origin_m: Vector3<f64>,
+    /// The wire's azimuth, rad.
+    pub azimuth_rad: f64,
+}
+
+impl WireFrame {
+    fn rot(&self) -> Rotation3<f64> {
+        Rotation3::from_axis_angle(&Vector3::z_axis(), self.azimuth_rad)
+    }
+    /// A site point in the wire frame.
+    pub fn to_wire(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.rot().inverse() * (p - self.origin_m)
+    }
+    /// A wire-frame point in the site frame.
+    pub fn to_site(&self, q: &Vector3<f64>) -> Vector3<f64> {
+        self.rot() * q + self.origin_m
+    }
+    /// A wire-frame direction in the site frame.
+    pub fn dir_to_site(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        self.rot() * v
+    }
+}
+
+/// The 3D judge's measures of a bore in the site frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Judge3d {
+    /// Clearance from the hole's wall to the mesh, m (negative: the hole cuts the hull).
+    pub clearance_m: f64,
+    /// The centreline's point of minimum clearance, site frame, m.
+    pub clearance_at_m: [f64; 3],
+    /// The closest point on the mesh, m.
+    pub hull_point_m: [f64; 3],
+    /// The index of the hull triangle it lies on.
+    pub hull_triangle: usize,
+    /// The exit through the mudline beyond the footprint, site frame, m.
+    pub exit_point_m: Option<[f64; 3]>,
+    /// Its MD, m.
+    pub exit_md_m: Option<f64>,
+    /// Horizontal miss of the exit target, m.
+    pub exit_error_m: Option<f64>,
+    /// Whether the bit stays in the soil from the entry to the exit.
+    pub in_soil: bool,
+    /// The highest point above the mudline before the exit, when not in the soil.
+    pub above_mudline_at_m: Option<[f64; 3]>,
+    /// What fails, empty when feasible in 3D.
+    pub violations: Vec<String>,
+}
+
+/// A wire planned under its site.
+#[derive(Debug, Clone)]
+pub struct SitePlan {
+    /// The 2D job of the last attempt (wire frame).
+    pub spec: ValidWreckSpec,
+    /// The 2D planner's answer of the last attempt.
+    pub plan: Plan,
+    /// The wire frame.
+    pub frame: WireFrame,
+    /// The dense run's stations in the site frame.
+    pub stations: Vec<BoreStation>,
+    /// The 3D judge.
+    pub judge: Judge3d,
+    /// Feasible: the 2D plan's constraints and the 3D judge both hold.
+    pub feasible: bool,
+    /// The margin of each attempt, m.
+    pub margins_m: Vec<f64>,
+    /// Wall time of the whole planning, s.
+    pub planning_time_s: f64,
+}
+
+/// The deepest point of a polygon's vertices.
+fn deepest(poly: &[Vector3<f64>]) -> Option<f64> {
+    poly.iter().map(|p| p.z).reduce(f64::max)
+}
+
+/// Clips a convex polygon to the half-space `f(p) <= 0` (Sutherland-Hodgman; `f` affine).
+fn clip(poly: &[Vector3<f64>], f: impl Fn(&Vector3<f64>) -> f64) -> Vec<Vector3<f64>> {
+    let mut out = Vec::with_capacity(poly.len() + 2);
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let (fa, fb) = (f(&a), f(&b));
+        if fa <= 0.0 {
+            out.push(a);
+        }
+        if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
+            out.push(a + (b - a) * (fa / (fa - fb)));
+        }
+    }
+    out
+}
+
+/// The hull's conservative profile along the wire (see the module doc), in the wire frame;
+/// `None` when no part of the hull lies in the band.
+pub fn wire_profile(wire_mesh: &[[Vector3<f64>; 3]], band_m: f64) -> Option<HullProfile> {
+    let mut bins: std::collections::BTreeMap<i64, f64> = Default::default();
+    for tri in wire_mesh {
+        let band = clip(&clip(tri, |p| p.y - band_m), |p| -band_m - p.y);
+        if band.is_empty() {
+            continue;
+        }
+        let lo = band.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+        let hi = band.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+        for k in (lo / PROFILE_BIN_M).floor() as i64..=(hi / PROFILE_BIN_M).floor() as i64 {
+            let (a, b) = (k as f64 * PROFILE_BIN_M, (k + 1) as f64 * PROFILE_BIN_M);
+            let cell = clip(&clip(&band, |p| a - p.x), |p| p.x - b);
+            if let Some(z) = deepest(&cell) {
+                let e = bins.entry(k).or_insert(f64::NEG_INFINITY);
+                *e = e.max(z);
+            }
+        }
+    }
+    let (&k0, _) = bins.iter().next()?;
+    let (&k1, _) = bins.iter().next_back()?;
+    let at = |k: i64| bins.get(&k).copied();
+    let mut points = Vec::new();
+    // a point at every bin edge, the deeper of the two bins beside it: the polyline is at or
+    // below every bin's deepest point (a gap is bridged by its neighbours)
+    for k in k0..=k1 + 1 {
+        let z = match (at(k - 1), at(k)) {
+            (Some(a), Some(b)) => a.max(b),
+            (Some(a), None) | (None, Some(a)) => a,
+            (None, None) => continue,
+        };
+        points.push((k as f64 * PROFILE_BIN_M, z));
+    }
+    Some(HullProfile { points })
+}
+
+/// The site mudline resampled into the wire frame (depths less the entry's), over north
+/// [`n0`, `n1`] × east [−`half_width`, `half_width`] of the wire frame; an error names what the
+/// site's grid lacks there.
+fn wire_mudline(
+    w: &Wire,
+    frame: &WireFrame,
+    n0: f64,
+    n1: f64,
+    half_width: f64,
+) -> Result<ValidMudline> {
+    let m = &w.site.mudline;
+    let grid = match m {
+        Mudline::Flat { .. } => return Ok(ValidMudline::default()),
+        Mudline::Grid(g) => g,
+    };
+    let cell = WIRE_GRID_CELL_M;
+    let rows = ((n1 - n0) / cell).ceil() as usize + 1;
+    let cols = (2.0 * half_width / cell).ceil() as usize + 1;
+    let mut values = Vec::with_capacity(rows * cols);
+    for r in 0..rows {
+        for c in 0..cols {
+            let q = Vector3::new(n0 + r as f64 * cell, -half_width + c as f64 * cell, 0.0);
+            let p = frame.to_site(&q);
+            let z = grid.depth_at(p.x, p.y).with_context(|| {
+                format!(
+                    "{}: the mudline grid must cover the bore's corridor (±{half_width:.1} m \
+                     about the wire, from {n0:.1} m before the entry to {n1:.1} m along it)",
+                    w.site
+                        .grid_path
+                        .as_deref()
+                        .unwrap_or(w.site.path.as_path())
+                        .display()
+                )
+            })?;
+            values.push(z - frame.origin_m.z);
+        }
+    }
+    let g = Grid::new(GridSpec {
+        origin_east_m: -half_width,
+        origin_north_m: n0,
+        cell_east_m: cell,
+        cell_north_m: cell,
+        rows,
+        cols,
+        values,
+    })?;
+    Ok(ValidMudline::new(Mudline::Grid(Arc::new(g)))?)
+}
+
+/// The 2D job in the wire frame with the clearance margin `margin_m`.
+fn wire_job(w: &Wire, frame: &WireFrame, margin_m: f64) -> Result<ValidWreckSpec> {
+    let t = &w.toml;
+    let c = t.constraints.clearance_m.max(0.0);
+    let band = c + w.hole_radius_m + margin_m;
+    let tris: Vec<[Vector3<f64>; 3]> = (0..w.site.hull.mesh().triangles().len())
+        .map(|i| w.site.hull.mesh().triangle(i).map(|p| frame.to_wire(&p)))
+        .collect();
+    let hull = wire_profile(&tris, band).with_context(|| {
+        format!(
+            "{}: the hull does not come within {band:.2} m of the wire's vertical plane: \
+             the wire does not pass under it",
+            w.path.display()
+        )
+    })?;
+    let exit_w = frame.to_wire(&w.exit_m);
+    let profile: Vec<Vec<f64>> = hull.points.iter().map(|&(n, z)| vec![n, z]).collect();
+    let wreck = WreckToml {
+        title: t.title.clone(),
+        constants: t.constants.clone(),
+        bit: t.bit.clone(),
+        plate: t.plate.clone(),
+        soils: w.site.soils.clone(),
+        seabed: w.site.seabed.clone(),
+        hull: HullToml {
+            kind: None,
+            centre_north_m: None,
+            beam_m: None,
+            keel_tvd_m: None,
+            bilge_radius_m: None,
+            profile: Some(profile),
+        },
+        entry: EntryToml {
+            north_m: Some(0.0),
+            east_m: Some(0.0),
+            tvd_m: Some(w.entry_below_mudline_m),
+            inclination_deg: t.entry.inclination_deg,
+            azimuth_deg: Some(0.0),
+        },
+        exit: ExitToml {
+            kind: None,
+            north_m: exit_w.x,
+            east_m: Some(exit_w.y),
+            tvd_m: None,
+            tolerance_m: t.exit.tolerance_m,
+        },
+        constraints: t.constraints.clone(),
+        search: t.search.clone(),
+        solver: t.solver.clone(),
+        bore: t.bore.clone(),
+    };
+    let base = crate::config::base_dir_of(&w.path);
+    let included = ConstantsToml::load_optional(t.constants.as_ref(), Some(base))?;
+    let scenario = wreck
+        .to_wreck_with(included.as_ref())
+        .map_err(|e| wire_key_error(e, w))?;
+    let mut spec = scenario.spec.into_inner();
+    spec.clearance_m = c + w.hole_radius_m + margin_m;
+    // the exit target's depth in the wire frame: on the mudline
+    spec.exit_m.z = exit_w.z;
+    let (lo, hi) = (-20.0, exit_w.x.max(hull.extent().1) + 20.0);
+    let mudline = wire_mudline(w, frame, lo, hi, band + 10.0)?;
+    let valid =
+        ValidWreckSpec::new(spec).map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))?;
+    valid
+        .with_mudline(mudline)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))
+}
+
+/// An error of the shared tables, with the wire file's name; the wire frame's own keys
+/// (`hull`, `entry`, `exit`) are named as the wire file spells them.
+fn wire_key_error(e: ScenarioError, w: &Wire) -> anyhow::Error {
+    anyhow::Error::new(e).context(w.path.display().to_string())
+}
+
+/// The run's stations moved into the site frame.
+fn site_stations(run: &BoreRun, frame: &WireFrame) -> Vec<BoreStation> {
+    run.stations
+        .iter()
+        .map(|s| BoreStation {
+            position_m: frame.to_site(&s.position_m),
+            tangent: frame.dir_to_site(&s.tangent),
+            axis: frame.dir_to_site(&s.axis),
+            ..s.clone()
+        })
+        .collect()
+}
+
+/// Judges stations (site frame) against the site in 3D (see the module doc).
+pub fn judge_3d(w: &Wire, stations: &[BoreStation]) -> Judge3d {
+    let mut why = Vec::new();
+    let required = w.toml.constraints.clearance_m;
+    let c =
+        measure::clearance(stations, &w.site.hull, w.hole_radius_m).expect("a run has stations");
+    if c.clearance_m < required {
+        why.push(format!(
+            "3D clearance {:.3} m < required {:.3} m (short by {:.3} m) at (north {:.3}, east \
+             {:.3}, depth {:.3}) m, near hull triangle {}",
+            c.clearance_m,
+            required,
+            required - c.clearance_m,
+            c.centreline_m.x,
+            c.centreline_m.y,
+            c.centreline_m.z,
+            c.triangle
+        ));
+    }
+    let fp = w.site.hull.mesh().footprint();
+    let exit = measure::exit(stations, &w.site.mudline, &fp);
+    let (exit_point, exit_md, exit_error) = match &exit {
+        Ok(x) => {
+            let d = ((x.position_m.x - w.exit_m.x).powi(2) + (x.position_m.y - w.exit_m.y).powi(2))
+                .sqrt();
+            if d > w.toml.exit.tolerance_m {
+                why.push(format!(
+                    "exit miss {d:.3} m > tolerance {:.3} m",
+                    w.toml.exit.tolerance_m
+                ));
+            }
+            (Some(x.position_m.into()), Some(x.md_m), Some(d))
+        }
+        Err(e) => {
+            why.push(format!("no exit through the mudline beyond the hull: {e}"));
+            (None, None, None)
+        }
+    };
+    let until = exit_md.unwrap_or(f64::INFINITY);
+    let above = match measure::first_above_mudline(stations, &w.site.mudline, until) {
+        Ok(a) => a,
+        Err(e) => {
+            why.push(format!("the mudline is not known along the bore: {e}"));
+            None
+        }
+    };
+    if let Some(a) = &above {
+        why.push(format!(
+            "the bit leaves the soil before the exit: {:.3} m above the mudline at MD {:.3} m",
+            a.height_m, a.md_m
+        ));
+    }
+    Judge3d {
+        clearance_m: c.clearance_m,
+        clearance_at_m: c.centreline_m.into(),
+        hull_point_m: c.mesh_m.into(),
+        hull_triangle: c.triangle,
+        exit_point_m: exit_point,
+        exit_md_m: exit_md,
+        exit_error_m: exit_error,
+        in_soil: above.is_none(),
+        above_mudline_at_m: above.map(|a| a.position_m.into()),
+        violations: why,
+    }
+}
+
+/// Plans `w` under its site (see the module doc). Pure: no I/O. An infeasible plan is a value.
+pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
+    let t0 = Instant::now();
+    let frame = WireFrame {
+        origin_m: Vector3::new(
+            w.entry_m.x,
+            w.entry_m.y,
+            w.entry_m.z - w.entry_below_mudline_m,
+        ),
+        azimuth_rad: w.azimuth_rad,
+    };
+    let mut margins = Vec::new();
+    let mut margin = w.band_margin_m;
+    loop {
+        margins.push(margin);
+        let spec = wire_job(w, &frame, margin)?;
+        let plan = spec
+            .plan()
+            .with_context(|| format!("planning {}", w.path.display()))?;
+        let stations = site_stations(&plan.report.run, &frame);
+        let judge = judge_3d(w, &stations);
+        let feasible = plan.report.feasible && judge.violations.is_empty();
+        // a plan the 2D planner finds infeasible is not retried: a larger margin only makes
+        // its job harder
+        if feasible || !plan.report.feasible || margins.len() == ATTEMPTS {
+            return Ok(SitePlan {
+                spec,
+                plan,
+                frame,
+                stations,
+                judge,
+                feasible,
+                margins_m: margins,
+                planning_time_s: t0.elapsed().as_secs_f64(),
+            });
+        }
+        margin = (2.0 * margin).max(0.25);
+    }
+}
