@@ -11,7 +11,7 @@ use super::{print_bore, Report};
 /// The flags of `mudpen bore`.
 #[derive(Debug, clap::Args)]
 pub struct BoreArgs {
-    /// The wreck scenario.
+    /// The wreck scenario, or a wire file under a surveyed site (docs/site.md).
     pub wreck: PathBuf,
     /// The schedule (a `plan` schedule.csv, or your own in the same columns).
     #[arg(long)]
@@ -30,6 +30,21 @@ impl BoreArgs {
     /// Replays the schedule, writes the files and prints the verdict; exit code 1 when the
     /// bore misses a constraint.
     pub fn run(self, stdout: &mut dyn Write) -> Result<ExitCode> {
+        let is_wire =
+            std::fs::read_to_string(&self.wreck).is_ok_and(|t| mudpen_io::site::is_wire_toml(&t));
+        if is_wire {
+            let (_, json) =
+                mudpen_io::site::files::bore_wire_command(&self.wreck, &self.schedule, &self.out)?;
+            print_bore(
+                stdout,
+                json.feasible,
+                &json.reason,
+                json.stages,
+                json.bore_length_m,
+                &self.out,
+            )?;
+            return Ok(super::verdict(json.feasible));
+        }
         let b = mudpen_io::wreck::bore_command(
             &self.wreck,
             &self.schedule,

@@ -20,7 +20,7 @@ use crate::wreck::{path_csv, schedule_csv, WreckFiles};
 /// `plan.json` of a wire.
 #[derive(Debug, Clone, Serialize)]
 pub struct SitePlanJson {
-    /// Always `"plan"`.
+    /// `"plan"` or `"bore"`.
     pub command: &'static str,
     /// The wire file's title.
     pub title: Option<String>,
@@ -77,8 +77,8 @@ pub struct SitePlanJson {
 
 impl SitePlanJson {
     /// The JSON of a planned wire.
-    pub fn new(w: &Wire, p: &SitePlan) -> Self {
-        let r = &p.plan.report;
+    pub fn new(command: &'static str, w: &Wire, p: &SitePlan) -> Self {
+        let r = &p.report;
         let j = &p.judge;
         let reason = if p.feasible {
             format!(
@@ -96,7 +96,7 @@ impl SitePlanJson {
             format!("infeasible: {}", why.join("; "))
         };
         Self {
-            command: "plan",
+            command,
             title: w.toml.title.clone(),
             feasible: p.feasible,
             reason,
@@ -123,7 +123,7 @@ impl SitePlanJson {
             min_bend_radius_m: w.toml.constraints.min_bend_radius_m,
             datum: w.site.datum.clone(),
             band_margins_m: p.margins_m.clone(),
-            candidates: p.plan.candidates,
+            candidates: p.candidates,
             planning_time_s: p.planning_time_s,
         }
     }
@@ -244,16 +244,15 @@ fn scene(w: &Wire, p: &SitePlan, grid: &GridSpec) -> Result<Scene> {
     Ok(s)
 }
 
-/// Renders every file of a planned wire.
-pub fn site_files(w: &Wire, p: &SitePlan) -> Result<WreckFiles> {
-    let json = SitePlanJson::new(w, p);
+/// Renders every file of a planned wire (`plan.json`) or a replayed schedule (`bore.json`).
+pub fn site_files(json: &SitePlanJson, w: &Wire, p: &SitePlan) -> Result<WreckFiles> {
     let grid = mudline_grid(w, p);
     let scene = scene(w, p, &grid).context("building the 3D view")?;
     let files = vec![
-        ("plan.json".to_owned(), json_bytes(&json)?),
+        (format!("{}.json", json.command), json_bytes(json)?),
         (
             "schedule.csv".to_owned(),
-            schedule_csv(&p.plan.report.run.stages)?,
+            schedule_csv(&p.report.run.stages)?,
         ),
         ("path.csv".to_owned(), path_csv(&p.stations)?),
         ("hull.stl".to_owned(), stl_bytes(w.site.hull.mesh())),
@@ -270,7 +269,23 @@ pub fn site_files(w: &Wire, p: &SitePlan) -> Result<WreckFiles> {
 pub fn plan_wire_command(wire_toml: &Path, out: &Path) -> Result<(SitePlan, SitePlanJson)> {
     let w = super::load_wire(wire_toml)?;
     let p = super::plan_wire(&w)?;
-    site_files(&w, &p)?.write(out)?;
-    let json = SitePlanJson::new(&w, &p);
+    let json = SitePlanJson::new("plan", &w, &p);
+    site_files(&json, &w, &p)?.write(out)?;
+    Ok((p, json))
+}
+
+/// `mudpen bore WIRE.toml --schedule schedule.csv --out DIR`: replays a schedule under the
+/// site ([`super::plan::replay_wire`]) and writes `bore.json` and the other files of
+/// [`plan_wire_command`] under `out`. Both inputs are validated before anything is written.
+pub fn bore_wire_command(
+    wire_toml: &Path,
+    schedule_csv: &Path,
+    out: &Path,
+) -> Result<(SitePlan, SitePlanJson)> {
+    let w = super::load_wire(wire_toml)?;
+    let schedule = crate::wreck::load_schedule(schedule_csv)?;
+    let p = super::plan::replay_wire(&w, &schedule)?;
+    let json = SitePlanJson::new("bore", &w, &p);
+    site_files(&json, &w, &p)?.write(out)?;
     Ok((p, json))
 }

@@ -16,14 +16,17 @@
 //!    radius, the bit in the soil up to the exit, the exit through the mudline beyond the
 //!    hull's footprint within the tolerance, with the 2D run's bend, stage and propulsion
 //!    checks (a rigid motion keeps them). The plan is feasible only if the 3D judge says so;
-//!    otherwise it is planned again with the margin doubled, up to [`ATTEMPTS`] times.
+//!    otherwise it is planned again with the margin doubled, up to [`ATTEMPTS`] times. The run
+//!    judged is the replay of the schedule as `schedule.csv` commands it, so that
+//!    `mudpen bore` gives the same files.
 
 use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use mudpen_core::bore::BoreStage;
 use mudpen_core::bore::{BoreRun, BoreStation};
-use mudpen_core::planner::{HullProfile, Plan, ValidWreckSpec};
+use mudpen_core::planner::{commanded, BoreReport, HullProfile, ValidWreckSpec};
 use mudpen_core::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
 use mudpen_core::site::measure;
 use nalgebra::{Rotation3, Vector3};
@@ -91,13 +94,15 @@ pub struct Judge3d {
     pub violations: Vec<String>,
 }
 
-/// A wire planned under its site.
+/// A wire planned (or a schedule replayed) under its site.
 #[derive(Debug, Clone)]
 pub struct SitePlan {
     /// The 2D job of the last attempt (wire frame).
     pub spec: ValidWreckSpec,
-    /// The 2D planner's answer of the last attempt.
-    pub plan: Plan,
+    /// The 2D assessment of the chosen schedule's dense run (wire frame).
+    pub report: BoreReport,
+    /// Candidate schedules the last attempt simulated (0 for a replay).
+    pub candidates: usize,
     /// The wire frame.
     pub frame: WireFrame,
     /// The dense run's stations in the site frame.
@@ -220,7 +225,12 @@ fn wire_mudline(
 }
 
 /// The 2D job in the wire frame with the clearance margin `margin_m`.
-fn wire_job(w: &Wire, frame: &WireFrame, margin_m: f64) -> Result<ValidWreckSpec> {
+fn wire_job(
+    w: &Wire,
+    frame: &WireFrame,
+    mudline: &ValidMudline,
+    margin_m: f64,
+) -> Result<ValidWreckSpec> {
     let t = &w.toml;
     let c = t.constraints.clearance_m.max(0.0);
     let band = c + w.hole_radius_m + margin_m;
@@ -279,12 +289,10 @@ fn wire_job(w: &Wire, frame: &WireFrame, margin_m: f64) -> Result<ValidWreckSpec
     spec.clearance_m = c + w.hole_radius_m + margin_m;
     // the exit target's depth in the wire frame: on the mudline
     spec.exit_m.z = exit_w.z;
-    let (lo, hi) = (-20.0, exit_w.x.max(hull.extent().1) + 20.0);
-    let mudline = wire_mudline(w, frame, lo, hi, band + 10.0)?;
     let valid =
         ValidWreckSpec::new(spec).map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))?;
     valid
-        .with_mudline(mudline)
+        .with_mudline(mudline.clone())
         .map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))
 }
 
@@ -373,34 +381,71 @@ pub fn judge_3d(w: &Wire, stations: &[BoreStation]) -> Judge3d {
     }
 }
 
-/// Plans `w` under its site (see the module doc). Pure: no I/O. An infeasible plan is a value.
-pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
-    let t0 = Instant::now();
-    let frame = WireFrame {
+/// Half the width of the mudline resampled into the wire frame, m, beyond the band: the
+/// bore drifts sideways by far less than this.
+pub const WIRE_GRID_SIDE_M: f64 = 10.0;
+
+/// The wire frame of `w`.
+pub fn wire_frame(w: &Wire) -> WireFrame {
+    WireFrame {
         origin_m: Vector3::new(
             w.entry_m.x,
             w.entry_m.y,
             w.entry_m.z - w.entry_below_mudline_m,
         ),
         azimuth_rad: w.azimuth_rad,
-    };
+    }
+}
+
+/// The mudline in the wire frame, over the same region whatever the margin (so a replay
+/// runs under the mudline its plan ran under): from 20 m before the entry to 20 m past the
+/// farther of the exit and the hull, and ±(clearance + hole radius + the largest margin +
+/// [`WIRE_GRID_SIDE_M`]) about the wire.
+fn wire_frame_mudline(w: &Wire, frame: &WireFrame) -> Result<ValidMudline> {
+    let far = w
+        .site
+        .hull
+        .mesh()
+        .vertices()
+        .iter()
+        .map(|v| frame.to_wire(v).x)
+        .fold(frame.to_wire(&w.exit_m).x, f64::max);
+    let largest = w.band_margin_m.max(0.25) * 2f64.powi(ATTEMPTS as i32 - 1);
+    let half =
+        w.toml.constraints.clearance_m.max(0.0) + w.hole_radius_m + largest + WIRE_GRID_SIDE_M;
+    wire_mudline(w, frame, -20.0, far + 20.0, half)
+}
+
+/// Plans `w` under its site (see the module doc). Pure: no I/O. An infeasible plan is a value.
+pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
+    let t0 = Instant::now();
+    let frame = wire_frame(w);
+    let mudline = wire_frame_mudline(w, &frame)?;
     let mut margins = Vec::new();
     let mut margin = w.band_margin_m;
     loop {
         margins.push(margin);
-        let spec = wire_job(w, &frame, margin)?;
+        let spec = wire_job(w, &frame, &mudline, margin)?;
         let plan = spec
             .plan()
             .with_context(|| format!("planning {}", w.path.display()))?;
-        let stations = site_stations(&plan.report.run, &frame);
+        // the run judged and written is the commanded schedule's (a drill cut at the mudline
+        // commanded to the next millimetre past the cut), so that `mudpen bore` replaying
+        // `schedule.csv` gives these files byte for byte
+        let commanded: Vec<BoreStage> = plan.report.run.stages.iter().map(commanded).collect();
+        let report = spec
+            .replay(&commanded)
+            .with_context(|| format!("simulating the plan of {}", w.path.display()))?;
+        let stations = site_stations(&report.run, &frame);
         let judge = judge_3d(w, &stations);
-        let feasible = plan.report.feasible && judge.violations.is_empty();
+        let feasible = report.feasible && judge.violations.is_empty();
         // a plan the 2D planner finds infeasible is not retried: a larger margin only makes
         // its job harder
-        if feasible || !plan.report.feasible || margins.len() == ATTEMPTS {
+        if feasible || !report.feasible || margins.len() == ATTEMPTS {
             return Ok(SitePlan {
                 spec,
-                plan,
+                report,
+                candidates: plan.candidates,
                 frame,
                 stations,
                 judge,
@@ -411,4 +456,30 @@ pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
         }
         margin = (2.0 * margin).max(0.25);
     }
+}
+
+/// Replays `schedule` for `w` under its site (the wire frame's job with the wire's own
+/// margin, [`ValidWreckSpec::replay`]) and judges it in 3D as [`plan_wire`] does. Pure.
+pub fn replay_wire(w: &Wire, schedule: &[BoreStage]) -> Result<SitePlan> {
+    let t0 = Instant::now();
+    let frame = wire_frame(w);
+    let mudline = wire_frame_mudline(w, &frame)?;
+    let spec = wire_job(w, &frame, &mudline, w.band_margin_m)?;
+    let report = spec
+        .replay(schedule)
+        .with_context(|| format!("simulating the schedule for {}", w.path.display()))?;
+    let stations = site_stations(&report.run, &frame);
+    let judge = judge_3d(w, &stations);
+    let feasible = report.feasible && judge.violations.is_empty();
+    Ok(SitePlan {
+        spec,
+        report,
+        candidates: 0,
+        frame,
+        stations,
+        judge,
+        feasible,
+        margins_m: vec![w.band_margin_m],
+        planning_time_s: t0.elapsed().as_secs_f64(),
+    })
 }
