@@ -29,6 +29,8 @@ use mudpen_core::bore::{BoreRun, BoreStation};
 use mudpen_core::planner::{commanded, BoreReport, HullProfile, ValidWreckSpec};
 use mudpen_core::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
 use mudpen_core::site::measure;
+use mudpen_core::site::mesh::{Corridor, Mesh};
+use mudpen_core::site::SiteError;
 use nalgebra::{Rotation3, Vector3};
 
 use super::schema::Wire;
@@ -310,7 +312,7 @@ fn site_stations(run: &BoreRun, frame: &WireFrame) -> Vec<BoreStation> {
             position_m: frame.to_site(&s.position_m),
             tangent: frame.dir_to_site(&s.tangent),
             axis: frame.dir_to_site(&s.axis),
-            ..s.clone()
+            ..*s
         })
         .collect()
 }
@@ -416,10 +418,55 @@ fn wire_frame_mudline(w: &Wire, frame: &WireFrame) -> Result<ValidMudline> {
     wire_mudline(w, frame, -20.0, far + 20.0, half)
 }
 
+/// Checks that the hull mesh is closed where the wire passes: no boundary edge within the
+/// largest band of the wire's vertical plane, between the entry and the exit, at the hull's
+/// depths ([`Mesh::check_closed_near`] on the mesh in the wire frame).
+fn check_closed_under_wire(w: &Wire, frame: &WireFrame) -> Result<()> {
+    let mesh = w.site.hull.mesh();
+    let vertices = mesh.vertices().iter().map(|v| frame.to_wire(v)).collect();
+    let wired = Mesh::new(vertices, mesh.triangles().to_vec())?;
+    let (lo, hi) = wired.bounding_box();
+    let largest = w.band_margin_m.max(0.25) * 2f64.powi(ATTEMPTS as i32 - 1);
+    let band = w.toml.constraints.clearance_m.max(0.0) + w.hole_radius_m + largest;
+    let corridor = Corridor::Box {
+        min_m: Vector3::new(0.0, -band, lo.z - 1.0),
+        max_m: Vector3::new(frame.to_wire(&w.exit_m).x, band, hi.z + 1.0),
+    };
+    // the edge's position is reported in the site frame, as the survey has it
+    let site_frame = |e: SiteError| match e {
+        SiteError::OpenInCorridor {
+            a,
+            b,
+            boundary_edges,
+            ..
+        } => {
+            let p = mesh.vertices()[a as usize];
+            SiteError::OpenInCorridor {
+                a,
+                b,
+                at_m: [p.x, p.y, p.z],
+                boundary_edges,
+            }
+        }
+        e => e,
+    };
+    wired
+        .check_closed_near(&corridor)
+        .map_err(site_frame)
+        .with_context(|| {
+            format!(
+                "{}: site.hull = \"{}\"",
+                w.site.path.display(),
+                w.site.hull_file
+            )
+        })
+}
+
 /// Plans `w` under its site (see the module doc). Pure: no I/O. An infeasible plan is a value.
 pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
     let t0 = Instant::now();
     let frame = wire_frame(w);
+    check_closed_under_wire(w, &frame)?;
     let mudline = wire_frame_mudline(w, &frame)?;
     let mut margins = Vec::new();
     let mut margin = w.band_margin_m;
@@ -463,6 +510,7 @@ pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
 pub fn replay_wire(w: &Wire, schedule: &[BoreStage]) -> Result<SitePlan> {
     let t0 = Instant::now();
     let frame = wire_frame(w);
+    check_closed_under_wire(w, &frame)?;
     let mudline = wire_frame_mudline(w, &frame)?;
     let spec = wire_job(w, &frame, &mudline, w.band_margin_m)?;
     let report = spec

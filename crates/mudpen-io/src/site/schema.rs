@@ -12,7 +12,6 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use mudpen_core::site::clearance::{IndexedMesh, HOLE_RADIUS_M};
 use mudpen_core::site::grid::{Grid, Mudline};
-use mudpen_core::site::mesh::Mesh;
 use mudpen_core::site::pose::WreckPose;
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -174,6 +173,8 @@ pub const DEFAULT_BAND_MARGIN_M: f64 = 0.5;
 pub struct Site {
     /// The site file.
     pub path: PathBuf,
+    /// `site.hull` as written.
+    pub hull_file: String,
     /// The datum's name.
     pub datum: String,
     /// The pose.
@@ -245,6 +246,17 @@ pub fn load_site(path: &Path) -> Result<Site> {
     });
     let scale = scale.with_context(|| path.display().to_string())?;
     let p = &s.pose;
+    for (key, v) in [("heel_deg", p.heel_deg), ("trim_deg", p.trim_deg)] {
+        let v = v.unwrap_or(0.0);
+        check(
+            v.is_finite() && v.abs() < 90.0,
+            "site.pose",
+            key,
+            v,
+            "an angle in (-90, 90) degrees",
+        )
+        .with_context(|| path.display().to_string())?;
+    }
     let pose = WreckPose {
         position_m: Vector3::new(p.north_m, p.east_m, p.depth_m),
         heading_rad: p.heading_deg.unwrap_or(0.0).to_radians(),
@@ -284,6 +296,7 @@ pub fn load_site(path: &Path) -> Result<Site> {
     };
     Ok(Site {
         path: path.to_owned(),
+        hull_file: s.hull.clone(),
         datum: s.datum.clone().unwrap_or_else(|| "datum".into()),
         pose,
         hull: Arc::new(IndexedMesh::new(placed)),
@@ -311,9 +324,17 @@ pub fn load_wire(path: &Path) -> Result<Wire> {
     finite("azimuth_deg", e.azimuth_deg, "entry").with_context(file)?;
     finite("north_m", t.exit.north_m, "exit").with_context(file)?;
     finite("east_m", t.exit.east_m, "exit").with_context(file)?;
+    let grid_file = site
+        .grid_path
+        .as_deref()
+        .unwrap_or(site.path.as_path())
+        .display();
     let mud = |n: f64, e: f64, key: &str| {
         site.mudline.depth_at(n, e).map_err(|err| {
-            anyhow::anyhow!("{}: {key}: the mudline is not known there: {err}", file())
+            anyhow::anyhow!(
+                "{}: {key}: the mudline is not known there ({grid_file}): {err}",
+                file()
+            )
         })
     };
     let m0 = mud(e.north_m, e.east_m, "entry")?;
@@ -397,9 +418,4 @@ pub fn load_wire(path: &Path) -> Result<Wire> {
         hole_radius_m: hole,
         band_margin_m: band,
     })
-}
-
-/// The hull mesh of a site, for tests and the outputs.
-pub fn placed_mesh(site: &Site) -> &Mesh {
-    site.hull.mesh()
 }
