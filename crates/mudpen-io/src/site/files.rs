@@ -1,6 +1,7 @@
 //! The files of `mudpen plan WIRE.toml`, rendered in memory and then written atomically:
 //! `plan.json` (the verdict with the 3D measures), `schedule.csv`, `path.csv` in the site
-//! frame, `hull.stl` (the placed mesh), `mudline.asc`, `view.html` and `scene.glb`.
+//! frame, `hull.stl` (the placed mesh), `profile.csv` (the planner's 2D profile, wire frame),
+//! `mudline.asc`, `view.html` and `scene.glb`.
 
 use std::path::Path;
 
@@ -15,7 +16,7 @@ use crate::output::json_bytes;
 use crate::site_view::{
     scene_glb, scene_html, ColourMap, Marker, Rgba, Scene, SceneLine, SceneMesh,
 };
-use crate::wreck::{path_csv, schedule_csv, WreckFiles};
+use crate::wreck::{hull_csv, path_csv, schedule_csv, WreckFiles};
 
 /// `plan.json` of a wire.
 #[derive(Debug, Clone, Serialize)]
@@ -256,6 +257,7 @@ pub fn site_files(json: &SitePlanJson, w: &Wire, p: &SitePlan) -> Result<WreckFi
         ),
         ("path.csv".to_owned(), path_csv(&p.stations)?),
         ("hull.stl".to_owned(), stl_bytes(w.site.hull.mesh())),
+        ("profile.csv".to_owned(), hull_csv(&p.spec.hull)?),
         ("mudline.asc".to_owned(), asc_text(&grid).into_bytes()),
         ("view.html".to_owned(), scene_html(&scene).into_bytes()),
         ("scene.glb".to_owned(), scene_glb(&scene)),

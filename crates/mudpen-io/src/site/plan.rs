@@ -298,8 +298,9 @@ fn wire_job(
         .map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))
 }
 
-/// An error of the shared tables, with the wire file's name; the wire frame's own keys
-/// (`hull`, `entry`, `exit`) are named as the wire file spells them.
+/// An error of the shared tables (`[constants]`, `[bit]`, `[plate]`, `[constraints]`,
+/// `[search]`, `[solver]`, `[bore]`, `[seabed]`), with the wire file's name. The entry and
+/// exit were checked in the site frame before ([`super::load_wire`]).
 fn wire_key_error(e: ScenarioError, w: &Wire) -> anyhow::Error {
     anyhow::Error::new(e).context(w.path.display().to_string())
 }

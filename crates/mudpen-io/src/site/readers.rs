@@ -419,7 +419,64 @@ pub fn parse_xyz(text: &str) -> Result<GridSpec, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{asc_text, parse_asc, parse_xyz};
+    use super::{asc_text, parse_asc, parse_xyz, read_mesh, stl_bytes, SurveyError};
+    use mudpen_core::site::generate::{hull_mesh, HullKind, HullParams};
+
+    fn barge() -> mudpen_core::site::mesh::Mesh {
+        hull_mesh(&HullParams {
+            kind: HullKind::Barge,
+            length_m: 30.0,
+            beam_m: 8.0,
+            depth_m: 3.0,
+            bilge_m: 1.0,
+            sections: 5,
+            section_points: 12,
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn binary_and_ascii_stl_and_obj_read_the_same_closed_mesh() {
+        let m = barge();
+        let dir = tempfile::tempdir().unwrap();
+        let bin = dir.path().join("hull.stl");
+        std::fs::write(&bin, stl_bytes(&m)).unwrap();
+        let b = read_mesh(&bin, 1.0).unwrap();
+        assert_eq!(b.triangles().len(), m.triangles().len());
+        assert!(b.is_closed(), "shared corners are merged");
+        let mut ascii = String::from("solid hull\n");
+        let mut obj = String::new();
+        for v in m.vertices() {
+            obj.push_str(&format!("v {} {} {}\n", v.x, v.y, v.z));
+        }
+        for (i, t) in m.triangles().iter().enumerate() {
+            let [a, b2, c] = m.triangle(i);
+            ascii.push_str("facet normal 0 0 0\nouter loop\n");
+            for p in [a, b2, c] {
+                ascii.push_str(&format!("vertex {} {} {}\n", p.x, p.y, p.z));
+            }
+            ascii.push_str("endloop\nendfacet\n");
+            obj.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
+        }
+        ascii.push_str("endsolid hull\n");
+        let asc = dir.path().join("ascii.stl");
+        std::fs::write(&asc, ascii).unwrap();
+        let a = read_mesh(&asc, 1.0).unwrap();
+        assert_eq!(a.triangles().len(), m.triangles().len());
+        assert!(a.is_closed());
+        let objp = dir.path().join("hull.obj");
+        std::fs::write(&objp, obj).unwrap();
+        let o = read_mesh(&objp, 1.0).unwrap();
+        assert_eq!(o.vertices(), m.vertices());
+        assert_eq!(o.triangles(), m.triangles());
+        // the same hull in km is 3 cm long: refused, naming the file
+        let e = read_mesh(&objp, 0.001).unwrap_err();
+        assert!(matches!(e, SurveyError::Geometry { .. }));
+        assert!(
+            e.to_string().contains("hull.obj") && e.to_string().contains("wrong units"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn asc_round_trips_and_corner_origin_is_half_a_cell_out() {

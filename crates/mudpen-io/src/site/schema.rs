@@ -19,7 +19,7 @@ use serde::Deserialize;
 use super::readers::{read_grid, read_mesh};
 use crate::config::{
     base_dir_of, check, from_toml_str, read_text, BitTable, ConstantsToml, PlateToml,
-    ScenarioError, SeabedToml, SoilToml, SolverToml,
+    ScenarioError, SeabedToml, SoilToml, Soils, SolverToml,
 };
 use crate::wreck::{BoreToml, ConstraintsToml, SearchToml};
 
@@ -238,6 +238,17 @@ pub fn load_site(path: &Path) -> Result<Site> {
     let t: SiteFileToml = from_toml_str(&text).with_context(|| path.display().to_string())?;
     let s = &t.site;
     let base = base_dir_of(path);
+    // the seabed is validated again with the wire's job; here, so that its errors name this file
+    let soils = Soils::from_toml(&t.soils, "soils").with_context(|| path.display().to_string())?;
+    t.seabed
+        .to_core("seabed", &soils)
+        .with_context(|| path.display().to_string())?;
+    if !t.seabed.geology_change.is_empty() {
+        bail!(
+            "{}: seabed.geology_change: a bore's seabed does not change in time",
+            path.display()
+        );
+    }
     let units = s.units.as_deref().unwrap_or("m");
     let scale = metres_per(units).ok_or_else(|| ScenarioError::InvalidValue {
         key_path: "site.units".into(),
