@@ -480,7 +480,13 @@ fn bad_grids_and_keys_are_refused_naming_the_file_and_key() {
         &["site.toml", "site.pose.heel_deg = 95"],
     );
     refused(
-        |d| replace_in(&d.join("site.toml"), "soil = \"paper-a\"", "soil = \"peat\""),
+        |d| {
+            replace_in(
+                &d.join("site.toml"),
+                "soil = \"paper-a\"",
+                "soil = \"peat\"",
+            )
+        },
         &["site.toml", "seabed.soil = \"peat\""],
     );
     refused(

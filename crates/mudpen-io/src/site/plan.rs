@@ -532,3 +532,52 @@ pub fn replay_wire(w: &Wire, schedule: &[BoreStage]) -> Result<SitePlan> {
         planning_time_s: t0.elapsed().as_secs_f64(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{wire_profile, WireFrame, PROFILE_BIN_M};
+    use nalgebra::Vector3;
+
+    /// A facet far wider than the band, sloping down across the wire (deeper to +east) and
+    /// along it: the profile is at or below the facet everywhere in the band, and no deeper
+    /// than the facet's deepest point in the band's bins.
+    #[test]
+    fn the_profile_is_never_shallower_than_the_mesh_in_the_band() {
+        let z = |x: f64, y: f64| 2.0 + 0.1 * x + 0.3 * y;
+        let corner = |x: f64, y: f64| Vector3::new(x, y, z(x, y));
+        let tri = [corner(-50.0, -40.0), corner(60.0, -40.0), corner(5.0, 60.0)];
+        let band = 1.5;
+        let p = wire_profile(&[tri], band).unwrap();
+        for k in 0..200 {
+            let x = 0.1 * k as f64;
+            let Some(b) = p.bottom_at(x) else { continue };
+            // the deepest point of the facet in the band at this x is at y = +band
+            assert!(
+                b >= z(x, band) - 1e-9,
+                "x {x}: profile {b} above the mesh {}",
+                z(x, band)
+            );
+            assert!(
+                b <= z(x + 2.0 * PROFILE_BIN_M, band) + 1e-9,
+                "x {x}: profile {b} too deep"
+            );
+        }
+        assert!(wire_profile(&[tri.map(|v| v + Vector3::new(0.0, 100.0, 0.0))], band).is_none());
+    }
+
+    #[test]
+    fn the_wire_frame_puts_the_azimuth_along_north_and_round_trips() {
+        let f = WireFrame {
+            origin_m: Vector3::new(10.0, 20.0, 5.0),
+            azimuth_rad: 120f64.to_radians(),
+        };
+        let ahead = Vector3::new(
+            10.0 + 120f64.to_radians().cos(),
+            20.0 + 120f64.to_radians().sin(),
+            5.0,
+        );
+        assert!((f.to_wire(&ahead) - Vector3::x()).norm() < 1e-12);
+        let p = Vector3::new(3.0, -4.0, 7.0);
+        assert!((f.to_site(&f.to_wire(&p)) - p).norm() < 1e-12);
+    }
+}

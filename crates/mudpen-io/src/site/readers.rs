@@ -7,7 +7,8 @@
 //!   vertices (so a watertight surface is closed for [`Mesh::is_closed`]). Its coordinates are
 //!   `f32`.
 //! - **OBJ** is read with `tobj` (positions and faces only, triangulated; materials, normals
-//!   and texture coordinates are ignored).
+//!   and texture coordinates are ignored). Its coordinates are `f32` too, and it numbers the
+//!   vertices in the order the faces use them.
 //! - **ESRI ASCII grid** (`.asc`) is hand-parsed: it is six `key value` header lines
 //!   (`ncols`, `nrows`, `xllcorner` or `xllcenter`, `yllcorner` or `yllcenter`, `cellsize`,
 //!   optional `NODATA_value`) followed by `nrows` rows of numbers, the first row the
@@ -467,8 +468,15 @@ mod tests {
         let objp = dir.path().join("hull.obj");
         std::fs::write(&objp, obj).unwrap();
         let o = read_mesh(&objp, 1.0).unwrap();
-        assert_eq!(o.vertices(), m.vertices());
-        assert_eq!(o.triangles(), m.triangles());
+        // tobj numbers the vertices in the order the faces use them, in f32: the same
+        // triangles, corner for corner, to f32's precision
+        assert_eq!(o.triangles().len(), m.triangles().len());
+        assert!(o.is_closed());
+        for i in 0..m.triangles().len() {
+            for (p, q) in o.triangle(i).iter().zip(m.triangle(i)) {
+                assert!((p - q).norm() < 1e-5, "triangle {i}: {p:?} vs {q:?}");
+            }
+        }
         // the same hull in km is 3 cm long: refused, naming the file
         let e = read_mesh(&objp, 0.001).unwrap_err();
         assert!(matches!(e, SurveyError::Geometry { .. }));
