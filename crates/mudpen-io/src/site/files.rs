@@ -162,6 +162,93 @@ fn mudline_grid(w: &Wire, p: &SitePlan) -> GridSpec {
     }
 }
 
+/// The horizontal box the view shows: the hull's and the bore's extent, [`VIEW_BORDER_M`]
+/// wider each side: (north min, north max, east min, east max), m.
+fn view_box(w: &Wire, p: &SitePlan) -> [f64; 4] {
+    let mut b = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let pts = w
+        .site
+        .hull
+        .mesh()
+        .vertices()
+        .iter()
+        .chain(p.stations.iter().map(|s| &s.position_m));
+    for v in pts {
+        b = [b[0].min(v.x), b[1].max(v.x), b[2].min(v.y), b[3].max(v.y)];
+    }
+    [
+        b[0] - VIEW_BORDER_M,
+        b[1] + VIEW_BORDER_M,
+        b[2] - VIEW_BORDER_M,
+        b[3] + VIEW_BORDER_M,
+    ]
+}
+
+/// How far the view's mudline surface reaches beyond the hull and the bore, m.
+pub const VIEW_BORDER_M: f64 = 10.0;
+
+/// The mudline as a triangulated surface over the grid's cells that meet `view` (north min,
+/// north max, east min, east max); cells with a nodata corner are left out.
+fn mudline_surface(grid: &GridSpec, view: &[f64; 4]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+    let span = |lo: f64, hi: f64, o: f64, d: f64, n: usize| {
+        let a = ((lo - o) / d).floor().clamp(0.0, (n - 1) as f64) as usize;
+        let b = ((hi - o) / d).ceil().clamp(0.0, (n - 1) as f64) as usize;
+        (a, b.max(a + 1).min(n - 1))
+    };
+    let (r0, r1) = span(
+        view[0],
+        view[1],
+        grid.origin_north_m,
+        grid.cell_north_m,
+        grid.rows,
+    );
+    let (c0, c1) = span(
+        view[2],
+        view[3],
+        grid.origin_east_m,
+        grid.cell_east_m,
+        grid.cols,
+    );
+    let node = |r: usize, c: usize| {
+        [
+            grid.origin_north_m + r as f64 * grid.cell_north_m,
+            grid.origin_east_m + c as f64 * grid.cell_east_m,
+            grid.values[r * grid.cols + c],
+        ]
+    };
+    let width = c1 - c0 + 1;
+    let mut vertices = Vec::new();
+    for r in r0..=r1 {
+        for c in c0..=c1 {
+            let v = node(r, c);
+            vertices.push(if v[2].is_nan() { [v[0], v[1], 0.0] } else { v });
+        }
+    }
+    let id = |r: usize, c: usize| ((r - r0) * width + (c - c0)) as u32;
+    let mut triangles = Vec::new();
+    for r in r0..r1 {
+        for c in c0..c1 {
+            let corners = [
+                node(r, c),
+                node(r + 1, c),
+                node(r, c + 1),
+                node(r + 1, c + 1),
+            ];
+            if corners.iter().any(|v| v[2].is_nan()) {
+                continue;
+            }
+            triangles.push([id(r, c), id(r + 1, c), id(r + 1, c + 1)]);
+            triangles.push([id(r, c), id(r + 1, c + 1), id(r, c + 1)]);
+        }
+    }
+    (vertices, triangles)
+}
+
 /// The 3D scene: hull, mudline surface, the bore coloured by its clearance, and markers.
 fn scene(w: &Wire, p: &SitePlan, grid: &GridSpec) -> Result<Scene> {
     let mut s = Scene::new(w.toml.title.clone().unwrap_or_else(|| "wire".into()));
@@ -173,39 +260,7 @@ fn scene(w: &Wire, p: &SitePlan, grid: &GridSpec) -> Result<Scene> {
         mesh.triangles().to_vec(),
         Rgba::rgb(150, 110, 80),
     )?);
-    let node = |r: usize, c: usize| {
-        [
-            grid.origin_north_m + r as f64 * grid.cell_north_m,
-            grid.origin_east_m + c as f64 * grid.cell_east_m,
-            grid.values[r * grid.cols + c],
-        ]
-    };
-    let mut mv = Vec::new();
-    let mut mt = Vec::new();
-    for r in 0..grid.rows {
-        for c in 0..grid.cols {
-            let v = node(r, c);
-            mv.push(if v[2].is_nan() { [v[0], v[1], 0.0] } else { v });
-        }
-    }
-    for r in 0..grid.rows - 1 {
-        for c in 0..grid.cols - 1 {
-            let id = |r: usize, c: usize| (r * grid.cols + c) as u32;
-            if [
-                node(r, c),
-                node(r + 1, c),
-                node(r, c + 1),
-                node(r + 1, c + 1),
-            ]
-            .iter()
-            .any(|v| v[2].is_nan())
-            {
-                continue;
-            }
-            mt.push([id(r, c), id(r + 1, c), id(r + 1, c + 1)]);
-            mt.push([id(r, c), id(r + 1, c + 1), id(r, c + 1)]);
-        }
-    }
+    let (mv, mt) = mudline_surface(grid, &view_box(w, p));
     s.meshes.push(SceneMesh::new(
         "mudline",
         mv,
