@@ -1,7 +1,7 @@
 //! The files of `mudpen plan WIRE.toml`, rendered in memory and then written atomically:
 //! `plan.json` (the verdict with the 3D measures), `schedule.csv`, `path.csv` in the site
 //! frame, `hull.stl` (the placed mesh), `profile.csv` (the planner's 2D profile, wire frame),
-//! `mudline.asc`, `view.html` and `scene.glb`.
+//! `mudline.asc`, `view.html`, `scene.glb` and `plots/profile.svg`, `plots/plan_view.svg`.
 
 use std::path::Path;
 
@@ -9,6 +9,7 @@ use anyhow::{Context, Result};
 use mudpen_core::site::grid::{GridSpec, Mudline};
 use serde::Serialize;
 
+use super::figures::{site_plan_view_svg, site_profile_svg};
 use super::plan::SitePlan;
 use super::readers::{asc_text, stl_bytes};
 use super::schema::Wire;
@@ -316,6 +317,14 @@ pub fn site_files(json: &SitePlanJson, w: &Wire, p: &SitePlan) -> Result<WreckFi
         ("mudline.asc".to_owned(), asc_text(&grid).into_bytes()),
         ("view.html".to_owned(), scene_html(&scene).into_bytes()),
         ("scene.glb".to_owned(), scene_glb(&scene)),
+        (
+            "plots/profile.svg".to_owned(),
+            site_profile_svg(w, p)?.into_bytes(),
+        ),
+        (
+            "plots/plan_view.svg".to_owned(),
+            site_plan_view_svg(w, p)?.into_bytes(),
+        ),
     ];
     Ok(WreckFiles { files })
 }

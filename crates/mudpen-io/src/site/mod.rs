@@ -9,6 +9,7 @@
 //!   [`Wire`];
 //! - [`plan`]: the wire frame, the conservative 2D profile of the mesh, the 2D planner under
 //!   the resampled mudline, and the 3D judge of its choice ([`plan_wire`]);
+//! - [`figures`]: the side profile along the wire and the plan view (SVG);
 //! - [`files`]: the outputs ([`files::site_files`]) and the command
 //!   ([`files::plan_wire_command`]).
 //!
@@ -16,6 +17,7 @@
 //! [`mudpen_core::site`]; this module reads, transforms and writes. It implements no equation
 //! of the paper.
 
+pub mod figures;
 pub mod files;
 pub mod plan;
 pub mod readers;

@@ -1,0 +1,250 @@
+//! The figures of a planned wire (plotters, SVG): the side profile along the wire (the hull's
+//! section cut by the wire's vertical plane, the planner's conservative profile, the mudline
+//! along the wire and the bore) and the plan view (the hull's footprint and the bore).
+
+use mudpen_core::site::grid::Mudline;
+use nalgebra::Vector3;
+use plotters::prelude::*;
+
+use super::plan::SitePlan;
+use super::schema::Wire;
+
+/// How close to a whole metre of depth a grid node must be to mark a contour, m.
+pub const CONTOUR_TOL_M: f64 = 0.05;
+
+/// The size of the side profile, px.
+pub const SITE_FIGURE_PX: (u32, u32) = (1000, 520);
+
+const HULL: RGBColor = RGBColor(120, 80, 50);
+const PROFILE: RGBColor = RGBColor(190, 160, 130);
+const MUD: RGBColor = RGBColor(90, 120, 60);
+const BORE: RGBColor = RGBColor(30, 100, 200);
+const MARK: RGBColor = RGBColor(215, 25, 28);
+
+type Res = Result<String, anyhow::Error>;
+
+fn draw_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow::anyhow!("drawing a site figure: {e:?}")
+}
+
+/// The segments where the plane y = 0 of the wire frame cuts the triangle `t` (x, z).
+fn cut(t: &[Vector3<f64>; 3]) -> Option<((f64, f64), (f64, f64))> {
+    let mut pts = Vec::with_capacity(2);
+    for k in 0..3 {
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        if (a.y <= 0.0 && b.y > 0.0) || (a.y > 0.0 && b.y <= 0.0) {
+            let p = a + (b - a) * (a.y / (a.y - b.y));
+            pts.push((p.x, p.z));
+        }
+    }
+    (pts.len() == 2).then(|| (pts[0], pts[1]))
+}
+
+/// The side profile along the wire: distance along the wire from the entry against depth
+/// below the datum, down (vertical scale exaggerated).
+pub fn site_profile_svg(w: &Wire, p: &SitePlan) -> Res {
+    let f = &p.frame;
+    let z0 = f.origin_m.z;
+    let mesh = w.site.hull.mesh();
+    // the wire frame's depths are below the mudline at the entry: back to the datum's
+    let section: Vec<_> = (0..mesh.triangles().len())
+        .filter_map(|i| cut(&mesh.triangle(i).map(|v| f.to_wire(&v))))
+        .map(|((xa, za), (xb, zb))| ((xa, za + z0), (xb, zb + z0)))
+        .collect();
+    let bore: Vec<(f64, f64)> = p
+        .stations
+        .iter()
+        .map(|s| {
+            let q = f.to_wire(&s.position_m);
+            (q.x, q.z + z0)
+        })
+        .collect();
+    let (x0, x1) = bore
+        .iter()
+        .map(|b| b.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    let (x0, x1) = (x0 - 3.0, x1 + 3.0);
+    let n = ((x1 - x0) / 0.5).ceil() as usize;
+    let mud: Vec<(f64, f64)> = (0..=n)
+        .filter_map(|k| {
+            let x = x0 + (x1 - x0) * k as f64 / n as f64;
+            let s = f.to_site(&Vector3::new(x, 0.0, 0.0));
+            w.site.mudline.depth_at(s.x, s.y).ok().map(|z| (x, z))
+        })
+        .collect();
+    let profile: Vec<(f64, f64)> = p
+        .spec
+        .hull
+        .points
+        .iter()
+        .map(|&(x, z)| (x, z + z0))
+        .collect();
+    let depths = bore
+        .iter()
+        .chain(&mud)
+        .map(|q| q.1)
+        .chain(section.iter().flat_map(|(a, b)| [a.1, b.1]));
+    let (top, deep) = depths.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
+        (a.min(z), b.max(z))
+    });
+    let pad = 0.1 * (deep - top).max(1.0);
+    let min_at = f.to_wire(&Vector3::from(p.judge.clearance_at_m));
+    let title = format!(
+        "{}: side profile along the wire ({})",
+        w.toml.title.as_deref().unwrap_or("wire"),
+        if p.feasible { "feasible" } else { "INFEASIBLE" }
+    );
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SITE_FIGURE_PX).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let mut c = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(x0..x1, (deep + pad)..(top - pad))
+            .map_err(draw_err)?;
+        c.configure_mesh()
+            .x_desc("along the wire from the entry (m)")
+            .y_desc(format!("depth below {} (m, down)", w.site.datum))
+            .draw()
+            .map_err(draw_err)?;
+        c.draw_series(LineSeries::new(profile, PROFILE.stroke_width(2)))
+            .map_err(draw_err)?
+            .label("planner's profile (conservative)")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], PROFILE.stroke_width(2)));
+        c.draw_series(
+            section
+                .iter()
+                .map(|&(a, b)| PathElement::new([a, b], HULL.stroke_width(2))),
+        )
+        .map_err(draw_err)?
+        .label("hull section in the wire's plane")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], HULL.stroke_width(2)));
+        c.draw_series(LineSeries::new(mud, MUD.stroke_width(2)))
+            .map_err(draw_err)?
+            .label("mudline")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], MUD.stroke_width(2)));
+        c.draw_series(LineSeries::new(bore, BORE.stroke_width(3)))
+            .map_err(draw_err)?
+            .label("bore")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BORE.stroke_width(3)));
+        c.draw_series(std::iter::once(Circle::new(
+            (min_at.x, min_at.z + z0),
+            5,
+            MARK.filled(),
+        )))
+        .map_err(draw_err)?
+        .label(format!("min 3D clearance {:.2} m", p.judge.clearance_m))
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, MARK.filled()));
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(draw_err)?;
+        root.present().map_err(draw_err)?;
+    }
+    Ok(svg)
+}
+
+/// The plan view: east against north, the hull's footprint and the bore, with the entry, the
+/// exit target and its tolerance; for a gridded mudline, the grid's nodes within
+/// [`CONTOUR_TOL_M`] of a whole metre of depth, as grey points (bathymetry contours, node by
+/// node).
+pub fn site_plan_view_svg(w: &Wire, p: &SitePlan) -> Res {
+    let fp = w.site.hull.mesh().footprint();
+    let mut outline: Vec<(f64, f64)> = fp.corners().iter().map(|c| (c.y, c.x)).collect();
+    outline.push(outline[0]);
+    let bore: Vec<(f64, f64)> = p
+        .stations
+        .iter()
+        .map(|s| (s.position_m.y, s.position_m.x))
+        .collect();
+    let all = outline.iter().chain(&bore);
+    let (mut e0, mut e1, mut n0, mut n1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for &(e, n) in all {
+        (e0, e1, n0, n1) = (e0.min(e), e1.max(e), n0.min(n), n1.max(n));
+    }
+    // equal scales: the wider span sets both
+    let half = 0.5 * (e1 - e0).max(n1 - n0) + 5.0;
+    let (ce, cn) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
+    let (e0, e1, n0, n1) = (ce - half, ce + half, cn - half, cn + half);
+    let title = format!("{}: plan view", w.toml.title.as_deref().unwrap_or("wire"));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (700, 700)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let mut c = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(e0..e1, n0..n1)
+            .map_err(draw_err)?;
+        c.configure_mesh()
+            .x_desc("east (m)")
+            .y_desc("north (m)")
+            .draw()
+            .map_err(draw_err)?;
+        if let Mudline::Grid(g) = &w.site.mudline {
+            let s = g.spec();
+            let pts = (0..s.rows)
+                .flat_map(|r| (0..s.cols).map(move |c| (r, c)))
+                .filter_map(|(r, col)| {
+                    let (n, e) = (
+                        s.origin_north_m + r as f64 * s.cell_north_m,
+                        s.origin_east_m + col as f64 * s.cell_east_m,
+                    );
+                    let z = s.values[r * s.cols + col];
+                    let on = (z - z.round()).abs() < CONTOUR_TOL_M;
+                    (on && (e0..e1).contains(&e) && (n0..n1).contains(&n)).then_some((e, n))
+                });
+            c.draw_series(pts.map(|q| Circle::new(q, 1, RGBColor(150, 150, 150).filled())))
+                .map_err(draw_err)?
+                .label("mudline at whole metres below the datum")
+                .legend(|(x, y)| Circle::new((x + 10, y), 2, RGBColor(150, 150, 150).filled()));
+        }
+        c.draw_series(std::iter::once(Polygon::new(
+            outline.clone(),
+            HULL.mix(0.3).filled(),
+        )))
+        .map_err(draw_err)?;
+        c.draw_series(LineSeries::new(outline, HULL.stroke_width(2)))
+            .map_err(draw_err)?
+            .label("hull footprint")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], HULL.stroke_width(2)));
+        c.draw_series(LineSeries::new(bore, BORE.stroke_width(3)))
+            .map_err(draw_err)?
+            .label("bore")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BORE.stroke_width(3)));
+        let target = (w.exit_m.y, w.exit_m.x);
+        let tol = w.toml.exit.tolerance_m;
+        let ring: Vec<(f64, f64)> = (0..=48)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 48.0;
+                (target.0 + tol * a.cos(), target.1 + tol * a.sin())
+            })
+            .collect();
+        c.draw_series(LineSeries::new(ring, MARK.stroke_width(1)))
+            .map_err(draw_err)?
+            .label("exit target and tolerance")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, MARK.stroke_width(1)));
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(draw_err)?;
+        root.present().map_err(draw_err)?;
+    }
+    Ok(svg)
+}
