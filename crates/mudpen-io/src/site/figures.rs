@@ -40,9 +40,16 @@ fn cut(t: &[Vector3<f64>; 3]) -> Option<((f64, f64), (f64, f64))> {
     (pts.len() == 2).then(|| (pts[0], pts[1]))
 }
 
-/// The side profile along the wire: distance along the wire from the entry against depth
-/// below the datum, down (vertical scale exaggerated).
-pub fn site_profile_svg(w: &Wire, p: &SitePlan) -> Res {
+/// What the side profile draws, in (along the wire, depth below the datum), m.
+struct ProfileData {
+    section: Vec<((f64, f64), (f64, f64))>,
+    bore: Vec<(f64, f64)>,
+    mud: Vec<(f64, f64)>,
+    profile: Vec<(f64, f64)>,
+    x: (f64, f64),
+}
+
+fn profile_data(w: &Wire, p: &SitePlan) -> ProfileData {
     let f = &p.frame;
     let z0 = f.origin_m.z;
     let mesh = w.site.hull.mesh();
@@ -74,13 +81,34 @@ pub fn site_profile_svg(w: &Wire, p: &SitePlan) -> Res {
             w.site.mudline.depth_at(s.x, s.y).ok().map(|z| (x, z))
         })
         .collect();
-    let profile: Vec<(f64, f64)> = p
+    let profile = p
         .spec
         .hull
         .points
         .iter()
         .map(|&(x, z)| (x, z + z0))
         .collect();
+    ProfileData {
+        section,
+        bore,
+        mud,
+        profile,
+        x: (x0, x1),
+    }
+}
+
+/// The side profile along the wire: distance along the wire from the entry against depth
+/// below the datum, down (vertical scale exaggerated).
+pub fn site_profile_svg(w: &Wire, p: &SitePlan) -> Res {
+    let f = &p.frame;
+    let z0 = f.origin_m.z;
+    let ProfileData {
+        section,
+        bore,
+        mud,
+        profile,
+        x: (x0, x1),
+    } = profile_data(w, p);
     let depths = bore
         .iter()
         .chain(&mud)

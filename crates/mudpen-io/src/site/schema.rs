@@ -349,28 +349,7 @@ pub fn load_wire(path: &Path) -> Result<Wire> {
         })
     };
     let m0 = mud(e.north_m, e.east_m, "entry")?;
-    let (depth, below) = match (e.depth_below_mudline_m, e.depth_m) {
-        (Some(_), Some(_)) => bail!(
-            "{}: entry: give one of `depth_below_mudline_m` and `depth_m`, not both",
-            file()
-        ),
-        (Some(b), None) => (m0 + b, b),
-        (None, Some(d)) => (d, d - m0),
-        (None, None) => (m0 + 1.0, 1.0),
-    };
-    if !(below.is_finite() && below >= 0.0) {
-        let key = if e.depth_m.is_some() {
-            "entry.depth_m"
-        } else {
-            "entry.depth_below_mudline_m"
-        };
-        let value = e.depth_m.or(e.depth_below_mudline_m).unwrap_or(f64::NAN);
-        bail!(
-            "{}: {key} = {value}: the entry is above the mudline ({m0:.3} m below the datum \
-             there): expected an entry at or below it",
-            file()
-        );
-    }
+    let (depth, below) = entry_depth(e, m0).with_context(file)?;
     let entry_m = Vector3::new(e.north_m, e.east_m, depth);
     if site.hull.is_closed() && site.hull.contains(&entry_m) {
         bail!(
@@ -429,4 +408,31 @@ pub fn load_wire(path: &Path) -> Result<Wire> {
         hole_radius_m: hole,
         band_margin_m: band,
     })
+}
+
+/// The entry's depth below the datum and below the mudline (at depth `m0` there), m, from
+/// `depth_below_mudline_m` or `depth_m` (default 1 m below the mudline); refused above the
+/// mudline.
+fn entry_depth(e: &WireEntryToml, m0: f64) -> Result<(f64, f64)> {
+    let (depth, below) = match (e.depth_below_mudline_m, e.depth_m) {
+        (Some(_), Some(_)) => {
+            bail!("entry: give one of `depth_below_mudline_m` and `depth_m`, not both")
+        }
+        (Some(b), None) => (m0 + b, b),
+        (None, Some(d)) => (d, d - m0),
+        (None, None) => (m0 + 1.0, 1.0),
+    };
+    if !(below.is_finite() && below >= 0.0) {
+        let key = if e.depth_m.is_some() {
+            "entry.depth_m"
+        } else {
+            "entry.depth_below_mudline_m"
+        };
+        let value = e.depth_m.or(e.depth_below_mudline_m).unwrap_or(f64::NAN);
+        bail!(
+            "{key} = {value}: the entry is above the mudline ({m0:.3} m below the datum \
+             there): expected an entry at or below it"
+        );
+    }
+    Ok((depth, below))
 }
