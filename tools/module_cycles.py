@@ -4,8 +4,8 @@
 Every `.rs` file is a module (`a/b.rs` and `a/b/mod.rs` are `a::b`). A module's imports are the
 paths it names that start with `crate::` or `super::` (in `use` lines, nested `{...}` groups
 included, and inline paths), resolved to the longest module path they name; comments and
-`#[cfg(test)] mod ... { ... }` blocks at the end of a file are left out (a test module may read
-its parent). Inside each module M, the script builds the graph of M's child modules: child A
+`#[cfg(test)] mod ... { ... }` blocks at the end of a file, and the files of modules declared
+`#[cfg(test)] mod NAME;`, are left out (test code may read any module). Inside each module M, the script builds the graph of M's child modules: child A
 imports child B when some module under A imports some module under B. (A module reading its
 parent's items, or its own children's, is layering, not a cycle.)
 
@@ -130,9 +130,16 @@ def graphs(root):
                 p = os.path.join(d, f)
                 files[module_of(root, p)] = p
     mods = set(files)
+    tests = set()
+    for mod, p in files.items():
+        raw = open(p, encoding="utf-8").read()
+        for name in re.findall(r"#\[cfg\(test\)\]\s*(?:pub(?:\([^)]*\))?\s+)?mod\s+(\w+)\s*;", raw):
+            tests.add(mod + (name,))
     edges = {}  # parent -> {a -> {b}}
     count = 0
     for mod, p in files.items():
+        if any(mod[: len(tm)] == tm for tm in tests):
+            continue
         text = strip(open(p, encoding="utf-8").read())
         for path in imports(mod, text):
             t = resolve(path, mods)

@@ -104,6 +104,7 @@
 pub mod bound;
 pub mod repair;
 pub mod search;
+mod shooting;
 #[cfg(test)]
 pub(crate) mod tests;
 

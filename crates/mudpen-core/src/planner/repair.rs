@@ -399,11 +399,11 @@ impl ValidWreckSpec {
                 };
                 // a step whose bore never comes out is halved (at most three times)
                 let step = (dl.clamp(-0.5 * scale, 0.5 * scale), dd.clamp(-0.3, 0.3));
-                let next = super::search::halved_step((l, d), step, (0.0, hi), &shoot)?;
+                let next = super::shooting::halved_step((l, d), step, (0.0, hi), &shoot)?;
                 let Some((nl, nd, s)) = next else {
                     break;
                 };
-                super::search::broyden_update(&mut j, (nl - l, nd - d), &r, &s.residual);
+                super::shooting::broyden_update(&mut j, (nl - l, nd - d), &r, &s.residual);
                 l = nl;
                 d = nd;
                 r = s.residual;

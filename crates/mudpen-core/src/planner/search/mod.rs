@@ -10,12 +10,19 @@ use rayon::prelude::*;
 use super::bound::{bounds, CapacityRow};
 use super::{as_drilled, assess_after, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
-    attitude_from_axes, high_side, toolface_direction, BitPose, BoreRun, BoreStage, BoreStation,
-    Detail, StageRecord, StationKind, SteerSpan, ValidBoreSpec,
+    high_side, BitPose, BoreRun, BoreStage, BoreStation, Detail, StageRecord, StationKind,
+    SteerSpan, ValidBoreSpec,
 };
 use crate::error::StageError;
-use crate::programme::{quantise_length_up_m, quantise_propulsion_n, quantise_toolface_rad};
-use crate::stage::OutputGrid;
+use crate::programme::{quantise_length_up_m, quantise_toolface_rad};
+
+mod table;
+#[cfg(test)]
+mod tests;
+
+use super::shooting::{broyden_update, halved_step};
+use table::grid;
+pub use table::ResponseTable;
 
 /// How many shapes are simulated as they are when no shot of any shape came out, for the
 /// best attempt an infeasible verdict reports.
@@ -37,132 +44,6 @@ const AIM: f64 = 0.97;
 /// takes the first steer, m: a window's gap must be exceeded, not met, and a centimetre
 /// keeps the drill a stage of the job (the job loops drop drills shorter than a millimetre).
 const LEAD_MARGIN_M: f64 = 0.01;
-
-/// (deflection rad, translation m) at each propulsion level of a response-table cell.
-type Row = Vec<(f64, f64)>;
-
-/// Deflections of one steer stage against propulsion and depth, per toolface (up or down),
-/// simulated from a horizontal bit at the cell's depth and filled lazily.
-pub struct ResponseTable {
-    spec: WreckSpec,
-    /// `spec.bore`, validated.
-    bore: ValidBoreSpec,
-    levels: Vec<f64>,
-    cells: Mutex<HashMap<(bool, i64), Row>>,
-}
-
-impl ResponseTable {
-    /// An empty table for `w` (its propulsion limits and `search.propulsion_levels`), whose
-    /// bore `bore` is `w.bore` validated.
-    pub fn new(w: &WreckSpec, bore: &ValidBoreSpec) -> Self {
-        let n = w.search.propulsion_levels.max(2);
-        let levels = (0..n)
-            .map(|i| {
-                w.propulsion_min_n
-                    + (w.propulsion_max_n - w.propulsion_min_n) * i as f64 / (n - 1) as f64
-            })
-            .collect();
-        Self {
-            spec: w.clone(),
-            bore: bore.clone(),
-            levels,
-            cells: Mutex::new(HashMap::new()),
-        }
-    }
-
-    /// (deflection rad, translation m) at each propulsion level, at depth cell `iz`.
-    fn cell(&self, up: bool, iz: i64) -> Result<Vec<(f64, f64)>, StageError> {
-        if let Some(c) = self.cells.lock().expect("table lock").get(&(up, iz)) {
-            return Ok(c.clone());
-        }
-        let depth = iz as f64 * DEPTH_CELL_M;
-        let t = Vector3::new(1.0, 0.0, 0.0);
-        let pose = BitPose {
-            md_m: 0.0,
-            position_m: Vector3::new(0.0, 0.0, depth),
-            attitude: attitude_from_axes(&t, &toolface_direction(&t, PI)),
-        };
-        let tf = if up { 0.0 } else { PI };
-        let mut row = Vec::with_capacity(self.levels.len());
-        for &f in &self.levels {
-            let (mut st, _, _) = self.bore.steer_stage(&pose, tf, f);
-            st.set_output_grid(OutputGrid::None);
-            let s = st.summary()?;
-            row.push((s.theta_final_deg().to_radians(), s.s_final_m));
-        }
-        self.cells
-            .lock()
-            .expect("table lock")
-            .insert((up, iz), row.clone());
-        Ok(row)
-    }
-
-    /// The deflections at each level at `depth`, interpolated between cells.
-    fn at(&self, up: bool, depth: f64) -> Result<Vec<(f64, f64)>, StageError> {
-        let x = depth.max(0.0) / DEPTH_CELL_M;
-        let iz = x.floor() as i64;
-        let w = x - iz as f64;
-        let (a, b) = (self.cell(up, iz)?, self.cell(up, iz + 1)?);
-        Ok(a.iter()
-            .zip(&b)
-            .map(|(p, q)| (p.0 + w * (q.0 - p.0), p.1 + w * (q.1 - p.1)))
-            .collect())
-    }
-
-    /// The largest propulsion (on the grid, within the limits) whose interpolated deflection
-    /// at `depth` is at most `target` rad.
-    fn propulsion_for(&self, up: bool, depth: f64, target: f64) -> Result<f64, StageError> {
-        let row = self.at(up, depth)?;
-        let (lo, hi) = (self.spec.propulsion_min_n, self.spec.propulsion_max_n);
-        let mut f = lo;
-        for i in 0..row.len() {
-            if row[i].0 <= target {
-                f = self.levels[i];
-                continue;
-            }
-            if i > 0 {
-                let (a, b) = (row[i - 1].0, row[i].0);
-                let w = if b > a { (target - a) / (b - a) } else { 0.0 };
-                f = self.levels[i - 1] + w.clamp(0.0, 1.0) * (self.levels[i] - self.levels[i - 1]);
-            }
-            break;
-        }
-        Ok(grid(f, lo, hi))
-    }
-
-    /// The capacity of the dynamics at depths 0, 0.5 m, ... `max_depth_m`.
-    pub fn capacity(&self, max_depth_m: f64) -> Result<Vec<CapacityRow>, StageError> {
-        let mut rows = Vec::new();
-        let n = (max_depth_m / (2.0 * DEPTH_CELL_M)).ceil().max(1.0) as i64;
-        for k in 0..=n {
-            let iz = 2 * k;
-            let (d, u) = (self.cell(false, iz)?, self.cell(true, iz)?);
-            let best = |r: &[(f64, f64)]| r.iter().map(|x| x.0).fold(0.0, f64::max);
-            let per_m = d
-                .iter()
-                .chain(&u)
-                .map(|x| if x.1 > 0.0 { x.0 / x.1 } else { 0.0 })
-                .fold(0.0, f64::max);
-            rows.push(CapacityRow {
-                depth_m: iz as f64 * DEPTH_CELL_M,
-                max_deflection_down_rad: best(&d),
-                max_deflection_up_rad: best(&u),
-                max_deflection_per_m: per_m,
-                max_translation_m: d.iter().chain(&u).map(|x| x.1).fold(0.0, f64::max),
-            });
-        }
-        Ok(rows)
-    }
-}
-
-/// `f` rounded down to the propulsion grid and clamped to the limits, the limits taken to
-/// the whole newtons inside them (a commanded propulsion is a whole number of newtons,
-/// [`crate::programme::PROPULSION_QUANTUM_N`]).
-fn grid(f: f64, lo: f64, hi: f64) -> f64 {
-    let (lo_q, hi_q) = (lo.ceil(), hi.floor());
-    let (lo, hi) = if lo_q <= hi_q { (lo_q, hi_q) } else { (lo, hi) };
-    quantise_propulsion_n(((f / PROPULSION_GRID_N).floor() * PROPULSION_GRID_N).clamp(lo, hi))
-}
 
 /// A schedule shape (see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -932,107 +813,4 @@ pub fn steers(schedule: &[BoreStage]) -> usize {
         .iter()
         .filter(|s| matches!(s, BoreStage::Steer { .. }))
         .count()
-}
-
-/// Broyden's rank-one update of the 2×2 Jacobian estimate `j` after a step `(sl, sd)` that
-/// moved the residual from `r` to `next`: the secant condition J·step = Δr with the least
-/// change to J. The tangent shooting of the search and of the repair share it.
-pub(crate) fn broyden_update(
-    j: &mut [[f64; 2]; 2],
-    (sl, sd): (f64, f64),
-    r: &[f64; 2],
-    next: &[f64; 2],
-) {
-    let dr = [next[0] - r[0], next[1] - r[1]];
-    let nn = sl * sl + sd * sd;
-    for (i, row) in j.iter_mut().enumerate() {
-        let jd = row[0] * sl + row[1] * sd;
-        row[0] += (dr[i] - jd) * sl / nn;
-        row[1] += (dr[i] - jd) * sd / nn;
-    }
-}
-
-/// The shooting's damped step from `(l, d)` (tangent length, toolface offset): tries
-/// `(l, d) + step`, clamped to `l` in `l_range` and `d` in [−1.2, 1.2], and halves the step
-/// (at most three times) while `shoot` finds that the bore never comes out (`None`). Returns
-/// the point reached with its shot, or `None` when the clamped step no longer moves or every
-/// try failed. The tangent shooting of the search and of the repair share it.
-pub(crate) fn halved_step<S, E>(
-    (l, d): (f64, f64),
-    (mut dl, mut dd): (f64, f64),
-    (lo, hi): (f64, f64),
-    mut shoot: impl FnMut(f64, f64) -> Result<Option<S>, E>,
-) -> Result<Option<(f64, f64, S)>, E> {
-    for _ in 0..4 {
-        let (nl, nd) = ((l + dl).clamp(lo, hi), (d + dd).clamp(-1.2, 1.2));
-        if (nl - l).abs() < 1e-9 && (nd - d).abs() < 1e-9 {
-            return Ok(None);
-        }
-        if let Some(s) = shoot(nl, nd)? {
-            return Ok(Some((nl, nd, s)));
-        }
-        dl *= 0.5;
-        dd *= 0.5;
-    }
-    Ok(None)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use nalgebra::Rotation3;
-
-    /// The steer memo answers only a steer simulated from the same pose, toolface and
-    /// propulsion: a pose, toolface or propulsion changed in any one component (by a bit, or
-    /// by a sign) is simulated afresh, and every answer is the fresh simulation's, to the bit.
-    #[test]
-    fn the_steer_memo_answers_only_the_same_steer() {
-        let w = super::super::tests::wreck();
-        let bore = ValidBoreSpec::new(w.bore.clone()).unwrap();
-        let start = bore.entry_pose();
-        let ctx = Ctx::new(&w, &bore, &start, &[]);
-        let bump = |x: f64| f64::from_bits(x.to_bits() + 1);
-        let mut poses = vec![start];
-        let mut p = start;
-        p.md_m = bump(p.md_m);
-        poses.push(p);
-        for i in 0..3 {
-            let mut p = start;
-            p.position_m[i] += 0.1;
-            poses.push(p);
-        }
-        let tilt = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.05);
-        poses.push(BitPose {
-            attitude: tilt * start.attitude,
-            ..start
-        });
-        let roll = Rotation3::from_axis_angle(&Vector3::x_axis(), 0.3);
-        poses.push(BitPose {
-            attitude: start.attitude * roll,
-            ..start
-        });
-        let mut seen = 0;
-        for _pass in 0..2 {
-            for pose in &poses {
-                for tf in [PI, PI - 0.2, 0.0] {
-                    for f in [1500.0, 2500.0] {
-                        let stage = BoreStage::Steer {
-                            toolface_rad: tf,
-                            propulsion_n: f,
-                        };
-                        let memo = ctx.steer_run(pose, tf, f).unwrap();
-                        let fresh = ctx
-                            .fast_bore
-                            .run_derived(pose, &[stage], Detail::StageEnds)
-                            .unwrap();
-                        assert_eq!(memo, fresh, "pose {pose:?}, toolface {tf}, {f} N");
-                        seen += 1;
-                    }
-                }
-            }
-        }
-        let held = ctx.steers.lock().unwrap().len();
-        assert_eq!(held, poses.len() * 6, "one entry per distinct steer");
-        assert_eq!(seen, 2 * held);
-    }
 }

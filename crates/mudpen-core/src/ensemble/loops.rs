@@ -1,0 +1,329 @@
+//! A bore schedule replayed in a sampled soil: open loop, and closed loop with noisy fixes
+//! that re-plan the rest ([`BoreOutcome`]).
+
+use nalgebra::Vector3;
+
+use crate::bore::{
+    attitude_from_axes, inc_azi, tangent, toolface_direction, BitPose, BoreRun, BoreStage,
+    BoreStation, Detail, StageRecord, SteerSpan, Surfacing,
+};
+use crate::error::{ParamError, StageError};
+use crate::planner::{SearchOptions, ValidWreckSpec, WreckSpec};
+
+// ---------------------------------------------------------------------------------------------
+// Bore outcomes
+// ---------------------------------------------------------------------------------------------
+
+/// The outcome of one bore in one sampled soil.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoreOutcome {
+    /// The bore as drilled meets every constraint of the wreck, exactly as the planner judges
+    /// a plan ([`crate::planner::assess`]): the stage count and propulsion limits, the
+    /// clearance under the hull, the bend limit, staying in the soil, and the exit (a seabed
+    /// exit must come back out of the seabed beyond the hull, within the exit tolerance).
+    pub success: bool,
+    /// Smallest clearance under the hull, m (`None`: the bore never passed under it).
+    pub clearance_min_m: Option<f64>,
+    /// The exit miss, m, as the planner measures it
+    /// ([`crate::planner::BoreReport::exit_error_m`]): for a seabed exit, the horizontal
+    /// distance from where the bore came out (or ended, if it did not) to the exit target.
+    pub exit_error_m: f64,
+    /// Bore length (final MD), m.
+    pub bore_length_m: f64,
+    /// Stages drilled.
+    pub stages: usize,
+    /// Re-plans made (0 in the open loop): repairs plus full searches.
+    pub replans: usize,
+    /// Re-plans answered by a repair of the remainder in hand
+    /// ([`ValidWreckSpec::repair_from`]), without a search.
+    pub repairs: usize,
+}
+
+impl BoreOutcome {
+    /// Re-plans that ran the full search ([`ValidWreckSpec::plan_from`]).
+    pub fn searches(&self) -> usize {
+        self.replans - self.repairs
+    }
+}
+
+/// Measures a bore as drilled, `drilled` (its stages as drilled) and `run` (its dense run),
+/// against the wreck `w` exactly as the planner measures a plan ([`crate::planner::assess`]).
+pub fn assess(w: &WreckSpec, drilled: &[BoreStage], run: &BoreRun, replans: usize) -> BoreOutcome {
+    let a = crate::planner::assess(w, drilled, run);
+    BoreOutcome {
+        success: a.feasible(),
+        clearance_min_m: a.clearance_min_m,
+        exit_error_m: a.exit_error_m,
+        bore_length_m: run.end.md_m,
+        stages: drilled.len(),
+        replans,
+        repairs: 0,
+    }
+}
+
+/// A job drilled stage by stage, put together as one dense run: the stations in MD order
+/// (each stage's start station once), the stage records re-indexed in drilling order, and the
+/// surfacing, if a stage came out of the seabed (the job ends there: the bit is out).
+#[derive(Debug, Default)]
+pub(super) struct Drilled {
+    stages: Vec<BoreStage>,
+    records: Vec<StageRecord>,
+    pub(super) stations: Vec<BoreStation>,
+    surfaced: Option<Surfacing>,
+}
+
+impl Drilled {
+    /// Appends one stage's run (from the pose the job had reached); true when it surfaced.
+    pub(super) fn push(&mut self, run: BoreRun) -> bool {
+        let skip = usize::from(!self.stations.is_empty()); // the entry station repeats the last one
+        self.stations
+            .extend_from_slice(&run.stations[skip.min(run.stations.len())..]);
+        for mut r in run.stages {
+            r.index = self.records.len();
+            self.stages.push(r.stage);
+            self.records.push(r);
+        }
+        if let Some(mut at) = run.surfaced {
+            at.stage = self.records.len().saturating_sub(1);
+            self.surfaced = Some(at);
+        }
+        self.surfaced.is_some()
+    }
+
+    /// The whole job's run, ending at `end`.
+    pub(super) fn run(self, end: BitPose) -> (Vec<BoreStage>, BoreRun) {
+        let run = BoreRun {
+            stations: self.stations,
+            stages: self.records,
+            end,
+            surfaced: self.surfaced,
+        };
+        (self.stages, run)
+    }
+}
+
+/// How much further than planned a crew pushes the job's last drill to break out of the
+/// seabed, at most, m: about three pipe lengths.
+///
+/// On a seabed exit the last drill is planned to the seabed from the pose the planner
+/// believed; in the true seabed it may stop a few centimetres short. Nobody on a job stops
+/// there: the crew keeps pushing the drill until the bit comes out. [`open_loop`] and the
+/// closed loops therefore lengthen a last drill that ends underground while rising, by the
+/// straight-line distance to the seabed, if that is at most this much; the bore is then cut
+/// where it surfaces and judged there (the exit miss is measured at that point).
+pub const BREAKOUT_MAX_M: f64 = 10.0;
+
+/// The last drill of a job lengthened to break out of the seabed ([`BREAKOUT_MAX_M`]): `run`
+/// is the drill `stage`'s run from `start`. Returns the run to keep: `run` itself unless `w`
+/// exits at the seabed, `stage` is a drill, `run` ended underground rising, and the seabed is
+/// at most [`BREAKOUT_MAX_M`] further along the axis.
+pub(super) fn break_out(
+    w: &ValidWreckSpec,
+    start: &BitPose,
+    stage: BoreStage,
+    run: BoreRun,
+) -> Result<BoreRun, StageError> {
+    let BoreStage::Drill { length_m } = stage else {
+        return Ok(run);
+    };
+    if w.spec().exit_kind != crate::planner::ExitKind::Seabed || run.surfaced.is_some() {
+        return Ok(run);
+    }
+    let (depth, rise) = (run.end.position_m.z, -run.end.axis().z);
+    if !(depth > 0.0 && rise > 1e-6) {
+        return Ok(run);
+    }
+    // a centimetre past the seabed's plane, so that the run crosses it and is cut there
+    let extra = depth / rise + 0.01;
+    if extra > BREAKOUT_MAX_M {
+        return Ok(run);
+    }
+    let longer = BoreStage::Drill {
+        length_m: length_m + extra,
+    };
+    w.bore().run_from(start, &[longer], Detail::Stations)
+}
+
+/// Open loop: the schedule replayed as planned in the (sampled) wreck `truth`, from its entry,
+/// its last drill pushed on to break out of the seabed ([`BREAKOUT_MAX_M`]), and judged as the
+/// planner judges a plan ([`assess`]).
+pub fn open_loop(
+    truth: &ValidWreckSpec,
+    schedule: &[BoreStage],
+) -> Result<BoreOutcome, StageError> {
+    let bore = truth.bore();
+    let Some((&last, head)) = schedule.split_last() else {
+        let run = bore.run(&[], Detail::Stations)?;
+        return Ok(assess(truth, &[], &run, 0));
+    };
+    // the schedule up to its last stage, then the last stage (a last drill pushed on to
+    // break out of the seabed, [`break_out`]): the same stage ends as one run of it all
+    let mut drilled = Drilled::default();
+    let before = bore.run(head, Detail::Stations)?;
+    let mut end = before.end;
+    if !drilled.push(before) {
+        let run = bore.run_from(&end, &[last], Detail::Stations)?;
+        let run = break_out(truth, &end, last, run)?;
+        end = run.end;
+        drilled.push(run);
+    }
+    let (stages, run) = drilled.run(end);
+    Ok(assess(truth, &stages, &run, 0))
+}
+
+/// The noise of a position fix: independent normal errors with these standard deviations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixNoise {
+    /// Standard deviation of each position coordinate (north, east, TVD), m (≥ 0).
+    pub position_sd_m: f64,
+    /// Standard deviation of the inclination, rad (≥ 0).
+    pub inclination_sd_rad: f64,
+    /// Standard deviation of the azimuth, rad (≥ 0).
+    pub azimuth_sd_rad: f64,
+}
+
+/// When the closed loop takes a fix and re-plans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Replan {
+    /// After every steer stage (a drill stage is straight: a fix after it adds little).
+    AfterSteer,
+    /// After every k-th stage, steer or drill (k ≥ 1).
+    EveryStages(usize),
+}
+
+/// Closed-loop settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClosedLoop {
+    /// Noise of each position fix.
+    pub noise: FixNoise,
+    /// When to re-plan.
+    pub replan: Replan,
+    /// Planner settings of the re-plans (a coarser search than the nominal plan's keeps the
+    /// closed loop affordable).
+    pub search: SearchOptions,
+}
+
+impl ClosedLoop {
+    /// Checks the ranges; names use the `[ensemble.closed_loop]` keys under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        for (k, v) in [
+            ("position_sd_m", self.noise.position_sd_m),
+            (
+                "inclination_sd_deg",
+                self.noise.inclination_sd_rad.to_degrees(),
+            ),
+            ("azimuth_sd_deg", self.noise.azimuth_sd_rad.to_degrees()),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ParamError::new(
+                    format!("{prefix}.{k}"),
+                    v,
+                    "a finite standard deviation >= 0",
+                ));
+            }
+        }
+        if self.replan == Replan::EveryStages(0) {
+            return Err(ParamError::new(
+                format!("{prefix}.replan_every_stages"),
+                0.0,
+                "an integer >= 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A noisy fix of `pose`: each position coordinate plus an N(0, σ_p²) error, the inclination
+/// and the azimuth each plus an N(0, σ²) error, and the MD exact (the pipe length is known).
+///
+/// It draws five standard normal deviates from `standard_normal`, always in the order north,
+/// east, TVD, inclination, azimuth. The estimated attitude is rebuilt from the noisy
+/// inclination and azimuth at toolface 180°: the next stage's toolface is referenced to the
+/// high side, so the roll of a fix does not matter.
+pub fn noisy_fix<F: FnMut() -> f64>(
+    pose: &BitPose,
+    noise: &FixNoise,
+    standard_normal: &mut F,
+) -> BitPose {
+    let mut p = pose.position_m;
+    for i in 0..3 {
+        p[i] += noise.position_sd_m * standard_normal();
+    }
+    let (inc, azi) = inc_azi(&pose.axis());
+    let inc = (inc + noise.inclination_sd_rad * standard_normal()).clamp(0.0, std::f64::consts::PI);
+    let azi = azi + noise.azimuth_sd_rad * standard_normal();
+    let t = tangent(inc, azi);
+    let d = toolface_direction(&t, std::f64::consts::PI);
+    BitPose {
+        md_m: pose.md_m,
+        position_m: Vector3::new(p[0], p[1], p[2]),
+        attitude: attitude_from_axes(&t, &d),
+    }
+}
+
+/// Closed loop: the job drilled stage by stage in the (sampled) wreck `truth`, starting with
+/// `schedule` (the nominal plan). After each stage selected by `cl.replan`, a noisy fix of the
+/// true pose ([`noisy_fix`]) is handed to the planner, which sees the *nominal* wreck
+/// `nominal` (with `cl.search`) and the *estimated* pose and re-plans the rest of the job
+/// ([`ValidWreckSpec::plan_from`], with the stage budget left, after the steers drilled: this
+/// loop has no survey, so they are given as drilled, a fix's noise being on the pose). The
+/// true bore continues from the true pose with the re-planned stages. A re-plan that returns an empty schedule keeps the remaining
+/// stages. The job ends when the schedule is exhausted or the stage budget
+/// (`nominal.max_stages`) is spent.
+///
+/// `standard_normal` supplies the N(0, 1) deviates of the fixes (five per fix); the caller
+/// derives it from the sample's own random stream.
+pub fn closed_loop<F: FnMut() -> f64>(
+    truth: &ValidWreckSpec,
+    nominal: &WreckSpec,
+    schedule: &[BoreStage],
+    cl: &ClosedLoop,
+    standard_normal: &mut F,
+) -> Result<BoreOutcome, StageError> {
+    cl.validate("ensemble.closed_loop")?;
+    // validated once: every re-plan below plans on it without checking again
+    let planner_view = ValidWreckSpec::new(WreckSpec {
+        search: cl.search,
+        ..nominal.clone()
+    })?;
+    let budget = nominal.max_stages;
+    let truth_bore = truth.bore();
+    let mut pose = truth_bore.entry_pose();
+    let mut remaining: Vec<BoreStage> = schedule.to_vec();
+    remaining.reverse(); // pop from the back
+    let mut drilled = Drilled::default();
+    let (mut done, mut replans) = (0usize, 0usize);
+    while let Some(stage) = remaining.pop() {
+        if done >= budget {
+            break;
+        }
+        let mut run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
+        if remaining.is_empty() {
+            run = break_out(truth, &pose, stage, run)?;
+        }
+        pose = run.end;
+        done += 1;
+        if drilled.push(run) {
+            break; // out of the seabed: the job is over
+        }
+        let due = match cl.replan {
+            Replan::AfterSteer => matches!(stage, BoreStage::Steer { .. }),
+            Replan::EveryStages(k) => done % k == 0,
+        };
+        if due && !remaining.is_empty() && done < budget {
+            let fix = noisy_fix(&pose, &cl.noise, standard_normal);
+            let steers: Vec<SteerSpan> = drilled.records.iter().filter_map(SteerSpan::of).collect();
+            let p = planner_view.plan_from(&fix, budget - done, &steers)?;
+            replans += 1;
+            if !p.report.schedule.is_empty() {
+                remaining = p.report.schedule;
+                remaining.reverse();
+            }
+        }
+    }
+    if drilled.stations.is_empty() {
+        drilled.push(truth_bore.run_from(&pose, &[], Detail::Stations)?);
+    }
+    let (stages, run) = drilled.run(pose);
+    Ok(assess(truth, &stages, &run, replans))
+}
