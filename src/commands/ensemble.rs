@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-use super::{parse_count, parse_shard_arg, Report};
+use super::{parse_count, parse_shard_arg, Report, Threads};
 
 /// The flags of `mudpen ensemble`.
 #[derive(Debug, clap::Args)]
@@ -19,9 +19,8 @@ pub struct EnsembleArgs {
     /// Seed of every sample's stream.
     #[arg(long, value_name = "N", allow_negative_numbers = true, default_value = "1", value_parser = parse_count::<u64>)]
     pub seed: u64,
-    /// Worker threads (default: one per core; results do not depend on it).
-    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub pool: Threads,
     /// Run only slice K of N (1-based, contiguous), for job arrays; combine with `merge`.
     #[arg(long, value_parser = parse_shard_arg)]
     pub shard: Option<(u64, u64)>,
@@ -49,7 +48,7 @@ impl EnsembleArgs {
         let opts = mudpen_io::ensemble::EnsembleOptions {
             samples: self.samples,
             seed: self.seed,
-            threads: self.threads,
+            threads: self.pool.threads,
             resume: self.resume,
             force: self.force,
             shard: self.shard,

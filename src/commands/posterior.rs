@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-use super::{parse_count, Report};
+use super::{parse_count, Report, Threads};
 
 /// The flags of `mudpen posterior`.
 #[derive(Debug, clap::Args)]
@@ -19,9 +19,8 @@ pub struct PosteriorArgs {
     /// Seed (overrides the config's).
     #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<u64>)]
     pub seed: Option<u64>,
-    /// Worker threads (default: one per core; results do not depend on it).
-    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = parse_count::<usize>)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub pool: Threads,
     /// Do not draw a progress bar.
     #[arg(long)]
     pub no_progress: bool,
@@ -37,7 +36,7 @@ impl PosteriorArgs {
             &self.out,
             &mudpen_io::posterior::PosteriorOptions {
                 seed: self.seed,
-                threads: self.threads,
+                threads: self.pool.threads,
                 progress: !self.no_progress,
             },
         )?;
