@@ -75,6 +75,17 @@ enum Command {
     /// plan, 1 when none exists (the outputs then hold the best attempt and plan.json says
     /// why, with margins), and 2 on an error.
     Plan(c::plan::PlanArgs),
+    /// Plan every wire of a lift under a surveyed hull, each clear of the bores before it.
+    ///
+    /// Reads a job file (the site, the separation between bores, the drilling order, and each
+    /// wire's lift station, entry side, entry and exit offsets and overrides of the limits).
+    /// Plans the wires in the drilling order, each keeping the separation from the bores
+    /// planned before it, and measures every pair of bores. Writes DIR/job.json (each wire's
+    /// verdict, margins, binding constraint and least separation to every other bore; the
+    /// job's verdict), DIR/wires/NAME/ (each wire's `plan` outputs), DIR/plots/plan_view.svg
+    /// and the 3D view of every bore (DIR/view.html, DIR/scene.glb). See docs/job.md. Exits 0
+    /// when every wire is planned, 1 when one is not, and 2 on an error.
+    Job(c::job::JobArgs),
     /// Normalised local sensitivities ∂ln y/∂ln p of a stage's outcomes.
     ///
     /// For every soil parameter of every layer, every nonzero model constant and the stage
@@ -129,6 +140,7 @@ impl Command {
             Command::Calibrate(a) => a.report.quiet,
             Command::Posterior(a) => a.report.quiet,
             Command::Plan(a) => a.report.quiet,
+            Command::Job(a) => a.report.quiet,
             Command::Sensitivity(a) => a.report.quiet,
             Command::Ensemble(a) => a.report.quiet,
             Command::Merge(a) => a.report.quiet,
@@ -176,6 +188,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Calibrate(a) => a.run(o),
         Command::Posterior(a) => a.run(o),
         Command::Plan(a) => a.run(o),
+        Command::Job(a) => a.run(o),
         Command::Sensitivity(a) => a.run(o),
         Command::Ensemble(a) => a.run(o),
         Command::Merge(a) => a.run(o),

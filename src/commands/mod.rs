@@ -16,6 +16,7 @@ use std::process::ExitCode;
 pub mod bore;
 pub mod calibrate;
 pub mod ensemble;
+pub mod job;
 pub mod merge;
 pub mod paper;
 pub mod plan;

@@ -15,6 +15,8 @@
 //! - [`posterior`]: `mudpen posterior`, the posterior of the calibrated constants (MCMC), its
 //!   identifiability table and the model and predictive bands;
 //! - [`wreck`]: wreck files, `mudpen plan` and `mudpen bore`;
+//! - [`site`]: a surveyed site (hull mesh, mudline grid) and wires planned under it;
+//! - [`job`]: `mudpen job`, every wire of a lift, each clear of the bores before it;
 //! - [`ensemble`]: `mudpen ensemble` and `mudpen merge`, threading success under uncertainty;
 //! - [`replan`]: `mudpen replan`, re-planning on the job from surveys;
 //! - [`sensitivity`]: `mudpen sensitivity`;
@@ -28,6 +30,7 @@ pub mod cancel;
 pub mod config;
 pub mod ensemble;
 pub mod figures;
+pub mod job;
 pub mod output;
 pub mod paper;
 pub mod posterior;

@@ -18,6 +18,7 @@
 //! - [`distance`]: the exact closest points of a segment and a triangle;
 //! - [`measure`]: the judge's measures on a bore's stations: clearance, the bit in the soil,
 //!   the exit through the mudline beyond the hull's footprint;
+//! - [`separation`]: the least centre-to-centre distance between two bores' centrelines;
 //! - [`generate`]: seeded site geometry (barge and ship-like hulls, sloped bathymetry with a
 //!   scour pit) for tests and benchmarks;
 //! - [`error`]: [`SiteError`], what is wrong with a site's geometry, with its data.
@@ -32,5 +33,6 @@ pub mod grid;
 pub mod measure;
 pub mod mesh;
 pub mod pose;
+pub mod separation;
 
 pub use error::SiteError;

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use plotters::prelude::*;
 
 use super::plan::SitePlan;
-use super::schema::Wire;
+use super::schema::{Site, Wire};
 
 /// How close to a whole metre of depth a grid node must be to mark a contour, m.
 pub const CONTOUR_TOL_M: f64 = 0.05;
@@ -179,20 +179,56 @@ pub fn site_profile_svg(w: &Wire, p: &SitePlan) -> Res {
     Ok(svg)
 }
 
+/// A bore of a plan view: its label, its centreline (site frame) and its exit target with the
+/// tolerance, m.
+#[derive(Debug, Clone)]
+pub struct PlanViewBore {
+    /// The legend's label.
+    pub label: String,
+    /// The centreline's (north, east, depth) points, m.
+    pub points: Vec<Vector3<f64>>,
+    /// The exit target (north, east), m.
+    pub target_m: (f64, f64),
+    /// The exit tolerance, m.
+    pub tolerance_m: f64,
+}
+
 /// The plan view: east against north, the hull's footprint and the bore, with the entry, the
 /// exit target and its tolerance; for a gridded mudline, the grid's nodes within
 /// [`CONTOUR_TOL_M`] of a whole metre of depth, as grey points (bathymetry contours, node by
 /// node).
 pub fn site_plan_view_svg(w: &Wire, p: &SitePlan) -> Res {
-    let fp = w.site.hull.mesh().footprint();
+    let bore = PlanViewBore {
+        label: "bore".into(),
+        points: p.stations.iter().map(|s| s.position_m).collect(),
+        target_m: (w.exit_m.x, w.exit_m.y),
+        tolerance_m: w.toml.exit.tolerance_m,
+    };
+    let title = format!("{}: plan view", w.toml.title.as_deref().unwrap_or("wire"));
+    plan_view_svg(&w.site, &title, &[bore])
+}
+
+/// The bores' colours in a plan view of several: a qualitative palette (Okabe-Ito).
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(230, 159, 0),
+];
+
+/// The plan view of a site with any number of bores (see [`site_plan_view_svg`]); one bore is
+/// drawn in the bore colour, several in a qualitative palette, each with its label.
+pub fn plan_view_svg(site: &Site, title: &str, bores: &[PlanViewBore]) -> Res {
+    let fp = site.hull.mesh().footprint();
     let mut outline: Vec<(f64, f64)> = fp.corners().iter().map(|c| (c.y, c.x)).collect();
     outline.push(outline[0]);
-    let bore: Vec<(f64, f64)> = p
-        .stations
+    let lines: Vec<Vec<(f64, f64)>> = bores
         .iter()
-        .map(|s| (s.position_m.y, s.position_m.x))
+        .map(|b| b.points.iter().map(|v| (v.y, v.x)).collect())
         .collect();
-    let all = outline.iter().chain(&bore);
+    let all = outline.iter().chain(lines.iter().flatten());
     let (mut e0, mut e1, mut n0, mut n1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -206,7 +242,6 @@ pub fn site_plan_view_svg(w: &Wire, p: &SitePlan) -> Res {
     let half = 0.5 * (e1 - e0).max(n1 - n0) + 5.0;
     let (ce, cn) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
     let (e0, e1, n0, n1) = (ce - half, ce + half, cn - half, cn + half);
-    let title = format!("{}: plan view", w.toml.title.as_deref().unwrap_or("wire"));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (700, 700)).into_drawing_area();
@@ -223,7 +258,7 @@ pub fn site_plan_view_svg(w: &Wire, p: &SitePlan) -> Res {
             .y_desc("north (m)")
             .draw()
             .map_err(draw_err)?;
-        if let Mudline::Grid(g) = &w.site.mudline {
+        if let Mudline::Grid(g) = &site.mudline {
             let s = g.spec();
             let pts = (0..s.rows)
                 .flat_map(|r| (0..s.cols).map(move |c| (r, c)))
@@ -250,22 +285,36 @@ pub fn site_plan_view_svg(w: &Wire, p: &SitePlan) -> Res {
             .map_err(draw_err)?
             .label("hull footprint")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], HULL.stroke_width(2)));
-        c.draw_series(LineSeries::new(bore, BORE.stroke_width(3)))
-            .map_err(draw_err)?
-            .label("bore")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BORE.stroke_width(3)));
-        let target = (w.exit_m.y, w.exit_m.x);
-        let tol = w.toml.exit.tolerance_m;
-        let ring: Vec<(f64, f64)> = (0..=48)
-            .map(|k| {
-                let a = std::f64::consts::TAU * k as f64 / 48.0;
-                (target.0 + tol * a.cos(), target.1 + tol * a.sin())
-            })
-            .collect();
-        c.draw_series(LineSeries::new(ring, MARK.stroke_width(1)))
-            .map_err(draw_err)?
-            .label("exit target and tolerance")
-            .legend(|(x, y)| Circle::new((x + 10, y), 5, MARK.stroke_width(1)));
+        for (k, (b, line)) in bores.iter().zip(lines).enumerate() {
+            let colour = if bores.len() == 1 {
+                BORE
+            } else {
+                PALETTE[k % PALETTE.len()]
+            };
+            c.draw_series(LineSeries::new(line, colour.stroke_width(3)))
+                .map_err(draw_err)?
+                .label(b.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(3))
+                });
+        }
+        for (k, b) in bores.iter().enumerate() {
+            let (target, tol) = ((b.target_m.1, b.target_m.0), b.tolerance_m);
+            let ring: Vec<(f64, f64)> = (0..=48)
+                .map(|j| {
+                    let a = std::f64::consts::TAU * j as f64 / 48.0;
+                    (target.0 + tol * a.cos(), target.1 + tol * a.sin())
+                })
+                .collect();
+            let series = c
+                .draw_series(LineSeries::new(ring, MARK.stroke_width(1)))
+                .map_err(draw_err)?;
+            if k == 0 {
+                series
+                    .label("exit target and tolerance")
+                    .legend(|(x, y)| Circle::new((x + 10, y), 5, MARK.stroke_width(1)));
+            }
+        }
         c.configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))

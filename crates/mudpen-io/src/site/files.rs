@@ -12,12 +12,13 @@ use serde::Serialize;
 use super::figures::{site_plan_view_svg, site_profile_svg};
 use super::plan::SitePlan;
 use super::readers::{asc_text, stl_bytes};
-use super::schema::Wire;
+use super::schema::{Site, Wire};
 use crate::output::json_bytes;
 use crate::site_view::{
     scene_glb, scene_html, ColourMap, Marker, Rgba, Scene, SceneLine, SceneMesh,
 };
 use crate::wreck::{hull_csv, path_csv, schedule_csv, WreckFiles};
+use mudpen_core::bore::BoreStation;
 
 /// `plan.json` of a wire.
 #[derive(Debug, Clone, Serialize)]
@@ -133,17 +134,17 @@ impl SitePlanJson {
 
 /// The mudline as a grid for `mudline.asc`: the site's grid, or for a flat mudline a 2 × 2
 /// grid over the hull's footprint and the bore, 10 m wider each side.
-fn mudline_grid(w: &Wire, p: &SitePlan) -> GridSpec {
-    match &w.site.mudline {
+pub(crate) fn mudline_grid<'a>(
+    site: &Site,
+    bores: impl IntoIterator<Item = &'a [BoreStation]>,
+) -> GridSpec {
+    match &site.mudline {
         Mudline::Grid(g) => g.spec().clone(),
         Mudline::Flat { depth_m } => {
-            let pts = w
-                .site
-                .hull
-                .mesh()
-                .vertices()
-                .iter()
-                .chain(p.stations.iter().map(|s| &s.position_m));
+            let bore_points = bores
+                .into_iter()
+                .flat_map(|s| s.iter().map(|s| &s.position_m));
+            let pts = site.hull.mesh().vertices().iter().chain(bore_points);
             let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
             for v in pts {
                 lo = [lo[0].min(v.x), lo[1].min(v.y)];
@@ -163,22 +164,22 @@ fn mudline_grid(w: &Wire, p: &SitePlan) -> GridSpec {
     }
 }
 
-/// The horizontal box the view shows: the hull's and the bore's extent, [`VIEW_BORDER_M`]
+/// The horizontal box the view shows: the hull's and the bores' extent, [`VIEW_BORDER_M`]
 /// wider each side: (north min, north max, east min, east max), m.
-fn view_box(w: &Wire, p: &SitePlan) -> [f64; 4] {
+pub(crate) fn view_box<'a>(
+    site: &Site,
+    bores: impl IntoIterator<Item = &'a [BoreStation]>,
+) -> [f64; 4] {
     let mut b = [
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
     ];
-    let pts = w
-        .site
-        .hull
-        .mesh()
-        .vertices()
-        .iter()
-        .chain(p.stations.iter().map(|s| &s.position_m));
+    let bore_points = bores
+        .into_iter()
+        .flat_map(|s| s.iter().map(|s| &s.position_m));
+    let pts = site.hull.mesh().vertices().iter().chain(bore_points);
     for v in pts {
         b = [b[0].min(v.x), b[1].max(v.x), b[2].min(v.y), b[3].max(v.y)];
     }
@@ -195,7 +196,7 @@ pub const VIEW_BORDER_M: f64 = 10.0;
 
 /// The mudline as a triangulated surface over the grid's cells that meet `view` (north min,
 /// north max, east min, east max); cells with a nodata corner are left out.
-fn mudline_surface(grid: &GridSpec, view: &[f64; 4]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+pub(crate) fn mudline_surface(grid: &GridSpec, view: &[f64; 4]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
     let span = |lo: f64, hi: f64, o: f64, d: f64, n: usize| {
         let a = ((lo - o) / d).floor().clamp(0.0, (n - 1) as f64) as usize;
         let b = ((hi - o) / d).ceil().clamp(0.0, (n - 1) as f64) as usize;
@@ -250,10 +251,16 @@ fn mudline_surface(grid: &GridSpec, view: &[f64; 4]) -> (Vec<[f64; 3]>, Vec<[u32
     (vertices, triangles)
 }
 
-/// The 3D scene: hull, mudline surface, the bore coloured by its clearance, and markers.
-fn scene(w: &Wire, p: &SitePlan, grid: &GridSpec) -> Result<Scene> {
-    let mut s = Scene::new(w.toml.title.clone().unwrap_or_else(|| "wire".into()));
-    let mesh = w.site.hull.mesh();
+/// A 3D scene of the site alone: the hull and the mudline surface over `view` (see
+/// [`view_box`]).
+pub(crate) fn site_scene(
+    title: String,
+    site: &Site,
+    grid: &GridSpec,
+    view: &[f64; 4],
+) -> Result<Scene> {
+    let mut s = Scene::new(title);
+    let mesh = site.hull.mesh();
     let verts = mesh.vertices().iter().map(|v| [v.x, v.y, v.z]).collect();
     s.meshes.push(SceneMesh::new(
         "hull",
@@ -261,13 +268,19 @@ fn scene(w: &Wire, p: &SitePlan, grid: &GridSpec) -> Result<Scene> {
         mesh.triangles().to_vec(),
         Rgba::rgb(150, 110, 80),
     )?);
-    let (mv, mt) = mudline_surface(grid, &view_box(w, p));
+    let (mv, mt) = mudline_surface(grid, view);
     s.meshes.push(SceneMesh::new(
         "mudline",
         mv,
         mt,
         Rgba::rgb(120, 140, 90).with_opacity(0.6),
     )?);
+    Ok(s)
+}
+
+/// Adds a planned wire's bore to a scene, coloured by its clearance, with its entry, exit and
+/// point of minimum clearance; `prefix` starts the names (empty for a single wire).
+pub(crate) fn push_bore(s: &mut Scene, prefix: &str, w: &Wire, p: &SitePlan) -> Result<()> {
     let pts: Vec<[f64; 3]> = p.stations.iter().map(|s| s.position_m.into()).collect();
     let values: Vec<f64> = p
         .stations
@@ -280,30 +293,44 @@ fn scene(w: &Wire, p: &SitePlan, grid: &GridSpec) -> Result<Scene> {
         })
         .collect();
     let map = ColourMap::clearance(w.toml.constraints.clearance_m)?;
-    s.lines.push(SceneLine::new("bore", pts, values, map)?);
+    s.lines
+        .push(SceneLine::new(format!("{prefix}bore"), pts, values, map)?);
     s.markers.push(Marker::new(
-        "entry",
-        "entry",
+        format!("{prefix}entry"),
+        format!("{prefix}entry"),
         w.entry_m.into(),
         Rgba::rgb(30, 100, 200),
     )?);
     if let Some(x) = p.judge.exit_point_m {
-        s.markers
-            .push(Marker::new("exit", "exit", x, Rgba::rgb(40, 170, 80))?);
+        s.markers.push(Marker::new(
+            format!("{prefix}exit"),
+            format!("{prefix}exit"),
+            x,
+            Rgba::rgb(40, 170, 80),
+        )?);
     }
-    let label = format!("min clearance {:.2} m", p.judge.clearance_m);
+    let label = format!("{prefix}min clearance {:.2} m", p.judge.clearance_m);
     s.markers.push(Marker::new(
-        "min-clearance",
+        format!("{prefix}min-clearance"),
         label,
         p.judge.clearance_at_m,
         Rgba::rgb(215, 25, 28),
     )?);
+    Ok(())
+}
+
+/// The 3D scene: hull, mudline surface, the bore coloured by its clearance, and markers.
+fn scene(w: &Wire, p: &SitePlan, grid: &GridSpec) -> Result<Scene> {
+    let view = view_box(&w.site, [p.stations.as_slice()]);
+    let title = w.toml.title.clone().unwrap_or_else(|| "wire".into());
+    let mut s = site_scene(title, &w.site, grid, &view)?;
+    push_bore(&mut s, "", w, p)?;
     Ok(s)
 }
 
 /// Renders every file of a planned wire (`plan.json`) or a replayed schedule (`bore.json`).
 pub fn site_files(json: &SitePlanJson, w: &Wire, p: &SitePlan) -> Result<WreckFiles> {
-    let grid = mudline_grid(w, p);
+    let grid = mudline_grid(&w.site, [p.stations.as_slice()]);
     let scene = scene(w, p, &grid).context("building the 3D view")?;
     let files = vec![
         (format!("{}.json", json.command), json_bytes(json)?),

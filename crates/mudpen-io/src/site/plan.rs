@@ -19,6 +19,15 @@
 //!    otherwise it is planned again with the margin doubled, up to [`ATTEMPTS`] times. The run
 //!    judged is the replay of the schedule as `schedule.csv` commands it, so that
 //!    `mudpen bore` gives the same files.
+//!
+//! **Earlier bores** ([`Obstacles`], a lifting job's anti-collision): the 3D judge measures the
+//! least centre-to-centre distance to each ([`mudpen_core::site::separation`]) and fails a bore
+//! closer than the separation. The planner is steered beneath an earlier bore that comes within
+//! the separation of the wire's vertical plane under the hull: each such point p of it, at
+//! sideways offset y, keeps the profile at least `p.z + sqrt(S² − y² − dx²)` less the planner's
+//! clearance deep over |dx| < sqrt(S² − y²). Bores of a lift that lie side by side further apart
+//! than S never enter the profile. A proof of infeasibility with an earlier bore in the profile
+//! holds for passing beneath it only; the verdict says so.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -30,6 +39,7 @@ use mudpen_core::planner::{commanded, BoreReport, HullProfile, ValidWreckSpec};
 use mudpen_core::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
 use mudpen_core::site::measure;
 use mudpen_core::site::mesh::{Corridor, Mesh};
+use mudpen_core::site::separation::closest_approach;
 use mudpen_core::site::SiteError;
 use nalgebra::{Rotation3, Vector3};
 
@@ -92,8 +102,45 @@ pub struct Judge3d {
     pub in_soil: bool,
     /// The highest point above the mudline before the exit, when not in the soil.
     pub above_mudline_at_m: Option<[f64; 3]>,
+    /// The closest approach to each earlier bore ([`Obstacles`]), in their order.
+    pub separations: Vec<Separation>,
     /// What fails, empty when feasible in 3D.
     pub violations: Vec<String>,
+}
+
+/// An earlier bore a wire must keep clear of.
+#[derive(Debug, Clone)]
+pub struct Obstacle {
+    /// Its name, for the verdicts.
+    pub name: String,
+    /// Its centreline's stations in the site frame, in MD order.
+    pub stations: Vec<BoreStation>,
+}
+
+/// The earlier bores a wire must keep clear of, and by how much (see the module doc).
+#[derive(Debug, Clone, Default)]
+pub struct Obstacles {
+    /// The bores.
+    pub bores: Vec<Obstacle>,
+    /// The least centre-to-centre distance to each, m (≥ 0).
+    pub separation_m: f64,
+}
+
+/// Where a bore comes closest to an earlier one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Separation {
+    /// The earlier bore's name.
+    pub name: String,
+    /// Centre-to-centre distance, m.
+    pub distance_m: f64,
+    /// The point on this bore, site frame, m.
+    pub at_m: [f64; 3],
+    /// Its MD, m.
+    pub md_m: f64,
+    /// The point on the earlier bore, m.
+    pub other_at_m: [f64; 3],
+    /// Its MD along the earlier bore, m.
+    pub other_md_m: f64,
 }
 
 /// A wire planned (or a schedule replayed) under its site.
@@ -232,6 +279,7 @@ fn wire_job(
     frame: &WireFrame,
     mudline: &ValidMudline,
     margin_m: f64,
+    obstacles: &Obstacles,
 ) -> Result<ValidWreckSpec> {
     let t = &w.toml;
     let c = t.constraints.clearance_m.max(0.0);
@@ -246,6 +294,7 @@ fn wire_job(
             w.path.display()
         )
     })?;
+    let hull = keep_beneath(hull, obstacles, frame, band);
     let exit_w = frame.to_wire(&w.exit_m);
     let profile: Vec<Vec<f64>> = hull.points.iter().map(|&(n, z)| vec![n, z]).collect();
     let wreck = WreckToml {
@@ -298,6 +347,51 @@ fn wire_job(
         .map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))
 }
 
+/// The profile deepened beneath every earlier bore that comes within the separation of the
+/// wire's plane (see the module doc); `clearance_m` is the planner's clearance below the
+/// profile.
+fn keep_beneath(
+    hull: HullProfile,
+    obstacles: &Obstacles,
+    frame: &WireFrame,
+    clearance_m: f64,
+) -> HullProfile {
+    let s = obstacles.separation_m;
+    let mut near = Vec::new();
+    for b in &obstacles.bores {
+        for pair in b.stations.windows(2) {
+            let (p, q) = (
+                frame.to_wire(&pair[0].position_m),
+                frame.to_wire(&pair[1].position_m),
+            );
+            let n = ((q - p).norm() / (0.5 * PROFILE_BIN_M)).ceil().max(1.0) as usize;
+            near.extend(
+                (0..=n)
+                    .map(|k| p + (q - p) * (k as f64 / n as f64))
+                    .filter(|v| v.y.abs() < s),
+            );
+        }
+    }
+    if near.is_empty() {
+        return hull;
+    }
+    let points = hull
+        .points
+        .iter()
+        .map(|&(x, z)| {
+            let need = near
+                .iter()
+                .filter_map(|p| {
+                    let r2 = s * s - p.y * p.y - (x - p.x) * (x - p.x);
+                    (r2 > 0.0).then(|| p.z + r2.sqrt() - clearance_m)
+                })
+                .fold(z, f64::max);
+            (x, need)
+        })
+        .collect();
+    HullProfile { points }
+}
+
 /// An error of the shared tables (`[constants]`, `[bit]`, `[plate]`, `[constraints]`,
 /// `[search]`, `[solver]`, `[bore]`, `[seabed]`), with the wire file's name. The entry and
 /// exit were checked in the site frame before ([`super::load_wire`]).
@@ -320,6 +414,48 @@ fn site_stations(run: &BoreRun, frame: &WireFrame) -> Vec<BoreStation> {
 
 /// Judges stations (site frame) against the site in 3D (see the module doc).
 pub fn judge_3d(w: &Wire, stations: &[BoreStation]) -> Judge3d {
+    judge_3d_among(w, stations, &Obstacles::default())
+}
+
+/// The closest approach of `stations` to each earlier bore, with a violation for each closer
+/// than the separation.
+fn separations(
+    stations: &[BoreStation],
+    obstacles: &Obstacles,
+    why: &mut Vec<String>,
+) -> Vec<Separation> {
+    let mut out = Vec::new();
+    for b in &obstacles.bores {
+        let Some(a) = closest_approach(stations, &b.stations) else {
+            continue;
+        };
+        if a.distance_m < obstacles.separation_m {
+            why.push(format!(
+                "separation {:.3} m from bore \"{}\" < required {:.3} m at (north {:.3}, east \
+                 {:.3}, depth {:.3}) m, MD {:.3} m",
+                a.distance_m,
+                b.name,
+                obstacles.separation_m,
+                a.point_a_m.x,
+                a.point_a_m.y,
+                a.point_a_m.z,
+                a.md_a_m
+            ));
+        }
+        out.push(Separation {
+            name: b.name.clone(),
+            distance_m: a.distance_m,
+            at_m: a.point_a_m.into(),
+            md_m: a.md_a_m,
+            other_at_m: a.point_b_m.into(),
+            other_md_m: a.md_b_m,
+        });
+    }
+    out
+}
+
+/// [`judge_3d`] with the earlier bores of a job: their separations are judged too.
+pub fn judge_3d_among(w: &Wire, stations: &[BoreStation], obstacles: &Obstacles) -> Judge3d {
     let mut why = Vec::new();
     let required = w.toml.constraints.clearance_m;
     let c =
@@ -380,6 +516,7 @@ pub fn judge_3d(w: &Wire, stations: &[BoreStation]) -> Judge3d {
         exit_error_m: exit_error,
         in_soil: above.is_none(),
         above_mudline_at_m: above.map(|a| a.position_m.into()),
+        separations: separations(stations, obstacles, &mut why),
         violations: why,
     }
 }
@@ -465,6 +602,11 @@ fn check_closed_under_wire(w: &Wire, frame: &WireFrame) -> Result<()> {
 
 /// Plans `w` under its site (see the module doc). Pure: no I/O. An infeasible plan is a value.
 pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
+    plan_wire_among(w, &Obstacles::default())
+}
+
+/// [`plan_wire`] keeping clear of earlier bores (see the module doc).
+pub fn plan_wire_among(w: &Wire, obstacles: &Obstacles) -> Result<SitePlan> {
     let t0 = Instant::now();
     let frame = wire_frame(w);
     check_closed_under_wire(w, &frame)?;
@@ -473,7 +615,7 @@ pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
     let mut margin = w.band_margin_m;
     loop {
         margins.push(margin);
-        let spec = wire_job(w, &frame, &mudline, margin)?;
+        let spec = wire_job(w, &frame, &mudline, margin, obstacles)?;
         let plan = spec
             .plan()
             .with_context(|| format!("planning {}", w.path.display()))?;
@@ -485,7 +627,7 @@ pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
             .replay(&commanded)
             .with_context(|| format!("simulating the plan of {}", w.path.display()))?;
         let stations = site_stations(&report.run, &frame);
-        let judge = judge_3d(w, &stations);
+        let judge = judge_3d_among(w, &stations, obstacles);
         let feasible = report.feasible && judge.violations.is_empty();
         // a plan the 2D planner finds infeasible is not retried: a larger margin only makes
         // its job harder
@@ -513,7 +655,7 @@ pub fn replay_wire(w: &Wire, schedule: &[BoreStage]) -> Result<SitePlan> {
     let frame = wire_frame(w);
     check_closed_under_wire(w, &frame)?;
     let mudline = wire_frame_mudline(w, &frame)?;
-    let spec = wire_job(w, &frame, &mudline, w.band_margin_m)?;
+    let spec = wire_job(w, &frame, &mudline, w.band_margin_m, &Obstacles::default())?;
     let report = spec
         .replay(schedule)
         .with_context(|| format!("simulating the schedule for {}", w.path.display()))?;

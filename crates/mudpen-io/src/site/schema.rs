@@ -323,11 +323,17 @@ pub fn load_site(path: &Path) -> Result<Site> {
 /// footprint. Errors name the file, the key path and the value.
 pub fn load_wire(path: &Path) -> Result<Wire> {
     let text = read_text(path)?;
-    let file = || path.display().to_string();
-    let t: WireToml = from_toml_str(&text).with_context(file)?;
+    let t: WireToml = from_toml_str(&text).with_context(|| path.display().to_string())?;
     let site_path = base_dir_of(path).join(&t.site);
-    let site =
-        load_site(&site_path).with_context(|| format!("{}: site = \"{}\"", file(), t.site))?;
+    let site = load_site(&site_path)
+        .with_context(|| format!("{}: site = \"{}\"", path.display(), t.site))?;
+    wire_in_site(path, t, site)
+}
+
+/// Validates a wire file's text already parsed, `t`, with its site already loaded (a job's
+/// wires share one site): [`load_wire`] without the reading. Errors name `path`.
+pub fn wire_in_site(path: &Path, t: WireToml, site: Site) -> Result<Wire> {
+    let file = || path.display().to_string();
     let e = &t.entry;
     let finite = |k: &str, v: f64, p: &str| check(v.is_finite(), p, k, v, "a finite number");
     finite("north_m", e.north_m, "entry").with_context(file)?;
