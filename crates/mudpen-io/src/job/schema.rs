@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use mudpen_core::site::clearance::HOLE_RADIUS_M;
 use nalgebra::Vector3;
 use serde::Deserialize;
 
@@ -320,10 +321,11 @@ fn drilling_order(t: &JobFileToml) -> Result<Vec<usize>> {
     Ok(out)
 }
 
-/// Checks the wires against each other: unique names, and stations no closer than the
-/// separation (their bores would overlap).
+/// Checks the wires against each other: unique names, and stations at least a hole's
+/// diameter apart (closer, the holes would cut each other under the keel). Wires closer than
+/// the separation are allowed: the later one is planned beneath the earlier.
 fn check_apart(t: &JobFileToml) -> Result<()> {
-    let s = t.job.separation_m;
+    let s = 2.0 * t.wire.hole_radius_m.unwrap_or(HOLE_RADIUS_M);
     for (j, b) in t.wires.iter().enumerate() {
         for (i, a) in t.wires[..j].iter().enumerate() {
             if a.name == b.name {
@@ -334,8 +336,8 @@ fn check_apart(t: &JobFileToml) -> Result<()> {
             }
             if (a.station_m - b.station_m).abs() < s {
                 bail!(
-                    "wires[{j}].station_m = {}: within job.separation_m = {s} m of wires[{i}] \
-                     (\"{}\", station {} m): the wires overlap",
+                    "wires[{j}].station_m = {}: within a hole's diameter ({s} m) of \
+                     wires[{i}] (\"{}\", station {} m): the wires overlap",
                     b.station_m,
                     a.name,
                     a.station_m
