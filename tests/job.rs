@@ -279,11 +279,14 @@ fn wires_closer_than_the_separation_make_the_job_infeasible_with_the_reason() {
     assert!(p.json["separation_min_m"].as_f64().unwrap() < 3.0);
 }
 
+/// An edit of a job file's text.
+type Edit = Box<dyn Fn(String) -> String>;
+
 /// Each edit is refused with exit code 2, the message names the key (and the value), and
 /// nothing is written.
 #[test]
 fn bad_jobs_are_refused_naming_the_key() {
-    let cases: Vec<(Box<dyn Fn(String) -> String>, Vec<&str>)> = vec![
+    let cases: Vec<(Edit, Vec<&str>)> = vec![
         (
             Box::new(|t| t.replacen("station_m = -20.0", "statoin_m = -20.0", 1)),
             vec!["statoin_m"],
