@@ -31,6 +31,12 @@
 //! arithmetic over [`crate::survey`], and the first-order propagation is a finite-difference
 //! Jacobian of [`crate::survey::minimum_curvature`], which no crate offers for this frame.
 
+pub mod error_model;
+pub mod separation;
+pub mod uncertainty;
+#[cfg(test)]
+mod uncertainty_tests;
+
 use nalgebra::{Matrix3, Vector3};
 
 use crate::bore::{BoreStation, StationKind};
