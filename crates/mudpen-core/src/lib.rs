@@ -21,7 +21,8 @@
 //! - [`planner`]: the schedule search under a hull, with its bounds;
 //! - [`programme`]: the printed control programme's precision, at which every plan is built;
 //! - [`crossing`]: a seeded family of generated crossings (the planner's test family);
-//! - [`mwd`]: the survey tool's noise model and position fixes;
+//! - [`mwd`]: the survey tool's noise model and position fixes, the survey error model, position
+//!   covariances and separation factors;
 //! - [`learning`]: the seabed factors learned from a job's surveyed stages;
 //! - [`ensemble`]: open and closed loops of a job and sample seeds;
 //! - [`robust`]: the plan that succeeds on the most sampled seabeds;

@@ -355,7 +355,10 @@ mod tests {
             ..SurveyTool::default()
         };
         let model = ErrorModel::from_tool(&tool);
-        assert_eq!(ErrorModel::from_tool(&SurveyTool::default()), ErrorModel::default());
+        assert_eq!(
+            ErrorModel::from_tool(&SurveyTool::default()),
+            ErrorModel::default()
+        );
         let (mut a, mut b) = (SplitMix64(3), SplitMix64(3));
         let mut na = || standard_normal(&mut a);
         let g = GlobalDraw::draw(&model, &mut na);
@@ -401,7 +404,8 @@ mod tests {
         assert!(e.to_string().contains("-0.57"), "{e}");
         assert!(ErrorModel::default().validate("survey_error").is_ok());
         let mut m = ErrorModel::zero();
-        m.set("survey_error", "azimuth_systematic_deg", 0.5).unwrap();
+        m.set("survey_error", "azimuth_systematic_deg", 0.5)
+            .unwrap();
         assert!((m.azimuth_systematic_rad - 0.5f64.to_radians()).abs() < 1e-15);
         assert!((m.get("azimuth_systematic_deg").unwrap() - 0.5).abs() < 1e-12);
         let e = m.set("survey_error", "md_random_m", f64::NAN).unwrap_err();

@@ -27,6 +27,13 @@
 //! the tangent jump as two stations at the same MD, which minimum curvature joins with a zero
 //! course.
 //!
+//! Position uncertainty as well planning states it lives in three submodules:
+//! [`error_model`] (the error sources, each random, systematic or global, on inclination,
+//! azimuth, MD and MD scale: [`error_model::ErrorModel`], whose default is this tool's),
+//! [`uncertainty`] (their propagation through minimum curvature to a position covariance at
+//! every station, ISCWSA style) and [`separation`] (the separation factor between bores and to
+//! fixed points). `docs/error-model.md` is their reference.
+//!
 //! It implements no equation of the paper. Hand-written: the noise model is three lines of
 //! arithmetic over [`crate::survey`], and the first-order propagation is a finite-difference
 //! Jacobian of [`crate::survey::minimum_curvature`], which no crate offers for this frame.

@@ -138,7 +138,11 @@ fn approach_at(sa: Segment, sb: Segment, (s, t): (f64, f64)) -> Approach {
     let pa = a0.position_m + (a1.position_m - a0.position_m) * s;
     let pb = b0.position_m + (b1.position_m - b0.position_m) * t;
     let d = (pb - pa).norm();
-    let n = if d > 0.0 { (pb - pa) / d } else { Vector3::zeros() };
+    let n = if d > 0.0 {
+        (pb - pa) / d
+    } else {
+        Vector3::zeros()
+    };
     let a = on_segment(i, a0, a1, s, pa, &n);
     let b = on_segment(j, b0, b1, t, pb, &n);
     Approach {

@@ -55,8 +55,7 @@ use crate::error::ParamError;
 use crate::mwd::error_model::{ErrorModel, ErrorSource, Mode};
 use crate::mwd::{survey_points, SurveyTool};
 use crate::survey::{
-    inc_azi, interpolate, minimum_curvature, ratio_factor, tangent, Position, Station,
-    SurveyError,
+    inc_azi, interpolate, minimum_curvature, ratio_factor, tangent, Position, Station, SurveyError,
 };
 
 /// Doglegs of one course above this (rad, 179°) are rejected: the chord's derivative grows
@@ -196,10 +195,7 @@ fn perturbation(src: &ErrorSource, s: &Station, md0: f64) -> (Vector3<f64>, f64)
     let (sa, ca) = s.azi_rad.sin_cos();
     let dt_di = Vector3::new(ci * ca, ci * sa, -si);
     let dt_da = Vector3::new(-si * sa, si * ca, 0.0);
-    (
-        (dt_di * di + dt_da * da) * src.sd,
-        dmd * src.sd,
-    )
+    ((dt_di * di + dt_da * da) * src.sd, dmd * src.sd)
 }
 
 /// The error vectors of station `j` for one source: `e*_j` (on its own position) and `e_j`

@@ -9,8 +9,7 @@ use std::f64::consts::FRAC_PI_2;
 use super::error_model::{ErrorModel, GlobalDraw};
 use super::separation::{clearance_to_point, separation, separation_profile};
 use super::uncertainty::{
-    along_bore, covariance_at, cross_covariance_m2, propagate, StationCovariance,
-    UncertaintyError,
+    along_bore, covariance_at, cross_covariance_m2, propagate, StationCovariance, UncertaintyError,
 };
 use super::{estimate, survey_points, SurveyTool};
 use crate::bore::{BoreStation, StationKind};
@@ -120,10 +119,9 @@ fn covariance(x: &[Vector3<f64>], y: &[Vector3<f64>]) -> Matrix3<f64> {
     let n = x.len() as f64;
     let mx = x.iter().sum::<Vector3<f64>>() / n;
     let my = y.iter().sum::<Vector3<f64>>() / n;
-    x.iter()
-        .zip(y)
-        .fold(Matrix3::zeros(), |m, (a, b)| m + (a - mx) * (b - my).transpose())
-        / (n - 1.0)
+    x.iter().zip(y).fold(Matrix3::zeros(), |m, (a, b)| {
+        m + (a - mx) * (b - my).transpose()
+    }) / (n - 1.0)
 }
 
 /// Per-element z-scores of a sample (cross-)covariance `s` against the predicted `p`, with the
@@ -155,6 +153,10 @@ fn z_scores(
     }
 }
 
+fn mean_square(z: &[f64]) -> f64 {
+    z.iter().map(|x| x * x).sum::<f64>() / z.len() as f64
+}
+
 fn max_abs(z: &[f64]) -> f64 {
     z.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
@@ -165,8 +167,7 @@ fn max_abs(z: &[f64]) -> f64 {
 /// mean's spread is wider than √(2/count), and 1.8 leaves it room. The verdict is only
 /// taken on pools of many independent runs.
 fn passes(z: &[f64]) -> bool {
-    let mean2 = z.iter().map(|x| x * x).sum::<f64>() / z.len() as f64;
-    max_abs(z) < 4.5 && mean2 < 1.8
+    max_abs(z) < 4.5 && mean_square(z) < 1.8
 }
 
 /// The Monte Carlo of the survey tool: 2500 measured surveys per case, drawn by
@@ -204,6 +205,13 @@ fn monte_carlo_matches_the_propagated_covariance() {
             z.extend(zc);
         }
     }
+    println!(
+        "{} scores: mean z² {:.3}, max |z| {:.2}; against a 15 % error: mean z² {:.1}",
+        z.len(),
+        mean_square(&z),
+        max_abs(&z),
+        mean_square(&z_wrong)
+    );
     assert!(passes(&z), "{z:?}");
     assert_eq!(z.len(), 9 * 3 * 6);
     assert!(!passes(&z_wrong), "the test cannot see a 15 % error");
@@ -225,7 +233,10 @@ fn global_terms_correlate_bores() {
         propagate(Vector3::zeros(), &a, &model).unwrap(),
         propagate(Vector3::zeros(), &b, &model).unwrap(),
     );
-    let (pa, pb) = (positions(Vector3::zeros(), &a), positions(Vector3::zeros(), &b));
+    let (pa, pb) = (
+        positions(Vector3::zeros(), &a),
+        positions(Vector3::zeros(), &b),
+    );
     let draws = 2500;
     let mut z = Vec::new();
     for (run, k) in [5usize, 10, 20, 30].into_iter().enumerate() {
@@ -241,11 +252,20 @@ fn global_terms_correlate_bores() {
         }
         let (xa, xb) = (&ca[k].covariance_m2, &cb[k].covariance_m2);
         let cross = cross_covariance_m2(&ca[k], &cb[k]);
-        assert!(cross.norm() > 0.1 * xa.norm(), "the global part matters here");
+        assert!(
+            cross.norm() > 0.1 * xa.norm(),
+            "the global part matters here"
+        );
         z_scores(&covariance(&ea, &eb), &cross, (xa, xb), draws, &mut z);
         z_scores(&covariance(&ea, &ea), xa, (xa, xa), draws, &mut z);
         z_scores(&covariance(&eb, &eb), xb, (xb, xb), draws, &mut z);
     }
+    println!(
+        "{} scores: mean z² {:.3}, max |z| {:.2}",
+        z.len(),
+        mean_square(&z),
+        max_abs(&z)
+    );
     assert!(passes(&z), "{z:?}");
     // a bore's own cross-covariance with itself is its global part
     assert!((cross_covariance_m2(&ca[30], &ca[30]) - ca[30].global_m2).norm() < 1e-15);
@@ -286,11 +306,20 @@ fn systematic_hand_cases() {
         let l = k as f64;
         let want = s * (l - 0.5);
         let [n, e, d] = ca[k].sd_m();
-        assert!((e - want).abs() < 1e-12 * want && n < 1e-12 && d < 1e-12, "{k}");
+        assert!(
+            (e - want).abs() < 1e-12 * want && n < 1e-12 && d < 1e-12,
+            "{k}"
+        );
         let [n, e, d] = ci[k].sd_m();
-        assert!((d - want).abs() < 1e-12 * want && n < 1e-12 && e < 1e-12, "{k}");
+        assert!(
+            (d - want).abs() < 1e-12 * want && n < 1e-12 && e < 1e-12,
+            "{k}"
+        );
         let [n, e, d] = cs[k].sd_m();
-        assert!((n - 1e-3 * l).abs() < 1e-12 * l && e < 1e-15 && d < 1e-15, "{k}");
+        assert!(
+            (n - 1e-3 * l).abs() < 1e-12 * l && e < 1e-15 && d < 1e-15,
+            "{k}"
+        );
     }
     // fine stations: 10 m at 1 cm, σ within 0.05 % of L·σ_A
     let fine = propagate(Vector3::zeros(), &north(1000, 0.01), &azi).unwrap();
@@ -318,9 +347,15 @@ fn random_grows_as_root_n_and_systematic_as_n() {
     let cs = propagate(Vector3::zeros(), &truth, &sys).unwrap();
     for n in [10usize, 40, 160, 640] {
         let vr = cr[n].covariance_m2[(1, 1)];
-        assert!((vr / (s * s * (n as f64 - 0.75)) - 1.0).abs() < 1e-12, "{n}");
+        assert!(
+            (vr / (s * s * (n as f64 - 0.75)) - 1.0).abs() < 1e-12,
+            "{n}"
+        );
         let vs = cs[n].covariance_m2[(1, 1)];
-        assert!((vs / (s * (n as f64 - 0.5)).powi(2) - 1.0).abs() < 1e-12, "{n}");
+        assert!(
+            (vs / (s * (n as f64 - 0.5)).powi(2) - 1.0).abs() < 1e-12,
+            "{n}"
+        );
     }
     let ratio = |c: &[StationCovariance]| c[640].sd_m()[1] / c[160].sd_m()[1];
     assert!((ratio(&cr) - 2.0).abs() < 0.01, "{}", ratio(&cr));
@@ -330,10 +365,7 @@ fn random_grows_as_root_n_and_systematic_as_n() {
 /// A curvy survey with every kind of course: curved in both angles, one zero-course kink.
 fn curvy(kink: bool) -> Vec<Station> {
     let mut s = survey(24, |f| {
-        (
-            deg(70.0 + 30.0 * (3.0 * f).sin()),
-            deg(20.0 + 40.0 * f * f),
-        )
+        (deg(70.0 + 30.0 * (3.0 * f).sin()), deg(20.0 + 40.0 * f * f))
     });
     if kink {
         let mut k = s[10];
@@ -380,7 +412,9 @@ fn derivatives_match_central_differences() {
             let key = ["inclination", "azimuth", "md", "md_scale"][qi];
             let unit = if *angle { "_deg" } else { "_m" };
             if qi < 3 {
-                random.set("e", &format!("{key}_random{unit}"), 1.0).unwrap();
+                random
+                    .set("e", &format!("{key}_random{unit}"), 1.0)
+                    .unwrap();
             }
             if qi != 2 {
                 let k = if qi == 3 {
@@ -399,8 +433,16 @@ fn derivatives_match_central_differences() {
             // random: one station at a time, Σ_j J_j J_jᵀ
             let mut fd_random = vec![Matrix3::zeros(); n];
             for j in 1..n {
-                let p = perturbed(&truth, |i, s| if i == j { shift(s, md0, h * per_unit) });
-                let m = perturbed(&truth, |i, s| if i == j { shift(s, md0, -h * per_unit) });
+                let p = perturbed(&truth, |i, s| {
+                    if i == j {
+                        shift(s, md0, h * per_unit)
+                    }
+                });
+                let m = perturbed(&truth, |i, s| {
+                    if i == j {
+                        shift(s, md0, -h * per_unit)
+                    }
+                });
                 for k in j..n {
                     let d = (p[k] - m[k]) / (2.0 * h);
                     fd_random[k] += d * d.transpose();
@@ -449,7 +491,9 @@ fn covariances_are_symmetric_psd_and_zero_without_errors() {
     let mut n = || standard_normal(&mut rng);
     for _ in 0..20 {
         let (i0, a0, di, da) = (1.0 + 0.3 * n(), 3.0 * n(), 0.05 * n(), 0.05 * n());
-        let truth = survey(40, |f| ((i0 + 40.0 * di * f).clamp(0.1, 3.0), a0 + 40.0 * da * f));
+        let truth = survey(40, |f| {
+            ((i0 + 40.0 * di * f).clamp(0.1, 3.0), a0 + 40.0 * da * f)
+        });
         let c = propagate(Vector3::zeros(), &truth, &mixed_model()).unwrap();
         assert_eq!(c[0].covariance_m2, Matrix3::zeros());
         for x in &c {
@@ -481,7 +525,10 @@ fn bad_inputs_are_errors() {
     rev[3].inc_rad = std::f64::consts::PI - 1.0;
     rev[3].azi_rad = std::f64::consts::PI;
     let e = propagate(Vector3::zeros(), &rev, &ErrorModel::default()).unwrap_err();
-    assert!(matches!(e, UncertaintyError::Reversal { index: 3, .. }), "{e}");
+    assert!(
+        matches!(e, UncertaintyError::Reversal { index: 3, .. }),
+        "{e}"
+    );
     assert!(propagate(Vector3::zeros(), &[], &ErrorModel::default())
         .unwrap()
         .is_empty());
@@ -497,7 +544,11 @@ fn interpolation_between_stations() {
     let mid = covariance_at(&c, 5.5).unwrap();
     let mean = (c[5].covariance_m2 + c[6].covariance_m2) / 2.0;
     assert!((mid.covariance_m2 - mean).norm() < 1e-15 * mean.norm());
-    let (p, s) = interpolate((&truth[5], &Position::from(c[5].position_m)), &truth[6], 5.5);
+    let (p, s) = interpolate(
+        (&truth[5], &Position::from(c[5].position_m)),
+        &truth[6],
+        5.5,
+    );
     assert!((mid.position_m - Vector3::from(p)).norm() < 1e-12);
     assert_eq!(mid.station, s);
     // the kink: two stations at MD 10, the later one is returned
@@ -553,7 +604,9 @@ fn along_a_bore() {
         assert_eq!(along[i].position_m, b.position_m);
         if i % 4 == 0 {
             let c = &survey[i / 4];
-            assert!((along[i].covariance_m2 - c.covariance_m2).norm() <= 1e-15 * c.covariance_m2.norm());
+            assert!(
+                (along[i].covariance_m2 - c.covariance_m2).norm() <= 1e-15 * c.covariance_m2.norm()
+            );
         }
     }
     assert!(along_bore(&[], &tool, &model).unwrap().is_empty());
@@ -594,7 +647,9 @@ fn separation_factor_hand_cases() {
     assert!((c.separation_factor - 2.0 / (2.0 * r)).abs() < 1e-9);
     assert!(sep.least_factor.separation_factor <= c.separation_factor);
 
-    let p = clearance_to_point(&a, &Vector3::new(50.0, 0.0, 8.0)).unwrap().closest;
+    let p = clearance_to_point(&a, &Vector3::new(50.0, 0.0, 8.0))
+        .unwrap()
+        .closest;
     assert!((p.distance_m - 3.0).abs() < 1e-9 && p.b.radius_m == 0.0);
     assert!((p.separation_factor - 3.0 / r).abs() < 1e-9);
 
@@ -611,7 +666,10 @@ fn separation_factor_hand_cases() {
 
     let prof = separation_profile(&a, &b);
     assert_eq!(prof.len(), 100);
-    let least = prof.iter().map(|x| x.distance_m).fold(f64::INFINITY, f64::min);
+    let least = prof
+        .iter()
+        .map(|x| x.distance_m)
+        .fold(f64::INFINITY, f64::min);
     assert_eq!(least, c.distance_m);
     assert!(prof.iter().all(|x| x.b.segment < 100));
     assert_eq!(separation(&a, &[]), None);
