@@ -352,3 +352,43 @@ fn bad_jobs_are_refused_naming_the_key() {
         assert!(!out.exists(), "{err}");
     }
 }
+
+/// A required separation factor above what the example's bores reach makes the job
+/// infeasible, naming the factor; a bad survey error key is refused naming it.
+#[test]
+fn the_separation_factor_is_required_when_asked_and_the_error_model_is_checked() {
+    let least = example().json["separation_factor_min"].as_f64().unwrap();
+    assert!(
+        least > 1.5,
+        "the example meets its own requirement: {least}"
+    );
+    let (_d, path) = edited(|t| {
+        t.replacen(
+            "min_separation_factor = 1.5",
+            &format!("min_separation_factor = {}", least + 0.5),
+            1,
+        )
+    });
+    let p = run_job(&path);
+    assert_eq!(p.code, Some(1), "{}", p.stdout);
+    let reason = p.json["reason"].as_str().unwrap();
+    assert!(reason.contains("separation factor"), "{reason}");
+    for w in p.json["wires"].as_array().unwrap() {
+        assert_eq!(w["feasible"], true, "each wire alone is still planned");
+    }
+    let (dir, path) = edited(|t| t.replacen("azimuth_systematic_deg", "azimuth_sistematic_deg", 1));
+    let out = dir.path().join("out");
+    let o = mudpen(&[
+        "job",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("job.survey_error.azimuth_sistematic_deg"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

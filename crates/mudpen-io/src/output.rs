@@ -162,8 +162,14 @@ pub fn events_csv(events: &[StageEvent]) -> Result<Vec<u8>> {
 
 /// Renders any serialisable value as pretty JSON, refusing non-finite numbers.
 pub fn json_bytes<T: serde::Serialize>(value: &T) -> Result<Vec<u8>> {
+    json_bytes_with(value, &[])
+}
+
+/// [`json_bytes`] for a document whose keys `nullable` are optional too (a `null` there is
+/// "none", not a non-finite number).
+pub fn json_bytes_with<T: serde::Serialize>(value: &T, nullable: &[&str]) -> Result<Vec<u8>> {
     let v = serde_json::to_value(value)?;
-    if let Some(path) = first_null_number(&v, &mut String::new()) {
+    if let Some(path) = first_null_number(&v, &mut String::new(), nullable) {
         // serde_json turns NaN and inf into null; for required numbers that is a bug.
         anyhow::bail!("non-finite number at {path}: refusing to write it");
     }
@@ -174,7 +180,11 @@ pub fn json_bytes<T: serde::Serialize>(value: &T) -> Result<Vec<u8>> {
 
 /// Optional keys may be null; everything else must be a number. Returns the first null leaf
 /// whose key is not one of the optional keys.
-fn first_null_number(v: &serde_json::Value, path: &mut String) -> Option<String> {
+fn first_null_number(
+    v: &serde_json::Value,
+    path: &mut String,
+    nullable: &[&str],
+) -> Option<String> {
     const NULLABLE: [&str; 6] = [
         "t_translation_stop_s",
         "t_rotation_start_s",
@@ -191,10 +201,11 @@ fn first_null_number(v: &serde_json::Value, path: &mut String) -> Option<String>
                     path.push('.');
                 }
                 path.push_str(k);
-                if child.is_null() && !NULLABLE.contains(&k.as_str()) {
+                let optional = NULLABLE.contains(&k.as_str()) || nullable.contains(&k.as_str());
+                if child.is_null() && !optional {
                     return Some(path.clone());
                 }
-                if let Some(p) = first_null_number(child, path) {
+                if let Some(p) = first_null_number(child, path, nullable) {
                     return Some(p);
                 }
                 path.truncate(len);
@@ -205,7 +216,7 @@ fn first_null_number(v: &serde_json::Value, path: &mut String) -> Option<String>
             for (i, child) in items.iter().enumerate() {
                 let len = path.len();
                 path.push_str(&format!("[{i}]"));
-                if let Some(p) = first_null_number(child, path) {
+                if let Some(p) = first_null_number(child, path, nullable) {
                     return Some(p);
                 }
                 path.truncate(len);
@@ -514,5 +525,30 @@ mod tests {
             let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
             assert_eq!(mode, 0o644, "outputs are readable by others");
         }
+    }
+
+    /// Regression: a wire's `plan.json` with no exit (an infeasible bore that never came out)
+    /// was refused as a non-finite number; its optional keys may be null, a NaN may not.
+    #[test]
+    fn optional_keys_may_be_null_and_a_nan_may_not() {
+        #[derive(serde::Serialize)]
+        struct Doc {
+            exit_point_m: Option<[f64; 3]>,
+            clearance_m: f64,
+        }
+        let none = Doc {
+            exit_point_m: None,
+            clearance_m: 1.0,
+        };
+        assert!(json_bytes(&none).is_err());
+        let nullable = crate::site::files::SitePlanJson::NULLABLE;
+        let text = String::from_utf8(json_bytes_with(&none, &nullable).unwrap()).unwrap();
+        assert!(text.contains("\"exit_point_m\": null"), "{text}");
+        let nan = Doc {
+            exit_point_m: None,
+            clearance_m: f64::NAN,
+        };
+        let e = json_bytes_with(&nan, &nullable).unwrap_err().to_string();
+        assert!(e.contains("clearance_m"), "{e}");
     }
 }

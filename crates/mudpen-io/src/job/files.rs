@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use super::plan::{plan_job, JobPlan, PlannedWire};
 use super::schema::{load_job, Job, JobWire};
-use crate::output::json_bytes;
+use crate::output::json_bytes_with;
 use crate::site::figures::{plan_view_svg, PlanViewBore};
 use crate::site::files::{mudline_grid, push_bore, site_files, site_scene, view_box, SitePlanJson};
 use crate::site_view::{scene_glb, scene_html};
@@ -32,6 +32,9 @@ pub struct SeparationJson {
     pub other_at_m: [f64; 3],
     /// Its MD along the other bore, m.
     pub other_md_m: f64,
+    /// The least separation factor of the pair: the distance over the two 2σ position radii
+    /// along it, wherever along the bores it is least (`null`: no position error).
+    pub separation_factor: Option<f64>,
 }
 
 /// One wire in `job.json`.
@@ -67,6 +70,9 @@ pub struct JobWireJson {
     pub exit_tolerance_m: f64,
     /// Whether it was planned again among the earlier bores (one came near its plane).
     pub replanned: bool,
+    /// The least separation factor to the hull: the distance from the centreline to the mesh
+    /// over the 2σ position radius along it (`null`: no position error).
+    pub hull_separation_factor: Option<f64>,
     /// The least separation to every other bore of the job, in `[[wires]]` order.
     pub separations: Vec<SeparationJson>,
 }
@@ -86,6 +92,12 @@ pub struct JobJson {
     pub separation_min_m: Option<f64>,
     /// Between which wires.
     pub separation_min_between: Option<[String; 2]>,
+    /// The least separation factor required (`null`: none).
+    pub separation_factor_required: Option<f64>,
+    /// The job's least separation factor (`null`: one wire, or no position error).
+    pub separation_factor_min: Option<f64>,
+    /// Between which wires.
+    pub separation_factor_min_between: Option<[String; 2]>,
     /// The datum depths are below.
     pub datum: String,
     /// The wires, in `[[wires]]` order.
@@ -127,6 +139,19 @@ fn binding(w: &JobWire, p: &PlannedWire, least_separation_m: Option<f64>, s: f64
 }
 
 impl JobJson {
+    /// The keys that are `null` when absent (see their docs).
+    pub const NULLABLE: [&'static str; 9] = [
+        "title",
+        "exit_error_m",
+        "separation_min_m",
+        "separation_min_between",
+        "separation_factor",
+        "hull_separation_factor",
+        "separation_factor_required",
+        "separation_factor_min",
+        "separation_factor_min_between",
+    ];
+
     /// The JSON of a planned job.
     pub fn new(job: &Job, plan: &JobPlan) -> Self {
         let name = |i: usize| job.wires[i].name.clone();
@@ -148,6 +173,7 @@ impl JobJson {
                             md_m: if mine { x.md_a_m } else { x.md_b_m },
                             other_at_m: if mine { x.at_b_m } else { x.at_a_m },
                             other_md_m: if mine { x.md_b_m } else { x.md_a_m },
+                            separation_factor: x.separation_factor.map(|f| f.0),
                         }
                     })
                     .collect();
@@ -170,35 +196,18 @@ impl JobJson {
                     exit_error_m: json.exit_error_m,
                     exit_tolerance_m: json.exit_tolerance_m,
                     replanned: p.replanned,
+                    hull_separation_factor: p.hull_factor,
                     separations,
                 }
             })
             .collect();
         let least = plan.least_separation();
-        let failed: Vec<&str> = wires
+        let least_factor = plan
+            .pairs
             .iter()
-            .filter(|w| !w.feasible)
-            .map(|w| w.name.as_str())
-            .collect();
-        let reason = if plan.feasible {
-            format!(
-                "feasible: all {} wires threaded{}",
-                wires.len(),
-                least.map_or(String::new(), |l| format!(
-                    ", least separation {:.3} m (required {:.3} m)",
-                    l.distance_m, job.separation_m
-                ))
-            )
-        } else if failed.is_empty() {
-            "infeasible: two bores closer than the separation".to_owned()
-        } else {
-            format!(
-                "infeasible: {} of {} wires cannot be planned: {}",
-                failed.len(),
-                wires.len(),
-                failed.join(", ")
-            )
-        };
+            .filter_map(|p| p.separation_factor.map(|f| (f.0, p)))
+            .min_by(|x, y| x.0.total_cmp(&y.0));
+        let reason = job_reason(job, plan, &wires, least_factor.map(|f| f.0));
         Self {
             title: job.toml.title.clone(),
             feasible: plan.feasible,
@@ -206,6 +215,9 @@ impl JobJson {
             separation_required_m: job.separation_m,
             separation_min_m: least.map(|l| l.distance_m),
             separation_min_between: least.map(|l| [name(l.a), name(l.b)]),
+            separation_factor_required: job.min_separation_factor,
+            separation_factor_min: least_factor.map(|f| f.0),
+            separation_factor_min_between: least_factor.map(|(_, l)| [name(l.a), name(l.b)]),
             datum: job.site.datum.clone(),
             wires,
             planning_time_s: plan.planning_time_s,
@@ -213,9 +225,58 @@ impl JobJson {
     }
 }
 
+/// The job's verdict in words.
+fn job_reason(
+    job: &Job,
+    plan: &JobPlan,
+    wires: &[JobWireJson],
+    least_factor: Option<f64>,
+) -> String {
+    let least = plan.least_separation();
+    let failed: Vec<&str> = wires
+        .iter()
+        .filter(|w| !w.feasible)
+        .map(|w| w.name.as_str())
+        .collect();
+    if plan.feasible {
+        let mut r = format!("feasible: all {} wires threaded", wires.len());
+        if let Some(l) = least {
+            r += &format!(
+                ", least separation {:.3} m (required {:.3} m)",
+                l.distance_m, job.separation_m
+            );
+        }
+        if let Some(f) = least_factor {
+            r += &format!(", least separation factor {f:.2}");
+            if let Some(min) = job.min_separation_factor {
+                r += &format!(" (required {min:.2})");
+            }
+        }
+        r
+    } else if !failed.is_empty() {
+        format!(
+            "infeasible: {} of {} wires cannot be planned: {}",
+            failed.len(),
+            wires.len(),
+            failed.join(", ")
+        )
+    } else if least.is_some_and(|l| l.distance_m < job.separation_m) {
+        "infeasible: two bores closer than the separation".to_owned()
+    } else {
+        format!(
+            "infeasible: least separation factor {:.2} < required {:.2}",
+            least_factor.unwrap_or(f64::NAN),
+            job.min_separation_factor.unwrap_or(f64::NAN)
+        )
+    }
+}
+
 /// Renders every file of a planned job (see the module doc).
 pub fn job_files(json: &JobJson, job: &Job, plan: &JobPlan) -> Result<WreckFiles> {
-    let mut files = vec![("job.json".to_owned(), json_bytes(json)?)];
+    let mut files = vec![(
+        "job.json".to_owned(),
+        json_bytes_with(json, &JobJson::NULLABLE)?,
+    )];
     for p in &plan.wires {
         let w = &job.wires[p.index];
         let one = SitePlanJson::new("plan", &w.wire, &p.plan);

@@ -11,7 +11,10 @@
 
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
+use mudpen_core::mwd::separation::{separation, separation_factor, SIGMA_SCALE};
+use mudpen_core::mwd::uncertainty::{along_bore, StationCovariance};
+use mudpen_core::mwd::SurveyTool;
 use mudpen_core::site::separation::closest_approach;
 use rayon::prelude::*;
 
@@ -32,6 +35,13 @@ pub struct PlannedWire {
     /// Whether it was planned again among the earlier bores (one of them came near its
     /// plane).
     pub replanned: bool,
+    /// The position covariance at every station of the plan, as the job's survey tool
+    /// would survey it ([`along_bore`]).
+    pub covariance: Vec<StationCovariance>,
+    /// The least separation factor to the hull: at each station, the distance from the
+    /// centreline to the mesh over the 2σ position radius along it (`None`: no position
+    /// error, an infinite factor).
+    pub hull_factor: Option<f64>,
 }
 
 /// Where two bores of a job come closest.
@@ -51,6 +61,9 @@ pub struct PairSeparation {
     pub at_b_m: [f64; 3],
     /// Its MD, m.
     pub md_b_m: f64,
+    /// The least separation factor of the pair (`None`: no position error, an infinite
+    /// factor), and the MDs along each where it occurs.
+    pub separation_factor: Option<(f64, f64, f64)>,
 }
 
 /// A planned job.
@@ -60,7 +73,8 @@ pub struct JobPlan {
     pub wires: Vec<PlannedWire>,
     /// Every pair's closest approach (a < b).
     pub pairs: Vec<PairSeparation>,
-    /// Every wire feasible, and no pair closer than the separation.
+    /// Every wire feasible, no pair closer than the separation, and no separation factor
+    /// below the least required.
     pub feasible: bool,
     /// Wall time of the whole planning, s.
     pub planning_time_s: f64,
@@ -153,18 +167,34 @@ pub fn plan_job(job: &Job) -> Result<JobPlan> {
         d
     };
     done.sort_by_key(|(i, _)| *i);
+    let tool = SurveyTool::default();
     let wires: Vec<PlannedWire> = done
         .into_iter()
-        .map(|(i, plan)| PlannedWire {
-            index: i,
-            drilled: drilled[i],
-            plan,
-            replanned: replanned[i],
+        .map(|(i, plan)| {
+            let covariance =
+                along_bore(&plan.stations, &tool, &job.error_model).with_context(|| {
+                    format!("the position covariance of wire \"{}\"", job.wires[i].name)
+                })?;
+            let hull_factor = hull_factor(&job.wires[i], &covariance);
+            Ok(PlannedWire {
+                index: i,
+                drilled: drilled[i],
+                plan,
+                replanned: replanned[i],
+                covariance,
+                hull_factor,
+            })
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let pairs = pair_separations(&wires);
+    let factor_ok = |p: &PairSeparation| match (job.min_separation_factor, p.separation_factor) {
+        (Some(min), Some((f, _, _))) => f >= min,
+        _ => true,
+    };
     let feasible = wires.iter().all(|w| w.plan.feasible)
-        && pairs.iter().all(|p| p.distance_m >= job.separation_m);
+        && pairs
+            .iter()
+            .all(|p| p.distance_m >= job.separation_m && factor_ok(p));
     Ok(JobPlan {
         wires,
         pairs,
@@ -187,9 +217,35 @@ fn pair_separations(wires: &[PlannedWire]) -> Vec<PairSeparation> {
                     md_a_m: x.md_a_m,
                     at_b_m: x.point_b_m.into(),
                     md_b_m: x.md_b_m,
+                    separation_factor: finite_factor(&a.covariance, &b.covariance),
                 });
             }
         }
     }
     out
+}
+
+/// The least separation factor of two bores with their covariances, with the MDs where it
+/// occurs; `None` when it is infinite (no position error).
+fn finite_factor(a: &[StationCovariance], b: &[StationCovariance]) -> Option<(f64, f64, f64)> {
+    let s = separation(a, b)?;
+    let f = s.least_factor;
+    f.separation_factor
+        .is_finite()
+        .then_some((f.separation_factor, f.a.md_m, f.b.md_m))
+}
+
+/// The least separation factor of a bore to the hull mesh (see [`PlannedWire::hull_factor`]).
+fn hull_factor(w: &JobWire, covariance: &[StationCovariance]) -> Option<f64> {
+    covariance
+        .iter()
+        .filter_map(|c| {
+            let near = w.wire.site.hull.clearance(&[c.position_m], 0.0)?;
+            let d = near.mesh_m - c.position_m;
+            let n = d.try_normalize(1e-12)?;
+            let radius = SIGMA_SCALE * c.sd_along_m(&n);
+            let f = separation_factor(d.norm(), radius, 0.0);
+            f.is_finite().then_some(f)
+        })
+        .reduce(f64::min)
 }

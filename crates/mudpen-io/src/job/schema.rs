@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use mudpen_core::mwd::error_model::ErrorModel;
 use mudpen_core::site::clearance::HOLE_RADIUS_M;
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -66,6 +67,14 @@ pub struct JobOptionsToml {
     pub separation_m: f64,
     /// The drilling order, by wire name; default the order of `[[wires]]`. Every wire once.
     pub order: Option<Vec<String>>,
+    /// The least separation factor between any two bores (distance over the two 2σ
+    /// position radii along it, `docs/error-model.md`); none required by default.
+    pub min_separation_factor: Option<f64>,
+    /// `[job.survey_error]`: the survey tool's error model, keys of
+    /// [`ErrorModel::KEYS`] (degrees for angles); default the MWD-grade tool's 0.1° and 0.5°
+    /// random errors.
+    #[serde(default)]
+    pub survey_error: BTreeMap<String, f64>,
 }
 
 /// The side of the hull a wire's entry is on.
@@ -191,6 +200,10 @@ pub struct Job {
     pub order: Vec<usize>,
     /// The least centre-to-centre distance between bores, m.
     pub separation_m: f64,
+    /// The least separation factor required, if any.
+    pub min_separation_factor: Option<f64>,
+    /// The survey tool's error model, for the position covariances.
+    pub error_model: ErrorModel,
 }
 
 /// The hull's extent along its keel (the hull frame's x), m.
@@ -357,6 +370,21 @@ fn validate(path: &Path, t: JobFileToml, site: Site) -> Result<Job> {
         t.job.separation_m,
         "a finite distance >= 0 m",
     )?;
+    if let Some(f) = t.job.min_separation_factor {
+        check(
+            f.is_finite() && f >= 0.0,
+            "job",
+            "min_separation_factor",
+            f,
+            "a finite factor >= 0",
+        )?;
+    }
+    let mut error_model = ErrorModel::default();
+    for (k, v) in &t.job.survey_error {
+        error_model
+            .set("job.survey_error", k, *v)
+            .map_err(|e| anyhow::anyhow!("{e} (keys: {})", ErrorModel::KEYS.join(", ")))?;
+    }
     if t.wires.is_empty() {
         bail!("wires: a job needs at least one [[wires]] table");
     }
@@ -392,6 +420,8 @@ fn validate(path: &Path, t: JobFileToml, site: Site) -> Result<Job> {
     Ok(Job {
         path: path.to_owned(),
         separation_m: t.job.separation_m,
+        min_separation_factor: t.job.min_separation_factor,
+        error_model,
         toml: t,
         site,
         wires,

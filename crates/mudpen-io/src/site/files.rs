@@ -13,7 +13,7 @@ use super::figures::{site_plan_view_svg, site_profile_svg};
 use super::plan::SitePlan;
 use super::readers::{asc_text, stl_bytes};
 use super::schema::{Site, Wire};
-use crate::output::json_bytes;
+use crate::output::json_bytes_with;
 use crate::site_view::{
     scene_glb, scene_html, ColourMap, Marker, Rgba, Scene, SceneLine, SceneMesh,
 };
@@ -79,6 +79,16 @@ pub struct SitePlanJson {
 }
 
 impl SitePlanJson {
+    /// The keys that are `null` when absent: an infeasible bore may have no exit, a straight
+    /// one no bend radius, a file no title.
+    pub const NULLABLE: [&'static str; 5] = [
+        "title",
+        "exit_point_m",
+        "exit_md_m",
+        "exit_error_m",
+        "tightest_radius_m",
+    ];
+
     /// The JSON of a planned wire.
     pub fn new(command: &'static str, w: &Wire, p: &SitePlan) -> Self {
         let r = &p.report;
@@ -333,7 +343,10 @@ pub fn site_files(json: &SitePlanJson, w: &Wire, p: &SitePlan) -> Result<WreckFi
     let grid = mudline_grid(&w.site, [p.stations.as_slice()]);
     let scene = scene(w, p, &grid).context("building the 3D view")?;
     let files = vec![
-        (format!("{}.json", json.command), json_bytes(json)?),
+        (
+            format!("{}.json", json.command),
+            json_bytes_with(json, &SitePlanJson::NULLABLE)?,
+        ),
         (
             "schedule.csv".to_owned(),
             schedule_csv(&p.report.run.stages)?,
