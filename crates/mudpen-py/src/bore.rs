@@ -2,7 +2,7 @@
 //! ([`mudpen_io::wreck::plan_wreck`], [`mudpen_io::wreck::bore_wreck`]) and hands its record,
 //! its tables and, on demand, the CLI's files to Python, without writing or parsing a file.
 
-use mudpen_core::bore::BoreRun;
+use mudpen_core::bore::{BoreRun, BoreStation, StageRecord};
 use mudpen_core::planner::HullProfile;
 use mudpen_io::wreck::{
     bore_wreck, parse_schedule, path_rows, plan_wreck, schedule_rows, survey_rows, ResultJson,
@@ -80,9 +80,9 @@ pub(crate) fn _bore_wreck(
 }
 
 /// A column of a table, as `_columns` in Python reads it: (name, "f8" | "i8" | "str", data).
-type Column = (&'static str, &'static str, ColumnData);
+pub(crate) type Column = (&'static str, &'static str, ColumnData);
 
-enum ColumnData {
+pub(crate) enum ColumnData {
     F8(Vec<f64>),
     I8(Vec<i64>),
     Str(Vec<&'static str>),
@@ -92,7 +92,10 @@ fn f8<T>(name: &'static str, rows: &[T], f: impl Fn(&T) -> f64) -> Column {
     (name, "f8", ColumnData::F8(rows.iter().map(f).collect()))
 }
 
-fn columns_to_py<'py>(py: Python<'py>, cols: Vec<Column>) -> PyResult<Bound<'py, PyList>> {
+pub(crate) fn columns_to_py<'py>(
+    py: Python<'py>,
+    cols: Vec<Column>,
+) -> PyResult<Bound<'py, PyList>> {
     let out = PyList::empty(py);
     for (name, kind, data) in cols {
         match data {
@@ -110,8 +113,9 @@ fn columns_to_py<'py>(py: Python<'py>, cols: Vec<Column>) -> PyResult<Bound<'py,
     Ok(out)
 }
 
-fn path_columns(run: &BoreRun) -> Vec<Column> {
-    let r = path_rows(&run.stations);
+/// `path.csv`'s columns.
+pub(crate) fn path_columns(stations: &[BoreStation]) -> Vec<Column> {
+    let r = path_rows(stations);
     vec![
         f8("md_m", &r, |x| x.md_m),
         f8("north_m", &r, |x| x.north_m),
@@ -132,8 +136,9 @@ fn path_columns(run: &BoreRun) -> Vec<Column> {
     ]
 }
 
-fn survey_columns(run: &BoreRun) -> Vec<Column> {
-    let r = survey_rows(&run.stations);
+/// `survey.csv`'s columns.
+pub(crate) fn survey_columns(stations: &[BoreStation]) -> Vec<Column> {
+    let r = survey_rows(stations);
     vec![
         f8("md_m", &r, |x| x.md_m),
         f8("inc_deg", &r, |x| x.inc_deg),
@@ -144,8 +149,9 @@ fn survey_columns(run: &BoreRun) -> Vec<Column> {
     ]
 }
 
-fn schedule_columns(run: &BoreRun) -> Vec<Column> {
-    let r = schedule_rows(&run.stages);
+/// `schedule.csv`'s columns.
+pub(crate) fn schedule_columns(stages: &[StageRecord]) -> Vec<Column> {
+    let r = schedule_rows(stages);
     let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
     vec![
         (
@@ -173,7 +179,7 @@ fn hull_columns(hull: &HullProfile) -> Vec<Column> {
 }
 
 /// A JSON value as the Python object `json.loads` would give.
-fn json_to_py(py: Python<'_>, v: &serde_json::Value) -> PyResult<PyObject> {
+pub(crate) fn json_to_py(py: Python<'_>, v: &serde_json::Value) -> PyResult<PyObject> {
     use serde_json::Value;
     Ok(match v {
         Value::Null => py.None(),
@@ -218,9 +224,9 @@ impl Bore {
     /// The columns of ``path``, ``survey``, ``schedule`` or ``hull``.
     fn columns<'py>(&self, py: Python<'py>, table: &str) -> PyResult<Bound<'py, PyList>> {
         let cols = match table {
-            "path" => path_columns(&self.run),
-            "survey" => survey_columns(&self.run),
-            "schedule" => schedule_columns(&self.run),
+            "path" => path_columns(&self.run.stations),
+            "survey" => survey_columns(&self.run.stations),
+            "schedule" => schedule_columns(&self.run.stages),
             "hull" => hull_columns(&self.scenario.spec.spec().hull),
             _ => {
                 return Err(pyo3::exceptions::PyValueError::new_err(format!(

@@ -35,6 +35,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 
 mod bore;
+mod job;
 mod toml_py;
 use toml_py::{dict_to_toml_text, relocatable_text, table_to_py};
 
@@ -836,6 +837,9 @@ fn _mudpen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<bore::Bore>()?;
     m.add_function(wrap_pyfunction!(bore::_plan_wreck, m)?)?;
     m.add_function(wrap_pyfunction!(bore::_bore_wreck, m)?)?;
+    m.add_class::<job::LoadedJob>()?;
+    m.add_class::<job::PlannedJob>()?;
+    m.add_function(wrap_pyfunction!(job::_load_job, m)?)?;
     m.add_function(wrap_pyfunction!(_run_stage, m)?)?;
     m.add_function(wrap_pyfunction!(_ensemble, m)?)?;
     m.add_function(wrap_pyfunction!(_merge, m)?)?;
