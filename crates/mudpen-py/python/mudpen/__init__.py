@@ -11,6 +11,10 @@ carries its unit (``t_s``, ``theta_deg``, ``p1_n``, ``md_m``...).
 - :func:`run_stage` -> :class:`StageResult` (``.summary``, ``.trajectory``, ``.events``).
 - :func:`plan` / :func:`bore` -> :class:`BoreResult` (``.report``, ``.schedule``, ``.path``,
   ``.survey`` in welleng's conventions md, inc, azi, north, east, tvd).
+- :class:`Job` (or :func:`load_job`): a lifting job file (every wire under one surveyed hull);
+  ``Job.plan()`` -> :class:`JobPlan` (``.feasible``, ``.reason``, ``.report`` as ``job.json``,
+  ``.wire(name)`` -> :class:`WirePlan` with the wire's ``plan.json`` and its ``path`` as arrays,
+  ``.write(dir)`` the files of ``mudpen job``).
 - :func:`ensemble` / :func:`merge` -> :class:`EnsembleResult`; :func:`ensemble_dask` runs the
   shards of ``--shard K/N`` as tasks on a Dask cluster.
 - :func:`sensitivity` -> :class:`SensitivityResult`; :func:`paper` -> :class:`PaperResult`.
@@ -56,6 +60,8 @@ __all__ = [
     "EnsembleResult",
     "IncludedFileError",
     "InvalidValueError",
+    "Job",
+    "JobPlan",
     "MissingKeyError",
     "MudpenError",
     "OutOfRangeError",
@@ -69,12 +75,14 @@ __all__ = [
     "TomlSyntaxError",
     "UnknownKeyError",
     "UnknownSoilError",
+    "WirePlan",
     "Wreck",
     "bore",
     "ensemble",
     "ensemble_dask",
     "ensemble_shard",
     "merge",
+    "load_job",
     "load_posterior",
     "paper",
     "plan",
@@ -399,6 +407,173 @@ def bore(
     if out is not None:
         value.write(os.fspath(out), plots)
     return BoreResult(value, plots)
+
+
+# ------------------------------------------------------------------------------------------
+# Lifting jobs
+# ------------------------------------------------------------------------------------------
+
+
+class Job:
+    """A lifting job: every wire of a lift under one surveyed hull, read and validated exactly as
+    ``mudpen job JOB.toml`` does (see docs/job.md; metres, degrees, newtons).
+
+    A rejected file raises a :class:`ScenarioInputError` subclass (a ``ValueError``) with the
+    CLI's message and ``key_path`` (``wires[2].side``, ``job.order[1]``...); an unreadable file
+    an ``OSError``.
+
+    Attributes:
+        names: the wires' names, in ``[[wires]]`` order.
+        order: the wires' names in the drilling order (``job.order``).
+        separation_m: the least centre-to-centre distance between any two bores, m.
+        min_separation_factor: the least separation factor required, or None.
+        title: the ``title`` key, or None.
+        path: the job file.
+    """
+
+    def __init__(self, path: PathLike):
+        self._value = _mudpen._load_job(Path(path))
+        v = self._value
+        self.names: List[str] = list(v.names)
+        self.order: List[str] = list(v.order)
+        self.separation_m: float = v.separation_m
+        self.min_separation_factor: Optional[float] = v.min_separation_factor
+        self.title: Optional[str] = v.title
+        self.path: Path = Path(v.path)
+
+    def plan(self, *, threads: Optional[int] = None, out: Optional[PathLike] = None) -> "JobPlan":
+        """Plans every wire in the drilling order, each keeping clear of the bores before it,
+        as ``mudpen job`` does, and returns the plan as values: no file is written unless
+        ``out`` is given (then the CLI's files are written there too).
+
+        An infeasible job is a result (``plan.feasible`` is False and ``plan.reason`` says why),
+        not an exception. The GIL is released while planning; ``threads`` sets the worker
+        threads (default: one per core). ``Ctrl-C`` raises ``KeyboardInterrupt`` at once.
+        """
+        p = JobPlan(self._value.plan(threads), self)
+        if out is not None:
+            p.write(out)
+        return p
+
+    def __repr__(self) -> str:
+        return f"<Job {self.title or self.path}: {len(self.names)} wires, separation {self.separation_m:g} m>"
+
+
+def load_job(path: PathLike) -> Job:
+    """Reads and validates a job file and its site: ``Job(path)``."""
+    return Job(path)
+
+
+class WirePlan:
+    """One wire of a planned job (:meth:`JobPlan.wire`), built from the library's values.
+
+    Attributes:
+        name: the wire's name (its folder ``wires/NAME/``).
+        summary: its entry in ``job.json``'s ``wires`` (verdict, binding constraint and margin,
+            ``drilled``, ``replanned``, the least separation to every other bore...).
+        report: its ``plan.json`` as a dict, the record ``mudpen plan`` gives one wire.
+        feasible: feasible among the bores drilled before it.
+        path: ``path.csv`` as arrays (``md_m``, ``north_m``, ``east_m``, ``tvd_m`` in the site
+            frame, ``inc_deg``, ``azi_deg``, ``stage``, ``kind``).
+        schedule: ``schedule.csv`` as arrays (as :attr:`BoreResult.schedule`).
+        survey: the stations in welleng's conventions (as :attr:`BoreResult.survey`).
+    """
+
+    def __init__(self, value: Any, name: str, summary: Dict[str, Any]):
+        self.name = name
+        self.summary = summary
+        self.report: Dict[str, Any] = value.wire_report(name)
+        self.feasible: bool = bool(summary["feasible"])
+        self.path: Dict[str, np.ndarray] = _columns(value.wire_columns(name, "path"))
+        self.schedule: Dict[str, np.ndarray] = _columns(value.wire_columns(name, "schedule"))
+        sv = _columns(value.wire_columns(name, "survey"))
+        p = self.path
+        self.survey: Dict[str, np.ndarray] = {
+            "md": p["md_m"],
+            "inc": p["inc_deg"],
+            "azi": p["azi_deg"],
+            "north": p["north_m"],
+            "east": p["east_m"],
+            "tvd": p["tvd_m"],
+            "dls": sv["dls_deg_30m"],
+            "toolface": sv["toolface_deg"],
+            "kink": sv["kink_deg"],
+        }
+
+    def to_pandas(self, table: str = "path") -> Any:
+        """``path`` (default), ``schedule`` or ``survey`` as a DataFrame (needs pandas)."""
+        tables = {"path": self.path, "schedule": self.schedule, "survey": self.survey}
+        if table not in tables:
+            raise ValueError(f"table = {table!r}: expected one of {', '.join(tables)}")
+        return _pandas().DataFrame(tables[table])
+
+    def __repr__(self) -> str:
+        s = self.summary
+        word = "feasible" if self.feasible else "infeasible"
+        return (
+            f"<WirePlan {self.name} (drilled {s['drilled']}): {word}, {s['stages']} stages, "
+            f"bore length {s['bore_length_m']:.2f} m, binding {s['binding_constraint']}>"
+        )
+
+
+class JobPlan(_Files):
+    """A planned job (:meth:`Job.plan`), built from the library's values (no file is written or
+    read).
+
+    Attributes:
+        job: the :class:`Job` planned.
+        feasible: every wire threaded, no two bores closer than the separation, no separation
+            factor below the one required (the CLI exits 1 otherwise).
+        reason: the job's verdict in words.
+        report: ``job.json`` as a dict (``separation_min_m`` and between which wires, the
+            separation factors, and per wire its verdict, binding constraint and separations).
+        files: every file of ``mudpen job``, byte for byte; rendered on first use.
+    """
+
+    def __init__(self, value: Any, job: Job):
+        self._value = value
+        self._files: Optional[Files] = None
+        self.job = job
+        self.report: Dict[str, Any] = value.report()
+        self.feasible: bool = bool(self.report["feasible"])
+        self.reason: str = self.report["reason"]
+        self._wires: Dict[str, WirePlan] = {}
+
+    def wire(self, name: str) -> WirePlan:
+        """The wire called ``name`` (a ``KeyError`` names the job's wires otherwise)."""
+        if name not in self._wires:
+            summary = next((w for w in self.report["wires"] if w["name"] == name), None)
+            if summary is None:
+                raise KeyError(f"no wire {name!r} in the job (wires: {', '.join(self.job.names)})")
+            self._wires[name] = WirePlan(self._value, name, summary)
+        return self._wires[name]
+
+    @property
+    def wires(self) -> List[WirePlan]:
+        """Every wire, in ``[[wires]]`` order."""
+        return [self.wire(n) for n in self.job.names]
+
+    @property
+    def files(self) -> Files:  # type: ignore[override]
+        """Every file of ``mudpen job``, byte for byte the CLI's; rendered on first use."""
+        if self._files is None:
+            self._files = dict(self._value.files())
+        return self._files
+
+    def write(self, out: PathLike) -> Path:
+        """Writes the files of ``mudpen job --out DIR`` under ``out``, each atomically, with the
+        CLI's own writer; returns ``out``."""
+        self._value.write(Path(out))
+        return Path(out)
+
+    def to_pandas(self) -> Any:
+        """One row per wire: ``job.json``'s per-wire fields without the separations (needs
+        pandas)."""
+        rows = [{k: v for k, v in w.items() if k != "separations"} for w in self.report["wires"]]
+        return _pandas().DataFrame(rows)
+
+    def __repr__(self) -> str:
+        return f"<JobPlan: {self.reason}>"
 
 
 # ------------------------------------------------------------------------------------------
