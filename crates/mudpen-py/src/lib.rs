@@ -5,9 +5,10 @@
 //! (with the CLI's key-path errors), a stage runs through [`mudpen_core::stage::run_stage`] and
 //! is rendered by [`mudpen_io::output::StageFiles`] (the bytes of `mudpen run`), `plan` and
 //! `bore` return the library's values (`bore.rs`: the record, the tables as numpy buffers, the
-//! CLI's files only on demand), and `ensemble`, `merge`, `sensitivity` and `paper` call the
-//! CLI commands' own library functions, writing into an output directory that the Python side
-//! reads back. The Pythonic
+//! CLI's files only on demand), and so does a lifting job (`job.rs`: `job.json` and each
+//! wire's record and tables from the values, the files of `mudpen job` on demand), and
+//! `ensemble`, `merge`, `sensitivity` and `paper` call the CLI commands' own library
+//! functions, writing into an output directory that the Python side reads back. The Pythonic
 //! API (results with numpy arrays, pandas, Dask helpers) lives in `python/mudpen/__init__.py`;
 //! this module only moves bytes, text and errors across.
 //!
