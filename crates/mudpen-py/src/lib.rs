@@ -5,9 +5,10 @@
 //! (with the CLI's key-path errors), a stage runs through [`mudpen_core::stage::run_stage`] and
 //! is rendered by [`mudpen_io::output::StageFiles`] (the bytes of `mudpen run`), `plan` and
 //! `bore` return the library's values (`bore.rs`: the record, the tables as numpy buffers, the
-//! CLI's files only on demand), and `ensemble`, `merge`, `sensitivity` and `paper` call the
-//! CLI commands' own library functions, writing into an output directory that the Python side
-//! reads back. The Pythonic
+//! CLI's files only on demand), and so does a lifting job (`job.rs`: `job.json` and each
+//! wire's record and tables from the values, the files of `mudpen job` on demand), and
+//! `ensemble`, `merge`, `sensitivity` and `paper` call the CLI commands' own library
+//! functions, writing into an output directory that the Python side reads back. The Pythonic
 //! API (results with numpy arrays, pandas, Dask helpers) lives in `python/mudpen/__init__.py`;
 //! this module only moves bytes, text and errors across.
 //!
@@ -35,6 +36,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 
 mod bore;
+mod job;
 mod toml_py;
 use toml_py::{dict_to_toml_text, relocatable_text, table_to_py};
 
@@ -836,6 +838,9 @@ fn _mudpen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<bore::Bore>()?;
     m.add_function(wrap_pyfunction!(bore::_plan_wreck, m)?)?;
     m.add_function(wrap_pyfunction!(bore::_bore_wreck, m)?)?;
+    m.add_class::<job::LoadedJob>()?;
+    m.add_class::<job::PlannedJob>()?;
+    m.add_function(wrap_pyfunction!(job::_load_job, m)?)?;
     m.add_function(wrap_pyfunction!(_run_stage, m)?)?;
     m.add_function(wrap_pyfunction!(_ensemble, m)?)?;
     m.add_function(wrap_pyfunction!(_merge, m)?)?;
