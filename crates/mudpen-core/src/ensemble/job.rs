@@ -64,6 +64,8 @@ pub struct JobTrace {
     pub factors: Option<SoilFactors>,
     /// The estimated end pose (the crew's view).
     pub estimated_end: PoseEstimate,
+    /// The true bore as drilled: its dense run's stations, in MD order.
+    pub stations: Vec<BoreStation>,
 }
 
 /// The pose a planner can start from: the estimate's position, the MD of the tally, and the
@@ -324,10 +326,13 @@ pub fn job_loop<F: FnMut() -> f64>(
     cfg.validate("ensemble.closed_loop")?;
     // validated once, and again only when learning changes its seabed: the re-plans below
     // plan on it without checking again
+    // the seabed's geometry (the mudline) is surveyed: the crew's view has the true one
+    let mudline = truth.bore().mudline().clone();
     let mut view = ValidWreckSpec::new(WreckSpec {
         search: cfg.search,
         ..nominal.clone()
-    })?;
+    })?
+    .with_mudline(mudline.clone())?;
     let budget = nominal.max_stages;
     let truth_bore = truth.bore();
     let mut pose = truth_bore.entry_pose();
@@ -404,7 +409,7 @@ pub fn job_loop<F: FnMut() -> f64>(
             };
             let mut learned = view.into_inner();
             learned.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
-            view = ValidWreckSpec::new(learned)?;
+            view = ValidWreckSpec::new(learned)?.with_mudline(mudline.clone())?;
             factors = Some(f);
         }
         if !remaining.is_empty() && done < budget {
@@ -482,5 +487,6 @@ pub fn job_loop<F: FnMut() -> f64>(
         kept_remainders: kept,
         factors,
         estimated_end: est,
+        stations: run.stations,
     })
 }

@@ -129,12 +129,25 @@ pub(super) fn break_out(
     if w.spec().exit_kind != crate::planner::ExitKind::Seabed || run.surfaced.is_some() {
         return Ok(run);
     }
-    let (depth, rise) = (run.end.position_m.z, -run.end.axis().z);
-    if !(depth > 0.0 && rise > 1e-6) {
+    let mudline = w.bore().mudline();
+    let (end, axis) = (run.end.position_m, run.end.axis());
+    let (below, rise) = (mudline.depth_below(&end), -axis.z);
+    if !(below > 0.0 && rise > 1e-6) {
         return Ok(run);
     }
-    // a centimetre past the seabed's plane, so that the run crosses it and is cut there
-    let extra = depth / rise + 0.01;
+    // a centimetre past the mudline, so that the run crosses it and is cut there: on the flat
+    // seabed straight along the axis; under a gridded mudline where the axis's line meets it
+    // (it may slope up or down ahead)
+    let extra = match mudline.mudline() {
+        crate::site::grid::Mudline::Flat { .. } => below / rise + 0.01,
+        crate::site::grid::Mudline::Grid(_) => {
+            let far = end + axis * BREAKOUT_MAX_M;
+            match mudline.first_exit(&end, &far) {
+                Some(s) => s * BREAKOUT_MAX_M + 0.01,
+                None => return Ok(run),
+            }
+        }
+    };
     if extra > BREAKOUT_MAX_M {
         return Ok(run);
     }

@@ -8,7 +8,8 @@
 //!   slice), both type 7;
 //! - the chains' convergence diagnostics: [`integrated_time`], [`effective_sample_size`],
 //!   [`split_rhat`] and [`rank_normalized_split_rhat`];
-//! - [`cholesky_lower`], the factor of a covariance for correlated draws.
+//! - [`cholesky_lower`], the factor of a covariance for correlated draws;
+//! - [`mcnemar_exact_p`], McNemar's exact test of two rates on the same samples.
 //!
 //! It implements no equation of the paper. Hand-written because each piece is short and its
 //! exact, order-fixed arithmetic is part of the reproducible outputs: a merged set of shards is
@@ -18,6 +19,7 @@ mod cholesky;
 mod diagnostics;
 mod moments;
 mod normal;
+mod paired;
 mod quantiles;
 
 pub use cholesky::cholesky_lower;
@@ -26,4 +28,5 @@ pub use diagnostics::{
 };
 pub use moments::{wilson_interval, Moments};
 pub use normal::{normal_quantile, standard_normal, unit_f64, Z95};
+pub use paired::mcnemar_exact_p;
 pub use quantiles::{quantile, ExactQuantiles, QUANTILES, QUANTILE_BINS, QUANTILE_BIN_CAP};

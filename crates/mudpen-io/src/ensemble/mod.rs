@@ -48,6 +48,8 @@
 //! (`store.rs`), the command (`run.rs`), the summary passes (`summary.rs`) and the merge
 //! (`merge.rs`).
 
+mod job;
+mod job_summary;
 mod merge;
 pub mod robust;
 mod rows;
@@ -60,6 +62,7 @@ mod summary;
 #[cfg(test)]
 mod tests;
 
+pub use job::{job_sample, JobBase, JobOutcome};
 pub use merge::*;
 pub use rows::{BLOCK_SECONDS, MAX_BLOCK, PENDING_CSV, SYNC_INTERVAL};
 pub use run::*;

@@ -207,6 +207,7 @@ pub fn ensemble_command_cancellable(
         closed_loop: prepared.layout.closed_loop,
         learning: prepared.layout.learning,
         oracle: prepared.layout.oracle,
+        wires: prepared.layout.wires.clone(),
         columns: prepared.columns(),
         context: prepared.context.clone(),
     };

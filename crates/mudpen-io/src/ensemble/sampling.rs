@@ -84,6 +84,8 @@ pub struct PreparedEnsemble {
     pub schedule: Vec<BoreStage>,
     /// What `ensemble.json` records about the setup (copied into `summary.json`).
     pub context: serde_json::Value,
+    /// Job: every wire planned on the nominal seabed.
+    pub job_plan: Option<std::sync::Arc<crate::job::JobPlan>>,
     pub(crate) layout: Layout,
     pub(crate) fingerprint: String,
 }
@@ -245,8 +247,16 @@ impl PreparedEnsemble {
             })
             .collect();
         context.insert("vary".into(), vary.into());
+        let mut job_plan = None;
+        if let Base::Job(b) = &scenario.base {
+            let plan =
+                crate::job::plan_job(&b.job).context("planning the job on the nominal seabed")?;
+            context.insert("nominal".into(), job_context(b, &plan));
+            job_plan = Some(std::sync::Arc::new(plan));
+        }
         let job = match &scenario.base {
             Base::Bore { job, .. } => *job,
+            Base::Job(b) => Some(b.surveyed),
             Base::Stage(_) => None,
         };
         let layout = Layout {
@@ -261,6 +271,10 @@ impl PreparedEnsemble {
             ),
             learning: job.is_some_and(|j| j.learning),
             oracle: job.is_some_and(|j| j.oracle),
+            wires: match &scenario.base {
+                Base::Job(b) => b.job.wires.iter().map(|w| w.name.clone()).collect(),
+                _ => Vec::new(),
+            },
         };
         // what a row depends on, besides (seed, index)
         let fingerprint = fnv1a(
@@ -274,6 +288,7 @@ impl PreparedEnsemble {
             .as_bytes(),
         );
         Ok(Self {
+            job_plan,
             scenario,
             schedule,
             context: serde_json::Value::Object(context),
@@ -337,6 +352,24 @@ impl PreparedEnsemble {
                 if let Some(s) = &summary {
                     row.push_str(s.end_reason.label());
                 }
+            }
+            Base::Job(b) => {
+                let plan = self
+                    .job_plan
+                    .as_ref()
+                    .expect("a prepared job ensemble has its plan");
+                let outcomes = if error.is_none() {
+                    match super::job::job_sample(b, plan, &constants, &layers, &noise) {
+                        Ok(o) => Some(o),
+                        Err(e) => {
+                            error = Some(e);
+                            None
+                        }
+                    }
+                } else {
+                    None
+                };
+                super::job::push_job_outcomes(&mut row, b, outcomes.as_deref());
             }
             Base::Bore {
                 wreck,
@@ -487,3 +520,29 @@ pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 // ---------------------------------------------------------------------------------------------
+
+/// What `ensemble.json` records of a job's nominal plan: each wire's verdict and measures.
+fn job_context(b: &super::job::JobBase, plan: &crate::job::JobPlan) -> serde_json::Value {
+    let wires: Vec<serde_json::Value> = plan
+        .wires
+        .iter()
+        .map(|p| {
+            let w = &b.job.wires[p.index];
+            serde_json::json!({
+                "name": w.name,
+                "drilled": p.drilled + 1,
+                "feasible": p.plan.feasible,
+                "stages": p.plan.report.schedule.len(),
+                "clearance_min_m": p.plan.judge.clearance_m,
+                "exit_error_m": p.plan.judge.exit_error_m,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "source": "every wire planned on the nominal seabed (mudpen job)",
+        "feasible": plan.feasible,
+        "separation_m": b.job.separation_m,
+        "redrills": b.redrills,
+        "wires": wires,
+    })
+}

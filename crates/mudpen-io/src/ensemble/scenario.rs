@@ -1,5 +1,6 @@
 //! The validated ensemble: [`EnsembleScenario`] from the ensemble file, with the base scenario or wreck, the varied inputs and the loop settings.
 
+use super::job::JobBase;
 use super::schema::ClosedLoopToml;
 use super::schema::DistributionToml;
 use super::schema::EnsembleFileToml;
@@ -27,8 +28,8 @@ use mudpen_core::mwd::SurveyTool;
 use mudpen_core::params::BitConstants;
 use mudpen_core::params::NUMERIC_KEYS;
 use mudpen_core::planner::PlanMargins;
+use mudpen_core::planner::SearchOptions;
 use mudpen_core::planner::ValidWreckSpec;
-use mudpen_core::planner::WreckSpec;
 use mudpen_core::soil::Layer;
 use mudpen_core::stage::StageSpec;
 use rand::SeedableRng;
@@ -105,6 +106,8 @@ pub enum Base {
         /// `[ensemble.robust]`: (scoring seabeds, seed, generators) of a robust nominal plan.
         robust: Option<(u64, u64, u64)>,
     },
+    /// Every wire of a lifting job, drilled in order on one drawn seabed.
+    Job(Box<JobBase>),
 }
 
 /// The surveyed closed loop of a bore ensemble.
@@ -206,6 +209,7 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
             }
             (Base::Stage(Box::new(spec)), sc.title)
         }
+        KindToml::Job => (Base::Job(Box::new(job_base_of(e, &base_path)?)), None),
         KindToml::Bore => {
             let mut w = load_wreck(&base_path).map_err(included)?;
             if let Some(o) = &e.solver {
@@ -220,7 +224,7 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
             };
             let closed_loop = match &e.closed_loop {
                 None => None,
-                Some(c) => Some(closed_loop_of(c, &w.spec)?),
+                Some(c) => Some(closed_loop_of(c, w.spec.search)?),
             };
             let job = match (&e.closed_loop, &closed_loop) {
                 (Some(c), Some(cl)) => job_loop_of(c, cl)?,
@@ -268,6 +272,12 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
         }
     };
     let (constants, layers) = base.inputs();
+    if !matches!(e.kind, KindToml::Job) && e.job.is_some() {
+        return Err(ScenarioError::Conflict {
+            key_path: "ensemble.job".into(),
+            message: "only a job ensemble (kind = \"job\") has [ensemble.job]".into(),
+        });
+    }
     let mut vary: Vec<Vary> = Vec::with_capacity(e.vary.len());
     for (i, v) in e.vary.iter().enumerate() {
         let p = format!("ensemble.vary[{i}]");
@@ -311,9 +321,70 @@ pub(crate) fn load_schedule_at(
     Ok(schedule)
 }
 
+/// The base of a job ensemble: the job file at `path`, its wires' seabed, and the surveyed
+/// closed loop every wire is drilled with (required).
+fn job_base_of(e: &super::schema::EnsembleToml, path: &Path) -> Result<JobBase, ScenarioError> {
+    for (key, given) in [
+        ("schedule", e.schedule.is_some()),
+        ("robust", e.robust.is_some()),
+        ("solver", e.solver.is_some()),
+    ] {
+        if given {
+            return Err(ScenarioError::Conflict {
+                key_path: format!("ensemble.{key}"),
+                message: "a job ensemble plans every wire of its job file (set [solver] \
+                          and [search] there)"
+                    .into(),
+            });
+        }
+    }
+    let bad = |message: String| ScenarioError::InvalidValue {
+        key_path: "ensemble.base".into(),
+        value: format!("\"{}\"", e.base),
+        message,
+    };
+    let job = crate::job::load_job(path).map_err(|err| bad(format!("{err:#}")))?;
+    let first = &job.wires[0].wire;
+    let spec = crate::site::plan::wire_spec(first).map_err(|err| bad(format!("{err:#}")))?;
+    let Some(c) = &e.closed_loop else {
+        return Err(ScenarioError::MissingKey {
+            key_path: "ensemble.closed_loop.survey_tool".into(),
+        });
+    };
+    let cl = closed_loop_of(c, spec.search)?;
+    let Some(surveyed) = job_loop_of(c, &cl)? else {
+        return Err(ScenarioError::MissingKey {
+            key_path: "ensemble.closed_loop.survey_tool".into(),
+        });
+    };
+    let redrills = e.job.as_ref().and_then(|j| j.redrills).unwrap_or(1);
+    if !(0..=10).contains(&redrills) {
+        return Err(ScenarioError::OutOfRange {
+            key_path: "ensemble.job.redrills".into(),
+            value: redrills.to_string(),
+            expected: "an integer in [0, 10]".into(),
+        });
+    }
+    let mesh = job.site.hull.mesh();
+    let bytes: Vec<u8> = mesh
+        .vertices()
+        .iter()
+        .flat_map(|v| [v.x, v.y, v.z])
+        .flat_map(f64::to_le_bytes)
+        .collect();
+    Ok(JobBase {
+        constants: spec.bore().spec().constants,
+        layers: spec.bore().spec().layers.clone(),
+        site_hash: super::sampling::fnv1a(&bytes),
+        job: std::sync::Arc::new(job),
+        surveyed,
+        redrills: redrills as u32,
+    })
+}
+
 pub(crate) fn closed_loop_of(
     c: &ClosedLoopToml,
-    w: &WreckSpec,
+    base_search: SearchOptions,
 ) -> Result<ClosedLoop, ScenarioError> {
     let p = "ensemble.closed_loop";
     let sd = |key: &str, v: Option<f64>| -> Result<f64, ScenarioError> {
@@ -344,7 +415,7 @@ pub(crate) fn closed_loop_of(
             })
         }
     };
-    let mut search = w.search;
+    let mut search = base_search;
     if let Some(s) = &c.search {
         let given = s.to_core(&format!("{p}.search"))?;
         if s.propulsion_levels.is_some() {
@@ -672,6 +743,7 @@ impl Base {
         match self {
             Base::Stage(s) => (s.constants, s.seabed.layers.clone()),
             Base::Bore { wreck, .. } => (wreck.bore.constants, wreck.bore.layers.clone()),
+            Base::Job(j) => (j.constants, j.layers.clone()),
         }
     }
 
@@ -679,6 +751,7 @@ impl Base {
         match self {
             Base::Stage(_) => "stage",
             Base::Bore { .. } => "bore",
+            Base::Job(_) => "job",
         }
     }
 }

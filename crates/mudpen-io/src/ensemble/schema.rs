@@ -23,16 +23,18 @@ pub enum KindToml {
     Stage,
     /// A whole bore schedule of a wreck file.
     Bore,
+    /// Every wire of a lifting job (`docs/job.md`), drilled in order on one drawn seabed.
+    Job,
 }
 
 /// `[ensemble]`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnsembleToml {
-    /// `"stage"` or `"bore"`. Required.
+    /// `"stage"`, `"bore"` or `"job"`. Required.
     pub kind: KindToml,
-    /// The base scenario, relative to the ensemble file: a run scenario (stage) or a wreck
-    /// file (bore). Required.
+    /// The base scenario, relative to the ensemble file: a run scenario (stage), a wreck
+    /// file (bore) or a job file (job). Required.
     pub base: String,
     /// Bore only: the nominal schedule CSV (the format of `mudpen plan`'s `schedule.csv`),
     /// relative to the ensemble file. Default: planned on the nominal soil.
@@ -48,6 +50,17 @@ pub struct EnsembleToml {
     /// ensemble's own distributions (`mudpen plan --robust`), so that the open loop
     /// measures the robust plan.
     pub robust: Option<RobustToml>,
+    /// Job only: `[ensemble.job]`, the re-drills.
+    pub job: Option<JobEnsembleToml>,
+}
+
+/// `[ensemble.job]`: how a job ensemble drills its wires.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobEnsembleToml {
+    /// How many times a wire that fails is drilled again from its entry, in [0, 10].
+    /// Default 1.
+    pub redrills: Option<i64>,
 }
 
 /// `[ensemble.robust]`: the robust nominal plan (see `crate::robust`).

@@ -21,6 +21,8 @@ pub(crate) struct Layout {
     pub(crate) learning: bool,
     /// The oracle bound (`oracle_` columns).
     pub(crate) oracle: bool,
+    /// Job: the wires' names, in `[[wires]]` order.
+    pub(crate) wires: Vec<String>,
 }
 
 /// What a column contributes to the summary.
@@ -38,7 +40,16 @@ pub(crate) enum Role {
 
 impl Layout {
     pub(crate) fn loops(&self) -> Vec<&'static str> {
-        if self.kind == "stage" {
+        if self.kind == "job" {
+            let mut v = vec!["closed"];
+            if self.learning {
+                v.push("learn");
+            }
+            if self.oracle {
+                v.push("oracle");
+            }
+            v
+        } else if self.kind == "stage" {
             vec![]
         } else if self.closed_loop {
             let mut v = vec!["open", "closed"];
@@ -57,7 +68,20 @@ impl Layout {
     pub(crate) fn columns_with_roles(&self) -> Vec<(String, Role)> {
         let mut c = vec![("sample".to_owned(), Role::Index)];
         c.extend(self.inputs.iter().map(|k| (k.clone(), Role::Input)));
-        if self.kind == "stage" {
+        if self.kind == "job" {
+            for (g, prefix) in self.loops().into_iter().enumerate() {
+                c.push((format!("{prefix}_all"), Role::Flag(g)));
+                c.push((format!("{prefix}_threaded"), Role::Outcome(g)));
+                if prefix != "oracle" {
+                    c.push((format!("{prefix}_redrills"), Role::Outcome(g)));
+                }
+                c.extend(
+                    self.wires
+                        .iter()
+                        .map(|w| (format!("{prefix}_wire_{w}"), Role::Outcome(g))),
+                );
+            }
+        } else if self.kind == "stage" {
             c.extend(
                 STAGE_OUTCOMES
                     .iter()
@@ -110,6 +134,8 @@ pub(crate) struct Manifest {
     pub(crate) learning: bool,
     #[serde(default, skip_serializing_if = "is_false")]
     pub(crate) oracle: bool,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(crate) wires: Vec<String>,
     pub(crate) columns: Vec<String>,
     pub(crate) context: serde_json::Value,
 }
@@ -140,6 +166,7 @@ impl Manifest {
             closed_loop: self.closed_loop,
             learning: self.learning,
             oracle: self.oracle,
+            wires: self.wires.clone(),
         }
     }
 

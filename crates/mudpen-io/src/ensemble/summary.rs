@@ -43,7 +43,7 @@ pub(crate) struct Stats {
 
 /// An ordered map for JSON (keys in column order).
 #[derive(Debug, Clone)]
-pub(crate) struct Ordered<V>(Vec<(String, V)>);
+pub(crate) struct Ordered<V>(pub(crate) Vec<(String, V)>);
 
 impl<V: Serialize> Serialize for Ordered<V> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
@@ -97,6 +97,10 @@ pub(crate) struct SummaryJson {
     /// The oracle bound: plans on the true seabed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(crate) oracle: Option<LoopJson>,
+    /// A job ensemble: each wire's rate, the re-drills, learning across wires. The loops
+    /// above are then P(all wires threaded).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) job: Option<super::job_summary::JobSummary>,
     pub(crate) context: serde_json::Value,
 }
 
@@ -452,7 +456,14 @@ pub(crate) fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json
         }
     };
     let is_stage = layout.kind == "stage";
+    let is_job = layout.kind == "job";
     let loops = layout.loops();
+    let job = if is_job {
+        Some(super::job_summary::job_summary(&blocks, &layout)?)
+    } else {
+        None
+    };
+    let at = |name: &str| loops.iter().position(|l| *l == name);
     let summary = SummaryJson {
         format: FORMAT,
         kind: m.kind.clone(),
@@ -466,16 +477,11 @@ pub(crate) fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json
         inputs: group(Role::Input, ""),
         outcomes: is_stage.then(|| group(Role::Outcome(0), "")),
         end_reason: is_stage.then_some(labels),
-        open_loop: (!is_stage).then(|| loop_json(0, "open_")),
-        closed_loop: (loops.len() > 1).then(|| loop_json(1, "closed_")),
-        closed_loop_learning: loops
-            .iter()
-            .position(|l| *l == "learn")
-            .map(|g| loop_json(g, "learn_")),
-        oracle: loops
-            .iter()
-            .position(|l| *l == "oracle")
-            .map(|g| loop_json(g, "oracle_")),
+        open_loop: (!is_stage && !is_job).then(|| loop_json(0, "open_")),
+        closed_loop: at("closed").map(|g| loop_json(g, "closed_")),
+        closed_loop_learning: at("learn").map(|g| loop_json(g, "learn_")),
+        oracle: at("oracle").map(|g| loop_json(g, "oracle_")),
+        job,
         context: m.context.clone(),
     };
     let mut bytes = serde_json::to_vec_pretty(&summary)?;

@@ -37,6 +37,7 @@ fn summary_blocks_do_not_depend_on_threads() {
         closed_loop: false,
         learning: false,
         oracle: false,
+        wires: vec![],
     };
     let m = Manifest {
         format: FORMAT.into(),
@@ -52,6 +53,7 @@ fn summary_blocks_do_not_depend_on_threads() {
         closed_loop: false,
         learning: false,
         oracle: false,
+        wires: vec![],
         columns: layout.columns(),
         context: serde_json::json!({}),
     };

@@ -100,10 +100,7 @@ fn obstacles(job: &Job, done: &[(usize, SitePlan)]) -> Obstacles {
     Obstacles {
         bores: done
             .iter()
-            .map(|(i, p)| Obstacle {
-                name: job.wires[*i].name.clone(),
-                stations: p.stations.clone(),
-            })
+            .map(|(i, p)| Obstacle::bore(job.wires[*i].name.clone(), p.stations.clone()))
             .collect(),
         separation_m: job.separation_m,
     }

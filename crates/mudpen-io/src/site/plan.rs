@@ -35,12 +35,14 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use mudpen_core::bore::BoreStage;
 use mudpen_core::bore::{BoreRun, BoreStation};
+use mudpen_core::params::BitConstants;
 use mudpen_core::planner::{commanded, BoreReport, HullProfile, ValidWreckSpec};
 use mudpen_core::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
 use mudpen_core::site::measure;
 use mudpen_core::site::mesh::{Corridor, Mesh};
 use mudpen_core::site::separation::closest_approach;
 use mudpen_core::site::SiteError;
+use mudpen_core::soil::Layer;
 use nalgebra::{Rotation3, Vector3};
 
 use super::schema::Wire;
@@ -115,6 +117,33 @@ pub struct Obstacle {
     pub name: String,
     /// Its centreline's stations in the site frame, in MD order.
     pub stations: Vec<BoreStation>,
+    /// Its own least centre-to-centre distance, m (`None`: the [`Obstacles`]' separation).
+    pub separation_m: Option<f64>,
+    /// Whether the 3D judge measures the distance to it; `false` for an obstacle that only
+    /// steers the plan (a failed bore of the same wire, which shares its launch pit).
+    pub judged: bool,
+}
+
+impl Obstacle {
+    /// An earlier bore of the job, judged at the job's separation.
+    pub fn bore(name: impl Into<String>, stations: Vec<BoreStation>) -> Self {
+        Self {
+            name: name.into(),
+            stations,
+            separation_m: None,
+            judged: true,
+        }
+    }
+}
+
+/// A seabed other than the site's, for a plan ([`plan_wire_with`]): the bit constants and
+/// the layers below the mudline, as the core's wire-frame job has them.
+#[derive(Debug, Clone, Copy)]
+pub struct SeabedOverride<'a> {
+    /// The bit constants.
+    pub constants: &'a BitConstants,
+    /// The layers.
+    pub layers: &'a [Layer],
 }
 
 /// The earlier bores a wire must keep clear of, and by how much (see the module doc).
@@ -280,6 +309,7 @@ fn wire_job(
     mudline: &ValidMudline,
     margin_m: f64,
     obstacles: &Obstacles,
+    seabed: Option<SeabedOverride>,
 ) -> Result<ValidWreckSpec> {
     let t = &w.toml;
     let c = t.constraints.clearance_m.max(0.0);
@@ -338,6 +368,10 @@ fn wire_job(
         .map_err(|e| wire_key_error(e, w))?;
     let mut spec = scenario.spec.into_inner();
     spec.clearance_m = c + w.hole_radius_m + margin_m;
+    if let Some(sb) = seabed {
+        spec.bore.constants = *sb.constants;
+        spec.bore.layers = sb.layers.to_vec();
+    }
     // the exit target's depth in the wire frame: on the mudline
     spec.exit_m.z = exit_w.z;
     let valid =
@@ -356,9 +390,9 @@ fn keep_beneath(
     frame: &WireFrame,
     clearance_m: f64,
 ) -> HullProfile {
-    let s = obstacles.separation_m;
     let mut near = Vec::new();
     for b in &obstacles.bores {
+        let s = b.separation_m.unwrap_or(obstacles.separation_m);
         for pair in b.stations.windows(2) {
             let (p, q) = (
                 frame.to_wire(&pair[0].position_m),
@@ -367,8 +401,8 @@ fn keep_beneath(
             let n = ((q - p).norm() / (0.5 * PROFILE_BIN_M)).ceil().max(1.0) as usize;
             near.extend(
                 (0..=n)
-                    .map(|k| p + (q - p) * (k as f64 / n as f64))
-                    .filter(|v| v.y.abs() < s),
+                    .map(|k| (p + (q - p) * (k as f64 / n as f64), s))
+                    .filter(|(v, s)| v.y.abs() < *s),
             );
         }
     }
@@ -381,7 +415,7 @@ fn keep_beneath(
         .map(|&(x, z)| {
             let need = near
                 .iter()
-                .filter_map(|p| {
+                .filter_map(|(p, s)| {
                     let r2 = s * s - p.y * p.y - (x - p.x) * (x - p.x);
                     (r2 > 0.0).then(|| p.z + r2.sqrt() - clearance_m)
                 })
@@ -400,8 +434,13 @@ fn wire_key_error(e: ScenarioError, w: &Wire) -> anyhow::Error {
 }
 
 /// The run's stations moved into the site frame.
-fn site_stations(run: &BoreRun, frame: &WireFrame) -> Vec<BoreStation> {
-    run.stations
+pub fn site_stations(run: &BoreRun, frame: &WireFrame) -> Vec<BoreStation> {
+    stations_to_site(&run.stations, frame)
+}
+
+/// Wire-frame stations moved into the site frame.
+pub fn stations_to_site(stations: &[BoreStation], frame: &WireFrame) -> Vec<BoreStation> {
+    stations
         .iter()
         .map(|s| BoreStation {
             position_m: frame.to_site(&s.position_m),
@@ -425,17 +464,18 @@ fn separations(
     why: &mut Vec<String>,
 ) -> Vec<Separation> {
     let mut out = Vec::new();
-    for b in &obstacles.bores {
+    for b in obstacles.bores.iter().filter(|b| b.judged) {
         let Some(a) = closest_approach(stations, &b.stations) else {
             continue;
         };
-        if a.distance_m < obstacles.separation_m {
+        let required = b.separation_m.unwrap_or(obstacles.separation_m);
+        if a.distance_m < required {
             why.push(format!(
                 "separation {:.3} m from bore \"{}\" < required {:.3} m at (north {:.3}, east \
                  {:.3}, depth {:.3}) m, MD {:.3} m",
                 a.distance_m,
                 b.name,
-                obstacles.separation_m,
+                required,
                 a.point_a_m.x,
                 a.point_a_m.y,
                 a.point_a_m.z,
@@ -607,6 +647,16 @@ pub fn plan_wire(w: &Wire) -> Result<SitePlan> {
 
 /// [`plan_wire`] keeping clear of earlier bores (see the module doc).
 pub fn plan_wire_among(w: &Wire, obstacles: &Obstacles) -> Result<SitePlan> {
+    plan_wire_with(w, obstacles, None)
+}
+
+/// [`plan_wire_among`] on a seabed other than the site's (a seabed learnt on the job, or one
+/// drawn for an ensemble): `seabed` replaces the wire-frame job's bit constants and layers.
+pub fn plan_wire_with(
+    w: &Wire,
+    obstacles: &Obstacles,
+    seabed: Option<SeabedOverride>,
+) -> Result<SitePlan> {
     let t0 = Instant::now();
     let frame = wire_frame(w);
     check_closed_under_wire(w, &frame)?;
@@ -615,7 +665,7 @@ pub fn plan_wire_among(w: &Wire, obstacles: &Obstacles) -> Result<SitePlan> {
     let mut margin = w.band_margin_m;
     loop {
         margins.push(margin);
-        let spec = wire_job(w, &frame, &mudline, margin, obstacles)?;
+        let spec = wire_job(w, &frame, &mudline, margin, obstacles, seabed)?;
         let plan = spec
             .plan()
             .with_context(|| format!("planning {}", w.path.display()))?;
@@ -648,6 +698,22 @@ pub fn plan_wire_among(w: &Wire, obstacles: &Obstacles) -> Result<SitePlan> {
     }
 }
 
+/// The wire-frame 2D job of `w` with its own margin, no earlier bores and the site's seabed,
+/// unplanned: what its seabed and constants are in the core's terms.
+pub fn wire_spec(w: &Wire) -> Result<ValidWreckSpec> {
+    let frame = wire_frame(w);
+    check_closed_under_wire(w, &frame)?;
+    let mudline = wire_frame_mudline(w, &frame)?;
+    wire_job(
+        w,
+        &frame,
+        &mudline,
+        w.band_margin_m,
+        &Obstacles::default(),
+        None,
+    )
+}
+
 /// Replays `schedule` for `w` under its site (the wire frame's job with the wire's own
 /// margin, [`ValidWreckSpec::replay`]) and judges it in 3D as [`plan_wire`] does. Pure.
 pub fn replay_wire(w: &Wire, schedule: &[BoreStage]) -> Result<SitePlan> {
@@ -655,7 +721,14 @@ pub fn replay_wire(w: &Wire, schedule: &[BoreStage]) -> Result<SitePlan> {
     let frame = wire_frame(w);
     check_closed_under_wire(w, &frame)?;
     let mudline = wire_frame_mudline(w, &frame)?;
-    let spec = wire_job(w, &frame, &mudline, w.band_margin_m, &Obstacles::default())?;
+    let spec = wire_job(
+        w,
+        &frame,
+        &mudline,
+        w.band_margin_m,
+        &Obstacles::default(),
+        None,
+    )?;
     let report = spec
         .replay(schedule)
         .with_context(|| format!("simulating the schedule for {}", w.path.display()))?;
