@@ -340,3 +340,122 @@ pub fn closed_loop<F: FnMut() -> f64>(
     let (stages, run) = drilled.run(pose);
     Ok(assess(truth, &stages, &run, replans))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::break_out;
+    use crate::bore::{BoreStage, Detail};
+    use crate::planner::ValidWreckSpec;
+    use crate::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
+
+    /// Regression: the last drill's break-out took the seabed for the plane at depth 0, so
+    /// under a gridded mudline shallower than that ahead a bore that ended 0.3 m below the
+    /// mudline, rising, was left underground. It now runs on to where it meets the mudline.
+    #[test]
+    fn a_last_drill_breaks_out_through_a_gridded_mudline() {
+        let flat = ValidWreckSpec::new(crate::planner::tests::seabed_wreck()).unwrap();
+        let schedule = flat.plan().unwrap().report.schedule;
+        let (last, before) = schedule.split_last().unwrap();
+        assert!(matches!(last, BoreStage::Drill { .. }), "{schedule:?}");
+        let bore = flat.bore();
+        let start = bore
+            .run_from(&bore.entry_pose(), before, Detail::Stations)
+            .unwrap()
+            .end;
+        let end = bore
+            .run_from(&start, &[*last], Detail::Stations)
+            .unwrap()
+            .end;
+        // the mudline 0.3 m above where the last drill ends, from just behind its start on
+        let shallow = end.position_m.z - 0.3;
+        let (n0, cell) = (-20.0, 1.0);
+        let rows = 160;
+        let values: Vec<f64> = (0..rows)
+            .flat_map(|r| {
+                let north = n0 + r as f64 * cell;
+                let z = if north >= start.position_m.x - 1.0 {
+                    shallow
+                } else {
+                    0.0
+                };
+                [z; 41]
+            })
+            .collect();
+        let grid = Grid::new(GridSpec {
+            origin_east_m: -20.0,
+            origin_north_m: n0,
+            cell_east_m: 1.0,
+            cell_north_m: cell,
+            rows,
+            cols: 41,
+            values,
+        })
+        .unwrap();
+        let mudline = ValidMudline::new(Mudline::Grid(std::sync::Arc::new(grid))).unwrap();
+        let gridded = flat.clone().with_mudline(mudline.clone()).unwrap();
+        let run = gridded
+            .bore()
+            .run_from(&start, &[*last], Detail::Stations)
+            .unwrap();
+        assert!(run.surfaced.is_none(), "the planned drill ends underground");
+        assert!(mudline.depth_below(&run.end.position_m) > 0.29);
+        let out = break_out(&gridded, &start, *last, run).unwrap();
+        let at = out
+            .surfaced
+            .expect("the drill is pushed on through the mudline");
+        assert!(out.end.md_m > end.md_m, "{at:?}");
+    }
+
+    /// Regression: the surveyed loop re-planned on a view of the wreck without its gridded
+    /// mudline (a flat seabed at depth 0). With a noiseless survey tool on the nominal soil
+    /// under a sloping mudline, the loop must now drill the plan made under that mudline
+    /// exactly as the open loop does: the remainder in hand stays feasible on the crew's view.
+    #[test]
+    fn the_surveyed_loop_plans_under_the_truth_s_gridded_mudline() {
+        use crate::ensemble::{job_loop, SurveyedLoop};
+        use crate::mwd::SurveyTool;
+        // the seabed falling away 0.5 m every 100 m ahead
+        let (rows, cols) = (141, 21);
+        let values: Vec<f64> = (0..rows)
+            .flat_map(|r| [0.005 * (r as f64 - 20.0); 21])
+            .collect();
+        let grid = Grid::new(GridSpec {
+            origin_east_m: -10.0,
+            origin_north_m: -20.0,
+            cell_east_m: 1.0,
+            cell_north_m: 1.0,
+            rows,
+            cols,
+            values,
+        })
+        .unwrap();
+        let mudline = ValidMudline::new(Mudline::Grid(std::sync::Arc::new(grid))).unwrap();
+        let mut w = crate::planner::tests::seabed_wreck();
+        w.exit_m.z = mudline.depth_at(w.exit_m.x, w.exit_m.y); // the target on the mudline
+        let truth = ValidWreckSpec::new(w)
+            .unwrap()
+            .with_mudline(mudline)
+            .unwrap();
+        let plan = truth.plan().unwrap();
+        assert!(plan.report.feasible, "{}", plan.report.reason);
+        let schedule = plan.report.schedule;
+        let open = super::open_loop(&truth, &schedule).unwrap();
+        let quiet = SurveyTool {
+            inclination_sd_rad: 0.0,
+            azimuth_sd_rad: 0.0,
+            ..SurveyTool::default()
+        };
+        let cfg = SurveyedLoop {
+            tool: quiet,
+            learning: Default::default(),
+            search: truth.spec().search,
+            replan_only_when_infeasible: true,
+            repair: true,
+            margins: crate::planner::PlanMargins::NONE,
+        };
+        let t = job_loop(&truth, truth.spec(), &schedule, &cfg, false, &mut || 0.0).unwrap();
+        assert_eq!(t.outcome.replans, 0, "{:?}", t.violations);
+        assert!(t.outcome.success && open.success, "{:?}", t.violations);
+        assert_eq!(t.outcome.bore_length_m, open.bore_length_m);
+    }
+}
