@@ -118,3 +118,88 @@ fn fnv_reference_values() {
     assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
     assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c);
 }
+
+/// A job ensemble's summary from a synthetic `samples.csv` whose counts are known: P(all) per
+/// policy with the Wilson interval, each wire's rate, the mean re-drills, and McNemar's test
+/// on the discordant samples; with blocks of a few rows, the same bytes on 1 and 3 threads.
+#[test]
+fn the_job_summary_counts_what_the_rows_say() {
+    let dir = tempfile::tempdir().unwrap();
+    let layout = Layout {
+        kind: "job".into(),
+        inputs: vec!["seabed.layers[0].cohesion_pa".into()],
+        closed_loop: true,
+        learning: true,
+        oracle: true,
+        wires: vec!["a".into(), "b".into()],
+    };
+    let n = 40u64;
+    let m = Manifest {
+        format: FORMAT.into(),
+        kind: "job".into(),
+        title: None,
+        seed: 1,
+        samples: n,
+        shard: None,
+        first_sample: 0,
+        end_sample: n,
+        fingerprint: "0".into(),
+        inputs: layout.inputs.clone(),
+        closed_loop: true,
+        learning: true,
+        oracle: true,
+        wires: layout.wires.clone(),
+        columns: layout.columns(),
+        context: serde_json::json!({}),
+    };
+    std::fs::write(dir.path().join(MANIFEST_JSON), m.bytes().unwrap()).unwrap();
+    // sample i: wire a always threads; b threads closed when i % 4 != 0 and with learning
+    // when i % 5 != 0; the oracle threads both; closed re-drills i % 3
+    let mut text = format!("{}\n", layout.header());
+    let (mut closed_only, mut learn_only, mut redrills) = (0u64, 0u64, 0u64);
+    for i in 0..n {
+        let (cb, lb) = (i % 4 != 0, i % 5 != 0);
+        closed_only += u64::from(cb && !lb);
+        learn_only += u64::from(lb && !cb);
+        redrills += i % 3;
+        let f = |b: bool| u8::from(b);
+        text += &format!(
+            "{i},{},{},{},{},1,{},{},{},0,1,{},1,2,1,1,\n",
+            15000 + i,
+            f(cb),
+            1 + f(cb),
+            i % 3,
+            f(cb),
+            f(lb),
+            1 + f(lb),
+            f(lb)
+        );
+    }
+    std::fs::write(dir.path().join(SAMPLES_CSV), &text).unwrap();
+    let (s, failed) = summarise_with(dir.path(), BLOCK_BYTES).unwrap();
+    assert_eq!(failed, 0);
+    let closed = &s["closed_loop"];
+    assert_eq!(closed["successes"], 30, "{closed}");
+    assert_eq!(s["closed_loop_learning"]["successes"], 32);
+    assert_eq!(s["oracle"]["successes"], 40);
+    assert!(s.get("open_loop").is_none());
+    let job = &s["job"];
+    assert_eq!(job["wires"]["a"]["closed"]["successes"], 40);
+    assert_eq!(job["wires"]["b"]["learn"]["successes"], 32);
+    let mean = job["expected_redrills"]["closed"].as_f64().unwrap();
+    assert!((mean - redrills as f64 / n as f64).abs() < 1e-12);
+    let p = &job["learning_across_wires"];
+    assert_eq!(p["closed_only"], closed_only);
+    assert_eq!(p["learn_only"], learn_only);
+    let want = mudpen_core::stats::mcnemar_exact_p(closed_only, learn_only);
+    assert_eq!(p["mcnemar_p"].as_f64().unwrap(), want);
+    let at = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| summarise_with(dir.path(), 64)).unwrap();
+        std::fs::read(dir.path().join(SUMMARY_JSON)).unwrap()
+    };
+    assert!(at(1) == at(3), "the summary depends on the thread count");
+}
