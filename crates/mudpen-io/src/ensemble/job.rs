@@ -27,7 +27,7 @@
 use std::fmt;
 use std::sync::Arc;
 
-use mudpen_core::ensemble::{job_loop, JobTrace};
+use mudpen_core::ensemble::{job_loop, JobTrace, SurveyedLoop};
 use mudpen_core::learning::scaled_layers;
 use mudpen_core::params::BitConstants;
 use mudpen_core::planner::{ValidWreckSpec, WreckSpec};
@@ -35,7 +35,6 @@ use mudpen_core::soil::Layer;
 use mudpen_core::stats::standard_normal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use super::scenario::JobLoop;
 use crate::job::plan::JobPlan;
 use crate::job::Job;
 use crate::site::plan::{
@@ -48,16 +47,17 @@ pub struct JobBase {
     /// The job.
     pub job: Arc<Job>,
     /// The surveyed closed loop every wire is drilled with.
-    pub surveyed: JobLoop,
+    pub surveyed: SurveyedLoop,
+    /// Also learn within each wire, and drill the job again learning across wires.
+    pub learning: bool,
+    /// Also plan each wire knowing the drawn seabed.
+    pub oracle: bool,
     /// How many times a failed wire is drilled again.
     pub redrills: u32,
     /// The job's bit constants (the first wire's wire-frame job's).
     pub constants: BitConstants,
     /// The job's layers below the mudline.
     pub layers: Vec<Layer>,
-    /// A hash of the site's geometry (the placed hull's vertices), so that a resumed run
-    /// checks the mesh too.
-    pub site_hash: u64,
 }
 
 impl fmt::Debug for JobBase {
@@ -66,10 +66,11 @@ impl fmt::Debug for JobBase {
             .field("job", &self.job.path)
             .field("toml", &self.job.toml)
             .field("surveyed", &self.surveyed)
+            .field("learning", &self.learning)
+            .field("oracle", &self.oracle)
             .field("redrills", &self.redrills)
             .field("constants", &self.constants)
             .field("layers", &self.layers)
-            .field("site_hash", &self.site_hash)
             .finish()
     }
 }
@@ -79,10 +80,11 @@ impl PartialEq for JobBase {
         self.job.path == o.job.path
             && self.job.toml == o.job.toml
             && self.surveyed == o.surveyed
+            && self.learning == o.learning
+            && self.oracle == o.oracle
             && self.redrills == o.redrills
             && self.constants == o.constants
             && self.layers == o.layers
-            && self.site_hash == o.site_hash
     }
 }
 
@@ -91,10 +93,10 @@ impl JobBase {
     /// `oracle` with the oracle.
     pub fn loops(&self) -> Vec<&'static str> {
         let mut v = vec!["closed"];
-        if self.surveyed.learning {
+        if self.learning {
             v.push("learn");
         }
-        if self.surveyed.oracle {
+        if self.oracle {
             v.push("oracle");
         }
         v
@@ -216,8 +218,8 @@ impl Drilling<'_> {
                 &truth,
                 &view,
                 &start.report.schedule,
-                &self.base.surveyed.surveyed,
-                self.base.surveyed.learning,
+                &self.base.surveyed,
+                self.base.learning,
                 normal,
             )
             .map_err(|e| e.to_string())?;
@@ -316,10 +318,10 @@ pub fn job_sample(
 ) -> Result<Vec<JobOutcome>, String> {
     let drawn = Drawn { constants, layers };
     let mut out = vec![drill_job(base, plan, &drawn, false, noise)?];
-    if base.surveyed.learning {
+    if base.learning {
         out.push(drill_job(base, plan, &drawn, true, noise)?);
     }
-    if base.surveyed.oracle {
+    if base.oracle {
         out.push(oracle(base, &drawn)?);
     }
     Ok(out)

@@ -49,7 +49,6 @@
 //! (`merge.rs`).
 
 mod job;
-mod job_summary;
 mod merge;
 pub mod robust;
 mod rows;

@@ -5,6 +5,7 @@ use super::scenario::load_ensemble;
 use super::scenario::Base;
 use super::scenario::Distribution;
 use super::scenario::EnsembleScenario;
+use super::scenario::JobLoop;
 use super::scenario::Truncation;
 use super::scenario::Vary;
 use super::store::Layout;
@@ -256,7 +257,11 @@ impl PreparedEnsemble {
         }
         let job = match &scenario.base {
             Base::Bore { job, .. } => *job,
-            Base::Job(b) => Some(b.surveyed),
+            Base::Job(b) => Some(JobLoop {
+                surveyed: b.surveyed,
+                learning: b.learning,
+                oracle: b.oracle,
+            }),
             Base::Stage(_) => None,
         };
         let layout = Layout {
@@ -276,10 +281,22 @@ impl PreparedEnsemble {
                 _ => Vec::new(),
             },
         };
-        // what a row depends on, besides (seed, index)
+        // what a row depends on, besides (seed, index); a job's site also by its hull mesh
+        let site = match &scenario.base {
+            Base::Job(b) => {
+                let v = b.job.site.hull.mesh().vertices();
+                let bytes: Vec<u8> = v
+                    .iter()
+                    .flat_map(|p| [p.x, p.y, p.z])
+                    .flat_map(f64::to_le_bytes)
+                    .collect();
+                format!("\n{:016x}", fnv1a(&bytes))
+            }
+            _ => String::new(),
+        };
         let fingerprint = fnv1a(
             format!(
-                "{FORMAT}\n{:?}\n{:?}\n{:?}\n{:?}",
+                "{FORMAT}\n{:?}\n{:?}\n{:?}\n{:?}{site}",
                 scenario.base,
                 scenario.vary,
                 schedule,

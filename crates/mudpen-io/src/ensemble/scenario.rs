@@ -365,19 +365,13 @@ fn job_base_of(e: &super::schema::EnsembleToml, path: &Path) -> Result<JobBase, 
             expected: "an integer in [0, 10]".into(),
         });
     }
-    let mesh = job.site.hull.mesh();
-    let bytes: Vec<u8> = mesh
-        .vertices()
-        .iter()
-        .flat_map(|v| [v.x, v.y, v.z])
-        .flat_map(f64::to_le_bytes)
-        .collect();
     Ok(JobBase {
         constants: spec.bore().spec().constants,
         layers: spec.bore().spec().layers.clone(),
-        site_hash: super::sampling::fnv1a(&bytes),
         job: std::sync::Arc::new(job),
-        surveyed,
+        surveyed: surveyed.surveyed,
+        learning: surveyed.learning,
+        oracle: surveyed.oracle,
         redrills: redrills as u32,
     })
 }

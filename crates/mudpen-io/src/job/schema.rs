@@ -10,14 +10,15 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use mudpen_core::mwd::error_model::ErrorModel;
 use mudpen_core::site::clearance::HOLE_RADIUS_M;
 use nalgebra::Vector3;
 use serde::Deserialize;
 
 use crate::config::{
-    base_dir_of, check, from_toml_str, read_text, BitTable, ConstantsToml, PlateToml, SolverToml,
+    base_dir_of, check, from_toml_str, read_text, BitTable, ConstantsToml, PlateToml,
+    ScenarioError, SolverToml,
 };
 use crate::site::schema::{wire_in_site, WireEntryToml, WireExitToml, WireOptionsToml, WireToml};
 use crate::site::{load_site, Site, Wire};
@@ -206,6 +207,16 @@ pub struct Job {
     pub error_model: ErrorModel,
 }
 
+/// A scenario error: `key_path = value: message`.
+fn invalid(key_path: String, value: String, message: String) -> anyhow::Error {
+    ScenarioError::InvalidValue {
+        key_path,
+        value,
+        message,
+    }
+    .into()
+}
+
 /// The hull's extent along its keel (the hull frame's x), m.
 fn keel_extent(site: &Site) -> (f64, f64) {
     site.hull
@@ -268,10 +279,13 @@ fn check_wire(w: &JobWireToml, k: usize, keel: (f64, f64)) -> Result<Side> {
     let side = match w.side.as_str() {
         "port" => Side::Port,
         "starboard" => Side::Starboard,
-        other => bail!(
-            "{} = \"{other}\": expected \"port\" or \"starboard\"",
-            key("side")
-        ),
+        other => {
+            return Err(invalid(
+                key("side"),
+                format!("\"{other}\""),
+                "expected \"port\" or \"starboard\"".into(),
+            ))
+        }
     };
     let p = format!("wires[{k}]");
     check(
@@ -282,14 +296,15 @@ fn check_wire(w: &JobWireToml, k: usize, keel: (f64, f64)) -> Result<Side> {
         "a finite distance along the keel, m",
     )?;
     if !(keel.0 < w.station_m && w.station_m < keel.1) {
-        bail!(
-            "{} = {}: the station lies outside the hull's length (the keel runs from {:.3} m \
-             to {:.3} m in the hull frame)",
+        return Err(invalid(
             key("station_m"),
-            w.station_m,
-            keel.0,
-            keel.1
-        );
+            w.station_m.to_string(),
+            format!(
+                "the station lies outside the hull's length (the keel runs from {:.3} m to \
+                 {:.3} m in the hull frame)",
+                keel.0, keel.1
+            ),
+        ));
     }
     for (table, v) in [("entry", w.entry.offset_m), ("exit", w.exit.offset_m)] {
         check(
@@ -317,19 +332,30 @@ fn drilling_order(t: &JobFileToml) -> Result<Vec<usize>> {
     let mut out = Vec::with_capacity(order.len());
     for (k, name) in order.iter().enumerate() {
         let Some(&i) = index.get(name.as_str()) else {
-            bail!("job.order[{k}] = \"{name}\": no wire has that name");
+            return Err(invalid(
+                format!("job.order[{k}]"),
+                format!("\"{name}\""),
+                "no wire has that name".into(),
+            ));
         };
         if out.contains(&i) {
-            bail!("job.order[{k}] = \"{name}\": the wire is listed twice");
+            return Err(invalid(
+                format!("job.order[{k}]"),
+                format!("\"{name}\""),
+                "the wire is listed twice".into(),
+            ));
         }
         out.push(i);
     }
     if let Some(w) = t.wires.iter().enumerate().find(|(i, _)| !out.contains(i)) {
-        bail!(
-            "job.order: wire \"{}\" (wires[{}]) is missing: list every wire once",
-            w.1.name,
-            w.0
-        );
+        return Err(ScenarioError::Conflict {
+            key_path: "job.order".into(),
+            message: format!(
+                "wire \"{}\" (wires[{}]) is missing: list every wire once",
+                w.1.name, w.0
+            ),
+        }
+        .into());
     }
     Ok(out)
 }
@@ -342,19 +368,22 @@ fn check_apart(t: &JobFileToml) -> Result<()> {
     for (j, b) in t.wires.iter().enumerate() {
         for (i, a) in t.wires[..j].iter().enumerate() {
             if a.name == b.name {
-                bail!(
-                    "wires[{j}].name = \"{}\": wires[{i}] has that name too",
-                    b.name
-                );
+                return Err(invalid(
+                    format!("wires[{j}].name"),
+                    format!("\"{}\"", b.name),
+                    format!("wires[{i}] has that name too"),
+                ));
             }
             if (a.station_m - b.station_m).abs() < s {
-                bail!(
-                    "wires[{j}].station_m = {}: within a hole's diameter ({s} m) of \
-                     wires[{i}] (\"{}\", station {} m): the wires overlap",
-                    b.station_m,
-                    a.name,
-                    a.station_m
-                );
+                return Err(invalid(
+                    format!("wires[{j}].station_m"),
+                    b.station_m.to_string(),
+                    format!(
+                        "within a hole's diameter ({s} m) of wires[{i}] (\"{}\", station {} \
+                         m): the wires overlap",
+                        a.name, a.station_m
+                    ),
+                ));
             }
         }
     }
@@ -386,7 +415,10 @@ fn validate(path: &Path, t: JobFileToml, site: Site) -> Result<Job> {
             .map_err(|e| anyhow::anyhow!("{e} (keys: {})", ErrorModel::KEYS.join(", ")))?;
     }
     if t.wires.is_empty() {
-        bail!("wires: a job needs at least one [[wires]] table");
+        return Err(ScenarioError::MissingKey {
+            key_path: "wires".into(),
+        }
+        .into());
     }
     if let Some((k, w)) = t.wires.iter().enumerate().find(|(_, w)| {
         w.name.is_empty()
@@ -394,11 +426,11 @@ fn validate(path: &Path, t: JobFileToml, site: Site) -> Result<Job> {
                 .chars()
                 .any(|c| !(c.is_ascii_alphanumeric() || "-_.".contains(c)))
     }) {
-        bail!(
-            "wires[{k}].name = \"{}\": expected letters, digits, '-', '_' or '.' (it names \
-             the wire's folder)",
-            w.name
-        );
+        return Err(invalid(
+            format!("wires[{k}].name"),
+            format!("\"{}\"", w.name),
+            "expected letters, digits, '-', '_' or '.' (it names the wire's folder)".into(),
+        ));
     }
     check_apart(&t)?;
     let order = drilling_order(&t)?;

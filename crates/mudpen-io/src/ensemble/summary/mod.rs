@@ -1,5 +1,7 @@
 //! The summary: three streaming passes over `samples.csv` to `summary.json`.
 
+mod job;
+
 use super::store::Manifest;
 use super::store::Role;
 use super::FORMAT;
@@ -100,7 +102,7 @@ pub(crate) struct SummaryJson {
     /// A job ensemble: each wire's rate, the re-drills, learning across wires. The loops
     /// above are then P(all wires threaded).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub(crate) job: Option<super::job_summary::JobSummary>,
+    pub(crate) job: Option<job::JobSummary>,
     pub(crate) context: serde_json::Value,
 }
 
@@ -459,7 +461,7 @@ pub(crate) fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json
     let is_job = layout.kind == "job";
     let loops = layout.loops();
     let job = if is_job {
-        Some(super::job_summary::job_summary(&blocks, &layout)?)
+        Some(job::job_summary(&blocks, &layout)?)
     } else {
         None
     };

@@ -7,8 +7,8 @@ use anyhow::Result;
 use mudpen_core::stats::{mcnemar_exact_p, wilson_interval, Z95};
 use serde::Serialize;
 
-use super::store::{Layout, Role};
-use super::summary::{Ordered, RowBlocks};
+use super::super::store::{Layout, Role};
+use super::{Ordered, RowBlocks};
 
 /// A success count with its rate and Wilson 95 % interval.
 #[derive(Debug, Clone, Serialize)]
