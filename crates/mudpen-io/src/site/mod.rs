@@ -17,6 +17,7 @@
 //! [`mudpen_core::site`]; this module reads, transforms and writes. It implements no equation
 //! of the paper.
 
+pub mod family;
 pub mod figures;
 pub mod files;
 pub mod plan;
