@@ -10,6 +10,7 @@
 use std::time::Instant;
 
 use mudpen_core::bore::BoreStation;
+use mudpen_core::site::generate::SiteOptions;
 use mudpen_io::site::family::{generate_family, FamilyOptions, FamilyWire};
 use mudpen_io::site::plan::{plan_wire, SitePlan};
 use mudpen_io::site::Wire;
@@ -204,10 +205,23 @@ fn rejudge(w: &Wire, plan: &SitePlan) -> Vec<String> {
     why
 }
 
+/// The family's options here: hulls of 30 sections × 24 points (1 440 triangles), so that the
+/// brute-force re-judge stays quick in a debug build.
+fn options() -> FamilyOptions {
+    FamilyOptions {
+        site: SiteOptions {
+            sections: 30,
+            section_points: 24,
+            ..SiteOptions::default()
+        },
+        ..FamilyOptions::default()
+    }
+}
+
 fn family(sites: u64) -> Vec<FamilyWire> {
     let t0 = Instant::now();
     let out: Vec<FamilyWire> = (0..sites)
-        .flat_map(|seed| generate_family(seed, &FamilyOptions::default()).unwrap().wires)
+        .flat_map(|seed| generate_family(seed, &options()).unwrap().wires)
         .collect();
     eprintln!(
         "family: {} wires generated in {:.1} s",
@@ -221,6 +235,7 @@ fn family(sites: u64) -> Vec<FamilyWire> {
 fn family_witnesses_replay_feasible_and_are_seeded() {
     let a = generate_family(3, &FamilyOptions::default()).unwrap();
     let b = generate_family(3, &FamilyOptions::default()).unwrap();
+    assert_eq!(a.site.mesh.triangles().len(), 4_800);
     assert_eq!(a.wires.len(), 2);
     for (x, y) in a.wires.iter().zip(&b.wires) {
         assert_eq!(x.witness, y.witness, "seeded");
