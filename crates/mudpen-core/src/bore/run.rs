@@ -220,9 +220,17 @@ fn advance(
                     let summary = summary?;
                     let theta = summary.theta_final_deg().to_radians();
                     let end_z = soil(place(summary.x_final_m, summary.z_final_m));
-                    // G's height along the plate is monotone unless its direction turns from
-                    // up to down inside the stage (then it can poke out and back)
-                    let hump = !flat || (dir(alpha).z < 0.0 && dir(alpha + theta).z > 0.0);
+                    // On the flat seabed G's height along the plate is monotone unless its
+                    // direction turns from up to down inside the stage (then it can poke out
+                    // and back). Under a grid, G stays within its path length S of the start,
+                    // where the mudline is within S · slope bound of its depth at the start:
+                    // a stage that starts deeper than S (1 + slope bound) cannot reach it.
+                    let hump = if flat {
+                        dir(alpha).z < 0.0 && dir(alpha + theta).z > 0.0
+                    } else {
+                        let reach = summary.s_final_m * (1.0 + spec.mudline.slope_bound());
+                        soil(pose.position_m) <= reach
+                    };
                     if end_z < -SURFACE_TOL_M || hump {
                         let run = stage_spec.run()?;
                         (run.summary.clone(), Some(run))

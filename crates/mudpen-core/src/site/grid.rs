@@ -28,6 +28,10 @@ use crate::site::error::SiteError;
 /// bore's [`crate::bore::SURFACE_TOL_M`] is this tolerance.
 pub const MUDLINE_TOL_M: f64 = 1e-9;
 
+/// How far outside a grid's edge, in cells, a point still falls on the edge (the rounding of
+/// the edge's coordinate).
+pub const EDGE_TOL_CELLS: f64 = 1e-9;
+
 /// The inputs of a [`Grid`] (see the module doc for the layout).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridSpec {
@@ -175,15 +179,19 @@ impl Grid {
     }
 
     /// The cell of (north, east) and the fractions across it; a point on the far edge falls in
-    /// the last cell.
+    /// the last cell. A point within [`EDGE_TOL_CELLS`] of a cell outside the edge is on it:
+    /// the far edge of [`Self::extent`] (origin + (n − 1) · cell) can land a rounding error
+    /// past n − 1 cells.
     fn cell_at(&self, north_m: f64, east_m: f64) -> Result<CellAt, SiteError> {
         let s = &self.spec;
         let x = (east_m - s.origin_east_m) / s.cell_east_m;
         let y = (north_m - s.origin_north_m) / s.cell_north_m;
         let (xmax, ymax) = ((s.cols - 1) as f64, (s.rows - 1) as f64);
-        if !((0.0..=xmax).contains(&x) && (0.0..=ymax).contains(&y)) {
+        let tol = EDGE_TOL_CELLS;
+        if !((-tol..=xmax + tol).contains(&x) && (-tol..=ymax + tol).contains(&y)) {
             return Err(self.not_covered(north_m, east_m));
         }
+        let (x, y) = (x.clamp(0.0, xmax), y.clamp(0.0, ymax));
         let col = (x.floor() as usize).min(s.cols - 2);
         let row = (y.floor() as usize).min(s.rows - 2);
         Ok(CellAt {
@@ -344,8 +352,11 @@ impl Mudline {
 /// level outward), and the gradient has no component across the edge there. So its depth and
 /// gradient are defined at every (north, east), and a bore that wanders off the survey keeps
 /// a mudline, which its judge ([`crate::site::measure`], on the grid itself) will refuse.
+///
+/// It also holds a bound of its slope ([`Self::slope_bound`]), so that a bore can tell, from a
+/// stage's length alone, that the stage cannot reach the mudline.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct ValidMudline(Mudline);
+pub struct ValidMudline(Mudline, f64);
 
 impl ValidMudline {
     /// Validates `mudline`: a flat depth must be finite ([`SiteError::Param`]), a grid must
@@ -366,12 +377,26 @@ impl ValidMudline {
                 }
             }
         }
-        Ok(Self(mudline))
+        let slope = match &mudline {
+            Mudline::Flat { .. } => 0.0,
+            Mudline::Grid(g) => g.slope_bound(),
+        };
+        Ok(Self(mudline, slope))
     }
 
     /// The mudline.
     pub fn mudline(&self) -> &Mudline {
         &self.0
+    }
+
+    /// A bound L of the mudline's slope: |m(p) − m(q)| ≤ L · |p − q| for any two horizontal
+    /// positions p, q, m the depth of [`Self::depth_at`] (0 for a flat mudline). In a cell the
+    /// bilinear depth's ∂m/∂north is a weighted mean of the cell's two north-going edge
+    /// differences, and ∂m/∂east of its two east-going ones, so |∇m| ≤ √(Gn² + Ge²), Gn and Ge
+    /// the largest edge differences over the grid divided by the cell; the depth is continuous
+    /// across cells, and beyond the grid (the edge's depth continued outward) it varies less.
+    pub fn slope_bound(&self) -> f64 {
+        self.1
     }
 
     /// The depth of the mudline below the datum at (north, east), m, extended beyond a grid.
@@ -453,6 +478,24 @@ pub(crate) fn quadratic_vertex(f0: f64, fm: f64, f1: f64) -> Option<f64> {
 }
 
 impl Grid {
+    /// The slope bound of [`ValidMudline::slope_bound`] of a grid with data at every node.
+    fn slope_bound(&self) -> f64 {
+        let s = &self.spec;
+        let v = |r: usize, c: usize| s.values[r * s.cols + c];
+        let (mut gn, mut ge) = (0.0f64, 0.0f64);
+        for r in 0..s.rows {
+            for c in 0..s.cols {
+                if r + 1 < s.rows {
+                    gn = gn.max((v(r + 1, c) - v(r, c)).abs());
+                }
+                if c + 1 < s.cols {
+                    ge = ge.max((v(r, c + 1) - v(r, c)).abs());
+                }
+            }
+        }
+        (gn / s.cell_north_m).hypot(ge / s.cell_east_m)
+    }
+
     /// (north, east) moved onto the covered rectangle, and whether each was moved.
     fn clamp(&self, north_m: f64, east_m: f64) -> (f64, f64, bool, bool) {
         let (n0, n1, e0, e1) = self.extent();
@@ -596,6 +639,47 @@ mod tests {
             let (nn, ne) = g.node_position(r, k);
             prop_assert!((g.depth_at(nn, ne).unwrap() - vals[r * 4 + k]).abs() < 1e-12);
         }
+    }
+
+    /// On seeded bumpy grids (a slope and random node noise), the slope bound holds between
+    /// random pairs of points, inside the grid and beyond it, and is nearly reached.
+    #[test]
+    fn the_slope_bound_bounds_every_difference_of_depth() {
+        let mut st = 17u64;
+        let mut u = || (crate::seed::splitmix64(&mut st) >> 11) as f64 / (1u64 << 53) as f64;
+        for _ in 0..20 {
+            let (rows, cols) = (3 + (8.0 * u()) as usize, 3 + (8.0 * u()) as usize);
+            let (cn, ce) = (0.5 + 2.0 * u(), 0.5 + 2.0 * u());
+            let values = (0..rows * cols)
+                .map(|i| 0.05 * (i / cols) as f64 * cn + 0.5 * u())
+                .collect();
+            let g = Grid::new(GridSpec {
+                origin_east_m: -3.0,
+                origin_north_m: 4.0,
+                cell_east_m: ce,
+                cell_north_m: cn,
+                rows,
+                cols,
+                values,
+            })
+            .unwrap();
+            let m = ValidMudline::new(Mudline::Grid(Arc::new(g.clone()))).unwrap();
+            let l = m.slope_bound();
+            let (n0, n1, e0, e1) = g.extent();
+            let mut largest = 0.0f64;
+            for _ in 0..400 {
+                let mut at = || (n0 - 2.0 + (n1 - n0 + 4.0) * u(), e0 - 2.0 + (e1 - e0 + 4.0) * u());
+                let ((pn, pe), (qn, qe)) = (at(), at());
+                let d = (pn - qn).hypot(pe - qe);
+                let dz = (m.depth_at(pn, pe) - m.depth_at(qn, qe)).abs();
+                assert!(dz <= l * d + 1e-12, "{dz} > {l} x {d}");
+                if d > 0.0 {
+                    largest = largest.max(dz / d);
+                }
+            }
+            assert!(largest > 0.2 * l, "the bound is loose: {largest} vs {l}");
+        }
+        assert_eq!(ValidMudline::default().slope_bound(), 0.0);
     }
 
     #[test]
