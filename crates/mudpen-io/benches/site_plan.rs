@@ -61,8 +61,12 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("site_plan");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     g.bench_function("mesh", |b| b.iter(|| plan_wire(black_box(wire)).unwrap()));
-    g.bench_function("profile", |b| b.iter(|| black_box(&profile).plan().unwrap()));
-    g.bench_function("profile_flat", |b| b.iter(|| black_box(&flat).plan().unwrap()));
+    g.bench_function("profile", |b| {
+        b.iter(|| black_box(&profile).plan().unwrap())
+    });
+    g.bench_function("profile_flat", |b| {
+        b.iter(|| black_box(&flat).plan().unwrap())
+    });
     g.finish();
 }
 

@@ -12,7 +12,7 @@ use std::time::Instant;
 use mudpen_core::bore::BoreStation;
 use mudpen_core::site::generate::SiteOptions;
 use mudpen_io::site::family::{generate_family, FamilyOptions, FamilyWire};
-use mudpen_io::site::plan::{plan_wire, SitePlan};
+use mudpen_io::site::plan::{plan_attempt, plan_wire, SitePlan, ATTEMPTS};
 use mudpen_io::site::Wire;
 use nalgebra::Vector3;
 
@@ -146,10 +146,17 @@ fn rejudge(w: &Wire, plan: &SitePlan) -> Vec<String> {
     let st: &[BoreStation] = &plan.stations;
     let points: Vec<Vector3<f64>> = st.iter().map(|s| s.position_m).collect();
     let mesh = w.site.hull.mesh();
-    let tris: Vec<_> = (0..mesh.triangles().len()).map(|i| mesh.triangle(i)).collect();
+    let tris: Vec<_> = (0..mesh.triangles().len())
+        .map(|i| mesh.triangle(i))
+        .collect();
     // pruned at 1 mm above the judge's clearance: a brute minimum above that is reported as
     // a disagreement (infinite)
-    let c = brute_clearance(&points, &tris, w.hole_radius_m, plan.judge.clearance_m + 1e-3);
+    let c = brute_clearance(
+        &points,
+        &tris,
+        w.hole_radius_m,
+        plan.judge.clearance_m + 1e-3,
+    );
     let required = w.toml.constraints.clearance_m;
     if c < required - 1e-9 {
         why.push(format!("brute clearance {c:.4} < required {required:.4}"));
@@ -242,7 +249,11 @@ fn family_witnesses_replay_feasible_and_are_seeded() {
         assert_eq!(x.wire.exit_m, y.wire.exit_m, "seeded");
     }
     for f in &a.wires {
-        assert!(f.replay.feasible, "{}", f.replay.judge.violations.join("; "));
+        assert!(
+            f.replay.feasible,
+            "{}",
+            f.replay.judge.violations.join("; ")
+        );
         // the witness's clearance exceeds the required by at least the slack
         let c = f.wire.toml.constraints.clearance_m;
         assert!(f.replay.judge.clearance_m >= c + f.slack_m - 1e-3);
@@ -287,7 +298,12 @@ fn the_planner_solves_the_family_and_claims_nothing_the_rejudge_rejects() {
             let t = Instant::now();
             let why = rejudge(&f.wire, &p);
             rejudge_s += t.elapsed().as_secs_f64();
-            assert!(why.is_empty(), "{}: {}", f.wire.path.display(), why.join("; "));
+            assert!(
+                why.is_empty(),
+                "{}: {}",
+                f.wire.path.display(),
+                why.join("; ")
+            );
         } else {
             failures.push(f.wire.path.display().to_string());
         }
@@ -299,4 +315,132 @@ fn the_planner_solves_the_family_and_claims_nothing_the_rejudge_rejects() {
         time / n as f64
     );
     assert!(solved * 100 >= 95 * n, "solved {solved}/{n}: {failures:?}");
+}
+
+/// A closed box between `lo` and `hi` in the wire frame of `plan`, in the site frame:
+/// (vertices, triangles, outward).
+fn wire_box(
+    plan: &SitePlan,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
+    let v: Vec<Vector3<f64>> = (0..8)
+        .map(|k| {
+            let pick = |bit: usize, a: f64, b: f64| if k & bit == 0 { a } else { b };
+            let q = Vector3::new(
+                pick(1, lo.x, hi.x),
+                pick(2, lo.y, hi.y),
+                pick(4, lo.z, hi.z),
+            );
+            plan.frame.to_site(&q)
+        })
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let t = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    (v, t)
+}
+
+/// A wire whose plan's first attempt fails the 3D judge, by construction: a family wire with
+/// no profile margin (`wire.band_margin_m = 0`, so the band is ±(clearance + hole) about the
+/// wire's plane) and its exit target moved 4 or 8 m sideways, so that the bore drifts out of the
+/// plane under the hull; then a fin is added to the hull just outside that band (0.03-0.22 m
+/// beyond it, inside the next attempt's band of +0.25 m), reaching down to 5 cm above the
+/// first plan's bore where the bore passes beside it. The first attempt's profile does not
+/// see the fin, so it plans the same bore, which the 3D judge refuses. `plan_wire` must then
+/// plan again with the margin doubled (0, 0.25, 0.5, ... m, at most `ATTEMPTS`), report every
+/// margin it tried, and return its last attempt.
+#[test]
+fn a_plan_refused_in_3d_is_planned_again_with_a_doubled_margin() {
+    let mut checked = 0;
+    for (f, offset) in family(3).iter().flat_map(|f| [4.0, 8.0].map(|o| (f, o))) {
+        let mut w = f.wire.clone();
+        w.band_margin_m = 0.0;
+        let frame = plan_attempt(&w, 0.0).unwrap().frame;
+        let mut exit = frame.to_wire(&w.exit_m);
+        exit.y += offset;
+        let e = frame.to_site(&exit);
+        let Ok(z) = w.site.mudline.depth_at(e.x, e.y) else {
+            continue;
+        };
+        w.exit_m = Vector3::new(e.x, e.y, z);
+        (w.toml.exit.north_m, w.toml.exit.east_m) = (e.x, e.y);
+        let p0 = plan_wire(&w).unwrap();
+        if !p0.feasible || p0.margins_m.len() > 1 {
+            continue;
+        }
+        // where the bore passes just outside the first band, inside the second, under the
+        // hull (wire frame)
+        let b0 = w.toml.constraints.clearance_m + w.hole_radius_m;
+        let (y0, y1) = (b0 + 0.03, b0 + 0.22);
+        let (h0, h1) = p0.spec.hull.extent();
+        let beside: Vec<Vector3<f64>> = p0
+            .stations
+            .iter()
+            .map(|s| p0.frame.to_wire(&s.position_m))
+            .filter(|q| q.x > h0 && q.x < h1 && (y0 + 0.01..=y1 - 0.01).contains(&q.y.abs()))
+            .collect();
+        if beside.is_empty() {
+            continue;
+        }
+        let side = beside[0].y.signum();
+        let lo_x = beside.iter().map(|q| q.x).fold(f64::INFINITY, f64::min);
+        let hi_x = beside.iter().map(|q| q.x).fold(f64::NEG_INFINITY, f64::max);
+        let top = beside.iter().map(|q| q.z).fold(f64::INFINITY, f64::min);
+        let deck = p0
+            .spec
+            .hull
+            .points
+            .iter()
+            .map(|p| p.1)
+            .fold(f64::INFINITY, f64::min);
+        let (y0, y1) = if side > 0.0 { (y0, y1) } else { (-y1, -y0) };
+        let (fv, ft) = wire_box(
+            &p0,
+            Vector3::new(lo_x - 0.1, y0, deck),
+            Vector3::new(hi_x + 0.1, y1, top - 0.05),
+        );
+        let mesh = w.site.hull.mesh();
+        let n = mesh.vertices().len() as u32;
+        let mut vertices = mesh.vertices().to_vec();
+        vertices.extend(fv);
+        let mut triangles = mesh.triangles().to_vec();
+        triangles.extend(ft.iter().map(|t| t.map(|i| i + n)));
+        let finned = mudpen_core::site::mesh::Mesh::new(vertices, triangles).unwrap();
+        w.site.hull = std::sync::Arc::new(mudpen_core::site::clearance::IndexedMesh::new(finned));
+        let first = plan_attempt(&w, 0.0).unwrap();
+        assert!(
+            first.stations == p0.stations,
+            "the fin is outside the first band"
+        );
+        assert!(first.report.feasible, "{}", first.report.reason);
+        assert!(
+            !first.feasible && first.judge.clearance_m < 0.0,
+            "{:?}",
+            first.judge
+        );
+        let p = plan_wire(&w).unwrap();
+        let m = &p.margins_m;
+        assert!(m.len() >= 2 && m.len() <= ATTEMPTS && m[0] == 0.0, "{m:?}");
+        for k in 1..m.len() {
+            assert_eq!(m[k], (2.0 * m[k - 1]).max(0.25), "{m:?}");
+        }
+        let last = plan_attempt(&w, *m.last().unwrap()).unwrap();
+        assert!(
+            last.stations == p.stations,
+            "the last attempt is the answer"
+        );
+        assert_eq!(last.feasible, p.feasible);
+        checked += 1;
+    }
+    assert!(checked > 0, "no family wire made a retry case");
 }

@@ -668,7 +668,12 @@ mod tests {
             let (n0, n1, e0, e1) = g.extent();
             let mut largest = 0.0f64;
             for _ in 0..400 {
-                let mut at = || (n0 - 2.0 + (n1 - n0 + 4.0) * u(), e0 - 2.0 + (e1 - e0 + 4.0) * u());
+                let mut at = || {
+                    (
+                        n0 - 2.0 + (n1 - n0 + 4.0) * u(),
+                        e0 - 2.0 + (e1 - e0 + 4.0) * u(),
+                    )
+                };
                 let ((pn, pe), (qn, qe)) = (at(), at());
                 let d = (pn - qn).hypot(pe - qe);
                 let dz = (m.depth_at(pn, pe) - m.depth_at(qn, qe)).abs();

@@ -155,7 +155,8 @@ fn widened(mut site: GeneratedSite) -> Result<GeneratedSite> {
 /// The seabed of a family site (see the module doc).
 fn draw_seabed(rng: &mut Xoshiro256PlusPlus) -> SeabedToml {
     let name = |s: &str| SoilRef::Name(s.to_owned());
-    let pick = |rng: &mut Xoshiro256PlusPlus, from: &[&str]| name(from[rng.random_range(0..from.len())]);
+    let pick =
+        |rng: &mut Xoshiro256PlusPlus, from: &[&str]| name(from[rng.random_range(0..from.len())]);
     if rng.random_bool(0.5) {
         return SeabedToml {
             soil: Some(pick(rng, &["paper-a", "middle"])),
@@ -220,9 +221,16 @@ fn make_wire(ctx: &Ctx, k: usize, d: &WireDraw) -> Result<Wire> {
         bail!("family wire {k}: entry = {entry_m:?}: the entry is inside the hull");
     }
     if site.hull.mesh().footprint().contains(d.exit.x, d.exit.y) {
-        bail!("family wire {k}: exit = {:?}: the exit target is under the hull", d.exit);
+        bail!(
+            "family wire {k}: exit = {:?}: the exit target is under the hull",
+            d.exit
+        );
     }
-    let exit_m = Vector3::new(d.exit.x, d.exit.y, site.mudline.depth_at(d.exit.x, d.exit.y)?);
+    let exit_m = Vector3::new(
+        d.exit.x,
+        d.exit.y,
+        site.mudline.depth_at(d.exit.x, d.exit.y)?,
+    );
     let toml = WireToml {
         title: Some(format!("family site {} wire {k}", ctx.seed)),
         site: site.path.display().to_string(),
@@ -334,7 +342,10 @@ fn draw_witness(rng: &mut Xoshiro256PlusPlus) -> WitnessDraw {
         drops: rng.random_range(0..=2),
         lateral_rad,
         forces_n: (0..10)
-            .map(|_| rng.random_range(PROPULSION_MIN_N..=PROPULSION_MAX_N).round())
+            .map(|_| {
+                rng.random_range(PROPULSION_MIN_N..=PROPULSION_MAX_N)
+                    .round()
+            })
             .collect(),
         spacings_m: (0..10)
             .map(|_| rng.random_range(BEND_WINDOW_M + 0.2..BEND_WINDOW_M + 3.0))
@@ -406,7 +417,11 @@ fn witness_builds(
 fn probe(ctx: &Ctx, d: &WireDraw) -> Result<(ValidBoreSpec, f64, f64)> {
     let w = make_wire(ctx, 0, d)?;
     let p = replay_wire(&w, &[BoreStage::Drill { length_m: 0.5 }])?;
-    Ok((p.spec.bore().clone(), p.spec.hull.deepest_m(), p.spec.hull.extent().0))
+    Ok((
+        p.spec.bore().clone(),
+        p.spec.hull.deepest_m(),
+        p.spec.hull.extent().0,
+    ))
 }
 
 /// Places the entry (see the module doc) and builds the witness of `d` and `wd`: the wire
@@ -459,7 +474,10 @@ fn draw_wire(ctx: &Ctx, k: usize, rng: &mut Xoshiro256PlusPlus) -> Result<Drawn<
     let side = if from_starboard { -1.0 } else { 1.0 };
     let az = (g.pose.heading_rad + side * FRAC_PI_2).rem_euclid(2.0 * PI);
     let azimuth_deg = (az.to_degrees() * 1000.0).round() / 1000.0;
-    let u = Vector2::new(azimuth_deg.to_radians().cos(), azimuth_deg.to_radians().sin());
+    let u = Vector2::new(
+        azimuth_deg.to_radians().cos(),
+        azimuth_deg.to_radians().sin(),
+    );
     let c = g.pose.to_site(&Vector3::new(station_m, 0.0, 0.0));
     let p = Vector2::new(c.x, c.y);
     let Some((s0, s1)) = ctx.site.hull.mesh().footprint().extent_along(p, u) else {

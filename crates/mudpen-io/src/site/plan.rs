@@ -598,8 +598,12 @@ fn wire_frame_mudline(w: &Wire, frame: &WireFrame) -> Result<ValidMudline> {
 
 /// Checks that the hull mesh is closed where the wire passes: no boundary edge within the
 /// largest band of the wire's vertical plane, between the entry and the exit, at the hull's
-/// depths ([`Mesh::check_closed_near`] on the mesh in the wire frame).
+/// depths ([`Mesh::check_closed_near`] on the mesh in the wire frame). A mesh closed
+/// everywhere (known since it was indexed) has no boundary edge there: it is not checked again.
 fn check_closed_under_wire(w: &Wire, frame: &WireFrame) -> Result<()> {
+    if w.site.hull.is_closed() {
+        return Ok(());
+    }
     let mesh = w.site.hull.mesh();
     let vertices = mesh.vertices().iter().map(|v| frame.to_wire(v)).collect();
     let wired = Mesh::new(vertices, mesh.triangles().to_vec())?;
@@ -665,33 +669,14 @@ pub fn plan_wire_with(
     let mut margin = w.band_margin_m;
     loop {
         margins.push(margin);
-        let spec = wire_job(w, &frame, &mudline, margin, obstacles, seabed)?;
-        let plan = spec
-            .plan()
-            .with_context(|| format!("planning {}", w.path.display()))?;
-        // the run judged and written is the commanded schedule's (a drill cut at the mudline
-        // commanded to the next millimetre past the cut), so that `mudpen bore` replaying
-        // `schedule.csv` gives these files byte for byte
-        let commanded: Vec<BoreStage> = plan.report.run.stages.iter().map(commanded).collect();
-        let report = spec
-            .replay(&commanded)
-            .with_context(|| format!("simulating the plan of {}", w.path.display()))?;
-        let stations = site_stations(&report.run, &frame);
-        let judge = judge_3d_among(w, &stations, obstacles);
-        let feasible = report.feasible && judge.violations.is_empty();
+        let plan = attempt(w, &frame, &mudline, margin, obstacles, seabed)?;
         // a plan the 2D planner finds infeasible is not retried: a larger margin only makes
         // its job harder
-        if feasible || !report.feasible || margins.len() == ATTEMPTS {
+        if plan.feasible || !plan.report.feasible || margins.len() == ATTEMPTS {
             return Ok(SitePlan {
-                spec,
-                report,
-                candidates: plan.candidates,
-                frame,
-                stations,
-                judge,
-                feasible,
                 margins_m: margins,
                 planning_time_s: t0.elapsed().as_secs_f64(),
+                ..plan
             });
         }
         margin = (2.0 * margin).max(0.25);
@@ -712,6 +697,59 @@ pub fn wire_spec(w: &Wire) -> Result<ValidWreckSpec> {
         &Obstacles::default(),
         None,
     )
+}
+
+/// One attempt of [`plan_wire`] alone (no earlier bores, the site's seabed): `w` planned with
+/// the clearance margin `margin_m` and its choice judged in 3D (`margins_m` is
+/// `[margin_m]`), as [`plan_wire`]'s attempt with that margin is.
+pub fn plan_attempt(w: &Wire, margin_m: f64) -> Result<SitePlan> {
+    let t0 = Instant::now();
+    let frame = wire_frame(w);
+    check_closed_under_wire(w, &frame)?;
+    let mudline = wire_frame_mudline(w, &frame)?;
+    let plan = attempt(w, &frame, &mudline, margin_m, &Obstacles::default(), None)?;
+    Ok(SitePlan {
+        planning_time_s: t0.elapsed().as_secs_f64(),
+        ..plan
+    })
+}
+
+/// Plans `w` in the wire frame with the margin `margin_m` among `obstacles` on `seabed`
+/// ([`plan_wire_with`]) and judges its choice in 3D.
+fn attempt(
+    w: &Wire,
+    frame: &WireFrame,
+    mudline: &ValidMudline,
+    margin_m: f64,
+    obstacles: &Obstacles,
+    seabed: Option<SeabedOverride>,
+) -> Result<SitePlan> {
+    let t0 = Instant::now();
+    let spec = wire_job(w, frame, mudline, margin_m, obstacles, seabed)?;
+    let plan = spec
+        .plan()
+        .with_context(|| format!("planning {}", w.path.display()))?;
+    // the run judged and written is the commanded schedule's (a drill cut at the mudline
+    // commanded to the next millimetre past the cut), so that `mudpen bore` replaying
+    // `schedule.csv` gives these files byte for byte
+    let commanded: Vec<BoreStage> = plan.report.run.stages.iter().map(commanded).collect();
+    let report = spec
+        .replay(&commanded)
+        .with_context(|| format!("simulating the plan of {}", w.path.display()))?;
+    let stations = site_stations(&report.run, frame);
+    let judge = judge_3d_among(w, &stations, obstacles);
+    let feasible = report.feasible && judge.violations.is_empty();
+    Ok(SitePlan {
+        spec,
+        report,
+        candidates: plan.candidates,
+        frame: *frame,
+        stations,
+        judge,
+        feasible,
+        margins_m: vec![margin_m],
+        planning_time_s: t0.elapsed().as_secs_f64(),
+    })
 }
 
 /// Replays `schedule` for `w` under its site (the wire frame's job with the wire's own
