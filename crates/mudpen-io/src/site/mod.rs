@@ -9,6 +9,8 @@
 //!   [`Wire`];
 //! - [`plan`]: the wire frame, the conservative 2D profile of the mesh, the 2D planner under
 //!   the resampled mudline, and the 3D judge of its choice ([`plan_wire`]);
+//! - [`family`]: a seeded family of wires under generated sites, feasible by construction
+//!   around a witness schedule (for the planner's tests and `benches/site_plan.rs`);
 //! - [`figures`]: the side profile along the wire and the plan view (SVG);
 //! - [`files`]: the outputs ([`files::site_files`]) and the command
 //!   ([`files::plan_wire_command`]).
