@@ -612,14 +612,29 @@ impl<'a> Model<'a> {
     }
 
     /// Decides the stuck DOFs in turn until neither changes (docs/model.md §7). Returns the starts.
-    pub(crate) fn decide(&self, hy: &mut Hybrid, y: &[f64; NSTATES]) -> [Option<EventKind>; 2] {
+    ///
+    /// `crossed[k]`: DOF k's start function (g0 or g1, |reaction| − threshold) was located
+    /// crossing zero upward here, so DOF k starts if its reaction reaches the threshold, not
+    /// only if it exceeds it. The root finder may land where the function is exactly 0; a
+    /// strict test would then leave the DOF stuck, and the next step, whose lower bracket is
+    /// that 0, could not see the crossing again (0 · g > 0 is no sign change): the start
+    /// would be lost for the rest of the stage.
+    pub(crate) fn decide(
+        &self,
+        hy: &mut Hybrid,
+        y: &[f64; NSTATES],
+        crossed: [bool; 2],
+    ) -> [Option<EventKind>; 2] {
+        let exceeds = |req: f64, threshold: f64, crossed: bool| {
+            req.abs() > threshold || (crossed && req.abs() >= threshold)
+        };
         let mut started = [None, None];
         for _pass in 0..3 {
             let mut changed = false;
             if hy.modes.translation == DofMode::Stuck {
                 let e = self.eval_cached(hy, y);
                 let req = e.bal.translation_resistance_n;
-                if req.abs() > e.loads.translation_capacity_n {
+                if exceeds(req, e.loads.translation_capacity_n, crossed[0]) {
                     let mode = DofMode::sliding_towards(req);
                     hy.modes.translation = mode;
                     started[0] = Some(EventKind::TranslationStart(mode));
@@ -629,7 +644,7 @@ impl<'a> Model<'a> {
             if hy.modes.rotation == DofMode::Stuck {
                 let e = self.eval_cached(hy, y);
                 let req = e.bal.rotation_resistance_n_m;
-                if req.abs() > self.rotation_start_threshold(&e) {
+                if exceeds(req, self.rotation_start_threshold(&e), crossed[1]) {
                     let mode = DofMode::sliding_towards(req);
                     hy.modes.rotation = mode;
                     // the quasi-static rate starts above q_ε: the creep stop is armed at once

@@ -74,6 +74,8 @@ pub(crate) struct PeakFinder {
     segs: [Segment; 2],
     cur: usize,
     has_prev: bool,
+    /// The last step given to [`Self::step_end`] was probed as a chain's first step.
+    probed: bool,
 }
 
 impl Default for PeakFinder {
@@ -84,6 +86,7 @@ impl Default for PeakFinder {
             segs: [Segment::EMPTY; 2],
             cur: 0,
             has_prev: false,
+            probed: false,
         }
     }
 }
@@ -116,6 +119,7 @@ impl PeakFinder {
     pub(crate) fn step_end(&mut self, model: &Model<'_>, t_end: f64, f: [f64; NQ]) {
         self.observe(&f);
         let p1 = Point { t: t_end, f };
+        self.probed = false;
         let best = &mut self.best;
         let seg = &self.segs[self.cur];
         let prev = self.has_prev.then(|| &self.segs[1 - self.cur]);
@@ -133,30 +137,28 @@ impl PeakFinder {
                 }
             }
             ([_, Some(p0)], None) => {
-                // the first step of a chain: a maximum inside it shows as a fall from a start
-                // at which the quantity was rising; the midpoint tells
-                let tm = 0.5 * (p0.t + p1.t);
-                let fm = model.quantities(&seg.hybrid, &seg.at(tm));
-                for (b, v) in best.iter_mut().zip(&fm) {
-                    if *v > *b {
-                        *b = *v;
-                    }
-                }
-                for j in 0..NQ {
-                    let (fa, fb, fc) = (p0.f[j], fm[j], p1.f[j]);
-                    if fb > fa && fb >= fc && might_beat(p0.t, fa, tm, fb, p1.t, fc, best[j]) {
-                        let v = maximise(model, seg, seg, tm, j, (p0.t, fa), (tm, fb), (p1.t, fc));
-                        if v > best[j] {
-                            best[j] = v;
-                        }
-                    }
-                }
+                // the first step of a chain: no step end before it to bracket a maximum
+                probe(model, seg, *p0, p1, best);
+                self.probed = true;
             }
             _ => {}
         }
         self.pts = [self.pts[1], Some(p1)];
         self.has_prev = true;
         self.cur = 1 - self.cur;
+    }
+
+    /// The step just given to [`Self::step_end`] ended at an event or a stop time at
+    /// `t_end`: the end of a chain. A maximum inside that step has no later step end to show
+    /// its fall, so the step is probed as a chain's first step is ([`probe`]), unless it was
+    /// that first step too.
+    pub(crate) fn chain_end(&mut self, model: &Model<'_>, t_end: f64) {
+        let seg = &self.segs[1 - self.cur]; // step_end has moved on: the slot just ended
+        if let [Some(p0), Some(p1)] = self.pts {
+            if !self.probed && p1.t == t_end {
+                probe(model, seg, p0, p1, &mut self.best);
+            }
+        }
     }
 
     /// The maxima found.
@@ -168,6 +170,38 @@ impl PeakFinder {
             q_rad_s: b[2],
             p_n: [b[3], b[4], b[5], b[6], b[7]],
             pipe_torque_n_m: b[8],
+        }
+    }
+}
+
+/// A maximum inside one step from `p0` to `p1` without a step end on either side to bracket
+/// it (a chain's first or last step): the dense output is probed at the midpoint and 2⁻²⁰ of
+/// the step from each end, and a probe above its neighbours among the five points brackets a
+/// maximum, refined by [`maximise`]. The probes near the ends catch a maximum close to an end
+/// (the quantity rising out of the event that starts the chain, or falling into the one that
+/// ends it); a maximum closer to an end than the probe exceeds the end value by a term of
+/// order 2⁻⁴⁰ of the step's curvature, far below any tolerance.
+fn probe(model: &Model<'_>, seg: &Segment, p0: Point, p1: Point, best: &mut [f64; NQ]) {
+    if p1.t <= p0.t {
+        return;
+    }
+    let d = (p1.t - p0.t) * (-20f64).exp2();
+    let ts = [p0.t, p0.t + d, 0.5 * (p0.t + p1.t), p1.t - d, p1.t];
+    let mut fs = [p0.f, [0.0; NQ], [0.0; NQ], [0.0; NQ], p1.f];
+    for k in 1..4 {
+        fs[k] = model.quantities(&seg.hybrid, &seg.at(ts[k]));
+        for j in 0..NQ {
+            best[j] = best[j].max(fs[k][j]);
+        }
+    }
+    for j in 0..NQ {
+        let k = (1..4)
+            .max_by(|&a, &b| fs[a][j].total_cmp(&fs[b][j]))
+            .unwrap_or(2);
+        let (fa, fb, fc) = (fs[k - 1][j], fs[k][j], fs[k + 1][j]);
+        if fb > fa && fb >= fc && might_beat(ts[k - 1], fa, ts[k], fb, ts[k + 1], fc, best[j]) {
+            let v = maximise(model, seg, seg, ts[k], j, (ts[k - 1], fa), (ts[k], fb), (ts[k + 1], fc));
+            best[j] = best[j].max(v);
         }
     }
 }

@@ -202,8 +202,9 @@ impl Machine {
         y: &[f64; NSTATES],
         t: f64,
         pending_changes: usize,
+        crossed: [bool; 2],
     ) -> bool {
-        for kind in model.decide(hy, y).into_iter().flatten() {
+        for kind in model.decide(hy, y, crossed).into_iter().flatten() {
             self.event(t, kind, y);
         }
         hy.modes.both_stuck() && pending_changes == 0
@@ -225,7 +226,7 @@ impl Machine {
                 Phase::Start => {
                     let y0 = [0.0; NSTATES];
                     let mut hy = sys.hybrid.get();
-                    for kind in model.decide(&mut hy, &y0).into_iter().flatten() {
+                    for kind in model.decide(&mut hy, &y0, [false; 2]).into_iter().flatten() {
                         self.event(0.0, kind, &y0);
                     }
                     sys.hybrid.set(hy);
@@ -396,6 +397,7 @@ impl Machine {
                     .map_err(|e| solver_error(t, model.depth(y[0], y[1]), e))?;
                 let pre = model.quantities(&hy_now, &y);
                 self.peaks.step_end(model, t, pre);
+                self.peaks.chain_end(model, t);
                 self.stop_reached(sys, stepper)?;
             }
             StopReason::Root(t_root, idx) => {
@@ -409,7 +411,13 @@ impl Machine {
                 // the partial step up to the event, valued before the event changes the modes
                 let pre = model.quantities(&hy_now, &y);
                 self.peaks.step_end(model, t_root, pre);
+                self.peaks.chain_end(model, t_root);
                 let mut hy = hy_now;
+                // a stuck DOF's start function located crossing (see `Model::decide`)
+                let crossed = [
+                    idx == 0 && hy.modes.translation == DofMode::Stuck,
+                    idx == 1 && hy.modes.rotation == DofMode::Stuck,
+                ];
                 if idx == 4 || idx == 5 {
                     // the stage leaves the model's validity: it ends at the crossing
                     self.phase = Phase::Ending(if idx == 4 {
@@ -452,7 +460,14 @@ impl Machine {
                     _ => {}
                 }
                 let pending = self.n_changes > hy.epoch;
-                let done = self.handle_modes(model, &mut hy, &y, t_root, usize::from(pending));
+                let done = self.handle_modes(
+                    model,
+                    &mut hy,
+                    &y,
+                    t_root,
+                    usize::from(pending),
+                    crossed,
+                );
                 sys.hybrid.set(hy);
                 stepper.set_state(&y, &sys.derivative(&y));
                 let ev = model.sample(&hy, t_root, &y, SampleKind::Event);
@@ -499,7 +514,7 @@ impl Machine {
         hy.layer = layer_index(model.layers(&hy), model.depth(y[0], y[1]));
         self.event(t, EventKind::GeologyChange(hy.epoch), &y);
         let remaining = self.n_changes - hy.epoch;
-        let done = self.handle_modes(model, &mut hy, &y, t, remaining);
+        let done = self.handle_modes(model, &mut hy, &y, t, remaining, [false; 2]);
         sys.hybrid.set(hy);
         stepper.set_state(&y, &sys.derivative(&y));
         let ev = model.sample(&hy, t, &y, SampleKind::Event);

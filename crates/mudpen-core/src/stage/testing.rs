@@ -6,6 +6,7 @@
 //! integration tests enable through a dev-dependency on the crate itself. It is not part of
 //! the API otherwise.
 
+pub use super::agreement;
 use crate::params::{BitConstants, PipeLaw, PlateReaction, RotationModel, TorqueMode};
 use crate::seed::splitmix64;
 use crate::soil::{Layer, PassiveCoefficient, Seabed, Soil};
@@ -134,6 +135,71 @@ impl Uniform {
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.unit()
     }
+}
+
+/// Member `seed` of the seeded family of random but physical stages the agreement rule is
+/// checked on: V1's constants varied (mass, inertia, CG offsets, plate, propulsion, depth),
+/// one of four closures (the reference; viscous rotation; quasi-static rotation; the
+/// calibrated closure's mobilised reaction with general exponents), a uniform or a layered
+/// seabed of the presets, and in about a third of the members a geology change.
+pub fn family_member(seed: u64) -> StageSpec {
+    let mut r = Uniform(seed);
+    let presets = ["paper-a", "soft", "middle"];
+    let mut spec = StageSpec::paper_baseline();
+    spec.propulsion_n = r.range(1500.0, 5000.0);
+    spec.plate.guiding_angle_rad = r.range(10.0, 45.0).to_radians();
+    spec.plate.area_m2 = r.range(0.006, 0.05);
+    spec.initial_depth_m = r.range(0.5, 3.0);
+    let c = &mut spec.constants;
+    c.mass_kg *= r.range(0.7, 1.4);
+    c.pitch_inertia_kg_m2 *= r.range(0.7, 1.4);
+    c.cg_x_m = r.range(-0.05, 0.05);
+    c.cg_z_m = r.range(-0.03, 0.03);
+    let closure = (r.unit() * 4.0) as usize;
+    if closure >= 1 {
+        c.rotation_viscosity_n_m_s_rad = r.range(10.0, 100.0);
+        c.creep_rate_rad_s = 1e-3;
+    }
+    if closure >= 2 {
+        c.rotation_model = RotationModel::QuasiStatic;
+        c.cg_x_m = 0.0;
+        c.cg_z_m = 0.0;
+    }
+    if closure == 3 {
+        c.plate_reaction = PlateReaction::Mobilised;
+        c.winkler_modulus_pa_m = r.range(0.5e6, 2e6);
+        (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (
+            r.range(0.5, 1.0),
+            r.range(0.5, 1.0),
+            r.range(0.9, 1.1),
+            r.range(0.1, 0.5),
+            r.range(0.8, 1.1),
+        );
+    }
+    let soil = |r: &mut Uniform| preset(presets[(r.unit() * 3.0) as usize]);
+    spec.seabed = if r.unit() < 0.3 {
+        let top = spec.initial_depth_m + r.range(0.01, 0.1);
+        Seabed {
+            layers: vec![
+                Layer {
+                    top_depth_m: 0.0,
+                    soil: soil(&mut r),
+                },
+                Layer {
+                    top_depth_m: top,
+                    soil: soil(&mut r),
+                },
+            ],
+            changes: Vec::new(),
+        }
+    } else {
+        Seabed::uniform(soil(&mut r))
+    };
+    if r.unit() < 0.3 {
+        let t = r.range(0.02, 0.5);
+        spec.seabed = spec.seabed.clone().with_change(t, soil(&mut r));
+    }
+    spec
 }
 
 #[cfg(test)]
