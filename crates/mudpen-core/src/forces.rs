@@ -100,17 +100,24 @@ pub struct DepthScales {
 
 impl DepthScales {
     /// The factors at passive stress `sigma_pa` with the exponents of `c`.
+    ///
+    /// The powers share one logarithm: r^n = exp(n ln r), one `exp` each in place of a
+    /// `powf` (the calibrated constants have five general exponents, and in a sliding
+    /// translation the stress changes at every right-hand-side evaluation), each bit for bit
+    /// [`pow_scale`]'s.
     #[inline]
     pub fn new(c: &BitConstants, sigma_pa: f64) -> Self {
         let r = sigma_pa / SIGMA_REF_PA;
+        let ln_r = ln_scale(r);
+        let scale = |n: f64| pow_from_ln(r, ln_r, n);
         Self {
             sigma_pa,
             r,
-            p4: pow_scale(r, c.n4),
-            p5: pow_scale(r, c.n5),
-            pipe: pow_scale(r, c.n_m),
-            viscosity: pow_scale(r, c.n_q),
-            winkler: pow_scale(r, c.n_ks),
+            p4: scale(c.n4),
+            p5: scale(c.n5),
+            pipe: scale(c.n_m),
+            viscosity: scale(c.n_q),
+            winkler: scale(c.n_ks),
         }
     }
 }
@@ -225,15 +232,34 @@ impl SoilForces {
     }
 }
 
-/// r^n with r ≥ 0; r^0 = 1 even at r = 0.
+/// r^n with r ≥ 0; r^0 = 1 even at r = 0: exp(n ln r), exact for n = 0, 1/2 and 1 (a
+/// negative r counts as 0).
 #[inline]
 pub fn pow_scale(r: f64, n: f64) -> f64 {
+    pow_from_ln(r, ln_scale(r), n)
+}
+
+/// ln r for [`pow_from_ln`]: −∞ at r ≤ 0.
+#[inline]
+fn ln_scale(r: f64) -> f64 {
+    if r > 0.0 {
+        r.ln()
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
+/// [`pow_scale`] from `ln_r` = [`ln_scale`]`(r)`, so that several powers of one r share it.
+#[inline]
+fn pow_from_ln(r: f64, ln_r: f64, n: f64) -> f64 {
     if n == 0.0 {
         1.0
+    } else if n == 1.0 {
+        r.max(0.0)
     } else if n == 0.5 {
         r.max(0.0).sqrt()
     } else {
-        r.max(0.0).powf(n)
+        (n * ln_r).exp()
     }
 }
 

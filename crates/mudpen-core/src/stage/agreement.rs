@@ -14,13 +14,20 @@
 //!   or quasi-static rotation): q approaches q_ε exponentially, so its switching function
 //!   crosses zero at a shallow slope and the time is ill-conditioned while the state is not.
 //!   For that event the state is checked, not the time, and so for the end of a stage that
-//!   ends in equilibrium at it.
+//!   ends in equilibrium at it;
+//! - a restart of the rotation right after its creep stop, and the creep stop that ends it,
+//!   are left out of the event sequences (the states at the other events and at the end
+//!   still agree, which bounds what the restart moved): the creep stop leaves the stuck
+//!   rotation's reaction at its start threshold T_cap + c_q q_ε by construction, so whether
+//!   and when it restarts is decided by rounding (diffsol at rtol 1e-12 and the native
+//!   engine at 1e-12 restart one family member 10 ms and 45 ms after the stop, and the native
+//!   engine at 1e-8 not at all).
 //!
 //! [`measure`] returns the worst relative error of each kind, so that a test asserts the rule
 //! and the work-precision figure of docs/performance.md plots the same numbers.
 
 use super::run::{run_stage, StageRun};
-use super::spec::{Engine, EventKind, Peaks, SolverOptions, StageSpec, State};
+use super::spec::{Engine, EventKind, Peaks, SolverOptions, StageEvent, StageSpec, State};
 use crate::params::RotationModel;
 
 /// The reference tolerances: rtol 1e-12, atol 1e-14.
@@ -114,15 +121,40 @@ fn creep_stop(spec: &StageSpec, kind: EventKind) -> bool {
         && (c.rotation_viscosity_n_m_s_rad > 0.0 || c.rotation_model == RotationModel::QuasiStatic)
 }
 
+/// The events of `run` that the rule compares: all but a rotation's restart right after its
+/// creep stop, and the creep stop that ends such a restart (see the module doc).
+fn compared<'r>(spec: &StageSpec, run: &'r StageRun) -> Vec<&'r StageEvent> {
+    let mut out = Vec::new();
+    let (mut after_creep, mut restarted) = (false, false);
+    for e in &run.events {
+        let rotation = matches!(e.kind, EventKind::RotationStart(_) | EventKind::RotationStop);
+        let skip = rotation && (after_creep || restarted);
+        if rotation {
+            (after_creep, restarted) = (creep_stop(spec, e.kind), after_creep && !restarted);
+        }
+        if !skip {
+            out.push(e);
+        }
+    }
+    out
+}
+
+/// Whether `run` restarts its rotation right after a creep stop: a stage whose later course
+/// (events, end reason) is decided by rounding (see the module doc).
+pub fn restarts_after_creep(spec: &StageSpec, run: &StageRun) -> bool {
+    compared(spec, run).len() < run.events.len()
+}
+
 /// The errors of `run` (of `spec`) against `reference`; an error names the first difference
 /// in the event sequence or the end reason.
 pub fn measure(spec: &StageSpec, run: &StageRun, reference: &StageRun) -> Result<Errors, String> {
-    let kinds = |r: &StageRun| r.events.iter().map(|e| e.kind).collect::<Vec<_>>();
-    if kinds(run) != kinds(reference) {
+    let (ev_run, ev_ref) = (compared(spec, run), compared(spec, reference));
+    let kinds = |r: &[&StageEvent]| r.iter().map(|e| e.kind).collect::<Vec<_>>();
+    if kinds(&ev_run) != kinds(&ev_ref) {
         return Err(format!(
             "event sequences differ:\n  run       {:?}\n  reference {:?}",
-            kinds(run),
-            kinds(reference)
+            kinds(&ev_run),
+            kinds(&ev_ref)
         ));
     }
     if run.outcome.end_reason != reference.outcome.end_reason {
@@ -157,9 +189,8 @@ pub fn measure(spec: &StageSpec, run: &StageRun, reference: &StageRun) -> Result
         .events
         .last()
         .is_none_or(|e| !(creep_stop(spec, e.kind) && e.t_s == ref_final.t_s));
-    let pairs = run.events.iter().zip(&reference.events);
+    let pairs = ev_run.iter().zip(&ev_ref);
     let states = pairs
-        .clone()
         .map(|(a, b)| (a.t_s, b.t_s, a.state, b.state, !creep_stop(spec, b.kind)))
         .chain([(
             run.outcome.final_sample.t_s,

@@ -78,17 +78,6 @@ impl<'a> System<'a> {
         self.model.roots(&self.hybrid.get(), y, g);
     }
 
-    /// The root functions `need` names at `y` (the others in `g` are left as they were).
-    #[inline]
-    pub(crate) fn roots_some(
-        &self,
-        y: &[f64; NSTATES],
-        g: &mut [f64; NROOTS],
-        need: &[bool; NROOTS],
-    ) {
-        self.model.roots_some(&self.hybrid.get(), y, g, need);
-    }
-
     /// [`Self::rhs`] on slices of length [`NSTATES`], as diffsol's closures pass them.
     #[inline]
     pub(crate) fn rhs_slice(&self, y: &[f64], dy: &mut [f64]) {

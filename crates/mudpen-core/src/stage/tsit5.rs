@@ -425,15 +425,12 @@ impl Tsit5 {
             return None;
         }
         let mut imax = imax as usize;
-        // Only the roots that changed sign over the step, or reached zero at its end, are
-        // evaluated while the crossing is located; the others keep their end values, which
-        // have the strict sign of their start values. (diffsol evaluates them too, and would
-        // see one that crossed twice inside the step; its end values cannot show that.)
+        // Every root is evaluated while the crossing is located, as diffsol evaluates them,
+        // also those that end the step with the sign they began it with: one may cross and
+        // cross back inside the step (the depth against a layer top, when the translation
+        // stops just past it and the step runs on beyond the stop), and the search finds that
+        // crossing when it is the earlier one.
         let g_end = g1;
-        let need: [bool; NROOTS] = std::array::from_fn(|k| {
-            let keeps_sign = self.g0[k] * g1[k] > 0.0;
-            !keeps_sign
-        });
         let mut alpha = 1.0;
         let mut sign_change = [false, true];
         let mut i = 0usize;
@@ -458,7 +455,7 @@ impl Tsit5 {
             }
             let ymid = self.dense(t_mid);
             gmid = g_end;
-            sys.roots_some(&ymid, &mut gmid, &need);
+            sys.roots(&ymid, &mut gmid);
             let (rootfnd, _, imax_i) = root_finding(&g0, &gmid);
             let lower = imax_i >= 0;
             if lower {
