@@ -1,6 +1,7 @@
 //! Every shipped example on both engines: the stage scenarios through `run_stage`, the wreck
 //! jobs through the planner. The native engine must take diffsol's steps (same counts) and
-//! agree with it to 1e-12 relative.
+//! agree with it to 1e-12 relative, and every stage example meets the agreement rule of
+//! `mudpen_core::stage::agreement` at rtol 1e-6 and 1e-8 on both engines.
 
 use std::path::Path;
 
@@ -16,13 +17,28 @@ fn close(a: f64, b: f64, scale: f64) -> bool {
 }
 
 #[test]
+fn stage_examples_meet_the_agreement_rule() {
+    use mudpen_core::stage::agreement;
+    for ex in STAGE_EXAMPLES {
+        let spec = load_scenario(Path::new(ex)).unwrap().spec.into_inner();
+        for engine in [Engine::Native, Engine::Diffsol] {
+            if let Err(m) = agreement::check(ex, &spec, engine, &[1e-6, 1e-8]) {
+                panic!("{m}");
+            }
+        }
+    }
+}
+
+const STAGE_EXAMPLES: [&str; 4] = [
+    "examples/paper-baseline.toml",
+    "examples/paper-baseline-calibrated.toml",
+    "examples/layered-seabed.toml",
+    "examples/geology-change.toml",
+];
+
+#[test]
 fn stage_examples_agree_on_both_engines() {
-    for ex in [
-        "examples/paper-baseline.toml",
-        "examples/paper-baseline-calibrated.toml",
-        "examples/layered-seabed.toml",
-        "examples/geology-change.toml",
-    ] {
+    for ex in STAGE_EXAMPLES {
         let mut spec = load_scenario(Path::new(ex)).unwrap().spec.into_inner();
         spec.solver.engine = Engine::Diffsol;
         let d = run_stage(&spec).unwrap();

@@ -92,7 +92,11 @@ fn a_seeded_family_meets_the_rule_on_the_native_engine() {
 fn a_large_seeded_family_meets_the_rule_on_the_native_engine() {
     let (checked, left_out, misses) = family(0..400);
     assert!(checked >= 300, "{checked} checked, {left_out} left out");
-    assert!(misses.len() <= checked / 20, "{} misses: {misses:?}", misses.len());
+    assert!(
+        misses.len() <= checked / 20,
+        "{} misses: {misses:?}",
+        misses.len()
+    );
 }
 
 /// The rule can fail: a run at rtol 1e-3 is measured against the reference and misses the

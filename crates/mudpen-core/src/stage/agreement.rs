@@ -82,9 +82,7 @@ pub fn reference(spec: &StageSpec) -> Result<StageRun, String> {
 }
 
 fn state_array(s: &State) -> [f64; 6] {
-    [
-        s.xi_m, s.zeta_m, s.s_m, s.s_dot_m_s, s.theta_rad, s.q_rad_s,
-    ]
+    [s.xi_m, s.zeta_m, s.s_m, s.s_dot_m_s, s.theta_rad, s.q_rad_s]
 }
 
 fn peak_array(p: &Peaks) -> [f64; 9] {
@@ -127,7 +125,10 @@ fn compared<'r>(spec: &StageSpec, run: &'r StageRun) -> Vec<&'r StageEvent> {
     let mut out = Vec::new();
     let (mut after_creep, mut restarted) = (false, false);
     for e in &run.events {
-        let rotation = matches!(e.kind, EventKind::RotationStart(_) | EventKind::RotationStop);
+        let rotation = matches!(
+            e.kind,
+            EventKind::RotationStart(_) | EventKind::RotationStop
+        );
         let skip = rotation && (after_creep || restarted);
         if rotation {
             (after_creep, restarted) = (creep_stop(spec, e.kind), after_creep && !restarted);
@@ -200,7 +201,12 @@ pub fn measure(spec: &StageSpec, run: &StageRun, reference: &StageRun) -> Result
             final_timed,
         )]);
     for (k, (ta, tb, sa, sb, timed)) in states.enumerate() {
-        for (i, ((x, y), s)) in state_array(&sa).iter().zip(state_array(&sb)).zip(scale).enumerate() {
+        for (i, ((x, y), s)) in state_array(&sa)
+            .iter()
+            .zip(state_array(&sb))
+            .zip(scale)
+            .enumerate()
+        {
             let r = rel(*x, y, s);
             if r > e.state {
                 (e.state, e.state_at) = (r, (k, i));
@@ -211,7 +217,11 @@ pub fn measure(spec: &StageSpec, run: &StageRun, reference: &StageRun) -> Result
         }
     }
     let peaks = peak_array(&run.outcome.peaks);
-    for (j, (x, y)) in peaks.iter().zip(peak_array(&reference.outcome.peaks)).enumerate() {
+    for (j, (x, y)) in peaks
+        .iter()
+        .zip(peak_array(&reference.outcome.peaks))
+        .enumerate()
+    {
         let r = rel(*x, y, 0.0);
         if r > e.peak {
             (e.peak, e.peak_of) = (r, j);

@@ -23,7 +23,7 @@
 //! - [`simulator`]: the mode machine and [`StageSimulator`];
 //! - [`run`]: [`simulate_stage`] (either engine), [`run_stage`] (trajectory and summary) and the
 //!   fast path [`stage_summary`];
-//! - `agreement` (tests only): the agreement rule against a tight reference;
+//! - [`agreement`]: the agreement rule, an engine measured against a tight reference;
 //! - [`summary`]: the docs/model.md §9 summary, built from the samples and events (its public
 //!   path is also `crate::summary`).
 //!
@@ -34,7 +34,6 @@
 //!
 //! [`DofMode::Stuck`]: crate::dynamics::DofMode::Stuck
 
-#[cfg(any(test, feature = "testing"))]
 pub mod agreement;
 mod dense;
 mod diffsol_engine;

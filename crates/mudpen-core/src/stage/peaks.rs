@@ -200,7 +200,16 @@ fn probe(model: &Model<'_>, seg: &Segment, p0: Point, p1: Point, best: &mut [f64
             .unwrap_or(2);
         let (fa, fb, fc) = (fs[k - 1][j], fs[k][j], fs[k + 1][j]);
         if fb > fa && fb >= fc && might_beat(ts[k - 1], fa, ts[k], fb, ts[k + 1], fc, best[j]) {
-            let v = maximise(model, seg, seg, ts[k], j, (ts[k - 1], fa), (ts[k], fb), (ts[k + 1], fc));
+            let v = maximise(
+                model,
+                seg,
+                seg,
+                ts[k],
+                j,
+                (ts[k - 1], fa),
+                (ts[k], fb),
+                (ts[k + 1], fc),
+            );
             best[j] = best[j].max(v);
         }
     }

@@ -460,14 +460,8 @@ impl Machine {
                     _ => {}
                 }
                 let pending = self.n_changes > hy.epoch;
-                let done = self.handle_modes(
-                    model,
-                    &mut hy,
-                    &y,
-                    t_root,
-                    usize::from(pending),
-                    crossed,
-                );
+                let done =
+                    self.handle_modes(model, &mut hy, &y, t_root, usize::from(pending), crossed);
                 sys.hybrid.set(hy);
                 stepper.set_state(&y, &sys.derivative(&y));
                 let ev = model.sample(&hy, t_root, &y, SampleKind::Event);
