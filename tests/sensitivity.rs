@@ -225,8 +225,10 @@ fn a_translation_that_starts_or_not_is_flagged() {
 #[test]
 fn a_rotation_onset_that_leaves_t0_is_flagged() {
     // F L/2 just above T_cap(0) = P1 L/2 + P2 h + P3 h/2: the rotation starts at t = 0 in the
-    // base run; with F·e^−h it starts only once the pipe torque has built up, after the
-    // translation has stopped: the onset moves off the initial decision, a kink in θ_final(F).
+    // base run; with F·e^−h it starts only once the pipe torque has built up to the
+    // threshold, while the translation slides: the onset moves off the initial decision, a
+    // kink in θ_final(F). (Before the start root located at an exact zero started its DOF,
+    // that crossing was lost and the rotation started only when the translation stopped.)
     let spec = StageSpec::paper_baseline();
     let c = spec.constants;
     let soil = spec.seabed.layers[0].soil;
@@ -242,17 +244,19 @@ fn a_rotation_onset_that_leaves_t0_is_flagged() {
     assert!(p.event_sequence_changed, "{p:?}");
     let note = p.event_change.as_deref().unwrap();
     assert!(
-        note.starts_with("at ln-step -1e-4: translation_start@0 translation_stop rotation_start "),
+        note.starts_with("at ln-step -1e-4: translation_start@0 rotation_start translation_stop "),
         "{note}"
     );
     let e = t
         .entry("stage.propulsion_n", Outcome::ThetaFinalDeg)
         .unwrap();
     assert!(e.flags.contains(&Flag::EventSequenceChanged), "{e:?}");
-    // The kink shows in the Richardson check too: D(h) and D(h/2) differ by far more than 1 %.
-    assert!(e.flags.contains(&Flag::StepDisagreement), "{e:?}");
+    // The onset leaves t = 0 continuously (the start time grows from 0 with the shortfall of
+    // F L/2 below T_cap(0)), so θ_final(F) has a kink of slope only: the Richardson check
+    // agrees, D(h) and D(h/2) within 0.1 %.
+    assert!(!e.flags.contains(&Flag::StepDisagreement), "{e:?}");
     assert!(
-        e.estimate_error.unwrap() > 0.01 * e.value.unwrap().abs(),
+        e.estimate_error.unwrap() < 1e-3 * e.value.unwrap().abs(),
         "{e:?}"
     );
     // Parameters that do not move the threshold by a full step keep their sequence.
