@@ -108,3 +108,27 @@ fn a_loose_run_misses_the_rule() {
     let e = agreement::measure_at(&spec, &reference, Engine::Native, 1e-3).unwrap();
     assert!(e.worst() > agreement::FACTOR * 1e-6, "{e:?}");
 }
+
+/// The figures of docs/performance.md's accuracy table: per case and tolerance, the worst
+/// error against the reference and the RHS evaluations, as CSV on stdout
+/// (`cargo test --release --test agreement -- --ignored --nocapture work_precision`).
+#[test]
+#[ignore = "prints the accuracy table of docs/performance.md"]
+fn work_precision_table() {
+    println!("case,engine,rtol,state,time,peak,rhs_evals");
+    let cases = testing::verification_cases()
+        .into_iter()
+        .chain(testing::closures_except(&["V1", "mobilised"]));
+    for (name, spec) in cases {
+        let reference = agreement::reference(&spec).unwrap();
+        for engine in [Engine::Native, Engine::Diffsol] {
+            for rtol in [1e-4, 1e-6, 1e-8, 1e-10] {
+                let e = agreement::measure_at(&spec, &reference, engine, rtol).unwrap();
+                println!(
+                    "{name},{engine:?},{rtol:e},{:.2e},{:.2e},{:.2e},{}",
+                    e.state, e.time, e.peak, e.rhs_evals
+                );
+            }
+        }
+    }
+}
