@@ -2,7 +2,7 @@
 //! engine delivers the tolerance it was asked for" means, measured.
 //!
 //! The reference is the same stage integrated by diffsol's `tsit45` at rtol 1e-12, atol
-//! 1e-14 ([`reference`]). A run at tolerance `rtol` agrees with it when:
+//! 1e-14 ([`reference()`]). A run at tolerance `rtol` agrees with it when:
 //! - the event sequences are identical (kinds, in order);
 //! - the state at every event and at the end agrees within 10 × rtol relative, component by
 //!   component, relative to the larger of the reference value and that component's largest

@@ -69,7 +69,7 @@ const BEND_WINDOW_M: f64 = 3.0;
 const PROPULSION_MIN_N: f64 = 1500.0;
 const PROPULSION_MAX_N: f64 = 30000.0;
 /// Draws of a wire before the generator gives up on a site.
-const DRAWS: usize = 60;
+pub const DRAWS: usize = 60;
 
 /// What to generate.
 #[derive(Debug, Clone, Copy, PartialEq)]
