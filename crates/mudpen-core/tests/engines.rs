@@ -4,7 +4,6 @@
 //! without an output grid. Both engines must take the same steps (accepted, rejected, RHS
 //! evaluations, events) and agree to 1e-12 relative in every sample and summary value.
 
-use mudpen_core::params::{PlateReaction, RotationModel};
 use mudpen_core::soil::{Seabed, Soil};
 use mudpen_core::stage::{
     run_stage, Engine, Sample, SolverOptions, StageRun, StageSimulator, StageSpec, StageStep,
@@ -126,37 +125,7 @@ fn verification_cases_agree_on_both_engines() {
 fn random_spec(seed: u64) -> StageSpec {
     let mut r = Uniform(seed);
     let presets = ["paper-a", "soft", "middle"];
-    let mut spec = StageSpec::paper_baseline();
-    spec.propulsion_n = r.range(1500.0, 5000.0);
-    spec.plate.guiding_angle_rad = r.range(10.0, 45.0).to_radians();
-    spec.plate.area_m2 = r.range(0.006, 0.05);
-    spec.initial_depth_m = r.range(0.5, 3.0);
-    let c = &mut spec.constants;
-    c.mass_kg *= r.range(0.7, 1.4);
-    c.pitch_inertia_kg_m2 *= r.range(0.7, 1.4);
-    c.cg_x_m = r.range(-0.05, 0.05);
-    c.cg_z_m = r.range(-0.03, 0.03);
-    let closure = (r.unit() * 4.0) as usize;
-    if closure >= 1 {
-        c.rotation_viscosity_n_m_s_rad = r.range(10.0, 100.0);
-        c.creep_rate_rad_s = 1e-3;
-    }
-    if closure >= 2 {
-        c.rotation_model = RotationModel::QuasiStatic;
-        c.cg_x_m = 0.0;
-        c.cg_z_m = 0.0;
-    }
-    if closure == 3 {
-        c.plate_reaction = PlateReaction::Mobilised;
-        c.winkler_modulus_pa_m = r.range(0.5e6, 2e6);
-        (c.n4, c.n5, c.n_m, c.n_q, c.n_ks) = (
-            r.range(0.5, 1.0),
-            r.range(0.5, 1.0),
-            r.range(0.9, 1.1),
-            r.range(0.1, 0.5),
-            r.range(0.8, 1.1),
-        );
-    }
+    let mut spec = testing::varied_v1(&mut r);
     let soil = |r: &mut Uniform| Soil::preset(presets[(r.unit() * 3.0) as usize]).unwrap();
     spec.seabed = Seabed::uniform(soil(&mut r));
     if r.unit() < 0.3 {

@@ -137,14 +137,9 @@ impl Uniform {
     }
 }
 
-/// Member `seed` of the seeded family of random but physical stages the agreement rule is
-/// checked on: V1's constants varied (mass, inertia, CG offsets, plate, propulsion, depth),
-/// one of four closures (the reference; viscous rotation; quasi-static rotation; the
-/// calibrated closure's mobilised reaction with general exponents), a uniform or a layered
-/// seabed of the presets, and in about a third of the members a geology change.
-pub fn family_member(seed: u64) -> StageSpec {
-    let mut r = Uniform(seed);
-    let presets = ["paper-a", "soft", "middle"];
+/// V1's baseline stage with its constants, plate, propulsion, depth and closure drawn from
+/// `r` as [`family_member`] draws them (the seabed is left to the caller).
+pub fn varied_v1(r: &mut Uniform) -> StageSpec {
     let mut spec = StageSpec::paper_baseline();
     spec.propulsion_n = r.range(1500.0, 5000.0);
     spec.plate.guiding_angle_rad = r.range(10.0, 45.0).to_radians();
@@ -176,6 +171,18 @@ pub fn family_member(seed: u64) -> StageSpec {
             r.range(0.8, 1.1),
         );
     }
+    spec
+}
+
+/// Member `seed` of the seeded family of random but physical stages the agreement rule is
+/// checked on: V1's constants varied (mass, inertia, CG offsets, plate, propulsion, depth),
+/// one of four closures (the reference; viscous rotation; quasi-static rotation; the
+/// calibrated closure's mobilised reaction with general exponents), a uniform or a layered
+/// seabed of the presets, and in about a third of the members a geology change.
+pub fn family_member(seed: u64) -> StageSpec {
+    let mut r = Uniform(seed);
+    let presets = ["paper-a", "soft", "middle"];
+    let mut spec = varied_v1(&mut r);
     let soil = |r: &mut Uniform| preset(presets[(r.unit() * 3.0) as usize]);
     spec.seabed = if r.unit() < 0.3 {
         let top = spec.initial_depth_m + r.range(0.01, 0.1);
