@@ -129,24 +129,35 @@ struct Drawn<'a> {
 /// not measure: no clearance required (the mesh's is judged in 3D) and any exit miss (the
 /// exit through the mudline is judged in 3D).
 fn truth_of(plan: &SitePlan, d: &Drawn) -> Result<ValidWreckSpec, String> {
+    revalidated(plan, |w| {
+        w.bore.constants = *d.constants;
+        w.bore.layers = d.layers.to_vec();
+        w.clearance_m = 0.0;
+        w.exit_tolerance_m = 1.0e3;
+    })
+}
+
+/// A plan's wire-frame job changed by `edit` and validated again, under the plan's mudline
+/// (which [`ValidWreckSpec::new`] does not carry).
+fn revalidated(
+    plan: &SitePlan,
+    edit: impl FnOnce(&mut WreckSpec),
+) -> Result<ValidWreckSpec, String> {
     let mut w: WreckSpec = plan.spec.spec().clone();
-    w.bore.constants = *d.constants;
-    w.bore.layers = d.layers.to_vec();
-    w.clearance_m = 0.0;
-    w.exit_tolerance_m = 1.0e3;
+    edit(&mut w);
     ValidWreckSpec::new(w)
         .and_then(|v| v.with_mudline(plan.spec.bore().mudline().clone()))
         .map_err(|e| e.to_string())
 }
 
-/// One wire drilled (and re-drilled) by the closed loop, among the bores `drilled`; returns
-/// its success, the last bore as drilled (site frame), the re-drills and the fitted layer
-/// factors (relative to the site's nominal seabed).
+/// What drills a sample's wires: the job and the drawn seabed.
 struct Drilling<'a> {
     base: &'a JobBase,
     drawn: &'a Drawn<'a>,
 }
 
+/// A wire drilled (and re-drilled): its success, the last bore as drilled (site frame), the
+/// re-drills and the fitted layer factors (relative to the site's nominal seabed).
 struct WireResult {
     success: bool,
     stations: Vec<mudpen_core::bore::BoreStation>,
@@ -155,6 +166,8 @@ struct WireResult {
 }
 
 impl Drilling<'_> {
+    /// Drills wire `i` by the closed loop, among the bores `drilled`, from its nominal plan and
+    /// the layer factors `factors` believed so far.
     fn wire<F: FnMut() -> f64>(
         &self,
         i: usize,
@@ -179,11 +192,7 @@ impl Drilling<'_> {
                     let mut start = None;
                     if own_failed.is_empty() {
                         // the nominal plan, if it still holds on the believed seabed
-                        let mut v = nominal.spec.spec().clone();
-                        v.bore.layers = layers.to_vec();
-                        let v = ValidWreckSpec::new(v)
-                            .and_then(|v| v.with_mudline(nominal.spec.bore().mudline().clone()))
-                            .map_err(|e| e.to_string())?;
+                        let v = revalidated(nominal, |w| w.bore.layers = layers.to_vec())?;
                         let r = v
                             .replay(&nominal.report.schedule)
                             .map_err(|e| e.to_string())?;
