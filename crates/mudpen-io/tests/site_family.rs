@@ -15,6 +15,7 @@ use mudpen_io::site::family::{generate_family, FamilyOptions, FamilyWire};
 use mudpen_io::site::plan::{plan_attempt, plan_wire, SitePlan, ATTEMPTS};
 use mudpen_io::site::Wire;
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 fn closest_on_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
     let ab = b - a;
@@ -228,7 +229,11 @@ fn options() -> FamilyOptions {
 fn family(sites: u64) -> Vec<FamilyWire> {
     let t0 = Instant::now();
     let out: Vec<FamilyWire> = (0..sites)
-        .flat_map(|seed| generate_family(seed, &options()).unwrap().wires)
+        .into_par_iter()
+        .map(|seed| generate_family(seed, &options()).unwrap().wires)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
         .collect();
     eprintln!(
         "family: {} wires generated in {:.1} s",
@@ -270,11 +275,24 @@ fn the_planner_solves_the_family_and_claims_nothing_the_rejudge_rejects() {
     let verbose = std::env::var("FAMILY_VERBOSE").is_ok();
     let wires = family(sites);
     assert!(wires.len() >= 40 || sites < 20, "{} wires", wires.len());
+    // The wires are planned and re-judged in parallel (each plan is deterministic, and the
+    // planner's own parallel search nests in rayon's pool), then tallied in order.
+    let results: Vec<(SitePlan, Option<(Vec<String>, f64)>)> = wires
+        .par_iter()
+        .map(|f| {
+            let p = plan_wire(&f.wire).unwrap();
+            let rejudged = p.feasible.then(|| {
+                let t = Instant::now();
+                let why = rejudge(&f.wire, &p);
+                (why, t.elapsed().as_secs_f64())
+            });
+            (p, rejudged)
+        })
+        .collect();
     let (mut solved, mut retried, mut time) = (0, 0, 0.0);
     let mut failures = Vec::new();
     let mut rejudge_s = 0.0;
-    for f in &wires {
-        let p = plan_wire(&f.wire).unwrap();
+    for (f, (p, rejudged)) in wires.iter().zip(&results) {
         time += p.planning_time_s;
         retried += usize::from(p.margins_m.len() > 1);
         if verbose {
@@ -293,19 +311,18 @@ fn the_planner_solves_the_family_and_claims_nothing_the_rejudge_rejects() {
                 }
             );
         }
-        if p.feasible {
-            solved += 1;
-            let t = Instant::now();
-            let why = rejudge(&f.wire, &p);
-            rejudge_s += t.elapsed().as_secs_f64();
-            assert!(
-                why.is_empty(),
-                "{}: {}",
-                f.wire.path.display(),
-                why.join("; ")
-            );
-        } else {
-            failures.push(f.wire.path.display().to_string());
+        match rejudged {
+            Some((why, s)) => {
+                solved += 1;
+                rejudge_s += s;
+                assert!(
+                    why.is_empty(),
+                    "{}: {}",
+                    f.wire.path.display(),
+                    why.join("; ")
+                );
+            }
+            None => failures.push(f.wire.path.display().to_string()),
         }
     }
     let n = wires.len();
