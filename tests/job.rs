@@ -392,3 +392,114 @@ fn the_separation_factor_is_required_when_asked_and_the_error_model_is_checked()
     );
     assert!(!out.exists());
 }
+
+// --- the generated job family (issue 24, item 5) ---------------------------------------------
+
+use mudpen_core::site::generate::SiteOptions;
+use mudpen_io::job::family::job_of_family;
+use mudpen_io::job::plan::plan_job;
+use mudpen_io::site::family::{generate_job_family, JobFamilyOptions};
+
+fn points(stations: &[mudpen_core::bore::BoreStation]) -> Vec<P3> {
+    stations
+        .iter()
+        .map(|s| [s.position_m.x, s.position_m.y, s.position_m.z])
+        .collect()
+}
+
+/// Tallies of a job family run.
+#[derive(Debug, Default)]
+struct JobTally {
+    jobs: usize,
+    jobs_planned: usize,
+    wires: usize,
+    wires_planned: usize,
+    failures: Vec<String>,
+}
+
+/// Generates and plans the jobs of `seeds`: every witness pair is at least the separation
+/// apart (recomputed here), and every pair of a job the planner calls feasible too.
+fn run_job_family(seeds: std::ops::Range<u64>, options: &JobFamilyOptions) -> JobTally {
+    let mut t = JobTally::default();
+    for seed in seeds {
+        let f = generate_job_family(seed, options).unwrap();
+        for (i, a) in f.wires.iter().enumerate() {
+            assert!(a.replay.feasible, "seed {seed}: witness {i}");
+            for b in &f.wires[i + 1..] {
+                let d =
+                    sampled_separation(&points(&a.replay.stations), &points(&b.replay.stations));
+                assert!(
+                    d >= f.separation_m - 1e-6,
+                    "seed {seed}: witnesses {d} m apart"
+                );
+            }
+        }
+        let job = job_of_family(&f);
+        let plan = plan_job(&job).unwrap();
+        let planned = plan.wires.iter().filter(|w| w.plan.feasible).count();
+        t.jobs += 1;
+        t.wires += plan.wires.len();
+        t.wires_planned += planned;
+        if plan.feasible {
+            t.jobs_planned += 1;
+            for (i, a) in plan.wires.iter().enumerate() {
+                for b in &plan.wires[i + 1..] {
+                    let d =
+                        sampled_separation(&points(&a.plan.stations), &points(&b.plan.stations));
+                    assert!(
+                        d >= f.separation_m - 1e-6,
+                        "seed {seed}: planned bores {d} m apart"
+                    );
+                }
+            }
+        } else {
+            t.failures.push(format!(
+                "seed {seed}: {planned}/{} wires planned, spacing {:.2} m",
+                plan.wires.len(),
+                f.spacing_m
+            ));
+        }
+    }
+    eprintln!(
+        "job family: {}/{} jobs planned fully, {}/{} wires; {:?}",
+        t.jobs_planned, t.jobs, t.wires_planned, t.wires, t.failures
+    );
+    t
+}
+
+/// Small hulls of 30 sections x 24 points, so that the generation stays quick unoptimised.
+fn small_site() -> SiteOptions {
+    SiteOptions {
+        sections: 30,
+        section_points: 24,
+        ..SiteOptions::default()
+    }
+}
+
+/// The `cargo test` subset: two jobs of 2-3 wires.
+#[test]
+fn generated_jobs_are_feasible_with_the_others_in_place_and_plan() {
+    let options = JobFamilyOptions {
+        site: small_site(),
+        wires: (2, 3),
+        ..JobFamilyOptions::default()
+    };
+    let t = run_job_family(0..2, &options);
+    assert_eq!(t.jobs, 2);
+    assert!(t.wires_planned + 1 >= t.wires, "{t:?}");
+}
+
+/// The family: 20 jobs of 2-12 wires; at least 95 % of the wires and 90 % of the jobs
+/// planned. `cargo test --release --test job job_family_full -- --ignored --nocapture`
+/// (`JOB_FAMILY_JOBS` sets the count).
+#[test]
+#[ignore]
+fn job_family_full() {
+    let jobs = std::env::var("JOB_FAMILY_JOBS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
+    let t = run_job_family(0..jobs, &JobFamilyOptions::default());
+    assert!(t.wires_planned * 100 >= 95 * t.wires, "{t:?}");
+    assert!(t.jobs_planned * 100 >= 90 * t.jobs, "{t:?}");
+}

@@ -7,6 +7,7 @@
 //!   into a [`Job`] whose wires are wire files' [`crate::site::Wire`]s;
 //! - [`plan`]: [`plan_job`], every wire planned among the earlier bores
 //!   ([`crate::site::plan::plan_wire_among`]) and every pair's closest approach;
+//! - [`family`]: a generated job ([`crate::site::family::generate_job_family`]) as a [`Job`];
 //! - [`files`]: `job.json`, a folder per wire, the plan view and the 3D view of every bore
 //!   ([`files::job_command`]).
 //!
@@ -14,6 +15,7 @@
 //! [`mudpen_core::site::separation`]; this module reads, plans and writes. It implements no
 //! equation of the paper.
 
+pub mod family;
 pub mod files;
 pub mod plan;
 pub mod schema;

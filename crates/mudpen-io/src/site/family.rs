@@ -43,6 +43,7 @@ use mudpen_core::planner::commanded;
 use mudpen_core::site::clearance::{IndexedMesh, HOLE_RADIUS_M};
 use mudpen_core::site::generate::{generate_site, GeneratedSite, SiteOptions};
 use mudpen_core::site::grid::{Grid, GridSpec, Mudline};
+use mudpen_core::site::separation::closest_approach;
 use nalgebra::{Vector2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -466,9 +467,15 @@ fn place_and_build(
 }
 
 /// Draws wire `k` of the site once; `Ok(Err(why))` when the draw makes no feasible wire.
-fn draw_wire(ctx: &Ctx, k: usize, rng: &mut Xoshiro256PlusPlus) -> Result<Drawn<FamilyWire>> {
+fn draw_wire(
+    ctx: &Ctx,
+    k: usize,
+    station: Option<f64>,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<Drawn<FamilyWire>> {
     let g = &ctx.generated;
-    let station_m = rng.random_range(-0.35..=0.35) * g.hull.length_m;
+    let drawn_station = rng.random_range(-0.35..=0.35) * g.hull.length_m;
+    let station_m = station.unwrap_or(drawn_station);
     let from_starboard = rng.random_bool(0.5);
     // the wire points across the hull: to port from the starboard side
     let side = if from_starboard { -1.0 } else { 1.0 };
@@ -543,21 +550,57 @@ fn draw_wire(ctx: &Ctx, k: usize, rng: &mut Xoshiro256PlusPlus) -> Result<Drawn<
 /// gives the last draw's failure). A draw that fails (a wire off the grid, or an entry in the
 /// hull) is drawn again, as one that makes no feasible witness is.
 pub fn generate_family(seed: u64, options: &FamilyOptions) -> Result<SiteFamily> {
+    let (ctx, mut rng) = site_ctx(seed, &options.site)?;
+    let stations = vec![None; options.wires];
+    let wires = draw_wires(&ctx, &mut rng, &stations, None)?;
+    Ok(SiteFamily {
+        seed,
+        site: ctx.generated,
+        wires,
+    })
+}
+
+/// The site of `seed` (widened) and the family's random stream, after the seabed's draw.
+fn site_ctx(seed: u64, options: &SiteOptions) -> Result<(Ctx, Xoshiro256PlusPlus)> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x5eed_f00d_5173_0023);
-    let generated = widened(generate_site(seed, &options.site)?)?;
+    let generated = widened(generate_site(seed, options)?)?;
     let seabed = draw_seabed(&mut rng);
     let ctx = Ctx {
         seed,
         site: site_of(seed, &generated, seabed),
         generated,
     };
-    let mut wires = Vec::with_capacity(options.wires);
-    for k in 0..options.wires {
+    Ok((ctx, rng))
+}
+
+/// One wire per entry of `stations` (a fixed station, or `None` for a drawn one), each drawn
+/// up to [`DRAWS`] times. With `separation_m`, a draw whose witness comes closer than that to
+/// an earlier wire's witness (centre to centre, [`closest_approach`]) is drawn again.
+fn draw_wires(
+    ctx: &Ctx,
+    rng: &mut Xoshiro256PlusPlus,
+    stations: &[Option<f64>],
+    separation_m: Option<f64>,
+) -> Result<Vec<FamilyWire>> {
+    let seed = ctx.seed;
+    let mut wires: Vec<FamilyWire> = Vec::with_capacity(stations.len());
+    for (k, &station) in stations.iter().enumerate() {
         let mut found = None;
         let mut why: std::collections::BTreeMap<String, usize> = Default::default();
         for _ in 0..DRAWS {
-            match draw_wire(&ctx, k, &mut rng) {
+            match draw_wire(ctx, k, station, rng) {
                 Ok(Ok(w)) => {
+                    let too_close = separation_m.is_some_and(|s| {
+                        wires.iter().any(|o| {
+                            closest_approach(&o.replay.stations, &w.replay.stations)
+                                .is_some_and(|a| a.distance_m < s)
+                        })
+                    });
+                    if too_close {
+                        *why.entry("the witness comes too close to an earlier one".into())
+                            .or_default() += 1;
+                        continue;
+                    }
                     found = Some(w);
                     break;
                 }
@@ -573,9 +616,102 @@ pub fn generate_family(seed: u64, options: &FamilyOptions) -> Result<SiteFamily>
         };
         wires.push(w);
     }
-    Ok(SiteFamily {
+    Ok(wires)
+}
+
+/// What lifting job to generate ([`generate_job_family`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JobFamilyOptions {
+    /// The site's hull and grid.
+    pub site: SiteOptions,
+    /// The range of the wire count, drawn uniformly and capped by what the hull's length
+    /// holds at [`Self::min_spacing_m`]. Default 2-12.
+    pub wires: (usize, usize),
+    /// The least centre-to-centre distance of any two bores, m. Default 2 m.
+    pub separation_m: f64,
+    /// The stations' spacing along the keel: the widest spacing that fits 70 % of the hull's
+    /// length, at most [`Self::max_spacing_m`]. Default at most 8 m.
+    pub max_spacing_m: f64,
+    /// The least spacing, m. Default 4 m (twice the default separation).
+    pub min_spacing_m: f64,
+}
+
+impl Default for JobFamilyOptions {
+    fn default() -> Self {
+        Self {
+            site: SiteOptions::default(),
+            wires: (2, 12),
+            separation_m: 2.0,
+            max_spacing_m: 8.0,
+            min_spacing_m: 4.0,
+        }
+    }
+}
+
+/// A generated lifting job: a site and its wires at evenly spaced stations along the keel,
+/// each with its witness, every two witnesses at least the separation apart.
+#[derive(Debug, Clone)]
+pub struct JobFamily {
+    /// The seed.
+    pub seed: u64,
+    /// The site (with the widened grid).
+    pub site: GeneratedSite,
+    /// The wires, by station from the stern.
+    pub wires: Vec<FamilyWire>,
+    /// The stations' spacing, m.
+    pub spacing_m: f64,
+    /// The job's least separation, m.
+    pub separation_m: f64,
+}
+
+/// The lifting job of `seed` (issue 24's family): the site as [`generate_family`]'s, then a
+/// wire count n drawn in `options.wires`, capped so that n stations at the least spacing fit
+/// 70 % of the hull's length; the stations are centred on midships at the widest spacing
+/// that fits, at most the largest. Each wire is drawn at its station (entry side at random)
+/// as a family wire is, feasible by construction, and again while its witness comes within
+/// the separation of an earlier wire's: the witnesses are a feasible job, every wire
+/// feasible with the others in place. Errors for invalid options or a wire that
+/// [`DRAWS`] draws do not make.
+pub fn generate_job_family(seed: u64, options: &JobFamilyOptions) -> Result<JobFamily> {
+    let (lo, hi) = options.wires;
+    if !(2 <= lo && lo <= hi) {
+        bail!(
+            "job family: wires = {:?}: a range of at least 2 wires",
+            options.wires
+        );
+    }
+    if !(options.separation_m >= 0.0
+        && options.min_spacing_m > options.separation_m
+        && options.max_spacing_m >= options.min_spacing_m)
+    {
+        bail!(
+            "job family: separation {} m, spacing {}-{} m: the spacing must exceed the \
+             separation",
+            options.separation_m,
+            options.min_spacing_m,
+            options.max_spacing_m
+        );
+    }
+    let (ctx, mut rng) = site_ctx(seed, &options.site)?;
+    let span = 0.7 * ctx.generated.hull.length_m;
+    let fits = 1 + (span / options.min_spacing_m).floor() as usize;
+    let n = rng.random_range(lo..=hi).min(fits).max(2);
+    let spacing_m = (span / (n - 1) as f64).min(options.max_spacing_m);
+    if spacing_m < options.min_spacing_m {
+        bail!(
+            "job family seed {seed}: a hull of {:.1} m holds no 2 wires {} m apart",
+            ctx.generated.hull.length_m,
+            options.min_spacing_m
+        );
+    }
+    let mid = 0.5 * (n - 1) as f64;
+    let stations: Vec<Option<f64>> = (0..n).map(|k| Some((k as f64 - mid) * spacing_m)).collect();
+    let wires = draw_wires(&ctx, &mut rng, &stations, Some(options.separation_m))?;
+    Ok(JobFamily {
         seed,
         site: ctx.generated,
         wires,
+        spacing_m,
+        separation_m: options.separation_m,
     })
 }
