@@ -29,10 +29,18 @@
 //! narrow correlated directions in more than a few dimensions (ter Braak 2006, §4; emcee's
 //! documentation of its moves).
 //!
-//! With `de_fraction` f, every walker at every iteration makes a DE move with probability f
-//! and a stretch move otherwise, the choice drawn from its own stream. A mixture of two moves
-//! that each keep the target invariant keeps it invariant. With f = 0 no choice is drawn,
-//! and the chain is the plain stretch move's.
+//! The snooker move (ter Braak & Vrugt 2008, §2.2; emcee's `DESnookerMove`): walker k picks
+//! three distinct walkers z, z₁, z₂ of the other half and proposes a step along the line
+//! through z and x_k, y = x_k + γ_s ((z₁ − z₂)·e) e with e = (x_k − z)/|x_k − z| and
+//! γ_s = [`SNOOKER_GAMMA`], accepted with probability min(1, (|y − z|/|x_k − z|)^(d−1)
+//! p(y)/p(x_k)). Its lines fan out from the other walkers, so on a curved ridge its steps
+//! turn with the ridge where the DE move's stay parallel to the other walkers' differences.
+//!
+//! With `snooker_fraction` s and `de_fraction` f, every walker at every iteration makes a
+//! snooker move with probability s, else a DE move with probability f, else a stretch move,
+//! the choices drawn from its own stream. A mixture of moves that each keep the target
+//! invariant keeps it invariant. With s = 0 (or f = 0) no such choice is drawn, so the chain
+//! is the one the remaining moves give alone.
 //!
 //! Pure: no I/O. The log-density is any `Fn(&[f64]) -> f64 + Sync`; −∞ (or NaN) marks a point
 //! outside the support.
@@ -60,6 +68,10 @@ pub const DEFAULT_STRETCH: f64 = 2.0;
 /// Probability that a differential-evolution move uses γ = 1 (a mode hop) instead of γ₀.
 pub const DE_MODE_HOP: f64 = 0.1;
 
+/// The snooker move's scale γ_s (emcee's `DESnookerMove` default; ter Braak & Vrugt 2008
+/// draw it uniformly from [1.2, 2.2], of which it is the middle).
+pub const SNOOKER_GAMMA: f64 = 1.7;
+
 /// Relative jitter of the differential-evolution scale γ (emcee's `sigma`).
 pub const DE_JITTER: f64 = 1e-5;
 /// Relative margin by which the floor handed to an early-stopping log-density
@@ -75,8 +87,10 @@ pub struct StretchSettings {
     /// Stretch scale a > 1 (default [`DEFAULT_STRETCH`]).
     pub stretch: f64,
     /// Probability in [0, 1] that a walker's move is a differential-evolution move rather than
-    /// a stretch move (0: the plain stretch move).
+    /// a stretch move (0: the plain stretch move), among the moves that are not snooker moves.
     pub de_fraction: f64,
+    /// Probability in [0, 1] that a walker's move is a snooker move (0: none).
+    pub snooker_fraction: f64,
     /// Seed of every walker's streams.
     pub seed: u64,
 }
@@ -118,6 +132,15 @@ pub enum SamplerError {
     /// needs at least two walkers in each half.
     #[error("differential-evolution fraction {fraction} with {walkers} walkers: need a fraction in [0, 1], and >= 4 walkers when it is > 0")]
     DeFraction {
+        /// The fraction given.
+        fraction: f64,
+        /// Number of walkers.
+        walkers: usize,
+    },
+    /// The fraction of snooker moves must lie in [0, 1], and the snooker move needs at least
+    /// three walkers in each half.
+    #[error("snooker fraction {fraction} with {walkers} walkers: need a fraction in [0, 1], and >= 6 walkers when it is > 0")]
+    SnookerFraction {
         /// The fraction given.
         fraction: f64,
         /// Number of walkers.
@@ -203,9 +226,49 @@ fn ensemble_move(
     log_prob: &(dyn Fn(&[f64], f64) -> f64 + Sync),
 ) -> (Vec<f64>, f64, bool) {
     let d = x.len();
-    // With no DE moves, no choice is drawn: the stream is the plain stretch move's.
-    let de = settings.de_fraction > 0.0 && rng.random::<f64>() < settings.de_fraction;
-    let (y, ln_jacobian): (Vec<f64>, f64) = if de {
+    // With no snooker (or no DE) moves, no choice is drawn: the stream is the other moves'.
+    let snooker =
+        settings.snooker_fraction > 0.0 && rng.random::<f64>() < settings.snooker_fraction;
+    let de = !snooker && settings.de_fraction > 0.0 && rng.random::<f64>() < settings.de_fraction;
+    let (y, ln_jacobian): (Vec<f64>, f64) = if snooker {
+        let n = other.len();
+        // Three distinct walkers: j0, then j1 among the rest, then j2 among the remaining.
+        let j0 = rng.random_range(0..n);
+        let j1 = (j0 + rng.random_range(1..n)) % n;
+        let mut j2 = rng.random_range(0..n - 2);
+        for j in [j0.min(j1), j0.max(j1)] {
+            if j2 >= j {
+                j2 += 1;
+            }
+        }
+        let z = &other[j0];
+        let dist = |p: &[f64]| {
+            p.iter()
+                .zip(z)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let r = dist(x);
+        if !(r > 0.0 && r.is_finite()) {
+            // On the anchor itself: no line to move along, the move is a rejection.
+            let _: f64 = rng.random();
+            return (x.to_vec(), lp, false);
+        }
+        let proj: f64 = x
+            .iter()
+            .zip(z)
+            .zip(other[j1].iter().zip(&other[j2]))
+            .map(|((xk, zk), (a, b))| (a - b) * (xk - zk) / r)
+            .sum();
+        let y: Vec<f64> = x
+            .iter()
+            .zip(z)
+            .map(|(xk, zk)| xk + SNOOKER_GAMMA * proj * (xk - zk) / r)
+            .collect();
+        let ry = dist(&y);
+        (y, (d as f64 - 1.0) * (ry.ln() - r.ln()))
+    } else if de {
         let j1 = rng.random_range(0..other.len());
         let j2 = (j1 + rng.random_range(1..other.len())) % other.len();
         let gamma = if rng.random::<f64>() < DE_MODE_HOP {
@@ -263,7 +326,7 @@ fn ensemble_move(
 /// use mudpen_core::mcmc::{run_stretch, StretchSettings};
 /// let log_prob = |x: &[f64]| -0.5 * x.iter().map(|v| v * v).sum::<f64>();
 /// let start: Vec<Vec<f64>> = (0..8).map(|k| vec![0.1 * k as f64, -0.05 * k as f64]).collect();
-/// let s = StretchSettings { iterations: 200, stretch: 2.0, de_fraction: 0.0, seed: 1 };
+/// let s = StretchSettings { iterations: 200, stretch: 2.0, de_fraction: 0.0, snooker_fraction: 0.0, seed: 1 };
 /// let chain = run_stretch(&log_prob, &start, &s, &|_, _| {}).unwrap();
 /// assert_eq!(chain.iterations, 200);
 /// assert!(chain.acceptance() > 0.2);
@@ -300,7 +363,7 @@ pub fn run_stretch(
 ///     exact(x)
 /// };
 /// let start: Vec<Vec<f64>> = (0..8).map(|k| vec![0.1 * k as f64, -0.05 * k as f64]).collect();
-/// let s = StretchSettings { iterations: 200, stretch: 2.0, de_fraction: 0.5, seed: 1 };
+/// let s = StretchSettings { iterations: 200, stretch: 2.0, de_fraction: 0.5, snooker_fraction: 0.0, seed: 1 };
 /// let a = run_stretch(&exact, &start, &s, &|_, _| {}).unwrap();
 /// let b = run_ensemble(&early, &start, &s, &|_, _| {}).unwrap();
 /// assert_eq!(a, b);
@@ -331,6 +394,13 @@ pub fn run_ensemble(
     if !((0.0..=1.0).contains(&f) && (f == 0.0 || walkers >= 4)) {
         return Err(SamplerError::DeFraction {
             fraction: f,
+            walkers,
+        });
+    }
+    let s = settings.snooker_fraction;
+    if !((0.0..=1.0).contains(&s) && (s == 0.0 || walkers >= 6)) {
+        return Err(SamplerError::SnookerFraction {
+            fraction: s,
             walkers,
         });
     }
@@ -441,18 +511,29 @@ mod tests {
 
     #[test]
     fn recovers_a_correlated_gaussian_within_its_monte_carlo_error() {
-        recovers_the_gaussian(0.0, [1, 2, 3]);
+        recovers_the_gaussian(0.0, 0.0, [1, 2, 3]);
+    }
+
+    #[test]
+    fn recovers_the_gaussian_with_snooker_moves() {
+        // Mixed with DE moves, and snooker moves alone.
+        recovers_the_gaussian(1.0, 0.3, [8, 9]);
+        recovers_the_gaussian(0.0, 1.0, [10, 11]);
     }
 
     #[test]
     fn recovers_the_gaussian_with_differential_evolution_moves() {
         // Mixed with stretch moves, and DE moves alone.
-        recovers_the_gaussian(0.5, [4, 5]);
-        recovers_the_gaussian(1.0, [6, 7]);
+        recovers_the_gaussian(0.5, 0.0, [4, 5]);
+        recovers_the_gaussian(1.0, 0.0, [6, 7]);
     }
 
     #[allow(clippy::needless_range_loop)] // i, j index a covariance matrix
-    fn recovers_the_gaussian<const N: usize>(de_fraction: f64, seeds: [u64; N]) {
+    fn recovers_the_gaussian<const N: usize>(
+        de_fraction: f64,
+        snooker_fraction: f64,
+        seeds: [u64; N],
+    ) {
         let g = gaussian();
         let lp = |x: &[f64]| g.log_prob(x);
         let burn = 1000;
@@ -461,6 +542,7 @@ mod tests {
                 iterations: 6000,
                 stretch: DEFAULT_STRETCH,
                 de_fraction,
+                snooker_fraction,
                 seed,
             };
             let chain = run_stretch(&lp, &start(24, seed), &s, &|_, _| {}).unwrap();
@@ -542,11 +624,12 @@ mod tests {
             }
             exact(x)
         };
-        for de_fraction in [0.0, 0.5, 1.0] {
+        for (de_fraction, snooker_fraction) in [(0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (0.5, 0.4)] {
             let s = StretchSettings {
                 iterations: 400,
                 stretch: DEFAULT_STRETCH,
                 de_fraction,
+                snooker_fraction,
                 seed: 3,
             };
             let on = |threads: usize, f: &(dyn Fn(&[f64], f64) -> f64 + Sync)| {
@@ -575,6 +658,7 @@ mod tests {
             iterations: 300,
             stretch: DEFAULT_STRETCH,
             de_fraction: 0.0,
+            snooker_fraction: 0.0,
             seed: 9,
         };
         let run = |threads: usize| {
@@ -589,6 +673,7 @@ mod tests {
         assert_eq!(one, run(8));
         let de = StretchSettings {
             de_fraction: 0.5,
+            snooker_fraction: 0.0,
             ..s
         };
         let run_de = |threads: usize| {
@@ -601,6 +686,20 @@ mod tests {
         let mixed = run_de(1);
         assert_eq!(mixed, run_de(3));
         assert_ne!(mixed.positions, one.positions);
+        let sn = StretchSettings {
+            snooker_fraction: 0.3,
+            ..de
+        };
+        let run_sn = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| run_stretch(&lp, &start(16, 9), &sn, &|_, _| {}).unwrap())
+        };
+        let snooked = run_sn(1);
+        assert_eq!(snooked, run_sn(4));
+        assert_ne!(snooked.positions, mixed.positions);
         let other = run_stretch(
             &lp,
             &start(16, 9),
@@ -618,6 +717,7 @@ mod tests {
             iterations: 10,
             stretch: 2.0,
             de_fraction: 0.0,
+            snooker_fraction: 0.0,
             seed: 0,
         };
         let pts = |k: usize| (0..k).map(|i| vec![1.0 + i as f64]).collect::<Vec<_>>();
@@ -642,6 +742,7 @@ mod tests {
         for (f, k) in [(1.5, 4), (-0.1, 4), (f64::NAN, 4), (0.5, 2)] {
             let sf = StretchSettings {
                 de_fraction: f,
+                snooker_fraction: 0.0,
                 ..s
             };
             assert!(
@@ -652,9 +753,30 @@ mod tests {
                 "{f} {k}"
             );
         }
+        for (f, k) in [(1.5, 6), (-0.1, 6), (f64::NAN, 6), (0.5, 4)] {
+            let sf = StretchSettings {
+                snooker_fraction: f,
+                ..s
+            };
+            assert!(
+                matches!(
+                    run_stretch(&lp, &pts(k), &sf, &|_, _| {}),
+                    Err(SamplerError::SnookerFraction { .. })
+                ),
+                "{f} {k}"
+            );
+        }
+        // Snooker moves never leave the support either.
+        let ss = StretchSettings {
+            snooker_fraction: 1.0,
+            ..s
+        };
+        let chain = run_stretch(&lp, &pts(6), &ss, &|_, _| {}).unwrap();
+        assert!(chain.positions.iter().all(|&v| v > 0.0));
         // DE moves never leave the support either.
         let sd = StretchSettings {
             de_fraction: 1.0,
+            snooker_fraction: 0.0,
             ..s
         };
         let chain = run_stretch(&lp, &pts(4), &sd, &|_, _| {}).unwrap();

@@ -1,5 +1,6 @@
 //! Convergence diagnostics of Markov chains: the integrated autocorrelation time, the
-//! effective sample size, the split R-hat and the rank-normalised split R-hat.
+//! effective sample size, the split R-hat, the rank-normalised split R-hat and the bulk and
+//! tail effective sample sizes of Vehtari et al. (2021).
 //!
 //! Each takes the traces of one coordinate, one per walker (or chain), all of one length:
 //! [`crate::mcmc::Chain::traces`] gives them for the ensemble sampler's chain.
@@ -124,6 +125,179 @@ pub fn rank_normalized_split_rhat(traces: &[Vec<f64>]) -> f64 {
     bulk.max(tail)
 }
 
+/// The bulk effective sample size of equal-length `traces` (Vehtari, Gelman, Simpson,
+/// Carpenter & Bürkner 2021, §4.3): the multi-chain effective sample size
+/// ([`split_chain_ess`]) of the rank-normalised draws, z = Φ⁻¹((r − 3/8)/(S + 1/4)), with
+/// every walker's trace split in two halves. It measures how well the centre of the
+/// distribution is sampled, for any marginal (ranks are invariant to monotone changes of
+/// scale). NaN for fewer than four draws per walker.
+pub fn bulk_ess(traces: &[Vec<f64>]) -> f64 {
+    split_chain_ess(&split_halves(&rank_normalize(traces)))
+}
+
+/// The tail effective sample size of equal-length `traces` (Vehtari et al. 2021, §4.3): the
+/// smaller of the multi-chain effective sample sizes ([`split_chain_ess`]) of the indicators
+/// I(x ≤ q₀₅) and I(x ≤ q₉₅), q the 5 % and 95 % quantiles of all draws (type 7), every
+/// walker's trace split in two halves: how well the 90 % interval's ends are sampled. NaN for
+/// fewer than four draws per walker.
+pub fn tail_ess(traces: &[Vec<f64>]) -> f64 {
+    let all: Vec<f64> = traces.iter().flatten().copied().collect();
+    if all.is_empty() {
+        return f64::NAN;
+    }
+    let halves = split_halves(traces);
+    [0.05, 0.95]
+        .into_iter()
+        .map(|p| {
+            let q = quantile(&all, p);
+            let ind: Vec<Vec<f64>> = halves
+                .iter()
+                .map(|x| x.iter().map(|&v| f64::from(u8::from(v <= q))).collect())
+                .collect();
+            split_chain_ess(&ind)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Every trace's first and last ⌊n/2⌋ draws as two chains (the middle draw of an odd n is
+/// dropped), as the split R-hat and the split-chain ESS compare them.
+fn split_halves(traces: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let n = traces.first().map_or(0, Vec::len);
+    let m = n / 2;
+    traces
+        .iter()
+        .flat_map(|x| [x[..m].to_vec(), x[n - m..].to_vec()])
+        .collect()
+}
+
+/// The multi-chain effective sample size of M equal-length `chains` of N draws (Vehtari et
+/// al. 2021, §3.2; BDA3 §11.5; the `ess` of Stan and of the R package `posterior`):
+/// ρ̂_t = 1 − (W − C_t)/var⁺, with C_t the autocovariance at lag t averaged over the chains
+/// (each about its own mean, divided by N), W their mean variance and var⁺ = (N − 1)/N W + B/N
+/// the pooled variance; τ̂ = −1 + 2 Σ ρ̂_t over Geyer's initial positive sequence of pair sums
+/// ρ̂_2k + ρ̂_2k+1, made monotone, plus the next even lag's ρ̂ when positive; ESS = M N / τ̂,
+/// with τ̂ at least 1/log₁₀(M N). A chain set that does not vary has no ESS (NaN), nor do
+/// chains of fewer than three draws.
+pub fn split_chain_ess(chains: &[Vec<f64>]) -> f64 {
+    let n = chains.first().map_or(0, Vec::len);
+    let mc = chains.len();
+    if n < 3 || mc == 0 {
+        return f64::NAN;
+    }
+    // Autocovariances of every chain at every lag, averaged (FFT, zero-padded to ≥ 2N).
+    let mut acov = vec![0.0; n];
+    let mut means = Vec::with_capacity(mc);
+    for x in chains {
+        let mean = x.iter().sum::<f64>() / n as f64;
+        means.push(mean);
+        for (a, c) in acov.iter_mut().zip(autocovariance(x, mean)) {
+            *a += c / mc as f64;
+        }
+    }
+    // W: the chains' mean sample variance (denominator N − 1).
+    let mean_var = acov[0] * n as f64 / (n as f64 - 1.0);
+    let mut var_plus = mean_var * (n as f64 - 1.0) / n as f64;
+    if mc > 1 {
+        let grand = means.iter().sum::<f64>() / mc as f64;
+        var_plus += means.iter().map(|m| (m - grand).powi(2)).sum::<f64>() / (mc as f64 - 1.0);
+    }
+    if !(var_plus > 0.0 && var_plus.is_finite()) {
+        return f64::NAN;
+    }
+    let rho = |t: usize| 1.0 - (mean_var - acov[t]) / var_plus;
+    // Geyer's initial positive sequence.
+    let mut r = vec![0.0; n];
+    r[0] = 1.0;
+    r[1] = rho(1);
+    let mut t = 0;
+    let (mut even, mut odd) = (1.0, r[1]);
+    while t + 5 < n && even + odd > 0.0 {
+        t += 2;
+        even = rho(t);
+        odd = rho(t + 1);
+        if even + odd >= 0.0 {
+            r[t] = even;
+            r[t + 1] = odd;
+        }
+    }
+    let max_t = t;
+    if even > 0.0 {
+        r[max_t] = even;
+    }
+    // Geyer's initial monotone sequence.
+    let mut t = 0;
+    while t + 4 <= max_t {
+        t += 2;
+        if r[t] + r[t + 1] > r[t - 2] + r[t - 1] {
+            r[t] = (r[t - 2] + r[t - 1]) / 2.0;
+            r[t + 1] = r[t];
+        }
+    }
+    let total = (mc * n) as f64;
+    let tau = -1.0 + 2.0 * r[..max_t].iter().sum::<f64>() + r[max_t];
+    total / tau.max(1.0 / total.log10())
+}
+
+/// The autocovariance of `x` about `mean` at every lag 0..N, Σ (x_i − mean)(x_{i+t} − mean)/N,
+/// by a zero-padded FFT.
+fn autocovariance(x: &[f64], mean: f64) -> Vec<f64> {
+    let n = x.len();
+    let size = (2 * n).next_power_of_two();
+    let mut re = vec![0.0; size];
+    let mut im = vec![0.0; size];
+    for (r, v) in re.iter_mut().zip(x) {
+        *r = v - mean;
+    }
+    fft(&mut re, &mut im, false);
+    for (r, i) in re.iter_mut().zip(im.iter_mut()) {
+        *r = *r * *r + *i * *i;
+        *i = 0.0;
+    }
+    fft(&mut re, &mut im, true);
+    re.truncate(n);
+    for v in &mut re {
+        *v /= (size * n) as f64;
+    }
+    re
+}
+
+/// In-place iterative radix-2 FFT of a power-of-two length (unscaled; `inverse` flips the
+/// sign of the exponent).
+fn fft(re: &mut [f64], im: &mut [f64], inverse: bool) {
+    let n = re.len();
+    let mut j = 0;
+    for i in 1..n {
+        let mut bit = n >> 1;
+        while j & bit != 0 {
+            j ^= bit;
+            bit >>= 1;
+        }
+        j |= bit;
+        if i < j {
+            re.swap(i, j);
+            im.swap(i, j);
+        }
+    }
+    let sign = if inverse { 1.0 } else { -1.0 };
+    let mut len = 2;
+    while len <= n {
+        let ang = sign * 2.0 * std::f64::consts::PI / len as f64;
+        for start in (0..n).step_by(len) {
+            for k in 0..len / 2 {
+                let (s, c) = (ang * k as f64).sin_cos();
+                let (a, b) = (start + k, start + k + len / 2);
+                let tr = re[b] * c - im[b] * s;
+                let ti = re[b] * s + im[b] * c;
+                re[b] = re[a] - tr;
+                im[b] = im[a] - ti;
+                re[a] += tr;
+                im[a] += ti;
+            }
+        }
+        len <<= 1;
+    }
+}
+
 /// Rank-normalises traces jointly: every value replaced by Φ⁻¹((r − 3/8)/(S + 1/4)), r its
 /// (mean, for ties) rank among all S values, 1-based.
 fn rank_normalize(traces: &[Vec<f64>]) -> Vec<Vec<f64>> {
@@ -220,8 +394,46 @@ mod tests {
             .collect();
         let (tau, _) = integrated_time(&ar);
         assert!((tau - 19.0).abs() < 4.0, "tau {tau}");
+        // Bulk ESS: about W n for white noise, about W n / 19 for the AR(1) chain; tail ESS
+        // of white noise about W n too.
+        let total = (walkers * n) as f64;
+        let b = bulk_ess(&white);
+        assert!((b / total - 1.0).abs() < 0.1, "bulk ESS {b}");
+        let t = tail_ess(&white);
+        assert!((t / total - 1.0).abs() < 0.15, "tail ESS {t}");
+        let b = bulk_ess(&ar);
+        assert!((total / b - 19.0).abs() < 4.0, "AR(1) bulk ESS {b}");
+        assert!(tail_ess(&ar) < total / 5.0);
+        // Monotone changes of scale leave both unchanged (ranks and quantile indicators).
+        let cubed: Vec<Vec<f64>> = ar
+            .iter()
+            .map(|x| x.iter().map(|v| v * v * v + 2.0 * v).collect())
+            .collect();
+        assert!((bulk_ess(&cubed) - bulk_ess(&ar)).abs() < 1e-6 * bulk_ess(&ar));
+        assert!((tail_ess(&cubed) - tail_ess(&ar)).abs() < 1e-6 * tail_ess(&ar));
+        // A walker whose second half is shifted: the split chains disagree, the ESS drops.
+        assert!(bulk_ess(&shifted) < 0.5 * total);
         // Too short, or never moving: no estimate.
+        assert!(bulk_ess(&[vec![1.0, 2.0]]).is_nan());
+        assert!(split_chain_ess(&[vec![2.0; 10], vec![2.0; 10]]).is_nan());
         assert!(integrated_time(&[vec![1.0]]).0.is_nan());
         assert_eq!(integrated_time(&[vec![2.0; 10]]), (f64::INFINITY, false));
+    }
+
+    /// The FFT autocovariance is the direct sum.
+    #[test]
+    fn the_fft_autocovariance_is_the_direct_sum() {
+        let x: Vec<f64> = (0..37)
+            .map(|i| ((i * 7919) % 23) as f64 - 0.3 * i as f64)
+            .collect();
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        let fast = autocovariance(&x, mean);
+        for (t, f) in fast.iter().enumerate() {
+            let direct: f64 = (0..x.len() - t)
+                .map(|i| (x[i] - mean) * (x[i + t] - mean))
+                .sum::<f64>()
+                / x.len() as f64;
+            assert!((f - direct).abs() < 1e-9, "lag {t}: {f} vs {direct}");
+        }
     }
 }

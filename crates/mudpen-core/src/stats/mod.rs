@@ -7,7 +7,8 @@
 //! - [`ExactQuantiles`] (a stream's exact quantiles in three passes) and [`quantile`] (of a
 //!   slice), both type 7;
 //! - the chains' convergence diagnostics: [`integrated_time`], [`effective_sample_size`],
-//!   [`split_rhat`] and [`rank_normalized_split_rhat`];
+//!   [`split_rhat`], [`rank_normalized_split_rhat`], and the bulk and tail effective sample
+//!   sizes [`bulk_ess`] and [`tail_ess`] (over [`split_chain_ess`]);
 //! - [`cholesky_lower`], the factor of a covariance for correlated draws;
 //! - [`mcnemar_exact_p`], McNemar's exact test of two rates on the same samples.
 //!
@@ -24,7 +25,8 @@ mod quantiles;
 
 pub use cholesky::cholesky_lower;
 pub use diagnostics::{
-    effective_sample_size, integrated_time, rank_normalized_split_rhat, split_rhat, WINDOW_C,
+    bulk_ess, effective_sample_size, integrated_time, rank_normalized_split_rhat, split_chain_ess,
+    split_rhat, tail_ess, WINDOW_C,
 };
 pub use moments::{wilson_interval, Moments};
 pub use normal::{normal_quantile, standard_normal, unit_f64, Z95};

@@ -42,6 +42,13 @@ pub struct PosteriorReport {
     pub max_rhat: f64,
     /// Largest rank-normalised split R-hat.
     pub max_rank_rhat: f64,
+    /// Smallest bulk effective sample size over the coordinates.
+    pub min_bulk_ess: f64,
+    /// Smallest tail effective sample size over the coordinates.
+    pub min_tail_ess: f64,
+    /// Whether every coordinate meets the convergence thresholds
+    /// ([`super::Diagnostic::converged`]).
+    pub converged: bool,
     /// Evaluations.
     pub evaluations: u64,
     /// Wall time, s.
@@ -54,14 +61,21 @@ impl std::fmt::Display for PosteriorReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "posterior (seed {}): acceptance {:.2}, min ESS {:.0}, max split R-hat {:.3} \
-             (rank-normalised {:.3}), {} evaluations in {:.0} s; {} fitted numbers outside \
-             their 90 % predictive band",
+            "posterior (seed {}): acceptance {:.2}, min ESS {:.0} (bulk {:.0}, tail {:.0}), max \
+             split R-hat {:.3} (rank-normalised {:.3}): {}; {} evaluations in {:.0} s; {} fitted \
+             numbers outside their 90 % predictive band",
             self.seed,
             self.acceptance,
             self.min_ess,
+            self.min_bulk_ess,
+            self.min_tail_ess,
             self.max_rhat,
             self.max_rank_rhat,
+            if self.converged {
+                "converged"
+            } else {
+                "not converged"
+            },
             self.evaluations,
             self.elapsed_s,
             self.outside.len()
@@ -220,6 +234,17 @@ pub fn posterior_command_cancellable(
             .iter()
             .map(|d| d.rank_rhat)
             .fold(f64::NEG_INFINITY, f64::max),
+        min_bulk_ess: outcome
+            .diagnostics
+            .iter()
+            .map(|d| d.bulk_ess)
+            .fold(f64::INFINITY, f64::min),
+        min_tail_ess: outcome
+            .diagnostics
+            .iter()
+            .map(|d| d.tail_ess)
+            .fold(f64::INFINITY, f64::min),
+        converged: outcome.diagnostics.iter().all(super::Diagnostic::converged),
         evaluations: outcome.evaluations,
         elapsed_s,
         outside,
@@ -237,6 +262,9 @@ pub fn posterior_command_cancellable(
         "pilot_acceptance": outcome.pilot_acceptance,
         "coordinates": cfg.coordinates,
         "de_fraction": cfg.de_fraction,
+        "snooker_fraction": cfg.snooker_fraction,
+        "linear": param_names.iter().zip(&cfg.linear).filter(|(_, l)| **l)
+            .map(|(n, _)| n.clone()).collect::<Vec<_>>(),
         "sets": cfg.sets,
         "fitted_records": outcome.records,
         "error_model": {
@@ -257,7 +285,17 @@ pub fn posterior_command_cancellable(
             "name": d.name, "tau": finite(d.tau), "tau_reliable": d.tau_reliable,
             "ess": finite(d.ess), "split_rhat": finite(d.split_rhat),
             "rank_split_rhat": finite(d.rank_rhat),
+            "bulk_ess": finite(d.bulk_ess), "tail_ess": finite(d.tail_ess),
+            "converged": d.converged(),
         })).collect::<Vec<_>>(),
+        "converged": {
+            "verdict": report.converged,
+            "max_rank_split_rhat": super::CONVERGED_RHAT,
+            "min_bulk_ess": super::CONVERGED_ESS,
+            "min_tail_ess": super::CONVERGED_ESS,
+            "not_converged": outcome.diagnostics.iter().filter(|d| !d.converged())
+                .map(|d| d.name.clone()).collect::<Vec<_>>(),
+        },
         "best": outcome.names.iter().zip(cfg.values_at(&outcome.best_unit).0.iter().chain([cfg.values_at(&outcome.best_unit).1].iter()))
             .map(|(n, v)| (n.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         "outside_predictive_band": report.outside,

@@ -82,6 +82,15 @@ pub struct SamplerToml {
     /// dimensions); the shipped config sets 1, which mixed fastest on its 13-dimensional
     /// posterior (docs/calibration.md, "Choosing the moves").
     pub de_fraction: Option<f64>,
+    /// Log-scale parameters (by [`Parameter::name`]) whose sampler coordinate is their value
+    /// scaled linearly to [0, 1] over their bounds, s = (x − min)/(max − min), instead of their
+    /// prior's log scale; the prior stays log-uniform (the log-density gains ln du/ds). Default
+    /// none. A nonlinear change of coordinates: it straightens a trade-off that is linear in
+    /// the values themselves (docs/calibration.md, "Straightening the ridge").
+    pub linear: Option<Vec<String>>,
+    /// Fraction in [0, 1] of snooker moves (ter Braak & Vrugt 2008; the rest split by
+    /// `de_fraction`); > 0 needs at least 6 walkers. Default 0.
+    pub snooker_fraction: Option<f64>,
 }
 
 /// The coordinates the walkers move in.
@@ -164,8 +173,14 @@ pub struct PosteriorConfig {
     pub pilot_dispersion: f64,
     /// The coordinates the walkers move in.
     pub coordinates: Coordinates,
-    /// Fraction of differential-evolution moves.
+    /// Fraction of differential-evolution moves, among those that are not snooker moves.
     pub de_fraction: f64,
+    /// Fraction of snooker moves.
+    pub snooker_fraction: f64,
+    /// Per fitted parameter (config order): whether its sampler coordinate is its linear
+    /// value over the bounds rather than its log scale (`sampler.linear`; only log-scale
+    /// parameters).
+    pub linear: Vec<bool>,
     /// The error model.
     pub error: ErrorModel,
 }
@@ -356,6 +371,22 @@ impl PosteriorToml {
                 ),
             });
         }
+        let snooker_fraction = s.snooker_fraction.unwrap_or(0.0);
+        if !(0.0..=1.0).contains(&snooker_fraction) {
+            return Err(ScenarioError::out_of_range(
+                "sampler.snooker_fraction",
+                snooker_fraction,
+                "a fraction of snooker moves in [0, 1]",
+            ));
+        }
+        if snooker_fraction > 0.0 && walkers < 6 {
+            return Err(ScenarioError::Conflict {
+                key_path: "sampler.snooker_fraction".into(),
+                message: format!(
+                    "snooker moves need at least 6 walkers (sampler.walkers = {walkers})"
+                ),
+            });
+        }
         let sets = s.sets.unwrap_or(DEFAULT_SETS);
         let draws = (iterations - burn_in) * walkers;
         if sets < 1 || sets > draws {
@@ -364,6 +395,29 @@ impl PosteriorToml {
                 sets as f64,
                 format!("between 1 and the {draws} post-burn-in draws"),
             ));
+        }
+        let names: Vec<String> = calibration.parameters.iter().map(Parameter::name).collect();
+        let mut linear = vec![false; names.len()];
+        for n in s.linear.iter().flatten() {
+            let Some(i) = names.iter().position(|m| m == n) else {
+                return Err(ScenarioError::Conflict {
+                    key_path: "sampler.linear".into(),
+                    message: format!("{n} is not a fitted parameter ({})", names.join(", ")),
+                });
+            };
+            if calibration.parameters[i].scale != crate::calibrate::Scale::Log {
+                return Err(ScenarioError::Conflict {
+                    key_path: "sampler.linear".into(),
+                    message: format!("{n} has a linear scale already"),
+                });
+            }
+            if linear[i] {
+                return Err(ScenarioError::Conflict {
+                    key_path: "sampler.linear".into(),
+                    message: format!("{n} is listed twice"),
+                });
+            }
+            linear[i] = true;
         }
         if let Some((key, _)) = &init.group_abc {
             if !calibration
@@ -394,6 +448,8 @@ impl PosteriorToml {
             pilot_dispersion,
             coordinates: s.coordinates.unwrap_or_default(),
             de_fraction,
+            snooker_fraction,
+            linear,
             error: ErrorModel {
                 model_error,
                 rounding: e.rounding.unwrap_or(true),

@@ -59,8 +59,8 @@ use crate::calibrate::{CalibrateError, Group};
 use crate::studies::{paper_cases, quantity, ReferenceData};
 use mudpen_core::mcmc::{run_ensemble, walker_rng, Chain, SamplerError, StretchSettings};
 use mudpen_core::stats::{
-    cholesky_lower, effective_sample_size, integrated_time, rank_normalized_split_rhat, split_rhat,
-    standard_normal,
+    bulk_ess, cholesky_lower, effective_sample_size, integrated_time, rank_normalized_split_rhat,
+    split_rhat, standard_normal, tail_ess,
 };
 
 /// The logistic function u = 1/(1 + e^(−z)), the inverse of [`logit`], evaluated without
@@ -438,20 +438,108 @@ impl<'a> Posterior<'a> {
 
     /// [`Self::log_density`], or −∞ as soon as it is proven below `floor`.
     pub fn log_density_above(&self, x: &[f64], floor: f64) -> f64 {
-        match self.config.coordinates {
-            Coordinates::Unit => self.log_posterior_above(x, floor),
-            Coordinates::Logit => {
-                let jacobian: f64 = x.iter().map(|&v| logit_log_jacobian(v)).sum();
-                in_logit_coordinates(&|u| self.log_posterior_above(u, floor - jacobian), x)
+        if !self.config.linear.contains(&true) {
+            return match self.config.coordinates {
+                Coordinates::Unit => self.log_posterior_above(x, floor),
+                Coordinates::Logit => {
+                    let jacobian: f64 = x.iter().map(|&v| logit_log_jacobian(v)).sum();
+                    in_logit_coordinates(&|u| self.log_posterior_above(u, floor - jacobian), x)
+                }
+            };
+        }
+        // Sampler coordinates → the linear-or-log coordinates s (logistic, or as they are) →
+        // the unit cube u, each step's log-Jacobian added.
+        let (s, logit_jacobian): (Vec<f64>, f64) = match self.config.coordinates {
+            Coordinates::Unit => (x.to_vec(), 0.0),
+            Coordinates::Logit => (
+                x.iter().map(|&v| logistic(v)).collect(),
+                x.iter().map(|&v| logit_log_jacobian(v)).sum(),
+            ),
+        };
+        if s.iter().any(|v| !(0.0..=1.0).contains(v)) {
+            return f64::NEG_INFINITY;
+        }
+        let (u, linear_jacobian) = self.linear_to_unit(&s);
+        let jacobian = logit_jacobian + linear_jacobian;
+        let lp = self.log_posterior_above(&u, floor - jacobian);
+        if lp.is_finite() && jacobian.is_finite() {
+            lp + jacobian
+        } else {
+            f64::NEG_INFINITY
+        }
+    }
+
+    /// The unit-cube point of coordinates `s` in [0, 1]^d, in which every `sampler.linear`
+    /// parameter is its value scaled linearly over its bounds (the others are their unit
+    /// coordinates already), and ln |du/ds| of the map: for such a parameter,
+    /// x = min + s (max − min), u = ln(x/min)/ln(max/min), ln du/ds = ln((max − min)/(x ln(max/min))).
+    fn linear_to_unit(&self, s: &[f64]) -> (Vec<f64>, f64) {
+        let mut jacobian = 0.0;
+        let mut u = s.to_vec();
+        for ((p, lin), (ui, &si)) in self
+            .config
+            .calibration
+            .parameters
+            .iter()
+            .zip(&self.config.linear)
+            .zip(u.iter_mut().zip(s))
+        {
+            if *lin {
+                let span = p.max - p.min;
+                let log_ratio = (p.max / p.min).ln();
+                let x = p.min + si * span;
+                *ui = ((x / p.min).ln() / log_ratio).clamp(0.0, 1.0);
+                jacobian += (span / (x * log_ratio)).ln();
             }
         }
+        (u, jacobian)
+    }
+
+    /// The inverse of [`Self::linear_to_unit`]: the coordinates s of a unit-cube point.
+    fn unit_to_linear(&self, mut u: Vec<f64>) -> Vec<f64> {
+        for ((p, lin), ui) in self
+            .config
+            .calibration
+            .parameters
+            .iter()
+            .zip(&self.config.linear)
+            .zip(u.iter_mut())
+        {
+            if *lin {
+                let x = p.min * (*ui * (p.max / p.min).ln()).exp();
+                *ui = ((x - p.min) / (p.max - p.min)).clamp(0.0, 1.0);
+            }
+        }
+        u
     }
 
     /// Sampler coordinates of a unit-cube point (inside the open cube).
     fn to_sampler(&self, u: Vec<f64>) -> Vec<f64> {
+        let s = if self.config.linear.contains(&true) {
+            self.unit_to_linear(u)
+        } else {
+            u
+        };
         match self.config.coordinates {
-            Coordinates::Unit => u,
-            Coordinates::Logit => u.into_iter().map(logit).collect(),
+            Coordinates::Unit => s,
+            Coordinates::Logit => s.into_iter().map(logit).collect(),
+        }
+    }
+
+    /// Maps a chain run in the sampler's coordinates to unit-cube coordinates, in place: every
+    /// position to u, every log-density to the unit cube's (the log-Jacobians removed).
+    fn chain_to_unit(&self, chain: &mut Chain) {
+        if self.config.coordinates == Coordinates::Logit {
+            logit_chain_to_unit(chain);
+        }
+        let d = chain.dim;
+        if d == 0 || !self.config.linear.contains(&true) {
+            return;
+        }
+        for (p, l) in chain.positions.chunks_mut(d).zip(chain.log_prob.iter_mut()) {
+            let (u, jacobian) = self.linear_to_unit(p);
+            *l -= jacobian;
+            p.copy_from_slice(&u);
         }
     }
 
@@ -617,6 +705,27 @@ pub struct Diagnostic {
     /// Rank-normalised split R-hat (bulk and folded tails, the larger;
     /// [`mudpen_core::stats::rank_normalized_split_rhat`]).
     pub rank_rhat: f64,
+    /// Bulk effective sample size ([`mudpen_core::stats::bulk_ess`]).
+    pub bulk_ess: f64,
+    /// Tail effective sample size ([`mudpen_core::stats::tail_ess`]).
+    pub tail_ess: f64,
+}
+
+/// The largest rank-normalised split R-hat of a converged coordinate (Vehtari et al. 2021).
+pub const CONVERGED_RHAT: f64 = 1.01;
+/// The smallest bulk and tail effective sample size of a converged coordinate (Vehtari et al.
+/// 2021).
+pub const CONVERGED_ESS: f64 = 400.0;
+
+impl Diagnostic {
+    /// Whether this coordinate meets the convergence thresholds: rank-normalised split R-hat
+    /// at most [`CONVERGED_RHAT`], bulk and tail ESS at least [`CONVERGED_ESS`] (false when
+    /// any of them is not a number).
+    pub fn converged(&self) -> bool {
+        self.rank_rhat <= CONVERGED_RHAT
+            && self.bulk_ess >= CONVERGED_ESS
+            && self.tail_ess >= CONVERGED_ESS
+    }
 }
 
 /// A posterior sample and how it was drawn.
@@ -710,6 +819,7 @@ pub fn sample_posterior_cancellable(
             iterations: config.pilot,
             stretch: config.stretch,
             de_fraction: config.de_fraction,
+            snooker_fraction: config.snooker_fraction,
             seed: pilot_seed(config.seed),
         };
         let pilot = run_ensemble(&lp, &ball, &settings, on_iter);
@@ -725,6 +835,7 @@ pub fn sample_posterior_cancellable(
         iterations: config.iterations,
         stretch: config.stretch,
         de_fraction: config.de_fraction,
+        snooker_fraction: config.snooker_fraction,
         seed: config.seed,
     };
     let offset = config.pilot;
@@ -732,9 +843,7 @@ pub fn sample_posterior_cancellable(
     let chain = run_ensemble(&lp, &start, &settings, &main_iter);
     stopped()?;
     let mut chain = chain?;
-    if config.coordinates == Coordinates::Logit {
-        logit_chain_to_unit(&mut chain);
-    }
+    post.chain_to_unit(&mut chain);
     let names = config.coordinate_names();
     let burn = config.burn_in;
     let diagnostics = names
@@ -750,6 +859,8 @@ pub fn sample_posterior_cancellable(
                 ess: effective_sample_size(&traces),
                 split_rhat: split_rhat(&traces),
                 rank_rhat: rank_normalized_split_rhat(&traces),
+                bulk_ess: bulk_ess(&traces),
+                tail_ess: tail_ess(&traces),
             }
         })
         .collect();
@@ -868,6 +979,7 @@ mod tests {
                 iterations: 8000,
                 stretch: DEFAULT_STRETCH,
                 de_fraction,
+                snooker_fraction: 0.0,
                 seed,
             };
             let mut chain = run_stretch(&lp, &start, &s, &|_, _| {}).unwrap();
@@ -1012,6 +1124,7 @@ mod tests {
             iterations: 60,
             stretch: 2.0,
             de_fraction: 0.5,
+            snooker_fraction: 0.0,
             seed: 7,
         };
         let before = post.stages.load(Ordering::Relaxed);
@@ -1034,6 +1147,70 @@ mod tests {
             after - mid,
             mid - before
         );
+    }
+
+    /// `sampler.linear`: the map from a parameter's linear coordinate to its log-scale unit
+    /// coordinate, its inverse and its log-Jacobian, and the log-density it gives.
+    #[test]
+    fn linear_coordinates_are_a_change_of_variables() {
+        let cfg = config("linear = [\"k3_n_m\"]\n");
+        assert_eq!(cfg.linear, [true]);
+        let post = Posterior::new(&cfg, &ReferenceData::published()).unwrap();
+        for s0 in [0.0, 0.01, 0.2, 0.73, 1.0] {
+            let (u, j) = post.linear_to_unit(&[s0, 0.4]);
+            // k3 = 1000 + s (99 000) N/m; u its log-scale coordinate on [1e3, 1e5].
+            let x = 1000.0 + s0 * 99_000.0;
+            assert!(
+                (u[0] - (x / 1000.0).log10() / 2.0).abs() < 1e-12,
+                "{s0}: {u:?}"
+            );
+            assert_eq!(u[1], 0.4);
+            let back = post.unit_to_linear(u.clone());
+            assert!(
+                (back[0] - s0).abs() < 1e-12 && back[1] == 0.4,
+                "{s0}: {back:?}"
+            );
+            if s0 > 0.0 && s0 < 1.0 {
+                let h = 1e-7;
+                let fd = (post.linear_to_unit(&[s0 + h, 0.4]).0[0]
+                    - post.linear_to_unit(&[s0 - h, 0.4]).0[0])
+                    / (2.0 * h);
+                assert!((fd.ln() - j).abs() < 1e-6, "{s0}: {fd} vs {}", j.exp());
+                let lp = post.log_density(&[s0, 0.4]);
+                assert!((lp - (post.log_posterior(&u) + j)).abs() < 1e-9 * lp.abs());
+            }
+        }
+        assert_eq!(post.log_density(&[1.01, 0.4]), f64::NEG_INFINITY);
+        // Only fitted log-scale parameters, each once.
+        let cal = CalibrationConfig::from_toml_str(
+            "start = \"s.toml\"\nstudies = [\"D\"]\n[optimizer]\nmethod = \"nelder-mead\"\n\
+             [[parameter]]\nkey = \"n4\"\nmin = 0.0\nmax = 2.0\n",
+            PaperConstants::reference(),
+        )
+        .unwrap();
+        for (list, needle) in [
+            ("[\"n4\"]", "linear scale already"),
+            ("[\"k4\"]", "not a fitted parameter"),
+        ] {
+            let t: PosteriorToml = from_toml_str(&format!(
+                "calibration = \"c.toml\"\ninit = \"i.toml\"\n[sampler]\nwalkers = 4\n\
+                 linear = {list}\n"
+            ))
+            .unwrap();
+            let e = t
+                .to_config(cal.clone(), PaperConstants::reference())
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("sampler.linear") && e.contains(needle), "{e}");
+        }
+        let t: PosteriorToml = from_toml_str(
+            "calibration = \"c.toml\"\ninit = \"i.toml\"\n[sampler]\nwalkers = 4\n\
+             linear = [\"k3_n_m\", \"k3_n_m\"]\n",
+        )
+        .unwrap();
+        let k3 = config("").calibration;
+        let e = t.to_config(k3, PaperConstants::reference()).unwrap_err();
+        assert!(e.to_string().contains("listed twice"), "{e}");
     }
 
     #[test]
@@ -1114,6 +1291,7 @@ mod tests {
             iterations: cfg.pilot,
             stretch: cfg.stretch,
             de_fraction: cfg.de_fraction,
+            snooker_fraction: cfg.snooker_fraction,
             seed: pilot_seed(cfg.seed),
         };
         let lp = |x: &[f64], floor: f64| post.log_density_above(x, floor);
