@@ -205,6 +205,9 @@ def _unit(name: str, v: np.ndarray) -> np.ndarray:
 def test_arviz_diagnostics_agree_with_posterior_json(long_run: mudpen.PosteriorResult) -> None:
     """az.summary's R-hat and ESS against posterior.json's, for each coordinate.
 
+    - Bulk and tail ESS. posterior.json's ``bulk_ess`` and ``tail_ess`` are ArviZ's
+      ``ess(method="bulk")`` and ``ess(method="tail")``: the same estimator, to 1e-6.
+
     - R-hat. az.summary's ``r_hat`` is the rank-normalised split R-hat (Vehtari et al. 2021),
       the one posterior.json gives as ``rank_split_rhat``. Computed in the sampler's unit-cube
       coordinates, the two are the same estimator: the ranks (ties averaged) and the split are
@@ -234,6 +237,10 @@ def test_arviz_diagnostics_agree_with_posterior_json(long_run: mudpen.PosteriorR
         assert abs(r_hat - d["rank_split_rhat"]) <= 0.005 + 2e-3, name
         exact = float(az.rhat(post[name].values, method="rank"))
         assert exact == pytest.approx(d["rank_split_rhat"], rel=2e-3), name
+        # bulk_ess and tail_ess are ArviZ's estimators (Vehtari et al. 2021) on the same
+        # draws: the same ranks, split and Geyer sums; the FFTs differ by rounding only.
+        assert float(az.ess(u, method="bulk")) == pytest.approx(d["bulk_ess"], rel=1e-6), name
+        assert float(az.ess(u, method="tail")) == pytest.approx(d["tail_ess"], rel=1e-6), name
         ratio = summary.loc[name, "ess_bulk"] / d["ess"]
         assert 1 / 1.5 < ratio < 1.5, f"{name}: ess_bulk {summary.loc[name, 'ess_bulk']} vs {d['ess']}"
 

@@ -18,11 +18,16 @@
 //!   summary fast path (no output grid), exactly as the calibration optimiser's do. A constant
 //!   set the core rejects or whose stage fails has zero likelihood: the move is rejected.
 //! - **Sampler**: the affine-invariant ensemble sampler of [`mudpen_core::mcmc`] (stretch moves, mixed
-//!   with a config's fraction of differential-evolution moves), parallel over the walkers of
-//!   each half-ensemble; the chain is bit-identical on any thread count. The walkers move in
-//!   the unit cube, or (`coordinates = "logit"`) in z = logit(u), unbounded, with the
-//!   log-Jacobian of u(z) added to the log-posterior ([`logistic`], [`logit`]); the outcome's
+//!   with a config's fractions of differential-evolution and snooker moves), parallel over the
+//!   walkers of each half-ensemble; the chain is bit-identical on any thread count. The walkers
+//!   move in the unit cube, or (`coordinates = "logit"`) in z = logit(u), unbounded, with the
+//!   log-Jacobian of u(z) added to the log-posterior ([`logistic`], [`logit`]); the
+//!   parameters listed in `sampler.linear` move in their value scaled linearly over their
+//!   bounds instead of their log scale, again with the log-Jacobian added. The outcome's
 //!   chain is always given in unit-cube coordinates.
+//! - **Diagnostics** per coordinate ([`Diagnostic`]): τ and ESS, split and rank-normalised
+//!   R-hat, bulk and tail ESS, and the [`Diagnostic::converged`] verdict against
+//!   [`CONVERGED_RHAT`] and [`CONVERGED_ESS`].
 //!
 //! Layers: [`PosteriorConfig`] is parsed and validated purely ([`PosteriorToml::to_config`]);
 //! [`sample_posterior`] is the pure core (no I/O, the current rayon pool); [`bands`] and
