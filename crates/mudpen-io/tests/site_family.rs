@@ -266,6 +266,9 @@ fn family_witnesses_replay_feasible_and_are_seeded() {
     }
 }
 
+/// A feasible plan's re-judge: its violations and the time it took, s.
+type Rejudged = (Vec<String>, f64);
+
 #[test]
 fn the_planner_solves_the_family_and_claims_nothing_the_rejudge_rejects() {
     let sites = std::env::var("FAMILY_SITES")
@@ -277,7 +280,7 @@ fn the_planner_solves_the_family_and_claims_nothing_the_rejudge_rejects() {
     assert!(wires.len() >= 40 || sites < 20, "{} wires", wires.len());
     // The wires are planned and re-judged in parallel (each plan is deterministic, and the
     // planner's own parallel search nests in rayon's pool), then tallied in order.
-    let results: Vec<(SitePlan, Option<(Vec<String>, f64)>)> = wires
+    let results: Vec<(SitePlan, Option<Rejudged>)> = wires
         .par_iter()
         .map(|f| {
             let p = plan_wire(&f.wire).unwrap();
