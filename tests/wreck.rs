@@ -809,6 +809,48 @@ fn generated_family_full() {
     assert!(within >= 0.90, "{within}");
 }
 
+/// The first `n` crossings of the V1 layered family: the V1 constants on a soft layer over
+/// a stiffer one, from the seeds 5000 on (none of them in the mixed family above) that make a
+/// crossing (some draw none in the generator's 200 tries). Many of their witnesses level off
+/// under the hull and hold a long tangent before they build again.
+fn v1_layered_family(n: usize) -> Vec<(&'static str, Crossing)> {
+    let o = GeneratorOptions::v1(SeabedKind::Layered, true);
+    (5000..)
+        .filter_map(|s| generate(s, &o).ok())
+        .take(n)
+        .map(|c| ("V1 layered", c))
+        .collect()
+}
+
+/// The `cargo test` subset of the V1 layered family: its first 4 crossings.
+#[test]
+fn v1_layered_family_subset() {
+    let mut t = BTreeMap::new();
+    run_family(&v1_layered_family(4), &mut t);
+    let all = &t["all"];
+    assert_eq!(all.bound_violated, 0, "{all:?}");
+    assert_eq!(all.certified_infeasible, 0, "{all:?}");
+    assert_eq!(all.feasible_solved, all.feasible_total, "{all:?}");
+}
+
+/// The V1 layered family: 120 feasible crossings, solved at 98 % or more.
+/// Run with `cargo test --release --test wreck v1_layered_family_full -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn v1_layered_family_full() {
+    let mut t = BTreeMap::new();
+    run_family(&v1_layered_family(120), &mut t);
+    let all = &t["all"];
+    println!("V1 layered family: {}", all.line());
+    for f in &all.failures {
+        println!("unsolved: {f}");
+    }
+    let solved = all.feasible_solved as f64 / all.feasible_total as f64;
+    assert_eq!(all.bound_violated, 0);
+    assert_eq!(all.certified_infeasible, 0);
+    assert!(solved >= 0.98, "{solved}");
+}
+
 /// Regression (issue 28): an exit 600 m away, beyond any shape the search tries, said
 /// "no attempt was simulated (best of 0 candidate schedules)". An infeasible verdict now
 /// always says what was tried and reports a simulated best attempt.
