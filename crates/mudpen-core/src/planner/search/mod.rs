@@ -14,13 +14,15 @@ use crate::bore::{
     SteerSpan, ValidBoreSpec,
 };
 use crate::error::StageError;
-use crate::programme::{quantise_length_up_m, quantise_toolface_rad};
+use crate::programme::{quantise_length_m, quantise_length_up_m, quantise_toolface_rad};
 
+mod shapes;
 mod table;
 #[cfg(test)]
 mod tests;
 
 use super::shooting::{broyden_update, halved_step};
+use shapes::{Limits, Shape};
 use table::grid;
 pub use table::ResponseTable;
 
@@ -44,38 +46,6 @@ const AIM: f64 = 0.97;
 /// takes the first steer, m: a window's gap must be exceeded, not met, and a centimetre
 /// keeps the drill a stage of the job (the job loops drop drills shorter than a millimetre).
 const LEAD_MARGIN_M: f64 = 0.01;
-
-/// A schedule shape (see the module doc).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Shape {
-    drops: usize,
-    builds: usize,
-    /// At most this many steers in a bend window.
-    per_window: usize,
-    /// The drops aim at this share of their bend budget.
-    drop_share: f64,
-    /// The builds aim at this share of their bend budget: gentle builds keep a bore that
-    /// must stay in a thin band (under the hull, above a stiff layer) from diving through it.
-    build_share: f64,
-    /// Drill between steers, m.
-    spacing_m: f64,
-    /// A drill before the first drop, m (0: none), or with no drops the tangent's shortest
-    /// length: it takes the shape's steers out of the bend window of the steers drilled
-    /// before the start.
-    lead_m: f64,
-}
-
-impl Shape {
-    fn stage_count(&self) -> usize {
-        let lead = usize::from(self.lead_m > 0.0);
-        if self.drops == 0 {
-            // the lead is the tangent's own length
-            1 + 2 * self.builds
-        } else {
-            lead + 2 * self.drops + 2 * self.builds
-        }
-    }
-}
 
 /// The search's context.
 struct Ctx {
@@ -287,20 +257,30 @@ impl Ctx {
         Ok(r)
     }
 
-    /// Simulates `shape` with tangent `l1` and toolface offset `delta`; `None` when the bore
-    /// is not rising after its last steer (it would never come out).
-    fn shoot(&self, shape: &Shape, l1: f64, delta: f64) -> Result<Option<Shot>, StageError> {
-        self.shoot_open(shape, l1, delta, false)
-    }
-
-    /// [`Self::shoot`]; with `open`, a bore that is not rising after its last steer is
-    /// returned as it is, without a final drill (an attempt to report, not to solve on).
-    fn shoot_open(
+    /// Simulates `shape` with tangent `l1` (a level-hold-build shape: and hold `hold`) and
+    /// toolface offset `delta`; `None` when the bore is not rising after its last steer (it
+    /// would never come out).
+    fn shoot(
         &self,
         shape: &Shape,
         l1: f64,
+        hold: f64,
         delta: f64,
-        open: bool,
+    ) -> Result<Option<Shot>, StageError> {
+        self.shoot_part(shape, l1, hold, delta, Part::Whole)
+    }
+
+    /// [`Self::shoot`] of the part `part` of the shape: with [`Part::Open`], a bore that is
+    /// not rising after its last steer is returned as it is, without a final drill (an
+    /// attempt to report, not to solve on); with [`Part::Descent`] the bore ends after the
+    /// last level-off steer (its residual is not computed).
+    fn shoot_part(
+        &self,
+        shape: &Shape,
+        l1: f64,
+        hold: f64,
+        delta: f64,
+        part: Part,
     ) -> Result<Option<Shot>, StageError> {
         let w = &self.fast;
         let mut pose = self.start;
@@ -373,6 +353,37 @@ impl Ctx {
                     break 'build;
                 }
             }
+            // level off: each steer takes its share of the dip left, as far as its budget
+            // allows (a roll by `delta` turns only cos δ of a deflection in the vertical)
+            for k in 0..shape.levels {
+                let dip = pose.axis().z.clamp(-1.0, 1.0).asin().max(0.0);
+                let share = dip / (shape.levels - k) as f64 / delta.cos().max(0.1);
+                alive = self.steer(
+                    &mut pose,
+                    delta,
+                    true,
+                    share.min(AIM * budget),
+                    cap,
+                    &mut schedule,
+                    &mut run,
+                )?;
+                if !alive {
+                    break 'build;
+                }
+                if k + 1 == shape.levels && part == Part::Descent {
+                    break 'build;
+                }
+                let len = if k + 1 < shape.levels { d } else { hold };
+                alive = self.push(
+                    &mut pose,
+                    BoreStage::Drill { length_m: len },
+                    &mut schedule,
+                    &mut run,
+                )?;
+                if !alive {
+                    break 'build;
+                }
+            }
             for k in 0..shape.builds {
                 alive = self.steer(
                     &mut pose,
@@ -399,10 +410,18 @@ impl Ctx {
                 }
             }
         }
+        if part == Part::Descent {
+            let residual = [f64::INFINITY; 2];
+            return Ok(alive.then_some(Shot {
+                schedule,
+                run,
+                residual,
+            }));
+        }
         if alive {
             let Some(l2) = final_drill_m(w, &pose) else {
                 // not rising: it never comes out
-                if open {
+                if part == Part::Open {
                     let residual = [f64::INFINITY; 2];
                     return Ok(Some(Shot {
                         schedule,
@@ -429,16 +448,94 @@ impl Ctx {
         }))
     }
 
-    /// Solves the tangent and the toolface offset of `shape` for the exit (a Broyden
-    /// iteration); returns every shot it simulated, the last being the best.
+    /// Solves `shape` for the exit; returns every shot it simulated, the last being the best.
+    /// A drop-tangent-build shape solves its tangent and the toolface offset; a
+    /// level-hold-build shape first solves its descent tangent for its hold depth (at no
+    /// offset), then its hold and the offset.
     fn solve(&self, shape: &Shape) -> Result<Vec<Shot>, StageError> {
-        let w = &self.fast;
-        let scale = (w.exit_m - self.start.position_m).norm().max(1.0);
+        let lo = shape.shortest_solved_m();
+        if shape.levels == 0 {
+            return self.solve_drill(lo, |l, d| self.shoot(shape, l, 0.0, d));
+        }
+        let Some(l1) = self.descent_m(shape)? else {
+            return Ok(Vec::new());
+        };
+        self.solve_drill(lo, |h, d| self.shoot(shape, l1, h, d))
+    }
+
+    /// The descent tangent of a level-hold-build `shape` that puts the bit at the shape's
+    /// hold depth after its last level-off steer (at no toolface offset; to a centimetre, by
+    /// secant steps kept inside a bracket), its shortest length when that is already deep
+    /// enough, or `None` when no tangent up to twice the distance to the exit reaches it.
+    fn descent_m(&self, shape: &Shape) -> Result<Option<f64>, StageError> {
+        let scale = (self.fast.exit_m - self.start.position_m).norm().max(1.0);
         let lo = if shape.drops == 0 {
             shape.lead_m
         } else {
             shape.spacing_m
         };
+        let hi = (2.0 * scale).max(lo);
+        let target = shape.hold_depth_m;
+        let depth = |l: f64| -> Result<Option<f64>, StageError> {
+            let shot = self.shoot_part(shape, l, 0.0, 0.0, Part::Descent)?;
+            Ok(shot.map(|s| s.run.end.position_m.z - target))
+        };
+        let Some(f_lo) = depth(lo)? else {
+            return Ok(None);
+        };
+        if f_lo >= 0.0 {
+            return Ok(Some(lo));
+        }
+        // a first step as if the depth grew by sin(dip) per metre of the tangent
+        let dip = self.start.axis().z.max(0.1);
+        let (mut a, mut fa) = (lo, f_lo);
+        let mut b = (lo - f_lo / dip).min(hi);
+        let Some(mut fb) = depth(b)? else {
+            return Ok(None);
+        };
+        // widen until the bracket holds the depth
+        while fb < 0.0 {
+            if b >= hi {
+                return Ok(None);
+            }
+            (a, fa) = (b, fb);
+            b = (b + 2.0 * (b - lo)).min(hi);
+            let Some(f) = depth(b)? else {
+                return Ok(None);
+            };
+            fb = f;
+        }
+        // regula falsi on [a, b] (fa < 0 <= fb)
+        for _ in 0..8 {
+            if fb.abs() < 0.01 {
+                break;
+            }
+            let x = quantise_length_m(a - fa * (b - a) / (fb - fa));
+            if x <= a || x >= b {
+                break;
+            }
+            let Some(fx) = depth(x)? else {
+                return Ok(None);
+            };
+            if fx < 0.0 {
+                (a, fa) = (x, fx);
+            } else {
+                (b, fb) = (x, fx);
+            }
+        }
+        Ok(Some(b))
+    }
+
+    /// Solves the solved drill of a shape (at least `lo`) and the toolface offset for the
+    /// exit with `shoot` (a Broyden iteration); returns every shot it simulated, the last
+    /// being the best.
+    fn solve_drill(
+        &self,
+        lo: f64,
+        shoot: impl Fn(f64, f64) -> Result<Option<Shot>, StageError>,
+    ) -> Result<Vec<Shot>, StageError> {
+        let w = &self.fast;
+        let scale = (w.exit_m - self.start.position_m).norm().max(1.0);
         // (at least `lo`: near the exit, when re-planning, the scale can be below the spacing)
         let hi = (2.0 * scale).max(lo);
         // lateral: does the target lie off the start's vertical plane?
@@ -448,11 +545,11 @@ impl Ctx {
             && ((w.exit_m - self.start.position_m).dot(&side.normalize())).abs() > 1e-6;
         let mut shots = Vec::new();
         let norm = |r: &[f64; 2]| r[0].hypot(r[1]);
-        // a coarse scan of the tangent for a start
+        // a coarse scan of the drill for a start
         let mut best: Option<(f64, [f64; 2])> = None;
         for frac in [0.1, 0.35, 0.7] {
             let l1 = (lo + frac * scale).min(hi);
-            if let Some(s) = self.shoot(shape, l1, 0.0)? {
+            if let Some(s) = shoot(l1, 0.0)? {
                 if best.is_none_or(|(_, r)| norm(&s.residual) < norm(&r)) {
                     best = Some((l1, s.residual));
                 }
@@ -467,7 +564,7 @@ impl Ctx {
         let mut j = [[1.0, 0.0], [0.0, 1.0]];
         let h1 = 0.05 * scale;
         let l1b = if l1 + h1 <= hi { l1 + h1 } else { l1 - h1 };
-        match self.shoot(shape, l1b, 0.0)? {
+        match shoot(l1b, 0.0)? {
             Some(s) => {
                 j[0][0] = (s.residual[0] - r[0]) / (l1b - l1);
                 j[1][0] = (s.residual[1] - r[1]) / (l1b - l1);
@@ -477,7 +574,7 @@ impl Ctx {
         }
         if lateral {
             let h2 = 0.05;
-            match self.shoot(shape, l1, h2)? {
+            match shoot(l1, h2)? {
                 Some(s) => {
                     j[0][1] = (s.residual[0] - r[0]) / h2;
                     j[1][1] = (s.residual[1] - r[1]) / h2;
@@ -508,9 +605,7 @@ impl Ctx {
             };
             // a step whose bore never comes out is halved (at most three times)
             let step = (dl.clamp(-0.5 * scale, 0.5 * scale), dd.clamp(-0.3, 0.3));
-            let next = halved_step((l1, delta), step, (lo, hi), |nl, nd| {
-                self.shoot(shape, nl, nd)
-            })?;
+            let next = halved_step((l1, delta), step, (lo, hi), &shoot)?;
             let Some((nl, nd, s)) = next else {
                 break;
             };
@@ -522,6 +617,17 @@ impl Ctx {
         }
         Ok(shots)
     }
+}
+
+/// How much of a shape [`Ctx::shoot_part`] simulates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Part {
+    /// The whole bore, `None` when it is not rising after its last steer.
+    Whole,
+    /// The whole bore, as it is when it is not rising after its last steer.
+    Open,
+    /// Up to the end of the last level-off steer.
+    Descent,
 }
 
 /// The length of the final drill from `pose` (after the last steer), or `None` when a
@@ -570,6 +676,95 @@ fn infeasible_score(w: &WreckSpec, a: &Assessment, kmax: f64) -> (u8, f64) {
     }
 }
 
+/// What the search has found so far.
+#[derive(Default)]
+struct Found {
+    /// Candidate schedules simulated.
+    candidates: usize,
+    /// The best infeasible attempt: its score ([`infeasible_score`]) and schedule.
+    best_any: Option<((u8, f64), Vec<BoreStage>)>,
+    /// The feasible schedule chosen, judged on its dense run.
+    chosen: Option<BoreReport>,
+    /// The stage count at which the candidate budget was spent.
+    gave_up_at: Option<usize>,
+}
+
+impl Found {
+    /// Tries `shapes` (sorted by stage count) in turn, each count's shapes in parallel, until
+    /// one count gives a feasible schedule, the wreck is `proven` infeasible and something
+    /// was simulated, or the candidate `budget` is spent before the last count.
+    fn try_in_turn(
+        &mut self,
+        ctx: &Ctx,
+        judge: &WreckSpec,
+        judge_bore: &ValidBoreSpec,
+        shapes: &[Shape],
+        budget: Option<usize>,
+        proven: bool,
+    ) -> Result<(), StageError> {
+        let w = &ctx.fast;
+        let start = &ctx.start;
+        let mut i = 0;
+        while i < shapes.len() {
+            let count = shapes[i].stage_count();
+            let end = shapes[i..]
+                .iter()
+                .position(|t| t.stage_count() != count)
+                .map_or(shapes.len(), |k| i + k);
+            // in parallel, collected in order: the result does not depend on the thread count
+            let results: Vec<Result<Vec<Shot>, StageError>> =
+                shapes[i..end].par_iter().map(|s| ctx.solve(s)).collect();
+            let mut feasible: Vec<Shot> = Vec::new();
+            for r in results {
+                for shot in r? {
+                    self.candidates += 1;
+                    let a = assess_after(w, &shot.schedule, &shot.run, &ctx.drilled);
+                    if a.feasible() {
+                        feasible.push(shot);
+                    } else {
+                        self.offer(infeasible_score(w, &a, ctx.kmax), &shot.schedule);
+                    }
+                }
+            }
+            // fewest stages, then the shortest bore; each kept schedule is judged on its
+            // dense run
+            feasible.sort_by(|a, b| {
+                a.schedule
+                    .len()
+                    .cmp(&b.schedule.len())
+                    .then(a.run.end.md_m.total_cmp(&b.run.end.md_m))
+            });
+            for shot in feasible {
+                let dense = judge_bore.run_derived(start, &shot.schedule, Detail::Stations)?;
+                let report =
+                    BoreReport::assess_after(judge, as_drilled(&dense), dense, &ctx.drilled);
+                if report.feasible {
+                    self.chosen = Some(report);
+                    break;
+                }
+                let a = assess_after(judge, &report.schedule, &report.run, &ctx.drilled);
+                self.offer(infeasible_score(judge, &a, ctx.kmax), &shot.schedule);
+            }
+            if self.chosen.is_some() || (proven && self.candidates > 0) {
+                break;
+            }
+            if budget.is_some_and(|b| self.candidates >= b) && end < shapes.len() {
+                self.gave_up_at = Some(count);
+                break;
+            }
+            i = end;
+        }
+        Ok(())
+    }
+
+    /// Keeps `schedule` as the best infeasible attempt if its `score` is the best so far.
+    fn offer(&mut self, score: (u8, f64), schedule: &[BoreStage]) {
+        if self.best_any.as_ref().is_none_or(|(b, _)| score < *b) {
+            self.best_any = Some((score, schedule.to_vec()));
+        }
+    }
+}
+
 /// The search (see the module doc of [`super`]): `judge` is the wreck with the stage budget
 /// of this plan, `judge_bore` its bore, validated, and `drilled` the steers drilled before
 /// `start` (MD order; empty from the entry); with a `budget`, it gives up after the stage
@@ -590,115 +785,34 @@ pub(super) fn run(
     // A wreck the geometric bound rules out (a proof, see [`super::bound`]) gets attempts
     // only until one is simulated, for the best attempt's figures.
     let proven = bounds.binding.is_proof();
-    // the shapes, by stage count
-    let mut shapes = Vec::new();
-    for per_window in 1..=2usize {
-        let d0 = w.bend_window_m / per_window as f64 * (1.0 + 1e-6) + 1e-6;
-        for k in 0..w.search.spacing_levels.max(1) {
-            // up to the millimetre: a spacing shortened by rounding would put one steer
-            // more in a window than the shape allows
-            let spacing_m = quantise_length_up_m(d0 * w.search.spacing_growth.powi(k as i32));
-            for drops in 0..=w.search.max_drops {
-                let shares: &[f64] = if drops == 0 { &[1.0] } else { &[1.0, 0.6, 0.3] };
-                // gentle builds only one to a window (two to a window are gentle already)
-                let build_shares: &[f64] = if per_window == 1 {
-                    &[1.0, 0.6, 0.35]
-                } else {
-                    &[1.0]
-                };
-                // behind a lead drill too (without drops: a tangent at least as long), when
-                // drilled steers are within reach of the start
-                let leads: &[f64] = if ctx.clear_m > 0.0 {
-                    &[0.0, ctx.clear_m]
-                } else {
-                    &[0.0]
-                };
-                for (&drop_share, &build_share) in shares
-                    .iter()
-                    .flat_map(|d| build_shares.iter().map(move |b| (d, b)))
-                {
-                    for &lead_m in leads {
-                        for builds in 1..=judge.max_stages {
-                            let s = Shape {
-                                drops,
-                                builds,
-                                per_window,
-                                drop_share,
-                                build_share,
-                                spacing_m,
-                                lead_m,
-                            };
-                            if s.stage_count() <= judge.max_stages
-                                && (proven || drops + builds >= bounds.steers_lower_bound)
-                            {
-                                shapes.push(s);
-                            }
-                        }
-                    }
-                }
+    let limits = Limits {
+        judge,
+        clear_m: ctx.clear_m,
+        steers_lower_bound: bounds.steers_lower_bound,
+        proven,
+    };
+    // the drop-tangent-build shapes, by stage count
+    let shapes = limits.tangent_shapes();
+    let mut found = Found::default();
+    found.try_in_turn(&ctx, judge, judge_bore, &shapes, budget, proven)?;
+    // The level-hold-build shapes, by stage count, when none of those is feasible (and the
+    // wreck is not proven infeasible): they cost more shots each, and the common wreck
+    // needs none of them.
+    if found.chosen.is_none() && !proven && found.gave_up_at.is_none() {
+        let hold = limits.hold_shapes(judge.hull.deepest_m() + judge.clearance_m);
+        match hold.first() {
+            Some(first) if budget.is_some_and(|b| found.candidates >= b) => {
+                found.gave_up_at = Some(first.stage_count());
             }
+            _ => found.try_in_turn(&ctx, judge, judge_bore, &hold, budget, proven)?,
         }
     }
-    shapes.sort_by_key(|s| s.stage_count());
-
-    let mut candidates = 0;
-    let mut best_any: Option<((u8, f64), Vec<BoreStage>)> = None;
-    let mut chosen: Option<BoreReport> = None;
-    let mut gave_up_at = None;
-    let mut i = 0;
-    while i < shapes.len() {
-        let count = shapes[i].stage_count();
-        let end = shapes[i..]
-            .iter()
-            .position(|t| t.stage_count() != count)
-            .map_or(shapes.len(), |k| i + k);
-        // in parallel, collected in order: the result does not depend on the thread count
-        let results: Vec<Result<Vec<Shot>, StageError>> =
-            shapes[i..end].par_iter().map(|s| ctx.solve(s)).collect();
-        let mut feasible: Vec<Shot> = Vec::new();
-        for r in results {
-            for shot in r? {
-                candidates += 1;
-                let a = assess_after(w, &shot.schedule, &shot.run, &ctx.drilled);
-                if a.feasible() {
-                    feasible.push(shot);
-                } else {
-                    let score = infeasible_score(w, &a, ctx.kmax);
-                    if best_any.as_ref().is_none_or(|(b, _)| score < *b) {
-                        best_any = Some((score, shot.schedule.clone()));
-                    }
-                }
-            }
-        }
-        // fewest stages, then the shortest bore; each kept schedule is judged on its dense run
-        feasible.sort_by(|a, b| {
-            a.schedule
-                .len()
-                .cmp(&b.schedule.len())
-                .then(a.run.end.md_m.total_cmp(&b.run.end.md_m))
-        });
-        for shot in feasible {
-            let dense = judge_bore.run_derived(start, &shot.schedule, Detail::Stations)?;
-            let report = BoreReport::assess_after(judge, as_drilled(&dense), dense, &ctx.drilled);
-            if report.feasible {
-                chosen = Some(report);
-                break;
-            }
-            let a = assess_after(judge, &report.schedule, &report.run, &ctx.drilled);
-            let score = infeasible_score(judge, &a, ctx.kmax);
-            if best_any.as_ref().is_none_or(|(b, _)| score < *b) {
-                best_any = Some((score, shot.schedule.clone()));
-            }
-        }
-        if chosen.is_some() || (proven && candidates > 0) {
-            break;
-        }
-        if budget.is_some_and(|b| candidates >= b) && end < shapes.len() {
-            gave_up_at = Some(count);
-            break;
-        }
-        i = end;
-    }
+    let Found {
+        mut candidates,
+        mut best_any,
+        chosen,
+        gave_up_at,
+    } = found;
 
     // Nothing simulated came out: every shot of every shape ended underground, not rising
     // (or no shape fits the budget). Simulate the first shapes as they are, for a best attempt
@@ -706,12 +820,8 @@ pub(super) fn run(
     let mut open_attempts = 0;
     if best_any.is_none() && chosen.is_none() {
         for shape in shapes.iter().take(OPEN_ATTEMPTS) {
-            let lo = if shape.drops == 0 {
-                shape.lead_m
-            } else {
-                shape.spacing_m
-            };
-            if let Some(shot) = ctx.shoot_open(shape, lo, 0.0, true)? {
+            let lo = shape.shortest_solved_m();
+            if let Some(shot) = ctx.shoot_part(shape, lo, 0.0, 0.0, Part::Open)? {
                 open_attempts += 1;
                 let a = assess_after(w, &shot.schedule, &shot.run, &ctx.drilled);
                 let score = infeasible_score(w, &a, ctx.kmax);
