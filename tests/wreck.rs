@@ -809,6 +809,24 @@ fn generated_family_full() {
     assert!(within >= 0.90, "{within}");
 }
 
+/// Regression (issue 25): the two crossings of the family that the planner left unsolved,
+/// seeds 34 and 86 (V1 constants, layered seabed). Their witnesses level off under the hull,
+/// hold 15-20 m and build again; the best drop-tangent-build attempts came out 7.9 m past the
+/// exit (34) or 0.12 m short of the clearance (86). A level-hold-build shape threads both.
+#[test]
+fn issue_25_layered_v1_crossings_that_hold_level_are_solved() {
+    let opts = family_options(true);
+    for seed in [34u64, 86] {
+        let (name, o) = &opts[(seed % opts.len() as u64) as usize];
+        assert_eq!(*name, "V1 layered");
+        let c = generate(seed, o).unwrap();
+        let p = plan(&c.wreck).unwrap();
+        assert!(p.report.feasible, "seed {seed}: {}", p.report.reason);
+        let run = run_bore(&c.wreck.bore, &p.report.schedule, Detail::Stations).unwrap();
+        assert_eq!(run, p.report.run, "seed {seed}: replay identity");
+    }
+}
+
 /// The first `n` crossings of the V1 layered family: the V1 constants on a soft layer over
 /// a stiffer one, from the seeds 5000 on (none of them in the mixed family above) that make a
 /// crossing (some draw none in the generator's 200 tries). Many of their witnesses level off

@@ -40,6 +40,27 @@
 //! - Shapes are tried in order of stage count, each count's shapes in parallel (collected in
 //!   order, so the result does not depend on the thread count). Counts below the certificate's
 //!   estimate of the fewest steer stages are skipped.
+//! - **Level-hold-build shapes.** When no shape above is feasible (and the geometry does not
+//!   rule the wreck out), the search tries, again by stage count, shapes that descend, level
+//!   off, hold a level tangent under the hull, and build again:
+//!
+//!   ```text
+//!   [steer(180° − δ, F_i), drill d] × n_drop, drill L1 (with the last drop's drill),
+//!   [steer(δ, F_k), drill d] × (n_level − 1), steer(δ, F), drill H,
+//!   [steer(δ, F_j), drill d] × (n_build − 1), steer(δ, F), drill L2
+//!   ```
+//!
+//!   Each level-off steer aims at its share of the dip left (the dip over the level-off
+//!   steers still to come, divided by cos δ), within its bend budget, so the bore holds level
+//!   after the last one; in a stiff layer, where a steer bends less, more level-off steers
+//!   take the dip out. The descent L1 is solved first (at δ = 0, by a bracketed secant on the
+//!   simulated bore) for the bit to level off 0.1, 0.3 or 0.6 m below the deepest point of the
+//!   clearance envelope (the hull's deepest bottom plus the clearance); then the hold H and
+//!   δ are solved for the exit by the shooting above, H in the place of L1. They take 1-3
+//!   level-off steers and 1-6 builds (full or 0.6 share, one or two to a window, at the
+//!   shortest spacing). A hold shape simulates more shots than a tangent shape and the
+//!   common wreck needs none, so they come only after every tangent shape has failed: a wreck
+//!   that a tangent shape solves gets the same plan with or without them.
 //! - **One judge.** Every shot is a full simulation (stage ends, [`crate::bore::Detail::StageEnds`]). It is
 //!   measured by [`assess`], the function that also judges a replay. The bend measure and the
 //!   exit depend only on stage ends, which are bit for bit those of the dense run; the
