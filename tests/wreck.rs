@@ -874,7 +874,11 @@ fn v1_layered_family_full() {
 /// always says what was tried and reports a simulated best attempt.
 #[test]
 fn issue_28_an_unreachable_exit_says_what_was_tried() {
-    let (dir, path) = edited(|t| t.replace("north_m = 60.0", "north_m = 600.0"));
+    // 600 m away within 6 stages: the level-hold-build shapes reach it in 9
+    let (dir, path) = edited(|t| {
+        t.replace("north_m = 60.0", "north_m = 600.0")
+            .replace("max_stages = 25", "max_stages = 6")
+    });
     let out = dir.path().join("plan");
     let p = plan_command(&path, &out, &PlanOptions { plots: false })
         .unwrap()
@@ -893,6 +897,30 @@ fn issue_28_an_unreachable_exit_says_what_was_tried() {
     assert!(
         num(&json, "exit_error_m") > 500.0,
         "the miss is the 3D distance to a target 600 m away: {}",
+        json["exit_error_m"]
+    );
+}
+
+/// The box example's exit moved from 60 m to 600 m: a bore that descends, holds a level
+/// tangent of over 500 m and builds to the exit, within the example's 25 stages (issue 25's
+/// level-hold-build shapes; before them the search's shapes did not reach it).
+#[test]
+fn issue_25_a_far_exit_is_reached_by_a_long_level_hold() {
+    let (dir, path) = edited(|t| t.replace("north_m = 60.0", "north_m = 600.0"));
+    let out = dir.path().join("plan");
+    let p = plan_command(&path, &out, &PlanOptions { plots: false })
+        .unwrap()
+        .plan;
+    assert!(p.report.feasible, "{}", p.report.reason);
+    let json = read_json(&out.join("plan.json"));
+    assert!(
+        num(&json, "bore_length_m") > 590.0,
+        "{}",
+        json["bore_length_m"]
+    );
+    assert!(
+        num(&json, "exit_error_m") <= 0.5,
+        "{}",
         json["exit_error_m"]
     );
 }
