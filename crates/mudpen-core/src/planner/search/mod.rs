@@ -26,6 +26,10 @@ use shapes::{Limits, Shape};
 use table::grid;
 pub use table::ResponseTable;
 
+/// Steps of the descent's bracketed solve ([`Ctx::descent_m`]).
+const DESCENT_STEPS: usize = 24;
+/// How close to its hold depth the descent puts the bit, m.
+const DESCENT_TOLERANCE_M: f64 = 0.01;
 /// How many shapes are simulated as they are when no shot of any shape came out, for the
 /// best attempt an infeasible verdict reports.
 const OPEN_ATTEMPTS: usize = 8;
@@ -464,9 +468,11 @@ impl Ctx {
     }
 
     /// The descent tangent of a level-hold-build `shape` that puts the bit at the shape's
-    /// hold depth after its last level-off steer (at no toolface offset; to a centimetre, by
-    /// secant steps kept inside a bracket), its shortest length when that is already deep
-    /// enough, or `None` when no tangent up to twice the distance to the exit reaches it.
+    /// hold depth after its last level-off steer (at no toolface offset; to
+    /// [`DESCENT_TOLERANCE_M`], by Illinois regula falsi steps inside a bracket), its shortest
+    /// length when that is already deep enough, the shortest tangent (to the millimetre) that
+    /// reaches the depth where the depth jumps past it, or `None` when no tangent up to twice
+    /// the distance to the exit reaches it or [`DESCENT_STEPS`] steps do not settle.
     fn descent_m(&self, shape: &Shape) -> Result<Option<f64>, StageError> {
         let scale = (self.fast.exit_m - self.start.position_m).norm().max(1.0);
         let lo = if shape.drops == 0 {
@@ -505,25 +511,45 @@ impl Ctx {
             };
             fb = f;
         }
-        // regula falsi on [a, b] (fa < 0 <= fb)
-        for _ in 0..8 {
-            if fb.abs() < 0.01 {
-                break;
+        // regula falsi on [a, b] (fa < 0 <= fb), with the Illinois step: an end kept twice
+        // running has its weight halved, so the bracket shrinks from both sides (plain
+        // regula falsi can keep one end for good and stall far from the depth)
+        let (mut wa, mut wb) = (1.0, 1.0);
+        let mut last = 0i8; // the end replaced last: -1 a, 1 b
+        for _ in 0..DESCENT_STEPS {
+            if fb.abs() < DESCENT_TOLERANCE_M {
+                return Ok(Some(b));
             }
-            let x = quantise_length_m(a - fa * (b - a) / (fb - fa));
+            let (ga, gb) = (wa * fa, wb * fb);
+            let mut x = quantise_length_m(a - ga * (b - a) / (gb - ga));
             if x <= a || x >= b {
-                break;
+                // the step rounds onto an end: bisect
+                x = quantise_length_m(0.5 * (a + b));
+            }
+            if x <= a || x >= b {
+                // a and b one length quantum apart: the depth jumps (a steer meets a layer
+                // boundary), and b is the shortest tangent that reaches it
+                return Ok(Some(b));
             }
             let Some(fx) = depth(x)? else {
                 return Ok(None);
             };
             if fx < 0.0 {
-                (a, fa) = (x, fx);
+                (a, fa, wa) = (x, fx, 1.0);
+                if last == -1 {
+                    wb *= 0.5;
+                }
+                last = -1;
             } else {
-                (b, fb) = (x, fx);
+                (b, fb, wb) = (x, fx, 1.0);
+                if last == 1 {
+                    wa *= 0.5;
+                }
+                last = 1;
             }
         }
-        Ok(Some(b))
+        // not converged: no descent for this shape
+        Ok((fb.abs() < DESCENT_TOLERANCE_M).then_some(b))
     }
 
     /// Solves the solved drill of a shape (at least `lo`) and the toolface offset for the
