@@ -901,6 +901,27 @@ fn issue_28_an_unreachable_exit_says_what_was_tried() {
     );
 }
 
+/// A stage budget that no shape of the search fits (2 stages: a shape needs a steer between
+/// drills): the verdict still reports a simulated best attempt, the straight drill along the
+/// entry's axis, never "best of 0 candidate schedules".
+#[test]
+fn issue_25_a_budget_no_shape_fits_still_reports_a_simulated_attempt() {
+    let (dir, path) = edited(|t| t.replace("max_stages = 25", "max_stages = 2"));
+    let out = dir.path().join("plan");
+    let p = plan_command(&path, &out, &PlanOptions { plots: false })
+        .unwrap()
+        .plan;
+    let reason = &p.report.reason;
+    assert!(!p.report.feasible, "{reason}");
+    assert!(!reason.contains("best of 0 candidate"), "{reason}");
+    assert!(
+        reason.contains("best attempt, one straight drill"),
+        "{reason}"
+    );
+    assert_eq!(p.report.schedule.len(), 1, "{reason}");
+    assert!(!p.report.run.stations.is_empty());
+}
+
 /// The box example's exit moved from 60 m to 600 m: a bore that descends, holds a level
 /// tangent of over 500 m and builds to the exit, within the example's 25 stages (issue 25's
 /// level-hold-build shapes; before them the search's shapes did not reach it).
