@@ -53,8 +53,8 @@
 //!   Each level-off steer aims at its share of the dip left (the dip over the level-off
 //!   steers still to come, divided by cos δ), within its bend budget, so the bore holds level
 //!   after the last one; in a stiff layer, where a steer bends less, more level-off steers
-//!   take the dip out. The descent L1 is solved first (at δ = 0, by a bracketed secant on the
-//!   simulated bore) for the bit to level off 0.1, 0.3 or 0.6 m below the deepest point of the
+//!   take the dip out. The descent L1 is solved first (at δ = 0, by Illinois regula falsi inside a
+//!   bracket on the simulated bore, to a centimetre) for the bit to level off 0.1, 0.3 or 0.6 m below the deepest point of the
 //!   clearance envelope (the hull's deepest bottom plus the clearance); then the hold H and
 //!   δ are solved for the exit by the shooting above, H in the place of L1. They take 1-3
 //!   level-off steers and 1-6 builds (full or 0.6 share, one or two to a window, at the
