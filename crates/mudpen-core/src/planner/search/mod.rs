@@ -307,23 +307,29 @@ impl Ctx {
         let cap = budget * (1.0 - 1e-6);
         let d = shape.spacing_m;
         let mut alive = true;
+        // a stage appended; out of the block once the bore has come out or ended
+        macro_rules! step {
+            ($block:lifetime, $stage:expr) => {
+                alive = $stage;
+                if !alive {
+                    break $block;
+                }
+            };
+        }
         'build: {
             if shape.lead_m > 0.0 && shape.drops > 0 {
-                alive = self.push(
+                step!('build, self.push(
                     &mut pose,
                     BoreStage::Drill {
                         length_m: shape.lead_m,
                     },
                     &mut schedule,
                     &mut run,
-                )?;
-                if !alive {
-                    break 'build;
-                }
+                )?);
             }
             for k in 0..shape.drops {
                 let target = AIM * budget * shape.drop_share;
-                alive = self.steer(
+                step!('build, self.steer(
                     &mut pose,
                     PI - delta,
                     false,
@@ -331,38 +337,29 @@ impl Ctx {
                     cap,
                     &mut schedule,
                     &mut run,
-                )?;
-                if !alive {
-                    break 'build;
-                }
+                )?);
                 let len = if k + 1 < shape.drops { d } else { l1 };
-                alive = self.push(
+                step!('build, self.push(
                     &mut pose,
                     BoreStage::Drill { length_m: len },
                     &mut schedule,
                     &mut run,
-                )?;
-                if !alive {
-                    break 'build;
-                }
+                )?);
             }
             if shape.drops == 0 {
-                alive = self.push(
+                step!('build, self.push(
                     &mut pose,
                     BoreStage::Drill { length_m: l1 },
                     &mut schedule,
                     &mut run,
-                )?;
-                if !alive {
-                    break 'build;
-                }
+                )?);
             }
             // level off: each steer takes its share of the dip left, as far as its budget
             // allows (a roll by `delta` turns only cos δ of a deflection in the vertical)
             for k in 0..shape.levels {
                 let dip = pose.axis().z.clamp(-1.0, 1.0).asin().max(0.0);
                 let share = dip / (shape.levels - k) as f64 / delta.cos().max(0.1);
-                alive = self.steer(
+                step!('build, self.steer(
                     &mut pose,
                     delta,
                     true,
@@ -370,26 +367,20 @@ impl Ctx {
                     cap,
                     &mut schedule,
                     &mut run,
-                )?;
-                if !alive {
-                    break 'build;
-                }
+                )?);
                 if k + 1 == shape.levels && part == Part::Descent {
                     break 'build;
                 }
                 let len = if k + 1 < shape.levels { d } else { hold };
-                alive = self.push(
+                step!('build, self.push(
                     &mut pose,
                     BoreStage::Drill { length_m: len },
                     &mut schedule,
                     &mut run,
-                )?;
-                if !alive {
-                    break 'build;
-                }
+                )?);
             }
             for k in 0..shape.builds {
-                alive = self.steer(
+                step!('build, self.steer(
                     &mut pose,
                     delta,
                     true,
@@ -397,20 +388,14 @@ impl Ctx {
                     cap,
                     &mut schedule,
                     &mut run,
-                )?;
-                if !alive {
-                    break 'build;
-                }
+                )?);
                 if k + 1 < shape.builds {
-                    alive = self.push(
+                    step!('build, self.push(
                         &mut pose,
                         BoreStage::Drill { length_m: d },
                         &mut schedule,
                         &mut run,
-                    )?;
-                    if !alive {
-                        break 'build;
-                    }
+                    )?);
                 }
             }
         }
