@@ -382,27 +382,7 @@ impl WreckToml {
         &self,
         included: Option<&PaperConstants>,
     ) -> Result<WreckScenario, ScenarioError> {
-        let (bit_defaults, depth_default) = match (&self.constants, included) {
-            (None, None) => (BitConstants::V1, DEFAULT_INITIAL_DEPTH_M),
-            (Some(c), Some(pc)) => c.defaults(pc, "constants")?,
-            (Some(_), None) => {
-                return Err(ScenarioError::Conflict {
-                    key_path: "constants.file".into(),
-                    message: "a constants file is included, which needs the wreck file's path \
-                              to resolve it: load the file from disk (load_wreck or \
-                              parse_wreck_in with a base directory)"
-                        .into(),
-                })
-            }
-            (None, Some(_)) => {
-                return Err(ScenarioError::Conflict {
-                    key_path: "constants".into(),
-                    message: "included constants were given for a wreck file without a \
-                              [constants] table"
-                        .into(),
-                })
-            }
-        };
+        let (bit_defaults, depth_default) = self.bit_defaults(included)?;
         let plate = self.plate.to_core("plate")?;
         let constants = self.bit.to_core_over(&bit_defaults, "bit")?;
         let soils = Soils::from_toml(&self.soils, "soils")?;
@@ -418,8 +398,96 @@ impl WreckToml {
         let seabed = self.seabed.to_core("seabed", &soils)?;
         let solver = self.solver_with_default().to_core("solver")?;
         let hull = self.hull.to_core("hull")?;
+        let entry = self.entry.to_core(depth_default)?;
+        let exit = self.exit.to_core()?;
+        hull_between(&hull, entry.north_m, exit.position.north_m)?;
+        let c = self.constraints.to_core()?;
+        let search = self.search.to_core("search")?;
+        let spacing = self.bore.spacing()?;
 
-        let e = &self.entry;
+        let spec = WreckSpec {
+            bore: BoreSpec {
+                constants,
+                plate,
+                layers: seabed.layers,
+                entry_m: Position {
+                    north_m: entry.north_m,
+                    east_m: entry.east_m,
+                    tvd_m: entry.tvd_m,
+                }
+                .into(),
+                entry_inc_rad: entry.inclination_rad,
+                entry_azi_rad: entry.azimuth_rad,
+                solver,
+                drill_station_spacing_m: spacing,
+            },
+            hull,
+            exit_m: exit.position.into(),
+            exit_tolerance_m: exit.tolerance_m,
+            exit_kind: exit.kind,
+            clearance_m: c.clearance_m,
+            min_bend_radius_m: c.min_bend_radius_m,
+            bend_window_m: c.bend_window_m,
+            max_stages: c.max_stages,
+            propulsion_min_n: c.propulsion_min_n,
+            propulsion_max_n: c.propulsion_max_n,
+            search,
+        };
+        let spec = ValidWreckSpec::new(spec)?;
+        Ok(WreckScenario {
+            title: self.title.clone(),
+            spec,
+            layer_labels: layer_labels(&self.seabed),
+        })
+    }
+
+    /// The bit constants and the entry depth that absent keys default to: V1 and the paper's
+    /// H0 without a `[constants]` table, else the included constants file's.
+    fn bit_defaults(
+        &self,
+        included: Option<&PaperConstants>,
+    ) -> Result<(BitConstants, f64), ScenarioError> {
+        match (&self.constants, included) {
+            (None, None) => Ok((BitConstants::V1, DEFAULT_INITIAL_DEPTH_M)),
+            (Some(c), Some(pc)) => c.defaults(pc, "constants"),
+            (Some(_), None) => Err(ScenarioError::Conflict {
+                key_path: "constants.file".into(),
+                message: "a constants file is included, which needs the wreck file's path \
+                              to resolve it: load the file from disk (load_wreck or \
+                              parse_wreck_in with a base directory)"
+                    .into(),
+            }),
+            (None, Some(_)) => Err(ScenarioError::Conflict {
+                key_path: "constants".into(),
+                message: "included constants were given for a wreck file without a \
+                              [constants] table"
+                    .into(),
+            }),
+        }
+    }
+
+    /// `[solver]` with the wreck default of the output interval filled in.
+    pub(crate) fn solver_with_default(&self) -> SolverToml {
+        let mut s = self.solver.clone();
+        if s.output_interval_s.is_none() {
+            s.output_interval_s = Some(OutputIntervalToml::Every(DEFAULT_OUTPUT_INTERVAL_S));
+        }
+        s
+    }
+}
+/// `[entry]` validated, angles in radians.
+struct Entry {
+    north_m: f64,
+    east_m: f64,
+    tvd_m: f64,
+    inclination_rad: f64,
+    azimuth_rad: f64,
+}
+
+impl EntryToml {
+    /// Fills the defaults (`depth_default` for the TVD) and checks every key.
+    fn to_core(&self, depth_default: f64) -> Result<Entry, ScenarioError> {
+        let e = self;
         let entry_north = e.north_m.unwrap_or(0.0);
         let entry_east = e.east_m.unwrap_or(0.0);
         let entry_tvd = e.tvd_m.unwrap_or(depth_default);
@@ -460,7 +528,27 @@ impl WreckToml {
             "a finite azimuth",
         )?;
 
-        let x = &self.exit;
+        Ok(Entry {
+            north_m: entry_north,
+            east_m: entry_east,
+            tvd_m: entry_tvd,
+            inclination_rad: e.inclination_deg.to_radians(),
+            azimuth_rad: azimuth.to_radians(),
+        })
+    }
+}
+
+/// `[exit]` validated.
+struct Exit {
+    position: Position,
+    kind: ExitKind,
+    tolerance_m: f64,
+}
+
+impl ExitToml {
+    /// Fills the defaults and checks every key (a pit needs its depth, a seabed exit is at 0).
+    fn to_core(&self) -> Result<Exit, ScenarioError> {
+        let x = self;
         let exit_east = x.east_m.unwrap_or(0.0);
         let exit_kind = match x.kind.unwrap_or(ExitKindToml::Seabed) {
             ExitKindToml::Seabed => ExitKind::Seabed,
@@ -519,29 +607,63 @@ impl WreckToml {
             "a finite tolerance > 0 m",
         )?;
 
-        let (hull_start, hull_end) = hull.extent();
-        if entry_north >= hull_start {
-            return Err(ScenarioError::OutOfRange {
-                key_path: "entry.north_m".into(),
-                value: entry_north.to_string(),
-                expected: format!(
-                    "a north before the hull, which starts at north {hull_start} m (the \
-                     crossing runs along +north from the entry)"
-                ),
-            });
-        }
-        if x.north_m <= hull_end {
-            return Err(ScenarioError::OutOfRange {
-                key_path: "exit.north_m".into(),
-                value: x.north_m.to_string(),
-                expected: format!(
-                    "a north beyond the hull, which ends at north {hull_end} m (the crossing \
-                     runs along +north from the entry)"
-                ),
-            });
-        }
+        Ok(Exit {
+            position: Position {
+                north_m: x.north_m,
+                east_m: exit_east,
+                tvd_m: exit_tvd,
+            },
+            kind: exit_kind,
+            tolerance_m: x.tolerance_m,
+        })
+    }
+}
 
-        let c = &self.constraints;
+/// The crossing runs along +north: the entry before the hull, the exit beyond it.
+fn hull_between(
+    hull: &HullProfile,
+    entry_north: f64,
+    exit_north: f64,
+) -> Result<(), ScenarioError> {
+    let (hull_start, hull_end) = hull.extent();
+    if entry_north >= hull_start {
+        return Err(ScenarioError::OutOfRange {
+            key_path: "entry.north_m".into(),
+            value: entry_north.to_string(),
+            expected: format!(
+                "a north before the hull, which starts at north {hull_start} m (the \
+                     crossing runs along +north from the entry)"
+            ),
+        });
+    }
+    if exit_north <= hull_end {
+        return Err(ScenarioError::OutOfRange {
+            key_path: "exit.north_m".into(),
+            value: exit_north.to_string(),
+            expected: format!(
+                "a north beyond the hull, which ends at north {hull_end} m (the crossing \
+                     runs along +north from the entry)"
+            ),
+        });
+    }
+
+    Ok(())
+}
+
+/// `[constraints]` validated, the bend window's default filled in.
+struct Constraints {
+    clearance_m: f64,
+    min_bend_radius_m: f64,
+    bend_window_m: f64,
+    max_stages: usize,
+    propulsion_min_n: f64,
+    propulsion_max_n: f64,
+}
+
+impl ConstraintsToml {
+    /// Checks every key.
+    fn to_core(&self) -> Result<Constraints, ScenarioError> {
+        let c = self;
         let p = "constraints";
         check(
             c.clearance_m.is_finite() && c.clearance_m >= 0.0,
@@ -583,9 +705,21 @@ impl WreckToml {
                 c.propulsion_min_n
             ),
         )?;
-        let search = self.search.to_core("search")?;
+        Ok(Constraints {
+            clearance_m: c.clearance_m,
+            min_bend_radius_m: c.min_bend_radius_m,
+            bend_window_m: window,
+            max_stages,
+            propulsion_min_n: c.propulsion_min_n,
+            propulsion_max_n: c.propulsion_max_n,
+        })
+    }
+}
+
+impl BoreToml {
+    /// The drill-station spacing, its default filled in and checked.
+    fn spacing(&self) -> Result<f64, ScenarioError> {
         let spacing = self
-            .bore
             .drill_station_spacing_m
             .unwrap_or(DEFAULT_DRILL_STATION_SPACING_M);
         check(
@@ -596,54 +730,7 @@ impl WreckToml {
             "a finite spacing > 0 m",
         )?;
 
-        let spec = WreckSpec {
-            bore: BoreSpec {
-                constants,
-                plate,
-                layers: seabed.layers,
-                entry_m: Position {
-                    north_m: entry_north,
-                    east_m: entry_east,
-                    tvd_m: entry_tvd,
-                }
-                .into(),
-                entry_inc_rad: e.inclination_deg.to_radians(),
-                entry_azi_rad: azimuth.to_radians(),
-                solver,
-                drill_station_spacing_m: spacing,
-            },
-            hull,
-            exit_m: Position {
-                north_m: x.north_m,
-                east_m: exit_east,
-                tvd_m: exit_tvd,
-            }
-            .into(),
-            exit_tolerance_m: x.tolerance_m,
-            exit_kind,
-            clearance_m: c.clearance_m,
-            min_bend_radius_m: c.min_bend_radius_m,
-            bend_window_m: window,
-            max_stages,
-            propulsion_min_n: c.propulsion_min_n,
-            propulsion_max_n: c.propulsion_max_n,
-            search,
-        };
-        let spec = ValidWreckSpec::new(spec)?;
-        Ok(WreckScenario {
-            title: self.title.clone(),
-            spec,
-            layer_labels: layer_labels(&self.seabed),
-        })
-    }
-
-    /// `[solver]` with the wreck default of the output interval filled in.
-    pub(crate) fn solver_with_default(&self) -> SolverToml {
-        let mut s = self.solver.clone();
-        if s.output_interval_s.is_none() {
-            s.output_interval_s = Some(OutputIntervalToml::Every(DEFAULT_OUTPUT_INTERVAL_S));
-        }
-        s
+        Ok(spacing)
     }
 }
 
