@@ -251,7 +251,51 @@ impl PosteriorToml {
         init: PaperConstants,
     ) -> Result<PosteriorConfig, ScenarioError> {
         let e = &self.error;
-        let model_error = match e.model_error {
+        let model_error = e.model_error()?;
+        let dim = calibration.parameters.len() + usize::from(e.model_error.is_none());
+        let s = &self.sampler;
+        let (walkers, iterations, burn_in) = s.chain(dim)?;
+        let moves = s.moves(walkers)?;
+        let sets = s.sets.unwrap_or(DEFAULT_SETS);
+        let draws = (iterations - burn_in) * walkers;
+        if sets < 1 || sets > draws {
+            return Err(ScenarioError::out_of_range(
+                "sampler.sets",
+                sets as f64,
+                format!("between 1 and the {draws} post-burn-in draws"),
+            ));
+        }
+        let linear = s.linear_flags(&calibration)?;
+        init_group_is_fitted(&init, &calibration)?;
+        Ok(PosteriorConfig {
+            calibration,
+            init,
+            seed: self.seed,
+            walkers,
+            iterations,
+            burn_in,
+            stretch: moves.stretch,
+            init_spread: moves.init_spread,
+            sets,
+            pilot: moves.pilot,
+            pilot_dispersion: moves.pilot_dispersion,
+            coordinates: s.coordinates.unwrap_or_default(),
+            de_fraction: moves.de_fraction,
+            snooker_fraction: moves.snooker_fraction,
+            linear,
+            error: ErrorModel {
+                model_error,
+                rounding: e.rounding.unwrap_or(true),
+            },
+        })
+    }
+}
+
+impl ErrorToml {
+    /// The model error: fixed when `model_error` is given, else sampled in its prior range.
+    fn model_error(&self) -> Result<ModelError, ScenarioError> {
+        let e = self;
+        Ok(match e.model_error {
             Some(s) => {
                 if !(s.is_finite() && s > 0.0 && s < 1.0) {
                     return Err(ScenarioError::out_of_range(
@@ -294,9 +338,24 @@ impl PosteriorToml {
                 }
                 ModelError::Sampled { min, max }
             }
-        };
-        let dim = calibration.parameters.len() + usize::from(e.model_error.is_none());
-        let s = &self.sampler;
+        })
+    }
+}
+
+/// The sampler's moves and their start, validated.
+struct Moves {
+    stretch: f64,
+    init_spread: f64,
+    pilot: usize,
+    pilot_dispersion: f64,
+    de_fraction: f64,
+    snooker_fraction: f64,
+}
+
+impl SamplerToml {
+    /// Walkers, iterations and burn-in, their defaults for `dim` sampled coordinates filled in.
+    fn chain(&self, dim: usize) -> Result<(usize, usize, usize), ScenarioError> {
+        let s = self;
         let default_walkers = 2 * dim + 2;
         let walkers = s.walkers.unwrap_or(default_walkers);
         if walkers % 2 != 0 || walkers < 2 * dim {
@@ -322,6 +381,12 @@ impl PosteriorToml {
                 format!("at most {} (iterations - 4)", iterations - 4),
             ));
         }
+        Ok((walkers, iterations, burn_in))
+    }
+
+    /// The stretch, start ball, pilot and the mix of moves, checked against `walkers`.
+    fn moves(&self, walkers: usize) -> Result<Moves, ScenarioError> {
+        let s = self;
         let stretch = s.stretch.unwrap_or(DEFAULT_STRETCH);
         if !(stretch.is_finite() && stretch > 1.0) {
             return Err(ScenarioError::out_of_range(
@@ -387,15 +452,20 @@ impl PosteriorToml {
                 ),
             });
         }
-        let sets = s.sets.unwrap_or(DEFAULT_SETS);
-        let draws = (iterations - burn_in) * walkers;
-        if sets < 1 || sets > draws {
-            return Err(ScenarioError::out_of_range(
-                "sampler.sets",
-                sets as f64,
-                format!("between 1 and the {draws} post-burn-in draws"),
-            ));
-        }
+        Ok(Moves {
+            stretch,
+            init_spread,
+            pilot,
+            pilot_dispersion,
+            de_fraction,
+            snooker_fraction,
+        })
+    }
+
+    /// `sampler.linear` as one flag per fitted parameter: each name fitted, on a log scale,
+    /// listed once.
+    fn linear_flags(&self, calibration: &CalibrationConfig) -> Result<Vec<bool>, ScenarioError> {
+        let s = self;
         let names: Vec<String> = calibration.parameters.iter().map(Parameter::name).collect();
         let mut linear = vec![false; names.len()];
         for n in s.linear.iter().flatten() {
@@ -419,43 +489,31 @@ impl PosteriorToml {
             }
             linear[i] = true;
         }
-        if let Some((key, _)) = &init.group_abc {
-            if !calibration
-                .parameters
-                .iter()
-                .any(|p| p.group == Group::Abc && &p.key == key)
-            {
-                return Err(ScenarioError::Conflict {
-                    key_path: "init".into(),
-                    message: format!(
-                        "the init file declares group_abc.{key}, which the calibration does \
-                         not fit"
-                    ),
-                });
-            }
-        }
-        Ok(PosteriorConfig {
-            calibration,
-            init,
-            seed: self.seed,
-            walkers,
-            iterations,
-            burn_in,
-            stretch,
-            init_spread,
-            sets,
-            pilot,
-            pilot_dispersion,
-            coordinates: s.coordinates.unwrap_or_default(),
-            de_fraction,
-            snooker_fraction,
-            linear,
-            error: ErrorModel {
-                model_error,
-                rounding: e.rounding.unwrap_or(true),
-            },
-        })
+        Ok(linear)
     }
+}
+
+/// The init file's `group_abc` key must be one the calibration fits.
+fn init_group_is_fitted(
+    init: &PaperConstants,
+    calibration: &CalibrationConfig,
+) -> Result<(), ScenarioError> {
+    if let Some((key, _)) = &init.group_abc {
+        if !calibration
+            .parameters
+            .iter()
+            .any(|p| p.group == Group::Abc && &p.key == key)
+        {
+            return Err(ScenarioError::Conflict {
+                key_path: "init".into(),
+                message: format!(
+                    "the init file declares group_abc.{key}, which the calibration does \
+                         not fit"
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// A posterior config read with everything it names.
