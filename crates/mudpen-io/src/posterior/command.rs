@@ -8,12 +8,15 @@ use super::bands::Band;
 use super::bands::PosteriorSets;
 use super::bands::RecordBand;
 use super::config::load_posterior;
+use super::config::LoadedPosterior;
 use super::config::ModelError;
+use super::config::PosteriorConfig;
 use super::identifiability;
 use super::identifiability::Identifiability;
 use super::sample_posterior_cancellable;
 use super::KeptSet;
 use super::PosteriorError;
+use super::PosteriorOutcome;
 use crate::calibrate::Parameter;
 use crate::calibrate::Scale;
 use crate::studies::Record;
@@ -153,16 +156,7 @@ pub fn posterior_command_cancellable(
     stopped()?;
     let elapsed_s = started.elapsed().as_secs_f64();
 
-    let fitted = |b: &RecordBand| {
-        cfg.calibration.is_fitted(&Record {
-            study: b.study.clone(),
-            case: b.case.clone(),
-            quantity: b.quantity.clone(),
-            unit: b.unit.clone(),
-            model: None,
-            paper: b.paper,
-        })
-    };
+    let fitted = |b: &RecordBand| band_is_fitted(cfg, b);
     let outside: Vec<String> = bands
         .iter()
         .filter(|b| fitted(b) && b.paper.is_some_and(|p| !b.predictive.contains(p)))
@@ -180,42 +174,13 @@ pub fn posterior_command_cancellable(
         })
         .collect();
 
-    crate::output::ensure_dir(out)?;
     let param_names: Vec<String> = cfg
         .calibration
         .parameters
         .iter()
         .map(Parameter::name)
         .collect();
-    // streamed: the chain's text (about 300 bytes a set, a million sets) is never held whole
-    let kept = (outcome.burn_in..outcome.chain.iterations)
-        .flat_map(|t| (0..outcome.chain.walkers).map(move |w| (t, w)))
-        .map(|(t, w)| {
-            let (values, model_error) = cfg.values_at(outcome.chain.position(t, w));
-            KeptSet {
-                iteration: t,
-                walker: w,
-                log_posterior: outcome.chain.log_prob_at(t, w),
-                values,
-                model_error,
-            }
-        });
-    crate::output::write_atomic_with(&out.join("chain.csv"), |w| {
-        write_sets_csv(w, &param_names, kept)
-    })?;
-    crate::output::write_atomic(
-        &out.join("posterior.csv"),
-        &sets_csv(&param_names, &outcome.sets)?,
-    )?;
-    crate::output::write_atomic(
-        &out.join("identifiability.csv"),
-        &identifiability_csv(&table)?,
-    )?;
-    crate::output::write_atomic(
-        &out.join("correlations.csv"),
-        &correlations_csv(&outcome.names, &corr)?,
-    )?;
-    crate::output::write_atomic(&out.join("bands.csv"), &bands_csv(&bands, &fitted)?)?;
+    write_tables(out, cfg, &outcome, &param_names, &table, &corr, &bands)?;
     let report = PosteriorReport {
         seed: cfg.seed,
         acceptance: outcome.chain.acceptance(),
@@ -249,8 +214,91 @@ pub fn posterior_command_cancellable(
         elapsed_s,
         outside,
     };
+    let json = posterior_json(
+        config,
+        &loaded,
+        &outcome,
+        &report,
+        &param_names,
+        pool.current_num_threads(),
+    );
+    let mut bytes = serde_json::to_vec_pretty(&json)?;
+    bytes.push(b'\n');
+    crate::output::write_atomic(&out.join("posterior.json"), &bytes)?;
+    Ok(report)
+}
+
+/// Whether a band's record is one the calibration fits (the others are predictions).
+fn band_is_fitted(cfg: &PosteriorConfig, b: &RecordBand) -> bool {
+    cfg.calibration.is_fitted(&Record {
+        study: b.study.clone(),
+        case: b.case.clone(),
+        quantity: b.quantity.clone(),
+        unit: b.unit.clone(),
+        model: None,
+        paper: b.paper,
+    })
+}
+
+/// Writes the CSV tables: the kept chain (streamed), the posterior sets, identifiability,
+/// the correlations and the bands.
+fn write_tables(
+    out: &Path,
+    cfg: &PosteriorConfig,
+    outcome: &PosteriorOutcome,
+    param_names: &[String],
+    table: &[Identifiability],
+    corr: &[Vec<f64>],
+    bands: &[RecordBand],
+) -> anyhow::Result<()> {
+    let fitted = |b: &RecordBand| band_is_fitted(cfg, b);
+    crate::output::ensure_dir(out)?;
+    // streamed: the chain's text (about 300 bytes a set, a million sets) is never held whole
+    let kept = (outcome.burn_in..outcome.chain.iterations)
+        .flat_map(|t| (0..outcome.chain.walkers).map(move |w| (t, w)))
+        .map(|(t, w)| {
+            let (values, model_error) = cfg.values_at(outcome.chain.position(t, w));
+            KeptSet {
+                iteration: t,
+                walker: w,
+                log_posterior: outcome.chain.log_prob_at(t, w),
+                values,
+                model_error,
+            }
+        });
+    crate::output::write_atomic_with(&out.join("chain.csv"), |w| {
+        write_sets_csv(w, param_names, kept)
+    })?;
+    crate::output::write_atomic(
+        &out.join("posterior.csv"),
+        &sets_csv(param_names, &outcome.sets)?,
+    )?;
+    crate::output::write_atomic(
+        &out.join("identifiability.csv"),
+        &identifiability_csv(table)?,
+    )?;
+    crate::output::write_atomic(
+        &out.join("correlations.csv"),
+        &correlations_csv(&outcome.names, corr)?,
+    )?;
+    crate::output::write_atomic(&out.join("bands.csv"), &bands_csv(bands, &fitted)?)?;
+    Ok(())
+}
+
+/// posterior.json: the config as read, the chain's settings and diagnostics, the verdict,
+/// the best set and the records outside their predictive band.
+fn posterior_json(
+    config: &Path,
+    loaded: &LoadedPosterior,
+    outcome: &PosteriorOutcome,
+    report: &PosteriorReport,
+    param_names: &[String],
+    threads: usize,
+) -> serde_json::Value {
+    let cfg = &loaded.config;
+    let elapsed_s = report.elapsed_s;
     let finite = |x: f64| if x.is_finite() { Some(x) } else { None };
-    let json = serde_json::json!({
+    serde_json::json!({
         "config_file": config.display().to_string(),
         "config": loaded.toml,
         "seed": cfg.seed,
@@ -280,7 +328,7 @@ pub fn posterior_command_cancellable(
         "stopped_early": outcome.stopped_early,
         "stage_simulations": outcome.stage_runs,
         "elapsed_s": elapsed_s,
-        "threads": pool.current_num_threads(),
+        "threads": threads,
         "diagnostics": outcome.diagnostics.iter().map(|d| serde_json::json!({
             "name": d.name, "tau": finite(d.tau), "tau_reliable": d.tau_reliable,
             "ess": finite(d.ess), "split_rhat": finite(d.split_rhat),
@@ -299,11 +347,7 @@ pub fn posterior_command_cancellable(
         "best": outcome.names.iter().zip(cfg.values_at(&outcome.best_unit).0.iter().chain([cfg.values_at(&outcome.best_unit).1].iter()))
             .map(|(n, v)| (n.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
         "outside_predictive_band": report.outside,
-    });
-    let mut bytes = serde_json::to_vec_pretty(&json)?;
-    bytes.push(b'\n');
-    crate::output::write_atomic(&out.join("posterior.json"), &bytes)?;
-    Ok(report)
+    })
 }
 
 pub(super) fn sig4(v: f64) -> String {
