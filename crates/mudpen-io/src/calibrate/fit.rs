@@ -283,14 +283,52 @@ pub fn calibrate(
         done: 0,
         best: f64::INFINITY,
     };
+    let mut run_costs = Vec::new();
+    let (best, _) = optimise(config, &obj, &mut progress, &mut run_costs)?;
+    let values: Vec<f64> = config
+        .parameters
+        .iter()
+        .zip(&best)
+        .map(|(p, &u)| p.value_at(u))
+        .collect();
+    let constants = config
+        .constants_at(&values)
+        .map_err(|e| CalibrateError::Start(StageError::Param(e)))?;
+    let parameters = fitted_parameters(config, &values, &best);
+    let (residuals, fitted) = residuals_at(config, &constants, reference)?;
+    let (cost, rms_rel_error, worst) = fit_quality(config, &residuals, &fitted);
+    Ok(CalibrationOutcome {
+        constants,
+        parameters,
+        cost,
+        evaluations: obj.evaluations.load(Ordering::Relaxed),
+        iterations: progress.done,
+        run_costs,
+        residuals,
+        fitted,
+        rms_rel_error,
+        worst,
+        seed: config.seed,
+        objective: config.objective,
+        method: config.optimizer.method(),
+    })
+}
+
+/// Runs the configured optimiser from the config's start (in unit coordinates): the best
+/// point and its cost; each run's best cost is pushed to `run_costs`.
+fn optimise(
+    config: &CalibrationConfig,
+    obj: &Objectives<'_>,
+    progress: &mut Progress<'_>,
+    run_costs: &mut Vec<f64>,
+) -> Result<(Vec<f64>, f64), CalibrateError> {
     let start_unit: Vec<f64> = config
         .parameters
         .iter()
         .zip(config.start_values())
         .map(|(p, v)| p.unit_of(v))
         .collect();
-    let mut run_costs = Vec::new();
-    let (best, _) = match config.optimizer {
+    Ok(match config.optimizer {
         Optimizer::ParticleSwarm {
             swarms,
             particles,
@@ -302,7 +340,7 @@ pub fn calibrate(
             let mut best: Option<(Vec<f64>, f64)> = None;
             for i in 0..swarms {
                 let rng = swarm_rng(config.seed, i);
-                let (x, c) = particle_swarm(&obj, particles, iterations, rng, &mut progress)?;
+                let (x, c) = particle_swarm(obj, particles, iterations, rng, progress)?;
                 run_costs.push(c);
                 if best.as_ref().is_none_or(|(_, b)| c < *b) {
                     best = Some((x, c));
@@ -311,12 +349,12 @@ pub fn calibrate(
             let (x, c) = best.expect("at least one swarm");
             if polish_iterations > 0 {
                 let (y, d) = nelder_mead(
-                    &obj,
+                    obj,
                     x.clone(),
                     polish_iterations,
                     simplex_size,
                     tolerance,
-                    &mut progress,
+                    progress,
                 )?;
                 if d < c {
                     (y, d)
@@ -343,8 +381,7 @@ pub fn calibrate(
             }
             let mut best: Option<(Vec<f64>, f64)> = None;
             for x0 in starts {
-                let (x, c) =
-                    nelder_mead(&obj, x0, iterations, simplex_size, tolerance, &mut progress)?;
+                let (x, c) = nelder_mead(obj, x0, iterations, simplex_size, tolerance, progress)?;
                 run_costs.push(c);
                 if best.as_ref().is_none_or(|(_, b)| c < *b) {
                     best = Some((x, c));
@@ -352,21 +389,21 @@ pub fn calibrate(
             }
             best.expect("at least one run")
         }
-    };
-    let values: Vec<f64> = config
+    })
+}
+
+/// The fitted parameters at `values` (unit coordinates `unit`), flagged where they sit
+/// within 1e-3 of a bound.
+fn fitted_parameters(
+    config: &CalibrationConfig,
+    values: &[f64],
+    unit: &[f64],
+) -> Vec<FittedParameter> {
+    config
         .parameters
         .iter()
-        .zip(&best)
-        .map(|(p, &u)| p.value_at(u))
-        .collect();
-    let constants = config
-        .constants_at(&values)
-        .map_err(|e| CalibrateError::Start(StageError::Param(e)))?;
-    let parameters = config
-        .parameters
-        .iter()
-        .zip(&values)
-        .zip(&best)
+        .zip(values)
+        .zip(unit)
         .map(|((p, &value), &u)| FittedParameter {
             key: p.key.clone(),
             group: p.group,
@@ -376,20 +413,27 @@ pub fn calibrate(
             scale: p.scale,
             at_bound: !(1e-3..=1.0 - 1e-3).contains(&u),
         })
-        .collect();
-    let (residuals, fitted) = residuals_at(config, &constants, reference)?;
+        .collect()
+}
+
+/// The objective over the fitted records, their RMS relative error and the worst record.
+fn fit_quality(
+    config: &CalibrationConfig,
+    residuals: &[Record],
+    fitted: &[bool],
+) -> (f64, f64, Option<Record>) {
     // The objective at the calibrated set, from the reported records (the optimiser's own
     // value comes from the fast path without output grid, and may include the out-of-bounds
     // penalty of a point it then projected).
     let cost: f64 = residuals
         .iter()
-        .zip(&fitted)
+        .zip(fitted)
         .filter(|(_, &f)| f)
         .map(|(r, _)| config.objective.term(r.model, r.paper.unwrap_or(f64::NAN)))
         .sum();
     let errors: Vec<(f64, &Record)> = residuals
         .iter()
-        .zip(&fitted)
+        .zip(fitted)
         .filter(|(_, &f)| f)
         .filter_map(|(r, _)| r.rel_error().map(|e| (e, r)))
         .collect();
@@ -405,21 +449,7 @@ pub fn calibrate(
             _ => Some((e, r)),
         })
         .map(|(_, r)| r.clone());
-    Ok(CalibrationOutcome {
-        constants,
-        parameters,
-        cost,
-        evaluations: obj.evaluations.load(Ordering::Relaxed),
-        iterations: progress.done,
-        run_costs,
-        residuals,
-        fitted,
-        rms_rel_error,
-        worst,
-        seed: config.seed,
-        objective: config.objective,
-        method: config.optimizer.method(),
-    })
+    (cost, rms_rel_error, worst)
 }
 
 /// Every record of every study at `constants`, with its own solver settings (a stage that
