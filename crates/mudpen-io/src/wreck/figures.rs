@@ -452,57 +452,8 @@ pub fn profile_svg(
         y,
         &keep,
         |ctx, legend| {
-            // the hull: everything above its bottom
-            let mut poly = hull.clone();
-            poly.push((hull[hull.len() - 1].0, hull_top));
-            poly.push((hull[0].0, hull_top));
-            ctx.draw_series(std::iter::once(Polygon::new(
-                finite(poly),
-                HULL.mix(0.35).filled(),
-            )))?;
-            ctx.draw_series(LineSeries::new(
-                finite(hull.iter().copied()),
-                HULL.stroke_width(3),
-            ))?;
-            legend.add("hull bottom", Swatch::Line(HULL, 3));
-            ctx.draw_series(DashedLineSeries::new(
-                finite(envelope.iter().copied()),
-                8,
-                5,
-                ENVELOPE.stroke_width(2),
-            ))?;
-            legend.add(
-                format!("clearance envelope (bottom + {} m)", s.clearance_m),
-                Swatch::Dashed(ENVELOPE, 2),
-            );
-            // the seabed and the layer boundaries
-            let label_style = (FONT, 14.0)
-                .into_font()
-                .color(&LAYER)
-                .pos(Pos::new(HPos::Left, VPos::Bottom));
-            for (i, (top, name)) in layers.iter().enumerate() {
-                if !(top.is_finite() && *top < y.0) {
-                    continue;
-                }
-                ctx.draw_series(LineSeries::new(
-                    vec![(x.0, *top), (x.1, *top)],
-                    LAYER.mix(if i == 0 { 0.9 } else { 0.6 }).stroke_width(1),
-                ))?;
-                if i == 1 {
-                    legend.add("soil layer boundary", Swatch::Line(LAYER, 1));
-                }
-                let text = if i == 0 {
-                    format!("seabed; layer 0: {name}")
-                } else {
-                    format!("layer {i}: {name} (from {top} m)")
-                };
-                let dx = 0.01 * (x.1 - x.0);
-                ctx.draw_series(std::iter::once(Text::new(
-                    text,
-                    (x.0 + dx, *top),
-                    label_style.clone(),
-                )))?;
-            }
+            draw_hull(ctx, legend, hull, &envelope, hull_top, s.clearance_m)?;
+            draw_layers(ctx, legend, &layers, x, y.0)?;
             draw_bore(ctx, legend, run, job, view)?;
             draw_entry_exit(ctx, legend, entry, exit, tol)?;
             if let Some((c, r)) = bit {
@@ -511,6 +462,80 @@ pub fn profile_svg(
             draw_marks(ctx, legend, s, run, json)
         },
     )
+}
+
+/// The hull (filled above its bottom, up to `hull_top`) and its clearance envelope.
+fn draw_hull(
+    ctx: &mut Ctx<'_, '_>,
+    legend: &mut Legend,
+    hull: &[(f64, f64)],
+    envelope: &[(f64, f64)],
+    hull_top: f64,
+    clearance_m: f64,
+) -> DrawResult {
+    // the hull: everything above its bottom
+    let mut poly = hull.to_vec();
+    poly.push((hull[hull.len() - 1].0, hull_top));
+    poly.push((hull[0].0, hull_top));
+    ctx.draw_series(std::iter::once(Polygon::new(
+        finite(poly),
+        HULL.mix(0.35).filled(),
+    )))?;
+    ctx.draw_series(LineSeries::new(
+        finite(hull.iter().copied()),
+        HULL.stroke_width(3),
+    ))?;
+    legend.add("hull bottom", Swatch::Line(HULL, 3));
+    ctx.draw_series(DashedLineSeries::new(
+        finite(envelope.iter().copied()),
+        8,
+        5,
+        ENVELOPE.stroke_width(2),
+    ))?;
+    legend.add(
+        format!("clearance envelope (bottom + {clearance_m} m)"),
+        Swatch::Dashed(ENVELOPE, 2),
+    );
+    Ok(())
+}
+
+/// The seabed and the layer boundaries above the view's bottom `y_bottom`, labelled.
+fn draw_layers(
+    ctx: &mut Ctx<'_, '_>,
+    legend: &mut Legend,
+    layers: &[(f64, String)],
+    x: (f64, f64),
+    y_bottom: f64,
+) -> DrawResult {
+    // the seabed and the layer boundaries
+    let label_style = (FONT, 14.0)
+        .into_font()
+        .color(&LAYER)
+        .pos(Pos::new(HPos::Left, VPos::Bottom));
+    for (i, (top, name)) in layers.iter().enumerate() {
+        if !(top.is_finite() && *top < y_bottom) {
+            continue;
+        }
+        ctx.draw_series(LineSeries::new(
+            vec![(x.0, *top), (x.1, *top)],
+            LAYER.mix(if i == 0 { 0.9 } else { 0.6 }).stroke_width(1),
+        ))?;
+        if i == 1 {
+            legend.add("soil layer boundary", Swatch::Line(LAYER, 1));
+        }
+        let text = if i == 0 {
+            format!("seabed; layer 0: {name}")
+        } else {
+            format!("layer {i}: {name} (from {top} m)")
+        };
+        let dx = 0.01 * (x.1 - x.0);
+        ctx.draw_series(std::iter::once(Text::new(
+            text,
+            (x.0 + dx, *top),
+            label_style.clone(),
+        )))?;
+    }
+    Ok(())
 }
 
 /// The 2σ ellipse of the estimated bit: centre `c`, semi-axes `r`, in the view's coordinates.
