@@ -647,7 +647,17 @@ fn draw_bore(
         "stage number: steer below, drill above",
         Swatch::Line(STEER, 4),
     );
-    // MD ticks
+    draw_md_ticks(ctx, legend, run, planned, &view)
+}
+
+/// MD ticks along the planned part of the bore, at a round step (about eight of them).
+fn draw_md_ticks(
+    ctx: &mut Ctx<'_, '_>,
+    legend: &mut Legend,
+    run: &BoreRun,
+    planned: &[BoreStation],
+    view: &impl Fn(&[f64; 3]) -> (f64, f64),
+) -> DrawResult {
     let (md0, md1) = (
         planned.first().map_or(0.0, |s| s.md_m),
         run.stations.last().map_or(0.0, |s| s.md_m),
