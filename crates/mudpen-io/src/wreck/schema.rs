@@ -108,127 +108,131 @@ impl HullToml {
             HullKindToml::Box
         });
         match kind {
-            HullKindToml::Box => {
-                if self.profile.is_some() {
-                    return Err(ScenarioError::Conflict {
-                        key_path: join(path, "profile"),
-                        message: "a box hull is given by centre_north_m, beam_m, keel_tvd_m and \
-                                  bilge_radius_m: remove `profile`, or set kind = \"polyline\""
-                            .into(),
-                    });
-                }
-                let need = |key: &str, v: Option<f64>| {
-                    v.ok_or_else(|| ScenarioError::MissingKey {
-                        key_path: join(path, key),
-                    })
-                };
-                let centre = need("centre_north_m", self.centre_north_m)?;
-                let beam = need("beam_m", self.beam_m)?;
-                let keel = need("keel_tvd_m", self.keel_tvd_m)?;
-                let bilge = self.bilge_radius_m.unwrap_or(0.0);
-                check(
-                    centre.is_finite(),
-                    path,
-                    "centre_north_m",
-                    centre,
-                    "a finite north",
-                )?;
-                check(
-                    beam.is_finite() && beam > 0.0,
-                    path,
-                    "beam_m",
-                    beam,
-                    "a finite beam > 0 m",
-                )?;
-                check(
-                    keel.is_finite(),
-                    path,
-                    "keel_tvd_m",
-                    keel,
-                    "a finite depth (m below the seabed)",
-                )?;
-                check(
-                    bilge.is_finite() && bilge >= 0.0 && bilge <= 0.5 * beam,
-                    path,
-                    "bilge_radius_m",
-                    bilge,
-                    &format!("a radius in [0, beam_m / 2] = [0, {}] m", 0.5 * beam),
-                )?;
-                Ok(HullProfile::boxed(centre, beam, keel, bilge))
-            }
-            HullKindToml::Polyline => {
-                for (key, given) in [
-                    ("centre_north_m", self.centre_north_m.is_some()),
-                    ("beam_m", self.beam_m.is_some()),
-                    ("keel_tvd_m", self.keel_tvd_m.is_some()),
-                    ("bilge_radius_m", self.bilge_radius_m.is_some()),
-                ] {
-                    if given {
-                        return Err(ScenarioError::Conflict {
-                            key_path: join(path, key),
-                            message: "a polyline hull is given by `profile` only: remove this \
-                                      key, or set kind = \"box\""
-                                .into(),
-                        });
-                    }
-                }
-                let pp = join(path, "profile");
-                let pts = self
-                    .profile
-                    .as_deref()
-                    .ok_or_else(|| ScenarioError::MissingKey {
-                        key_path: pp.clone(),
-                    })?;
-                if pts.len() < 2 {
-                    return Err(ScenarioError::Conflict {
-                        key_path: pp,
-                        message: format!(
-                            "{} point(s) given: a profile needs at least two [north_m, \
-                             bottom_tvd_m] points",
-                            pts.len()
-                        ),
-                    });
-                }
-                let mut last = f64::NEG_INFINITY;
-                let mut points = Vec::with_capacity(pts.len());
-                for (i, pt) in pts.iter().enumerate() {
-                    let at = format!("{pp}[{i}]");
-                    let &[north, bottom] = pt.as_slice() else {
-                        return Err(ScenarioError::Conflict {
-                            key_path: at,
-                            message: format!(
-                                "{} number(s) given: a point is [north_m, bottom_tvd_m]",
-                                pt.len()
-                            ),
-                        });
-                    };
-                    let expected = if i == 0 {
-                        "a finite north".to_owned()
-                    } else {
-                        format!(
-                            "a finite north > the previous point's {last} m (strictly increasing)"
-                        )
-                    };
-                    check(
-                        north.is_finite() && north > last,
-                        &at,
-                        "north_m",
-                        north,
-                        &expected,
-                    )?;
-                    check(
-                        bottom.is_finite(),
-                        &at,
-                        "bottom_tvd_m",
-                        bottom,
-                        "a finite depth (m below the seabed)",
-                    )?;
-                    last = north;
-                    points.push((north, bottom));
-                }
-                Ok(HullProfile { points })
+            HullKindToml::Box => self.boxed(path),
+            HullKindToml::Polyline => self.polyline(path),
+        }
+    }
+
+    /// A box hull: centre, beam, keel and bilge radius, and no profile.
+    fn boxed(&self, path: &str) -> Result<HullProfile, ScenarioError> {
+        if self.profile.is_some() {
+            return Err(ScenarioError::Conflict {
+                key_path: join(path, "profile"),
+                message: "a box hull is given by centre_north_m, beam_m, keel_tvd_m and \
+                          bilge_radius_m: remove `profile`, or set kind = \"polyline\""
+                    .into(),
+            });
+        }
+        let need = |key: &str, v: Option<f64>| {
+            v.ok_or_else(|| ScenarioError::MissingKey {
+                key_path: join(path, key),
+            })
+        };
+        let centre = need("centre_north_m", self.centre_north_m)?;
+        let beam = need("beam_m", self.beam_m)?;
+        let keel = need("keel_tvd_m", self.keel_tvd_m)?;
+        let bilge = self.bilge_radius_m.unwrap_or(0.0);
+        check(
+            centre.is_finite(),
+            path,
+            "centre_north_m",
+            centre,
+            "a finite north",
+        )?;
+        check(
+            beam.is_finite() && beam > 0.0,
+            path,
+            "beam_m",
+            beam,
+            "a finite beam > 0 m",
+        )?;
+        check(
+            keel.is_finite(),
+            path,
+            "keel_tvd_m",
+            keel,
+            "a finite depth (m below the seabed)",
+        )?;
+        check(
+            bilge.is_finite() && bilge >= 0.0 && bilge <= 0.5 * beam,
+            path,
+            "bilge_radius_m",
+            bilge,
+            &format!("a radius in [0, beam_m / 2] = [0, {}] m", 0.5 * beam),
+        )?;
+        Ok(HullProfile::boxed(centre, beam, keel, bilge))
+    }
+
+    /// A polyline hull: the profile's points, strictly increasing in north, and no box keys.
+    fn polyline(&self, path: &str) -> Result<HullProfile, ScenarioError> {
+        for (key, given) in [
+            ("centre_north_m", self.centre_north_m.is_some()),
+            ("beam_m", self.beam_m.is_some()),
+            ("keel_tvd_m", self.keel_tvd_m.is_some()),
+            ("bilge_radius_m", self.bilge_radius_m.is_some()),
+        ] {
+            if given {
+                return Err(ScenarioError::Conflict {
+                    key_path: join(path, key),
+                    message: "a polyline hull is given by `profile` only: remove this \
+                              key, or set kind = \"box\""
+                        .into(),
+                });
             }
         }
+        let pp = join(path, "profile");
+        let pts = self
+            .profile
+            .as_deref()
+            .ok_or_else(|| ScenarioError::MissingKey {
+                key_path: pp.clone(),
+            })?;
+        if pts.len() < 2 {
+            return Err(ScenarioError::Conflict {
+                key_path: pp,
+                message: format!(
+                    "{} point(s) given: a profile needs at least two [north_m, \
+                     bottom_tvd_m] points",
+                    pts.len()
+                ),
+            });
+        }
+        let mut last = f64::NEG_INFINITY;
+        let mut points = Vec::with_capacity(pts.len());
+        for (i, pt) in pts.iter().enumerate() {
+            let at = format!("{pp}[{i}]");
+            let &[north, bottom] = pt.as_slice() else {
+                return Err(ScenarioError::Conflict {
+                    key_path: at,
+                    message: format!(
+                        "{} number(s) given: a point is [north_m, bottom_tvd_m]",
+                        pt.len()
+                    ),
+                });
+            };
+            let expected = if i == 0 {
+                "a finite north".to_owned()
+            } else {
+                format!("a finite north > the previous point's {last} m (strictly increasing)")
+            };
+            check(
+                north.is_finite() && north > last,
+                &at,
+                "north_m",
+                north,
+                &expected,
+            )?;
+            check(
+                bottom.is_finite(),
+                &at,
+                "bottom_tvd_m",
+                bottom,
+                "a finite depth (m below the seabed)",
+            )?;
+            last = north;
+            points.push((north, bottom));
+        }
+        Ok(HullProfile { points })
     }
 }
 
