@@ -212,6 +212,31 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
         },
     };
     let header = rdr.headers().map_err(malformed)?.clone();
+    let col = schedule_columns(&header)?;
+    let mut out = Vec::new();
+    // the first row's stage number, less its row index
+    let mut first: Option<usize> = None;
+    for (i, rec) in rdr.records().enumerate() {
+        let rec = rec.map_err(malformed)?;
+        let row = i + 1;
+        let r = Row {
+            rec: &rec,
+            col: &col,
+            row,
+            line: rec.position().map_or(row as u64 + 1, |p| p.line()),
+        };
+        r.check_number(i, &mut first)?;
+        for k in 5..=7 {
+            r.number(k)?;
+        }
+        out.push(r.stage()?);
+    }
+    Ok(out)
+}
+
+/// The field index of each of [`SCHEDULE_COLUMNS`] in the header: every column known and
+/// given once, the four required ones present.
+fn schedule_columns(header: &csv::StringRecord) -> Result<[Option<usize>; 8], ScheduleError> {
     let mut col: [Option<usize>; 8] = [None; 8];
     for (i, name) in header.iter().enumerate() {
         let Some(k) = SCHEDULE_COLUMNS.iter().position(|c| *c == name) else {
@@ -236,60 +261,83 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
             });
         }
     }
-    let mut out = Vec::new();
-    // the first row's stage number, less its row index
-    let mut first: Option<usize> = None;
-    for (i, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(malformed)?;
-        let row = i + 1;
-        let line = rec.position().map_or(row as u64 + 1, |p| p.line());
-        let field = |k: usize| col[k].and_then(|c| rec.get(c)).unwrap_or("");
-        let bad = |k: usize, expected: String| ScheduleError::Field {
-            row,
-            line,
+    Ok(col)
+}
+
+/// One record of a schedule, with where it is for the errors.
+struct Row<'a> {
+    rec: &'a csv::StringRecord,
+    col: &'a [Option<usize>; 8],
+    row: usize,
+    line: u64,
+}
+
+impl Row<'_> {
+    /// Column `k`'s field, empty when the column or the field is absent.
+    fn field(&self, k: usize) -> &str {
+        self.col[k].and_then(|c| self.rec.get(c)).unwrap_or("")
+    }
+
+    /// The error for column `k`'s field.
+    fn bad(&self, k: usize, expected: String) -> ScheduleError {
+        ScheduleError::Field {
+            row: self.row,
+            line: self.line,
             column: SCHEDULE_COLUMNS[k],
-            value: field(k).to_owned(),
+            value: self.field(k).to_owned(),
             expected,
-        };
-        let number = |k: usize| -> Result<Option<f64>, ScheduleError> {
-            let s = field(k);
-            if s.is_empty() {
-                return Ok(None);
-            }
-            match s.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(Some(v)),
-                _ => Err(bad(k, "a finite number".into())),
-            }
-        };
-        if col[0].is_some() && !field(0).is_empty() {
-            let n = field(0).parse::<usize>().ok().filter(|n| *n >= 1);
-            let expected = match (n, first) {
-                (Some(n), None) => {
-                    first = Some(n - i);
-                    None
-                }
-                (Some(n), Some(f)) if n == f + i => None,
-                (_, Some(f)) => Some(format!("{}: rows count the stages one by one", f + i)),
-                (None, None) => Some("a stage number >= 1".to_owned()),
-            };
-            if let Some(e) = expected {
-                return Err(bad(0, e));
-            }
         }
-        for k in 5..=7 {
-            number(k)?;
+    }
+
+    /// Column `k` as a finite number, `None` when empty.
+    fn number(&self, k: usize) -> Result<Option<f64>, ScheduleError> {
+        let s = self.field(k);
+        if s.is_empty() {
+            return Ok(None);
         }
-        let stage = match field(1) {
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(Some(v)),
+            _ => Err(self.bad(k, "a finite number".into())),
+        }
+    }
+
+    /// The stage number, when given: ≥ 1, and counting the rows one by one from the first
+    /// row's (`first`, the first number less its row index `i`, set by the first given).
+    fn check_number(&self, i: usize, first: &mut Option<usize>) -> Result<(), ScheduleError> {
+        if self.col[0].is_none() || self.field(0).is_empty() {
+            return Ok(());
+        }
+        let n = self.field(0).parse::<usize>().ok().filter(|n| *n >= 1);
+        let expected = match (n, *first) {
+            (Some(n), None) => {
+                *first = Some(n - i);
+                None
+            }
+            (Some(n), Some(f)) if n == f + i => None,
+            (_, Some(f)) => Some(format!("{}: rows count the stages one by one", f + i)),
+            (None, None) => Some("a stage number >= 1".to_owned()),
+        };
+        match expected {
+            Some(e) => Err(self.bad(0, e)),
+            None => Ok(()),
+        }
+    }
+
+    /// The row's stage, quantised to the programme's precision.
+    fn stage(&self) -> Result<BoreStage, ScheduleError> {
+        Ok(match self.field(1) {
             "steer" => {
-                let tf = number(2)?
-                    .ok_or_else(|| bad(2, "a toolface in degrees for a steer stage".into()))?;
-                let f = number(3)?
-                    .ok_or_else(|| bad(3, "a propulsion in N for a steer stage".into()))?;
+                let tf = self
+                    .number(2)?
+                    .ok_or_else(|| self.bad(2, "a toolface in degrees for a steer stage".into()))?;
+                let f = self
+                    .number(3)?
+                    .ok_or_else(|| self.bad(3, "a propulsion in N for a steer stage".into()))?;
                 if f < 0.0 {
-                    return Err(bad(3, "a propulsion >= 0 N".into()));
+                    return Err(self.bad(3, "a propulsion >= 0 N".into()));
                 }
-                if !field(4).is_empty() {
-                    return Err(bad(
+                if !self.field(4).is_empty() {
+                    return Err(self.bad(
                         4,
                         "an empty field: a steer stage has no drill length".into(),
                     ));
@@ -301,14 +349,15 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
                 .quantised()
             }
             "drill" => {
-                let len =
-                    number(4)?.ok_or_else(|| bad(4, "a length in m for a drill stage".into()))?;
+                let len = self
+                    .number(4)?
+                    .ok_or_else(|| self.bad(4, "a length in m for a drill stage".into()))?;
                 if len < 0.0 {
-                    return Err(bad(4, "a length >= 0 m".into()));
+                    return Err(self.bad(4, "a length >= 0 m".into()));
                 }
                 for k in [2, 3] {
-                    if !field(k).is_empty() {
-                        return Err(bad(
+                    if !self.field(k).is_empty() {
+                        return Err(self.bad(
                             k,
                             "an empty field: a drill stage has no toolface or propulsion".into(),
                         ));
@@ -316,11 +365,9 @@ pub fn parse_schedule(text: &str) -> Result<Vec<BoreStage>, ScheduleError> {
                 }
                 BoreStage::Drill { length_m: len }.quantised()
             }
-            _ => return Err(bad(1, "\"steer\" or \"drill\"".into())),
-        };
-        out.push(stage);
+            _ => return Err(self.bad(1, "\"steer\" or \"drill\"".into())),
+        })
     }
-    Ok(out)
 }
 
 /// Reads and parses a schedule file; errors name the file, the row and the column.
