@@ -559,33 +559,7 @@ where
         if frame.equal_aspect {
             ranges = equalize(ranges, plot_px);
         }
-        let legend_pos = if frame.legend.is_empty() {
-            None
-        } else {
-            let plot = (f64::from(plot_px.0), f64::from(plot_px.1));
-            let size = legend_size_px(&frame.legend);
-            let hits = corner_hits(frame, &ranges, plot, size);
-            let free = (0..4).find(|&c| hits[c] == 0);
-            if free.is_none() {
-                // Headroom: stretch the range at the screen top so that the data clears the box.
-                let f = ((size.1 + 2.0 * LEGEND_OFFSET_PX + 6.0) / plot.1).clamp(0.0, 0.6);
-                let span = (ranges.y.1 - ranges.y.0) / (1.0 - f);
-                if frame.invert_y {
-                    ranges.y.0 = ranges.y.1 - span;
-                } else {
-                    ranges.y.1 = ranges.y.0 + span;
-                }
-                if frame.equal_aspect {
-                    ranges = equalize(ranges, plot_px);
-                }
-            }
-            Some(match free {
-                Some(1) => SeriesLabelPosition::UpperLeft,
-                Some(2) => SeriesLabelPosition::LowerRight,
-                Some(3) => SeriesLabelPosition::LowerLeft,
-                _ => SeriesLabelPosition::UpperRight,
-            })
-        };
+        let legend_pos = legend_position(frame, &mut ranges, plot_px);
         let y_range = if frame.invert_y {
             ranges.y.1..ranges.y.0
         } else {
@@ -594,24 +568,7 @@ where
         let mut ctx = builder()
             .build_cartesian_2d(ranges.x.0..ranges.x.1, y_range)
             .map_err(err)?;
-        let (x_span, y_span) = (ranges.x.1 - ranges.x.0, ranges.y.1 - ranges.y.0);
-        let fx = move |v: &f64| tick_label(*v, x_span);
-        let fy = move |v: &f64| tick_label(*v, y_span);
-        ctx.configure_mesh()
-            .bold_line_style(MESH_BOLD.stroke_width(1))
-            .light_line_style(MESH_LIGHT.stroke_width(1))
-            .max_light_lines(2)
-            .axis_style(AXIS_COLOUR.stroke_width(1))
-            .x_labels(10)
-            .y_labels(8)
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .label_style((FONT, TICK_SIZE).into_font().color(&AXIS_COLOUR))
-            .axis_desc_style((FONT, AXIS_DESC_SIZE).into_font().color(&TEXT_COLOUR))
-            .x_desc(frame.x_label)
-            .y_desc(frame.y_label)
-            .draw()
-            .map_err(err)?;
+        draw_mesh(&mut ctx, frame, &ranges).map_err(err)?;
         draw(&mut ctx).map_err(err)?;
         if let Some(pos) = legend_pos {
             ctx.configure_series_labels()
@@ -634,4 +591,63 @@ where
         root.present().map_err(err)?;
     }
     Ok(svg)
+}
+
+/// Where the legend goes: the first corner whose box no data crosses, or the upper right
+/// with the range stretched at the screen top so that the data clears the box; `None`
+/// without a legend.
+fn legend_position(
+    frame: &Frame,
+    ranges: &mut Ranges,
+    plot_px: (u32, u32),
+) -> Option<SeriesLabelPosition> {
+    if frame.legend.is_empty() {
+        None
+    } else {
+        let plot = (f64::from(plot_px.0), f64::from(plot_px.1));
+        let size = legend_size_px(&frame.legend);
+        let hits = corner_hits(frame, ranges, plot, size);
+        let free = (0..4).find(|&c| hits[c] == 0);
+        if free.is_none() {
+            // Headroom: stretch the range at the screen top so that the data clears the box.
+            let f = ((size.1 + 2.0 * LEGEND_OFFSET_PX + 6.0) / plot.1).clamp(0.0, 0.6);
+            let span = (ranges.y.1 - ranges.y.0) / (1.0 - f);
+            if frame.invert_y {
+                ranges.y.0 = ranges.y.1 - span;
+            } else {
+                ranges.y.1 = ranges.y.0 + span;
+            }
+            if frame.equal_aspect {
+                *ranges = equalize(*ranges, plot_px);
+            }
+        }
+        Some(match free {
+            Some(1) => SeriesLabelPosition::UpperLeft,
+            Some(2) => SeriesLabelPosition::LowerRight,
+            Some(3) => SeriesLabelPosition::LowerLeft,
+            _ => SeriesLabelPosition::UpperRight,
+        })
+    }
+}
+
+/// The mesh, tick labels and axis descriptions.
+fn draw_mesh(ctx: &mut Ctx<'_, '_>, frame: &Frame, ranges: &Ranges) -> DrawResult {
+    let (x_span, y_span) = (ranges.x.1 - ranges.x.0, ranges.y.1 - ranges.y.0);
+    let fx = move |v: &f64| tick_label(*v, x_span);
+    let fy = move |v: &f64| tick_label(*v, y_span);
+    ctx.configure_mesh()
+        .bold_line_style(MESH_BOLD.stroke_width(1))
+        .light_line_style(MESH_LIGHT.stroke_width(1))
+        .max_light_lines(2)
+        .axis_style(AXIS_COLOUR.stroke_width(1))
+        .x_labels(10)
+        .y_labels(8)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .label_style((FONT, TICK_SIZE).into_font().color(&AXIS_COLOUR))
+        .axis_desc_style((FONT, AXIS_DESC_SIZE).into_font().color(&TEXT_COLOUR))
+        .x_desc(frame.x_label)
+        .y_desc(frame.y_label)
+        .draw()?;
+    Ok(())
 }
