@@ -181,39 +181,7 @@ pub fn posterior_command_cancellable(
         .map(Parameter::name)
         .collect();
     write_tables(out, cfg, &outcome, &param_names, &table, &corr, &bands)?;
-    let report = PosteriorReport {
-        seed: cfg.seed,
-        acceptance: outcome.chain.acceptance(),
-        min_ess: outcome
-            .diagnostics
-            .iter()
-            .map(|d| d.ess)
-            .fold(f64::INFINITY, f64::min),
-        max_rhat: outcome
-            .diagnostics
-            .iter()
-            .map(|d| d.split_rhat)
-            .fold(f64::NEG_INFINITY, f64::max),
-        max_rank_rhat: outcome
-            .diagnostics
-            .iter()
-            .map(|d| d.rank_rhat)
-            .fold(f64::NEG_INFINITY, f64::max),
-        min_bulk_ess: outcome
-            .diagnostics
-            .iter()
-            .map(|d| d.bulk_ess)
-            .fold(f64::INFINITY, f64::min),
-        min_tail_ess: outcome
-            .diagnostics
-            .iter()
-            .map(|d| d.tail_ess)
-            .fold(f64::INFINITY, f64::min),
-        converged: outcome.diagnostics.iter().all(super::Diagnostic::converged),
-        evaluations: outcome.evaluations,
-        elapsed_s,
-        outside,
-    };
+    let report = PosteriorReport::of(&outcome, cfg.seed, elapsed_s, outside);
     let json = posterior_json(
         config,
         &loaded,
@@ -226,6 +194,45 @@ pub fn posterior_command_cancellable(
     bytes.push(b'\n');
     crate::output::write_atomic(&out.join("posterior.json"), &bytes)?;
     Ok(report)
+}
+
+impl PosteriorReport {
+    /// The summary of a sampled posterior: acceptance, the worst diagnostics, the verdict.
+    fn of(outcome: &PosteriorOutcome, seed: u64, elapsed_s: f64, outside: Vec<String>) -> Self {
+        PosteriorReport {
+            seed,
+            acceptance: outcome.chain.acceptance(),
+            min_ess: outcome
+                .diagnostics
+                .iter()
+                .map(|d| d.ess)
+                .fold(f64::INFINITY, f64::min),
+            max_rhat: outcome
+                .diagnostics
+                .iter()
+                .map(|d| d.split_rhat)
+                .fold(f64::NEG_INFINITY, f64::max),
+            max_rank_rhat: outcome
+                .diagnostics
+                .iter()
+                .map(|d| d.rank_rhat)
+                .fold(f64::NEG_INFINITY, f64::max),
+            min_bulk_ess: outcome
+                .diagnostics
+                .iter()
+                .map(|d| d.bulk_ess)
+                .fold(f64::INFINITY, f64::min),
+            min_tail_ess: outcome
+                .diagnostics
+                .iter()
+                .map(|d| d.tail_ess)
+                .fold(f64::INFINITY, f64::min),
+            converged: outcome.diagnostics.iter().all(super::Diagnostic::converged),
+            evaluations: outcome.evaluations,
+            elapsed_s,
+            outside,
+        }
+    }
 }
 
 /// Whether a band's record is one the calibration fits (the others are predictions).
