@@ -62,61 +62,8 @@ pub fn identifiability(
     let post = Posterior::new(config, reference)?;
     let params = &config.calibration.parameters;
     let d = outcome.names.len();
-    let chain = &outcome.chain;
-    let burn = outcome.burn_in;
-    let n = ((chain.iterations - burn) * chain.walkers) as f64;
-    let draws = || {
-        (burn..chain.iterations)
-            .flat_map(move |t| (0..chain.walkers).map(move |w| chain.position(t, w)))
-    };
-    let mut mean = vec![0.0; d];
-    for p in draws() {
-        for i in 0..d {
-            mean[i] += p[i] / n;
-        }
-    }
-    let mut cov = vec![vec![0.0; d]; d];
-    for p in draws() {
-        for i in 0..d {
-            for j in 0..d {
-                cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / (n - 1.0);
-            }
-        }
-    }
-    let corr: Vec<Vec<f64>> = (0..d)
-        .map(|i| {
-            (0..d)
-                .map(|j| cov[i][j] / (cov[i][i] * cov[j][j]).sqrt())
-                .collect()
-        })
-        .collect();
-    // Local sensitivities at the best draw.
-    let (_, sigma) = config.values_at(&outcome.best_unit);
-    let scale: Vec<f64> = post
-        .targets
-        .iter()
-        .map(|t| ((sigma * t.paper).powi(2) + t.round_var).sqrt())
-        .collect();
-    let grads: Vec<Option<Vec<f64>>> = (0..params.len())
-        .into_par_iter()
-        .map(|k| {
-            let at = |h: f64| {
-                let mut u = outcome.best_unit.clone();
-                u[k] = (u[k] + h).clamp(0.0, 1.0);
-                let (v, _) = config.values_at(&u);
-                post.model_values(&v).map(|m| (m, u[k]))
-            };
-            let (hi, uh) = at(FD_STEP)?;
-            let (lo, ul) = at(-FD_STEP)?;
-            Some(
-                hi.iter()
-                    .zip(&lo)
-                    .zip(&scale)
-                    .map(|((a, b), s)| (a - b) / (uh - ul) / s)
-                    .collect(),
-            )
-        })
-        .collect();
+    let (cov, corr) = chain_covariance(outcome, d);
+    let grads = scaled_gradients(config, &post, outcome);
     let studies = &config.calibration.studies;
     let mut table = Vec::new();
     for (k, p) in params.iter().enumerate() {
@@ -128,21 +75,7 @@ pub fn identifiability(
             f64::INFINITY
         };
         let (info, shares) = match &grads[k] {
-            Some(g) => {
-                let per: Vec<f64> = studies
-                    .iter()
-                    .map(|s| {
-                        post.targets
-                            .iter()
-                            .zip(g)
-                            .filter(|(t, _)| t.study == s)
-                            .map(|(_, v)| v * v)
-                            .sum()
-                    })
-                    .collect();
-                let total: f64 = per.iter().sum();
-                (total, per.iter().map(|v| v / total).collect::<Vec<_>>())
-            }
+            Some(g) => study_information(studies, &post, g),
             None => (f64::NAN, vec![f64::NAN; studies.len()]),
         };
         let sd_marginal = cov[k][k].sqrt();
@@ -172,4 +105,90 @@ pub fn identifiability(
         });
     }
     Ok((table, corr))
+}
+
+/// The covariance and the correlation matrix of the post-burn-in draws (unit coordinates).
+fn chain_covariance(outcome: &PosteriorOutcome, d: usize) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let chain = &outcome.chain;
+    let burn = outcome.burn_in;
+    let n = ((chain.iterations - burn) * chain.walkers) as f64;
+    let draws = || {
+        (burn..chain.iterations)
+            .flat_map(move |t| (0..chain.walkers).map(move |w| chain.position(t, w)))
+    };
+    let mut mean = vec![0.0; d];
+    for p in draws() {
+        for i in 0..d {
+            mean[i] += p[i] / n;
+        }
+    }
+    let mut cov = vec![vec![0.0; d]; d];
+    for p in draws() {
+        for i in 0..d {
+            for j in 0..d {
+                cov[i][j] += (p[i] - mean[i]) * (p[j] - mean[j]) / (n - 1.0);
+            }
+        }
+    }
+    let corr: Vec<Vec<f64>> = (0..d)
+        .map(|i| {
+            (0..d)
+                .map(|j| cov[i][j] / (cov[i][i] * cov[j][j]).sqrt())
+                .collect()
+        })
+        .collect();
+    (cov, corr)
+}
+
+/// The local sensitivities at the best draw: for each parameter, the central-difference
+/// derivative of every target's model value in unit coordinates, over the target's
+/// likelihood scale; `None` where a model value fails.
+fn scaled_gradients(
+    config: &PosteriorConfig,
+    post: &Posterior<'_>,
+    outcome: &PosteriorOutcome,
+) -> Vec<Option<Vec<f64>>> {
+    let (_, sigma) = config.values_at(&outcome.best_unit);
+    let scale: Vec<f64> = post
+        .targets
+        .iter()
+        .map(|t| ((sigma * t.paper).powi(2) + t.round_var).sqrt())
+        .collect();
+    (0..config.calibration.parameters.len())
+        .into_par_iter()
+        .map(|k| {
+            let at = |h: f64| {
+                let mut u = outcome.best_unit.clone();
+                u[k] = (u[k] + h).clamp(0.0, 1.0);
+                let (v, _) = config.values_at(&u);
+                post.model_values(&v).map(|m| (m, u[k]))
+            };
+            let (hi, uh) = at(FD_STEP)?;
+            let (lo, ul) = at(-FD_STEP)?;
+            Some(
+                hi.iter()
+                    .zip(&lo)
+                    .zip(&scale)
+                    .map(|((a, b), s)| (a - b) / (uh - ul) / s)
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+/// A parameter's Fisher information from its scaled gradient `g`, and each study's share.
+fn study_information(studies: &[String], post: &Posterior<'_>, g: &[f64]) -> (f64, Vec<f64>) {
+    let per: Vec<f64> = studies
+        .iter()
+        .map(|s| {
+            post.targets
+                .iter()
+                .zip(g)
+                .filter(|(t, _)| t.study == s)
+                .map(|(_, v)| v * v)
+                .sum()
+        })
+        .collect();
+    let total: f64 = per.iter().sum();
+    (total, per.iter().map(|v| v / total).collect::<Vec<_>>())
 }
