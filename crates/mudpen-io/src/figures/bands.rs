@@ -58,14 +58,10 @@ pub struct BandPanel {
 /// # Ok::<(), mudpen_io::figures::PlotError>(())
 /// ```
 pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError> {
-    use plotters::coord::combinators::BindKeyPoints;
     // 760 px a panel, as the report's two-panel figures (`paper::figures::PHASE_PANEL_PX`):
     // two side by side show their text at 0.9 of a single figure's in a 1400 px window.
     const PANEL_PX: (u32, u32) = (760, 380);
     const TITLE_PX: u32 = 130;
-    const CAP_HALF: i32 = 12;
-    // Half-width of the predictive box, in the x axis' units (a category spans 100).
-    const BOX_HALF: i32 = 24;
     let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
         figure: title.to_owned(),
         message: e.to_string(),
@@ -88,97 +84,114 @@ pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError
         let area = area.margin(80, 0, 0, 0);
         let cells = area.split_evenly((rows, cols));
         for (panel, cell) in panels.iter().zip(&cells) {
-            // Category k spans [100 k, 100 k + 100] of an integer axis (exact ticks).
-            let n = panel.points.len().max(1) as i32;
-            let centres: Vec<i32> = (0..panel.points.len() as i32)
-                .map(|k| 100 * k + 50)
-                .collect();
-            let mut bounds = Bounds::default();
-            for p in &panel.points {
-                let (lo, mid, hi) = p.band;
-                bounds.extend([(0.0, lo), (0.0, mid), (0.0, hi)]);
-                if let Some((plo, phi)) = p.predictive {
-                    bounds.extend([(0.0, plo), (0.0, phi)]);
-                }
-                if let Some(v) = p.paper {
-                    bounds.extend([(0.0, v)]);
-                }
-            }
-            let (y0, y1) = axis_range(title, "y", bounds.y, PAD_FRACTION * 2.0)?;
-            let mut ctx = ChartBuilder::on(cell)
-                .margin_top(10)
-                .margin_bottom(8)
-                .margin_left(10)
-                .margin_right(20)
-                .x_label_area_size(45)
-                .y_label_area_size(80)
-                .build_cartesian_2d((0..100 * n).with_key_points(centres.clone()), y0..y1)
-                .map_err(err)?;
-            let span = y1 - y0;
-            let fy = move |v: &f64| tick_label(*v, span);
-            let fx = |v: &i32| {
-                centres
-                    .iter()
-                    .position(|c| c == v)
-                    .map(|k| panel.points[k].label.clone())
-                    .unwrap_or_default()
-            };
-            themed_mesh(&mut ctx.configure_mesh())
-                .disable_x_mesh()
-                .y_labels(6)
-                .x_label_formatter(&fx)
-                .y_label_formatter(&fy)
-                .y_desc(panel.y_label.as_str())
-                .draw()
-                .map_err(err)?;
-            let finite = |p: &&BandPoint| {
-                let (lo, mid, hi) = p.band;
-                lo.is_finite() && mid.is_finite() && hi.is_finite()
-            };
-            let boxes = panel.points.iter().zip(&centres).filter_map(|(p, &c)| {
-                p.predictive
-                    .filter(|(lo, hi)| lo.is_finite() && hi.is_finite())
-                    .map(|(lo, hi)| {
-                        Rectangle::new(
-                            [(c - BOX_HALF, lo), (c + BOX_HALF, hi)],
-                            PREDICTIVE_FILL.filled(),
-                        )
-                    })
-            });
-            ctx.draw_series(boxes).map_err(err)?;
-            let line = PALETTE[0].stroke_width(2);
-            let bars = panel.points.iter().zip(&centres).filter(|(p, _)| finite(p));
-            ctx.draw_series(bars.clone().flat_map(|(p, &c)| {
-                let (lo, _, hi) = p.band;
-                [
-                    PathElement::new(vec![(c, lo), (c, hi)], line),
-                    PathElement::new(vec![(c - CAP_HALF, lo), (c + CAP_HALF, lo)], line),
-                    PathElement::new(vec![(c - CAP_HALF, hi), (c + CAP_HALF, hi)], line),
-                ]
-            }))
-            .map_err(err)?;
-            ctx.draw_series(
-                bars.map(|(p, &c)| Circle::new((c, p.band.1), MARKER_PX, PALETTE[0].filled())),
-            )
-            .map_err(err)?;
-            let papers: Vec<(i32, f64)> = panel
-                .points
-                .iter()
-                .zip(&centres)
-                .filter_map(|(p, &c)| p.paper.filter(|v| v.is_finite()).map(|v| (c, v)))
-                .collect();
-            if !papers.is_empty() {
-                ctx.draw_series(
-                    papers.iter().map(|&(c, v)| {
-                        Cross::new((c, v), MARKER_PX + 1, TEXT_COLOUR.stroke_width(2))
-                    }),
-                )
-                .map_err(err)?;
-            }
+            band_panel(title, cell, panel)?;
         }
         root.present().map_err(err)?;
     }
     Ok(svg)
+}
+
+/// One panel of [`band_chart`] in its cell: the predictive boxes, the bands with their
+/// medians, and the paper's values.
+fn band_panel(
+    title: &str,
+    cell: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    panel: &BandPanel,
+) -> Result<(), PlotError> {
+    use plotters::coord::combinators::BindKeyPoints;
+    const CAP_HALF: i32 = 12;
+    // Half-width of the predictive box, in the x axis' units (a category spans 100).
+    const BOX_HALF: i32 = 24;
+    let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
+        figure: title.to_owned(),
+        message: e.to_string(),
+    };
+    // Category k spans [100 k, 100 k + 100] of an integer axis (exact ticks).
+    let n = panel.points.len().max(1) as i32;
+    let centres: Vec<i32> = (0..panel.points.len() as i32)
+        .map(|k| 100 * k + 50)
+        .collect();
+    let mut bounds = Bounds::default();
+    for p in &panel.points {
+        let (lo, mid, hi) = p.band;
+        bounds.extend([(0.0, lo), (0.0, mid), (0.0, hi)]);
+        if let Some((plo, phi)) = p.predictive {
+            bounds.extend([(0.0, plo), (0.0, phi)]);
+        }
+        if let Some(v) = p.paper {
+            bounds.extend([(0.0, v)]);
+        }
+    }
+    let (y0, y1) = axis_range(title, "y", bounds.y, PAD_FRACTION * 2.0)?;
+    let mut ctx = ChartBuilder::on(cell)
+        .margin_top(10)
+        .margin_bottom(8)
+        .margin_left(10)
+        .margin_right(20)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d((0..100 * n).with_key_points(centres.clone()), y0..y1)
+        .map_err(err)?;
+    let span = y1 - y0;
+    let fy = move |v: &f64| tick_label(*v, span);
+    let fx = |v: &i32| {
+        centres
+            .iter()
+            .position(|c| c == v)
+            .map(|k| panel.points[k].label.clone())
+            .unwrap_or_default()
+    };
+    themed_mesh(&mut ctx.configure_mesh())
+        .disable_x_mesh()
+        .y_labels(6)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .y_desc(panel.y_label.as_str())
+        .draw()
+        .map_err(err)?;
+    let finite = |p: &&BandPoint| {
+        let (lo, mid, hi) = p.band;
+        lo.is_finite() && mid.is_finite() && hi.is_finite()
+    };
+    let boxes = panel.points.iter().zip(&centres).filter_map(|(p, &c)| {
+        p.predictive
+            .filter(|(lo, hi)| lo.is_finite() && hi.is_finite())
+            .map(|(lo, hi)| {
+                Rectangle::new(
+                    [(c - BOX_HALF, lo), (c + BOX_HALF, hi)],
+                    PREDICTIVE_FILL.filled(),
+                )
+            })
+    });
+    ctx.draw_series(boxes).map_err(err)?;
+    let line = PALETTE[0].stroke_width(2);
+    let bars = panel.points.iter().zip(&centres).filter(|(p, _)| finite(p));
+    ctx.draw_series(bars.clone().flat_map(|(p, &c)| {
+        let (lo, _, hi) = p.band;
+        [
+            PathElement::new(vec![(c, lo), (c, hi)], line),
+            PathElement::new(vec![(c - CAP_HALF, lo), (c + CAP_HALF, lo)], line),
+            PathElement::new(vec![(c - CAP_HALF, hi), (c + CAP_HALF, hi)], line),
+        ]
+    }))
+    .map_err(err)?;
+    ctx.draw_series(bars.map(|(p, &c)| Circle::new((c, p.band.1), MARKER_PX, PALETTE[0].filled())))
+        .map_err(err)?;
+    let papers: Vec<(i32, f64)> = panel
+        .points
+        .iter()
+        .zip(&centres)
+        .filter_map(|(p, &c)| p.paper.filter(|v| v.is_finite()).map(|v| (c, v)))
+        .collect();
+    if !papers.is_empty() {
+        ctx.draw_series(
+            papers
+                .iter()
+                .map(|&(c, v)| Cross::new((c, v), MARKER_PX + 1, TEXT_COLOUR.stroke_width(2))),
+        )
+        .map_err(err)?;
+    }
+    Ok(())
 }
 
 /// The key of [`band_chart`], three lines under the title, each a swatch and its meaning.
