@@ -21,6 +21,9 @@ pub struct ResidualPoint {
     pub residual: f64,
 }
 
+/// Height of the residual chart's x-axis area, px.
+const X_AXIS_PX: u32 = 62;
+
 /// The standardised residuals of a study's published numbers: one row per point, top to
 /// bottom in the given order, r along the x axis, a zero line and the ±[`Z90`] strip shaded
 /// in the predictive band's colour. A point inside the strip is a blue dot; one outside is a
@@ -38,20 +41,15 @@ pub struct ResidualPoint {
 /// # Ok::<(), mudpen_io::figures::PlotError>(())
 /// ```
 pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, PlotError> {
-    use plotters::coord::combinators::BindKeyPoints;
     const WIDTH_PX: u32 = 900;
     const ROW_PX: u32 = 34;
     const TITLE_PX: u32 = 110;
-    const X_AXIS_PX: u32 = 62;
     let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
         figure: title.to_owned(),
         message: e.to_string(),
     };
     let n = points.len().max(1) as i32;
     let size = (WIDTH_PX, TITLE_PX + X_AXIS_PX + 20 + n as u32 * ROW_PX);
-    // Row k (from the top) spans [100 (n − 1 − k), 100 (n − k)] of an integer axis.
-    let centre = |k: usize| 100 * (n - 1 - k as i32) + 50;
-    let centres: Vec<i32> = (0..points.len()).map(centre).collect();
     let finite: Vec<(usize, f64)> = points
         .iter()
         .enumerate()
@@ -74,75 +72,85 @@ pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, P
             .map_err(err)?;
         draw_key(&root, size.0).map_err(err)?;
         let area = area.margin(TITLE_PX - 45, 0, 0, 0);
-        let mut ctx = ChartBuilder::on(&area)
-            .margin_top(4)
-            .margin_bottom(10)
-            .margin_left(10)
-            .margin_right(30)
-            .x_label_area_size(X_AXIS_PX)
-            .y_label_area_size(360)
-            .build_cartesian_2d(x0..x1, (0..100 * n).with_key_points(centres.clone()))
-            .map_err(err)?;
-        let span = x1 - x0;
-        let fx = move |v: &f64| tick_label(*v, span);
-        let fy = |v: &i32| {
-            centres
-                .iter()
-                .position(|c| c == v)
-                .map(|k| points[k].label.clone())
-                .unwrap_or_default()
-        };
-        themed_mesh(&mut ctx.configure_mesh())
-            .disable_y_mesh()
-            .x_labels(9)
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .x_desc("r = (published − predictive median) / predictive sd")
-            .draw()
-            .map_err(err)?;
-        ctx.draw_series([Rectangle::new(
-            [(-Z90, 0), (Z90, 100 * n)],
-            PREDICTIVE_FILL.filled(),
-        )])
-        .map_err(err)?;
-        ctx.draw_series([PathElement::new(
-            vec![(0.0, 0), (0.0, 100 * n)],
-            TEXT_COLOUR.stroke_width(1),
-        )])
-        .map_err(err)?;
-        let (inside, outside): (Vec<_>, Vec<_>) =
-            finite.iter().partition(|&&(_, r)| r.abs() <= Z90);
-        ctx.draw_series(
-            inside
-                .iter()
-                .map(|&(k, r)| Circle::new((r, centre(k)), MARKER_PX + 1, PALETTE[0].filled())),
-        )
-        .map_err(err)?;
-        ctx.draw_series(
-            outside.iter().map(|&(k, r)| {
-                TriangleMarker::new((r, centre(k)), MARKER_PX + 3, VIOLATION.filled())
-            }),
-        )
-        .map_err(err)?;
-        let label = TextStyle::from((FONT, LEGEND_SIZE).into_font()).color(&VIOLATION);
-        ctx.draw_series(outside.iter().map(|&(k, r)| {
-            // Written on the side of the zero line, so that it stays inside the frame.
-            let pos = if r > 0.0 {
-                Pos::new(HPos::Right, VPos::Center)
-            } else {
-                Pos::new(HPos::Left, VPos::Center)
-            };
-            let dx = if r > 0.0 { -0.025 * span } else { 0.025 * span };
-            Text::new(
-                format!("r = {r:+.1}"),
-                (r + dx, centre(k)),
-                label.clone().pos(pos),
-            )
-        }))
-        .map_err(err)?;
+        residual_rows(&area, points, &finite, (x0, x1)).map_err(err)?;
         root.present().map_err(err)?;
     }
     Ok(svg)
+}
+
+/// The rows of [`residual_chart`] on `area`: the 90 % strip, the zero line, each finite
+/// residual (inside the strip a dot, outside a triangle with its value written), on an x
+/// range `x`.
+fn residual_rows(
+    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    points: &[ResidualPoint],
+    finite: &[(usize, f64)],
+    (x0, x1): (f64, f64),
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
+    use plotters::coord::combinators::BindKeyPoints;
+    let n = points.len().max(1) as i32;
+    // Row k (from the top) spans [100 (n − 1 − k), 100 (n − k)] of an integer axis.
+    let centre = |k: usize| 100 * (n - 1 - k as i32) + 50;
+    let centres: Vec<i32> = (0..points.len()).map(centre).collect();
+    let mut ctx = ChartBuilder::on(area)
+        .margin_top(4)
+        .margin_bottom(10)
+        .margin_left(10)
+        .margin_right(30)
+        .x_label_area_size(X_AXIS_PX)
+        .y_label_area_size(360)
+        .build_cartesian_2d(x0..x1, (0..100 * n).with_key_points(centres.clone()))?;
+    let span = x1 - x0;
+    let fx = move |v: &f64| tick_label(*v, span);
+    let fy = |v: &i32| {
+        centres
+            .iter()
+            .position(|c| c == v)
+            .map(|k| points[k].label.clone())
+            .unwrap_or_default()
+    };
+    themed_mesh(&mut ctx.configure_mesh())
+        .disable_y_mesh()
+        .x_labels(9)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .x_desc("r = (published − predictive median) / predictive sd")
+        .draw()?;
+    ctx.draw_series([Rectangle::new(
+        [(-Z90, 0), (Z90, 100 * n)],
+        PREDICTIVE_FILL.filled(),
+    )])?;
+    ctx.draw_series([PathElement::new(
+        vec![(0.0, 0), (0.0, 100 * n)],
+        TEXT_COLOUR.stroke_width(1),
+    )])?;
+    let (inside, outside): (Vec<_>, Vec<_>) = finite.iter().partition(|&&(_, r)| r.abs() <= Z90);
+    ctx.draw_series(
+        inside
+            .iter()
+            .map(|&(k, r)| Circle::new((r, centre(k)), MARKER_PX + 1, PALETTE[0].filled())),
+    )?;
+    ctx.draw_series(
+        outside
+            .iter()
+            .map(|&(k, r)| TriangleMarker::new((r, centre(k)), MARKER_PX + 3, VIOLATION.filled())),
+    )?;
+    let label = TextStyle::from((FONT, LEGEND_SIZE).into_font()).color(&VIOLATION);
+    ctx.draw_series(outside.iter().map(|&(k, r)| {
+        // Written on the side of the zero line, so that it stays inside the frame.
+        let pos = if r > 0.0 {
+            Pos::new(HPos::Right, VPos::Center)
+        } else {
+            Pos::new(HPos::Left, VPos::Center)
+        };
+        let dx = if r > 0.0 { -0.025 * span } else { 0.025 * span };
+        Text::new(
+            format!("r = {r:+.1}"),
+            (r + dx, centre(k)),
+            label.clone().pos(pos),
+        )
+    }))?;
+    Ok(())
 }
 
 /// The key of [`residual_chart`], one line under the title: the strip, the two marks.
