@@ -563,14 +563,46 @@ pub fn replan_command(
         bit_sd_m: est.position_sd_m(),
     };
     let files = WreckFiles::render("plan.json", &json, &w, &run, Some(&job), opts.plots)?;
+    let pose = pose_json(
+        opts,
+        (done.len(), left, stations.len()),
+        &est,
+        seabed_json(&view, &factors),
+        (rest.feasible, remainder_in_hand),
+        next_command.clone(),
+    );
+    let pose_bytes = crate::output::json_bytes(&pose)?;
+    files.write(out)?;
+    crate::output::write_atomic(&out.join("pose.json"), &pose_bytes)?;
+    Ok(ReplanReport {
+        estimate: est,
+        factors,
+        remainder: rest,
+        candidates,
+        remainder_in_hand,
+        done: done.len(),
+        next_command,
+    })
+}
+
+/// pose.json: where the bit is estimated to be, with what the re-plan used and decided.
+/// `counts` are the stages done, the stages left and the survey's stations; `verdict` is
+/// whether the rest is feasible and whether it was the remainder in hand.
+fn pose_json(
+    opts: &ReplanOptions,
+    (done_stages, stages_left, survey_stations): (usize, usize, usize),
+    est: &PoseEstimate,
+    seabed: Vec<LayerJson>,
+    (feasible, remainder_in_hand): (bool, Option<&'static str>),
+    next_command: String,
+) -> PoseJson {
     let sd = est.position_sd_m();
     let c = est.position_cov_m2;
-    let seabed = seabed_json(&view, &factors);
-    let pose = PoseJson {
+    PoseJson {
         command: "replan",
-        done_stages: done.len(),
-        stages_left: left,
-        survey_stations: stations.len(),
+        done_stages,
+        stages_left,
+        survey_stations,
         md_m: est.md_m,
         position_m: [est.position_m.x, est.position_m.y, est.position_m.z],
         position_sd_m: sd,
@@ -588,22 +620,10 @@ pub fn replan_command(
             "bend_curvature_share": opts.margins.bend_curvature_share,
         }),
         seabed,
-        feasible: rest.feasible,
+        feasible,
         remainder_in_hand,
-        next_command: next_command.clone(),
-    };
-    let pose_bytes = crate::output::json_bytes(&pose)?;
-    files.write(out)?;
-    crate::output::write_atomic(&out.join("pose.json"), &pose_bytes)?;
-    Ok(ReplanReport {
-        estimate: est,
-        factors,
-        remainder: rest,
-        candidates,
-        remainder_in_hand,
-        done: done.len(),
         next_command,
-    })
+    }
 }
 
 /// The survey's stations as bore stations, each in the executed stage its MD falls in on the
