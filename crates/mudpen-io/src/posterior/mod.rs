@@ -796,7 +796,28 @@ pub fn sample_posterior_cancellable(
     post.chain_to_unit(&mut chain);
     let names = config.coordinate_names();
     let burn = config.burn_in;
-    let diagnostics = names
+    let diagnostics = diagnostics_of(&chain, &names, burn);
+    let sets = kept_sets(config, &chain);
+    let best_unit = best_draw(&chain, burn);
+    Ok(PosteriorOutcome {
+        names,
+        burn_in: burn,
+        sets,
+        diagnostics,
+        evaluations: post.evaluations.load(Ordering::Relaxed),
+        failures: post.failures.load(Ordering::Relaxed),
+        stopped_early: post.stopped.load(Ordering::Relaxed),
+        stage_runs: post.stages.load(Ordering::Relaxed),
+        records: post.records(),
+        best_unit,
+        pilot_acceptance,
+        chain,
+    })
+}
+
+/// Each coordinate's diagnostics over the post-burn-in iterations.
+fn diagnostics_of(chain: &Chain, names: &[String], burn: usize) -> Vec<Diagnostic> {
+    names
         .iter()
         .enumerate()
         .map(|(i, name)| {
@@ -813,9 +834,14 @@ pub fn sample_posterior_cancellable(
                 tail_ess: tail_ess(&traces),
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The `config.sets` kept sets, spread evenly over the post-burn-in draws.
+fn kept_sets(config: &PosteriorConfig, chain: &Chain) -> Vec<KeptSet> {
+    let burn = config.burn_in;
     let draws = (config.iterations - burn) * config.walkers;
-    let sets = (0..config.sets)
+    (0..config.sets)
         .map(|k| {
             let idx = k * draws / config.sets;
             let (t, w) = (burn + idx / config.walkers, idx % config.walkers);
@@ -828,7 +854,12 @@ pub fn sample_posterior_cancellable(
                 model_error,
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The post-burn-in draw of the highest log posterior (the first of equals), in unit
+/// coordinates.
+fn best_draw(chain: &Chain, burn: usize) -> Vec<f64> {
     let mut best = (f64::NEG_INFINITY, 0, 0);
     for t in burn..chain.iterations {
         for w in 0..chain.walkers {
@@ -838,21 +869,7 @@ pub fn sample_posterior_cancellable(
             }
         }
     }
-    let best_unit = chain.position(best.1, best.2).to_vec();
-    Ok(PosteriorOutcome {
-        names,
-        burn_in: burn,
-        sets,
-        diagnostics,
-        evaluations: post.evaluations.load(Ordering::Relaxed),
-        failures: post.failures.load(Ordering::Relaxed),
-        stopped_early: post.stopped.load(Ordering::Relaxed),
-        stage_runs: post.stages.load(Ordering::Relaxed),
-        records: post.records(),
-        best_unit,
-        pilot_acceptance,
-        chain,
-    })
+    chain.position(best.1, best.2).to_vec()
 }
 
 #[cfg(test)]
