@@ -335,32 +335,7 @@ pub fn paper_command_with_bands(
     let constants = constants_json(&pc)?;
     let reproduction = reproduction_bytes(&constants, &recs, bands.as_deref())?;
 
-    // Per-case files.
-    let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    let mut case_dirs: Vec<CaseDir> = Vec::new();
-    for r in &runs {
-        let dir = PathBuf::from(r.case.study).join(case_dir_name(&r.case.label));
-        if let Some(other) = case_dirs.iter().find(|d| d.dir == dir) {
-            bail!(
-                "cases {}/{} and {}/{} map to the same directory {}",
-                other.study,
-                other.case,
-                r.case.study,
-                r.case.label,
-                dir.display()
-            );
-        }
-        let rendered = StageFiles::render(&r.run)
-            .with_context(|| format!("rendering the files of {}/{}", r.case.study, r.case.label))?;
-        for (name, bytes) in rendered.files {
-            files.push((dir.join(name), bytes));
-        }
-        case_dirs.push(CaseDir {
-            study: r.case.study.to_string(),
-            case: r.case.label.clone(),
-            dir,
-        });
-    }
+    let (mut files, case_dirs) = case_files(&runs)?;
 
     let mut figures = figures(&runs).context("drawing the figures")?;
     if let Some(b) = bands.as_deref() {
@@ -394,20 +369,7 @@ pub fn paper_command_with_bands(
     };
     files.push(("report.html".into(), page.render().into_bytes()));
 
-    if out.exists() && !out.is_dir() {
-        bail!(
-            "output path {} exists and is not a directory",
-            out.display()
-        );
-    }
-    ensure_dir(out)?;
-    for (rel, bytes) in &files {
-        let path = out.join(rel);
-        if let Some(parent) = path.parent() {
-            ensure_dir(parent)?;
-        }
-        write_atomic(&path, bytes)?;
-    }
+    write_files(out, &files)?;
 
     Ok(PaperReport {
         records: recs,
@@ -420,6 +382,60 @@ pub fn paper_command_with_bands(
         case_dirs,
         files: files.into_iter().map(|(p, _)| p).collect(),
     })
+}
+
+/// An output file: its path under the output directory, and its bytes.
+type OutFile = (PathBuf, Vec<u8>);
+
+/// Each case's stage files, under `<study>/<case>/`, and the directory of each case.
+fn case_files(runs: &[CaseRun]) -> Result<(Vec<OutFile>, Vec<CaseDir>)> {
+    let mut files: Vec<OutFile> = Vec::new();
+    let mut case_dirs: Vec<CaseDir> = Vec::new();
+    for r in runs {
+        let dir = PathBuf::from(r.case.study).join(case_dir_name(&r.case.label));
+        if let Some(other) = case_dirs.iter().find(|d| d.dir == dir) {
+            bail!(
+                "cases {}/{} and {}/{} map to the same directory {}",
+                other.study,
+                other.case,
+                r.case.study,
+                r.case.label,
+                dir.display()
+            );
+        }
+        let rendered = StageFiles::render(&r.run)
+            .with_context(|| format!("rendering the files of {}/{}", r.case.study, r.case.label))?;
+        for (name, bytes) in rendered.files {
+            files.push((dir.join(name), bytes));
+        }
+        case_dirs.push(CaseDir {
+            study: r.case.study.to_string(),
+            case: r.case.label.clone(),
+            dir,
+        });
+    }
+
+    Ok((files, case_dirs))
+}
+
+/// Writes every file under `out` (a directory, made if absent), each atomically.
+fn write_files(out: &Path, files: &[OutFile]) -> Result<()> {
+    if out.exists() && !out.is_dir() {
+        bail!(
+            "output path {} exists and is not a directory",
+            out.display()
+        );
+    }
+    ensure_dir(out)?;
+    for (rel, bytes) in files {
+        let path = out.join(rel);
+        if let Some(parent) = path.parent() {
+            ensure_dir(parent)?;
+        }
+        write_atomic(&path, bytes)?;
+    }
+
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------------
