@@ -228,20 +228,7 @@ pub fn plan_view_svg(site: &Site, title: &str, bores: &[PlanViewBore]) -> Res {
         .iter()
         .map(|b| b.points.iter().map(|v| (v.y, v.x)).collect())
         .collect();
-    let all = outline.iter().chain(lines.iter().flatten());
-    let (mut e0, mut e1, mut n0, mut n1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for &(e, n) in all {
-        (e0, e1, n0, n1) = (e0.min(e), e1.max(e), n0.min(n), n1.max(n));
-    }
-    // equal scales: the wider span sets both
-    let half = 0.5 * (e1 - e0).max(n1 - n0) + 5.0;
-    let (ce, cn) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
-    let (e0, e1, n0, n1) = (ce - half, ce + half, cn - half, cn + half);
+    let (e0, e1, n0, n1) = square_view(outline.iter().chain(lines.iter().flatten()));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (700, 700)).into_drawing_area();
@@ -324,4 +311,22 @@ pub fn plan_view_svg(site: &Site, title: &str, bores: &[PlanViewBore]) -> Res {
         root.present().map_err(draw_err)?;
     }
     Ok(svg)
+}
+
+/// A square view (equal scales: the wider span sets both) around `points` (east, north),
+/// with 5 m to spare: (east min, east max, north min, north max).
+fn square_view<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f64) {
+    let (mut e0, mut e1, mut n0, mut n1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for &(e, n) in points {
+        (e0, e1, n0, n1) = (e0.min(e), e1.max(e), n0.min(n), n1.max(n));
+    }
+    // equal scales: the wider span sets both
+    let half = 0.5 * (e1 - e0).max(n1 - n0) + 5.0;
+    let (ce, cn) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
+    (ce - half, ce + half, cn - half, cn + half)
 }
