@@ -20,6 +20,8 @@ use mudpen_core::ensemble::job_loop;
 use mudpen_core::ensemble::open_loop;
 use mudpen_core::ensemble::oracle;
 use mudpen_core::ensemble::sample_seed;
+use mudpen_core::ensemble::ClosedLoop;
+use mudpen_core::ensemble::BoreOutcome;
 use mudpen_core::ensemble::Replan;
 use mudpen_core::params::BitConstants;
 use mudpen_core::planner::ValidWreckSpec;
@@ -112,33 +114,8 @@ impl PreparedEnsemble {
             robust,
         } = &scenario.base
         {
-            let (source, nominal) = match given {
-                Some(s) => {
-                    let o = open_loop(wreck, s).context("replaying the nominal schedule")?;
-                    ("schedule file", (s.clone(), o))
-                }
-                None => match robust {
-                    None => {
-                        let p = wreck.plan().context("planning on the nominal soil")?;
-                        let o = open_loop(wreck, &p.report.schedule)
-                            .context("replaying the nominal plan")?;
-                        ("planned on the nominal soil", (p.report.schedule, o))
-                    }
-                    Some((n, seed, g)) => {
-                        let settings = robust::RobustSettings {
-                            generators: *g,
-                            ..robust::RobustSettings::new(*n, *seed)
-                        };
-                        let (r, skipped) = robust::plan_robust(wreck, &scenario, &settings)?;
-                        context
-                            .insert("robust".into(), robust::robust_json(&r, &settings, skipped));
-                        let s = r.chosen().0.schedule.clone();
-                        let o = open_loop(wreck, &s).context("replaying the robust plan")?;
-                        ("robust plan over the ensemble's distributions", (s, o))
-                    }
-                },
-            };
-            let (s, o) = nominal;
+            let (source, (s, o)) =
+                nominal_schedule(wreck, given.as_deref(), *robust, &scenario, &mut context)?;
             context.insert(
                 "nominal".into(),
                 serde_json::json!({
@@ -159,94 +136,14 @@ impl PreparedEnsemble {
                 }),
             );
             if let Some(c) = cl {
-                context.insert(
-                    "closed_loop".into(),
-                    serde_json::json!({
-                        "position_sd_m": c.noise.position_sd_m,
-                        "inclination_sd_deg": c.noise.inclination_sd_rad.to_degrees(),
-                        "azimuth_sd_deg": c.noise.azimuth_sd_rad.to_degrees(),
-                        "replan": match c.replan {
-                            Replan::AfterSteer => "after every steer stage".to_owned(),
-                            Replan::EveryStages(k) => format!("after every {k} stage(s)"),
-                        },
-                        "search": {
-                            "propulsion_levels": c.search.propulsion_levels,
-                            "spacing_levels": c.search.spacing_levels,
-                            "spacing_growth": c.search.spacing_growth,
-                            "max_drops": c.search.max_drops,
-                            "clearance_step_m": c.search.clearance_step_m,
-                        },
-                    }),
-                );
+                context.insert("closed_loop".into(), closed_loop_json(c));
             }
             if let Some(j) = job {
-                let t = &j.surveyed.tool;
-                let l = &j.surveyed.learning;
-                context.insert(
-                    "survey_tool".into(),
-                    serde_json::json!({
-                        "inclination_sd_deg": t.inclination_sd_rad.to_degrees(),
-                        "azimuth_sd_deg": t.azimuth_sd_rad.to_degrees(),
-                        "md_sd_m": t.md_sd_m,
-                        "station_interval_m": t.station_interval_m,
-                        "replan": if j.surveyed.replan_only_when_infeasible {
-                            "after every stage, when the remainder fails from the estimate"
-                        } else {
-                            "after every stage"
-                        },
-                        "learning": j.learning.then(|| serde_json::json!({
-                            "prior_ln_sd": l.prior_ln_sd,
-                            "deflection_sd_deg": l.deflection_sd_rad.to_degrees(),
-                            "advance_sd_m": l.advance_sd_m,
-                        })),
-                        "oracle": j.oracle,
-                        "repair": j.surveyed.repair,
-                        "margins": {
-                            "exit_tolerance_share": j.surveyed.margins.exit_tolerance_share,
-                            "bend_curvature_share": j.surveyed.margins.bend_curvature_share,
-                            "search_budget_candidates": (!j.surveyed.margins.is_none())
-                                .then_some(mudpen_core::ensemble::MARGIN_SEARCH_BUDGET),
-                        },
-                    }),
-                );
+                context.insert("survey_tool".into(), survey_tool_json(j));
             }
             schedule = s;
         }
-        let vary: Vec<serde_json::Value> = scenario
-            .vary
-            .iter()
-            .map(|v| {
-                let mut m = serde_json::Map::new();
-                m.insert("target".into(), v.target.key().into());
-                match v.distribution {
-                    Distribution::Normal { mean, sd } => {
-                        m.insert("distribution".into(), "normal".into());
-                        m.insert("mean".into(), mean.into());
-                        m.insert("sd".into(), sd.into());
-                    }
-                    Distribution::LogNormal { median, sigma } => {
-                        m.insert("distribution".into(), "lognormal".into());
-                        m.insert("median".into(), median.into());
-                        m.insert("sigma".into(), sigma.into());
-                    }
-                    Distribution::Uniform { .. } => {
-                        m.insert("distribution".into(), "uniform".into());
-                    }
-                }
-                let (lo, hi) = v.bounds;
-                m.insert("min".into(), lo.is_finite().then_some(lo).into());
-                m.insert("max".into(), hi.is_finite().then_some(hi).into());
-                m.insert(
-                    "truncate".into(),
-                    match v.truncate {
-                        Truncation::Resample => "resample",
-                        Truncation::Clamp => "clamp",
-                    }
-                    .into(),
-                );
-                serde_json::Value::Object(m)
-            })
-            .collect();
+        let vary: Vec<serde_json::Value> = scenario.vary.iter().map(vary_json).collect();
         context.insert("vary".into(), vary.into());
         let mut job_plan = None;
         if let Base::Job(b) = &scenario.base {
@@ -255,45 +152,9 @@ impl PreparedEnsemble {
             context.insert("nominal".into(), job_context(b, &plan));
             job_plan = Some(std::sync::Arc::new(plan));
         }
-        let job = match &scenario.base {
-            Base::Bore { job, .. } => *job,
-            Base::Job(b) => Some(JobLoop {
-                surveyed: b.surveyed,
-                learning: b.learning,
-                oracle: b.oracle,
-            }),
-            Base::Stage(_) => None,
-        };
-        let layout = Layout {
-            kind: scenario.base.kind().to_owned(),
-            inputs: scenario.vary.iter().map(|v| v.target.key()).collect(),
-            closed_loop: matches!(
-                scenario.base,
-                Base::Bore {
-                    closed_loop: Some(_),
-                    ..
-                }
-            ),
-            learning: job.is_some_and(|j| j.learning),
-            oracle: job.is_some_and(|j| j.oracle),
-            wires: match &scenario.base {
-                Base::Job(b) => b.job.wires.iter().map(|w| w.name.clone()).collect(),
-                _ => Vec::new(),
-            },
-        };
+        let layout = layout_of(&scenario);
         // what a row depends on, besides (seed, index); a job's site also by its hull mesh
-        let site = match &scenario.base {
-            Base::Job(b) => {
-                let v = b.job.site.hull.mesh().vertices();
-                let bytes: Vec<u8> = v
-                    .iter()
-                    .flat_map(|p| [p.x, p.y, p.z])
-                    .flat_map(f64::to_le_bytes)
-                    .collect();
-                format!("\n{:016x}", fnv1a(&bytes))
-            }
-            _ => String::new(),
-        };
+        let site = site_digest(&scenario.base);
         let fingerprint = fnv1a(
             format!(
                 "{FORMAT}\n{:?}\n{:?}\n{:?}\n{:?}{site}",
@@ -562,4 +423,170 @@ fn job_context(b: &super::job::JobBase, plan: &crate::job::JobPlan) -> serde_jso
         "redrills": b.redrills,
         "wires": wires,
     })
+}
+
+/// A bore ensemble's nominal schedule: the schedule file's, else planned on the nominal soil,
+/// else the robust plan (whose summary goes in `context`); its source and open-loop outcome.
+fn nominal_schedule(
+    wreck: &ValidWreckSpec,
+    given: Option<&[BoreStage]>,
+    robust: Option<(u64, u64, u64)>,
+    scenario: &EnsembleScenario,
+    context: &mut serde_json::Map<String, serde_json::Value>,
+) -> Result<(&'static str, (Vec<BoreStage>, BoreOutcome))> {
+    Ok(match given {
+        Some(s) => {
+            let o = open_loop(wreck, s).context("replaying the nominal schedule")?;
+            ("schedule file", (s.to_vec(), o))
+        }
+        None => match robust {
+            None => {
+                let p = wreck.plan().context("planning on the nominal soil")?;
+                let o =
+                    open_loop(wreck, &p.report.schedule).context("replaying the nominal plan")?;
+                ("planned on the nominal soil", (p.report.schedule, o))
+            }
+            Some((n, seed, g)) => {
+                let settings = robust::RobustSettings {
+                    generators: g,
+                    ..robust::RobustSettings::new(n, seed)
+                };
+                let (r, skipped) = robust::plan_robust(wreck, scenario, &settings)?;
+                context.insert("robust".into(), robust::robust_json(&r, &settings, skipped));
+                let s = r.chosen().0.schedule.clone();
+                let o = open_loop(wreck, &s).context("replaying the robust plan")?;
+                ("robust plan over the ensemble's distributions", (s, o))
+            }
+        },
+    })
+}
+
+/// The closed loop's settings, for the summary's context.
+fn closed_loop_json(c: &ClosedLoop) -> serde_json::Value {
+    serde_json::json!({
+        "position_sd_m": c.noise.position_sd_m,
+        "inclination_sd_deg": c.noise.inclination_sd_rad.to_degrees(),
+        "azimuth_sd_deg": c.noise.azimuth_sd_rad.to_degrees(),
+        "replan": match c.replan {
+            Replan::AfterSteer => "after every steer stage".to_owned(),
+            Replan::EveryStages(k) => format!("after every {k} stage(s)"),
+        },
+        "search": {
+            "propulsion_levels": c.search.propulsion_levels,
+            "spacing_levels": c.search.spacing_levels,
+            "spacing_growth": c.search.spacing_growth,
+            "max_drops": c.search.max_drops,
+            "clearance_step_m": c.search.clearance_step_m,
+        },
+    })
+}
+
+/// The surveyed closed loop's tool, re-plan rule, learning, oracle and margins, for the
+/// summary's context.
+fn survey_tool_json(j: &JobLoop) -> serde_json::Value {
+    let t = &j.surveyed.tool;
+    let l = &j.surveyed.learning;
+    serde_json::json!({
+        "inclination_sd_deg": t.inclination_sd_rad.to_degrees(),
+        "azimuth_sd_deg": t.azimuth_sd_rad.to_degrees(),
+        "md_sd_m": t.md_sd_m,
+        "station_interval_m": t.station_interval_m,
+        "replan": if j.surveyed.replan_only_when_infeasible {
+            "after every stage, when the remainder fails from the estimate"
+        } else {
+            "after every stage"
+        },
+        "learning": j.learning.then(|| serde_json::json!({
+            "prior_ln_sd": l.prior_ln_sd,
+            "deflection_sd_deg": l.deflection_sd_rad.to_degrees(),
+            "advance_sd_m": l.advance_sd_m,
+        })),
+        "oracle": j.oracle,
+        "repair": j.surveyed.repair,
+        "margins": {
+            "exit_tolerance_share": j.surveyed.margins.exit_tolerance_share,
+            "bend_curvature_share": j.surveyed.margins.bend_curvature_share,
+            "search_budget_candidates": (!j.surveyed.margins.is_none())
+                .then_some(mudpen_core::ensemble::MARGIN_SEARCH_BUDGET),
+        },
+    })
+}
+
+/// An uncertain input's declaration, for the summary's context.
+fn vary_json(v: &Vary) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    m.insert("target".into(), v.target.key().into());
+    match v.distribution {
+        Distribution::Normal { mean, sd } => {
+            m.insert("distribution".into(), "normal".into());
+            m.insert("mean".into(), mean.into());
+            m.insert("sd".into(), sd.into());
+        }
+        Distribution::LogNormal { median, sigma } => {
+            m.insert("distribution".into(), "lognormal".into());
+            m.insert("median".into(), median.into());
+            m.insert("sigma".into(), sigma.into());
+        }
+        Distribution::Uniform { .. } => {
+            m.insert("distribution".into(), "uniform".into());
+        }
+    }
+    let (lo, hi) = v.bounds;
+    m.insert("min".into(), lo.is_finite().then_some(lo).into());
+    m.insert("max".into(), hi.is_finite().then_some(hi).into());
+    m.insert(
+        "truncate".into(),
+        match v.truncate {
+            Truncation::Resample => "resample",
+            Truncation::Clamp => "clamp",
+        }
+        .into(),
+    );
+    serde_json::Value::Object(m)
+}
+
+/// The columns a scenario's rows have.
+fn layout_of(scenario: &EnsembleScenario) -> Layout {
+    let job = match &scenario.base {
+        Base::Bore { job, .. } => *job,
+        Base::Job(b) => Some(JobLoop {
+            surveyed: b.surveyed,
+            learning: b.learning,
+            oracle: b.oracle,
+        }),
+        Base::Stage(_) => None,
+    };
+    Layout {
+        kind: scenario.base.kind().to_owned(),
+        inputs: scenario.vary.iter().map(|v| v.target.key()).collect(),
+        closed_loop: matches!(
+            scenario.base,
+            Base::Bore {
+                closed_loop: Some(_),
+                ..
+            }
+        ),
+        learning: job.is_some_and(|j| j.learning),
+        oracle: job.is_some_and(|j| j.oracle),
+        wires: match &scenario.base {
+            Base::Job(b) => b.job.wires.iter().map(|w| w.name.clone()).collect(),
+            _ => Vec::new(),
+        },
+    }
+}
+
+/// A job's hull mesh as a digest line of the fingerprint (empty for other bases).
+fn site_digest(base: &Base) -> String {
+    match base {
+        Base::Job(b) => {
+            let v = b.job.site.hull.mesh().vertices();
+            let bytes: Vec<u8> = v
+                .iter()
+                .flat_map(|p| [p.x, p.y, p.z])
+                .flat_map(f64::to_le_bytes)
+                .collect();
+            format!("\n{:016x}", fnv1a(&bytes))
+        }
+        _ => String::new(),
+    }
 }
