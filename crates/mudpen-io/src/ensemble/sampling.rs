@@ -20,8 +20,8 @@ use mudpen_core::ensemble::job_loop;
 use mudpen_core::ensemble::open_loop;
 use mudpen_core::ensemble::oracle;
 use mudpen_core::ensemble::sample_seed;
-use mudpen_core::ensemble::ClosedLoop;
 use mudpen_core::ensemble::BoreOutcome;
+use mudpen_core::ensemble::ClosedLoop;
 use mudpen_core::ensemble::Replan;
 use mudpen_core::params::BitConstants;
 use mudpen_core::planner::ValidWreckSpec;
@@ -199,37 +199,17 @@ impl PreparedEnsemble {
         match &self.scenario.base {
             Base::Stage(base) => {
                 let summary = if error.is_none() {
-                    let spec = StageSpec {
-                        constants,
-                        seabed: mudpen_core::soil::Seabed {
-                            layers,
-                            changes: base.seabed.changes.clone(),
-                        },
-                        ..(**base).clone()
-                    };
-                    match stage_summary(&spec) {
+                    match stage_sample(base, constants, layers) {
                         Ok(s) => Some(s),
                         Err(e) => {
-                            error = Some(e.to_string());
+                            error = Some(e);
                             None
                         }
                     }
                 } else {
                     None
                 };
-                for key in STAGE_OUTCOMES {
-                    row.push(',');
-                    if let Some(x) = summary
-                        .as_ref()
-                        .and_then(|s| crate::studies::quantity(s, key))
-                    {
-                        push_bare(&mut row, x);
-                    }
-                }
-                row.push(',');
-                if let Some(s) = &summary {
-                    row.push_str(s.end_reason.label());
-                }
+                push_stage_outcomes(&mut row, summary.as_ref());
             }
             Base::Job(b) => {
                 let plan = self
@@ -264,54 +244,7 @@ impl PreparedEnsemble {
                     let r = ValidWreckSpec::new(truth)
                         .map_err(mudpen_core::error::StageError::from)
                         .and_then(|truth| {
-                            let o = open_loop(&truth, &self.schedule)?;
-                            let mut out = [Some(o), None, None, None];
-                            match (cl, job) {
-                                (_, Some(j)) => {
-                                    // the loops with and without learning see the same noise
-                                    let fresh = noise.clone();
-                                    let mut n = fresh.clone();
-                                    out[1] = Some(
-                                        job_loop(
-                                            &truth,
-                                            wreck,
-                                            &self.schedule,
-                                            &j.surveyed,
-                                            false,
-                                            &mut || standard_normal(&mut n),
-                                        )?
-                                        .outcome,
-                                    );
-                                    if j.learning {
-                                        let mut n = fresh.clone();
-                                        out[2] = Some(
-                                            job_loop(
-                                                &truth,
-                                                wreck,
-                                                &self.schedule,
-                                                &j.surveyed,
-                                                true,
-                                                &mut || standard_normal(&mut n),
-                                            )?
-                                            .outcome,
-                                        );
-                                    }
-                                    if j.oracle {
-                                        out[3] = Some(oracle(&truth, &wreck.search)?);
-                                    }
-                                }
-                                (Some(cl), None) => {
-                                    out[1] = Some(closed_loop(
-                                        &truth,
-                                        wreck,
-                                        &self.schedule,
-                                        cl,
-                                        &mut || standard_normal(&mut noise),
-                                    )?);
-                                }
-                                (None, None) => {}
-                            }
-                            Ok(out)
+                            self.bore_loops(&truth, wreck, cl.as_ref(), job.as_ref(), noise)
                         });
                     match r {
                         Ok(o) => outcomes = o,
@@ -330,22 +263,7 @@ impl PreparedEnsemble {
                 }
                 for o in groups {
                     match o {
-                        Some(o) => {
-                            row.push_str(if o.success { ",1" } else { ",0" });
-                            row.push(',');
-                            if let Some(c) = o.clearance_min_m {
-                                push_bare(&mut row, c);
-                            }
-                            push_num(&mut row, o.exit_error_m);
-                            push_num(&mut row, o.bore_length_m);
-                            row.push_str(&format!(
-                                ",{},{},{},{}",
-                                o.stages,
-                                o.replans,
-                                o.repairs,
-                                o.searches()
-                            ));
-                        }
+                        Some(o) => push_bore_outcome(&mut row, o),
                         None => row.push_str(",,,,,,,,"),
                     }
                 }
@@ -357,6 +275,109 @@ impl PreparedEnsemble {
         }
         row
     }
+
+    /// A bore sample's loops on the drawn seabed `truth`: the open loop, then the closed loop
+    /// (noisy fixes) or the surveyed loop with and without learning (the same survey noise)
+    /// and the oracle, as configured; in the order of the row's groups.
+    fn bore_loops(
+        &self,
+        truth: &ValidWreckSpec,
+        wreck: &ValidWreckSpec,
+        cl: Option<&ClosedLoop>,
+        job: Option<&JobLoop>,
+        mut noise: Xoshiro256PlusPlus,
+    ) -> Result<[Option<BoreOutcome>; 4], mudpen_core::error::StageError> {
+        let o = open_loop(truth, &self.schedule)?;
+        let mut out = [Some(o), None, None, None];
+        match (cl, job) {
+            (_, Some(j)) => {
+                // the loops with and without learning see the same noise
+                let fresh = noise.clone();
+                let mut n = fresh.clone();
+                out[1] = Some(
+                    job_loop(
+                        truth,
+                        wreck,
+                        &self.schedule,
+                        &j.surveyed,
+                        false,
+                        &mut || standard_normal(&mut n),
+                    )?
+                    .outcome,
+                );
+                if j.learning {
+                    let mut n = fresh.clone();
+                    out[2] = Some(
+                        job_loop(truth, wreck, &self.schedule, &j.surveyed, true, &mut || {
+                            standard_normal(&mut n)
+                        })?
+                        .outcome,
+                    );
+                }
+                if j.oracle {
+                    out[3] = Some(oracle(truth, &wreck.search)?);
+                }
+            }
+            (Some(cl), None) => {
+                out[1] = Some(closed_loop(truth, wreck, &self.schedule, cl, &mut || {
+                    standard_normal(&mut noise)
+                })?);
+            }
+            (None, None) => {}
+        }
+        Ok(out)
+    }
+}
+
+/// A stage sample's summary on the drawn constants and layers (the base's geology changes
+/// kept), or the error's text.
+fn stage_sample(
+    base: &StageSpec,
+    constants: BitConstants,
+    layers: Vec<Layer>,
+) -> Result<mudpen_core::stage::summary::Summary, String> {
+    let spec = StageSpec {
+        constants,
+        seabed: mudpen_core::soil::Seabed {
+            layers,
+            changes: base.seabed.changes.clone(),
+        },
+        ..base.clone()
+    };
+    stage_summary(&spec).map_err(|e| e.to_string())
+}
+
+/// A stage sample's outcome columns (empty when it failed) and its end reason.
+fn push_stage_outcomes(row: &mut String, summary: Option<&mudpen_core::stage::summary::Summary>) {
+    for key in STAGE_OUTCOMES {
+        row.push(',');
+        if let Some(x) = summary.and_then(|s| crate::studies::quantity(s, key)) {
+            push_bare(row, x);
+        }
+    }
+    row.push(',');
+    if let Some(s) = summary {
+        row.push_str(s.end_reason.label());
+    }
+}
+
+/// One loop's outcome columns: success, least clearance, exit error, bore length, and the
+/// stage, re-plan, repair and search counts.
+fn push_bore_outcome(row: &mut String, o: &BoreOutcome) {
+    row.push_str(if o.success { ",1" } else { ",0" });
+    row.push(',');
+    if let Some(c) = o.clearance_min_m {
+        push_bare(row, c);
+    }
+    push_num(row, o.exit_error_m);
+    push_num(row, o.bore_length_m);
+    row.push_str(&format!(
+        ",{},{},{},{}",
+        o.stages,
+        o.replans,
+        o.repairs,
+        o.searches()
+    ));
 }
 
 pub(crate) fn push_num(row: &mut String, x: f64) {
