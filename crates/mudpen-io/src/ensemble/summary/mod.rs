@@ -296,60 +296,16 @@ pub(crate) fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json
     let blocks = RowBlocks::open(&path, &header, m.first_sample, block_bytes)?;
 
     // pass 1: moments, flags, labels, failures
-    let (parts, rows) = blocks.pass(
-        || Pass1 {
-            moments: vec![Moments::default(); cols.len()],
-            ..Pass1::default()
+    let (
+        Pass1 {
+            moments,
+            flags,
+            labels,
+            failed,
+            first_failure,
         },
-        |p, f| {
-            let ok = f[error_col].is_empty();
-            if !ok {
-                p.failed += 1;
-                if p.first_failure.is_none() {
-                    p.first_failure = Some(Failure {
-                        sample: f[0].parse().unwrap_or(0),
-                        error: f[error_col].to_owned(),
-                    });
-                }
-            }
-            for &i in &numeric {
-                if let Some(x) = parse_field(f[i]) {
-                    p.moments[i].push(x);
-                }
-            }
-            if ok {
-                for (i, (_, role)) in cols.iter().enumerate() {
-                    match role {
-                        Role::Flag(g) => {
-                            p.flags[*g].0 += 1;
-                            p.flags[*g].1 += u64::from(f[i] == "1");
-                        }
-                        Role::Label => *p.labels.entry(f[i].to_owned()).or_default() += 1,
-                        _ => {}
-                    }
-                }
-            }
-        },
-    )?;
-    let mut moments = vec![Moments::default(); cols.len()];
-    let mut flags = [(0u64, 0u64); 4];
-    let mut labels: BTreeMap<String, u64> = BTreeMap::new();
-    let mut failed = 0u64;
-    let mut first_failure = None;
-    for p in parts {
-        for (a, b) in moments.iter_mut().zip(&p.moments) {
-            a.merge(b);
-        }
-        for (a, b) in flags.iter_mut().zip(p.flags) {
-            a.0 += b.0;
-            a.1 += b.1;
-        }
-        for (k, v) in p.labels {
-            *labels.entry(k).or_default() += v;
-        }
-        failed += p.failed;
-        first_failure = first_failure.or(p.first_failure);
-    }
+        rows,
+    ) = counting_pass(&blocks, &cols, &numeric, error_col)?;
     let expected = m.end_sample - m.first_sample;
     if rows != expected {
         bail!(
@@ -360,80 +316,9 @@ pub(crate) fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json
             m.end_sample
         );
     }
-    // pass 2: histograms over [min, max]
-    let template: Vec<Option<ExactQuantiles>> = (0..cols.len())
-        .map(|i| {
-            numeric
-                .contains(&i)
-                .then(|| ExactQuantiles::new(&moments[i]))
-        })
-        .collect();
-    let (parts, _) = blocks.pass(
-        || template.clone(),
-        |q, f| {
-            for &i in &numeric {
-                if let (Some(x), Some(q)) = (parse_field(f[i]), q[i].as_mut()) {
-                    q.count(x);
-                }
-            }
-        },
-    )?;
-    let mut quant = template;
-    for p in &parts {
-        for (a, b) in quant.iter_mut().zip(p) {
-            if let (Some(a), Some(b)) = (a.as_mut(), b.as_ref()) {
-                a.merge_counts(b);
-            }
-        }
-    }
-    drop(parts);
-    // pass 3: the values of the bins that hold the needed order statistics
-    let refine: Vec<usize> = numeric
-        .iter()
-        .copied()
-        .filter(|&i| quant[i].as_mut().is_some_and(|q| q.plan_refinement()))
-        .collect();
-    if !refine.is_empty() {
-        let empty: Vec<Option<ExactQuantiles>> = quant
-            .iter()
-            .enumerate()
-            .map(|(i, q)| q.as_ref().filter(|_| refine.contains(&i)).map(|q| q.part()))
-            .collect();
-        let (parts, _) = blocks.pass(
-            || empty.clone(),
-            |q, f| {
-                for &i in &refine {
-                    if let (Some(x), Some(q)) = (parse_field(f[i]), q[i].as_mut()) {
-                        q.collect(x);
-                    }
-                }
-            },
-        )?;
-        for p in parts {
-            for (a, b) in quant.iter_mut().zip(p) {
-                if let (Some(a), Some(b)) = (a.as_mut(), b) {
-                    a.merge_kept(b);
-                }
-            }
-        }
-    }
-    let mut stats: Vec<Option<Stats>> = vec![None; cols.len()];
-    for &i in &numeric {
-        let mm = &moments[i];
-        let q = quant[i].take().and_then(|q| q.finish());
-        stats[i] = Some(Stats {
-            count: mm.count(),
-            mean: mm.mean(),
-            sd: mm.sd(),
-            min: mm.min(),
-            max: mm.max(),
-            p05: q.map(|q| q[0]),
-            p25: q.map(|q| q[1]),
-            p50: q.map(|q| q[2]),
-            p75: q.map(|q| q[3]),
-            p95: q.map(|q| q[4]),
-        });
-    }
+    // passes 2 and 3: the quantiles
+    let quant = quantile_passes(&blocks, &numeric, &moments)?;
+    let stats = column_stats(cols.len(), &numeric, &moments, quant);
     let group = |want: Role, strip: &str| -> Ordered<Stats> {
         Ordered(
             cols.iter()
@@ -490,6 +375,173 @@ pub(crate) fn summarise_with(dir: &Path, block_bytes: u64) -> Result<(serde_json
     bytes.push(b'\n');
     write_atomic(&dir.join(SUMMARY_JSON), &bytes)?;
     Ok((serde_json::to_value(&summary)?, failed))
+}
+
+/// The first pass over the rows: every numeric column's moments, each loop's flags, the end
+/// reasons and the failures, merged over the blocks; and the number of rows.
+fn counting_pass(
+    blocks: &RowBlocks,
+    cols: &[(String, Role)],
+    numeric: &[usize],
+    error_col: usize,
+) -> Result<(Pass1, u64)> {
+    let (parts, rows) = blocks.pass(
+        || Pass1 {
+            moments: vec![Moments::default(); cols.len()],
+            ..Pass1::default()
+        },
+        |p, f| {
+            let ok = f[error_col].is_empty();
+            if !ok {
+                p.failed += 1;
+                if p.first_failure.is_none() {
+                    p.first_failure = Some(Failure {
+                        sample: f[0].parse().unwrap_or(0),
+                        error: f[error_col].to_owned(),
+                    });
+                }
+            }
+            for &i in numeric {
+                if let Some(x) = parse_field(f[i]) {
+                    p.moments[i].push(x);
+                }
+            }
+            if ok {
+                for (i, (_, role)) in cols.iter().enumerate() {
+                    match role {
+                        Role::Flag(g) => {
+                            p.flags[*g].0 += 1;
+                            p.flags[*g].1 += u64::from(f[i] == "1");
+                        }
+                        Role::Label => *p.labels.entry(f[i].to_owned()).or_default() += 1,
+                        _ => {}
+                    }
+                }
+            }
+        },
+    )?;
+    let mut moments = vec![Moments::default(); cols.len()];
+    let mut flags = [(0u64, 0u64); 4];
+    let mut labels: BTreeMap<String, u64> = BTreeMap::new();
+    let mut failed = 0u64;
+    let mut first_failure = None;
+    for p in parts {
+        for (a, b) in moments.iter_mut().zip(&p.moments) {
+            a.merge(b);
+        }
+        for (a, b) in flags.iter_mut().zip(p.flags) {
+            a.0 += b.0;
+            a.1 += b.1;
+        }
+        for (k, v) in p.labels {
+            *labels.entry(k).or_default() += v;
+        }
+        failed += p.failed;
+        first_failure = first_failure.or(p.first_failure);
+    }
+    Ok((
+        Pass1 {
+            moments,
+            flags,
+            labels,
+            failed,
+            first_failure,
+        },
+        rows,
+    ))
+}
+
+/// Passes 2 and 3: histograms of the numeric columns over [min, max], then the values of the
+/// bins that hold the needed order statistics.
+fn quantile_passes(
+    blocks: &RowBlocks,
+    numeric: &[usize],
+    moments: &[Moments],
+) -> Result<Vec<Option<ExactQuantiles>>> {
+    let template: Vec<Option<ExactQuantiles>> = (0..moments.len())
+        .map(|i| {
+            numeric
+                .contains(&i)
+                .then(|| ExactQuantiles::new(&moments[i]))
+        })
+        .collect();
+    let (parts, _) = blocks.pass(
+        || template.clone(),
+        |q, f| {
+            for &i in numeric {
+                if let (Some(x), Some(q)) = (parse_field(f[i]), q[i].as_mut()) {
+                    q.count(x);
+                }
+            }
+        },
+    )?;
+    let mut quant = template;
+    for p in &parts {
+        for (a, b) in quant.iter_mut().zip(p) {
+            if let (Some(a), Some(b)) = (a.as_mut(), b.as_ref()) {
+                a.merge_counts(b);
+            }
+        }
+    }
+    drop(parts);
+    // pass 3: the values of the bins that hold the needed order statistics
+    let refine: Vec<usize> = numeric
+        .iter()
+        .copied()
+        .filter(|&i| quant[i].as_mut().is_some_and(|q| q.plan_refinement()))
+        .collect();
+    if !refine.is_empty() {
+        let empty: Vec<Option<ExactQuantiles>> = quant
+            .iter()
+            .enumerate()
+            .map(|(i, q)| q.as_ref().filter(|_| refine.contains(&i)).map(|q| q.part()))
+            .collect();
+        let (parts, _) = blocks.pass(
+            || empty.clone(),
+            |q, f| {
+                for &i in &refine {
+                    if let (Some(x), Some(q)) = (parse_field(f[i]), q[i].as_mut()) {
+                        q.collect(x);
+                    }
+                }
+            },
+        )?;
+        for p in parts {
+            for (a, b) in quant.iter_mut().zip(p) {
+                if let (Some(a), Some(b)) = (a.as_mut(), b) {
+                    a.merge_kept(b);
+                }
+            }
+        }
+    }
+    Ok(quant)
+}
+
+/// Each numeric column's statistics (`None` for the others).
+fn column_stats(
+    ncols: usize,
+    numeric: &[usize],
+    moments: &[Moments],
+    mut quant: Vec<Option<ExactQuantiles>>,
+) -> Vec<Option<Stats>> {
+    let mut stats: Vec<Option<Stats>> = vec![None; ncols];
+    for &i in numeric {
+        let mm = &moments[i];
+        let q = quant[i].take().and_then(|q| q.finish());
+        stats[i] = Some(Stats {
+            count: mm.count(),
+            mean: mm.mean(),
+            sd: mm.sd(),
+            min: mm.min(),
+            max: mm.max(),
+            p05: q.map(|q| q[0]),
+            p25: q.map(|q| q[1]),
+            p50: q.map(|q| q[2]),
+            p75: q.map(|q| q[3]),
+            p95: q.map(|q| q[4]),
+        });
+    }
+    stats
 }
 
 // ---------------------------------------------------------------------------------------------
