@@ -39,8 +39,48 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
     }
     parts.sort_by_key(|(_, m)| m.first_sample);
     let first = parts[0].1.clone();
+    check_tiling(&parts)?;
+    let out_abs = std::fs::canonicalize(out).ok();
+    for (dir, _) in &parts {
+        if out_abs.is_some() && std::fs::canonicalize(dir).ok() == out_abs {
+            bail!("merge: --out {} is one of the inputs", out.display());
+        }
+    }
+    let layout = first.layout();
+    let header = layout.header();
+    // check every shard completely before writing anything
+    check_complete(&parts, &header)?;
+    ensure_dir(out)?;
+    remove_if_exists(&out.join(SUMMARY_JSON))?;
+    let merged = Manifest {
+        shard: None,
+        first_sample: 0,
+        end_sample: first.samples,
+        ..first.clone()
+    };
+    concatenate(&parts, &header, out)?;
+    write_atomic(&out.join(MANIFEST_JSON), &merged.bytes()?)?;
+    let (summary, failed) = summarise(out)?;
+    Ok(EnsembleReport {
+        out: out.to_path_buf(),
+        kind: merged.kind,
+        samples: merged.samples,
+        range: 0..merged.samples,
+        resumed_rows: None,
+        computed: 0,
+        merged_shards: Some(parts.len()),
+        failed,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+        summary,
+    })
+}
+
+/// The shards are of one ensemble (manifests equal but for the shard) and tile its samples
+/// without gap or overlap; `parts` sorted by first sample.
+fn check_tiling(parts: &[(PathBuf, Manifest)]) -> Result<()> {
+    let first = &parts[0].1;
     let mut next = 0u64;
-    for (dir, m) in &parts {
+    for (dir, m) in parts {
         let same = m.kind == first.kind
             && m.seed == first.seed
             && m.samples == first.samples
@@ -55,7 +95,7 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
                 parts[0].0.display(),
                 // shards differ in their shard by design: compare the rest
                 manifest_difference(
-                    &first,
+                    first,
                     &Manifest {
                         shard: first.shard,
                         ..m.clone()
@@ -81,17 +121,13 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
             first.samples
         );
     }
-    let out_abs = std::fs::canonicalize(out).ok();
-    for (dir, _) in &parts {
-        if out_abs.is_some() && std::fs::canonicalize(dir).ok() == out_abs {
-            bail!("merge: --out {} is one of the inputs", out.display());
-        }
-    }
-    let layout = first.layout();
-    let header = layout.header();
-    // check every shard completely before writing anything
-    for (dir, m) in &parts {
-        let blocks = RowBlocks::open(&dir.join(SAMPLES_CSV), &header, m.first_sample, BLOCK_BYTES)
+    Ok(())
+}
+
+/// Every shard's samples.csv holds all of its rows.
+fn check_complete(parts: &[(PathBuf, Manifest)], header: &str) -> Result<()> {
+    for (dir, m) in parts {
+        let blocks = RowBlocks::open(&dir.join(SAMPLES_CSV), header, m.first_sample, BLOCK_BYTES)
             .with_context(|| format!("merging {}", dir.display()))?;
         let (_, rows) = blocks
             .pass(|| (), |_, _| {})
@@ -105,14 +141,12 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
             );
         }
     }
-    ensure_dir(out)?;
-    remove_if_exists(&out.join(SUMMARY_JSON))?;
-    let merged = Manifest {
-        shard: None,
-        first_sample: 0,
-        end_sample: first.samples,
-        ..first.clone()
-    };
+    Ok(())
+}
+
+/// Writes `out`/samples.csv: the header, then each shard's rows in order, through a temporary
+/// file renamed into place.
+fn concatenate(parts: &[(PathBuf, Manifest)], header: &str, out: &Path) -> Result<()> {
     let mut tmp = tempfile::Builder::new()
         .prefix(".mudpen-")
         .suffix(".tmp")
@@ -121,7 +155,7 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
     {
         let mut w = std::io::BufWriter::with_capacity(1 << 20, tmp.as_file_mut());
         w.write_all(format!("{header}\n").as_bytes())?;
-        for (dir, _) in &parts {
+        for (dir, _) in parts {
             let mut r = BufReader::new(File::open(dir.join(SAMPLES_CSV))?);
             let mut first_line = String::new();
             r.read_line(&mut first_line)?;
@@ -139,18 +173,5 @@ pub fn merge_command(inputs: &[PathBuf], out: &Path) -> Result<EnsembleReport> {
     tmp.persist(out.join(SAMPLES_CSV))
         .map_err(|e| e.error)
         .with_context(|| format!("writing {}", out.join(SAMPLES_CSV).display()))?;
-    write_atomic(&out.join(MANIFEST_JSON), &merged.bytes()?)?;
-    let (summary, failed) = summarise(out)?;
-    Ok(EnsembleReport {
-        out: out.to_path_buf(),
-        kind: merged.kind,
-        samples: merged.samples,
-        range: 0..merged.samples,
-        resumed_rows: None,
-        computed: 0,
-        merged_shards: Some(parts.len()),
-        failed,
-        elapsed_s: t0.elapsed().as_secs_f64(),
-        summary,
-    })
+    Ok(())
 }
