@@ -836,3 +836,129 @@ fn issue_28_an_unreachable_exit_says_what_was_tried() {
         json["exit_error_m"]
     );
 }
+
+// --- the hardened family (issue 25): realistic crossings made harder ----------------------
+
+use mudpen_core::crossing::{generate_hardened, Hardened, Hardening};
+use mudpen_core::planner::search::steers;
+
+/// Tallies of a hardened family run, by kind of hardening and in all.
+#[derive(Debug, Default)]
+struct Hard {
+    total: usize,
+    planned: usize,
+    unplanned: usize,
+    proven: usize,
+    /// Plan times of the hardened crossings, s.
+    times: Vec<f64>,
+}
+
+/// Checks every bound against what threads it, on the hardened family: the base crossing
+/// (threaded by its witness) and a planned hardened one are never proven infeasible, and
+/// their stage and steer bounds never pass the witness's or the plan's counts. An
+/// unplanned one reports a simulated best attempt. Tallies by kind and in all.
+fn run_hardened(crossings: &[Hardened], t: &mut BTreeMap<&'static str, Hard>) {
+    for h in crossings {
+        let base = plan(&h.base.wreck).unwrap();
+        let witness = h.base.witness.as_ref().unwrap();
+        let b = &base.bounds;
+        assert!(
+            !b.binding.is_proof(),
+            "seed {}: base proven: {}",
+            h.seed,
+            base.report.reason
+        );
+        assert!(
+            b.stages_lower_bound <= witness.len() && b.steers_lower_bound <= steers(witness),
+            "seed {}: bounds {} stages {} steers above the witness's {} {}",
+            h.seed,
+            b.stages_lower_bound,
+            b.steers_lower_bound,
+            witness.len(),
+            steers(witness)
+        );
+        let t0 = std::time::Instant::now();
+        let p = plan(&h.wreck).unwrap();
+        let secs = t0.elapsed().as_secs_f64();
+        let kind = match h.hardening {
+            Hardening::BendLimit(_) => "bend limit",
+            Hardening::DeeperHull(_) => "deeper hull",
+            Hardening::StageBudget(_) => "stage budget",
+        };
+        let proven = p.bounds.binding.is_proof();
+        if p.report.feasible {
+            assert!(
+                !proven,
+                "seed {}: planned yet proven: {}",
+                h.seed, p.report.reason
+            );
+            assert!(
+                p.bounds.stages_lower_bound <= p.report.schedule.len()
+                    && p.bounds.steers_lower_bound <= steers(&p.report.schedule),
+                "seed {}: {}",
+                h.seed,
+                p.report.reason
+            );
+        } else {
+            let reason = &p.report.reason;
+            assert!(!p.report.schedule.is_empty(), "seed {}: {reason}", h.seed);
+            assert!(!reason.contains("no attempt was simulated"), "{reason}");
+            assert!(reason.contains("best attempt"), "seed {}: {reason}", h.seed);
+        }
+        for key in [kind, "all"] {
+            let e = t.entry(key).or_default();
+            e.total += 1;
+            e.times.push(secs);
+            if p.report.feasible {
+                e.planned += 1;
+            } else {
+                e.unplanned += 1;
+                e.proven += usize::from(proven);
+            }
+        }
+    }
+}
+
+fn hardened(seeds: std::ops::Range<u64>) -> Vec<Hardened> {
+    let opts = family_options(true);
+    seeds
+        .map(|s| generate_hardened(s, &opts[(s % opts.len() as u64) as usize].1).unwrap())
+        .collect()
+}
+
+fn hard_line(h: &Hard) -> String {
+    let mut times = h.times.clone();
+    times.sort_by(f64::total_cmp);
+    format!(
+        "{} crossings: planned {}, not planned {}, of those proven infeasible {} ({:.1} %); plan time median {:.2} s, max {:.2} s",
+        h.total,
+        h.planned,
+        h.unplanned,
+        h.proven,
+        100.0 * h.proven as f64 / h.unplanned.max(1) as f64,
+        times.get(times.len() / 2).copied().unwrap_or(0.0),
+        times.last().copied().unwrap_or(0.0)
+    )
+}
+
+/// The `cargo test` subset of the hardened family: the soundness checks on 6 crossings.
+#[test]
+fn hardened_family_subset() {
+    let mut t = BTreeMap::new();
+    run_hardened(&hardened(0..6), &mut t);
+    assert_eq!(t["all"].total, 6);
+}
+
+/// The full hardened family: 120 crossings, 30 of each constants × seabed variant, about a
+/// third of each hardening. Prints the share of the unplanned ones the certificate proves.
+/// Run with `cargo test --release --test wreck hardened_family_full -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn hardened_family_full() {
+    let mut t = BTreeMap::new();
+    run_hardened(&hardened(0..120), &mut t);
+    for (name, h) in &t {
+        println!("{name}: {}", hard_line(h));
+    }
+    assert_eq!(t["all"].total, 120);
+}

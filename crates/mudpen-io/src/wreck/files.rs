@@ -216,6 +216,10 @@ pub struct ResultJson {
     pub reason: String,
     /// Number of stages of the schedule.
     pub stages: usize,
+    /// `plan.json` only: the fewest stages of any feasible schedule (a proven bound, the
+    /// certificate's `stages_lower_bound`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stages_lower_bound: Option<usize>,
     /// Bore length (final MD), m.
     pub bore_length_m: f64,
     /// Required clearance, m.
@@ -280,12 +284,13 @@ pub struct ResultJson {
 /// The certificate in `plan.json` (`mudpen_core::planner::Bounds`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BoundsJson {
-    /// Which bound rules the wreck out: `geometry`, `dynamics`, `stage_count` or `none`.
+    /// Which bound rules the wreck out: `geometry`, `stage_count` (proofs), `dynamics` (an
+    /// estimate) or `none`.
     pub binding: &'static str,
-    /// Bound: every bore in a vertical plane needs a bend radius of at most this, m; `null`
-    /// when no bend is needed.
+    /// Bound: every feasible schedule needs a bend radius of at most this, m; `null` when no
+    /// bend is needed.
     pub geometric_radius_m: Option<f64>,
-    /// Bound: the change of dip any bore needs, °.
+    /// Bound: the turn of the axis the fewest steers must give, °.
     pub turn_needed_deg: f64,
     /// The largest deflection of one steer within the bend and propulsion limits, °.
     pub steer_max_deg: f64,
@@ -293,6 +298,13 @@ pub struct BoundsJson {
     pub steers_lower_bound: usize,
     /// The plan's steer stages minus that bound.
     pub steers_above_bound: i64,
+    /// Bound: the fewest stages of any feasible schedule.
+    pub stages_lower_bound: usize,
+    /// The plan's stages minus that bound.
+    pub stages_above_bound: i64,
+    /// Estimate: the fewest steer stages of a bore in a vertical plane, translations
+    /// neglected (orders the search).
+    pub steers_estimate: usize,
     /// The capacity of the dynamics: `[depth_m, max_deflection_down_deg,
     /// max_deflection_up_deg, max_deflection_per_m_deg]` rows.
     pub capacity: Vec<[f64; 4]>,
@@ -305,13 +317,19 @@ impl BoundsJson {
     pub fn from_plan(w: &WreckSpec, p: &Plan) -> Self {
         let b = &p.bounds;
         let steers = mudpen_core::planner::search::steers(&p.report.schedule);
+        let above = |have: usize, bound: usize| {
+            have.min(i64::MAX as usize) as i64 - bound.min(i64::MAX as usize) as i64
+        };
         Self {
             binding: b.binding.name(),
             geometric_radius_m: Some(b.geometric_radius_m).filter(|v| v.is_finite()),
             turn_needed_deg: b.turn_needed_rad.to_degrees(),
             steer_max_deg: b.steer_max_rad.to_degrees(),
             steers_lower_bound: b.steers_lower_bound,
-            steers_above_bound: steers as i64 - b.steers_lower_bound.min(i64::MAX as usize) as i64,
+            steers_above_bound: above(steers, b.steers_lower_bound),
+            stages_lower_bound: b.stages_lower_bound,
+            stages_above_bound: above(p.report.schedule.len(), b.stages_lower_bound),
+            steers_estimate: b.steers_estimate,
             capacity: b
                 .capacity
                 .iter()
@@ -344,6 +362,7 @@ impl ResultJson {
             feasible: r.feasible,
             reason: r.reason.clone(),
             stages: r.schedule.len(),
+            stages_lower_bound: None,
             bore_length_m: r.bore_length_m,
             clearance_required_m: w.clearance_m,
             clearance_min_m: r.clearance_min_m,

@@ -247,6 +247,7 @@ pub fn plan_wreck(w: &WreckScenario) -> Result<WreckPlan, StageError> {
     let mut result = ResultJson::from_report("plan", w.title.clone(), &w.spec, &plan.report);
     result.candidates = Some(plan.candidates);
     result.bounds = Some(BoundsJson::from_plan(&w.spec, &plan));
+    result.stages_lower_bound = Some(plan.bounds.stages_lower_bound);
     result.planning_time_s = Some(elapsed);
     Ok(WreckPlan { plan, result })
 }

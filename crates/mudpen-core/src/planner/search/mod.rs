@@ -629,7 +629,7 @@ pub(super) fn run(
                                 lead_m,
                             };
                             if s.stage_count() <= judge.max_stages
-                                && (proven || drops + builds >= bounds.steers_lower_bound)
+                                && (proven || drops + builds >= bounds.steers_estimate)
                             {
                                 shapes.push(s);
                             }
@@ -726,8 +726,10 @@ pub(super) fn run(
     let report = match chosen {
         Some(mut r) => {
             r.reason = format!(
-                "{}; {} steer stages against a lower bound of {} (estimate, a bore in a vertical plane)",
+                "{}; {} stages against a lower bound of {} and {} steer stages against {} (bounds)",
                 r.reason,
+                r.schedule.len(),
+                bounds.stages_lower_bound,
                 steers(&r.schedule),
                 bounds.steers_lower_bound
             );
@@ -745,8 +747,8 @@ pub(super) fn run(
                 format!(
                     "the stage budget rules it out: a schedule needs at least {} steer stage(s) \
                      (estimate) between drills, at least {} stages, more than max_stages {}",
-                    bounds.steers_lower_bound.max(1),
-                    2 * bounds.steers_lower_bound.max(1) + 1,
+                    bounds.steers_estimate.max(1),
+                    2 * bounds.steers_estimate.max(1) + 1,
                     judge.max_stages
                 )
             } else if open_attempts > 0 {

@@ -131,6 +131,8 @@ impl ResponseTable {
                 max_deflection_up_rad: best(&u),
                 max_deflection_per_m: per_m,
                 max_translation_m: d.iter().chain(&u).map(|x| x.1).fold(0.0, f64::max),
+                down: d,
+                up: u,
             });
         }
         Ok(rows)

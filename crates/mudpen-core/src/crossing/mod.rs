@@ -17,8 +17,15 @@
 //! minimum bend radius by a random factor. That bound is proven for every schedule the judge
 //! accepts, so no schedule threads it.
 //!
+//! A **hardened** crossing ([`hardened`]) is a feasible one made harder, a realistic job the
+//! planner may or may not be able to thread.
+//!
 //! The same seed and options give the same crossing. Used by the planner's tests and by
 //! `benches/planner.rs`. Hand-written: the crossings are specific to this bit.
+
+pub mod hardened;
+
+pub use hardened::{generate_hardened, Hardened, Hardening};
 
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
