@@ -685,8 +685,9 @@ struct Tally {
     feasible_solved: usize,
     within_witness_stages: usize,
     stage_gap: Vec<i64>,
-    /// Feasible crossings whose witness bends more gently than the geometric bound allows
-    /// (the bound would be false): must stay 0.
+    /// Feasible crossings whose witness bends more gently than the geometric bound allows,
+    /// or has fewer stages or steers than the turn bound's (a bound would be false): must
+    /// stay 0.
     bound_violated: usize,
     /// Feasible crossings the certificate calls infeasible: must stay 0.
     certified_infeasible: usize,
@@ -732,7 +733,10 @@ fn run_family(crossings: &[(&'static str, Crossing)], t: &mut BTreeMap<&'static 
                     t.feasible_total += 1;
                     let wr = run_bore(&c.wreck.bore, w, Detail::StageEnds).unwrap();
                     let kappa = stage_bend_curvature(&wr.stages, c.wreck.bend_window_m);
-                    if kappa * p.bounds.geometric_radius_m < 1.0 - 1e-9 {
+                    if kappa * p.bounds.geometric_radius_m < 1.0 - 1e-9
+                        || p.bounds.stages_lower_bound > w.len()
+                        || p.bounds.steers_lower_bound > steers(w)
+                    {
                         t.bound_violated += 1;
                     }
                     if p.bounds.binding.is_proof() {
@@ -922,7 +926,10 @@ fn run_hardened(crossings: &[Hardened], t: &mut BTreeMap<&'static str, Hard>) {
 fn hardened(seeds: std::ops::Range<u64>) -> Vec<Hardened> {
     let opts = family_options(true);
     seeds
-        .map(|s| generate_hardened(s, &opts[(s % opts.len() as u64) as usize].1).unwrap())
+        .map(|s| {
+            generate_hardened(s, &opts[(s % opts.len() as u64) as usize].1)
+                .unwrap_or_else(|e| panic!("seed {s}: {e}"))
+        })
         .collect()
 }
 

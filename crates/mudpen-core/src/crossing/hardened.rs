@@ -60,7 +60,12 @@ pub fn generate_hardened(seed: u64, opts: &GeneratorOptions) -> Result<Hardened,
     let mut state = seed;
     for _ in 0..100 {
         let draw = splitmix64(&mut state);
-        let base = generate(draw, &base_opts)?;
+        let base = match generate(draw, &base_opts) {
+            Ok(c) => c,
+            // a draw whose seed makes no crossing at all: draw again
+            Err(StageError::Param(_)) => continue,
+            Err(e) => return Err(e),
+        };
         let w = &base.wreck;
         let from = w.hull.points.first().map_or(0.0, |p| p.0) - w.bore.entry_m.x;
         if !(HULL_FROM_M..=HULL_TO_M).contains(&from) {

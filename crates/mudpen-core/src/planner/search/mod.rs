@@ -722,6 +722,18 @@ pub(super) fn run(
         }
         candidates += open_attempts;
     }
+    // No shape fits the stage budget: the straight bore along the start's axis to the exit's
+    // north, one stage, is still an attempt to simulate and report.
+    let straight = best_any.is_none() && chosen.is_none() && shapes.is_empty();
+    if straight {
+        let t = start.axis();
+        let ahead = (judge.exit_m.x - start.position_m.x).max(0.0) / t.x.max(0.1);
+        let schedule = vec![BoreStage::Drill {
+            length_m: quantise_length_up_m(ahead.max(0.001)),
+        }];
+        best_any = Some(((u8::MAX, 0.0), schedule));
+        candidates += 1;
+    }
 
     let report = match chosen {
         Some(mut r) => {
@@ -742,14 +754,16 @@ pub(super) fn run(
             r.feasible = false;
             let attempt = assess_after(judge, &r.schedule, &r.run, &ctx.drilled);
             let fewest = shapes.iter().map(Shape::stage_count).min();
-            let best = if schedule.is_empty() {
+            let best = if straight {
                 // no shape fits the stage budget
                 format!(
-                    "the stage budget rules it out: a schedule needs at least {} steer stage(s) \
-                     (estimate) between drills, at least {} stages, more than max_stages {}",
+                    "no shape of the search fits max_stages {} (its shapes need at least {} steer \
+                     stage(s) (estimate) between drills, at least {} stages); best attempt, one \
+                     straight drill along the axis: {}",
+                    judge.max_stages,
                     bounds.steers_estimate.max(1),
                     2 * bounds.steers_estimate.max(1) + 1,
-                    judge.max_stages
+                    attempt.violations.join("; ")
                 )
             } else if open_attempts > 0 {
                 format!(
