@@ -14,11 +14,14 @@ fn to_hemisphere(t: &Vector3<f64>, m: &Vector3<f64>) -> f64 {
     (-t.dot(m).clamp(-1.0, 1.0).asin()).max(0.0)
 }
 
-/// A lower bound, within 1e-7 rad, on the smallest value over [lo, hi] of `f`, which is
-/// `lip`-Lipschitz: branch and bound on cells, each bounded by its midpoint less `lip` times
-/// its half-width.
+/// Most evaluations of one branch and bound ([`lipschitz_min`]).
+const MAX_EVALS: usize = 4000;
+
+/// A lower bound on the smallest value over [lo, hi] of `f`, which is `lip`-Lipschitz, within
+/// 1e-6 unless [`MAX_EVALS`] evaluations do not suffice (then looser, still a bound): branch
+/// and bound on cells, each bounded by its midpoint less `lip` times its half-width.
 fn lipschitz_min(f: impl Fn(f64) -> f64, lo: f64, hi: f64, lip: f64) -> f64 {
-    let n = 64;
+    let n = 24;
     let w0 = (hi - lo) / n as f64;
     let mut cells: Vec<(f64, f64, f64)> = (0..n)
         .map(|i| {
@@ -28,12 +31,16 @@ fn lipschitz_min(f: impl Fn(f64) -> f64, lo: f64, hi: f64, lip: f64) -> f64 {
         .collect();
     let mut best = cells.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
     let mut floor = f64::INFINITY;
+    let mut evals = n;
     while let Some((a, b, fm)) = cells.pop() {
         let lb = fm - lip * 0.5 * (b - a);
-        if lb >= best - 1e-7 || b - a < 1e-9 {
+        // a cell is done when it cannot hold a value much below the best, or when the
+        // evaluations are spent (a flat stretch would split forever): its bound still holds
+        if lb >= best - 1e-6 || b - a < 1e-9 || evals >= MAX_EVALS {
             floor = floor.min(lb);
             continue;
         }
+        evals += 2;
         let m = 0.5 * (a + b);
         for (p, q) in [(a, m), (m, b)] {
             let v = f(0.5 * (p + q));
@@ -45,7 +52,7 @@ fn lipschitz_min(f: impl Fn(f64) -> f64, lo: f64, hi: f64, lip: f64) -> f64 {
 }
 
 /// The least turn of a path of directions from `t0` that visits the hemisphere of `m1` and
-/// then the hemisphere of `m2` (`None`: the whole sphere), rad, a lower bound within 1e-7:
+/// then the hemisphere of `m2` (`None`: the whole sphere), rad, a lower bound within 1e-6:
 /// the smallest d(t0, t1) + d(t1, H2) over t1 in H1. When t0 is in H1 it is d(t0, H2) (the
 /// triangle inequality); otherwise the best t1 lies on the great circle bounding H1 (a path
 /// into H1 crosses it first), over which the sum is 2-Lipschitz in the arc.
@@ -63,12 +70,11 @@ pub(super) fn turn_between(
         return after(t0);
     }
     // the great circle {t·m1 = 0}: u is t0's nearest point on it, v completes the frame
-    let mut u = t0 - c * m1;
+    let u = t0 - c * m1;
     if u.norm() < 1e-12 {
-        u = m1.cross(&Vector3::new(0.0, 1.0, 0.0));
-        if u.norm() < 1e-12 {
-            u = m1.cross(&Vector3::new(1.0, 0.0, 0.0));
-        }
+        // t0 = −m1: every point of the circle is a right angle away, and a great circle
+        // always meets a closed hemisphere
+        return std::f64::consts::FRAC_PI_2;
     }
     let u = u.normalize();
     let v = m1.cross(&u);
@@ -196,7 +202,7 @@ mod tests {
         ] {
             let want = (gd - g0).max(0.0) + f64::max(g0, gd) + gu;
             let got = turn_between(&dir(g0), Some(&dip_at_least(gd)), Some(&rise_at_least(gu)));
-            assert!((got - want).abs() < 1e-6, "{g0} {gd} {gu}: {got} vs {want}");
+            assert!((got - want).abs() < 2e-6, "{g0} {gd} {gu}: {got} vs {want}");
         }
         // no constraint before: the turn to the rise alone
         let got = turn_between(&dir(0.2), None, Some(&rise_at_least(0.1)));
