@@ -190,8 +190,8 @@ mod tests {
     }
 
     fn radius_one(e: &Ends, nk: f64, zk: f64) -> f64 {
-        let t = vec![vec![true; e.steers + 1]];
-        let ok = |kappa: f64| passes(kappa, 3.0, e, nk, zk, &t[0]);
+        let t = vec![true; e.steers + 1];
+        let ok = |kappa: f64| passes(kappa, 3.0, e, nk, zk, &t);
         let (mut lo, mut hi) = (1e-6_f64, 1e3_f64);
         for _ in 0..200 {
             let mid = (lo * hi).sqrt();

@@ -85,13 +85,16 @@ pub(super) fn turn_between(
     lipschitz_min(f, -std::f64::consts::PI, std::f64::consts::PI, 2.0).max(0.0)
 }
 
+/// (point, steers before, steers after) → (turn of the whole bore, turn before the point).
+type TurnCache = HashMap<(usize, usize, usize), (f64, f64)>;
+
 /// The turn a bore needs at each envelope point, by the split of the steers before and after
 /// it (module doc of [`super`], the turn bound), cached.
 pub(super) struct Turns<'a> {
     ends: &'a Ends,
     t0: Vector3<f64>,
     pts: &'a [(f64, f64)],
-    cache: RefCell<HashMap<(usize, usize, usize), (f64, f64)>>,
+    cache: RefCell<TurnCache>,
 }
 
 impl<'a> Turns<'a> {
