@@ -1078,3 +1078,50 @@ fn hardened_family_full() {
     }
     assert_eq!(t["all"].total, 120);
 }
+
+/// Every bound against every witness of a wider feasible family, without planning: 400
+/// crossings (100 of each constants × seabed variant, seeds 0-399), each with its witness.
+/// No bound may prove a witnessed crossing infeasible, and the stage and steer bounds and the
+/// geometric radius may never pass the witness's. Prints the tally. Run with
+/// `cargo test --release --test wreck witness_bounds_sweep -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn witness_bounds_sweep() {
+    use mudpen_core::bore::entry_pose;
+    use mudpen_core::planner::bound::bounds;
+    use mudpen_core::planner::search::capacity_of;
+    let opts = family_options(true);
+    let (mut checked, mut stages_tight) = (0, 0);
+    for s in 0..400u64 {
+        let (name, o) = &opts[(s % opts.len() as u64) as usize];
+        let c = generate(s, o).unwrap();
+        let w = &c.wreck;
+        let witness = c.witness.as_ref().unwrap();
+        let start = entry_pose(&w.bore);
+        let b = bounds(w, &start.position_m, &start.axis(), capacity_of(w).unwrap()).unwrap();
+        let run = run_bore(&w.bore, witness, Detail::StageEnds).unwrap();
+        let kappa = stage_bend_curvature(&run.stages, w.bend_window_m);
+        assert!(
+            !b.binding.is_proof(),
+            "seed {s} ({name}): a witnessed crossing proven infeasible: {}",
+            b.text(w)
+        );
+        assert!(
+            kappa * b.geometric_radius_m >= 1.0 - 1e-9
+                && b.stages_lower_bound <= witness.len()
+                && b.steers_lower_bound <= steers(witness),
+            "seed {s} ({name}): a bound passes the witness ({} stages, {} steers, bend radius \
+             {:.2} m): {}",
+            witness.len(),
+            steers(witness),
+            1.0 / kappa,
+            b.text(w)
+        );
+        checked += 1;
+        stages_tight += usize::from(b.stages_lower_bound == witness.len());
+    }
+    println!(
+        "{checked} witnessed crossings: none proven infeasible, no bound above its witness; \
+         stage bound equal to the witness's count on {stages_tight}"
+    );
+}

@@ -45,7 +45,7 @@
 //! (d the angle on the sphere; d(t, H) = max(0, −asin(t·m)) for a hemisphere of unit normal
 //! m). This holds in 3D: a bore that wanders sideways still has to point into both
 //! hemispheres. It is found by branch and bound on the great circle bounding H₁ (the sum is
-//! 2-Lipschitz in its arc), as a lower bound within 1e-6 rad.
+//! 2-Lipschitz in its arc), as a lower bound within 1e-5 rad.
 //! Each steer turns at most θ₁, so n steers give at most nθ₁: the fewest steers is the least n
 //! such that every point has a split n₁ + n₂ = n with nθ₁ ≥ D_k(n₁e, n₂e) (the offsets grow
 //! with n, so the condition only gets easier with n). Stages: at least the steers, and one

@@ -17,42 +17,75 @@ fn to_hemisphere(t: &Vector3<f64>, m: &Vector3<f64>) -> f64 {
 /// Most evaluations of one branch and bound ([`lipschitz_min`]).
 const MAX_EVALS: usize = 4000;
 
+/// A cell of [`lipschitz_min`]: [a, b], the value at its midpoint and its lower bound.
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    a: f64,
+    b: f64,
+    mid: f64,
+    lb: f64,
+}
+
+impl PartialEq for Cell {
+    fn eq(&self, other: &Self) -> bool {
+        self.lb.total_cmp(&other.lb).is_eq()
+    }
+}
+
+impl Eq for Cell {}
+
+impl PartialOrd for Cell {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Cell {
+    /// The heap pops the cell of the lowest lower bound first.
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other.lb.total_cmp(&self.lb)
+    }
+}
+
 /// A lower bound on the smallest value over [lo, hi] of `f`, which is `lip`-Lipschitz, within
-/// 1e-6 unless [`MAX_EVALS`] evaluations do not suffice (then looser, still a bound): branch
-/// and bound on cells, each bounded by its midpoint less `lip` times its half-width.
+/// 1e-5 unless [`MAX_EVALS`] evaluations do not suffice (then looser, still a bound): best-first
+/// branch and bound on cells, each bounded by its midpoint less `lip` times its half-width.
+/// The cell of the lowest bound is split first, so the answer, the lowest bound of the cells
+/// left open, is the tightest the evaluations spent allow.
 fn lipschitz_min(f: impl Fn(f64) -> f64, lo: f64, hi: f64, lip: f64) -> f64 {
+    let cell = |a: f64, b: f64| {
+        let mid = f(0.5 * (a + b));
+        Cell {
+            a,
+            b,
+            mid,
+            lb: mid - lip * 0.5 * (b - a),
+        }
+    };
     let n = 24;
     let w0 = (hi - lo) / n as f64;
-    let mut cells: Vec<(f64, f64, f64)> = (0..n)
-        .map(|i| {
-            let a = lo + w0 * i as f64;
-            (a, a + w0, f(a + 0.5 * w0))
-        })
+    let mut heap: std::collections::BinaryHeap<Cell> = (0..n)
+        .map(|i| cell(lo + w0 * i as f64, lo + w0 * (i + 1) as f64))
         .collect();
-    let mut best = cells.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
-    let mut floor = f64::INFINITY;
+    let mut best = heap.iter().map(|c| c.mid).fold(f64::INFINITY, f64::min);
     let mut evals = n;
-    while let Some((a, b, fm)) = cells.pop() {
-        let lb = fm - lip * 0.5 * (b - a);
-        // a cell is done when it cannot hold a value much below the best, or when the
-        // evaluations are spent (a flat stretch would split forever): its bound still holds
-        if lb >= best - 1e-6 || b - a < 1e-9 || evals >= MAX_EVALS {
-            floor = floor.min(lb);
-            continue;
+    while let Some(c) = heap.pop() {
+        // every open cell's bound is at least c's: c.lb bounds f from below everywhere
+        if c.lb >= best - 1e-5 || c.b - c.a < 1e-9 || evals >= MAX_EVALS {
+            return c.lb.min(best);
+        }
+        let m = 0.5 * (c.a + c.b);
+        for half in [cell(c.a, m), cell(m, c.b)] {
+            best = best.min(half.mid);
+            heap.push(half);
         }
         evals += 2;
-        let m = 0.5 * (a + b);
-        for (p, q) in [(a, m), (m, b)] {
-            let v = f(0.5 * (p + q));
-            best = best.min(v);
-            cells.push((p, q, v));
-        }
     }
-    floor.min(best)
+    best
 }
 
 /// The least turn of a path of directions from `t0` that visits the hemisphere of `m1` and
-/// then the hemisphere of `m2` (`None`: the whole sphere), rad, a lower bound within 1e-6:
+/// then the hemisphere of `m2` (`None`: the whole sphere), rad, a lower bound within 1e-5:
 /// the smallest d(t0, t1) + d(t1, H2) over t1 in H1. When t0 is in H1 it is d(t0, H2) (the
 /// triangle inequality); otherwise the best t1 lies on the great circle bounding H1 (a path
 /// into H1 crosses it first), over which the sum is 2-Lipschitz in the arc.
@@ -205,7 +238,7 @@ mod tests {
         ] {
             let want = (gd - g0).max(0.0) + f64::max(g0, gd) + gu;
             let got = turn_between(&dir(g0), Some(&dip_at_least(gd)), Some(&rise_at_least(gu)));
-            assert!((got - want).abs() < 2e-6, "{g0} {gd} {gu}: {got} vs {want}");
+            assert!((got - want).abs() < 1e-5, "{g0} {gd} {gu}: {got} vs {want}");
         }
         // no constraint before: the turn to the rise alone
         let got = turn_between(&dir(0.2), None, Some(&rise_at_least(0.1)));
@@ -217,7 +250,7 @@ mod tests {
         assert!(got.abs() < 1e-9, "{got}");
         assert!(
             (turn_between(&dir(-FRAC_PI_2), Some(&dip_at_least(0.0)), None) - FRAC_PI_2).abs()
-                < 1e-6
+                < 1e-5
         );
     }
 
