@@ -351,7 +351,10 @@ fn cause6_infeasible_with_a_certificate() {
     assert!(!p.report.feasible);
     let r = &p.report.reason;
     assert!(
-        r.contains("(estimates") && r.contains("best attempt"),
+        r.contains("no bound rules it out")
+            && r.contains("(bound,")
+            && r.contains("(bounds, any direction)")
+            && r.contains("best attempt"),
         "{r}"
     );
 }
