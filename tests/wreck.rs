@@ -685,8 +685,9 @@ struct Tally {
     feasible_solved: usize,
     within_witness_stages: usize,
     stage_gap: Vec<i64>,
-    /// Feasible crossings whose witness bends more gently than the geometric bound allows
-    /// (the bound would be false): must stay 0.
+    /// Feasible crossings whose witness bends more gently than the geometric bound allows,
+    /// or has fewer stages or steers than the turn bound's (a bound would be false): must
+    /// stay 0.
     bound_violated: usize,
     /// Feasible crossings the certificate calls infeasible: must stay 0.
     certified_infeasible: usize,
@@ -732,7 +733,10 @@ fn run_family(crossings: &[(&'static str, Crossing)], t: &mut BTreeMap<&'static 
                     t.feasible_total += 1;
                     let wr = run_bore(&c.wreck.bore, w, Detail::StageEnds).unwrap();
                     let kappa = stage_bend_curvature(&wr.stages, c.wreck.bend_window_m);
-                    if kappa * p.bounds.geometric_radius_m < 1.0 - 1e-9 {
+                    if kappa * p.bounds.geometric_radius_m < 1.0 - 1e-9
+                        || p.bounds.stages_lower_bound > w.len()
+                        || p.bounds.steers_lower_bound > steers(w)
+                    {
                         t.bound_violated += 1;
                     }
                     if p.bounds.binding.is_proof() {
@@ -943,5 +947,181 @@ fn issue_25_a_far_exit_is_reached_by_a_long_level_hold() {
         num(&json, "exit_error_m") <= 0.5,
         "{}",
         json["exit_error_m"]
+    );
+}
+
+// --- the hardened family (issue 25): realistic crossings made harder ----------------------
+
+use mudpen_core::crossing::{generate_hardened, Hardened, Hardening};
+use mudpen_core::planner::search::steers;
+
+/// Tallies of a hardened family run, by kind of hardening and in all.
+#[derive(Debug, Default)]
+struct Hard {
+    total: usize,
+    planned: usize,
+    unplanned: usize,
+    proven: usize,
+    /// Plan times of the hardened crossings, s.
+    times: Vec<f64>,
+}
+
+/// Checks every bound against what threads it, on the hardened family: the base crossing
+/// (threaded by its witness) and a planned hardened one are never proven infeasible, and
+/// their stage and steer bounds never pass the witness's or the plan's counts. An
+/// unplanned one reports a simulated best attempt. Tallies by kind and in all.
+fn run_hardened(crossings: &[Hardened], t: &mut BTreeMap<&'static str, Hard>) {
+    for h in crossings {
+        let base = plan(&h.base.wreck).unwrap();
+        let witness = h.base.witness.as_ref().unwrap();
+        let b = &base.bounds;
+        assert!(
+            !b.binding.is_proof(),
+            "seed {}: base proven: {}",
+            h.seed,
+            base.report.reason
+        );
+        assert!(
+            b.stages_lower_bound <= witness.len() && b.steers_lower_bound <= steers(witness),
+            "seed {}: bounds {} stages {} steers above the witness's {} {}",
+            h.seed,
+            b.stages_lower_bound,
+            b.steers_lower_bound,
+            witness.len(),
+            steers(witness)
+        );
+        let t0 = std::time::Instant::now();
+        let p = plan(&h.wreck).unwrap();
+        let secs = t0.elapsed().as_secs_f64();
+        let kind = match h.hardening {
+            Hardening::BendLimit(_) => "bend limit",
+            Hardening::DeeperHull(_) => "deeper hull",
+            Hardening::StageBudget(_) => "stage budget",
+        };
+        let proven = p.bounds.binding.is_proof();
+        if p.report.feasible {
+            assert!(
+                !proven,
+                "seed {}: planned yet proven: {}",
+                h.seed, p.report.reason
+            );
+            assert!(
+                p.bounds.stages_lower_bound <= p.report.schedule.len()
+                    && p.bounds.steers_lower_bound <= steers(&p.report.schedule),
+                "seed {}: {}",
+                h.seed,
+                p.report.reason
+            );
+        } else {
+            let reason = &p.report.reason;
+            assert!(!p.report.schedule.is_empty(), "seed {}: {reason}", h.seed);
+            assert!(!reason.contains("no attempt was simulated"), "{reason}");
+            assert!(reason.contains("best attempt"), "seed {}: {reason}", h.seed);
+        }
+        for key in [kind, "all"] {
+            let e = t.entry(key).or_default();
+            e.total += 1;
+            e.times.push(secs);
+            if p.report.feasible {
+                e.planned += 1;
+            } else {
+                e.unplanned += 1;
+                e.proven += usize::from(proven);
+            }
+        }
+    }
+}
+
+fn hardened(seeds: std::ops::Range<u64>) -> Vec<Hardened> {
+    let opts = family_options(true);
+    seeds
+        .map(|s| {
+            generate_hardened(s, &opts[(s % opts.len() as u64) as usize].1)
+                .unwrap_or_else(|e| panic!("seed {s}: {e}"))
+        })
+        .collect()
+}
+
+fn hard_line(h: &Hard) -> String {
+    let mut times = h.times.clone();
+    times.sort_by(f64::total_cmp);
+    format!(
+        "{} crossings: planned {}, not planned {}, of those proven infeasible {} ({:.1} %); plan time median {:.2} s, max {:.2} s",
+        h.total,
+        h.planned,
+        h.unplanned,
+        h.proven,
+        100.0 * h.proven as f64 / h.unplanned.max(1) as f64,
+        times.get(times.len() / 2).copied().unwrap_or(0.0),
+        times.last().copied().unwrap_or(0.0)
+    )
+}
+
+/// The `cargo test` subset of the hardened family: the soundness checks on 6 crossings.
+#[test]
+fn hardened_family_subset() {
+    let mut t = BTreeMap::new();
+    run_hardened(&hardened(0..6), &mut t);
+    assert_eq!(t["all"].total, 6);
+}
+
+/// The full hardened family: 120 crossings, 30 of each constants × seabed variant, about a
+/// third of each hardening. Prints the share of the unplanned ones the certificate proves.
+/// Run with `cargo test --release --test wreck hardened_family_full -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn hardened_family_full() {
+    let mut t = BTreeMap::new();
+    run_hardened(&hardened(0..120), &mut t);
+    for (name, h) in &t {
+        println!("{name}: {}", hard_line(h));
+    }
+    assert_eq!(t["all"].total, 120);
+}
+
+/// Every bound against every witness of a wider feasible family, without planning: 400
+/// crossings (100 of each constants × seabed variant, seeds 0-399), each with its witness.
+/// No bound may prove a witnessed crossing infeasible, and the stage and steer bounds and the
+/// geometric radius may never pass the witness's. Prints the tally. Run with
+/// `cargo test --release --test wreck witness_bounds_sweep -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn witness_bounds_sweep() {
+    use mudpen_core::bore::entry_pose;
+    use mudpen_core::planner::bound::bounds;
+    use mudpen_core::planner::search::capacity_of;
+    let opts = family_options(true);
+    let (mut checked, mut stages_tight) = (0, 0);
+    for s in 0..400u64 {
+        let (name, o) = &opts[(s % opts.len() as u64) as usize];
+        let c = generate(s, o).unwrap();
+        let w = &c.wreck;
+        let witness = c.witness.as_ref().unwrap();
+        let start = entry_pose(&w.bore);
+        let b = bounds(w, &start.position_m, &start.axis(), capacity_of(w).unwrap()).unwrap();
+        let run = run_bore(&w.bore, witness, Detail::StageEnds).unwrap();
+        let kappa = stage_bend_curvature(&run.stages, w.bend_window_m);
+        assert!(
+            !b.binding.is_proof(),
+            "seed {s} ({name}): a witnessed crossing proven infeasible: {}",
+            b.text(w)
+        );
+        assert!(
+            kappa * b.geometric_radius_m >= 1.0 - 1e-9
+                && b.stages_lower_bound <= witness.len()
+                && b.steers_lower_bound <= steers(witness),
+            "seed {s} ({name}): a bound passes the witness ({} stages, {} steers, bend radius \
+             {:.2} m): {}",
+            witness.len(),
+            steers(witness),
+            1.0 / kappa,
+            b.text(w)
+        );
+        checked += 1;
+        stages_tight += usize::from(b.stages_lower_bound == witness.len());
+    }
+    println!(
+        "{checked} witnessed crossings: none proven infeasible, no bound above its witness; \
+         stage bound equal to the witness's count on {stages_tight}"
     );
 }

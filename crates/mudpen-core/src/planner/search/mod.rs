@@ -799,7 +799,7 @@ pub(super) fn run(
     let limits = Limits {
         judge,
         clear_m: ctx.clear_m,
-        steers_lower_bound: bounds.steers_lower_bound,
+        steers_estimate: bounds.steers_estimate,
         proven,
     };
     // the drop-tangent-build shapes, by stage count
@@ -859,8 +859,10 @@ pub(super) fn run(
     let report = match chosen {
         Some(mut r) => {
             r.reason = format!(
-                "{}; {} steer stages against a lower bound of {} (estimate, a bore in a vertical plane)",
+                "{}; {} stages against a lower bound of {} and {} steer stages against {} (bounds)",
                 r.reason,
+                r.schedule.len(),
+                bounds.stages_lower_bound,
                 steers(&r.schedule),
                 bounds.steers_lower_bound
             );
@@ -880,8 +882,8 @@ pub(super) fn run(
                      stage(s) (estimate) between drills, at least {} stages); best attempt, one \
                      straight drill along the axis: {}",
                     judge.max_stages,
-                    bounds.steers_lower_bound.max(1),
-                    2 * bounds.steers_lower_bound.max(1) + 1,
+                    bounds.steers_estimate.max(1),
+                    2 * bounds.steers_estimate.max(1) + 1,
                     attempt.violations.join("; ")
                 )
             } else if open_attempts > 0 {

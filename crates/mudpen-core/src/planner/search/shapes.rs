@@ -74,7 +74,7 @@ pub(super) struct Limits<'a> {
     /// The lead drill that clears the drilled steers' bend window, m (0: none needed).
     pub(super) clear_m: f64,
     /// The certificate's estimate of the fewest steer stages.
-    pub(super) steers_lower_bound: usize,
+    pub(super) steers_estimate: usize,
     /// The certificate proves the wreck infeasible (the shapes are for a best attempt).
     pub(super) proven: bool,
 }
@@ -103,7 +103,7 @@ impl Limits<'_> {
     /// Whether `s` fits the stage budget and has at least the estimated fewest steers.
     fn admits(&self, s: &Shape) -> bool {
         s.stage_count() <= self.judge.max_stages
-            && (self.proven || s.drops + s.levels + s.builds >= self.steers_lower_bound)
+            && (self.proven || s.drops + s.levels + s.builds >= self.steers_estimate)
     }
 
     /// The drop-tangent-build shapes, by stage count.

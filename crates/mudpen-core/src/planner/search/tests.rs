@@ -78,7 +78,7 @@ fn hold_shapes_level_off_at_their_depth() {
         let limits = Limits {
             judge: w,
             clear_m: 0.0,
-            steers_lower_bound: 0,
+            steers_estimate: 0,
             proven: false,
         };
         let envelope = w.hull.deepest_m() + w.clearance_m;
