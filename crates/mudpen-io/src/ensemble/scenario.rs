@@ -186,90 +186,9 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
         source: Box::new(source),
     };
     let (base, base_title) = match e.kind {
-        KindToml::Stage => {
-            for (key, given) in [
-                ("schedule", e.schedule.is_some()),
-                ("closed_loop", e.closed_loop.is_some()),
-                ("robust", e.robust.is_some()),
-            ] {
-                if given {
-                    return Err(ScenarioError::Conflict {
-                        key_path: format!("ensemble.{key}"),
-                        message: "only a bore ensemble (kind = \"bore\") has a schedule and a \
-                                  closed loop"
-                            .into(),
-                    });
-                }
-            }
-            let sc = load_scenario(&base_path).map_err(included)?;
-            let mut spec = sc.spec.into_inner();
-            spec.solver.output_interval_s = None; // the fast path: no trajectory
-            if let Some(o) = &e.solver {
-                o.apply(&mut spec.solver)?;
-            }
-            (Base::Stage(Box::new(spec)), sc.title)
-        }
+        KindToml::Stage => stage_base_of(e, &base_path, &included)?,
         KindToml::Job => (Base::Job(Box::new(job_base_of(e, &base_path)?)), None),
-        KindToml::Bore => {
-            let mut w = load_wreck(&base_path).map_err(included)?;
-            if let Some(o) = &e.solver {
-                // an override changes the validated job: validate the changed one
-                let mut spec = w.spec.into_inner();
-                o.apply(&mut spec.bore.solver)?;
-                w.spec = ValidWreckSpec::new(spec)?;
-            }
-            let schedule = match &e.schedule {
-                None => None,
-                Some(file) => Some(load_schedule_at(base_dir, file)?),
-            };
-            let closed_loop = match &e.closed_loop {
-                None => None,
-                Some(c) => Some(closed_loop_of(c, w.spec.search)?),
-            };
-            let job = match (&e.closed_loop, &closed_loop) {
-                (Some(c), Some(cl)) => job_loop_of(c, cl)?,
-                _ => None,
-            };
-            let robust = match &e.robust {
-                None => None,
-                Some(r) => {
-                    if e.schedule.is_some() {
-                        return Err(ScenarioError::Conflict {
-                            key_path: "ensemble.robust".into(),
-                            message: "a robust plan replaces the planned nominal schedule: \
-                                      remove ensemble.schedule or [ensemble.robust]"
-                                .into(),
-                        });
-                    }
-                    if !(1..=100_000).contains(&r.samples) {
-                        return Err(ScenarioError::OutOfRange {
-                            key_path: "ensemble.robust.samples".into(),
-                            value: r.samples.to_string(),
-                            expected: "an integer in [1, 100000]".into(),
-                        });
-                    }
-                    let g = r.generators.unwrap_or(6);
-                    if !(0..=1000).contains(&g) {
-                        return Err(ScenarioError::OutOfRange {
-                            key_path: "ensemble.robust.generators".into(),
-                            value: g.to_string(),
-                            expected: "an integer in [0, 1000]".into(),
-                        });
-                    }
-                    Some((r.samples as u64, r.seed.unwrap_or(1), g as u64))
-                }
-            };
-            (
-                Base::Bore {
-                    wreck: Box::new(w.spec),
-                    schedule,
-                    closed_loop,
-                    job,
-                    robust,
-                },
-                w.title,
-            )
-        }
+        KindToml::Bore => bore_base_of(e, base_dir, &base_path, &included)?,
     };
     let (constants, layers) = base.inputs();
     if !matches!(e.kind, KindToml::Job) && e.job.is_some() {
@@ -298,6 +217,107 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
         base,
         vary,
     })
+}
+
+/// The base of a stage ensemble: the run scenario's stage, on the fast path (no trajectory),
+/// with the solver override; a stage has no schedule, closed loop or robust plan.
+fn stage_base_of(
+    e: &super::schema::EnsembleToml,
+    base_path: &Path,
+    included: &dyn Fn(ScenarioError) -> ScenarioError,
+) -> Result<(Base, Option<String>), ScenarioError> {
+    for (key, given) in [
+        ("schedule", e.schedule.is_some()),
+        ("closed_loop", e.closed_loop.is_some()),
+        ("robust", e.robust.is_some()),
+    ] {
+        if given {
+            return Err(ScenarioError::Conflict {
+                key_path: format!("ensemble.{key}"),
+                message: "only a bore ensemble (kind = \"bore\") has a schedule and a \
+                          closed loop"
+                    .into(),
+            });
+        }
+    }
+    let sc = load_scenario(base_path).map_err(included)?;
+    let mut spec = sc.spec.into_inner();
+    spec.solver.output_interval_s = None; // the fast path: no trajectory
+    if let Some(o) = &e.solver {
+        o.apply(&mut spec.solver)?;
+    }
+    Ok((Base::Stage(Box::new(spec)), sc.title))
+}
+
+/// The base of a bore ensemble: the wreck (with the solver override), its schedule file,
+/// closed loop and robust plan.
+fn bore_base_of(
+    e: &super::schema::EnsembleToml,
+    base_dir: &Path,
+    base_path: &Path,
+    included: &dyn Fn(ScenarioError) -> ScenarioError,
+) -> Result<(Base, Option<String>), ScenarioError> {
+    let mut w = load_wreck(base_path).map_err(included)?;
+    if let Some(o) = &e.solver {
+        // an override changes the validated job: validate the changed one
+        let mut spec = w.spec.into_inner();
+        o.apply(&mut spec.bore.solver)?;
+        w.spec = ValidWreckSpec::new(spec)?;
+    }
+    let schedule = match &e.schedule {
+        None => None,
+        Some(file) => Some(load_schedule_at(base_dir, file)?),
+    };
+    let closed_loop = match &e.closed_loop {
+        None => None,
+        Some(c) => Some(closed_loop_of(c, w.spec.search)?),
+    };
+    let job = match (&e.closed_loop, &closed_loop) {
+        (Some(c), Some(cl)) => job_loop_of(c, cl)?,
+        _ => None,
+    };
+    let robust = e.robust.as_ref().map(|r| robust_of(e, r)).transpose()?;
+    Ok((
+        Base::Bore {
+            wreck: Box::new(w.spec),
+            schedule,
+            closed_loop,
+            job,
+            robust,
+        },
+        w.title,
+    ))
+}
+
+/// `[ensemble.robust]`: (scoring seabeds, seed, generators), without a schedule file.
+fn robust_of(
+    e: &super::schema::EnsembleToml,
+    r: &super::schema::RobustToml,
+) -> Result<(u64, u64, u64), ScenarioError> {
+    if e.schedule.is_some() {
+        return Err(ScenarioError::Conflict {
+            key_path: "ensemble.robust".into(),
+            message: "a robust plan replaces the planned nominal schedule: \
+                      remove ensemble.schedule or [ensemble.robust]"
+                .into(),
+        });
+    }
+    if !(1..=100_000).contains(&r.samples) {
+        return Err(ScenarioError::OutOfRange {
+            key_path: "ensemble.robust.samples".into(),
+            value: r.samples.to_string(),
+            expected: "an integer in [1, 100000]".into(),
+        });
+    }
+    let g = r.generators.unwrap_or(6);
+    if !(0..=1000).contains(&g) {
+        return Err(ScenarioError::OutOfRange {
+            key_path: "ensemble.robust.generators".into(),
+            value: g.to_string(),
+            expected: "an integer in [0, 1000]".into(),
+        });
+    }
+    Ok((r.samples as u64, r.seed.unwrap_or(1), g as u64))
 }
 
 pub(crate) fn load_schedule_at(
