@@ -70,6 +70,37 @@ struct Counts {
     paired: [u64; 4],
 }
 
+impl Counts {
+    /// No rows counted, for `wires` wires and `loops` loops.
+    fn empty(wires: usize, loops: usize) -> Self {
+        Counts {
+            wire: vec![vec![0; wires]; loops],
+            redrills: vec![0; loops],
+            ..Counts::default()
+        }
+    }
+
+    /// The blocks' counts added up.
+    fn merged(parts: Vec<Counts>, wires: usize, loops: usize) -> Self {
+        let mut total = Counts::empty(wires, loops);
+        for p in parts {
+            total.evaluated += p.evaluated;
+            for (a, b) in total.wire.iter_mut().zip(&p.wire) {
+                for (x, y) in a.iter_mut().zip(b) {
+                    *x += y;
+                }
+            }
+            for (a, b) in total.redrills.iter_mut().zip(&p.redrills) {
+                *a += b;
+            }
+            for (a, b) in total.paired.iter_mut().zip(p.paired) {
+                *a += b;
+            }
+        }
+        total
+    }
+}
+
 /// The job summary from the rows of a complete job ensemble.
 pub(crate) fn job_summary(blocks: &RowBlocks, layout: &Layout) -> Result<JobSummary> {
     let cols = layout.columns_with_roles();
@@ -94,11 +125,7 @@ pub(crate) fn job_summary(blocks: &RowBlocks, layout: &Layout) -> Result<JobSumm
     let all_learn = find("learn_all");
     debug_assert!(cols.iter().any(|(_, r)| *r == Role::Flag(0)));
     let (parts, _) = blocks.pass(
-        || Counts {
-            wire: vec![vec![0; layout.wires.len()]; loops.len()],
-            redrills: vec![0; loops.len()],
-            ..Counts::default()
-        },
+        || Counts::empty(layout.wires.len(), loops.len()),
         |c, f| {
             if !f[error_col].is_empty() {
                 return;
@@ -123,25 +150,7 @@ pub(crate) fn job_summary(blocks: &RowBlocks, layout: &Layout) -> Result<JobSumm
             }
         },
     )?;
-    let mut total = Counts {
-        wire: vec![vec![0; layout.wires.len()]; loops.len()],
-        redrills: vec![0; loops.len()],
-        ..Counts::default()
-    };
-    for p in parts {
-        total.evaluated += p.evaluated;
-        for (a, b) in total.wire.iter_mut().zip(&p.wire) {
-            for (x, y) in a.iter_mut().zip(b) {
-                *x += y;
-            }
-        }
-        for (a, b) in total.redrills.iter_mut().zip(&p.redrills) {
-            *a += b;
-        }
-        for (a, b) in total.paired.iter_mut().zip(p.paired) {
-            *a += b;
-        }
-    }
+    let total = Counts::merged(parts, layout.wires.len(), loops.len());
     let n = total.evaluated;
     let wires = Ordered(
         layout
