@@ -193,61 +193,17 @@ pub fn ensemble_command_cancellable(
         Some((k, n)) => shard_range(opts.samples, k, n),
         None => 0..opts.samples,
     };
-    let manifest = Manifest {
-        format: FORMAT.into(),
-        kind: prepared.layout.kind.clone(),
-        title: prepared.scenario.title.clone(),
-        seed: opts.seed,
-        samples: opts.samples,
-        shard: opts.shard.map(|(k, n)| [k, n]),
-        first_sample: range.start,
-        end_sample: range.end,
-        fingerprint: prepared.fingerprint.clone(),
-        inputs: prepared.layout.inputs.clone(),
-        closed_loop: prepared.layout.closed_loop,
-        learning: prepared.layout.learning,
-        oracle: prepared.layout.oracle,
-        wires: prepared.layout.wires.clone(),
-        columns: prepared.columns(),
-        context: prepared.context.clone(),
-    };
+    let manifest = manifest_of(&prepared, opts, &range);
     ensure_dir(out)?;
     let csv_path = out.join(SAMPLES_CSV);
     let pending_path = out.join(PENDING_CSV);
     let header = prepared.layout.header();
-    let (file, next, held, resumed_rows) = if opts.resume && csv_path.exists() {
-        let old = Manifest::read(out).context("resuming")?;
-        let grows = old.grows_into(&manifest);
-        if old != manifest && !grows {
-            bail!(
-                "resuming {}: it holds a different ensemble ({}): pass --force without \
-                 --resume to discard it and start afresh, or choose another --out",
-                out.display(),
-                manifest_difference(&old, &manifest)
-            );
-        }
-        let (file, next) = open_for_resume(&csv_path, &header, &range)?;
-        let held = read_pending(&pending_path, &header, next, &range)?;
-        if grows {
-            // the rows check out: record the larger run before computing its new rows
-            write_atomic(&out.join(MANIFEST_JSON), &manifest.bytes()?)?;
-        }
-        let kept = next - range.start + held.len() as u64;
-        (file, next, held, Some(kept))
-    } else {
-        if !opts.force {
-            refuse_to_overwrite(out, &csv_path, &pending_path)?;
-        }
-        remove_if_exists(&out.join(SUMMARY_JSON))?;
-        remove_if_exists(&pending_path)?;
-        write_atomic(&out.join(MANIFEST_JSON), &manifest.bytes()?)?;
-        let mut file =
-            File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?;
-        file.write_all(format!("{header}\n").as_bytes())
-            .and_then(|_| file.sync_all())
-            .with_context(|| format!("writing {}", csv_path.display()))?;
-        (file, range.start, BTreeMap::new(), None)
-    };
+    let Opened {
+        file,
+        next,
+        held,
+        resumed_rows,
+    } = open_samples(out, opts, &manifest, &header, &range)?;
     remove_if_exists(&out.join(SUMMARY_JSON))?;
     let kept = next - range.start + held.len() as u64;
     let computed = range.end - range.start - kept;
@@ -281,6 +237,99 @@ pub fn ensemble_command_cancellable(
         failed,
         elapsed_s: t0.elapsed().as_secs_f64(),
         summary,
+    })
+}
+
+/// The manifest of this run (or shard) of the prepared ensemble.
+fn manifest_of(
+    prepared: &PreparedEnsemble,
+    opts: &EnsembleOptions,
+    range: &Range<u64>,
+) -> Manifest {
+    Manifest {
+        format: FORMAT.into(),
+        kind: prepared.layout.kind.clone(),
+        title: prepared.scenario.title.clone(),
+        seed: opts.seed,
+        samples: opts.samples,
+        shard: opts.shard.map(|(k, n)| [k, n]),
+        first_sample: range.start,
+        end_sample: range.end,
+        fingerprint: prepared.fingerprint.clone(),
+        inputs: prepared.layout.inputs.clone(),
+        closed_loop: prepared.layout.closed_loop,
+        learning: prepared.layout.learning,
+        oracle: prepared.layout.oracle,
+        wires: prepared.layout.wires.clone(),
+        columns: prepared.columns(),
+        context: prepared.context.clone(),
+    }
+}
+
+/// samples.csv opened for appending, with what it already holds.
+struct Opened {
+    file: File,
+    /// The next sample to compute.
+    next: u64,
+    /// Pending rows past `next`, computed out of order before a stop.
+    held: BTreeMap<u64, String>,
+    /// The rows a resumed run kept.
+    resumed_rows: Option<u64>,
+}
+
+/// samples.csv opened for appending, and what it already holds: a resumed run's rows checked
+/// against the manifest (and the pending rows past them), or a new file with its header.
+fn open_samples(
+    out: &Path,
+    opts: &EnsembleOptions,
+    manifest: &Manifest,
+    header: &str,
+    range: &Range<u64>,
+) -> Result<Opened> {
+    let csv_path = out.join(SAMPLES_CSV);
+    let pending_path = out.join(PENDING_CSV);
+    Ok(if opts.resume && csv_path.exists() {
+        let old = Manifest::read(out).context("resuming")?;
+        let grows = old.grows_into(manifest);
+        if old != *manifest && !grows {
+            bail!(
+                "resuming {}: it holds a different ensemble ({}): pass --force without \
+                 --resume to discard it and start afresh, or choose another --out",
+                out.display(),
+                manifest_difference(&old, manifest)
+            );
+        }
+        let (file, next) = open_for_resume(&csv_path, header, range)?;
+        let held = read_pending(&pending_path, header, next, range)?;
+        if grows {
+            // the rows check out: record the larger run before computing its new rows
+            write_atomic(&out.join(MANIFEST_JSON), &manifest.bytes()?)?;
+        }
+        let kept = next - range.start + held.len() as u64;
+        Opened {
+            file,
+            next,
+            held,
+            resumed_rows: Some(kept),
+        }
+    } else {
+        if !opts.force {
+            refuse_to_overwrite(out, &csv_path, &pending_path)?;
+        }
+        remove_if_exists(&out.join(SUMMARY_JSON))?;
+        remove_if_exists(&pending_path)?;
+        write_atomic(&out.join(MANIFEST_JSON), &manifest.bytes()?)?;
+        let mut file =
+            File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?;
+        file.write_all(format!("{header}\n").as_bytes())
+            .and_then(|_| file.sync_all())
+            .with_context(|| format!("writing {}", csv_path.display()))?;
+        Opened {
+            file,
+            next: range.start,
+            held: BTreeMap::new(),
+            resumed_rows: None,
+        }
     })
 }
 
