@@ -32,8 +32,6 @@
 //! Hand-written: it is the planner's own 2×2 shooting (see the planner's module doc) applied
 //! to a given schedule instead of a shape.
 
-use nalgebra::Vector3;
-
 use super::search::{exit_residual, final_drill_m, search_spec};
 use super::{as_drilled, ValidWreckSpec, WreckSpec};
 use crate::bore::{BitPose, BoreRun, BoreStage, BoreStation, Detail, SteerSpan};
@@ -308,12 +306,7 @@ impl ValidWreckSpec {
         });
         let scale = (w.exit_m - start.position_m).norm().max(1.0);
         let hi = (2.0 * scale).max(l0);
-        // lateral: does the target lie off the start's vertical plane? (the search's test)
-        let axis = start.axis();
-        let side = axis.cross(&Vector3::new(0.0, 0.0, 1.0));
-        let lateral = last_steer.is_some()
-            && side.norm() > 1e-9
-            && ((w.exit_m - start.position_m).dot(&side.normalize())).abs() > 1e-6;
+        let lateral = last_steer.is_some() && super::shooting::off_vertical_plane(start, &w.exit_m);
         let (use_l, use_d) = (tangent.is_some(), lateral);
         let norm = |r: &[f64; 2]| r[0].hypot(r[1]);
         let goal = 0.2 * w.exit_tolerance_m;
@@ -371,31 +364,8 @@ impl ValidWreckSpec {
                 if norm(&r) < goal {
                     break;
                 }
-                // Newton's step on the unknowns in play: both (2×2), or the tangent on the
-                // in-plane residual, or the offset on the lateral one
-                let (dl, dd) = match (use_l, use_d) {
-                    (true, true) => {
-                        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-                        if det.abs() < 1e-12 {
-                            break;
-                        }
-                        (
-                            -(j[1][1] * r[0] - j[0][1] * r[1]) / det,
-                            -(-j[1][0] * r[0] + j[0][0] * r[1]) / det,
-                        )
-                    }
-                    (true, false) => {
-                        if j[0][0].abs() < 1e-12 {
-                            break;
-                        }
-                        (-r[0] / j[0][0], 0.0)
-                    }
-                    _ => {
-                        if j[1][1].abs() < 1e-12 {
-                            break;
-                        }
-                        (0.0, -r[1] / j[1][1])
-                    }
+                let Some((dl, dd)) = super::shooting::newton_step(&j, &r, (use_l, use_d)) else {
+                    break;
                 };
                 // a step whose bore never comes out is halved (at most three times)
                 let step = (dl.clamp(-0.5 * scale, 0.5 * scale), dd.clamp(-0.3, 0.3));
@@ -464,6 +434,7 @@ mod tests {
     use crate::planner::Plan;
     use crate::seed::SplitMix64;
     use crate::stats::standard_normal;
+    use nalgebra::Vector3;
     use rand::Rng;
     use std::f64::consts::PI;
 

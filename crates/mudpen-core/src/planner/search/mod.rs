@@ -4,7 +4,6 @@ use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::sync::Mutex;
 
-use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::bound::{bounds, CapacityRow};
@@ -21,7 +20,7 @@ mod table;
 #[cfg(test)]
 mod tests;
 
-use super::shooting::{broyden_update, halved_step};
+use super::shooting::{broyden_update, halved_step, newton_step, off_vertical_plane};
 use shapes::{Limits, Shape};
 use table::grid;
 pub use table::ResponseTable;
@@ -549,11 +548,7 @@ impl Ctx {
         let scale = (w.exit_m - self.start.position_m).norm().max(1.0);
         // (at least `lo`: near the exit, when re-planning, the scale can be below the spacing)
         let hi = (2.0 * scale).max(lo);
-        // lateral: does the target lie off the start's vertical plane?
-        let axis = self.start.axis();
-        let side = axis.cross(&Vector3::new(0.0, 0.0, 1.0));
-        let lateral = side.norm() > 1e-9
-            && ((w.exit_m - self.start.position_m).dot(&side.normalize())).abs() > 1e-6;
+        let lateral = off_vertical_plane(&self.start, &w.exit_m);
         let mut shots = Vec::new();
         let norm = |r: &[f64; 2]| r[0].hypot(r[1]);
         // a coarse scan of the drill for a start
@@ -599,20 +594,8 @@ impl Ctx {
             if norm(&r) < goal {
                 break;
             }
-            let (dl, dd) = if lateral {
-                let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-                if det.abs() < 1e-12 {
-                    break;
-                }
-                (
-                    -(j[1][1] * r[0] - j[0][1] * r[1]) / det,
-                    -(-j[1][0] * r[0] + j[0][0] * r[1]) / det,
-                )
-            } else {
-                if j[0][0].abs() < 1e-12 {
-                    break;
-                }
-                (-r[0] / j[0][0], 0.0)
+            let Some((dl, dd)) = newton_step(&j, &r, (true, lateral)) else {
+                break;
             };
             // a step whose bore never comes out is halved (at most three times)
             let step = (dl.clamp(-0.5 * scale, 0.5 * scale), dd.clamp(-0.3, 0.3));

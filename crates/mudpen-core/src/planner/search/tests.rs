@@ -1,7 +1,7 @@
 //! Tests of the search.
 
 use super::*;
-use nalgebra::Rotation3;
+use nalgebra::{Rotation3, Vector3};
 
 /// The steer memo answers only a steer simulated from the same pose, toolface and
 /// propulsion: a pose, toolface or propulsion changed in any one component (by a bit, or
