@@ -107,7 +107,13 @@ mod tests {
         let (l, d) = newton_step(&j, &r, (false, true)).unwrap();
         assert_eq!(l, 0.0);
         assert!((d - 2.0 / 3.0).abs() < 1e-15);
-        assert_eq!(newton_step(&[[1.0, 2.0], [2.0, 4.0]], &r, (true, true)), None);
-        assert_eq!(newton_step(&[[0.0, 1.0], [1.0, 0.0]], &r, (true, false)), None);
+        assert_eq!(
+            newton_step(&[[1.0, 2.0], [2.0, 4.0]], &r, (true, true)),
+            None
+        );
+        assert_eq!(
+            newton_step(&[[0.0, 1.0], [1.0, 0.0]], &r, (true, false)),
+            None
+        );
     }
 }

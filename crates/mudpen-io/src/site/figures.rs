@@ -2,15 +2,17 @@
 //! section cut by the wire's vertical plane, the planner's conservative profile, the mudline
 //! along the wire and the bore) and the plan view (the hull's footprint and the bore).
 
-use mudpen_core::site::grid::Mudline;
+use contour::ContourBuilder;
+use mudpen_core::site::grid::{Grid, Mudline};
 use nalgebra::Vector3;
 use plotters::prelude::*;
 
 use super::plan::SitePlan;
 use super::schema::{Site, Wire};
 
-/// How close to a whole metre of depth a grid node must be to mark a contour, m.
-pub const CONTOUR_TOL_M: f64 = 0.05;
+/// The most contour levels a plan view draws: the interval grows (1, 2, 5, 10, ... m) until
+/// the mudline's range holds at most this many.
+pub const MAX_CONTOUR_LEVELS: usize = 20;
 
 /// The size of the side profile, px.
 pub const SITE_FIGURE_PX: (u32, u32) = (1000, 520);
@@ -194,9 +196,7 @@ pub struct PlanViewBore {
 }
 
 /// The plan view: east against north, the hull's footprint and the bore, with the entry, the
-/// exit target and its tolerance; for a gridded mudline, the grid's nodes within
-/// [`CONTOUR_TOL_M`] of a whole metre of depth, as grey points (bathymetry contours, node by
-/// node).
+/// exit target and its tolerance; for a gridded mudline, its contours ([`mudline_contours`]).
 pub fn site_plan_view_svg(w: &Wire, p: &SitePlan) -> Res {
     let bore = PlanViewBore {
         label: "bore".into(),
@@ -246,22 +246,22 @@ pub fn plan_view_svg(site: &Site, title: &str, bores: &[PlanViewBore]) -> Res {
             .draw()
             .map_err(draw_err)?;
         if let Mudline::Grid(g) = &site.mudline {
-            let s = g.spec();
-            let pts = (0..s.rows)
-                .flat_map(|r| (0..s.cols).map(move |c| (r, c)))
-                .filter_map(|(r, col)| {
-                    let (n, e) = (
-                        s.origin_north_m + r as f64 * s.cell_north_m,
-                        s.origin_east_m + col as f64 * s.cell_east_m,
-                    );
-                    let z = s.values[r * s.cols + col];
-                    let on = (z - z.round()).abs() < CONTOUR_TOL_M;
-                    (on && (e0..e1).contains(&e) && (n0..n1).contains(&n)).then_some((e, n))
-                });
-            c.draw_series(pts.map(|q| Circle::new(q, 1, RGBColor(150, 150, 150).filled())))
-                .map_err(draw_err)?
-                .label("mudline at whole metres below the datum")
-                .legend(|(x, y)| Circle::new((x + 10, y), 2, RGBColor(150, 150, 150).filled()));
+            let (step, lines) = mudline_contours(g);
+            let grey = RGBColor(150, 150, 150);
+            let mut first = true;
+            for line in lines {
+                let series = c
+                    .draw_series(LineSeries::new(line.points, grey.stroke_width(1)))
+                    .map_err(draw_err)?;
+                if first {
+                    series
+                        .label(format!("mudline contours every {step} m below the datum"))
+                        .legend(move |(x, y)| {
+                            PathElement::new([(x, y), (x + 20, y)], grey.stroke_width(1))
+                        });
+                    first = false;
+                }
+            }
         }
         c.draw_series(std::iter::once(Polygon::new(
             outline.clone(),
@@ -329,4 +329,162 @@ fn square_view<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f
     let half = 0.5 * (e1 - e0).max(n1 - n0) + 5.0;
     let (ce, cn) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
     (ce - half, ce + half, cn - half, cn + half)
+}
+
+/// A contour of the mudline: its depth below the datum and its polyline (east, north), m.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContourLine {
+    /// The depth below the datum, m.
+    pub level_m: f64,
+    /// The vertices, (east, north), m.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// The mudline's contours, traced by marching squares (the `contour` crate) on the grid's
+/// bilinear surface: at whole multiples of the interval (1 m, or 2, 5, 10, ... m, so that at
+/// most [`MAX_CONTOUR_LEVELS`] levels fall in the grid's range). Each vertex lies on a grid
+/// edge where the linear interpolation between its two nodes equals the level, so it is on
+/// the bilinear mudline. Returns the interval, m, and the polylines, cut where they leave the
+/// grid's nodes or meet nodata.
+pub fn mudline_contours(g: &Grid) -> (f64, Vec<ContourLine>) {
+    let s = g.spec();
+    let finite = s.values.iter().copied().filter(|v| v.is_finite());
+    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (1.0, Vec::new());
+    }
+    let count = |step: f64| (hi / step).floor() - (lo / step).ceil() + 1.0;
+    let step = (0..)
+        .map(|k| [1.0, 2.0, 5.0][k % 3] * 10f64.powi((k / 3) as i32))
+        .find(|&step| count(step) <= MAX_CONTOUR_LEVELS as f64)
+        .expect("a large enough interval");
+    let levels: Vec<f64> = (((lo / step).ceil() as i64)..=((hi / step).floor() as i64))
+        .map(|k| k as f64 * step)
+        .collect();
+    // d3-contour's convention: value i sits at the centre of pixel i, i.e. at i + 0.5
+    let builder = ContourBuilder::new(s.cols, s.rows, true)
+        .x_origin(s.origin_east_m - 0.5 * s.cell_east_m)
+        .y_origin(s.origin_north_m - 0.5 * s.cell_north_m)
+        .x_step(s.cell_east_m)
+        .y_step(s.cell_north_m);
+    let Ok(lines) = builder.lines(&s.values, &levels) else {
+        return (step, Vec::new());
+    };
+    let (north_min, north_max, east_min, east_max) = g.extent();
+    let tol_e = 1e-9 * s.cell_east_m.max(1.0);
+    let tol_n = 1e-9 * s.cell_north_m.max(1.0);
+    let inside = |e: f64, n: f64| {
+        e.is_finite()
+            && n.is_finite()
+            && (east_min - tol_e..=east_max + tol_e).contains(&e)
+            && (north_min - tol_n..=north_max + tol_n).contains(&n)
+    };
+    let mut out = Vec::new();
+    let mut keep = |level_m: f64, run: &mut Vec<(f64, f64)>| {
+        if run.len() >= 2 {
+            out.push(ContourLine {
+                level_m,
+                points: std::mem::take(run),
+            });
+        }
+        run.clear();
+    };
+    for line in &lines {
+        let level = line.threshold();
+        for ls in line.geometry() {
+            let mut run: Vec<(f64, f64)> = Vec::new();
+            for p in ls.points() {
+                if inside(p.x(), p.y()) {
+                    run.push((p.x(), p.y()));
+                } else {
+                    keep(level, &mut run);
+                }
+            }
+            keep(level, &mut run);
+        }
+    }
+    (step, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{mudline_contours, MAX_CONTOUR_LEVELS};
+    use mudpen_core::site::grid::{Grid, GridSpec};
+    use rand::{Rng, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// On seeded grids (a slope, a scour pit and noise, some with nodata), every contour
+    /// vertex lies on the bilinear mudline at its level, inside the grid, and every level in
+    /// the range is traced; the interval keeps the levels at most `MAX_CONTOUR_LEVELS`.
+    #[test]
+    fn contour_vertices_lie_on_the_mudline_at_their_level() {
+        for seed in 0..12u64 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let (rows, cols) = (rng.random_range(3..30), rng.random_range(3..30));
+            let (ce, cn) = (rng.random_range(0.5..5.0), rng.random_range(0.5..5.0));
+            let slope = rng.random_range(0.0..0.3);
+            let depth = rng.random_range(5.0..40.0);
+            let mut values = Vec::with_capacity(rows * cols);
+            for r in 0..rows {
+                for c in 0..cols {
+                    let (n, e) = (r as f64 * cn, c as f64 * ce);
+                    let pit = 2.0 * (-((n - 20.0).powi(2) + (e - 15.0).powi(2)) / 80.0).exp();
+                    values.push(depth + slope * n + pit + rng.random_range(-0.3..0.3));
+                }
+            }
+            if seed % 4 == 3 {
+                values[rows * cols / 2] = f64::NAN;
+            }
+            let g = Grid::new(GridSpec {
+                origin_east_m: rng.random_range(-50.0..50.0),
+                origin_north_m: rng.random_range(-50.0..50.0),
+                cell_east_m: ce,
+                cell_north_m: cn,
+                rows,
+                cols,
+                values: values.clone(),
+            })
+            .unwrap();
+            let (step, lines) = mudline_contours(&g);
+            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+            let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let levels = (hi / step).floor() - (lo / step).ceil() + 1.0;
+            assert!(
+                levels <= MAX_CONTOUR_LEVELS as f64,
+                "seed {seed}: {levels} levels"
+            );
+            for l in &lines {
+                assert!(l.points.len() >= 2);
+                for &(e, n) in &l.points {
+                    // a cell with a nodata corner has no bilinear depth (its edges between
+                    // two data nodes still carry contours)
+                    let z = match g.depth_at(n, e) {
+                        Ok(z) => z,
+                        Err(_) if seed % 4 == 3 => continue,
+                        Err(err) => panic!("seed {seed}: vertex ({e}, {n}): {err}"),
+                    };
+                    assert!(
+                        (z - l.level_m).abs() < 1e-9 * depth,
+                        "seed {seed}: vertex ({e}, {n}) at {z} m on the {} m contour",
+                        l.level_m
+                    );
+                }
+            }
+            // every level strictly inside the range is traced somewhere
+            let mut k = (lo / step).ceil() as i64;
+            while (k as f64) * step < hi {
+                let level = k as f64 * step;
+                if level > lo {
+                    assert!(
+                        lines.iter().any(|l| l.level_m == level),
+                        "seed {seed}: no {level} m contour in [{lo}, {hi}]"
+                    );
+                }
+                k += 1;
+            }
+        }
+    }
 }
