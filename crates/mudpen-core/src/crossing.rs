@@ -41,6 +41,8 @@ pub enum SeabedKind {
     /// A soft top layer (`soft` or `paper-a`) over a stiffer one (`paper-a`, `middle` or
     /// `hard`), the boundary 1.2-3.5 m down.
     Layered,
+    /// One stiff clay, the preset `middle` (C = 50 kPa, φ = 25°).
+    Stiff,
 }
 
 /// What to generate.
@@ -164,6 +166,10 @@ fn attempt(
                 soil: soil(["paper-a", "middle", "hard"][rng.random_range(0..3)]),
             },
         ],
+        SeabedKind::Stiff => vec![Layer {
+            top_depth_m: 0.0,
+            soil: soil("middle"),
+        }],
     };
     let entry_tvd = if rng.random_bool(0.3) {
         0.0
@@ -373,7 +379,7 @@ mod tests {
     #[test]
     fn seeded_and_sound() {
         for seed in 0..4 {
-            for seabed in [SeabedKind::Uniform, SeabedKind::Layered] {
+            for seabed in [SeabedKind::Uniform, SeabedKind::Layered, SeabedKind::Stiff] {
                 let o = GeneratorOptions::v1(seabed, true);
                 let a = generate(seed, &o).unwrap();
                 assert_eq!(a, generate(seed, &o).unwrap());

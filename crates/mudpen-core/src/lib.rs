@@ -25,6 +25,8 @@
 //!   covariances and separation factors;
 //! - [`learning`]: the seabed factors learned from a job's surveyed stages;
 //! - [`ensemble`]: open and closed loops of a job and sample seeds;
+//! - [`field`]: a seeded family of field jobs (generated crossings in an uncertain seabed)
+//!   measuring the closed loop, with and without learning, against the oracle;
 //! - [`robust`]: the plan that succeeds on the most sampled seabeds;
 //! - [`sensitivity`]: local sensitivities of a stage's summary;
 //! - [`site`]: the surveyed site: the hull mesh and its pose, the mudline grid, and the 3D
@@ -109,6 +111,7 @@ pub mod crossing;
 pub mod dynamics;
 pub mod ensemble;
 pub mod error;
+pub mod field;
 pub mod forces;
 pub mod kinematics;
 pub mod learning;
