@@ -134,3 +134,56 @@ fn field_family_against_the_oracle() {
         measure(variant, jobs, samples);
     }
 }
+
+/// Same seed, same stiff job; its nominal plan threads the 50 kPa clay it was generated on.
+#[test]
+fn stiff_jobs_are_seeded_and_plannable() {
+    let (c, p) = shipped();
+    for seed in 0..2 {
+        let a = field_job(seed, FieldVariant::Stiff, &c, &p).unwrap();
+        assert_eq!(a, field_job(seed, FieldVariant::Stiff, &c, &p).unwrap());
+        let layers = &a.wreck().bore.layers;
+        assert_eq!(layers.len(), 1);
+        assert_eq!(layers[0].soil.cohesion_pa, 50_000.0);
+        let run = mudpen_core::bore::run_bore(
+            &a.wreck().bore,
+            &a.schedule,
+            mudpen_core::bore::Detail::Stations,
+        )
+        .unwrap();
+        let r = mudpen_core::planner::BoreReport::assess(a.wreck(), a.schedule.clone(), run);
+        assert!(r.feasible, "seed {seed}: {}", r.reason);
+    }
+}
+
+/// On stiff jobs drilled in a clay 30 % weaker or 30 % stronger than the nominal one (its
+/// cohesion scaled, nothing else), the loop with learning learns the strength factor on the
+/// right side of 1, by more than 0.06 (the passive stress at 1-3 m depth scales by
+/// 0.76-0.82 or 1.18-1.24).
+#[test]
+fn learning_finds_the_clay_weaker_or_stronger() {
+    use mudpen_core::ensemble::job_loop;
+    use mudpen_core::planner::ValidWreckSpec;
+    use mudpen_core::seed::SplitMix64;
+    use mudpen_core::stats::standard_normal;
+    let (c, p) = shipped();
+    for seed in 0..2 {
+        let job = field_job(seed, FieldVariant::Stiff, &c, &p).unwrap();
+        let cfg = default_loop(job.wreck().search);
+        for scale in [0.7, 1.3f64] {
+            let mut truth = job.wreck().clone();
+            truth.bore.layers[0].soil.cohesion_pa *= scale;
+            let truth = ValidWreckSpec::new(truth).unwrap();
+            let mut n = SplitMix64(seed + 11);
+            let t = job_loop(&truth, job.wreck(), &job.schedule, &cfg, true, &mut || {
+                standard_normal(&mut n)
+            })
+            .unwrap();
+            let k = t.factors.expect("steers were observed").factors[0];
+            assert!(
+                (k - 1.0).signum() == (scale - 1.0).signum() && (k - 1.0).abs() > 0.06,
+                "seed {seed}, C x {scale}: k = {k}"
+            );
+        }
+    }
+}

@@ -182,6 +182,29 @@ impl FieldJob {
     }
 }
 
+impl FieldJob {
+    /// Sample `index`'s true wreck under the family seed `seed` (its seabed drawn by
+    /// [`Self::draw_layers`] from the sample's stream, [`sample_seed`]) and the rest of that
+    /// stream, which supplies the survey noise.
+    pub fn draw_sample(
+        &self,
+        seed: u64,
+        index: u64,
+    ) -> Result<(ValidWreckSpec, Xoshiro256PlusPlus), StageError> {
+        let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(seed, index));
+        let layers = self.draw_layers(&mut || standard_normal(&mut rng));
+        let nominal = self.wreck();
+        let truth = ValidWreckSpec::new(WreckSpec {
+            bore: crate::bore::BoreSpec {
+                layers,
+                ..nominal.bore.clone()
+            },
+            ..nominal.clone()
+        })?;
+        Ok((truth, rng))
+    }
+}
+
 /// The surveyed loop with every setting at its default, as `mudpen ensemble` runs it without
 /// any key of `[ensemble.closed_loop]` but the survey tool's table: the default survey tool
 /// (MWD-grade, one station per metre), the default learning, the re-plans with `search` (the
@@ -225,18 +248,10 @@ pub fn run_sample(
     seed: u64,
     index: u64,
 ) -> Result<FieldSample, StageError> {
-    let mut rng = Xoshiro256PlusPlus::from_seed(sample_seed(seed, index));
-    let layers = job.draw_layers(&mut || standard_normal(&mut rng));
+    let (truth, noise) = job.draw_sample(seed, index)?;
+    let layers = truth.spec().bore.layers.clone();
     let nominal = job.wreck();
-    let truth = ValidWreckSpec::new(WreckSpec {
-        bore: crate::bore::BoreSpec {
-            layers: layers.clone(),
-            ..nominal.bore.clone()
-        },
-        ..nominal.clone()
-    })?;
     // both loops see the same survey noise: they differ by the learning alone
-    let noise = rng.clone();
     let mut n = noise.clone();
     let closed = job_loop(&truth, nominal, &job.schedule, cfg, false, &mut || {
         standard_normal(&mut n)
@@ -345,6 +360,53 @@ mod tests {
                 assert_eq!(layers.len(), 2);
             }
         }
+    }
+
+    /// The tally counts the discordant pairs both ways, and its shares of the oracle are
+    /// those of the counts.
+    #[test]
+    fn the_tally_pairs_the_samples() {
+        let ok = BoreOutcome {
+            success: true,
+            clearance_min_m: None,
+            exit_error_m: 0.0,
+            bore_length_m: 1.0,
+            stages: 1,
+            replans: 0,
+            repairs: 0,
+        };
+        let bad = BoreOutcome {
+            success: false,
+            ..ok
+        };
+        let sample = |c: BoreOutcome, l: BoreOutcome, o: BoreOutcome| FieldSample {
+            layers: Vec::new(),
+            closed: c,
+            learning: l,
+            oracle: o,
+            closed_violations: Vec::new(),
+            learning_violations: Vec::new(),
+            factors: Vec::new(),
+        };
+        let mut t = FieldTally::default();
+        for s in [
+            sample(ok, ok, ok),
+            sample(bad, ok, ok),
+            sample(bad, ok, ok),
+            sample(ok, bad, ok),
+            sample(bad, bad, bad),
+        ] {
+            t.add(&s);
+        }
+        assert_eq!((t.samples, t.closed, t.learning, t.oracle), (5, 2, 3, 4));
+        assert_eq!((t.learning_only, t.closed_only), (2, 1));
+        assert_eq!(t.of_oracle(t.closed), 0.5);
+        assert_eq!(t.mcnemar_p(), crate::stats::mcnemar_exact_p(2, 1));
+        let mut both = t;
+        both.merge(&t);
+        assert_eq!(both.samples, 10);
+        assert_eq!(both.learning_only, 4);
+        assert_eq!(FieldTally::default().of_oracle(0), 1.0);
     }
 
     /// The drawn seabeds have the declared spreads (over 4000 draws: the sd of ln C and of

@@ -113,19 +113,19 @@ impl Drilled {
 /// where it surfaces and judged there (the exit miss is measured at that point).
 pub const BREAKOUT_MAX_M: f64 = 10.0;
 
-/// The last drill of a job lengthened to break out of the seabed ([`BREAKOUT_MAX_M`]): `run`
-/// is the drill `stage`'s run from `start`. Returns the run to keep: `run` itself unless `w`
-/// exits at the seabed, `stage` is a drill, `run` ended underground rising, and the seabed is
-/// at most [`BREAKOUT_MAX_M`] further along the axis.
+/// The last stage of a job pushed on to break out of the seabed ([`BREAKOUT_MAX_M`]): `run`
+/// is `stage`'s run from `start`. Returns the run to keep: `run` itself unless `w` exits at
+/// the seabed, `run` ended underground rising, and the seabed is at most [`BREAKOUT_MAX_M`]
+/// further along the axis; then a last drill is lengthened by that distance, and a last
+/// steer is followed by a drill of it (one more stage: a re-plan that ends with a steer
+/// planned to surface, drilled in a soil where its translation falls a few centimetres short,
+/// leaves the bit just under the seabed, and the crew drills it out).
 pub(super) fn break_out(
     w: &ValidWreckSpec,
     start: &BitPose,
     stage: BoreStage,
     run: BoreRun,
 ) -> Result<BoreRun, StageError> {
-    let BoreStage::Drill { length_m } = stage else {
-        return Ok(run);
-    };
     if w.spec().exit_kind != crate::planner::ExitKind::Seabed || run.surfaced.is_some() {
         return Ok(run);
     }
@@ -151,10 +151,18 @@ pub(super) fn break_out(
     if extra > BREAKOUT_MAX_M {
         return Ok(run);
     }
-    let longer = BoreStage::Drill {
-        length_m: length_m + extra,
-    };
-    w.bore().run_from(start, &[longer], Detail::Stations)
+    match stage {
+        BoreStage::Drill { length_m } => {
+            let longer = BoreStage::Drill {
+                length_m: length_m + extra,
+            };
+            w.bore().run_from(start, &[longer], Detail::Stations)
+        }
+        BoreStage::Steer { .. } => {
+            let out = BoreStage::Drill { length_m: extra };
+            w.bore().run_from(start, &[stage, out], Detail::Stations)
+        }
+    }
 }
 
 /// Open loop: the schedule replayed as planned in the (sampled) wreck `truth`, from its entry,
@@ -404,6 +412,65 @@ mod tests {
             .surfaced
             .expect("the drill is pushed on through the mudline");
         assert!(out.end.md_m > end.md_m, "{at:?}");
+    }
+
+    /// Regression (the field family, `crate::field`): a job whose last stage was a steer,
+    /// planned to surface, that ended a few centimetres under the seabed in the true soil was
+    /// left there ("the bore ends underground at TVD 0.014 m"); only a last drill was pushed
+    /// on. A last steer that ends underground rising is now followed by a drill to the
+    /// seabed, and the bore surfaces; one that ends descending is kept as it is.
+    #[test]
+    fn a_last_steer_that_ends_underground_is_drilled_out() {
+        let w = ValidWreckSpec::new(crate::planner::tests::seabed_wreck()).unwrap();
+        let schedule = w.plan().unwrap().report.schedule;
+        let (last, before) = schedule.split_last().unwrap();
+        let BoreStage::Drill { length_m } = *last else {
+            panic!("a seabed exit's plan ends with a drill: {schedule:?}");
+        };
+        // the last drill stopped 1.5 m short: the bit rising, under the seabed
+        let mut head = before.to_vec();
+        head.push(BoreStage::Drill {
+            length_m: length_m - 1.5,
+        });
+        let bore = w.bore();
+        let start = bore
+            .run_from(&bore.entry_pose(), &head, Detail::Stations)
+            .unwrap()
+            .end;
+        assert!(
+            start.axis().z < 0.0 && start.position_m.z > 0.05,
+            "{start:?}"
+        );
+        for propulsion_n in [1600.0, 2000.0, 2600.0] {
+            let steer = BoreStage::Steer {
+                toolface_rad: 0.0,
+                propulsion_n,
+            };
+            let run = bore.run_from(&start, &[steer], Detail::Stations).unwrap();
+            assert!(run.surfaced.is_none(), "the steer ends underground");
+            assert!(run.end.axis().z < 0.0, "rising");
+            let end_md = run.end.md_m;
+            let out = break_out(&w, &start, steer, run).unwrap();
+            assert_eq!(out.stages.len(), 2);
+            assert_eq!(out.stages[0].stage, steer);
+            assert!(matches!(out.stages[1].stage, BoreStage::Drill { .. }));
+            assert!(out.surfaced.is_some(), "drilled out of the seabed");
+            assert!(out.end.md_m > end_md);
+        }
+        // a steer that turns the bore down is not pushed on
+        let mut down = start;
+        let t = nalgebra::Vector3::new(1.0, 0.0, 0.3).normalize();
+        let d = crate::bore::toolface_direction(&t, std::f64::consts::PI);
+        down.attitude = crate::bore::attitude_from_axes(&t, &d);
+        let steer = BoreStage::Steer {
+            toolface_rad: std::f64::consts::PI,
+            propulsion_n: 2000.0,
+        };
+        let run = bore.run_from(&down, &[steer], Detail::Stations).unwrap();
+        assert!(run.end.axis().z > 0.0);
+        let out = break_out(&w, &down, steer, run.clone()).unwrap();
+        assert_eq!(out.stages.len(), 1);
+        assert!(out.surfaced.is_none());
     }
 
     /// Regression: the surveyed loop re-planned on a view of the wreck without its gridded
