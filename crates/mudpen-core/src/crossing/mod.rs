@@ -48,6 +48,10 @@ pub enum SeabedKind {
     /// A soft top layer (`soft` or `paper-a`) over a stiffer one (`paper-a`, `middle` or
     /// `hard`), the boundary 1.2-3.5 m down.
     Layered,
+    /// One stiff clay, the preset `middle` (C = 50 kPa, φ = 25°). The V1 constants hardly
+    /// steer in it (no deflection below about 3 kN of propulsion), and with them the
+    /// generator finds no crossing; the shipped calibrated constants turn 2-5° a steer.
+    Stiff,
 }
 
 /// What to generate.
@@ -171,6 +175,10 @@ fn attempt(
                 soil: soil(["paper-a", "middle", "hard"][rng.random_range(0..3)]),
             },
         ],
+        SeabedKind::Stiff => vec![Layer {
+            top_depth_m: 0.0,
+            soil: soil("middle"),
+        }],
     };
     let entry_tvd = if rng.random_bool(0.3) {
         0.0
@@ -380,6 +388,8 @@ mod tests {
     #[test]
     fn seeded_and_sound() {
         for seed in 0..4 {
+            // (the stiff seabed with the V1 constants, which barely steer there, makes no
+            // crossing; it is tested with the shipped constants in tests/field.rs)
             for seabed in [SeabedKind::Uniform, SeabedKind::Layered] {
                 let o = GeneratorOptions::v1(seabed, true);
                 let a = generate(seed, &o).unwrap();
