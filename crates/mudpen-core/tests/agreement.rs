@@ -132,3 +132,106 @@ fn work_precision_table() {
         }
     }
 }
+
+/// EXPERIMENT (temporary): totals over cases and family.
+#[test]
+#[ignore = "experiment"]
+fn sweep() {
+    let mut cases: Vec<(String, mudpen_core::stage::StageSpec)> = testing::verification_cases()
+        .into_iter()
+        .chain(testing::closures_except(&["V1", "mobilised"]))
+        .map(|(n, s)| (n.to_string(), s))
+        .collect();
+    let n_fam: u64 = std::env::var("K_FAM").ok().and_then(|v| v.parse().ok()).unwrap_or(40);
+    for seed in 0..n_fam {
+        cases.push((format!("m{seed}"), testing::family_member(seed)));
+    }
+    for rtol in [1e-6, 1e-8] {
+        let (mut rhs_n, mut rhs_d, mut worst, mut misses, mut v1) = (0, 0, 0.0f64, 0, 0);
+        let mut worst_case = String::new();
+        for (name, spec) in &cases {
+            let reference = agreement::reference(spec).unwrap();
+            if agreement::restarts_after_creep(spec, &reference) {
+                continue;
+            }
+            let en = agreement::measure_at(spec, &reference, Engine::Native, rtol);
+            if std::env::var("K_DIFFSOL").is_ok() {
+                match agreement::measure_at(spec, &reference, Engine::Diffsol, rtol) {
+                    Ok(ed) => rhs_d += ed.rhs_evals,
+                    Err(m) => println!("DIFFSOL FAIL {name} {m}"),
+                }
+            }
+            match en {
+                Ok(e) => {
+                    rhs_n += e.rhs_evals;
+                    if name == "V1" {
+                        v1 = e.rhs_evals;
+                    }
+                    let r = e.worst() / rtol;
+                    if r > worst {
+                        worst = r;
+                        worst_case = format!("{name} {e:?}");
+                    }
+                    if r > 10.0 {
+                        misses += 1;
+                        println!("MISS {name} {r:.2} {e:?}");
+                    }
+                    if std::env::var("K_VERBOSE").is_ok() {
+                        println!("{name} {rtol:e} {} {r:.3}", e.rhs_evals);
+                    }
+                }
+                Err(m) => {
+                    misses += 1;
+                    println!("FAIL {name} {m}");
+                }
+            }
+        }
+        println!(
+            "rtol {rtol:e}: native rhs {rhs_n} diffsol {rhs_d} ratio {:.3} V1 {v1} worst/rtol {worst:.2} misses {misses} ({worst_case})",
+            rhs_n as f64 / rhs_d as f64
+        );
+    }
+}
+
+/// EXPERIMENT (temporary): step times.
+#[test]
+#[ignore = "experiment"]
+fn steps_of() {
+    use mudpen_core::stage::{StageSimulator, StageStep};
+    let which: u64 = std::env::var("K_MEMBER").ok().and_then(|v| v.parse().ok()).unwrap_or(999);
+    let spec = if which == 999 {
+        mudpen_core::stage::StageSpec::paper_baseline()
+    } else {
+        testing::family_member(which)
+    };
+    let rtol: f64 = std::env::var("K_RTOL").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-6);
+    let s = agreement::at(&spec, Engine::Native, rtol, rtol * 1e-2);
+    let reference = agreement::reference(&spec).unwrap();
+    for e in &reference.events {
+        println!("REF EVENT {:?} t {:.9} state {:?}", e.kind, e.t_s, e.state);
+    }
+    println!("REF final {:?} {:?}", reference.outcome.end_reason, reference.outcome.final_sample.t_s);
+    println!("REF peaks {:?}", reference.outcome.peaks);
+    let run = mudpen_core::stage::run_stage(&s).unwrap();
+    for e in &run.events {
+        println!("RUN EVENT {:?} t {:.9} state {:?}", e.kind, e.t_s, e.state);
+    }
+    println!("RUN final {:?} {:?}", run.outcome.end_reason, run.outcome.final_sample.t_s);
+    println!("RUN peaks {:?}", run.outcome.peaks);
+    println!("{:?}", agreement::measure(&spec, &run, &reference));
+    let mut sim = StageSimulator::new(&s).unwrap();
+    let mut last = 0.0;
+    loop {
+        match sim.step().unwrap() {
+            StageStep::Sample(x) => {
+                println!("{:?} t {:.6} h {:.3e} q {:.4e} theta {:.6}", x.kind, x.t_s, x.t_s - last, x.state.q_rad_s, x.state.theta_rad);
+                last = x.t_s;
+            }
+            StageStep::Event(e) => println!("EVENT {:?} t {:.6}", e.kind, e.t_s),
+            StageStep::Done(o) => {
+                println!("{:?}", o.stats);
+                break;
+            }
+        }
+    }
+}

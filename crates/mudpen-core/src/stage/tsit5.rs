@@ -1,24 +1,26 @@
-//! The native engine: Tsitouras' 5(4) pair on `[f64; 6]`, written to take exactly the steps
-//! diffsol's `tsit45` takes (`solver.engine = "native"`).
+//! The native engine: Tsitouras' 5(4) pair on `[f64; 6]` (`solver.engine = "native"`, the
+//! default), with its own error weights and controller.
 //!
-//! What it reproduces, each in diffsol 0.19's order of floating-point operations:
-//! - the tableau, the dense-output polynomials and the FSAL last stage (checked against
-//!   `diffsol::Tableau::tsit45` bit for bit in the tests);
+//! - the tableau, the dense-output polynomials and the FSAL last stage are diffsol's
+//!   `tsit45` (checked bit for bit in the tests), each sum in diffsol's order;
 //! - the initial step of Hairer, Nørsett and Wanner (I, §II.4), with two right-hand-side
 //!   evaluations;
-//! - the error norm: the mean square of `err / (|y_n| rtol + atol)`, accepted below 1;
-//! - the controller: `h ← h · clamp(0.9 · norm^(−0.1), 0.2, 10)` (the exponent −1/(2·5) on a
-//!   squared norm), at most 40 rejections per step, a step no smaller than machine epsilon;
+//! - the error norm ([`weighted_norm`]): the mean square of `err / (m rtol + atol)`, m the
+//!   largest magnitude of the component over the stage so far and at the step's end
+//!   (RKSUITE's weights), accepted below 1;
+//! - the controller ([`step_factor`]): `h ← h · clamp(0.9 · norm^(−0.1), 0.2, 10)` (the
+//!   exponent −1/(2·5) on a squared norm), the power from a short log₂/exp₂ approximation;
+//!   at most 40 rejections per step, a step no smaller than machine epsilon;
 //! - the stop-time handling (the last step shortened to land on it);
 //! - root finding: the SUNDIALS modified secant (Illinois) method on the dense output, with
 //!   diffsol's tolerances, returning the crossing root of largest relative jump.
 //!
-//! Hand-written because no ODE crate gives a 6-state fixed-size stepper with event location
-//! whose steps match diffsol's; diffsol's generic stepper spends about 0.3 µs per step on its
+//! The engines do not take the same steps: what the native engine must meet is the agreement
+//! rule of [`super::agreement`] (the tolerance it was asked for, against a tight reference).
+//! Hand-written because diffsol's generic stepper spends about 0.3 µs per step on its
 //! dynamic vectors before the model runs (docs/performance.md).
 //!
-//! Loops index several arrays in step, in diffsol's order of operations, so they are written
-//! with indices.
+//! Loops index several arrays in step, so they are written with indices.
 #![allow(clippy::needless_range_loop)]
 
 use super::dense::{dense_at, Basis, Segment, BETA, S};
@@ -131,7 +133,7 @@ fn combine0_from<const LO: usize>(k: &[[f64; N]; S], w: &[f64; S]) -> [f64; N] {
     out
 }
 
-/// diffsol's squared norm: the mean of (x / (|y| rtol + atol))².
+/// The squared norm of the initial step's estimates: the mean of (x / (|y| rtol + atol))².
 #[inline(always)]
 fn squared_norm(x: &[f64; N], y: &[f64; N], rtol: f64, atol: f64) -> f64 {
     squared_norm_from::<0>(x, y, rtol, atol)
@@ -147,6 +149,81 @@ fn squared_norm_from<const LO: usize>(x: &[f64; N], y: &[f64; N], rtol: f64, ato
         norm += term * term;
     }
     norm / N as f64
+}
+
+/// The error norm a step is accepted by (below 1): the mean square of
+/// `err_i / (m_i rtol + atol)`, where m_i is the size of the solution's component i, the
+/// largest |y_i| of the stage so far (`ymax`, the accepted steps) and of the step's end
+/// `y1`. RKSUITE (Brankin, Gladwell and Shampine) weights its error the same way.
+///
+/// Why not |y_i| at the step's start, as diffsol does: the rates Ṡ and q pass through zero
+/// at every stop, and a weight that falls with them asks for an absolute error of atol there
+/// where the agreement rule (`stage::agreement`) measures a rate against its largest
+/// magnitude; on the V1 stage that cost four rejected steps and smaller steps towards both
+/// stops. Components below `LO` are zero in `err` (the reduced phase) and skipped.
+#[inline(always)]
+fn weighted_norm<const LO: usize>(
+    err: &[f64; N],
+    ymax: &[f64; N],
+    y1: &[f64; N],
+    rtol: f64,
+    atol: f64,
+) -> f64 {
+    let mut norm = 0.0;
+    for i in LO..N {
+        let term = err[i] / (ymax[i].max(y1[i].abs()) * rtol + atol);
+        norm += term * term;
+    }
+    norm / N as f64
+}
+
+/// The next step's factor from a squared error norm: the integral controller
+/// 0.9 · norm^(−1/10) (the exponent −1/(order + 1) of the RMS norm, order 4 for the
+/// embedded pair), clamped to [[`MIN_STEP_SHRINK`], [`MAX_STEP_GROWTH`]]; a NaN norm gives
+/// the smallest factor. The power is [`exp2_approx`] of [`log2_approx`], within 1e-5 of
+/// `powf`: the controller needs a smooth, monotone factor, not a correctly rounded one.
+#[inline(always)]
+fn step_factor(error_norm: f64) -> f64 {
+    if error_norm.is_nan() {
+        return MIN_STEP_SHRINK;
+    }
+    let exponent = -0.5 / (ORDER + 1) as f64;
+    let factor = 0.9 * exp2_approx(exponent * log2_approx(error_norm));
+    factor.clamp(MIN_STEP_SHRINK, MAX_STEP_GROWTH)
+}
+
+/// log₂ x for a positive, finite `x`, to about 1e-5 absolute (a subnormal or zero `x`
+/// counts as 2^−1023, +∞ as 2^1024): the exponent's bits plus
+/// the series 2/ln 2 · (t + t³/3 + t⁵/5 + t⁷/7), t = (m − 1)/(m + 1), of the mantissa m in
+/// [√½, √2). The step-size controller needs a smooth, monotone power, not a correctly
+/// rounded one; this costs a fraction of `powf`.
+#[inline(always)]
+fn log2_approx(x: f64) -> f64 {
+    let bits = x.to_bits();
+    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    if m > std::f64::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    let t = (m - 1.0) / (m + 1.0);
+    let t2 = t * t;
+    let series = t * (1.0 + t2 * (1.0 / 3.0 + t2 * (1.0 / 5.0 + t2 * (1.0 / 7.0))));
+    e as f64 + 2.0 * std::f64::consts::LOG2_E * series
+}
+
+/// 2^y for |y| ≤ 64, to about 1e-7 relative: 2^round(y) in the exponent's bits times a
+/// degree-6 Taylor polynomial of e^(f ln 2), |f| ≤ ½.
+#[inline(always)]
+fn exp2_approx(y: f64) -> f64 {
+    let y = y.clamp(-64.0, 64.0);
+    let n = y.round();
+    let f = (y - n) * std::f64::consts::LN_2;
+    let p = 1.0
+        + f * (1.0
+            + f * (0.5
+                + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f * (1.0 / 720.0))))));
+    p * f64::from_bits(((n as i64 + 1023) as u64) << 52)
 }
 
 /// diffsol's scan of two root vectors: (a zero at g1, the largest |g1 / (g1 − g0)| over
@@ -201,6 +278,9 @@ pub(crate) struct Tsit5 {
     pub(crate) reduce: bool,
     /// Accepted steps taken in the reduced phase.
     pub(crate) reduced_steps: usize,
+    /// The largest |y_i| of the stage's accepted steps so far, per component: the error
+    /// weights' size of the solution (see [`weighted_norm`]).
+    ymax: [f64; N],
 }
 
 /// One accepted step attempt: the step size and the next step's factor (the new state, its
@@ -230,6 +310,7 @@ impl Tsit5 {
             rejections: 0,
             reduce: true,
             reduced_steps: 0,
+            ymax: [0.0; N],
         }
     }
 
@@ -287,17 +368,13 @@ impl Tsit5 {
             stage!(6);
             const _: () = assert!(S == 7, "one stage! per stage after the first");
             let err = combine0_from::<LO>(&k, &D);
-            let error_norm = squared_norm_from::<LO>(&err, &y, rtol, atol);
-            // diffsol's controller: integral gain 0.5 over order + 1 = 5, on the squared norm
-            let ki = 0.5 / (ORDER + 1) as f64;
-            let mut factor = 0.9 * error_norm.powf(-ki);
-            if factor.is_nan() {
-                factor = MIN_STEP_SHRINK;
-            } else {
-                factor = factor.clamp(MIN_STEP_SHRINK, MAX_STEP_GROWTH);
-            }
+            let error_norm = weighted_norm::<LO>(&err, &self.ymax, &y_stage, rtol, atol);
+            let factor = step_factor(error_norm);
             if error_norm < 1.0 {
                 // accepted: the step's start becomes the dense output's, written in place
+                for i in LO..N {
+                    self.ymax[i] = self.ymax[i].max(y_stage[i].abs());
+                }
                 self.y_old = y;
                 self.y = y_stage;
                 self.dy = dy_stage;
@@ -542,6 +619,7 @@ impl Stepper for Tsit5 {
         self.t_g0 = 0.0;
         self.steps = 0;
         self.rejections = 0;
+        self.ymax = y0.map(f64::abs);
         Ok(())
     }
 
@@ -680,6 +758,33 @@ mod tests {
     use super::*;
 
     /// The tableau and the dense output are diffsol's, bit for bit.
+    /// The controller's power: within 2e-5 relative of `powf` over the norms a step meets
+    /// (a seeded family of 2000 logarithmically spread norms), monotone, and at the edges
+    /// (zero, subnormal, +∞, NaN) a clamped factor.
+    #[test]
+    fn the_controller_power_is_close_to_powf() {
+        let mut state = 27u64;
+        let mut norms = Vec::new();
+        for _ in 0..2000 {
+            let u = crate::stats::unit_f64(crate::seed::splitmix64(&mut state));
+            norms.push(10f64.powf(-30.0 + 40.0 * u));
+        }
+        norms.sort_by(f64::total_cmp);
+        let mut last = f64::INFINITY;
+        for x in norms {
+            let approx = exp2_approx(-0.1 * log2_approx(x));
+            let exact = x.powf(-0.1);
+            assert!((approx / exact - 1.0).abs() < 2e-5, "{x}: {approx} vs {exact}");
+            assert!(approx <= last, "monotone at {x}");
+            last = approx;
+        }
+        assert_eq!(step_factor(0.0), MAX_STEP_GROWTH);
+        assert_eq!(step_factor(1e-310), MAX_STEP_GROWTH);
+        assert_eq!(step_factor(f64::INFINITY), MIN_STEP_SHRINK);
+        assert_eq!(step_factor(f64::NAN), MIN_STEP_SHRINK);
+        assert!((step_factor(1.0) - 0.9).abs() < 1e-6);
+    }
+
     #[test]
     fn tableau_is_diffsols() {
         let t = diffsol::Tableau::<f64>::tsit45();
