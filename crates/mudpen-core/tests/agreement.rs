@@ -47,29 +47,43 @@ fn verification_cases_meet_the_rule_on_diffsol() {
     }
 }
 
-/// The members of the family from `seeds` whose reference does not restart the rotation
-/// right after a creep stop (the course of such a stage after the stop is decided by
-/// rounding: `agreement::restarts_after_creep`) are measured against the rule; returns the
-/// number checked, the number left out, and the misses as (seed, rtol, errors).
+/// The members of the family from `seeds` whose course after a creep stop is not decided by
+/// rounding (`agreement::restarts_after_creep`: the reference, or the run at that tolerance,
+/// restarts the rotation right after a creep stop) are measured against the rule; returns
+/// the number of (member, tolerance) pairs checked, the number left out, and the misses as
+/// (seed, rtol, errors). Prints the counts and the RHS evaluations of the checked runs per
+/// tolerance (seen with `--nocapture`).
 fn family(seeds: std::ops::Range<u64>) -> (usize, usize, Vec<(u64, f64, agreement::Errors)>) {
+    use mudpen_core::stage::run_stage;
     let (mut checked, mut left_out, mut misses) = (0, 0, Vec::new());
+    let mut rhs = [0usize; RTOLS.len()];
+    let n = seeds.end - seeds.start;
     for seed in seeds {
         let spec = testing::family_member(seed);
         spec.validate().unwrap();
         let reference = agreement::reference(&spec).unwrap();
-        if agreement::restarts_after_creep(&spec, &reference) {
-            left_out += 1;
-            continue;
-        }
-        for rtol in RTOLS {
-            let e = agreement::measure_at(&spec, &reference, Engine::Native, rtol)
-                .unwrap_or_else(|m| panic!("family member {seed}: {m}"));
+        for (r, rtol) in RTOLS.into_iter().enumerate() {
+            let s = agreement::at(&spec, Engine::Native, rtol, rtol * 1e-2);
+            let run = run_stage(&s).unwrap_or_else(|e| panic!("family member {seed}: {e}"));
+            if agreement::restarts_after_creep(&spec, &reference)
+                || agreement::restarts_after_creep(&spec, &run)
+            {
+                left_out += 1;
+                continue;
+            }
+            let e = agreement::measure(&spec, &run, &reference)
+                .unwrap_or_else(|m| panic!("family member {seed} at rtol {rtol:e}: {m}"));
             if e.worst() > agreement::FACTOR * rtol {
                 misses.push((seed, rtol, e));
             }
+            rhs[r] += e.rhs_evals;
+            checked += 1;
         }
-        checked += 1;
     }
+    println!(
+        "{n} members: {checked} (member, rtol) pairs checked, {left_out} left out, {} misses, RHS evaluations of the checked runs {rhs:?} at rtol {RTOLS:?}",
+        misses.len()
+    );
     (checked, left_out, misses)
 }
 
@@ -79,7 +93,7 @@ fn family(seeds: std::ops::Range<u64>) -> (usize, usize, Vec<(u64, f64, agreemen
 #[test]
 fn a_seeded_family_meets_the_rule_on_the_native_engine() {
     let (checked, left_out, misses) = family(0..24);
-    assert!(checked >= 18, "{checked} checked, {left_out} left out");
+    assert!(checked >= 36, "{checked} checked, {left_out} left out");
     let missed: Vec<(u64, f64)> = misses.iter().map(|m| (m.0, m.1)).collect();
     assert_eq!(missed, [(14, 1e-8)], "{misses:?}");
     let e = &misses[0].2;
@@ -91,7 +105,7 @@ fn a_seeded_family_meets_the_rule_on_the_native_engine() {
 #[ignore = "400 stages: run in release with --ignored"]
 fn a_large_seeded_family_meets_the_rule_on_the_native_engine() {
     let (checked, left_out, misses) = family(0..400);
-    assert!(checked >= 300, "{checked} checked, {left_out} left out");
+    assert!(checked >= 600, "{checked} checked, {left_out} left out");
     assert!(
         misses.len() <= checked / 20,
         "{} misses: {misses:?}",
@@ -109,129 +123,58 @@ fn a_loose_run_misses_the_rule() {
     assert!(e.worst() > agreement::FACTOR * 1e-6, "{e:?}");
 }
 
-/// The figures of docs/performance.md's accuracy table: per case and tolerance, the worst
-/// error against the reference and the RHS evaluations, as CSV on stdout
-/// (`cargo test --release --test agreement -- --ignored --nocapture work_precision`).
+/// The data of docs/performance.md's work-precision figure and table: per case, engine and
+/// tolerance (rtol 1e-4 to 1e-10, atol = rtol × 1e-2), the errors against the reference and
+/// the RHS evaluations, written to `docs/work_precision.csv`. The cases: the verification
+/// cases, the closures (less the mobilised one, see above) and the first 24 family members,
+/// less a run whose course after a creep stop is decided by rounding, or whose event
+/// sequence differs from the reference's (its `error` column says which); the figure is
+/// drawn from the file by the workspace's `tests/engines.rs` (`work_precision_figure`).
+/// `cargo test --release -p mudpen-core --test agreement -- --ignored work_precision_data`
 #[test]
-#[ignore = "prints the accuracy table of docs/performance.md"]
-fn work_precision_table() {
-    println!("case,engine,rtol,state,time,peak,rhs_evals");
-    let cases = testing::verification_cases()
-        .into_iter()
-        .chain(testing::closures_except(&["V1", "mobilised"]));
-    for (name, spec) in cases {
-        let reference = agreement::reference(&spec).unwrap();
-        for engine in [Engine::Native, Engine::Diffsol] {
-            for rtol in [1e-4, 1e-6, 1e-8, 1e-10] {
-                let e = agreement::measure_at(&spec, &reference, engine, rtol).unwrap();
-                println!(
-                    "{name},{engine:?},{rtol:e},{:.2e},{:.2e},{:.2e},{}",
-                    e.state, e.time, e.peak, e.rhs_evals
-                );
-            }
-        }
-    }
-}
-
-/// EXPERIMENT (temporary): totals over cases and family.
-#[test]
-#[ignore = "experiment"]
-fn sweep() {
+#[ignore = "writes docs/work_precision.csv"]
+fn work_precision_data() {
+    use mudpen_core::stage::run_stage;
+    use std::fmt::Write as _;
     let mut cases: Vec<(String, mudpen_core::stage::StageSpec)> = testing::verification_cases()
         .into_iter()
         .chain(testing::closures_except(&["V1", "mobilised"]))
         .map(|(n, s)| (n.to_string(), s))
         .collect();
-    let n_fam: u64 = std::env::var("K_FAM").ok().and_then(|v| v.parse().ok()).unwrap_or(40);
-    for seed in 0..n_fam {
-        cases.push((format!("m{seed}"), testing::family_member(seed)));
-    }
-    for rtol in [1e-6, 1e-8] {
-        let (mut rhs_n, mut rhs_d, mut worst, mut misses, mut v1) = (0, 0, 0.0f64, 0, 0);
-        let mut worst_case = String::new();
-        for (name, spec) in &cases {
-            let reference = agreement::reference(spec).unwrap();
-            if agreement::restarts_after_creep(spec, &reference) {
-                continue;
-            }
-            let en = agreement::measure_at(spec, &reference, Engine::Native, rtol);
-            if std::env::var("K_DIFFSOL").is_ok() {
-                match agreement::measure_at(spec, &reference, Engine::Diffsol, rtol) {
-                    Ok(ed) => rhs_d += ed.rhs_evals,
-                    Err(m) => println!("DIFFSOL FAIL {name} {m}"),
-                }
-            }
-            match en {
-                Ok(e) => {
-                    rhs_n += e.rhs_evals;
-                    if name == "V1" {
-                        v1 = e.rhs_evals;
-                    }
-                    let r = e.worst() / rtol;
-                    if r > worst {
-                        worst = r;
-                        worst_case = format!("{name} {e:?}");
-                    }
-                    if r > 10.0 {
-                        misses += 1;
-                        println!("MISS {name} {r:.2} {e:?}");
-                    }
-                    if std::env::var("K_VERBOSE").is_ok() {
-                        println!("{name} {rtol:e} {} {r:.3}", e.rhs_evals);
-                    }
-                }
-                Err(m) => {
-                    misses += 1;
-                    println!("FAIL {name} {m}");
-                }
-            }
+    cases.extend((0..24).map(|seed| (format!("member {seed}"), testing::family_member(seed))));
+    let mut csv = String::from("case,engine,rtol,state,time,peak,worst,rhs_evals,error\n");
+    for (name, spec) in &cases {
+        let reference = agreement::reference(spec).unwrap();
+        if agreement::restarts_after_creep(spec, &reference) {
+            continue;
         }
-        println!(
-            "rtol {rtol:e}: native rhs {rhs_n} diffsol {rhs_d} ratio {:.3} V1 {v1} worst/rtol {worst:.2} misses {misses} ({worst_case})",
-            rhs_n as f64 / rhs_d as f64
-        );
-    }
-}
-
-/// EXPERIMENT (temporary): step times.
-#[test]
-#[ignore = "experiment"]
-fn steps_of() {
-    use mudpen_core::stage::{StageSimulator, StageStep};
-    let which: u64 = std::env::var("K_MEMBER").ok().and_then(|v| v.parse().ok()).unwrap_or(999);
-    let spec = if which == 999 {
-        mudpen_core::stage::StageSpec::paper_baseline()
-    } else {
-        testing::family_member(which)
-    };
-    let rtol: f64 = std::env::var("K_RTOL").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-6);
-    let s = agreement::at(&spec, Engine::Native, rtol, rtol * 1e-2);
-    let reference = agreement::reference(&spec).unwrap();
-    for e in &reference.events {
-        println!("REF EVENT {:?} t {:.9} state {:?}", e.kind, e.t_s, e.state);
-    }
-    println!("REF final {:?} {:?}", reference.outcome.end_reason, reference.outcome.final_sample.t_s);
-    println!("REF peaks {:?}", reference.outcome.peaks);
-    let run = mudpen_core::stage::run_stage(&s).unwrap();
-    for e in &run.events {
-        println!("RUN EVENT {:?} t {:.9} state {:?}", e.kind, e.t_s, e.state);
-    }
-    println!("RUN final {:?} {:?}", run.outcome.end_reason, run.outcome.final_sample.t_s);
-    println!("RUN peaks {:?}", run.outcome.peaks);
-    println!("{:?}", agreement::measure(&spec, &run, &reference));
-    let mut sim = StageSimulator::new(&s).unwrap();
-    let mut last = 0.0;
-    loop {
-        match sim.step().unwrap() {
-            StageStep::Sample(x) => {
-                println!("{:?} t {:.6} h {:.3e} q {:.4e} theta {:.6}", x.kind, x.t_s, x.t_s - last, x.state.q_rad_s, x.state.theta_rad);
-                last = x.t_s;
-            }
-            StageStep::Event(e) => println!("EVENT {:?} t {:.6}", e.kind, e.t_s),
-            StageStep::Done(o) => {
-                println!("{:?}", o.stats);
-                break;
+        for engine in [Engine::Native, Engine::Diffsol] {
+            for rtol in [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
+                let s = agreement::at(spec, engine, rtol, rtol * 1e-2);
+                let run = run_stage(&s).unwrap();
+                let rhs = run.outcome.stats.rhs_evals;
+                let line = if agreement::restarts_after_creep(spec, &run) {
+                    format!(",,,,{rhs},restarts after its creep stop")
+                } else {
+                    match agreement::measure(spec, &run, &reference) {
+                        Ok(e) => format!(
+                            "{:.3e},{:.3e},{:.3e},{:.3e},{rhs},",
+                            e.state,
+                            e.time,
+                            e.peak,
+                            e.worst()
+                        ),
+                        Err(m) => format!(
+                            ",,,,{rhs},{}",
+                            m.lines().next().unwrap_or("").replace(',', ";")
+                        ),
+                    }
+                };
+                writeln!(csv, "{name},{},{rtol:e},{line}", engine.label()).unwrap();
             }
         }
     }
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/work_precision.csv");
+    std::fs::write(&path, csv).unwrap();
 }

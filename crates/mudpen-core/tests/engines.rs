@@ -1,21 +1,17 @@
 //! The native engine against diffsol's: every verification case of docs/model.md §11, the
-//! closure variants (layers, viscous and quasi-static rotation, mobilised reaction, geology
-//! changes) and a seeded family of random constant sets, at several tolerances, with and
-//! without an output grid. Both engines must take the same steps (accepted, rejected, RHS
-//! evaluations, events) and agree to 1e-12 relative in every sample and summary value.
+//! closure variants (layers, viscous and quasi-static rotation, geology changes) and a seeded
+//! family of random constant sets, at rtol 1e-6 and 1e-8, with and without an output grid.
+//! The engines take different steps (their error weights differ, see `stage::tsit5`); what
+//! they share is the answer: the same events, and the native engine as close to the tight
+//! reference of `stage::agreement` as diffsol is (within a factor of 3, or the rule's bound),
+//! at the events, the end and the maxima and on the output grid.
 
 use mudpen_core::soil::{Seabed, Soil};
 use mudpen_core::stage::{
-    run_stage, Engine, Sample, SolverOptions, StageRun, StageSimulator, StageSpec, StageStep,
+    run_stage, Engine, Sample, SampleKind, SolverOptions, StageRun, StageSimulator, StageSpec,
+    StageStep,
 };
-use mudpen_core::testing::{self, Uniform};
-
-/// Agreement required between the engines, relative.
-const REL: f64 = 1e-12;
-
-fn close(a: f64, b: f64, scale: f64) -> bool {
-    a == b || (a - b).abs() <= REL * a.abs().max(b.abs()).max(scale)
-}
+use mudpen_core::testing::{self, agreement, Uniform};
 
 fn with(mut spec: StageSpec, rtol: f64, dt: Option<f64>, engine: Engine) -> StageSpec {
     spec.solver = SolverOptions {
@@ -28,9 +24,8 @@ fn with(mut spec: StageSpec, rtol: f64, dt: Option<f64>, engine: Engine) -> Stag
     spec
 }
 
-fn sample_values(s: &Sample) -> [(&'static str, f64); 12] {
+fn sample_values(s: &Sample) -> [(&'static str, f64); 11] {
     [
-        ("t", s.t_s),
         ("xi", s.state.xi_m),
         ("zeta", s.state.zeta_m),
         ("s", s.state.s_m),
@@ -45,8 +40,65 @@ fn sample_values(s: &Sample) -> [(&'static str, f64); 12] {
     ]
 }
 
-/// Runs `spec` on both engines and checks that they agree; returns the native run.
-fn agree(name: &str, spec: &StageSpec) -> StageRun {
+/// The worst difference of `run`'s grid samples from `reference`'s at the same times,
+/// relative to each quantity's largest magnitude over the reference's trajectory, leaving
+/// out samples within 10 × rtol of the stage's duration of a reference event (there a run
+/// may sit on either side of a mode switch). Panics when a grid time before both ends is
+/// missing from `run`, or when the modes differ away from events.
+fn grid_error(name: &str, run: &StageRun, reference: &StageRun, rtol: f64) -> f64 {
+    let window = agreement::FACTOR * rtol * reference.outcome.final_sample.t_s;
+    let near_event = |t: f64| reference.events.iter().any(|e| (e.t_s - t).abs() <= window);
+    let grid = |r: &StageRun| -> Vec<Sample> {
+        let grid = r.trajectory.iter().filter(|s| s.kind == SampleKind::Output);
+        grid.copied().collect()
+    };
+    let (gr, gn) = (grid(reference), grid(run));
+    let mut scale = [0.0f64; 11];
+    for s in &reference.trajectory {
+        for (m, (_, v)) in scale.iter_mut().zip(sample_values(s)) {
+            *m = m.max(v.abs());
+        }
+    }
+    let t_end = reference
+        .outcome
+        .final_sample
+        .t_s
+        .min(run.outcome.final_sample.t_s);
+    let mut worst = 0.0f64;
+    for a in &gr {
+        let Some(b) = gn.iter().find(|b| b.t_s == a.t_s) else {
+            // the grid is the spec's: every time before both ends is on both
+            assert!(a.t_s >= t_end, "{name}: no sample at {}", a.t_s);
+            continue;
+        };
+        if near_event(a.t_s) {
+            continue;
+        }
+        assert_eq!(
+            (a.modes, a.layer),
+            (b.modes, b.layer),
+            "{name} at {}",
+            a.t_s
+        );
+        for (((_, x), (_, y)), m) in sample_values(a).iter().zip(sample_values(b)).zip(scale) {
+            if *x != y {
+                worst = worst.max((x - y).abs() / m);
+            }
+        }
+    }
+    worst
+}
+
+/// Runs `spec` (its tolerance and grid) on both engines and on the reference
+/// (`agreement::reference`, on the same grid): the same event kinds and end reason on both
+/// engines, and the native engine no further from the reference than diffsol is, within a
+/// factor of 3 or the rule's bound 10 × rtol, both in the rule's measure (events, the end,
+/// the maxima: `tests/agreement.rs` asserts the rule itself) and on the grid samples (a
+/// sample between events carries the global error of the steps before it). Returns the native run, or `None` when either run
+/// restarts its rotation right after a creep stop (decided by rounding, see
+/// `stage::agreement`).
+fn agree(name: &str, spec: &StageSpec) -> Option<StageRun> {
+    let rtol = spec.solver.rtol;
     let mut d = spec.clone();
     d.solver.engine = Engine::Diffsol;
     let mut n = spec.clone();
@@ -55,48 +107,44 @@ fn agree(name: &str, spec: &StageSpec) -> StageRun {
         (Ok(a), Ok(b)) => (a, b),
         (a, b) => panic!("{name}: diffsol {:?} vs native {:?}", a.err(), b.err()),
     };
-    assert_eq!(rd.outcome.stats, rn.outcome.stats, "{name}: solver counts");
-    assert_eq!(rd.outcome.end_reason, rn.outcome.end_reason, "{name}");
-    assert_eq!(rd.trajectory.len(), rn.trajectory.len(), "{name}: rows");
-    assert_eq!(rd.events.len(), rn.events.len(), "{name}: events");
-    for (a, b) in rd.events.iter().zip(&rn.events) {
-        assert_eq!(a.kind, b.kind, "{name}");
-        assert!(close(a.t_s, b.t_s, 1e-3), "{name}: event {a:?} vs {b:?}");
+    if agreement::restarts_after_creep(spec, &rd) || agreement::restarts_after_creep(spec, &rn) {
+        return None;
     }
-    for (a, b) in rd.trajectory.iter().zip(&rn.trajectory) {
-        assert_eq!(
-            (a.kind, a.modes, a.layer),
-            (b.kind, b.modes, b.layer),
-            "{name}"
+    let kinds = |r: &StageRun| r.events.iter().map(|e| e.kind).collect::<Vec<_>>();
+    assert_eq!(kinds(&rd), kinds(&rn), "{name}: events");
+    assert_eq!(rd.outcome.end_reason, rn.outcome.end_reason, "{name}");
+    let mut r = spec.clone();
+    r.solver.engine = Engine::Diffsol;
+    r.solver.rtol = agreement::REFERENCE_RTOL;
+    r.solver.atol = agreement::REFERENCE_ATOL;
+    r.solver.max_steps = r.solver.max_steps.max(1_000_000);
+    let reference = run_stage(&r).unwrap();
+    let bound = |diffsol: f64| (3.0 * diffsol).max(agreement::FACTOR * rtol);
+    let [ed, en] = [&rd, &rn].map(|run| {
+        agreement::measure(spec, run, &reference).unwrap_or_else(|m| panic!("{name}: {m}"))
+    });
+    assert!(
+        en.worst() <= bound(ed.worst()),
+        "{name}: native {en:?}, diffsol {ed:?}"
+    );
+    if spec.solver.output_interval_s.is_some() {
+        let (ed, en) = (
+            grid_error(name, &rd, &reference, rtol),
+            grid_error(name, &rn, &reference, rtol),
         );
-        for ((k, x), (_, y)) in sample_values(a).iter().zip(sample_values(b).iter()) {
-            // lengths ~0.1 m, angles ~0.1 rad, forces ~1e3 N: a floor well under each
-            let scale = match *k {
-                "p1" | "p2" | "resistance" | "pipe" | "torque" => 1e-3,
-                _ => 1e-6,
-            };
-            assert!(
-                close(*x, *y, scale),
-                "{name}: {k} at t = {}: {x} vs {y}",
-                a.t_s
+        if std::env::var("MUDPEN_PRINT_GRID").is_ok() {
+            println!(
+                "{name}: grid error / rtol diffsol {:.2} native {:.2}",
+                ed / rtol,
+                en / rtol
             );
         }
+        assert!(
+            en <= bound(ed),
+            "{name}: grid error native {en:.2e}, diffsol {ed:.2e}"
+        );
     }
-    let (sd, sn) = (&rd.summary, &rn.summary);
-    let pairs = [
-        (sd.x_final_m, sn.x_final_m),
-        (sd.z_final_m, sn.z_final_m),
-        (sd.theta_final_deg(), sn.theta_final_deg()),
-        (sd.v_xi_max_m_s, sn.v_xi_max_m_s),
-        (sd.q_max_deg_s(), sn.q_max_deg_s()),
-        (sd.p1_max_n, sn.p1_max_n),
-        (sd.pipe_torque_max_n_m, sn.pipe_torque_max_n_m),
-        (sd.t_end_s, sn.t_end_s),
-    ];
-    for (i, (a, b)) in pairs.into_iter().enumerate() {
-        assert!(close(a, b, 1e-6), "{name}: summary value {i}: {a} vs {b}");
-    }
-    rn
+    Some(rn)
 }
 
 fn verification_specs() -> Vec<(&'static str, StageSpec)> {
@@ -109,16 +157,24 @@ fn closure_specs() -> Vec<(&'static str, StageSpec)> {
     testing::closures_except(&["V1", "geology change"])
 }
 
+/// The verification cases and closures that `agree` compares (all but a rounding-decided
+/// restart after a creep stop, which the mobilised closure has).
+fn compared(name: &str, spec: &StageSpec) -> usize {
+    usize::from(agree(name, spec).is_some())
+}
+
 #[test]
 fn verification_cases_agree_on_both_engines() {
+    let mut n = 0;
     for (name, spec) in verification_specs().into_iter().chain(closure_specs()) {
-        for (rtol, dt) in [(1e-12, Some(1e-4)), (1e-8, Some(1e-3)), (1e-6, None)] {
-            agree(
+        for (rtol, dt) in [(1e-8, Some(1e-3)), (1e-6, None), (1e-6, Some(1e-3))] {
+            n += compared(
                 &format!("{name} rtol {rtol:e}"),
                 &with(spec.clone(), rtol, dt, Engine::Native),
             );
         }
     }
+    assert!(n >= 24, "{n} compared");
 }
 
 /// A random but physical stage: constants, plate, soil, depth, closure and tolerance.
@@ -132,18 +188,23 @@ fn random_spec(seed: u64) -> StageSpec {
         let t = r.range(0.02, 0.5);
         spec.seabed = spec.seabed.clone().with_change(t, soil(&mut r));
     }
-    let rtol = [1e-6, 1e-8, 1e-10][(r.unit() * 3.0) as usize];
+    let rtol = [1e-6, 1e-8][(r.unit() * 2.0) as usize];
     let dt = if r.unit() < 0.5 { None } else { Some(1e-3) };
     with(spec, rtol, dt, Engine::Native)
 }
 
+/// 40 random stages on both engines, less those whose course after a creep stop is decided
+/// by rounding (`agreement::restarts_after_creep` on either engine's run; at least 30 are
+/// compared).
 #[test]
 fn a_seeded_family_of_random_stages_agrees_on_both_engines() {
+    let mut n = 0;
     for seed in 0..40 {
         let spec = random_spec(seed);
         spec.validate().unwrap();
-        agree(&format!("seed {seed}"), &spec);
+        n += compared(&format!("seed {seed}"), &spec);
     }
+    assert!(n >= 30, "{n} compared");
 }
 
 /// Stepping the simulator by hand gives what the observer-driven run records.

@@ -285,7 +285,7 @@ fn baseline_solver_counts() {
         .summary;
     insta::assert_snapshot!(
         format!("steps={} rhs_evals={} events={}", s.solver.steps, s.solver.rhs_evals, s.solver.events),
-        @"steps=58 rhs_evals=368 events=4"
+        @"steps=54 rhs_evals=326 events=4"
     );
     // the benchmarks' and the scipy comparison's tolerance (rtol 1e-6, atol 1e-8)
     let s = run_stage(&with_solver(baseline(), 1e-6, None))
@@ -293,6 +293,6 @@ fn baseline_solver_counts() {
         .summary;
     insta::assert_snapshot!(
         format!("steps={} rhs_evals={} events={}", s.solver.steps, s.solver.rhs_evals, s.solver.events),
-        @"steps=26 rhs_evals=182 events=4"
+        @"steps=24 rhs_evals=146 events=4"
     );
 }

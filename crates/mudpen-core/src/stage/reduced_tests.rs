@@ -5,7 +5,7 @@
 //! value agrees exactly (a reduced component differs from the full one at most in the sign of
 //! a zero, which `==` does not see; the issue asks for 1e-12 relative).
 
-use super::run::{run_stage, StageRun};
+use super::run::run_stage;
 use super::simulator::{drive, Machine};
 use super::spec::{Engine, EventKind, Sample, StageEvent, StageObserver, StageOutcome, StageSpec};
 use super::tsit5::Tsit5;
@@ -150,10 +150,10 @@ fn reduced_phase_equals_the_full_state_on_a_seeded_family() {
     );
 }
 
-/// Runs `spec` on both engines (the native one reduced, as it runs in production): the stage
-/// must not fail, the engines must take the same steps and see the same events, and the
-/// geology change at `t_change` must take effect once, within round-off of its time (the
-/// root located there, at rtol 1e-10, is one that changes no mode: it records no event).
+/// Runs `spec` on both engines (the native one reduced, as it runs in production): on each
+/// the stage must not fail, and the geology change at `t_change` must take effect once,
+/// within round-off of its time (the root located there, at rtol 1e-10, is one that changes
+/// no mode: it records no event).
 fn event_at_the_change(name: &str, spec: &StageSpec, t_change: f64) {
     let mut runs = Vec::new();
     for engine in [Engine::Native, Engine::Diffsol] {
@@ -162,11 +162,6 @@ fn event_at_the_change(name: &str, spec: &StageSpec, t_change: f64) {
         let run = run_stage(&spec).unwrap_or_else(|e| panic!("{name}, {engine:?}: {e}"));
         runs.push(run);
     }
-    let (n, d) = (&runs[0], &runs[1]);
-    assert_eq!(n.outcome.stats, d.outcome.stats, "{name}: solver counts");
-    assert_eq!(n.outcome.end_reason, d.outcome.end_reason, "{name}");
-    let kinds = |r: &StageRun| r.events.iter().map(|e| e.kind).collect::<Vec<_>>();
-    assert_eq!(kinds(n), kinds(d), "{name}: events");
     for run in &runs {
         let change = run
             .events

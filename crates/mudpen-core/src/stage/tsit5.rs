@@ -774,7 +774,10 @@ mod tests {
         for x in norms {
             let approx = exp2_approx(-0.1 * log2_approx(x));
             let exact = x.powf(-0.1);
-            assert!((approx / exact - 1.0).abs() < 2e-5, "{x}: {approx} vs {exact}");
+            assert!(
+                (approx / exact - 1.0).abs() < 2e-5,
+                "{x}: {approx} vs {exact}"
+            );
             assert!(approx <= last, "monotone at {x}");
             last = approx;
         }
