@@ -7,7 +7,7 @@
 //! - `rhs/{v1,calibrated}`: one right-hand-side call, averaged over the states of the stage's
 //!   accepted steps (in their modes). The RHS bound of a stage is its RHS count times this.
 //!
-//! Solver counts are printed at start-up; they are the same on both engines.
+//! Solver counts are printed at start-up, per engine (the engines take different steps).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use mudpen_core::stage::{

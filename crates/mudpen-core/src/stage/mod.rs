@@ -30,7 +30,8 @@
 //! The stick/slip machine itself is hand-written: no ODE crate models Coulomb-type passive
 //! soil. So is the native stepper: diffsol's generic stepper costs about 0.3 µs per step
 //! before the model runs, which is as much as the model itself on this 6-state problem
-//! (docs/performance.md); the native one reproduces it step for step on `[f64; 6]`.
+//! (docs/performance.md); the native one runs the same pair on `[f64; 6]`, with its own error
+//! weights, and meets the agreement rule of [`agreement`].
 //!
 //! [`DofMode::Stuck`]: crate::dynamics::DofMode::Stuck
 

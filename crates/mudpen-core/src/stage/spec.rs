@@ -39,8 +39,8 @@ pub struct SolverOptions {
     /// Maximum number of accepted steps of one stage. Default 100 000: a stiff constant set
     /// (e.g. steep soil scaling at depth) then runs slowly rather than failing.
     pub max_steps: usize,
-    /// The integrator. Both run the same Tsitouras 5(4) method with the same step-size
-    /// control, events and dense output; see [`Engine`].
+    /// The integrator. Both run the Tsitouras 5(4) pair with the same events and dense
+    /// output; their error weights differ, so they take different steps; see [`Engine`].
     pub engine: Engine,
 }
 
@@ -49,9 +49,11 @@ pub struct SolverOptions {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum Engine {
-    /// The core's own fixed-size stepper on `[f64; 6]` (`solver.engine = "native"`). It
-    /// reproduces diffsol's tsit45 step by step: the same initial step, error norm, controller,
-    /// step bounds, FSAL stage, dense output and root finding. The default.
+    /// The core's own fixed-size stepper on `[f64; 6]` (`solver.engine = "native"`): diffsol's
+    /// tableau, dense output, initial step, step bounds and root finding, with error weights
+    /// on the largest magnitude of each component over the stage so far (so a rate that
+    /// passes through zero at a stop keeps its scale). It takes fewer steps than diffsol and
+    /// meets the agreement rule of [`crate::stage::agreement`]. The default.
     #[default]
     Native,
     /// diffsol's `tsit45` (`solver.engine = "diffsol"`), kept as the reference.
