@@ -33,7 +33,7 @@ const STAGE_EXAMPLES: [&str; 4] = [
 
 /// At the example's own solver settings: the same events and end reason on both engines, and
 /// the summary within 2 × `agreement::FACTOR` × rtol relative (each engine is within the
-/// rule's bound of the reference).
+/// rule's bound of the reference); the end time only where the stage has no creep stop.
 #[test]
 fn stage_examples_agree_on_both_engines() {
     use mudpen_core::stage::agreement::FACTOR;
@@ -49,7 +49,10 @@ fn stage_examples_agree_on_both_engines() {
         let (sd, sn) = (&d.summary, &n.summary);
         assert_eq!(sd.end_reason, sn.end_reason, "{ex}");
         let limit = 2.0 * FACTOR * spec.solver.rtol;
-        for (k, x, y) in [
+        let c = &spec.constants;
+        let creep = c.rotation_viscosity_n_m_s_rad > 0.0
+            || c.rotation_model == mudpen_core::params::RotationModel::QuasiStatic;
+        let mut pairs = vec![
             ("theta_final", sd.theta_final_deg(), sn.theta_final_deg()),
             ("x_final", sd.x_final_m, sn.x_final_m),
             ("z_final", sd.z_final_m, sn.z_final_m),
@@ -61,8 +64,13 @@ fn stage_examples_agree_on_both_engines() {
                 sd.pipe_torque_max_n_m,
                 sn.pipe_torque_max_n_m,
             ),
-            ("t_end", sd.t_end_s, sn.t_end_s),
-        ] {
+        ];
+        // a stage that ends at a creep stop has an ill-conditioned end time (the rule checks
+        // its state instead, see `stage::agreement`)
+        if !creep {
+            pairs.push(("t_end", sd.t_end_s, sn.t_end_s));
+        }
+        for (k, x, y) in pairs {
             let rel = (x - y).abs() / x.abs().max(y.abs()).max(f64::MIN_POSITIVE);
             assert!(rel <= limit, "{ex}: {k} {x} vs {y} ({rel:.2e})");
         }

@@ -104,11 +104,18 @@ impl DepthScales {
     /// The powers share one logarithm: r^n = exp(n ln r), one `exp` each in place of a
     /// `powf` (the calibrated constants have five general exponents, and in a sliding
     /// translation the stress changes at every right-hand-side evaluation), each bit for bit
-    /// [`pow_scale`]'s.
+    /// [`pow_scale`]'s. The logarithm is taken only when an exponent needs it (V1's are 0,
+    /// 1/2 and 1, which [`pow_from_ln`] computes without it).
     #[inline]
     pub fn new(c: &BitConstants, sigma_pa: f64) -> Self {
         let r = sigma_pa / SIGMA_REF_PA;
-        let ln_r = ln_scale(r);
+        let general = |n: f64| n != 0.0 && n != 1.0 && n != 0.5;
+        let exponents = [c.n4, c.n5, c.n_m, c.n_q, c.n_ks];
+        let ln_r = if exponents.into_iter().any(general) {
+            ln_scale(r)
+        } else {
+            f64::NAN
+        };
         let scale = |n: f64| pow_from_ln(r, ln_r, n);
         Self {
             sigma_pa,
