@@ -106,7 +106,7 @@ fn wreck_plans_agree_on_both_engines() {
 
 /// docs/performance.md's work-precision figure (`docs/work_precision.svg`) and table, from
 /// `docs/work_precision.csv` (written by mudpen-core's `work_precision_data`): per engine and
-/// tolerance, the worst and the median error over the cases against the mean RHS
+/// tolerance, the worst and the median error over the cases against the median RHS
 /// evaluations, on log₁₀ axes; the table is printed as markdown.
 /// `cargo test --release --test engines -- --ignored work_precision_figure --nocapture`
 #[test]
@@ -136,7 +136,7 @@ fn work_precision_figure() {
     }
     let mut series = Vec::new();
     println!(
-        "| engine | rtol | worst error | median error | RHS evaluations: mean (range) | left out |"
+        "| engine | rtol | worst error | median error | RHS evaluations: median (range) | left out |"
     );
     println!("| --- | ---: | ---: | ---: | ---: | ---: |");
     for engine in ["native", "diffsol"] {
@@ -149,18 +149,20 @@ fn work_precision_figure() {
             sorted.sort_by(f64::total_cmp);
             let w = sorted.last().copied().unwrap_or(f64::NAN);
             let m = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
-            let mean = rhs.iter().sum::<usize>() as f64 / rhs.len() as f64;
-            let (lo, hi) = (rhs.iter().min().unwrap(), rhs.iter().max().unwrap());
-            println!("| {engine} | {rtol:e} | {w:.1e} | {m:.1e} | {mean:.0} ({lo}-{hi}) | {out} |");
-            worst.push((mean.log10(), w.log10()));
-            median.push((mean.log10(), m.log10()));
+            let mut rhs = rhs.clone();
+            rhs.sort_unstable();
+            let mid = rhs[rhs.len() / 2] as f64;
+            let (lo, hi) = (rhs[0], rhs[rhs.len() - 1]);
+            println!("| {engine} | {rtol:e} | {w:.1e} | {m:.1e} | {mid:.0} ({lo}-{hi}) | {out} |");
+            worst.push((mid.log10(), w.log10()));
+            median.push((mid.log10(), m.log10()));
         }
         series.push(Series::new(format!("{engine}, worst"), worst));
         series.push(Series::new(format!("{engine}, median"), median));
     }
     let svg = line_chart(&LineChart {
         title: "Error against a tight reference vs work (rtol 1e-4 to 1e-10)",
-        x_label: "log10 mean RHS evaluations per stage",
+        x_label: "log10 median RHS evaluations per stage",
         y_label: "log10 error (relative)",
         series: &series,
         invert_y: false,
