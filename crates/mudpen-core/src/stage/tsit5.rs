@@ -6,8 +6,8 @@
 //! - the initial step of Hairer, Nørsett and Wanner (I, §II.4), with two right-hand-side
 //!   evaluations;
 //! - the error norm ([`weighted_norm`]): the mean square of `err / (m rtol + atol)`, m the
-//!   largest magnitude of the component over the stage so far and at the step's end
-//!   (RKSUITE's weights), accepted below 1;
+//!   largest magnitude of the component over the stage so far and at the step's end,
+//!   accepted below 1;
 //! - the controller ([`step_factor`]): `h ← h · clamp(0.9 · norm^(−0.1), 0.2, 10)` (the
 //!   exponent −1/(2·5) on a squared norm), the power from a short log₂/exp₂ approximation;
 //!   at most 40 rejections per step, a step no smaller than machine epsilon;
@@ -154,7 +154,7 @@ fn squared_norm_from<const LO: usize>(x: &[f64; N], y: &[f64; N], rtol: f64, ato
 /// The error norm a step is accepted by (below 1): the mean square of
 /// `err_i / (m_i rtol + atol)`, where m_i is the size of the solution's component i, the
 /// largest |y_i| of the stage so far (`ymax`, the accepted steps) and of the step's end
-/// `y1`. RKSUITE (Brankin, Gladwell and Shampine) weights its error the same way.
+/// `y1`.
 ///
 /// Why not |y_i| at the step's start, as diffsol does: the rates Ṡ and q pass through zero
 /// at every stop, and a weight that falls with them asks for an absolute error of atol there
