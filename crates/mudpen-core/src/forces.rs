@@ -105,7 +105,7 @@ impl DepthScales {
     /// `powf` (the calibrated constants have five general exponents, and in a sliding
     /// translation the stress changes at every right-hand-side evaluation), each bit for bit
     /// [`pow_scale`]'s. The logarithm is taken only when an exponent needs it (V1's are 0,
-    /// 1/2 and 1, which [`pow_from_ln`] computes without it).
+    /// 1/2 and 1, which [`pow_scale`] computes without it).
     #[inline]
     pub fn new(c: &BitConstants, sigma_pa: f64) -> Self {
         let r = sigma_pa / SIGMA_REF_PA;
