@@ -336,27 +336,8 @@ pub fn job_loop<F: FnMut() -> f64>(
     let budget = nominal.max_stages;
     let truth_bore = truth.bore();
     let mut pose = truth_bore.entry_pose();
-    let entry = crate::bore::entry_pose(&nominal.bore);
-    let mut est = PoseEstimate {
-        md_m: 0.0,
-        position_m: nominal.bore.entry_m,
-        inc_rad: nominal.bore.entry_inc_rad,
-        azi_rad: nominal.bore.entry_azi_rad,
-        position_cov_m2: nalgebra::Matrix3::zeros(),
-    };
-    let mut est_pose = entry;
-    let mut measured: Vec<Station> = vec![Station {
-        md_m: 0.0,
-        inc_rad: nominal.bore.entry_inc_rad,
-        azi_rad: nominal.bore.entry_azi_rad,
-    }];
+    let mut survey = CrewSurvey::new(nominal, &cfg.tool);
     let mut observations: Vec<Observation> = Vec::new();
-    let quiet = SurveyTool {
-        inclination_sd_rad: 0.0,
-        azimuth_sd_rad: 0.0,
-        md_sd_m: 0.0,
-        ..cfg.tool
-    };
     let mut factors: Option<SoilFactors> = None;
     let mut remaining: Vec<BoreStage> = schedule.to_vec();
     let mut drilled = Drilled::default();
@@ -375,21 +356,11 @@ pub fn job_loop<F: FnMut() -> f64>(
         let points = survey_points(&run.stations, &cfg.tool);
         let span = run.stages.first().and_then(SteerSpan::of);
         let surfaced = drilled.push(run);
-        let before = *measured.last().expect("the entry station");
-        let mut read = vec![before];
-        read.extend_from_slice(&points[1..]);
-        let new = measure(&read, &cfg.tool, standard_normal);
-        measured.extend_from_slice(&new[1..]);
-        let start_est = est_pose;
-        // the loop needs the estimate, not its covariance: a noiseless tool skips it
-        est = estimate(nominal.bore.entry_m, &measured, &quiet)
-            .map_err(|_| ParamError::new("survey", pose.md_m, "a finite survey station"))?;
-        est.md_m = pose.md_m; // the tally
-        est_pose = estimated_pose(&est);
+        let start_est = survey.pose;
+        let observed = survey.read(&points, &cfg.tool, pose.md_m, standard_normal)?;
         if surfaced {
             break; // out of the seabed: the job is over
         }
-        let observed = dogleg_rad(&before, measured.last().expect("a station"));
         if let Some(s) = span {
             steers.push(SteerSpan {
                 deflection_rad: observed,
@@ -403,10 +374,7 @@ pub fn job_loop<F: FnMut() -> f64>(
                 deflection_rad: observed,
                 advance_m: pose.md_m - start_est.md_m,
             });
-            let f = match &factors {
-                Some(prev) => fit_from(&nominal.bore, &observations, &cfg.learning, prev)?,
-                None => fit(&nominal.bore, &observations, &cfg.learning)?,
-            };
+            let f = learnt(nominal, &observations, cfg, factors.as_ref())?;
             let mut learned = view.into_inner();
             learned.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
             view = ValidWreckSpec::new(learned)?.with_mudline(mudline.clone())?;
@@ -415,25 +383,7 @@ pub fn job_loop<F: FnMut() -> f64>(
         if !remaining.is_empty() && done < budget {
             let left = budget - done;
             // the bore so far as the survey puts it
-            let positions =
-                crate::survey::minimum_curvature(nominal.bore.entry_m.into(), &measured)
-                    .map_err(|_| ParamError::new("survey", pose.md_m, "a finite survey station"))?;
-            let so_far: Vec<BoreStation> = measured
-                .iter()
-                .zip(&positions)
-                .map(|(s, p)| {
-                    let t = crate::survey::tangent(s.inc_rad, s.azi_rad);
-                    BoreStation {
-                        md_m: s.md_m,
-                        position_m: (*p).into(),
-                        tangent: t,
-                        axis: t,
-                        stage: 0,
-                        toolface_rad: None,
-                        kind: crate::bore::StationKind::Drill,
-                    }
-                })
-                .collect();
+            let so_far = surveyed_stations(nominal.bore.entry_m, &survey.measured, pose.md_m)?;
             let so_far = SoFar {
                 stations: &so_far,
                 steers: &steers,
@@ -441,32 +391,15 @@ pub fn job_loop<F: FnMut() -> f64>(
             let next = next_remainder(
                 &view,
                 &cfg.margins,
-                &est_pose,
+                &survey.pose,
                 &remaining,
                 cfg.replan_only_when_infeasible,
                 cfg.repair,
                 left,
                 so_far,
             )?;
-            let next = match next {
-                Next::Kept => continue,
-                Next::Repaired { schedule, .. } => {
-                    repairs += 1;
-                    schedule
-                }
-                Next::Searched {
-                    schedule, refused, ..
-                } => {
-                    kept += usize::from(refused);
-                    schedule
-                }
-                Next::Decided {
-                    schedule, taken, ..
-                } => {
-                    repairs += usize::from(taken == Taken::Repair);
-                    kept += usize::from(taken == Taken::InHand);
-                    schedule
-                }
+            let Some(next) = take_remainder(next, &mut repairs, &mut kept) else {
+                continue;
             };
             replans += 1;
             // a planned tangent of zero length is no stage on the job; drilling it would
@@ -486,7 +419,137 @@ pub fn job_loop<F: FnMut() -> f64>(
         violations: crate::planner::assess(truth, &stages, &run).violations,
         kept_remainders: kept,
         factors,
-        estimated_end: est,
+        estimated_end: survey.estimate,
         stations: run.stations,
+    })
+}
+
+/// What the crew knows of the bore: the measured survey stations, entry first, and the
+/// estimate of the bit from them, as a pose estimate and as a pose.
+struct CrewSurvey {
+    measured: Vec<Station>,
+    estimate: PoseEstimate,
+    pose: BitPose,
+    /// The tool without noise: the loop needs the estimate, not its covariance.
+    quiet: SurveyTool,
+    entry_m: nalgebra::Vector3<f64>,
+}
+
+impl CrewSurvey {
+    /// At the nominal entry, before any stage.
+    fn new(nominal: &WreckSpec, tool: &SurveyTool) -> Self {
+        let b = &nominal.bore;
+        CrewSurvey {
+            measured: vec![Station {
+                md_m: 0.0,
+                inc_rad: b.entry_inc_rad,
+                azi_rad: b.entry_azi_rad,
+            }],
+            estimate: PoseEstimate {
+                md_m: 0.0,
+                position_m: b.entry_m,
+                inc_rad: b.entry_inc_rad,
+                azi_rad: b.entry_azi_rad,
+                position_cov_m2: nalgebra::Matrix3::zeros(),
+            },
+            pose: crate::bore::entry_pose(b),
+            quiet: SurveyTool {
+                inclination_sd_rad: 0.0,
+                azimuth_sd_rad: 0.0,
+                md_sd_m: 0.0,
+                ..*tool
+            },
+            entry_m: b.entry_m,
+        }
+    }
+
+    /// Reads a stage's survey `points` (its first, the stage's start, already surveyed) with
+    /// the tool's noise, and re-estimates the bit, at the tally's MD `md_m`. Returns the
+    /// deflection the survey measured across the stage.
+    fn read<F: FnMut() -> f64>(
+        &mut self,
+        points: &[Station],
+        tool: &SurveyTool,
+        md_m: f64,
+        standard_normal: &mut F,
+    ) -> Result<f64, StageError> {
+        let before = *self.measured.last().expect("the entry station");
+        let mut read = vec![before];
+        read.extend_from_slice(&points[1..]);
+        let new = measure(&read, tool, standard_normal);
+        self.measured.extend_from_slice(&new[1..]);
+        self.estimate = estimate(self.entry_m, &self.measured, &self.quiet)
+            .map_err(|_| ParamError::new("survey", md_m, "a finite survey station"))?;
+        self.estimate.md_m = md_m; // the tally
+        self.pose = estimated_pose(&self.estimate);
+        Ok(dogleg_rad(
+            &before,
+            self.measured.last().expect("a station"),
+        ))
+    }
+}
+
+/// The surveyed bore so far as stations: the measured stations placed by minimum curvature
+/// from the entry (`md_m`, the bit's, names an error).
+fn surveyed_stations(
+    entry_m: nalgebra::Vector3<f64>,
+    measured: &[Station],
+    md_m: f64,
+) -> Result<Vec<BoreStation>, StageError> {
+    let positions = crate::survey::minimum_curvature(entry_m.into(), measured)
+        .map_err(|_| ParamError::new("survey", md_m, "a finite survey station"))?;
+    Ok(measured
+        .iter()
+        .zip(&positions)
+        .map(|(s, p)| {
+            let t = crate::survey::tangent(s.inc_rad, s.azi_rad);
+            BoreStation {
+                md_m: s.md_m,
+                position_m: (*p).into(),
+                tangent: t,
+                axis: t,
+                stage: 0,
+                toolface_rad: None,
+                kind: crate::bore::StationKind::Drill,
+            }
+        })
+        .collect())
+}
+
+/// The schedule a re-plan decided on (`None`: the remainder in hand is kept), counting the
+/// repairs and the remainders kept after a refused search.
+fn take_remainder(next: Next, repairs: &mut usize, kept: &mut usize) -> Option<Vec<BoreStage>> {
+    Some(match next {
+        Next::Kept => return None,
+        Next::Repaired { schedule, .. } => {
+            *repairs += 1;
+            schedule
+        }
+        Next::Searched {
+            schedule, refused, ..
+        } => {
+            *kept += usize::from(refused);
+            schedule
+        }
+        Next::Decided {
+            schedule, taken, ..
+        } => {
+            *repairs += usize::from(taken == Taken::Repair);
+            *kept += usize::from(taken == Taken::InHand);
+            schedule
+        }
+    })
+}
+
+/// The seabed fitted to the observed steers: afresh, or from the last fit's factors.
+fn learnt(
+    nominal: &WreckSpec,
+    observations: &[Observation],
+    cfg: &SurveyedLoop,
+    last: Option<&SoilFactors>,
+) -> Result<SoilFactors, StageError> {
+    Ok(match last {
+        Some(prev) => fit_from(&nominal.bore, observations, &cfg.learning, prev)?,
+        None => fit(&nominal.bore, observations, &cfg.learning)?,
     })
 }
