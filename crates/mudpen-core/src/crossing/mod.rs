@@ -160,94 +160,11 @@ fn attempt(
     opts: &GeneratorOptions,
     rng: &mut Xoshiro256PlusPlus,
 ) -> Result<Option<Crossing>, StageError> {
-    let layers = match opts.seabed {
-        SeabedKind::Uniform => vec![Layer {
-            top_depth_m: 0.0,
-            soil: soil(["paper-a", "middle"][rng.random_range(0..2)]),
-        }],
-        SeabedKind::Layered => vec![
-            Layer {
-                top_depth_m: 0.0,
-                soil: soil(["soft", "paper-a"][rng.random_range(0..2)]),
-            },
-            Layer {
-                top_depth_m: rng.random_range(1.2..3.5),
-                soil: soil(["paper-a", "middle", "hard"][rng.random_range(0..3)]),
-            },
-        ],
-        SeabedKind::Stiff => vec![Layer {
-            top_depth_m: 0.0,
-            soil: soil("middle"),
-        }],
-    };
-    let entry_tvd = if rng.random_bool(0.3) {
-        0.0
-    } else {
-        rng.random_range(0.5..1.5)
-    };
-    let dip0: f64 = rng.random_range(8.0f64..25.0).to_radians();
-    let bore = BoreSpec {
-        constants: opts.constants,
-        plate: opts.plate,
-        layers,
-        entry_m: Vector3::new(0.0, 0.0, entry_tvd),
-        entry_inc_rad: std::f64::consts::FRAC_PI_2 - dip0,
-        entry_azi_rad: 0.0,
-        solver: SolverOptions {
-            output_interval_s: Some(0.01),
-            ..SolverOptions::default()
-        },
-        drill_station_spacing_m: 0.5,
-    };
-    let bore = ValidBoreSpec::new(bore)?;
-    // the witness: drops, a tangent, builds until it rises, a drill to the seabed
-    let mut sched = Vec::new();
-    let lateral = if rng.random_bool(0.5) {
-        0.0
-    } else {
-        rng.random_range(-0.25..0.25)
-    };
-    let spacing =
-        |rng: &mut Xoshiro256PlusPlus| rng.random_range(BEND_WINDOW_M + 0.2..BEND_WINDOW_M + 3.0);
-    let drops = rng.random_range(0..=2);
-    for k in 0..drops {
-        witness_steer(&bore, &mut sched, std::f64::consts::PI - lateral, rng)?;
-        let len = if k + 1 < drops {
-            spacing(rng)
-        } else {
-            rng.random_range(BEND_WINDOW_M + 0.2..14.0)
-        };
-        sched.push(BoreStage::Drill { length_m: len });
-    }
-    if drops == 0 {
-        sched.push(BoreStage::Drill {
-            length_m: rng.random_range(3.0..14.0),
-        });
-    }
-    let rise: f64 = rng.random_range(6.0f64..20.0).to_radians();
-    let mut builds = 0;
-    loop {
-        witness_steer(&bore, &mut sched, lateral, rng)?;
-        builds += 1;
-        let run = bore.run(&sched, Detail::StageEnds)?;
-        if run.surfaced.is_some() {
-            return Ok(None); // came out during the build: draw again
-        }
-        if -run.end.axis().z >= rise.sin() || builds >= 8 {
-            break;
-        }
-        sched.push(BoreStage::Drill {
-            length_m: spacing(rng),
-        });
-    }
-    let run = bore.run(&sched, Detail::StageEnds)?;
-    let t = run.end.axis();
-    if t.z >= -1e-3 {
+    let layers = draw_seabed(opts.seabed, rng);
+    let bore = draw_bore(opts, layers, rng)?;
+    let Some(sched) = draw_witness(&bore, rng)? else {
         return Ok(None);
-    }
-    sched.push(BoreStage::Drill {
-        length_m: run.end.position_m.z.max(0.0) / -t.z,
-    });
+    };
     let dense = bore.run(&sched, Detail::Stations)?;
     let Some(out) = dense.surfaced else {
         return Ok(None);
@@ -305,9 +222,157 @@ fn attempt(
             geometric_radius_m: None,
         }));
     }
-    // infeasible: a stage budget of 8-14 (the bound allows each steer its translation, so a
-    // smaller budget leaves it less room), and the hull deepened until the geometric bound
-    // is tighter than the limit
+    let section = Section {
+        beam,
+        keel,
+        bilge,
+        list,
+    };
+    let Some(r) = deepen(&mut wreck, section, rng)? else {
+        return Ok(None);
+    };
+    Ok(Some(Crossing {
+        seed,
+        wreck,
+        witness: None,
+        geometric_radius_m: Some(r),
+    }))
+}
+
+/// The seabed of a crossing: one soil, two layers with a boundary at 1.2-3.5 m, or the stiff
+/// clay.
+fn draw_seabed(kind: SeabedKind, rng: &mut Xoshiro256PlusPlus) -> Vec<Layer> {
+    match kind {
+        SeabedKind::Uniform => vec![Layer {
+            top_depth_m: 0.0,
+            soil: soil(["paper-a", "middle"][rng.random_range(0..2)]),
+        }],
+        SeabedKind::Layered => vec![
+            Layer {
+                top_depth_m: 0.0,
+                soil: soil(["soft", "paper-a"][rng.random_range(0..2)]),
+            },
+            Layer {
+                top_depth_m: rng.random_range(1.2..3.5),
+                soil: soil(["paper-a", "middle", "hard"][rng.random_range(0..3)]),
+            },
+        ],
+        SeabedKind::Stiff => vec![Layer {
+            top_depth_m: 0.0,
+            soil: soil("middle"),
+        }],
+    }
+}
+
+/// The bore of a crossing: an entry at the seabed (3 in 10) or 0.5-1.5 m below it, dipping
+/// 8-25° along north.
+fn draw_bore(
+    opts: &GeneratorOptions,
+    layers: Vec<Layer>,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<ValidBoreSpec, StageError> {
+    let entry_tvd = if rng.random_bool(0.3) {
+        0.0
+    } else {
+        rng.random_range(0.5..1.5)
+    };
+    let dip0: f64 = rng.random_range(8.0f64..25.0).to_radians();
+    let bore = BoreSpec {
+        constants: opts.constants,
+        plate: opts.plate,
+        layers,
+        entry_m: Vector3::new(0.0, 0.0, entry_tvd),
+        entry_inc_rad: std::f64::consts::FRAC_PI_2 - dip0,
+        entry_azi_rad: 0.0,
+        solver: SolverOptions {
+            output_interval_s: Some(0.01),
+            ..SolverOptions::default()
+        },
+        drill_station_spacing_m: 0.5,
+    };
+    Ok(ValidBoreSpec::new(bore)?)
+}
+
+/// The witness schedule: drops, a tangent, builds until it rises 6-20°, and a drill to the
+/// seabed; `None` when it comes out during the build or never rises.
+fn draw_witness(
+    bore: &ValidBoreSpec,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<Option<Vec<BoreStage>>, StageError> {
+    let mut sched = Vec::new();
+    let lateral = if rng.random_bool(0.5) {
+        0.0
+    } else {
+        rng.random_range(-0.25..0.25)
+    };
+    let spacing =
+        |rng: &mut Xoshiro256PlusPlus| rng.random_range(BEND_WINDOW_M + 0.2..BEND_WINDOW_M + 3.0);
+    let drops = rng.random_range(0..=2);
+    for k in 0..drops {
+        witness_steer(bore, &mut sched, std::f64::consts::PI - lateral, rng)?;
+        let len = if k + 1 < drops {
+            spacing(rng)
+        } else {
+            rng.random_range(BEND_WINDOW_M + 0.2..14.0)
+        };
+        sched.push(BoreStage::Drill { length_m: len });
+    }
+    if drops == 0 {
+        sched.push(BoreStage::Drill {
+            length_m: rng.random_range(3.0..14.0),
+        });
+    }
+    let rise: f64 = rng.random_range(6.0f64..20.0).to_radians();
+    let mut builds = 0;
+    loop {
+        witness_steer(bore, &mut sched, lateral, rng)?;
+        builds += 1;
+        let run = bore.run(&sched, Detail::StageEnds)?;
+        if run.surfaced.is_some() {
+            return Ok(None); // came out during the build: draw again
+        }
+        if -run.end.axis().z >= rise.sin() || builds >= 8 {
+            break;
+        }
+        sched.push(BoreStage::Drill {
+            length_m: spacing(rng),
+        });
+    }
+    let run = bore.run(&sched, Detail::StageEnds)?;
+    let t = run.end.axis();
+    if t.z >= -1e-3 {
+        return Ok(None);
+    }
+    sched.push(BoreStage::Drill {
+        length_m: run.end.position_m.z.max(0.0) / -t.z,
+    });
+    Ok(Some(sched))
+}
+
+/// A listed box hull's section: its beam, keel, bilge radius and list angle.
+#[derive(Debug, Clone, Copy)]
+struct Section {
+    beam: f64,
+    keel: f64,
+    bilge: f64,
+    list: f64,
+}
+
+/// Makes a feasible crossing infeasible: a stage budget of 8-14 (the bound allows each steer
+/// its translation, so a smaller budget leaves it less room), and the hull, moved to start
+/// 0.5 m after the entry, deepened until the geometric bound is below the bend limit.
+/// Returns the bound's radius, or `None` to draw again.
+fn deepen(
+    wreck: &mut WreckSpec,
+    section: Section,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<Option<f64>, StageError> {
+    let Section {
+        beam,
+        keel,
+        bilge,
+        list,
+    } = section;
     wreck.max_stages = rng.random_range(8..=14);
     let factor = rng.random_range(0.8..0.97);
     let start = wreck.bore.entry_m;
@@ -317,7 +382,7 @@ fn attempt(
     let centre = start.x + 0.5 + 0.5 * beam;
     // the steers' translation comes from the capacity table; the bisection uses the table at
     // the feasible hull's depth, and the final crossing is checked with its own table
-    let capacity = capacity_of(&wreck)?;
+    let capacity = capacity_of(wreck)?;
     let radius_at = |w: &WreckSpec, extra: f64| {
         let mut v = w.clone();
         v.hull = HullProfile::boxed_listed(centre, beam, keel + extra, bilge, list);
@@ -325,28 +390,23 @@ fn attempt(
     };
     let goal = factor * MIN_BEND_RADIUS_M;
     let (mut lo, mut hi) = (0.0, 60.0);
-    if radius_at(&wreck, hi) > goal {
+    if radius_at(wreck, hi) > goal {
         return Ok(None);
     }
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
-        if radius_at(&wreck, mid) > goal {
+        if radius_at(wreck, mid) > goal {
             lo = mid;
         } else {
             hi = mid;
         }
     }
     wreck.hull = HullProfile::boxed_listed(centre, beam, keel + hi, bilge, list);
-    let r = geometric_radius_bound(&wreck, &start, &axis, &capacity_of(&wreck)?);
+    let r = geometric_radius_bound(wreck, &start, &axis, &capacity_of(wreck)?);
     if r >= MIN_BEND_RADIUS_M {
         return Ok(None); // the deeper table moved the bound: draw again
     }
-    Ok(Some(Crossing {
-        seed,
-        wreck,
-        witness: None,
-        geometric_radius_m: Some(r),
-    }))
+    Ok(Some(r))
 }
 
 #[cfg(test)]
