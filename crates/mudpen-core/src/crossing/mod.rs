@@ -114,10 +114,43 @@ fn witness_steer(
     toolface_rad: f64,
     rng: &mut Xoshiro256PlusPlus,
 ) -> Result<(), StageError> {
-    let cap = BEND_WINDOW_M / MIN_BEND_RADIUS_M * 0.98;
-    let mut f = rng
+    let f = rng
         .random_range(PROPULSION_MIN_N..=PROPULSION_MAX_N)
         .round();
+    let limits = SteerLimits {
+        min_bend_radius_m: MIN_BEND_RADIUS_M,
+        bend_window_m: BEND_WINDOW_M,
+        propulsion_min_n: PROPULSION_MIN_N,
+    };
+    steer_within_bend(bore, sched, toolface_rad, f, &limits)
+}
+
+/// The limits a generated witness's steers keep to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteerLimits {
+    /// The wire's minimum bend radius, m.
+    pub min_bend_radius_m: f64,
+    /// The window over which the bend is measured, m.
+    pub bend_window_m: f64,
+    /// The least propulsion of a steer, N.
+    pub propulsion_min_n: f64,
+}
+
+/// A steer of toolface `toolface_rad` at propulsion `propulsion_n` appended to `sched` (run
+/// from `bore`'s entry), its propulsion lowered (at most 8 times, rounded to 1 N, never below
+/// the least) until its deflection fits 98 % of the bend budget of one steer a window
+/// (window / radius); at the least propulsion it is kept whatever it deflects. The witness
+/// steers of the crossing and site generators.
+pub fn steer_within_bend(
+    bore: &ValidBoreSpec,
+    sched: &mut Vec<BoreStage>,
+    toolface_rad: f64,
+    propulsion_n: f64,
+    limits: &SteerLimits,
+) -> Result<(), StageError> {
+    let cap = limits.bend_window_m / limits.min_bend_radius_m * 0.98;
+    let min = limits.propulsion_min_n;
+    let mut f = propulsion_n;
     for _ in 0..8 {
         sched.push(BoreStage::Steer {
             toolface_rad,
@@ -125,15 +158,15 @@ fn witness_steer(
         });
         let run = bore.run(sched, Detail::StageEnds)?;
         let theta = run.stages.last().map_or(0.0, |r| r.deflection_rad);
-        if theta <= cap || f <= PROPULSION_MIN_N {
+        if theta <= cap || f <= min {
             return Ok(());
         }
         sched.pop();
-        f = (f * 0.8 * cap / theta).max(PROPULSION_MIN_N).round();
+        f = (f * 0.8 * cap / theta).max(min).round();
     }
     sched.push(BoreStage::Steer {
         toolface_rad,
-        propulsion_n: PROPULSION_MIN_N,
+        propulsion_n: min,
     });
     Ok(())
 }

@@ -39,6 +39,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Result};
 use mudpen_core::bore::{BoreStage, Detail, ValidBoreSpec};
+use mudpen_core::crossing::{steer_within_bend, SteerLimits};
 use mudpen_core::planner::commanded;
 use mudpen_core::site::clearance::{IndexedMesh, HOLE_RADIUS_M};
 use mudpen_core::site::generate::{generate_site, GeneratedSite, SiteOptions};
@@ -281,32 +282,20 @@ fn make_wire(ctx: &Ctx, k: usize, d: &WireDraw) -> Result<Wire> {
 }
 
 /// A steer of toolface `toolface_rad` at propulsion `f` appended to `sched`, its propulsion
-/// lowered (at most 8 times) until its deflection fits the bend budget of one steer a window.
+/// lowered (at most 8 times) until its deflection fits the bend budget of one steer a window
+/// ([`steer_within_bend`]).
 fn witness_steer(
     bore: &ValidBoreSpec,
     sched: &mut Vec<BoreStage>,
     toolface_rad: f64,
-    mut f: f64,
+    f: f64,
 ) -> Result<()> {
-    let cap = BEND_WINDOW_M / MIN_BEND_RADIUS_M * 0.98;
-    for _ in 0..8 {
-        sched.push(BoreStage::Steer {
-            toolface_rad,
-            propulsion_n: f,
-        });
-        let run = bore.run(sched, Detail::StageEnds)?;
-        let theta = run.stages.last().map_or(0.0, |r| r.deflection_rad);
-        if theta <= cap || f <= PROPULSION_MIN_N {
-            return Ok(());
-        }
-        sched.pop();
-        f = (f * 0.8 * cap / theta).max(PROPULSION_MIN_N).round();
-    }
-    sched.push(BoreStage::Steer {
-        toolface_rad,
-        propulsion_n: PROPULSION_MIN_N,
-    });
-    Ok(())
+    let limits = SteerLimits {
+        min_bend_radius_m: MIN_BEND_RADIUS_M,
+        bend_window_m: BEND_WINDOW_M,
+        propulsion_min_n: PROPULSION_MIN_N,
+    };
+    Ok(steer_within_bend(bore, sched, toolface_rad, f, &limits)?)
 }
 
 /// A draw's outcome: the value, or why the draw makes none (it is drawn again).
