@@ -199,34 +199,19 @@ pub fn posterior_command_cancellable(
 impl PosteriorReport {
     /// The summary of a sampled posterior: acceptance, the worst diagnostics, the verdict.
     fn of(outcome: &PosteriorOutcome, seed: u64, elapsed_s: f64, outside: Vec<String>) -> Self {
+        let d = &outcome.diagnostics;
+        let least =
+            |f: fn(&super::Diagnostic) -> f64| d.iter().map(f).fold(f64::INFINITY, f64::min);
+        let most =
+            |f: fn(&super::Diagnostic) -> f64| d.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
         PosteriorReport {
             seed,
             acceptance: outcome.chain.acceptance(),
-            min_ess: outcome
-                .diagnostics
-                .iter()
-                .map(|d| d.ess)
-                .fold(f64::INFINITY, f64::min),
-            max_rhat: outcome
-                .diagnostics
-                .iter()
-                .map(|d| d.split_rhat)
-                .fold(f64::NEG_INFINITY, f64::max),
-            max_rank_rhat: outcome
-                .diagnostics
-                .iter()
-                .map(|d| d.rank_rhat)
-                .fold(f64::NEG_INFINITY, f64::max),
-            min_bulk_ess: outcome
-                .diagnostics
-                .iter()
-                .map(|d| d.bulk_ess)
-                .fold(f64::INFINITY, f64::min),
-            min_tail_ess: outcome
-                .diagnostics
-                .iter()
-                .map(|d| d.tail_ess)
-                .fold(f64::INFINITY, f64::min),
+            min_ess: least(|d| d.ess),
+            max_rhat: most(|d| d.split_rhat),
+            max_rank_rhat: most(|d| d.rank_rhat),
+            min_bulk_ess: least(|d| d.bulk_ess),
+            min_tail_ess: least(|d| d.tail_ess),
             converged: outcome.diagnostics.iter().all(super::Diagnostic::converged),
             evaluations: outcome.evaluations,
             elapsed_s,
