@@ -1,7 +1,7 @@
 //! The surveyed job loop: drill, survey, estimate the pose, learn the seabed and re-plan the
 //! rest ([`job_loop`]), and the oracle that plans on the true seabed.
 
-use super::loops::{assess, break_out, BoreOutcome, Drilled};
+use super::loops::{assess, break_out, BoreOutcome, Drilled, MAX_STAGES_DRILLED};
 use crate::bore::{
     attitude_from_axes, toolface_direction, BitPose, BoreStage, BoreStation, Detail, SteerSpan,
 };
@@ -313,7 +313,8 @@ pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutc
 /// decide ([`within_constraints`]). The sample is judged on the true ones.
 ///
 /// The true bore goes on from the true pose. The job ends when the schedule is exhausted or
-/// the stage budget (`nominal.max_stages`) is spent. `standard_normal` supplies the survey
+/// the stage budget (`nominal.max_stages`) is spent; a drill after a drill is the same stage
+/// ([`Drilled`], bounded by [`MAX_STAGES_DRILLED`]). `standard_normal` supplies the survey
 /// noise (three deviates per station, [`crate::mwd::measure`]).
 pub fn job_loop<F: FnMut() -> f64>(
     truth: &ValidWreckSpec,
@@ -344,18 +345,20 @@ pub fn job_loop<F: FnMut() -> f64>(
     // the steers drilled as the crew knows them: the tally's MD span, the survey's deflection
     let mut steers: Vec<SteerSpan> = Vec::new();
     let (mut done, mut replans, mut kept, mut repairs) = (0usize, 0usize, 0usize, 0usize);
-    while !remaining.is_empty() && done < budget {
+    let mut drilled_stages = 0usize;
+    while !remaining.is_empty() && done < budget && drilled_stages < MAX_STAGES_DRILLED * budget {
         let stage = remaining.remove(0);
         let mut run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
         if remaining.is_empty() {
             run = break_out(truth, &pose, stage, run)?;
         }
         pose = run.end;
-        done += 1;
+        drilled_stages += 1;
         // survey the stage: its stations after the start (already surveyed)
         let points = survey_points(&run.stations, &cfg.tool);
         let span = run.stages.first().and_then(SteerSpan::of);
         let surfaced = drilled.push(run);
+        done = drilled.stages(); // a drill after a drill goes on: no stage of the budget
         let start_est = survey.pose;
         let observed = survey.read(&points, &cfg.tool, pose.md_m, standard_normal)?;
         if surfaced {

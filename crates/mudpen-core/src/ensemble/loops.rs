@@ -64,6 +64,14 @@ pub fn assess(w: &WreckSpec, drilled: &[BoreStage], run: &BoreRun, replans: usiz
 /// A job drilled stage by stage, put together as one dense run: the stations in MD order
 /// (each stage's start station once), the stage records re-indexed in drilling order, and the
 /// surfacing, if a stage came out of the seabed (the job ends there: the bit is out).
+///
+/// **A drill that follows a drill is the same stage.** A closed loop surveys and re-plans
+/// after every stage it drills; when the re-plan after a drill begins with another drill, the
+/// crew keeps rotating and pushing: one drilling stage with a survey in it, not two stages
+/// of the budget. [`Drilled::push`] therefore lengthens the last drill record instead of
+/// adding one, and [`Drilled::stages`] counts the stages as the crew drilled them. Drilling
+/// rotates the bit, so a drill's path is the straight line along the axis, and one drill of
+/// the summed length replays the two to rounding.
 #[derive(Debug, Default)]
 pub(super) struct Drilled {
     stages: Vec<BoreStage>,
@@ -79,6 +87,21 @@ impl Drilled {
         self.stations
             .extend_from_slice(&run.stations[skip.min(run.stations.len())..]);
         for mut r in run.stages {
+            if let (BoreStage::Drill { length_m: more }, Some(last)) =
+                (r.stage, self.records.last_mut())
+            {
+                if let BoreStage::Drill { length_m } = last.stage {
+                    // the drill goes on: one stage
+                    let longer = BoreStage::Drill {
+                        length_m: length_m + more,
+                    };
+                    last.stage = longer;
+                    last.md_end_m = r.md_end_m;
+                    last.surfaced = r.surfaced;
+                    *self.stages.last_mut().expect("a stage per record") = longer;
+                    continue;
+                }
+            }
             r.index = self.records.len();
             self.stages.push(r.stage);
             self.records.push(r);
@@ -88,6 +111,11 @@ impl Drilled {
             self.surfaced = Some(at);
         }
         self.surfaced.is_some()
+    }
+
+    /// The stages drilled so far, a drill that followed a drill counted with it.
+    pub(super) fn stages(&self) -> usize {
+        self.stages.len()
     }
 
     /// The whole job's run, ending at `end`.
@@ -112,6 +140,13 @@ impl Drilled {
 /// straight-line distance to the seabed, if that is at most this much; the bore is then cut
 /// where it surfaces and judged there (the exit miss is measured at that point).
 pub const BREAKOUT_MAX_M: f64 = 10.0;
+
+/// How many stages a closed loop drills at most, as a multiple of the stage budget. A drill
+/// that follows a drill costs no stage of the budget ([`Drilled`]), so a loop whose re-plans
+/// kept answering with a short drill would spend no budget; this bounds its re-plans (each
+/// such drill advances the bit by at least a millimetre, and a job that needs them all
+/// has long failed).
+pub const MAX_STAGES_DRILLED: usize = 4;
 
 /// The last stage of a job pushed on to break out of the seabed ([`BREAKOUT_MAX_M`]): `run`
 /// is `stage`'s run from `start`. Returns the run to keep: `run` itself unless `w` exits at
@@ -290,7 +325,8 @@ pub fn noisy_fix<F: FnMut() -> f64>(
 /// loop has no survey, so they are given as drilled, a fix's noise being on the pose). The
 /// true bore continues from the true pose with the re-planned stages. A re-plan that returns an empty schedule keeps the remaining
 /// stages. The job ends when the schedule is exhausted or the stage budget
-/// (`nominal.max_stages`) is spent.
+/// (`nominal.max_stages`) is spent; a drill after a drill is the same stage ([`Drilled`],
+/// bounded by [`MAX_STAGES_DRILLED`]).
 ///
 /// `standard_normal` supplies the N(0, 1) deviates of the fixes (five per fix); the caller
 /// derives it from the sample's own random stream.
@@ -313,9 +349,9 @@ pub fn closed_loop<F: FnMut() -> f64>(
     let mut remaining: Vec<BoreStage> = schedule.to_vec();
     remaining.reverse(); // pop from the back
     let mut drilled = Drilled::default();
-    let (mut done, mut replans) = (0usize, 0usize);
+    let (mut done, mut replans, mut drilled_stages) = (0usize, 0usize, 0usize);
     while let Some(stage) = remaining.pop() {
-        if done >= budget {
+        if done >= budget || drilled_stages >= MAX_STAGES_DRILLED * budget {
             break;
         }
         let mut run = truth_bore.run_from(&pose, &[stage], Detail::Stations)?;
@@ -323,13 +359,15 @@ pub fn closed_loop<F: FnMut() -> f64>(
             run = break_out(truth, &pose, stage, run)?;
         }
         pose = run.end;
-        done += 1;
-        if drilled.push(run) {
+        drilled_stages += 1;
+        let surfaced = drilled.push(run);
+        done = drilled.stages();
+        if surfaced {
             break; // out of the seabed: the job is over
         }
         let due = match cl.replan {
             Replan::AfterSteer => matches!(stage, BoreStage::Steer { .. }),
-            Replan::EveryStages(k) => done % k == 0,
+            Replan::EveryStages(k) => drilled_stages % k == 0,
         };
         if due && !remaining.is_empty() && done < budget {
             let fix = noisy_fix(&pose, &cl.noise, standard_normal);
@@ -351,10 +389,58 @@ pub fn closed_loop<F: FnMut() -> f64>(
 
 #[cfg(test)]
 mod tests {
-    use super::break_out;
+    use super::{break_out, Drilled};
     use crate::bore::{BoreStage, Detail};
     use crate::planner::ValidWreckSpec;
     use crate::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
+
+    /// Regression: a closed loop re-plans after every stage, and a re-plan after a drill
+    /// often begins with a few more centimetres of drill. Each was counted as a stage of the
+    /// budget, so the site wires of a job ran out of stages (24 of 25 spent on a 17-stage
+    /// plan) and ended underground. A drill after a drill now lengthens it: one stage, and
+    /// the same path as the single drill of the summed length.
+    #[test]
+    fn a_drill_after_a_drill_is_one_stage() {
+        let w = ValidWreckSpec::new(crate::planner::tests::seabed_wreck()).unwrap();
+        let bore = w.bore();
+        let steer = w.plan().unwrap().report.schedule[..]
+            .iter()
+            .copied()
+            .find(|s| matches!(s, BoreStage::Steer { .. }))
+            .expect("the plan steers");
+        let mut pose = bore.entry_pose();
+        let mut drilled = Drilled::default();
+        for stage in [
+            BoreStage::Drill { length_m: 2.0 },
+            BoreStage::Drill { length_m: 0.03 },
+            BoreStage::Drill { length_m: 1.0 },
+            steer,
+            BoreStage::Drill { length_m: 0.5 },
+        ] {
+            let run = bore.run_from(&pose, &[stage], Detail::Stations).unwrap();
+            pose = run.end;
+            assert!(!drilled.push(run));
+        }
+        assert_eq!(drilled.stages(), 3);
+        let (stages, run) = drilled.run(pose);
+        assert!(
+            matches!(stages[0], BoreStage::Drill { length_m } if (length_m - 3.03).abs() < 1e-12),
+            "{stages:?}"
+        );
+        assert_eq!(stages[1], steer);
+        assert_eq!(stages[2], BoreStage::Drill { length_m: 0.5 });
+        let ids: Vec<usize> = run.stages.iter().map(|r| r.index).collect();
+        assert_eq!(ids, [0, 1, 2]);
+        assert!(
+            (run.stages[0].md_end_m - 3.03).abs() < 1e-9,
+            "{:?}",
+            run.stages[0]
+        );
+        assert_eq!(run.stages[0].md_end_m, run.stages[1].md_start_m);
+        // the merged schedule replays to the same end, to rounding
+        let replay = bore.run(&stages, Detail::Stations).unwrap();
+        assert!((replay.end.position_m - run.end.position_m).norm() < 1e-9);
+    }
 
     /// Regression: the last drill's break-out took the seabed for the plane at depth 0, so
     /// under a gridded mudline shallower than that ahead a bore that ended 0.3 m below the
