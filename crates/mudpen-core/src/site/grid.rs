@@ -422,7 +422,24 @@ impl ValidMudline {
     /// above it; `None` if it never does. In a stretch the depth below the mudline is a
     /// quadratic of s, so its lowest point is found exactly and the crossing is bisected to
     /// 1e-12 of the stretch.
+    ///
+    /// A path that cannot reach the mudline is told from its two ends alone: with the slope
+    /// bound L, the depth below the mudline f(s) changes by at most D = |Δz| + L |Δ(north,
+    /// east)| per unit of s, so min f ≥ (f(0) + f(1) − D) / 2; when that is above the
+    /// tolerance (with half of it to spare for rounding), no stretch can cross and none is
+    /// walked. The answer is the same as the walk's.
     pub fn first_exit(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
+        let f = |s: f64| self.depth_below(&(a + (b - a) * s));
+        let d = b - a;
+        let reach = d.z.abs() + self.1 * d.x.hypot(d.y);
+        if 0.5 * (f(0.0) + f(1.0) - reach) > -0.5 * MUDLINE_TOL_M {
+            return None;
+        }
+        self.walk_exit(a, b)
+    }
+
+    /// [`Self::first_exit`] by walking every stretch of the path.
+    fn walk_exit(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
         let f = |s: f64| self.depth_below(&(a + (b - a) * s));
         let cuts = self.0.pieces(a, b);
         for k in 1..cuts.len() {
@@ -685,6 +702,62 @@ mod tests {
             assert!(largest > 0.2 * l, "the bound is loose: {largest} vs {l}");
         }
         assert_eq!(ValidMudline::default().slope_bound(), 0.0);
+    }
+
+    /// The slope bound's shortcut in `first_exit` gives the walk's answer: on seeded bumpy
+    /// grids (a slope, node noise and a pit), for paths that stay deep, graze the mudline,
+    /// cross it or start above it, inside the grid and beyond it, and that it is taken for
+    /// most deep paths.
+    #[test]
+    fn first_exit_answers_as_the_walk_does() {
+        let mut st = 23u64;
+        let mut u = || (crate::seed::splitmix64(&mut st) >> 11) as f64 / (1u64 << 53) as f64;
+        let (mut paths, mut short_cut) = (0, 0);
+        for _ in 0..12 {
+            let (rows, cols) = (4 + (10.0 * u()) as usize, 4 + (10.0 * u()) as usize);
+            let (cn, ce) = (0.5 + 2.0 * u(), 0.5 + 2.0 * u());
+            let pit = (rows as f64 * 0.5, cols as f64 * 0.5);
+            let values = (0..rows * cols)
+                .map(|i| {
+                    let (r, c) = ((i / cols) as f64, (i % cols) as f64);
+                    let dip = (1.0 - ((r - pit.0).powi(2) + (c - pit.1).powi(2)) / 9.0).max(0.0);
+                    10.0 + 0.02 * r * cn + dip + 0.3 * u()
+                })
+                .collect();
+            let g = Grid::new(GridSpec {
+                origin_east_m: -3.0,
+                origin_north_m: 4.0,
+                cell_east_m: ce,
+                cell_north_m: cn,
+                rows,
+                cols,
+                values,
+            })
+            .unwrap();
+            let m = ValidMudline::new(Mudline::Grid(Arc::new(g.clone()))).unwrap();
+            let (n0, n1, e0, e1) = g.extent();
+            for _ in 0..300 {
+                let (da, db) = (4.0 * u() - 0.5, 4.0 * u() - 1.0);
+                let mut at = |depth: f64| {
+                    let (n, e) = (
+                        n0 - 2.0 + (n1 - n0 + 4.0) * u(),
+                        e0 - 2.0 + (e1 - e0 + 4.0) * u(),
+                    );
+                    Vector3::new(n, e, m.depth_at(n, e) + depth)
+                };
+                let (a, b) = (at(da), at(db));
+                let walked = m.walk_exit(&a, &b);
+                assert_eq!(m.first_exit(&a, &b), walked, "{a:?} -> {b:?}");
+                paths += 1;
+                let f = |p: &Vector3<f64>| m.depth_below(p);
+                let reach = (b - a).z.abs() + m.slope_bound() * (b - a).xy().norm();
+                short_cut += usize::from(0.5 * (f(&a) + f(&b) - reach) > 0.0);
+            }
+        }
+        assert!(
+            short_cut > paths / 10,
+            "the shortcut was taken {short_cut} of {paths} times"
+        );
     }
 
     #[test]
