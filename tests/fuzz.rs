@@ -1,5 +1,5 @@
-//! A time-boxed fuzz harness on the stable toolchain (proptest): the scenario, wreck, ensemble
-//! and schedule parsers, and the stage simulator with arbitrary finite parameters.
+//! A time-boxed fuzz harness on the stable toolchain (proptest): the scenario, wreck, ensemble,
+//! site, wire and schedule parsers, and the stage simulator with arbitrary finite parameters.
 //!
 //! Every target must hold three properties for every input: no panic, no hang (a stage that
 //! does not finish within [`HANG_LIMIT`] fails), and no NaN or infinity in an output (a stage
@@ -54,6 +54,8 @@ const WRECK_EXAMPLES: [&str; 3] = [
     "wreck-infeasible.toml",
 ];
 const ENSEMBLE_EXAMPLES: [&str; 2] = ["ensemble-stage.toml", "ensemble-bore.toml"];
+/// The site files swept (under `examples/site-barge/`): the site file, and a wire file of it.
+const SITE_EXAMPLES: [&str; 2] = ["site.toml", "wire-1.toml"];
 
 // ---------------------------------------------------------------------------------------------
 // Strategies
@@ -311,6 +313,51 @@ fn ensemble_holds(name: &str, text: &str) -> Result<(), TestCaseError> {
     })
 }
 
+/// A copy of `examples/site-barge` (the wire's constants path made absolute) in a temporary
+/// folder, for the site target to write its mutated files into.
+fn site_scratch() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for e in std::fs::read_dir(repo("examples/site-barge")).unwrap() {
+        let p = e.unwrap().path();
+        let to = dir.path().join(p.file_name().unwrap());
+        std::fs::copy(&p, &to).unwrap();
+    }
+    let wire = dir.path().join("wire-1.toml");
+    let text = std::fs::read_to_string(&wire).unwrap().replace(
+        "../../data/",
+        &format!("{}/data/", env!("CARGO_MANIFEST_DIR")),
+    );
+    std::fs::write(&wire, text).unwrap();
+    dir
+}
+
+/// A mutated site or wire file (`name`) beside the example's other files in `dir`: loading
+/// the wire and building its job must not panic or hang, and an error must name a file of
+/// the site. The shipped file is put back after.
+fn site_holds(dir: &Path, name: &str, text: &str) -> Result<(), TestCaseError> {
+    let file = dir.join(name);
+    let shipped = std::fs::read(&file).unwrap();
+    std::fs::write(&file, text).unwrap();
+    let wire = dir.join("wire-1.toml");
+    let got = within_limit(format!("load_wire with a mutated {name}"), move || {
+        let w = mudpen_io::site::load_wire(&wire)?;
+        mudpen_io::site::plan::wire_spec(&w).map(|_| ())
+    });
+    std::fs::write(&file, shipped).unwrap();
+    if let Err(e) = got? {
+        let msg = mudpen_io::app::error_report(&e);
+        if !["site.toml", "wire-1.toml", "barge.stl", "mudline.asc"]
+            .iter()
+            .any(|f| msg.contains(f))
+        {
+            return Err(TestCaseError::fail(format!(
+                "a mutated {name} is refused without naming a file: {msg}"
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn schedule_holds(text: &str) -> Result<(), TestCaseError> {
     let t = text.to_string();
     within_limit("parse_schedule".into(), move || {
@@ -516,7 +563,7 @@ where
 fn fuzz_parsers_and_stage_within_the_time_budget() {
     let total = budget();
     // the stage target gets the largest share: it is the one that computes
-    let share = |w: u32| total.mul_f64(f64::from(w) / 10.0);
+    let share = |w: u32| total.mul_f64(f64::from(w) / 11.0);
     let stage_texts: Vec<(String, String)> = STAGE_EXAMPLES
         .iter()
         .map(|n| (n.to_string(), example(n)))
@@ -529,6 +576,11 @@ fn fuzz_parsers_and_stage_within_the_time_budget() {
         .iter()
         .map(|n| (n.to_string(), example(n)))
         .collect();
+    let site_texts: Vec<(String, String)> = SITE_EXAMPLES
+        .iter()
+        .map(|n| (n.to_string(), example(&format!("site-barge/{n}"))))
+        .collect();
+    let site_dir = site_scratch();
 
     let mut n = 0;
     n += fuzz(
@@ -548,6 +600,12 @@ fn fuzz_parsers_and_stage_within_the_time_budget() {
         share(1),
         (prop::sample::select(ensemble_texts), mutation()),
         |((name, text), m)| ensemble_holds(&name, &mutate(&text, &m)),
+    );
+    n += fuzz(
+        "site",
+        share(1),
+        (prop::sample::select(site_texts), mutation()),
+        |((name, text), m)| site_holds(site_dir.path(), &name, &mutate(&text, &m)),
     );
     n += fuzz("schedule", share(1), schedule_text(), |t| {
         schedule_holds(&t)

@@ -187,7 +187,17 @@ enum Kind {
     Stage,
     Wreck,
     Ensemble,
+    /// A site file (`examples/site-barge/site.toml`), judged through the wire beside it.
+    Site,
+    /// A wire file (`examples/site-barge/wire-1.toml`).
+    Wire,
 }
+
+/// The shipped site files swept, under `examples/`: the site file and a wire file of it.
+const SITE_EXAMPLES: [(&str, Kind); 2] = [
+    ("site-barge/site.toml", Kind::Site),
+    ("site-barge/wire-1.toml", Kind::Wire),
+];
 
 fn deep() -> bool {
     std::env::var("MUDPEN_MUTATION_DEEP").is_ok_and(|v| v == "1")
@@ -197,7 +207,41 @@ fn deep() -> bool {
 /// the files it refers to.
 fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
     let report = |e: anyhow::Error| mudpen_io::app::error_report(&e);
+    let by_key = |e: anyhow::Error| {
+        let msg = report(e);
+        if names_key(&msg, leaf) {
+            Verdict::RejectedWell
+        } else {
+            Verdict::RejectedBadly(msg)
+        }
+    };
     match kind {
+        // the wire's job is built (the shared tables validated, the mudline resampled over the
+        // corridor, the hull's profile made): planning it is the deep sweep's
+        Kind::Site | Kind::Wire => {
+            let wire = match kind {
+                Kind::Site => file.with_file_name("wire-1.toml"),
+                _ => file.to_owned(),
+            };
+            match mudpen_io::site::load_wire(&wire) {
+                Err(e) => by_key(e),
+                Ok(w) => match mudpen_io::site::plan::wire_spec(&w) {
+                    Err(e) => by_key(e),
+                    Ok(_) if !deep() => Verdict::Meaningful,
+                    Ok(_) => match mudpen_io::site::plan_wire(&w) {
+                        Ok(p)
+                            if p.stations
+                                .iter()
+                                .all(|s| s.position_m.iter().all(|v| v.is_finite())) =>
+                        {
+                            Verdict::Meaningful
+                        }
+                        Ok(_) => Verdict::Absurd("a non-finite station".into()),
+                        Err(e) => by_key(e),
+                    },
+                },
+            }
+        }
         Kind::Stage => match mudpen_io::config::load_scenario(file) {
             Err(e) => {
                 let msg = report(e.into());
@@ -294,7 +338,7 @@ fn judge(kind: Kind, file: &Path, leaf: &Leaf) -> Verdict {
 /// the shipped one does.
 fn scratch_tree() -> tempfile::TempDir {
     let dir = tempfile::tempdir().expect("tempdir");
-    for sub in ["examples", "data"] {
+    for sub in ["examples", "examples/site-barge", "data"] {
         std::fs::create_dir_all(dir.path().join(sub)).unwrap();
         for e in std::fs::read_dir(repo(sub)).unwrap() {
             let p = e.unwrap().path();
@@ -330,6 +374,7 @@ fn shipped_examples() -> Vec<(String, Kind)> {
         }
     }
     out.sort();
+    out.extend(SITE_EXAMPLES.iter().map(|&(n, k)| (n.to_string(), k)));
     out
 }
 
@@ -349,8 +394,16 @@ fn every_numeric_leaf_of_every_example_is_rejected_by_key_or_meaningful() {
         let mut all = Vec::new();
         leaves(&doc, "", &mut Vec::new(), &mut all);
         assert!(!all.is_empty(), "{name} has numeric keys");
-        // the mutated file sits beside the shipped ones, so relative references resolve
-        let file = tree.path().join("examples").join(format!("mutated-{name}"));
+        // the mutated file sits beside the shipped ones, so relative references resolve; a
+        // mutated site file takes the shipped one's place, for the wire beside it to read
+        let shipped = tree.path().join("examples").join(name);
+        let file = match kind {
+            Kind::Site => shipped.clone(),
+            _ => shipped.with_file_name(format!(
+                "mutated-{}",
+                shipped.file_name().unwrap().to_string_lossy()
+            )),
+        };
         for leaf in &all {
             for (label, value) in mutations(&leaf.value) {
                 let mut m = doc.clone();
@@ -382,6 +435,7 @@ fn every_numeric_leaf_of_every_example_is_rejected_by_key_or_meaningful() {
                 }
             }
         }
+        std::fs::write(&shipped, &text).unwrap();
     }
     let total: usize = counts.values().sum();
     eprintln!(

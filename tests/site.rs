@@ -417,6 +417,111 @@ fn hull_triangles_of(path: &Path) -> Vec<[[f32; 3]; 3]> {
         .collect()
 }
 
+/// A copy of the example in a temporary folder (the wire's constants path made absolute) with
+/// `edit` applied; returns the folder and the wire file.
+fn example_copy(edit: impl FnOnce(&Path)) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let site = dir.path().join("site");
+    std::fs::create_dir(&site).unwrap();
+    for f in ["site.toml", "wire-1.toml", "barge.stl", "mudline.asc"] {
+        std::fs::copy(Path::new(EXAMPLE).join(f), site.join(f)).unwrap();
+    }
+    let wire = site.join("wire-1.toml");
+    let text = std::fs::read_to_string(&wire).unwrap().replace(
+        "../../data/",
+        &format!("{}/data/", env!("CARGO_MANIFEST_DIR")),
+    );
+    std::fs::write(&wire, text).unwrap();
+    edit(&site);
+    (dir, wire)
+}
+
+/// plan.json without its wall time.
+fn plan_json_timeless(out: &Path) -> serde_json::Value {
+    let mut j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("plan.json")).unwrap()).unwrap();
+    j.as_object_mut().unwrap().remove("planning_time_s");
+    j
+}
+
+/// The example's mudline given as a GeoTIFF (written here from `mudline.asc`, each
+/// georeferencing the reader takes) plans wire 1 to the same files as the `.asc` one.
+#[test]
+fn a_geotiff_mudline_plans_as_the_asc_one() {
+    use mudpen_io::site::geotiff::{geotiff_bytes, Referencing};
+    let asc = planned(0);
+    let how = [
+        Referencing::AreaTiepoint,
+        Referencing::PointTiepoint,
+        Referencing::AreaTransform,
+    ];
+    for (k, how) in how.into_iter().enumerate() {
+        let (dir, wire) = example_copy(|d| {
+            let grid = mudpen_io::site::readers::read_grid(&d.join("mudline.asc")).unwrap();
+            std::fs::write(d.join("mudline.tif"), geotiff_bytes(&grid, how)).unwrap();
+            std::fs::remove_file(d.join("mudline.asc")).unwrap();
+            replace_in(
+                &d.join("site.toml"),
+                "grid = \"mudline.asc\"",
+                "grid = \"mudline.tif\"",
+            );
+        });
+        let out = dir.path().join("out");
+        let o = mudpen(&[
+            "plan",
+            wire.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success(),
+            "{how:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        for f in ["schedule.csv", "path.csv", "mudline.asc", "hull.stl"] {
+            assert_eq!(
+                std::fs::read(asc.out.join(f)).unwrap(),
+                std::fs::read(out.join(f)).unwrap(),
+                "{how:?}: {f}"
+            );
+        }
+        assert_eq!(
+            plan_json_timeless(&asc.out),
+            plan_json_timeless(&out),
+            "{how:?}"
+        );
+        // an elevation raster (up positive) of the same seabed, read with
+        // `values = "elevation"`, is the same mudline: once is enough
+        if k == 0 {
+            let (dir, wire) = example_copy(|d| {
+                let grid = mudpen_io::site::readers::read_grid(&d.join("mudline.asc")).unwrap();
+                let mut spec = grid.spec().clone();
+                spec.values.iter_mut().for_each(|v| *v = -*v);
+                let up = mudpen_core::site::grid::Grid::new(spec).unwrap();
+                std::fs::write(d.join("up.tif"), geotiff_bytes(&up, how)).unwrap();
+                replace_in(
+                    &d.join("site.toml"),
+                    "grid = \"mudline.asc\"",
+                    "grid = \"up.tif\"\nvalues = \"elevation\"",
+                );
+            });
+            let out = dir.path().join("out");
+            let o = mudpen(&[
+                "plan",
+                wire.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            assert_eq!(
+                std::fs::read(asc.out.join("path.csv")).unwrap(),
+                std::fs::read(out.join("path.csv")).unwrap(),
+                "elevation"
+            );
+        }
+    }
+}
+
 #[test]
 fn bad_grids_and_keys_are_refused_naming_the_file_and_key() {
     // a nodata node where wire 1 passes (its entry at north 102, east 66.5: row 51, col 33)
@@ -464,6 +569,28 @@ fn bad_grids_and_keys_are_refused_naming_the_file_and_key() {
             );
         },
         &["m.csv", "row 5", "irregular"],
+    );
+    // a GeoTIFF without georeferencing, and a `values` the site cannot read
+    refused(
+        |d| {
+            std::fs::write(d.join("m.tif"), b"II*\0not really a tiff").unwrap();
+            replace_in(
+                &d.join("site.toml"),
+                "grid = \"mudline.asc\"",
+                "grid = \"m.tif\"",
+            );
+        },
+        &["m.tif", "not a GeoTIFF"],
+    );
+    refused(
+        |d| {
+            replace_in(
+                &d.join("site.toml"),
+                "grid = \"mudline.asc\"",
+                "grid = \"mudline.asc\"\nvalues = \"height\"",
+            );
+        },
+        &["site.toml", "site.mudline.values = \"height\""],
     );
     refused(
         |d| {

@@ -36,6 +36,10 @@
 //! where its path comes up to the mudline. On the flat seabed at depth 0 every one of these is
 //! computed by the flat formulas, so a bore without a mudline is bit for bit what it was.
 //!
+//! **Layer horizons.** A bore given horizons ([`ValidBoreSpec::with_horizons`]) starts each
+//! steer stage with the layers at G ([`LayerHorizons::layers_at`]: a layer's top at its
+//! horizon's depth below the mudline there), which hold over the stage.
+//!
 //! Hand-written: no crate models this bit.
 
 use nalgebra::Vector3;
@@ -43,6 +47,7 @@ use nalgebra::Vector3;
 use crate::error::{ParamError, StageError};
 use crate::params::{BitConstants, GuidingPlate};
 use crate::site::grid::ValidMudline;
+use crate::site::horizon::LayerHorizons;
 use crate::soil::{validate_layers, Layer, Seabed};
 use crate::stage::{SolverOptions, StageSpec, ValidStageSpec};
 use run::run_schedule;
@@ -171,6 +176,8 @@ pub struct ValidBoreSpec {
     stage: ValidStageSpec,
     /// The mudline the bore lies under: the flat seabed at depth 0 unless given one.
     mudline: ValidMudline,
+    /// The layers' horizons, empty unless given ([`Self::with_horizons`]).
+    horizons: LayerHorizons,
 }
 
 impl ValidBoreSpec {
@@ -193,6 +200,7 @@ impl ValidBoreSpec {
             spec,
             stage,
             mudline: ValidMudline::default(),
+            horizons: LayerHorizons::default(),
         })
     }
 
@@ -210,6 +218,32 @@ impl ValidBoreSpec {
         }
         self.mudline = mudline;
         Ok(self)
+    }
+
+    /// The bore with some of its layers' tops given as surfaces below the mudline's datum
+    /// ([`LayerHorizons`], one entry per layer of `seabed.layers`): each steer stage takes the
+    /// layers at its start point ([`LayerHorizons::layers_at`]) instead of the seabed's
+    /// `top_depth_m` below the mudline. Horizons without a surface (none given, or all
+    /// `None`) leave the bore as it was.
+    pub fn with_horizons(mut self, horizons: LayerHorizons) -> Result<Self, ParamError> {
+        if !horizons.any() {
+            self.horizons = LayerHorizons::default();
+            return Ok(self);
+        }
+        if horizons.len() != self.spec.layers.len() {
+            return Err(ParamError::new(
+                "seabed.layers",
+                horizons.len() as f64,
+                "one horizon entry per layer",
+            ));
+        }
+        self.horizons = horizons;
+        Ok(self)
+    }
+
+    /// The layers' horizons (empty when the layers follow the mudline).
+    pub fn horizons(&self) -> &LayerHorizons {
+        &self.horizons
     }
 
     /// The mudline the bore lies under.
@@ -278,7 +312,7 @@ impl ValidBoreSpec {
         propulsion_n: f64,
     ) -> (ValidStageSpec, Vector3<f64>, Vector3<f64>) {
         let mut stage = self.stage.clone();
-        let (t, d) = set_steer(&mut stage, &self.mudline, pose, toolface_rad, propulsion_n);
+        let (t, d) = set_steer(&mut stage, self, pose, toolface_rad, propulsion_n);
         (stage, t, d)
     }
 

@@ -173,7 +173,7 @@ fn advance(
             toolface_rad,
             propulsion_n,
         } => {
-            let (t, d) = set_steer(stage_spec, &spec.mudline, pose, toolface_rad, propulsion_n);
+            let (t, d) = set_steer(stage_spec, spec, pose, toolface_rad, propulsion_n);
             let frame = SteerFrame {
                 pose,
                 t,

@@ -5,21 +5,27 @@ use nalgebra::Vector3;
 
 use super::frame::toolface_direction;
 use super::records::{BitPose, SURFACE_TOL_M};
-use super::DOWN;
+use super::{ValidBoreSpec, DOWN};
 use crate::site::grid::{Mudline, ValidMudline};
 use crate::stage::ValidStageSpec;
 
-/// Points the shared steer-stage spec at a steer from `pose` under `mudline`; returns (t, d).
+/// Points the shared steer-stage spec at a steer from `pose` under the bore's mudline, with
+/// the layers at G when the bore has horizons; returns (t, d).
 pub(super) fn set_steer(
     stage: &mut ValidStageSpec,
-    mudline: &ValidMudline,
+    bore: &ValidBoreSpec,
     pose: &BitPose,
     toolface_rad: f64,
     propulsion_n: f64,
 ) -> (Vector3<f64>, Vector3<f64>) {
+    let mudline = bore.mudline();
     let t = pose.axis();
     let d = toolface_direction(&t, toolface_rad);
     let p = pose.position_m;
+    let h = bore.horizons();
+    if h.any() {
+        stage.set_layers(h.layers_at(&bore.layers, mudline, p.x, p.y));
+    }
     stage.set_steer(
         propulsion_n,
         soil_depth(mudline, &p).max(0.0),

@@ -425,3 +425,103 @@ fn bores_under_seeded_sloping_mudlines_stay_in_the_soil() {
     }
     assert!(surfaced >= 2, "the family surfaces: {surfaced} of 8");
 }
+
+/// Under a horizon that rises 0.2 m per m northward relative to a sloping mudline, each
+/// steer stage of seeded northward schedules meets the layers a hand calculation gives at its
+/// start point G: the second layer's top 3 − 0.2 · north below the mudline (the horizon
+/// 23 − 0.18 · north, the mudline 20 + 0.02 · north; the first layer gone where that is ≤ 0,
+/// north of 15 m).
+/// The stage run alone from the same pose on a seabed with those layers ends where the
+/// horizon bore's stage ends, to 1e-9 m (the grids' bilinear planes round differently from
+/// the hand's), and the family meets soil that the layers at the entry would not give.
+#[test]
+fn a_tilted_horizon_gives_each_steer_stage_the_layers_at_its_start() {
+    use crate::seed::splitmix64;
+    use crate::site::horizon::LayerHorizons;
+    let layers = |top: f64| {
+        let (a, b) = (
+            Soil::preset("paper-a").unwrap(),
+            Soil::preset("middle").unwrap(),
+        );
+        if top > 0.0 {
+            vec![
+                Layer {
+                    top_depth_m: 0.0,
+                    soil: a,
+                },
+                Layer {
+                    top_depth_m: top,
+                    soil: b,
+                },
+            ]
+        } else {
+            vec![Layer {
+                top_depth_m: 0.0,
+                soil: b,
+            }]
+        }
+    };
+    let mudline = plane_mudline(20.0, 0.02);
+    let bore = |top: f64| {
+        let mut s = spec();
+        s.layers = layers(top);
+        s.entry_m = Vector3::new(0.0, 0.0, 21.5);
+        ValidBoreSpec::new(s)
+            .unwrap()
+            .with_mudline(mudline.clone())
+            .unwrap()
+    };
+    let tilted = bore(3.0)
+        .with_horizons(LayerHorizons::new(vec![
+            None,
+            Some(plane_mudline(23.0, -0.18)),
+        ]))
+        .unwrap();
+    let nominal = bore(3.0);
+    let (mut differs, mut cropped) = (0, 0);
+    for seed in 0..6u64 {
+        let mut st = seed;
+        let mut u = || (splitmix64(&mut st) >> 11) as f64 / (1u64 << 53) as f64;
+        let mut pose = tilted.entry_pose();
+        for k in 0..8 {
+            let steer = BoreStage::Steer {
+                toolface_rad: PI + (u() - 0.5),
+                propulsion_n: 2000.0 + 1500.0 * u(),
+            };
+            let top = 3.0 - 0.2 * pose.position_m.x;
+            cropped += usize::from(top <= 0.0);
+            let got = tilted.run_from(&pose, &[steer], Detail::StageEnds).unwrap();
+            let hand = bore(top)
+                .run_from(&pose, &[steer], Detail::StageEnds)
+                .unwrap();
+            let (a, b) = (got.end.position_m, hand.end.position_m);
+            assert!(
+                (a - b).norm() < 1e-9,
+                "seed {seed} stage {k} at north {:.2}: {a:?} vs the hand's {b:?}",
+                pose.position_m.x
+            );
+            let fixed = nominal
+                .run_from(&pose, &[steer], Detail::StageEnds)
+                .unwrap();
+            differs += usize::from((fixed.end.position_m - a).norm() > 1e-6);
+            if got.surfaced.is_some() {
+                break;
+            }
+            let drill = BoreStage::Drill {
+                length_m: 2.0 + 4.0 * u(),
+            };
+            pose = tilted
+                .run_from(&got.end, &[drill], Detail::StageEnds)
+                .unwrap()
+                .end;
+            if pose.position_m.x > 95.0 {
+                break;
+            }
+        }
+    }
+    assert!(
+        differs >= 6,
+        "the horizon changes the soil met: {differs} stages"
+    );
+    eprintln!("{differs} stages differ from the layers at the entry, {cropped} start where the first layer has cropped out");
+}

@@ -326,13 +326,16 @@ pub fn job_loop<F: FnMut() -> f64>(
     cfg.validate("ensemble.closed_loop")?;
     // validated once, and again only when learning changes its seabed: the re-plans below
     // plan on it without checking again
-    // the seabed's geometry (the mudline) is surveyed: the crew's view has the true one
+    // the seabed's geometry (the mudline, the layers' horizons) is surveyed: the crew's view
+    // has the true one
     let mudline = truth.bore().mudline().clone();
+    let horizons = truth.bore().horizons().clone();
     let mut view = ValidWreckSpec::new(WreckSpec {
         search: cfg.search,
         ..nominal.clone()
     })?
-    .with_mudline(mudline.clone())?;
+    .with_mudline(mudline.clone())?
+    .with_horizons(horizons.clone())?;
     let budget = nominal.max_stages;
     let truth_bore = truth.bore();
     let mut pose = truth_bore.entry_pose();
@@ -377,7 +380,9 @@ pub fn job_loop<F: FnMut() -> f64>(
             let f = learnt(nominal, &observations, cfg, factors.as_ref())?;
             let mut learned = view.into_inner();
             learned.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
-            view = ValidWreckSpec::new(learned)?.with_mudline(mudline.clone())?;
+            view = ValidWreckSpec::new(learned)?
+                .with_mudline(mudline.clone())?
+                .with_horizons(horizons.clone())?;
             factors = Some(f);
         }
         if !remaining.is_empty() && done < budget {

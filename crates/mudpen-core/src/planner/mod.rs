@@ -895,6 +895,15 @@ impl ValidWreckSpec {
         Ok(self)
     }
 
+    /// The job's bore with its layers' horizons ([`ValidBoreSpec::with_horizons`]).
+    pub fn with_horizons(
+        mut self,
+        horizons: crate::site::horizon::LayerHorizons,
+    ) -> Result<Self, ParamError> {
+        self.bore = self.bore.with_horizons(horizons)?;
+        Ok(self)
+    }
+
     /// The validated job.
     pub fn spec(&self) -> &WreckSpec {
         &self.spec

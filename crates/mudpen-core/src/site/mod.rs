@@ -13,6 +13,8 @@
 //!   transform from the hull frame to the site frame;
 //! - [`grid`]: a regular grid of mudline depths with bilinear interpolation, coverage, nodata
 //!   and gradient ([`grid::Grid`]), and the mudline ([`grid::Mudline`]: flat or gridded);
+//! - [`horizon`]: layer tops given as surfaces below the datum ([`horizon::LayerHorizons`]),
+//!   the layers they make at a point;
 //! - [`clearance`]: the exact smallest distance from a bore centreline to a mesh, through an
 //!   R*-tree of its triangles ([`clearance::IndexedMesh`]), with a brute-force reference;
 //! - [`distance`]: the exact closest points of a segment and a triangle;
@@ -30,6 +32,7 @@ pub mod distance;
 pub mod error;
 pub mod generate;
 pub mod grid;
+pub mod horizon;
 pub mod measure;
 pub mod mesh;
 pub mod pose;

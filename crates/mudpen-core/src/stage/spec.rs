@@ -320,6 +320,14 @@ impl ValidStageSpec {
         debug_assert_eq!(self.0.validate_within(DERIVED_DEPTH_M), Ok(()));
     }
 
+    /// Sets the seabed's layers of a bore's steer stage at a point under horizons
+    /// ([`crate::site::horizon::LayerHorizons::layers_at`]: tops strictly increasing from 0,
+    /// the soils validated with the bore's; debug builds check it).
+    pub(crate) fn set_layers(&mut self, layers: Vec<crate::soil::Layer>) {
+        self.0.seabed.layers = layers;
+        debug_assert_eq!(self.0.validate_within(DERIVED_DEPTH_M), Ok(()));
+    }
+
     /// Sets the output grid to `None` (events only), which is always valid, or back to the
     /// validated spec's own grid.
     pub(crate) fn set_output_grid(&mut self, grid: OutputGrid) {

@@ -138,7 +138,7 @@ fn truth_of(plan: &SitePlan, d: &Drawn) -> Result<ValidWreckSpec, String> {
 }
 
 /// A plan's wire-frame job changed by `edit` and validated again, under the plan's mudline
-/// (which [`ValidWreckSpec::new`] does not carry).
+/// and layer horizons (which [`ValidWreckSpec::new`] does not carry).
 fn revalidated(
     plan: &SitePlan,
     edit: impl FnOnce(&mut WreckSpec),
@@ -147,6 +147,7 @@ fn revalidated(
     edit(&mut w);
     ValidWreckSpec::new(w)
         .and_then(|v| v.with_mudline(plan.spec.bore().mudline().clone()))
+        .and_then(|v| v.with_horizons(plan.spec.bore().horizons().clone()))
         .map_err(|e| e.to_string())
 }
 

@@ -197,6 +197,7 @@ fn site_of(seed: u64, g: &GeneratedSite, seabed: SeabedToml) -> Site {
         grid_path: None,
         soils: Default::default(),
         seabed,
+        horizons: Vec::new(),
     }
 }
 

@@ -4,6 +4,7 @@
 //! This module owns
 //! - [`readers`]: the survey files: hull meshes (STL with `stl_io`, OBJ with `tobj`) and
 //!   mudline grids (ESRI ASCII grid, XYZ CSV), and the written `hull.stl` and `mudline.asc`;
+//! - [`geotiff`]: GeoTIFF mudline rasters (the `tiff` crate), georeferenced without rotation;
 //! - [`schema`]: the site file (hull mesh, units, pose, mudline, seabed) and the wire file
 //!   (entry, exit target, constraints; the wreck file's shared tables), validated into a
 //!   [`Wire`];
@@ -22,9 +23,10 @@
 pub mod family;
 pub mod figures;
 pub mod files;
+pub mod geotiff;
 pub mod plan;
 pub mod readers;
 pub mod schema;
 
 pub use plan::{plan_wire, SitePlan};
-pub use schema::{is_wire_toml, load_site, load_wire, Site, Wire};
+pub use schema::{is_wire_toml, load_site, load_wire, HorizonGrid, Site, Wire};

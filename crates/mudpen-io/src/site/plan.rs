@@ -38,6 +38,7 @@ use mudpen_core::bore::{BoreRun, BoreStation};
 use mudpen_core::params::BitConstants;
 use mudpen_core::planner::{commanded, BoreReport, HullProfile, ValidWreckSpec};
 use mudpen_core::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
+use mudpen_core::site::horizon::LayerHorizons;
 use mudpen_core::site::measure;
 use mudpen_core::site::mesh::{Corridor, Mesh};
 use mudpen_core::site::separation::closest_approach;
@@ -253,21 +254,28 @@ pub fn wire_profile(wire_mesh: &[[Vector3<f64>; 3]], band_m: f64) -> Option<Hull
     Some(HullProfile { points })
 }
 
-/// The site mudline resampled into the wire frame (depths less the entry's), over north
-/// [`n0`, `n1`] × east [−`half_width`, `half_width`] of the wire frame; an error names what the
-/// site's grid lacks there.
-fn wire_mudline(
-    w: &Wire,
+/// The site's mudline and layer horizons in the wire frame ([`wire_frame_mudline`]).
+#[derive(Debug, Clone)]
+pub struct WireGround {
+    /// The mudline, depths less the entry's mudline depth.
+    pub mudline: ValidMudline,
+    /// The layers' horizons, depths less the same; empty when the layers follow the mudline.
+    pub horizons: LayerHorizons,
+}
+
+/// `grid` (a surface of depths below the site's datum) resampled into the wire frame (depths
+/// less the entry's mudline depth), over north [`n0`, `n1`] × east [−`half_width`,
+/// `half_width`] of the wire frame; an error names `what` and `file` and what the grid lacks
+/// there.
+fn wire_resampled(
+    grid: &Grid,
     frame: &WireFrame,
+    what: &str,
+    file: &std::path::Path,
     n0: f64,
     n1: f64,
     half_width: f64,
 ) -> Result<ValidMudline> {
-    let m = &w.site.mudline;
-    let grid = match m {
-        Mudline::Flat { .. } => return Ok(ValidMudline::default()),
-        Mudline::Grid(g) => g,
-    };
     let cell = WIRE_GRID_CELL_M;
     let rows = ((n1 - n0) / cell).ceil() as usize + 1;
     let cols = (2.0 * half_width / cell).ceil() as usize + 1;
@@ -278,13 +286,9 @@ fn wire_mudline(
             let p = frame.to_site(&q);
             let z = grid.depth_at(p.x, p.y).with_context(|| {
                 format!(
-                    "{}: the mudline grid must cover the bore's corridor (±{half_width:.1} m \
+                    "{}: the {what} must cover the bore's corridor (±{half_width:.1} m \
                      about the wire, from {n0:.1} m before the entry to {n1:.1} m along it)",
-                    w.site
-                        .grid_path
-                        .as_deref()
-                        .unwrap_or(w.site.path.as_path())
-                        .display()
+                    file.display()
                 )
             })?;
             values.push(z - frame.origin_m.z);
@@ -302,11 +306,98 @@ fn wire_mudline(
     Ok(ValidMudline::new(Mudline::Grid(Arc::new(g)))?)
 }
 
+/// The site's mudline and horizons resampled into the wire frame over north [`n0`, `n1`] ×
+/// east [−`half_width`, `half_width`] of it (see [`wire_resampled`]).
+fn wire_ground(
+    w: &Wire,
+    frame: &WireFrame,
+    n0: f64,
+    n1: f64,
+    half_width: f64,
+) -> Result<WireGround> {
+    let mudline = match &w.site.mudline {
+        Mudline::Flat { .. } => ValidMudline::default(),
+        Mudline::Grid(g) => {
+            let file = w.site.grid_path.as_deref().unwrap_or(w.site.path.as_path());
+            wire_resampled(g, frame, "mudline grid", file, n0, n1, half_width)?
+        }
+    };
+    let mut tops = Vec::with_capacity(w.site.horizons.len());
+    for (i, h) in w.site.horizons.iter().enumerate() {
+        tops.push(match h {
+            None => None,
+            Some(h) => {
+                let what = format!("horizon grid of seabed.layers[{i}]");
+                Some(wire_resampled(
+                    &h.grid, frame, &what, &h.path, n0, n1, half_width,
+                )?)
+            }
+        });
+    }
+    Ok(WireGround {
+        mudline,
+        horizons: LayerHorizons::new(tops),
+    })
+}
+
+/// Checks that the layers' tops do not cross at any node of the wire frame's grid of the
+/// horizons (where the bore can go): between nodes every top below the mudline is the
+/// bilinear blend of its values at the cell's nodes, so their order at the nodes holds
+/// everywhere. The error names the site file, the two layers and the point (site frame).
+fn check_horizons(
+    w: &Wire,
+    frame: &WireFrame,
+    ground: &WireGround,
+    layers: &[Layer],
+) -> Result<()> {
+    let h = &ground.horizons;
+    if !h.any() {
+        return Ok(());
+    }
+    if h.len() != layers.len() {
+        anyhow::bail!(
+            "{}: seabed.layers: {} layers for {} horizon entries: a seabed drawn for the wire \
+             must keep the site's layers",
+            w.site.path.display(),
+            layers.len(),
+            h.len()
+        );
+    }
+    let Some(Mudline::Grid(g)) = h.tops().iter().flatten().next().map(|m| m.mudline()) else {
+        return Ok(());
+    };
+    let s = g.spec();
+    for r in 0..s.rows {
+        for c in 0..s.cols {
+            let (n, e) = g.node_position(r, c);
+            if let Some(x) = h.crossing_at(layers, &ground.mudline, n, e) {
+                let p = frame.to_site(&Vector3::new(n, e, 0.0));
+                anyhow::bail!(
+                    "{}: seabed.layers[{}] and seabed.layers[{}] cross at (north {:.3}, east \
+                     {:.3}) m: the top of layer {} is {:.3} m below the mudline there, above \
+                     the top of layer {} at {:.3} m; expected each layer's top at or below the \
+                     one before",
+                    w.site.path.display(),
+                    x.upper,
+                    x.lower,
+                    p.x,
+                    p.y,
+                    x.lower,
+                    x.lower_top_m,
+                    x.upper,
+                    x.upper_top_m
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The 2D job in the wire frame with the clearance margin `margin_m`.
 fn wire_job(
     w: &Wire,
     frame: &WireFrame,
-    mudline: &ValidMudline,
+    ground: &WireGround,
     margin_m: f64,
     obstacles: &Obstacles,
     seabed: Option<SeabedOverride>,
@@ -374,10 +465,17 @@ fn wire_job(
     }
     // the exit target's depth in the wire frame: on the mudline
     spec.exit_m.z = exit_w.z;
+    check_horizons(w, frame, ground, &spec.bore.layers)?;
     let valid =
         ValidWreckSpec::new(spec).map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))?;
+    let valid = valid
+        .with_mudline(ground.mudline.clone())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))?;
+    if !ground.horizons.any() {
+        return Ok(valid);
+    }
     valid
-        .with_mudline(mudline.clone())
+        .with_horizons(ground.horizons.clone())
         .map_err(|e| anyhow::anyhow!("{}: {e}", w.path.display()))
 }
 
@@ -577,11 +675,11 @@ pub fn wire_frame(w: &Wire) -> WireFrame {
     }
 }
 
-/// The mudline in the wire frame, over the same region whatever the margin (so a replay
+/// The mudline and the layers' horizons in the wire frame, over the same region whatever the margin (so a replay
 /// runs under the mudline its plan ran under): from 20 m before the entry to 20 m past the
 /// farther of the exit and the hull, and ±(clearance + hole radius + the largest margin +
 /// [`WIRE_GRID_SIDE_M`]) about the wire.
-fn wire_frame_mudline(w: &Wire, frame: &WireFrame) -> Result<ValidMudline> {
+fn wire_frame_mudline(w: &Wire, frame: &WireFrame) -> Result<WireGround> {
     let far = w
         .site
         .hull
@@ -593,7 +691,7 @@ fn wire_frame_mudline(w: &Wire, frame: &WireFrame) -> Result<ValidMudline> {
     let largest = w.band_margin_m.max(0.25) * 2f64.powi(ATTEMPTS as i32 - 1);
     let half =
         w.toml.constraints.clearance_m.max(0.0) + w.hole_radius_m + largest + WIRE_GRID_SIDE_M;
-    wire_mudline(w, frame, -20.0, far + 20.0, half)
+    wire_ground(w, frame, -20.0, far + 20.0, half)
 }
 
 /// Checks that the hull mesh is closed where the wire passes: no boundary edge within the
@@ -719,7 +817,7 @@ pub fn plan_attempt(w: &Wire, margin_m: f64) -> Result<SitePlan> {
 fn attempt(
     w: &Wire,
     frame: &WireFrame,
-    mudline: &ValidMudline,
+    mudline: &WireGround,
     margin_m: f64,
     obstacles: &Obstacles,
     seabed: Option<SeabedOverride>,

@@ -1,5 +1,5 @@
 //! The site's survey files: hull meshes (STL, Wavefront OBJ) and mudline grids (ESRI ASCII
-//! grid, XYZ CSV on a regular lattice), read into the core's [`Mesh`] and [`GridSpec`], and
+//! grid, XYZ CSV on a regular lattice, GeoTIFF), read into the core's [`Mesh`] and [`GridSpec`], and
 //! the placed mesh and the mudline written back (binary STL, ESRI ASCII grid).
 //!
 //! - **STL** (binary and ASCII) is read and written with the maintained `stl_io` crate, which
@@ -22,7 +22,11 @@
 //!   span of the distinct coordinates over their count less one, and the first row off that
 //!   lattice is refused by number.
 //!
-//! Every error names the file ([`SurveyError`]); the geometry's own checks are the core's
+//! - **GeoTIFF** (`.tif`, `.tiff`): a single-band raster read with the `tiff` crate, see
+//!   [`super::geotiff`].
+//!
+//! A grid's values are depths below the datum unless `site.mudline.values = "elevation"`
+//! ([`GridValues`]). Every error names the file ([`SurveyError`]); the geometry's own checks are the core's
 //! ([`SiteError`]).
 
 use std::collections::BTreeMap;
@@ -30,6 +34,8 @@ use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use mudpen_core::site::grid::{Grid, GridSpec};
+
+use super::geotiff::parse_geotiff;
 use mudpen_core::site::mesh::Mesh;
 use mudpen_core::site::SiteError;
 use nalgebra::Vector3;
@@ -186,26 +192,50 @@ pub fn stl_bytes(mesh: &Mesh) -> Vec<u8> {
     out
 }
 
-/// Reads a mudline grid: `.asc` (ESRI ASCII grid) or `.csv`/`.xyz` (XYZ CSV), and checks it
-/// ([`Grid::new`]).
+/// How a grid file's values are read: depths below the datum (down positive), or elevations
+/// above it (up positive, negated on reading). `site.mudline.values`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum GridValues {
+    /// Depths below the datum, m (the default).
+    #[default]
+    Depth,
+    /// Elevations above the datum, m: the depth is the value negated.
+    Elevation,
+}
+
+/// Reads a grid of depths below the datum: `.asc` (ESRI ASCII grid), `.csv`/`.xyz` (XYZ CSV)
+/// or `.tif`/`.tiff` (GeoTIFF, [`super::geotiff`]), and checks it ([`Grid::new`]).
 pub fn read_grid(path: &Path) -> Result<Grid, SurveyError> {
+    read_grid_as(path, GridValues::Depth)
+}
+
+/// [`read_grid`] with the file's values read as `values` says.
+pub fn read_grid_as(path: &Path, values: GridValues) -> Result<Grid, SurveyError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     let text =
-        String::from_utf8(read_bytes(path)?).map_err(|_| parse_err(path, "not UTF-8 text"))?;
-    let spec = match ext.as_deref() {
-        Some("asc") => parse_asc(&text).map_err(|m| parse_err(path, m))?,
-        Some("csv") | Some("xyz") => parse_xyz(&text).map_err(|m| parse_err(path, m))?,
+        |bytes: Vec<u8>| String::from_utf8(bytes).map_err(|_| parse_err(path, "not UTF-8 text"));
+    let mut spec = match ext.as_deref() {
+        Some("asc") => parse_asc(&text(read_bytes(path)?)?).map_err(|m| parse_err(path, m))?,
+        Some("csv") | Some("xyz") => {
+            parse_xyz(&text(read_bytes(path)?)?).map_err(|m| parse_err(path, m))?
+        }
+        Some("tif") | Some("tiff") => {
+            parse_geotiff(&read_bytes(path)?).map_err(|m| parse_err(path, m))?
+        }
         _ => {
             return Err(SurveyError::Format {
                 path: path.to_owned(),
                 what: "grid",
-                expected: ".asc, .csv or .xyz",
+                expected: ".asc, .csv, .xyz, .tif or .tiff",
             })
         }
     };
+    if values == GridValues::Elevation {
+        spec.values.iter_mut().for_each(|v| *v = -*v);
+    }
     Grid::new(spec).map_err(|source| SurveyError::Geometry {
         path: path.to_owned(),
         source,

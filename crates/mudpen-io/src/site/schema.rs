@@ -3,7 +3,8 @@
 //!
 //! The wire file reuses the wreck file's tables as they are (`[constants]`, `[bit]`,
 //! `[plate]`, `[constraints]`, `[search]`, `[solver]`, `[bore]`), and the site file the
-//! `[soils]` and `[seabed]` tables (layers' `top_depth_m` are depths below the mudline).
+//! `[soils]` and `[seabed]` tables (layers' `top_depth_m` are depths below the mudline; in a
+//! site file a layer may give its top as `horizon`, a grid of depths below the datum).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -16,7 +17,7 @@ use mudpen_core::site::pose::WreckPose;
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-use super::readers::{read_grid, read_mesh};
+use super::readers::{read_grid_as, read_mesh, GridValues};
 use crate::config::{
     base_dir_of, check, from_toml_str, read_text, BitTable, ConstantsToml, PlateToml,
     ScenarioError, SeabedToml, SoilToml, Soils, SolverToml,
@@ -76,9 +77,12 @@ pub struct PoseToml {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MudlineToml {
-    /// A grid file (`.asc` ESRI ASCII grid, or `.csv`/`.xyz` east, north, depth), relative to
-    /// the site file; depths below the datum, m.
+    /// A grid file (`.asc` ESRI ASCII grid, `.csv`/`.xyz` east, north, depth, or `.tif`/`.tiff`
+    /// GeoTIFF), relative to the site file; depths below the datum, m (see `values`).
     pub grid: Option<String>,
+    /// How the grid's values are read: "depth" (below the datum, down positive; the default)
+    /// or "elevation" (above the datum, up positive: negated). Only with `grid`.
+    pub values: Option<String>,
     /// A flat mudline at this depth below the datum, m.
     pub flat_depth_m: Option<f64>,
 }
@@ -187,8 +191,91 @@ pub struct Site {
     pub grid_path: Option<PathBuf>,
     /// `[soils]` and `[seabed]`, for the bore.
     pub soils: BTreeMap<String, SoilToml>,
-    /// `[seabed]`.
+    /// `[seabed]`; a layer given a `horizon` has a placeholder `top_depth_m` here (strictly
+    /// between its neighbours'), which no steer stage uses: its top is its horizon.
     pub seabed: SeabedToml,
+    /// The layers' horizons, one entry per layer of `seabed.layers` (`None`: its
+    /// `top_depth_m` below the mudline); empty when no layer has one.
+    pub horizons: Vec<Option<HorizonGrid>>,
+}
+
+/// A layer's top given as a grid of depths below the datum (`seabed.layers[i].horizon`).
+#[derive(Debug, Clone)]
+pub struct HorizonGrid {
+    /// `horizon` as written.
+    pub file: String,
+    /// The grid's file.
+    pub path: PathBuf,
+    /// The grid (depths below the datum, after `site.mudline.values`).
+    pub grid: Arc<Grid>,
+}
+
+/// Takes the `horizon` keys out of the site file's `[[seabed.layers]]` (`table`), putting a
+/// placeholder `top_depth_m` in their place (strictly between the neighbours' tops, or 1 m
+/// below the one before for the last ones), and returns them, one entry per layer (empty
+/// when no layer has one). Errors name the key path.
+fn take_horizons(table: &mut toml::Table) -> Result<Vec<Option<String>>> {
+    let Some(layers) = table
+        .get_mut("seabed")
+        .and_then(|s| s.get_mut("layers"))
+        .and_then(|l| l.as_array_mut())
+    else {
+        return Ok(Vec::new());
+    };
+    let mut horizons = Vec::with_capacity(layers.len());
+    for (i, l) in layers.iter_mut().enumerate() {
+        let Some(t) = l.as_table_mut() else {
+            horizons.push(None);
+            continue;
+        };
+        let Some(h) = t.remove("horizon") else {
+            horizons.push(None);
+            continue;
+        };
+        let key = format!("seabed.layers[{i}]");
+        let Some(h) = h.as_str() else {
+            bail!("{key}.horizon = {h}: expected a grid file name (a string)");
+        };
+        if i == 0 {
+            bail!("{key}.horizon = \"{h}\": the first layer's top is the mudline: give a horizon from the second layer on");
+        }
+        if t.contains_key("top_depth_m") {
+            bail!("{key}: give `top_depth_m` (below the mudline) or `horizon` (a grid below the datum), not both");
+        }
+        horizons.push(Some(h.to_owned()));
+    }
+    if horizons.iter().all(Option::is_none) {
+        return Ok(Vec::new());
+    }
+    // placeholders: each run of horizon layers spread evenly between the fixed tops round it
+    let top = |l: &toml::Value| {
+        l.get("top_depth_m")
+            .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+    };
+    let mut i = 0;
+    while i < layers.len() {
+        if horizons[i].is_none() {
+            i += 1;
+            continue;
+        }
+        let lo = top(&layers[i - 1]).unwrap_or(0.0);
+        let mut j = i;
+        while j < layers.len() && horizons[j].is_some() {
+            j += 1;
+        }
+        let hi = layers
+            .get(j)
+            .and_then(top)
+            .unwrap_or(lo + (j - i + 1) as f64);
+        for k in i..j {
+            let f = (k - i + 1) as f64 / (j - i + 1) as f64;
+            if let Some(t) = layers[k].as_table_mut() {
+                t.insert("top_depth_m".into(), toml::Value::Float(lo + f * (hi - lo)));
+            }
+        }
+        i = j;
+    }
+    Ok(horizons)
 }
 
 /// A validated wire file, with its site.
@@ -231,11 +318,36 @@ fn metres_per(units: &str) -> Option<f64> {
     })
 }
 
+/// `values` of the table `table` (`site.mudline`): "depth" (default) or "elevation", and only
+/// beside a grid file (`has_grid`).
+fn grid_values(values: Option<&str>, table: &str, has_grid: bool) -> Result<GridValues> {
+    let bad = |message: &str| ScenarioError::InvalidValue {
+        key_path: format!("{table}.values"),
+        value: format!("\"{}\"", values.unwrap_or_default()),
+        message: message.into(),
+    };
+    Ok(match values {
+        None => GridValues::Depth,
+        Some(_) if !has_grid => Err(bad("`values` says how a grid file is read: give `grid`"))?,
+        Some("depth") => GridValues::Depth,
+        Some("elevation") => GridValues::Elevation,
+        Some(_) => Err(bad("expected \"depth\" or \"elevation\""))?,
+    })
+}
+
 /// Reads and validates a site file: its mesh and grid files are read relative to it. Every
 /// error names the file, and the key path and value.
 pub fn load_site(path: &Path) -> Result<Site> {
     let text = read_text(path)?;
-    let t: SiteFileToml = from_toml_str(&text).with_context(|| path.display().to_string())?;
+    let mut table: toml::Table =
+        from_toml_str(&text).with_context(|| path.display().to_string())?;
+    let horizon_files = take_horizons(&mut table).with_context(|| path.display().to_string())?;
+    let t: SiteFileToml = if horizon_files.is_empty() {
+        from_toml_str(&text)
+    } else {
+        from_toml_str(&table.to_string())
+    }
+    .with_context(|| path.display().to_string())?;
     let s = &t.site;
     let base = base_dir_of(path);
     // the seabed is validated again with the wire's job; here, so that its errors name this file
@@ -282,10 +394,12 @@ pub fn load_site(path: &Path) -> Result<Site> {
         .with_context(|| format!("{}: site.hull = \"{}\"", path.display(), s.hull))?;
     let placed = pose.place(&hull);
     let m = &s.mudline;
+    let values = grid_values(m.values.as_deref(), "site.mudline", m.grid.is_some())
+        .with_context(|| path.display().to_string())?;
     let (mudline, grid_path) = match (&m.grid, m.flat_depth_m) {
         (Some(g), None) => {
             let gp = base.join(g);
-            let grid: Grid = read_grid(&gp)
+            let grid: Grid = read_grid_as(&gp, values)
                 .with_context(|| format!("{}: site.mudline.grid = \"{g}\"", path.display()))?;
             (Mudline::Grid(Arc::new(grid)), Some(gp))
         }
@@ -305,6 +419,26 @@ pub fn load_site(path: &Path) -> Result<Site> {
             path.display()
         ),
     };
+    let mut horizons = Vec::with_capacity(horizon_files.len());
+    for (i, h) in horizon_files.into_iter().enumerate() {
+        horizons.push(match h {
+            None => None,
+            Some(file) => {
+                let hp = base.join(&file);
+                let grid = read_grid_as(&hp, values).with_context(|| {
+                    format!(
+                        "{}: seabed.layers[{i}].horizon = \"{file}\"",
+                        path.display()
+                    )
+                })?;
+                Some(HorizonGrid {
+                    file,
+                    path: hp,
+                    grid: Arc::new(grid),
+                })
+            }
+        });
+    }
     Ok(Site {
         path: path.to_owned(),
         hull_file: s.hull.clone(),
@@ -315,6 +449,7 @@ pub fn load_site(path: &Path) -> Result<Site> {
         grid_path,
         soils: t.soils,
         seabed: t.seabed,
+        horizons,
     })
 }
 
