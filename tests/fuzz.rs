@@ -578,7 +578,14 @@ fn fuzz_parsers_and_stage_within_the_time_budget() {
         .collect();
     let site_texts: Vec<(String, String)> = SITE_EXAMPLES
         .iter()
-        .map(|n| (n.to_string(), example(&format!("site-barge/{n}"))))
+        .map(|n| {
+            // the copy's wire reads the shipped constants by absolute path, as site_scratch's
+            let text = example(&format!("site-barge/{n}")).replace(
+                "../../data/",
+                &format!("{}/data/", env!("CARGO_MANIFEST_DIR")),
+            );
+            (n.to_string(), text)
+        })
         .collect();
     let site_dir = site_scratch();
 

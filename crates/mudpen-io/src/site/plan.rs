@@ -277,21 +277,37 @@ fn wire_resampled(
     half_width: f64,
 ) -> Result<ValidMudline> {
     let cell = WIRE_GRID_CELL_M;
+    let depth = |q: Vector3<f64>| {
+        let p = frame.to_site(&q);
+        grid.depth_at(p.x, p.y).with_context(|| {
+            format!(
+                "{}: the {what} must cover the bore's corridor (±{half_width:.1} m \
+                 about the wire: constraints.clearance_m + wire.hole_radius_m + the largest \
+                 band margin + {WIRE_GRID_SIDE_M} m; from {:.1} m before the entry to \
+                 {n1:.1} m along it: 20 m past the farther of the exit target (exit.north_m, \
+                 exit.east_m) and the hull as site.pose places it)",
+                file.display(),
+                -n0
+            )
+        })
+    };
+    // the corridor's corners first: a corridor the grid cannot cover (a hull placed far off
+    // the survey) is refused before its lattice is allocated
+    for (x, y) in [
+        (n0, -half_width),
+        (n1, -half_width),
+        (n0, half_width),
+        (n1, half_width),
+    ] {
+        depth(Vector3::new(x, y, 0.0))?;
+    }
     let rows = ((n1 - n0) / cell).ceil() as usize + 1;
     let cols = (2.0 * half_width / cell).ceil() as usize + 1;
     let mut values = Vec::with_capacity(rows * cols);
     for r in 0..rows {
         for c in 0..cols {
             let q = Vector3::new(n0 + r as f64 * cell, -half_width + c as f64 * cell, 0.0);
-            let p = frame.to_site(&q);
-            let z = grid.depth_at(p.x, p.y).with_context(|| {
-                format!(
-                    "{}: the {what} must cover the bore's corridor (±{half_width:.1} m \
-                     about the wire, from {n0:.1} m before the entry to {n1:.1} m along it)",
-                    file.display()
-                )
-            })?;
-            values.push(z - frame.origin_m.z);
+            values.push(depth(q)? - frame.origin_m.z);
         }
     }
     let g = Grid::new(GridSpec {
@@ -409,10 +425,20 @@ fn wire_job(
         .map(|i| w.site.hull.mesh().triangle(i).map(|p| frame.to_wire(&p)))
         .collect();
     let hull = wire_profile(&tris, band).with_context(|| {
+        let (e, p) = (&t.entry, &w.site.pose);
         format!(
             "{}: the hull does not come within {band:.2} m of the wire's vertical plane: \
-             the wire does not pass under it",
-            w.path.display()
+             the wire (entry.north_m = {}, entry.east_m = {}, entry.azimuth_deg = {}) does not \
+             pass under the hull as {} places it (site.pose.north_m = {}, site.pose.east_m = \
+             {}, site.pose.heading_deg = {:.3})",
+            w.path.display(),
+            e.north_m,
+            e.east_m,
+            e.azimuth_deg,
+            w.site.path.display(),
+            p.position_m.x,
+            p.position_m.y,
+            p.heading_rad.to_degrees()
         )
     })?;
     let hull = keep_beneath(hull, obstacles, frame, band);
@@ -453,7 +479,8 @@ fn wire_job(
         bore: t.bore.clone(),
     };
     let base = crate::config::base_dir_of(&w.path);
-    let included = ConstantsToml::load_optional(t.constants.as_ref(), Some(base))?;
+    let included = ConstantsToml::load_optional(t.constants.as_ref(), Some(base))
+        .with_context(|| w.path.display().to_string())?;
     let scenario = wreck
         .to_wreck_with(included.as_ref())
         .map_err(|e| wire_key_error(e, w))?;
@@ -528,7 +555,20 @@ fn keep_beneath(
 /// `[search]`, `[solver]`, `[bore]`, `[seabed]`), with the wire file's name. The entry and
 /// exit were checked in the site frame before ([`super::load_wire`]).
 fn wire_key_error(e: ScenarioError, w: &Wire) -> anyhow::Error {
-    anyhow::Error::new(e).context(w.path.display().to_string())
+    let key = e.key_path().to_owned();
+    let e = anyhow::Error::new(e);
+    // the 2D job's entry and exit are the wire's seen along it: say which keys made them
+    let e = if key.starts_with("exit") || key.starts_with("entry") {
+        let (t, x) = (&w.toml.entry, &w.toml.exit);
+        e.context(format!(
+            "{key} of the wire frame, from entry.north_m = {}, entry.east_m = {}, \
+             entry.azimuth_deg = {}, exit.north_m = {}, exit.east_m = {}",
+            t.north_m, t.east_m, t.azimuth_deg, x.north_m, x.east_m
+        ))
+    } else {
+        e
+    };
+    e.context(w.path.display().to_string())
 }
 
 /// The run's stations moved into the site frame.

@@ -369,6 +369,15 @@ pub fn load_site(path: &Path) -> Result<Site> {
     });
     let scale = scale.with_context(|| path.display().to_string())?;
     let p = &s.pose;
+    let heading = p.heading_deg.unwrap_or(0.0);
+    check(
+        heading.is_finite(),
+        "site.pose",
+        "heading_deg",
+        heading,
+        "a finite heading, degrees",
+    )
+    .with_context(|| path.display().to_string())?;
     for (key, v) in [("heel_deg", p.heel_deg), ("trim_deg", p.trim_deg)] {
         let v = v.unwrap_or(0.0);
         check(
@@ -484,7 +493,8 @@ pub fn wire_in_site(path: &Path, t: WireToml, site: Site) -> Result<Wire> {
     let mud = |n: f64, e: f64, key: &str| {
         site.mudline.depth_at(n, e).map_err(|err| {
             anyhow::anyhow!(
-                "{}: {key}: the mudline is not known there ({grid_file}): {err}",
+                "{}: {key}.north_m = {n}, {key}.east_m = {e}: the mudline is not known at the \
+                 {key} ({grid_file}): {err}",
                 file()
             )
         })
