@@ -281,7 +281,6 @@ fn tiff_with(f: impl for<'a> FnOnce(&mut TiffEncoder<Out<'a>>)) -> Vec<u8> {
     let mut out = Cursor::new(Vec::new());
     let mut enc = TiffEncoder::new(&mut out).expect(IN_MEMORY);
     f(&mut enc);
-    drop(enc);
     out.into_inner()
 }
 

@@ -267,9 +267,9 @@ fn take_horizons(table: &mut toml::Table) -> Result<Vec<Option<String>>> {
             .get(j)
             .and_then(top)
             .unwrap_or(lo + (j - i + 1) as f64);
-        for k in i..j {
+        for (k, l) in layers.iter_mut().enumerate().take(j).skip(i) {
             let f = (k - i + 1) as f64 / (j - i + 1) as f64;
-            if let Some(t) = layers[k].as_table_mut() {
+            if let Some(t) = l.as_table_mut() {
                 t.insert("top_depth_m".into(), toml::Value::Float(lo + f * (hi - lo)));
             }
         }
