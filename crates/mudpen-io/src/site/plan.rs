@@ -256,11 +256,11 @@ pub fn wire_profile(wire_mesh: &[[Vector3<f64>; 3]], band_m: f64) -> Option<Hull
 
 /// The site's mudline and layer horizons in the wire frame ([`wire_frame_mudline`]).
 #[derive(Debug, Clone)]
-pub struct WireGround {
+struct WireGround {
     /// The mudline, depths less the entry's mudline depth.
-    pub mudline: ValidMudline,
+    mudline: ValidMudline,
     /// The layers' horizons, depths less the same; empty when the layers follow the mudline.
-    pub horizons: LayerHorizons,
+    horizons: LayerHorizons,
 }
 
 /// `grid` (a surface of depths below the site's datum) resampled into the wire frame (depths
