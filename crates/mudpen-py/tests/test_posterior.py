@@ -133,11 +133,9 @@ def test_the_shipped_sample_is_one_walker_thinned(tmp_path: Path) -> None:
 
 def test_the_log_likelihood_sums_to_the_log_posterior() -> None:
     """Every draw simulated again gives the terms it was accepted with: Σ ln N + n ln(2π)/2 is
-    the chain's log_posterior (flat prior in the unit cube), to the integrator's accuracy.
-    data/posterior.csv was drawn with the previous native engine (diffsol's steps); the
-    current one agrees with it within its tolerance, which moves a log posterior of about 55
-    by at most 2e-7, so the sum is checked to 1e-6 (a term left out or counted twice is of
-    order 1)."""
+    the chain's log_posterior (flat prior in the unit cube). data/posterior.csv was drawn
+    with the engine that simulates it here, and the simulations are deterministic, so the
+    sum is checked to 1e-9 (a term left out or counted twice is of order 1)."""
     r = mudpen.load_posterior("data/posterior.csv")
     ll = r.log_likelihood(threads=2)
     obs = r.observed
@@ -145,7 +143,7 @@ def test_the_log_likelihood_sums_to_the_log_posterior() -> None:
     assert obs[0]["record"] == "A:baseline:p1_max_n" and obs[0]["paper"] == 1412.0
     assert "A:baseline:p1_initial_n" not in {o["record"] for o in obs}  # excluded in calibration.toml
     total = ll.sum(axis=-1) + len(obs) * 0.5 * math.log(2 * math.pi)
-    np.testing.assert_allclose(total, r.log_posterior, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(total, r.log_posterior, rtol=0, atol=1e-9)
 
 
 def test_a_fixed_model_error_is_a_column_but_not_a_coordinate(tmp_path: Path) -> None:
