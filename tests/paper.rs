@@ -487,7 +487,8 @@ fn a_declared_group_constant_is_recorded_and_marked() {
 /// Issue 26 item 1: a published number is the model value plus an error, so it is judged by the
 /// predictive band, not by the model value's band. Every record with a paper value says
 /// whether it lies in each band, consistently with the bands written beside it; the predictive
-/// band holds the model band; and the report counts, per study, the numbers inside each.
+/// band holds the model band's median on every record, and the whole model band where the
+/// paper gives a number; and the report counts, per study, the numbers inside each.
 #[test]
 fn records_say_whether_the_paper_lies_in_each_band() {
     let (_tmp, out, report) = run();
@@ -499,11 +500,26 @@ fn records_say_whether_the_paper_lies_in_each_band() {
             (r[k]["p05"].as_f64().unwrap(), r[k]["p95"].as_f64().unwrap())
         };
         let (m, p) = (band("band"), band("predictive"));
-        assert!(p.0 <= m.0 && m.1 <= p.1, "predictive holds model band: {r}");
+        // The predictive band is the 5 % and 95 % quantiles of the equal-weight mixture of
+        // N(m_i, s_i²) over the kept sets. At least half of the m_i lie at or below the model
+        // band's median, each contributing at least ½ to the mixture's distribution function
+        // there, so that function is at least ¼ at the median, and by symmetry at most ¾:
+        // the median lies inside the predictive band on every record.
+        let median = r["band"]["p50"].as_f64().unwrap();
+        assert!(
+            p.0 <= median && median <= p.1,
+            "predictive holds the median: {r}"
+        );
         let Some(paper) = r["paper"].as_f64() else {
+            // The whole model band need not lie inside the predictive band: a sparse tail of
+            // model values can reach past the mixture's quantile (measured: IV.F's θ at the
+            // largest plate, model p95 7.654° against predictive p95 7.636°).
             assert!(r.get("inside_model").is_none() && r.get("inside_predictive").is_none());
             continue;
         };
+        // Where the paper gives a number, the predictive band holds the whole model band:
+        // measured on the shipped sample (all 33), not implied by the definition.
+        assert!(p.0 <= m.0 && m.1 <= p.1, "predictive holds model band: {r}");
         let inside_model = r["inside_model"].as_bool().expect("inside_model is a bool");
         let inside_predictive = r["inside_predictive"].as_bool().expect("a bool");
         assert_eq!(inside_model, (m.0..=m.1).contains(&paper), "{r}");
