@@ -165,3 +165,46 @@ def test_a_bad_job_names_the_key(
 def test_a_missing_job_file_is_an_os_error(tmp_path: Path) -> None:
     with pytest.raises(OSError):
         mudpen.Job(tmp_path / "nope.toml")
+
+
+def small_job_ensemble(tmp_path: Path) -> Path:
+    """The example job cut to its two middle wires, and its ensemble file without learning,
+    oracle or re-drills (a job sample in seconds), with the paths made absolute."""
+    job = (ROOT / JOB).read_text()
+    job = job.replace('"../site-barge/site.toml"', f'"{ROOT / "examples/site-barge/site.toml"}"')
+    job = job.replace('"../../data/calibrated.toml"', f'"{ROOT / "data/calibrated.toml"}"')
+    head, *wires = job.split("[[wires]]")
+    head = head.replace('order = ["w3", "w4", "w2", "w5", "w1", "w6"]', 'order = ["w3", "w4"]')
+    kept = [w for w in wires if 'name = "w3"' in w or 'name = "w4"' in w]
+    assert len(kept) == 2
+    (tmp_path / "job.toml").write_text("[[wires]]".join([head, *kept]))
+    ens = (ROOT / "examples/job-barge/ensemble.toml").read_text()
+    start = ens.index("\n[ensemble.closed_loop.learning]\n")
+    ens = ens[:start] + ens[ens.index("\n[", start + 1) :]
+    assert "\nredrills = 1\n" in ens and "\noracle = true\n" in ens
+    ens = ens.replace("\nredrills = 1\n", "\nredrills = 0\n").replace("\noracle = true\n", "\noracle = false\n")
+    (tmp_path / "ensemble.toml").write_text(ens)
+    return tmp_path / "ensemble.toml"
+
+
+def test_a_job_ensemble_runs_from_python_and_on_dask(tmp_path: Path) -> None:
+    """A job ensemble from Python reports P(all wires) with its Wilson interval and each
+    wire's rate, and its Dask shards, merged, are the single run byte for byte."""
+    scenario = small_job_ensemble(tmp_path)
+    single = mudpen.ensemble(scenario, 2, seed=4, out=tmp_path / "single")
+    rows = single.samples
+    assert set(rows["closed_all"]) <= {0, 1} and len(rows["closed_all"]) == 2
+    closed = single.summary["closed_loop"]
+    assert closed["evaluated"] == 2
+    lo, hi = closed["success_ci95"]
+    assert lo <= closed["success_rate"] <= hi
+    assert closed["success_rate"] == pytest.approx(float(np.mean(rows["closed_all"])))
+    for w in ["w3", "w4"]:
+        wire = single.summary["job"]["wires"][w]["closed"]
+        assert wire["success_rate"] == pytest.approx(float(np.mean(rows[f"closed_wire_{w}"])))
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            merged = mudpen.ensemble_dask(client, scenario, 2, shards=2, seed=4, out=tmp_path / "dask")
+    for f in ["samples.csv", "summary.json"]:
+        assert merged.files[f] == single.files[f], f
