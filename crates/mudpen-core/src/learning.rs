@@ -21,6 +21,21 @@
 //! layer by layer (each stage informs the layer it starts in), a few sweeps. The
 //! uncertainty is the Laplace approximation, sd(u_l) = (Σ J² + 1/σ_prior²)^(−1/2).
 //!
+//! **Boundaries.** The depth of each layer boundary below the first is uncertain too (a site
+//! investigation interpolates it between its logs), and a steer that starts a few centimetres
+//! from it may be drilled in the other layer: its deflection is then that layer's, several
+//! times or a fraction of what the layer it was predicted in gives, and fitting it to that
+//! layer's factor drove the factor to the end of its range. [`fit`] therefore also learns
+//! each boundary's depth d_b, with a normal prior N(z_b, σ_b²) around the nominal depth z_b
+//! ([`LearningOptions::boundary_sd_m`]). The residuals change only when the boundary passes
+//! through the depths a stage's G spans, so the fit is a search over those places, not a
+//! derivative: the candidates are the nominal depth and, for every observed stage within
+//! 3 σ_b of it, a depth just above and just below the stage's span (within the layers above
+//! and below, at least [`MIN_LEARNT_THICKNESS_M`] thick); the one with the least sum of
+//! squared residuals plus prior term, the factors held, is taken. Each sweep first places
+//! the boundaries, then fits the factors, each stage informing the layer it starts in under
+//! the placed boundaries.
+//!
 //! It implements no equation of the paper beyond the scaling of the Rankine stresses.
 //! Hand-written: a one-parameter-per-layer Gauss–Newton is a dozen lines, and a general
 //! least-squares crate (argmin) would need the same residual closure and a cost function
@@ -60,7 +75,15 @@ pub struct LearningOptions {
     pub sweeps: usize,
     /// Bounds of k. Default [0.25, 4], narrowed per layer by [`factor_range`].
     pub factor_bounds: (f64, f64),
+    /// Standard deviation of each layer boundary's depth below the first, in the prior, m.
+    /// Default 0.3 m: a boundary picked from borehole or CPT logs tens of metres apart and
+    /// interpolated between them. The candidate depths span ±3 of these around the nominal.
+    pub boundary_sd_m: f64,
 }
+
+/// The thinnest layer a learnt boundary leaves above or below it, m: 0.05 m, a tenth of the
+/// plate's length, so that the learnt layers stay in their order.
+pub const MIN_LEARNT_THICKNESS_M: f64 = 0.05;
 
 impl Default for LearningOptions {
     fn default() -> Self {
@@ -70,18 +93,20 @@ impl Default for LearningOptions {
             advance_sd_m: 0.01,
             sweeps: 2,
             factor_bounds: (0.25, 4.0),
+            boundary_sd_m: 0.3,
         }
     }
 }
 
 impl LearningOptions {
     /// Checks the ranges; names use the keys `prior_ln_sd`, `deflection_sd_deg`,
-    /// `advance_sd_m` under `prefix`.
+    /// `advance_sd_m`, `boundary_sd_m` under `prefix`.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         for (k, v) in [
             ("prior_ln_sd", self.prior_ln_sd),
             ("deflection_sd_deg", self.deflection_sd_rad.to_degrees()),
             ("advance_sd_m", self.advance_sd_m),
+            ("boundary_sd_m", self.boundary_sd_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ParamError::new(
@@ -104,17 +129,35 @@ pub struct SoilFactors {
     pub ln_sd: Vec<f64>,
     /// Observations that informed each layer.
     pub observations: Vec<usize>,
+    /// The learnt top depth of each layer, m (the first is the seabed's, 0; empty: the
+    /// nominal tops).
+    pub top_depths_m: Vec<f64>,
 }
 
 impl SoilFactors {
-    /// The nominal seabed: every k = 1, with the prior's uncertainty.
+    /// The nominal seabed: every k = 1, with the prior's uncertainty, the nominal tops.
     pub fn nominal(layers: usize, opts: &LearningOptions) -> Self {
         Self {
             factors: vec![1.0; layers],
             ln_sd: vec![opts.prior_ln_sd; layers],
             observations: vec![0; layers],
+            top_depths_m: Vec::new(),
         }
     }
+
+    /// The learnt seabed: `nominal` scaled by the factors ([`scaled_layers`]), each layer's
+    /// top at its learnt depth.
+    pub fn layers(&self, nominal: &[Layer]) -> Vec<Layer> {
+        with_tops(scaled_layers(nominal, &self.factors), &self.top_depths_m)
+    }
+}
+
+/// `layers` with layer l's top at `tops[l]` (layers beyond `tops` keep theirs).
+fn with_tops(mut layers: Vec<Layer>, tops: &[f64]) -> Vec<Layer> {
+    for (l, t) in layers.iter_mut().zip(tops) {
+        l.top_depth_m = *t;
+    }
+    layers
 }
 
 /// The range of layer `layer`'s factor: [`LearningOptions::factor_bounds`], narrowed so that
@@ -153,14 +196,106 @@ pub fn scaled_layers(layers: &[Layer], factors: &[f64]) -> Vec<Layer> {
         .collect()
 }
 
-/// The predicted (deflection, advance) of an observed stage with `factors`.
-fn predict(spec: &BoreSpec, o: &Observation, factors: &[f64]) -> Result<(f64, f64), StageError> {
+/// The predicted (deflection, advance) of an observed stage with `factors` and the layer
+/// tops `tops`, and the depth span of G over the stage (its start and end depths, m).
+fn predict(
+    spec: &BoreSpec,
+    o: &Observation,
+    factors: &[f64],
+    tops: &[f64],
+) -> Result<Prediction, StageError> {
     let s = BoreSpec {
-        layers: scaled_layers(&spec.layers, factors),
+        layers: with_tops(scaled_layers(&spec.layers, factors), tops),
         ..spec.clone()
     };
     let run = run_bore_from(&s, &o.start, &[o.stage], Detail::StageEnds)?;
-    Ok((run.stages[0].deflection_rad, run.end.md_m - o.start.md_m))
+    let (z0, z1) = (o.start.position_m.z, run.end.position_m.z);
+    Ok(Prediction {
+        deflection_rad: run.stages[0].deflection_rad,
+        advance_m: run.end.md_m - o.start.md_m,
+        span_m: (z0.min(z1), z0.max(z1)),
+    })
+}
+
+/// A stage predicted by [`predict`].
+#[derive(Debug, Clone, Copy)]
+struct Prediction {
+    deflection_rad: f64,
+    advance_m: f64,
+    /// The shallowest and the deepest depth of G at the stage's ends, m.
+    span_m: (f64, f64),
+}
+
+impl Prediction {
+    /// The squared normalised residuals of `o` against this prediction.
+    fn chi2(&self, o: &Observation, opts: &LearningOptions) -> f64 {
+        let rt = (o.deflection_rad - self.deflection_rad) / opts.deflection_sd_rad;
+        let rs = (o.advance_m - self.advance_m) / opts.advance_sd_m;
+        rt * rt + rs * rs
+    }
+}
+
+/// How far outside a stage's depth span a candidate boundary is placed, m: a centimetre, so
+/// that the stage is wholly on one side of it.
+const SPAN_CLEARANCE_M: f64 = 0.01;
+
+/// Places boundary `b` (the top of layer b ≥ 1) among its candidates (see the module doc),
+/// the factors and the other tops held: returns the learnt depth.
+fn place_boundary(
+    spec: &BoreSpec,
+    steers: &[&Observation],
+    opts: &LearningOptions,
+    factors: &[f64],
+    tops: &[f64],
+    b: usize,
+) -> Result<f64, StageError> {
+    let z_nom = spec.layers[b].top_depth_m;
+    let reach = 3.0 * opts.boundary_sd_m;
+    let above = tops[b - 1] + MIN_LEARNT_THICKNESS_M;
+    let below = tops
+        .get(b + 1)
+        .map_or(f64::INFINITY, |t| t - MIN_LEARNT_THICKNESS_M);
+    let (lo, hi) = ((z_nom - reach).max(above), (z_nom + reach).min(below));
+    if lo > hi {
+        return Ok(tops[b]);
+    }
+    // the stages whose span (as now predicted) comes within reach: only they can change
+    let mut near = Vec::new();
+    for o in steers {
+        let p = predict(spec, o, factors, tops)?;
+        let (a, z) = p.span_m;
+        if z + SPAN_CLEARANCE_M >= lo && a - SPAN_CLEARANCE_M <= hi {
+            near.push((*o, p.span_m));
+        }
+    }
+    if near.is_empty() {
+        return Ok(tops[b]);
+    }
+    let mut candidates = vec![z_nom.clamp(lo, hi), tops[b].clamp(lo, hi)];
+    for (_, (a, z)) in &near {
+        for c in [a - SPAN_CLEARANCE_M, z + SPAN_CLEARANCE_M] {
+            if (lo..=hi).contains(&c) {
+                candidates.push(c);
+            }
+        }
+    }
+    let inv_prior = 1.0 / (opts.boundary_sd_m * opts.boundary_sd_m);
+    let mut best = (f64::INFINITY, tops[b]);
+    let mut trial = tops.to_vec();
+    for c in candidates {
+        trial[b] = c;
+        let mut cost = (c - z_nom) * (c - z_nom) * inv_prior;
+        for (o, _) in &near {
+            cost += predict(spec, o, factors, &trial)?.chi2(o, opts);
+        }
+        // ties (no stage between two candidates) go to the one nearer the nominal
+        if cost < best.0 - 1e-9
+            || (cost <= best.0 + 1e-9 && (c - z_nom).abs() < (best.1 - z_nom).abs())
+        {
+            best = (cost, c);
+        }
+    }
+    Ok(best.1)
 }
 
 /// Fits the per-layer strength factors of `spec`'s seabed (the planner's nominal one) to
@@ -202,21 +337,33 @@ pub fn fit_from(
     for (i, k) in start.factors.iter().enumerate().take(n) {
         out.factors[i] = k.clamp(ranges[i].0, ranges[i].1);
     }
-    let mut by_layer: Vec<Vec<&Observation>> = vec![Vec::new(); n];
-    for o in observations {
-        if matches!(o.stage, BoreStage::Steer { .. }) {
-            let l = layer_index(&spec.layers, o.start.position_m.z.max(0.0));
-            by_layer[l].push(o);
-        }
+    let steers: Vec<&Observation> = observations
+        .iter()
+        .filter(|o| matches!(o.stage, BoreStage::Steer { .. }))
+        .collect();
+    let mut tops: Vec<f64> = spec.layers.iter().map(|l| l.top_depth_m).collect();
+    if start.top_depths_m.len() == n {
+        tops.clone_from(&start.top_depths_m);
     }
     let inv_prior = 1.0 / (opts.prior_ln_sd * opts.prior_ln_sd);
     let h = 1e-3;
     for _ in 0..opts.sweeps.max(1) {
+        for b in 1..n {
+            tops[b] = place_boundary(spec, &steers, opts, &out.factors, &tops, b)?;
+        }
+        let mut by_layer: Vec<Vec<&Observation>> = vec![Vec::new(); n];
+        let placed = with_tops(spec.layers.clone(), &tops);
+        for o in &steers {
+            by_layer[layer_index(&placed, o.start.position_m.z.max(0.0))].push(o);
+        }
         for (l, layer_obs) in by_layer.iter().enumerate() {
+            out.observations[l] = layer_obs.len();
             if layer_obs.is_empty() {
+                // no stage in it (any more, under the placed boundaries): the prior
+                out.factors[l] = 1.0f64.clamp(ranges[l].0, ranges[l].1);
+                out.ln_sd[l] = opts.prior_ln_sd;
                 continue;
             }
-            out.observations[l] = layer_obs.len();
             let (lo, hi) = (ranges[l].0.ln(), ranges[l].1.ln());
             let mut u = out.factors[l].ln();
             let mut info = inv_prior;
@@ -226,14 +373,16 @@ pub fn fit_from(
                 let mut f = out.factors.clone();
                 for o in layer_obs {
                     f[l] = u.exp();
-                    let (th0, s0) = predict(spec, o, &f)?;
+                    let p0 = predict(spec, o, &f, &tops)?;
+                    let (th0, s0) = (p0.deflection_rad, p0.advance_m);
                     // a forward difference (a backward one at the upper end of the range,
                     // where the scaled soil would not be a valid soil): the Gauss-Newton
                     // step needs the slope to a few per cent, and it saves a third of the
                     // simulations
                     let d = if u + h > hi { -h } else { h };
                     f[l] = (u + d).exp();
-                    let (thp, sp) = predict(spec, o, &f)?;
+                    let pp = predict(spec, o, &f, &tops)?;
+                    let (thp, sp) = (pp.deflection_rad, pp.advance_m);
                     let jt = (thp - th0) / d / opts.deflection_sd_rad;
                     let js = (sp - s0) / d / opts.advance_sd_m;
                     let rt = (o.deflection_rad - th0) / opts.deflection_sd_rad;
@@ -253,6 +402,9 @@ pub fn fit_from(
             out.factors[l] = u.exp();
             out.ln_sd[l] = 1.0 / info.sqrt();
         }
+    }
+    if n > 1 {
+        out.top_depths_m = tops;
     }
     Ok(out)
 }
@@ -390,6 +542,78 @@ mod tests {
         edge.layers[0].soil.unit_weight_n_m3 = Soil::UNIT_WEIGHT_N_M3.max;
         let f = fit(&edge, &observe(&truth, None), &opts).unwrap();
         assert!(f.factors[0] <= 1.0, "k = {}", f.factors[0]);
+    }
+
+    /// Regression (the layered field family, `crate::field`): a steer that started a few
+    /// centimetres above the nominal top of a stiff clay, under a soft sand, was drilled in
+    /// the clay (the true boundary 0.2 m shallower). The fit assigned it to the sand and
+    /// drove the sand's factor to the end of its range (1.58, ln sd 0.05) to explain a
+    /// deflection of 3° where the nominal sand gives 8.6°; every later steer in the sand then
+    /// bent more than the re-plans predicted, and the bore broke the bend limit. The fit now
+    /// places the boundary too. Over true boundaries 0.25 m above to 0.25 m below the
+    /// nominal, true factors on both sides of 1 and seeded noise, every steer is on the
+    /// same side of the learnt boundary as of the true one, and each factor is within 3 of
+    /// its standard deviations of the truth.
+    #[test]
+    fn a_steer_across_an_uncertain_boundary_informs_the_layer_it_was_drilled_in() {
+        let base = spec();
+        let soil = |name: &str| Soil::preset(name).unwrap();
+        let z_nom = 1.9;
+        let nominal = BoreSpec {
+            layers: vec![
+                Layer {
+                    top_depth_m: 0.0,
+                    soil: soil("soft"),
+                },
+                Layer {
+                    top_depth_m: z_nom,
+                    soil: soil("middle"),
+                },
+            ],
+            ..base
+        };
+        let opts = LearningOptions::default();
+        for (case, (dz, k_clay)) in [(-0.25, 1.2), (-0.12, 0.8), (0.12, 1.2), (0.25, 0.8)]
+            .into_iter()
+            .enumerate()
+        {
+            let mut layers = scaled_layers(&nominal.layers, &[1.0, k_clay]);
+            layers[1].top_depth_m = z_nom + dz;
+            let truth = BoreSpec {
+                layers,
+                ..nominal.clone()
+            };
+            for seed in [0, 1 + case as u64, 9 + case as u64] {
+                let noise = (seed > 0).then_some((&opts, seed));
+                let obs = observe(&truth, noise);
+                let f = fit(&nominal, &obs, &opts).unwrap();
+                let learnt = f.layers(&nominal.layers);
+                for o in &obs {
+                    let z = o.start.position_m.z;
+                    assert_eq!(
+                        layer_index(&learnt, z),
+                        layer_index(&truth.layers, z),
+                        "boundary {} m, seed {seed}: the steer at {z:.3} m, learnt top {:.3} m",
+                        z_nom + dz,
+                        learnt[1].top_depth_m
+                    );
+                }
+                for (l, k_true) in [(0, 1.0), (1, k_clay)] {
+                    if f.observations[l] == 0 {
+                        continue;
+                    }
+                    let z = (f.factors[l].ln() - f64::ln(k_true)) / f.ln_sd[l];
+                    assert!(
+                        z.abs() < 3.0,
+                        "boundary {} m, seed {seed}: layer {l} k = {} (sd of ln k {}), true {k_true}",
+                        z_nom + dz,
+                        f.factors[l],
+                        f.ln_sd[l]
+                    );
+                }
+                assert!(f.observations[0] > 0 && f.observations[1] > 0, "{f:?}");
+            }
+        }
     }
 
     #[test]

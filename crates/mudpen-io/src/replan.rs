@@ -54,7 +54,7 @@ use mudpen_core::bore::{
     run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan, Surfacing,
 };
 use mudpen_core::ensemble::{estimated_pose, next_remainder, Next, Taken};
-use mudpen_core::learning::{fit, scaled_layers, LearningOptions, Observation, SoilFactors};
+use mudpen_core::learning::{fit, LearningOptions, Observation, SoilFactors};
 use mudpen_core::mwd::{estimate, PoseEstimate, SurveyTool};
 use mudpen_core::planner::{
     as_drilled, remainder_feasible, BoreReport, PlanMargins, SoFar, ValidWreckSpec, WreckSpec,
@@ -530,7 +530,7 @@ pub fn replan_command(
         None => SoilFactors::nominal(spec.bore.layers.len(), &LearningOptions::default()),
     };
     let mut view = spec.spec().clone();
-    view.bore.layers = scaled_layers(&spec.bore.layers, &factors.factors);
+    view.bore.layers = factors.layers(&spec.bore.layers);
     let view = ValidWreckSpec::new(view).context("the updated seabed")?;
     let start = estimated_pose(&est);
     let left = spec.max_stages - done.len();

@@ -6,7 +6,7 @@ use crate::bore::{
     attitude_from_axes, toolface_direction, BitPose, BoreStage, BoreStation, Detail, SteerSpan,
 };
 use crate::error::{ParamError, StageError};
-use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
+use crate::learning::{fit, fit_from, LearningOptions, Observation, SoilFactors};
 use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
 use crate::planner::{PlanMargins, SearchOptions, SoFar, ValidWreckSpec, WreckSpec};
 use crate::survey::{dogleg_rad, Station};
@@ -376,7 +376,7 @@ pub fn job_loop<F: FnMut() -> f64>(
             });
             let f = learnt(nominal, &observations, cfg, factors.as_ref())?;
             let mut learned = view.into_inner();
-            learned.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
+            learned.bore.layers = f.layers(&nominal.bore.layers);
             view = ValidWreckSpec::new(learned)?.with_mudline(mudline.clone())?;
             factors = Some(f);
         }

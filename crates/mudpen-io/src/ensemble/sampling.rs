@@ -521,6 +521,7 @@ fn survey_tool_json(j: &JobLoop) -> serde_json::Value {
             "prior_ln_sd": l.prior_ln_sd,
             "deflection_sd_deg": l.deflection_sd_rad.to_degrees(),
             "advance_sd_m": l.advance_sd_m,
+            "boundary_sd_m": l.boundary_sd_m,
         })),
         "oracle": j.oracle,
         "repair": j.surveyed.repair,

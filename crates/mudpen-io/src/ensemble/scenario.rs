@@ -510,6 +510,7 @@ pub(crate) fn job_loop_of(
             prior_ln_sd: l.prior_ln_sd.unwrap_or(dl.prior_ln_sd),
             deflection_sd_rad: deg(l.deflection_sd_deg, dl.deflection_sd_rad),
             advance_sd_m: l.advance_sd_m.unwrap_or(dl.advance_sd_m),
+            boundary_sd_m: l.boundary_sd_m.unwrap_or(dl.boundary_sd_m),
             ..dl
         },
     };

@@ -227,6 +227,8 @@ pub struct LearningToml {
     pub deflection_sd_deg: Option<f64>,
     /// Standard deviation of an observed advance, m. Default 0.01.
     pub advance_sd_m: Option<f64>,
+    /// Standard deviation of each layer boundary's depth below the first, m. Default 0.3.
+    pub boundary_sd_m: Option<f64>,
 }
 
 // ---------------------------------------------------------------------------------------------
