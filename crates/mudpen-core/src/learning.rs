@@ -586,6 +586,15 @@ mod tests {
             for seed in [0, 1 + case as u64, 9 + case as u64] {
                 let noise = (seed > 0).then_some((&opts, seed));
                 let obs = observe(&truth, noise);
+                // the case's premise: a steer between the nominal and the true boundary
+                assert!(
+                    obs.iter().any(|o| {
+                        let z = o.start.position_m.z;
+                        layer_index(&nominal.layers, z) != layer_index(&truth.layers, z)
+                    }),
+                    "boundary {} m: no steer between it and the nominal",
+                    z_nom + dz
+                );
                 let f = fit(&nominal, &obs, &opts).unwrap();
                 let learnt = f.layers(&nominal.layers);
                 for o in &obs {

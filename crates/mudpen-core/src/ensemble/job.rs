@@ -297,7 +297,8 @@ pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutc
 ///    axes before and after it) join the drilled steers ([`SteerSpan`]);
 /// 2. with `learn`, a steer stage's observed deflection (the dogleg between the measured
 ///    axes before and after it) and advance (the tally) join the observations, and the
-///    planner's seabed is refitted ([`crate::learning::fit`]);
+///    planner's seabed, its layer factors and boundaries, is refitted
+///    ([`crate::learning::fit`], [`SoilFactors::layers`]);
 /// 3. the rest of the job is re-planned from the estimated pose on the planner's seabed
 ///    ([`ValidWreckSpec::plan_from`], with the stage budget left, after the drilled steers,
 ///    so that the bend limit holds across the junction); every remainder, in hand, repaired
