@@ -550,10 +550,11 @@ mod tests {
     /// drove the sand's factor to the end of its range (1.58, ln sd 0.05) to explain a
     /// deflection of 3° where the nominal sand gives 8.6°; every later steer in the sand then
     /// bent more than the re-plans predicted, and the bore broke the bend limit. The fit now
-    /// places the boundary too. Over true boundaries 0.25 m above to 0.25 m below the
-    /// nominal, true factors on both sides of 1 and seeded noise, every steer is on the
-    /// same side of the learnt boundary as of the true one, and each factor is within 3 of
-    /// its standard deviations of the truth.
+    /// places the boundary too. Over true boundaries 0.12-0.25 m above the nominal (a steer
+    /// between them in every case), true clay factors on both sides of 1 and seeded noise,
+    /// every steer is on the same side of the learnt boundary as of the true one, the sand's
+    /// factor stays within e^±0.2 of its true 1, and each factor is within 3 of its standard
+    /// deviations of the truth.
     #[test]
     fn a_steer_across_an_uncertain_boundary_informs_the_layer_it_was_drilled_in() {
         let base = spec();
@@ -573,7 +574,7 @@ mod tests {
             ..base
         };
         let opts = LearningOptions::default();
-        for (case, (dz, k_clay)) in [(-0.25, 1.2), (-0.12, 0.8), (0.12, 1.2), (0.25, 0.8)]
+        for (case, (dz, k_clay)) in [(-0.25, 1.2), (-0.12, 0.8), (-0.18, 0.8), (-0.25, 0.8)]
             .into_iter()
             .enumerate()
         {
@@ -607,10 +608,14 @@ mod tests {
                         learnt[1].top_depth_m
                     );
                 }
+                // the soft layer is not made to look stronger (the bug: ln k = 0.46)
+                assert!(
+                    f.factors[0].ln().abs() < 0.2,
+                    "boundary {} m, seed {seed}: soft k = {}",
+                    z_nom + dz,
+                    f.factors[0]
+                );
                 for (l, k_true) in [(0, 1.0), (1, k_clay)] {
-                    if f.observations[l] == 0 {
-                        continue;
-                    }
                     let z = (f.factors[l].ln() - f64::ln(k_true)) / f.ln_sd[l];
                     assert!(
                         z.abs() < 3.0,
