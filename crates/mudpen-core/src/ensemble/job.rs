@@ -6,7 +6,7 @@ use crate::bore::{
     attitude_from_axes, toolface_direction, BitPose, BoreStage, BoreStation, Detail, SteerSpan,
 };
 use crate::error::{ParamError, StageError};
-use crate::learning::{fit, fit_from, scaled_layers, LearningOptions, Observation, SoilFactors};
+use crate::learning::{fit, fit_from, LearningOptions, Observation, SoilFactors};
 use crate::mwd::{estimate, measure, survey_points, PoseEstimate, SurveyTool};
 use crate::planner::{PlanMargins, SearchOptions, SoFar, ValidWreckSpec, WreckSpec};
 use crate::survey::{dogleg_rad, Station};
@@ -297,7 +297,8 @@ pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutc
 ///    axes before and after it) join the drilled steers ([`SteerSpan`]);
 /// 2. with `learn`, a steer stage's observed deflection (the dogleg between the measured
 ///    axes before and after it) and advance (the tally) join the observations, and the
-///    planner's seabed is refitted ([`crate::learning::fit`]);
+///    planner's seabed, its layer factors and boundaries, is refitted
+///    ([`crate::learning::fit`], [`SoilFactors::layers`]);
 /// 3. the rest of the job is re-planned from the estimated pose on the planner's seabed
 ///    ([`ValidWreckSpec::plan_from`], with the stage budget left, after the drilled steers,
 ///    so that the bend limit holds across the junction); every remainder, in hand, repaired
@@ -382,7 +383,7 @@ pub fn job_loop<F: FnMut() -> f64>(
             });
             let f = learnt(nominal, &observations, cfg, factors.as_ref())?;
             let mut learned = view.into_inner();
-            learned.bore.layers = scaled_layers(&nominal.bore.layers, &f.factors);
+            learned.bore.layers = f.layers(&nominal.bore.layers);
             view = ValidWreckSpec::new(learned)?
                 .with_mudline(mudline.clone())?
                 .with_horizons(horizons.clone())?;
