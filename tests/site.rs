@@ -312,19 +312,7 @@ fn a_bore_replay_of_the_schedule_gives_the_same_files() {
 /// A copy of the example in a temporary folder with `edit` applied, planned: it must exit
 /// 2, say `expect` on stderr, and leave no output folder.
 fn refused(edit: impl FnOnce(&Path), expect: &[&str]) {
-    let dir = tempfile::tempdir().unwrap();
-    let site = dir.path().join("site");
-    std::fs::create_dir(&site).unwrap();
-    for f in ["site.toml", "wire-1.toml", "barge.stl", "mudline.asc"] {
-        std::fs::copy(Path::new(EXAMPLE).join(f), site.join(f)).unwrap();
-    }
-    let wire = site.join("wire-1.toml");
-    let text = std::fs::read_to_string(&wire).unwrap().replace(
-        "../../data/",
-        &format!("{}/data/", env!("CARGO_MANIFEST_DIR")),
-    );
-    std::fs::write(&wire, text).unwrap();
-    edit(&site);
+    let (dir, wire) = example_copy(edit);
     let out = dir.path().join("out");
     let o = mudpen(&[
         "plan",

@@ -315,7 +315,7 @@ pub fn oracle(truth: &ValidWreckSpec, search: &SearchOptions) -> Result<BoreOutc
 ///
 /// The true bore goes on from the true pose. The job ends when the schedule is exhausted or
 /// the stage budget (`nominal.max_stages`) is spent; a drill after a drill is the same stage
-/// ([`Drilled`], bounded by [`MAX_STAGES_DRILLED`]). `standard_normal` supplies the survey
+/// (the loop's drilled record, bounded by [`MAX_STAGES_DRILLED`]). `standard_normal` supplies the survey
 /// noise (three deviates per station, [`crate::mwd::measure`]).
 pub fn job_loop<F: FnMut() -> f64>(
     truth: &ValidWreckSpec,

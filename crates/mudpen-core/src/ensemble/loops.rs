@@ -142,7 +142,7 @@ impl Drilled {
 pub const BREAKOUT_MAX_M: f64 = 10.0;
 
 /// How many stages a closed loop drills at most, as a multiple of the stage budget. A drill
-/// that follows a drill costs no stage of the budget ([`Drilled`]), so a loop whose re-plans
+/// that follows a drill costs no stage of the budget (it lengthens the drill), so a loop whose re-plans
 /// kept answering with a short drill would spend no budget; this bounds its re-plans (each
 /// such drill advances the bit by at least a millimetre, and a job that needs them all
 /// has long failed).
@@ -325,8 +325,8 @@ pub fn noisy_fix<F: FnMut() -> f64>(
 /// loop has no survey, so they are given as drilled, a fix's noise being on the pose). The
 /// true bore continues from the true pose with the re-planned stages. A re-plan that returns an empty schedule keeps the remaining
 /// stages. The job ends when the schedule is exhausted or the stage budget
-/// (`nominal.max_stages`) is spent; a drill after a drill is the same stage ([`Drilled`],
-/// bounded by [`MAX_STAGES_DRILLED`]).
+/// (`nominal.max_stages`) is spent; a drill after a drill is the same stage (it lengthens
+/// the drill, bounded by [`MAX_STAGES_DRILLED`]).
 ///
 /// `standard_normal` supplies the N(0, 1) deviates of the fixes (five per fix); the caller
 /// derives it from the sample's own random stream.
