@@ -24,6 +24,7 @@ pub mod family;
 pub mod figures;
 pub mod files;
 pub mod geotiff;
+pub mod judge;
 pub mod plan;
 pub mod readers;
 pub mod schema;
