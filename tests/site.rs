@@ -424,6 +424,23 @@ fn example_copy(edit: impl FnOnce(&Path)) -> (tempfile::TempDir, PathBuf) {
     (dir, wire)
 }
 
+/// Plans the copy's `wire` into `dir/out`, which must succeed (`what` names the case).
+fn plan_copy(dir: &tempfile::TempDir, wire: &Path, what: &str) -> PathBuf {
+    let out = dir.path().join("out");
+    let o = mudpen(&[
+        "plan",
+        wire.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
 /// plan.json without its wall time.
 fn plan_json_timeless(out: &Path) -> serde_json::Value {
     let mut j: serde_json::Value =
@@ -454,18 +471,7 @@ fn a_geotiff_mudline_plans_as_the_asc_one() {
                 "grid = \"mudline.tif\"",
             );
         });
-        let out = dir.path().join("out");
-        let o = mudpen(&[
-            "plan",
-            wire.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(
-            o.status.success(),
-            "{how:?}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let out = plan_copy(&dir, &wire, &format!("{how:?}"));
         for f in ["schedule.csv", "path.csv", "mudline.asc", "hull.stl"] {
             assert_eq!(
                 std::fs::read(asc.out.join(f)).unwrap(),
@@ -493,14 +499,7 @@ fn a_geotiff_mudline_plans_as_the_asc_one() {
                     "grid = \"up.tif\"\nvalues = \"elevation\"",
                 );
             });
-            let out = dir.path().join("out");
-            let o = mudpen(&[
-                "plan",
-                wire.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ]);
-            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let out = plan_copy(&dir, &wire, "elevation");
             assert_eq!(
                 std::fs::read(asc.out.join("path.csv")).unwrap(),
                 std::fs::read(out.join("path.csv")).unwrap(),
