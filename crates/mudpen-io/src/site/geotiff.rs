@@ -250,12 +250,7 @@ pub fn parse_geotiff(bytes: &[u8]) -> Result<GridSpec, String> {
     }
     // the grid's row 0 is the southernmost: a north-up raster (dy < 0) is flipped
     let (origin_north_m, cell_north_m, values) = if g.dy < 0.0 {
-        let values = file_rows
-            .chunks_exact(cols)
-            .rev()
-            .flatten()
-            .copied()
-            .collect();
+        let values = super::readers::rows_reversed(&file_rows, cols);
         (g.y0 + ((rows - 1) as f64 + g.h) * g.dy, -g.dy, values)
     } else {
         (g.y0 + g.h * g.dy, g.dy, file_rows)

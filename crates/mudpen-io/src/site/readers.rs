@@ -320,12 +320,7 @@ pub fn parse_asc(text: &str) -> Result<GridSpec, String> {
         ));
     }
     // the file's first row is the northernmost; the grid's row 0 is the southernmost
-    let values = file_rows
-        .chunks_exact(cols)
-        .rev()
-        .flatten()
-        .copied()
-        .collect();
+    let values = rows_reversed(&file_rows, cols);
     Ok(GridSpec {
         origin_east_m: x0,
         origin_north_m: y0,
@@ -363,6 +358,12 @@ pub fn asc_text(spec: &GridSpec) -> String {
         s.push('\n');
     }
     s
+}
+
+/// `values`, rows of `cols` each, with the rows in the reverse order: a raster written north
+/// row first, as the grid's row 0 is the southernmost.
+pub(super) fn rows_reversed(values: &[f64], cols: usize) -> Vec<f64> {
+    values.chunks_exact(cols).rev().flatten().copied().collect()
 }
 
 /// Parses an XYZ CSV (see the module doc) into a [`GridSpec`]; the error names the first row
