@@ -438,6 +438,22 @@ impl ValidMudline {
         self.walk_exit(a, b)
     }
 
+    /// The distance along the unit direction `t` from `p` (in the soil) to where the straight
+    /// line first comes up through the mudline, m, looked for up to `max_m` along it (`max_m`
+    /// when it does not come up by then); `None` when `t` does not rise (`t.z` ≥ 0). A flat
+    /// mudline at depth d gives (p.z − d)⁺ / (−t.z) whatever `max_m`; on a grid the crossing
+    /// is [`Self::first_exit`]'s on the line's first `max_m`.
+    pub fn distance_up(&self, p: &Vector3<f64>, t: &Vector3<f64>, max_m: f64) -> Option<f64> {
+        if t.z >= 0.0 {
+            return None;
+        }
+        if let Mudline::Flat { .. } = self.0 {
+            return Some(self.depth_below(p).max(0.0) / -t.z);
+        }
+        let end = p + t * max_m;
+        Some(self.first_exit(p, &end).map_or(max_m, |u| u * max_m))
+    }
+
     /// [`Self::first_exit`] by walking every stretch of the path.
     fn walk_exit(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
         let f = |s: f64| self.depth_below(&(a + (b - a) * s));
