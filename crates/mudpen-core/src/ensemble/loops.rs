@@ -207,10 +207,20 @@ pub fn open_loop(
     truth: &ValidWreckSpec,
     schedule: &[BoreStage],
 ) -> Result<BoreOutcome, StageError> {
+    open_loop_run(truth, schedule).map(|(o, _)| o)
+}
+
+/// [`open_loop`] with the bore as drilled: its outcome and its dense run (the stages as
+/// drilled, the last drill pushed on to break out), for a judge that measures the run itself
+/// (a wire under a hull mesh is judged in 3D on its stations).
+pub fn open_loop_run(
+    truth: &ValidWreckSpec,
+    schedule: &[BoreStage],
+) -> Result<(BoreOutcome, BoreRun), StageError> {
     let bore = truth.bore();
     let Some((&last, head)) = schedule.split_last() else {
         let run = bore.run(&[], Detail::Stations)?;
-        return Ok(assess(truth, &[], &run, 0));
+        return Ok((assess(truth, &[], &run, 0), run));
     };
     // the schedule up to its last stage, then the last stage (a last drill pushed on to
     // break out of the seabed, [`break_out`]): the same stage ends as one run of it all
@@ -224,7 +234,7 @@ pub fn open_loop(
         drilled.push(run);
     }
     let (stages, run) = drilled.run(end);
-    Ok(assess(truth, &stages, &run, 0))
+    Ok((assess(truth, &stages, &run, 0), run))
 }
 
 /// The noise of a position fix: independent normal errors with these standard deviations.

@@ -129,9 +129,19 @@ struct Drawn<'a> {
 /// not measure: no clearance required (the mesh's is judged in 3D) and any exit miss (the
 /// exit through the mudline is judged in 3D).
 fn truth_of(plan: &SitePlan, d: &Drawn) -> Result<ValidWreckSpec, String> {
+    drawn_truth(plan, d.constants, d.layers)
+}
+
+/// [`truth_of`] for the drawn `constants` and `layers`: the wire-frame job a bore drilled from
+/// `plan` meets in the drawn seabed (shared with a bore ensemble of a wire, `super::wire`).
+pub(crate) fn drawn_truth(
+    plan: &SitePlan,
+    constants: &BitConstants,
+    layers: &[Layer],
+) -> Result<ValidWreckSpec, String> {
     revalidated(plan, |w| {
-        w.bore.constants = *d.constants;
-        w.bore.layers = d.layers.to_vec();
+        w.bore.constants = *constants;
+        w.bore.layers = layers.to_vec();
         w.clearance_m = 0.0;
         w.exit_tolerance_m = 1.0e3;
     })

@@ -60,6 +60,7 @@ mod store;
 mod summary;
 #[cfg(test)]
 mod tests;
+mod wire;
 
 pub use job::{job_sample, JobBase, JobOutcome};
 pub use merge::*;
@@ -68,6 +69,7 @@ pub use run::*;
 pub use sampling::*;
 pub use scenario::*;
 pub use schema::*;
+pub use wire::{wire_sample, WireBase, WireOutcome};
 
 /// Draws of one input before a truncated distribution falls back to clamping.
 ///

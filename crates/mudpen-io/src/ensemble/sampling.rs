@@ -89,6 +89,9 @@ pub struct PreparedEnsemble {
     pub context: serde_json::Value,
     /// Job: every wire planned on the nominal seabed.
     pub job_plan: Option<std::sync::Arc<crate::job::JobPlan>>,
+    /// A bore ensemble of a wire: the wire planned under its site on the nominal seabed (or
+    /// the schedule file replayed there).
+    pub wire_plan: Option<std::sync::Arc<crate::site::SitePlan>>,
     pub(crate) layout: Layout,
     pub(crate) fingerprint: String,
 }
@@ -145,6 +148,24 @@ impl PreparedEnsemble {
         }
         let vary: Vec<serde_json::Value> = scenario.vary.iter().map(vary_json).collect();
         context.insert("vary".into(), vary.into());
+        let mut wire_plan = None;
+        if let Base::Wire(b) = &scenario.base {
+            let plan = super::wire::nominal_plan(b)?;
+            context.insert("nominal".into(), super::wire::nominal_json(b, &plan));
+            context.insert(
+                "constraints".into(),
+                serde_json::json!({
+                    "clearance_m": b.wire.toml.constraints.clearance_m,
+                    "exit_tolerance_m": b.wire.toml.exit.tolerance_m,
+                    "max_stages": b.wire.toml.constraints.max_stages,
+                }),
+            );
+            if let Some(j) = &b.surveyed {
+                context.insert("survey_tool".into(), survey_tool_json(j));
+            }
+            schedule = plan.report.schedule.clone();
+            wire_plan = Some(std::sync::Arc::new(plan));
+        }
         let mut job_plan = None;
         if let Base::Job(b) = &scenario.base {
             let plan =
@@ -167,6 +188,7 @@ impl PreparedEnsemble {
         );
         Ok(Self {
             job_plan,
+            wire_plan,
             scenario,
             schedule,
             context: serde_json::Value::Object(context),
@@ -228,6 +250,32 @@ impl PreparedEnsemble {
                     None
                 };
                 super::job::push_job_outcomes(&mut row, b, outcomes.as_deref());
+            }
+            Base::Wire(b) => {
+                let plan = self
+                    .wire_plan
+                    .as_ref()
+                    .expect("a prepared wire ensemble has its plan");
+                let mut outcomes = [None; 4];
+                if error.is_none() {
+                    match super::wire::wire_sample(b, plan, &constants, &layers, &noise) {
+                        Ok(o) => outcomes = o,
+                        Err(e) => error = Some(e),
+                    }
+                }
+                let l = &self.layout;
+                let groups = [
+                    (0, true),
+                    (1, l.closed_loop),
+                    (2, l.learning),
+                    (3, l.oracle),
+                ];
+                for (g, _) in groups.into_iter().filter(|(_, on)| *on) {
+                    match &outcomes[g] {
+                        Some(o) => super::wire::push_wire_outcome(&mut row, o),
+                        None => row.push_str(",,,,,,,,"),
+                    }
+                }
             }
             Base::Bore {
                 wreck,
@@ -571,6 +619,7 @@ fn vary_json(v: &Vary) -> serde_json::Value {
 fn layout_of(scenario: &EnsembleScenario) -> Layout {
     let job = match &scenario.base {
         Base::Bore { job, .. } => *job,
+        Base::Wire(w) => w.surveyed,
         Base::Job(b) => Some(JobLoop {
             surveyed: b.surveyed,
             learning: b.learning,
@@ -581,13 +630,11 @@ fn layout_of(scenario: &EnsembleScenario) -> Layout {
     Layout {
         kind: scenario.base.kind().to_owned(),
         inputs: scenario.vary.iter().map(|v| v.target.key()).collect(),
-        closed_loop: matches!(
-            scenario.base,
-            Base::Bore {
-                closed_loop: Some(_),
-                ..
-            }
-        ),
+        closed_loop: match &scenario.base {
+            Base::Bore { closed_loop, .. } => closed_loop.is_some(),
+            Base::Wire(w) => w.surveyed.is_some(),
+            _ => false,
+        },
         learning: job.is_some_and(|j| j.learning),
         oracle: job.is_some_and(|j| j.oracle),
         wires: match &scenario.base {
@@ -597,11 +644,17 @@ fn layout_of(scenario: &EnsembleScenario) -> Layout {
     }
 }
 
-/// A job's hull mesh as a digest line of the fingerprint (empty for other bases).
+/// The site's hull mesh (of a job, or of a wire) as a digest line of the fingerprint (empty
+/// for other bases).
 fn site_digest(base: &Base) -> String {
-    match base {
-        Base::Job(b) => {
-            let v = b.job.site.hull.mesh().vertices();
+    let site = match base {
+        Base::Job(b) => Some(&b.job.site),
+        Base::Wire(w) => Some(&w.wire.site),
+        _ => None,
+    };
+    match site {
+        Some(site) => {
+            let v = site.hull.mesh().vertices();
             let bytes: Vec<u8> = v
                 .iter()
                 .flat_map(|p| [p.x, p.y, p.z])

@@ -7,6 +7,7 @@ use super::schema::EnsembleFileToml;
 use super::schema::KindToml;
 use super::schema::TruncateToml;
 use super::schema::VaryToml;
+use super::wire::WireBase;
 use crate::config::base_dir_of;
 use crate::config::from_toml_str;
 use crate::config::load_scenario;
@@ -108,6 +109,9 @@ pub enum Base {
     },
     /// Every wire of a lifting job, drilled in order on one drawn seabed.
     Job(Box<JobBase>),
+    /// A bore ensemble of a wire file: the wire drilled under its site's hull mesh and
+    /// mudline, judged in 3D (`kind = "bore"` with a wire file as the base).
+    Wire(Box<WireBase>),
 }
 
 /// The surveyed closed loop of a bore ensemble.
@@ -188,6 +192,10 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
     let (base, base_title) = match e.kind {
         KindToml::Stage => stage_base_of(e, &base_path, &included)?,
         KindToml::Job => (Base::Job(Box::new(job_base_of(e, &base_path)?)), None),
+        KindToml::Bore if is_wire_file(&base_path) => (
+            Base::Wire(Box::new(wire_base_of(e, base_dir, &base_path)?)),
+            None,
+        ),
         KindToml::Bore => bore_base_of(e, base_dir, &base_path, &included)?,
     };
     let (constants, layers) = base.inputs();
@@ -212,6 +220,7 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
         }
         vary.push(item);
     }
+    refuse_horizon_tops(&base, &vary, &e.vary)?;
     Ok(EnsembleScenario {
         title: t.title.or(base_title),
         base,
@@ -287,6 +296,109 @@ fn bore_base_of(
         },
         w.title,
     ))
+}
+
+/// Whether `path` holds a wire file (a top-level `site` string, `docs/site.md`); an unreadable
+/// file is not, and is reported by the wreck loader.
+fn is_wire_file(path: &Path) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|t| crate::site::is_wire_toml(&t))
+}
+
+/// The base of a bore ensemble of a wire file: the wire and its site, the schedule file, and
+/// the surveyed closed loop (the only closed loop a wire is drilled with). A wire has no
+/// noisy-fix loop, robust plan or solver override.
+fn wire_base_of(
+    e: &super::schema::EnsembleToml,
+    base_dir: &Path,
+    path: &Path,
+) -> Result<WireBase, ScenarioError> {
+    let conflict = |key: &str, message: &str| ScenarioError::Conflict {
+        key_path: format!("ensemble.{key}"),
+        message: format!("ensemble.base = \"{}\" is a wire file: {message}", e.base),
+    };
+    if e.robust.is_some() {
+        return Err(conflict(
+            "robust",
+            "a robust plan is made for a wreck file only; the open loop drills the wire's \
+             plan under its site (or ensemble.schedule)",
+        ));
+    }
+    if e.solver.is_some() {
+        return Err(conflict("solver", "set [solver] in the wire file"));
+    }
+    let bad = |message: String| ScenarioError::InvalidValue {
+        key_path: "ensemble.base".into(),
+        value: format!("\"{}\"", e.base),
+        message,
+    };
+    let wire = crate::site::load_wire(path).map_err(|err| bad(format!("{err:#}")))?;
+    let spec = crate::site::plan::wire_spec(&wire).map_err(|err| bad(format!("{err:#}")))?;
+    let schedule = match &e.schedule {
+        None => None,
+        Some(file) => Some(load_schedule_at(base_dir, file)?),
+    };
+    let surveyed = match &e.closed_loop {
+        None => None,
+        Some(c) => {
+            let cl = closed_loop_of(c, spec.search)?;
+            let Some(j) = job_loop_of(c, &cl)? else {
+                return Err(conflict(
+                    "closed_loop",
+                    "a wire is drilled with the surveyed closed loop: add \
+                     [ensemble.closed_loop.survey_tool] (the noisy position fixes are for a \
+                     wreck file)",
+                ));
+            };
+            Some(j)
+        }
+    };
+    Ok(WireBase {
+        constants: spec.bore().spec().constants,
+        layers: spec.bore().spec().layers.clone(),
+        wire: std::sync::Arc::new(wire),
+        schedule,
+        surveyed,
+    })
+}
+
+/// Refuses `[[ensemble.vary]]` targets `seabed.layers[i].top_depth_m` of a site layer whose
+/// top is a horizon grid (`seabed.layers[i].horizon`): the grid is that layer's top, and its
+/// `top_depth_m` is a placeholder that nothing reads, so varying it would vary nothing.
+fn refuse_horizon_tops(
+    base: &Base,
+    vary: &[Vary],
+    given: &[VaryToml],
+) -> Result<(), ScenarioError> {
+    let site = match base {
+        Base::Job(j) => &j.job.site,
+        Base::Wire(w) => &w.wire.site,
+        Base::Stage(_) | Base::Bore { .. } => return Ok(()),
+    };
+    for (k, v) in vary.iter().enumerate() {
+        let Target::Layer {
+            index,
+            property: mudpen_core::ensemble::LayerProperty::TopDepth,
+        } = v.target
+        else {
+            continue;
+        };
+        if let Some(Some(h)) = site.horizons.get(index) {
+            return Err(ScenarioError::InvalidValue {
+                key_path: format!("ensemble.vary[{k}].target"),
+                value: format!("\"{}\"", given[k].target),
+                message: format!(
+                    "the site ({}) gives seabed.layers[{index}]'s top as a horizon grid \
+                     (horizon = \"{}\"), not a depth below the mudline: its top_depth_m \
+                     cannot vary; vary the layer's soil (cohesion_pa, friction_angle_deg, \
+                     unit_weight_n_m3), or give the layer a top_depth_m instead of the \
+                     horizon in the site file",
+                    site.path.display(),
+                    h.file
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// `[ensemble.robust]`: (scoring seabeds, seed, generators), without a schedule file.
@@ -809,13 +921,14 @@ impl Base {
             Base::Stage(s) => (s.constants, s.seabed.layers.clone()),
             Base::Bore { wreck, .. } => (wreck.bore.constants, wreck.bore.layers.clone()),
             Base::Job(j) => (j.constants, j.layers.clone()),
+            Base::Wire(w) => (w.constants, w.layers.clone()),
         }
     }
 
     pub(crate) fn kind(&self) -> &'static str {
         match self {
             Base::Stage(_) => "stage",
-            Base::Bore { .. } => "bore",
+            Base::Bore { .. } | Base::Wire(_) => "bore",
             Base::Job(_) => "job",
         }
     }
