@@ -60,6 +60,17 @@ impl PlanArgs {
             )?;
             return Ok(super::verdict(json.feasible));
         }
+        if is_wire {
+            // --robust is given (a plain plan of a wire returned above)
+            anyhow::bail!(
+                "{}: a wire file under a surveyed site (top-level `site`): --robust plans a \
+                 wreck file only. Plan the wire with `mudpen plan {}` and measure its plan \
+                 over the seabeds of --ensemble with a bore ensemble of the wire \
+                 ([ensemble] kind = \"bore\", base = the wire file; docs/ensemble.md)",
+                wreck.display(),
+                wreck.display()
+            );
+        }
         let report = match (self.robust, &self.ensemble) {
             (Some(n), Some(ens)) => {
                 let settings = mudpen_io::ensemble::robust::RobustSettings::new(n, self.seed);

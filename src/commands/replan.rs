@@ -11,7 +11,8 @@ use super::{share, Report, Threads};
 /// The flags of `mudpen replan`.
 #[derive(Debug, clap::Args)]
 pub struct ReplanArgs {
-    /// The wreck scenario.
+    /// The wreck scenario, or a wire file under a surveyed site (docs/site.md; the survey's
+    /// azimuths from north in the site frame).
     pub wreck: PathBuf,
     /// The stages executed so far.
     #[arg(long)]

@@ -51,7 +51,7 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use mudpen_core::bore::{
-    run_bore, BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan, Surfacing,
+    BoreRun, BoreStage, BoreStation, Detail, StationKind, SteerSpan, Surfacing,
 };
 use mudpen_core::ensemble::{estimated_pose, next_remainder, Next, Taken};
 use mudpen_core::learning::{fit, LearningOptions, Observation, SoilFactors};
@@ -495,15 +495,138 @@ pub fn replan_command(
 ) -> Result<ReplanReport> {
     opts.tool.validate("survey_tool")?;
     opts.margins.validate("margins")?;
+    if std::fs::read_to_string(wreck_toml).is_ok_and(|t| crate::site::is_wire_toml(&t)) {
+        return crate::site::replan::replan_wire_command(
+            wreck_toml,
+            done_csv,
+            survey_csv,
+            remainder_csv,
+            out,
+            opts,
+        );
+    }
     let w = crate::app::load_as(wreck_toml, crate::app::InputKind::Wreck, load_wreck)?;
-    let done = load_schedule(done_csv).map_err(|e| swapped(e, done_csv, CsvKind::Schedule))?;
-    let in_hand = remainder_csv.map(load_schedule).transpose()?;
-    let text = crate::config::read_utf8(survey_csv)
-        .with_context(|| format!("cannot read {}", survey_csv.display()))?;
-    let survey = parse_survey(&text)
-        .with_context(|| survey_csv.display().to_string())
-        .map_err(|e| swapped(e, survey_csv, CsvKind::Survey))?;
-    let spec = &w.spec;
+    let inputs = ReplanInputs::load(done_csv, survey_csv, remainder_csv)?;
+    let r = replan_in(&w.spec, inputs, opts)?;
+    let mut json = ResultJson::from_report("replan", w.title.clone(), &r.view, &r.rest);
+    json.candidates = Some(r.candidates);
+    let job = JobSoFar {
+        stations: r.drilled_stations,
+        bit_m: [r.est.position_m.x, r.est.position_m.y, r.est.position_m.z],
+        bit_sd_m: r.est.position_sd_m(),
+    };
+    let files = WreckFiles::render("plan.json", &json, &w, &r.run, Some(&job), opts.plots)?;
+    let pose = r.pose_json(opts, &r.est);
+    let pose_bytes = crate::output::json_bytes(&pose)?;
+    files.write(out)?;
+    crate::output::write_atomic(&out.join("pose.json"), &pose_bytes)?;
+    Ok(r.report(r.est))
+}
+
+/// The CSV inputs of `mudpen replan`, read and parsed (not yet checked against the job).
+pub(crate) struct ReplanInputs<'a> {
+    /// `--done`.
+    pub(crate) done: Vec<BoreStage>,
+    /// `--remainder`.
+    pub(crate) in_hand: Option<Vec<BoreStage>>,
+    /// `--survey`, as written.
+    pub(crate) survey: Vec<Station>,
+    /// The `--done` file, for messages.
+    pub(crate) done_csv: &'a Path,
+    /// The `--survey` file, for messages.
+    pub(crate) survey_csv: &'a Path,
+}
+
+impl<'a> ReplanInputs<'a> {
+    /// Reads the stages done, the remainder in hand and the survey; a `--done` and a
+    /// `--survey` given the other's file are named as swapped.
+    pub(crate) fn load(
+        done_csv: &'a Path,
+        survey_csv: &'a Path,
+        remainder_csv: Option<&Path>,
+    ) -> Result<Self> {
+        let done = load_schedule(done_csv).map_err(|e| swapped(e, done_csv, CsvKind::Schedule))?;
+        let in_hand = remainder_csv.map(load_schedule).transpose()?;
+        let text = crate::config::read_utf8(survey_csv)
+            .with_context(|| format!("cannot read {}", survey_csv.display()))?;
+        let survey = parse_survey(&text)
+            .with_context(|| survey_csv.display().to_string())
+            .map_err(|e| swapped(e, survey_csv, CsvKind::Survey))?;
+        Ok(Self {
+            done,
+            in_hand,
+            survey,
+            done_csv,
+            survey_csv,
+        })
+    }
+}
+
+/// A re-plan of the rest of a job in the 2D job's frame ([`replan_in`]).
+pub(crate) struct Replanned {
+    /// The estimated pose.
+    pub(crate) est: PoseEstimate,
+    /// The fitted seabed factors.
+    pub(crate) factors: SoilFactors,
+    /// The job on the updated seabed.
+    pub(crate) view: ValidWreckSpec,
+    /// The rest, measured from the estimate.
+    pub(crate) rest: BoreReport,
+    /// The bore so far as the survey puts it, then the planned rest (its stages numbered on).
+    pub(crate) run: BoreRun,
+    /// How many of `run`'s stations are the survey's.
+    pub(crate) drilled_stations: usize,
+    /// Candidates simulated.
+    pub(crate) candidates: usize,
+    /// "kept", "repaired" or "searched", with a remainder in hand.
+    pub(crate) remainder_in_hand: Option<&'static str>,
+    /// Stages done, stages left and the survey's stations (the entry included).
+    pub(crate) counts: (usize, usize, usize),
+    /// The next stage's command.
+    pub(crate) next_command: String,
+}
+
+impl Replanned {
+    /// `pose.json`, with the estimate `est` (the frame's, or the site's for a wire).
+    pub(crate) fn pose_json(&self, opts: &ReplanOptions, est: &PoseEstimate) -> PoseJson {
+        pose_json(
+            opts,
+            self.counts,
+            est,
+            seabed_json(&self.view, &self.factors),
+            (self.rest.feasible, self.remainder_in_hand),
+            self.next_command.clone(),
+        )
+    }
+
+    /// The command's report, with the estimate `est` and the verdict of `feasible`.
+    pub(crate) fn report(&self, est: PoseEstimate) -> ReplanReport {
+        ReplanReport {
+            estimate: est,
+            factors: self.factors.clone(),
+            remainder: self.rest.clone(),
+            candidates: self.candidates,
+            remainder_in_hand: self.remainder_in_hand,
+            done: self.counts.0,
+            next_command: self.next_command.clone(),
+        }
+    }
+}
+
+/// Steps 1-4 of the module doc on the job `spec` (its frame is the survey's): the checks, the
+/// estimate, the updated seabed (under `spec`'s mudline and layer horizons) and the rest.
+pub(crate) fn replan_in(
+    spec: &ValidWreckSpec,
+    inputs: ReplanInputs,
+    opts: &ReplanOptions,
+) -> Result<Replanned> {
+    let ReplanInputs {
+        done,
+        in_hand,
+        survey,
+        done_csv,
+        survey_csv,
+    } = inputs;
     if done.len() > spec.max_stages {
         bail!(
             "{}: {} stages done, more than constraints.max_stages = {}",
@@ -515,7 +638,9 @@ pub fn replan_command(
     let stations =
         with_entry(spec, &survey, &opts.tool).with_context(|| survey_csv.display().to_string())?;
     let offset = usize::from(survey[0].md_m != 0.0);
-    let nominal = run_bore(&spec.bore, &done, Detail::Stations)
+    let nominal = spec
+        .bore()
+        .run(&done, Detail::Stations)
         .with_context(|| format!("replaying {}", done_csv.display()))?;
     check_survey(spec, &stations, offset, &nominal, &opts.tool)
         .with_context(|| survey_csv.display().to_string())?;
@@ -531,7 +656,11 @@ pub fn replan_command(
     };
     let mut view = spec.spec().clone();
     view.bore.layers = factors.layers(&spec.bore.layers);
-    let view = ValidWreckSpec::new(view).context("the updated seabed")?;
+    // the seabed's geometry (a gridded mudline, the layers' horizons) is surveyed: kept
+    let view = ValidWreckSpec::new(view)
+        .and_then(|v| v.with_mudline(spec.bore().mudline().clone()))
+        .and_then(|v| v.with_horizons(spec.bore().horizons().clone()))
+        .context("the updated seabed")?;
     let start = estimated_pose(&est);
     let left = spec.max_stages - done.len();
 
@@ -555,32 +684,16 @@ pub fn replan_command(
     let drilled_stations = so_far.len();
     let shift = done.len();
     let run = job_run(so_far, &rest.run, shift);
-    let mut json = ResultJson::from_report("replan", w.title.clone(), &view, &rest);
-    json.candidates = Some(candidates);
-    let job = JobSoFar {
-        stations: drilled_stations,
-        bit_m: [est.position_m.x, est.position_m.y, est.position_m.z],
-        bit_sd_m: est.position_sd_m(),
-    };
-    let files = WreckFiles::render("plan.json", &json, &w, &run, Some(&job), opts.plots)?;
-    let pose = pose_json(
-        opts,
-        (done.len(), left, stations.len()),
-        &est,
-        seabed_json(&view, &factors),
-        (rest.feasible, remainder_in_hand),
-        next_command.clone(),
-    );
-    let pose_bytes = crate::output::json_bytes(&pose)?;
-    files.write(out)?;
-    crate::output::write_atomic(&out.join("pose.json"), &pose_bytes)?;
-    Ok(ReplanReport {
-        estimate: est,
+    Ok(Replanned {
+        est,
         factors,
-        remainder: rest,
+        view,
+        rest,
+        run,
+        drilled_stations,
         candidates,
         remainder_in_hand,
-        done: done.len(),
+        counts: (done.len(), left, stations.len()),
         next_command,
     })
 }

@@ -14,7 +14,9 @@
 //!   around a witness schedule (for the planner's tests and `benches/site_plan.rs`);
 //! - [`figures`]: the side profile along the wire and the plan view (SVG);
 //! - [`files`]: the outputs ([`files::site_files`]) and the command
-//!   ([`files::plan_wire_command`]).
+//!   ([`files::plan_wire_command`]);
+//! - [`replan`]: the rest of a wire re-planned from its survey
+//!   ([`replan::replan_wire_command`], `mudpen replan WIRE.toml`).
 //!
 //! The geometry (mesh, pose, grid, exact clearance, the 3D measures) is the core's
 //! [`mudpen_core::site`]; this module reads, transforms and writes. It implements no equation
@@ -27,6 +29,7 @@ pub mod geotiff;
 pub mod judge;
 pub mod plan;
 pub mod readers;
+pub mod replan;
 pub mod schema;
 
 pub use plan::{plan_wire, SitePlan};
