@@ -23,7 +23,8 @@ pub struct PlanArgs {
     /// Plan robustly: score candidate schedules by their open-loop success over N
     /// seabeds drawn from --ensemble's soil distributions (same seabeds for every
     /// candidate) and keep the most robust; plan.json gets its rate and the nominal
-    /// optimum's, with Wilson 95 % intervals (docs/ensemble.md).
+    /// optimum's, with Wilson 95 % intervals (docs/ensemble.md). A wire file's candidates
+    /// are judged in 3D under its site.
     #[arg(long, value_name = "N", requires = "ensemble")]
     pub robust: Option<u64>,
     /// A bore ensemble file whose [[ensemble.vary]] give the soil distributions of --robust.
@@ -60,16 +61,37 @@ impl PlanArgs {
             )?;
             return Ok(super::verdict(json.feasible));
         }
-        if is_wire {
-            // --robust is given (a plain plan of a wire returned above)
-            anyhow::bail!(
-                "{}: a wire file under a surveyed site (top-level `site`): --robust plans a \
-                 wreck file only. Plan the wire with `mudpen plan {}` and measure its plan \
-                 over the seabeds of --ensemble with a bore ensemble of the wire \
-                 ([ensemble] kind = \"bore\", base = the wire file; docs/ensemble.md)",
-                wreck.display(),
-                wreck.display()
-            );
+        if let (true, Some(n), Some(ens)) = (is_wire, self.robust, &self.ensemble) {
+            let settings = mudpen_io::ensemble::robust::RobustSettings::new(n, self.seed);
+            let r = self.pool.install(|| {
+                mudpen_io::ensemble::robust_wire::robust_plan_wire_command(
+                    wreck, ens, &settings, out,
+                )
+            })?;
+            let (c, s) = &r.scored[r.best];
+            let (lo, hi) = s.ci95();
+            let nominal = &r.scored[0].1;
+            let (lo0, hi0) = nominal.ci95();
+            writeln!(
+                stdout,
+                "robust plan ({}): open-loop success in 3D {} of {} ({:.3}, 95 % CI {lo:.3}-{hi:.3}); nominal optimum {} of {} (95 % CI {lo0:.3}-{hi0:.3})",
+                c.label,
+                s.successes,
+                s.evaluated,
+                s.rate().unwrap_or(f64::NAN),
+                nominal.successes,
+                nominal.evaluated,
+            )?;
+            let j = &r.json;
+            print_bore(
+                stdout,
+                j.feasible,
+                &j.reason,
+                j.stages,
+                j.bore_length_m,
+                out,
+            )?;
+            return Ok(super::verdict(j.feasible));
         }
         let report = match (self.robust, &self.ensemble) {
             (Some(n), Some(ens)) => {

@@ -51,6 +51,7 @@
 mod job;
 mod merge;
 pub mod robust;
+pub mod robust_wire;
 mod rows;
 mod run;
 mod sampling;

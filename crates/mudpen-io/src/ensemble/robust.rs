@@ -105,6 +105,16 @@ pub fn plan_robust(
 
 /// The `robust` object of `plan.json`.
 pub fn robust_json(r: &RobustPlan, s: &RobustSettings, skipped: u64) -> serde_json::Value {
+    robust_json_of(&r.scored, r.best, s, skipped)
+}
+
+/// The `robust` object of `plan.json` for the candidates `scored` of which `best` was chosen.
+pub(crate) fn robust_json_of(
+    scored: &[(mudpen_core::robust::Candidate, mudpen_core::robust::Score)],
+    best: usize,
+    s: &RobustSettings,
+    skipped: u64,
+) -> serde_json::Value {
     let one = |c: &mudpen_core::robust::Candidate, sc: &mudpen_core::robust::Score| {
         let (lo, hi) = sc.ci95();
         serde_json::json!({
@@ -118,8 +128,8 @@ pub fn robust_json(r: &RobustPlan, s: &RobustSettings, skipped: u64) -> serde_js
             "success_ci95": [lo, hi],
         })
     };
-    let (c, sc) = r.chosen();
-    let (c0, s0) = &r.scored[0];
+    let (c, sc) = &scored[best];
+    let (c0, s0) = &scored[0];
     serde_json::json!({
         "samples": s.samples,
         "generators": s.generators,
@@ -129,7 +139,7 @@ pub fn robust_json(r: &RobustPlan, s: &RobustSettings, skipped: u64) -> serde_js
         "rule": "most open-loop successes over the same seabeds (common random numbers); ties: the nominal optimum, then fewer stages, then less drilled length",
         "chosen": one(c, sc),
         "nominal_optimum": one(c0, s0),
-        "candidates": r.scored.iter().map(|(c, s)| one(c, s)).collect::<Vec<_>>(),
+        "candidates": scored.iter().map(|(c, s)| one(c, s)).collect::<Vec<_>>(),
     })
 }
 

@@ -150,7 +150,20 @@ impl PreparedEnsemble {
         context.insert("vary".into(), vary.into());
         let mut wire_plan = None;
         if let Base::Wire(b) = &scenario.base {
-            let plan = super::wire::nominal_plan(b)?;
+            let plan = match b.robust {
+                None => super::wire::nominal_plan(b)?,
+                Some((n, seed, g)) => {
+                    let settings = robust::RobustSettings {
+                        generators: g,
+                        ..robust::RobustSettings::new(n, seed)
+                    };
+                    let r = super::robust_wire::plan_robust_wire(&b.wire, &scenario, &settings)?;
+                    let json = robust::robust_json_of(&r.scored, r.best, &settings, r.skipped);
+                    context.insert("robust".into(), json);
+                    crate::site::plan::replay_wire(&b.wire, &r.scored[r.best].0.schedule)
+                        .context("replaying the robust plan")?
+                }
+            };
             context.insert("nominal".into(), super::wire::nominal_json(b, &plan));
             context.insert(
                 "constraints".into(),

@@ -220,7 +220,7 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
         }
         vary.push(item);
     }
-    refuse_horizon_tops(&base, &vary, &e.vary)?;
+    refuse_horizon_tops(&base, &vary)?;
     Ok(EnsembleScenario {
         title: t.title.or(base_title),
         base,
@@ -305,8 +305,8 @@ fn is_wire_file(path: &Path) -> bool {
 }
 
 /// The base of a bore ensemble of a wire file: the wire and its site, the schedule file, and
-/// the surveyed closed loop (the only closed loop a wire is drilled with). A wire has no
-/// noisy-fix loop, robust plan or solver override.
+/// the robust plan and the surveyed closed loop (the only closed loop a wire is drilled with).
+/// A wire has no noisy-fix loop or solver override.
 fn wire_base_of(
     e: &super::schema::EnsembleToml,
     base_dir: &Path,
@@ -316,13 +316,7 @@ fn wire_base_of(
         key_path: format!("ensemble.{key}"),
         message: format!("ensemble.base = \"{}\" is a wire file: {message}", e.base),
     };
-    if e.robust.is_some() {
-        return Err(conflict(
-            "robust",
-            "a robust plan is made for a wreck file only; the open loop drills the wire's \
-             plan under its site (or ensemble.schedule)",
-        ));
-    }
+    let robust = e.robust.as_ref().map(|r| robust_of(e, r)).transpose()?;
     if e.solver.is_some() {
         return Err(conflict("solver", "set [solver] in the wire file"));
     }
@@ -357,6 +351,7 @@ fn wire_base_of(
         layers: spec.bore().spec().layers.clone(),
         wire: std::sync::Arc::new(wire),
         schedule,
+        robust,
         surveyed,
     })
 }
@@ -364,11 +359,7 @@ fn wire_base_of(
 /// Refuses `[[ensemble.vary]]` targets `seabed.layers[i].top_depth_m` of a site layer whose
 /// top is a horizon grid (`seabed.layers[i].horizon`): the grid is that layer's top, and its
 /// `top_depth_m` is a placeholder that nothing reads, so varying it would vary nothing.
-fn refuse_horizon_tops(
-    base: &Base,
-    vary: &[Vary],
-    given: &[VaryToml],
-) -> Result<(), ScenarioError> {
+pub(crate) fn refuse_horizon_tops(base: &Base, vary: &[Vary]) -> Result<(), ScenarioError> {
     let site = match base {
         Base::Job(j) => &j.job.site,
         Base::Wire(w) => &w.wire.site,
@@ -385,7 +376,7 @@ fn refuse_horizon_tops(
         if let Some(Some(h)) = site.horizons.get(index) {
             return Err(ScenarioError::InvalidValue {
                 key_path: format!("ensemble.vary[{k}].target"),
-                value: format!("\"{}\"", given[k].target),
+                value: format!("\"{}\"", v.target.key()),
                 message: format!(
                     "the site ({}) gives seabed.layers[{index}]'s top as a horizon grid \
                      (horizon = \"{}\"), not a depth below the mudline: its top_depth_m \

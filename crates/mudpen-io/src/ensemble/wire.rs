@@ -49,6 +49,9 @@ pub struct WireBase {
     pub wire: Arc<Wire>,
     /// The nominal schedule from `ensemble.schedule` (`None`: planned under the site).
     pub schedule: Option<Vec<BoreStage>>,
+    /// `[ensemble.robust]`: (scoring seabeds, seed, generators) of a robust nominal plan
+    /// (`mudpen plan WIRE.toml --robust`), which the open loop drills.
+    pub robust: Option<(u64, u64, u64)>,
     /// The surveyed closed loop, with learning and the oracle as configured (`None`: the
     /// open loop only).
     pub surveyed: Option<JobLoop>,
@@ -67,6 +70,7 @@ impl fmt::Debug for WireBase {
             .field("site", &self.wire.site.path)
             .field("seabed", &self.wire.site.seabed)
             .field("schedule", &self.schedule)
+            .field("robust", &self.robust)
             .field("surveyed", &self.surveyed)
             .field("constants", &self.constants)
             .field("layers", &self.layers)
@@ -81,6 +85,7 @@ impl PartialEq for WireBase {
             && self.wire.site.path == o.wire.site.path
             && self.wire.site.seabed == o.wire.site.seabed
             && self.schedule == o.schedule
+            && self.robust == o.robust
             && self.surveyed == o.surveyed
             && self.constants == o.constants
             && self.layers == o.layers
@@ -148,12 +153,11 @@ pub fn wire_sample(
     let w = &base.wire;
     let truth = drawn_truth(plan, constants, layers)?;
     let schedule = &plan.report.schedule;
-    let (o, run) = open_loop_run(&truth, schedule).map_err(|e| e.to_string())?;
     let judge = |stations: &[mudpen_core::bore::BoreStation]| {
         judge_3d(w, &stations_to_site(stations, &plan.frame))
     };
     let mut out = [
-        Some(WireOutcome::judged(&o, &judge(&run.stations))),
+        Some(open_in_3d(w, plan, &truth, schedule)?),
         None,
         None,
         None,
@@ -181,6 +185,19 @@ pub fn wire_sample(
         out[3] = Some(WireOutcome::planned(&p));
     }
     Ok(out)
+}
+
+/// The open loop of `schedule` in the drawn wire-frame job `truth` (from `drawn_truth` of
+/// `plan`), its last drill pushed on to break out, judged in 3D in `plan`'s frame.
+pub(crate) fn open_in_3d(
+    w: &Wire,
+    plan: &SitePlan,
+    truth: &mudpen_core::planner::ValidWreckSpec,
+    schedule: &[BoreStage],
+) -> Result<WireOutcome, String> {
+    let (o, run) = open_loop_run(truth, schedule).map_err(|e| e.to_string())?;
+    let j = judge_3d(w, &stations_to_site(&run.stations, &plan.frame));
+    Ok(WireOutcome::judged(&o, &j))
 }
 
 /// One policy's columns of a row (the bore ensemble's: success, least clearance, exit miss,
@@ -218,10 +235,10 @@ pub(crate) fn nominal_plan(base: &WireBase) -> anyhow::Result<SitePlan> {
 /// What `ensemble.json` records of the nominal plan: its source and its 3D verdict.
 pub(crate) fn nominal_json(base: &WireBase, p: &SitePlan) -> serde_json::Value {
     serde_json::json!({
-        "source": if base.schedule.is_some() {
-            "schedule file, replayed under the site"
-        } else {
-            "planned under the site on the nominal seabed (mudpen plan WIRE.toml)"
+        "source": match (&base.schedule, base.robust) {
+            (Some(_), _) => "schedule file, replayed under the site",
+            (None, Some(_)) => "robust plan over the ensemble's distributions, judged in 3D",
+            (None, None) => "planned under the site on the nominal seabed (mudpen plan WIRE.toml)",
         },
         "stages": p.report.schedule.len(),
         "success": p.feasible,
