@@ -4,11 +4,15 @@
 //!   loop, the same 3D judge and the same oracle on the same drawn seabeds and survey noise;
 //! - with no spread in the seabed, its open loop is the wire's plan (`mudpen plan WIRE.toml`),
 //!   for each wire of the example, and a schedule file replays to the same row;
+//! - `mudpen plan WIRE.toml --robust N` scores its nominal optimum on the seabeds a bore
+//!   ensemble of the wire draws under the robust stream's seed: the same successes, for each
+//!   wire; the ensemble's `[ensemble.robust]` drills the plan `--robust` chooses;
 //! - `mudpen replan WIRE.toml` with an exact survey of the stages done keeps the plan's own
 //!   remainder, and the whole bore is the plan's in 3D, for each wire;
-//! - refused inputs exit 2, name the file or the key and write nothing: `plan WIRE --robust`,
-//!   a wire ensemble's `[ensemble.robust]` and noisy-fix closed loop, and the `top_depth_m`
-//!   target of a site layer whose top is a horizon grid (job and wire ensembles).
+//! - refused inputs exit 2, name the file or the key and write nothing: a wire ensemble's
+//!   noisy-fix closed loop and solver override, `--robust` over a layer the site lacks, and
+//!   the `top_depth_m` target of a site layer whose top is a horizon grid (job and wire
+//!   ensembles, `--robust`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -292,6 +296,88 @@ fn with_no_spread_the_open_loop_of_each_wire_is_its_plan() {
     }
 }
 
+/// The seed of `--robust`'s seabed streams under `--seed 1` (`ROBUST_SALT`, "ROBUST").
+const ROBUST_STREAM_SEED: u64 = 1 ^ 0x0000_524F_4255_5354;
+
+#[test]
+fn a_robust_plan_of_a_wire_scores_its_plan_on_the_ensembles_seabeds() {
+    let (_dir, site) = site_copy();
+    // a spread narrow enough that the blind plan threads on some draws and misses on others
+    let narrow = "[[ensemble.vary]]\ntarget = \"seabed.layers[0].cohesion_pa\"\n\
+                  distribution = \"lognormal\"\nsigma = 0.05\n";
+    for k in 1..=2 {
+        let ens = site.join(format!("narrow-{k}.toml"));
+        std::fs::write(
+            &ens,
+            format!("[ensemble]\nkind = \"bore\"\nbase = \"wire-{k}.toml\"\n{narrow}"),
+        )
+        .unwrap();
+        let wire = site.join(format!("wire-{k}.toml"));
+        let out = site.join(format!("robust-{k}"));
+        let o = mudpen(&[
+            "plan",
+            s(&wire),
+            "--robust",
+            "8",
+            "--ensemble",
+            s(&ens),
+            "--seed",
+            "1",
+            "--no-plots",
+            "--out",
+            s(&out),
+        ]);
+        assert!(matches!(o.status.code(), Some(0 | 1)), "{}", text(&o));
+        let p = json(&out.join("plan.json"));
+        let r = &p["robust"];
+        assert_eq!(r["stream_seed"].as_u64().unwrap(), ROBUST_STREAM_SEED);
+        let nominal = &r["nominal_optimum"];
+        assert_eq!(nominal["evaluated"], 8);
+        assert!(r["chosen"]["successes"].as_u64() >= nominal["successes"].as_u64());
+        // the bore ensemble's open loop drills the same nominal plan on the same seabeds
+        let e = site.join(format!("ens-{k}"));
+        let o = mudpen(&[
+            "ensemble",
+            s(&ens),
+            "--samples",
+            "8",
+            "--seed",
+            &ROBUST_STREAM_SEED.to_string(),
+            "--no-progress",
+            "--out",
+            s(&e),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let (h, rows) = samples(&e);
+        let threaded = rows
+            .iter()
+            .filter(|r| field(&h, r, "open_success") == "1")
+            .count();
+        assert_eq!(
+            threaded as u64,
+            nominal["successes"].as_u64().unwrap(),
+            "wire {k}: the nominal optimum's open-loop successes"
+        );
+        // [ensemble.robust] drills the chosen plan: its stages, on the nominal seabed
+        let rob = site.join(format!("rob-{k}.toml"));
+        std::fs::write(
+            &rob,
+            format!(
+                "[ensemble]\nkind = \"bore\"\nbase = \"wire-{k}.toml\"\n{narrow}\n\
+                 [ensemble.robust]\nsamples = 8\nseed = 1\n"
+            ),
+        )
+        .unwrap();
+        let e = site.join(format!("rob-{k}"));
+        let o = ensemble(&rob, &e, "1");
+        assert!(o.status.success(), "{}", text(&o));
+        let m = json(&e.join("ensemble.json"));
+        assert_eq!(m["context"]["robust"]["chosen"], r["chosen"]);
+        assert_eq!(m["context"]["nominal"]["stages"], p["stages"]);
+        assert_eq!(m["context"]["nominal"]["success"], p["feasible"]);
+    }
+}
+
 /// The first `k` data rows of a CSV, with its header.
 fn head(path: &Path, k: usize) -> String {
     let t = std::fs::read_to_string(path).unwrap();
@@ -405,35 +491,50 @@ fn refused_wire_inputs_exit_2_naming_the_key_and_write_nothing() {
         std::fs::write(&p, t).unwrap();
         p
     };
-    let ens = write(
-        "ens.toml",
-        &format!("[ensemble]\nkind = \"bore\"\nbase = \"wire-1.toml\"\n{COHESION}"),
+    // the distributions of a wreck's layer the site's one-layer seabed lacks
+    let wreck = std::fs::read_to_string("examples/wreck-layered.toml")
+        .unwrap()
+        .replace("../data/", &data());
+    std::fs::write(site.join("wreck.toml"), wreck).unwrap();
+    let layers = write(
+        "layers.toml",
+        "[ensemble]\nkind = \"bore\"\nbase = \"wreck.toml\"\n\n[[ensemble.vary]]\n\
+         target = \"seabed.layers[2].cohesion_pa\"\ndistribution = \"lognormal\"\nsigma = 0.2\n",
     );
+    let robust = |ens: &Path| {
+        vec![
+            "plan".to_owned(),
+            s(&wire).to_owned(),
+            "--robust".to_owned(),
+            "4".to_owned(),
+            "--ensemble".to_owned(),
+            s(ens).to_owned(),
+            "--out".to_owned(),
+            s(&out).to_owned(),
+        ]
+    };
+    let args = robust(&layers);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     refused(
-        &[
-            "plan",
-            s(&wire),
-            "--robust",
-            "4",
-            "--ensemble",
-            s(&ens),
-            "--out",
-            s(&out),
-        ],
+        &args,
         &out,
-        &["wire-1.toml", "--robust", "kind = \"bore\""],
+        &[
+            "ensemble.vary[0].target",
+            "seabed.layers[2].cohesion_pa",
+            "site.toml",
+        ],
     );
-    let robust = write(
-        "robust.toml",
+    let solver = write(
+        "solver.toml",
         &format!(
             "[ensemble]\nkind = \"bore\"\nbase = \"wire-1.toml\"\n{COHESION}\n\
-             [ensemble.robust]\nsamples = 4\n"
+             [ensemble.solver]\nrtol = 1e-6\n"
         ),
     );
     refused(
-        &["ensemble", s(&robust), "--samples", "1", "--out", s(&out)],
+        &["ensemble", s(&solver), "--samples", "1", "--out", s(&out)],
         &out,
-        &["ensemble.robust", "wire-1.toml"],
+        &["ensemble.solver", "wire-1.toml"],
     );
     let noisy = write(
         "noisy.toml",
@@ -492,6 +593,15 @@ fn refused_wire_inputs_exit_2_naming_the_key_and_write_nothing() {
             &["ensemble.vary[0].target", "horizon grid", "horizon.asc"],
         );
     }
+    // --robust over a wreck's boundary depth, on the wire whose layer is a horizon grid
+    let wreck_top = write(
+        "wreck-top.toml",
+        "[ensemble]\nkind = \"bore\"\nbase = \"wreck.toml\"\n\n[[ensemble.vary]]\n\
+         target = \"seabed.layers[1].top_depth_m\"\ndistribution = \"normal\"\nsd = 0.2\n",
+    );
+    let args = robust(&wreck_top);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(&args, &out, &["ensemble.vary[0].target", "horizon grid"]);
     // the layer's soil may vary: the wire's open loop under the layered site runs
     let soil = write(
         "soil.toml",
