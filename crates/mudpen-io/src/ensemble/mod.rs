@@ -70,7 +70,7 @@ pub use run::*;
 pub use sampling::*;
 pub use scenario::*;
 pub use schema::*;
-pub use wire::{wire_sample, WireBase, WireOutcome};
+pub use wire::{wire_sample, WireOutcome};
 
 /// Draws of one input before a truncated distribution falls back to clamping.
 ///

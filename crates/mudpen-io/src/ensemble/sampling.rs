@@ -285,7 +285,7 @@ impl PreparedEnsemble {
                 ];
                 for (g, _) in groups.into_iter().filter(|(_, on)| *on) {
                     match &outcomes[g] {
-                        Some(o) => super::wire::push_wire_outcome(&mut row, o),
+                        Some(o) => push_wire_outcome(&mut row, o),
                         None => row.push_str(",,,,,,,,"),
                     }
                 }
@@ -438,6 +438,26 @@ fn push_bore_outcome(row: &mut String, o: &BoreOutcome) {
         o.replans,
         o.repairs,
         o.searches()
+    ));
+}
+
+/// One policy's columns of a row (the bore ensemble's: success, least clearance, exit miss,
+/// bore length, stages, re-plans, repairs, searches); the exit miss is empty when the bore
+/// does not come out beyond the footprint.
+fn push_wire_outcome(row: &mut String, o: &super::wire::WireOutcome) {
+    row.push_str(if o.success { ",1" } else { ",0" });
+    push_num(row, o.clearance_min_m);
+    row.push(',');
+    if let Some(x) = o.exit_error_m {
+        push_bare(row, x);
+    }
+    push_num(row, o.bore_length_m);
+    row.push_str(&format!(
+        ",{},{},{},{}",
+        o.stages,
+        o.replans,
+        o.repairs,
+        o.replans - o.repairs
     ));
 }
 

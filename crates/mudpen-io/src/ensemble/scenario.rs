@@ -7,12 +7,12 @@ use super::schema::EnsembleFileToml;
 use super::schema::KindToml;
 use super::schema::TruncateToml;
 use super::schema::VaryToml;
-use super::wire::WireBase;
 use crate::config::base_dir_of;
 use crate::config::from_toml_str;
 use crate::config::load_scenario;
 use crate::config::read_text;
 use crate::config::ScenarioError;
+use crate::site::Wire;
 use crate::wreck::load_wreck;
 use crate::wreck::parse_schedule;
 use anyhow::Result;
@@ -35,7 +35,9 @@ use mudpen_core::soil::Layer;
 use mudpen_core::stage::StageSpec;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::fmt;
 use std::path::Path;
+use std::sync::Arc;
 
 /// A validated distribution, in the target's unit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,6 +114,56 @@ pub enum Base {
     /// A bore ensemble of a wire file: the wire drilled under its site's hull mesh and
     /// mudline, judged in 3D (`kind = "bore"` with a wire file as the base).
     Wire(Box<WireBase>),
+}
+
+/// The base of a bore ensemble of a wire file.
+#[derive(Clone)]
+pub struct WireBase {
+    /// The wire and its site.
+    pub wire: Arc<Wire>,
+    /// The nominal schedule from `ensemble.schedule` (`None`: planned under the site).
+    pub schedule: Option<Vec<BoreStage>>,
+    /// `[ensemble.robust]`: (scoring seabeds, seed, generators) of a robust nominal plan
+    /// (`mudpen plan WIRE.toml --robust`), which the open loop drills.
+    pub robust: Option<(u64, u64, u64)>,
+    /// The surveyed closed loop, with learning and the oracle as configured (`None`: the
+    /// open loop only).
+    pub surveyed: Option<JobLoop>,
+    /// The wire's bit constants (its wire-frame job's).
+    pub constants: BitConstants,
+    /// The wire's layers below the mudline.
+    pub layers: Vec<Layer>,
+}
+
+impl fmt::Debug for WireBase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // the site by its files and seabed; its mesh enters the fingerprint as a digest
+        f.debug_struct("WireBase")
+            .field("wire", &self.wire.path)
+            .field("toml", &self.wire.toml)
+            .field("site", &self.wire.site.path)
+            .field("seabed", &self.wire.site.seabed)
+            .field("schedule", &self.schedule)
+            .field("robust", &self.robust)
+            .field("surveyed", &self.surveyed)
+            .field("constants", &self.constants)
+            .field("layers", &self.layers)
+            .finish()
+    }
+}
+
+impl PartialEq for WireBase {
+    fn eq(&self, o: &Self) -> bool {
+        self.wire.path == o.wire.path
+            && self.wire.toml == o.wire.toml
+            && self.wire.site.path == o.wire.site.path
+            && self.wire.site.seabed == o.wire.site.seabed
+            && self.schedule == o.schedule
+            && self.robust == o.robust
+            && self.surveyed == o.surveyed
+            && self.constants == o.constants
+            && self.layers == o.layers
+    }
 }
 
 /// The surveyed closed loop of a bore ensemble.

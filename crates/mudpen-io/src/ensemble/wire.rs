@@ -24,9 +24,6 @@
 //! `closed` policy is this `learn` loop when the job learns, this `closed` loop when it does
 //! not, and the oracles are one.
 
-use std::fmt;
-use std::sync::Arc;
-
 use mudpen_core::bore::BoreStage;
 use mudpen_core::ensemble::{job_loop, open_loop_run, BoreOutcome};
 use mudpen_core::params::BitConstants;
@@ -35,62 +32,11 @@ use mudpen_core::stats::standard_normal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::job::drawn_truth;
-use super::sampling::{push_bare, push_num};
-use super::scenario::JobLoop;
+use super::scenario::WireBase;
 use crate::site::plan::{
     judge_3d, plan_wire_with, stations_to_site, Judge3d, Obstacles, SeabedOverride, SitePlan,
 };
 use crate::site::Wire;
-
-/// The base of a bore ensemble of a wire file.
-#[derive(Clone)]
-pub struct WireBase {
-    /// The wire and its site.
-    pub wire: Arc<Wire>,
-    /// The nominal schedule from `ensemble.schedule` (`None`: planned under the site).
-    pub schedule: Option<Vec<BoreStage>>,
-    /// `[ensemble.robust]`: (scoring seabeds, seed, generators) of a robust nominal plan
-    /// (`mudpen plan WIRE.toml --robust`), which the open loop drills.
-    pub robust: Option<(u64, u64, u64)>,
-    /// The surveyed closed loop, with learning and the oracle as configured (`None`: the
-    /// open loop only).
-    pub surveyed: Option<JobLoop>,
-    /// The wire's bit constants (its wire-frame job's).
-    pub constants: BitConstants,
-    /// The wire's layers below the mudline.
-    pub layers: Vec<Layer>,
-}
-
-impl fmt::Debug for WireBase {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        // the site by its files and seabed; its mesh enters the fingerprint as a digest
-        f.debug_struct("WireBase")
-            .field("wire", &self.wire.path)
-            .field("toml", &self.wire.toml)
-            .field("site", &self.wire.site.path)
-            .field("seabed", &self.wire.site.seabed)
-            .field("schedule", &self.schedule)
-            .field("robust", &self.robust)
-            .field("surveyed", &self.surveyed)
-            .field("constants", &self.constants)
-            .field("layers", &self.layers)
-            .finish()
-    }
-}
-
-impl PartialEq for WireBase {
-    fn eq(&self, o: &Self) -> bool {
-        self.wire.path == o.wire.path
-            && self.wire.toml == o.wire.toml
-            && self.wire.site.path == o.wire.site.path
-            && self.wire.site.seabed == o.wire.site.seabed
-            && self.schedule == o.schedule
-            && self.robust == o.robust
-            && self.surveyed == o.surveyed
-            && self.constants == o.constants
-            && self.layers == o.layers
-    }
-}
 
 /// What one policy did to the wire on one drawn seabed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -198,26 +144,6 @@ pub(crate) fn open_in_3d(
     let (o, run) = open_loop_run(truth, schedule).map_err(|e| e.to_string())?;
     let j = judge_3d(w, &stations_to_site(&run.stations, &plan.frame));
     Ok(WireOutcome::judged(&o, &j))
-}
-
-/// One policy's columns of a row (the bore ensemble's: success, least clearance, exit miss,
-/// bore length, stages, re-plans, repairs, searches); the exit miss is empty when the bore
-/// does not come out beyond the footprint.
-pub(crate) fn push_wire_outcome(row: &mut String, o: &WireOutcome) {
-    row.push_str(if o.success { ",1" } else { ",0" });
-    push_num(row, o.clearance_min_m);
-    row.push(',');
-    if let Some(x) = o.exit_error_m {
-        push_bare(row, x);
-    }
-    push_num(row, o.bore_length_m);
-    row.push_str(&format!(
-        ",{},{},{},{}",
-        o.stages,
-        o.replans,
-        o.repairs,
-        o.replans - o.repairs
-    ));
 }
 
 /// The nominal plan of a bore ensemble of a wire: the ensemble's schedule file replayed under
