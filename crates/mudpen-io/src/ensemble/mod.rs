@@ -51,6 +51,7 @@
 mod job;
 mod merge;
 pub mod robust;
+pub mod robust_wire;
 mod rows;
 mod run;
 mod sampling;
@@ -60,6 +61,7 @@ mod store;
 mod summary;
 #[cfg(test)]
 mod tests;
+mod wire;
 
 pub use job::{job_sample, JobBase, JobOutcome};
 pub use merge::*;
@@ -68,6 +70,7 @@ pub use run::*;
 pub use sampling::*;
 pub use scenario::*;
 pub use schema::*;
+pub use wire::{wire_sample, WireOutcome};
 
 /// Draws of one input before a truncated distribution falls back to clamping.
 ///

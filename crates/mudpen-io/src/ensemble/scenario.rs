@@ -12,6 +12,7 @@ use crate::config::from_toml_str;
 use crate::config::load_scenario;
 use crate::config::read_text;
 use crate::config::ScenarioError;
+use crate::site::Wire;
 use crate::wreck::load_wreck;
 use crate::wreck::parse_schedule;
 use anyhow::Result;
@@ -34,7 +35,9 @@ use mudpen_core::soil::Layer;
 use mudpen_core::stage::StageSpec;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::fmt;
 use std::path::Path;
+use std::sync::Arc;
 
 /// A validated distribution, in the target's unit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,6 +111,59 @@ pub enum Base {
     },
     /// Every wire of a lifting job, drilled in order on one drawn seabed.
     Job(Box<JobBase>),
+    /// A bore ensemble of a wire file: the wire drilled under its site's hull mesh and
+    /// mudline, judged in 3D (`kind = "bore"` with a wire file as the base).
+    Wire(Box<WireBase>),
+}
+
+/// The base of a bore ensemble of a wire file.
+#[derive(Clone)]
+pub struct WireBase {
+    /// The wire and its site.
+    pub wire: Arc<Wire>,
+    /// The nominal schedule from `ensemble.schedule` (`None`: planned under the site).
+    pub schedule: Option<Vec<BoreStage>>,
+    /// `[ensemble.robust]`: (scoring seabeds, seed, generators) of a robust nominal plan
+    /// (`mudpen plan WIRE.toml --robust`), which the open loop drills.
+    pub robust: Option<(u64, u64, u64)>,
+    /// The surveyed closed loop, with learning and the oracle as configured (`None`: the
+    /// open loop only).
+    pub surveyed: Option<JobLoop>,
+    /// The wire's bit constants (its wire-frame job's).
+    pub constants: BitConstants,
+    /// The wire's layers below the mudline.
+    pub layers: Vec<Layer>,
+}
+
+impl fmt::Debug for WireBase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // the site by its files and seabed; its mesh enters the fingerprint as a digest
+        f.debug_struct("WireBase")
+            .field("wire", &self.wire.path)
+            .field("toml", &self.wire.toml)
+            .field("site", &self.wire.site.path)
+            .field("seabed", &self.wire.site.seabed)
+            .field("schedule", &self.schedule)
+            .field("robust", &self.robust)
+            .field("surveyed", &self.surveyed)
+            .field("constants", &self.constants)
+            .field("layers", &self.layers)
+            .finish()
+    }
+}
+
+impl PartialEq for WireBase {
+    fn eq(&self, o: &Self) -> bool {
+        self.wire.path == o.wire.path
+            && self.wire.toml == o.wire.toml
+            && self.wire.site.path == o.wire.site.path
+            && self.wire.site.seabed == o.wire.site.seabed
+            && self.schedule == o.schedule
+            && self.robust == o.robust
+            && self.surveyed == o.surveyed
+            && self.constants == o.constants
+            && self.layers == o.layers
+    }
 }
 
 /// The surveyed closed loop of a bore ensemble.
@@ -188,6 +244,10 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
     let (base, base_title) = match e.kind {
         KindToml::Stage => stage_base_of(e, &base_path, &included)?,
         KindToml::Job => (Base::Job(Box::new(job_base_of(e, &base_path)?)), None),
+        KindToml::Bore if is_wire_file(&base_path) => (
+            Base::Wire(Box::new(wire_base_of(e, base_dir, &base_path)?)),
+            None,
+        ),
         KindToml::Bore => bore_base_of(e, base_dir, &base_path, &included)?,
     };
     let (constants, layers) = base.inputs();
@@ -212,6 +272,7 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
         }
         vary.push(item);
     }
+    refuse_horizon_tops(&base, &vary)?;
     Ok(EnsembleScenario {
         title: t.title.or(base_title),
         base,
@@ -287,6 +348,100 @@ fn bore_base_of(
         },
         w.title,
     ))
+}
+
+/// Whether `path` holds a wire file (a top-level `site` string, `docs/site.md`); an unreadable
+/// file is not, and is reported by the wreck loader.
+fn is_wire_file(path: &Path) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|t| crate::site::is_wire_toml(&t))
+}
+
+/// The base of a bore ensemble of a wire file: the wire and its site, the schedule file, and
+/// the robust plan and the surveyed closed loop (the only closed loop a wire is drilled with).
+/// A wire has no noisy-fix loop or solver override.
+fn wire_base_of(
+    e: &super::schema::EnsembleToml,
+    base_dir: &Path,
+    path: &Path,
+) -> Result<WireBase, ScenarioError> {
+    let conflict = |key: &str, message: &str| ScenarioError::Conflict {
+        key_path: format!("ensemble.{key}"),
+        message: format!("ensemble.base = \"{}\" is a wire file: {message}", e.base),
+    };
+    let robust = e.robust.as_ref().map(|r| robust_of(e, r)).transpose()?;
+    if e.solver.is_some() {
+        return Err(conflict("solver", "set [solver] in the wire file"));
+    }
+    let bad = |message: String| ScenarioError::InvalidValue {
+        key_path: "ensemble.base".into(),
+        value: format!("\"{}\"", e.base),
+        message,
+    };
+    let wire = crate::site::load_wire(path).map_err(|err| bad(format!("{err:#}")))?;
+    let spec = crate::site::plan::wire_spec(&wire).map_err(|err| bad(format!("{err:#}")))?;
+    let schedule = match &e.schedule {
+        None => None,
+        Some(file) => Some(load_schedule_at(base_dir, file)?),
+    };
+    let surveyed = match &e.closed_loop {
+        None => None,
+        Some(c) => {
+            let cl = closed_loop_of(c, spec.search)?;
+            let Some(j) = job_loop_of(c, &cl)? else {
+                return Err(conflict(
+                    "closed_loop",
+                    "a wire is drilled with the surveyed closed loop: add \
+                     [ensemble.closed_loop.survey_tool] (the noisy position fixes are for a \
+                     wreck file)",
+                ));
+            };
+            Some(j)
+        }
+    };
+    Ok(WireBase {
+        constants: spec.bore().spec().constants,
+        layers: spec.bore().spec().layers.clone(),
+        wire: std::sync::Arc::new(wire),
+        schedule,
+        robust,
+        surveyed,
+    })
+}
+
+/// Refuses `[[ensemble.vary]]` targets `seabed.layers[i].top_depth_m` of a site layer whose
+/// top is a horizon grid (`seabed.layers[i].horizon`): the grid is that layer's top, and its
+/// `top_depth_m` is a placeholder that nothing reads, so varying it would vary nothing.
+pub(crate) fn refuse_horizon_tops(base: &Base, vary: &[Vary]) -> Result<(), ScenarioError> {
+    let site = match base {
+        Base::Job(j) => &j.job.site,
+        Base::Wire(w) => &w.wire.site,
+        Base::Stage(_) | Base::Bore { .. } => return Ok(()),
+    };
+    for (k, v) in vary.iter().enumerate() {
+        let Target::Layer {
+            index,
+            property: mudpen_core::ensemble::LayerProperty::TopDepth,
+        } = v.target
+        else {
+            continue;
+        };
+        if let Some(Some(h)) = site.horizons.get(index) {
+            return Err(ScenarioError::InvalidValue {
+                key_path: format!("ensemble.vary[{k}].target"),
+                value: format!("\"{}\"", v.target.key()),
+                message: format!(
+                    "the site ({}) gives seabed.layers[{index}]'s top as a horizon grid \
+                     (horizon = \"{}\"), not a depth below the mudline: its top_depth_m \
+                     cannot vary; vary the layer's soil (cohesion_pa, friction_angle_deg, \
+                     unit_weight_n_m3), or give the layer a top_depth_m instead of the \
+                     horizon in the site file",
+                    site.path.display(),
+                    h.file
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// `[ensemble.robust]`: (scoring seabeds, seed, generators), without a schedule file.
@@ -809,13 +964,14 @@ impl Base {
             Base::Stage(s) => (s.constants, s.seabed.layers.clone()),
             Base::Bore { wreck, .. } => (wreck.bore.constants, wreck.bore.layers.clone()),
             Base::Job(j) => (j.constants, j.layers.clone()),
+            Base::Wire(w) => (w.constants, w.layers.clone()),
         }
     }
 
     pub(crate) fn kind(&self) -> &'static str {
         match self {
             Base::Stage(_) => "stage",
-            Base::Bore { .. } => "bore",
+            Base::Bore { .. } | Base::Wire(_) => "bore",
             Base::Job(_) => "job",
         }
     }
