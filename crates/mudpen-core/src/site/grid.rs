@@ -411,6 +411,33 @@ impl ValidMudline {
         }
     }
 
+    /// An upper bound on the mudline's depth over the disc of `radius_m` around (north,
+    /// east), m: a flat mudline's depth; on a grid the deepest node of every cell the disc's
+    /// bounding square touches (a bilinear cell lies within its nodes' range, and beyond the
+    /// grid the mudline is its edge's).
+    pub fn deepest_within(&self, north_m: f64, east_m: f64, radius_m: f64) -> f64 {
+        let g = match &self.0 {
+            Mudline::Flat { depth_m } => return *depth_m,
+            Mudline::Grid(g) => g,
+        };
+        let s = &g.spec;
+        let index = |x: f64, origin: f64, cell: f64, n: usize| {
+            let last = (n - 1) as f64;
+            let lo = ((x - radius_m - origin) / cell).floor().clamp(0.0, last) as usize;
+            let hi = ((x + radius_m - origin) / cell).ceil().clamp(0.0, last) as usize;
+            (lo, hi)
+        };
+        let (r0, r1) = index(north_m, s.origin_north_m, s.cell_north_m, s.rows);
+        let (c0, c1) = index(east_m, s.origin_east_m, s.cell_east_m, s.cols);
+        let mut deepest = f64::NEG_INFINITY;
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                deepest = deepest.max(g.node(r, c));
+            }
+        }
+        deepest
+    }
+
     /// The depth of `p` (north, east, depth) below the mudline, m (negative above it).
     pub fn depth_below(&self, p: &Vector3<f64>) -> f64 {
         p.z - self.depth_at(p.x, p.y)
@@ -718,6 +745,48 @@ mod tests {
             assert!(largest > 0.2 * l, "the bound is loose: {largest} vs {l}");
         }
         assert_eq!(ValidMudline::default().slope_bound(), 0.0);
+    }
+
+    /// `deepest_within` bounds the mudline over the disc from above, on seeded bumpy grids,
+    /// for discs inside, across and beyond the grid, and stays within the grid's range; a flat
+    /// mudline gives its depth.
+    #[test]
+    fn deepest_within_bounds_the_mudline_over_the_disc() {
+        let mut st = 7u64;
+        let mut u = || (crate::seed::splitmix64(&mut st) >> 11) as f64 / (1u64 << 53) as f64;
+        for _ in 0..20 {
+            let (rows, cols) = (3 + (12.0 * u()) as usize, 3 + (12.0 * u()) as usize);
+            let (cn, ce) = (0.5 + 2.0 * u(), 0.5 + 2.0 * u());
+            let values = (0..rows * cols).map(|_| 5.0 + 2.0 * u()).collect();
+            let g = Grid::new(GridSpec {
+                origin_east_m: -3.0,
+                origin_north_m: 4.0,
+                cell_east_m: ce,
+                cell_north_m: cn,
+                rows,
+                cols,
+                values,
+            })
+            .unwrap();
+            let m = ValidMudline::new(Mudline::Grid(Arc::new(g.clone()))).unwrap();
+            let (n0, n1, e0, e1) = g.extent();
+            for _ in 0..40 {
+                let (n, e) = (
+                    n0 - 3.0 + (n1 - n0 + 6.0) * u(),
+                    e0 - 3.0 + (e1 - e0 + 6.0) * u(),
+                );
+                let r = 3.0 * u();
+                let bound = m.deepest_within(n, e, r);
+                for _ in 0..400 {
+                    let (a, rho) = (std::f64::consts::TAU * u(), r * u().sqrt());
+                    let d = m.depth_at(n + rho * a.cos(), e + rho * a.sin());
+                    assert!(d <= bound + 1e-12, "{d} above the bound {bound}");
+                }
+                assert!(bound.is_finite() && bound <= 7.0, "{bound}");
+            }
+        }
+        let flat = ValidMudline::new(Mudline::Flat { depth_m: 2.5 }).unwrap();
+        assert_eq!(flat.deepest_within(1.0, 2.0, 3.0), 2.5);
     }
 
     /// The slope bound's shortcut in `first_exit` gives the walk's answer: on seeded bumpy

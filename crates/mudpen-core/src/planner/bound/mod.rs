@@ -79,8 +79,9 @@
 //!    `max_stages` whose turn the turn bound allows (n₁θ₁ ≥ D¹_k and `max_stages`·θ₁ ≥ D_k),
 //!    A can gain z_k − z₀ − n₁e in depth over a north of n_k − n₀ + n₁e, and rise
 //!    z_k − z_e − n₂e over n_e − n_k + n₂e, where n_e is the exit target's north plus the
-//!    tolerance and z_e the exit's depth (0 on the seabed, the pit's depth plus the
-//!    tolerance). (Fewer steers only shrink the caps and the offsets.)
+//!    tolerance and z_e the exit's depth ([`exit_depth_m`]: for a seabed exit the deepest the
+//!    mudline lies within the exit's tolerance circle, 0 on the flat seabed; the pit's depth
+//!    plus the tolerance). (Fewer steers only shrink the caps and the offsets.)
 //! 4. Passability only grows with κ, so the smallest κ that passes every hull point, found by
 //!    bisection, is a lower bound on every such schedule's bend measure; R\* is its inverse.
 //!
@@ -104,6 +105,7 @@ use nalgebra::Vector3;
 
 use super::{ExitKind, WreckSpec};
 use crate::error::StageError;
+use crate::site::grid::ValidMudline;
 
 /// Which bound makes a wreck infeasible.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -233,6 +235,7 @@ fn geometry_of(
     start_m: &Vector3<f64>,
     axis: &Vector3<f64>,
     offset: &SteerOffset,
+    ze: f64,
 ) -> (Ends, Vec<(f64, f64)>) {
     let pts: Vec<(f64, f64)> = w
         .hull
@@ -240,10 +243,6 @@ fn geometry_of(
         .iter()
         .map(|&(n, b)| (n, b + w.clearance_m))
         .collect();
-    let ze = match w.exit_kind {
-        ExitKind::Seabed => 0.0,
-        ExitKind::Pit => w.exit_m.z + w.exit_tolerance_m,
-    };
     let ends = Ends {
         n0: start_m.x,
         z0: start_m.z,
@@ -283,7 +282,8 @@ pub fn geometric_radius_bound(
     capacity: &[CapacityRow],
 ) -> f64 {
     let offset = SteerOffset::of(w, capacity);
-    let (ends, pts) = geometry_of(w, start_m, axis, &offset);
+    let ze = exit_depth_m(w, &ValidMudline::default());
+    let (ends, pts) = geometry_of(w, start_m, axis, &offset, ze);
     let turns = turn::Turns::new(&ends, axis, &pts);
     let verdicts = turn_verdicts(&turns, &ends, pts.len());
     geometry::radius(&ends, w.bend_window_m, &pts, &verdicts)
@@ -292,13 +292,24 @@ pub fn geometric_radius_bound(
 /// Estimate: the total change of dip a bore in a vertical plane needs, rad, neglecting the
 /// steers' translation (see the module doc).
 pub fn turn_needed(w: &WreckSpec, start_m: &Vector3<f64>, axis: &Vector3<f64>) -> f64 {
+    turn_needed_to(w, start_m, axis, exit_depth_m(w, &ValidMudline::default()))
+}
+
+/// The depth z_e that a bore must rise to at its exit, m (the module doc): for a seabed exit
+/// the deepest the mudline `mudline` lies within the exit's tolerance circle (0 on the flat
+/// seabed), for a pit the pit's depth plus the tolerance.
+pub fn exit_depth_m(w: &WreckSpec, mudline: &ValidMudline) -> f64 {
+    match w.exit_kind {
+        ExitKind::Seabed => mudline.deepest_within(w.exit_m.x, w.exit_m.y, w.exit_tolerance_m),
+        ExitKind::Pit => w.exit_m.z + w.exit_tolerance_m,
+    }
+}
+
+/// [`turn_needed`] to the exit depth `ze`.
+fn turn_needed_to(w: &WreckSpec, start_m: &Vector3<f64>, axis: &Vector3<f64>, ze: f64) -> f64 {
     let g0 = axis.z.clamp(-1.0, 1.0).asin();
     let (n0, z0) = (start_m.x, start_m.z);
     let ne = w.exit_m.x + w.exit_tolerance_m;
-    let ze = match w.exit_kind {
-        ExitKind::Seabed => 0.0,
-        ExitKind::Pit => w.exit_m.z + w.exit_tolerance_m,
-    };
     let mut worst: f64 = 0.0;
     for &(nk, b) in &w.hull.points {
         let zk = b + w.clearance_m;
@@ -314,16 +325,30 @@ pub fn turn_needed(w: &WreckSpec, start_m: &Vector3<f64>, axis: &Vector3<f64>) -
     }
     worst
 }
-/// The certificate of `w` from a start position and axis; `capacity` is the table of the
-/// dynamics (from the planner's response table).
+/// The certificate of `w` from a start position and axis on the flat seabed; `capacity` is
+/// the table of the dynamics (from the planner's response table).
 pub fn bounds(
     w: &WreckSpec,
     start_m: &Vector3<f64>,
     axis: &Vector3<f64>,
     capacity: Vec<CapacityRow>,
 ) -> Result<Bounds, StageError> {
+    bounds_under(w, &ValidMudline::default(), start_m, axis, capacity)
+}
+
+/// [`bounds`] under the mudline `mudline` (a site's, in the bore's frame): a seabed exit's
+/// bore rises to the deepest the mudline lies within the exit's tolerance circle
+/// ([`exit_depth_m`]), which every bore that comes up there reaches.
+pub fn bounds_under(
+    w: &WreckSpec,
+    mudline: &ValidMudline,
+    start_m: &Vector3<f64>,
+    axis: &Vector3<f64>,
+    capacity: Vec<CapacityRow>,
+) -> Result<Bounds, StageError> {
     let steer_offset = SteerOffset::of(w, &capacity);
-    let (ends, pts) = geometry_of(w, start_m, axis, &steer_offset);
+    let ze = exit_depth_m(w, mudline);
+    let (ends, pts) = geometry_of(w, start_m, axis, &steer_offset, ze);
     let turns = turn::Turns::new(&ends, axis, &pts);
     let verdicts = turn_verdicts(&turns, &ends, pts.len());
     let radius = geometry::radius(&ends, w.bend_window_m, &pts, &verdicts);
@@ -331,7 +356,7 @@ pub fn bounds(
     let (steers, turn) = turns.steers_needed(steer_max, w.max_stages);
     let distance = (w.exit_m.xy() - start_m.xy()).norm() - w.exit_tolerance_m;
     let stages = turn::stages_needed(steers, steer_offset.translation_m, distance);
-    let estimate_turn = turn_needed(w, start_m, axis);
+    let estimate_turn = turn_needed_to(w, start_m, axis, ze);
     let steers_estimate = if estimate_turn <= 0.0 {
         0
     } else if steer_max <= 0.0 {

@@ -6,7 +6,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::bound::{bounds, CapacityRow};
+use super::bound::{bounds_under, CapacityRow};
 use super::{as_drilled, assess_after, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
     high_side, BitPose, BoreRun, BoreStage, BoreStation, Detail, StageRecord, StationKind,
@@ -783,7 +783,13 @@ pub(super) fn run(
     let w = &ctx.fast;
     let max_depth = w.search_max_depth_m();
     let capacity = ctx.table.capacity(max_depth)?;
-    let bounds = bounds(judge, &start.position_m, &start.axis(), capacity)?;
+    let bounds = bounds_under(
+        judge,
+        judge_bore.mudline(),
+        &start.position_m,
+        &start.axis(),
+        capacity,
+    )?;
 
     // A wreck the geometric bound rules out (a proof, see [`super::bound`]) gets attempts
     // only until one is simulated, for the best attempt's figures.
