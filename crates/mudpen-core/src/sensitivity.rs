@@ -77,7 +77,7 @@
 use rayon::prelude::*;
 
 use crate::error::{ParamError, StageError};
-use crate::params::key::ParamKey;
+use crate::params::key::{ParamKey, Units};
 use crate::params::BitKey;
 #[cfg(test)]
 use crate::params::NUMERIC_KEYS;
@@ -192,66 +192,13 @@ impl Outcome {
 /// skipped.
 pub use crate::params::key::SoilProperty;
 
-/// What a [`Parameter`] changes in a [`StageSpec`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Target {
-    /// A numeric bit constant by its `[bit]` key ([`crate::params::NUMERIC_KEYS`]).
-    Constant(&'static str),
-    /// Propulsion F, N.
-    Propulsion,
-    /// Guiding angle α (perturbed in rad).
-    GuidingAngle,
-    /// Plate area A, m² (L kept, B changed: docs/model.md §2).
-    PlateArea,
-    /// Initial depth H0, m.
-    InitialDepth,
-    /// A soil property of one layer in one geology epoch (0 = the initial seabed, k = after the
-    /// k-th change).
-    Soil {
-        /// Geology epoch.
-        epoch: usize,
-        /// Layer index in that epoch.
-        layer: usize,
-        /// The property.
-        property: SoilProperty,
-    },
-}
-
-impl Target {
-    /// The target's key in the one key space ([`ParamKey`]); its [`std::fmt::Display`] is the
-    /// [`Parameter::key`].
-    pub fn param_key(&self) -> ParamKey {
-        match *self {
-            Target::Constant(key) => match key.parse::<BitKey>() {
-                Ok(k) => ParamKey::Bit(k),
-                Err(_) => ParamKey::Other(format!("bit.{key}")),
-            },
-            Target::Propulsion => ParamKey::Propulsion,
-            Target::GuidingAngle => ParamKey::GuidingAngle,
-            Target::PlateArea => ParamKey::PlateArea,
-            Target::InitialDepth => ParamKey::InitialDepth,
-            Target::Soil {
-                epoch,
-                layer,
-                property,
-            } => ParamKey::Soil {
-                epoch,
-                layer,
-                property,
-            },
-        }
-    }
-}
-
-/// One parameter of a stage: its key path, what it changes, and its base value.
+/// One parameter of a stage: its key, which says what it changes, and its base value.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
-    /// Scenario key path, e.g. `bit.k3_n_m`, `plate.guiding_angle_deg`,
-    /// `seabed.layers[0].soil.cohesion_pa`, `seabed.geology_change[0].layers[0].soil.kp`.
-    /// A uniform `[seabed] soil` is layer 0.
-    pub key: String,
-    /// What it changes.
-    pub target: Target,
+    /// The parameter's key; its [`std::fmt::Display`] is the scenario key path, e.g.
+    /// `bit.k3_n_m`, `plate.guiding_angle_deg`, `seabed.layers[0].soil.cohesion_pa`,
+    /// `seabed.geology_change[0].layers[0].soil.kp`. A uniform `[seabed] soil` is layer 0.
+    pub key: ParamKey,
     /// Base value in SI units (angles in rad).
     pub value_si: f64,
 }
@@ -260,59 +207,32 @@ impl Parameter {
     /// A short label for figures: the key without its table prefix
     /// (`k3_n_m`, `layers[0].cohesion_pa`, `change[0].layers[0].kp`).
     pub fn label(&self) -> String {
-        match self.target {
-            Target::Soil {
+        match self.key {
+            ParamKey::Soil {
                 epoch: 0,
                 layer,
                 property,
             } => format!("layers[{layer}].{}", property.key()),
-            Target::Soil {
+            ParamKey::Soil {
                 epoch,
                 layer,
                 property,
             } => format!("change[{}].layers[{layer}].{}", epoch - 1, property.key()),
-            _ => self.key.rsplit('.').next().unwrap_or(&self.key).to_owned(),
+            _ => {
+                let key = self.key.to_string();
+                key.rsplit('.').next().unwrap_or(&key).to_owned()
+            }
         }
     }
 
-    /// The spec with this parameter multiplied by `factor`.
-    ///
-    /// A bit constant is set through [`crate::params::BitConstants::set`], which validates it
-    /// (the error names `bit.<key>`); every other change is validated by the run.
+    /// The spec with this parameter multiplied by `factor`, in SI units (a friction or
+    /// guiding angle in rad; an elasticity is the same in degrees): [`ParamKey::apply_to`],
+    /// which validates a bit constant with its set and a soil with its layer (the errors name
+    /// the key's path); the stage and plate inputs are validated by the run.
     pub fn scaled(&self, spec: &StageSpec, factor: f64) -> Result<StageSpec, ParamError> {
         let mut s = spec.clone();
-        match self.target {
-            Target::Constant(key) => {
-                let v = s.constants.get(key).unwrap_or(0.0);
-                s.constants.set(key, v * factor)?;
-            }
-            Target::Propulsion => s.propulsion_n *= factor,
-            Target::GuidingAngle => s.plate.guiding_angle_rad *= factor,
-            Target::PlateArea => s.plate.area_m2 *= factor,
-            Target::InitialDepth => s.initial_depth_m *= factor,
-            Target::Soil {
-                epoch,
-                layer,
-                property,
-            } => {
-                let layers = if epoch == 0 {
-                    &mut s.seabed.layers
-                } else {
-                    &mut s.seabed.changes[epoch - 1].layers
-                };
-                let soil = &mut layers[layer].soil;
-                match property {
-                    SoilProperty::Cohesion => soil.cohesion_pa *= factor,
-                    SoilProperty::FrictionAngle => soil.friction_angle_rad *= factor,
-                    SoilProperty::UnitWeight => soil.unit_weight_n_m3 *= factor,
-                    SoilProperty::PassiveCoefficient => {
-                        if let PassiveCoefficient::Value(kp) = soil.kp {
-                            soil.kp = PassiveCoefficient::Value(kp * factor);
-                        }
-                    }
-                }
-            }
-        }
+        let v = self.key.value_in(spec, Units::Si).unwrap_or(0.0);
+        self.key.apply_to(&mut s, v * factor, Units::Si)?;
         Ok(s)
     }
 }
@@ -339,8 +259,8 @@ impl SkipReason {
 /// A parameter left out, and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Skipped {
-    /// Scenario key path.
-    pub key: String,
+    /// The parameter's key.
+    pub key: ParamKey,
     /// Base value in SI units (angles in rad); NaN for a Rankine K_p (no stated value).
     pub value_si: f64,
     /// Why.
@@ -352,8 +272,8 @@ pub struct Skipped {
 pub fn parameters(spec: &StageSpec) -> (Vec<Parameter>, Vec<Skipped>) {
     let mut params = Vec::new();
     let mut skipped = Vec::new();
-    let mut push = |target: Target, value: f64| {
-        let key = target.param_key().to_string();
+    let mut push = |key: ParamKey| {
+        let value = key.value_in(spec, Units::Si).unwrap_or(0.0);
         if value == 0.0 {
             skipped.push(Skipped {
                 key,
@@ -363,49 +283,34 @@ pub fn parameters(spec: &StageSpec) -> (Vec<Parameter>, Vec<Skipped>) {
         } else {
             params.push(Parameter {
                 key,
-                target,
                 value_si: value,
             });
         }
     };
-    push(Target::Propulsion, spec.propulsion_n);
-    push(Target::GuidingAngle, spec.plate.guiding_angle_rad);
-    push(Target::PlateArea, spec.plate.area_m2);
-    push(Target::InitialDepth, spec.initial_depth_m);
+    push(ParamKey::Propulsion);
+    push(ParamKey::GuidingAngle);
+    push(ParamKey::PlateArea);
+    push(ParamKey::InitialDepth);
     let mut rankine = Vec::new();
     for epoch in 0..=spec.seabed.changes.len() {
         for (layer, l) in spec.seabed.layers_at(epoch).iter().enumerate() {
-            let soil = &l.soil;
-            let mut props = vec![
-                (SoilProperty::Cohesion, soil.cohesion_pa),
-                (SoilProperty::FrictionAngle, soil.friction_angle_rad),
-                (SoilProperty::UnitWeight, soil.unit_weight_n_m3),
-            ];
-            match soil.kp {
-                PassiveCoefficient::Value(v) => props.push((SoilProperty::PassiveCoefficient, v)),
-                PassiveCoefficient::Rankine => rankine.push(
-                    ParamKey::Soil {
-                        epoch,
-                        layer,
-                        property: SoilProperty::PassiveCoefficient,
+            for property in SoilProperty::ALL {
+                let key = ParamKey::Soil {
+                    epoch,
+                    layer,
+                    property,
+                };
+                match (property, l.soil.kp) {
+                    (SoilProperty::PassiveCoefficient, PassiveCoefficient::Rankine) => {
+                        rankine.push(key)
                     }
-                    .to_string(),
-                ),
-            }
-            for (property, v) in props {
-                push(
-                    Target::Soil {
-                        epoch,
-                        layer,
-                        property,
-                    },
-                    v,
-                );
+                    _ => push(key),
+                }
             }
         }
     }
     for &key in BitKey::ALL {
-        push(Target::Constant(key.name()), spec.constants.value(key));
+        push(ParamKey::Bit(key));
     }
     skipped.extend(rankine.into_iter().map(|key| Skipped {
         key,
@@ -811,7 +716,7 @@ fn assess(
                 }
             };
             Entry {
-                parameter: parameter.key.clone(),
+                parameter: parameter.key.to_string(),
                 outcome: o,
                 value,
                 value_half_step: half,
@@ -846,7 +751,7 @@ mod tests {
     #[test]
     fn inventory_of_the_baseline() {
         let (params, skipped) = parameters(&StageSpec::paper_baseline());
-        let keys: Vec<&str> = params.iter().map(|p| p.key.as_str()).collect();
+        let keys: Vec<String> = params.iter().map(|p| p.key.to_string()).collect();
         assert_eq!(
             &keys[..8],
             [
@@ -864,7 +769,7 @@ mod tests {
         assert_eq!(params.len(), 8 + 12, "{keys:?}");
         assert!(skipped
             .iter()
-            .all(|s| s.reason == SkipReason::Zero && s.key.starts_with("bit.")));
+            .all(|s| s.reason == SkipReason::Zero && matches!(s.key, ParamKey::Bit(_))));
         assert_eq!(skipped.len(), NUMERIC_KEYS.len() - 12);
         assert!(skipped.iter().any(|s| s.key == "bit.k1_n_m3"));
         assert_eq!(params[4].label(), "layers[0].cohesion_pa");
@@ -875,10 +780,12 @@ mod tests {
     fn scaling_changes_only_its_parameter() {
         let spec = StageSpec::paper_baseline();
         let (params, _) = parameters(&spec);
+        // halving keeps every parameter of the baseline in range (scaling validates a bit
+        // constant with its set and a soil with its layer), and doubling is then exact
         for p in &params {
-            let s = p.scaled(&spec, 2.0).unwrap();
+            let s = p.scaled(&spec, 0.5).unwrap();
             assert_ne!(s, spec, "{}", p.key);
-            let back = p.scaled(&s, 0.5).unwrap();
+            let back = p.scaled(&s, 2.0).unwrap();
             assert_eq!(back, spec, "{}", p.key);
         }
     }

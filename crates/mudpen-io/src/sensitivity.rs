@@ -150,7 +150,7 @@ struct MethodJson {
 
 #[derive(Serialize)]
 struct ParameterJson<'a> {
-    key: &'a str,
+    key: String,
     value_si: f64,
     event_sequence_changed: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -160,8 +160,8 @@ struct ParameterJson<'a> {
 }
 
 #[derive(Serialize)]
-struct SkippedJson<'a> {
-    key: &'a str,
+struct SkippedJson {
+    key: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     value_si: Option<f64>,
     reason: &'static str,
@@ -188,7 +188,7 @@ struct SensitivityJson<'a> {
     base: crate::output::SummaryJson,
     base_events: String,
     parameters: Vec<ParameterJson<'a>>,
-    skipped: Vec<SkippedJson<'a>>,
+    skipped: Vec<SkippedJson>,
     entries: Vec<EntryJson<'a>>,
 }
 
@@ -216,7 +216,7 @@ pub fn sensitivity_json(table: &SensitivityTable, title: Option<&str>) -> Result
             .parameters
             .iter()
             .map(|p| ParameterJson {
-                key: &p.parameter.key,
+                key: p.parameter.key.to_string(),
                 value_si: p.parameter.value_si,
                 event_sequence_changed: p.event_sequence_changed,
                 event_change: p.event_change.as_deref(),
@@ -227,7 +227,7 @@ pub fn sensitivity_json(table: &SensitivityTable, title: Option<&str>) -> Result
             .skipped
             .iter()
             .map(|s| SkippedJson {
-                key: &s.key,
+                key: s.key.to_string(),
                 value_si: s.value_si.is_finite().then_some(s.value_si),
                 reason: s.reason.label(),
             })
@@ -331,7 +331,7 @@ impl fmt::Display for SensitivityReport {
             t.entries.len()
         )?;
         if !t.skipped.is_empty() {
-            let keys: Vec<&str> = t.skipped.iter().map(|s| s.key.as_str()).collect();
+            let keys: Vec<String> = t.skipped.iter().map(|s| s.key.to_string()).collect();
             writeln!(f, "  skipped (zero or derived): {}", keys.join(", "))?;
         }
         let files: Vec<String> = self.files.iter().map(|p| p.display().to_string()).collect();

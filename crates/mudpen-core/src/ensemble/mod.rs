@@ -4,8 +4,8 @@
 //! I/O layer (`mudpen_io::ensemble`); everything here takes data and returns data, and uses no
 //! random numbers of its own:
 //!
-//! - [`Target`]: an uncertain input addressed by its scenario key path
-//!   (`seabed.layers[1].top_depth_m`, `bit.k3_n_m`), read from and applied to the bit
+//! - [`varied_key`]: an uncertain input, a [`crate::params::key::ParamKey`]
+//!   (`seabed.layers[1].top_depth_m`, `bit.k3_n_m`) read from and applied to the bit
 //!   constants and the layers of a stage or a bore;
 //! - [`sample_seed`]: the seed of sample i's random stream, a SplitMix64 mix of (seed, i)
 //!   alone, so that a sample does not depend on the thread count, the shard or a resume;
@@ -27,11 +27,11 @@ use crate::seed::splitmix64;
 
 mod job;
 mod loops;
-mod target;
+mod vary;
 
 pub use job::*;
 pub use loops::*;
-pub use target::*;
+pub use vary::*;
 
 // ---------------------------------------------------------------------------------------------
 // Random streams and shards
@@ -82,6 +82,7 @@ pub fn shard_range(samples: u64, k: u64, n: u64) -> Range<u64> {
 mod tests {
     use super::*;
     use crate::bore::{BoreStage, Detail};
+    use crate::params::key::Units;
     use crate::planner::ValidWreckSpec;
     use crate::stage::StageSpec;
 
@@ -127,7 +128,7 @@ mod tests {
             "bit.mass_kg",
             "bit.n_ks",
         ] {
-            assert_eq!(Target::parse(p).unwrap().key(), p);
+            assert_eq!(varied_key(p).unwrap().short_path(), p);
         }
         for p in [
             "seabed.layers[].cohesion_pa",
@@ -139,7 +140,7 @@ mod tests {
             "stage.propulsion_n",
             "",
         ] {
-            assert!(Target::parse(p).is_none(), "{p}");
+            assert!(varied_key(p).is_none(), "{p}");
         }
     }
 
@@ -148,23 +149,24 @@ mod tests {
         let base = StageSpec::paper_baseline();
         let mut c = base.constants;
         let mut layers = base.seabed.layers.clone();
-        let phi = Target::parse("seabed.layers[0].friction_angle_deg").unwrap();
-        assert!((phi.value(&c, &layers).unwrap() - 19.0).abs() < 1e-12);
-        phi.apply(&mut c, &mut layers, 25.0).unwrap();
+        let key = Units::Key;
+        let phi = varied_key("seabed.layers[0].friction_angle_deg").unwrap();
+        assert!((phi.value(&c, &layers, key).unwrap() - 19.0).abs() < 1e-12);
+        phi.apply(&mut c, &mut layers, 25.0, key).unwrap();
         assert!((layers[0].soil.friction_angle_rad - 25f64.to_radians()).abs() < 1e-15);
-        let e = phi.apply(&mut c, &mut layers, 95.0).unwrap_err();
+        let e = phi.apply(&mut c, &mut layers, 95.0, key).unwrap_err();
         // the error names the canonical key (with `.soil`), as a scenario's errors do
         assert_eq!(e.name, "seabed.layers[0].soil.friction_angle_deg");
         assert!((layers[0].soil.friction_angle_rad - 25f64.to_radians()).abs() < 1e-15);
-        let top = Target::parse("seabed.layers[0].top_depth_m").unwrap();
-        assert!(top.apply(&mut c, &mut layers, 1.0).is_err());
-        let k3 = Target::parse("bit.k3_n_m").unwrap();
-        k3.apply(&mut c, &mut layers, 1.0e4).unwrap();
+        let top = varied_key("seabed.layers[0].top_depth_m").unwrap();
+        assert!(top.apply(&mut c, &mut layers, 1.0, key).is_err());
+        let k3 = varied_key("bit.k3_n_m").unwrap();
+        k3.apply(&mut c, &mut layers, 1.0e4, key).unwrap();
         assert_eq!(c.k3_n_m, 1.0e4);
-        assert!(k3.apply(&mut c, &mut layers, -1.0).is_err());
-        let far = Target::parse("seabed.layers[3].cohesion_pa").unwrap();
-        assert!(far.value(&c, &layers).is_none());
-        assert!(far.apply(&mut c, &mut layers, 1.0).is_err());
+        assert!(k3.apply(&mut c, &mut layers, -1.0, key).is_err());
+        let far = varied_key("seabed.layers[3].cohesion_pa").unwrap();
+        assert!(far.value(&c, &layers, key).is_none());
+        assert!(far.apply(&mut c, &mut layers, 1.0, key).is_err());
     }
 
     #[test]

@@ -15,8 +15,15 @@
 //!
 //! with PROP one of `cohesion_pa`, `friction_angle_deg`, `unit_weight_n_m3`, `kp`. The
 //! `.soil` may be left out (`seabed.layers[0].cohesion_pa`, the spelling of the first
-//! ensemble files); [`fmt::Display`] always writes it. Any other key path (a solver setting,
-//! a named soil, the wreck's geometry) is [`ParamKey::Other`], kept verbatim.
+//! ensemble files); [`fmt::Display`] always writes it, [`ParamKey::short_path`] never. Any
+//! other key path (a solver setting, a named soil, the wreck's geometry) is
+//! [`ParamKey::Other`], kept verbatim.
+//!
+//! A key also reads and sets its parameter: `ParamKey::value` and `ParamKey::apply` over the
+//! bit constants and the initial seabed's layers (an ensemble's inputs), `ParamKey::value_in`
+//! and `ParamKey::apply_to` over a whole [`crate::stage::StageSpec`] (a sensitivity's), each in
+//! the [`Units`] the caller names. They live with the stage spec (`stage::keys`), which owns
+//! the types they touch.
 //!
 //! ```
 //! use mudpen_core::params::key::{ParamKey, SoilProperty};
@@ -96,6 +103,16 @@ impl SoilProperty {
             Self::PassiveCoefficient => "kp",
         }
     }
+}
+
+/// The unit a parameter's value is read and set in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Units {
+    /// The key's own unit: degrees for the `_deg` keys (`friction_angle_deg`,
+    /// `plate.guiding_angle_deg`), SI otherwise. Ensembles sample in these units.
+    Key,
+    /// SI throughout, angles in rad. Sensitivities scale in these units.
+    Si,
 }
 
 /// A parameter's key path, in scenario spelling; see the module doc.
@@ -194,11 +211,7 @@ fn index_then(s: &str) -> Option<(usize, &str)> {
 impl fmt::Display for ParamKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let layers = |f: &mut fmt::Formatter<'_>, epoch: usize, layer: usize| {
-            if epoch == 0 {
-                write!(f, "seabed.layers[{layer}]")
-            } else {
-                write!(f, "seabed.geology_change[{}].layers[{layer}]", epoch - 1)
-            }
+            f.write_str(&Self::layer_path(epoch, layer))
         };
         match self {
             Self::Bit(k) => write!(f, "bit.{}", k.name()),
@@ -224,6 +237,49 @@ impl fmt::Display for ParamKey {
 }
 
 impl ParamKey {
+    /// Whether the key's own unit is degrees (the parameter is an angle held in rad).
+    pub fn in_degrees(&self) -> bool {
+        matches!(
+            self,
+            Self::GuidingAngle
+                | Self::Soil {
+                    property: SoilProperty::FrictionAngle,
+                    ..
+                }
+        )
+    }
+
+    /// The key path without the `.soil` of a soil property (`seabed.layers[0].cohesion_pa`),
+    /// the spelling of the first ensemble files, which ensemble outputs keep; every other key
+    /// as [`fmt::Display`] writes it.
+    ///
+    /// ```
+    /// use mudpen_core::params::key::ParamKey;
+    /// let k = ParamKey::from_path("seabed.layers[1].soil.kp");
+    /// assert_eq!(k.short_path(), "seabed.layers[1].kp");
+    /// assert_eq!(ParamKey::from_path("bit.k3_n_m").short_path(), "bit.k3_n_m");
+    /// ```
+    pub fn short_path(&self) -> String {
+        match self {
+            Self::Soil {
+                epoch,
+                layer,
+                property,
+            } => format!("{}.{}", Self::layer_path(*epoch, *layer), property.key()),
+            _ => self.to_string(),
+        }
+    }
+
+    /// `seabed.layers[i]` (epoch 0) or `seabed.geology_change[k-1].layers[i]`: the key path
+    /// of a layer, the prefix of its keys and of its soil's validation errors.
+    pub fn layer_path(epoch: usize, layer: usize) -> String {
+        if epoch == 0 {
+            format!("seabed.layers[{layer}]")
+        } else {
+            format!("seabed.geology_change[{}].layers[{layer}]", epoch - 1)
+        }
+    }
+
     /// A key path as given: a key of the parameter space if it parses, else
     /// [`ParamKey::Other`] verbatim. Used for error names, which may be any key path.
     pub fn from_path(path: impl Into<String>) -> Self {

@@ -38,6 +38,7 @@
 pub mod agreement;
 mod dense;
 mod diffsol_engine;
+mod keys;
 mod model;
 mod peaks;
 #[cfg(test)]

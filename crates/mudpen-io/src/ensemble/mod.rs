@@ -7,7 +7,7 @@
 //! - an ensemble file names a base scenario (`[ensemble] base`: a run scenario for
 //!   `kind = "stage"`, a wreck file for `kind = "bore"`) and the distributions of its uncertain
 //!   inputs (`[[ensemble.vary]]`), addressed by key path
-//!   ([`mudpen_core::ensemble::Target`]). [`load_ensemble`] validates it with errors that name
+//!   ([`mudpen_core::ensemble::varied_key`]). [`load_ensemble`] validates it with errors that name
 //!   the key path ([`ScenarioError`](crate::config::ScenarioError)); errors inside the base file are nested at
 //!   `ensemble.base`;
 //! - **sample i** draws its inputs from a xoshiro256++ stream seeded by

@@ -13,6 +13,7 @@
 //! rate for comparison. The other files are those of `mudpen plan`, for the chosen schedule
 //! replayed on the nominal seabed.
 
+use mudpen_core::params::key::Units;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
@@ -62,12 +63,12 @@ pub fn uncertainty_for(
     **w = wreck.clone();
     for (i, v) in ens.vary.iter().enumerate() {
         if v.target
-            .value(&wreck.bore.constants, &wreck.bore.layers)
+            .value(&wreck.bore.constants, &wreck.bore.layers, Units::Key)
             .is_none()
         {
             bail!(
                 "ensemble.vary[{i}].target = \"{}\": the wreck's seabed has no such layer",
-                v.target.key()
+                v.target.short_path()
             );
         }
     }

@@ -23,6 +23,7 @@ use mudpen_core::ensemble::sample_seed;
 use mudpen_core::ensemble::BoreOutcome;
 use mudpen_core::ensemble::ClosedLoop;
 use mudpen_core::ensemble::Replan;
+use mudpen_core::params::key::Units;
 use mudpen_core::params::BitConstants;
 use mudpen_core::planner::ValidWreckSpec;
 use mudpen_core::soil::Layer;
@@ -65,12 +66,12 @@ impl Vary {
         };
         for _ in 0..tries {
             let x = self.distribution.draw(rng);
-            if x >= lo && x <= hi && self.target.apply(constants, layers, x).is_ok() {
+            if x >= lo && x <= hi && self.target.apply(constants, layers, x, Units::Key).is_ok() {
                 return (x, None);
             }
         }
         let x = self.distribution.draw(rng).clamp(lo, hi);
-        match self.target.apply(constants, layers, x) {
+        match self.target.apply(constants, layers, x, Units::Key) {
             Ok(()) => (x, None),
             Err(e) => (x, Some(e.to_string())),
         }
@@ -537,7 +538,7 @@ fn survey_tool_json(j: &JobLoop) -> serde_json::Value {
 /// An uncertain input's declaration, for the summary's context.
 fn vary_json(v: &Vary) -> serde_json::Value {
     let mut m = serde_json::Map::new();
-    m.insert("target".into(), v.target.key().into());
+    m.insert("target".into(), v.target.short_path().into());
     match v.distribution {
         Distribution::Normal { mean, sd } => {
             m.insert("distribution".into(), "normal".into());
@@ -580,7 +581,11 @@ fn layout_of(scenario: &EnsembleScenario) -> Layout {
     };
     Layout {
         kind: scenario.base.kind().to_owned(),
-        inputs: scenario.vary.iter().map(|v| v.target.key()).collect(),
+        inputs: scenario
+            .vary
+            .iter()
+            .map(|v| v.target.short_path())
+            .collect(),
         closed_loop: matches!(
             scenario.base,
             Base::Bore {

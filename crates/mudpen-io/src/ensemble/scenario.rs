@@ -18,13 +18,14 @@ use anyhow::Result;
 use mudpen_core::bore::validate_stage;
 use mudpen_core::bore::BoreStage;
 use mudpen_core::ensemble::sample_seed;
+use mudpen_core::ensemble::varied_key;
 use mudpen_core::ensemble::ClosedLoop;
 use mudpen_core::ensemble::FixNoise;
 use mudpen_core::ensemble::Replan;
 use mudpen_core::ensemble::SurveyedLoop;
-use mudpen_core::ensemble::Target;
 use mudpen_core::learning::LearningOptions;
 use mudpen_core::mwd::SurveyTool;
+use mudpen_core::params::key::{ParamKey, Units};
 use mudpen_core::params::BitConstants;
 use mudpen_core::params::NUMERIC_KEYS;
 use mudpen_core::planner::PlanMargins;
@@ -34,6 +35,7 @@ use mudpen_core::soil::Layer;
 use mudpen_core::stage::StageSpec;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::fmt;
 use std::path::Path;
 
 /// A validated distribution, in the target's unit.
@@ -72,16 +74,55 @@ pub enum Truncation {
 }
 
 /// One validated uncertain input.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// Its [`fmt::Debug`] form, which the ensemble's fingerprint hashes, writes the target as the
+/// first release did (`Layer { index: 0, property: Cohesion }`, `Bit("k3_n_m")`), so that
+/// shards and resumes of earlier runs still match.
+#[derive(Clone, PartialEq)]
 pub struct Vary {
     /// What it sets.
-    pub target: Target,
+    pub target: ParamKey,
     /// Its distribution.
     pub distribution: Distribution,
     /// Bounds, in the target's unit (±∞ when not given).
     pub bounds: (f64, f64),
     /// Out-of-bounds handling.
     pub truncate: Truncation,
+}
+
+impl fmt::Debug for Vary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Vary")
+            .field("target", &FirstReleaseTarget(&self.target))
+            .field("distribution", &self.distribution)
+            .field("bounds", &self.bounds)
+            .field("truncate", &self.truncate)
+            .finish()
+    }
+}
+
+/// A varied key in the `Debug` form of the first release's ensemble target.
+struct FirstReleaseTarget<'a>(&'a ParamKey);
+
+impl fmt::Debug for FirstReleaseTarget<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let layer = |f: &mut fmt::Formatter<'_>, index: usize, property: &str| {
+            f.debug_struct("Layer")
+                .field("index", &index)
+                .field("property", &format_args!("{property}"))
+                .finish()
+        };
+        match self.0 {
+            ParamKey::Bit(k) => f.debug_tuple("Bit").field(&k.name()).finish(),
+            ParamKey::Soil {
+                layer: index,
+                property,
+                ..
+            } => layer(f, *index, &format!("{property:?}")),
+            ParamKey::LayerTop { layer: index, .. } => layer(f, *index, "TopDepth"),
+            other => fmt::Debug::fmt(other, f),
+        }
+    }
 }
 
 /// What one sample simulates.
@@ -206,7 +247,7 @@ pub fn parse_ensemble_in(text: &str, base_dir: &Path) -> Result<EnsembleScenario
                 key_path: format!("{p}.target"),
                 message: format!(
                     "{} is already varied by ensemble.vary[{j}]",
-                    item.target.key()
+                    item.target.short_path()
                 ),
             });
         }
@@ -569,12 +610,12 @@ pub(crate) fn vary_of(
     constants: &BitConstants,
     layers: &[Layer],
 ) -> Result<Vary, ScenarioError> {
-    let target = Target::parse(&v.target).ok_or_else(|| ScenarioError::InvalidValue {
+    let target = varied_key(&v.target).ok_or_else(|| ScenarioError::InvalidValue {
         key_path: format!("{p}.target"),
         value: format!("\"{}\"", v.target),
         message: format!("unknown target: {}", target_help()),
     })?;
-    let Some(base_value) = target.value(constants, layers) else {
+    let Some(base_value) = target.value(constants, layers, Units::Key) else {
         return Err(ScenarioError::InvalidValue {
             key_path: format!("{p}.target"),
             value: format!("\"{}\"", v.target),
@@ -585,11 +626,7 @@ pub(crate) fn vary_of(
             ),
         });
     };
-    if let Target::Layer {
-        index: 0,
-        property: mudpen_core::ensemble::LayerProperty::TopDepth,
-    } = target
-    {
+    if let ParamKey::LayerTop { epoch: 0, layer: 0 } = target {
         return Err(ScenarioError::InvalidValue {
             key_path: format!("{p}.target"),
             value: format!("\"{}\"", v.target),
@@ -599,7 +636,7 @@ pub(crate) fn vary_of(
     let mut c = VaryCheck {
         v,
         p,
-        target,
+        target: &target,
         constants,
         layers,
         min: None,
@@ -615,13 +652,14 @@ pub(crate) fn vary_of(
         DistributionToml::Lognormal => c.lognormal(base_value)?,
         DistributionToml::Uniform => c.uniform()?,
     };
+    let bounds = (
+        c.min.unwrap_or(f64::NEG_INFINITY),
+        c.max.unwrap_or(f64::INFINITY),
+    );
     Ok(Vary {
         target,
         distribution,
-        bounds: (
-            c.min.unwrap_or(f64::NEG_INFINITY),
-            c.max.unwrap_or(f64::INFINITY),
-        ),
+        bounds,
         truncate,
     })
 }
@@ -630,7 +668,7 @@ pub(crate) fn vary_of(
 struct VaryCheck<'a> {
     v: &'a VaryToml,
     p: &'a str,
-    target: Target,
+    target: &'a ParamKey,
     constants: &'a BitConstants,
     layers: &'a [Layer],
     /// The entry's `min`, once checked.
@@ -667,13 +705,19 @@ impl VaryCheck<'_> {
     /// A value is admissible where the target accepts it in the base.
     fn admissible(&self, k: &str, x: f64) -> Result<(), ScenarioError> {
         let (mut c, mut l) = (*self.constants, self.layers.to_vec());
-        self.target.apply(&mut c, &mut l, x).map_err(|e| {
-            ScenarioError::out_of_range(
-                self.key(k),
-                x,
-                format!("a value {} accepts: {}", self.target.key(), e.expected),
-            )
-        })
+        self.target
+            .apply(&mut c, &mut l, x, Units::Key)
+            .map_err(|e| {
+                ScenarioError::out_of_range(
+                    self.key(k),
+                    x,
+                    format!(
+                        "a value {} accepts: {}",
+                        self.target.short_path(),
+                        e.expected
+                    ),
+                )
+            })
     }
 
     /// `min` and `max`: finite, ordered, and admissible.
@@ -822,3 +866,35 @@ impl Base {
 }
 
 // ---------------------------------------------------------------------------------------------
+
+#[cfg(test)]
+mod debug_tests {
+    use super::*;
+
+    /// The fingerprint hashes this form: it must stay the first release's.
+    #[test]
+    fn varied_keys_debug_as_the_first_release_targets() {
+        for (path, want) in [
+            (
+                "seabed.layers[0].cohesion_pa",
+                "Layer { index: 0, property: Cohesion }",
+            ),
+            (
+                "seabed.layers[2].soil.friction_angle_deg",
+                "Layer { index: 2, property: FrictionAngle }",
+            ),
+            (
+                "seabed.layers[1].unit_weight_n_m3",
+                "Layer { index: 1, property: UnitWeight }",
+            ),
+            (
+                "seabed.layers[1].top_depth_m",
+                "Layer { index: 1, property: TopDepth }",
+            ),
+            ("bit.k3_n_m", "Bit(\"k3_n_m\")"),
+        ] {
+            let key = varied_key(path).unwrap();
+            assert_eq!(format!("{:?}", FirstReleaseTarget(&key)), want);
+        }
+    }
+}
