@@ -203,7 +203,11 @@ fn a_translation_that_starts_or_not_is_flagged() {
     let h = mudpen_core::sensitivity::DEFAULT_LOG_STEP;
     let threshold = (f0.p2_n + f0.p3_n) / spec.plate.guiding_angle_rad.cos();
     let sc = parse_scenario(&scenario_with_propulsion(threshold * (0.75 * h).exp())).unwrap();
-    let t = sensitivities(&sc.spec, &analysis(&Outcome::DEFAULT)).unwrap();
+    let t = sensitivities(
+        &sc.spec,
+        &analysis(&mudpen_core::sensitivity::DEFAULT_OUTCOMES),
+    )
+    .unwrap();
     assert!(
         t.base.s_final_m > 0.0 && t.base.s_final_m < 1e-4,
         "{}",
@@ -238,7 +242,11 @@ fn a_rotation_onset_that_leaves_t0_is_flagged() {
         f0.p1_n * half_l + f0.p2_n * c.blade_thickness_m + f0.p3_n * c.blade_thickness_m / 2.0;
     let h = mudpen_core::sensitivity::DEFAULT_LOG_STEP;
     let sc = parse_scenario(&scenario_with_propulsion(t_cap / half_l * (0.75 * h).exp())).unwrap();
-    let t = sensitivities(&sc.spec, &analysis(&Outcome::DEFAULT)).unwrap();
+    let t = sensitivities(
+        &sc.spec,
+        &analysis(&mudpen_core::sensitivity::DEFAULT_OUTCOMES),
+    )
+    .unwrap();
     assert_eq!(t.base.t_rotation_start_s, Some(0.0));
     let p = t.parameter("stage.propulsion_n").unwrap();
     assert!(p.event_sequence_changed, "{p:?}");

@@ -99,93 +99,34 @@ pub const DEFAULT_DISAGREEMENT: f64 = 0.01;
 /// sensitivity is not flagged.
 pub const DEFAULT_NEGLIGIBLE: f64 = 1e-5;
 
-/// A stage outcome y, by its `summary.json` key.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Outcome {
-    /// Final deflection θ, degrees.
-    ThetaFinalDeg,
-    /// Final translation S, m.
-    SFinalM,
-    /// Final ξ of G, m.
-    XFinalM,
-    /// Final ζ of G, m (down positive).
-    ZFinalM,
-    /// Last time the translation stuck, s.
-    TTranslationStopS,
-    /// Last time the rotation stuck, s.
-    TRotationStopS,
-    /// P1 at t = 0, N: σ(H0)·A, a quantity with known elasticities (the analytic checks).
-    P1InitialN,
-    /// max P1, N.
-    P1MaxN,
-    /// max P2, N.
-    P2MaxN,
-    /// max |q|, deg/s.
-    QMaxDegS,
-}
+/// A stage outcome y: any quantity of the stage summary, by its `summary.json` key.
+pub use crate::stage::summary::Quantity as Outcome;
 
-impl Outcome {
-    /// The outcomes of the `mudpen sensitivity` command: the final pose and the stop times.
-    pub const DEFAULT: [Outcome; 6] = [
-        Outcome::ThetaFinalDeg,
-        Outcome::SFinalM,
-        Outcome::XFinalM,
-        Outcome::ZFinalM,
-        Outcome::TTranslationStopS,
-        Outcome::TRotationStopS,
-    ];
+/// The outcomes of the `mudpen sensitivity` command: the final pose and the stop times.
+pub const DEFAULT_OUTCOMES: [Outcome; 6] = [
+    Outcome::ThetaFinalDeg,
+    Outcome::SFinalM,
+    Outcome::XFinalM,
+    Outcome::ZFinalM,
+    Outcome::TTranslationStopS,
+    Outcome::TRotationStopS,
+];
 
-    /// Every outcome.
-    pub const ALL: [Outcome; 10] = [
-        Outcome::ThetaFinalDeg,
-        Outcome::SFinalM,
-        Outcome::XFinalM,
-        Outcome::ZFinalM,
-        Outcome::TTranslationStopS,
-        Outcome::TRotationStopS,
-        Outcome::P1InitialN,
-        Outcome::P1MaxN,
-        Outcome::P2MaxN,
-        Outcome::QMaxDegS,
-    ];
-
-    /// The `summary.json` key.
-    pub fn key(self) -> &'static str {
-        match self {
-            Outcome::ThetaFinalDeg => "theta_final_deg",
-            Outcome::SFinalM => "s_final_m",
-            Outcome::XFinalM => "x_final_m",
-            Outcome::ZFinalM => "z_final_m",
-            Outcome::TTranslationStopS => "t_translation_stop_s",
-            Outcome::TRotationStopS => "t_rotation_stop_s",
-            Outcome::P1InitialN => "p1_initial_n",
-            Outcome::P1MaxN => "p1_max_n",
-            Outcome::P2MaxN => "p2_max_n",
-            Outcome::QMaxDegS => "q_max_deg_s",
-        }
-    }
-
-    /// The outcome with `summary.json` key `key`.
-    pub fn from_key(key: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|o| o.key() == key)
-    }
-
-    /// Its value in a summary; `None` for a stop that never happened.
-    pub fn of(self, s: &Summary) -> Option<f64> {
-        match self {
-            Outcome::ThetaFinalDeg => Some(s.theta_final_deg()),
-            Outcome::SFinalM => Some(s.s_final_m),
-            Outcome::XFinalM => Some(s.x_final_m),
-            Outcome::ZFinalM => Some(s.z_final_m),
-            Outcome::TTranslationStopS => s.t_translation_stop_s,
-            Outcome::TRotationStopS => s.t_rotation_stop_s,
-            Outcome::P1InitialN => Some(s.p1_initial_n),
-            Outcome::P1MaxN => Some(s.p1_max_n),
-            Outcome::P2MaxN => Some(s.p2_max_n),
-            Outcome::QMaxDegS => Some(s.q_max_deg_s()),
-        }
-    }
-}
+/// The outcomes the `mudpen sensitivity` command offers: [`DEFAULT_OUTCOMES`], then P1 at
+/// t = 0 (σ(H0)·A, whose elasticities are known: the analytic checks), max P1, max P2 and
+/// max |q|.
+pub const OUTCOMES: [Outcome; 10] = [
+    Outcome::ThetaFinalDeg,
+    Outcome::SFinalM,
+    Outcome::XFinalM,
+    Outcome::ZFinalM,
+    Outcome::TTranslationStopS,
+    Outcome::TRotationStopS,
+    Outcome::P1InitialN,
+    Outcome::P1MaxN,
+    Outcome::P2MaxN,
+    Outcome::QMaxDegS,
+];
 
 /// A soil property that can be perturbed: the one of [`crate::params::key`]. The friction angle is
 /// perturbed in rad (an elasticity is the same in degrees); a Rankine K_p follows φ and is
@@ -335,7 +276,7 @@ pub struct SensitivityOptions {
     /// Sensitivity magnitude below which the disagreement test turns absolute, ≥ 0. Default
     /// 10⁻⁵.
     pub negligible: f64,
-    /// The outcomes to differentiate, at least one. Default [`Outcome::DEFAULT`].
+    /// The outcomes to differentiate, at least one. Default [`DEFAULT_OUTCOMES`].
     pub outcomes: Vec<Outcome>,
 }
 
@@ -347,7 +288,7 @@ impl Default for SensitivityOptions {
             atol: DEFAULT_ATOL,
             disagreement_tolerance: DEFAULT_DISAGREEMENT,
             negligible: DEFAULT_NEGLIGIBLE,
-            outcomes: Outcome::DEFAULT.to_vec(),
+            outcomes: DEFAULT_OUTCOMES.to_vec(),
         }
     }
 }
@@ -956,7 +897,7 @@ mod tests {
                     .iter()
                     .map(|&h| (h, run(h), run(-h)))
                     .collect();
-                for o in Outcome::DEFAULT {
+                for o in DEFAULT_OUTCOMES {
                     let ys: Vec<f64> = near.iter().filter_map(|s| o.of(s)).collect();
                     if ys.len() != near.len() || ys.contains(&0.0) {
                         continue;

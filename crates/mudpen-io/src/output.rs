@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mudpen_core::stage::summary::{SolverCounts, Summary};
+use mudpen_core::stage::summary::{Edge, Quantity, SolverCounts, Summary};
 use mudpen_core::stage::{EventKind, Sample, SampleKind, StageEvent, StageRun};
 use serde::Serialize;
 
@@ -185,14 +185,13 @@ fn first_null_number(
     path: &mut String,
     nullable: &[&str],
 ) -> Option<String> {
-    const NULLABLE: [&str; 6] = [
-        "t_translation_stop_s",
-        "t_rotation_start_s",
-        "t_rotation_stop_s",
-        "paper",
-        "group_abc",
-        "clearance_min_m",
-    ];
+    // besides the summary quantities whose event may never happen
+    const NULLABLE: [&str; 3] = ["paper", "group_abc", "clearance_min_m"];
+    let optional = |k: &str| {
+        NULLABLE.contains(&k)
+            || nullable.contains(&k)
+            || Quantity::from_key(k).is_some_and(|q| q.edge() == Edge::NullIfNever)
+    };
     match v {
         serde_json::Value::Object(map) => {
             for (k, child) in map {
@@ -201,8 +200,7 @@ fn first_null_number(
                     path.push('.');
                 }
                 path.push_str(k);
-                let optional = NULLABLE.contains(&k.as_str()) || nullable.contains(&k.as_str());
-                if child.is_null() && !optional {
+                if child.is_null() && !optional(k) {
                     return Some(path.clone());
                 }
                 if let Some(p) = first_null_number(child, path, nullable) {
@@ -288,49 +286,14 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
         .with_context(|| format!("creating output directory {}", dir.display()))
 }
 
-/// The shape of `summary.json` (docs/model.md §9): a [`Summary`] with its angles in degrees and
-/// its end reason as a string (`equilibrium`, `time_limit`, `surfaced` or `deflection_limit`).
-/// Times that never happened are `null`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The shape of `summary.json` (docs/model.md §9): every [`Quantity`] of a [`Summary`] by its
+/// key, in declaration order (angles in degrees; a time that never happened is `null`), then
+/// the end reason as a string (`equilibrium`, `time_limit`, `surfaced` or `deflection_limit`)
+/// and the solver statistics.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SummaryJson {
-    /// Final ξ, m.
-    pub x_final_m: f64,
-    /// Final ζ, m (down positive).
-    pub z_final_m: f64,
-    /// Final translation S, m.
-    pub s_final_m: f64,
-    /// Final deflection θ, degrees.
-    pub theta_final_deg: f64,
-    /// Final depth below the seabed, m.
-    pub depth_final_m: f64,
-    /// max |ξ̇|, m/s.
-    pub v_xi_max_m_s: f64,
-    /// max |ζ̇|, m/s.
-    pub v_zeta_max_m_s: f64,
-    /// max |q|, deg/s.
-    pub q_max_deg_s: f64,
-    /// P1 at t = 0, N.
-    pub p1_initial_n: f64,
-    /// max P1, N.
-    pub p1_max_n: f64,
-    /// max P2, N.
-    pub p2_max_n: f64,
-    /// max P3, N.
-    pub p3_max_n: f64,
-    /// max P4, N.
-    pub p4_max_n: f64,
-    /// max P5, N.
-    pub p5_max_n: f64,
-    /// max |M|, N·m.
-    pub pipe_torque_max_n_m: f64,
-    /// Last time the translation stuck, s.
-    pub t_translation_stop_s: Option<f64>,
-    /// First time the rotation started, s.
-    pub t_rotation_start_s: Option<f64>,
-    /// Last time the rotation stuck, s.
-    pub t_rotation_stop_s: Option<f64>,
-    /// End time, s.
-    pub t_end_s: f64,
+    /// Every quantity with its value, in [`Quantity::ALL`] order.
+    pub quantities: Vec<(Quantity, Option<f64>)>,
     /// `equilibrium`, `time_limit`, `surfaced` or `deflection_limit`.
     pub end_reason: &'static str,
     /// Solver statistics.
@@ -340,28 +303,23 @@ pub struct SummaryJson {
 impl From<&Summary> for SummaryJson {
     fn from(s: &Summary) -> Self {
         Self {
-            x_final_m: s.x_final_m,
-            z_final_m: s.z_final_m,
-            s_final_m: s.s_final_m,
-            theta_final_deg: s.theta_final_deg(),
-            depth_final_m: s.depth_final_m,
-            v_xi_max_m_s: s.v_xi_max_m_s,
-            v_zeta_max_m_s: s.v_zeta_max_m_s,
-            q_max_deg_s: s.q_max_deg_s(),
-            p1_initial_n: s.p1_initial_n,
-            p1_max_n: s.p1_max_n,
-            p2_max_n: s.p2_max_n,
-            p3_max_n: s.p3_max_n,
-            p4_max_n: s.p4_max_n,
-            p5_max_n: s.p5_max_n,
-            pipe_torque_max_n_m: s.pipe_torque_max_n_m,
-            t_translation_stop_s: s.t_translation_stop_s,
-            t_rotation_start_s: s.t_rotation_start_s,
-            t_rotation_stop_s: s.t_rotation_stop_s,
-            t_end_s: s.t_end_s,
+            quantities: Quantity::ALL.iter().map(|&q| (q, q.of(s))).collect(),
             end_reason: s.end_reason.label(),
             solver: s.solver,
         }
+    }
+}
+
+impl Serialize for SummaryJson {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(self.quantities.len() + 2))?;
+        for (q, v) in &self.quantities {
+            map.serialize_entry(q.key(), v)?;
+        }
+        map.serialize_entry("end_reason", self.end_reason)?;
+        map.serialize_entry("solver", &self.solver)?;
+        map.end()
     }
 }
 

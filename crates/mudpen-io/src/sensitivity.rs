@@ -19,7 +19,7 @@ use std::fmt;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mudpen_core::sensitivity::{sensitivities, Entry, Flag, Outcome, SensitivityTable};
+use mudpen_core::sensitivity::{sensitivities, Entry, Flag, SensitivityTable};
 use serde::Serialize;
 
 use crate::config::{load_scenario, Scenario};
@@ -34,7 +34,7 @@ pub const TORNADO_MAX_BARS: usize = 24;
 pub struct SensitivityOptions {
     /// The analysis settings (step, tolerances, flag thresholds, outcomes). Default: the core
     /// defaults, h = 10⁻⁴ in ln p at rtol 10⁻¹⁰, the six outcomes of
-    /// [`Outcome::DEFAULT`].
+    /// [`mudpen_core::sensitivity::DEFAULT_OUTCOMES`].
     pub analysis: mudpen_core::sensitivity::SensitivityOptions,
     /// Write `tornado.svg`. Default true.
     pub plots: bool,
@@ -341,5 +341,8 @@ impl fmt::Display for SensitivityReport {
 
 /// The outcome keys `mudpen sensitivity` accepts (for flag parsing in the binary).
 pub fn outcome_keys() -> Vec<&'static str> {
-    Outcome::ALL.iter().map(|o| o.key()).collect()
+    mudpen_core::sensitivity::OUTCOMES
+        .iter()
+        .map(|o| o.key())
+        .collect()
 }

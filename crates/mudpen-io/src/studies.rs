@@ -9,7 +9,7 @@
 //! baseline. Study F uses the main set: it is predicted, not fitted.
 
 use mudpen_core::soil::{Seabed, Soil};
-use mudpen_core::stage::summary::Summary;
+use mudpen_core::stage::summary::{Quantity, Summary};
 use mudpen_core::stage::{run_stage, stage_summary, StageRun, StageSpec};
 use mudpen_core::StageError;
 use rayon::prelude::*;
@@ -119,51 +119,15 @@ pub fn paper_cases(pc: &PaperConstants) -> Result<Vec<Case>, StageError> {
     Ok(cases)
 }
 
-/// A summary quantity by its `summary.json` key.
+/// A summary quantity by its `summary.json` key ([`Quantity::of`]); `None` for an unknown key
+/// or an event that never happened.
 pub fn quantity(s: &Summary, key: &str) -> Option<f64> {
-    Some(match key {
-        "x_final_m" => s.x_final_m,
-        "z_final_m" => s.z_final_m,
-        "s_final_m" => s.s_final_m,
-        "theta_final_deg" => s.theta_final_deg(),
-        "depth_final_m" => s.depth_final_m,
-        "v_xi_max_m_s" => s.v_xi_max_m_s,
-        "v_zeta_max_m_s" => s.v_zeta_max_m_s,
-        "q_max_deg_s" => s.q_max_deg_s(),
-        "p1_initial_n" => s.p1_initial_n,
-        "p1_max_n" => s.p1_max_n,
-        "p2_max_n" => s.p2_max_n,
-        "p3_max_n" => s.p3_max_n,
-        "p4_max_n" => s.p4_max_n,
-        "p5_max_n" => s.p5_max_n,
-        "pipe_torque_max_n_m" => s.pipe_torque_max_n_m,
-        "t_translation_stop_s" => s.t_translation_stop_s?,
-        "t_rotation_start_s" => s.t_rotation_start_s?,
-        "t_rotation_stop_s" => s.t_rotation_stop_s?,
-        "t_end_s" => s.t_end_s,
-        _ => return None,
-    })
+    Quantity::from_key(key)?.of(s)
 }
 
-/// The unit of a summary key, from its suffix.
+/// The unit of a summary key ([`Quantity::unit`]); empty for an unknown key.
 pub fn unit_of(key: &str) -> &'static str {
-    if key.ends_with("_deg_s") {
-        "deg/s"
-    } else if key.ends_with("_deg") {
-        "deg"
-    } else if key.ends_with("_m_s") {
-        "m/s"
-    } else if key.ends_with("_n_m") {
-        "N·m"
-    } else if key.ends_with("_m") {
-        "m"
-    } else if key.ends_with("_n") {
-        "N"
-    } else if key.ends_with("_s") {
-        "s"
-    } else {
-        ""
-    }
+    Quantity::from_key(key).map_or("", Quantity::unit)
 }
 
 /// One paper-vs-model number (docs/model.md §9 `reproduction.json`).

@@ -84,6 +84,148 @@ impl Summary {
     }
 }
 
+/// How a summary quantity reads when its event never happens in a stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Edge {
+    /// Every stage has a value: a final state, a maximum over the stage, the end time.
+    Always,
+    /// The time of an event that may never happen (a stop, a start): `null` in
+    /// `summary.json`, an empty cell in an ensemble row, an undefined sensitivity.
+    NullIfNever,
+}
+
+/// A [`Summary`] field as [`Quantity::of`] reads it.
+trait QuantityValue {
+    fn quantity_value(self) -> Option<f64>;
+}
+
+impl QuantityValue for f64 {
+    fn quantity_value(self) -> Option<f64> {
+        Some(self)
+    }
+}
+
+impl QuantityValue for Option<f64> {
+    fn quantity_value(self) -> Option<f64> {
+        self
+    }
+}
+
+/// Declares the summary quantities once: variant, `summary.json` key, unit, edge convention
+/// and accessor. Generates [`Quantity`] with its `ALL`, `key`, `unit`, `edge`, `of` and
+/// [`std::str::FromStr`]; the JSON shape, the paper studies, the sensitivities and the
+/// ensemble columns read every quantity through it.
+macro_rules! summary_quantities {
+    ($(
+        $(#[doc = $doc:literal])+
+        $variant:ident $key:ident: $unit:literal, $edge:ident, |$s:ident| $get:expr;
+    )+) => {
+        /// A quantity of the stage summary, by its `summary.json` key; see the declaration
+        /// table in this module's source for key, unit, edge convention and accessor.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Quantity {
+            $( $(#[doc = $doc])+ $variant, )+
+        }
+
+        impl Quantity {
+            /// Every quantity, in `summary.json` order.
+            pub const ALL: &'static [Quantity] = &[$(Quantity::$variant),+];
+
+            /// The `summary.json` key.
+            pub const fn key(self) -> &'static str {
+                match self {
+                    $(Quantity::$variant => stringify!($key),)+
+                }
+            }
+
+            /// The unit, as records and figures print it (`deg`, `m/s`, `N·m`, ...).
+            pub const fn unit(self) -> &'static str {
+                match self {
+                    $(Quantity::$variant => $unit,)+
+                }
+            }
+
+            /// How the quantity reads when its event never happens.
+            pub const fn edge(self) -> Edge {
+                match self {
+                    $(Quantity::$variant => Edge::$edge,)+
+                }
+            }
+
+            /// The quantity's value in `s` (degrees for the `_deg` keys); `None` only for an
+            /// [`Edge::NullIfNever`] quantity whose event did not happen.
+            pub fn of(self, s: &Summary) -> Option<f64> {
+                match self {
+                    $(Quantity::$variant => {
+                        let $s = s;
+                        QuantityValue::quantity_value($get)
+                    })+
+                }
+            }
+        }
+    };
+}
+
+summary_quantities! {
+    /// Final ξ of G, m.
+    XFinalM x_final_m: "m", Always, |s| s.x_final_m;
+    /// Final ζ of G, m (down positive).
+    ZFinalM z_final_m: "m", Always, |s| s.z_final_m;
+    /// Final translation S, m.
+    SFinalM s_final_m: "m", Always, |s| s.s_final_m;
+    /// Final deflection θ, degrees.
+    ThetaFinalDeg theta_final_deg: "deg", Always, |s| s.theta_final_deg();
+    /// Final depth below the seabed, m.
+    DepthFinalM depth_final_m: "m", Always, |s| s.depth_final_m;
+    /// max |ξ̇|, m/s.
+    VXiMaxMS v_xi_max_m_s: "m/s", Always, |s| s.v_xi_max_m_s;
+    /// max |ζ̇|, m/s.
+    VZetaMaxMS v_zeta_max_m_s: "m/s", Always, |s| s.v_zeta_max_m_s;
+    /// max |q|, deg/s.
+    QMaxDegS q_max_deg_s: "deg/s", Always, |s| s.q_max_deg_s();
+    /// P1 at t = 0, N: σ(H0)·A, a quantity with known elasticities (the analytic checks).
+    P1InitialN p1_initial_n: "N", Always, |s| s.p1_initial_n;
+    /// max P1, N.
+    P1MaxN p1_max_n: "N", Always, |s| s.p1_max_n;
+    /// max P2, N.
+    P2MaxN p2_max_n: "N", Always, |s| s.p2_max_n;
+    /// max P3, N.
+    P3MaxN p3_max_n: "N", Always, |s| s.p3_max_n;
+    /// max P4, N.
+    P4MaxN p4_max_n: "N", Always, |s| s.p4_max_n;
+    /// max P5, N.
+    P5MaxN p5_max_n: "N", Always, |s| s.p5_max_n;
+    /// max |M|, N·m.
+    PipeTorqueMaxNM pipe_torque_max_n_m: "N·m", Always, |s| s.pipe_torque_max_n_m;
+    /// Last time the translation stuck, s.
+    TTranslationStopS t_translation_stop_s: "s", NullIfNever, |s| s.t_translation_stop_s;
+    /// First time the rotation started, s.
+    TRotationStartS t_rotation_start_s: "s", NullIfNever, |s| s.t_rotation_start_s;
+    /// Last time the rotation stuck, s.
+    TRotationStopS t_rotation_stop_s: "s", NullIfNever, |s| s.t_rotation_stop_s;
+    /// End time, s.
+    TEndS t_end_s: "s", Always, |s| s.t_end_s;
+}
+
+impl Quantity {
+    /// The quantity of a `summary.json` key, if it is one.
+    pub fn from_key(key: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|q| q.key() == key)
+    }
+}
+
+impl std::str::FromStr for Quantity {
+    type Err = String;
+
+    /// Parses a `summary.json` key; the error lists the keys.
+    fn from_str(key: &str) -> Result<Self, String> {
+        Self::from_key(key).ok_or_else(|| {
+            let keys: Vec<&str> = Self::ALL.iter().map(|q| q.key()).collect();
+            format!("expected a summary key, one of {}", keys.join(", "))
+        })
+    }
+}
+
 /// Running maximum of |f| over the samples.
 #[derive(Debug, Clone, Copy, Default)]
 struct PeakTracker {
@@ -181,6 +323,72 @@ impl SummaryBuilder {
                 rhs_evals: outcome.stats.rhs_evals,
                 events: outcome.stats.events,
             },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::soil::{Seabed, Soil};
+    use crate::stage::{stage_summary, StageSpec};
+
+    /// The unit a key's suffix names (`_deg_s` deg/s, `_m_s` m/s, `_n_m` N·m, ...).
+    fn suffix_unit(key: &str) -> &'static str {
+        [
+            ("_deg_s", "deg/s"),
+            ("_deg", "deg"),
+            ("_m_s", "m/s"),
+            ("_n_m", "N·m"),
+            ("_m", "m"),
+            ("_n", "N"),
+            ("_s", "s"),
+        ]
+        .iter()
+        .find(|(suffix, _)| key.ends_with(suffix))
+        .map_or("", |&(_, unit)| unit)
+    }
+
+    #[test]
+    fn keys_parse_back_and_units_follow_the_suffix() {
+        for &q in Quantity::ALL {
+            assert_eq!(q.key().parse::<Quantity>(), Ok(q));
+            assert_eq!(q.unit(), suffix_unit(q.key()), "{}", q.key());
+        }
+        assert!("theta_final_rad".parse::<Quantity>().is_err());
+    }
+
+    /// Over a family of stages (four soils, three propulsions, with and without a geology
+    /// change), an `Always` quantity always has a finite value and a `NullIfNever` one is
+    /// missing exactly when its summary field is.
+    #[test]
+    fn the_edge_convention_holds_on_a_family_of_stages() {
+        for (i, soil) in ["paper-a", "soft", "middle", "hard"].iter().enumerate() {
+            for f in [1000.0, 3000.0, 3500.0] {
+                let mut spec = StageSpec::paper_baseline();
+                spec.propulsion_n = f;
+                spec.seabed = Seabed::uniform(Soil::preset(soil).unwrap());
+                if i % 2 == 1 {
+                    spec.seabed = spec
+                        .seabed
+                        .with_change(0.1, Soil::preset("middle").unwrap());
+                }
+                let s = stage_summary(&spec).unwrap();
+                for &q in Quantity::ALL {
+                    match q.edge() {
+                        Edge::Always => assert!(q.of(&s).unwrap().is_finite(), "{}", q.key()),
+                        Edge::NullIfNever => {
+                            let field = match q {
+                                Quantity::TTranslationStopS => s.t_translation_stop_s,
+                                Quantity::TRotationStartS => s.t_rotation_start_s,
+                                Quantity::TRotationStopS => s.t_rotation_stop_s,
+                                _ => panic!("{} is not an event time", q.key()),
+                            };
+                            assert_eq!(q.of(&s), field);
+                        }
+                    }
+                }
+            }
         }
     }
 }

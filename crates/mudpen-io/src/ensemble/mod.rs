@@ -48,6 +48,8 @@
 //! (`store.rs`), the command (`run.rs`), the summary passes (`summary.rs`) and the merge
 //! (`merge.rs`).
 
+use mudpen_core::stage::summary::Quantity;
+
 mod job;
 mod merge;
 pub mod robust;
@@ -83,20 +85,22 @@ pub const SUMMARY_JSON: &str = "summary.json";
 /// What was run: kind, seed, sample range, columns and a fingerprint of the scenario.
 pub const MANIFEST_JSON: &str = "ensemble.json";
 
-/// The numeric outcome columns of a stage ensemble (`summary.json` keys of the stage).
-pub const STAGE_OUTCOMES: [&str; 12] = [
-    "theta_final_deg",
-    "s_final_m",
-    "x_final_m",
-    "z_final_m",
-    "depth_final_m",
-    "q_max_deg_s",
-    "p1_max_n",
-    "pipe_torque_max_n_m",
-    "t_translation_stop_s",
-    "t_rotation_start_s",
-    "t_rotation_stop_s",
-    "t_end_s",
+/// The numeric outcome columns of a stage ensemble, named by their `summary.json` keys; an
+/// [`Edge::NullIfNever`](mudpen_core::stage::summary::Edge) quantity whose event never
+/// happened is an empty cell.
+pub const STAGE_OUTCOMES: [Quantity; 12] = [
+    Quantity::ThetaFinalDeg,
+    Quantity::SFinalM,
+    Quantity::XFinalM,
+    Quantity::ZFinalM,
+    Quantity::DepthFinalM,
+    Quantity::QMaxDegS,
+    Quantity::P1MaxN,
+    Quantity::PipeTorqueMaxNM,
+    Quantity::TTranslationStopS,
+    Quantity::TRotationStartS,
+    Quantity::TRotationStopS,
+    Quantity::TEndS,
 ];
 /// The numeric outcome columns of one loop of a bore ensemble, after its `open_`/`closed_`
 /// prefix; `success` (0 or 1) precedes them.

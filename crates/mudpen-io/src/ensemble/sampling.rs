@@ -350,9 +350,9 @@ fn stage_sample(
 
 /// A stage sample's outcome columns (empty when it failed) and its end reason.
 fn push_stage_outcomes(row: &mut String, summary: Option<&mudpen_core::stage::summary::Summary>) {
-    for key in STAGE_OUTCOMES {
+    for q in STAGE_OUTCOMES {
         row.push(',');
-        if let Some(x) = summary.and_then(|s| crate::studies::quantity(s, key)) {
+        if let Some(x) = summary.and_then(|s| q.of(s)) {
             push_bare(row, x);
         }
     }

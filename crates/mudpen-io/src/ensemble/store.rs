@@ -85,7 +85,7 @@ impl Layout {
             c.extend(
                 STAGE_OUTCOMES
                     .iter()
-                    .map(|k| (k.to_string(), Role::Outcome(0))),
+                    .map(|q| (q.key().to_owned(), Role::Outcome(0))),
             );
             c.push(("end_reason".into(), Role::Label));
         } else {
