@@ -6,7 +6,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::bound::{bounds, CapacityRow};
+use super::bound::{bounds, Bounds, CapacityRow};
 use super::{as_drilled, assess_after, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
     high_side, BitPose, BoreRun, BoreStage, BoreStation, Detail, StageRecord, StationKind,
@@ -95,6 +95,31 @@ struct Shot {
     schedule: Vec<BoreStage>,
     run: BoreRun,
     residual: [f64; 2],
+}
+
+/// A shot being built: the pose reached, the schedule and its simulated run so far.
+struct Building {
+    pose: BitPose,
+    schedule: Vec<BoreStage>,
+    run: BoreRun,
+}
+
+impl Building {
+    fn into_shot(self, residual: [f64; 2]) -> Shot {
+        Shot {
+            schedule: self.schedule,
+            run: self.run,
+            residual,
+        }
+    }
+}
+
+/// A shape's deflection budget per steer, rad, and the cap just below it that a steer aims
+/// under.
+#[derive(Clone, Copy)]
+struct SteerBudget {
+    budget: f64,
+    cap: f64,
 }
 
 impl Ctx {
@@ -285,155 +310,179 @@ impl Ctx {
         delta: f64,
         part: Part,
     ) -> Result<Option<Shot>, StageError> {
-        let w = &self.fast;
-        let mut pose = self.start;
-        let mut schedule = Vec::new();
-        let mut run = BoreRun {
-            stations: vec![BoreStation {
-                md_m: pose.md_m,
-                position_m: pose.position_m,
-                tangent: pose.axis(),
-                axis: pose.axis(),
-                stage: 0,
-                toolface_rad: None,
-                kind: StationKind::Entry,
-            }],
-            stages: Vec::<StageRecord>::new(),
-            end: pose,
-            surfaced: None,
+        let mut b = self.building();
+        let budget = self.kmax * self.fast.bend_window_m / shape.per_window as f64;
+        let lim = SteerBudget {
+            budget,
+            cap: budget * (1.0 - 1e-6),
         };
-        let budget = self.kmax * w.bend_window_m / shape.per_window as f64;
-        let cap = budget * (1.0 - 1e-6);
-        let d = shape.spacing_m;
-        let mut alive = true;
-        // a stage appended; out of the block once the bore has come out or ended
-        macro_rules! step {
-            ($block:lifetime, $stage:expr) => {
-                alive = $stage;
-                if !alive {
-                    break $block;
-                }
+        // a descent ends after its last level-off steer (when it has one)
+        let descent_only = part == Part::Descent && shape.levels > 0;
+        let alive = self.descend(&mut b, shape, l1, delta, lim)?
+            && self.level_off(&mut b, shape, hold, delta, lim, part)?
+            && (descent_only || self.build_up(&mut b, shape, delta, lim)?);
+        self.finish(b, part, alive)
+    }
+
+    /// A shot at the start: the entry station, no stage yet.
+    fn building(&self) -> Building {
+        let pose = self.start;
+        Building {
+            pose,
+            schedule: Vec::new(),
+            run: BoreRun {
+                stations: vec![BoreStation {
+                    md_m: pose.md_m,
+                    position_m: pose.position_m,
+                    tangent: pose.axis(),
+                    axis: pose.axis(),
+                    stage: 0,
+                    toolface_rad: None,
+                    kind: StationKind::Entry,
+                }],
+                stages: Vec::<StageRecord>::new(),
+                end: pose,
+                surfaced: None,
+            },
+        }
+    }
+
+    /// Appends a drill of `length_m`; false once the bore has come out or ended.
+    fn drill(&self, b: &mut Building, length_m: f64) -> Result<bool, StageError> {
+        self.push(
+            &mut b.pose,
+            BoreStage::Drill { length_m },
+            &mut b.schedule,
+            &mut b.run,
+        )
+    }
+
+    /// Appends a steer ([`Self::steer`]); false once the bore has come out or ended.
+    fn turn(
+        &self,
+        b: &mut Building,
+        tf: f64,
+        up: bool,
+        target: f64,
+        cap: f64,
+    ) -> Result<bool, StageError> {
+        self.steer(
+            &mut b.pose,
+            tf,
+            up,
+            target,
+            cap,
+            &mut b.schedule,
+            &mut b.run,
+        )
+    }
+
+    /// The descent: the lead (before a drop), the drops with their spacings, and the
+    /// tangent `l1`; false once the bore has come out or ended.
+    fn descend(
+        &self,
+        b: &mut Building,
+        shape: &Shape,
+        l1: f64,
+        delta: f64,
+        lim: SteerBudget,
+    ) -> Result<bool, StageError> {
+        if shape.lead_m > 0.0 && shape.drops > 0 && !self.drill(b, shape.lead_m)? {
+            return Ok(false);
+        }
+        for k in 0..shape.drops {
+            let target = AIM * lim.budget * shape.drop_share;
+            if !self.turn(b, PI - delta, false, target, lim.cap)? {
+                return Ok(false);
+            }
+            let len = if k + 1 < shape.drops {
+                shape.spacing_m
+            } else {
+                l1
             };
-        }
-        'build: {
-            if shape.lead_m > 0.0 && shape.drops > 0 {
-                step!('build, self.push(
-                    &mut pose,
-                    BoreStage::Drill {
-                        length_m: shape.lead_m,
-                    },
-                    &mut schedule,
-                    &mut run,
-                )?);
-            }
-            for k in 0..shape.drops {
-                let target = AIM * budget * shape.drop_share;
-                step!('build, self.steer(
-                    &mut pose,
-                    PI - delta,
-                    false,
-                    target,
-                    cap,
-                    &mut schedule,
-                    &mut run,
-                )?);
-                let len = if k + 1 < shape.drops { d } else { l1 };
-                step!('build, self.push(
-                    &mut pose,
-                    BoreStage::Drill { length_m: len },
-                    &mut schedule,
-                    &mut run,
-                )?);
-            }
-            if shape.drops == 0 {
-                step!('build, self.push(
-                    &mut pose,
-                    BoreStage::Drill { length_m: l1 },
-                    &mut schedule,
-                    &mut run,
-                )?);
-            }
-            // level off: each steer takes its share of the dip left, as far as its budget
-            // allows (a roll by `delta` turns only cos δ of a deflection in the vertical)
-            for k in 0..shape.levels {
-                let dip = pose.axis().z.clamp(-1.0, 1.0).asin().max(0.0);
-                let share = dip / (shape.levels - k) as f64 / delta.cos().max(0.1);
-                step!('build, self.steer(
-                    &mut pose,
-                    delta,
-                    true,
-                    share.min(AIM * budget),
-                    cap,
-                    &mut schedule,
-                    &mut run,
-                )?);
-                if k + 1 == shape.levels && part == Part::Descent {
-                    break 'build;
-                }
-                let len = if k + 1 < shape.levels { d } else { hold };
-                step!('build, self.push(
-                    &mut pose,
-                    BoreStage::Drill { length_m: len },
-                    &mut schedule,
-                    &mut run,
-                )?);
-            }
-            for k in 0..shape.builds {
-                step!('build, self.steer(
-                    &mut pose,
-                    delta,
-                    true,
-                    AIM * budget * shape.build_share,
-                    cap,
-                    &mut schedule,
-                    &mut run,
-                )?);
-                if k + 1 < shape.builds {
-                    step!('build, self.push(
-                        &mut pose,
-                        BoreStage::Drill { length_m: d },
-                        &mut schedule,
-                        &mut run,
-                    )?);
-                }
+            if !self.drill(b, len)? {
+                return Ok(false);
             }
         }
+        if shape.drops == 0 {
+            return self.drill(b, l1);
+        }
+        Ok(true)
+    }
+
+    /// The level-off: each steer takes its share of the dip left, as far as its budget
+    /// allows (a roll by `delta` turns only cos δ of a deflection in the vertical), then a
+    /// spacing or, after the last, the hold; a [`Part::Descent`] ends after the last steer.
+    /// False once the bore has come out or ended.
+    fn level_off(
+        &self,
+        b: &mut Building,
+        shape: &Shape,
+        hold: f64,
+        delta: f64,
+        lim: SteerBudget,
+        part: Part,
+    ) -> Result<bool, StageError> {
+        for k in 0..shape.levels {
+            let dip = b.pose.axis().z.clamp(-1.0, 1.0).asin().max(0.0);
+            let share = dip / (shape.levels - k) as f64 / delta.cos().max(0.1);
+            if !self.turn(b, delta, true, share.min(AIM * lim.budget), lim.cap)? {
+                return Ok(false);
+            }
+            if k + 1 == shape.levels && part == Part::Descent {
+                return Ok(true);
+            }
+            let len = if k + 1 < shape.levels {
+                shape.spacing_m
+            } else {
+                hold
+            };
+            if !self.drill(b, len)? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// The build-up: the builds with their spacings; false once the bore has come out or
+    /// ended.
+    fn build_up(
+        &self,
+        b: &mut Building,
+        shape: &Shape,
+        delta: f64,
+        lim: SteerBudget,
+    ) -> Result<bool, StageError> {
+        for k in 0..shape.builds {
+            let target = AIM * lim.budget * shape.build_share;
+            if !self.turn(b, delta, true, target, lim.cap)? {
+                return Ok(false);
+            }
+            if k + 1 < shape.builds && !self.drill(b, shape.spacing_m)? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// The shot of a built shape: a descent as it is (if alive); otherwise, if still alive,
+    /// with its final drill to the exit (a bore not rising never comes out: `None`, or for
+    /// [`Part::Open`] the shot as it is), and its exit residual.
+    fn finish(&self, mut b: Building, part: Part, alive: bool) -> Result<Option<Shot>, StageError> {
         if part == Part::Descent {
-            let residual = [f64::INFINITY; 2];
-            return Ok(alive.then_some(Shot {
-                schedule,
-                run,
-                residual,
-            }));
+            return Ok(alive.then(|| b.into_shot([f64::INFINITY; 2])));
         }
         if alive {
-            let Some(l2) = final_drill_m(w, &pose) else {
+            let Some(l2) = final_drill_m(&self.fast, &b.pose) else {
                 // not rising: it never comes out
-                if part == Part::Open {
-                    let residual = [f64::INFINITY; 2];
-                    return Ok(Some(Shot {
-                        schedule,
-                        run,
-                        residual,
-                    }));
-                }
-                return Ok(None);
+                return Ok((part == Part::Open).then(|| b.into_shot([f64::INFINITY; 2])));
             };
-            self.push(
-                &mut pose,
-                BoreStage::Drill { length_m: l2 },
-                &mut schedule,
-                &mut run,
-            )?;
+            self.drill(&mut b, l2)?;
         }
-        let residual = exit_residual(w, &run);
+        let residual = exit_residual(&self.fast, &b.run);
         // the schedule as scheduled (a seabed exit's last drill runs past the seabed): the
         // judge re-simulates it at its own tolerance and cuts it where it comes out there
-        Ok(Some(Shot {
-            schedule,
-            run,
-            residual,
-        }))
+        Ok(Some(b.into_shot(residual)))
     }
 
     /// Solves `shape` for the exit; returns every shot it simulated, the last being the best.
@@ -681,6 +730,10 @@ struct Found {
     chosen: Option<BoreReport>,
     /// The stage count at which the candidate budget was spent.
     gave_up_at: Option<usize>,
+    /// Shapes simulated as they are when nothing came out ([`Found::attempt_open`]).
+    open_attempts: usize,
+    /// Whether the best attempt is the straight drill ([`Found::attempt_straight`]).
+    straight: bool,
 }
 
 impl Found {
@@ -801,45 +854,9 @@ pub(super) fn run(
             _ => found.try_in_turn(&ctx, judge, judge_bore, &hold, budget, proven)?,
         }
     }
-    let Found {
-        mut candidates,
-        mut best_any,
-        chosen,
-        gave_up_at,
-    } = found;
-
-    // Nothing simulated came out: every shot of every shape ended underground, not rising
-    // (or no shape fits the budget). Simulate the first shapes as they are, for a best attempt
-    // to report.
-    let mut open_attempts = 0;
-    if best_any.is_none() && chosen.is_none() {
-        for shape in shapes.iter().take(OPEN_ATTEMPTS) {
-            let lo = shape.shortest_solved_m();
-            if let Some(shot) = ctx.shoot_part(shape, lo, 0.0, 0.0, Part::Open)? {
-                open_attempts += 1;
-                let a = assess_after(w, &shot.schedule, &shot.run, &ctx.drilled);
-                let score = infeasible_score(w, &a, ctx.kmax);
-                if best_any.as_ref().is_none_or(|(b, _)| score < *b) {
-                    best_any = Some((score, shot.schedule.clone()));
-                }
-            }
-        }
-        candidates += open_attempts;
-    }
-    // No shape fits the stage budget: the straight bore along the start's axis to the exit's
-    // north, one stage, is still an attempt to simulate and report.
-    let straight = best_any.is_none() && chosen.is_none() && shapes.is_empty();
-    if straight {
-        let t = start.axis();
-        let ahead = (judge.exit_m.x - start.position_m.x).max(0.0) / t.x.max(0.1);
-        let schedule = vec![BoreStage::Drill {
-            length_m: quantise_length_up_m(ahead.max(0.001)),
-        }];
-        best_any = Some(((u8::MAX, 0.0), schedule));
-        candidates += 1;
-    }
-
-    let report = match chosen {
+    found.attempt_open(&ctx, &shapes)?;
+    found.attempt_straight(judge, start, &shapes);
+    let report = match found.chosen.take() {
         Some(mut r) => {
             r.reason = format!(
                 "{}; {} stages against a lower bound of {} and {} steer stages against {} (bounds)",
@@ -851,59 +868,107 @@ pub(super) fn run(
             );
             r
         }
-        None => {
-            let schedule = best_any.map(|(_, s)| s).unwrap_or_default();
-            let dense = judge_bore.run_derived(start, &schedule, Detail::Stations)?;
-            let mut r = BoreReport::assess_after(judge, as_drilled(&dense), dense, &ctx.drilled);
-            r.feasible = false;
-            let attempt = assess_after(judge, &r.schedule, &r.run, &ctx.drilled);
-            let fewest = shapes.iter().map(Shape::stage_count).min();
-            let best = if straight {
-                // no shape fits the stage budget
-                format!(
-                    "no shape of the search fits max_stages {} (its shapes need at least {} steer \
-                     stage(s) (estimate) between drills, at least {} stages); best attempt, one \
-                     straight drill along the axis: {}",
-                    judge.max_stages,
-                    bounds.steers_estimate.max(1),
-                    2 * bounds.steers_estimate.max(1) + 1,
-                    attempt.violations.join("; ")
-                )
-            } else if open_attempts > 0 {
-                format!(
-                    "no shot of any shape came back up to the exit (every one ended underground, \
-                     not rising, within {} stages); best attempt of the first {} shapes, drilled \
-                     as they are ({} stages and up): {}",
-                    judge.max_stages,
-                    open_attempts,
-                    fewest.unwrap_or(0),
-                    attempt.violations.join("; ")
-                )
-            } else if attempt.violations.is_empty() {
-                "the best attempt meets every constraint but the search's".to_owned()
-            } else {
-                format!("best attempt: {}", attempt.violations.join("; "))
-            };
-            let given_up = match (budget, gave_up_at) {
-                (Some(b), Some(n)) => format!("; given up: the budget of {b} spent at {n} stages"),
-                _ => String::new(),
-            };
-            r.reason = format!(
-                "infeasible within {} stages: {}; {} (best of {} candidate schedules{})",
-                judge.max_stages,
-                bounds.text(judge),
-                best,
-                candidates,
-                given_up
-            );
-            r
-        }
+        None => found.infeasible_report(judge, judge_bore, &ctx, &shapes, &bounds, budget)?,
     };
     Ok(Plan {
         report,
-        candidates,
+        candidates: found.candidates,
         bounds,
     })
+}
+
+impl Found {
+    /// Nothing simulated came out: every shot of every shape ended underground, not rising
+    /// (or no shape fits the budget). Simulates the first shapes as they are, for a best
+    /// attempt to report.
+    fn attempt_open(&mut self, ctx: &Ctx, shapes: &[Shape]) -> Result<(), StageError> {
+        if self.best_any.is_some() || self.chosen.is_some() {
+            return Ok(());
+        }
+        let w = &ctx.fast;
+        for shape in shapes.iter().take(OPEN_ATTEMPTS) {
+            let lo = shape.shortest_solved_m();
+            if let Some(shot) = ctx.shoot_part(shape, lo, 0.0, 0.0, Part::Open)? {
+                self.open_attempts += 1;
+                let a = assess_after(w, &shot.schedule, &shot.run, &ctx.drilled);
+                self.offer(infeasible_score(w, &a, ctx.kmax), &shot.schedule);
+            }
+        }
+        self.candidates += self.open_attempts;
+        Ok(())
+    }
+
+    /// No shape fits the stage budget: the straight bore along the start's axis to the
+    /// exit's north, one stage, is still an attempt to simulate and report.
+    fn attempt_straight(&mut self, judge: &WreckSpec, start: &BitPose, shapes: &[Shape]) {
+        self.straight = self.best_any.is_none() && self.chosen.is_none() && shapes.is_empty();
+        if self.straight {
+            let t = start.axis();
+            let ahead = (judge.exit_m.x - start.position_m.x).max(0.0) / t.x.max(0.1);
+            let schedule = vec![BoreStage::Drill {
+                length_m: quantise_length_up_m(ahead.max(0.001)),
+            }];
+            self.best_any = Some(((u8::MAX, 0.0), schedule));
+            self.candidates += 1;
+        }
+    }
+
+    /// The report of an infeasible search: its best attempt judged on its dense run, and why.
+    fn infeasible_report(
+        &mut self,
+        judge: &WreckSpec,
+        judge_bore: &ValidBoreSpec,
+        ctx: &Ctx,
+        shapes: &[Shape],
+        bounds: &Bounds,
+        budget: Option<usize>,
+    ) -> Result<BoreReport, StageError> {
+        let schedule = self.best_any.take().map(|(_, s)| s).unwrap_or_default();
+        let dense = judge_bore.run_derived(&ctx.start, &schedule, Detail::Stations)?;
+        let mut r = BoreReport::assess_after(judge, as_drilled(&dense), dense, &ctx.drilled);
+        r.feasible = false;
+        let attempt = assess_after(judge, &r.schedule, &r.run, &ctx.drilled);
+        let fewest = shapes.iter().map(Shape::stage_count).min();
+        let best = if self.straight {
+            // no shape fits the stage budget
+            format!(
+                "no shape of the search fits max_stages {} (its shapes need at least {} steer \
+                 stage(s) (estimate) between drills, at least {} stages); best attempt, one \
+                 straight drill along the axis: {}",
+                judge.max_stages,
+                bounds.steers_estimate.max(1),
+                2 * bounds.steers_estimate.max(1) + 1,
+                attempt.violations.join("; ")
+            )
+        } else if self.open_attempts > 0 {
+            format!(
+                "no shot of any shape came back up to the exit (every one ended underground, \
+                 not rising, within {} stages); best attempt of the first {} shapes, drilled \
+                 as they are ({} stages and up): {}",
+                judge.max_stages,
+                self.open_attempts,
+                fewest.unwrap_or(0),
+                attempt.violations.join("; ")
+            )
+        } else if attempt.violations.is_empty() {
+            "the best attempt meets every constraint but the search's".to_owned()
+        } else {
+            format!("best attempt: {}", attempt.violations.join("; "))
+        };
+        let given_up = match (budget, self.gave_up_at) {
+            (Some(b), Some(n)) => format!("; given up: the budget of {b} spent at {n} stages"),
+            _ => String::new(),
+        };
+        r.reason = format!(
+            "infeasible within {} stages: {}; {} (best of {} candidate schedules{})",
+            judge.max_stages,
+            bounds.text(judge),
+            best,
+            self.candidates,
+            given_up
+        );
+        Ok(r)
+    }
 }
 
 /// The wreck as the search simulates it: the solver's tolerances loosened to [`SEARCH_RTOL`].
