@@ -765,65 +765,14 @@ pub fn assess_after(
     let at = clearance_min_at(&run.stations, &w.hull, w.search.clearance_step_m);
     let clearance = at.map(|(c, _)| c);
     let curvature = bend_curvature_after(drilled, &run.stages, w.bend_window_m);
-    let horizontal =
-        |p: &Vector3<f64>| ((p.x - w.exit_m.x).powi(2) + (p.y - w.exit_m.y).powi(2)).sqrt();
-    let end = run.end.position_m;
-    let hull_end = w.hull.extent().1;
     let mut why = Vec::new();
-    let (exit_point, exit_error) = match w.exit_kind {
-        ExitKind::Seabed => match run.surfaced {
-            Some(s) if s.position_m.x > hull_end => (Some(s.position_m), horizontal(&s.position_m)),
-            Some(s) => {
-                why.push(format!(
-                    "surfaced at north {:.3} m, before passing the hull (which ends at north {:.3} m)",
-                    s.position_m.x, hull_end
-                ));
-                (None, horizontal(&s.position_m))
-            }
-            None => {
-                why.push(format!(
-                    "the bore ends underground at TVD {:.3} m: a seabed exit needs it to return to the seabed",
-                    end.z
-                ));
-                // it never came out: the miss is the whole distance left to the target
-                (None, (end - w.exit_m).norm())
-            }
-        },
-        ExitKind::Pit => {
-            if let Some(s) = run.surfaced {
-                why.push(format!(
-                    "surfaced at north {:.3} m: a bore to an exit pit stays in the soil",
-                    s.position_m.x
-                ));
-            }
-            (Some(end), (end - w.exit_m).norm())
-        }
-    };
+    let (exit_point, exit_error) = exit_of(w, run, &mut why);
     let tightest = if curvature > 0.0 {
         1.0 / curvature
     } else {
         f64::INFINITY
     };
-    if schedule.len() > w.max_stages {
-        why.push(format!(
-            "{} stages > max_stages {} (by {})",
-            schedule.len(),
-            w.max_stages,
-            schedule.len() - w.max_stages
-        ));
-    }
-    for (i, s) in schedule.iter().enumerate() {
-        if let BoreStage::Steer { propulsion_n, .. } = *s {
-            if propulsion_n < w.propulsion_min_n || propulsion_n > w.propulsion_max_n {
-                why.push(format!(
-                    "stage {}: propulsion {propulsion_n} N outside [{}, {}] N",
-                    i + 1,
-                    w.propulsion_min_n,
-                    w.propulsion_max_n
-                ));
-            }
-        }
-    }
+    schedule_violations(w, schedule, &mut why);
     if exit_error > w.exit_tolerance_m {
         why.push(format!(
             "exit miss {:.3} m > tolerance {:.3} m (by {:.3} m)",
@@ -859,6 +808,70 @@ pub fn assess_after(
         max_dls_deg_30m: curvature.to_degrees() * 30.0,
         tightest_radius_m: tightest,
         violations: why,
+    }
+}
+
+/// Where the bore of `run` comes out for `w`'s exit kind, and its exit miss, m; pushes to
+/// `why` what keeps it from coming out as the exit needs (surfaced before the hull ends,
+/// ended underground, surfaced on the way to a pit).
+fn exit_of(w: &WreckSpec, run: &BoreRun, why: &mut Vec<String>) -> (Option<Vector3<f64>>, f64) {
+    let horizontal =
+        |p: &Vector3<f64>| ((p.x - w.exit_m.x).powi(2) + (p.y - w.exit_m.y).powi(2)).sqrt();
+    let end = run.end.position_m;
+    let hull_end = w.hull.extent().1;
+    match w.exit_kind {
+        ExitKind::Seabed => match run.surfaced {
+            Some(s) if s.position_m.x > hull_end => (Some(s.position_m), horizontal(&s.position_m)),
+            Some(s) => {
+                why.push(format!(
+                    "surfaced at north {:.3} m, before passing the hull (which ends at north {:.3} m)",
+                    s.position_m.x, hull_end
+                ));
+                (None, horizontal(&s.position_m))
+            }
+            None => {
+                why.push(format!(
+                    "the bore ends underground at TVD {:.3} m: a seabed exit needs it to return to the seabed",
+                    end.z
+                ));
+                // it never came out: the miss is the whole distance left to the target
+                (None, (end - w.exit_m).norm())
+            }
+        },
+        ExitKind::Pit => {
+            if let Some(s) = run.surfaced {
+                why.push(format!(
+                    "surfaced at north {:.3} m: a bore to an exit pit stays in the soil",
+                    s.position_m.x
+                ));
+            }
+            (Some(end), (end - w.exit_m).norm())
+        }
+    }
+}
+
+/// Pushes to `why` the schedule's own violations: more stages than `max_stages`, a steer's
+/// propulsion outside the limits.
+fn schedule_violations(w: &WreckSpec, schedule: &[BoreStage], why: &mut Vec<String>) {
+    if schedule.len() > w.max_stages {
+        why.push(format!(
+            "{} stages > max_stages {} (by {})",
+            schedule.len(),
+            w.max_stages,
+            schedule.len() - w.max_stages
+        ));
+    }
+    for (i, s) in schedule.iter().enumerate() {
+        if let BoreStage::Steer { propulsion_n, .. } = *s {
+            if propulsion_n < w.propulsion_min_n || propulsion_n > w.propulsion_max_n {
+                why.push(format!(
+                    "stage {}: propulsion {propulsion_n} N outside [{}, {}] N",
+                    i + 1,
+                    w.propulsion_min_n,
+                    w.propulsion_max_n
+                ));
+            }
+        }
     }
 }
 

@@ -308,7 +308,6 @@ impl ValidWreckSpec {
         let hi = (2.0 * scale).max(l0);
         let lateral = last_steer.is_some() && super::shooting::off_vertical_plane(start, &w.exit_m);
         let (use_l, use_d) = (tangent.is_some(), lateral);
-        let norm = |r: &[f64; 2]| r[0].hypot(r[1]);
         let goal = 0.2 * w.exit_tolerance_m;
         let count = std::cell::Cell::new(0usize);
         let shoot = |l: f64, d: f64| {
@@ -321,45 +320,12 @@ impl ValidWreckSpec {
         let (mut l, mut d, mut r) = (l0, 0.0, first.residual);
         let mut best = (l0, 0.0, first);
         if norm(&r) >= goal && (use_l || use_d) {
-            // the Jacobian by differences (the columns of the unknowns in play)
-            let mut j = [[1.0, 0.0], [0.0, 1.0]];
-            if use_l {
-                // a difference step whose bore never comes out is taken the other way
-                let h = 0.05 * scale;
-                let mut column = None;
-                for lb in [l0 + h, l0 - h] {
-                    if !(0.0..=hi).contains(&lb) {
-                        continue;
-                    }
-                    if let Some(s) = shoot(lb, 0.0)? {
-                        column = Some((lb, s));
-                        break;
-                    }
-                }
-                let Some((lb, s)) = column else {
-                    return self.judged(&knobs, Some(best), count.get(), so_far, max_stages);
-                };
-                j[0][0] = (s.residual[0] - r[0]) / (lb - l0);
-                j[1][0] = (s.residual[1] - r[1]) / (lb - l0);
-                if norm(&s.residual) < norm(&best.2.residual) {
-                    best = (lb, 0.0, s);
-                }
-            }
-            if use_d {
-                let h = 0.02;
-                match shoot(l0, h)? {
-                    Some(s) => {
-                        j[0][1] = (s.residual[0] - r[0]) / h;
-                        j[1][1] = (s.residual[1] - r[1]) / h;
-                        if norm(&s.residual) < norm(&best.2.residual) {
-                            best = (l0, h, s);
-                        }
-                    }
-                    None => {
-                        return self.judged(&knobs, Some(best), count.get(), so_far, max_stages)
-                    }
-                }
-            }
+            let unknowns = (use_l, use_d);
+            let Some(mut j) =
+                difference_jacobian(&shoot, l0, &r, (scale, hi), unknowns, &mut best)?
+            else {
+                return self.judged(&knobs, Some(best), count.get(), so_far, max_stages);
+            };
             for _ in 0..REPAIR_ITERATIONS {
                 if norm(&r) < goal {
                     break;
@@ -424,6 +390,64 @@ impl ValidWreckSpec {
             toolface_offset_rad: d,
         })
     }
+}
+
+/// |r|, m: the size of an exit residual.
+fn norm(r: &[f64; 2]) -> f64 {
+    r[0].hypot(r[1])
+}
+
+/// The Jacobian of the exit residual `r` at (l0, 0) by differences, in the columns of the
+/// unknowns in play (`unknowns`: the tangent, the toolface offset; the identity column
+/// otherwise); `(scale, hi)` are the repair's length scale and the tangent's upper bound. A
+/// difference shot nearer the exit than `best` replaces it. `None` when a difference step's
+/// bore never comes out (the tangent's either way).
+fn difference_jacobian<F>(
+    shoot: &F,
+    l0: f64,
+    r: &[f64; 2],
+    (scale, hi): (f64, f64),
+    (use_l, use_d): (bool, bool),
+    best: &mut (f64, f64, Shot),
+) -> Result<Option<[[f64; 2]; 2]>, StageError>
+where
+    F: Fn(f64, f64) -> Result<Option<Shot>, StageError>,
+{
+    let mut j = [[1.0, 0.0], [0.0, 1.0]];
+    if use_l {
+        // a difference step whose bore never comes out is taken the other way
+        let h = 0.05 * scale;
+        let mut column = None;
+        for lb in [l0 + h, l0 - h] {
+            if !(0.0..=hi).contains(&lb) {
+                continue;
+            }
+            if let Some(s) = shoot(lb, 0.0)? {
+                column = Some((lb, s));
+                break;
+            }
+        }
+        let Some((lb, s)) = column else {
+            return Ok(None);
+        };
+        j[0][0] = (s.residual[0] - r[0]) / (lb - l0);
+        j[1][0] = (s.residual[1] - r[1]) / (lb - l0);
+        if norm(&s.residual) < norm(&best.2.residual) {
+            *best = (lb, 0.0, s);
+        }
+    }
+    if use_d {
+        let h = 0.02;
+        let Some(s) = shoot(l0, h)? else {
+            return Ok(None);
+        };
+        j[0][1] = (s.residual[0] - r[0]) / h;
+        j[1][1] = (s.residual[1] - r[1]) / h;
+        if norm(&s.residual) < norm(&best.2.residual) {
+            *best = (l0, h, s);
+        }
+    }
+    Ok(Some(j))
 }
 
 #[cfg(test)]

@@ -223,58 +223,9 @@ impl Machine {
             }
             match self.phase {
                 Phase::Done(outcome) => return Ok(StageStep::Done(outcome)),
-                Phase::Start => {
-                    let y0 = [0.0; NSTATES];
-                    let mut hy = sys.hybrid.get();
-                    for kind in model.decide(&mut hy, &y0, [false; 2]).into_iter().flatten() {
-                        self.event(0.0, kind, &y0);
-                    }
-                    sys.hybrid.set(hy);
-                    let first = model.sample(&hy, 0.0, &y0, SampleKind::Initial);
-                    self.peaks.restart(0.0, quantities(&first));
-                    self.queue.push(StageStep::Sample(first));
-                    if hy.modes.both_stuck() && self.n_changes == 0 {
-                        let final_sample = Sample {
-                            kind: SampleKind::Final,
-                            ..first
-                        };
-                        self.queue.push(StageStep::Sample(final_sample));
-                        self.phase = Phase::Done(StageOutcome {
-                            final_sample,
-                            end_reason: EndReason::Equilibrium,
-                            stats: self.stats,
-                            peaks: self.peaks.peaks(),
-                        });
-                    } else {
-                        self.phase = Phase::Init;
-                    }
-                }
-                Phase::Init => {
-                    let depth0 = model.spec.initial_depth_m;
-                    let at_start = |e: StepperError| solver_error(0.0, depth0, e);
-                    stepper.init(sys).map_err(at_start)?;
-                    self.stop_due = stepper.at_stop_time(self.next_stop(0));
-                    if !self.stop_due {
-                        stepper.set_stop_time(self.next_stop(0)).map_err(at_start)?;
-                    }
-                    self.phase = Phase::Running;
-                }
-                Phase::Ending(end_reason) => {
-                    let hy = sys.hybrid.get();
-                    let final_sample =
-                        model.sample(&hy, stepper.t(), &stepper.y(), SampleKind::Final);
-                    self.peaks.observe(&quantities(&final_sample));
-                    self.queue.push(StageStep::Sample(final_sample));
-                    self.stats.steps = stepper.steps();
-                    self.stats.error_test_failures = stepper.rejections();
-                    self.stats.rhs_evals = sys.rhs_evals.get();
-                    self.phase = Phase::Done(StageOutcome {
-                        final_sample,
-                        end_reason,
-                        stats: self.stats,
-                        peaks: self.peaks.peaks(),
-                    });
-                }
+                Phase::Start => self.start(sys),
+                Phase::Init => self.init(sys, stepper)?,
+                Phase::Ending(end_reason) => self.end(sys, stepper, end_reason),
                 Phase::Running => {
                     if let Some(t_to) = self.grid_to {
                         if let Some(s) = self.next_grid_sample(sys, stepper, t_to)? {
@@ -315,6 +266,68 @@ impl Machine {
                 }
             }
         }
+    }
+
+    /// The start: the initial mode decision at t = 0 and its events, the initial sample, and
+    /// the end at once if both DOFs stay stuck with no geology change to come.
+    fn start(&mut self, sys: &System<'_>) {
+        let model = &sys.model;
+        let y0 = [0.0; NSTATES];
+        let mut hy = sys.hybrid.get();
+        for kind in model.decide(&mut hy, &y0, [false; 2]).into_iter().flatten() {
+            self.event(0.0, kind, &y0);
+        }
+        sys.hybrid.set(hy);
+        let first = model.sample(&hy, 0.0, &y0, SampleKind::Initial);
+        self.peaks.restart(0.0, quantities(&first));
+        self.queue.push(StageStep::Sample(first));
+        if hy.modes.both_stuck() && self.n_changes == 0 {
+            let final_sample = Sample {
+                kind: SampleKind::Final,
+                ..first
+            };
+            self.queue.push(StageStep::Sample(final_sample));
+            self.phase = Phase::Done(StageOutcome {
+                final_sample,
+                end_reason: EndReason::Equilibrium,
+                stats: self.stats,
+                peaks: self.peaks.peaks(),
+            });
+        } else {
+            self.phase = Phase::Init;
+        }
+    }
+
+    /// Starts the integrator and arms the first stop (or marks it due at once).
+    fn init<S: Stepper>(&mut self, sys: &System<'_>, stepper: &mut S) -> Result<(), StageError> {
+        let depth0 = sys.model.spec.initial_depth_m;
+        let at_start = |e: StepperError| solver_error(0.0, depth0, e);
+        stepper.init(sys).map_err(at_start)?;
+        self.stop_due = stepper.at_stop_time(self.next_stop(0));
+        if !self.stop_due {
+            stepper.set_stop_time(self.next_stop(0)).map_err(at_start)?;
+        }
+        self.phase = Phase::Running;
+        Ok(())
+    }
+
+    /// The end for `end_reason`: the final sample and the solver statistics.
+    fn end<S: Stepper>(&mut self, sys: &System<'_>, stepper: &mut S, end_reason: EndReason) {
+        let hy = sys.hybrid.get();
+        let final_sample = sys
+            .model
+            .sample(&hy, stepper.t(), &stepper.y(), SampleKind::Final);
+        self.peaks.observe(&quantities(&final_sample));
+        self.queue.push(StageStep::Sample(final_sample));
+        self.stats.steps = stepper.steps();
+        self.stats.error_test_failures = stepper.rejections();
+        self.stats.rhs_evals = sys.rhs_evals.get();
+        self.phase = Phase::Done(StageOutcome {
+            final_sample,
+            end_reason,
+            stats: self.stats,
+            peaks: self.peaks.peaks(),
+        });
     }
 
     /// The next output-grid sample in (last, t_to], if any.
@@ -427,38 +440,7 @@ impl Machine {
                     });
                     return Ok(());
                 }
-                match idx {
-                    0 if hy.modes.translation != DofMode::Stuck => {
-                        let at = y;
-                        y[3] = 0.0;
-                        hy.modes.translation = DofMode::Stuck;
-                        self.event(t_root, EventKind::TranslationStop, &at);
-                    }
-                    1 if hy.modes.rotation != DofMode::Stuck
-                        && model.viscous_rotation()
-                        && !hy.rotation_armed =>
-                    {
-                        // |q| rose through q_ε: arm the creep stop; no mode change.
-                        hy.rotation_armed = true;
-                    }
-                    1 if hy.modes.rotation != DofMode::Stuck => {
-                        let at = y;
-                        y[5] = 0.0;
-                        hy.modes.rotation = DofMode::Stuck;
-                        self.event(t_root, EventKind::RotationStop, &at);
-                    }
-                    2 | 3 => {
-                        let from = hy.layer;
-                        let to = if idx == 2 {
-                            from.saturating_sub(1)
-                        } else {
-                            from + 1
-                        };
-                        hy.layer = to;
-                        self.event(t_root, EventKind::LayerCrossed { from, to }, &y);
-                    }
-                    _ => {}
-                }
+                self.crossing(model, &mut hy, &mut y, t_root, idx);
                 let pending = self.n_changes > hy.epoch;
                 let done =
                     self.handle_modes(model, &mut hy, &y, t_root, usize::from(pending), crossed);
@@ -484,6 +466,51 @@ impl Machine {
             }
         }
         Ok(())
+    }
+
+    /// The state and mode change of a located crossing of event function `idx` (0-3) at
+    /// `t_root`: a stop of the translation or the rotation (or the arming of the creep
+    /// stop), or a layer boundary crossed.
+    fn crossing(
+        &mut self,
+        model: &Model<'_>,
+        hy: &mut Hybrid,
+        y: &mut [f64; NSTATES],
+        t_root: f64,
+        idx: usize,
+    ) {
+        match idx {
+            0 if hy.modes.translation != DofMode::Stuck => {
+                let at = *y;
+                y[3] = 0.0;
+                hy.modes.translation = DofMode::Stuck;
+                self.event(t_root, EventKind::TranslationStop, &at);
+            }
+            1 if hy.modes.rotation != DofMode::Stuck
+                && model.viscous_rotation()
+                && !hy.rotation_armed =>
+            {
+                // |q| rose through q_ε: arm the creep stop; no mode change.
+                hy.rotation_armed = true;
+            }
+            1 if hy.modes.rotation != DofMode::Stuck => {
+                let at = *y;
+                y[5] = 0.0;
+                hy.modes.rotation = DofMode::Stuck;
+                self.event(t_root, EventKind::RotationStop, &at);
+            }
+            2 | 3 => {
+                let from = hy.layer;
+                let to = if idx == 2 {
+                    from.saturating_sub(1)
+                } else {
+                    from + 1
+                };
+                hy.layer = to;
+                self.event(t_root, EventKind::LayerCrossed { from, to }, y);
+            }
+            _ => {}
+        }
     }
 
     /// The stop time armed in the integrator is reached, at the current state: ends the stage
