@@ -115,18 +115,25 @@ pub const DEFAULT_OUTCOMES: [Outcome; 6] = [
 /// The outcomes the `mudpen sensitivity` command offers: [`DEFAULT_OUTCOMES`], then P1 at
 /// t = 0 (σ(H0)·A, whose elasticities are known: the analytic checks), max P1, max P2 and
 /// max |q|.
-pub const OUTCOMES: [Outcome; 10] = [
-    Outcome::ThetaFinalDeg,
-    Outcome::SFinalM,
-    Outcome::XFinalM,
-    Outcome::ZFinalM,
-    Outcome::TTranslationStopS,
-    Outcome::TRotationStopS,
-    Outcome::P1InitialN,
-    Outcome::P1MaxN,
-    Outcome::P2MaxN,
-    Outcome::QMaxDegS,
-];
+pub const OUTCOMES: [Outcome; 10] = {
+    let more = [
+        Outcome::P1InitialN,
+        Outcome::P1MaxN,
+        Outcome::P2MaxN,
+        Outcome::QMaxDegS,
+    ];
+    let mut all = [Outcome::P1InitialN; 10];
+    let mut i = 0;
+    while i < all.len() {
+        all[i] = if i < DEFAULT_OUTCOMES.len() {
+            DEFAULT_OUTCOMES[i]
+        } else {
+            more[i - DEFAULT_OUTCOMES.len()]
+        };
+        i += 1;
+    }
+    all
+};
 
 /// A soil property that can be perturbed: the one of [`crate::params::key`]. The friction angle is
 /// perturbed in rad (an elasticity is the same in degrees); a Rankine K_p follows φ and is

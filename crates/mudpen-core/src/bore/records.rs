@@ -39,6 +39,21 @@ pub struct BoreStation {
     pub kind: StationKind,
 }
 
+impl BoreStation {
+    /// The entry station of a run from `pose`: the pose's point, with the axis as the tangent.
+    pub fn entry(pose: &BitPose) -> Self {
+        Self {
+            md_m: pose.md_m,
+            position_m: pose.position_m,
+            tangent: pose.axis(),
+            axis: pose.axis(),
+            stage: 0,
+            toolface_rad: None,
+            kind: StationKind::Entry,
+        }
+    }
+}
+
 /// The record of one stage of a bore run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StageRecord {

@@ -60,15 +60,7 @@ pub(super) fn run_schedule(
     detail: Detail,
 ) -> Result<BoreRun, StageError> {
     let mut pose = *start;
-    let mut stations = vec![BoreStation {
-        md_m: pose.md_m,
-        position_m: pose.position_m,
-        tangent: pose.axis(),
-        axis: pose.axis(),
-        stage: 0,
-        toolface_rad: None,
-        kind: StationKind::Entry,
-    }];
+    let mut stations = vec![BoreStation::entry(&pose)];
     let mut stages = Vec::with_capacity(schedule.len());
     let mut surfaced = None;
     for (index, stage) in schedule.iter().enumerate() {

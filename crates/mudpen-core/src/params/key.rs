@@ -291,6 +291,30 @@ impl ParamKey {
     }
 }
 
+/// Every key of the parameter space over the (epoch, layer) pairs `layers`: the bit
+/// constants, the stage and plate inputs, then each layer's top and soil properties.
+#[cfg(test)]
+pub(crate) fn keys_over(layers: impl IntoIterator<Item = (usize, usize)>) -> Vec<ParamKey> {
+    let mut keys: Vec<ParamKey> = BitKey::ALL.iter().map(|&k| ParamKey::Bit(k)).collect();
+    keys.extend([
+        ParamKey::Propulsion,
+        ParamKey::InitialDepth,
+        ParamKey::GuidingAngle,
+        ParamKey::PlateArea,
+    ]);
+    for (epoch, layer) in layers {
+        keys.push(ParamKey::LayerTop { epoch, layer });
+        for property in SoilProperty::ALL {
+            keys.push(ParamKey::Soil {
+                epoch,
+                layer,
+                property,
+            });
+        }
+    }
+    keys
+}
+
 impl From<BitKey> for ParamKey {
     fn from(k: BitKey) -> Self {
         Self::Bit(k)
@@ -340,25 +364,10 @@ mod tests {
 
     #[test]
     fn every_key_round_trips_in_canonical_spelling() {
-        let mut keys: Vec<ParamKey> = BitKey::ALL.iter().map(|&k| ParamKey::Bit(k)).collect();
-        keys.extend([
-            ParamKey::Propulsion,
-            ParamKey::InitialDepth,
-            ParamKey::GuidingAngle,
-            ParamKey::PlateArea,
-        ]);
-        for epoch in [0, 1, 12] {
-            for layer in [0, 3, 10] {
-                keys.push(ParamKey::LayerTop { epoch, layer });
-                for property in SoilProperty::ALL {
-                    keys.push(ParamKey::Soil {
-                        epoch,
-                        layer,
-                        property,
-                    });
-                }
-            }
-        }
+        let pairs = [0, 1, 12]
+            .into_iter()
+            .flat_map(|e| [0, 3, 10].map(|l| (e, l)));
+        let keys = keys_over(pairs);
         for k in keys {
             let text = k.to_string();
             assert_eq!(text.parse::<ParamKey>().unwrap(), k, "{text}");

@@ -230,7 +230,7 @@ fn soil_value(layer: &Layer, property: SoilProperty, units: Units) -> Option<f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::BitKey;
+    use crate::params::key::keys_over;
     use crate::soil::{GeologyChange, Seabed, Soil};
 
     /// A seeded family of stages: one to three layers, zero to two geology changes.
@@ -264,26 +264,8 @@ mod tests {
     }
 
     fn keys(spec: &StageSpec) -> Vec<ParamKey> {
-        let mut keys: Vec<ParamKey> = BitKey::ALL.iter().map(|&k| ParamKey::Bit(k)).collect();
-        keys.extend([
-            ParamKey::Propulsion,
-            ParamKey::InitialDepth,
-            ParamKey::GuidingAngle,
-            ParamKey::PlateArea,
-        ]);
-        for epoch in 0..=spec.seabed.changes.len() {
-            for layer in 0..spec.seabed.layers_at(epoch).len() {
-                keys.push(ParamKey::LayerTop { epoch, layer });
-                for property in SoilProperty::ALL {
-                    keys.push(ParamKey::Soil {
-                        epoch,
-                        layer,
-                        property,
-                    });
-                }
-            }
-        }
-        keys
+        let epochs = 0..=spec.seabed.changes.len();
+        keys_over(epochs.flat_map(|e| (0..spec.seabed.layers_at(e).len()).map(move |l| (e, l))))
     }
 
     #[test]

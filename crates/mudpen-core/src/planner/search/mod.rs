@@ -9,8 +9,8 @@ use rayon::prelude::*;
 use super::bound::{bounds, Bounds, CapacityRow};
 use super::{as_drilled, assess_after, Assessment, BoreReport, ExitKind, Plan, WreckSpec};
 use crate::bore::{
-    high_side, BitPose, BoreRun, BoreStage, BoreStation, Detail, StageRecord, StationKind,
-    SteerSpan, ValidBoreSpec,
+    high_side, BitPose, BoreRun, BoreStage, BoreStation, Detail, StageRecord, SteerSpan,
+    ValidBoreSpec,
 };
 use crate::error::StageError;
 use crate::programme::{quantise_length_m, quantise_length_up_m, quantise_toolface_rad};
@@ -331,15 +331,7 @@ impl Ctx {
             pose,
             schedule: Vec::new(),
             run: BoreRun {
-                stations: vec![BoreStation {
-                    md_m: pose.md_m,
-                    position_m: pose.position_m,
-                    tangent: pose.axis(),
-                    axis: pose.axis(),
-                    stage: 0,
-                    toolface_rad: None,
-                    kind: StationKind::Entry,
-                }],
+                stations: vec![BoreStation::entry(&pose)],
                 stages: Vec::<StageRecord>::new(),
                 end: pose,
                 surfaced: None,
