@@ -62,18 +62,10 @@ pub enum CalibrateError {
 // The objective
 // ---------------------------------------------------------------------------------------------
 
-/// One fitted record: which case, which quantity, the paper's value.
-#[derive(Debug, Clone)]
-pub(crate) struct Target {
-    pub(crate) case: usize,
-    pub(crate) quantity: &'static str,
-    pub(crate) paper: f64,
-}
-
 /// The cost of constant sets: the fitted records, the cases they need, and a counter.
 pub(crate) struct Objectives<'a> {
     pub(crate) config: &'a CalibrationConfig,
-    pub(crate) targets: Vec<Target>,
+    pub(crate) targets: Vec<FittedRecord>,
     /// Indices (into `paper_cases`) of the cases that have fitted records, in order.
     pub(crate) needed: Vec<usize>,
     pub(crate) evaluations: AtomicU64,
@@ -93,14 +85,7 @@ impl<'a> Objectives<'a> {
             Objective::Log => paper.is_finite() && paper > 0.0,
         };
         let fitted = fitted_records(config, reference, config.objective.label(), need, usable)?;
-        let targets: Vec<Target> = fitted
-            .into_iter()
-            .map(|f| Target {
-                case: f.case,
-                quantity: f.quantity,
-                paper: f.paper,
-            })
-            .collect();
+        let targets = fitted;
         if targets.is_empty() {
             return Err(CalibrateError::NoRecords {
                 studies: config.studies.clone(),

@@ -94,7 +94,7 @@ const FD_STEP: f64 = 1e-3;
 
 /// One fitted record with its error-model terms.
 #[derive(Debug, Clone)]
-struct Target {
+struct FittedTerm {
     case: usize,
     study: &'static str,
     quantity: &'static str,
@@ -103,7 +103,7 @@ struct Target {
     round_var: f64,
 }
 
-impl Target {
+impl FittedTerm {
     /// The variance of the published number at relative model error `sigma`:
     /// v = (σ p)² + δ²/12.
     #[inline]
@@ -134,7 +134,7 @@ enum Evaluated {
 /// The log-posterior of a config on its data, in unit-cube coordinates.
 pub struct Posterior<'a> {
     config: &'a PosteriorConfig,
-    targets: Vec<Target>,
+    targets: Vec<FittedTerm>,
     needed: Vec<usize>,
     /// For each entry of `needed`, the range of its records in `targets` (contiguous: the
     /// records are in case order).
@@ -195,7 +195,7 @@ impl<'a> Posterior<'a> {
             "finite non-zero",
             |paper| paper.is_finite() && paper != 0.0,
         )?;
-        let targets: Vec<Target> = fitted
+        let targets: Vec<FittedTerm> = fitted
             .into_iter()
             .map(|f| {
                 let d = if config.error.rounding {
@@ -203,7 +203,7 @@ impl<'a> Posterior<'a> {
                 } else {
                     0.0
                 };
-                Target {
+                FittedTerm {
                     case: f.case,
                     study: f.study,
                     quantity: f.quantity,
