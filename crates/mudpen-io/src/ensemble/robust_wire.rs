@@ -24,6 +24,7 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use mudpen_core::bore::BoreStage;
+use mudpen_core::params::key::Units;
 use mudpen_core::params::BitConstants;
 use mudpen_core::robust::{Candidate, Score};
 use mudpen_core::soil::Layer;
@@ -70,10 +71,10 @@ fn uncertainty_for_wire(ens: EnsembleScenario, w: &Wire) -> Result<EnsembleScena
     }));
     let (constants, layers) = base.inputs();
     for (i, v) in ens.vary.iter().enumerate() {
-        if v.target.value(&constants, &layers).is_none() {
+        if v.target.value(&constants, &layers, Units::Key).is_none() {
             bail!(
                 "ensemble.vary[{i}].target = \"{}\": the site's seabed ({}) has no such layer",
-                v.target.key(),
+                v.target.short_path(),
                 w.site.path.display()
             );
         }
