@@ -465,54 +465,77 @@ impl ValidMudline {
         self.walk_exit(a, b)
     }
 
-    /// The distance along the unit direction `t` from `p` (in the soil) to where the straight
-    /// line first comes up through the mudline, m, looked for up to `max_m` along it (`max_m`
-    /// when it does not come up by then); `None` when `t` does not rise (`t.z` ≥ 0). A flat
-    /// mudline at depth d gives (p.z − d)⁺ / (−t.z) whatever `max_m`; on a grid the crossing
-    /// is [`Self::first_exit`]'s on the line's first `max_m`.
-    pub fn distance_up(&self, p: &Vector3<f64>, t: &Vector3<f64>, max_m: f64) -> Option<f64> {
-        if t.z >= 0.0 {
-            return None;
-        }
-        if let Mudline::Flat { .. } = self.0 {
-            return Some(self.depth_below(p).max(0.0) / -t.z);
-        }
-        let end = p + t * max_m;
-        Some(self.first_exit(p, &end).map_or(max_m, |u| u * max_m))
-    }
-
-    /// [`Self::first_exit`] by walking every stretch of the path.
+    /// [`Self::first_exit`] by walking the stretches of the path in order, skipping every run
+    /// of them that the slope bound shows cannot reach the mudline: on [s_i, s_j] the depth
+    /// below the mudline f is at least (f(s_i) + f(s_j) − D (s_j − s_i)) / 2 (D as in
+    /// [`Self::first_exit`]), so a run whose bound is above half the tolerance holds no
+    /// stretch the walk would stop in. Runs are halved until they are skipped or are one
+    /// stretch, which is walked as [`Self::walk_every`] walks it: the same answer, with
+    /// about a logarithm of the evaluations on a long path that stays deep.
     fn walk_exit(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
         let f = |s: f64| self.depth_below(&(a + (b - a) * s));
+        let d = b - a;
+        let reach = d.z.abs() + self.1 * d.x.hypot(d.y);
         let cuts = self.0.pieces(a, b);
-        for k in 1..cuts.len() {
-            let (s0, s1) = (cuts[k - 1], cuts[k]);
-            let (f0, fm, f1) = (f(s0), f(0.5 * (s0 + s1)), f(s1));
-            let (mut s_lo, mut f_lo) = if f1 < f0 { (s1, f1) } else { (s0, f0) };
-            if let Some(u) = quadratic_vertex(f0, fm, f1) {
-                let s = s0 + u * (s1 - s0);
-                if f(s) < f_lo {
-                    (s_lo, f_lo) = (s, f(s));
-                }
+        // runs of stretches [i, j] (cut indices) still to look at, the first on top
+        let mut runs = vec![(0usize, cuts.len() - 1, f(cuts[0]), f(cuts[cuts.len() - 1]))];
+        while let Some((i, j, fi, fj)) = runs.pop() {
+            if j <= i || 0.5 * (fi + fj - reach * (cuts[j] - cuts[i])) > -0.5 * MUDLINE_TOL_M {
+                continue;
             }
-            if f_lo < -MUDLINE_TOL_M {
-                if f0 <= 0.0 {
-                    return Some(s0);
+            if j == i + 1 {
+                if let Some(s) = self.exit_in(&f, cuts[i], cuts[j]) {
+                    return Some(s);
                 }
-                let (mut lo, mut hi) = (s0, s_lo);
-                let tol = 1e-12 * (s1 - s0);
-                while hi - lo > tol {
-                    let m = 0.5 * (lo + hi);
-                    if f(m) > 0.0 {
-                        lo = m;
-                    } else {
-                        hi = m;
-                    }
-                }
-                return Some(hi);
+                continue;
             }
+            let m = (i + j) / 2;
+            let fm = f(cuts[m]);
+            runs.push((m, j, fm, fj));
+            runs.push((i, m, fi, fm));
         }
         None
+    }
+
+    /// [`Self::first_exit`] by walking every stretch of the path (the reference of
+    /// [`Self::walk_exit`]).
+    #[cfg(test)]
+    fn walk_every(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
+        let f = |s: f64| self.depth_below(&(a + (b - a) * s));
+        let cuts = self.0.pieces(a, b);
+        (1..cuts.len()).find_map(|k| self.exit_in(&f, cuts[k - 1], cuts[k]))
+    }
+
+    /// Where the path comes up to the mudline in the stretch [`s0`, `s1`] (f, the depth below
+    /// the mudline, a quadratic of s there): `None` unless it rises more than
+    /// [`MUDLINE_TOL_M`] above it; `s0` when it starts at or above it; else the crossing
+    /// before the stretch's lowest point, bisected to 1e-12 of the stretch.
+    fn exit_in(&self, f: &impl Fn(f64) -> f64, s0: f64, s1: f64) -> Option<f64> {
+        let (f0, fm, f1) = (f(s0), f(0.5 * (s0 + s1)), f(s1));
+        let (mut s_lo, mut f_lo) = if f1 < f0 { (s1, f1) } else { (s0, f0) };
+        if let Some(u) = quadratic_vertex(f0, fm, f1) {
+            let s = s0 + u * (s1 - s0);
+            if f(s) < f_lo {
+                (s_lo, f_lo) = (s, f(s));
+            }
+        }
+        if f_lo >= -MUDLINE_TOL_M {
+            return None;
+        }
+        if f0 <= 0.0 {
+            return Some(s0);
+        }
+        let (mut lo, mut hi) = (s0, s_lo);
+        let tol = 1e-12 * (s1 - s0);
+        while hi - lo > tol {
+            let m = 0.5 * (lo + hi);
+            if f(m) > 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        Some(hi)
     }
 
     /// The gradient [∂z/∂north, ∂z/∂east] (m/m) of [`Self::depth_at`].
@@ -747,6 +770,28 @@ mod tests {
         assert_eq!(ValidMudline::default().slope_bound(), 0.0);
     }
 
+    /// A grid of `rows` × `cols` nodes `values` with cells (north, east) `cell`, from (east
+    /// −3, north 4), and its mudline.
+    fn seeded_grid(
+        rows: usize,
+        cols: usize,
+        cell: (f64, f64),
+        values: Vec<f64>,
+    ) -> (Grid, ValidMudline) {
+        let g = Grid::new(GridSpec {
+            origin_east_m: -3.0,
+            origin_north_m: 4.0,
+            cell_east_m: cell.1,
+            cell_north_m: cell.0,
+            rows,
+            cols,
+            values,
+        })
+        .unwrap();
+        let m = ValidMudline::new(Mudline::Grid(Arc::new(g.clone()))).unwrap();
+        (g, m)
+    }
+
     /// `deepest_within` bounds the mudline over the disc from above, on seeded bumpy grids,
     /// for discs inside, across and beyond the grid, and stays within the grid's range; a flat
     /// mudline gives its depth.
@@ -758,17 +803,7 @@ mod tests {
             let (rows, cols) = (3 + (12.0 * u()) as usize, 3 + (12.0 * u()) as usize);
             let (cn, ce) = (0.5 + 2.0 * u(), 0.5 + 2.0 * u());
             let values = (0..rows * cols).map(|_| 5.0 + 2.0 * u()).collect();
-            let g = Grid::new(GridSpec {
-                origin_east_m: -3.0,
-                origin_north_m: 4.0,
-                cell_east_m: ce,
-                cell_north_m: cn,
-                rows,
-                cols,
-                values,
-            })
-            .unwrap();
-            let m = ValidMudline::new(Mudline::Grid(Arc::new(g.clone()))).unwrap();
+            let (g, m) = seeded_grid(rows, cols, (cn, ce), values);
             let (n0, n1, e0, e1) = g.extent();
             for _ in 0..40 {
                 let (n, e) = (
@@ -789,7 +824,8 @@ mod tests {
         assert_eq!(flat.deepest_within(1.0, 2.0, 3.0), 2.5);
     }
 
-    /// The slope bound's shortcut in `first_exit` gives the walk's answer: on seeded bumpy
+    /// The slope bound's shortcuts in `first_exit` (the whole path) and `walk_exit` (runs of
+    /// stretches) give the answer of the walk of every stretch: on seeded bumpy
     /// grids (a slope, node noise and a pit), for paths that stay deep, graze the mudline,
     /// cross it or start above it, inside the grid and beyond it, and that it is taken for
     /// most deep paths.
@@ -809,17 +845,7 @@ mod tests {
                     10.0 + 0.02 * r * cn + dip + 0.3 * u()
                 })
                 .collect();
-            let g = Grid::new(GridSpec {
-                origin_east_m: -3.0,
-                origin_north_m: 4.0,
-                cell_east_m: ce,
-                cell_north_m: cn,
-                rows,
-                cols,
-                values,
-            })
-            .unwrap();
-            let m = ValidMudline::new(Mudline::Grid(Arc::new(g.clone()))).unwrap();
+            let (g, m) = seeded_grid(rows, cols, (cn, ce), values);
             let (n0, n1, e0, e1) = g.extent();
             for _ in 0..300 {
                 let (da, db) = (4.0 * u() - 0.5, 4.0 * u() - 1.0);
@@ -831,7 +857,8 @@ mod tests {
                     Vector3::new(n, e, m.depth_at(n, e) + depth)
                 };
                 let (a, b) = (at(da), at(db));
-                let walked = m.walk_exit(&a, &b);
+                let walked = m.walk_every(&a, &b);
+                assert_eq!(m.walk_exit(&a, &b), walked, "{a:?} -> {b:?}");
                 assert_eq!(m.first_exit(&a, &b), walked, "{a:?} -> {b:?}");
                 paths += 1;
                 let f = |p: &Vector3<f64>| m.depth_below(p);
