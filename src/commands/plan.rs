@@ -69,18 +69,12 @@ impl PlanArgs {
                 )
             })?;
             let (c, s) = &r.scored[r.best];
-            let (lo, hi) = s.ci95();
-            let nominal = &r.scored[0].1;
-            let (lo0, hi0) = nominal.ci95();
-            writeln!(
+            print_robust(
                 stdout,
-                "robust plan ({}): open-loop success in 3D {} of {} ({:.3}, 95 % CI {lo:.3}-{hi:.3}); nominal optimum {} of {} (95 % CI {lo0:.3}-{hi0:.3})",
-                c.label,
-                s.successes,
-                s.evaluated,
-                s.rate().unwrap_or(f64::NAN),
-                nominal.successes,
-                nominal.evaluated,
+                "open-loop success in 3D",
+                &c.label,
+                s,
+                &r.scored[0].1,
             )?;
             let j = &r.json;
             print_bore(
@@ -102,18 +96,12 @@ impl PlanArgs {
                     )
                 })?;
                 let (c, s) = r.robust.chosen();
-                let (lo, hi) = s.ci95();
-                let nominal = &r.robust.scored[0].1;
-                let (lo0, hi0) = nominal.ci95();
-                writeln!(
+                print_robust(
                     stdout,
-                    "robust plan ({}): open-loop success {} of {} ({:.3}, 95 % CI {lo:.3}-{hi:.3}); nominal optimum {} of {} (95 % CI {lo0:.3}-{hi0:.3})",
-                    c.label,
-                    s.successes,
-                    s.evaluated,
-                    s.rate().unwrap_or(f64::NAN),
-                    nominal.successes,
-                    nominal.evaluated,
+                    "open-loop success",
+                    &c.label,
+                    s,
+                    &r.robust.scored[0].1,
                 )?;
                 r.report
             }
@@ -135,4 +123,27 @@ impl PlanArgs {
         )?;
         Ok(super::verdict(report.feasible))
     }
+}
+
+/// The robust plan's line: the chosen candidate's `what` (its open-loop success) with its
+/// Wilson 95 % interval, and the nominal optimum's.
+fn print_robust(
+    stdout: &mut dyn Write,
+    what: &str,
+    label: &str,
+    s: &mudpen_core::robust::Score,
+    nominal: &mudpen_core::robust::Score,
+) -> Result<()> {
+    let (lo, hi) = s.ci95();
+    let (lo0, hi0) = nominal.ci95();
+    writeln!(
+        stdout,
+        "robust plan ({label}): {what} {} of {} ({:.3}, 95 % CI {lo:.3}-{hi:.3}); nominal optimum {} of {} (95 % CI {lo0:.3}-{hi0:.3})",
+        s.successes,
+        s.evaluated,
+        s.rate().unwrap_or(f64::NAN),
+        nominal.successes,
+        nominal.evaluated,
+    )?;
+    Ok(())
 }

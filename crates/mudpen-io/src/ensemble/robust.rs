@@ -104,6 +104,22 @@ pub fn plan_robust(
     Ok((r, skipped))
 }
 
+/// `plan` (a plan.json) as pretty JSON with the `robust` object added. The robust object
+/// holds counts, rates in [0, 1] and a null rate only when no seabed could be evaluated; the
+/// plan's own numbers are checked by whoever rendered it.
+pub(crate) fn with_robust<T: serde::Serialize>(
+    plan: &T,
+    robust: &serde_json::Value,
+) -> Result<Vec<u8>> {
+    let mut v = serde_json::to_value(plan)?;
+    if let serde_json::Value::Object(m) = &mut v {
+        m.insert("robust".into(), robust.clone());
+    }
+    let mut bytes = serde_json::to_vec_pretty(&v)?;
+    bytes.push(b'\n');
+    Ok(bytes)
+}
+
 /// The `robust` object of `plan.json`.
 pub fn robust_json(r: &RobustPlan, s: &RobustSettings, skipped: u64) -> serde_json::Value {
     robust_json_of(&r.scored, r.best, s, skipped)
@@ -182,15 +198,8 @@ pub fn robust_plan_command(
     json.planning_time_s = Some(elapsed);
     let mut files = WreckFiles::render("plan.json", &json, &w, &report.run, None, plots)?;
     let robust = robust_json(&r, settings, skipped);
-    let mut v = serde_json::to_value(&json)?;
-    if let serde_json::Value::Object(m) = &mut v {
-        m.insert("robust".into(), robust.clone());
-    }
-    // render() has checked the plan's numbers; the robust object holds counts, rates in
-    // [0, 1] and a null rate only when no seabed could be evaluated
-    let mut bytes = serde_json::to_vec_pretty(&v)?;
-    bytes.push(b'\n');
-    files.files[0].1 = bytes;
+    // render() has checked the plan's numbers
+    files.files[0].1 = with_robust(&json, &robust)?;
     files.write(out)?;
     Ok(RobustPlanReport {
         report,

@@ -32,7 +32,7 @@ use rayon::prelude::*;
 
 use super::job::drawn_truth;
 use super::load_ensemble;
-use super::robust::{robust_json_of, RobustSettings, ROBUST_SALT};
+use super::robust::{robust_json_of, with_robust, RobustSettings, ROBUST_SALT};
 use super::scenario::WireBase;
 use super::scenario::{refuse_horizon_tops, Base, EnsembleScenario};
 use super::wire::open_in_3d;
@@ -127,15 +127,8 @@ pub fn robust_plan_wire_command(
     json.planning_time_s = t0.elapsed().as_secs_f64();
     let mut files = site_files(&json, &w, &plan)?;
     let robust = robust_json_of(&scored, best, settings, skipped);
-    let mut v = serde_json::to_value(&json)?;
-    if let serde_json::Value::Object(m) = &mut v {
-        m.insert("robust".into(), robust.clone());
-    }
-    // site_files() has checked the plan's numbers; the robust object holds counts, rates in
-    // [0, 1] and a null rate only when no seabed could be evaluated
-    let mut bytes = serde_json::to_vec_pretty(&v)?;
-    bytes.push(b'\n');
-    files.files[0].1 = bytes;
+    // site_files() has checked the plan's numbers
+    files.files[0].1 = with_robust(&json, &robust)?;
     files.write(out)?;
     Ok(WireRobustReport {
         plan,
