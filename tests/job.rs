@@ -491,7 +491,7 @@ fn generated_jobs_are_feasible_with_the_others_in_place_and_plan() {
 
 /// The family: 20 jobs of 2-12 wires; at least 95 % of the wires and 90 % of the jobs
 /// planned. `cargo test --release --test job job_family_full -- --ignored --nocapture`
-/// (`JOB_FAMILY_JOBS` sets the count).
+/// (the seeds `JOB_FAMILY_FROM..JOB_FAMILY_JOBS`, 0..20 unless set).
 #[test]
 #[ignore]
 fn job_family_full() {
@@ -499,7 +499,11 @@ fn job_family_full() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(20);
-    let t = run_job_family(0..jobs, &JobFamilyOptions::default());
+    let from: u64 = std::env::var("JOB_FAMILY_FROM")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    let t = run_job_family(from..jobs, &JobFamilyOptions::default());
     assert!(t.wires_planned * 100 >= 95 * t.wires, "{t:?}");
     assert!(t.jobs_planned * 100 >= 90 * t.jobs, "{t:?}");
 }

@@ -328,16 +328,13 @@ pub fn job_loop<F: FnMut() -> f64>(
     cfg.validate("ensemble.closed_loop")?;
     // validated once, and again only when learning changes its seabed: the re-plans below
     // plan on it without checking again
-    // the seabed's geometry (the mudline, the layers' horizons) is surveyed: the crew's view
-    // has the true one
-    let mudline = truth.bore().mudline().clone();
-    let horizons = truth.bore().horizons().clone();
-    let mut view = ValidWreckSpec::new(WreckSpec {
-        search: cfg.search,
-        ..nominal.clone()
-    })?
-    .with_mudline(mudline.clone())?
-    .with_horizons(horizons.clone())?;
+    let mut view = surveyed_view(
+        WreckSpec {
+            search: cfg.search,
+            ..nominal.clone()
+        },
+        truth,
+    )?;
     let budget = nominal.max_stages;
     let truth_bore = truth.bore();
     let mut pose = truth_bore.entry_pose();
@@ -384,29 +381,11 @@ pub fn job_loop<F: FnMut() -> f64>(
             let f = learnt(nominal, &observations, cfg, factors.as_ref())?;
             let mut learned = view.into_inner();
             learned.bore.layers = f.layers(&nominal.bore.layers);
-            view = ValidWreckSpec::new(learned)?
-                .with_mudline(mudline.clone())?
-                .with_horizons(horizons.clone())?;
+            view = surveyed_view(learned, truth)?;
             factors = Some(f);
         }
         if !remaining.is_empty() && done < budget {
-            let left = budget - done;
-            // the bore so far as the survey puts it
-            let so_far = surveyed_stations(nominal.bore.entry_m, &survey.measured, pose.md_m)?;
-            let so_far = SoFar {
-                stations: &so_far,
-                steers: &steers,
-            };
-            let next = next_remainder(
-                &view,
-                &cfg.margins,
-                &survey.pose,
-                &remaining,
-                cfg.replan_only_when_infeasible,
-                cfg.repair,
-                left,
-                so_far,
-            )?;
+            let next = survey.replan(&view, cfg, &remaining, budget - done, &steers)?;
             let Some(next) = take_remainder(next, &mut repairs, &mut kept) else {
                 continue;
             };
@@ -431,6 +410,14 @@ pub fn job_loop<F: FnMut() -> f64>(
         estimated_end: survey.estimate,
         stations: run.stations,
     })
+}
+
+/// The crew's view of the job `spec` in `truth`'s site: the seabed's geometry (the mudline,
+/// the layers' horizons) is surveyed, so the view has the true one.
+fn surveyed_view(spec: WreckSpec, truth: &ValidWreckSpec) -> Result<ValidWreckSpec, StageError> {
+    Ok(ValidWreckSpec::new(spec)?
+        .with_mudline(truth.bore().mudline().clone())?
+        .with_horizons(truth.bore().horizons().clone())?)
 }
 
 /// What the crew knows of the bore: the measured survey stations, entry first, and the
@@ -495,6 +482,34 @@ impl CrewSurvey {
             &before,
             self.measured.last().expect("a station"),
         ))
+    }
+
+    /// The re-plan of the rest `remaining` from the estimated pose ([`next_remainder`] with
+    /// `cfg`'s rules in `view`), with `stages_left` stages, on the bore so far as the survey
+    /// puts it (its stations placed by minimum curvature) after the drilled `steers`.
+    fn replan(
+        &self,
+        view: &ValidWreckSpec,
+        cfg: &SurveyedLoop,
+        remaining: &[BoreStage],
+        stages_left: usize,
+        steers: &[SteerSpan],
+    ) -> Result<Next, StageError> {
+        let stations = surveyed_stations(self.entry_m, &self.measured, self.estimate.md_m)?;
+        let so_far = SoFar {
+            stations: &stations,
+            steers,
+        };
+        next_remainder(
+            view,
+            &cfg.margins,
+            &self.pose,
+            remaining,
+            cfg.replan_only_when_infeasible,
+            cfg.repair,
+            stages_left,
+            so_far,
+        )
     }
 }
 

@@ -196,7 +196,7 @@ impl Knobs<'_> {
             let residual = exit_residual(w, &head);
             return Ok(Some(Shot { schedule, residual }));
         }
-        let Some(l2) = final_drill_m(w, &head.end) else {
+        let Some(l2) = final_drill_m(w, bore, &head.end) else {
             return Ok(None);
         };
         let last_drill = BoreStage::Drill { length_m: l2 }.quantised();

@@ -465,6 +465,32 @@ impl ValidMudline {
         self.walk_exit(a, b)
     }
 
+    /// The distance along the unit direction `t` from `p` (in the soil) to where the straight
+    /// line first comes up through the mudline, m, looked for up to `max_m` along it (`max_m`
+    /// when it does not come up by then); `None` when `t` does not rise (`t.z` ≥ 0). A flat
+    /// mudline at depth d gives (p.z − d)⁺ / (−t.z) whatever `max_m`; on a grid the crossing
+    /// is [`Self::first_exit`]'s on the line's first `max_m`, which is first cut to where
+    /// the slope bound L shows the line has come up: the depth below the mudline falls by at
+    /// least −t.z − L |t_h| a metre, so no later than (depth below + 1 m) / (−t.z − L |t_h|)
+    /// when that rate is positive.
+    pub fn distance_up(&self, p: &Vector3<f64>, t: &Vector3<f64>, max_m: f64) -> Option<f64> {
+        if t.z >= 0.0 {
+            return None;
+        }
+        if let Mudline::Flat { .. } = self.0 {
+            return Some(self.depth_below(p).max(0.0) / -t.z);
+        }
+        let rate = -t.z - self.1 * t.x.hypot(t.y);
+        let f0 = self.depth_below(p).max(0.0);
+        let max_m = if rate > 0.0 {
+            max_m.min((f0 + 1.0) / rate)
+        } else {
+            max_m
+        };
+        let end = p + t * max_m;
+        Some(self.first_exit(p, &end).map_or(max_m, |u| u * max_m))
+    }
+
     /// [`Self::first_exit`] by walking the stretches of the path in order, skipping every run
     /// of them that the slope bound shows cannot reach the mudline: on [s_i, s_j] the depth
     /// below the mudline f is at least (f(s_i) + f(s_j) − D (s_j − s_i)) / 2 (D as in
@@ -525,17 +551,8 @@ impl ValidMudline {
         if f0 <= 0.0 {
             return Some(s0);
         }
-        let (mut lo, mut hi) = (s0, s_lo);
-        let tol = 1e-12 * (s1 - s0);
-        while hi - lo > tol {
-            let m = 0.5 * (lo + hi);
-            if f(m) > 0.0 {
-                lo = m;
-            } else {
-                hi = m;
-            }
-        }
-        Some(hi)
+        let crossing = bisect_to_zero(|s| Ok::<_, std::convert::Infallible>(f(s)), s0, s_lo);
+        Some(crossing.unwrap_or_else(|never| match never {}))
     }
 
     /// The gradient [∂z/∂north, ∂z/∂east] (m/m) of [`Self::depth_at`].
@@ -549,6 +566,30 @@ impl ValidMudline {
             }
         }
     }
+}
+
+/// The first parameter in [`lo`, `hi`] where `f` (positive at `lo`, ≤ 0 at `hi`) reaches 0,
+/// bisected to 1e-12 of the interval, or until the midpoint rounds onto an end (a short
+/// interval far from 0, narrower than 1e12 ulps, cannot be halved that far): the `hi` end,
+/// where `f` ≤ 0.
+pub(crate) fn bisect_to_zero<E>(
+    mut f: impl FnMut(f64) -> Result<f64, E>,
+    mut lo: f64,
+    mut hi: f64,
+) -> Result<f64, E> {
+    let tol = 1e-12 * (hi - lo);
+    while hi - lo > tol {
+        let m = 0.5 * (lo + hi);
+        if m <= lo || m >= hi {
+            break;
+        }
+        if f(m)? > 0.0 {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    Ok(hi)
 }
 
 /// The vertex u in (0, 1) of the quadratic through (0, `f0`), (½, `fm`), (1, `f1`), if it
@@ -610,6 +651,29 @@ mod tests {
             values,
         })
         .unwrap()
+    }
+
+    /// Regression: a crossing in a stretch narrower than 1e12 ulps of its parameter (two grid
+    /// lines cut the path almost at one point, far along it) was bisected forever: the
+    /// tolerance, 1e-12 of the stretch, lay below the spacing of the doubles there. It now
+    /// ends at a parameter where the path is at or above the mudline, inside the stretch.
+    #[test]
+    fn a_crossing_in_a_stretch_narrower_than_its_ulps_is_found() {
+        for (s0, width) in [(0.9, 1e-9), (0.5, 3e-14), (0.999_999, 1e-7), (0.25, 1e-3)] {
+            let s1 = s0 + width;
+            let root = s0 + 0.37 * (s1 - s0);
+            let f = |s: f64| root - s;
+            let s = bisect_to_zero(|s| Ok::<_, ()>(f(s)), s0, s1).unwrap();
+            assert!(s >= s0 && s <= s1 && f(s) <= 0.0, "{s0} + {width}: {s}");
+            assert!(
+                (s - root).abs() <= 1e-12 * width + 4.0 * f64::EPSILON,
+                "{s} vs {root}"
+            );
+            let m = ValidMudline::new(Mudline::Flat { depth_m: 0.0 }).unwrap();
+            let g = |s: f64| 1e-6 * (root - s) / width;
+            let e = m.exit_in(&g, s0, s1).unwrap();
+            assert!(e >= s0 && e <= s1 && g(e) <= 0.0, "{s0} + {width}: {e}");
+        }
     }
 
     #[test]

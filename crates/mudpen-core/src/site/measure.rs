@@ -23,7 +23,7 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::site::clearance::{Clearance, IndexedMesh};
 use crate::site::error::SiteError;
-use crate::site::grid::{quadratic_vertex, Mudline, MUDLINE_TOL_M};
+use crate::site::grid::{bisect_to_zero, quadratic_vertex, Mudline, MUDLINE_TOL_M};
 use crate::site::mesh::Footprint;
 
 /// A point of a bore's path: its measured depth and its position.
@@ -203,25 +203,6 @@ fn passes_under(a: &Vector3<f64>, b: &Vector3<f64>, footprint: &Footprint) -> bo
         .is_some_and(|(s0, s1)| s1 >= 0.0 && s0 <= len)
 }
 
-/// The first parameter in [s0, s1] where `f` (positive at s0, ≤ 0 at s1) reaches 0, bisected
-/// to 1e-12 of the interval.
-fn bisect(
-    f: &impl Fn(f64) -> Result<f64, SiteError>,
-    mut s0: f64,
-    mut s1: f64,
-) -> Result<f64, SiteError> {
-    let tol = 1e-12 * (s1 - s0);
-    while s1 - s0 > tol {
-        let m = 0.5 * (s0 + s1);
-        if f(m)? > 0.0 {
-            s0 = m;
-        } else {
-            s1 = m;
-        }
-    }
-    Ok(s1)
-}
-
 /// Where the path first comes up through the mudline (from below it to within
 /// [`MUDLINE_TOL_M`] of it or above it) outside the hull's `footprint`, after the centreline
 /// has passed under the footprint; the crossing is interpolated on the segment (exactly, see
@@ -258,7 +239,7 @@ pub fn exit<S: PathPoint>(
             } else {
                 continue;
             };
-            let s = bisect(&f, s0, s_up)?;
+            let s = bisect_to_zero(&f, s0, s_up)?;
             let (md_m, position_m) = at(a, b, s);
             if !footprint.contains(position_m.x, position_m.y) {
                 return Ok(Exit {

@@ -368,7 +368,32 @@ pub fn load_site(path: &Path) -> Result<Site> {
         message: "expected \"m\", \"cm\", \"mm\", \"ft\" or \"in\"".into(),
     });
     let scale = scale.with_context(|| path.display().to_string())?;
-    let p = &s.pose;
+    let pose = site_pose(&s.pose).with_context(|| path.display().to_string())?;
+    let mesh_path = base.join(&s.hull);
+    let hull = read_mesh(&mesh_path, scale)
+        .with_context(|| format!("{}: site.hull = \"{}\"", path.display(), s.hull))?;
+    let placed = pose.place(&hull);
+    let m = &s.mudline;
+    let values = grid_values(m.values.as_deref(), "site.mudline", m.grid.is_some())
+        .with_context(|| path.display().to_string())?;
+    let (mudline, grid_path) = site_mudline(m, base, values, path)?;
+    let horizons = site_horizons(horizon_files, base, values, path)?;
+    Ok(Site {
+        path: path.to_owned(),
+        hull_file: s.hull.clone(),
+        datum: s.datum.clone().unwrap_or_else(|| "datum".into()),
+        pose,
+        hull: Arc::new(IndexedMesh::new(placed)),
+        mudline,
+        grid_path,
+        soils: t.soils,
+        seabed: t.seabed,
+        horizons,
+    })
+}
+
+/// The wreck's pose of `[site.pose]`, checked (errors name `site.pose`'s keys).
+fn site_pose(p: &PoseToml) -> Result<WreckPose> {
     let heading = p.heading_deg.unwrap_or(0.0);
     check(
         heading.is_finite(),
@@ -376,8 +401,7 @@ pub fn load_site(path: &Path) -> Result<Site> {
         "heading_deg",
         heading,
         "a finite heading, degrees",
-    )
-    .with_context(|| path.display().to_string())?;
+    )?;
     for (key, v) in [("heel_deg", p.heel_deg), ("trim_deg", p.trim_deg)] {
         let v = v.unwrap_or(0.0);
         check(
@@ -386,8 +410,7 @@ pub fn load_site(path: &Path) -> Result<Site> {
             key,
             v,
             "an angle in (-90, 90) degrees",
-        )
-        .with_context(|| path.display().to_string())?;
+        )?;
     }
     let pose = WreckPose {
         position_m: Vector3::new(p.north_m, p.east_m, p.depth_m),
@@ -395,17 +418,19 @@ pub fn load_site(path: &Path) -> Result<Site> {
         heel_rad: p.heel_deg.unwrap_or(0.0).to_radians(),
         trim_rad: p.trim_deg.unwrap_or(0.0).to_radians(),
     };
-    pose.validate()
-        .map_err(|e| anyhow::anyhow!("site.{e}"))
-        .with_context(|| path.display().to_string())?;
-    let mesh_path = base.join(&s.hull);
-    let hull = read_mesh(&mesh_path, scale)
-        .with_context(|| format!("{}: site.hull = \"{}\"", path.display(), s.hull))?;
-    let placed = pose.place(&hull);
-    let m = &s.mudline;
-    let values = grid_values(m.values.as_deref(), "site.mudline", m.grid.is_some())
-        .with_context(|| path.display().to_string())?;
-    let (mudline, grid_path) = match (&m.grid, m.flat_depth_m) {
+    pose.validate().map_err(|e| anyhow::anyhow!("site.{e}"))?;
+    Ok(pose)
+}
+
+/// The mudline of `[site.mudline]` (a grid read relative to `base`, or a flat depth) and the
+/// grid's path; errors name the site file `path` and the key.
+fn site_mudline(
+    m: &MudlineToml,
+    base: &Path,
+    values: GridValues,
+    path: &Path,
+) -> Result<(Mudline, Option<PathBuf>)> {
+    Ok(match (&m.grid, m.flat_depth_m) {
         (Some(g), None) => {
             let gp = base.join(g);
             let grid: Grid = read_grid_as(&gp, values)
@@ -427,9 +452,19 @@ pub fn load_site(path: &Path) -> Result<Site> {
             "{}: site.mudline: give exactly one of `grid` (a grid file) and `flat_depth_m`",
             path.display()
         ),
-    };
-    let mut horizons = Vec::with_capacity(horizon_files.len());
-    for (i, h) in horizon_files.into_iter().enumerate() {
+    })
+}
+
+/// The layers' horizon grids (`seabed.layers[i].horizon`, read relative to `base`); errors
+/// name the site file `path` and the key.
+fn site_horizons(
+    files: Vec<Option<String>>,
+    base: &Path,
+    values: GridValues,
+    path: &Path,
+) -> Result<Vec<Option<HorizonGrid>>> {
+    let mut horizons = Vec::with_capacity(files.len());
+    for (i, h) in files.into_iter().enumerate() {
         horizons.push(match h {
             None => None,
             Some(file) => {
@@ -448,18 +483,7 @@ pub fn load_site(path: &Path) -> Result<Site> {
             }
         });
     }
-    Ok(Site {
-        path: path.to_owned(),
-        hull_file: s.hull.clone(),
-        datum: s.datum.clone().unwrap_or_else(|| "datum".into()),
-        pose,
-        hull: Arc::new(IndexedMesh::new(placed)),
-        mudline,
-        grid_path,
-        soils: t.soils,
-        seabed: t.seabed,
-        horizons,
-    })
+    Ok(horizons)
 }
 
 /// Reads and validates a wire file and its site. The entry must lie in the soil (at or below

@@ -465,7 +465,7 @@ impl Ctx {
             return Ok(alive.then(|| b.into_shot([f64::INFINITY; 2])));
         }
         if alive {
-            let Some(l2) = final_drill_m(&self.fast, &b.pose) else {
+            let Some(l2) = final_drill_m(&self.fast, &self.fast_bore, &b.pose) else {
                 // not rising: it never comes out
                 return Ok((part == Part::Open).then(|| b.into_shot([f64::INFINITY; 2])));
             };
@@ -667,16 +667,25 @@ enum Part {
 
 /// The length of the final drill from `pose` (after the last steer), or `None` when a
 /// seabed exit's bore is not rising there (it would never come out). A seabed exit's drill
-/// runs [`SEABED_OVERSHOOT_M`] past the seabed: the bore cuts it where it comes out, on the
-/// judge's dense run as on a shot. A pit's runs to the point of the line nearest the pit.
-pub(super) fn final_drill_m(w: &WreckSpec, pose: &BitPose) -> Option<f64> {
+/// runs along the axis up to the mudline of `bore` (the flat seabed, or a site's gridded
+/// mudline, which may lie above or below the entry's: [`ValidMudline::distance_up`]) and
+/// [`SEABED_OVERSHOOT_M`] past it: the bore cuts it where it comes out, on the judge's dense
+/// run as on a shot. On a grid the drill is followed only as far as the exit's tolerance
+/// circle reaches: a bore that comes up beyond it misses the exit wherever it surfaces, and
+/// ends underground there. A pit's runs to the point of the line nearest the pit.
+///
+/// [`ValidMudline::distance_up`]: crate::site::grid::ValidMudline::distance_up
+pub(super) fn final_drill_m(w: &WreckSpec, bore: &ValidBoreSpec, pose: &BitPose) -> Option<f64> {
     let t = pose.axis();
     match w.exit_kind {
         ExitKind::Seabed => {
             if t.z >= -1e-9 {
                 return None;
             }
-            Some(pose.position_m.z.max(0.0) / -t.z + SEABED_OVERSHOOT_M)
+            let reach = (w.exit_m.xy() - pose.position_m.xy()).norm() + w.exit_tolerance_m;
+            let max_m = reach / t.xy().norm().max(1e-9);
+            let up = bore.mudline().distance_up(&pose.position_m, &t, max_m)?;
+            Some(up + SEABED_OVERSHOOT_M)
         }
         ExitKind::Pit => Some((w.exit_m - pose.position_m).dot(&t).max(0.0)),
     }

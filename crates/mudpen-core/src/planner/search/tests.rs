@@ -135,3 +135,119 @@ fn hold_shapes_level_off_at_their_depth() {
         "only {levelled} shapes levelled off within a degree"
     );
 }
+
+/// A mudline of the plane depth = `slope` · north (rising northwards for a negative slope),
+/// on a grid over north −10..110 m and east −20..20 m.
+fn sloping_mudline(slope: f64) -> crate::site::grid::ValidMudline {
+    use crate::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
+    let (rows, cols, cell) = (121, 41, 1.0);
+    let values = (0..rows)
+        .flat_map(|r| (0..cols).map(move |_| slope * (-10.0 + cell * r as f64)))
+        .collect();
+    let grid = Grid::new(GridSpec {
+        origin_east_m: -20.0,
+        origin_north_m: -10.0,
+        cell_east_m: cell,
+        cell_north_m: cell,
+        rows,
+        cols,
+        values,
+    })
+    .unwrap();
+    ValidMudline::new(Mudline::Grid(std::sync::Arc::new(grid))).unwrap()
+}
+
+/// Regression (the job ensemble of `examples/job-barge`): the final drill of every shot and
+/// repair was solved to depth 0, the entry's mudline, so on a site whose mudline rises
+/// towards the exit (a 1:50 slope: 0.5-1.2 m above the entry's at the exit) the drill ended
+/// 0.3-0.6 m under the mudline, and every re-plan's repair and most of its shots were
+/// refused ("the bore ends underground"). The final drill now runs to the mudline itself:
+/// on mudlines sloping either way, from rising poses at several dips, it comes up through
+/// the mudline within the overshoot of the crossing; on the flat seabed it is the closed
+/// form it was.
+#[test]
+fn the_final_drill_runs_to_the_mudline_not_to_depth_zero() {
+    let w = super::super::tests::seabed_wreck();
+    let flat = ValidBoreSpec::new(w.bore.clone()).unwrap();
+    let mut crossed = 0;
+    for slope in [-0.03, -0.02, 0.0, 0.02, 0.03] {
+        let bore = flat.clone().with_mudline(sloping_mudline(slope)).unwrap();
+        for (north, below, dip_deg) in [(40.0, 3.0, -8.0), (50.0, 2.0, -12.0), (55.0, 1.0, -5.0)] {
+            let depth = slope * north + below;
+            let dip = f64::to_radians(dip_deg);
+            let t = Vector3::new(dip.cos(), 0.0, dip.sin());
+            let pose = BitPose {
+                md_m: 0.0,
+                position_m: Vector3::new(north, 0.0, depth),
+                attitude: crate::bore::attitude_from_axes(
+                    &t,
+                    &crate::bore::toolface_direction(&t, std::f64::consts::PI),
+                ),
+            };
+            let l = final_drill_m(&w, &bore, &pose).expect("a rising bore comes out");
+            // the plane's crossing: depth + s t.z = slope (north + s t.x), looked for up to
+            // the exit's tolerance circle
+            let s = (depth - slope * north) / (slope * t.x - t.z);
+            let max_m = (w.exit_m.x - north + w.exit_tolerance_m) / t.x;
+            assert!(
+                (l - SEABED_OVERSHOOT_M - s.min(max_m)).abs() < 1e-6,
+                "slope {slope}: drill {l} for a crossing at {s} (circle at {max_m})"
+            );
+            let run = bore
+                .run_from(&pose, &[BoreStage::Drill { length_m: l }], Detail::Stations)
+                .unwrap();
+            if s <= max_m {
+                crossed += 1;
+                let up = run
+                    .surfaced
+                    .expect("the final drill comes up through the mudline");
+                assert!((up.md_m - s).abs() < 1e-6, "{up:?} against {s}");
+            } else {
+                assert!(
+                    run.surfaced.is_none(),
+                    "beyond the circle it ends underground"
+                );
+            }
+            if slope == 0.0 {
+                // the flat seabed's closed form, which the level grid bisects to 1e-12
+                let closed = final_drill_m(&w, &flat, &pose).unwrap();
+                assert_eq!(closed, depth / -t.z + SEABED_OVERSHOOT_M);
+                assert!((closed - l).abs() < 1e-9, "{closed} against {l}");
+            }
+        }
+    }
+    assert!(crossed >= 12, "{crossed} of 15 cross within the circle");
+    // a drill that would come up beyond the exit's tolerance circle is followed only to it
+    let bore = flat.clone().with_mudline(sloping_mudline(0.02)).unwrap();
+    let t = Vector3::new(1.0, 0.0, -0.001).normalize();
+    let pose = BitPose {
+        md_m: 0.0,
+        position_m: Vector3::new(40.0, 0.0, 3.0),
+        attitude: crate::bore::attitude_from_axes(
+            &t,
+            &crate::bore::toolface_direction(&t, std::f64::consts::PI),
+        ),
+    };
+    let reach = w.exit_m.x - 40.0 + w.exit_tolerance_m;
+    let l = final_drill_m(&w, &bore, &pose).unwrap();
+    assert!((l - SEABED_OVERSHOOT_M - reach / t.x).abs() < 1e-9, "{l}");
+}
+
+/// On a mudline rising 1:50 towards the exit the planner plans the seabed wreck, and its
+/// bore comes up through the mudline (before the fix above its shots ended underground).
+#[test]
+fn a_crossing_whose_mudline_rises_to_the_exit_plans() {
+    let w = super::super::tests::seabed_wreck();
+    let v = crate::planner::ValidWreckSpec::new(w)
+        .unwrap()
+        .with_mudline(sloping_mudline(-0.02))
+        .unwrap();
+    let p = v.plan().unwrap();
+    assert!(p.report.feasible, "{}", p.report.reason);
+    let up = p
+        .report
+        .run
+        .surfaced
+        .expect("it comes up through the mudline");
+    assert!(v.bore().mudline().depth_below(&up.position_m).abs() < 1e-6);
+}
