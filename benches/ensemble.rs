@@ -5,6 +5,11 @@
 //!   the fast path, row text), computed on a rayon pool of T threads, as `mudpen ensemble`
 //!   computes one chunk; throughput is reported in samples per second.
 //!
+//! - `ensemble/job_barge_4_sites/2`: the rows of sites 0..4 of `examples/job-barge/ensemble.toml`
+//!   (each site: six wires drilled with the surveyed closed loop, again with learning across
+//!   wires, and planned on the drawn seabed for the oracle), on a pool of 2 threads; a run of
+//!   200 sites on two cores takes about 50 times its median.
+//!
 //! File output and the summary passes are not included; the end-to-end figure (10⁶ samples
 //! with `samples.csv` and `summary.json`) is the ignored test `measure_stage_throughput` in
 //! `tests/ensemble.rs`.
@@ -42,5 +47,31 @@ fn ensemble(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, ensemble);
+/// Sites 0..4 of the example job's ensemble on two threads.
+fn job_ensemble(c: &mut Criterion) {
+    const SITES: u64 = 4;
+    let prepared = PreparedEnsemble::load(Path::new("examples/job-barge/ensemble.toml"))
+        .expect("example loads");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("thread pool");
+    let mut g = c.benchmark_group("ensemble/job_barge_4_sites");
+    g.throughput(Throughput::Elements(SITES));
+    g.sample_size(10)
+        .measurement_time(std::time::Duration::from_secs(60));
+    g.bench_with_input(BenchmarkId::from_parameter(2), &2, |b, _| {
+        b.iter(|| {
+            pool.install(|| {
+                (0..SITES)
+                    .into_par_iter()
+                    .map(|i| prepared.row(1, i))
+                    .collect::<Vec<String>>()
+            })
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, ensemble, job_ensemble);
 criterion_main!(benches);

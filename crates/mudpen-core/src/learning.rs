@@ -171,13 +171,34 @@ pub fn factor_range(layer: &Layer, opts: &LearningOptions) -> (f64, f64) {
     let g = layer.soil.unit_weight_n_m3;
     let c = layer.soil.cohesion_pa;
     if g > 0.0 {
-        lo = lo.max(Soil::UNIT_WEIGHT_N_M3.min / g);
-        hi = hi.min(Soil::UNIT_WEIGHT_N_M3.max / g);
+        lo = lo.max(least_factor(Soil::UNIT_WEIGHT_N_M3.min, g));
+        hi = hi.min(greatest_factor(Soil::UNIT_WEIGHT_N_M3.max, g));
     }
     if c > 0.0 {
-        hi = hi.min(Soil::COHESION_PA.max / c);
+        hi = hi.min(greatest_factor(Soil::COHESION_PA.max, c));
     }
     (lo, hi.max(lo))
+}
+
+/// The greatest k (to a few ulps) whose product k·`v` is at most `max`, as
+/// [`scaled_layers`] computes it: `max / v` rounded can give a product one ulp above `max`
+/// (30 000 / 16 832 · 16 832 = 30 000.000000000004), which the soil's range refuses.
+fn greatest_factor(max: f64, v: f64) -> f64 {
+    let mut k = max / v;
+    while k * v > max {
+        k -= k * f64::EPSILON;
+    }
+    k
+}
+
+/// The least k (to a few ulps) whose product k·`v` is at least `min` ([`greatest_factor`]'s
+/// mirror).
+fn least_factor(min: f64, v: f64) -> f64 {
+    let mut k = min / v;
+    while k * v < min {
+        k += k * f64::EPSILON;
+    }
+    k
 }
 
 /// `layers` with layer l's cohesion and unit weight multiplied by `factors[l]` (layers
@@ -542,6 +563,47 @@ mod tests {
         edge.layers[0].soil.unit_weight_n_m3 = Soil::UNIT_WEIGHT_N_M3.max;
         let f = fit(&edge, &observe(&truth, None), &opts).unwrap();
         assert!(f.factors[0] <= 1.0, "k = {}", f.factors[0]);
+    }
+
+    /// Regression (200 sites of the job-barge example's ensemble, site 24): a learnt factor
+    /// at the top of its range scaled a unit weight to 30 000.000000000004 N/m³, one ulp
+    /// above the soil's range (the range's end, 30 000 / g, rounded up), and the learnt
+    /// seabed was refused, failing the sample. Over unit weights and cohesions on a fine
+    /// grid (many of whose quotients round up or down), the scaled soil at either end of
+    /// the range is valid.
+    #[test]
+    fn the_ends_of_the_factor_range_scale_to_valid_soils() {
+        let opts = LearningOptions {
+            factor_bounds: (1e-3, 1e3),
+            ..LearningOptions::default()
+        };
+        let mut layer = spec().layers[0];
+        let mut checked = 0;
+        for g in (1_000..30_000).step_by(7) {
+            for c in [0.0, 1_234.5, 17_089.0, 2_378.0e3] {
+                layer.soil.unit_weight_n_m3 = g as f64;
+                layer.soil.cohesion_pa = c;
+                let (lo, hi) = factor_range(&layer, &opts);
+                assert!(lo <= hi, "g {g}, c {c}: [{lo}, {hi}]");
+                for k in [lo, hi] {
+                    let scaled = scaled_layers(&[layer], &[k]);
+                    crate::soil::validate_layers(&scaled, "seabed")
+                        .unwrap_or_else(|e| panic!("g {g}, c {c}, k {k}: {e}"));
+                }
+                // and the ends are the range's, to a few ulps
+                let hi_exact = (Soil::UNIT_WEIGHT_N_M3.max / g as f64).min(if c > 0.0 {
+                    Soil::COHESION_PA.max / c
+                } else {
+                    f64::INFINITY
+                });
+                assert!(
+                    (hi - hi_exact.min(1e3)).abs() <= 1e-14 * hi_exact,
+                    "{hi} {hi_exact}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 10_000);
     }
 
     /// Regression (the layered field family, `crate::field`): a steer that started a few
