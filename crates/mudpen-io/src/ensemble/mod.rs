@@ -44,7 +44,7 @@
 //! `Display`, and statistics are accumulated in index order.
 //!
 //! The module's parts: [`schema`](self) types of the file (`schema.rs`), the validated
-//! ensemble (`scenario.rs`), sampling (`sampling.rs`), the directory layout and manifest
+//! ensemble (`scenario/`), sampling (`sampling.rs`), the directory layout and manifest
 //! (`store.rs`), the command (`run.rs`), the summary passes (`summary.rs`) and the merge
 //! (`merge.rs`).
 

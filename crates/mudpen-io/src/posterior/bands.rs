@@ -3,8 +3,8 @@
 
 use super::config::printed_unit;
 use super::config::PosteriorConfig;
-use super::KeptSet;
-use super::PosteriorOutcome;
+use super::sample::KeptSet;
+use super::sample::PosteriorOutcome;
 use super::MODEL_ERROR_COLUMN;
 use crate::calibrate::Group;
 use crate::studies::paper_cases;

@@ -11,12 +11,12 @@ use super::config::load_posterior;
 use super::config::LoadedPosterior;
 use super::config::ModelError;
 use super::config::PosteriorConfig;
+use super::error::PosteriorError;
 use super::identifiability;
 use super::identifiability::Identifiability;
-use super::sample_posterior_cancellable;
-use super::KeptSet;
-use super::PosteriorError;
-use super::PosteriorOutcome;
+use super::sample::sample_posterior_cancellable;
+use super::sample::KeptSet;
+use super::sample::PosteriorOutcome;
 use crate::calibrate::Parameter;
 use crate::calibrate::Scale;
 use crate::studies::Record;
@@ -50,7 +50,7 @@ pub struct PosteriorReport {
     /// Smallest tail effective sample size over the coordinates.
     pub min_tail_ess: f64,
     /// Whether every coordinate meets the convergence thresholds
-    /// ([`super::Diagnostic::converged`]).
+    /// ([`super::sample::Diagnostic::converged`]).
     pub converged: bool,
     /// Evaluations.
     pub evaluations: u64,
@@ -200,10 +200,12 @@ impl PosteriorReport {
     /// The summary of a sampled posterior: acceptance, the worst diagnostics, the verdict.
     fn of(outcome: &PosteriorOutcome, seed: u64, elapsed_s: f64, outside: Vec<String>) -> Self {
         let d = &outcome.diagnostics;
-        let least =
-            |f: fn(&super::Diagnostic) -> f64| d.iter().map(f).fold(f64::INFINITY, f64::min);
-        let most =
-            |f: fn(&super::Diagnostic) -> f64| d.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
+        let least = |f: fn(&super::sample::Diagnostic) -> f64| {
+            d.iter().map(f).fold(f64::INFINITY, f64::min)
+        };
+        let most = |f: fn(&super::sample::Diagnostic) -> f64| {
+            d.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
+        };
         PosteriorReport {
             seed,
             acceptance: outcome.chain.acceptance(),
@@ -212,7 +214,10 @@ impl PosteriorReport {
             max_rank_rhat: most(|d| d.rank_rhat),
             min_bulk_ess: least(|d| d.bulk_ess),
             min_tail_ess: least(|d| d.tail_ess),
-            converged: outcome.diagnostics.iter().all(super::Diagnostic::converged),
+            converged: outcome
+                .diagnostics
+                .iter()
+                .all(super::sample::Diagnostic::converged),
             evaluations: outcome.evaluations,
             elapsed_s,
             outside,
@@ -330,9 +335,9 @@ fn posterior_json(
         })).collect::<Vec<_>>(),
         "converged": {
             "verdict": report.converged,
-            "max_rank_split_rhat": super::CONVERGED_RHAT,
-            "min_bulk_ess": super::CONVERGED_ESS,
-            "min_tail_ess": super::CONVERGED_ESS,
+            "max_rank_split_rhat": super::sample::CONVERGED_RHAT,
+            "min_bulk_ess": super::sample::CONVERGED_ESS,
+            "min_tail_ess": super::sample::CONVERGED_ESS,
             "not_converged": outcome.diagnostics.iter().filter(|d| !d.converged())
                 .map(|d| d.name.clone()).collect::<Vec<_>>(),
         },

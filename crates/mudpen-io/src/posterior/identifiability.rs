@@ -3,9 +3,9 @@
 
 use super::bands::Band;
 use super::config::PosteriorConfig;
-use super::Posterior;
-use super::PosteriorError;
-use super::PosteriorOutcome;
+use super::error::PosteriorError;
+use super::likelihood::Posterior;
+use super::sample::PosteriorOutcome;
 use super::FD_STEP;
 use super::WIDE_FACTOR;
 use crate::calibrate::Scale;
@@ -152,7 +152,7 @@ fn scaled_gradients(
     let scale: Vec<f64> = post
         .targets
         .iter()
-        .map(|t| ((sigma * t.paper).powi(2) + t.round_var).sqrt())
+        .map(|t| t.variance(sigma).sqrt())
         .collect();
     (0..config.calibration.parameters.len())
         .into_par_iter()
@@ -184,7 +184,7 @@ fn study_information(studies: &[String], post: &Posterior<'_>, g: &[f64]) -> (f6
             post.targets
                 .iter()
                 .zip(g)
-                .filter(|(t, _)| t.study == s)
+                .filter(|(t, _)| t.record.study == s)
                 .map(|(_, v)| v * v)
                 .sum()
         })

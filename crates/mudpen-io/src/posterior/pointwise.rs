@@ -9,8 +9,8 @@
 
 use super::config::ModelError;
 use super::config::PosteriorConfig;
-use super::Posterior;
-use super::PosteriorError;
+use super::error::PosteriorError;
+use super::likelihood::Posterior;
 use crate::calibrate::CalibrateError;
 use crate::calibrate::RecordId;
 use crate::cancel::{Cancel, Cancelled};
@@ -61,12 +61,12 @@ impl Posterior<'_> {
             .iter()
             .map(|t| FittedNumber {
                 id: RecordId {
-                    study: t.study.into(),
-                    case: cases[t.case].label.clone(),
-                    quantity: t.quantity.into(),
+                    study: t.record.study.into(),
+                    case: cases[t.record.case].label.clone(),
+                    quantity: t.record.quantity.into(),
                 },
-                unit: unit_of(t.quantity),
-                paper: t.paper,
+                unit: unit_of(t.record.quantity),
+                paper: t.record.paper,
             })
             .collect())
     }
