@@ -86,6 +86,32 @@ impl Score {
     pub fn ci95(&self) -> (f64, f64) {
         wilson_interval(self.successes as u64, self.evaluated as u64, Z95)
     }
+
+    /// The score of one schedule's drills: each outcome is `Some(success)` for a seabed
+    /// drilled without a simulation error, `None` for one whose simulation failed.
+    ///
+    /// ```
+    /// use mudpen_core::robust::Score;
+    /// let s = Score::of_outcomes([Some(true), Some(false), None, Some(true)]);
+    /// assert_eq!((s.evaluated, s.successes, s.failed), (3, 2, 1));
+    /// ```
+    pub fn of_outcomes(outcomes: impl IntoIterator<Item = Option<bool>>) -> Score {
+        let mut s = Score {
+            evaluated: 0,
+            successes: 0,
+            failed: 0,
+        };
+        for o in outcomes {
+            match o {
+                Some(ok) => {
+                    s.evaluated += 1;
+                    s.successes += usize::from(ok);
+                }
+                None => s.failed += 1,
+            }
+        }
+        s
+    }
 }
 
 /// The open-loop score of `schedule` over `seabeds` (each a sampled wreck, validated once
@@ -95,21 +121,7 @@ pub fn score(schedule: &[BoreStage], seabeds: &[ValidWreckSpec]) -> Score {
         .par_iter()
         .map(|t| open_loop(t, schedule).ok().map(|o| o.success))
         .collect();
-    let mut s = Score {
-        evaluated: 0,
-        successes: 0,
-        failed: 0,
-    };
-    for o in outcomes {
-        match o {
-            Some(ok) => {
-                s.evaluated += 1;
-                s.successes += usize::from(ok);
-            }
-            None => s.failed += 1,
-        }
-    }
-    s
+    Score::of_outcomes(outcomes)
 }
 
 /// The candidate schedules (see the module doc): the nominal optimum first, then the margin
@@ -174,24 +186,11 @@ impl RobustPlan {
     }
 }
 
-/// Scores the [`candidates`] over `seabeds` and picks the most robust: most successes, then
-/// the nominal optimum, then fewer stages, then the shorter bore (the length on the nominal
-/// seabed is not simulated again: the schedule's drilled length decides, the sum of its
-/// drill lengths).
-pub fn robust_plan(
-    nominal: &WreckSpec,
-    generators: &[ValidWreckSpec],
-    seabeds: &[ValidWreckSpec],
-    opts: &RobustOptions,
-) -> Result<RobustPlan, StageError> {
-    let (p0, cands) = candidates(nominal, generators, opts)?;
-    let scored: Vec<(Candidate, Score)> = cands
-        .into_iter()
-        .map(|c| {
-            let s = score(&c.schedule, seabeds);
-            (c, s)
-        })
-        .collect();
+/// The index of the most robust of the scored candidates (the nominal optimum first, as
+/// [`candidates`] gives them): most successes, then the nominal optimum, then fewer stages,
+/// then the shorter drilled length (the sum of the schedule's drill lengths); the first of
+/// equals. 0 for an empty list.
+pub fn most_robust(scored: &[(Candidate, Score)]) -> usize {
     let drilled = |s: &[BoreStage]| -> f64 {
         s.iter()
             .map(|x| match x {
@@ -212,6 +211,28 @@ pub fn robust_plan(
             best = i;
         }
     }
+    best
+}
+
+/// Scores the [`candidates`] over `seabeds` and picks the most robust: most successes, then
+/// the nominal optimum, then fewer stages, then the shorter bore (the length on the nominal
+/// seabed is not simulated again: the schedule's drilled length decides, the sum of its
+/// drill lengths).
+pub fn robust_plan(
+    nominal: &WreckSpec,
+    generators: &[ValidWreckSpec],
+    seabeds: &[ValidWreckSpec],
+    opts: &RobustOptions,
+) -> Result<RobustPlan, StageError> {
+    let (p0, cands) = candidates(nominal, generators, opts)?;
+    let scored: Vec<(Candidate, Score)> = cands
+        .into_iter()
+        .map(|c| {
+            let s = score(&c.schedule, seabeds);
+            (c, s)
+        })
+        .collect();
+    let best = most_robust(&scored);
     Ok(RobustPlan {
         nominal: p0,
         scored,

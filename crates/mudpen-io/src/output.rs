@@ -371,6 +371,36 @@ pub fn remove_if_exists(path: &Path) -> Result<()> {
     }
 }
 
+/// `template` with every `{{name}}` of `slots` replaced by its value, in one pass over the
+/// template: the values are not scanned for slots. An unknown slot is left as written.
+pub(crate) fn fill_template<V: AsRef<str>>(template: &str, slots: &[(&str, V)]) -> String {
+    let mut out = String::with_capacity(
+        template.len() + slots.iter().map(|(_, v)| v.as_ref().len()).sum::<usize>(),
+    );
+    let mut rest = template;
+    while let Some(at) = rest.find("{{") {
+        out.push_str(&rest[..at]);
+        let after = &rest[at + 2..];
+        let slot = after.find("}}").and_then(|end| {
+            let name = &after[..end];
+            let value = slots.iter().find(|(n, _)| *n == name)?.1.as_ref();
+            Some((value, end))
+        });
+        match slot {
+            Some((value, end)) => {
+                out.push_str(value);
+                rest = &after[end + 2..];
+            }
+            None => {
+                out.push_str("{{");
+                rest = after;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Escapes text for HTML element content and attribute values.
 pub fn escape_html(s: &str) -> String {
     let mut out = String::with_capacity(s.len());

@@ -92,6 +92,14 @@ fn f8<T>(name: &'static str, rows: &[T], f: impl Fn(&T) -> f64) -> Column {
     (name, "f8", ColumnData::F8(rows.iter().map(f).collect()))
 }
 
+fn i8<T>(name: &'static str, rows: &[T], f: impl Fn(&T) -> i64) -> Column {
+    (name, "i8", ColumnData::I8(rows.iter().map(f).collect()))
+}
+
+fn text<T>(name: &'static str, rows: &[T], f: impl Fn(&T) -> &'static str) -> Column {
+    (name, "str", ColumnData::Str(rows.iter().map(f).collect()))
+}
+
 pub(crate) fn columns_to_py<'py>(
     py: Python<'py>,
     cols: Vec<Column>,
@@ -123,16 +131,8 @@ pub(crate) fn path_columns(stations: &[BoreStation]) -> Vec<Column> {
         f8("tvd_m", &r, |x| x.tvd_m),
         f8("inc_deg", &r, |x| x.inc_deg),
         f8("azi_deg", &r, |x| x.azi_deg),
-        (
-            "stage",
-            "i8",
-            ColumnData::I8(r.iter().map(|x| x.stage as i64).collect()),
-        ),
-        (
-            "kind",
-            "str",
-            ColumnData::Str(r.iter().map(|x| x.kind).collect()),
-        ),
+        i8("stage", &r, |x| x.stage as i64),
+        text("kind", &r, |x| x.kind),
     ]
 }
 
@@ -154,16 +154,8 @@ pub(crate) fn schedule_columns(stages: &[StageRecord]) -> Vec<Column> {
     let r = schedule_rows(stages);
     let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
     vec![
-        (
-            "stage",
-            "i8",
-            ColumnData::I8(r.iter().map(|x| x.stage as i64).collect()),
-        ),
-        (
-            "kind",
-            "str",
-            ColumnData::Str(r.iter().map(|x| x.kind).collect()),
-        ),
+        i8("stage", &r, |x| x.stage as i64),
+        text("kind", &r, |x| x.kind),
         f8("toolface_deg", &r, |x| nan(x.toolface_deg)),
         f8("propulsion_n", &r, |x| nan(x.propulsion_n)),
         f8("drill_length_m", &r, |x| nan(x.drill_length_m)),

@@ -23,10 +23,9 @@
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use mudpen_core::bore::BoreStage;
 use mudpen_core::params::key::Units;
 use mudpen_core::params::BitConstants;
-use mudpen_core::robust::{Candidate, Score};
+use mudpen_core::robust::{most_robust, Candidate, Score};
 use mudpen_core::soil::Layer;
 use rayon::prelude::*;
 
@@ -81,16 +80,6 @@ fn uncertainty_for_wire(ens: EnsembleScenario, w: &Wire) -> Result<EnsembleScena
     }
     refuse_horizon_tops(&base, &ens.vary)?;
     Ok(EnsembleScenario { base, ..ens })
-}
-
-/// The drilled length of a schedule: the sum of its drill lengths.
-fn drilled(s: &[BoreStage]) -> f64 {
-    s.iter()
-        .map(|x| match x {
-            BoreStage::Drill { length_m } => *length_m,
-            BoreStage::Steer { .. } => 0.0,
-        })
-        .sum()
 }
 
 /// A candidate generator: a margin plan or a generating seabed's plan.
@@ -243,35 +232,10 @@ pub(crate) fn plan_robust_wire(
                         .map(|o| o.success)
                 })
                 .collect();
-            let mut s = Score {
-                evaluated: 0,
-                successes: 0,
-                failed: 0,
-            };
-            for o in outcomes {
-                match o {
-                    Some(ok) => {
-                        s.evaluated += 1;
-                        s.successes += usize::from(ok);
-                    }
-                    None => s.failed += 1,
-                }
-            }
-            (c, s)
+            (c, Score::of_outcomes(outcomes))
         })
         .collect();
-    let mut best = 0;
-    for (i, (c, s)) in scored.iter().enumerate().skip(1) {
-        let (bc, bs) = &scored[best];
-        let better = s.successes > bs.successes
-            || (s.successes == bs.successes
-                && best != 0
-                && (c.schedule.len(), drilled(&c.schedule))
-                    < (bc.schedule.len(), drilled(&bc.schedule)));
-        if better {
-            best = i;
-        }
-    }
+    let best = most_robust(&scored);
     Ok(WireRobust {
         nominal,
         scored,

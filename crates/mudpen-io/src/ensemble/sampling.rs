@@ -234,17 +234,7 @@ impl PreparedEnsemble {
         }
         match &self.scenario.base {
             Base::Stage(base) => {
-                let summary = if error.is_none() {
-                    match stage_sample(base, constants, layers) {
-                        Ok(s) => Some(s),
-                        Err(e) => {
-                            error = Some(e);
-                            None
-                        }
-                    }
-                } else {
-                    None
-                };
+                let summary = unless_failed(&mut error, || stage_sample(base, constants, layers));
                 push_stage_outcomes(&mut row, summary.as_ref());
             }
             Base::Job(b) => {
@@ -252,17 +242,9 @@ impl PreparedEnsemble {
                     .job_plan
                     .as_ref()
                     .expect("a prepared job ensemble has its plan");
-                let outcomes = if error.is_none() {
-                    match super::job::job_sample(b, plan, &constants, &layers, &noise) {
-                        Ok(o) => Some(o),
-                        Err(e) => {
-                            error = Some(e);
-                            None
-                        }
-                    }
-                } else {
-                    None
-                };
+                let outcomes = unless_failed(&mut error, || {
+                    super::job::job_sample(b, plan, &constants, &layers, &noise)
+                });
                 super::job::push_job_outcomes(&mut row, b, outcomes.as_deref());
             }
             Base::Wire(b) => {
@@ -270,26 +252,15 @@ impl PreparedEnsemble {
                     .wire_plan
                     .as_ref()
                     .expect("a prepared wire ensemble has its plan");
-                let mut outcomes = [None; 4];
-                if error.is_none() {
-                    match super::wire::wire_sample(b, plan, &constants, &layers, &noise) {
-                        Ok(o) => outcomes = o,
-                        Err(e) => error = Some(e),
-                    }
-                }
-                let l = &self.layout;
-                let groups = [
-                    (0, true),
-                    (1, l.closed_loop),
-                    (2, l.learning),
-                    (3, l.oracle),
-                ];
-                for (g, _) in groups.into_iter().filter(|(_, on)| *on) {
-                    match &outcomes[g] {
-                        Some(o) => push_wire_outcome(&mut row, o),
-                        None => row.push_str(",,,,,,,,"),
-                    }
-                }
+                let outcomes = unless_failed(&mut error, || {
+                    super::wire::wire_sample(b, plan, &constants, &layers, &noise)
+                })
+                .unwrap_or([None; 4]);
+                push_loop_groups(
+                    &mut row,
+                    &self.layout,
+                    outcomes.map(|o| o.map(LoopColumns::of_wire)),
+                );
             }
             Base::Bore {
                 wreck,
@@ -300,35 +271,21 @@ impl PreparedEnsemble {
                 let mut truth = wreck.spec().clone();
                 truth.bore.constants = constants;
                 truth.bore.layers = layers;
-                let mut outcomes = [None, None, None, None];
-                if error.is_none() {
+                let outcomes = unless_failed(&mut error, || {
                     // the drawn seabed is validated once; every loop below runs on it
-                    let r = ValidWreckSpec::new(truth)
+                    ValidWreckSpec::new(truth)
                         .map_err(mudpen_core::error::StageError::from)
                         .and_then(|truth| {
                             self.bore_loops(&truth, wreck, cl.as_ref(), job.as_ref(), noise)
-                        });
-                    match r {
-                        Ok(o) => outcomes = o,
-                        Err(e) => error = Some(e.to_string()),
-                    }
-                }
-                let mut groups = vec![&outcomes[0]];
-                if cl.is_some() {
-                    groups.push(&outcomes[1]);
-                }
-                if self.layout.learning {
-                    groups.push(&outcomes[2]);
-                }
-                if self.layout.oracle {
-                    groups.push(&outcomes[3]);
-                }
-                for o in groups {
-                    match o {
-                        Some(o) => push_bore_outcome(&mut row, o),
-                        None => row.push_str(",,,,,,,,"),
-                    }
-                }
+                        })
+                        .map_err(|e| e.to_string())
+                })
+                .unwrap_or([None, None, None, None]);
+                push_loop_groups(
+                    &mut row,
+                    &self.layout,
+                    outcomes.map(|o| o.as_ref().map(LoopColumns::of_bore)),
+                );
             }
         }
         row.push(',');
@@ -391,6 +348,24 @@ impl PreparedEnsemble {
     }
 }
 
+/// `run`'s value, unless the sample has already failed (`error` is set: then `run` is not
+/// called); a failure of `run` becomes the sample's `error`.
+fn unless_failed<T>(
+    error: &mut Option<String>,
+    run: impl FnOnce() -> Result<T, String>,
+) -> Option<T> {
+    if error.is_some() {
+        return None;
+    }
+    match run() {
+        Ok(v) => Some(v),
+        Err(e) => {
+            *error = Some(e);
+            None
+        }
+    }
+}
+
 /// A stage sample's summary on the drawn constants and layers (the base's geology changes
 /// kept), or the error's text.
 fn stage_sample(
@@ -423,43 +398,80 @@ fn push_stage_outcomes(row: &mut String, summary: Option<&mudpen_core::stage::su
     }
 }
 
-/// One loop's outcome columns: success, least clearance, exit error, bore length, and the
-/// stage, re-plan, repair and search counts.
-fn push_bore_outcome(row: &mut String, o: &BoreOutcome) {
-    row.push_str(if o.success { ",1" } else { ",0" });
-    row.push(',');
-    if let Some(c) = o.clearance_min_m {
-        push_bare(row, c);
-    }
-    push_num(row, o.exit_error_m);
-    push_num(row, o.bore_length_m);
-    row.push_str(&format!(
-        ",{},{},{},{}",
-        o.stages,
-        o.replans,
-        o.repairs,
-        o.searches()
-    ));
+/// One loop's outcome columns of a bore or wire row: success, least clearance, exit miss,
+/// bore length, and the stage, re-plan, repair and search counts; a measure that is `None`
+/// is an empty field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LoopColumns {
+    success: bool,
+    clearance_min_m: Option<f64>,
+    exit_error_m: Option<f64>,
+    bore_length_m: f64,
+    stages: usize,
+    replans: usize,
+    repairs: usize,
 }
 
-/// One policy's columns of a row (the bore ensemble's: success, least clearance, exit miss,
-/// bore length, stages, re-plans, repairs, searches); the exit miss is empty when the bore
-/// does not come out beyond the footprint.
-fn push_wire_outcome(row: &mut String, o: &super::wire::WireOutcome) {
-    row.push_str(if o.success { ",1" } else { ",0" });
-    push_num(row, o.clearance_min_m);
-    row.push(',');
-    if let Some(x) = o.exit_error_m {
-        push_bare(row, x);
+impl LoopColumns {
+    /// A wreck bore's loop: the least clearance is empty when the bore never passed under
+    /// the hull.
+    fn of_bore(o: &BoreOutcome) -> Self {
+        Self {
+            success: o.success,
+            clearance_min_m: o.clearance_min_m,
+            exit_error_m: Some(o.exit_error_m),
+            bore_length_m: o.bore_length_m,
+            stages: o.stages,
+            replans: o.replans,
+            repairs: o.repairs,
+        }
     }
-    push_num(row, o.bore_length_m);
-    row.push_str(&format!(
-        ",{},{},{},{}",
-        o.stages,
-        o.replans,
-        o.repairs,
-        o.replans - o.repairs
-    ));
+
+    /// A wire's loop judged in 3D: the exit miss is empty when the bore does not come out
+    /// beyond the footprint.
+    fn of_wire(o: super::wire::WireOutcome) -> Self {
+        Self {
+            success: o.success,
+            clearance_min_m: Some(o.clearance_min_m),
+            exit_error_m: o.exit_error_m,
+            bore_length_m: o.bore_length_m,
+            stages: o.stages,
+            replans: o.replans,
+            repairs: o.repairs,
+        }
+    }
+
+    /// Appends the eight columns, each after a comma.
+    fn push(&self, row: &mut String) {
+        row.push_str(if self.success { ",1" } else { ",0" });
+        for x in [self.clearance_min_m, self.exit_error_m] {
+            row.push(',');
+            if let Some(x) = x {
+                push_bare(row, x);
+            }
+        }
+        push_num(row, self.bore_length_m);
+        row.push_str(&format!(
+            ",{},{},{},{}",
+            self.stages,
+            self.replans,
+            self.repairs,
+            self.replans - self.repairs
+        ));
+    }
+}
+
+/// The loop groups of a bore or wire row, in the layout's order (open loop, then the closed
+/// loop, learning and the oracle where the layout has them); a loop without an outcome (the
+/// sample failed) is eight empty fields.
+fn push_loop_groups(row: &mut String, layout: &Layout, outcomes: [Option<LoopColumns>; 4]) {
+    let on = [true, layout.closed_loop, layout.learning, layout.oracle];
+    for (o, _) in outcomes.iter().zip(on).filter(|(_, on)| *on) {
+        match o {
+            Some(o) => o.push(row),
+            None => row.push_str(",,,,,,,,"),
+        }
+    }
 }
 
 pub(crate) fn push_num(row: &mut String, x: f64) {

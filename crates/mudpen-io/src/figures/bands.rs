@@ -62,33 +62,22 @@ pub fn band_chart(title: &str, panels: &[BandPanel]) -> Result<String, PlotError
     // two side by side show their text at 0.9 of a single figure's in a 1400 px window.
     const PANEL_PX: (u32, u32) = (760, 380);
     const TITLE_PX: u32 = 130;
-    let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
-        figure: title.to_owned(),
-        message: e.to_string(),
-    };
+    let err = PlotError::drawing(title);
     let cols = if panels.len() > 1 { 2 } else { 1 };
     let rows = panels.len().div_ceil(cols).max(1);
     let size = (
         cols as u32 * PANEL_PX.0,
         TITLE_PX + rows as u32 * PANEL_PX.1,
     );
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let area = root
-            .margin(8, 0, 0, 0)
-            .titled(title, (FONT, TITLE_SIZE).into_font().color(&TEXT_COLOUR))
-            .map_err(err)?;
-        draw_key(&root, size.0).map_err(err)?;
+    titled_svg(title, size, |root, area| {
+        draw_key(root, size.0).map_err(err)?;
         let area = area.margin(80, 0, 0, 0);
         let cells = area.split_evenly((rows, cols));
         for (panel, cell) in panels.iter().zip(&cells) {
             band_panel(title, cell, panel)?;
         }
-        root.present().map_err(err)?;
-    }
-    Ok(svg)
+        Ok(())
+    })
 }
 
 /// One panel of [`band_chart`] in its cell: the predictive boxes, the bands with their
@@ -102,10 +91,7 @@ fn band_panel(
     const CAP_HALF: i32 = 12;
     // Half-width of the predictive box, in the x axis' units (a category spans 100).
     const BOX_HALF: i32 = 24;
-    let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
-        figure: title.to_owned(),
-        message: e.to_string(),
-    };
+    let err = PlotError::drawing(title);
     // Category k spans [100 k, 100 k + 100] of an integer axis (exact ticks).
     let n = panel.points.len().max(1) as i32;
     let centres: Vec<i32> = (0..panel.points.len() as i32)

@@ -46,6 +46,18 @@ pub enum PlotError {
     },
 }
 
+impl PlotError {
+    /// The error of a failed drawing call in the figure titled `figure`, for `map_err`.
+    pub(crate) fn drawing(
+        figure: &str,
+    ) -> impl Fn(DrawingAreaErrorKind<std::io::Error>) -> PlotError + Copy + '_ {
+        move |e| PlotError::Drawing {
+            figure: figure.to_owned(),
+            message: e.to_string(),
+        }
+    }
+}
+
 /// One named curve of a [`LineChart`].
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Series {
@@ -509,6 +521,31 @@ pub(crate) fn draw_polyline(
     Ok(())
 }
 
+/// The SVG text of a figure of `size` px: a white page titled `title`, on which `draw(root,
+/// area)` draws (`area`: the page below the title); then the page is presented. A failed
+/// drawing call names the figure.
+pub(crate) fn titled_svg<F>(title: &str, size: (u32, u32), draw: F) -> Result<String, PlotError>
+where
+    F: FnOnce(
+        &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+        DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    ) -> Result<(), PlotError>,
+{
+    let err = PlotError::drawing(title);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let area = root
+            .margin(8, 0, 0, 0)
+            .titled(title, (FONT, TITLE_SIZE).into_font().color(&TEXT_COLOUR))
+            .map_err(err)?;
+        draw(&root, area)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
 /// Lays out the figure (title, mesh, axes), lets `draw` add the content, adds the legend and a
 /// frame, and returns the SVG text.
 pub(crate) fn render<F>(frame: &Frame, bounds: Bounds, draw: F) -> Result<String, PlotError>
@@ -516,10 +553,7 @@ where
     F: FnOnce(&mut Ctx<'_, '_>) -> DrawResult,
 {
     let figure = frame.title;
-    let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
-        figure: figure.to_owned(),
-        message: e.to_string(),
-    };
+    let err = PlotError::drawing(figure);
     let mut ranges = Ranges {
         x: axis_range(
             figure,

@@ -44,10 +44,7 @@ pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, P
     const WIDTH_PX: u32 = 900;
     const ROW_PX: u32 = 34;
     const TITLE_PX: u32 = 110;
-    let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
-        figure: title.to_owned(),
-        message: e.to_string(),
-    };
+    let err = PlotError::drawing(title);
     let n = points.len().max(1) as i32;
     let size = (WIDTH_PX, TITLE_PX + X_AXIS_PX + 20 + n as u32 * ROW_PX);
     let finite: Vec<(usize, f64)> = points
@@ -62,20 +59,11 @@ pub fn residual_chart(title: &str, points: &[ResidualPoint]) -> Result<String, P
         .map(|&(_, r)| r.abs())
         .fold(2.0 * Z90, f64::max);
     let (x0, x1) = axis_range(title, "x", Some((-reach, reach)), PAD_FRACTION * 2.0)?;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let area = root
-            .margin(8, 0, 0, 0)
-            .titled(title, (FONT, TITLE_SIZE).into_font().color(&TEXT_COLOUR))
-            .map_err(err)?;
-        draw_key(&root, size.0).map_err(err)?;
+    titled_svg(title, size, |root, area| {
+        draw_key(root, size.0).map_err(err)?;
         let area = area.margin(TITLE_PX - 45, 0, 0, 0);
-        residual_rows(&area, points, &finite, (x0, x1)).map_err(err)?;
-        root.present().map_err(err)?;
-    }
-    Ok(svg)
+        residual_rows(&area, points, &finite, (x0, x1)).map_err(err)
+    })
 }
 
 /// The rows of [`residual_chart`] on `area`: the 90 % strip, the zero line, each finite

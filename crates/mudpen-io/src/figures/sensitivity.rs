@@ -55,10 +55,7 @@ pub fn tornado_chart(
     const BAR_PX: u32 = 24;
     const PANEL_EXTRA_PX: u32 = 130;
     const TITLE_PX: u32 = 50;
-    let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
-        figure: title.to_owned(),
-        message: e.to_string(),
-    };
+    let err = PlotError::drawing(title);
     let sorted = sorted_bars(panels, max_bars);
     let any_flag = sorted.iter().flatten().any(|b| b.flagged);
     let x_desc = if any_flag {
@@ -82,21 +79,13 @@ pub fn tornado_chart(
         cols as u32 * (PANEL_W_PX + label_area_px),
         TITLE_PX + rows as u32 * panel_h,
     );
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let area = root
-            .margin(8, 0, 0, 0)
-            .titled(title, (FONT, TITLE_SIZE).into_font().color(&TEXT_COLOUR))
-            .map_err(err)?;
+    titled_svg(title, size, |_, area| {
         let cells = area.split_evenly((rows, cols));
         for ((panel, bars), cell) in panels.iter().zip(&sorted).zip(&cells) {
             tornado_panel(cell, panel, bars, label_area_px, &x_desc).map_err(err)?;
         }
-        root.present().map_err(err)?;
-    }
-    Ok(svg)
+        Ok(())
+    })
 }
 
 /// Each panel's bars: finite, largest |value| first (ties by label), at most `max_bars`.

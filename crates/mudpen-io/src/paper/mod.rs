@@ -752,9 +752,12 @@ mod tests {
     #[test]
     fn the_report_template_fills_its_slots_once() {
         let slots = [("a", "1".to_string()), ("b", "{{a}}".to_string())];
-        assert_eq!(fill("x{{a}}y{{b}}z{{c}}{{", &slots), "x1y{{a}}z{{c}}{{");
+        assert_eq!(
+            crate::output::fill_template("x{{a}}y{{b}}z{{c}}{{", &slots),
+            "x1y{{a}}z{{c}}{{"
+        );
         // Every slot of the shipped template is filled.
-        let page = fill(
+        let page = crate::output::fill_template(
             include_str!("report.html"),
             &[
                 "version", "cases", "records", "elapsed", "source", "sections",

@@ -7,42 +7,12 @@ use super::figures::Figure;
 use super::{
     sig, BandCount, CaseDir, PaperConstants, Record, StudyRole, StudyWorst, Trend, MISS_THRESHOLD,
 };
-use crate::output::escape_html;
+use crate::output::{escape_html, fill_template};
 use crate::posterior::{Band, RecordBand};
 
 /// The page skeleton: head, style sheet, title, introduction and footer, with the named slots
 /// `{{version}}`, `{{cases}}`, `{{records}}`, `{{elapsed}}`, `{{source}}` and `{{sections}}`.
 const TEMPLATE: &str = include_str!("report.html");
-
-/// `template` with every `{{name}}` replaced by its value (HTML-ready). One pass over the
-/// template: the values are not scanned for slots. An unknown slot is left as written.
-pub(crate) fn fill(template: &str, slots: &[(&str, String)]) -> String {
-    let mut out =
-        String::with_capacity(template.len() + slots.iter().map(|(_, v)| v.len()).sum::<usize>());
-    let mut rest = template;
-    while let Some(at) = rest.find("{{") {
-        out.push_str(&rest[..at]);
-        let after = &rest[at + 2..];
-        match after.find("}}").and_then(|end| {
-            let name = &after[..end];
-            slots
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|(_, v)| (v, end))
-        }) {
-            Some((v, end)) => {
-                out.push_str(v);
-                rest = &after[end + 2..];
-            }
-            None => {
-                out.push_str("{{");
-                rest = after;
-            }
-        }
-    }
-    out.push_str(rest);
-    out
-}
 
 // ---------------------------------------------------------------------------------------------
 // report.html
@@ -130,7 +100,7 @@ impl ReportPage<'_> {
         self.figures_section(h);
         self.files_section(h);
         self.constants_section(h);
-        fill(
+        fill_template(
             TEMPLATE,
             &[
                 ("version", escape_html(env!("CARGO_PKG_VERSION"))),

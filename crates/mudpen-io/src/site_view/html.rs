@@ -5,7 +5,7 @@ use serde_json::json;
 
 use super::geometry::VIEW;
 use super::scene::Scene;
-use crate::output::escape_html;
+use crate::output::{escape_html, fill_template};
 
 /// The page skeleton, with the slots `{{title}}`, `{{scene_json}}`, `{{view_json}}` and
 /// `{{viewer_js}}`.
@@ -22,34 +22,6 @@ pub(crate) fn escape_script_json(json: &str) -> String {
         .replace('&', "\\u0026")
 }
 
-/// `template` with every `{{name}}` of `slots` replaced, in one pass: the values are not
-/// scanned for slots. An unknown slot is left as written.
-fn fill(template: &str, slots: &[(&str, &str)]) -> String {
-    let mut out =
-        String::with_capacity(template.len() + slots.iter().map(|s| s.1.len()).sum::<usize>());
-    let mut rest = template;
-    while let Some(at) = rest.find("{{") {
-        out.push_str(&rest[..at]);
-        let after = &rest[at + 2..];
-        let slot = after.find("}}").and_then(|end| {
-            let value = slots.iter().find(|(n, _)| *n == &after[..end])?.1;
-            Some((value, end))
-        });
-        match slot {
-            Some((value, end)) => {
-                out.push_str(value);
-                rest = &after[end + 2..];
-            }
-            None => {
-                out.push_str("{{");
-                rest = after;
-            }
-        }
-    }
-    out.push_str(rest);
-    out
-}
-
 /// The page of `scene`.
 pub(crate) fn page(scene: &Scene) -> String {
     let (origin, size) = scene.centre_and_size();
@@ -64,10 +36,10 @@ pub(crate) fn page(scene: &Scene) -> String {
         "crease_angle_deg": VIEW.crease_angle_deg,
     });
     let scene_json = serde_json::to_string(scene).expect("a scene always serialises");
-    fill(
+    fill_template(
         TEMPLATE,
         &[
-            ("title", &escape_html(&scene.title)),
+            ("title", escape_html(&scene.title).as_str()),
             ("scene_json", &escape_script_json(&scene_json)),
             ("view_json", &escape_script_json(&view.to_string())),
             ("viewer_js", VIEWER_JS),

@@ -184,10 +184,7 @@ fn render_once<F>(
 where
     F: Fn(&mut Ctx<'_, '_>, &mut Legend) -> DrawResult,
 {
-    let err = |e: DrawingAreaErrorKind<std::io::Error>| PlotError::Drawing {
-        figure: title.to_owned(),
-        message: e.to_string(),
-    };
+    let err = PlotError::drawing(title);
     let mut svg = String::new();
     let clear;
     {

@@ -129,6 +129,23 @@ def _columns(parts: Any) -> Dict[str, np.ndarray]:
     return cols
 
 
+def _survey(path: Dict[str, np.ndarray], survey: Dict[str, np.ndarray]) -> Dict[str, np.ndarray]:
+    """The survey arrays of a plan: the path's stations with the survey's dogleg, toolface
+    and kink (``md``, ``inc``, ``azi``, ``north``, ``east``, ``tvd``, ``dls``, ``toolface``,
+    ``kink``)."""
+    return {
+        "md": path["md_m"],
+        "inc": path["inc_deg"],
+        "azi": path["azi_deg"],
+        "north": path["north_m"],
+        "east": path["east_m"],
+        "tvd": path["tvd_m"],
+        "dls": survey["dls_deg_30m"],
+        "toolface": survey["toolface_deg"],
+        "kink": survey["kink_deg"],
+    }
+
+
 def _rows(data: bytes) -> List[Dict[str, Any]]:
     cols = read_columns(data)
     n = len(next(iter(cols.values()))) if cols else 0
@@ -311,19 +328,7 @@ class BoreResult(_Files):
         self.schedule: Dict[str, np.ndarray] = _columns(value.columns("schedule"))
         self.path: Dict[str, np.ndarray] = _columns(value.columns("path"))
         self.hull: Dict[str, np.ndarray] = _columns(value.columns("hull"))
-        sv = _columns(value.columns("survey"))
-        p = self.path
-        self.survey: Dict[str, np.ndarray] = {
-            "md": p["md_m"],
-            "inc": p["inc_deg"],
-            "azi": p["azi_deg"],
-            "north": p["north_m"],
-            "east": p["east_m"],
-            "tvd": p["tvd_m"],
-            "dls": sv["dls_deg_30m"],
-            "toolface": sv["toolface_deg"],
-            "kink": sv["kink_deg"],
-        }
+        self.survey: Dict[str, np.ndarray] = _survey(self.path, _columns(value.columns("survey")))
 
     @property
     def files(self) -> Files:  # type: ignore[override]
@@ -486,19 +491,9 @@ class WirePlan:
         self.feasible: bool = bool(summary["feasible"])
         self.path: Dict[str, np.ndarray] = _columns(value.wire_columns(name, "path"))
         self.schedule: Dict[str, np.ndarray] = _columns(value.wire_columns(name, "schedule"))
-        sv = _columns(value.wire_columns(name, "survey"))
-        p = self.path
-        self.survey: Dict[str, np.ndarray] = {
-            "md": p["md_m"],
-            "inc": p["inc_deg"],
-            "azi": p["azi_deg"],
-            "north": p["north_m"],
-            "east": p["east_m"],
-            "tvd": p["tvd_m"],
-            "dls": sv["dls_deg_30m"],
-            "toolface": sv["toolface_deg"],
-            "kink": sv["kink_deg"],
-        }
+        self.survey: Dict[str, np.ndarray] = _survey(
+            self.path, _columns(value.wire_columns(name, "survey"))
+        )
 
     def to_pandas(self, table: str = "path") -> Any:
         """``path`` (default), ``schedule`` or ``survey`` as a DataFrame (needs pandas)."""
