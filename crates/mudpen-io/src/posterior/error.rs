@@ -24,7 +24,7 @@ pub enum PosteriorError {
     /// The sampler refused the ensemble.
     #[error(transparent)]
     Sampler(#[from] SamplerError),
-    /// The host cancelled the run ([`sample_posterior_cancellable`]).
+    /// The host cancelled the run ([`super::sample_posterior_cancellable`]).
     #[error(transparent)]
     Cancelled(#[from] crate::cancel::Cancelled),
 }
