@@ -7,7 +7,7 @@
 //!
 //! File output and the summary passes are not included; the end-to-end figure (10⁶ samples
 //! with `samples.csv` and `summary.json`) is the ignored test `measure_stage_throughput` in
-//! `tests/ensemble.rs`.
+//! `tests/it/ensemble.rs`.
 
 use std::path::Path;
 

@@ -6,7 +6,7 @@
 //! The family's plan-time median and p95 are the median and the 95th percentile of these
 //! per-crossing medians. Select fewer crossings with criterion's filter, e.g.
 //! `cargo bench --bench planner -- planner/feasible/1`. The success rate and the stage-count
-//! gap come from the ignored test `generated_family_full` in `tests/wreck.rs`.
+//! gap come from the ignored test `generated_family_full` in `tests/it/wreck.rs`.
 
 use std::path::Path;
 

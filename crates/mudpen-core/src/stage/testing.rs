@@ -1,6 +1,6 @@
 //! Test support: the stage specs and the seeded uniform generator that the stage engine's
 //! tests share (the unit tests of `stage::model` and of the reduced phase, and the
-//! integration tests `tests/engines.rs` and `tests/alloc.rs`), written once.
+//! integration tests `tests/core_it/engines.rs` and `tests/alloc.rs`), written once.
 //!
 //! Built for the crate's own unit tests, and behind the `testing` feature, which the crate's
 //! integration tests enable through a dev-dependency on the crate itself. It is not part of

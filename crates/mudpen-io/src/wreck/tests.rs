@@ -625,7 +625,7 @@ fn a_missing_column_is_named() {
         let e = sched_err(header).to_string();
         assert!(e.contains(&format!("missing column `{missing}`")), "{e}");
     }
-    // the survey's columns: tests/replan.rs (the wreck module does not import replan)
+    // the survey's columns: tests/it/replan.rs (the wreck module does not import replan)
 }
 
 /// The parse carries a `ValidWreckSpec`: it holds the parsed job unchanged, and building one

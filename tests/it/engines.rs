@@ -108,7 +108,7 @@ fn wreck_plans_agree_on_both_engines() {
 /// `docs/work_precision.csv` (written by mudpen-core's `work_precision_data`): per engine and
 /// tolerance, the worst and the median error over the cases against the median RHS
 /// evaluations, on log₁₀ axes; the table is printed as markdown.
-/// `cargo test --release --test engines -- --ignored work_precision_figure --nocapture`
+/// `cargo test --release --test it -- --ignored engines::work_precision_figure --nocapture`
 #[test]
 #[ignore = "writes docs/work_precision.svg from docs/work_precision.csv"]
 fn work_precision_figure() {

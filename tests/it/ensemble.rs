@@ -846,7 +846,7 @@ max_drops = 1
 }
 
 /// Throughput of the stage ensemble (release only; prints samples per second):
-/// `cargo test --release --test ensemble -- --ignored --nocapture measure`.
+/// `cargo test --release --test it -- --ignored --nocapture ensemble::measure`.
 #[test]
 #[ignore]
 fn measure_stage_throughput() {

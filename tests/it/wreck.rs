@@ -790,7 +790,7 @@ fn generated_family_subset() {
 }
 
 /// The full family: 200 feasible and 50 infeasible crossings, 50 + 12 or 13 of each variant.
-/// Run with `cargo test --test wreck generated_family_full -- --ignored --nocapture`.
+/// Run with `cargo test --test it wreck::generated_family_full -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn generated_family_full() {
@@ -856,7 +856,8 @@ fn v1_layered_family_subset() {
 }
 
 /// The V1 layered family: 120 feasible crossings, solved at 98 % or more.
-/// Run with `cargo test --release --test wreck v1_layered_family_full -- --ignored --nocapture`.
+/// Run with
+/// `cargo test --release --test it wreck::v1_layered_family_full -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn v1_layered_family_full() {
@@ -1067,7 +1068,7 @@ fn hardened_family_subset() {
 
 /// The full hardened family: 120 crossings, 30 of each constants × seabed variant, about a
 /// third of each hardening. Prints the share of the unplanned ones the certificate proves.
-/// Run with `cargo test --release --test wreck hardened_family_full -- --ignored --nocapture`.
+/// Run with `cargo test --release --test it wreck::hardened_family_full -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn hardened_family_full() {
@@ -1083,7 +1084,7 @@ fn hardened_family_full() {
 /// crossings (100 of each constants × seabed variant, seeds 0-399), each with its witness.
 /// No bound may prove a witnessed crossing infeasible, and the stage and steer bounds and the
 /// geometric radius may never pass the witness's. Prints the tally. Run with
-/// `cargo test --release --test wreck witness_bounds_sweep -- --ignored --nocapture`.
+/// `cargo test --release --test it wreck::witness_bounds_sweep -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn witness_bounds_sweep() {

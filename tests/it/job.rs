@@ -490,7 +490,7 @@ fn generated_jobs_are_feasible_with_the_others_in_place_and_plan() {
 }
 
 /// The family: 20 jobs of 2-12 wires; at least 95 % of the wires and 90 % of the jobs
-/// planned. `cargo test --release --test job job_family_full -- --ignored --nocapture`
+/// planned. `cargo test --release --test it job::job_family_full -- --ignored --nocapture`
 /// (`JOB_FAMILY_JOBS` sets the count).
 #[test]
 #[ignore]

@@ -4,7 +4,7 @@
 //! The full measurement (docs/ensemble.md, "Field jobs") is the ignored test:
 //!
 //! ```text
-//! cargo test --release --test field -- --ignored --nocapture
+//! cargo test --release --test it field:: -- --ignored --nocapture
 //! ```
 //!
 //! `FIELD_JOBS`, `FIELD_SAMPLES` and `FIELD_VARIANTS` (`layered,stiff`) override its 20 jobs

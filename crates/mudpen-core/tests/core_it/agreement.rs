@@ -10,7 +10,7 @@
 //! members here, 400 in the `#[ignore]`d test (`cargo test --release -- --ignored`), less
 //! those whose reference restarts the rotation right after a creep stop (their course after
 //! the stop is decided by rounding; see `testing::agreement`). The shipped stage examples
-//! are checked in the workspace's `tests/engines.rs`.
+//! are checked in the workspace's `tests/it/engines.rs`.
 
 use mudpen_core::stage::Engine;
 use mudpen_core::testing::{self, agreement};
@@ -129,8 +129,8 @@ fn a_loose_run_misses_the_rule() {
 /// cases, the closures (less the mobilised one, see above) and the first 24 family members,
 /// less a run whose course after a creep stop is decided by rounding, or whose event
 /// sequence differs from the reference's (its `error` column says which); the figure is
-/// drawn from the file by the workspace's `tests/engines.rs` (`work_precision_figure`).
-/// `cargo test --release -p mudpen-core --test agreement -- --ignored work_precision_data`
+/// drawn from the file by the workspace's `tests/it/engines.rs` (`work_precision_figure`).
+/// `cargo test --release -p mudpen-core --test core_it -- --ignored agreement::work_precision_data`
 #[test]
 #[ignore = "writes docs/work_precision.csv"]
 fn work_precision_data() {

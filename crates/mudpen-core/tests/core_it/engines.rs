@@ -93,7 +93,7 @@ fn grid_error(name: &str, run: &StageRun, reference: &StageRun, rtol: f64) -> f6
 /// (`agreement::reference`, on the same grid): the same event kinds and end reason on both
 /// engines, and the native engine no further from the reference than diffsol is, within a
 /// factor of 3 or the rule's bound 10 × rtol, both in the rule's measure (events, the end,
-/// the maxima: `tests/agreement.rs` asserts the rule itself) and on the grid samples (a
+/// the maxima: `tests/core_it/agreement.rs` asserts the rule itself) and on the grid samples (a
 /// sample between events carries the global error of the steps before it). Returns the native run, or `None` when either run
 /// restarts its rotation right after a creep stop (decided by rounding, see
 /// `stage::agreement`).
