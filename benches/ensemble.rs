@@ -7,8 +7,9 @@
 //!
 //! - `ensemble/job_barge_4_sites/2`: the rows of sites 0..4 of `examples/job-barge/ensemble.toml`
 //!   (each site: six wires drilled with the surveyed closed loop, again with learning across
-//!   wires, and planned on the drawn seabed for the oracle), on a pool of 2 threads; a run of
-//!   200 sites on two cores takes about 50 times its median.
+//!   wires, and planned on the drawn seabed for the oracle), on a pool of 2 threads. Sites
+//!   differ in cost, so 50 times its median only estimates a run of 200 sites on two cores
+//!   (docs/job.md gives both).
 //!
 //! File output and the summary passes are not included; the end-to-end figure (10⁶ samples
 //! with `samples.csv` and `summary.json`) is the ignored test `measure_stage_throughput` in

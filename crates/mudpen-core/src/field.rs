@@ -339,7 +339,7 @@ mod tests {
     }
 
     /// Same seed, same job; every job's nominal plan threads its nominal seabed (the V1
-    /// constants: the stiff variant with the shipped ones is tested in `tests/field.rs`).
+    /// constants: the stiff variant with the shipped ones is tested in `tests/it/field.rs`).
     #[test]
     fn jobs_are_seeded_and_plannable() {
         let (c, p) = v1();

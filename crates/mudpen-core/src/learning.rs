@@ -201,6 +201,31 @@ fn least_factor(min: f64, v: f64) -> f64 {
     k
 }
 
+/// The factors on `layers` of a fit `fit` made on `layers` scaled by `prior` (the seabed a
+/// later wire starts from, learnt on the wires before it): the products, each kept within
+/// its layer's [`factor_range`] under `opts`. Both factors are within range for the soil they
+/// scale, but g·(a·b) rounds apart from (g·a)·b, which the fit checked, and can land one ulp
+/// outside the soil's range. Factors beyond `layers` are the products.
+pub fn composed_factors(
+    layers: &[Layer],
+    prior: &[f64],
+    fit: &[f64],
+    opts: &LearningOptions,
+) -> Vec<f64> {
+    prior
+        .iter()
+        .zip(fit)
+        .enumerate()
+        .map(|(l, (a, b))| match layers.get(l) {
+            Some(layer) => {
+                let (lo, hi) = factor_range(layer, opts);
+                (a * b).clamp(lo, hi)
+            }
+            None => a * b,
+        })
+        .collect()
+}
+
 /// `layers` with layer l's cohesion and unit weight multiplied by `factors[l]` (layers
 /// beyond `factors` are kept).
 pub fn scaled_layers(layers: &[Layer], factors: &[f64]) -> Vec<Layer> {
@@ -604,6 +629,52 @@ mod tests {
             }
         }
         assert!(checked > 10_000);
+    }
+
+    /// Regression (200 sites of the job-barge example's ensemble, site 24, with learning
+    /// across wires): the factor carried to the next wire is the product of the prior's and
+    /// the fit's, each within its range for the soil it scaled, but 19 000 · (a · b) rounded
+    /// to 30 000.000000000004 N/m³ and the learnt seabed was refused. Over seeded priors at
+    /// and near the top of the range, the composed factors scale to valid soils, and they
+    /// are the plain products wherever those are.
+    #[test]
+    fn composed_factors_scale_to_valid_soils() {
+        let opts = LearningOptions::default();
+        use rand::Rng;
+        let mut rng = SplitMix64(7);
+        let mut layer = spec().layers[0];
+        let mut clamped = 0;
+        for i in 0..20_000 {
+            layer.soil.unit_weight_n_m3 = 15_000.0 + (i % 97) as f64 * 101.0;
+            let (lo, hi) = factor_range(&layer, &opts);
+            let a = lo + (hi - lo) * rng.random::<f64>();
+            let mut prior_scaled = layer;
+            prior_scaled.soil.unit_weight_n_m3 *= a;
+            prior_scaled.soil.cohesion_pa *= a;
+            let (_, hi_b) = factor_range(&prior_scaled, &opts);
+            // the fit at the top of its range, or just below it
+            let b = if i % 2 == 0 {
+                hi_b
+            } else {
+                hi_b * (1.0 - 1e-15)
+            };
+            let k = composed_factors(&[layer], &[a], &[b], &opts)[0];
+            let scaled = scaled_layers(&[layer], &[k]);
+            crate::soil::validate_layers(&scaled, "seabed")
+                .unwrap_or_else(|e| panic!("g {}, a {a}, b {b}: {e}", layer.soil.unit_weight_n_m3));
+            if k != a * b {
+                clamped += 1;
+                assert!(
+                    (k - a * b).abs() <= 4.0 * f64::EPSILON * k,
+                    "{k} against {}",
+                    a * b
+                );
+            }
+        }
+        assert!(
+            clamped > 0,
+            "no product needed keeping in range: the test tests nothing"
+        );
     }
 
     /// Regression (the layered field family, `crate::field`): a steer that started a few

@@ -482,7 +482,7 @@ mod tests {
     fn seeded_and_sound() {
         for seed in 0..4 {
             // (the stiff seabed with the V1 constants, which barely steer there, makes no
-            // crossing; it is tested with the shipped constants in tests/field.rs)
+            // crossing; it is tested with the shipped constants in tests/it/field.rs)
             for seabed in [SeabedKind::Uniform, SeabedKind::Layered] {
                 let o = GeneratorOptions::v1(seabed, true);
                 let a = generate(seed, &o).unwrap();

@@ -28,7 +28,7 @@ use std::fmt;
 use std::sync::Arc;
 
 use mudpen_core::ensemble::{job_loop, JobTrace, SurveyedLoop};
-use mudpen_core::learning::scaled_layers;
+use mudpen_core::learning::{composed_factors, scaled_layers};
 use mudpen_core::params::BitConstants;
 use mudpen_core::planner::{ValidWreckSpec, WreckSpec};
 use mudpen_core::soil::Layer;
@@ -254,7 +254,12 @@ impl Drilling<'_> {
                 let prior = factors
                     .clone()
                     .unwrap_or_else(|| vec![1.0; f.factors.len()]);
-                factors = Some(prior.iter().zip(&f.factors).map(|(a, b)| a * b).collect());
+                factors = Some(composed_factors(
+                    &self.base.layers,
+                    &prior,
+                    &f.factors,
+                    &self.base.surveyed.learning,
+                ));
             }
             let success = trace.outcome.success && judge.violations.is_empty();
             if success || redrills == self.base.redrills {

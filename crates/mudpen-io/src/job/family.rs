@@ -1,6 +1,6 @@
 //! A generated lifting job as a [`Job`]: the wires of
 //! [`crate::site::family::generate_job_family`] at their stations, for the planner's job
-//! family test (`tests/job.rs`).
+//! family test (`tests/it/job.rs`).
 //!
 //! Its file form ([`Job::toml`]) is what a job file for these wires would say: the shared
 //! tables of the first wire, each wire's station, side, entry and exit offsets from the keel
