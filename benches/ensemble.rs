@@ -23,6 +23,20 @@ use rayon::prelude::*;
 
 const SAMPLES: u64 = 1000;
 
+/// A rayon pool of `threads` worker threads.
+fn pool_of(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool")
+}
+
+/// The rows of samples 0..`n` under seed 1, computed on `pool` as `mudpen ensemble` computes
+/// one chunk.
+fn rows_on(pool: &rayon::ThreadPool, prepared: &PreparedEnsemble, n: u64) -> Vec<String> {
+    pool.install(|| (0..n).into_par_iter().map(|i| prepared.row(1, i)).collect())
+}
+
 fn ensemble(c: &mut Criterion) {
     let prepared =
         PreparedEnsemble::load(Path::new("examples/ensemble-stage.toml")).expect("example loads");
@@ -30,19 +44,9 @@ fn ensemble(c: &mut Criterion) {
     g.throughput(Throughput::Elements(SAMPLES));
     g.sample_size(10);
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("thread pool");
+        let pool = pool_of(threads);
         g.bench_with_input(BenchmarkId::from_parameter(threads), &threads, |b, _| {
-            b.iter(|| {
-                pool.install(|| {
-                    (0..SAMPLES)
-                        .into_par_iter()
-                        .map(|i| prepared.row(1, i))
-                        .collect::<Vec<String>>()
-                })
-            })
+            b.iter(|| rows_on(&pool, &prepared, SAMPLES))
         });
     }
     g.finish();
@@ -53,23 +57,13 @@ fn job_ensemble(c: &mut Criterion) {
     const SITES: u64 = 4;
     let prepared = PreparedEnsemble::load(Path::new("examples/job-barge/ensemble.toml"))
         .expect("example loads");
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .expect("thread pool");
+    let pool = pool_of(2);
     let mut g = c.benchmark_group("ensemble/job_barge_4_sites");
     g.throughput(Throughput::Elements(SITES));
     g.sample_size(10)
         .measurement_time(std::time::Duration::from_secs(60));
     g.bench_with_input(BenchmarkId::from_parameter(2), &2, |b, _| {
-        b.iter(|| {
-            pool.install(|| {
-                (0..SITES)
-                    .into_par_iter()
-                    .map(|i| prepared.row(1, i))
-                    .collect::<Vec<String>>()
-            })
-        })
+        b.iter(|| rows_on(&pool, &prepared, SITES))
     });
     g.finish();
 }

@@ -223,22 +223,8 @@ fn bend_measure() {
 
 /// A plane mudline m = `depth` + `gn` · north on a grid over the bores of these tests.
 fn plane_mudline(depth: f64, gn: f64) -> ValidMudline {
-    use crate::site::grid::{Grid, GridSpec};
-    let (rows, cols, cell) = (61, 11, 2.0);
-    let values = (0..rows)
-        .flat_map(|r| (0..cols).map(move |_| depth + gn * (-20.0 + cell * r as f64)))
-        .collect();
-    let grid = Grid::new(GridSpec {
-        origin_east_m: -10.0,
-        origin_north_m: -20.0,
-        cell_east_m: cell,
-        cell_north_m: cell,
-        rows,
-        cols,
-        values,
-    })
-    .unwrap();
-    ValidMudline::new(Mudline::Grid(std::sync::Arc::new(grid))).unwrap()
+    // depth + gn · north over north −20..100 m, east −10..10 m
+    crate::site::grid::north_sloping_mudline(depth, gn, (-20.0, 61), (-10.0, 11), 2.0)
 }
 
 fn schedules() -> Vec<Vec<BoreStage>> {

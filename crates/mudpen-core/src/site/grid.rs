@@ -551,8 +551,8 @@ impl ValidMudline {
         if f0 <= 0.0 {
             return Some(s0);
         }
-        let crossing = bisect_to_zero(|s| Ok::<_, std::convert::Infallible>(f(s)), s0, s_lo);
-        Some(crossing.unwrap_or_else(|never| match never {}))
+        let Ok(crossing) = bisect_to_zero(|s| Ok::<_, std::convert::Infallible>(f(s)), s0, s_lo);
+        Some(crossing)
     }
 
     /// The gradient [∂z/∂north, ∂z/∂east] (m/m) of [`Self::depth_at`].
@@ -626,6 +626,33 @@ impl Grid {
         let (n, e) = (north_m.clamp(n0, n1), east_m.clamp(e0, e1));
         (n, e, n != north_m, e != east_m)
     }
+}
+
+/// For the tests: the mudline of the plane depth = `depth_m` + `slope` · north (deeper
+/// northwards for a positive slope), gridded with square cells of `cell_m` from
+/// (`north0_m`, `east0_m`) over `rows` × `cols` nodes.
+#[cfg(test)]
+pub(crate) fn north_sloping_mudline(
+    depth_m: f64,
+    slope: f64,
+    (north0_m, rows): (f64, usize),
+    (east0_m, cols): (f64, usize),
+    cell_m: f64,
+) -> ValidMudline {
+    let values = (0..rows)
+        .flat_map(|r| (0..cols).map(move |_| depth_m + slope * (north0_m + cell_m * r as f64)))
+        .collect();
+    let grid = Grid::new(GridSpec {
+        origin_east_m: east0_m,
+        origin_north_m: north0_m,
+        cell_east_m: cell_m,
+        cell_north_m: cell_m,
+        rows,
+        cols,
+        values,
+    })
+    .expect("a valid test grid");
+    ValidMudline::new(Mudline::Grid(Arc::new(grid))).expect("a valid test mudline")
 }
 
 #[cfg(test)]

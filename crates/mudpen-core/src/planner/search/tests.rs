@@ -139,22 +139,7 @@ fn hold_shapes_level_off_at_their_depth() {
 /// A mudline of the plane depth = `slope` · north (rising northwards for a negative slope),
 /// on a grid over north −10..110 m and east −20..20 m.
 fn sloping_mudline(slope: f64) -> crate::site::grid::ValidMudline {
-    use crate::site::grid::{Grid, GridSpec, Mudline, ValidMudline};
-    let (rows, cols, cell) = (121, 41, 1.0);
-    let values = (0..rows)
-        .flat_map(|r| (0..cols).map(move |_| slope * (-10.0 + cell * r as f64)))
-        .collect();
-    let grid = Grid::new(GridSpec {
-        origin_east_m: -20.0,
-        origin_north_m: -10.0,
-        cell_east_m: cell,
-        cell_north_m: cell,
-        rows,
-        cols,
-        values,
-    })
-    .unwrap();
-    ValidMudline::new(Mudline::Grid(std::sync::Arc::new(grid))).unwrap()
+    crate::site::grid::north_sloping_mudline(0.0, slope, (-10.0, 121), (-20.0, 41), 1.0)
 }
 
 /// Regression (the job ensemble of `examples/job-barge`): the final drill of every shot and
